@@ -1,0 +1,91 @@
+cmake_minimum_required(VERSION 3.16)
+project(magcal VERSION 0.1.0 LANGUAGES CXX)
+
+# magcal as the top project builds its program, tests, examples and
+# benchmarks; as a subproject only the library.
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(MAGCAL_MASTER_PROJECT ON)
+else()
+  set(MAGCAL_MASTER_PROJECT OFF)
+endif()
+
+option(MAGCAL_BUILD_CLI "Build the magcal program" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_BUILD_BENCH "Build the benchmarks" ${MAGCAL_MASTER_PROJECT})
+option(MAGCAL_FUZZ "Build libFuzzer targets (clang only)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres 2.0 REQUIRED)
+
+include(GNUInstallDirs)
+
+file(GLOB MAGCAL_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/internal/*.cc)
+add_library(magcal ${MAGCAL_SOURCES})
+add_library(magcal::magcal ALIAS magcal)
+target_compile_features(magcal PUBLIC cxx_std_17)
+set_target_properties(magcal PROPERTIES CXX_EXTENSIONS OFF
+                                        POSITION_INDEPENDENT_CODE ON)
+target_include_directories(magcal
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(magcal PUBLIC Eigen3::Eigen PRIVATE Ceres::ceres)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(magcal PRIVATE -Wall -Wextra)
+endif()
+
+install(TARGETS magcal EXPORT magcalTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT magcalTargets NAMESPACE magcal::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/magcalConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+write_basic_package_version_file(
+  ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+
+if(MAGCAL_BUILD_CLI)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(CLI11 REQUIRED)
+  file(GLOB MAGCAL_CLI_SOURCES CONFIGURE_DEPENDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cc)
+  # The program's code, as a library so that tests and the fuzzers can call
+  # the same pipeline.
+  list(FILTER MAGCAL_CLI_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+  add_library(magcal_cli STATIC ${MAGCAL_CLI_SOURCES})
+  target_include_directories(magcal_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(magcal_cli PUBLIC magcal nlohmann_json::nlohmann_json
+                                          CLI11::CLI11)
+  add_executable(magcal_program src/cli/main.cc)
+  set_target_properties(magcal_program PROPERTIES OUTPUT_NAME magcal)
+  target_link_libraries(magcal_program PRIVATE magcal_cli)
+  install(TARGETS magcal_program RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+
+if(MAGCAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MAGCAL_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(MAGCAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

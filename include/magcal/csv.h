@@ -1,0 +1,57 @@
+// CSV input and output of turntable and free-rotation data.
+//
+// A header names the columns, in any order:
+//   sweep,angle_deg,bx,by,bz   turntable data (sweep is x, y or z)
+//   bx,by,bz                   free-rotation data
+//   sweep,bx,by,bz             free rotation with sweep labels (hand turns
+//                              about one axis, no angles)
+// Other columns (t_s, temp_c, ...) are ignored. Lines starting with '#' and
+// blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark and spaces
+// around fields are accepted. Values are parsed with std::from_chars.
+#ifndef MAGCAL_CSV_H_
+#define MAGCAL_CSV_H_
+
+#include <array>
+#include <cstddef>
+#include <istream>
+#include <ostream>
+#include <string>
+
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+struct ReadOptions {
+  // Names of the three field columns (to read files such as mx,my,mz).
+  std::array<std::string, 3> field_columns = {"bx", "by", "bz"};
+  std::string sweep_column = "sweep";
+  std::string angle_column = "angle_deg";
+  // Lines to skip before the header (a preamble such as "Fs,50.00").
+  std::size_t skip_lines = 0;
+  // Data rows to skip after the header (e.g. the sensor at rest first).
+  std::size_t skip_rows = 0;
+  // Keep the raw samples of turntable data (Dataset::samples) besides the
+  // step means. Memory then grows with the number of samples.
+  bool keep_samples = false;
+  // Turntable sweeps need at least this many distinct angles.
+  int min_angles_per_sweep = 3;
+};
+
+// Reads a file. Throws InputError (file, line, column, what was expected) for
+// a missing file, a missing header or column, a non-numeric or non-finite
+// value, an unknown sweep label, a row with too few fields, no data rows, or
+// a sweep with fewer than min_angles_per_sweep distinct angles.
+Dataset ReadCsv(const std::string& path, const ReadOptions& options = {});
+// The same from a stream; `name` is used in messages.
+Dataset ReadCsv(std::istream& in, const std::string& name,
+                const ReadOptions& options = {});
+
+// Writes raw samples: "sweep,angle_deg,bx,by,bz" for samples with sweep
+// labels and angles, "bx,by,bz" otherwise. Full double precision.
+void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples);
+// Writes step means: sweep,angle_deg,bx,by,bz,sx,sy,sz,count.
+void WriteStepsCsv(std::ostream& out, const std::vector<Step>& steps);
+
+}  // namespace magcal
+
+#endif  // MAGCAL_CSV_H_

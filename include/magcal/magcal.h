@@ -1,0 +1,12 @@
+// Umbrella header: the whole public API of magcal.
+#ifndef MAGCAL_MAGCAL_H_
+#define MAGCAL_MAGCAL_H_
+
+#include "magcal/calibration.h"
+#include "magcal/closed_form.h"
+#include "magcal/csv.h"
+#include "magcal/error.h"
+#include "magcal/simulator.h"
+#include "magcal/sweep_data.h"
+
+#endif  // MAGCAL_MAGCAL_H_

@@ -1,0 +1,75 @@
+// Simulated multi-position static test (MATH.md section 2) and free rotation.
+#ifndef MAGCAL_SIMULATOR_H_
+#define MAGCAL_SIMULATOR_H_
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+// The sensor: b = W B + o, then per channel j the nonlinearity
+// y_j + k2_j y_j^2 + k3_j y_j^3 of the linear response y = W B, then white
+// Gaussian noise of standard deviation noise_ut_j on every sample.
+struct SensorModel {
+  Eigen::Matrix3d w = Eigen::Matrix3d::Identity();  // scale, non-orthogonality, soft iron
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // o, raw units
+  Eigen::Vector3d k2 = Eigen::Vector3d::Zero();      // per raw unit
+  Eigen::Vector3d k3 = Eigen::Vector3d::Zero();      // per raw unit^2
+  Eigen::Vector3d noise = Eigen::Vector3d::Zero();   // 1 sigma per sample, raw units
+
+  // The noise-free reading of a true field B (sensor axes).
+  Eigen::Vector3d Reading(const Eigen::Vector3d& field) const;
+};
+
+// The local field: magnitude, inclination (dip, positive down) and the
+// azimuth of the turntable axis from magnetic north (90 = east-west, where
+// the field has no component along the axis).
+struct FieldModel {
+  double magnitude = 48.5;         // field units (uT in the examples)
+  double inclination_deg = 64.0;
+  double axis_azimuth_deg = 90.0;
+
+  // The field in table axes: t1 = turntable axis (horizontal), t2 =
+  // horizontal across it, t3 = down.
+  Eigen::Vector3d InTable() const;
+};
+
+struct SimulatorOptions {
+  SensorModel sensor;
+  FieldModel field;
+  std::string sweeps = "xyz";   // which sweeps to run, in this order
+  double sweep_deg = 360.0;     // the paper's experiments used 450
+  double step_deg = 1.0;
+  double start_deg = 0.0;
+  bool repeat_end_point = false;  // also record start + sweep_deg
+  int samples_per_step = 100;
+  // Each sweep's angle zero: the table angle reads theta while the true
+  // rotation is theta + angle_zero_deg[k].
+  std::array<double, 3> angle_zero_deg = {0.0, 0.0, 0.0};
+  bool keep_samples = false;   // fill Dataset::samples
+  std::uint64_t seed = 1;
+};
+
+// B_sensor at table angle theta of sweep k (MATH.md section 2): the mount C_k
+// puts sensor axis k along t1 (cyclic order), and turning the sensor by
+// +theta about that axis turns the field by -theta in sensor axes.
+Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,
+                              double theta_deg);
+// The mount: B_sensor(0) = C_k f_table.
+Eigen::Matrix3d MountMatrix(Sweep sweep);
+
+// The turntable experiment: steps (and samples if asked) of each sweep.
+Dataset SimulateTurntable(const SimulatorOptions& options);
+
+// Free rotation: `count` samples in uniformly random orientations.
+Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
+                             int count, std::uint64_t seed);
+
+}  // namespace magcal
+
+#endif  // MAGCAL_SIMULATOR_H_

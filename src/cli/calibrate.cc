@@ -1,0 +1,138 @@
+#include "cli/calibrate.h"
+
+#include <cstdio>
+#include <sstream>
+
+#include "magcal/closed_form.h"
+
+namespace magcal::cli {
+namespace {
+
+std::string Vec(const Eigen::Vector3d& v, const char* format = "%12.6g") {
+  std::string s;
+  char buf[64];
+  for (int j = 0; j < 3; ++j) {
+    std::snprintf(buf, sizeof buf, format, v(j));
+    s += buf;
+  }
+  return s;
+}
+
+nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
+  nlohmann::json j;
+  j["additive"] = ToJson(r.additive);
+  j["multiplicative"] = ToJson(r.multiplicative);
+  nlohmann::json sweeps = nlohmann::json::object();
+  for (const SweepConstants& s : r.sweeps) {
+    sweeps[ToString(s.sweep)] = {{"offset", ToJson(s.offset)},
+                                 {"amplitude", ToJson(s.amplitude)},
+                                 {"steps", s.steps},
+                                 {"span_deg", s.span_deg}};
+  }
+  j["sweeps"] = sweeps;
+  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(r.failure);
+  return j;
+}
+
+void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
+  out << "Closed form, " << ToString(r.method)
+      << (r.method == ClosedFormMethod::kLiteral
+              ? " (eqs 6-11 as written; amplitude = RMS about the mean)\n"
+              : " (least-squares sine fit per sweep; amplitude = A)\n");
+  if (!r.ok()) {
+    out << "  failed: " << r.failure << "\n";
+    return;
+  }
+  out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
+  for (const SweepConstants& s : r.sweeps) {
+    out << "  " << ToString(s.sweep) << "     " << Vec(s.offset) << "  "
+        << Vec(s.amplitude) << "   (" << s.steps << " steps, "
+        << s.span_deg << " deg)\n";
+  }
+  out << "  additive constants b0 (eq 8)      " << Vec(r.additive) << "\n";
+  out << "  multiplicative constants m (eq 11)" << Vec(r.multiplicative) << "\n";
+}
+
+void CalibrationReport(const Calibration& c, const std::string& method,
+                       std::ostream& out) {
+  out << "Calibration B = M (b - o) = M b + b0, from " << method << "\n";
+  for (int i = 0; i < 3; ++i) {
+    out << (i == 0 ? "  M  " : "     ") << Vec(c.matrix.row(i).transpose())
+        << "\n";
+  }
+  out << "  o  " << Vec(c.offset) << "\n";
+  out << "  b0 " << Vec(c.Bias()) << "   (b0 = -M o; the paper's eq 8 "
+      << "prints -o)\n";
+}
+
+}  // namespace
+
+nlohmann::json ToJson(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v(0), v(1), v(2)});
+}
+
+nlohmann::json ToJson(const Eigen::Matrix3d& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    rows.push_back(nlohmann::json::array({m(i, 0), m(i, 1), m(i, 2)}));
+  }
+  return rows;
+}
+
+CalibrateOutput RunCalibrate(const Dataset& data,
+                             const CalibrateOptions& /*options*/) {
+  CalibrateOutput out;
+  nlohmann::json& j = out.json;
+  std::ostringstream report;
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const std::string& w : data.warnings) warnings.push_back(w);
+
+  report << "magcal calibrate: " << data.source << "\n"
+         << "  " << ToString(data.kind) << " data, " << data.SampleCount()
+         << " samples";
+  if (data.kind == DataKind::kTurntable) {
+    report << " in " << data.steps.size() << " steps, sweeps";
+    for (Sweep k : data.SweepsPresent()) report << " " << ToString(k);
+  }
+  report << "\n\n";
+
+  Calibration calibration;
+  std::string method = "none";
+  if (data.kind == DataKind::kTurntable) {
+    const ClosedFormResult literal =
+        ComputeClosedForm(data, ClosedFormMethod::kLiteral);
+    const ClosedFormResult sine =
+        ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+    j["closed_form"]["literal"] = ClosedFormJson(literal);
+    j["closed_form"]["sine_fit"] = ClosedFormJson(sine);
+    ClosedFormReport(literal, report);
+    report << "\n";
+    ClosedFormReport(sine, report);
+    report << "\n";
+    for (const std::string& w : literal.warnings) warnings.push_back("literal: " + w);
+    for (const std::string& w : sine.warnings) warnings.push_back("sine_fit: " + w);
+    if (sine.ok()) {
+      calibration = sine.calibration;
+      method = "sine_fit";
+    } else {
+      warnings.push_back("no calibration: " + sine.failure);
+    }
+  } else {
+    warnings.push_back(
+        "free-rotation data: the closed form needs turntable sweeps");
+  }
+  j["calibration"] = {{"matrix", ToJson(calibration.matrix)},
+                      {"offset", ToJson(calibration.offset)},
+                      {"bias", ToJson(calibration.Bias())},
+                      {"method", method}};
+  j["warnings"] = warnings;
+  if (method != "none") CalibrationReport(calibration, method, report);
+  if (!warnings.empty()) {
+    report << "\nWarnings:\n";
+    for (const auto& w : warnings) report << "  - " << w.get<std::string>() << "\n";
+  }
+  out.report = report.str();
+  return out;
+}
+
+}  // namespace magcal::cli

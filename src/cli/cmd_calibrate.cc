@@ -1,0 +1,42 @@
+// magcal calibrate FILE.csv [--json OUT|-]
+#include <iostream>
+#include <memory>
+
+#include "cli/calibrate.h"
+#include "cli/commands.h"
+#include "cli/io.h"
+#include "magcal/csv.h"
+
+namespace magcal::cli {
+
+Runner AddCalibrateCommand(CLI::App& app) {
+  struct Args {
+    std::string input;
+    std::string json_path;
+    bool quiet = false;
+    InputOptions input_options;
+    CalibrateOptions options;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Calibrate from a CSV file: turntable (sweep,angle_deg,bx,by,bz) or "
+      "free rotation (bx,by,bz)");
+  cmd->add_option("file", args->input, "Input CSV file")->required();
+  cmd->add_option("--json", args->json_path,
+                  "Write the result as JSON to this file ('-' = stdout)");
+  cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
+  AddInputOptions(cmd, &args->input_options);
+  return [args]() {
+    const Dataset data = ReadCsv(args->input, args->input_options.Resolve());
+    const CalibrateOutput out = RunCalibrate(data, args->options);
+    const bool json_to_stdout = args->json_path == "-";
+    if (!args->json_path.empty()) {
+      WriteFileAtomic(args->json_path, out.json.dump(2) + "\n");
+    }
+    if (!args->quiet) (json_to_stdout ? std::cerr : std::cout) << out.report;
+    return 0;
+  };
+}
+
+}  // namespace magcal::cli

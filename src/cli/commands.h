@@ -1,0 +1,21 @@
+// The magcal program's subcommands. Each Add*Command registers a subcommand
+// on the app and returns the function that runs it after parsing; the
+// function returns the exit status (0 ok, 1 bad input). Usage errors are
+// CLI11's (exit 2); InputError and other exceptions are caught in main.
+#ifndef MAGCAL_CLI_COMMANDS_H_
+#define MAGCAL_CLI_COMMANDS_H_
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace magcal::cli {
+
+using Runner = std::function<int()>;
+
+Runner AddCalibrateCommand(CLI::App& app);
+Runner AddSimulateCommand(CLI::App& app);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_COMMANDS_H_

@@ -1,0 +1,45 @@
+// magcal: calibrate 3-axis magnetometers from turntable or free-rotation data.
+#include <exception>
+#include <iostream>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/commands.h"
+#include "magcal/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "magcal: calibration of 3-axis magnetometers (multi-position static "
+      "test, ellipsoid fits)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "magcal 0.1.0");
+  // Runners in the order their subcommands were added.
+  const std::vector<magcal::cli::Runner> runners = {
+      magcal::cli::AddCalibrateCommand(app),
+      magcal::cli::AddSimulateCommand(app),
+  };
+  const std::vector<CLI::App*> subcommands =
+      app.get_subcommands([](CLI::App*) { return true; });
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    for (std::size_t i = 0; i < runners.size(); ++i) {
+      if (subcommands[i]->parsed()) return runners[i]();
+    }
+  } catch (const CLI::ValidationError& e) {
+    std::cerr << "magcal: " << e.what() << "\n";
+    return 2;
+  } catch (const magcal::InputError& e) {
+    std::cerr << "magcal: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "magcal: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

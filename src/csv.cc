@@ -1,0 +1,333 @@
+#include "magcal/csv.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+#include "magcal/error.h"
+
+namespace magcal {
+namespace {
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
+  return s;
+}
+
+bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) !=
+        std::tolower(static_cast<unsigned char>(b[i])))
+      return false;
+  }
+  return true;
+}
+
+// Splits a line at commas into trimmed fields; reuses `fields`' storage.
+void Split(std::string_view line, std::vector<std::string_view>* fields) {
+  fields->clear();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields->push_back(Trim(line.substr(start)));
+      return;
+    }
+    fields->push_back(Trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+std::string Printable(std::string_view s) {
+  std::string out;
+  for (char c : s.substr(0, 40)) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out += c;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", u);
+      out += hex;
+    }
+  }
+  if (s.size() > 40) out += "...";
+  return out;
+}
+
+class Reader {
+ public:
+  Reader(std::istream& in, const std::string& name, const ReadOptions& options)
+      : in_(in), name_(name), options_(options) {}
+
+  Dataset Read();
+
+ private:
+  // Next line that is neither blank nor a comment; false at the end.
+  bool NextContentLine();
+  std::size_t Column(std::string_view field) const {
+    return static_cast<std::size_t>(field.data() - line_.data()) + 1;
+  }
+  [[noreturn]] void Fail(std::size_t column, const std::string& message) const {
+    throw InputError(name_, line_number_, column, message);
+  }
+  double Number(std::string_view field, const std::string& column_name) const;
+  void ParseHeader();
+
+  std::istream& in_;
+  const std::string& name_;
+  const ReadOptions& options_;
+  std::string line_;
+  std::size_t line_number_ = 0;
+  bool saw_any_byte_ = false;
+  std::vector<std::string_view> fields_;
+  int field_col_[3] = {-1, -1, -1};
+  int sweep_col_ = -1;
+  int angle_col_ = -1;
+  std::size_t header_fields_ = 0;
+  std::size_t min_fields_ = 0;
+};
+
+bool Reader::NextContentLine() {
+  while (std::getline(in_, line_)) {
+    ++line_number_;
+    saw_any_byte_ = true;
+    if (line_number_ == 1 && line_.size() >= 3 &&
+        static_cast<unsigned char>(line_[0]) == 0xEF &&
+        static_cast<unsigned char>(line_[1]) == 0xBB &&
+        static_cast<unsigned char>(line_[2]) == 0xBF) {
+      line_.erase(0, 3);  // UTF-8 byte-order mark
+    }
+    const std::string_view t = Trim(line_);
+    if (t.empty() || t.front() == '#') continue;
+    if (t.find('\0') != std::string_view::npos) {
+      throw InputError(name_, line_number_, 0,
+                       "binary data (a NUL byte): expected CSV text");
+    }
+    return true;
+  }
+  return false;
+}
+
+double Reader::Number(std::string_view field,
+                      const std::string& column_name) const {
+  std::string_view s = field;
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  double value = 0.0;
+  const char* end = s.data() + s.size();
+  const auto [ptr, ec] = std::from_chars(s.data(), end, value);
+  if (field.empty()) {
+    Fail(Column(field), "expected a number in column '" + column_name +
+                            "', found an empty field");
+  }
+  if (ec == std::errc::result_out_of_range) {
+    Fail(Column(field), "value '" + Printable(field) + "' in column '" +
+                            column_name + "' is out of the range of double");
+  }
+  if (ec != std::errc() || ptr != end) {
+    Fail(Column(field), "expected a number in column '" + column_name +
+                            "', found '" + Printable(field) + "'");
+  }
+  if (!std::isfinite(value)) {
+    Fail(Column(field), "expected a finite number in column '" + column_name +
+                            "', found '" + Printable(field) + "'");
+  }
+  return value;
+}
+
+void Reader::ParseHeader() {
+  Split(line_, &fields_);
+  header_fields_ = fields_.size();
+  auto find = [&](const std::string& want) -> int {
+    int found = -1;
+    for (std::size_t i = 0; i < fields_.size(); ++i) {
+      if (EqualsIgnoreCase(fields_[i], want)) {
+        if (found >= 0) {
+          Fail(Column(fields_[i]), "column '" + want + "' appears twice (fields " +
+                                       std::to_string(found + 1) + " and " +
+                                       std::to_string(i + 1) + ")");
+        }
+        found = static_cast<int>(i);
+      }
+    }
+    return found;
+  };
+  for (int j = 0; j < 3; ++j) {
+    field_col_[j] = find(options_.field_columns[j]);
+    if (field_col_[j] < 0) {
+      std::string names = options_.field_columns[0] + "," +
+                          options_.field_columns[1] + "," +
+                          options_.field_columns[2];
+      Fail(0, "header has no column '" + options_.field_columns[j] +
+                  "': expected a header naming " + names +
+                  " (and " + options_.sweep_column + "," +
+                  options_.angle_column + " for turntable data), found '" +
+                  Printable(Trim(line_)) + "'");
+    }
+  }
+  sweep_col_ = find(options_.sweep_column);
+  angle_col_ = find(options_.angle_column);
+  if (angle_col_ >= 0 && sweep_col_ < 0) {
+    Fail(0, "header has column '" + options_.angle_column + "' but no '" +
+                options_.sweep_column +
+                "': turntable data need both, free-rotation data neither");
+  }
+  int max_col = std::max({field_col_[0], field_col_[1], field_col_[2],
+                          sweep_col_, angle_col_});
+  min_fields_ = static_cast<std::size_t>(max_col) + 1;
+}
+
+Dataset Reader::Read() {
+  Dataset data;
+  data.source = name_;
+  for (std::size_t i = 0; i < options_.skip_lines; ++i) {
+    if (!std::getline(in_, line_)) break;
+    ++line_number_;
+    saw_any_byte_ = true;
+  }
+  if (!NextContentLine()) {
+    throw InputError(name_, 0, 0,
+                     saw_any_byte_
+                         ? "no header: expected a line naming the columns "
+                           "bx,by,bz (and sweep,angle_deg for turntable data)"
+                         : "empty file: expected a header naming the columns "
+                           "bx,by,bz (and sweep,angle_deg for turntable data)");
+  }
+  ParseHeader();
+  const std::size_t header_line = line_number_;
+  const bool turntable = angle_col_ >= 0;
+  data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
+
+  StepAccumulator steps;
+  std::size_t rows = 0;
+  std::size_t skipped = 0;
+  while (NextContentLine()) {
+    if (skipped < options_.skip_rows) {
+      ++skipped;
+      continue;
+    }
+    Split(line_, &fields_);
+    if (fields_.size() < min_fields_) {
+      Fail(line_.size() + 1,
+           "row has " + std::to_string(fields_.size()) + " field" +
+               (fields_.size() == 1 ? "" : "s") + ", expected " +
+               std::to_string(header_fields_) + " as in the header (line " +
+               std::to_string(header_line) + ")");
+    }
+    for (std::size_t i = header_fields_; i < fields_.size(); ++i) {
+      if (!fields_[i].empty()) {
+        Fail(Column(fields_[i]),
+             "row has " + std::to_string(fields_.size()) +
+                 " fields, expected " + std::to_string(header_fields_) +
+                 " as in the header (line " + std::to_string(header_line) + ")");
+      }
+    }
+    Sample s;
+    for (int j = 0; j < 3; ++j) {
+      s.b(j) = Number(fields_[field_col_[j]], options_.field_columns[j]);
+    }
+    if (sweep_col_ >= 0) {
+      const std::string_view label = fields_[sweep_col_];
+      const auto sweep = SweepFromString(label);
+      if (!sweep) {
+        Fail(Column(label), "unknown sweep label '" + Printable(label) +
+                                "': expected x, y or z");
+      }
+      s.sweep = *sweep;
+    }
+    if (turntable) {
+      s.angle_deg = Number(fields_[angle_col_], options_.angle_column);
+      steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
+      if (options_.keep_samples) data.samples.push_back(s);
+    } else {
+      data.samples.push_back(s);
+    }
+    ++rows;
+  }
+  if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
+  if (rows == 0) {
+    throw InputError(name_, header_line, 0,
+                     "no data rows after the header");
+  }
+  if (turntable) {
+    data.steps = steps.Finish();
+    for (Sweep k : data.SweepsPresent()) {
+      std::vector<double> angles;
+      std::size_t first_line = 0;
+      for (const Step& st : data.steps) {
+        if (st.sweep != k) continue;
+        if (first_line == 0) first_line = st.first_line;
+        angles.push_back(st.angle_deg);
+      }
+      std::sort(angles.begin(), angles.end());
+      const auto distinct = static_cast<int>(
+          std::unique(angles.begin(), angles.end()) - angles.begin());
+      if (distinct < options_.min_angles_per_sweep) {
+        throw InputError(
+            name_, first_line, 0,
+            "sweep " + std::string(ToString(k)) + " has " +
+                std::to_string(distinct) + " distinct angle" +
+                (distinct == 1 ? "" : "s") + ": expected at least " +
+                std::to_string(options_.min_angles_per_sweep));
+      }
+    }
+  }
+  return data;
+}
+
+}  // namespace
+
+Dataset ReadCsv(std::istream& in, const std::string& name,
+                const ReadOptions& options) {
+  Reader reader(in, name, options);
+  return reader.Read();
+}
+
+Dataset ReadCsv(const std::string& path, const ReadOptions& options) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, 0, "cannot open file for reading");
+  static thread_local std::vector<char> buffer(1 << 20);
+  in.rdbuf()->pubsetbuf(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  return ReadCsv(in, path, options);
+}
+
+void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples) {
+  const bool labelled =
+      !samples.empty() && samples.front().sweep != Sweep::kNone &&
+      std::isfinite(samples.front().angle_deg);
+  out << (labelled ? "sweep,angle_deg,bx,by,bz\n" : "bx,by,bz\n");
+  char buf[256];
+  for (const Sample& s : samples) {
+    if (labelled) {
+      std::snprintf(buf, sizeof buf, "%s,%.17g,%.17g,%.17g,%.17g\n",
+                    ToString(s.sweep), s.angle_deg, s.b(0), s.b(1), s.b(2));
+    } else {
+      std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g\n", s.b(0), s.b(1),
+                    s.b(2));
+    }
+    out << buf;
+  }
+}
+
+void WriteStepsCsv(std::ostream& out, const std::vector<Step>& steps) {
+  out << "sweep,angle_deg,bx,by,bz,sx,sy,sz,count\n";
+  char buf[320];
+  for (const Step& s : steps) {
+    std::snprintf(buf, sizeof buf,
+                  "%s,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d\n",
+                  ToString(s.sweep), s.angle_deg, s.mean(0), s.mean(1),
+                  s.mean(2), s.stddev(0), s.stddev(1), s.stddev(2), s.count);
+    out << buf;
+  }
+}
+
+}  // namespace magcal

@@ -1,0 +1,115 @@
+#include "magcal/simulator.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include <Eigen/Geometry>
+
+namespace magcal {
+namespace {
+constexpr double kDegToRad = M_PI / 180.0;
+
+// eq 3: rotation about sensor axis k by angle a (radians).
+Eigen::Matrix3d AxisRotation(int k, double a) {
+  return Eigen::AngleAxisd(a, Eigen::Vector3d::Unit(k)).toRotationMatrix();
+}
+}  // namespace
+
+Eigen::Vector3d SensorModel::Reading(const Eigen::Vector3d& field) const {
+  const Eigen::Vector3d y = w * field;
+  Eigen::Vector3d b;
+  for (int j = 0; j < 3; ++j) {
+    b(j) = y(j) + k2(j) * y(j) * y(j) + k3(j) * y(j) * y(j) * y(j);
+  }
+  return b + offset;
+}
+
+Eigen::Vector3d FieldModel::InTable() const {
+  const double inc = inclination_deg * kDegToRad;
+  const double az = axis_azimuth_deg * kDegToRad;
+  const double h = magnitude * std::cos(inc);
+  return Eigen::Vector3d(h * std::cos(az), -h * std::sin(az),
+                         magnitude * std::sin(inc));
+}
+
+Eigen::Matrix3d MountMatrix(Sweep sweep) {
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  // Sensor axis (k + i) % 3 lies along table axis t_{i+1}.
+  const int k = SweepIndex(sweep);
+  for (int i = 0; i < 3; ++i) c((k + i) % 3, i) = 1.0;
+  return c;
+}
+
+Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,
+                              double theta_deg) {
+  return AxisRotation(SweepIndex(sweep), -theta_deg * kDegToRad) *
+         MountMatrix(sweep) * field.InTable();
+}
+
+Dataset SimulateTurntable(const SimulatorOptions& options) {
+  if (!(options.step_deg > 0.0) || !(options.sweep_deg > 0.0) ||
+      options.samples_per_step < 1) {
+    throw std::invalid_argument(
+        "SimulateTurntable: step_deg and sweep_deg must be positive and "
+        "samples_per_step at least 1");
+  }
+  Dataset data;
+  data.kind = DataKind::kTurntable;
+  data.source = "simulated";
+  std::mt19937_64 rng(options.seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const int n = static_cast<int>(std::llround(options.sweep_deg / options.step_deg)) +
+                (options.repeat_end_point ? 1 : 0);
+  StepAccumulator acc;
+  for (char c : options.sweeps) {
+    const auto sweep = SweepFromString(std::string_view(&c, 1));
+    if (!sweep) {
+      throw std::invalid_argument("SimulateTurntable: unknown sweep '" +
+                                  std::string(1, c) + "'");
+    }
+    const double zero = options.angle_zero_deg[SweepIndex(*sweep)];
+    for (int i = 0; i < n; ++i) {
+      const double theta = options.start_deg + i * options.step_deg;
+      const Eigen::Vector3d clean = options.sensor.Reading(
+          FieldInSensor(options.field, *sweep, theta + zero));
+      for (int s = 0; s < options.samples_per_step; ++s) {
+        Eigen::Vector3d b = clean;
+        for (int j = 0; j < 3; ++j) {
+          if (options.sensor.noise(j) > 0.0) {
+            b(j) += options.sensor.noise(j) * normal(rng);
+          }
+        }
+        acc.Add(*sweep, theta, b, 0);
+        if (options.keep_samples) data.samples.push_back({*sweep, theta, b});
+      }
+    }
+  }
+  data.steps = acc.Finish();
+  return data;
+}
+
+Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
+                             int count, std::uint64_t seed) {
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = "simulated";
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  data.samples.reserve(static_cast<std::size_t>(std::max(count, 0)));
+  for (int i = 0; i < count; ++i) {
+    // A uniformly random direction: a normalized Gaussian vector.
+    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
+    while (u.norm() < 1e-12) u = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    Eigen::Vector3d b = sensor.Reading(field_magnitude * u.normalized());
+    for (int j = 0; j < 3; ++j) {
+      if (sensor.noise(j) > 0.0) b(j) += sensor.noise(j) * normal(rng);
+    }
+    Sample s;
+    s.b = b;
+    data.samples.push_back(s);
+  }
+  return data;
+}
+
+}  // namespace magcal

@@ -1,0 +1,121 @@
+#include "magcal/sweep_data.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace magcal {
+
+const char* ToString(Sweep sweep) {
+  switch (sweep) {
+    case Sweep::kX: return "x";
+    case Sweep::kY: return "y";
+    case Sweep::kZ: return "z";
+    case Sweep::kNone: break;
+  }
+  return "none";
+}
+
+std::optional<Sweep> SweepFromString(std::string_view text) {
+  if (text.size() != 1) return std::nullopt;
+  switch (text[0]) {
+    case 'x': case 'X': return Sweep::kX;
+    case 'y': case 'Y': return Sweep::kY;
+    case 'z': case 'Z': return Sweep::kZ;
+    default: return std::nullopt;
+  }
+}
+
+int SweepIndex(Sweep sweep) {
+  if (sweep == Sweep::kNone) {
+    throw std::logic_error("SweepIndex: sweep has no axis");
+  }
+  return static_cast<int>(sweep);
+}
+
+void TurningAxes(Sweep axis, int* p, int* q) {
+  const int k = SweepIndex(axis);
+  *p = (k + 1) % 3;
+  *q = (k + 2) % 3;
+}
+
+const char* ToString(DataKind kind) {
+  return kind == DataKind::kTurntable ? "turntable" : "free_rotation";
+}
+
+Eigen::Vector3d Step::StandardError() const {
+  if (count <= 0) return Eigen::Vector3d::Zero();
+  return stddev / std::sqrt(static_cast<double>(count));
+}
+
+std::vector<Sweep> Dataset::SweepsPresent() const {
+  bool seen[3] = {false, false, false};
+  for (const Step& s : steps) {
+    if (s.sweep != Sweep::kNone) seen[SweepIndex(s.sweep)] = true;
+  }
+  if (steps.empty()) {
+    for (const Sample& s : samples) {
+      if (s.sweep != Sweep::kNone) seen[SweepIndex(s.sweep)] = true;
+    }
+  }
+  std::vector<Sweep> out;
+  for (Sweep k : kAllSweeps) {
+    if (seen[SweepIndex(k)]) out.push_back(k);
+  }
+  return out;
+}
+
+std::vector<Step> Dataset::StepsOf(Sweep sweep) const {
+  std::vector<Step> out;
+  for (const Step& s : steps) {
+    if (s.sweep == sweep) out.push_back(s);
+  }
+  return out;
+}
+
+std::size_t Dataset::SampleCount() const {
+  if (kind == DataKind::kFreeRotation) return samples.size();
+  std::size_t n = 0;
+  for (const Step& s : steps) n += static_cast<std::size_t>(s.count);
+  return n;
+}
+
+void StepAccumulator::Add(Sweep sweep, double angle_deg,
+                          const Eigen::Vector3d& b, std::size_t line) {
+  if (open_ && (current_.sweep != sweep || current_.angle_deg != angle_deg)) {
+    Close();
+  }
+  if (!open_) {
+    open_ = true;
+    current_ = Step{};
+    current_.sweep = sweep;
+    current_.angle_deg = angle_deg;
+    current_.first_line = line;
+    m2_.setZero();
+  }
+  // Welford's update of mean and sum of squared deviations.
+  ++current_.count;
+  const Eigen::Vector3d delta = b - current_.mean;
+  current_.mean += delta / static_cast<double>(current_.count);
+  m2_ += delta.cwiseProduct(b - current_.mean);
+}
+
+void StepAccumulator::Close() {
+  if (!open_) return;
+  if (current_.count > 1) {
+    current_.stddev =
+        (m2_ / static_cast<double>(current_.count - 1)).cwiseMax(0.0).cwiseSqrt();
+  } else {
+    current_.stddev.setZero();
+  }
+  steps_.push_back(current_);
+  open_ = false;
+}
+
+std::vector<Step> StepAccumulator::Finish() {
+  Close();
+  std::vector<Step> out;
+  out.swap(steps_);
+  return out;
+}
+
+}  // namespace magcal

@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.16)
+project(magcal_consumer LANGUAGES CXX)
+find_package(magcal REQUIRED)
+add_executable(consumer main.cc)
+target_link_libraries(consumer PRIVATE magcal::magcal)
