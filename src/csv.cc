@@ -300,7 +300,9 @@ Dataset ReadCsv(const std::string& path, const ReadOptions& options) {
   return ReadCsv(in, path, options);
 }
 
-void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples) {
+void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples,
+                     int digits) {
+  digits = std::max(1, std::min(17, digits));
   const bool labelled =
       !samples.empty() && samples.front().sweep != Sweep::kNone &&
       std::isfinite(samples.front().angle_deg);
@@ -308,11 +310,12 @@ void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples) {
   char buf[256];
   for (const Sample& s : samples) {
     if (labelled) {
-      std::snprintf(buf, sizeof buf, "%s,%.17g,%.17g,%.17g,%.17g\n",
-                    ToString(s.sweep), s.angle_deg, s.b(0), s.b(1), s.b(2));
+      std::snprintf(buf, sizeof buf, "%s,%.17g,%.*g,%.*g,%.*g\n",
+                    ToString(s.sweep), s.angle_deg, digits, s.b(0), digits,
+                    s.b(1), digits, s.b(2));
     } else {
-      std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g\n", s.b(0), s.b(1),
-                    s.b(2));
+      std::snprintf(buf, sizeof buf, "%.*g,%.*g,%.*g\n", digits, s.b(0),
+                    digits, s.b(1), digits, s.b(2));
     }
     out << buf;
   }

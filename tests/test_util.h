@@ -2,7 +2,14 @@
 #ifndef MAGCAL_TESTS_TEST_UTIL_H_
 #define MAGCAL_TESTS_TEST_UTIL_H_
 
+#include <sys/wait.h>
+
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include <Eigen/Core>
@@ -48,6 +55,56 @@ inline SensorModel NonDiagonalSensor() {
 
 inline std::string TestDataPath(const std::string& name) {
   return std::string(MAGCAL_TEST_DATA_DIR) + "/" + name;
+}
+
+// A folder under the test temp dir named after the running test.
+inline std::filesystem::path TestDirName(const std::string& suffix = "") {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::filesystem::path(::testing::TempDir()) /
+         (std::string("magcal_") + info->test_suite_name() + "_" + info->name() +
+          suffix);
+}
+
+// A fresh empty folder for the running test's files.
+inline std::filesystem::path ScratchDir() {
+  const std::filesystem::path dir = TestDirName();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+inline void WriteText(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+inline std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs the built magcal program with `args` (shell-quoted by the caller),
+// capturing its exit status, standard output and standard error.
+struct ProgramRun {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+inline ProgramRun RunMagcal(const std::string& args) {
+  const std::filesystem::path dir = TestDirName("_run");
+  std::filesystem::create_directories(dir);
+  const std::string out = (dir / "stdout").string(), err = (dir / "stderr").string();
+  const std::string cmd = std::string("'") + MAGCAL_PROGRAM + "' " + args +
+                          " >'" + out + "' 2>'" + err + "' </dev/null";
+  const int raw = std::system(cmd.c_str());
+  ProgramRun r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = ReadText(out);
+  r.err = ReadText(err);
+  std::filesystem::remove_all(dir);
+  return r;
 }
 
 }  // namespace magcal::testing

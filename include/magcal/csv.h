@@ -47,8 +47,10 @@ Dataset ReadCsv(std::istream& in, const std::string& name,
                 const ReadOptions& options = {});
 
 // Writes raw samples: "sweep,angle_deg,bx,by,bz" for samples with sweep
-// labels and angles, "bx,by,bz" otherwise. Full double precision.
-void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples);
+// labels and angles, "bx,by,bz" otherwise, with `digits` significant digits
+// (17 round-trips a double exactly).
+void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples,
+                     int digits = 17);
 // Writes step means: sweep,angle_deg,bx,by,bz,sx,sy,sz,count.
 void WriteStepsCsv(std::ostream& out, const std::vector<Step>& steps);
 

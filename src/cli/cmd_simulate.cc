@@ -29,6 +29,7 @@ Runner AddSimulateCommand(CLI::App& app) {
     std::string output;
     std::vector<double> matrix, scale, offset, noise, k2, k3;
     int free_count = 0;
+    int digits = 17;
     SimulatorOptions sim;
   };
   auto args = std::make_shared<Args>();
@@ -75,6 +76,10 @@ Runner AddSimulateCommand(CLI::App& app) {
                   "Simulate free rotation with this many samples instead")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", args->sim.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--digits", args->digits,
+                  "Significant digits of the readings (17 = exact)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 17));
   return [args]() {
     SimulatorOptions sim = args->sim;
     if (!args->matrix.empty()) {
@@ -97,7 +102,7 @@ Runner AddSimulateCommand(CLI::App& app) {
                                    args->free_count, sim.seed)
             : SimulateTurntable(sim);
     std::ostringstream out;
-    WriteSamplesCsv(out, data.samples);
+    WriteSamplesCsv(out, data.samples, args->digits);
     WriteFileAtomic(args->output, out.str());
     return 0;
   };
