@@ -138,6 +138,9 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   }
   ClosedFormResult r;
   r.method = method;
+  // Whether sweeps are comparable is judged on the sine-fit amplitudes,
+  // which stay unbiased where the literal RMS does not.
+  std::vector<SweepConstants> sine_fits;
   for (Sweep k : data.SweepsPresent()) {
     const std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
@@ -145,13 +148,14 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
                   std::to_string(steps.size()) + " steps; at least 3 are needed";
       return r;
     }
+    sine_fits.push_back(SineFitSweepConstants(k, steps));
     if (method == ClosedFormMethod::kLiteral) {
       r.sweeps.push_back(LiteralSweepConstants(k, steps));
       for (std::string& w : LiteralAssumptionWarnings(k, steps)) {
         r.warnings.push_back(std::move(w));
       }
     } else {
-      r.sweeps.push_back(SineFitSweepConstants(k, steps));
+      r.sweeps.push_back(sine_fits.back());
     }
   }
   // eqs 8 and 9: each channel averaged over the sweeps in which it turns
@@ -159,13 +163,14 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   const char* names = "xyz";
   for (int j = 0; j < 3; ++j) {
     double offset_sum = 0.0, amp_sum = 0.0;
-    std::vector<double> amps;
+    std::vector<double> amps;  // sine-fit amplitudes, for the comparison
     std::string used;
-    for (const SweepConstants& s : r.sweeps) {
+    for (std::size_t i = 0; i < r.sweeps.size(); ++i) {
+      const SweepConstants& s = r.sweeps[i];
       if (SweepIndex(s.sweep) == j) continue;
       offset_sum += s.offset(j);
       amp_sum += s.amplitude(j);
-      amps.push_back(s.amplitude(j));
+      amps.push_back(sine_fits[i].amplitude(j));
       used += ToString(s.sweep);
     }
     if (amps.empty()) {
@@ -182,7 +187,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
                            " turns only in sweep " + used +
                            ": eqs 8-9 average over one sweep, not two");
     } else {
-      const double spread = std::abs(amps[0] - amps[1]) / r.channel_amplitude(j);
+      const double spread =
+          std::abs(amps[0] - amps[1]) / (0.5 * (amps[0] + amps[1]));
       if (spread > 0.02) {
         r.warnings.push_back(
             std::string("channel ") + names[j] + "'s amplitude differs by " +
