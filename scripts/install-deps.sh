@@ -8,8 +8,14 @@ packages=(
   libeigen3-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
-  gnuplot-nox
+  gnuplot-nox zlib1g-dev
 )
+
+# The report's rendering test opens the page in headless Chromium; it skips
+# where Chromium is absent. MAGCAL_WITH_CHROMIUM=1 installs it (CI does).
+if [ "${MAGCAL_WITH_CHROMIUM:-0}" = 1 ]; then
+  packages+=(chromium)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(ZLIB REQUIRED)  # the tests' PNG reader
 include(GoogleTest)
 
 # One test program from every tests/test_*.cc: each file a module.
@@ -6,7 +7,7 @@ file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
 add_executable(magcal_tests ${MAGCAL_TEST_SOURCES})
 target_link_libraries(magcal_tests PRIVATE magcal Ceres::ceres GTest::gtest_main
-                                           GTest::gmock)
+                                           GTest::gmock ZLIB::ZLIB)
 if(TARGET magcal_cli)
   target_link_libraries(magcal_tests PRIVATE magcal_cli)
 endif()

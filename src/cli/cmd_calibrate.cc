@@ -14,6 +14,8 @@ Runner AddCalibrateCommand(CLI::App& app) {
     std::string input;
     std::string json_path;
     bool quiet = false;
+    std::string report_dir;
+    ReportCommandOptions report;
     InputOptions input_options;
     CalibrateOptions options;
   };
@@ -26,10 +28,17 @@ Runner AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--json", args->json_path,
                   "Write the result as JSON to this file ('-' = stdout)");
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
+  cmd->add_option("--report", args->report_dir,
+                  "Also write the report (figures and HTML page) to this folder");
   AddInputOptions(cmd, &args->input_options);
+  AddReportOptions(cmd, &args->report);
   return [args]() {
-    const Dataset data = ReadCsv(args->input, args->input_options.Resolve());
+    const ReadOptions read = args->input_options.Resolve();
+    const Dataset data = ReadCsv(args->input, read);
     const CalibrateOutput out = RunCalibrate(data, args->options);
+    if (!args->report_dir.empty()) {
+      RunReport(data, out.json, args->report_dir, args->report, read);
+    }
     const bool json_to_stdout = args->json_path == "-";
     if (!args->json_path.empty()) {
       WriteFileAtomic(args->json_path, out.json.dump(2) + "\n");

@@ -9,12 +9,18 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/report.h"
+
 namespace magcal::cli {
 
 using Runner = std::function<int()>;
 
 Runner AddCalibrateCommand(CLI::App& app);
 Runner AddSimulateCommand(CLI::App& app);
+Runner AddReportCommand(CLI::App& app);
+
+// The report options shared by `report` and `calibrate --report`.
+void AddReportOptions(CLI::App* cmd, ReportCommandOptions* options);
 
 }  // namespace magcal::cli
 

@@ -1,0 +1,58 @@
+// The calibration report: figures like the paper's (drawn by gnuplot) and one
+// HTML page with the tables of constants, warnings and failure reasons.
+#ifndef MAGCAL_CLI_REPORT_H_
+#define MAGCAL_CLI_REPORT_H_
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "magcal/csv.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal::cli {
+
+struct ReportOptions {
+  std::string out_dir;           // created if absent
+  std::string gnuplot = "gnuplot";  // the program that draws the figures
+  bool draw_figures = true;      // false: write data, scripts and page only
+  // A static record (samples in time order) and its rate, for the Allan
+  // deviation figure; empty = no such figure.
+  std::vector<Eigen::Vector3d> static_record;
+  double static_rate_hz = 0.0;
+};
+
+struct ReportFiles {
+  std::string page;                  // DIR/index.html
+  std::vector<std::string> figures;  // figure files drawn (PNG), in DIR
+  std::vector<std::string> scripts;  // gnuplot scripts written, in DIR
+  bool figures_drawn = false;        // false when gnuplot was not available
+  std::string note;                  // why not, and how to get them
+};
+
+// Writes the report of `data` calibrated as `result` (the JSON of
+// RunCalibrate) into options.out_dir. Every file is written to a temporary
+// name and renamed. Throws std::runtime_error when DIR cannot be written.
+ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
+                        const ReportOptions& options);
+
+// The command-line options of a report (`magcal report`, `calibrate
+// --report`).
+struct ReportCommandOptions {
+  std::string static_file;
+  double rate_hz = 0.0;
+  std::string gnuplot = "gnuplot";
+};
+
+// Reads the static record if any and writes the report; prints where to.
+ReportFiles RunReport(const Dataset& data, const nlohmann::json& result,
+                      const std::string& dir, const ReportCommandOptions& options,
+                      const ReadOptions& read);
+
+// True when `gnuplot` runs and has the pngcairo terminal.
+bool GnuplotAvailable(const std::string& gnuplot);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_REPORT_H_
