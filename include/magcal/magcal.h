@@ -4,6 +4,7 @@
 
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
+#include "magcal/crlb.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/simulator.h"

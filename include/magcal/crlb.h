@@ -1,0 +1,135 @@
+// The Cramer-Rao bound: how good an estimator of the calibration can be
+// (MATH.md section 5), for the two models the estimators use.
+//
+//   norm-only    eq 2, |M (b_i - o)| = F: all that free-rotation data (or
+//                turntable data with the angles ignored) constrain. Per
+//                observation g_i = |M (b_i - o)|^2 - F^2, and
+//                  I = sum_i grad g_i grad g_i^T / (grad_b g_i^T Sigma_i grad_b g_i)
+//                in the gauged chart of MATH.md section 4: M upper
+//                triangular (6) and o (3), F known.
+//   known-angle  turntable data with the angles and the mounts:
+//                  b_i = W R_k(-(theta_i + z_k)) C_k f_table + o + n_i
+//                (simulator.h: FieldInSensor, MountMatrix), and
+//                  I = sum_i J_i^T Sigma_i^-1 J_i,
+//                J_i the Jacobian of the predicted reading. Chart: W (9,
+//                row-major), o (3), the field's elevation out of the plane
+//                across the turntable axis (1) and the sweeps' angle zeros
+//                z_k (one a sweep present). A common shift of all angle zeros
+//                equals a turn of the field about the axis, so the field's
+//                direction within the plane across the axis is held at its
+//                true value (the gauge); when the angle zeros are known
+//                instead, that direction is estimated. The field magnitude F
+//                is known (it trades with the scale of W).
+//
+// Both evaluate the information at the truth on a noise-free design, invert
+// it and map it to the gauge-free quantities of MATH.md section 1 by the
+// delta method (Jacobian of the map by forward-mode automatic
+// differentiation). The nonlinearity terms of SensorModel (k2, k3) are not
+// part of either model and are ignored.
+//
+// Not knowing F changes none of the bounds on o, the non-orthogonality
+// angles, the relative sensitivities or the misalignment (they do not depend
+// on the scale that F fixes); only the absolute sensitivities need F.
+#ifndef MAGCAL_CRLB_H_
+#define MAGCAL_CRLB_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magcal/calibration.h"
+#include "magcal/simulator.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+// The gauge-free quantities as one vector, in the order of
+// CramerRaoBound::covariance:
+//   0-2   offset o (raw units)
+//   3-5   sensitivities s_j = sqrt(G_jj) (raw units per field unit)
+//   6-8   non-orthogonality gamma_xy, gamma_xz, gamma_yz (rad)
+//   9-11  relative sensitivities s_j / mean(s) (dimensionless)
+//   12-14 misalignment (rad), known-angle model only: W = T R with T upper
+//         triangular (positive diagonal) and R a rotation; the entries are
+//         vee((R - R^T) / 2), the rotation vector of R to first order.
+inline constexpr int kGaugeFreeSize = 15;
+// Indices of the blocks above.
+inline constexpr int kOffsetIndex = 0;
+inline constexpr int kSensitivityIndex = 3;
+inline constexpr int kNonorthogonalityIndex = 6;
+inline constexpr int kRelativeSensitivityIndex = 9;
+inline constexpr int kMisalignmentIndex = 12;
+
+// The vector above for a sensor matrix W and offset o.
+Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
+    const Eigen::Matrix3d& w, const Eigen::Vector3d& o);
+
+struct CramerRaoOptions {
+  // Standard deviation of the noise of one observation, per channel, raw
+  // units: of a step mean for turntable data, of a sample for free rotation.
+  // When any entry is <= 0 (the default), each observation's noise is taken
+  // from the sensor: SensorModel::noise / sqrt(Step::count) for a step,
+  // SensorModel::noise for a sample.
+  Eigen::Vector3d observation_noise = Eigen::Vector3d::Zero();
+
+  // Known-angle model only.
+  // The true angle zero of each sweep (x, y, z), degrees, as in
+  // SimulatorOptions::angle_zero_deg.
+  std::array<double, 3> angle_zero_deg = {0.0, 0.0, 0.0};
+  // Estimate the angle zeros (true: an encoder whose zero is not known; the
+  // field's direction across the axis is then the fixed gauge). false: the
+  // angle zeros are known and that field direction is estimated instead,
+  // unless estimate_field is false too.
+  bool estimate_angle_zeros = true;
+  // Estimate the field direction (elevation out of the plane across the
+  // axis, and the direction in that plane when the angle zeros are known).
+  // false: the field in table axes is known exactly.
+  bool estimate_field = true;
+};
+
+struct CramerRaoBound {
+  // One standard deviation of the bound per quantity (square roots of the
+  // covariance's diagonal), in the units of GaugeFreeParameters.
+  GaugeFreeParameters stddev;
+  Eigen::Vector3d relative_sensitivity_stddev = Eigen::Vector3d::Zero();
+  // Known-angle model only; NaN for the norm-only model, whose gauge fixes
+  // the rotation (the data do not determine it).
+  Eigen::Vector3d misalignment_stddev_rad = Eigen::Vector3d::Zero();
+  // The bound on the covariance of the gauge-free vector (GaugeFreeVector
+  // order, kGaugeFreeSize square; the misalignment rows and columns are NaN
+  // for the norm-only model).
+  Eigen::MatrixXd covariance;
+  // The Fisher information in the chart, and the chart's parameter names
+  // (e.g. "m01", "oy", "w21", "field_elevation", "zero_x").
+  Eigen::MatrixXd information;
+  std::vector<std::string> chart;
+  // Observations used (steps or samples).
+  int observations = 0;
+  // Empty when the bound was computed; otherwise why not (the information
+  // is singular: the design does not determine the parameters).
+  std::string failure = "Bound was not computed.";
+
+  bool ok() const { return failure.empty(); }
+};
+
+// The norm-only bound on any data: `design` holds noise-free readings from
+// `sensor` (turntable steps, or free-rotation samples when it has no steps),
+// for example SimulateTurntable or SimulateFreeRotation with zero noise.
+// The readings are used as they are. Throws std::invalid_argument for an
+// empty design, a singular sensor matrix, or no noise.
+CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
+                             const CramerRaoOptions& options = {});
+
+// The known-angle bound for turntable data: `design` gives the steps' sweeps,
+// angles and counts (the readings are recomputed from sensor and field).
+// Throws std::invalid_argument for data that are not turntable data, steps
+// without a sweep, or no noise.
+CramerRaoBound KnownAngleBound(const SensorModel& sensor,
+                               const FieldModel& field, const Dataset& design,
+                               const CramerRaoOptions& options = {});
+
+}  // namespace magcal
+
+#endif  // MAGCAL_CRLB_H_
