@@ -11,3 +11,19 @@ if(MAGCAL_BENCH_SOURCES)
   endif()
   target_include_directories(magcal_bench PRIVATE ${PROJECT_SOURCE_DIR}/src)
 endif()
+
+# The accuracy-vs-noise study (issue 5): Monte Carlo of the estimators next
+# to the Cramer-Rao bound. Run it by hand for the full grid; ctest runs the
+# quick mode and checks its outputs.
+add_executable(magcal_accuracy_study accuracy_study.cc)
+target_link_libraries(magcal_accuracy_study PRIVATE magcal)
+find_package(Threads REQUIRED)
+target_link_libraries(magcal_accuracy_study PRIVATE Threads::Threads)
+if(MAGCAL_BUILD_TESTS)
+  add_test(NAME accuracy_study_quick
+    COMMAND ${CMAKE_COMMAND}
+      -DPROGRAM=$<TARGET_FILE:magcal_accuracy_study>
+      -DOUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/accuracy_study_quick
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/check_accuracy_study.cmake)
+  set_tests_properties(accuracy_study_quick PROPERTIES TIMEOUT 120)
+endif()
