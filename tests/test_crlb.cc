@@ -329,9 +329,76 @@ TEST(CramerRaoBound, AgreesWithAMonteCarloOfAnEfficientEstimator) {
       GaugeFreeVector(sensor.w, sensor.offset), 1000, 20240601);
   ASSERT_EQ(stats.failures, 0);
   const Eigen::VectorXd bound_sd = bound.covariance.diagonal().cwiseSqrt();
-  for (int i = 0; i < kGaugeFreeSize; ++i) {
-    EXPECT_NEAR(stats.stddev(i) / bound_sd(i), 1.0, 0.10) << "quantity " << i;
+  const int n = kGaugeFreeSize;
+  const Eigen::ArrayXd ratio = stats.stddev.head(n).array() / bound_sd.head(n).array();
+  std::printf("known angles: Monte Carlo sd / bound in [%.3f, %.3f]\n", ratio.minCoeff(),
+              ratio.maxCoeff());
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(ratio(i), 1.0, 0.10) << "quantity " << i;
+}
+
+// A first-order efficient estimator of the norm-only model: Gauss-Newton on
+// the Sampson residuals g_i / sqrt(grad_b g_i^T Sigma grad_b g_i) in the
+// upper-triangular chart with F known, weights re-evaluated each iteration,
+// started at the truth (the test is of the bound, not of a start).
+std::optional<GaugeFreeVectorType> SampsonNormFit(const Dataset& data,
+                                                  const SensorModel& truth,
+                                                  double field, double sigma) {
+  Eigen::Matrix3d u = ToGauge(truth.w.inverse(), Gauge::kUpperTriangular);
+  Eigen::Vector3d o = truth.offset;
+  const int upper[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+  for (int iteration = 0; iteration < 6; ++iteration) {
+    Eigen::Matrix<double, 9, 9> h = Eigen::Matrix<double, 9, 9>::Zero();
+    Eigen::Matrix<double, 9, 1> r = Eigen::Matrix<double, 9, 1>::Zero();
+    for (const Sample& s : data.samples) {
+      const Eigen::Vector3d d = s.b - o;
+      const Eigen::Vector3d y = u * d;
+      const double g = y.squaredNorm() - field * field;
+      const Eigen::Vector3d grad_b = 2.0 * u.transpose() * y;
+      Eigen::Matrix<double, 9, 1> grad;
+      for (int k = 0; k < 6; ++k) grad(k) = 2.0 * y(upper[k][0]) * d(upper[k][1]);
+      grad.tail<3>() = -grad_b;
+      const double w = 1.0 / (sigma * sigma * grad_b.squaredNorm());
+      h.noalias() += w * grad * grad.transpose();
+      r.noalias() += w * g * grad;
+    }
+    const Eigen::Matrix<double, 9, 1> step = -h.ldlt().solve(r);
+    for (int k = 0; k < 6; ++k) u(upper[k][0], upper[k][1]) += step(k);
+    o += step.tail<3>();
   }
+  GaugeFreeVectorType q = GaugeFreeVector(u.inverse(), o);
+  q.segment<3>(kMisalignmentIndex).setConstant(std::nan(""));  // the gauge's
+  return q;
+}
+
+// Monte Carlo of that estimator on free-rotation data (one fixed design of
+// 1080 orientations, fresh noise per trial) against the norm-only bound:
+// 500 trials, the sample standard deviation's relative standard error is
+// 1 / sqrt(2 * 499) = 3.2 %, 10 % is 3.1 of them; noise 0.05 uT (0.1 % of F).
+TEST(CramerRaoBound, NormOnlyAgreesWithAMonteCarloOfAnEfficientEstimator) {
+  const SensorModel sensor = testing::NonDiagonalSensor();
+  const double field = 48.5, sigma = 0.05;
+  const Dataset design = SimulateFreeRotation(sensor, field, 1080, 3);
+  const CramerRaoBound bound = NormOnlyBound(sensor, design, StepNoise(sigma));
+  ASSERT_TRUE(bound.ok()) << bound.failure;
+  const testing::MonteCarloStats stats = testing::RunGaugeFreeMonteCarlo(
+      [&](std::uint64_t seed) {
+        std::mt19937_64 rng(seed);
+        std::normal_distribution<double> normal(0.0, sigma);
+        Dataset d = design;
+        for (Sample& s : d.samples) {
+          for (int j = 0; j < 3; ++j) s.b(j) += normal(rng);
+        }
+        return d;
+      },
+      [&](const Dataset& d) { return SampsonNormFit(d, sensor, field, sigma); },
+      GaugeFreeVector(sensor.w, sensor.offset), 500, 977);
+  ASSERT_EQ(stats.failures, 0);
+  const Eigen::VectorXd bound_sd = bound.covariance.diagonal().cwiseSqrt();
+  const int n = kMisalignmentIndex;  // the norm-only model has no misalignment
+  const Eigen::ArrayXd ratio = stats.stddev.head(n).array() / bound_sd.head(n).array();
+  std::printf("norm-only: Monte Carlo sd / bound in [%.3f, %.3f]\n", ratio.minCoeff(),
+              ratio.maxCoeff());
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(ratio(i), 1.0, 0.10) << "quantity " << i;
 }
 
 }  // namespace
