@@ -7,8 +7,10 @@
 //                         [--no-plots]
 //
 // Writes DIR/accuracy_study.csv (every cell), DIR/accuracy_study.md (the
-// tables) and, when gnuplot is found, DIR/accuracy_<scenario>.png (RMSE
-// against noise per estimator, log-log, with the bounds as lines).
+// tables), DIR/accuracy_summary.md (one line per scenario and estimator)
+// and, when gnuplot is found, DIR/accuracy_<scenario>.png (RMSE against
+// noise per estimator, log-log, with the bounds as lines; the .dat and .gp
+// files beside redraw them with `gnuplot accuracy_<scenario>.gp` in DIR).
 //
 // Method, per cell (scenario x noise):
 // - The design is fixed per scenario (turntable angles, or free-rotation
@@ -591,6 +593,63 @@ void WriteMarkdown(const std::string& path, const std::vector<Scenario>& scenari
   }
 }
 
+// The grid point nearest `noise` (log distance).
+double Nearest(const std::vector<double>& grid, double noise) {
+  double best = grid.front();
+  for (double g : grid) {
+    if (std::abs(std::log(g / noise)) < std::abs(std::log(best / noise))) best = g;
+  }
+  return best;
+}
+
+// One line per scenario and estimator at the paper's noise levels (0.042 and
+// 0.406 uT per sample) and the largest: the table for bench/README.md.
+void WriteSummary(const std::string& path, const std::vector<Scenario>& scenarios,
+                  const std::vector<CellResult>& rows, const StudyOptions& options) {
+  const double lo = Nearest(options.noise_sample_ut, 0.042);
+  const double mid = Nearest(options.noise_sample_ut, 0.406);
+  const double hi = options.noise_sample_ut.back();
+  auto find = [&](const std::string& scenario, const std::string& estimator,
+                  double noise) -> const CellResult* {
+    for (const CellResult& c : rows) {
+      if (c.scenario == scenario && c.estimator == estimator && c.noise_sample_ut == noise) {
+        return &c;
+      }
+    }
+    return nullptr;
+  };
+  std::ofstream out(path);
+  out << "| scenario | estimator | offset nT @" << Num(lo, "%.3g") << " | offset nT @"
+      << Num(mid, "%.3g") << " | offset nT @" << Num(hi, "%.3g") << " | sensitivity ppm @"
+      << Num(mid, "%.3g") << " | non-orth. urad @" << Num(mid, "%.3g")
+      << " | heading deg @" << Num(lo, "%.3g") << " |\n"
+      << "|---|---|---|---|---|---|---|---|\n";
+  for (const Scenario& s : scenarios) {
+    std::vector<std::string> names;
+    for (const CellResult& c : rows) {
+      if (c.scenario == s.name &&
+          std::find(names.begin(), names.end(), c.estimator) == names.end()) {
+        names.push_back(c.estimator);
+      }
+    }
+    for (const std::string& name : names) {
+      const CellResult* a = find(s.name, name, lo);
+      const CellResult* b = find(s.name, name, mid);
+      const CellResult* c = find(s.name, name, hi);
+      if (!a || !b || !c) continue;
+      const bool bound = name.rfind("bound_", 0) == 0;
+      auto cell = [&](const Metric& m, bool estimated = true) {
+        return bound ? Num(m.rmse, "%.3g") : WithEfficiency(m, estimated);
+      };
+      out << "| " << s.name << " | " << name << " | " << cell(a->offset) << " | "
+          << cell(b->offset) << " | " << cell(c->offset) << " | "
+          << cell(b->sensitivity) << " | "
+          << cell(b->nonorthogonality, b->estimates_nonorthogonality) << " | "
+          << (bound ? "" : Num(a->heading_rms_deg, "%.3g")) << " |\n";
+    }
+  }
+}
+
 bool HaveGnuplot() { return std::system("gnuplot --version > /dev/null 2>&1") == 0; }
 
 // One PNG per scenario: RMSE against noise per sample, one line per
@@ -605,9 +664,10 @@ void WritePlot(const std::string& dir, const Scenario& s,
       names.push_back(c.estimator);
     }
   }
-  const std::string dat = dir + "/accuracy_" + s.name + ".dat";
+  // The script names its files relative to `dir` and runs there.
+  const std::string dat = "accuracy_" + s.name + ".dat";
   {
-    std::ofstream out(dat);
+    std::ofstream out(dir + "/" + dat);
     out << "# noise_sample_ut offset_nt sensitivity_ppm nonorthogonality_urad "
            "heading_deg; one block per estimator\n";
     for (const std::string& name : names) {
@@ -621,11 +681,11 @@ void WritePlot(const std::string& dir, const Scenario& s,
       out << "\n\n";
     }
   }
-  const std::string gp = dir + "/accuracy_" + s.name + ".gp";
+  const std::string gp = "accuracy_" + s.name + ".gp";
   {
-    std::ofstream out(gp);
+    std::ofstream out(dir + "/" + gp);
     out << "set terminal pngcairo size 1200,900 font ',10' noenhanced\n"
-        << "set output '" << dir << "/accuracy_" << s.name << ".png'\n"
+        << "set output 'accuracy_" << s.name << ".png'\n"
         << "set datafile missing 'nan'\n"
         << "set logscale xy\nset grid\nset key bottom right\n"
         << "set multiplot layout 2,2 title \"" << s.name << ": " << s.description
@@ -660,7 +720,7 @@ void WritePlot(const std::string& dir, const Scenario& s,
     }
     out << "unset multiplot\n";
   }
-  const std::string cmd = "gnuplot '" + gp + "'";
+  const std::string cmd = "cd '" + dir + "' && gnuplot '" + gp + "'";
   if (std::system(cmd.c_str()) != 0) {
     std::fprintf(stderr, "accuracy_study: gnuplot failed on %s\n", gp.c_str());
   }
@@ -774,6 +834,7 @@ int Main(int argc, char** argv) {
   const std::string md = options.out_dir + "/accuracy_study.md";
   WriteCsv(csv, rows, scenarios.front().field.magnitude);
   WriteMarkdown(md, scenarios, rows, options);
+  WriteSummary(options.out_dir + "/accuracy_summary.md", scenarios, rows, options);
   std::fprintf(stderr, "accuracy_study: %d cells in %.1f s (%d threads); wrote %s, %s\n",
                cells, total, options.threads, csv.c_str(), md.c_str());
   if (options.plots) {

@@ -51,6 +51,14 @@ foreach(section "# Accuracy study" "## seed" "## free" "| estimator | noise/samp
     message(FATAL_ERROR "accuracy_study.md lacks '${section}'")
   endif()
 endforeach()
+# The summary: a table with a line per scenario and estimator.
+file(STRINGS ${OUT_DIR}/accuracy_summary.md summary)
+list(LENGTH summary summary_lines)
+list(GET summary 0 summary_header)
+if(summary_lines LESS 4 OR NOT summary_header MATCHES "^\\| scenario \\| estimator \\|")
+  message(FATAL_ERROR "accuracy_summary.md is not the expected table")
+endif()
+
 # The plots, when gnuplot is there to draw them: PNG files.
 find_program(GNUPLOT gnuplot)
 if(GNUPLOT)
