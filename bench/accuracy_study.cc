@@ -48,6 +48,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -433,7 +434,12 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
       for (int e : active) {
         TrialRecord& r = records[e][static_cast<std::size_t>(t)];
         const auto t0 = std::chrono::steady_clock::now();
-        const EstimatorOutput out = kEstimators[e].estimate(data, context);
+        EstimatorOutput out;
+        try {
+          out = kEstimators[e].estimate(data, context);
+        } catch (const std::exception&) {
+          out.ok = false;  // counted as a failure of the estimator
+        }
         const auto t1 = std::chrono::steady_clock::now();
         r.time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
         r.ok = out.ok && std::abs(out.calibration.matrix.determinant()) > 0.0;
