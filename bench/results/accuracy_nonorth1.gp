@@ -1,0 +1,20 @@
+set terminal pngcairo size 1200,900 font ',10' noenhanced
+set output 'accuracy_nonorth1.png'
+set datafile missing 'nan'
+set logscale xy
+set grid
+set key bottom right
+set multiplot layout 2,2 title "nonorth1: 3 x 360 deg, axis east-west, ~1 deg non-orthogonality (RMSE vs noise per sample; bounds dashed)"
+set xlabel 'noise per sample (uT)'
+set ylabel 'offset RMSE (nT)'
+plot 'accuracy_nonorth1.dat' index 0 using 1:($2>0?$2:1/0) with linespoints lw 2 title 'literal', 'accuracy_nonorth1.dat' index 1 using 1:($2>0?$2:1/0) with linespoints lw 2 title 'sine_fit', 'accuracy_nonorth1.dat' index 2 using 1:($2>0?$2:1/0) with lines dt 2 lw 2 lc rgb 'black' title 'bound_norm_only', 'accuracy_nonorth1.dat' index 3 using 1:($2>0?$2:1/0) with lines dt 3 lw 2 lc rgb 'black' title 'bound_known_angle'
+set xlabel 'noise per sample (uT)'
+set ylabel 'sensitivity RMSE (ppm)'
+plot 'accuracy_nonorth1.dat' index 0 using 1:($3>0?$3:1/0) with linespoints lw 2 title 'literal', 'accuracy_nonorth1.dat' index 1 using 1:($3>0?$3:1/0) with linespoints lw 2 title 'sine_fit', 'accuracy_nonorth1.dat' index 2 using 1:($3>0?$3:1/0) with lines dt 2 lw 2 lc rgb 'black' title 'bound_norm_only', 'accuracy_nonorth1.dat' index 3 using 1:($3>0?$3:1/0) with lines dt 3 lw 2 lc rgb 'black' title 'bound_known_angle'
+set xlabel 'noise per sample (uT)'
+set ylabel 'non-orthogonality RMSE (urad)'
+plot 'accuracy_nonorth1.dat' index 0 using 1:($4>0?$4:1/0) with linespoints lw 2 title 'literal', 'accuracy_nonorth1.dat' index 1 using 1:($4>0?$4:1/0) with linespoints lw 2 title 'sine_fit', 'accuracy_nonorth1.dat' index 2 using 1:($4>0?$4:1/0) with lines dt 2 lw 2 lc rgb 'black' title 'bound_norm_only', 'accuracy_nonorth1.dat' index 3 using 1:($4>0?$4:1/0) with lines dt 3 lw 2 lc rgb 'black' title 'bound_known_angle'
+set xlabel 'noise per sample (uT)'
+set ylabel 'heading RMS error (deg)'
+plot 'accuracy_nonorth1.dat' index 0 using 1:($5>0?$5:1/0) with linespoints lw 2 title 'literal', 'accuracy_nonorth1.dat' index 1 using 1:($5>0?$5:1/0) with linespoints lw 2 title 'sine_fit'
+unset multiplot
