@@ -63,7 +63,7 @@ Eigen::Matrix<T, kGaugeFreeSize, 1> GaugeFreeOf(const Eigen::Matrix<T, 3, 3>& w,
   for (int j = 0; j < 3; ++j) out(kRelativeSensitivityIndex + j) = s(j) / mean;
   if (with_misalignment) {
     // G = T T^T with T upper triangular (a Cholesky factorization from the
-    // last row up), then R = T^-1 W.
+    // last row up); then W = T R^T, M = R T^-1 = R U, and R^T = T^-1 W.
     Eigen::Matrix<T, 3, 3> t;
     t(1, 0) = t(2, 0) = t(2, 1) = T(0.0);
     t(2, 2) = sqrt(g(2, 2));
@@ -72,10 +72,11 @@ Eigen::Matrix<T, kGaugeFreeSize, 1> GaugeFreeOf(const Eigen::Matrix<T, 3, 3>& w,
     t(1, 1) = sqrt(g(1, 1) - t(1, 2) * t(1, 2));
     t(0, 1) = (g(0, 1) - t(0, 2) * t(1, 2)) / t(1, 1);
     t(0, 0) = sqrt(g(0, 0) - t(0, 1) * t(0, 1) - t(0, 2) * t(0, 2));
-    const Eigen::Matrix<T, 3, 3> r = UpperTriangularInverse<T>(t) * w;
-    out(kMisalignmentIndex + 0) = T(0.5) * (r(2, 1) - r(1, 2));
-    out(kMisalignmentIndex + 1) = T(0.5) * (r(0, 2) - r(2, 0));
-    out(kMisalignmentIndex + 2) = T(0.5) * (r(1, 0) - r(0, 1));
+    const Eigen::Matrix<T, 3, 3> rt = UpperTriangularInverse<T>(t) * w;
+    // vee((R - R^T) / 2) with R = rt^T.
+    out(kMisalignmentIndex + 0) = T(0.5) * (rt(1, 2) - rt(2, 1));
+    out(kMisalignmentIndex + 1) = T(0.5) * (rt(2, 0) - rt(0, 2));
+    out(kMisalignmentIndex + 2) = T(0.5) * (rt(0, 1) - rt(1, 0));
   }
   return out;
 }

@@ -256,8 +256,8 @@ TEST(CramerRaoBound, ReportsAnUndeterminedDesign) {
                std::invalid_argument);
 }
 
-// The misalignment of W = T R: zero for an upper-triangular W, the rotation
-// vector (to first order) for W = T R(a).
+// The misalignment of M = R U: zero for an upper-triangular M (and W), the
+// rotation vector (to first order) of R for M = R(a) U.
 TEST(GaugeFreeVector, MatchesGaugeFreeAndMisalignment) {
   const SensorModel sensor = testing::NonDiagonalSensor();
   const GaugeFreeVectorType q = GaugeFreeVector(sensor.w, sensor.offset);
@@ -266,16 +266,16 @@ TEST(GaugeFreeVector, MatchesGaugeFreeAndMisalignment) {
   EXPECT_TRUE(testing::EigenNear(q.segment<3>(kSensitivityIndex), g.sensitivity, 1e-15));
   EXPECT_TRUE(testing::EigenNear(q.segment<3>(kNonorthogonalityIndex),
                                  g.nonorthogonality_rad, 1e-15));
-  Eigen::Matrix3d t;
-  t << 1.0731, 0.0213, -0.0147, 0.0, 0.9418, 0.0311, 0.0, 0.0, 1.1123;
+  Eigen::Matrix3d u;
+  u << 0.9319, -0.0213, 0.0147, 0.0, 1.0618, -0.0311, 0.0, 0.0, 0.8990;
   EXPECT_TRUE(testing::EigenNear(
-      GaugeFreeVector(t, sensor.offset).segment<3>(kMisalignmentIndex),
+      GaugeFreeVector(u.inverse(), sensor.offset).segment<3>(kMisalignmentIndex),
       Eigen::Vector3d::Zero(), 1e-14));
   const Eigen::Vector3d a(0.0021, -0.0013, 0.0032);  // rad
   const Eigen::Matrix3d r = Eigen::AngleAxisd(a.norm(), a.normalized()).toRotationMatrix();
   // vee((R - R^T) / 2) = sin|a| a / |a|.
   EXPECT_TRUE(testing::EigenNear(
-      GaugeFreeVector(t * r, sensor.offset).segment<3>(kMisalignmentIndex),
+      GaugeFreeVector((r * u).inverse(), sensor.offset).segment<3>(kMisalignmentIndex),
       std::sin(a.norm()) * a.normalized(), 1e-13));
 }
 

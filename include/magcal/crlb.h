@@ -51,9 +51,11 @@ namespace magcal {
 //   3-5   sensitivities s_j = sqrt(G_jj) (raw units per field unit)
 //   6-8   non-orthogonality gamma_xy, gamma_xz, gamma_yz (rad)
 //   9-11  relative sensitivities s_j / mean(s) (dimensionless)
-//   12-14 misalignment (rad), known-angle model only: W = T R with T upper
-//         triangular (positive diagonal) and R a rotation; the entries are
-//         vee((R - R^T) / 2), the rotation vector of R to first order.
+//   12-14 misalignment (rad), known-angle model only: M = W^-1 = R U with
+//         U upper triangular (positive diagonal) and R a rotation (the
+//         rotation the norm-only gauge of MATH.md section 4 removes); the
+//         entries are vee((R - R^T) / 2) = sin(angle) axis, the rotation
+//         vector of R to first order.
 inline constexpr int kGaugeFreeSize = 15;
 // Indices of the blocks above.
 inline constexpr int kOffsetIndex = 0;
