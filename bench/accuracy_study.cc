@@ -209,7 +209,39 @@ EstimatorOutput SineFit(const Dataset& data, const StudyContext& context) {
 // Slots for the estimators on other branches. Each needs an adapter
 // `EstimatorOutput X(const Dataset&, const StudyContext&)` returning
 // {result.ok(), result.calibration} with F = context.field_magnitude given
-// to the fit (FitOptions::field_magnitude), and one line in kEstimators.
+// to the fit, and one line in kEstimators. Drafts, written against the
+// headers as they stood on the fit and turntable branches (uncomment with
+// the includes at the top once merged, and check the names):
+//
+// EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
+//   EllipsoidFitOptions options;
+//   options.field_magnitude = context.field_magnitude;
+//   const EllipsoidFitResult r = FitEllipsoid(data, options);
+//   return {r.ok(), r.calibration};
+// }
+// EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
+//                            Gauge gauge) {
+//   FitOptions options;
+//   options.gauge = gauge;
+//   options.field_magnitude = context.field_magnitude;
+//   options.compute_covariance = false;  // not timed: the study wants the estimate
+//   const FitResult r = FitCalibration(data, options);
+//   return {r.ok(), r.calibration};
+// }
+// EstimatorOutput FitTriangular(const Dataset& data, const StudyContext& context) {
+//   return FitInGauge(data, context, Gauge::kUpperTriangular);
+// }
+// EstimatorOutput FitSymmetric(const Dataset& data, const StudyContext& context) {
+//   return FitInGauge(data, context, Gauge::kSymmetric);
+// }
+// EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
+//   TurntableFitOptions options;
+//   options.field_magnitude = context.field_magnitude;
+//   options.compute_covariance = false;
+//   options.check_reversed = false;  // the simulated angles are never reversed
+//   const TurntableFitResult r = FitTurntable(data, options);
+//   return {r.summary.IsSolutionUsable(), r.calibration};
+// }
 
 const Estimator kEstimators[] = {
     {"literal", TurntableOnly, BoundKind::kKnownAngle, false, Literal},
