@@ -49,6 +49,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -834,8 +835,11 @@ int Main(int argc, char** argv) {
     }
     scenarios = chosen;
   }
-  if (std::system(("mkdir -p '" + options.out_dir + "'").c_str()) != 0) {
-    std::fprintf(stderr, "accuracy_study: cannot create %s\n", options.out_dir.c_str());
+  std::error_code error;
+  std::filesystem::create_directories(options.out_dir, error);
+  if (error) {
+    std::fprintf(stderr, "accuracy_study: cannot create %s: %s\n",
+                 options.out_dir.c_str(), error.message().c_str());
     return 1;
   }
 
