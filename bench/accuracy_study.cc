@@ -20,7 +20,10 @@
 // - Step means are drawn directly: the mean of n samples with noise sigma is
 //   Gaussian with sigma / sqrt(n) (Step::stddev is set to sigma, count to n).
 //   Every estimator here uses step means only, so n samples per step at
-//   sigma is the same experiment as 1 sample at sigma / sqrt(n).
+//   sigma is the same experiment as 1 sample at sigma / sqrt(n). The CSV's
+//   noise_step_ut is the noise of one observation: sigma / sqrt(n) for a
+//   step, sigma for a free-rotation sample (the free scenario has n times
+//   as many samples as the turntable has steps).
 // - Errors of the gauge-free quantities (MATH.md section 1) against the
 //   truth: offset (nT), sensitivity (ppm of the true s_j), relative
 //   sensitivity s_j / mean(s) (ppm), non-orthogonality (urad); RMSE over
@@ -489,7 +492,11 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
   worker();
   for (std::thread& t : pool) t.join();
 
-  const double noise_step = noise / std::sqrt(static_cast<double>(options.samples_per_step));
+  // The noise of one observation: a step mean, or a free-rotation sample.
+  const double noise_step =
+      s.kind == DataKind::kFreeRotation
+          ? noise
+          : noise / std::sqrt(static_cast<double>(options.samples_per_step));
   for (int e : active) {
     const Estimator& est = kEstimators[e];
     CellResult c;
