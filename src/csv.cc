@@ -93,6 +93,7 @@ class Reader {
   int field_col_[3] = {-1, -1, -1};
   int sweep_col_ = -1;
   int angle_col_ = -1;
+  int time_col_ = -1;
   std::size_t header_fields_ = 0;
   std::size_t min_fields_ = 0;
 };
@@ -176,13 +177,14 @@ void Reader::ParseHeader() {
   }
   sweep_col_ = find(options_.sweep_column);
   angle_col_ = find(options_.angle_column);
+  if (!options_.time_column.empty()) time_col_ = find(options_.time_column);
   if (angle_col_ >= 0 && sweep_col_ < 0) {
     Fail(0, "header has column '" + options_.angle_column + "' but no '" +
                 options_.sweep_column +
                 "': turntable data need both, free-rotation data neither");
   }
   int max_col = std::max({field_col_[0], field_col_[1], field_col_[2],
-                          sweep_col_, angle_col_});
+                          sweep_col_, angle_col_, time_col_});
   min_fields_ = static_cast<std::size_t>(max_col) + 1;
 }
 
@@ -234,6 +236,9 @@ Dataset Reader::Read() {
     Sample s;
     for (int j = 0; j < 3; ++j) {
       s.b(j) = Number(fields_[field_col_[j]], options_.field_columns[j]);
+    }
+    if (time_col_ >= 0) {
+      s.t_s = Number(fields_[time_col_], options_.time_column);
     }
     if (sweep_col_ >= 0) {
       const std::string_view label = fields_[sweep_col_];

@@ -5,7 +5,8 @@
 //   bx,by,bz                   free-rotation data
 //   sweep,bx,by,bz             free rotation with sweep labels (hand turns
 //                              about one axis, no angles)
-// Other columns (t_s, temp_c, ...) are ignored. Lines starting with '#' and
+// An optional t_s column fills Sample::t_s; other columns (temp_c, ...)
+// are ignored. Lines starting with '#' and
 // blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark and spaces
 // around fields are accepted. Values are parsed with std::from_chars.
 #ifndef MAGCAL_CSV_H_
@@ -26,6 +27,9 @@ struct ReadOptions {
   std::array<std::string, 3> field_columns = {"bx", "by", "bz"};
   std::string sweep_column = "sweep";
   std::string angle_column = "angle_deg";
+  // Optional time stamps, s, into Sample::t_s when the column exists
+  // (empty: never read).
+  std::string time_column = "t_s";
   // Lines to skip before the header (a preamble such as "Fs,50.00").
   std::size_t skip_lines = 0;
   // Data rows to skip after the header (e.g. the sensor at rest first).

@@ -37,6 +37,8 @@ struct Sample {
   Sweep sweep = Sweep::kNone;
   double angle_deg = std::numeric_limits<double>::quiet_NaN();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // raw reading, input units
+  // Time stamp, s (the CSV's time column when present; NaN otherwise).
+  double t_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One turntable position: the samples taken at one angle of one sweep,

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "cli/nonlinearity_json.h"
 #include "magcal/closed_form.h"
 
 namespace magcal::cli {
@@ -125,8 +126,11 @@ CalibrateOutput RunCalibrate(const Dataset& data,
                       {"offset", ToJson(calibration.offset)},
                       {"bias", ToJson(calibration.Bias())},
                       {"method", method}};
+  std::ostringstream nonlinearity_report;  // issue 4: circles, sphere, noise
+  AddNonlinearity(data, calibration, method, &j, &warnings, nonlinearity_report);
   j["warnings"] = warnings;
   if (method != "none") CalibrationReport(calibration, method, report);
+  report << nonlinearity_report.str();
   if (!warnings.empty()) {
     report << "\nWarnings:\n";
     for (const auto& w : warnings) report << "  - " << w.get<std::string>() << "\n";

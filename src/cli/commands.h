@@ -13,6 +13,7 @@ namespace magcal::cli {
 
 using Runner = std::function<int()>;
 
+Runner AddAllanCommand(CLI::App& app);
 Runner AddCalibrateCommand(CLI::App& app);
 Runner AddSimulateCommand(CLI::App& app);
 

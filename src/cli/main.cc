@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   const std::vector<magcal::cli::Runner> runners = {
       magcal::cli::AddCalibrateCommand(app),
       magcal::cli::AddSimulateCommand(app),
+      magcal::cli::AddAllanCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });

@@ -1,0 +1,380 @@
+#include "magcal/nonlinearity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/QR>
+
+#include "internal/best_sphere.h"
+
+namespace magcal {
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// One calibrated point with what is needed for its noise.
+struct Point {
+  Eigen::Vector3d field;  // M (b - o)
+  double angle_deg = kNaN;
+  int samples = 1;        // averaged into the point
+};
+
+ShapeFitStatus FromInternal(internal::BestSphereStatus s) {
+  switch (s) {
+    case internal::BestSphereStatus::kConverged: return ShapeFitStatus::kConverged;
+    case internal::BestSphereStatus::kMaxIterations:
+      return ShapeFitStatus::kMaxIterations;
+    case internal::BestSphereStatus::kDegenerate: break;
+  }
+  return ShapeFitStatus::kDegenerate;
+}
+
+// Variance of the radial deviation of one point along the 3-D unit vector
+// u: u^T M diag(sigma^2 / n) M^T u = sum_j (sigma_j^2 / n) (M^T u)_j^2.
+double RadialVariance(const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
+                      int samples, const Eigen::Vector3d& u) {
+  const Eigen::Vector3d mu = m.transpose() * u;
+  return (sigma.cwiseAbs2().cwiseProduct(mu.cwiseAbs2())).sum() /
+         static_cast<double>(std::max(samples, 1));
+}
+
+// Fills the deviation statistics of a fitted shape. `radial(i)` is the
+// 3-D vector from the centre to point i; `fitted` the number of unknowns.
+template <typename RadialFn>
+void Deviations(const std::vector<Point>& points, RadialFn radial,
+                const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
+                int fitted, bool keep, ShapeDeviation* s) {
+  const std::size_t n = points.size();
+  std::vector<double> d(n);
+  double sum_sq = 0.0, var_sum = 0.0;
+  s->max_deviation = 0.0;
+  s->index_at_max = -1;
+  const bool noise_known = sigma.allFinite();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d v = radial(i);
+    const double dist = v.norm();
+    d[i] = dist - s->radius;
+    sum_sq += d[i] * d[i];
+    if (s->index_at_max < 0 || std::abs(d[i]) > s->max_deviation) {
+      s->max_deviation = std::abs(d[i]);
+      s->index_at_max = static_cast<int>(i);
+    }
+    if (noise_known && dist > 0.0) {
+      var_sum += RadialVariance(m, sigma, points[i].samples, v / dist);
+    }
+  }
+  s->rms_deviation = n > 0 ? std::sqrt(sum_sq / static_cast<double>(n)) : 0.0;
+  s->max_deviation_percent =
+      s->radius > 0.0 ? 100.0 * s->max_deviation / s->radius : kNaN;
+  if (noise_known && n > static_cast<std::size_t>(fitted)) {
+    const double nn = static_cast<double>(n);
+    s->radial_noise = std::sqrt(var_sum / nn);
+    // noise_floor = sigma_r sqrt(1 - k / N) E[max |Z|] (header).
+    s->noise_floor = s->radial_noise * std::sqrt(1.0 - fitted / nn) *
+                     ExpectedMaxAbsNormal(static_cast<long>(n));
+  }
+  if (keep) s->deviations = std::move(d);
+}
+
+internal::BestSphereOptions FitOptions(const NonlinearityOptions& o) {
+  internal::BestSphereOptions f;
+  f.max_iterations = o.max_iterations;
+  f.tolerance = o.tolerance;
+  return f;
+}
+
+ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
+                         const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
+                         const NonlinearityOptions& options) {
+  ShapeDeviation s;
+  s.points = static_cast<int>(points.size());
+  if (points.empty()) return s;
+  std::vector<Eigen::Vector2d> xy;
+  xy.reserve(points.size());
+  for (const Point& pt : points) xy.emplace_back(pt.field(p), pt.field(q));
+  const internal::BestSphere<2> fit =
+      internal::FitBestSphere<2>(xy, FitOptions(options));
+  s.status = FromInternal(fit.status);
+  s.iterations = fit.iterations;
+  if (!s.ok()) return s;
+  const int axial = 3 - p - q;
+  double axial_mean = 0.0;
+  for (const Point& pt : points) axial_mean += pt.field(axial);
+  s.centre(p) = fit.centre(0);
+  s.centre(q) = fit.centre(1);
+  s.centre(axial) = axial_mean / static_cast<double>(points.size());
+  s.radius = fit.radius;
+  auto radial = [&](std::size_t i) {
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    v(p) = xy[i](0) - fit.centre(0);
+    v(q) = xy[i](1) - fit.centre(1);
+    return v;
+  };
+  Deviations(points, radial, m, sigma, 3, options.keep_deviations, &s);
+  const std::size_t imax = static_cast<std::size_t>(s.index_at_max);
+  const Eigen::Vector3d v = radial(imax);
+  s.polar_angle_deg_at_max = std::atan2(v(q), v(p)) * kRadToDeg;
+  s.angle_deg_at_max = points[imax].angle_deg;
+  return s;
+}
+
+ShapeDeviation FitSphere(const std::vector<Point>& points,
+                         const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
+                         const NonlinearityOptions& options) {
+  ShapeDeviation s;
+  s.points = static_cast<int>(points.size());
+  if (points.empty()) return s;
+  std::vector<Eigen::Vector3d> xyz;
+  xyz.reserve(points.size());
+  for (const Point& pt : points) xyz.push_back(pt.field);
+  internal::BestSphereOptions f = FitOptions(options);
+  f.fit_centre = options.sphere_fit_centre;
+  f.fixed_radius = options.field_magnitude;
+  const internal::BestSphere<3> fit = internal::FitBestSphere<3>(xyz, f);
+  s.status = FromInternal(fit.status);
+  s.iterations = fit.iterations;
+  if (!s.ok()) return s;
+  s.centre = fit.centre;
+  s.radius = fit.radius;
+  const int fitted = (options.sphere_fit_centre ? 3 : 0) +
+                     (options.field_magnitude > 0.0 ? 0 : 1);
+  auto radial = [&](std::size_t i) -> Eigen::Vector3d {
+    return xyz[i] - fit.centre;
+  };
+  Deviations(points, radial, m, sigma, fitted, options.keep_deviations, &s);
+  const Eigen::Vector3d v = radial(static_cast<std::size_t>(s.index_at_max));
+  if (v.norm() > 0.0) s.direction_at_max = v.normalized();
+  return s;
+}
+
+std::string Fmt(const char* format, double value) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, value);
+  return buf;
+}
+
+}  // namespace
+
+double ExpectedMaxAbsNormal(long n) {
+  if (n <= 0) return 0.0;
+  // integral_0^40 (1 - erf(x / sqrt 2)^n) dx, composite Simpson. The
+  // survival function is written -expm1(n log1p(-erfc(x / sqrt 2))) so that
+  // it keeps its relative precision where erf^n is close to 1.
+  const int intervals = 8000;  // h = 0.005: the integrand varies on ~0.3
+  const double upper = 40.0;
+  const double h = upper / intervals;
+  const double nn = static_cast<double>(n);
+  auto survival = [nn](double x) {
+    const double tail = std::erfc(x / std::sqrt(2.0));
+    if (tail >= 1.0) return 1.0;
+    return -std::expm1(nn * std::log1p(-tail));
+  };
+  double sum = survival(0.0) + survival(upper);
+  for (int i = 1; i < intervals; ++i) {
+    sum += (i % 2 == 1 ? 4.0 : 2.0) * survival(i * h);
+  }
+  return sum * h / 3.0;
+}
+
+NoiseEstimate EstimateStepNoise(const Dataset& data) {
+  NoiseEstimate e;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Step& s : data.steps) {
+    if (s.count < 2) continue;
+    // (n_s - 1) s_s^2 is the step's sum of squared deviations.
+    sum += static_cast<double>(s.count - 1) * s.stddev.cwiseAbs2();
+    e.degrees_of_freedom += s.count - 1;
+    ++e.steps_used;
+  }
+  if (e.degrees_of_freedom > 0) {
+    e.per_channel = (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
+  }
+  return e;
+}
+
+HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
+                              const std::vector<Eigen::Vector3d>& values,
+                              int axial) {
+  HarmonicAnalysis h;
+  if (angle_deg.size() != values.size()) {
+    throw std::invalid_argument("FitHarmonics: angles and values differ in size");
+  }
+  const auto n = static_cast<Eigen::Index>(angle_deg.size());
+  if (n < 7) return h;
+  Eigen::MatrixXd a(n, 7);
+  Eigen::MatrixXd y(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double t = angle_deg[static_cast<std::size_t>(i)] * kDegToRad;
+    if (!std::isfinite(t)) return h;
+    a(i, 0) = 1.0;
+    for (int k = 1; k <= 3; ++k) {
+      a(i, 2 * k - 1) = std::cos(k * t);
+      a(i, 2 * k) = std::sin(k * t);
+    }
+    y.row(i) = values[static_cast<std::size_t>(i)].transpose();
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+  qr.setThreshold(1e-10);
+  if (qr.rank() < 7) return h;  // fewer than 7 distinct angles (mod 360)
+  const Eigen::MatrixXd x = qr.solve(y);
+  const Eigen::MatrixXd r = y - a * x;
+  for (int j = 0; j < 3; ++j) {
+    h.mean(j) = x(0, j);
+    h.h1(j) = std::hypot(x(1, j), x(2, j));
+    h.h2(j) = std::hypot(x(3, j), x(4, j));
+    h.h3(j) = std::hypot(x(5, j), x(6, j));
+    h.residual_rms(j) = std::sqrt(r.col(j).squaredNorm() / static_cast<double>(n));
+    if (j != axial && h.h1(j) > 0.0) {
+      h.relative_h2(j) = h.h2(j) / h.h1(j);
+      h.relative_h3(j) = h.h3(j) / h.h1(j);
+    }
+  }
+  h.valid = true;
+  return h;
+}
+
+const char* ToString(ShapeFitStatus status) {
+  switch (status) {
+    case ShapeFitStatus::kNotRun: return "not_run";
+    case ShapeFitStatus::kConverged: return "converged";
+    case ShapeFitStatus::kMaxIterations: return "max_iterations";
+    case ShapeFitStatus::kDegenerate: return "degenerate";
+  }
+  return "unknown";
+}
+
+bool NonlinearityOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (max_iterations < 1) return fail("max_iterations must be at least 1");
+  if (!(tolerance >= 0.0)) return fail("tolerance must be >= 0");
+  if (!std::isfinite(field_magnitude)) return fail("field_magnitude must be finite");
+  for (int j = 0; j < 3; ++j) {
+    if (!std::isnan(sample_noise(j)) &&
+        !(sample_noise(j) >= 0.0 && std::isfinite(sample_noise(j)))) {
+      return fail("sample_noise must be NaN (estimate) or finite and >= 0");
+    }
+  }
+  return true;
+}
+
+std::string NonlinearityResult::BriefReport() const {
+  std::ostringstream out;
+  auto line = [&out](const std::string& name, const ShapeDeviation& s) {
+    out << name << ": ";
+    if (!s.ok()) {
+      out << ToString(s.status) << " (" << s.points << " points)\n";
+      return;
+    }
+    out << "R " << Fmt("%.6g", s.radius) << ", max |d| "
+        << Fmt("%.4g", s.max_deviation) << " ("
+        << Fmt("%.3g", s.max_deviation_percent) << " % of R), rms "
+        << Fmt("%.4g", s.rms_deviation) << ", noise floor "
+        << (std::isnan(s.noise_floor) ? std::string("unknown")
+                                      : Fmt("%.4g", s.noise_floor))
+        << " (" << s.points << " points)\n";
+  };
+  for (const SweepNonlinearity& k : sweeps) {
+    line(std::string("circle ") + ToString(k.sweep), k.circle);
+  }
+  line("sphere", sphere);
+  return out.str();
+}
+
+NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
+                                       const Calibration& calibration,
+                                       const NonlinearityOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) {
+    throw std::invalid_argument("AnalyzeNonlinearity: " + why);
+  }
+  NonlinearityResult result;
+  result.noise = EstimateStepNoise(data);
+  if (options.sample_noise.allFinite()) {
+    result.noise_used = options.sample_noise;
+  } else if (result.noise.valid()) {
+    result.noise_used = result.noise.per_channel;
+  } else {
+    result.warnings.push_back(
+        "per-sample noise unknown (no step has two or more samples and none "
+        "was given): noise floors are not computed");
+  }
+  const Eigen::Matrix3d& m = calibration.matrix;
+  const bool turntable = data.kind == DataKind::kTurntable && !data.steps.empty();
+
+  // All points, and the points of each sweep.
+  std::vector<Point> all;
+  std::vector<Point> per_sweep[3];
+  if (turntable) {
+    all.reserve(data.steps.size());
+    for (const Step& s : data.steps) {
+      all.push_back({calibration.Apply(s.mean), s.angle_deg, std::max(s.count, 1)});
+      if (s.sweep != Sweep::kNone) per_sweep[SweepIndex(s.sweep)].push_back(all.back());
+    }
+  } else {
+    all.reserve(data.samples.size());
+    for (const Sample& s : data.samples) {
+      all.push_back({calibration.Apply(s.b), s.angle_deg, 1});
+      if (s.sweep != Sweep::kNone) per_sweep[SweepIndex(s.sweep)].push_back(all.back());
+    }
+  }
+
+  for (Sweep k : kAllSweeps) {
+    const std::vector<Point>& pts = per_sweep[SweepIndex(k)];
+    if (pts.empty()) continue;
+    SweepNonlinearity sn;
+    sn.sweep = k;
+    TurningAxes(k, &sn.p, &sn.q);
+    const int axial = SweepIndex(k);
+    sn.has_angles = std::all_of(pts.begin(), pts.end(), [](const Point& p) {
+      return std::isfinite(p.angle_deg);
+    });
+    sn.circle = FitCircle(pts, sn.p, sn.q, m, result.noise_used, options);
+    if (!sn.circle.ok()) {
+      result.warnings.push_back(std::string("circle ") + ToString(k) + ": " +
+                                ToString(sn.circle.status));
+    }
+    double mean = 0.0, sq = 0.0;
+    for (const Point& p : pts) mean += p.field(axial);
+    mean /= static_cast<double>(pts.size());
+    for (const Point& p : pts) sq += (p.field(axial) - mean) * (p.field(axial) - mean);
+    sn.axial_stddev = pts.size() > 1
+                          ? std::sqrt(sq / static_cast<double>(pts.size() - 1))
+                          : 0.0;
+    if (sn.has_angles) {
+      // The raw values (see FitHarmonics in the header for why).
+      std::vector<double> angles;
+      std::vector<Eigen::Vector3d> raw;
+      if (turntable) {
+        for (const Step& s : data.steps) {
+          if (s.sweep != k) continue;
+          angles.push_back(s.angle_deg);
+          raw.push_back(s.mean);
+        }
+      } else {
+        for (const Sample& s : data.samples) {
+          if (s.sweep != k) continue;
+          angles.push_back(s.angle_deg);
+          raw.push_back(s.b);
+        }
+      }
+      sn.harmonics = FitHarmonics(angles, raw, axial);
+    }
+    result.sweeps.push_back(std::move(sn));
+  }
+  result.sphere = FitSphere(all, m, result.noise_used, options);
+  if (!result.sphere.ok()) {
+    result.warnings.push_back(std::string("sphere: ") +
+                              ToString(result.sphere.status));
+  }
+  return result;
+}
+
+}  // namespace magcal
