@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace magcal {
@@ -142,8 +143,10 @@ AllanResult ComputeAllan(const Eigen::Ref<const Eigen::MatrixX3d>& samples,
     for (double t : options.tau_s) {
       const auto m = static_cast<std::int64_t>(std::llround(t * options.rate_hz));
       if (m < 1 || 2 * m > n - 1) {
+        char tau[32];
+        std::snprintf(tau, sizeof tau, "%.6g", t);
         throw std::invalid_argument(
-            "ComputeAllan: tau " + std::to_string(t) + " s is m = " +
+            "ComputeAllan: tau " + std::string(tau) + " s is m = " +
             std::to_string(m) + " samples; the record of " + std::to_string(n) +
             " samples allows 1 <= m <= " + std::to_string((n - 1) / 2));
       }
