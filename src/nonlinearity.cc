@@ -115,7 +115,32 @@ ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
     v(q) = xy[i](1) - fit.centre(1);
     return v;
   };
-  Deviations(points, radial, m, sigma, 3, options.keep_deviations, &s);
+  Deviations(points, radial, m, sigma, 3, /*keep=*/true, &s);
+  // Harmonics 0..4 of d against the point's own polar angle.
+  const auto n = static_cast<Eigen::Index>(points.size());
+  if (n >= 9) {
+    Eigen::MatrixXd a(n, 9);
+    Eigen::VectorXd y(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector3d v = radial(static_cast<std::size_t>(i));
+      const double phi = std::atan2(v(q), v(p));
+      a(i, 0) = 1.0;
+      for (int k = 1; k <= 4; ++k) {
+        a(i, 2 * k - 1) = std::cos(k * phi);
+        a(i, 2 * k) = std::sin(k * phi);
+      }
+      y(i) = s.deviations[static_cast<std::size_t>(i)];
+    }
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+    qr.setThreshold(1e-10);
+    if (qr.rank() == 9) {
+      const Eigen::VectorXd x = qr.solve(y);
+      for (int k = 1; k <= 4; ++k) {
+        s.radial_harmonics(k - 1) = std::hypot(x(2 * k - 1), x(2 * k));
+      }
+    }
+  }
+  if (!options.keep_deviations) s.deviations.clear();
   const std::size_t imax = static_cast<std::size_t>(s.index_at_max);
   const Eigen::Vector3d v = radial(imax);
   s.polar_angle_deg_at_max = std::atan2(v(q), v(p)) * kRadToDeg;

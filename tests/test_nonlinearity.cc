@@ -81,6 +81,7 @@ TEST(Nonlinearity, PerfectCircleGivesZero) {
     EXPECT_NEAR(k.circle.centre(k.q), 0.0, 1e-9);
     EXPECT_NEAR(k.circle.centre(SweepIndex(k.sweep)), f(0), 1e-9);  // f_a
     EXPECT_NEAR(k.axial_stddev, 0.0, 1e-9);
+    EXPECT_NEAR(k.circle.radial_harmonics.norm(), 0.0, 1e-9);
     ASSERT_TRUE(k.harmonics.valid);
     EXPECT_NEAR(k.harmonics.relative_h2(k.p), 0.0, 1e-9);
     EXPECT_NEAR(k.harmonics.relative_h3(k.q), 0.0, 1e-9);
@@ -177,6 +178,13 @@ TEST(Nonlinearity, CubicDeviationToFirstOrder) {
     EXPECT_NEAR(k.circle.max_deviation, f * kappa / 4.0, f * kappa * kappa);
     EXPECT_NEAR(k.circle.rms_deviation, f * kappa / (4.0 * std::sqrt(2.0)),
                 f * kappa * kappa);
+    // Without the table angle, the 4th harmonic of d against the point's
+    // polar angle carries the same F kappa / 4, and orders 1-3 vanish to
+    // first order.
+    EXPECT_NEAR(k.circle.radial_harmonics(3), f * kappa / 4.0, f * kappa * kappa);
+    for (int n = 0; n < 3; ++n) {
+      EXPECT_NEAR(k.circle.radial_harmonics(n), 0.0, f * kappa * kappa);
+    }
     const double polar = std::fmod(k.circle.polar_angle_deg_at_max + 360.0, 45.0);
     EXPECT_TRUE(polar < 1e-6 || polar > 45.0 - 1e-6) << polar;
   }

@@ -2,10 +2,12 @@
 #ifndef MAGCAL_MAGCAL_H_
 #define MAGCAL_MAGCAL_H_
 
+#include "magcal/allan.h"
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
+#include "magcal/nonlinearity.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
 

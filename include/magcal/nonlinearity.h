@@ -126,6 +126,17 @@ struct ShapeDeviation {
   // the per-sample noise is unknown.
   double radial_noise = std::numeric_limits<double>::quiet_NaN();
   double noise_floor = std::numeric_limits<double>::quiet_NaN();
+  // Circle only: amplitudes of orders n = 1..4 of the least-squares fit
+  // d_i = r_0 + sum_n (a_n cos(n phi_i) + b_n sin(n phi_i)) against the
+  // polar angle phi_i of the point itself, calibrated units; NaN with fewer
+  // than 9 points or angles that do not determine the fit. This needs no
+  // table angle. To first order: n = 2 an ellipse (gain or
+  // non-orthogonality left by the calibration, or a tilted circle), n = 3 a
+  // quadratic term (k2), n = 4 a cubic term (k3: F kappa / 4 with
+  // kappa = k3 A^2 equal in both channels); n = 1 is near 0 at the best
+  // centre.
+  Eigen::Vector4d radial_harmonics =
+      Eigen::Vector4d::Constant(std::numeric_limits<double>::quiet_NaN());
   // d_i in data order, for plots.
   std::vector<double> deviations;
 

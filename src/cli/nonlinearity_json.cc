@@ -32,6 +32,11 @@ nlohmann::json ShapeJson(const ShapeDeviation& s, bool circle) {
   if (circle) {
     j["angle_deg_at_max"] = Number(s.angle_deg_at_max);
     j["polar_angle_deg_at_max"] = Number(s.polar_angle_deg_at_max);
+    // Orders 1..4 of d against the point's own polar angle (no table angle
+    // needed): 2 ellipse, 3 quadratic, 4 cubic (nonlinearity.h).
+    j["radial_harmonics"] = nlohmann::json::array(
+        {Number(s.radial_harmonics(0)), Number(s.radial_harmonics(1)),
+         Number(s.radial_harmonics(2)), Number(s.radial_harmonics(3))});
   } else {
     j["direction_at_max"] = ToJson(s.direction_at_max);
   }
