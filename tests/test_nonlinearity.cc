@@ -204,6 +204,8 @@ TEST(Nonlinearity, QuadraticTermGivesTheSecondHarmonic) {
     ASSERT_TRUE(k.harmonics.valid);
     for (int j : {k.p, k.q}) {
       const double a = RawAmplitude(sensor.w, sim.field.magnitude, k.sweep, j);
+      EXPECT_NEAR(k.harmonics.h2(j), std::abs(sensor.k2(j)) * a * a / 2.0, 1e-9);
+      EXPECT_NEAR(k.harmonics.h1(j), a, 1e-9);
       EXPECT_NEAR(k.harmonics.relative_h2(j), std::abs(sensor.k2(j)) * a / 2.0, 1e-12);
       EXPECT_NEAR(k.harmonics.relative_h3(j), 0.0, 1e-12);
       EXPECT_NEAR(k.harmonics.mean(j), sensor.offset(j) + sensor.k2(j) * a * a / 2.0,
