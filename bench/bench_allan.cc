@@ -49,7 +49,8 @@ BENCHMARK(BM_ComputeAllanOctaveGrid)->Unit(benchmark::kMillisecond);
 // One tau of one channel (prefix sum included): the O(M) cost per tau.
 void BM_OverlappingOneTau(benchmark::State& state) {
   const Eigen::MatrixX3d& record = Record();
-  const std::vector<double> y(record.col(0).data(), record.col(0).data() + kRecord);
+  const std::vector<double> y(record.col(0).data(),
+                              record.col(0).data() + kRecord);
   const std::vector<std::int64_t> m = {state.range(0)};
   for (auto _ : state) {
     std::vector<double> d = magcal::OverlappingAllanDeviation(y, m);
@@ -57,7 +58,10 @@ void BM_OverlappingOneTau(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * kRecord);
 }
-BENCHMARK(BM_OverlappingOneTau)->Arg(1)->Arg(1024)->Arg(1 << 20)
+BENCHMARK(BM_OverlappingOneTau)
+    ->Arg(1)
+    ->Arg(1024)
+    ->Arg(1 << 20)
     ->Unit(benchmark::kMillisecond);
 
 // Circles, sphere, harmonics and noise of the seed design (3 x 360 steps)
@@ -69,7 +73,8 @@ void BM_AnalyzeNonlinearitySeedDesign(benchmark::State& state) {
   sim.samples_per_step = 10;
   const magcal::Dataset data = magcal::SimulateTurntable(sim);
   const magcal::Calibration cal =
-      magcal::ComputeClosedForm(data, magcal::ClosedFormMethod::kSineFit).calibration;
+      magcal::ComputeClosedForm(data, magcal::ClosedFormMethod::kSineFit)
+          .calibration;
   for (auto _ : state) {
     magcal::NonlinearityResult r = magcal::AnalyzeNonlinearity(data, cal);
     benchmark::DoNotOptimize(r.sphere.max_deviation);

@@ -65,7 +65,8 @@ double NonOverlappingVariance(const std::vector<double>& s, std::int64_t m) {
   double prev = (s[static_cast<std::size_t>(m)] - s[0]) / md;
   for (std::int64_t k = 1; k < clusters; ++k) {
     const double cur = (s[static_cast<std::size_t>((k + 1) * m)] -
-                        s[static_cast<std::size_t>(k * m)]) / md;
+                        s[static_cast<std::size_t>(k * m)]) /
+                       md;
     sum += (cur - prev) * (cur - prev);
     prev = cur;
   }
@@ -74,14 +75,15 @@ double NonOverlappingVariance(const std::vector<double>& s, std::int64_t m) {
 
 }  // namespace
 
-std::vector<double> OverlappingAllanDeviation(const std::vector<double>& y,
-                                              const std::vector<std::int64_t>& m) {
+std::vector<double> OverlappingAllanDeviation(
+    const std::vector<double>& y, const std::vector<std::int64_t>& m) {
   const auto n = static_cast<std::int64_t>(y.size());
   for (std::int64_t mi : m) CheckOverlapping(n, mi);
   std::vector<double> s;
   PrefixSum(y.data(), n, &s);
   std::vector<double> out;
-  for (std::int64_t mi : m) out.push_back(std::sqrt(OverlappingVariance(s, mi)));
+  for (std::int64_t mi : m)
+    out.push_back(std::sqrt(OverlappingVariance(s, mi)));
   return out;
 }
 
@@ -92,7 +94,8 @@ std::vector<double> NonOverlappingAllanDeviation(
   std::vector<double> s;
   PrefixSum(y.data(), n, &s);
   std::vector<double> out;
-  for (std::int64_t mi : m) out.push_back(std::sqrt(NonOverlappingVariance(s, mi)));
+  for (std::int64_t mi : m)
+    out.push_back(std::sqrt(NonOverlappingVariance(s, mi)));
   return out;
 }
 
@@ -127,7 +130,8 @@ bool AllanOptions::IsValid(std::string* error) const {
 AllanResult ComputeAllan(const Eigen::Ref<const Eigen::MatrixX3d>& samples,
                          const AllanOptions& options) {
   std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("ComputeAllan: " + why);
+  if (!options.IsValid(&why))
+    throw std::invalid_argument("ComputeAllan: " + why);
   const std::int64_t n = samples.rows();
   if (n < 3) {
     throw std::invalid_argument("ComputeAllan: needs at least 3 samples, got " +
@@ -141,7 +145,8 @@ AllanResult ComputeAllan(const Eigen::Ref<const Eigen::MatrixX3d>& samples,
     r.m = OctaveGrid(n, options.min_clusters);
   } else {
     for (double t : options.tau_s) {
-      const auto m = static_cast<std::int64_t>(std::llround(t * options.rate_hz));
+      const auto m =
+          static_cast<std::int64_t>(std::llround(t * options.rate_hz));
       if (m < 1 || 2 * m > n - 1) {
         char tau[32];
         std::snprintf(tau, sizeof tau, "%.6g", t);

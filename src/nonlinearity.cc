@@ -21,15 +21,17 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct Point {
   Eigen::Vector3d field;  // M (b - o)
   double angle_deg = kNaN;
-  int samples = 1;        // averaged into the point
+  int samples = 1;  // averaged into the point
 };
 
 ShapeFitStatus FromInternal(internal::BestSphereStatus s) {
   switch (s) {
-    case internal::BestSphereStatus::kConverged: return ShapeFitStatus::kConverged;
+    case internal::BestSphereStatus::kConverged:
+      return ShapeFitStatus::kConverged;
     case internal::BestSphereStatus::kMaxIterations:
       return ShapeFitStatus::kMaxIterations;
-    case internal::BestSphereStatus::kDegenerate: break;
+    case internal::BestSphereStatus::kDegenerate:
+      break;
   }
   return ShapeFitStatus::kDegenerate;
 }
@@ -217,7 +219,8 @@ NoiseEstimate EstimateStepNoise(const Dataset& data) {
     ++e.steps_used;
   }
   if (e.degrees_of_freedom > 0) {
-    e.per_channel = (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
+    e.per_channel =
+        (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
   }
   return e;
 }
@@ -227,7 +230,8 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
                               int axial) {
   HarmonicAnalysis h;
   if (angle_deg.size() != values.size()) {
-    throw std::invalid_argument("FitHarmonics: angles and values differ in size");
+    throw std::invalid_argument(
+        "FitHarmonics: angles and values differ in size");
   }
   const auto n = static_cast<Eigen::Index>(angle_deg.size());
   if (n < 7) return h;
@@ -253,7 +257,8 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
     h.h1(j) = std::hypot(x(1, j), x(2, j));
     h.h2(j) = std::hypot(x(3, j), x(4, j));
     h.h3(j) = std::hypot(x(5, j), x(6, j));
-    h.residual_rms(j) = std::sqrt(r.col(j).squaredNorm() / static_cast<double>(n));
+    h.residual_rms(j) =
+        std::sqrt(r.col(j).squaredNorm() / static_cast<double>(n));
     if (j != axial && h.h1(j) > 0.0) {
       h.relative_h2(j) = h.h2(j) / h.h1(j);
       h.relative_h3(j) = h.h3(j) / h.h1(j);
@@ -265,10 +270,14 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
 
 const char* ToString(ShapeFitStatus status) {
   switch (status) {
-    case ShapeFitStatus::kNotRun: return "not_run";
-    case ShapeFitStatus::kConverged: return "converged";
-    case ShapeFitStatus::kMaxIterations: return "max_iterations";
-    case ShapeFitStatus::kDegenerate: return "degenerate";
+    case ShapeFitStatus::kNotRun:
+      return "not_run";
+    case ShapeFitStatus::kConverged:
+      return "converged";
+    case ShapeFitStatus::kMaxIterations:
+      return "max_iterations";
+    case ShapeFitStatus::kDegenerate:
+      return "degenerate";
   }
   return "unknown";
 }
@@ -280,7 +289,8 @@ bool NonlinearityOptions::IsValid(std::string* error) const {
   };
   if (max_iterations < 1) return fail("max_iterations must be at least 1");
   if (!(tolerance >= 0.0)) return fail("tolerance must be >= 0");
-  if (!std::isfinite(field_magnitude)) return fail("field_magnitude must be finite");
+  if (!std::isfinite(field_magnitude))
+    return fail("field_magnitude must be finite");
   for (int j = 0; j < 3; ++j) {
     if (!std::isnan(sample_noise(j)) &&
         !(sample_noise(j) >= 0.0 && std::isfinite(sample_noise(j)))) {
@@ -332,7 +342,8 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
         "was given): noise floors are not computed");
   }
   const Eigen::Matrix3d& m = calibration.matrix;
-  const bool turntable = data.kind == DataKind::kTurntable && !data.steps.empty();
+  const bool turntable =
+      data.kind == DataKind::kTurntable && !data.steps.empty();
 
   // All points, and the points of each sweep.
   std::vector<Point> all;
@@ -340,14 +351,17 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
   if (turntable) {
     all.reserve(data.steps.size());
     for (const Step& s : data.steps) {
-      all.push_back({calibration.Apply(s.mean), s.angle_deg, std::max(s.count, 1)});
-      if (s.sweep != Sweep::kNone) per_sweep[SweepIndex(s.sweep)].push_back(all.back());
+      all.push_back(
+          {calibration.Apply(s.mean), s.angle_deg, std::max(s.count, 1)});
+      if (s.sweep != Sweep::kNone)
+        per_sweep[SweepIndex(s.sweep)].push_back(all.back());
     }
   } else {
     all.reserve(data.samples.size());
     for (const Sample& s : data.samples) {
       all.push_back({calibration.Apply(s.b), s.angle_deg, 1});
-      if (s.sweep != Sweep::kNone) per_sweep[SweepIndex(s.sweep)].push_back(all.back());
+      if (s.sweep != Sweep::kNone)
+        per_sweep[SweepIndex(s.sweep)].push_back(all.back());
     }
   }
 
@@ -369,7 +383,8 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
     double mean = 0.0, sq = 0.0;
     for (const Point& p : pts) mean += p.field(axial);
     mean /= static_cast<double>(pts.size());
-    for (const Point& p : pts) sq += (p.field(axial) - mean) * (p.field(axial) - mean);
+    for (const Point& p : pts)
+      sq += (p.field(axial) - mean) * (p.field(axial) - mean);
     sn.axial_stddev = pts.size() > 1
                           ? std::sqrt(sq / static_cast<double>(pts.size() - 1))
                           : 0.0;

@@ -11,9 +11,11 @@ namespace magcal {
 namespace {
 
 // NIST SP 1065 reference data (MATH.md section 7).
-const std::vector<double> kNist9 = {892, 809, 823, 798, 671, 644, 883, 903, 677};
+const std::vector<double> kNist9 = {892, 809, 823, 798, 671,
+                                    644, 883, 903, 677};
 
-// 1000 values y = n / 2147483647, n_1 = 1234567890, n <- 16807 n mod (2^31 - 1).
+// 1000 values y = n / 2147483647, n_1 = 1234567890,
+// n <- 16807 n mod (2^31 - 1).
 std::vector<double> Nist1000() {
   std::vector<double> y;
   std::int64_t n = 1234567890;
@@ -35,12 +37,14 @@ TEST(Allan, NistNineValues) {
   const std::vector<double> oadev = OverlappingAllanDeviation(kNist9, {2});
   ExpectRelative(oadev[0], 85.95287, 1e-6);
   // m = 1: overlapping and non-overlapping are the same estimator.
-  EXPECT_NEAR(OverlappingAllanDeviation(kNist9, {1})[0], adev[0], 1e-12 * adev[0]);
+  EXPECT_NEAR(OverlappingAllanDeviation(kNist9, {1})[0], adev[0],
+              1e-12 * adev[0]);
 }
 
 TEST(Allan, NistThousandValues) {
   const std::vector<double> y = Nist1000();
-  const std::vector<double> adev = NonOverlappingAllanDeviation(y, {1, 10, 100});
+  const std::vector<double> adev =
+      NonOverlappingAllanDeviation(y, {1, 10, 100});
   ExpectRelative(adev[0], 0.2922319, 1e-6);
   ExpectRelative(adev[1], 0.09965736, 1e-6);
   ExpectRelative(adev[2], 0.03897804, 1e-6);
@@ -71,12 +75,14 @@ TEST(Allan, ComputeAllanAgreesWithTheSingleChannelFunctions) {
   ExpectRelative(r.adev(0, 0), 0.2922319, 1e-6);
   ExpectRelative(r.adev(2, 2), 0.03897804, 1e-6);
   ExpectRelative(r.white_noise(0), 0.2922319, 1e-6);
-  EXPECT_NEAR(r.white_noise_density(0), r.white_noise(0) * std::sqrt(0.25), 1e-15);
+  EXPECT_NEAR(r.white_noise_density(0), r.white_noise(0) * std::sqrt(0.25),
+              1e-15);
 }
 
 TEST(Allan, OctaveGridStopsAtTheClusterLimit) {
   // 1000 / 64 = 15 >= 8 clusters, 1000 / 128 = 7 < 8.
-  EXPECT_EQ(OctaveGrid(1000, 8), (std::vector<std::int64_t>{1, 2, 4, 8, 16, 32, 64}));
+  EXPECT_EQ(OctaveGrid(1000, 8),
+            (std::vector<std::int64_t>{1, 2, 4, 8, 16, 32, 64}));
   // (M - 1) / 2 bounds the overlapping estimator: M = 9 allows m <= 4.
   EXPECT_EQ(OctaveGrid(9, 2), (std::vector<std::int64_t>{1, 2, 4}));
   EXPECT_TRUE(OctaveGrid(2, 2).empty());
@@ -84,10 +90,12 @@ TEST(Allan, OctaveGridStopsAtTheClusterLimit) {
 
 TEST(Allan, RejectsTausOutsideTheRecord) {
   EXPECT_THROW(OverlappingAllanDeviation(kNist9, {5}), std::invalid_argument);
-  EXPECT_THROW(NonOverlappingAllanDeviation(kNist9, {5}), std::invalid_argument);
+  EXPECT_THROW(NonOverlappingAllanDeviation(kNist9, {5}),
+               std::invalid_argument);
   Eigen::MatrixX3d samples = Eigen::MatrixX3d::Ones(9, 3);
   AllanOptions options;
-  EXPECT_THROW(ComputeAllan(samples, options), std::invalid_argument);  // no rate
+  EXPECT_THROW(ComputeAllan(samples, options),
+               std::invalid_argument);  // no rate
   options.rate_hz = 1.0;
   options.tau_s = {5.0};
   EXPECT_THROW(ComputeAllan(samples, options), std::invalid_argument);
@@ -104,7 +112,8 @@ TEST(Allan, WhiteNoiseFallsAsOneOverSqrtM) {
   std::normal_distribution<double> normal(0.0, 1.0);
   Eigen::MatrixX3d samples(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
-    for (int j = 0; j < 3; ++j) samples(i, j) = 21.7 * j + sigma(j) * normal(rng);
+    for (int j = 0; j < 3; ++j)
+      samples(i, j) = 21.7 * j + sigma(j) * normal(rng);
   }
   AllanOptions options;
   options.rate_hz = 75.0;
@@ -123,7 +132,8 @@ TEST(Allan, WhiteNoiseFallsAsOneOverSqrtM) {
     }
   }
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(r.white_noise(j) / sigma(j), 1.0, 4.0 / std::sqrt(2.0 * (n - 1)));
+    EXPECT_NEAR(r.white_noise(j) / sigma(j), 1.0,
+                4.0 / std::sqrt(2.0 * (n - 1)));
   }
 }
 
@@ -154,7 +164,8 @@ TEST(Allan, RecommendsTheMinimumOfWhiteNoisePlusRandomWalk) {
   EXPECT_GE(rec, m_star / 2.0);
   EXPECT_LE(rec, m_star * 2.0);
   for (int j = 0; j < 3; ++j) {
-    const double at_min = static_cast<double>(r.m[static_cast<std::size_t>(r.index_at_min(j))]);
+    const double at_min =
+        static_cast<double>(r.m[static_cast<std::size_t>(r.index_at_min(j))]);
     EXPECT_GE(at_min, m_star / 2.0);
     EXPECT_LE(at_min, m_star * 2.0);
   }

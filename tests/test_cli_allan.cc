@@ -29,8 +29,8 @@ std::string TempPath(const std::string& name) {
 // Runs the program with `args`; returns its exit status.
 int RunMagcal(const std::string& args) {
   const std::string log = TempPath("log.txt");
-  const std::string command =
-      std::string("\"") + MAGCAL_PROGRAM + "\" " + args + " >\"" + log + "\" 2>&1";
+  const std::string command = std::string("\"") + MAGCAL_PROGRAM + "\" " +
+                              args + " >\"" + log + "\" 2>&1";
   const int status = std::system(command.c_str());
   if (status == -1 || !WIFEXITED(status)) return -1;
   return WEXITSTATUS(status);
@@ -43,8 +43,8 @@ nlohmann::json ReadJson(const std::string& path) {
 
 // White noise sigma_j about an offset, `n` samples, fixed seed. `time_hz`
 // > 0 adds a t_s column and names the field columns mx_gauss, ...
-std::string WriteStatic(const std::string& name, int n, const Eigen::Vector3d& sigma,
-                        double time_hz = 0.0) {
+std::string WriteStatic(const std::string& name, int n,
+                        const Eigen::Vector3d& sigma, double time_hz = 0.0) {
   const std::string path = TempPath(name);
   std::ofstream out(path);
   out << (time_hz > 0.0 ? "t_s,mx_gauss,my_gauss,mz_gauss\n" : "bx,by,bz\n");
@@ -56,8 +56,9 @@ std::string WriteStatic(const std::string& name, int n, const Eigen::Vector3d& s
       std::snprintf(buf, sizeof buf, "%.9f,", 0.0137 + i / time_hz);
       out << buf;
     }
-    std::snprintf(buf, sizeof buf, "%.12g,%.12g,%.12g\n", 17.3 + sigma(0) * normal(rng),
-                  -4.1 + sigma(1) * normal(rng), 40.7 + sigma(2) * normal(rng));
+    std::snprintf(buf, sizeof buf, "%.12g,%.12g,%.12g\n",
+                  17.3 + sigma(0) * normal(rng), -4.1 + sigma(1) * normal(rng),
+                  40.7 + sigma(2) * normal(rng));
     out << buf;
   }
   return path;
@@ -70,9 +71,11 @@ TEST(CliAllan, OctaveGridJsonAndWhiteNoise) {
   const int n = 4096;
   const std::string csv = WriteStatic("white.csv", n, sigma);
   const std::string json = TempPath("out.json");
-  ASSERT_EQ(RunMagcal("allan \"" + csv + "\" --rate 50 --json \"" + json + "\""), 0);
+  ASSERT_EQ(
+      RunMagcal("allan \"" + csv + "\" --rate 50 --json \"" + json + "\""), 0);
   const nlohmann::json j = ReadJson(json);
-  const std::vector<std::int64_t> grid = OctaveGrid(n, AllanOptions{}.min_clusters);
+  const std::vector<std::int64_t> grid =
+      OctaveGrid(n, AllanOptions{}.min_clusters);
   ASSERT_EQ(j["tau_s"].size(), grid.size());
   EXPECT_DOUBLE_EQ(j["tau_s"][0].get<double>(), 1.0 / 50.0);
   EXPECT_DOUBLE_EQ(j["tau_s"].back().get<double>(), grid.back() / 50.0);
@@ -89,11 +92,13 @@ TEST(CliAllan, OctaveGridJsonAndWhiteNoise) {
 }
 
 TEST(CliAllan, ColumnsSkipRowsAndRateFromTimeStamps) {
-  const std::string csv = WriteStatic("timed.csv", 1000, Eigen::Vector3d(0.01, 0.02, 0.03),
-                                      40.0);
+  const std::string csv =
+      WriteStatic("timed.csv", 1000, Eigen::Vector3d(0.01, 0.02, 0.03), 40.0);
   const std::string json = TempPath("out.json");
-  ASSERT_EQ(RunMagcal("allan \"" + csv + "\" --columns mx_gauss,my_gauss,mz_gauss "
-                "--skip-rows 10 --tau 0.1,0.5 --json \"" + json + "\""),
+  ASSERT_EQ(RunMagcal("allan \"" + csv +
+                      "\" --columns mx_gauss,my_gauss,mz_gauss "
+                      "--skip-rows 10 --tau 0.1,0.5 --json \"" +
+                      json + "\""),
             0);
   const nlohmann::json j = ReadJson(json);
   EXPECT_EQ(j["samples"].get<int>(), 990);
@@ -105,11 +110,14 @@ TEST(CliAllan, ColumnsSkipRowsAndRateFromTimeStamps) {
 }
 
 TEST(CliAllan, ExitCodes) {
-  const std::string csv = WriteStatic("plain.csv", 100, Eigen::Vector3d(1, 1, 1));
-  EXPECT_EQ(RunMagcal("allan \"" + csv + "\""), 2);               // no rate, no t_s
-  EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate -3"), 2);     // CLI11 check
-  EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate 10 --tau 5"), 1);  // m = 50 > 49
-  EXPECT_EQ(RunMagcal("allan \"" + TempPath("missing.csv") + "\" --rate 10"), 1);
+  const std::string csv =
+      WriteStatic("plain.csv", 100, Eigen::Vector3d(1, 1, 1));
+  EXPECT_EQ(RunMagcal("allan \"" + csv + "\""), 2);  // no rate, no t_s
+  EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate -3"), 2);  // CLI11 check
+  EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate 10 --tau 5"),
+            1);  // m = 50 > 49
+  EXPECT_EQ(RunMagcal("allan \"" + TempPath("missing.csv") + "\" --rate 10"),
+            1);
   EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate 10 --columns a,b,c"), 1);
   const std::string turntable = TempPath("turntable.csv");
   {
@@ -139,8 +147,9 @@ TEST(CliCalibrate, NonlinearityAndNoiseKeys) {
   for (const char* k : {"x", "y", "z"}) {
     SCOPED_TRACE(k);
     const nlohmann::json& s = j["nonlinearity"][k];
-    for (const char* key : {"max_deviation", "max_deviation_percent",
-                            "angle_deg_at_max", "rms_deviation", "noise_floor"}) {
+    for (const char* key :
+         {"max_deviation", "max_deviation_percent", "angle_deg_at_max",
+          "rms_deviation", "noise_floor"}) {
       EXPECT_TRUE(s[key].is_number()) << key;
     }
     EXPECT_TRUE(s["harmonics"]["h2"].is_array());

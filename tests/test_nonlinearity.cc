@@ -4,8 +4,8 @@
 #include <cmath>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "magcal/closed_form.h"
 #include "magcal/simulator.h"
@@ -118,7 +118,8 @@ TEST(Nonlinearity, CubicTermGivesTheAnalyticDeviationAndThirdHarmonic) {
     const std::vector<Step> steps = data.StepsOf(k.sweep);
     std::vector<double> radius;
     for (const Step& s : steps) {
-      const Eigen::Vector3d field = FieldInSensor(sim.field, k.sweep, s.angle_deg);
+      const Eigen::Vector3d field =
+          FieldInSensor(sim.field, k.sweep, s.angle_deg);
       const Eigen::Vector3d p = cal.Apply(sensor.Reading(field));
       radius.push_back(std::hypot(p(k.p), p(k.q)));
     }
@@ -137,15 +138,20 @@ TEST(Nonlinearity, CubicTermGivesTheAnalyticDeviationAndThirdHarmonic) {
     EXPECT_NEAR(k.circle.max_deviation_percent, 100.0 * max_dev / mean, 1e-9);
     EXPECT_GT(k.circle.max_deviation, 1e-3);  // the test has teeth
     const int imax = k.circle.index_at_max;
-    EXPECT_NEAR(std::abs(radius[static_cast<std::size_t>(imax)] - mean), max_dev, 1e-9);
-    EXPECT_EQ(k.circle.angle_deg_at_max, steps[static_cast<std::size_t>(imax)].angle_deg);
+    EXPECT_NEAR(std::abs(radius[static_cast<std::size_t>(imax)] - mean),
+                max_dev, 1e-9);
+    EXPECT_EQ(k.circle.angle_deg_at_max,
+              steps[static_cast<std::size_t>(imax)].angle_deg);
     ASSERT_TRUE(k.harmonics.valid);
     for (int j : {k.p, k.q}) {
       const double a = RawAmplitude(sensor.w, sim.field.magnitude, k.sweep, j);
       const double ka2 = sensor.k3(j) * a * a;
-      EXPECT_NEAR(k.harmonics.h3(j), std::abs(sensor.k3(j)) * a * a * a / 4.0, 1e-9);
-      EXPECT_NEAR(k.harmonics.h1(j), std::abs(a + 0.75 * sensor.k3(j) * a * a * a), 1e-9);
-      EXPECT_NEAR(k.harmonics.relative_h3(j), std::abs(ka2 / (4.0 + 3.0 * ka2)), 1e-12);
+      EXPECT_NEAR(k.harmonics.h3(j), std::abs(sensor.k3(j)) * a * a * a / 4.0,
+                  1e-9);
+      EXPECT_NEAR(k.harmonics.h1(j),
+                  std::abs(a + 0.75 * sensor.k3(j) * a * a * a), 1e-9);
+      EXPECT_NEAR(k.harmonics.relative_h3(j), std::abs(ka2 / (4.0 + 3.0 * ka2)),
+                  1e-12);
       EXPECT_NEAR(k.harmonics.relative_h2(j), 0.0, 1e-12);
     }
   }
@@ -170,7 +176,8 @@ TEST(Nonlinearity, CubicDeviationToFirstOrder) {
     sim.sensor.k3(j) = kappa / std::pow(sensor.w(j, j) * f, 2);
   }
   const Dataset data = SimulateTurntable(sim);
-  const NonlinearityResult r = AnalyzeNonlinearity(data, TrueCalibration(sim.sensor));
+  const NonlinearityResult r =
+      AnalyzeNonlinearity(data, TrueCalibration(sim.sensor));
   for (const SweepNonlinearity& k : r.sweeps) {
     SCOPED_TRACE(ToString(k.sweep));
     // The 1-deg steps include a = 0 (mod 45): the field angle of step theta
@@ -181,11 +188,13 @@ TEST(Nonlinearity, CubicDeviationToFirstOrder) {
     // Without the table angle, the 4th harmonic of d against the point's
     // polar angle carries the same F kappa / 4, and orders 1-3 vanish to
     // first order.
-    EXPECT_NEAR(k.circle.radial_harmonics(3), f * kappa / 4.0, f * kappa * kappa);
+    EXPECT_NEAR(k.circle.radial_harmonics(3), f * kappa / 4.0,
+                f * kappa * kappa);
     for (int n = 0; n < 3; ++n) {
       EXPECT_NEAR(k.circle.radial_harmonics(n), 0.0, f * kappa * kappa);
     }
-    const double polar = std::fmod(k.circle.polar_angle_deg_at_max + 360.0, 45.0);
+    const double polar =
+        std::fmod(k.circle.polar_angle_deg_at_max + 360.0, 45.0);
     EXPECT_TRUE(polar < 1e-6 || polar > 45.0 - 1e-6) << polar;
   }
 }
@@ -198,18 +207,21 @@ TEST(Nonlinearity, QuadraticTermGivesTheSecondHarmonic) {
   sensor.k2 << 4.71e-4, -2.93e-4, 6.17e-4;
   const SimulatorOptions sim = EastWest(sensor);
   const Dataset data = SimulateTurntable(sim);
-  const NonlinearityResult r = AnalyzeNonlinearity(data, TrueCalibration(sensor));
+  const NonlinearityResult r =
+      AnalyzeNonlinearity(data, TrueCalibration(sensor));
   for (const SweepNonlinearity& k : r.sweeps) {
     SCOPED_TRACE(ToString(k.sweep));
     ASSERT_TRUE(k.harmonics.valid);
     for (int j : {k.p, k.q}) {
       const double a = RawAmplitude(sensor.w, sim.field.magnitude, k.sweep, j);
-      EXPECT_NEAR(k.harmonics.h2(j), std::abs(sensor.k2(j)) * a * a / 2.0, 1e-9);
-      EXPECT_NEAR(k.harmonics.h1(j), a, 1e-9);
-      EXPECT_NEAR(k.harmonics.relative_h2(j), std::abs(sensor.k2(j)) * a / 2.0, 1e-12);
-      EXPECT_NEAR(k.harmonics.relative_h3(j), 0.0, 1e-12);
-      EXPECT_NEAR(k.harmonics.mean(j), sensor.offset(j) + sensor.k2(j) * a * a / 2.0,
+      EXPECT_NEAR(k.harmonics.h2(j), std::abs(sensor.k2(j)) * a * a / 2.0,
                   1e-9);
+      EXPECT_NEAR(k.harmonics.h1(j), a, 1e-9);
+      EXPECT_NEAR(k.harmonics.relative_h2(j), std::abs(sensor.k2(j)) * a / 2.0,
+                  1e-12);
+      EXPECT_NEAR(k.harmonics.relative_h3(j), 0.0, 1e-12);
+      EXPECT_NEAR(k.harmonics.mean(j),
+                  sensor.offset(j) + sensor.k2(j) * a * a / 2.0, 1e-9);
     }
     EXPECT_GT(k.circle.max_deviation, 1e-3);
   }
@@ -222,7 +234,8 @@ double SecondMomentMaxAbsNormal(long n) {
   const double h = 1e-3;
   double sum = 0.0;
   for (double x = h; x < 40.0; x += h) {
-    sum += 2.0 * x * -std::expm1(n * std::log1p(-std::erfc(x / std::sqrt(2.0))));
+    sum +=
+        2.0 * x * -std::expm1(n * std::log1p(-std::erfc(x / std::sqrt(2.0))));
   }
   return sum * h;
 }
@@ -238,7 +251,8 @@ double SecondMomentMaxAbsNormal(long n) {
 // the deviations not being exactly independent Gaussians).
 TEST(Nonlinearity, NoiseOnlyMaximumIsNearTheNoiseFloor) {
   SensorModel sensor;
-  sensor.w = 1.0731 * Eigen::AngleAxisd(0.0613, Eigen::Vector3d(0.3, -0.5, 0.81).normalized())
+  sensor.w = 1.0731 * Eigen::AngleAxisd(
+                          0.0613, Eigen::Vector3d(0.3, -0.5, 0.81).normalized())
                           .toRotationMatrix();
   sensor.offset << 3.719, -1.284, 0.4517;
   sensor.noise = Eigen::Vector3d::Constant(0.213);
@@ -250,7 +264,8 @@ TEST(Nonlinearity, NoiseOnlyMaximumIsNearTheNoiseFloor) {
   for (int seed = 1; seed <= seeds; ++seed) {
     sim.seed = 7000 + static_cast<std::uint64_t>(seed);
     const Dataset data = SimulateTurntable(sim);
-    const NonlinearityResult r = AnalyzeNonlinearity(data, TrueCalibration(sensor));
+    const NonlinearityResult r =
+        AnalyzeNonlinearity(data, TrueCalibration(sensor));
     for (const SweepNonlinearity& k : r.sweeps) {
       ASSERT_TRUE(std::isfinite(k.circle.noise_floor));
       circle_ratio += k.circle.max_deviation / k.circle.noise_floor;
@@ -258,13 +273,15 @@ TEST(Nonlinearity, NoiseOnlyMaximumIsNearTheNoiseFloor) {
     }
     sphere_ratio += r.sphere.max_deviation / r.sphere.noise_floor;
     // The radial noise of a step mean: sigma / (s sqrt(10)).
-    EXPECT_NEAR(r.sweeps[0].circle.radial_noise, 0.213 / (1.0731 * std::sqrt(10.0)),
-                0.213 / (1.0731 * std::sqrt(10.0)) * 4.0 / std::sqrt(2.0 * 9720));
+    EXPECT_NEAR(
+        r.sweeps[0].circle.radial_noise, 0.213 / (1.0731 * std::sqrt(10.0)),
+        0.213 / (1.0731 * std::sqrt(10.0)) * 4.0 / std::sqrt(2.0 * 9720));
   }
   auto tolerance = [](long n, int count) {
     const double mean = ExpectedMaxAbsNormal(n);
     const double sd = std::sqrt(SecondMomentMaxAbsNormal(n) - mean * mean);
-    return 4.0 * sd / (mean * std::sqrt(static_cast<double>(count))) + 4.0 * 0.004;
+    return 4.0 * sd / (mean * std::sqrt(static_cast<double>(count))) +
+           4.0 * 0.004;
   };
   EXPECT_NEAR(circle_ratio / circles, 1.0, tolerance(360, circles));
   EXPECT_NEAR(sphere_ratio / seeds, 1.0, tolerance(1080, seeds));
@@ -283,9 +300,11 @@ TEST(Nonlinearity, PooledNoiseRecoversTheSimulatedSigma) {
   ASSERT_TRUE(e.valid());
   EXPECT_EQ(e.degrees_of_freedom, 3 * 360 * 99);
   EXPECT_EQ(e.steps_used, 3 * 360);
-  const double tol = 4.0 / std::sqrt(2.0 * static_cast<double>(e.degrees_of_freedom));
+  const double tol =
+      4.0 / std::sqrt(2.0 * static_cast<double>(e.degrees_of_freedom));
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(e.per_channel(j) / sensor.noise(j), 1.0, tol) << "channel " << j;
+    EXPECT_NEAR(e.per_channel(j) / sensor.noise(j), 1.0, tol)
+        << "channel " << j;
   }
 }
 
@@ -304,7 +323,8 @@ TEST(Nonlinearity, SweepsWithoutAnglesGiveCirclesButNoHarmonics) {
     sample.b = s.mean;
     data.samples.push_back(sample);
   }
-  const NonlinearityResult r = AnalyzeNonlinearity(data, TrueCalibration(sensor));
+  const NonlinearityResult r =
+      AnalyzeNonlinearity(data, TrueCalibration(sensor));
   ASSERT_EQ(r.sweeps.size(), 3u);
   for (const SweepNonlinearity& k : r.sweeps) {
     EXPECT_FALSE(k.has_angles);
@@ -331,7 +351,8 @@ TEST(Nonlinearity, DegenerateInputIsAStatusNotAnException) {
   EXPECT_EQ(r.sphere.status, ShapeFitStatus::kDegenerate);
   NonlinearityOptions bad;
   bad.max_iterations = 0;
-  EXPECT_THROW(AnalyzeNonlinearity(data, Calibration{}, bad), std::invalid_argument);
+  EXPECT_THROW(AnalyzeNonlinearity(data, Calibration{}, bad),
+               std::invalid_argument);
 }
 
 // With the sine-fit closed form's calibration (diagonal M, offsets from
@@ -341,7 +362,8 @@ TEST(Nonlinearity, DegenerateInputIsAStatusNotAnException) {
 TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
   const SimulatorOptions sim = EastWest(NonDiagonalSensor());
   const Dataset data = SimulateTurntable(sim);
-  const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+  const ClosedFormResult cf =
+      ComputeClosedForm(data, ClosedFormMethod::kSineFit);
   ASSERT_TRUE(cf.ok());
   const NonlinearityResult r = AnalyzeNonlinearity(data, cf.calibration);
   for (const SweepNonlinearity& k : r.sweeps) {

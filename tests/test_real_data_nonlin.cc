@@ -17,10 +17,10 @@
 #include <fstream>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
-#include <gtest/gtest.h>
 
 #include "magcal/allan.h"
 #include "magcal/csv.h"
@@ -29,14 +29,15 @@
 namespace magcal {
 namespace {
 
-const std::string kDir = std::string(MAGCAL_SHARED_DATA_DIR) + "/hmc5883l-sunsided/";
+const std::string kDir =
+    std::string(MAGCAL_SHARED_DATA_DIR) + "/hmc5883l-sunsided/";
 
 bool Available(const std::string& file) {
   return std::ifstream(kDir + file).good();
 }
 
-#define SKIP_WITHOUT(file)                                                   \
-  if (!Available(file)) {                                                    \
+#define SKIP_WITHOUT(file)                                                  \
+  if (!Available(file)) {                                                   \
     GTEST_SKIP() << "shared data not found: " << kDir << file               \
                  << " (set up ../shared/data to run the real-data checks)"; \
   }
@@ -62,7 +63,8 @@ Calibration AlgebraicEllipsoid(const Dataset& data) {
     a.row(i) << b(0) * b(0), b(1) * b(1), b(2) * b(2), 2 * b(0) * b(1),
         2 * b(0) * b(2), 2 * b(1) * b(2), 2 * b(0), 2 * b(1), 2 * b(2);
   }
-  const Eigen::VectorXd x = a.colPivHouseholderQr().solve(Eigen::VectorXd::Ones(n));
+  const Eigen::VectorXd x =
+      a.colPivHouseholderQr().solve(Eigen::VectorXd::Ones(n));
   Eigen::Matrix3d q;
   q << x(0), x(3), x(4), x(3), x(1), x(5), x(4), x(5), x(2);
   const Eigen::Vector3d g(x(6), x(7), x(8));
@@ -92,15 +94,16 @@ TEST(RealDataHmc5883l, AllanDeviationOfTheStaticRecord) {
               static_cast<long long>(n));
   for (std::size_t i = 0; i < r.m.size(); ++i) {
     const auto c = static_cast<Eigen::Index>(i);
-    std::printf("  tau %8.4f s  m %5lld  oadev %.3e %.3e %.3e  adev %.3e %.3e %.3e\n",
-                r.tau_s[i], static_cast<long long>(r.m[i]), r.oadev(0, c),
-                r.oadev(1, c), r.oadev(2, c), r.adev(0, c), r.adev(1, c),
-                r.adev(2, c));
+    std::printf(
+        "  tau %8.4f s  m %5lld  oadev %.3e %.3e %.3e  adev %.3e %.3e %.3e\n",
+        r.tau_s[i], static_cast<long long>(r.m[i]), r.oadev(0, c),
+        r.oadev(1, c), r.oadev(2, c), r.adev(0, c), r.adev(1, c), r.adev(2, c));
   }
-  std::printf("  white noise %.4e %.4e %.4e G, recommended m %lld (minimum %s)\n",
-              r.white_noise(0), r.white_noise(1), r.white_noise(2),
-              static_cast<long long>(r.recommended_samples_per_step),
-              r.minimum_found ? "found" : "not found");
+  std::printf(
+      "  white noise %.4e %.4e %.4e G, recommended m %lld (minimum %s)\n",
+      r.white_noise(0), r.white_noise(1), r.white_noise(2),
+      static_cast<long long>(r.recommended_samples_per_step),
+      r.minimum_found ? "found" : "not found");
   // The HMC5883L at its default gain reads in steps of 1/1090 G: the
   // noise of one sample cannot be below the quantization noise LSB/sqrt(12)
   // of a rounding to that step, and a working sensor is within a few LSB.
@@ -177,11 +180,12 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
         r.sphere.noise_floor);
     const NonlinearityResult same = AnalyzeNonlinearity(data, cal, fixed);
     ASSERT_TRUE(same.sphere.ok());
-    std::printf("    |B| - F (F = %.4f G, centre fixed): max %.4f G (%.2f %%), "
-                "rms %.4f G, floor %.4f G\n",
-                fixed.field_magnitude, same.sphere.max_deviation,
-                same.sphere.max_deviation_percent, same.sphere.rms_deviation,
-                same.sphere.noise_floor);
+    std::printf(
+        "    |B| - F (F = %.4f G, centre fixed): max %.4f G (%.2f %%), "
+        "rms %.4f G, floor %.4f G\n",
+        fixed.field_magnitude, same.sphere.max_deviation,
+        same.sphere.max_deviation_percent, same.sphere.rms_deviation,
+        same.sphere.noise_floor);
     // The turns lie on the full sphere's ellipsoid (data README): their
     // spread about |B| = F is of the full sphere's own order. Factor 3 is a
     // sanity bound for the different motion, not a measured tolerance.

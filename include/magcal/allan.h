@@ -5,10 +5,10 @@
 //
 // With y_1..y_M the samples of one channel (rate 1 / tau0) and the phase
 // x_k = tau0 sum_{i<=k} y_i (x_0 = 0, M + 1 phase points), at tau = m tau0:
-//   overlapping      sigma^2(tau) = sum_{k=0}^{M-2m} (x_{k+2m} - 2 x_{k+m} + x_k)^2
-//                                   / (2 tau^2 (M - 2m + 1))
-//   non-overlapping  sigma^2(tau) = sum_{k=1}^{n-1} (ybar_{k+1} - ybar_k)^2
-//                                   / (2 (n - 1))           (eq 12)
+//   overlapping:     sigma^2(tau) = sum_{k=0}^{M-2m} (x_{k+2m} - 2 x_{k+m}
+//                                    + x_k)^2 / (2 tau^2 (M - 2m + 1))
+//   non-overlapping: sigma^2(tau) = sum_{k=1}^{n-1} (ybar_{k+1} - ybar_k)^2
+//                                    / (2 (n - 1))                 (eq 12)
 // with ybar_k the means of n = floor(M / m) consecutive clusters of m
 // samples. Both from one prefix sum of y (mean removed first, for
 // precision): O(M) per tau for the overlapping, O(M / m) for the other.
@@ -29,8 +29,8 @@ namespace magcal {
 // One channel, for the averaging factors m (each 1 <= m <= (M - 1) / 2 for
 // the overlapping, m <= M / 2 for the non-overlapping estimator). Throw
 // std::invalid_argument for an m out of range.
-std::vector<double> OverlappingAllanDeviation(const std::vector<double>& y,
-                                              const std::vector<std::int64_t>& m);
+std::vector<double> OverlappingAllanDeviation(
+    const std::vector<double>& y, const std::vector<std::int64_t>& m);
 std::vector<double> NonOverlappingAllanDeviation(
     const std::vector<double>& y, const std::vector<std::int64_t>& m);
 
@@ -54,10 +54,10 @@ struct AllanOptions {
 };
 
 struct AllanResult {
-  std::vector<double> tau_s;           // m tau0, [K]
-  std::vector<std::int64_t> m;         // [K]
-  Eigen::MatrixXd oadev;               // [3][K], overlapping
-  Eigen::MatrixXd adev;                // [3][K], non-overlapping (eq 12)
+  std::vector<double> tau_s;    // m tau0, [K]
+  std::vector<std::int64_t> m;  // [K]
+  Eigen::MatrixXd oadev;        // [3][K], overlapping
+  Eigen::MatrixXd adev;         // [3][K], non-overlapping (eq 12)
   // White-noise level per channel: the overlapping deviation at tau0
   // (m = 1), which for white noise is the 1-sigma noise of one sample
   // (sigma^2(tau0) = E[(y_{k+1} - y_k)^2] / 2 = sigma^2). Taken at tau0 and

@@ -95,7 +95,7 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
                               int axial = -1);
 
 enum class ShapeFitStatus {
-  kNotRun,         // not computed (no points)
+  kNotRun,  // not computed (no points)
   kConverged,
   kMaxIterations,  // result usable but the fit stopped early
   kDegenerate,     // too few points, or all on a line (circle) / plane
@@ -181,8 +181,8 @@ struct NonlinearityOptions {
 struct NonlinearityResult {
   std::vector<SweepNonlinearity> sweeps;  // present sweeps, x, y, z order
   ShapeDeviation sphere;
-  NoiseEstimate noise;           // pooled from the data
-  Eigen::Vector3d noise_used =   // per-sample noise behind the floors
+  NoiseEstimate noise;          // pooled from the data
+  Eigen::Vector3d noise_used =  // per-sample noise behind the floors
       Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   std::vector<std::string> warnings;
 

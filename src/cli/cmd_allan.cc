@@ -98,7 +98,8 @@ nlohmann::json AllanJson(const AllanResult& r) {
   nlohmann::json j;
   j["tau_s"] = r.tau_s;
   j["m"] = r.m;
-  nlohmann::json oadev = nlohmann::json::array(), adev = nlohmann::json::array();
+  nlohmann::json oadev = nlohmann::json::array(),
+                 adev = nlohmann::json::array();
   for (int c = 0; c < 3; ++c) {
     std::vector<double> o(r.oadev.cols()), a(r.adev.cols());
     for (Eigen::Index i = 0; i < r.oadev.cols(); ++i) {
@@ -159,8 +160,8 @@ Runner AddAllanCommand(CLI::App& app) {
     if (data.kind != DataKind::kFreeRotation) {
       throw InputError(args->input, 0, 0,
                        "expected a static record (bx,by,bz[,t_s]), found "
-                       "turntable columns (" + read.sweep_column + "," +
-                           read.angle_column + ")");
+                       "turntable columns (" +
+                           read.sweep_column + "," + read.angle_column + ")");
     }
     AllanOptions options;
     options.tau_s = args->tau_s;
@@ -168,15 +169,17 @@ Runner AddAllanCommand(CLI::App& app) {
     std::string rate_note;
     if (args->rate_hz > 0.0) {
       options.rate_hz = args->rate_hz;
-    } else if (!RateFromTimeStamps(data.samples, &options.rate_hz, &rate_note)) {
+    } else if (!RateFromTimeStamps(data.samples, &options.rate_hz,
+                                   &rate_note)) {
       throw CLI::ValidationError(
           "--rate", "required: the file has no increasing " + read.time_column +
                         " column to estimate it from");
     }
     if (data.samples.size() < 3) {
-      throw InputError(args->input, 0, 0,
-                       "needs at least 3 samples for an Allan deviation, found " +
-                           std::to_string(data.samples.size()));
+      throw InputError(
+          args->input, 0, 0,
+          "needs at least 3 samples for an Allan deviation, found " +
+              std::to_string(data.samples.size()));
     }
     Eigen::MatrixX3d samples(static_cast<Eigen::Index>(data.samples.size()), 3);
     for (std::size_t i = 0; i < data.samples.size(); ++i) {

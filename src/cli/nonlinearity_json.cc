@@ -56,8 +56,9 @@ nlohmann::json NoiseJson(const NoiseEstimate& e) {
   return {{"per_channel", Numbers(e.per_channel)},
           {"degrees_of_freedom", e.degrees_of_freedom},
           {"steps_used", e.steps_used},
-          {"source", "pooled within-step scatter, 1 sigma of one sample, "
-                     "input units"}};
+          {"source",
+           "pooled within-step scatter, 1 sigma of one sample, "
+           "input units"}};
 }
 
 nlohmann::json NonlinearityJson(const NonlinearityResult& r) {
@@ -104,14 +105,16 @@ void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
                   Fmt("%.4g", s.noise_floor).c_str());
     out << buf;
     if (k != nullptr && k->harmonics.valid) {
-      std::snprintf(buf, sizeof buf, "   %-9.3g %-9.3g  %-9.3g %-9.3g",
-                    k->harmonics.relative_h2(k->p), k->harmonics.relative_h2(k->q),
-                    k->harmonics.relative_h3(k->p), k->harmonics.relative_h3(k->q));
+      std::snprintf(
+          buf, sizeof buf, "   %-9.3g %-9.3g  %-9.3g %-9.3g",
+          k->harmonics.relative_h2(k->p), k->harmonics.relative_h2(k->q),
+          k->harmonics.relative_h3(k->p), k->harmonics.relative_h3(k->q));
       out << buf;
     }
     out << "\n";
   };
-  for (const SweepNonlinearity& k : r.sweeps) row(ToString(k.sweep), k.circle, &k);
+  for (const SweepNonlinearity& k : r.sweeps)
+    row(ToString(k.sweep), k.circle, &k);
   row("sphere", r.sphere, nullptr);
   out << "  (noise floor: the expected max |d| from noise alone; a max |d| "
          "well above it is shape, not noise)\n";
@@ -130,7 +133,8 @@ void AddNonlinearity(const Dataset& data, const Calibration& calibration,
     (*json)["nonlinearity"]["calibration"] = method;
     report << "\n";
     NonlinearityReport(r, method, report);
-    for (const std::string& w : r.warnings) warnings->push_back("nonlinearity: " + w);
+    for (const std::string& w : r.warnings)
+      warnings->push_back("nonlinearity: " + w);
   }
   if (noise.valid()) {
     char buf[160];

@@ -10,9 +10,12 @@ namespace magcal::internal {
 
 const char* ToString(BestSphereStatus status) {
   switch (status) {
-    case BestSphereStatus::kConverged: return "converged";
-    case BestSphereStatus::kMaxIterations: return "max_iterations";
-    case BestSphereStatus::kDegenerate: return "degenerate";
+    case BestSphereStatus::kConverged:
+      return "converged";
+    case BestSphereStatus::kMaxIterations:
+      return "max_iterations";
+    case BestSphereStatus::kDegenerate:
+      return "degenerate";
   }
   return "unknown";
 }
@@ -53,8 +56,8 @@ BestSphere<Dim> FitBestSphere(
 
   if (!options.fit_centre) {
     out.centre.setZero();
-    out.radius = fit_radius ? MeanDistance(points, out.centre)
-                            : options.fixed_radius;
+    out.radius =
+        fit_radius ? MeanDistance(points, out.centre) : options.fixed_radius;
     out.status = BestSphereStatus::kConverged;
     return out;
   }
