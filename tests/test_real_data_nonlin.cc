@@ -108,6 +108,12 @@ TEST(RealDataHmc5883l, AllanDeviationOfTheStaticRecord) {
   // noise of one sample cannot be below the quantization noise LSB/sqrt(12)
   // of a rounding to that step, and a working sensor is within a few LSB.
   const double lsb = 1.0 / 1090.0;
+  for (const Sample& s : data.samples) {
+    for (int j = 0; j < 3; ++j) {
+      const double counts = s.b(j) / lsb;
+      ASSERT_NEAR(counts, std::round(counts), 1e-4) << "not in steps of 1/1090 G";
+    }
+  }
   for (int j = 0; j < 3; ++j) {
     EXPECT_GT(r.white_noise(j), lsb / std::sqrt(12.0));
     EXPECT_LT(r.white_noise(j), 5.0 * lsb);
