@@ -18,14 +18,17 @@
 // The noise floor: what noise alone makes of max_i |d_i|. With sigma_r the
 // radial noise of one point after calibration, the N deviations are about
 // N(0, sigma_r^2 (1 - k / N)) (k = the fitted unknowns: 3 for a circle, 4 for
-// a sphere, the usual loss of degrees of freedom of least-squares
-// residuals), and
+// a sphere, fewer when its centre or radius is fixed; the usual loss of
+// degrees of freedom of least-squares residuals), and
 //   noise_floor = sigma_r sqrt(1 - k / N) E[max_{i<=N} |Z_i|],  Z_i ~ N(0, 1),
 // computed by ExpectedMaxAbsNormal(N) below (about 3.1 for N = 360).
 // sigma_r^2 is the mean over the points of u_i^T C_i u_i: u_i the radial
 // unit vector, C_i = M diag(sigma_j^2 / n_i) M^T the covariance of the
 // calibrated point, sigma_j the per-sample noise of raw channel j and n_i
-// the samples averaged into the point.
+// the samples averaged into the point. Using one sigma_r for all points is
+// exact for isotropic noise after calibration; where the radial noise
+// varies around the circle (unequal channel noise, M far from a scaled
+// rotation) the true expected maximum is somewhat higher.
 #ifndef MAGCAL_NONLINEARITY_H_
 #define MAGCAL_NONLINEARITY_H_
 
