@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
       magcal::cli::AddCalibrateCommand(app),
       magcal::cli::AddSimulateCommand(app),
       magcal::cli::AddReportCommand(app),
+      magcal::cli::AddAllanCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });
