@@ -12,7 +12,9 @@
 
 #include "cli/io.h"
 #include "magcal/calibration.h"
+#include "magcal/allan.h"
 #include "magcal/closed_form.h"
+#include "magcal/nonlinearity.h"
 
 namespace magcal::cli {
 namespace {
@@ -73,25 +75,10 @@ struct Figure {
   std::string size = "1000,620";  // pixels
 };
 
-// The best circle through 2-D points in the algebraic (Kasa) sense,
-// x^2 + y^2 + D x + E y + F = 0: centre (-D/2, -E/2). Used only to draw the
-// radial deviation; the reported nonlinearity comes from the library.
-void BestCircle(const std::vector<Eigen::Vector2d>& p, Eigen::Vector2d* centre,
-                double* radius) {
-  Eigen::MatrixXd a(p.size(), 3);
-  Eigen::VectorXd y(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    a.row(i) << p[i](0), p[i](1), 1.0;
-    y(i) = -p[i].squaredNorm();
-  }
-  const Eigen::Vector3d s = a.colPivHouseholderQr().solve(y);
-  *centre = Eigen::Vector2d(-s(0) / 2, -s(1) / 2);
-  *radius = std::sqrt(std::max(0.0, centre->squaredNorm() - s(2)));
-}
-
 const char* kChannel[3] = {"x", "y", "z"};
 
 void TurntableFigures(const Dataset& data, const Calibration& cal,
+                      const NonlinearityResult& nonlinearity,
                       std::vector<std::pair<std::string, std::string>>* files,
                       std::vector<Figure>* figures) {
   std::ostringstream norm;
@@ -107,27 +94,31 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
       const Eigen::Vector3d c = cal.Apply(s.mean);
       pts.emplace_back(c(p), c(q));
     }
-    Eigen::Vector2d centre;
-    double radius = 0;
-    BestCircle(pts, &centre, &radius);
+    // The radial deviation from the sweep's best circle, as the library
+    // reports the nonlinearity.
+    const SweepNonlinearity* nl = nullptr;
+    for (const SweepNonlinearity& x : nonlinearity.sweeps) {
+      if (x.sweep == k) nl = &x;
+    }
+    if (nl == nullptr || !nl->circle.ok() ||
+        nl->circle.deviations.size() != steps.size()) {
+      continue;  // no circle through this sweep: no figures of it
+    }
+    const double radius = nl->circle.radius;
     const std::string name = std::string("sweep_") + ToString(k);
     std::ostringstream dat;
     dat << "# angle_deg bx by bz fit_x fit_y fit_z raw_" << kChannel[p] << " raw_"
         << kChannel[q] << " comp_" << kChannel[p] << " comp_" << kChannel[q]
         << " cal_" << kChannel[p] << " cal_" << kChannel[q] << " radial_dev\n";
-    std::size_t i_max = 0;
-    double d_max = -1;
+    const std::size_t i_max = static_cast<std::size_t>(nl->circle.index_at_max);
+    const double d_max = nl->circle.max_deviation;
     for (std::size_t i = 0; i < steps.size(); ++i) {
       const Step& s = steps[i];
       const double t = s.angle_deg * kDegToRad;
       const Eigen::Vector3d fit = sine.offset + sine.cos_coefficient * std::cos(t) +
                                   sine.sin_coefficient * std::sin(t);
       const Eigen::Vector3d comp = s.mean - cal.offset;
-      const double dev = (pts[i] - centre).norm() - radius;
-      if (std::abs(dev) > d_max) {
-        d_max = std::abs(dev);
-        i_max = i;
-      }
+      const double dev = nl->circle.deviations[i];
       dat << Num(s.angle_deg);
       for (int j = 0; j < 3; ++j) dat << ' ' << Num(s.mean(j));
       for (int j = 0; j < 3; ++j) dat << ' ' << Num(fit(j));
@@ -170,7 +161,7 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
              "unset parametric\nunset multiplot\n",
          "1500,560"});
     const Step& m = steps[i_max];
-    const double dev_max = (pts[i_max] - centre).norm() - radius;
+    const double dev_max = nl->circle.deviations[i_max];
     figures->push_back(
         {name + "_deviation",
          "Sweep " + K + ": radial deviation of the calibrated points from their "
@@ -242,29 +233,22 @@ void FreeRotationFigures(const Dataset& data, const Calibration& cal,
        "unset multiplot\n"});
 }
 
-// Overlapping Allan deviation on an octave grid, for the figure only.
+// The overlapping Allan deviation of the static record (the paper's Fig 8).
 void AllanFigure(const ReportOptions& options,
                  std::vector<std::pair<std::string, std::string>>* files,
                  std::vector<Figure>* figures) {
   const auto& y = options.static_record;
-  const std::size_t n = y.size();
-  if (n < 8 || !(options.static_rate_hz > 0)) return;
-  const double tau0 = 1.0 / options.static_rate_hz;
-  // Phase x = tau0 cumsum(y) (MATH.md section 7).
-  std::vector<Eigen::Vector3d> x(n + 1, Eigen::Vector3d::Zero());
-  for (std::size_t i = 0; i < n; ++i) x[i + 1] = x[i] + tau0 * y[i];
+  if (y.size() < 16 || !(options.static_rate_hz > 0)) return;
+  Eigen::MatrixX3d samples(y.size(), 3);
+  for (std::size_t i = 0; i < y.size(); ++i) samples.row(i) = y[i].transpose();
+  AllanOptions allan_options;
+  allan_options.rate_hz = options.static_rate_hz;
+  const AllanResult allan = ComputeAllan(samples, allan_options);
   std::ostringstream dat;
   dat << "# tau_s oadev_x oadev_y oadev_z\n";
-  for (std::size_t m = 1; 2 * m < n; m *= 2) {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    const std::size_t terms = n + 1 - 2 * m;
-    for (std::size_t k = 0; k < terms; ++k) {
-      sum += (x[k + 2 * m] - 2 * x[k + m] + x[k]).cwiseAbs2();
-    }
-    const double tau = m * tau0;
-    const Eigen::Vector3d adev = (sum / (2.0 * tau * tau * terms)).cwiseSqrt();
-    dat << Num(tau) << ' ' << Num(adev(0)) << ' ' << Num(adev(1)) << ' '
-        << Num(adev(2)) << '\n';
+  for (std::size_t k = 0; k < allan.tau_s.size(); ++k) {
+    dat << Num(allan.tau_s[k]) << ' ' << Num(allan.oadev(0, k)) << ' '
+        << Num(allan.oadev(1, k)) << ' ' << Num(allan.oadev(2, k)) << '\n';
   }
   files->emplace_back("allan.dat", dat.str());
   figures->push_back(
@@ -423,7 +407,7 @@ ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
   std::vector<std::pair<std::string, std::string>> files;
   std::vector<Figure> figures;
   if (data.kind == DataKind::kTurntable) {
-    TurntableFigures(data, cal, &files, &figures);
+    TurntableFigures(data, cal, AnalyzeNonlinearity(data, cal), &files, &figures);
   } else {
     FreeRotationFigures(data, cal, &files, &figures);
   }
