@@ -1,0 +1,279 @@
+// The known-angle turntable fit: all 12 parameters of b = W B + o from the
+// multi-position static test, misalignment included (MATH.md sections 2, 4).
+//
+// The norm constraint of eq 2 cannot see a rotation of M (MATH.md section 4).
+// The turntable angles that the paper records can: with sweeps about two or
+// three sensor axes in known mounts, the explicit model
+//
+//   b_i = W R_k(-(theta_i + zero_k)) C_k f + o + d_k tau_i + n_i      (1)
+//
+// fixes W (9, no gauge), o (3), the field's direction relative to the
+// turntable axis and each sweep's angle zero. Here k is the step's sweep,
+// C_k = MountMatrix(k) (sensor axis k along the turntable axis t1, cyclic
+// order), R_k(a) the rotation about sensor axis k by a (eq 3), theta_i the
+// recorded table angle, f the field in table axes, d_k an optional linear
+// drift per sweep (raw units per turn) and tau_i = (theta_i - mid_k) / 360
+// the turns from the middle of the sweep. This is exactly the simulator's
+// FieldInSensor (simulator.h) with the angle zero of
+// SimulatorOptions::angle_zero_deg.
+//
+// Parameterization of the field (magnitude F):
+//
+//   f = F (sin(e), cos(e) cos(phi), cos(e) sin(phi))
+//
+// e is the field's elevation out of the plane in which the table turns,
+// positive toward +t1: f_a = F sin(e) along the axis, f_p = F cos(e) across it.
+// The axis pointing magnetic east-west gives e = 0; north-south gives
+// e = +-(90 deg - inclination).
+//
+// The gauge (stated here, fixed explicitly):
+// - phi, the azimuth of the field about the turntable axis, is degenerate
+//   with the angle zeros: R_t1(a) commutes with the table's rotation, so
+//   phi -> phi + a, zero_k -> zero_k + a for all k leaves (1) unchanged. The
+//   fit fixes phi = 0 and keeps every sweep's zero free: zero_k is then the
+//   true rotation, at table angle 0, from the position where the field's
+//   perpendicular part lies along t2 (for simulated data,
+//   zero_k = angle_zero_deg[k] - phi_true).
+// - (W, e, zero_k) -> (-W, -e, zero_k + 180 deg) leaves (1) unchanged (the
+//   field reversed). The fit takes the branch with trace(W) > 0: the sensor
+//   axes point along the fixture axes rather than against them.
+// - Unknown magnitude: the scale of W trades with F. Options::field_magnitude
+//   <= 0 fixes F = 1, so that M = W^-1 calibrates to units of the local field.
+// - Nothing else is degenerate when sweeps about two or more distinct axes
+//   are present: the rotation gauge of the norm-only fit is gone.
+//   With only two sweeps, reversing all angles is indistinguishable from a
+//   sensor axis reversed (det W < 0), so the reversal check needs three.
+//
+// Misalignment (the rotation a norm-only fit cannot see): M = W^-1 is
+// factored as M = R_mis U_M with U_M upper triangular with a positive
+// diagonal (the library's Gauge::kUpperTriangular, = ToGauge(M,
+// kUpperTriangular)), i.e. the RQ decomposition W = U R_mis^T with U = U_M^-1
+// upper triangular. U_M (b - o) is the field in the sensor's own frame (z
+// along the z sensing axis, y in the plane of the y and z sensing axes): what
+// a norm-only fit in the upper-triangular gauge delivers. R_mis turns it into
+// the fixture's frame. misalignment_deg is the rotation vector of R_mis in
+// degrees (for small angles: the rotations about x, y, z).
+#ifndef MAGCAL_TURNTABLE_FIT_H_
+#define MAGCAL_TURNTABLE_FIT_H_
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magcal/calibration.h"
+#include "magcal/closed_form.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+// The field in sensor axes at true rotation angle `angle_rad` of sweep k,
+// B = R_k(-angle) C_k f_table (MATH.md section 2), templated for the cost
+// functors. With (k, p, q) the sweep axis and the two turning axes in cyclic
+// order, C_k f = f_0 e_k + f_1 e_p + f_2 e_q, and R_k(-a) turns e_p into
+// cos(a) e_p - sin(a) e_q and e_q into sin(a) e_p + cos(a) e_q.
+template <typename T>
+Eigen::Matrix<T, 3, 1> TurntableFieldInSensor(
+    int k, const Eigen::Matrix<T, 3, 1>& f_table, const T& angle_rad) {
+  using std::cos;
+  using std::sin;
+  const int p = (k + 1) % 3, q = (k + 2) % 3;
+  const T c = cos(angle_rad), s = sin(angle_rad);
+  Eigen::Matrix<T, 3, 1> b;
+  b(k) = f_table(0);
+  b(p) = c * f_table(1) + s * f_table(2);
+  b(q) = -s * f_table(1) + c * f_table(2);
+  return b;
+}
+
+// The field in table axes in the fit's gauge (phi = 0): F (sin e, cos e, 0).
+template <typename T>
+Eigen::Matrix<T, 3, 1> TurntableFieldInTable(const T& magnitude,
+                                             const T& elevation_rad) {
+  using std::cos;
+  using std::sin;
+  return Eigen::Matrix<T, 3, 1>(magnitude * sin(elevation_rad),
+                                magnitude * cos(elevation_rad), T(0));
+}
+
+// Model (1), the predicted raw reading of one step, written once for the
+// fit, its start and its tests. `w_row_major` holds W row-major,
+// `drift` d_k, `turns` tau.
+template <typename T>
+Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
+                                        const T* offset, const T& magnitude,
+                                        const T& elevation_rad,
+                                        const T& angle_rad, const T* drift,
+                                        const T& turns) {
+  const Eigen::Map<const Eigen::Matrix<T, 3, 3, Eigen::RowMajor>> w(w_row_major);
+  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> o(offset);
+  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> d(drift);
+  const Eigen::Matrix<T, 3, 1> b = TurntableFieldInSensor<T>(
+      k, TurntableFieldInTable<T>(magnitude, elevation_rad), angle_rad);
+  return w * b + o + d * turns;
+}
+
+// --- The closed-form start -------------------------------------------------
+
+// The full-matrix start from the per-sweep sine fits (SineFitSweepConstants).
+//
+// In sweep k the three channels' coefficients (u, v) of cos(theta), sin(theta)
+// are W times the rotating field: with psi_k = zero_k (phi = 0),
+//   f_p [W_p  W_q] = [u_k  v_k] S(psi_k),  S = [cos -sin; -sin -cos]
+// so the two turning columns of W, times f_p, are linear in
+// (cos psi_k, sin psi_k). Each column of W appears in two sweeps (x in
+// sweeps y and z, y in x and z, z in x and y); equating the two copies gives
+// 9 homogeneous linear equations in the 6 unknowns (cos psi_k, sin psi_k)
+// (3 in 4 with two sweeps), solved by the smallest right singular vector; the
+// scale is fixed by |(cos psi_k, sin psi_k)| = 1 and the sign by
+// trace(W) > 0. This fixes f_p W exactly on noise-free data.
+//
+// The split of the field into axial and perpendicular parts: the sweep
+// offsets are c_k = o + f_a W_k = o + t (f_p W)_k with t = f_a / f_p =
+// tan(e), linear in (o, t): 3 equations a sweep, 4 unknowns, solved by
+// linear least squares; then f_p = F cos(e) and W = (f_p W) / f_p. Because
+// the unknown is the ratio t and not f_a itself, the split needs no
+// iteration: one linear solve, exact on noise-free data for any axis
+// direction (an iteration f_a -> f_p = sqrt(F^2 - f_a^2) -> W -> f_a would
+// converge slowly when f_a is large, with the axis north-south).
+struct TurntableStart {
+  Eigen::Matrix3d w = Eigen::Matrix3d::Identity();  // sensor matrix W
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // o
+  double elevation_rad = 0.0;                        // e
+  double field_magnitude = 1.0;                      // F used
+  // Per sweep (x, y, z): the angle zero, radians; NaN when the sweep is absent.
+  Eigen::Vector3d zero_rad = Eigen::Vector3d::Constant(std::nan(""));
+  // Smallest / largest singular value of the phase system: near 0 when the
+  // sweeps agree; large when the mounts or angle directions do not fit.
+  double phase_residual = 0.0;
+  std::string failure;  // empty on success
+  bool ok() const { return failure.empty(); }
+};
+
+// `sweeps`: sine-fit constants of two or three distinct sweeps;
+// `field_magnitude` <= 0 means unknown (F = 1).
+TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
+                                     double field_magnitude);
+
+// --- The fit ----------------------------------------------------------------
+
+struct TurntableFitOptions {
+  // The field magnitude F in the field units of the calibration. <= 0:
+  // unknown, fixed to 1 (see the gauge above).
+  double field_magnitude = 0.0;
+  // Fit a linear drift d_k per sweep (3 parameters per sweep).
+  bool fit_drift = false;
+  // Use -theta for every recorded angle: for a table that turns the other
+  // way round than MATH.md section 2.
+  bool reverse_angles = false;
+  // Also fit with the angles reversed and report when that fits much better
+  // (needs three sweeps; doubles the run time).
+  bool check_reversed = true;
+  // Failure when a sweep's residual RMS exceeds this multiple of its step
+  // noise. The step noise of a sweep is the RMS residual of the per-channel
+  // sine fits (closed_form.h), which fit any sinusoid and so measure the
+  // noise whatever the mount and direction; a correct model fits within
+  // about 1x of it.
+  double max_residual_ratio = 5.0;
+  // The reversed angles "fit much better" when their cost is below this
+  // fraction of the cost with the angles as recorded.
+  double reversed_cost_fraction = 0.1;
+  // Ceres stopping rules.
+  int max_iterations = 100;
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-16;
+  double parameter_tolerance = 1e-14;
+  // Standard errors by ceres::Covariance (DENSE_SVD).
+  bool compute_covariance = true;
+
+  // False, with the reason in *error, when an option is out of range.
+  bool IsValid(std::string* error) const;
+};
+
+// Why the fit stopped, or failed.
+enum class TurntableFitStatus {
+  kNotRun,              // Solve was not called.
+  kConverged,           // Ceres converged, residuals consistent with the noise
+  kNoConvergence,       // Ceres stopped on the iteration limit or failed
+  kTooFewSweeps,        // fewer than two distinct sweeps, or < 3 steps
+  kStartFailed,         // the closed-form start was degenerate
+  kLargeResiduals,      // a sweep does not fit: wrong mount or reversed angles
+  kAnglesReversed,      // theta -> -theta fits much better
+};
+const char* ToString(TurntableFitStatus status);
+
+struct TurntableFitSummary {
+  TurntableFitStatus status = TurntableFitStatus::kNotRun;
+  // Empty when usable; otherwise why not, in words (e.g. "sweep y residual
+  // RMS 40x the step noise: wrong mount or reversed angles?").
+  std::string failure = "Solve was not called.";
+  std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
+  int iterations = 0;
+  double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
+  double final_cost = 0.0;
+  int residual_count = 0;
+  int parameter_count = 0;
+  // 2 final_cost / (residuals - parameters): about 1 when the step standard
+  // errors describe the noise.
+  double reduced_chi2 = 0.0;
+  // The reversed-angle check (NaN when not run).
+  double reversed_cost = std::nan("");
+  bool covariance_ok = false;
+  std::vector<std::string> warnings;
+
+  bool IsSolutionUsable() const {
+    return status == TurntableFitStatus::kConverged;
+  }
+  std::string BriefReport() const;
+};
+
+struct TurntableFitResult {
+  Calibration calibration;  // M = W^-1, o
+  Eigen::Matrix3d sensor_matrix = Eigen::Matrix3d::Identity();  // W
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();             // o
+  // M = R_mis U_M (see the header comment); rotation vector of R_mis, deg.
+  Eigen::Vector3d misalignment_deg = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d misalignment_rotation = Eigen::Matrix3d::Identity();
+  // U_M, the upper-triangular part of M.
+  Eigen::Matrix3d upper_triangular = Eigen::Matrix3d::Identity();
+  GaugeFreeParameters gauge_free;  // offset, sensitivities, non-orthogonality
+  double field_elevation_deg = 0.0;
+  double field_magnitude = 1.0;  // F used (1 when unknown)
+  // Per sweep x, y, z (NaN for absent sweeps): angle zero (deg), drift (raw
+  // units per turn, zero unless fitted), RMS of the unweighted residual over
+  // the sweep's steps and channels (raw units), the step noise (RMS of the
+  // per-channel sine-fit residual) and their ratio.
+  Eigen::Vector3d angle_zero_deg = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Matrix3d drift_per_turn = Eigen::Matrix3d::Zero();  // column k = d_k
+  Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d residual_ratio = Eigen::Vector3d::Constant(std::nan(""));
+  // Standard errors (ceres::Covariance, delta method for the derived
+  // quantities); zero when the covariance was not computed.
+  Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d misalignment_std_deg = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sensor_matrix_std = Eigen::Matrix3d::Zero();
+  double field_elevation_std_deg = 0.0;
+  TurntableStart start;  // the closed-form start
+  TurntableFitSummary summary;
+};
+
+// The fit of model (1) to the step means of turntable data, residuals
+// weighted by each step's standard error (Step::StandardError(); where a
+// step has a single sample or zero spread, the sweep's sine-fit residual
+// RMS per channel). Throws std::invalid_argument for free-rotation data or
+// invalid options; every numerical outcome is a status in the summary.
+TurntableFitResult FitTurntable(const Dataset& data,
+                                const TurntableFitOptions& options = {});
+
+// M = R_mis U_M as above: returns R_mis and sets *upper (if given) to U_M.
+Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
+                                     Eigen::Matrix3d* upper = nullptr);
+// The rotation vector of a rotation matrix, degrees.
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation);
+
+}  // namespace magcal
+
+#endif  // MAGCAL_TURNTABLE_FIT_H_

@@ -1,0 +1,603 @@
+#include "magcal/turntable_fit.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+
+#include <ceres/ceres.h>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include "internal/turntable_cost.h"
+
+namespace magcal {
+namespace {
+constexpr double kDegToRad = M_PI / 180.0;
+constexpr double kRadToDeg = 180.0 / M_PI;
+// Relative floor of the residual weights and of the step noise, times the
+// largest sine-fit amplitude: keeps noise-free data finite.
+constexpr double kRelativeNoiseFloor = 1e-9;
+
+std::string Fmt(const char* format, double a) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, format, a);
+  return buf;
+}
+
+double WrapPi(double a) { return std::remainder(a, 2.0 * M_PI); }
+
+// One sweep as the fit sees it: its steps with the angles in the fit's
+// direction, its sine-fit constants and the weights.
+struct SweepData {
+  Sweep sweep = Sweep::kNone;
+  std::vector<Step> steps;
+  SweepConstants constants;
+  double mid_deg = 0.0;
+};
+
+// Steps with every angle negated when `reverse`.
+std::vector<Step> Directed(std::vector<Step> steps, bool reverse) {
+  if (reverse) {
+    for (Step& s : steps) s.angle_deg = -s.angle_deg;
+  }
+  return steps;
+}
+
+SweepData MakeSweep(Sweep k, std::vector<Step> steps) {
+  SweepData d;
+  d.sweep = k;
+  d.steps = std::move(steps);
+  d.constants = SineFitSweepConstants(k, d.steps);
+  double lo = d.steps.front().angle_deg, hi = lo;
+  for (const Step& s : d.steps) {
+    lo = std::min(lo, s.angle_deg);
+    hi = std::max(hi, s.angle_deg);
+  }
+  d.mid_deg = 0.5 * (lo + hi);
+  return d;
+}
+
+double NoiseFloor(const std::vector<SweepData>& sweeps) {
+  double scale = 0.0;
+  for (const SweepData& d : sweeps) {
+    scale = std::max(scale, d.constants.amplitude.maxCoeff());
+    scale = std::max(scale, d.constants.offset.cwiseAbs().maxCoeff());
+  }
+  return kRelativeNoiseFloor * std::max(scale, 1e-300);
+}
+
+// The sweep's step noise: RMS over channels of the sine-fit residual RMS.
+double StepNoise(const SweepData& d, double floor) {
+  return std::max(std::sqrt(d.constants.residual_rms.squaredNorm() / 3.0), floor);
+}
+
+// The standard error used to weight one step: the step's own where it has
+// several samples and a spread, else the sweep's sine-fit residual RMS.
+Eigen::Vector3d StepSigma(const Step& s, const SweepData& d, double floor) {
+  const Eigen::Vector3d se = s.StandardError();
+  Eigen::Vector3d sigma;
+  for (int j = 0; j < 3; ++j) {
+    sigma(j) = (s.count > 1 && se(j) > floor)
+                   ? se(j)
+                   : std::max(d.constants.residual_rms(j), floor);
+  }
+  return sigma;
+}
+
+// The parameters of model (1) in Ceres's layout.
+struct Parameters {
+  std::array<double, 9> w{};  // row-major
+  std::array<double, 3> o{};
+  double elevation = 0.0;
+  std::array<double, 3> zero{};                  // per sweep index
+  std::array<std::array<double, 3>, 3> drift{};  // per sweep index
+
+  Eigen::Matrix3d W() const {
+    return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data());
+  }
+  void SetW(const Eigen::Matrix3d& m) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data()) = m;
+  }
+};
+
+// The outcome of one fit of model (1) with fixed directions.
+struct FitOnce {
+  Parameters p;
+  TurntableStart start;
+  ceres::Solver::Summary ceres;
+  bool solved = false;
+  double cost = 0.0;
+  Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d ratio = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Matrix<double, 13, 13> covariance = Eigen::Matrix<double, 13, 13>::Zero();
+  bool covariance_ok = false;
+  int residual_count = 0;
+  int parameter_count = 0;
+};
+
+FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
+            const TurntableFitOptions& options, bool covariance) {
+  FitOnce f;
+  std::vector<SweepConstants> constants;
+  for (const SweepData& d : sweeps) constants.push_back(d.constants);
+  f.start = ComputeTurntableStart(constants, magnitude);
+  if (!f.start.ok()) return f;
+
+  Parameters& p = f.p;
+  p.SetW(f.start.w);
+  for (int j = 0; j < 3; ++j) p.o[j] = f.start.offset(j);
+  p.elevation = f.start.elevation_rad;
+  for (const SweepData& d : sweeps) {
+    p.zero[SweepIndex(d.sweep)] = f.start.zero_rad(SweepIndex(d.sweep));
+  }
+
+  const double floor = NoiseFloor(sweeps);
+  ceres::Problem problem;
+  for (const SweepData& d : sweeps) {
+    const int k = SweepIndex(d.sweep);
+    for (const Step& s : d.steps) {
+      problem.AddResidualBlock(
+          internal::TurntableStepCost::Create(
+              k, s.angle_deg * kDegToRad, (s.angle_deg - d.mid_deg) / 360.0,
+              s.mean, StepSigma(s, d, floor), magnitude),
+          nullptr, p.w.data(), p.o.data(), &p.elevation, &p.zero[k],
+          p.drift[k].data());
+      f.residual_count += 3;
+    }
+    if (!options.fit_drift) problem.SetParameterBlockConstant(p.drift[k].data());
+  }
+  const int n_sweeps = static_cast<int>(sweeps.size());
+  f.parameter_count = 13 + n_sweeps * (options.fit_drift ? 4 : 1);
+
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.max_num_iterations = options.max_iterations;
+  solver.function_tolerance = options.function_tolerance;
+  solver.gradient_tolerance = options.gradient_tolerance;
+  solver.parameter_tolerance = options.parameter_tolerance;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  ceres::Solve(solver, &problem, &f.ceres);
+  f.solved = f.ceres.IsSolutionUsable() &&
+             f.ceres.termination_type != ceres::NO_CONVERGENCE;
+  f.cost = f.ceres.final_cost;
+
+  // The branch and ranges of the gauge (header): trace(W) > 0,
+  // e in [-90, 90] deg, zeros in (-180, 180] deg.
+  if (p.W().trace() < 0.0) {
+    p.SetW(-p.W());
+    p.elevation = -p.elevation;
+    for (double& z : p.zero) z += M_PI;
+  }
+  p.elevation = WrapPi(p.elevation);
+  if (std::cos(p.elevation) < 0.0) {  // f_p < 0: the same field, turned 180
+    p.elevation = WrapPi(M_PI - p.elevation);
+    for (double& z : p.zero) z += M_PI;
+  }
+  for (double& z : p.zero) z = WrapPi(z);
+
+  // Unweighted residuals per sweep, against the sweep's step noise.
+  for (const SweepData& d : sweeps) {
+    const int k = SweepIndex(d.sweep);
+    double sum = 0.0;
+    for (const Step& s : d.steps) {
+      const Eigen::Vector3d b = TurntableReading<double>(
+          k, p.w.data(), p.o.data(), magnitude, p.elevation,
+          s.angle_deg * kDegToRad + p.zero[k], p.drift[k].data(),
+          (s.angle_deg - d.mid_deg) / 360.0);
+      sum += (b - s.mean).squaredNorm();
+    }
+    f.residual_rms(k) = std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
+    f.step_noise(k) = StepNoise(d, floor);
+    f.ratio(k) = f.residual_rms(k) / f.step_noise(k);
+  }
+
+  if (covariance && f.solved) {
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = ceres::DENSE_SVD;
+    copt.num_threads = 1;
+    ceres::Covariance cov(copt);
+    const std::vector<const double*> blocks = {p.w.data(), p.o.data(), &p.elevation};
+    if (cov.Compute(blocks, &problem)) {
+      Eigen::Matrix<double, 13, 13, Eigen::RowMajor> c;
+      f.covariance_ok = cov.GetCovarianceMatrix(blocks, c.data());
+      f.covariance = c;
+    }
+  }
+  return f;
+}
+
+std::string SweepList(const std::vector<Sweep>& sweeps) {
+  std::string s;
+  for (std::size_t i = 0; i < sweeps.size(); ++i) {
+    if (i > 0) s += (i + 1 == sweeps.size()) ? " and " : ", ";
+    s += ToString(sweeps[i]);
+  }
+  return s;
+}
+
+// Sweeps whose residual exceeds the limit, worst first.
+std::vector<Sweep> BadSweeps(const FitOnce& f, double limit) {
+  std::vector<Sweep> bad;
+  for (Sweep k : kAllSweeps) {
+    const double r = f.ratio(SweepIndex(k));
+    if (std::isfinite(r) && r > limit) bad.push_back(k);
+  }
+  std::sort(bad.begin(), bad.end(), [&](Sweep a, Sweep b) {
+    return f.ratio(SweepIndex(a)) > f.ratio(SweepIndex(b));
+  });
+  return bad;
+}
+
+// The sweeps whose angles are reversed, given a W fitted with all angles
+// reversed (`all_reversed`) or as recorded: flipping the sign of column j of
+// W toggles the direction of the two sweeps other than j (conjugation of
+// R_k by the reflection of axis j), so the signs of diag(W) say which
+// reversals give a W with a positive diagonal.
+std::vector<Sweep> ReversalsFromSigns(const Eigen::Matrix3d& w, bool all_reversed) {
+  std::array<bool, 3> reversed = {all_reversed, all_reversed, all_reversed};
+  for (int j = 0; j < 3; ++j) {
+    if (w(j, j) < 0.0) {
+      for (int k = 0; k < 3; ++k) {
+        if (k != j) reversed[k] = !reversed[k];
+      }
+    }
+  }
+  std::vector<Sweep> out;
+  for (int k = 0; k < 3; ++k) {
+    if (reversed[k]) out.push_back(kAllSweeps[k]);
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* ToString(TurntableFitStatus status) {
+  switch (status) {
+    case TurntableFitStatus::kNotRun: return "not_run";
+    case TurntableFitStatus::kConverged: return "converged";
+    case TurntableFitStatus::kNoConvergence: return "no_convergence";
+    case TurntableFitStatus::kTooFewSweeps: return "too_few_sweeps";
+    case TurntableFitStatus::kStartFailed: return "start_failed";
+    case TurntableFitStatus::kLargeResiduals: return "large_residuals";
+    case TurntableFitStatus::kAnglesReversed: return "angles_reversed";
+  }
+  return "unknown";
+}
+
+bool TurntableFitOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error) *error = why;
+    return false;
+  };
+  if (!(field_magnitude == field_magnitude)) return fail("field_magnitude is NaN");
+  if (!(max_residual_ratio > 0.0)) return fail("max_residual_ratio must be > 0");
+  if (!(reversed_cost_fraction > 0.0 && reversed_cost_fraction <= 1.0)) {
+    return fail("reversed_cost_fraction must be in (0, 1]");
+  }
+  if (max_iterations < 0) return fail("max_iterations must be >= 0");
+  if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
+      !(parameter_tolerance >= 0.0)) {
+    return fail("tolerances must be >= 0");
+  }
+  return true;
+}
+
+std::string TurntableFitSummary::BriefReport() const {
+  std::string s = std::string("Known-angle turntable fit: ") + ToString(status);
+  if (status == TurntableFitStatus::kNotRun) return s + ". " + failure;
+  s += Fmt(", %d iterations", iterations);
+  s += Fmt(", cost %.6g", initial_cost) + Fmt(" -> %.6g", final_cost);
+  s += Fmt(", reduced chi2 %.4g", reduced_chi2);
+  if (!failure.empty()) s += ". " + failure;
+  return s;
+}
+
+TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
+                                     double field_magnitude) {
+  TurntableStart r;
+  r.field_magnitude = field_magnitude > 0.0 ? field_magnitude : 1.0;
+  std::array<const SweepConstants*, 3> by_axis = {nullptr, nullptr, nullptr};
+  for (const SweepConstants& s : sweeps) {
+    if (s.sweep == Sweep::kNone) continue;
+    by_axis[SweepIndex(s.sweep)] = &s;
+  }
+  std::vector<int> present;
+  for (int k = 0; k < 3; ++k) {
+    if (by_axis[k]) present.push_back(k);
+  }
+  if (present.size() < 2) {
+    r.failure = "the known-angle start needs sweeps about two or three distinct axes";
+    return r;
+  }
+  // Unknowns x = (cos psi_k, sin psi_k) for each present sweep, slot 2 i.
+  const int n = static_cast<int>(present.size());
+  std::array<int, 3> slot = {-1, -1, -1};
+  for (int i = 0; i < n; ++i) slot[present[i]] = i;
+  // Column j of f_p W from sweep k, as a 3 x 2 map of (cos psi_k, sin psi_k):
+  // f_p W_p = u c - v s, f_p W_q = -u s - v c.
+  auto column_map = [&](int k, int j) {
+    const SweepConstants& s = *by_axis[k];
+    Eigen::Matrix<double, 3, 2> a;
+    if (j == (k + 1) % 3) {
+      a.col(0) = s.cos_coefficient;
+      a.col(1) = -s.sin_coefficient;
+    } else {
+      a.col(0) = -s.sin_coefficient;
+      a.col(1) = -s.cos_coefficient;
+    }
+    return a;
+  };
+  // Equate the two copies of each column seen in two sweeps.
+  std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> rows;
+  for (int j = 0; j < 3; ++j) {
+    const int k1 = (j + 2) % 3, k2 = (j + 1) % 3;  // j = p of k1, q of k2
+    if (slot[k1] < 0 || slot[k2] < 0) continue;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> block =
+        Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, 2 * n);
+    block.middleCols<2>(2 * slot[k1]) = column_map(k1, j);
+    block.middleCols<2>(2 * slot[k2]) = -column_map(k2, j);
+    rows.push_back(block);
+  }
+  Eigen::MatrixXd a(3 * rows.size(), 2 * n);
+  for (std::size_t i = 0; i < rows.size(); ++i) a.middleRows<3>(3 * i) = rows[i];
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (!(sv(0) > 0.0)) {
+    r.failure = "the sweeps' sine coefficients are all zero: nothing turns";
+    return r;
+  }
+  r.phase_residual = a.rows() >= a.cols() ? sv(sv.size() - 1) / sv(0) : 0.0;
+  Eigen::VectorXd x = svd.matrixV().col(2 * n - 1);
+  for (int i = 0; i < n; ++i) {
+    const double norm = x.segment<2>(2 * i).norm();
+    if (!(norm > 1e-3 / std::sqrt(static_cast<double>(n)))) {
+      r.failure = std::string("the phase of sweep ") + "xyz"[present[i]] +
+                  " is undetermined (the field along the turntable axis?)";
+      return r;
+    }
+    x.segment<2>(2 * i) /= norm;
+  }
+  // f_p W, each column averaged over the sweeps in which it turns.
+  auto scaled_w = [&](const Eigen::VectorXd& xs) {
+    Eigen::Matrix3d wp = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < 3; ++j) {
+      int count = 0;
+      for (int k : present) {
+        if (k == j) continue;
+        wp.col(j) += column_map(k, j) * xs.segment<2>(2 * slot[k]);
+        ++count;
+      }
+      wp.col(j) /= count;
+    }
+    return wp;
+  };
+  Eigen::Matrix3d wp = scaled_w(x);
+  if (wp.trace() < 0.0) {  // the branch trace(W) > 0 of the header
+    x = -x;
+    wp = -wp;
+  }
+  // c_k = o + t (f_p W)_k, t = f_a / f_p: linear least squares in (o, t).
+  Eigen::MatrixXd g(3 * n, 4);
+  Eigen::VectorXd c(3 * n);
+  for (int i = 0; i < n; ++i) {
+    const int k = present[i];
+    g.block<3, 3>(3 * i, 0).setIdentity();
+    g.block<3, 1>(3 * i, 3) = wp.col(k);
+    c.segment<3>(3 * i) = by_axis[k]->offset;
+  }
+  const Eigen::Vector4d ot = g.colPivHouseholderQr().solve(c);
+  r.offset = ot.head<3>();
+  r.elevation_rad = std::atan(ot(3));
+  const double f_p = r.field_magnitude * std::cos(r.elevation_rad);
+  r.w = wp / f_p;
+  for (int i = 0; i < n; ++i) {
+    r.zero_rad(present[i]) = std::atan2(x(2 * i + 1), x(2 * i));
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> wsvd(r.w);
+  const Eigen::Vector3d ws = wsvd.singularValues();
+  if (!(ws(2) > 1e-9 * ws(0))) {
+    r.failure = "the start's sensor matrix is singular";
+  }
+  return r;
+}
+
+Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
+                                     Eigen::Matrix3d* upper) {
+  const Eigen::Matrix3d u = ToGauge(m, Gauge::kUpperTriangular);
+  if (upper) *upper = u;
+  return m * u.inverse();
+}
+
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation) {
+  const Eigen::AngleAxisd aa(rotation);
+  return aa.axis() * aa.angle() * kRadToDeg;
+}
+
+TurntableFitResult FitTurntable(const Dataset& data,
+                                const TurntableFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) {
+    throw std::invalid_argument("FitTurntable: " + why);
+  }
+  if (data.kind != DataKind::kTurntable) {
+    throw std::invalid_argument(
+        "FitTurntable: needs turntable data (sweep and angle columns)");
+  }
+  TurntableFitResult r;
+  TurntableFitSummary& sum = r.summary;
+  sum.failure.clear();
+  const double magnitude = options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
+  r.field_magnitude = magnitude;
+
+  std::vector<SweepData> sweeps;
+  for (Sweep k : data.SweepsPresent()) {
+    std::vector<Step> steps = data.StepsOf(k);
+    if (steps.size() < 3) {
+      sum.status = TurntableFitStatus::kTooFewSweeps;
+      sum.failure = std::string("sweep ") + ToString(k) + " has " +
+                    std::to_string(steps.size()) + " steps; at least 3 are needed";
+      return r;
+    }
+    sweeps.push_back(MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
+  }
+  if (sweeps.size() < 2) {
+    sum.status = TurntableFitStatus::kTooFewSweeps;
+    sum.failure =
+        "the known-angle fit needs sweeps about two or three distinct axes";
+    return r;
+  }
+
+  FitOnce f = Fit(sweeps, magnitude, options, options.compute_covariance);
+  r.start = f.start;
+  if (!f.start.ok()) {
+    sum.status = TurntableFitStatus::kStartFailed;
+    sum.failure = "closed-form start failed: " + f.start.failure;
+    return r;
+  }
+  sum.ceres_report = f.ceres.BriefReport();
+  sum.iterations = static_cast<int>(f.ceres.iterations.size()) - 1;
+  sum.initial_cost = f.ceres.initial_cost;
+  sum.final_cost = f.ceres.final_cost;
+  sum.residual_count = f.residual_count;
+  sum.parameter_count = f.parameter_count;
+  const int dof = f.residual_count - f.parameter_count;
+  sum.reduced_chi2 = dof > 0 ? 2.0 * f.cost / dof : std::nan("");
+
+  // The result.
+  const Parameters& p = f.p;
+  r.sensor_matrix = p.W();
+  r.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
+  r.calibration.offset = r.offset;
+  const double det = r.sensor_matrix.determinant();
+  if (det != 0.0) r.calibration.matrix = r.sensor_matrix.inverse();
+  r.gauge_free = GaugeFreeFromSensor(r.sensor_matrix, r.offset);
+  r.field_elevation_deg = p.elevation * kRadToDeg;
+  for (const SweepData& d : sweeps) {
+    const int k = SweepIndex(d.sweep);
+    r.angle_zero_deg(k) = p.zero[k] * kRadToDeg;
+    r.drift_per_turn.col(k) = Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
+  }
+  r.residual_rms = f.residual_rms;
+  r.step_noise = f.step_noise;
+  r.residual_ratio = f.ratio;
+  auto misalignment = [](const Eigen::Matrix3d& w) {
+    return RotationVectorDeg(MisalignmentRotation(w.inverse()));
+  };
+  if (det > 0.0) {
+    r.misalignment_rotation =
+        MisalignmentRotation(r.calibration.matrix, &r.upper_triangular);
+    r.misalignment_deg = RotationVectorDeg(r.misalignment_rotation);
+  } else {
+    r.misalignment_deg.setConstant(std::nan(""));
+    sum.warnings.push_back(
+        "det W <= 0: a sensor axis is reversed (with two sweeps, or the "
+        "angles are); no misalignment rotation");
+  }
+
+  // Standard errors: Cov(W, o, e) from Ceres, the delta method for the rest.
+  sum.covariance_ok = f.covariance_ok;
+  if (options.compute_covariance && !f.covariance_ok && f.solved) {
+    sum.warnings.push_back("ceres::Covariance failed: no standard errors");
+  }
+  if (f.covariance_ok) {
+    const Eigen::Matrix<double, 13, 13>& c = f.covariance;
+    for (int j = 0; j < 3; ++j) r.offset_std(j) = std::sqrt(c(9 + j, 9 + j));
+    for (int i = 0; i < 9; ++i) {
+      r.sensor_matrix_std(i / 3, i % 3) = std::sqrt(c(i, i));
+    }
+    r.field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
+    const Eigen::Matrix<double, 9, 9> cw = c.topLeftCorner<9, 9>();
+    // s_j = sqrt(sum_l W_jl^2): ds_j / dW_jl = W_jl / s_j.
+    Eigen::Matrix<double, 3, 9> js = Eigen::Matrix<double, 3, 9>::Zero();
+    for (int j = 0; j < 3; ++j) {
+      for (int l = 0; l < 3; ++l) {
+        js(j, 3 * j + l) = r.sensor_matrix(j, l) / r.gauge_free.sensitivity(j);
+      }
+    }
+    r.sensitivity_std = (js * cw * js.transpose()).diagonal().cwiseSqrt();
+    if (det > 0.0) {
+      // Central differences of the misalignment with respect to W.
+      Eigen::Matrix<double, 3, 9> jm;
+      const double h = 1e-6 * r.sensor_matrix.cwiseAbs().maxCoeff();
+      for (int i = 0; i < 9; ++i) {
+        Eigen::Matrix3d plus = r.sensor_matrix, minus = r.sensor_matrix;
+        plus(i / 3, i % 3) += h;
+        minus(i / 3, i % 3) -= h;
+        jm.col(i) = (misalignment(plus) - misalignment(minus)) / (2.0 * h);
+      }
+      r.misalignment_std_deg = (jm * cw * jm.transpose()).diagonal().cwiseSqrt();
+    }
+  }
+
+  // Named outcome. Large residuals come first: a model that does not fit
+  // often also stops Ceres on the iteration limit.
+  const std::vector<Sweep> bad = BadSweeps(f, options.max_residual_ratio);
+  if (!bad.empty()) {
+    sum.status = TurntableFitStatus::kLargeResiduals;
+    std::string s;
+    for (Sweep k : bad) {
+      if (!s.empty()) s += "; ";
+      s += std::string("sweep ") + ToString(k) + " residual RMS " +
+           Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
+    }
+    sum.failure = s + ": wrong mount or reversed angles?";
+    if (!f.solved) sum.failure += " (Ceres: " + f.ceres.message + ")";
+  } else if (!f.solved) {
+    sum.status = TurntableFitStatus::kNoConvergence;
+    sum.failure = "Ceres did not converge: " + f.ceres.message;
+  } else {
+    sum.status = TurntableFitStatus::kConverged;
+    const std::vector<Sweep> pairs = ReversalsFromSigns(r.sensor_matrix, false);
+    if (!pairs.empty()) {
+      sum.warnings.push_back(
+          "W has negative diagonal entries: the data fit equally well with "
+          "the angles of sweeps " + SweepList(pairs) +
+          " reversed and a W with a positive diagonal (a sensor turned 180 "
+          "deg on the fixture, or channel signs reversed)");
+    }
+  }
+  // Would theta -> -theta fit much better? Reversing one sweep's angles is
+  // equivalent to reversing all three with the sign of one column of W
+  // flipped (conjugation by a reflection), so a single fit with all angles
+  // reversed tests every odd set of reversals; the signs of the diagonal of
+  // its W then say which sweeps turned the other way.
+  if (sum.status == TurntableFitStatus::kLargeResiduals && options.check_reversed &&
+      sweeps.size() >= 3) {
+    std::vector<SweepData> flipped;
+    for (const SweepData& d : sweeps) {
+      flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
+    }
+    const FitOnce g = Fit(flipped, magnitude, options, false);
+    if (g.start.ok()) {
+      sum.reversed_cost = g.cost;
+      if (g.cost < options.reversed_cost_fraction * f.cost &&
+          BadSweeps(g, options.max_residual_ratio).empty()) {
+        sum.status = TurntableFitStatus::kAnglesReversed;
+        const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
+        sum.failure += " With the angles reversed (theta -> -theta) the fit's cost is " +
+                       Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
+        if (reversed.size() == 3) {
+          sum.failure +=
+              ": the table turns the other way than MATH.md section 2 (rerun "
+              "with the angles reversed).";
+        } else {
+          sum.failure += "; with the sensor axes along the fixture axes, sweep " +
+                         SweepList(reversed) +
+                         " turned the other way: its sensor axis was mounted "
+                         "against the turntable axis, or its angles were "
+                         "recorded the other way.";
+        }
+      }
+    }
+  }
+  return r;
+}
+
+}  // namespace magcal

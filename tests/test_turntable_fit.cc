@@ -1,0 +1,425 @@
+#include "magcal/turntable_fit.h"
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <ceres/gradient_checker.h>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <gtest/gtest.h>
+
+#include "internal/turntable_cost.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::EigenNear;
+constexpr double kDegToRad = M_PI / 180.0;
+
+// A sensor with scale differences, non-orthogonality and a misalignment of
+// about 1.5 deg to the fixture: W = U R^T (the header's convention), U upper
+// triangular and not round, R a rotation of 1.5 deg about a skew axis.
+Eigen::Matrix3d MisalignedRotation() {
+  return Eigen::AngleAxisd(1.5 * kDegToRad,
+                           Eigen::Vector3d(0.31, -0.78, 0.55).normalized())
+      .toRotationMatrix();
+}
+SensorModel MisalignedSensor() {
+  SensorModel s = testing::NonDiagonalSensor();
+  Eigen::Matrix3d u;
+  u << 1.0731, 0.0213, -0.0147,
+       0.0, 0.9418, 0.0311,
+       0.0, 0.0, 1.1123;
+  s.w = u * MisalignedRotation().transpose();
+  return s;
+}
+
+// The truth in the fit's gauge (header): e from f_a = F sin e, phi from the
+// perpendicular part, zero_k = angle_zero_deg[k] - phi.
+struct Truth {
+  double elevation_rad = 0.0;
+  double phi_rad = 0.0;
+};
+Truth TruthOf(const FieldModel& field) {
+  const Eigen::Vector3d f = field.InTable();
+  Truth t;
+  t.elevation_rad = std::asin(f(0) / field.magnitude);
+  t.phi_rad = std::atan2(f(2), f(1));
+  return t;
+}
+
+struct Case {
+  double axis_azimuth_deg;
+  double sweep_deg;
+};
+
+SimulatorOptions Experiment(const Case& c, const SensorModel& sensor) {
+  SimulatorOptions sim;
+  sim.sensor = sensor;
+  sim.field.magnitude = 48.37;
+  sim.field.inclination_deg = 63.71;
+  sim.field.axis_azimuth_deg = c.axis_azimuth_deg;
+  sim.sweep_deg = c.sweep_deg;
+  sim.samples_per_step = 1;
+  sim.angle_zero_deg = {7.3, -21.9, 133.4};
+  return sim;
+}
+
+TurntableFitOptions Known(double magnitude) {
+  TurntableFitOptions o;
+  o.field_magnitude = magnitude;
+  return o;
+}
+
+// --- The model ---------------------------------------------------------------
+
+TEST(TurntableModel, FieldInSensorIsTheSimulatorsConvention) {
+  // MATH.md section 2: B = R_k(-theta) C_k f_table, as FieldInSensor.
+  FieldModel field;
+  field.magnitude = 51.3;
+  field.inclination_deg = 58.2;
+  field.axis_azimuth_deg = 33.7;
+  for (Sweep k : kAllSweeps) {
+    for (double theta_deg : {0.0, 17.3, 101.0, -245.6}) {
+      const Eigen::Vector3d expected = FieldInSensor(field, k, theta_deg);
+      const Eigen::Vector3d actual = TurntableFieldInSensor<double>(
+          SweepIndex(k), field.InTable(), theta_deg * kDegToRad);
+      EXPECT_TRUE(EigenNear(actual, expected, 1e-13)) << ToString(k) << theta_deg;
+    }
+  }
+}
+
+TEST(TurntableModel, ZeroResidualAtTheTruth) {
+  const SensorModel sensor = MisalignedSensor();
+  const SimulatorOptions sim = Experiment({31.0, 360.0}, sensor);
+  const Dataset data = SimulateTurntable(sim);
+  const Truth t = TruthOf(sim.field);
+  std::array<double, 9> w;
+  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data()) = sensor.w;
+  const double drift[3] = {0.0, 0.0, 0.0};
+  double elevation = t.elevation_rad;
+  double max_residual = 0.0;
+  for (const Step& s : data.steps) {
+    const int k = SweepIndex(s.sweep);
+    double zero = sim.angle_zero_deg[k] * kDegToRad - t.phi_rad;
+    const internal::TurntableStepCost cost(k, s.angle_deg * kDegToRad, 0.3,
+                                           s.mean, Eigen::Vector3d::Ones(),
+                                           sim.field.magnitude);
+    double r[3];
+    ASSERT_TRUE(cost(w.data(), sensor.offset.data(), &elevation, &zero, drift, r));
+    for (double x : r) max_residual = std::max(max_residual, std::abs(x));
+  }
+  EXPECT_LT(max_residual, 1e-12);
+}
+
+TEST(TurntableModel, AutodiffJacobianMatchesNumeric) {
+  const Eigen::Vector3d mean(12.3, -40.1, 7.7), sigma(0.011, 0.013, 0.009);
+  for (int k = 0; k < 3; ++k) {
+    std::unique_ptr<ceres::CostFunction> cost(internal::TurntableStepCost::Create(
+        k, 1.234 + k, -0.217, mean, sigma, 48.37));
+    const Eigen::Matrix3d w = MisalignedSensor().w;
+    std::array<double, 9> wp;
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wp.data()) = w;
+    double o[3] = {3.7, -1.3, 0.45};
+    double elevation = 0.41, zero = -0.77;
+    double drift[3] = {0.02, -0.013, 0.007};
+    const double* params[5] = {wp.data(), o, &elevation, &zero, drift};
+    const std::vector<const ceres::Manifold*> manifolds(5, nullptr);
+    ceres::NumericDiffOptions nd;
+    ceres::GradientChecker checker(cost.get(), &manifolds, nd);
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
+  }
+}
+
+TEST(TurntableModel, MisalignmentIsTheRotationOfTheRqDecomposition) {
+  const SensorModel s = MisalignedSensor();
+  Eigen::Matrix3d upper;
+  const Eigen::Matrix3d r = MisalignmentRotation(s.w.inverse(), &upper);
+  EXPECT_TRUE(EigenNear(r, MisalignedRotation(), 1e-13));
+  EXPECT_NEAR(upper(1, 0), 0.0, 0.0);
+  EXPECT_TRUE(EigenNear(r * upper, s.w.inverse(), 1e-13));
+  const Eigen::Vector3d v = RotationVectorDeg(r);
+  EXPECT_NEAR(v.norm(), 1.5, 1e-12);
+}
+
+// --- Noise-free recovery -------------------------------------------------------
+
+class NoiseFree : public ::testing::TestWithParam<Case> {};
+
+void ExpectTruth(const SimulatorOptions& sim, const Eigen::Matrix3d& w,
+                 const Eigen::Vector3d& o, double elevation_rad,
+                 const Eigen::Vector3d& zero_rad, double tol) {
+  const Truth t = TruthOf(sim.field);
+  EXPECT_TRUE(EigenNear(w, sim.sensor.w, tol));
+  EXPECT_TRUE(EigenNear(o, sim.sensor.offset, tol));
+  EXPECT_NEAR(elevation_rad, t.elevation_rad, tol);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(std::remainder(zero_rad(k) - (sim.angle_zero_deg[k] * kDegToRad - t.phi_rad),
+                               2 * M_PI),
+                0.0, tol)
+        << "sweep " << k;
+  }
+}
+
+TEST_P(NoiseFree, ClosedFormStartIsExact) {
+  const SimulatorOptions sim = Experiment(GetParam(), MisalignedSensor());
+  const Dataset data = SimulateTurntable(sim);
+  std::vector<SweepConstants> c;
+  for (Sweep k : kAllSweeps) c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
+  const TurntableStart s = ComputeTurntableStart(c, sim.field.magnitude);
+  ASSERT_TRUE(s.ok()) << s.failure;
+  ExpectTruth(sim, s.w, s.offset, s.elevation_rad, s.zero_rad, 1e-9);
+  EXPECT_LT(s.phase_residual, 1e-12);
+}
+
+TEST_P(NoiseFree, FitRecoversAllTwelveParameters) {
+  const SimulatorOptions sim = Experiment(GetParam(), MisalignedSensor());
+  const Dataset data = SimulateTurntable(sim);
+  const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  ExpectTruth(sim, r.sensor_matrix, r.offset, r.field_elevation_deg * kDegToRad,
+              r.angle_zero_deg * kDegToRad, 1e-9);
+  const Eigen::Vector3d misalignment_deg = RotationVectorDeg(MisalignedRotation());
+  EXPECT_TRUE(EigenNear(r.misalignment_deg, misalignment_deg, 1e-9));
+  EXPECT_TRUE(EigenNear(r.calibration.matrix, sim.sensor.w.inverse(), 1e-9));
+  for (int k = 0; k < 3; ++k) EXPECT_LT(r.residual_rms(k), 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AxisAndSweepLength, NoiseFree,
+    ::testing::Values(Case{90.0, 360.0}, Case{45.0, 360.0}, Case{0.0, 360.0},
+                      Case{90.0, 450.0}, Case{45.0, 450.0}, Case{0.0, 450.0}),
+    [](const ::testing::TestParamInfo<Case>& info) {
+      return "azimuth" + std::to_string(static_cast<int>(info.param.axis_azimuth_deg)) +
+             "_sweep" + std::to_string(static_cast<int>(info.param.sweep_deg));
+    });
+
+TEST(TurntableFit, TwoSweepsSuffice) {
+  SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());
+  sim.sweeps = "xz";
+  const TurntableFitResult r = FitTurntable(SimulateTurntable(sim),
+                                            Known(sim.field.magnitude));
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  EXPECT_TRUE(EigenNear(r.sensor_matrix, sim.sensor.w, 1e-9));
+  EXPECT_TRUE(EigenNear(r.offset, sim.sensor.offset, 1e-9));
+}
+
+TEST(TurntableFit, UnknownMagnitudeFixesTheFieldToOne) {
+  const SimulatorOptions sim = Experiment({0.0, 360.0}, MisalignedSensor());
+  const TurntableFitResult r = FitTurntable(SimulateTurntable(sim), Known(0.0));
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  EXPECT_EQ(r.field_magnitude, 1.0);
+  // The scale of W trades with F: W F is what the data fix.
+  EXPECT_TRUE(EigenNear(r.sensor_matrix, sim.sensor.w * sim.field.magnitude, 1e-9));
+  EXPECT_TRUE(EigenNear(r.offset, sim.sensor.offset, 1e-9));
+}
+
+TEST(TurntableFit, RecoversALinearDriftPerSweep) {
+  const SimulatorOptions sim = Experiment({45.0, 450.0}, MisalignedSensor());
+  Dataset data = SimulateTurntable(sim);
+  const Eigen::Matrix3d drift = (Eigen::Matrix3d() << 0.031, -0.017, 0.009,
+                                 -0.012, 0.027, -0.021,
+                                 0.006, 0.014, -0.033).finished();
+  for (Step& s : data.steps) {
+    // tau = (theta - mid) / 360 turns, mid = middle of the sweep's angles.
+    const double mid = 0.5 * (sim.sweep_deg - sim.step_deg);
+    s.mean += drift.col(SweepIndex(s.sweep)) * (s.angle_deg - mid) / 360.0;
+  }
+  TurntableFitOptions o = Known(sim.field.magnitude);
+  o.fit_drift = true;
+  const TurntableFitResult r = FitTurntable(data, o);
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  EXPECT_TRUE(EigenNear(r.sensor_matrix, sim.sensor.w, 1e-9));
+  EXPECT_TRUE(EigenNear(r.offset, sim.sensor.offset, 1e-9));
+  EXPECT_TRUE(EigenNear(r.drift_per_turn, drift, 1e-9));
+}
+
+// --- Named failures ----------------------------------------------------------
+
+// Step noise of 41 nT (MicroMag, 406 nT per sample, 100 averaged).
+Dataset Noisy(Dataset data, double sigma_step, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sigma_step);
+  for (Step& s : data.steps) {
+    for (int j = 0; j < 3; ++j) s.mean(j) += normal(rng);
+    s.count = 100;
+    s.stddev.setConstant(sigma_step * 10.0);  // standard error = sigma_step
+  }
+  return data;
+}
+
+TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
+  const SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());
+  Dataset data = Noisy(SimulateTurntable(sim), 0.041, 11);
+  for (Step& s : data.steps) s.angle_deg = -s.angle_deg;
+  const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
+  EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed);
+  EXPECT_FALSE(r.summary.IsSolutionUsable());
+  EXPECT_NE(r.summary.failure.find("the table turns the other way"), std::string::npos)
+      << r.summary.failure;
+  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"), std::string::npos)
+      << r.summary.failure;
+
+  TurntableFitOptions o = Known(sim.field.magnitude);
+  o.reverse_angles = true;
+  const TurntableFitResult fixed = FitTurntable(data, o);
+  EXPECT_TRUE(fixed.summary.IsSolutionUsable()) << fixed.summary.BriefReport();
+  // 10 standard errors: a loose check that the reversed fit is the truth.
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(fixed.offset(j), sim.sensor.offset(j), 10 * fixed.offset_std(j));
+  }
+}
+
+TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
+  // Sweep y with the sensor turned 180 deg about its x axis on the fixture
+  // (axis y against the turntable axis): B' = R_x(pi) B. Since
+  // R_x(pi) R_y(-a) = R_y(a) R_x(pi), that is sweep y turned the other way,
+  // with the axial field reversed too (absorbed by the sign of column y of
+  // W in the reversed fit), whatever the axis direction.
+  for (double azimuth_deg : {90.0, 45.0}) {
+    const SimulatorOptions sim = Experiment({azimuth_deg, 360.0}, MisalignedSensor());
+    Dataset data = Noisy(SimulateTurntable(sim), 0.041, 12);
+    const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, -1).asDiagonal();
+    for (Step& s : data.steps) {
+      if (s.sweep != Sweep::kY) continue;
+      const Eigen::Vector3d b = FieldInSensor(
+          sim.field, Sweep::kY, s.angle_deg + sim.angle_zero_deg[1]);
+      s.mean += sim.sensor.w * (flip * b - b);
+    }
+    const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
+    EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed) << azimuth_deg;
+    EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+              std::string::npos);
+    EXPECT_NE(r.summary.failure.find("sweep y turned the other way"), std::string::npos)
+        << r.summary.failure;
+  }
+}
+
+TEST(TurntableFit, WrongFaceMountedIsNamed) {
+  // Sweep y recorded with the z axis along the turntable axis.
+  const SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());
+  Dataset data = Noisy(SimulateTurntable(sim), 0.041, 13);
+  for (Step& s : data.steps) {
+    if (s.sweep != Sweep::kY) continue;
+    s.mean += sim.sensor.w *
+              (FieldInSensor(sim.field, Sweep::kZ, s.angle_deg) -
+               FieldInSensor(sim.field, Sweep::kY, s.angle_deg + sim.angle_zero_deg[1]));
+  }
+  const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
+  EXPECT_FALSE(r.summary.IsSolutionUsable());
+  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"), std::string::npos)
+      << r.summary.failure;
+  EXPECT_NE(r.summary.failure.find("sweep y"), std::string::npos) << r.summary.failure;
+}
+
+TEST(TurntableFit, TooFewSweepsIsAStatus) {
+  SimulatorOptions sim = Experiment({90.0, 360.0}, MisalignedSensor());
+  sim.sweeps = "z";
+  const TurntableFitResult r = FitTurntable(SimulateTurntable(sim));
+  EXPECT_EQ(r.summary.status, TurntableFitStatus::kTooFewSweeps);
+  EXPECT_FALSE(r.summary.failure.empty());
+  EXPECT_THROW(FitTurntable(SimulateFreeRotation(SensorModel(), 48.0, 50, 1)),
+               std::invalid_argument);
+}
+
+// --- Noisy accuracy against the known-angle Cramer-Rao bound ----------------
+
+// MATH.md section 5: I = sum_i J_i^T Sigma^-1 J_i, J_i the Jacobian of the
+// predicted step reading, at the truth, in a gauged chart. The chart here is
+// the simulator's own (W, o, inclination, azimuth, zero_y, zero_z; zero_x
+// fixed removes the azimuth-zero degeneracy), differentiated numerically
+// through FieldInSensor: independent of the fit's model code. The offset is
+// gauge-free, so its bound does not depend on the chart.
+Eigen::Vector3d KnownAngleOffsetBound(const SimulatorOptions& sim,
+                                      const Dataset& clean, double sigma_step) {
+  constexpr int kN = 16;
+  using Vec = Eigen::Matrix<double, kN, 1>;
+  auto predict = [&](const Vec& th, const Step& s) {
+    Eigen::Matrix3d w = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(th.data());
+    FieldModel f = sim.field;
+    f.inclination_deg = th(12);
+    f.axis_azimuth_deg = th(13);
+    const int k = SweepIndex(s.sweep);
+    const double zero = k == 0 ? sim.angle_zero_deg[0] : th(13 + k);
+    return Eigen::Vector3d(w * FieldInSensor(f, s.sweep, s.angle_deg + zero) +
+                           th.segment<3>(9));
+  };
+  Vec truth;
+  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(truth.data()) = sim.sensor.w;
+  truth.segment<3>(9) = sim.sensor.offset;
+  truth(12) = sim.field.inclination_deg;
+  truth(13) = sim.field.axis_azimuth_deg;
+  truth(14) = sim.angle_zero_deg[1];
+  truth(15) = sim.angle_zero_deg[2];
+  Eigen::Matrix<double, kN, kN> info = Eigen::Matrix<double, kN, kN>::Zero();
+  for (const Step& s : clean.steps) {
+    Eigen::Matrix<double, 3, kN> j;
+    for (int i = 0; i < kN; ++i) {
+      const double h = 1e-5 * std::max(1.0, std::abs(truth(i)));
+      Vec plus = truth, minus = truth;
+      plus(i) += h;
+      minus(i) -= h;
+      j.col(i) = (predict(plus, s) - predict(minus, s)) / (2 * h);
+    }
+    info += j.transpose() * j / (sigma_step * sigma_step);
+  }
+  const Eigen::Matrix<double, kN, kN> cov = info.inverse();
+  return cov.diagonal().segment<3>(9).cwiseSqrt();
+}
+
+TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
+  // The seed design (MATH.md section 5): 3 sweeps x 360 steps, axis east-
+  // west, MicroMag noise, 41 nT per step.
+  constexpr double kSigmaStep = 0.041;
+  constexpr int kTrials = 150;
+  SimulatorOptions sim = Experiment({90.0, 360.0}, MisalignedSensor());
+  sim.field.magnitude = 48.5;
+  sim.field.inclination_deg = 64.0;
+  const Dataset clean = SimulateTurntable(sim);
+  const Eigen::Vector3d bound = KnownAngleOffsetBound(sim, clean, kSigmaStep);
+  // Rough scaling of MATH.md section 5: sigma(o_j) ~ sigma_step / sqrt(3 N).
+  EXPECT_NEAR(bound.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0, 0.25);
+  TurntableFitOptions o = Known(sim.field.magnitude);
+  o.check_reversed = false;
+  o.compute_covariance = false;
+  Eigen::Vector3d sq = Eigen::Vector3d::Zero();
+  for (int t = 0; t < kTrials; ++t) {
+    const TurntableFitResult r = FitTurntable(Noisy(clean, kSigmaStep, 1000 + t), o);
+    ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+    sq += (r.offset - sim.sensor.offset).cwiseAbs2();
+  }
+  // Pooled over the three channels, RMSE / bound has a relative standard
+  // error of about 1 / sqrt(2 * 3 * kTrials) = 3.3 % for an efficient
+  // estimator: 1.2x is the limit, 0.85x (4.5 standard errors below
+  // 1) catches a bound or an estimator that is wrong the other way.
+  const double ratio =
+      std::sqrt((sq / kTrials).cwiseQuotient(bound.cwiseAbs2()).mean());
+  EXPECT_LT(ratio, 1.2) << "bound " << bound.transpose();
+  EXPECT_GT(ratio, 0.85) << "bound " << bound.transpose();
+  RecordProperty("offset_rmse_over_crlb", std::to_string(ratio));
+}
+
+TEST(TurntableFit, StandardErrorsMatchTheBound) {
+  // Ceres's covariance at the noisy solution against the bound at the truth:
+  // the same J^T Sigma^-1 J to first order in the noise (41 nT / 48 uT).
+  constexpr double kSigmaStep = 0.041;
+  SimulatorOptions sim = Experiment({0.0, 450.0}, MisalignedSensor());
+  const Dataset clean = SimulateTurntable(sim);
+  const Eigen::Vector3d bound = KnownAngleOffsetBound(sim, clean, kSigmaStep);
+  const TurntableFitResult r =
+      FitTurntable(Noisy(clean, kSigmaStep, 77), Known(sim.field.magnitude));
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.summary.covariance_ok);
+  EXPECT_TRUE(EigenNear(r.offset_std, bound, 0.02 * bound.maxCoeff()));
+  // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.
+  EXPECT_NEAR(r.summary.reduced_chi2, 1.0, 5 * std::sqrt(2.0 / 4050));
+}
+
+}  // namespace
+}  // namespace magcal
