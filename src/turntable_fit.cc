@@ -292,7 +292,7 @@ bool TurntableFitOptions::IsValid(std::string* error) const {
 std::string TurntableFitSummary::BriefReport() const {
   std::string s = std::string("Known-angle turntable fit: ") + ToString(status);
   if (status == TurntableFitStatus::kNotRun) return s + ". " + failure;
-  s += Fmt(", %d iterations", iterations);
+  s += ", " + std::to_string(iterations) + " iterations";
   s += Fmt(", cost %.6g", initial_cost) + Fmt(" -> %.6g", final_cost);
   s += Fmt(", reduced chi2 %.4g", reduced_chi2);
   if (!failure.empty()) s += ". " + failure;

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "cli/turntable_json.h"
 #include "magcal/closed_form.h"
 
 namespace magcal::cli {
@@ -80,7 +81,7 @@ nlohmann::json ToJson(const Eigen::Matrix3d& m) {
 }
 
 CalibrateOutput RunCalibrate(const Dataset& data,
-                             const CalibrateOptions& /*options*/) {
+                             const CalibrateOptions& options) {
   CalibrateOutput out;
   nlohmann::json& j = out.json;
   std::ostringstream report;
@@ -120,6 +121,12 @@ CalibrateOutput RunCalibrate(const Dataset& data,
   } else {
     warnings.push_back(
         "free-rotation data: the closed form needs turntable sweeps");
+  }
+  if (options.turntable) {
+    TurntableFitOptions t;
+    t.field_magnitude = options.field_magnitude;
+    t.reverse_angles = options.reverse_angles;
+    AddTurntableFit(data, t, &j, &warnings, report);
   }
   j["calibration"] = {{"matrix", ToJson(calibration.matrix)},
                       {"offset", ToJson(calibration.offset)},

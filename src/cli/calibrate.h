@@ -14,6 +14,13 @@ namespace magcal::cli {
 
 struct CalibrateOptions {
   // Reserved for the estimators of later issues (--method, --gauge, ...).
+  // --turntable: also run the known-angle fit (turntable_fit.h).
+  bool turntable = false;
+  // --field: the field magnitude F; <= 0 = unknown (the known-angle fit then
+  // fixes F = 1).
+  double field_magnitude = 0.0;
+  // --reverse-angles: the table turns the other way than MATH.md section 2.
+  bool reverse_angles = false;
 };
 
 struct CalibrateOutput {

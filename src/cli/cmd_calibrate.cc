@@ -26,6 +26,14 @@ Runner AddCalibrateCommand(CLI::App& app) {
   cmd->add_option("--json", args->json_path,
                   "Write the result as JSON to this file ('-' = stdout)");
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
+  cmd->add_flag("--turntable", args->options.turntable,
+                "Also run the known-angle fit: all 12 parameters, misalignment "
+                "included (JSON key turntable)");
+  cmd->add_option("--field", args->options.field_magnitude,
+                  "Field magnitude F in calibrated units (0 = unknown: F = 1)");
+  cmd->add_flag("--reverse-angles", args->options.reverse_angles,
+                "The table turns the other way round (angles -> -angles) for "
+                "the known-angle fit");
   AddInputOptions(cmd, &args->input_options);
   return [args]() {
     const Dataset data = ReadCsv(args->input, args->input_options.Resolve());
