@@ -336,8 +336,12 @@ TEST(TurntableFit, TooFewSweepsIsAStatus) {
 // fixed removes the azimuth-zero degeneracy), differentiated numerically
 // through FieldInSensor: independent of the fit's model code. The offset is
 // gauge-free, so its bound does not depend on the chart.
-Eigen::Vector3d KnownAngleOffsetBound(const SimulatorOptions& sim,
-                                      const Dataset& clean, double sigma_step) {
+struct Bound {
+  Eigen::Vector3d offset;
+  Eigen::Vector3d misalignment_deg;
+};
+Bound KnownAngleBound(const SimulatorOptions& sim, const Dataset& clean,
+                      double sigma_step) {
   constexpr int kN = 16;
   using Vec = Eigen::Matrix<double, kN, 1>;
   auto predict = [&](const Vec& th, const Step& s) {
@@ -370,7 +374,23 @@ Eigen::Vector3d KnownAngleOffsetBound(const SimulatorOptions& sim,
     info += j.transpose() * j / (sigma_step * sigma_step);
   }
   const Eigen::Matrix<double, kN, kN> cov = info.inverse();
-  return cov.diagonal().segment<3>(9).cwiseSqrt();
+  Bound b;
+  b.offset = cov.diagonal().segment<3>(9).cwiseSqrt();
+  // W is a parameter of every chart, so its marginal covariance is gauge-
+  // free too; the misalignment's follows by the delta method.
+  Eigen::Matrix<double, 3, 9> jm;
+  for (int i = 0; i < 9; ++i) {
+    const double h = 1e-6;
+    Eigen::Matrix3d plus = sim.sensor.w, minus = sim.sensor.w;
+    plus(i / 3, i % 3) += h;
+    minus(i / 3, i % 3) -= h;
+    jm.col(i) = (RotationVectorDeg(MisalignmentRotation(plus.inverse())) -
+                 RotationVectorDeg(MisalignmentRotation(minus.inverse()))) /
+                (2 * h);
+  }
+  b.misalignment_deg =
+      (jm * cov.topLeftCorner<9, 9>() * jm.transpose()).diagonal().cwiseSqrt();
+  return b;
 }
 
 TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
@@ -382,27 +402,35 @@ TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
   sim.field.magnitude = 48.5;
   sim.field.inclination_deg = 64.0;
   const Dataset clean = SimulateTurntable(sim);
-  const Eigen::Vector3d bound = KnownAngleOffsetBound(sim, clean, kSigmaStep);
+  const Bound bound = KnownAngleBound(sim, clean, kSigmaStep);
   // Rough scaling of MATH.md section 5: sigma(o_j) ~ sigma_step / sqrt(3 N).
-  EXPECT_NEAR(bound.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0, 0.25);
+  EXPECT_NEAR(bound.offset.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0, 0.25);
   TurntableFitOptions o = Known(sim.field.magnitude);
   o.check_reversed = false;
   o.compute_covariance = false;
-  Eigen::Vector3d sq = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d misalignment_deg = RotationVectorDeg(MisalignedRotation());
+  Eigen::Vector3d sq = Eigen::Vector3d::Zero(), sq_mis = Eigen::Vector3d::Zero();
   for (int t = 0; t < kTrials; ++t) {
     const TurntableFitResult r = FitTurntable(Noisy(clean, kSigmaStep, 1000 + t), o);
     ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
     sq += (r.offset - sim.sensor.offset).cwiseAbs2();
+    sq_mis += (r.misalignment_deg - misalignment_deg).cwiseAbs2();
   }
   // Pooled over the three channels, RMSE / bound has a relative standard
   // error of about 1 / sqrt(2 * 3 * kTrials) = 3.3 % for an efficient
   // estimator: 1.2x is the limit, 0.85x (4.5 standard errors below
   // 1) catches a bound or an estimator that is wrong the other way.
   const double ratio =
-      std::sqrt((sq / kTrials).cwiseQuotient(bound.cwiseAbs2()).mean());
-  EXPECT_LT(ratio, 1.2) << "bound " << bound.transpose();
-  EXPECT_GT(ratio, 0.85) << "bound " << bound.transpose();
+      std::sqrt((sq / kTrials).cwiseQuotient(bound.offset.cwiseAbs2()).mean());
+  EXPECT_LT(ratio, 1.2) << "bound " << bound.offset.transpose();
+  EXPECT_GT(ratio, 0.85) << "bound " << bound.offset.transpose();
   RecordProperty("offset_rmse_over_crlb", std::to_string(ratio));
+  // The misalignment, same statistics.
+  const double mis_ratio = std::sqrt(
+      (sq_mis / kTrials).cwiseQuotient(bound.misalignment_deg.cwiseAbs2()).mean());
+  EXPECT_LT(mis_ratio, 1.2) << "bound " << bound.misalignment_deg.transpose();
+  EXPECT_GT(mis_ratio, 0.85) << "bound " << bound.misalignment_deg.transpose();
+  RecordProperty("misalignment_rmse_over_crlb", std::to_string(mis_ratio));
 }
 
 TEST(TurntableFit, StandardErrorsMatchTheBound) {
@@ -411,12 +439,14 @@ TEST(TurntableFit, StandardErrorsMatchTheBound) {
   constexpr double kSigmaStep = 0.041;
   SimulatorOptions sim = Experiment({0.0, 450.0}, MisalignedSensor());
   const Dataset clean = SimulateTurntable(sim);
-  const Eigen::Vector3d bound = KnownAngleOffsetBound(sim, clean, kSigmaStep);
+  const Bound bound = KnownAngleBound(sim, clean, kSigmaStep);
   const TurntableFitResult r =
       FitTurntable(Noisy(clean, kSigmaStep, 77), Known(sim.field.magnitude));
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   ASSERT_TRUE(r.summary.covariance_ok);
-  EXPECT_TRUE(EigenNear(r.offset_std, bound, 0.02 * bound.maxCoeff()));
+  EXPECT_TRUE(EigenNear(r.offset_std, bound.offset, 0.02 * bound.offset.maxCoeff()));
+  EXPECT_TRUE(EigenNear(r.misalignment_std_deg, bound.misalignment_deg,
+                        0.02 * bound.misalignment_deg.maxCoeff()));
   // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.
   EXPECT_NEAR(r.summary.reduced_chi2, 1.0, 5 * std::sqrt(2.0 / 4050));
 }

@@ -134,9 +134,8 @@ Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
 // tan(e), linear in (o, t): 3 equations a sweep, 4 unknowns, solved by
 // linear least squares; then f_p = F cos(e) and W = (f_p W) / f_p. Because
 // the unknown is the ratio t and not f_a itself, the split needs no
-// iteration: one linear solve, exact on noise-free data for any axis
-// direction (an iteration f_a -> f_p = sqrt(F^2 - f_a^2) -> W -> f_a would
-// converge slowly when f_a is large, with the axis north-south).
+// iteration (zero iterations, no stopping rule): one linear solve, exact on
+// noise-free data for any axis direction, north-south included (tested).
 struct TurntableStart {
   Eigen::Matrix3d w = Eigen::Matrix3d::Identity();  // sensor matrix W
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // o
