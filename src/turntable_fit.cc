@@ -256,6 +256,46 @@ std::vector<Sweep> ReversalsFromSigns(const Eigen::Matrix3d& w, bool all_reverse
   return out;
 }
 
+// "The sensor axes lie along the fixture axes": every column j of W has its
+// largest entry on the diagonal, positive. The physical meaning of a known
+// mount; it singles out one of the fits that the symmetries above make
+// equally good (column sign flips, and with two sweeps a 90 deg turn of W).
+bool AxesAlongFixture(const Eigen::Matrix3d& w) {
+  for (int j = 0; j < 3; ++j) {
+    for (int i = 0; i < 3; ++i) {
+      if (i != j && !(w(j, j) > std::abs(w(i, j)))) return false;
+    }
+  }
+  return true;
+}
+
+// RMS residual of sweep d (raw units) under the W, o, e of another fit, the
+// sweep's own zero fitted in closed form: with f_p [W_p W_q] S(psi) = [u v]
+// (ComputeTurntableStart), (cos psi, sin psi) by linear least squares on the
+// six sine coefficients. Drift is not fitted.
+double ResidualGiven(const SweepData& d, const Parameters& p, double magnitude) {
+  const int k = SweepIndex(d.sweep), pa = (k + 1) % 3, qa = (k + 2) % 3;
+  const Eigen::Matrix3d w = p.W();
+  const double f_p = magnitude * std::cos(p.elevation);
+  // u = f_p (W_p c - W_q s), v = f_p (-W_p s - W_q c).
+  Eigen::Matrix<double, 6, 2> a;
+  a.topRows<3>() << f_p * w.col(pa), -f_p * w.col(qa);
+  a.bottomRows<3>() << -f_p * w.col(qa), -f_p * w.col(pa);
+  Eigen::Matrix<double, 6, 1> y;
+  y << d.constants.cos_coefficient, d.constants.sin_coefficient;
+  const Eigen::Vector2d cs = a.colPivHouseholderQr().solve(y);
+  const double zero = std::atan2(cs(1), cs(0));
+  const double no_drift[3] = {0.0, 0.0, 0.0};
+  double sum = 0.0;
+  for (const Step& s : d.steps) {
+    const Eigen::Vector3d b = TurntableReading<double>(
+        k, p.w.data(), p.o.data(), magnitude, p.elevation,
+        s.angle_deg * kDegToRad + zero, no_drift, 0.0);
+    sum += (b - s.mean).squaredNorm();
+  }
+  return std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
+}
+
 }  // namespace
 
 const char* ToString(TurntableFitStatus status) {
@@ -549,6 +589,40 @@ TurntableFitResult FitTurntable(const Dataset& data,
     }
     sum.failure = s + ": wrong mount or reversed angles?";
     if (!f.solved) sum.failure += " (Ceres: " + f.ceres.message + ")";
+    // A least-squares fit spreads one bad sweep's misfit over all three:
+    // find the one sweep without which the other two fit (two suffice).
+    if (sweeps.size() == 3) {
+      int culprit = -1, good = 0;
+      FitOnce pair_fit;
+      for (std::size_t out = 0; out < 3; ++out) {
+        std::vector<SweepData> two;
+        for (std::size_t i = 0; i < 3; ++i) {
+          if (i != out) two.push_back(sweeps[i]);
+        }
+        FitOnce g = Fit(two, magnitude, options, false);
+        if (g.start.ok() && g.solved &&
+            BadSweeps(g, options.max_residual_ratio).empty() &&
+            AxesAlongFixture(g.p.W())) {
+          ++good;
+          culprit = static_cast<int>(out);
+          pair_fit = std::move(g);
+        }
+      }
+      if (good == 1) {
+        const SweepData& d = sweeps[culprit];
+        const int k = SweepIndex(d.sweep);
+        const double ratio = ResidualGiven(d, pair_fit.p, magnitude) / f.step_noise(k);
+        std::vector<Sweep> others;
+        for (const SweepData& e : sweeps) {
+          if (e.sweep != d.sweep) others.push_back(e.sweep);
+        }
+        sum.failure = std::string("sweep ") + ToString(d.sweep) + " residual RMS " +
+                      Fmt("%.3g", ratio) + "x the step noise under the model "
+                      "fitted to sweeps " + SweepList(others) +
+                      ", which fit together: wrong mount or reversed angles? "
+                      "(All three together: " + s + ".)";
+      }
+    }
   } else if (!f.solved) {
     sum.status = TurntableFitStatus::kNoConvergence;
     sum.failure = "Ceres did not converge: " + f.ceres.message;
@@ -561,6 +635,11 @@ TurntableFitResult FitTurntable(const Dataset& data,
           "the angles of sweeps " + SweepList(pairs) +
           " reversed and a W with a positive diagonal (a sensor turned 180 "
           "deg on the fixture, or channel signs reversed)");
+    } else if (!AxesAlongFixture(r.sensor_matrix)) {
+      sum.warnings.push_back(
+          "W is not diagonally dominant: the sensor axes do not lie along "
+          "the fixture axes (sweeps labelled with the wrong axes, or the "
+          "sensor turned on the fixture?)");
     }
   }
   // Would theta -> -theta fit much better? Reversing one sweep's angles is
@@ -586,7 +665,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
         if (reversed.size() == 3) {
           sum.failure +=
               ": the table turns the other way than MATH.md section 2 (rerun "
-              "with the angles reversed).";
+              "with reverse_angles, or --reverse-angles).";
         } else {
           sum.failure += "; with the sensor axes along the fixture axes, sweep " +
                          SweepList(reversed) +

@@ -298,6 +298,8 @@ TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
               std::string::npos);
     EXPECT_NE(r.summary.failure.find("sweep y turned the other way"), std::string::npos)
         << r.summary.failure;
+    EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"), std::string::npos)
+        << r.summary.failure;
   }
 }
 
@@ -315,7 +317,12 @@ TEST(TurntableFit, WrongFaceMountedIsNamed) {
   EXPECT_FALSE(r.summary.IsSolutionUsable());
   EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"), std::string::npos)
       << r.summary.failure;
-  EXPECT_NE(r.summary.failure.find("sweep y"), std::string::npos) << r.summary.failure;
+  // The least-squares misfit is spread over all sweeps; leaving each out
+  // names the one without which the others fit.
+  EXPECT_NE(r.summary.failure.find("sweep y residual RMS"), std::string::npos)
+      << r.summary.failure;
+  EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"), std::string::npos)
+      << r.summary.failure;
 }
 
 TEST(TurntableFit, TooFewSweepsIsAStatus) {
