@@ -537,8 +537,9 @@ TurntableFitResult FitTurntable(const Dataset& data,
   } else {
     r.misalignment_deg.setConstant(std::nan(""));
     sum.warnings.push_back(
-        "det W <= 0: a sensor axis is reversed (with two sweeps, or the "
-        "angles are); no misalignment rotation");
+        "det W <= 0: the fitted sensor axes are left-handed (a channel's "
+        "sign reversed; with only two sweeps, reversed angles look the "
+        "same); no misalignment rotation");
   }
 
   // Standard errors: Cov(W, o, e) from Ceres, the delta method for the rest.

@@ -37,12 +37,27 @@
 // - (W, e, zero_k) -> (-W, -e, zero_k + 180 deg) leaves (1) unchanged (the
 //   field reversed). The fit takes the branch with trace(W) > 0: the sensor
 //   axes point along the fixture axes rather than against them.
-// - Unknown magnitude: the scale of W trades with F. Options::field_magnitude
-//   <= 0 fixes F = 1, so that M = W^-1 calibrates to units of the local field.
+// - Unknown magnitude: the scale of W trades with F.
+//   TurntableFitOptions::field_magnitude <= 0 fixes F = 1, so that
+//   M = W^-1 calibrates to units of the local field.
 // - Nothing else is degenerate when sweeps about two or more distinct axes
 //   are present: the rotation gauge of the norm-only fit is gone.
 //   With only two sweeps, reversing all angles is indistinguishable from a
 //   sensor axis reversed (det W < 0), so the reversal check needs three.
+//
+// Reversed angles and wrong mounts (the named failures). Flipping the sign
+// of column j of W is the same as reversing the angles of the two sweeps
+// other than j (conjugating R_k by the reflection of axis j), and a sensor
+// mounted upside down in sweep k (turned 180 deg about a turning axis) is
+// the same as sweep k turned the other way. So the data fix only the parity
+// of the set of reversed sweeps; which set it is comes from requiring the
+// sensor axes to lie along the fixture axes (each column of W largest and
+// positive on the diagonal). When a sweep's residual exceeds
+// max_residual_ratio times its step noise, FitTurntable (1) fits each pair
+// of sweeps and names the one sweep without which the other two fit, and
+// (2) refits with all angles reversed: if that fits much better, the signs
+// of diag(W) say whether the table turned the other way (all three) or one
+// sweep did (its axis mounted against the turntable axis).
 //
 // Misalignment (the rotation a norm-only fit cannot see): M = W^-1 is
 // factored as M = R_mis U_M with U_M upper triangular with a positive
