@@ -8,5 +8,6 @@
 #include "magcal/error.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
+#include "magcal/turntable_fit.h"
 
 #endif  // MAGCAL_MAGCAL_H_
