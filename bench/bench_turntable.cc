@@ -37,7 +37,8 @@ void BM_TurntableStart(benchmark::State& state) {
   const Dataset& data = Steps(static_cast<int>(state.range(0)));
   for (auto _ : state) {
     std::vector<SweepConstants> c;
-    for (Sweep k : kAllSweeps) c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
+    for (Sweep k : kAllSweeps)
+      c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
     benchmark::DoNotOptimize(ComputeTurntableStart(c, 48.5));
   }
 }
@@ -74,8 +75,8 @@ namespace {
 // Accuracy, not speed (run with --benchmark_filter=TurntableAccuracy): the
 // seed design of MATH.md section 5 (3 x 360 steps, axis east-west,
 // F = 48.5, inclination 64 deg), Gaussian noise added to noise-free step
-// means with standard error sigma_step (argument, 0.1 nT). Counters: offset RMSE
-// over the trials, pooled over x, y, z; the fit's mean standard error
+// means with standard error sigma_step (argument, 0.1 nT). Counters: offset
+// RMSE over the trials, pooled over x, y, z; the fit's mean standard error
 // (ceres::Covariance, which tests/test_turntable_fit.cc checks against the
 // known-angle Cramer-Rao bound to 2 %); their ratio.
 void BM_TurntableAccuracy(benchmark::State& state) {
@@ -116,7 +117,9 @@ void BM_TurntableAccuracy(benchmark::State& state) {
   state.counters["usable"] = usable;
 }
 BENCHMARK(BM_TurntableAccuracy)
-    ->Arg(42)->Arg(410)->Arg(3200)  // 4.2, 41, 320 nT per step
+    ->Arg(42)
+    ->Arg(410)
+    ->Arg(3200)  // 4.2, 41, 320 nT per step
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

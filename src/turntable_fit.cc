@@ -1,17 +1,17 @@
 #include "magcal/turntable_fit.h"
 
+#include <ceres/ceres.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/QR>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
-
-#include <ceres/ceres.h>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <Eigen/QR>
-#include <Eigen/SVD>
 
 #include "internal/turntable_cost.h"
 
@@ -73,7 +73,8 @@ double NoiseFloor(const std::vector<SweepData>& sweeps) {
 
 // The sweep's step noise: RMS over channels of the sine-fit residual RMS.
 double StepNoise(const SweepData& d, double floor) {
-  return std::max(std::sqrt(d.constants.residual_rms.squaredNorm() / 3.0), floor);
+  return std::max(std::sqrt(d.constants.residual_rms.squaredNorm() / 3.0),
+                  floor);
 }
 
 // The standard error used to weight one step: the step's own where it has
@@ -98,7 +99,8 @@ struct Parameters {
   std::array<std::array<double, 3>, 3> drift{};  // per sweep index
 
   Eigen::Matrix3d W() const {
-    return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data());
+    return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+        w.data());
   }
   void SetW(const Eigen::Matrix3d& m) {
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data()) = m;
@@ -115,7 +117,8 @@ struct FitOnce {
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d ratio = Eigen::Vector3d::Constant(std::nan(""));
-  Eigen::Matrix<double, 13, 13> covariance = Eigen::Matrix<double, 13, 13>::Zero();
+  Eigen::Matrix<double, 13, 13> covariance =
+      Eigen::Matrix<double, 13, 13>::Zero();
   bool covariance_ok = false;
   int residual_count = 0;
   int parameter_count = 0;
@@ -150,7 +153,8 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
           p.drift[k].data());
       f.residual_count += 3;
     }
-    if (!options.fit_drift) problem.SetParameterBlockConstant(p.drift[k].data());
+    if (!options.fit_drift)
+      problem.SetParameterBlockConstant(p.drift[k].data());
   }
   const int n_sweeps = static_cast<int>(sweeps.size());
   f.parameter_count = 13 + n_sweeps * (options.fit_drift ? 4 : 1);
@@ -193,7 +197,8 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
           (s.angle_deg - d.mid_deg) / 360.0);
       sum += (b - s.mean).squaredNorm();
     }
-    f.residual_rms(k) = std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
+    f.residual_rms(k) =
+        std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
     f.step_noise(k) = StepNoise(d, floor);
     f.ratio(k) = f.residual_rms(k) / f.step_noise(k);
   }
@@ -203,7 +208,8 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
     copt.algorithm_type = ceres::DENSE_SVD;
     copt.num_threads = 1;
     ceres::Covariance cov(copt);
-    const std::vector<const double*> blocks = {p.w.data(), p.o.data(), &p.elevation};
+    const std::vector<const double*> blocks = {p.w.data(), p.o.data(),
+                                               &p.elevation};
     if (cov.Compute(blocks, &problem)) {
       Eigen::Matrix<double, 13, 13, Eigen::RowMajor> c;
       f.covariance_ok = cov.GetCovarianceMatrix(blocks, c.data());
@@ -240,7 +246,8 @@ std::vector<Sweep> BadSweeps(const FitOnce& f, double limit) {
 // W toggles the direction of the two sweeps other than j (conjugation of
 // R_k by the reflection of axis j), so the signs of diag(W) say which
 // reversals give a W with a positive diagonal.
-std::vector<Sweep> ReversalsFromSigns(const Eigen::Matrix3d& w, bool all_reversed) {
+std::vector<Sweep> ReversalsFromSigns(const Eigen::Matrix3d& w,
+                                      bool all_reversed) {
   std::array<bool, 3> reversed = {all_reversed, all_reversed, all_reversed};
   for (int j = 0; j < 3; ++j) {
     if (w(j, j) < 0.0) {
@@ -273,7 +280,8 @@ bool AxesAlongFixture(const Eigen::Matrix3d& w) {
 // sweep's own zero fitted in closed form: with f_p [W_p W_q] S(psi) = [u v]
 // (ComputeTurntableStart), (cos psi, sin psi) by linear least squares on the
 // six sine coefficients. Drift is not fitted.
-double ResidualGiven(const SweepData& d, const Parameters& p, double magnitude) {
+double ResidualGiven(const SweepData& d, const Parameters& p,
+                     double magnitude) {
   const int k = SweepIndex(d.sweep), pa = (k + 1) % 3, qa = (k + 2) % 3;
   const Eigen::Matrix3d w = p.W();
   const double f_p = magnitude * std::cos(p.elevation);
@@ -300,13 +308,20 @@ double ResidualGiven(const SweepData& d, const Parameters& p, double magnitude) 
 
 const char* ToString(TurntableFitStatus status) {
   switch (status) {
-    case TurntableFitStatus::kNotRun: return "not_run";
-    case TurntableFitStatus::kConverged: return "converged";
-    case TurntableFitStatus::kNoConvergence: return "no_convergence";
-    case TurntableFitStatus::kTooFewSweeps: return "too_few_sweeps";
-    case TurntableFitStatus::kStartFailed: return "start_failed";
-    case TurntableFitStatus::kLargeResiduals: return "large_residuals";
-    case TurntableFitStatus::kAnglesReversed: return "angles_reversed";
+    case TurntableFitStatus::kNotRun:
+      return "not_run";
+    case TurntableFitStatus::kConverged:
+      return "converged";
+    case TurntableFitStatus::kNoConvergence:
+      return "no_convergence";
+    case TurntableFitStatus::kTooFewSweeps:
+      return "too_few_sweeps";
+    case TurntableFitStatus::kStartFailed:
+      return "start_failed";
+    case TurntableFitStatus::kLargeResiduals:
+      return "large_residuals";
+    case TurntableFitStatus::kAnglesReversed:
+      return "angles_reversed";
   }
   return "unknown";
 }
@@ -316,8 +331,10 @@ bool TurntableFitOptions::IsValid(std::string* error) const {
     if (error) *error = why;
     return false;
   };
-  if (!(field_magnitude == field_magnitude)) return fail("field_magnitude is NaN");
-  if (!(max_residual_ratio > 0.0)) return fail("max_residual_ratio must be > 0");
+  if (!(field_magnitude == field_magnitude))
+    return fail("field_magnitude is NaN");
+  if (!(max_residual_ratio > 0.0))
+    return fail("max_residual_ratio must be > 0");
   if (!(reversed_cost_fraction > 0.0 && reversed_cost_fraction <= 1.0)) {
     return fail("reversed_cost_fraction must be in (0, 1]");
   }
@@ -353,7 +370,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
     if (by_axis[k]) present.push_back(k);
   }
   if (present.size() < 2) {
-    r.failure = "the known-angle start needs sweeps about two or three distinct axes";
+    r.failure =
+        "the known-angle start needs sweeps about two or three distinct axes";
     return r;
   }
   // Unknowns x = (cos psi_k, sin psi_k) for each present sweep, slot 2 i.
@@ -386,7 +404,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
     rows.push_back(block);
   }
   Eigen::MatrixXd a(3 * rows.size(), 2 * n);
-  for (std::size_t i = 0; i < rows.size(); ++i) a.middleRows<3>(3 * i) = rows[i];
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    a.middleRows<3>(3 * i) = rows[i];
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
   const Eigen::VectorXd sv = svd.singularValues();
   if (!(sv(0) > 0.0)) {
@@ -473,7 +492,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
   TurntableFitResult r;
   TurntableFitSummary& sum = r.summary;
   sum.failure.clear();
-  const double magnitude = options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
+  const double magnitude =
+      options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
 
   std::vector<SweepData> sweeps;
@@ -482,10 +502,12 @@ TurntableFitResult FitTurntable(const Dataset& data,
     if (steps.size() < 3) {
       sum.status = TurntableFitStatus::kTooFewSweeps;
       sum.failure = std::string("sweep ") + ToString(k) + " has " +
-                    std::to_string(steps.size()) + " steps; at least 3 are needed";
+                    std::to_string(steps.size()) +
+                    " steps; at least 3 are needed";
       return r;
     }
-    sweeps.push_back(MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
+    sweeps.push_back(
+        MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
   }
   if (sweeps.size() < 2) {
     sum.status = TurntableFitStatus::kTooFewSweeps;
@@ -522,7 +544,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
     r.angle_zero_deg(k) = p.zero[k] * kRadToDeg;
-    r.drift_per_turn.col(k) = Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
+    r.drift_per_turn.col(k) =
+        Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
   }
   r.residual_rms = f.residual_rms;
   r.step_noise = f.step_noise;
@@ -573,7 +596,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
         minus(i / 3, i % 3) -= h;
         jm.col(i) = (misalignment(plus) - misalignment(minus)) / (2.0 * h);
       }
-      r.misalignment_std_deg = (jm * cw * jm.transpose()).diagonal().cwiseSqrt();
+      r.misalignment_std_deg =
+          (jm * cw * jm.transpose()).diagonal().cwiseSqrt();
     }
   }
 
@@ -612,16 +636,20 @@ TurntableFitResult FitTurntable(const Dataset& data,
       if (good == 1) {
         const SweepData& d = sweeps[culprit];
         const int k = SweepIndex(d.sweep);
-        const double ratio = ResidualGiven(d, pair_fit.p, magnitude) / f.step_noise(k);
+        const double ratio =
+            ResidualGiven(d, pair_fit.p, magnitude) / f.step_noise(k);
         std::vector<Sweep> others;
         for (const SweepData& e : sweeps) {
           if (e.sweep != d.sweep) others.push_back(e.sweep);
         }
-        sum.failure = std::string("sweep ") + ToString(d.sweep) + " residual RMS " +
-                      Fmt("%.3g", ratio) + "x the step noise under the model "
-                      "fitted to sweeps " + SweepList(others) +
+        sum.failure = std::string("sweep ") + ToString(d.sweep) +
+                      " residual RMS " + Fmt("%.3g", ratio) +
+                      "x the step noise under the model "
+                      "fitted to sweeps " +
+                      SweepList(others) +
                       ", which fit together: wrong mount or reversed angles? "
-                      "(All three together: " + s + ".)";
+                      "(All three together: " +
+                      s + ".)";
       }
     }
   } else if (!f.solved) {
@@ -633,7 +661,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
     if (!pairs.empty()) {
       sum.warnings.push_back(
           "W has negative diagonal entries: the data fit equally well with "
-          "the angles of sweeps " + SweepList(pairs) +
+          "the angles of sweeps " +
+          SweepList(pairs) +
           " reversed and a W with a positive diagonal (a sensor turned 180 "
           "deg on the fixture, or channel signs reversed)");
     } else if (!AxesAlongFixture(r.sensor_matrix)) {
@@ -648,8 +677,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
   // flipped (conjugation by a reflection), so a single fit with all angles
   // reversed tests every odd set of reversals; the signs of the diagonal of
   // its W then say which sweeps turned the other way.
-  if (sum.status == TurntableFitStatus::kLargeResiduals && options.check_reversed &&
-      sweeps.size() >= 3) {
+  if (sum.status == TurntableFitStatus::kLargeResiduals &&
+      options.check_reversed && sweeps.size() >= 3) {
     std::vector<SweepData> flipped;
     for (const SweepData& d : sweeps) {
       flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
@@ -661,18 +690,20 @@ TurntableFitResult FitTurntable(const Dataset& data,
           BadSweeps(g, options.max_residual_ratio).empty()) {
         sum.status = TurntableFitStatus::kAnglesReversed;
         const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
-        sum.failure += " With the angles reversed (theta -> -theta) the fit's cost is " +
-                       Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
+        sum.failure +=
+            " With the angles reversed (theta -> -theta) the fit's cost is " +
+            Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
         if (reversed.size() == 3) {
           sum.failure +=
               ": the table turns the other way than MATH.md section 2 (rerun "
               "with reverse_angles, or --reverse-angles).";
         } else {
-          sum.failure += "; with the sensor axes along the fixture axes, sweep " +
-                         SweepList(reversed) +
-                         " turned the other way: its sensor axis was mounted "
-                         "against the turntable axis, or its angles were "
-                         "recorded the other way.";
+          sum.failure +=
+              "; with the sensor axes along the fixture axes, sweep " +
+              SweepList(reversed) +
+              " turned the other way: its sensor axis was mounted "
+              "against the turntable axis, or its angles were "
+              "recorded the other way.";
         }
       }
     }

@@ -1,18 +1,17 @@
-#include "magcal/turntable_fit.h"
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <cmath>
 #include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
-#include <ceres/gradient_checker.h>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <gtest/gtest.h>
-
 #include "internal/turntable_cost.h"
 #include "magcal/simulator.h"
+#include "magcal/turntable_fit.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -32,9 +31,11 @@ Eigen::Matrix3d MisalignedRotation() {
 SensorModel MisalignedSensor() {
   SensorModel s = testing::NonDiagonalSensor();
   Eigen::Matrix3d u;
+  // clang-format off
   u << 1.0731, 0.0213, -0.0147,
-       0.0, 0.9418, 0.0311,
-       0.0, 0.0, 1.1123;
+       0.0,    0.9418,  0.0311,
+       0.0,    0.0,     1.1123;
+  // clang-format on
   s.w = u * MisalignedRotation().transpose();
   return s;
 }
@@ -89,7 +90,8 @@ TEST(TurntableModel, FieldInSensorIsTheSimulatorsConvention) {
       const Eigen::Vector3d expected = FieldInSensor(field, k, theta_deg);
       const Eigen::Vector3d actual = TurntableFieldInSensor<double>(
           SweepIndex(k), field.InTable(), theta_deg * kDegToRad);
-      EXPECT_TRUE(EigenNear(actual, expected, 1e-13)) << ToString(k) << theta_deg;
+      EXPECT_TRUE(EigenNear(actual, expected, 1e-13))
+          << ToString(k) << theta_deg;
     }
   }
 }
@@ -111,7 +113,8 @@ TEST(TurntableModel, ZeroResidualAtTheTruth) {
                                            s.mean, Eigen::Vector3d::Ones(),
                                            sim.field.magnitude);
     double r[3];
-    ASSERT_TRUE(cost(w.data(), sensor.offset.data(), &elevation, &zero, drift, r));
+    ASSERT_TRUE(
+        cost(w.data(), sensor.offset.data(), &elevation, &zero, drift, r));
     for (double x : r) max_residual = std::max(max_residual, std::abs(x));
   }
   EXPECT_LT(max_residual, 1e-12);
@@ -120,8 +123,9 @@ TEST(TurntableModel, ZeroResidualAtTheTruth) {
 TEST(TurntableModel, AutodiffJacobianMatchesNumeric) {
   const Eigen::Vector3d mean(12.3, -40.1, 7.7), sigma(0.011, 0.013, 0.009);
   for (int k = 0; k < 3; ++k) {
-    std::unique_ptr<ceres::CostFunction> cost(internal::TurntableStepCost::Create(
-        k, 1.234 + k, -0.217, mean, sigma, 48.37));
+    std::unique_ptr<ceres::CostFunction> cost(
+        internal::TurntableStepCost::Create(k, 1.234 + k, -0.217, mean, sigma,
+                                            48.37));
     const Eigen::Matrix3d w = MisalignedSensor().w;
     std::array<double, 9> wp;
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wp.data()) = w;
@@ -148,7 +152,8 @@ TEST(TurntableModel, MisalignmentIsTheRotationOfTheRqDecomposition) {
   EXPECT_NEAR(v.norm(), 1.5, 1e-12);
 }
 
-// --- Noise-free recovery -------------------------------------------------------
+// --- Noise-free recovery
+// -------------------------------------------------------
 
 class NoiseFree : public ::testing::TestWithParam<Case> {};
 
@@ -160,9 +165,11 @@ void ExpectTruth(const SimulatorOptions& sim, const Eigen::Matrix3d& w,
   EXPECT_TRUE(EigenNear(o, sim.sensor.offset, tol));
   EXPECT_NEAR(elevation_rad, t.elevation_rad, tol);
   for (int k = 0; k < 3; ++k) {
-    EXPECT_NEAR(std::remainder(zero_rad(k) - (sim.angle_zero_deg[k] * kDegToRad - t.phi_rad),
-                               2 * M_PI),
-                0.0, tol)
+    EXPECT_NEAR(
+        std::remainder(
+            zero_rad(k) - (sim.angle_zero_deg[k] * kDegToRad - t.phi_rad),
+            2 * M_PI),
+        0.0, tol)
         << "sweep " << k;
   }
 }
@@ -171,7 +178,8 @@ TEST_P(NoiseFree, ClosedFormStartIsExact) {
   const SimulatorOptions sim = Experiment(GetParam(), MisalignedSensor());
   const Dataset data = SimulateTurntable(sim);
   std::vector<SweepConstants> c;
-  for (Sweep k : kAllSweeps) c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
+  for (Sweep k : kAllSweeps)
+    c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
   const TurntableStart s = ComputeTurntableStart(c, sim.field.magnitude);
   ASSERT_TRUE(s.ok()) << s.failure;
   ExpectTruth(sim, s.w, s.offset, s.elevation_rad, s.zero_rad, 1e-9);
@@ -185,7 +193,8 @@ TEST_P(NoiseFree, FitRecoversAllTwelveParameters) {
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   ExpectTruth(sim, r.sensor_matrix, r.offset, r.field_elevation_deg * kDegToRad,
               r.angle_zero_deg * kDegToRad, 1e-9);
-  const Eigen::Vector3d misalignment_deg = RotationVectorDeg(MisalignedRotation());
+  const Eigen::Vector3d misalignment_deg =
+      RotationVectorDeg(MisalignedRotation());
   EXPECT_TRUE(EigenNear(r.misalignment_deg, misalignment_deg, 1e-9));
   EXPECT_TRUE(EigenNear(r.calibration.matrix, sim.sensor.w.inverse(), 1e-9));
   for (int k = 0; k < 3; ++k) EXPECT_LT(r.residual_rms(k), 1e-9);
@@ -196,15 +205,16 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(Case{90.0, 360.0}, Case{45.0, 360.0}, Case{0.0, 360.0},
                       Case{90.0, 450.0}, Case{45.0, 450.0}, Case{0.0, 450.0}),
     [](const ::testing::TestParamInfo<Case>& info) {
-      return "azimuth" + std::to_string(static_cast<int>(info.param.axis_azimuth_deg)) +
+      return "azimuth" +
+             std::to_string(static_cast<int>(info.param.axis_azimuth_deg)) +
              "_sweep" + std::to_string(static_cast<int>(info.param.sweep_deg));
     });
 
 TEST(TurntableFit, TwoSweepsSuffice) {
   SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());
   sim.sweeps = "xz";
-  const TurntableFitResult r = FitTurntable(SimulateTurntable(sim),
-                                            Known(sim.field.magnitude));
+  const TurntableFitResult r =
+      FitTurntable(SimulateTurntable(sim), Known(sim.field.magnitude));
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   EXPECT_TRUE(EigenNear(r.sensor_matrix, sim.sensor.w, 1e-9));
   EXPECT_TRUE(EigenNear(r.offset, sim.sensor.offset, 1e-9));
@@ -216,7 +226,8 @@ TEST(TurntableFit, UnknownMagnitudeFixesTheFieldToOne) {
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   EXPECT_EQ(r.field_magnitude, 1.0);
   // The scale of W trades with F: W F is what the data fix.
-  EXPECT_TRUE(EigenNear(r.sensor_matrix, sim.sensor.w * sim.field.magnitude, 1e-9));
+  EXPECT_TRUE(
+      EigenNear(r.sensor_matrix, sim.sensor.w * sim.field.magnitude, 1e-9));
   EXPECT_TRUE(EigenNear(r.offset, sim.sensor.offset, 1e-9));
 }
 
@@ -224,8 +235,8 @@ TEST(TurntableFit, RecoversALinearDriftPerSweep) {
   const SimulatorOptions sim = Experiment({45.0, 450.0}, MisalignedSensor());
   Dataset data = SimulateTurntable(sim);
   const Eigen::Matrix3d drift = (Eigen::Matrix3d() << 0.031, -0.017, 0.009,
-                                 -0.012, 0.027, -0.021,
-                                 0.006, 0.014, -0.033).finished();
+                                 -0.012, 0.027, -0.021, 0.006, 0.014, -0.033)
+                                    .finished();
   for (Step& s : data.steps) {
     // tau = (theta - mid) / 360 turns, mid = middle of the sweep's angles.
     const double mid = 0.5 * (sim.sweep_deg - sim.step_deg);
@@ -261,9 +272,11 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
   const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
   EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed);
   EXPECT_FALSE(r.summary.IsSolutionUsable());
-  EXPECT_NE(r.summary.failure.find("the table turns the other way"), std::string::npos)
+  EXPECT_NE(r.summary.failure.find("the table turns the other way"),
+            std::string::npos)
       << r.summary.failure;
-  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"), std::string::npos)
+  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+            std::string::npos)
       << r.summary.failure;
 
   TurntableFitOptions o = Known(sim.field.magnitude);
@@ -272,7 +285,8 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
   EXPECT_TRUE(fixed.summary.IsSolutionUsable()) << fixed.summary.BriefReport();
   // 10 standard errors: a loose check that the reversed fit is the truth.
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(fixed.offset(j), sim.sensor.offset(j), 10 * fixed.offset_std(j));
+    EXPECT_NEAR(fixed.offset(j), sim.sensor.offset(j),
+                10 * fixed.offset_std(j));
   }
 }
 
@@ -283,7 +297,8 @@ TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
   // with the axial field reversed too (absorbed by the sign of column y of
   // W in the reversed fit), whatever the axis direction.
   for (double azimuth_deg : {90.0, 45.0}) {
-    const SimulatorOptions sim = Experiment({azimuth_deg, 360.0}, MisalignedSensor());
+    const SimulatorOptions sim =
+        Experiment({azimuth_deg, 360.0}, MisalignedSensor());
     Dataset data = Noisy(SimulateTurntable(sim), 0.041, 12);
     const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, -1).asDiagonal();
     for (Step& s : data.steps) {
@@ -293,12 +308,15 @@ TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
       s.mean += sim.sensor.w * (flip * b - b);
     }
     const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
-    EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed) << azimuth_deg;
+    EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed)
+        << azimuth_deg;
     EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
               std::string::npos);
-    EXPECT_NE(r.summary.failure.find("sweep y turned the other way"), std::string::npos)
+    EXPECT_NE(r.summary.failure.find("sweep y turned the other way"),
+              std::string::npos)
         << r.summary.failure;
-    EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"), std::string::npos)
+    EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"),
+              std::string::npos)
         << r.summary.failure;
   }
 }
@@ -309,19 +327,22 @@ TEST(TurntableFit, WrongFaceMountedIsNamed) {
   Dataset data = Noisy(SimulateTurntable(sim), 0.041, 13);
   for (Step& s : data.steps) {
     if (s.sweep != Sweep::kY) continue;
-    s.mean += sim.sensor.w *
-              (FieldInSensor(sim.field, Sweep::kZ, s.angle_deg) -
-               FieldInSensor(sim.field, Sweep::kY, s.angle_deg + sim.angle_zero_deg[1]));
+    s.mean +=
+        sim.sensor.w * (FieldInSensor(sim.field, Sweep::kZ, s.angle_deg) -
+                        FieldInSensor(sim.field, Sweep::kY,
+                                      s.angle_deg + sim.angle_zero_deg[1]));
   }
   const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
   EXPECT_FALSE(r.summary.IsSolutionUsable());
-  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"), std::string::npos)
+  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+            std::string::npos)
       << r.summary.failure;
   // The least-squares misfit is spread over all sweeps; leaving each out
   // names the one without which the others fit.
   EXPECT_NE(r.summary.failure.find("sweep y residual RMS"), std::string::npos)
       << r.summary.failure;
-  EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"), std::string::npos)
+  EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"),
+            std::string::npos)
       << r.summary.failure;
 }
 
@@ -352,7 +373,9 @@ Bound KnownAngleBound(const SimulatorOptions& sim, const Dataset& clean,
   constexpr int kN = 16;
   using Vec = Eigen::Matrix<double, kN, 1>;
   auto predict = [&](const Vec& th, const Step& s) {
-    Eigen::Matrix3d w = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(th.data());
+    Eigen::Matrix3d w =
+        Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+            th.data());
     FieldModel f = sim.field;
     f.inclination_deg = th(12);
     f.axis_azimuth_deg = th(13);
@@ -362,7 +385,8 @@ Bound KnownAngleBound(const SimulatorOptions& sim, const Dataset& clean,
                            th.segment<3>(9));
   };
   Vec truth;
-  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(truth.data()) = sim.sensor.w;
+  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(truth.data()) =
+      sim.sensor.w;
   truth.segment<3>(9) = sim.sensor.offset;
   truth(12) = sim.field.inclination_deg;
   truth(13) = sim.field.axis_azimuth_deg;
@@ -411,14 +435,18 @@ TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
   const Dataset clean = SimulateTurntable(sim);
   const Bound bound = KnownAngleBound(sim, clean, kSigmaStep);
   // Rough scaling of MATH.md section 5: sigma(o_j) ~ sigma_step / sqrt(3 N).
-  EXPECT_NEAR(bound.offset.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0, 0.25);
+  EXPECT_NEAR(bound.offset.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0,
+              0.25);
   TurntableFitOptions o = Known(sim.field.magnitude);
   o.check_reversed = false;
   o.compute_covariance = false;
-  const Eigen::Vector3d misalignment_deg = RotationVectorDeg(MisalignedRotation());
-  Eigen::Vector3d sq = Eigen::Vector3d::Zero(), sq_mis = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d misalignment_deg =
+      RotationVectorDeg(MisalignedRotation());
+  Eigen::Vector3d sq = Eigen::Vector3d::Zero(),
+                  sq_mis = Eigen::Vector3d::Zero();
   for (int t = 0; t < kTrials; ++t) {
-    const TurntableFitResult r = FitTurntable(Noisy(clean, kSigmaStep, 1000 + t), o);
+    const TurntableFitResult r =
+        FitTurntable(Noisy(clean, kSigmaStep, 1000 + t), o);
     ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
     sq += (r.offset - sim.sensor.offset).cwiseAbs2();
     sq_mis += (r.misalignment_deg - misalignment_deg).cwiseAbs2();
@@ -433,8 +461,10 @@ TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
   EXPECT_GT(ratio, 0.85) << "bound " << bound.offset.transpose();
   RecordProperty("offset_rmse_over_crlb", std::to_string(ratio));
   // The misalignment, same statistics.
-  const double mis_ratio = std::sqrt(
-      (sq_mis / kTrials).cwiseQuotient(bound.misalignment_deg.cwiseAbs2()).mean());
+  const double mis_ratio =
+      std::sqrt((sq_mis / kTrials)
+                    .cwiseQuotient(bound.misalignment_deg.cwiseAbs2())
+                    .mean());
   EXPECT_LT(mis_ratio, 1.2) << "bound " << bound.misalignment_deg.transpose();
   EXPECT_GT(mis_ratio, 0.85) << "bound " << bound.misalignment_deg.transpose();
   RecordProperty("misalignment_rmse_over_crlb", std::to_string(mis_ratio));
@@ -451,7 +481,8 @@ TEST(TurntableFit, StandardErrorsMatchTheBound) {
       FitTurntable(Noisy(clean, kSigmaStep, 77), Known(sim.field.magnitude));
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   ASSERT_TRUE(r.summary.covariance_ok);
-  EXPECT_TRUE(EigenNear(r.offset_std, bound.offset, 0.02 * bound.offset.maxCoeff()));
+  EXPECT_TRUE(
+      EigenNear(r.offset_std, bound.offset, 0.02 * bound.offset.maxCoeff()));
   EXPECT_TRUE(EigenNear(r.misalignment_std_deg, bound.misalignment_deg,
                         0.02 * bound.misalignment_deg.maxCoeff()));
   // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.

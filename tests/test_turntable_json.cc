@@ -1,10 +1,9 @@
-#include "cli/turntable_json.h"
+#include <gtest/gtest.h>
 
 #include <string>
 
-#include <gtest/gtest.h>
-
 #include "cli/calibrate.h"
+#include "cli/turntable_json.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
 
@@ -22,9 +21,9 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
   options.field_magnitude = sim.field.magnitude;
   const cli::CalibrateOutput out = cli::RunCalibrate(data, options);
   const nlohmann::json& t = out.json.at("turntable");
-  for (const char* key : {"matrix", "sensor_matrix", "offset", "offset_std",
-                          "misalignment_deg", "field_elevation_deg",
-                          "residual_rms_per_sweep", "failure", "status"}) {
+  for (const char* key :
+       {"matrix", "sensor_matrix", "offset", "offset_std", "misalignment_deg",
+        "field_elevation_deg", "residual_rms_per_sweep", "failure", "status"}) {
     EXPECT_TRUE(t.contains(key)) << key;
   }
   EXPECT_TRUE(t.at("failure").is_null());
@@ -32,7 +31,8 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
   for (int j = 0; j < 3; ++j) {
     EXPECT_NEAR(t.at("offset")[j].get<double>(), sim.sensor.offset(j), 1e-9);
     for (int l = 0; l < 3; ++l) {
-      EXPECT_NEAR(t.at("sensor_matrix")[j][l].get<double>(), sim.sensor.w(j, l), 1e-9);
+      EXPECT_NEAR(t.at("sensor_matrix")[j][l].get<double>(), sim.sensor.w(j, l),
+                  1e-9);
     }
   }
   EXPECT_EQ(t.at("residual_rms_per_sweep").size(), 3u);
@@ -44,8 +44,8 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
 TEST(TurntableJson, FreeRotationDataGetANamedFailure) {
   cli::CalibrateOptions options;
   options.turntable = true;
-  const cli::CalibrateOutput out =
-      cli::RunCalibrate(SimulateFreeRotation(SensorModel(), 48.0, 100, 3), options);
+  const cli::CalibrateOutput out = cli::RunCalibrate(
+      SimulateFreeRotation(SensorModel(), 48.0, 100, 3), options);
   EXPECT_TRUE(out.json.at("turntable").at("failure").is_string());
 }
 

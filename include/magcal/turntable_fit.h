@@ -71,11 +71,10 @@
 #ifndef MAGCAL_TURNTABLE_FIT_H_
 #define MAGCAL_TURNTABLE_FIT_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
@@ -121,7 +120,8 @@ Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
                                         const T& elevation_rad,
                                         const T& angle_rad, const T* drift,
                                         const T& turns) {
-  const Eigen::Map<const Eigen::Matrix<T, 3, 3, Eigen::RowMajor>> w(w_row_major);
+  const Eigen::Map<const Eigen::Matrix<T, 3, 3, Eigen::RowMajor>> w(
+      w_row_major);
   const Eigen::Map<const Eigen::Matrix<T, 3, 1>> o(offset);
   const Eigen::Map<const Eigen::Matrix<T, 3, 1>> d(drift);
   const Eigen::Matrix<T, 3, 1> b = TurntableFieldInSensor<T>(
@@ -152,7 +152,7 @@ Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
 // iteration (zero iterations, no stopping rule): one linear solve, exact on
 // noise-free data for any axis direction, north-south included (tested).
 struct TurntableStart {
-  Eigen::Matrix3d w = Eigen::Matrix3d::Identity();  // sensor matrix W
+  Eigen::Matrix3d w = Eigen::Matrix3d::Identity();   // sensor matrix W
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // o
   double elevation_rad = 0.0;                        // e
   double field_magnitude = 1.0;                      // F used
@@ -207,13 +207,13 @@ struct TurntableFitOptions {
 
 // Why the fit stopped, or failed.
 enum class TurntableFitStatus {
-  kNotRun,              // Solve was not called.
-  kConverged,           // Ceres converged, residuals consistent with the noise
-  kNoConvergence,       // Ceres stopped on the iteration limit or failed
-  kTooFewSweeps,        // fewer than two distinct sweeps, or < 3 steps
-  kStartFailed,         // the closed-form start was degenerate
-  kLargeResiduals,      // a sweep does not fit: wrong mount or reversed angles
-  kAnglesReversed,      // theta -> -theta fits much better
+  kNotRun,          // Solve was not called.
+  kConverged,       // Ceres converged, residuals consistent with the noise
+  kNoConvergence,   // Ceres stopped on the iteration limit or failed
+  kTooFewSweeps,    // fewer than two distinct sweeps, or < 3 steps
+  kStartFailed,     // the closed-form start was degenerate
+  kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
+  kAnglesReversed,  // theta -> -theta fits much better
 };
 const char* ToString(TurntableFitStatus status);
 
@@ -243,7 +243,7 @@ struct TurntableFitSummary {
 };
 
 struct TurntableFitResult {
-  Calibration calibration;  // M = W^-1, o
+  Calibration calibration;                                      // M = W^-1, o
   Eigen::Matrix3d sensor_matrix = Eigen::Matrix3d::Identity();  // W
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();             // o
   // M = R_mis U_M (see the header comment); rotation vector of R_mis, deg.

@@ -41,7 +41,8 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   const TurntableFitSummary& s = r.summary;
   nlohmann::json j;
   j["status"] = ToString(s.status);
-  j["failure"] = s.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.failure);
+  j["failure"] =
+      s.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.failure);
   j["matrix"] = ToJson(r.calibration.matrix);
   j["sensor_matrix"] = ToJson(r.sensor_matrix);
   j["offset"] = ToJson(r.offset);
@@ -73,10 +74,11 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
     return;
   }
   for (int i = 0; i < 3; ++i) {
-    out << (i == 0 ? "  W  " : "     ") << Row(r.sensor_matrix.row(i).transpose())
-        << "\n";
+    out << (i == 0 ? "  W  " : "     ")
+        << Row(r.sensor_matrix.row(i).transpose()) << "\n";
   }
-  out << "  o  " << Row(r.offset) << "   +- " << Row(r.offset_std, "%10.3g") << "\n";
+  out << "  o  " << Row(r.offset) << "   +- " << Row(r.offset_std, "%10.3g")
+      << "\n";
   out << "  sensitivity      " << Row(r.gauge_free.sensitivity) << "   +- "
       << Row(r.sensitivity_std, "%10.3g") << "\n";
   out << "  misalignment deg " << Row(r.misalignment_deg) << "   +- "
@@ -89,8 +91,9 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
     const int i = SweepIndex(k);
     if (!std::isfinite(r.residual_rms(i))) continue;
     char buf[128];
-    std::snprintf(buf, sizeof buf, "  %s     %12.6g  %12.4g  %10.4g\n", ToString(k),
-                  r.angle_zero_deg(i), r.residual_rms(i), r.step_noise(i));
+    std::snprintf(buf, sizeof buf, "  %s     %12.6g  %12.4g  %10.4g\n",
+                  ToString(k), r.angle_zero_deg(i), r.residual_rms(i),
+                  r.step_noise(i));
     out << buf;
   }
 }
@@ -101,14 +104,16 @@ void AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
   if (data.kind != DataKind::kTurntable) {
     (*json)["turntable"] = {
         {"status", "not_run"},
-        {"failure", "the known-angle fit needs turntable data (sweep and angle columns)"}};
+        {"failure",
+         "the known-angle fit needs turntable data (sweep and angle columns)"}};
     return;
   }
   const TurntableFitResult r = FitTurntable(data, options);
   (*json)["turntable"] = TurntableJson(r);
   TurntableReport(r, report);
   report << "\n";
-  for (const std::string& w : r.summary.warnings) warnings->push_back("turntable: " + w);
+  for (const std::string& w : r.summary.warnings)
+    warnings->push_back("turntable: " + w);
   if (!r.summary.IsSolutionUsable()) {
     warnings->push_back("turntable: " + r.summary.failure);
   }

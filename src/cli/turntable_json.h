@@ -3,9 +3,8 @@
 #ifndef MAGCAL_CLI_TURNTABLE_JSON_H_
 #define MAGCAL_CLI_TURNTABLE_JSON_H_
 
-#include <ostream>
-
 #include <nlohmann/json.hpp>
+#include <ostream>
 
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"

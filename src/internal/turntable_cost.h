@@ -1,9 +1,11 @@
-// Cost functor of the known-angle turntable fit (include/magcal/turntable_fit.h,
-// model (1)): the weighted residual of one step.
+// Cost functor of the known-angle turntable fit
+// (include/magcal/turntable_fit.h, model (1)): the weighted residual of one
+// step.
 #ifndef MAGCAL_INTERNAL_TURNTABLE_COST_H_
 #define MAGCAL_INTERNAL_TURNTABLE_COST_H_
 
 #include <ceres/autodiff_cost_function.h>
+
 #include <Eigen/Core>
 
 #include "magcal/turntable_fit.h"
@@ -31,9 +33,9 @@ class TurntableStepCost {
   template <typename T>
   bool operator()(const T* w, const T* o, const T* elevation, const T* zero,
                   const T* drift, T* residual) const {
-    const Eigen::Matrix<T, 3, 1> predicted = TurntableReading<T>(
-        k_, w, o, T(magnitude_), elevation[0], T(theta_rad_) + zero[0], drift,
-        T(turns_));
+    const Eigen::Matrix<T, 3, 1> predicted =
+        TurntableReading<T>(k_, w, o, T(magnitude_), elevation[0],
+                            T(theta_rad_) + zero[0], drift, T(turns_));
     for (int j = 0; j < 3; ++j) {
       residual[j] = (predicted(j) - mean_(j)) * inverse_sigma_(j);
     }
