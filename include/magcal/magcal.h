@@ -11,5 +11,6 @@
 #include "magcal/nonlinearity.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
+#include "magcal/turntable_fit.h"
 
 #endif  // MAGCAL_MAGCAL_H_
