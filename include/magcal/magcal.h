@@ -5,7 +5,9 @@
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
 #include "magcal/csv.h"
+#include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
+#include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
 

@@ -1,0 +1,186 @@
+// The full-matrix calibration fit: nonlinear least squares of eq 1 under the
+// constraint of eq 2, |M (b_i - o)| = F (MATH.md sections 3-5), on turntable
+// step means or on free-rotation samples.
+//
+// Model and residual. B = M (b - o), and every point should have |B| = F.
+// The residual of point i is the geometric one
+//   r_i = (|M (b_i - o)| - F) / sigma_i,
+// the distance of the calibrated point from the sphere of radius F, in units
+// of its own standard deviation (see src/fit.cc for why this form and not
+// the algebraic |M (b - o)|^2 - F^2).
+//
+// Gauge (MATH.md section 4), fixed explicitly. |M (b - o)| is unchanged by
+// M -> Q M for every rotation Q, so only 9 of the 12 numbers of (M, o) are
+// determined. The fit estimates
+//   Gauge::kUpperTriangular (default): M upper triangular with a positive
+//     diagonal, 6 + 3 parameters (Basalt, imu_tk style);
+//   Gauge::kSymmetric: M symmetric positive definite, 6 + 3 parameters (the
+//     form MATLAB magcal, PX4, ArduPilot and Magneto report).
+// Both give the same M^T M, offset and gauge-free quantities (ToGauge
+// converts). The scale: with the field magnitude given, F is that value;
+// unknown, F = 1 and calibrated magnitudes are relative to the local field
+// (FitResult::field_given = false). F is never a free parameter: M and F
+// trade off exactly.
+//
+// Start. Turntable data: the sine-fit closed form (ComputeClosedForm
+// kSineFit); free-rotation data: the algebraic ellipsoid fit
+// (magcal/ellipsoid_fit.h). The start is rescaled so that the RMS of
+// |M (b_i - o)| is F and put in the gauge.
+#ifndef MAGCAL_FIT_H_
+#define MAGCAL_FIT_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magcal/calibration.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+const char* ToString(RobustLoss loss);  // "none", "huber", "cauchy"
+bool RobustLossFromString(const char* text, RobustLoss* loss);
+
+enum class FitStart {
+  kAuto,        // closed form for turntable data, ellipsoid otherwise
+  kClosedForm,  // the sine-fit closed form (turntable data only)
+  kEllipsoid,   // the algebraic ellipsoid fit
+  kGiven,       // FitOptions::initial
+};
+const char* ToString(FitStart start);
+
+enum class FitPoints {
+  kAuto,     // step means of turntable data, samples of free-rotation data
+  kSteps,    // step means (turntable data)
+  kSamples,  // raw samples (Dataset::samples must be present)
+};
+
+struct FitOptions {
+  // Gauge of M (see the top of this header).
+  Gauge gauge = Gauge::kUpperTriangular;
+  // F in field units; zero or negative: unknown, F = 1 (relative).
+  double field_magnitude = 0.0;
+  // Robust loss against magnetic disturbances. Its scale is loss_scale
+  // times a robust estimate of the residuals' standard deviation
+  // (1.4826 MAD of the residuals of a first, plain least-squares fit).
+  RobustLoss loss = RobustLoss::kNone;
+  // Zero: the 95 %-efficiency constants, 1.345 (Huber), 2.385 (Cauchy).
+  double loss_scale = 0.0;
+  // What to fit.
+  FitPoints points = FitPoints::kAuto;
+  FitStart start = FitStart::kAuto;
+  Calibration initial;  // used with FitStart::kGiven
+  // Solver limits (Ceres' Levenberg-Marquardt).
+  int max_iterations = 100;
+  double function_tolerance = 1e-12;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 1;
+  // Standard errors by ceres::Covariance (costs one more factorization).
+  bool compute_covariance = true;
+  // Failure checks: fewer points than this (at least 10), or coverage
+  // sqrt(lambda_min / lambda_max) of the centred points below
+  // min_coverage_ratio (coplanar data).
+  int min_points = 10;
+  double min_coverage_ratio = 0.02;
+  // Formulation (for tests and benchmarks; the answers agree). The default
+  // evaluates points_per_block points in one cost function with an analytic
+  // Jacobian. use_autodiff: one autodiff residual block per point, solved
+  // with DENSE_QR (the plain Ceres formulation). A robust loss always uses
+  // one residual block per point (Ceres applies a loss per block).
+  int points_per_block = 512;
+  bool use_autodiff = false;
+
+  // False with a reason for options that cannot work.
+  bool IsValid(std::string* error) const;
+};
+
+// Why a fit produced no usable calibration.
+enum class FitFailure {
+  kNone,                 // usable
+  kNotRun,               // FitCalibration was not called
+  kTooFewPoints,
+  kSingleSweep,          // turntable data with one sweep: one ellipse
+  kCoplanar,             // points in (nearly) one plane
+  kStartFailed,          // neither start could be computed
+  kNotPositiveDefinite,  // the start or the result has singular M
+  kNoConvergence,        // the solver stopped before converging
+};
+const char* ToString(FitFailure failure);
+
+struct FitSummary {
+  FitFailure failure = FitFailure::kNotRun;
+  std::string message = "FitCalibration was not called.";
+  // Ceres' termination type and message, when the solver ran.
+  std::string termination;
+  int iterations = 0;
+  bool converged = false;
+  double initial_cost = 0.0;  // 1/2 sum rho(r_i^2) at the start
+  double final_cost = 0.0;
+  double solve_time_s = 0.0;
+
+  bool IsSolutionUsable() const { return failure == FitFailure::kNone; }
+  // One line: outcome, iterations, cost.
+  std::string BriefReport() const;
+};
+
+struct FitResult {
+  // The fitted calibration, M in `gauge`. On failure: the start, if any.
+  Calibration calibration;
+  Calibration start;  // the start, in `gauge`, scaled to F
+  FitStart start_used = FitStart::kAuto;
+  Gauge gauge = Gauge::kUpperTriangular;
+  double field = 1.0;  // F
+  bool field_given = false;
+  // Offset, sensitivities and non-orthogonality angles (MATH.md section 1).
+  GaugeFreeParameters gauge_free;
+  // 1-sigma standard errors from ceres::Covariance in the gauged chart,
+  // mapped by the delta method to the derived quantities. Residuals carry
+  // their own standard deviations when the data give them (step standard
+  // errors); otherwise (raw samples) the covariance is scaled by the
+  // reduced chi-square. Zero when not computed (covariance_ok = false).
+  Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d nonorthogonality_std_rad = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 1> matrix_std =
+      Eigen::Matrix<double, 6, 1>::Zero();  // of the 6 free entries of M
+  bool covariance_ok = false;
+  // Norm residual |M (b_i - o)| - F in field units, at the start and after
+  // the fit.
+  double residual_rms_start = 0.0;
+  double residual_max_start = 0.0;
+  double residual_rms = 0.0;
+  double residual_max = 0.0;
+  // Weighted residuals: sum r_i^2 / (n - 9) (about 1 when the step standard
+  // errors describe the scatter; meaningless with unit weights).
+  double reduced_chi_square = 0.0;
+  bool weighted = false;  // residuals divided by per-point sigma
+  int points = 0;
+  // Points the robust loss gives less than half the weight of a
+  // least-squares residual (0 without a loss).
+  int discounted = 0;
+  double loss_scale = 0.0;  // the loss's scale, in units of r_i
+  double coverage_ratio = 0.0;
+  std::vector<std::string> warnings;
+  FitSummary summary;
+
+  bool ok() const { return summary.IsSolutionUsable(); }
+};
+
+// Fits a dataset. Throws std::invalid_argument for invalid options, or
+// options that the data cannot serve (samples asked for and not kept, the
+// closed-form start on free-rotation data).
+FitResult FitCalibration(const Dataset& data, const FitOptions& options = {});
+
+// Fits explicit points with per-point, per-channel standard deviations
+// (empty: unit weights) from `start` (in any gauge).
+FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
+                                 const std::vector<Eigen::Vector3d>& sigma,
+                                 const Calibration& start,
+                                 const FitOptions& options = {});
+
+}  // namespace magcal
+
+#endif  // MAGCAL_FIT_H_

@@ -1,0 +1,240 @@
+#include "magcal/ellipsoid_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+namespace magcal {
+namespace {
+
+EllipsoidFitResult Fail(EllipsoidFitResult r, EllipsoidFitStatus status,
+                        std::string message) {
+  r.status = status;
+  r.message = std::move(message);
+  return r;
+}
+
+// The matrix square root of a symmetric positive definite matrix.
+Eigen::Matrix3d SymmetricSqrt(const Eigen::Matrix3d& q) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(q);
+  const Eigen::Vector3d root = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+  return eig.eigenvectors() * root.asDiagonal() *
+         eig.eigenvectors().transpose();
+}
+
+}  // namespace
+
+const char* ToString(EllipsoidFitStatus status) {
+  switch (status) {
+    case EllipsoidFitStatus::kNotRun: return "not_run";
+    case EllipsoidFitStatus::kSuccess: return "success";
+    case EllipsoidFitStatus::kTooFewPoints: return "too_few_points";
+    case EllipsoidFitStatus::kCoplanar: return "coplanar";
+    case EllipsoidFitStatus::kNotPositiveDefinite: return "not_positive_definite";
+  }
+  return "unknown";
+}
+
+std::string EllipsoidFitResult::BriefReport() const {
+  char buf[256];
+  if (!ok()) {
+    std::snprintf(buf, sizeof buf, "Ellipsoid fit failed (%s): %s",
+                  ToString(status), message.c_str());
+    return buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "Ellipsoid fit (Li-Griffiths), %d points, coverage %.3g, "
+                "norm residual RMS %.4g max %.4g (F = %.6g%s)",
+                points, coverage_ratio, residual_rms, residual_max, field,
+                field_given ? "" : ", relative");
+  return buf;
+}
+
+double CoverageRatio(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 2) return 0.0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d d = p - mean;
+    scatter.noalias() += d * d.transpose();
+  }
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly)
+          .eigenvalues();  // ascending
+  if (!(lambda(2) > 0.0)) return 0.0;
+  return std::sqrt(std::max(lambda(0), 0.0) / lambda(2));
+}
+
+EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
+                                const EllipsoidFitOptions& options) {
+  EllipsoidFitResult r;
+  r.gauge = options.gauge;
+  r.field_given = options.field_magnitude > 0.0;
+  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.points = static_cast<int>(points.size());
+  for (const Eigen::Vector3d& p : points) {
+    if (!p.allFinite()) {
+      throw std::invalid_argument("FitEllipsoid: non-finite point");
+    }
+  }
+  const int min_points = std::max(options.min_points, 10);
+  if (r.points < min_points) {
+    return Fail(r, EllipsoidFitStatus::kTooFewPoints,
+                std::to_string(r.points) + " points; at least " +
+                    std::to_string(min_points) + " are needed");
+  }
+  r.coverage_ratio = CoverageRatio(points);
+  if (r.coverage_ratio < options.min_coverage_ratio) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the points lie (nearly) in one plane (coverage %.3g < "
+                  "%.3g): one sweep or one turn determines no ellipsoid",
+                  r.coverage_ratio, options.min_coverage_ratio);
+    return Fail(r, EllipsoidFitStatus::kCoplanar, buf);
+  }
+
+  // Normalize: x' = (x - mu) / s, s the RMS distance from the mean, so that
+  // the design matrix is well conditioned whatever the offset.
+  Eigen::Vector3d mu = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) mu += p;
+  mu /= static_cast<double>(points.size());
+  double s2 = 0.0;
+  for (const Eigen::Vector3d& p : points) s2 += (p - mu).squaredNorm();
+  const double s = std::sqrt(s2 / static_cast<double>(points.size()));
+
+  // S = D^T D, D's row (x^2, y^2, z^2, 2yz, 2xz, 2xy, 2x, 2y, 2z, 1).
+  Eigen::Matrix<double, 10, 10> scatter = Eigen::Matrix<double, 10, 10>::Zero();
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d x = (p - mu) / s;
+    Eigen::Matrix<double, 10, 1> d;
+    d << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(1) * x(2),
+        2 * x(0) * x(2), 2 * x(0) * x(1), 2 * x(0), 2 * x(1), 2 * x(2), 1.0;
+    scatter.selfadjointView<Eigen::Lower>().rankUpdate(d);
+  }
+  scatter = scatter.selfadjointView<Eigen::Lower>();
+  const Eigen::Matrix<double, 6, 6> s11 = scatter.topLeftCorner<6, 6>();
+  const Eigen::Matrix<double, 6, 4> s12 = scatter.topRightCorner<6, 4>();
+  const Eigen::Matrix<double, 4, 4> s22 = scatter.bottomRightCorner<4, 4>();
+  const Eigen::FullPivLU<Eigen::Matrix<double, 4, 4>> s22_lu(s22);
+  if (!s22_lu.isInvertible()) {
+    return Fail(r, EllipsoidFitStatus::kCoplanar,
+                "the points determine no centre (the linear part of the "
+                "design matrix is singular)");
+  }
+  // The reduced scatter: the linear coefficients eliminated,
+  // v2 = -S22^-1 S12^T v1.
+  const Eigen::Matrix<double, 6, 6> reduced =
+      s11 - s12 * s22_lu.solve(s12.transpose());
+
+  // Li and Griffiths' constraint matrix for k = 4: v1^T C v1 = k J - I^2.
+  constexpr double kK = 4.0;
+  Eigen::Matrix<double, 6, 6> c = Eigen::Matrix<double, 6, 6>::Zero();
+  c.topLeftCorner<3, 3>().setConstant(kK / 2.0 - 1.0);
+  for (int i = 0; i < 3; ++i) {
+    c(i, i) = -1.0;
+    c(3 + i, 3 + i) = -kK;
+  }
+  // reduced v = lambda C v  <=>  C^-1 reduced v = lambda v. Among the real
+  // eigenvectors that satisfy the constraint (v^T C v > 0) take the one of
+  // least algebraic cost v^T reduced v / v^T C v (= lambda). Selecting by
+  // the constraint rather than by the sign of lambda keeps noise-free data
+  // (lambda = 0) working (as Halir and Flusser do for conics).
+  const Eigen::Matrix<double, 6, 6> c_inv = c.inverse();
+  Eigen::EigenSolver<Eigen::Matrix<double, 6, 6>> eig(c_inv * reduced);
+  int best = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  Eigen::Matrix<double, 6, 1> v1 = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int i = 0; i < 6; ++i) {
+    const std::complex<double> lambda = eig.eigenvalues()(i);
+    if (std::abs(lambda.imag()) > 1e-9 * (1.0 + std::abs(lambda.real()))) continue;
+    const Eigen::Matrix<double, 6, 1> v = eig.eigenvectors().col(i).real();
+    const double constraint = v.dot(c * v);
+    if (!(constraint > 0.0)) continue;
+    const double cost = v.dot(reduced * v) / constraint;
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = i;
+      v1 = v / std::sqrt(constraint);
+    }
+  }
+  if (best < 0) {
+    return Fail(r, EllipsoidFitStatus::kNotPositiveDefinite,
+                "no eigenvector satisfies the ellipsoid constraint "
+                "4 J - I^2 > 0");
+  }
+  const Eigen::Vector4d v2 = -s22_lu.solve(s12.transpose() * v1);
+  r.coefficients << v1, v2;
+
+  // x'^T A x' + 2 p^T x' + d = 0.
+  Eigen::Matrix3d a;
+  a << v1(0), v1(5), v1(4),
+       v1(5), v1(1), v1(3),
+       v1(4), v1(3), v1(2);
+  const Eigen::Vector3d p = v2.head<3>();
+  const double d = v2(3);
+  const Eigen::FullPivLU<Eigen::Matrix3d> a_lu(a);
+  if (!a_lu.isInvertible()) {
+    return Fail(r, EllipsoidFitStatus::kNotPositiveDefinite,
+                "the quadric's matrix is singular");
+  }
+  const Eigen::Vector3d centre = -a_lu.solve(p);
+  const double rho = centre.dot(a * centre) - d;
+  // Back to input units: x' - c' = (x - o) / s with o = mu + s c'.
+  const Eigen::Matrix3d q = a / (rho * s * s);
+  Eigen::LLT<Eigen::Matrix3d> llt(q);
+  if (!(std::abs(rho) > 0.0) || llt.info() != Eigen::Success ||
+      !(llt.matrixLLT().diagonal().minCoeff() > 0.0)) {
+    return Fail(r, EllipsoidFitStatus::kNotPositiveDefinite,
+                "the fitted quadric is not an ellipsoid (its matrix is not "
+                "positive definite)");
+  }
+  r.calibration.offset = mu + s * centre;
+  // M^T M = F^2 Q.
+  const Eigen::Matrix3d mtm = r.field * r.field * q;
+  if (options.gauge == Gauge::kUpperTriangular) {
+    r.calibration.matrix = Eigen::LLT<Eigen::Matrix3d>(mtm).matrixU();
+  } else {
+    r.calibration.matrix = SymmetricSqrt(mtm);
+  }
+
+  double sum2 = 0.0, worst = 0.0;
+  for (const Eigen::Vector3d& b : points) {
+    const double e = r.calibration.Apply(b).norm() - r.field;
+    sum2 += e * e;
+    worst = std::max(worst, std::abs(e));
+  }
+  r.residual_rms = std::sqrt(sum2 / static_cast<double>(points.size()));
+  r.residual_max = worst;
+  r.status = EllipsoidFitStatus::kSuccess;
+  r.message = "ok";
+  return r;
+}
+
+EllipsoidFitResult FitEllipsoid(const Dataset& data,
+                                const EllipsoidFitOptions& options) {
+  std::vector<Eigen::Vector3d> points;
+  if (data.kind == DataKind::kTurntable && options.use_steps) {
+    points.reserve(data.steps.size());
+    for (const Step& s : data.steps) points.push_back(s.mean);
+  } else {
+    if (data.samples.empty() && data.kind == DataKind::kTurntable) {
+      throw std::invalid_argument(
+          "FitEllipsoid: raw samples asked for but the dataset keeps none "
+          "(ReadOptions::keep_samples)");
+    }
+    points.reserve(data.samples.size());
+    for (const Sample& s : data.samples) points.push_back(s.b);
+  }
+  return FitEllipsoid(points, options);
+}
+
+}  // namespace magcal

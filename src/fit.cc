@@ -1,0 +1,568 @@
+#include "magcal/fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <ceres/ceres.h>
+
+#include "internal/norm_cost.h"
+#include "magcal/closed_form.h"
+#include "magcal/ellipsoid_fit.h"
+
+// Why the geometric residual |M (b - o)| - F. The constraint of eq 2 could
+// be written algebraically, |M (b - o)|^2 - F^2 = 0, which is a polynomial
+// and tempting, but its noise grows with |M (b - o)| and its minimizer is
+// biased towards smaller ellipsoids (the algebraic fits of MATH.md section
+// 5). To first order |M (b_i - o)| - F is the distance of the calibrated
+// point from the sphere of radius F, with the noise of b_i projected on the
+// sphere's normal; divided by that noise's standard deviation it is the
+// residual whose least squares is the maximum-likelihood estimate under
+// Gaussian noise (as Ceres' examples/circle_fit.cc fits a circle by the
+// distance to it). The weights are computed once at the start and held
+// fixed, so the problem stays a plain weighted least-squares problem.
+
+namespace magcal {
+namespace {
+
+constexpr int kParameters = 9;  // 6 entries of M + 3 of o
+
+struct Problem {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> weights;  // 1 / sigma_i
+  double m[6];
+  double o[3];
+};
+
+Eigen::Matrix3d MatrixOf(const Problem& p, Gauge gauge) {
+  return internal::GaugedMatrix(p.m, gauge);
+}
+
+void NormResiduals(const std::vector<Eigen::Vector3d>& points,
+                   const Calibration& c, double field, double* rms,
+                   double* max) {
+  double sum2 = 0.0, worst = 0.0;
+  for (const Eigen::Vector3d& b : points) {
+    const double e = c.Apply(b).norm() - field;
+    sum2 += e * e;
+    worst = std::max(worst, std::abs(e));
+  }
+  *rms = points.empty() ? 0.0
+                        : std::sqrt(sum2 / static_cast<double>(points.size()));
+  *max = worst;
+}
+
+FitResult Fail(FitResult r, FitFailure failure, std::string message) {
+  r.summary.failure = failure;
+  r.summary.message = std::move(message);
+  return r;
+}
+
+// The derived quantities (sensitivities s_j and non-orthogonality angles
+// gamma_xy, gamma_xz, gamma_yz of MATH.md section 1) from the 6 entries of M,
+// templated for the delta method by automatic differentiation.
+template <typename T>
+void DerivedFromMatrix(const T* p, Gauge gauge, T* out) {
+  using std::asin;
+  using std::sqrt;
+  const Eigen::Matrix<T, 3, 3> m = internal::GaugedMatrix(p, gauge);
+  const Eigen::Matrix<T, 3, 3> w = m.inverse();
+  const Eigen::Matrix<T, 3, 3> gram = w * w.transpose();  // G = W W^T
+  for (int j = 0; j < 3; ++j) out[j] = sqrt(gram(j, j));
+  const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+  for (int k = 0; k < 3; ++k) {
+    const int i = pairs[k][0], j = pairs[k][1];
+    out[3 + k] = asin(gram(i, j) / (out[i] * out[j]));  // 90 deg - acos
+  }
+}
+
+// Adds the residual blocks of all points to `problem`.
+void AddResiduals(Problem& p, double field, Gauge gauge,
+                  const FitOptions& options, ceres::LossFunction* loss,
+                  ceres::Problem* problem) {
+  const int n = static_cast<int>(p.points.size());
+  if (options.use_autodiff) {
+    for (int i = 0; i < n; ++i) {
+      problem->AddResidualBlock(
+          internal::NormResidual::Create(p.points[i], field, p.weights[i], gauge),
+          loss, p.m, p.o);
+    }
+    return;
+  }
+  // A loss applies to a whole residual block: one point per block then.
+  const int block = loss != nullptr ? 1 : std::max(1, options.points_per_block);
+  for (int begin = 0; begin < n; begin += block) {
+    const int count = std::min(block, n - begin);
+    problem->AddResidualBlock(
+        new internal::NormResidualBlock(&p.points[begin], &p.weights[begin],
+                                        count, field, gauge),
+        loss, p.m, p.o);
+  }
+}
+
+ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
+  switch (loss) {
+    case RobustLoss::kHuber: return new ceres::HuberLoss(scale);
+    case RobustLoss::kCauchy: return new ceres::CauchyLoss(scale);
+    case RobustLoss::kNone: break;
+  }
+  return nullptr;
+}
+
+ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
+                             const FitOptions& options, RobustLoss loss,
+                             double loss_scale,
+                             std::unique_ptr<ceres::Problem>* kept) {
+  ceres::Problem::Options problem_options;
+  // The loss is owned by the problem (one object shared by all blocks).
+  auto problem = std::make_unique<ceres::Problem>(problem_options);
+  AddResiduals(p, field, gauge, options, MakeLoss(loss, loss_scale),
+               problem.get());
+  ceres::Solver::Options solver;
+  solver.minimizer_type = ceres::TRUST_REGION;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  // The plain formulation as it is usually written; the blocked one has 9
+  // columns and many rows, where the normal equations (with Ceres' Jacobi
+  // column scaling) are accurate and cheapest.
+  solver.linear_solver_type =
+      options.use_autodiff ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
+  solver.max_num_iterations = options.max_iterations;
+  solver.function_tolerance = options.function_tolerance;
+  solver.gradient_tolerance = options.gradient_tolerance;
+  solver.parameter_tolerance = options.parameter_tolerance;
+  solver.num_threads = options.num_threads;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, problem.get(), &summary);
+  *kept = std::move(problem);
+  return summary;
+}
+
+// Puts the solved M back in its gauge (the norm does not see the sign of
+// a row, so a triangular diagonal may have turned negative) and reports
+// whether M is usable.
+bool Regauge(Problem& p, Gauge gauge) {
+  const Eigen::Matrix3d m = MatrixOf(p, gauge);
+  if (!m.allFinite()) return false;
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m);
+  const Eigen::Vector3d sv = svd.singularValues();
+  if (!(sv(2) > 1e-12 * sv(0))) return false;
+  internal::GaugedParameters(ToGauge(m, gauge), p.m);
+  return true;
+}
+
+// Per-point standard deviation of |M (b - o)| from per-channel sigmas, to
+// first order: sigma_i^2 = g^T M diag(sigma^2) M^T g, g = M (b - o) / |.|.
+std::vector<double> NormSigmas(const std::vector<Eigen::Vector3d>& points,
+                               const std::vector<Eigen::Vector3d>& sigma,
+                               const Calibration& c) {
+  std::vector<double> out(points.size(), 0.0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d y = c.Apply(points[i]);
+    const double norm = y.norm();
+    if (!(norm > 0.0)) return {};
+    const Eigen::Vector3d t = c.matrix.transpose() * (y / norm);
+    out[i] = std::sqrt(t.cwiseProduct(sigma[i]).squaredNorm());
+    if (!(out[i] > 0.0) || !std::isfinite(out[i])) return {};
+  }
+  return out;
+}
+
+double MedianAbs(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  for (double& x : v) x = std::abs(x);
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+const char* ToString(RobustLoss loss) {
+  switch (loss) {
+    case RobustLoss::kHuber: return "huber";
+    case RobustLoss::kCauchy: return "cauchy";
+    case RobustLoss::kNone: break;
+  }
+  return "none";
+}
+
+bool RobustLossFromString(const char* text, RobustLoss* loss) {
+  if (std::strcmp(text, "none") == 0) {
+    *loss = RobustLoss::kNone;
+  } else if (std::strcmp(text, "huber") == 0) {
+    *loss = RobustLoss::kHuber;
+  } else if (std::strcmp(text, "cauchy") == 0) {
+    *loss = RobustLoss::kCauchy;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+const char* ToString(FitStart start) {
+  switch (start) {
+    case FitStart::kAuto: return "auto";
+    case FitStart::kClosedForm: return "sine_fit";
+    case FitStart::kEllipsoid: return "ellipsoid";
+    case FitStart::kGiven: return "given";
+  }
+  return "unknown";
+}
+
+const char* ToString(FitFailure failure) {
+  switch (failure) {
+    case FitFailure::kNone: return "none";
+    case FitFailure::kNotRun: return "not_run";
+    case FitFailure::kTooFewPoints: return "too_few_points";
+    case FitFailure::kSingleSweep: return "single_sweep";
+    case FitFailure::kCoplanar: return "coplanar";
+    case FitFailure::kStartFailed: return "start_failed";
+    case FitFailure::kNotPositiveDefinite: return "not_positive_definite";
+    case FitFailure::kNoConvergence: return "no_convergence";
+  }
+  return "unknown";
+}
+
+std::string FitSummary::BriefReport() const {
+  char buf[512];
+  if (failure == FitFailure::kNotRun) return message;
+  if (failure != FitFailure::kNone) {
+    std::snprintf(buf, sizeof buf, "Fit failed (%s): %s", ToString(failure),
+                  message.c_str());
+    return buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "Fit converged: %d iterations, cost %.6g -> %.6g (%s)",
+                iterations, initial_cost, final_cost, termination.c_str());
+  return buf;
+}
+
+bool FitOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!std::isfinite(field_magnitude)) return fail("field_magnitude is not finite");
+  if (!(loss_scale >= 0.0) || !std::isfinite(loss_scale)) {
+    return fail("loss_scale must be zero (default) or positive");
+  }
+  if (max_iterations < 1) return fail("max_iterations must be at least 1");
+  if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
+      !(parameter_tolerance >= 0.0)) {
+    return fail("tolerances must not be negative");
+  }
+  if (num_threads < 1) return fail("num_threads must be at least 1");
+  if (points_per_block < 1) return fail("points_per_block must be at least 1");
+  if (!(min_coverage_ratio >= 0.0)) return fail("min_coverage_ratio must not be negative");
+  return true;
+}
+
+FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
+                                 const std::vector<Eigen::Vector3d>& sigma,
+                                 const Calibration& start,
+                                 const FitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
+  if (!sigma.empty() && sigma.size() != points.size()) {
+    throw std::invalid_argument(
+        "FitCalibrationToPoints: sigma must be empty or one per point");
+  }
+  for (const Eigen::Vector3d& b : points) {
+    if (!b.allFinite()) throw std::invalid_argument("FitCalibrationToPoints: non-finite point");
+  }
+  FitResult r;
+  r.gauge = options.gauge;
+  r.field_given = options.field_magnitude > 0.0;
+  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.points = static_cast<int>(points.size());
+  r.start_used = options.start;
+  r.calibration = start;
+
+  const int min_points = std::max(options.min_points, 10);
+  if (r.points < min_points) {
+    return Fail(r, FitFailure::kTooFewPoints,
+                std::to_string(r.points) + " points; at least " +
+                    std::to_string(min_points) + " are needed");
+  }
+  r.coverage_ratio = CoverageRatio(points);
+  if (r.coverage_ratio < options.min_coverage_ratio) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "the points lie (nearly) in one plane (coverage %.3g < %.3g): "
+                  "the calibration is not determined",
+                  r.coverage_ratio, options.min_coverage_ratio);
+    return Fail(r, FitFailure::kCoplanar, buf);
+  }
+
+  // The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
+  Calibration c0 = start;
+  {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(start.matrix);
+    if (!start.matrix.allFinite() || !start.offset.allFinite() ||
+        !(svd.singularValues()(2) > 1e-12 * svd.singularValues()(0))) {
+      return Fail(r, FitFailure::kNotPositiveDefinite,
+                  "the start has a singular matrix");
+    }
+    c0.matrix = ToGauge(start.matrix, options.gauge);
+    double sum2 = 0.0;
+    for (const Eigen::Vector3d& b : points) sum2 += c0.Apply(b).squaredNorm();
+    const double rms = std::sqrt(sum2 / static_cast<double>(points.size()));
+    if (!(rms > 0.0)) {
+      return Fail(r, FitFailure::kNotPositiveDefinite,
+                  "the start maps every point to zero");
+    }
+    c0.matrix *= r.field / rms;
+  }
+  r.start = c0;
+  r.calibration = c0;
+  NormResiduals(points, c0, r.field, &r.residual_rms_start, &r.residual_max_start);
+
+  Problem p;
+  p.points = points;
+  std::vector<double> sigmas;
+  if (!sigma.empty()) sigmas = NormSigmas(points, sigma, c0);
+  r.weighted = !sigmas.empty();
+  p.weights.resize(points.size(), 1.0);
+  if (r.weighted) {
+    for (std::size_t i = 0; i < points.size(); ++i) p.weights[i] = 1.0 / sigmas[i];
+  }
+  internal::GaugedParameters(c0.matrix, p.m);
+  for (int j = 0; j < 3; ++j) p.o[j] = c0.offset(j);
+
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary s =
+      Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
+  int iterations = static_cast<int>(s.iterations.size()) - 1;
+  const double initial_cost = s.initial_cost;
+  if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
+      Regauge(p, options.gauge)) {
+    // The loss's scale from the residuals of the plain fit: 1.4826 MAD is a
+    // robust estimate of their standard deviation.
+    std::vector<double> res(points.size());
+    const Calibration c{MatrixOf(p, options.gauge),
+                        Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      res[i] = p.weights[i] * (c.Apply(points[i]).norm() - r.field);
+    }
+    const double sigma_hat = 1.4826 * MedianAbs(res);
+    const double k = options.loss_scale > 0.0
+                         ? options.loss_scale
+                         : (options.loss == RobustLoss::kHuber ? 1.345 : 2.385);
+    r.loss_scale = k * (sigma_hat > 0.0 ? sigma_hat : 1.0);
+    s = Solve(p, r.field, options.gauge, options, options.loss, r.loss_scale,
+              &problem);
+    iterations += static_cast<int>(s.iterations.size()) - 1;
+  }
+
+  r.summary.termination = ceres::TerminationTypeToString(s.termination_type);
+  r.summary.termination += ": " + s.message;
+  r.summary.iterations = std::max(iterations, 0);
+  r.summary.initial_cost = initial_cost;
+  r.summary.final_cost = s.final_cost;
+  r.summary.solve_time_s = s.total_time_in_seconds;
+  r.summary.converged = s.termination_type == ceres::CONVERGENCE;
+
+  if (!Regauge(p, options.gauge)) {
+    return Fail(r, FitFailure::kNotPositiveDefinite,
+                "the fitted matrix is singular or not finite");
+  }
+  r.calibration.matrix = MatrixOf(p, options.gauge);
+  r.calibration.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
+  r.gauge_free = GaugeFree(r.calibration);
+  NormResiduals(points, r.calibration, r.field, &r.residual_rms, &r.residual_max);
+
+  // Weighted residuals: chi-square and the points the loss discounts.
+  double chi2 = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const double ri =
+        p.weights[i] * (r.calibration.Apply(points[i]).norm() - r.field);
+    chi2 += ri * ri;
+    if (options.loss != RobustLoss::kNone && r.loss_scale > 0.0) {
+      // Weight rho'(r^2) < 1/2: Huber beyond 2 c, Cauchy beyond c.
+      const double a = std::abs(ri) / r.loss_scale;
+      if ((options.loss == RobustLoss::kHuber && a > 2.0) ||
+          (options.loss == RobustLoss::kCauchy && a > 1.0)) {
+        ++r.discounted;
+      }
+    }
+  }
+  const double dof = static_cast<double>(points.size()) - kParameters;
+  r.reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
+
+  if (!r.summary.converged) {
+    return Fail(r, FitFailure::kNoConvergence,
+                "the solver stopped before converging (" + r.summary.termination +
+                    ")");
+  }
+
+  if (options.compute_covariance) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.num_threads = options.num_threads;
+    ceres::Covariance covariance(co);
+    const std::vector<const double*> blocks = {p.m, p.o};
+    std::vector<std::pair<const double*, const double*>> pairs = {
+        {p.m, p.m}, {p.m, p.o}, {p.o, p.o}};
+    Eigen::Matrix<double, kParameters, kParameters, Eigen::RowMajor> cov;
+    if (covariance.Compute(blocks, problem.get()) &&
+        covariance.GetCovarianceMatrix(blocks, cov.data())) {
+      // Unit weights carry no noise level: scale by the residual variance.
+      if (!r.weighted) cov *= r.reduced_chi_square;
+      const Eigen::Matrix<double, 6, 6> cmm = cov.topLeftCorner<6, 6>();
+      for (int j = 0; j < 6; ++j) r.matrix_std(j) = std::sqrt(std::max(cmm(j, j), 0.0));
+      for (int j = 0; j < 3; ++j) {
+        r.offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
+      }
+      // Delta method: J C J^T with J = d(s, gamma) / d(entries of M).
+      using Jet = ceres::Jet<double, 6>;
+      Jet pj[6], out[6];
+      for (int j = 0; j < 6; ++j) pj[j] = Jet(p.m[j], j);
+      DerivedFromMatrix(pj, options.gauge, out);
+      Eigen::Matrix<double, 6, 6> jac;
+      for (int k = 0; k < 6; ++k) jac.row(k) = out[k].v.transpose();
+      const Eigen::Matrix<double, 6, 6> cd = jac * cmm * jac.transpose();
+      for (int j = 0; j < 3; ++j) {
+        r.sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
+        r.nonorthogonality_std_rad(j) = std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));
+      }
+      r.covariance_ok = true;
+    } else {
+      r.warnings.push_back(
+          "ceres::Covariance failed: the data do not determine every "
+          "parameter (rank-deficient Jacobian); no standard errors");
+    }
+  }
+  r.summary.failure = FitFailure::kNone;
+  r.summary.message = "ok";
+  return r;
+}
+
+FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
+  const bool turntable = data.kind == DataKind::kTurntable;
+  const bool use_steps =
+      turntable && (options.points == FitPoints::kAuto ||
+                    options.points == FitPoints::kSteps);
+  if (!turntable && options.points == FitPoints::kSteps) {
+    throw std::invalid_argument("FitCalibration: free-rotation data have no steps");
+  }
+  if (turntable && !use_steps && data.samples.empty()) {
+    throw std::invalid_argument(
+        "FitCalibration: raw samples asked for but the dataset keeps none "
+        "(ReadOptions::keep_samples)");
+  }
+  if (!turntable && options.start == FitStart::kClosedForm) {
+    throw std::invalid_argument(
+        "FitCalibration: the closed-form start needs turntable data");
+  }
+
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3d> sigma;
+  if (use_steps) {
+    // Step standard errors; a step of one sample (or with zero spread) gets
+    // the pooled within-step variance of one sample, divided by its count.
+    Eigen::Vector3d pooled = Eigen::Vector3d::Zero();
+    double dof = 0.0;
+    for (const Step& s : data.steps) {
+      if (s.count > 1) {
+        pooled += (s.count - 1) * s.stddev.cwiseAbs2();
+        dof += s.count - 1;
+      }
+    }
+    if (dof > 0.0) pooled /= dof;
+    const bool have_noise = (pooled.array() > 0.0).all();
+    for (const Step& s : data.steps) {
+      points.push_back(s.mean);
+      if (!have_noise) continue;
+      Eigen::Vector3d se = s.StandardError();
+      const double n = std::max(s.count, 1);
+      for (int j = 0; j < 3; ++j) {
+        if (!(s.count > 1 && se(j) > 0.0)) se(j) = std::sqrt(pooled(j) / n);
+      }
+      sigma.push_back(se);
+    }
+  } else {
+    points.reserve(data.samples.size());
+    for (const Sample& s : data.samples) points.push_back(s.b);
+  }
+
+  FitResult r;
+  r.gauge = options.gauge;
+  r.field_given = options.field_magnitude > 0.0;
+  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.points = static_cast<int>(points.size());
+  if (turntable && data.SweepsPresent().size() < 2) {
+    return Fail(r, FitFailure::kSingleSweep,
+                "the data hold " + std::to_string(data.SweepsPresent().size()) +
+                    " sweep(s): one sweep traces one ellipse in a plane, and "
+                    "the calibration needs sweeps about at least two axes "
+                    "(three for a well-determined fit)");
+  }
+  const int min_points = std::max(options.min_points, 10);
+  if (r.points < min_points) {
+    return Fail(r, FitFailure::kTooFewPoints,
+                std::to_string(r.points) + " points; at least " +
+                    std::to_string(min_points) + " are needed");
+  }
+
+  // The start.
+  Calibration start;
+  FitStart used = options.start;
+  std::vector<std::string> warnings;
+  if (turntable && data.SweepsPresent().size() == 2) {
+    warnings.push_back(
+        "two sweeps only: two ellipses leave the ellipsoid poorly determined; "
+        "record all three");
+  }
+  if (used == FitStart::kAuto) used = turntable ? FitStart::kClosedForm : FitStart::kEllipsoid;
+  if (used == FitStart::kGiven) {
+    start = options.initial;
+  } else if (used == FitStart::kClosedForm) {
+    const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+    if (cf.ok()) {
+      start = cf.calibration;
+    } else {
+      warnings.push_back("sine-fit start failed (" + cf.failure +
+                         "); starting from the ellipsoid fit");
+      used = FitStart::kEllipsoid;
+    }
+  }
+  if (used == FitStart::kEllipsoid) {
+    EllipsoidFitOptions eo;
+    eo.field_magnitude = options.field_magnitude;
+    eo.gauge = options.gauge;
+    eo.min_points = options.min_points;
+    eo.min_coverage_ratio = options.min_coverage_ratio;
+    const EllipsoidFitResult e = FitEllipsoid(points, eo);
+    switch (e.status) {
+      case EllipsoidFitStatus::kSuccess:
+        start = e.calibration;
+        break;
+      case EllipsoidFitStatus::kTooFewPoints:
+        return Fail(r, FitFailure::kTooFewPoints, e.message);
+      case EllipsoidFitStatus::kCoplanar:
+        r.coverage_ratio = e.coverage_ratio;
+        return Fail(r, FitFailure::kCoplanar, e.message);
+      case EllipsoidFitStatus::kNotPositiveDefinite:
+        return Fail(r, FitFailure::kNotPositiveDefinite,
+                    "ellipsoid start: " + e.message);
+      case EllipsoidFitStatus::kNotRun:
+        return Fail(r, FitFailure::kStartFailed, e.message);
+    }
+  }
+  FitOptions o = options;
+  o.start = used;
+  FitResult out = FitCalibrationToPoints(points, sigma, start, o);
+  out.warnings.insert(out.warnings.begin(), warnings.begin(), warnings.end());
+  return out;
+}
+
+}  // namespace magcal

@@ -1,0 +1,166 @@
+#include "magcal/ellipsoid_fit.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "fit_test_util.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::EigenNear;
+
+constexpr double kField = 48.5;
+
+void ExpectGaugeFreeNear(const Calibration& c, const SensorModel& truth,
+                         double tol) {
+  const GaugeFreeParameters got = GaugeFree(c);
+  const GaugeFreeParameters want = GaugeFreeFromSensor(truth.w, truth.offset);
+  EXPECT_TRUE(EigenNear(got.offset, want.offset, tol));
+  EXPECT_TRUE(EigenNear(got.sensitivity, want.sensitivity, tol));
+  EXPECT_TRUE(EigenNear(got.nonorthogonality_rad, want.nonorthogonality_rad, tol));
+}
+
+class EllipsoidFitSensors : public ::testing::TestWithParam<int> {
+ protected:
+  SensorModel Sensor() const {
+    return GetParam() == 0 ? testing::NonDiagonalSensor() : testing::HardSensor();
+  }
+};
+
+TEST_P(EllipsoidFitSensors, RecoversNoiseFreeFreeRotation) {
+  const SensorModel truth = Sensor();
+  const Dataset data = SimulateFreeRotation(truth, kField, 500, 7);
+  EllipsoidFitOptions options;
+  options.field_magnitude = kField;
+  const EllipsoidFitResult r = FitEllipsoid(data, options);
+  ASSERT_TRUE(r.ok()) << r.BriefReport();
+  EXPECT_EQ(r.points, 500);
+  // Noise-free points lie exactly on the ellipsoid: zero residual.
+  EXPECT_LT(r.residual_max, 1e-9 * kField);
+  ExpectGaugeFreeNear(r.calibration, truth, 1e-9);
+  // The default gauge is upper triangular.
+  EXPECT_EQ(r.calibration.matrix(1, 0), 0.0);
+  EXPECT_EQ(r.calibration.matrix(2, 0), 0.0);
+  EXPECT_EQ(r.calibration.matrix(2, 1), 0.0);
+  EXPECT_GT(r.calibration.matrix.diagonal().minCoeff(), 0.0);
+}
+
+TEST_P(EllipsoidFitSensors, RecoversNoiseFreeTurntableStepMeans) {
+  const SensorModel truth = Sensor();
+  const Dataset data = SimulateTurntable(testing::SeedDesign(truth));
+  EllipsoidFitOptions options;
+  options.field_magnitude = kField;
+  const EllipsoidFitResult r = FitEllipsoid(data, options);
+  ASSERT_TRUE(r.ok()) << r.BriefReport();
+  EXPECT_EQ(r.points, 1080);
+  ExpectGaugeFreeNear(r.calibration, truth, 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sensors, EllipsoidFitSensors, ::testing::Values(0, 1),
+                         [](const auto& info) {
+                           return info.param == 0 ? "NonDiagonal" : "Hard";
+                         });
+
+TEST(EllipsoidFit, GaugesGiveTheSameEllipsoid) {
+  const SensorModel truth = testing::HardSensor();
+  const Dataset data = SimulateFreeRotation(truth, kField, 300, 11);
+  EllipsoidFitOptions tri, sym;
+  tri.field_magnitude = sym.field_magnitude = kField;
+  sym.gauge = Gauge::kSymmetric;
+  const EllipsoidFitResult a = FitEllipsoid(data, tri);
+  const EllipsoidFitResult b = FitEllipsoid(data, sym);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const Eigen::Matrix3d& mb = b.calibration.matrix;
+  EXPECT_TRUE(EigenNear(mb, mb.transpose(), 1e-15));
+  EXPECT_TRUE(EigenNear(a.calibration.matrix.transpose() * a.calibration.matrix,
+                        mb.transpose() * mb, 1e-12));
+  EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-12));
+}
+
+TEST(EllipsoidFit, UnknownFieldScalesToOne) {
+  const SensorModel truth = testing::NonDiagonalSensor();
+  const Dataset data = SimulateFreeRotation(truth, kField, 200, 3);
+  const EllipsoidFitResult r = FitEllipsoid(data);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r.field_given);
+  EXPECT_EQ(r.field, 1.0);
+  for (const Sample& s : data.samples) {
+    EXPECT_NEAR(r.calibration.Apply(s.b).norm(), 1.0, 1e-9);
+  }
+  // M = F^-1 W^-1 up to rotation: the sensitivities scale by F.
+  EXPECT_TRUE(EigenNear(GaugeFree(r.calibration).sensitivity,
+                        kField * GaugeFreeFromSensor(truth.w, truth.offset).sensitivity,
+                        1e-9));
+}
+
+TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
+  // sigma = 0.2 per channel, N = 2000 points: the offset's standard error
+  // is about sigma / sqrt(N / 3) = 0.008 (MATH.md section 5 scaling);
+  // the algebraic fit's bias at sigma / F = 0.4 % is far below 0.05.
+  SensorModel truth = testing::NonDiagonalSensor();
+  truth.noise.setConstant(0.2);
+  const Dataset data = SimulateFreeRotation(truth, kField, 2000, 5);
+  EllipsoidFitOptions options;
+  options.field_magnitude = kField;
+  const EllipsoidFitResult r = FitEllipsoid(data, options);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(EigenNear(r.calibration.offset, truth.offset, 0.05));
+  // Residual RMS about the noise projected on the normal, sigma / s ~ 0.2.
+  EXPECT_NEAR(r.residual_rms, 0.2, 0.05);
+}
+
+TEST(EllipsoidFit, TooFewPoints) {
+  const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 9, 1);
+  const EllipsoidFitResult r = FitEllipsoid(data);
+  EXPECT_EQ(r.status, EllipsoidFitStatus::kTooFewPoints);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.BriefReport().find("too_few_points"), std::string::npos);
+}
+
+TEST(EllipsoidFit, SingleSweepIsCoplanar) {
+  SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
+  o.sweeps = "y";
+  const EllipsoidFitResult r = FitEllipsoid(SimulateTurntable(o));
+  EXPECT_EQ(r.status, EllipsoidFitStatus::kCoplanar);
+  EXPECT_LT(r.coverage_ratio, 1e-9);
+}
+
+TEST(EllipsoidFit, NotRunSaysSo) {
+  const EllipsoidFitResult r;
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.status, EllipsoidFitStatus::kNotRun);
+}
+
+TEST(EllipsoidFit, HyperboloidIsNotAnEllipsoid) {
+  // Points on the hyperboloid of one sheet x^2 + y^2 - z^2 / 4 = 1: no
+  // ellipsoid passes through them, and the fit must not return one silently.
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 40; ++i) {
+    for (int k = -3; k <= 3; ++k) {
+      const double z = 0.7 * k, t = 0.157 * i + 0.05 * k;
+      const double rho = std::sqrt(1.0 + z * z / 4.0);
+      points.emplace_back(rho * std::cos(t), rho * std::sin(t), z);
+    }
+  }
+  const EllipsoidFitResult r = FitEllipsoid(points);
+  if (r.ok()) {
+    // The constraint forces an ellipsoid: then it must show that it does
+    // not fit.
+    EXPECT_GT(r.residual_max, 0.1);
+  } else {
+    EXPECT_EQ(r.status, EllipsoidFitStatus::kNotPositiveDefinite);
+  }
+}
+
+TEST(EllipsoidFit, RejectsNonFinitePoints) {
+  std::vector<Eigen::Vector3d> points(20, Eigen::Vector3d::Ones());
+  points[3](1) = std::nan("");
+  EXPECT_THROW(FitEllipsoid(points), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace magcal

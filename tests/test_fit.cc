@@ -1,0 +1,449 @@
+#include "magcal/fit.h"
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include <ceres/ceres.h>
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include "fit_test_util.h"
+#include "internal/norm_cost.h"
+#include "magcal/closed_form.h"
+#include "magcal/ellipsoid_fit.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::EigenNear;
+
+constexpr double kField = 48.5;
+
+void ExpectGaugeFreeNear(const GaugeFreeParameters& got,
+                         const GaugeFreeParameters& want, double tol) {
+  EXPECT_TRUE(EigenNear(got.offset, want.offset, tol));
+  EXPECT_TRUE(EigenNear(got.sensitivity, want.sensitivity, tol));
+  EXPECT_TRUE(EigenNear(got.nonorthogonality_rad, want.nonorthogonality_rad, tol));
+}
+
+GaugeFreeParameters Truth(const SensorModel& s) {
+  return GaugeFreeFromSensor(s.w, s.offset);
+}
+
+// ---------------------------------------------------------------------------
+// The cost functors.
+
+struct FunctorCase {
+  Gauge gauge;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> weights;
+  double m[6];
+  double o[3];
+};
+
+FunctorCase MakeCase(Gauge gauge) {
+  FunctorCase c;
+  c.gauge = gauge;
+  const SensorModel truth = testing::HardSensor();
+  c.points = testing::SamplePoints(SimulateFreeRotation(truth, kField, 37, 21));
+  for (std::size_t i = 0; i < c.points.size(); ++i) c.weights.push_back(0.8 + 0.01 * i);
+  internal::GaugedParameters(ToGauge(truth.w.inverse(), gauge), c.m);
+  for (int j = 0; j < 3; ++j) c.o[j] = truth.offset(j);
+  return c;
+}
+
+class NormCost : public ::testing::TestWithParam<Gauge> {};
+
+TEST_P(NormCost, ZeroResidualAtTheTruth) {
+  FunctorCase c = MakeCase(GetParam());
+  const int n = static_cast<int>(c.points.size());
+  internal::NormResidualBlock block(c.points.data(), c.weights.data(), n, kField,
+                                    c.gauge);
+  std::vector<double> r(n);
+  const double* params[2] = {c.m, c.o};
+  ASSERT_TRUE(block.Evaluate(params, r.data(), nullptr));
+  for (double v : r) EXPECT_NEAR(v, 0.0, 1e-11);
+  std::unique_ptr<ceres::CostFunction> ad(
+      internal::NormResidual::Create(c.points[5], kField, 1.3, c.gauge));
+  double r1 = 1.0;
+  ASSERT_TRUE(ad->Evaluate(params, &r1, nullptr));
+  EXPECT_NEAR(r1, 0.0, 1e-11);
+}
+
+TEST_P(NormCost, AnalyticJacobianMatchesAutodiff) {
+  FunctorCase c = MakeCase(GetParam());
+  // Away from the truth, where the residuals are not zero.
+  c.m[1] += 0.003;
+  c.m[4] -= 0.002;
+  c.o[0] += 1.7;
+  c.o[2] -= 0.9;
+  const int n = static_cast<int>(c.points.size());
+  internal::NormResidualBlock block(c.points.data(), c.weights.data(), n, kField,
+                                    c.gauge);
+  std::vector<double> r(n), jm(6 * n), jo(3 * n);
+  double* jac[2] = {jm.data(), jo.data()};
+  const double* params[2] = {c.m, c.o};
+  ASSERT_TRUE(block.Evaluate(params, r.data(), jac));
+  for (int i = 0; i < n; ++i) {
+    std::unique_ptr<ceres::CostFunction> ad(
+        internal::NormResidual::Create(c.points[i], kField, c.weights[i], c.gauge));
+    double ri, am[6], ao[3];
+    double* ajac[2] = {am, ao};
+    ASSERT_TRUE(ad->Evaluate(params, &ri, ajac));
+    EXPECT_NEAR(r[i], ri, 1e-12 * std::max(1.0, std::abs(ri)));
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(jm[6 * i + k], am[k], 1e-12 * std::max(1.0, std::abs(am[k])));
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(jo[3 * i + k], ao[k], 1e-12 * std::max(1.0, std::abs(ao[k])));
+  }
+}
+
+TEST_P(NormCost, AnalyticJacobianMatchesNumericDifferences) {
+  FunctorCase c = MakeCase(GetParam());
+  c.o[1] += 2.3;
+  internal::NormResidualBlock block(c.points.data(), c.weights.data(),
+                                    static_cast<int>(c.points.size()), kField,
+                                    c.gauge);
+  const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(&block, &manifolds, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  const double* params[2] = {c.m, c.o};
+  EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
+}
+
+INSTANTIATE_TEST_SUITE_P(Gauges, NormCost,
+                         ::testing::Values(Gauge::kUpperTriangular, Gauge::kSymmetric),
+                         [](const auto& info) {
+                           return std::string(ToString(info.param));
+                         });
+
+// ---------------------------------------------------------------------------
+// Noise-free recovery.
+
+struct RecoveryCase {
+  const char* name;
+  SensorModel (*sensor)();
+  Gauge gauge;
+};
+
+class FitRecovery : public ::testing::TestWithParam<RecoveryCase> {};
+
+TEST_P(FitRecovery, TurntableFromBothStarts) {
+  const SensorModel truth = GetParam().sensor();
+  const Dataset data = SimulateTurntable(testing::SeedDesign(truth));
+  FitOptions options;
+  options.gauge = GetParam().gauge;
+  options.field_magnitude = kField;
+  options.start = FitStart::kClosedForm;
+  const FitResult a = FitCalibration(data, options);
+  ASSERT_TRUE(a.ok()) << a.summary.BriefReport();
+  options.start = FitStart::kEllipsoid;
+  const FitResult b = FitCalibration(data, options);
+  ASSERT_TRUE(b.ok()) << b.summary.BriefReport();
+  EXPECT_EQ(a.start_used, FitStart::kClosedForm);
+  EXPECT_EQ(b.start_used, FitStart::kEllipsoid);
+  ExpectGaugeFreeNear(a.gauge_free, Truth(truth), 1e-9);
+  ExpectGaugeFreeNear(b.gauge_free, Truth(truth), 1e-9);
+  EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-9));
+  EXPECT_LT(a.residual_max, 1e-9 * kField);
+  // The diagonal closed form does not fit a non-diagonal sensor.
+  EXPECT_GT(a.residual_rms_start, 1e3 * a.residual_rms);
+}
+
+TEST_P(FitRecovery, FreeRotation) {
+  const SensorModel truth = GetParam().sensor();
+  const Dataset data = SimulateFreeRotation(truth, kField, 400, 17);
+  FitOptions options;
+  options.gauge = GetParam().gauge;
+  options.field_magnitude = kField;
+  const FitResult r = FitCalibration(data, options);
+  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  EXPECT_EQ(r.start_used, FitStart::kEllipsoid);
+  ExpectGaugeFreeNear(r.gauge_free, Truth(truth), 1e-9);
+  // From a start far off (identity, zero offset scaled to F), the same.
+  options.start = FitStart::kGiven;
+  options.initial.matrix = Eigen::Matrix3d::Identity();
+  options.initial.offset = truth.offset + Eigen::Vector3d(3.1, -2.2, 4.7);
+  const FitResult g = FitCalibration(data, options);
+  ASSERT_TRUE(g.ok()) << g.summary.BriefReport();
+  ExpectGaugeFreeNear(g.gauge_free, Truth(truth), 1e-9);
+}
+
+TEST_P(FitRecovery, PlainAutodiffFormulationGivesTheSameAnswer) {
+  const SensorModel truth = GetParam().sensor();
+  SensorModel noisy = truth;
+  noisy.noise.setConstant(0.15);
+  const Dataset data = SimulateFreeRotation(noisy, kField, 600, 23);
+  FitOptions options;
+  options.gauge = GetParam().gauge;
+  options.field_magnitude = kField;
+  const FitResult a = FitCalibration(data, options);
+  options.use_autodiff = true;
+  const FitResult b = FitCalibration(data, options);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-8));
+  EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-8));
+  EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sensors, FitRecovery,
+    ::testing::Values(
+        RecoveryCase{"NonDiagonalTriangular", &testing::NonDiagonalSensor,
+                     Gauge::kUpperTriangular},
+        RecoveryCase{"NonDiagonalSymmetric", &testing::NonDiagonalSensor,
+                     Gauge::kSymmetric},
+        RecoveryCase{"HardTriangular", &testing::HardSensor, Gauge::kUpperTriangular},
+        RecoveryCase{"HardSymmetric", &testing::HardSensor, Gauge::kSymmetric}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(Fit, SymmetricAndTriangularGiveTheSameGaugeFreeResult) {
+  SensorModel s = testing::HardSensor();
+  s.noise.setConstant(0.3);
+  const Dataset data = SimulateTurntable(testing::SeedDesign(s, 10));
+  FitOptions tri, sym;
+  tri.field_magnitude = sym.field_magnitude = kField;
+  sym.gauge = Gauge::kSymmetric;
+  const FitResult a = FitCalibration(data, tri);
+  const FitResult b = FitCalibration(data, sym);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(b.gauge, Gauge::kSymmetric);
+  EXPECT_TRUE(EigenNear(b.calibration.matrix, b.calibration.matrix.transpose(), 1e-15));
+  EXPECT_EQ(a.calibration.matrix(2, 0), 0.0);
+  ExpectGaugeFreeNear(a.gauge_free, b.gauge_free, 1e-9);
+  EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6));
+  EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std, 1e-6));
+  EXPECT_TRUE(EigenNear(ToGauge(a.calibration.matrix, Gauge::kSymmetric),
+                        b.calibration.matrix, 1e-9));
+}
+
+TEST(Fit, UnknownFieldFixesFToOne) {
+  const SensorModel truth = testing::NonDiagonalSensor();
+  const Dataset data = SimulateTurntable(testing::SeedDesign(truth));
+  const FitResult r = FitCalibration(data);
+  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  EXPECT_FALSE(r.field_given);
+  EXPECT_EQ(r.field, 1.0);
+  // Sensitivities are then raw units per field magnitude: F s_j.
+  EXPECT_TRUE(EigenNear(r.gauge_free.sensitivity, kField * Truth(truth).sensitivity, 1e-9));
+  EXPECT_TRUE(EigenNear(r.gauge_free.offset, truth.offset, 1e-9));
+}
+
+TEST(Fit, StepStandardErrorsWeightTheResiduals) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.4);
+  const int per_step = 25;
+  const Dataset data = SimulateTurntable(testing::SeedDesign(s, per_step));
+  FitOptions options;
+  options.field_magnitude = kField;
+  const FitResult r = FitCalibration(data, options);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r.weighted);
+  // Residuals in units of their own sigma: chi^2 / dof about 1. Its spread
+  // is sqrt(2 / dof) = 0.04 for 1071 dof, and the weights from 25 samples
+  // each inflate the mean to about (n - 1) / (n - 3) = 1.09.
+  EXPECT_NEAR(r.reduced_chi_square, 1.09, 0.15);
+  // Covariance: the offset's standard error about sigma_step / sqrt(N) =
+  // 0.08 / sqrt(1080) = 0.0024 (MATH.md section 5 scaling), within 2x.
+  ASSERT_TRUE(r.covariance_ok);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_GT(r.offset_std(j), 0.5 * 0.08 / std::sqrt(1080.0));
+    EXPECT_LT(r.offset_std(j), 2.0 * 0.08 / std::sqrt(1080.0));
+  }
+  EXPECT_GT(r.sensitivity_std.minCoeff(), 0.0);
+  EXPECT_GT(r.nonorthogonality_std_rad.minCoeff(), 0.0);
+}
+
+// ---------------------------------------------------------------------------
+// Named failures.
+
+TEST(FitFailures, TooFewPoints) {
+  const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 8, 1);
+  const FitResult r = FitCalibration(data);
+  EXPECT_EQ(r.summary.failure, FitFailure::kTooFewPoints);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.summary.BriefReport().find("too_few_points"), std::string::npos);
+}
+
+TEST(FitFailures, SingleSweep) {
+  SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
+  o.sweeps = "z";
+  const FitResult r = FitCalibration(SimulateTurntable(o));
+  EXPECT_EQ(r.summary.failure, FitFailure::kSingleSweep);
+}
+
+TEST(FitFailures, CoplanarFreeRotation) {
+  // The steps of one sweep given as free-rotation samples: one ellipse.
+  SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
+  o.sweeps = "x";
+  const Dataset sweep = SimulateTurntable(o);
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  for (const Step& s : sweep.steps) data.samples.push_back({Sweep::kNone, 0.0, s.mean});
+  const FitResult r = FitCalibration(data);
+  EXPECT_EQ(r.summary.failure, FitFailure::kCoplanar);
+  EXPECT_LT(r.coverage_ratio, 1e-9);
+  // The same from a given start: checked before solving.
+  FitOptions given;
+  given.start = FitStart::kGiven;
+  EXPECT_EQ(FitCalibration(data, given).summary.failure, FitFailure::kCoplanar);
+}
+
+TEST(FitFailures, SingularStartIsNotPositiveDefinite) {
+  const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 100, 2);
+  FitOptions options;
+  options.start = FitStart::kGiven;
+  options.initial.matrix << 1, 0, 0, 0, 1, 0, 0, 0, 0;
+  const FitResult r = FitCalibration(data, options);
+  EXPECT_EQ(r.summary.failure, FitFailure::kNotPositiveDefinite);
+}
+
+TEST(FitFailures, NoConvergence) {
+  const SensorModel truth = testing::HardSensor();
+  const Dataset data = SimulateFreeRotation(truth, kField, 200, 4);
+  FitOptions options;
+  options.field_magnitude = kField;
+  options.start = FitStart::kGiven;  // identity and zero offset: far off
+  options.max_iterations = 1;
+  const FitResult r = FitCalibration(data, options);
+  EXPECT_EQ(r.summary.failure, FitFailure::kNoConvergence);
+  EXPECT_FALSE(r.summary.converged);
+  EXPECT_NE(r.summary.BriefReport().find("no_convergence"), std::string::npos);
+}
+
+TEST(FitFailures, NotRunSaysSo) {
+  const FitResult r;
+  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.summary.failure, FitFailure::kNotRun);
+  EXPECT_EQ(r.summary.BriefReport(), "FitCalibration was not called.");
+}
+
+TEST(FitFailures, InvalidOptionsAndDataThrow) {
+  const Dataset free = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 50, 2);
+  FitOptions bad;
+  bad.max_iterations = 0;
+  EXPECT_THROW(FitCalibration(free, bad), std::invalid_argument);
+  FitOptions cf;
+  cf.start = FitStart::kClosedForm;
+  EXPECT_THROW(FitCalibration(free, cf), std::invalid_argument);
+  const Dataset table = SimulateTurntable(testing::SeedDesign(testing::NonDiagonalSensor()));
+  FitOptions samples;
+  samples.points = FitPoints::kSamples;
+  EXPECT_THROW(FitCalibration(table, samples), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------------------
+// Robust loss.
+
+TEST(Fit, RobustLossDiscountsDisturbances) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  Dataset data = SimulateFreeRotation(s, kField, 1000, 31);
+  // 5 % of the samples disturbed by 6 uT along a fixed direction (a magnet
+  // nearby): 60 sigma.
+  const Eigen::Vector3d push(3.4, -4.1, 2.9);
+  // A disturbance along the sphere's tangent hardly changes the norm: count
+  // those that move the true calibrated norm by more than 10 sigma.
+  const Calibration truth{s.w.inverse(), s.offset};
+  int disturbed = 0, visible = 0;
+  for (std::size_t i = 0; i < data.samples.size(); i += 20, ++disturbed) {
+    data.samples[i].b += push;
+    if (std::abs(truth.Apply(data.samples[i].b).norm() - kField) > 1.0) ++visible;
+  }
+  ASSERT_GT(visible, disturbed / 2);
+  FitOptions options;
+  options.field_magnitude = kField;
+  const FitResult plain = FitCalibration(data, options);
+  options.loss = RobustLoss::kHuber;
+  const FitResult huber = FitCalibration(data, options);
+  options.loss = RobustLoss::kCauchy;
+  const FitResult cauchy = FitCalibration(data, options);
+  ASSERT_TRUE(plain.ok() && huber.ok() && cauchy.ok());
+  EXPECT_EQ(plain.discounted, 0);
+  // Every visible disturbance is discounted, and few clean samples (a clean
+  // residual exceeds 2 c = 2.7 sigma with probability 0.7 %, 7 of 950).
+  EXPECT_GE(huber.discounted, visible);
+  EXPECT_LE(huber.discounted, disturbed + 20);
+  EXPECT_GE(cauchy.discounted, visible);
+  // Offset error: the robust fits are closer to the truth than the plain
+  // one, and within 10 standard errors (sigma / sqrt(N / 3) = 0.0055).
+  const double e_plain = (plain.calibration.offset - s.offset).norm();
+  const double e_cauchy = (cauchy.calibration.offset - s.offset).norm();
+  EXPECT_LT(e_cauchy, 0.5 * e_plain);
+  EXPECT_LT(e_cauchy, 10 * 0.0055);
+  EXPECT_LT((huber.calibration.offset - s.offset).norm(), e_plain);
+}
+
+// ---------------------------------------------------------------------------
+// Accuracy: a small fixed-seed Monte Carlo against the norm-only Cramer-Rao
+// bound of MATH.md section 5.
+
+// I(theta) = sum_i grad g_i grad g_i^T / (grad_b g_i^T Sigma grad_b g_i) for
+// g_i = |M (b_i - o)|^2 - F^2, theta = (6 entries of triangular M, o),
+// evaluated at the truth on noise-free step means; returns the offset block
+// of I^-1.
+Eigen::Matrix3d NormOnlyOffsetBound(const SensorModel& truth,
+                                    const std::vector<Eigen::Vector3d>& clean,
+                                    double sigma_step) {
+  const Eigen::Matrix3d m = ToGauge(truth.w.inverse(), Gauge::kUpperTriangular);
+  const int entries[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+  Eigen::Matrix<double, 9, 9> info = Eigen::Matrix<double, 9, 9>::Zero();
+  for (const Eigen::Vector3d& b : clean) {
+    const Eigen::Vector3d e = b - truth.offset;
+    const Eigen::Vector3d y = m * e;
+    const Eigen::Vector3d grad_b = 2.0 * m.transpose() * y;  // = -dg/do
+    Eigen::Matrix<double, 9, 1> grad;
+    for (int k = 0; k < 6; ++k) {
+      grad(k) = 2.0 * y(entries[k][0]) * e(entries[k][1]);  // dg/dM = 2 y e^T
+    }
+    grad.tail<3>() = -grad_b;
+    const double var = sigma_step * sigma_step * grad_b.squaredNorm();
+    info += grad * grad.transpose() / var;
+  }
+  return info.inverse().bottomRightCorner<3, 3>();
+}
+
+TEST(FitAccuracy, OffsetRmseReachesTheNormOnlyBound) {
+  // Seed design, NonDiagonalSensor, sigma = 0.5 per sample, 25 samples per
+  // step: sigma_step = 0.1 = 0.2 % of F. 48 seeds x 3 channels: the RMSE's
+  // relative standard error is about 1 / sqrt(2 * 144) = 6 %, so 1.2x is
+  // more than 3 standard errors above an efficient estimator. Weights from
+  // each step's own 24-dof variance cost about sqrt((nu - 2) / (nu - 4)) =
+  // 1.05x in RMSE.
+  SensorModel s = testing::NonDiagonalSensor();
+  const double sigma = 0.5;
+  const int per_step = 25;
+  const double sigma_step = sigma / std::sqrt(per_step);
+  const std::vector<Eigen::Vector3d> clean =
+      testing::StepPoints(SimulateTurntable(testing::SeedDesign(s)));
+  const Eigen::Matrix3d bound = NormOnlyOffsetBound(s, clean, sigma_step);
+  s.noise.setConstant(sigma);
+  double sum2 = 0.0;
+  const int seeds = 48;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    SimulatorOptions o = testing::SeedDesign(s, per_step);
+    o.seed = 1000 + seed;
+    FitOptions options;
+    options.field_magnitude = kField;
+    options.compute_covariance = false;
+    const FitResult r = FitCalibration(SimulateTurntable(o), options);
+    ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+    sum2 += (r.calibration.offset - s.offset).squaredNorm();
+  }
+  const double rmse = std::sqrt(sum2 / seeds);
+  const double crlb = std::sqrt(bound.trace());
+  // The bound per channel relative to sigma_step, against the HMC2003 row of
+  // MATH.md section 5's table (0.22 nT for 4.2 nT per step; that sensor is
+  // not this one, so within 10 %).
+  EXPECT_NEAR(crlb / std::sqrt(3.0) / sigma_step, 0.22 / 4.2, 0.1 * 0.22 / 4.2);
+  std::printf("[ offset RMSE %.5g, norm-only bound %.5g, ratio %.3f ]\n", rmse,
+              crlb, rmse / crlb);
+  EXPECT_LT(rmse, 1.2 * crlb) << "RMSE " << rmse << " bound " << crlb;
+  EXPECT_GT(rmse, 0.7 * crlb) << "RMSE " << rmse << " bound " << crlb;
+}
+
+}  // namespace
+}  // namespace magcal
