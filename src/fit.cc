@@ -87,7 +87,14 @@ void AddResiduals(Problem& p, double field, Gauge gauge,
                   const FitOptions& options, ceres::LossFunction* loss,
                   ceres::Problem* problem) {
   const int n = static_cast<int>(p.points.size());
-  if (options.use_autodiff) {
+  if (options.formulation == CostFormulation::kNormalEquations && loss == nullptr) {
+    problem->AddResidualBlock(
+        new internal::NormResidualNormalEquations(p.points.data(), p.weights.data(),
+                                                  n, field, gauge),
+        nullptr, p.m, p.o);
+    return;
+  }
+  if (options.formulation == CostFormulation::kAutoDiff) {
     for (int i = 0; i < n; ++i) {
       problem->AddResidualBlock(
           internal::NormResidual::Create(p.points[i], field, p.weights[i], gauge),
@@ -129,9 +136,10 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
   solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   // The plain formulation as it is usually written; the blocked one has 9
   // columns and many rows, where the normal equations (with Ceres' Jacobi
-  // column scaling) are accurate and cheapest.
-  solver.linear_solver_type =
-      options.use_autodiff ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
+  // column scaling) are accurate and cheapest; the reduced one has 10 rows.
+  solver.linear_solver_type = options.formulation == CostFormulation::kAutoDiff
+                                  ? ceres::DENSE_QR
+                                  : ceres::DENSE_NORMAL_CHOLESKY;
   solver.max_num_iterations = options.max_iterations;
   solver.function_tolerance = options.function_tolerance;
   solver.gradient_tolerance = options.gradient_tolerance;
@@ -204,6 +212,15 @@ bool RobustLossFromString(const char* text, RobustLoss* loss) {
     return false;
   }
   return true;
+}
+
+const char* ToString(CostFormulation formulation) {
+  switch (formulation) {
+    case CostFormulation::kNormalEquations: return "normal_equations";
+    case CostFormulation::kBlocks: return "blocks";
+    case CostFormulation::kAutoDiff: return "autodiff";
+  }
+  return "unknown";
 }
 
 const char* ToString(FitStart start) {
@@ -283,6 +300,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   r.field = r.field_given ? options.field_magnitude : 1.0;
   r.points = static_cast<int>(points.size());
   r.start_used = options.start;
+  r.loss = options.loss;
   r.calibration = start;
 
   const int min_points = std::max(options.min_points, 10);

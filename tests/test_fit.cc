@@ -114,6 +114,56 @@ TEST_P(NormCost, AnalyticJacobianMatchesNumericDifferences) {
   EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
 }
 
+TEST_P(NormCost, NormalEquationsReductionMatchesAutodiff) {
+  // The reduced cost function's cost, gradient K^T rho and Gauss-Newton
+  // matrix K^T K equal r^T r, J^T r and J^T J of the per-point autodiff
+  // residuals.
+  FunctorCase c = MakeCase(GetParam());
+  c.m[2] += 0.004;
+  c.o[1] -= 1.1;
+  const int n = static_cast<int>(c.points.size());
+  internal::NormResidualNormalEquations reduced(c.points.data(), c.weights.data(),
+                                                n, kField, c.gauge);
+  Eigen::Matrix<double, 10, 1> rho;
+  Eigen::Matrix<double, 10, 6, Eigen::RowMajor> km;
+  Eigen::Matrix<double, 10, 3, Eigen::RowMajor> ko;
+  double* kjac[2] = {km.data(), ko.data()};
+  const double* params[2] = {c.m, c.o};
+  ASSERT_TRUE(reduced.Evaluate(params, rho.data(), kjac));
+  Eigen::Matrix<double, 10, 9> k;
+  k << km, ko;
+  Eigen::Matrix<double, 9, 9> h = Eigen::Matrix<double, 9, 9>::Zero();
+  Eigen::Matrix<double, 9, 1> g = Eigen::Matrix<double, 9, 1>::Zero();
+  double rr = 0.0;
+  for (int i = 0; i < n; ++i) {
+    std::unique_ptr<ceres::CostFunction> ad(
+        internal::NormResidual::Create(c.points[i], kField, c.weights[i], c.gauge));
+    double ri;
+    Eigen::Matrix<double, 1, 9> row;
+    double am[6], ao[3];
+    double* ajac[2] = {am, ao};
+    ASSERT_TRUE(ad->Evaluate(params, &ri, ajac));
+    for (int j = 0; j < 6; ++j) row(j) = am[j];
+    for (int j = 0; j < 3; ++j) row(6 + j) = ao[j];
+    h += row.transpose() * row;
+    g += ri * row.transpose();
+    rr += ri * ri;
+  }
+  EXPECT_NEAR(rho.squaredNorm(), rr, 1e-12 * rr);
+  EXPECT_TRUE(EigenNear(k.transpose() * rho, g, 1e-9 * g.cwiseAbs().maxCoeff()));
+  // Relative to each entry's scale sqrt(H_ii H_jj).
+  const Eigen::Matrix<double, 9, 9> khk = k.transpose() * k;
+  for (int i = 0; i < 9; ++i) {
+    for (int j = 0; j < 9; ++j) {
+      EXPECT_NEAR(khk(i, j), h(i, j), 1e-10 * std::sqrt(h(i, i) * h(j, j)));
+    }
+  }
+  // The cost alone (no Jacobian) is the same.
+  Eigen::Matrix<double, 10, 1> rho_only;
+  ASSERT_TRUE(reduced.Evaluate(params, rho_only.data(), nullptr));
+  EXPECT_NEAR(rho_only.squaredNorm(), rr, 1e-12 * rr);
+}
+
 INSTANTIATE_TEST_SUITE_P(Gauges, NormCost,
                          ::testing::Values(Gauge::kUpperTriangular, Gauge::kSymmetric),
                          [](const auto& info) {
@@ -181,12 +231,19 @@ TEST_P(FitRecovery, PlainAutodiffFormulationGivesTheSameAnswer) {
   options.gauge = GetParam().gauge;
   options.field_magnitude = kField;
   const FitResult a = FitCalibration(data, options);
-  options.use_autodiff = true;
-  const FitResult b = FitCalibration(data, options);
-  ASSERT_TRUE(a.ok() && b.ok());
-  EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-8));
-  EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-8));
-  EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6));
+  ASSERT_TRUE(a.ok());
+  for (CostFormulation f : {CostFormulation::kBlocks, CostFormulation::kAutoDiff}) {
+    SCOPED_TRACE(ToString(f));
+    options.formulation = f;
+    options.points_per_block = 97;  // blocks that do not divide 600
+    const FitResult b = FitCalibration(data, options);
+    ASSERT_TRUE(b.ok());
+    EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-9));
+    EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-9));
+    EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-7));
+    EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std, 1e-7));
+    EXPECT_EQ(a.summary.iterations, b.summary.iterations);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -57,12 +57,30 @@ enum class FitPoints {
   kSamples,  // raw samples (Dataset::samples must be present)
 };
 
+// How the residuals are handed to Ceres. All give the same minimum.
+enum class CostFormulation {
+  // Default: all points in one cost function that returns the exact
+  // Gauss-Newton reduction of the problem (10 residuals whose cost,
+  // gradient and J^T J equal those of the n point residuals; analytic
+  // Jacobian). Fastest by far on raw samples.
+  kNormalEquations,
+  // points_per_block points per cost function, one residual each, analytic
+  // Jacobian, DENSE_NORMAL_CHOLESKY.
+  kBlocks,
+  // The plain formulation: one autodiff residual block per point,
+  // DENSE_QR. The reference for tests and benchmarks.
+  kAutoDiff,
+};
+const char* ToString(CostFormulation formulation);
+
 struct FitOptions {
   // Gauge of M (see the top of this header).
   Gauge gauge = Gauge::kUpperTriangular;
   // F in field units; zero or negative: unknown, F = 1 (relative).
   double field_magnitude = 0.0;
-  // Robust loss against magnetic disturbances. Its scale is loss_scale
+  // Robust loss against magnetic disturbances (with it, every formulation
+  // uses one residual block per point: Ceres applies a loss per block,
+  // and the fit is several times slower). Its scale is loss_scale
   // times a robust estimate of the residuals' standard deviation
   // (1.4826 MAD of the residuals of a first, plain least-squares fit).
   RobustLoss loss = RobustLoss::kNone;
@@ -85,13 +103,9 @@ struct FitOptions {
   // min_coverage_ratio (coplanar data).
   int min_points = 10;
   double min_coverage_ratio = 0.02;
-  // Formulation (for tests and benchmarks; the answers agree). The default
-  // evaluates points_per_block points in one cost function with an analytic
-  // Jacobian. use_autodiff: one autodiff residual block per point, solved
-  // with DENSE_QR (the plain Ceres formulation). A robust loss always uses
-  // one residual block per point (Ceres applies a loss per block).
-  int points_per_block = 512;
-  bool use_autodiff = false;
+  // Formulation (for tests and benchmarks; the answers agree).
+  CostFormulation formulation = CostFormulation::kNormalEquations;
+  int points_per_block = 512;  // for CostFormulation::kBlocks
 
   // False with a reason for options that cannot work.
   bool IsValid(std::string* error) const;
@@ -161,6 +175,7 @@ struct FitResult {
   // Points the robust loss gives less than half the weight of a
   // least-squares residual (0 without a loss).
   int discounted = 0;
+  RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.0;  // the loss's scale, in units of r_i
   double coverage_ratio = 0.0;
   std::vector<std::string> warnings;

@@ -80,7 +80,7 @@ nlohmann::json ToJson(const Eigen::Matrix3d& m) {
 }
 
 CalibrateOutput RunCalibrate(const Dataset& data,
-                             const CalibrateOptions& /*options*/) {
+                             const CalibrateOptions& options) {
   CalibrateOutput out;
   nlohmann::json& j = out.json;
   std::ostringstream report;
@@ -111,16 +111,20 @@ CalibrateOutput RunCalibrate(const Dataset& data,
     report << "\n";
     for (const std::string& w : literal.warnings) warnings.push_back("literal: " + w);
     for (const std::string& w : sine.warnings) warnings.push_back("sine_fit: " + w);
-    if (sine.ok()) {
+    if (options.method == "literal" && literal.ok()) {
+      calibration = literal.calibration;
+      method = "literal";
+    } else if (sine.ok()) {
       calibration = sine.calibration;
       method = "sine_fit";
     } else {
-      warnings.push_back("no calibration: " + sine.failure);
+      warnings.push_back("no closed-form calibration: " + sine.failure);
     }
-  } else {
+  } else if (options.method == "sine_fit" || options.method == "literal") {
     warnings.push_back(
         "free-rotation data: the closed form needs turntable sweeps");
   }
+  RunFitEstimators(data, options, &j, report, &warnings, &calibration, &method);
   j["calibration"] = {{"matrix", ToJson(calibration.matrix)},
                       {"offset", ToJson(calibration.offset)},
                       {"bias", ToJson(calibration.Bias())},

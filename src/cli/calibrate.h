@@ -4,16 +4,26 @@
 #ifndef MAGCAL_CLI_CALIBRATE_H_
 #define MAGCAL_CLI_CALIBRATE_H_
 
+#include <ostream>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "magcal/calibration.h"
+#include "magcal/fit.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal::cli {
 
 struct CalibrateOptions {
-  // Reserved for the estimators of later issues (--method, --gauge, ...).
+  // The estimator whose result becomes `calibration`: "sine_fit" or
+  // "literal" (closed forms, turntable data), "ellipsoid", "fit" (default),
+  // or "all" (every estimator; the calibration is the fit's).
+  std::string method = "fit";
+  // The fit's gauge, field magnitude (0: unknown, F = 1) and robust loss.
+  Gauge gauge = Gauge::kUpperTriangular;
+  double field_magnitude = 0.0;
+  RobustLoss robust = RobustLoss::kNone;
 };
 
 struct CalibrateOutput {
@@ -27,6 +37,15 @@ CalibrateOutput RunCalibrate(const Dataset& data,
 // JSON helpers shared by the commands.
 nlohmann::json ToJson(const Eigen::Vector3d& v);
 nlohmann::json ToJson(const Eigen::Matrix3d& m);  // row-major [3][3]
+
+// Runs the ellipsoid fit and the full fit as options.method asks, adds
+// "ellipsoid" / "fit" to `json` and their reports to `report`, and replaces
+// *calibration and *method with the fit's (or the ellipsoid's) when it
+// succeeds. Defined in fit_json.cc.
+void RunFitEstimators(const Dataset& data, const CalibrateOptions& options,
+                      nlohmann::json* json, std::ostream& report,
+                      nlohmann::json* warnings, Calibration* calibration,
+                      std::string* method);
 
 }  // namespace magcal::cli
 

@@ -4,6 +4,7 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/fit_json.h"
 #include "cli/io.h"
 #include "magcal/csv.h"
 
@@ -27,6 +28,7 @@ Runner AddCalibrateCommand(CLI::App& app) {
                   "Write the result as JSON to this file ('-' = stdout)");
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
   AddInputOptions(cmd, &args->input_options);
+  AddFitOptions(cmd, &args->options);
   return [args]() {
     const Dataset data = ReadCsv(args->input, args->input_options.Resolve());
     const CalibrateOutput out = RunCalibrate(data, args->options);

@@ -5,12 +5,15 @@
 #ifndef MAGCAL_INTERNAL_NORM_COST_H_
 #define MAGCAL_INTERNAL_NORM_COST_H_
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include "magcal/calibration.h"
 
@@ -129,6 +132,141 @@ class NormResidualBlock : public ceres::CostFunction {
         jo[3 * i + 1] = d(1);
         jo[3 * i + 2] = d(2);
       }
+    }
+    return true;
+  }
+
+ private:
+  const Eigen::Vector3d* points_;
+  const double* weights_;
+  int count_;
+  double field_;
+  Gauge gauge_;
+};
+
+// All points in one cost function with 10 residuals: an exact Gauss-Newton
+// reduction of the n-residual problem. At each evaluation point, with J
+// (n x 9) and r (n) the Jacobian and residuals of NormResidualBlock,
+//   H = J^T J,  g = J^T r,  H = K^T K  (K = Lambda^1/2 V^T D^-1 from the
+//   eigen-decomposition of the Jacobi-scaled H~ = D H D = V Lambda V^T),
+//   residuals rho = (z, t),  z = Lambda^-1/2 V^T D g,  t = sqrt(r^T r - |z|^2),
+//   Jacobian [K; 0].
+// Then |rho|^2 = r^T r, [K; 0]^T rho = g and [K; 0]^T [K; 0] = H: the cost,
+// gradient and Gauss-Newton (Levenberg-Marquardt) model are those of the
+// full problem, so Ceres takes exactly the same steps, while each iteration
+// touches a 10 x 9 Jacobian instead of an n x 9 one. The reported Jacobian
+// is not the derivative of rho (rho is defined only through the model), so
+// it is checked against autodiff through H and g, not by numeric
+// differentiation. ceres::Covariance on it gives H^-1, the covariance of the
+// full problem. No robust loss: a loss acts on each point's residual.
+class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
+ public:
+  NormResidualNormalEquations(const Eigen::Vector3d* points,
+                              const double* weights, int count, double field,
+                              Gauge gauge)
+      : points_(points), weights_(weights), count_(count), field_(field),
+        gauge_(gauge) {}
+
+  // The full problem's H = J^T J, g = J^T r and r^T r at the parameters.
+  bool NormalEquations(double const* const* parameters,
+                       Eigen::Matrix<double, 9, 9>* h,
+                       Eigen::Matrix<double, 9, 1>* g, double* rr) const {
+    const Eigen::Matrix3d m = GaugedMatrix(parameters[0], gauge_);
+    const Eigen::Map<const Eigen::Vector3d> o(parameters[1]);
+    const bool symmetric = gauge_ == Gauge::kSymmetric;
+    // Rows are gathered kChunk at a time so that J^T J and J^T r accumulate
+    // as small matrix products (much faster than rank-one updates).
+    constexpr int kChunk = 32;
+    Eigen::Matrix<double, 9, 9> hh = Eigen::Matrix<double, 9, 9>::Zero();
+    Eigen::Matrix<double, 9, 1> gg = Eigen::Matrix<double, 9, 1>::Zero();
+    Eigen::Matrix<double, 9, kChunk> rows;
+    Eigen::Matrix<double, kChunk, 1> res;
+    double sum = 0.0;
+    int filled = 0;
+    for (int i = 0; i < count_; ++i) {
+      const Eigen::Vector3d e = points_[i] - o;
+      const Eigen::Vector3d y = m * e;  // ApplyCalibration(m, o, b)
+      const double norm = y.norm();
+      const double w = weights_[i];
+      const double r = w * (norm - field_);
+      sum += r * r;
+      if (h == nullptr) continue;
+      if (!(norm > 0.0)) return false;
+      const Eigen::Vector3d u = (w / norm) * y;
+      auto row = rows.col(filled);
+      row(0) = u(0) * e(0);
+      row(1) = u(0) * e(1);
+      row(2) = u(0) * e(2);
+      row(3) = u(1) * e(1);
+      row(4) = u(1) * e(2);
+      row(5) = u(2) * e(2);
+      if (symmetric) {
+        row(1) += u(1) * e(0);
+        row(2) += u(2) * e(0);
+        row(4) += u(2) * e(1);
+      }
+      row.tail<3>() = -(m.transpose() * u);
+      res(filled) = r;
+      if (++filled == kChunk) {
+        hh.noalias() += rows * rows.transpose();
+        gg.noalias() += rows * res;
+        filled = 0;
+      }
+    }
+    if (h != nullptr) {
+      if (filled > 0) {
+        hh.noalias() += rows.leftCols(filled) * rows.leftCols(filled).transpose();
+        gg.noalias() += rows.leftCols(filled) * res.head(filled);
+      }
+      *h = 0.5 * (hh + hh.transpose());
+      *g = gg;
+    }
+    *rr = sum;
+    return std::isfinite(sum);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    Eigen::Map<Eigen::Matrix<double, 10, 1>> rho(residuals);
+    Eigen::Matrix<double, 9, 9> h;
+    Eigen::Matrix<double, 9, 1> g;
+    double rr = 0.0;
+    if (jacobians == nullptr) {
+      // Only the cost is asked for: any vector of norm |r|.
+      if (!NormalEquations(parameters, nullptr, nullptr, &rr)) return false;
+      rho.setZero();
+      rho(9) = std::sqrt(rr);
+      return true;
+    }
+    if (!NormalEquations(parameters, &h, &g, &rr)) return false;
+    Eigen::Matrix<double, 9, 1> d;  // D = diag(1 / sqrt(H_jj))
+    for (int j = 0; j < 9; ++j) d(j) = h(j, j) > 0.0 ? 1.0 / std::sqrt(h(j, j)) : 1.0;
+    const Eigen::Matrix<double, 9, 9> scaled = d.asDiagonal() * h * d.asDiagonal();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(scaled);
+    if (eig.info() != Eigen::Success) return false;
+    const Eigen::Matrix<double, 9, 1> lambda = eig.eigenvalues().cwiseMax(0.0);
+    const double floor = 1e-15 * lambda.maxCoeff();
+    const Eigen::Matrix<double, 9, 1> vdg =
+        eig.eigenvectors().transpose() * d.cwiseProduct(g);
+    Eigen::Matrix<double, 9, 1> z;
+    for (int k = 0; k < 9; ++k) {
+      z(k) = lambda(k) > floor ? vdg(k) / std::sqrt(lambda(k)) : 0.0;
+    }
+    rho.head<9>() = z;
+    rho(9) = std::sqrt(std::max(rr - z.squaredNorm(), 0.0));
+    // K = Lambda^1/2 V^T D^-1, rows k, columns j (row-major jacobians).
+    Eigen::Matrix<double, 9, 9> k =
+        lambda.cwiseSqrt().asDiagonal() * eig.eigenvectors().transpose() *
+        d.cwiseInverse().asDiagonal();
+    if (jacobians[0] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 10, 6, Eigen::RowMajor>> jm(jacobians[0]);
+      jm.topRows<9>() = k.leftCols<6>();
+      jm.row(9).setZero();
+    }
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 10, 3, Eigen::RowMajor>> jo(jacobians[1]);
+      jo.topRows<9>() = k.rightCols<3>();
+      jo.row(9).setZero();
     }
     return true;
   }
