@@ -179,6 +179,8 @@ struct RecoveryCase {
   Gauge gauge;
 };
 
+void PrintTo(const RecoveryCase& c, std::ostream* os) { *os << c.name; }
+
 class FitRecovery : public ::testing::TestWithParam<RecoveryCase> {};
 
 TEST_P(FitRecovery, TurntableFromBothStarts) {
