@@ -111,14 +111,20 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
   for (const Eigen::Vector3d& p : points) s2 += (p - mu).squaredNorm();
   const double s = std::sqrt(s2 / static_cast<double>(points.size()));
 
-  // S = D^T D, D's row (x^2, y^2, z^2, 2yz, 2xz, 2xy, 2x, 2y, 2z, 1).
+  // S = D^T D, D's row (x^2, y^2, z^2, 2yz, 2xz, 2xy, 2x, 2y, 2z, 1),
+  // accumulated kChunk points at a time as a symmetric rank-k update.
+  constexpr int kChunk = 256;
   Eigen::Matrix<double, 10, 10> scatter = Eigen::Matrix<double, 10, 10>::Zero();
-  for (const Eigen::Vector3d& p : points) {
-    const Eigen::Vector3d x = (p - mu) / s;
-    Eigen::Matrix<double, 10, 1> d;
-    d << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(1) * x(2),
+  Eigen::Matrix<double, 10, kChunk> rows;
+  int filled = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d x = (points[i] - mu) / s;
+    rows.col(filled) << x(0) * x(0), x(1) * x(1), x(2) * x(2), 2 * x(1) * x(2),
         2 * x(0) * x(2), 2 * x(0) * x(1), 2 * x(0), 2 * x(1), 2 * x(2), 1.0;
-    scatter.selfadjointView<Eigen::Lower>().rankUpdate(d);
+    if (++filled == kChunk || i + 1 == points.size()) {
+      scatter.selfadjointView<Eigen::Lower>().rankUpdate(rows.leftCols(filled));
+      filled = 0;
+    }
   }
   scatter = scatter.selfadjointView<Eigen::Lower>();
   const Eigen::Matrix<double, 6, 6> s11 = scatter.topLeftCorner<6, 6>();

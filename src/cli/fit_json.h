@@ -24,12 +24,25 @@ void AddFitOptions(CLI::App* cmd, CalibrateOptions* options);
 FitOptions MakeFitOptions(const CalibrateOptions& options);
 EllipsoidFitOptions MakeEllipsoidFitOptions(const CalibrateOptions& options);
 
-// "fit": matrix, offset, bias, field, sensitivity, nonorthogonality_deg,
-// standard errors, residuals, iterations, converged, gauge, failure, ...
+// "fit":
+//   matrix [3][3] (M, row-major, in `gauge`), offset [3] (o), bias [3]
+//   (b0 = -M o), field (F), field_given, gauge ("triangular"|"symmetric"),
+//   start ("sine_fit"|"ellipsoid"|"given"), sensitivity [3],
+//   nonorthogonality_deg {xy, xz, yz}, offset_std [3], sensitivity_std [3],
+//   nonorthogonality_std_deg {xy, xz, yz} (null when ceres::Covariance
+//   failed), residual_rms, residual_max (|B| - F after the fit, field
+//   units), residual_rms_start, residual_max_start, reduced_chi_square,
+//   weighted, points, coverage, robust ("none"|"huber"|"cauchy"),
+//   discounted, loss_scale, iterations, converged, termination (Ceres'),
+//   failure (null or too_few_points | single_sweep | coplanar |
+//   start_failed | not_positive_definite | no_convergence), message.
 nlohmann::json FitJson(const FitResult& r);
 void FitReport(const FitResult& r, std::ostream& out);
 
-// "ellipsoid": matrix, offset, bias, field, gauge, residuals, failure.
+// "ellipsoid": matrix, offset, bias, field, field_given, gauge, sensitivity,
+// nonorthogonality_deg, residual_rms, residual_max, points, coverage,
+// failure (null or too_few_points | coplanar | not_positive_definite),
+// message.
 nlohmann::json EllipsoidJson(const EllipsoidFitResult& r);
 void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out);
 

@@ -161,64 +161,65 @@ class NormResidualBlock : public ceres::CostFunction {
 // full problem. No robust loss: a loss acts on each point's residual.
 class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
  public:
+  // Copies the points into a 3 x n matrix (one column a point), so that
+  // each evaluation runs over columns with vectorized array operations.
   NormResidualNormalEquations(const Eigen::Vector3d* points,
                               const double* weights, int count, double field,
                               Gauge gauge)
-      : points_(points), weights_(weights), count_(count), field_(field),
-        gauge_(gauge) {}
+      : points_(3, count), weights_(count), field_(field), gauge_(gauge) {
+    for (int i = 0; i < count; ++i) {
+      points_.col(i) = points[i];
+      weights_(i) = weights[i];
+    }
+  }
 
-  // The full problem's H = J^T J, g = J^T r and r^T r at the parameters.
+  // The full problem's H = J^T J, g = J^T r and r^T r at the parameters
+  // (h == nullptr: r^T r only).
   bool NormalEquations(double const* const* parameters,
                        Eigen::Matrix<double, 9, 9>* h,
                        Eigen::Matrix<double, 9, 1>* g, double* rr) const {
     const Eigen::Matrix3d m = GaugedMatrix(parameters[0], gauge_);
     const Eigen::Map<const Eigen::Vector3d> o(parameters[1]);
     const bool symmetric = gauge_ == Gauge::kSymmetric;
-    // Rows are gathered kChunk at a time so that J^T J and J^T r accumulate
-    // as small matrix products (much faster than rank-one updates).
-    constexpr int kChunk = 32;
+    // Chunks of columns that stay in cache; J^T J and J^T r accumulate as
+    // matrix products of a chunk's 9 x c Jacobian rows.
+    constexpr Eigen::Index kChunk = 1024;
+    const Eigen::Index n = points_.cols();
     Eigen::Matrix<double, 9, 9> hh = Eigen::Matrix<double, 9, 9>::Zero();
     Eigen::Matrix<double, 9, 1> gg = Eigen::Matrix<double, 9, 1>::Zero();
-    Eigen::Matrix<double, 9, kChunk> rows;
-    Eigen::Matrix<double, kChunk, 1> res;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> e, y, u;
+    Eigen::Array<double, 1, Eigen::Dynamic> norm, r;
+    Eigen::Matrix<double, 9, Eigen::Dynamic> rows;
     double sum = 0.0;
-    int filled = 0;
-    for (int i = 0; i < count_; ++i) {
-      const Eigen::Vector3d e = points_[i] - o;
-      const Eigen::Vector3d y = m * e;  // ApplyCalibration(m, o, b)
-      const double norm = y.norm();
-      const double w = weights_[i];
-      const double r = w * (norm - field_);
-      sum += r * r;
+    for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
+      const Eigen::Index c = std::min(kChunk, n - begin);
+      e = points_.middleCols(begin, c).colwise() - o;
+      y.noalias() = m * e;  // ApplyCalibration(m, o, b), column by column
+      norm = y.colwise().norm().array();
+      const auto w = weights_.segment(begin, c);
+      r = w * (norm - field_);
+      sum += r.square().sum();
       if (h == nullptr) continue;
-      if (!(norm > 0.0)) return false;
-      const Eigen::Vector3d u = (w / norm) * y;
-      auto row = rows.col(filled);
-      row(0) = u(0) * e(0);
-      row(1) = u(0) * e(1);
-      row(2) = u(0) * e(2);
-      row(3) = u(1) * e(1);
-      row(4) = u(1) * e(2);
-      row(5) = u(2) * e(2);
+      if (!(norm.minCoeff() > 0.0)) return false;  // a point at the offset
+      u = (y.array().rowwise() * (w / norm)).matrix();  // w g
+      rows.resize(9, c);
+      rows.row(0) = u.row(0).cwiseProduct(e.row(0));
+      rows.row(1) = u.row(0).cwiseProduct(e.row(1));
+      rows.row(2) = u.row(0).cwiseProduct(e.row(2));
+      rows.row(3) = u.row(1).cwiseProduct(e.row(1));
+      rows.row(4) = u.row(1).cwiseProduct(e.row(2));
+      rows.row(5) = u.row(2).cwiseProduct(e.row(2));
       if (symmetric) {
-        row(1) += u(1) * e(0);
-        row(2) += u(2) * e(0);
-        row(4) += u(2) * e(1);
+        rows.row(1) += u.row(1).cwiseProduct(e.row(0));
+        rows.row(2) += u.row(2).cwiseProduct(e.row(0));
+        rows.row(4) += u.row(2).cwiseProduct(e.row(1));
       }
-      row.tail<3>() = -(m.transpose() * u);
-      res(filled) = r;
-      if (++filled == kChunk) {
-        hh.noalias() += rows * rows.transpose();
-        gg.noalias() += rows * res;
-        filled = 0;
-      }
+      rows.bottomRows<3>().noalias() = -(m.transpose() * u);
+      hh.selfadjointView<Eigen::Lower>().rankUpdate(rows);  // += rows rows^T
+      gg.noalias() += rows * r.matrix().transpose();
     }
     if (h != nullptr) {
-      if (filled > 0) {
-        hh.noalias() += rows.leftCols(filled) * rows.leftCols(filled).transpose();
-        gg.noalias() += rows.leftCols(filled) * res.head(filled);
-      }
-      *h = 0.5 * (hh + hh.transpose());
+      *h = hh.selfadjointView<Eigen::Lower>();
       *g = gg;
     }
     *rr = sum;
@@ -272,9 +273,8 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
   }
 
  private:
-  const Eigen::Vector3d* points_;
-  const double* weights_;
-  int count_;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> points_;
+  Eigen::Array<double, 1, Eigen::Dynamic> weights_;
   double field_;
   Gauge gauge_;
 };
