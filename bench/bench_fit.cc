@@ -108,13 +108,13 @@ void BM_FitRawSamplesBlocked(benchmark::State& state) {
 BENCHMARK(BM_FitRawSamplesBlocked)->Arg(64)->Arg(512)->Arg(4096)
     ->Unit(benchmark::kMillisecond);
 
-void BM_FitRawSamplesBlockedWithCovariance(benchmark::State& state) {
+void BM_FitRawSamplesWithCovariance(benchmark::State& state) {
   FitOptions o = BaseOptions();
   o.points = FitPoints::kSamples;
   o.compute_covariance = true;
   RunFit(state, o);
 }
-BENCHMARK(BM_FitRawSamplesBlockedWithCovariance)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FitRawSamplesWithCovariance)->Unit(benchmark::kMillisecond);
 
 void BM_FitRawSamplesHuber(benchmark::State& state) {
   FitOptions o = BaseOptions();
