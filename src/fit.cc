@@ -25,13 +25,18 @@
 // sphere's normal; divided by that noise's standard deviation it is the
 // residual whose least squares is the maximum-likelihood estimate under
 // Gaussian noise (as Ceres' examples/circle_fit.cc fits a circle by the
-// distance to it). The weights are computed once at the start and held
-// fixed, so the problem stays a plain weighted least-squares problem.
+// distance to it). Within one solve the weights are held fixed, so the
+// problem is a plain weighted least-squares problem; they are then
+// re-evaluated at the solution and the problem solved again until they no
+// longer change.
 
 namespace magcal {
 namespace {
 
 constexpr int kParameters = 9;  // 6 entries of M + 3 of o
+// Re-weighting rounds of weighted fits (see FitCalibrationToPoints).
+constexpr int kMaxReweightRounds = 10;
+constexpr double kReweightTolerance = 1e-10;
 
 struct Problem {
   std::vector<Eigen::Vector3d> points;
@@ -299,7 +304,8 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   r.field_given = options.field_magnitude > 0.0;
   r.field = r.field_given ? options.field_magnitude : 1.0;
   r.points = static_cast<int>(points.size());
-  r.start_used = options.start;
+  // Called directly, the start is the caller's.
+  r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
   r.loss = options.loss;
   r.calibration = start;
 
@@ -359,6 +365,27 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
       Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
   int iterations = static_cast<int>(s.iterations.size()) - 1;
   const double initial_cost = s.initial_cost;
+  // The weights come from the calibration they are evaluated with: re-weight
+  // at the solution and solve again until they stop changing, so that the
+  // answer does not depend on the start (a fixed point, reached in two or
+  // three rounds: the weights depend only weakly on M).
+  for (int round = 0; r.weighted && round < kMaxReweightRounds &&
+                      s.IsSolutionUsable() && Regauge(p, options.gauge);
+       ++round) {
+    const Calibration c{MatrixOf(p, options.gauge),
+                        Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
+    const std::vector<double> next = NormSigmas(points, sigma, c);
+    if (next.empty()) break;
+    double change = 0.0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double w = 1.0 / next[i];
+      change = std::max(change, std::abs(w / p.weights[i] - 1.0));
+      p.weights[i] = w;
+    }
+    if (change < kReweightTolerance) break;
+    s = Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
+    iterations += static_cast<int>(s.iterations.size()) - 1;
+  }
   if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
       Regauge(p, options.gauge)) {
     // The loss's scale from the residuals of the plain fit: 1.4826 MAD is a

@@ -259,6 +259,38 @@ INSTANTIATE_TEST_SUITE_P(
         RecoveryCase{"HardSymmetric", &testing::HardSensor, Gauge::kSymmetric}),
     [](const auto& info) { return std::string(info.param.name); });
 
+TEST(Fit, NoisyDataSameAnswerFromEveryStart) {
+  // With noise the starts differ from the minimum, and the step weights
+  // depend on the calibration: every start must reach the same fixed point.
+  // sigma = 0.3 per channel on the hard sensor.
+  SensorModel s = testing::HardSensor();
+  s.noise.setConstant(0.3);
+  const Dataset table = SimulateTurntable(testing::SeedDesign(s, 4));
+  FitOptions options;
+  options.field_magnitude = kField;
+  options.start = FitStart::kClosedForm;
+  const FitResult a = FitCalibration(table, options);
+  options.start = FitStart::kEllipsoid;
+  const FitResult b = FitCalibration(table, options);
+  options.start = FitStart::kGiven;
+  options.initial.offset = s.offset + Eigen::Vector3d(20.0, -15.0, 9.0);
+  const FitResult c = FitCalibration(table, options);
+  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  EXPECT_GT((b.start.offset - b.calibration.offset).norm(), 1e-6);
+  ExpectGaugeFreeNear(a.gauge_free, b.gauge_free, 1e-8);
+  ExpectGaugeFreeNear(a.gauge_free, c.gauge_free, 1e-8);
+
+  const Dataset free = SimulateFreeRotation(s, kField, 3000, 77);
+  options.start = FitStart::kEllipsoid;
+  const FitResult d = FitCalibration(free, options);
+  options.start = FitStart::kGiven;
+  const FitResult e = FitCalibration(free, options);
+  ASSERT_TRUE(d.ok() && e.ok());
+
+  ExpectGaugeFreeNear(d.gauge_free, e.gauge_free, 1e-8);
+  EXPECT_LE(d.summary.final_cost, d.summary.initial_cost);
+}
+
 TEST(Fit, SymmetricAndTriangularGiveTheSameGaugeFreeResult) {
   SensorModel s = testing::HardSensor();
   s.noise.setConstant(0.3);

@@ -7,7 +7,10 @@
 //   r_i = (|M (b_i - o)| - F) / sigma_i,
 // the distance of the calibrated point from the sphere of radius F, in units
 // of its own standard deviation (see src/fit.cc for why this form and not
-// the algebraic |M (b - o)|^2 - F^2).
+// the algebraic |M (b - o)|^2 - F^2). sigma_i is the first-order standard
+// deviation of |M (b_i - o)| from the per-channel standard errors of the
+// point, evaluated at the solution (fixed-point re-weighting); without
+// per-point noise (raw samples) sigma_i = 1.
 //
 // Gauge (MATH.md section 4), fixed explicitly. |M (b - o)| is unchanged by
 // M -> Q M for every rotation Q, so only 9 of the 12 numbers of (M, o) are
