@@ -121,7 +121,8 @@ enum class FitFailure {
   kTooFewPoints,
   kSingleSweep,          // turntable data with one sweep: one ellipse
   kCoplanar,             // points in (nearly) one plane
-  kStartFailed,          // neither start could be computed
+  kStartFailed,          // no start (defensive: the built-in starts fall
+                         // back to the ellipsoid fit and report its failure)
   kNotPositiveDefinite,  // the start or the result has singular M
   kNoConvergence,        // the solver stopped before converging
 };
