@@ -266,6 +266,20 @@ std::string FitSummary::BriefReport() const {
   return buf;
 }
 
+std::string FitSummary::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "  solves: %d (plain, re-weighting, robust), iterations: %d\n"
+                "  cost: initial %.10g, final %.10g\n"
+                "  converged: %s\n  solver time: %.6f s\n",
+                solves, iterations, initial_cost, final_cost,
+                converged ? "yes" : "no", solve_time_s);
+  out += buf;
+  if (!termination.empty()) out += "  last termination: " + termination + "\n";
+  return out;
+}
+
 bool FitOptions::IsValid(std::string* error) const {
   auto fail = [error](const char* why) {
     if (error != nullptr) *error = why;
@@ -364,6 +378,8 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   ceres::Solver::Summary s =
       Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
   int iterations = static_cast<int>(s.iterations.size()) - 1;
+  int solves = 1;
+  double solve_time_s = s.total_time_in_seconds;
   const double initial_cost = s.initial_cost;
   // The weights come from the calibration they are evaluated with: re-weight
   // at the solution and solve again until they stop changing, so that the
@@ -385,6 +401,8 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
     if (change < kReweightTolerance) break;
     s = Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
     iterations += static_cast<int>(s.iterations.size()) - 1;
+    ++solves;
+    solve_time_s += s.total_time_in_seconds;
   }
   if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
       Regauge(p, options.gauge)) {
@@ -404,6 +422,8 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
     s = Solve(p, r.field, options.gauge, options, options.loss, r.loss_scale,
               &problem);
     iterations += static_cast<int>(s.iterations.size()) - 1;
+    ++solves;
+    solve_time_s += s.total_time_in_seconds;
   }
 
   r.summary.termination = ceres::TerminationTypeToString(s.termination_type);
@@ -411,7 +431,8 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   r.summary.iterations = std::max(iterations, 0);
   r.summary.initial_cost = initial_cost;
   r.summary.final_cost = s.final_cost;
-  r.summary.solve_time_s = s.total_time_in_seconds;
+  r.summary.solve_time_s = solve_time_s;
+  r.summary.solves = solves;
   r.summary.converged = s.termination_type == ceres::CONVERGENCE;
 
   if (!Regauge(p, options.gauge)) {

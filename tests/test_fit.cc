@@ -333,6 +333,9 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
   const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.ok());
   EXPECT_TRUE(r.weighted);
+  // Plain solve, then re-weighting at the solution: at least 2 solves.
+  EXPECT_GE(r.summary.solves, 2);
+  EXPECT_NE(r.summary.FullReport().find("converged: yes"), std::string::npos);
   // Residuals in units of their own sigma: chi^2 / dof about 1. Its spread
   // is sqrt(2 / dof) = 0.04 for 1071 dof, and the weights from 25 samples
   // each inflate the mean to about (n - 1) / (n - 3) = 1.09.
@@ -410,6 +413,7 @@ TEST(FitFailures, NotRunSaysSo) {
   EXPECT_FALSE(r.ok());
   EXPECT_EQ(r.summary.failure, FitFailure::kNotRun);
   EXPECT_EQ(r.summary.BriefReport(), "FitCalibration was not called.");
+  EXPECT_EQ(r.summary.solves, 0);
 }
 
 TEST(FitFailures, InvalidOptionsAndDataThrow) {

@@ -133,15 +133,18 @@ struct FitSummary {
   std::string message = "FitCalibration was not called.";
   // Ceres' termination type and message, when the solver ran.
   std::string termination;
-  int iterations = 0;
-  bool converged = false;
+  int iterations = 0;  // over all solves
+  int solves = 0;      // plain, re-weighting rounds, robust
+  bool converged = false;  // the last solve converged
   double initial_cost = 0.0;  // 1/2 sum rho(r_i^2) at the start
   double final_cost = 0.0;
-  double solve_time_s = 0.0;
+  double solve_time_s = 0.0;  // Ceres' time over all solves
 
   bool IsSolutionUsable() const { return failure == FitFailure::kNone; }
   // One line: outcome, iterations, cost.
   std::string BriefReport() const;
+  // Several lines: the above, solves, costs, time, Ceres' termination.
+  std::string FullReport() const;
 };
 
 struct FitResult {
