@@ -66,7 +66,8 @@ void AddFitOptions(CLI::App* cmd, CalibrateOptions* options) {
   cmd->add_option("--gauge", options->gauge,
                   "Form of M: triangular (upper, default) or symmetric "
                   "(as MATLAB magcal, PX4, Magneto)")
-      ->transform(CLI::CheckedTransformer(gauges));
+      ->transform(CLI::CheckedTransformer(gauges))
+      ->option_text("triangular|symmetric");
   cmd->add_option("--field", options->field_magnitude,
                   "Local field magnitude F in output units; omitted: F = 1 "
                   "(relative)")
@@ -77,7 +78,8 @@ void AddFitOptions(CLI::App* cmd, CalibrateOptions* options) {
       {"cauchy", RobustLoss::kCauchy}};
   cmd->add_option("--robust", options->robust,
                   "Robust loss against disturbances: none, huber, cauchy")
-      ->transform(CLI::CheckedTransformer(losses));
+      ->transform(CLI::CheckedTransformer(losses))
+      ->option_text("none|huber|cauchy");
 }
 
 FitOptions MakeFitOptions(const CalibrateOptions& options) {
