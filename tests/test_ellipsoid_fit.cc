@@ -108,7 +108,7 @@ TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
   options.field_magnitude = kField;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
   ASSERT_TRUE(r.ok());
-  EXPECT_TRUE(EigenNear(r.calibration.offset, truth.offset, 0.05));
+  EXPECT_LT((r.calibration.offset - truth.offset).cwiseAbs().maxCoeff(), 0.05);
   // Residual RMS about the noise projected on the normal, sigma / s ~ 0.2.
   EXPECT_NEAR(r.residual_rms, 0.2, 0.05);
 }
