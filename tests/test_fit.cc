@@ -6,7 +6,6 @@
 #include <vector>
 
 #include <ceres/ceres.h>
-#include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
 #include "fit_test_util.h"
@@ -101,17 +100,42 @@ TEST_P(NormCost, AnalyticJacobianMatchesAutodiff) {
 }
 
 TEST_P(NormCost, AnalyticJacobianMatchesNumericDifferences) {
+  // Central differences, h = 1e-6 max(1, |x|): truncation error ~ h^2 and
+  // rounding ~ 1e-16 |r| / h, both far below the 1e-6 tolerance. (By hand
+  // rather than ceres::GradientChecker, whose Eigen results cross the
+  // library boundary and break under AddressSanitizer: Eigen assumes
+  // aligned glibc malloc only without ASan.)
   FunctorCase c = MakeCase(GetParam());
   c.o[1] += 2.3;
-  internal::NormResidualBlock block(c.points.data(), c.weights.data(),
-                                    static_cast<int>(c.points.size()), kField,
+  c.m[2] -= 0.003;
+  const int n = static_cast<int>(c.points.size());
+  internal::NormResidualBlock block(c.points.data(), c.weights.data(), n, kField,
                                     c.gauge);
-  const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
-  ceres::NumericDiffOptions numeric;
-  ceres::GradientChecker checker(&block, &manifolds, numeric);
-  ceres::GradientChecker::ProbeResults results;
+  std::vector<double> r(n), jm(6 * n), jo(3 * n);
+  double* jac[2] = {jm.data(), jo.data()};
   const double* params[2] = {c.m, c.o};
-  EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
+  ASSERT_TRUE(block.Evaluate(params, r.data(), jac));
+  double* blocks[2] = {c.m, c.o};
+  const int sizes[2] = {6, 3};
+  const std::vector<double>* analytic[2] = {&jm, &jo};
+  std::vector<double> rp(n), rm(n);
+  for (int b = 0; b < 2; ++b) {
+    for (int k = 0; k < sizes[b]; ++k) {
+      const double x = blocks[b][k];
+      const double h = 1e-6 * std::max(1.0, std::abs(x));
+      blocks[b][k] = x + h;
+      ASSERT_TRUE(block.Evaluate(params, rp.data(), nullptr));
+      blocks[b][k] = x - h;
+      ASSERT_TRUE(block.Evaluate(params, rm.data(), nullptr));
+      blocks[b][k] = x;
+      for (int i = 0; i < n; ++i) {
+        const double numeric = (rp[i] - rm[i]) / (2 * h);
+        const double a = (*analytic[b])[sizes[b] * i + k];
+        EXPECT_NEAR(a, numeric, 1e-6 * std::max(1.0, std::abs(a)))
+            << "block " << b << " parameter " << k << " point " << i;
+      }
+    }
+  }
 }
 
 TEST_P(NormCost, NormalEquationsReductionMatchesAutodiff) {
