@@ -17,7 +17,7 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
   sim.samples_per_step = 1;
   const Dataset data = SimulateTurntable(sim);
   cli::CalibrateOptions options;
-  options.turntable = true;
+  options.method = "turntable";
   options.field_magnitude = sim.field.magnitude;
   const cli::CalibrateOutput out = cli::RunCalibrate(data, options);
   const nlohmann::json& t = out.json.at("turntable");
@@ -36,17 +36,23 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
     }
   }
   EXPECT_EQ(t.at("residual_rms_per_sweep").size(), 3u);
+  // The known-angle fit is the best estimator run: it becomes the
+  // calibration, with the norm fit beside it.
+  EXPECT_EQ(out.json.at("calibration").at("method"), "turntable");
+  EXPECT_EQ(out.json.at("calibration").at("matrix"), t.at("matrix"));
+  EXPECT_TRUE(out.json.contains("fit"));
   EXPECT_NE(out.report.find("Known-angle turntable fit"), std::string::npos);
-  // Without --turntable there is no turntable key.
+  // With the default method there is no turntable key.
   EXPECT_FALSE(cli::RunCalibrate(data, {}).json.contains("turntable"));
 }
 
 TEST(TurntableJson, FreeRotationDataGetANamedFailure) {
   cli::CalibrateOptions options;
-  options.turntable = true;
+  options.method = "turntable";
   const cli::CalibrateOutput out = cli::RunCalibrate(
       SimulateFreeRotation(SensorModel(), 48.0, 100, 3), options);
   EXPECT_TRUE(out.json.at("turntable").at("failure").is_string());
+  EXPECT_EQ(out.json.at("calibration").at("method"), "fit");  // the fallback
 }
 
 }  // namespace

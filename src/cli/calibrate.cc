@@ -113,21 +113,29 @@ CalibrateOutput RunCalibrate(const Dataset& data,
     report << "\n";
     for (const std::string& w : literal.warnings) warnings.push_back("literal: " + w);
     for (const std::string& w : sine.warnings) warnings.push_back("sine_fit: " + w);
-    if (sine.ok()) {
+    if (options.method == "literal" && literal.ok()) {
+      calibration = literal.calibration;
+      method = "literal";
+    } else if (sine.ok()) {
       calibration = sine.calibration;
       method = "sine_fit";
     } else {
-      warnings.push_back("no calibration: " + sine.failure);
+      warnings.push_back("no closed-form calibration: " + sine.failure);
     }
-  } else {
+  } else if (options.method == "sine_fit" || options.method == "literal") {
     warnings.push_back(
         "free-rotation data: the closed form needs turntable sweeps");
   }
-  if (options.turntable) {
+  RunFitEstimators(data, options, &j, report, &warnings, &calibration, &method);
+  if (options.method == "turntable" || options.method == "all") {
     TurntableFitOptions t;
     t.field_magnitude = options.field_magnitude;
     t.reverse_angles = options.reverse_angles;
-    AddTurntableFit(data, t, &j, &warnings, report);
+    Calibration known_angle;
+    if (AddTurntableFit(data, t, &j, &warnings, report, &known_angle)) {
+      calibration = known_angle;
+      method = "turntable";
+    }
   }
   j["calibration"] = {{"matrix", ToJson(calibration.matrix)},
                       {"offset", ToJson(calibration.offset)},

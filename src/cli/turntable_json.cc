@@ -98,15 +98,18 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
   }
 }
 
-void AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
+bool AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
                      nlohmann::json* json, nlohmann::json* warnings,
-                     std::ostream& report) {
+                     std::ostream& report, Calibration* calibration) {
   if (data.kind != DataKind::kTurntable) {
     (*json)["turntable"] = {
         {"status", "not_run"},
         {"failure",
          "the known-angle fit needs turntable data (sweep and angle columns)"}};
-    return;
+    warnings->push_back(
+        "turntable: the known-angle fit needs turntable data (sweep and angle "
+        "columns)");
+    return false;
   }
   const TurntableFitResult r = FitTurntable(data, options);
   (*json)["turntable"] = TurntableJson(r);
@@ -116,7 +119,10 @@ void AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
     warnings->push_back("turntable: " + w);
   if (!r.summary.IsSolutionUsable()) {
     warnings->push_back("turntable: " + r.summary.failure);
+    return false;
   }
+  *calibration = r.calibration;
+  return true;
 }
 
 }  // namespace magcal::cli

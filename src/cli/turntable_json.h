@@ -1,5 +1,5 @@
 // JSON and report of the known-angle turntable fit for `magcal calibrate
-// --turntable` (include/magcal/turntable_fit.h).
+// --method turntable` (include/magcal/turntable_fit.h).
 #ifndef MAGCAL_CLI_TURNTABLE_JSON_H_
 #define MAGCAL_CLI_TURNTABLE_JSON_H_
 
@@ -11,7 +11,7 @@
 
 namespace magcal::cli {
 
-// The `turntable` object of the calibrate JSON, present with --turntable:
+// The `turntable` object of the calibrate JSON, present with --method turntable or all:
 //   status                  TurntableFitStatus: converged, large_residuals,
 //                           angles_reversed, no_convergence, too_few_sweeps,
 //                           start_failed, not_run
@@ -34,10 +34,11 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out);
 
 // Runs the fit on `data` and adds json["turntable"], the report section and
 // any warnings (prefixed "turntable: "). Free-rotation data get a
-// turntable.failure and no fit.
-void AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
+// turntable.failure and no fit. Returns true and sets *calibration when the
+// fit is usable.
+bool AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
                      nlohmann::json* json, nlohmann::json* warnings,
-                     std::ostream& report);
+                     std::ostream& report, Calibration* calibration);
 
 }  // namespace magcal::cli
 
