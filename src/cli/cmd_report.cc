@@ -4,6 +4,7 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/fit_json.h"
 #include "cli/io.h"
 #include "cli/report.h"
 #include "magcal/csv.h"
@@ -60,6 +61,10 @@ Runner AddReportCommand(CLI::App& app) {
   cmd->add_option("-o,--output", args->out_dir, "Report folder")->required();
   AddInputOptions(cmd, &args->input_options);
   AddReportOptions(cmd, &args->report);
+  AddFitOptions(cmd, &args->options);
+  cmd->add_flag("--reverse-angles", args->options.reverse_angles,
+                "The table turns the other way round (angles -> -angles) for "
+                "the known-angle fit");
   return [args]() {
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);

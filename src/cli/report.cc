@@ -161,18 +161,26 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
              "unset parametric\nunset multiplot\n",
          "1500,560"});
     const Step& m = steps[i_max];
+    // The expected max |d| from noise alone, as +- lines.
+    const double floor = nl->circle.noise_floor;
+    const std::string floor_lines =
+        std::isfinite(floor) ? ", " + Num(floor) +
+                                   " w l dt 2 lc rgb 'gray40' t 'noise floor', -" +
+                                   Num(floor) + " w l dt 2 lc rgb 'gray40' notitle"
+                             : std::string();
     const double dev_max = nl->circle.deviations[i_max];
     figures->push_back(
         {name + "_deviation",
          "Sweep " + K + ": radial deviation of the calibrated points from their "
-             "best circle against the angle; the largest |deviation| (" +
+             "best circle against the angle, with the noise floor (the largest |deviation| "
+             "expected from noise alone) dashed; the largest |deviation| (" +
              Short(d_max) + ", " + Short(100.0 * d_max / radius) + " % of R) at " +
              Short(m.angle_deg) + " deg is marked.",
          "set title 'Sweep " + K + ": deviation from the circle'\n"
          "set xlabel 'turntable angle (deg)'\nset ylabel 'radial deviation'\n"
          "set grid\nset key top right\n"
          "plot " + d + " u 1:14 w lp pt 7 ps 0.3 lc 1 t 'deviation', '-' u 1:2 w p "
-         "pt 6 ps 2.5 lw 2 lc rgb 'red' t 'max |deviation|'\n" +
+         "pt 6 ps 2.5 lw 2 lc rgb 'red' t 'max |deviation|'" + floor_lines + "\n" +
              Num(m.angle_deg) + " " + Num(dev_max) + "\ne\n"});
   }
   files->emplace_back("norm.dat", norm.str());
