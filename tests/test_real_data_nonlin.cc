@@ -24,6 +24,7 @@
 
 #include "magcal/allan.h"
 #include "magcal/csv.h"
+#include "magcal/fit.h"
 #include "magcal/nonlinearity.h"
 
 namespace magcal {
@@ -50,29 +51,14 @@ Dataset Read(const std::string& file, Sweep sweep = Sweep::kNone) {
   return data;
 }
 
-// A stand-in calibration until the fits of the other issues are merged:
-// the algebraic ellipsoid fit x^T A x + 2 g^T x = 1 (9 unknowns, linear
-// least squares), o = -A^-1 g, M = F chol(A / k) with
-// k = 1 + o^T A o so that |M (b - o)| = F on the ellipsoid, and F the
-// geometric-mean radius det(A / k)^(-1/6) (calibrated units stay gauss).
-Calibration AlgebraicEllipsoid(const Dataset& data) {
-  const auto n = static_cast<Eigen::Index>(data.samples.size());
-  Eigen::MatrixXd a(n, 9);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Vector3d& b = data.samples[static_cast<std::size_t>(i)].b;
-    a.row(i) << b(0) * b(0), b(1) * b(1), b(2) * b(2), 2 * b(0) * b(1),
-        2 * b(0) * b(2), 2 * b(1) * b(2), 2 * b(0), 2 * b(1), 2 * b(2);
-  }
-  const Eigen::VectorXd x =
-      a.colPivHouseholderQr().solve(Eigen::VectorXd::Ones(n));
-  Eigen::Matrix3d q;
-  q << x(0), x(3), x(4), x(3), x(1), x(5), x(4), x(5), x(2);
-  const Eigen::Vector3d g(x(6), x(7), x(8));
-  Calibration c;
-  c.offset = -q.inverse() * g;
-  const Eigen::Matrix3d qs = q / (1.0 + c.offset.dot(q * c.offset));
-  const double f = std::pow(qs.determinant(), -1.0 / 6.0);
-  c.matrix = f * Eigen::Matrix3d(qs.llt().matrixU());
+// The library's geometric fit of |M (b - o)| = F on the full sphere, F
+// unknown (the fit fixes F = 1), rescaled so that F is the raw ellipsoid's
+// geometric-mean radius det(W)^(1/3): calibrated units stay gauss.
+Calibration SphereCalibration(const Dataset& data) {
+  const FitResult fit = FitCalibration(data);
+  EXPECT_TRUE(fit.summary.IsSolutionUsable()) << fit.summary.message;
+  Calibration c = fit.calibration;
+  c.matrix *= std::cbrt(c.matrix.inverse().determinant());
   return c;
 }
 
@@ -130,7 +116,7 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
   SKIP_WITHOUT(sphere_file);
   SKIP_WITHOUT(static_file);
   const Dataset sphere = Read(sphere_file);
-  const Calibration cal = AlgebraicEllipsoid(sphere);
+  const Calibration cal = SphereCalibration(sphere);
   // The per-sample noise from the static record (white noise at tau0 is
   // the sample sigma; see allan.h), for the noise floors.
   const Dataset still = Read(static_file);
