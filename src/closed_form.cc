@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/QR>
@@ -10,6 +11,16 @@
 namespace magcal {
 namespace {
 constexpr double kDegToRad = M_PI / 180.0;
+constexpr const char* kOverflowMessage =
+    "the constants are not finite (input values near the largest double, "
+    "1.8e308, are beyond what the closed form can process)";
+// A channel amplitude below this fraction of the channel's offset is at the
+// rounding level of the fit (identical samples give about 1e-16).
+constexpr double kMinRelativeAmplitude = 1e-10;
+// Below DBL_MIN / DBL_EPSILON (about 1e-292) the amplitude's subnormal
+// steps have fewer than 52 significant bits.
+constexpr double kMinAmplitude =
+    std::numeric_limits<double>::min() / std::numeric_limits<double>::epsilon();
 
 std::string Fmt(const char* format, double a, double b = 0.0) {
   char buf[128];
@@ -33,6 +44,48 @@ double Span(const std::vector<Step>& steps) {
   return std::abs(steps.back().angle_deg - steps.front().angle_deg) +
          TypicalStep(steps);
 }
+
+// Two angles closer than this (modulo 360 deg) are one turntable position.
+constexpr double kSamePositionDeg = 1e-9;
+
+// The number of distinct turntable positions among the steps' angles,
+// modulo 360 deg: 0, 360 and 720 deg are one position, and a sine through
+// fewer than 3 positions is not determined (the columns 1, cos, sin of the
+// fit are then linearly dependent).
+int DistinctPositions(const std::vector<Step>& steps) {
+  std::vector<double> p;
+  p.reserve(steps.size());
+  for (const Step& s : steps) {
+    double a = std::fmod(s.angle_deg, 360.0);
+    if (a < 0.0) a += 360.0;
+    p.push_back(a);
+  }
+  std::sort(p.begin(), p.end());
+  int distinct = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (i == 0 || p[i] - p[i - 1] > kSamePositionDeg) ++distinct;
+  }
+  // 359.9999999999 and 0 are the same position too.
+  if (distinct > 1 && p.front() + 360.0 - p.back() <= kSamePositionDeg) {
+    --distinct;
+  }
+  return distinct;
+}
+
+bool AllFinite(const SweepConstants& c) {
+  return c.offset.allFinite() && c.amplitude.allFinite() &&
+         c.cos_coefficient.allFinite() && c.sin_coefficient.allFinite() &&
+         c.residual_rms.allFinite();
+}
+
+// RMS of x with a prescaling by max |x|, so that the squares of values
+// above about 1e154 do not overflow.
+double ScaledRms(const Eigen::VectorXd& x) {
+  const double scale = x.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0) || !std::isfinite(scale)) return scale;
+  return scale * std::sqrt((x / scale).squaredNorm() /
+                           static_cast<double>(x.size()));
+}
 }  // namespace
 
 const char* ToString(ClosedFormMethod method) {
@@ -53,13 +106,18 @@ SweepConstants LiteralSweepConstants(Sweep sweep,
   c.steps = static_cast<int>(steps.size());
   c.span_deg = Span(steps);
   if (steps.empty()) return c;
-  const double n = static_cast<double>(steps.size());
+  const Eigen::Index n = static_cast<Eigen::Index>(steps.size());
+  // Summing b / N rather than b keeps the sum finite for |b| near the
+  // largest double; noise-free it is the same mean to rounding.
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const Step& s : steps) sum += s.mean;
-  c.offset = sum / n;  // eq 6: b_jk0 = 1/N sum_i b_jki
-  Eigen::Vector3d sq = Eigen::Vector3d::Zero();
-  for (const Step& s : steps) sq += (s.mean - c.offset).cwiseAbs2();
-  c.amplitude = (sq / n).cwiseSqrt();  // eq 7: b_jkA = sqrt(1/N sum (b - b0)^2)
+  for (const Step& s : steps) sum += s.mean / static_cast<double>(n);
+  c.offset = sum;  // eq 6: b_jk0 = 1/N sum_i b_jki
+  Eigen::MatrixXd d(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    d.row(i) = (steps[i].mean - c.offset).transpose();
+  }
+  // eq 7: b_jkA = sqrt(1/N sum (b - b0)^2)
+  for (int j = 0; j < 3; ++j) c.amplitude(j) = ScaledRms(d.col(j));
   return c;
 }
 
@@ -80,18 +138,26 @@ SweepConstants SineFitSweepConstants(Sweep sweep,
     a(i, 2) = std::sin(t);
     y.row(i) = steps[i].mean.transpose();
   }
+  // Each channel is scaled by a power of two near its largest |b| (exact in
+  // floating point) so that the Householder products cannot overflow for
+  // readings near the largest double; the fit is linear in b.
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
+  for (int j = 0; j < 3; ++j) {
+    const double m = y.col(j).cwiseAbs().maxCoeff();
+    if (m > 0.0 && std::isfinite(m)) scale(j) = std::ldexp(1.0, std::ilogb(m));
+    y.col(j) /= scale(j);
+  }
   // IEEE Std 1057 three-parameter fit: b = c + u cos(theta) + v sin(theta).
-  const Eigen::MatrixXd x = a.colPivHouseholderQr().solve(y);
+  Eigen::MatrixXd x = a.colPivHouseholderQr().solve(y);
+  const Eigen::MatrixXd r = (y - a * x) * scale.asDiagonal();
+  x = x * scale.asDiagonal();
   for (int j = 0; j < 3; ++j) {
     c.offset(j) = x(0, j);
     c.cos_coefficient(j) = x(1, j);
     c.sin_coefficient(j) = x(2, j);
     c.amplitude(j) = std::hypot(x(1, j), x(2, j));
   }
-  const Eigen::MatrixXd r = y - a * x;
-  for (int j = 0; j < 3; ++j) {
-    c.residual_rms(j) = std::sqrt(r.col(j).squaredNorm() / static_cast<double>(n));
-  }
+  for (int j = 0; j < 3; ++j) c.residual_rms(j) = ScaledRms(r.col(j));
   return c;
 }
 
@@ -136,13 +202,35 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
     throw std::invalid_argument(
         "ComputeClosedForm: needs turntable data (sweep and angle columns)");
   }
+  // Non-finite step means or angles are bad input (ReadCsv never makes
+  // them; a Dataset built by hand may).
+  for (const Step& s : data.steps) {
+    if (!s.mean.allFinite() || !std::isfinite(s.angle_deg)) {
+      throw std::invalid_argument(
+          std::string("ComputeClosedForm: the step of sweep ") +
+          ToString(s.sweep) + Fmt(" at angle %.17g deg", s.angle_deg) +
+          (s.first_line > 0 ? " (line " + std::to_string(s.first_line) + ")"
+                            : std::string()) +
+          " has a non-finite angle or mean: expected finite numbers");
+    }
+  }
   ClosedFormResult r;
   r.method = method;
   for (Sweep k : data.SweepsPresent()) {
     const std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
       r.failure = std::string("sweep ") + ToString(k) + " has " +
-                  std::to_string(steps.size()) + " steps; at least 3 are needed";
+                  std::to_string(steps.size()) + " step" +
+                  (steps.size() == 1 ? "" : "s") + "; at least 3 are needed";
+      return r;
+    }
+    const int positions = DistinctPositions(steps);
+    if (positions < 3) {
+      r.failure = std::string("sweep ") + ToString(k) + " has " +
+                  std::to_string(steps.size()) + " steps at only " +
+                  std::to_string(positions) + " distinct turntable position" +
+                  (positions == 1 ? "" : "s") +
+                  " (angles modulo 360 deg); at least 3 are needed";
       return r;
     }
     if (method == ClosedFormMethod::kLiteral) {
@@ -154,17 +242,22 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       r.sweeps.push_back(SineFitSweepConstants(k, steps));
     }
   }
+  for (const SweepConstants& s : r.sweeps) {
+    if (!AllFinite(s)) {
+      r.failure = std::string("numerical overflow in sweep ") +
+                  ToString(s.sweep) + ": " + kOverflowMessage;
+      return r;
+    }
+  }
   // eqs 8 and 9: each channel averaged over the sweeps in which it turns
   // (channel x turns in sweeps y and z).
   const char* names = "xyz";
   for (int j = 0; j < 3; ++j) {
-    double offset_sum = 0.0, amp_sum = 0.0;
-    std::vector<double> amps;
+    std::vector<double> offsets, amps;
     std::string used;
     for (const SweepConstants& s : r.sweeps) {
       if (SweepIndex(s.sweep) == j) continue;
-      offset_sum += s.offset(j);
-      amp_sum += s.amplitude(j);
+      offsets.push_back(s.offset(j));
       amps.push_back(s.amplitude(j));
       used += ToString(s.sweep);
     }
@@ -175,8 +268,34 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       return r;
     }
     const double count = static_cast<double>(amps.size());
-    r.additive(j) = -offset_sum / count;        // eq 8
-    r.channel_amplitude(j) = amp_sum / count;   // eq 9
+    // Sums of terms divided by the count first, so that values near the
+    // largest double do not overflow.
+    double offset_mean = 0.0, amp_mean = 0.0, offset_scale = 0.0;
+    for (std::size_t i = 0; i < amps.size(); ++i) {
+      offset_mean += offsets[i] / count;
+      amp_mean += amps[i] / count;
+      offset_scale = std::max(offset_scale, std::abs(offsets[i]));
+    }
+    r.additive(j) = -offset_mean;          // eq 8
+    r.channel_amplitude(j) = amp_mean;     // eq 9
+    // A channel whose amplitude is at the rounding level of its offset, or
+    // so small that it has lost precision (subnormal range), does not turn:
+    // its m_jj (eq 11) would be noise.
+    if (!(amp_mean > kMinRelativeAmplitude * offset_scale)) {
+      r.failure = std::string("channel ") + names[j] +
+                  Fmt(" does not change in the sweeps in which it should turn "
+                      "(amplitude %.3g, at the rounding level of its offset "
+                      "%.3g)",
+                      amp_mean, offset_scale);
+      return r;
+    }
+    if (!(amp_mean >= kMinAmplitude)) {
+      r.failure = std::string("channel ") + names[j] +
+                  Fmt("'s amplitude %.3g is below %.3g, where doubles lose "
+                      "precision (subnormal numbers): rescale the input",
+                      amp_mean, kMinAmplitude);
+      return r;
+    }
     if (amps.size() == 1) {
       r.warnings.push_back(std::string("channel ") + names[j] +
                            " turns only in sweep " + used +
@@ -192,16 +311,17 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
             "different directions, or the field changed)");
       }
     }
-    if (!(r.channel_amplitude(j) > 0.0)) {
-      r.failure = std::string("channel ") + names[j] +
-                  " does not change in the sweeps in which it should turn";
-      return r;
-    }
   }
   const double a_min = r.channel_amplitude.minCoeff();  // eq 10
   r.multiplicative = r.channel_amplitude.cwiseInverse() * a_min;  // eq 11
   r.calibration.matrix = r.multiplicative.asDiagonal();
   r.calibration.offset = -r.additive;
+  bool finite = r.additive.allFinite() && r.channel_amplitude.allFinite() &&
+                r.multiplicative.allFinite();
+  for (const SweepConstants& s : r.sweeps) finite = finite && AllFinite(s);
+  if (!finite) {
+    r.failure = std::string("numerical overflow: ") + kOverflowMessage;
+  }
   return r;
 }
 

@@ -4,9 +4,12 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <locale>
+#include <memory>
 #include <sstream>
 #include <string_view>
 #include <vector>
@@ -15,6 +18,9 @@
 
 namespace magcal {
 namespace {
+
+// Longest accepted line; see csv.h.
+constexpr std::size_t kMaxLineBytes = kMaxCsvLineBytes;
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -72,23 +78,36 @@ class Reader {
   Dataset Read();
 
  private:
+  // Next line into line_, without its line end; false at the end of the
+  // input. Throws for a line longer than kMaxLineBytes and for UTF-16.
+  bool ReadLine();
   // Next line that is neither blank nor a comment; false at the end.
   bool NextContentLine();
   std::size_t Column(std::string_view field) const {
     return static_cast<std::size_t>(field.data() - line_.data()) + 1;
   }
   [[noreturn]] void Fail(std::size_t column, const std::string& message) const {
+    if (in_data_ && !ended_with_newline_) {
+      // The last line of a file cut short (a logger stopped mid-row).
+      throw InputError(name_, line_number_, column,
+                       message + " (the file ends in this line, without a "
+                                 "line end: truncated?)");
+    }
     throw InputError(name_, line_number_, column, message);
   }
+  void CheckSteps(const std::vector<Step>& steps) const;
   double Number(std::string_view field, const std::string& column_name) const;
   void ParseHeader();
 
   std::istream& in_;
   const std::string& name_;
   const ReadOptions& options_;
+  std::unique_ptr<char[]> buffer_{new char[kMaxLineBytes + 1]};
   std::string line_;
   std::size_t line_number_ = 0;
   bool saw_any_byte_ = false;
+  bool ended_with_newline_ = true;
+  bool in_data_ = false;  // reading data rows (past the header)
   std::vector<std::string_view> fields_;
   int field_col_[3] = {-1, -1, -1};
   int sweep_col_ = -1;
@@ -97,10 +116,38 @@ class Reader {
   std::size_t min_fields_ = 0;
 };
 
+bool Reader::ReadLine() {
+  // istream::getline stores at most kMaxLineBytes characters: memory stays
+  // bounded on a file without line ends (binary data).
+  in_.getline(buffer_.get(), static_cast<std::streamsize>(kMaxLineBytes + 1));
+  const std::streamsize extracted = in_.gcount();
+  if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
+  if (in_.fail()) {
+    if (extracted == 0) return false;  // the end of the input
+    throw InputError(name_, line_number_ + 1, 0,
+                     "line longer than " + std::to_string(kMaxLineBytes) +
+                         " bytes: expected CSV text");
+  }
+  ++line_number_;
+  saw_any_byte_ = true;
+  // Without eof the line end was extracted and counted by gcount().
+  ended_with_newline_ = !in_.eof();
+  line_.assign(buffer_.get(), static_cast<std::size_t>(
+                                  extracted - (ended_with_newline_ ? 1 : 0)));
+  if (line_number_ == 1 && line_.size() >= 2) {
+    const auto b0 = static_cast<unsigned char>(line_[0]);
+    const auto b1 = static_cast<unsigned char>(line_[1]);
+    if ((b0 == 0xFF && b1 == 0xFE) || (b0 == 0xFE && b1 == 0xFF)) {
+      throw InputError(name_, 1, 0,
+                       "UTF-16 text (a UTF-16 byte-order mark): expected "
+                       "ASCII or UTF-8 CSV");
+    }
+  }
+  return true;
+}
+
 bool Reader::NextContentLine() {
-  while (std::getline(in_, line_)) {
-    ++line_number_;
-    saw_any_byte_ = true;
+  while (ReadLine()) {
     if (line_number_ == 1 && line_.size() >= 3 &&
         static_cast<unsigned char>(line_[0]) == 0xEF &&
         static_cast<unsigned char>(line_[1]) == 0xBB &&
@@ -129,9 +176,22 @@ double Reader::Number(std::string_view field,
     Fail(Column(field), "expected a number in column '" + column_name +
                             "', found an empty field");
   }
-  if (ec == std::errc::result_out_of_range) {
-    Fail(Column(field), "value '" + Printable(field) + "' in column '" +
-                            column_name + "' is out of the range of double");
+  if (ec == std::errc::result_out_of_range && ptr == end) {
+    // from_chars parses subnormal values (down to 4.9e-324) and reports
+    // values that round to zero or to infinity as out of range. A classic-
+    // locale stream tells which of the two: it stores +-DBL_MAX on overflow
+    // and 0 on underflow.
+    std::istringstream number{std::string(s)};
+    number.imbue(std::locale::classic());
+    double v = 0.0;
+    number >> v;
+    const bool too_large = std::abs(v) > 1.0;
+    Fail(Column(field),
+         "value '" + Printable(field) + "' in column '" + column_name +
+             (too_large ? "' is too large: beyond the largest double, "
+                          "1.8e308"
+                        : "' is too small: it rounds to zero, below the "
+                          "smallest subnormal double, 4.9e-324"));
   }
   if (ec != std::errc() || ptr != end) {
     Fail(Column(field), "expected a number in column '" + column_name +
@@ -186,13 +246,25 @@ void Reader::ParseHeader() {
   min_fields_ = static_cast<std::size_t>(max_col) + 1;
 }
 
+void Reader::CheckSteps(const std::vector<Step>& steps) const {
+  for (const Step& st : steps) {
+    if (st.mean.allFinite() && st.stddev.allFinite()) continue;
+    char angle[32];
+    std::snprintf(angle, sizeof angle, "%.17g", st.angle_deg);
+    throw InputError(
+        name_, st.first_line, 0,
+        "averaging the " + std::to_string(st.count) + " samples of sweep " +
+            ToString(st.sweep) + " at angle " + angle +
+            " deg overflows double: values (or their spread) near the "
+            "largest double, 1.8e308, cannot be processed");
+  }
+}
+
 Dataset Reader::Read() {
   Dataset data;
   data.source = name_;
   for (std::size_t i = 0; i < options_.skip_lines; ++i) {
-    if (!std::getline(in_, line_)) break;
-    ++line_number_;
-    saw_any_byte_ = true;
+    if (!ReadLine()) break;
   }
   if (!NextContentLine()) {
     throw InputError(name_, 0, 0,
@@ -208,6 +280,7 @@ Dataset Reader::Read() {
   data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
 
   StepAccumulator steps;
+  in_data_ = true;
   std::size_t rows = 0;
   std::size_t skipped = 0;
   while (NextContentLine()) {
@@ -253,13 +326,14 @@ Dataset Reader::Read() {
     }
     ++rows;
   }
-  if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
+  in_data_ = false;
   if (rows == 0) {
     throw InputError(name_, header_line, 0,
                      "no data rows after the header");
   }
   if (turntable) {
     data.steps = steps.Finish();
+    CheckSteps(data.steps);
     for (Sweep k : data.SweepsPresent()) {
       std::vector<double> angles;
       std::size_t first_line = 0;

@@ -1,6 +1,7 @@
 #include "magcal/sweep_data.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace magcal {
@@ -81,7 +82,10 @@ std::size_t Dataset::SampleCount() const {
 
 void StepAccumulator::Add(Sweep sweep, double angle_deg,
                           const Eigen::Vector3d& b, std::size_t line) {
-  if (open_ && (current_.sweep != sweep || current_.angle_deg != angle_deg)) {
+  // A step that reaches INT_MAX samples is closed and a new one opened at
+  // the same angle, so that Step::count cannot overflow.
+  if (open_ && (current_.sweep != sweep || current_.angle_deg != angle_deg ||
+                current_.count == std::numeric_limits<int>::max())) {
     Close();
   }
   if (!open_) {

@@ -1,0 +1,619 @@
+// Hostile input (issue 8): values at the ends of the double range, byte-order
+// marks, duplicated and reordered columns, binary garbage, files cut short,
+// degenerate sweeps and a 10^6-row file, through the library (ReadCsv,
+// ComputeClosedForm) and through the built program (exit status 1, a message
+// naming file and line, no output file left). The ordinary malformed cases
+// (missing header or column, non-numeric field, ...) are in test_csv.cc.
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "cli/calibrate.h"
+#include "magcal/closed_form.h"
+#include "magcal/csv.h"
+#include "magcal/error.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using testing::EigenNear;
+
+Dataset Read(const std::string& text, const ReadOptions& options = {}) {
+  std::istringstream in(text);
+  return ReadCsv(in, "hostile.csv", options);
+}
+
+// The InputError of reading `text`; fails the test if there is none.
+InputError ReadError(const std::string& text, const ReadOptions& options = {}) {
+  try {
+    Read(text, options);
+  } catch (const InputError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no InputError for:\n" << text.substr(0, 200);
+  return InputError("", 0, 0, "");
+}
+
+// Turntable rows "k,angle,bx,by,bz" of a diagonal noise-free sensor at the
+// angles 0, step, ... < 360 of each sweep in `sweeps`, one sample per step.
+std::string TurntableCsv(const SimulatorOptions& options) {
+  SimulatorOptions o = options;
+  o.keep_samples = true;
+  std::ostringstream out;
+  WriteSamplesCsv(out, SimulateTurntable(o).samples);
+  return out.str();
+}
+
+SimulatorOptions DiagonalSensor(double scale = 1.0) {
+  SimulatorOptions o;
+  o.sensor.w = Eigen::Vector3d(1.0731, 0.9418, 1.1123).asDiagonal();
+  o.sensor.w *= scale;
+  o.sensor.offset = Eigen::Vector3d(3.719, -1.284, 0.4517) * scale;
+  o.step_deg = 10.0;
+  o.samples_per_step = 1;
+  return o;
+}
+
+// ---------------------------------------------------------------------------
+// The ends of the double range.
+
+TEST(HostileValues, LargestFiniteValuesAreReadExactly) {
+  const Dataset d = Read(
+      "bx,by,bz\n1e308,-1.7976931348623157e308,1.7976931348623157E+308\n");
+  ASSERT_EQ(d.samples.size(), 1u);
+  EXPECT_EQ(d.samples[0].b(0), 1e308);
+  EXPECT_EQ(d.samples[0].b(1), -std::numeric_limits<double>::max());
+  EXPECT_EQ(d.samples[0].b(2), std::numeric_limits<double>::max());
+}
+
+TEST(HostileValues, ValuesBeyondTheLargestDoubleAreErrors) {
+  const InputError e = ReadError("bx,by,bz\n1,2,3\n1,1.8e308,3\n");
+  EXPECT_EQ(e.line(), 3u);
+  EXPECT_EQ(e.column(), 3u);
+  EXPECT_THAT(e.message(), HasSubstr("too large"));
+  EXPECT_THAT(e.message(), HasSubstr("'by'"));
+  EXPECT_EQ(ReadError("bx,by,bz\n-1e99999,2,3\n").line(), 2u);
+}
+
+// Deliberate: a subnormal value is a finite double and reads as the nearest
+// one (as strtod would); only a value that rounds to zero is an error.
+TEST(HostileValues, SubnormalValuesReadAsTheNearestDouble) {
+  const Dataset d = Read("bx,by,bz\n1e-310,-4.9e-324,2.2250738585072014e-308\n");
+  ASSERT_EQ(d.samples.size(), 1u);
+  EXPECT_EQ(d.samples[0].b(0), 1e-310);
+  EXPECT_EQ(d.samples[0].b(1), -std::numeric_limits<double>::denorm_min());
+  EXPECT_EQ(d.samples[0].b(2), std::numeric_limits<double>::min());
+  EXPECT_TRUE(std::fpclassify(d.samples[0].b(0)) == FP_SUBNORMAL);
+  const InputError e = ReadError("bx,by,bz\n1,2,1e-400\n");
+  EXPECT_EQ(e.line(), 2u);
+  EXPECT_EQ(e.column(), 5u);
+  EXPECT_THAT(e.message(), HasSubstr("too small"));
+}
+
+// Samples that differ by about 2e308 within one step: Welford's mean and
+// spread overflow, and the reader says so at the step's first line.
+TEST(HostileValues, OverflowWhileAveragingAStepIsAnError) {
+  std::string csv = "sweep,angle_deg,bx,by,bz\n";
+  for (const char* k : {"x", "y", "z"}) {
+    for (int a = 0; a < 360; a += 90) {
+      csv += std::string(k) + "," + std::to_string(a) + ",1e308,2,3\n";
+      csv += std::string(k) + "," + std::to_string(a) + ",-1e308,2,3\n";
+    }
+  }
+  const InputError e = ReadError(csv);
+  EXPECT_EQ(e.line(), 2u);
+  EXPECT_THAT(e.message(), HasSubstr("overflows double"));
+}
+
+// Values near 1e301 (a sensor scaled by 1e300) and offsets of 1.5e308 with
+// amplitudes of 1.6e307 (readings up to 1.66e308): the closed form scales
+// before it squares or sums, so it stays exact up to the largest double.
+TEST(HostileValues, ClosedFormIsExactUpToTheLargestDouble) {
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    SCOPED_TRACE(ToString(method));
+    const SimulatorOptions o = DiagonalSensor(1e300);
+    const Dataset d = Read(TurntableCsv(o));
+    const ClosedFormResult r = ComputeClosedForm(d, method);
+    ASSERT_TRUE(r.ok()) << r.failure;
+    EXPECT_TRUE(EigenNear(r.calibration.offset / 1e300,
+                          o.sensor.offset / 1e300, 1e-9));
+    const Eigen::Vector3d s = o.sensor.w.diagonal();
+    EXPECT_TRUE(EigenNear(r.multiplicative, s.cwiseInverse() * s.minCoeff(),
+                          1e-9));
+  }
+  // Before the scaling the literal RMS overflowed to inf (m = NaN, printed
+  // without a word) and the sine fit's Householder products did too.
+  SimulatorOptions o = DiagonalSensor(3e305);
+  o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
+  const Dataset d = Read(TurntableCsv(o));
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    SCOPED_TRACE(ToString(method));
+    const ClosedFormResult r = ComputeClosedForm(d, method);
+    ASSERT_TRUE(r.ok()) << r.failure;
+    EXPECT_TRUE(EigenNear(Eigen::Vector3d(r.calibration.offset / 1e308),
+                          Eigen::Vector3d(o.sensor.offset / 1e308), 1e-9));
+    const Eigen::Vector3d s = o.sensor.w.diagonal();
+    EXPECT_TRUE(EigenNear(r.multiplicative, s.cwiseInverse() * s.minCoeff(),
+                          1e-9));
+  }
+}
+
+// A whole recording at the 1e-310 scale: the readings parse, the closed form
+// refuses amplitudes whose subnormal representation has lost precision.
+TEST(HostileValues, SubnormalAmplitudesAreAFailureNotANumber) {
+  const Dataset d = Read(TurntableCsv(DiagonalSensor(1e-312)));
+  const ClosedFormResult r = ComputeClosedForm(d, ClosedFormMethod::kSineFit);
+  EXPECT_FALSE(r.ok());
+  EXPECT_THAT(r.failure, HasSubstr("subnormal"));
+  // 1e-280 is normal: exact.
+  const SimulatorOptions o = DiagonalSensor(1e-280);
+  const ClosedFormResult n =
+      ComputeClosedForm(Read(TurntableCsv(o)), ClosedFormMethod::kSineFit);
+  ASSERT_TRUE(n.ok()) << n.failure;
+  EXPECT_TRUE(EigenNear(Eigen::Vector3d(n.calibration.offset / 1e-280),
+                        Eigen::Vector3d(o.sensor.offset / 1e-280), 1e-9));
+}
+
+// ---------------------------------------------------------------------------
+// Encodings, columns, garbage.
+
+TEST(HostileText, ByteOrderMarkAndCrlfReadLikePlainText) {
+  const std::string plain = TurntableCsv(DiagonalSensor());
+  std::string crlf;
+  for (char c : plain) crlf += (c == '\n') ? std::string("\r\n") : std::string(1, c);
+  const Dataset a = Read(plain);
+  const Dataset b = Read("\xEF\xBB\xBF" + crlf);
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (std::size_t i = 0; i < a.steps.size(); ++i) {
+    EXPECT_EQ(a.steps[i].mean, b.steps[i].mean);
+    EXPECT_EQ(a.steps[i].angle_deg, b.steps[i].angle_deg);
+  }
+}
+
+TEST(HostileText, ByteOrderMarkAfterTheFirstLineIsAnError) {
+  const InputError e =
+      ReadError("bx,by,bz\n1,2,3\n\xEF\xBB\xBF" "4,5,6\n");
+  EXPECT_EQ(e.line(), 3u);
+  EXPECT_EQ(e.column(), 1u);
+}
+
+TEST(HostileText, Utf16IsAnError) {
+  const std::string utf16("\xFF\xFE" "b\0x\0,\0b\0y\0", 12);
+  const InputError e = ReadError(utf16);
+  EXPECT_EQ(e.line(), 1u);
+  EXPECT_THAT(e.message(), HasSubstr("UTF-16"));
+}
+
+TEST(HostileColumns, ReorderedColumnsGiveTheSameData) {
+  const Dataset a = Read(
+      "sweep,angle_deg,bx,by,bz\nx,0,1.5,2.5,3.5\nx,90,1.25,2.75,3.125\n"
+      "x,180,1.75,2.25,3.875\n",
+      ReadOptions{});
+  const Dataset b = Read(
+      "t_s,bz,angle_deg,BY,temp_c,Sweep,bx\n0.1,3.5,0,2.5,20,x,1.5\n"
+      "0.2,3.125,90,2.75,20,x,1.25\n0.3,3.875,180,2.25,21,X,1.75\n");
+  ASSERT_EQ(a.steps.size(), 3u);
+  ASSERT_EQ(b.steps.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.steps[i].mean, b.steps[i].mean);
+    EXPECT_EQ(a.steps[i].angle_deg, b.steps[i].angle_deg);
+    EXPECT_EQ(b.steps[i].sweep, Sweep::kX);
+  }
+}
+
+TEST(HostileColumns, DuplicatedColumnsAreErrors) {
+  for (const char* header :
+       {"sweep,angle_deg,bx,by,bz,bx", "BX,by,bz,bx", "sweep,angle_deg,bx,by,bz,Sweep",
+        "angle_deg,sweep,bx,by,bz,angle_deg"}) {
+    SCOPED_TRACE(header);
+    const InputError e = ReadError(std::string(header) + "\nx,0,1,2,3,4\n");
+    EXPECT_EQ(e.line(), 1u);
+    EXPECT_THAT(e.message(), HasSubstr("appears twice"));
+  }
+}
+
+// Random bytes: an InputError, never a crash, a hang or another exception.
+TEST(HostileText, BinaryGarbageIsAnInputError) {
+  std::mt19937_64 rng(20261212);  // fixed seed, repeatable
+  for (int trial = 0; trial < 200; ++trial) {
+    std::string bytes(1 + rng() % 4000, '\0');
+    for (char& c : bytes) c = static_cast<char>(rng() & 0xFF);
+    EXPECT_THROW(Read(bytes), InputError) << "trial " << trial;
+  }
+}
+
+TEST(HostileText, GarbageAfterAValidHeaderNamesItsLine) {
+  const InputError e =
+      ReadError(std::string("bx,by,bz\n1,2,3\n\x01\x02\x7f\x00\x03,4,5\n", 22));
+  EXPECT_EQ(e.line(), 3u);
+  EXPECT_THAT(e.message(), HasSubstr("binary"));
+}
+
+// A file with no line end at all reads at most kMaxCsvLineBytes at a time.
+TEST(HostileText, OverlongLineIsAnError) {
+  const std::string line(kMaxCsvLineBytes + 1, '7');
+  const InputError e = ReadError("bx,by,bz\n" + line);
+  EXPECT_EQ(e.line(), 2u);
+  EXPECT_THAT(e.message(), HasSubstr("longer than"));
+  // Exactly kMaxCsvLineBytes is still read (and then fails as a row).
+  const std::string fits(kMaxCsvLineBytes, '7');
+  const InputError f = ReadError("bx,by,bz\n" + fits + "\n");
+  EXPECT_EQ(f.line(), 2u);
+  EXPECT_THAT(f.message(), HasSubstr("field"));
+}
+
+// ---------------------------------------------------------------------------
+// Files cut short.
+
+TEST(HostileTruncation, CompleteLastRowWithoutLineEndIsRead) {
+  const Dataset d = Read("bx,by,bz\n1,2,3\n4,5,6");
+  ASSERT_EQ(d.samples.size(), 2u);
+  EXPECT_EQ(d.samples[1].b, Eigen::Vector3d(4, 5, 6));
+}
+
+TEST(HostileTruncation, RowCutMidFieldOrMidRowIsAnErrorAtItsLine) {
+  for (const char* tail : {"x,20,1.5,2.5,3.5e", "x,20,1.5,2.5,", "x,20,1.5,2",
+                           "x,20,1.5,2.5,-", "x,2"}) {
+    SCOPED_TRACE(tail);
+    const InputError e = ReadError(
+        "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2,3\n" + std::string(tail));
+    EXPECT_EQ(e.line(), 4u);
+    EXPECT_THAT(e.message(), HasSubstr("truncated?"));
+  }
+  // The same error in the middle of a file does not claim truncation.
+  const InputError e =
+      ReadError("sweep,angle_deg,bx,by,bz\nx,0,1,2\nx,10,1,2,3\n");
+  EXPECT_EQ(e.line(), 2u);
+  EXPECT_THAT(e.message(), ::testing::Not(HasSubstr("truncated?")));
+}
+
+// ---------------------------------------------------------------------------
+// Degenerate turntable data through the closed form.
+
+Dataset HandMade(const std::vector<std::pair<Sweep, double>>& steps) {
+  Dataset d;
+  d.kind = DataKind::kTurntable;
+  FieldModel field;
+  std::size_t line = 2;
+  for (const auto& [sweep, angle] : steps) {
+    Step s;
+    s.sweep = sweep;
+    s.angle_deg = angle;
+    s.mean = testing::NonDiagonalSensor().Reading(FieldInSensor(field, sweep, angle));
+    s.count = 1;
+    s.first_line = line++;
+    d.steps.push_back(s);
+  }
+  return d;
+}
+
+TEST(HostileSweeps, SweepWithOneStepFails) {
+  const Dataset one = HandMade({{Sweep::kX, 0}, {Sweep::kX, 120}, {Sweep::kX, 240},
+                                {Sweep::kY, 0}, {Sweep::kY, 120}, {Sweep::kY, 240},
+                                {Sweep::kZ, 31.5}});
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(one, method);
+    EXPECT_FALSE(r.ok());
+    EXPECT_THAT(r.failure, HasSubstr("sweep z has 1 step;"));
+  }
+  // Through the reader with min_angles_per_sweep = 1 as well.
+  ReadOptions lenient;
+  lenient.min_angles_per_sweep = 1;
+  const Dataset read = Read(
+      "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,0,1,2,3\ny,0,4,5,6\ny,90,4,5,7\n"
+      "y,180,4,5,8\nz,0,7,8,9\nz,90,7,8,10\nz,180,7,8,11\n",
+      lenient);
+  EXPECT_EQ(read.StepsOf(Sweep::kX).size(), 1u);
+  EXPECT_THAT(ComputeClosedForm(read, ClosedFormMethod::kSineFit).failure,
+              HasSubstr("sweep x has 1 step;"));
+}
+
+// Angles 0, 360 and 720 deg are one turntable position: the sine fit's
+// columns 1, cos, sin are dependent. Before the check the fit returned
+// amplitudes of 1e14 and a calibration without a word.
+TEST(HostileSweeps, RepeatedPositionsModulo360Fail) {
+  std::vector<std::pair<Sweep, double>> steps;
+  for (Sweep k : kAllSweeps) {
+    for (double a : {0.0, 360.0, 720.0, -360.0}) steps.push_back({k, a});
+  }
+  steps.push_back({Sweep::kY, 180.0});  // two positions for y: still too few
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(HandMade(steps), method);
+    EXPECT_FALSE(r.ok());
+    EXPECT_THAT(r.failure, HasSubstr("sweep x has 4 steps at only 1 distinct"));
+  }
+  // 359.99999999999 and 0 are also one position.
+  const ClosedFormResult r = ComputeClosedForm(
+      HandMade({{Sweep::kX, 0}, {Sweep::kX, 359.99999999999}, {Sweep::kX, 90},
+                {Sweep::kY, 0}, {Sweep::kY, 90}, {Sweep::kY, 180}}),
+      ClosedFormMethod::kSineFit);
+  EXPECT_THAT(r.failure, HasSubstr("only 2 distinct"));
+}
+
+TEST(HostileSweeps, AllSamplesIdenticalFail) {
+  std::string csv = "sweep,angle_deg,bx,by,bz\n";
+  for (const char* k : {"x", "y", "z"}) {
+    for (int a = 0; a < 360; a += 15) {
+      for (int s = 0; s < 3; ++s) {
+        csv += std::string(k) + "," + std::to_string(a) + ",12.375,-3.0625,41.5\n";
+      }
+    }
+  }
+  const Dataset d = Read(csv);
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(d, method);
+    EXPECT_FALSE(r.ok());
+    EXPECT_THAT(r.failure, HasSubstr("does not change"));
+  }
+}
+
+// Identical samples plus rounding-level wiggle (1 ulp): still no rotation.
+TEST(HostileSweeps, RoundingLevelChangesAreNotAnAmplitude) {
+  std::vector<std::pair<Sweep, double>> steps;
+  for (Sweep k : kAllSweeps) {
+    for (double a = 0; a < 360; a += 30) steps.push_back({k, a});
+  }
+  Dataset d = HandMade(steps);
+  for (std::size_t i = 0; i < d.steps.size(); ++i) {
+    const Eigen::Vector3d c(1234.5, -876.25, 4096.125);
+    d.steps[i].mean = c;
+    if (i % 2) d.steps[i].mean(0) = std::nextafter(c(0), 1e9);
+  }
+  const ClosedFormResult r = ComputeClosedForm(d, ClosedFormMethod::kSineFit);
+  EXPECT_FALSE(r.ok());
+  EXPECT_THAT(r.failure, HasSubstr("rounding level"));
+}
+
+TEST(HostileSweeps, SingleSweepFails) {
+  SimulatorOptions o = DiagonalSensor();
+  o.sweeps = "y";
+  const Dataset d = Read(TurntableCsv(o));
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(d, method);
+    EXPECT_FALSE(r.ok());
+    EXPECT_THAT(r.failure, HasSubstr("channel y turns in no sweep"));
+  }
+}
+
+TEST(HostileSweeps, NanInTheMiddleOfASweep) {
+  // In a file: an error at the line and column of the value.
+  std::string csv = TurntableCsv(DiagonalSensor());
+  std::istringstream lines(csv);
+  std::string out, line;
+  for (int n = 1; std::getline(lines, line); ++n) {
+    if (n == 20) line = "x,180,1.5,NaN,2.5";  // sweep x runs from line 2 to 37
+    out += line + "\n";
+  }
+  const InputError e = ReadError(out);
+  EXPECT_EQ(e.line(), 20u);
+  EXPECT_EQ(e.column(), 11u);
+  EXPECT_THAT(e.message(), HasSubstr("finite"));
+  // In a Dataset built by hand: the closed form throws, naming the step.
+  std::vector<std::pair<Sweep, double>> steps;
+  for (Sweep k : kAllSweeps) {
+    for (double a = 0; a < 360; a += 30) steps.push_back({k, a});
+  }
+  Dataset d = HandMade(steps);
+  d.steps[5].mean(1) = std::numeric_limits<double>::quiet_NaN();
+  try {
+    ComputeClosedForm(d, ClosedFormMethod::kSineFit);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& ex) {
+    EXPECT_THAT(ex.what(), HasSubstr("(line 7)"));
+    EXPECT_THAT(ex.what(), HasSubstr("non-finite"));
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Size: 10^6 rows in a temporary file (the 10^7 case is bench/README.md's
+// memory measurement). Streamed into 1080 steps; the means are the exact
+// noise-free readings.
+
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = fs::temp_directory_path() /
+            ("magcal_hostile_" + std::to_string(rd()) + std::to_string(rd()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string File(const std::string& name) const { return (path_ / name).string(); }
+  std::vector<std::string> Entries() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(path_)) {
+      names.push_back(e.path().filename().string());
+    }
+    return names;
+  }
+
+ private:
+  fs::path path_;
+};
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  ASSERT_TRUE(out.good()) << path;
+}
+
+TEST(HostileSize, MillionRowFileStreamsIntoSteps) {
+  TempDir dir;
+  SimulatorOptions o;
+  o.sensor = testing::NonDiagonalSensor();
+  o.step_deg = 1.0;
+  o.samples_per_step = 926;  // 3 * 360 * 926 = 1,000,080 rows
+  o.keep_samples = true;
+  const Dataset truth = SimulateTurntable(o);
+  const std::string path = dir.File("million.csv");
+  {
+    std::ofstream out(path, std::ios::binary);
+    WriteSamplesCsv(out, truth.samples);
+    ASSERT_TRUE(out.good());
+  }
+  const Dataset d = ReadCsv(path);
+  EXPECT_EQ(d.SampleCount(), 1000080u);
+  EXPECT_TRUE(d.samples.empty());  // streamed: no per-sample memory
+  ASSERT_EQ(d.steps.size(), 1080u);
+  for (std::size_t i = 0; i < d.steps.size(); i += 97) {
+    // %.17g round-trips, and 926 identical values average to themselves.
+    EXPECT_EQ(d.steps[i].mean, truth.steps[i].mean) << i;
+    EXPECT_EQ(d.steps[i].count, 926);
+    EXPECT_EQ(d.steps[i].first_line, 2 + i * 926);
+  }
+}
+
+// ---------------------------------------------------------------------------
+// The program: exit status 1, file and line in the message, no output file.
+
+struct ProgramRun {
+  int status = -1;
+  std::string err;
+};
+
+ProgramRun RunProgram(const TempDir& dir, const std::string& args) {
+  const std::string err_path = dir.File("stderr.txt");
+  const std::string command = std::string("'") + MAGCAL_PROGRAM + "' " + args +
+                              " > /dev/null 2> '" + err_path + "'";
+  const int raw = std::system(command.c_str());
+  ProgramRun run;
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  std::ifstream in(err_path);
+  run.err.assign(std::istreambuf_iterator<char>(in), {});
+  fs::remove(err_path);
+  return run;
+}
+
+struct BadFile {
+  const char* name;
+  std::string content;
+  const char* location;  // expected "FILE:LINE" suffix after the name, or ""
+  const char* words;
+};
+
+std::vector<BadFile> BadFiles() {
+  std::string big = "sweep,angle_deg,bx,by,bz\n";
+  for (int a = 0; a < 4; ++a) big += "x," + std::to_string(90 * a) + ",1e308,2,3\n"
+                                     "x," + std::to_string(90 * a) + ",-1e308,2,3\n";
+  std::string identical = "sweep,angle_deg,bx,by,bz\n";
+  for (const char* k : {"x", "y", "z"}) {
+    for (int a = 0; a < 360; a += 30) {
+      identical += std::string(k) + "," + std::to_string(a) + ",1.5,2.5,3.5\n";
+    }
+  }
+  SimulatorOptions single = DiagonalSensor();
+  single.sweeps = "z";
+  std::string one_step = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,0,1.5,2,3\n"
+                         "y,0,1,2,3\ny,90,1,2,4\ny,180,1,2,5\n";
+  std::string nan_mid = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2,3\n"
+                        "x,20,1,nan,3\nx,30,1,2,3\n";
+  std::string garbage(5000, '\0');
+  std::mt19937_64 rng(7);
+  for (char& c : garbage) c = static_cast<char>(rng() & 0xFF);
+  return {
+      {"nan_mid.csv", nan_mid, ":4:", "finite"},
+      {"huge.csv", "bx,by,bz\n1,2,3\n1,2e308,3\n", ":3:", "too large"},
+      {"tiny.csv", "bx,by,bz\n1,2,3\n1,2e-330,3\n", ":3:", "too small"},
+      {"overflow.csv", big, ":2:", "overflows"},
+      {"truncated.csv", "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2", ":3:",
+       "truncated?"},
+      {"bom_utf16.csv", std::string("\xFF\xFE" "b\0x\0", 6), ":1:", "UTF-16"},
+      {"garbage.csv", garbage, ":", ""},
+      {"duplicate.csv", "bx,by,bz,by\n1,2,3,4\n", ":1:", "appears twice"},
+      {"one_step.csv", one_step, ":2:", "distinct angle"},
+      {"identical.csv", identical, "", "does not change"},
+      {"single_sweep.csv", TurntableCsv(single), "", "turns in no sweep"},
+  };
+}
+
+TEST(HostileProgram, BadInputExitsWithStatus1AndLeavesNoOutput) {
+  TempDir dir;
+  for (const BadFile& bad : BadFiles()) {
+    SCOPED_TRACE(bad.name);
+    const std::string input = dir.File(bad.name);
+    WriteText(input, bad.content);
+    const std::string json = dir.File("out.json");
+    const ProgramRun run =
+        RunProgram(dir, "calibrate '" + input + "' -q --json '" + json + "'");
+    EXPECT_EQ(run.status, 1) << run.err;
+    EXPECT_THAT(run.err, HasSubstr(input + bad.location)) << run.err;
+    EXPECT_THAT(run.err, HasSubstr(bad.words));
+    EXPECT_FALSE(fs::exists(json));
+    // Nothing but the input in the folder (no temporary file either).
+    EXPECT_THAT(dir.Entries(), ::testing::ElementsAre(bad.name));
+    fs::remove(input);
+  }
+}
+
+TEST(HostileProgram, GoodInputWritesTheJsonAndNoTemporaryFile) {
+  TempDir dir;
+  const std::string input = dir.File("good.csv");
+  WriteText(input, TurntableCsv(DiagonalSensor()));
+  const std::string json = dir.File("out.json");
+  const ProgramRun run =
+      RunProgram(dir, "calibrate '" + input + "' -q --json '" + json + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(dir.Entries(), ::testing::UnorderedElementsAre("good.csv", "out.json"));
+}
+
+TEST(HostileProgram, UnwritableOutputExitsWithStatus1AndLeavesNothing) {
+  TempDir dir;
+  const std::string input = dir.File("good.csv");
+  WriteText(input, TurntableCsv(DiagonalSensor()));
+  const std::string json = dir.File("no_such_folder/out.json");
+  const ProgramRun run =
+      RunProgram(dir, "calibrate '" + input + "' -q --json '" + json + "'");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_THAT(run.err, HasSubstr("no_such_folder/out.json"));
+  EXPECT_THAT(dir.Entries(), ::testing::ElementsAre("good.csv"));
+  // simulate -o goes through the same atomic write.
+  const ProgramRun sim = RunProgram(
+      dir, "simulate --sweep-deg 30 --step-deg 10 --samples-per-step 1 -o '" +
+               json + "'");
+  EXPECT_EQ(sim.status, 1);
+  EXPECT_THAT(dir.Entries(), ::testing::ElementsAre("good.csv"));
+}
+
+// The pipeline the program runs never puts non-finite numbers in a usable
+// calibration, whatever the (readable) input.
+TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
+  SimulatorOptions o = DiagonalSensor(3e305);
+  o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
+  const Dataset d = Read(TurntableCsv(o));
+  const cli::CalibrateOutput out = cli::RunCalibrate(d, {});
+  const nlohmann::json& c = out.json.at("calibration");
+  ASSERT_NE(c.at("method"), "none") << out.report;
+  for (const auto& row : c.at("matrix")) {
+    for (const auto& v : row) EXPECT_TRUE(std::isfinite(v.get<double>()));
+  }
+  for (const auto& v : c.at("offset")) EXPECT_TRUE(std::isfinite(v.get<double>()));
+}
+
+}  // namespace
+}  // namespace magcal
