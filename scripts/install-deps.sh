@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
   gnuplot-nox
+  clang-14 libclang-rt-14-dev time
 )
 
 missing=()

@@ -58,15 +58,21 @@ struct ClosedFormResult {
   // Where the form's assumptions fail (not a whole number of turns, repeated
   // end point, sweeps not comparable, a channel that turns in one sweep).
   std::vector<std::string> warnings;
-  // Empty when the constants could be computed; otherwise why not (a channel
-  // that turns in no sweep, a sweep with fewer than 3 angles, ...).
+  // Empty when the constants could be computed; otherwise why not: a sweep
+  // with fewer than 3 steps or fewer than 3 distinct turntable positions
+  // (angles modulo 360 deg: 0, 360 and 720 are one position), a channel that
+  // turns in no sweep, a channel amplitude at the rounding level of its
+  // offset (below 1e-10 of it: identical samples) or in the subnormal range
+  // (below 1e-292), or non-finite constants (a guard; the computation scales
+  // before it squares or sums, so readings up to the largest double work).
   std::string failure;
 
   bool ok() const { return failure.empty(); }
   const SweepConstants* Find(Sweep sweep) const;
 };
 
-// Requires turntable data; throws std::invalid_argument otherwise.
+// Requires turntable data with finite step means and angles; throws
+// std::invalid_argument otherwise (naming the step's line when known).
 ClosedFormResult ComputeClosedForm(const Dataset& data,
                                    ClosedFormMethod method);
 

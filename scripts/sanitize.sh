@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Builds the whole test suite with AddressSanitizer and
+# UndefinedBehaviorSanitizer (-fno-sanitize-recover=all: the first report
+# fails the test) in build-asan/ and runs ctest there. Debug build at -O1:
+# Eigen's index assertions stay on. Ceres and the other system libraries are
+# not instrumented.
+#
+# Usage: scripts/sanitize.sh   (compiler: $SANITIZE_CXX, default g++)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+build=build-asan
+jobs="$(nproc)"
+cc="${SANITIZE_CC:-gcc}"
+cxx="${SANITIZE_CXX:-g++}"
+sanitize="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug \
+  -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_CXX_FLAGS="$sanitize" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+  -DCMAKE_EXE_LINKER_FLAGS="$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="$sanitize" \
+  -DMAGCAL_BUILD_BENCH=OFF
+cmake --build "$build" -j"$jobs"
+
+# abort_on_error: a sanitizer report kills the process with a signal, so a
+# program that the tests run (magcal, whose bad-input exit status is 1) cannot
+# pass a test by failing.
+export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-abort_on_error=1:halt_on_error=1:print_stacktrace=1}"
+# The find_package consumer test links the instrumented static library into
+# an uninstrumented program, which cannot link; it runs in the normal build.
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E '^consumer_find_package$'
