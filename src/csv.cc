@@ -9,7 +9,6 @@
 #include <iomanip>
 #include <limits>
 #include <locale>
-#include <memory>
 #include <sstream>
 #include <string_view>
 #include <vector>
@@ -102,7 +101,8 @@ class Reader {
   std::istream& in_;
   const std::string& name_;
   const ReadOptions& options_;
-  std::unique_ptr<char[]> buffer_{new char[kMaxLineBytes + 1]};
+  static constexpr std::streamsize kChunkBytes = 4096;
+  char chunk_[kChunkBytes];
   std::string line_;
   std::size_t line_number_ = 0;
   bool saw_any_byte_ = false;
@@ -117,23 +117,40 @@ class Reader {
 };
 
 bool Reader::ReadLine() {
-  // istream::getline stores at most kMaxLineBytes characters: memory stays
-  // bounded on a file without line ends (binary data).
-  in_.getline(buffer_.get(), static_cast<std::streamsize>(kMaxLineBytes + 1));
-  const std::streamsize extracted = in_.gcount();
-  if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
-  if (in_.fail()) {
-    if (extracted == 0) return false;  // the end of the input
+  // istream::getline into a fixed chunk, appended until the line end: memory
+  // stays bounded on a file without line ends (binary data).
+  line_.clear();
+  bool continued = false;  // the line is longer than one chunk
+  while (true) {
+    in_.getline(chunk_, kChunkBytes);
+    const std::streamsize extracted = in_.gcount();
+    if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
+    if (!in_.fail()) {
+      // Ended by a line end (extracted and counted by gcount()) or by the
+      // end of the input.
+      ended_with_newline_ = !in_.eof();
+      line_.append(chunk_, static_cast<std::size_t>(
+                               extracted - (ended_with_newline_ ? 1 : 0)));
+      break;
+    }
+    if (extracted == 0) {
+      if (!continued) return false;  // the end of the input
+      ended_with_newline_ = false;
+      break;
+    }
+    // The chunk filled up before the line end: the same line goes on.
+    line_.append(chunk_, static_cast<std::size_t>(extracted));
+    continued = true;
+    if (line_.size() > kMaxLineBytes) break;
+    in_.clear(in_.rdstate() & ~std::ios::failbit);
+  }
+  if (line_.size() > kMaxLineBytes) {
     throw InputError(name_, line_number_ + 1, 0,
                      "line longer than " + std::to_string(kMaxLineBytes) +
                          " bytes: expected CSV text");
   }
   ++line_number_;
   saw_any_byte_ = true;
-  // Without eof the line end was extracted and counted by gcount().
-  ended_with_newline_ = !in_.eof();
-  line_.assign(buffer_.get(), static_cast<std::size_t>(
-                                  extracted - (ended_with_newline_ ? 1 : 0)));
   if (line_number_ == 1 && line_.size() >= 2) {
     const auto b0 = static_cast<unsigned char>(line_[0]);
     const auto b1 = static_cast<unsigned char>(line_[1]);

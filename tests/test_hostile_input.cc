@@ -261,6 +261,21 @@ TEST(HostileText, OverlongLineIsAnError) {
   EXPECT_THAT(f.message(), HasSubstr("field"));
 }
 
+// Lines are read in chunks of 4096 bytes: lines of any length up to the
+// limit, across chunk ends, read whole (spaces around fields are trimmed).
+TEST(HostileText, LongLinesAcrossChunkEndsReadWhole) {
+  for (std::size_t pad : {4088u, 4089u, 4090u, 4091u, 4092u, 8185u, 100000u}) {
+    SCOPED_TRACE(pad);
+    const std::string row = "1.25," + std::string(pad, ' ') + "2.5,3.75";
+    const std::string header = "bx,by," + std::string(pad, ' ') + "bz";
+    for (const char* end : {"\n", "\r\n", ""}) {
+      const Dataset d = Read(header + "\n" + row + "\n" + row + end);
+      ASSERT_EQ(d.samples.size(), 2u);
+      EXPECT_EQ(d.samples[1].b, Eigen::Vector3d(1.25, 2.5, 3.75));
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------
 // Files cut short.
 
