@@ -51,8 +51,7 @@ InputError ReadError(const std::string& text, const ReadOptions& options = {}) {
   return InputError("", 0, 0, "");
 }
 
-// Turntable rows "k,angle,bx,by,bz" of a diagonal noise-free sensor at the
-// angles 0, step, ... < 360 of each sweep in `sweeps`, one sample per step.
+// The CSV text of the simulated turntable samples for `options`.
 std::string TurntableCsv(const SimulatorOptions& options) {
   SimulatorOptions o = options;
   o.keep_samples = true;
@@ -61,6 +60,8 @@ std::string TurntableCsv(const SimulatorOptions& options) {
   return out.str();
 }
 
+// A diagonal noise-free sensor (the closed form's model, so that it is
+// exact), scaled by `scale`; 36 steps of 10 deg per sweep, one sample each.
 SimulatorOptions DiagonalSensor(double scale = 1.0) {
   SimulatorOptions o;
   o.sensor.w = Eigen::Vector3d(1.0731, 0.9418, 1.1123).asDiagonal();
