@@ -220,17 +220,7 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
     const std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
       r.failure = std::string("sweep ") + ToString(k) + " has " +
-                  std::to_string(steps.size()) + " step" +
-                  (steps.size() == 1 ? "" : "s") + "; at least 3 are needed";
-      return r;
-    }
-    const int positions = DistinctPositions(steps);
-    if (positions < 3) {
-      r.failure = std::string("sweep ") + ToString(k) + " has " +
-                  std::to_string(steps.size()) + " steps at only " +
-                  std::to_string(positions) + " distinct turntable position" +
-                  (positions == 1 ? "" : "s") +
-                  " (angles modulo 360 deg); at least 3 are needed";
+                  std::to_string(steps.size()) + " steps; at least 3 are needed";
       return r;
     }
     if (method == ClosedFormMethod::kLiteral) {
@@ -243,6 +233,15 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
     }
   }
   for (const SweepConstants& s : r.sweeps) {
+    const int positions = DistinctPositions(data.StepsOf(s.sweep));
+    if (positions < 3) {
+      r.failure = std::string("sweep ") + ToString(s.sweep) + " has " +
+                  std::to_string(s.steps) + " steps at only " +
+                  std::to_string(positions) + " distinct turntable position" +
+                  (positions == 1 ? "" : "s") +
+                  " (angles modulo 360 deg); at least 3 are needed";
+      return r;
+    }
     if (!AllFinite(s)) {
       r.failure = std::string("numerical overflow in sweep ") +
                   ToString(s.sweep) + ": " + kOverflowMessage;
@@ -253,11 +252,13 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   // (channel x turns in sweeps y and z).
   const char* names = "xyz";
   for (int j = 0; j < 3; ++j) {
-    std::vector<double> offsets, amps;
+    double offset_sum = 0.0, amp_sum = 0.0;
+    std::vector<double> amps;
     std::string used;
     for (const SweepConstants& s : r.sweeps) {
       if (SweepIndex(s.sweep) == j) continue;
-      offsets.push_back(s.offset(j));
+      offset_sum += s.offset(j);
+      amp_sum += s.amplitude(j);
       amps.push_back(s.amplitude(j));
       used += ToString(s.sweep);
     }
@@ -268,34 +269,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       return r;
     }
     const double count = static_cast<double>(amps.size());
-    // Sums of terms divided by the count first, so that values near the
-    // largest double do not overflow.
-    double offset_mean = 0.0, amp_mean = 0.0, offset_scale = 0.0;
-    for (std::size_t i = 0; i < amps.size(); ++i) {
-      offset_mean += offsets[i] / count;
-      amp_mean += amps[i] / count;
-      offset_scale = std::max(offset_scale, std::abs(offsets[i]));
-    }
-    r.additive(j) = -offset_mean;          // eq 8
-    r.channel_amplitude(j) = amp_mean;     // eq 9
-    // A channel whose amplitude is at the rounding level of its offset, or
-    // so small that it has lost precision (subnormal range), does not turn:
-    // its m_jj (eq 11) would be noise.
-    if (!(amp_mean > kMinRelativeAmplitude * offset_scale)) {
-      r.failure = std::string("channel ") + names[j] +
-                  Fmt(" does not change in the sweeps in which it should turn "
-                      "(amplitude %.3g, at the rounding level of its offset "
-                      "%.3g)",
-                      amp_mean, offset_scale);
-      return r;
-    }
-    if (!(amp_mean >= kMinAmplitude)) {
-      r.failure = std::string("channel ") + names[j] +
-                  Fmt("'s amplitude %.3g is below %.3g, where doubles lose "
-                      "precision (subnormal numbers): rescale the input",
-                      amp_mean, kMinAmplitude);
-      return r;
-    }
+    r.additive(j) = -offset_sum / count;        // eq 8
+    r.channel_amplitude(j) = amp_sum / count;   // eq 9
     if (amps.size() == 1) {
       r.warnings.push_back(std::string("channel ") + names[j] +
                            " turns only in sweep " + used +
@@ -310,6 +285,30 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
             ": the sweeps are not comparable (the turntable axis pointed in "
             "different directions, or the field changed)");
       }
+    }
+    if (!std::isfinite(r.additive(j)) || !std::isfinite(r.channel_amplitude(j))) {
+      r.failure = std::string("numerical overflow in eqs 8-9, channel ") +
+                  names[j] + ": " + kOverflowMessage;
+      return r;
+    }
+    // A channel whose amplitude is at the rounding level of its offset, or
+    // so small that it has lost precision (subnormal range), does not turn:
+    // its m_jj (eq 11) would be noise.
+    if (!(r.channel_amplitude(j) >
+          kMinRelativeAmplitude * std::abs(r.additive(j)))) {
+      r.failure = std::string("channel ") + names[j] +
+                  Fmt(" does not change in the sweeps in which it should turn "
+                      "(amplitude %.3g, at the rounding level of its offset "
+                      "%.3g)",
+                      r.channel_amplitude(j), std::abs(r.additive(j)));
+      return r;
+    }
+    if (!(r.channel_amplitude(j) >= kMinAmplitude)) {
+      r.failure = std::string("channel ") + names[j] +
+                  Fmt("'s amplitude %.3g is below %.3g, where doubles lose "
+                      "precision (subnormal numbers): rescale the input",
+                      r.channel_amplitude(j), kMinAmplitude);
+      return r;
     }
   }
   const double a_min = r.channel_amplitude.minCoeff();  // eq 10

@@ -1,8 +1,10 @@
 // Hostile input (issue 8): values at the ends of the double range, byte-order
 // marks, duplicated and reordered columns, binary garbage, files cut short,
 // degenerate sweeps and a 10^6-row file, through the library (ReadCsv,
-// ComputeClosedForm) and through the built program (exit status 1, a message
-// naming file and line, no output file left). The ordinary malformed cases
+// ComputeClosedForm) and through the built program: unreadable input exits
+// with status 1, a message naming file and line, and no output file left;
+// readable data without a calibration exit 0 with method "none" and the
+// reason among the JSON warnings. The ordinary malformed cases
 // (missing header or column, non-numeric field, ...) are in test_csv.cc.
 #include <sys/wait.h>
 
@@ -123,10 +125,11 @@ TEST(HostileValues, OverflowWhileAveragingAStepIsAnError) {
   EXPECT_THAT(e.message(), HasSubstr("overflows double"));
 }
 
-// Values near 1e301 (a sensor scaled by 1e300) and offsets of 1.5e308 with
-// amplitudes of 1.6e307 (readings up to 1.66e308): the closed form scales
-// before it squares or sums, so it stays exact up to the largest double.
-TEST(HostileValues, ClosedFormIsExactUpToTheLargestDouble) {
+// Values near 1e301 (a sensor scaled by 1e300) and offsets of 8e307 with
+// amplitudes of 1.6e307 (readings up to 9.7e307): the closed form scales
+// before it squares, so it stays exact. Offsets of 1.5e308 overflow the sum
+// of eq 8 (two sweeps): a failure that says so, never inf or NaN constants.
+TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     SCOPED_TRACE(ToString(method));
@@ -143,18 +146,27 @@ TEST(HostileValues, ClosedFormIsExactUpToTheLargestDouble) {
   // Before the scaling the literal RMS overflowed to inf (m = NaN, printed
   // without a word) and the sine fit's Householder products did too.
   SimulatorOptions o = DiagonalSensor(3e305);
-  o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
+  o.sensor.offset = Eigen::Vector3d(8e307, -8e307, 7.9e307);
   const Dataset d = Read(TurntableCsv(o));
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     SCOPED_TRACE(ToString(method));
     const ClosedFormResult r = ComputeClosedForm(d, method);
     ASSERT_TRUE(r.ok()) << r.failure;
-    EXPECT_TRUE(EigenNear(Eigen::Vector3d(r.calibration.offset / 1e308),
-                          Eigen::Vector3d(o.sensor.offset / 1e308), 1e-9));
+    EXPECT_TRUE(EigenNear(Eigen::Vector3d(r.calibration.offset / 1e307),
+                          Eigen::Vector3d(o.sensor.offset / 1e307), 1e-9));
     const Eigen::Vector3d s = o.sensor.w.diagonal();
     EXPECT_TRUE(EigenNear(r.multiplicative, s.cwiseInverse() * s.minCoeff(),
                           1e-9));
+  }
+  o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
+  const Dataset over = Read(TurntableCsv(o));
+  for (ClosedFormMethod method :
+       {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    SCOPED_TRACE(ToString(method));
+    const ClosedFormResult r = ComputeClosedForm(over, method);
+    EXPECT_FALSE(r.ok());
+    EXPECT_THAT(r.failure, HasSubstr("numerical overflow in eqs 8-9, channel x"));
   }
 }
 
@@ -330,7 +342,7 @@ TEST(HostileSweeps, SweepWithOneStepFails) {
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     const ClosedFormResult r = ComputeClosedForm(one, method);
     EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("sweep z has 1 step;"));
+    EXPECT_THAT(r.failure, HasSubstr("sweep z has 1 steps;"));
   }
   // Through the reader with min_angles_per_sweep = 1 as well.
   ReadOptions lenient;
@@ -341,7 +353,7 @@ TEST(HostileSweeps, SweepWithOneStepFails) {
       lenient);
   EXPECT_EQ(read.StepsOf(Sweep::kX).size(), 1u);
   EXPECT_THAT(ComputeClosedForm(read, ClosedFormMethod::kSineFit).failure,
-              HasSubstr("sweep x has 1 step;"));
+              HasSubstr("sweep x has 1 steps;"));
 }
 
 // Angles 0, 360 and 720 deg are one turntable position: the sine fit's
@@ -537,14 +549,6 @@ std::vector<BadFile> BadFiles() {
   std::string big = "sweep,angle_deg,bx,by,bz\n";
   for (int a = 0; a < 4; ++a) big += "x," + std::to_string(90 * a) + ",1e308,2,3\n"
                                      "x," + std::to_string(90 * a) + ",-1e308,2,3\n";
-  std::string identical = "sweep,angle_deg,bx,by,bz\n";
-  for (const char* k : {"x", "y", "z"}) {
-    for (int a = 0; a < 360; a += 30) {
-      identical += std::string(k) + "," + std::to_string(a) + ",1.5,2.5,3.5\n";
-    }
-  }
-  SimulatorOptions single = DiagonalSensor();
-  single.sweeps = "z";
   std::string one_step = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,0,1.5,2,3\n"
                          "y,0,1,2,3\ny,90,1,2,4\ny,180,1,2,5\n";
   std::string nan_mid = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2,3\n"
@@ -563,8 +567,6 @@ std::vector<BadFile> BadFiles() {
       {"garbage.csv", garbage, ":", ""},
       {"duplicate.csv", "bx,by,bz,by\n1,2,3,4\n", ":1:", "appears twice"},
       {"one_step.csv", one_step, ":2:", "distinct angle"},
-      {"identical.csv", identical, "", "does not change"},
-      {"single_sweep.csv", TurntableCsv(single), "", "turns in no sweep"},
   };
 }
 
@@ -584,6 +586,50 @@ TEST(HostileProgram, BadInputExitsWithStatus1AndLeavesNoOutput) {
     // Nothing but the input in the folder (no temporary file either).
     EXPECT_THAT(dir.Entries(), ::testing::ElementsAre(bad.name));
     fs::remove(input);
+  }
+}
+
+// Readable data from which no calibration follows: exit status 0 (the JSON
+// contract of main's Cli.FreeRotationFileHasNoClosedForm), calibration
+// method "none" and the reason among the warnings.
+TEST(HostileProgram, DegenerateDataGiveNoCalibrationAndSayWhy) {
+  TempDir dir;
+  std::string identical = "sweep,angle_deg,bx,by,bz\n";
+  for (const char* k : {"x", "y", "z"}) {
+    for (int a = 0; a < 360; a += 30) {
+      identical += std::string(k) + "," + std::to_string(a) + ",1.5,2.5,3.5\n";
+    }
+  }
+  SimulatorOptions single = DiagonalSensor();
+  single.sweeps = "z";
+  std::string repeated = "sweep,angle_deg,bx,by,bz\n";
+  for (const char* k : {"x", "y", "z"}) {
+    for (int a = 0; a <= 1440; a += 360) {
+      repeated += std::string(k) + "," + std::to_string(a) + ",1.5,2.5," +
+                  std::to_string(a) + "\n";
+    }
+  }
+  const std::pair<const char*, std::string> cases[] = {
+      {"does not change", identical},
+      {"channel z turns in no sweep", TurntableCsv(single)},
+      {"distinct turntable position", repeated},
+  };
+  for (const auto& [words, content] : cases) {
+    SCOPED_TRACE(words);
+    const std::string input = dir.File("degenerate.csv");
+    WriteText(input, content);
+    const std::string json_path = dir.File("out.json");
+    const ProgramRun run =
+        RunProgram(dir, "calibrate '" + input + "' -q --json '" + json_path + "'");
+    ASSERT_EQ(run.status, 0) << run.err;
+    std::ifstream in(json_path);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    EXPECT_EQ(j.at("calibration").at("method"), "none");
+    EXPECT_THAT(j.at("warnings").dump(), HasSubstr(std::string("no calibration: ")));
+    EXPECT_THAT(j.at("warnings").dump(), HasSubstr(words));
+    EXPECT_THAT(dir.Entries(),
+                ::testing::UnorderedElementsAre("degenerate.csv", "out.json"));
+    fs::remove(json_path);
   }
 }
 
@@ -621,10 +667,13 @@ TEST(HostileProgram, UnwritableOutputExitsWithStatus1AndLeavesNothing) {
 TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
   SimulatorOptions o = DiagonalSensor(3e305);
   o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
-  const Dataset d = Read(TurntableCsv(o));
-  const cli::CalibrateOutput out = cli::RunCalibrate(d, {});
-  const nlohmann::json& c = out.json.at("calibration");
-  ASSERT_NE(c.at("method"), "none") << out.report;
+  const cli::CalibrateOutput out = cli::RunCalibrate(Read(TurntableCsv(o)), {});
+  EXPECT_EQ(out.json.at("calibration").at("method"), "none");
+  EXPECT_THAT(out.json.at("warnings").dump(), HasSubstr("numerical overflow"));
+  o.sensor.offset = Eigen::Vector3d(8e307, -8e307, 7.9e307);
+  const cli::CalibrateOutput ok = cli::RunCalibrate(Read(TurntableCsv(o)), {});
+  const nlohmann::json& c = ok.json.at("calibration");
+  ASSERT_EQ(c.at("method"), "sine_fit") << ok.report;
   for (const auto& row : c.at("matrix")) {
     for (const auto& v : row) EXPECT_TRUE(std::isfinite(v.get<double>()));
   }

@@ -63,8 +63,9 @@ struct ClosedFormResult {
   // (angles modulo 360 deg: 0, 360 and 720 are one position), a channel that
   // turns in no sweep, a channel amplitude at the rounding level of its
   // offset (below 1e-10 of it: identical samples) or in the subnormal range
-  // (below 1e-292), or non-finite constants (a guard; the computation scales
-  // before it squares or sums, so readings up to the largest double work).
+  // (below 1e-292), or a numerical overflow (the fits scale before they
+  // square, so readings up to about 9e307 work; beyond, the sums of eqs
+  // 8-9 overflow, and this says so instead of giving inf or NaN).
   std::string failure;
 
   bool ok() const { return failure.empty(); }

@@ -1,7 +1,6 @@
 // magcal calibrate FILE.csv [--json OUT|-]
 #include <iostream>
 #include <memory>
-#include <string>
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
@@ -9,20 +8,6 @@
 #include "magcal/csv.h"
 
 namespace magcal::cli {
-namespace {
-// The warning that says why there is no calibration ("no calibration: ..."),
-// else all warnings.
-std::string NoCalibrationReason(const nlohmann::json& json) {
-  const std::string prefix = "no calibration: ";
-  std::string all;
-  for (const auto& w : json.at("warnings")) {
-    const std::string text = w.get<std::string>();
-    if (text.rfind(prefix, 0) == 0) return text.substr(prefix.size());
-    all += (all.empty() ? "" : "; ") + text;
-  }
-  return all.empty() ? "no estimator applies to these data" : all;
-}
-}  // namespace
 
 Runner AddCalibrateCommand(CLI::App& app) {
   struct Args {
@@ -45,15 +30,6 @@ Runner AddCalibrateCommand(CLI::App& app) {
   return [args]() {
     const Dataset data = ReadCsv(args->input, args->input_options.Resolve());
     const CalibrateOutput out = RunCalibrate(data, args->options);
-    if (out.json.at("calibration").at("method") == "none") {
-      // No calibration: say why, write no output file, exit 1 (a script
-      // must not take the identity for a result).
-      if (!args->quiet) std::cerr << out.report;
-      std::cerr << "magcal: error: " << data.source
-                << ": no calibration could be computed: "
-                << NoCalibrationReason(out.json) << "\n";
-      return 1;
-    }
     const bool json_to_stdout = args->json_path == "-";
     if (!args->json_path.empty()) {
       WriteFileAtomic(args->json_path, out.json.dump(2) + "\n");
