@@ -5,11 +5,11 @@ set -euo pipefail
 
 packages=(
   build-essential cmake
+  clang-14 libclang-rt-14-dev time
   libeigen3-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
   gnuplot-nox
-  clang-14 libclang-rt-14-dev time
 )
 
 missing=()

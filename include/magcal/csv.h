@@ -6,22 +6,8 @@
 //   sweep,bx,by,bz             free rotation with sweep labels (hand turns
 //                              about one axis, no angles)
 // Other columns (t_s, temp_c, ...) are ignored. Lines starting with '#' and
-// blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark, spaces
-// around fields and a last line without a line end are accepted. Columns may
-// come in any order; a column named twice is an error.
-//
-// Values are parsed with std::from_chars (no locale): every finite double is
-// accepted, subnormal ones (4.9e-324 to 2.2e-308 in magnitude) included, as
-// the nearest double. Values that round to infinity (beyond 1.8e308) or to
-// zero (below 4.9e-324) are errors ("too large", "too small"), and so are
-// inf and nan. Averaging turntable samples near 1.8e308 overflows: that is
-// an error too, naming the step's line. The closed form reports a failure
-// (ClosedFormResult::failure) rather than non-finite constants, and a
-// channel amplitude in the subnormal range (below 1e-292) as too small.
-//
-// Hostile input: a NUL byte (binary data), a UTF-16 byte-order mark and a
-// line longer than kMaxCsvLineBytes are errors; memory stays bounded by
-// that line length plus the steps (turntable) or the samples (free rotation).
+// blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark and spaces
+// around fields are accepted. Values are parsed with std::from_chars.
 #ifndef MAGCAL_CSV_H_
 #define MAGCAL_CSV_H_
 
@@ -54,6 +40,17 @@ struct ReadOptions {
   int min_angles_per_sweep = 3;
 };
 
+// Hostile input (issue 8). A last line without a line end is read; columns
+// may come in any order; a column named twice is an error. Values are parsed
+// with std::from_chars (no locale): every finite double is accepted,
+// subnormal ones (4.9e-324 to 2.2e-308 in magnitude) included, as the
+// nearest double; values that round to infinity (beyond 1.8e308) or to zero
+// (below 4.9e-324) are errors ("too large", "too small"), and so are inf and
+// nan. Averaging turntable samples near 1.8e308 overflows: an error naming
+// the step's line. A NUL byte (binary data), a UTF-16 byte-order mark and a
+// line longer than kMaxCsvLineBytes are errors; memory stays bounded by that
+// line length plus the steps (turntable) or the samples (free rotation).
+//
 // Reads a file. Throws InputError (file, line, column, what was expected) for
 // a missing file, a missing header or column, a non-numeric or non-finite
 // value, an unknown sweep label, a row with too few fields, no data rows, or
