@@ -22,6 +22,9 @@
 
 namespace magcal {
 
+// The longest line ReadCsv accepts, in bytes (1 MiB).
+inline constexpr std::size_t kMaxCsvLineBytes = std::size_t{1} << 20;
+
 struct ReadOptions {
   // Names of the three field columns (to read files such as mx,my,mz).
   std::array<std::string, 3> field_columns = {"bx", "by", "bz"};
@@ -41,6 +44,17 @@ struct ReadOptions {
   int min_angles_per_sweep = 3;
 };
 
+// Hostile input (issue 8). A last line without a line end is read; columns
+// may come in any order; a column named twice is an error. Values are parsed
+// with std::from_chars (no locale): every finite double is accepted,
+// subnormal ones (4.9e-324 to 2.2e-308 in magnitude) included, as the
+// nearest double; values that round to infinity (beyond 1.8e308) or to zero
+// (below 4.9e-324) are errors ("too large", "too small"), and so are inf and
+// nan. Averaging turntable samples near 1.8e308 overflows: an error naming
+// the step's line. A NUL byte (binary data), a UTF-16 byte-order mark and a
+// line longer than kMaxCsvLineBytes are errors; memory stays bounded by that
+// line length plus the steps (turntable) or the samples (free rotation).
+//
 // Reads a file. Throws InputError (file, line, column, what was expected) for
 // a missing file, a missing header or column, a non-numeric or non-finite
 // value, an unknown sweep label, a row with too few fields, no data rows, or
