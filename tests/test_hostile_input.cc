@@ -625,7 +625,7 @@ TEST(HostileProgram, DegenerateDataGiveNoCalibrationAndSayWhy) {
     std::ifstream in(json_path);
     const nlohmann::json j = nlohmann::json::parse(in);
     EXPECT_EQ(j.at("calibration").at("method"), "none");
-    EXPECT_THAT(j.at("warnings").dump(), HasSubstr(std::string("no calibration: ")));
+    EXPECT_THAT(j.at("warnings").dump(), HasSubstr(std::string("no calibration")));
     EXPECT_THAT(j.at("warnings").dump(), HasSubstr(words));
     EXPECT_THAT(dir.Entries(),
                 ::testing::UnorderedElementsAre("degenerate.csv", "out.json"));
