@@ -41,9 +41,15 @@
 // - Heading: the sensor level (z down), turned through 360 one-degree
 //   headings in the scenario's field; noise-free readings from the true
 //   sensor, calibrated with the estimate, heading = atan2(-B_y, B_x); RMS of
-//   the error over the swing, then RMS over the trials. A norm-only
-//   estimator's gauge (the rotation it cannot see) shows up here as a
-//   heading error.
+//   the error over the swing, then RMS over the trials (heading_rms_deg).
+//   A norm-only estimator cannot see a rotation of M (MATH.md section 4): its
+//   M is the truth's M_true = R U_true put in its gauge, U_true (upper
+//   triangular: Cholesky; symmetric: polar factor), so its heading error
+//   carries the gauge rotation R, about the sensor's misalignment to the
+//   fixture, whatever the noise. heading_gauge_removed_deg is the same after
+//   M -> R M with the true R: what is left once the mounting rotation is
+//   calibrated separately (equal to heading_rms_deg for the estimators that
+//   claim the full M: the closed forms and the known-angle fit).
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -71,10 +77,9 @@
 #include "magcal/crlb.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
-// Estimators merged later plug in here and in kEstimators below:
-// #include "magcal/ellipsoid_fit.h"
-// #include "magcal/fit.h"
-// #include "magcal/turntable_fit.h"
+#include "magcal/ellipsoid_fit.h"
+#include "magcal/fit.h"
+#include "magcal/turntable_fit.h"
 
 namespace magcal {
 namespace {
@@ -158,16 +163,22 @@ struct EstimatorOutput {
   Calibration calibration;
 };
 
+// The rotation of M an estimator cannot see and fixes by convention
+// (MATH.md section 4): the norm-only estimators' gauge. kNone: the estimate
+// claims the full M (the closed forms, in fixture axes; the known-angle fit).
+enum class HeadingGauge { kNone, kUpperTriangular, kSymmetric };
+
 struct Estimator {
   const char* name;
   bool (*applicable)(DataKind kind);
   BoundKind reference;             // the bound its efficiency is against
   bool estimates_nonorthogonality;  // false: assumes orthogonal axes
+  HeadingGauge gauge;               // see HeadingGauge
   EstimatorOutput (*estimate)(const Dataset& data, const StudyContext& context);
 };
 
 bool TurntableOnly(DataKind kind) { return kind == DataKind::kTurntable; }
-[[maybe_unused]] bool AnyData(DataKind) { return true; }
+bool AnyData(DataKind) { return true; }
 
 // Scales M so that the calibrated field has the known magnitude F on
 // average, with the noise's share taken out: E|M (b_i - o)|^2 = F^2 +
@@ -210,50 +221,51 @@ EstimatorOutput SineFit(const Dataset& data, const StudyContext& context) {
   return ClosedForm(data, ClosedFormMethod::kSineFit, context);
 }
 
-// Slots for the estimators on other branches. Each needs an adapter
-// `EstimatorOutput X(const Dataset&, const StudyContext&)` returning
-// {result.ok(), result.calibration} with F = context.field_magnitude given
-// to the fit, and one line in kEstimators. Drafts, written against the
-// headers as they stood on the fit and turntable branches (uncomment with
-// the includes at the top once merged, and check the names):
-//
-// EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
-//   EllipsoidFitOptions options;
-//   options.field_magnitude = context.field_magnitude;
-//   const EllipsoidFitResult r = FitEllipsoid(data, options);
-//   return {r.ok(), r.calibration};
-// }
-// EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
-//                            Gauge gauge) {
-//   FitOptions options;
-//   options.gauge = gauge;
-//   options.field_magnitude = context.field_magnitude;
-//   options.compute_covariance = false;  // not timed: the study wants the estimate
-//   const FitResult r = FitCalibration(data, options);
-//   return {r.ok(), r.calibration};
-// }
-// EstimatorOutput FitTriangular(const Dataset& data, const StudyContext& context) {
-//   return FitInGauge(data, context, Gauge::kUpperTriangular);
-// }
-// EstimatorOutput FitSymmetric(const Dataset& data, const StudyContext& context) {
-//   return FitInGauge(data, context, Gauge::kSymmetric);
-// }
-// EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
-//   TurntableFitOptions options;
-//   options.field_magnitude = context.field_magnitude;
-//   options.compute_covariance = false;
-//   options.check_reversed = false;  // the simulated angles are never reversed
-//   const TurntableFitResult r = FitTurntable(data, options);
-//   return {r.summary.IsSolutionUsable(), r.calibration};
-// }
+// The estimators of magcal/ellipsoid_fit.h, fit.h and turntable_fit.h, all
+// with F = context.field_magnitude given and no covariance (the study wants
+// the estimate; the covariance would add one factorization to the time).
+EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
+  EllipsoidFitOptions options;
+  options.field_magnitude = context.field_magnitude;
+  options.gauge = Gauge::kUpperTriangular;
+  const EllipsoidFitResult r = FitEllipsoid(data, options);
+  return {r.ok(), r.calibration};
+}
+EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
+                           Gauge gauge) {
+  FitOptions options;
+  options.gauge = gauge;
+  options.field_magnitude = context.field_magnitude;
+  options.compute_covariance = false;
+  const FitResult r = FitCalibration(data, options);
+  return {r.ok(), r.calibration};
+}
+EstimatorOutput FitTriangular(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kUpperTriangular);
+}
+EstimatorOutput FitSymmetric(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kSymmetric);
+}
+EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
+  TurntableFitOptions options;
+  options.field_magnitude = context.field_magnitude;
+  options.compute_covariance = false;
+  options.check_reversed = false;  // the simulated angles are never reversed
+  const TurntableFitResult r = FitTurntable(data, options);
+  return {r.summary.IsSolutionUsable(), r.calibration};
+}
 
 const Estimator kEstimators[] = {
-    {"literal", TurntableOnly, BoundKind::kKnownAngle, false, Literal},
-    {"sine_fit", TurntableOnly, BoundKind::kKnownAngle, false, SineFit},
-    // SLOT ellipsoid:      {"ellipsoid", AnyData, BoundKind::kNormOnly, true, Ellipsoid},
-    // SLOT fit triangular: {"fit_triangular", AnyData, BoundKind::kNormOnly, true, FitTriangular},
-    // SLOT fit symmetric:  {"fit_symmetric", AnyData, BoundKind::kNormOnly, true, FitSymmetric},
-    // SLOT turntable:      {"turntable", TurntableOnly, BoundKind::kKnownAngle, true, Turntable},
+    {"literal", TurntableOnly, BoundKind::kKnownAngle, false, HeadingGauge::kNone, Literal},
+    {"sine_fit", TurntableOnly, BoundKind::kKnownAngle, false, HeadingGauge::kNone, SineFit},
+    {"ellipsoid", AnyData, BoundKind::kNormOnly, true, HeadingGauge::kUpperTriangular,
+     Ellipsoid},
+    {"fit_triangular", AnyData, BoundKind::kNormOnly, true,
+     HeadingGauge::kUpperTriangular, FitTriangular},
+    {"fit_symmetric", AnyData, BoundKind::kNormOnly, true, HeadingGauge::kSymmetric,
+     FitSymmetric},
+    {"turntable", TurntableOnly, BoundKind::kKnownAngle, true, HeadingGauge::kNone,
+     Turntable},
 };
 constexpr int kNumEstimators = sizeof(kEstimators) / sizeof(kEstimators[0]);
 
@@ -269,6 +281,7 @@ struct TrialRecord {
   bool ok = false;
   ErrorVector error = ErrorVector::Zero();
   double heading_rms_deg = 0.0;
+  double heading_gauge_removed_deg = 0.0;
   double time_us = 0.0;
 };
 
@@ -311,6 +324,15 @@ double HeadingRmsDeg(const HeadingSwing& swing, const Calibration& c) {
     sum += e * e;
   }
   return std::sqrt(sum / static_cast<double>(swing.readings.size())) / kDegToRad;
+}
+
+// R with M_true = R ToGauge(M_true, gauge): the rotation a norm-only
+// estimator in that gauge cannot see (identity for kNone).
+Eigen::Matrix3d GaugeRotation(const Eigen::Matrix3d& m_true, HeadingGauge gauge) {
+  if (gauge == HeadingGauge::kNone) return Eigen::Matrix3d::Identity();
+  const Gauge g = gauge == HeadingGauge::kUpperTriangular ? Gauge::kUpperTriangular
+                                                          : Gauge::kSymmetric;
+  return m_true * ToGauge(m_true, g).inverse();
 }
 
 ErrorVector Errors(const Eigen::Matrix<double, kGaugeFreeSize, 1>& estimate,
@@ -409,6 +431,7 @@ struct CellResult {
   int trials = 0, failures = 0;
   Metric offset, sensitivity, relative_sensitivity, nonorthogonality;
   double heading_rms_deg = kNaN;
+  double heading_gauge_removed_deg = kNaN;
   double time_us = kNaN;
 };
 
@@ -454,6 +477,7 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
              std::vector<CellResult>* results) {
   const StudyContext context{s.field.magnitude};
   const auto truth = GaugeFreeVector(s.sensor.w, s.sensor.offset);
+  const Eigen::Matrix3d m_true = s.sensor.w.inverse();
   std::vector<int> active;
   for (int e = 0; e < kNumEstimators; ++e) {
     if (kEstimators[e].applicable(s.kind)) active.push_back(e);
@@ -483,6 +507,9 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
         const Eigen::Matrix3d w = out.calibration.SensorMatrix();
         r.error = Errors(GaugeFreeVector(w, out.calibration.offset), truth);
         r.heading_rms_deg = HeadingRmsDeg(swing, out.calibration);
+        Calibration aligned = out.calibration;
+        aligned.matrix = GaugeRotation(m_true, kEstimators[e].gauge) * aligned.matrix;
+        r.heading_gauge_removed_deg = HeadingRmsDeg(swing, aligned);
         r.ok = r.error.allFinite();
       }
     }
@@ -508,7 +535,7 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
     c.noise_step_ut = noise_step;
     const ErrorVector bound_sd =
         bounds[est.reference == BoundKind::kNormOnly ? 0 : 1].unit_stddev * noise_step;
-    double heading2 = 0.0, time = 0.0;
+    double heading2 = 0.0, heading_removed2 = 0.0, time = 0.0;
     for (const TrialRecord& r : records[e]) {
       time += r.time_us;
       if (!r.ok) {
@@ -517,12 +544,16 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
       }
       ++c.trials;
       heading2 += r.heading_rms_deg * r.heading_rms_deg;
+      heading_removed2 += r.heading_gauge_removed_deg * r.heading_gauge_removed_deg;
     }
     c.offset = Summarize(records[e], 0, bound_sd);
     c.sensitivity = Summarize(records[e], 1, bound_sd);
     c.nonorthogonality = Summarize(records[e], 2, bound_sd);
     c.relative_sensitivity = Summarize(records[e], 3, bound_sd);
-    if (c.trials > 0) c.heading_rms_deg = std::sqrt(heading2 / c.trials);
+    if (c.trials > 0) {
+      c.heading_rms_deg = std::sqrt(heading2 / c.trials);
+      c.heading_gauge_removed_deg = std::sqrt(heading_removed2 / c.trials);
+    }
     c.time_us = time / options.trials;
     results->push_back(c);
   }
@@ -570,7 +601,7 @@ void WriteCsv(const std::string& path, const std::vector<CellResult>& rows,
       out << ',' << q << '_' << m;
     }
   }
-  out << ",heading_rms_deg,time_us\n";
+  out << ",heading_rms_deg,heading_gauge_removed_deg,time_us\n";
   for (const CellResult& c : rows) {
     out << c.scenario << ',' << c.estimator << ',' << c.reference << ','
         << Num(c.noise_sample_ut) << ',' << Num(c.noise_step_ut) << ','
@@ -581,7 +612,8 @@ void WriteCsv(const std::string& path, const std::vector<CellResult>& rows,
       out << ',' << Num(m->rmse) << ',' << Num(m->bias) << ',' << Num(m->crlb)
           << ',' << Num(m->efficiency, "%.4f");
     }
-    out << ',' << Num(c.heading_rms_deg) << ',' << Num(c.time_us, "%.4g") << '\n';
+    out << ',' << Num(c.heading_rms_deg) << ',' << Num(c.heading_gauge_removed_deg)
+        << ',' << Num(c.time_us, "%.4g") << '\n';
   }
 }
 
@@ -606,7 +638,9 @@ void WriteMarkdown(const std::string& path, const std::vector<Scenario>& scenari
          "estimator's reference bound in parentheses; `bound_*` rows give "
          "sqrt(CRLB). Offset in nT, sensitivity (scaled to the known field) "
          "and relative sensitivity in ppm, non-orthogonality in urad, heading "
-         "error on a level 360 deg swing in deg. \"fixed 0\": the estimator "
+         "error on a level 360 deg swing in deg, as calibrated and with the "
+         "norm-only gauge rotation removed (\"gauge removed\"; the same for "
+         "estimators without a gauge). \"fixed 0\": the estimator "
          "assumes orthogonal axes.\n";
   for (const Scenario& s : scenarios) {
     const GaugeFreeParameters g = GaugeFreeFromSensor(s.sensor.w, s.sensor.offset);
@@ -617,8 +651,8 @@ void WriteMarkdown(const std::string& path, const std::vector<Scenario>& scenari
         << Num(g.nonorthogonality_rad(2) / kDegToRad, "%.3f") << " deg.\n\n"
         << "| estimator | noise/sample uT | offset nT | offset bias nT | "
            "sensitivity ppm | rel. sensitivity ppm | non-orth. urad | "
-           "heading deg | time us | failures |\n"
-        << "|---|---|---|---|---|---|---|---|---|---|\n";
+           "heading deg | heading deg, gauge removed | time us | failures |\n"
+        << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const CellResult& c : rows) {
       if (c.scenario != s.name) continue;
       const bool bound = c.estimator.rfind("bound_", 0) == 0;
@@ -633,6 +667,7 @@ void WriteMarkdown(const std::string& path, const std::vector<Scenario>& scenari
           << (bound ? Num(c.nonorthogonality.rmse, "%.3g")
                     : WithEfficiency(c.nonorthogonality, c.estimates_nonorthogonality))
           << " | " << (bound ? "" : Num(c.heading_rms_deg, "%.3g")) << " | "
+          << (bound ? "" : Num(c.heading_gauge_removed_deg, "%.3g")) << " | "
           << (bound ? "" : Num(c.time_us, "%.3g")) << " | "
           << (bound ? "" : std::to_string(c.failures)) << " |\n";
     }
@@ -668,8 +703,9 @@ void WriteSummary(const std::string& path, const std::vector<Scenario>& scenario
   out << "| scenario | estimator | offset nT @" << Num(lo, "%.3g") << " | offset nT @"
       << Num(mid, "%.3g") << " | offset nT @" << Num(hi, "%.3g") << " | sensitivity ppm @"
       << Num(mid, "%.3g") << " | non-orth. urad @" << Num(mid, "%.3g")
-      << " | heading deg @" << Num(lo, "%.3g") << " |\n"
-      << "|---|---|---|---|---|---|---|---|\n";
+      << " | heading deg @" << Num(lo, "%.3g") << " | heading deg, gauge removed @"
+      << Num(lo, "%.3g") << " | time us @" << Num(mid, "%.3g") << " |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Scenario& s : scenarios) {
     std::vector<std::string> names;
     for (const CellResult& c : rows) {
@@ -691,7 +727,9 @@ void WriteSummary(const std::string& path, const std::vector<Scenario>& scenario
           << cell(b->offset) << " | " << cell(c->offset) << " | "
           << cell(b->sensitivity) << " | "
           << cell(b->nonorthogonality, b->estimates_nonorthogonality) << " | "
-          << (bound ? "" : Num(a->heading_rms_deg, "%.3g")) << " |\n";
+          << (bound ? "" : Num(a->heading_rms_deg, "%.3g")) << " | "
+          << (bound ? "" : Num(a->heading_gauge_removed_deg, "%.3g")) << " | "
+          << (bound ? "" : Num(b->time_us, "%.3g")) << " |\n";
     }
   }
 }
