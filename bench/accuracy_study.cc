@@ -736,9 +736,18 @@ void WriteSummary(const std::string& path, const std::vector<Scenario>& scenario
 
 bool HaveGnuplot() { return std::system("gnuplot --version > /dev/null 2>&1") == 0; }
 
+// True for an estimator with a norm-only gauge (HeadingGauge).
+bool HasGauge(const std::string& name) {
+  for (const Estimator& e : kEstimators) {
+    if (name == e.name) return e.gauge != HeadingGauge::kNone;
+  }
+  return false;
+}
+
 // One PNG per scenario: RMSE against noise per sample, one line per
 // estimator, the bounds dashed; panels offset, sensitivity, non-orthogonality
-// and heading.
+// and heading (as calibrated, and dashed with the gauge rotation removed for
+// the norm-only estimators).
 void WritePlot(const std::string& dir, const Scenario& s,
                const std::vector<CellResult>& rows) {
   std::vector<std::string> names;
@@ -753,14 +762,15 @@ void WritePlot(const std::string& dir, const Scenario& s,
   {
     std::ofstream out(dir + "/" + dat);
     out << "# noise_sample_ut offset_nt sensitivity_ppm nonorthogonality_urad "
-           "heading_deg; one block per estimator\n";
+           "heading_deg heading_gauge_removed_deg; one block per estimator\n";
     for (const std::string& name : names) {
       out << "# " << name << "\n";
       for (const CellResult& c : rows) {
         if (c.scenario != s.name || c.estimator != name) continue;
         out << Num(c.noise_sample_ut) << ' ' << Num(c.offset.rmse) << ' '
             << Num(c.sensitivity.rmse) << ' ' << Num(c.nonorthogonality.rmse)
-            << ' ' << Num(c.heading_rms_deg) << '\n';
+            << ' ' << Num(c.heading_rms_deg) << ' ' << Num(c.heading_gauge_removed_deg)
+            << '\n';
       }
       out << "\n\n";
     }
@@ -794,11 +804,16 @@ void WritePlot(const std::string& dir, const Scenario& s,
         first = false;
         out << "'" << dat << "' index " << i << " using 1:($" << panels[p][0]
             << ">0?$" << panels[p][0] << ":1/0) with "
-            << (!bound ? "linespoints lw 2"
+            << (!bound ? "linespoints lw 2 lt " + std::to_string(i + 1)
                        : names[i] == "bound_known_angle"
                              ? "lines dt 3 lw 2 lc rgb 'black'"
                              : "lines dt 2 lw 2 lc rgb 'black'")
             << " title '" << names[i] << "'";
+        if (p == 3 && HasGauge(names[i])) {
+          out << ", '" << dat << "' index " << i << " using 1:($6>0?$6:1/0) with "
+              << "linespoints dt 2 lw 1 lt " << i + 1 << " title '" << names[i]
+              << ", gauge removed'";
+        }
       }
       out << "\n";
     }
