@@ -14,10 +14,16 @@ jobs="$(nproc)"
 cc="${SANITIZE_CC:-gcc}"
 cxx="${SANITIZE_CXX:-g++}"
 sanitize="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+# Under ASan Eigen stops trusting malloc's 16-byte alignment and switches to
+# its own aligned allocator, while the prebuilt libceres keeps the default:
+# Eigen objects that cross into Ceres (GradientChecker, Covariance) are then
+# freed by the other allocator. glibc's and ASan's malloc are 16-byte aligned
+# on x86-64, so restoring the default is exact, not a workaround.
+eigen="-DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
-  -DCMAKE_CXX_FLAGS="$sanitize" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+  -DCMAKE_CXX_FLAGS="$sanitize $eigen" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="$sanitize" \
   -DMAGCAL_BUILD_BENCH=OFF
 cmake --build "$build" -j"$jobs"

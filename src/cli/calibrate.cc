@@ -10,16 +10,6 @@
 namespace magcal::cli {
 namespace {
 
-std::string Vec(const Eigen::Vector3d& v, const char* format = "%12.6g") {
-  std::string s;
-  char buf[64];
-  for (int j = 0; j < 3; ++j) {
-    std::snprintf(buf, sizeof buf, format, v(j));
-    s += buf;
-  }
-  return s;
-}
-
 nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
   nlohmann::json j;
   j["additive"] = ToJson(r.additive);
@@ -47,27 +37,37 @@ void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
   }
   out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
   for (const SweepConstants& s : r.sweeps) {
-    out << "  " << ToString(s.sweep) << "     " << Vec(s.offset) << "  "
-        << Vec(s.amplitude) << "   (" << s.steps << " steps, "
+    out << "  " << ToString(s.sweep) << "     " << FormatVector(s.offset) << "  "
+        << FormatVector(s.amplitude) << "   (" << s.steps << " steps, "
         << s.span_deg << " deg)\n";
   }
-  out << "  additive constants b0 (eq 8)      " << Vec(r.additive) << "\n";
-  out << "  multiplicative constants m (eq 11)" << Vec(r.multiplicative) << "\n";
+  out << "  additive constants b0 (eq 8)      " << FormatVector(r.additive) << "\n";
+  out << "  multiplicative constants m (eq 11)" << FormatVector(r.multiplicative) << "\n";
 }
 
 void CalibrationReport(const Calibration& c, const std::string& method,
                        std::ostream& out) {
   out << "Calibration B = M (b - o) = M b + b0, from " << method << "\n";
   for (int i = 0; i < 3; ++i) {
-    out << (i == 0 ? "  M  " : "     ") << Vec(c.matrix.row(i).transpose())
+    out << (i == 0 ? "  M  " : "     ") << FormatVector(c.matrix.row(i).transpose())
         << "\n";
   }
-  out << "  o  " << Vec(c.offset) << "\n";
-  out << "  b0 " << Vec(c.Bias()) << "   (b0 = -M o; the paper's eq 8 "
+  out << "  o  " << FormatVector(c.offset) << "\n";
+  out << "  b0 " << FormatVector(c.Bias()) << "   (b0 = -M o; the paper's eq 8 "
       << "prints -o)\n";
 }
 
 }  // namespace
+
+std::string FormatVector(const Eigen::Vector3d& v, const char* format) {
+  std::string s;
+  char buf[64];
+  for (int j = 0; j < 3; ++j) {
+    std::snprintf(buf, sizeof buf, format, v(j));
+    s += buf;
+  }
+  return s;
+}
 
 nlohmann::json ToJson(const Eigen::Vector3d& v) {
   return nlohmann::json::array({v(0), v(1), v(2)});

@@ -43,6 +43,10 @@ CalibrateOutput RunCalibrate(const Dataset& data,
 nlohmann::json ToJson(const Eigen::Vector3d& v);
 nlohmann::json ToJson(const Eigen::Matrix3d& m);  // row-major [3][3]
 
+// Three numbers side by side for the readable reports, each printed with
+// `format` (a printf format for one double).
+std::string FormatVector(const Eigen::Vector3d& v, const char* format = "%12.6g");
+
 // Runs the ellipsoid fit and the full fit as options.method asks, adds
 // "ellipsoid" / "fit" to `json` and their reports to `report`, and replaces
 // *calibration and *method with the fit's (or the ellipsoid's) when it

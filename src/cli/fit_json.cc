@@ -17,11 +17,7 @@ std::string Fmt(const char* format, double v) {
   return buf;
 }
 
-std::string Vec(const Eigen::Vector3d& v, const char* format = "%13.6g") {
-  std::string s;
-  for (int j = 0; j < 3; ++j) s += Fmt(format, v(j));
-  return s;
-}
+std::string Vec(const Eigen::Vector3d& v) { return FormatVector(v, "%13.6g"); }
 
 // "value +- se" for three values.
 std::string WithErrors(const Eigen::Vector3d& v, const Eigen::Vector3d& se,

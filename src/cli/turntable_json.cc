@@ -26,13 +26,7 @@ nlohmann::json PerSweep(const Eigen::Vector3d& v) {
 }
 
 std::string Row(const Eigen::Vector3d& v, const char* format = "%12.6g") {
-  std::string s;
-  char buf[64];
-  for (int j = 0; j < 3; ++j) {
-    std::snprintf(buf, sizeof buf, format, v(j));
-    s += buf;
-  }
-  return s;
+  return FormatVector(v, format);
 }
 
 }  // namespace
