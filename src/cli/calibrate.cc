@@ -69,6 +69,12 @@ std::string FormatVector(const Eigen::Vector3d& v, const char* format) {
   return s;
 }
 
+nlohmann::json CalibrationJson(const Calibration& c) {
+  return {{"matrix", ToJson(c.matrix)},
+          {"offset", ToJson(c.offset)},
+          {"bias", ToJson(c.Bias())}};
+}
+
 nlohmann::json ToJson(const Eigen::Vector3d& v) {
   return nlohmann::json::array({v(0), v(1), v(2)});
 }
@@ -137,10 +143,8 @@ CalibrateOutput RunCalibrate(const Dataset& data,
       method = "turntable";
     }
   }
-  j["calibration"] = {{"matrix", ToJson(calibration.matrix)},
-                      {"offset", ToJson(calibration.offset)},
-                      {"bias", ToJson(calibration.Bias())},
-                      {"method", method}};
+  j["calibration"] = CalibrationJson(calibration);
+  j["calibration"]["method"] = method;
   std::ostringstream nonlinearity_report;  // issue 4: circles, sphere, noise
   AddNonlinearity(data, calibration, method, &j, &warnings, nonlinearity_report);
   j["warnings"] = warnings;

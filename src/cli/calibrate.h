@@ -43,6 +43,10 @@ CalibrateOutput RunCalibrate(const Dataset& data,
 nlohmann::json ToJson(const Eigen::Vector3d& v);
 nlohmann::json ToJson(const Eigen::Matrix3d& m);  // row-major [3][3]
 
+// {matrix [3][3], offset [3], bias [3]} of a calibration, the keys every
+// estimator's object and `calibration` share.
+nlohmann::json CalibrationJson(const Calibration& c);
+
 // Three numbers side by side for the readable reports, each printed with
 // `format` (a printf format for one double).
 std::string FormatVector(const Eigen::Vector3d& v, const char* format = "%12.6g");

@@ -97,11 +97,8 @@ EllipsoidFitOptions MakeEllipsoidFitOptions(const CalibrateOptions& options) {
 }
 
 nlohmann::json FitJson(const FitResult& r) {
-  nlohmann::json j;
+  nlohmann::json j = CalibrationJson(r.calibration);
   const Calibration& c = r.calibration;
-  j["matrix"] = ToJson(c.matrix);
-  j["offset"] = ToJson(c.offset);
-  j["bias"] = ToJson(c.Bias());
   j["field"] = r.field;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
@@ -176,11 +173,8 @@ void FitReport(const FitResult& r, std::ostream& out) {
 }
 
 nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
-  nlohmann::json j;
+  nlohmann::json j = CalibrationJson(r.calibration);
   const Calibration& c = r.calibration;
-  j["matrix"] = ToJson(c.matrix);
-  j["offset"] = ToJson(c.offset);
-  j["bias"] = ToJson(c.Bias());
   j["field"] = r.field;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
