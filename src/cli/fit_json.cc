@@ -98,7 +98,6 @@ EllipsoidFitOptions MakeEllipsoidFitOptions(const CalibrateOptions& options) {
 
 nlohmann::json FitJson(const FitResult& r) {
   nlohmann::json j = CalibrationJson(r.calibration);
-  const Calibration& c = r.calibration;
   j["field"] = r.field;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
