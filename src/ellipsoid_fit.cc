@@ -1,5 +1,7 @@
 #include "magcal/ellipsoid_fit.h"
 
+#include "internal/coverage.h"
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -86,20 +88,16 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
       throw std::invalid_argument("FitEllipsoid: non-finite point");
     }
   }
-  const int min_points = std::max(options.min_points, 10);
-  if (r.points < min_points) {
-    return Fail(r, EllipsoidFitStatus::kTooFewPoints,
-                std::to_string(r.points) + " points; at least " +
-                    std::to_string(min_points) + " are needed");
-  }
-  r.coverage_ratio = CoverageRatio(points);
-  if (r.coverage_ratio < options.min_coverage_ratio) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "the points lie (nearly) in one plane (coverage %.3g < "
-                  "%.3g): one sweep or one turn determines no ellipsoid",
-                  r.coverage_ratio, options.min_coverage_ratio);
-    return Fail(r, EllipsoidFitStatus::kCoplanar, buf);
+  std::string why;
+  switch (internal::CheckCoverage(points, options.min_points,
+                                  options.min_coverage_ratio, &r.coverage_ratio,
+                                  &why)) {
+    case internal::CoverageCheck::kTooFewPoints:
+      return Fail(r, EllipsoidFitStatus::kTooFewPoints, why);
+    case internal::CoverageCheck::kCoplanar:
+      return Fail(r, EllipsoidFitStatus::kCoplanar, why);
+    case internal::CoverageCheck::kOk:
+      break;
   }
 
   // Normalize: x' = (x - mu) / s, s the RMS distance from the mean, so that

@@ -12,6 +12,7 @@
 #include <Eigen/SVD>
 #include <ceres/ceres.h>
 
+#include "internal/coverage.h"
 #include "internal/norm_cost.h"
 #include "magcal/closed_form.h"
 #include "magcal/ellipsoid_fit.h"
@@ -323,20 +324,15 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   r.loss = options.loss;
   r.calibration = start;
 
-  const int min_points = std::max(options.min_points, 10);
-  if (r.points < min_points) {
-    return Fail(r, FitFailure::kTooFewPoints,
-                std::to_string(r.points) + " points; at least " +
-                    std::to_string(min_points) + " are needed");
-  }
-  r.coverage_ratio = CoverageRatio(points);
-  if (r.coverage_ratio < options.min_coverage_ratio) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "the points lie (nearly) in one plane (coverage %.3g < %.3g): "
-                  "the calibration is not determined",
-                  r.coverage_ratio, options.min_coverage_ratio);
-    return Fail(r, FitFailure::kCoplanar, buf);
+  switch (internal::CheckCoverage(points, options.min_points,
+                                  options.min_coverage_ratio, &r.coverage_ratio,
+                                  &why)) {
+    case internal::CoverageCheck::kTooFewPoints:
+      return Fail(r, FitFailure::kTooFewPoints, why);
+    case internal::CoverageCheck::kCoplanar:
+      return Fail(r, FitFailure::kCoplanar, why);
+    case internal::CoverageCheck::kOk:
+      break;
   }
 
   // The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
@@ -575,8 +571,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   const int min_points = std::max(options.min_points, 10);
   if (r.points < min_points) {
     return Fail(r, FitFailure::kTooFewPoints,
-                std::to_string(r.points) + " points; at least " +
-                    std::to_string(min_points) + " are needed");
+                internal::TooFewPointsMessage(r.points, min_points));
   }
 
   // The start.
