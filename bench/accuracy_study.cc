@@ -232,9 +232,11 @@ EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
   return {r.ok(), r.calibration};
 }
 EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
-                           Gauge gauge) {
+                           Gauge gauge,
+                           BiasCorrection correction = BiasCorrection::kNone) {
   FitOptions options;
   options.gauge = gauge;
+  options.bias_correction = correction;
   options.field_magnitude = context.field_magnitude;
   options.compute_covariance = false;
   const FitResult r = FitCalibration(data, options);
@@ -245,6 +247,10 @@ EstimatorOutput FitTriangular(const Dataset& data, const StudyContext& context) 
 }
 EstimatorOutput FitSymmetric(const Dataset& data, const StudyContext& context) {
   return FitInGauge(data, context, Gauge::kSymmetric);
+}
+// The triangular fit with the bootstrap bias correction (32 replicates).
+EstimatorOutput FitBootstrap(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kUpperTriangular, BiasCorrection::kBootstrap);
 }
 EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   TurntableFitOptions options;
@@ -264,6 +270,8 @@ const Estimator kEstimators[] = {
      HeadingGauge::kUpperTriangular, FitTriangular},
     {"fit_symmetric", AnyData, BoundKind::kNormOnly, true, HeadingGauge::kSymmetric,
      FitSymmetric},
+    {"fit_bootstrap", AnyData, BoundKind::kNormOnly, true,
+     HeadingGauge::kUpperTriangular, FitBootstrap},
     {"turntable", TurntableOnly, BoundKind::kKnownAngle, true, HeadingGauge::kNone,
      Turntable},
 };
@@ -467,6 +475,7 @@ struct StudyOptions {
   bool plots = true;
   std::vector<double> noise_sample_ut;
   std::vector<std::string> scenarios;  // empty: all
+  std::vector<std::string> estimators;  // empty: all
 };
 
 // Runs all trials of one cell and appends one row per applicable estimator
@@ -480,7 +489,13 @@ void RunCell(const Scenario& s, int scenario_index, const Dataset& design,
   const Eigen::Matrix3d m_true = s.sensor.w.inverse();
   std::vector<int> active;
   for (int e = 0; e < kNumEstimators; ++e) {
-    if (kEstimators[e].applicable(s.kind)) active.push_back(e);
+    if (!kEstimators[e].applicable(s.kind)) continue;
+    if (!options.estimators.empty() &&
+        std::find(options.estimators.begin(), options.estimators.end(),
+                  kEstimators[e].name) == options.estimators.end()) {
+      continue;
+    }
+    active.push_back(e);
   }
   std::vector<std::vector<TrialRecord>> records(
       kNumEstimators, std::vector<TrialRecord>(static_cast<std::size_t>(options.trials)));
@@ -849,6 +864,14 @@ int ParseArgs(int argc, char** argv, StudyOptions* o) {
     } else if (a == "--scenarios") {
       std::stringstream ss(value());
       for (std::string t; std::getline(ss, t, ',');) o->scenarios.push_back(t);
+    } else if (a == "--estimators") {
+      std::stringstream ss(value());
+      for (std::string t; std::getline(ss, t, ',');) o->estimators.push_back(t);
+    } else if (a == "--noise") {
+      std::stringstream ss(value());
+      for (std::string t; std::getline(ss, t, ',');) {
+        o->noise_sample_ut.push_back(std::atof(t.c_str()));
+      }
     } else if (a == "--quick") {
       o->quick = true;
     } else if (a == "--no-plots") {
@@ -857,6 +880,7 @@ int ParseArgs(int argc, char** argv, StudyOptions* o) {
       std::printf(
           "usage: magcal_accuracy_study [--out DIR] [--threads N] [--trials N]\n"
           "         [--samples-per-step N] [--seed S] [--scenarios a,b,...]\n"
+          "         [--estimators a,b,...] [--noise uT,uT,...]\n"
           "         [--quick] [--no-plots]\n"
           "Monte Carlo of the calibration estimators against the Cramer-Rao\n"
           "bound; writes DIR/accuracy_study.csv, .md and plots.\n");
@@ -875,10 +899,26 @@ int Main(int argc, char** argv) {
   if (const int rc = ParseArgs(argc, argv, &options)) return rc;
   // Noise per sample, log-spaced 0.004..3 uT with the paper's 0.042
   // (HMC2003) and 0.406 (MicroMag) uT.
-  options.noise_sample_ut = {0.004, 0.01, 0.02, 0.042, 0.1, 0.2, 0.406, 1.0, 2.0, 3.0};
+  const bool noise_given = !options.noise_sample_ut.empty();
+  if (!noise_given) {
+    options.noise_sample_ut = {0.004, 0.01, 0.02, 0.042, 0.1, 0.2, 0.406, 1.0, 2.0, 3.0};
+  }
+  for (const double n : options.noise_sample_ut) {
+    if (!(n > 0.0) || !std::isfinite(n)) {
+      std::fprintf(stderr, "accuracy_study: --noise values must be positive\n");
+      return 2;
+    }
+  }
+  for (const std::string& name : options.estimators) {
+    if (std::none_of(std::begin(kEstimators), std::end(kEstimators),
+                     [&](const Estimator& e) { return name == e.name; })) {
+      std::fprintf(stderr, "accuracy_study: unknown estimator %s\n", name.c_str());
+      return 2;
+    }
+  }
   std::vector<Scenario> scenarios = AllScenarios();
   if (options.quick) {
-    options.noise_sample_ut = {0.042, 0.406, 3.0};
+    if (!noise_given) options.noise_sample_ut = {0.042, 0.406, 3.0};
     if (!options.trials_given) options.trials = 20;
     if (options.scenarios.empty()) options.scenarios = {"seed", "axis_ns", "free"};
   }

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <random>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
@@ -196,6 +197,177 @@ double MedianAbs(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+std::uint64_t SplitMix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// The per-channel noise variance of the raw points, common to all points,
+// from the residuals of a fit: r_i = |M (b_i - o)| - F has, to first
+// order, the variance sum_j a_ij sigma_j^2 with a_ij = (M^T g_i)_j^2,
+// g_i = M (b_i - o) / |.|, so sigma^2 is the least-squares solution of
+// sum_j a_ij sigma_j^2 = r_i^2, scaled by n / (n - 9) for the 9 fitted
+// parameters. When the directions do not separate the channels (or a
+// variance comes out negative) one level for all channels:
+// sigma^2 = sum r_i^2 / sum |M^T g_i|^2, scaled the same way.
+Eigen::Vector3d NoiseFromResiduals(const std::vector<Eigen::Vector3d>& points,
+                                   const Calibration& c, double field) {
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atr = Eigen::Vector3d::Zero();
+  double sum_r2 = 0.0, sum_a = 0.0;
+  for (const Eigen::Vector3d& b : points) {
+    const Eigen::Vector3d y = c.Apply(b);
+    const double norm = y.norm();
+    if (!(norm > 0.0)) continue;
+    const Eigen::Vector3d a = (c.matrix.transpose() * (y / norm)).cwiseAbs2();
+    const double r = norm - field;
+    ata += a * a.transpose();
+    atr += a * (r * r);
+    sum_r2 += r * r;
+    sum_a += a.sum();
+  }
+  const double n = static_cast<double>(points.size());
+  const double scale = n > kParameters ? n / (n - kParameters) : 1.0;
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+    const Eigen::Vector3d v = ldlt.solve(atr);
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(ata);
+    const Eigen::Vector3d sv = svd.singularValues();
+    if (v.allFinite() && (v.array() > 0.0).all() && sv(2) > 1e-6 * sv(0)) {
+      return (scale * v).cwiseSqrt();
+    }
+  }
+  const double level = sum_a > 0.0 ? std::sqrt(scale * sum_r2 / sum_a) : 0.0;
+  return Eigen::Vector3d::Constant(level);
+}
+
+// The 9 parameters of a calibration in the gauge.
+Eigen::Matrix<double, kParameters, 1> ParametersOf(const Calibration& c, Gauge gauge) {
+  Eigen::Matrix<double, kParameters, 1> theta;
+  internal::GaugedParameters(ToGauge(c.matrix, gauge), theta.data());
+  theta.tail<3>() = c.offset;
+  return theta;
+}
+
+Eigen::Matrix<double, 6, 1> GaugeFreeVector(const Calibration& c) {
+  const GaugeFreeParameters g = GaugeFree(c);
+  Eigen::Matrix<double, 6, 1> out;
+  out << g.sensitivity, g.nonorthogonality_rad;
+  return out;
+}
+
+// The parametric bootstrap of the bias correction (see magcal/fit.h):
+// replaces r->calibration by 2 theta_hat - mean(theta*). Returns false with
+// a warning in r when it cannot (too many bootstrap fits failed, or the
+// corrected matrix is not usable); r is then unchanged but for the warning.
+bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
+                             const std::vector<Eigen::Vector3d>& sigma,
+                             const FitOptions& options, FitResult* r) {
+  const Calibration c = r->calibration;
+  const double field = r->field;
+  const Eigen::Matrix3d w = c.matrix.inverse();
+  // The points projected radially on the fitted ellipsoid: the "truth" of
+  // the bootstrap world.
+  std::vector<Eigen::Vector3d> on_surface(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d y = c.Apply(points[i]);
+    const double norm = y.norm();
+    on_surface[i] = norm > 0.0 ? Eigen::Vector3d(w * (y * (field / norm)) + c.offset)
+                               : points[i];
+  }
+  const bool given = !sigma.empty();
+  Eigen::Vector3d level = Eigen::Vector3d::Zero();
+  if (given) {
+    for (const Eigen::Vector3d& s : sigma) level += s.cwiseAbs2();
+    level = (level / static_cast<double>(sigma.size())).cwiseSqrt();
+  } else {
+    level = NoiseFromResiduals(points, c, field);
+  }
+  r->bootstrap_noise = level;
+  r->noise_estimated = !given;
+
+  FitOptions sub = options;
+  sub.bias_correction = BiasCorrection::kNone;
+  sub.compute_covariance = false;
+  sub.start = FitStart::kGiven;
+  const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
+  const int replicates = std::max(2, options.bias_replicates);
+  Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
+  std::vector<Eigen::Matrix<double, 6, 1>> derived;
+  std::vector<Eigen::Vector3d> offsets;
+  std::vector<Eigen::Vector3d> noisy(points.size());
+  int failed = 0;
+  for (int k = 0; k < replicates; ++k) {
+    std::mt19937_64 rng(SplitMix64(options.bias_seed + static_cast<std::uint64_t>(k)));
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3d& s = given ? sigma[i] : level;
+      for (int j = 0; j < 3; ++j) noisy[i](j) = on_surface[i](j) + s(j) * normal(rng);
+    }
+    const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
+    if (!f.ok()) {
+      ++failed;
+      continue;
+    }
+    sum += ParametersOf(f.calibration, options.gauge);
+    derived.push_back(GaugeFreeVector(f.calibration));
+    offsets.push_back(f.calibration.offset);
+  }
+  const int used = replicates - failed;
+  if (used < 2 || 4 * failed > replicates) {
+    r->warnings.push_back("bias correction skipped: " + std::to_string(failed) + " of " +
+                          std::to_string(replicates) + " bootstrap fits failed");
+    return false;
+  }
+  const Eigen::Matrix<double, kParameters, 1> theta =
+      2.0 * theta_hat - sum / static_cast<double>(used);
+  Calibration corrected;
+  corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
+  corrected.offset = theta.tail<3>();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(corrected.matrix);
+  if (!corrected.matrix.allFinite() || !corrected.offset.allFinite() ||
+      !(svd.singularValues()(2) > 1e-12 * svd.singularValues()(0))) {
+    r->warnings.push_back("bias correction skipped: the corrected matrix is singular");
+    return false;
+  }
+  corrected.matrix = ToGauge(corrected.matrix, options.gauge);
+  const GaugeFreeParameters before = r->gauge_free;
+  r->calibration = corrected;
+  r->gauge_free = GaugeFree(corrected);
+  r->bias.offset = before.offset - r->gauge_free.offset;
+  r->bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
+  r->bias.nonorthogonality_rad =
+      before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
+  // The spread of the bootstrap fits.
+  Eigen::Vector3d mo = Eigen::Vector3d::Zero(), vo = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 1> md = Eigen::Matrix<double, 6, 1>::Zero(),
+                              vd = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int k = 0; k < used; ++k) {
+    mo += offsets[k];
+    md += derived[k];
+  }
+  mo /= used;
+  md /= used;
+  for (int k = 0; k < used; ++k) {
+    vo += (offsets[k] - mo).cwiseAbs2();
+    vd += (derived[k] - md).cwiseAbs2();
+  }
+  vo = (vo / (used - 1)).cwiseSqrt();
+  vd = (vd / (used - 1)).cwiseSqrt();
+  r->bootstrap_std.offset = vo;
+  r->bootstrap_std.sensitivity = vd.head<3>();
+  r->bootstrap_std.nonorthogonality_rad = vd.tail<3>();
+  r->bias_corrected = true;
+  r->bias_replicates = used;
+  if (failed > 0) {
+    r->warnings.push_back("bias correction: " + std::to_string(failed) + " of " +
+                          std::to_string(replicates) + " bootstrap fits failed");
+  }
+  return true;
+}
+
 }  // namespace
 
 const char* ToString(RobustLoss loss) {
@@ -227,6 +399,28 @@ const char* ToString(CostFormulation formulation) {
     case CostFormulation::kAutoDiff: return "autodiff";
   }
   return "unknown";
+}
+
+const char* ToString(BiasCorrection correction) {
+  switch (correction) {
+    case BiasCorrection::kNone: return "none";
+    case BiasCorrection::kBootstrap: return "bootstrap";
+    case BiasCorrection::kAuto: return "auto";
+  }
+  return "unknown";
+}
+
+bool BiasCorrectionFromString(const char* text, BiasCorrection* correction) {
+  if (std::strcmp(text, "none") == 0) {
+    *correction = BiasCorrection::kNone;
+  } else if (std::strcmp(text, "bootstrap") == 0) {
+    *correction = BiasCorrection::kBootstrap;
+  } else if (std::strcmp(text, "auto") == 0) {
+    *correction = BiasCorrection::kAuto;
+  } else {
+    return false;
+  }
+  return true;
 }
 
 const char* ToString(FitStart start) {
@@ -298,6 +492,10 @@ bool FitOptions::IsValid(std::string* error) const {
   if (num_threads < 1) return fail("num_threads must be at least 1");
   if (points_per_block < 1) return fail("points_per_block must be at least 1");
   if (!(min_coverage_ratio >= 0.0)) return fail("min_coverage_ratio must not be negative");
+  if (bias_replicates < 2) return fail("bias_replicates must be at least 2");
+  if (!(bias_ratio_threshold >= 0.0) || !std::isfinite(bias_ratio_threshold)) {
+    return fail("bias_ratio_threshold must be finite and not negative");
+  }
   return true;
 }
 
@@ -500,6 +698,23 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
           "ceres::Covariance failed: the data do not determine every "
           "parameter (rank-deficient Jacobian); no standard errors");
     }
+  }
+  r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field;
+  const bool significant = r.bias_ratio > options.bias_ratio_threshold;
+  if (options.bias_correction == BiasCorrection::kBootstrap ||
+      (options.bias_correction == BiasCorrection::kAuto && significant)) {
+    if (BootstrapBiasCorrection(points, sigma, options, &r)) {
+      NormResiduals(points, r.calibration, r.field, &r.residual_rms, &r.residual_max);
+    }
+  } else if (significant) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "the noise is high enough for the fit's second-order bias to "
+                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
+                  "%.0f ppm of scale; use the bootstrap bias correction",
+                  r.bias_ratio, options.bias_ratio_threshold,
+                  1e6 * r.residual_rms * r.residual_rms / (r.field * r.field));
+    r.warnings.push_back(buf);
   }
   r.summary.failure = FitFailure::kNone;
   r.summary.message = "ok";

@@ -25,6 +25,31 @@
 // (FitResult::field_given = false). F is never a free parameter: M and F
 // trade off exactly.
 //
+// Bias at high noise. The geometric fit is maximum likelihood, and like
+// every maximum-likelihood fit of a curved surface to noisy points it is
+// biased to second order in the noise: noise off the sphere inflates
+// E|M (b - o)| by about sigma^2 / F (the fitted M shrinks by sigma^2 / F^2),
+// and the curvature of the estimator adds offset and shape terms of the
+// same order (bench/README.md, accuracy study: 0.77 % of sensitivity and
+// 280 nT of offset at sigma = 6 % of F). The bias falls as sigma^2 while
+// the standard error falls as sigma / sqrt(N), so it matters once
+// sigma sqrt(N) / F is no longer small. FitOptions::bias_correction =
+// kBootstrap removes it by a parametric bootstrap (Efron and Tibshirani
+// 1993, ch. 10): the points are projected on the fitted ellipsoid, noise
+// of the fitted level is added (the per-point sigmas given, or else a
+// per-channel variance estimated from the residuals), the fit is repeated
+// from the estimate, and the mean shift of the repeats is subtracted:
+// theta_corrected = 2 theta_hat - mean(theta*). That leaves a bias of
+// order sigma^4 and adds 1 / replicates to the variance. kAuto does this
+// only where it matters: when FitResult::bias_ratio = sigma_r sqrt(n) / F
+// (sigma_r the RMS norm residual, n the points), the scale bias
+// sigma_r^2 / F^2 in units of its standard error sigma_r / (F sqrt(n)),
+// is above FitOptions::bias_ratio_threshold. Without the correction a fit
+// with bias_ratio above the threshold carries a warning. The bootstrap
+// takes the residual scatter for noise: where the residuals are model
+// error (distortion, disturbances) rather than noise it over-corrects, so
+// per-point sigmas (turntable step standard errors) are the safer input.
+//
 // Start. Turntable data: the sine-fit closed form (ComputeClosedForm
 // kSineFit); free-rotation data: the algebraic ellipsoid fit
 // (magcal/ellipsoid_fit.h). The start is rescaled so that the RMS of
@@ -76,6 +101,14 @@ enum class CostFormulation {
 };
 const char* ToString(CostFormulation formulation);
 
+enum class BiasCorrection {
+  kNone,       // the maximum-likelihood estimate as it is
+  kBootstrap,  // second-order bias removed (see the top of this header)
+  kAuto,       // kBootstrap when bias_ratio > bias_ratio_threshold
+};
+const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
+bool BiasCorrectionFromString(const char* text, BiasCorrection* correction);
+
 struct FitOptions {
   // Gauge of M (see the top of this header).
   Gauge gauge = Gauge::kUpperTriangular;
@@ -109,6 +142,13 @@ struct FitOptions {
   // Formulation (for tests and benchmarks; the answers agree).
   CostFormulation formulation = CostFormulation::kNormalEquations;
   int points_per_block = 512;  // for CostFormulation::kBlocks
+  // Second-order bias correction (see the top of this header), the number
+  // of bootstrap fits it costs (at least 2) and the seed of their noise
+  // (the answer is a deterministic function of the data and the seed).
+  BiasCorrection bias_correction = BiasCorrection::kNone;
+  int bias_replicates = 32;
+  unsigned long long bias_seed = 0x6d616763616cULL;
+  double bias_ratio_threshold = 0.3;  // kAuto and the warning
 
   // False with a reason for options that cannot work.
   bool IsValid(std::string* error) const;
@@ -185,6 +225,20 @@ struct FitResult {
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.0;  // the loss's scale, in units of r_i
   double coverage_ratio = 0.0;
+  // The bias correction, when asked for and successful: the estimated bias
+  // of the uncorrected fit (mean of the bootstrap fits less the estimate),
+  // which has been subtracted from `calibration` and `gauge_free`, and the
+  // standard deviations of the bootstrap fits (a second set of standard
+  // errors, from the simulated noise rather than the linearization). The
+  // noise the bootstrap used: per channel, raw units (the RMS of the given
+  // per-point sigmas, or the level estimated from the residuals).
+  double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
+  bool bias_corrected = false;
+  int bias_replicates = 0;
+  GaugeFreeParameters bias;          // estimated bias, subtracted
+  GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits
+  Eigen::Vector3d bootstrap_noise = Eigen::Vector3d::Zero();
+  bool noise_estimated = false;  // bootstrap_noise from the residuals
   std::vector<std::string> warnings;
   FitSummary summary;
 

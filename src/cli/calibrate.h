@@ -26,6 +26,9 @@ struct CalibrateOptions {
   Gauge gauge = Gauge::kUpperTriangular;
   double field_magnitude = 0.0;
   RobustLoss robust = RobustLoss::kNone;
+  // The fit's second-order bias correction (magcal/fit.h): auto runs the
+  // bootstrap where the noise makes the bias matter.
+  BiasCorrection bias_correction = BiasCorrection::kAuto;
   // The known-angle fit (method "turntable" or "all"): the table turns the
   // other way than MATH.md section 2 (--reverse-angles).
   bool reverse_angles = false;

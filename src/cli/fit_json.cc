@@ -79,6 +79,16 @@ void AddFitOptions(CLI::App* cmd, CalibrateOptions* options) {
                   "Robust loss against disturbances: none, huber, cauchy")
       ->transform(CLI::CheckedTransformer(losses))
       ->option_text("none|huber|cauchy");
+  const std::map<std::string, BiasCorrection> corrections = {
+      {"none", BiasCorrection::kNone},
+      {"bootstrap", BiasCorrection::kBootstrap},
+      {"auto", BiasCorrection::kAuto}};
+  cmd->add_option("--bias-correction", options->bias_correction,
+                  "The fit's second-order noise bias: auto (remove it by a "
+                  "bootstrap where the noise makes it matter), bootstrap "
+                  "(always), none")
+      ->transform(CLI::CheckedTransformer(corrections))
+      ->option_text("auto|bootstrap|none");
 }
 
 FitOptions MakeFitOptions(const CalibrateOptions& options) {
@@ -86,6 +96,7 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.gauge = options.gauge;
   o.field_magnitude = options.field_magnitude;
   o.loss = options.robust;
+  o.bias_correction = options.bias_correction;
   return o;
 }
 
@@ -124,6 +135,22 @@ nlohmann::json FitJson(const FitResult& r) {
   j["robust"] = ToString(r.loss);
   j["discounted"] = r.discounted;
   j["loss_scale"] = r.loss_scale;
+  j["bias_ratio"] = r.bias_ratio;
+  if (r.bias_corrected) {
+    j["bias_correction"] = {
+        {"method", "bootstrap"},
+        {"replicates", r.bias_replicates},
+        {"offset_bias", ToJson(r.bias.offset)},
+        {"sensitivity_bias", ToJson(r.bias.sensitivity)},
+        {"nonorthogonality_bias_deg", Angles(r.bias.nonorthogonality_rad)},
+        {"offset_std", ToJson(r.bootstrap_std.offset)},
+        {"sensitivity_std", ToJson(r.bootstrap_std.sensitivity)},
+        {"nonorthogonality_std_deg", Angles(r.bootstrap_std.nonorthogonality_rad)},
+        {"noise", ToJson(r.bootstrap_noise)},
+        {"noise_estimated", r.noise_estimated}};
+  } else {
+    j["bias_correction"] = nullptr;
+  }
   j["iterations"] = r.summary.iterations;
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
@@ -168,6 +195,16 @@ void FitReport(const FitResult& r, std::ostream& out) {
   if (r.loss_scale > 0.0) {
     out << "  robust loss scale " << Fmt("%.4g", r.loss_scale) << ": "
         << r.discounted << " points discounted\n";
+  }
+  if (r.bias_corrected) {
+    out << "  bias-corrected (bootstrap, " << r.bias_replicates
+        << " fits, noise " << Vec(r.bootstrap_noise)
+        << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
+        << "  removed bias: offset " << Vec(r.bias.offset) << "\n"
+        << "                sensitivity " << Vec(r.bias.sensitivity) << "\n"
+        << "                non-orthogonality deg "
+        << Vec(kRadToDeg * r.bias.nonorthogonality_rad) << "\n"
+        << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
   }
 }
 
