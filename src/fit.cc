@@ -299,8 +299,21 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   std::vector<Eigen::Vector3d> offsets;
   std::vector<Eigen::Vector3d> noisy(points.size());
   int failed = 0;
+  // The noise seed: bias_seed mixed with a hash of the data, so that the
+  // answer is a deterministic function of both while different data sets
+  // get independent replicates (one fixed noise for every data set would
+  // make the replicates' own error, 1 / replicates of the variance, the
+  // same in every calibration: a bias across them).
+  std::uint64_t seed = SplitMix64(options.bias_seed);
+  for (const Eigen::Vector3d& b : points) {
+    for (int j = 0; j < 3; ++j) {
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &b(j), sizeof bits);
+      seed = SplitMix64(seed ^ bits);
+    }
+  }
   for (int k = 0; k < replicates; ++k) {
-    std::mt19937_64 rng(SplitMix64(options.bias_seed + static_cast<std::uint64_t>(k)));
+    std::mt19937_64 rng(SplitMix64(seed + static_cast<std::uint64_t>(k)));
     std::normal_distribution<double> normal(0.0, 1.0);
     for (std::size_t i = 0; i < points.size(); ++i) {
       const Eigen::Vector3d& s = given ? sigma[i] : level;

@@ -143,8 +143,9 @@ struct FitOptions {
   CostFormulation formulation = CostFormulation::kNormalEquations;
   int points_per_block = 512;  // for CostFormulation::kBlocks
   // Second-order bias correction (see the top of this header), the number
-  // of bootstrap fits it costs (at least 2) and the seed of their noise
-  // (the answer is a deterministic function of the data and the seed).
+  // of bootstrap fits it costs (at least 2) and the seed of their noise,
+  // mixed with a hash of the points (the answer is a deterministic function
+  // of the data and the seed; different data get independent noise).
   BiasCorrection bias_correction = BiasCorrection::kNone;
   int bias_replicates = 32;
   unsigned long long bias_seed = 0x6d616763616cULL;
