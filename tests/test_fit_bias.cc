@@ -1,0 +1,348 @@
+// The fit's second-order bias and its bootstrap correction (magcal/fit.h,
+// "Bias at high noise"; issue 5 item 4: the fit within 1.4x of the bound at
+// about 6 % noise).
+//
+// Statistics. Over T trials the mean error of one quantity has the standard
+// error sd / sqrt(T), sd the trials' standard deviation; "no bias" is
+// |mean| < 4 sd / sqrt(T) per quantity (a false alarm about 6e-5 each), and
+// "a bias" is |mean| > 8 sd / sqrt(T). The efficiency RMSE / sqrt(CRLB),
+// pooled over the three axes, has a relative standard error between
+// 1 / sqrt(6 T) and 1 / sqrt(2 T) (independent to fully correlated axes):
+// 3.7 % to 6.5 % at T = 120, so the issue's 1.4x is more than 5 standard
+// errors above the 1.02-1.08x the accuracy study measures for the corrected
+// fit (bench/README.md). Seeds are fixed.
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "cli/calibrate.h"
+#include "fit_test_util.h"
+#include "magcal/crlb.h"
+#include "magcal/fit.h"
+#include "magcal/simulator.h"
+#include "magcal/sweep_data.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+
+constexpr double kField = 48.5;
+
+// The seed design, one observation per step, noise-free; axis_azimuth_deg 0
+// puts the axis north-south (21.3 uT of axial field: the study's axis_ns,
+// where the uncorrected fit's offset bias is largest).
+Dataset CleanTurntable(const SensorModel& sensor, double azimuth_deg) {
+  SimulatorOptions o = testing::SeedDesign(sensor);
+  o.sensor.noise.setZero();
+  o.field.axis_azimuth_deg = azimuth_deg;
+  return SimulateTurntable(o);
+}
+
+// Gaussian noise sigma on every step mean; steps of one sample carry no
+// standard error, so the fit has unit weights and the bootstrap estimates
+// the noise from the residuals.
+Dataset Noisy(const Dataset& clean, double sigma, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sigma);
+  Dataset d = clean;
+  for (Step& s : d.steps) {
+    for (int j = 0; j < 3; ++j) s.mean(j) += normal(rng);
+    s.stddev.setZero();
+    s.count = 1;
+  }
+  return d;
+}
+
+FitOptions Options(BiasCorrection correction) {
+  FitOptions o;
+  o.field_magnitude = kField;
+  o.compute_covariance = false;
+  o.bias_correction = correction;
+  return o;
+}
+
+TEST(FitBias, NoiseFreeDataAreRecoveredWithTheCorrectionOn) {
+  const SensorModel sensor = testing::NonDiagonalSensor();
+  const Dataset data = CleanTurntable(sensor, 90.0);
+  const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.bias_corrected);
+  EXPECT_EQ(r.bias_replicates, 32);
+  EXPECT_TRUE(r.noise_estimated);
+  const GaugeFreeParameters truth = GaugeFreeFromSensor(sensor.w, sensor.offset);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(r.gauge_free.offset(j), truth.offset(j), 1e-9);
+    EXPECT_NEAR(r.gauge_free.sensitivity(j), truth.sensitivity(j), 1e-9);
+    EXPECT_NEAR(r.gauge_free.nonorthogonality_rad(j), truth.nonorthogonality_rad(j), 1e-9);
+    EXPECT_NEAR(r.bias.offset(j), 0.0, 1e-9);
+    EXPECT_NEAR(r.bootstrap_noise(j), 0.0, 1e-9);
+  }
+}
+
+// Issue 5 item 4 at 3 uT per observation, 6.2 % of F, on the axis_ns design.
+TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
+  constexpr double kSigma = 3.0;
+  constexpr int kTrials = 120;
+  const SensorModel sensor = testing::NonDiagonalSensor();
+  const Dataset clean = CleanTurntable(sensor, 0.0);
+  const GaugeFreeParameters truth = GaugeFreeFromSensor(sensor.w, sensor.offset);
+  CramerRaoOptions co;
+  co.observation_noise.setConstant(kSigma);
+  const CramerRaoBound bound = NormOnlyBound(sensor, clean, co);
+  ASSERT_TRUE(bound.ok()) << bound.failure;
+
+  // Errors: offset (3), relative sensitivity s_j / s_true - 1 (3), of the
+  // corrected fit and of the uncorrected one (the corrected plus its bias).
+  using Errors = Eigen::Matrix<double, 6, 1>;
+  Errors sum = Errors::Zero(), sum2 = Errors::Zero();
+  Errors sum_raw = Errors::Zero(), sum2_raw = Errors::Zero();
+  for (int t = 0; t < kTrials; ++t) {
+    const Dataset data = Noisy(clean, kSigma, 9100 + static_cast<std::uint64_t>(t));
+    const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+    ASSERT_TRUE(r.ok()) << "trial " << t << ": " << r.summary.message;
+    ASSERT_TRUE(r.bias_corrected) << "trial " << t;
+    Errors e, raw;
+    for (int j = 0; j < 3; ++j) {
+      e(j) = r.gauge_free.offset(j) - truth.offset(j);
+      raw(j) = e(j) + r.bias.offset(j);
+      e(3 + j) = r.gauge_free.sensitivity(j) / truth.sensitivity(j) - 1.0;
+      raw(3 + j) = (r.gauge_free.sensitivity(j) + r.bias.sensitivity(j)) /
+                       truth.sensitivity(j) - 1.0;
+    }
+    sum += e;
+    sum2 += e.cwiseAbs2();
+    sum_raw += raw;
+    sum2_raw += raw.cwiseAbs2();
+  }
+  const double n = kTrials;
+  const Errors mean = sum / n, mean_raw = sum_raw / n;
+  const Errors se = ((sum2 / n - mean.cwiseAbs2()) / (n - 1.0)).cwiseSqrt();
+  const Errors se_raw = ((sum2_raw / n - mean_raw.cwiseAbs2()) / (n - 1.0)).cwiseSqrt();
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_LT(std::abs(mean(k)), 4.0 * se(k)) << "corrected, quantity " << k;
+  }
+  // The uncorrected fit is biased: the scale by about 2 sigma^2 / F^2 (0.8 %)
+  // on every axis; the offset along the axial field (x, the axis of the
+  // first sweep, north-south here) by a few hundred nT.
+  for (int j = 3; j < 6; ++j) {
+    EXPECT_GT(mean_raw(j), 8.0 * se_raw(j)) << "uncorrected sensitivity " << j - 3;
+  }
+  EXPECT_GT(mean_raw.head<3>().norm(), 8.0 * se_raw.head<3>().maxCoeff());
+
+  // Efficiency against the norm-only bound, pooled over the axes.
+  const double offset_rmse = std::sqrt(sum2.head<3>().sum() / (3.0 * n));
+  const double offset_bound = std::sqrt(bound.stddev.offset.squaredNorm() / 3.0);
+  Eigen::Vector3d rel_bound;
+  for (int j = 0; j < 3; ++j) {
+    rel_bound(j) = bound.stddev.sensitivity(j) / truth.sensitivity(j);
+  }
+  const double sens_rmse = std::sqrt(sum2.tail<3>().sum() / (3.0 * n));
+  const double sens_bound = std::sqrt(rel_bound.squaredNorm() / 3.0);
+  const double raw_sens_rmse = std::sqrt(sum2_raw.tail<3>().sum() / (3.0 * n));
+  std::printf(
+      "[ axis_ns, sigma %.3g: offset %.3fx, sensitivity %.3fx the bound "
+      "(uncorrected %.3fx) ]\n",
+      kSigma, offset_rmse / offset_bound, sens_rmse / sens_bound,
+      raw_sens_rmse / sens_bound);
+  EXPECT_LT(offset_rmse / offset_bound, 1.4);
+  EXPECT_LT(sens_rmse / sens_bound, 1.4);
+  EXPECT_GT(raw_sens_rmse / sens_bound, 1.4);  // the target the fit missed
+}
+
+// The noise level from the residuals: per channel, the least squares of
+// r_i^2 = sum_j a_ij sigma_j^2 (a_ij = (M^T g_i)_j^2). Each r_i^2 has the
+// variance 2 (a_i^T v)^2 (a Gaussian square), so the estimate v-hat has the
+// covariance (A^T A)^-1 A^T diag(2 (a_i^T v)^2) A (A^T A)^-1, computed here
+// at the truth; the test allows 4 of its standard deviations per channel.
+TEST(FitBias, NoiseLevelPerChannelFromTheResiduals) {
+  SensorModel sensor = testing::NonDiagonalSensor();
+  sensor.noise << 0.37, 0.81, 1.23;
+  constexpr int kSamples = 6000;
+  const Dataset data = SimulateFreeRotation(sensor, kField, kSamples, 4242);
+  const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.bias_corrected);
+  EXPECT_TRUE(r.noise_estimated);
+
+  const Eigen::Matrix3d m = sensor.w.inverse();
+  const Eigen::Vector3d v = sensor.noise.cwiseAbs2();
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero(), meat = Eigen::Matrix3d::Zero();
+  for (const Sample& s : data.samples) {
+    const Eigen::Vector3d y = m * (s.b - sensor.offset);
+    const Eigen::Vector3d a = (m.transpose() * y.normalized()).cwiseAbs2();
+    const double var_r2 = 2.0 * a.dot(v) * a.dot(v);
+    ata += a * a.transpose();
+    meat += var_r2 * a * a.transpose();
+  }
+  const Eigen::Matrix3d inv = ata.inverse();
+  const Eigen::Matrix3d cov = inv * meat * inv;
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(r.bootstrap_noise(j) * r.bootstrap_noise(j), v(j),
+                4.0 * std::sqrt(cov(j, j)))
+        << "channel " << j;
+  }
+}
+
+TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
+  SensorModel sensor = testing::NonDiagonalSensor();
+  sensor.noise << 0.9, 1.4, 1.1;
+  SimulatorOptions o = testing::SeedDesign(sensor, 4);
+  const Dataset data = SimulateTurntable(o);
+  const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.weighted);
+  ASSERT_TRUE(r.bias_corrected);
+  EXPECT_FALSE(r.noise_estimated);
+  Eigen::Vector3d ms = Eigen::Vector3d::Zero();
+  for (const Step& s : data.steps) ms += s.StandardError().cwiseAbs2();
+  ms = (ms / static_cast<double>(data.steps.size())).cwiseSqrt();
+  for (int j = 0; j < 3; ++j) EXPECT_DOUBLE_EQ(r.bootstrap_noise(j), ms(j));
+}
+
+// Deterministic for given data and seed; another seed draws other replicates,
+// whose mean differs by about sqrt(2 / K) of the replicates' spread.
+TEST(FitBias, DeterministicAndSeedDependentWithinTheReplicatesError) {
+  const SensorModel sensor = testing::NonDiagonalSensor();
+  const Dataset data = Noisy(CleanTurntable(sensor, 90.0), 2.0, 31);
+  FitOptions o = Options(BiasCorrection::kBootstrap);
+  const FitResult a = FitCalibration(data, o);
+  const FitResult b = FitCalibration(data, o);
+  o.bias_seed += 1;
+  const FitResult c = FitCalibration(data, o);
+  ASSERT_TRUE(a.bias_corrected && b.bias_corrected && c.bias_corrected);
+  EXPECT_EQ(a.calibration.matrix, b.calibration.matrix);
+  EXPECT_EQ(a.calibration.offset, b.calibration.offset);
+  EXPECT_NE(a.calibration.offset, c.calibration.offset);
+  const double k = a.bias_replicates;
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_LT(std::abs(a.calibration.offset(j) - c.calibration.offset(j)),
+              4.0 * std::sqrt(2.0 / k) * a.bootstrap_std.offset(j))
+        << j;
+    EXPECT_GT(a.bootstrap_std.offset(j), 0.0);
+  }
+}
+
+TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
+  const SensorModel sensor = testing::NonDiagonalSensor();
+  const Dataset clean = CleanTurntable(sensor, 90.0);
+  // 0.042 uT (the HMC2003 per sample): ratio about 0.042 sqrt(1080) / 48.5.
+  const FitResult low = FitCalibration(Noisy(clean, 0.042, 5), Options(BiasCorrection::kAuto));
+  ASSERT_TRUE(low.ok());
+  EXPECT_FALSE(low.bias_corrected);
+  EXPECT_NEAR(low.bias_ratio,
+              low.residual_rms * std::sqrt(static_cast<double>(low.points)) / kField,
+              1e-15);
+  EXPECT_LT(low.bias_ratio, 0.1);
+  for (const std::string& w : low.warnings) EXPECT_THAT(w, Not(HasSubstr("bias")));
+
+  const Dataset high = Noisy(clean, 2.0, 6);
+  const FitResult automatic = FitCalibration(high, Options(BiasCorrection::kAuto));
+  ASSERT_TRUE(automatic.ok());
+  EXPECT_GT(automatic.bias_ratio, 0.3);
+  EXPECT_TRUE(automatic.bias_corrected);
+  const FitResult forced = FitCalibration(high, Options(BiasCorrection::kBootstrap));
+  EXPECT_EQ(automatic.calibration.offset, forced.calibration.offset);
+
+  const FitResult none = FitCalibration(high, Options(BiasCorrection::kNone));
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none.bias_corrected);
+  EXPECT_EQ(none.bias_ratio, automatic.bias_ratio);
+  bool warned = false;
+  for (const std::string& w : none.warnings) {
+    warned = warned || w.find("bootstrap bias correction") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+  // The correction moved the scale by about 2 sigma^2 / F^2 = 0.34 %.
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_GT(automatic.bias.sensitivity(j) / automatic.gauge_free.sensitivity(j), 0.001);
+  }
+}
+
+TEST(FitBias, InvalidOptionsAreRejected) {
+  FitOptions o;
+  o.bias_replicates = 1;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, HasSubstr("bias_replicates"));
+  const Dataset data = CleanTurntable(testing::NonDiagonalSensor(), 90.0);
+  EXPECT_THROW(FitCalibration(data, o), std::invalid_argument);
+  o = FitOptions();
+  o.bias_ratio_threshold = -1.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  BiasCorrection c;
+  EXPECT_TRUE(BiasCorrectionFromString("bootstrap", &c));
+  EXPECT_EQ(c, BiasCorrection::kBootstrap);
+  EXPECT_STREQ(ToString(BiasCorrection::kAuto), "auto");
+  EXPECT_FALSE(BiasCorrectionFromString("jackknife", &c));
+}
+
+TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
+  const Dataset data = Noisy(CleanTurntable(testing::NonDiagonalSensor(), 90.0), 2.0, 8);
+  cli::CalibrateOptions options;
+  options.field_magnitude = kField;
+  options.bias_correction = BiasCorrection::kBootstrap;
+  const cli::CalibrateOutput out = cli::RunCalibrate(data, options);
+  const nlohmann::json& f = out.json["fit"];
+  ASSERT_TRUE(f["bias_correction"].is_object());
+  const nlohmann::json& b = f["bias_correction"];
+  EXPECT_EQ(b["method"], "bootstrap");
+  EXPECT_EQ(b["replicates"], 32);
+  for (const char* key : {"offset_bias", "sensitivity_bias", "offset_std",
+                          "sensitivity_std", "noise"}) {
+    ASSERT_TRUE(b[key].is_array()) << key;
+    EXPECT_EQ(b[key].size(), 3u) << key;
+  }
+  EXPECT_TRUE(b["nonorthogonality_bias_deg"].contains("xy"));
+  EXPECT_TRUE(b["noise_estimated"].get<bool>());
+  EXPECT_GT(f["bias_ratio"].get<double>(), 0.3);
+  EXPECT_NE(out.report.find("bias-corrected (bootstrap"), std::string::npos);
+  // The same numbers as the library call.
+  FitOptions fo;
+  fo.field_magnitude = kField;
+  fo.bias_correction = BiasCorrection::kBootstrap;
+  const FitResult r = FitCalibration(data, fo);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_EQ(f["offset"][j].get<double>(), r.calibration.offset(j));
+    EXPECT_EQ(b["offset_bias"][j].get<double>(), r.bias.offset(j));
+  }
+
+  options.bias_correction = BiasCorrection::kNone;
+  const cli::CalibrateOutput plain = cli::RunCalibrate(data, options);
+  EXPECT_TRUE(plain.json["fit"]["bias_correction"].is_null());
+}
+
+TEST(FitBias, CommandLineOption) {
+  const auto dir = testing::ScratchDir();
+  const auto csv = dir / "noisy.csv";
+  ASSERT_EQ(testing::RunMagcal("simulate --samples-per-step 1 --noise 2 --seed 3 -o '" +
+                               csv.string() + "'")
+                .status,
+            0);
+  const auto run = testing::RunMagcal("calibrate '" + csv.string() +
+                                      "' --field 48.5 --json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  // The default is auto, and 2 uT on one sample per step is well above
+  // the threshold.
+  EXPECT_TRUE(j["fit"]["bias_correction"].is_object());
+  const auto off = testing::RunMagcal("calibrate '" + csv.string() +
+                                      "' --field 48.5 --bias-correction none --json -");
+  ASSERT_EQ(off.status, 0) << off.err;
+  EXPECT_TRUE(nlohmann::json::parse(off.out)["fit"]["bias_correction"].is_null());
+  const auto bad = testing::RunMagcal("calibrate '" + csv.string() +
+                                      "' --bias-correction jackknife --json -");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_THAT(bad.err, HasSubstr("--bias-correction"));
+  EXPECT_TRUE(bad.out.empty());
+}
+
+}  // namespace
+}  // namespace magcal
