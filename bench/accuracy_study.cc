@@ -717,10 +717,12 @@ void WriteSummary(const std::string& path, const std::vector<Scenario>& scenario
   std::ofstream out(path);
   out << "| scenario | estimator | offset nT @" << Num(lo, "%.3g") << " | offset nT @"
       << Num(mid, "%.3g") << " | offset nT @" << Num(hi, "%.3g") << " | sensitivity ppm @"
-      << Num(mid, "%.3g") << " | non-orth. urad @" << Num(mid, "%.3g")
-      << " | heading deg @" << Num(lo, "%.3g") << " | heading deg, gauge removed @"
-      << Num(lo, "%.3g") << " | time us @" << Num(mid, "%.3g") << " |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|\n";
+      << Num(mid, "%.3g") << " | sensitivity ppm @" << Num(hi, "%.3g")
+      << " | non-orth. urad @" << Num(mid, "%.3g") << " | non-orth. urad @"
+      << Num(hi, "%.3g") << " | heading deg @" << Num(lo, "%.3g")
+      << " | heading deg, gauge removed @" << Num(lo, "%.3g") << " | time us @"
+      << Num(mid, "%.3g") << " |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Scenario& s : scenarios) {
     std::vector<std::string> names;
     for (const CellResult& c : rows) {
@@ -740,8 +742,9 @@ void WriteSummary(const std::string& path, const std::vector<Scenario>& scenario
       };
       out << "| " << s.name << " | " << name << " | " << cell(a->offset) << " | "
           << cell(b->offset) << " | " << cell(c->offset) << " | "
-          << cell(b->sensitivity) << " | "
+          << cell(b->sensitivity) << " | " << cell(c->sensitivity) << " | "
           << cell(b->nonorthogonality, b->estimates_nonorthogonality) << " | "
+          << cell(c->nonorthogonality, c->estimates_nonorthogonality) << " | "
           << (bound ? "" : Num(a->heading_rms_deg, "%.3g")) << " | "
           << (bound ? "" : Num(a->heading_gauge_removed_deg, "%.3g")) << " | "
           << (bound ? "" : Num(b->time_us, "%.3g")) << " |\n";

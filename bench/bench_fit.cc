@@ -70,6 +70,14 @@ void BM_FitStepMeansWithCovariance(benchmark::State& state) {
 }
 BENCHMARK(BM_FitStepMeansWithCovariance)->Unit(benchmark::kMillisecond);
 
+// The bootstrap bias correction (32 replicate fits from the estimate).
+void BM_FitStepMeansBiasCorrected(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.bias_correction = BiasCorrection::kBootstrap;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitStepMeansBiasCorrected)->Unit(benchmark::kMillisecond);
+
 void BM_FitStepMeansPlainAutodiff(benchmark::State& state) {
   FitOptions o = BaseOptions();
   o.formulation = CostFormulation::kAutoDiff;
@@ -95,6 +103,14 @@ void BM_FitRawSamples(benchmark::State& state) {
   RunFit(state, o);
 }
 BENCHMARK(BM_FitRawSamples)->Unit(benchmark::kMillisecond);
+
+void BM_FitRawSamplesBiasCorrected(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.points = FitPoints::kSamples;
+  o.bias_correction = BiasCorrection::kBootstrap;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitRawSamplesBiasCorrected)->Unit(benchmark::kMillisecond);
 
 // Blocks of points_per_block samples in one cost function with the
 // analytic Jacobian, DENSE_NORMAL_CHOLESKY.

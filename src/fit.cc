@@ -251,10 +251,11 @@ Eigen::Matrix<double, kParameters, 1> ParametersOf(const Calibration& c, Gauge g
   return theta;
 }
 
-Eigen::Matrix<double, 6, 1> GaugeFreeVector(const Calibration& c) {
+// Offset, sensitivities and non-orthogonality angles of a calibration.
+Eigen::Matrix<double, 9, 1> DerivedVector(const Calibration& c) {
   const GaugeFreeParameters g = GaugeFree(c);
-  Eigen::Matrix<double, 6, 1> out;
-  out << g.sensitivity, g.nonorthogonality_rad;
+  Eigen::Matrix<double, 9, 1> out;
+  out << g.offset, g.sensitivity, g.nonorthogonality_rad;
   return out;
 }
 
@@ -295,8 +296,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
   const int replicates = std::max(2, options.bias_replicates);
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
-  std::vector<Eigen::Matrix<double, 6, 1>> derived;
-  std::vector<Eigen::Vector3d> offsets;
+  std::vector<Eigen::Matrix<double, 9, 1>> derived;
   std::vector<Eigen::Vector3d> noisy(points.size());
   int failed = 0;
   // The noise seed: bias_seed mixed with a hash of the data, so that the
@@ -325,8 +325,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       continue;
     }
     sum += ParametersOf(f.calibration, options.gauge);
-    derived.push_back(GaugeFreeVector(f.calibration));
-    offsets.push_back(f.calibration.offset);
+    derived.push_back(DerivedVector(f.calibration));
   }
   const int used = replicates - failed;
   if (used < 2 || 4 * failed > replicates) {
@@ -354,24 +353,15 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   r->bias.nonorthogonality_rad =
       before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
   // The spread of the bootstrap fits.
-  Eigen::Vector3d mo = Eigen::Vector3d::Zero(), vo = Eigen::Vector3d::Zero();
-  Eigen::Matrix<double, 6, 1> md = Eigen::Matrix<double, 6, 1>::Zero(),
-                              vd = Eigen::Matrix<double, 6, 1>::Zero();
-  for (int k = 0; k < used; ++k) {
-    mo += offsets[k];
-    md += derived[k];
-  }
-  mo /= used;
-  md /= used;
-  for (int k = 0; k < used; ++k) {
-    vo += (offsets[k] - mo).cwiseAbs2();
-    vd += (derived[k] - md).cwiseAbs2();
-  }
-  vo = (vo / (used - 1)).cwiseSqrt();
-  vd = (vd / (used - 1)).cwiseSqrt();
-  r->bootstrap_std.offset = vo;
-  r->bootstrap_std.sensitivity = vd.head<3>();
-  r->bootstrap_std.nonorthogonality_rad = vd.tail<3>();
+  Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero(),
+                              var = Eigen::Matrix<double, 9, 1>::Zero();
+  for (const auto& d : derived) mean += d;
+  mean /= used;
+  for (const auto& d : derived) var += (d - mean).cwiseAbs2();
+  const Eigen::Matrix<double, 9, 1> sd = (var / (used - 1)).cwiseSqrt();
+  r->bootstrap_std.offset = sd.head<3>();
+  r->bootstrap_std.sensitivity = sd.segment<3>(3);
+  r->bootstrap_std.nonorthogonality_rad = sd.tail<3>();
   r->bias_corrected = true;
   r->bias_replicates = used;
   if (failed > 0) {

@@ -49,6 +49,9 @@
 // takes the residual scatter for noise: where the residuals are model
 // error (distortion, disturbances) rather than noise it over-corrects, so
 // per-point sigmas (turntable step standard errors) are the safer input.
+// With a robust loss the refits use the loss too, but the simulated noise
+// has no outliers and a level estimated from all residuals, the discounted
+// ones included: give per-point sigmas, or correct without the loss.
 //
 // Start. Turntable data: the sine-fit closed form (ComputeClosedForm
 // kSineFit); free-rotation data: the algebraic ellipsoid fit
