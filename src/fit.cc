@@ -204,7 +204,7 @@ std::uint64_t SplitMix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-// The per-channel noise variance of the raw points, common to all points,
+// The per-channel noise level of the raw points, common to all points,
 // from the residuals of a fit: r_i = |M (b_i - o)| - F has, to first
 // order, the variance sum_j a_ij sigma_j^2 with a_ij = (M^T g_i)_j^2,
 // g_i = M (b_i - o) / |.|, so sigma^2 is the least-squares solution of
@@ -212,35 +212,63 @@ std::uint64_t SplitMix64(std::uint64_t x) {
 // parameters. When the directions do not separate the channels (or a
 // variance comes out negative) one level for all channels:
 // sigma^2 = sum r_i^2 / sum |M^T g_i|^2, scaled the same way.
+// Residuals also hold model error (nonlinearity, distortion), which is no
+// noise and has no noise bias to remove. It is smooth along the recording,
+// while noise is not, so the level is capped by the successive-difference
+// (von Neumann) estimate sum (r_{i+1} - r_i)^2 / (2 (n - 1)), the points
+// taken in their order (time, or table angle), where it is significantly
+// smaller: for white noise the ratio of the two has mean 1 and standard
+// deviation about 1 / sqrt(n), and the cap applies below 1 - 4 / sqrt(n)
+// (a cap at every ratio below 1 would lower the level by about 0.4 / sqrt(n)
+// on white noise, and under-correct).
 Eigen::Vector3d NoiseFromResiduals(const std::vector<Eigen::Vector3d>& points,
                                    const Calibration& c, double field) {
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
   Eigen::Vector3d atr = Eigen::Vector3d::Zero();
-  double sum_r2 = 0.0, sum_a = 0.0;
+  double sum_r2 = 0.0, sum_a = 0.0, sum_d2 = 0.0, previous = 0.0;
+  int differences = 0;
+  bool have_previous = false;
   for (const Eigen::Vector3d& b : points) {
     const Eigen::Vector3d y = c.Apply(b);
     const double norm = y.norm();
-    if (!(norm > 0.0)) continue;
+    if (!(norm > 0.0)) {
+      have_previous = false;
+      continue;
+    }
     const Eigen::Vector3d a = (c.matrix.transpose() * (y / norm)).cwiseAbs2();
     const double r = norm - field;
     ata += a * a.transpose();
     atr += a * (r * r);
     sum_r2 += r * r;
     sum_a += a.sum();
+    if (have_previous) {
+      sum_d2 += (r - previous) * (r - previous);
+      ++differences;
+    }
+    previous = r;
+    have_previous = true;
   }
   const double n = static_cast<double>(points.size());
   const double scale = n > kParameters ? n / (n - kParameters) : 1.0;
+  Eigen::Vector3d level = Eigen::Vector3d::Constant(
+      sum_a > 0.0 ? std::sqrt(scale * sum_r2 / sum_a) : 0.0);
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
   if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
     const Eigen::Vector3d v = ldlt.solve(atr);
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(ata);
     const Eigen::Vector3d sv = svd.singularValues();
     if (v.allFinite() && (v.array() > 0.0).all() && sv(2) > 1e-6 * sv(0)) {
-      return (scale * v).cwiseSqrt();
+      level = (scale * v).cwiseSqrt();
     }
   }
-  const double level = sum_a > 0.0 ? std::sqrt(scale * sum_r2 / sum_a) : 0.0;
-  return Eigen::Vector3d::Constant(level);
+  // The cap: the variance of r from successive differences against the
+  // variance of r itself.
+  if (differences > 0 && sum_r2 > 0.0) {
+    const double var_d = sum_d2 / (2.0 * differences);
+    const double var_r = scale * sum_r2 / n;
+    if (var_d < (1.0 - 4.0 / std::sqrt(n)) * var_r) level *= std::sqrt(var_d / var_r);
+  }
+  return level;
 }
 
 // The 9 parameters of a calibration in the gauge.

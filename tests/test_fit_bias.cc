@@ -191,6 +191,32 @@ TEST(FitBias, NoiseLevelPerChannelFromTheResiduals) {
   }
 }
 
+// Model error is not noise: a cubic nonlinearity leaves norm residuals
+// several times the noise, smooth along the sweep, and the bootstrap must
+// simulate the noise, not the residual scatter. The successive-difference
+// estimate on 1 deg steps sees the noise (variance 2 sigma^2 per difference)
+// plus the model's own change per step: the residual's harmonics up to the
+// 4th change by at most 4 x 2 pi / 360 = 7 % of their amplitude per step,
+// here at most 0.07 x 0.29 = 0.02, a variance of 4e-4 against the noise's
+// 2 x 0.05^2 = 5e-3: up to 8 % of the variance, 4 % of the level; with the
+// sampling error (1 / sqrt(n) = 3 % of the variance) the level is asserted
+// within 20 % RMS over the channels (the residual RMS is 5.8x the noise).
+TEST(FitBias, ModelErrorIsNotTakenForNoise) {
+  SensorModel sensor = testing::NonDiagonalSensor();
+  sensor.k3 << 1.83e-5, -1.29e-5, 1.56e-5;
+  const Dataset clean = CleanTurntable(sensor, 90.0);
+  constexpr double kSigma = 0.05;
+  const Dataset data = Noisy(clean, kSigma, 77);
+  const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.bias_corrected);
+  EXPECT_GT(r.residual_rms, 3.0 * kSigma);  // the residuals are mostly model error
+  const double rms_level = std::sqrt(r.bootstrap_noise.squaredNorm() / 3.0);
+  std::printf("[ residual RMS %.4g, bootstrap noise %.4g %.4g %.4g ]\n", r.residual_rms,
+              r.bootstrap_noise(0), r.bootstrap_noise(1), r.bootstrap_noise(2));
+  EXPECT_NEAR(rms_level / kSigma, 1.0, 0.2);
+}
+
 TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
   SensorModel sensor = testing::NonDiagonalSensor();
   sensor.noise << 0.9, 1.4, 1.1;

@@ -45,10 +45,12 @@
 // (sigma_r the RMS norm residual, n the points), the scale bias
 // sigma_r^2 / F^2 in units of its standard error sigma_r / (F sqrt(n)),
 // is above FitOptions::bias_ratio_threshold. Without the correction a fit
-// with bias_ratio above the threshold carries a warning. The bootstrap
-// takes the residual scatter for noise: where the residuals are model
-// error (distortion, disturbances) rather than noise it over-corrects, so
-// per-point sigmas (turntable step standard errors) are the safer input.
+// with bias_ratio above the threshold carries a warning. Without per-point
+// sigmas the bootstrap takes its noise level from the residual scatter,
+// capped by the scatter of successive residuals (model error such as
+// nonlinearity or distortion is smooth along the recording and is not
+// taken for noise; src/fit.cc NoiseFromResiduals); per-point sigmas
+// (turntable step standard errors) are the more direct input.
 // With a robust loss the refits use the loss too, but the simulated noise
 // has no outliers and a level estimated from all residuals, the discounted
 // ones included: give per-point sigmas, or correct without the loss.
