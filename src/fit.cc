@@ -160,15 +160,19 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
   return summary;
 }
 
+// A calibration the fit can use: finite, and M not (numerically) singular.
+bool IsUsable(const Calibration& c) {
+  if (!c.matrix.allFinite() || !c.offset.allFinite()) return false;
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(c.matrix).singularValues();
+  return sv(2) > 1e-12 * sv(0);
+}
+
 // Puts the solved M back in its gauge (the norm does not see the sign of
 // a row, so a triangular diagonal may have turned negative) and reports
 // whether M is usable.
 bool Regauge(Problem& p, Gauge gauge) {
   const Eigen::Matrix3d m = MatrixOf(p, gauge);
-  if (!m.allFinite()) return false;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m);
-  const Eigen::Vector3d sv = svd.singularValues();
-  if (!(sv(2) > 1e-12 * sv(0))) return false;
+  if (!IsUsable(Calibration{m, Eigen::Vector3d(p.o[0], p.o[1], p.o[2])})) return false;
   internal::GaugedParameters(ToGauge(m, gauge), p.m);
   return true;
 }
@@ -322,7 +326,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   sub.compute_covariance = false;
   sub.start = FitStart::kGiven;
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
-  const int replicates = std::max(2, options.bias_replicates);
+  const int replicates = options.bias_replicates;  // >= 2 (IsValid)
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
   std::vector<Eigen::Matrix<double, 9, 1>> derived;
   std::vector<Eigen::Vector3d> noisy(points.size());
@@ -366,9 +370,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   Calibration corrected;
   corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
   corrected.offset = theta.tail<3>();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(corrected.matrix);
-  if (!corrected.matrix.allFinite() || !corrected.offset.allFinite() ||
-      !(svd.singularValues()(2) > 1e-12 * svd.singularValues()(0))) {
+  if (!IsUsable(corrected)) {
     r->warnings.push_back("bias correction skipped: the corrected matrix is singular");
     return false;
   }
@@ -567,9 +569,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   // The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
   Calibration c0 = start;
   {
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(start.matrix);
-    if (!start.matrix.allFinite() || !start.offset.allFinite() ||
-        !(svd.singularValues()(2) > 1e-12 * svd.singularValues()(0))) {
+    if (!IsUsable(start)) {
       return Fail(r, FitFailure::kNotPositiveDefinite,
                   "the start has a singular matrix");
     }
