@@ -3,6 +3,8 @@
 #define MAGCAL_TESTS_FIT_TEST_UTIL_H_
 
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <vector>
 
 #include <Eigen/Core>
@@ -62,6 +64,25 @@ inline SimulatorOptions SeedDesign(const SensorModel& sensor,
   o.sensor = sensor;
   o.samples_per_step = samples_per_step;
   return o;
+}
+
+// The design with Gaussian noise sigma on every observation (step means,
+// or samples); steps carry stddev sigma and count 1 (one observation each:
+// no within-step spread, so the norm fit has unit weights).
+inline Dataset WithObservationNoise(const Dataset& clean, double sigma,
+                                    std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sigma);
+  Dataset d = clean;
+  for (Step& s : d.steps) {
+    for (int j = 0; j < 3; ++j) s.mean(j) += normal(rng);
+    s.stddev.setConstant(sigma);
+    s.count = 1;
+  }
+  for (Sample& s : d.samples) {
+    for (int j = 0; j < 3; ++j) s.b(j) += normal(rng);
+  }
+  return d;
 }
 
 }  // namespace magcal::testing

@@ -56,22 +56,8 @@ Dataset FreeDesignClean(const SensorModel& sensor) {
   return SimulateFreeRotation(clean, kField, 3 * 360, 0x5eed);
 }
 
-// The design with Gaussian noise sigma on every observation (step means, or
-// samples); steps carry stddev sigma and count 1, so that the fits weight
-// each step by its true standard error.
 Dataset Noisy(const Dataset& clean, double sigma, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, sigma);
-  Dataset d = clean;
-  for (Step& s : d.steps) {
-    for (int j = 0; j < 3; ++j) s.mean(j) += normal(rng);
-    s.stddev.setConstant(sigma);
-    s.count = 1;
-  }
-  for (Sample& s : d.samples) {
-    for (int j = 0; j < 3; ++j) s.b(j) += normal(rng);
-  }
-  return d;
+  return testing::WithObservationNoise(clean, sigma, seed);
 }
 
 // RMS over the axes of the bound's offset standard deviations.

@@ -46,19 +46,10 @@ Dataset CleanTurntable(const SensorModel& sensor, double azimuth_deg) {
   return SimulateTurntable(o);
 }
 
-// Gaussian noise sigma on every step mean; steps of one sample carry no
-// standard error, so the fit has unit weights and the bootstrap estimates
-// the noise from the residuals.
+// One observation per step: no within-step spread, so the fit has unit
+// weights and the bootstrap estimates the noise from the residuals.
 Dataset Noisy(const Dataset& clean, double sigma, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, sigma);
-  Dataset d = clean;
-  for (Step& s : d.steps) {
-    for (int j = 0; j < 3; ++j) s.mean(j) += normal(rng);
-    s.stddev.setZero();
-    s.count = 1;
-  }
-  return d;
+  return testing::WithObservationNoise(clean, sigma, seed);
 }
 
 FitOptions Options(BiasCorrection correction) {
