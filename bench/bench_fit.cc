@@ -112,6 +112,16 @@ void BM_FitRawSamplesBiasCorrected(benchmark::State& state) {
 }
 BENCHMARK(BM_FitRawSamplesBiasCorrected)->Unit(benchmark::kMillisecond);
 
+// The same with the replicates shared by two threads (the CLI uses every core).
+void BM_FitRawSamplesBiasCorrectedTwoThreads(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.points = FitPoints::kSamples;
+  o.bias_correction = BiasCorrection::kBootstrap;
+  o.num_threads = 2;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitRawSamplesBiasCorrectedTwoThreads)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // Blocks of points_per_block samples in one cost function with the
 // analytic Jacobian, DENSE_NORMAL_CHOLESKY.
 void BM_FitRawSamplesBlocked(benchmark::State& state) {

@@ -4,9 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <atomic>
 #include <memory>
+#include <optional>
 #include <random>
 #include <stdexcept>
+#include <thread>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -325,12 +328,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   sub.bias_correction = BiasCorrection::kNone;
   sub.compute_covariance = false;
   sub.start = FitStart::kGiven;
+  sub.num_threads = 1;  // the replicates share the threads instead
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
   const int replicates = options.bias_replicates;  // >= 2 (IsValid)
-  Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
-  std::vector<Eigen::Matrix<double, 9, 1>> derived;
-  std::vector<Eigen::Vector3d> noisy(points.size());
-  int failed = 0;
   // The noise seed: bias_seed mixed with a hash of the data, so that the
   // answer is a deterministic function of both while different data sets
   // get independent replicates (one fixed noise for every data set would
@@ -344,20 +344,43 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       seed = SplitMix64(seed ^ bits);
     }
   }
-  for (int k = 0; k < replicates; ++k) {
-    std::mt19937_64 rng(SplitMix64(seed + static_cast<std::uint64_t>(k)));
-    std::normal_distribution<double> normal(0.0, 1.0);
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const Eigen::Vector3d& s = given ? sigma[i] : level;
-      for (int j = 0; j < 3; ++j) noisy[i](j) = on_surface[i](j) + s(j) * normal(rng);
+  // Replicate k draws its noise from its own generator, so the answer does
+  // not depend on how the replicates are shared among num_threads threads.
+  std::vector<std::optional<Calibration>> fits(static_cast<std::size_t>(replicates));
+  std::atomic<int> next{0};
+  auto worker = [&]() {
+    std::vector<Eigen::Vector3d> noisy(points.size());
+    for (int k = next++; k < replicates; k = next++) {
+      std::mt19937_64 rng(SplitMix64(seed + static_cast<std::uint64_t>(k)));
+      std::normal_distribution<double> normal(0.0, 1.0);
+      for (std::size_t i = 0; i < points.size(); ++i) {
+        const Eigen::Vector3d& s = given ? sigma[i] : level;
+        for (int j = 0; j < 3; ++j) noisy[i](j) = on_surface[i](j) + s(j) * normal(rng);
+      }
+      try {
+        const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
+        if (f.ok()) fits[static_cast<std::size_t>(k)] = f.calibration;
+      } catch (const std::exception&) {
+        // counted as a failed replicate (not expected: the points are finite)
+      }
     }
-    const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
-    if (!f.ok()) {
+  };
+  const int threads = std::min(options.num_threads, replicates);
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+
+  Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
+  std::vector<Eigen::Matrix<double, 9, 1>> derived;
+  int failed = 0;
+  for (const std::optional<Calibration>& f : fits) {
+    if (!f) {
       ++failed;
       continue;
     }
-    sum += ParametersOf(f.calibration, options.gauge);
-    derived.push_back(DerivedVector(f.calibration));
+    sum += ParametersOf(*f, options.gauge);
+    derived.push_back(DerivedVector(*f));
   }
   const int used = replicates - failed;
   if (used < 2 || 4 * failed > replicates) {

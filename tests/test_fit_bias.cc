@@ -224,14 +224,20 @@ TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
   for (int j = 0; j < 3; ++j) EXPECT_DOUBLE_EQ(r.bootstrap_noise(j), ms(j));
 }
 
-// Deterministic for given data and seed; another seed draws other replicates,
-// whose mean differs by about sqrt(2 / K) of the replicates' spread.
+// Deterministic for given data and seed, whatever the threads; another seed
+// draws other replicates, whose mean differs by about sqrt(2 / K) of the
+// replicates' spread.
 TEST(FitBias, DeterministicAndSeedDependentWithinTheReplicatesError) {
   const SensorModel sensor = testing::NonDiagonalSensor();
   const Dataset data = Noisy(CleanTurntable(sensor, 90.0), 2.0, 31);
   FitOptions o = Options(BiasCorrection::kBootstrap);
   const FitResult a = FitCalibration(data, o);
   const FitResult b = FitCalibration(data, o);
+  o.num_threads = 2;  // the replicates shared by two threads: the same answer
+  const FitResult two = FitCalibration(data, o);
+  EXPECT_EQ(a.calibration.matrix, two.calibration.matrix);
+  EXPECT_EQ(a.calibration.offset, two.calibration.offset);
+  o.num_threads = 1;
   o.bias_seed += 1;
   const FitResult c = FitCalibration(data, o);
   ASSERT_TRUE(a.bias_corrected && b.bias_corrected && c.bias_corrected);

@@ -136,7 +136,7 @@ struct FitOptions {
   double function_tolerance = 1e-12;
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
-  int num_threads = 1;
+  int num_threads = 1;  // Ceres' threads; the bootstrap's replicates too
   // Standard errors by ceres::Covariance (costs one more factorization).
   bool compute_covariance = true;
   // Failure checks: fewer points than this (at least 10), or coverage

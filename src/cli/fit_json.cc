@@ -1,8 +1,10 @@
 #include "cli/fit_json.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <thread>
 
 #include "cli/calibrate.h"
 
@@ -97,6 +99,8 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.field_magnitude = options.field_magnitude;
   o.loss = options.robust;
   o.bias_correction = options.bias_correction;
+  // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
+  o.num_threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return o;
 }
 
