@@ -401,9 +401,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const GaugeFreeParameters before = r->gauge_free;
   r->calibration = corrected;
   r->gauge_free = GaugeFree(corrected);
-  r->bias.offset = before.offset - r->gauge_free.offset;
-  r->bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
-  r->bias.nonorthogonality_rad =
+  r->estimated_bias.offset = before.offset - r->gauge_free.offset;
+  r->estimated_bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
+  r->estimated_bias.nonorthogonality_rad =
       before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
   // The spread of the bootstrap fits.
   Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero(),

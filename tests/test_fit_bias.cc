@@ -73,7 +73,7 @@ TEST(FitBias, NoiseFreeDataAreRecoveredWithTheCorrectionOn) {
     EXPECT_NEAR(r.gauge_free.offset(j), truth.offset(j), 1e-9);
     EXPECT_NEAR(r.gauge_free.sensitivity(j), truth.sensitivity(j), 1e-9);
     EXPECT_NEAR(r.gauge_free.nonorthogonality_rad(j), truth.nonorthogonality_rad(j), 1e-9);
-    EXPECT_NEAR(r.bias.offset(j), 0.0, 1e-9);
+    EXPECT_NEAR(r.estimated_bias.offset(j), 0.0, 1e-9);
     EXPECT_NEAR(r.bootstrap_noise(j), 0.0, 1e-9);
   }
 }
@@ -103,9 +103,9 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
     Errors e, raw;
     for (int j = 0; j < 3; ++j) {
       e(j) = r.gauge_free.offset(j) - truth.offset(j);
-      raw(j) = e(j) + r.bias.offset(j);
+      raw(j) = e(j) + r.estimated_bias.offset(j);
       e(3 + j) = r.gauge_free.sensitivity(j) / truth.sensitivity(j) - 1.0;
-      raw(3 + j) = (r.gauge_free.sensitivity(j) + r.bias.sensitivity(j)) /
+      raw(3 + j) = (r.gauge_free.sensitivity(j) + r.estimated_bias.sensitivity(j)) /
                        truth.sensitivity(j) - 1.0;
     }
     sum += e;
@@ -285,7 +285,7 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   EXPECT_TRUE(warned);
   // The correction moved the scale by about 2 sigma^2 / F^2 = 0.34 %.
   for (int j = 0; j < 3; ++j) {
-    EXPECT_GT(automatic.bias.sensitivity(j) / automatic.gauge_free.sensitivity(j), 0.001);
+    EXPECT_GT(automatic.estimated_bias.sensitivity(j) / automatic.gauge_free.sensitivity(j), 0.001);
   }
 }
 
@@ -334,7 +334,7 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
   const FitResult r = FitCalibration(data, fo);
   for (int j = 0; j < 3; ++j) {
     EXPECT_EQ(f["offset"][j].get<double>(), r.calibration.offset(j));
-    EXPECT_EQ(b["offset_bias"][j].get<double>(), r.bias.offset(j));
+    EXPECT_EQ(b["offset_bias"][j].get<double>(), r.estimated_bias.offset(j));
   }
 
   options.bias_correction = BiasCorrection::kNone;

@@ -28,10 +28,11 @@
 // Bias at high noise. The geometric fit is maximum likelihood, and like
 // every maximum-likelihood fit of a curved surface to noisy points it is
 // biased to second order in the noise: noise off the sphere inflates
-// E|M (b - o)| by about sigma^2 / F (the fitted M shrinks by sigma^2 / F^2),
-// and the curvature of the estimator adds offset and shape terms of the
-// same order (bench/README.md, accuracy study: 0.77 % of sensitivity and
-// 280 nT of offset at sigma = 6 % of F). The bias falls as sigma^2 while
+// E|M (b - o)| by about sigma^2 / F, which the fit with F fixed takes out
+// of M, and the curvature of the estimator adds scale, offset and shape
+// terms of the same order (bench/README.md, accuracy study: at sigma = 6 %
+// of F a scale bias of 0.7-1.0 %, about 2 sigma^2 / F^2, and up to 284 nT
+// of offset where the coverage is one-sided). The bias falls as sigma^2 while
 // the standard error falls as sigma / sqrt(N), so it matters once
 // sigma sqrt(N) / F is no longer small. FitOptions::bias_correction =
 // kBootstrap removes it by a parametric bootstrap (Efron and Tibshirani
@@ -241,7 +242,7 @@ struct FitResult {
   double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
   bool bias_corrected = false;
   int bias_replicates = 0;
-  GaugeFreeParameters bias;          // estimated bias, subtracted
+  GaugeFreeParameters estimated_bias;  // subtracted from calibration
   GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits
   Eigen::Vector3d bootstrap_noise = Eigen::Vector3d::Zero();
   bool noise_estimated = false;  // bootstrap_noise from the residuals

@@ -144,9 +144,9 @@ nlohmann::json FitJson(const FitResult& r) {
     j["bias_correction"] = {
         {"method", "bootstrap"},
         {"replicates", r.bias_replicates},
-        {"offset_bias", ToJson(r.bias.offset)},
-        {"sensitivity_bias", ToJson(r.bias.sensitivity)},
-        {"nonorthogonality_bias_deg", Angles(r.bias.nonorthogonality_rad)},
+        {"offset_bias", ToJson(r.estimated_bias.offset)},
+        {"sensitivity_bias", ToJson(r.estimated_bias.sensitivity)},
+        {"nonorthogonality_bias_deg", Angles(r.estimated_bias.nonorthogonality_rad)},
         {"offset_std", ToJson(r.bootstrap_std.offset)},
         {"sensitivity_std", ToJson(r.bootstrap_std.sensitivity)},
         {"nonorthogonality_std_deg", Angles(r.bootstrap_std.nonorthogonality_rad)},
@@ -204,10 +204,10 @@ void FitReport(const FitResult& r, std::ostream& out) {
     out << "  bias-corrected (bootstrap, " << r.bias_replicates
         << " fits, noise " << Vec(r.bootstrap_noise)
         << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
-        << "  removed bias: offset " << Vec(r.bias.offset) << "\n"
-        << "                sensitivity " << Vec(r.bias.sensitivity) << "\n"
+        << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
+        << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
         << "                non-orthogonality deg "
-        << Vec(kRadToDeg * r.bias.nonorthogonality_rad) << "\n"
+        << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n"
         << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
   }
 }
