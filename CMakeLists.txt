@@ -38,7 +38,8 @@ target_include_directories(magcal
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(magcal PUBLIC Eigen3::Eigen PRIVATE Ceres::ceres)
+find_package(Threads REQUIRED)  # the fit's bootstrap refits run on threads
+target_link_libraries(magcal PUBLIC Eigen3::Eigen PRIVATE Ceres::ceres Threads::Threads)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(magcal PRIVATE -Wall -Wextra)
 endif()

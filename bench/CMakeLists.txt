@@ -17,6 +17,7 @@ endif()
 # quick mode and checks its outputs.
 add_executable(magcal_accuracy_study accuracy_study.cc)
 target_link_libraries(magcal_accuracy_study PRIVATE magcal)
+target_include_directories(magcal_accuracy_study PRIVATE ${PROJECT_SOURCE_DIR}/src)
 find_package(Threads REQUIRED)
 target_link_libraries(magcal_accuracy_study PRIVATE Threads::Threads)
 if(MAGCAL_BUILD_TESTS)

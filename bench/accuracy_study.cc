@@ -80,6 +80,7 @@
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/fit.h"
 #include "magcal/turntable_fit.h"
+#include "internal/split_mix.h"
 
 namespace magcal {
 namespace {
@@ -293,12 +294,7 @@ struct TrialRecord {
   double time_us = 0.0;
 };
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
+using internal::SplitMix64;
 
 // The level swing of the file comment: true headings and noise-free readings.
 struct HeadingSwing {

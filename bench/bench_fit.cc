@@ -104,23 +104,17 @@ void BM_FitRawSamples(benchmark::State& state) {
 }
 BENCHMARK(BM_FitRawSamples)->Unit(benchmark::kMillisecond);
 
+// The raw-sample fit with the bias correction, the replicates shared by
+// state.range(0) threads (the CLI uses every core).
 void BM_FitRawSamplesBiasCorrected(benchmark::State& state) {
   FitOptions o = BaseOptions();
   o.points = FitPoints::kSamples;
   o.bias_correction = BiasCorrection::kBootstrap;
+  o.num_threads = static_cast<int>(state.range(0));
   RunFit(state, o);
 }
-BENCHMARK(BM_FitRawSamplesBiasCorrected)->Unit(benchmark::kMillisecond);
-
-// The same with the replicates shared by two threads (the CLI uses every core).
-void BM_FitRawSamplesBiasCorrectedTwoThreads(benchmark::State& state) {
-  FitOptions o = BaseOptions();
-  o.points = FitPoints::kSamples;
-  o.bias_correction = BiasCorrection::kBootstrap;
-  o.num_threads = 2;
-  RunFit(state, o);
-}
-BENCHMARK(BM_FitRawSamplesBiasCorrectedTwoThreads)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_FitRawSamplesBiasCorrected)->Arg(1)->Arg(2)
+    ->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // Blocks of points_per_block samples in one cost function with the
 // analytic Jacobian, DENSE_NORMAL_CHOLESKY.

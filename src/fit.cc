@@ -18,7 +18,9 @@
 
 #include "internal/coverage.h"
 #include "internal/norm_cost.h"
+#include "internal/split_mix.h"
 #include "magcal/closed_form.h"
+#include "magcal/crlb.h"
 #include "magcal/ellipsoid_fit.h"
 
 // Why the geometric residual |M (b - o)| - F. The constraint of eq 2 could
@@ -204,12 +206,7 @@ double MedianAbs(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
+using internal::SplitMix64;
 
 // The per-channel noise level of the raw points, common to all points,
 // from the residuals of a fit: r_i = |M (b_i - o)| - F has, to first
@@ -284,14 +281,6 @@ Eigen::Matrix<double, kParameters, 1> ParametersOf(const Calibration& c, Gauge g
   internal::GaugedParameters(ToGauge(c.matrix, gauge), theta.data());
   theta.tail<3>() = c.offset;
   return theta;
-}
-
-// Offset, sensitivities and non-orthogonality angles of a calibration.
-Eigen::Matrix<double, 9, 1> DerivedVector(const Calibration& c) {
-  const GaugeFreeParameters g = GaugeFree(c);
-  Eigen::Matrix<double, 9, 1> out;
-  out << g.offset, g.sensitivity, g.nonorthogonality_rad;
-  return out;
 }
 
 // The parametric bootstrap of the bias correction (see magcal/fit.h):
@@ -380,7 +369,8 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       continue;
     }
     sum += ParametersOf(*f, options.gauge);
-    derived.push_back(DerivedVector(*f));
+    // Offset, sensitivities, non-orthogonality: the first 9 of the vector.
+    derived.push_back(GaugeFreeVector(f->matrix.inverse(), f->offset).head<9>());
   }
   const int used = replicates - failed;
   if (used < 2 || 4 * failed > replicates) {
