@@ -755,9 +755,10 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
     std::snprintf(buf, sizeof buf,
                   "the noise is high enough for the fit's second-order bias to "
                   "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
-                  "%.0f ppm of scale; use the bootstrap bias correction",
+                  "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
+                  "correction",
                   r.bias_ratio, options.bias_ratio_threshold,
-                  1e6 * r.residual_rms * r.residual_rms / (r.field * r.field));
+                  2e6 * r.residual_rms * r.residual_rms / (r.field * r.field));
     r.warnings.push_back(buf);
   }
   r.summary.failure = FitFailure::kNone;
