@@ -1,15 +1,32 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets (fuzz/) with clang 14 and
-# -fsanitize=fuzzer,address,undefined in build-fuzz/, then runs each for a
-# bounded time from the seed corpus tests/fuzz_corpus/. Exits non-zero if a
-# target crashes (the input is kept in build-fuzz/artifacts/; turn it into a
-# regression test in tests/test_hostile_input.cc).
+# -fsanitize=fuzzer,address,undefined in build-fuzz/, then runs each from the
+# seed corpus tests/fuzz_corpus/. Exits non-zero if a target crashes or
+# times out (the input is kept in build-fuzz/artifacts/TARGET/).
 #
-# Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60, or $FUZZ_SECONDS)
+# Two modes:
+#   scripts/fuzz.sh [SECONDS_PER_TARGET]
+#       Exploratory (developers, before they stop): libFuzzer's random seed,
+#       time-bounded (default 60 s, or $FUZZ_SECONDS); the inputs it finds
+#       accumulate in build-fuzz/corpus/TARGET/. Every crash or timeout it
+#       finds goes into tests/fuzz_corpus/ and becomes a regression test in
+#       tests/test_hostile_input.cc (the FuzzCorpus tests read that folder).
+#   scripts/fuzz.sh --ci [RUNS_PER_TARGET]
+#       Reproducible (.ci/run): a fixed seed ($FUZZ_SEED, default 1), the
+#       committed corpus plus a bounded number of new inputs (default 3000,
+#       or $FUZZ_RUNS), from a fresh output folder, so that the same commit
+#       gives the same result.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+mode=explore
+if [ "${1:-}" = --ci ]; then
+  mode=ci
+  shift
+fi
 seconds="${1:-${FUZZ_SECONDS:-60}}"
+runs="${1:-${FUZZ_RUNS:-3000}}"
+seed="${FUZZ_SEED:-1}"
 build=build-fuzz
 jobs="$(nproc)"
 cc="${FUZZ_CC:-clang-14}"
@@ -17,8 +34,10 @@ cxx="${FUZZ_CXX:-clang++-14}"
 targets=(fuzz_csv_reader fuzz_calibrate)
 
 sanitize="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+launcher=()
+if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
+  -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" "${launcher[@]}" \
   -DCMAKE_CXX_FLAGS="$sanitize -fsanitize=fuzzer-no-link" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" \
   -DMAGCAL_FUZZ=ON -DMAGCAL_BUILD_TESTS=OFF -DMAGCAL_BUILD_EXAMPLES=OFF \
@@ -27,15 +46,24 @@ cmake --build "$build" -j"$jobs" --target "${targets[@]}"
 
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+common=(-timeout=10 -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1)
 failed=()
 for t in "${targets[@]}"; do
-  corpus="$build/corpus/$t"
   artifacts="$build/artifacts/$t"
-  mkdir -p "$corpus" "$artifacts"
-  echo "fuzz.sh: running $t for ${seconds} s"
+  mkdir -p "$artifacts"
+  if [ "$mode" = ci ]; then
+    corpus="$build/ci-corpus/$t"
+    rm -rf "$corpus"
+    limits=(-seed="$seed" -runs="$runs")
+    echo "fuzz.sh: running $t, seed $seed, $runs runs"
+  else
+    corpus="$build/corpus/$t"
+    limits=(-max_total_time="$seconds")
+    echo "fuzz.sh: running $t for ${seconds} s"
+  fi
+  mkdir -p "$corpus"
   # The first folder receives new inputs; the seeds are only read.
-  if ! "$build/bin/$t" -max_total_time="$seconds" -timeout=10 \
-      -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 \
+  if ! "$build/bin/$t" "${limits[@]}" "${common[@]}" \
       -artifact_prefix="$artifacts/" "$corpus" tests/fuzz_corpus; then
     failed+=("$t")
     echo "fuzz.sh: $t FAILED; inputs in $artifacts/" >&2

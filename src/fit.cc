@@ -17,6 +17,7 @@
 #include <ceres/ceres.h>
 
 #include "internal/coverage.h"
+#include "internal/information.h"
 #include "internal/norm_cost.h"
 #include "internal/split_mix.h"
 #include "magcal/closed_form.h"
@@ -136,7 +137,7 @@ ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
 
 ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
                              const FitOptions& options, RobustLoss loss,
-                             double loss_scale,
+                             double loss_scale, int max_iterations,
                              std::unique_ptr<ceres::Problem>* kept) {
   ceres::Problem::Options problem_options;
   // The loss is owned by the problem (one object shared by all blocks).
@@ -152,7 +153,7 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
   solver.linear_solver_type = options.formulation == CostFormulation::kAutoDiff
                                   ? ceres::DENSE_QR
                                   : ceres::DENSE_NORMAL_CHOLESKY;
-  solver.max_num_iterations = options.max_iterations;
+  solver.max_num_iterations = max_iterations;
   solver.function_tolerance = options.function_tolerance;
   solver.gradient_tolerance = options.gradient_tolerance;
   solver.parameter_tolerance = options.parameter_tolerance;
@@ -283,6 +284,192 @@ Eigen::Matrix<double, kParameters, 1> ParametersOf(const Calibration& c, Gauge g
   return theta;
 }
 
+// The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
+std::optional<Calibration> ScaledStart(const std::vector<Eigen::Vector3d>& points,
+                                       const Calibration& start, Gauge gauge,
+                                       double field, std::string* why) {
+  if (!IsUsable(start)) {
+    *why = "the start has a singular matrix";
+    return std::nullopt;
+  }
+  Calibration c = start;
+  c.matrix = ToGauge(start.matrix, gauge);
+  double sum2 = 0.0;
+  for (const Eigen::Vector3d& b : points) sum2 += c.Apply(b).squaredNorm();
+  const double rms = std::sqrt(sum2 / static_cast<double>(points.size()));
+  if (!(rms > 0.0) || !std::isfinite(rms)) {
+    *why = "the start maps every point to zero";
+    return std::nullopt;
+  }
+  c.matrix *= field / rms;
+  return c;
+}
+
+std::string StartResidualMessage(const FitResult& r, const FitOptions& options) {
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "the start (%s) leaves norm residuals of %.3g %% of the field "
+                "(RMS; at most %.3g %% can start the fit): the points do not lie "
+                "near one ellipsoid (outliers, or a field that changed during "
+                "the recording)",
+                ToString(r.start_used), 100.0 * r.residual_rms_start / r.field,
+                100.0 * options.max_start_residual);
+  return buf;
+}
+
+// The solves of one fit, which share FitOptions::iteration_budget.
+struct SolveLog {
+  int iterations = 0;
+  int solves = 0;
+  double time_s = 0.0;
+  double initial_cost = 0.0;
+
+  void Add(const ceres::Solver::Summary& s) {
+    if (solves == 0) initial_cost = s.initial_cost;
+    iterations += std::max(static_cast<int>(s.iterations.size()) - 1, 0);
+    ++solves;
+    time_s += s.total_time_in_seconds;
+  }
+  // The summary of the fit, `last` its last solve.
+  void Fill(const ceres::Solver::Summary& last, FitSummary* out) const {
+    out->termination = ceres::TerminationTypeToString(last.termination_type);
+    out->termination += ": " + last.message;
+    out->iterations = iterations;
+    out->initial_cost = initial_cost;
+    out->final_cost = last.final_cost;
+    out->solve_time_s = time_s;
+    out->solves = solves;
+    out->converged = last.termination_type == ceres::CONVERGENCE;
+  }
+};
+
+// "the z offset", "M(1,2)": the parameter j of the fit's chart.
+std::string ParameterName(int j, Gauge gauge) {
+  static const char* const kOffsets[3] = {"x offset", "y offset", "z offset"};
+  static const char* const kTriangular[6] = {"M(0,0)", "M(0,1)", "M(0,2)",
+                                             "M(1,1)", "M(1,2)", "M(2,2)"};
+  static const char* const kSymmetric[6] = {"M(0,0)", "M(0,1) = M(1,0)",
+                                            "M(0,2) = M(2,0)", "M(1,1)",
+                                            "M(1,2) = M(2,1)", "M(2,2)"};
+  if (j >= 6) return kOffsets[j - 6];
+  return gauge == Gauge::kSymmetric ? kSymmetric[j] : kTriangular[j];
+}
+
+// Why the fit is not determined: the ratio against the threshold and the
+// parameters that make up the direction the data do not see.
+std::string UnobservableMessage(const internal::Information& info,
+                                const FitOptions& options) {
+  if (!info.evaluated) {
+    return "the data do not determine the calibration: the Jacobian at the "
+           "solution is not finite";
+  }
+  std::string names;
+  const Eigen::VectorXd v = info.eigenvectors.col(0);
+  for (int j = 0; j < v.size(); ++j) {
+    if (std::abs(v(j)) < 0.3) continue;
+    names += (names.empty() ? "" : ", ") + ParameterName(j, options.gauge);
+  }
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "the data do not determine every parameter: the unit-free "
+                "information's smallest eigenvalue is %.2g of its largest "
+                "(at least %.2g is needed); the undetermined direction is "
+                "mostly %s. Record more directions of the field (all three "
+                "sweeps, whole turns, or rotations about other axes)",
+                info.ratio, options.min_information_ratio, names.c_str());
+  return buf;
+}
+
+// The robust loss's scale from the residuals of the plain fit: 1.4826 MAD
+// is a robust estimate of their standard deviation.
+double LossScale(const Problem& p, double field, const FitOptions& options) {
+  std::vector<double> res(p.points.size());
+  const Calibration c{MatrixOf(p, options.gauge), Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    res[i] = p.weights[i] * (c.Apply(p.points[i]).norm() - field);
+  }
+  const double sigma_hat = 1.4826 * MedianAbs(res);
+  const double k = options.loss_scale > 0.0
+                       ? options.loss_scale
+                       : (options.loss == RobustLoss::kHuber ? 1.345 : 2.385);
+  return k * (sigma_hat > 0.0 ? sigma_hat : 1.0);
+}
+
+// The weighted residuals of the solution: reduced chi-square and the points
+// the loss discounts.
+void WeightedResiduals(const Problem& p, const Calibration& c,
+                       const FitOptions& options, FitResult* r) {
+  double chi2 = 0.0;
+  for (std::size_t i = 0; i < p.points.size(); ++i) {
+    const double ri = p.weights[i] * (c.Apply(p.points[i]).norm() - r->field);
+    chi2 += ri * ri;
+    if (options.loss != RobustLoss::kNone && r->loss_scale > 0.0) {
+      // Weight rho'(r^2) < 1/2: Huber beyond 2 c, Cauchy beyond c.
+      const double a = std::abs(ri) / r->loss_scale;
+      if ((options.loss == RobustLoss::kHuber && a > 2.0) ||
+          (options.loss == RobustLoss::kCauchy && a > 1.0)) {
+        ++r->discounted;
+      }
+    }
+  }
+  const double dof = static_cast<double>(p.points.size()) - kParameters;
+  r->reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
+}
+
+// Standard errors from the covariance of (entries of M, o), mapped by the
+// delta method to the derived quantities: J C J^T with
+// J = d(s, gamma) / d(entries of M).
+void StandardErrors(const Eigen::MatrixXd& cov, const Problem& p, Gauge gauge,
+                    FitResult* r) {
+  const Eigen::Matrix<double, 6, 6> cmm = cov.topLeftCorner<6, 6>();
+  for (int j = 0; j < 6; ++j) r->matrix_std(j) = std::sqrt(std::max(cmm(j, j), 0.0));
+  for (int j = 0; j < 3; ++j) {
+    r->offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
+  }
+  using Jet = ceres::Jet<double, 6>;
+  Jet pj[6], out[6];
+  for (int j = 0; j < 6; ++j) pj[j] = Jet(p.m[j], j);
+  DerivedFromMatrix(pj, gauge, out);
+  Eigen::Matrix<double, 6, 6> jac;
+  for (int k = 0; k < 6; ++k) jac.row(k) = out[k].v.transpose();
+  const Eigen::Matrix<double, 6, 6> cd = jac * cmm * jac.transpose();
+  for (int j = 0; j < 3; ++j) {
+    r->sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
+    r->nonorthogonality_std_rad(j) = std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));
+  }
+  r->covariance_ok = true;
+}
+
+// The algebraic ellipsoid fit as the start: sets *start, or returns the
+// failed result `r` with the reason.
+std::optional<FitResult> EllipsoidStart(const std::vector<Eigen::Vector3d>& points,
+                                        const FitOptions& options, const FitResult& r,
+                                        Calibration* start) {
+  EllipsoidFitOptions eo;
+  eo.field_magnitude = options.field_magnitude;
+  eo.gauge = options.gauge;
+  eo.min_points = options.min_points;
+  eo.min_coverage_ratio = options.min_coverage_ratio;
+  const EllipsoidFitResult e = FitEllipsoid(points, eo);
+  switch (e.status) {
+    case EllipsoidFitStatus::kSuccess:
+      *start = e.calibration;
+      return std::nullopt;
+    case EllipsoidFitStatus::kTooFewPoints:
+      return Fail(r, FitFailure::kTooFewPoints, e.message);
+    case EllipsoidFitStatus::kCoplanar: {
+      FitResult out = Fail(r, FitFailure::kCoplanar, e.message);
+      out.coverage_ratio = e.coverage_ratio;
+      return out;
+    }
+    case EllipsoidFitStatus::kNotPositiveDefinite:
+      return Fail(r, FitFailure::kNotPositiveDefinite, "ellipsoid start: " + e.message);
+    case EllipsoidFitStatus::kNotRun:
+      break;
+  }
+  return Fail(r, FitFailure::kStartFailed, e.message);
+}
+
 // The parametric bootstrap of the bias correction (see magcal/fit.h):
 // replaces r->calibration by 2 theta_hat - mean(theta*). Returns false with
 // a warning in r when it cannot (too many bootstrap fits failed, or the
@@ -318,6 +505,10 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   sub.compute_covariance = false;
   sub.start = FitStart::kGiven;
   sub.num_threads = 1;  // the replicates share the threads instead
+  // A replicate starts at the estimate, one noise draw away from its own
+  // optimum: a few iterations. One that needs more counts as failed.
+  sub.max_iterations = std::min(options.max_iterations, options.bootstrap_max_iterations);
+  sub.iteration_budget = sub.max_iterations;
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
   const int replicates = options.bias_replicates;  // >= 2 (IsValid)
   // The noise seed: bias_seed mixed with a hash of the data, so that the
@@ -336,6 +527,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   // Replicate k draws its noise from its own generator, so the answer does
   // not depend on how the replicates are shared among num_threads threads.
   std::vector<std::optional<Calibration>> fits(static_cast<std::size_t>(replicates));
+  std::vector<int> iterations(static_cast<std::size_t>(replicates), 0);
   std::atomic<int> next{0};
   auto worker = [&]() {
     std::vector<Eigen::Vector3d> noisy(points.size());
@@ -348,6 +540,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       }
       try {
         const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
+        iterations[static_cast<std::size_t>(k)] = f.summary.iterations;
         if (f.ok()) fits[static_cast<std::size_t>(k)] = f.calibration;
       } catch (const std::exception&) {
         // counted as a failed replicate (not expected: the points are finite)
@@ -359,6 +552,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (std::thread& t : pool) t.join();
+  for (int it : iterations) r->bias_iterations += it;
 
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
   std::vector<Eigen::Matrix<double, 9, 1>> derived;
@@ -489,6 +683,8 @@ const char* ToString(FitFailure failure) {
     case FitFailure::kStartFailed: return "start_failed";
     case FitFailure::kNotPositiveDefinite: return "not_positive_definite";
     case FitFailure::kNoConvergence: return "no_convergence";
+    case FitFailure::kUnobservable: return "unobservable";
+    case FitFailure::kIterationBudget: return "iteration_budget";
   }
   return "unknown";
 }
@@ -531,6 +727,14 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("loss_scale must be zero (default) or positive");
   }
   if (max_iterations < 1) return fail("max_iterations must be at least 1");
+  if (iteration_budget < 1) return fail("iteration_budget must be at least 1");
+  if (bootstrap_max_iterations < 1) {
+    return fail("bootstrap_max_iterations must be at least 1");
+  }
+  if (!(min_information_ratio >= 0.0) || !(min_information_ratio < 1.0)) {
+    return fail("min_information_ratio must be in [0, 1)");
+  }
+  if (!(max_start_residual > 0.0)) return fail("max_start_residual must be positive");
   if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
       !(parameter_tolerance >= 0.0)) {
     return fail("tolerances must not be negative");
@@ -579,51 +783,53 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
       break;
   }
 
-  // The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
-  Calibration c0 = start;
-  {
-    if (!IsUsable(start)) {
-      return Fail(r, FitFailure::kNotPositiveDefinite,
-                  "the start has a singular matrix");
-    }
-    c0.matrix = ToGauge(start.matrix, options.gauge);
-    double sum2 = 0.0;
-    for (const Eigen::Vector3d& b : points) sum2 += c0.Apply(b).squaredNorm();
-    const double rms = std::sqrt(sum2 / static_cast<double>(points.size()));
-    if (!(rms > 0.0)) {
-      return Fail(r, FitFailure::kNotPositiveDefinite,
-                  "the start maps every point to zero");
-    }
-    c0.matrix *= r.field / rms;
+  std::optional<Calibration> c0 = ScaledStart(points, start, options.gauge, r.field, &why);
+  if (!c0) return Fail(r, FitFailure::kNotPositiveDefinite, why);
+  r.start = *c0;
+  r.calibration = *c0;
+  NormResiduals(points, *c0, r.field, &r.residual_rms_start, &r.residual_max_start);
+  if (!(r.residual_rms_start <= options.max_start_residual * r.field)) {
+    return Fail(r, FitFailure::kStartFailed, StartResidualMessage(r, options));
   }
-  r.start = c0;
-  r.calibration = c0;
-  NormResiduals(points, c0, r.field, &r.residual_rms_start, &r.residual_max_start);
 
   Problem p;
   p.points = points;
   std::vector<double> sigmas;
-  if (!sigma.empty()) sigmas = NormSigmas(points, sigma, c0);
+  if (!sigma.empty()) sigmas = NormSigmas(points, sigma, *c0);
   r.weighted = !sigmas.empty();
   p.weights.resize(points.size(), 1.0);
   if (r.weighted) {
     for (std::size_t i = 0; i < points.size(); ++i) p.weights[i] = 1.0 / sigmas[i];
   }
-  internal::GaugedParameters(c0.matrix, p.m);
-  for (int j = 0; j < 3; ++j) p.o[j] = c0.offset(j);
+  internal::GaugedParameters(c0->matrix, p.m);
+  for (int j = 0; j < 3; ++j) p.o[j] = c0->offset(j);
 
+  // Every solve of this fit draws on one iteration budget.
+  SolveLog log;
   std::unique_ptr<ceres::Problem> problem;
-  ceres::Solver::Summary s =
-      Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
-  int iterations = static_cast<int>(s.iterations.size()) - 1;
-  int solves = 1;
-  double solve_time_s = s.total_time_in_seconds;
-  const double initial_cost = s.initial_cost;
+  ceres::Solver::Summary s;
+  auto solve = [&](RobustLoss loss, double loss_scale) {
+    const int limit = std::min(options.max_iterations, options.iteration_budget - log.iterations);
+    s = Solve(p, r.field, options.gauge, options, loss, loss_scale, limit, &problem);
+    log.Add(s);
+  };
+  solve(RobustLoss::kNone, 0.0);
+  // Determinacy at the plain solution, before any more work is spent on a
+  // problem whose solution is not unique.
+  if (s.IsSolutionUsable() && Regauge(p, options.gauge)) {
+    const internal::Information info = internal::EvaluateInformation(problem.get(), {p.m, p.o});
+    r.information_ratio = info.ratio;
+    if (info.evaluated && info.ratio < options.min_information_ratio) {
+      log.Fill(s, &r.summary);
+      return Fail(r, FitFailure::kUnobservable, UnobservableMessage(info, options));
+    }
+  }
   // The weights come from the calibration they are evaluated with: re-weight
   // at the solution and solve again until they stop changing, so that the
   // answer does not depend on the start (a fixed point, reached in two or
   // three rounds: the weights depend only weakly on M).
   for (int round = 0; r.weighted && round < kMaxReweightRounds &&
+                      log.iterations < options.iteration_budget &&
                       s.IsSolutionUsable() && Regauge(p, options.gauge);
        ++round) {
     const Calibration c{MatrixOf(p, options.gauge),
@@ -637,41 +843,14 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
       p.weights[i] = w;
     }
     if (change < kReweightTolerance) break;
-    s = Solve(p, r.field, options.gauge, options, RobustLoss::kNone, 0.0, &problem);
-    iterations += static_cast<int>(s.iterations.size()) - 1;
-    ++solves;
-    solve_time_s += s.total_time_in_seconds;
+    solve(RobustLoss::kNone, 0.0);
   }
   if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
-      Regauge(p, options.gauge)) {
-    // The loss's scale from the residuals of the plain fit: 1.4826 MAD is a
-    // robust estimate of their standard deviation.
-    std::vector<double> res(points.size());
-    const Calibration c{MatrixOf(p, options.gauge),
-                        Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      res[i] = p.weights[i] * (c.Apply(points[i]).norm() - r.field);
-    }
-    const double sigma_hat = 1.4826 * MedianAbs(res);
-    const double k = options.loss_scale > 0.0
-                         ? options.loss_scale
-                         : (options.loss == RobustLoss::kHuber ? 1.345 : 2.385);
-    r.loss_scale = k * (sigma_hat > 0.0 ? sigma_hat : 1.0);
-    s = Solve(p, r.field, options.gauge, options, options.loss, r.loss_scale,
-              &problem);
-    iterations += static_cast<int>(s.iterations.size()) - 1;
-    ++solves;
-    solve_time_s += s.total_time_in_seconds;
+      log.iterations < options.iteration_budget && Regauge(p, options.gauge)) {
+    r.loss_scale = LossScale(p, r.field, options);
+    solve(options.loss, r.loss_scale);
   }
-
-  r.summary.termination = ceres::TerminationTypeToString(s.termination_type);
-  r.summary.termination += ": " + s.message;
-  r.summary.iterations = std::max(iterations, 0);
-  r.summary.initial_cost = initial_cost;
-  r.summary.final_cost = s.final_cost;
-  r.summary.solve_time_s = solve_time_s;
-  r.summary.solves = solves;
-  r.summary.converged = s.termination_type == ceres::CONVERGENCE;
+  log.Fill(s, &r.summary);
 
   if (!Regauge(p, options.gauge)) {
     return Fail(r, FitFailure::kNotPositiveDefinite,
@@ -681,66 +860,32 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   r.calibration.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
   r.gauge_free = GaugeFree(r.calibration);
   NormResiduals(points, r.calibration, r.field, &r.residual_rms, &r.residual_max);
-
-  // Weighted residuals: chi-square and the points the loss discounts.
-  double chi2 = 0.0;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const double ri =
-        p.weights[i] * (r.calibration.Apply(points[i]).norm() - r.field);
-    chi2 += ri * ri;
-    if (options.loss != RobustLoss::kNone && r.loss_scale > 0.0) {
-      // Weight rho'(r^2) < 1/2: Huber beyond 2 c, Cauchy beyond c.
-      const double a = std::abs(ri) / r.loss_scale;
-      if ((options.loss == RobustLoss::kHuber && a > 2.0) ||
-          (options.loss == RobustLoss::kCauchy && a > 1.0)) {
-        ++r.discounted;
-      }
-    }
-  }
-  const double dof = static_cast<double>(points.size()) - kParameters;
-  r.reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
+  WeightedResiduals(p, r.calibration, options, &r);
 
   if (!r.summary.converged) {
+    if (log.iterations >= options.iteration_budget) {
+      return Fail(r, FitFailure::kIterationBudget,
+                  "the solver spent its budget of " +
+                      std::to_string(options.iteration_budget) +
+                      " iterations without converging (" + r.summary.termination +
+                      "): the data determine the calibration poorly");
+    }
     return Fail(r, FitFailure::kNoConvergence,
                 "the solver stopped before converging (" + r.summary.termination +
                     ")");
   }
 
+  const internal::Information info = internal::EvaluateInformation(problem.get(), {p.m, p.o});
+  r.information_ratio = info.ratio;
+  if (!info.evaluated || info.ratio < options.min_information_ratio) {
+    return Fail(r, FitFailure::kUnobservable, UnobservableMessage(info, options));
+  }
   if (options.compute_covariance) {
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.num_threads = options.num_threads;
-    ceres::Covariance covariance(co);
-    const std::vector<const double*> blocks = {p.m, p.o};
-    std::vector<std::pair<const double*, const double*>> pairs = {
-        {p.m, p.m}, {p.m, p.o}, {p.o, p.o}};
-    Eigen::Matrix<double, kParameters, kParameters, Eigen::RowMajor> cov;
-    if (covariance.Compute(blocks, problem.get()) &&
-        covariance.GetCovarianceMatrix(blocks, cov.data())) {
+    Eigen::MatrixXd cov;
+    if (info.Covariance(options.min_information_ratio, &cov)) {
       // Unit weights carry no noise level: scale by the residual variance.
       if (!r.weighted) cov *= r.reduced_chi_square;
-      const Eigen::Matrix<double, 6, 6> cmm = cov.topLeftCorner<6, 6>();
-      for (int j = 0; j < 6; ++j) r.matrix_std(j) = std::sqrt(std::max(cmm(j, j), 0.0));
-      for (int j = 0; j < 3; ++j) {
-        r.offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
-      }
-      // Delta method: J C J^T with J = d(s, gamma) / d(entries of M).
-      using Jet = ceres::Jet<double, 6>;
-      Jet pj[6], out[6];
-      for (int j = 0; j < 6; ++j) pj[j] = Jet(p.m[j], j);
-      DerivedFromMatrix(pj, options.gauge, out);
-      Eigen::Matrix<double, 6, 6> jac;
-      for (int k = 0; k < 6; ++k) jac.row(k) = out[k].v.transpose();
-      const Eigen::Matrix<double, 6, 6> cd = jac * cmm * jac.transpose();
-      for (int j = 0; j < 3; ++j) {
-        r.sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
-        r.nonorthogonality_std_rad(j) = std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));
-      }
-      r.covariance_ok = true;
-    } else {
-      r.warnings.push_back(
-          "ceres::Covariance failed: the data do not determine every "
-          "parameter (rank-deficient Jacobian); no standard errors");
+      StandardErrors(cov, p, options.gauge, &r);
     }
   }
   r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field;
@@ -857,31 +1002,26 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
     }
   }
   if (used == FitStart::kEllipsoid) {
-    EllipsoidFitOptions eo;
-    eo.field_magnitude = options.field_magnitude;
-    eo.gauge = options.gauge;
-    eo.min_points = options.min_points;
-    eo.min_coverage_ratio = options.min_coverage_ratio;
-    const EllipsoidFitResult e = FitEllipsoid(points, eo);
-    switch (e.status) {
-      case EllipsoidFitStatus::kSuccess:
-        start = e.calibration;
-        break;
-      case EllipsoidFitStatus::kTooFewPoints:
-        return Fail(r, FitFailure::kTooFewPoints, e.message);
-      case EllipsoidFitStatus::kCoplanar:
-        r.coverage_ratio = e.coverage_ratio;
-        return Fail(r, FitFailure::kCoplanar, e.message);
-      case EllipsoidFitStatus::kNotPositiveDefinite:
-        return Fail(r, FitFailure::kNotPositiveDefinite,
-                    "ellipsoid start: " + e.message);
-      case EllipsoidFitStatus::kNotRun:
-        return Fail(r, FitFailure::kStartFailed, e.message);
+    if (std::optional<FitResult> failed = EllipsoidStart(points, options, r, &start)) {
+      return *failed;
     }
   }
   FitOptions o = options;
   o.start = used;
   FitResult out = FitCalibrationToPoints(points, sigma, start, o);
+  // A closed-form start that does not describe the data (partial sweeps,
+  // outliers) is replaced by the ellipsoid start rather than followed.
+  if (out.summary.failure == FitFailure::kStartFailed && used == FitStart::kClosedForm &&
+      options.start == FitStart::kAuto) {
+    warnings.push_back("sine-fit start rejected (" + out.summary.message +
+                       "); starting from the ellipsoid fit");
+    if (std::optional<FitResult> failed = EllipsoidStart(points, options, r, &start)) {
+      failed->warnings = warnings;
+      return *failed;
+    }
+    o.start = FitStart::kEllipsoid;
+    out = FitCalibrationToPoints(points, sigma, start, o);
+  }
   out.warnings.insert(out.warnings.begin(), warnings.begin(), warnings.end());
   return out;
 }

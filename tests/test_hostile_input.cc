@@ -8,6 +8,7 @@
 // (missing header or column, non-numeric field, ...) are in test_csv.cc.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -27,6 +28,7 @@
 #include "magcal/closed_form.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
+#include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
 
@@ -678,6 +680,100 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
     for (const auto& v : row) EXPECT_TRUE(std::isfinite(v.get<double>()));
   }
   for (const auto& v : c.at("offset")) EXPECT_TRUE(std::isfinite(v.get<double>()));
+}
+
+// ---------------------------------------------------------------------------
+// Bounded work. The fuzzers found inputs (17 and 24 rows) on which the norm
+// fit crawled for 926 and 210 iterations (and 32 bootstrap refits after
+// them) and then reported a calibration whose covariance was rank-deficient.
+// Every file of the seed corpus, those inputs among them, goes through the
+// fit as the program runs it: the solver's work stays within the documented
+// budget, and the outcome is a usable calibration or a named failure.
+
+std::vector<fs::path> CorpusFiles() {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus")) {
+    if (e.path().filename() != "README.md") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+FitOptions ProgramFitOptions() {
+  FitOptions o;
+  o.bias_correction = BiasCorrection::kAuto;  // the program's default
+  return o;
+}
+
+void ExpectBoundedAndNamed(const FitResult& r, const FitOptions& o, const std::string& what) {
+  EXPECT_LE(r.summary.iterations, o.iteration_budget) << what;
+  EXPECT_LE(r.bias_iterations, o.bias_replicates * o.bootstrap_max_iterations) << what;
+  if (r.ok()) {
+    EXPECT_TRUE(r.calibration.matrix.allFinite() && r.calibration.offset.allFinite()) << what;
+    EXPECT_GE(r.information_ratio, o.min_information_ratio) << what;
+    EXPECT_TRUE(r.covariance_ok) << what;
+  } else {
+    EXPECT_NE(r.summary.failure, FitFailure::kNotRun) << what;
+    EXPECT_FALSE(r.summary.message.empty()) << what;
+  }
+}
+
+TEST(FuzzCorpus, EveryInputFitsWithinTheBudgetWithANamedStatus) {
+  const std::vector<fs::path> files = CorpusFiles();
+  ASSERT_GE(files.size(), 18u);  // the corpus README lists them
+  const FitOptions o = ProgramFitOptions();
+  int fitted = 0;
+  for (const fs::path& f : files) {
+    Dataset data;
+    try {
+      data = ReadCsv(f.string());
+    } catch (const InputError&) {
+      continue;  // unreadable by design: the reader's tests cover the message
+    }
+    ++fitted;
+    ExpectBoundedAndNamed(FitCalibration(data, o), o, f.filename().string());
+    // The whole pipeline of the program (what fuzz_calibrate runs).
+    const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
+    EXPECT_FALSE(out.report.empty());
+  }
+  EXPECT_GE(fitted, 6);
+}
+
+// 60-degree sweeps with an outlier (443.6 among values near 48): the
+// information of the solution is singular (its smallest unit-free eigenvalue
+// about 1e-17 of the largest), so the fit is unobservable, stops after its
+// first solve, and the program does not call its answer the calibration.
+TEST(FuzzCorpus, OutlierWithShortSweepsIsUnobservable) {
+  const Dataset data =
+      ReadCsv((fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus" /
+               "timeout_outlier_60deg_sweeps.csv").string());
+  const FitOptions o = ProgramFitOptions();
+  const FitResult r = FitCalibration(data, o);
+  ExpectBoundedAndNamed(r, o, "60 deg sweeps");
+  EXPECT_EQ(r.summary.failure, FitFailure::kUnobservable) << r.summary.message;
+  EXPECT_THAT(r.summary.message, HasSubstr("do not determine"));
+  EXPECT_LT(r.information_ratio, o.min_information_ratio);
+  EXPECT_EQ(r.bias_iterations, 0);  // no bootstrap on an undetermined fit
+  const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
+  EXPECT_NE(out.json.at("calibration").at("method"), "fit");
+  EXPECT_EQ(out.json.at("fit").at("failure"), "unobservable");
+}
+
+// Partial sweeps with an outlier: the sine-fit start leaves 52 % of the field
+// as norm residual and is rejected; from the ellipsoid start the solver does
+// not converge within the budget: a named failure, not 926 iterations.
+TEST(FuzzCorpus, OutlierWithPartialSweepsFailsByName) {
+  const Dataset data =
+      ReadCsv((fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus" /
+               "timeout_outlier_partial_sweeps.csv").string());
+  const FitOptions o = ProgramFitOptions();
+  const FitResult r = FitCalibration(data, o);
+  ExpectBoundedAndNamed(r, o, "partial sweeps");
+  EXPECT_FALSE(r.ok());
+  EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("sine-fit start rejected")));
+  EXPECT_EQ(r.bias_iterations, 0);
+  const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
+  EXPECT_NE(out.json.at("calibration").at("method"), "fit");
 }
 
 }  // namespace

@@ -132,8 +132,18 @@ struct FitOptions {
   FitPoints points = FitPoints::kAuto;
   FitStart start = FitStart::kAuto;
   Calibration initial;  // used with FitStart::kGiven
-  // Solver limits (Ceres' Levenberg-Marquardt).
+  // Solver limits (Ceres' Levenberg-Marquardt). max_iterations bounds one
+  // solve; iteration_budget bounds the sum over all solves of one fit (the
+  // plain solve, the re-weighting rounds and the robust pass): a fit that
+  // has not converged when it is spent fails with kIterationBudget. Each
+  // bootstrap replicate of the bias correction may take at most
+  // bootstrap_max_iterations (it starts at the estimate; one that needs
+  // more counts as failed). So no call runs more than
+  // iteration_budget + bias_replicates * bootstrap_max_iterations
+  // iterations (400 + 32 * 20 = 1040 with the defaults).
   int max_iterations = 100;
+  int iteration_budget = 400;
+  int bootstrap_max_iterations = 20;
   double function_tolerance = 1e-12;
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
@@ -145,6 +155,16 @@ struct FitOptions {
   // min_coverage_ratio (coplanar data).
   int min_points = 10;
   double min_coverage_ratio = 0.02;
+  // Determinacy: the smallest eigenvalue of the unit-free (Jacobi-scaled)
+  // information J^T J over its largest (FitResult::information_ratio); below
+  // min_information_ratio the data do not determine every parameter and the
+  // fit fails with kUnobservable (Ceres' own covariance refuses below 1e-14
+  // of the unscaled matrix).
+  double min_information_ratio = 1e-10;
+  // The start (scaled so that the RMS of |M (b - o)| is F) must describe the
+  // data: an RMS norm residual above max_start_residual * F is no start
+  // (kStartFailed; FitCalibration then tries the ellipsoid start).
+  double max_start_residual = 0.5;
   // Formulation (for tests and benchmarks; the answers agree).
   CostFormulation formulation = CostFormulation::kNormalEquations;
   int points_per_block = 512;  // for CostFormulation::kBlocks
@@ -172,6 +192,8 @@ enum class FitFailure {
                          // back to the ellipsoid fit and report its failure)
   kNotPositiveDefinite,  // the start or the result has singular M
   kNoConvergence,        // the solver stopped before converging
+  kUnobservable,         // the data do not determine every parameter
+  kIterationBudget,      // FitOptions::iteration_budget spent, not converged
 };
 const char* ToString(FitFailure failure);
 
@@ -232,6 +254,9 @@ struct FitResult {
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.0;  // the loss's scale, in units of r_i
   double coverage_ratio = 0.0;
+  // Smallest over largest eigenvalue of the unit-free information at the
+  // solution (see FitOptions::min_information_ratio); 0 when not evaluated.
+  double information_ratio = 0.0;
   // The bias correction, when asked for and successful: the estimated bias
   // of the uncorrected fit (mean of the bootstrap fits less the estimate),
   // which has been subtracted from `calibration` and `gauge_free`, and the
@@ -242,6 +267,7 @@ struct FitResult {
   double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
   bool bias_corrected = false;
   int bias_replicates = 0;
+  int bias_iterations = 0;  // solver iterations of all bootstrap fits
   GaugeFreeParameters estimated_bias;  // subtracted from calibration
   GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits
   Eigen::Vector3d bootstrap_noise = Eigen::Vector3d::Zero();

@@ -156,6 +156,8 @@ nlohmann::json FitJson(const FitResult& r) {
     j["bias_correction"] = nullptr;
   }
   j["iterations"] = r.summary.iterations;
+  j["bias_iterations"] = r.bias_iterations;
+  j["information_ratio"] = r.information_ratio;
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
   j["failure"] = r.ok() ? nlohmann::json(nullptr)

@@ -1,0 +1,61 @@
+// The unit-free Fisher information of a Ceres problem (information.h).
+#include "internal/information.h"
+
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <ceres/ceres.h>
+
+namespace magcal::internal {
+
+bool Information::Covariance(double min_ratio, Eigen::MatrixXd* covariance) const {
+  if (!evaluated || !(ratio >= min_ratio) || !(ratio > 0.0)) return false;
+  const Eigen::VectorXd inverse = eigenvalues.cwiseInverse();
+  *covariance = scale.asDiagonal() *
+                (eigenvectors * inverse.asDiagonal() * eigenvectors.transpose()) *
+                scale.asDiagonal();
+  return covariance->allFinite();
+}
+
+Information EvaluateInformation(ceres::Problem* problem,
+                                const std::vector<double*>& blocks) {
+  Information info;
+  ceres::Problem::EvaluateOptions options;
+  options.parameter_blocks = blocks;
+  options.apply_loss_function = true;
+  ceres::CRSMatrix jacobian;
+  double cost = 0.0;
+  if (!problem->Evaluate(options, &cost, nullptr, nullptr, &jacobian)) return info;
+  const int n = jacobian.num_cols;
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd row(n);
+  for (int r = 0; r < jacobian.num_rows; ++r) {
+    row.setZero();
+    for (int k = jacobian.rows[r]; k < jacobian.rows[r + 1]; ++k) {
+      row(jacobian.cols[k]) = jacobian.values[k];
+    }
+    h.selfadjointView<Eigen::Lower>().rankUpdate(row);
+  }
+  h = h.selfadjointView<Eigen::Lower>();
+  if (!h.allFinite()) return info;
+  info.h = h;
+  info.scale.resize(n);
+  for (int j = 0; j < n; ++j) {
+    info.scale(j) = h(j, j) > 0.0 ? 1.0 / std::sqrt(h(j, j)) : 0.0;
+  }
+  const Eigen::MatrixXd scaled =
+      info.scale.asDiagonal() * h * info.scale.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
+  if (eig.info() != Eigen::Success) return info;
+  info.eigenvalues = eig.eigenvalues();
+  info.eigenvectors = eig.eigenvectors();
+  const double largest = info.eigenvalues(n - 1);
+  info.ratio = largest > 0.0 ? std::max(info.eigenvalues(0), 0.0) / largest : 0.0;
+  for (int j = 0; j < n; ++j) {
+    if (!(info.scale(j) > 0.0)) info.ratio = 0.0;  // a parameter nothing sees
+  }
+  info.evaluated = true;
+  return info;
+}
+
+}  // namespace magcal::internal

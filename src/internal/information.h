@@ -1,0 +1,46 @@
+// The Fisher information of a least-squares problem at its current
+// parameters, J^T J, made unit-free, and the covariance and determinacy
+// that follow from it. Used instead of ceres::Covariance so that a
+// rank-deficient problem is a status (with the directions the data do not
+// determine) rather than a log line on stderr.
+#ifndef MAGCAL_INTERNAL_INFORMATION_H_
+#define MAGCAL_INTERNAL_INFORMATION_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace ceres {
+class Problem;
+}
+
+namespace magcal::internal {
+
+struct Information {
+  bool evaluated = false;  // the Jacobian could be evaluated (finite)
+  // J^T J over the blocks, in the order given, in parameter units.
+  Eigen::MatrixXd h;
+  // The unit-free (Jacobi-scaled) information D H D, D = diag(1/sqrt(H_jj)):
+  // its eigenvalues (ascending) and eigenvectors. A parameter scaled by any
+  // constant leaves them unchanged, so the ratio below is a property of the
+  // design, not of the units.
+  Eigen::VectorXd eigenvalues;
+  Eigen::MatrixXd eigenvectors;
+  Eigen::VectorXd scale;  // D
+  // Smallest over largest eigenvalue (0 when a column of J is zero).
+  double ratio = 0.0;
+
+  // H^-1 (the covariance of unit-weight residuals), from the scaled
+  // eigen-decomposition; false when ratio is below min_ratio.
+  bool Covariance(double min_ratio, Eigen::MatrixXd* covariance) const;
+};
+
+// Evaluates the Jacobian of every residual block of `problem` with respect
+// to `blocks` at the blocks' current values,
+// loss functions applied as Ceres applies them.
+Information EvaluateInformation(ceres::Problem* problem,
+                                const std::vector<double*>& blocks);
+
+}  // namespace magcal::internal
+
+#endif  // MAGCAL_INTERNAL_INFORMATION_H_
