@@ -15,11 +15,22 @@ endif()
 # The accuracy-vs-noise study (issue 5): Monte Carlo of the estimators next
 # to the Cramer-Rao bound. Run it by hand for the full grid; ctest runs the
 # quick mode and checks its outputs.
-add_executable(magcal_accuracy_study accuracy_study.cc)
-target_link_libraries(magcal_accuracy_study PRIVATE magcal)
-target_include_directories(magcal_accuracy_study PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# Its sources are in accuracy/: scenarios, estimators, the runner, the
+# writers and main.cc (the options, with CLI11).
+find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
-target_link_libraries(magcal_accuracy_study PRIVATE Threads::Threads)
+add_executable(magcal_accuracy_study
+  accuracy/scenarios.cc
+  accuracy/estimators.cc
+  accuracy/runner.cc
+  accuracy/writers.cc
+  accuracy/main.cc)
+target_link_libraries(magcal_accuracy_study PRIVATE magcal CLI11::CLI11 Threads::Threads)
+target_include_directories(magcal_accuracy_study PRIVATE
+  ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(magcal_accuracy_study PRIVATE -Wall -Wextra)
+endif()
 if(MAGCAL_BUILD_TESTS)
   add_test(NAME accuracy_study_quick
     COMMAND ${CMAKE_COMMAND}

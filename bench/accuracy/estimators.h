@@ -1,0 +1,57 @@
+// The estimators the accuracy study compares, each run on one trial's data
+// through the library's public API.
+//
+// Sensitivities of the closed forms: eqs 10-11 scale M so that the
+// calibrated field has magnitude A_min in raw units. Their M = diag(m) is
+// rescaled so that the mean of |M (b_i - o)|^2 over the data, less the
+// noise's share, equals the known F^2 (the norm-only fit with F known uses
+// the same information; see estimators.cc, RescaleToField), and the
+// relative sensitivities, which need no scale, are reported beside.
+#ifndef MAGCAL_BENCH_ACCURACY_ESTIMATORS_H_
+#define MAGCAL_BENCH_ACCURACY_ESTIMATORS_H_
+
+#include <string>
+#include <vector>
+
+#include "magcal/calibration.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal::accuracy {
+
+// The Cramer-Rao bound an estimator is measured against: known-angle for
+// the estimators that use turntable data, norm-only for the others.
+enum class BoundKind { kNormOnly, kKnownAngle };
+const char* ToString(BoundKind b);  // "norm_only", "known_angle"
+
+struct StudyContext {
+  double field_magnitude = 48.5;  // F, known to every estimator
+};
+
+struct EstimatorOutput {
+  bool ok = false;
+  Calibration calibration;
+};
+
+// The rotation of M an estimator cannot see and fixes by convention
+// (MATH.md section 4): the norm-only estimators' gauge. kNone: the estimate
+// claims the full M (the closed forms, in fixture axes; the known-angle fit).
+enum class HeadingGauge { kNone, kUpperTriangular, kSymmetric };
+
+struct Estimator {
+  const char* name;
+  bool (*applicable)(DataKind kind);
+  BoundKind reference;              // the bound its efficiency is against
+  bool estimates_nonorthogonality;  // false: assumes orthogonal axes
+  HeadingGauge gauge;               // see HeadingGauge
+  EstimatorOutput (*estimate)(const Dataset& data, const StudyContext& context);
+};
+
+// Every estimator, in the study's order (the order of the output rows).
+const std::vector<Estimator>& AllEstimators();
+
+// The estimator called `name`, or nullptr.
+const Estimator* FindEstimator(const std::string& name);
+
+}  // namespace magcal::accuracy
+
+#endif  // MAGCAL_BENCH_ACCURACY_ESTIMATORS_H_

@@ -1,0 +1,118 @@
+#include "accuracy/scenarios.h"
+
+#include <Eigen/Geometry>
+#include <random>
+
+namespace magcal::accuracy {
+namespace {
+
+// Offsets of a few uT, scale factors that differ by several percent.
+SensorModel OrthogonalSensor() {
+  SensorModel s;
+  s.w = Eigen::Vector3d(1.0731, 0.9418, 1.1123).asDiagonal();
+  s.offset << 3.719, -1.284, 0.4517;
+  return s;
+}
+
+// The same with about 1 deg of non-orthogonality and misalignment: rows of
+// W tilted by 5-10 mrad (neither triangular nor symmetric).
+SensorModel NonOrthogonalSensor() {
+  SensorModel s = OrthogonalSensor();
+  Eigen::Matrix3d n;
+  // clang-format off
+  n << 1.0, 0.0087, -0.0061,
+       0.0094, 1.0, 0.0072,
+       -0.0053, 0.0101, 1.0;
+  // clang-format on
+  s.w = s.w * n;
+  return s;
+}
+
+}  // namespace
+
+std::vector<Scenario> AllScenarios() {
+  std::vector<Scenario> v;
+  auto add = [&](const char* name, const char* description, SensorModel sensor,
+                 double azimuth_deg, double sweep_deg, DataKind kind) {
+    Scenario s;
+    s.name = name;
+    s.description = description;
+    s.sensor = sensor;
+    s.field.axis_azimuth_deg = azimuth_deg;
+    s.sweep_deg = sweep_deg;
+    s.kind = kind;
+    v.push_back(s);
+  };
+  add("seed", "3 x 360 deg, axis east-west, orthogonal sensor",
+      OrthogonalSensor(), 90.0, 360.0, DataKind::kTurntable);
+  add("sweep450",
+      "3 x 450 deg (the paper's own sweeps), axis east-west, orthogonal sensor",
+      OrthogonalSensor(), 90.0, 450.0, DataKind::kTurntable);
+  add("nonorth1", "3 x 360 deg, axis east-west, ~1 deg non-orthogonality",
+      NonOrthogonalSensor(), 90.0, 360.0, DataKind::kTurntable);
+  add("axis45", "3 x 360 deg, axis 45 deg from north, ~1 deg non-orthogonality",
+      NonOrthogonalSensor(), 45.0, 360.0, DataKind::kTurntable);
+  add("axis_ns", "3 x 360 deg, axis north-south, ~1 deg non-orthogonality",
+      NonOrthogonalSensor(), 0.0, 360.0, DataKind::kTurntable);
+  add("free",
+      "free rotation, uniformly random orientations, as many samples, ~1 deg "
+      "non-orthogonality",
+      NonOrthogonalSensor(), 90.0, 360.0, DataKind::kFreeRotation);
+  return v;
+}
+
+Dataset CleanDesign(const Scenario& s, int samples_per_step) {
+  if (s.kind == DataKind::kFreeRotation) {
+    SensorModel clean = s.sensor;
+    clean.noise.setZero();
+    // As many samples as the turntable design has.
+    const int count =
+        3 * static_cast<int>(std::lround(s.sweep_deg)) * samples_per_step;
+    return SimulateFreeRotation(clean, s.field.magnitude, count, 0x5eed);
+  }
+  SimulatorOptions sim;
+  sim.sensor = s.sensor;
+  sim.sensor.noise.setZero();
+  sim.field = s.field;
+  sim.sweep_deg = s.sweep_deg;
+  sim.samples_per_step = 1;
+  Dataset d = SimulateTurntable(sim);
+  for (Step& step : d.steps) step.count = samples_per_step;
+  return d;
+}
+
+Dataset NoisyCopy(const Dataset& clean, double sigma_sample,
+                  int samples_per_step, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Dataset d = clean;
+  const double sigma_step =
+      sigma_sample / std::sqrt(static_cast<double>(samples_per_step));
+  for (Step& s : d.steps) {
+    for (int j = 0; j < 3; ++j) s.mean(j) += sigma_step * normal(rng);
+    s.stddev = Eigen::Vector3d::Constant(sigma_sample);
+  }
+  for (Sample& s : d.samples) {
+    for (int j = 0; j < 3; ++j) s.b(j) += sigma_sample * normal(rng);
+  }
+  return d;
+}
+
+HeadingSwing MakeSwing(const Scenario& s) {
+  HeadingSwing swing;
+  const double inc = s.field.inclination_deg * kDegToRad;
+  // Field in north-east-down axes.
+  const Eigen::Vector3d f_ned =
+      s.field.magnitude * Eigen::Vector3d(std::cos(inc), 0.0, std::sin(inc));
+  for (int i = 0; i < 360; ++i) {
+    const double psi = i * kDegToRad;
+    // Body axes turned by psi about down: B_body = Rz(-psi) f_ned.
+    const Eigen::Vector3d b_body =
+        Eigen::AngleAxisd(-psi, Eigen::Vector3d::UnitZ()) * f_ned;
+    swing.readings.push_back(s.sensor.w * b_body + s.sensor.offset);
+    swing.heading_rad.push_back(std::atan2(-b_body(1), b_body(0)));
+  }
+  return swing;
+}
+
+}  // namespace magcal::accuracy
