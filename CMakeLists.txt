@@ -14,12 +14,19 @@ option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_BENCH "Build the benchmarks" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_FUZZ "Build libFuzzer targets (clang only)" OFF)
+# The install rules (library, headers, package config, program). Off as a
+# subproject: the parent usually links magcal into its own targets and
+# installs those; a parent that ships magcal itself (e.g. shared) turns it on.
+option(MAGCAL_INSTALL "Install magcal and its CMake package"
+       ${MAGCAL_MASTER_PROJECT})
 
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+# A parent project's build type and output directories are its own.
+if(MAGCAL_MASTER_PROJECT)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 endif()
-
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres 2.0 REQUIRED)
@@ -29,11 +36,15 @@ include(GNUInstallDirs)
 file(GLOB MAGCAL_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/internal/*.cc)
+# Static by default; shared (libmagcal.so) with BUILD_SHARED_LIBS=ON.
 add_library(magcal ${MAGCAL_SOURCES})
 add_library(magcal::magcal ALIAS magcal)
 target_compile_features(magcal PUBLIC cxx_std_17)
 set_target_properties(magcal PROPERTIES CXX_EXTENSIONS OFF
-                                        POSITION_INDEPENDENT_CODE ON)
+                                        POSITION_INDEPENDENT_CODE ON
+                                        VERSION ${PROJECT_VERSION}
+                                        SOVERSION ${PROJECT_VERSION_MAJOR})
+get_target_property(MAGCAL_LIBRARY_TYPE magcal TYPE)
 target_include_directories(magcal
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -44,23 +55,32 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(magcal PRIVATE -Wall -Wextra)
 endif()
 
-install(TARGETS magcal EXPORT magcalTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT magcalTargets NAMESPACE magcal::
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
-include(CMakePackageConfigHelpers)
-configure_package_config_file(cmake/magcalConfig.cmake.in
-  ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
-write_basic_package_version_file(
-  ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
-  COMPATIBILITY SameMajorVersion)
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
-              ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+if(MAGCAL_INSTALL)
+  install(TARGETS magcal EXPORT magcalTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT magcalTargets NAMESPACE magcal::
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+  # The package config finds Ceres and Threads only for a static magcal,
+  # whose link line needs them; a shared one hides them.
+  if(MAGCAL_LIBRARY_TYPE STREQUAL "STATIC_LIBRARY")
+    set(MAGCAL_STATIC ON)
+  else()
+    set(MAGCAL_STATIC OFF)
+  endif()
+  include(CMakePackageConfigHelpers)
+  configure_package_config_file(cmake/magcalConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+  write_basic_package_version_file(
+    ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
+    COMPATIBILITY SameMajorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/magcalConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/magcalConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
+endif()
 
 if(MAGCAL_BUILD_CLI)
   find_package(nlohmann_json 3 REQUIRED)
@@ -77,7 +97,17 @@ if(MAGCAL_BUILD_CLI)
   add_executable(magcal_program src/cli/main.cc)
   set_target_properties(magcal_program PROPERTIES OUTPUT_NAME magcal)
   target_link_libraries(magcal_program PRIVATE magcal_cli)
-  install(TARGETS magcal_program RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(MAGCAL_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+    # Installed, the program finds libmagcal beside it, wherever the prefix
+    # is (the build tree's RPATH is CMake's default).
+    file(RELATIVE_PATH MAGCAL_BIN_TO_LIB ${CMAKE_INSTALL_FULL_BINDIR}
+                                         ${CMAKE_INSTALL_FULL_LIBDIR})
+    set_target_properties(magcal_program PROPERTIES
+      INSTALL_RPATH "$ORIGIN/${MAGCAL_BIN_TO_LIB}")
+  endif()
+  if(MAGCAL_INSTALL)
+    install(TARGETS magcal_program RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
 endif()
 
 if(MAGCAL_BUILD_TESTS)

@@ -13,8 +13,14 @@ if(TARGET magcal_cli)
 endif()
 target_include_directories(magcal_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                                 ${PROJECT_SOURCE_DIR}/src)
-get_filename_component(MAGCAL_SHARED_DATA_DIR
+# The real recordings (never copied into the project); the tests that read
+# them skip where the folder is absent.
+get_filename_component(MAGCAL_DEFAULT_DATA_DIR
   ${PROJECT_SOURCE_DIR}/../shared/data ABSOLUTE)
+set(MAGCAL_DATA_DIR ${MAGCAL_DEFAULT_DATA_DIR} CACHE PATH
+    "The folder of real recordings the tests read")
+get_filename_component(MAGCAL_SHARED_DATA_DIR ${MAGCAL_DATA_DIR} ABSOLUTE
+                       BASE_DIR ${PROJECT_SOURCE_DIR})
 target_compile_definitions(magcal_tests PRIVATE
   MAGCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   MAGCAL_SHARED_DATA_DIR="${MAGCAL_SHARED_DATA_DIR}"
@@ -24,11 +30,46 @@ gtest_discover_tests(magcal_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 600)
 
 # The installed package, consumed with find_package(magcal) by a tiny
-# project: install to a staging prefix, configure, build and run it.
-add_test(NAME consumer_find_package
-  COMMAND ${CMAKE_COMMAND}
-    -DMAGCAL_BINARY_DIR=${PROJECT_BINARY_DIR}
-    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
-    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+# project (tests/consumer): install this build to a staging prefix,
+# configure, build and run the consumer (and, if installed, the program).
+if(MAGCAL_INSTALL)
+  add_test(NAME consumer_find_package
+    COMMAND ${CMAKE_COMMAND}
+      -DMODE=installed
+      -DMAGCAL_BINARY_DIR=${PROJECT_BINARY_DIR}
+      -DMAGCAL_LIBRARY_TYPE=${MAGCAL_LIBRARY_TYPE}
+      -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+  set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
+endif()
+
+# magcal as a subproject (tests/subproject: add_subdirectory of this source
+# tree), built shared: the parent's build type and output directory stay
+# its own, its program runs against libmagcal.so from the build tree; the
+# parent installs magcal to a staging prefix. Then the consumer is built
+# against that shared package with Ceres unfindable: it needs Eigen only.
+# One more compile of the library (a few minutes on two cores), shared by
+# both tests through the fixture.
+set(MAGCAL_SUBPROJECT_ARGS
+  -DMAGCAL_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+  -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+  -DSUBPROJECT_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/subproject
+  -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/subproject
+  -DGENERATOR=${CMAKE_GENERATOR}
+  -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+  -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM})
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  list(APPEND MAGCAL_SUBPROJECT_ARGS
+    -DCXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
+add_test(NAME subproject_shared
+  COMMAND ${CMAKE_COMMAND} -DMODE=subproject ${MAGCAL_SUBPROJECT_ARGS}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
-set_tests_properties(consumer_find_package PROPERTIES TIMEOUT 900)
+add_test(NAME consumer_find_package_shared
+  COMMAND ${CMAKE_COMMAND} -DMODE=shared ${MAGCAL_SUBPROJECT_ARGS}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.cmake)
+set_tests_properties(subproject_shared PROPERTIES TIMEOUT 1800
+  FIXTURES_SETUP magcal_shared_package)
+set_tests_properties(consumer_find_package_shared PROPERTIES TIMEOUT 900
+  FIXTURES_REQUIRED magcal_shared_package)
