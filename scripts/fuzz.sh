@@ -13,7 +13,7 @@
 #       tests/test_hostile_input.cc (the FuzzCorpus tests read that folder).
 #   scripts/fuzz.sh --ci [RUNS_PER_TARGET]
 #       Reproducible (.ci/run): a fixed seed ($FUZZ_SEED, default 1), the
-#       committed corpus plus a bounded number of new inputs (default 3000,
+#       committed corpus plus a bounded number of new inputs (default 20000,
 #       or $FUZZ_RUNS), from a fresh output folder, so that the same commit
 #       gives the same result.
 set -euo pipefail
@@ -25,7 +25,7 @@ if [ "${1:-}" = --ci ]; then
   shift
 fi
 seconds="${1:-${FUZZ_SECONDS:-60}}"
-runs="${1:-${FUZZ_RUNS:-3000}}"
+runs="${1:-${FUZZ_RUNS:-20000}}"
 seed="${FUZZ_SEED:-1}"
 build=build-fuzz
 jobs="$(nproc)"

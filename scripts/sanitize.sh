@@ -33,6 +33,6 @@ cmake --build "$build" -j"$jobs"
 # pass a test by failing.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-abort_on_error=1:halt_on_error=1:print_stacktrace=1}"
-# The find_package consumer test links the instrumented static library into
+# The find_package consumer tests (and the shared subproject build they use) link the instrumented static library into
 # an uninstrumented program, which cannot link; it runs in the normal build.
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -E '^consumer_find_package$'
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E '^(consumer_find_package|consumer_find_package_shared|subproject_shared)$'
