@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <random>
@@ -10,6 +11,23 @@
 #include <stdexcept>
 
 namespace magcal::cli {
+
+void RefuseOverwritingInputs(
+    const std::vector<std::string>& inputs,
+    const std::vector<std::pair<std::string, std::string>>& outputs) {
+  namespace fs = std::filesystem;
+  for (const auto& [option, path] : outputs) {
+    if (path.empty() || path == "-") continue;
+    for (const std::string& input : inputs) {
+      std::error_code ec;
+      const bool same = path == input || fs::equivalent(path, input, ec);
+      if (same) {
+        throw CLI::ValidationError(option + " " + path + " names the input file " +
+                                   input + ": it would be overwritten (nothing written)");
+      }
+    }
+  }
+}
 
 void WriteFileAtomic(const std::string& path, const std::string& content) {
   if (path == "-") {

@@ -4,6 +4,8 @@
 
 #include <array>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -15,6 +17,15 @@ namespace magcal::cli {
 // in the same folder that is renamed into place, so that a failure leaves no
 // partial file. Throws std::runtime_error naming the path on failure.
 void WriteFileAtomic(const std::string& path, const std::string& content);
+
+// Refuses (CLI::ValidationError, exit status 2, before anything is read or
+// written) an output that names one of the inputs: the same path, or another
+// path or link to the same file (same device and inode). `outputs` pairs the
+// option's name ("--json") with its path; "-" (standard output) and empty
+// paths are skipped, and so are outputs that do not exist yet.
+void RefuseOverwritingInputs(
+    const std::vector<std::string>& inputs,
+    const std::vector<std::pair<std::string, std::string>>& outputs);
 
 // Options shared by the commands that read a CSV file (--columns,
 // --skip-lines, --skip-rows).
