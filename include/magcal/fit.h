@@ -140,9 +140,9 @@ struct FitOptions {
   // bootstrap_max_iterations (it starts at the estimate; one that needs
   // more counts as failed). So no call runs more than
   // iteration_budget + bias_replicates * bootstrap_max_iterations
-  // iterations (400 + 32 * 20 = 1040 with the defaults).
+  // iterations (200 + 32 * 20 = 840 with the defaults).
   int max_iterations = 100;
-  int iteration_budget = 400;
+  int iteration_budget = 200;
   int bootstrap_max_iterations = 20;
   double function_tolerance = 1e-12;
   double gradient_tolerance = 1e-14;
