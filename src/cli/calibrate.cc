@@ -1,161 +1,78 @@
 #include "cli/calibrate.h"
 
-#include <cstdio>
-#include <sstream>
-
-#include "cli/nonlinearity_json.h"
-#include "cli/turntable_json.h"
-#include "magcal/closed_form.h"
+#include "cli/json_view.h"
+#include "cli/text_view.h"
 
 namespace magcal::cli {
 namespace {
 
-nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
-  nlohmann::json j;
-  j["additive"] = ToJson(r.additive);
-  j["multiplicative"] = ToJson(r.multiplicative);
-  nlohmann::json sweeps = nlohmann::json::object();
-  for (const SweepConstants& s : r.sweeps) {
-    sweeps[ToString(s.sweep)] = {{"offset", ToJson(s.offset)},
-                                 {"amplitude", ToJson(s.amplitude)},
-                                 {"steps", s.steps},
-                                 {"span_deg", s.span_deg}};
-  }
-  j["sweeps"] = sweeps;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(r.failure);
-  return j;
+// An option whose text names a value of an enum: checked and converted by
+// `from_string` (the enum's FromString), `names` listed in the help.
+template <typename Enum, typename Text>
+CLI::Option* AddEnumOption(CLI::App* cmd, const std::string& name, Enum* value,
+                           bool (*from_string)(Text, Enum*),
+                           const std::string& names, const std::string& help) {
+  CLI::Validator check(
+      [from_string, names](std::string& text) {
+        Enum e;
+        return from_string(text.c_str(), &e)
+                   ? std::string()
+                   : "'" + text + "' is not one of " + names;
+      },
+      names);
+  return cmd
+      ->add_option_function<std::string>(
+          name,
+          [value, from_string](const std::string& text) {
+            from_string(text.c_str(), value);
+          },
+          help)
+      ->check(check)
+      ->option_text(names);
 }
 
-void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
-  out << "Closed form, " << ToString(r.method)
-      << (r.method == ClosedFormMethod::kLiteral
-              ? " (eqs 6-11 as written; amplitude = RMS about the mean)\n"
-              : " (least-squares sine fit per sweep; amplitude = A)\n");
-  if (!r.ok()) {
-    out << "  failed: " << r.failure << "\n";
-    return;
-  }
-  out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
-  for (const SweepConstants& s : r.sweeps) {
-    out << "  " << ToString(s.sweep) << "     " << FormatVector(s.offset) << "  "
-        << FormatVector(s.amplitude) << "   (" << s.steps << " steps, "
-        << s.span_deg << " deg)\n";
-  }
-  out << "  additive constants b0 (eq 8)      " << FormatVector(r.additive) << "\n";
-  out << "  multiplicative constants m (eq 11)" << FormatVector(r.multiplicative) << "\n";
-}
-
-void CalibrationReport(const Calibration& c, const std::string& method,
-                       std::ostream& out) {
-  out << "Calibration B = M (b - o) = M b + b0, from " << method << "\n";
-  for (int i = 0; i < 3; ++i) {
-    out << (i == 0 ? "  M  " : "     ") << FormatVector(c.matrix.row(i).transpose())
-        << "\n";
-  }
-  out << "  o  " << FormatVector(c.offset) << "\n";
-  out << "  b0 " << FormatVector(c.Bias()) << "   (b0 = -M o; the paper's eq 8 "
-      << "prints -o)\n";
+bool MethodFromString(const char* text, CalibrationMethod* method) {
+  return CalibrationMethodFromString(text, method);
 }
 
 }  // namespace
 
-std::string FormatVector(const Eigen::Vector3d& v, const char* format) {
-  std::string s;
-  char buf[64];
-  for (int j = 0; j < 3; ++j) {
-    std::snprintf(buf, sizeof buf, format, v(j));
-    s += buf;
-  }
-  return s;
-}
-
-nlohmann::json CalibrationJson(const Calibration& c) {
-  return {{"matrix", ToJson(c.matrix)},
-          {"offset", ToJson(c.offset)},
-          {"bias", ToJson(c.Bias())}};
-}
-
-nlohmann::json ToJson(const Eigen::Vector3d& v) {
-  return nlohmann::json::array({v(0), v(1), v(2)});
-}
-
-nlohmann::json ToJson(const Eigen::Matrix3d& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) {
-    rows.push_back(nlohmann::json::array({m(i, 0), m(i, 1), m(i, 2)}));
-  }
-  return rows;
-}
-
 CalibrateOutput RunCalibrate(const Dataset& data,
                              const CalibrateOptions& options) {
   CalibrateOutput out;
-  nlohmann::json& j = out.json;
-  std::ostringstream report;
-  nlohmann::json warnings = nlohmann::json::array();
-  for (const std::string& w : data.warnings) warnings.push_back(w);
-
-  report << "magcal calibrate: " << data.source << "\n"
-         << "  " << ToString(data.kind) << " data, " << data.SampleCount()
-         << " samples";
-  if (data.kind == DataKind::kTurntable) {
-    report << " in " << data.steps.size() << " steps, sweeps";
-    for (Sweep k : data.SweepsPresent()) report << " " << ToString(k);
-  }
-  report << "\n\n";
-
-  Calibration calibration;
-  std::string method = "none";
-  if (data.kind == DataKind::kTurntable) {
-    const ClosedFormResult literal =
-        ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-    const ClosedFormResult sine =
-        ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-    j["closed_form"]["literal"] = ClosedFormJson(literal);
-    j["closed_form"]["sine_fit"] = ClosedFormJson(sine);
-    ClosedFormReport(literal, report);
-    report << "\n";
-    ClosedFormReport(sine, report);
-    report << "\n";
-    for (const std::string& w : literal.warnings) warnings.push_back("literal: " + w);
-    for (const std::string& w : sine.warnings) warnings.push_back("sine_fit: " + w);
-    if (options.method == "literal" && literal.ok()) {
-      calibration = literal.calibration;
-      method = "literal";
-    } else if (sine.ok()) {
-      calibration = sine.calibration;
-      method = "sine_fit";
-    } else {
-      warnings.push_back("no closed-form calibration: " + sine.failure);
-    }
-  } else if (options.method == "sine_fit" || options.method == "literal") {
-    warnings.push_back(
-        "free-rotation data: the closed form needs turntable sweeps");
-  }
-  RunFitEstimators(data, options, &j, report, &warnings, &calibration, &method);
-  if (options.method == "turntable" || options.method == "all") {
-    TurntableFitOptions t;
-    t.field_magnitude = options.field_magnitude;
-    t.reverse_angles = options.reverse_angles;
-    Calibration known_angle;
-    if (AddTurntableFit(data, t, &j, &warnings, report, &known_angle)) {
-      calibration = known_angle;
-      method = "turntable";
-    }
-  }
-  j["calibration"] = CalibrationJson(calibration);
-  j["calibration"]["method"] = method;
-  std::ostringstream nonlinearity_report;  // issue 4: circles, sphere, noise
-  AddNonlinearity(data, calibration, method, &j, &warnings, nonlinearity_report);
-  j["warnings"] = warnings;
-  if (method != "none") CalibrationReport(calibration, method, report);
-  report << nonlinearity_report.str();
-  if (!warnings.empty()) {
-    report << "\nWarnings:\n";
-    for (const auto& w : warnings) report << "  - " << w.get<std::string>() << "\n";
-  }
-  out.report = report.str();
+  out.results = Calibrate(data, options);
+  out.json = ToJson(out.results);
+  out.report = TextReport(data, out.results);
   return out;
+}
+
+void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
+  AddEnumOption(cmd, "--method", &options->method, MethodFromString,
+                "sine_fit|literal|ellipsoid|fit|turntable|all",
+                "Estimator for 'calibration': sine_fit, literal (closed "
+                "forms, turntable data), ellipsoid (algebraic), fit "
+                "(nonlinear least squares under |B| = F), turntable (the "
+                "known-angle fit: all 12 parameters, misalignment included), "
+                "all (default: fit)");
+  AddEnumOption(cmd, "--gauge", &options->gauge, GaugeFromString,
+                "triangular|symmetric",
+                "Form of M: triangular (upper, default) or symmetric "
+                "(as MATLAB magcal, PX4, Magneto)");
+  cmd->add_option("--field", options->field_magnitude,
+                  "Local field magnitude F in output units; omitted: F = 1 "
+                  "(relative)")
+      ->check(CLI::PositiveNumber);
+  AddEnumOption(cmd, "--robust", &options->robust, RobustLossFromString,
+                "none|huber|cauchy",
+                "Robust loss against disturbances: none, huber, cauchy");
+  AddEnumOption(cmd, "--bias-correction", &options->bias_correction,
+                BiasCorrectionFromString, "auto|bootstrap|none",
+                "The fit's second-order noise bias: auto (remove it by a "
+                "bootstrap where the noise makes it matter), bootstrap "
+                "(always), none");
+  cmd->add_flag("--reverse-angles", options->reverse_angles,
+                "The table turns the other way round (angles -> -angles) for "
+                "the known-angle fit");
 }
 
 }  // namespace magcal::cli

@@ -6,7 +6,7 @@
 #include <memory>
 #include <sstream>
 
-#include "cli/calibrate.h"
+#include "cli/format.h"
 #include "cli/commands.h"
 #include "cli/io.h"
 #include "magcal/allan.h"
@@ -80,9 +80,7 @@ std::string Report(const AllanResult& r, const std::string& source,
   out << buf;
   out << "  minimum of oadev at tau_s:";
   for (int j = 0; j < 3; ++j) {
-    std::snprintf(buf, sizeof buf, " %.5g",
-                  r.tau_s[static_cast<std::size_t>(r.index_at_min(j))]);
-    out << buf;
+    out << Fmt(" %.5g", r.tau_s[static_cast<std::size_t>(r.index_at_min(j))]);
   }
   out << "\n  recommended samples per step (minimum of the summed variance): "
       << r.recommended_samples_per_step;

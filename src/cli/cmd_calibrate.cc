@@ -4,7 +4,7 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
-#include "cli/fit_json.h"
+#include "cli/html_report.h"
 #include "cli/io.h"
 #include "magcal/csv.h"
 
@@ -31,18 +31,17 @@ Runner AddCalibrateCommand(CLI::App& app) {
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
   cmd->add_option("--report", args->report_dir,
                   "Also write the report (figures and HTML page) to this folder");
-  cmd->add_flag("--reverse-angles", args->options.reverse_angles,
-                "The table turns the other way round (angles -> -angles) for "
-                "the known-angle fit");
   AddInputOptions(cmd, &args->input_options);
   AddReportOptions(cmd, &args->report);
-  AddFitOptions(cmd, &args->options);
+  AddCalibrateOptions(cmd, &args->options);
   return [args]() {
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);
-    const CalibrateOutput out = RunCalibrate(data, args->options);
+    CalibrateOptions options = args->options;
+    if (!args->report_dir.empty()) ReadStaticRecord(args->report, read, &options);
+    const CalibrateOutput out = RunCalibrate(data, options);
     if (!args->report_dir.empty()) {
-      RunReport(data, out.json, args->report_dir, args->report, read);
+      RunReport(data, out.results, args->report_dir, args->report);
     }
     const bool json_to_stdout = args->json_path == "-";
     if (!args->json_path.empty()) {

@@ -4,9 +4,8 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
-#include "cli/fit_json.h"
 #include "cli/io.h"
-#include "cli/report.h"
+#include "cli/html_report.h"
 #include "magcal/csv.h"
 
 namespace magcal::cli {
@@ -20,24 +19,26 @@ void AddReportOptions(CLI::App* cmd, ReportCommandOptions* o) {
       ->capture_default_str();
 }
 
-ReportFiles RunReport(const Dataset& data, const nlohmann::json& result,
-                      const std::string& dir, const ReportCommandOptions& o,
-                      const ReadOptions& read) {
+void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
+                      CalibrateOptions* options) {
+  if (o.static_file.empty()) return;
+  if (!(o.rate_hz > 0)) {
+    throw CLI::ValidationError("--static", "needs --rate HZ");
+  }
+  ReadOptions r = read;
+  r.skip_rows = 0;
+  const Dataset record = ReadCsv(o.static_file, r);
+  for (const Sample& s : record.samples) options->static_record.push_back(s.b);
+  for (const Step& s : record.steps) options->static_record.push_back(s.mean);
+  options->static_rate_hz = o.rate_hz;
+}
+
+ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
+                      const std::string& dir, const ReportCommandOptions& o) {
   ReportOptions options;
   options.out_dir = dir;
   options.gnuplot = o.gnuplot;
-  if (!o.static_file.empty()) {
-    if (!(o.rate_hz > 0)) {
-      throw CLI::ValidationError("--static", "needs --rate HZ");
-    }
-    ReadOptions r = read;
-    r.skip_rows = 0;
-    const Dataset record = ReadCsv(o.static_file, r);
-    for (const Sample& s : record.samples) options.static_record.push_back(s.b);
-    for (const Step& s : record.steps) options.static_record.push_back(s.mean);
-    options.static_rate_hz = o.rate_hz;
-  }
-  const ReportFiles files = WriteReport(data, result, options);
+  const ReportFiles files = WriteReport(data, results, options);
   std::cerr << "report: " << files.page << " (" << files.figures.size()
             << " figures)\n";
   if (!files.figures_drawn) std::cerr << "report: " << files.note << "\n";
@@ -61,15 +62,14 @@ Runner AddReportCommand(CLI::App& app) {
   cmd->add_option("-o,--output", args->out_dir, "Report folder")->required();
   AddInputOptions(cmd, &args->input_options);
   AddReportOptions(cmd, &args->report);
-  AddFitOptions(cmd, &args->options);
-  cmd->add_flag("--reverse-angles", args->options.reverse_angles,
-                "The table turns the other way round (angles -> -angles) for "
-                "the known-angle fit");
+  AddCalibrateOptions(cmd, &args->options);
   return [args]() {
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);
-    const CalibrateOutput out = RunCalibrate(data, args->options);
-    RunReport(data, out.json, args->out_dir, args->report, read);
+    CalibrateOptions options = args->options;
+    ReadStaticRecord(args->report, read, &options);
+    const CalibrateResults results = Calibrate(data, options);
+    RunReport(data, results, args->out_dir, args->report);
     return 0;
   };
 }

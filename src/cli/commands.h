@@ -9,7 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "cli/report.h"
+#include "cli/html_report.h"
 
 namespace magcal::cli {
 

@@ -1,14 +1,14 @@
 // The calibration report: figures like the paper's (drawn by gnuplot) and one
-// HTML page with the tables of constants, warnings and failure reasons.
-#ifndef MAGCAL_CLI_REPORT_H_
-#define MAGCAL_CLI_REPORT_H_
+// HTML page with the tables of constants, warnings and failure reasons, a
+// pure view of the pipeline's results.
+#ifndef MAGCAL_CLI_HTML_REPORT_H_
+#define MAGCAL_CLI_HTML_REPORT_H_
 
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "magcal/csv.h"
+#include "magcal/pipeline.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal::cli {
@@ -17,10 +17,6 @@ struct ReportOptions {
   std::string out_dir;           // created if absent
   std::string gnuplot = "gnuplot";  // the program that draws the figures
   bool draw_figures = true;      // false: write data, scripts and page only
-  // A static record (samples in time order) and its rate, for the Allan
-  // deviation figure; empty = no such figure.
-  std::vector<Eigen::Vector3d> static_record;
-  double static_rate_hz = 0.0;
 };
 
 struct ReportFiles {
@@ -31,10 +27,11 @@ struct ReportFiles {
   std::string note;                  // why not, and how to get them
 };
 
-// Writes the report of `data` calibrated as `result` (the JSON of
-// RunCalibrate) into options.out_dir. Every file is written to a temporary
-// name and renamed. Throws std::runtime_error when DIR cannot be written.
-ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
+// Writes the report of `data` calibrated as `results` (of Calibrate; the
+// Allan deviation figure where results.allan is present) into
+// options.out_dir. Every file is written to a temporary name and renamed.
+// Throws std::runtime_error when DIR cannot be written.
+ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
                         const ReportOptions& options);
 
 // The command-line options of a report (`magcal report`, `calibrate
@@ -45,14 +42,19 @@ struct ReportCommandOptions {
   std::string gnuplot = "gnuplot";
 };
 
-// Reads the static record if any and writes the report; prints where to.
-ReportFiles RunReport(const Dataset& data, const nlohmann::json& result,
-                      const std::string& dir, const ReportCommandOptions& options,
-                      const ReadOptions& read);
+// Reads the static record of --static/--rate, if any, into
+// options->static_record and options->static_rate_hz (before Calibrate).
+// Throws CLI::ValidationError for --static without --rate.
+void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& read,
+                      CalibrateOptions* options);
+
+// Writes the report and prints where to.
+ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
+                      const std::string& dir, const ReportCommandOptions& options);
 
 // True when `gnuplot` runs and has the pngcairo terminal.
 bool GnuplotAvailable(const std::string& gnuplot);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_REPORT_H_
+#endif  // MAGCAL_CLI_HTML_REPORT_H_

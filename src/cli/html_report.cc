@@ -1,20 +1,20 @@
-#include "cli/report.h"
+#include "cli/html_report.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include <Eigen/Dense>
 
+#include "cli/format.h"
 #include "cli/io.h"
+#include "cli/json_view.h"
 #include "magcal/calibration.h"
-#include "magcal/allan.h"
-#include "magcal/closed_form.h"
-#include "magcal/nonlinearity.h"
 
 namespace magcal::cli {
 namespace {
@@ -24,17 +24,8 @@ constexpr double kDegToRad = M_PI / 180.0;
 // Free-rotation figures draw at most this many points.
 constexpr std::size_t kMaxPlotPoints = 20000;
 
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-
-std::string Short(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string Num(double v) { return Fmt("%.9g", v); }
+std::string Short(double v) { return Fmt("%.6g", v); }
 
 std::string Html(const std::string& s) {
   std::string out;
@@ -57,17 +48,6 @@ std::string Quote(const std::string& s) {
   return out + "'";
 }
 
-Calibration CalibrationFromJson(const nlohmann::json& result) {
-  Calibration c;
-  if (!result.contains("calibration")) return c;
-  const auto& j = result["calibration"];
-  for (int i = 0; i < 3; ++i) {
-    c.offset(i) = j.at("offset")[i].get<double>();
-    for (int k = 0; k < 3; ++k) c.matrix(i, k) = j.at("matrix")[i][k].get<double>();
-  }
-  return c;
-}
-
 struct Figure {
   std::string name;     // file stem: NAME.gp draws NAME.png
   std::string caption;  // under the figure on the page
@@ -79,6 +59,7 @@ const char* kChannel[3] = {"x", "y", "z"};
 
 void TurntableFigures(const Dataset& data, const Calibration& cal,
                       const NonlinearityResult& nonlinearity,
+                      const std::vector<SweepConstants>& sine_fits,
                       std::vector<std::pair<std::string, std::string>>* files,
                       std::vector<Figure>* figures) {
   std::ostringstream norm;
@@ -86,7 +67,10 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
   int step_index = 0;
   for (Sweep k : data.SweepsPresent()) {
     const std::vector<Step> steps = data.StepsOf(k);
-    const SweepConstants sine = SineFitSweepConstants(k, steps);
+    const SweepConstants* sine = nullptr;
+    for (const SweepConstants& x : sine_fits) {
+      if (x.sweep == k) sine = &x;
+    }
     int p = 0, q = 0;
     TurningAxes(k, &p, &q);
     std::vector<Eigen::Vector2d> pts;
@@ -100,7 +84,7 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
     for (const SweepNonlinearity& x : nonlinearity.sweeps) {
       if (x.sweep == k) nl = &x;
     }
-    if (nl == nullptr || !nl->circle.ok() ||
+    if (nl == nullptr || sine == nullptr || !nl->circle.ok() ||
         nl->circle.deviations.size() != steps.size()) {
       continue;  // no circle through this sweep: no figures of it
     }
@@ -115,8 +99,8 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
     for (std::size_t i = 0; i < steps.size(); ++i) {
       const Step& s = steps[i];
       const double t = s.angle_deg * kDegToRad;
-      const Eigen::Vector3d fit = sine.offset + sine.cos_coefficient * std::cos(t) +
-                                  sine.sin_coefficient * std::sin(t);
+      const Eigen::Vector3d fit = sine->offset + sine->cos_coefficient * std::cos(t) +
+                                  sine->sin_coefficient * std::sin(t);
       const Eigen::Vector3d comp = s.mean - cal.offset;
       const double dev = nl->circle.deviations[i];
       dat << Num(s.angle_deg);
@@ -242,16 +226,9 @@ void FreeRotationFigures(const Dataset& data, const Calibration& cal,
 }
 
 // The overlapping Allan deviation of the static record (the paper's Fig 8).
-void AllanFigure(const ReportOptions& options,
+void AllanFigure(const AllanResult& allan,
                  std::vector<std::pair<std::string, std::string>>* files,
                  std::vector<Figure>* figures) {
-  const auto& y = options.static_record;
-  if (y.size() < 16 || !(options.static_rate_hz > 0)) return;
-  Eigen::MatrixX3d samples(y.size(), 3);
-  for (std::size_t i = 0; i < y.size(); ++i) samples.row(i) = y[i].transpose();
-  AllanOptions allan_options;
-  allan_options.rate_hz = options.static_rate_hz;
-  const AllanResult allan = ComputeAllan(samples, allan_options);
   std::ostringstream dat;
   dat << "# tau_s oadev_x oadev_y oadev_z\n";
   for (std::size_t k = 0; k < allan.tau_s.size(); ++k) {
@@ -402,7 +379,7 @@ bool GnuplotAvailable(const std::string& gnuplot) {
   return std::system(cmd.c_str()) == 0;
 }
 
-ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
+ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
                         const ReportOptions& options) {
   if (options.out_dir.empty()) throw std::invalid_argument("WriteReport: no folder");
   const fs::path dir(options.out_dir);
@@ -411,15 +388,21 @@ ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
   if (!fs::is_directory(dir)) {
     throw std::runtime_error(options.out_dir + ": cannot create the report folder");
   }
-  const Calibration cal = CalibrationFromJson(result);
+  // Without a calibration the figures show the raw readings (the identity),
+  // as the JSON's calibration "none" does.
+  const Calibration cal =
+      results.calibration ? results.calibration->calibration : Calibration();
   std::vector<std::pair<std::string, std::string>> files;
   std::vector<Figure> figures;
   if (data.kind == DataKind::kTurntable) {
-    TurntableFigures(data, cal, AnalyzeNonlinearity(data, cal), &files, &figures);
+    const std::optional<NonlinearityResult>& nonlinearity =
+        results.calibration ? results.nonlinearity : results.uncalibrated_nonlinearity;
+    TurntableFigures(data, cal, nonlinearity ? *nonlinearity : NonlinearityResult(),
+                     results.sweep_sine_fits, &files, &figures);
   } else {
     FreeRotationFigures(data, cal, &files, &figures);
   }
-  AllanFigure(options, &files, &figures);
+  if (results.allan) AllanFigure(*results.allan, &files, &figures);
 
   ReportFiles out;
   for (const Figure& f : figures) {
@@ -459,7 +442,7 @@ ReportFiles WriteReport(const Dataset& data, const nlohmann::json& result,
                      "script in this folder.";
   }
   out.page = (dir / "index.html").string();
-  WriteFileAtomic(out.page, Page(data, result, figures, out));
+  WriteFileAtomic(out.page, Page(data, ToJson(results), figures, out));
   return out;
 }
 

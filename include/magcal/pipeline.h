@@ -1,0 +1,124 @@
+// The whole calibration of one dataset in one call: the closed forms, the
+// ellipsoid fit, the norm fit and the known-angle turntable fit as the
+// options ask, the choice of the calibration, and the diagnostics computed
+// with it (nonlinearity, noise, the Allan deviation of a static record).
+// Calibrate returns typed results only; the `magcal` program renders them as
+// JSON, text and an HTML page without computing anything more.
+#ifndef MAGCAL_PIPELINE_H_
+#define MAGCAL_PIPELINE_H_
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magcal/allan.h"
+#include "magcal/calibration.h"
+#include "magcal/closed_form.h"
+#include "magcal/ellipsoid_fit.h"
+#include "magcal/fit.h"
+#include "magcal/nonlinearity.h"
+#include "magcal/sweep_data.h"
+#include "magcal/turntable_fit.h"
+
+namespace magcal {
+
+// The estimator whose result becomes the calibration.
+enum class CalibrationMethod {
+  kFit,        // the norm fit (fit.h), default
+  kSineFit,    // the closed form with sine fits (turntable data)
+  kLiteral,    // the closed form of eqs 6-11 as written (turntable data)
+  kEllipsoid,  // the algebraic ellipsoid fit
+  kTurntable,  // the known-angle fit, with the norm fit beside it and as the
+               // fallback
+  kAll,        // every estimator; the known-angle fit's calibration where it
+               // is usable, else the norm fit's
+};
+// "fit", "sine_fit", "literal", "ellipsoid", "turntable", "all".
+const char* ToString(CalibrationMethod method);
+// False (and *method untouched) for any other text.
+bool CalibrationMethodFromString(const std::string& text,
+                                 CalibrationMethod* method);
+
+struct CalibrateOptions {
+  CalibrationMethod method = CalibrationMethod::kFit;
+  // The fits' gauge, field magnitude (0: unknown, F = 1), the norm fit's
+  // robust loss and second-order bias correction (fit.h: auto runs the
+  // bootstrap where the noise makes the bias matter).
+  Gauge gauge = Gauge::kUpperTriangular;
+  double field_magnitude = 0.0;
+  RobustLoss robust = RobustLoss::kNone;
+  BiasCorrection bias_correction = BiasCorrection::kAuto;
+  // The known-angle fit: the table turns the other way than MATH.md
+  // section 2.
+  bool reverse_angles = false;
+  // Threads of the norm fit (its bootstrap refits); 0: every core.
+  int num_threads = 0;
+  // A static record (samples in time order) and its rate: its Allan
+  // deviation is computed when it has at least 16 samples and the rate is
+  // positive.
+  std::vector<Eigen::Vector3d> static_record;
+  double static_rate_hz = 0.0;
+};
+
+// The calibration Calibrate chose, by which estimator and why.
+struct ChosenCalibration {
+  Calibration calibration;
+  // kSineFit, kLiteral, kEllipsoid, kFit or kTurntable (never kAll).
+  CalibrationMethod method = CalibrationMethod::kFit;
+  std::string reason;
+};
+
+struct CalibrateResults {
+  // The closed forms, on turntable data.
+  std::optional<ClosedFormResult> literal;
+  std::optional<ClosedFormResult> sine_fit;
+  // With method ellipsoid or all.
+  std::optional<EllipsoidFitResult> ellipsoid;
+  // With method fit, turntable or all.
+  std::optional<FitResult> fit;
+  // With method turntable or all. On free-rotation data the fit is not run:
+  // summary.status is kNotRun and summary.failure says why.
+  std::optional<TurntableFitResult> turntable;
+
+  // Absent when no estimator gave a usable calibration; then
+  // no_calibration_reason says why (the failures, in order).
+  std::optional<ChosenCalibration> calibration;
+  std::string no_calibration_reason;
+
+  // The circles and the sphere under the chosen calibration (absent
+  // without one).
+  std::optional<NonlinearityResult> nonlinearity;
+  // The pooled within-step noise, always computed (invalid without steps).
+  NoiseEstimate noise;
+  // The Allan deviation of options.static_record, when given.
+  std::optional<AllanResult> allan;
+
+  // What the report's figures of turntable data draw: the sine fit of each
+  // present sweep (x, y, z order; also where the closed form failed), and,
+  // without a calibration, the circles of the raw readings.
+  std::vector<SweepConstants> sweep_sine_fits;
+  std::optional<NonlinearityResult> uncalibrated_nonlinearity;
+
+  // The dataset's warnings, then each estimator's and the diagnostics',
+  // prefixed by their source ("fit: ", "turntable: ", ...).
+  std::vector<std::string> warnings;
+};
+
+// Runs the estimators options.method asks for on `data` and chooses the
+// calibration:
+//   turntable data: the sine-fit closed form (the literal one with method
+//     literal, where it succeeds);
+//   method ellipsoid: the ellipsoid fit where it succeeds;
+//   method fit, turntable, all: the norm fit where it succeeds;
+//   method turntable, all: the known-angle fit where it is usable;
+// each later success replacing the earlier one. Throws
+// std::invalid_argument for data or options the estimators reject (as they
+// do); an estimator that fails is a result, never an exception.
+CalibrateResults Calibrate(const Dataset& data,
+                           const CalibrateOptions& options = {});
+
+}  // namespace magcal
+
+#endif  // MAGCAL_PIPELINE_H_

@@ -1,0 +1,235 @@
+#include "cli/json_view.h"
+
+#include <cmath>
+#include <string>
+
+#include "cli/format.h"
+
+namespace magcal::cli {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+nlohmann::json Angles(const Eigen::Vector3d& rad) {
+  return {{"xy", rad(0) * kRadToDeg},
+          {"xz", rad(1) * kRadToDeg},
+          {"yz", rad(2) * kRadToDeg}};
+}
+
+// {x, y, z}, present sweeps only (NaN marks an absent sweep).
+nlohmann::json PerSweep(const Eigen::Vector3d& v) {
+  nlohmann::json j = nlohmann::json::object();
+  for (Sweep k : kAllSweeps) {
+    if (std::isfinite(v(SweepIndex(k)))) j[ToString(k)] = v(SweepIndex(k));
+  }
+  return j;
+}
+
+nlohmann::json ShapeJson(const ShapeDeviation& s, bool circle) {
+  nlohmann::json j;
+  j["status"] = ToString(s.status);
+  j["points"] = s.points;
+  if (!s.ok()) return j;
+  j["max_deviation"] = s.max_deviation;
+  j["max_deviation_percent"] = Number(s.max_deviation_percent);
+  j["rms_deviation"] = s.rms_deviation;
+  j["noise_floor"] = Number(s.noise_floor);
+  j["radial_noise"] = Number(s.radial_noise);
+  j["radius"] = s.radius;
+  j["centre"] = ToJson(s.centre);
+  j["iterations"] = s.iterations;
+  if (circle) {
+    j["angle_deg_at_max"] = Number(s.angle_deg_at_max);
+    j["polar_angle_deg_at_max"] = Number(s.polar_angle_deg_at_max);
+    // Orders 1..4 of d against the point's own polar angle (no table angle
+    // needed): 2 ellipse, 3 quadratic, 4 cubic (nonlinearity.h).
+    j["radial_harmonics"] = nlohmann::json::array(
+        {Number(s.radial_harmonics(0)), Number(s.radial_harmonics(1)),
+         Number(s.radial_harmonics(2)), Number(s.radial_harmonics(3))});
+  } else {
+    j["direction_at_max"] = ToJson(s.direction_at_max);
+  }
+  return j;
+}
+
+}  // namespace
+
+nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
+  nlohmann::json j;
+  j["additive"] = ToJson(r.additive);
+  j["multiplicative"] = ToJson(r.multiplicative);
+  nlohmann::json sweeps = nlohmann::json::object();
+  for (const SweepConstants& s : r.sweeps) {
+    sweeps[ToString(s.sweep)] = {{"offset", ToJson(s.offset)},
+                                 {"amplitude", ToJson(s.amplitude)},
+                                 {"steps", s.steps},
+                                 {"span_deg", s.span_deg}};
+  }
+  j["sweeps"] = sweeps;
+  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(r.failure);
+  return j;
+}
+
+nlohmann::json FitJson(const FitResult& r) {
+  nlohmann::json j = CalibrationJson(r.calibration);
+  j["field"] = r.field;
+  j["field_given"] = r.field_given;
+  j["gauge"] = ToString(r.gauge);
+  j["start"] = ToString(r.start_used);
+  j["sensitivity"] = ToJson(r.gauge_free.sensitivity);
+  j["nonorthogonality_deg"] = Angles(r.gauge_free.nonorthogonality_rad);
+  if (r.covariance_ok) {
+    j["offset_std"] = ToJson(r.offset_std);
+    j["sensitivity_std"] = ToJson(r.sensitivity_std);
+    j["nonorthogonality_std_deg"] = Angles(r.nonorthogonality_std_rad);
+  } else {
+    j["offset_std"] = nullptr;
+    j["sensitivity_std"] = nullptr;
+    j["nonorthogonality_std_deg"] = nullptr;
+  }
+  j["residual_rms"] = r.residual_rms;
+  j["residual_max"] = r.residual_max;
+  j["residual_rms_start"] = r.residual_rms_start;
+  j["residual_max_start"] = r.residual_max_start;
+  j["reduced_chi_square"] = r.reduced_chi_square;
+  j["weighted"] = r.weighted;
+  j["points"] = r.points;
+  j["coverage"] = r.coverage_ratio;
+  j["robust"] = ToString(r.loss);
+  j["discounted"] = r.discounted;
+  j["loss_scale"] = r.loss_scale;
+  j["bias_ratio"] = r.bias_ratio;
+  if (r.bias_corrected) {
+    j["bias_correction"] = {
+        {"method", "bootstrap"},
+        {"replicates", r.bias_replicates},
+        {"offset_bias", ToJson(r.estimated_bias.offset)},
+        {"sensitivity_bias", ToJson(r.estimated_bias.sensitivity)},
+        {"nonorthogonality_bias_deg", Angles(r.estimated_bias.nonorthogonality_rad)},
+        {"offset_std", ToJson(r.bootstrap_std.offset)},
+        {"sensitivity_std", ToJson(r.bootstrap_std.sensitivity)},
+        {"nonorthogonality_std_deg", Angles(r.bootstrap_std.nonorthogonality_rad)},
+        {"noise", ToJson(r.bootstrap_noise)},
+        {"noise_estimated", r.noise_estimated}};
+  } else {
+    j["bias_correction"] = nullptr;
+  }
+  j["iterations"] = r.summary.iterations;
+  j["bias_iterations"] = r.bias_iterations;
+  j["information_ratio"] = r.information_ratio;
+  j["converged"] = r.summary.converged;
+  j["termination"] = r.summary.termination;
+  j["failure"] = r.ok() ? nlohmann::json(nullptr)
+                        : nlohmann::json(ToString(r.summary.failure));
+  j["message"] = r.summary.message;
+  return j;
+}
+
+nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
+  nlohmann::json j = CalibrationJson(r.calibration);
+  const Calibration& c = r.calibration;
+  j["field"] = r.field;
+  j["field_given"] = r.field_given;
+  j["gauge"] = ToString(r.gauge);
+  const GaugeFreeParameters g = GaugeFree(c);
+  j["sensitivity"] = r.ok() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
+  j["nonorthogonality_deg"] =
+      r.ok() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
+  j["residual_rms"] = r.residual_rms;
+  j["residual_max"] = r.residual_max;
+  j["points"] = r.points;
+  j["coverage"] = r.coverage_ratio;
+  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
+  j["message"] = r.message;
+  return j;
+}
+
+nlohmann::json TurntableJson(const TurntableFitResult& r) {
+  const TurntableFitSummary& s = r.summary;
+  nlohmann::json j;
+  if (s.status == TurntableFitStatus::kNotRun) {
+    j["status"] = ToString(s.status);
+    j["failure"] = s.failure;
+    return j;
+  }
+  j["status"] = ToString(s.status);
+  j["failure"] =
+      s.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.failure);
+  j["matrix"] = ToJson(r.calibration.matrix);
+  j["sensor_matrix"] = ToJson(r.sensor_matrix);
+  j["offset"] = ToJson(r.offset);
+  j["bias"] = ToJson(r.calibration.Bias());
+  j["offset_std"] = ToJson(r.offset_std);
+  j["sensitivity"] = ToJson(r.gauge_free.sensitivity);
+  j["sensitivity_std"] = ToJson(r.sensitivity_std);
+  j["misalignment_deg"] = Numbers(r.misalignment_deg);
+  j["misalignment_std_deg"] = ToJson(r.misalignment_std_deg);
+  j["field_magnitude"] = r.field_magnitude;
+  j["field_elevation_deg"] = r.field_elevation_deg;
+  j["field_elevation_std_deg"] = r.field_elevation_std_deg;
+  j["angle_zero_deg"] = PerSweep(r.angle_zero_deg);
+  j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
+  j["step_noise_per_sweep"] = PerSweep(r.step_noise);
+  j["reduced_chi2"] = Number(s.reduced_chi2);
+  j["iterations"] = s.iterations;
+  return j;
+}
+
+nlohmann::json NoiseJson(const NoiseEstimate& e) {
+  return {{"per_channel", Numbers(e.per_channel)},
+          {"degrees_of_freedom", e.degrees_of_freedom},
+          {"steps_used", e.steps_used},
+          {"source",
+           "pooled within-step scatter, 1 sigma of one sample, "
+           "input units"}};
+}
+
+nlohmann::json NonlinearityJson(const NonlinearityResult& r) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const SweepNonlinearity& k : r.sweeps) {
+    nlohmann::json s = ShapeJson(k.circle, true);
+    s["turning_channels"] = {k.p, k.q};
+    s["axial_stddev"] = k.axial_stddev;
+    if (k.harmonics.valid) {
+      s["harmonics"] = {{"h2", Numbers(k.harmonics.relative_h2)},
+                        {"h3", Numbers(k.harmonics.relative_h3)},
+                        {"h1_raw", ToJson(k.harmonics.h1)},
+                        {"residual_rms_raw", ToJson(k.harmonics.residual_rms)}};
+    } else {
+      s["harmonics"] = nullptr;  // needs the table angle
+    }
+    j[ToString(k.sweep)] = s;
+  }
+  j["sphere"] = ShapeJson(r.sphere, false);
+  j["noise_used"] = Numbers(r.noise_used);
+  return j;
+}
+
+nlohmann::json ToJson(const CalibrateResults& r) {
+  nlohmann::json j;
+  if (r.literal) j["closed_form"]["literal"] = ClosedFormJson(*r.literal);
+  if (r.sine_fit) j["closed_form"]["sine_fit"] = ClosedFormJson(*r.sine_fit);
+  if (r.ellipsoid) j["ellipsoid"] = EllipsoidJson(*r.ellipsoid);
+  if (r.fit) j["fit"] = FitJson(*r.fit);
+  if (r.turntable) j["turntable"] = TurntableJson(*r.turntable);
+  // The contract keeps `calibration` present: the identity, method "none",
+  // when no estimator gave one.
+  const std::string method =
+      r.calibration ? ToString(r.calibration->method) : "none";
+  j["calibration"] =
+      CalibrationJson(r.calibration ? r.calibration->calibration : Calibration());
+  j["calibration"]["method"] = method;
+  j["noise"] = NoiseJson(r.noise);
+  if (r.nonlinearity && r.calibration) {
+    j["nonlinearity"] = NonlinearityJson(*r.nonlinearity);
+    j["nonlinearity"]["calibration"] = method;
+  } else {
+    j["nonlinearity"] = nullptr;
+  }
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const std::string& w : r.warnings) warnings.push_back(w);
+  j["warnings"] = warnings;
+  return j;
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,268 @@
+#include "cli/text_view.h"
+
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+#include <sstream>
+
+#include "cli/format.h"
+
+namespace magcal::cli {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+std::string Vec(const Eigen::Vector3d& v) { return FormatVector(v, "%13.6g"); }
+
+// "-" for a value that cannot be computed.
+std::string FmtFinite(const char* format, double v) {
+  return std::isfinite(v) ? Fmt(format, v) : "-";
+}
+
+// "value +- se" for three values.
+std::string WithErrors(const Eigen::Vector3d& v, const Eigen::Vector3d& se,
+                       bool have_se, double scale = 1.0) {
+  std::string s;
+  for (int j = 0; j < 3; ++j) {
+    s += Fmt("%12.6g", scale * v(j));
+    s += have_se ? " +- " + Fmt("%-9.3g", scale * se(j)) : std::string(13, ' ');
+  }
+  return s;
+}
+
+void MatrixLines(const Calibration& c, std::ostream& out) {
+  for (int i = 0; i < 3; ++i) {
+    out << (i == 0 ? "  M  " : "     ") << Vec(c.matrix.row(i).transpose()) << "\n";
+  }
+}
+
+std::string FieldText(double field, bool given) {
+  return given ? "F = " + Fmt("%.6g", field) + " (given)"
+               : "F = 1 (field magnitude unknown: calibrated magnitudes are "
+                 "relative to the local field)";
+}
+
+void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
+  out << "Closed form, " << ToString(r.method)
+      << (r.method == ClosedFormMethod::kLiteral
+              ? " (eqs 6-11 as written; amplitude = RMS about the mean)\n"
+              : " (least-squares sine fit per sweep; amplitude = A)\n");
+  if (!r.ok()) {
+    out << "  failed: " << r.failure << "\n";
+    return;
+  }
+  out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
+  for (const SweepConstants& s : r.sweeps) {
+    out << "  " << ToString(s.sweep) << "     " << FormatVector(s.offset) << "  "
+        << FormatVector(s.amplitude) << "   (" << s.steps << " steps, "
+        << s.span_deg << " deg)\n";
+  }
+  out << "  additive constants b0 (eq 8)      " << FormatVector(r.additive) << "\n";
+  out << "  multiplicative constants m (eq 11)" << FormatVector(r.multiplicative) << "\n";
+}
+
+void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out) {
+  out << "Ellipsoid fit (algebraic, Li and Griffiths 2004), " << ToString(r.gauge)
+      << " M, " << FieldText(r.field, r.field_given) << "\n";
+  if (!r.ok()) {
+    out << "  FAILED (" << ToString(r.status) << "): " << r.message << "\n";
+    return;
+  }
+  MatrixLines(r.calibration, out);
+  out << "  o  " << Vec(r.calibration.offset) << "\n";
+  out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
+      << Fmt("%.4g", r.residual_max) << ", " << r.points << " points\n";
+}
+
+void FitReport(const FitResult& r, std::ostream& out) {
+  out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
+      << " M, " << FieldText(r.field, r.field_given) << "\n";
+  if (!r.ok()) {
+    out << "  FAILED (" << ToString(r.summary.failure) << "): "
+        << r.summary.message << "\n";
+    if (r.summary.failure != FitFailure::kNoConvergence) return;
+    out << "  the values below are where the solver stopped: do not use them\n";
+  }
+  out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
+      << ", start " << ToString(r.start_used) << ", " << r.summary.iterations
+      << " iterations, " << (r.summary.converged ? "converged" : "NOT converged")
+      << "\n";
+  MatrixLines(r.calibration, out);
+  out << "  o  " << WithErrors(r.calibration.offset, r.offset_std, r.covariance_ok)
+      << "\n";
+  out << "  b0 " << Vec(r.calibration.Bias()) << "   (b0 = -M o)\n";
+  out << "  sensitivity s_j (raw units per field unit)\n     "
+      << WithErrors(r.gauge_free.sensitivity, r.sensitivity_std, r.covariance_ok)
+      << "\n";
+  out << "  non-orthogonality xy xz yz, deg\n     "
+      << WithErrors(r.gauge_free.nonorthogonality_rad, r.nonorthogonality_std_rad,
+                    r.covariance_ok, kRadToDeg)
+      << "\n";
+  if (!r.covariance_ok && r.ok()) out << "  (no standard errors)\n";
+  out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
+      << Fmt("%.4g", r.residual_max) << " (start: RMS "
+      << Fmt("%.4g", r.residual_rms_start) << ", max "
+      << Fmt("%.4g", r.residual_max_start) << ")\n";
+  if (r.weighted) {
+    out << "  reduced chi-square " << Fmt("%.4g", r.reduced_chi_square) << "\n";
+  }
+  if (r.loss_scale > 0.0) {
+    out << "  robust loss scale " << Fmt("%.4g", r.loss_scale) << ": "
+        << r.discounted << " points discounted\n";
+  }
+  if (r.bias_corrected) {
+    out << "  bias-corrected (bootstrap, " << r.bias_replicates
+        << " fits, noise " << Vec(r.bootstrap_noise)
+        << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
+        << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
+        << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
+        << "                non-orthogonality deg "
+        << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n"
+        << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
+  }
+}
+
+void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
+  const TurntableFitSummary& s = r.summary;
+  out << "Known-angle turntable fit (b = W R_k(-theta) C_k f + o; MATH.md "
+         "sections 2 and 4)\n";
+  out << "  " << s.BriefReport() << "\n";
+  if (s.status == TurntableFitStatus::kNotRun ||
+      s.status == TurntableFitStatus::kTooFewSweeps ||
+      s.status == TurntableFitStatus::kStartFailed) {
+    return;
+  }
+  for (int i = 0; i < 3; ++i) {
+    out << (i == 0 ? "  W  " : "     ")
+        << FormatVector(r.sensor_matrix.row(i).transpose()) << "\n";
+  }
+  out << "  o  " << FormatVector(r.offset) << "   +- "
+      << FormatVector(r.offset_std, "%10.3g") << "\n";
+  out << "  sensitivity      " << FormatVector(r.gauge_free.sensitivity) << "   +- "
+      << FormatVector(r.sensitivity_std, "%10.3g") << "\n";
+  out << "  misalignment deg " << FormatVector(r.misalignment_deg) << "   +- "
+      << FormatVector(r.misalignment_std_deg, "%10.3g") << "\n";
+  out << "  field elevation from the turning plane " << r.field_elevation_deg
+      << " deg +- " << r.field_elevation_std_deg << " (field magnitude "
+      << r.field_magnitude << ")\n";
+  out << "  sweep  angle zero deg  residual RMS  step noise\n";
+  for (Sweep k : kAllSweeps) {
+    const int i = SweepIndex(k);
+    if (!std::isfinite(r.residual_rms(i))) continue;
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "  %s     %12.6g  %12.4g  %10.4g\n",
+                  ToString(k), r.angle_zero_deg(i), r.residual_rms(i),
+                  r.step_noise(i));
+    out << buf;
+  }
+}
+
+void CalibrationReport(const Calibration& c, const std::string& method,
+                       std::ostream& out) {
+  out << "Calibration B = M (b - o) = M b + b0, from " << method << "\n";
+  for (int i = 0; i < 3; ++i) {
+    out << (i == 0 ? "  M  " : "     ") << FormatVector(c.matrix.row(i).transpose())
+        << "\n";
+  }
+  out << "  o  " << FormatVector(c.offset) << "\n";
+  out << "  b0 " << FormatVector(c.Bias()) << "   (b0 = -M o; the paper's eq 8 "
+      << "prints -o)\n";
+}
+
+void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
+                        std::ostream& out) {
+  out << "Nonlinearity (calibration from " << method
+      << "): radial deviation from the best circle of each sweep's turning\n"
+         "channels and from the best sphere, calibrated units; harmonics of "
+         "the raw channels\n"
+         "against the table angle, relative to the fundamental\n";
+  out << "  sweep   radius    max|d|     % R   at deg       rms  noise floor"
+         "   h2 (p, q)            h3 (p, q)\n";
+  auto row = [&out](const std::string& name, const ShapeDeviation& s,
+                    const SweepNonlinearity* k) {
+    char buf[256];
+    if (!s.ok()) {
+      out << "  " << name << "  " << ToString(s.status) << "\n";
+      return;
+    }
+    std::snprintf(buf, sizeof buf, "  %-6s %8.5g %9.4g %7.3g %8s %9.4g %12s",
+                  name.c_str(), s.radius, s.max_deviation,
+                  s.max_deviation_percent,
+                  FmtFinite("%.1f", s.angle_deg_at_max).c_str(), s.rms_deviation,
+                  FmtFinite("%.4g", s.noise_floor).c_str());
+    out << buf;
+    if (k != nullptr && k->harmonics.valid) {
+      std::snprintf(
+          buf, sizeof buf, "   %-9.3g %-9.3g  %-9.3g %-9.3g",
+          k->harmonics.relative_h2(k->p), k->harmonics.relative_h2(k->q),
+          k->harmonics.relative_h3(k->p), k->harmonics.relative_h3(k->q));
+      out << buf;
+    }
+    out << "\n";
+  };
+  for (const SweepNonlinearity& k : r.sweeps)
+    row(ToString(k.sweep), k.circle, &k);
+  row("sphere", r.sphere, nullptr);
+  out << "  (noise floor: the expected max |d| from noise alone; a max |d| "
+         "well above it is shape, not noise)\n";
+}
+
+}  // namespace
+
+std::string TextReport(const Dataset& data, const CalibrateResults& r) {
+  std::ostringstream out;
+  out << "magcal calibrate: " << data.source << "\n"
+      << "  " << ToString(data.kind) << " data, " << data.SampleCount()
+      << " samples";
+  if (data.kind == DataKind::kTurntable) {
+    out << " in " << data.steps.size() << " steps, sweeps";
+    for (Sweep k : data.SweepsPresent()) out << " " << ToString(k);
+  }
+  out << "\n\n";
+  if (r.literal) {
+    ClosedFormReport(*r.literal, out);
+    out << "\n";
+  }
+  if (r.sine_fit) {
+    ClosedFormReport(*r.sine_fit, out);
+    out << "\n";
+  }
+  if (r.ellipsoid) {
+    EllipsoidReport(*r.ellipsoid, out);
+    out << "\n";
+  }
+  if (r.fit) {
+    FitReport(*r.fit, out);
+    out << "\n";
+  }
+  // A known-angle fit that was not run (free-rotation data) has only its
+  // warning.
+  if (r.turntable && r.turntable->summary.status != TurntableFitStatus::kNotRun) {
+    TurntableReport(*r.turntable, out);
+    out << "\n";
+  }
+  if (r.calibration) {
+    const std::string method = ToString(r.calibration->method);
+    CalibrationReport(r.calibration->calibration, method, out);
+    if (r.nonlinearity) {
+      out << "\n";
+      NonlinearityReport(*r.nonlinearity, method, out);
+    }
+  }
+  if (r.noise.valid()) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "Noise per sample (pooled within-step scatter, %ld dof): "
+                  "%.4g %.4g %.4g\n",
+                  r.noise.degrees_of_freedom, r.noise.per_channel(0),
+                  r.noise.per_channel(1), r.noise.per_channel(2));
+    out << "\n" << buf;
+  }
+  if (!r.warnings.empty()) {
+    out << "\nWarnings:\n";
+    for (const std::string& w : r.warnings) out << "  - " << w << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace magcal::cli

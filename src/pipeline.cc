@@ -1,0 +1,217 @@
+#include "magcal/pipeline.h"
+
+#include <algorithm>
+#include <thread>
+#include <utility>
+
+namespace magcal {
+namespace {
+
+constexpr const char* kNeedsTurntableData =
+    "the known-angle fit needs turntable data (sweep and angle columns)";
+
+FitOptions MakeFitOptions(const CalibrateOptions& options) {
+  FitOptions o;
+  o.gauge = options.gauge;
+  o.field_magnitude = options.field_magnitude;
+  o.loss = options.robust;
+  o.bias_correction = options.bias_correction;
+  // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
+  o.num_threads =
+      options.num_threads > 0
+          ? options.num_threads
+          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return o;
+}
+
+EllipsoidFitOptions MakeEllipsoidFitOptions(const CalibrateOptions& options) {
+  EllipsoidFitOptions o;
+  o.gauge = options.gauge;
+  o.field_magnitude = options.field_magnitude;
+  return o;
+}
+
+// The choice as it is made: each success replaces the calibration, each
+// failure is remembered for the reason when none is left.
+class Choice {
+ public:
+  void Choose(const Calibration& c, CalibrationMethod method,
+              std::string reason) {
+    chosen_ = ChosenCalibration{c, method, std::move(reason)};
+  }
+  void Failed(const std::string& why) {
+    failures_.push_back(why);
+    if (chosen_) chosen_->reason += "; " + why;
+  }
+  const std::optional<ChosenCalibration>& chosen() const { return chosen_; }
+  std::string Reason() const {
+    std::string s;
+    for (const std::string& f : failures_) s += (s.empty() ? "" : "; ") + f;
+    return s.empty() ? "no estimator ran" : s;
+  }
+
+ private:
+  std::optional<ChosenCalibration> chosen_;
+  std::vector<std::string> failures_;
+};
+
+}  // namespace
+
+const char* ToString(CalibrationMethod method) {
+  switch (method) {
+    case CalibrationMethod::kFit: return "fit";
+    case CalibrationMethod::kSineFit: return "sine_fit";
+    case CalibrationMethod::kLiteral: return "literal";
+    case CalibrationMethod::kEllipsoid: return "ellipsoid";
+    case CalibrationMethod::kTurntable: return "turntable";
+    case CalibrationMethod::kAll: return "all";
+  }
+  return "unknown";
+}
+
+bool CalibrationMethodFromString(const std::string& text,
+                                 CalibrationMethod* method) {
+  for (CalibrationMethod m :
+       {CalibrationMethod::kFit, CalibrationMethod::kSineFit,
+        CalibrationMethod::kLiteral, CalibrationMethod::kEllipsoid,
+        CalibrationMethod::kTurntable, CalibrationMethod::kAll}) {
+    if (text == ToString(m)) {
+      *method = m;
+      return true;
+    }
+  }
+  return false;
+}
+
+CalibrateResults Calibrate(const Dataset& data,
+                           const CalibrateOptions& options) {
+  using M = CalibrationMethod;
+  const M m = options.method;
+  CalibrateResults r;
+  std::vector<std::string>& warnings = r.warnings;
+  warnings = data.warnings;
+  Choice choice;
+
+  // The closed forms.
+  if (data.kind == DataKind::kTurntable) {
+    r.literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
+    r.sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+    for (const std::string& w : r.literal->warnings) warnings.push_back("literal: " + w);
+    for (const std::string& w : r.sine_fit->warnings) warnings.push_back("sine_fit: " + w);
+    if (m == M::kLiteral && r.literal->ok()) {
+      choice.Choose(r.literal->calibration, M::kLiteral,
+                    "method literal: the closed form of eqs 6-11 as written");
+    } else if (r.sine_fit->ok()) {
+      choice.Choose(r.sine_fit->calibration, M::kSineFit,
+                    m == M::kLiteral
+                        ? "the closed form with sine fits, as the literal one "
+                          "failed: " + r.literal->failure
+                        : "the closed form with sine fits of the turntable sweeps");
+    } else {
+      const std::string w = "no closed-form calibration: " + r.sine_fit->failure;
+      warnings.push_back(w);
+      choice.Failed(w);
+    }
+  } else if (m == M::kSineFit || m == M::kLiteral) {
+    const std::string w = "free-rotation data: the closed form needs turntable sweeps";
+    warnings.push_back(w);
+    choice.Failed(w);
+  }
+
+  // The ellipsoid fit and the norm fit.
+  if (m == M::kEllipsoid || m == M::kAll) {
+    r.ellipsoid = FitEllipsoid(data, MakeEllipsoidFitOptions(options));
+    if (m == M::kEllipsoid) {
+      if (r.ellipsoid->ok()) {
+        choice.Choose(r.ellipsoid->calibration, M::kEllipsoid, "method ellipsoid");
+      } else {
+        const std::string w = "ellipsoid fit failed (" +
+                              std::string(ToString(r.ellipsoid->status)) +
+                              "): " + r.ellipsoid->message;
+        warnings.push_back(w);
+        choice.Failed(w);
+      }
+    }
+  }
+  if (m == M::kFit || m == M::kAll || m == M::kTurntable) {
+    r.fit = FitCalibration(data, MakeFitOptions(options));
+    const FitResult& f = *r.fit;
+    for (const std::string& w : f.warnings) warnings.push_back("fit: " + w);
+    if (f.ok()) {
+      choice.Choose(f.calibration, M::kFit,
+                    m == M::kFit ? "method fit"
+                                 : std::string("the norm fit (method ") +
+                                       ToString(m) + "), before the known-angle fit");
+    } else {
+      const std::string why = "fit failed (" +
+                              std::string(ToString(f.summary.failure)) +
+                              "): " + f.summary.message;
+      warnings.push_back(
+          why + (choice.chosen() ? "; the calibration is the " +
+                                       std::string(ToString(choice.chosen()->method)) +
+                                       " one"
+                                 : std::string("; no calibration")));
+      choice.Failed(why);
+    }
+  }
+
+  // The known-angle fit.
+  if (m == M::kTurntable || m == M::kAll) {
+    if (data.kind != DataKind::kTurntable) {
+      TurntableFitResult t;
+      t.summary.status = TurntableFitStatus::kNotRun;
+      t.summary.failure = kNeedsTurntableData;
+      r.turntable = std::move(t);
+      const std::string w = std::string("turntable: ") + kNeedsTurntableData;
+      warnings.push_back(w);
+      choice.Failed(w);
+    } else {
+      TurntableFitOptions t;
+      t.field_magnitude = options.field_magnitude;
+      t.reverse_angles = options.reverse_angles;
+      r.turntable = FitTurntable(data, t);
+      const TurntableFitSummary& s = r.turntable->summary;
+      for (const std::string& w : s.warnings) warnings.push_back("turntable: " + w);
+      if (s.IsSolutionUsable()) {
+        choice.Choose(r.turntable->calibration, M::kTurntable,
+                      std::string("method ") + ToString(m) +
+                          ": the known-angle fit converged");
+      } else {
+        const std::string w = "turntable: " + s.failure;
+        warnings.push_back(w);
+        choice.Failed(w);
+      }
+    }
+  }
+  r.calibration = choice.chosen();
+  if (!r.calibration) r.no_calibration_reason = choice.Reason();
+
+  // The diagnostics.
+  r.noise = EstimateStepNoise(data);
+  if (r.calibration) {
+    r.nonlinearity = AnalyzeNonlinearity(data, r.calibration->calibration);
+    for (const std::string& w : r.nonlinearity->warnings)
+      warnings.push_back("nonlinearity: " + w);
+  } else if (data.kind == DataKind::kTurntable) {
+    r.uncalibrated_nonlinearity = AnalyzeNonlinearity(data, Calibration());
+  }
+  if (data.kind == DataKind::kTurntable) {
+    for (Sweep k : data.SweepsPresent()) {
+      const SweepConstants* s = r.sine_fit ? r.sine_fit->Find(k) : nullptr;
+      r.sweep_sine_fits.push_back(s != nullptr
+                                      ? *s
+                                      : SineFitSweepConstants(k, data.StepsOf(k)));
+    }
+  }
+  const std::vector<Eigen::Vector3d>& y = options.static_record;
+  if (y.size() >= 16 && options.static_rate_hz > 0) {
+    Eigen::MatrixX3d samples(y.size(), 3);
+    for (std::size_t i = 0; i < y.size(); ++i) samples.row(i) = y[i].transpose();
+    AllanOptions allan_options;
+    allan_options.rate_hz = options.static_rate_hz;
+    r.allan = ComputeAllan(samples, allan_options);
+  }
+  return r;
+}
+
+}  // namespace magcal
