@@ -58,7 +58,7 @@ TEST(FitCli, FreeRotationHasFitAndNoClosedForm) {
   const Dataset data =
       SimulateFreeRotation(magcal::testing::HardSensor(), 48.5, 300, 9);
   CalibrateOptions options;
-  options.method = "all";
+  options.method = CalibrationMethod::kAll;
   options.gauge = Gauge::kSymmetric;
   options.robust = RobustLoss::kCauchy;
   const nlohmann::json j = RunCalibrate(data, options).json;
@@ -75,7 +75,7 @@ TEST(FitCli, MethodSelectsTheCalibration) {
   const Dataset data = Turntable();
   for (const char* method : {"sine_fit", "literal", "ellipsoid"}) {
     CalibrateOptions options;
-    options.method = method;
+    ASSERT_TRUE(CalibrationMethodFromString(method, &options.method));
     const nlohmann::json j = RunCalibrate(data, options).json;
     EXPECT_EQ(j["calibration"]["method"], method);
     EXPECT_FALSE(j.contains("fit")) << method;

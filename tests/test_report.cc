@@ -1,6 +1,6 @@
 // The calibration report: figures exist and are real PNGs, the page refers
 // only to files that exist, and it renders in a browser.
-#include "cli/report.h"
+#include "cli/html_report.h"
 
 #include <filesystem>
 #include <regex>
@@ -72,18 +72,19 @@ class Report : public ::testing::Test {
 
 TEST_F(Report, TurntableFiguresAndPage) {
   const Dataset data = Turntable();
-  const auto result = cli::RunCalibrate(data, {});
-  const fs::path dir = testing::ScratchDir() / "report";
-  cli::ReportOptions options;
-  options.out_dir = dir.string();
   // A static record of white noise for the Allan figure.
+  CalibrateOptions calibrate_options;
   SensorModel s;
   s.noise.setConstant(0.1);
   for (const Sample& x : SimulateFreeRotation(s, 1.0, 4096, 3).samples) {
-    options.static_record.push_back(x.b);
+    calibrate_options.static_record.push_back(x.b);
   }
-  options.static_rate_hz = 100;
-  const cli::ReportFiles files = cli::WriteReport(data, result.json, options);
+  calibrate_options.static_rate_hz = 100;
+  const auto result = cli::RunCalibrate(data, calibrate_options);
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
   ASSERT_TRUE(files.figures_drawn);
   // Per sweep: channels (Fig 3), Lissajous (Figs 4-6), deviation; the norm;
   // the Allan deviation (Fig 8).
@@ -107,7 +108,7 @@ TEST_F(Report, FreeRotationProjectionsAndNorm) {
   const fs::path dir = testing::ScratchDir() / "report";
   cli::ReportOptions options;
   options.out_dir = dir.string();
-  const cli::ReportFiles files = cli::WriteReport(data, result.json, options);
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
   EXPECT_THAT(files.figures, ::testing::UnorderedElementsAre("projections.png", "norm.png"));
   ExpectFiguresValid(dir, files);
 }
@@ -119,7 +120,7 @@ TEST(ReportWithoutGnuplot, WritesDataScriptsAndSaysHowToGetFigures) {
   cli::ReportOptions options;
   options.out_dir = dir.string();
   options.gnuplot = (testing::ScratchDir() / "no-such-gnuplot").string();
-  const cli::ReportFiles files = cli::WriteReport(data, result.json, options);
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
   EXPECT_FALSE(files.figures_drawn);
   EXPECT_TRUE(files.figures.empty());
   EXPECT_TRUE(fs::exists(dir / "sweep_x.dat"));
@@ -162,7 +163,7 @@ TEST(ReportRendering, ChromiumScreenshotIsNotBlank) {
   const fs::path dir = testing::ScratchDir();
   cli::ReportOptions options;
   options.out_dir = (dir / "report").string();
-  const cli::ReportFiles files = cli::WriteReport(data, result.json, options);
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
   const fs::path shot = dir / "shot.png";
   const std::string cmd =
       "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic "

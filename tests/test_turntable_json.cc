@@ -3,7 +3,7 @@
 #include <string>
 
 #include "cli/calibrate.h"
-#include "cli/turntable_json.h"
+#include "cli/json_view.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
 
@@ -17,7 +17,7 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
   sim.samples_per_step = 1;
   const Dataset data = SimulateTurntable(sim);
   cli::CalibrateOptions options;
-  options.method = "turntable";
+  options.method = CalibrationMethod::kTurntable;
   options.field_magnitude = sim.field.magnitude;
   const cli::CalibrateOutput out = cli::RunCalibrate(data, options);
   const nlohmann::json& t = out.json.at("turntable");
@@ -48,7 +48,7 @@ TEST(TurntableJson, CalibrateWithTurntableWritesTheDocumentedKeys) {
 
 TEST(TurntableJson, FreeRotationDataGetANamedFailure) {
   cli::CalibrateOptions options;
-  options.method = "turntable";
+  options.method = CalibrationMethod::kTurntable;
   const cli::CalibrateOutput out = cli::RunCalibrate(
       SimulateFreeRotation(SensorModel(), 48.0, 100, 3), options);
   EXPECT_TRUE(out.json.at("turntable").at("failure").is_string());

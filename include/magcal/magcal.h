@@ -10,6 +10,7 @@
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
 #include "magcal/nonlinearity.h"
+#include "magcal/pipeline.h"
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"

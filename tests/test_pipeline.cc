@@ -1,0 +1,135 @@
+// magcal::Calibrate, the pipeline behind the program: typed results, the
+// choice of the calibration, and the JSON view equal to `calibrate --json`.
+#include "magcal/pipeline.h"
+
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cli/json_view.h"
+#include "magcal/csv.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+std::string SamplePath() {
+  return std::string(MAGCAL_EXAMPLES_DATA_DIR) + "/hmc2003_turntable.csv";
+}
+
+TEST(Pipeline, MethodNamesRoundTrip) {
+  for (CalibrationMethod m :
+       {CalibrationMethod::kFit, CalibrationMethod::kSineFit,
+        CalibrationMethod::kLiteral, CalibrationMethod::kEllipsoid,
+        CalibrationMethod::kTurntable, CalibrationMethod::kAll}) {
+    CalibrationMethod parsed = CalibrationMethod::kAll;
+    ASSERT_TRUE(CalibrationMethodFromString(ToString(m), &parsed)) << ToString(m);
+    EXPECT_EQ(parsed, m);
+  }
+  CalibrationMethod untouched = CalibrationMethod::kLiteral;
+  EXPECT_FALSE(CalibrationMethodFromString("ellipse", &untouched));
+  EXPECT_EQ(untouched, CalibrationMethod::kLiteral);
+}
+
+TEST(Pipeline, SampleTurntableData) {
+  const Dataset data = ReadCsv(SamplePath());
+  const CalibrateResults r = Calibrate(data);
+  ASSERT_TRUE(r.literal.has_value());
+  ASSERT_TRUE(r.sine_fit.has_value());
+  EXPECT_TRUE(r.literal->ok()) << r.literal->failure;
+  EXPECT_TRUE(r.sine_fit->ok()) << r.sine_fit->failure;
+  EXPECT_FALSE(r.ellipsoid.has_value());  // only with method ellipsoid or all
+  EXPECT_FALSE(r.turntable.has_value());  // only with method turntable or all
+  ASSERT_TRUE(r.fit.has_value());
+  EXPECT_TRUE(r.fit->ok()) << r.fit->summary.message;
+  ASSERT_TRUE(r.calibration.has_value());
+  EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
+  EXPECT_FALSE(r.calibration->reason.empty());
+  EXPECT_TRUE(r.no_calibration_reason.empty());
+  EXPECT_TRUE(r.calibration->calibration.matrix.isApprox(r.fit->calibration.matrix));
+  ASSERT_TRUE(r.nonlinearity.has_value());
+  EXPECT_EQ(r.nonlinearity->sweeps.size(), 3u);
+  EXPECT_FALSE(r.uncalibrated_nonlinearity.has_value());
+  EXPECT_TRUE(r.noise.valid());
+  EXPECT_EQ(r.sweep_sine_fits.size(), 3u);
+  EXPECT_FALSE(r.allan.has_value());
+
+  CalibrateOptions all;
+  all.method = CalibrationMethod::kAll;
+  const CalibrateResults a = Calibrate(data, all);
+  ASSERT_TRUE(a.ellipsoid.has_value());
+  ASSERT_TRUE(a.turntable.has_value());
+  EXPECT_TRUE(a.turntable->summary.IsSolutionUsable()) << a.turntable->summary.failure;
+  ASSERT_TRUE(a.calibration.has_value());
+  EXPECT_EQ(a.calibration->method, CalibrationMethod::kTurntable);
+
+  CalibrateOptions literal;
+  literal.method = CalibrationMethod::kLiteral;
+  const CalibrateResults l = Calibrate(data, literal);
+  EXPECT_FALSE(l.fit.has_value());
+  ASSERT_TRUE(l.calibration.has_value());
+  EXPECT_EQ(l.calibration->method, CalibrationMethod::kLiteral);
+}
+
+TEST(Pipeline, FreeRotationSimulation) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.05);
+  const Dataset data = SimulateFreeRotation(s, 48.5, 3000, 4);
+  const CalibrateResults r = Calibrate(data);
+  EXPECT_FALSE(r.literal.has_value());
+  EXPECT_FALSE(r.sine_fit.has_value());
+  EXPECT_TRUE(r.sweep_sine_fits.empty());
+  ASSERT_TRUE(r.fit.has_value());
+  ASSERT_TRUE(r.fit->ok()) << r.fit->summary.message;
+  ASSERT_TRUE(r.calibration.has_value());
+  EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
+  // F unknown: the calibrated magnitudes are 1.
+  double mean_norm = 0.0;
+  for (const Sample& x : data.samples) {
+    mean_norm += r.calibration->calibration.Apply(x.b).norm();
+  }
+  mean_norm /= static_cast<double>(data.samples.size());
+  EXPECT_NEAR(mean_norm, 1.0, 1e-3);
+  EXPECT_TRUE(r.nonlinearity.has_value());
+  EXPECT_FALSE(r.noise.valid());  // no steps
+
+  // The known-angle fit needs turntable data: named, not run.
+  CalibrateOptions turntable;
+  turntable.method = CalibrationMethod::kTurntable;
+  const CalibrateResults t = Calibrate(data, turntable);
+  ASSERT_TRUE(t.turntable.has_value());
+  EXPECT_EQ(t.turntable->summary.status, TurntableFitStatus::kNotRun);
+  ASSERT_TRUE(t.calibration.has_value());
+  EXPECT_EQ(t.calibration->method, CalibrationMethod::kFit);  // the fallback
+}
+
+TEST(Pipeline, SingleSweepHasNoCalibrationAndSaysWhy) {
+  SimulatorOptions o;
+  o.sweeps = "x";
+  o.samples_per_step = 4;
+  const Dataset data = SimulateTurntable(o);
+  const CalibrateResults r = Calibrate(data);
+  EXPECT_FALSE(r.calibration.has_value());
+  EXPECT_NE(r.no_calibration_reason.find("single_sweep"), std::string::npos)
+      << r.no_calibration_reason;
+  EXPECT_FALSE(r.nonlinearity.has_value());
+  EXPECT_TRUE(r.uncalibrated_nonlinearity.has_value());  // the raw figures
+  const nlohmann::json j = cli::ToJson(r);
+  EXPECT_EQ(j.at("calibration").at("method"), "none");
+  EXPECT_TRUE(j.at("nonlinearity").is_null());
+}
+
+TEST(Pipeline, JsonViewEqualsTheProgramsJson) {
+  const std::filesystem::path out = testing::ScratchDir() / "sample.json";
+  const auto run = testing::RunMagcal("calibrate -q '" + SamplePath() +
+                                      "' --method all --json '" + out.string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  CalibrateOptions all;
+  all.method = CalibrationMethod::kAll;
+  const CalibrateResults r = Calibrate(ReadCsv(SamplePath()), all);
+  EXPECT_EQ(cli::ToJson(r).dump(2) + "\n", testing::ReadText(out));
+}
+
+}  // namespace
+}  // namespace magcal
