@@ -664,6 +664,34 @@ TEST(HostileProgram, UnwritableOutputExitsWithStatus1AndLeavesNothing) {
   EXPECT_THAT(dir.Entries(), ::testing::ElementsAre("good.csv"));
 }
 
+// An output that names the input (the same path, another spelling of it, or
+// a link to it) is a usage error: exit status 2, nothing written, and the
+// recording left as it was.
+TEST(HostileProgram, OutputNamingTheInputIsRefusedAndTheInputKept) {
+  TempDir dir;
+  const std::string input = dir.File("same.csv");
+  const std::string text = TurntableCsv(DiagonalSensor());
+  WriteText(input, text);
+  fs::create_symlink(input, dir.File("link.csv"));
+  const std::string cases[] = {
+      "calibrate '" + input + "' -q --json '" + input + "'",
+      "calibrate '" + input + "' -q --json '" + dir.File("link.csv") + "'",
+      "calibrate '" + dir.File("link.csv") + "' -q --json '" + dir.File("./same.csv") + "'",
+      "calibrate '" + input + "' -q --report '" + input + "'",
+      "report '" + input + "' -o '" + dir.File("link.csv") + "'",
+      "allan '" + input + "' --rate 10 --json '" + input + "'",
+  };
+  for (const std::string& args : cases) {
+    const ProgramRun run = RunProgram(dir, args);
+    EXPECT_EQ(run.status, 2) << args << "\n" << run.err;
+    EXPECT_THAT(run.err, HasSubstr("names the input file")) << args;
+    std::ifstream in(input, std::ios::binary);
+    const std::string now((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(now, text) << args;
+    EXPECT_THAT(dir.Entries(), ::testing::ElementsAre("link.csv", "same.csv")) << args;
+  }
+}
+
 // The pipeline the program runs never puts non-finite numbers in a usable
 // calibration, whatever the (readable) input.
 TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {

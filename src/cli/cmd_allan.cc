@@ -153,6 +153,7 @@ Runner AddAllanCommand(CLI::App& app) {
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   AddInputOptions(cmd, &args->input_options);
   return [args]() {
+    RefuseOverwritingInputs({args->input}, {{"--json", args->json_path}});
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);
     if (data.kind != DataKind::kFreeRotation) {

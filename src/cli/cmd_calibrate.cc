@@ -35,6 +35,8 @@ Runner AddCalibrateCommand(CLI::App& app) {
   AddReportOptions(cmd, &args->report);
   AddCalibrateOptions(cmd, &args->options);
   return [args]() {
+    RefuseOverwritingInputs({args->input, args->report.static_file},
+                            {{"--json", args->json_path}, {"--report", args->report_dir}});
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);
     CalibrateOptions options = args->options;

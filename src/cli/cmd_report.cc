@@ -64,6 +64,8 @@ Runner AddReportCommand(CLI::App& app) {
   AddReportOptions(cmd, &args->report);
   AddCalibrateOptions(cmd, &args->options);
   return [args]() {
+    RefuseOverwritingInputs({args->input, args->report.static_file},
+                            {{"--output", args->out_dir}});
     const ReadOptions read = args->input_options.Resolve();
     const Dataset data = ReadCsv(args->input, read);
     CalibrateOptions options = args->options;
