@@ -7,23 +7,34 @@
 #include <Eigen/Cholesky>
 #include <Eigen/SVD>
 
+#include "internal/gauge_free.h"
+#include "magcal/units.h"
+
 namespace magcal {
 
 GaugeFreeParameters GaugeFreeFromSensor(const Eigen::Matrix3d& w,
                                         const Eigen::Vector3d& o) {
+  const Eigen::Matrix<double, kGaugeFreeSize, 1> q =
+      internal::GaugeFreeOf<double>(w, o, false);
   GaugeFreeParameters g;
-  g.offset = o;
-  const Eigen::Matrix3d gram = w * w.transpose();  // G = W W^T
-  for (int j = 0; j < 3; ++j) g.sensitivity(j) = std::sqrt(gram(j, j));
-  const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
-  for (int k = 0; k < 3; ++k) {
-    const int i = pairs[k][0], j = pairs[k][1];
-    double c = gram(i, j) / (g.sensitivity(i) * g.sensitivity(j));
-    c = std::max(-1.0, std::min(1.0, c));
-    // gamma_ij = 90 deg - acos(c) = asin(c)
-    g.nonorthogonality_rad(k) = std::asin(c);
-  }
+  g.offset = q.segment<3>(kOffsetIndex);
+  g.sensitivity = q.segment<3>(kSensitivityIndex);
+  g.nonorthogonality_rad = q.segment<3>(kNonorthogonalityIndex);
   return g;
+}
+
+Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
+    const Eigen::Matrix3d& w, const Eigen::Vector3d& o) {
+  return internal::GaugeFreeOf<double>(w, o, true);
+}
+
+Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
+                                     Eigen::Matrix3d* upper) {
+  return internal::MisalignmentOf<double>(m.inverse(), upper);
+}
+
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation) {
+  return internal::RotationVectorOf<double>(rotation) * kRadToDeg;
 }
 
 GaugeFreeParameters GaugeFree(const Calibration& calibration) {

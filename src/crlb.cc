@@ -5,81 +5,21 @@
 #include <stdexcept>
 
 #include <Eigen/Eigenvalues>
-#include <Eigen/Geometry>
-#include <unsupported/Eigen/AutoDiff>
+
+#include "internal/gauge_free.h"
+#include "magcal/turntable_model.h"
+#include "magcal/units.h"
 
 namespace magcal {
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The information is declared singular below this ratio of the smallest to
 // the largest eigenvalue of its Jacobi-scaled form.
 constexpr double kSingularRatio = 1e-13;
 
-using AutoDiff = Eigen::AutoDiffScalar<Eigen::VectorXd>;
-
-// Inverse of an upper-triangular 3x3 matrix [a b c; 0 d e; 0 0 f].
-template <typename T>
-Eigen::Matrix<T, 3, 3> UpperTriangularInverse(const Eigen::Matrix<T, 3, 3>& u) {
-  const T a = u(0, 0), b = u(0, 1), c = u(0, 2), d = u(1, 1), e = u(1, 2),
-          f = u(2, 2);
-  Eigen::Matrix<T, 3, 3> r;
-  r(0, 0) = T(1.0) / a;
-  r(0, 1) = -b / (a * d);
-  r(0, 2) = (b * e - c * d) / (a * d * f);
-  r(1, 0) = T(0.0);
-  r(1, 1) = T(1.0) / d;
-  r(1, 2) = -e / (d * f);
-  r(2, 0) = T(0.0);
-  r(2, 1) = T(0.0);
-  r(2, 2) = T(1.0) / f;
-  return r;
-}
-
-// The gauge-free vector of crlb.h from W and o, templated for the delta
-// method. `with_misalignment` false leaves entries 12-14 at zero.
-template <typename T>
-Eigen::Matrix<T, kGaugeFreeSize, 1> GaugeFreeOf(const Eigen::Matrix<T, 3, 3>& w,
-                                                const Eigen::Matrix<T, 3, 1>& o,
-                                                bool with_misalignment) {
-  using std::asin;
-  using std::sqrt;
-  Eigen::Matrix<T, kGaugeFreeSize, 1> out;
-  for (int i = 0; i < kGaugeFreeSize; ++i) out(i) = T(0.0);
-  const Eigen::Matrix<T, 3, 3> g = w * w.transpose();  // G = W W^T
-  Eigen::Matrix<T, 3, 1> s;
-  for (int j = 0; j < 3; ++j) {
-    out(kOffsetIndex + j) = o(j);
-    s(j) = sqrt(g(j, j));  // s_j = sqrt(G_jj)
-    out(kSensitivityIndex + j) = s(j);
-  }
-  const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
-  for (int k = 0; k < 3; ++k) {
-    const int i = pairs[k][0], j = pairs[k][1];
-    // gamma_ij = 90 deg - acos(G_ij / (s_i s_j)) = asin(...)
-    out(kNonorthogonalityIndex + k) = asin(g(i, j) / (s(i) * s(j)));
-  }
-  const T mean = (s(0) + s(1) + s(2)) / T(3.0);
-  for (int j = 0; j < 3; ++j) out(kRelativeSensitivityIndex + j) = s(j) / mean;
-  if (with_misalignment) {
-    // G = T T^T with T upper triangular (a Cholesky factorization from the
-    // last row up); then W = T R^T, M = R T^-1 = R U, and R^T = T^-1 W.
-    Eigen::Matrix<T, 3, 3> t;
-    t(1, 0) = t(2, 0) = t(2, 1) = T(0.0);
-    t(2, 2) = sqrt(g(2, 2));
-    t(1, 2) = g(1, 2) / t(2, 2);
-    t(0, 2) = g(0, 2) / t(2, 2);
-    t(1, 1) = sqrt(g(1, 1) - t(1, 2) * t(1, 2));
-    t(0, 1) = (g(0, 1) - t(0, 2) * t(1, 2)) / t(1, 1);
-    t(0, 0) = sqrt(g(0, 0) - t(0, 1) * t(0, 1) - t(0, 2) * t(0, 2));
-    const Eigen::Matrix<T, 3, 3> rt = UpperTriangularInverse<T>(t) * w;
-    // vee((R - R^T) / 2) with R = rt^T.
-    out(kMisalignmentIndex + 0) = T(0.5) * (rt(1, 2) - rt(2, 1));
-    out(kMisalignmentIndex + 1) = T(0.5) * (rt(2, 0) - rt(0, 2));
-    out(kMisalignmentIndex + 2) = T(0.5) * (rt(0, 1) - rt(1, 0));
-  }
-  return out;
-}
+using internal::DeltaJacobian;
+using internal::DeltaVector;
+using internal::GaugeFreeOf;
 
 // Inverts the information (Jacobi-scaled for conditioning). Returns false
 // when it is singular.
@@ -155,11 +95,6 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& a) {
 }
 }  // namespace
 
-Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
-    const Eigen::Matrix3d& w, const Eigen::Vector3d& o) {
-  return GaugeFreeOf<double>(w, o, true);
-}
-
 CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
                              const CramerRaoOptions& options) {
   CheckNoise(sensor, options, "NormOnlyBound");
@@ -218,21 +153,24 @@ CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
     return bound;
   }
   // Delta method: d(gauge-free)/d(chart) with W = M^-1.
-  Eigen::Matrix<AutoDiff, 3, 3> ua;
-  Eigen::Matrix<AutoDiff, 3, 1> oa;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) ua(r, c) = AutoDiff(u(r, c), Eigen::VectorXd::Zero(kP));
-  }
-  for (int k = 0; k < 6; ++k) {
-    ua(upper[k][0], upper[k][1]).derivatives() = Eigen::VectorXd::Unit(kP, k);
-  }
-  for (int j = 0; j < 3; ++j) oa(j) = AutoDiff(o(j), kP, 6 + j);
-  const Eigen::Matrix<AutoDiff, kGaugeFreeSize, 1> q =
-      GaugeFreeOf<AutoDiff>(UpperTriangularInverse<AutoDiff>(ua), oa, false);
-  Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(kGaugeFreeSize, kP);
-  for (int r = 0; r < kGaugeFreeSize; ++r) {
-    if (q(r).derivatives().size() == kP) jac.row(r) = q(r).derivatives().transpose();
-  }
+  Eigen::Matrix<double, kP, 1> chart;
+  for (int k = 0; k < 6; ++k) chart(k) = u(upper[k][0], upper[k][1]);
+  chart.tail<3>() = o;
+  const Eigen::MatrixXd jac = DeltaJacobian(
+      [&](const DeltaVector& x) -> DeltaVector {
+        Eigen::Matrix<internal::DeltaScalar, 3, 3> ua;
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) {
+            ua(r, c) = internal::DeltaScalar(0.0, Eigen::VectorXd::Zero(kP));
+          }
+        }
+        for (int k = 0; k < 6; ++k) ua(upper[k][0], upper[k][1]) = x(k);
+        const Eigen::Matrix<internal::DeltaScalar, 3, 1> oa = x.tail<3>();
+        return GaugeFreeOf<internal::DeltaScalar>(
+            internal::UpperTriangularInverse<internal::DeltaScalar>(ua), oa,
+            false);
+      },
+      chart);
   FinishBound(inverse, jac, false, &bound);
   return bound;
 }
@@ -300,16 +238,18 @@ CramerRaoBound KnownAngleBound(const SensorModel& sensor,
     const double angle =
         (s.angle_deg + options.angle_zero_deg[static_cast<std::size_t>(k)]) *
         kDegToRad;
-    // b = W R_k(-(theta + z_k)) C_k f + o (MATH.md section 2).
-    const Eigen::Matrix3d rc =
-        Eigen::AngleAxisd(-angle, Eigen::Vector3d::Unit(k)).toRotationMatrix() *
-        MountMatrix(s.sweep);
-    const Eigen::Vector3d v = rc * f_true;
+    // b = W R_k(-(theta + z_k)) C_k f + o (docs/MATH.md section 2), linear
+    // in f.
+    const Eigen::Vector3d v = TurntableFieldInSensor<double>(k, f_true, angle);
     jac_i.setZero();
     for (int j = 0; j < 3; ++j) jac_i.block<1, 3>(j, 3 * j) = v.transpose();
     jac_i.block<3, 3>(0, 9).setIdentity();
-    if (index_beta >= 0) jac_i.col(index_beta) = w * rc * df_dbeta;
-    if (index_phi >= 0) jac_i.col(index_phi) = w * rc * df_dphi;
+    if (index_beta >= 0) {
+      jac_i.col(index_beta) = w * TurntableFieldInSensor<double>(k, df_dbeta, angle);
+    }
+    if (index_phi >= 0) {
+      jac_i.col(index_phi) = w * TurntableFieldInSensor<double>(k, df_dphi, angle);
+    }
     // d/dz R_k(-(theta + z)) = -K_k R_k(-(theta + z)), K_k = [e_k]x.
     if (index_zero[k] >= 0) {
       jac_i.col(index_zero[k]) = -w * Skew(Eigen::Vector3d::Unit(k)) * v;
@@ -324,18 +264,20 @@ CramerRaoBound KnownAngleBound(const SensorModel& sensor,
   if (!InvertInformation(bound.information, &inverse, &bound.failure)) {
     return bound;
   }
-  Eigen::Matrix<AutoDiff, 3, 3> wa;
-  Eigen::Matrix<AutoDiff, 3, 1> oa;
+  // Delta method on (W, o), the first 12 entries of the chart.
+  Eigen::Matrix<double, 12, 1> wo;
   for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) wa(r, c) = AutoDiff(w(r, c), p, 3 * r + c);
-    oa(r) = AutoDiff(o(r), p, 9 + r);
+    for (int c = 0; c < 3; ++c) wo(3 * r + c) = w(r, c);
   }
-  const Eigen::Matrix<AutoDiff, kGaugeFreeSize, 1> q =
-      GaugeFreeOf<AutoDiff>(wa, oa, true);
+  wo.tail<3>() = o;
   Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(kGaugeFreeSize, p);
-  for (int r = 0; r < kGaugeFreeSize; ++r) {
-    if (q(r).derivatives().size() == p) jac.row(r) = q(r).derivatives().transpose();
-  }
+  jac.leftCols(12) = DeltaJacobian(
+      [](const DeltaVector& x) -> DeltaVector {
+        const Eigen::Matrix<internal::DeltaScalar, 3, 1> oa = x.tail<3>();
+        return GaugeFreeOf<internal::DeltaScalar>(internal::RowMajorMatrix(x),
+                                                  oa, true);
+      },
+      wo);
   FinishBound(inverse, jac, true, &bound);
   return bound;
 }

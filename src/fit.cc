@@ -17,6 +17,7 @@
 #include <ceres/ceres.h>
 
 #include "internal/coverage.h"
+#include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
 #include "internal/split_mix.h"
@@ -75,24 +76,6 @@ FitResult Fail(FitResult r, FitFailure failure, std::string message) {
   r.summary.failure = failure;
   r.summary.message = std::move(message);
   return r;
-}
-
-// The derived quantities (sensitivities s_j and non-orthogonality angles
-// gamma_xy, gamma_xz, gamma_yz of MATH.md section 1) from the 6 entries of M,
-// templated for the delta method by automatic differentiation.
-template <typename T>
-void DerivedFromMatrix(const T* p, Gauge gauge, T* out) {
-  using std::asin;
-  using std::sqrt;
-  const Eigen::Matrix<T, 3, 3> m = internal::GaugedMatrix(p, gauge);
-  const Eigen::Matrix<T, 3, 3> w = m.inverse();
-  const Eigen::Matrix<T, 3, 3> gram = w * w.transpose();  // G = W W^T
-  for (int j = 0; j < 3; ++j) out[j] = sqrt(gram(j, j));
-  const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
-  for (int k = 0; k < 3; ++k) {
-    const int i = pairs[k][0], j = pairs[k][1];
-    out[3 + k] = asin(gram(i, j) / (out[i] * out[j]));  // 90 deg - acos
-  }
 }
 
 // Adds the residual blocks of all points to `problem`.
@@ -426,12 +409,19 @@ void StandardErrors(const Eigen::MatrixXd& cov, const Problem& p, Gauge gauge,
   for (int j = 0; j < 3; ++j) {
     r->offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
   }
-  using Jet = ceres::Jet<double, 6>;
-  Jet pj[6], out[6];
-  for (int j = 0; j < 6; ++j) pj[j] = Jet(p.m[j], j);
-  DerivedFromMatrix(pj, gauge, out);
-  Eigen::Matrix<double, 6, 6> jac;
-  for (int k = 0; k < 6; ++k) jac.row(k) = out[k].v.transpose();
+  // d(s, gamma) / d(entries of M), W = M^-1.
+  const Eigen::Matrix<double, 6, 1> chart = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(p.m);
+  const Eigen::MatrixXd jac = internal::DeltaJacobian(
+      [gauge](const internal::DeltaVector& x) -> internal::DeltaVector {
+        using internal::DeltaScalar;
+        const Eigen::Matrix<DeltaScalar, 3, 3> m =
+            internal::GaugedMatrix<DeltaScalar>(x.data(), gauge);
+        Eigen::Matrix<DeltaScalar, 3, 1> o;
+        for (int j = 0; j < 3; ++j) o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(6));
+        return internal::GaugeFreeOf<DeltaScalar>(m.inverse(), o, false)
+            .segment<6>(kSensitivityIndex);
+      },
+      chart);
   const Eigen::Matrix<double, 6, 6> cd = jac * cmm * jac.transpose();
   for (int j = 0; j < 3; ++j) {
     r->sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
@@ -936,15 +926,8 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   if (use_steps) {
     // Step standard errors; a step of one sample (or with zero spread) gets
     // the pooled within-step variance of one sample, divided by its count.
-    Eigen::Vector3d pooled = Eigen::Vector3d::Zero();
-    double dof = 0.0;
-    for (const Step& s : data.steps) {
-      if (s.count > 1) {
-        pooled += (s.count - 1) * s.stddev.cwiseAbs2();
-        dof += s.count - 1;
-      }
-    }
-    if (dof > 0.0) pooled /= dof;
+    const NoiseEstimate noise = EstimateStepNoise(data);
+    const Eigen::Vector3d pooled = noise.per_channel.cwiseAbs2();
     const bool have_noise = (pooled.array() > 0.0).all();
     for (const Step& s : data.steps) {
       points.push_back(s.mean);

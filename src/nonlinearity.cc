@@ -208,23 +208,6 @@ double ExpectedMaxAbsNormal(long n) {
   return sum * h / 3.0;
 }
 
-NoiseEstimate EstimateStepNoise(const Dataset& data) {
-  NoiseEstimate e;
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const Step& s : data.steps) {
-    if (s.count < 2) continue;
-    // (n_s - 1) s_s^2 is the step's sum of squared deviations.
-    sum += static_cast<double>(s.count - 1) * s.stddev.cwiseAbs2();
-    e.degrees_of_freedom += s.count - 1;
-    ++e.steps_used;
-  }
-  if (e.degrees_of_freedom > 0) {
-    e.per_channel =
-        (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
-  }
-  return e;
-}
-
 HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
                               const std::vector<Eigen::Vector3d>& values,
                               int axial) {

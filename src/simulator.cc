@@ -4,17 +4,10 @@
 #include <random>
 #include <stdexcept>
 
-#include <Eigen/Geometry>
+#include "magcal/turntable_model.h"
+#include "magcal/units.h"
 
 namespace magcal {
-namespace {
-constexpr double kDegToRad = M_PI / 180.0;
-
-// eq 3: rotation about sensor axis k by angle a (radians).
-Eigen::Matrix3d AxisRotation(int k, double a) {
-  return Eigen::AngleAxisd(a, Eigen::Vector3d::Unit(k)).toRotationMatrix();
-}
-}  // namespace
 
 Eigen::Vector3d SensorModel::Reading(const Eigen::Vector3d& field) const {
   const Eigen::Vector3d y = w * field;
@@ -34,17 +27,13 @@ Eigen::Vector3d FieldModel::InTable() const {
 }
 
 Eigen::Matrix3d MountMatrix(Sweep sweep) {
-  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-  // Sensor axis (k + i) % 3 lies along table axis t_{i+1}.
-  const int k = SweepIndex(sweep);
-  for (int i = 0; i < 3; ++i) c((k + i) % 3, i) = 1.0;
-  return c;
+  return MountMatrixOf(SweepIndex(sweep));
 }
 
 Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,
                               double theta_deg) {
-  return AxisRotation(SweepIndex(sweep), -theta_deg * kDegToRad) *
-         MountMatrix(sweep) * field.InTable();
+  return TurntableFieldInSensor<double>(SweepIndex(sweep), field.InTable(),
+                                        theta_deg * kDegToRad);
 }
 
 Dataset SimulateTurntable(const SimulatorOptions& options) {

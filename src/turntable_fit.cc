@@ -13,12 +13,12 @@
 #include <memory>
 #include <stdexcept>
 
+#include "internal/gauge_free.h"
 #include "internal/turntable_cost.h"
+#include "magcal/units.h"
 
 namespace magcal {
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
-constexpr double kRadToDeg = 180.0 / M_PI;
 // Relative floor of the residual weights and of the step noise, times the
 // largest sine-fit amplitude: keeps noise-free data finite.
 constexpr double kRelativeNoiseFloor = 1e-9;
@@ -29,7 +29,7 @@ std::string Fmt(const char* format, double a) {
   return buf;
 }
 
-double WrapPi(double a) { return std::remainder(a, 2.0 * M_PI); }
+double WrapPi(double a) { return std::remainder(a, 2.0 * kPi); }
 
 // One sweep as the fit sees it: its steps with the angles in the fit's
 // direction, its sine-fit constants and the weights.
@@ -177,12 +177,12 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   if (p.W().trace() < 0.0) {
     p.SetW(-p.W());
     p.elevation = -p.elevation;
-    for (double& z : p.zero) z += M_PI;
+    for (double& z : p.zero) z += kPi;
   }
   p.elevation = WrapPi(p.elevation);
   if (std::cos(p.elevation) < 0.0) {  // f_p < 0: the same field, turned 180
-    p.elevation = WrapPi(M_PI - p.elevation);
-    for (double& z : p.zero) z += M_PI;
+    p.elevation = WrapPi(kPi - p.elevation);
+    for (double& z : p.zero) z += kPi;
   }
   for (double& z : p.zero) z = WrapPi(z);
 
@@ -467,18 +467,6 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
   return r;
 }
 
-Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
-                                     Eigen::Matrix3d* upper) {
-  const Eigen::Matrix3d u = ToGauge(m, Gauge::kUpperTriangular);
-  if (upper) *upper = u;
-  return m * u.inverse();
-}
-
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation) {
-  const Eigen::AngleAxisd aa(rotation);
-  return aa.axis() * aa.angle() * kRadToDeg;
-}
-
 TurntableFitResult FitTurntable(const Dataset& data,
                                 const TurntableFitOptions& options) {
   std::string why;
@@ -550,9 +538,6 @@ TurntableFitResult FitTurntable(const Dataset& data,
   r.residual_rms = f.residual_rms;
   r.step_noise = f.step_noise;
   r.residual_ratio = f.ratio;
-  auto misalignment = [](const Eigen::Matrix3d& w) {
-    return RotationVectorDeg(MisalignmentRotation(w.inverse()));
-  };
   if (det > 0.0) {
     r.misalignment_rotation =
         MisalignmentRotation(r.calibration.matrix, &r.upper_triangular);
@@ -578,27 +563,32 @@ TurntableFitResult FitTurntable(const Dataset& data,
     }
     r.field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
     const Eigen::Matrix<double, 9, 9> cw = c.topLeftCorner<9, 9>();
-    // s_j = sqrt(sum_l W_jl^2): ds_j / dW_jl = W_jl / s_j.
-    Eigen::Matrix<double, 3, 9> js = Eigen::Matrix<double, 3, 9>::Zero();
-    for (int j = 0; j < 3; ++j) {
-      for (int l = 0; l < 3; ++l) {
-        js(j, 3 * j + l) = r.sensor_matrix(j, l) / r.gauge_free.sensitivity(j);
-      }
-    }
-    r.sensitivity_std = (js * cw * js.transpose()).diagonal().cwiseSqrt();
-    if (det > 0.0) {
-      // Central differences of the misalignment with respect to W.
-      Eigen::Matrix<double, 3, 9> jm;
-      const double h = 1e-6 * r.sensor_matrix.cwiseAbs().maxCoeff();
-      for (int i = 0; i < 9; ++i) {
-        Eigen::Matrix3d plus = r.sensor_matrix, minus = r.sensor_matrix;
-        plus(i / 3, i % 3) += h;
-        minus(i / 3, i % 3) -= h;
-        jm.col(i) = (misalignment(plus) - misalignment(minus)) / (2.0 * h);
-      }
-      r.misalignment_std_deg =
-          (jm * cw * jm.transpose()).diagonal().cwiseSqrt();
-    }
+    // The delta method on W (row-major, the covariance's order): the
+    // sensitivities and, for det W > 0, the misalignment's rotation vector.
+    Eigen::Matrix<double, 9, 1> w_row_major;
+    for (int i = 0; i < 9; ++i) w_row_major(i) = r.sensor_matrix(i / 3, i % 3);
+    const Eigen::MatrixXd jac = internal::DeltaJacobian(
+        [det](const internal::DeltaVector& x) -> internal::DeltaVector {
+          using internal::DeltaScalar;
+          const Eigen::Matrix<DeltaScalar, 3, 3> w = internal::RowMajorMatrix(x);
+          Eigen::Matrix<DeltaScalar, 3, 1> o;
+          for (int j = 0; j < 3; ++j) o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
+          internal::DeltaVector out(6);
+          out.head<3>() = internal::GaugeFreeOf<DeltaScalar>(w, o, false)
+                              .segment<3>(kSensitivityIndex);
+          if (det > 0.0) {
+            out.tail<3>() = internal::RotationVectorOf<DeltaScalar>(
+                                internal::MisalignmentOf<DeltaScalar>(w)) *
+                            DeltaScalar(kRadToDeg);
+          } else {
+            for (int j = 3; j < 6; ++j) out(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
+          }
+          return out;
+        },
+        w_row_major);
+    const Eigen::Matrix<double, 6, 6> cd = jac * cw * jac.transpose();
+    r.sensitivity_std = cd.diagonal().head<3>().cwiseSqrt();
+    if (det > 0.0) r.misalignment_std_deg = cd.diagonal().tail<3>().cwiseSqrt();
   }
 
   // Named outcome. Large residuals come first: a model that does not fit

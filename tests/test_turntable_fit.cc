@@ -79,23 +79,6 @@ TurntableFitOptions Known(double magnitude) {
 
 // --- The model ---------------------------------------------------------------
 
-TEST(TurntableModel, FieldInSensorIsTheSimulatorsConvention) {
-  // MATH.md section 2: B = R_k(-theta) C_k f_table, as FieldInSensor.
-  FieldModel field;
-  field.magnitude = 51.3;
-  field.inclination_deg = 58.2;
-  field.axis_azimuth_deg = 33.7;
-  for (Sweep k : kAllSweeps) {
-    for (double theta_deg : {0.0, 17.3, 101.0, -245.6}) {
-      const Eigen::Vector3d expected = FieldInSensor(field, k, theta_deg);
-      const Eigen::Vector3d actual = TurntableFieldInSensor<double>(
-          SweepIndex(k), field.InTable(), theta_deg * kDegToRad);
-      EXPECT_TRUE(EigenNear(actual, expected, 1e-13))
-          << ToString(k) << theta_deg;
-    }
-  }
-}
-
 TEST(TurntableModel, ZeroResidualAtTheTruth) {
   const SensorModel sensor = MisalignedSensor();
   const SimulatorOptions sim = Experiment({31.0, 360.0}, sensor);

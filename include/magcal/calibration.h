@@ -35,8 +35,8 @@ struct Calibration {
   Eigen::Matrix3d SensorMatrix() const { return matrix.inverse(); }
 };
 
-// Quantities that do not depend on the gauge (MATH.md section 1), used to
-// compare estimators with each other and with the truth.
+// Quantities that do not depend on the gauge (docs/MATH.md section 1), used
+// to compare estimators with each other and with the truth.
 struct GaugeFreeParameters {
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // o, raw units
   // s_j = sqrt(G_jj), G = W W^T = (M^T M)^-1: raw units per field unit.
@@ -49,6 +49,39 @@ GaugeFreeParameters GaugeFree(const Calibration& calibration);
 // The same from a sensor matrix W and offset o.
 GaugeFreeParameters GaugeFreeFromSensor(const Eigen::Matrix3d& w,
                                         const Eigen::Vector3d& o);
+
+// The gauge-free quantities as one vector (the order of
+// CramerRaoBound::covariance):
+//   0-2   offset o (raw units)
+//   3-5   sensitivities s_j = sqrt(G_jj) (raw units per field unit)
+//   6-8   non-orthogonality gamma_xy, gamma_xz, gamma_yz (rad)
+//   9-11  relative sensitivities s_j / mean(s) (dimensionless)
+//   12-14 misalignment (rad): M = W^-1 = R U with U upper triangular
+//         (positive diagonal) and R a rotation (MisalignmentRotation; the
+//         rotation the norm-only gauge of docs/MATH.md section 4 removes);
+//         the entries are vee((R - R^T) / 2) = sin(angle) axis, the
+//         rotation vector of R to first order.
+inline constexpr int kGaugeFreeSize = 15;
+// Indices of the blocks above.
+inline constexpr int kOffsetIndex = 0;
+inline constexpr int kSensitivityIndex = 3;
+inline constexpr int kNonorthogonalityIndex = 6;
+inline constexpr int kRelativeSensitivityIndex = 9;
+inline constexpr int kMisalignmentIndex = 12;
+
+// The vector above for a sensor matrix W and offset o.
+Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
+    const Eigen::Matrix3d& w, const Eigen::Vector3d& o);
+
+// M = R_mis U_M, U_M upper triangular with a positive diagonal (=
+// ToGauge(M, kUpperTriangular)) and R_mis a rotation, the misalignment a
+// norm-only fit cannot see: returns R_mis and sets *upper (if given) to
+// U_M. Needs det M > 0.
+Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
+                                     Eigen::Matrix3d* upper = nullptr);
+// The rotation vector (angle times axis) of a rotation by less than 180 deg,
+// degrees.
+Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation);
 
 // Gauges of eq 2 (MATH.md section 4): |M (b - o)| is unchanged by M -> Q M.
 enum class Gauge {

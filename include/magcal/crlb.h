@@ -45,29 +45,6 @@
 
 namespace magcal {
 
-// The gauge-free quantities as one vector, in the order of
-// CramerRaoBound::covariance:
-//   0-2   offset o (raw units)
-//   3-5   sensitivities s_j = sqrt(G_jj) (raw units per field unit)
-//   6-8   non-orthogonality gamma_xy, gamma_xz, gamma_yz (rad)
-//   9-11  relative sensitivities s_j / mean(s) (dimensionless)
-//   12-14 misalignment (rad), known-angle model only: M = W^-1 = R U with
-//         U upper triangular (positive diagonal) and R a rotation (the
-//         rotation the norm-only gauge of MATH.md section 4 removes); the
-//         entries are vee((R - R^T) / 2) = sin(angle) axis, the rotation
-//         vector of R to first order.
-inline constexpr int kGaugeFreeSize = 15;
-// Indices of the blocks above.
-inline constexpr int kOffsetIndex = 0;
-inline constexpr int kSensitivityIndex = 3;
-inline constexpr int kNonorthogonalityIndex = 6;
-inline constexpr int kRelativeSensitivityIndex = 9;
-inline constexpr int kMisalignmentIndex = 12;
-
-// The vector above for a sensor matrix W and offset o.
-Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
-    const Eigen::Matrix3d& w, const Eigen::Vector3d& o);
-
 struct CramerRaoOptions {
   // Standard deviation of the noise of one observation, per channel, raw
   // units: of a step mean for turntable data, of a sample for free rotation.

@@ -51,21 +51,6 @@ namespace magcal {
 // below 1e-300 beyond). 0 for n <= 0; sqrt(2 / pi) for n = 1.
 double ExpectedMaxAbsNormal(long n);
 
-// Per-channel noise of one sample (1 sigma, raw units) pooled from the
-// scatter within steps: sigma_j^2 = sum_s (n_s - 1) s_sj^2 / sum_s (n_s - 1),
-// s_sj = Step::stddev. Unbiased for the variance when the field is constant
-// within each step.
-struct NoiseEstimate {
-  // NaN when no step has two or more samples (free rotation, single-sample
-  // steps).
-  Eigen::Vector3d per_channel =
-      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  long degrees_of_freedom = 0;  // sum_s (n_s - 1)
-  int steps_used = 0;           // steps with n_s >= 2
-  bool valid() const { return degrees_of_freedom > 0; }
-};
-NoiseEstimate EstimateStepNoise(const Dataset& data);
-
 // Harmonic analysis of one sweep: per raw channel j the least-squares fit
 //   b_j(theta) = a_0 + sum_{n=1..3} (a_n cos(n theta) + b_n sin(n theta))
 // against the known table angle, amplitude h_n = sqrt(a_n^2 + b_n^2).

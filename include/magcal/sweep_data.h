@@ -104,6 +104,21 @@ class StepAccumulator {
   Eigen::Vector3d m2_ = Eigen::Vector3d::Zero();
 };
 
+// Per-channel noise of one sample (1 sigma, raw units) pooled from the
+// scatter within steps: sigma_j^2 = sum_s (n_s - 1) s_sj^2 / sum_s (n_s - 1),
+// s_sj = Step::stddev. Unbiased for the variance when the field is constant
+// within each step.
+struct NoiseEstimate {
+  // NaN when no step has two or more samples (free rotation, single-sample
+  // steps).
+  Eigen::Vector3d per_channel =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  long degrees_of_freedom = 0;  // sum_s (n_s - 1)
+  int steps_used = 0;           // steps with n_s >= 2
+  bool valid() const { return degrees_of_freedom > 0; }
+};
+NoiseEstimate EstimateStepNoise(const Dataset& data);
+
 }  // namespace magcal
 
 #endif  // MAGCAL_SWEEP_DATA_H_

@@ -79,55 +79,9 @@
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
 #include "magcal/sweep_data.h"
+#include "magcal/turntable_model.h"
 
 namespace magcal {
-
-// The field in sensor axes at true rotation angle `angle_rad` of sweep k,
-// B = R_k(-angle) C_k f_table (MATH.md section 2), templated for the cost
-// functors. With (k, p, q) the sweep axis and the two turning axes in cyclic
-// order, C_k f = f_0 e_k + f_1 e_p + f_2 e_q, and R_k(-a) turns e_p into
-// cos(a) e_p - sin(a) e_q and e_q into sin(a) e_p + cos(a) e_q.
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableFieldInSensor(
-    int k, const Eigen::Matrix<T, 3, 1>& f_table, const T& angle_rad) {
-  using std::cos;
-  using std::sin;
-  const int p = (k + 1) % 3, q = (k + 2) % 3;
-  const T c = cos(angle_rad), s = sin(angle_rad);
-  Eigen::Matrix<T, 3, 1> b;
-  b(k) = f_table(0);
-  b(p) = c * f_table(1) + s * f_table(2);
-  b(q) = -s * f_table(1) + c * f_table(2);
-  return b;
-}
-
-// The field in table axes in the fit's gauge (phi = 0): F (sin e, cos e, 0).
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableFieldInTable(const T& magnitude,
-                                             const T& elevation_rad) {
-  using std::cos;
-  using std::sin;
-  return Eigen::Matrix<T, 3, 1>(magnitude * sin(elevation_rad),
-                                magnitude * cos(elevation_rad), T(0));
-}
-
-// Model (1), the predicted raw reading of one step, written once for the
-// fit, its start and its tests. `w_row_major` holds W row-major,
-// `drift` d_k, `turns` tau.
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
-                                        const T* offset, const T& magnitude,
-                                        const T& elevation_rad,
-                                        const T& angle_rad, const T* drift,
-                                        const T& turns) {
-  const Eigen::Map<const Eigen::Matrix<T, 3, 3, Eigen::RowMajor>> w(
-      w_row_major);
-  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> o(offset);
-  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> d(drift);
-  const Eigen::Matrix<T, 3, 1> b = TurntableFieldInSensor<T>(
-      k, TurntableFieldInTable<T>(magnitude, elevation_rad), angle_rad);
-  return w * b + o + d * turns;
-}
 
 // --- The closed-form start -------------------------------------------------
 
@@ -281,12 +235,6 @@ struct TurntableFitResult {
 // invalid options; every numerical outcome is a status in the summary.
 TurntableFitResult FitTurntable(const Dataset& data,
                                 const TurntableFitOptions& options = {});
-
-// M = R_mis U_M as above: returns R_mis and sets *upper (if given) to U_M.
-Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
-                                     Eigen::Matrix3d* upper = nullptr);
-// The rotation vector of a rotation matrix, degrees.
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation);
 
 }  // namespace magcal
 

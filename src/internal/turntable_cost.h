@@ -1,5 +1,5 @@
 // Cost functor of the known-angle turntable fit
-// (include/magcal/turntable_fit.h, model (1)): the weighted residual of one
+// (magcal/turntable_fit.h, model (1); magcal/turntable_model.h): the weighted residual of one
 // step.
 #ifndef MAGCAL_INTERNAL_TURNTABLE_COST_H_
 #define MAGCAL_INTERNAL_TURNTABLE_COST_H_
@@ -8,7 +8,7 @@
 
 #include <Eigen/Core>
 
-#include "magcal/turntable_fit.h"
+#include "magcal/turntable_model.h"
 
 namespace magcal::internal {
 
