@@ -51,7 +51,7 @@ void RunFit(benchmark::State& state, const FitOptions& options) {
   int iterations = 0;
   for (auto _ : state) {
     const FitResult r = FitCalibration(data, options);
-    if (!r.ok()) state.SkipWithError(r.summary.BriefReport().c_str());
+    if (!r.IsSolutionUsable()) state.SkipWithError(r.summary.BriefReport().c_str());
     iterations = r.summary.iterations;
     benchmark::DoNotOptimize(r.calibration.offset);
   }

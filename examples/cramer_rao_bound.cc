@@ -23,8 +23,8 @@ int main() {
   const magcal::CramerRaoBound norm = magcal::NormOnlyBound(sim.sensor, design, options);
   const magcal::CramerRaoBound known =
       magcal::KnownAngleBound(sim.sensor, sim.field, design, options);
-  if (!norm.ok() || !known.ok()) {
-    std::printf("bound failed: %s%s\n", norm.failure.c_str(), known.failure.c_str());
+  if (!norm.IsSolutionUsable() || !known.IsSolutionUsable()) {
+    std::printf("bound failed: %s%s\n", norm.message.c_str(), known.message.c_str());
     return 1;
   }
   const magcal::GaugeFreeParameters truth =

@@ -23,7 +23,7 @@ int main() {
   options.gauge = magcal::Gauge::kSymmetric;
   const magcal::FitResult fit = magcal::FitCalibration(data, options);
   std::printf("%s\n", fit.summary.BriefReport().c_str());
-  if (!fit.ok()) return 1;
+  if (!fit.IsSolutionUsable()) return 1;
 
   const magcal::GaugeFreeParameters truth =
       magcal::GaugeFreeFromSensor(sensor.w, sensor.offset);

@@ -29,7 +29,7 @@ bool Run(const PaperSensor& p, std::uint64_t seed) {
   std::printf("%s (noise %.3f uT per sample)\n", p.name, p.noise_ut);
   std::printf("  %-6s %10s %10s %12s %10s %10s\n", "", "b0 paper", "b0 est",
               "-M o (est)", "m paper", "m est");
-  bool ok = r.ok();
+  bool ok = r.IsSolutionUsable();
   const Eigen::Vector3d consistent = r.calibration.Bias();
   for (int j = 0; j < 3; ++j) {
     std::printf("  %-6s %10.2f %10.2f %12.2f %10.2f %10.2f\n",

@@ -16,8 +16,8 @@ int main(int argc, char** argv) {
   }
   const magcal::ClosedFormResult r =
       magcal::ComputeClosedForm(data, magcal::ClosedFormMethod::kSineFit);
-  if (!r.ok()) {
-    std::fprintf(stderr, "no calibration: %s\n", r.failure.c_str());
+  if (!r.IsSolutionUsable()) {
+    std::fprintf(stderr, "no calibration: %s\n", r.message.c_str());
     return 1;
   }
   const magcal::Calibration& cal = r.calibration;

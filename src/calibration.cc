@@ -45,13 +45,13 @@ const char* ToString(Gauge gauge) {
   return gauge == Gauge::kSymmetric ? "symmetric" : "triangular";
 }
 
-bool GaugeFromString(const char* text, Gauge* gauge) {
-  if (std::strcmp(text, "triangular") == 0 ||
-      std::strcmp(text, "upper_triangular") == 0) {
+bool GaugeFromString(const std::string& text, Gauge* gauge) {
+  if (text == "triangular" ||
+      text == "upper_triangular") {
     *gauge = Gauge::kUpperTriangular;
     return true;
   }
-  if (std::strcmp(text, "symmetric") == 0) {
+  if (text == "symmetric") {
     *gauge = Gauge::kSymmetric;
     return true;
   }

@@ -1,5 +1,7 @@
 #include "magcal/closed_form.h"
 
+#include "internal/enum_string.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -90,6 +92,39 @@ double ScaledRms(const Eigen::VectorXd& x) {
 
 const char* ToString(ClosedFormMethod method) {
   return method == ClosedFormMethod::kLiteral ? "literal" : "sine_fit";
+}
+
+bool ClosedFormMethodFromString(const std::string& text,
+                                ClosedFormMethod* method) {
+  return internal::EnumFromString(
+      text, {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}, method);
+}
+
+const char* ToString(ClosedFormStatus status) {
+  switch (status) {
+    case ClosedFormStatus::kNotRun: return "not_run";
+    case ClosedFormStatus::kSuccess: return "success";
+    case ClosedFormStatus::kTooFewSteps: return "too_few_steps";
+    case ClosedFormStatus::kChannelNotTurning: return "channel_not_turning";
+    case ClosedFormStatus::kSubnormal: return "subnormal";
+    case ClosedFormStatus::kOverflow: return "overflow";
+  }
+  return "unknown";
+}
+
+bool ClosedFormStatusFromString(const std::string& text,
+                                ClosedFormStatus* status) {
+  return internal::EnumFromString(
+      text,
+      {ClosedFormStatus::kNotRun, ClosedFormStatus::kSuccess,
+       ClosedFormStatus::kTooFewSteps, ClosedFormStatus::kChannelNotTurning,
+       ClosedFormStatus::kSubnormal, ClosedFormStatus::kOverflow},
+      status);
+}
+
+std::string ClosedFormResult::BriefReport() const {
+  return std::string("Closed form (") + ToString(method) +
+         "): " + ToString(status) + (IsSolutionUsable() ? "" : ": " + message);
 }
 
 const SweepConstants* ClosedFormResult::Find(Sweep sweep) const {
@@ -216,13 +251,16 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   }
   ClosedFormResult r;
   r.method = method;
+  r.status = ClosedFormStatus::kSuccess;
+  r.message = "ok";
   // Whether sweeps are comparable is judged on the sine-fit amplitudes,
   // which stay unbiased where the literal RMS does not.
   std::vector<SweepConstants> sine_fits;
   for (Sweep k : data.SweepsPresent()) {
     const std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
-      r.failure = std::string("sweep ") + ToString(k) + " has " +
+      r.status = ClosedFormStatus::kTooFewSteps;
+      r.message = std::string("sweep ") + ToString(k) + " has " +
                   std::to_string(steps.size()) + " steps; at least 3 are needed";
       return r;
     }
@@ -239,7 +277,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   for (const SweepConstants& s : r.sweeps) {
     const int positions = DistinctPositions(data.StepsOf(s.sweep));
     if (positions < 3) {
-      r.failure = std::string("sweep ") + ToString(s.sweep) + " has " +
+      r.status = ClosedFormStatus::kTooFewSteps;
+      r.message = std::string("sweep ") + ToString(s.sweep) + " has " +
                   std::to_string(s.steps) + " steps at only " +
                   std::to_string(positions) + " distinct turntable position" +
                   (positions == 1 ? "" : "s") +
@@ -247,7 +286,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       return r;
     }
     if (!AllFinite(s)) {
-      r.failure = std::string("numerical overflow in sweep ") +
+      r.status = ClosedFormStatus::kOverflow;
+      r.message = std::string("numerical overflow in sweep ") +
                   ToString(s.sweep) + ": " + kOverflowMessage;
       return r;
     }
@@ -268,7 +308,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       used += ToString(s.sweep);
     }
     if (amps.empty()) {
-      r.failure = std::string("channel ") + names[j] +
+      r.status = ClosedFormStatus::kChannelNotTurning;
+      r.message = std::string("channel ") + names[j] +
                   " turns in no sweep of the data: sweeps about at least two "
                   "axes are needed";
       return r;
@@ -293,7 +334,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       }
     }
     if (!std::isfinite(r.additive(j)) || !std::isfinite(r.channel_amplitude(j))) {
-      r.failure = std::string("numerical overflow in eqs 8-9, channel ") +
+      r.status = ClosedFormStatus::kOverflow;
+      r.message = std::string("numerical overflow in eqs 8-9, channel ") +
                   names[j] + ": " + kOverflowMessage;
       return r;
     }
@@ -302,7 +344,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
     // its m_jj (eq 11) would be noise.
     if (!(r.channel_amplitude(j) >
           kMinRelativeAmplitude * std::abs(r.additive(j)))) {
-      r.failure = std::string("channel ") + names[j] +
+      r.status = ClosedFormStatus::kChannelNotTurning;
+      r.message = std::string("channel ") + names[j] +
                   Fmt(" does not change in the sweeps in which it should turn "
                       "(amplitude %.3g, at the rounding level of its offset "
                       "%.3g)",
@@ -310,7 +353,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
       return r;
     }
     if (!(r.channel_amplitude(j) >= kMinAmplitude)) {
-      r.failure = std::string("channel ") + names[j] +
+      r.status = ClosedFormStatus::kSubnormal;
+      r.message = std::string("channel ") + names[j] +
                   Fmt("'s amplitude %.3g is below %.3g, where doubles lose "
                       "precision (subnormal numbers): rescale the input",
                       r.channel_amplitude(j), kMinAmplitude);
@@ -325,7 +369,8 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
                 r.multiplicative.allFinite();
   for (const SweepConstants& s : r.sweeps) finite = finite && AllFinite(s);
   if (!finite) {
-    r.failure = std::string("numerical overflow: ") + kOverflowMessage;
+    r.status = ClosedFormStatus::kOverflow;
+    r.message = std::string("numerical overflow: ") + kOverflowMessage;
   }
   return r;
 }

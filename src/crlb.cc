@@ -6,6 +6,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "internal/enum_string.h"
 #include "internal/gauge_free.h"
 #include "magcal/turntable_model.h"
 #include "magcal/units.h"
@@ -85,7 +86,8 @@ void FinishBound(const Eigen::MatrixXd& inverse, const Eigen::MatrixXd& jac,
   bound->stddev.nonorthogonality_rad = sd.segment<3>(kNonorthogonalityIndex);
   bound->relative_sensitivity_stddev = sd.segment<3>(kRelativeSensitivityIndex);
   bound->misalignment_stddev_rad = sd.segment<3>(kMisalignmentIndex);
-  bound->failure.clear();
+  bound->status = CramerRaoStatus::kSuccess;
+  bound->message = "ok";
 }
 
 Eigen::Matrix3d Skew(const Eigen::Vector3d& a) {
@@ -94,6 +96,26 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& a) {
   return k;
 }
 }  // namespace
+
+const char* ToString(CramerRaoStatus status) {
+  switch (status) {
+    case CramerRaoStatus::kNotRun: return "not_run";
+    case CramerRaoStatus::kSuccess: return "success";
+    case CramerRaoStatus::kSingular: return "singular";
+  }
+  return "unknown";
+}
+
+bool CramerRaoStatusFromString(const std::string& text, CramerRaoStatus* status) {
+  return internal::EnumFromString(
+      text, {CramerRaoStatus::kNotRun, CramerRaoStatus::kSuccess, CramerRaoStatus::kSingular},
+      status);
+}
+
+std::string CramerRaoBound::BriefReport() const {
+  return std::string("Cramer-Rao bound: ") + ToString(status) +
+         (IsSolutionUsable() ? "" : ": " + message);
+}
 
 CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
                              const CramerRaoOptions& options) {
@@ -149,7 +171,8 @@ CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
   bound.information = info;
 
   Eigen::MatrixXd inverse;
-  if (!InvertInformation(bound.information, &inverse, &bound.failure)) {
+  if (!InvertInformation(bound.information, &inverse, &bound.message)) {
+    bound.status = CramerRaoStatus::kSingular;
     return bound;
   }
   // Delta method: d(gauge-free)/d(chart) with W = M^-1.
@@ -261,7 +284,8 @@ CramerRaoBound KnownAngleBound(const SensorModel& sensor,
   bound.information = info;
 
   Eigen::MatrixXd inverse;
-  if (!InvertInformation(bound.information, &inverse, &bound.failure)) {
+  if (!InvertInformation(bound.information, &inverse, &bound.message)) {
+    bound.status = CramerRaoStatus::kSingular;
     return bound;
   }
   // Delta method on (W, o), the first 12 entries of the chart.

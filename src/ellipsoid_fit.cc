@@ -1,5 +1,7 @@
 #include "magcal/ellipsoid_fit.h"
 
+#include "internal/enum_string.h"
+
 #include "internal/coverage.h"
 
 #include <algorithm>
@@ -44,9 +46,19 @@ const char* ToString(EllipsoidFitStatus status) {
   return "unknown";
 }
 
+bool EllipsoidFitStatusFromString(const std::string& text,
+                                  EllipsoidFitStatus* status) {
+  return internal::EnumFromString(
+      text,
+      {EllipsoidFitStatus::kNotRun, EllipsoidFitStatus::kSuccess,
+       EllipsoidFitStatus::kTooFewPoints, EllipsoidFitStatus::kCoplanar,
+       EllipsoidFitStatus::kNotPositiveDefinite},
+      status);
+}
+
 std::string EllipsoidFitResult::BriefReport() const {
   char buf[256];
-  if (!ok()) {
+  if (!IsSolutionUsable()) {
     std::snprintf(buf, sizeof buf, "Ellipsoid fit failed (%s): %s",
                   ToString(status), message.c_str());
     return buf;
@@ -54,7 +66,7 @@ std::string EllipsoidFitResult::BriefReport() const {
   std::snprintf(buf, sizeof buf,
                 "Ellipsoid fit (Li-Griffiths), %d points, coverage %.3g, "
                 "norm residual RMS %.4g max %.4g (F = %.6g%s)",
-                points, coverage_ratio, residual_rms, residual_max, field,
+                points, coverage_ratio, residual_rms, residual_max, field_magnitude,
                 field_given ? "" : ", relative");
   return buf;
 }
@@ -81,7 +93,7 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
   EllipsoidFitResult r;
   r.gauge = options.gauge;
   r.field_given = options.field_magnitude > 0.0;
-  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
   r.points = static_cast<int>(points.size());
   for (const Eigen::Vector3d& p : points) {
     if (!p.allFinite()) {
@@ -203,7 +215,7 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
   }
   r.calibration.offset = mu + s * centre;
   // M^T M = F^2 Q.
-  const Eigen::Matrix3d mtm = r.field * r.field * q;
+  const Eigen::Matrix3d mtm = r.field_magnitude * r.field_magnitude * q;
   if (options.gauge == Gauge::kUpperTriangular) {
     r.calibration.matrix = Eigen::LLT<Eigen::Matrix3d>(mtm).matrixU();
   } else {
@@ -212,7 +224,7 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
 
   double sum2 = 0.0, worst = 0.0;
   for (const Eigen::Vector3d& b : points) {
-    const double e = r.calibration.Apply(b).norm() - r.field;
+    const double e = r.calibration.Apply(b).norm() - r.field_magnitude;
     sum2 += e * e;
     worst = std::max(worst, std::abs(e));
   }

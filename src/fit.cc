@@ -1,3 +1,5 @@
+// The full-matrix norm fit (magcal/fit.h): its solves, re-weighting, robust
+// pass, standard errors and bootstrap bias correction.
 #include "magcal/fit.h"
 
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include <ceres/ceres.h>
 
 #include "internal/coverage.h"
+#include "internal/enum_string.h"
 #include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
@@ -27,14 +30,14 @@
 
 // Why the geometric residual |M (b - o)| - F. The constraint of eq 2 could
 // be written algebraically, |M (b - o)|^2 - F^2 = 0, which is a polynomial
-// and tempting, but its noise grows with |M (b - o)| and its minimizer is
-// biased towards smaller ellipsoids (the algebraic fits of MATH.md section
-// 5). To first order |M (b_i - o)| - F is the distance of the calibrated
-// point from the sphere of radius F, with the noise of b_i projected on the
-// sphere's normal; divided by that noise's standard deviation it is the
-// residual whose least squares is the maximum-likelihood estimate under
-// Gaussian noise (as Ceres' examples/circle_fit.cc fits a circle by the
-// distance to it). Within one solve the weights are held fixed, so the
+// and tempting (Ceres' examples/circle_fit.cc fits a circle that way, by the
+// residual r^2 - |p - c|^2), but its noise grows with |M (b - o)|, and on
+// partial arcs its minimizer is biased towards smaller ellipsoids (the
+// algebraic fits of docs/MATH.md section 5). To first order
+// |M (b_i - o)| - F is the distance of the calibrated point from the sphere
+// of radius F, with the noise of b_i projected on the sphere's normal;
+// divided by that noise's standard deviation it is the residual whose least
+// squares is the maximum-likelihood estimate under Gaussian noise. Within one solve the weights are held fixed, so the
 // problem is a plain weighted least-squares problem; they are then
 // re-evaluated at the solution and the problem solved again until they no
 // longer change.
@@ -72,8 +75,8 @@ void NormResiduals(const std::vector<Eigen::Vector3d>& points,
   *max = worst;
 }
 
-FitResult Fail(FitResult r, FitFailure failure, std::string message) {
-  r.summary.failure = failure;
+FitResult Fail(FitResult r, FitStatus status, std::string message) {
+  r.summary.status = status;
   r.summary.message = std::move(message);
   return r;
 }
@@ -295,7 +298,7 @@ std::string StartResidualMessage(const FitResult& r, const FitOptions& options) 
                 "(RMS; at most %.3g %% can start the fit): the points do not lie "
                 "near one ellipsoid (outliers, or a field that changed during "
                 "the recording)",
-                ToString(r.start_used), 100.0 * r.residual_rms_start / r.field,
+                ToString(r.start_used), 100.0 * r.residual_rms_start / r.field_magnitude,
                 100.0 * options.max_start_residual);
   return buf;
 }
@@ -384,7 +387,7 @@ void WeightedResiduals(const Problem& p, const Calibration& c,
                        const FitOptions& options, FitResult* r) {
   double chi2 = 0.0;
   for (std::size_t i = 0; i < p.points.size(); ++i) {
-    const double ri = p.weights[i] * (c.Apply(p.points[i]).norm() - r->field);
+    const double ri = p.weights[i] * (c.Apply(p.points[i]).norm() - r->field_magnitude);
     chi2 += ri * ri;
     if (options.loss != RobustLoss::kNone && r->loss_scale > 0.0) {
       // Weight rho'(r^2) < 1/2: Huber beyond 2 c, Cauchy beyond c.
@@ -446,18 +449,18 @@ std::optional<FitResult> EllipsoidStart(const std::vector<Eigen::Vector3d>& poin
       *start = e.calibration;
       return std::nullopt;
     case EllipsoidFitStatus::kTooFewPoints:
-      return Fail(r, FitFailure::kTooFewPoints, e.message);
+      return Fail(r, FitStatus::kTooFewPoints, e.message);
     case EllipsoidFitStatus::kCoplanar: {
-      FitResult out = Fail(r, FitFailure::kCoplanar, e.message);
+      FitResult out = Fail(r, FitStatus::kCoplanar, e.message);
       out.coverage_ratio = e.coverage_ratio;
       return out;
     }
     case EllipsoidFitStatus::kNotPositiveDefinite:
-      return Fail(r, FitFailure::kNotPositiveDefinite, "ellipsoid start: " + e.message);
+      return Fail(r, FitStatus::kNotPositiveDefinite, "ellipsoid start: " + e.message);
     case EllipsoidFitStatus::kNotRun:
       break;
   }
-  return Fail(r, FitFailure::kStartFailed, e.message);
+  return Fail(r, FitStatus::kStartFailed, e.message);
 }
 
 // The parametric bootstrap of the bias correction (see magcal/fit.h):
@@ -468,7 +471,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
                              const std::vector<Eigen::Vector3d>& sigma,
                              const FitOptions& options, FitResult* r) {
   const Calibration c = r->calibration;
-  const double field = r->field;
+  const double field = r->field_magnitude;
   const Eigen::Matrix3d w = c.matrix.inverse();
   // The points projected radially on the fitted ellipsoid: the "truth" of
   // the bootstrap world.
@@ -531,7 +534,7 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       try {
         const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
         iterations[static_cast<std::size_t>(k)] = f.summary.iterations;
-        if (f.ok()) fits[static_cast<std::size_t>(k)] = f.calibration;
+        if (f.IsSolutionUsable()) fits[static_cast<std::size_t>(k)] = f.calibration;
       } catch (const std::exception&) {
         // counted as a failed replicate (not expected: the points are finite)
       }
@@ -609,12 +612,12 @@ const char* ToString(RobustLoss loss) {
   return "none";
 }
 
-bool RobustLossFromString(const char* text, RobustLoss* loss) {
-  if (std::strcmp(text, "none") == 0) {
+bool RobustLossFromString(const std::string& text, RobustLoss* loss) {
+  if (text == "none") {
     *loss = RobustLoss::kNone;
-  } else if (std::strcmp(text, "huber") == 0) {
+  } else if (text == "huber") {
     *loss = RobustLoss::kHuber;
-  } else if (std::strcmp(text, "cauchy") == 0) {
+  } else if (text == "cauchy") {
     *loss = RobustLoss::kCauchy;
   } else {
     return false;
@@ -640,12 +643,13 @@ const char* ToString(BiasCorrection correction) {
   return "unknown";
 }
 
-bool BiasCorrectionFromString(const char* text, BiasCorrection* correction) {
-  if (std::strcmp(text, "none") == 0) {
+bool BiasCorrectionFromString(const std::string& text,
+                              BiasCorrection* correction) {
+  if (text == "none") {
     *correction = BiasCorrection::kNone;
-  } else if (std::strcmp(text, "bootstrap") == 0) {
+  } else if (text == "bootstrap") {
     *correction = BiasCorrection::kBootstrap;
-  } else if (std::strcmp(text, "auto") == 0) {
+  } else if (text == "auto") {
     *correction = BiasCorrection::kAuto;
   } else {
     return false;
@@ -663,27 +667,65 @@ const char* ToString(FitStart start) {
   return "unknown";
 }
 
-const char* ToString(FitFailure failure) {
-  switch (failure) {
-    case FitFailure::kNone: return "none";
-    case FitFailure::kNotRun: return "not_run";
-    case FitFailure::kTooFewPoints: return "too_few_points";
-    case FitFailure::kSingleSweep: return "single_sweep";
-    case FitFailure::kCoplanar: return "coplanar";
-    case FitFailure::kStartFailed: return "start_failed";
-    case FitFailure::kNotPositiveDefinite: return "not_positive_definite";
-    case FitFailure::kNoConvergence: return "no_convergence";
-    case FitFailure::kUnobservable: return "unobservable";
-    case FitFailure::kIterationBudget: return "iteration_budget";
+const char* ToString(FitStatus status) {
+  switch (status) {
+    case FitStatus::kSuccess: return "success";
+    case FitStatus::kNotRun: return "not_run";
+    case FitStatus::kTooFewPoints: return "too_few_points";
+    case FitStatus::kSingleSweep: return "single_sweep";
+    case FitStatus::kCoplanar: return "coplanar";
+    case FitStatus::kStartFailed: return "start_failed";
+    case FitStatus::kNotPositiveDefinite: return "not_positive_definite";
+    case FitStatus::kNoConvergence: return "no_convergence";
+    case FitStatus::kUnobservable: return "unobservable";
+    case FitStatus::kIterationBudget: return "iteration_budget";
   }
   return "unknown";
 }
 
+const char* ToString(FitPoints points) {
+  switch (points) {
+    case FitPoints::kAuto: return "auto";
+    case FitPoints::kSteps: return "steps";
+    case FitPoints::kSamples: return "samples";
+  }
+  return "unknown";
+}
+
+bool FitStartFromString(const std::string& text, FitStart* start) {
+  return internal::EnumFromString(
+      text, {FitStart::kAuto, FitStart::kClosedForm, FitStart::kEllipsoid, FitStart::kGiven},
+      start);
+}
+
+bool FitPointsFromString(const std::string& text, FitPoints* points) {
+  return internal::EnumFromString(
+      text, {FitPoints::kAuto, FitPoints::kSteps, FitPoints::kSamples}, points);
+}
+
+bool CostFormulationFromString(const std::string& text,
+                               CostFormulation* formulation) {
+  return internal::EnumFromString(text,
+                                  {CostFormulation::kNormalEquations,
+                                   CostFormulation::kBlocks, CostFormulation::kAutoDiff},
+                                  formulation);
+}
+
+bool FitStatusFromString(const std::string& text, FitStatus* status) {
+  return internal::EnumFromString(
+      text,
+      {FitStatus::kNotRun, FitStatus::kSuccess, FitStatus::kTooFewPoints,
+       FitStatus::kSingleSweep, FitStatus::kCoplanar, FitStatus::kStartFailed,
+       FitStatus::kNotPositiveDefinite, FitStatus::kNoConvergence,
+       FitStatus::kUnobservable, FitStatus::kIterationBudget},
+      status);
+}
+
 std::string FitSummary::BriefReport() const {
   char buf[512];
-  if (failure == FitFailure::kNotRun) return message;
-  if (failure != FitFailure::kNone) {
-    std::snprintf(buf, sizeof buf, "Fit failed (%s): %s", ToString(failure),
+  if (status == FitStatus::kNotRun) return message;
+  if (status != FitStatus::kSuccess) {
+    std::snprintf(buf, sizeof buf, "Fit failed (%s): %s", ToString(status),
                   message.c_str());
     return buf;
   }
@@ -755,7 +797,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   FitResult r;
   r.gauge = options.gauge;
   r.field_given = options.field_magnitude > 0.0;
-  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
   r.points = static_cast<int>(points.size());
   // Called directly, the start is the caller's.
   r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
@@ -766,20 +808,20 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
                                   options.min_coverage_ratio, &r.coverage_ratio,
                                   &why)) {
     case internal::CoverageCheck::kTooFewPoints:
-      return Fail(r, FitFailure::kTooFewPoints, why);
+      return Fail(r, FitStatus::kTooFewPoints, why);
     case internal::CoverageCheck::kCoplanar:
-      return Fail(r, FitFailure::kCoplanar, why);
+      return Fail(r, FitStatus::kCoplanar, why);
     case internal::CoverageCheck::kOk:
       break;
   }
 
-  std::optional<Calibration> c0 = ScaledStart(points, start, options.gauge, r.field, &why);
-  if (!c0) return Fail(r, FitFailure::kNotPositiveDefinite, why);
+  std::optional<Calibration> c0 = ScaledStart(points, start, options.gauge, r.field_magnitude, &why);
+  if (!c0) return Fail(r, FitStatus::kNotPositiveDefinite, why);
   r.start = *c0;
   r.calibration = *c0;
-  NormResiduals(points, *c0, r.field, &r.residual_rms_start, &r.residual_max_start);
-  if (!(r.residual_rms_start <= options.max_start_residual * r.field)) {
-    return Fail(r, FitFailure::kStartFailed, StartResidualMessage(r, options));
+  NormResiduals(points, *c0, r.field_magnitude, &r.residual_rms_start, &r.residual_max_start);
+  if (!(r.residual_rms_start <= options.max_start_residual * r.field_magnitude)) {
+    return Fail(r, FitStatus::kStartFailed, StartResidualMessage(r, options));
   }
 
   Problem p;
@@ -800,7 +842,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   ceres::Solver::Summary s;
   auto solve = [&](RobustLoss loss, double loss_scale) {
     const int limit = std::min(options.max_iterations, options.iteration_budget - log.iterations);
-    s = Solve(p, r.field, options.gauge, options, loss, loss_scale, limit, &problem);
+    s = Solve(p, r.field_magnitude, options.gauge, options, loss, loss_scale, limit, &problem);
     log.Add(s);
   };
   solve(RobustLoss::kNone, 0.0);
@@ -811,7 +853,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
     r.information_ratio = info.ratio;
     if (info.evaluated && info.ratio < options.min_information_ratio) {
       log.Fill(s, &r.summary);
-      return Fail(r, FitFailure::kUnobservable, UnobservableMessage(info, options));
+      return Fail(r, FitStatus::kUnobservable, UnobservableMessage(info, options));
     }
   }
   // The weights come from the calibration they are evaluated with: re-weight
@@ -837,30 +879,30 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   }
   if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
       log.iterations < options.iteration_budget && Regauge(p, options.gauge)) {
-    r.loss_scale = LossScale(p, r.field, options);
+    r.loss_scale = LossScale(p, r.field_magnitude, options);
     solve(options.loss, r.loss_scale);
   }
   log.Fill(s, &r.summary);
 
   if (!Regauge(p, options.gauge)) {
-    return Fail(r, FitFailure::kNotPositiveDefinite,
+    return Fail(r, FitStatus::kNotPositiveDefinite,
                 "the fitted matrix is singular or not finite");
   }
   r.calibration.matrix = MatrixOf(p, options.gauge);
   r.calibration.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
   r.gauge_free = GaugeFree(r.calibration);
-  NormResiduals(points, r.calibration, r.field, &r.residual_rms, &r.residual_max);
+  NormResiduals(points, r.calibration, r.field_magnitude, &r.residual_rms, &r.residual_max);
   WeightedResiduals(p, r.calibration, options, &r);
 
   if (!r.summary.converged) {
     if (log.iterations >= options.iteration_budget) {
-      return Fail(r, FitFailure::kIterationBudget,
+      return Fail(r, FitStatus::kIterationBudget,
                   "the solver spent its budget of " +
                       std::to_string(options.iteration_budget) +
                       " iterations without converging (" + r.summary.termination +
                       "): the data determine the calibration poorly");
     }
-    return Fail(r, FitFailure::kNoConvergence,
+    return Fail(r, FitStatus::kNoConvergence,
                 "the solver stopped before converging (" + r.summary.termination +
                     ")");
   }
@@ -868,7 +910,7 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   const internal::Information info = internal::EvaluateInformation(problem.get(), {p.m, p.o});
   r.information_ratio = info.ratio;
   if (!info.evaluated || info.ratio < options.min_information_ratio) {
-    return Fail(r, FitFailure::kUnobservable, UnobservableMessage(info, options));
+    return Fail(r, FitStatus::kUnobservable, UnobservableMessage(info, options));
   }
   if (options.compute_covariance) {
     Eigen::MatrixXd cov;
@@ -878,12 +920,12 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
       StandardErrors(cov, p, options.gauge, &r);
     }
   }
-  r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field;
+  r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field_magnitude;
   const bool significant = r.bias_ratio > options.bias_ratio_threshold;
   if (options.bias_correction == BiasCorrection::kBootstrap ||
       (options.bias_correction == BiasCorrection::kAuto && significant)) {
     if (BootstrapBiasCorrection(points, sigma, options, &r)) {
-      NormResiduals(points, r.calibration, r.field, &r.residual_rms, &r.residual_max);
+      NormResiduals(points, r.calibration, r.field_magnitude, &r.residual_rms, &r.residual_max);
     }
   } else if (significant) {
     char buf[320];
@@ -893,10 +935,10 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
                   "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
                   "correction",
                   r.bias_ratio, options.bias_ratio_threshold,
-                  2e6 * r.residual_rms * r.residual_rms / (r.field * r.field));
+                  2e6 * r.residual_rms * r.residual_rms / (r.field_magnitude * r.field_magnitude));
     r.warnings.push_back(buf);
   }
-  r.summary.failure = FitFailure::kNone;
+  r.summary.status = FitStatus::kSuccess;
   r.summary.message = "ok";
   return r;
 }
@@ -947,10 +989,10 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   FitResult r;
   r.gauge = options.gauge;
   r.field_given = options.field_magnitude > 0.0;
-  r.field = r.field_given ? options.field_magnitude : 1.0;
+  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
   r.points = static_cast<int>(points.size());
   if (turntable && data.SweepsPresent().size() < 2) {
-    return Fail(r, FitFailure::kSingleSweep,
+    return Fail(r, FitStatus::kSingleSweep,
                 "the data hold " + std::to_string(data.SweepsPresent().size()) +
                     " sweep(s): one sweep traces one ellipse in a plane, and "
                     "the calibration needs sweeps about at least two axes "
@@ -958,7 +1000,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   }
   const int min_points = std::max(options.min_points, 10);
   if (r.points < min_points) {
-    return Fail(r, FitFailure::kTooFewPoints,
+    return Fail(r, FitStatus::kTooFewPoints,
                 internal::TooFewPointsMessage(r.points, min_points));
   }
 
@@ -976,10 +1018,10 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
     start = options.initial;
   } else if (used == FitStart::kClosedForm) {
     const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-    if (cf.ok()) {
+    if (cf.IsSolutionUsable()) {
       start = cf.calibration;
     } else {
-      warnings.push_back("sine-fit start failed (" + cf.failure +
+      warnings.push_back("sine-fit start failed (" + cf.message +
                          "); starting from the ellipsoid fit");
       used = FitStart::kEllipsoid;
     }
@@ -994,7 +1036,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   FitResult out = FitCalibrationToPoints(points, sigma, start, o);
   // A closed-form start that does not describe the data (partial sweeps,
   // outliers) is replaced by the ellipsoid start rather than followed.
-  if (out.summary.failure == FitFailure::kStartFailed && used == FitStart::kClosedForm &&
+  if (out.summary.status == FitStatus::kStartFailed && used == FitStart::kClosedForm &&
       options.start == FitStart::kAuto) {
     warnings.push_back("sine-fit start rejected (" + out.summary.message +
                        "); starting from the ellipsoid fit");

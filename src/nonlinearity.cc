@@ -103,7 +103,7 @@ ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
       internal::FitBestSphere<2>(xy, FitOptions(options));
   s.status = FromInternal(fit.status);
   s.iterations = fit.iterations;
-  if (!s.ok()) return s;
+  if (!s.IsSolutionUsable()) return s;
   const int axial = 3 - p - q;
   double axial_mean = 0.0;
   for (const Point& pt : points) axial_mean += pt.field(axial);
@@ -165,7 +165,7 @@ ShapeDeviation FitSphere(const std::vector<Point>& points,
   const internal::BestSphere<3> fit = internal::FitBestSphere<3>(xyz, f);
   s.status = FromInternal(fit.status);
   s.iterations = fit.iterations;
-  if (!s.ok()) return s;
+  if (!s.IsSolutionUsable()) return s;
   s.centre = fit.centre;
   s.radius = fit.radius;
   const int fitted = (options.sphere_fit_centre ? 3 : 0) +
@@ -287,7 +287,7 @@ std::string NonlinearityResult::BriefReport() const {
   std::ostringstream out;
   auto line = [&out](const std::string& name, const ShapeDeviation& s) {
     out << name << ": ";
-    if (!s.ok()) {
+    if (!s.IsSolutionUsable()) {
       out << ToString(s.status) << " (" << s.points << " points)\n";
       return;
     }
@@ -359,7 +359,7 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
       return std::isfinite(p.angle_deg);
     });
     sn.circle = FitCircle(pts, sn.p, sn.q, m, result.noise_used, options);
-    if (!sn.circle.ok()) {
+    if (!sn.circle.IsSolutionUsable()) {
       result.warnings.push_back(std::string("circle ") + ToString(k) + ": " +
                                 ToString(sn.circle.status));
     }
@@ -393,7 +393,7 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
     result.sweeps.push_back(std::move(sn));
   }
   result.sphere = FitSphere(all, m, result.noise_used, options);
-  if (!result.sphere.ok()) {
+  if (!result.sphere.IsSolutionUsable()) {
     result.warnings.push_back(std::string("sphere: ") +
                               ToString(result.sphere.status));
   }

@@ -13,6 +13,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "internal/enum_string.h"
 #include "internal/gauge_free.h"
 #include "internal/turntable_cost.h"
 #include "magcal/units.h"
@@ -130,7 +131,7 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   std::vector<SweepConstants> constants;
   for (const SweepData& d : sweeps) constants.push_back(d.constants);
   f.start = ComputeTurntableStart(constants, magnitude);
-  if (!f.start.ok()) return f;
+  if (!f.start.IsSolutionUsable()) return f;
 
   Parameters& p = f.p;
   p.SetW(f.start.w);
@@ -310,8 +311,8 @@ const char* ToString(TurntableFitStatus status) {
   switch (status) {
     case TurntableFitStatus::kNotRun:
       return "not_run";
-    case TurntableFitStatus::kConverged:
-      return "converged";
+    case TurntableFitStatus::kSuccess:
+      return "success";
     case TurntableFitStatus::kNoConvergence:
       return "no_convergence";
     case TurntableFitStatus::kTooFewSweeps:
@@ -324,6 +325,17 @@ const char* ToString(TurntableFitStatus status) {
       return "angles_reversed";
   }
   return "unknown";
+}
+
+bool TurntableFitStatusFromString(const std::string& text,
+                                  TurntableFitStatus* status) {
+  return internal::EnumFromString(
+      text,
+      {TurntableFitStatus::kNotRun, TurntableFitStatus::kSuccess,
+       TurntableFitStatus::kNoConvergence, TurntableFitStatus::kTooFewSweeps,
+       TurntableFitStatus::kStartFailed, TurntableFitStatus::kLargeResiduals,
+       TurntableFitStatus::kAnglesReversed},
+      status);
 }
 
 bool TurntableFitOptions::IsValid(std::string* error) const {
@@ -348,17 +360,19 @@ bool TurntableFitOptions::IsValid(std::string* error) const {
 
 std::string TurntableFitSummary::BriefReport() const {
   std::string s = std::string("Known-angle turntable fit: ") + ToString(status);
-  if (status == TurntableFitStatus::kNotRun) return s + ". " + failure;
+  if (status == TurntableFitStatus::kNotRun) return s + ". " + message;
   s += ", " + std::to_string(iterations) + " iterations";
   s += Fmt(", cost %.6g", initial_cost) + Fmt(" -> %.6g", final_cost);
-  s += Fmt(", reduced chi2 %.4g", reduced_chi2);
-  if (!failure.empty()) s += ". " + failure;
+  s += Fmt(", reduced chi-square %.4g", reduced_chi_square);
+  if (status != TurntableFitStatus::kSuccess) s += ". " + message;
   return s;
 }
 
 TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
                                      double field_magnitude) {
   TurntableStart r;
+  r.status = TurntableFitStatus::kSuccess;
+  r.message = "ok";
   r.field_magnitude = field_magnitude > 0.0 ? field_magnitude : 1.0;
   std::array<const SweepConstants*, 3> by_axis = {nullptr, nullptr, nullptr};
   for (const SweepConstants& s : sweeps) {
@@ -370,7 +384,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
     if (by_axis[k]) present.push_back(k);
   }
   if (present.size() < 2) {
-    r.failure =
+    r.status = TurntableFitStatus::kTooFewSweeps;
+    r.message =
         "the known-angle start needs sweeps about two or three distinct axes";
     return r;
   }
@@ -409,7 +424,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
   const Eigen::VectorXd sv = svd.singularValues();
   if (!(sv(0) > 0.0)) {
-    r.failure = "the sweeps' sine coefficients are all zero: nothing turns";
+    r.status = TurntableFitStatus::kStartFailed;
+    r.message = "the sweeps' sine coefficients are all zero: nothing turns";
     return r;
   }
   r.phase_residual = a.rows() >= a.cols() ? sv(sv.size() - 1) / sv(0) : 0.0;
@@ -417,7 +433,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
   for (int i = 0; i < n; ++i) {
     const double norm = x.segment<2>(2 * i).norm();
     if (!(norm > 1e-3 / std::sqrt(static_cast<double>(n)))) {
-      r.failure = std::string("the phase of sweep ") + "xyz"[present[i]] +
+      r.status = TurntableFitStatus::kStartFailed;
+      r.message = std::string("the phase of sweep ") + "xyz"[present[i]] +
                   " is undetermined (the field along the turntable axis?)";
       return r;
     }
@@ -462,7 +479,8 @@ TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
   const Eigen::JacobiSVD<Eigen::Matrix3d> wsvd(r.w);
   const Eigen::Vector3d ws = wsvd.singularValues();
   if (!(ws(2) > 1e-9 * ws(0))) {
-    r.failure = "the start's sensor matrix is singular";
+    r.status = TurntableFitStatus::kStartFailed;
+    r.message = "the start's sensor matrix is singular";
   }
   return r;
 }
@@ -479,7 +497,6 @@ TurntableFitResult FitTurntable(const Dataset& data,
   }
   TurntableFitResult r;
   TurntableFitSummary& sum = r.summary;
-  sum.failure.clear();
   const double magnitude =
       options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
@@ -489,7 +506,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
     std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
       sum.status = TurntableFitStatus::kTooFewSweeps;
-      sum.failure = std::string("sweep ") + ToString(k) + " has " +
+      sum.message = std::string("sweep ") + ToString(k) + " has " +
                     std::to_string(steps.size()) +
                     " steps; at least 3 are needed";
       return r;
@@ -499,16 +516,16 @@ TurntableFitResult FitTurntable(const Dataset& data,
   }
   if (sweeps.size() < 2) {
     sum.status = TurntableFitStatus::kTooFewSweeps;
-    sum.failure =
+    sum.message =
         "the known-angle fit needs sweeps about two or three distinct axes";
     return r;
   }
 
   FitOnce f = Fit(sweeps, magnitude, options, options.compute_covariance);
   r.start = f.start;
-  if (!f.start.ok()) {
+  if (!f.start.IsSolutionUsable()) {
     sum.status = TurntableFitStatus::kStartFailed;
-    sum.failure = "closed-form start failed: " + f.start.failure;
+    sum.message = "closed-form start failed: " + f.start.message;
     return r;
   }
   sum.ceres_report = f.ceres.BriefReport();
@@ -518,7 +535,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   sum.residual_count = f.residual_count;
   sum.parameter_count = f.parameter_count;
   const int dof = f.residual_count - f.parameter_count;
-  sum.reduced_chi2 = dof > 0 ? 2.0 * f.cost / dof : std::nan("");
+  sum.reduced_chi_square = dof > 0 ? 2.0 * f.cost / dof : std::nan("");
 
   // The result.
   const Parameters& p = f.p;
@@ -602,8 +619,8 @@ TurntableFitResult FitTurntable(const Dataset& data,
       s += std::string("sweep ") + ToString(k) + " residual RMS " +
            Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
     }
-    sum.failure = s + ": wrong mount or reversed angles?";
-    if (!f.solved) sum.failure += " (Ceres: " + f.ceres.message + ")";
+    sum.message = s + ": wrong mount or reversed angles?";
+    if (!f.solved) sum.message += " (Ceres: " + f.ceres.message + ")";
     // A least-squares fit spreads one bad sweep's misfit over all three:
     // find the one sweep without which the other two fit (two suffice).
     if (sweeps.size() == 3) {
@@ -615,7 +632,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
           if (i != out) two.push_back(sweeps[i]);
         }
         FitOnce g = Fit(two, magnitude, options, false);
-        if (g.start.ok() && g.solved &&
+        if (g.start.IsSolutionUsable() && g.solved &&
             BadSweeps(g, options.max_residual_ratio).empty() &&
             AxesAlongFixture(g.p.W())) {
           ++good;
@@ -632,7 +649,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
         for (const SweepData& e : sweeps) {
           if (e.sweep != d.sweep) others.push_back(e.sweep);
         }
-        sum.failure = std::string("sweep ") + ToString(d.sweep) +
+        sum.message = std::string("sweep ") + ToString(d.sweep) +
                       " residual RMS " + Fmt("%.3g", ratio) +
                       "x the step noise under the model "
                       "fitted to sweeps " +
@@ -644,9 +661,10 @@ TurntableFitResult FitTurntable(const Dataset& data,
     }
   } else if (!f.solved) {
     sum.status = TurntableFitStatus::kNoConvergence;
-    sum.failure = "Ceres did not converge: " + f.ceres.message;
+    sum.message = "Ceres did not converge: " + f.ceres.message;
   } else {
-    sum.status = TurntableFitStatus::kConverged;
+    sum.status = TurntableFitStatus::kSuccess;
+    sum.message = "ok";
     const std::vector<Sweep> pairs = ReversalsFromSigns(r.sensor_matrix, false);
     if (!pairs.empty()) {
       sum.warnings.push_back(
@@ -674,21 +692,21 @@ TurntableFitResult FitTurntable(const Dataset& data,
       flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
     }
     const FitOnce g = Fit(flipped, magnitude, options, false);
-    if (g.start.ok()) {
+    if (g.start.IsSolutionUsable()) {
       sum.reversed_cost = g.cost;
       if (g.cost < options.reversed_cost_fraction * f.cost &&
           BadSweeps(g, options.max_residual_ratio).empty()) {
         sum.status = TurntableFitStatus::kAnglesReversed;
         const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
-        sum.failure +=
+        sum.message +=
             " With the angles reversed (theta -> -theta) the fit's cost is " +
             Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
         if (reversed.size() == 3) {
-          sum.failure +=
+          sum.message +=
               ": the table turns the other way than MATH.md section 2 (rerun "
               "with reverse_angles, or --reverse-angles).";
         } else {
-          sum.failure +=
+          sum.message +=
               "; with the sensor axes along the fixture axes, sweep " +
               SweepList(reversed) +
               " turned the other way: its sensor axis was mounted "

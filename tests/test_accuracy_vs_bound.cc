@@ -89,7 +89,7 @@ bool NormFit(const Dataset& data, Eigen::Vector3d* offset) {
   options.compute_covariance = false;
   const FitResult r = FitCalibration(data, options);
   *offset = r.calibration.offset;
-  return r.ok();
+  return r.IsSolutionUsable();
 }
 
 bool KnownAngleFit(const Dataset& data, Eigen::Vector3d* offset) {
@@ -117,7 +117,7 @@ TEST_P(NormFitAccuracy, OffsetWithinTenPercentOfTheBoundOnTheSeedDesign) {
   const SensorModel sensor = testing::NonDiagonalSensor();
   const Dataset clean = SeedDesignClean(sensor);
   const CramerRaoBound bound = NormOnlyBound(sensor, clean, Noise(sigma));
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse =
       OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, 7100, NormFit);
   const double r = rmse / OffsetBound(bound);
@@ -134,7 +134,7 @@ TEST_P(NormFitAccuracy, OffsetWithinTenPercentOfTheBoundOnFreeRotation) {
   const SensorModel sensor = testing::NonDiagonalSensor();
   const Dataset clean = FreeDesignClean(sensor);
   const CramerRaoBound bound = NormOnlyBound(sensor, clean, Noise(sigma));
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse =
       OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, 7300, NormFit);
   const double r = rmse / OffsetBound(bound);
@@ -161,7 +161,7 @@ TEST_P(KnownAngleFitAccuracy,
   const Dataset clean = SeedDesignClean(sensor);
   const CramerRaoBound bound =
       KnownAngleBound(sensor, sim.field, clean, Noise(sigma));
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse = OffsetRmse(clean, sigma, sensor.offset, kKnownAngleTrials,
                                  7500, KnownAngleFit);
   const double r = rmse / OffsetBound(bound);

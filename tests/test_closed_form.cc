@@ -29,7 +29,7 @@ TEST(SineFit, RecoversTheDiagonalSensorExactly) {
   const SimulatorOptions sim = NoiseFreeDiagonal();
   const ClosedFormResult r =
       ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
-  ASSERT_TRUE(r.ok()) << r.failure;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
   EXPECT_TRUE(r.warnings.empty());
   EXPECT_TRUE(EigenNear(r.calibration.offset, sim.sensor.offset, 1e-9));
   EXPECT_TRUE(EigenNear(r.additive, -sim.sensor.offset, 1e-9));
@@ -68,7 +68,7 @@ TEST(Literal, EqualsEquations6To11ByHand) {
   sim.seed = 20100930;
   const Dataset data = SimulateTurntable(sim);
   const ClosedFormResult r = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   double mean[3][3], rms[3][3];  // [channel][sweep]
   for (int k = 0; k < 3; ++k) {
     const std::vector<Step> steps = data.StepsOf(kAllSweeps[k]);
@@ -136,7 +136,7 @@ TEST(Literal, FourHundredFiftyDegreeBiasIsTheAnalyticValue) {
   EXPECT_GT(std::abs(expected), 1.0);  // a bias of uT, larger than the offset
   EXPECT_THAT(lit.warnings, ::testing::Contains(HasSubstr("not a whole number of turns")));
   // The sine fit shows none.
-  ASSERT_TRUE(sine.ok());
+  ASSERT_TRUE(sine.IsSolutionUsable());
   EXPECT_TRUE(EigenNear(sine.calibration.offset, sim.sensor.offset, 1e-9));
   const Eigen::Vector3d w = sim.sensor.w.diagonal();
   EXPECT_TRUE(EigenNear(sine.multiplicative, w.cwiseInverse() * w.minCoeff(), 1e-9));
@@ -165,7 +165,7 @@ TEST(ClosedForm, WarnsWhenSweepsAreNotComparable) {
   sim.field.axis_azimuth_deg = 20.0;  // the z sweep with the axis turned
   for (const Step& s : SimulateTurntable(sim).steps) data.steps.push_back(s);
   const ClosedFormResult r = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("not comparable")));
 }
 
@@ -174,8 +174,8 @@ TEST(ClosedForm, OneSweepCannotGiveAllChannels) {
   sim.sweeps = "x";
   const ClosedFormResult r =
       ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
-  EXPECT_FALSE(r.ok());
-  EXPECT_THAT(r.failure, HasSubstr("channel x turns in no sweep"));
+  EXPECT_FALSE(r.IsSolutionUsable());
+  EXPECT_THAT(r.message, HasSubstr("channel x turns in no sweep"));
 }
 
 TEST(ClosedForm, TwoSweepsWarnAboutSingleSweepChannels) {
@@ -183,7 +183,7 @@ TEST(ClosedForm, TwoSweepsWarnAboutSingleSweepChannels) {
   sim.sweeps = "xy";
   const ClosedFormResult r =
       ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_TRUE(EigenNear(r.calibration.offset, sim.sensor.offset, 1e-9));
   EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("channel x turns only in sweep y")));
 }

@@ -66,8 +66,8 @@ TEST(CramerRaoBound, ReproducesTheSeedDesignTable) {
         NormOnlyBound(sensor, design, StepNoise(row.step_noise_ut));
     const CramerRaoBound known =
         KnownAngleBound(sensor, sim.field, design, StepNoise(row.step_noise_ut));
-    ASSERT_TRUE(norm.ok()) << norm.failure;
-    ASSERT_TRUE(known.ok()) << known.failure;
+    ASSERT_TRUE(norm.IsSolutionUsable()) << norm.message;
+    ASSERT_TRUE(known.IsSolutionUsable()) << known.message;
     std::printf("step noise %.4g uT: sigma(o) norm-only %.4g nT, known angles %.4g nT\n",
                 row.step_noise_ut, 1e3 * norm.stddev.offset(0), 1e3 * known.stddev.offset(0));
     for (int j = 0; j < 3; ++j) {
@@ -95,7 +95,7 @@ TEST(CramerRaoBound, ScalesWithTheNoise) {
   const CramerRaoBound k1 = KnownAngleBound(sensor, sim.field, design, StepNoise(sigma));
   const CramerRaoBound k3 =
       KnownAngleBound(sensor, sim.field, design, StepNoise(3 * sigma));
-  for (const auto* pair : {&n1, &f1, &k1}) ASSERT_TRUE(pair->ok()) << pair->failure;
+  for (const auto* pair : {&n1, &f1, &k1}) ASSERT_TRUE(pair->IsSolutionUsable()) << pair->message;
   const int rows = kMisalignmentIndex;  // the norm-only bound has no misalignment
   EXPECT_TRUE(testing::EigenNear(n3.covariance.topLeftCorner(rows, rows),
                                  9.0 * n1.covariance.topLeftCorner(rows, rows),
@@ -120,11 +120,11 @@ TEST(CramerRaoBound, TakesTheStepNoiseFromTheSensor) {
   options.observation_noise = sensor.noise / 5.0;
   const CramerRaoBound a = KnownAngleBound(sensor, sim.field, design);
   const CramerRaoBound b = KnownAngleBound(sensor, sim.field, design, options);
-  ASSERT_TRUE(a.ok()) << a.failure;
+  ASSERT_TRUE(a.IsSolutionUsable()) << a.message;
   EXPECT_TRUE(testing::EigenNear(a.covariance, b.covariance, 1e-12));
   const CramerRaoBound c = NormOnlyBound(sensor, design);
   const CramerRaoBound d = NormOnlyBound(sensor, design, options);
-  ASSERT_TRUE(c.ok()) << c.failure;
+  ASSERT_TRUE(c.IsSolutionUsable()) << c.message;
   EXPECT_TRUE(testing::EigenNear(c.information, d.information, 1e-12));
 }
 
@@ -161,7 +161,7 @@ TEST(CramerRaoBound, KnownAngleInformationMatchesNumericJacobian) {
   CramerRaoOptions options = StepNoise(0.02);
   options.angle_zero_deg = sim.angle_zero_deg;
   const CramerRaoBound bound = KnownAngleBound(sensor, sim.field, design, options);
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   ASSERT_EQ(bound.chart.size(), 16u);
 
   const Eigen::Vector3d f = sim.field.InTable();
@@ -202,7 +202,7 @@ TEST(CramerRaoBound, NormOnlyInformationMatchesNumericGradient) {
   CramerRaoOptions options;
   options.observation_noise = sigma;
   const CramerRaoBound bound = NormOnlyBound(sensor, design, options);
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const Eigen::Matrix3d u = ToGauge(sensor.w.inverse(), Gauge::kUpperTriangular);
   const int upper[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
   auto g = [&](const Eigen::VectorXd& chart, const Eigen::Vector3d& b) {
@@ -246,9 +246,9 @@ TEST(CramerRaoBound, ReportsAnUndeterminedDesign) {
   const Dataset design = SimulateTurntable(sim);
   const CramerRaoBound norm = NormOnlyBound(sensor, design, StepNoise(0.01));
   const CramerRaoBound known = KnownAngleBound(sensor, sim.field, design, StepNoise(0.01));
-  EXPECT_FALSE(norm.ok());
-  EXPECT_FALSE(known.ok());
-  EXPECT_NE(known.failure.find("singular"), std::string::npos) << known.failure;
+  EXPECT_FALSE(norm.IsSolutionUsable());
+  EXPECT_FALSE(known.IsSolutionUsable());
+  EXPECT_NE(known.message.find("singular"), std::string::npos) << known.message;
   EXPECT_THROW(NormOnlyBound(sensor, design), std::invalid_argument);  // no noise
   EXPECT_THROW(KnownAngleBound(sensor, sim.field,
                                SimulateFreeRotation(sensor, 48.5, 10, 1),
@@ -314,7 +314,7 @@ TEST(CramerRaoBound, AgreesWithAMonteCarloOfAnEfficientEstimator) {
   options.estimate_field = false;
   options.estimate_angle_zeros = false;
   const CramerRaoBound bound = KnownAngleBound(sensor, sim.field, design, options);
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   ASSERT_EQ(bound.chart.size(), 12u);
 
   SimulatorOptions noisy = sim;
@@ -379,7 +379,7 @@ TEST(CramerRaoBound, NormOnlyAgreesWithAMonteCarloOfAnEfficientEstimator) {
   const double field = 48.5, sigma = 0.05;
   const Dataset design = SimulateFreeRotation(sensor, field, 1080, 3);
   const CramerRaoBound bound = NormOnlyBound(sensor, design, StepNoise(sigma));
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const testing::MonteCarloStats stats = testing::RunGaugeFreeMonteCarlo(
       [&](std::uint64_t seed) {
         std::mt19937_64 rng(seed);

@@ -37,7 +37,7 @@ TEST_P(EllipsoidFitSensors, RecoversNoiseFreeFreeRotation) {
   EllipsoidFitOptions options;
   options.field_magnitude = kField;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
-  ASSERT_TRUE(r.ok()) << r.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.BriefReport();
   EXPECT_EQ(r.points, 500);
   // Noise-free points lie exactly on the ellipsoid: zero residual.
   EXPECT_LT(r.residual_max, 1e-9 * kField);
@@ -55,7 +55,7 @@ TEST_P(EllipsoidFitSensors, RecoversNoiseFreeTurntableStepMeans) {
   EllipsoidFitOptions options;
   options.field_magnitude = kField;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
-  ASSERT_TRUE(r.ok()) << r.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.BriefReport();
   EXPECT_EQ(r.points, 1080);
   ExpectGaugeFreeNear(r.calibration, truth, 1e-9);
 }
@@ -73,7 +73,7 @@ TEST(EllipsoidFit, GaugesGiveTheSameEllipsoid) {
   sym.gauge = Gauge::kSymmetric;
   const EllipsoidFitResult a = FitEllipsoid(data, tri);
   const EllipsoidFitResult b = FitEllipsoid(data, sym);
-  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(a.IsSolutionUsable() && b.IsSolutionUsable());
   const Eigen::Matrix3d& mb = b.calibration.matrix;
   EXPECT_TRUE(EigenNear(mb, mb.transpose(), 1e-15));
   EXPECT_TRUE(EigenNear(a.calibration.matrix.transpose() * a.calibration.matrix,
@@ -85,9 +85,9 @@ TEST(EllipsoidFit, UnknownFieldScalesToOne) {
   const SensorModel truth = testing::NonDiagonalSensor();
   const Dataset data = SimulateFreeRotation(truth, kField, 200, 3);
   const EllipsoidFitResult r = FitEllipsoid(data);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_FALSE(r.field_given);
-  EXPECT_EQ(r.field, 1.0);
+  EXPECT_EQ(r.field_magnitude, 1.0);
   for (const Sample& s : data.samples) {
     EXPECT_NEAR(r.calibration.Apply(s.b).norm(), 1.0, 1e-9);
   }
@@ -107,7 +107,7 @@ TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
   EllipsoidFitOptions options;
   options.field_magnitude = kField;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_LT((r.calibration.offset - truth.offset).cwiseAbs().maxCoeff(), 0.05);
   // Residual RMS about the noise projected on the normal, sigma / s ~ 0.2.
   EXPECT_NEAR(r.residual_rms, 0.2, 0.05);
@@ -117,7 +117,7 @@ TEST(EllipsoidFit, TooFewPoints) {
   const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 9, 1);
   const EllipsoidFitResult r = FitEllipsoid(data);
   EXPECT_EQ(r.status, EllipsoidFitStatus::kTooFewPoints);
-  EXPECT_FALSE(r.ok());
+  EXPECT_FALSE(r.IsSolutionUsable());
   EXPECT_NE(r.BriefReport().find("too_few_points"), std::string::npos);
 }
 
@@ -131,7 +131,7 @@ TEST(EllipsoidFit, SingleSweepIsCoplanar) {
 
 TEST(EllipsoidFit, NotRunSaysSo) {
   const EllipsoidFitResult r;
-  EXPECT_FALSE(r.ok());
+  EXPECT_FALSE(r.IsSolutionUsable());
   EXPECT_EQ(r.status, EllipsoidFitStatus::kNotRun);
 }
 
@@ -147,7 +147,7 @@ TEST(EllipsoidFit, HyperboloidIsNotAnEllipsoid) {
     }
   }
   const EllipsoidFitResult r = FitEllipsoid(points);
-  if (r.ok()) {
+  if (r.IsSolutionUsable()) {
     // The constraint forces an ellipsoid: then it must show that it does
     // not fit.
     EXPECT_GT(r.residual_max, 0.1);

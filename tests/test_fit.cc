@@ -215,10 +215,10 @@ TEST_P(FitRecovery, TurntableFromBothStarts) {
   options.field_magnitude = kField;
   options.start = FitStart::kClosedForm;
   const FitResult a = FitCalibration(data, options);
-  ASSERT_TRUE(a.ok()) << a.summary.BriefReport();
+  ASSERT_TRUE(a.IsSolutionUsable()) << a.summary.BriefReport();
   options.start = FitStart::kEllipsoid;
   const FitResult b = FitCalibration(data, options);
-  ASSERT_TRUE(b.ok()) << b.summary.BriefReport();
+  ASSERT_TRUE(b.IsSolutionUsable()) << b.summary.BriefReport();
   EXPECT_EQ(a.start_used, FitStart::kClosedForm);
   EXPECT_EQ(b.start_used, FitStart::kEllipsoid);
   ExpectGaugeFreeNear(a.gauge_free, Truth(truth), 1e-9);
@@ -236,7 +236,7 @@ TEST_P(FitRecovery, FreeRotation) {
   options.gauge = GetParam().gauge;
   options.field_magnitude = kField;
   const FitResult r = FitCalibration(data, options);
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   EXPECT_EQ(r.start_used, FitStart::kEllipsoid);
   ExpectGaugeFreeNear(r.gauge_free, Truth(truth), 1e-9);
   // From a start far off (identity, zero offset scaled to F), the same.
@@ -244,7 +244,7 @@ TEST_P(FitRecovery, FreeRotation) {
   options.initial.matrix = Eigen::Matrix3d::Identity();
   options.initial.offset = truth.offset + Eigen::Vector3d(3.1, -2.2, 4.7);
   const FitResult g = FitCalibration(data, options);
-  ASSERT_TRUE(g.ok()) << g.summary.BriefReport();
+  ASSERT_TRUE(g.IsSolutionUsable()) << g.summary.BriefReport();
   ExpectGaugeFreeNear(g.gauge_free, Truth(truth), 1e-9);
 }
 
@@ -257,13 +257,13 @@ TEST_P(FitRecovery, PlainAutodiffFormulationGivesTheSameAnswer) {
   options.gauge = GetParam().gauge;
   options.field_magnitude = kField;
   const FitResult a = FitCalibration(data, options);
-  ASSERT_TRUE(a.ok());
+  ASSERT_TRUE(a.IsSolutionUsable());
   for (CostFormulation f : {CostFormulation::kBlocks, CostFormulation::kAutoDiff}) {
     SCOPED_TRACE(ToString(f));
     options.formulation = f;
     options.points_per_block = 97;  // blocks that do not divide 600
     const FitResult b = FitCalibration(data, options);
-    ASSERT_TRUE(b.ok());
+    ASSERT_TRUE(b.IsSolutionUsable());
     EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-9));
     EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-9));
     EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-7));
@@ -299,7 +299,7 @@ TEST(Fit, NoisyDataSameAnswerFromEveryStart) {
   options.start = FitStart::kGiven;
   options.initial.offset = s.offset + Eigen::Vector3d(20.0, -15.0, 9.0);
   const FitResult c = FitCalibration(table, options);
-  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+  ASSERT_TRUE(a.IsSolutionUsable() && b.IsSolutionUsable() && c.IsSolutionUsable());
   EXPECT_GT((b.start.offset - b.calibration.offset).norm(), 1e-6);
   ExpectGaugeFreeNear(a.gauge_free, b.gauge_free, 1e-8);
   ExpectGaugeFreeNear(a.gauge_free, c.gauge_free, 1e-8);
@@ -309,7 +309,7 @@ TEST(Fit, NoisyDataSameAnswerFromEveryStart) {
   const FitResult d = FitCalibration(free, options);
   options.start = FitStart::kGiven;
   const FitResult e = FitCalibration(free, options);
-  ASSERT_TRUE(d.ok() && e.ok());
+  ASSERT_TRUE(d.IsSolutionUsable() && e.IsSolutionUsable());
 
   ExpectGaugeFreeNear(d.gauge_free, e.gauge_free, 1e-8);
   EXPECT_LE(d.summary.final_cost, d.summary.initial_cost);
@@ -324,7 +324,7 @@ TEST(Fit, SymmetricAndTriangularGiveTheSameGaugeFreeResult) {
   sym.gauge = Gauge::kSymmetric;
   const FitResult a = FitCalibration(data, tri);
   const FitResult b = FitCalibration(data, sym);
-  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(a.IsSolutionUsable() && b.IsSolutionUsable());
   EXPECT_EQ(b.gauge, Gauge::kSymmetric);
   EXPECT_TRUE(EigenNear(b.calibration.matrix, b.calibration.matrix.transpose(), 1e-15));
   EXPECT_EQ(a.calibration.matrix(2, 0), 0.0);
@@ -339,9 +339,9 @@ TEST(Fit, UnknownFieldFixesFToOne) {
   const SensorModel truth = testing::NonDiagonalSensor();
   const Dataset data = SimulateTurntable(testing::SeedDesign(truth));
   const FitResult r = FitCalibration(data);
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   EXPECT_FALSE(r.field_given);
-  EXPECT_EQ(r.field, 1.0);
+  EXPECT_EQ(r.field_magnitude, 1.0);
   // Sensitivities are then raw units per field magnitude: F s_j.
   EXPECT_TRUE(EigenNear(r.gauge_free.sensitivity, kField * Truth(truth).sensitivity, 1e-9));
   EXPECT_TRUE(EigenNear(r.gauge_free.offset, truth.offset, 1e-9));
@@ -355,7 +355,7 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
   FitOptions options;
   options.field_magnitude = kField;
   const FitResult r = FitCalibration(data, options);
-  ASSERT_TRUE(r.ok());
+  ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_TRUE(r.weighted);
   // Plain solve, then re-weighting at the solution: at least 2 solves.
   EXPECT_GE(r.summary.solves, 2);
@@ -378,22 +378,22 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
 // ---------------------------------------------------------------------------
 // Named failures.
 
-TEST(FitFailures, TooFewPoints) {
+TEST(FitStatuss, TooFewPoints) {
   const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 8, 1);
   const FitResult r = FitCalibration(data);
-  EXPECT_EQ(r.summary.failure, FitFailure::kTooFewPoints);
-  EXPECT_FALSE(r.ok());
+  EXPECT_EQ(r.summary.status, FitStatus::kTooFewPoints);
+  EXPECT_FALSE(r.IsSolutionUsable());
   EXPECT_NE(r.summary.BriefReport().find("too_few_points"), std::string::npos);
 }
 
-TEST(FitFailures, SingleSweep) {
+TEST(FitStatuss, SingleSweep) {
   SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
   o.sweeps = "z";
   const FitResult r = FitCalibration(SimulateTurntable(o));
-  EXPECT_EQ(r.summary.failure, FitFailure::kSingleSweep);
+  EXPECT_EQ(r.summary.status, FitStatus::kSingleSweep);
 }
 
-TEST(FitFailures, CoplanarFreeRotation) {
+TEST(FitStatuss, CoplanarFreeRotation) {
   // The steps of one sweep given as free-rotation samples: one ellipse.
   SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
   o.sweeps = "x";
@@ -402,24 +402,24 @@ TEST(FitFailures, CoplanarFreeRotation) {
   data.kind = DataKind::kFreeRotation;
   for (const Step& s : sweep.steps) data.samples.push_back({Sweep::kNone, 0.0, s.mean});
   const FitResult r = FitCalibration(data);
-  EXPECT_EQ(r.summary.failure, FitFailure::kCoplanar);
+  EXPECT_EQ(r.summary.status, FitStatus::kCoplanar);
   EXPECT_LT(r.coverage_ratio, 1e-9);
   // The same from a given start: checked before solving.
   FitOptions given;
   given.start = FitStart::kGiven;
-  EXPECT_EQ(FitCalibration(data, given).summary.failure, FitFailure::kCoplanar);
+  EXPECT_EQ(FitCalibration(data, given).summary.status, FitStatus::kCoplanar);
 }
 
-TEST(FitFailures, SingularStartIsNotPositiveDefinite) {
+TEST(FitStatuss, SingularStartIsNotPositiveDefinite) {
   const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 100, 2);
   FitOptions options;
   options.start = FitStart::kGiven;
   options.initial.matrix << 1, 0, 0, 0, 1, 0, 0, 0, 0;
   const FitResult r = FitCalibration(data, options);
-  EXPECT_EQ(r.summary.failure, FitFailure::kNotPositiveDefinite);
+  EXPECT_EQ(r.summary.status, FitStatus::kNotPositiveDefinite);
 }
 
-TEST(FitFailures, NoConvergence) {
+TEST(FitStatuss, NoConvergence) {
   const SensorModel truth = testing::HardSensor();
   const Dataset data = SimulateFreeRotation(truth, kField, 200, 4);
   FitOptions options;
@@ -427,20 +427,20 @@ TEST(FitFailures, NoConvergence) {
   options.start = FitStart::kGiven;  // identity and zero offset: far off
   options.max_iterations = 1;
   const FitResult r = FitCalibration(data, options);
-  EXPECT_EQ(r.summary.failure, FitFailure::kNoConvergence);
+  EXPECT_EQ(r.summary.status, FitStatus::kNoConvergence);
   EXPECT_FALSE(r.summary.converged);
   EXPECT_NE(r.summary.BriefReport().find("no_convergence"), std::string::npos);
 }
 
-TEST(FitFailures, NotRunSaysSo) {
+TEST(FitStatuss, NotRunSaysSo) {
   const FitResult r;
-  EXPECT_FALSE(r.ok());
-  EXPECT_EQ(r.summary.failure, FitFailure::kNotRun);
+  EXPECT_FALSE(r.IsSolutionUsable());
+  EXPECT_EQ(r.summary.status, FitStatus::kNotRun);
   EXPECT_EQ(r.summary.BriefReport(), "FitCalibration was not called.");
   EXPECT_EQ(r.summary.solves, 0);
 }
 
-TEST(FitFailures, InvalidOptionsAndDataThrow) {
+TEST(FitStatuss, InvalidOptionsAndDataThrow) {
   const Dataset free = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 50, 2);
   FitOptions bad;
   bad.max_iterations = 0;
@@ -480,7 +480,7 @@ TEST(Fit, RobustLossDiscountsDisturbances) {
   const FitResult huber = FitCalibration(data, options);
   options.loss = RobustLoss::kCauchy;
   const FitResult cauchy = FitCalibration(data, options);
-  ASSERT_TRUE(plain.ok() && huber.ok() && cauchy.ok());
+  ASSERT_TRUE(plain.IsSolutionUsable() && huber.IsSolutionUsable() && cauchy.IsSolutionUsable());
   EXPECT_EQ(plain.discounted, 0);
   // Every visible disturbance is discounted, and few clean samples (a clean
   // residual exceeds 2 c = 2.7 sigma with probability 0.7 %, 7 of 950).
@@ -549,7 +549,7 @@ TEST(FitAccuracy, OffsetRmseReachesTheNormOnlyBound) {
     options.field_magnitude = kField;
     options.compute_covariance = false;
     const FitResult r = FitCalibration(SimulateTurntable(o), options);
-    ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
     sum2 += (r.calibration.offset - s.offset).squaredNorm();
   }
   const double rmse = std::sqrt(sum2 / seeds);

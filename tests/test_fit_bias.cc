@@ -64,7 +64,7 @@ TEST(FitBias, NoiseFreeDataAreRecoveredWithTheCorrectionOn) {
   const SensorModel sensor = testing::NonDiagonalSensor();
   const Dataset data = CleanTurntable(sensor, 90.0);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
-  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   ASSERT_TRUE(r.bias_corrected);
   EXPECT_EQ(r.bias_replicates, 32);
   EXPECT_TRUE(r.noise_estimated);
@@ -88,7 +88,7 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   CramerRaoOptions co;
   co.observation_noise.setConstant(kSigma);
   const CramerRaoBound bound = NormOnlyBound(sensor, clean, co);
-  ASSERT_TRUE(bound.ok()) << bound.failure;
+  ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
 
   // Errors: offset (3), relative sensitivity s_j / s_true - 1 (3), of the
   // corrected fit and of the uncorrected one (the corrected plus its bias).
@@ -98,7 +98,7 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   for (int t = 0; t < kTrials; ++t) {
     const Dataset data = Noisy(clean, kSigma, 9100 + static_cast<std::uint64_t>(t));
     const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
-    ASSERT_TRUE(r.ok()) << "trial " << t << ": " << r.summary.message;
+    ASSERT_TRUE(r.IsSolutionUsable()) << "trial " << t << ": " << r.summary.message;
     ASSERT_TRUE(r.bias_corrected) << "trial " << t;
     Errors e, raw;
     for (int j = 0; j < 3; ++j) {
@@ -159,7 +159,7 @@ TEST(FitBias, NoiseLevelPerChannelFromTheResiduals) {
   constexpr int kSamples = 6000;
   const Dataset data = SimulateFreeRotation(sensor, kField, kSamples, 4242);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
-  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   ASSERT_TRUE(r.bias_corrected);
   EXPECT_TRUE(r.noise_estimated);
 
@@ -199,7 +199,7 @@ TEST(FitBias, ModelErrorIsNotTakenForNoise) {
   constexpr double kSigma = 0.05;
   const Dataset data = Noisy(clean, kSigma, 77);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
-  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   ASSERT_TRUE(r.bias_corrected);
   EXPECT_GT(r.residual_rms, 3.0 * kSigma);  // the residuals are mostly model error
   const double rms_level = std::sqrt(r.bootstrap_noise.squaredNorm() / 3.0);
@@ -214,7 +214,7 @@ TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
   SimulatorOptions o = testing::SeedDesign(sensor, 4);
   const Dataset data = SimulateTurntable(o);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
-  ASSERT_TRUE(r.ok()) << r.summary.message;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   ASSERT_TRUE(r.weighted);
   ASSERT_TRUE(r.bias_corrected);
   EXPECT_FALSE(r.noise_estimated);
@@ -258,7 +258,7 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   const Dataset clean = CleanTurntable(sensor, 90.0);
   // 0.042 uT (the HMC2003 per sample): ratio about 0.042 sqrt(1080) / 48.5.
   const FitResult low = FitCalibration(Noisy(clean, 0.042, 5), Options(BiasCorrection::kAuto));
-  ASSERT_TRUE(low.ok());
+  ASSERT_TRUE(low.IsSolutionUsable());
   EXPECT_FALSE(low.bias_corrected);
   EXPECT_NEAR(low.bias_ratio,
               low.residual_rms * std::sqrt(static_cast<double>(low.points)) / kField,
@@ -268,14 +268,14 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
 
   const Dataset high = Noisy(clean, 2.0, 6);
   const FitResult automatic = FitCalibration(high, Options(BiasCorrection::kAuto));
-  ASSERT_TRUE(automatic.ok());
+  ASSERT_TRUE(automatic.IsSolutionUsable());
   EXPECT_GT(automatic.bias_ratio, 0.3);
   EXPECT_TRUE(automatic.bias_corrected);
   const FitResult forced = FitCalibration(high, Options(BiasCorrection::kBootstrap));
   EXPECT_EQ(automatic.calibration.offset, forced.calibration.offset);
 
   const FitResult none = FitCalibration(high, Options(BiasCorrection::kNone));
-  ASSERT_TRUE(none.ok());
+  ASSERT_TRUE(none.IsSolutionUsable());
   EXPECT_FALSE(none.bias_corrected);
   EXPECT_EQ(none.bias_ratio, automatic.bias_ratio);
   bool warned = false;

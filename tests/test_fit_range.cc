@@ -55,7 +55,7 @@ std::vector<RangeCase> Cases() {
 class FitRange : public ::testing::TestWithParam<RangeCase> {};
 
 void ExpectRecovered(const FitResult& r, const SensorModel& truth) {
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   const GaugeFreeParameters t = GaugeFreeFromSensor(truth.w, truth.offset);
   // Noise-free: relative 1e-9 of the sensor's own scale.
   const double scale = t.sensitivity.maxCoeff() * kField;
@@ -127,7 +127,7 @@ TEST(FitOutliers, RobustLossStaysWithinOneAndAHalfTimesTheCleanError) {
     const FitResult p = FitCalibration(dirty, options);
     options.loss = RobustLoss::kCauchy;
     const FitResult r = FitCalibration(dirty, options);
-    ASSERT_TRUE(c.ok() && p.ok() && r.ok());
+    ASSERT_TRUE(c.IsSolutionUsable() && p.IsSolutionUsable() && r.IsSolutionUsable());
     clean2 += (c.calibration.offset - s.offset).squaredNorm();
     plain2 += (p.calibration.offset - s.offset).squaredNorm();
     robust2 += (r.calibration.offset - s.offset).squaredNorm();

@@ -138,7 +138,7 @@ TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
     const SimulatorOptions o = DiagonalSensor(1e300);
     const Dataset d = Read(TurntableCsv(o));
     const ClosedFormResult r = ComputeClosedForm(d, method);
-    ASSERT_TRUE(r.ok()) << r.failure;
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
     EXPECT_TRUE(EigenNear(r.calibration.offset / 1e300,
                           o.sensor.offset / 1e300, 1e-9));
     const Eigen::Vector3d s = o.sensor.w.diagonal();
@@ -154,7 +154,7 @@ TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     SCOPED_TRACE(ToString(method));
     const ClosedFormResult r = ComputeClosedForm(d, method);
-    ASSERT_TRUE(r.ok()) << r.failure;
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
     EXPECT_TRUE(EigenNear(Eigen::Vector3d(r.calibration.offset / 1e307),
                           Eigen::Vector3d(o.sensor.offset / 1e307), 1e-9));
     const Eigen::Vector3d s = o.sensor.w.diagonal();
@@ -167,8 +167,8 @@ TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     SCOPED_TRACE(ToString(method));
     const ClosedFormResult r = ComputeClosedForm(over, method);
-    EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("numerical overflow in eqs 8-9, channel x"));
+    EXPECT_FALSE(r.IsSolutionUsable());
+    EXPECT_THAT(r.message, HasSubstr("numerical overflow in eqs 8-9, channel x"));
   }
 }
 
@@ -177,13 +177,13 @@ TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
 TEST(HostileValues, SubnormalAmplitudesAreAFailureNotANumber) {
   const Dataset d = Read(TurntableCsv(DiagonalSensor(1e-312)));
   const ClosedFormResult r = ComputeClosedForm(d, ClosedFormMethod::kSineFit);
-  EXPECT_FALSE(r.ok());
-  EXPECT_THAT(r.failure, HasSubstr("subnormal"));
+  EXPECT_FALSE(r.IsSolutionUsable());
+  EXPECT_THAT(r.message, HasSubstr("subnormal"));
   // 1e-280 is normal: exact.
   const SimulatorOptions o = DiagonalSensor(1e-280);
   const ClosedFormResult n =
       ComputeClosedForm(Read(TurntableCsv(o)), ClosedFormMethod::kSineFit);
-  ASSERT_TRUE(n.ok()) << n.failure;
+  ASSERT_TRUE(n.IsSolutionUsable()) << n.message;
   EXPECT_TRUE(EigenNear(Eigen::Vector3d(n.calibration.offset / 1e-280),
                         Eigen::Vector3d(o.sensor.offset / 1e-280), 1e-9));
 }
@@ -343,8 +343,8 @@ TEST(HostileSweeps, SweepWithOneStepFails) {
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     const ClosedFormResult r = ComputeClosedForm(one, method);
-    EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("sweep z has 1 steps;"));
+    EXPECT_FALSE(r.IsSolutionUsable());
+    EXPECT_THAT(r.message, HasSubstr("sweep z has 1 steps;"));
   }
   // Through the reader with min_angles_per_sweep = 1 as well.
   ReadOptions lenient;
@@ -354,7 +354,7 @@ TEST(HostileSweeps, SweepWithOneStepFails) {
       "y,180,4,5,8\nz,0,7,8,9\nz,90,7,8,10\nz,180,7,8,11\n",
       lenient);
   EXPECT_EQ(read.StepsOf(Sweep::kX).size(), 1u);
-  EXPECT_THAT(ComputeClosedForm(read, ClosedFormMethod::kSineFit).failure,
+  EXPECT_THAT(ComputeClosedForm(read, ClosedFormMethod::kSineFit).message,
               HasSubstr("sweep x has 1 steps;"));
 }
 
@@ -370,15 +370,15 @@ TEST(HostileSweeps, RepeatedPositionsModulo360Fail) {
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     const ClosedFormResult r = ComputeClosedForm(HandMade(steps), method);
-    EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("sweep x has 4 steps at only 1 distinct"));
+    EXPECT_FALSE(r.IsSolutionUsable());
+    EXPECT_THAT(r.message, HasSubstr("sweep x has 4 steps at only 1 distinct"));
   }
   // 359.99999999999 and 0 are also one position.
   const ClosedFormResult r = ComputeClosedForm(
       HandMade({{Sweep::kX, 0}, {Sweep::kX, 359.99999999999}, {Sweep::kX, 90},
                 {Sweep::kY, 0}, {Sweep::kY, 90}, {Sweep::kY, 180}}),
       ClosedFormMethod::kSineFit);
-  EXPECT_THAT(r.failure, HasSubstr("only 2 distinct"));
+  EXPECT_THAT(r.message, HasSubstr("only 2 distinct"));
 }
 
 TEST(HostileSweeps, AllSamplesIdenticalFail) {
@@ -394,8 +394,8 @@ TEST(HostileSweeps, AllSamplesIdenticalFail) {
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     const ClosedFormResult r = ComputeClosedForm(d, method);
-    EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("does not change"));
+    EXPECT_FALSE(r.IsSolutionUsable());
+    EXPECT_THAT(r.message, HasSubstr("does not change"));
   }
 }
 
@@ -412,8 +412,8 @@ TEST(HostileSweeps, RoundingLevelChangesAreNotAnAmplitude) {
     if (i % 2) d.steps[i].mean(0) = std::nextafter(c(0), 1e9);
   }
   const ClosedFormResult r = ComputeClosedForm(d, ClosedFormMethod::kSineFit);
-  EXPECT_FALSE(r.ok());
-  EXPECT_THAT(r.failure, HasSubstr("rounding level"));
+  EXPECT_FALSE(r.IsSolutionUsable());
+  EXPECT_THAT(r.message, HasSubstr("rounding level"));
 }
 
 TEST(HostileSweeps, SingleSweepFails) {
@@ -423,8 +423,8 @@ TEST(HostileSweeps, SingleSweepFails) {
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     const ClosedFormResult r = ComputeClosedForm(d, method);
-    EXPECT_FALSE(r.ok());
-    EXPECT_THAT(r.failure, HasSubstr("channel y turns in no sweep"));
+    EXPECT_FALSE(r.IsSolutionUsable());
+    EXPECT_THAT(r.message, HasSubstr("channel y turns in no sweep"));
   }
 }
 
@@ -708,12 +708,12 @@ FitOptions ProgramFitOptions() {
 void ExpectBoundedAndNamed(const FitResult& r, const FitOptions& o, const std::string& what) {
   EXPECT_LE(r.summary.iterations, o.iteration_budget) << what;
   EXPECT_LE(r.bias_iterations, o.bias_replicates * o.bootstrap_max_iterations) << what;
-  if (r.ok()) {
+  if (r.IsSolutionUsable()) {
     EXPECT_TRUE(r.calibration.matrix.allFinite() && r.calibration.offset.allFinite()) << what;
     EXPECT_GE(r.information_ratio, o.min_information_ratio) << what;
     EXPECT_TRUE(r.covariance_ok) << what;
   } else {
-    EXPECT_NE(r.summary.failure, FitFailure::kNotRun) << what;
+    EXPECT_NE(r.summary.status, FitStatus::kNotRun) << what;
     EXPECT_FALSE(r.summary.message.empty()) << what;
   }
 }
@@ -750,7 +750,7 @@ TEST(FuzzCorpus, OutlierWithShortSweepsIsUnobservable) {
   const FitOptions o = ProgramFitOptions();
   const FitResult r = FitCalibration(data, o);
   ExpectBoundedAndNamed(r, o, "60 deg sweeps");
-  EXPECT_EQ(r.summary.failure, FitFailure::kUnobservable) << r.summary.message;
+  EXPECT_EQ(r.summary.status, FitStatus::kUnobservable) << r.summary.message;
   EXPECT_THAT(r.summary.message, HasSubstr("do not determine"));
   EXPECT_LT(r.information_ratio, o.min_information_ratio);
   EXPECT_EQ(r.bias_iterations, 0);  // no bootstrap on an undetermined fit
@@ -769,7 +769,7 @@ TEST(FuzzCorpus, OutlierWithPartialSweepsFailsByName) {
   const FitOptions o = ProgramFitOptions();
   const FitResult r = FitCalibration(data, o);
   ExpectBoundedAndNamed(r, o, "partial sweeps");
-  EXPECT_FALSE(r.ok());
+  EXPECT_FALSE(r.IsSolutionUsable());
   EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("sine-fit start rejected")));
   EXPECT_EQ(r.bias_iterations, 0);
   const cli::CalibrateOutput out = cli::RunCalibrate(data, {});

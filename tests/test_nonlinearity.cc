@@ -73,7 +73,7 @@ TEST(Nonlinearity, PerfectCircleGivesZero) {
   ASSERT_EQ(r.sweeps.size(), 3u);
   for (const SweepNonlinearity& k : r.sweeps) {
     SCOPED_TRACE(ToString(k.sweep));
-    ASSERT_TRUE(k.circle.ok()) << ToString(k.circle.status);
+    ASSERT_TRUE(k.circle.IsSolutionUsable()) << ToString(k.circle.status);
     EXPECT_NEAR(k.circle.max_deviation, 0.0, 1e-9);
     EXPECT_NEAR(k.circle.rms_deviation, 0.0, 1e-9);
     EXPECT_NEAR(k.circle.radius, fp, 1e-9);
@@ -89,7 +89,7 @@ TEST(Nonlinearity, PerfectCircleGivesZero) {
     // One sample per step: no within-step scatter, no noise floor.
     EXPECT_TRUE(std::isnan(k.circle.noise_floor));
   }
-  ASSERT_TRUE(r.sphere.ok());
+  ASSERT_TRUE(r.sphere.IsSolutionUsable());
   EXPECT_NEAR(r.sphere.max_deviation, 0.0, 1e-9);
   EXPECT_NEAR(r.sphere.radius, sim.field.magnitude, 1e-9);
   EXPECT_LT(r.sphere.centre.norm(), 1e-9);
@@ -114,7 +114,7 @@ TEST(Nonlinearity, CubicTermGivesTheAnalyticDeviationAndThirdHarmonic) {
   ASSERT_EQ(r.sweeps.size(), 3u);
   for (const SweepNonlinearity& k : r.sweeps) {
     SCOPED_TRACE(ToString(k.sweep));
-    ASSERT_TRUE(k.circle.ok());
+    ASSERT_TRUE(k.circle.IsSolutionUsable());
     const std::vector<Step> steps = data.StepsOf(k.sweep);
     std::vector<double> radius;
     for (const Step& s : steps) {
@@ -364,7 +364,7 @@ TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
   const Dataset data = SimulateTurntable(sim);
   const ClosedFormResult cf =
       ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-  ASSERT_TRUE(cf.ok());
+  ASSERT_TRUE(cf.IsSolutionUsable());
   const NonlinearityResult r = AnalyzeNonlinearity(data, cf.calibration);
   for (const SweepNonlinearity& k : r.sweeps) {
     EXPECT_GT(k.circle.max_deviation_percent, 0.1);

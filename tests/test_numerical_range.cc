@@ -64,7 +64,7 @@ TEST_P(ClosedFormRange, NoiseFreeRecoveryIsExact) {
   }
 
   const ClosedFormResult r = ComputeClosedForm(data, method);
-  ASSERT_TRUE(r.ok()) << r.failure;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
   // 1e-9 relative: EigenNear is relative above 1 in magnitude, and the
   // offsets are compared in units of their own size.
   const double o_size = c.offset.cwiseAbs().maxCoeff();

@@ -80,7 +80,7 @@ TEST(RealDataFit, Px4MagData1SymmetricGauge) {
   options.gauge = Gauge::kSymmetric;
   options.field_magnitude = radius;
   const FitResult r = FitCalibration(data, options);
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   const Eigen::Vector3d o = r.calibration.offset;
   const Eigen::Vector3d diag = r.calibration.matrix.diagonal();
   std::printf("[ px4: sphere radius %.4f G; offset %.4f %.4f %.4f; diagonal "
@@ -122,14 +122,14 @@ TEST(RealDataFit, Qmc5883lNormSpreadNoWorseThanTheAuthors) {
   read.skip_rows = 3000;  // the first 60 s at rest
   const Dataset data = ReadCsv(path, read);
   const FitResult r = FitCalibration(data);  // unknown field: F = 1
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   std::vector<Eigen::Vector3d> ours;
   for (const Sample& s : data.samples) ours.push_back(r.calibration.Apply(s.b));
   const double spread = NormSpread(ours);
   FitOptions huber;
   huber.loss = RobustLoss::kHuber;
   const FitResult rh = FitCalibration(data, huber);
-  ASSERT_TRUE(rh.ok()) << rh.summary.BriefReport();
+  ASSERT_TRUE(rh.IsSolutionUsable()) << rh.summary.BriefReport();
   std::vector<Eigen::Vector3d> robust;
   for (const Sample& s : data.samples) robust.push_back(rh.calibration.Apply(s.b));
   const double spread_huber = NormSpread(robust);
@@ -235,11 +235,11 @@ TEST(RealDataFit, ImuTkXsensAccelerometer) {
   EllipsoidFitOptions eo;
   eo.field_magnitude = kG;
   const EllipsoidFitResult start = FitEllipsoid(points, eo);
-  ASSERT_TRUE(start.ok()) << start.BriefReport();
+  ASSERT_TRUE(start.IsSolutionUsable()) << start.BriefReport();
   FitOptions options;
   options.field_magnitude = kG;
   const FitResult r = FitCalibrationToPoints(points, sigma, start.calibration, options);
-  ASSERT_TRUE(r.ok()) << r.summary.BriefReport();
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
 
   // imu_tk: a = T K (raw - bias), T upper triangular with unit diagonal, K
   // diagonal: T K is our upper-triangular gauge.

@@ -130,7 +130,7 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
   options.sample_noise = ComputeAllan(samples, allan).white_noise;
 
   const NonlinearityResult full = AnalyzeNonlinearity(sphere, cal, options);
-  ASSERT_TRUE(full.sphere.ok());
+  ASSERT_TRUE(full.sphere.IsSolutionUsable());
   std::printf("  full sphere: %s", full.BriefReport().c_str());
   // The turns against the full sphere's |B| = F, centre fixed at the
   // calibrated origin: a band of a sphere does not fix a best sphere of its
@@ -156,8 +156,8 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
     const NonlinearityResult r = AnalyzeNonlinearity(data, cal, options);
     ASSERT_EQ(r.sweeps.size(), 1u);
     const SweepNonlinearity& k = r.sweeps[0];
-    ASSERT_TRUE(k.circle.ok());
-    ASSERT_TRUE(r.sphere.ok());
+    ASSERT_TRUE(k.circle.IsSolutionUsable());
+    ASSERT_TRUE(r.sphere.IsSolutionUsable());
     std::printf(
         "  %s: %d samples\n    circle R %.4f G, max |d| %.4f G (%.2f %%), rms "
         "%.4f G, floor %.4f G, axial sd %.4f G\n    radial harmonics 1-4: "
@@ -171,7 +171,7 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
         r.sphere.max_deviation_percent, r.sphere.rms_deviation,
         r.sphere.noise_floor);
     const NonlinearityResult same = AnalyzeNonlinearity(data, cal, fixed);
-    ASSERT_TRUE(same.sphere.ok());
+    ASSERT_TRUE(same.sphere.IsSolutionUsable());
     std::printf(
         "    |B| - F (F = %.4f G, centre fixed): max %.4f G (%.2f %%), "
         "rms %.4f G, floor %.4f G\n",

@@ -164,7 +164,7 @@ TEST_P(NoiseFree, ClosedFormStartIsExact) {
   for (Sweep k : kAllSweeps)
     c.push_back(SineFitSweepConstants(k, data.StepsOf(k)));
   const TurntableStart s = ComputeTurntableStart(c, sim.field.magnitude);
-  ASSERT_TRUE(s.ok()) << s.failure;
+  ASSERT_TRUE(s.IsSolutionUsable()) << s.message;
   ExpectTruth(sim, s.w, s.offset, s.elevation_rad, s.zero_rad, 1e-9);
   EXPECT_LT(s.phase_residual, 1e-12);
 }
@@ -255,12 +255,12 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
   const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
   EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed);
   EXPECT_FALSE(r.summary.IsSolutionUsable());
-  EXPECT_NE(r.summary.failure.find("the table turns the other way"),
+  EXPECT_NE(r.summary.message.find("the table turns the other way"),
             std::string::npos)
-      << r.summary.failure;
-  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+      << r.summary.message;
+  EXPECT_NE(r.summary.message.find("wrong mount or reversed angles?"),
             std::string::npos)
-      << r.summary.failure;
+      << r.summary.message;
 
   TurntableFitOptions o = Known(sim.field.magnitude);
   o.reverse_angles = true;
@@ -293,14 +293,14 @@ TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
     const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
     EXPECT_EQ(r.summary.status, TurntableFitStatus::kAnglesReversed)
         << azimuth_deg;
-    EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+    EXPECT_NE(r.summary.message.find("wrong mount or reversed angles?"),
               std::string::npos);
-    EXPECT_NE(r.summary.failure.find("sweep y turned the other way"),
+    EXPECT_NE(r.summary.message.find("sweep y turned the other way"),
               std::string::npos)
-        << r.summary.failure;
-    EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"),
+        << r.summary.message;
+    EXPECT_NE(r.summary.message.find("fitted to sweeps x and z"),
               std::string::npos)
-        << r.summary.failure;
+        << r.summary.message;
   }
 }
 
@@ -317,16 +317,16 @@ TEST(TurntableFit, WrongFaceMountedIsNamed) {
   }
   const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
   EXPECT_FALSE(r.summary.IsSolutionUsable());
-  EXPECT_NE(r.summary.failure.find("wrong mount or reversed angles?"),
+  EXPECT_NE(r.summary.message.find("wrong mount or reversed angles?"),
             std::string::npos)
-      << r.summary.failure;
+      << r.summary.message;
   // The least-squares misfit is spread over all sweeps; leaving each out
   // names the one without which the others fit.
-  EXPECT_NE(r.summary.failure.find("sweep y residual RMS"), std::string::npos)
-      << r.summary.failure;
-  EXPECT_NE(r.summary.failure.find("fitted to sweeps x and z"),
+  EXPECT_NE(r.summary.message.find("sweep y residual RMS"), std::string::npos)
+      << r.summary.message;
+  EXPECT_NE(r.summary.message.find("fitted to sweeps x and z"),
             std::string::npos)
-      << r.summary.failure;
+      << r.summary.message;
 }
 
 TEST(TurntableFit, TooFewSweepsIsAStatus) {
@@ -334,7 +334,7 @@ TEST(TurntableFit, TooFewSweepsIsAStatus) {
   sim.sweeps = "z";
   const TurntableFitResult r = FitTurntable(SimulateTurntable(sim));
   EXPECT_EQ(r.summary.status, TurntableFitStatus::kTooFewSweeps);
-  EXPECT_FALSE(r.summary.failure.empty());
+  EXPECT_FALSE(r.summary.message.empty());
   EXPECT_THROW(FitTurntable(SimulateFreeRotation(SensorModel(), 48.0, 50, 1)),
                std::invalid_argument);
 }
@@ -469,7 +469,7 @@ TEST(TurntableFit, StandardErrorsMatchTheBound) {
   EXPECT_TRUE(EigenNear(r.misalignment_std_deg, bound.misalignment_deg,
                         0.02 * bound.misalignment_deg.maxCoeff()));
   // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.
-  EXPECT_NEAR(r.summary.reduced_chi2, 1.0, 5 * std::sqrt(2.0 / 4050));
+  EXPECT_NEAR(r.summary.reduced_chi_square, 1.0, 5 * std::sqrt(2.0 / 4050));
 }
 
 }  // namespace

@@ -42,7 +42,7 @@ EstimatorOutput ClosedForm(const Dataset& data, ClosedFormMethod method,
                            const StudyContext& context) {
   const ClosedFormResult r = ComputeClosedForm(data, method);
   EstimatorOutput out;
-  out.ok = r.ok();
+  out.ok = r.IsSolutionUsable();
   if (!out.ok) return out;
   out.calibration = r.calibration;
   RescaleToField(data, context.field_magnitude, &out.calibration);
@@ -64,7 +64,7 @@ EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
   options.field_magnitude = context.field_magnitude;
   options.gauge = Gauge::kUpperTriangular;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
-  return {r.ok(), r.calibration};
+  return {r.IsSolutionUsable(), r.calibration};
 }
 EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
                            Gauge gauge,
@@ -75,7 +75,7 @@ EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
   options.field_magnitude = context.field_magnitude;
   options.compute_covariance = false;
   const FitResult r = FitCalibration(data, options);
-  return {r.ok(), r.calibration};
+  return {r.IsSolutionUsable(), r.calibration};
 }
 EstimatorOutput FitTriangular(const Dataset& data,
                               const StudyContext& context) {

@@ -92,7 +92,7 @@ Bounds MakeBounds(const Scenario& s, const Dataset& design, BoundKind kind) {
       kind == BoundKind::kNormOnly
           ? NormOnlyBound(s.sensor, design, options)
           : KnownAngleBound(s.sensor, s.field, design, options);
-  if (!bound.ok()) return b;
+  if (!bound.IsSolutionUsable()) return b;
   const auto truth = GaugeFreeVector(s.sensor.w, s.sensor.offset);
   const Eigen::VectorXd sd = bound.covariance.diagonal().cwiseSqrt();
   for (int j = 0; j < 3; ++j) {

@@ -2,6 +2,8 @@
 #ifndef MAGCAL_CALIBRATION_H_
 #define MAGCAL_CALIBRATION_H_
 
+#include <string>
+
 #include <Eigen/Core>
 #include <Eigen/LU>
 
@@ -89,7 +91,7 @@ enum class Gauge {
   kSymmetric,        // M symmetric positive definite (MATLAB, PX4, Magneto)
 };
 const char* ToString(Gauge gauge);
-bool GaugeFromString(const char* text, Gauge* gauge);
+bool GaugeFromString(const std::string& text, Gauge* gauge);
 
 // The same M^T M in the other gauge: upper triangular by Cholesky of M^T M,
 // symmetric by the polar decomposition M = Q P (returns P). Both require M

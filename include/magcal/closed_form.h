@@ -24,6 +24,20 @@ namespace magcal {
 
 enum class ClosedFormMethod { kLiteral, kSineFit };
 const char* ToString(ClosedFormMethod method);  // "literal", "sine_fit"
+bool ClosedFormMethodFromString(const std::string& text,
+                                ClosedFormMethod* method);
+
+enum class ClosedFormStatus {
+  kNotRun,            // ComputeClosedForm was not called
+  kSuccess,
+  kTooFewSteps,       // a sweep with < 3 steps or < 3 distinct positions
+  kChannelNotTurning, // a channel turns in no sweep, or does not change
+  kSubnormal,         // a channel amplitude in the subnormal range
+  kOverflow,          // a numerical overflow
+};
+const char* ToString(ClosedFormStatus status);  // "success", ...
+bool ClosedFormStatusFromString(const std::string& text,
+                                ClosedFormStatus* status);
 
 // The per-sweep constants of one sweep, per channel j = x, y, z.
 struct SweepConstants {
@@ -58,7 +72,7 @@ struct ClosedFormResult {
   // Where the form's assumptions fail (not a whole number of turns, repeated
   // end point, sweeps not comparable, a channel that turns in one sweep).
   std::vector<std::string> warnings;
-  // Empty when the constants could be computed; otherwise why not: a sweep
+  // "ok" when the constants could be computed; otherwise why not: a sweep
   // with fewer than 3 steps or fewer than 3 distinct turntable positions
   // (angles modulo 360 deg: 0, 360 and 720 are one position), a channel that
   // turns in no sweep, a channel amplitude at the rounding level of its
@@ -66,9 +80,12 @@ struct ClosedFormResult {
   // (below 1e-292), or a numerical overflow (the fits scale before they
   // square, so readings up to about 9e307 work; beyond, the sums of eqs
   // 8-9 overflow, and this says so instead of giving inf or NaN).
-  std::string failure;
+  ClosedFormStatus status = ClosedFormStatus::kNotRun;
+  std::string message = "ComputeClosedForm was not called.";
 
-  bool ok() const { return failure.empty(); }
+  bool IsSolutionUsable() const { return status == ClosedFormStatus::kSuccess; }
+  // One line: status and message.
+  std::string BriefReport() const;
   const SweepConstants* Find(Sweep sweep) const;
 };
 

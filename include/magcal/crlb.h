@@ -68,6 +68,14 @@ struct CramerRaoOptions {
   bool estimate_field = true;
 };
 
+enum class CramerRaoStatus {
+  kNotRun,    // no bound computed
+  kSuccess,
+  kSingular,  // the Fisher information is singular
+};
+const char* ToString(CramerRaoStatus status);  // "not_run", "success", "singular"
+bool CramerRaoStatusFromString(const std::string& text, CramerRaoStatus* status);
+
 struct CramerRaoBound {
   // One standard deviation of the bound per quantity (square roots of the
   // covariance's diagonal), in the units of GaugeFreeParameters.
@@ -86,11 +94,14 @@ struct CramerRaoBound {
   std::vector<std::string> chart;
   // Observations used (steps or samples).
   int observations = 0;
-  // Empty when the bound was computed; otherwise why not (the information
-  // is singular: the design does not determine the parameters).
-  std::string failure = "Bound was not computed.";
+  // kSingular with the reason when the information is singular (the design
+  // does not determine the parameters).
+  CramerRaoStatus status = CramerRaoStatus::kNotRun;
+  std::string message = "The bound was not computed.";
 
-  bool ok() const { return failure.empty(); }
+  bool IsSolutionUsable() const { return status == CramerRaoStatus::kSuccess; }
+  // One line: status and message.
+  std::string BriefReport() const;
 };
 
 // The norm-only bound on any data: `design` holds noise-free readings from

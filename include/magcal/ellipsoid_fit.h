@@ -58,12 +58,14 @@ enum class EllipsoidFitStatus {
   kNotPositiveDefinite,  // no ellipsoid: the quadric is not definite
 };
 const char* ToString(EllipsoidFitStatus status);
+bool EllipsoidFitStatusFromString(const std::string& text,
+                                  EllipsoidFitStatus* status);
 
 struct EllipsoidFitResult {
   EllipsoidFitStatus status = EllipsoidFitStatus::kNotRun;
   std::string message = "FitEllipsoid was not called.";
   Calibration calibration;  // in the requested gauge, |M (b - o)| = field
-  double field = 1.0;       // F used for the scale
+  double field_magnitude = 1.0;  // F used for the scale
   bool field_given = false;
   Gauge gauge = Gauge::kUpperTriangular;
   // Quadric coefficients (a, b, c, f, g, h, p, q, r, d) in the units of the
@@ -77,7 +79,7 @@ struct EllipsoidFitResult {
   double residual_rms = 0.0;
   double residual_max = 0.0;
 
-  bool ok() const { return status == EllipsoidFitStatus::kSuccess; }
+  bool IsSolutionUsable() const { return status == EllipsoidFitStatus::kSuccess; }
   // One line: status, points, residual.
   std::string BriefReport() const;
 };

@@ -1,5 +1,5 @@
 // The full-matrix calibration fit: nonlinear least squares of eq 1 under the
-// constraint of eq 2, |M (b_i - o)| = F (MATH.md sections 3-5), on turntable
+// constraint of eq 2, |M (b_i - o)| = F (docs/MATH.md sections 3-5), on turntable
 // step means or on free-rotation samples.
 //
 // Model and residual. B = M (b - o), and every point should have |B| = F.
@@ -12,7 +12,7 @@
 // point, evaluated at the solution (fixed-point re-weighting); without
 // per-point noise (raw samples) sigma_i = 1.
 //
-// Gauge (MATH.md section 4), fixed explicitly. |M (b - o)| is unchanged by
+// Gauge (docs/MATH.md section 4), fixed explicitly. |M (b - o)| is unchanged by
 // M -> Q M for every rotation Q, so only 9 of the 12 numbers of (M, o) are
 // determined. The fit estimates
 //   Gauge::kUpperTriangular (default): M upper triangular with a positive
@@ -25,33 +25,23 @@
 // (FitResult::field_given = false). F is never a free parameter: M and F
 // trade off exactly.
 //
-// Bias at high noise. The geometric fit is maximum likelihood, and like
-// every maximum-likelihood fit of a curved surface to noisy points it is
-// biased to second order in the noise: noise off the sphere inflates
-// E|M (b - o)| by about sigma^2 / F, which the fit with F fixed takes out
-// of M, and the curvature of the estimator adds scale, offset and shape
-// terms of the same order (bench/README.md, accuracy study: at sigma = 6 %
-// of F a scale bias of 0.7-1.0 %, about 2 sigma^2 / F^2, and up to 284 nT
-// of offset where the coverage is one-sided). The bias falls as sigma^2 while
-// the standard error falls as sigma / sqrt(N), so it matters once
-// sigma sqrt(N) / F is no longer small. FitOptions::bias_correction =
-// kBootstrap removes it by a parametric bootstrap (Efron and Tibshirani
-// 1993, ch. 10): the points are projected on the fitted ellipsoid, noise
-// of the fitted level is added (the per-point sigmas given, or else a
-// per-channel variance estimated from the residuals), the fit is repeated
-// from the estimate, and the mean shift of the repeats is subtracted:
-// theta_corrected = 2 theta_hat - mean(theta*). That leaves a bias of
-// order sigma^4 and adds 1 / replicates to the variance. kAuto does this
-// only where it matters: when FitResult::bias_ratio = sigma_r sqrt(n) / F
-// (sigma_r the RMS norm residual, n the points), the scale bias
-// sigma_r^2 / F^2 in units of its standard error sigma_r / (F sqrt(n)),
-// is above FitOptions::bias_ratio_threshold. Without the correction a fit
-// with bias_ratio above the threshold carries a warning. Without per-point
-// sigmas the bootstrap takes its noise level from the residual scatter,
-// capped by the scatter of successive residuals (model error such as
-// nonlinearity or distortion is smooth along the recording and is not
-// taken for noise; src/fit.cc NoiseFromResiduals); per-point sigmas
-// (turntable step standard errors) are the more direct input.
+// Bias at high noise. The geometric fit is maximum likelihood and, like
+// every such fit of a curved surface to noisy points, biased to second
+// order in the noise: the scale by about 2 sigma_r^2 / F^2 (sigma_r the RMS
+// norm residual), the offset and shape by terms of the same order (measured
+// figures: bench/README.md, accuracy study). The standard error of the
+// scale is about sigma_r / (F sqrt(n)), so FitResult::bias_ratio =
+// sigma_r sqrt(n) / F is half the scale bias in standard errors.
+// FitOptions::bias_correction = kBootstrap removes the bias by a parametric
+// bootstrap (Efron and Tibshirani 1993, ch. 10): the points are projected
+// on the fitted ellipsoid, noise of the fitted level is added (the given
+// per-point sigmas, or a per-channel level from the residuals, capped by
+// the scatter of successive residuals so that smooth model error is not
+// taken for noise: src/fit.cc NoiseFromResiduals), the fit is repeated
+// from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
+// leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
+// kAuto corrects only when bias_ratio > FitOptions::bias_ratio_threshold;
+// without the correction such a fit carries a warning.
 // With a robust loss the refits use the loss too, but the simulated noise
 // has no outliers and a level estimated from all residuals, the discounted
 // ones included: give per-point sigmas, or correct without the loss.
@@ -75,7 +65,7 @@ namespace magcal {
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 const char* ToString(RobustLoss loss);  // "none", "huber", "cauchy"
-bool RobustLossFromString(const char* text, RobustLoss* loss);
+bool RobustLossFromString(const std::string& text, RobustLoss* loss);
 
 enum class FitStart {
   kAuto,        // closed form for turntable data, ellipsoid otherwise
@@ -83,13 +73,16 @@ enum class FitStart {
   kEllipsoid,   // the algebraic ellipsoid fit
   kGiven,       // FitOptions::initial
 };
-const char* ToString(FitStart start);
+const char* ToString(FitStart start);  // "auto", "sine_fit", ...
+bool FitStartFromString(const std::string& text, FitStart* start);
 
 enum class FitPoints {
   kAuto,     // step means of turntable data, samples of free-rotation data
   kSteps,    // step means (turntable data)
   kSamples,  // raw samples (Dataset::samples must be present)
 };
+const char* ToString(FitPoints points);  // "auto", "steps", "samples"
+bool FitPointsFromString(const std::string& text, FitPoints* points);
 
 // How the residuals are handed to Ceres. All give the same minimum.
 enum class CostFormulation {
@@ -106,6 +99,8 @@ enum class CostFormulation {
   kAutoDiff,
 };
 const char* ToString(CostFormulation formulation);
+bool CostFormulationFromString(const std::string& text,
+                               CostFormulation* formulation);
 
 enum class BiasCorrection {
   kNone,       // the maximum-likelihood estimate as it is
@@ -113,7 +108,8 @@ enum class BiasCorrection {
   kAuto,       // kBootstrap when bias_ratio > bias_ratio_threshold
 };
 const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
-bool BiasCorrectionFromString(const char* text, BiasCorrection* correction);
+bool BiasCorrectionFromString(const std::string& text,
+                              BiasCorrection* correction);
 
 struct FitOptions {
   // Gauge of M (see the top of this header).
@@ -182,9 +178,9 @@ struct FitOptions {
 };
 
 // Why a fit produced no usable calibration.
-enum class FitFailure {
-  kNone,                 // usable
+enum class FitStatus {
   kNotRun,               // FitCalibration was not called
+  kSuccess,              // usable
   kTooFewPoints,
   kSingleSweep,          // turntable data with one sweep: one ellipse
   kCoplanar,             // points in (nearly) one plane
@@ -195,10 +191,11 @@ enum class FitFailure {
   kUnobservable,         // the data do not determine every parameter
   kIterationBudget,      // FitOptions::iteration_budget spent, not converged
 };
-const char* ToString(FitFailure failure);
+const char* ToString(FitStatus status);  // "success", "no_convergence", ...
+bool FitStatusFromString(const std::string& text, FitStatus* status);
 
 struct FitSummary {
-  FitFailure failure = FitFailure::kNotRun;
+  FitStatus status = FitStatus::kNotRun;
   std::string message = "FitCalibration was not called.";
   // Ceres' termination type and message, when the solver ran.
   std::string termination;
@@ -209,7 +206,7 @@ struct FitSummary {
   double final_cost = 0.0;
   double solve_time_s = 0.0;  // Ceres' time over all solves
 
-  bool IsSolutionUsable() const { return failure == FitFailure::kNone; }
+  bool IsSolutionUsable() const { return status == FitStatus::kSuccess; }
   // One line: outcome, iterations, cost.
   std::string BriefReport() const;
   // Several lines: the above, solves, costs, time, Ceres' termination.
@@ -222,9 +219,9 @@ struct FitResult {
   Calibration start;  // the start, in `gauge`, scaled to F
   FitStart start_used = FitStart::kAuto;
   Gauge gauge = Gauge::kUpperTriangular;
-  double field = 1.0;  // F
+  double field_magnitude = 1.0;  // F
   bool field_given = false;
-  // Offset, sensitivities and non-orthogonality angles (MATH.md section 1).
+  // Offset, sensitivities and non-orthogonality angles (docs/MATH.md section 1).
   GaugeFreeParameters gauge_free;
   // 1-sigma standard errors from ceres::Covariance in the gauged chart,
   // mapped by the delta method to the derived quantities. Residuals carry
@@ -275,7 +272,8 @@ struct FitResult {
   std::vector<std::string> warnings;
   FitSummary summary;
 
-  bool ok() const { return summary.IsSolutionUsable(); }
+  bool IsSolutionUsable() const { return summary.IsSolutionUsable(); }
+  std::string BriefReport() const { return summary.BriefReport(); }
 };
 
 // Fits a dataset. Throws std::invalid_argument for invalid options, or

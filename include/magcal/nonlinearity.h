@@ -128,7 +128,7 @@ struct ShapeDeviation {
   // d_i in data order, for plots.
   std::vector<double> deviations;
 
-  bool ok() const {
+  bool IsSolutionUsable() const {
     return status == ShapeFitStatus::kConverged ||
            status == ShapeFitStatus::kMaxIterations;
   }

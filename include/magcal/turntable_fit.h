@@ -83,6 +83,20 @@
 
 namespace magcal {
 
+// Why the fit stopped, or failed.
+enum class TurntableFitStatus {
+  kNotRun,          // FitTurntable was not called
+  kSuccess,         // Ceres converged, residuals consistent with the noise
+  kNoConvergence,   // Ceres stopped on the iteration limit or failed
+  kTooFewSweeps,    // fewer than two distinct sweeps, or < 3 steps
+  kStartFailed,     // the closed-form start was degenerate
+  kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
+  kAnglesReversed,  // theta -> -theta fits much better
+};
+const char* ToString(TurntableFitStatus status);  // "success", ...
+bool TurntableFitStatusFromString(const std::string& text,
+                                  TurntableFitStatus* status);
+
 // --- The closed-form start -------------------------------------------------
 
 // The full-matrix start from the per-sweep sine fits (SineFitSweepConstants).
@@ -115,8 +129,10 @@ struct TurntableStart {
   // Smallest / largest singular value of the phase system: near 0 when the
   // sweeps agree; large when the mounts or angle directions do not fit.
   double phase_residual = 0.0;
-  std::string failure;  // empty on success
-  bool ok() const { return failure.empty(); }
+  // kSuccess, kTooFewSweeps or kStartFailed, and why.
+  TurntableFitStatus status = TurntableFitStatus::kNotRun;
+  std::string message = "ComputeTurntableStart was not called.";
+  bool IsSolutionUsable() const { return status == TurntableFitStatus::kSuccess; }
 };
 
 // `sweeps`: sine-fit constants of two or three distinct sweeps;
@@ -159,23 +175,11 @@ struct TurntableFitOptions {
   bool IsValid(std::string* error) const;
 };
 
-// Why the fit stopped, or failed.
-enum class TurntableFitStatus {
-  kNotRun,          // Solve was not called.
-  kConverged,       // Ceres converged, residuals consistent with the noise
-  kNoConvergence,   // Ceres stopped on the iteration limit or failed
-  kTooFewSweeps,    // fewer than two distinct sweeps, or < 3 steps
-  kStartFailed,     // the closed-form start was degenerate
-  kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
-  kAnglesReversed,  // theta -> -theta fits much better
-};
-const char* ToString(TurntableFitStatus status);
-
 struct TurntableFitSummary {
   TurntableFitStatus status = TurntableFitStatus::kNotRun;
-  // Empty when usable; otherwise why not, in words (e.g. "sweep y residual
+  // "ok" when usable; otherwise why not, in words (e.g. "sweep y residual
   // RMS 40x the step noise: wrong mount or reversed angles?").
-  std::string failure = "Solve was not called.";
+  std::string message = "FitTurntable was not called.";
   std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
   int iterations = 0;
   double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
@@ -184,14 +188,14 @@ struct TurntableFitSummary {
   int parameter_count = 0;
   // 2 final_cost / (residuals - parameters): about 1 when the step standard
   // errors describe the noise.
-  double reduced_chi2 = 0.0;
+  double reduced_chi_square = 0.0;
   // The reversed-angle check (NaN when not run).
   double reversed_cost = std::nan("");
   bool covariance_ok = false;
   std::vector<std::string> warnings;
 
   bool IsSolutionUsable() const {
-    return status == TurntableFitStatus::kConverged;
+    return status == TurntableFitStatus::kSuccess;
   }
   std::string BriefReport() const;
 };
@@ -226,6 +230,9 @@ struct TurntableFitResult {
   double field_elevation_std_deg = 0.0;
   TurntableStart start;  // the closed-form start
   TurntableFitSummary summary;
+
+  bool IsSolutionUsable() const { return summary.IsSolutionUsable(); }
+  std::string BriefReport() const { return summary.BriefReport(); }
 };
 
 // The fit of model (1) to the step means of turntable data, residuals

@@ -22,7 +22,7 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
                                  {"span_deg", s.span_deg}};
   }
   j["sweeps"] = sweeps;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(r.failure);
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(r.message);
   return j;
 }
 
@@ -31,8 +31,8 @@ void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
       << (r.method == ClosedFormMethod::kLiteral
               ? " (eqs 6-11 as written; amplitude = RMS about the mean)\n"
               : " (least-squares sine fit per sweep; amplitude = A)\n");
-  if (!r.ok()) {
-    out << "  failed: " << r.failure << "\n";
+  if (!r.IsSolutionUsable()) {
+    out << "  failed: " << r.message << "\n";
     return;
   }
   out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
@@ -119,14 +119,14 @@ CalibrateOutput RunCalibrate(const Dataset& data,
     report << "\n";
     for (const std::string& w : literal.warnings) warnings.push_back("literal: " + w);
     for (const std::string& w : sine.warnings) warnings.push_back("sine_fit: " + w);
-    if (options.method == "literal" && literal.ok()) {
+    if (options.method == "literal" && literal.IsSolutionUsable()) {
       calibration = literal.calibration;
       method = "literal";
-    } else if (sine.ok()) {
+    } else if (sine.IsSolutionUsable()) {
       calibration = sine.calibration;
       method = "sine_fit";
     } else {
-      warnings.push_back("no closed-form calibration: " + sine.failure);
+      warnings.push_back("no closed-form calibration: " + sine.message);
     }
   } else if (options.method == "sine_fit" || options.method == "literal") {
     warnings.push_back(

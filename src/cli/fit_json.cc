@@ -113,7 +113,7 @@ EllipsoidFitOptions MakeEllipsoidFitOptions(const CalibrateOptions& options) {
 
 nlohmann::json FitJson(const FitResult& r) {
   nlohmann::json j = CalibrationJson(r.calibration);
-  j["field"] = r.field;
+  j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   j["start"] = ToString(r.start_used);
@@ -132,7 +132,7 @@ nlohmann::json FitJson(const FitResult& r) {
   j["residual_max"] = r.residual_max;
   j["residual_rms_start"] = r.residual_rms_start;
   j["residual_max_start"] = r.residual_max_start;
-  j["reduced_chi_square"] = r.reduced_chi_square;
+  j["reduced_chi2"] = r.reduced_chi_square;
   j["weighted"] = r.weighted;
   j["points"] = r.points;
   j["coverage"] = r.coverage_ratio;
@@ -160,19 +160,19 @@ nlohmann::json FitJson(const FitResult& r) {
   j["information_ratio"] = r.information_ratio;
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr)
-                        : nlohmann::json(ToString(r.summary.failure));
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr)
+                        : nlohmann::json(ToString(r.summary.status));
   j["message"] = r.summary.message;
   return j;
 }
 
 void FitReport(const FitResult& r, std::ostream& out) {
   out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
-      << " M, " << FieldText(r.field, r.field_given) << "\n";
-  if (!r.ok()) {
-    out << "  FAILED (" << ToString(r.summary.failure) << "): "
+      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  if (!r.IsSolutionUsable()) {
+    out << "  FAILED (" << ToString(r.summary.status) << "): "
         << r.summary.message << "\n";
-    if (r.summary.failure != FitFailure::kNoConvergence) return;
+    if (r.summary.status != FitStatus::kNoConvergence) return;
     out << "  the values below are where the solver stopped: do not use them\n";
   }
   out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
@@ -190,7 +190,7 @@ void FitReport(const FitResult& r, std::ostream& out) {
       << WithErrors(r.gauge_free.nonorthogonality_rad, r.nonorthogonality_std_rad,
                     r.covariance_ok, kRadToDeg)
       << "\n";
-  if (!r.covariance_ok && r.ok()) out << "  (no standard errors)\n";
+  if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
       << Fmt("%.4g", r.residual_rms_start) << ", max "
@@ -217,26 +217,26 @@ void FitReport(const FitResult& r, std::ostream& out) {
 nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
   nlohmann::json j = CalibrationJson(r.calibration);
   const Calibration& c = r.calibration;
-  j["field"] = r.field;
+  j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   const GaugeFreeParameters g = GaugeFree(c);
-  j["sensitivity"] = r.ok() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
+  j["sensitivity"] = r.IsSolutionUsable() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
   j["nonorthogonality_deg"] =
-      r.ok() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
+      r.IsSolutionUsable() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
   j["residual_rms"] = r.residual_rms;
   j["residual_max"] = r.residual_max;
   j["points"] = r.points;
   j["coverage"] = r.coverage_ratio;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
   j["message"] = r.message;
   return j;
 }
 
 void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out) {
   out << "Ellipsoid fit (algebraic, Li and Griffiths 2004), " << ToString(r.gauge)
-      << " M, " << FieldText(r.field, r.field_given) << "\n";
-  if (!r.ok()) {
+      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  if (!r.IsSolutionUsable()) {
     out << "  FAILED (" << ToString(r.status) << "): " << r.message << "\n";
     return;
   }
@@ -257,7 +257,7 @@ void RunFitEstimators(const Dataset& data, const CalibrateOptions& options,
     EllipsoidReport(e, report);
     report << "\n";
     if (m == "ellipsoid") {
-      if (e.ok()) {
+      if (e.IsSolutionUsable()) {
         *calibration = e.calibration;
         *method = "ellipsoid";
       } else {
@@ -272,12 +272,12 @@ void RunFitEstimators(const Dataset& data, const CalibrateOptions& options,
     FitReport(f, report);
     report << "\n";
     for (const std::string& w : f.warnings) warnings->push_back("fit: " + w);
-    if (f.ok()) {
+    if (f.IsSolutionUsable()) {
       *calibration = f.calibration;
       *method = "fit";
     } else {
       warnings->push_back(
-          "fit failed (" + std::string(ToString(f.summary.failure)) + "): " +
+          "fit failed (" + std::string(ToString(f.summary.status)) + "): " +
           f.summary.message +
           (*method == "none" ? std::string("; no calibration")
                              : "; the calibration is the " + *method + " one"));

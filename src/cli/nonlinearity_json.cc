@@ -20,7 +20,7 @@ nlohmann::json ShapeJson(const ShapeDeviation& s, bool circle) {
   nlohmann::json j;
   j["status"] = ToString(s.status);
   j["points"] = s.points;
-  if (!s.ok()) return j;
+  if (!s.IsSolutionUsable()) return j;
   j["max_deviation"] = s.max_deviation;
   j["max_deviation_percent"] = Number(s.max_deviation_percent);
   j["rms_deviation"] = s.rms_deviation;
@@ -94,7 +94,7 @@ void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
   auto row = [&out](const std::string& name, const ShapeDeviation& s,
                     const SweepNonlinearity* k) {
     char buf[256];
-    if (!s.ok()) {
+    if (!s.IsSolutionUsable()) {
       out << "  " << name << "  " << ToString(s.status) << "\n";
       return;
     }

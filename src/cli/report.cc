@@ -100,7 +100,7 @@ void TurntableFigures(const Dataset& data, const Calibration& cal,
     for (const SweepNonlinearity& x : nonlinearity.sweeps) {
       if (x.sweep == k) nl = &x;
     }
-    if (nl == nullptr || !nl->circle.ok() ||
+    if (nl == nullptr || !nl->circle.IsSolutionUsable() ||
         nl->circle.deviations.size() != steps.size()) {
       continue;  // no circle through this sweep: no figures of it
     }

@@ -34,9 +34,10 @@ std::string Row(const Eigen::Vector3d& v, const char* format = "%12.6g") {
 nlohmann::json TurntableJson(const TurntableFitResult& r) {
   const TurntableFitSummary& s = r.summary;
   nlohmann::json j;
-  j["status"] = ToString(s.status);
+  // The JSON spelling of success is "converged".
+  j["status"] = s.IsSolutionUsable() ? "converged" : ToString(s.status);
   j["failure"] =
-      s.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.failure);
+      s.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(s.message);
   j["matrix"] = ToJson(r.calibration.matrix);
   j["sensor_matrix"] = ToJson(r.sensor_matrix);
   j["offset"] = ToJson(r.offset);
@@ -52,7 +53,7 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["angle_zero_deg"] = PerSweep(r.angle_zero_deg);
   j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
-  j["reduced_chi2"] = Number(s.reduced_chi2);
+  j["reduced_chi2"] = Number(s.reduced_chi_square);
   j["iterations"] = s.iterations;
   return j;
 }
@@ -112,7 +113,7 @@ bool AddTurntableFit(const Dataset& data, const TurntableFitOptions& options,
   for (const std::string& w : r.summary.warnings)
     warnings->push_back("turntable: " + w);
   if (!r.summary.IsSolutionUsable()) {
-    warnings->push_back("turntable: " + r.summary.failure);
+    warnings->push_back("turntable: " + r.summary.message);
     return false;
   }
   *calibration = r.calibration;

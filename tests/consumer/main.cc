@@ -14,5 +14,5 @@ int main() {
       magcal::ComputeClosedForm(data, magcal::ClosedFormMethod::kSineFit);
   const double err = (r.calibration.offset - sim.sensor.offset).norm();
   std::printf("consumer: offset error %.3g\n", err);
-  return r.ok() && err < 1e-9 ? 0 : 1;
+  return r.IsSolutionUsable() && err < 1e-9 ? 0 : 1;
 }
