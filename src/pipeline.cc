@@ -98,17 +98,17 @@ CalibrateResults Calibrate(const Dataset& data,
     r.sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
     for (const std::string& w : r.literal->warnings) warnings.push_back("literal: " + w);
     for (const std::string& w : r.sine_fit->warnings) warnings.push_back("sine_fit: " + w);
-    if (m == M::kLiteral && r.literal->ok()) {
+    if (m == M::kLiteral && r.literal->IsSolutionUsable()) {
       choice.Choose(r.literal->calibration, M::kLiteral,
                     "method literal: the closed form of eqs 6-11 as written");
-    } else if (r.sine_fit->ok()) {
+    } else if (r.sine_fit->IsSolutionUsable()) {
       choice.Choose(r.sine_fit->calibration, M::kSineFit,
                     m == M::kLiteral
                         ? "the closed form with sine fits, as the literal one "
-                          "failed: " + r.literal->failure
+                          "failed: " + r.literal->message
                         : "the closed form with sine fits of the turntable sweeps");
     } else {
-      const std::string w = "no closed-form calibration: " + r.sine_fit->failure;
+      const std::string w = "no closed-form calibration: " + r.sine_fit->message;
       warnings.push_back(w);
       choice.Failed(w);
     }
@@ -122,7 +122,7 @@ CalibrateResults Calibrate(const Dataset& data,
   if (m == M::kEllipsoid || m == M::kAll) {
     r.ellipsoid = FitEllipsoid(data, MakeEllipsoidFitOptions(options));
     if (m == M::kEllipsoid) {
-      if (r.ellipsoid->ok()) {
+      if (r.ellipsoid->IsSolutionUsable()) {
         choice.Choose(r.ellipsoid->calibration, M::kEllipsoid, "method ellipsoid");
       } else {
         const std::string w = "ellipsoid fit failed (" +
@@ -137,14 +137,14 @@ CalibrateResults Calibrate(const Dataset& data,
     r.fit = FitCalibration(data, MakeFitOptions(options));
     const FitResult& f = *r.fit;
     for (const std::string& w : f.warnings) warnings.push_back("fit: " + w);
-    if (f.ok()) {
+    if (f.IsSolutionUsable()) {
       choice.Choose(f.calibration, M::kFit,
                     m == M::kFit ? "method fit"
                                  : std::string("the norm fit (method ") +
                                        ToString(m) + "), before the known-angle fit");
     } else {
       const std::string why = "fit failed (" +
-                              std::string(ToString(f.summary.failure)) +
+                              std::string(ToString(f.summary.status)) +
                               "): " + f.summary.message;
       warnings.push_back(
           why + (choice.chosen() ? "; the calibration is the " +
@@ -160,7 +160,7 @@ CalibrateResults Calibrate(const Dataset& data,
     if (data.kind != DataKind::kTurntable) {
       TurntableFitResult t;
       t.summary.status = TurntableFitStatus::kNotRun;
-      t.summary.failure = kNeedsTurntableData;
+      t.summary.message = kNeedsTurntableData;
       r.turntable = std::move(t);
       const std::string w = std::string("turntable: ") + kNeedsTurntableData;
       warnings.push_back(w);
@@ -177,7 +177,7 @@ CalibrateResults Calibrate(const Dataset& data,
                       std::string("method ") + ToString(m) +
                           ": the known-angle fit converged");
       } else {
-        const std::string w = "turntable: " + s.failure;
+        const std::string w = "turntable: " + s.message;
         warnings.push_back(w);
         choice.Failed(w);
       }

@@ -37,12 +37,12 @@ TEST(Pipeline, SampleTurntableData) {
   const CalibrateResults r = Calibrate(data);
   ASSERT_TRUE(r.literal.has_value());
   ASSERT_TRUE(r.sine_fit.has_value());
-  EXPECT_TRUE(r.literal->ok()) << r.literal->failure;
-  EXPECT_TRUE(r.sine_fit->ok()) << r.sine_fit->failure;
+  EXPECT_TRUE(r.literal->IsSolutionUsable()) << r.literal->message;
+  EXPECT_TRUE(r.sine_fit->IsSolutionUsable()) << r.sine_fit->message;
   EXPECT_FALSE(r.ellipsoid.has_value());  // only with method ellipsoid or all
   EXPECT_FALSE(r.turntable.has_value());  // only with method turntable or all
   ASSERT_TRUE(r.fit.has_value());
-  EXPECT_TRUE(r.fit->ok()) << r.fit->summary.message;
+  EXPECT_TRUE(r.fit->IsSolutionUsable()) << r.fit->summary.message;
   ASSERT_TRUE(r.calibration.has_value());
   EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
   EXPECT_FALSE(r.calibration->reason.empty());
@@ -60,7 +60,7 @@ TEST(Pipeline, SampleTurntableData) {
   const CalibrateResults a = Calibrate(data, all);
   ASSERT_TRUE(a.ellipsoid.has_value());
   ASSERT_TRUE(a.turntable.has_value());
-  EXPECT_TRUE(a.turntable->summary.IsSolutionUsable()) << a.turntable->summary.failure;
+  EXPECT_TRUE(a.turntable->summary.IsSolutionUsable()) << a.turntable->summary.message;
   ASSERT_TRUE(a.calibration.has_value());
   EXPECT_EQ(a.calibration->method, CalibrationMethod::kTurntable);
 
@@ -81,7 +81,7 @@ TEST(Pipeline, FreeRotationSimulation) {
   EXPECT_FALSE(r.sine_fit.has_value());
   EXPECT_TRUE(r.sweep_sine_fits.empty());
   ASSERT_TRUE(r.fit.has_value());
-  ASSERT_TRUE(r.fit->ok()) << r.fit->summary.message;
+  ASSERT_TRUE(r.fit->IsSolutionUsable()) << r.fit->summary.message;
   ASSERT_TRUE(r.calibration.has_value());
   EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
   // F unknown: the calibrated magnitudes are 1.

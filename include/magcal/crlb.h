@@ -45,29 +45,6 @@
 
 namespace magcal {
 
-// The gauge-free quantities as one vector, in the order of
-// CramerRaoBound::covariance:
-//   0-2   offset o (raw units)
-//   3-5   sensitivities s_j = sqrt(G_jj) (raw units per field unit)
-//   6-8   non-orthogonality gamma_xy, gamma_xz, gamma_yz (rad)
-//   9-11  relative sensitivities s_j / mean(s) (dimensionless)
-//   12-14 misalignment (rad), known-angle model only: M = W^-1 = R U with
-//         U upper triangular (positive diagonal) and R a rotation (the
-//         rotation the norm-only gauge of MATH.md section 4 removes); the
-//         entries are vee((R - R^T) / 2) = sin(angle) axis, the rotation
-//         vector of R to first order.
-inline constexpr int kGaugeFreeSize = 15;
-// Indices of the blocks above.
-inline constexpr int kOffsetIndex = 0;
-inline constexpr int kSensitivityIndex = 3;
-inline constexpr int kNonorthogonalityIndex = 6;
-inline constexpr int kRelativeSensitivityIndex = 9;
-inline constexpr int kMisalignmentIndex = 12;
-
-// The vector above for a sensor matrix W and offset o.
-Eigen::Matrix<double, kGaugeFreeSize, 1> GaugeFreeVector(
-    const Eigen::Matrix3d& w, const Eigen::Vector3d& o);
-
 struct CramerRaoOptions {
   // Standard deviation of the noise of one observation, per channel, raw
   // units: of a step mean for turntable data, of a sample for free rotation.
@@ -91,6 +68,14 @@ struct CramerRaoOptions {
   bool estimate_field = true;
 };
 
+enum class CramerRaoStatus {
+  kNotRun,    // no bound computed
+  kSuccess,
+  kSingular,  // the Fisher information is singular
+};
+const char* ToString(CramerRaoStatus status);  // "not_run", "success", "singular"
+bool CramerRaoStatusFromString(const std::string& text, CramerRaoStatus* status);
+
 struct CramerRaoBound {
   // One standard deviation of the bound per quantity (square roots of the
   // covariance's diagonal), in the units of GaugeFreeParameters.
@@ -109,11 +94,14 @@ struct CramerRaoBound {
   std::vector<std::string> chart;
   // Observations used (steps or samples).
   int observations = 0;
-  // Empty when the bound was computed; otherwise why not (the information
-  // is singular: the design does not determine the parameters).
-  std::string failure = "Bound was not computed.";
+  // kSingular with the reason when the information is singular (the design
+  // does not determine the parameters).
+  CramerRaoStatus status = CramerRaoStatus::kNotRun;
+  std::string message = "The bound was not computed.";
 
-  bool ok() const { return failure.empty(); }
+  bool IsSolutionUsable() const { return status == CramerRaoStatus::kSuccess; }
+  // One line: status and message.
+  std::string BriefReport() const;
 };
 
 // The norm-only bound on any data: `design` holds noise-free readings from

@@ -79,55 +79,23 @@
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
 #include "magcal/sweep_data.h"
+#include "magcal/turntable_model.h"
 
 namespace magcal {
 
-// The field in sensor axes at true rotation angle `angle_rad` of sweep k,
-// B = R_k(-angle) C_k f_table (MATH.md section 2), templated for the cost
-// functors. With (k, p, q) the sweep axis and the two turning axes in cyclic
-// order, C_k f = f_0 e_k + f_1 e_p + f_2 e_q, and R_k(-a) turns e_p into
-// cos(a) e_p - sin(a) e_q and e_q into sin(a) e_p + cos(a) e_q.
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableFieldInSensor(
-    int k, const Eigen::Matrix<T, 3, 1>& f_table, const T& angle_rad) {
-  using std::cos;
-  using std::sin;
-  const int p = (k + 1) % 3, q = (k + 2) % 3;
-  const T c = cos(angle_rad), s = sin(angle_rad);
-  Eigen::Matrix<T, 3, 1> b;
-  b(k) = f_table(0);
-  b(p) = c * f_table(1) + s * f_table(2);
-  b(q) = -s * f_table(1) + c * f_table(2);
-  return b;
-}
-
-// The field in table axes in the fit's gauge (phi = 0): F (sin e, cos e, 0).
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableFieldInTable(const T& magnitude,
-                                             const T& elevation_rad) {
-  using std::cos;
-  using std::sin;
-  return Eigen::Matrix<T, 3, 1>(magnitude * sin(elevation_rad),
-                                magnitude * cos(elevation_rad), T(0));
-}
-
-// Model (1), the predicted raw reading of one step, written once for the
-// fit, its start and its tests. `w_row_major` holds W row-major,
-// `drift` d_k, `turns` tau.
-template <typename T>
-Eigen::Matrix<T, 3, 1> TurntableReading(int k, const T* w_row_major,
-                                        const T* offset, const T& magnitude,
-                                        const T& elevation_rad,
-                                        const T& angle_rad, const T* drift,
-                                        const T& turns) {
-  const Eigen::Map<const Eigen::Matrix<T, 3, 3, Eigen::RowMajor>> w(
-      w_row_major);
-  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> o(offset);
-  const Eigen::Map<const Eigen::Matrix<T, 3, 1>> d(drift);
-  const Eigen::Matrix<T, 3, 1> b = TurntableFieldInSensor<T>(
-      k, TurntableFieldInTable<T>(magnitude, elevation_rad), angle_rad);
-  return w * b + o + d * turns;
-}
+// Why the fit stopped, or failed.
+enum class TurntableFitStatus {
+  kNotRun,          // FitTurntable was not called
+  kSuccess,         // Ceres converged, residuals consistent with the noise
+  kNoConvergence,   // Ceres stopped on the iteration limit or failed
+  kTooFewSweeps,    // fewer than two distinct sweeps, or < 3 steps
+  kStartFailed,     // the closed-form start was degenerate
+  kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
+  kAnglesReversed,  // theta -> -theta fits much better
+};
+const char* ToString(TurntableFitStatus status);  // "success", ...
+bool TurntableFitStatusFromString(const std::string& text,
+                                  TurntableFitStatus* status);
 
 // --- The closed-form start -------------------------------------------------
 
@@ -161,8 +129,10 @@ struct TurntableStart {
   // Smallest / largest singular value of the phase system: near 0 when the
   // sweeps agree; large when the mounts or angle directions do not fit.
   double phase_residual = 0.0;
-  std::string failure;  // empty on success
-  bool ok() const { return failure.empty(); }
+  // kSuccess, kTooFewSweeps or kStartFailed, and why.
+  TurntableFitStatus status = TurntableFitStatus::kNotRun;
+  std::string message = "ComputeTurntableStart was not called.";
+  bool IsSolutionUsable() const { return status == TurntableFitStatus::kSuccess; }
 };
 
 // `sweeps`: sine-fit constants of two or three distinct sweeps;
@@ -205,23 +175,11 @@ struct TurntableFitOptions {
   bool IsValid(std::string* error) const;
 };
 
-// Why the fit stopped, or failed.
-enum class TurntableFitStatus {
-  kNotRun,          // Solve was not called.
-  kConverged,       // Ceres converged, residuals consistent with the noise
-  kNoConvergence,   // Ceres stopped on the iteration limit or failed
-  kTooFewSweeps,    // fewer than two distinct sweeps, or < 3 steps
-  kStartFailed,     // the closed-form start was degenerate
-  kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
-  kAnglesReversed,  // theta -> -theta fits much better
-};
-const char* ToString(TurntableFitStatus status);
-
 struct TurntableFitSummary {
   TurntableFitStatus status = TurntableFitStatus::kNotRun;
-  // Empty when usable; otherwise why not, in words (e.g. "sweep y residual
+  // "ok" when usable; otherwise why not, in words (e.g. "sweep y residual
   // RMS 40x the step noise: wrong mount or reversed angles?").
-  std::string failure = "Solve was not called.";
+  std::string message = "FitTurntable was not called.";
   std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
   int iterations = 0;
   double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
@@ -230,14 +188,14 @@ struct TurntableFitSummary {
   int parameter_count = 0;
   // 2 final_cost / (residuals - parameters): about 1 when the step standard
   // errors describe the noise.
-  double reduced_chi2 = 0.0;
+  double reduced_chi_square = 0.0;
   // The reversed-angle check (NaN when not run).
   double reversed_cost = std::nan("");
   bool covariance_ok = false;
   std::vector<std::string> warnings;
 
   bool IsSolutionUsable() const {
-    return status == TurntableFitStatus::kConverged;
+    return status == TurntableFitStatus::kSuccess;
   }
   std::string BriefReport() const;
 };
@@ -272,6 +230,9 @@ struct TurntableFitResult {
   double field_elevation_std_deg = 0.0;
   TurntableStart start;  // the closed-form start
   TurntableFitSummary summary;
+
+  bool IsSolutionUsable() const { return summary.IsSolutionUsable(); }
+  std::string BriefReport() const { return summary.BriefReport(); }
 };
 
 // The fit of model (1) to the step means of turntable data, residuals
@@ -281,12 +242,6 @@ struct TurntableFitResult {
 // invalid options; every numerical outcome is a status in the summary.
 TurntableFitResult FitTurntable(const Dataset& data,
                                 const TurntableFitOptions& options = {});
-
-// M = R_mis U_M as above: returns R_mis and sets *upper (if given) to U_M.
-Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
-                                     Eigen::Matrix3d* upper = nullptr);
-// The rotation vector of a rotation matrix, degrees.
-Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation);
 
 }  // namespace magcal
 

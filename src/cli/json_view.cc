@@ -29,7 +29,7 @@ nlohmann::json ShapeJson(const ShapeDeviation& s, bool circle) {
   nlohmann::json j;
   j["status"] = ToString(s.status);
   j["points"] = s.points;
-  if (!s.ok()) return j;
+  if (!s.IsSolutionUsable()) return j;
   j["max_deviation"] = s.max_deviation;
   j["max_deviation_percent"] = Number(s.max_deviation_percent);
   j["rms_deviation"] = s.rms_deviation;
@@ -66,13 +66,13 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
                                  {"span_deg", s.span_deg}};
   }
   j["sweeps"] = sweeps;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(r.failure);
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(r.message);
   return j;
 }
 
 nlohmann::json FitJson(const FitResult& r) {
   nlohmann::json j = CalibrationJson(r.calibration);
-  j["field"] = r.field;
+  j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   j["start"] = ToString(r.start_used);
@@ -119,8 +119,8 @@ nlohmann::json FitJson(const FitResult& r) {
   j["information_ratio"] = r.information_ratio;
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr)
-                        : nlohmann::json(ToString(r.summary.failure));
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr)
+                                      : nlohmann::json(ToString(r.summary.status));
   j["message"] = r.summary.message;
   return j;
 }
@@ -128,18 +128,18 @@ nlohmann::json FitJson(const FitResult& r) {
 nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
   nlohmann::json j = CalibrationJson(r.calibration);
   const Calibration& c = r.calibration;
-  j["field"] = r.field;
+  j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   const GaugeFreeParameters g = GaugeFree(c);
-  j["sensitivity"] = r.ok() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
+  j["sensitivity"] = r.IsSolutionUsable() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
   j["nonorthogonality_deg"] =
-      r.ok() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
+      r.IsSolutionUsable() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
   j["residual_rms"] = r.residual_rms;
   j["residual_max"] = r.residual_max;
   j["points"] = r.points;
   j["coverage"] = r.coverage_ratio;
-  j["failure"] = r.ok() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
+  j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
   j["message"] = r.message;
   return j;
 }
@@ -149,12 +149,12 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   nlohmann::json j;
   if (s.status == TurntableFitStatus::kNotRun) {
     j["status"] = ToString(s.status);
-    j["failure"] = s.failure;
+    j["failure"] = s.message;
     return j;
   }
-  j["status"] = ToString(s.status);
-  j["failure"] =
-      s.failure.empty() ? nlohmann::json(nullptr) : nlohmann::json(s.failure);
+  // The JSON spelling of the known-angle fit's success is "converged".
+  j["status"] = s.IsSolutionUsable() ? "converged" : ToString(s.status);
+  j["failure"] = s.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(s.message);
   j["matrix"] = ToJson(r.calibration.matrix);
   j["sensor_matrix"] = ToJson(r.sensor_matrix);
   j["offset"] = ToJson(r.offset);
@@ -170,7 +170,7 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["angle_zero_deg"] = PerSweep(r.angle_zero_deg);
   j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
-  j["reduced_chi2"] = Number(s.reduced_chi2);
+  j["reduced_chi2"] = Number(s.reduced_chi_square);
   j["iterations"] = s.iterations;
   return j;
 }

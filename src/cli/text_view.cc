@@ -47,8 +47,8 @@ void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
       << (r.method == ClosedFormMethod::kLiteral
               ? " (eqs 6-11 as written; amplitude = RMS about the mean)\n"
               : " (least-squares sine fit per sweep; amplitude = A)\n");
-  if (!r.ok()) {
-    out << "  failed: " << r.failure << "\n";
+  if (!r.IsSolutionUsable()) {
+    out << "  failed: " << r.message << "\n";
     return;
   }
   out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
@@ -63,8 +63,8 @@ void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
 
 void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out) {
   out << "Ellipsoid fit (algebraic, Li and Griffiths 2004), " << ToString(r.gauge)
-      << " M, " << FieldText(r.field, r.field_given) << "\n";
-  if (!r.ok()) {
+      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  if (!r.IsSolutionUsable()) {
     out << "  FAILED (" << ToString(r.status) << "): " << r.message << "\n";
     return;
   }
@@ -76,11 +76,11 @@ void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out) {
 
 void FitReport(const FitResult& r, std::ostream& out) {
   out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
-      << " M, " << FieldText(r.field, r.field_given) << "\n";
-  if (!r.ok()) {
-    out << "  FAILED (" << ToString(r.summary.failure) << "): "
+      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  if (!r.IsSolutionUsable()) {
+    out << "  FAILED (" << ToString(r.summary.status) << "): "
         << r.summary.message << "\n";
-    if (r.summary.failure != FitFailure::kNoConvergence) return;
+    if (r.summary.status != FitStatus::kNoConvergence) return;
     out << "  the values below are where the solver stopped: do not use them\n";
   }
   out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
@@ -98,7 +98,7 @@ void FitReport(const FitResult& r, std::ostream& out) {
       << WithErrors(r.gauge_free.nonorthogonality_rad, r.nonorthogonality_std_rad,
                     r.covariance_ok, kRadToDeg)
       << "\n";
-  if (!r.covariance_ok && r.ok()) out << "  (no standard errors)\n";
+  if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
       << Fmt("%.4g", r.residual_rms_start) << ", max "
@@ -181,7 +181,7 @@ void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
   auto row = [&out](const std::string& name, const ShapeDeviation& s,
                     const SweepNonlinearity* k) {
     char buf[256];
-    if (!s.ok()) {
+    if (!s.IsSolutionUsable()) {
       out << "  " << name << "  " << ToString(s.status) << "\n";
       return;
     }
