@@ -767,6 +767,7 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("min_information_ratio must be in [0, 1)");
   }
   if (!(max_start_residual > 0.0)) return fail("max_start_residual must be positive");
+  if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
   if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
       !(parameter_tolerance >= 0.0)) {
     return fail("tolerances must not be negative");
@@ -912,13 +913,33 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
   if (!info.evaluated || info.ratio < options.min_information_ratio) {
     return Fail(r, FitStatus::kUnobservable, UnobservableMessage(info, options));
   }
-  if (options.compute_covariance) {
-    Eigen::MatrixXd cov;
-    if (info.Covariance(options.min_information_ratio, &cov)) {
-      // Unit weights carry no noise level: scale by the residual variance.
-      if (!r.weighted) cov *= r.reduced_chi_square;
-      StandardErrors(cov, p, options.gauge, &r);
+  Eigen::MatrixXd cov;
+  if (info.Covariance(options.min_information_ratio, &cov)) {
+    // Unit weights carry no noise level: scale by the residual variance.
+    if (!r.weighted) cov *= r.reduced_chi_square;
+    // The second test of determinacy: standard errors against the natural
+    // scales (M's entries: its RMS row norm; offsets: the field in raw
+    // units, F over that).
+    const double m_scale = r.calibration.matrix.norm() / std::sqrt(3.0);
+    Eigen::VectorXd scale(kParameters);
+    scale.head<6>().setConstant(m_scale);
+    scale.tail<3>().setConstant(r.field_magnitude / m_scale);
+    double worst = 0.0;
+    const std::vector<int> poor =
+        internal::PoorlyDetermined(cov, scale, options.max_relative_std, &worst);
+    if (!poor.empty()) {
+      std::string names;
+      for (int j : poor) names += (names.empty() ? "" : ", ") + ParameterName(j, options.gauge);
+      char buf[160];
+      std::snprintf(buf, sizeof buf, " is up to %.3g times its scale (at most %.3g)", worst,
+                    options.max_relative_std);
+      return Fail(r, FitStatus::kUnobservable,
+                  "the data do not determine every parameter: the standard error of " +
+                      names + buf +
+                      ". Record more directions of the field (all three sweeps, whole "
+                      "turns, or rotations about other axes)");
     }
+    if (options.compute_covariance) StandardErrors(cov, p, options.gauge, &r);
   }
   r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field_magnitude;
   const bool significant = r.bias_ratio > options.bias_ratio_threshold;

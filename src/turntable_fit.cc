@@ -2,6 +2,8 @@
 
 #include <ceres/ceres.h>
 
+#include "internal/information.h"
+
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -121,6 +123,10 @@ struct FitOnce {
   Eigen::Matrix<double, 13, 13> covariance =
       Eigen::Matrix<double, 13, 13>::Zero();
   bool covariance_ok = false;
+  internal::Information information;  // over every free parameter
+  std::vector<std::string> parameter_names;  // its columns
+  std::vector<int> poorly_determined;  // standard error above its scale
+  double worst_relative_std = 0.0;
   int residual_count = 0;
   int parameter_count = 0;
 };
@@ -205,19 +211,71 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   }
 
   if (covariance && f.solved) {
-    ceres::Covariance::Options copt;
-    copt.algorithm_type = ceres::DENSE_SVD;
-    copt.num_threads = 1;
-    ceres::Covariance cov(copt);
-    const std::vector<const double*> blocks = {p.w.data(), p.o.data(),
-                                               &p.elevation};
-    if (cov.Compute(blocks, &problem)) {
-      Eigen::Matrix<double, 13, 13, Eigen::RowMajor> c;
-      f.covariance_ok = cov.GetCovarianceMatrix(blocks, c.data());
-      f.covariance = c;
+    // The information over every free parameter (W, o, e first: the
+    // covariance's 13 x 13 block is theirs, the others marginalized).
+    std::vector<double*> blocks = {p.w.data(), p.o.data(), &p.elevation};
+    f.parameter_names = {"W(0,0)", "W(0,1)", "W(0,2)", "W(1,0)", "W(1,1)",
+                         "W(1,2)", "W(2,0)", "W(2,1)", "W(2,2)", "x offset",
+                         "y offset", "z offset", "field elevation"};
+    for (const SweepData& d : sweeps) {
+      const int k = SweepIndex(d.sweep);
+      blocks.push_back(&p.zero[k]);
+      f.parameter_names.push_back(std::string("angle zero of sweep ") + ToString(d.sweep));
+    }
+    if (options.fit_drift) {
+      for (const SweepData& d : sweeps) {
+        blocks.push_back(p.drift[SweepIndex(d.sweep)].data());
+        for (const char* c : {"x", "y", "z"}) {
+          f.parameter_names.push_back(std::string("drift of ") + c + " in sweep " +
+                                      ToString(d.sweep));
+        }
+      }
+    }
+    f.information = internal::EvaluateInformation(&problem, blocks);
+    Eigen::MatrixXd c;
+    if (f.information.Covariance(options.min_information_ratio, &c)) {
+      f.covariance = c.topLeftCorner<13, 13>();
+      // The natural scales, in the order of `blocks`.
+      const double w_scale = p.W().norm() / std::sqrt(3.0);
+      Eigen::VectorXd scale = Eigen::VectorXd::Ones(c.rows());
+      scale.head<9>().setConstant(w_scale);
+      scale.segment<3>(9).setConstant(w_scale * magnitude);
+      if (options.fit_drift) scale.tail(3 * sweeps.size()).setConstant(w_scale * magnitude);
+      f.poorly_determined = internal::PoorlyDetermined(c, scale, options.max_relative_std,
+                                                       &f.worst_relative_std);
+      f.covariance_ok = f.poorly_determined.empty();
     }
   }
   return f;
+}
+
+// Why the known-angle fit is not determined: the ratio, the threshold and
+// the parameters that make up the direction the data do not see.
+std::string UnobservableMessage(const FitOnce& f, const TurntableFitOptions& options) {
+  std::string names;
+  if (!f.poorly_determined.empty()) {
+    for (int j : f.poorly_determined) {
+      names += (names.empty() ? "" : ", ") + f.parameter_names[static_cast<std::size_t>(j)];
+    }
+    return "the data do not determine every parameter: the standard error of " + names +
+           " is up to " + Fmt("%.3g", f.worst_relative_std) +
+           " times its scale (at most " + Fmt("%.3g", options.max_relative_std) +
+           "). A sweep whose readings hardly turn (the field near its turntable "
+           "axis) determines neither its channels' offsets nor their scale: "
+           "tilt the axis away from the field";
+  }
+  const Eigen::VectorXd v = f.information.eigenvectors.col(0);
+  for (int j = 0; j < v.size() && j < static_cast<int>(f.parameter_names.size()); ++j) {
+    if (std::abs(v(j)) < 0.3) continue;
+    names += (names.empty() ? "" : ", ") + f.parameter_names[static_cast<std::size_t>(j)];
+  }
+  return "the data do not determine every parameter: the unit-free information's "
+         "smallest eigenvalue is " + Fmt("%.2g", f.information.ratio) +
+         " of its largest (at least " + Fmt("%.2g", options.min_information_ratio) +
+         " is needed); the undetermined direction is mostly " + names +
+         ". A sweep whose readings do not turn (the field along its turntable "
+         "axis) determines neither its channels' offsets nor their scale: "
+         "tilt the axis away from the field";
 }
 
 std::string SweepList(const std::vector<Sweep>& sweeps) {
@@ -323,6 +381,8 @@ const char* ToString(TurntableFitStatus status) {
       return "large_residuals";
     case TurntableFitStatus::kAnglesReversed:
       return "angles_reversed";
+    case TurntableFitStatus::kUnobservable:
+      return "unobservable";
   }
   return "unknown";
 }
@@ -334,7 +394,7 @@ bool TurntableFitStatusFromString(const std::string& text,
       {TurntableFitStatus::kNotRun, TurntableFitStatus::kSuccess,
        TurntableFitStatus::kNoConvergence, TurntableFitStatus::kTooFewSweeps,
        TurntableFitStatus::kStartFailed, TurntableFitStatus::kLargeResiduals,
-       TurntableFitStatus::kAnglesReversed},
+       TurntableFitStatus::kAnglesReversed, TurntableFitStatus::kUnobservable},
       status);
 }
 
@@ -355,6 +415,10 @@ bool TurntableFitOptions::IsValid(std::string* error) const {
       !(parameter_tolerance >= 0.0)) {
     return fail("tolerances must be >= 0");
   }
+  if (!(min_information_ratio >= 0.0) || !(min_information_ratio < 1.0)) {
+    return fail("min_information_ratio must be in [0, 1)");
+  }
+  if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
   return true;
 }
 
@@ -569,8 +633,12 @@ TurntableFitResult FitTurntable(const Dataset& data,
 
   // Standard errors: Cov(W, o, e) from Ceres, the delta method for the rest.
   sum.covariance_ok = f.covariance_ok;
-  if (options.compute_covariance && !f.covariance_ok && f.solved) {
-    sum.warnings.push_back("ceres::Covariance failed: no standard errors");
+  sum.information_ratio = f.information.ratio;
+  const bool unobservable =
+      f.information.evaluated && (f.information.ratio < options.min_information_ratio ||
+                                  !f.poorly_determined.empty());
+  if (options.compute_covariance && !f.covariance_ok && f.solved && !unobservable) {
+    sum.warnings.push_back("the information matrix could not be inverted: no standard errors");
   }
   if (f.covariance_ok) {
     const Eigen::Matrix<double, 13, 13>& c = f.covariance;
@@ -659,6 +727,9 @@ TurntableFitResult FitTurntable(const Dataset& data,
                       s + ".)";
       }
     }
+  } else if (unobservable) {
+    sum.status = TurntableFitStatus::kUnobservable;
+    sum.message = UnobservableMessage(f, options);
   } else if (!f.solved) {
     sum.status = TurntableFitStatus::kNoConvergence;
     sum.message = "Ceres did not converge: " + f.ceres.message;

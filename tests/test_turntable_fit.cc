@@ -1,4 +1,5 @@
 #include <ceres/gradient_checker.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -192,6 +193,39 @@ INSTANTIATE_TEST_SUITE_P(
              std::to_string(static_cast<int>(info.param.axis_azimuth_deg)) +
              "_sweep" + std::to_string(static_cast<int>(info.param.sweep_deg));
     });
+
+// The field along the turntable axis (axis north-south, inclination 0):
+// no sweep's reading turns, so the data fix neither the offsets nor the
+// sensitivities. The information is singular: a named status, not a
+// "converged" fit with zero standard errors. 25 degrees off the axis the
+// same design is determined. Noise 0.05 per sample (the bundled sample's order).
+TEST(TurntableFit, FieldAlongTheAxisIsUnobservable) {
+  for (const double inclination_deg : {0.0, 25.0}) {
+    SimulatorOptions sim = Experiment({0.0, 360.0}, MisalignedSensor());
+    sim.field.inclination_deg = inclination_deg;
+    sim.step_deg = 5.0;
+    sim.sensor.noise = Eigen::Vector3d::Constant(0.05);
+    sim.seed = 11;
+    const TurntableFitResult r =
+        FitTurntable(SimulateTurntable(sim), Known(sim.field.magnitude));
+    if (inclination_deg == 0.0) {
+      EXPECT_EQ(r.summary.status, TurntableFitStatus::kUnobservable)
+          << r.summary.BriefReport();
+      EXPECT_FALSE(r.summary.IsSolutionUsable());
+      // Jacobi scaling makes vanishing columns (the entries of W that
+      // multiply the field across the axis) unit-sized, so the second test
+      // names what is undetermined: standard errors above the scale (here the
+      // angle zeros: nothing turns).
+      EXPECT_THAT(r.summary.message, ::testing::HasSubstr("do not determine"));
+      EXPECT_THAT(r.summary.message, ::testing::HasSubstr("standard error"));
+      EXPECT_FALSE(r.summary.covariance_ok);
+    } else {
+      EXPECT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+      EXPECT_GT(r.summary.information_ratio, Known(0.0).min_information_ratio);
+      EXPECT_TRUE(r.summary.covariance_ok);
+    }
+  }
+}
 
 TEST(TurntableFit, TwoSweepsSuffice) {
   SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());

@@ -157,6 +157,10 @@ struct FitOptions {
   // fit fails with kUnobservable (Ceres' own covariance refuses below 1e-14
   // of the unscaled matrix).
   double min_information_ratio = 1e-10;
+  // The second test: a parameter whose standard error exceeds this fraction
+  // of its natural scale (M's entries: the RMS row norm of M; offsets: the
+  // field in raw units) is not determined either (kUnobservable).
+  double max_relative_std = 0.5;
   // The start (scaled so that the RMS of |M (b - o)| is F) must describe the
   // data: an RMS norm residual above max_start_residual * F is no start
   // (kStartFailed; FitCalibration then tries the ellipsoid start).

@@ -92,6 +92,7 @@ enum class TurntableFitStatus {
   kStartFailed,     // the closed-form start was degenerate
   kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
   kAnglesReversed,  // theta -> -theta fits much better
+  kUnobservable,    // the data do not determine every parameter
 };
 const char* ToString(TurntableFitStatus status);  // "success", ...
 bool TurntableFitStatusFromString(const std::string& text,
@@ -168,8 +169,19 @@ struct TurntableFitOptions {
   double function_tolerance = 1e-14;
   double gradient_tolerance = 1e-16;
   double parameter_tolerance = 1e-14;
-  // Standard errors by ceres::Covariance (DENSE_SVD).
+  // Standard errors from the inverse of the information J^T J.
   bool compute_covariance = true;
+  // Determinacy: the smallest eigenvalue of the unit-free (Jacobi-scaled)
+  // information over all free parameters, over its largest
+  // (TurntableFitSummary::information_ratio); below this the data do not
+  // determine every parameter (e.g. the field along a turntable axis:
+  // that sweep shows no rotating field) and the status is kUnobservable.
+  double min_information_ratio = 1e-10;
+  // The second test: a parameter whose standard error exceeds this fraction
+  // of its natural scale (W's entries: the RMS row norm of W; offsets and
+  // drifts: the field in raw units, F times that; angles: 1 rad) is not
+  // determined either (kUnobservable).
+  double max_relative_std = 0.5;
 
   // False, with the reason in *error, when an option is out of range.
   bool IsValid(std::string* error) const;
@@ -181,6 +193,7 @@ struct TurntableFitSummary {
   // RMS 40x the step noise: wrong mount or reversed angles?").
   std::string message = "FitTurntable was not called.";
   std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
+  double information_ratio = 0.0;  // see TurntableFitOptions::min_information_ratio
   int iterations = 0;
   double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
   double final_cost = 0.0;

@@ -171,6 +171,7 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
   j["reduced_chi2"] = Number(s.reduced_chi_square);
+  j["information_ratio"] = s.information_ratio;
   j["iterations"] = s.iterations;
   return j;
 }

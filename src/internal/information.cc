@@ -1,6 +1,7 @@
 // The unit-free Fisher information of a Ceres problem (information.h).
 #include "internal/information.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Eigenvalues>
@@ -15,6 +16,19 @@ bool Information::Covariance(double min_ratio, Eigen::MatrixXd* covariance) cons
                 (eigenvectors * inverse.asDiagonal() * eigenvectors.transpose()) *
                 scale.asDiagonal();
   return covariance->allFinite();
+}
+
+std::vector<int> PoorlyDetermined(const Eigen::MatrixXd& covariance,
+                                  const Eigen::VectorXd& scale, double max_fraction,
+                                  double* worst) {
+  std::vector<int> out;
+  *worst = 0.0;
+  for (int j = 0; j < scale.size() && j < covariance.rows(); ++j) {
+    const double ratio = std::sqrt(std::max(covariance(j, j), 0.0)) / scale(j);
+    if (!(ratio <= max_fraction)) out.push_back(j);
+    if (!(ratio <= *worst)) *worst = ratio;
+  }
+  return out;
 }
 
 Information EvaluateInformation(ceres::Problem* problem,

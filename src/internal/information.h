@@ -35,6 +35,15 @@ struct Information {
   bool Covariance(double min_ratio, Eigen::MatrixXd* covariance) const;
 };
 
+// The parameters whose standard error sqrt(C_jj) exceeds max_fraction of
+// their natural scale (scale(j): the size the parameter has, in its own
+// units): the second test of determinacy, for directions that Jacobi scaling
+// hides (a parameter whose whole column is tiny is rescaled to unit norm).
+// Sets *worst to the largest ratio.
+std::vector<int> PoorlyDetermined(const Eigen::MatrixXd& covariance,
+                                  const Eigen::VectorXd& scale, double max_fraction,
+                                  double* worst);
+
 // Evaluates the Jacobian of every residual block of `problem` with respect
 // to `blocks` at the blocks' current values,
 // loss functions applied as Ceres applies them.
