@@ -37,7 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t siz
   }
   const magcal::cli::CalibrateOutput out = magcal::cli::RunCalibrate(data, {});
   const nlohmann::json& c = out.json.at("calibration");
-  if (c.at("method") != "none") {
+  if (c.is_null() != !out.results.calibration) std::abort();
+  if (!c.is_null()) {
     CheckFinite(c.at("matrix"));
     CheckFinite(c.at("offset"));
     CheckFinite(c.at("bias"));

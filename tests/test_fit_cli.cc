@@ -87,7 +87,11 @@ TEST(FitCli, FailureIsNamed) {
   o.sweeps = "x";
   const CalibrateOutput out = RunCalibrate(SimulateTurntable(o), CalibrateOptions{});
   EXPECT_EQ(out.json["fit"]["failure"], "single_sweep");
-  EXPECT_EQ(out.json["calibration"]["method"], "none");
+  // No calibration: null with the reason, never an identity.
+  EXPECT_TRUE(out.json["calibration"].is_null());
+  EXPECT_NE(out.json["no_calibration_reason"].get<std::string>().find("single_sweep"),
+            std::string::npos);
+  EXPECT_NE(out.report.find("NO CALIBRATION"), std::string::npos);
   EXPECT_NE(out.report.find("FAILED (single_sweep)"), std::string::npos);
 }
 

@@ -3,8 +3,8 @@
 // degenerate sweeps and a 10^6-row file, through the library (ReadCsv,
 // ComputeClosedForm) and through the built program: unreadable input exits
 // with status 1, a message naming file and line, and no output file left;
-// readable data without a calibration exit 0 with method "none" and the
-// reason among the JSON warnings. The ordinary malformed cases
+// readable data without a calibration exit 3 with calibration null and the
+// reason in the JSON. The ordinary malformed cases
 // (missing header or column, non-numeric field, ...) are in test_csv.cc.
 #include <sys/wait.h>
 
@@ -591,9 +591,9 @@ TEST(HostileProgram, BadInputExitsWithStatus1AndLeavesNoOutput) {
   }
 }
 
-// Readable data from which no calibration follows: exit status 0 (the JSON
-// contract of main's Cli.FreeRotationFileHasNoClosedForm), calibration
-// method "none" and the reason among the warnings.
+// Readable data from which no calibration follows: exit status 3, the JSON
+// still written with calibration null, and the reason beside it and among
+// the warnings.
 TEST(HostileProgram, DegenerateDataGiveNoCalibrationAndSayWhy) {
   TempDir dir;
   std::string identical = "sweep,angle_deg,bx,by,bz\n";
@@ -623,10 +623,11 @@ TEST(HostileProgram, DegenerateDataGiveNoCalibrationAndSayWhy) {
     const std::string json_path = dir.File("out.json");
     const ProgramRun run =
         RunProgram(dir, "calibrate '" + input + "' -q --json '" + json_path + "'");
-    ASSERT_EQ(run.status, 0) << run.err;
+    ASSERT_EQ(run.status, 3) << run.err;
     std::ifstream in(json_path);
     const nlohmann::json j = nlohmann::json::parse(in);
-    EXPECT_EQ(j.at("calibration").at("method"), "none");
+    EXPECT_TRUE(j.at("calibration").is_null());
+    EXPECT_FALSE(j.at("no_calibration_reason").get<std::string>().empty());
     EXPECT_THAT(j.at("warnings").dump(), HasSubstr(std::string("no calibration")));
     EXPECT_THAT(j.at("warnings").dump(), HasSubstr(words));
     EXPECT_THAT(dir.Entries(),
@@ -698,7 +699,7 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
   SimulatorOptions o = DiagonalSensor(3e305);
   o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
   const cli::CalibrateOutput out = cli::RunCalibrate(Read(TurntableCsv(o)), {});
-  EXPECT_EQ(out.json.at("calibration").at("method"), "none");
+  EXPECT_TRUE(out.json.at("calibration").is_null());
   EXPECT_THAT(out.json.at("warnings").dump(), HasSubstr("numerical overflow"));
   o.sensor.offset = Eigen::Vector3d(8e307, -8e307, 7.9e307);
   const cli::CalibrateOutput ok = cli::RunCalibrate(Read(TurntableCsv(o)), {});

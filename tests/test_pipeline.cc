@@ -116,7 +116,8 @@ TEST(Pipeline, SingleSweepHasNoCalibrationAndSaysWhy) {
   EXPECT_FALSE(r.nonlinearity.has_value());
   EXPECT_TRUE(r.uncalibrated_nonlinearity.has_value());  // the raw figures
   const nlohmann::json j = cli::ToJson(r);
-  EXPECT_EQ(j.at("calibration").at("method"), "none");
+  EXPECT_TRUE(j.at("calibration").is_null());
+  EXPECT_EQ(j.at("no_calibration_reason"), r.no_calibration_reason);
   EXPECT_TRUE(j.at("nonlinearity").is_null());
 }
 

@@ -50,7 +50,7 @@ Runner AddCalibrateCommand(CLI::App& app) {
       WriteFileAtomic(args->json_path, out.json.dump(2) + "\n");
     }
     if (!args->quiet) (json_to_stdout ? std::cerr : std::cout) << out.report;
-    return 0;
+    return out.results.calibration ? 0 : kExitNoCalibration;
   };
 }
 

@@ -72,7 +72,7 @@ Runner AddReportCommand(CLI::App& app) {
     ReadStaticRecord(args->report, read, &options);
     const CalibrateResults results = Calibrate(data, options);
     RunReport(data, results, args->out_dir, args->report);
-    return 0;
+    return results.calibration ? 0 : kExitNoCalibration;
   };
 }
 

@@ -1,7 +1,10 @@
 // The magcal program's subcommands. Each Add*Command registers a subcommand
 // on the app and returns the function that runs it after parsing; the
-// function returns the exit status (0 ok, 1 bad input). Usage errors are
-// CLI11's (exit 2); InputError and other exceptions are caught in main.
+// function returns the exit status: 0 with a usable calibration (or for
+// commands that calibrate nothing), 1 bad input, 2 usage, 3 the input was
+// read but does not determine a calibration (calibrate, report: the JSON
+// and the report are still written and say why). Usage errors are CLI11's;
+// InputError and other exceptions are caught in main.
 #ifndef MAGCAL_CLI_COMMANDS_H_
 #define MAGCAL_CLI_COMMANDS_H_
 
@@ -14,6 +17,9 @@
 namespace magcal::cli {
 
 using Runner = std::function<int()>;
+
+// Exit status: the input was read but determines no calibration.
+constexpr int kExitNoCalibration = 3;
 
 Runner AddAllanCommand(CLI::App& app);
 Runner AddCalibrateCommand(CLI::App& app);

@@ -213,13 +213,18 @@ nlohmann::json ToJson(const CalibrateResults& r) {
   if (r.ellipsoid) j["ellipsoid"] = EllipsoidJson(*r.ellipsoid);
   if (r.fit) j["fit"] = FitJson(*r.fit);
   if (r.turntable) j["turntable"] = TurntableJson(*r.turntable);
-  // The contract keeps `calibration` present: the identity, method "none",
-  // when no estimator gave one.
-  const std::string method =
-      r.calibration ? ToString(r.calibration->method) : "none";
-  j["calibration"] =
-      CalibrationJson(r.calibration ? r.calibration->calibration : Calibration());
-  j["calibration"]["method"] = method;
+  // No usable calibration: null, never an identity standing in for one,
+  // and the reason beside it.
+  if (r.calibration) {
+    j["calibration"] = CalibrationJson(r.calibration->calibration);
+    j["calibration"]["method"] = ToString(r.calibration->method);
+    j["calibration"]["reason"] = r.calibration->reason;
+    j["no_calibration_reason"] = nullptr;
+  } else {
+    j["calibration"] = nullptr;
+    j["no_calibration_reason"] = r.no_calibration_reason;
+  }
+  const std::string method = r.calibration ? ToString(r.calibration->method) : "none";
   j["noise"] = NoiseJson(r.noise);
   if (r.nonlinearity && r.calibration) {
     j["nonlinearity"] = NonlinearityJson(*r.nonlinearity);

@@ -248,6 +248,9 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
       out << "\n";
       NonlinearityReport(*r.nonlinearity, method, out);
     }
+  } else {
+    out << "NO CALIBRATION: the data do not determine one.\n  "
+        << r.no_calibration_reason << "\n";
   }
   if (r.noise.valid()) {
     char buf[160];
