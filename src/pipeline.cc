@@ -1,8 +1,11 @@
+// The calibrate pipeline (pipeline.h): the estimators, the choice, the diagnostics.
 #include "magcal/pipeline.h"
 
 #include <algorithm>
 #include <thread>
 #include <utility>
+
+#include "internal/enum_string.h"
 
 namespace magcal {
 namespace {
@@ -71,16 +74,11 @@ const char* ToString(CalibrationMethod method) {
 
 bool CalibrationMethodFromString(const std::string& text,
                                  CalibrationMethod* method) {
-  for (CalibrationMethod m :
-       {CalibrationMethod::kFit, CalibrationMethod::kSineFit,
-        CalibrationMethod::kLiteral, CalibrationMethod::kEllipsoid,
-        CalibrationMethod::kTurntable, CalibrationMethod::kAll}) {
-    if (text == ToString(m)) {
-      *method = m;
-      return true;
-    }
-  }
-  return false;
+  return internal::EnumFromString(
+      text,
+      {CalibrationMethod::kFit, CalibrationMethod::kSineFit, CalibrationMethod::kLiteral,
+       CalibrationMethod::kEllipsoid, CalibrationMethod::kTurntable, CalibrationMethod::kAll},
+      method);
 }
 
 CalibrateResults Calibrate(const Dataset& data,
