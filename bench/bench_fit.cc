@@ -22,7 +22,7 @@ SensorModel BenchSensor() {
          0.0089, 0.9418, 0.0311,
         -0.0262, 0.0175, 1.1123;
   s.offset << 3.719, -1.284, 0.4517;
-  s.noise.setConstant(0.406);  // MicroMag-like, MATH.md section 5
+  s.noise.setConstant(0.406);  // MicroMag-like, docs/MATH.md section 5
   return s;
 }
 

@@ -73,7 +73,7 @@ namespace magcal {
 namespace {
 
 // Accuracy, not speed (run with --benchmark_filter=TurntableAccuracy): the
-// seed design of MATH.md section 5 (3 x 360 steps, axis east-west,
+// seed design of docs/MATH.md section 5 (3 x 360 steps, axis east-west,
 // F = 48.5, inclination 64 deg), Gaussian noise added to noise-free step
 // means with standard error sigma_step (argument, 0.1 nT). Counters: offset
 // RMSE over the trials, pooled over x, y, z; the fit's mean standard error

@@ -1,4 +1,4 @@
-// How good can a calibration be? The Cramer-Rao bound (MATH.md section 5) of
+// How good can a calibration be? The Cramer-Rao bound (docs/MATH.md section 5) of
 // the paper's design for the HMC2003 (42 nT per sample, 100 averaged per
 // step): with the norm |M (b - o)| = F alone, and with the known angles.
 #include <cstdio>

@@ -1,6 +1,6 @@
 // A sensor mounted 1.5 deg off on the turntable fixture. Its calibration
 // B = M (b - o) with and without that rotation gives the same |B| for every
-// reading, so no norm constraint (eq 2) can see it (MATH.md section 4). The
+// reading, so no norm constraint (eq 2) can see it (docs/MATH.md section 4). The
 // known turntable angles can: the known-angle fit recovers it.
 #include <Eigen/Geometry>
 #include <cmath>

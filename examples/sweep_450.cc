@@ -1,6 +1,6 @@
 // The paper's own 450 degree sweeps break eqs 6-7: the mean and RMS are only
 // unbiased over whole turns. The least-squares sine fit against the known
-// angle is unbiased for any sweep length (MATH.md section 2).
+// angle is unbiased for any sweep length (docs/MATH.md section 2).
 #include <cmath>
 #include <cstdio>
 

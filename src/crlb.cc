@@ -140,7 +140,7 @@ CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
   if (!(std::abs(sensor.w.determinant()) > 0.0)) {
     throw std::invalid_argument("NormOnlyBound: the sensor matrix is singular");
   }
-  // The chart (MATH.md section 4): M upper triangular with M^T M = W^-T W^-1.
+  // The chart (docs/MATH.md section 4): M upper triangular with M^T M = W^-T W^-1.
   const Eigen::Matrix3d u = ToGauge(sensor.w.inverse(), Gauge::kUpperTriangular);
   const Eigen::Vector3d& o = sensor.offset;
   const int upper[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
@@ -155,7 +155,7 @@ CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
 
   Eigen::Matrix<double, kP, kP> info = Eigen::Matrix<double, kP, kP>::Zero();
   for (std::size_t i = 0; i < points.size(); ++i) {
-    // g = |M (b - o)|^2 - F^2 (MATH.md section 5):
+    // g = |M (b - o)|^2 - F^2 (docs/MATH.md section 5):
     //   grad_b g = 2 M^T M (b - o), dg/do = -grad_b g,
     //   dg/dM = 2 (M (b - o)) (b - o)^T.
     const Eigen::Vector3d d = points[i] - o;

@@ -774,7 +774,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
             Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
         if (reversed.size() == 3) {
           sum.message +=
-              ": the table turns the other way than MATH.md section 2 (rerun "
+              ": the table turns the other way than docs/MATH.md section 2 (rerun "
               "with reverse_angles, or --reverse-angles).";
         } else {
           sum.message +=

@@ -56,7 +56,7 @@ inline std::vector<Eigen::Vector3d> StepPoints(const Dataset& data) {
   return p;
 }
 
-// The seed design of MATH.md section 5: three 360-step sweeps, axis
+// The seed design of docs/MATH.md section 5: three 360-step sweeps, axis
 // east-west, F = 48.5, inclination 64 deg.
 inline SimulatorOptions SeedDesign(const SensorModel& sensor,
                                    int samples_per_step = 1) {

@@ -1,5 +1,5 @@
 // The fits' offset accuracy against the Cramer-Rao bounds of
-// include/magcal/crlb.h (MATH.md section 5): issue 5 item 1 (the norm-only
+// include/magcal/crlb.h (docs/MATH.md section 5): issue 5 item 1 (the norm-only
 // fit within ~10 % of its bound), issue 3 item 4 (within 1.2x at noise <= 1 %
 // of the field) and issue 6 item 3 (the known-angle fit within 1.2x of its
 // bound). The full grid of noises, designs and estimators is the accuracy

@@ -10,7 +10,7 @@
 namespace magcal {
 namespace {
 
-// NIST SP 1065 reference data (MATH.md section 7).
+// NIST SP 1065 reference data (docs/MATH.md section 7).
 const std::vector<double> kNist9 = {892, 809, 823, 798, 671,
                                     644, 883, 903, 677};
 

@@ -44,7 +44,7 @@ TEST(SineFit, RecoversTheDiagonalSensorExactly) {
 
 TEST(SineFit, PhasesFollowTheAngleConvention) {
   // Sweep x with the axis east-west: B = R_x(-theta) (0, f2, f3), so
-  // B_y = f2 cos + f3 sin, B_z = f3 cos - f2 sin (MATH.md section 2).
+  // B_y = f2 cos + f3 sin, B_z = f3 cos - f2 sin (docs/MATH.md section 2).
   const SimulatorOptions sim = NoiseFreeDiagonal();
   const ClosedFormResult r =
       ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
@@ -108,7 +108,7 @@ TEST(Literal, EqualsEquations6To11ByHand) {
 // first 360 steps average to c; the extra 90 add sum_{i<90} (u cos + v sin), so
 //   bias = (u S_c + v S_s) / 450,  S_c = sum_{i=0}^{89} cos(i deg), S_s likewise,
 // whose continuous limit is 2 (u + v) / (5 pi), at most 2 sqrt(2) A / (5 pi)
-// = 0.18 A (MATH.md section 2).
+// = 0.18 A (docs/MATH.md section 2).
 TEST(Literal, FourHundredFiftyDegreeBiasIsTheAnalyticValue) {
   SimulatorOptions sim = NoiseFreeDiagonal();
   sim.sweep_deg = 450.0;

@@ -21,7 +21,7 @@ using testing::GaugeFreeVectorType;
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-// The seed design of MATH.md section 5: 3 sweeps x 360 one-degree steps,
+// The seed design of docs/MATH.md section 5: 3 sweeps x 360 one-degree steps,
 // axis east-west, F = 48.5 uT, inclination 64 deg, noise-free.
 SimulatorOptions SeedDesign(const SensorModel& sensor) {
   SimulatorOptions sim;
@@ -37,14 +37,14 @@ CramerRaoOptions StepNoise(double sigma) {
   return options;
 }
 
-// Rounds to the number of significant digits printed in MATH.md.
+// Rounds to the number of significant digits printed in docs/MATH.md.
 double RoundTo(double x, int digits) {
   const double scale =
       std::pow(10.0, digits - 1 - static_cast<int>(std::floor(std::log10(x))));
   return std::round(x * scale) / scale;
 }
 
-// MATH.md section 5, the table: sigma(o) per step noise, norm-only and
+// docs/MATH.md section 5, the table: sigma(o) per step noise, norm-only and
 // known angles, for an ideal sensor (W = I; the offset does not enter).
 TEST(CramerRaoBound, ReproducesTheSeedDesignTable) {
   SensorModel sensor;

@@ -99,7 +99,7 @@ TEST(EllipsoidFit, UnknownFieldScalesToOne) {
 
 TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
   // sigma = 0.2 per channel, N = 2000 points: the offset's standard error
-  // is about sigma / sqrt(N / 3) = 0.008 (MATH.md section 5 scaling);
+  // is about sigma / sqrt(N / 3) = 0.008 (docs/MATH.md section 5 scaling);
   // the algebraic fit's bias at sigma / F = 0.4 % is far below 0.05.
   SensorModel truth = testing::NonDiagonalSensor();
   truth.noise.setConstant(0.2);

@@ -365,7 +365,7 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
   // each inflate the mean to about (n - 1) / (n - 3) = 1.09.
   EXPECT_NEAR(r.reduced_chi_square, 1.09, 0.15);
   // Covariance: the offset's standard error about sigma_step / sqrt(N) =
-  // 0.08 / sqrt(1080) = 0.0024 (MATH.md section 5 scaling), within 2x.
+  // 0.08 / sqrt(1080) = 0.0024 (docs/MATH.md section 5 scaling), within 2x.
   ASSERT_TRUE(r.covariance_ok);
   for (int j = 0; j < 3; ++j) {
     EXPECT_GT(r.offset_std(j), 0.5 * 0.08 / std::sqrt(1080.0));
@@ -498,7 +498,7 @@ TEST(Fit, RobustLossDiscountsDisturbances) {
 
 // ---------------------------------------------------------------------------
 // Accuracy: a small fixed-seed Monte Carlo against the norm-only Cramer-Rao
-// bound of MATH.md section 5.
+// bound of docs/MATH.md section 5.
 
 // I(theta) = sum_i grad g_i grad g_i^T / (grad_b g_i^T Sigma grad_b g_i) for
 // g_i = |M (b_i - o)|^2 - F^2, theta = (6 entries of triangular M, o),
@@ -555,7 +555,7 @@ TEST(FitAccuracy, OffsetRmseReachesTheNormOnlyBound) {
   const double rmse = std::sqrt(sum2 / seeds);
   const double crlb = std::sqrt(bound.trace());
   // The bound per channel relative to sigma_step, against the HMC2003 row of
-  // MATH.md section 5's table (0.22 nT for 4.2 nT per step; that sensor is
+  // docs/MATH.md section 5's table (0.22 nT for 4.2 nT per step; that sensor is
   // not this one, so within 10 %).
   EXPECT_NEAR(crlb / std::sqrt(3.0) / sigma_step, 0.22 / 4.2, 0.1 * 0.22 / 4.2);
   std::printf("[ offset RMSE %.5g, norm-only bound %.5g, ratio %.3f ]\n", rmse,

@@ -27,7 +27,7 @@ Calibration TrueCalibration(const SensorModel& s) {
 
 // The seed design with the turntable axis east-west (f_a = 0, f_p = F):
 // every channel of every sweep is then a pure sinusoid of amplitude
-// A_jk = F sqrt(W_jp^2 + W_jq^2) about zero before the offset (MATH.md
+// A_jk = F sqrt(W_jp^2 + W_jq^2) about zero before the offset (docs/MATH.md
 // section 2), so the nonlinearity's harmonics are exact.
 SimulatorOptions EastWest(const SensorModel& sensor) {
   SimulatorOptions sim;
@@ -52,7 +52,7 @@ TEST(ExpectedMaxAbsNormal, ClosedFormsForOneAndTwo) {
   EXPECT_NEAR(ExpectedMaxAbsNormal(1), std::sqrt(2.0 / M_PI), 1e-10);
   EXPECT_NEAR(ExpectedMaxAbsNormal(2), 2.0 / std::sqrt(M_PI), 1e-10);
   EXPECT_EQ(ExpectedMaxAbsNormal(0), 0.0);
-  // About 3 for the seed design's 360 steps (MATH.md section 6), rising
+  // About 3 for the seed design's 360 steps (docs/MATH.md section 6), rising
   // like sqrt(2 ln n).
   EXPECT_GT(ExpectedMaxAbsNormal(360), 3.0);
   EXPECT_LT(ExpectedMaxAbsNormal(360), 3.3);
@@ -201,7 +201,7 @@ TEST(Nonlinearity, CubicDeviationToFirstOrder) {
 
 // Quadratic k2: k2 A^2 cos^2(phi) = k2 A^2 (1 + cos(2 phi)) / 2, so
 // h2 / h1 = k2 A / 2 exactly, no 3rd harmonic, and the mean of the channel
-// moves by k2 A^2 / 2 (MATH.md section 6).
+// moves by k2 A^2 / 2 (docs/MATH.md section 6).
 TEST(Nonlinearity, QuadraticTermGivesTheSecondHarmonic) {
   SensorModel sensor = NonDiagonalSensor();
   sensor.k2 << 4.71e-4, -2.93e-4, 6.17e-4;

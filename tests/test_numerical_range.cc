@@ -3,7 +3,7 @@
 // (1:5) sensors, raw counts up to 2^24. Noise-free data through the CSV text
 // the program reads, so that %.17g and from_chars are part of the chain.
 //
-// The closed form's model is a diagonal sensor (MATH.md section 2): with
+// The closed form's model is a diagonal sensor (docs/MATH.md section 2): with
 // b = diag(s) B + o, in sweep k channel j != k turns with amplitude
 // s_j |f_perp| about o_j, where f_perp is the field across the turntable
 // axis (the same in every sweep). So o is recovered exactly, and

@@ -375,7 +375,7 @@ TEST(TurntableFit, TooFewSweepsIsAStatus) {
 
 // --- Noisy accuracy against the known-angle Cramer-Rao bound ----------------
 
-// MATH.md section 5: I = sum_i J_i^T Sigma^-1 J_i, J_i the Jacobian of the
+// docs/MATH.md section 5: I = sum_i J_i^T Sigma^-1 J_i, J_i the Jacobian of the
 // predicted step reading, at the truth, in a gauged chart. The chart here is
 // the simulator's own (W, o, inclination, azimuth, zero_y, zero_z; zero_x
 // fixed removes the azimuth-zero degeneracy), differentiated numerically
@@ -442,7 +442,7 @@ Bound KnownAngleBound(const SimulatorOptions& sim, const Dataset& clean,
 }
 
 TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
-  // The seed design (MATH.md section 5): 3 sweeps x 360 steps, axis east-
+  // The seed design (docs/MATH.md section 5): 3 sweeps x 360 steps, axis east-
   // west, MicroMag noise, 41 nT per step.
   constexpr double kSigmaStep = 0.041;
   constexpr int kTrials = 150;
@@ -451,7 +451,7 @@ TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
   sim.field.inclination_deg = 64.0;
   const Dataset clean = SimulateTurntable(sim);
   const Bound bound = KnownAngleBound(sim, clean, kSigmaStep);
-  // Rough scaling of MATH.md section 5: sigma(o_j) ~ sigma_step / sqrt(3 N).
+  // Rough scaling of docs/MATH.md section 5: sigma(o_j) ~ sigma_step / sqrt(3 N).
   EXPECT_NEAR(bound.offset.mean() / (kSigmaStep / std::sqrt(3.0 * 360.0)), 1.0,
               0.25);
   TurntableFitOptions o = Known(sim.field.magnitude);

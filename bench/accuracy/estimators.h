@@ -33,7 +33,7 @@ struct EstimatorOutput {
 };
 
 // The rotation of M an estimator cannot see and fixes by convention
-// (MATH.md section 4): the norm-only estimators' gauge. kNone: the estimate
+// (docs/MATH.md section 4): the norm-only estimators' gauge. kNone: the estimate
 // claims the full M (the closed forms, in fixture axes; the known-angle fit).
 enum class HeadingGauge { kNone, kUpperTriangular, kSymmetric };
 

@@ -1,6 +1,6 @@
 // magcal_accuracy_study: Monte Carlo of every estimator over the noise per
 // sample, for several designs, next to the Cramer-Rao bound
-// (include/magcal/crlb.h, MATH.md section 5). `--help` lists the options.
+// (include/magcal/crlb.h, docs/MATH.md section 5). `--help` lists the options.
 //
 // Writes DIR/accuracy_study.csv (every cell), DIR/accuracy_study.md (the
 // tables), DIR/accuracy_summary.md (one line per scenario and estimator)

@@ -1,6 +1,6 @@
 // The accuracy study's runner: the trials of every cell (scenario x noise)
 // on threads, their errors against the truth, and the efficiency against
-// the Cramer-Rao bound (include/magcal/crlb.h, MATH.md section 5).
+// the Cramer-Rao bound (include/magcal/crlb.h, docs/MATH.md section 5).
 //
 // Method, per cell:
 // - The design is fixed per scenario (turntable angles, or free-rotation
@@ -14,7 +14,7 @@
 //   noise_step_ut is the noise of one observation: sigma / sqrt(n) for a
 //   step, sigma for a free-rotation sample (the free scenario has n times
 //   as many samples as the turntable has steps).
-// - Errors of the gauge-free quantities (MATH.md section 1) against the
+// - Errors of the gauge-free quantities (docs/MATH.md section 1) against the
 //   truth: offset (nT), sensitivity (ppm of the true s_j), relative
 //   sensitivity s_j / mean(s) (ppm), non-orthogonality (urad); RMSE over
 //   trials and the three axes; bias = RMS over axes of the mean error;
@@ -25,7 +25,7 @@
 //   true sensor, calibrated with the estimate, heading = atan2(-B_y, B_x);
 //   RMS of the error over the swing, then RMS over the trials
 //   (heading_rms_deg). A norm-only estimator cannot see a rotation of M
-//   (MATH.md section 4): its M is the truth's M_true = R U_true put in its
+//   (docs/MATH.md section 4): its M is the truth's M_true = R U_true put in its
 //   gauge, U_true (upper triangular: Cholesky; symmetric: polar factor), so
 //   its heading error carries the gauge rotation R, about the sensor's
 //   misalignment to the fixture, whatever the noise.

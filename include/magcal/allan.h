@@ -1,4 +1,4 @@
-// Allan deviation of a static record (MATH.md section 7): the overlapping
+// Allan deviation of a static record (docs/MATH.md section 7): the overlapping
 // estimator of IEEE Std 952 / NIST SP 1065 and the non-overlapping one of
 // the paper's eq 12, per channel, and the samples per step where averaging
 // stops paying.

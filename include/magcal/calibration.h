@@ -1,4 +1,4 @@
-// The calibration model of eq 1 in the consistent form of MATH.md section 1.
+// The calibration model of eq 1 in the consistent form of docs/MATH.md section 1.
 #ifndef MAGCAL_CALIBRATION_H_
 #define MAGCAL_CALIBRATION_H_
 
@@ -85,7 +85,7 @@ Eigen::Matrix3d MisalignmentRotation(const Eigen::Matrix3d& m,
 // degrees.
 Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation);
 
-// Gauges of eq 2 (MATH.md section 4): |M (b - o)| is unchanged by M -> Q M.
+// Gauges of eq 2 (docs/MATH.md section 4): |M (b - o)| is unchanged by M -> Q M.
 enum class Gauge {
   kUpperTriangular,  // M upper triangular with a positive diagonal
   kSymmetric,        // M symmetric positive definite (MATLAB, PX4, Magneto)

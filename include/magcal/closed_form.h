@@ -3,7 +3,7 @@
 //   kLiteral  eqs 6-11 as written: per sweep and channel the mean (eq 6) and
 //             the RMS about the mean (eq 7) of the step means. Right only over
 //             whole turns with no repeated end point, with the turntable axis
-//             in the same direction for all sweeps (MATH.md section 2).
+//             in the same direction for all sweeps (docs/MATH.md section 2).
 //   kSineFit  per sweep and channel the least-squares fit of
 //             c + u cos(theta) + v sin(theta) against the known angle (the
 //             three-parameter fit of IEEE Std 1057): offset c, amplitude

@@ -1,11 +1,11 @@
 // The Cramer-Rao bound: how good an estimator of the calibration can be
-// (MATH.md section 5), for the two models the estimators use.
+// (docs/MATH.md section 5), for the two models the estimators use.
 //
 //   norm-only    eq 2, |M (b_i - o)| = F: all that free-rotation data (or
 //                turntable data with the angles ignored) constrain. Per
 //                observation g_i = |M (b_i - o)|^2 - F^2, and
 //                  I = sum_i grad g_i grad g_i^T / (grad_b g_i^T Sigma_i grad_b g_i)
-//                in the gauged chart of MATH.md section 4: M upper
+//                in the gauged chart of docs/MATH.md section 4: M upper
 //                triangular (6) and o (3), F known.
 //   known-angle  turntable data with the angles and the mounts:
 //                  b_i = W R_k(-(theta_i + z_k)) C_k f_table + o + n_i
@@ -22,7 +22,7 @@
 //                is known (it trades with the scale of W).
 //
 // Both evaluate the information at the truth on a noise-free design, invert
-// it and map it to the gauge-free quantities of MATH.md section 1 by the
+// it and map it to the gauge-free quantities of docs/MATH.md section 1 by the
 // delta method (Jacobian of the map by forward-mode automatic
 // differentiation). The nonlinearity terms of SensorModel (k2, k3) are not
 // part of either model and are ignored.

@@ -1,5 +1,5 @@
 // The algebraic ellipsoid-specific fit of Li and Griffiths (2004) for
-// free-rotation data (MATH.md section 3): an estimator of its own and the
+// free-rotation data (docs/MATH.md section 3): an estimator of its own and the
 // start of the nonlinear fit (magcal/fit.h) when the data have no angles.
 //
 // The quadric
@@ -17,8 +17,8 @@
 //   centre o = -A^-1 p,  (b - o)^T A (b - o) = o^T A o - d =: rho,
 //   M^T M = F^2 A / rho,
 // so that |M (b - o)| = F on the fitted ellipsoid. M is then put in the
-// requested gauge (MATH.md section 4). The fit is algebraic, not geometric:
-// it is biased at low signal-to-noise (MATH.md section 5); use it as a start.
+// requested gauge (docs/MATH.md section 4). The fit is algebraic, not geometric:
+// it is biased at low signal-to-noise (docs/MATH.md section 5); use it as a start.
 #ifndef MAGCAL_ELLIPSOID_FIT_H_
 #define MAGCAL_ELLIPSOID_FIT_H_
 
@@ -36,7 +36,7 @@ struct EllipsoidFitOptions {
   // The field magnitude F of the calibrated data. Zero or negative: unknown,
   // then F = 1 and calibrated magnitudes are relative to the field.
   double field_magnitude = 0.0;
-  // Gauge of the returned M (MATH.md section 4).
+  // Gauge of the returned M (docs/MATH.md section 4).
   Gauge gauge = Gauge::kUpperTriangular;
   // Turntable data: fit the step means (true) or the raw samples
   // (Dataset::samples, which must then be present). Free-rotation data are

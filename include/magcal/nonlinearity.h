@@ -1,5 +1,5 @@
 // Nonlinearity as the deviation from the ideal circle (Hudak et al. 2010,
-// Figs 4-6; MATH.md section 6), the deviation from the sphere |B| = F,
+// Figs 4-6; docs/MATH.md section 6), the deviation from the sphere |B| = F,
 // harmonic analysis against the known angle, and the per-sample noise from
 // the scatter within steps.
 //
@@ -57,7 +57,7 @@ double ExpectedMaxAbsNormal(long n);
 // The raw step means are analysed, not the calibrated ones: a linear
 // calibration scales a channel (leaving h_n / h_1 unchanged) and a
 // non-diagonal M would mix one channel's harmonics into another's.
-// For b = y + k2 y^2 + k3 y^3 with y = A cos(theta) (MATH.md section 6):
+// For b = y + k2 y^2 + k3 y^3 with y = A cos(theta) (docs/MATH.md section 6):
 //   h_2 / h_1 = (k2 A^2 / 2) / A = k2 A / 2,
 //   h_3 / h_1 = (k3 A^3 / 4) / (A + 3 k3 A^3 / 4).
 struct HarmonicAnalysis {

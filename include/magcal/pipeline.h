@@ -50,7 +50,7 @@ struct CalibrateOptions {
   double field_magnitude = 0.0;
   RobustLoss robust = RobustLoss::kNone;
   BiasCorrection bias_correction = BiasCorrection::kAuto;
-  // The known-angle fit: the table turns the other way than MATH.md
+  // The known-angle fit: the table turns the other way than docs/MATH.md
   // section 2.
   bool reverse_angles = false;
   // Threads of the norm fit (its bootstrap refits); 0: every core.

@@ -1,4 +1,4 @@
-// Simulated multi-position static test (MATH.md section 2) and free rotation.
+// Simulated multi-position static test (docs/MATH.md section 2) and free rotation.
 #ifndef MAGCAL_SIMULATOR_H_
 #define MAGCAL_SIMULATOR_H_
 
@@ -55,7 +55,7 @@ struct SimulatorOptions {
   std::uint64_t seed = 1;
 };
 
-// B_sensor at table angle theta of sweep k (MATH.md section 2): the mount C_k
+// B_sensor at table angle theta of sweep k (docs/MATH.md section 2): the mount C_k
 // puts sensor axis k along t1 (cyclic order), and turning the sensor by
 // +theta about that axis turns the field by -theta in sensor axes.
 Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,

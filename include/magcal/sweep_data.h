@@ -16,7 +16,7 @@
 namespace magcal {
 
 // The sensor axis that lies along the turntable axis during a sweep
-// (MATH.md section 2). kNone marks a sample with no sweep label.
+// (docs/MATH.md section 2). kNone marks a sample with no sweep label.
 enum class Sweep : std::int8_t { kNone = -1, kX = 0, kY = 1, kZ = 2 };
 
 // "x", "y", "z" ("none" for kNone).
@@ -29,7 +29,7 @@ int SweepIndex(Sweep sweep);
 inline constexpr Sweep kAllSweeps[3] = {Sweep::kX, Sweep::kY, Sweep::kZ};
 
 // The two sensor axes that turn in sweep `axis`, in the cyclic order of
-// MATH.md section 2: (y, z) for x, (z, x) for y, (x, y) for z.
+// docs/MATH.md section 2: (y, z) for x, (z, x) for y, (x, y) for z.
 void TurningAxes(Sweep axis, int* p, int* q);
 
 // One raw reading.

@@ -1,7 +1,7 @@
 // The known-angle turntable fit: all 12 parameters of b = W B + o from the
-// multi-position static test, misalignment included (MATH.md sections 2, 4).
+// multi-position static test, misalignment included (docs/MATH.md sections 2, 4).
 //
-// The norm constraint of eq 2 cannot see a rotation of M (MATH.md section 4).
+// The norm constraint of eq 2 cannot see a rotation of M (docs/MATH.md section 4).
 // The turntable angles that the paper records can: with sweeps about two or
 // three sensor axes in known mounts, the explicit model
 //
@@ -150,7 +150,7 @@ struct TurntableFitOptions {
   // Fit a linear drift d_k per sweep (3 parameters per sweep).
   bool fit_drift = false;
   // Use -theta for every recorded angle: for a table that turns the other
-  // way round than MATH.md section 2.
+  // way round than docs/MATH.md section 2.
   bool reverse_angles = false;
   // Also fit with the angles reversed and report when that fits much better
   // (needs three sweeps; doubles the run time).

@@ -14,7 +14,7 @@
 
 namespace magcal {
 
-// C_k, the mount of sweep k (MATH.md section 2): sensor axis (k + i) % 3
+// C_k, the mount of sweep k (docs/MATH.md section 2): sensor axis (k + i) % 3
 // lies along table axis t_{i+1}.
 inline Eigen::Matrix3d MountMatrixOf(int k) {
   Eigen::Matrix3d c = Eigen::Matrix3d::Zero();

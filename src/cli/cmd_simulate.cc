@@ -35,7 +35,7 @@ Runner AddSimulateCommand(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* cmd = app.add_subcommand(
       "simulate",
-      "Simulate the turntable test (MATH.md section 2) or free rotation and "
+      "Simulate the turntable test (docs/MATH.md section 2) or free rotation and "
       "write the raw samples as CSV");
   cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
       ->required();

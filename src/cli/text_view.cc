@@ -124,7 +124,7 @@ void FitReport(const FitResult& r, std::ostream& out) {
 
 void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
   const TurntableFitSummary& s = r.summary;
-  out << "Known-angle turntable fit (b = W R_k(-theta) C_k f + o; MATH.md "
+  out << "Known-angle turntable fit (b = W R_k(-theta) C_k f + o; docs/MATH.md "
          "sections 2 and 4)\n";
   out << "  " << s.BriefReport() << "\n";
   if (s.status == TurntableFitStatus::kNotRun ||

@@ -1,7 +1,7 @@
 // The geometric best circle (Dim = 2) or sphere (Dim = 3) through a set of
 // points: the centre c and radius R that minimise sum_i (|p_i - c| - R)^2,
 // the sum of squared radial (orthogonal) distances. Used by the nonlinearity
-// measures of MATH.md section 6; no Ceres (the problem has 3 or 4 unknowns).
+// measures of docs/MATH.md section 6; no Ceres (the problem has 3 or 4 unknowns).
 #ifndef MAGCAL_INTERNAL_BEST_SPHERE_H_
 #define MAGCAL_INTERNAL_BEST_SPHERE_H_
 

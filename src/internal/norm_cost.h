@@ -1,6 +1,6 @@
 // Cost functors of the norm fit (magcal/fit.h): the residual
 //   r_i = w_i (|M (b_i - o)| - F),  w_i = 1 / sigma_i,
-// of eq 2 in the gauged chart of MATH.md section 4. Parameter blocks: the 6
+// of eq 2 in the gauged chart of docs/MATH.md section 4. Parameter blocks: the 6
 // free entries of M (GaugedMatrix) and the offset o (3).
 #ifndef MAGCAL_INTERNAL_NORM_COST_H_
 #define MAGCAL_INTERNAL_NORM_COST_H_
