@@ -1,6 +1,6 @@
+// The paper's closed-form constants (eqs 6-11): per-sweep means and RMS or
+// sine fits, combined per channel by eqs 8-11.
 #include "magcal/closed_form.h"
-
-#include "internal/enum_string.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,9 +10,11 @@
 
 #include <Eigen/QR>
 
+#include "internal/enum_table.h"
+#include "magcal/units.h"
+
 namespace magcal {
 namespace {
-constexpr double kDegToRad = M_PI / 180.0;
 constexpr const char* kOverflowMessage =
     "the constants are not finite (input values near the largest double, "
     "1.8e308, are beyond what the closed form can process)";
@@ -45,6 +47,16 @@ double Span(const std::vector<Step>& steps) {
   if (steps.empty()) return 0.0;
   return std::abs(steps.back().angle_deg - steps.front().angle_deg) +
          TypicalStep(steps);
+}
+
+// The constants of a sweep before any are computed: which sweep, its steps
+// and its span.
+SweepConstants Describe(Sweep sweep, const std::vector<Step>& steps) {
+  SweepConstants c;
+  c.sweep = sweep;
+  c.steps = static_cast<int>(steps.size());
+  c.span_deg = Span(steps);
+  return c;
 }
 
 // Two angles closer than this (modulo 360 deg) are one turntable position.
@@ -80,6 +92,20 @@ bool AllFinite(const SweepConstants& c) {
          c.residual_rms.allFinite();
 }
 
+constexpr internal::EnumName<ClosedFormMethod> kMethodNames[] = {
+    {ClosedFormMethod::kLiteral, "literal"},
+    {ClosedFormMethod::kSineFit, "sine_fit"},
+};
+
+constexpr internal::EnumName<ClosedFormStatus> kStatusNames[] = {
+    {ClosedFormStatus::kNotRun, "not_run"},
+    {ClosedFormStatus::kSuccess, "success"},
+    {ClosedFormStatus::kTooFewSteps, "too_few_steps"},
+    {ClosedFormStatus::kChannelNotTurning, "channel_not_turning"},
+    {ClosedFormStatus::kSubnormal, "subnormal"},
+    {ClosedFormStatus::kOverflow, "overflow"},
+};
+
 // RMS of x with a prescaling by max |x|, so that the squares of values
 // above about 1e154 do not overflow.
 double ScaledRms(const Eigen::VectorXd& x) {
@@ -91,35 +117,21 @@ double ScaledRms(const Eigen::VectorXd& x) {
 }  // namespace
 
 const char* ToString(ClosedFormMethod method) {
-  return method == ClosedFormMethod::kLiteral ? "literal" : "sine_fit";
+  return internal::NameOf(method, kMethodNames);
 }
 
 bool ClosedFormMethodFromString(const std::string& text,
                                 ClosedFormMethod* method) {
-  return internal::EnumFromString(
-      text, {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}, method);
+  return internal::ValueOf(text, kMethodNames, method);
 }
 
 const char* ToString(ClosedFormStatus status) {
-  switch (status) {
-    case ClosedFormStatus::kNotRun: return "not_run";
-    case ClosedFormStatus::kSuccess: return "success";
-    case ClosedFormStatus::kTooFewSteps: return "too_few_steps";
-    case ClosedFormStatus::kChannelNotTurning: return "channel_not_turning";
-    case ClosedFormStatus::kSubnormal: return "subnormal";
-    case ClosedFormStatus::kOverflow: return "overflow";
-  }
-  return "unknown";
+  return internal::NameOf(status, kStatusNames);
 }
 
 bool ClosedFormStatusFromString(const std::string& text,
                                 ClosedFormStatus* status) {
-  return internal::EnumFromString(
-      text,
-      {ClosedFormStatus::kNotRun, ClosedFormStatus::kSuccess,
-       ClosedFormStatus::kTooFewSteps, ClosedFormStatus::kChannelNotTurning,
-       ClosedFormStatus::kSubnormal, ClosedFormStatus::kOverflow},
-      status);
+  return internal::ValueOf(text, kStatusNames, status);
 }
 
 std::string ClosedFormResult::BriefReport() const {
@@ -136,10 +148,7 @@ const SweepConstants* ClosedFormResult::Find(Sweep sweep) const {
 
 SweepConstants LiteralSweepConstants(Sweep sweep,
                                      const std::vector<Step>& steps) {
-  SweepConstants c;
-  c.sweep = sweep;
-  c.steps = static_cast<int>(steps.size());
-  c.span_deg = Span(steps);
+  SweepConstants c = Describe(sweep, steps);
   if (steps.empty()) return c;
   const Eigen::Index n = static_cast<Eigen::Index>(steps.size());
   // Summing b / N rather than b keeps the sum finite for |b| near the
@@ -158,10 +167,7 @@ SweepConstants LiteralSweepConstants(Sweep sweep,
 
 SweepConstants SineFitSweepConstants(Sweep sweep,
                                      const std::vector<Step>& steps) {
-  SweepConstants c;
-  c.sweep = sweep;
-  c.steps = static_cast<int>(steps.size());
-  c.span_deg = Span(steps);
+  SweepConstants c = Describe(sweep, steps);
   if (steps.size() < 3) return c;
   const Eigen::Index n = static_cast<Eigen::Index>(steps.size());
   Eigen::MatrixXd a(n, 3);
@@ -231,14 +237,24 @@ std::vector<std::string> LiteralAssumptionWarnings(
   return w;
 }
 
-ClosedFormResult ComputeClosedForm(const Dataset& data,
-                                   ClosedFormMethod method) {
+namespace {
+
+constexpr const char* kChannelNames = "xyz";
+
+// Sets r's failure status and message; false, for the callers' early return.
+bool Fail(ClosedFormResult* r, ClosedFormStatus status, std::string message) {
+  r->status = status;
+  r->message = std::move(message);
+  return false;
+}
+
+// Non-finite step means or angles are bad input (ReadCsv never makes them;
+// a Dataset built by hand may): std::invalid_argument naming the step.
+void CheckInput(const Dataset& data) {
   if (data.kind != DataKind::kTurntable) {
     throw std::invalid_argument(
         "ComputeClosedForm: needs turntable data (sweep and angle columns)");
   }
-  // Non-finite step means or angles are bad input (ReadCsv never makes
-  // them; a Dataset built by hand may).
   for (const Step& s : data.steps) {
     if (!s.mean.allFinite() || !std::isfinite(s.angle_deg)) {
       throw std::invalid_argument(
@@ -249,129 +265,185 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
           " has a non-finite angle or mean: expected finite numbers");
     }
   }
+}
+
+// The per-sweep constants of r->method in r->sweeps (with the literal
+// form's warnings), and the sine fits of the same sweeps in *sine_fits:
+// whether sweeps are comparable is judged on the sine-fit amplitudes, which
+// stay unbiased where the literal RMS does not. False for a sweep with
+// fewer than 3 steps.
+bool ComputeSweepConstants(const Dataset& data, ClosedFormResult* r,
+                           std::vector<SweepConstants>* sine_fits) {
+  for (Sweep k : data.SweepsPresent()) {
+    const std::vector<Step> steps = data.StepsOf(k);
+    if (steps.size() < 3) {
+      return Fail(r, ClosedFormStatus::kTooFewSteps,
+                  std::string("sweep ") + ToString(k) + " has " +
+                      std::to_string(steps.size()) +
+                      " steps; at least 3 are needed");
+    }
+    sine_fits->push_back(SineFitSweepConstants(k, steps));
+    if (r->method == ClosedFormMethod::kLiteral) {
+      r->sweeps.push_back(LiteralSweepConstants(k, steps));
+      for (std::string& w : LiteralAssumptionWarnings(k, steps)) {
+        r->warnings.push_back(std::move(w));
+      }
+    } else {
+      r->sweeps.push_back(sine_fits->back());
+    }
+  }
+  return true;
+}
+
+// Every sweep has at least 3 distinct turntable positions and finite
+// constants.
+bool CheckSweepConstants(const Dataset& data, ClosedFormResult* r) {
+  for (const SweepConstants& s : r->sweeps) {
+    const int positions = DistinctPositions(data.StepsOf(s.sweep));
+    if (positions < 3) {
+      return Fail(r, ClosedFormStatus::kTooFewSteps,
+                  std::string("sweep ") + ToString(s.sweep) + " has " +
+                      std::to_string(s.steps) + " steps at only " +
+                      std::to_string(positions) +
+                      " distinct turntable position" +
+                      (positions == 1 ? "" : "s") +
+                      " (angles modulo 360 deg); at least 3 are needed");
+    }
+    if (!AllFinite(s)) {
+      return Fail(r, ClosedFormStatus::kOverflow,
+                  std::string("numerical overflow in sweep ") +
+                      ToString(s.sweep) + ": " + kOverflowMessage);
+    }
+  }
+  return true;
+}
+
+// One channel's eqs 8 and 9: its offsets and amplitudes averaged over the
+// sweeps in which it turns (channel x turns in sweeps y and z).
+struct ChannelAverage {
+  double additive = 0.0;               // eq 8: -1/2 (b_xy0 + b_xz0)
+  double amplitude = 0.0;              // eq 9: 1/2 (b_xyA + b_xzA)
+  std::vector<double> sine_amplitudes;  // of the same sweeps, to compare them
+  std::string used;                     // the sweeps' names, "yz"
+};
+
+ChannelAverage AverageOverTurningSweeps(
+    int j, const std::vector<SweepConstants>& sweeps,
+    const std::vector<SweepConstants>& sine_fits) {
+  ChannelAverage a;
+  double offset_sum = 0.0, amp_sum = 0.0;
+  for (std::size_t i = 0; i < sweeps.size(); ++i) {
+    const SweepConstants& s = sweeps[i];
+    if (SweepIndex(s.sweep) == j) continue;
+    offset_sum += s.offset(j);
+    amp_sum += s.amplitude(j);
+    a.sine_amplitudes.push_back(sine_fits[i].amplitude(j));
+    a.used += ToString(s.sweep);
+  }
+  if (a.sine_amplitudes.empty()) return a;
+  const double count = static_cast<double>(a.sine_amplitudes.size());
+  a.additive = -offset_sum / count;  // eq 8
+  a.amplitude = amp_sum / count;     // eq 9
+  return a;
+}
+
+// The warning that eqs 8-9 rest on one sweep, or on two sweeps whose
+// amplitudes differ by more than 2 %; empty when neither.
+std::string ComparabilityWarning(int j, const ChannelAverage& a) {
+  const std::string channel = std::string("channel ") + kChannelNames[j];
+  const std::vector<double>& amps = a.sine_amplitudes;
+  if (amps.size() == 1) {
+    return channel + " turns only in sweep " + a.used +
+           ": eqs 8-9 average over one sweep, not two";
+  }
+  const double spread =
+      std::abs(amps[0] - amps[1]) / (0.5 * (amps[0] + amps[1]));
+  if (!(spread > 0.02)) return std::string();
+  return channel + "'s amplitude differs by " + Fmt("%.3g %%", 100.0 * spread) +
+         " between sweeps " + a.used[0] + " and " + a.used[1] +
+         ": the sweeps are not comparable (the turntable axis pointed in "
+         "different directions, or the field changed)";
+}
+
+// Channel j's averaged constants are finite and its amplitude neither at the
+// rounding level of its offset nor subnormal: a channel that does not turn
+// has an m_jj (eq 11) of noise.
+bool CheckChannel(int j, ClosedFormResult* r) {
+  const std::string channel = std::string("channel ") + kChannelNames[j];
+  const double additive = r->additive(j);
+  const double amplitude = r->channel_amplitude(j);
+  if (!std::isfinite(additive) || !std::isfinite(amplitude)) {
+    return Fail(r, ClosedFormStatus::kOverflow,
+                std::string("numerical overflow in eqs 8-9, channel ") +
+                    kChannelNames[j] + ": " + kOverflowMessage);
+  }
+  if (!(amplitude > kMinRelativeAmplitude * std::abs(additive))) {
+    return Fail(r, ClosedFormStatus::kChannelNotTurning,
+                channel + Fmt(" does not change in the sweeps in which it "
+                              "should turn (amplitude %.3g, at the rounding "
+                              "level of its offset %.3g)",
+                              amplitude, std::abs(additive)));
+  }
+  if (!(amplitude >= kMinAmplitude)) {
+    return Fail(r, ClosedFormStatus::kSubnormal,
+                channel + Fmt("'s amplitude %.3g is below %.3g, where doubles "
+                              "lose precision (subnormal numbers): rescale "
+                              "the input",
+                              amplitude, kMinAmplitude));
+  }
+  return true;
+}
+
+// eqs 8-9 for channel j into r, with its warnings and checks.
+bool CombineChannel(int j, const std::vector<SweepConstants>& sine_fits,
+                    ClosedFormResult* r) {
+  const ChannelAverage a = AverageOverTurningSweeps(j, r->sweeps, sine_fits);
+  if (a.sine_amplitudes.empty()) {
+    return Fail(r, ClosedFormStatus::kChannelNotTurning,
+                std::string("channel ") + kChannelNames[j] +
+                    " turns in no sweep of the data: sweeps about at least "
+                    "two axes are needed");
+  }
+  r->additive(j) = a.additive;
+  r->channel_amplitude(j) = a.amplitude;
+  std::string warning = ComparabilityWarning(j, a);
+  if (!warning.empty()) r->warnings.push_back(std::move(warning));
+  return CheckChannel(j, r);
+}
+
+// eqs 10-11, m_jj = A_min / A_jj, and the calibration B = M (b - o).
+void ApplyMultiplicative(ClosedFormResult* r) {
+  const double a_min = r->channel_amplitude.minCoeff();  // eq 10
+  r->multiplicative = r->channel_amplitude.cwiseInverse() * a_min;  // eq 11
+  r->calibration.matrix = r->multiplicative.asDiagonal();
+  r->calibration.offset = -r->additive;
+  bool finite = r->additive.allFinite() && r->channel_amplitude.allFinite() &&
+                r->multiplicative.allFinite();
+  for (const SweepConstants& s : r->sweeps) finite = finite && AllFinite(s);
+  if (!finite) {
+    Fail(r, ClosedFormStatus::kOverflow,
+         std::string("numerical overflow: ") + kOverflowMessage);
+  }
+}
+
+}  // namespace
+
+ClosedFormResult ComputeClosedForm(const Dataset& data,
+                                   ClosedFormMethod method) {
+  CheckInput(data);
   ClosedFormResult r;
   r.method = method;
   r.status = ClosedFormStatus::kSuccess;
   r.message = "ok";
-  // Whether sweeps are comparable is judged on the sine-fit amplitudes,
-  // which stay unbiased where the literal RMS does not.
   std::vector<SweepConstants> sine_fits;
-  for (Sweep k : data.SweepsPresent()) {
-    const std::vector<Step> steps = data.StepsOf(k);
-    if (steps.size() < 3) {
-      r.status = ClosedFormStatus::kTooFewSteps;
-      r.message = std::string("sweep ") + ToString(k) + " has " +
-                  std::to_string(steps.size()) + " steps; at least 3 are needed";
-      return r;
-    }
-    sine_fits.push_back(SineFitSweepConstants(k, steps));
-    if (method == ClosedFormMethod::kLiteral) {
-      r.sweeps.push_back(LiteralSweepConstants(k, steps));
-      for (std::string& w : LiteralAssumptionWarnings(k, steps)) {
-        r.warnings.push_back(std::move(w));
-      }
-    } else {
-      r.sweeps.push_back(sine_fits.back());
-    }
+  if (!ComputeSweepConstants(data, &r, &sine_fits) ||
+      !CheckSweepConstants(data, &r)) {
+    return r;
   }
-  for (const SweepConstants& s : r.sweeps) {
-    const int positions = DistinctPositions(data.StepsOf(s.sweep));
-    if (positions < 3) {
-      r.status = ClosedFormStatus::kTooFewSteps;
-      r.message = std::string("sweep ") + ToString(s.sweep) + " has " +
-                  std::to_string(s.steps) + " steps at only " +
-                  std::to_string(positions) + " distinct turntable position" +
-                  (positions == 1 ? "" : "s") +
-                  " (angles modulo 360 deg); at least 3 are needed";
-      return r;
-    }
-    if (!AllFinite(s)) {
-      r.status = ClosedFormStatus::kOverflow;
-      r.message = std::string("numerical overflow in sweep ") +
-                  ToString(s.sweep) + ": " + kOverflowMessage;
-      return r;
-    }
-  }
-  // eqs 8 and 9: each channel averaged over the sweeps in which it turns
-  // (channel x turns in sweeps y and z).
-  const char* names = "xyz";
   for (int j = 0; j < 3; ++j) {
-    double offset_sum = 0.0, amp_sum = 0.0;
-    std::vector<double> amps;  // sine-fit amplitudes, for the comparison
-    std::string used;
-    for (std::size_t i = 0; i < r.sweeps.size(); ++i) {
-      const SweepConstants& s = r.sweeps[i];
-      if (SweepIndex(s.sweep) == j) continue;
-      offset_sum += s.offset(j);
-      amp_sum += s.amplitude(j);
-      amps.push_back(sine_fits[i].amplitude(j));
-      used += ToString(s.sweep);
-    }
-    if (amps.empty()) {
-      r.status = ClosedFormStatus::kChannelNotTurning;
-      r.message = std::string("channel ") + names[j] +
-                  " turns in no sweep of the data: sweeps about at least two "
-                  "axes are needed";
-      return r;
-    }
-    const double count = static_cast<double>(amps.size());
-    r.additive(j) = -offset_sum / count;        // eq 8
-    r.channel_amplitude(j) = amp_sum / count;   // eq 9
-    if (amps.size() == 1) {
-      r.warnings.push_back(std::string("channel ") + names[j] +
-                           " turns only in sweep " + used +
-                           ": eqs 8-9 average over one sweep, not two");
-    } else {
-      const double spread =
-          std::abs(amps[0] - amps[1]) / (0.5 * (amps[0] + amps[1]));
-      if (spread > 0.02) {
-        r.warnings.push_back(
-            std::string("channel ") + names[j] + "'s amplitude differs by " +
-            Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + used[0] +
-            " and " + used[1] +
-            ": the sweeps are not comparable (the turntable axis pointed in "
-            "different directions, or the field changed)");
-      }
-    }
-    if (!std::isfinite(r.additive(j)) || !std::isfinite(r.channel_amplitude(j))) {
-      r.status = ClosedFormStatus::kOverflow;
-      r.message = std::string("numerical overflow in eqs 8-9, channel ") +
-                  names[j] + ": " + kOverflowMessage;
-      return r;
-    }
-    // A channel whose amplitude is at the rounding level of its offset, or
-    // so small that it has lost precision (subnormal range), does not turn:
-    // its m_jj (eq 11) would be noise.
-    if (!(r.channel_amplitude(j) >
-          kMinRelativeAmplitude * std::abs(r.additive(j)))) {
-      r.status = ClosedFormStatus::kChannelNotTurning;
-      r.message = std::string("channel ") + names[j] +
-                  Fmt(" does not change in the sweeps in which it should turn "
-                      "(amplitude %.3g, at the rounding level of its offset "
-                      "%.3g)",
-                      r.channel_amplitude(j), std::abs(r.additive(j)));
-      return r;
-    }
-    if (!(r.channel_amplitude(j) >= kMinAmplitude)) {
-      r.status = ClosedFormStatus::kSubnormal;
-      r.message = std::string("channel ") + names[j] +
-                  Fmt("'s amplitude %.3g is below %.3g, where doubles lose "
-                      "precision (subnormal numbers): rescale the input",
-                      r.channel_amplitude(j), kMinAmplitude);
-      return r;
-    }
+    if (!CombineChannel(j, sine_fits, &r)) return r;
   }
-  const double a_min = r.channel_amplitude.minCoeff();  // eq 10
-  r.multiplicative = r.channel_amplitude.cwiseInverse() * a_min;  // eq 11
-  r.calibration.matrix = r.multiplicative.asDiagonal();
-  r.calibration.offset = -r.additive;
-  bool finite = r.additive.allFinite() && r.channel_amplitude.allFinite() &&
-                r.multiplicative.allFinite();
-  for (const SweepConstants& s : r.sweeps) finite = finite && AllFinite(s);
-  if (!finite) {
-    r.status = ClosedFormStatus::kOverflow;
-    r.message = std::string("numerical overflow: ") + kOverflowMessage;
-  }
+  ApplyMultiplicative(&r);
   return r;
 }
 

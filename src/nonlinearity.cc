@@ -1,3 +1,5 @@
+// Nonlinearity: the deviation from the best circle of each sweep and from
+// the best sphere, harmonics against the table angle (docs/MATH.md section 6).
 #include "magcal/nonlinearity.h"
 
 #include <algorithm>
@@ -9,12 +11,12 @@
 #include <Eigen/QR>
 
 #include "internal/best_sphere.h"
+#include "internal/enum_table.h"
+#include "magcal/units.h"
 
 namespace magcal {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
-constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // One calibrated point with what is needed for its noise.
@@ -24,17 +26,12 @@ struct Point {
   int samples = 1;  // averaged into the point
 };
 
-ShapeFitStatus FromInternal(internal::BestSphereStatus s) {
-  switch (s) {
-    case internal::BestSphereStatus::kConverged:
-      return ShapeFitStatus::kConverged;
-    case internal::BestSphereStatus::kMaxIterations:
-      return ShapeFitStatus::kMaxIterations;
-    case internal::BestSphereStatus::kDegenerate:
-      break;
-  }
-  return ShapeFitStatus::kDegenerate;
-}
+constexpr internal::EnumName<ShapeFitStatus> kStatusNames[] = {
+    {ShapeFitStatus::kNotRun, "not_run"},
+    {ShapeFitStatus::kSuccess, "converged"},
+    {ShapeFitStatus::kMaxIterations, "max_iterations"},
+    {ShapeFitStatus::kDegenerate, "degenerate"},
+};
 
 // Variance of the radial deviation of one point along the 3-D unit vector
 // u: u^T M diag(sigma^2 / n) M^T u = sum_j (sigma_j^2 / n) (M^T u)_j^2.
@@ -90,20 +87,60 @@ internal::BestSphereOptions FitOptions(const NonlinearityOptions& o) {
   return f;
 }
 
+// The best circle (Dim = 2) or sphere (Dim = 3) through the coordinates
+// xy of the points into *fit, with the points, status and iterations in s;
+// true when the fit is usable (s stays kNotRun without points).
+template <int Dim>
+bool RunFit(const std::vector<Eigen::Matrix<double, Dim, 1>>& xy,
+            const internal::BestSphereOptions& options, ShapeDeviation* s,
+            internal::BestSphere<Dim>* fit) {
+  s->points = static_cast<int>(xy.size());
+  if (xy.empty()) return false;
+  *fit = internal::FitBestSphere<Dim>(xy, options);
+  s->status = fit->status;
+  s->iterations = fit->iterations;
+  return s->IsSolutionUsable();
+}
+
+// Harmonics 1..4 of the radial deviations against each point's own polar
+// angle phi_i in the (p, q) plane (ShapeDeviation::radial_harmonics); left
+// NaN with fewer than 9 points or angles that do not determine the fit.
+template <typename RadialFn>
+void RadialHarmonics(RadialFn radial, int p, int q, ShapeDeviation* s) {
+  const auto n = static_cast<Eigen::Index>(s->deviations.size());
+  if (n < 9) return;
+  Eigen::MatrixXd a(n, 9);
+  Eigen::VectorXd y(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d v = radial(static_cast<std::size_t>(i));
+    const double phi = std::atan2(v(q), v(p));
+    a(i, 0) = 1.0;
+    for (int k = 1; k <= 4; ++k) {
+      a(i, 2 * k - 1) = std::cos(k * phi);
+      a(i, 2 * k) = std::sin(k * phi);
+    }
+    y(i) = s->deviations[static_cast<std::size_t>(i)];
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
+  qr.setThreshold(1e-10);
+  if (qr.rank() != 9) return;
+  const Eigen::VectorXd x = qr.solve(y);
+  for (int k = 1; k <= 4; ++k) {
+    s->radial_harmonics(k - 1) = std::hypot(x(2 * k - 1), x(2 * k));
+  }
+}
+
+// The circle of one sweep: the turning channels p and q of the calibrated
+// points; the axial component of its centre is the axial channel's mean.
 ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
                          const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
                          const NonlinearityOptions& options) {
   ShapeDeviation s;
-  s.points = static_cast<int>(points.size());
-  if (points.empty()) return s;
   std::vector<Eigen::Vector2d> xy;
   xy.reserve(points.size());
   for (const Point& pt : points) xy.emplace_back(pt.field(p), pt.field(q));
-  const internal::BestSphere<2> fit =
-      internal::FitBestSphere<2>(xy, FitOptions(options));
-  s.status = FromInternal(fit.status);
-  s.iterations = fit.iterations;
-  if (!s.IsSolutionUsable()) return s;
+  internal::BestSphere<2> fit;
+  if (!RunFit<2>(xy, FitOptions(options), &s, &fit)) return s;
   const int axial = 3 - p - q;
   double axial_mean = 0.0;
   for (const Point& pt : points) axial_mean += pt.field(axial);
@@ -118,30 +155,7 @@ ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
     return v;
   };
   Deviations(points, radial, m, sigma, 3, /*keep=*/true, &s);
-  // Harmonics 0..4 of d against the point's own polar angle.
-  const auto n = static_cast<Eigen::Index>(points.size());
-  if (n >= 9) {
-    Eigen::MatrixXd a(n, 9);
-    Eigen::VectorXd y(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const Eigen::Vector3d v = radial(static_cast<std::size_t>(i));
-      const double phi = std::atan2(v(q), v(p));
-      a(i, 0) = 1.0;
-      for (int k = 1; k <= 4; ++k) {
-        a(i, 2 * k - 1) = std::cos(k * phi);
-        a(i, 2 * k) = std::sin(k * phi);
-      }
-      y(i) = s.deviations[static_cast<std::size_t>(i)];
-    }
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a);
-    qr.setThreshold(1e-10);
-    if (qr.rank() == 9) {
-      const Eigen::VectorXd x = qr.solve(y);
-      for (int k = 1; k <= 4; ++k) {
-        s.radial_harmonics(k - 1) = std::hypot(x(2 * k - 1), x(2 * k));
-      }
-    }
-  }
+  RadialHarmonics(radial, p, q, &s);
   if (!options.keep_deviations) s.deviations.clear();
   const std::size_t imax = static_cast<std::size_t>(s.index_at_max);
   const Eigen::Vector3d v = radial(imax);
@@ -150,22 +164,20 @@ ShapeDeviation FitCircle(const std::vector<Point>& points, int p, int q,
   return s;
 }
 
+// The sphere through all calibrated points, its centre and radius free or
+// fixed as the options say.
 ShapeDeviation FitSphere(const std::vector<Point>& points,
                          const Eigen::Matrix3d& m, const Eigen::Vector3d& sigma,
                          const NonlinearityOptions& options) {
   ShapeDeviation s;
-  s.points = static_cast<int>(points.size());
-  if (points.empty()) return s;
   std::vector<Eigen::Vector3d> xyz;
   xyz.reserve(points.size());
   for (const Point& pt : points) xyz.push_back(pt.field);
   internal::BestSphereOptions f = FitOptions(options);
   f.fit_centre = options.sphere_fit_centre;
   f.fixed_radius = options.field_magnitude;
-  const internal::BestSphere<3> fit = internal::FitBestSphere<3>(xyz, f);
-  s.status = FromInternal(fit.status);
-  s.iterations = fit.iterations;
-  if (!s.IsSolutionUsable()) return s;
+  internal::BestSphere<3> fit;
+  if (!RunFit<3>(xyz, f, &s, &fit)) return s;
   s.centre = fit.centre;
   s.radius = fit.radius;
   const int fitted = (options.sphere_fit_centre ? 3 : 0) +
@@ -252,17 +264,7 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
 }
 
 const char* ToString(ShapeFitStatus status) {
-  switch (status) {
-    case ShapeFitStatus::kNotRun:
-      return "not_run";
-    case ShapeFitStatus::kConverged:
-      return "converged";
-    case ShapeFitStatus::kMaxIterations:
-      return "max_iterations";
-    case ShapeFitStatus::kDegenerate:
-      return "degenerate";
-  }
-  return "unknown";
+  return internal::NameOf(status, kStatusNames);
 }
 
 bool NonlinearityOptions::IsValid(std::string* error) const {
@@ -306,6 +308,105 @@ std::string NonlinearityResult::BriefReport() const {
   return out.str();
 }
 
+namespace {
+
+// The per-sample noise behind the noise floors: the options' if given, else
+// the pooled within-step scatter (result->noise), else unknown with a
+// warning.
+void ChooseNoise(const Dataset& data, const NonlinearityOptions& options,
+                 NonlinearityResult* result) {
+  result->noise = EstimateStepNoise(data);
+  if (options.sample_noise.allFinite()) {
+    result->noise_used = options.sample_noise;
+  } else if (result->noise.valid()) {
+    result->noise_used = result->noise.per_channel;
+  } else {
+    result->warnings.push_back(
+        "per-sample noise unknown (no step has two or more samples and none "
+        "was given): noise floors are not computed");
+  }
+}
+
+// The calibrated points: all of them (step means of turntable data, else
+// samples) in *all, and those of each sweep in per_sweep.
+void CalibratedPoints(const Dataset& data, const Calibration& calibration,
+                      bool turntable, std::vector<Point>* all,
+                      std::vector<Point> per_sweep[3]) {
+  if (turntable) {
+    all->reserve(data.steps.size());
+    for (const Step& s : data.steps) {
+      all->push_back(
+          {calibration.Apply(s.mean), s.angle_deg, std::max(s.count, 1)});
+      if (s.sweep != Sweep::kNone)
+        per_sweep[SweepIndex(s.sweep)].push_back(all->back());
+    }
+  } else {
+    all->reserve(data.samples.size());
+    for (const Sample& s : data.samples) {
+      all->push_back({calibration.Apply(s.b), s.angle_deg, 1});
+      if (s.sweep != Sweep::kNone)
+        per_sweep[SweepIndex(s.sweep)].push_back(all->back());
+    }
+  }
+}
+
+// The sample standard deviation of the calibrated axial channel.
+double AxialStddev(const std::vector<Point>& pts, int axial) {
+  double mean = 0.0, sq = 0.0;
+  for (const Point& p : pts) mean += p.field(axial);
+  mean /= static_cast<double>(pts.size());
+  for (const Point& p : pts)
+    sq += (p.field(axial) - mean) * (p.field(axial) - mean);
+  return pts.size() > 1 ? std::sqrt(sq / static_cast<double>(pts.size() - 1))
+                        : 0.0;
+}
+
+// FitHarmonics of sweep k's raw values (see FitHarmonics in the header for
+// why raw): step means of turntable data, else samples.
+HarmonicAnalysis RawHarmonics(const Dataset& data, Sweep k, bool turntable) {
+  std::vector<double> angles;
+  std::vector<Eigen::Vector3d> raw;
+  if (turntable) {
+    for (const Step& s : data.steps) {
+      if (s.sweep != k) continue;
+      angles.push_back(s.angle_deg);
+      raw.push_back(s.mean);
+    }
+  } else {
+    for (const Sample& s : data.samples) {
+      if (s.sweep != k) continue;
+      angles.push_back(s.angle_deg);
+      raw.push_back(s.b);
+    }
+  }
+  return FitHarmonics(angles, raw, SweepIndex(k));
+}
+
+// The circle, axial scatter and harmonics of sweep k, from its calibrated
+// points pts.
+SweepNonlinearity AnalyzeSweep(const Dataset& data, Sweep k, bool turntable,
+                               const std::vector<Point>& pts,
+                               const Eigen::Matrix3d& m,
+                               const NonlinearityOptions& options,
+                               NonlinearityResult* result) {
+  SweepNonlinearity sn;
+  sn.sweep = k;
+  TurningAxes(k, &sn.p, &sn.q);
+  sn.has_angles = std::all_of(pts.begin(), pts.end(), [](const Point& p) {
+    return std::isfinite(p.angle_deg);
+  });
+  sn.circle = FitCircle(pts, sn.p, sn.q, m, result->noise_used, options);
+  if (!sn.circle.IsSolutionUsable()) {
+    result->warnings.push_back(std::string("circle ") + ToString(k) + ": " +
+                               ToString(sn.circle.status));
+  }
+  sn.axial_stddev = AxialStddev(pts, SweepIndex(k));
+  if (sn.has_angles) sn.harmonics = RawHarmonics(data, k, turntable);
+  return sn;
+}
+
+}  // namespace
+
 NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
                                        const Calibration& calibration,
                                        const NonlinearityOptions& options) {
@@ -314,83 +415,18 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
     throw std::invalid_argument("AnalyzeNonlinearity: " + why);
   }
   NonlinearityResult result;
-  result.noise = EstimateStepNoise(data);
-  if (options.sample_noise.allFinite()) {
-    result.noise_used = options.sample_noise;
-  } else if (result.noise.valid()) {
-    result.noise_used = result.noise.per_channel;
-  } else {
-    result.warnings.push_back(
-        "per-sample noise unknown (no step has two or more samples and none "
-        "was given): noise floors are not computed");
-  }
+  ChooseNoise(data, options, &result);
   const Eigen::Matrix3d& m = calibration.matrix;
   const bool turntable =
       data.kind == DataKind::kTurntable && !data.steps.empty();
-
-  // All points, and the points of each sweep.
   std::vector<Point> all;
   std::vector<Point> per_sweep[3];
-  if (turntable) {
-    all.reserve(data.steps.size());
-    for (const Step& s : data.steps) {
-      all.push_back(
-          {calibration.Apply(s.mean), s.angle_deg, std::max(s.count, 1)});
-      if (s.sweep != Sweep::kNone)
-        per_sweep[SweepIndex(s.sweep)].push_back(all.back());
-    }
-  } else {
-    all.reserve(data.samples.size());
-    for (const Sample& s : data.samples) {
-      all.push_back({calibration.Apply(s.b), s.angle_deg, 1});
-      if (s.sweep != Sweep::kNone)
-        per_sweep[SweepIndex(s.sweep)].push_back(all.back());
-    }
-  }
-
+  CalibratedPoints(data, calibration, turntable, &all, per_sweep);
   for (Sweep k : kAllSweeps) {
     const std::vector<Point>& pts = per_sweep[SweepIndex(k)];
     if (pts.empty()) continue;
-    SweepNonlinearity sn;
-    sn.sweep = k;
-    TurningAxes(k, &sn.p, &sn.q);
-    const int axial = SweepIndex(k);
-    sn.has_angles = std::all_of(pts.begin(), pts.end(), [](const Point& p) {
-      return std::isfinite(p.angle_deg);
-    });
-    sn.circle = FitCircle(pts, sn.p, sn.q, m, result.noise_used, options);
-    if (!sn.circle.IsSolutionUsable()) {
-      result.warnings.push_back(std::string("circle ") + ToString(k) + ": " +
-                                ToString(sn.circle.status));
-    }
-    double mean = 0.0, sq = 0.0;
-    for (const Point& p : pts) mean += p.field(axial);
-    mean /= static_cast<double>(pts.size());
-    for (const Point& p : pts)
-      sq += (p.field(axial) - mean) * (p.field(axial) - mean);
-    sn.axial_stddev = pts.size() > 1
-                          ? std::sqrt(sq / static_cast<double>(pts.size() - 1))
-                          : 0.0;
-    if (sn.has_angles) {
-      // The raw values (see FitHarmonics in the header for why).
-      std::vector<double> angles;
-      std::vector<Eigen::Vector3d> raw;
-      if (turntable) {
-        for (const Step& s : data.steps) {
-          if (s.sweep != k) continue;
-          angles.push_back(s.angle_deg);
-          raw.push_back(s.mean);
-        }
-      } else {
-        for (const Sample& s : data.samples) {
-          if (s.sweep != k) continue;
-          angles.push_back(s.angle_deg);
-          raw.push_back(s.b);
-        }
-      }
-      sn.harmonics = FitHarmonics(angles, raw, axial);
-    }
-    result.sweeps.push_back(std::move(sn));
+    result.sweeps.push_back(
+        AnalyzeSweep(data, k, turntable, pts, m, options, &result));
   }
   result.sphere = FitSphere(all, m, result.noise_used, options);
   if (!result.sphere.IsSolutionUsable()) {

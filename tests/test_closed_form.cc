@@ -1,3 +1,4 @@
+// Tests of the closed-form constants (eqs 6-11): literal and sine-fit forms.
 #include "magcal/closed_form.h"
 
 #include <cmath>
@@ -6,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "magcal/simulator.h"
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -13,8 +15,6 @@ namespace {
 
 using ::testing::HasSubstr;
 using testing::EigenNear;
-
-constexpr double kDeg = M_PI / 180.0;
 
 SimulatorOptions NoiseFreeDiagonal() {
   SimulatorOptions sim;
@@ -117,8 +117,8 @@ TEST(Literal, FourHundredFiftyDegreeBiasIsTheAnalyticValue) {
   const ClosedFormResult sine = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
   double s_c = 0, s_s = 0;
   for (int i = 0; i < 90; ++i) {
-    s_c += std::cos(i * kDeg);
-    s_s += std::sin(i * kDeg);
+    s_c += std::cos(i * kDegToRad);
+    s_s += std::sin(i * kDegToRad);
   }
   const Eigen::Vector3d f = sim.field.InTable();  // f(0) = 0: axis east-west
   // Sweep x, channel y: u = w_y f2, v = w_y f3 (PhasesFollowTheAngleConvention).
@@ -131,7 +131,7 @@ TEST(Literal, FourHundredFiftyDegreeBiasIsTheAnalyticValue) {
   // The continuous limit plus the Euler-Maclaurin end correction of a 1 deg
   // step: S_c = 180/pi + 1/2, S_s = 180/pi - 1/2, up to O(h/12) = 0.0015.
   const double amplitude = std::hypot(u, v);
-  EXPECT_NEAR(expected, 2.0 * (u + v) / (5.0 * M_PI) + 0.5 * (u - v) / 450.0,
+  EXPECT_NEAR(expected, 2.0 * (u + v) / (5.0 * kPi) + 0.5 * (u - v) / 450.0,
               0.01 * amplitude / 450.0);
   EXPECT_GT(std::abs(expected), 1.0);  // a bias of uT, larger than the offset
   EXPECT_THAT(lit.warnings, ::testing::Contains(HasSubstr("not a whole number of turns")));
@@ -207,6 +207,25 @@ TEST(SineFit, NoisyOffsetWithinItsStandardError) {
   for (int j = 0; j < 3; ++j) {
     EXPECT_NEAR(r.calibration.offset(j), sim.sensor.offset(j), 4.0 * sd);  // 4 sigma
   }
+}
+
+TEST(ClosedForm, NamesRoundTrip) {
+  using S = ClosedFormStatus;
+  for (S s : {S::kNotRun, S::kSuccess, S::kTooFewSteps, S::kChannelNotTurning,
+              S::kSubnormal, S::kOverflow}) {
+    S parsed = S::kNotRun;
+    ASSERT_TRUE(ClosedFormStatusFromString(ToString(s), &parsed)) << ToString(s);
+    EXPECT_EQ(parsed, s);
+  }
+  EXPECT_STREQ(ToString(S::kChannelNotTurning), "channel_not_turning");
+  for (ClosedFormMethod m : {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    ClosedFormMethod parsed = ClosedFormMethod::kLiteral;
+    ASSERT_TRUE(ClosedFormMethodFromString(ToString(m), &parsed)) << ToString(m);
+    EXPECT_EQ(parsed, m);
+  }
+  ClosedFormMethod untouched = ClosedFormMethod::kSineFit;
+  EXPECT_FALSE(ClosedFormMethodFromString("literally", &untouched));
+  EXPECT_EQ(untouched, ClosedFormMethod::kSineFit);
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+// Tests of the Li-Griffiths ellipsoid fit and its coverage check.
 #include "magcal/ellipsoid_fit.h"
 
 #include <cmath>
@@ -5,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "fit_test_util.h"
+#include "internal/coverage.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
 
@@ -160,6 +162,36 @@ TEST(EllipsoidFit, RejectsNonFinitePoints) {
   std::vector<Eigen::Vector3d> points(20, Eigen::Vector3d::Ones());
   points[3](1) = std::nan("");
   EXPECT_THROW(FitEllipsoid(points), std::invalid_argument);
+}
+
+// The coverage ratio sqrt(lambda_min / lambda_max) of the centred scatter:
+// the 8 corners of a cube have scatter 8 I (ratio 1), its 4 bottom corners
+// lie in one plane (ratio 0).
+TEST(EllipsoidFit, CoverageRatioOfCubeAndSquare) {
+  std::vector<Eigen::Vector3d> cube, square;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d p(i & 1 ? 1.0 : -1.0, i & 2 ? 1.0 : -1.0,
+                            i & 4 ? 1.0 : -1.0);
+    cube.push_back(p + Eigen::Vector3d(5.0, -3.0, 2.0));
+    if (!(i & 4)) square.push_back(p);
+  }
+  EXPECT_NEAR(internal::CoverageRatio(cube), 1.0, 1e-12);
+  EXPECT_NEAR(internal::CoverageRatio(square), 0.0, 1e-7);
+  EXPECT_EQ(internal::CoverageRatio({Eigen::Vector3d::Ones()}), 0.0);
+}
+
+TEST(EllipsoidFit, StatusNamesRoundTrip) {
+  using S = EllipsoidFitStatus;
+  for (S s : {S::kNotRun, S::kSuccess, S::kTooFewPoints, S::kCoplanar,
+              S::kNotPositiveDefinite}) {
+    S parsed = S::kNotRun;
+    ASSERT_TRUE(EllipsoidFitStatusFromString(ToString(s), &parsed)) << ToString(s);
+    EXPECT_EQ(parsed, s);
+  }
+  EXPECT_STREQ(ToString(S::kNotPositiveDefinite), "not_positive_definite");
+  S untouched = S::kCoplanar;
+  EXPECT_FALSE(EllipsoidFitStatusFromString("unknown", &untouched));
+  EXPECT_EQ(untouched, S::kCoplanar);
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+// Tests of the nonlinearity measures: best circle and sphere, harmonics, noise floor.
 #include "magcal/nonlinearity.h"
 
 #include <algorithm>
@@ -9,14 +10,13 @@
 
 #include "magcal/closed_form.h"
 #include "magcal/simulator.h"
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
 namespace {
 
 using testing::NonDiagonalSensor;
-
-constexpr double kDegToRad = M_PI / 180.0;
 
 Calibration TrueCalibration(const SensorModel& s) {
   Calibration c;
@@ -49,8 +49,8 @@ TEST(ExpectedMaxAbsNormal, ClosedFormsForOneAndTwo) {
   // n = 1: E|Z| = sqrt(2 / pi). n = 2: E max(|Z1|, |Z2|) = 2 / sqrt(pi)
   // (max(|Z1|, |Z2|) = (|Z1 + Z2| + |Z1 - Z2|) / 2 and Z1 +- Z2 ~ N(0, 2)).
   // Simpson with h = 0.005 is good to a few 1e-12.
-  EXPECT_NEAR(ExpectedMaxAbsNormal(1), std::sqrt(2.0 / M_PI), 1e-10);
-  EXPECT_NEAR(ExpectedMaxAbsNormal(2), 2.0 / std::sqrt(M_PI), 1e-10);
+  EXPECT_NEAR(ExpectedMaxAbsNormal(1), std::sqrt(2.0 / kPi), 1e-10);
+  EXPECT_NEAR(ExpectedMaxAbsNormal(2), 2.0 / std::sqrt(kPi), 1e-10);
   EXPECT_EQ(ExpectedMaxAbsNormal(0), 0.0);
   // About 3 for the seed design's 360 steps (docs/MATH.md section 6), rising
   // like sqrt(2 ln n).
@@ -371,6 +371,14 @@ TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
     EXPECT_NEAR(k.harmonics.relative_h2(k.p), 0.0, 1e-12);
     EXPECT_NEAR(k.harmonics.relative_h3(k.p), 0.0, 1e-12);
   }
+}
+
+// kSuccess keeps the JSON contract's spelling "converged".
+TEST(Nonlinearity, StatusNames) {
+  EXPECT_STREQ(ToString(ShapeFitStatus::kNotRun), "not_run");
+  EXPECT_STREQ(ToString(ShapeFitStatus::kSuccess), "converged");
+  EXPECT_STREQ(ToString(ShapeFitStatus::kMaxIterations), "max_iterations");
+  EXPECT_STREQ(ToString(ShapeFitStatus::kDegenerate), "degenerate");
 }
 
 }  // namespace

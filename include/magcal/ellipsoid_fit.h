@@ -93,11 +93,6 @@ EllipsoidFitResult FitEllipsoid(const std::vector<Eigen::Vector3d>& points,
 EllipsoidFitResult FitEllipsoid(const Dataset& data,
                                 const EllipsoidFitOptions& options = {});
 
-// sqrt(lambda_min / lambda_max) of the scatter matrix of the points about
-// their mean: 0 for coplanar points, 1 for an isotropic cloud. Shared with
-// the nonlinear fit's coverage check.
-double CoverageRatio(const std::vector<Eigen::Vector3d>& points);
-
 }  // namespace magcal
 
 #endif  // MAGCAL_ELLIPSOID_FIT_H_

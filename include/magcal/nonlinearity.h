@@ -83,11 +83,13 @@ HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,
                               int axial = -1);
 
 enum class ShapeFitStatus {
-  kNotRun,  // not computed (no points)
-  kConverged,
+  kNotRun,         // not computed (no points)
+  kSuccess,        // converged
   kMaxIterations,  // result usable but the fit stopped early
   kDegenerate,     // too few points, or all on a line (circle) / plane
 };
+// "not_run", "converged" (kSuccess: the spelling of the JSON contract),
+// "max_iterations", "degenerate".
 const char* ToString(ShapeFitStatus status);
 
 // The radial deviation from a best circle or sphere, in calibrated units.
@@ -129,7 +131,7 @@ struct ShapeDeviation {
   std::vector<double> deviations;
 
   bool IsSolutionUsable() const {
-    return status == ShapeFitStatus::kConverged ||
+    return status == ShapeFitStatus::kSuccess ||
            status == ShapeFitStatus::kMaxIterations;
   }
 };

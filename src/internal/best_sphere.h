@@ -9,21 +9,19 @@
 
 #include <Eigen/Core>
 
-namespace magcal::internal {
+#include "magcal/nonlinearity.h"
 
-enum class BestSphereStatus {
-  kConverged,      // relative change of the cost below the tolerance
-  kMaxIterations,  // stopped at max_iterations; the result is the best seen
-  kDegenerate,     // too few points, or all on a line / plane
-};
-const char* ToString(BestSphereStatus status);
+namespace magcal::internal {
 
 template <int Dim>
 struct BestSphere {
   Eigen::Matrix<double, Dim, 1> centre = Eigen::Matrix<double, Dim, 1>::Zero();
   double radius = 0.0;
   int iterations = 0;
-  BestSphereStatus status = BestSphereStatus::kDegenerate;
+  // kSuccess: the relative change of the cost below the tolerance;
+  // kMaxIterations: stopped there, the result is the best seen;
+  // kDegenerate: too few points, or all on a line / plane.
+  ShapeFitStatus status = ShapeFitStatus::kDegenerate;
 };
 
 struct BestSphereOptions {

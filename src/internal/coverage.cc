@@ -1,11 +1,30 @@
+// The fits' shared preconditions: enough points, not (nearly) coplanar.
 #include "internal/coverage.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
-#include "magcal/ellipsoid_fit.h"
+#include <Eigen/Eigenvalues>
 
 namespace magcal::internal {
+
+double CoverageRatio(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 2) return 0.0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : points) {
+    const Eigen::Vector3d d = p - mean;
+    scatter.noalias() += d * d.transpose();
+  }
+  const Eigen::Vector3d lambda =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter, Eigen::EigenvaluesOnly)
+          .eigenvalues();  // ascending
+  if (!(lambda(2) > 0.0)) return 0.0;
+  return std::sqrt(std::max(lambda(0), 0.0) / lambda(2));
+}
 
 std::string TooFewPointsMessage(int points, int min_points) {
   return std::to_string(points) + " points; at least " + std::to_string(min_points) +

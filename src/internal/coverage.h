@@ -10,6 +10,11 @@
 
 namespace magcal::internal {
 
+// sqrt(lambda_min / lambda_max) of the scatter matrix of the points about
+// their mean: 0 for coplanar points (and for fewer than 2), 1 for an
+// isotropic cloud.
+double CoverageRatio(const std::vector<Eigen::Vector3d>& points);
+
 enum class CoverageCheck { kOk, kTooFewPoints, kCoplanar };
 
 // "N points; at least M are needed".
