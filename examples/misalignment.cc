@@ -8,6 +8,7 @@
 
 #include "magcal/simulator.h"
 #include "magcal/turntable_fit.h"
+#include "magcal/units.h"
 
 int main() {
   using namespace magcal;
@@ -15,7 +16,7 @@ int main() {
   // on the fixture: b = S R^T B + o, so M = W^-1 = R S^-1.
   const Eigen::Vector3d axis = Eigen::Vector3d(0.2, -0.5, 0.84).normalized();
   const Eigen::Matrix3d r =
-      Eigen::AngleAxisd(1.5 * M_PI / 180.0, axis).toRotationMatrix();
+      Eigen::AngleAxisd(1.5 * kDegToRad, axis).toRotationMatrix();
   SimulatorOptions sim;
   sim.sensor.w =
       Eigen::Vector3d(1.043, 0.968, 1.012).asDiagonal() * r.transpose();

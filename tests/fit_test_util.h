@@ -13,6 +13,7 @@
 #include "magcal/calibration.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
+#include "magcal/units.h"
 
 namespace magcal::testing {
 
@@ -22,7 +23,7 @@ namespace magcal::testing {
 // the matrix full), offsets of about 14x the 48.5 field.
 //   W = diag(s) A R, rows of A the unit sensor axes.
 inline SensorModel HardSensor() {
-  const double d = M_PI / 180.0;
+  const double d = kDegToRad;
   const double gxy = 4.3 * d, gxz = -3.1 * d, gyz = 4.85 * d;
   // a_x = e_x; a_y in the xy plane at 90 - gxy from a_x; a_z with
   // a_x . a_z = sin(gxz), a_y . a_z = sin(gyz), unit length.

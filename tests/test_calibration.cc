@@ -1,9 +1,11 @@
+// Tests of the calibration B = M (b - o) and its gauge-free parameters.
 #include "magcal/calibration.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -27,7 +29,7 @@ TEST(Calibration, GaugeFreeQuantitiesFromTheGramMatrix) {
   for (int j = 0; j < 3; ++j) EXPECT_NEAR(g.sensitivity(j), std::sqrt(gram(j, j)), 1e-15);
   // gamma_xy = 90 deg - acos(G_xy / (s_x s_y))
   const double expected_xy =
-      M_PI / 2 - std::acos(gram(0, 1) / (g.sensitivity(0) * g.sensitivity(1)));
+      kPi / 2 - std::acos(gram(0, 1) / (g.sensitivity(0) * g.sensitivity(1)));
   EXPECT_NEAR(g.nonorthogonality_rad(0), expected_xy, 1e-15);
 }
 

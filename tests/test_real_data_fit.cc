@@ -13,6 +13,7 @@
 #include "magcal/csv.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/fit.h"
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -253,7 +254,7 @@ TEST(RealDataFit, ImuTkXsensAccelerometer) {
                                     Eigen::Vector3d::Ones();
   const GaugeFreeParameters g = GaugeFree(r.calibration), gr = GaugeFree(ref);
   const Eigen::Vector3d angle_diff_deg =
-      (g.nonorthogonality_rad - gr.nonorthogonality_rad) * 180.0 / M_PI;
+      (g.nonorthogonality_rad - gr.nonorthogonality_rad) * kRadToDeg;
   // Each calibration applied to the static means: |a| - g.
   double rms_ours = 0.0, rms_ref = 0.0;
   for (const Eigen::Vector3d& b : points) {

@@ -1,3 +1,4 @@
+// Tests of the turntable and free-rotation simulator.
 #include "magcal/simulator.h"
 
 #include <cmath>
@@ -6,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -45,9 +47,9 @@ TEST(Simulator, FieldGeometry) {
   f.inclination_deg = 64.0;
   f.axis_azimuth_deg = 0.0;  // north-south: the horizontal field is axial
   const Eigen::Vector3d t = f.InTable();
-  EXPECT_NEAR(t(0), 48.5 * std::cos(64.0 * M_PI / 180), 1e-12);
+  EXPECT_NEAR(t(0), 48.5 * std::cos(64.0 * kDegToRad), 1e-12);
   EXPECT_NEAR(t(1), 0.0, 1e-12);
-  EXPECT_NEAR(t(2), 48.5 * std::sin(64.0 * M_PI / 180), 1e-12);
+  EXPECT_NEAR(t(2), 48.5 * std::sin(64.0 * kDegToRad), 1e-12);
 }
 
 TEST(Simulator, StepsAverageNoisySamples) {

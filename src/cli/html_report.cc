@@ -1,3 +1,4 @@
+// The calibration report: gnuplot figures and one HTML page of the results.
 #include "cli/html_report.h"
 
 #include <algorithm>
@@ -15,12 +16,12 @@
 #include "cli/io.h"
 #include "cli/json_view.h"
 #include "magcal/calibration.h"
+#include "magcal/units.h"
 
 namespace magcal::cli {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kDegToRad = M_PI / 180.0;
 // Free-rotation figures draw at most this many points.
 constexpr std::size_t kMaxPlotPoints = 20000;
 
