@@ -10,6 +10,7 @@
 
 #include <Eigen/QR>
 
+#include "internal/closed_form_checks.h"
 #include "internal/enum_table.h"
 #include "magcal/units.h"
 
@@ -104,6 +105,7 @@ constexpr internal::EnumName<ClosedFormStatus> kStatusNames[] = {
     {ClosedFormStatus::kChannelNotTurning, "channel_not_turning"},
     {ClosedFormStatus::kSubnormal, "subnormal"},
     {ClosedFormStatus::kOverflow, "overflow"},
+    {ClosedFormStatus::kAssumptionsViolated, "assumptions_violated"},
 };
 
 // RMS of x with a prescaling by max |x|, so that the squares of values
@@ -429,7 +431,8 @@ void ApplyMultiplicative(ClosedFormResult* r) {
 }  // namespace
 
 ClosedFormResult ComputeClosedForm(const Dataset& data,
-                                   ClosedFormMethod method) {
+                                   ClosedFormMethod method,
+                                   const ClosedFormOptions& options) {
   CheckInput(data);
   ClosedFormResult r;
   r.method = method;
@@ -444,6 +447,7 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
     if (!CombineChannel(j, sine_fits, &r)) return r;
   }
   ApplyMultiplicative(&r);
+  internal::CheckClosedFormAssumptions(data, sine_fits, options, &r);
   return r;
 }
 

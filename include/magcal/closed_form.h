@@ -9,9 +9,48 @@
 //             three-parameter fit of IEEE Std 1057): offset c, amplitude
 //             sqrt(u^2 + v^2) and phase, unbiased for any sweep length.
 // Both combine the sweeps by eqs 8-11.
+//
+// The checks of the form's own assumptions (ClosedFormOptions, ChannelCheck).
+// In sweep k channel j reads c_jk + u cos(theta) + v sin(theta) with
+//   c_jk = o_j + f_a W_jk    (docs/MATH.md section 2.4),
+// f_a the field along the turntable axis, W_jk the cross term of channel j
+// to the axis channel k (misalignment to the fixture, non-orthogonality).
+// Eq 8 averages c_jk over the two sweeps k1, k2 in which channel j turns, so
+// it returns o_j + f_a (W_jk1 + W_jk2) / 2: right only with no field along
+// the axis (the paper's axis horizontal and east-west) or a sensor aligned
+// with the fixture. Both failures show in the data:
+//   - the two sweeps disagree: c_jk1 - c_jk2 = f_a (W_jk1 - W_jk2);
+//   - the axial channel j of sweep j wobbles with amplitude
+//     f_p sqrt(W_jk1^2 + W_jk2^2) (f_p the field across the axis) about its
+//     mean c_jj = o_j + f_a W_jj.
+// With kappa_j = wobble amplitude / channel j's turning amplitude
+// (sqrt(W_jk1^2 + W_jk2^2) / W_jj to first order) and a_j = c_jj - (the
+// eq 8 offset) (f_a W_jj to first order), Q_j = (kappa_j a_j)^2 =
+// f_a^2 (W_jk1^2 + W_jk2^2) and the disagreement d_j = c_jk1 - c_jk2 give
+// the error of eq 8, e_j = f_a (W_jk1 + W_jk2) / 2, in size:
+//   |e_j| = sqrt(max(2 Q_j - d_j^2, 0)) / 2   <=   kappa_j |a_j| / sqrt(2).
+// A wobble with no field along the axis (a_j = 0) does not bias eq 8: it is
+// reported, not a failure.
+//
+// Standard errors, from the step noise. sigma_ij^2, the noise variance of
+// step mean i of channel j: stddev^2 / count when every step of the sweep
+// has at least 2 samples, else the sine fit's residual variance
+// N rms^2 / (N - 3) for every step. The sine-fit offset is c = sum_i g_i b_i
+// with g the first row of (A^T A)^-1 A^T, A's rows (1, cos theta_i,
+// sin theta_i), so
+//   se(c)^2 = sum_i g_i^2 sigma_i^2 = [P (sum_i sigma_i^2 a_i a_i^T) P]_00,
+//   P = (A^T A)^-1,
+// and the amplitude's by the delta method on the (u, v) block. On whole,
+// evenly spaced turns with equal noise A^T A = diag(N, N/2, N/2): se(c) =
+// sigma / sqrt(N) (the mean of N step means), se(A) = sigma sqrt(2 / N). On
+// 450 deg sweeps of 1 deg steps (0..449, N = 450) P_00 = 1.061 / N: se(c) =
+// 1.030 sigma / sqrt(N); over half a turn (N = 180) 5.28 / N. Every standard error is at least 1e-9 of the
+// channel's |offset| + amplitude, the rounding level of noise-free data.
 #ifndef MAGCAL_CLOSED_FORM_H_
 #define MAGCAL_CLOSED_FORM_H_
 
+#include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -34,10 +73,38 @@ enum class ClosedFormStatus {
   kChannelNotTurning, // a channel turns in no sweep, or does not change
   kSubnormal,         // a channel amplitude in the subnormal range
   kOverflow,          // a numerical overflow
+  // The constants are computed but the form's assumptions fail
+  // (ClosedFormResult::assumption_warnings say which and how much): not a
+  // calibration.
+  kAssumptionsViolated,
 };
 const char* ToString(ClosedFormStatus status);  // "success", ...
 bool ClosedFormStatusFromString(const std::string& text,
                                 ClosedFormStatus* status);
+
+// The thresholds of the assumption checks (see the top of this file).
+struct ClosedFormOptions {
+  // The two sweeps' offsets of a channel disagree when they differ by more
+  // than this many standard errors of their difference. Noise alone gives
+  // |N(0, 1)|: beyond 5 with probability 5.7e-7 per channel.
+  double max_disagreement_sigma = 5.0;
+  // The error of eq 8 implied by an axial wobble together with a field along
+  // the axis fails the check above this many standard errors of the
+  // additive constant (only when the wobble itself is significant, below).
+  double max_implied_error_sigma = 5.0;
+  // The axial channel wobbles when z = (N rms^2 / noise^2 - (N - 1)) /
+  // sqrt(2 (N - 1)) (rms about the mean against the noise: the chi-square
+  // statistic of N steps, about N(0, 1) without a wobble) exceeds this.
+  double min_wobble_sigma = 5.0;
+  // A channel turns when its amplitude is at least this many standard
+  // errors; else the field lies (nearly) along the axis (kChannelNotTurning).
+  double min_amplitude_sigma = 5.0;
+  // The checks fail only where the step noise of every sweep involved rests
+  // on at least this many degrees of freedom: with fewer, a standard error
+  // is itself too uncertain for a test at 5 of them (Student's t with 20
+  // degrees of freedom exceeds 5 with probability 7e-5, with 1 with 0.13).
+  long min_noise_degrees_of_freedom = 20;
+};
 
 // The per-sweep constants of one sweep, per channel j = x, y, z.
 struct SweepConstants {
@@ -54,6 +121,49 @@ struct SweepConstants {
   Eigen::Vector3d sin_coefficient = Eigen::Vector3d::Zero();
   // Sine fit only: RMS of the fit residual per channel.
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Zero();
+};
+
+// The assumption checks of one channel j, from the sine fits (for both
+// forms: unbiased for any sweep length, so that they test the physics; the
+// literal form's own whole-turn assumption is LiteralAssumptionWarnings).
+// Raw units of the channel. NaN where the sweep is absent.
+struct ChannelCheck {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  // The sweeps in which the channel turns (x, y, z order; kNone: absent),
+  // their offsets c_jk and the standard errors of those.
+  std::array<Sweep, 2> sweeps = {Sweep::kNone, Sweep::kNone};
+  // The fewest degrees of freedom of the noise estimates behind the checks
+  // (the sweeps above and sweep j).
+  long noise_degrees_of_freedom = 0;
+  Eigen::Vector2d offset_estimate = Eigen::Vector2d::Constant(kNaN);
+  Eigen::Vector2d offset_standard_error = Eigen::Vector2d::Constant(kNaN);
+  // |c_jk1 - c_jk2| / sqrt(se1^2 + se2^2).
+  double disagreement_sigma = kNaN;
+  // Of eq 8's offset, the mean of the estimates: sqrt(se1^2 + se2^2) / 2
+  // (se1 with one sweep).
+  double additive_standard_error = kNaN;
+  // The sine-fit amplitude A_jj averaged over the turning sweeps, in its
+  // standard errors.
+  double amplitude_sigma = kNaN;
+  // Sweep j, in which channel j is the axial channel: the RMS of its step
+  // means about their mean, the RMS of the step noise, their ratio (about 1
+  // without a wobble) and the chi-square statistic z (ClosedFormOptions).
+  double axial_wobble_rms = kNaN;
+  double axial_noise_rms = kNaN;
+  double axial_wobble_ratio = kNaN;
+  double axial_wobble_z = kNaN;
+  // a_j = c_jj - (eq 8's offset): W_jj times the field along the axis, and
+  // its standard error.
+  double axial_field = kNaN;
+  double axial_field_standard_error = kNaN;
+  // atan(|a_j| / A_jj): the field's angle out of the plane across the
+  // turntable axis, deg (0 in the paper's design).
+  double field_angle_deg = kNaN;
+  // The size of eq 8's error that the wobble and a_j imply:
+  // sqrt(max(2 Q - d^2, 0)) / 2 with two sweeps, and its bound
+  // kappa |a| / sqrt(2) (with one sweep both are the bound kappa |a|).
+  double implied_offset_error = kNaN;
+  double implied_offset_error_bound = kNaN;
 };
 
 struct ClosedFormResult {
@@ -80,10 +190,27 @@ struct ClosedFormResult {
   // (below 1e-292), or a numerical overflow (the fits scale before they
   // square, so readings up to about 9e307 work; beyond, the sums of eqs
   // 8-9 overflow, and this says so instead of giving inf or NaN).
+  // A channel whose amplitude is within ClosedFormOptions::
+  // min_amplitude_sigma standard errors of zero does not turn either (the
+  // field along the axis). kAssumptionsViolated: the constants are computed
+  // but assumption_warnings is not empty.
   ClosedFormStatus status = ClosedFormStatus::kNotRun;
   std::string message = "ComputeClosedForm was not called.";
+  // The assumption checks per channel x, y, z (computed once eqs 8-11 are).
+  std::array<ChannelCheck, 3> checks;
+  // Each failed check: the channel, the cause (the field along the
+  // turntable axis with a misaligned or non-orthogonal sensor, sweeps not
+  // comparable, drift) and the size of the error it implies. Not repeated
+  // in `warnings`; the message begins with the first.
+  std::vector<std::string> assumption_warnings;
 
   bool IsSolutionUsable() const { return status == ClosedFormStatus::kSuccess; }
+  // The constants are computed, whether or not the assumptions hold: a
+  // start for the fits, not a calibration.
+  bool HasConstants() const {
+    return status == ClosedFormStatus::kSuccess ||
+           status == ClosedFormStatus::kAssumptionsViolated;
+  }
   // One line: status and message.
   std::string BriefReport() const;
   const SweepConstants* Find(Sweep sweep) const;
@@ -92,7 +219,8 @@ struct ClosedFormResult {
 // Requires turntable data with finite step means and angles; throws
 // std::invalid_argument otherwise (naming the step's line when known).
 ClosedFormResult ComputeClosedForm(const Dataset& data,
-                                   ClosedFormMethod method);
+                                   ClosedFormMethod method,
+                                   const ClosedFormOptions& options = {});
 
 // The building blocks, for one sweep's step means.
 SweepConstants LiteralSweepConstants(Sweep sweep,

@@ -1,3 +1,4 @@
+// The JSON view of the pipeline's results (the README's JSON contract).
 #include "cli/json_view.h"
 
 #include <cmath>
@@ -52,6 +53,36 @@ nlohmann::json ShapeJson(const ShapeDeviation& s, bool circle) {
   return j;
 }
 
+// One channel's assumption checks (ChannelCheck); null where not computed.
+nlohmann::json ChannelCheckJson(const ChannelCheck& c) {
+  nlohmann::json sweeps = nlohmann::json::array();
+  for (Sweep k : c.sweeps) {
+    if (k != Sweep::kNone) sweeps.push_back(ToString(k));
+  }
+  const auto count = static_cast<Eigen::Index>(sweeps.size());
+  nlohmann::json offsets = nlohmann::json::array(), stds = nlohmann::json::array();
+  for (Eigen::Index m = 0; m < count; ++m) {
+    offsets.push_back(Number(c.offset_estimate(m)));
+    stds.push_back(Number(c.offset_standard_error(m)));
+  }
+  return {{"sweeps", sweeps},
+          {"offset_estimates", offsets},
+          {"offset_std", stds},
+          {"noise_dof", c.noise_degrees_of_freedom},
+          {"disagreement_sigma", Number(c.disagreement_sigma)},
+          {"additive_std", Number(c.additive_standard_error)},
+          {"amplitude_sigma", Number(c.amplitude_sigma)},
+          {"axial_wobble_rms", Number(c.axial_wobble_rms)},
+          {"axial_noise_rms", Number(c.axial_noise_rms)},
+          {"axial_wobble_ratio", Number(c.axial_wobble_ratio)},
+          {"axial_wobble_z", Number(c.axial_wobble_z)},
+          {"axial_field", Number(c.axial_field)},
+          {"axial_field_std", Number(c.axial_field_standard_error)},
+          {"field_angle_deg", Number(c.field_angle_deg)},
+          {"implied_offset_error", Number(c.implied_offset_error)},
+          {"implied_offset_error_bound", Number(c.implied_offset_error_bound)}};
+}
+
 }  // namespace
 
 nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
@@ -66,6 +97,11 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
                                  {"span_deg", s.span_deg}};
   }
   j["sweeps"] = sweeps;
+  j["status"] = ToString(r.status);
+  nlohmann::json checks = nlohmann::json::object();
+  for (Sweep k : kAllSweeps) checks[ToString(k)] = ChannelCheckJson(r.checks[SweepIndex(k)]);
+  j["checks"] = checks;
+  j["assumption_warnings"] = r.assumption_warnings;
   j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(r.message);
   return j;
 }

@@ -1,3 +1,4 @@
+// The text view of the pipeline's results.
 #include "cli/text_view.h"
 
 #include <cmath>
@@ -49,6 +50,9 @@ void ClosedFormReport(const ClosedFormResult& r, std::ostream& out) {
               : " (least-squares sine fit per sweep; amplitude = A)\n");
   if (!r.IsSolutionUsable()) {
     out << "  failed: " << r.message << "\n";
+    for (std::size_t i = 1; i < r.assumption_warnings.size(); ++i) {
+      out << "  also: " << r.assumption_warnings[i] << "\n";
+    }
     return;
   }
   out << "  sweep  channel offsets (x y z)            amplitudes (x y z)\n";
