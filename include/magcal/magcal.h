@@ -11,6 +11,7 @@
 #include "magcal/error.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
+#include "magcal/recording.h"
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
