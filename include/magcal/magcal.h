@@ -14,6 +14,7 @@
 #include "magcal/recording.h"
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
+#include "magcal/sphere_coverage.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"
 
