@@ -42,15 +42,25 @@ char NearestAxis(const Eigen::Vector3d& n) {
 
 std::vector<std::string> Hints(const SphereCoverage& c, const SphereCoverageOptions& options) {
   std::vector<std::string> hints;
-  char buf[512];
+  std::vector<int> missing;
   for (int a = 0; a < 6; ++a) {
-    if (c.axis_fraction[a] >= options.missing_fraction) continue;
+    if (c.axis_fraction[a] < options.missing_fraction) missing.push_back(a);
+  }
+  char buf[512];
+  if (!missing.empty()) {
+    std::string names;
+    for (std::size_t k = 0; k < missing.size(); ++k) {
+      names += k == 0 ? "" : (k + 1 == missing.size() ? " and " : ", ");
+      names += kAxisNames[missing[k]];
+    }
+    const bool one = missing.size() == 1;
     std::snprintf(buf, sizeof buf,
-                  "no samples with the field along the sensor's %s axis (%.2g %% within %g deg of "
-                  "it): turn the sensor so that its %s axis points along the field (north, and "
-                  "down in the northern hemisphere)",
-                  kAxisNames[a], 100.0 * c.axis_fraction[a], options.cap_half_angle_deg,
-                  kAxisNames[a]);
+                  "no samples with the field along the sensor's %s %s (under %.2g %% of them "
+                  "within %g deg): turn the sensor so that %s along the field (north, and down "
+                  "in the northern hemisphere)",
+                  names.c_str(), one ? "axis" : "axes", 100.0 * options.missing_fraction,
+                  options.cap_half_angle_deg,
+                  one ? ("its " + names + " axis points").c_str() : "each of them points in turn");
     hints.push_back(buf);
   }
   if (c.plane_spread < options.min_plane_spread) {

@@ -86,7 +86,8 @@ TEST(SphereCoverage, OneRotationAxisIsNamed) {
   EXPECT_LT(c.plane_spread, 1e-12);
   EXPECT_NEAR(std::abs(c.plane_normal.z()), 1.0, 1e-9);
   EXPECT_NEAR(c.mean_resultant, 0.5, 1e-9);
-  ASSERT_EQ(c.hints.size(), 3u) << c.Summary();  // +z, -z, the plane
+  ASSERT_EQ(c.hints.size(), 2u) << c.Summary();  // the axes, the plane
+  EXPECT_NE(c.hints[0].find("+z and -z axes"), std::string::npos) << c.hints[0];
   EXPECT_NE(c.Summary().find("turned about its z axis only"), std::string::npos) << c.Summary();
 }
 
