@@ -252,30 +252,19 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
 // Why the known-angle fit is not determined: the ratio, the threshold and
 // the parameters that make up the direction the data do not see.
 std::string UnobservableMessage(const FitOnce& f, const TurntableFitOptions& options) {
-  std::string names;
   if (!f.poorly_determined.empty()) {
-    for (int j : f.poorly_determined) {
-      names += (names.empty() ? "" : ", ") + f.parameter_names[static_cast<std::size_t>(j)];
-    }
-    return "the data do not determine every parameter: the standard error of " + names +
-           " is up to " + Fmt("%.3g", f.worst_relative_std) +
-           " times its scale (at most " + Fmt("%.3g", options.max_relative_std) +
-           "). A sweep whose readings hardly turn (the field near its turntable "
-           "axis) determines neither its channels' offsets nor their scale: "
-           "tilt the axis away from the field";
+    return internal::UndeterminedMessage(
+        f.parameter_names, f.poorly_determined, f.worst_relative_std,
+        options.max_relative_std,
+        "A sweep whose readings hardly turn (the field near its turntable "
+        "axis) determines neither its channels' offsets nor their scale: "
+        "tilt the axis away from the field");
   }
-  const Eigen::VectorXd v = f.information.eigenvectors.col(0);
-  for (int j = 0; j < v.size() && j < static_cast<int>(f.parameter_names.size()); ++j) {
-    if (std::abs(v(j)) < 0.3) continue;
-    names += (names.empty() ? "" : ", ") + f.parameter_names[static_cast<std::size_t>(j)];
-  }
-  return "the data do not determine every parameter: the unit-free information's "
-         "smallest eigenvalue is " + Fmt("%.2g", f.information.ratio) +
-         " of its largest (at least " + Fmt("%.2g", options.min_information_ratio) +
-         " is needed); the undetermined direction is mostly " + names +
-         ". A sweep whose readings do not turn (the field along its turntable "
-         "axis) determines neither its channels' offsets nor their scale: "
-         "tilt the axis away from the field";
+  return internal::UndeterminedMessage(
+      f.parameter_names, f.information, options.min_information_ratio,
+      "A sweep whose readings do not turn (the field along its turntable "
+      "axis) determines neither its channels' offsets nor their scale: "
+      "tilt the axis away from the field");
 }
 
 std::string SweepList(const std::vector<Sweep>& sweeps) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "fit_test_util.h"
+#include "internal/information.h"
 #include "internal/norm_cost.h"
 #include "magcal/closed_form.h"
 #include "magcal/ellipsoid_fit.h"
@@ -562,6 +563,27 @@ TEST(FitAccuracy, OffsetRmseReachesTheNormOnlyBound) {
               crlb, rmse / crlb);
   EXPECT_LT(rmse, 1.2 * crlb) << "RMSE " << rmse << " bound " << crlb;
   EXPECT_GT(rmse, 0.7 * crlb) << "RMSE " << rmse << " bound " << crlb;
+}
+
+
+// The two forms of the "do not determine" message, built once for the norm
+// fit and the known-angle fit (internal/information.h), word for word as the
+// estimators wrote them before: scripts and tests match them.
+TEST(FitMessages, UndeterminedMessageKeepsItsTwoForms) {
+  const std::vector<std::string> names = {"M(0,0)", "M(0,1)", "x offset"};
+  EXPECT_EQ(internal::UndeterminedMessage(names, {0, 2}, 0.75, 0.5, "Do this."),
+            "the data do not determine every parameter: the standard error of "
+            "M(0,0), x offset is up to 0.75 times its scale (at most 0.5). Do this.");
+  internal::Information info;
+  info.evaluated = true;
+  info.ratio = 1.234e-12;
+  info.eigenvectors = Eigen::MatrixXd::Identity(3, 3);
+  info.eigenvectors.col(0) << 0.8, -0.3, 0.29;
+  EXPECT_EQ(internal::UndeterminedMessage(names, info, 1e-10, "Do that."),
+            "the data do not determine every parameter: the unit-free "
+            "information's smallest eigenvalue is 1.2e-12 of its largest (at least "
+            "1e-10 is needed); the undetermined direction is mostly M(0,0), M(0,1). "
+            "Do that.");
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/Eigenvalues>
 #include <ceres/ceres.h>
@@ -29,6 +30,47 @@ std::vector<int> PoorlyDetermined(const Eigen::MatrixXd& covariance,
     if (!(ratio <= *worst)) *worst = ratio;
   }
   return out;
+}
+
+namespace {
+
+// "a, b, c": the names of `indices`.
+std::string NameList(const std::vector<std::string>& names,
+                     const std::vector<int>& indices) {
+  std::string out;
+  for (int j : indices) {
+    out += (out.empty() ? "" : ", ") + names[static_cast<std::size_t>(j)];
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string UndeterminedMessage(const std::vector<std::string>& names,
+                                const std::vector<int>& poor, double worst,
+                                double max_fraction, const std::string& advice) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, " is up to %.3g times its scale (at most %.3g). ", worst,
+                max_fraction);
+  return "the data do not determine every parameter: the standard error of " +
+         NameList(names, poor) + buf + advice;
+}
+
+std::string UndeterminedMessage(const std::vector<std::string>& names,
+                                const Information& info, double min_ratio,
+                                const std::string& advice) {
+  std::vector<int> direction;
+  const Eigen::VectorXd v = info.eigenvectors.col(0);
+  for (int j = 0; j < v.size() && j < static_cast<int>(names.size()); ++j) {
+    if (!(std::abs(v(j)) < 0.3)) direction.push_back(j);
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "the data do not determine every parameter: the unit-free "
+                "information's smallest eigenvalue is %.2g of its largest (at least "
+                "%.2g is needed); the undetermined direction is mostly ",
+                info.ratio, min_ratio);
+  return buf + NameList(names, direction) + ". " + advice;
 }
 
 Information EvaluateInformation(ceres::Problem* problem,

@@ -6,6 +6,7 @@
 #ifndef MAGCAL_INTERNAL_INFORMATION_H_
 #define MAGCAL_INTERNAL_INFORMATION_H_
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -43,6 +44,21 @@ struct Information {
 std::vector<int> PoorlyDetermined(const Eigen::MatrixXd& covariance,
                                   const Eigen::VectorXd& scale, double max_fraction,
                                   double* worst);
+
+// The message of a fit whose parameters the data do not determine, in its
+// two forms. names[j] names parameter j in the user's terms; `advice` is the
+// estimator's sentence on what data would determine it.
+// By the second test (PoorlyDetermined): the parameters `poor`, the largest
+// ratio `worst` of a standard error to its scale and the limit max_fraction.
+std::string UndeterminedMessage(const std::vector<std::string>& names,
+                                const std::vector<int>& poor, double worst,
+                                double max_fraction, const std::string& advice);
+// By the first: the ratio of `info` against min_ratio and the parameters that
+// make up the direction the data do not see (the eigenvector of the smallest
+// eigenvalue, its components of at least 0.3).
+std::string UndeterminedMessage(const std::vector<std::string>& names,
+                                const Information& info, double min_ratio,
+                                const std::string& advice);
 
 // Evaluates the Jacobian of every residual block of `problem` with respect
 // to `blocks` at the blocks' current values,
