@@ -341,6 +341,18 @@ std::string ParameterName(int j, Gauge gauge) {
   return gauge == Gauge::kSymmetric ? kSymmetric[j] : kTriangular[j];
 }
 
+// The names of the fit's 9 parameters, for the messages.
+std::vector<std::string> ParameterNames(Gauge gauge) {
+  std::vector<std::string> names;
+  for (int j = 0; j < kParameters; ++j) names.push_back(ParameterName(j, gauge));
+  return names;
+}
+
+// What data would determine the norm fit, the end of its messages.
+constexpr const char* kRecordMoreDirections =
+    "Record more directions of the field (all three sweeps, whole turns, or "
+    "rotations about other axes)";
+
 // Why the fit is not determined: the ratio against the threshold and the
 // parameters that make up the direction the data do not see.
 std::string UnobservableMessage(const internal::Information& info,
@@ -349,21 +361,9 @@ std::string UnobservableMessage(const internal::Information& info,
     return "the data do not determine the calibration: the Jacobian at the "
            "solution is not finite";
   }
-  std::string names;
-  const Eigen::VectorXd v = info.eigenvectors.col(0);
-  for (int j = 0; j < v.size(); ++j) {
-    if (std::abs(v(j)) < 0.3) continue;
-    names += (names.empty() ? "" : ", ") + ParameterName(j, options.gauge);
-  }
-  char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "the data do not determine every parameter: the unit-free "
-                "information's smallest eigenvalue is %.2g of its largest "
-                "(at least %.2g is needed); the undetermined direction is "
-                "mostly %s. Record more directions of the field (all three "
-                "sweeps, whole turns, or rotations about other axes)",
-                info.ratio, options.min_information_ratio, names.c_str());
-  return buf;
+  return internal::UndeterminedMessage(ParameterNames(options.gauge), info,
+                                       options.min_information_ratio,
+                                       kRecordMoreDirections);
 }
 
 // The robust loss's scale from the residuals of the plain fit: 1.4826 MAD
@@ -463,18 +463,11 @@ std::optional<FitResult> EllipsoidStart(const std::vector<Eigen::Vector3d>& poin
   return Fail(r, FitStatus::kStartFailed, e.message);
 }
 
-// The parametric bootstrap of the bias correction (see magcal/fit.h):
-// replaces r->calibration by 2 theta_hat - mean(theta*). Returns false with
-// a warning in r when it cannot (too many bootstrap fits failed, or the
-// corrected matrix is not usable); r is then unchanged but for the warning.
-bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
-                             const std::vector<Eigen::Vector3d>& sigma,
-                             const FitOptions& options, FitResult* r) {
-  const Calibration c = r->calibration;
-  const double field = r->field_magnitude;
+// The points projected radially on the fitted ellipsoid: the "truth" of
+// the bootstrap world.
+std::vector<Eigen::Vector3d> OnSurface(const std::vector<Eigen::Vector3d>& points,
+                                       const Calibration& c, double field) {
   const Eigen::Matrix3d w = c.matrix.inverse();
-  // The points projected radially on the fitted ellipsoid: the "truth" of
-  // the bootstrap world.
   std::vector<Eigen::Vector3d> on_surface(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d y = c.Apply(points[i]);
@@ -482,17 +475,23 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
     on_surface[i] = norm > 0.0 ? Eigen::Vector3d(w * (y * (field / norm)) + c.offset)
                                : points[i];
   }
-  const bool given = !sigma.empty();
-  Eigen::Vector3d level = Eigen::Vector3d::Zero();
-  if (given) {
-    for (const Eigen::Vector3d& s : sigma) level += s.cwiseAbs2();
-    level = (level / static_cast<double>(sigma.size())).cwiseSqrt();
-  } else {
-    level = NoiseFromResiduals(points, c, field);
-  }
-  r->bootstrap_noise = level;
-  r->noise_estimated = !given;
+  return on_surface;
+}
 
+// The per-channel noise the bootstrap adds: the RMS of the given per-point
+// sigmas, or the level estimated from the residuals.
+Eigen::Vector3d BootstrapNoise(const std::vector<Eigen::Vector3d>& points,
+                               const std::vector<Eigen::Vector3d>& sigma,
+                               const Calibration& c, double field) {
+  if (sigma.empty()) return NoiseFromResiduals(points, c, field);
+  Eigen::Vector3d level = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& s : sigma) level += s.cwiseAbs2();
+  return (level / static_cast<double>(sigma.size())).cwiseSqrt();
+}
+
+// The options of a bootstrap refit: no correction, no covariance, the
+// estimate as the start, one thread each.
+FitOptions ReplicateOptions(const FitOptions& options) {
   FitOptions sub = options;
   sub.bias_correction = BiasCorrection::kNone;
   sub.compute_covariance = false;
@@ -502,14 +501,17 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   // optimum: a few iterations. One that needs more counts as failed.
   sub.max_iterations = std::min(options.max_iterations, options.bootstrap_max_iterations);
   sub.iteration_budget = sub.max_iterations;
-  const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
-  const int replicates = options.bias_replicates;  // >= 2 (IsValid)
-  // The noise seed: bias_seed mixed with a hash of the data, so that the
-  // answer is a deterministic function of both while different data sets
-  // get independent replicates (one fixed noise for every data set would
-  // make the replicates' own error, 1 / replicates of the variance, the
-  // same in every calibration: a bias across them).
-  std::uint64_t seed = SplitMix64(options.bias_seed);
+  return sub;
+}
+
+// The noise seed: bias_seed mixed with a hash of the data, so that the
+// answer is a deterministic function of both while different data sets
+// get independent replicates (one fixed noise for every data set would
+// make the replicates' own error, 1 / replicates of the variance, the
+// same in every calibration: a bias across them).
+std::uint64_t NoiseSeed(unsigned long long bias_seed,
+                        const std::vector<Eigen::Vector3d>& points) {
+  std::uint64_t seed = SplitMix64(bias_seed);
   for (const Eigen::Vector3d& b : points) {
     for (int j = 0; j < 3; ++j) {
       std::uint64_t bits = 0;
@@ -517,34 +519,104 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
       seed = SplitMix64(seed ^ bits);
     }
   }
-  // Replicate k draws its noise from its own generator, so the answer does
-  // not depend on how the replicates are shared among num_threads threads.
+  return seed;
+}
+
+// The bootstrap world: the fitted ellipsoid's points, the noise added to
+// them and the fit each replicate repeats.
+struct BootstrapWorld {
+  std::vector<Eigen::Vector3d> on_surface;
+  const std::vector<Eigen::Vector3d>& sigma;  // per point, or empty
+  Eigen::Vector3d level;                       // without per-point sigmas
+  Calibration start;
+  FitOptions options;
+  std::uint64_t seed;
+};
+
+// The bootstrap fits: replicate k, on num_threads threads, refits noisy
+// points drawn from its own generator, so that the answer does not depend on
+// how the replicates are shared among the threads. A failed replicate is
+// empty; *iterations gets each one's solver iterations.
+std::vector<std::optional<Calibration>> BootstrapFits(const BootstrapWorld& world,
+                                                      int replicates, int num_threads,
+                                                      std::vector<int>* iterations) {
   std::vector<std::optional<Calibration>> fits(static_cast<std::size_t>(replicates));
-  std::vector<int> iterations(static_cast<std::size_t>(replicates), 0);
+  iterations->assign(static_cast<std::size_t>(replicates), 0);
+  const std::size_t n = world.on_surface.size();
   std::atomic<int> next{0};
   auto worker = [&]() {
-    std::vector<Eigen::Vector3d> noisy(points.size());
+    std::vector<Eigen::Vector3d> noisy(n);
     for (int k = next++; k < replicates; k = next++) {
-      std::mt19937_64 rng(SplitMix64(seed + static_cast<std::uint64_t>(k)));
+      std::mt19937_64 rng(SplitMix64(world.seed + static_cast<std::uint64_t>(k)));
       std::normal_distribution<double> normal(0.0, 1.0);
-      for (std::size_t i = 0; i < points.size(); ++i) {
-        const Eigen::Vector3d& s = given ? sigma[i] : level;
-        for (int j = 0; j < 3; ++j) noisy[i](j) = on_surface[i](j) + s(j) * normal(rng);
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::Vector3d& s = !world.sigma.empty() ? world.sigma[i] : world.level;
+        for (int j = 0; j < 3; ++j) noisy[i](j) = world.on_surface[i](j) + s(j) * normal(rng);
       }
       try {
-        const FitResult f = FitCalibrationToPoints(noisy, sigma, c, sub);
-        iterations[static_cast<std::size_t>(k)] = f.summary.iterations;
+        const FitResult f = FitCalibrationToPoints(noisy, world.sigma, world.start, world.options);
+        (*iterations)[static_cast<std::size_t>(k)] = f.summary.iterations;
         if (f.IsSolutionUsable()) fits[static_cast<std::size_t>(k)] = f.calibration;
       } catch (const std::exception&) {
         // counted as a failed replicate (not expected: the points are finite)
       }
     }
   };
-  const int threads = std::min(options.num_threads, replicates);
+  const int threads = std::min(num_threads, replicates);
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
   worker();
   for (std::thread& t : pool) t.join();
+  return fits;
+}
+
+// The standard deviations of the gauge-free vectors of the bootstrap fits
+// (offset, sensitivities, non-orthogonality: the first 9 of the vector).
+GaugeFreeParameters BootstrapSpread(const std::vector<Eigen::Matrix<double, 9, 1>>& derived) {
+  const int used = static_cast<int>(derived.size());
+  Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero(),
+                              var = Eigen::Matrix<double, 9, 1>::Zero();
+  for (const auto& d : derived) mean += d;
+  mean /= used;
+  for (const auto& d : derived) var += (d - mean).cwiseAbs2();
+  const Eigen::Matrix<double, 9, 1> sd = (var / (used - 1)).cwiseSqrt();
+  GaugeFreeParameters spread;
+  spread.offset = sd.head<3>();
+  spread.sensitivity = sd.segment<3>(3);
+  spread.nonorthogonality_rad = sd.tail<3>();
+  return spread;
+}
+
+// Replaces r->calibration by the corrected one and records the bias it
+// removed (the gauge-free parameters before less after).
+void ApplyBiasCorrection(const Calibration& corrected, FitResult* r) {
+  const GaugeFreeParameters before = r->gauge_free;
+  r->calibration = corrected;
+  r->gauge_free = GaugeFree(corrected);
+  r->estimated_bias.offset = before.offset - r->gauge_free.offset;
+  r->estimated_bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
+  r->estimated_bias.nonorthogonality_rad =
+      before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
+}
+
+// The parametric bootstrap of the bias correction (see magcal/fit.h):
+// replaces r->calibration by 2 theta_hat - mean(theta*). Returns false with
+// a warning in r when it cannot (too many bootstrap fits failed, or the
+// corrected matrix is not usable); r is then unchanged but for the warning.
+bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
+                             const std::vector<Eigen::Vector3d>& sigma,
+                             const FitOptions& options, FitResult* r) {
+  const Calibration c = r->calibration;
+  const BootstrapWorld world{OnSurface(points, c, r->field_magnitude), sigma,
+                             BootstrapNoise(points, sigma, c, r->field_magnitude), c,
+                             ReplicateOptions(options), NoiseSeed(options.bias_seed, points)};
+  r->bootstrap_noise = world.level;
+  r->noise_estimated = sigma.empty();
+  const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
+  const int replicates = options.bias_replicates;  // >= 2 (IsValid)
+  std::vector<int> iterations;
+  const std::vector<std::optional<Calibration>> fits =
+      BootstrapFits(world, replicates, options.num_threads, &iterations);
   for (int it : iterations) r->bias_iterations += it;
 
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
@@ -575,23 +647,8 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
     return false;
   }
   corrected.matrix = ToGauge(corrected.matrix, options.gauge);
-  const GaugeFreeParameters before = r->gauge_free;
-  r->calibration = corrected;
-  r->gauge_free = GaugeFree(corrected);
-  r->estimated_bias.offset = before.offset - r->gauge_free.offset;
-  r->estimated_bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
-  r->estimated_bias.nonorthogonality_rad =
-      before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
-  // The spread of the bootstrap fits.
-  Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero(),
-                              var = Eigen::Matrix<double, 9, 1>::Zero();
-  for (const auto& d : derived) mean += d;
-  mean /= used;
-  for (const auto& d : derived) var += (d - mean).cwiseAbs2();
-  const Eigen::Matrix<double, 9, 1> sd = (var / (used - 1)).cwiseSqrt();
-  r->bootstrap_std.offset = sd.head<3>();
-  r->bootstrap_std.sensitivity = sd.segment<3>(3);
-  r->bootstrap_std.nonorthogonality_rad = sd.tail<3>();
+  ApplyBiasCorrection(corrected, r);
+  r->bootstrap_std = BootstrapSpread(derived);
   r->bias_corrected = true;
   r->bias_replicates = used;
   if (failed > 0) {
@@ -599,6 +656,351 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
                           std::to_string(replicates) + " bootstrap fits failed");
   }
   return true;
+}
+
+// A result for `n` points with the options' gauge and F.
+FitResult NewResult(const FitOptions& options, std::size_t n) {
+  FitResult r;
+  r.gauge = options.gauge;
+  r.field_given = options.field_magnitude > 0.0;
+  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
+  r.points = static_cast<int>(n);
+  return r;
+}
+
+// Throws std::invalid_argument for what FitCalibrationToPoints cannot take.
+void CheckPointArguments(const std::vector<Eigen::Vector3d>& points,
+                         const std::vector<Eigen::Vector3d>& sigma,
+                         const FitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
+  if (!sigma.empty() && sigma.size() != points.size()) {
+    throw std::invalid_argument(
+        "FitCalibrationToPoints: sigma must be empty or one per point");
+  }
+  for (const Eigen::Vector3d& b : points) {
+    if (!b.allFinite()) throw std::invalid_argument("FitCalibrationToPoints: non-finite point");
+  }
+}
+
+// The coverage test, then the start scaled to F (r->start) and the test that
+// it describes the data: the failed result, or nothing.
+std::optional<FitResult> CheckCoverageAndStart(const std::vector<Eigen::Vector3d>& points,
+                                               const Calibration& start,
+                                               const FitOptions& options, FitResult* r) {
+  std::string why;
+  switch (internal::CheckCoverage(points, options.min_points,
+                                  options.min_coverage_ratio, &r->coverage_ratio,
+                                  &why)) {
+    case internal::CoverageCheck::kTooFewPoints:
+      return Fail(*r, FitStatus::kTooFewPoints, why);
+    case internal::CoverageCheck::kCoplanar:
+      return Fail(*r, FitStatus::kCoplanar, why);
+    case internal::CoverageCheck::kOk:
+      break;
+  }
+  std::optional<Calibration> c0 =
+      ScaledStart(points, start, options.gauge, r->field_magnitude, &why);
+  if (!c0) return Fail(*r, FitStatus::kNotPositiveDefinite, why);
+  r->start = *c0;
+  r->calibration = *c0;
+  NormResiduals(points, *c0, r->field_magnitude, &r->residual_rms_start,
+                &r->residual_max_start);
+  if (!(r->residual_rms_start <= options.max_start_residual * r->field_magnitude)) {
+    return Fail(*r, FitStatus::kStartFailed, StartResidualMessage(*r, options));
+  }
+  return std::nullopt;
+}
+
+// The problem at the start c0: the points, their weights 1 / sigma_i (unit
+// weights without per-point sigmas; *weighted says which) and the parameters.
+Problem StartProblem(const std::vector<Eigen::Vector3d>& points,
+                     const std::vector<Eigen::Vector3d>& sigma, const Calibration& c0,
+                     bool* weighted) {
+  Problem p;
+  p.points = points;
+  std::vector<double> sigmas;
+  if (!sigma.empty()) sigmas = NormSigmas(points, sigma, c0);
+  *weighted = !sigmas.empty();
+  p.weights.resize(points.size(), 1.0);
+  if (*weighted) {
+    for (std::size_t i = 0; i < points.size(); ++i) p.weights[i] = 1.0 / sigmas[i];
+  }
+  internal::GaugedParameters(c0.matrix, p.m);
+  for (int j = 0; j < 3; ++j) p.o[j] = c0.offset(j);
+  return p;
+}
+
+// The solves of one fit and what they share: the problem, Ceres' problem
+// and summary of the latest solve, and the log that keeps the iteration
+// budget.
+struct Solves {
+  Problem p;
+  SolveLog log;
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary s;
+
+  // One solve, limited by what is left of FitOptions::iteration_budget.
+  void Run(double field, const FitOptions& options, RobustLoss loss, double loss_scale) {
+    const int limit =
+        std::min(options.max_iterations, options.iteration_budget - log.iterations);
+    s = Solve(p, field, options.gauge, options, loss, loss_scale, limit, &problem);
+    log.Add(s);
+  }
+  bool BudgetLeft(const FitOptions& options) const {
+    return log.iterations < options.iteration_budget;
+  }
+  Calibration Current(Gauge gauge) const {
+    return Calibration{MatrixOf(p, gauge), Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
+  }
+  // The information of the latest problem at the current parameters.
+  internal::Information Information() {
+    return internal::EvaluateInformation(problem.get(), {p.m, p.o});
+  }
+};
+
+// The re-weighting rounds: the weights come from the calibration they are
+// evaluated with, so re-weight at the solution and solve again until they
+// stop changing, and the answer does not depend on the start (a fixed point,
+// reached in two or three rounds: the weights depend only weakly on M).
+void Reweight(const std::vector<Eigen::Vector3d>& points,
+              const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
+              double field, bool weighted, Solves* solves) {
+  Problem& p = solves->p;
+  for (int round = 0; weighted && round < kMaxReweightRounds &&
+                      solves->BudgetLeft(options) && solves->s.IsSolutionUsable() &&
+                      Regauge(p, options.gauge);
+       ++round) {
+    const std::vector<double> next = NormSigmas(points, sigma, solves->Current(options.gauge));
+    if (next.empty()) break;
+    double change = 0.0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double w = 1.0 / next[i];
+      change = std::max(change, std::abs(w / p.weights[i] - 1.0));
+      p.weights[i] = w;
+    }
+    if (change < kReweightTolerance) break;
+    solves->Run(field, options, RobustLoss::kNone, 0.0);
+  }
+}
+
+// Every solve of the fit on one iteration budget: the plain solve, the
+// determinacy test at its solution (before more work is spent on a problem
+// whose solution is not unique), the re-weighting rounds and the robust
+// pass. The failed result, or nothing (r->summary filled either way).
+std::optional<FitResult> SolveAll(const std::vector<Eigen::Vector3d>& points,
+                                  const std::vector<Eigen::Vector3d>& sigma,
+                                  const FitOptions& options, Solves* solves, FitResult* r) {
+  solves->Run(r->field_magnitude, options, RobustLoss::kNone, 0.0);
+  if (solves->s.IsSolutionUsable() && Regauge(solves->p, options.gauge)) {
+    const internal::Information info = solves->Information();
+    r->information_ratio = info.ratio;
+    if (info.evaluated && info.ratio < options.min_information_ratio) {
+      solves->log.Fill(solves->s, &r->summary);
+      return Fail(*r, FitStatus::kUnobservable, UnobservableMessage(info, options));
+    }
+  }
+  Reweight(points, sigma, options, r->field_magnitude, r->weighted, solves);
+  if (options.loss != RobustLoss::kNone && solves->s.IsSolutionUsable() &&
+      solves->BudgetLeft(options) && Regauge(solves->p, options.gauge)) {
+    r->loss_scale = LossScale(solves->p, r->field_magnitude, options);
+    solves->Run(r->field_magnitude, options, options.loss, r->loss_scale);
+  }
+  solves->log.Fill(solves->s, &r->summary);
+  return std::nullopt;
+}
+
+// The solution into r (calibration, gauge-free parameters, residuals), and
+// the tests that it is one: M usable, the solver converged.
+std::optional<FitResult> TakeSolution(const std::vector<Eigen::Vector3d>& points,
+                                      const FitOptions& options, Solves* solves,
+                                      FitResult* r) {
+  if (!Regauge(solves->p, options.gauge)) {
+    return Fail(*r, FitStatus::kNotPositiveDefinite,
+                "the fitted matrix is singular or not finite");
+  }
+  r->calibration = solves->Current(options.gauge);
+  r->gauge_free = GaugeFree(r->calibration);
+  NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
+                &r->residual_max);
+  WeightedResiduals(solves->p, r->calibration, options, r);
+  if (r->summary.converged) return std::nullopt;
+  if (!solves->BudgetLeft(options)) {
+    return Fail(*r, FitStatus::kIterationBudget,
+                "the solver spent its budget of " +
+                    std::to_string(options.iteration_budget) +
+                    " iterations without converging (" + r->summary.termination +
+                    "): the data determine the calibration poorly");
+  }
+  return Fail(*r, FitStatus::kNoConvergence,
+              "the solver stopped before converging (" + r->summary.termination + ")");
+}
+
+// The natural scales of the 9 parameters, for the second test of
+// determinacy: M's entries, its RMS row norm; offsets, the field in raw
+// units (F over that).
+Eigen::VectorXd ParameterScales(const Calibration& c, double field) {
+  const double m_scale = c.matrix.norm() / std::sqrt(3.0);
+  Eigen::VectorXd scale(kParameters);
+  scale.head<6>().setConstant(m_scale);
+  scale.tail<3>().setConstant(field / m_scale);
+  return scale;
+}
+
+// Both tests of determinacy at the solution (the information ratio, the
+// standard errors against the natural scales), then the standard errors
+// into r: the failed result, or nothing.
+std::optional<FitResult> TestDeterminacy(const FitOptions& options, Solves* solves,
+                                         FitResult* r) {
+  const internal::Information info = solves->Information();
+  r->information_ratio = info.ratio;
+  if (!info.evaluated || info.ratio < options.min_information_ratio) {
+    return Fail(*r, FitStatus::kUnobservable, UnobservableMessage(info, options));
+  }
+  Eigen::MatrixXd cov;
+  if (!info.Covariance(options.min_information_ratio, &cov)) return std::nullopt;
+  // Unit weights carry no noise level: scale by the residual variance.
+  if (!r->weighted) cov *= r->reduced_chi_square;
+  double worst = 0.0;
+  const std::vector<int> poor = internal::PoorlyDetermined(
+      cov, ParameterScales(r->calibration, r->field_magnitude), options.max_relative_std,
+      &worst);
+  if (!poor.empty()) {
+    return Fail(*r, FitStatus::kUnobservable,
+                internal::UndeterminedMessage(ParameterNames(options.gauge), poor, worst,
+                                              options.max_relative_std,
+                                              kRecordMoreDirections));
+  }
+  if (options.compute_covariance) StandardErrors(cov, solves->p, options.gauge, r);
+  return std::nullopt;
+}
+
+// The bias ratio sigma_r sqrt(n) / F, then the bootstrap correction where
+// the options ask for it, or the warning where the bias matters.
+void CorrectBias(const std::vector<Eigen::Vector3d>& points,
+                 const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
+                 FitResult* r) {
+  r->bias_ratio =
+      r->residual_rms * std::sqrt(static_cast<double>(points.size())) / r->field_magnitude;
+  const bool significant = r->bias_ratio > options.bias_ratio_threshold;
+  if (options.bias_correction == BiasCorrection::kBootstrap ||
+      (options.bias_correction == BiasCorrection::kAuto && significant)) {
+    if (BootstrapBiasCorrection(points, sigma, options, r)) {
+      NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
+                    &r->residual_max);
+    }
+  } else if (significant) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "the noise is high enough for the fit's second-order bias to "
+                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
+                  "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
+                  "correction",
+                  r->bias_ratio, options.bias_ratio_threshold,
+                  2e6 * r->residual_rms * r->residual_rms /
+                      (r->field_magnitude * r->field_magnitude));
+    r->warnings.push_back(buf);
+  }
+}
+
+// Whether the fit of `data` is to step means (else to raw samples); throws
+// std::invalid_argument for options that the data cannot serve.
+bool UsesSteps(const Dataset& data, const FitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
+  const bool turntable = data.kind == DataKind::kTurntable;
+  const bool use_steps =
+      turntable && (options.points == FitPoints::kAuto ||
+                    options.points == FitPoints::kSteps);
+  if (!turntable && options.points == FitPoints::kSteps) {
+    throw std::invalid_argument("FitCalibration: free-rotation data have no steps");
+  }
+  if (turntable && !use_steps && data.samples.empty()) {
+    throw std::invalid_argument(
+        "FitCalibration: raw samples asked for but the dataset keeps none "
+        "(ReadOptions::keep_samples)");
+  }
+  if (!turntable && options.start == FitStart::kClosedForm) {
+    throw std::invalid_argument(
+        "FitCalibration: the closed-form start needs turntable data");
+  }
+  return use_steps;
+}
+
+// The points to fit: the step means with their standard errors (a step of
+// one sample, or with zero spread, gets the pooled within-step variance of
+// one sample divided by its count; no sigmas without a pooled noise), or
+// the raw samples with unit weights.
+void PointsOf(const Dataset& data, bool use_steps, std::vector<Eigen::Vector3d>* points,
+              std::vector<Eigen::Vector3d>* sigma) {
+  if (!use_steps) {
+    points->reserve(data.samples.size());
+    for (const Sample& s : data.samples) points->push_back(s.b);
+    return;
+  }
+  const NoiseEstimate noise = EstimateStepNoise(data);
+  const Eigen::Vector3d pooled = noise.per_channel.cwiseAbs2();
+  const bool have_noise = (pooled.array() > 0.0).all();
+  for (const Step& s : data.steps) {
+    points->push_back(s.mean);
+    if (!have_noise) continue;
+    Eigen::Vector3d se = s.StandardError();
+    const double n = std::max(s.count, 1);
+    for (int j = 0; j < 3; ++j) {
+      if (!(s.count > 1 && se(j) > 0.0)) se(j) = std::sqrt(pooled(j) / n);
+    }
+    sigma->push_back(se);
+  }
+}
+
+// The tests before any start: turntable data need two sweeps, every fit
+// enough points. The failed result, or nothing.
+std::optional<FitResult> CheckDataSize(const Dataset& data, const FitOptions& options,
+                                       const FitResult& r) {
+  if (data.kind == DataKind::kTurntable && data.SweepsPresent().size() < 2) {
+    return Fail(r, FitStatus::kSingleSweep,
+                "the data hold " + std::to_string(data.SweepsPresent().size()) +
+                    " sweep(s): one sweep traces one ellipse in a plane, and "
+                    "the calibration needs sweeps about at least two axes "
+                    "(three for a well-determined fit)");
+  }
+  const int min_points = std::max(options.min_points, 10);
+  if (r.points < min_points) {
+    return Fail(r, FitStatus::kTooFewPoints,
+                internal::TooFewPointsMessage(r.points, min_points));
+  }
+  return std::nullopt;
+}
+
+// The start: the given one, the sine-fit closed form of turntable data
+// (the ellipsoid fit where it fails) or the ellipsoid fit. Sets *start and
+// *used (from options.start), adds warnings; the failed result, or nothing.
+std::optional<FitResult> ChooseStart(const Dataset& data,
+                                     const std::vector<Eigen::Vector3d>& points,
+                                     const FitOptions& options, const FitResult& r,
+                                     Calibration* start, FitStart* used,
+                                     std::vector<std::string>* warnings) {
+  const bool turntable = data.kind == DataKind::kTurntable;
+  if (turntable && data.SweepsPresent().size() == 2) {
+    warnings->push_back(
+        "two sweeps only: two ellipses leave the ellipsoid poorly determined; "
+        "record all three");
+  }
+  if (*used == FitStart::kAuto) *used = turntable ? FitStart::kClosedForm : FitStart::kEllipsoid;
+  if (*used == FitStart::kGiven) {
+    *start = options.initial;
+  } else if (*used == FitStart::kClosedForm) {
+    const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+    if (cf.IsSolutionUsable()) {
+      *start = cf.calibration;
+    } else {
+      warnings->push_back("sine-fit start failed (" + cf.message +
+                          "); starting from the ellipsoid fit");
+      *used = FitStart::kEllipsoid;
+    }
+  }
+  if (*used == FitStart::kEllipsoid) return EllipsoidStart(points, options, r, start);
+  return std::nullopt;
 }
 
 }  // namespace
@@ -613,16 +1015,8 @@ const char* ToString(RobustLoss loss) {
 }
 
 bool RobustLossFromString(const std::string& text, RobustLoss* loss) {
-  if (text == "none") {
-    *loss = RobustLoss::kNone;
-  } else if (text == "huber") {
-    *loss = RobustLoss::kHuber;
-  } else if (text == "cauchy") {
-    *loss = RobustLoss::kCauchy;
-  } else {
-    return false;
-  }
-  return true;
+  return internal::EnumFromString(
+      text, {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}, loss);
 }
 
 const char* ToString(CostFormulation formulation) {
@@ -645,16 +1039,9 @@ const char* ToString(BiasCorrection correction) {
 
 bool BiasCorrectionFromString(const std::string& text,
                               BiasCorrection* correction) {
-  if (text == "none") {
-    *correction = BiasCorrection::kNone;
-  } else if (text == "bootstrap") {
-    *correction = BiasCorrection::kBootstrap;
-  } else if (text == "auto") {
-    *correction = BiasCorrection::kAuto;
-  } else {
-    return false;
-  }
-  return true;
+  return internal::EnumFromString(
+      text, {BiasCorrection::kNone, BiasCorrection::kBootstrap, BiasCorrection::kAuto},
+      correction);
 }
 
 const char* ToString(FitStart start) {
@@ -786,271 +1173,46 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
                                  const std::vector<Eigen::Vector3d>& sigma,
                                  const Calibration& start,
                                  const FitOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
-  if (!sigma.empty() && sigma.size() != points.size()) {
-    throw std::invalid_argument(
-        "FitCalibrationToPoints: sigma must be empty or one per point");
-  }
-  for (const Eigen::Vector3d& b : points) {
-    if (!b.allFinite()) throw std::invalid_argument("FitCalibrationToPoints: non-finite point");
-  }
-  FitResult r;
-  r.gauge = options.gauge;
-  r.field_given = options.field_magnitude > 0.0;
-  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
-  r.points = static_cast<int>(points.size());
+  CheckPointArguments(points, sigma, options);
+  FitResult r = NewResult(options, points.size());
   // Called directly, the start is the caller's.
   r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
   r.loss = options.loss;
   r.calibration = start;
-
-  switch (internal::CheckCoverage(points, options.min_points,
-                                  options.min_coverage_ratio, &r.coverage_ratio,
-                                  &why)) {
-    case internal::CoverageCheck::kTooFewPoints:
-      return Fail(r, FitStatus::kTooFewPoints, why);
-    case internal::CoverageCheck::kCoplanar:
-      return Fail(r, FitStatus::kCoplanar, why);
-    case internal::CoverageCheck::kOk:
-      break;
+  if (std::optional<FitResult> failed = CheckCoverageAndStart(points, start, options, &r)) {
+    return *failed;
   }
-
-  std::optional<Calibration> c0 = ScaledStart(points, start, options.gauge, r.field_magnitude, &why);
-  if (!c0) return Fail(r, FitStatus::kNotPositiveDefinite, why);
-  r.start = *c0;
-  r.calibration = *c0;
-  NormResiduals(points, *c0, r.field_magnitude, &r.residual_rms_start, &r.residual_max_start);
-  if (!(r.residual_rms_start <= options.max_start_residual * r.field_magnitude)) {
-    return Fail(r, FitStatus::kStartFailed, StartResidualMessage(r, options));
+  Solves solves;
+  solves.p = StartProblem(points, sigma, r.start, &r.weighted);
+  if (std::optional<FitResult> failed = SolveAll(points, sigma, options, &solves, &r)) {
+    return *failed;
   }
-
-  Problem p;
-  p.points = points;
-  std::vector<double> sigmas;
-  if (!sigma.empty()) sigmas = NormSigmas(points, sigma, *c0);
-  r.weighted = !sigmas.empty();
-  p.weights.resize(points.size(), 1.0);
-  if (r.weighted) {
-    for (std::size_t i = 0; i < points.size(); ++i) p.weights[i] = 1.0 / sigmas[i];
+  if (std::optional<FitResult> failed = TakeSolution(points, options, &solves, &r)) {
+    return *failed;
   }
-  internal::GaugedParameters(c0->matrix, p.m);
-  for (int j = 0; j < 3; ++j) p.o[j] = c0->offset(j);
-
-  // Every solve of this fit draws on one iteration budget.
-  SolveLog log;
-  std::unique_ptr<ceres::Problem> problem;
-  ceres::Solver::Summary s;
-  auto solve = [&](RobustLoss loss, double loss_scale) {
-    const int limit = std::min(options.max_iterations, options.iteration_budget - log.iterations);
-    s = Solve(p, r.field_magnitude, options.gauge, options, loss, loss_scale, limit, &problem);
-    log.Add(s);
-  };
-  solve(RobustLoss::kNone, 0.0);
-  // Determinacy at the plain solution, before any more work is spent on a
-  // problem whose solution is not unique.
-  if (s.IsSolutionUsable() && Regauge(p, options.gauge)) {
-    const internal::Information info = internal::EvaluateInformation(problem.get(), {p.m, p.o});
-    r.information_ratio = info.ratio;
-    if (info.evaluated && info.ratio < options.min_information_ratio) {
-      log.Fill(s, &r.summary);
-      return Fail(r, FitStatus::kUnobservable, UnobservableMessage(info, options));
-    }
+  if (std::optional<FitResult> failed = TestDeterminacy(options, &solves, &r)) {
+    return *failed;
   }
-  // The weights come from the calibration they are evaluated with: re-weight
-  // at the solution and solve again until they stop changing, so that the
-  // answer does not depend on the start (a fixed point, reached in two or
-  // three rounds: the weights depend only weakly on M).
-  for (int round = 0; r.weighted && round < kMaxReweightRounds &&
-                      log.iterations < options.iteration_budget &&
-                      s.IsSolutionUsable() && Regauge(p, options.gauge);
-       ++round) {
-    const Calibration c{MatrixOf(p, options.gauge),
-                        Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
-    const std::vector<double> next = NormSigmas(points, sigma, c);
-    if (next.empty()) break;
-    double change = 0.0;
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const double w = 1.0 / next[i];
-      change = std::max(change, std::abs(w / p.weights[i] - 1.0));
-      p.weights[i] = w;
-    }
-    if (change < kReweightTolerance) break;
-    solve(RobustLoss::kNone, 0.0);
-  }
-  if (options.loss != RobustLoss::kNone && s.IsSolutionUsable() &&
-      log.iterations < options.iteration_budget && Regauge(p, options.gauge)) {
-    r.loss_scale = LossScale(p, r.field_magnitude, options);
-    solve(options.loss, r.loss_scale);
-  }
-  log.Fill(s, &r.summary);
-
-  if (!Regauge(p, options.gauge)) {
-    return Fail(r, FitStatus::kNotPositiveDefinite,
-                "the fitted matrix is singular or not finite");
-  }
-  r.calibration.matrix = MatrixOf(p, options.gauge);
-  r.calibration.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
-  r.gauge_free = GaugeFree(r.calibration);
-  NormResiduals(points, r.calibration, r.field_magnitude, &r.residual_rms, &r.residual_max);
-  WeightedResiduals(p, r.calibration, options, &r);
-
-  if (!r.summary.converged) {
-    if (log.iterations >= options.iteration_budget) {
-      return Fail(r, FitStatus::kIterationBudget,
-                  "the solver spent its budget of " +
-                      std::to_string(options.iteration_budget) +
-                      " iterations without converging (" + r.summary.termination +
-                      "): the data determine the calibration poorly");
-    }
-    return Fail(r, FitStatus::kNoConvergence,
-                "the solver stopped before converging (" + r.summary.termination +
-                    ")");
-  }
-
-  const internal::Information info = internal::EvaluateInformation(problem.get(), {p.m, p.o});
-  r.information_ratio = info.ratio;
-  if (!info.evaluated || info.ratio < options.min_information_ratio) {
-    return Fail(r, FitStatus::kUnobservable, UnobservableMessage(info, options));
-  }
-  Eigen::MatrixXd cov;
-  if (info.Covariance(options.min_information_ratio, &cov)) {
-    // Unit weights carry no noise level: scale by the residual variance.
-    if (!r.weighted) cov *= r.reduced_chi_square;
-    // The second test of determinacy: standard errors against the natural
-    // scales (M's entries: its RMS row norm; offsets: the field in raw
-    // units, F over that).
-    const double m_scale = r.calibration.matrix.norm() / std::sqrt(3.0);
-    Eigen::VectorXd scale(kParameters);
-    scale.head<6>().setConstant(m_scale);
-    scale.tail<3>().setConstant(r.field_magnitude / m_scale);
-    double worst = 0.0;
-    const std::vector<int> poor =
-        internal::PoorlyDetermined(cov, scale, options.max_relative_std, &worst);
-    if (!poor.empty()) {
-      std::string names;
-      for (int j : poor) names += (names.empty() ? "" : ", ") + ParameterName(j, options.gauge);
-      char buf[160];
-      std::snprintf(buf, sizeof buf, " is up to %.3g times its scale (at most %.3g)", worst,
-                    options.max_relative_std);
-      return Fail(r, FitStatus::kUnobservable,
-                  "the data do not determine every parameter: the standard error of " +
-                      names + buf +
-                      ". Record more directions of the field (all three sweeps, whole "
-                      "turns, or rotations about other axes)");
-    }
-    if (options.compute_covariance) StandardErrors(cov, p, options.gauge, &r);
-  }
-  r.bias_ratio = r.residual_rms * std::sqrt(static_cast<double>(points.size())) / r.field_magnitude;
-  const bool significant = r.bias_ratio > options.bias_ratio_threshold;
-  if (options.bias_correction == BiasCorrection::kBootstrap ||
-      (options.bias_correction == BiasCorrection::kAuto && significant)) {
-    if (BootstrapBiasCorrection(points, sigma, options, &r)) {
-      NormResiduals(points, r.calibration, r.field_magnitude, &r.residual_rms, &r.residual_max);
-    }
-  } else if (significant) {
-    char buf[320];
-    std::snprintf(buf, sizeof buf,
-                  "the noise is high enough for the fit's second-order bias to "
-                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
-                  "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
-                  "correction",
-                  r.bias_ratio, options.bias_ratio_threshold,
-                  2e6 * r.residual_rms * r.residual_rms / (r.field_magnitude * r.field_magnitude));
-    r.warnings.push_back(buf);
-  }
+  CorrectBias(points, sigma, options, &r);
   r.summary.status = FitStatus::kSuccess;
   r.summary.message = "ok";
   return r;
 }
 
 FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
-  const bool turntable = data.kind == DataKind::kTurntable;
-  const bool use_steps =
-      turntable && (options.points == FitPoints::kAuto ||
-                    options.points == FitPoints::kSteps);
-  if (!turntable && options.points == FitPoints::kSteps) {
-    throw std::invalid_argument("FitCalibration: free-rotation data have no steps");
-  }
-  if (turntable && !use_steps && data.samples.empty()) {
-    throw std::invalid_argument(
-        "FitCalibration: raw samples asked for but the dataset keeps none "
-        "(ReadOptions::keep_samples)");
-  }
-  if (!turntable && options.start == FitStart::kClosedForm) {
-    throw std::invalid_argument(
-        "FitCalibration: the closed-form start needs turntable data");
-  }
-
+  const bool use_steps = UsesSteps(data, options);
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> sigma;
-  if (use_steps) {
-    // Step standard errors; a step of one sample (or with zero spread) gets
-    // the pooled within-step variance of one sample, divided by its count.
-    const NoiseEstimate noise = EstimateStepNoise(data);
-    const Eigen::Vector3d pooled = noise.per_channel.cwiseAbs2();
-    const bool have_noise = (pooled.array() > 0.0).all();
-    for (const Step& s : data.steps) {
-      points.push_back(s.mean);
-      if (!have_noise) continue;
-      Eigen::Vector3d se = s.StandardError();
-      const double n = std::max(s.count, 1);
-      for (int j = 0; j < 3; ++j) {
-        if (!(s.count > 1 && se(j) > 0.0)) se(j) = std::sqrt(pooled(j) / n);
-      }
-      sigma.push_back(se);
-    }
-  } else {
-    points.reserve(data.samples.size());
-    for (const Sample& s : data.samples) points.push_back(s.b);
-  }
+  PointsOf(data, use_steps, &points, &sigma);
+  const FitResult r = NewResult(options, points.size());
+  if (std::optional<FitResult> failed = CheckDataSize(data, options, r)) return *failed;
 
-  FitResult r;
-  r.gauge = options.gauge;
-  r.field_given = options.field_magnitude > 0.0;
-  r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
-  r.points = static_cast<int>(points.size());
-  if (turntable && data.SweepsPresent().size() < 2) {
-    return Fail(r, FitStatus::kSingleSweep,
-                "the data hold " + std::to_string(data.SweepsPresent().size()) +
-                    " sweep(s): one sweep traces one ellipse in a plane, and "
-                    "the calibration needs sweeps about at least two axes "
-                    "(three for a well-determined fit)");
-  }
-  const int min_points = std::max(options.min_points, 10);
-  if (r.points < min_points) {
-    return Fail(r, FitStatus::kTooFewPoints,
-                internal::TooFewPointsMessage(r.points, min_points));
-  }
-
-  // The start.
   Calibration start;
   FitStart used = options.start;
   std::vector<std::string> warnings;
-  if (turntable && data.SweepsPresent().size() == 2) {
-    warnings.push_back(
-        "two sweeps only: two ellipses leave the ellipsoid poorly determined; "
-        "record all three");
-  }
-  if (used == FitStart::kAuto) used = turntable ? FitStart::kClosedForm : FitStart::kEllipsoid;
-  if (used == FitStart::kGiven) {
-    start = options.initial;
-  } else if (used == FitStart::kClosedForm) {
-    const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-    if (cf.IsSolutionUsable()) {
-      start = cf.calibration;
-    } else {
-      warnings.push_back("sine-fit start failed (" + cf.message +
-                         "); starting from the ellipsoid fit");
-      used = FitStart::kEllipsoid;
-    }
-  }
-  if (used == FitStart::kEllipsoid) {
-    if (std::optional<FitResult> failed = EllipsoidStart(points, options, r, &start)) {
-      return *failed;
-    }
+  if (std::optional<FitResult> failed =
+          ChooseStart(data, points, options, r, &start, &used, &warnings)) {
+    return *failed;
   }
   FitOptions o = options;
   o.start = used;

@@ -58,6 +58,142 @@ class Choice {
   std::vector<std::string> failures_;
 };
 
+// A failure that is both a warning and a reason in the choice.
+void Failed(const std::string& why, CalibrateResults* r, Choice* choice) {
+  r->warnings.push_back(why);
+  choice->Failed(why);
+}
+
+// The closed forms of turntable data, and the choice among them.
+void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* r,
+                    Choice* choice) {
+  using M = CalibrationMethod;
+  std::vector<std::string>& warnings = r->warnings;
+  if (data.kind != DataKind::kTurntable) {
+    if (m == M::kSineFit || m == M::kLiteral) {
+      Failed("free-rotation data: the closed form needs turntable sweeps", r, choice);
+    }
+    return;
+  }
+  r->literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
+  r->sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+  for (const std::string& w : r->literal->warnings) warnings.push_back("literal: " + w);
+  for (const std::string& w : r->sine_fit->warnings) warnings.push_back("sine_fit: " + w);
+  if (m == M::kLiteral && r->literal->IsSolutionUsable()) {
+    choice->Choose(r->literal->calibration, M::kLiteral,
+                   "method literal: the closed form of eqs 6-11 as written");
+  } else if (r->sine_fit->IsSolutionUsable()) {
+    choice->Choose(r->sine_fit->calibration, M::kSineFit,
+                   m == M::kLiteral
+                       ? "the closed form with sine fits, as the literal one "
+                         "failed: " + r->literal->message
+                       : "the closed form with sine fits of the turntable sweeps");
+  } else {
+    Failed("no closed-form calibration: " + r->sine_fit->message, r, choice);
+  }
+}
+
+// The algebraic ellipsoid fit (methods ellipsoid and all), the calibration
+// with method ellipsoid.
+void RunEllipsoidFit(const Dataset& data, const CalibrateOptions& options,
+                     CalibrateResults* r, Choice* choice) {
+  using M = CalibrationMethod;
+  const M m = options.method;
+  if (m != M::kEllipsoid && m != M::kAll) return;
+  r->ellipsoid = FitEllipsoid(data, MakeEllipsoidFitOptions(options));
+  if (m != M::kEllipsoid) return;
+  if (r->ellipsoid->IsSolutionUsable()) {
+    choice->Choose(r->ellipsoid->calibration, M::kEllipsoid, "method ellipsoid");
+  } else {
+    Failed("ellipsoid fit failed (" + std::string(ToString(r->ellipsoid->status)) +
+               "): " + r->ellipsoid->message,
+           r, choice);
+  }
+}
+
+// The norm fit (methods fit, turntable and all).
+void RunNormFit(const Dataset& data, const CalibrateOptions& options,
+                CalibrateResults* r, Choice* choice) {
+  using M = CalibrationMethod;
+  const M m = options.method;
+  if (m != M::kFit && m != M::kAll && m != M::kTurntable) return;
+  r->fit = FitCalibration(data, MakeFitOptions(options));
+  const FitResult& f = *r->fit;
+  for (const std::string& w : f.warnings) r->warnings.push_back("fit: " + w);
+  if (f.IsSolutionUsable()) {
+    choice->Choose(f.calibration, M::kFit,
+                   m == M::kFit ? "method fit"
+                                : std::string("the norm fit (method ") + ToString(m) +
+                                      "), before the known-angle fit");
+    return;
+  }
+  const std::string why = "fit failed (" + std::string(ToString(f.summary.status)) +
+                          "): " + f.summary.message;
+  r->warnings.push_back(
+      why + (choice->chosen() ? "; the calibration is the " +
+                                    std::string(ToString(choice->chosen()->method)) + " one"
+                              : std::string("; no calibration")));
+  choice->Failed(why);
+}
+
+// The known-angle fit (methods turntable and all; turntable data only).
+void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
+                      CalibrateResults* r, Choice* choice) {
+  using M = CalibrationMethod;
+  const M m = options.method;
+  if (m != M::kTurntable && m != M::kAll) return;
+  if (data.kind != DataKind::kTurntable) {
+    TurntableFitResult t;
+    t.summary.status = TurntableFitStatus::kNotRun;
+    t.summary.message = kNeedsTurntableData;
+    r->turntable = std::move(t);
+    Failed(std::string("turntable: ") + kNeedsTurntableData, r, choice);
+    return;
+  }
+  TurntableFitOptions t;
+  t.field_magnitude = options.field_magnitude;
+  t.reverse_angles = options.reverse_angles;
+  r->turntable = FitTurntable(data, t);
+  const TurntableFitSummary& s = r->turntable->summary;
+  for (const std::string& w : s.warnings) r->warnings.push_back("turntable: " + w);
+  if (s.IsSolutionUsable()) {
+    choice->Choose(r->turntable->calibration, M::kTurntable,
+                   std::string("method ") + ToString(m) + ": the known-angle fit converged");
+  } else {
+    Failed("turntable: " + s.message, r, choice);
+  }
+}
+
+// The diagnostics: the step noise, the nonlinearity under the chosen
+// calibration (of the raw readings without one), the sine fit of each
+// sweep for the figures, the Allan deviation of the static record.
+void ComputeDiagnostics(const Dataset& data, const CalibrateOptions& options,
+                        CalibrateResults* r) {
+  r->noise = EstimateStepNoise(data);
+  if (r->calibration) {
+    r->nonlinearity = AnalyzeNonlinearity(data, r->calibration->calibration);
+    for (const std::string& w : r->nonlinearity->warnings)
+      r->warnings.push_back("nonlinearity: " + w);
+  } else if (data.kind == DataKind::kTurntable) {
+    r->uncalibrated_nonlinearity = AnalyzeNonlinearity(data, Calibration());
+  }
+  if (data.kind == DataKind::kTurntable) {
+    for (Sweep k : data.SweepsPresent()) {
+      const SweepConstants* s = r->sine_fit ? r->sine_fit->Find(k) : nullptr;
+      r->sweep_sine_fits.push_back(s != nullptr ? *s
+                                                : SineFitSweepConstants(k, data.StepsOf(k)));
+    }
+  }
+  const std::vector<Eigen::Vector3d>& y = options.static_record;
+  if (y.size() >= 16 && options.static_rate_hz > 0) {
+    Eigen::MatrixX3d samples(y.size(), 3);
+    for (std::size_t i = 0; i < y.size(); ++i) samples.row(i) = y[i].transpose();
+    AllanOptions allan_options;
+    allan_options.rate_hz = options.static_rate_hz;
+    r->allan = ComputeAllan(samples, allan_options);
+  }
+}
+
 }  // namespace
 
 const char* ToString(CalibrationMethod method) {
@@ -83,132 +219,16 @@ bool CalibrationMethodFromString(const std::string& text,
 
 CalibrateResults Calibrate(const Dataset& data,
                            const CalibrateOptions& options) {
-  using M = CalibrationMethod;
-  const M m = options.method;
   CalibrateResults r;
-  std::vector<std::string>& warnings = r.warnings;
-  warnings = data.warnings;
+  r.warnings = data.warnings;
   Choice choice;
-
-  // The closed forms.
-  if (data.kind == DataKind::kTurntable) {
-    r.literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-    r.sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-    for (const std::string& w : r.literal->warnings) warnings.push_back("literal: " + w);
-    for (const std::string& w : r.sine_fit->warnings) warnings.push_back("sine_fit: " + w);
-    if (m == M::kLiteral && r.literal->IsSolutionUsable()) {
-      choice.Choose(r.literal->calibration, M::kLiteral,
-                    "method literal: the closed form of eqs 6-11 as written");
-    } else if (r.sine_fit->IsSolutionUsable()) {
-      choice.Choose(r.sine_fit->calibration, M::kSineFit,
-                    m == M::kLiteral
-                        ? "the closed form with sine fits, as the literal one "
-                          "failed: " + r.literal->message
-                        : "the closed form with sine fits of the turntable sweeps");
-    } else {
-      const std::string w = "no closed-form calibration: " + r.sine_fit->message;
-      warnings.push_back(w);
-      choice.Failed(w);
-    }
-  } else if (m == M::kSineFit || m == M::kLiteral) {
-    const std::string w = "free-rotation data: the closed form needs turntable sweeps";
-    warnings.push_back(w);
-    choice.Failed(w);
-  }
-
-  // The ellipsoid fit and the norm fit.
-  if (m == M::kEllipsoid || m == M::kAll) {
-    r.ellipsoid = FitEllipsoid(data, MakeEllipsoidFitOptions(options));
-    if (m == M::kEllipsoid) {
-      if (r.ellipsoid->IsSolutionUsable()) {
-        choice.Choose(r.ellipsoid->calibration, M::kEllipsoid, "method ellipsoid");
-      } else {
-        const std::string w = "ellipsoid fit failed (" +
-                              std::string(ToString(r.ellipsoid->status)) +
-                              "): " + r.ellipsoid->message;
-        warnings.push_back(w);
-        choice.Failed(w);
-      }
-    }
-  }
-  if (m == M::kFit || m == M::kAll || m == M::kTurntable) {
-    r.fit = FitCalibration(data, MakeFitOptions(options));
-    const FitResult& f = *r.fit;
-    for (const std::string& w : f.warnings) warnings.push_back("fit: " + w);
-    if (f.IsSolutionUsable()) {
-      choice.Choose(f.calibration, M::kFit,
-                    m == M::kFit ? "method fit"
-                                 : std::string("the norm fit (method ") +
-                                       ToString(m) + "), before the known-angle fit");
-    } else {
-      const std::string why = "fit failed (" +
-                              std::string(ToString(f.summary.status)) +
-                              "): " + f.summary.message;
-      warnings.push_back(
-          why + (choice.chosen() ? "; the calibration is the " +
-                                       std::string(ToString(choice.chosen()->method)) +
-                                       " one"
-                                 : std::string("; no calibration")));
-      choice.Failed(why);
-    }
-  }
-
-  // The known-angle fit.
-  if (m == M::kTurntable || m == M::kAll) {
-    if (data.kind != DataKind::kTurntable) {
-      TurntableFitResult t;
-      t.summary.status = TurntableFitStatus::kNotRun;
-      t.summary.message = kNeedsTurntableData;
-      r.turntable = std::move(t);
-      const std::string w = std::string("turntable: ") + kNeedsTurntableData;
-      warnings.push_back(w);
-      choice.Failed(w);
-    } else {
-      TurntableFitOptions t;
-      t.field_magnitude = options.field_magnitude;
-      t.reverse_angles = options.reverse_angles;
-      r.turntable = FitTurntable(data, t);
-      const TurntableFitSummary& s = r.turntable->summary;
-      for (const std::string& w : s.warnings) warnings.push_back("turntable: " + w);
-      if (s.IsSolutionUsable()) {
-        choice.Choose(r.turntable->calibration, M::kTurntable,
-                      std::string("method ") + ToString(m) +
-                          ": the known-angle fit converged");
-      } else {
-        const std::string w = "turntable: " + s.message;
-        warnings.push_back(w);
-        choice.Failed(w);
-      }
-    }
-  }
+  RunClosedForms(data, options.method, &r, &choice);
+  RunEllipsoidFit(data, options, &r, &choice);
+  RunNormFit(data, options, &r, &choice);
+  RunKnownAngleFit(data, options, &r, &choice);
   r.calibration = choice.chosen();
   if (!r.calibration) r.no_calibration_reason = choice.Reason();
-
-  // The diagnostics.
-  r.noise = EstimateStepNoise(data);
-  if (r.calibration) {
-    r.nonlinearity = AnalyzeNonlinearity(data, r.calibration->calibration);
-    for (const std::string& w : r.nonlinearity->warnings)
-      warnings.push_back("nonlinearity: " + w);
-  } else if (data.kind == DataKind::kTurntable) {
-    r.uncalibrated_nonlinearity = AnalyzeNonlinearity(data, Calibration());
-  }
-  if (data.kind == DataKind::kTurntable) {
-    for (Sweep k : data.SweepsPresent()) {
-      const SweepConstants* s = r.sine_fit ? r.sine_fit->Find(k) : nullptr;
-      r.sweep_sine_fits.push_back(s != nullptr
-                                      ? *s
-                                      : SineFitSweepConstants(k, data.StepsOf(k)));
-    }
-  }
-  const std::vector<Eigen::Vector3d>& y = options.static_record;
-  if (y.size() >= 16 && options.static_rate_hz > 0) {
-    Eigen::MatrixX3d samples(y.size(), 3);
-    for (std::size_t i = 0; i < y.size(); ++i) samples.row(i) = y[i].transpose();
-    AllanOptions allan_options;
-    allan_options.rate_hz = options.static_rate_hz;
-    r.allan = ComputeAllan(samples, allan_options);
-  }
+  ComputeDiagnostics(data, options, &r);
   return r;
 }
 
