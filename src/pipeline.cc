@@ -2,6 +2,7 @@
 #include "magcal/pipeline.h"
 
 #include <algorithm>
+#include <cmath>
 #include <thread>
 #include <utility>
 
@@ -194,6 +195,44 @@ void ComputeDiagnostics(const Dataset& data, const CalibrateOptions& options,
   }
 }
 
+// The calibration to map free-rotation samples to directions with: the
+// chosen one, else the norm fit's start (the ellipsoid fit: a failed fit's
+// own end point can be far off) or the ellipsoid fit's estimate where it is
+// finite and not singular.
+std::optional<Calibration> DirectionMap(const CalibrateResults& r) {
+  if (r.calibration) return r.calibration->calibration;
+  for (const Calibration* c : {r.fit ? &r.fit->start : nullptr,
+                               r.ellipsoid ? &r.ellipsoid->calibration : nullptr}) {
+    if (c != nullptr && c->matrix.allFinite() && c->offset.allFinite() &&
+        std::abs(c->matrix.determinant()) > 0.0) {
+      return *c;
+    }
+  }
+  return std::nullopt;
+}
+
+// Free-rotation data: where on the sphere the samples lie and what to add
+// (a warning, and part of the reason when there is no calibration), and
+// whether the recording mixes static positions with motion.
+void CheckFreeRotation(const Dataset& data, CalibrateResults* r) {
+  if (data.kind != DataKind::kFreeRotation || data.samples.empty()) return;
+  std::vector<Eigen::Vector3d> samples;
+  samples.reserve(data.samples.size());
+  for (const Sample& s : data.samples) samples.push_back(s.b);
+  if (const std::optional<Calibration> map = DirectionMap(*r)) {
+    r->coverage = AnalyzeSphereCoverage(samples, *map);
+    const std::string hints = r->coverage->Summary();
+    if (!hints.empty()) {
+      r->warnings.push_back("coverage: " + hints);
+      if (!r->calibration) r->no_calibration_reason += "; coverage: " + hints;
+    }
+  }
+  if (r->calibration) {
+    r->recording = AnalyzeRecording(samples, r->calibration->calibration);
+    if (r->recording->mixed) r->warnings.push_back("recording: " + r->recording->message);
+  }
+}
+
 }  // namespace
 
 const char* ToString(CalibrationMethod method) {
@@ -229,6 +268,7 @@ CalibrateResults Calibrate(const Dataset& data,
   r.calibration = choice.chosen();
   if (!r.calibration) r.no_calibration_reason = choice.Reason();
   ComputeDiagnostics(data, options, &r);
+  CheckFreeRotation(data, &r);
   return r;
 }
 

@@ -19,6 +19,8 @@
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/fit.h"
 #include "magcal/nonlinearity.h"
+#include "magcal/recording.h"
+#include "magcal/sphere_coverage.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"
 
@@ -94,6 +96,13 @@ struct CalibrateResults {
   NoiseEstimate noise;
   // The Allan deviation of options.static_record, when given.
   std::optional<AllanResult> allan;
+
+  // Free-rotation data: the coverage of the sphere of field directions and
+  // its hints (under the chosen calibration, else the norm fit's or the
+  // ellipsoid fit's estimate; absent when there is none), and the test for
+  // a mixed recording (under the chosen calibration).
+  std::optional<SphereCoverage> coverage;
+  std::optional<RecordingStructure> recording;
 
   // What the report's figures of turntable data draw: the sine fit of each
   // present sweep (x, y, z order; also where the closed form failed), and,

@@ -206,6 +206,37 @@ nlohmann::json NonlinearityJson(const NonlinearityResult& r) {
   return j;
 }
 
+nlohmann::json CoverageJson(const SphereCoverage& c) {
+  static const char* const kAxes[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+  nlohmann::json axes = nlohmann::json::object();
+  for (int a = 0; a < 6; ++a) axes[kAxes[a]] = c.axis_fraction[a];
+  nlohmann::json hints = nlohmann::json::array();
+  for (const std::string& h : c.hints) hints.push_back(h);
+  return {{"samples", c.samples},
+          {"cell_fraction", c.cell_fraction},
+          {"mean_resultant", c.mean_resultant},
+          {"mean_direction", ToJson(c.mean_direction)},
+          {"axis_fraction", axes},
+          {"plane_spread", c.plane_spread},
+          {"plane_normal", ToJson(c.plane_normal)},
+          {"hints", hints}};
+}
+
+nlohmann::json RecordingJson(const RecordingStructure& r) {
+  if (!r.analyzed) return nullptr;
+  return {{"samples", r.samples},
+          {"sample_noise", ToJson(r.sample_noise)},
+          {"rest_fraction", r.rest_fraction},
+          {"moving_fraction", r.moving_fraction},
+          {"static_positions", r.positions.size()},
+          {"distinct_positions", r.distinct_positions},
+          {"residual_rms_rest", Number(r.residual_rms_rest)},
+          {"residual_rms_moving", Number(r.residual_rms_moving)},
+          {"residual_ratio", Number(r.residual_ratio)},
+          {"mixed", r.mixed},
+          {"message", r.mixed ? nlohmann::json(r.message) : nlohmann::json(nullptr)}};
+}
+
 nlohmann::json ToJson(const CalibrateResults& r) {
   nlohmann::json j;
   if (r.literal) j["closed_form"]["literal"] = ClosedFormJson(*r.literal);
@@ -232,6 +263,8 @@ nlohmann::json ToJson(const CalibrateResults& r) {
   } else {
     j["nonlinearity"] = nullptr;
   }
+  if (r.coverage && r.coverage->analyzed) j["coverage"] = CoverageJson(*r.coverage);
+  if (r.recording) j["recording"] = RecordingJson(*r.recording);
   nlohmann::json warnings = nlohmann::json::array();
   for (const std::string& w : r.warnings) warnings.push_back(w);
   j["warnings"] = warnings;

@@ -252,6 +252,23 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     out << "NO CALIBRATION: the data do not determine one.\n  "
         << r.no_calibration_reason << "\n";
   }
+  if (r.coverage && r.coverage->analyzed) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "Coverage of the sphere of field directions: %.0f %% of 128 equal-area "
+                  "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
+                  100.0 * r.coverage->cell_fraction, r.coverage->mean_resultant);
+    out << "\n" << buf;
+  }
+  if (r.recording && r.recording->analyzed) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "Recording: %.0f %% at rest, %d distinct static positions, norm residual "
+                  "moving / at rest %.2f%s\n",
+                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions,
+                  r.recording->residual_ratio, r.recording->mixed ? " (mixed: see warnings)" : "");
+    out << buf;
+  }
   if (r.noise.valid()) {
     char buf[160];
     std::snprintf(buf, sizeof buf,
