@@ -1,3 +1,4 @@
+// The known-angle turntable fit (magcal/turntable_fit.h), model (1).
 #include "magcal/turntable_fit.h"
 
 #include <ceres/ceres.h>
@@ -11,9 +12,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "internal/enum_string.h"
 #include "internal/gauge_free.h"
@@ -131,41 +136,170 @@ struct FitOnce {
   int parameter_count = 0;
 };
 
-FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
-            const TurntableFitOptions& options, bool covariance) {
-  FitOnce f;
-  std::vector<SweepConstants> constants;
-  for (const SweepData& d : sweeps) constants.push_back(d.constants);
-  f.start = ComputeTurntableStart(constants, magnitude);
-  if (!f.start.IsSolutionUsable()) return f;
+// --- The steps of the closed-form start (ComputeTurntableStart) --------------
 
-  Parameters& p = f.p;
-  p.SetW(f.start.w);
-  for (int j = 0; j < 3; ++j) p.o[j] = f.start.offset(j);
-  p.elevation = f.start.elevation_rad;
-  for (const SweepData& d : sweeps) {
-    p.zero[SweepIndex(d.sweep)] = f.start.zero_rad(SweepIndex(d.sweep));
+// The sweeps present: their sine-fit constants by axis, their axes in order,
+// and each axis's slot i among the unknowns (cos psi_k, sin psi_k) at 2 i.
+struct StartSweeps {
+  std::array<const SweepConstants*, 3> by_axis = {nullptr, nullptr, nullptr};
+  std::vector<int> present;
+  std::array<int, 3> slot = {-1, -1, -1};
+};
+
+StartSweeps IndexSweeps(const std::vector<SweepConstants>& sweeps) {
+  StartSweeps s;
+  for (const SweepConstants& c : sweeps) {
+    if (c.sweep == Sweep::kNone) continue;
+    s.by_axis[SweepIndex(c.sweep)] = &c;
   }
+  for (int k = 0; k < 3; ++k) {
+    if (s.by_axis[k]) s.present.push_back(k);
+  }
+  for (int i = 0; i < static_cast<int>(s.present.size()); ++i) {
+    s.slot[s.present[i]] = i;
+  }
+  return s;
+}
 
-  const double floor = NoiseFloor(sweeps);
-  ceres::Problem problem;
+// Column j of f_p W from sweep k (constants s), as a 3 x 2 map of
+// (cos psi_k, sin psi_k): f_p W_p = u c - v s, f_p W_q = -u s - v c.
+Eigen::Matrix<double, 3, 2> ColumnMap(const SweepConstants& s, int k, int j) {
+  Eigen::Matrix<double, 3, 2> a;
+  if (j == (k + 1) % 3) {
+    a.col(0) = s.cos_coefficient;
+    a.col(1) = -s.sin_coefficient;
+  } else {
+    a.col(0) = -s.sin_coefficient;
+    a.col(1) = -s.cos_coefficient;
+  }
+  return a;
+}
+
+// The homogeneous phase system (header): the two copies of each column of
+// f_p W seen in two sweeps, equated; 3 rows per such column.
+Eigen::MatrixXd PhaseSystem(const StartSweeps& s) {
+  const int n = static_cast<int>(s.present.size());
+  std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> rows;
+  for (int j = 0; j < 3; ++j) {
+    const int k1 = (j + 2) % 3, k2 = (j + 1) % 3;  // j = p of k1, q of k2
+    if (s.slot[k1] < 0 || s.slot[k2] < 0) continue;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> block =
+        Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, 2 * n);
+    block.middleCols<2>(2 * s.slot[k1]) = ColumnMap(*s.by_axis[k1], k1, j);
+    block.middleCols<2>(2 * s.slot[k2]) = -ColumnMap(*s.by_axis[k2], k2, j);
+    rows.push_back(block);
+  }
+  Eigen::MatrixXd a(3 * rows.size(), 2 * n);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    a.middleRows<3>(3 * i) = rows[i];
+  return a;
+}
+
+// (cos psi_k, sin psi_k) of every sweep: the smallest right singular vector
+// of the phase system `a`, each pair scaled to unit length; r's
+// phase_residual. False, with r's status and message, when nothing turns or
+// a sweep's phase is undetermined.
+bool SolvePhases(const StartSweeps& s, const Eigen::MatrixXd& a,
+                 TurntableStart* r, Eigen::VectorXd* x) {
+  const int n = static_cast<int>(s.present.size());
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  if (!(sv(0) > 0.0)) {
+    r->status = TurntableFitStatus::kStartFailed;
+    r->message = "the sweeps' sine coefficients are all zero: nothing turns";
+    return false;
+  }
+  r->phase_residual = a.rows() >= a.cols() ? sv(sv.size() - 1) / sv(0) : 0.0;
+  *x = svd.matrixV().col(2 * n - 1);
+  for (int i = 0; i < n; ++i) {
+    const double norm = x->segment<2>(2 * i).norm();
+    if (!(norm > 1e-3 / std::sqrt(static_cast<double>(n)))) {
+      r->status = TurntableFitStatus::kStartFailed;
+      r->message = std::string("the phase of sweep ") + "xyz"[s.present[i]] +
+                   " is undetermined (the field along the turntable axis?)";
+      return false;
+    }
+    x->segment<2>(2 * i) /= norm;
+  }
+  return true;
+}
+
+// f_p W, each column averaged over the sweeps in which it turns.
+Eigen::Matrix3d ScaledW(const StartSweeps& s, const Eigen::VectorXd& x) {
+  Eigen::Matrix3d wp = Eigen::Matrix3d::Zero();
+  for (int j = 0; j < 3; ++j) {
+    int count = 0;
+    for (int k : s.present) {
+      if (k == j) continue;
+      wp.col(j) += ColumnMap(*s.by_axis[k], k, j) * x.segment<2>(2 * s.slot[k]);
+      ++count;
+    }
+    wp.col(j) /= count;
+  }
+  return wp;
+}
+
+// The split into axial and perpendicular field (header): c_k = o + t
+// (f_p W)_k, t = f_a / f_p = tan e, by linear least squares in (o, t); then
+// r's offset, elevation and W = (f_p W) / f_p.
+void SplitTheField(const StartSweeps& s, const Eigen::Matrix3d& wp,
+                   TurntableStart* r) {
+  const int n = static_cast<int>(s.present.size());
+  Eigen::MatrixXd g(3 * n, 4);
+  Eigen::VectorXd c(3 * n);
+  for (int i = 0; i < n; ++i) {
+    const int k = s.present[i];
+    g.block<3, 3>(3 * i, 0).setIdentity();
+    g.block<3, 1>(3 * i, 3) = wp.col(k);
+    c.segment<3>(3 * i) = s.by_axis[k]->offset;
+  }
+  const Eigen::Vector4d ot = g.colPivHouseholderQr().solve(c);
+  r->offset = ot.head<3>();
+  r->elevation_rad = std::atan(ot(3));
+  const double f_p = r->field_magnitude * std::cos(r->elevation_rad);
+  r->w = wp / f_p;
+}
+
+// --- The steps of one fit of model (1) ---------------------------------------
+
+// The parameters at the closed-form start: W, o, e and each present sweep's
+// angle zero (the drifts start at zero).
+void SetStartParameters(const TurntableStart& start,
+                        const std::vector<SweepData>& sweeps, Parameters* p) {
+  p->SetW(start.w);
+  for (int j = 0; j < 3; ++j) p->o[j] = start.offset(j);
+  p->elevation = start.elevation_rad;
+  for (const SweepData& d : sweeps) {
+    p->zero[SweepIndex(d.sweep)] = start.zero_rad(SweepIndex(d.sweep));
+  }
+}
+
+// The weighted least-squares problem of model (1): one block of three
+// residuals per step (internal/turntable_cost.h), the drifts held constant
+// unless fitted. Returns the number of residuals.
+int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
+                     double floor, bool fit_drift, Parameters* p,
+                     ceres::Problem* problem) {
+  int residual_count = 0;
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
     for (const Step& s : d.steps) {
-      problem.AddResidualBlock(
+      problem->AddResidualBlock(
           internal::TurntableStepCost::Create(
               k, s.angle_deg * kDegToRad, (s.angle_deg - d.mid_deg) / 360.0,
               s.mean, StepSigma(s, d, floor), magnitude),
-          nullptr, p.w.data(), p.o.data(), &p.elevation, &p.zero[k],
-          p.drift[k].data());
-      f.residual_count += 3;
+          nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
+          p->drift[k].data());
+      residual_count += 3;
     }
-    if (!options.fit_drift)
-      problem.SetParameterBlockConstant(p.drift[k].data());
+    if (!fit_drift) problem->SetParameterBlockConstant(p->drift[k].data());
   }
-  const int n_sweeps = static_cast<int>(sweeps.size());
-  f.parameter_count = 13 + n_sweeps * (options.fit_drift ? 4 : 1);
+  return residual_count;
+}
 
+// Ceres's dense Levenberg-Marquardt with the options' stopping rules.
+void Solve(const TurntableFitOptions& options, ceres::Problem* problem,
+           ceres::Solver::Summary* summary) {
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
@@ -174,26 +308,29 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   solver.parameter_tolerance = options.parameter_tolerance;
   solver.num_threads = 1;
   solver.logging_type = ceres::SILENT;
-  ceres::Solve(solver, &problem, &f.ceres);
-  f.solved = f.ceres.IsSolutionUsable() &&
-             f.ceres.termination_type != ceres::NO_CONVERGENCE;
-  f.cost = f.ceres.final_cost;
+  ceres::Solve(solver, problem, summary);
+}
 
-  // The branch and ranges of the gauge (header): trace(W) > 0,
-  // e in [-90, 90] deg, zeros in (-180, 180] deg.
-  if (p.W().trace() < 0.0) {
-    p.SetW(-p.W());
-    p.elevation = -p.elevation;
-    for (double& z : p.zero) z += kPi;
+// The branch and ranges of the gauge (header): trace(W) > 0,
+// e in [-90, 90] deg, zeros in (-180, 180] deg.
+void PutInGauge(Parameters* p) {
+  if (p->W().trace() < 0.0) {
+    p->SetW(-p->W());
+    p->elevation = -p->elevation;
+    for (double& z : p->zero) z += kPi;
   }
-  p.elevation = WrapPi(p.elevation);
-  if (std::cos(p.elevation) < 0.0) {  // f_p < 0: the same field, turned 180
-    p.elevation = WrapPi(kPi - p.elevation);
-    for (double& z : p.zero) z += kPi;
+  p->elevation = WrapPi(p->elevation);
+  if (std::cos(p->elevation) < 0.0) {  // f_p < 0: the same field, turned 180
+    p->elevation = WrapPi(kPi - p->elevation);
+    for (double& z : p->zero) z += kPi;
   }
-  for (double& z : p.zero) z = WrapPi(z);
+  for (double& z : p->zero) z = WrapPi(z);
+}
 
-  // Unweighted residuals per sweep, against the sweep's step noise.
+// The unweighted residual RMS per sweep against the sweep's step noise.
+void SweepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
+                    double floor, FitOnce* f) {
+  const Parameters& p = f->p;
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
     double sum = 0.0;
@@ -204,47 +341,91 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
           (s.angle_deg - d.mid_deg) / 360.0);
       sum += (b - s.mean).squaredNorm();
     }
-    f.residual_rms(k) =
+    f->residual_rms(k) =
         std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
-    f.step_noise(k) = StepNoise(d, floor);
-    f.ratio(k) = f.residual_rms(k) / f.step_noise(k);
+    f->step_noise(k) = StepNoise(d, floor);
+    f->ratio(k) = f->residual_rms(k) / f->step_noise(k);
   }
+}
 
-  if (covariance && f.solved) {
-    // The information over every free parameter (W, o, e first: the
-    // covariance's 13 x 13 block is theirs, the others marginalized).
-    std::vector<double*> blocks = {p.w.data(), p.o.data(), &p.elevation};
-    f.parameter_names = {"W(0,0)", "W(0,1)", "W(0,2)", "W(1,0)", "W(1,1)",
-                         "W(1,2)", "W(2,0)", "W(2,1)", "W(2,2)", "x offset",
-                         "y offset", "z offset", "field elevation"};
+// The parameter blocks of the information, W, o, e first (the covariance's
+// 13 x 13 block is theirs), then the zeros and the drifts; their names in
+// *names, one per column.
+std::vector<double*> InformationBlocks(const std::vector<SweepData>& sweeps,
+                                       bool fit_drift, Parameters* p,
+                                       std::vector<std::string>* names) {
+  std::vector<double*> blocks = {p->w.data(), p->o.data(), &p->elevation};
+  *names = {"W(0,0)",   "W(0,1)",   "W(0,2)",         "W(1,0)", "W(1,1)",
+            "W(1,2)",   "W(2,0)",   "W(2,1)",         "W(2,2)", "x offset",
+            "y offset", "z offset", "field elevation"};
+  for (const SweepData& d : sweeps) {
+    const int k = SweepIndex(d.sweep);
+    blocks.push_back(&p->zero[k]);
+    names->push_back(std::string("angle zero of sweep ") + ToString(d.sweep));
+  }
+  if (fit_drift) {
     for (const SweepData& d : sweeps) {
-      const int k = SweepIndex(d.sweep);
-      blocks.push_back(&p.zero[k]);
-      f.parameter_names.push_back(std::string("angle zero of sweep ") + ToString(d.sweep));
-    }
-    if (options.fit_drift) {
-      for (const SweepData& d : sweeps) {
-        blocks.push_back(p.drift[SweepIndex(d.sweep)].data());
-        for (const char* c : {"x", "y", "z"}) {
-          f.parameter_names.push_back(std::string("drift of ") + c + " in sweep " +
-                                      ToString(d.sweep));
-        }
+      blocks.push_back(p->drift[SweepIndex(d.sweep)].data());
+      for (const char* c : {"x", "y", "z"}) {
+        names->push_back(std::string("drift of ") + c + " in sweep " +
+                         ToString(d.sweep));
       }
     }
-    f.information = internal::EvaluateInformation(&problem, blocks);
-    Eigen::MatrixXd c;
-    if (f.information.Covariance(options.min_information_ratio, &c)) {
-      f.covariance = c.topLeftCorner<13, 13>();
-      // The natural scales, in the order of `blocks`.
-      const double w_scale = p.W().norm() / std::sqrt(3.0);
-      Eigen::VectorXd scale = Eigen::VectorXd::Ones(c.rows());
-      scale.head<9>().setConstant(w_scale);
-      scale.segment<3>(9).setConstant(w_scale * magnitude);
-      if (options.fit_drift) scale.tail(3 * sweeps.size()).setConstant(w_scale * magnitude);
-      f.poorly_determined = internal::PoorlyDetermined(c, scale, options.max_relative_std,
-                                                       &f.worst_relative_std);
-      f.covariance_ok = f.poorly_determined.empty();
-    }
+  }
+  return blocks;
+}
+
+// The determinacy tests (TurntableFitOptions::min_information_ratio and
+// max_relative_std) on the information over every free parameter, and
+// Cov(W, o, e) with the others marginalized when both pass.
+void EvaluateDeterminacy(const std::vector<SweepData>& sweeps, double magnitude,
+                         const TurntableFitOptions& options,
+                         ceres::Problem* problem, FitOnce* f) {
+  Parameters& p = f->p;
+  const std::vector<double*> blocks =
+      InformationBlocks(sweeps, options.fit_drift, &p, &f->parameter_names);
+  f->information = internal::EvaluateInformation(problem, blocks);
+  Eigen::MatrixXd c;
+  if (!f->information.Covariance(options.min_information_ratio, &c)) return;
+  f->covariance = c.topLeftCorner<13, 13>();
+  // The natural scales, in the order of `blocks`.
+  const double w_scale = p.W().norm() / std::sqrt(3.0);
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(c.rows());
+  scale.head<9>().setConstant(w_scale);
+  scale.segment<3>(9).setConstant(w_scale * magnitude);
+  if (options.fit_drift)
+    scale.tail(3 * sweeps.size()).setConstant(w_scale * magnitude);
+  f->poorly_determined = internal::PoorlyDetermined(
+      c, scale, options.max_relative_std, &f->worst_relative_std);
+  f->covariance_ok = f->poorly_determined.empty();
+}
+
+// One fit of model (1) from the closed-form start, with the sweeps'
+// directions as given; the information and covariance when `covariance`.
+FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
+            const TurntableFitOptions& options, bool covariance) {
+  FitOnce f;
+  std::vector<SweepConstants> constants;
+  for (const SweepData& d : sweeps) constants.push_back(d.constants);
+  f.start = ComputeTurntableStart(constants, magnitude);
+  if (!f.start.IsSolutionUsable()) return f;
+  SetStartParameters(f.start, sweeps, &f.p);
+
+  const double floor = NoiseFloor(sweeps);
+  ceres::Problem problem;
+  f.residual_count = AddStepResiduals(sweeps, magnitude, floor,
+                                      options.fit_drift, &f.p, &problem);
+  const int n_sweeps = static_cast<int>(sweeps.size());
+  f.parameter_count = 13 + n_sweeps * (options.fit_drift ? 4 : 1);
+
+  Solve(options, &problem, &f.ceres);
+  f.solved = f.ceres.IsSolutionUsable() &&
+             f.ceres.termination_type != ceres::NO_CONVERGENCE;
+  f.cost = f.ceres.final_cost;
+  PutInGauge(&f.p);
+  SweepResiduals(sweeps, magnitude, floor, &f);
+  if (covariance && f.solved) {
+    EvaluateDeterminacy(sweeps, magnitude, options, &problem, &f);
   }
   return f;
 }
@@ -363,26 +544,304 @@ double ResidualGiven(const SweepData& d, const Parameters& p,
   return std::sqrt(sum / (3.0 * static_cast<double>(d.steps.size())));
 }
 
+// --- The steps of FitTurntable
+// ------------------------------------------------
+
+// The data's sweeps as the fit sees them. False, with the status in *sum,
+// when a sweep has fewer than 3 steps or fewer than two sweeps are present.
+bool CollectSweeps(const Dataset& data, const TurntableFitOptions& options,
+                   std::vector<SweepData>* sweeps, TurntableFitSummary* sum) {
+  for (Sweep k : data.SweepsPresent()) {
+    std::vector<Step> steps = data.StepsOf(k);
+    if (steps.size() < 3) {
+      sum->status = TurntableFitStatus::kTooFewSweeps;
+      sum->message = std::string("sweep ") + ToString(k) + " has " +
+                     std::to_string(steps.size()) +
+                     " steps; at least 3 are needed";
+      return false;
+    }
+    sweeps->push_back(
+        MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
+  }
+  if (sweeps->size() < 2) {
+    sum->status = TurntableFitStatus::kTooFewSweeps;
+    sum->message =
+        "the known-angle fit needs sweeps about two or three distinct axes";
+    return false;
+  }
+  return true;
+}
+
+// Ceres's counts and costs, and the reduced chi-square.
+void SummarizeSolve(const FitOnce& f, TurntableFitSummary* sum) {
+  sum->ceres_report = f.ceres.BriefReport();
+  sum->iterations = static_cast<int>(f.ceres.iterations.size()) - 1;
+  sum->initial_cost = f.ceres.initial_cost;
+  sum->final_cost = f.ceres.final_cost;
+  sum->residual_count = f.residual_count;
+  sum->parameter_count = f.parameter_count;
+  const int dof = f.residual_count - f.parameter_count;
+  sum->reduced_chi_square = dof > 0 ? 2.0 * f.cost / dof : std::nan("");
+}
+
+// The estimates: W, o, M = W^-1, the gauge-free parameters, e, the zeros
+// and drifts, the residuals and, for det W > 0, the misalignment.
+void FillEstimates(const FitOnce& f, const std::vector<SweepData>& sweeps,
+                   TurntableFitResult* r) {
+  const Parameters& p = f.p;
+  r->sensor_matrix = p.W();
+  r->offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
+  r->calibration.offset = r->offset;
+  const double det = r->sensor_matrix.determinant();
+  if (det != 0.0) r->calibration.matrix = r->sensor_matrix.inverse();
+  r->gauge_free = GaugeFreeFromSensor(r->sensor_matrix, r->offset);
+  r->field_elevation_deg = p.elevation * kRadToDeg;
+  for (const SweepData& d : sweeps) {
+    const int k = SweepIndex(d.sweep);
+    r->angle_zero_deg(k) = p.zero[k] * kRadToDeg;
+    r->drift_per_turn.col(k) =
+        Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
+  }
+  r->residual_rms = f.residual_rms;
+  r->step_noise = f.step_noise;
+  r->residual_ratio = f.ratio;
+  if (det > 0.0) {
+    r->misalignment_rotation =
+        MisalignmentRotation(r->calibration.matrix, &r->upper_triangular);
+    r->misalignment_deg = RotationVectorDeg(r->misalignment_rotation);
+  } else {
+    r->misalignment_deg.setConstant(std::nan(""));
+    r->summary.warnings.push_back(
+        "det W <= 0: the fitted sensor axes are left-handed (a channel's "
+        "sign reversed; with only two sweeps, reversed angles look the "
+        "same); no misalignment rotation");
+  }
+}
+
+// True when a determinacy test failed (TurntableFitOptions::
+// min_information_ratio, max_relative_std).
+bool IsUnobservable(const FitOnce& f, const TurntableFitOptions& options) {
+  return f.information.evaluated &&
+         (f.information.ratio < options.min_information_ratio ||
+          !f.poorly_determined.empty());
+}
+
+// The delta method on W (row-major, the covariance's order, with covariance
+// cw): the covariance of the sensitivities and, for det W > 0, of the
+// misalignment's rotation vector in degrees (zero rows otherwise).
+Eigen::Matrix<double, 6, 6> DerivedCovariance(
+    const Eigen::Matrix3d& sensor_matrix, double det,
+    const Eigen::Matrix<double, 9, 9>& cw) {
+  Eigen::Matrix<double, 9, 1> w_row_major;
+  for (int i = 0; i < 9; ++i) w_row_major(i) = sensor_matrix(i / 3, i % 3);
+  const Eigen::MatrixXd jac = internal::DeltaJacobian(
+      [det](const internal::DeltaVector& x) -> internal::DeltaVector {
+        using internal::DeltaScalar;
+        const Eigen::Matrix<DeltaScalar, 3, 3> w = internal::RowMajorMatrix(x);
+        Eigen::Matrix<DeltaScalar, 3, 1> o;
+        for (int j = 0; j < 3; ++j)
+          o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
+        internal::DeltaVector out(6);
+        out.head<3>() = internal::GaugeFreeOf<DeltaScalar>(w, o, false)
+                            .segment<3>(kSensitivityIndex);
+        if (det > 0.0) {
+          out.tail<3>() = internal::RotationVectorOf<DeltaScalar>(
+                              internal::MisalignmentOf<DeltaScalar>(w)) *
+                          DeltaScalar(kRadToDeg);
+        } else {
+          for (int j = 3; j < 6; ++j)
+            out(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
+        }
+        return out;
+      },
+      w_row_major);
+  return jac * cw * jac.transpose();
+}
+
+// Standard errors: Cov(W, o, e) from the information, the delta method for
+// the sensitivities and the misalignment; a warning when the information
+// of a determined fit could not be inverted.
+void FillStandardErrors(const FitOnce& f, const TurntableFitOptions& options,
+                        bool unobservable, TurntableFitResult* r) {
+  TurntableFitSummary& sum = r->summary;
+  sum.covariance_ok = f.covariance_ok;
+  sum.information_ratio = f.information.ratio;
+  if (options.compute_covariance && !f.covariance_ok && f.solved &&
+      !unobservable) {
+    sum.warnings.push_back(
+        "the information matrix could not be inverted: no standard errors");
+  }
+  if (!f.covariance_ok) return;
+  const Eigen::Matrix<double, 13, 13>& c = f.covariance;
+  for (int j = 0; j < 3; ++j) r->offset_std(j) = std::sqrt(c(9 + j, 9 + j));
+  for (int i = 0; i < 9; ++i) {
+    r->sensor_matrix_std(i / 3, i % 3) = std::sqrt(c(i, i));
+  }
+  r->field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
+  const double det = r->sensor_matrix.determinant();
+  const Eigen::Matrix<double, 6, 6> cd =
+      DerivedCovariance(r->sensor_matrix, det, c.topLeftCorner<9, 9>());
+  r->sensitivity_std = cd.diagonal().head<3>().cwiseSqrt();
+  if (det > 0.0) r->misalignment_std_deg = cd.diagonal().tail<3>().cwiseSqrt();
+}
+
+// With three sweeps of which some fit badly: the message naming the one
+// sweep without which the other two fit together with the sensor axes along
+// the fixture axes (a least-squares fit spreads one bad sweep's misfit over
+// all three; two sweeps suffice), or "" when no single sweep is to blame.
+// `all_three` describes the residuals of the fit to all three.
+std::string OddSweepOut(const std::vector<SweepData>& sweeps, const FitOnce& f,
+                        double magnitude, const TurntableFitOptions& options,
+                        const std::string& all_three) {
+  int culprit = -1, good = 0;
+  FitOnce pair_fit;
+  for (std::size_t out = 0; out < 3; ++out) {
+    std::vector<SweepData> two;
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (i != out) two.push_back(sweeps[i]);
+    }
+    FitOnce g = Fit(two, magnitude, options, false);
+    if (g.start.IsSolutionUsable() && g.solved &&
+        BadSweeps(g, options.max_residual_ratio).empty() &&
+        AxesAlongFixture(g.p.W())) {
+      ++good;
+      culprit = static_cast<int>(out);
+      pair_fit = std::move(g);
+    }
+  }
+  if (good != 1) return "";
+  const SweepData& d = sweeps[culprit];
+  const int k = SweepIndex(d.sweep);
+  const double ratio =
+      ResidualGiven(d, pair_fit.p, magnitude) / f.step_noise(k);
+  std::vector<Sweep> others;
+  for (const SweepData& e : sweeps) {
+    if (e.sweep != d.sweep) others.push_back(e.sweep);
+  }
+  return std::string("sweep ") + ToString(d.sweep) + " residual RMS " +
+         Fmt("%.3g", ratio) +
+         "x the step noise under the model "
+         "fitted to sweeps " +
+         SweepList(others) +
+         ", which fit together: wrong mount or reversed angles? "
+         "(All three together: " +
+         all_three + ".)";
+}
+
+// The message of kLargeResiduals for the sweeps `bad`: each one's residual
+// against its step noise, or the one sweep to blame (OddSweepOut).
+std::string LargeResidualMessage(const std::vector<SweepData>& sweeps,
+                                 const FitOnce& f,
+                                 const std::vector<Sweep>& bad,
+                                 double magnitude,
+                                 const TurntableFitOptions& options) {
+  std::string s;
+  for (Sweep k : bad) {
+    if (!s.empty()) s += "; ";
+    s += std::string("sweep ") + ToString(k) + " residual RMS " +
+         Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
+  }
+  std::string message = s + ": wrong mount or reversed angles?";
+  if (!f.solved) message += " (Ceres: " + f.ceres.message + ")";
+  if (sweeps.size() == 3) {
+    const std::string odd = OddSweepOut(sweeps, f, magnitude, options, s);
+    if (!odd.empty()) message = odd;
+  }
+  return message;
+}
+
+// The warnings of a successful fit whose W does not have the sensor axes
+// along the fixture axes: negative diagonal entries (reversed sweeps), or
+// no diagonal dominance.
+void WarnAboutTheAxes(const Eigen::Matrix3d& w, TurntableFitSummary* sum) {
+  const std::vector<Sweep> pairs = ReversalsFromSigns(w, false);
+  if (!pairs.empty()) {
+    sum->warnings.push_back(
+        "W has negative diagonal entries: the data fit equally well with "
+        "the angles of sweeps " +
+        SweepList(pairs) +
+        " reversed and a W with a positive diagonal (a sensor turned 180 "
+        "deg on the fixture, or channel signs reversed)");
+  } else if (!AxesAlongFixture(w)) {
+    sum->warnings.push_back(
+        "W is not diagonally dominant: the sensor axes do not lie along "
+        "the fixture axes (sweeps labelled with the wrong axes, or the "
+        "sensor turned on the fixture?)");
+  }
+}
+
+// The named outcome. Large residuals come first: a model that does not fit
+// often also stops Ceres on the iteration limit.
+void NameOutcome(const std::vector<SweepData>& sweeps, const FitOnce& f,
+                 double magnitude, const TurntableFitOptions& options,
+                 bool unobservable, TurntableFitResult* r) {
+  TurntableFitSummary& sum = r->summary;
+  const std::vector<Sweep> bad = BadSweeps(f, options.max_residual_ratio);
+  if (!bad.empty()) {
+    sum.status = TurntableFitStatus::kLargeResiduals;
+    sum.message = LargeResidualMessage(sweeps, f, bad, magnitude, options);
+  } else if (unobservable) {
+    sum.status = TurntableFitStatus::kUnobservable;
+    sum.message = UnobservableMessage(f, options);
+  } else if (!f.solved) {
+    sum.status = TurntableFitStatus::kNoConvergence;
+    sum.message = "Ceres did not converge: " + f.ceres.message;
+  } else {
+    sum.status = TurntableFitStatus::kSuccess;
+    sum.message = "ok";
+    WarnAboutTheAxes(r->sensor_matrix, &sum);
+  }
+}
+
+// Would theta -> -theta fit much better? Reversing one sweep's angles is
+// equivalent to reversing all three with the sign of one column of W
+// flipped (conjugation by a reflection), so a single fit with all angles
+// reversed tests every odd set of reversals; the signs of the diagonal of
+// its W then say which sweeps turned the other way (kAnglesReversed).
+void CheckReversedAngles(const std::vector<SweepData>& sweeps, const FitOnce& f,
+                         double magnitude, const TurntableFitOptions& options,
+                         TurntableFitSummary* sum) {
+  std::vector<SweepData> flipped;
+  for (const SweepData& d : sweeps) {
+    flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
+  }
+  const FitOnce g = Fit(flipped, magnitude, options, false);
+  if (!g.start.IsSolutionUsable()) return;
+  sum->reversed_cost = g.cost;
+  if (!(g.cost < options.reversed_cost_fraction * f.cost &&
+        BadSweeps(g, options.max_residual_ratio).empty())) {
+    return;
+  }
+  sum->status = TurntableFitStatus::kAnglesReversed;
+  const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
+  sum->message +=
+      " With the angles reversed (theta -> -theta) the fit's cost is " +
+      Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
+  if (reversed.size() == 3) {
+    sum->message +=
+        ": the table turns the other way than docs/MATH.md section 2 (rerun "
+        "with reverse_angles, or --reverse-angles).";
+  } else {
+    sum->message += "; with the sensor axes along the fixture axes, sweep " +
+                    SweepList(reversed) +
+                    " turned the other way: its sensor axis was mounted "
+                    "against the turntable axis, or its angles were "
+                    "recorded the other way.";
+  }
+}
+
 }  // namespace
 
 const char* ToString(TurntableFitStatus status) {
   switch (status) {
-    case TurntableFitStatus::kNotRun:
-      return "not_run";
-    case TurntableFitStatus::kSuccess:
-      return "success";
-    case TurntableFitStatus::kNoConvergence:
-      return "no_convergence";
-    case TurntableFitStatus::kTooFewSweeps:
-      return "too_few_sweeps";
-    case TurntableFitStatus::kStartFailed:
-      return "start_failed";
-    case TurntableFitStatus::kLargeResiduals:
-      return "large_residuals";
-    case TurntableFitStatus::kAnglesReversed:
-      return "angles_reversed";
-    case TurntableFitStatus::kUnobservable:
-      return "unobservable";
+    case TurntableFitStatus::kNotRun: return "not_run";
+    case TurntableFitStatus::kSuccess: return "success";
+    case TurntableFitStatus::kNoConvergence: return "no_convergence";
+    case TurntableFitStatus::kTooFewSweeps: return "too_few_sweeps";
+    case TurntableFitStatus::kStartFailed: return "start_failed";
+    case TurntableFitStatus::kLargeResiduals: return "large_residuals";
+    case TurntableFitStatus::kAnglesReversed: return "angles_reversed";
+    case TurntableFitStatus::kUnobservable: return "unobservable";
   }
   return "unknown";
 }
@@ -431,114 +890,29 @@ std::string TurntableFitSummary::BriefReport() const {
   if (status != TurntableFitStatus::kSuccess) s += ". " + message;
   return s;
 }
-
 TurntableStart ComputeTurntableStart(const std::vector<SweepConstants>& sweeps,
                                      double field_magnitude) {
   TurntableStart r;
   r.status = TurntableFitStatus::kSuccess;
   r.message = "ok";
   r.field_magnitude = field_magnitude > 0.0 ? field_magnitude : 1.0;
-  std::array<const SweepConstants*, 3> by_axis = {nullptr, nullptr, nullptr};
-  for (const SweepConstants& s : sweeps) {
-    if (s.sweep == Sweep::kNone) continue;
-    by_axis[SweepIndex(s.sweep)] = &s;
-  }
-  std::vector<int> present;
-  for (int k = 0; k < 3; ++k) {
-    if (by_axis[k]) present.push_back(k);
-  }
-  if (present.size() < 2) {
+  const StartSweeps s = IndexSweeps(sweeps);
+  if (s.present.size() < 2) {
     r.status = TurntableFitStatus::kTooFewSweeps;
     r.message =
         "the known-angle start needs sweeps about two or three distinct axes";
     return r;
   }
-  // Unknowns x = (cos psi_k, sin psi_k) for each present sweep, slot 2 i.
-  const int n = static_cast<int>(present.size());
-  std::array<int, 3> slot = {-1, -1, -1};
-  for (int i = 0; i < n; ++i) slot[present[i]] = i;
-  // Column j of f_p W from sweep k, as a 3 x 2 map of (cos psi_k, sin psi_k):
-  // f_p W_p = u c - v s, f_p W_q = -u s - v c.
-  auto column_map = [&](int k, int j) {
-    const SweepConstants& s = *by_axis[k];
-    Eigen::Matrix<double, 3, 2> a;
-    if (j == (k + 1) % 3) {
-      a.col(0) = s.cos_coefficient;
-      a.col(1) = -s.sin_coefficient;
-    } else {
-      a.col(0) = -s.sin_coefficient;
-      a.col(1) = -s.cos_coefficient;
-    }
-    return a;
-  };
-  // Equate the two copies of each column seen in two sweeps.
-  std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> rows;
-  for (int j = 0; j < 3; ++j) {
-    const int k1 = (j + 2) % 3, k2 = (j + 1) % 3;  // j = p of k1, q of k2
-    if (slot[k1] < 0 || slot[k2] < 0) continue;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> block =
-        Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, 2 * n);
-    block.middleCols<2>(2 * slot[k1]) = column_map(k1, j);
-    block.middleCols<2>(2 * slot[k2]) = -column_map(k2, j);
-    rows.push_back(block);
-  }
-  Eigen::MatrixXd a(3 * rows.size(), 2 * n);
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    a.middleRows<3>(3 * i) = rows[i];
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
-  const Eigen::VectorXd sv = svd.singularValues();
-  if (!(sv(0) > 0.0)) {
-    r.status = TurntableFitStatus::kStartFailed;
-    r.message = "the sweeps' sine coefficients are all zero: nothing turns";
-    return r;
-  }
-  r.phase_residual = a.rows() >= a.cols() ? sv(sv.size() - 1) / sv(0) : 0.0;
-  Eigen::VectorXd x = svd.matrixV().col(2 * n - 1);
-  for (int i = 0; i < n; ++i) {
-    const double norm = x.segment<2>(2 * i).norm();
-    if (!(norm > 1e-3 / std::sqrt(static_cast<double>(n)))) {
-      r.status = TurntableFitStatus::kStartFailed;
-      r.message = std::string("the phase of sweep ") + "xyz"[present[i]] +
-                  " is undetermined (the field along the turntable axis?)";
-      return r;
-    }
-    x.segment<2>(2 * i) /= norm;
-  }
-  // f_p W, each column averaged over the sweeps in which it turns.
-  auto scaled_w = [&](const Eigen::VectorXd& xs) {
-    Eigen::Matrix3d wp = Eigen::Matrix3d::Zero();
-    for (int j = 0; j < 3; ++j) {
-      int count = 0;
-      for (int k : present) {
-        if (k == j) continue;
-        wp.col(j) += column_map(k, j) * xs.segment<2>(2 * slot[k]);
-        ++count;
-      }
-      wp.col(j) /= count;
-    }
-    return wp;
-  };
-  Eigen::Matrix3d wp = scaled_w(x);
+  Eigen::VectorXd x;
+  if (!SolvePhases(s, PhaseSystem(s), &r, &x)) return r;
+  Eigen::Matrix3d wp = ScaledW(s, x);
   if (wp.trace() < 0.0) {  // the branch trace(W) > 0 of the header
     x = -x;
     wp = -wp;
   }
-  // c_k = o + t (f_p W)_k, t = f_a / f_p: linear least squares in (o, t).
-  Eigen::MatrixXd g(3 * n, 4);
-  Eigen::VectorXd c(3 * n);
-  for (int i = 0; i < n; ++i) {
-    const int k = present[i];
-    g.block<3, 3>(3 * i, 0).setIdentity();
-    g.block<3, 1>(3 * i, 3) = wp.col(k);
-    c.segment<3>(3 * i) = by_axis[k]->offset;
-  }
-  const Eigen::Vector4d ot = g.colPivHouseholderQr().solve(c);
-  r.offset = ot.head<3>();
-  r.elevation_rad = std::atan(ot(3));
-  const double f_p = r.field_magnitude * std::cos(r.elevation_rad);
-  r.w = wp / f_p;
-  for (int i = 0; i < n; ++i) {
-    r.zero_rad(present[i]) = std::atan2(x(2 * i + 1), x(2 * i));
+  SplitTheField(s, wp, &r);
+  for (int i = 0; i < static_cast<int>(s.present.size()); ++i) {
+    r.zero_rad(s.present[i]) = std::atan2(x(2 * i + 1), x(2 * i));
   }
   const Eigen::JacobiSVD<Eigen::Matrix3d> wsvd(r.w);
   const Eigen::Vector3d ws = wsvd.singularValues();
@@ -564,228 +938,24 @@ TurntableFitResult FitTurntable(const Dataset& data,
   const double magnitude =
       options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
-
   std::vector<SweepData> sweeps;
-  for (Sweep k : data.SweepsPresent()) {
-    std::vector<Step> steps = data.StepsOf(k);
-    if (steps.size() < 3) {
-      sum.status = TurntableFitStatus::kTooFewSweeps;
-      sum.message = std::string("sweep ") + ToString(k) + " has " +
-                    std::to_string(steps.size()) +
-                    " steps; at least 3 are needed";
-      return r;
-    }
-    sweeps.push_back(
-        MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
-  }
-  if (sweeps.size() < 2) {
-    sum.status = TurntableFitStatus::kTooFewSweeps;
-    sum.message =
-        "the known-angle fit needs sweeps about two or three distinct axes";
-    return r;
-  }
+  if (!CollectSweeps(data, options, &sweeps, &sum)) return r;
 
-  FitOnce f = Fit(sweeps, magnitude, options, options.compute_covariance);
+  const FitOnce f = Fit(sweeps, magnitude, options, options.compute_covariance);
   r.start = f.start;
   if (!f.start.IsSolutionUsable()) {
     sum.status = TurntableFitStatus::kStartFailed;
     sum.message = "closed-form start failed: " + f.start.message;
     return r;
   }
-  sum.ceres_report = f.ceres.BriefReport();
-  sum.iterations = static_cast<int>(f.ceres.iterations.size()) - 1;
-  sum.initial_cost = f.ceres.initial_cost;
-  sum.final_cost = f.ceres.final_cost;
-  sum.residual_count = f.residual_count;
-  sum.parameter_count = f.parameter_count;
-  const int dof = f.residual_count - f.parameter_count;
-  sum.reduced_chi_square = dof > 0 ? 2.0 * f.cost / dof : std::nan("");
-
-  // The result.
-  const Parameters& p = f.p;
-  r.sensor_matrix = p.W();
-  r.offset = Eigen::Vector3d(p.o[0], p.o[1], p.o[2]);
-  r.calibration.offset = r.offset;
-  const double det = r.sensor_matrix.determinant();
-  if (det != 0.0) r.calibration.matrix = r.sensor_matrix.inverse();
-  r.gauge_free = GaugeFreeFromSensor(r.sensor_matrix, r.offset);
-  r.field_elevation_deg = p.elevation * kRadToDeg;
-  for (const SweepData& d : sweeps) {
-    const int k = SweepIndex(d.sweep);
-    r.angle_zero_deg(k) = p.zero[k] * kRadToDeg;
-    r.drift_per_turn.col(k) =
-        Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
-  }
-  r.residual_rms = f.residual_rms;
-  r.step_noise = f.step_noise;
-  r.residual_ratio = f.ratio;
-  if (det > 0.0) {
-    r.misalignment_rotation =
-        MisalignmentRotation(r.calibration.matrix, &r.upper_triangular);
-    r.misalignment_deg = RotationVectorDeg(r.misalignment_rotation);
-  } else {
-    r.misalignment_deg.setConstant(std::nan(""));
-    sum.warnings.push_back(
-        "det W <= 0: the fitted sensor axes are left-handed (a channel's "
-        "sign reversed; with only two sweeps, reversed angles look the "
-        "same); no misalignment rotation");
-  }
-
-  // Standard errors: Cov(W, o, e) from Ceres, the delta method for the rest.
-  sum.covariance_ok = f.covariance_ok;
-  sum.information_ratio = f.information.ratio;
-  const bool unobservable =
-      f.information.evaluated && (f.information.ratio < options.min_information_ratio ||
-                                  !f.poorly_determined.empty());
-  if (options.compute_covariance && !f.covariance_ok && f.solved && !unobservable) {
-    sum.warnings.push_back("the information matrix could not be inverted: no standard errors");
-  }
-  if (f.covariance_ok) {
-    const Eigen::Matrix<double, 13, 13>& c = f.covariance;
-    for (int j = 0; j < 3; ++j) r.offset_std(j) = std::sqrt(c(9 + j, 9 + j));
-    for (int i = 0; i < 9; ++i) {
-      r.sensor_matrix_std(i / 3, i % 3) = std::sqrt(c(i, i));
-    }
-    r.field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
-    const Eigen::Matrix<double, 9, 9> cw = c.topLeftCorner<9, 9>();
-    // The delta method on W (row-major, the covariance's order): the
-    // sensitivities and, for det W > 0, the misalignment's rotation vector.
-    Eigen::Matrix<double, 9, 1> w_row_major;
-    for (int i = 0; i < 9; ++i) w_row_major(i) = r.sensor_matrix(i / 3, i % 3);
-    const Eigen::MatrixXd jac = internal::DeltaJacobian(
-        [det](const internal::DeltaVector& x) -> internal::DeltaVector {
-          using internal::DeltaScalar;
-          const Eigen::Matrix<DeltaScalar, 3, 3> w = internal::RowMajorMatrix(x);
-          Eigen::Matrix<DeltaScalar, 3, 1> o;
-          for (int j = 0; j < 3; ++j) o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
-          internal::DeltaVector out(6);
-          out.head<3>() = internal::GaugeFreeOf<DeltaScalar>(w, o, false)
-                              .segment<3>(kSensitivityIndex);
-          if (det > 0.0) {
-            out.tail<3>() = internal::RotationVectorOf<DeltaScalar>(
-                                internal::MisalignmentOf<DeltaScalar>(w)) *
-                            DeltaScalar(kRadToDeg);
-          } else {
-            for (int j = 3; j < 6; ++j) out(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
-          }
-          return out;
-        },
-        w_row_major);
-    const Eigen::Matrix<double, 6, 6> cd = jac * cw * jac.transpose();
-    r.sensitivity_std = cd.diagonal().head<3>().cwiseSqrt();
-    if (det > 0.0) r.misalignment_std_deg = cd.diagonal().tail<3>().cwiseSqrt();
-  }
-
-  // Named outcome. Large residuals come first: a model that does not fit
-  // often also stops Ceres on the iteration limit.
-  const std::vector<Sweep> bad = BadSweeps(f, options.max_residual_ratio);
-  if (!bad.empty()) {
-    sum.status = TurntableFitStatus::kLargeResiduals;
-    std::string s;
-    for (Sweep k : bad) {
-      if (!s.empty()) s += "; ";
-      s += std::string("sweep ") + ToString(k) + " residual RMS " +
-           Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
-    }
-    sum.message = s + ": wrong mount or reversed angles?";
-    if (!f.solved) sum.message += " (Ceres: " + f.ceres.message + ")";
-    // A least-squares fit spreads one bad sweep's misfit over all three:
-    // find the one sweep without which the other two fit (two suffice).
-    if (sweeps.size() == 3) {
-      int culprit = -1, good = 0;
-      FitOnce pair_fit;
-      for (std::size_t out = 0; out < 3; ++out) {
-        std::vector<SweepData> two;
-        for (std::size_t i = 0; i < 3; ++i) {
-          if (i != out) two.push_back(sweeps[i]);
-        }
-        FitOnce g = Fit(two, magnitude, options, false);
-        if (g.start.IsSolutionUsable() && g.solved &&
-            BadSweeps(g, options.max_residual_ratio).empty() &&
-            AxesAlongFixture(g.p.W())) {
-          ++good;
-          culprit = static_cast<int>(out);
-          pair_fit = std::move(g);
-        }
-      }
-      if (good == 1) {
-        const SweepData& d = sweeps[culprit];
-        const int k = SweepIndex(d.sweep);
-        const double ratio =
-            ResidualGiven(d, pair_fit.p, magnitude) / f.step_noise(k);
-        std::vector<Sweep> others;
-        for (const SweepData& e : sweeps) {
-          if (e.sweep != d.sweep) others.push_back(e.sweep);
-        }
-        sum.message = std::string("sweep ") + ToString(d.sweep) +
-                      " residual RMS " + Fmt("%.3g", ratio) +
-                      "x the step noise under the model "
-                      "fitted to sweeps " +
-                      SweepList(others) +
-                      ", which fit together: wrong mount or reversed angles? "
-                      "(All three together: " +
-                      s + ".)";
-      }
-    }
-  } else if (unobservable) {
-    sum.status = TurntableFitStatus::kUnobservable;
-    sum.message = UnobservableMessage(f, options);
-  } else if (!f.solved) {
-    sum.status = TurntableFitStatus::kNoConvergence;
-    sum.message = "Ceres did not converge: " + f.ceres.message;
-  } else {
-    sum.status = TurntableFitStatus::kSuccess;
-    sum.message = "ok";
-    const std::vector<Sweep> pairs = ReversalsFromSigns(r.sensor_matrix, false);
-    if (!pairs.empty()) {
-      sum.warnings.push_back(
-          "W has negative diagonal entries: the data fit equally well with "
-          "the angles of sweeps " +
-          SweepList(pairs) +
-          " reversed and a W with a positive diagonal (a sensor turned 180 "
-          "deg on the fixture, or channel signs reversed)");
-    } else if (!AxesAlongFixture(r.sensor_matrix)) {
-      sum.warnings.push_back(
-          "W is not diagonally dominant: the sensor axes do not lie along "
-          "the fixture axes (sweeps labelled with the wrong axes, or the "
-          "sensor turned on the fixture?)");
-    }
-  }
-  // Would theta -> -theta fit much better? Reversing one sweep's angles is
-  // equivalent to reversing all three with the sign of one column of W
-  // flipped (conjugation by a reflection), so a single fit with all angles
-  // reversed tests every odd set of reversals; the signs of the diagonal of
-  // its W then say which sweeps turned the other way.
+  SummarizeSolve(f, &sum);
+  FillEstimates(f, sweeps, &r);
+  const bool unobservable = IsUnobservable(f, options);
+  FillStandardErrors(f, options, unobservable, &r);
+  NameOutcome(sweeps, f, magnitude, options, unobservable, &r);
   if (sum.status == TurntableFitStatus::kLargeResiduals &&
       options.check_reversed && sweeps.size() >= 3) {
-    std::vector<SweepData> flipped;
-    for (const SweepData& d : sweeps) {
-      flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
-    }
-    const FitOnce g = Fit(flipped, magnitude, options, false);
-    if (g.start.IsSolutionUsable()) {
-      sum.reversed_cost = g.cost;
-      if (g.cost < options.reversed_cost_fraction * f.cost &&
-          BadSweeps(g, options.max_residual_ratio).empty()) {
-        sum.status = TurntableFitStatus::kAnglesReversed;
-        const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
-        sum.message +=
-            " With the angles reversed (theta -> -theta) the fit's cost is " +
-            Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
-        if (reversed.size() == 3) {
-          sum.message +=
-              ": the table turns the other way than docs/MATH.md section 2 (rerun "
-              "with reverse_angles, or --reverse-angles).";
-        } else {
-          sum.message +=
-              "; with the sensor axes along the fixture axes, sweep " +
-              SweepList(reversed) +
-              " turned the other way: its sensor axis was mounted "
-              "against the turntable axis, or its angles were "
-              "recorded the other way.";
-        }
-      }
-    }
+    CheckReversedAngles(sweeps, f, magnitude, options, &sum);
   }
   return r;
 }

@@ -1,3 +1,4 @@
+// Tests of the Cramer-Rao bounds: information, inversion, Monte Carlo.
 #include "magcal/crlb.h"
 
 #include <cmath>
@@ -12,14 +13,13 @@
 #include "crlb_monte_carlo.h"
 #include "magcal/calibration.h"
 #include "magcal/simulator.h"
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
 namespace {
 
 using testing::GaugeFreeVectorType;
-
-constexpr double kDegToRad = M_PI / 180.0;
 
 // The seed design of docs/MATH.md section 5: 3 sweeps x 360 one-degree steps,
 // axis east-west, F = 48.5 uT, inclination 64 deg, noise-free.

@@ -1,3 +1,4 @@
+// Tests of the known-angle turntable fit: model, start, fit, named failures.
 #include <ceres/gradient_checker.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -13,13 +14,13 @@
 #include "internal/turntable_cost.h"
 #include "magcal/simulator.h"
 #include "magcal/turntable_fit.h"
+#include "magcal/units.h"
 #include "test_util.h"
 
 namespace magcal {
 namespace {
 
 using testing::EigenNear;
-constexpr double kDegToRad = M_PI / 180.0;
 
 // A sensor with scale differences, non-orthogonality and a misalignment of
 // about 1.5 deg to the fixture: W = U R^T (the header's convention), U upper
@@ -152,7 +153,7 @@ void ExpectTruth(const SimulatorOptions& sim, const Eigen::Matrix3d& w,
     EXPECT_NEAR(
         std::remainder(
             zero_rad(k) - (sim.angle_zero_deg[k] * kDegToRad - t.phi_rad),
-            2 * M_PI),
+            2 * kPi),
         0.0, tol)
         << "sweep " << k;
   }
