@@ -1,3 +1,4 @@
+// CSV input and output: the reader of turntable and free-rotation files.
 #include "magcal/csv.h"
 
 #include <algorithm>
@@ -94,9 +95,20 @@ class Reader {
     }
     throw InputError(name_, line_number_, column, message);
   }
-  void CheckSteps(const std::vector<Step>& steps) const;
-  double Number(std::string_view field, const std::string& column_name) const;
+  // Skips the preamble and reads the header line (ParseHeader).
+  void ReadHeader();
+  // Finds the columns in the header line.
   void ParseHeader();
+  // Throws for a row (in fields_) with fewer fields than the columns need or
+  // a non-empty field beyond the header's.
+  void CheckRowWidth() const;
+  // The sample of the row in fields_.
+  Sample ParseRow() const;
+  double Number(std::string_view field, const std::string& column_name) const;
+  // Throws for a step whose mean or spread overflowed.
+  void CheckSteps(const std::vector<Step>& steps) const;
+  // Throws for a sweep with fewer than min_angles_per_sweep distinct angles.
+  void CheckDistinctAngles(const Dataset& data) const;
 
   std::istream& in_;
   const std::string& name_;
@@ -105,6 +117,7 @@ class Reader {
   char chunk_[kChunkBytes];
   std::string line_;
   std::size_t line_number_ = 0;
+  std::size_t header_line_ = 0;
   bool saw_any_byte_ = false;
   bool ended_with_newline_ = true;
   bool in_data_ = false;  // reading data rows (past the header)
@@ -279,9 +292,7 @@ void Reader::CheckSteps(const std::vector<Step>& steps) const {
   }
 }
 
-Dataset Reader::Read() {
-  Dataset data;
-  data.source = name_;
+void Reader::ReadHeader() {
   for (std::size_t i = 0; i < options_.skip_lines; ++i) {
     if (!ReadLine()) break;
   }
@@ -294,7 +305,75 @@ Dataset Reader::Read() {
                            "bx,by,bz (and sweep,angle_deg for turntable data)");
   }
   ParseHeader();
-  const std::size_t header_line = line_number_;
+  header_line_ = line_number_;
+}
+
+void Reader::CheckRowWidth() const {
+  if (fields_.size() < min_fields_) {
+    Fail(line_.size() + 1,
+         "row has " + std::to_string(fields_.size()) + " field" +
+             (fields_.size() == 1 ? "" : "s") + ", expected " +
+             std::to_string(header_fields_) + " as in the header (line " +
+             std::to_string(header_line_) + ")");
+  }
+  for (std::size_t i = header_fields_; i < fields_.size(); ++i) {
+    if (!fields_[i].empty()) {
+      Fail(Column(fields_[i]),
+           "row has " + std::to_string(fields_.size()) +
+               " fields, expected " + std::to_string(header_fields_) +
+               " as in the header (line " + std::to_string(header_line_) + ")");
+    }
+  }
+}
+
+Sample Reader::ParseRow() const {
+  Sample s;
+  for (int j = 0; j < 3; ++j) {
+    s.b(j) = Number(fields_[field_col_[j]], options_.field_columns[j]);
+  }
+  if (time_col_ >= 0) {
+    s.t_s = Number(fields_[time_col_], options_.time_column);
+  }
+  if (sweep_col_ >= 0) {
+    const std::string_view label = fields_[sweep_col_];
+    if (!SweepFromString(std::string(label), &s.sweep)) {
+      Fail(Column(label), "unknown sweep label '" + Printable(label) +
+                              "': expected x, y or z");
+    }
+  }
+  if (angle_col_ >= 0) {
+    s.angle_deg = Number(fields_[angle_col_], options_.angle_column);
+  }
+  return s;
+}
+
+void Reader::CheckDistinctAngles(const Dataset& data) const {
+  for (Sweep k : data.SweepsPresent()) {
+    std::vector<double> angles;
+    std::size_t first_line = 0;
+    for (const Step& st : data.steps) {
+      if (st.sweep != k) continue;
+      if (first_line == 0) first_line = st.first_line;
+      angles.push_back(st.angle_deg);
+    }
+    std::sort(angles.begin(), angles.end());
+    const auto distinct = static_cast<int>(
+        std::unique(angles.begin(), angles.end()) - angles.begin());
+    if (distinct < options_.min_angles_per_sweep) {
+      throw InputError(
+          name_, first_line, 0,
+          "sweep " + std::string(ToString(k)) + " has " +
+              std::to_string(distinct) + " distinct angle" +
+              (distinct == 1 ? "" : "s") + ": expected at least " +
+              std::to_string(options_.min_angles_per_sweep));
+    }
+  }
+}
+
+Dataset Reader::Read() {
+  Dataset data;
+  data.source = name_;
+  ReadHeader();
   const bool turntable = angle_col_ >= 0;
   data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
 
@@ -308,39 +387,9 @@ Dataset Reader::Read() {
       continue;
     }
     Split(line_, &fields_);
-    if (fields_.size() < min_fields_) {
-      Fail(line_.size() + 1,
-           "row has " + std::to_string(fields_.size()) + " field" +
-               (fields_.size() == 1 ? "" : "s") + ", expected " +
-               std::to_string(header_fields_) + " as in the header (line " +
-               std::to_string(header_line) + ")");
-    }
-    for (std::size_t i = header_fields_; i < fields_.size(); ++i) {
-      if (!fields_[i].empty()) {
-        Fail(Column(fields_[i]),
-             "row has " + std::to_string(fields_.size()) +
-                 " fields, expected " + std::to_string(header_fields_) +
-                 " as in the header (line " + std::to_string(header_line) + ")");
-      }
-    }
-    Sample s;
-    for (int j = 0; j < 3; ++j) {
-      s.b(j) = Number(fields_[field_col_[j]], options_.field_columns[j]);
-    }
-    if (time_col_ >= 0) {
-      s.t_s = Number(fields_[time_col_], options_.time_column);
-    }
-    if (sweep_col_ >= 0) {
-      const std::string_view label = fields_[sweep_col_];
-      const auto sweep = SweepFromString(label);
-      if (!sweep) {
-        Fail(Column(label), "unknown sweep label '" + Printable(label) +
-                                "': expected x, y or z");
-      }
-      s.sweep = *sweep;
-    }
+    CheckRowWidth();
+    const Sample s = ParseRow();
     if (turntable) {
-      s.angle_deg = Number(fields_[angle_col_], options_.angle_column);
       steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
       if (options_.keep_samples) data.samples.push_back(s);
     } else {
@@ -350,32 +399,13 @@ Dataset Reader::Read() {
   }
   in_data_ = false;
   if (rows == 0) {
-    throw InputError(name_, header_line, 0,
+    throw InputError(name_, header_line_, 0,
                      "no data rows after the header");
   }
   if (turntable) {
     data.steps = steps.Finish();
     CheckSteps(data.steps);
-    for (Sweep k : data.SweepsPresent()) {
-      std::vector<double> angles;
-      std::size_t first_line = 0;
-      for (const Step& st : data.steps) {
-        if (st.sweep != k) continue;
-        if (first_line == 0) first_line = st.first_line;
-        angles.push_back(st.angle_deg);
-      }
-      std::sort(angles.begin(), angles.end());
-      const auto distinct = static_cast<int>(
-          std::unique(angles.begin(), angles.end()) - angles.begin());
-      if (distinct < options_.min_angles_per_sweep) {
-        throw InputError(
-            name_, first_line, 0,
-            "sweep " + std::string(ToString(k)) + " has " +
-                std::to_string(distinct) + " distinct angle" +
-                (distinct == 1 ? "" : "s") + ": expected at least " +
-                std::to_string(options_.min_angles_per_sweep));
-      }
-    }
+    CheckDistinctAngles(data);
   }
   return data;
 }

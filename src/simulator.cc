@@ -1,3 +1,4 @@
+// The simulated turntable test and free rotation: readings of a sensor model.
 #include "magcal/simulator.h"
 
 #include <cmath>
@@ -52,16 +53,16 @@ Dataset SimulateTurntable(const SimulatorOptions& options) {
                 (options.repeat_end_point ? 1 : 0);
   StepAccumulator acc;
   for (char c : options.sweeps) {
-    const auto sweep = SweepFromString(std::string_view(&c, 1));
-    if (!sweep) {
+    Sweep sweep = Sweep::kNone;
+    if (!SweepFromString(std::string(1, c), &sweep)) {
       throw std::invalid_argument("SimulateTurntable: unknown sweep '" +
                                   std::string(1, c) + "'");
     }
-    const double zero = options.angle_zero_deg[SweepIndex(*sweep)];
+    const double zero = options.angle_zero_deg[SweepIndex(sweep)];
     for (int i = 0; i < n; ++i) {
       const double theta = options.start_deg + i * options.step_deg;
       const Eigen::Vector3d clean = options.sensor.Reading(
-          FieldInSensor(options.field, *sweep, theta + zero));
+          FieldInSensor(options.field, sweep, theta + zero));
       for (int s = 0; s < options.samples_per_step; ++s) {
         Eigen::Vector3d b = clean;
         for (int j = 0; j < 3; ++j) {
@@ -69,8 +70,8 @@ Dataset SimulateTurntable(const SimulatorOptions& options) {
             b(j) += options.sensor.noise(j) * normal(rng);
           }
         }
-        acc.Add(*sweep, theta, b, 0);
-        if (options.keep_samples) data.samples.push_back({*sweep, theta, b});
+        acc.Add(sweep, theta, b, 0);
+        if (options.keep_samples) data.samples.push_back({sweep, theta, b});
       }
     }
   }

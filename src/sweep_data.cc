@@ -1,8 +1,12 @@
+// Sweeps, samples and steps of a recording, and the step averaging.
 #include "magcal/sweep_data.h"
 
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+
+#include "internal/enum_string.h"
 
 namespace magcal {
 
@@ -16,14 +20,13 @@ const char* ToString(Sweep sweep) {
   return "none";
 }
 
-std::optional<Sweep> SweepFromString(std::string_view text) {
-  if (text.size() != 1) return std::nullopt;
-  switch (text[0]) {
-    case 'x': case 'X': return Sweep::kX;
-    case 'y': case 'Y': return Sweep::kY;
-    case 'z': case 'Z': return Sweep::kZ;
-    default: return std::nullopt;
-  }
+bool SweepFromString(const std::string& text, Sweep* sweep) {
+  // The labels are one letter; an upper-case one reads as its lower case.
+  if (text.size() != 1) return false;
+  const std::string lower(
+      1, static_cast<char>(std::tolower(static_cast<unsigned char>(text[0]))));
+  return internal::EnumFromString(lower, {Sweep::kX, Sweep::kY, Sweep::kZ},
+                                  sweep);
 }
 
 int SweepIndex(Sweep sweep) {

@@ -21,8 +21,9 @@ enum class Sweep : std::int8_t { kNone = -1, kX = 0, kY = 1, kZ = 2 };
 
 // "x", "y", "z" ("none" for kNone).
 const char* ToString(Sweep sweep);
-// Accepts x, y, z in either case; returns std::nullopt otherwise.
-std::optional<Sweep> SweepFromString(std::string_view text);
+// Accepts x, y, z in either case; false (and *sweep untouched) for any
+// other text, "none" among them.
+bool SweepFromString(const std::string& text, Sweep* sweep);
 // 0, 1, 2 for kX, kY, kZ. Precondition: sweep != kNone.
 int SweepIndex(Sweep sweep);
 // The three sweeps in order, for loops.
