@@ -1,3 +1,4 @@
+// The Allan deviation of a static record (docs/MATH.md section 7).
 #include "magcal/allan.h"
 
 #include <algorithm>
@@ -73,30 +74,55 @@ double NonOverlappingVariance(const std::vector<double>& s, std::int64_t m) {
   return sum / (2.0 * static_cast<double>(clusters - 1));
 }
 
+// sqrt(variance(S, m)) of one channel for each m, once `check` has accepted
+// every m.
+std::vector<double> Deviations(
+    const std::vector<double>& y, const std::vector<std::int64_t>& m,
+    void (*check)(std::int64_t, std::int64_t),
+    double (*variance)(const std::vector<double>&, std::int64_t)) {
+  const auto n = static_cast<std::int64_t>(y.size());
+  for (std::int64_t mi : m) check(n, mi);
+  std::vector<double> s;
+  PrefixSum(y.data(), n, &s);
+  std::vector<double> out;
+  for (std::int64_t mi : m) out.push_back(std::sqrt(variance(s, mi)));
+  return out;
+}
+
+// The m of each tau (the nearest m tau0), sorted and without repeats, or the
+// octave grid when no tau is given. Throws for a tau outside the record.
+std::vector<std::int64_t> AveragingFactors(const AllanOptions& options,
+                                           std::int64_t n) {
+  if (options.tau_s.empty()) return OctaveGrid(n, options.min_clusters);
+  std::vector<std::int64_t> factors;
+  for (double t : options.tau_s) {
+    const auto m =
+        static_cast<std::int64_t>(std::llround(t * options.rate_hz));
+    if (m < 1 || 2 * m > n - 1) {
+      char tau[32];
+      std::snprintf(tau, sizeof tau, "%.6g", t);
+      throw std::invalid_argument(
+          "ComputeAllan: tau " + std::string(tau) + " s is m = " +
+          std::to_string(m) + " samples; the record of " + std::to_string(n) +
+          " samples allows 1 <= m <= " + std::to_string((n - 1) / 2));
+    }
+    factors.push_back(m);
+  }
+  std::sort(factors.begin(), factors.end());
+  factors.erase(std::unique(factors.begin(), factors.end()), factors.end());
+  return factors;
+}
+
 }  // namespace
 
 std::vector<double> OverlappingAllanDeviation(
     const std::vector<double>& y, const std::vector<std::int64_t>& m) {
-  const auto n = static_cast<std::int64_t>(y.size());
-  for (std::int64_t mi : m) CheckOverlapping(n, mi);
-  std::vector<double> s;
-  PrefixSum(y.data(), n, &s);
-  std::vector<double> out;
-  for (std::int64_t mi : m)
-    out.push_back(std::sqrt(OverlappingVariance(s, mi)));
-  return out;
+  return Deviations(y, m, CheckOverlapping, OverlappingVariance);
 }
 
 std::vector<double> NonOverlappingAllanDeviation(
     const std::vector<double>& y, const std::vector<std::int64_t>& m) {
-  const auto n = static_cast<std::int64_t>(y.size());
-  for (std::int64_t mi : m) CheckNonOverlapping(n, mi);
-  std::vector<double> s;
-  PrefixSum(y.data(), n, &s);
-  std::vector<double> out;
-  for (std::int64_t mi : m)
-    out.push_back(std::sqrt(NonOverlappingVariance(s, mi)));
-  return out;
+  return Deviations(y, m, CheckNonOverlapping, NonOverlappingVariance);
 }
 
 std::vector<std::int64_t> OctaveGrid(std::int64_t samples, int min_clusters) {
@@ -141,25 +167,7 @@ AllanResult ComputeAllan(const Eigen::Ref<const Eigen::MatrixX3d>& samples,
   r.samples = n;
   r.rate_hz = options.rate_hz;
   const double tau0 = 1.0 / options.rate_hz;
-  if (options.tau_s.empty()) {
-    r.m = OctaveGrid(n, options.min_clusters);
-  } else {
-    for (double t : options.tau_s) {
-      const auto m =
-          static_cast<std::int64_t>(std::llround(t * options.rate_hz));
-      if (m < 1 || 2 * m > n - 1) {
-        char tau[32];
-        std::snprintf(tau, sizeof tau, "%.6g", t);
-        throw std::invalid_argument(
-            "ComputeAllan: tau " + std::string(tau) + " s is m = " +
-            std::to_string(m) + " samples; the record of " + std::to_string(n) +
-            " samples allows 1 <= m <= " + std::to_string((n - 1) / 2));
-      }
-      r.m.push_back(m);
-    }
-    std::sort(r.m.begin(), r.m.end());
-    r.m.erase(std::unique(r.m.begin(), r.m.end()), r.m.end());
-  }
+  r.m = AveragingFactors(options, n);
   const auto k = static_cast<Eigen::Index>(r.m.size());
   for (std::int64_t m : r.m) r.tau_s.push_back(static_cast<double>(m) * tau0);
   r.oadev.resize(3, k);
