@@ -1,7 +1,9 @@
+// The readable report of `magcal calibrate`, one section per estimator.
 #include "cli/text_view.h"
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
@@ -207,6 +209,15 @@ void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
          "well above it is shape, not noise)\n";
 }
 
+// One estimator's section and a blank line, where the estimator ran.
+template <typename Result>
+void Section(const std::optional<Result>& result,
+             void (*report)(const Result&, std::ostream&), std::ostream& out) {
+  if (!result) return;
+  report(*result, out);
+  out << "\n";
+}
+
 }  // namespace
 
 std::string TextReport(const Dataset& data, const CalibrateResults& r) {
@@ -219,22 +230,10 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     for (Sweep k : data.SweepsPresent()) out << " " << ToString(k);
   }
   out << "\n\n";
-  if (r.literal) {
-    ClosedFormReport(*r.literal, out);
-    out << "\n";
-  }
-  if (r.sine_fit) {
-    ClosedFormReport(*r.sine_fit, out);
-    out << "\n";
-  }
-  if (r.ellipsoid) {
-    EllipsoidReport(*r.ellipsoid, out);
-    out << "\n";
-  }
-  if (r.fit) {
-    FitReport(*r.fit, out);
-    out << "\n";
-  }
+  Section(r.literal, ClosedFormReport, out);
+  Section(r.sine_fit, ClosedFormReport, out);
+  Section(r.ellipsoid, EllipsoidReport, out);
+  Section(r.fit, FitReport, out);
   // A known-angle fit that was not run (free-rotation data) has only its
   // warning.
   if (r.turntable && r.turntable->summary.status != TurntableFitStatus::kNotRun) {
