@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-#include <memory>
 #include <sstream>
 
 #include "cli/format.h"
@@ -118,24 +117,17 @@ nlohmann::json AllanJson(const AllanResult& r) {
   return j;
 }
 
-}  // namespace
+struct AllanArgs {
+  std::string input;
+  std::string json_path;
+  double rate_hz = 0.0;
+  std::vector<double> tau_s;
+  int min_clusters = AllanOptions{}.min_clusters;
+  bool quiet = false;
+  InputOptions input_options;
+};
 
-Runner AddAllanCommand(CLI::App& app) {
-  struct Args {
-    std::string input;
-    std::string json_path;
-    double rate_hz = 0.0;
-    std::vector<double> tau_s;
-    int min_clusters = AllanOptions{}.min_clusters;
-    bool quiet = false;
-    InputOptions input_options;
-  };
-  auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand(
-      "allan",
-      "Allan deviation of a static record (columns bx,by,bz in time order, "
-      "optional t_s): overlapping and non-overlapping, white noise, "
-      "recommended samples per step");
+void AddAllanOptions(CLI::App* cmd, AllanArgs* args) {
   cmd->add_option("file", args->input, "Input CSV file")->required();
   cmd->add_option("--rate", args->rate_hz,
                   "Sample rate, Hz (default: estimated from a t_s column)")
@@ -152,57 +144,86 @@ Runner AddAllanCommand(CLI::App& app) {
                   "Write the result as JSON to this file ('-' = stdout)");
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   AddInputOptions(cmd, &args->input_options);
-  return [args]() {
-    RefuseOverwritingInputs({args->input}, {{"--json", args->json_path}});
-    const ReadOptions read = args->input_options.Resolve();
-    const Dataset data = ReadCsv(args->input, read);
-    if (data.kind != DataKind::kFreeRotation) {
-      throw InputError(args->input, 0, 0,
-                       "expected a static record (bx,by,bz[,t_s]), found "
-                       "turntable columns (" +
-                           read.sweep_column + "," + read.angle_column + ")");
-    }
-    AllanOptions options;
-    options.tau_s = args->tau_s;
-    options.min_clusters = args->min_clusters;
-    std::string rate_note;
-    if (args->rate_hz > 0.0) {
-      options.rate_hz = args->rate_hz;
-    } else if (!RateFromTimeStamps(data.samples, &options.rate_hz,
-                                   &rate_note)) {
-      throw CLI::ValidationError(
-          "--rate", "required: the file has no increasing " + read.time_column +
-                        " column to estimate it from");
-    }
-    if (data.samples.size() < 3) {
-      throw InputError(
-          args->input, 0, 0,
-          "needs at least 3 samples for an Allan deviation, found " +
-              std::to_string(data.samples.size()));
-    }
-    Eigen::MatrixX3d samples(static_cast<Eigen::Index>(data.samples.size()), 3);
-    for (std::size_t i = 0; i < data.samples.size(); ++i) {
-      samples.row(static_cast<Eigen::Index>(i)) = data.samples[i].b.transpose();
-    }
-    AllanResult result;
-    try {
-      result = ComputeAllan(samples, options);
-    } catch (const std::invalid_argument& e) {
-      throw InputError(args->input, 0, 0, e.what());  // a tau too long
-    }
-    nlohmann::json j = AllanJson(result);
-    j["source"] = data.source;
-    if (!rate_note.empty()) j["rate_note"] = rate_note;
-    const bool json_to_stdout = args->json_path == "-";
-    if (!args->json_path.empty()) {
-      WriteFileAtomic(args->json_path, j.dump(2) + "\n");
-    }
-    if (!args->quiet) {
-      (json_to_stdout ? std::cerr : std::cout)
-          << Report(result, data.source, rate_note);
-    }
-    return 0;
-  };
+}
+
+// The static record: free-rotation columns (bx,by,bz[,t_s]); throws
+// InputError for turntable columns.
+Dataset ReadStaticFile(const std::string& path, const ReadOptions& read) {
+  Dataset data = ReadCsv(path, read);
+  if (data.kind != DataKind::kFreeRotation) {
+    throw InputError(path, 0, 0,
+                     "expected a static record (bx,by,bz[,t_s]), found "
+                     "turntable columns (" +
+                         read.sweep_column + "," + read.angle_column + ")");
+  }
+  return data;
+}
+
+// The options of ComputeAllan: the rate from --rate or else from the time
+// stamps (said in *rate_note). Throws CLI::ValidationError when there is
+// neither.
+AllanOptions ResolveAllanOptions(const AllanArgs& args, const Dataset& data,
+                                 const ReadOptions& read,
+                                 std::string* rate_note) {
+  AllanOptions options;
+  options.tau_s = args.tau_s;
+  options.min_clusters = args.min_clusters;
+  if (args.rate_hz > 0.0) {
+    options.rate_hz = args.rate_hz;
+  } else if (!RateFromTimeStamps(data.samples, &options.rate_hz, rate_note)) {
+    throw CLI::ValidationError(
+        "--rate", "required: the file has no increasing " + read.time_column +
+                      " column to estimate it from");
+  }
+  return options;
+}
+
+// The samples as rows x, y, z; throws InputError for fewer than 3.
+Eigen::MatrixX3d SampleMatrix(const std::string& path, const Dataset& data) {
+  if (data.samples.size() < 3) {
+    throw InputError(
+        path, 0, 0,
+        "needs at least 3 samples for an Allan deviation, found " +
+            std::to_string(data.samples.size()));
+  }
+  Eigen::MatrixX3d samples(static_cast<Eigen::Index>(data.samples.size()), 3);
+  for (std::size_t i = 0; i < data.samples.size(); ++i) {
+    samples.row(static_cast<Eigen::Index>(i)) = data.samples[i].b.transpose();
+  }
+  return samples;
+}
+
+int RunAllan(const AllanArgs& args) {
+  RefuseOverwritingInputs({args.input}, {{"--json", args.json_path}});
+  const ReadOptions read = args.input_options.Resolve();
+  const Dataset data = ReadStaticFile(args.input, read);
+  std::string rate_note;
+  const AllanOptions options =
+      ResolveAllanOptions(args, data, read, &rate_note);
+  const Eigen::MatrixX3d samples = SampleMatrix(args.input, data);
+  AllanResult result;
+  try {
+    result = ComputeAllan(samples, options);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(args.input, 0, 0, e.what());  // a tau too long
+  }
+  nlohmann::json j = AllanJson(result);
+  j["source"] = data.source;
+  if (!rate_note.empty()) j["rate_note"] = rate_note;
+  WriteResults(args.json_path, j, args.quiet,
+               Report(result, data.source, rate_note));
+  return 0;
+}
+
+}  // namespace
+
+Runner AddAllanCommand(CLI::App& app) {
+  return AddCommand<AllanArgs>(
+      app, "allan",
+      "Allan deviation of a static record (columns bx,by,bz in time order, "
+      "optional t_s): overlapping and non-overlapping, white noise, "
+      "recommended samples per step",
+      AddAllanOptions, RunAllan);
 }
 
 }  // namespace magcal::cli

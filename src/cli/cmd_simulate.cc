@@ -1,5 +1,4 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
-#include <memory>
 #include <sstream>
 
 #include "cli/commands.h"
@@ -9,6 +8,7 @@
 
 namespace magcal::cli {
 namespace {
+
 template <int N>
 Eigen::Matrix<double, N, 1> ToVector(const std::vector<double>& v,
                                      const char* name) {
@@ -22,23 +22,17 @@ Eigen::Matrix<double, N, 1> ToVector(const std::vector<double>& v,
   }
   return Eigen::Map<const Eigen::Matrix<double, N, 1>>(v.data());
 }
-}  // namespace
 
-Runner AddSimulateCommand(CLI::App& app) {
-  struct Args {
-    std::string output;
-    std::vector<double> matrix, scale, offset, noise, k2, k3;
-    int free_count = 0;
-    int digits = 17;
-    SimulatorOptions sim;
-  };
-  auto args = std::make_shared<Args>();
-  CLI::App* cmd = app.add_subcommand(
-      "simulate",
-      "Simulate the turntable test (docs/MATH.md section 2) or free rotation and "
-      "write the raw samples as CSV");
-  cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
-      ->required();
+struct SimulateArgs {
+  std::string output;
+  std::vector<double> matrix, scale, offset, noise, k2, k3;
+  int free_count = 0;
+  int digits = 17;
+  SimulatorOptions sim;
+};
+
+// The sensor model of eq 1 with its nonlinearity and noise: W, o, k2, k3.
+void AddSensorOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_option("--matrix", args->matrix,
                   "Sensor matrix W, 9 values row-major (b = W B + o)")
       ->delimiter(',');
@@ -53,6 +47,11 @@ Runner AddSimulateCommand(CLI::App& app) {
       ->delimiter(',');
   cmd->add_option("--k3", args->k3, "Cubic nonlinearity per channel")
       ->delimiter(',');
+}
+
+// The field and the turntable experiment of docs/MATH.md section 2 (or free
+// rotation), the random seed and the digits written.
+void AddExperimentOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_option("--field", args->sim.field.magnitude, "Field magnitude")
       ->capture_default_str();
   cmd->add_option("--inclination", args->sim.field.inclination_deg,
@@ -80,32 +79,58 @@ Runner AddSimulateCommand(CLI::App& app) {
                   "Significant digits of the readings (17 = exact)")
       ->capture_default_str()
       ->check(CLI::Range(1, 17));
-  return [args]() {
-    SimulatorOptions sim = args->sim;
-    if (!args->matrix.empty()) {
-      if (args->matrix.size() != 9) {
-        throw CLI::ValidationError("--matrix", "expected 9 values");
-      }
-      sim.sensor.w = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-          args->matrix.data());
-    } else if (!args->scale.empty()) {
-      sim.sensor.w = ToVector<3>(args->scale, "--scale").asDiagonal();
+}
+
+// The simulator's options with the sensor of the command line; throws
+// CLI::ValidationError for a vector of the wrong length.
+SimulatorOptions SimulatorFromArgs(const SimulateArgs& args) {
+  SimulatorOptions sim = args.sim;
+  if (!args.matrix.empty()) {
+    if (args.matrix.size() != 9) {
+      throw CLI::ValidationError("--matrix", "expected 9 values");
     }
-    sim.sensor.offset = ToVector<3>(args->offset, "--offset");
-    sim.sensor.noise = ToVector<3>(args->noise, "--noise");
-    sim.sensor.k2 = ToVector<3>(args->k2, "--k2");
-    sim.sensor.k3 = ToVector<3>(args->k3, "--k3");
-    sim.keep_samples = true;
-    const Dataset data =
-        args->free_count > 0
-            ? SimulateFreeRotation(sim.sensor, sim.field.magnitude,
-                                   args->free_count, sim.seed)
-            : SimulateTurntable(sim);
-    std::ostringstream out;
-    WriteSamplesCsv(out, data.samples, args->digits);
-    WriteFileAtomic(args->output, out.str());
-    return 0;
-  };
+    sim.sensor.w = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+        args.matrix.data());
+  } else if (!args.scale.empty()) {
+    sim.sensor.w = ToVector<3>(args.scale, "--scale").asDiagonal();
+  }
+  sim.sensor.offset = ToVector<3>(args.offset, "--offset");
+  sim.sensor.noise = ToVector<3>(args.noise, "--noise");
+  sim.sensor.k2 = ToVector<3>(args.k2, "--k2");
+  sim.sensor.k3 = ToVector<3>(args.k3, "--k3");
+  sim.keep_samples = true;
+  return sim;
+}
+
+// The simulated samples, written to the output.
+int RunSimulate(const SimulateArgs& args) {
+  const SimulatorOptions sim = SimulatorFromArgs(args);
+  const Dataset data =
+      args.free_count > 0
+          ? SimulateFreeRotation(sim.sensor, sim.field.magnitude,
+                                 args.free_count, sim.seed)
+          : SimulateTurntable(sim);
+  std::ostringstream out;
+  WriteSamplesCsv(out, data.samples, args.digits);
+  WriteFileAtomic(args.output, out.str());
+  return 0;
+}
+
+void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
+  cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
+      ->required();
+  AddSensorOptions(cmd, args);
+  AddExperimentOptions(cmd, args);
+}
+
+}  // namespace
+
+Runner AddSimulateCommand(CLI::App& app) {
+  return AddCommand<SimulateArgs>(
+      app, "simulate",
+      "Simulate the turntable test (docs/MATH.md section 2) or free rotation "
+      "and write the raw samples as CSV",
+      AddSimulateOptions, RunSimulate);
 }
 
 }  // namespace magcal::cli

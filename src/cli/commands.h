@@ -9,10 +9,17 @@
 #define MAGCAL_CLI_COMMANDS_H_
 
 #include <functional>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
+#include "cli/calibrate.h"
 #include "cli/html_report.h"
+#include "cli/io.h"
+#include "magcal/sweep_data.h"
 
 namespace magcal::cli {
 
@@ -26,8 +33,42 @@ Runner AddCalibrateCommand(CLI::App& app);
 Runner AddSimulateCommand(CLI::App& app);
 Runner AddReportCommand(CLI::App& app);
 
-// The report options shared by `report` and `calibrate --report`.
-void AddReportOptions(CLI::App* cmd, ReportCommandOptions* options);
+// Registers the subcommand `name` whose command line fills an Args
+// (`add_options` registers the options) and returns the runner that calls
+// `run` on it.
+template <typename Args>
+Runner AddCommand(CLI::App& app, const std::string& name,
+                  const std::string& description,
+                  void (*add_options)(CLI::App*, Args*),
+                  int (*run)(const Args&)) {
+  auto args = std::make_shared<Args>();
+  add_options(app.add_subcommand(name, description), args.get());
+  return [args, run]() { return run(*args); };
+}
+
+// What `calibrate` and `report` share: the input file and how to read it,
+// the report's options (the static record among them) and the estimators'.
+struct CalibrateInput {
+  std::string file;
+  InputOptions input_options;
+  ReportCommandOptions report;
+  CalibrateOptions options;
+};
+// Registers FILE and the input, report and calibrate options on `cmd`.
+void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
+
+// The data to calibrate and the options to calibrate them with.
+struct CalibrateJob {
+  Dataset data;
+  CalibrateOptions options;
+};
+// Refuses `outputs` that name an input (RefuseOverwritingInputs), then reads
+// the file and, with `with_static`, the static record into the options
+// (ReadStaticRecord).
+CalibrateJob ReadCalibrateInput(
+    const CalibrateInput& input,
+    const std::vector<std::pair<std::string, std::string>>& outputs,
+    bool with_static);
 
 }  // namespace magcal::cli
 

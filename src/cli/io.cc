@@ -1,3 +1,4 @@
+// Output files written whole, and the options that say how to read a CSV file.
 #include "cli/io.h"
 
 #include <cerrno>
@@ -56,6 +57,13 @@ void WriteFileAtomic(const std::string& path, const std::string& content) {
     std::remove(tmp.c_str());
     throw std::runtime_error(path + ": cannot rename into place: " + why);
   }
+}
+
+void WriteResults(const std::string& json_path, const nlohmann::json& json,
+                  bool quiet, const std::string& report) {
+  const bool json_to_stdout = json_path == "-";
+  if (!json_path.empty()) WriteFileAtomic(json_path, json.dump(2) + "\n");
+  if (!quiet) (json_to_stdout ? std::cerr : std::cout) << report;
 }
 
 ReadOptions InputOptions::Resolve() const {

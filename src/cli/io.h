@@ -1,4 +1,5 @@
-// File output for the magcal program: nothing half-written.
+// File input and output of the magcal program: the options that say how to
+// read a CSV file, and output files never half-written.
 #ifndef MAGCAL_CLI_IO_H_
 #define MAGCAL_CLI_IO_H_
 
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "magcal/csv.h"
 
@@ -17,6 +19,13 @@ namespace magcal::cli {
 // in the same folder that is renamed into place, so that a failure leaves no
 // partial file. Throws std::runtime_error naming the path on failure.
 void WriteFileAtomic(const std::string& path, const std::string& content);
+
+// A command's results: `json` to `json_path` when one is given
+// (WriteFileAtomic; "-" = standard output) and, unless `quiet`, the readable
+// `report` to standard output, or to standard error when the JSON goes to
+// standard output.
+void WriteResults(const std::string& json_path, const nlohmann::json& json,
+                  bool quiet, const std::string& report);
 
 // Refuses (CLI::ValidationError, exit status 2, before anything is read or
 // written) an output that names one of the inputs: the same path, or another
