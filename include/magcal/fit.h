@@ -144,7 +144,8 @@ struct FitOptions {
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   int num_threads = 1;  // Ceres' threads; the bootstrap's replicates too
-  // Standard errors by ceres::Covariance (costs one more factorization).
+  // Standard errors from the inverse of the information J^T J at the
+  // solution (src/internal/information.h; one more Jacobian evaluation).
   bool compute_covariance = true;
   // Failure checks: fewer points than this (at least 10), or coverage
   // sqrt(lambda_min / lambda_max) of the centred points below
@@ -227,7 +228,7 @@ struct FitResult {
   bool field_given = false;
   // Offset, sensitivities and non-orthogonality angles (docs/MATH.md section 1).
   GaugeFreeParameters gauge_free;
-  // 1-sigma standard errors from ceres::Covariance in the gauged chart,
+  // 1-sigma standard errors from the inverse information in the gauged chart,
   // mapped by the delta method to the derived quantities. Residuals carry
   // their own standard deviations when the data give them (step standard
   // errors); otherwise (raw samples) the covariance is scaled by the

@@ -234,7 +234,7 @@ struct TurntableFitResult {
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d residual_ratio = Eigen::Vector3d::Constant(std::nan(""));
-  // Standard errors (ceres::Covariance, delta method for the derived
+  // Standard errors (the inverse information, delta method for the derived
   // quantities); zero when the covariance was not computed.
   Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();

@@ -24,7 +24,7 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r);
 //   (b0 = -M o), field (F), field_given, gauge ("triangular"|"symmetric"),
 //   start ("sine_fit"|"ellipsoid"|"given"), sensitivity [3],
 //   nonorthogonality_deg {xy, xz, yz}, offset_std [3], sensitivity_std [3],
-//   nonorthogonality_std_deg {xy, xz, yz} (null when ceres::Covariance
+//   nonorthogonality_std_deg {xy, xz, yz} (null when the covariance
 //   failed), residual_rms, residual_max (|B| - F after the fit, field
 //   units), residual_rms_start, residual_max_start, reduced_chi_square,
 //   weighted, points, coverage, robust ("none"|"huber"|"cauchy"),

@@ -157,7 +157,7 @@ class NormResidualBlock : public ceres::CostFunction {
 // touches a 10 x 9 Jacobian instead of an n x 9 one. The reported Jacobian
 // is not the derivative of rho (rho is defined only through the model), so
 // it is checked against autodiff through H and g, not by numeric
-// differentiation. ceres::Covariance on it gives H^-1, the covariance of the
+// differentiation. The inverse of its information gives H^-1, the covariance of the
 // full problem. No robust loss: a loss acts on each point's residual.
 class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
  public:
