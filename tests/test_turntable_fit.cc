@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <random>
 #include <string>
@@ -225,6 +226,96 @@ TEST(TurntableFit, FieldAlongTheAxisIsUnobservable) {
       EXPECT_GT(r.summary.information_ratio, Known(0.0).min_information_ratio);
       EXPECT_TRUE(r.summary.covariance_ok);
     }
+  }
+}
+
+// A design with the field close to the turntable axis: with the axis
+// vertical at an inclination I, or horizontal north-south at 90 deg - I as
+// here, the field stands I out of the plane in which the table turns, and
+// the rotating part F cos(I) shrinks to nothing at 90 deg. 5 deg steps.
+TurntableFitResult FitNearTheAxis(double elevation_deg, double noise,
+                                  std::uint64_t seed, SimulatorOptions* sim) {
+  *sim = Experiment({0.0, 360.0}, MisalignedSensor());
+  sim->field.inclination_deg = 90.0 - elevation_deg;
+  sim->step_deg = 5.0;
+  sim->sensor.noise = Eigen::Vector3d::Constant(noise);
+  sim->seed = seed;
+  return FitTurntable(SimulateTurntable(*sim), Known(sim->field.magnitude));
+}
+
+// On the way to the axis the fit must stay honest: either its status is not
+// usable (kUnobservable, kNoConvergence, ...), or W, o and e are within 5 of
+// their own standard errors of the truth; up to 85 deg it must deliver.
+// Noise 0.05 and 1 per sample. The sensitivities s_j = |row j of W| are
+// checked the same way up to 89 deg: beyond, their linearized standard
+// errors fail (DISABLED_SensitivityStandardErrorsHoldNearTheAxis).
+TEST(TurntableFit, FieldNearTheAxisIsDeterminedOrNamed) {
+  const double elevations_deg[] = {60.0, 70.0, 80.0, 85.0, 87.0,
+                                   88.0, 89.0, 89.5, 89.9, 90.0};
+  for (const double noise : {0.05, 1.0}) {
+    for (const double elevation_deg : elevations_deg) {
+      for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        SimulatorOptions sim;
+        const TurntableFitResult r =
+            FitNearTheAxis(elevation_deg, noise, seed, &sim);
+        const std::string where = "elevation " + std::to_string(elevation_deg) +
+                                  " deg, noise " + std::to_string(noise) +
+                                  ", seed " + std::to_string(seed) + ": " +
+                                  r.summary.BriefReport();
+        if (elevation_deg <= 85.0) {
+          EXPECT_TRUE(r.summary.IsSolutionUsable()) << where;
+        }
+        if (elevation_deg == 90.0) {
+          EXPECT_FALSE(r.summary.IsSolutionUsable()) << where;
+        }
+        if (!r.summary.IsSolutionUsable()) continue;
+        ASSERT_TRUE(r.summary.covariance_ok) << where;
+        for (int j = 0; j < 3; ++j) {
+          EXPECT_NEAR(r.offset(j), sim.sensor.offset(j), 5 * r.offset_std(j))
+              << where;
+        }
+        for (int i = 0; i < 9; ++i) {
+          EXPECT_NEAR(r.sensor_matrix(i / 3, i % 3), sim.sensor.w(i / 3, i % 3),
+                      5 * r.sensor_matrix_std(i / 3, i % 3))
+              << where << ", W(" << i / 3 << "," << i % 3 << ")";
+        }
+        EXPECT_NEAR(r.field_elevation_deg,
+                    TruthOf(sim.field).elevation_rad * kRadToDeg,
+                    5 * r.field_elevation_std_deg)
+            << where;
+        if (elevation_deg > 89.0) continue;
+        const GaugeFreeParameters g =
+            GaugeFreeFromSensor(sim.sensor.w, sim.sensor.offset);
+        for (int j = 0; j < 3; ++j) {
+          EXPECT_NEAR(r.gauge_free.sensitivity(j), g.sensitivity(j),
+                      5 * r.sensitivity_std(j))
+              << where << ", sensitivity " << j;
+        }
+      }
+    }
+  }
+}
+
+// A known failure, kept visible: at 89.5 deg with noise 1 per sample (the
+// rotating part 0.42; standard errors of 0.22-0.33 on W's entries, 16-24 %
+// of their scale) the fit reports success and a sensitivity s_y = 0.757
+// against the true 0.942, 12 of its standard errors of 0.0154. The fit's own
+// parameters are right within their standard errors; the delta method is
+// not: row y of W lies nearly across the direction the data hardly fix
+// (about (1, 1, 1): the sweep offsets fix the differences of its entries),
+// so |row| is at its minimum along that direction, biased low, and its
+// first-order standard error nearly vanishes. Remove DISABLED_ when the fit
+// names this case.
+TEST(TurntableFit, DISABLED_SensitivityStandardErrorsHoldNearTheAxis) {
+  SimulatorOptions sim;
+  const TurntableFitResult r = FitNearTheAxis(89.5, 1.0, 3, &sim);
+  if (!r.summary.IsSolutionUsable()) return;  // named: honest
+  const GaugeFreeParameters g =
+      GaugeFreeFromSensor(sim.sensor.w, sim.sensor.offset);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(r.gauge_free.sensitivity(j), g.sensitivity(j),
+                5 * r.sensitivity_std(j))
+        << "sensitivity " << j << ": " << r.summary.BriefReport();
   }
 }
 

@@ -1,3 +1,4 @@
+// The estimators of the accuracy study (estimators.h), through the public API.
 #include "accuracy/estimators.h"
 
 #include <Eigen/Core>
@@ -43,6 +44,7 @@ EstimatorOutput ClosedForm(const Dataset& data, ClosedFormMethod method,
   const ClosedFormResult r = ComputeClosedForm(data, method);
   EstimatorOutput out;
   out.ok = r.IsSolutionUsable();
+  out.status = ToString(r.status);
   if (!out.ok) return out;
   out.calibration = r.calibration;
   RescaleToField(data, context.field_magnitude, &out.calibration);
@@ -57,14 +59,33 @@ EstimatorOutput SineFit(const Dataset& data, const StudyContext& context) {
 }
 
 // The estimators of magcal/ellipsoid_fit.h, fit.h and turntable_fit.h, all
-// with F = context.field_magnitude given and no covariance (the study wants
-// the estimate; the covariance would add one factorization to the time).
+// with F = context.field_magnitude given and, unless
+// context.standard_errors, no covariance (the study wants the estimate; the
+// covariance would add one factorization to the time).
 EstimatorOutput Ellipsoid(const Dataset& data, const StudyContext& context) {
   EllipsoidFitOptions options;
   options.field_magnitude = context.field_magnitude;
   options.gauge = Gauge::kUpperTriangular;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
-  return {r.IsSolutionUsable(), r.calibration};
+  EstimatorOutput out;
+  out.ok = r.IsSolutionUsable();
+  out.calibration = r.calibration;
+  out.status = ToString(r.status);
+  return out;
+}
+// The output of a fit that reports standard errors when covariance_ok.
+EstimatorOutput WithStandardErrors(bool ok, const Calibration& calibration,
+                                   const char* status, bool covariance_ok,
+                                   const Eigen::Vector3d& offset_std,
+                                   const Eigen::Vector3d& sensitivity_std) {
+  EstimatorOutput out;
+  out.ok = ok;
+  out.calibration = calibration;
+  out.status = status;
+  out.has_stddev = covariance_ok;
+  out.offset_std = offset_std;
+  out.sensitivity_std = sensitivity_std;
+  return out;
 }
 EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
                            Gauge gauge,
@@ -73,9 +94,11 @@ EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
   options.gauge = gauge;
   options.bias_correction = correction;
   options.field_magnitude = context.field_magnitude;
-  options.compute_covariance = false;
+  options.compute_covariance = context.standard_errors;
   const FitResult r = FitCalibration(data, options);
-  return {r.IsSolutionUsable(), r.calibration};
+  return WithStandardErrors(r.IsSolutionUsable(), r.calibration,
+                            ToString(r.summary.status), r.covariance_ok,
+                            r.offset_std, r.sensitivity_std);
 }
 EstimatorOutput FitTriangular(const Dataset& data,
                               const StudyContext& context) {
@@ -92,10 +115,12 @@ EstimatorOutput FitBootstrap(const Dataset& data, const StudyContext& context) {
 EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   TurntableFitOptions options;
   options.field_magnitude = context.field_magnitude;
-  options.compute_covariance = false;
+  options.compute_covariance = context.standard_errors;
   options.check_reversed = false;  // the simulated angles are never reversed
   const TurntableFitResult r = FitTurntable(data, options);
-  return {r.summary.IsSolutionUsable(), r.calibration};
+  return WithStandardErrors(r.summary.IsSolutionUsable(), r.calibration,
+                            ToString(r.summary.status), r.summary.covariance_ok,
+                            r.offset_std, r.sensitivity_std);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #ifndef MAGCAL_BENCH_ACCURACY_ESTIMATORS_H_
 #define MAGCAL_BENCH_ACCURACY_ESTIMATORS_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
@@ -25,11 +26,22 @@ const char* ToString(BoundKind b);  // "norm_only", "known_angle"
 
 struct StudyContext {
   double field_magnitude = 48.5;  // F, known to every estimator
+  // Run the fits with their standard errors and determinacy tests (the
+  // library's defaults; Scenario::trust). Off, the fits skip the
+  // covariance (the study times the estimate) and with it the tests that
+  // give kUnobservable.
+  bool standard_errors = false;
 };
 
 struct EstimatorOutput {
-  bool ok = false;
+  bool ok = false;  // the library's IsSolutionUsable()
   Calibration calibration;
+  std::string status;  // the library's status, as ToString spells it
+  // The estimator's own standard errors (raw units, GaugeFreeParameters'
+  // offset and sensitivity), when it reports them.
+  bool has_stddev = false;
+  Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
 };
 
 // The rotation of M an estimator cannot see and fixes by convention

@@ -3,8 +3,11 @@
 // (include/magcal/crlb.h, docs/MATH.md section 5). `--help` lists the options.
 //
 // Writes DIR/accuracy_study.csv (every cell), DIR/accuracy_study.md (the
-// tables), DIR/accuracy_summary.md (one line per scenario and estimator)
-// and, when gnuplot is found, DIR/accuracy_<scenario>.png (RMSE against
+// tables), DIR/accuracy_summary.md (one line per scenario and estimator),
+// for the trust scenarios (the turntable axis vertical at high inclination)
+// DIR/accuracy_trust.csv and accuracy_trust.md instead (statuses and
+// confidently wrong answers beside the errors) and, when gnuplot is found,
+// DIR/accuracy_<scenario>.png (RMSE against
 // noise per estimator, log-log, with the bounds as lines; the .dat and .gp
 // files beside redraw them with `gnuplot accuracy_<scenario>.gp` in DIR).
 //
@@ -65,7 +68,7 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
   app.add_option(
          "--scenarios", o->scenarios,
          "Scenarios to run, comma-separated (default: all; with --quick: "
-         "seed,axis_ns,free): " +
+         "seed,axis_ns,free,axis_vertical85): " +
              ScenarioNames())
       ->delimiter(',')
       ->allow_extra_args(false)
@@ -86,7 +89,7 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
       ->type_name("uT,uT,...");
   app.add_flag(
       "--quick", o->quick,
-      "Quick mode: 20 trials, 3 noise levels, 3 scenarios (unless given)");
+      "Quick mode: 20 trials, 3 noise levels, 4 scenarios (unless given)");
   app.add_flag(
       "--no-plots", [o](std::int64_t) { o->plots = false; },
       "Do not draw the plots with gnuplot");
@@ -147,7 +150,7 @@ int ResolveOptions(StudyOptions* options, std::vector<Scenario>* scenarios) {
     if (!noise_given) options->noise_sample_ut = {0.042, 0.406, 3.0};
     if (!options->trials_given) options->trials = 20;
     if (options->scenarios.empty())
-      options->scenarios = {"seed", "axis_ns", "free"};
+      options->scenarios = {"seed", "axis_ns", "free", "axis_vertical85"};
   }
   *scenarios = AllScenarios();
   if (options->scenarios.empty()) return 0;
@@ -167,20 +170,50 @@ int ResolveOptions(StudyOptions* options, std::vector<Scenario>* scenarios) {
   return 0;
 }
 
+// The scenarios with Scenario::trust == `trust` and their rows.
+void SelectScenarios(const std::vector<Scenario>& scenarios,
+                     const std::vector<CellResult>& rows, bool trust,
+                     std::vector<Scenario>* chosen,
+                     std::vector<CellResult>* chosen_rows) {
+  for (const Scenario& s : scenarios) {
+    if (s.trust != trust) continue;
+    chosen->push_back(s);
+    for (const CellResult& c : rows) {
+      if (c.scenario == s.name) chosen_rows->push_back(c);
+    }
+  }
+}
+
+// accuracy_study.csv, .md and accuracy_summary.md for the scenarios that are
+// not trust scenarios, accuracy_trust.csv and .md for those that are (each
+// set only when it has a scenario), then the plots of all.
 void WriteOutputs(const std::vector<Scenario>& scenarios,
                   const std::vector<CellResult>& rows,
                   const StudyOptions& options, double seconds) {
-  const std::string csv = options.out_dir + "/accuracy_study.csv";
-  const std::string md = options.out_dir + "/accuracy_study.md";
-  WriteCsv(csv, rows, scenarios.front().field.magnitude);
-  WriteMarkdown(md, scenarios, rows, options);
-  WriteSummary(options.out_dir + "/accuracy_summary.md", scenarios, rows,
-               options);
+  std::vector<Scenario> study, trust;
+  std::vector<CellResult> study_rows, trust_rows;
+  SelectScenarios(scenarios, rows, false, &study, &study_rows);
+  SelectScenarios(scenarios, rows, true, &trust, &trust_rows);
+  std::string wrote;
+  if (!study.empty()) {
+    const std::string csv = options.out_dir + "/accuracy_study.csv";
+    const std::string md = options.out_dir + "/accuracy_study.md";
+    WriteCsv(csv, study_rows, study.front().field.magnitude);
+    WriteMarkdown(md, study, study_rows, options);
+    WriteSummary(options.out_dir + "/accuracy_summary.md", study, study_rows,
+                 options);
+    wrote = csv + ", " + md;
+  }
+  if (!trust.empty()) {
+    WriteTrust(options.out_dir, trust, trust_rows, options);
+    wrote +=
+        (wrote.empty() ? "" : ", ") + options.out_dir + "/accuracy_trust.md";
+  }
   const int cells =
       static_cast<int>(scenarios.size() * options.noise_sample_ut.size());
-  std::fprintf(
-      stderr, "accuracy_study: %d cells in %.1f s (%d threads); wrote %s, %s\n",
-      cells, seconds, options.threads, csv.c_str(), md.c_str());
+  std::fprintf(stderr,
+               "accuracy_study: %d cells in %.1f s (%d threads); wrote %s\n",
+               cells, seconds, options.threads, wrote.c_str());
   if (!options.plots) return;
   if (HaveGnuplot()) {
     for (const Scenario& s : scenarios) WritePlot(options.out_dir, s, rows);

@@ -1,3 +1,4 @@
+// The accuracy study's runner (runner.h): trials, errors, bounds, rows.
 #include "accuracy/runner.h"
 
 #include <Eigen/Core>
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <exception>
 #include <thread>
+#include <utility>
 
 #include "accuracy/estimators.h"
 #include "accuracy/writers.h"
@@ -33,6 +35,13 @@ struct TrialRecord {
   double heading_rms_deg = 0.0;
   double heading_gauge_removed_deg = 0.0;
   double time_us = 0.0;
+  // The estimator's status (EstimatorOutput::status; "exception",
+  // "singular_matrix" or "non_finite" when the study's own checks fail)
+  // and its own standard errors in display units (offset and sensitivity,
+  // the first 6 entries), when it reported them.
+  std::string status;
+  bool has_stddev = false;
+  ErrorVector stddev = ErrorVector::Constant(kNaN);
 };
 
 double HeadingRmsDeg(const HeadingSwing& swing, const Calibration& c) {
@@ -40,7 +49,7 @@ double HeadingRmsDeg(const HeadingSwing& swing, const Calibration& c) {
   for (std::size_t i = 0; i < swing.readings.size(); ++i) {
     const Eigen::Vector3d b = c.Apply(swing.readings[i]);
     double e = std::atan2(-b(1), b(0)) - swing.heading_rad[i];
-    e = std::remainder(e, 2.0 * M_PI);
+    e = std::remainder(e, 2.0 * kPi);
     sum += e * e;
   }
   return std::sqrt(sum / static_cast<double>(swing.readings.size())) /
@@ -91,7 +100,7 @@ Bounds MakeBounds(const Scenario& s, const Dataset& design, BoundKind kind) {
   const CramerRaoBound bound =
       kind == BoundKind::kNormOnly
           ? NormOnlyBound(s.sensor, design, options)
-          : KnownAngleBound(s.sensor, s.field, design, options);
+          : KnownAngleBound(s.sensor, TableField(s), design, options);
   if (!bound.IsSolutionUsable()) return b;
   const auto truth = GaugeFreeVector(s.sensor.w, s.sensor.offset);
   const Eigen::VectorXd sd = bound.covariance.diagonal().cwiseSqrt();
@@ -175,17 +184,20 @@ std::vector<int> ActiveEstimators(const Scenario& s,
 // exception or a singular M counts as a failure.
 void EvaluateTrial(const Estimator& est, const Dataset& data,
                    const ScenarioSetup& setup, TrialRecord* r) {
-  const StudyContext context{setup.scenario->field.magnitude};
+  const StudyContext context{setup.scenario->field.magnitude,
+                             setup.scenario->trust};
   const auto t0 = std::chrono::steady_clock::now();
   EstimatorOutput out;
   try {
     out = est.estimate(data, context);
   } catch (const std::exception&) {
     out.ok = false;  // counted as a failure of the estimator
+    out.status = "exception";
   }
   const auto t1 = std::chrono::steady_clock::now();
   r->time_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
   r->ok = out.ok && std::abs(out.calibration.matrix.determinant()) > 0.0;
+  r->status = out.ok && !r->ok ? "singular_matrix" : out.status;
   if (!r->ok) return;
   const Eigen::Matrix3d w = out.calibration.SensorMatrix();
   r->error = Errors(GaugeFreeVector(w, out.calibration.offset), setup.truth);
@@ -194,6 +206,14 @@ void EvaluateTrial(const Estimator& est, const Dataset& data,
   aligned.matrix = GaugeRotation(setup.m_true, est.gauge) * aligned.matrix;
   r->heading_gauge_removed_deg = HeadingRmsDeg(setup.swing, aligned);
   r->ok = r->error.allFinite();
+  if (!r->ok) r->status = "non_finite";
+  r->has_stddev = out.has_stddev;
+  if (!out.has_stddev) return;
+  for (int j = 0; j < 3; ++j) {
+    r->stddev(j) = 1e3 * out.offset_std(j);
+    r->stddev(3 + j) =
+        1e6 * out.sensitivity_std(j) / setup.truth(kSensitivityIndex + j);
+  }
 }
 
 // All trials of one cell on options.threads threads: records[e][t] for
@@ -228,6 +248,57 @@ std::vector<std::vector<TrialRecord>> RunTrials(const ScenarioSetup& setup,
   worker();
   for (std::thread& t : pool) t.join();
   return records;
+}
+
+// The largest |error| / sd over the offset and sensitivity (the first 6
+// entries).
+double WorstRatio(const ErrorVector& error, const ErrorVector& sd) {
+  return (error.head<6>().cwiseAbs().array() / sd.head<6>().array()).maxCoeff();
+}
+
+// The trust columns of row c (CellResult): the statuses of the trials that
+// were not usable, and the usable trials beyond 5 of their own standard
+// errors or 5 times the bound (bound_sd; NaN without a bound).
+void CountTrust(const std::vector<TrialRecord>& records,
+                const ErrorVector& bound_sd, CellResult* c) {
+  constexpr double kLimit = 5.0;
+  const bool have_bound = bound_sd.head<6>().allFinite();
+  std::vector<std::pair<std::string, int>> statuses;
+  for (const TrialRecord& r : records) {
+    if (!r.ok) {
+      auto it =
+          std::find_if(statuses.begin(), statuses.end(),
+                       [&](const auto& p) { return p.first == r.status; });
+      if (it == statuses.end()) {
+        statuses.emplace_back(r.status, 1);
+      } else {
+        ++it->second;
+      }
+      continue;
+    }
+    bool wrong = false;
+    if (r.has_stddev) {
+      const double z = WorstRatio(r.error, r.stddev);
+      c->beyond_own_se = std::max(c->beyond_own_se, 0) + (z > kLimit);
+      c->worst_own_se_ratio = std::isfinite(c->worst_own_se_ratio)
+                                  ? std::max(c->worst_own_se_ratio, z)
+                                  : z;
+      wrong = wrong || z > kLimit;
+    }
+    if (have_bound) {
+      const double z = WorstRatio(r.error, bound_sd);
+      c->beyond_bound = std::max(c->beyond_bound, 0) + (z > kLimit);
+      c->worst_bound_ratio = std::isfinite(c->worst_bound_ratio)
+                                 ? std::max(c->worst_bound_ratio, z)
+                                 : z;
+      wrong = wrong || z > kLimit;
+    }
+    c->confidently_wrong += wrong;
+  }
+  for (const auto& [status, count] : statuses) {
+    if (!c->failure_statuses.empty()) c->failure_statuses += ", ";
+    c->failure_statuses += status + " " + std::to_string(count);
+  }
 }
 
 // The row of estimator `est` from its trials' records.
@@ -266,6 +337,7 @@ CellResult EstimatorRow(const Scenario& s, const Estimator& est,
     c.heading_gauge_removed_deg = std::sqrt(heading_removed2 / c.trials);
   }
   c.time_us = time / trials;
+  CountTrust(records, bound_sd, &c);
   return c;
 }
 

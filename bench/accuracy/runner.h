@@ -79,6 +79,15 @@ struct CellResult {
   double heading_rms_deg = kNaN;
   double heading_gauge_removed_deg = kNaN;
   double time_us = kNaN;
+  // Trust (accuracy_trust.md): the statuses of the trials that were not
+  // usable ("unobservable 12, no_convergence 3"); of the usable ones, those
+  // with an offset or sensitivity error beyond 5 of the estimator's own
+  // standard errors (-1: it reported none), beyond 5 times the reference
+  // bound (-1: no bound), and either (confidently wrong); the largest
+  // |error| / own standard error and |error| / bound over those trials.
+  std::string failure_statuses;
+  int beyond_own_se = -1, beyond_bound = -1, confidently_wrong = 0;
+  double worst_own_se_ratio = kNaN, worst_bound_ratio = kNaN;
 };
 
 // True for the rows of a bound ("bound_norm_only", "bound_known_angle").

@@ -1,3 +1,4 @@
+// The accuracy study's scenarios (scenarios.h): sensors, fields, designs.
 #include "accuracy/scenarios.h"
 
 #include <Eigen/Geometry>
@@ -58,7 +59,41 @@ std::vector<Scenario> AllScenarios() {
       "free rotation, uniformly random orientations, as many samples, ~1 deg "
       "non-orthogonality",
       NonOrthogonalSensor(), 90.0, 360.0, DataKind::kFreeRotation);
+  // The turntable axis vertical at high inclination (issue 13): the field
+  // near the axis, its rotating part F cos(I) small. Which estimators say
+  // that the data do not suffice, and which answer confidently and wrongly
+  // (accuracy_trust.md).
+  const struct {
+    const char* name;
+    double inclination_deg;
+    const char* description;
+  } vertical[] = {
+      {"axis_vertical70", 70.0,
+       "3 x 360 deg, axis vertical, inclination 70 deg (the field 20 deg "
+       "from the axis), ~1 deg non-orthogonality"},
+      {"axis_vertical85", 85.0,
+       "3 x 360 deg, axis vertical, inclination 85 deg (the field 5 deg "
+       "from the axis), ~1 deg non-orthogonality"},
+      {"axis_vertical89", 89.0,
+       "3 x 360 deg, axis vertical, inclination 89 deg (the field 1 deg "
+       "from the axis), ~1 deg non-orthogonality"},
+  };
+  for (const auto& c : vertical) {
+    add(c.name, c.description, NonOrthogonalSensor(), 0.0, 360.0,
+        DataKind::kTurntable);
+    v.back().field.inclination_deg = c.inclination_deg;
+    v.back().axis_vertical = true;
+    v.back().trust = true;
+  }
   return v;
+}
+
+FieldModel TableField(const Scenario& s) {
+  if (!s.axis_vertical) return s.field;
+  FieldModel f = s.field;
+  f.axis_azimuth_deg = 0.0;
+  f.inclination_deg = 90.0 - s.field.inclination_deg;
+  return f;
 }
 
 Dataset CleanDesign(const Scenario& s, int samples_per_step) {
@@ -73,7 +108,7 @@ Dataset CleanDesign(const Scenario& s, int samples_per_step) {
   SimulatorOptions sim;
   sim.sensor = s.sensor;
   sim.sensor.noise.setZero();
-  sim.field = s.field;
+  sim.field = TableField(s);
   sim.sweep_deg = s.sweep_deg;
   sim.samples_per_step = 1;
   Dataset d = SimulateTurntable(sim);

@@ -11,22 +11,35 @@
 
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
+#include "magcal/units.h"
 
 namespace magcal::accuracy {
-
-inline constexpr double kDegToRad = M_PI / 180.0;
 
 struct Scenario {
   std::string name;
   std::string description;
   DataKind kind = DataKind::kTurntable;
   SensorModel sensor;  // noise set per cell
-  FieldModel field;
+  FieldModel field;    // the true field (inclination as at the site)
   double sweep_deg = 360.0;
+  // The turntable axis vertical (field.axis_azimuth_deg unused): the field
+  // stands its inclination out of the plane in which the table turns.
+  bool axis_vertical = false;
+  // A trust scenario (accuracy_trust.md): the estimators run with their
+  // standard errors and determinacy tests (the library's defaults), and the
+  // study counts their statuses and confidently wrong answers.
+  bool trust = false;
 };
 
 // Every scenario, in the study's order.
 std::vector<Scenario> AllScenarios();
+
+// The field in the simulator's table axes (FieldModel::InTable: t1 the
+// turntable axis, horizontal). For a vertical axis at inclination I: the
+// axis north-south at inclination 90 deg - I, which splits the field into
+// the same axial part F sin(I) and rotating part F cos(I) (the turn of the
+// table's frame about its axis goes into the angle zeros).
+FieldModel TableField(const Scenario& s);
 
 // The fixed design of a scenario: noise-free steps (each of
 // `samples_per_step` samples) or, for free rotation, as many noise-free

@@ -32,6 +32,14 @@ void WriteSummary(const std::string& path,
                   const std::vector<CellResult>& rows,
                   const StudyOptions& options);
 
+// The trust scenarios (Scenario::trust): dir/accuracy_trust.csv and
+// dir/accuracy_trust.md, per estimator and noise the errors next to the
+// bound, the statuses of the trials that were not usable and the counts of
+// confidently wrong answers (defined in the markdown).
+void WriteTrust(const std::string& dir, const std::vector<Scenario>& scenarios,
+                const std::vector<CellResult>& rows,
+                const StudyOptions& options);
+
 // True when `gnuplot` runs.
 bool HaveGnuplot();
 
