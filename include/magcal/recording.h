@@ -39,9 +39,10 @@ struct RecordingOptions {
   // at least min_moving_fraction of the samples are in motion, and the RMS
   // residual of the calibrated norm while moving is at least
   // max_residual_ratio times that at rest. A magnetometer turned by hand has
-  // the same residual moving and at rest (ratio about 1 on every hand-held
-  // recording in the project's test data; at most 1.7), the Ferraris file
-  // has 12.9.
+  // the same residual moving and at rest (0.95 to 1.35 on the four real
+  // hand-held magnetometer recordings the tests read); imucal's Ferraris
+  // session has 12.3 (under the program's default fit) to 14.2 (without
+  // the bias correction).
   int min_positions = 3;
   double min_moving_fraction = 0.10;
   double max_residual_ratio = 4.0;
