@@ -1,3 +1,4 @@
+// The calibration model: applying M (b - o), gauges and the gauge-free quantities.
 #include "magcal/calibration.h"
 
 #include <cmath>

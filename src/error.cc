@@ -1,3 +1,4 @@
+// InputError: file, line, column and what was expected, in one message.
 #include "magcal/error.h"
 
 #include <utility>

@@ -1,3 +1,4 @@
+// The calibrate command's options and its run: read, Calibrate, render (JSON, text, report).
 #include "cli/calibrate.h"
 
 #include "cli/json_view.h"

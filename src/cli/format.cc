@@ -1,3 +1,4 @@
+// The formatting helpers the views share: numbers, vectors and matrices as text and JSON.
 #include "cli/format.h"
 
 #include <cmath>

@@ -1,3 +1,4 @@
+// The JSON view of CalibrateResults (the README's JSON contract).
 #include "cli/json_view.h"
 
 #include <cmath>
