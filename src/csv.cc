@@ -3,9 +3,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -70,6 +74,17 @@ std::string Printable(std::string_view s) {
   return out;
 }
 
+// The shortest %g text (15 to 17 digits) that reads back as `v`.
+std::string ShortestText(double v) {
+  char buf[32];
+  for (int digits = 15; digits < 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) return buf;
+  }
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
 class Reader {
  public:
   Reader(std::istream& in, const std::string& name, const ReadOptions& options)
@@ -104,6 +119,8 @@ class Reader {
   void CheckRowWidth() const;
   // The sample of the row in fields_.
   Sample ParseRow() const;
+  // Throws unless the row's time stamp is after the previous row's.
+  void CheckTimeIncreases(double t_s);
   double Number(std::string_view field, const std::string& column_name) const;
   // Throws for a step whose mean or spread overflowed.
   void CheckSteps(const std::vector<Step>& steps) const;
@@ -118,6 +135,8 @@ class Reader {
   std::string line_;
   std::size_t line_number_ = 0;
   std::size_t header_line_ = 0;
+  double last_time_s_ = 0.0;       // the previous row's time stamp
+  std::size_t last_time_line_ = 0;  // its line (0: no row yet)
   bool saw_any_byte_ = false;
   bool ended_with_newline_ = true;
   bool in_data_ = false;  // reading data rows (past the header)
@@ -138,7 +157,10 @@ bool Reader::ReadLine() {
   while (true) {
     in_.getline(chunk_, kChunkBytes);
     const std::streamsize extracted = in_.gcount();
-    if (in_.bad()) throw InputError(name_, line_number_, 0, "read error");
+    if (in_.bad()) {
+      throw InputError(name_, line_number_, 0,
+                       "read error: " + std::string(std::strerror(errno)));
+    }
     if (!in_.fail()) {
       // Ended by a line end (extracted and counted by gcount()) or by the
       // end of the input.
@@ -347,6 +369,20 @@ Sample Reader::ParseRow() const {
   return s;
 }
 
+void Reader::CheckTimeIncreases(double t_s) {
+  if (last_time_line_ > 0 && !(t_s > last_time_s_)) {
+    Fail(Column(fields_[time_col_]),
+         "time " + ShortestText(t_s) + " s in column '" +
+             options_.time_column +
+             (t_s == last_time_s_ ? "' repeats" : "' goes back from") +
+             " the time of line " + std::to_string(last_time_line_) + ", " +
+             ShortestText(last_time_s_) +
+             " s: expected times that increase from row to row");
+  }
+  last_time_s_ = t_s;
+  last_time_line_ = line_number_;
+}
+
 void Reader::CheckDistinctAngles(const Dataset& data) const {
   for (Sweep k : data.SweepsPresent()) {
     std::vector<double> angles;
@@ -389,6 +425,7 @@ Dataset Reader::Read() {
     Split(line_, &fields_);
     CheckRowWidth();
     const Sample s = ParseRow();
+    if (time_col_ >= 0) CheckTimeIncreases(s.t_s);
     if (turntable) {
       steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
       if (options_.keep_samples) data.samples.push_back(s);
@@ -410,6 +447,28 @@ Dataset Reader::Read() {
   return data;
 }
 
+// Opens `path`; throws InputError with the system's reason (the errno
+// text: "No such file or directory", "Permission denied", ...) where it
+// cannot be read, a directory among them.
+void OpenForReading(const std::string& path, std::ifstream* in) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw InputError(path, 0, 0,
+                     "cannot open file for reading: " +
+                         std::string(std::strerror(EISDIR)) +
+                         ": expected a CSV file");
+  }
+  errno = 0;
+  in->open(path, std::ios::binary);
+  if (!*in) {
+    const int error = errno;
+    throw InputError(path, 0, 0,
+                     "cannot open file for reading" +
+                         (error != 0 ? ": " + std::string(std::strerror(error))
+                                     : std::string()));
+  }
+}
+
 }  // namespace
 
 Dataset ReadCsv(std::istream& in, const std::string& name,
@@ -419,8 +478,8 @@ Dataset ReadCsv(std::istream& in, const std::string& name,
 }
 
 Dataset ReadCsv(const std::string& path, const ReadOptions& options) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, 0, "cannot open file for reading");
+  std::ifstream in;
+  OpenForReading(path, &in);
   static thread_local std::vector<char> buffer(1 << 20);
   in.rdbuf()->pubsetbuf(buffer.data(), static_cast<std::streamsize>(buffer.size()));
   return ReadCsv(in, path, options);

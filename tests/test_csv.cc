@@ -1,6 +1,11 @@
+// The CSV reader: the layouts it accepts, its errors (file, line, column,
+// what was expected) and the program's exit status on bad input.
 #include "magcal/csv.h"
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 
@@ -242,8 +247,54 @@ INSTANTIATE_TEST_SUITE_P(
         CliCase{"non_finite", "bx,by,bz\n1,2,nan\n", ":2:5: expected a finite number"},
         CliCase{"unknown_sweep", "sweep,angle_deg,bx,by,bz\nq,0,1,2,3\n", ":2:1: unknown sweep label"},
         CliCase{"too_few_fields", "bx,by,bz\n1,2\n", ":2:4: row has 2 fields"},
-        CliCase{"few_angles", "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,1,1,2,3\n", ":2: sweep x has 2 distinct angles"}),
+        CliCase{"few_angles", "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,1,1,2,3\n", ":2: sweep x has 2 distinct angles"},
+        CliCase{"time_back", "t_s,bx,by,bz\n0.1,1,2,3\n0.05,1,2,3\n",
+                ":3:1: time 0.05 s in column 't_s' goes back from the time of "
+                "line 2, 0.1 s: expected times that increase"}),
     [](const ::testing::TestParamInfo<CliCase>& info) { return info.param.name; });
+
+// The InputError of reading `path`, which says why the file cannot be read:
+// "cannot open file for reading: " and the system's words `why`.
+void ExpectUnreadable(const std::string& path, const char* why) {
+  try {
+    ReadCsv(path);
+    ADD_FAILURE() << "no InputError for " << path;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_THAT(e.message(), HasSubstr("cannot open file for reading: "));
+    EXPECT_THAT(e.message(), HasSubstr(why));
+  }
+}
+
+// A file that cannot be read says why, with the system's words (issue 13,
+// item 9).
+TEST(CsvErrors, DirectoryOrMissingFileSaysWhy) {
+  const auto dir = testing::ScratchDir();
+  ExpectUnreadable(dir.string(), std::strerror(EISDIR));  // "Is a directory"
+  ExpectUnreadable((dir / "missing.csv").string(),
+                   std::strerror(ENOENT));  // "No such file or directory"
+}
+
+TEST(CsvErrors, FileWithoutReadPermissionSaysWhy) {
+  const auto dir = testing::ScratchDir();
+  const auto locked = dir / "locked.csv";
+  testing::WriteText(locked, "bx,by,bz\n1,2,3\n");
+  std::filesystem::permissions(locked, std::filesystem::perms::none);
+  if (std::ifstream(locked).good()) {
+    GTEST_SKIP() << "the superuser reads files without read permission";
+  }
+  ExpectUnreadable(locked.string(), std::strerror(EACCES));  // "Permission denied"
+}
+
+TEST(Cli, DirectoryAsInputExitsOneAndSaysWhy) {
+  const auto dir = testing::ScratchDir();
+  const auto run = testing::RunMagcal("calibrate '" + dir.string() + "'");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_THAT(run.err, HasSubstr(dir.string() +
+                                 ": cannot open file for reading: " +
+                                 std::strerror(EISDIR)));
+  EXPECT_TRUE(run.out.empty()) << run.out;
+}
 
 TEST(Cli, MissingFileExitsOne) {
   const auto run = testing::RunMagcal("calibrate does-not-exist.csv");

@@ -5,8 +5,8 @@
 //   bx,by,bz                   free-rotation data
 //   sweep,bx,by,bz             free rotation with sweep labels (hand turns
 //                              about one axis, no angles)
-// An optional t_s column fills Sample::t_s; other columns (temp_c, ...)
-// are ignored. Lines starting with '#' and
+// An optional t_s column fills Sample::t_s (its times must increase from
+// row to row); other columns (temp_c, ...) are ignored. Lines starting with '#' and
 // blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark and spaces
 // around fields are accepted. Values are parsed with std::from_chars.
 #ifndef MAGCAL_CSV_H_
@@ -31,7 +31,7 @@ struct ReadOptions {
   std::string sweep_column = "sweep";
   std::string angle_column = "angle_deg";
   // Optional time stamps, s, into Sample::t_s when the column exists
-  // (empty: never read).
+  // (empty: never read); they must increase from row to row.
   std::string time_column = "t_s";
   // Lines to skip before the header (a preamble such as "Fs,50.00").
   std::size_t skip_lines = 0;
@@ -56,9 +56,12 @@ struct ReadOptions {
 // line length plus the steps (turntable) or the samples (free rotation).
 //
 // Reads a file. Throws InputError (file, line, column, what was expected) for
-// a missing file, a missing header or column, a non-numeric or non-finite
-// value, an unknown sweep label, a row with too few fields, no data rows, or
-// a sweep with fewer than min_angles_per_sweep distinct angles.
+// a file that cannot be read (with the system's reason: "No such file or
+// directory", "Is a directory", "Permission denied", ...), a missing header
+// or column, a non-numeric or non-finite value, an unknown sweep label, a row
+// with too few fields, a time stamp that does not increase (repeated or
+// going back), no data rows, or a sweep with fewer than
+// min_angles_per_sweep distinct angles.
 Dataset ReadCsv(const std::string& path, const ReadOptions& options = {});
 // The same from a stream; `name` is used in messages.
 Dataset ReadCsv(std::istream& in, const std::string& name,
