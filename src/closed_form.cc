@@ -1,5 +1,6 @@
 #include "magcal/closed_form.h"
 
+#include "internal/angle_span.h"
 #include "internal/enum_string.h"
 
 #include <algorithm>
@@ -43,6 +44,10 @@ double TypicalStep(const std::vector<Step>& steps) {
 
 double Span(const std::vector<Step>& steps) {
   if (steps.empty()) return 0.0;
+  // A shuffled file, or angles logged modulo 360 deg (internal/angle_span.h).
+  if (!internal::AnglesMonotonic(steps)) {
+    return internal::UnorderedSpanDeg(steps);
+  }
   return std::abs(steps.back().angle_deg - steps.front().angle_deg) +
          TypicalStep(steps);
 }
