@@ -96,15 +96,15 @@ std::vector<std::int64_t> AveragingFactors(const AllanOptions& options,
   if (options.tau_s.empty()) return OctaveGrid(n, options.min_clusters);
   std::vector<std::int64_t> factors;
   for (double t : options.tau_s) {
-    const auto m =
-        static_cast<std::int64_t>(std::llround(t * options.rate_hz));
-    if (m < 1 || 2 * m > n - 1) {
+    const std::int64_t m = AveragingFactor(t, options.rate_hz);
+    if (m < 1 || m > MaxAveragingFactor(n)) {
       char tau[32];
       std::snprintf(tau, sizeof tau, "%.6g", t);
       throw std::invalid_argument(
           "ComputeAllan: tau " + std::string(tau) + " s is m = " +
           std::to_string(m) + " samples; the record of " + std::to_string(n) +
-          " samples allows 1 <= m <= " + std::to_string((n - 1) / 2));
+          " samples allows 1 <= m <= " +
+          std::to_string(MaxAveragingFactor(n)));
     }
     factors.push_back(m);
   }
@@ -123,6 +123,14 @@ std::vector<double> OverlappingAllanDeviation(
 std::vector<double> NonOverlappingAllanDeviation(
     const std::vector<double>& y, const std::vector<std::int64_t>& m) {
   return Deviations(y, m, CheckNonOverlapping, NonOverlappingVariance);
+}
+
+std::int64_t AveragingFactor(double tau_s, double rate_hz) {
+  return static_cast<std::int64_t>(std::llround(tau_s * rate_hz));
+}
+
+std::int64_t MaxAveragingFactor(std::int64_t samples) {
+  return (samples - 1) / 2;
 }
 
 std::vector<std::int64_t> OctaveGrid(std::int64_t samples, int min_clusters) {

@@ -129,6 +129,40 @@ TEST(CliAllan, ExitCodes) {
   EXPECT_EQ(RunMagcal("allan \"" + csv + "\" --rate 10 -q"), 0);
 }
 
+// A tau too long (or too short) for the record is dropped with a warning
+// and the others are computed; only when none is left is it an error, which
+// names the file and the taus the record has room for (issue 13, item 9).
+TEST(CliAllan, TausOutsideTheRecordAreDroppedWithAWarning) {
+  const std::string csv =
+      WriteStatic("plain.csv", 100, Eigen::Vector3d(1, 1, 1));
+  const std::string json = TempPath("out.json");
+  // 100 samples at 10 Hz: m <= 49, tau <= 4.9 s.
+  ASSERT_EQ(RunMagcal("allan \"" + csv + "\" --rate 10 --tau 0.5,5,0.01,1 "
+                      "--json \"" + json + "\""),
+            0);
+  const nlohmann::json j = ReadJson(json);
+  EXPECT_EQ(j["m"], nlohmann::json::array({5, 10}));
+  ASSERT_EQ(j["warnings"].size(), 2u) << j["warnings"].dump();
+  const std::string too_long = j["warnings"][0].get<std::string>();
+  EXPECT_NE(too_long.find("tau 5 s is m = 50 samples"), std::string::npos)
+      << too_long;
+  EXPECT_NE(too_long.find("dropped"), std::string::npos) << too_long;
+  EXPECT_NE(too_long.find("4.9 s"), std::string::npos) << too_long;
+  EXPECT_NE(j["warnings"][1].get<std::string>().find("less than one sample"),
+            std::string::npos);
+  // The warnings are in the text report too.
+  const auto run = testing::RunMagcal("allan '" + csv + "' --rate 10 --tau 0.5,5");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("warning: tau 5 s"), std::string::npos) << run.out;
+  // No tau left: an input error naming the file.
+  const auto none = testing::RunMagcal("allan '" + csv + "' --rate 10 --tau 5,6");
+  EXPECT_EQ(none.status, 1);
+  EXPECT_NE(none.err.find(csv + ": no tau of --tau fits the record"),
+            std::string::npos)
+      << none.err;
+  EXPECT_TRUE(none.out.empty());
+}
+
 // The calibrate JSON carries nonlinearity.<x|y|z>, nonlinearity.sphere and
 // noise.per_channel; a simulated sensor with noise 0.05 and 20 samples a
 // step has 1080 x 19 degrees of freedom: the pooled sigma is within

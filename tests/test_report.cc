@@ -5,9 +5,12 @@
 #include <filesystem>
 #include <regex>
 #include <set>
+#include <sstream>
+#include <string>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "cli/calibrate.h"
 #include "magcal/simulator.h"
@@ -149,6 +152,94 @@ TEST(ReportCli, CalibrateWithReportAndReportCommand) {
                                       "' -o '" + (dir / "r3").string() + "'");
   EXPECT_EQ(bad.status, 1);
   EXPECT_FALSE(fs::exists(dir / "r3"));
+}
+
+// `report --json` writes the JSON of `calibrate --json` (issue 13, item 9).
+TEST(ReportCli, JsonIsTheJsonOfCalibrate) {
+  const fs::path dir = testing::ScratchDir();
+  const std::string csv = (dir / "sim.csv").string();
+  ASSERT_EQ(testing::RunMagcal("simulate --samples-per-step 2 --noise 0.05 -o '" +
+                               csv + "'").status, 0);
+  const std::string no_gnuplot = " --gnuplot '" + (dir / "none").string() + "'";
+  const auto cal = testing::RunMagcal("calibrate '" + csv + "' -q --json '" +
+                                      (dir / "c.json").string() + "'");
+  ASSERT_EQ(cal.status, 0) << cal.err;
+  const auto rep = testing::RunMagcal("report '" + csv + "' -o '" +
+                                      (dir / "r").string() + "' --json '" +
+                                      (dir / "r.json").string() + "'" + no_gnuplot);
+  ASSERT_EQ(rep.status, 0) << rep.err;
+  EXPECT_TRUE(fs::exists(dir / "r" / "index.html"));
+  const nlohmann::json c = nlohmann::json::parse(testing::ReadText(dir / "c.json"));
+  EXPECT_EQ(nlohmann::json::parse(testing::ReadText(dir / "r.json")), c);
+  const auto to_stdout = testing::RunMagcal(
+      "report '" + csv + "' -o '" + (dir / "r2").string() + "' --json -" + no_gnuplot);
+  ASSERT_EQ(to_stdout.status, 0) << to_stdout.err;
+  EXPECT_EQ(nlohmann::json::parse(to_stdout.out), c);
+  // An output naming the input is refused, as for calibrate.
+  const auto same = testing::RunMagcal("report '" + csv + "' -o '" +
+                                       (dir / "r3").string() + "' --json '" + csv + "'");
+  EXPECT_EQ(same.status, 2);
+  EXPECT_FALSE(fs::exists(dir / "r3"));
+}
+
+// The first tau of the report's allan.dat.
+double FirstTau(const fs::path& dat) {
+  std::istringstream in(testing::ReadText(dat));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] != '#') return std::stod(line);
+  }
+  return 0.0;
+}
+
+// The static record of --static: its rate from its t_s column when --rate is
+// not given, like `allan`, and its own column names (--static-columns); a
+// record without either rate is a usage error naming it (issue 13, item 9).
+TEST(ReportCli, StaticRecordRateFromItsTimeStampsAndItsOwnColumns) {
+  const fs::path dir = testing::ScratchDir();
+  const std::string csv = (dir / "sim.csv").string();
+  ASSERT_EQ(testing::RunMagcal("simulate --samples-per-step 2 --noise 0.05 -o '" +
+                               csv + "'").status, 0);
+  std::string timed = "t_s,mx,my,mz\n", plain = "bx,by,bz\n";
+  for (int i = 0; i < 1000; ++i) {
+    const std::string b = std::to_string(17.3 + 0.01 * ((i * 7919) % 13 - 6)) +
+                          ",-4.1," + std::to_string(40.7 + 0.01 * (i % 5));
+    timed += std::to_string(0.5 + i / 40.0) + "," + b + "\n";
+    plain += b + "\n";
+  }
+  const std::string timed_csv = (dir / "timed.csv").string();
+  const std::string plain_csv = (dir / "plain.csv").string();
+  testing::WriteText(timed_csv, timed);
+  testing::WriteText(plain_csv, plain);
+  const auto report = [&](const std::string& out, const std::string& extra) {
+    return testing::RunMagcal("report '" + csv + "' -o '" + (dir / out).string() +
+                              "' --gnuplot '" + (dir / "none").string() + "' " +
+                              extra);
+  };
+  const auto by_time = report("r1", "--static '" + timed_csv +
+                                        "' --static-columns mx,my,mz");
+  ASSERT_EQ(by_time.status, 0) << by_time.err;
+  EXPECT_THAT(by_time.err, HasSubstr("rate 40 Hz estimated from the t_s column"));
+  EXPECT_NEAR(FirstTau(dir / "r1" / "allan.dat"), 1.0 / 40.0, 1e-9);
+  // --rate still wins; calibrate --report takes the same options.
+  const auto run = testing::RunMagcal(
+      "calibrate '" + csv + "' -q --report '" + (dir / "r2").string() +
+      "' --gnuplot '" + (dir / "none").string() + "' --static '" + timed_csv +
+      "' --static-columns mx,my,mz --rate 10");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NEAR(FirstTau(dir / "r2" / "allan.dat"), 0.1, 1e-9);
+  // Without --static-columns the record's columns are those of the input.
+  const auto columns = report("r3", "--static '" + timed_csv + "'");
+  EXPECT_EQ(columns.status, 1);
+  EXPECT_THAT(columns.err, HasSubstr(timed_csv + ":1: header has no column 'bx'"));
+  EXPECT_FALSE(fs::exists(dir / "r3"));
+  // No t_s and no --rate.
+  const auto no_rate = report("r4", "--static '" + plain_csv + "'");
+  EXPECT_EQ(no_rate.status, 2);
+  EXPECT_THAT(no_rate.err, HasSubstr("needs --rate HZ: " + plain_csv));
+  EXPECT_FALSE(fs::exists(dir / "r4"));
+  EXPECT_EQ(report("r5", "--static '" + plain_csv + "' --static-columns a,b").status,
+            2);
 }
 
 // Opens the page in headless Chromium and checks the screenshot is not blank.

@@ -38,6 +38,13 @@ std::vector<double> NonOverlappingAllanDeviation(
 // non-overlapping clusters (floor(M / m) >= min_clusters) and m <= (M - 1) / 2.
 std::vector<std::int64_t> OctaveGrid(std::int64_t samples, int min_clusters);
 
+// The averaging factor of a tau: the nearest m, m tau0 = m / rate_hz, as
+// ComputeAllan rounds AllanOptions::tau_s.
+std::int64_t AveragingFactor(double tau_s, double rate_hz);
+// The largest averaging factor the overlapping estimator allows on M
+// samples, (M - 1) / 2.
+std::int64_t MaxAveragingFactor(std::int64_t samples);
+
 struct AllanOptions {
   // Sample rate, Hz (tau0 = 1 / rate_hz). Required, > 0.
   double rate_hz = 0.0;

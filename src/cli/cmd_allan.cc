@@ -15,36 +15,9 @@
 namespace magcal::cli {
 namespace {
 
-// Mean rate from the time stamps, (M - 1) / (t_M - t_1), and the spread of
-// the intervals, for the report. Returns false when the stamps do not give
-// a rate (missing, not increasing).
-bool RateFromTimeStamps(const std::vector<Sample>& samples, double* rate_hz,
-                        std::string* note) {
-  if (samples.size() < 2) return false;
-  for (const Sample& s : samples) {
-    if (!std::isfinite(s.t_s)) return false;
-  }
-  const double span = samples.back().t_s - samples.front().t_s;
-  if (!(span > 0.0)) return false;
-  *rate_hz = static_cast<double>(samples.size() - 1) / span;
-  std::vector<double> dt;
-  dt.reserve(samples.size() - 1);
-  for (std::size_t i = 1; i < samples.size(); ++i) {
-    dt.push_back(samples[i].t_s - samples[i - 1].t_s);
-  }
-  std::sort(dt.begin(), dt.end());
-  char buf[256];
-  std::snprintf(buf, sizeof buf,
-                "rate %.6g Hz estimated from the t_s column (no --rate): "
-                "intervals min %.4g s, median %.4g s, max %.4g s; the Allan "
-                "deviation assumes even sampling",
-                *rate_hz, dt.front(), dt[dt.size() / 2], dt.back());
-  *note = buf;
-  return true;
-}
-
 std::string Report(const AllanResult& r, const std::string& source,
-                   const std::string& rate_note) {
+                   const std::string& rate_note,
+                   const std::vector<std::string>& warnings) {
   std::ostringstream out;
   char buf[256];
   out << "magcal allan: " << source << "\n";
@@ -53,6 +26,7 @@ std::string Report(const AllanResult& r, const std::string& source,
                 static_cast<double>(r.samples) / r.rate_hz);
   out << buf;
   if (!rate_note.empty()) out << "  " << rate_note << "\n";
+  for (const std::string& w : warnings) out << "  warning: " << w << "\n";
   out << "\n  Allan deviation, input units: overlapping (IEEE 952 / NIST SP "
          "1065) and non-overlapping (eq 12)\n";
   out << "       tau_s         m     oadev_x     oadev_y     oadev_z"
@@ -133,15 +107,16 @@ void AddAllanOptions(CLI::App* cmd, AllanArgs* args) {
                   "Sample rate, Hz (default: estimated from a t_s column)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--tau", args->tau_s,
-                  "Taus to evaluate, s, comma-separated (default: octave grid)")
+                  "Taus to evaluate, s, comma-separated (default: octave "
+                  "grid); one the record has no room for is dropped with a "
+                  "warning")
       ->delimiter(',')
       ->check(CLI::PositiveNumber);
   cmd->add_option("--min-clusters", args->min_clusters,
                   "Octave grid: stop where fewer clusters remain")
       ->capture_default_str()
       ->check(CLI::Range(2, 1 << 30));
-  cmd->add_option("--json", args->json_path,
-                  "Write the result as JSON to this file ('-' = stdout)");
+  AddJsonOption(cmd, &args->json_path);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   AddInputOptions(cmd, &args->input_options);
 }
@@ -178,6 +153,52 @@ AllanOptions ResolveAllanOptions(const AllanArgs& args, const Dataset& data,
   return options;
 }
 
+// Why the record of `n` samples at `rate_hz` has no room for `tau`, or ""
+// where it has (1 <= m <= (M - 1) / 2).
+std::string TauOutsideRecord(double tau, double rate_hz, std::int64_t n) {
+  const std::int64_t m = AveragingFactor(tau, rate_hz);
+  const std::int64_t max_m = MaxAveragingFactor(n);
+  if (m >= 1 && m <= max_m) return "";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "tau %.6g s is m = %lld samples at %.6g Hz, ",
+                tau, static_cast<long long>(m), rate_hz);
+  std::string why = buf;
+  if (m < 1) return why + "less than one sample";
+  std::snprintf(buf, sizeof buf,
+                "more than the %lld that the record of %lld samples allows",
+                static_cast<long long>(max_m), static_cast<long long>(n));
+  return why + buf;
+}
+
+// The taus of --tau that the record has room for; each other one is dropped
+// with a warning. Throws InputError when none is left.
+std::vector<double> TausInRecord(const AllanArgs& args, double rate_hz,
+                                 std::int64_t n,
+                                 std::vector<std::string>* warnings) {
+  const double tau0 = 1.0 / rate_hz;
+  char range[128];
+  std::snprintf(range, sizeof range,
+                "taus from %.6g s to %.6g s (m = 1 to %lld)", tau0, static_cast<double>(MaxAveragingFactor(n)) * tau0,
+                static_cast<long long>(MaxAveragingFactor(n)));
+  std::vector<double> kept;
+  std::string reasons;
+  for (double tau : args.tau_s) {
+    const std::string why = TauOutsideRecord(tau, rate_hz, n);
+    if (why.empty()) {
+      kept.push_back(tau);
+      continue;
+    }
+    warnings->push_back(why + ": dropped; the record has room for " + range);
+    reasons += (reasons.empty() ? "" : "; ") + why;
+  }
+  if (!args.tau_s.empty() && kept.empty()) {
+    throw InputError(args.input, 0, 0,
+                     "no tau of --tau fits the record: expected " +
+                         std::string(range) + ", found " + reasons);
+  }
+  return kept;
+}
+
 // The samples as rows x, y, z; throws InputError for fewer than 3.
 Eigen::MatrixX3d SampleMatrix(const std::string& path, const Dataset& data) {
   if (data.samples.size() < 3) {
@@ -198,20 +219,18 @@ int RunAllan(const AllanArgs& args) {
   const ReadOptions read = args.input_options.Resolve();
   const Dataset data = ReadStaticFile(args.input, read);
   std::string rate_note;
-  const AllanOptions options =
-      ResolveAllanOptions(args, data, read, &rate_note);
+  AllanOptions options = ResolveAllanOptions(args, data, read, &rate_note);
   const Eigen::MatrixX3d samples = SampleMatrix(args.input, data);
-  AllanResult result;
-  try {
-    result = ComputeAllan(samples, options);
-  } catch (const std::invalid_argument& e) {
-    throw InputError(args.input, 0, 0, e.what());  // a tau too long
-  }
+  std::vector<std::string> warnings;
+  options.tau_s =
+      TausInRecord(args, options.rate_hz, samples.rows(), &warnings);
+  const AllanResult result = ComputeAllan(samples, options);
   nlohmann::json j = AllanJson(result);
   j["source"] = data.source;
   if (!rate_note.empty()) j["rate_note"] = rate_note;
+  j["warnings"] = warnings;
   WriteResults(args.json_path, j, args.quiet,
-               Report(result, data.source, rate_note));
+               Report(result, data.source, rate_note, warnings));
   return 0;
 }
 

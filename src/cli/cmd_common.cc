@@ -1,20 +1,41 @@
 // What `calibrate` and `report` share: input, static record and report.
 #include <iostream>
 
+#include "cli/calibrate.h"
 #include "cli/commands.h"
 #include "magcal/csv.h"
 
 namespace magcal::cli {
 namespace {
 
-// The report options of `report` and `calibrate --report`.
-void AddReportOptions(CLI::App* cmd, ReportCommandOptions* o) {
+// The report options of `report` and `calibrate --report`, the static
+// record's among them.
+void AddReportOptions(CLI::App* cmd, CalibrateInput* input) {
+  ReportCommandOptions* o = &input->report;
   cmd->add_option("--static", o->static_file,
-                  "A static record (bx,by,bz) for the Allan deviation figure");
-  cmd->add_option("--rate", o->rate_hz, "Sample rate of the static record, Hz")
+                  "A static record (bx,by,bz[,t_s]) for the Allan deviation "
+                  "figure");
+  cmd->add_option("--static-columns", input->static_columns,
+                  "Names of the static record's three field columns "
+                  "(default: those of --columns)");
+  cmd->add_option("--rate", o->rate_hz,
+                  "Sample rate of the static record, Hz (default: estimated "
+                  "from its t_s column)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--gnuplot", o->gnuplot, "The gnuplot program")
       ->capture_default_str();
+}
+
+// How to read the static record: as the input (`read`) but with the field
+// columns of --static-columns where given.
+ReadOptions StaticReadOptions(const CalibrateInput& input,
+                              const ReadOptions& read) {
+  ReadOptions r = read;
+  if (!input.static_columns.empty()) {
+    r.field_columns =
+        ParseColumnNames(input.static_columns, "--static-columns");
+  }
+  return r;
 }
 
 }  // namespace
@@ -22,33 +43,52 @@ void AddReportOptions(CLI::App* cmd, ReportCommandOptions* o) {
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
   cmd->add_option("file", input->file, "Input CSV file")->required();
   AddInputOptions(cmd, &input->input_options);
-  AddReportOptions(cmd, &input->report);
+  AddReportOptions(cmd, input);
   AddCalibrateOptions(cmd, &input->options);
 }
 
 void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
                       CalibrateOptions* options) {
   if (o.static_file.empty()) return;
-  if (!(o.rate_hz > 0)) {
-    throw CLI::ValidationError("--static", "needs --rate HZ");
-  }
   ReadOptions r = read;
   r.skip_rows = 0;
   const Dataset record = ReadCsv(o.static_file, r);
+  double rate_hz = o.rate_hz;
+  std::string rate_note;
+  if (!(rate_hz > 0) &&
+      !RateFromTimeStamps(record.samples, &rate_hz, &rate_note)) {
+    throw CLI::ValidationError(
+        "--static", "needs --rate HZ: " + o.static_file + " has no " +
+                        read.time_column +
+                        " column to estimate the sample rate from");
+  }
+  if (!rate_note.empty()) {
+    std::cerr << "report: static record " << o.static_file << ": "
+              << rate_note << "\n";
+  }
   for (const Sample& s : record.samples) options->static_record.push_back(s.b);
   for (const Step& s : record.steps) options->static_record.push_back(s.mean);
-  options->static_rate_hz = o.rate_hz;
+  options->static_rate_hz = rate_hz;
 }
 
-CalibrateJob ReadCalibrateInput(
-    const CalibrateInput& input,
-    const std::vector<std::pair<std::string, std::string>>& outputs,
-    bool with_static) {
-  RefuseOverwritingInputs({input.file, input.report.static_file}, outputs);
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs) {
+  const bool with_report = !outputs.report_dir.empty();
+  RefuseOverwritingInputs(
+      {input.file, input.report.static_file},
+      {{"--json", outputs.json_path},
+       {outputs.report_option, outputs.report_dir}});
   const ReadOptions read = input.input_options.Resolve();
-  CalibrateJob job{ReadCsv(input.file, read), input.options};
-  if (with_static) ReadStaticRecord(input.report, read, &job.options);
-  return job;
+  const ReadOptions static_read = StaticReadOptions(input, read);
+  const Dataset data = ReadCsv(input.file, read);
+  CalibrateOptions options = input.options;
+  if (with_report) ReadStaticRecord(input.report, static_read, &options);
+  const CalibrateOutput out = RunCalibrate(data, options);
+  if (with_report) {
+    RunReport(data, out.results, outputs.report_dir, input.report);
+  }
+  WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
+  return out.results.calibration ? 0 : kExitNoCalibration;
 }
 
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,

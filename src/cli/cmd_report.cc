@@ -1,27 +1,26 @@
-// magcal report FILE.csv -o DIR [--static FILE.csv --rate HZ]
-#include "cli/calibrate.h"
+// magcal report FILE.csv -o DIR [--json OUT|-] [--static FILE.csv [--rate HZ]]
 #include "cli/commands.h"
-#include "cli/html_report.h"
+#include "cli/io.h"
 
 namespace magcal::cli {
 namespace {
 
 struct ReportArgs {
   std::string out_dir;
+  std::string json_path;
   CalibrateInput input;
 };
 
 void AddReportCommandOptions(CLI::App* cmd, ReportArgs* args) {
   cmd->add_option("-o,--output", args->out_dir, "Report folder")->required();
+  AddJsonOption(cmd, &args->json_path);
   AddCalibrateInputOptions(cmd, &args->input);
 }
 
+// The report, and the JSON of `calibrate --json` where asked for.
 int RunReportCommand(const ReportArgs& args) {
-  const CalibrateJob job =
-      ReadCalibrateInput(args.input, {{"--output", args.out_dir}}, true);
-  const CalibrateResults results = Calibrate(job.data, job.options);
-  RunReport(job.data, results, args.out_dir, args.input.report);
-  return results.calibration ? 0 : kExitNoCalibration;
+  return CalibrateAndWrite(args.input,
+                           {args.json_path, args.out_dir, "--output", false});
 }
 
 }  // namespace

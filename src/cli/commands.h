@@ -11,15 +11,12 @@
 #include <functional>
 #include <memory>
 #include <string>
-#include <utility>
-#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "cli/calibrate.h"
 #include "cli/html_report.h"
 #include "cli/io.h"
-#include "magcal/sweep_data.h"
 
 namespace magcal::cli {
 
@@ -52,23 +49,30 @@ struct CalibrateInput {
   std::string file;
   InputOptions input_options;
   ReportCommandOptions report;
+  std::string static_columns;  // --static-columns: "mx,my,mz"
   CalibrateOptions options;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
 
-// The data to calibrate and the options to calibrate them with.
-struct CalibrateJob {
-  Dataset data;
-  CalibrateOptions options;
+// Where `calibrate` and `report` write: the JSON (--json; "-" = standard
+// output), the report folder (under the option `report_option`) and, with
+// `print_report`, the text report.
+struct CalibrateOutputs {
+  std::string json_path;
+  std::string report_dir;
+  std::string report_option;  // "--report", "--output"
+  bool print_report = false;
 };
-// Refuses `outputs` that name an input (RefuseOverwritingInputs), then reads
-// the file and, with `with_static`, the static record into the options
-// (ReadStaticRecord).
-CalibrateJob ReadCalibrateInput(
-    const CalibrateInput& input,
-    const std::vector<std::pair<std::string, std::string>>& outputs,
-    bool with_static);
+
+// Refuses outputs that name an input (RefuseOverwritingInputs), reads the
+// input and, with a report folder, the static record (ReadStaticRecord: its
+// sample rate is --rate, else estimated from its t_s column;
+// CLI::ValidationError when it has neither), calibrates, then writes the
+// report, the JSON and the text report asked for. Returns the exit status:
+// 0 with a usable calibration, else kExitNoCalibration.
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs);
 
 }  // namespace magcal::cli
 

@@ -1,7 +1,9 @@
 // Output files written whole, and the options that say how to read a CSV file.
 #include "cli/io.h"
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -66,20 +68,57 @@ void WriteResults(const std::string& json_path, const nlohmann::json& json,
   if (!quiet) (json_to_stdout ? std::cerr : std::cout) << report;
 }
 
+std::array<std::string, 3> ParseColumnNames(const std::string& text,
+                                            const std::string& option) {
+  std::array<std::string, 3> names;
+  std::stringstream ss(text);
+  std::string name;
+  int i = 0;
+  while (std::getline(ss, name, ',')) {
+    if (i >= 3) break;
+    names[i++] = name;
+  }
+  if (i != 3 || std::getline(ss, name)) {
+    throw CLI::ValidationError(option,
+                               "expected three column names, e.g. mx,my,mz");
+  }
+  return names;
+}
+
+void AddJsonOption(CLI::App* cmd, std::string* json_path) {
+  cmd->add_option("--json", *json_path,
+                  "Write the result as JSON to this file ('-' = stdout)");
+}
+
+bool RateFromTimeStamps(const std::vector<Sample>& samples, double* rate_hz,
+                        std::string* note) {
+  if (samples.size() < 2) return false;
+  for (const Sample& s : samples) {
+    if (!std::isfinite(s.t_s)) return false;
+  }
+  const double span = samples.back().t_s - samples.front().t_s;
+  if (!(span > 0.0)) return false;
+  *rate_hz = static_cast<double>(samples.size() - 1) / span;
+  std::vector<double> dt;
+  dt.reserve(samples.size() - 1);
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    dt.push_back(samples[i].t_s - samples[i - 1].t_s);
+  }
+  std::sort(dt.begin(), dt.end());
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "rate %.6g Hz estimated from the t_s column (no --rate): "
+                "intervals min %.4g s, median %.4g s, max %.4g s; the Allan "
+                "deviation assumes even sampling",
+                *rate_hz, dt.front(), dt[dt.size() / 2], dt.back());
+  *note = buf;
+  return true;
+}
+
 ReadOptions InputOptions::Resolve() const {
   ReadOptions r = read;
   if (!columns.empty()) {
-    std::stringstream ss(columns);
-    std::string name;
-    int i = 0;
-    while (std::getline(ss, name, ',')) {
-      if (i >= 3) break;
-      r.field_columns[i++] = name;
-    }
-    if (i != 3 || std::getline(ss, name)) {
-      throw CLI::ValidationError("--columns",
-                                 "expected three column names, e.g. mx,my,mz");
-    }
+    r.field_columns = ParseColumnNames(columns, "--columns");
   }
   return r;
 }

@@ -26,6 +26,8 @@ void WriteFileAtomic(const std::string& path, const std::string& content);
 // standard output.
 void WriteResults(const std::string& json_path, const nlohmann::json& json,
                   bool quiet, const std::string& report);
+// The --json option of the commands that write JSON.
+void AddJsonOption(CLI::App* cmd, std::string* json_path);
 
 // Refuses (CLI::ValidationError, exit status 2, before anything is read or
 // written) an output that names one of the inputs: the same path, or another
@@ -45,6 +47,18 @@ struct InputOptions {
   ReadOptions Resolve() const;
 };
 void AddInputOptions(CLI::App* cmd, InputOptions* options);
+
+// The three field column names of `text` ("mx,my,mz"), the value of
+// `option`; throws CLI::ValidationError naming the option otherwise.
+std::array<std::string, 3> ParseColumnNames(const std::string& text,
+                                            const std::string& option);
+
+// The sample rate of a static record from its time stamps (Sample::t_s),
+// (M - 1) / (t_M - t_1), into *rate_hz, and in *note the rate and the spread
+// of the intervals, for the report. False when the samples have no time
+// stamps (or fewer than two).
+bool RateFromTimeStamps(const std::vector<Sample>& samples, double* rate_hz,
+                        std::string* note);
 
 }  // namespace magcal::cli
 
