@@ -17,8 +17,10 @@
 #include <iterator>
 #include <limits>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -709,6 +711,78 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
     for (const auto& v : row) EXPECT_TRUE(std::isfinite(v.get<double>()));
   }
   for (const auto& v : c.at("offset")) EXPECT_TRUE(std::isfinite(v.get<double>()));
+}
+
+// The pointers, NaNs and infinities that a message could carry from the
+// solver ("ParameterBlock: 0x7ffc... -nan"), as whole tokens: "0x" followed
+// by a hex digit, nan, inf, infinity, in any case ("information" and "10x"
+// are not among them).
+const std::regex& SolverLeak() {
+  static const std::regex re("\\b0x[0-9a-f]|\\bnan\\b|\\binf(inity)?\\b",
+                             std::regex::icase);
+  return re;
+}
+
+// The first leaked token in `text` with its context, or "".
+std::string FirstLeak(const std::string& text) {
+  std::smatch m;
+  if (!std::regex_search(text, m, SolverLeak())) return "";
+  const std::size_t at = static_cast<std::size_t>(m.position(0));
+  const std::size_t from = at < 80 ? 0 : at - 80;
+  return "'" + m.str(0) + "' in: ..." + text.substr(from, 200) + "...";
+}
+
+// Values near 1e154 (where squares overflow) and 1e-150 (where they
+// underflow): the program's stdout, stderr and JSON never contain a
+// pointer, nan or inf, and the exit status is 0 (a calibration) or 3 (none,
+// said why) (issue 13, item 4).
+//
+// DISABLED until the leaks it finds are fixed (outside the reader and the
+// commands): near 1e154 with --method all the known-angle fit's failure is
+// "Ceres did not converge: " + Ceres' own message (turntable_fit.cc),
+// "ParameterBlock: 0x7ffc... with size 9 has at least one invalid value ...
+// -nan -nan ...", in the report, in turntable.failure, in warnings and in
+// calibration.reason, and the report prints its W, o, sensitivity and
+// misalignment as -nan; near 1e-150 the norm fit "converges" with
+// sensitivities 0 and non-orthogonalities NaN (GaugeFreeFromSensor), which
+// the text report prints as "-nan" (text_view.cc's Vec and WithErrors).
+TEST(HostileProgram, DISABLED_NoPointerNanOrInfInAnyOutputAtExtremeScales) {
+  TempDir dir;
+  for (const double scale : {1e154, 3e153, 1e-150}) {
+    SimulatorOptions turntable = DiagonalSensor(scale);
+    turntable.sensor.noise = Eigen::Vector3d::Constant(1e-3 * scale);
+    turntable.samples_per_step = 2;
+    std::ostringstream free;
+    WriteSamplesCsv(
+        free, SimulateFreeRotation(turntable.sensor, 1.0, 300, 7).samples);
+    const std::pair<const char*, std::string> files[] = {
+        {"turntable.csv", TurntableCsv(turntable)},
+        {"free.csv", free.str()},
+    };
+    for (const auto& [name, content] : files) {
+      const std::string input = dir.File(name);
+      WriteText(input, content);
+      for (const char* method : {"fit", "all"}) {
+        char trace[128];
+        std::snprintf(trace, sizeof trace, "%s, scale %g, --method %s", name,
+                      scale, method);
+        SCOPED_TRACE(trace);
+        const std::string json = dir.File("out.json");
+        const auto run = testing::RunMagcal("calibrate '" + input + "' --method " +
+                                            method + " --json '" + json + "'");
+        EXPECT_TRUE(run.status == 0 || run.status == 3)
+            << run.status << "\n" << run.err;
+        EXPECT_EQ(FirstLeak(run.out), "") << "stdout";
+        EXPECT_EQ(FirstLeak(run.err), "") << "stderr";
+        std::ifstream in(json);
+        const std::string text((std::istreambuf_iterator<char>(in)),
+                               std::istreambuf_iterator<char>());
+        EXPECT_FALSE(text.empty());
+        EXPECT_EQ(FirstLeak(text), "") << "JSON";
+        fs::remove(json);
+      }
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------
