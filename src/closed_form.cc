@@ -10,6 +10,7 @@
 
 #include <Eigen/QR>
 
+#include "internal/angle_span.h"
 #include "internal/closed_form_checks.h"
 #include "internal/enum_table.h"
 #include "magcal/units.h"
@@ -46,6 +47,10 @@ double TypicalStep(const std::vector<Step>& steps) {
 
 double Span(const std::vector<Step>& steps) {
   if (steps.empty()) return 0.0;
+  // A shuffled file, or angles logged modulo 360 deg (internal/angle_span.h).
+  if (!internal::AnglesMonotonic(steps)) {
+    return internal::UnorderedSpanDeg(steps);
+  }
   return std::abs(steps.back().angle_deg - steps.front().angle_deg) +
          TypicalStep(steps);
 }

@@ -11,8 +11,11 @@
 #include "magcal/error.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
+#include "magcal/recording.h"
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
+#include "magcal/sphere_coverage.h"
+#include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"
 

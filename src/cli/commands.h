@@ -9,10 +9,14 @@
 #define MAGCAL_CLI_COMMANDS_H_
 
 #include <functional>
+#include <memory>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "cli/calibrate.h"
 #include "cli/html_report.h"
+#include "cli/io.h"
 
 namespace magcal::cli {
 
@@ -26,8 +30,49 @@ Runner AddCalibrateCommand(CLI::App& app);
 Runner AddSimulateCommand(CLI::App& app);
 Runner AddReportCommand(CLI::App& app);
 
-// The report options shared by `report` and `calibrate --report`.
-void AddReportOptions(CLI::App* cmd, ReportCommandOptions* options);
+// Registers the subcommand `name` whose command line fills an Args
+// (`add_options` registers the options) and returns the runner that calls
+// `run` on it.
+template <typename Args>
+Runner AddCommand(CLI::App& app, const std::string& name,
+                  const std::string& description,
+                  void (*add_options)(CLI::App*, Args*),
+                  int (*run)(const Args&)) {
+  auto args = std::make_shared<Args>();
+  add_options(app.add_subcommand(name, description), args.get());
+  return [args, run]() { return run(*args); };
+}
+
+// What `calibrate` and `report` share: the input file and how to read it,
+// the report's options (the static record among them) and the estimators'.
+struct CalibrateInput {
+  std::string file;
+  InputOptions input_options;
+  ReportCommandOptions report;
+  std::string static_columns;  // --static-columns: "mx,my,mz"
+  CalibrateOptions options;
+};
+// Registers FILE and the input, report and calibrate options on `cmd`.
+void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
+
+// Where `calibrate` and `report` write: the JSON (--json; "-" = standard
+// output), the report folder (under the option `report_option`) and, with
+// `print_report`, the text report.
+struct CalibrateOutputs {
+  std::string json_path;
+  std::string report_dir;
+  std::string report_option;  // "--report", "--output"
+  bool print_report = false;
+};
+
+// Refuses outputs that name an input (RefuseOverwritingInputs), reads the
+// input and, with a report folder, the static record (ReadStaticRecord: its
+// sample rate is --rate, else estimated from its t_s column;
+// CLI::ValidationError when it has neither), calibrates, then writes the
+// report, the JSON and the text report asked for. Returns the exit status:
+// 0 with a usable calibration, else kExitNoCalibration.
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs);
 
 }  // namespace magcal::cli
 

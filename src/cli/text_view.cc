@@ -1,8 +1,9 @@
-// The text view of the pipeline's results.
+// The readable report of `magcal calibrate`, one section per estimator.
 #include "cli/text_view.h"
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <ostream>
 #include <sstream>
 
@@ -211,6 +212,15 @@ void NonlinearityReport(const NonlinearityResult& r, const std::string& method,
          "well above it is shape, not noise)\n";
 }
 
+// One estimator's section and a blank line, where the estimator ran.
+template <typename Result>
+void Section(const std::optional<Result>& result,
+             void (*report)(const Result&, std::ostream&), std::ostream& out) {
+  if (!result) return;
+  report(*result, out);
+  out << "\n";
+}
+
 }  // namespace
 
 std::string TextReport(const Dataset& data, const CalibrateResults& r) {
@@ -223,22 +233,10 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     for (Sweep k : data.SweepsPresent()) out << " " << ToString(k);
   }
   out << "\n\n";
-  if (r.literal) {
-    ClosedFormReport(*r.literal, out);
-    out << "\n";
-  }
-  if (r.sine_fit) {
-    ClosedFormReport(*r.sine_fit, out);
-    out << "\n";
-  }
-  if (r.ellipsoid) {
-    EllipsoidReport(*r.ellipsoid, out);
-    out << "\n";
-  }
-  if (r.fit) {
-    FitReport(*r.fit, out);
-    out << "\n";
-  }
+  Section(r.literal, ClosedFormReport, out);
+  Section(r.sine_fit, ClosedFormReport, out);
+  Section(r.ellipsoid, EllipsoidReport, out);
+  Section(r.fit, FitReport, out);
   // A known-angle fit that was not run (free-rotation data) has only its
   // warning.
   if (r.turntable && r.turntable->summary.status != TurntableFitStatus::kNotRun) {
@@ -255,6 +253,23 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
   } else {
     out << "NO CALIBRATION: the data do not determine one.\n  "
         << r.no_calibration_reason << "\n";
+  }
+  if (r.coverage && r.coverage->analyzed) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "Coverage of the sphere of field directions: %.0f %% of 128 equal-area "
+                  "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
+                  100.0 * r.coverage->cell_fraction, r.coverage->mean_resultant);
+    out << "\n" << buf;
+  }
+  if (r.recording && r.recording->analyzed) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "Recording: %.0f %% at rest, %d distinct static positions, norm residual "
+                  "moving / at rest %.2f%s\n",
+                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions,
+                  r.recording->residual_ratio, r.recording->mixed ? " (mixed: see warnings)" : "");
+    out << buf;
   }
   if (r.noise.valid()) {
     char buf[160];
