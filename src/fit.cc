@@ -991,7 +991,8 @@ std::optional<FitResult> ChooseStart(const Dataset& data,
     *start = options.initial;
   } else if (*used == FitStart::kClosedForm) {
     const ClosedFormResult cf = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
-    if (cf.IsSolutionUsable()) {
+    // Constants whose assumptions fail are no calibration but still a start.
+    if (cf.HasConstants()) {
       *start = cf.calibration;
     } else {
       warnings->push_back("sine-fit start failed (" + cf.message +

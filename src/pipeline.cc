@@ -80,6 +80,9 @@ void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* 
   r->sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
   for (const std::string& w : r->literal->warnings) warnings.push_back("literal: " + w);
   for (const std::string& w : r->sine_fit->warnings) warnings.push_back("sine_fit: " + w);
+  for (const std::string& w : r->sine_fit->assumption_warnings) {
+    warnings.push_back("sine_fit: " + w);
+  }
   if (m == M::kLiteral && r->literal->IsSolutionUsable()) {
     choice->Choose(r->literal->calibration, M::kLiteral,
                    "method literal: the closed form of eqs 6-11 as written");
@@ -89,6 +92,10 @@ void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* 
                        ? "the closed form with sine fits, as the literal one "
                          "failed: " + r->literal->message
                        : "the closed form with sine fits of the turntable sweeps");
+  } else if (r->sine_fit->status == ClosedFormStatus::kAssumptionsViolated) {
+    Failed("no closed-form calibration: its assumptions fail (the sine_fit "
+           "warnings say which and by how much)",
+           r, choice);
   } else {
     Failed("no closed-form calibration: " + r->sine_fit->message, r, choice);
   }
