@@ -20,6 +20,8 @@
 
 #include "internal/coverage.h"
 #include "internal/enum_string.h"
+#include "internal/reading_scale.h"
+#include "internal/solver_text.h"
 #include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
@@ -319,7 +321,8 @@ struct SolveLog {
   // The summary of the fit, `last` its last solve.
   void Fill(const ceres::Solver::Summary& last, FitSummary* out) const {
     out->termination = ceres::TerminationTypeToString(last.termination_type);
-    out->termination += ": " + last.message;
+    out->termination += ": " + internal::ScrubSolverText(last.message);
+    out->solver_outcome = internal::SolverOutcome(last.termination_type, last.message);
     out->iterations = iterations;
     out->initial_cost = initial_cost;
     out->final_cost = last.final_cost;
@@ -829,11 +832,11 @@ std::optional<FitResult> TakeSolution(const std::vector<Eigen::Vector3d>& points
     return Fail(*r, FitStatus::kIterationBudget,
                 "the solver spent its budget of " +
                     std::to_string(options.iteration_budget) +
-                    " iterations without converging (" + r->summary.termination +
+                    " iterations without converging (" + r->summary.solver_outcome +
                     "): the data determine the calibration poorly");
   }
   return Fail(*r, FitStatus::kNoConvergence,
-              "the solver stopped before converging (" + r->summary.termination + ")");
+              "the solver stopped before converging (" + r->summary.solver_outcome + ")");
 }
 
 // The natural scales of the 9 parameters, for the second test of
@@ -1201,6 +1204,16 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
 }
 
 FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
+  // The readings are fitted divided by a power of two that brings them near
+  // 1 (internal/reading_scale.h); scaled data need none, so this recurses
+  // once.
+  if (const double s = internal::ReadingScale(data); s != 1.0) {
+    FitOptions scaled = options;
+    scaled.initial = internal::UnscaleCalibration(options.initial, 1.0 / s);
+    FitResult r = FitCalibration(internal::ScaleReadings(data, 1.0 / s), scaled);
+    internal::UnscaleFitResult(s, &r);
+    return r;
+  }
   const bool use_steps = UsesSteps(data, options);
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> sigma;

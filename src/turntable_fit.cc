@@ -21,6 +21,8 @@
 #include <vector>
 
 #include "internal/enum_string.h"
+#include "internal/reading_scale.h"
+#include "internal/solver_text.h"
 #include "internal/gauge_free.h"
 #include "internal/turntable_cost.h"
 #include "magcal/units.h"
@@ -563,7 +565,7 @@ bool CollectSweeps(const Dataset& data, const TurntableFitOptions& options,
 
 // Ceres's counts and costs, and the reduced chi-square.
 void SummarizeSolve(const FitOnce& f, TurntableFitSummary* sum) {
-  sum->ceres_report = f.ceres.BriefReport();
+  sum->ceres_report = internal::ScrubSolverText(f.ceres.BriefReport());
   sum->iterations = static_cast<int>(f.ceres.iterations.size()) - 1;
   sum->initial_cost = f.ceres.initial_cost;
   sum->final_cost = f.ceres.final_cost;
@@ -731,7 +733,10 @@ std::string LargeResidualMessage(const std::vector<SweepData>& sweeps,
          Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
   }
   std::string message = s + ": wrong mount or reversed angles?";
-  if (!f.solved) message += " (Ceres: " + f.ceres.message + ")";
+  if (!f.solved) {
+    message += " (the solver " +
+               internal::SolverOutcome(f.ceres.termination_type, f.ceres.message) + ")";
+  }
   if (sweeps.size() == 3) {
     const std::string odd = OddSweepOut(sweeps, f, magnitude, options, s);
     if (!odd.empty()) message = odd;
@@ -774,7 +779,8 @@ void NameOutcome(const std::vector<SweepData>& sweeps, const FitOnce& f,
     sum.message = UnobservableMessage(f, options);
   } else if (!f.solved) {
     sum.status = TurntableFitStatus::kNoConvergence;
-    sum.message = "Ceres did not converge: " + f.ceres.message;
+    sum.message = "the solver did not converge: " +
+                  internal::SolverOutcome(f.ceres.termination_type, f.ceres.message);
   } else {
     sum.status = TurntableFitStatus::kSuccess;
     sum.message = "ok";
@@ -921,6 +927,15 @@ TurntableFitResult FitTurntable(const Dataset& data,
   if (data.kind != DataKind::kTurntable) {
     throw std::invalid_argument(
         "FitTurntable: needs turntable data (sweep and angle columns)");
+  }
+  // The readings are fitted divided by a power of two that brings them near
+  // 1 (internal/reading_scale.h); scaled data need none, so this recurses
+  // once.
+  if (const double s = internal::ReadingScale(data); s != 1.0) {
+    TurntableFitResult scaled =
+        FitTurntable(internal::ScaleReadings(data, 1.0 / s), options);
+    internal::UnscaleTurntableFitResult(s, &scaled);
+    return scaled;
   }
   TurntableFitResult r;
   TurntableFitSummary& sum = r.summary;

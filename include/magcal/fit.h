@@ -202,8 +202,11 @@ bool FitStatusFromString(const std::string& text, FitStatus* status);
 struct FitSummary {
   FitStatus status = FitStatus::kNotRun;
   std::string message = "FitCalibration was not called.";
-  // Ceres' termination type and message, when the solver ran.
+  // Ceres' termination type and message, when the solver ran (addresses
+  // and non-finite values in the message replaced), and what it means in
+  // words (no numbers): the text the fit's messages quote.
   std::string termination;
+  std::string solver_outcome;
   int iterations = 0;  // over all solves
   int solves = 0;      // plain, re-weighting rounds, robust
   bool converged = false;  // the last solve converged

@@ -1,0 +1,79 @@
+// Power-of-two scaling of readings before a fit, and the results mapped back.
+#include "internal/reading_scale.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace magcal::internal {
+namespace {
+
+double LargestReading(const Dataset& data) {
+  double largest = 0.0;
+  for (const Step& s : data.steps) largest = std::max(largest, s.mean.cwiseAbs().maxCoeff());
+  for (const Sample& s : data.samples) largest = std::max(largest, s.b.cwiseAbs().maxCoeff());
+  return largest;
+}
+
+}  // namespace
+
+double ReadingScale(const Dataset& data) {
+  const double largest = LargestReading(data);
+  if (!(largest > 0.0) || !std::isfinite(largest)) return 1.0;
+  return std::ldexp(1.0, static_cast<int>(std::lround(std::log2(largest))));
+}
+
+Dataset ScaleReadings(const Dataset& data, double f) {
+  Dataset d = data;
+  for (Step& s : d.steps) {
+    s.mean *= f;
+    s.stddev *= f;
+  }
+  for (Sample& s : d.samples) s.b *= f;
+  return d;
+}
+
+Calibration UnscaleCalibration(const Calibration& c, double s) {
+  Calibration u;
+  u.matrix = c.matrix / s;
+  u.offset = c.offset * s;
+  return u;
+}
+
+GaugeFreeParameters UnscaleGaugeFree(const GaugeFreeParameters& g, double s) {
+  GaugeFreeParameters u = g;
+  u.offset *= s;
+  u.sensitivity *= s;  // s_j = sqrt((W W^T)_jj), W in raw units per field unit
+  return u;
+}
+
+void UnscaleFitResult(double s, FitResult* r) {
+  r->calibration = UnscaleCalibration(r->calibration, s);
+  r->start = UnscaleCalibration(r->start, s);
+  r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
+  r->offset_std *= s;
+  r->sensitivity_std *= s;
+  r->matrix_std /= s;
+  r->estimated_bias = UnscaleGaugeFree(r->estimated_bias, s);
+  r->bootstrap_std = UnscaleGaugeFree(r->bootstrap_std, s);
+  r->bootstrap_noise *= s;
+  // Residuals, the loss scale, chi-square and the information ratio are in
+  // field units or unit-free.
+}
+
+void UnscaleTurntableFitResult(double s, TurntableFitResult* r) {
+  r->calibration = UnscaleCalibration(r->calibration, s);
+  r->sensor_matrix *= s;
+  r->offset *= s;
+  r->upper_triangular *= s;
+  r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
+  r->drift_per_turn *= s;
+  r->residual_rms *= s;
+  r->step_noise *= s;
+  r->offset_std *= s;
+  r->sensitivity_std *= s;
+  r->sensor_matrix_std *= s;
+  r->start.w *= s;
+  r->start.offset *= s;
+}
+
+}  // namespace magcal::internal

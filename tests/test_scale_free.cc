@@ -1,0 +1,114 @@
+// Scale-free numerics (issue 13 item 4): the same recording in other units
+// (mT, nT, raw counts, values near 1e-150 and 1e150) gives the same
+// calibration in its units: with readings b' = s b, the calibration of eq 1
+// is M' = M / s, o' = s o (F fixed to 1 or given in field units). A status
+// is the same at every scale, and no message carries a solver's pointer,
+// nan or inf.
+#include <cmath>
+#include <cstdio>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "magcal/pipeline.h"
+#include "magcal/simulator.h"
+
+namespace magcal {
+namespace {
+
+SensorModel Sensor() {
+  SensorModel s;
+  s.w << 1.0412, 0.0237, -0.0161,  //
+      -0.0094, 0.9633, 0.0318,      //
+      0.0127, -0.0205, 1.0186;
+  s.offset << 13.39, -1.92, 7.55;
+  s.noise = Eigen::Vector3d(0.051, 0.047, 0.056);
+  return s;
+}
+
+Dataset Scaled(Dataset d, double s) {
+  for (Step& step : d.steps) {
+    step.mean *= s;
+    step.stddev *= s;
+  }
+  for (Sample& x : d.samples) x.b *= s;
+  return d;
+}
+
+// The relative difference of two calibrations of the same data, the second
+// at readings scaled by s: |M - s M'| / |M| and |o - o' / s| / |o|.
+double Difference(const Calibration& a, const Calibration& b, double s) {
+  const double dm = (a.matrix - s * b.matrix).norm() / a.matrix.norm();
+  const double doff = (a.offset - b.offset / s).norm() / a.offset.norm();
+  return std::max(dm, doff);
+}
+
+bool Leaks(const std::string& text) {
+  static const std::regex kLeak("0x[0-9a-fA-F]+|\\bnan\\b|\\binf\\b",
+                                std::regex::icase);
+  return std::regex_search(text, kLeak);
+}
+
+// `tolerance`: noise-free data, 1e-9 (the fits converge to rounding); noisy
+// data, 1e-8: the fits stop on a relative cost change of 1e-12 (norm fit),
+// where the parameters are still about 1e-6 of their standard errors from
+// the minimum (a cost change c moves them by sqrt(2 c cost) standard
+// errors), about 1e-9 of their size at the noise below.
+void ExpectSameAtEveryScale(const Dataset& base, CalibrationMethod method,
+                            double tolerance) {
+  CalibrateOptions o;
+  o.method = method;
+  o.bias_correction = BiasCorrection::kNone;
+  const CalibrateResults ref = Calibrate(base, o);
+  ASSERT_TRUE(ref.calibration.has_value()) << ref.no_calibration_reason;
+  // nT from uT, mT, 2^24 counts over 57 units, and near the ends of the
+  // double range that squares and products of readings still allow.
+  for (const double s : {1e3, 1e-3, 16777216.0 / 57.0, 1e-150, 1e150}) {
+    char trace[96];
+    std::snprintf(trace, sizeof trace, "scale %g, method %s", s, ToString(method));
+    SCOPED_TRACE(trace);
+    const CalibrateResults r = Calibrate(Scaled(base, s), o);
+    ASSERT_TRUE(r.calibration.has_value()) << r.no_calibration_reason;
+    EXPECT_EQ(r.calibration->method, ref.calibration->method);
+    EXPECT_LT(Difference(ref.calibration->calibration, r.calibration->calibration, s),
+              tolerance);
+    for (const std::string& w : r.warnings) EXPECT_FALSE(Leaks(w)) << w;
+  }
+}
+
+Dataset Turntable(bool noisy) {
+  SimulatorOptions t;
+  t.sensor = Sensor();
+  if (!noisy) t.sensor.noise.setZero();
+  t.step_deg = 4.0;
+  t.samples_per_step = 8;
+  t.seed = 20261215;
+  return SimulateTurntable(t);
+}
+
+Dataset FreeRotation(bool noisy) {
+  SensorModel sensor = Sensor();
+  if (!noisy) sensor.noise.setZero();
+  return SimulateFreeRotation(sensor, 48.5, 2000, 31);
+}
+
+TEST(ScaleFree, TurntableCalibrationIsTheSameInAnyUnits) {
+  for (const CalibrationMethod m :
+       {CalibrationMethod::kFit, CalibrationMethod::kTurntable, CalibrationMethod::kAll}) {
+    ExpectSameAtEveryScale(Turntable(false), m, 1e-9);
+    ExpectSameAtEveryScale(Turntable(true), m, 1e-8);
+  }
+}
+
+TEST(ScaleFree, FreeRotationCalibrationIsTheSameInAnyUnits) {
+  for (const CalibrationMethod m : {CalibrationMethod::kFit, CalibrationMethod::kEllipsoid}) {
+    ExpectSameAtEveryScale(FreeRotation(false), m, 1e-9);
+    ExpectSameAtEveryScale(FreeRotation(true), m, 1e-8);
+  }
+}
+
+}  // namespace
+}  // namespace magcal
