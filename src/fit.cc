@@ -3,9 +3,11 @@
 #include "magcal/fit.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <atomic>
 #include <memory>
 #include <optional>
@@ -20,6 +22,7 @@
 
 #include "internal/coverage.h"
 #include "internal/enum_string.h"
+#include "internal/fit_model.h"
 #include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
@@ -55,6 +58,7 @@ struct Problem {
   std::vector<double> weights;  // 1 / sigma_i
   double m[6];
   double o[3];
+  FitModel model = FitModel::kFull;  // which of m the fit moves
 };
 
 Eigen::Matrix3d MatrixOf(const Problem& p, Gauge gauge) {
@@ -121,15 +125,44 @@ ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
   return nullptr;
 }
 
+// How far the offset may run from the start's, in start radii, before a
+// smaller model's fit with a yet smaller one to fall back on is stopped
+// (RunOffMessage; see WhyStopped).
+constexpr double kRunOffRadii = 1.0;
+
+// Stops a solve whose offset runs further than `limit` from `start` (it
+// reads the offset block `o`, which Ceres updates every iteration).
+class RunOff : public ceres::IterationCallback {
+ public:
+  RunOff(const double* o, const Eigen::Vector3d& start, double limit)
+      : o_(o), start_(start), limit_(limit) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (!((Eigen::Vector3d(o_[0], o_[1], o_[2]) - start_).norm() > limit_)) {
+      return ceres::SOLVER_CONTINUE;
+    }
+    ran_off_ = true;
+    return ceres::SOLVER_ABORT;
+  }
+  bool ran_off() const { return ran_off_; }
+
+ private:
+  const double* o_;
+  Eigen::Vector3d start_;
+  double limit_;
+  bool ran_off_ = false;
+};
+
+// One solve; `run_off` (or null) watches the offset.
 ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
                              const FitOptions& options, RobustLoss loss,
-                             double loss_scale, int max_iterations,
+                             double loss_scale, int max_iterations, RunOff* run_off,
                              std::unique_ptr<ceres::Problem>* kept) {
   ceres::Problem::Options problem_options;
   // The loss is owned by the problem (one object shared by all blocks).
   auto problem = std::make_unique<ceres::Problem>(problem_options);
   AddResiduals(p, field, gauge, options, MakeLoss(loss, loss_scale),
                problem.get());
+  internal::RestrictToModel(p.model, p.m, problem.get());
   ceres::Solver::Options solver;
   solver.minimizer_type = ceres::TRUST_REGION;
   solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -146,6 +179,10 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
   solver.num_threads = options.num_threads;
   solver.logging_type = ceres::SILENT;
   solver.minimizer_progress_to_stdout = false;
+  if (run_off != nullptr) {
+    solver.update_state_every_iteration = true;
+    solver.callbacks.push_back(run_off);
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(solver, problem.get(), &summary);
   *kept = std::move(problem);
@@ -161,10 +198,15 @@ bool IsUsable(const Calibration& c) {
 
 // Puts the solved M back in its gauge (the norm does not see the sign of
 // a row, so a triangular diagonal may have turned negative) and reports
-// whether M is usable.
+// whether M is usable. A smaller model's M is diagonal: a row's sign is
+// its diagonal entry's.
 bool Regauge(Problem& p, Gauge gauge) {
   const Eigen::Matrix3d m = MatrixOf(p, gauge);
   if (!IsUsable(Calibration{m, Eigen::Vector3d(p.o[0], p.o[1], p.o[2])})) return false;
+  if (p.model != FitModel::kFull) {
+    for (int j : {0, 3, 5}) p.m[j] = std::abs(p.m[j]);
+    return true;
+  }
   internal::GaugedParameters(ToGauge(m, gauge), p.m);
   return true;
 }
@@ -199,8 +241,8 @@ using internal::SplitMix64;
 // from the residuals of a fit: r_i = |M (b_i - o)| - F has, to first
 // order, the variance sum_j a_ij sigma_j^2 with a_ij = (M^T g_i)_j^2,
 // g_i = M (b_i - o) / |.|, so sigma^2 is the least-squares solution of
-// sum_j a_ij sigma_j^2 = r_i^2, scaled by n / (n - 9) for the 9 fitted
-// parameters. When the directions do not separate the channels (or a
+// sum_j a_ij sigma_j^2 = r_i^2, scaled by n / (n - k) for the k fitted
+// parameters (9 in the full model). When the directions do not separate the channels (or a
 // variance comes out negative) one level for all channels:
 // sigma^2 = sum r_i^2 / sum |M^T g_i|^2, scaled the same way.
 // Residuals also hold model error (nonlinearity, distortion), which is no
@@ -213,7 +255,7 @@ using internal::SplitMix64;
 // (a cap at every ratio below 1 would lower the level by about 0.4 / sqrt(n)
 // on white noise, and under-correct).
 Eigen::Vector3d NoiseFromResiduals(const std::vector<Eigen::Vector3d>& points,
-                                   const Calibration& c, double field) {
+                                   const Calibration& c, double field, int parameters) {
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
   Eigen::Vector3d atr = Eigen::Vector3d::Zero();
   double sum_r2 = 0.0, sum_a = 0.0, sum_d2 = 0.0, previous = 0.0;
@@ -240,7 +282,7 @@ Eigen::Vector3d NoiseFromResiduals(const std::vector<Eigen::Vector3d>& points,
     have_previous = true;
   }
   const double n = static_cast<double>(points.size());
-  const double scale = n > kParameters ? n / (n - kParameters) : 1.0;
+  const double scale = n > parameters ? n / (n - parameters) : 1.0;
   Eigen::Vector3d level = Eigen::Vector3d::Constant(
       sum_a > 0.0 ? std::sqrt(scale * sum_r2 / sum_a) : 0.0);
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
@@ -270,10 +312,11 @@ Eigen::Matrix<double, kParameters, 1> ParametersOf(const Calibration& c, Gauge g
   return theta;
 }
 
-// The start in the gauge, scaled so that the RMS of |M (b - o)| is F.
+// The start in the gauge, scaled so that the RMS of |M (b - o)| is F
+// (unless `rescale` is false: the offset-only model holds M = I).
 std::optional<Calibration> ScaledStart(const std::vector<Eigen::Vector3d>& points,
                                        const Calibration& start, Gauge gauge,
-                                       double field, std::string* why) {
+                                       double field, bool rescale, std::string* why) {
   if (!IsUsable(start)) {
     *why = "the start has a singular matrix";
     return std::nullopt;
@@ -287,7 +330,7 @@ std::optional<Calibration> ScaledStart(const std::vector<Eigen::Vector3d>& point
     *why = "the start maps every point to zero";
     return std::nullopt;
   }
-  c.matrix *= field / rms;
+  if (rescale) c.matrix *= field / rms;
   return c;
 }
 
@@ -303,15 +346,24 @@ std::string StartResidualMessage(const FitResult& r, const FitOptions& options) 
   return buf;
 }
 
-// The solves of one fit, which share FitOptions::iteration_budget.
+// The solves of one fit, which share FitOptions::iteration_budget (with
+// the fallback, over all the models tried).
 struct SolveLog {
   int iterations = 0;
   int solves = 0;
   double time_s = 0.0;
   double initial_cost = 0.0;
+  bool started = false;  // initial_cost is this model's
 
+  // The log of the next model: the counts go on, the costs start anew.
+  SolveLog NextModel() const {
+    SolveLog next = *this;
+    next.started = false;
+    return next;
+  }
   void Add(const ceres::Solver::Summary& s) {
-    if (solves == 0) initial_cost = s.initial_cost;
+    if (!started) initial_cost = s.initial_cost;
+    started = true;
     iterations += std::max(static_cast<int>(s.iterations.size()) - 1, 0);
     ++solves;
     time_s += s.total_time_in_seconds;
@@ -329,25 +381,6 @@ struct SolveLog {
   }
 };
 
-// "the z offset", "M(1,2)": the parameter j of the fit's chart.
-std::string ParameterName(int j, Gauge gauge) {
-  static const char* const kOffsets[3] = {"x offset", "y offset", "z offset"};
-  static const char* const kTriangular[6] = {"M(0,0)", "M(0,1)", "M(0,2)",
-                                             "M(1,1)", "M(1,2)", "M(2,2)"};
-  static const char* const kSymmetric[6] = {"M(0,0)", "M(0,1) = M(1,0)",
-                                            "M(0,2) = M(2,0)", "M(1,1)",
-                                            "M(1,2) = M(2,1)", "M(2,2)"};
-  if (j >= 6) return kOffsets[j - 6];
-  return gauge == Gauge::kSymmetric ? kSymmetric[j] : kTriangular[j];
-}
-
-// The names of the fit's 9 parameters, for the messages.
-std::vector<std::string> ParameterNames(Gauge gauge) {
-  std::vector<std::string> names;
-  for (int j = 0; j < kParameters; ++j) names.push_back(ParameterName(j, gauge));
-  return names;
-}
-
 // What data would determine the norm fit, the end of its messages.
 constexpr const char* kRecordMoreDirections =
     "Record more directions of the field (all three sweeps, whole turns, or "
@@ -356,13 +389,13 @@ constexpr const char* kRecordMoreDirections =
 // Why the fit is not determined: the ratio against the threshold and the
 // parameters that make up the direction the data do not see.
 std::string UnobservableMessage(const internal::Information& info,
-                                const FitOptions& options) {
+                                const FitOptions& options, FitModel model) {
   if (!info.evaluated) {
     return "the data do not determine the calibration: the Jacobian at the "
            "solution is not finite";
   }
-  return internal::UndeterminedMessage(ParameterNames(options.gauge), info,
-                                       options.min_information_ratio,
+  return internal::UndeterminedMessage(internal::ModelParameterNames(model, options.gauge),
+                                       info, options.min_information_ratio,
                                        kRecordMoreDirections);
 }
 
@@ -398,7 +431,8 @@ void WeightedResiduals(const Problem& p, const Calibration& c,
       }
     }
   }
-  const double dof = static_cast<double>(p.points.size()) - kParameters;
+  const double dof =
+      static_cast<double>(p.points.size()) - internal::ModelParameters(p.model);
   r->reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
 }
 
@@ -479,20 +513,24 @@ std::vector<Eigen::Vector3d> OnSurface(const std::vector<Eigen::Vector3d>& point
 }
 
 // The per-channel noise the bootstrap adds: the RMS of the given per-point
-// sigmas, or the level estimated from the residuals.
+// sigmas, or the level estimated from the residuals of the model's fit.
 Eigen::Vector3d BootstrapNoise(const std::vector<Eigen::Vector3d>& points,
                                const std::vector<Eigen::Vector3d>& sigma,
-                               const Calibration& c, double field) {
-  if (sigma.empty()) return NoiseFromResiduals(points, c, field);
+                               const Calibration& c, double field, FitModel model) {
+  if (sigma.empty()) {
+    return NoiseFromResiduals(points, c, field, internal::ModelParameters(model));
+  }
   Eigen::Vector3d level = Eigen::Vector3d::Zero();
   for (const Eigen::Vector3d& s : sigma) level += s.cwiseAbs2();
   return (level / static_cast<double>(sigma.size())).cwiseSqrt();
 }
 
-// The options of a bootstrap refit: no correction, no covariance, the
-// estimate as the start, one thread each.
-FitOptions ReplicateOptions(const FitOptions& options) {
+// The options of a bootstrap refit: the model fitted (no fallback), no
+// correction, no covariance, the estimate as the start, one thread each.
+FitOptions ReplicateOptions(const FitOptions& options, FitModel model) {
   FitOptions sub = options;
+  sub.model = model;
+  sub.fallback = false;
   sub.bias_correction = BiasCorrection::kNone;
   sub.compute_covariance = false;
   sub.start = FitStart::kGiven;
@@ -608,8 +646,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
                              const FitOptions& options, FitResult* r) {
   const Calibration c = r->calibration;
   const BootstrapWorld world{OnSurface(points, c, r->field_magnitude), sigma,
-                             BootstrapNoise(points, sigma, c, r->field_magnitude), c,
-                             ReplicateOptions(options), NoiseSeed(options.bias_seed, points)};
+                             BootstrapNoise(points, sigma, c, r->field_magnitude, r->model),
+                             c, ReplicateOptions(options, r->model),
+                             NoiseSeed(options.bias_seed, points)};
   r->bootstrap_noise = world.level;
   r->noise_estimated = sigma.empty();
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
@@ -658,6 +697,16 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   return true;
 }
 
+// Why a solve was stopped by RunOff: where the offset runs off, the cost
+// falls towards a degenerate quadric, and the model's least squares have no
+// minimum near the data.
+std::string RunOffMessage() {
+  return "the solve was stopped: the offset ran further from the start's than "
+         "the start's radius; the model's least squares have no minimum near the "
+         "data (a flatter surface than its ellipsoids fits them better, as points "
+         "on one side of the sphere allow)";
+}
+
 // A result for `n` points with the options' gauge and F.
 FitResult NewResult(const FitOptions& options, std::size_t n) {
   FitResult r;
@@ -683,8 +732,9 @@ void CheckPointArguments(const std::vector<Eigen::Vector3d>& points,
   }
 }
 
-// The coverage test, then the start scaled to F (r->start) and the test that
-// it describes the data: the failed result, or nothing.
+// The coverage test, then the start on the model r->model, scaled to F
+// (r->start), and the test that it describes the data: the failed result,
+// or nothing.
 std::optional<FitResult> CheckCoverageAndStart(const std::vector<Eigen::Vector3d>& points,
                                                const Calibration& start,
                                                const FitOptions& options, FitResult* r) {
@@ -700,7 +750,9 @@ std::optional<FitResult> CheckCoverageAndStart(const std::vector<Eigen::Vector3d
       break;
   }
   std::optional<Calibration> c0 =
-      ScaledStart(points, start, options.gauge, r->field_magnitude, &why);
+      ScaledStart(points, internal::ModelStart(start, r->model, points, r->field_magnitude),
+                  options.gauge,
+                  r->field_magnitude, r->model != FitModel::kOffsetOnly, &why);
   if (!c0) return Fail(*r, FitStatus::kNotPositiveDefinite, why);
   r->start = *c0;
   r->calibration = *c0;
@@ -712,12 +764,14 @@ std::optional<FitResult> CheckCoverageAndStart(const std::vector<Eigen::Vector3d
   return std::nullopt;
 }
 
-// The problem at the start c0: the points, their weights 1 / sigma_i (unit
-// weights without per-point sigmas; *weighted says which) and the parameters.
+// The problem of `model` at the start c0: the points, their weights
+// 1 / sigma_i (unit weights without per-point sigmas; *weighted says which)
+// and the parameters.
 Problem StartProblem(const std::vector<Eigen::Vector3d>& points,
                      const std::vector<Eigen::Vector3d>& sigma, const Calibration& c0,
-                     bool* weighted) {
+                     FitModel model, bool* weighted) {
   Problem p;
+  p.model = model;
   p.points = points;
   std::vector<double> sigmas;
   if (!sigma.empty()) sigmas = NormSigmas(points, sigma, c0);
@@ -727,6 +781,7 @@ Problem StartProblem(const std::vector<Eigen::Vector3d>& points,
     for (std::size_t i = 0; i < points.size(); ++i) p.weights[i] = 1.0 / sigmas[i];
   }
   internal::GaugedParameters(c0.matrix, p.m);
+  internal::ProjectOnModel(model, p.m);
   for (int j = 0; j < 3; ++j) p.o[j] = c0.offset(j);
   return p;
 }
@@ -739,22 +794,29 @@ struct Solves {
   SolveLog log;
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Summary s;
+  std::unique_ptr<RunOff> run_off;  // with a smaller model to fall back on
 
   // One solve, limited by what is left of FitOptions::iteration_budget.
   void Run(double field, const FitOptions& options, RobustLoss loss, double loss_scale) {
     const int limit =
         std::min(options.max_iterations, options.iteration_budget - log.iterations);
-    s = Solve(p, field, options.gauge, options, loss, loss_scale, limit, &problem);
+    s = Solve(p, field, options.gauge, options, loss, loss_scale, limit, run_off.get(),
+              &problem);
     log.Add(s);
   }
+  bool RanOff() const { return run_off != nullptr && run_off->ran_off(); }
   bool BudgetLeft(const FitOptions& options) const {
     return log.iterations < options.iteration_budget;
   }
   Calibration Current(Gauge gauge) const {
     return Calibration{MatrixOf(p, gauge), Eigen::Vector3d(p.o[0], p.o[1], p.o[2])};
   }
-  // The information of the latest problem at the current parameters.
+  // The information of the latest problem at the current parameters, in
+  // the model's parameters (the offset alone when M is held).
   internal::Information Information() {
+    if (p.model == FitModel::kOffsetOnly) {
+      return internal::EvaluateInformation(problem.get(), {p.o});
+    }
     return internal::EvaluateInformation(problem.get(), {p.m, p.o});
   }
 };
@@ -797,7 +859,8 @@ std::optional<FitResult> SolveAll(const std::vector<Eigen::Vector3d>& points,
     r->information_ratio = info.ratio;
     if (info.evaluated && info.ratio < options.min_information_ratio) {
       solves->log.Fill(solves->s, &r->summary);
-      return Fail(*r, FitStatus::kUnobservable, UnobservableMessage(info, options));
+      return Fail(*r, FitStatus::kUnobservable,
+                  UnobservableMessage(info, options, r->model));
     }
   }
   Reweight(points, sigma, options, r->field_magnitude, r->weighted, solves);
@@ -825,6 +888,7 @@ std::optional<FitResult> TakeSolution(const std::vector<Eigen::Vector3d>& points
                 &r->residual_max);
   WeightedResiduals(solves->p, r->calibration, options, r);
   if (r->summary.converged) return std::nullopt;
+  if (solves->RanOff()) return Fail(*r, FitStatus::kNoConvergence, RunOffMessage());
   if (!solves->BudgetLeft(options)) {
     return Fail(*r, FitStatus::kIterationBudget,
                 "the solver spent its budget of " +
@@ -836,42 +900,66 @@ std::optional<FitResult> TakeSolution(const std::vector<Eigen::Vector3d>& points
               "the solver stopped before converging (" + r->summary.termination + ")");
 }
 
-// The natural scales of the 9 parameters, for the second test of
-// determinacy: M's entries, its RMS row norm; offsets, the field in raw
-// units (F over that).
-Eigen::VectorXd ParameterScales(const Calibration& c, double field) {
-  const double m_scale = c.matrix.norm() / std::sqrt(3.0);
-  Eigen::VectorXd scale(kParameters);
-  scale.head<6>().setConstant(m_scale);
-  scale.tail<3>().setConstant(field / m_scale);
-  return scale;
-}
-
-// Both tests of determinacy at the solution (the information ratio, the
-// standard errors against the natural scales), then the standard errors
-// into r: the failed result, or nothing.
-std::optional<FitResult> TestDeterminacy(const FitOptions& options, Solves* solves,
-                                         FitResult* r) {
-  const internal::Information info = solves->Information();
-  r->information_ratio = info.ratio;
-  if (!info.evaluated || info.ratio < options.min_information_ratio) {
-    return Fail(*r, FitStatus::kUnobservable, UnobservableMessage(info, options));
+// The two tests of determinacy at the current parameters, on the model's
+// own parameters: the information ratio, then the standard errors against
+// the natural scales.
+struct Determinacy {
+  internal::Information info;
+  Eigen::MatrixXd cov;  // of the model's parameters; empty when not computed
+  std::string why;      // why the data do not determine the model; empty if they do
+};
+Determinacy TestDeterminacy(const FitOptions& options, Solves* solves, const FitResult& r) {
+  Determinacy d;
+  d.info = solves->Information();
+  if (!d.info.evaluated || d.info.ratio < options.min_information_ratio) {
+    d.why = UnobservableMessage(d.info, options, r.model);
+    return d;
   }
-  Eigen::MatrixXd cov;
-  if (!info.Covariance(options.min_information_ratio, &cov)) return std::nullopt;
+  if (!d.info.Covariance(options.min_information_ratio, &d.cov)) {
+    d.cov.resize(0, 0);
+    return d;
+  }
   // Unit weights carry no noise level: scale by the residual variance.
-  if (!r->weighted) cov *= r->reduced_chi_square;
+  if (!r.weighted) d.cov *= r.reduced_chi_square;
   double worst = 0.0;
   const std::vector<int> poor = internal::PoorlyDetermined(
-      cov, ParameterScales(r->calibration, r->field_magnitude), options.max_relative_std,
-      &worst);
+      d.cov, internal::ModelParameterScales(r.model, r.calibration.matrix, r.field_magnitude),
+      options.max_relative_std, &worst);
   if (!poor.empty()) {
-    return Fail(*r, FitStatus::kUnobservable,
-                internal::UndeterminedMessage(ParameterNames(options.gauge), poor, worst,
-                                              options.max_relative_std,
-                                              kRecordMoreDirections));
+    d.why = internal::UndeterminedMessage(
+        internal::ModelParameterNames(r.model, options.gauge), poor, worst,
+        options.max_relative_std, kRecordMoreDirections);
   }
-  if (options.compute_covariance) StandardErrors(cov, solves->p, options.gauge, r);
+  return d;
+}
+
+// The spreads of what `model` holds (not estimated): NaN, never a 0 that
+// reads as valid (fit.h FitResult).
+void MarkHeld(FitModel model, Eigen::Vector3d* sensitivity, Eigen::Vector3d* angles) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!EstimatesSensitivity(model)) sensitivity->setConstant(nan);
+  if (!EstimatesNonorthogonality(model)) angles->setConstant(nan);
+}
+
+// Both tests of determinacy at the solution, then the standard errors into
+// r (the model's covariance mapped to the chart's 9 parameters; NaN where
+// the model holds one): the failed result, or nothing.
+std::optional<FitResult> DetermineSolution(const FitOptions& options, Solves* solves,
+                                           FitResult* r) {
+  const Determinacy d = TestDeterminacy(options, solves, *r);
+  r->information_ratio = d.info.ratio;
+  if (!d.why.empty()) return Fail(*r, FitStatus::kUnobservable, d.why);
+  if (d.cov.size() == 0 || !options.compute_covariance) return std::nullopt;
+  if (r->model == FitModel::kFull) {
+    StandardErrors(d.cov, solves->p, options.gauge, r);
+  } else {
+    const Eigen::MatrixXd basis = internal::ModelBasis(r->model);
+    StandardErrors(basis * d.cov * basis.transpose(), solves->p, options.gauge, r);
+    MarkHeld(r->model, &r->sensitivity_std, &r->nonorthogonality_std_rad);
+    for (int j = 0; j < 6; ++j) {
+      if (basis.row(j).isZero()) r->matrix_std(j) = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
   return std::nullopt;
 }
 
@@ -886,6 +974,7 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
   if (options.bias_correction == BiasCorrection::kBootstrap ||
       (options.bias_correction == BiasCorrection::kAuto && significant)) {
     if (BootstrapBiasCorrection(points, sigma, options, r)) {
+      MarkHeld(r->model, &r->bootstrap_std.sensitivity, &r->bootstrap_std.nonorthogonality_rad);
       NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
                     &r->residual_max);
     }
@@ -901,6 +990,128 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                       (r->field_magnitude * r->field_magnitude));
     r->warnings.push_back(buf);
   }
+}
+
+// One model's fit, and why the data do not determine it: what lets a
+// smaller model try (empty when they do, or when the fit failed otherwise).
+struct ModelFit {
+  FitResult r;
+  std::string undetermined;
+  SolveLog log;  // the solves so far, this model's included
+};
+
+// The distance of r's offset from its start's, in units of the start's
+// radius in raw units (F over the RMS row norm of the start's M).
+double OffsetRunInRadii(const FitResult& r) {
+  const double radius = r.field_magnitude * std::sqrt(3.0) / r.start.matrix.norm();
+  return (r.calibration.offset - r.start.offset).norm() / radius;
+}
+
+// Why the data do not determine a fit that TakeSolution rejected: it ran off
+// to a singular M; or its offset ran off (RunOff during the solve, or at
+// least one start radius by the time the solver stopped unconverged, where
+// a fit from a start that describes the data converges within a fraction of
+// it); or the solver stopped unconverged where the tests of determinacy
+// fail. Empty otherwise.
+std::string WhyStopped(const FitResult& failed, const FitOptions& options, Solves* solves) {
+  if (failed.summary.status == FitStatus::kNotPositiveDefinite) {
+    return "the solve ran off to a singular matrix";
+  }
+  if (solves->RanOff()) return failed.summary.message;
+  const std::string stopped =
+      "the solver stopped without converging (" + failed.summary.termination + ")";
+  const double run = OffsetRunInRadii(failed);
+  if (run > kRunOffRadii) {
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  " with the offset %.3g times the start's radius from the start's: the "
+                  "model's least squares have no minimum near the data (a flatter "
+                  "surface than its ellipsoids fits them better, as points on one side "
+                  "of the sphere allow)",
+                  run);
+    return stopped + buf;
+  }
+  const Determinacy d = TestDeterminacy(options, solves, failed);
+  if (d.why.empty()) return "";
+  return stopped + ", and where it stopped " + d.why;
+}
+
+// The fit of one model from `start` (projected on it), its solves counted
+// on from `log`: set-up, the solves, the solution, the determinacy tests and
+// the bias correction. With `watch` (a smaller model to fall back on) a
+// solve whose offset runs off is stopped.
+ModelFit FitModelToPoints(const std::vector<Eigen::Vector3d>& points,
+                          const std::vector<Eigen::Vector3d>& sigma, const Calibration& start,
+                          const FitOptions& options, FitModel model, const SolveLog& log,
+                          bool watch) {
+  ModelFit out;
+  out.log = log;
+  FitResult& r = out.r;
+  r = NewResult(options, points.size());
+  r.model = model;
+  // Called directly, the start is the caller's.
+  r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
+  r.loss = options.loss;
+  r.calibration = start;
+  if (std::optional<FitResult> failed = CheckCoverageAndStart(points, start, options, &r)) {
+    r = *failed;
+    return out;
+  }
+  Solves solves;
+  solves.log = log;
+  solves.p = StartProblem(points, sigma, r.start, model, &r.weighted);
+  if (watch) {
+    // The start's radius in raw units: F over the RMS row norm of M.
+    const double radius = r.field_magnitude * std::sqrt(3.0) / r.start.matrix.norm();
+    solves.run_off =
+        std::make_unique<RunOff>(solves.p.o, r.start.offset, kRunOffRadii * radius);
+  }
+  std::optional<FitResult> failed = SolveAll(points, sigma, options, &solves, &r);
+  if (failed) {
+    out.undetermined = failed->summary.message;
+  } else if ((failed = TakeSolution(points, options, &solves, &r))) {
+    out.undetermined = WhyStopped(*failed, options, &solves);
+  } else if ((failed = DetermineSolution(options, &solves, &r))) {
+    out.undetermined = failed->summary.message;
+  }
+  out.log = solves.log;
+  if (failed) {
+    r = *failed;
+    return out;
+  }
+  CorrectBias(points, sigma, options, &r);
+  r.summary.status = FitStatus::kSuccess;
+  r.summary.message = "ok";
+  return out;
+}
+
+// The models to try: options.model, then with the fallback the smaller
+// ones (offset only with a given field magnitude only).
+std::vector<FitModel> ModelsToTry(const FitOptions& options) {
+  std::vector<FitModel> models = {options.model};
+  if (!options.fallback) return models;
+  for (FitModel m : {FitModel::kDiagonal, FitModel::kSphere, FitModel::kOffsetOnly}) {
+    if (static_cast<int>(m) <= static_cast<int>(options.model)) continue;
+    if (m == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) continue;
+    models.push_back(m);
+  }
+  return models;
+}
+
+// "full", "offset-only": the model's name in the messages.
+std::string ModelName(FitModel model) {
+  return model == FitModel::kOffsetOnly ? "offset-only" : ToString(model);
+}
+
+// "Full model: the data do not determine ...": why a model was not fitted.
+std::string ModelReason(const ModelFit& f) {
+  std::string name = ModelName(f.r.model);
+  name[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(name[0])));
+  const std::string why = !f.undetermined.empty()
+                              ? f.undetermined
+                              : std::string(ToString(f.r.summary.status)) + ": " +
+                                    f.r.summary.message;
+  return name + " model: " + why;
 }
 
 // Whether the fit of `data` is to step means (else to raw samples); throws
@@ -1070,6 +1281,22 @@ const char* ToString(FitStatus status) {
   return "unknown";
 }
 
+const char* ToString(FitModel model) {
+  switch (model) {
+    case FitModel::kFull: return "full";
+    case FitModel::kDiagonal: return "diagonal";
+    case FitModel::kSphere: return "sphere";
+    case FitModel::kOffsetOnly: return "offset_only";
+  }
+  return "unknown";
+}
+
+bool FitModelFromString(const std::string& text, FitModel* model) {
+  return internal::EnumFromString(
+      text, {FitModel::kFull, FitModel::kDiagonal, FitModel::kSphere, FitModel::kOffsetOnly},
+      model);
+}
+
 const char* ToString(FitPoints points) {
   switch (points) {
     case FitPoints::kAuto: return "auto";
@@ -1155,6 +1382,9 @@ bool FitOptions::IsValid(std::string* error) const {
   }
   if (!(max_start_residual > 0.0)) return fail("max_start_residual must be positive");
   if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
+  if (model == FitModel::kOffsetOnly && !(field_magnitude > 0.0)) {
+    return fail("model offset_only needs field_magnitude (M = I: the readings in field units)");
+  }
   if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
       !(parameter_tolerance >= 0.0)) {
     return fail("tolerances must not be negative");
@@ -1174,29 +1404,38 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
                                  const Calibration& start,
                                  const FitOptions& options) {
   CheckPointArguments(points, sigma, options);
-  FitResult r = NewResult(options, points.size());
-  // Called directly, the start is the caller's.
-  r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
-  r.loss = options.loss;
-  r.calibration = start;
-  if (std::optional<FitResult> failed = CheckCoverageAndStart(points, start, options, &r)) {
-    return *failed;
+  const std::vector<FitModel> models = ModelsToTry(options);
+  // The first model is fitted as without the fallback (its failure, when no
+  // smaller model is determined, is the one fallback = false gives).
+  ModelFit first =
+      FitModelToPoints(points, sigma, start, options, models.front(), SolveLog(), false);
+  if (first.r.IsSolutionUsable() || first.undetermined.empty() || models.size() == 1) {
+    return first.r;
   }
-  Solves solves;
-  solves.p = StartProblem(points, sigma, r.start, &r.weighted);
-  if (std::optional<FitResult> failed = SolveAll(points, sigma, options, &solves, &r)) {
-    return *failed;
+  // The fallback: the smaller models in turn, on what is left of the budget;
+  // a solve whose offset runs off is stopped where a smaller model follows.
+  std::string reason = ModelReason(first);
+  SolveLog log = first.log;
+  for (std::size_t k = 1; k < models.size() && log.iterations < options.iteration_budget;
+       ++k) {
+    ModelFit next = FitModelToPoints(points, sigma, start, options, models[k], log.NextModel(),
+                                     k + 1 < models.size());
+    log = next.log;
+    if (next.r.IsSolutionUsable()) {
+      next.r.model_reason = reason;
+      next.r.warnings.insert(next.r.warnings.begin(),
+                             "the data do not determine the " + ModelName(models.front()) +
+                                 " model: fitted the " + internal::ModelDescription(models[k]) +
+                                 " instead. " + reason);
+      return next.r;
+    }
+    reason += ". " + ModelReason(next);
   }
-  if (std::optional<FitResult> failed = TakeSolution(points, options, &solves, &r)) {
-    return *failed;
-  }
-  if (std::optional<FitResult> failed = TestDeterminacy(options, &solves, &r)) {
-    return *failed;
-  }
-  CorrectBias(points, sigma, options, &r);
-  r.summary.status = FitStatus::kSuccess;
-  r.summary.message = "ok";
-  return r;
+  first.r.model_reason = "No smaller model is determined either. " + reason;
+  first.r.summary.iterations = log.iterations;
+  first.r.summary.solves = log.solves;
+  first.r.summary.solve_time_s = log.time_s;
+  return first.r;
 }
 
 FitResult FitCalibration(const Dataset& data, const FitOptions& options) {

@@ -20,6 +20,8 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.field_magnitude = options.field_magnitude;
   o.loss = options.robust;
   o.bias_correction = options.bias_correction;
+  o.model = options.fit_model;
+  o.fallback = options.fit_fallback;
   // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
   o.num_threads =
       options.num_threads > 0
@@ -122,10 +124,18 @@ void RunNormFit(const Dataset& data, const CalibrateOptions& options,
   const FitResult& f = *r->fit;
   for (const std::string& w : f.warnings) r->warnings.push_back("fit: " + w);
   if (f.IsSolutionUsable()) {
+    // A smaller model than asked for says so in the reason (its warning,
+    // among f.warnings, says why).
+    const std::string model =
+        f.model == options.fit_model ? ""
+                                     : std::string(", its ") + ToString(f.model) +
+                                           " model (the data do not determine the " +
+                                           ToString(options.fit_model) + " one)";
     choice->Choose(f.calibration, M::kFit,
-                   m == M::kFit ? "method fit"
-                                : std::string("the norm fit (method ") + ToString(m) +
-                                      "), before the known-angle fit");
+                   (m == M::kFit ? "method fit"
+                                 : std::string("the norm fit (method ") + ToString(m) +
+                                       "), before the known-angle fit") +
+                       model);
     return;
   }
   const std::string why = "fit failed (" + std::string(ToString(f.summary.status)) +

@@ -46,6 +46,15 @@
 // has no outliers and a level estimated from all residuals, the discounted
 // ones included: give per-point sigmas, or correct without the loss.
 //
+// Smaller models (docs/MATH.md section 3.2). Where the data do not
+// determine the full matrix, FitOptions::fallback fits the largest model
+// they do determine, tried in the order full matrix, diagonal scale, offset
+// and one scale, offset only (FitModel): the choice MATLAB's magcal makes
+// among 'sym', 'diag' and 'eye' and MotionCal among its 10-, 7- and
+// 4-element fits, made here by the determinacy tests on each model's own
+// parameters rather than by the residual. FitResult::model says which model,
+// FitResult::model_reason why.
+//
 // Start. Turntable data: the sine-fit closed form (ComputeClosedForm
 // kSineFit); free-rotation data: the algebraic ellipsoid fit
 // (magcal/ellipsoid_fit.h). The start is rescaled so that the RMS of
@@ -111,6 +120,25 @@ const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
 bool BiasCorrectionFromString(const std::string& text,
                               BiasCorrection* correction);
 
+// What the fit estimates. M is restricted, o always free (3 parameters).
+enum class FitModel {
+  kFull,        // M in the gauge: 6 + 3 parameters (default)
+  kDiagonal,    // M diagonal (a scale per axis, no cross-axis terms): 3 + 3
+  kSphere,      // M = s I (offset and one scale: the sphere fit): 1 + 3
+  // M = I: the offset alone, the readings taken to be in the field's units
+  // already (the sensor's own scale trusted), so that |b - o| = F. Without a
+  // given field magnitude there is no radius to hold (the offset and one
+  // free radius are kSphere), so this model needs FitOptions::field_magnitude.
+  kOffsetOnly,
+};
+const char* ToString(FitModel model);  // "full", "diagonal", "sphere", "offset_only"
+bool FitModelFromString(const std::string& text, FitModel* model);
+// Whether the model estimates the sensitivities (all but offset only) and
+// the non-orthogonality angles (the full model only); what it holds has no
+// standard error (reported as not estimated, never as 0).
+inline bool EstimatesSensitivity(FitModel model) { return model != FitModel::kOffsetOnly; }
+inline bool EstimatesNonorthogonality(FitModel model) { return model == FitModel::kFull; }
+
 struct FitOptions {
   // Gauge of M (see the top of this header).
   Gauge gauge = Gauge::kUpperTriangular;
@@ -162,6 +190,18 @@ struct FitOptions {
   // of its natural scale (M's entries: the RMS row norm of M; offsets: the
   // field in raw units) is not determined either (kUnobservable).
   double max_relative_std = 0.5;
+  // The model to fit and, with fallback, where the data do not determine it
+  // (either test above, on the model's own parameters; or its solve runs off
+  // to a singular M, or stops unconverged with the offset further from the
+  // start's than the start's radius, or where either test fails), the
+  // smaller models after it in FitModel's order, offset only only with a
+  // given field magnitude: the first that is determined is the result
+  // (kSuccess, with FitResult::model_reason and a warning). The first model
+  // is fitted as without the fallback; when no smaller one is determined,
+  // its failure is the result. All the models tried share one
+  // iteration_budget; each starts from the start projected on it.
+  FitModel model = FitModel::kFull;
+  bool fallback = true;
   // The start (scaled so that the RMS of |M (b - o)| is F) must describe the
   // data: an RMS norm residual above max_start_residual * F is no start
   // (kStartFailed; FitCalibration then tries the ellipsoid start).
@@ -204,7 +244,9 @@ struct FitSummary {
   std::string message = "FitCalibration was not called.";
   // Ceres' termination type and message, when the solver ran.
   std::string termination;
-  int iterations = 0;  // over all solves
+  // Over all solves of all the models tried (FitOptions::fallback); the
+  // costs and Ceres' termination are those of FitResult::model's fit.
+  int iterations = 0;
   int solves = 0;      // plain, re-weighting rounds, robust
   bool converged = false;  // the last solve converged
   double initial_cost = 0.0;  // 1/2 sum rho(r_i^2) at the start
@@ -226,18 +268,28 @@ struct FitResult {
   Gauge gauge = Gauge::kUpperTriangular;
   double field_magnitude = 1.0;  // F
   bool field_given = false;
+  // The model fitted (FitOptions::model, or a smaller one by the fallback),
+  // and, when it is not FitOptions::model, why: which parameters the data
+  // did not determine in each larger model. On failure after a fallback:
+  // why none of the smaller models was fitted either (the result is then
+  // the first model's). Empty otherwise.
+  FitModel model = FitModel::kFull;
+  std::string model_reason;
   // Offset, sensitivities and non-orthogonality angles (docs/MATH.md section 1).
   GaugeFreeParameters gauge_free;
   // 1-sigma standard errors from the inverse information in the gauged chart,
   // mapped by the delta method to the derived quantities. Residuals carry
   // their own standard deviations when the data give them (step standard
   // errors); otherwise (raw samples) the covariance is scaled by the
-  // reduced chi-square. Zero when not computed (covariance_ok = false).
+  // reduced chi-square. Zero when not computed (covariance_ok = false);
+  // NaN where the model holds the quantity (EstimatesSensitivity,
+  // EstimatesNonorthogonality): not estimated, no standard error.
   Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d nonorthogonality_std_rad = Eigen::Vector3d::Zero();
   Eigen::Matrix<double, 6, 1> matrix_std =
       Eigen::Matrix<double, 6, 1>::Zero();  // of the 6 free entries of M
+                                            // (NaN where the model holds one)
   bool covariance_ok = false;
   // Norm residual |M (b_i - o)| - F in field units, at the start and after
   // the fit.
@@ -245,8 +297,9 @@ struct FitResult {
   double residual_max_start = 0.0;
   double residual_rms = 0.0;
   double residual_max = 0.0;
-  // Weighted residuals: sum r_i^2 / (n - 9) (about 1 when the step standard
-  // errors describe the scatter; meaningless with unit weights).
+  // Weighted residuals: sum r_i^2 / (n - k), k the model's parameters (9 for
+  // the full model; about 1 when the step standard errors describe the
+  // scatter; meaningless with unit weights).
   double reduced_chi_square = 0.0;
   bool weighted = false;  // residuals divided by per-point sigma
   int points = 0;
@@ -271,7 +324,7 @@ struct FitResult {
   int bias_replicates = 0;
   int bias_iterations = 0;  // solver iterations of all bootstrap fits
   GaugeFreeParameters estimated_bias;  // subtracted from calibration
-  GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits
+  GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits (NaN: held)
   Eigen::Vector3d bootstrap_noise = Eigen::Vector3d::Zero();
   bool noise_estimated = false;  // bootstrap_noise from the residuals
   std::vector<std::string> warnings;

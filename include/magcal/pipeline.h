@@ -52,6 +52,11 @@ struct CalibrateOptions {
   double field_magnitude = 0.0;
   RobustLoss robust = RobustLoss::kNone;
   BiasCorrection bias_correction = BiasCorrection::kAuto;
+  // The norm fit's model and its fallback to the largest smaller model the
+  // data determine (fit.h FitOptions::model, fallback); a smaller model
+  // chosen puts a warning in CalibrateResults::warnings.
+  FitModel fit_model = FitModel::kFull;
+  bool fit_fallback = true;
   // The known-angle fit: the table turns the other way than docs/MATH.md
   // section 2.
   bool reverse_angles = false;
