@@ -1,6 +1,8 @@
 // The calibrate command's options and its run: read, Calibrate, render (JSON, text, report).
 #include "cli/calibrate.h"
 
+#include <cstdint>
+
 #include "cli/json_view.h"
 #include "cli/text_view.h"
 
@@ -71,6 +73,15 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
                 "The fit's second-order noise bias: auto (remove it by a "
                 "bootstrap where the noise makes it matter), bootstrap "
                 "(always), none");
+  AddEnumOption(cmd, "--model", &options->fit_model, FitModelFromString,
+                "full|diagonal|sphere|offset_only",
+                "The norm fit's model: full (M with its cross-axis terms, "
+                "default), diagonal (a scale per axis), sphere (one scale), "
+                "offset_only (M = I; needs --field); where the data do not "
+                "determine it, the largest smaller one they do");
+  cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit_fallback = false; },
+                "Fit the --model only: no smaller model where the data do not "
+                "determine it");
   cmd->add_flag("--reverse-angles", options->reverse_angles,
                 "The table turns the other way round (angles -> -angles) for "
                 "the known-angle fit");

@@ -27,7 +27,7 @@ CalibrateOutput RunCalibrate(const Dataset& data,
                              const CalibrateOptions& options);
 
 // The options `calibrate` and `report` share: --method, --gauge, --field,
-// --robust, --bias-correction, --reverse-angles. Each enumerated option is
+// --robust, --bias-correction, --model, --no-fallback, --reverse-angles. Each enumerated option is
 // parsed by its enum's FromString.
 void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options);
 

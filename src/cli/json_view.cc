@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "cli/format.h"
 
@@ -15,6 +16,17 @@ nlohmann::json Angles(const Eigen::Vector3d& rad) {
   return {{"xy", rad(0) * kRadToDeg},
           {"xz", rad(1) * kRadToDeg},
           {"yz", rad(2) * kRadToDeg}};
+}
+
+// `value`, or null where it is not estimated (no covariance, or a quantity
+// the fit's model holds): never a 0 that reads as a valid standard error.
+nlohmann::json Estimated(bool estimated, nlohmann::json value) {
+  return estimated ? std::move(value) : nlohmann::json(nullptr);
+}
+
+// The text, or null when empty.
+nlohmann::json Text(const std::string& text) {
+  return text.empty() ? nlohmann::json(nullptr) : nlohmann::json(text);
 }
 
 // {x, y, z}, present sweeps only (NaN marks an absent sweep).
@@ -77,17 +89,16 @@ nlohmann::json FitJson(const FitResult& r) {
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   j["start"] = ToString(r.start_used);
+  j["model"] = ToString(r.model);
+  j["model_reason"] = Text(r.model_reason);
   j["sensitivity"] = ToJson(r.gauge_free.sensitivity);
   j["nonorthogonality_deg"] = Angles(r.gauge_free.nonorthogonality_rad);
-  if (r.covariance_ok) {
-    j["offset_std"] = ToJson(r.offset_std);
-    j["sensitivity_std"] = ToJson(r.sensitivity_std);
-    j["nonorthogonality_std_deg"] = Angles(r.nonorthogonality_std_rad);
-  } else {
-    j["offset_std"] = nullptr;
-    j["sensitivity_std"] = nullptr;
-    j["nonorthogonality_std_deg"] = nullptr;
-  }
+  const bool scales = EstimatesSensitivity(r.model);
+  const bool angles = EstimatesNonorthogonality(r.model);
+  j["offset_std"] = Estimated(r.covariance_ok, ToJson(r.offset_std));
+  j["sensitivity_std"] = Estimated(r.covariance_ok && scales, ToJson(r.sensitivity_std));
+  j["nonorthogonality_std_deg"] =
+      Estimated(r.covariance_ok && angles, Angles(r.nonorthogonality_std_rad));
   j["residual_rms"] = r.residual_rms;
   j["residual_max"] = r.residual_max;
   j["residual_rms_start"] = r.residual_rms_start;
@@ -105,11 +116,13 @@ nlohmann::json FitJson(const FitResult& r) {
         {"method", "bootstrap"},
         {"replicates", r.bias_replicates},
         {"offset_bias", ToJson(r.estimated_bias.offset)},
-        {"sensitivity_bias", ToJson(r.estimated_bias.sensitivity)},
-        {"nonorthogonality_bias_deg", Angles(r.estimated_bias.nonorthogonality_rad)},
+        {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
+        {"nonorthogonality_bias_deg",
+         Estimated(angles, Angles(r.estimated_bias.nonorthogonality_rad))},
         {"offset_std", ToJson(r.bootstrap_std.offset)},
-        {"sensitivity_std", ToJson(r.bootstrap_std.sensitivity)},
-        {"nonorthogonality_std_deg", Angles(r.bootstrap_std.nonorthogonality_rad)},
+        {"sensitivity_std", Estimated(scales, ToJson(r.bootstrap_std.sensitivity))},
+        {"nonorthogonality_std_deg",
+         Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))},
         {"noise", ToJson(r.bootstrap_noise)},
         {"noise_estimated", r.noise_estimated}};
   } else {

@@ -22,10 +22,12 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r);
 // "fit":
 //   matrix [3][3] (M, row-major, in `gauge`), offset [3] (o), bias [3]
 //   (b0 = -M o), field (F), field_given, gauge ("triangular"|"symmetric"),
-//   start ("sine_fit"|"ellipsoid"|"given"), sensitivity [3],
+//   start ("sine_fit"|"ellipsoid"|"given"), model ("full"|"diagonal"|
+//   "sphere"|"offset_only"), model_reason (null or why not the model asked
+//   for), sensitivity [3],
 //   nonorthogonality_deg {xy, xz, yz}, offset_std [3], sensitivity_std [3],
 //   nonorthogonality_std_deg {xy, xz, yz} (null when the covariance
-//   failed), residual_rms, residual_max (|B| - F after the fit, field
+//   failed, or where the model holds the quantity), residual_rms, residual_max (|B| - F after the fit, field
 //   units), residual_rms_start, residual_max_start, reduced_chi_square,
 //   weighted, points, coverage, robust ("none"|"huber"|"cauchy"),
 //   discounted, loss_scale, iterations, converged, termination (Ceres'),

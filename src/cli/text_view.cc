@@ -76,9 +76,45 @@ void EllipsoidReport(const EllipsoidFitResult& r, std::ostream& out) {
       << Fmt("%.4g", r.residual_max) << ", " << r.points << " points\n";
 }
 
+// The norm fit's model and model_reason, when it is not the full one or
+// the fallback found no smaller one.
+void ModelLines(const FitResult& r, std::ostream& out) {
+  if (r.model == FitModel::kFull && r.model_reason.empty()) return;
+  out << "  model " << ToString(r.model);
+  if (!r.model_reason.empty()) out << ": " << r.model_reason;
+  out << "\n";
+}
+
+// What a model holds: its values without a standard error, and a note.
+std::string Held(const Eigen::Vector3d& v, const FitResult& r, double scale = 1.0) {
+  return WithErrors(v, v, false, scale) + " (held by the " + ToString(r.model) +
+         " model: not estimated)";
+}
+
+// The offset, b0, sensitivities and non-orthogonality angles, with their
+// standard errors where the model estimates them.
+void GaugeFreeLines(const FitResult& r, std::ostream& out) {
+  const GaugeFreeParameters& g = r.gauge_free;
+  out << "  o  " << WithErrors(r.calibration.offset, r.offset_std, r.covariance_ok)
+      << "\n";
+  out << "  b0 " << Vec(r.calibration.Bias()) << "   (b0 = -M o)\n";
+  out << "  sensitivity s_j (raw units per field unit)\n     "
+      << (EstimatesSensitivity(r.model)
+              ? WithErrors(g.sensitivity, r.sensitivity_std, r.covariance_ok)
+              : Held(g.sensitivity, r))
+      << "\n";
+  out << "  non-orthogonality xy xz yz, deg\n     "
+      << (EstimatesNonorthogonality(r.model)
+              ? WithErrors(g.nonorthogonality_rad, r.nonorthogonality_std_rad,
+                           r.covariance_ok, kRadToDeg)
+              : Held(g.nonorthogonality_rad, r, kRadToDeg))
+      << "\n";
+}
+
 void FitReport(const FitResult& r, std::ostream& out) {
   out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
       << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  ModelLines(r, out);
   if (!r.IsSolutionUsable()) {
     out << "  FAILED (" << ToString(r.summary.status) << "): "
         << r.summary.message << "\n";
@@ -90,16 +126,7 @@ void FitReport(const FitResult& r, std::ostream& out) {
       << " iterations, " << (r.summary.converged ? "converged" : "NOT converged")
       << "\n";
   MatrixLines(r.calibration, out);
-  out << "  o  " << WithErrors(r.calibration.offset, r.offset_std, r.covariance_ok)
-      << "\n";
-  out << "  b0 " << Vec(r.calibration.Bias()) << "   (b0 = -M o)\n";
-  out << "  sensitivity s_j (raw units per field unit)\n     "
-      << WithErrors(r.gauge_free.sensitivity, r.sensitivity_std, r.covariance_ok)
-      << "\n";
-  out << "  non-orthogonality xy xz yz, deg\n     "
-      << WithErrors(r.gauge_free.nonorthogonality_rad, r.nonorthogonality_std_rad,
-                    r.covariance_ok, kRadToDeg)
-      << "\n";
+  GaugeFreeLines(r, out);
   if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
