@@ -60,6 +60,16 @@ if(summary_lines LESS 4 OR NOT summary_header MATCHES "^\\| scenario \\| estimat
   message(FATAL_ERROR "accuracy_summary.md is not the expected table")
 endif()
 
+# The samples-per-step table (--quick runs samples4).
+file(READ ${OUT_DIR}/accuracy_samples.md samples)
+foreach(section "# Accuracy study: samples per step" "| estimator | noise/step uT | 4 samples/step |"
+                "| turntable | 0.406 |")
+  string(FIND "${samples}" "${section}" at)
+  if(at EQUAL -1)
+    message(FATAL_ERROR "accuracy_samples.md lacks '${section}'")
+  endif()
+endforeach()
+
 # The plots, when gnuplot is there to draw them: PNG files.
 find_program(GNUPLOT gnuplot)
 if(GNUPLOT)

@@ -6,7 +6,10 @@
 // tables), DIR/accuracy_summary.md (one line per scenario and estimator),
 // for the trust scenarios (the turntable axis vertical at high inclination)
 // DIR/accuracy_trust.csv and accuracy_trust.md instead (statuses and
-// confidently wrong answers beside the errors) and, when gnuplot is found,
+// confidently wrong answers beside the errors), for the samples-per-step
+// scenarios (samples1 ... samples100: n samples per step at equal step
+// noise) DIR/accuracy_samples.csv and accuracy_samples.md and, when gnuplot
+// is found,
 // DIR/accuracy_<scenario>.png (RMSE against
 // noise per estimator, log-log, with the bounds as lines; the .dat and .gp
 // files beside redraw them with `gnuplot accuracy_<scenario>.gp` in DIR).
@@ -68,7 +71,7 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
   app.add_option(
          "--scenarios", o->scenarios,
          "Scenarios to run, comma-separated (default: all; with --quick: "
-         "seed,axis_ns,free,axis_vertical85): " +
+         "seed,axis_ns,free,axis_vertical85,samples4): " +
              ScenarioNames())
       ->delimiter(',')
       ->allow_extra_args(false)
@@ -83,13 +86,14 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
   app.add_option("--noise", o->noise_sample_ut,
                  "Noise per sample in uT, comma-separated (default: 10 values "
                  "log-spaced 0.004..3 with the paper's 0.042 and 0.406; with "
-                 "--quick: 0.042,0.406,3)")
+                 "--quick: 0.042,0.406,3); per step in the samples* "
+                 "scenarios")
       ->delimiter(',')
       ->allow_extra_args(false)
       ->type_name("uT,uT,...");
   app.add_flag(
       "--quick", o->quick,
-      "Quick mode: 20 trials, 3 noise levels, 4 scenarios (unless given)");
+      "Quick mode: 20 trials, 3 noise levels, 5 scenarios (unless given)");
   app.add_flag(
       "--no-plots", [o](std::int64_t) { o->plots = false; },
       "Do not draw the plots with gnuplot");
@@ -150,7 +154,8 @@ int ResolveOptions(StudyOptions* options, std::vector<Scenario>* scenarios) {
     if (!noise_given) options->noise_sample_ut = {0.042, 0.406, 3.0};
     if (!options->trials_given) options->trials = 20;
     if (options->scenarios.empty())
-      options->scenarios = {"seed", "axis_ns", "free", "axis_vertical85"};
+      options->scenarios = {"seed", "axis_ns", "free", "axis_vertical85",
+                            "samples4"};
   }
   *scenarios = AllScenarios();
   if (options->scenarios.empty()) return 0;
@@ -170,13 +175,13 @@ int ResolveOptions(StudyOptions* options, std::vector<Scenario>* scenarios) {
   return 0;
 }
 
-// The scenarios with Scenario::trust == `trust` and their rows.
+// The scenarios of `group` and their rows.
 void SelectScenarios(const std::vector<Scenario>& scenarios,
-                     const std::vector<CellResult>& rows, bool trust,
+                     const std::vector<CellResult>& rows, ScenarioGroup group,
                      std::vector<Scenario>* chosen,
                      std::vector<CellResult>* chosen_rows) {
   for (const Scenario& s : scenarios) {
-    if (s.trust != trust) continue;
+    if (GroupOf(s) != group) continue;
     chosen->push_back(s);
     for (const CellResult& c : rows) {
       if (c.scenario == s.name) chosen_rows->push_back(c);
@@ -185,15 +190,19 @@ void SelectScenarios(const std::vector<Scenario>& scenarios,
 }
 
 // accuracy_study.csv, .md and accuracy_summary.md for the scenarios that are
-// not trust scenarios, accuracy_trust.csv and .md for those that are (each
-// set only when it has a scenario), then the plots of all.
+// neither trust nor samples-per-step scenarios, accuracy_trust.csv and .md
+// for the trust scenarios, accuracy_samples.csv and .md for the
+// samples-per-step ones (each set only when it has a scenario), then the
+// plots of all.
 void WriteOutputs(const std::vector<Scenario>& scenarios,
                   const std::vector<CellResult>& rows,
                   const StudyOptions& options, double seconds) {
-  std::vector<Scenario> study, trust;
-  std::vector<CellResult> study_rows, trust_rows;
-  SelectScenarios(scenarios, rows, false, &study, &study_rows);
-  SelectScenarios(scenarios, rows, true, &trust, &trust_rows);
+  std::vector<Scenario> study, trust, samples;
+  std::vector<CellResult> study_rows, trust_rows, samples_rows;
+  SelectScenarios(scenarios, rows, ScenarioGroup::kStudy, &study, &study_rows);
+  SelectScenarios(scenarios, rows, ScenarioGroup::kTrust, &trust, &trust_rows);
+  SelectScenarios(scenarios, rows, ScenarioGroup::kSamples, &samples,
+                  &samples_rows);
   std::string wrote;
   if (!study.empty()) {
     const std::string csv = options.out_dir + "/accuracy_study.csv";
@@ -208,6 +217,11 @@ void WriteOutputs(const std::vector<Scenario>& scenarios,
     WriteTrust(options.out_dir, trust, trust_rows, options);
     wrote +=
         (wrote.empty() ? "" : ", ") + options.out_dir + "/accuracy_trust.md";
+  }
+  if (!samples.empty()) {
+    WriteSamples(options.out_dir, samples, samples_rows, options);
+    wrote += (wrote.empty() ? "" : ", ") + options.out_dir +
+             "/accuracy_samples.md";
   }
   const int cells =
       static_cast<int>(scenarios.size() * options.noise_sample_ut.size());

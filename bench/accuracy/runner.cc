@@ -154,7 +154,7 @@ ScenarioSetup MakeSetup(const Scenario& s, int index,
   ScenarioSetup setup;
   setup.scenario = &s;
   setup.index = index;
-  setup.design = CleanDesign(s, options.samples_per_step);
+  setup.design = CleanDesign(s, SamplesPerStep(s, options.samples_per_step));
   setup.swing = MakeSwing(s);
   setup.truth = GaugeFreeVector(s.sensor.w, s.sensor.offset);
   setup.m_true = s.sensor.w.inverse();
@@ -235,8 +235,10 @@ std::vector<std::vector<TrialRecord>> RunTrials(const ScenarioSetup& setup,
           options.seed ^ (static_cast<std::uint64_t>(setup.index) << 48) ^
           (static_cast<std::uint64_t>(noise_index) << 32) ^
           static_cast<std::uint64_t>(t));
-      const Dataset data =
-          NoisyCopy(setup.design, noise, options.samples_per_step, seed);
+      const Scenario& s = *setup.scenario;
+      const Dataset data = NoisyCopy(
+          setup.design, SampleNoise(s, noise, options.samples_per_step),
+          SamplesPerStep(s, options.samples_per_step), seed);
       for (int e : active) {
         EvaluateTrial(estimators[e], data, setup,
                       &records[e][static_cast<std::size_t>(t)]);
@@ -372,19 +374,23 @@ void RunCell(const ScenarioSetup& setup, double noise, int noise_index,
   const std::vector<int> active = ActiveEstimators(s, options);
   const std::vector<std::vector<TrialRecord>> records =
       RunTrials(setup, active, noise, noise_index, options);
-  // The noise of one observation: a step mean, or a free-rotation sample.
+  // The noise of one sample, and of one observation: a step mean, or a
+  // free-rotation sample.
+  const double sample = SampleNoise(s, noise, options.samples_per_step);
+  // (A samples-per-step scenario's grid value is its step noise.)
   const double noise_step =
-      s.kind == DataKind::kFreeRotation
+      s.kind == DataKind::kFreeRotation ? sample
+      : s.samples_per_step > 0
           ? noise
-          : noise / std::sqrt(static_cast<double>(options.samples_per_step));
+          : sample / std::sqrt(static_cast<double>(options.samples_per_step));
   for (int e : active) {
     results->push_back(EstimatorRow(s, AllEstimators()[e], records[e],
-                                    setup.bounds, noise, noise_step,
+                                    setup.bounds, sample, noise_step,
                                     options.trials));
   }
   for (int k = 0; k < 2; ++k) {
     if (!setup.bounds[k].ok) continue;
-    results->push_back(BoundRow(s, k, setup.bounds[k], noise, noise_step));
+    results->push_back(BoundRow(s, k, setup.bounds[k], sample, noise_step));
   }
 }
 

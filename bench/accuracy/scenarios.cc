@@ -2,7 +2,9 @@
 #include "accuracy/scenarios.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <random>
+#include <string>
 
 namespace magcal::accuracy {
 namespace {
@@ -85,7 +87,36 @@ std::vector<Scenario> AllScenarios() {
     v.back().axis_vertical = true;
     v.back().trust = true;
   }
+  // n samples per 2 deg step at the same step noise (issue 13 item 8): how
+  // the fits' weights fare when each step's own standard deviation rests
+  // on n - 1 degrees of freedom.
+  for (const int n : {1, 2, 4, 10, 100}) {
+    const std::string count = std::to_string(n);
+    add("samples", "", NonOrthogonalSensor(), 90.0, 360.0,
+        DataKind::kTurntable);
+    v.back().name = "samples" + count;
+    v.back().description = "3 x 360 deg in 2 deg steps of " + count +
+                           " sample(s), axis east-west, ~1 deg "
+                           "non-orthogonality";
+    v.back().step_deg = 2.0;
+    v.back().samples_per_step = n;
+  }
   return v;
+}
+
+ScenarioGroup GroupOf(const Scenario& s) {
+  if (s.trust) return ScenarioGroup::kTrust;
+  return s.samples_per_step > 0 ? ScenarioGroup::kSamples
+                                : ScenarioGroup::kStudy;
+}
+
+int SamplesPerStep(const Scenario& s, int samples_per_step) {
+  return s.samples_per_step > 0 ? s.samples_per_step : samples_per_step;
+}
+
+double SampleNoise(const Scenario& s, double noise, int samples_per_step) {
+  if (s.samples_per_step <= 0) return noise;
+  return noise * std::sqrt(static_cast<double>(SamplesPerStep(s, samples_per_step)));
 }
 
 FieldModel TableField(const Scenario& s) {
@@ -110,6 +141,7 @@ Dataset CleanDesign(const Scenario& s, int samples_per_step) {
   sim.sensor.noise.setZero();
   sim.field = TableField(s);
   sim.sweep_deg = s.sweep_deg;
+  sim.step_deg = s.step_deg;
   sim.samples_per_step = 1;
   Dataset d = SimulateTurntable(sim);
   for (Step& step : d.steps) step.count = samples_per_step;
@@ -123,9 +155,17 @@ Dataset NoisyCopy(const Dataset& clean, double sigma_sample,
   Dataset d = clean;
   const double sigma_step =
       sigma_sample / std::sqrt(static_cast<double>(samples_per_step));
+  const int dof = samples_per_step - 1;
+  std::chi_squared_distribution<double> chi_square(std::max(dof, 1));
   for (Step& s : d.steps) {
     for (int j = 0; j < 3; ++j) s.mean(j) += sigma_step * normal(rng);
+    // One sample has no spread; its stddev is the true sigma, which only
+    // the closed forms' rescaling reads (estimators.cc, RescaleToField).
     s.stddev = Eigen::Vector3d::Constant(sigma_sample);
+    if (dof < 1) continue;
+    for (int j = 0; j < 3; ++j) {
+      s.stddev(j) = sigma_sample * std::sqrt(chi_square(rng) / dof);
+    }
   }
   for (Sample& s : d.samples) {
     for (int j = 0; j < 3; ++j) s.b(j) += sigma_sample * normal(rng);

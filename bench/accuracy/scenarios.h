@@ -29,7 +29,29 @@ struct Scenario {
   // standard errors and determinacy tests (the library's defaults), and the
   // study counts their statuses and confidently wrong answers.
   bool trust = false;
+  // Turntable step, deg.
+  double step_deg = 1.0;
+  // > 0: a samples-per-step scenario (accuracy_samples.md, issue 13): this
+  // many samples per step whatever --samples-per-step says, at equal step
+  // noise: the noise grid gives the noise of a step mean, each sample's
+  // sigma is that times sqrt(n), and each step's standard deviation is
+  // drawn as that of its n samples (n - 1 degrees of freedom), as the fits
+  // see it in a real recording.
+  int samples_per_step = 0;
 };
+
+// Where a scenario's rows go: accuracy_study.md, accuracy_trust.md
+// (Scenario::trust) or accuracy_samples.md (Scenario::samples_per_step).
+enum class ScenarioGroup { kStudy, kTrust, kSamples };
+ScenarioGroup GroupOf(const Scenario& s);
+
+// The samples per step of scenario `s` in a study run with
+// `samples_per_step` (--samples-per-step).
+int SamplesPerStep(const Scenario& s, int samples_per_step);
+
+// The noise of one sample for grid value `noise`: the value itself, or for
+// a samples-per-step scenario noise sqrt(n) (the grid is the step noise).
+double SampleNoise(const Scenario& s, double noise, int samples_per_step);
 
 // Every scenario, in the study's order.
 std::vector<Scenario> AllScenarios();
@@ -49,7 +71,11 @@ Dataset CleanDesign(const Scenario& s, int samples_per_step);
 
 // The design with fresh Gaussian noise of `sigma_sample` per sample, drawn
 // with `seed`. Step means get sigma_sample / sqrt(samples_per_step) (the mean
-// of that many samples) and Step::stddev = sigma_sample.
+// of that many samples) and, with two or more samples, Step::stddev the
+// sample standard deviation of that many: sigma_sample sqrt(chi^2_{n-1} /
+// (n - 1)) per channel, independent of the mean (with one sample, which
+// has none, sigma_sample itself: the rescaling of the closed forms reads
+// it; the fits ignore the stddev of one-sample steps).
 Dataset NoisyCopy(const Dataset& clean, double sigma_sample,
                   int samples_per_step, std::uint64_t seed);
 

@@ -333,7 +333,88 @@ void WriteTrustScenario(std::ostream& out, const Scenario& s,
   }
 }
 
+// The row of `estimator` in scenario `scenario` at step noise `noise`.
+const CellResult* FindStepRow(const std::vector<CellResult>& rows,
+                              const std::string& scenario,
+                              const std::string& estimator, double noise) {
+  for (const CellResult& c : rows) {
+    if (c.scenario == scenario && c.estimator == estimator &&
+        c.noise_step_ut == noise) {
+      return &c;
+    }
+  }
+  return nullptr;
+}
+
+void WriteSamplesIntro(std::ostream& out, const StudyOptions& options,
+                       const std::vector<Scenario>& scenarios) {
+  out << "# Accuracy study: samples per step at equal step noise\n\n";
+  WriteGenerated(out, options);
+  for (const Scenario& s : scenarios) {
+    out << "- " << s.name << ": " << s.description << "\n";
+  }
+  out << "\nEach scenario has its own samples per step (the figure above "
+         "does not apply). The noise of a step mean is the same in every "
+         "column: each sample has that times "
+         "sqrt(n), and each step's own standard deviation is that of its n "
+         "samples (n - 1 degrees of freedom), as in a real recording. The "
+         "bound is the same in every column. RMSE over trials and axes, "
+         "RMSE / sqrt(CRLB) against the estimator's reference bound in "
+         "parentheses; `bound_*` rows give sqrt(CRLB).\n";
+}
+
+// One table: quantity `g` (0 offset nT, 1 sensitivity ppm, 2
+// non-orthogonality urad) per estimator and step noise, a column per
+// scenario.
+void WriteSamplesTable(std::ostream& out, const char* title, int g,
+                       const std::vector<Scenario>& scenarios,
+                       const std::vector<CellResult>& rows,
+                       const StudyOptions& options) {
+  out << "\n## " << title << "\n\n| estimator | noise/step uT |";
+  for (const Scenario& s : scenarios) {
+    out << ' ' << s.samples_per_step << " sample" << (s.samples_per_step > 1 ? "s" : "")
+        << "/step |";
+  }
+  out << "\n|---|---|";
+  for (std::size_t i = 0; i < scenarios.size(); ++i) out << "---|";
+  out << '\n';
+  for (const std::string& name : RowNames(scenarios.front(), rows)) {
+    for (const double noise : options.noise_sample_ut) {
+      out << "| " << name << " | " << Num(noise, "%.3g") << " |";
+      for (const Scenario& s : scenarios) {
+        const CellResult* c = FindStepRow(rows, s.name, name, noise);
+        if (c == nullptr) {
+          out << " - |";
+          continue;
+        }
+        const Metric& m = g == 0   ? c->offset
+                          : g == 1 ? c->sensitivity
+                                   : c->nonorthogonality;
+        out << ' '
+            << (IsBoundRow(name) ? Num(m.rmse, "%.3g")
+                                 : WithEfficiency(m, c->estimates_nonorthogonality || g != 2))
+            << " |";
+      }
+      out << '\n';
+    }
+  }
+}
+
 }  // namespace
+
+void WriteSamples(const std::string& dir,
+                  const std::vector<Scenario>& scenarios,
+                  const std::vector<CellResult>& rows,
+                  const StudyOptions& options) {
+  WriteCsv(dir + "/accuracy_samples.csv", rows,
+           scenarios.front().field.magnitude);
+  std::ofstream out(dir + "/accuracy_samples.md");
+  WriteSamplesIntro(out, options, scenarios);
+  WriteSamplesTable(out, "Offset, nT", 0, scenarios, rows, options);
+  WriteSamplesTable(out, "Sensitivity, ppm", 1, scenarios, rows, options);
+  WriteSamplesTable(out, "Non-orthogonality, urad", 2, scenarios, rows,
+                    options);
+}
 
 std::string Num(double x, const char* format) {
   if (!std::isfinite(x)) return "nan";

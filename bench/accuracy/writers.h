@@ -40,6 +40,16 @@ void WriteTrust(const std::string& dir, const std::vector<Scenario>& scenarios,
                 const std::vector<CellResult>& rows,
                 const StudyOptions& options);
 
+// The samples-per-step scenarios (Scenario::samples_per_step, not empty):
+// dir/accuracy_samples.csv (as accuracy_study.csv) and
+// dir/accuracy_samples.md, per estimator and step noise the RMSE and
+// efficiency in a column per scenario (offset, sensitivity,
+// non-orthogonality).
+void WriteSamples(const std::string& dir,
+                  const std::vector<Scenario>& scenarios,
+                  const std::vector<CellResult>& rows,
+                  const StudyOptions& options);
+
 // True when `gnuplot` runs.
 bool HaveGnuplot();
 
