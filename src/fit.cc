@@ -23,6 +23,7 @@
 #include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
+#include "internal/step_weights.h"
 #include "internal/split_mix.h"
 #include "magcal/closed_form.h"
 #include "magcal/crlb.h"
@@ -927,30 +928,22 @@ bool UsesSteps(const Dataset& data, const FitOptions& options) {
   return use_steps;
 }
 
-// The points to fit: the step means with their standard errors (a step of
-// one sample, or with zero spread, gets the pooled within-step variance of
-// one sample divided by its count; no sigmas without a pooled noise), or
-// the raw samples with unit weights.
-void PointsOf(const Dataset& data, bool use_steps, std::vector<Eigen::Vector3d>* points,
-              std::vector<Eigen::Vector3d>* sigma) {
+// The points to fit: the step means with the standard errors of
+// EstimateStepSigmas under `weighting` (docs/MATH.md section 2.5; no sigmas,
+// so unit weights, without a within-step noise), or the raw samples with
+// unit weights. Returns the weighting used (FitResult::step_weighting).
+std::string PointsOf(const Dataset& data, bool use_steps, StepWeighting weighting,
+                     std::vector<Eigen::Vector3d>* points,
+                     std::vector<Eigen::Vector3d>* sigma) {
   if (!use_steps) {
     points->reserve(data.samples.size());
     for (const Sample& s : data.samples) points->push_back(s.b);
-    return;
+    return "none";
   }
-  const NoiseEstimate noise = EstimateStepNoise(data);
-  const Eigen::Vector3d pooled = noise.per_channel.cwiseAbs2();
-  const bool have_noise = (pooled.array() > 0.0).all();
-  for (const Step& s : data.steps) {
-    points->push_back(s.mean);
-    if (!have_noise) continue;
-    Eigen::Vector3d se = s.StandardError();
-    const double n = std::max(s.count, 1);
-    for (int j = 0; j < 3; ++j) {
-      if (!(s.count > 1 && se(j) > 0.0)) se(j) = std::sqrt(pooled(j) / n);
-    }
-    sigma->push_back(se);
-  }
+  StepSigmas weights = EstimateStepSigmas(data, weighting);
+  for (const Step& s : data.steps) points->push_back(s.mean);
+  if (weights.available) *sigma = std::move(weights.sigma);
+  return internal::DescribeStepWeights(weights, "none");
 }
 
 // The tests before any start: turntable data need two sweeps, every fit
@@ -1203,8 +1196,10 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   const bool use_steps = UsesSteps(data, options);
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> sigma;
-  PointsOf(data, use_steps, &points, &sigma);
-  const FitResult r = NewResult(options, points.size());
+  const std::string weighting =
+      PointsOf(data, use_steps, options.step_weighting, &points, &sigma);
+  FitResult r = NewResult(options, points.size());
+  r.step_weighting = weighting;
   if (std::optional<FitResult> failed = CheckDataSize(data, options, r)) return *failed;
 
   Calibration start;
@@ -1231,6 +1226,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
     out = FitCalibrationToPoints(points, sigma, start, o);
   }
   out.warnings.insert(out.warnings.begin(), warnings.begin(), warnings.end());
+  out.step_weighting = weighting;
   return out;
 }
 

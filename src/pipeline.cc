@@ -20,6 +20,7 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.field_magnitude = options.field_magnitude;
   o.loss = options.robust;
   o.bias_correction = options.bias_correction;
+  o.step_weighting = options.step_weighting;
   // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
   o.num_threads =
       options.num_threads > 0
@@ -154,6 +155,7 @@ void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
   TurntableFitOptions t;
   t.field_magnitude = options.field_magnitude;
   t.reverse_angles = options.reverse_angles;
+  t.step_weighting = options.step_weighting;
   r->turntable = FitTurntable(data, t);
   const TurntableFitSummary& s = r->turntable->summary;
   for (const std::string& w : s.warnings) r->warnings.push_back("turntable: " + w);

@@ -22,6 +22,7 @@
 
 #include "internal/enum_string.h"
 #include "internal/gauge_free.h"
+#include "internal/step_weights.h"
 #include "internal/turntable_cost.h"
 #include "magcal/units.h"
 
@@ -46,6 +47,9 @@ struct SweepData {
   std::vector<Step> steps;
   SweepConstants constants;
   double mid_deg = 0.0;
+  // Per step, the standard error of EstimateStepSigmas (empty when the
+  // data have no within-step noise).
+  std::vector<Eigen::Vector3d> sigma;
 };
 
 // Steps with every angle negated when `reverse`.
@@ -85,15 +89,15 @@ double StepNoise(const SweepData& d, double floor) {
                   floor);
 }
 
-// The standard error used to weight one step: the step's own where it has
-// several samples and a spread, else the sweep's sine-fit residual RMS.
-Eigen::Vector3d StepSigma(const Step& s, const SweepData& d, double floor) {
-  const Eigen::Vector3d se = s.StandardError();
+// The standard error used to weight step i of sweep d: EstimateStepSigmas's
+// (docs/MATH.md section 2.5) where the data have a within-step noise and it
+// is above the floor, else the sweep's sine-fit residual RMS (at least the
+// floor).
+Eigen::Vector3d StepSigma(const SweepData& d, std::size_t i, double floor) {
   Eigen::Vector3d sigma;
   for (int j = 0; j < 3; ++j) {
-    sigma(j) = (s.count > 1 && se(j) > floor)
-                   ? se(j)
-                   : std::max(d.constants.residual_rms(j), floor);
+    const bool given = i < d.sigma.size() && d.sigma[i](j) > floor;
+    sigma(j) = given ? d.sigma[i](j) : std::max(d.constants.residual_rms(j), floor);
   }
   return sigma;
 }
@@ -283,11 +287,12 @@ int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
   int residual_count = 0;
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
-    for (const Step& s : d.steps) {
+    for (std::size_t i = 0; i < d.steps.size(); ++i) {
+      const Step& s = d.steps[i];
       problem->AddResidualBlock(
           internal::TurntableStepCost::Create(
               k, s.angle_deg * kDegToRad, (s.angle_deg - d.mid_deg) / 360.0,
-              s.mean, StepSigma(s, d, floor), magnitude),
+              s.mean, StepSigma(d, i, floor), magnitude),
           nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
           p->drift[k].data());
       residual_count += 3;
@@ -536,10 +541,24 @@ double ResidualGiven(const SweepData& d, const Parameters& p,
 // --- The steps of FitTurntable
 // ------------------------------------------------
 
-// The data's sweeps as the fit sees them. False, with the status in *sum,
-// when a sweep has fewer than 3 steps or fewer than two sweeps are present.
+// The standard errors of sweep k's steps (in Dataset::StepsOf order) out of
+// those of all steps; empty without a within-step noise.
+std::vector<Eigen::Vector3d> SigmasOf(const Dataset& data, const StepSigmas& all,
+                                      Sweep k) {
+  std::vector<Eigen::Vector3d> sigma;
+  if (!all.available) return sigma;
+  for (std::size_t i = 0; i < data.steps.size(); ++i) {
+    if (data.steps[i].sweep == k) sigma.push_back(all.sigma[i]);
+  }
+  return sigma;
+}
+
+// The data's sweeps as the fit sees them, each with its steps' standard
+// errors out of `weights`. False, with the status in *sum, when a sweep has
+// fewer than 3 steps or fewer than two sweeps are present.
 bool CollectSweeps(const Dataset& data, const TurntableFitOptions& options,
-                   std::vector<SweepData>* sweeps, TurntableFitSummary* sum) {
+                   const StepSigmas& weights, std::vector<SweepData>* sweeps,
+                   TurntableFitSummary* sum) {
   for (Sweep k : data.SweepsPresent()) {
     std::vector<Step> steps = data.StepsOf(k);
     if (steps.size() < 3) {
@@ -551,6 +570,7 @@ bool CollectSweeps(const Dataset& data, const TurntableFitOptions& options,
     }
     sweeps->push_back(
         MakeSweep(k, Directed(std::move(steps), options.reverse_angles)));
+    sweeps->back().sigma = SigmasOf(data, weights, k);
   }
   if (sweeps->size() < 2) {
     sum->status = TurntableFitStatus::kTooFewSweeps;
@@ -793,6 +813,7 @@ void CheckReversedAngles(const std::vector<SweepData>& sweeps, const FitOnce& f,
   std::vector<SweepData> flipped;
   for (const SweepData& d : sweeps) {
     flipped.push_back(MakeSweep(d.sweep, Directed(d.steps, true)));
+    flipped.back().sigma = d.sigma;
   }
   const FitOnce g = Fit(flipped, magnitude, options, false);
   if (!g.start.IsSolutionUsable()) return;
@@ -927,8 +948,10 @@ TurntableFitResult FitTurntable(const Dataset& data,
   const double magnitude =
       options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
+  const StepSigmas weights = EstimateStepSigmas(data, options.step_weighting);
+  r.step_weighting = internal::DescribeStepWeights(weights, "residual_rms");
   std::vector<SweepData> sweeps;
-  if (!CollectSweeps(data, options, &sweeps, &sum)) return r;
+  if (!CollectSweeps(data, options, weights, &sweeps, &sum)) return r;
 
   const FitOnce f = Fit(sweeps, magnitude, options, options.compute_covariance);
   r.start = f.start;

@@ -213,7 +213,11 @@ TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
   sensor.noise << 0.9, 1.4, 1.1;
   SimulatorOptions o = testing::SeedDesign(sensor, 4);
   const Dataset data = SimulateTurntable(o);
-  const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+  // Each step's own standard error given to the fit (the pooled ones of the
+  // default weighting: test_step_weighting.cc).
+  FitOptions options = Options(BiasCorrection::kBootstrap);
+  options.step_weighting = StepWeighting::kPerStep;
+  const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   ASSERT_TRUE(r.weighted);
   ASSERT_TRUE(r.bias_corrected);

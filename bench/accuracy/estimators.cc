@@ -95,6 +95,7 @@ EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
   options.bias_correction = correction;
   options.field_magnitude = context.field_magnitude;
   options.compute_covariance = context.standard_errors;
+  options.step_weighting = context.weighting;
   const FitResult r = FitCalibration(data, options);
   return WithStandardErrors(r.IsSolutionUsable(), r.calibration,
                             ToString(r.summary.status), r.covariance_ok,
@@ -117,6 +118,7 @@ EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   options.field_magnitude = context.field_magnitude;
   options.compute_covariance = context.standard_errors;
   options.check_reversed = false;  // the simulated angles are never reversed
+  options.step_weighting = context.weighting;
   const TurntableFitResult r = FitTurntable(data, options);
   return WithStandardErrors(r.summary.IsSolutionUsable(), r.calibration,
                             ToString(r.summary.status), r.summary.covariance_ok,

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "magcal/calibration.h"
+#include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal::accuracy {
@@ -31,6 +32,9 @@ struct StudyContext {
   // covariance (the study times the estimate) and with it the tests that
   // give kUnobservable.
   bool standard_errors = false;
+  // The fits' weights of the step means (FitOptions and
+  // TurntableFitOptions::step_weighting; --weighting).
+  StepWeighting weighting = StepWeighting::kAuto;
 };
 
 struct EstimatorOutput {

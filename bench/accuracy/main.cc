@@ -91,6 +91,15 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
       ->delimiter(',')
       ->allow_extra_args(false)
       ->type_name("uT,uT,...");
+  app.add_option_function<std::string>(
+         "--weighting",
+         [o](const std::string& text) {
+           StepWeightingFromString(text, &o->weighting);
+         },
+         "The fits' weights of the step means: auto (default), pooled, "
+         "per_step (FitOptions::step_weighting)")
+      ->check(CLI::IsMember({"auto", "pooled", "per_step"}))
+      ->type_name("auto|pooled|per_step");
   app.add_flag(
       "--quick", o->quick,
       "Quick mode: 20 trials, 3 noise levels, 5 scenarios (unless given)");
@@ -220,8 +229,8 @@ void WriteOutputs(const std::vector<Scenario>& scenarios,
   }
   if (!samples.empty()) {
     WriteSamples(options.out_dir, samples, samples_rows, options);
-    wrote += (wrote.empty() ? "" : ", ") + options.out_dir +
-             "/accuracy_samples.md";
+    wrote +=
+        (wrote.empty() ? "" : ", ") + options.out_dir + "/accuracy_samples.md";
   }
   const int cells =
       static_cast<int>(scenarios.size() * options.noise_sample_ut.size());

@@ -183,9 +183,10 @@ std::vector<int> ActiveEstimators(const Scenario& s,
 // Runs `est` on one trial's data and records its time and errors; an
 // exception or a singular M counts as a failure.
 void EvaluateTrial(const Estimator& est, const Dataset& data,
-                   const ScenarioSetup& setup, TrialRecord* r) {
+                   const ScenarioSetup& setup, StepWeighting weighting,
+                   TrialRecord* r) {
   const StudyContext context{setup.scenario->field.magnitude,
-                             setup.scenario->trust};
+                             setup.scenario->trust, weighting};
   const auto t0 = std::chrono::steady_clock::now();
   EstimatorOutput out;
   try {
@@ -240,7 +241,7 @@ std::vector<std::vector<TrialRecord>> RunTrials(const ScenarioSetup& setup,
           setup.design, SampleNoise(s, noise, options.samples_per_step),
           SamplesPerStep(s, options.samples_per_step), seed);
       for (int e : active) {
-        EvaluateTrial(estimators[e], data, setup,
+        EvaluateTrial(estimators[e], data, setup, options.weighting,
                       &records[e][static_cast<std::size_t>(t)]);
       }
     }

@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "accuracy/scenarios.h"
+#include "magcal/step_noise.h"
 
 namespace magcal::accuracy {
 
@@ -56,6 +57,7 @@ struct StudyOptions {
   std::uint64_t seed = 20240611;
   bool quick = false;
   bool plots = true;
+  StepWeighting weighting = StepWeighting::kAuto;  // the fits'; --weighting
   std::vector<double> noise_sample_ut;
   std::vector<std::string> scenarios;   // empty: all
   std::vector<std::string> estimators;  // empty: all

@@ -31,6 +31,24 @@ SensorModel NonOrthogonalSensor() {
   return s;
 }
 
+// n samples per 2 deg step at the same step noise (issue 13 item 8): how
+// the fits' weights fare when each step's own standard deviation rests on
+// n - 1 degrees of freedom.
+void AddSamplesScenarios(std::vector<Scenario>* v) {
+  for (const int n : {1, 2, 4, 10, 100}) {
+    const std::string count = std::to_string(n);
+    Scenario s;
+    s.name = "samples" + count;
+    s.description = "3 x 360 deg in 2 deg steps of " + count +
+                    " sample(s), axis east-west, ~1 deg non-orthogonality";
+    s.sensor = NonOrthogonalSensor();
+    s.field.axis_azimuth_deg = 90.0;
+    s.step_deg = 2.0;
+    s.samples_per_step = n;
+    v->push_back(s);
+  }
+}
+
 }  // namespace
 
 std::vector<Scenario> AllScenarios() {
@@ -87,20 +105,7 @@ std::vector<Scenario> AllScenarios() {
     v.back().axis_vertical = true;
     v.back().trust = true;
   }
-  // n samples per 2 deg step at the same step noise (issue 13 item 8): how
-  // the fits' weights fare when each step's own standard deviation rests
-  // on n - 1 degrees of freedom.
-  for (const int n : {1, 2, 4, 10, 100}) {
-    const std::string count = std::to_string(n);
-    add("samples", "", NonOrthogonalSensor(), 90.0, 360.0,
-        DataKind::kTurntable);
-    v.back().name = "samples" + count;
-    v.back().description = "3 x 360 deg in 2 deg steps of " + count +
-                           " sample(s), axis east-west, ~1 deg "
-                           "non-orthogonality";
-    v.back().step_deg = 2.0;
-    v.back().samples_per_step = n;
-  }
+  AddSamplesScenarios(&v);
   return v;
 }
 
@@ -116,7 +121,8 @@ int SamplesPerStep(const Scenario& s, int samples_per_step) {
 
 double SampleNoise(const Scenario& s, double noise, int samples_per_step) {
   if (s.samples_per_step <= 0) return noise;
-  return noise * std::sqrt(static_cast<double>(SamplesPerStep(s, samples_per_step)));
+  return noise *
+         std::sqrt(static_cast<double>(SamplesPerStep(s, samples_per_step)));
 }
 
 FieldModel TableField(const Scenario& s) {

@@ -59,6 +59,7 @@
 #include <Eigen/Core>
 
 #include "magcal/calibration.h"
+#include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal {
@@ -126,6 +127,18 @@ struct FitOptions {
   double loss_scale = 0.0;
   // What to fit.
   FitPoints points = FitPoints::kAuto;
+  // The weights of turntable step means (magcal/step_noise.h, docs/MATH.md
+  // section 2.5): kAuto the noise the steps share, pooled per channel over
+  // the whole test and divided by each step's count, unless Bartlett's test
+  // says a channel's noise really differs between steps (then that
+  // channel's own standard errors); kPooled always the pooled noise;
+  // kPerStep each step's own standard error (the pooled noise for a step of
+  // one sample or no spread). A step's own standard deviation rests on
+  // n - 1 degrees of freedom: with a few samples per step it is noisy
+  // enough to cost the fit 1.3-1.4x of its Cramer-Rao bound. Without any
+  // within-step noise (every step one sample) the fit uses unit weights;
+  // raw samples always do.
+  StepWeighting step_weighting = StepWeighting::kAuto;
   FitStart start = FitStart::kAuto;
   Calibration initial;  // used with FitStart::kGiven
   // Solver limits (Ceres' Levenberg-Marquardt). max_iterations bounds one
@@ -249,6 +262,11 @@ struct FitResult {
   // errors describe the scatter; meaningless with unit weights).
   double reduced_chi_square = 0.0;
   bool weighted = false;  // residuals divided by per-point sigma
+  // The step means' weights (FitOptions::step_weighting): "pooled",
+  // "per_step", per channel ("pooled x y, per_step z") where kAuto's test
+  // split them, or "none" (unit weights: raw samples, or steps without
+  // within-step noise).
+  std::string step_weighting = "none";
   int points = 0;
   // Points the robust loss gives less than half the weight of a
   // least-squares residual (0 without a loss).

@@ -52,6 +52,9 @@ struct CalibrateOptions {
   double field_magnitude = 0.0;
   RobustLoss robust = RobustLoss::kNone;
   BiasCorrection bias_correction = BiasCorrection::kAuto;
+  // The weights of the step means in both fits (FitOptions::step_weighting,
+  // TurntableFitOptions::step_weighting; magcal/step_noise.h).
+  StepWeighting step_weighting = StepWeighting::kAuto;
   // The known-angle fit: the table turns the other way than docs/MATH.md
   // section 2.
   bool reverse_angles = false;

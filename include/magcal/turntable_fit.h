@@ -78,6 +78,7 @@
 
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
+#include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_model.h"
 
@@ -164,6 +165,15 @@ struct TurntableFitOptions {
   // The reversed angles "fit much better" when their cost is below this
   // fraction of the cost with the angles as recorded.
   double reversed_cost_fraction = 0.1;
+  // The weights of the step means (magcal/step_noise.h, docs/MATH.md
+  // section 2.5; as FitOptions::step_weighting): kAuto the pooled
+  // within-step noise over sqrt(count) per channel unless Bartlett's test
+  // rejects equal variances, kPooled always that, kPerStep each step's own
+  // standard error. Without within-step noise (every step one sample), and
+  // for a channel whose standard error is not above the noise floor (1e-9
+  // of the largest sine-fit amplitude or offset), the sweep's sine-fit
+  // residual RMS in that channel.
+  StepWeighting step_weighting = StepWeighting::kAuto;
   // Ceres stopping rules.
   int max_iterations = 100;
   double function_tolerance = 1e-14;
@@ -241,6 +251,11 @@ struct TurntableFitResult {
   Eigen::Vector3d misalignment_std_deg = Eigen::Vector3d::Zero();
   Eigen::Matrix3d sensor_matrix_std = Eigen::Matrix3d::Zero();
   double field_elevation_std_deg = 0.0;
+  // The step means' weights (TurntableFitOptions::step_weighting):
+  // "pooled", "per_step", per channel ("pooled x y, per_step z") where
+  // kAuto's test split them, or "residual_rms" (no within-step noise: each
+  // sweep's sine-fit residual RMS).
+  std::string step_weighting = "residual_rms";
   TurntableStart start;  // the closed-form start
   TurntableFitSummary summary;
 

@@ -71,6 +71,13 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
                 "The fit's second-order noise bias: auto (remove it by a "
                 "bootstrap where the noise makes it matter), bootstrap "
                 "(always), none");
+  AddEnumOption(cmd, "--weighting", &options->step_weighting,
+                StepWeightingFromString, "auto|pooled|per_step",
+                "Weights of the turntable step means in both fits: auto "
+                "(the within-step noise pooled over the test, divided by "
+                "each step's count, unless a channel's noise differs "
+                "between steps by Bartlett's test; default), pooled "
+                "(always), per_step (each step's own standard error)");
   cmd->add_flag("--reverse-angles", options->reverse_angles,
                 "The table turns the other way round (angles -> -angles) for "
                 "the known-angle fit");

@@ -27,8 +27,8 @@ CalibrateOutput RunCalibrate(const Dataset& data,
                              const CalibrateOptions& options);
 
 // The options `calibrate` and `report` share: --method, --gauge, --field,
-// --robust, --bias-correction, --reverse-angles. Each enumerated option is
-// parsed by its enum's FromString.
+// --robust, --bias-correction, --weighting, --reverse-angles. Each enumerated
+// option is parsed by its enum's FromString.
 void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options);
 
 }  // namespace magcal::cli

@@ -94,6 +94,7 @@ nlohmann::json FitJson(const FitResult& r) {
   j["residual_max_start"] = r.residual_max_start;
   j["reduced_chi_square"] = r.reduced_chi_square;
   j["weighted"] = r.weighted;
+  j["step_weighting"] = r.step_weighting;
   j["points"] = r.points;
   j["coverage"] = r.coverage_ratio;
   j["robust"] = ToString(r.loss);
@@ -171,6 +172,7 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["angle_zero_deg"] = PerSweep(r.angle_zero_deg);
   j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
+  j["step_weighting"] = r.step_weighting;
   j["reduced_chi2"] = Number(s.reduced_chi_square);
   j["information_ratio"] = s.information_ratio;
   j["iterations"] = s.iterations;
