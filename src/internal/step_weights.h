@@ -3,6 +3,7 @@
 #ifndef MAGCAL_INTERNAL_STEP_WEIGHTS_H_
 #define MAGCAL_INTERNAL_STEP_WEIGHTS_H_
 
+#include <cstddef>
 #include <string>
 
 #include "magcal/step_noise.h"
