@@ -57,6 +57,9 @@ struct CalibrateOptions {
   // chosen puts a warning in CalibrateResults::warnings.
   FitModel fit_model = FitModel::kFull;
   bool fit_fallback = true;
+  // The weights of the step means in both fits (FitOptions::step_weighting,
+  // TurntableFitOptions::step_weighting; magcal/step_noise.h).
+  StepWeighting step_weighting = StepWeighting::kAuto;
   // The known-angle fit: the table turns the other way than docs/MATH.md
   // section 2.
   bool reverse_angles = false;

@@ -82,6 +82,13 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
   cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit_fallback = false; },
                 "Fit the --model only: no smaller model where the data do not "
                 "determine it");
+  AddEnumOption(cmd, "--weighting", &options->step_weighting,
+                StepWeightingFromString, "auto|pooled|per_step",
+                "Weights of the turntable step means in both fits: auto "
+                "(the within-step noise pooled over the test, divided by "
+                "each step's count, unless a channel's noise differs "
+                "between steps by Bartlett's test; default), pooled "
+                "(always), per_step (each step's own standard error)");
   cmd->add_flag("--reverse-angles", options->reverse_angles,
                 "The table turns the other way round (angles -> -angles) for "
                 "the known-angle fit");
