@@ -31,7 +31,13 @@ foreach(i RANGE 1 ${last})
   endif()
   list(GET fields 1 estimator)
   list(GET fields 3 noise)
+  list(GET fields 6 usable_trials)
   list(GET fields 8 offset_rmse)
+  # An estimator whose status refused every trial (e.g. the closed form when
+  # its assumptions fail) has no error to report: nan, with 0 usable trials.
+  if(offset_rmse STREQUAL "nan" AND usable_trials STREQUAL "0")
+    set(offset_rmse 0)
+  endif()
   if(NOT noise MATCHES "^[0-9.e+-]+$" OR NOT offset_rmse MATCHES "^[0-9.e+-]+$")
     message(FATAL_ERROR "accuracy_study.csv line ${i}: not numbers: ${row}")
   endif()

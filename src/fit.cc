@@ -1439,11 +1439,21 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   // The readings are fitted divided by a power of two that brings them near
   // 1 (internal/reading_scale.h); scaled data need none, so this recurses
   // once.
-  if (const double s = internal::ReadingScale(data); s != 1.0) {
+  // A given field is scaled with them (M unchanged, so that the offset-only
+  // model's M = I still means readings in the field's units); a given loss
+  // scale is in the residuals' units, so those fits run unscaled.
+  const bool field_given = options.field_magnitude > 0.0;
+  if (const double s = internal::ReadingScale(data);
+      s != 1.0 && !(field_given && options.loss_scale > 0.0)) {
     FitOptions scaled = options;
-    scaled.initial = internal::UnscaleCalibration(options.initial, 1.0 / s);
+    if (field_given) {
+      scaled.field_magnitude = options.field_magnitude / s;
+      scaled.initial.offset = options.initial.offset / s;
+    } else {
+      scaled.initial = internal::UnscaleCalibration(options.initial, 1.0 / s);
+    }
     FitResult r = FitCalibration(internal::ScaleReadings(data, 1.0 / s), scaled);
-    internal::UnscaleFitResult(s, &r);
+    internal::UnscaleFitResult(s, field_given, &r);
     return r;
   }
   const bool use_steps = UsesSteps(data, options);

@@ -786,6 +786,40 @@ void WarnAboutTheAxes(const Eigen::Matrix3d& w, TurntableFitSummary* sum) {
 
 // The named outcome. Large residuals come first: a model that does not fit
 // often also stops Ceres on the iteration limit.
+// The design test (TurntableFitOptions::max_design_std_ratio): W's largest
+// standard error against sigma sqrt(3) / (F sqrt(N)), the N steps' noise
+// sigma with the field across the axis (sum f f^T = N F^2 / 3 I, the
+// information of each row of W). A fit that passes the other tests but
+// whose ratio exceeds the option is kWeak.
+void TestDesign(const std::vector<SweepData>& sweeps, double magnitude,
+                const TurntableFitOptions& options, TurntableFitResult* r) {
+  TurntableFitSummary& sum = r->summary;
+  double noise2 = 0.0;
+  int steps = 0;
+  for (const SweepData& d : sweeps) {
+    noise2 += std::pow(r->step_noise(SweepIndex(d.sweep)), 2);
+    steps += static_cast<int>(d.steps.size());
+  }
+  const double sigma = std::sqrt(noise2 / static_cast<double>(sweeps.size()));
+  const double scale = r->sensor_matrix.norm() * magnitude;
+  if (!sum.covariance_ok || !(sigma > 1e-10 * scale) || steps == 0) return;
+  const double design = sigma * std::sqrt(3.0) / (magnitude * std::sqrt(steps));
+  sum.design_std_ratio = r->sensor_matrix_std.maxCoeff() / design;
+  if (sum.status != TurntableFitStatus::kSuccess ||
+      !(sum.design_std_ratio > options.max_design_std_ratio)) {
+    return;
+  }
+  sum.status = TurntableFitStatus::kWeak;
+  sum.message =
+      Fmt("weakly determined: W's standard errors reach %.0fx what these steps "
+          "would give with the field across the turntable axis",
+          sum.design_std_ratio) +
+      Fmt(" (above %.0fx is weak)", options.max_design_std_ratio) +
+      Fmt("; the field stands %.1f deg out of the plane the table turns in: "
+          "turn the axis so that the field lies across it",
+          std::abs(r->field_elevation_deg));
+}
+
 void NameOutcome(const std::vector<SweepData>& sweeps, const FitOnce& f,
                  double magnitude, const TurntableFitOptions& options,
                  bool unobservable, TurntableFitResult* r) {
@@ -858,6 +892,7 @@ const char* ToString(TurntableFitStatus status) {
     case TurntableFitStatus::kLargeResiduals: return "large_residuals";
     case TurntableFitStatus::kAnglesReversed: return "angles_reversed";
     case TurntableFitStatus::kUnobservable: return "unobservable";
+    case TurntableFitStatus::kWeak: return "weak";
   }
   return "unknown";
 }
@@ -869,7 +904,8 @@ bool TurntableFitStatusFromString(const std::string& text,
       {TurntableFitStatus::kNotRun, TurntableFitStatus::kSuccess,
        TurntableFitStatus::kNoConvergence, TurntableFitStatus::kTooFewSweeps,
        TurntableFitStatus::kStartFailed, TurntableFitStatus::kLargeResiduals,
-       TurntableFitStatus::kAnglesReversed, TurntableFitStatus::kUnobservable},
+       TurntableFitStatus::kAnglesReversed, TurntableFitStatus::kUnobservable,
+       TurntableFitStatus::kWeak},
       status);
 }
 
@@ -894,6 +930,7 @@ bool TurntableFitOptions::IsValid(std::string* error) const {
     return fail("min_information_ratio must be in [0, 1)");
   }
   if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
+  if (!(max_design_std_ratio > 0.0)) return fail("max_design_std_ratio must be positive");
   return true;
 }
 
@@ -980,6 +1017,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   const bool unobservable = IsUnobservable(f, options);
   FillStandardErrors(f, options, unobservable, &r);
   NameOutcome(sweeps, f, magnitude, options, unobservable, &r);
+  TestDesign(sweeps, magnitude, options, &r);
   if (sum.status == TurntableFitStatus::kLargeResiduals &&
       options.check_reversed && sweeps.size() >= 3) {
     CheckReversedAngles(sweeps, f, magnitude, options, &sum);

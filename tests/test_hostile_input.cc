@@ -706,7 +706,11 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
   o.sensor.offset = Eigen::Vector3d(8e307, -8e307, 7.9e307);
   const cli::CalibrateOutput ok = cli::RunCalibrate(Read(TurntableCsv(o)), {});
   const nlohmann::json& c = ok.json.at("calibration");
-  ASSERT_EQ(c.at("method"), "sine_fit") << ok.report;
+  // The closed form works to 1e308; the norm fit too, since it fits the
+  // readings divided by a power of two (internal/reading_scale.h).
+  ASSERT_FALSE(c.is_null()) << ok.report;
+  EXPECT_THAT(c.at("method").get<std::string>(), ::testing::AnyOf("fit", "sine_fit"))
+      << ok.report;
   for (const auto& row : c.at("matrix")) {
     for (const auto& v : row) EXPECT_TRUE(std::isfinite(v.get<double>()));
   }
@@ -737,16 +741,12 @@ std::string FirstLeak(const std::string& text) {
 // pointer, nan or inf, and the exit status is 0 (a calibration) or 3 (none,
 // said why) (issue 13, item 4).
 //
-// DISABLED until the leaks it finds are fixed (outside the reader and the
-// commands): near 1e154 with --method all the known-angle fit's failure is
-// "Ceres did not converge: " + Ceres' own message (turntable_fit.cc),
-// "ParameterBlock: 0x7ffc... with size 9 has at least one invalid value ...
-// -nan -nan ...", in the report, in turntable.failure, in warnings and in
-// calibration.reason, and the report prints its W, o, sensitivity and
-// misalignment as -nan; near 1e-150 the norm fit "converges" with
-// sensitivities 0 and non-orthogonalities NaN (GaugeFreeFromSensor), which
-// the text report prints as "-nan" (text_view.cc's Vec and WithErrors).
-TEST(HostileProgram, DISABLED_NoPointerNanOrInfInAnyOutputAtExtremeScales) {
+// It found, before the fits scaled their readings (internal/reading_scale.h)
+// and put the solver's termination in words (internal/solver_text.h): near
+// 1e154 the known-angle fit's failure carried Ceres' own "ParameterBlock:
+// 0x7ffc... -nan" into the report and the JSON; near 1e-150 the norm fit
+// "converged" with sensitivities 0 and NaN angles.
+TEST(HostileProgram, NoPointerNanOrInfInAnyOutputAtExtremeScales) {
   TempDir dir;
   for (const double scale : {1e154, 3e153, 1e-150}) {
     SimulatorOptions turntable = DiagonalSensor(scale);

@@ -110,5 +110,31 @@ TEST(ScaleFree, FreeRotationCalibrationIsTheSameInAnyUnits) {
   }
 }
 
+// With the field given in the readings' units (F' = s F: the recording and
+// the field both in nT, say), M is the same and o' = s o; also for the
+// offset-only model, which holds M = I.
+TEST(ScaleFree, GivenFieldInTheSameUnitsGivesTheSameMatrix) {
+  for (const FitModel model : {FitModel::kFull, FitModel::kOffsetOnly}) {
+    const Dataset base = FreeRotation(false);
+    CalibrateOptions o;
+    o.method = CalibrationMethod::kFit;
+    o.bias_correction = BiasCorrection::kNone;
+    o.fit_model = model;
+    o.field_magnitude = 48.5;
+    const CalibrateResults ref = Calibrate(base, o);
+    ASSERT_TRUE(ref.calibration.has_value()) << ref.no_calibration_reason;
+    for (const double s : {1e3, 1e-150, 1e150}) {
+      CalibrateOptions scaled = o;
+      scaled.field_magnitude = 48.5 * s;
+      const CalibrateResults r = Calibrate(Scaled(base, s), scaled);
+      ASSERT_TRUE(r.calibration.has_value()) << s << ": " << r.no_calibration_reason;
+      const Calibration& a = ref.calibration->calibration;
+      const Calibration& b = r.calibration->calibration;
+      EXPECT_LT((a.matrix - b.matrix).norm() / a.matrix.norm(), 1e-9) << s;
+      EXPECT_LT((a.offset - b.offset / s).norm() / a.offset.norm(), 1e-9) << s;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace magcal

@@ -247,8 +247,8 @@ TurntableFitResult FitNearTheAxis(double elevation_deg, double noise,
 // usable (kUnobservable, kNoConvergence, ...), or W, o and e are within 5 of
 // their own standard errors of the truth; up to 85 deg it must deliver.
 // Noise 0.05 and 1 per sample. The sensitivities s_j = |row j of W| are
-// checked the same way up to 89 deg: beyond, their linearized standard
-// errors fail (DISABLED_SensitivityStandardErrorsHoldNearTheAxis).
+// checked the same way up to 89 deg; beyond, the fit is weak
+// (SensitivityStandardErrorsHoldNearTheAxis).
 TEST(TurntableFit, FieldNearTheAxisIsDeterminedOrNamed) {
   const double elevations_deg[] = {60.0, 70.0, 80.0, 85.0, 87.0,
                                    88.0, 89.0, 89.5, 89.9, 90.0};
@@ -296,20 +296,21 @@ TEST(TurntableFit, FieldNearTheAxisIsDeterminedOrNamed) {
   }
 }
 
-// A known failure, kept visible: at 89.5 deg with noise 1 per sample (the
-// rotating part 0.42; standard errors of 0.22-0.33 on W's entries, 16-24 %
-// of their scale) the fit reports success and a sensitivity s_y = 0.757
-// against the true 0.942, 12 of its standard errors of 0.0154. The fit's own
-// parameters are right within their standard errors; the delta method is
-// not: row y of W lies nearly across the direction the data hardly fix
-// (about (1, 1, 1): the sweep offsets fix the differences of its entries),
-// so |row| is at its minimum along that direction, biased low, and its
-// first-order standard error nearly vanishes. Remove DISABLED_ when the fit
-// names this case.
-TEST(TurntableFit, DISABLED_SensitivityStandardErrorsHoldNearTheAxis) {
+// At 89.5 deg with noise 1 per sample (the rotating part 0.42; standard
+// errors of 0.22-0.33 on W's entries, 16-24 % of their scale) the fit used
+// to report success with a sensitivity s_y = 0.757 against the true 0.942,
+// 12 of its standard errors of 0.0154: row y of W lies nearly across the
+// direction the data hardly fix (about (1, 1, 1)), so |row| is at its
+// minimum along it, biased low, and its first-order standard error nearly
+// vanishes. The design test now names it: W's standard errors are about 80x
+// those of the paper's design (TurntableFitOptions::max_design_std_ratio).
+TEST(TurntableFit, SensitivityStandardErrorsHoldNearTheAxis) {
   SimulatorOptions sim;
   const TurntableFitResult r = FitNearTheAxis(89.5, 1.0, 3, &sim);
-  if (!r.summary.IsSolutionUsable()) return;  // named: honest
+  if (!r.summary.IsSolutionUsable()) {
+    EXPECT_EQ(r.summary.status, TurntableFitStatus::kWeak) << r.summary.BriefReport();
+    return;
+  }
   const GaugeFreeParameters g =
       GaugeFreeFromSensor(sim.sensor.w, sim.sensor.offset);
   for (int j = 0; j < 3; ++j) {
@@ -317,6 +318,35 @@ TEST(TurntableFit, DISABLED_SensitivityStandardErrorsHoldNearTheAxis) {
                 5 * r.sensitivity_std(j))
         << "sensitivity " << j << ": " << r.summary.BriefReport();
   }
+}
+
+// The design test. W's rows are fixed by sum_i f_i f_i^T / sigma^2; with the
+// field across the axis in each of 3 sweeps of N / 3 steps that is
+// N F^2 / (3 sigma^2) I, so every entry's standard error is at least about
+// sigma sqrt(3) / (F sqrt(N)): the ratio is near 1 on the paper's design
+// (1.2-1.3: W's off-diagonal entries share information with the angle zeros
+// and the elevation) and grows as 0.7 / cos(I) with the field I out of the
+// turning plane, at any noise. The threshold 30 is crossed near 89 deg.
+TEST(TurntableFit, WeakDesignIsNamedWithTheFieldsAngle) {
+  for (const double noise : {0.05, 1.0}) {
+    SimulatorOptions sim;
+    const TurntableFitResult across = FitNearTheAxis(0.0, noise, 5, &sim);
+    ASSERT_TRUE(across.summary.IsSolutionUsable()) << across.summary.BriefReport();
+    EXPECT_GT(across.summary.design_std_ratio, 1.0);
+    EXPECT_LT(across.summary.design_std_ratio, 1.6);
+    const TurntableFitResult at85 = FitNearTheAxis(85.0, noise, 5, &sim);
+    ASSERT_TRUE(at85.summary.IsSolutionUsable()) << at85.summary.BriefReport();
+    // 0.7 / cos(85 deg) = 8.0.
+    EXPECT_NEAR(at85.summary.design_std_ratio, 8.0, 1.0);
+    const TurntableFitResult at89 = FitNearTheAxis(89.5, noise, 5, &sim);
+    EXPECT_EQ(at89.summary.status, TurntableFitStatus::kWeak) << at89.summary.BriefReport();
+    EXPECT_GT(at89.summary.design_std_ratio, 30.0);
+    EXPECT_NE(at89.summary.message.find("deg out of the plane"), std::string::npos)
+        << at89.summary.message;
+  }
+  TurntableFitStatus parsed = TurntableFitStatus::kNotRun;
+  ASSERT_TRUE(TurntableFitStatusFromString("weak", &parsed));
+  EXPECT_EQ(parsed, TurntableFitStatus::kWeak);
 }
 
 TEST(TurntableFit, TwoSweepsSuffice) {

@@ -94,6 +94,10 @@ enum class TurntableFitStatus {
   kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
   kAnglesReversed,  // theta -> -theta fits much better
   kUnobservable,    // the data do not determine every parameter
+  // Determined, but W's standard errors exceed TurntableFitOptions::
+  // max_design_std_ratio times what the same steps would give with the
+  // field across the turntable axis: not a calibration to use.
+  kWeak,
 };
 const char* ToString(TurntableFitStatus status);  // "success", ...
 bool TurntableFitStatusFromString(const std::string& text,
@@ -192,6 +196,15 @@ struct TurntableFitOptions {
   // drifts: the field in raw units, F times that; angles: 1 rad) is not
   // determined either (kUnobservable).
   double max_relative_std = 0.5;
+  // The third test, of the design: W's largest standard error over
+  // sigma sqrt(3) / (F sqrt(N)), what N steps of noise sigma (the RMS step
+  // noise) give on every entry of W with the field across the turntable
+  // axis (the paper's design; docs/MATH.md section 5.5), above this is
+  // kWeak. Measured (5 deg steps, a misaligned sensor): 1.2-1.3 on the
+  // paper's design; the field close to the axis leaves the rotating part
+  // F cos(I), and the ratio grows as 0.7 / cos(I): 8 at 85 deg, 20 at 88,
+  // 40 at 89, 80 at 89.5 (whatever the noise).
+  double max_design_std_ratio = 30.0;
 
   // False, with the reason in *error, when an option is out of range.
   bool IsValid(std::string* error) const;
@@ -204,6 +217,10 @@ struct TurntableFitSummary {
   std::string message = "FitTurntable was not called.";
   std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
   double information_ratio = 0.0;  // see TurntableFitOptions::min_information_ratio
+  // W's largest standard error against the design's (TurntableFitOptions::
+  // max_design_std_ratio); NaN when not computed (no covariance, or noise
+  // at the rounding level).
+  double design_std_ratio = std::nan("");
   int iterations = 0;
   double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
   double final_cost = 0.0;

@@ -223,6 +223,7 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["step_weighting"] = r.step_weighting;
   j["reduced_chi2"] = Number(s.reduced_chi_square);
   j["information_ratio"] = s.information_ratio;
+  j["design_std_ratio"] = Number(s.design_std_ratio);
   j["iterations"] = s.iterations;
   return j;
 }

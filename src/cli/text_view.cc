@@ -290,12 +290,17 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     out << "\n" << buf;
   }
   if (r.recording && r.recording->analyzed) {
+    // The ratio needs samples both at rest and moving.
+    char ratio[48] = "not defined";
+    if (std::isfinite(r.recording->residual_ratio)) {
+      std::snprintf(ratio, sizeof ratio, "%.2f", r.recording->residual_ratio);
+    }
     char buf[240];
     std::snprintf(buf, sizeof buf,
                   "Recording: %.0f %% at rest, %d distinct static positions, norm residual "
-                  "moving / at rest %.2f%s\n",
-                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions,
-                  r.recording->residual_ratio, r.recording->mixed ? " (mixed: see warnings)" : "");
+                  "moving / at rest %s%s\n",
+                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions, ratio,
+                  r.recording->mixed ? " (mixed: see warnings)" : "");
     out << buf;
   }
   if (r.noise.valid()) {

@@ -46,7 +46,33 @@ GaugeFreeParameters UnscaleGaugeFree(const GaugeFreeParameters& g, double s) {
   return u;
 }
 
-void UnscaleFitResult(double s, FitResult* r) {
+namespace {
+
+// Field and raw units both scaled by s: M and the sensitivities (W = M^-1)
+// are unchanged, offsets and field-unit quantities scale by s.
+void UnscaleWithTheField(double s, FitResult* r) {
+  r->calibration.offset *= s;
+  r->start.offset *= s;
+  r->gauge_free.offset *= s;
+  r->offset_std *= s;
+  r->estimated_bias.offset *= s;
+  r->bootstrap_std.offset *= s;
+  r->bootstrap_noise *= s;
+  r->field_magnitude *= s;
+  r->residual_rms_start *= s;
+  r->residual_max_start *= s;
+  r->residual_rms *= s;
+  r->residual_max *= s;
+  if (!r->weighted) r->loss_scale *= s;  // in units of the residuals
+}
+
+}  // namespace
+
+void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
+  if (field_scaled) {
+    UnscaleWithTheField(s, r);
+    return;
+  }
   r->calibration = UnscaleCalibration(r->calibration, s);
   r->start = UnscaleCalibration(r->start, s);
   r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
@@ -56,8 +82,8 @@ void UnscaleFitResult(double s, FitResult* r) {
   r->estimated_bias = UnscaleGaugeFree(r->estimated_bias, s);
   r->bootstrap_std = UnscaleGaugeFree(r->bootstrap_std, s);
   r->bootstrap_noise *= s;
-  // Residuals, the loss scale, chi-square and the information ratio are in
-  // field units or unit-free.
+  // F = 1 in both: residuals, the loss scale, chi-square and the
+  // information ratio are in field units or unit-free.
 }
 
 void UnscaleTurntableFitResult(double s, TurntableFitResult* r) {

@@ -33,7 +33,11 @@ Calibration UnscaleCalibration(const Calibration& c, double s);
 GaugeFreeParameters UnscaleGaugeFree(const GaugeFreeParameters& g, double s);
 
 // The fits' results on readings divided by s, as results on the readings.
-void UnscaleFitResult(double s, FitResult* r);
+// The norm fit with a given field F fits b / s with the field F / s: M is
+// the same, the offsets and everything in field units (F, the norm
+// residuals) scale by s (`field_scaled`); without one, F = 1 in both and
+// M = M~ / s.
+void UnscaleFitResult(double s, bool field_scaled, FitResult* r);
 void UnscaleTurntableFitResult(double s, TurntableFitResult* r);
 
 }  // namespace magcal::internal
