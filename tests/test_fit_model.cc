@@ -457,6 +457,12 @@ TEST(FitModelRealData, CommandLineModelAndNoFallback) {
   EXPECT_FALSE(n.at("fit").at("failure").is_null());
   const auto bad = testing::RunMagcal("calibrate -q '" + path + "' --model eye");
   EXPECT_EQ(bad.status, 2);
+  // offset_only without the field it should give: a usage error, nothing written.
+  const auto no_field = testing::RunMagcal(common + (dir / "o.json").string() +
+                                           "' --model offset_only");
+  EXPECT_EQ(no_field.status, 2) << no_field.err;
+  EXPECT_NE(no_field.err.find("--field"), std::string::npos) << no_field.err;
+  EXPECT_FALSE(std::ifstream(dir / "o.json").good());
 }
 
 }  // namespace

@@ -74,6 +74,12 @@ void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
   const bool with_report = !outputs.report_dir.empty();
+  if (input.options.fit_model == FitModel::kOffsetOnly &&
+      !(input.options.field_magnitude > 0.0)) {
+    throw CLI::ValidationError(
+        "--model", "offset_only holds M = I, the readings in the field's units, "
+                   "and needs the field they should have: give --field F");
+  }
   RefuseOverwritingInputs(
       {input.file, input.report.static_file},
       {{"--json", outputs.json_path},
