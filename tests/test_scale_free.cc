@@ -6,6 +6,7 @@
 // nan or inf.
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <regex>
 #include <string>
 #include <vector>
@@ -133,6 +134,48 @@ TEST(ScaleFree, GivenFieldInTheSameUnitsGivesTheSameMatrix) {
       EXPECT_LT((a.matrix - b.matrix).norm() / a.matrix.norm(), 1e-9) << s;
       EXPECT_LT((a.offset - b.offset / s).norm() / a.offset.norm(), 1e-9) << s;
     }
+  }
+}
+
+// The same checks on data from a small simulator of this test's own (not
+// the library's): the field's direction u uniform on the sphere (normal
+// deviates normalised), b = W F u + o + noise, std::mt19937_64.
+Dataset IndependentFreeRotation(double noise, int n, std::uint64_t seed) {
+  const SensorModel sensor = Sensor();
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Dataset d;
+  d.kind = DataKind::kFreeRotation;
+  d.source = "independent";
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
+    u.normalize();
+    Sample s;
+    s.b = sensor.w * (48.5 * u) + sensor.offset;
+    for (int j = 0; j < 3; ++j) s.b(j) += noise * normal(rng);
+    d.samples.push_back(s);
+  }
+  return d;
+}
+
+TEST(ScaleFree, IndependentlySimulatedDataGiveTheSameCalibration) {
+  ExpectSameAtEveryScale(IndependentFreeRotation(0.0, 1500, 5), CalibrationMethod::kFit, 1e-9);
+  ExpectSameAtEveryScale(IndependentFreeRotation(0.05, 1500, 6), CalibrationMethod::kFit, 1e-8);
+  // Noise-free, the calibration is the truth: |M (b - o)| = 1 with F
+  // unknown, so M W 48.5 is orthogonal: M^T M = (W W^T)^-1 / 48.5^2, and o,
+  // at every scale.
+  const Dataset base = IndependentFreeRotation(0.0, 1500, 5);
+  const SensorModel sensor = Sensor();
+  const Eigen::Matrix3d gram = (sensor.w * sensor.w.transpose()).inverse() / (48.5 * 48.5);
+  for (const double s : {1.0, 1e3, 1e-150, 1e150}) {
+    CalibrateOptions o;
+    o.method = CalibrationMethod::kFit;
+    const CalibrateResults r = Calibrate(Scaled(base, s), o);
+    ASSERT_TRUE(r.calibration.has_value()) << r.no_calibration_reason;
+    const Calibration& c = r.calibration->calibration;
+    const Eigen::Matrix3d g = c.matrix.transpose() * c.matrix * s * s;
+    EXPECT_LT((g - gram).norm() / gram.norm(), 1e-9) << s;
+    EXPECT_LT((c.offset / s - sensor.offset).norm() / sensor.offset.norm(), 1e-9) << s;
   }
 }
 
