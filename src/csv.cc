@@ -485,25 +485,40 @@ Dataset ReadCsv(const std::string& path, const ReadOptions& options) {
   return ReadCsv(in, path, options);
 }
 
+SampleCsvWriter::SampleCsvWriter(std::ostream& out, int digits)
+    : out_(out), digits_(std::max(1, std::min(17, digits))) {}
+
+void SampleCsvWriter::WriteHeader(bool labelled) {
+  labelled_ = labelled;
+  started_ = true;
+  out_ << (labelled ? "sweep,angle_deg,bx,by,bz\n" : "bx,by,bz\n");
+}
+
+void SampleCsvWriter::Write(const Sample& s) {
+  if (!started_) {
+    WriteHeader(s.sweep != Sweep::kNone && std::isfinite(s.angle_deg));
+  }
+  char buf[256];
+  if (labelled_) {
+    std::snprintf(buf, sizeof buf, "%s,%.17g,%.*g,%.*g,%.*g\n",
+                  ToString(s.sweep), s.angle_deg, digits_, s.b(0), digits_,
+                  s.b(1), digits_, s.b(2));
+  } else {
+    std::snprintf(buf, sizeof buf, "%.*g,%.*g,%.*g\n", digits_, s.b(0),
+                  digits_, s.b(1), digits_, s.b(2));
+  }
+  out_ << buf;
+}
+
+void SampleCsvWriter::Finish() {
+  if (!started_) WriteHeader(false);
+}
+
 void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples,
                      int digits) {
-  digits = std::max(1, std::min(17, digits));
-  const bool labelled =
-      !samples.empty() && samples.front().sweep != Sweep::kNone &&
-      std::isfinite(samples.front().angle_deg);
-  out << (labelled ? "sweep,angle_deg,bx,by,bz\n" : "bx,by,bz\n");
-  char buf[256];
-  for (const Sample& s : samples) {
-    if (labelled) {
-      std::snprintf(buf, sizeof buf, "%s,%.17g,%.*g,%.*g,%.*g\n",
-                    ToString(s.sweep), s.angle_deg, digits, s.b(0), digits,
-                    s.b(1), digits, s.b(2));
-    } else {
-      std::snprintf(buf, sizeof buf, "%.*g,%.*g,%.*g\n", digits, s.b(0),
-                    digits, s.b(1), digits, s.b(2));
-    }
-    out << buf;
-  }
+  SampleCsvWriter writer(out, digits);
+  for (const Sample& s : samples) writer.Write(s);
+  writer.Finish();
 }
 
 void WriteStepsCsv(std::ostream& out, const std::vector<Step>& steps) {

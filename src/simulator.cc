@@ -1,9 +1,11 @@
 // The simulated turntable test and free rotation: readings of a sensor model.
 #include "magcal/simulator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
 #include "magcal/turntable_model.h"
 #include "magcal/units.h"
@@ -37,46 +39,93 @@ Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,
                                         theta_deg * kDegToRad);
 }
 
-Dataset SimulateTurntable(const SimulatorOptions& options) {
+namespace {
+
+// The sweeps named by the letters of `letters`, in order; throws
+// std::invalid_argument for an unknown letter.
+std::vector<Sweep> SweepsFromLetters(const std::string& letters) {
+  std::vector<Sweep> sweeps;
+  for (char c : letters) {
+    Sweep sweep = Sweep::kNone;
+    if (!SweepFromString(std::string(1, c), &sweep)) {
+      throw std::invalid_argument("SimulateTurntable: unknown sweep '" +
+                                  std::string(1, c) + "'");
+    }
+    sweeps.push_back(sweep);
+  }
+  return sweeps;
+}
+
+// Adds the white noise of the sensor model to a noise-free reading: one
+// Gaussian draw per channel with a positive sigma, in channel order.
+Eigen::Vector3d AddNoise(const SensorModel& sensor, Eigen::Vector3d b,
+                         std::mt19937_64& rng,
+                         std::normal_distribution<double>& normal) {
+  for (int j = 0; j < 3; ++j) {
+    if (sensor.noise(j) > 0.0) b(j) += sensor.noise(j) * normal(rng);
+  }
+  return b;
+}
+
+}  // namespace
+
+void SimulateTurntableSamples(const SimulatorOptions& options,
+                              const SampleSink& sink) {
   if (!(options.step_deg > 0.0) || !(options.sweep_deg > 0.0) ||
       options.samples_per_step < 1) {
     throw std::invalid_argument(
         "SimulateTurntable: step_deg and sweep_deg must be positive and "
         "samples_per_step at least 1");
   }
-  Dataset data;
-  data.kind = DataKind::kTurntable;
-  data.source = "simulated";
+  const std::vector<Sweep> sweeps = SweepsFromLetters(options.sweeps);
   std::mt19937_64 rng(options.seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   const int n = static_cast<int>(std::llround(options.sweep_deg / options.step_deg)) +
                 (options.repeat_end_point ? 1 : 0);
-  StepAccumulator acc;
-  for (char c : options.sweeps) {
-    Sweep sweep = Sweep::kNone;
-    if (!SweepFromString(std::string(1, c), &sweep)) {
-      throw std::invalid_argument("SimulateTurntable: unknown sweep '" +
-                                  std::string(1, c) + "'");
-    }
+  Sample sample;
+  for (Sweep sweep : sweeps) {
     const double zero = options.angle_zero_deg[SweepIndex(sweep)];
+    sample.sweep = sweep;
     for (int i = 0; i < n; ++i) {
       const double theta = options.start_deg + i * options.step_deg;
       const Eigen::Vector3d clean = options.sensor.Reading(
           FieldInSensor(options.field, sweep, theta + zero));
+      sample.angle_deg = theta;
       for (int s = 0; s < options.samples_per_step; ++s) {
-        Eigen::Vector3d b = clean;
-        for (int j = 0; j < 3; ++j) {
-          if (options.sensor.noise(j) > 0.0) {
-            b(j) += options.sensor.noise(j) * normal(rng);
-          }
-        }
-        acc.Add(sweep, theta, b, 0);
-        if (options.keep_samples) data.samples.push_back({sweep, theta, b});
+        sample.b = AddNoise(options.sensor, clean, rng, normal);
+        sink(sample);
       }
     }
   }
+}
+
+Dataset SimulateTurntable(const SimulatorOptions& options) {
+  Dataset data;
+  data.kind = DataKind::kTurntable;
+  data.source = "simulated";
+  StepAccumulator acc;
+  SimulateTurntableSamples(options, [&](const Sample& s) {
+    acc.Add(s.sweep, s.angle_deg, s.b, 0);
+    if (options.keep_samples) data.samples.push_back(s);
+  });
   data.steps = acc.Finish();
   return data;
+}
+
+void SimulateFreeRotationSamples(const SensorModel& sensor,
+                                 double field_magnitude, long long count,
+                                 std::uint64_t seed, const SampleSink& sink) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Sample sample;
+  for (long long i = 0; i < count; ++i) {
+    // A uniformly random direction: a normalized Gaussian vector.
+    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
+    while (u.norm() < 1e-12) u = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    sample.b = AddNoise(sensor, sensor.Reading(field_magnitude * u.normalized()),
+                        rng, normal);
+    sink(sample);
+  }
 }
 
 Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
@@ -84,21 +133,9 @@ Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
   Dataset data;
   data.kind = DataKind::kFreeRotation;
   data.source = "simulated";
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
   data.samples.reserve(static_cast<std::size_t>(std::max(count, 0)));
-  for (int i = 0; i < count; ++i) {
-    // A uniformly random direction: a normalized Gaussian vector.
-    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
-    while (u.norm() < 1e-12) u = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
-    Eigen::Vector3d b = sensor.Reading(field_magnitude * u.normalized());
-    for (int j = 0; j < 3; ++j) {
-      if (sensor.noise(j) > 0.0) b(j) += sensor.noise(j) * normal(rng);
-    }
-    Sample s;
-    s.b = b;
-    data.samples.push_back(s);
-  }
+  SimulateFreeRotationSamples(sensor, field_magnitude, count, seed,
+                              [&](const Sample& s) { data.samples.push_back(s); });
   return data;
 }
 

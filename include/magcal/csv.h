@@ -69,9 +69,29 @@ Dataset ReadCsv(std::istream& in, const std::string& name,
 
 // Writes raw samples: "sweep,angle_deg,bx,by,bz" for samples with sweep
 // labels and angles, "bx,by,bz" otherwise, with `digits` significant digits
-// (17 round-trips a double exactly).
+// (17 round-trips a double exactly). The first sample decides the columns.
 void WriteSamplesCsv(std::ostream& out, const std::vector<Sample>& samples,
                      int digits = 17);
+
+// The rows of WriteSamplesCsv one sample at a time, for samples that are
+// never all in memory: the header goes out with the first sample (whose
+// sweep label and angle decide the columns, as in WriteSamplesCsv) or, when
+// there is none, from Finish(). Writing Write(s) for every sample and then
+// Finish() gives the bytes of WriteSamplesCsv. `out` must outlive the writer.
+class SampleCsvWriter {
+ public:
+  explicit SampleCsvWriter(std::ostream& out, int digits = 17);
+  void Write(const Sample& sample);
+  // Writes the header if no sample was written.
+  void Finish();
+
+ private:
+  void WriteHeader(bool labelled);
+  std::ostream& out_;
+  int digits_;
+  bool started_ = false;
+  bool labelled_ = false;
+};
 // Writes step means: sweep,angle_deg,bx,by,bz,sx,sy,sz,count.
 void WriteStepsCsv(std::ostream& out, const std::vector<Step>& steps);
 

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include <Eigen/Core>
@@ -63,10 +64,33 @@ Eigen::Vector3d FieldInSensor(const FieldModel& field, Sweep sweep,
 // The mount: B_sensor(0) = C_k f_table.
 Eigen::Matrix3d MountMatrix(Sweep sweep);
 
-// The turntable experiment: steps (and samples if asked) of each sweep.
+// The consumer of simulated samples, called once per sample in order.
+using SampleSink = std::function<void(const Sample&)>;
+
+// The turntable experiment sample by sample: for each sweep of
+// options.sweeps in order, each table angle start_deg + i step_deg, each of
+// its samples_per_step samples, passed to `sink` as it is drawn (sweep,
+// table angle, reading; no time stamp). Memory does not grow with the number
+// of samples; options.keep_samples is ignored. Throws std::invalid_argument,
+// before the first sample, for a step_deg or sweep_deg that is not positive,
+// samples_per_step below 1 or an unknown sweep letter. An exception thrown
+// by `sink` stops the simulation and is passed on.
+void SimulateTurntableSamples(const SimulatorOptions& options,
+                              const SampleSink& sink);
+
+// The turntable experiment: steps (and samples if asked) of each sweep. The
+// same samples, from the same random numbers, as SimulateTurntableSamples.
 Dataset SimulateTurntable(const SimulatorOptions& options);
 
-// Free rotation: `count` samples in uniformly random orientations.
+// Free rotation sample by sample: `count` readings in uniformly random
+// orientations (no sweep, angle or time stamp), passed to `sink` as they are
+// drawn; nothing for count <= 0. Memory does not grow with `count`.
+void SimulateFreeRotationSamples(const SensorModel& sensor,
+                                 double field_magnitude, long long count,
+                                 std::uint64_t seed, const SampleSink& sink);
+
+// Free rotation: `count` samples in uniformly random orientations, the
+// samples of SimulateFreeRotationSamples.
 Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
                              int count, std::uint64_t seed);
 
