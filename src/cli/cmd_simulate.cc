@@ -1,5 +1,6 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
-#include <sstream>
+#include <optional>
+#include <string>
 
 #include "cli/commands.h"
 #include "cli/io.h"
@@ -26,7 +27,7 @@ Eigen::Matrix<double, N, 1> ToVector(const std::vector<double>& v,
 struct SimulateArgs {
   std::string output;
   std::vector<double> matrix, scale, offset, noise, k2, k3;
-  int free_count = 0;
+  long long free_count = 0;
   int digits = 17;
   SimulatorOptions sim;
 };
@@ -98,21 +99,53 @@ SimulatorOptions SimulatorFromArgs(const SimulateArgs& args) {
   sim.sensor.noise = ToVector<3>(args.noise, "--noise");
   sim.sensor.k2 = ToVector<3>(args.k2, "--k2");
   sim.sensor.k3 = ToVector<3>(args.k3, "--k3");
-  sim.keep_samples = true;
   return sim;
 }
 
-// The simulated samples, written to the output.
+// The CSV rows of simulated samples streamed to an output (AtomicFileWriter),
+// which is opened at the first sample: options the simulator refuses are
+// reported before the output is touched.
+class StreamedSamplesCsv {
+ public:
+  StreamedSamplesCsv(const std::string& path, int digits)
+      : path_(path), digits_(digits) {}
+  void Write(const Sample& sample) {
+    Open();
+    rows_->Write(sample);
+    file_->ThrowIfFailed();
+  }
+  // The header if there were no samples, then the file renamed into place.
+  void Commit() {
+    Open();
+    rows_->Finish();
+    file_->Commit();
+  }
+
+ private:
+  void Open() {
+    if (file_) return;
+    file_.emplace(path_);
+    rows_.emplace(file_->stream(), digits_);
+  }
+  std::string path_;
+  int digits_;
+  std::optional<AtomicFileWriter> file_;  // before rows_, which writes to it
+  std::optional<SampleCsvWriter> rows_;
+};
+
+// The simulated samples, written to the output as they are drawn (memory
+// does not grow with the number of samples).
 int RunSimulate(const SimulateArgs& args) {
   const SimulatorOptions sim = SimulatorFromArgs(args);
-  const Dataset data =
-      args.free_count > 0
-          ? SimulateFreeRotation(sim.sensor, sim.field.magnitude,
-                                 args.free_count, sim.seed)
-          : SimulateTurntable(sim);
-  std::ostringstream out;
-  WriteSamplesCsv(out, data.samples, args.digits);
-  WriteFileAtomic(args.output, out.str());
+  StreamedSamplesCsv out(args.output, args.digits);
+  const SampleSink sink = [&out](const Sample& s) { out.Write(s); };
+  if (args.free_count > 0) {
+    SimulateFreeRotationSamples(sim.sensor, sim.field.magnitude,
+                                args.free_count, sim.seed, sink);
+  } else {
+    SimulateTurntableSamples(sim, sink);
+  }
+  out.Commit();
   return 0;
 }
 

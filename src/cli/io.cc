@@ -1,4 +1,4 @@
-// Output files written whole, and the options that say how to read a CSV file.
+// Output files never half-written, and the options that say how to read a CSV file.
 #include "cli/io.h"
 
 #include <algorithm>
@@ -32,33 +32,67 @@ void RefuseOverwritingInputs(
   }
 }
 
-void WriteFileAtomic(const std::string& path, const std::string& content) {
-  if (path == "-") {
-    std::cout << content;
-    std::cout.flush();
-    return;
-  }
+namespace {
+
+// The temporary files' stream buffer: large writes, fewer system calls.
+constexpr std::size_t kWriteBufferBytes = std::size_t{1} << 20;
+
+}  // namespace
+
+AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path) {
+  if (path == "-") return;
   std::random_device rd;
   char suffix[32];
   std::snprintf(suffix, sizeof suffix, ".tmp-%08x", rd());
-  const std::string tmp = path + suffix;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw std::runtime_error(path + ": cannot write: " + std::strerror(errno));
-    }
-    out << content;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+  tmp_ = path + suffix;
+  buffer_.resize(kWriteBufferBytes);
+  file_.rdbuf()->pubsetbuf(buffer_.data(),
+                           static_cast<std::streamsize>(buffer_.size()));
+  file_.open(tmp_, std::ios::binary | std::ios::trunc);
+  if (!file_) {
     const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot rename into place: " + why);
+    tmp_.clear();  // nothing to remove
+    throw std::runtime_error(path + ": cannot write: " + why);
   }
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (committed_ || tmp_.empty()) return;
+  file_.close();
+  std::remove(tmp_.c_str());
+}
+
+std::ostream& AtomicFileWriter::stream() {
+  return tmp_.empty() ? std::cout : file_;
+}
+
+void AtomicFileWriter::ThrowIfFailed() const {
+  if (!tmp_.empty() && !file_) {
+    throw std::runtime_error(path_ + ": write failed");
+  }
+}
+
+void AtomicFileWriter::Commit() {
+  if (tmp_.empty()) {
+    std::cout.flush();
+    committed_ = true;
+    return;
+  }
+  file_.flush();
+  ThrowIfFailed();
+  file_.close();
+  ThrowIfFailed();
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    throw std::runtime_error(path_ + ": cannot rename into place: " +
+                             std::strerror(errno));
+  }
+  committed_ = true;
+}
+
+void WriteFileAtomic(const std::string& path, const std::string& content) {
+  AtomicFileWriter out(path);
+  out.stream() << content;
+  out.Commit();
 }
 
 void WriteResults(const std::string& json_path, const nlohmann::json& json,

@@ -4,6 +4,8 @@
 #define MAGCAL_CLI_IO_H_
 
 #include <array>
+#include <fstream>
+#include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,9 +17,40 @@
 
 namespace magcal::cli {
 
-// Writes `content` to `path` ("-" = standard output) through a temporary file
-// in the same folder that is renamed into place, so that a failure leaves no
-// partial file. Throws std::runtime_error naming the path on failure.
+// An output file written as a stream and never left half-written: the
+// bytes go to a temporary file in the same folder (PATH.tmp-XXXXXXXX) that
+// Commit() renames into place. A writer destroyed without Commit() (an
+// exception on the way) removes its temporary file, and a file already at
+// `path` is left as it was. "-" = standard output, written as it comes.
+// The check that an output does not name an input (RefuseOverwritingInputs)
+// is the caller's, before the writer is made.
+class AtomicFileWriter {
+ public:
+  // Opens the temporary file; throws std::runtime_error naming the path.
+  explicit AtomicFileWriter(const std::string& path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+
+  std::ostream& stream();
+  // Throws std::runtime_error ("PATH: write failed") if a write to the
+  // temporary file has failed (a full disk, a file size limit).
+  void ThrowIfFailed() const;
+  // Flushes and closes the temporary file and renames it to the path;
+  // throws std::runtime_error naming the path on failure.
+  void Commit();
+
+ private:
+  std::string path_;
+  std::string tmp_;  // empty for standard output
+  std::vector<char> buffer_;
+  std::ofstream file_;
+  bool committed_ = false;
+};
+
+// Writes `content` to `path` ("-" = standard output) through an
+// AtomicFileWriter, so that a failure leaves no partial file. Throws
+// std::runtime_error naming the path on failure.
 void WriteFileAtomic(const std::string& path, const std::string& content);
 
 // A command's results: `json` to `json_path` when one is given
