@@ -12,6 +12,7 @@
 
 #include "internal/enum_string.h"
 #include "internal/gauge_free.h"
+#include "internal/norm_design.h"
 #include "magcal/turntable_model.h"
 #include "magcal/units.h"
 
@@ -134,32 +135,6 @@ void NormOnlyObservations(const SensorModel& sensor, const Dataset& design,
       sigmas->push_back(ObservationSigma(sensor, options, 1));
     }
   }
-}
-
-// The information of the norm constraint in the chart (M = u, o):
-// I = sum_i grad g_i grad g_i^T / Var(g_i) (crlb.h).
-Eigen::MatrixXd NormOnlyInformation(
-    const Eigen::Matrix3d& u, const Eigen::Vector3d& o,
-    const std::vector<Eigen::Vector3d>& points,
-    const std::vector<Eigen::Vector3d>& sigmas) {
-  constexpr int kP = kNormOnlyChartSize;
-  Eigen::Matrix<double, kP, kP> info = Eigen::Matrix<double, kP, kP>::Zero();
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    // g = |M (b - o)|^2 - F^2 (docs/MATH.md section 5):
-    //   grad_b g = 2 M^T M (b - o), dg/do = -grad_b g,
-    //   dg/dM = 2 (M (b - o)) (b - o)^T.
-    const Eigen::Vector3d d = points[i] - o;
-    const Eigen::Vector3d y = u * d;
-    const Eigen::Vector3d grad_b = 2.0 * u.transpose() * y;
-    Eigen::Matrix<double, kP, 1> grad;
-    for (int k = 0; k < 6; ++k)
-      grad(k) = 2.0 * y(kUpper[k][0]) * d(kUpper[k][1]);
-    grad.tail<3>() = -grad_b;
-    // Var(g) to first order: grad_b g^T Sigma grad_b g, Sigma diagonal.
-    const double var = grad_b.cwiseProduct(sigmas[i]).squaredNorm();
-    info.noalias() += grad * grad.transpose() / var;
-  }
-  return info;
 }
 
 // The delta method: d(gauge-free)/d(chart) at (M = u, o), with W = M^-1.
@@ -369,7 +344,7 @@ CramerRaoBound NormOnlyBound(const SensorModel& sensor, const Dataset& design,
     bound.chart.push_back("m" + std::to_string(e[0]) + std::to_string(e[1]));
   }
   for (const char* name : {"ox", "oy", "oz"}) bound.chart.push_back(name);
-  bound.information = NormOnlyInformation(u, o, points, sigmas);
+  bound.information = internal::NormOnlyInformation(u, o, points, sigmas);
 
   Eigen::MatrixXd inverse;
   if (!InvertBoundInformation(&bound, &inverse)) return bound;

@@ -28,7 +28,9 @@
 #include "internal/gauge_free.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
+#include "internal/norm_design.h"
 #include "internal/split_mix.h"
+#include "internal/text_format.h"
 #include "internal/step_weights.h"
 #include "magcal/closed_form.h"
 #include "magcal/crlb.h"
@@ -1211,6 +1213,88 @@ std::optional<FitResult> ChooseStart(const Dataset& data,
   return std::nullopt;
 }
 
+// The first model and, where the data do not determine it, the fallback's.
+FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
+                          const std::vector<Eigen::Vector3d>& sigma, const Calibration& start,
+                          const FitOptions& options) {
+  const std::vector<FitModel> models = ModelsToTry(options);
+  // The first model is fitted as without the fallback (its failure, when no
+  // smaller model is determined, is the one fallback = false gives).
+  ModelFit first =
+      FitModelToPoints(points, sigma, start, options, models.front(), SolveLog(), false);
+  if (first.r.IsSolutionUsable() || first.undetermined.empty() || models.size() == 1) {
+    return first.r;
+  }
+  // The fallback: the smaller models in turn, on what is left of the budget;
+  // a solve whose offset runs off is stopped where a smaller model follows.
+  std::string reason = ModelReason(first);
+  SolveLog log = first.log;
+  for (std::size_t k = 1; k < models.size() && log.iterations < options.iteration_budget;
+       ++k) {
+    ModelFit next = FitModelToPoints(points, sigma, start, options, models[k], log.NextModel(),
+                                     k + 1 < models.size());
+    log = next.log;
+    if (next.r.IsSolutionUsable()) {
+      next.r.model_reason = reason;
+      next.r.warnings.insert(next.r.warnings.begin(),
+                             "the data do not determine the " + ModelName(models.front()) +
+                                 " model: fitted the " + internal::ModelDescription(models[k]) +
+                                 " instead. " + reason);
+      return next.r;
+    }
+    reason += ". " + ModelReason(next);
+  }
+  first.r.model_reason = "No smaller model is determined either. " + reason;
+  first.r.summary.iterations = log.iterations;
+  first.r.summary.solves = log.solves;
+  first.r.summary.solve_time_s = log.time_s;
+  return first.r;
+}
+
+
+// The design test and the held parameters' shift (FitOptions::
+// max_design_std_ratio, FitResult::design_std_ratio, held_offset_shift;
+// docs/MATH.md section 5.6) on a usable fit. The messages give ratios only:
+// the fit may be of scaled readings (FitCalibration).
+void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
+                 const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
+                 FitResult* r) {
+  if (!r->IsSolutionUsable()) return;
+  const internal::NormDesign d = internal::AssessNormDesign(
+      points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(), r->calibration,
+      r->field_magnitude, r->model);
+  r->design_std_ratio = d.std_ratio;
+  r->held_offset_shift = d.held_offset_shift;
+  if (!d.evaluated) return;
+  const double held = (d.held_offset_shift.array() / r->offset_std.array()).maxCoeff();
+  if (r->model != FitModel::kFull && r->covariance_ok && held > 3.0) {
+    r->warnings.push_back(internal::Format(
+        "the %s model's offset rests on what it holds: %.0f deg of non-orthogonality or "
+        "%.0f %% of sensitivity difference between axes would move it by up to %.0f of its "
+        "standard errors (held_offset_shift), and the data cannot tell. Orientations that "
+        "spread the field over the whole sphere let the full model be fitted",
+        ModelName(r->model).c_str(), internal::kHeldAngleDeg,
+        100.0 * internal::kHeldScaleFraction, held));
+  }
+  // What the model holds is part of the offset's uncertainty: a standard
+  // error from the data alone would claim what only the assumption gives.
+  if (r->model != FitModel::kFull && r->covariance_ok) {
+    r->offset_std = (r->offset_std.cwiseAbs2() + d.held_offset_shift.cwiseAbs2()).cwiseSqrt();
+    if (EstimatesSensitivity(r->model)) {
+      r->sensitivity_std = (r->sensitivity_std.cwiseAbs2() +
+                            d.held_sensitivity_shift.cwiseAbs2()).cwiseSqrt();
+    }
+  }
+  if (!(d.std_ratio > options.max_design_std_ratio)) return;
+  r->summary.status = FitStatus::kWeak;
+  r->summary.message = internal::Format(
+      "the points determine the offset %.0f times worse than as many spread over the sphere "
+      "would (design_std_ratio, above %.0f is weak): the field's directions cover little of "
+      "the sphere (on a turntable: the field lies near the table's axis). Add orientations "
+      "that turn the field across the sensor's axes, or use the known-angle fit",
+      d.std_ratio, options.max_design_std_ratio);
+}
+
 }  // namespace
 
 const char* ToString(RobustLoss loss) {
@@ -1274,6 +1358,7 @@ const char* ToString(FitStatus status) {
     case FitStatus::kNoConvergence: return "no_convergence";
     case FitStatus::kUnobservable: return "unobservable";
     case FitStatus::kIterationBudget: return "iteration_budget";
+    case FitStatus::kWeak: return "weak";
   }
   return "unknown";
 }
@@ -1328,7 +1413,7 @@ bool FitStatusFromString(const std::string& text, FitStatus* status) {
       {FitStatus::kNotRun, FitStatus::kSuccess, FitStatus::kTooFewPoints,
        FitStatus::kSingleSweep, FitStatus::kCoplanar, FitStatus::kStartFailed,
        FitStatus::kNotPositiveDefinite, FitStatus::kNoConvergence,
-       FitStatus::kUnobservable, FitStatus::kIterationBudget},
+       FitStatus::kUnobservable, FitStatus::kIterationBudget, FitStatus::kWeak},
       status);
 }
 
@@ -1378,6 +1463,7 @@ bool FitOptions::IsValid(std::string* error) const {
     return fail("min_information_ratio must be in [0, 1)");
   }
   if (!(max_start_residual > 0.0)) return fail("max_start_residual must be positive");
+  if (!(max_design_std_ratio > 0.0)) return fail("max_design_std_ratio must be positive");
   if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
   if (model == FitModel::kOffsetOnly && !(field_magnitude > 0.0)) {
     return fail("model offset_only needs field_magnitude (M = I: the readings in field units)");
@@ -1401,38 +1487,9 @@ FitResult FitCalibrationToPoints(const std::vector<Eigen::Vector3d>& points,
                                  const Calibration& start,
                                  const FitOptions& options) {
   CheckPointArguments(points, sigma, options);
-  const std::vector<FitModel> models = ModelsToTry(options);
-  // The first model is fitted as without the fallback (its failure, when no
-  // smaller model is determined, is the one fallback = false gives).
-  ModelFit first =
-      FitModelToPoints(points, sigma, start, options, models.front(), SolveLog(), false);
-  if (first.r.IsSolutionUsable() || first.undetermined.empty() || models.size() == 1) {
-    return first.r;
-  }
-  // The fallback: the smaller models in turn, on what is left of the budget;
-  // a solve whose offset runs off is stopped where a smaller model follows.
-  std::string reason = ModelReason(first);
-  SolveLog log = first.log;
-  for (std::size_t k = 1; k < models.size() && log.iterations < options.iteration_budget;
-       ++k) {
-    ModelFit next = FitModelToPoints(points, sigma, start, options, models[k], log.NextModel(),
-                                     k + 1 < models.size());
-    log = next.log;
-    if (next.r.IsSolutionUsable()) {
-      next.r.model_reason = reason;
-      next.r.warnings.insert(next.r.warnings.begin(),
-                             "the data do not determine the " + ModelName(models.front()) +
-                                 " model: fitted the " + internal::ModelDescription(models[k]) +
-                                 " instead. " + reason);
-      return next.r;
-    }
-    reason += ". " + ModelReason(next);
-  }
-  first.r.model_reason = "No smaller model is determined either. " + reason;
-  first.r.summary.iterations = log.iterations;
-  first.r.summary.solves = log.solves;
-  first.r.summary.solve_time_s = log.time_s;
-  return first.r;
+  FitResult r = FitWithFallback(points, sigma, start, options);
+  JudgeDesign(points, sigma, options, &r);
+  return r;
 }
 
 FitResult FitCalibration(const Dataset& data, const FitOptions& options) {

@@ -62,6 +62,7 @@
 #ifndef MAGCAL_FIT_H_
 #define MAGCAL_FIT_H_
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -203,6 +204,16 @@ struct FitOptions {
   // of its natural scale (M's entries: the RMS row norm of M; offsets: the
   // field in raw units) is not determined either (kUnobservable).
   double max_relative_std = 0.5;
+  // The design test (docs/MATH.md section 5.6), on a fit that passed both:
+  // the offset's standard errors from the expected information at the
+  // estimate (the points moved onto the fitted surface) over what the same
+  // points spread over the whole sphere would give, sqrt(3 / sum 1 /
+  // sigma_i^2) (FitResult::design_std_ratio). Above max_design_std_ratio
+  // the parameters are determined but that many times worse than the points
+  // could give (near a turntable axis, where the observed information also
+  // overstates what they fix): kWeak, not a usable calibration. No fallback
+  // follows (a smaller model would rest on its assumptions instead).
+  double max_design_std_ratio = 30.0;
   // The model to fit and, with fallback, where the data do not determine it
   // (either test above, on the model's own parameters; or its solve runs off
   // to a singular M, or stops unconverged with the offset further from the
@@ -248,6 +259,8 @@ enum class FitStatus {
   kNoConvergence,        // the solver stopped before converging
   kUnobservable,         // the data do not determine every parameter
   kIterationBudget,      // FitOptions::iteration_budget spent, not converged
+  kWeak,                 // determined, but far worse than the points could
+                         // give (FitOptions::max_design_std_ratio)
 };
 const char* ToString(FitStatus status);  // "success", "no_convergence", ...
 bool FitStatusFromString(const std::string& text, FitStatus* status);
@@ -333,6 +346,22 @@ struct FitResult {
   // Smallest over largest eigenvalue of the unit-free information at the
   // solution (see FitOptions::min_information_ratio); 0 when not evaluated.
   double information_ratio = 0.0;
+  // The design test (FitOptions::max_design_std_ratio): the offset's largest
+  // standard error from the expected information at the estimate over
+  // sqrt(3 / sum 1 / sigma_i^2); NaN when not evaluated (no solution, or
+  // the expected information is singular).
+  double design_std_ratio = std::numeric_limits<double>::quiet_NaN();
+  // A model that holds parameters (diagonal, sphere, offset only): per
+  // axis, how far the offset would move, raw units, if what it holds were
+  // off by 1 deg of non-orthogonality and 1 % of sensitivity difference
+  // between axes (each in turn, the shifts added in quadrature; the
+  // linearized omitted-variable shift). The offset rests on the model's
+  // assumption where this exceeds its standard errors (a warning says so
+  // above 3 of them), and it is added to offset_std in quadrature (the
+  // sensitivities' shift, likewise, to sensitivity_std): the standard
+  // errors then include what the model assumes. Zero for the full model;
+  // NaN when not evaluated.
+  Eigen::Vector3d held_offset_shift = Eigen::Vector3d::Zero();
   // The bias correction, when asked for and successful: the estimated bias
   // of the uncorrected fit (mean of the bootstrap fits less the estimate),
   // which has been subtracted from `calibration` and `gauge_free`, and the

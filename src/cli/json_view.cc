@@ -167,6 +167,8 @@ nlohmann::json FitJson(const FitResult& r) {
   j["iterations"] = r.summary.iterations;
   j["bias_iterations"] = r.bias_iterations;
   j["information_ratio"] = r.information_ratio;
+  j["design_std_ratio"] = Number(r.design_std_ratio);
+  j["held_offset_shift"] = Numbers(r.held_offset_shift);
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
   j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr)

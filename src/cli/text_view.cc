@@ -131,6 +131,16 @@ void FitReport(const FitResult& r, std::ostream& out) {
   MatrixLines(r.calibration, out);
   GaugeFreeLines(r, out);
   if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
+  if (std::isfinite(r.design_std_ratio)) {
+    out << "  design_std_ratio " << Fmt("%.3g", r.design_std_ratio)
+        << " (the offset's standard error over what as many points spread over the "
+           "sphere would give; above 30 is weak)\n";
+  }
+  if (r.model != FitModel::kFull && r.held_offset_shift.allFinite()) {
+    out << "  held_offset_shift " << Vec(r.held_offset_shift)
+        << " (the offset's move if the axes were 1 deg non-orthogonal or 1 % apart in "
+           "sensitivity)\n";
+  }
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
       << Fmt("%.4g", r.residual_rms_start) << ", max "

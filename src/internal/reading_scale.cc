@@ -55,6 +55,7 @@ void UnscaleWithTheField(double s, FitResult* r) {
   r->start.offset *= s;
   r->gauge_free.offset *= s;
   r->offset_std *= s;
+  r->held_offset_shift *= s;
   r->estimated_bias.offset *= s;
   r->bootstrap_std.offset *= s;
   r->bootstrap_noise *= s;
@@ -77,6 +78,7 @@ void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
   r->start = UnscaleCalibration(r->start, s);
   r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
   r->offset_std *= s;
+  r->held_offset_shift *= s;
   r->sensitivity_std *= s;
   r->matrix_std /= s;
   r->estimated_bias = UnscaleGaugeFree(r->estimated_bias, s);

@@ -1,0 +1,67 @@
+// What the data's design lets the norm fit determine, judged at its
+// estimate (docs/MATH.md section 5.6): the expected (Fisher) information of
+// the norm constraint with the points moved onto the fitted surface, so
+// that the noise does not add the out-of-plane spread that the observed
+// information mistakes for curvature near a turntable axis; and, for a
+// model that holds parameters, how far the offset would move if what it
+// holds were off by a stated amount.
+#ifndef MAGCAL_INTERNAL_NORM_DESIGN_H_
+#define MAGCAL_INTERNAL_NORM_DESIGN_H_
+
+#include <Eigen/Core>
+#include <limits>
+#include <vector>
+
+#include "magcal/calibration.h"
+#include "magcal/fit.h"
+
+namespace magcal::internal {
+
+// The Fisher information of the norm constraint g = |M (b - o)|^2 - F^2 in
+// the chart (the 6 entries of the upper-triangular M = u, then o) over
+// `points` with per-channel standard deviations `sigmas` (raw units):
+// sum_i grad g_i grad g_i^T / Var(g_i), Var to first order in the noise.
+Eigen::MatrixXd NormOnlyInformation(const Eigen::Matrix3d& u,
+                                    const Eigen::Vector3d& o,
+                                    const std::vector<Eigen::Vector3d>& points,
+                                    const std::vector<Eigen::Vector3d>& sigmas);
+
+// The held parameters' stated sizes: 1 deg of non-orthogonality (an
+// off-diagonal entry of M of that fraction of its diagonal) and 1 % of
+// sensitivity difference between axes.
+inline constexpr double kHeldAngleDeg = 1.0;
+inline constexpr double kHeldScaleFraction = 0.01;
+
+struct NormDesign {
+  bool evaluated = false;
+  // The offset's standard errors from the expected information in the
+  // model's own parameters, in raw units, with the sigmas given (unit
+  // sigmas for an unweighted fit: then only the ratio means anything).
+  Eigen::Vector3d offset_std =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  // What the same points would give spread over the whole sphere:
+  // sqrt(3 / sum_i 1 / sigma_i^2), sigma_i the noise along point i's normal.
+  double ideal_offset_std = std::numeric_limits<double>::quiet_NaN();
+  // max_j offset_std(j) / ideal_offset_std.
+  double std_ratio = std::numeric_limits<double>::quiet_NaN();
+  // Smaller models: per axis, the root sum of squares of the offset's shifts
+  // when each held parameter is off by its stated size (kHeldAngleDeg,
+  // kHeldScaleFraction), raw units; zero for the full model.
+  Eigen::Vector3d held_offset_shift =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  // The same for the sensitivities s_j = sqrt((W W^T)_jj): the estimate's
+  // error, the held parameter's own part included (raw units per field unit).
+  Eigen::Vector3d held_sensitivity_shift =
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+};
+
+// The design at the fitted calibration `c` (any gauge, |M (b - o)| = field
+// on the fitted surface) of `model`. sigmas empty: unit sigmas. Not
+// evaluated (evaluated = false) when the information is singular.
+NormDesign AssessNormDesign(const std::vector<Eigen::Vector3d>& points,
+                            const std::vector<Eigen::Vector3d>& sigmas,
+                            const Calibration& c, double field, FitModel model);
+
+}  // namespace magcal::internal
+
+#endif  // MAGCAL_INTERNAL_NORM_DESIGN_H_
