@@ -35,4 +35,14 @@ export ASAN_OPTIONS="${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_stri
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-abort_on_error=1:halt_on_error=1:print_stacktrace=1}"
 # The find_package consumer tests (and the shared subproject build they use) link the instrumented static library into
 # an uninstrumented program, which cannot link; it runs in the normal build.
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -E '^(consumer_find_package|consumer_find_package_shared|subproject_shared)$'
+# The Monte Carlo accuracy tests (hundreds of fits of the same code to check
+# a statistic) also run in the normal build only: every code path they take
+# is taken by the other tests here, and they are most of the time under the
+# sanitizers.
+skip='^(consumer_find_package|consumer_find_package_shared|subproject_shared)$'
+skip+='|^FitBias\.BootstrapRemovesTheBiasAtSixPercentNoise$'
+skip+='|^FitStepWeighting\.PooledNoiseBrings'
+skip+='|^PaperNoise/(KnownAngle|Norm)FitAccuracy\.'
+skip+='|^TurntableFit\.OffsetRmseReachesTheKnownAngleBound$'
+skip+='|^CramerRaoBound\.AgreesWithAMonteCarloOfAnEfficientEstimator$'
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$skip"
