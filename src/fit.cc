@@ -1092,13 +1092,15 @@ ModelFit FitModelToPoints(const std::vector<Eigen::Vector3d>& points,
 }
 
 // The models to try: options.model, then with the fallback the smaller
-// ones (offset only with a given field magnitude only).
+// ones down to the sphere. Offset only is never chosen for the caller: it
+// takes the readings to be in the field's units, and where a sensor's scale
+// is off by a few percent its offset is off by as many percent of F, an
+// error no test on the data sees (docs/MATH.md section 3.2).
 std::vector<FitModel> ModelsToTry(const FitOptions& options) {
   std::vector<FitModel> models = {options.model};
   if (!options.fallback) return models;
-  for (FitModel m : {FitModel::kDiagonal, FitModel::kSphere, FitModel::kOffsetOnly}) {
+  for (FitModel m : {FitModel::kDiagonal, FitModel::kSphere}) {
     if (static_cast<int>(m) <= static_cast<int>(options.model)) continue;
-    if (m == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) continue;
     models.push_back(m);
   }
   return models;
@@ -1245,6 +1247,11 @@ FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
     reason += ". " + ModelReason(next);
   }
   first.r.model_reason = "No smaller model is determined either. " + reason;
+  if (options.field_magnitude > 0.0) {
+    first.r.model_reason +=
+        ". With readings already in the field's units (a sensor whose scale is trusted), "
+        "the offset alone may be determined: FitModel::kOffsetOnly (--model offset_only)";
+  }
   first.r.summary.iterations = log.iterations;
   first.r.summary.solves = log.solves;
   first.r.summary.solve_time_s = log.time_s;

@@ -271,17 +271,23 @@ TEST(FitModel, PlanePlusALittleFallsBackToTheSphere) {
 
 // A small cap (18 deg) with the field given and a sensor already in field
 // units: one scale and the offset along the axis trade off, but with the
-// radius F held the offset is determined.
-TEST(FitModel, SmallCapWithTheFieldFallsBackToTheOffsetOnly) {
+// radius F held the offset is determined. The fallback does not go there on
+// its own (it would trust the sensor's scale): it says that the offset-only
+// model may be determined, and fits it when asked.
+TEST(FitModel, SmallCapWithTheFieldFitsTheOffsetOnlyWhenAsked) {
   const double sigma = 0.3;
   const SensorModel s = Sensor(Eigen::Matrix3d::Identity(), sigma);
   const Dataset d = Coverage(s, 20000, 7, [](const Eigen::Vector3d& u) { return u.z() > 0.95; });
   FitOptions o;
   o.field_magnitude = kField;
+  const FitResult fallback = FitCalibration(d, o);
+  EXPECT_FALSE(fallback.IsSolutionUsable());
+  EXPECT_THAT(fallback.model_reason, HasSubstr("Sphere model:"));
+  EXPECT_THAT(fallback.model_reason, HasSubstr("--model offset_only"));
+  o.model = FitModel::kOffsetOnly;
   const FitResult r = FitCalibration(d, o);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message << " / " << r.model_reason;
   EXPECT_EQ(r.model, FitModel::kOffsetOnly) << r.model_reason;
-  EXPECT_THAT(r.model_reason, HasSubstr("Sphere model:"));
   EXPECT_EQ(r.calibration.matrix, Eigen::Matrix3d::Identity());
   ExpectSphereNear(r, s, d, sigma, false);
   // Without the field there is no radius to hold: no offset-only model.
@@ -347,6 +353,7 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   const Dataset d = Coverage(s, 20000, 7, [](const Eigen::Vector3d& u) { return u.z() > 0.95; });
   CalibrateOptions options;
   options.field_magnitude = kField;
+  options.fit_model = FitModel::kOffsetOnly;
   options.bias_correction = BiasCorrection::kBootstrap;
   const cli::CalibrateOutput out = cli::RunCalibrate(d, options);
   ASSERT_TRUE(out.results.fit.has_value());
@@ -368,7 +375,7 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   EXPECT_TRUE(b.at("sensitivity_std").is_null());
   EXPECT_TRUE(b.at("nonorthogonality_std_deg").is_null());
   EXPECT_THAT(out.report, HasSubstr("(held by the offset_only model: not estimated)"));
-  EXPECT_THAT(out.report, HasSubstr("model offset_only: Full model:"));
+  EXPECT_THAT(out.report, HasSubstr("  model offset_only\n"));
 
   // The diagonal model holds the angles only (noise-free two sweeps, as in
   // TwoSweepsFallBackToTheDiagonalModel).
@@ -377,6 +384,7 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   so.sweeps = "xy";
   so.step_deg = 5.0;
   so.samples_per_step = 1;
+  options.fit_model = FitModel::kFull;
   const cli::CalibrateOutput two = cli::RunCalibrate(SimulateTurntable(so), options);
   ASSERT_TRUE(two.results.fit.has_value());
   EXPECT_EQ(two.results.fit->model, FitModel::kDiagonal) << two.results.fit->model_reason;

@@ -218,8 +218,9 @@ struct FitOptions {
   // (either test above, on the model's own parameters; or its solve runs off
   // to a singular M, or stops unconverged with the offset further from the
   // start's than the start's radius, or where either test fails), the
-  // smaller models after it in FitModel's order, offset only only with a
-  // given field magnitude: the first that is determined is the result
+  // smaller models after it in FitModel's order down to the sphere (offset
+  // only trusts the sensor's scale, which the data cannot check, so it is
+  // fitted only when asked for): the first that is determined is the result
   // (kSuccess, with FitResult::model_reason and a warning). The first model
   // is fitted as without the fallback; when no smaller one is determined,
   // its failure is the result. All the models tried share one
