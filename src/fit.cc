@@ -21,6 +21,7 @@
 #include <ceres/ceres.h>
 
 #include "internal/coverage.h"
+#include "internal/coverage_inflation.h"
 #include "internal/enum_string.h"
 #include "internal/fit_model.h"
 #include "internal/reading_scale.h"
@@ -974,7 +975,13 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                  FitResult* r) {
   r->bias_ratio =
       r->residual_rms * std::sqrt(static_cast<double>(points.size())) / r->field_magnitude;
-  const bool significant = r->bias_ratio > options.bias_ratio_threshold;
+  // One-sided coverage makes the offset's bias larger in its standard
+  // errors than the scale's (magcal/fit.h): the ratio grows by the
+  // offset's standard-error inflation.
+  r->coverage_inflation =
+      internal::OffsetErrorInflation(points, sigma, r->calibration, options.gauge, r->model);
+  const double predicted = r->bias_ratio * std::max(1.0, r->coverage_inflation);
+  const bool significant = predicted > options.bias_ratio_threshold;
   if (options.bias_correction == BiasCorrection::kBootstrap ||
       (options.bias_correction == BiasCorrection::kAuto && significant)) {
     if (BootstrapBiasCorrection(points, sigma, options, r)) {
@@ -983,13 +990,15 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                     &r->residual_max);
     }
   } else if (significant) {
-    char buf[320];
+    char buf[400];
     std::snprintf(buf, sizeof buf,
                   "the noise is high enough for the fit's second-order bias to "
-                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
+                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f, times the "
+                  "coverage's offset error inflation %.2f, > %.2f): about "
                   "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
                   "correction",
-                  r->bias_ratio, options.bias_ratio_threshold,
+                  r->bias_ratio, std::max(1.0, r->coverage_inflation),
+                  options.bias_ratio_threshold,
                   2e6 * r->residual_rms * r->residual_rms /
                       (r->field_magnitude * r->field_magnitude));
     r->warnings.push_back(buf);

@@ -113,6 +113,12 @@ EstimatorOutput FitBootstrap(const Dataset& data, const StudyContext& context) {
   return FitInGauge(data, context, Gauge::kUpperTriangular,
                     BiasCorrection::kBootstrap);
 }
+// The triangular fit with the bias correction left to the library
+// (BiasCorrection::kAuto: what `magcal calibrate` runs by default).
+EstimatorOutput FitAuto(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kUpperTriangular,
+                    BiasCorrection::kAuto);
+}
 EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   TurntableFitOptions options;
   options.field_magnitude = context.field_magnitude;
@@ -145,6 +151,8 @@ const std::vector<Estimator>& AllEstimators() {
        HeadingGauge::kSymmetric, FitSymmetric},
       {"fit_bootstrap", AnyData, BoundKind::kNormOnly, true,
        HeadingGauge::kUpperTriangular, FitBootstrap},
+      {"fit_auto", AnyData, BoundKind::kNormOnly, true,
+       HeadingGauge::kUpperTriangular, FitAuto},
       {"turntable", TurntableOnly, BoundKind::kKnownAngle, true,
        HeadingGauge::kNone, Turntable},
   };

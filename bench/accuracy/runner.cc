@@ -132,6 +132,7 @@ Metric Summarize(const std::vector<TrialRecord>& records, int g,
   if (n == 0) return m;
   m.rmse = std::sqrt(sum2.sum() / (3.0 * n));
   m.bias = std::sqrt((sum / n).squaredNorm() / 3.0);
+  m.std = std::sqrt(std::max(0.0, m.rmse * m.rmse - m.bias * m.bias));
   m.crlb = std::sqrt(bound_sd.segment<3>(3 * g).squaredNorm() / 3.0);
   m.efficiency = m.rmse / m.crlb;
   return m;

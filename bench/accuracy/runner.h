@@ -18,6 +18,7 @@
 //   truth: offset (nT), sensitivity (ppm of the true s_j), relative
 //   sensitivity s_j / mean(s) (ppm), non-orthogonality (urad); RMSE over
 //   trials and the three axes; bias = RMS over axes of the mean error;
+//   std = RMS over axes of the spread about it (rmse^2 = bias^2 + std^2);
 //   efficiency = RMSE / sqrt(CRLB), the bound's variances averaged over
 //   the axes the same way, against the estimator's reference bound
 //   (BoundKind).
@@ -63,9 +64,12 @@ struct StudyOptions {
   std::vector<std::string> estimators;  // empty: all
 };
 
-// A quantity group's RMSE, bias, bound and efficiency.
+// A quantity group's RMSE, bias, standard deviation, bound and efficiency:
+// per axis, bias the mean error and std its spread about it over the trials
+// (divided by the trials, so that rmse^2 = bias^2 + std^2), each the RMS
+// over the axes.
 struct Metric {
-  double rmse = kNaN, bias = kNaN, crlb = kNaN, efficiency = kNaN;
+  double rmse = kNaN, bias = kNaN, std = kNaN, crlb = kNaN, efficiency = kNaN;
 };
 
 // One row of the output: an estimator, or a bound (estimator "bound_*"), in

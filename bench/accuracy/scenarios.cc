@@ -49,7 +49,59 @@ void AddSamplesScenarios(std::vector<Scenario>* v) {
   }
 }
 
+// Free rotation over one side of the sphere plus one horizontal circle
+// (issue 13 item 8): the data of a sensor that is never turned upside
+// down, as a hand-held recording often is. Two readings of "a 90 deg cap":
+// the field within 90 deg of sensor +z (the hemisphere) and a cap 90 deg
+// across (within 45 deg).
+void AddPartialScenarios(std::vector<Scenario>* v) {
+  const struct {
+    const char* name;
+    double half_angle_deg;
+    const char* cap;
+  } caps[] = {{"partial", 90.0, "within 90 deg of sensor +z (the hemisphere)"},
+              {"partial45", 45.0, "within 45 deg of sensor +z (a cap 90 deg "
+                                  "across)"}};
+  for (const auto& c : caps) {
+    Scenario s;
+    s.name = c.name;
+    s.description =
+        std::string("partial coverage: free rotation with the field ") +
+        c.cap +
+        " for 2/3 of the samples (uniform over the cap), plus one circle in "
+        "the sensor's x-y plane for 1/3 (equally spaced), as many samples as "
+        "free, ~1 deg non-orthogonality";
+    s.sensor = NonOrthogonalSensor();
+    s.kind = DataKind::kFreeRotation;
+    s.cap_half_angle_deg = c.half_angle_deg;
+    v->push_back(s);
+  }
+}
+
 }  // namespace
+
+std::vector<Eigen::Vector3d> PartialCoverageDirections(const Scenario& s,
+                                                        int count) {
+  std::mt19937_64 rng(0x5eed);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const int circle = count / 3;
+  const double cos_cap = std::cos(s.cap_half_angle_deg * kDegToRad);
+  std::vector<Eigen::Vector3d> u;
+  u.reserve(static_cast<std::size_t>(count));
+  // Uniform over the cap's area: z uniform in [cos_cap, 1] (Archimedes),
+  // the azimuth uniform.
+  for (int i = 0; i < count - circle; ++i) {
+    const double z = cos_cap + (1.0 - cos_cap) * uniform(rng);
+    const double phi = 2.0 * kPi * uniform(rng);
+    const double rho = std::sqrt(std::max(0.0, 1.0 - z * z));
+    u.emplace_back(rho * std::cos(phi), rho * std::sin(phi), z);
+  }
+  for (int i = 0; i < circle; ++i) {
+    const double phi = 2.0 * kPi * i / circle;
+    u.emplace_back(std::cos(phi), std::sin(phi), 0.0);
+  }
+  return u;
+}
 
 std::vector<Scenario> AllScenarios() {
   std::vector<Scenario> v;
@@ -105,6 +157,7 @@ std::vector<Scenario> AllScenarios() {
     v.back().axis_vertical = true;
     v.back().trust = true;
   }
+  AddPartialScenarios(&v);
   AddSamplesScenarios(&v);
   return v;
 }
@@ -140,7 +193,17 @@ Dataset CleanDesign(const Scenario& s, int samples_per_step) {
     // As many samples as the turntable design has.
     const int count =
         3 * static_cast<int>(std::lround(s.sweep_deg)) * samples_per_step;
-    return SimulateFreeRotation(clean, s.field.magnitude, count, 0x5eed);
+    if (s.cap_half_angle_deg <= 0.0)
+      return SimulateFreeRotation(clean, s.field.magnitude, count, 0x5eed);
+    Dataset d;
+    d.kind = DataKind::kFreeRotation;
+    d.source = "simulated";
+    for (const Eigen::Vector3d& u : PartialCoverageDirections(s, count)) {
+      Sample sample;
+      sample.b = clean.Reading(s.field.magnitude * u);
+      d.samples.push_back(sample);
+    }
+    return d;
   }
   SimulatorOptions sim;
   sim.sensor = s.sensor;

@@ -38,6 +38,15 @@ struct Scenario {
   // drawn as that of its n samples (n - 1 degrees of freedom), as the fits
   // see it in a real recording.
   int samples_per_step = 0;
+  // > 0: partial coverage (free rotation, issue 13 item 8; the scenarios
+  // partial, 90 deg, and partial45, 45 deg). Two thirds of
+  // the samples have the field direction in sensor axes uniform over the
+  // cap within cap_half_angle_deg of sensor +z (90: the hemisphere
+  // u_z >= 0, a sensor never turned upside down), the last third on one
+  // horizontal circle: the field in the sensor's x-y plane (u_z = 0, the
+  // sensor's z axis held across the field) at equally spaced angles over
+  // 360 deg. Random cap directions, drawn once with a fixed seed.
+  double cap_half_angle_deg = 0.0;
 };
 
 // Where a scenario's rows go: accuracy_study.md, accuracy_trust.md
@@ -68,6 +77,11 @@ FieldModel TableField(const Scenario& s);
 // samples as the turntable design has, at orientations drawn once with a
 // fixed seed.
 Dataset CleanDesign(const Scenario& s, int samples_per_step);
+
+// The field directions (unit vectors, sensor axes) of the partial-coverage
+// design of `s` (Scenario::cap_half_angle_deg), `count` in all.
+std::vector<Eigen::Vector3d> PartialCoverageDirections(const Scenario& s,
+                                                        int count);
 
 // The design with fresh Gaussian noise of `sigma_sample` per sample, drawn
 // with `seed`. Step means get sigma_sample / sqrt(samples_per_step) (the mean

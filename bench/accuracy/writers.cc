@@ -35,7 +35,7 @@ void WriteCsvRow(std::ostream& out, const CellResult& c, double field) {
   }
   out << ',' << Num(c.heading_rms_deg) << ','
       << Num(c.heading_gauge_removed_deg) << ',' << Num(c.time_us, "%.4g")
-      << '\n';
+      << ',' << Num(c.offset.std) << '\n';
 }
 
 // The line that says how the file was made.
@@ -65,6 +65,7 @@ void WriteMarkdownRow(std::ostream& out, const CellResult& c) {
   out << "| " << c.estimator << " | " << Num(c.noise_sample_ut, "%.3g") << " | "
       << (bound ? Num(c.offset.rmse, "%.3g") : WithEfficiency(c.offset))
       << " | " << (bound ? "" : Num(c.offset.bias, "%.3g")) << " | "
+      << (bound ? "" : Num(c.offset.std, "%.3g")) << " | "
       << (bound ? Num(c.sensitivity.rmse, "%.3g")
                 : WithEfficiency(c.sensitivity))
       << " | "
@@ -90,9 +91,10 @@ void WriteMarkdownScenario(std::ostream& out, const Scenario& s,
       << Num(g.nonorthogonality_rad(1) / kDegToRad, "%.3f") << ", "
       << Num(g.nonorthogonality_rad(2) / kDegToRad, "%.3f") << " deg.\n\n"
       << "| estimator | noise/sample uT | offset nT | offset bias nT | "
-         "sensitivity ppm | rel. sensitivity ppm | non-orth. urad | "
-         "heading deg | heading deg, gauge removed | time us | failures |\n"
-      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "offset std nT | sensitivity ppm | rel. sensitivity ppm | non-orth. "
+         "urad | heading deg | heading deg, gauge removed | time us | "
+         "failures |\n"
+      << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const CellResult& c : rows) {
     if (c.scenario == s.name) WriteMarkdownRow(out, c);
   }
@@ -428,7 +430,7 @@ void WriteCsv(const std::string& path, const std::vector<CellResult>& rows,
       out << ',' << q << '_' << m;
     }
   }
-  out << ",heading_rms_deg,heading_gauge_removed_deg,time_us\n";
+  out << ",heading_rms_deg,heading_gauge_removed_deg,time_us,offset_nt_std\n";
   for (const CellResult& c : rows) WriteCsvRow(out, c, field);
 }
 

@@ -40,8 +40,16 @@
 // taken for noise: src/fit.cc NoiseFromResiduals), the fit is repeated
 // from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
 // leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
-// kAuto corrects only when bias_ratio > FitOptions::bias_ratio_threshold;
-// without the correction such a fit carries a warning.
+// kAuto corrects only when bias_ratio * max(1, coverage_inflation) >
+// FitOptions::bias_ratio_threshold; without the correction such a fit
+// carries a warning. coverage_inflation (FitResult) is how much the
+// coverage inflates the offset's standard errors over those of the same
+// points spread over the whole sphere: about 1 for full coverage (the rule
+// is then the scale's; 1.44 for turntable sweeps about a north-south axis,
+// whose circles are small), several where one side of the sphere is missing,
+// where the offset's bias in standard errors grows by about that factor
+// (issue 13: at 0.2 % of F on a hemisphere the fit's offset error is then
+// mostly bias).
 // With a robust loss the refits use the loss too, but the simulated noise
 // has no outliers and a level estimated from all residuals, the discounted
 // ones included: give per-point sigmas, or correct without the loss.
@@ -115,7 +123,8 @@ bool CostFormulationFromString(const std::string& text,
 enum class BiasCorrection {
   kNone,       // the maximum-likelihood estimate as it is
   kBootstrap,  // second-order bias removed (see the top of this header)
-  kAuto,       // kBootstrap when bias_ratio > bias_ratio_threshold
+  kAuto,       // kBootstrap when bias_ratio * max(1, coverage_inflation)
+               // > bias_ratio_threshold
 };
 const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
 bool BiasCorrectionFromString(const std::string& text,
@@ -341,6 +350,11 @@ struct FitResult {
   // noise the bootstrap used: per channel, raw units (the RMS of the given
   // per-point sigmas, or the level estimated from the residuals).
   double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
+  // The offset's standard errors at the solution over those of the same
+  // points and weights with the field directions uniform over the sphere,
+  // the largest over the axes (the top of this header; 0 when the
+  // information is singular).
+  double coverage_inflation = 0.0;
   bool bias_corrected = false;
   int bias_replicates = 0;
   int bias_iterations = 0;  // solver iterations of all bootstrap fits

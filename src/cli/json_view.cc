@@ -147,6 +147,7 @@ nlohmann::json FitJson(const FitResult& r) {
   j["discounted"] = r.discounted;
   j["loss_scale"] = r.loss_scale;
   j["bias_ratio"] = r.bias_ratio;
+  j["coverage_inflation"] = r.coverage_inflation;
   if (r.bias_corrected) {
     j["bias_correction"] = {
         {"method", "bootstrap"},
