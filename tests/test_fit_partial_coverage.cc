@@ -119,8 +119,8 @@ MonteCarlo RunAuto(const SensorModel& sensor, const Dataset& clean,
 double Tolerance(int trials) { return 1.1 * (1.0 + 3.0 / std::sqrt(2.0 * trials)); }
 
 // The hemisphere at the 0.2 % of F: kAuto corrects (the bias ratio
-// sigma sqrt(n) / F = 0.002 sqrt(1080) = 0.066 alone would not, times the
-// inflation of about 6 it does) and the fit is at the bound.
+// sigma_r sqrt(n) / F, about 0.002 sqrt(1080) / 1.06 = 0.06, alone would
+// not; times the inflation of about 6 it does) and the fit is at the bound.
 TEST(FitPartialCoverage, AutoAtTheBoundOnTheHemisphere) {
   const SensorModel sensor = Sensor();
   const Dataset clean = CleanPartial(sensor, 90.0, 1080);
@@ -134,7 +134,8 @@ TEST(FitPartialCoverage, AutoAtTheBoundOnTheHemisphere) {
 }
 
 // A cap 90 deg across at 0.8 % of F, where the uncorrected fit's offset
-// error is mostly bias (2.4x the bound in the accuracy study's partial45):
+// error is mostly bias (2.3x the bound at 0.84 % of F in the accuracy
+// study's partial45):
 // kAuto corrects and reaches the bound.
 TEST(FitPartialCoverage, AutoAtTheBoundOnANarrowCap) {
   const SensorModel sensor = Sensor();
