@@ -971,12 +971,30 @@ std::optional<FitResult> DetermineSolution(const FitOptions& options, Solves* so
 
 // The bias ratio sigma_r sqrt(n) / F, then the bootstrap correction where
 // the options ask for it, or the warning where the bias matters.
+// How much the design inflates the offset's second-order bias in its own
+// standard errors (docs/MATH.md section 8.2): design_std_ratio, at least 1.
+double DesignFactor(const FitResult& r) {
+  return std::isfinite(r.design_std_ratio) ? std::max(1.0, r.design_std_ratio) : 1.0;
+}
+
+// The offset's predicted second-order bias in its standard errors:
+// bias_ratio times the design's factor.
+double PredictedOffsetBias(const FitResult& r) { return r.bias_ratio * DesignFactor(r); }
+
 void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                  const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
                  FitResult* r) {
   r->bias_ratio =
       r->residual_rms * std::sqrt(static_cast<double>(points.size())) / r->field_magnitude;
-  const bool significant = r->bias_ratio > options.bias_ratio_threshold;
+  // One-sided coverage makes the offset's bias larger in its standard
+  // errors than the scale's (magcal/fit.h): the ratio grows by the
+  // offset's standard-error inflation.
+  r->design_std_ratio =
+      internal::AssessNormDesign(points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
+                                 r->calibration, r->field_magnitude, r->model)
+          .std_ratio;
+  const double predicted = PredictedOffsetBias(*r);
+  const bool significant = predicted > options.bias_ratio_threshold;
   if (options.bias_correction == BiasCorrection::kBootstrap ||
       (options.bias_correction == BiasCorrection::kAuto && significant)) {
     if (BootstrapBiasCorrection(points, sigma, options, r)) {
@@ -985,13 +1003,15 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                     &r->residual_max);
     }
   } else if (significant) {
-    char buf[320];
+    char buf[400];
     std::snprintf(buf, sizeof buf,
                   "the noise is high enough for the fit's second-order bias to "
-                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f > %.2f): about "
+                  "matter (bias ratio sigma_r sqrt(n) / F = %.2f, times the "
+                  "design_std_ratio %.2f, > %.2f): about "
                   "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
                   "correction",
-                  r->bias_ratio, options.bias_ratio_threshold,
+                  r->bias_ratio, DesignFactor(*r),
+                  options.bias_ratio_threshold,
                   2e6 * r->residual_rms * r->residual_rms /
                       (r->field_magnitude * r->field_magnitude));
     r->warnings.push_back(buf);
@@ -1259,6 +1279,10 @@ FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
 }
 
 
+// Above this predicted offset bias (in its standard errors) a fit that
+// needed the bias correction and did not get it is weak.
+constexpr double kMaxUncorrectedBias = 1.0;
+
 // The design test and the held parameters' shift (FitOptions::
 // max_design_std_ratio, FitResult::design_std_ratio, held_offset_shift;
 // docs/MATH.md section 5.6) on a usable fit. The messages give ratios only:
@@ -1291,6 +1315,19 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
       r->sensitivity_std = (r->sensitivity_std.cwiseAbs2() +
                             d.held_sensitivity_shift.cwiseAbs2()).cwiseSqrt();
     }
+  }
+  const double bias = PredictedOffsetBias(*r);
+  if (options.bias_correction != BiasCorrection::kNone && !r->bias_corrected &&
+      bias > kMaxUncorrectedBias) {
+    r->summary.status = FitStatus::kWeak;
+    r->summary.message = internal::Format(
+        "the fit's second-order noise bias is predicted at about %.1f of the offset's "
+        "standard errors (bias_ratio %.2f times design_std_ratio %.1f) and the bootstrap "
+        "could not remove it (its refits did not converge): the offset would be wrong by "
+        "more than its standard errors say. More points, less noise per point (averaging), "
+        "or orientations that spread the field over the sphere",
+        bias, r->bias_ratio, d.std_ratio);
+    return;
   }
   if (!(d.std_ratio > options.max_design_std_ratio)) return;
   r->summary.status = FitStatus::kWeak;

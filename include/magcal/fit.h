@@ -40,8 +40,17 @@
 // taken for noise: src/fit.cc NoiseFromResiduals), the fit is repeated
 // from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
 // leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
-// kAuto corrects only when bias_ratio > FitOptions::bias_ratio_threshold;
-// without the correction such a fit carries a warning.
+// kAuto corrects only when bias_ratio * max(1, design_std_ratio) >
+// FitOptions::bias_ratio_threshold; without the correction such a fit
+// carries a warning, and where the correction ran and failed with that
+// product above 1 the fit is kWeak. design_std_ratio (FitResult) is how
+// much the design inflates the offset's standard errors over those of the
+// same points spread over the whole sphere: about 1 for full coverage (the
+// rule is then the scale's), several where one side of the sphere is
+// missing, where the offset's bias in standard errors grows by about that
+// factor
+// (issue 13: at 0.2 % of F on a hemisphere the fit's offset error is then
+// mostly bias).
 // With a robust loss the refits use the loss too, but the simulated noise
 // has no outliers and a level estimated from all residuals, the discounted
 // ones included: give per-point sigmas, or correct without the loss.
@@ -116,7 +125,8 @@ bool CostFormulationFromString(const std::string& text,
 enum class BiasCorrection {
   kNone,       // the maximum-likelihood estimate as it is
   kBootstrap,  // second-order bias removed (see the top of this header)
-  kAuto,       // kBootstrap when bias_ratio > bias_ratio_threshold
+  kAuto,       // kBootstrap when bias_ratio * max(1, design_std_ratio)
+               // > bias_ratio_threshold
 };
 const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
 bool BiasCorrectionFromString(const std::string& text,
@@ -261,7 +271,9 @@ enum class FitStatus {
   kUnobservable,         // the data do not determine every parameter
   kIterationBudget,      // FitOptions::iteration_budget spent, not converged
   kWeak,                 // determined, but far worse than the points could
-                         // give (FitOptions::max_design_std_ratio)
+                         // give (FitOptions::max_design_std_ratio), or with
+                         // a second-order bias the bootstrap was needed for
+                         // and could not remove (BiasCorrection)
 };
 const char* ToString(FitStatus status);  // "success", "no_convergence", ...
 bool FitStatusFromString(const std::string& text, FitStatus* status);
