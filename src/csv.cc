@@ -414,6 +414,11 @@ Dataset Reader::Read() {
   data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
 
   StepAccumulator steps;
+  // Free rotation: binned while read unless kOff, the samples decimated
+  // beyond kMaxKeptSamples (all kept with kOff).
+  const bool bin = !turntable && options_.binning != Binning::kOff;
+  DirectionBinner binner(options_.bin_options);
+  Decimator<Sample> kept(bin ? kMaxKeptSamples : std::numeric_limits<std::size_t>::max());
   in_data_ = true;
   std::size_t rows = 0;
   std::size_t skipped = 0;
@@ -430,7 +435,8 @@ Dataset Reader::Read() {
       steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
       if (options_.keep_samples) data.samples.push_back(s);
     } else {
-      data.samples.push_back(s);
+      if (bin) binner.Add(s.b);
+      kept.Add(s);
     }
     ++rows;
   }
@@ -443,6 +449,12 @@ Dataset Reader::Read() {
     data.steps = steps.Finish();
     CheckSteps(data.steps);
     CheckDistinctAngles(data);
+  } else {
+    data.sample_stride = kept.stride();
+    data.samples = kept.Take();
+    if (bin && (options_.binning == Binning::kOn || rows > kMaxKeptSamples)) {
+      data.cells = binner.Finish();
+    }
   }
   return data;
 }

@@ -20,6 +20,7 @@
 #include <Eigen/SVD>
 #include <ceres/ceres.h>
 
+#include "internal/cell_points.h"
 #include "internal/coverage.h"
 #include "internal/enum_string.h"
 #include "internal/fit_model.h"
@@ -1295,6 +1296,131 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
       d.std_ratio, options.max_design_std_ratio);
 }
 
+// Whether the fit of free-rotation `data` is to direction cells
+// (FitOptions::binning); throws std::invalid_argument where the per-sample
+// fit is asked for and the dataset keeps a decimated series only.
+bool UsesCells(const Dataset& data, const FitOptions& options) {
+  if (data.kind != DataKind::kFreeRotation) return false;
+  const std::size_t n = data.SampleCount();
+  const bool cells = options.points != FitPoints::kSamples &&
+                     (options.binning == Binning::kOn ||
+                      (options.binning == Binning::kAuto && n > kMaxKeptSamples));
+  if (!cells && data.samples.size() != n) {
+    throw std::invalid_argument(
+        "FitCalibration: the per-sample fit needs every sample, and the dataset keeps " +
+        std::to_string(data.samples.size()) + " of its " + std::to_string(n) +
+        " (an evenly decimated series beside its direction cells: read it with "
+        "ReadOptions::binning = kOff to keep them all)");
+  }
+  if (cells && data.cells.empty() && data.samples.size() != n) {
+    throw std::invalid_argument("FitCalibration: the dataset has neither its cells nor every sample");
+  }
+  return cells;
+}
+
+// What the cell fit's result says about its cells, and the first pass's
+// solves, start and warnings carried into the second pass's result.
+void DescribeCells(const DirectionCells& binned, const FitResult& first,
+                   const std::vector<std::string>& warnings, FitResult* out) {
+  out->binned = true;
+  out->cell_size = binned.cell_size;
+  out->samples = static_cast<double>(binned.sample_count);
+  out->summary.iterations += first.summary.iterations;
+  out->summary.solves += first.summary.solves;
+  out->summary.solve_time_s += first.summary.solve_time_s;
+  out->start = first.start;
+  out->start_used = first.start_used;
+  out->residual_rms_start = first.residual_rms_start;
+  out->residual_max_start = first.residual_max_start;
+  out->model_reason = first.model_reason;
+  std::vector<std::string> all = warnings;
+  all.insert(all.end(), first.warnings.begin(), first.warnings.end());
+  all.insert(all.end(), out->warnings.begin(), out->warnings.end());
+  out->warnings = std::move(all);
+}
+
+// The bias ratio of a cell fit: that of the samples' own fit, which the
+// cell fit follows to second order (noise included), sigma_r sqrt(N) / F with
+// sigma_r the samples' norm residual; the bootstrap is not run on cells (it
+// would resimulate the cell means, not the samples), so where the ratio is
+// significant the warning says so.
+void CellBias(const FitOptions& options, double field_variance, FitResult* r) {
+  r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
+  if (r->bias_ratio <= options.bias_ratio_threshold &&
+      options.bias_correction != BiasCorrection::kBootstrap) {
+    return;
+  }
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "the noise is high enough for the fit's second-order bias to matter "
+                "(bias ratio sigma_r sqrt(n) / F = %.2f): about 2 sigma_r^2 / F^2 = "
+                "%.0f ppm of scale; the bootstrap bias correction is not run on "
+                "direction cells: fit every sample (binning off) to remove it",
+                r->bias_ratio,
+                2e6 * field_variance / (r->field_magnitude * r->field_magnitude));
+  r->warnings.push_back(buf);
+}
+
+// The norm fit of direction cells (docs/MATH.md section 3.6): the cell
+// means, each moved by its cell's curvature term so that its norm is, to
+// second order, the mean norm of the cell's samples, weighted by count. Two
+// solves: the first with unit noise per sample, whose solution gives the
+// noise of one sample (EstimateCellNoise); the second from there with the
+// means corrected at that solution and weighted by that noise, so that its
+// standard errors are those of the samples' own fit.
+FitResult FitCells(const Dataset& data, const FitOptions& options) {
+  const DirectionCells binned =
+      data.cells.empty() ? BinReadings(data.samples, options.bin_options) : data.cells;
+  std::vector<Eigen::Vector3d> means;
+  means.reserve(binned.cells.size());
+  for (const DirectionCell& c : binned.cells) means.push_back(c.mean);
+  FitResult r = NewResult(options, means.size());
+  r.binned = true;
+  r.cell_size = binned.cell_size;
+  r.samples = static_cast<double>(binned.sample_count);
+  if (std::optional<FitResult> failed = CheckDataSize(data, options, r)) return *failed;
+  Calibration start;
+  FitStart used = options.start;
+  std::vector<std::string> warnings;
+  if (std::optional<FitResult> failed =
+          ChooseStart(data, means, options, r, &start, &used, &warnings)) {
+    return *failed;
+  }
+  FitOptions o1 = options;
+  o1.start = used;
+  o1.bias_correction = BiasCorrection::kNone;
+  o1.bias_ratio_threshold = std::numeric_limits<double>::max();  // CellBias warns
+  FitResult first = FitCalibrationToPoints(
+      internal::CurvatureCorrectedMeans(binned, start, 0.0),
+      internal::CountSigmas(binned, 1.0), start, o1);
+  if (!first.IsSolutionUsable()) {
+    first.warnings.insert(first.warnings.begin(), warnings.begin(), warnings.end());
+    first.binned = true;
+    first.cell_size = binned.cell_size;
+    first.samples = r.samples;
+    return first;
+  }
+  const std::vector<Eigen::Vector3d> corrected =
+      internal::CurvatureCorrectedMeans(binned, first.calibration, 0.0);
+  const internal::CellNoise noise = internal::EstimateCellNoise(
+      binned, corrected, first.calibration, first.field_magnitude,
+      internal::ModelParameters(first.model));
+  // Noise-free cells leave a variance of rounding: floor it far below any
+  // noise so that the weights stay finite.
+  const double variance =
+      std::max(noise.raw_variance, 1e-24 * binned.cell_size * binned.cell_size);
+  FitOptions o2 = o1;
+  o2.start = FitStart::kGiven;
+  o2.initial = first.calibration;
+  o2.model = first.model;
+  o2.fallback = false;
+  FitResult out = FitCalibrationToPoints(
+      corrected, internal::CountSigmas(binned, std::sqrt(variance)), first.calibration, o2);
+  DescribeCells(binned, first, warnings, &out);
+  if (out.IsSolutionUsable()) CellBias(options, noise.field_variance, &out);
+  return out;
+}
+
 }  // namespace
 
 const char* ToString(RobustLoss loss) {
@@ -1451,6 +1577,10 @@ bool FitOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!std::isfinite(field_magnitude)) return fail("field_magnitude is not finite");
+  if (std::string why; !bin_options.IsValid(&why)) {
+    if (error != nullptr) *error = "bin_options: " + why;
+    return false;
+  }
   if (!(loss_scale >= 0.0) || !std::isfinite(loss_scale)) {
     return fail("loss_scale must be zero (default) or positive");
   }
@@ -1514,6 +1644,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
     return r;
   }
   const bool use_steps = UsesSteps(data, options);
+  if (UsesCells(data, options)) return FitCells(data, options);
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> sigma;
   const std::string weighting =

@@ -23,6 +23,7 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.model = options.fit_model;
   o.fallback = options.fit_fallback;
   o.step_weighting = options.step_weighting;
+  o.binning = options.binning;
   // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
   o.num_threads =
       options.num_threads > 0

@@ -77,7 +77,9 @@ std::vector<Step> Dataset::StepsOf(Sweep sweep) const {
 }
 
 std::size_t Dataset::SampleCount() const {
-  if (kind == DataKind::kFreeRotation) return samples.size();
+  if (kind == DataKind::kFreeRotation) {
+    return cells.empty() ? samples.size() : cells.sample_count;
+  }
   std::size_t n = 0;
   for (const Step& s : steps) n += static_cast<std::size_t>(s.count);
   return n;

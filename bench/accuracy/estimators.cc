@@ -15,6 +15,7 @@ namespace {
 
 bool TurntableOnly(DataKind kind) { return kind == DataKind::kTurntable; }
 bool AnyData(DataKind) { return true; }
+bool FreeOnly(DataKind kind) { return kind == DataKind::kFreeRotation; }
 
 // Scales M so that the calibrated field has the known magnitude F on
 // average, with the noise's share taken out: E|M (b_i - o)|^2 = F^2 +
@@ -87,10 +88,15 @@ EstimatorOutput WithStandardErrors(bool ok, const Calibration& calibration,
   out.sensitivity_std = sensitivity_std;
   return out;
 }
+// The fits on free-rotation data: every sample (binning off, whatever the
+// number of samples), or fit_binned's direction cells (binning on).
 EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
                            Gauge gauge,
-                           BiasCorrection correction = BiasCorrection::kNone) {
+                           BiasCorrection correction = BiasCorrection::kNone,
+                           Binning binning = Binning::kOff) {
   FitOptions options;
+  options.binning = binning;
+  options.bin_options.cell_fraction = context.cell_fraction;
   options.gauge = gauge;
   options.bias_correction = correction;
   options.field_magnitude = context.field_magnitude;
@@ -112,6 +118,11 @@ EstimatorOutput FitSymmetric(const Dataset& data, const StudyContext& context) {
 EstimatorOutput FitBootstrap(const Dataset& data, const StudyContext& context) {
   return FitInGauge(data, context, Gauge::kUpperTriangular,
                     BiasCorrection::kBootstrap);
+}
+// The triangular fit of direction cells (FitOptions::binning = kOn).
+EstimatorOutput FitBinned(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kUpperTriangular, BiasCorrection::kNone,
+                    Binning::kOn);
 }
 EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   TurntableFitOptions options;
@@ -145,6 +156,8 @@ const std::vector<Estimator>& AllEstimators() {
        HeadingGauge::kSymmetric, FitSymmetric},
       {"fit_bootstrap", AnyData, BoundKind::kNormOnly, true,
        HeadingGauge::kUpperTriangular, FitBootstrap},
+      {"fit_binned", FreeOnly, BoundKind::kNormOnly, true,
+       HeadingGauge::kUpperTriangular, FitBinned},
       {"turntable", TurntableOnly, BoundKind::kKnownAngle, true,
        HeadingGauge::kNone, Turntable},
   };

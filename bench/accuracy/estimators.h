@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "magcal/calibration.h"
+#include "magcal/direction_cells.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 
@@ -35,6 +36,9 @@ struct StudyContext {
   // The fits' weights of the step means (FitOptions and
   // TurntableFitOptions::step_weighting; --weighting).
   StepWeighting weighting = StepWeighting::kAuto;
+  // The direction cells' side over the data's radius for fit_binned
+  // (DirectionBinOptions::cell_fraction; --cell-fraction).
+  double cell_fraction = DirectionBinOptions{}.cell_fraction;
 };
 
 struct EstimatorOutput {

@@ -100,6 +100,11 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
          "per_step (FitOptions::step_weighting)")
       ->check(CLI::IsMember({"auto", "pooled", "per_step"}))
       ->type_name("auto|pooled|per_step");
+  app.add_option("--cell-fraction", o->cell_fraction,
+                 "fit_binned's direction cells: their side over the data's "
+                 "radius (DirectionBinOptions::cell_fraction)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_flag(
       "--quick", o->quick,
       "Quick mode: 20 trials, 3 noise levels, 5 scenarios (unless given)");

@@ -183,10 +183,11 @@ std::vector<int> ActiveEstimators(const Scenario& s,
 // Runs `est` on one trial's data and records its time and errors; an
 // exception or a singular M counts as a failure.
 void EvaluateTrial(const Estimator& est, const Dataset& data,
-                   const ScenarioSetup& setup, StepWeighting weighting,
+                   const ScenarioSetup& setup, const StudyOptions& options,
                    TrialRecord* r) {
   const StudyContext context{setup.scenario->field.magnitude,
-                             setup.scenario->trust, weighting};
+                             setup.scenario->trust, options.weighting,
+                             options.cell_fraction};
   const auto t0 = std::chrono::steady_clock::now();
   EstimatorOutput out;
   try {
@@ -241,7 +242,7 @@ std::vector<std::vector<TrialRecord>> RunTrials(const ScenarioSetup& setup,
           setup.design, SampleNoise(s, noise, options.samples_per_step),
           SamplesPerStep(s, options.samples_per_step), seed);
       for (int e : active) {
-        EvaluateTrial(estimators[e], data, setup, options.weighting,
+        EvaluateTrial(estimators[e], data, setup, options,
                       &records[e][static_cast<std::size_t>(t)]);
       }
     }

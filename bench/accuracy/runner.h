@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "accuracy/scenarios.h"
+#include "magcal/direction_cells.h"
 #include "magcal/step_noise.h"
 
 namespace magcal::accuracy {
@@ -58,6 +59,7 @@ struct StudyOptions {
   bool quick = false;
   bool plots = true;
   StepWeighting weighting = StepWeighting::kAuto;  // the fits'; --weighting
+  double cell_fraction = DirectionBinOptions{}.cell_fraction;  // --cell-fraction
   std::vector<double> noise_sample_ut;
   std::vector<std::string> scenarios;   // empty: all
   std::vector<std::string> estimators;  // empty: all

@@ -40,6 +40,15 @@ struct ReadOptions {
   // Keep the raw samples of turntable data (Dataset::samples) besides the
   // step means. Memory then grows with the number of samples.
   bool keep_samples = false;
+  // Free rotation: binning into direction cells while reading
+  // (magcal/direction_cells.h). kAuto: a file of more than kMaxKeptSamples
+  // rows is binned and keeps an evenly decimated series of at most
+  // kMaxKeptSamples samples (Dataset::samples, sample_stride), so memory is
+  // bounded; a smaller file keeps every sample and no cells. kOn: binned
+  // whatever the size (and decimated beyond kMaxKeptSamples). kOff: every
+  // sample, no cells.
+  Binning binning = Binning::kAuto;
+  DirectionBinOptions bin_options;
   // Turntable sweeps need at least this many distinct angles.
   int min_angles_per_sweep = 3;
 };

@@ -69,6 +69,7 @@
 #include <Eigen/Core>
 
 #include "magcal/calibration.h"
+#include "magcal/direction_cells.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 
@@ -156,6 +157,16 @@ struct FitOptions {
   double loss_scale = 0.0;
   // What to fit.
   FitPoints points = FitPoints::kAuto;
+  // Free rotation (points kAuto): the direction cells (magcal/direction_cells.h,
+  // docs/MATH.md section 3.6) instead of the samples: kAuto above
+  // kMaxKeptSamples samples (so smaller data get the per-sample fit, as
+  // before binning existed), kOn always, kOff never (needs every sample).
+  // The cells are the dataset's own (binned while reading), or else its
+  // samples binned with bin_options. The cell fit runs two solves (up to
+  // twice iteration_budget); its residuals, points and bias ratio are those
+  // of the cell means.
+  Binning binning = Binning::kAuto;
+  DirectionBinOptions bin_options;
   // The weights of turntable step means (magcal/step_noise.h, docs/MATH.md
   // section 2.5): kAuto the noise the steps share, pooled per channel over
   // the whole test and divided by each step's count, unless Bartlett's test
@@ -337,6 +348,11 @@ struct FitResult {
   // within-step noise).
   std::string step_weighting = "none";
   int points = 0;
+  // Direction cells (FitOptions::binning): whether the points were cell
+  // means, the cells' side h in raw units and the samples behind them.
+  bool binned = false;
+  double cell_size = 0.0;
+  double samples = 0.0;
   // Points the robust loss gives less than half the weight of a
   // least-squares residual (0 without a loss).
   int discounted = 0;

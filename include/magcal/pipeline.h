@@ -60,6 +60,9 @@ struct CalibrateOptions {
   // The weights of the step means in both fits (FitOptions::step_weighting,
   // TurntableFitOptions::step_weighting; magcal/step_noise.h).
   StepWeighting step_weighting = StepWeighting::kAuto;
+  // Free rotation: direction cells (FitOptions::binning; the CLI also reads
+  // the file with ReadOptions::binning set to it).
+  Binning binning = Binning::kAuto;
   // The known-angle fit: the table turns the other way than docs/MATH.md
   // section 2.
   bool reverse_angles = false;

@@ -13,6 +13,8 @@
 
 #include <Eigen/Core>
 
+#include "magcal/direction_cells.h"
+
 namespace magcal {
 
 // The sensor axis that lies along the turntable axis during a sweep
@@ -73,9 +75,18 @@ struct Dataset {
   // Turntable data: steps in the order they were recorded. Consecutive rows
   // with the same sweep and angle form one step.
   std::vector<Step> steps;
-  // Free rotation: every sample. Turntable: the raw samples only when asked
-  // for (ReadOptions::keep_samples, SimulatorOptions::keep_samples).
+  // Free rotation: every sample, or, for a file read with more than
+  // kMaxKeptSamples rows (ReadOptions::binning), an evenly decimated series
+  // of at most kMaxKeptSamples of them (every sample_stride-th, in recording
+  // order: magcal/direction_cells.h) beside `cells`. Turntable: the raw
+  // samples only when asked for (ReadOptions::keep_samples,
+  // SimulatorOptions::keep_samples).
   std::vector<Sample> samples;
+  std::size_t sample_stride = 1;
+  // Free rotation: every sample binned into direction cells, when binned
+  // while reading (empty otherwise; the fit then bins `samples` itself where
+  // FitOptions::binning asks for cells).
+  DirectionCells cells;
   // Non-fatal remarks made while reading.
   std::vector<std::string> warnings;
 
@@ -83,7 +94,9 @@ struct Dataset {
   std::vector<Sweep> SweepsPresent() const;
   // The steps of one sweep, in recording order.
   std::vector<Step> StepsOf(Sweep sweep) const;
-  // Total number of samples behind the steps (turntable) or samples.
+  // Total number of samples behind the steps (turntable), the cells (free
+  // rotation binned: the true count, not that of the decimated `samples`) or
+  // the samples.
   std::size_t SampleCount() const;
 };
 

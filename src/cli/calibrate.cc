@@ -89,6 +89,12 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
                 "each step's count, unless a channel's noise differs "
                 "between steps by Bartlett's test; default), pooled "
                 "(always), per_step (each step's own standard error)");
+  AddEnumOption(cmd, "--bin", &options->binning, BinningFromString, "auto|on|off",
+                "Free rotation: fit direction cells (cell means, weighted by "
+                "count) instead of every sample: auto (above 262,144 samples, "
+                "default; the file is binned while read and keeps an evenly "
+                "decimated series of 262,144 samples), on, off (every sample "
+                "kept and fitted, memory growing with the rows)");
   cmd->add_flag("--reverse-angles", options->reverse_angles,
                 "The table turns the other way round (angles -> -angles) for "
                 "the known-angle fit");

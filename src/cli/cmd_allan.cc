@@ -123,7 +123,9 @@ void AddAllanOptions(CLI::App* cmd, AllanArgs* args) {
 
 // The static record: free-rotation columns (bx,by,bz[,t_s]); throws
 // InputError for turntable columns.
-Dataset ReadStaticFile(const std::string& path, const ReadOptions& read) {
+Dataset ReadStaticFile(const std::string& path, const ReadOptions& options) {
+  ReadOptions read = options;
+  read.binning = Binning::kOff;  // the Allan deviation needs every sample
   Dataset data = ReadCsv(path, read);
   if (data.kind != DataKind::kFreeRotation) {
     throw InputError(path, 0, 0,

@@ -52,6 +52,7 @@ void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
   if (o.static_file.empty()) return;
   ReadOptions r = read;
   r.skip_rows = 0;
+  r.binning = Binning::kOff;  // the Allan deviation needs every sample
   const Dataset record = ReadCsv(o.static_file, r);
   double rate_hz = o.rate_hz;
   std::string rate_note;
@@ -84,8 +85,9 @@ int CalibrateAndWrite(const CalibrateInput& input,
       {input.file, input.report.static_file},
       {{"--json", outputs.json_path},
        {outputs.report_option, outputs.report_dir}});
-  const ReadOptions read = input.input_options.Resolve();
+  ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
+  read.binning = input.options.binning;
   const Dataset data = ReadCsv(input.file, read);
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);

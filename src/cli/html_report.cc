@@ -190,7 +190,7 @@ void FreeRotationFigures(const Dataset& data, const Calibration& cal,
   for (std::size_t i = 0; i < n; i += stride) {
     const Eigen::Vector3d& b = data.samples[i].b;
     const Eigen::Vector3d c = cal.Apply(b);
-    dat << i;
+    dat << i * data.sample_stride;  // the sample's index in the recording
     for (int j = 0; j < 3; ++j) dat << ' ' << Num(b(j));
     for (int j = 0; j < 3; ++j) dat << ' ' << Num(c(j));
     dat << ' ' << Num(b.norm()) << ' ' << Num(c.norm()) << '\n';

@@ -142,6 +142,11 @@ nlohmann::json FitJson(const FitResult& r) {
   j["weighted"] = r.weighted;
   j["step_weighting"] = r.step_weighting;
   j["points"] = r.points;
+  if (r.binned) {
+    j["cells"] = {{"cells", r.points}, {"cell_size", r.cell_size}, {"samples", r.samples}};
+  } else {
+    j["cells"] = nullptr;
+  }
   j["coverage"] = r.coverage_ratio;
   j["robust"] = ToString(r.loss);
   j["discounted"] = r.discounted;

@@ -148,6 +148,11 @@ void FitReport(const FitResult& r, std::ostream& out) {
   if (r.weighted) {
     out << "  reduced chi-square " << Fmt("%.4g", r.reduced_chi_square) << "\n";
   }
+  if (r.binned) {
+    out << "  fitted " << r.points << " direction cells (side " << Fmt("%.4g", r.cell_size)
+        << " raw units) of " << Fmt("%.0f", r.samples)
+        << " samples; residuals are the cell means'\n";
+  }
   if (r.loss_scale > 0.0) {
     out << "  robust loss scale " << Fmt("%.4g", r.loss_scale) << ": "
         << r.discounted << " points discounted\n";

@@ -11,6 +11,9 @@ double LargestReading(const Dataset& data) {
   double largest = 0.0;
   for (const Step& s : data.steps) largest = std::max(largest, s.mean.cwiseAbs().maxCoeff());
   for (const Sample& s : data.samples) largest = std::max(largest, s.b.cwiseAbs().maxCoeff());
+  for (const DirectionCell& c : data.cells.cells) {
+    largest = std::max(largest, c.mean.cwiseAbs().maxCoeff());
+  }
   return largest;
 }
 
@@ -29,6 +32,11 @@ Dataset ScaleReadings(const Dataset& data, double f) {
     s.stddev *= f;
   }
   for (Sample& s : d.samples) s.b *= f;
+  for (DirectionCell& c : d.cells.cells) {
+    c.mean *= f;
+    c.scatter *= f * f;
+  }
+  d.cells.cell_size *= f;
   return d;
 }
 
@@ -70,6 +78,7 @@ void UnscaleWithTheField(double s, FitResult* r) {
 }  // namespace
 
 void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
+  r->cell_size *= s;  // raw units
   if (field_scaled) {
     UnscaleWithTheField(s, r);
     return;

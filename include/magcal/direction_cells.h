@@ -1,0 +1,145 @@
+// Bounded memory for free-rotation data (issue 13 item 7): the raw readings
+// binned into small cells on the ellipsoid shell, and an evenly decimated
+// time series of the samples.
+//
+// Cells. The readings are binned into cubes of side h in raw-reading space
+// (integer coordinates floor((b - c) / h), c the mean of the first samples);
+// the cubes that the ellipsoid shell crosses are small direction cells.
+// h = cell_fraction * R, R the RMS distance of the first radius_samples
+// readings from their mean (the radius of the shell for data covering it;
+// smaller, so the cells finer, for data that start on one side). Each cell
+// keeps its count, mean and scatter (sum of outer products of deviations
+// from the mean, Welford), so the first two moments of its samples are
+// exact. Where the cells would exceed max_cells, h is doubled and the
+// cells merged exactly (the grid of 2h nests the grid of h), so memory is
+// bounded whatever the data. The fit (magcal/fit.h, FitOptions::binning)
+// uses the cell means, weighted by count, with a second-order correction of
+// the shell's curvature within each cell from the scatter (docs/MATH.md
+// section 3.6).
+//
+// Decimated series. SampleDecimator keeps every k-th sample, at most
+// capacity of them: when full, k doubles and every other kept sample is
+// dropped, so the kept samples are always evenly spaced in the recording
+// (indices 0, k, 2k, ...). What needs samples in time order (the
+// mixed-recording test, the sphere coverage, the report's figures) uses it.
+#ifndef MAGCAL_DIRECTION_CELLS_H_
+#define MAGCAL_DIRECTION_CELLS_H_
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace magcal {
+
+// Free-rotation datasets with more samples than this are fitted on cells
+// by default (FitOptions::binning = kAuto), and a CSV read keeps at most
+// this many samples (evenly decimated); with at most this many, every
+// sample is kept and fitted, as before binning existed.
+inline constexpr std::size_t kMaxKeptSamples = std::size_t{1} << 18;  // 262,144
+
+// Whether free-rotation samples are binned into direction cells (the fit:
+// FitOptions::binning; reading: ReadOptions::binning): kAuto above
+// kMaxKeptSamples samples, kOn always, kOff never (every sample kept and
+// fitted, whatever the memory).
+enum class Binning { kAuto, kOn, kOff };
+const char* ToString(Binning binning);  // "auto", "on", "off"
+bool BinningFromString(const std::string& text, Binning* binning);
+
+struct DirectionCell {
+  long long count = 0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  // Sum over the cell's samples of (b - mean)(b - mean)^T.
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+};
+
+struct DirectionCells {
+  std::vector<DirectionCell> cells;  // ordered by cell coordinates
+  double cell_size = 0.0;            // h, raw units
+  std::size_t sample_count = 0;      // samples binned (sum of the counts)
+  bool empty() const { return cells.empty(); }
+};
+
+struct DirectionBinOptions {
+  // h / R (see the top of this header); the accuracy behind the default:
+  // docs/MATH.md section 3.6 and bench/README.md.
+  double cell_fraction = 1.0 / 64.0;
+  std::size_t radius_samples = 4096;  // the samples R and c come from
+  std::size_t max_cells = std::size_t{1} << 17;
+  // False with a reason for options that cannot work.
+  bool IsValid(std::string* error) const;
+};
+
+// Bins readings one at a time; memory is bounded by max_cells plus the
+// first radius_samples readings.
+class DirectionBinner {
+ public:
+  // Throws std::invalid_argument for invalid options.
+  explicit DirectionBinner(const DirectionBinOptions& options = {});
+  // Throws std::invalid_argument for a non-finite reading.
+  void Add(const Eigen::Vector3d& b);
+  std::size_t count() const { return count_; }
+  // All cells; the binner is emptied.
+  DirectionCells Finish();
+
+ private:
+  using Key = std::array<std::int64_t, 3>;
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const;
+  };
+  void Start();  // h and c from the buffer, then bins it
+  void Bin(const Eigen::Vector3d& b);
+  void Coarsen();
+  DirectionBinOptions options_;
+  std::vector<Eigen::Vector3d> buffer_;
+  std::unordered_map<Key, DirectionCell, KeyHash> cells_;
+  Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();
+  double h_ = 0.0;
+  std::size_t count_ = 0;
+};
+
+// The samples' readings binned (a Dataset's samples, for example).
+template <typename SampleRange>
+DirectionCells BinReadings(const SampleRange& samples, const DirectionBinOptions& options = {}) {
+  DirectionBinner binner(options);
+  for (const auto& s : samples) binner.Add(s.b);
+  return binner.Finish();
+}
+
+// Keeps an evenly decimated series of at most `capacity` items.
+template <typename T>
+class Decimator {
+ public:
+  explicit Decimator(std::size_t capacity = kMaxKeptSamples)
+      : capacity_(capacity < 2 ? 2 : capacity) {}
+  void Add(const T& item) {
+    if (seen_++ % stride_ != 0) return;
+    if (kept_.size() == capacity_) {
+      // Keep indices 0, 2k, 4k, ...: every other kept item.
+      std::size_t j = 0;
+      for (std::size_t i = 0; i < kept_.size(); i += 2) kept_[j++] = kept_[i];
+      kept_.resize(j);
+      stride_ *= 2;
+      if ((seen_ - 1) % stride_ != 0) return;
+    }
+    kept_.push_back(item);
+  }
+  std::size_t stride() const { return stride_; }  // k
+  std::size_t seen() const { return seen_; }
+  const std::vector<T>& kept() const { return kept_; }
+  std::vector<T> Take() { return std::move(kept_); }
+
+ private:
+  std::size_t capacity_;
+  std::size_t stride_ = 1;
+  std::size_t seen_ = 0;
+  std::vector<T> kept_;
+};
+
+}  // namespace magcal
+
+#endif  // MAGCAL_DIRECTION_CELLS_H_
