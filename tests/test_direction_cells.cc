@@ -8,7 +8,9 @@
 #include <vector>
 
 #include <Eigen/Dense>
+#include <fstream>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "magcal/csv.h"
 #include "magcal/fit.h"
@@ -224,6 +226,37 @@ TEST(CellFit, SmallCsvKeepsEverySample) {
   EXPECT_EQ(data.SampleCount(), 5000u);
   const FitResult r = FitCalibration(data, Options(Binning::kAuto));
   EXPECT_FALSE(r.binned);
+}
+
+// magcal calibrate --bin: on fits cells (fit.cells says how many, of how
+// many samples), off and auto (a small file) every sample (fit.cells null).
+TEST(CellFitCli, BinOption) {
+  SensorModel sensor = NonDiagonalSensor();
+  sensor.noise = Eigen::Vector3d::Constant(0.05);
+  const Dataset simulated = SimulateFreeRotation(sensor, kField, 20000, 41);
+  const std::filesystem::path dir = testing::ScratchDir();
+  const std::string csv = (dir / "free.csv").string();
+  {
+    std::ofstream out(csv, std::ios::binary);
+    WriteSamplesCsv(out, simulated.samples);
+  }
+  for (const char* bin : {"on", "off", "auto"}) {
+    const testing::ProgramRun run = testing::RunMagcal(
+        "calibrate '" + csv + "' --field 48.5 --bias-correction none -q --json - --bin " + bin);
+    ASSERT_EQ(run.status, 0) << bin << ": " << run.err;
+    const nlohmann::json j = nlohmann::json::parse(run.out);
+    const nlohmann::json& cells = j["fit"]["cells"];
+    if (std::string(bin) == "on") {
+      ASSERT_TRUE(cells.is_object()) << run.out;
+      EXPECT_EQ(cells["samples"].get<double>(), 20000.0);
+      EXPECT_EQ(cells["cells"].get<int>(), j["fit"]["points"].get<int>());
+      EXPECT_GT(cells["cell_size"].get<double>(), 0.0);
+    } else {
+      EXPECT_TRUE(cells.is_null()) << bin;
+      EXPECT_EQ(j["fit"]["points"].get<int>(), 20000) << bin;
+    }
+  }
+  EXPECT_EQ(testing::RunMagcal("calibrate '" + csv + "' --bin maybe").status, 2);
 }
 
 }  // namespace
