@@ -45,4 +45,6 @@ skip+='|^FitStepWeighting\.PooledNoiseBrings'
 skip+='|^PaperNoise/(KnownAngle|Norm)FitAccuracy\.'
 skip+='|^TurntableFit\.OffsetRmseReachesTheKnownAngleBound$'
 skip+='|^CramerRaoBound\.AgreesWithAMonteCarloOfAnEfficientEstimator$'
+skip+='|^FitPartialCoverage\.AutoAtTheBoundOn'
+skip+='|^CellFit\.StandardErrorsMatchMonteCarloScatter$'
 ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$skip"

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "accuracy/scenarios.h"
+#include "magcal/direction_cells.h"
 #include "magcal/step_noise.h"
 
 namespace magcal::accuracy {
@@ -59,6 +60,7 @@ struct StudyOptions {
   bool quick = false;
   bool plots = true;
   StepWeighting weighting = StepWeighting::kAuto;  // the fits'; --weighting
+  double cell_fraction = DirectionBinOptions{}.cell_fraction;  // --cell-fraction
   std::vector<double> noise_sample_ut;
   std::vector<std::string> scenarios;   // empty: all
   std::vector<std::string> estimators;  // empty: all
