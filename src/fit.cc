@@ -1390,19 +1390,18 @@ void DescribeCells(const DirectionCells& binned, const FitResult& first,
 // significant the warning says so.
 void CellBias(const FitOptions& options, double field_variance, FitResult* r) {
   r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
-  if (r->bias_ratio <= options.bias_ratio_threshold &&
+  // The design's factor as for the samples' own fit (CorrectBias).
+  if (PredictedOffsetBias(*r) <= options.bias_ratio_threshold &&
       options.bias_correction != BiasCorrection::kBootstrap) {
     return;
   }
-  char buf[400];
-  std::snprintf(buf, sizeof buf,
-                "the noise is high enough for the fit's second-order bias to matter "
-                "(bias ratio sigma_r sqrt(n) / F = %.2f): about 2 sigma_r^2 / F^2 = "
-                "%.0f ppm of scale; the bootstrap bias correction is not run on "
-                "direction cells: fit every sample (binning off) to remove it",
-                r->bias_ratio,
-                2e6 * field_variance / (r->field_magnitude * r->field_magnitude));
-  r->warnings.push_back(buf);
+  r->warnings.push_back(internal::Format(
+      "the noise is high enough for the fit's second-order bias to matter (bias ratio "
+      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 sigma_r^2 / "
+      "F^2 = %.0f ppm of scale; the bootstrap bias correction is not run on direction "
+      "cells: fit every sample (binning off) to remove it",
+      r->bias_ratio, DesignFactor(*r),
+      2e6 * field_variance / (r->field_magnitude * r->field_magnitude)));
 }
 
 // The norm fit of direction cells (docs/MATH.md section 3.6): the cell

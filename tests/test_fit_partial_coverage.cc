@@ -23,12 +23,12 @@
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sweep_data.h"
+#include "magcal/units.h"
 
 namespace magcal {
 namespace {
 
 constexpr double kField = 48.5;
-constexpr double kPiHere = 3.14159265358979323846;
 
 // Scale factors of several percent, about 0.5 deg of cross-axis terms
 // (non-diagonal, neither symmetric nor triangular), offsets of a few uT.
@@ -52,16 +52,16 @@ Dataset CleanPartial(const SensorModel& sensor, double cap_deg, int count) {
   Dataset d;
   d.kind = DataKind::kFreeRotation;
   const int circle = count / 3;
-  const double cos_cap = std::cos(cap_deg * kPiHere / 180.0);
+  const double cos_cap = std::cos(cap_deg * kPi / 180.0);
   for (int i = 0; i < count; ++i) {
     Eigen::Vector3d u;
     if (i < count - circle) {
       const double z = cos_cap + (1.0 - cos_cap) * uniform(rng);
-      const double phi = 2.0 * kPiHere * uniform(rng);
+      const double phi = 2.0 * kPi * uniform(rng);
       const double rho = std::sqrt(1.0 - z * z);
       u << rho * std::cos(phi), rho * std::sin(phi), z;
     } else {
-      const double phi = 2.0 * kPiHere * (i - count + circle) / circle;
+      const double phi = 2.0 * kPi * (i - count + circle) / circle;
       u << std::cos(phi), std::sin(phi), 0.0;
     }
     Sample s;
