@@ -115,7 +115,7 @@ bool InvertBoundInformation(CramerRaoBound* bound, Eigen::MatrixXd* inverse) {
 
 // The entries of the upper-triangular M in the norm-only chart, in order;
 // the chart is these 6 and o (3).
-constexpr int kUpper[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+constexpr auto& kUpper = internal::kUpperEntries;
 constexpr int kNormOnlyChartSize = 9;
 
 // The observations: step means (turntable) or samples (free rotation), and

@@ -11,10 +11,6 @@
 namespace magcal::internal {
 namespace {
 
-// The entries of the upper-triangular M in the chart, in order (as
-// GaugedMatrix for Gauge::kUpperTriangular).
-constexpr int kUpper[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
-
 // The points moved along M (b - o) onto the fitted surface |M (b - o)| = F:
 // the noise's radial part removed, the design left.
 std::vector<Eigen::Vector3d> OnFittedSurface(
@@ -44,7 +40,7 @@ Eigen::MatrixXd HeldDirections(FitModel model, const Eigen::Matrix3d& u) {
   if (model == FitModel::kSphere || model == FitModel::kOffsetOnly) {
     for (int k : {0, 3, 5}) {
       held.push_back(Eigen::VectorXd::Unit(9, k) *
-                     (kHeldScaleFraction * u(kUpper[k][0], kUpper[k][1])));
+                     (kHeldScaleFraction * u(kUpperEntries[k][0], kUpperEntries[k][1])));
     }
   }
   Eigen::MatrixXd g(9, static_cast<Eigen::Index>(held.size()));
@@ -77,7 +73,7 @@ Eigen::MatrixXd SensitivityShifts(const Eigen::Matrix3d& u,
   Eigen::MatrixXd out(3, error.cols());
   for (Eigen::Index c = 0; c < error.cols(); ++c) {
     Eigen::Matrix3d dm = Eigen::Matrix3d::Zero();
-    for (int k = 0; k < 6; ++k) dm(kUpper[k][0], kUpper[k][1]) = error(k, c);
+    for (int k = 0; k < 6; ++k) dm(kUpperEntries[k][0], kUpperEntries[k][1]) = error(k, c);
     const Eigen::Matrix3d dw = -w * dm * w;
     const Eigen::Matrix3d dg = dw * w.transpose() + w * dw.transpose();
     out.col(c) = dg.diagonal().cwiseQuotient(2.0 * s);
@@ -101,7 +97,7 @@ Eigen::MatrixXd NormOnlyInformation(
     const Eigen::Vector3d grad_b = 2.0 * u.transpose() * y;
     Eigen::Matrix<double, 9, 1> grad;
     for (int k = 0; k < 6; ++k)
-      grad(k) = 2.0 * y(kUpper[k][0]) * d(kUpper[k][1]);
+      grad(k) = 2.0 * y(kUpperEntries[k][0]) * d(kUpperEntries[k][1]);
     grad.tail<3>() = -grad_b;
     // Var(g) to first order: grad_b g^T Sigma grad_b g, Sigma diagonal.
     const double var = grad_b.cwiseProduct(sigmas[i]).squaredNorm();

@@ -26,6 +26,10 @@ Eigen::MatrixXd NormOnlyInformation(const Eigen::Matrix3d& u,
                                     const std::vector<Eigen::Vector3d>& points,
                                     const std::vector<Eigen::Vector3d>& sigmas);
 
+// The entries of the upper-triangular M in the norm-only chart, in order
+// (as GaugedMatrix for Gauge::kUpperTriangular); the chart is these 6 and o.
+inline constexpr int kUpperEntries[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+
 // The held parameters' stated sizes: 1 deg of non-orthogonality (an
 // off-diagonal entry of M of that fraction of its diagonal) and 1 % of
 // sensitivity difference between axes.
