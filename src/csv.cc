@@ -43,18 +43,64 @@ bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
   return true;
 }
 
-// Splits a line at commas into trimmed fields; reuses `fields`' storage.
-void Split(std::string_view line, std::vector<std::string_view>* fields) {
+// Splits a line at `delimiter` into trimmed fields, or at runs of spaces
+// and tabs for ' ' (leading and trailing ones ignored); reuses `fields`'
+// storage.
+void Split(std::string_view line, char delimiter,
+           std::vector<std::string_view>* fields) {
   fields->clear();
+  if (delimiter == ' ') {
+    const std::string_view t = Trim(line);
+    std::size_t i = 0;
+    while (i < t.size()) {
+      std::size_t j = i;
+      while (j < t.size() && t[j] != ' ' && t[j] != '\t') ++j;
+      fields->push_back(t.substr(i, j - i));
+      while (j < t.size() && (t[j] == ' ' || t[j] == '\t')) ++j;
+      i = j;
+    }
+    if (fields->empty()) fields->push_back(t);
+    return;
+  }
   std::size_t start = 0;
   while (true) {
-    const std::size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
+    const std::size_t at = line.find(delimiter, start);
+    if (at == std::string_view::npos) {
       fields->push_back(Trim(line.substr(start)));
       return;
     }
-    fields->push_back(Trim(line.substr(start, comma - start)));
-    start = comma + 1;
+    fields->push_back(Trim(line.substr(start, at - start)));
+    start = at + 1;
+  }
+}
+
+// The delimiter of a header (or first data) line: the most frequent of ',',
+// ';' and tab; where it has none of them, runs of spaces.
+char DetectDelimiter(std::string_view line) {
+  const char candidates[3] = {',', ';', '\t'};
+  char best = ' ';
+  std::size_t best_count = 0;
+  for (char c : candidates) {
+    const auto n = static_cast<std::size_t>(std::count(line.begin(), line.end(), c));
+    if (n > best_count) {
+      best = c;
+      best_count = n;
+    }
+  }
+  return best;
+}
+
+// The name of a delimiter for messages.
+std::string DelimiterName(char d) {
+  switch (d) {
+    case ',':
+      return "comma";
+    case ';':
+      return "semicolon";
+    case '\t':
+      return "tab";
+    default:
+      return "spaces";
   }
 }
 
@@ -114,6 +160,9 @@ class Reader {
   void ReadHeader();
   // Finds the columns in the header line.
   void ParseHeader();
+  // Throws for the missing field column j, with the option that fixes it
+  // where one does (--columns, --no-header, --skip-lines).
+  [[noreturn]] void FailMissingColumn(int j);
   // Throws for a row (in fields_) with fewer fields than the columns need or
   // a non-empty field beyond the header's.
   void CheckRowWidth() const;
@@ -147,6 +196,11 @@ class Reader {
   int time_col_ = -1;
   std::size_t header_fields_ = 0;
   std::size_t min_fields_ = 0;
+  char delim_ = ',';
+  FieldUnits units_ = FieldUnits::kRaw;
+  // No header: the first content line, already read, is data.
+  bool headerless_ = false;
+  bool pending_line_ = false;
 };
 
 bool Reader::ReadLine() {
@@ -247,8 +301,14 @@ double Reader::Number(std::string_view field,
                           "smallest subnormal double, 4.9e-324"));
   }
   if (ec != std::errc() || ptr != end) {
+    const bool decimal_comma =
+        delim_ != ',' && field.find(',') != std::string_view::npos;
     Fail(Column(field), "expected a number in column '" + column_name +
-                            "', found '" + Printable(field) + "'");
+                            "', found '" + Printable(field) + "'" +
+                            (decimal_comma
+                                 ? " (a decimal comma? the decimal point "
+                                   "must be '.')"
+                                 : ""));
   }
   if (!std::isfinite(value)) {
     Fail(Column(field), "expected a finite number in column '" + column_name +
@@ -257,39 +317,111 @@ double Reader::Number(std::string_view field,
   return value;
 }
 
+// Whether header name `name` is `want` with a units suffix (bx_ut for bx),
+// and its units.
+bool MatchesWithUnits(std::string_view name, const std::string& want,
+                      FieldUnits* units) {
+  if (name.size() <= want.size() + 1 || name[want.size()] != '_' ||
+      !EqualsIgnoreCase(name.substr(0, want.size()), want)) {
+    return false;
+  }
+  FieldUnits u = FieldUnits::kRaw;
+  if (!FieldUnitsFromString(std::string(name.substr(want.size() + 1)), &u) ||
+      u == FieldUnits::kRaw) {
+    return false;
+  }
+  *units = u;
+  return true;
+}
+
+// Whether every field of `fields` reads as a number.
+bool AllNumbers(const std::vector<std::string_view>& fields) {
+  for (std::string_view f : fields) {
+    if (!f.empty() && f.front() == '+') f.remove_prefix(1);
+    double v = 0.0;
+    const auto [ptr, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
+    if (f.empty() || ec != std::errc() || ptr != f.data() + f.size()) return false;
+  }
+  return !fields.empty();
+}
+
+// Three header names that look like a field's x, y, z columns (the same
+// name ending in x, y and z: mx,my,mz; MagX,MagY,MagZ; mag_x_ut,...), the
+// magnetometer's first (a name with 'm' before the axis letter): "" if none.
+std::string CandidateColumns(const std::vector<std::string_view>& fields) {
+  std::string fallback;
+  for (std::string_view f : fields) {
+    // The axis letter: the last one, or the one before a units suffix.
+    std::size_t axis = f.size();
+    const std::size_t underscore = f.rfind('_');
+    FieldUnits u;
+    if (underscore != std::string_view::npos && underscore + 1 < f.size() &&
+        FieldUnitsFromString(std::string(f.substr(underscore + 1)), &u) &&
+        u != FieldUnits::kRaw) {
+      axis = underscore;
+    }
+    if (axis == 0 || std::tolower(static_cast<unsigned char>(f[axis - 1])) != 'x') continue;
+    std::string names[3];
+    for (int j = 0; j < 3; ++j) {
+      std::string want(f);
+      const char letter = "xyz"[j];
+      want[axis - 1] = std::isupper(static_cast<unsigned char>(f[axis - 1]))
+                           ? static_cast<char>(std::toupper(letter))
+                           : letter;
+      for (std::string_view g : fields) {
+        if (EqualsIgnoreCase(g, want)) names[j] = std::string(g);
+      }
+    }
+    if (names[1].empty() || names[2].empty()) continue;
+    const std::string text = names[0] + "," + names[1] + "," + names[2];
+    std::string prefix(f.substr(0, axis - 1));
+    std::transform(prefix.begin(), prefix.end(), prefix.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
+    if (prefix.find('m') != std::string::npos) return text;
+    if (fallback.empty()) fallback = text;
+  }
+  return fallback;
+}
+
 void Reader::ParseHeader() {
-  Split(line_, &fields_);
+  Split(line_, delim_, &fields_);
   header_fields_ = fields_.size();
-  auto find = [&](const std::string& want) -> int {
+  auto find = [&](const std::string& want, bool with_units,
+                  FieldUnits* units) -> int {
     int found = -1;
     for (std::size_t i = 0; i < fields_.size(); ++i) {
-      if (EqualsIgnoreCase(fields_[i], want)) {
-        if (found >= 0) {
-          Fail(Column(fields_[i]), "column '" + want + "' appears twice (fields " +
-                                       std::to_string(found + 1) + " and " +
-                                       std::to_string(i + 1) + ")");
-        }
-        found = static_cast<int>(i);
+      FieldUnits u = FieldUnits::kRaw;
+      const bool match = EqualsIgnoreCase(fields_[i], want) ||
+                         (with_units && MatchesWithUnits(fields_[i], want, &u));
+      if (!match) continue;
+      if (found >= 0) {
+        Fail(Column(fields_[i]), "column '" + want + "' appears twice (fields " +
+                                     std::to_string(found + 1) + " and " +
+                                     std::to_string(i + 1) + ")");
       }
+      found = static_cast<int>(i);
+      if (units != nullptr) *units = u;
     }
     return found;
   };
   for (int j = 0; j < 3; ++j) {
-    field_col_[j] = find(options_.field_columns[j]);
-    if (field_col_[j] < 0) {
-      std::string names = options_.field_columns[0] + "," +
-                          options_.field_columns[1] + "," +
-                          options_.field_columns[2];
-      Fail(0, "header has no column '" + options_.field_columns[j] +
-                  "': expected a header naming " + names +
-                  " (and " + options_.sweep_column + "," +
-                  options_.angle_column + " for turntable data), found '" +
-                  Printable(Trim(line_)) + "'");
+    FieldUnits u = FieldUnits::kRaw;
+    field_col_[j] = find(options_.field_columns[j], true, &u);
+    if (field_col_[j] < 0) FailMissingColumn(j);
+    if (j > 0 && u != units_) {
+      Fail(Column(fields_[field_col_[j]]),
+           "column '" + std::string(fields_[field_col_[j]]) + "' is in " +
+               ToString(u) + " but '" + std::string(fields_[field_col_[0]]) +
+               "' in " + ToString(units_) +
+               ": expected the three field columns in the same units");
     }
+    units_ = u;
   }
-  sweep_col_ = find(options_.sweep_column);
-  angle_col_ = find(options_.angle_column);
-  if (!options_.time_column.empty()) time_col_ = find(options_.time_column);
+  sweep_col_ = find(options_.sweep_column, false, nullptr);
+  angle_col_ = find(options_.angle_column, false, nullptr);
+  if (!options_.time_column.empty()) {
+    time_col_ = find(options_.time_column, false, nullptr);
+  }
   if (angle_col_ >= 0 && sweep_col_ < 0) {
     Fail(0, "header has column '" + options_.angle_column + "' but no '" +
                 options_.sweep_column +
@@ -298,6 +430,50 @@ void Reader::ParseHeader() {
   int max_col = std::max({field_col_[0], field_col_[1], field_col_[2],
                           sweep_col_, angle_col_, time_col_});
   min_fields_ = static_cast<std::size_t>(max_col) + 1;
+}
+
+void Reader::FailMissingColumn(int j) {
+  const std::string names = options_.field_columns[0] + "," +
+                            options_.field_columns[1] + "," +
+                            options_.field_columns[2];
+  const std::string header = Printable(Trim(line_));
+  const std::size_t line = line_number_;
+  std::string message = "header has no column '" + options_.field_columns[j] +
+                        "': expected a header naming " + names + " (and " +
+                        options_.sweep_column + "," + options_.angle_column +
+                        " for turntable data), found '" + header + "'";
+  const std::string candidates = CandidateColumns(fields_);
+  if (!candidates.empty()) {
+    message += ": try --columns " + candidates;
+  } else if (AllNumbers(fields_)) {
+    message += ": the line holds numbers, not column names; a file without "
+               "a header needs --no-header (the field in columns 1,2,3) or "
+               "--columns with the positions, e.g. --columns 1,2,3";
+  } else {
+    // A preamble: the names further down.
+    const std::size_t last = line + 200;
+    while (line_number_ < last && ReadLine()) {
+      Split(line_, DetectDelimiter(line_), &fields_);
+      bool all = true;
+      for (const std::string& want : options_.field_columns) {
+        bool here = false;
+        FieldUnits u;
+        for (std::string_view f : fields_) {
+          here = here || EqualsIgnoreCase(f, want) || MatchesWithUnits(f, want, &u);
+        }
+        all = all && here;
+      }
+      const std::string further = all ? names : CandidateColumns(fields_);
+      if (!further.empty()) {
+        message += ": line " + std::to_string(line_number_) + " names " +
+                   further + ": a preamble? try --skip-lines " +
+                   std::to_string(line_number_ - 1) +
+                   (all ? "" : " --columns " + further);
+        break;
+      }
+    }
+  }
+  throw InputError(name_, line, 0, message);
 }
 
 void Reader::CheckSteps(const std::vector<Step>& steps) const {
@@ -318,6 +494,8 @@ void Reader::ReadHeader() {
   for (std::size_t i = 0; i < options_.skip_lines; ++i) {
     if (!ReadLine()) break;
   }
+  headerless_ = options_.no_header || options_.field_positions[0] > 0 ||
+                options_.field_positions[1] > 0 || options_.field_positions[2] > 0;
   if (!NextContentLine()) {
     throw InputError(name_, 0, 0,
                      saw_any_byte_
@@ -326,11 +504,35 @@ void Reader::ReadHeader() {
                          : "empty file: expected a header naming the columns "
                            "bx,by,bz (and sweep,angle_deg for turntable data)");
   }
+  delim_ = options_.delimiter != 0 ? options_.delimiter : DetectDelimiter(line_);
+  if (headerless_) {
+    int max_col = 0;
+    for (int j = 0; j < 3; ++j) {
+      const int p = options_.field_positions[j] > 0 ? options_.field_positions[j] : j + 1;
+      field_col_[j] = p - 1;
+      max_col = std::max(max_col, p - 1);
+    }
+    min_fields_ = static_cast<std::size_t>(max_col) + 1;
+    header_line_ = 0;
+    pending_line_ = true;  // the line just read is the first data row
+    return;
+  }
   ParseHeader();
   header_line_ = line_number_;
 }
 
 void Reader::CheckRowWidth() const {
+  if (headerless_) {
+    if (fields_.size() < min_fields_) {
+      Fail(line_.size() + 1,
+           "row has " + std::to_string(fields_.size()) + " field" +
+               (fields_.size() == 1 ? "" : "s") + " (" + DelimiterName(delim_) +
+               " as delimiter), expected at least " +
+               std::to_string(min_fields_) +
+               " for the field columns' positions");
+    }
+    return;
+  }
   if (fields_.size() < min_fields_) {
     Fail(line_.size() + 1,
          "row has " + std::to_string(fields_.size()) + " field" +
@@ -351,7 +553,9 @@ void Reader::CheckRowWidth() const {
 Sample Reader::ParseRow() const {
   Sample s;
   for (int j = 0; j < 3; ++j) {
-    s.b(j) = Number(fields_[field_col_[j]], options_.field_columns[j]);
+    s.b(j) = Number(fields_[field_col_[j]],
+                    headerless_ ? std::to_string(field_col_[j] + 1)
+                                : options_.field_columns[j]);
   }
   if (time_col_ >= 0) {
     s.t_s = Number(fields_[time_col_], options_.time_column);
@@ -410,6 +614,18 @@ Dataset Reader::Read() {
   Dataset data;
   data.source = name_;
   ReadHeader();
+  if (options_.units != FieldUnits::kRaw) {
+    if (units_ != FieldUnits::kRaw && units_ != options_.units) {
+      throw InputError(name_, header_line_, 0,
+                       std::string("the header's column names say ") +
+                           ToString(units_) + " but the units given are " +
+                           ToString(options_.units) +
+                           ": expected one of the two (drop --units, or rename "
+                           "the columns)");
+    }
+    units_ = options_.units;
+  }
+  data.units = units_;
   const bool turntable = angle_col_ >= 0;
   data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
 
@@ -422,12 +638,13 @@ Dataset Reader::Read() {
   in_data_ = true;
   std::size_t rows = 0;
   std::size_t skipped = 0;
-  while (NextContentLine()) {
+  while (pending_line_ || NextContentLine()) {
+    pending_line_ = false;
     if (skipped < options_.skip_rows) {
       ++skipped;
       continue;
     }
-    Split(line_, &fields_);
+    Split(line_, delim_, &fields_);
     CheckRowWidth();
     const Sample s = ParseRow();
     if (time_col_ >= 0) CheckTimeIncreases(s.t_s);
@@ -443,7 +660,7 @@ Dataset Reader::Read() {
   in_data_ = false;
   if (rows == 0) {
     throw InputError(name_, header_line_, 0,
-                     "no data rows after the header");
+                     headerless_ ? "no data rows" : "no data rows after the header");
   }
   if (turntable) {
     data.steps = steps.Finish();

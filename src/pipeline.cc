@@ -279,6 +279,7 @@ bool CalibrationMethodFromString(const std::string& text,
 CalibrateResults Calibrate(const Dataset& data,
                            const CalibrateOptions& options) {
   CalibrateResults r;
+  r.units = data.units;
   r.warnings = data.warnings;
   Choice choice;
   RunClosedForms(data, options.method, &r, &choice);
@@ -286,7 +287,13 @@ CalibrateResults Calibrate(const Dataset& data,
   RunNormFit(data, options, &r, &choice);
   RunKnownAngleFit(data, options, &r, &choice);
   r.calibration = choice.chosen();
-  if (!r.calibration) r.no_calibration_reason = choice.Reason();
+  if (r.calibration) {
+    r.calibration->field_given = options.field_magnitude > 0.0;
+    r.calibration->field_magnitude =
+        r.calibration->field_given ? options.field_magnitude : 1.0;
+  } else {
+    r.no_calibration_reason = choice.Reason();
+  }
   ComputeDiagnostics(data, options, &r);
   CheckFreeRotation(data, &r);
   return r;

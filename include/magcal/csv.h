@@ -1,10 +1,16 @@
 // CSV input and output of turntable and free-rotation data.
 //
+// Fields are separated by commas, semicolons, tabs or runs of spaces: the
+// delimiter is detected from the header line (ReadOptions::delimiter).
 // A header names the columns, in any order:
 //   sweep,angle_deg,bx,by,bz   turntable data (sweep is x, y or z)
 //   bx,by,bz                   free-rotation data
 //   sweep,bx,by,bz             free rotation with sweep labels (hand turns
 //                              about one axis, no angles)
+// A field column may carry its units as a suffix: bx_gauss, bx_mg, bx_ut,
+// bx_nt (any case; Dataset::units). A file without a header is read with
+// ReadOptions::no_header or field_positions: free rotation, the field in
+// columns 1,2,3 or those given.
 // An optional t_s column fills Sample::t_s (its times must increase from
 // row to row); other columns (temp_c, ...) are ignored. Lines starting with '#' and
 // blank lines are skipped; CRLF line ends, a UTF-8 byte-order mark and spaces
@@ -26,8 +32,22 @@ namespace magcal {
 inline constexpr std::size_t kMaxCsvLineBytes = std::size_t{1} << 20;
 
 struct ReadOptions {
-  // Names of the three field columns (to read files such as mx,my,mz).
+  // Names of the three field columns (to read files such as mx,my,mz). A
+  // header column matches a name exactly or with a units suffix
+  // (name_gauss, name_mg, name_ut, name_nt), which sets Dataset::units.
   std::array<std::string, 3> field_columns = {"bx", "by", "bz"};
+  // The field delimiter: 0 detects it from the header line (the most
+  // frequent of ',', ';' and '\t'; runs of spaces where the line has none of
+  // them), or ',', ';', '\t', or ' ' (runs of spaces and tabs).
+  char delimiter = 0;
+  // No header: every content line is data, free rotation, the field in the
+  // columns of field_positions (1-based; 1,2,3 where all are 0). Set
+  // field_positions alone to read a header-less file too.
+  bool no_header = false;
+  std::array<int, 3> field_positions = {0, 0, 0};
+  // The readings' units where the file does not say (kRaw: only a column
+  // suffix sets them); an error where a suffix says otherwise.
+  FieldUnits units = FieldUnits::kRaw;
   std::string sweep_column = "sweep";
   std::string angle_column = "angle_deg";
   // Optional time stamps, s, into Sample::t_s when the column exists
@@ -63,6 +83,11 @@ struct ReadOptions {
 // the step's line. A NUL byte (binary data), a UTF-16 byte-order mark and a
 // line longer than kMaxCsvLineBytes are errors; memory stays bounded by that
 // line length plus the steps (turntable) or the samples (free rotation).
+//
+// Each error that an option fixes names it: a missing column suggests
+// the --columns that match the header (mx,my,mz; MagX,MagY,MagZ), a header
+// of numbers suggests --no-header, and a preamble before the header
+// suggests the --skip-lines that reach it.
 //
 // Reads a file. Throws InputError (file, line, column, what was expected) for
 // a file that cannot be read (with the system's reason: "No such file or

@@ -81,9 +81,17 @@ struct ChosenCalibration {
   // kSineFit, kLiteral, kEllipsoid, kFit or kTurntable (never kAll).
   CalibrationMethod method = CalibrationMethod::kFit;
   std::string reason;
+  // The field magnitude the calibration maps onto: CalibrateOptions::
+  // field_magnitude in the readings' units, or 1 (relative) where none was
+  // given (field_given false).
+  double field_magnitude = 1.0;
+  bool field_given = false;
 };
 
 struct CalibrateResults {
+  // The readings' units (Dataset::units): the calibrated field is in them
+  // where a field magnitude was given.
+  FieldUnits units = FieldUnits::kRaw;
   // The closed forms, on turntable data.
   std::optional<ClosedFormResult> literal;
   std::optional<ClosedFormResult> sine_fit;

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "magcal/direction_cells.h"
+#include "magcal/units.h"
 
 namespace magcal {
 
@@ -72,6 +73,9 @@ struct Dataset {
   DataKind kind = DataKind::kFreeRotation;
   // Where the data came from (file name, or "simulated").
   std::string source;
+  // The units of the readings (a column-name suffix such as bx_ut, the log
+  // format, or kRaw where nothing says).
+  FieldUnits units = FieldUnits::kRaw;
   // Turntable data: steps in the order they were recorded. Consecutive rows
   // with the same sweep and angle form one step.
   std::vector<Step> steps;

@@ -316,6 +316,7 @@ std::string Page(const Dataset& data, const nlohmann::json& result,
     << "</code>, " << ToString(data.kind) << " data, " << data.SampleCount()
     << " samples";
   if (data.kind == DataKind::kTurntable) h << " in " << data.steps.size() << " steps";
+  h << ", readings in " << ToString(data.units);
   h << ".</p>\n";
   std::vector<std::string> failures;
   CollectFailures(result, "", &failures);

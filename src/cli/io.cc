@@ -149,17 +149,73 @@ bool RateFromTimeStamps(const std::vector<Sample>& samples, double* rate_hz,
   return true;
 }
 
+namespace {
+
+// A 1-based column position ("3"), or 0 for any other text.
+int Position(const std::string& text) {
+  if (text.empty() || text.size() > 6) return 0;
+  for (char c : text) {
+    if (c < '0' || c > '9') return 0;
+  }
+  return std::stoi(text);
+}
+
+}  // namespace
+
 ReadOptions InputOptions::Resolve() const {
   ReadOptions r = read;
   if (!columns.empty()) {
-    r.field_columns = ParseColumnNames(columns, "--columns");
+    const std::array<std::string, 3> names = ParseColumnNames(columns, "--columns");
+    const int p[3] = {Position(names[0]), Position(names[1]), Position(names[2])};
+    if (p[0] > 0 && p[1] > 0 && p[2] > 0) {
+      r.field_positions = {p[0], p[1], p[2]};
+    } else if (p[0] > 0 || p[1] > 0 || p[2] > 0 || names[0] == "0" ||
+               names[1] == "0" || names[2] == "0") {
+      throw CLI::ValidationError(
+          "--columns", "expected three column names (mx,my,mz) or three "
+                       "1-based positions (1,2,3), not a mix");
+    } else {
+      r.field_columns = names;
+    }
+  }
+  if (!delimiter.empty()) {
+    if (delimiter == "," || delimiter == "comma") {
+      r.delimiter = ',';
+    } else if (delimiter == ";" || delimiter == "semicolon") {
+      r.delimiter = ';';
+    } else if (delimiter == "tab" || delimiter == "\\t" || delimiter == "\t") {
+      r.delimiter = '\t';
+    } else if (delimiter == "space" || delimiter == "whitespace" ||
+               delimiter == " ") {
+      r.delimiter = ' ';
+    } else {
+      throw CLI::ValidationError(
+          "--delimiter", "'" + delimiter +
+                             "' is not one of comma (,), semicolon (;), tab, "
+                             "space (runs of spaces and tabs)");
+    }
+  }
+  if (!units.empty() && !FieldUnitsFromString(units, &r.units)) {
+    throw CLI::ValidationError(
+        "--units", "'" + units + "' is not one of gauss, mG, uT, nT, raw");
   }
   return r;
 }
 
 void AddInputOptions(CLI::App* cmd, InputOptions* options) {
   cmd->add_option("--columns", options->columns,
-                  "Names of the three field columns (default bx,by,bz)");
+                  "The three field columns: names (default bx,by,bz) or, for "
+                  "a file without a header, 1-based positions (1,2,3)");
+  cmd->add_option("--delimiter", options->delimiter,
+                  "Field delimiter: comma, semicolon, tab or space (runs of "
+                  "spaces); default: detected from the header line");
+  cmd->add_flag("--no-header", options->read.no_header,
+                "The file has no header: every line is data, the field in "
+                "columns 1,2,3 (or the positions of --columns)");
+  cmd->add_option("--units", options->units,
+                  "Units of the readings (gauss, mG, uT, nT, raw) where the "
+                  "column names do not say (bx_ut, ...); shown in the report "
+                  "and used by the firmware export");
   cmd->add_option("--skip-lines", options->read.skip_lines,
                   "Lines to skip before the header (a preamble)");
   cmd->add_option("--skip-rows", options->read.skip_rows,

@@ -72,11 +72,15 @@ void RefuseOverwritingInputs(
     const std::vector<std::pair<std::string, std::string>>& outputs);
 
 // Options shared by the commands that read a CSV file (--columns,
-// --skip-lines, --skip-rows).
+// --delimiter, --no-header, --units, --skip-lines, --skip-rows).
 struct InputOptions {
-  std::string columns;  // "mx,my,mz"
+  std::string columns;    // "mx,my,mz", or positions "1,2,3"
+  std::string delimiter;  // ",", ";", "tab", "space"; empty: detected
+  std::string units;      // "gauss", "mG", "uT", "nT", "raw"; empty: none
   ReadOptions read;
-  // Fills read.field_columns from `columns`; throws CLI::ValidationError.
+  // Fills read.field_columns (or field_positions, for three 1-based
+  // positions), read.delimiter and read.units; throws CLI::ValidationError
+  // naming the option.
   ReadOptions Resolve() const;
 };
 void AddInputOptions(CLI::App* cmd, InputOptions* options);

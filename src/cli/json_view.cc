@@ -298,6 +298,7 @@ nlohmann::json RecordingJson(const RecordingStructure& r) {
 
 nlohmann::json ToJson(const CalibrateResults& r) {
   nlohmann::json j;
+  j["units"] = ToString(r.units);
   if (r.literal) j["closed_form"]["literal"] = ClosedFormJson(*r.literal);
   if (r.sine_fit) j["closed_form"]["sine_fit"] = ClosedFormJson(*r.sine_fit);
   if (r.ellipsoid) j["ellipsoid"] = EllipsoidJson(*r.ellipsoid);
@@ -309,6 +310,10 @@ nlohmann::json ToJson(const CalibrateResults& r) {
     j["calibration"] = CalibrationJson(r.calibration->calibration);
     j["calibration"]["method"] = ToString(r.calibration->method);
     j["calibration"]["reason"] = r.calibration->reason;
+    j["calibration"]["units"] = ToString(r.units);
+    j["calibration"]["field"] = r.calibration->field_given
+                                    ? nlohmann::json(r.calibration->field_magnitude)
+                                    : nlohmann::json(nullptr);
     j["no_calibration_reason"] = nullptr;
   } else {
     j["calibration"] = nullptr;

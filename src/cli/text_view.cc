@@ -274,7 +274,7 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     out << " in " << data.steps.size() << " steps, sweeps";
     for (Sweep k : data.SweepsPresent()) out << " " << ToString(k);
   }
-  out << "\n\n";
+  out << ", readings in " << ToString(data.units) << "\n\n";
   Section(r.literal, ClosedFormReport, out);
   Section(r.sine_fit, ClosedFormReport, out);
   Section(r.ellipsoid, EllipsoidReport, out);
