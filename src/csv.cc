@@ -137,6 +137,8 @@ class Reader {
       : in_(in), name_(name), options_(options) {}
 
   Dataset Read();
+  // Each row to `sink` instead of into the dataset (ForEachCsvRow).
+  void SetSink(const RowSink* sink) { sink_ = sink; }
 
  private:
   // Next line into line_, without its line end; false at the end of the
@@ -201,6 +203,7 @@ class Reader {
   // No header: the first content line, already read, is data.
   bool headerless_ = false;
   bool pending_line_ = false;
+  const RowSink* sink_ = nullptr;
 };
 
 bool Reader::ReadLine() {
@@ -648,7 +651,9 @@ Dataset Reader::Read() {
     CheckRowWidth();
     const Sample s = ParseRow();
     if (time_col_ >= 0) CheckTimeIncreases(s.t_s);
-    if (turntable) {
+    if (sink_ != nullptr) {
+      (*sink_)(s, line_number_);
+    } else if (turntable) {
       steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
       if (options_.keep_samples) data.samples.push_back(s);
     } else {
@@ -662,6 +667,7 @@ Dataset Reader::Read() {
     throw InputError(name_, header_line_, 0,
                      headerless_ ? "no data rows" : "no data rows after the header");
   }
+  if (sink_ != nullptr) return data;
   if (turntable) {
     data.steps = steps.Finish();
     CheckSteps(data.steps);
@@ -703,6 +709,17 @@ void OpenForReading(const std::string& path, std::ifstream* in) {
 Dataset ReadCsv(std::istream& in, const std::string& name,
                 const ReadOptions& options) {
   Reader reader(in, name, options);
+  return reader.Read();
+}
+
+Dataset ForEachCsvRow(const std::string& path, const ReadOptions& options,
+                      const RowSink& sink) {
+  std::ifstream in;
+  OpenForReading(path, &in);
+  static thread_local std::vector<char> buffer(1 << 20);
+  in.rdbuf()->pubsetbuf(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  Reader reader(in, path, options);
+  reader.SetSink(&sink);
   return reader.Read();
 }
 

@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 #include <stdexcept>
+#include <mutex>
 #include <thread>
 
 #include <Eigen/Cholesky>
@@ -542,6 +543,7 @@ FitOptions ReplicateOptions(const FitOptions& options, FitModel model) {
   sub.compute_covariance = false;
   sub.start = FitStart::kGiven;
   sub.num_threads = 1;  // the replicates share the threads instead
+  sub.bootstrap_progress = nullptr;
   // A replicate starts at the estimate, one noise draw away from its own
   // optimum: a few iterations. One that needs more counts as failed.
   sub.max_iterations = std::min(options.max_iterations, options.bootstrap_max_iterations);
@@ -582,13 +584,15 @@ struct BootstrapWorld {
 // points drawn from its own generator, so that the answer does not depend on
 // how the replicates are shared among the threads. A failed replicate is
 // empty; *iterations gets each one's solver iterations.
-std::vector<std::optional<Calibration>> BootstrapFits(const BootstrapWorld& world,
-                                                      int replicates, int num_threads,
-                                                      std::vector<int>* iterations) {
+std::vector<std::optional<Calibration>> BootstrapFits(
+    const BootstrapWorld& world, int replicates, int num_threads,
+    const std::function<void(int, int)>& progress, std::vector<int>* iterations) {
   std::vector<std::optional<Calibration>> fits(static_cast<std::size_t>(replicates));
   iterations->assign(static_cast<std::size_t>(replicates), 0);
   const std::size_t n = world.on_surface.size();
   std::atomic<int> next{0};
+  std::mutex progress_mutex;
+  int done = 0;
   auto worker = [&]() {
     std::vector<Eigen::Vector3d> noisy(n);
     for (int k = next++; k < replicates; k = next++) {
@@ -604,6 +608,10 @@ std::vector<std::optional<Calibration>> BootstrapFits(const BootstrapWorld& worl
         if (f.IsSolutionUsable()) fits[static_cast<std::size_t>(k)] = f.calibration;
       } catch (const std::exception&) {
         // counted as a failed replicate (not expected: the points are finite)
+      }
+      if (progress) {
+        const std::lock_guard<std::mutex> lock(progress_mutex);
+        progress(++done, replicates);
       }
     }
   };
@@ -662,7 +670,8 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const int replicates = options.bias_replicates;  // >= 2 (IsValid)
   std::vector<int> iterations;
   const std::vector<std::optional<Calibration>> fits =
-      BootstrapFits(world, replicates, options.num_threads, &iterations);
+      BootstrapFits(world, replicates, options.num_threads, options.bootstrap_progress,
+                    &iterations);
   for (int it : iterations) r->bias_iterations += it;
 
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();

@@ -24,6 +24,12 @@ FitOptions MakeFitOptions(const CalibrateOptions& options) {
   o.fallback = options.fit_fallback;
   o.step_weighting = options.step_weighting;
   o.binning = options.binning;
+  if (options.progress) {
+    const auto progress = options.progress;
+    o.bootstrap_progress = [progress](int done, int total) {
+      progress("bootstrap", done, total);
+    };
+  }
   // Every core for the bootstrap's refits (and Ceres' blocks with a loss).
   o.num_threads =
       options.num_threads > 0

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <istream>
 #include <ostream>
 #include <string>
@@ -100,6 +101,16 @@ Dataset ReadCsv(const std::string& path, const ReadOptions& options = {});
 // The same from a stream; `name` is used in messages.
 Dataset ReadCsv(std::istream& in, const std::string& name,
                 const ReadOptions& options = {});
+
+// The rows of a file one at a time, in file order, none kept: `sink` gets
+// each row's sample (with its sweep label and angle where the file has
+// them) and 1-based line. The row checks of ReadCsv apply (fields, numbers,
+// time stamps); the turntable checks of whole sweeps do not. Returns the
+// dataset without samples or steps (its source, kind and units). Throws
+// InputError as ReadCsv, and what `sink` throws.
+using RowSink = std::function<void(const Sample&, std::size_t)>;
+Dataset ForEachCsvRow(const std::string& path, const ReadOptions& options,
+                      const RowSink& sink);
 
 // Writes raw samples: "sweep,angle_deg,bx,by,bz" for samples with sweep
 // labels and angles, "bx,by,bz" otherwise, with `digits` significant digits

@@ -72,6 +72,7 @@
 #define MAGCAL_FIT_H_
 
 #include <limits>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -207,6 +208,10 @@ struct FitOptions {
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   int num_threads = 1;  // Ceres' threads; the bootstrap's replicates too
+  // Called as the bootstrap's replicates finish, with (done, total), one
+  // call at a time (from the fitting threads); empty: never. For a
+  // progress display; it must not throw.
+  std::function<void(int, int)> bootstrap_progress;
   // Standard errors from the inverse of the information J^T J at the
   // solution (src/internal/information.h; one more Jacobian evaluation).
   bool compute_covariance = true;

@@ -7,6 +7,7 @@
 #ifndef MAGCAL_PIPELINE_H_
 #define MAGCAL_PIPELINE_H_
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -68,6 +69,9 @@ struct CalibrateOptions {
   bool reverse_angles = false;
   // Threads of the norm fit (its bootstrap refits); 0: every core.
   int num_threads = 0;
+  // Progress of the long parts (the bootstrap's replicates: "bootstrap",
+  // done, total); empty: none. Called one at a time; it must not throw.
+  std::function<void(const std::string&, int, int)> progress;
   // A static record (samples in time order) and its rate: its Allan
   // deviation is computed when it has at least 16 samples and the rate is
   // positive.

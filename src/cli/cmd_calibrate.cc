@@ -9,6 +9,8 @@ struct CalibrateArgs {
   std::string json_path;
   bool quiet = false;
   std::string report_dir;
+  ExportCommandOptions export_options;
+  std::string export_path = "-";
   CalibrateInput input;
 };
 
@@ -18,12 +20,19 @@ void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
   cmd->add_option("--report", args->report_dir,
                   "Also write the report (figures and HTML page) to this "
                   "folder");
+  AddExportOptions(cmd, &args->export_options, "--export", "--export-instance");
+  cmd->add_option("--export-file", args->export_path,
+                  "Where --export writes ('-' = standard output, default; the "
+                  "report then goes to standard error)");
   AddCalibrateInputOptions(cmd, &args->input);
 }
 
 int RunCalibrateCommand(const CalibrateArgs& args) {
-  return CalibrateAndWrite(
-      args.input, {args.json_path, args.report_dir, "--report", !args.quiet});
+  CalibrateOutputs outputs{args.json_path, args.report_dir, "--report", !args.quiet};
+  outputs.export_options = args.export_options;
+  outputs.export_path = args.export_path;
+  outputs.quiet_progress = args.quiet;
+  return CalibrateAndWrite(args.input, outputs);
 }
 
 }  // namespace

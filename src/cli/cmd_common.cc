@@ -3,6 +3,7 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/progress.h"
 #include "magcal/csv.h"
 
 namespace magcal::cli {
@@ -81,21 +82,56 @@ int CalibrateAndWrite(const CalibrateInput& input,
         "--model", "offset_only holds M = I, the readings in the field's units, "
                    "and needs the field they should have: give --field F");
   }
+  const bool exporting = outputs.export_options.given;
+  if (exporting && outputs.export_path == "-" && outputs.json_path == "-") {
+    throw CLI::ValidationError(
+        "--export", "the JSON (--json -) and the export both to standard "
+                    "output: give --export-file PATH");
+  }
   RefuseOverwritingInputs(
       {input.file, input.report.static_file},
       {{"--json", outputs.json_path},
-       {outputs.report_option, outputs.report_dir}});
+       {outputs.report_option, outputs.report_dir},
+       {"--export-file", exporting ? outputs.export_path : std::string()}});
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.binning;
   const Dataset data = ReadCsv(input.file, read);
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
-  const CalibrateOutput out = RunCalibrate(data, options);
+  Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
+  options.progress = [&progress](const std::string& stage, int done, int total) {
+    progress.Update(done, total, stage);
+  };
+  CalibrateOutput out = RunCalibrate(data, options);
+  progress.Finish();
   if (with_report) {
     RunReport(data, out.results, outputs.report_dir, input.report);
   }
-  WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
+  const bool export_to_stdout = exporting && outputs.export_path == "-";
+  if (export_to_stdout && out.results.calibration && outputs.print_report) {
+    // The parameter file takes standard output; the report goes to stderr.
+    WriteResults(outputs.json_path, out.json, true, out.report);
+    std::cerr << out.report;
+  } else {
+    WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
+  }
+  if (exporting) {
+    if (!out.results.calibration) {
+      std::cerr << "export: nothing written: the data determine no calibration\n";
+    } else {
+      const ChosenCalibration& c = *out.results.calibration;
+      ExportInput e;
+      e.calibration = c.calibration;
+      e.units = out.results.units;
+      e.field_magnitude = c.field_magnitude;
+      e.field_given = c.field_given;
+      e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
+      e.method = ToString(c.method);
+      e.source = data.source;
+      WriteExport(e, outputs.export_options, outputs.export_path);
+    }
+  }
   return out.results.calibration ? 0 : kExitNoCalibration;
 }
 

@@ -1,9 +1,11 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
+#include <cmath>
 #include <optional>
 #include <string>
 
 #include "cli/commands.h"
 #include "cli/io.h"
+#include "cli/progress.h"
 #include "magcal/csv.h"
 #include "magcal/simulator.h"
 
@@ -29,6 +31,7 @@ struct SimulateArgs {
   std::vector<double> matrix, scale, offset, noise, k2, k3;
   long long free_count = 0;
   int digits = 17;
+  bool quiet = false;
   SimulatorOptions sim;
 };
 
@@ -138,13 +141,26 @@ class StreamedSamplesCsv {
 int RunSimulate(const SimulateArgs& args) {
   const SimulatorOptions sim = SimulatorFromArgs(args);
   StreamedSamplesCsv out(args.output, args.digits);
-  const SampleSink sink = [&out](const Sample& s) { out.Write(s); };
+  // The rows to come, for the progress line.
+  const double steps_per_sweep =
+      std::floor(sim.sweep_deg / sim.step_deg + 1e-9) + (sim.repeat_end_point ? 1 : 0);
+  const double total =
+      args.free_count > 0
+          ? static_cast<double>(args.free_count)
+          : static_cast<double>(sim.sweeps.size()) * steps_per_sweep * sim.samples_per_step;
+  Progress progress("simulate: rows", ProgressWanted(args.quiet));
+  double rows = 0;
+  const SampleSink sink = [&](const Sample& s) {
+    out.Write(s);
+    if ((static_cast<long long>(++rows) & 0xFFFF) == 0) progress.Update(rows, total);
+  };
   if (args.free_count > 0) {
     SimulateFreeRotationSamples(sim.sensor, sim.field.magnitude,
                                 args.free_count, sim.seed, sink);
   } else {
     SimulateTurntableSamples(sim, sink);
   }
+  progress.Finish();
   out.Commit();
   return 0;
 }
@@ -152,6 +168,7 @@ int RunSimulate(const SimulateArgs& args) {
 void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
       ->required();
+  cmd->add_flag("-q,--quiet", args->quiet, "No progress on standard error");
   AddSensorOptions(cmd, args);
   AddExperimentOptions(cmd, args);
 }

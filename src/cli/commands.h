@@ -17,6 +17,7 @@
 #include "cli/calibrate.h"
 #include "cli/html_report.h"
 #include "cli/io.h"
+#include "magcal/firmware_export.h"
 
 namespace magcal::cli {
 
@@ -29,6 +30,25 @@ Runner AddAllanCommand(CLI::App& app);
 Runner AddCalibrateCommand(CLI::App& app);
 Runner AddSimulateCommand(CLI::App& app);
 Runner AddReportCommand(CLI::App& app);
+Runner AddExportCommand(CLI::App& app);
+Runner AddApplyCommand(CLI::App& app);
+
+// The export options of `export` (--format, required; --instance) and
+// `calibrate` (--export FORMAT; --export-instance): the format and the
+// firmware's sensor slot.
+struct ExportCommandOptions {
+  ExportOptions options;
+  bool given = false;  // the format option was given
+};
+void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
+                      const std::string& format_option,
+                      const std::string& instance_option);
+// Exports `input` to `path` ("-" = standard output) through
+// WriteFileAtomic, the warnings to standard error. The export's
+// std::invalid_argument (units not known, an instance out of range)
+// becomes a CLI::ValidationError (exit status 2) naming --units.
+void WriteExport(const ExportInput& input, const ExportCommandOptions& options,
+                 const std::string& path);
 
 // Registers the subcommand `name` whose command line fills an Args
 // (`add_options` registers the options) and returns the runner that calls
@@ -63,6 +83,12 @@ struct CalibrateOutputs {
   std::string report_dir;
   std::string report_option;  // "--report", "--output"
   bool print_report = false;
+  // calibrate --export FORMAT [--export-file PATH]: the calibration in a
+  // firmware's form too (none without a calibration).
+  ExportCommandOptions export_options;
+  std::string export_path = "-";
+  // --quiet: no progress line on standard error either.
+  bool quiet_progress = false;
 };
 
 // Refuses outputs that name an input (RefuseOverwritingInputs), reads the

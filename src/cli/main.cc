@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
       magcal::cli::AddSimulateCommand(app),
       magcal::cli::AddReportCommand(app),
       magcal::cli::AddAllanCommand(app),
+      magcal::cli::AddExportCommand(app),
+      magcal::cli::AddApplyCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });

@@ -1,0 +1,104 @@
+// A calibration in the form its consumer applies: PX4 and ArduPilot
+// parameters, MATLAB magcal's A and b, a C header, a JSON file.
+//
+// magcal's calibration is B = M (b - o) (magcal/calibration.h) with M in
+// the gauge the fit chose, b in the readings' units and B in the field's.
+// Each consumer applies its own formula, in its own units:
+//
+//   PX4 (src/lib/sensor_calibration/Magnetometer.hpp, Correct()):
+//       B = S (raw - offset), raw and B in gauss, S symmetric:
+//       CAL_MAGn_{X,Y,Z}SCALE = diag S, CAL_MAGn_{X,Y,Z}ODIAG = S(0,1),
+//       S(0,2), S(1,2) (Magnetometer::set_offdiagonal), CAL_MAGn_{X,Y,Z}OFF
+//       = offset; written as a QGroundControl parameter file.
+//   ArduPilot (AP_Compass_Backend::correct_field):
+//       mag += offsets; mag *= COMPASS_SCALE (where set); mag = D mag with
+//       D symmetric: COMPASS_DIA_{X,Y,Z} its diagonal, COMPASS_ODI_{X,Y,Z}
+//       = D(0,1), D(0,2), D(1,2); so B = D (raw + OFS), raw and B in
+//       milligauss, OFS = -o; written as a .parm file (NAME,VALUE).
+//   MATLAB magcal: C = (D - b) A, rows of readings, so A = M^T, b = o^T.
+//   C header: static const float arrays, B = M (b - o).
+//   JSON: the matrix and offset as numbers, B = M (b - o).
+//
+// A norm-only calibration determines M up to a rotation (docs/MATH.md
+// section 4); it is written in the symmetric gauge these consumers assume
+// (M = Q P, P symmetric: ToGauge), which rotates the calibrated field by
+// Q^T and leaves its magnitude. A known-angle calibration's M holds the
+// fixture rotation, which is physical: MATLAB, the C header and the JSON
+// keep M as it is, and the PX4 and ArduPilot forms, symmetric by
+// construction, drop it and say how large it was. Where no field magnitude
+// was given (the calibration maps onto |B| = 1), the matrix is scaled to
+// det = 1, so that the calibrated field keeps the sensor's mean scale in
+// the readings' units (PX4 and ArduPilot expect the field in gauss and
+// milligauss, not relative).
+#ifndef MAGCAL_FIRMWARE_EXPORT_H_
+#define MAGCAL_FIRMWARE_EXPORT_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "magcal/calibration.h"
+#include "magcal/units.h"
+
+namespace magcal {
+
+enum class ExportFormat { kPx4, kArduPilot, kMatlab, kC, kJson };
+// "px4", "ardupilot", "matlab", "c", "json".
+const char* ToString(ExportFormat format);
+// False (and *format untouched) for any other text.
+bool ExportFormatFromString(const std::string& text, ExportFormat* format);
+
+// The calibration to export and what it maps onto.
+struct ExportInput {
+  Calibration calibration;  // B = M (b - o), b in `units`
+  FieldUnits units = FieldUnits::kRaw;  // the readings' units
+  // The field magnitude M maps onto, in `units`, where it was given; with
+  // field_given false, |B| = 1 (relative).
+  double field_magnitude = 1.0;
+  bool field_given = false;
+  // M holds a rotation to the fixture (the known-angle fit): kept where the
+  // format can, reported where it cannot.
+  bool keeps_rotation = false;
+  // For the file's comments: the estimator and the data.
+  std::string method;
+  std::string source;
+};
+
+struct ExportOptions {
+  ExportFormat format = ExportFormat::kJson;
+  // The consumer's sensor slot: PX4 CAL_MAG<instance>_*, ArduPilot
+  // COMPASS_*_X (0), COMPASS_*2_X (1), COMPASS_*3_X (2).
+  int instance = 0;
+};
+
+struct ExportResult {
+  std::string text;  // the file
+  // The calibration the file encodes, in the consumer's units and gauge:
+  // B_file = matrix (b_file - offset) with b_file = units_factor * b. Its
+  // field is dropped_rotation^T times that of the input's M (scaled by
+  // `scale` where no field was given): Apply(b) = dropped_rotation
+  // B_file / (units_factor scale).
+  Calibration calibration;
+  double units_factor = 1.0;  // consumer units per input unit
+  double scale = 1.0;         // det normalisation (1 with a field given)
+  Eigen::Matrix3d dropped_rotation = Eigen::Matrix3d::Identity();
+  double dropped_rotation_deg = 0.0;  // its angle
+  // Where the values lie outside what the consumer accepts (PX4: a scale
+  // that is not positive, offsets beyond 1.3 gauss; ArduPilot: the
+  // calibrator's limits), and what the form loses: one sentence each.
+  std::vector<std::string> warnings;
+  bool within_limits = true;
+};
+
+// The file for `options.format`. Throws std::invalid_argument where the
+// format needs units the input does not have (PX4 and ArduPilot need the
+// readings in gauss, milligauss, uT or nT: kRaw is refused, naming --units),
+// for an instance outside 0-3 (PX4) or 0-2 (ArduPilot), and for a matrix
+// that is not finite with a positive determinant.
+ExportResult ExportCalibration(const ExportInput& input,
+                               const ExportOptions& options);
+
+}  // namespace magcal
+
+#endif  // MAGCAL_FIRMWARE_EXPORT_H_

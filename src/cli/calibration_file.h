@@ -1,0 +1,34 @@
+// A calibration read back from the JSON that `magcal calibrate --json`
+// writes (its "calibration" object) or that `magcal export --format json`
+// writes (format "magcal-calibration"), for `export` and `apply`.
+#ifndef MAGCAL_CLI_CALIBRATION_FILE_H_
+#define MAGCAL_CLI_CALIBRATION_FILE_H_
+
+#include <string>
+
+#include "magcal/calibration.h"
+#include "magcal/firmware_export.h"
+#include "magcal/units.h"
+
+namespace magcal::cli {
+
+struct CalibrationFile {
+  Calibration calibration;
+  FieldUnits units = FieldUnits::kRaw;
+  double field_magnitude = 1.0;
+  bool field_given = false;
+  std::string method;  // "fit", "turntable", ... ("" when the file has none)
+  std::string source;  // the data it came from, where the file says
+  // The ExportInput of this calibration (keeps_rotation for "turntable").
+  ExportInput ToExportInput() const;
+};
+
+// Reads `path`. Throws InputError naming the file (and the byte offset of
+// a JSON syntax error, or the key) for a file that is not such JSON, whose
+// matrix or offset are missing or not 3x3 / 3 finite numbers, or that holds
+// no calibration: then the message quotes the file's no_calibration_reason.
+CalibrationFile ReadCalibrationFile(const std::string& path);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_CALIBRATION_FILE_H_

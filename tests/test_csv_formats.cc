@@ -1,0 +1,170 @@
+// The CSV world beyond commas: delimiters detected or given, files without
+// a header, units from the column names, and errors that name the option
+// that fixes them.
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "magcal/csv.h"
+#include "magcal/error.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using ::testing::HasSubstr;
+
+Dataset Read(const std::string& text, const ReadOptions& options = {}) {
+  std::istringstream in(text);
+  return ReadCsv(in, "test.csv", options);
+}
+
+std::string ErrorOf(const std::string& text, const ReadOptions& options = {}) {
+  try {
+    Read(text, options);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no error for\n" << text;
+  return "";
+}
+
+// The same three rows with every delimiter.
+const char* const kRows[3][3] = {{"12.5", "-3.25", "40.125"},
+                                 {"-7.0625", "18.5", "31.75"},
+                                 {"0.375", "-22.5", "-29.875"}};
+
+std::string Table(const std::string& sep, bool header = true) {
+  std::string t = header ? "bx" + sep + "by" + sep + "bz\n" : "";
+  for (const auto& row : kRows) t += std::string(row[0]) + sep + row[1] + sep + row[2] + "\n";
+  return t;
+}
+
+void ExpectRows(const Dataset& d) {
+  ASSERT_EQ(d.samples.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(d.samples[i].b(j), std::stod(kRows[i][j]));
+  }
+}
+
+TEST(CsvFormats, DelimiterIsDetectedFromTheHeader) {
+  for (const std::string sep : {",", ";", "\t", " ", "   ", " \t "}) {
+    SCOPED_TRACE("delimiter '" + sep + "'");
+    ExpectRows(Read(Table(sep)));
+  }
+}
+
+TEST(CsvFormats, GivenDelimiterIsUsed) {
+  ReadOptions o;
+  o.delimiter = ';';
+  ExpectRows(Read(Table(";"), o));
+  // Forced to commas, a semicolon file has one column: the header names
+  // none of bx, by, bz.
+  o.delimiter = ',';
+  EXPECT_THAT(ErrorOf(Table(";"), o), HasSubstr("no column 'bx'"));
+}
+
+TEST(CsvFormats, DecimalCommaIsNamedInTheError) {
+  EXPECT_THAT(ErrorOf("bx;by;bz\n1,5;2,5;3,5\n"), HasSubstr("decimal comma"));
+}
+
+TEST(CsvFormats, HeaderlessFileWithNoHeaderReadsColumnsOneToThree) {
+  ReadOptions o;
+  o.no_header = true;
+  for (const std::string sep : {",", ";", "\t", " "}) {
+    SCOPED_TRACE("delimiter '" + sep + "'");
+    ExpectRows(Read(Table(sep, false), o));
+  }
+}
+
+TEST(CsvFormats, HeaderlessFileWithPositionsReadsThoseColumns) {
+  // "t x y z" as imu_tk's Xsens record: the field in columns 2, 3, 4.
+  std::string text;
+  for (int i = 0; i < 3; ++i) {
+    text += std::to_string(0.01 * i) + " " + kRows[i][0] + " " + kRows[i][1] + " " +
+            kRows[i][2] + "\n";
+  }
+  ReadOptions o;
+  o.field_positions = {2, 3, 4};
+  ExpectRows(Read(text, o));
+  o.field_positions = {2, 3, 5};
+  EXPECT_THAT(ErrorOf(text, o), HasSubstr("expected at least 5"));
+}
+
+TEST(CsvFormats, NumericFirstLineSuggestsNoHeader) {
+  EXPECT_THAT(ErrorOf(Table(",", false)), HasSubstr("--no-header"));
+}
+
+TEST(CsvFormats, UnitsSuffixSetsTheUnits) {
+  const Dataset ut = Read("t_s,bx_ut,by_ut,bz_ut\n0,1,2,3\n0.5,4,5,6\n");
+  EXPECT_EQ(ut.units, FieldUnits::kMicrotesla);
+  EXPECT_EQ(ut.samples[1].b(2), 6.0);
+  EXPECT_EQ(ut.samples[1].t_s, 0.5);
+  EXPECT_EQ(Read("bx_Gauss,by_Gauss,bz_Gauss\n0.1,0.2,0.3\n").units, FieldUnits::kGauss);
+  EXPECT_EQ(Read("bx_mG,by_mG,bz_mG\n1,2,3\n").units, FieldUnits::kMilligauss);
+  EXPECT_EQ(Read("bx_nt;by_nt;bz_nt\n1;2;3\n").units, FieldUnits::kNanotesla);
+  EXPECT_EQ(Read(Table(",")).units, FieldUnits::kRaw);
+  ReadOptions mx;
+  mx.field_columns = {"mx", "my", "mz"};
+  EXPECT_EQ(Read("mx_ut,my_ut,mz_ut\n1,2,3\n", mx).units, FieldUnits::kMicrotesla);
+}
+
+TEST(CsvFormats, UnitsThatDisagreeAreAnError) {
+  EXPECT_THAT(ErrorOf("bx_ut,by_ut,bz_nt\n1,2,3\n"), HasSubstr("same units"));
+  ReadOptions o;
+  o.units = FieldUnits::kGauss;
+  EXPECT_EQ(Read(Table(","), o).units, FieldUnits::kGauss);
+  EXPECT_THAT(ErrorOf("bx_ut,by_ut,bz_ut\n1,2,3\n", o), HasSubstr("the units given are gauss"));
+}
+
+TEST(CsvFormats, MissingColumnSuggestsTheColumnsOfTheHeader) {
+  EXPECT_THAT(ErrorOf("t,mx,my,mz\n0,1,2,3\n"), HasSubstr("try --columns mx,my,mz"));
+  EXPECT_THAT(ErrorOf("TimeUS,MagX,MagY,MagZ\n0,1,2,3\n"),
+              HasSubstr("try --columns MagX,MagY,MagZ"));
+  // The magnetometer before the accelerometer, units suffix and all.
+  EXPECT_THAT(ErrorOf("ax,ay,az,mag_x_ut,mag_y_ut,mag_z_ut\n0,0,1,1,2,3\n"),
+              HasSubstr("try --columns mag_x_ut,mag_y_ut,mag_z_ut"));
+}
+
+TEST(CsvFormats, PreambleSuggestsSkipLines) {
+  const std::string text = "Fs,50.00\nDevice,HMC5883L\nbx,by,bz\n1,2,3\n";
+  EXPECT_THAT(ErrorOf(text), HasSubstr("try --skip-lines 2"));
+  ReadOptions o;
+  o.skip_lines = 2;
+  EXPECT_EQ(Read(text, o).samples.size(), 1u);
+}
+
+TEST(CsvFormats, RowsOneAtATimeAreTheRowsOfReadCsv) {
+  const auto dir = testing::ScratchDir();
+  const auto path = dir / "turntable.csv";
+  testing::WriteText(path,
+                     "sweep;angle_deg;t_s;bx_ut;by_ut;bz_ut\n"
+                     "x;0;0.0;1.5;2.5;3.5\nx;0;0.1;1.25;2.75;3.25\nx;1;0.2;4;5;6\n"
+                     "x;2;0.3;7;8;9\n");
+  std::vector<Sample> rows;
+  std::vector<std::size_t> lines;
+  const Dataset head = ForEachCsvRow(path.string(), {}, [&](const Sample& s, std::size_t line) {
+    rows.push_back(s);
+    lines.push_back(line);
+  });
+  EXPECT_EQ(head.kind, DataKind::kTurntable);
+  EXPECT_EQ(head.units, FieldUnits::kMicrotesla);
+  EXPECT_TRUE(head.steps.empty());
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(lines, (std::vector<std::size_t>{2, 3, 4, 5}));
+  EXPECT_EQ(rows[1].b, Eigen::Vector3d(1.25, 2.75, 3.25));
+  EXPECT_EQ(rows[1].sweep, Sweep::kX);
+  EXPECT_EQ(rows[3].angle_deg, 2.0);
+  EXPECT_EQ(rows[3].t_s, 0.3);
+  ReadOptions keep;
+  keep.keep_samples = true;
+  const Dataset all = ReadCsv(path.string(), keep);
+  ASSERT_EQ(all.samples.size(), rows.size());
+  for (std::size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(all.samples[i].b, rows[i].b);
+}
+
+}  // namespace
+}  // namespace magcal
