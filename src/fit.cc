@@ -1144,15 +1144,19 @@ std::string ModelReason(const ModelFit& f) {
 }
 
 // Whether the fit of `data` is to step means (else to raw samples); throws
-// std::invalid_argument for options that the data cannot serve.
+// std::invalid_argument for options that the data cannot serve. Free
+// rotation with steps is a hand-held static test (magcal/static_detect.h:
+// StaticDataset): its steps (sweep kNone, no angle) are the held positions,
+// fitted as turntable step means are, with their standard errors.
 bool UsesSteps(const Dataset& data, const FitOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("FitOptions: " + why);
   const bool turntable = data.kind == DataKind::kTurntable;
+  const bool has_steps = turntable || !data.steps.empty();
   const bool use_steps =
-      turntable && (options.points == FitPoints::kAuto ||
+      has_steps && (options.points == FitPoints::kAuto ||
                     options.points == FitPoints::kSteps);
-  if (!turntable && options.points == FitPoints::kSteps) {
+  if (!has_steps && options.points == FitPoints::kSteps) {
     throw std::invalid_argument("FitCalibration: free-rotation data have no steps");
   }
   if (turntable && !use_steps && data.samples.empty()) {

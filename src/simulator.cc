@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "magcal/turntable_model.h"
 #include "magcal/units.h"
 
@@ -136,6 +138,72 @@ Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
   data.samples.reserve(static_cast<std::size_t>(std::max(count, 0)));
   SimulateFreeRotationSamples(sensor, field_magnitude, count, seed,
                               [&](const Sample& s) { data.samples.push_back(s); });
+  return data;
+}
+
+
+namespace {
+
+// A rotation drawn uniformly on SO(3): a normalized 4-D Gaussian vector is
+// uniform on the unit quaternions' sphere, which covers SO(3) twice evenly.
+Eigen::Quaterniond RandomRotation(std::mt19937_64& rng,
+                                  std::normal_distribution<double>& normal) {
+  Eigen::Vector4d v;
+  do {
+    v = Eigen::Vector4d(normal(rng), normal(rng), normal(rng), normal(rng));
+  } while (v.norm() < 1e-12);
+  v.normalize();
+  return Eigen::Quaterniond(v(0), v(1), v(2), v(3));
+}
+
+}  // namespace
+
+Dataset SimulateHandHeld(const HandHeldOptions& options,
+                         std::vector<HandHeldPosition>* positions) {
+  if (options.positions < 1 || options.samples_per_position < 1 ||
+      options.transition_samples < 0 || !(options.rate_hz > 0.0)) {
+    throw std::invalid_argument(
+        "SimulateHandHeld: positions and samples_per_position must be at least 1, "
+        "transition_samples not negative and rate_hz positive");
+  }
+  std::mt19937_64 rng(options.seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  // The field in the room; the orientation q maps sensor axes to room axes,
+  // so that the sensor sees q^-1 f.
+  const Eigen::Vector3d room_field(0.0, 0.0, options.field_magnitude);
+  std::vector<Eigen::Quaterniond> q;
+  for (int k = 0; k < options.positions; ++k) q.push_back(RandomRotation(rng, normal));
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = "simulated hand-held";
+  if (positions != nullptr) positions->clear();
+  auto add = [&](const Eigen::Quaterniond& r) {
+    Sample s;
+    s.b = AddNoise(options.sensor, options.sensor.Reading(r.conjugate() * room_field), rng,
+                   normal);
+    s.t_s = static_cast<double>(data.samples.size()) / options.rate_hz;
+    data.samples.push_back(s);
+  };
+  for (int k = 0; k < options.positions; ++k) {
+    if (k > 0) {
+      // The move from q[k - 1] to q[k]: samples strictly between the two
+      // rests, u = i / (T + 1) for i = 1 .. T, at the smooth-step fraction.
+      const int t = options.transition_samples;
+      for (int i = 1; i <= t; ++i) {
+        const double u = static_cast<double>(i) / (t + 1);
+        add(q[k - 1].slerp(u * u * (3.0 - 2.0 * u), q[k]));
+      }
+    }
+    const int held = k == 0 ? std::max(options.samples_per_position, options.initial_samples)
+                            : options.samples_per_position;
+    HandHeldPosition p;
+    p.begin = static_cast<int>(data.samples.size());
+    p.field = q[k].conjugate() * room_field;
+    p.reading = options.sensor.Reading(p.field);
+    for (int i = 0; i < held; ++i) add(q[k]);
+    p.end = static_cast<int>(data.samples.size());
+    if (positions != nullptr) positions->push_back(p);
+  }
   return data;
 }
 

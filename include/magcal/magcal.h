@@ -15,6 +15,7 @@
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sphere_coverage.h"
+#include "magcal/static_detect.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -93,6 +94,45 @@ void SimulateFreeRotationSamples(const SensorModel& sensor,
 // samples of SimulateFreeRotationSamples.
 Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
                              int count, std::uint64_t seed);
+
+
+// A hand-held multi-position static test: the paper's positions without a
+// turntable. `positions` orientations drawn uniformly on SO(3) from `seed`
+// (normalized 4-D Gaussian quaternions), each held still for
+// samples_per_position samples (the first for initial_samples where that is
+// larger: the still period a static detector takes its quiet level from),
+// consecutive ones joined by transition_samples samples of rotation along
+// the shortest arc (slerp) with the smooth-step profile 3u^2 - 2u^3, so that
+// the motion starts and stops at rest. Every sample, held or moving, gets
+// the sensor model's noise; t_s = i / rate_hz.
+struct HandHeldOptions {
+  SensorModel sensor;
+  double field_magnitude = 48.5;   // field units
+  int positions = 24;
+  int samples_per_position = 200;
+  int initial_samples = 0;
+  int transition_samples = 100;
+  double rate_hz = 100.0;
+  std::uint64_t seed = 1;
+};
+
+// One held orientation: samples [begin, end) of the recording are still in
+// it, where the sensor reads `reading` (noise-free) of the field `field`
+// (sensor axes).
+struct HandHeldPosition {
+  int begin = 0;
+  int end = 0;
+  Eigen::Vector3d field = Eigen::Vector3d::Zero();
+  Eigen::Vector3d reading = Eigen::Vector3d::Zero();
+};
+
+// The hand-held recording as free-rotation samples (no sweep or angle, t_s
+// filled); *positions (when not null) receives the truth of each held
+// orientation. Throws std::invalid_argument for positions below 1,
+// samples_per_position below 1, transition_samples below 0 or a rate that
+// is not positive.
+Dataset SimulateHandHeld(const HandHeldOptions& options,
+                         std::vector<HandHeldPosition>* positions = nullptr);
 
 }  // namespace magcal
 

@@ -1,9 +1,13 @@
 // What `calibrate` and `report` share: input, static record and report.
 #include <iostream>
+#include <stdexcept>
+#include <string>
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/json_view.h"
 #include "magcal/csv.h"
+#include "magcal/static_detect.h"
 
 namespace magcal::cli {
 namespace {
@@ -38,6 +42,31 @@ ReadOptions StaticReadOptions(const CalibrateInput& input,
   return r;
 }
 
+// --static-detect: the static intervals of the recording `data`
+// (DetectStaticIntervals, default options), their summary on standard
+// error, and the dataset of their means to calibrate. Needs every sample in
+// order: free rotation, not decimated.
+Dataset DetectPositions(const Dataset& data, StaticDetection* detection) {
+  if (data.kind == DataKind::kTurntable) {
+    throw CLI::ValidationError(
+        "--static-detect", data.source + " is turntable data (sweep and angle columns): its "
+                                         "steps are its positions already");
+  }
+  if (data.samples.size() != data.SampleCount()) {
+    throw CLI::ValidationError(
+        "--static-detect", "needs every sample of " + data.source + " in order, and the file (" +
+                               std::to_string(data.SampleCount()) +
+                               " rows) was read binned: give --bin off");
+  }
+  try {
+    *detection = DetectStaticIntervals(data.samples, nullptr);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--static-detect", data.source + ": " + e.what());
+  }
+  std::cerr << "static-detect: " << data.source << ": " << detection->summary << "\n";
+  return StaticDataset(data, *detection);
+}
+
 }  // namespace
 
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
@@ -45,6 +74,11 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
   AddInputOptions(cmd, &input->input_options);
   AddReportOptions(cmd, input);
   AddCalibrateOptions(cmd, &input->options);
+  cmd->add_flag("--static-detect", input->static_detect,
+                "A hand-held static test: find the recording's static intervals "
+                "(moving variance against the record's quiet level) and calibrate "
+                "their means, weighted by their standard errors; the intervals "
+                "found go to standard error and the JSON (static_detect)");
 }
 
 void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
@@ -91,9 +125,13 @@ int CalibrateAndWrite(const CalibrateInput& input,
   const Dataset data = ReadCsv(input.file, read);
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
-  const CalibrateOutput out = RunCalibrate(data, options);
+  StaticDetection detection;
+  const Dataset positions = input.static_detect ? DetectPositions(data, &detection) : Dataset();
+  const Dataset& calibrated = input.static_detect ? positions : data;
+  CalibrateOutput out = RunCalibrate(calibrated, options);
+  if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
   if (with_report) {
-    RunReport(data, out.results, outputs.report_dir, input.report);
+    RunReport(calibrated, out.results, outputs.report_dir, input.report);
   }
   WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
   return out.results.calibration ? 0 : kExitNoCalibration;

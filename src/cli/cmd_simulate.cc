@@ -1,4 +1,5 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
+#include <cstdio>
 #include <optional>
 #include <string>
 
@@ -30,6 +31,7 @@ struct SimulateArgs {
   long long free_count = 0;
   int digits = 17;
   SimulatorOptions sim;
+  HandHeldOptions hand_held;  // positions 0: not asked for
 };
 
 // The sensor model of eq 1 with its nonlinearity and noise: W, o, k2, k3.
@@ -74,6 +76,23 @@ void AddExperimentOptions(CLI::App* cmd, SimulateArgs* args) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--free", args->free_count,
                   "Simulate free rotation with this many samples instead")
+      ->check(CLI::PositiveNumber);
+  args->hand_held.positions = 0;
+  cmd->add_option("--hand-held", args->hand_held.positions,
+                  "Simulate a hand-held static test with this many random "
+                  "orientations instead (t_s,bx,by,bz; for calibrate "
+                  "--static-detect)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--hold", args->hand_held.samples_per_position,
+                  "Hand-held: samples held still in each orientation")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--move", args->hand_held.transition_samples,
+                  "Hand-held: samples of each smooth move between orientations")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--rate", args->hand_held.rate_hz, "Hand-held: sample rate, Hz")
+      ->capture_default_str()
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", args->sim.seed, "Random seed")->capture_default_str();
   cmd->add_option("--digits", args->digits,
@@ -137,6 +156,26 @@ class StreamedSamplesCsv {
 // does not grow with the number of samples).
 int RunSimulate(const SimulateArgs& args) {
   const SimulatorOptions sim = SimulatorFromArgs(args);
+  if (args.hand_held.positions > 0) {
+    // The hand-held recording is in memory (positions x (hold + move)
+    // samples) and written with its time stamps.
+    HandHeldOptions h = args.hand_held;
+    h.sensor = sim.sensor;
+    h.field_magnitude = sim.field.magnitude;
+    h.seed = sim.seed;
+    const Dataset data = SimulateHandHeld(h);
+    AtomicFileWriter file(args.output);
+    file.stream() << "t_s,bx,by,bz\n";
+    char buf[256];
+    for (const Sample& s : data.samples) {
+      std::snprintf(buf, sizeof buf, "%.17g,%.*g,%.*g,%.*g\n", s.t_s, args.digits, s.b(0),
+                    args.digits, s.b(1), args.digits, s.b(2));
+      file.stream() << buf;
+    }
+    file.ThrowIfFailed();
+    file.Commit();
+    return 0;
+  }
   StreamedSamplesCsv out(args.output, args.digits);
   const SampleSink sink = [&out](const Sample& s) { out.Write(s); };
   if (args.free_count > 0) {

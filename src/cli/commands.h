@@ -50,6 +50,9 @@ struct CalibrateInput {
   InputOptions input_options;
   ReportCommandOptions report;
   std::string static_columns;  // --static-columns: "mx,my,mz"
+  // --static-detect: a hand-held static test; the recording's static
+  // intervals (magcal/static_detect.h) are calibrated, not its samples.
+  bool static_detect = false;
   CalibrateOptions options;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.

@@ -296,6 +296,32 @@ nlohmann::json RecordingJson(const RecordingStructure& r) {
           {"message", r.mixed ? nlohmann::json(r.message) : nlohmann::json(nullptr)}};
 }
 
+nlohmann::json StaticDetectJson(const StaticDetection& d) {
+  nlohmann::json samples = nlohmann::json::array();
+  nlohmann::json durations = nlohmann::json::array();
+  nlohmann::json begins = nlohmann::json::array();
+  for (const StaticInterval& i : d.intervals) {
+    samples.push_back(i.count);
+    durations.push_back(Number(i.duration_s));
+    begins.push_back(i.begin);
+  }
+  nlohmann::json dropped = nlohmann::json::array();
+  for (const DroppedInterval& i : d.dropped) {
+    dropped.push_back({{"begin", i.begin}, {"end", i.end}, {"reason", i.reason}});
+  }
+  return {{"intervals", d.intervals.size()},
+          {"samples", samples},
+          {"duration_s", durations},
+          {"begin", begins},
+          {"dropped_short", d.dropped_short},
+          {"dropped", dropped},
+          {"moving_samples", d.moving_samples},
+          {"transitions", d.transitions},
+          {"quiet_level", Number(d.quiet_level)},
+          {"threshold", Number(d.threshold)},
+          {"summary", d.summary}};
+}
+
 nlohmann::json ToJson(const CalibrateResults& r) {
   nlohmann::json j;
   if (r.literal) j["closed_form"]["literal"] = ClosedFormJson(*r.literal);

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "magcal/pipeline.h"
+#include "magcal/static_detect.h"
 
 namespace magcal::cli {
 
@@ -87,6 +88,13 @@ nlohmann::json NonlinearityJson(const NonlinearityResult& r);
 //                           within-step scatter (null without steps)
 //   noise.degrees_of_freedom, noise.steps_used
 nlohmann::json NoiseJson(const NoiseEstimate& e);
+
+// "static_detect" (--static-detect): intervals (how many), samples
+// [n] and duration_s [n] (null without time stamps) of each interval, begin
+// [n] (0-based sample index of each), dropped_short, dropped [{begin, end,
+// reason}], moving_samples, transitions, quiet_level, threshold (window
+// variance summed over the channels, squared raw units), summary.
+nlohmann::json StaticDetectJson(const StaticDetection& d);
 
 }  // namespace magcal::cli
 
