@@ -189,6 +189,30 @@ TEST(StaticDetectTest, CalibrateRunsTheNormFitOnly) {
   }
 }
 
+// Runs shorter than the minimum are dropped and reported: with
+// min_samples 250 only the 600-sample initial rest is kept of the
+// noise-free recording, and the 35 positions of 180 samples are dropped.
+TEST(StaticDetectTest, ReportsShortRunsAsDropped) {
+  const HandHeldOptions o = TestRecording(0.0);
+  std::vector<HandHeldPosition> truth;
+  const Dataset rec = SimulateHandHeld(o, &truth);
+  StaticDetectOptions options;
+  options.min_samples = 250;
+  const StaticDetection d = DetectStaticIntervals(rec.samples, nullptr, options);
+  ASSERT_EQ(d.intervals.size(), 1u) << d.summary;
+  EXPECT_EQ(d.intervals[0].count, o.initial_samples);
+  EXPECT_EQ(d.dropped_short, o.positions - 1);
+  ASSERT_EQ(d.dropped.size(), truth.size() - 1);
+  for (std::size_t k = 1; k < truth.size(); ++k) {
+    EXPECT_EQ(d.dropped[k - 1].begin, truth[k].begin);
+    EXPECT_EQ(d.dropped[k - 1].end, truth[k].end);
+    EXPECT_EQ(d.dropped[k - 1].reason, "too short");
+  }
+  EXPECT_EQ(d.moving_samples, static_cast<int>(rec.samples.size()) - o.initial_samples);
+  EXPECT_NE(d.summary.find("35 still run(s) dropped as too short"), std::string::npos)
+      << d.summary;
+}
+
 TEST(StaticDetectTest, RejectsBadInput) {
   std::vector<Sample> few(10);
   EXPECT_THROW(DetectStaticIntervals(few, nullptr), std::invalid_argument);
