@@ -1691,7 +1691,8 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
     return r;
   }
   const bool use_steps = UsesSteps(data, options);
-  if (UsesCells(data, options)) return FitCells(data, options);
+  // Free rotation with steps (static positions) fits the steps, never cells.
+  if (!use_steps && UsesCells(data, options)) return FitCells(data, options);
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> sigma;
   const std::string weighting =

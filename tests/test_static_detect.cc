@@ -179,6 +179,16 @@ TEST(StaticDetectTest, CalibrateRunsTheNormFitOnly) {
   EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
   ASSERT_TRUE(r.fit.has_value());
   EXPECT_EQ(r.fit->points, o.positions);
+  EXPECT_TRUE(r.fit->weighted);
+  // Direction cells are for samples: the positions are fitted as steps
+  // whatever the binning asks.
+  c.binning = Binning::kOn;
+  c.method = CalibrationMethod::kFit;
+  const CalibrateResults binned = Calibrate(positions, c);
+  ASSERT_TRUE(binned.fit.has_value());
+  EXPECT_TRUE(binned.fit->IsSolutionUsable()) << binned.fit->summary.message;
+  EXPECT_FALSE(binned.fit->binned);
+  EXPECT_EQ(binned.fit->points, o.positions);
   // The pooled within-interval noise is the sensor's, within 5 of its
   // standard errors sigma / sqrt(2 dof).
   ASSERT_TRUE(r.noise.valid());
