@@ -334,8 +334,9 @@ bool ReadImuTkCalib(const std::string& path, Eigen::Matrix3d* t, Eigen::Matrix3d
 // white, so its sample standard deviation / sqrt(n) understates the mean's
 // error), and the fit's standard errors, computed from the step weights, do
 // not include that; scaled by sqrt(reduced chi-square) (Birge's ratio) they
-// do. imu_tk fits the same model to the same poses (100 samples of each,
-// unit weights): the two agree within 4 of those scaled standard errors.
+// do. imu_tk fits the same model to the same poses (a fixed number of
+// samples from each, unit weights): the two agree within 4 of those scaled
+// standard errors.
 TEST(StaticDetectRealTest, XsensAccelerometerPoses) {
   const std::string path = SharedData("imu_tk-xsens-acc/xsens_acc.mat");
   const std::vector<Sample> samples = ReadXsens(path);
