@@ -330,10 +330,10 @@ bool ReadImuTkCalib(const std::string& path, Eigen::Matrix3d* t, Eigen::Matrix3d
 // imu_tk's a = T K (raw - bias) in gauge-free terms: the offset (imu_tk's
 // bias) and the sensitivities s_j = sqrt((W W^T)_jj), W = (T K)^-1. The
 // means scatter about the fitted ellipsoid by more than their standard
-// errors say (reduced chi-square about 17: the noise within a pose is not
-// white, so its sample standard deviation / sqrt(n) understates the mean's
-// error), and the fit's standard errors, computed from the step weights, do
-// not include that; scaled by sqrt(reduced chi-square) (Birge's ratio) they
+// errors say (reduced chi-square about 17: a pose's mean is off by more
+// than its sample standard deviation / sqrt(n), as where the noise is not
+// white or the hand-held pose drifts), and the fit's standard errors,
+// computed from the step weights, do not include that; scaled by sqrt(reduced chi-square) (Birge's ratio) they
 // do. imu_tk fits the same model to the same poses (a fixed number of
 // samples from each, unit weights): the two agree within 4 of those scaled
 // standard errors.
