@@ -1,10 +1,14 @@
 // What `calibrate` and `report` share: input, static record and report.
 #include <iostream>
+#include <stdexcept>
+#include <string>
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/json_view.h"
 #include "cli/progress.h"
 #include "magcal/csv.h"
+#include "magcal/static_detect.h"
 
 namespace magcal::cli {
 namespace {
@@ -39,6 +43,31 @@ ReadOptions StaticReadOptions(const CalibrateInput& input,
   return r;
 }
 
+// --static-detect: the static intervals of the recording `data`
+// (DetectStaticIntervals, default options), their summary on standard
+// error, and the dataset of their means to calibrate. Needs every sample in
+// order: free rotation, not decimated.
+Dataset DetectPositions(const Dataset& data, StaticDetection* detection) {
+  if (data.kind == DataKind::kTurntable) {
+    throw CLI::ValidationError(
+        "--static-detect", data.source + " is turntable data (sweep and angle columns): its "
+                                         "steps are its positions already");
+  }
+  if (data.samples.size() != data.SampleCount()) {
+    throw CLI::ValidationError(
+        "--static-detect", "needs every sample of " + data.source + " in order, and the file (" +
+                               std::to_string(data.SampleCount()) +
+                               " rows) was read binned: give --bin off");
+  }
+  try {
+    *detection = DetectStaticIntervals(data.samples, nullptr);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--static-detect", data.source + ": " + e.what());
+  }
+  std::cerr << "static-detect: " << data.source << ": " << detection->summary << "\n";
+  return StaticDataset(data, *detection);
+}
+
 }  // namespace
 
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
@@ -46,6 +75,11 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
   AddInputOptions(cmd, &input->input_options);
   AddReportOptions(cmd, input);
   AddCalibrateOptions(cmd, &input->options);
+  cmd->add_flag("--static-detect", input->static_detect,
+                "A hand-held static test: find the recording's static intervals "
+                "(moving variance against the record's quiet level) and calibrate "
+                "their means, weighted by their standard errors; the intervals "
+                "found go to standard error and the JSON (static_detect)");
 }
 
 void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
@@ -99,14 +133,18 @@ int CalibrateAndWrite(const CalibrateInput& input,
   const Dataset data = ReadCsv(input.file, read);
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
+  StaticDetection detection;
+  const Dataset positions = input.static_detect ? DetectPositions(data, &detection) : Dataset();
+  const Dataset& calibrated = input.static_detect ? positions : data;
   Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
   options.progress = [&progress](const std::string& stage, int done, int total) {
     progress.Update(done, total, stage);
   };
-  CalibrateOutput out = RunCalibrate(data, options);
+  CalibrateOutput out = RunCalibrate(calibrated, options);
   progress.Finish();
+  if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
   if (with_report) {
-    RunReport(data, out.results, outputs.report_dir, input.report);
+    RunReport(calibrated, out.results, outputs.report_dir, input.report);
   }
   const bool export_to_stdout = exporting && outputs.export_path == "-";
   if (export_to_stdout && out.results.calibration && outputs.print_report) {
