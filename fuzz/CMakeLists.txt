@@ -9,7 +9,8 @@ if(NOT TARGET magcal_cli)
   message(FATAL_ERROR "MAGCAL_FUZZ=ON needs MAGCAL_BUILD_CLI=ON (fuzz_calibrate)")
 endif()
 
-foreach(target fuzz_csv_reader fuzz_calibrate)
+foreach(target fuzz_csv_reader fuzz_calibrate fuzz_ulog_reader
+               fuzz_dataflash_reader)
   add_executable(${target} ${target}.cc)
   target_link_libraries(${target} PRIVATE magcal_cli)
   target_compile_options(${target} PRIVATE -fsanitize=fuzzer)

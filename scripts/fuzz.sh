@@ -31,7 +31,7 @@ build=build-fuzz
 jobs="$(nproc)"
 cc="${FUZZ_CC:-clang-14}"
 cxx="${FUZZ_CXX:-clang++-14}"
-targets=(fuzz_csv_reader fuzz_calibrate)
+targets=(fuzz_csv_reader fuzz_calibrate fuzz_ulog_reader fuzz_dataflash_reader)
 
 sanitize="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 launcher=()

@@ -3,6 +3,7 @@
 
 #include "cli/calibrate.h"
 #include "cli/commands.h"
+#include "cli/input.h"
 #include "magcal/csv.h"
 
 namespace magcal::cli {
@@ -41,8 +42,17 @@ ReadOptions StaticReadOptions(const CalibrateInput& input,
 }  // namespace
 
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
-  cmd->add_option("file", input->file, "Input CSV file")->required();
+  cmd->add_option("file", input->file,
+                  "Input CSV file, or a PX4 ULog or ArduPilot DataFlash log")
+      ->required();
   AddInputOptions(cmd, &input->input_options);
+  cmd->add_option("--instance", input->instance,
+                  "A log's magnetometer series, by the index --list shows")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--list", input->list,
+                "Print the input's series, topics and magnetometer "
+                "parameters, and calibrate nothing");
   AddReportOptions(cmd, input);
   AddCalibrateOptions(cmd, &input->options);
 }
@@ -74,6 +84,10 @@ void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
 
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
+  if (input.list) {
+    std::cout << ListInput(input.file, input.input_options.Resolve());
+    return 0;
+  }
   const bool with_report = !outputs.report_dir.empty();
   if (input.options.fit_model == FitModel::kOffsetOnly &&
       !(input.options.field_magnitude > 0.0)) {
@@ -88,7 +102,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.binning;
-  const Dataset data = ReadCsv(input.file, read);
+  const Dataset data = ReadInput(input.file, read, input.instance);
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
   const CalibrateOutput out = RunCalibrate(data, options);

@@ -51,6 +51,11 @@ struct CalibrateInput {
   ReportCommandOptions report;
   std::string static_columns;  // --static-columns: "mx,my,mz"
   CalibrateOptions options;
+  // A flight log's magnetometer series (--instance; the index --list shows).
+  int instance = 0;
+  // --list: print what the input holds (cli/input.h ListInput), calibrate
+  // nothing.
+  bool list = false;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
@@ -65,8 +70,9 @@ struct CalibrateOutputs {
   bool print_report = false;
 };
 
-// Refuses outputs that name an input (RefuseOverwritingInputs), reads the
-// input and, with a report folder, the static record (ReadStaticRecord: its
+// With --list, prints ListInput to standard output and returns 0. Else
+// refuses outputs that name an input (RefuseOverwritingInputs), reads the
+// input (a CSV file or a flight log, cli/input.h ReadInput) and, with a report folder, the static record (ReadStaticRecord: its
 // sample rate is --rate, else estimated from its t_s column;
 // CLI::ValidationError when it has neither), calibrates, then writes the
 // report, the JSON and the text report asked for. Returns the exit status:

@@ -1,0 +1,110 @@
+// Flight-controller logs as input: PX4 ULog (.ulg) and ArduPilot DataFlash
+// (.bin) files, read for their magnetometer and accelerometer series and
+// their parameters (issue 14 item 1). The format is told by the file's first
+// bytes, never by its name.
+//
+// Sources (the readers follow them, not another reader's code):
+//   ULog:      PX4's "ULog File Format" specification,
+//              https://docs.px4.io/main/en/dev_log/ulog_file_format.html
+//   DataFlash: ArduPilot's self-describing binary log, the FMT message and
+//              the format characters of AP_Logger/LogStructure.h, described
+//              in https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html
+//
+// Series read (the fields as logged; units in LogSeries::units):
+//   ULog       sensor_mag x,y,z (gauss), one series per multi_id instance;
+//              sensor_combined magnetometer_ga[3] (gauss, older PX4) and
+//              accelerometer_m_s2[3]; vehicle_magnetometer magnetometer_ga[3]
+//              (gauss; PX4 has applied its own calibration to it);
+//              sensor_accel x,y,z (m/s^2). Time: the `timestamp` field, us.
+//   DataFlash  MAG, MAG2, MAG3 (MagX,MagY,MagZ, milligauss) or one MAG with
+//              an instance field `I`; IMU, IMU2, IMU3 or IMU with `I`
+//              (AccX,AccY,AccZ, m/s^2). Time: TimeUS. ArduPilot logs the
+//              field with its own offsets (OfsX..) applied.
+// Parameters: ULog 'P' messages (int32_t and float), DataFlash PARM
+// (Name, Value), in file order (a parameter set twice appears twice).
+//
+// Errors: InputError naming the file, the byte offset and what was expected
+// (line and column 0, the offset in the message) for a bad magic, a message
+// running past the end of the file, a data message for an undefined message
+// id or type, a format that does not parse, sizes that do not add up. One
+// exception each: a last message cut short at the end of the file (a log cut
+// at power-off) is a warning (FlightLog::warnings) when everything before it
+// parsed; so is, in DataFlash, a tail of erased flash (0x00 or 0xFF bytes).
+// Memory: the file's bytes and the series read; no allocation is sized by a
+// length field that has not been checked against the bytes present.
+#ifndef MAGCAL_FLIGHT_LOG_H_
+#define MAGCAL_FLIGHT_LOG_H_
+
+#include <cstddef>
+#include <istream>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "magcal/sweep_data.h"
+
+namespace magcal {
+
+enum class LogFormat {
+  kNotALog,    // anything else (read as CSV)
+  kULog,       // "ULog" 0x01 0x12 0x35
+  kDataFlash,  // 0xA3 0x95 then 0x80 (an FMT message, the first of a log)
+};
+// "csv", "ulog", "dataflash".
+const char* ToString(LogFormat format);
+
+// The format of a file from its first bytes. Throws InputError (with the
+// system's reason) for a file that cannot be opened.
+LogFormat DetectLogFormat(const std::string& path);
+// The same from the first bytes themselves (at least 7 for ULog, 3 for
+// DataFlash; fewer give kNotALog).
+LogFormat DetectLogFormat(std::string_view head);
+
+// One time series of three-axis readings.
+struct LogSeries {
+  // Topic or message: "sensor_mag", "sensor_combined.magnetometer_ga",
+  // "MAG2", "IMU".
+  std::string name;
+  // ULog multi_id; DataFlash the I field, or 0, 1, 2 for MAG, MAG2, MAG3.
+  int instance = 0;
+  std::string units;  // "gauss", "mG", "m/s^2"
+  // b the reading, t_s the log's time stamp in seconds (us / 1e6).
+  std::vector<Sample> samples;
+};
+
+struct FlightLog {
+  LogFormat format = LogFormat::kNotALog;
+  std::string source;  // the name given (the path)
+  // Raw sensors first (ULog: sensor_mag by instance, then sensor_combined,
+  // then vehicle_magnetometer; DataFlash: by instance). The index in this
+  // list is what DatasetFromLog and the program's --instance take.
+  std::vector<LogSeries> magnetometers;
+  std::vector<LogSeries> accelerometers;
+  // Parameter name and value, in file order.
+  std::vector<std::pair<std::string, double>> parameters;
+  // Every topic (ULog, "name" or "name/instance" for instance > 0) or
+  // message type (DataFlash) with its number of data messages, sorted by
+  // name.
+  std::vector<std::pair<std::string, std::size_t>> messages;
+  std::vector<std::string> warnings;
+};
+
+// Reads a ULog or DataFlash file (DetectLogFormat decides). Throws
+// InputError for a file that cannot be read or is neither (kNotALog), and as
+// said at the top of this header.
+FlightLog ReadFlightLog(const std::string& path);
+// The readers of one format from a stream; `name` is used in messages and
+// as FlightLog::source.
+FlightLog ReadULog(std::istream& in, const std::string& name);
+FlightLog ReadDataFlash(std::istream& in, const std::string& name);
+
+// A free-rotation Dataset (DataKind::kFreeRotation; samples with t_s, source
+// "FILE (SERIES instance N)") of log.magnetometers[index]; the log's
+// warnings are carried over. Throws InputError naming the series present
+// when there is no such index or the series has no samples.
+Dataset DatasetFromLog(const FlightLog& log, int index);
+
+}  // namespace magcal
+
+#endif  // MAGCAL_FLIGHT_LOG_H_

@@ -1,0 +1,79 @@
+// The program's input: CSV or a flight-controller log, and its listing.
+#include "cli/input.h"
+
+#include <cstdio>
+#include <sstream>
+
+namespace magcal::cli {
+namespace {
+
+// "%.*g" of a double.
+std::string Number(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+// Mean rate of a series, (N - 1) / (t_N - t_1), Hz; "-" when not defined.
+std::string Rate(const LogSeries& s) {
+  if (s.samples.size() < 2) return "-";
+  const double span = s.samples.back().t_s - s.samples.front().t_s;
+  if (!(span > 0.0)) return "-";
+  return Number(static_cast<double>(s.samples.size() - 1) / span, 4) + " Hz";
+}
+
+void ListSeries(std::ostringstream& out, const char* what,
+                const std::vector<LogSeries>& series) {
+  out << what << ":";
+  if (series.empty()) out << " none";
+  out << "\n";
+  for (std::size_t i = 0; i < series.size(); ++i) {
+    const LogSeries& s = series[i];
+    out << "  [" << i << "] " << s.name << " instance " << s.instance << ": "
+        << s.samples.size() << " samples, " << Rate(s) << ", " << s.units
+        << "\n";
+  }
+}
+
+bool IsMagParameter(const std::string& name) {
+  return name.rfind("CAL_MAG", 0) == 0 || name.rfind("COMPASS_", 0) == 0;
+}
+
+}  // namespace
+
+Dataset ReadInput(const std::string& path, const ReadOptions& read,
+                  int instance) {
+  if (DetectLogFormat(path) == LogFormat::kNotALog) return ReadCsv(path, read);
+  return DatasetFromLog(ReadFlightLog(path), instance);
+}
+
+std::string ListInput(const std::string& path, const ReadOptions& read) {
+  std::ostringstream out;
+  if (DetectLogFormat(path) == LogFormat::kNotALog) {
+    const Dataset data = ReadCsv(path, read);
+    out << path << ": csv, " << ToString(data.kind) << ", "
+        << data.SampleCount() << " samples\n";
+    return out.str();
+  }
+  const FlightLog log = ReadFlightLog(path);
+  out << path << ": " << ToString(log.format) << " log\n";
+  ListSeries(out, "magnetometers (--instance N)", log.magnetometers);
+  ListSeries(out, "accelerometers", log.accelerometers);
+  out << "magnetometer calibration parameters:";
+  std::size_t listed = 0;
+  for (const auto& [name, value] : log.parameters) {
+    if (!IsMagParameter(name)) continue;
+    out << (listed++ == 0 ? "\n" : "") << "  " << name << " = "
+        << Number(value, 9) << "\n";
+  }
+  if (listed == 0) out << " none\n";
+  out << (log.format == LogFormat::kULog ? "topics" : "messages") << " ("
+      << log.messages.size() << "):\n";
+  for (const auto& [name, count] : log.messages) {
+    out << "  " << name << ": " << count << "\n";
+  }
+  for (const std::string& w : log.warnings) out << "warning: " << w << "\n";
+  return out.str();
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,29 @@
+// The program's input file: a CSV file or a flight-controller log (PX4
+// ULog, ArduPilot DataFlash; magcal/flight_log.h), told apart by its first
+// bytes.
+#ifndef MAGCAL_CLI_INPUT_H_
+#define MAGCAL_CLI_INPUT_H_
+
+#include <string>
+
+#include "magcal/csv.h"
+#include "magcal/flight_log.h"
+
+namespace magcal::cli {
+
+// A log: the free-rotation Dataset of its magnetometer series `instance`
+// (the index --list shows; DatasetFromLog), the CSV options unused. Else
+// ReadCsv(path, read). Throws InputError.
+Dataset ReadInput(const std::string& path, const ReadOptions& read,
+                  int instance);
+
+// What --list prints: the format and, for a log, each magnetometer and
+// accelerometer series (index, name, instance, samples, rate, units), the
+// topics or messages with their counts, and the magnetometer calibration
+// parameters (CAL_MAG*, COMPASS_*). For a CSV file, the samples read.
+// Throws InputError.
+std::string ListInput(const std::string& path, const ReadOptions& read);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_INPUT_H_

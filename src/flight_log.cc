@@ -1,0 +1,176 @@
+// Flight-controller logs: the format from the first bytes, the reader it
+// names, and the Dataset of one magnetometer series.
+#include "magcal/flight_log.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include "internal/log_bytes.h"
+#include "magcal/error.h"
+
+namespace magcal {
+namespace internal {
+
+std::string ReadAllBytes(std::istream& in, const std::string& name) {
+  std::string bytes((std::istreambuf_iterator<char>(in)),
+                    std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    throw InputError(name, 0, 0,
+                     "read failed after " + std::to_string(bytes.size()) +
+                         " bytes");
+  }
+  return bytes;
+}
+
+void ThrowAtByte(const std::string& name, std::size_t offset,
+                 const std::string& what) {
+  throw InputError(name, 0, 0, "byte " + std::to_string(offset) + ": " + what);
+}
+
+LogSeries* SeriesCollector::Get(int rank, const std::string& name,
+                                int instance, const std::string& units) {
+  LogSeries& s = series_[{rank, name, instance}];
+  if (s.name.empty()) {
+    s.name = name;
+    s.instance = instance;
+    s.units = units;
+  }
+  return &s;
+}
+
+void SeriesCollector::Add(LogSeries* s, double t_s, double x, double y,
+                          double z) {
+  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) ||
+      !std::isfinite(t_s)) {
+    ++non_finite_;
+    return;
+  }
+  Sample sample;
+  sample.b = Eigen::Vector3d(x, y, z);
+  sample.t_s = t_s;
+  s->samples.push_back(sample);
+}
+
+std::vector<LogSeries> SeriesCollector::Take(
+    std::vector<std::string>* warnings) {
+  std::vector<LogSeries> out;
+  // A topic subscribed but never logged is no series.
+  for (auto& [key, s] : series_) {
+    if (!s.samples.empty()) out.push_back(std::move(s));
+  }
+  series_.clear();
+  if (non_finite_ > 0) {
+    warnings->push_back(std::to_string(non_finite_) +
+                        " samples with a non-finite value or time skipped");
+    non_finite_ = 0;
+  }
+  return out;
+}
+
+}  // namespace internal
+
+const char* ToString(LogFormat format) {
+  switch (format) {
+    case LogFormat::kULog:
+      return "ulog";
+    case LogFormat::kDataFlash:
+      return "dataflash";
+    case LogFormat::kNotALog:
+      break;
+  }
+  return "csv";
+}
+
+LogFormat DetectLogFormat(std::string_view head) {
+  // ULog: "ULog" then 0x01 0x12 0x35 (the version byte follows).
+  static constexpr char kULogMagic[] = {'U', 'L', 'o', 'g', 0x01, 0x12, 0x35};
+  if (head.size() >= sizeof kULogMagic &&
+      std::memcmp(head.data(), kULogMagic, sizeof kULogMagic) == 0) {
+    return LogFormat::kULog;
+  }
+  // DataFlash: the message header 0xA3 0x95 and type 128 (FMT), with which
+  // every log starts (the FMT of FMT itself).
+  if (head.size() >= 3 && static_cast<unsigned char>(head[0]) == 0xA3 &&
+      static_cast<unsigned char>(head[1]) == 0x95 &&
+      static_cast<unsigned char>(head[2]) == 0x80) {
+    return LogFormat::kDataFlash;
+  }
+  return LogFormat::kNotALog;
+}
+
+namespace {
+
+std::ifstream OpenBinary(const std::string& path) {
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    const int e = errno;
+    throw InputError(path, 0, 0,
+                     std::string("cannot open: ") +
+                         (e != 0 ? std::strerror(e) : "unknown error"));
+  }
+  return in;
+}
+
+}  // namespace
+
+LogFormat DetectLogFormat(const std::string& path) {
+  std::ifstream in = OpenBinary(path);
+  char head[8] = {};
+  in.read(head, sizeof head);
+  return DetectLogFormat(
+      std::string_view(head, static_cast<std::size_t>(in.gcount())));
+}
+
+FlightLog ReadFlightLog(const std::string& path) {
+  const LogFormat format = DetectLogFormat(path);
+  std::ifstream in = OpenBinary(path);
+  switch (format) {
+    case LogFormat::kULog:
+      return ReadULog(in, path);
+    case LogFormat::kDataFlash:
+      return ReadDataFlash(in, path);
+    case LogFormat::kNotALog:
+      break;
+  }
+  internal::ThrowAtByte(path, 0,
+                        "expected a ULog (\"ULog\" 0x01 0x12 0x35) or "
+                        "DataFlash (0xA3 0x95 0x80) log");
+}
+
+Dataset DatasetFromLog(const FlightLog& log, int index) {
+  const auto present = [&log]() {
+    std::string s;
+    for (std::size_t i = 0; i < log.magnetometers.size(); ++i) {
+      const LogSeries& m = log.magnetometers[i];
+      s += (i > 0 ? ", " : "") + std::to_string(i) + " = " + m.name +
+           " instance " + std::to_string(m.instance) + " (" +
+           std::to_string(m.samples.size()) + " samples)";
+    }
+    return s.empty() ? std::string("none") : s;
+  };
+  if (index < 0 || static_cast<std::size_t>(index) >= log.magnetometers.size()) {
+    throw InputError(log.source, 0, 0,
+                     "no magnetometer series " + std::to_string(index) +
+                         "; present: " + present());
+  }
+  const LogSeries& m = log.magnetometers[static_cast<std::size_t>(index)];
+  if (m.samples.empty()) {
+    throw InputError(log.source, 0, 0,
+                     "magnetometer series " + std::to_string(index) +
+                         " has no samples; present: " + present());
+  }
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = log.source + " (" + m.name + " instance " +
+                std::to_string(m.instance) + ")";
+  data.samples = m.samples;
+  data.warnings = log.warnings;
+  return data;
+}
+
+}  // namespace magcal

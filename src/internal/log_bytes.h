@@ -1,0 +1,86 @@
+// What the ULog and DataFlash readers share: the file's bytes, little-endian
+// loads that do not depend on the host's byte order, errors at a byte
+// offset, and the series being filled.
+#ifndef MAGCAL_INTERNAL_LOG_BYTES_H_
+#define MAGCAL_INTERNAL_LOG_BYTES_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <istream>
+#include <map>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "magcal/error.h"
+#include "magcal/flight_log.h"
+
+namespace magcal::internal {
+
+// Every byte of `in` (memory: the stream's length). Throws InputError if the
+// stream fails before its end.
+std::string ReadAllBytes(std::istream& in, const std::string& name);
+
+// InputError "NAME: byte OFFSET: WHAT".
+[[noreturn]] void ThrowAtByte(const std::string& name, std::size_t offset,
+                              const std::string& what);
+
+// Little-endian unsigned integer of `n` bytes (n <= 8) at p.
+inline std::uint64_t LoadUnsigned(const unsigned char* p, int n) {
+  std::uint64_t v = 0;
+  for (int i = n - 1; i >= 0; --i) v = (v << 8) | p[i];
+  return v;
+}
+inline std::int64_t LoadSigned(const unsigned char* p, int n) {
+  const std::uint64_t u = LoadUnsigned(p, n);
+  if (n == 8) {
+    std::int64_t s;
+    std::memcpy(&s, &u, sizeof s);
+    return s;
+  }
+  const std::uint64_t sign = std::uint64_t{1} << (8 * n - 1);
+  // Two's complement of an n-byte value, without overflow.
+  return (u & sign) ? -static_cast<std::int64_t>((~u + 1) & ((sign << 1) - 1))
+                    : static_cast<std::int64_t>(u);
+}
+inline float LoadFloat(const unsigned char* p) {
+  const std::uint32_t u = static_cast<std::uint32_t>(LoadUnsigned(p, 4));
+  float f;
+  std::memcpy(&f, &u, sizeof f);
+  return f;
+}
+inline double LoadDouble(const unsigned char* p) {
+  const std::uint64_t u = LoadUnsigned(p, 8);
+  double d;
+  std::memcpy(&d, &u, sizeof d);
+  return d;
+}
+
+// Text of a fixed-size char field, up to its first NUL.
+inline std::string FixedString(const unsigned char* p, std::size_t n) {
+  std::size_t len = 0;
+  while (len < n && p[len] != 0) ++len;
+  return std::string(reinterpret_cast<const char*>(p), len);
+}
+
+// The series of a log while it is read, keyed by (rank, name, instance):
+// rank orders the kinds of series (raw sensors first).
+class SeriesCollector {
+ public:
+  // The series (created empty on first use).
+  LogSeries* Get(int rank, const std::string& name, int instance,
+                 const std::string& units);
+  // Appends b at t_s unless b is not finite (counted instead).
+  void Add(LogSeries* s, double t_s, double x, double y, double z);
+  // The series in key order, and a warning for skipped samples.
+  std::vector<LogSeries> Take(std::vector<std::string>* warnings);
+
+ private:
+  std::map<std::tuple<int, std::string, int>, LogSeries> series_;
+  std::size_t non_finite_ = 0;
+};
+
+}  // namespace magcal::internal
+
+#endif  // MAGCAL_INTERNAL_LOG_BYTES_H_

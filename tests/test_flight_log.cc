@@ -1,0 +1,677 @@
+// Flight-controller logs (magcal/flight_log.h): synthetic ULog and DataFlash
+// logs written byte by byte from the formats' documents, with exact values
+// to recover and hostile variants; the three real PX4 logs of shared/data;
+// the program's --list and --instance.
+#include "magcal/flight_log.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "magcal/error.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// Little-endian bytes of an integer or a float/double.
+template <typename T>
+std::string Le(T v) {
+  unsigned char raw[sizeof(T)];
+  std::memcpy(raw, &v, sizeof(T));
+  std::uint64_t u = 0;
+  std::memcpy(&u, raw, sizeof(T));  // host order, then written LSB first
+  std::string s;
+  for (std::size_t i = 0; i < sizeof(T); ++i) {
+    s += static_cast<char>((u >> (8 * i)) & 0xFF);
+  }
+  return s;
+}
+
+// `text` in a fixed field of n bytes, NUL padded.
+std::string Fixed(const std::string& text, std::size_t n) {
+  std::string s = text.substr(0, n);
+  s.resize(n, '\0');
+  return s;
+}
+
+// A ULog file as the specification lays it out: the 16-byte header, then
+// messages {uint16_t size; uint8_t type; body}.
+class ULogBuilder {
+ public:
+  explicit ULogBuilder(bool flag_bits = true) {
+    bytes_ = std::string("ULog\x01\x12\x35", 7) + '\x01' + Le<std::uint64_t>(1000);
+    if (flag_bits) Message('B', std::string(40, '\0'));
+  }
+  void Message(char type, const std::string& body) {
+    bytes_ += Le<std::uint16_t>(static_cast<std::uint16_t>(body.size()));
+    bytes_ += type;
+    bytes_ += body;
+  }
+  void Param(const std::string& name, float v) {
+    const std::string key = "float " + name;
+    Message('P', std::string(1, static_cast<char>(key.size())) + key + Le(v));
+  }
+  void Param(const std::string& name, std::int32_t v) {
+    const std::string key = "int32_t " + name;
+    Message('P', std::string(1, static_cast<char>(key.size())) + key + Le(v));
+  }
+  void Subscribe(int multi_id, std::uint16_t msg_id, const std::string& topic) {
+    Message('A', std::string(1, static_cast<char>(multi_id)) + Le(msg_id) + topic);
+  }
+  void Data(std::uint16_t msg_id, const std::string& payload) {
+    Message('D', Le(msg_id) + payload);
+  }
+  std::string& bytes() { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
+
+// PX4's newer sensor_mag: 41 bytes of fields and 7 of trailing padding.
+constexpr char kSensorMagFormat[] =
+    "sensor_mag:uint64_t timestamp;uint64_t timestamp_sample;uint32_t "
+    "device_id;float x;float y;float z;float temperature;uint32_t "
+    "error_count;bool is_external;uint8_t[7] _padding0;";
+
+std::string SensorMag(std::uint64_t t_us, float x, float y, float z,
+                      bool padding) {
+  std::string p = Le(t_us) + Le(t_us - 7) + Le<std::uint32_t>(263178) + Le(x) +
+                  Le(y) + Le(z) + Le(31.5f) + Le<std::uint32_t>(0) + '\x01';
+  if (padding) p += std::string(7, '\0');
+  return p;
+}
+
+FlightLog ReadULogBytes(const std::string& bytes, const std::string& name = "t.ulg") {
+  std::istringstream in(bytes);
+  return ReadULog(in, name);
+}
+
+// The log of the ULog tests: two sensor_mag instances (one written without
+// its trailing padding, as the specification allows), an older
+// sensor_combined with a nested type ahead of its vectors, and parameters.
+ULogBuilder SyntheticULog() {
+  ULogBuilder b;
+  b.Message('I', std::string(1, '\x10') + "char[3] sys_namePX4");
+  b.Message('F', kSensorMagFormat);
+  b.Message('F', "vec2:float a;int16_t b;uint8_t[2] _padding0;");
+  b.Message('F', "sensor_combined:uint64_t timestamp;vec2[2] nested;float[3] "
+                 "magnetometer_ga;float[3] accelerometer_m_s2;");
+  b.Param("CAL_MAG0_XOFF", 0.03125f);
+  b.Param("CAL_MAG0_ID", std::int32_t{263178});
+  b.Subscribe(0, 3, "sensor_mag");
+  b.Subscribe(1, 4, "sensor_mag");
+  b.Subscribe(0, 9, "sensor_combined");
+  b.Data(3, SensorMag(1000000, 0.25f, -0.125f, 0.5f, true));
+  b.Data(4, SensorMag(1000500, -0.375f, 0.0625f, 0.4375f, false));
+  b.Data(3, SensorMag(1100000, 0.2578125f, -0.1171875f, 0.4921875f, false));
+  b.Message('L', std::string(1, '6') + Le<std::uint64_t>(1100001) + "hello");
+  const std::string nested = Le(1.5f) + Le<std::int16_t>(-2) + std::string(2, '\0');
+  b.Data(9, Le<std::uint64_t>(2500000) + nested + nested + Le(0.1875f) +
+                Le(0.3125f) + Le(-0.40625f) + Le(0.5f) + Le(-0.25f) + Le(-9.75f));
+  return b;
+}
+
+TEST(ULogReader, RecoversSeriesParametersAndCountsExactly) {
+  const FlightLog log = ReadULogBytes(SyntheticULog().bytes());
+  EXPECT_EQ(log.format, LogFormat::kULog);
+  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front();
+  ASSERT_EQ(log.magnetometers.size(), 3u);
+  const LogSeries& m0 = log.magnetometers[0];
+  EXPECT_EQ(m0.name, "sensor_mag");
+  EXPECT_EQ(m0.instance, 0);
+  EXPECT_EQ(m0.units, "gauss");
+  ASSERT_EQ(m0.samples.size(), 2u);
+  // Binary fractions: exact in float and double.
+  EXPECT_EQ(m0.samples[0].b, Eigen::Vector3d(0.25, -0.125, 0.5));
+  EXPECT_EQ(m0.samples[0].t_s, 1.0);
+  EXPECT_EQ(m0.samples[1].b, Eigen::Vector3d(0.2578125, -0.1171875, 0.4921875));
+  EXPECT_EQ(m0.samples[1].t_s, 1.1);
+  const LogSeries& m1 = log.magnetometers[1];
+  EXPECT_EQ(m1.instance, 1);
+  ASSERT_EQ(m1.samples.size(), 1u);
+  EXPECT_EQ(m1.samples[0].b, Eigen::Vector3d(-0.375, 0.0625, 0.4375));
+  EXPECT_EQ(m1.samples[0].t_s, 1.0005);
+  // The nested vec2[2] (2 x 8 bytes) moves the vectors to byte 24.
+  const LogSeries& c = log.magnetometers[2];
+  EXPECT_EQ(c.name, "sensor_combined.magnetometer_ga");
+  ASSERT_EQ(c.samples.size(), 1u);
+  EXPECT_EQ(c.samples[0].b, Eigen::Vector3d(0.1875, 0.3125, -0.40625));
+  EXPECT_EQ(c.samples[0].t_s, 2.5);
+  ASSERT_EQ(log.accelerometers.size(), 1u);
+  EXPECT_EQ(log.accelerometers[0].name, "sensor_combined.accelerometer_m_s2");
+  EXPECT_EQ(log.accelerometers[0].units, "m/s^2");
+  EXPECT_EQ(log.accelerometers[0].samples[0].b, Eigen::Vector3d(0.5, -0.25, -9.75));
+  ASSERT_EQ(log.parameters.size(), 2u);
+  EXPECT_EQ(log.parameters[0].first, "CAL_MAG0_XOFF");
+  EXPECT_EQ(log.parameters[0].second, 0.03125);
+  EXPECT_EQ(log.parameters[1].first, "CAL_MAG0_ID");
+  EXPECT_EQ(log.parameters[1].second, 263178.0);
+  const std::vector<std::pair<std::string, std::size_t>> messages = {
+      {"sensor_combined", 1}, {"sensor_mag", 2}, {"sensor_mag/1", 1}};
+  EXPECT_EQ(log.messages, messages);
+
+  const Dataset d = DatasetFromLog(log, 1);
+  EXPECT_EQ(d.kind, DataKind::kFreeRotation);
+  EXPECT_EQ(d.samples.size(), 1u);
+  EXPECT_THAT(d.source, HasSubstr("sensor_mag instance 1"));
+  try {
+    DatasetFromLog(log, 3);
+    ADD_FAILURE() << "no series 3";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no magnetometer series 3"));
+    EXPECT_THAT(e.what(), HasSubstr("1 = sensor_mag instance 1 (1 samples)"));
+  }
+}
+
+// The InputError of a reader on `bytes`, or "" if it read them.
+template <typename Reader>
+std::string ErrorOf(Reader read, const std::string& bytes) {
+  std::istringstream in(bytes);
+  try {
+    read(in, "bad.log");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string ULogError(const std::string& bytes) {
+  return ErrorOf([](std::istream& in, const std::string& n) { return ReadULog(in, n); }, bytes);
+}
+
+TEST(ULogReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
+  const std::string good = SyntheticULog().bytes();
+  EXPECT_THAT(ULogError(good.substr(0, 10)), HasSubstr("bad.log: byte 0: expected the 16-byte ULog header"));
+  std::string magic = good;
+  magic[3] = 'x';
+  EXPECT_THAT(ULogError(magic), HasSubstr("byte 0: expected the ULog magic"));
+
+  // A data message for a msg_id nobody subscribed: its offset is named.
+  ULogBuilder b = SyntheticULog();
+  const std::size_t at = b.bytes().size();
+  b.Data(77, SensorMag(3000000, 0.f, 0.f, 0.f, true));
+  EXPECT_THAT(ULogError(b.bytes()),
+              HasSubstr("byte " + std::to_string(at) + ": data message for msg_id 77"));
+
+  // A data message whose size is not its format's.
+  ULogBuilder s = SyntheticULog();
+  const std::size_t short_at = s.bytes().size();
+  s.Data(3, SensorMag(3000000, 0.f, 0.f, 0.f, false).substr(0, 40));
+  EXPECT_THAT(ULogError(s.bytes()),
+              HasSubstr("byte " + std::to_string(short_at) +
+                        ": data message of 40 bytes for \"sensor_mag\", whose "
+                        "format has 48 (41 without trailing padding)"));
+
+  // Format strings that do not parse, a nested type never defined, a
+  // format that nests itself.
+  const auto with_format = [](const std::string& f, bool subscribe) {
+    ULogBuilder u;
+    u.Message('F', f);
+    if (subscribe) u.Subscribe(0, 1, f.substr(0, f.find(':')));
+    return ULogError(u.bytes());
+  };
+  EXPECT_THAT(with_format("no colon here", false), HasSubstr("byte 59: expected a format"));
+  EXPECT_THAT(with_format("t:float", false), HasSubstr("expected \"type name\""));
+  EXPECT_THAT(with_format("t:float[x] a;", false), HasSubstr("expected an array"));
+  EXPECT_THAT(with_format("t:float[0] a;", false), HasSubstr("array length out of range"));
+  EXPECT_THAT(with_format("t:uint64_t timestamp;mystery m;", true),
+              HasSubstr("names the type \"mystery\", which no format message defines"));
+  EXPECT_THAT(with_format("t:uint64_t timestamp;t inner;", true), HasSubstr("nests itself"));
+  EXPECT_THAT(with_format("t:uint8_t[65535] a;uint8_t b;", true),
+              HasSubstr("larger than a message can be"));
+
+  // Unknown incompatible flags: the file cannot be read.
+  ULogBuilder f(false);
+  std::string flags(40, '\0');
+  flags[8] = 2;
+  f.Message('B', flags);
+  EXPECT_THAT(ULogError(f.bytes()), HasSubstr("byte 16: incompatible flag bits"));
+
+  // Cut before any data message: an error, not a warning.
+  ULogBuilder d;
+  d.Message('F', kSensorMagFormat);
+  const std::string defs = d.bytes();
+  EXPECT_THAT(ULogError(defs.substr(0, defs.size() - 5)),
+              HasSubstr("byte 59: message 'F' of 176 bytes runs past the end"));
+}
+
+TEST(ULogReader, ALastMessageCutShortIsAWarning) {
+  const std::string good = SyntheticULog().bytes();
+  // The last data message (sensor_combined: 3 bytes of header, 2 of msg_id,
+  // 8 + 16 + 12 + 12 of fields) cut after 20 of its 53 bytes: the rest is
+  // read.
+  const FlightLog log = ReadULogBytes(good.substr(0, good.size() - 33));
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_THAT(log.warnings[0], HasSubstr("is cut short at the end of the file"));
+  EXPECT_THAT(log.warnings[0], HasSubstr("byte " + std::to_string(good.size() - 53)));
+  // sensor_combined, without a sample, is not listed.
+  ASSERT_EQ(log.magnetometers.size(), 2u);
+  EXPECT_EQ(log.magnetometers[0].samples.size(), 2u);
+  EXPECT_EQ(log.accelerometers.size(), 0u);
+  // Two bytes of a next header: a warning too.
+  const FlightLog two = ReadULogBytes(good + "\x05");
+  ASSERT_EQ(two.warnings.size(), 1u);
+  EXPECT_THAT(two.warnings[0], HasSubstr("cut message header"));
+}
+
+TEST(ULogReader, AppendedDataIsReadAndAMessageRunningIntoItSkipped) {
+  // incompat_flags[0] bit 0 and one appended offset: the main part's last
+  // message was cut (its size says 10 more bytes) where the appended data
+  // starts.
+  ULogBuilder b(false);
+  const std::size_t flags_at = b.bytes().size();
+  b.Message('B', std::string(40, '\0'));
+  b.Message('F', kSensorMagFormat);
+  b.Subscribe(0, 3, "sensor_mag");
+  b.Data(3, SensorMag(1000000, 0.25f, -0.125f, 0.5f, true));
+  const std::size_t cut_at = b.bytes().size();
+  b.bytes() += Le<std::uint16_t>(50) + "D" + std::string(5, '\0');
+  const std::size_t appended = b.bytes().size();
+  b.Data(3, SensorMag(2000000, 0.5f, 0.125f, -0.25f, true));
+  std::string& bytes = b.bytes();
+  bytes[flags_at + 3 + 8] = 1;  // DATA_APPENDED
+  const std::string offset = Le<std::uint64_t>(appended);
+  bytes.replace(flags_at + 3 + 16, 8, offset);
+  const FlightLog log = ReadULogBytes(bytes);
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  ASSERT_EQ(log.magnetometers[0].samples.size(), 2u);
+  EXPECT_EQ(log.magnetometers[0].samples[1].b, Eigen::Vector3d(0.5, 0.125, -0.25));
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_THAT(log.warnings[0],
+              HasSubstr("message at byte " + std::to_string(cut_at) +
+                        " runs into the appended data at byte " +
+                        std::to_string(appended)));
+  // An appended offset beyond the file is corrupt.
+  bytes.replace(flags_at + 3 + 16, 8, Le<std::uint64_t>(bytes.size() + 1));
+  EXPECT_THAT(ULogError(bytes), HasSubstr("byte 16: appended data offset"));
+}
+
+// A DataFlash log as ArduPilot writes it: 0xA3 0x95, the type, the fields.
+class DataFlashBuilder {
+ public:
+  DataFlashBuilder() { Fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns"); }
+  void Fmt(int type, int length, const std::string& name,
+           const std::string& format, const std::string& labels) {
+    Begin(128);
+    bytes_ += static_cast<char>(type);
+    bytes_ += static_cast<char>(length);
+    bytes_ += Fixed(name, 4) + Fixed(format, 16) + Fixed(labels, 64);
+  }
+  void Begin(int type) {
+    bytes_ += "\xA3\x95";
+    bytes_ += static_cast<char>(type);
+  }
+  template <typename T>
+  void Put(T v) {
+    bytes_ += Le(v);
+  }
+  void Text(const std::string& s, std::size_t n) { bytes_ += Fixed(s, n); }
+  std::string& bytes() { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
+
+// The ArduPilot 3.x MAG layout (MAG, MAG2: no instance field) or the newer
+// one with the instance `I`.
+void DefineMag(DataFlashBuilder* b, int type, const std::string& name, bool instance) {
+  if (instance) {
+    b->Fmt(type, 35, name, "QBhhhhhhhhhBI",
+           "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S");
+  } else {
+    b->Fmt(type, 34, name, "QhhhhhhhhhBI",
+           "TimeUS,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOfsX,MOfsY,MOfsZ,Health,S");
+  }
+}
+void PutMag(DataFlashBuilder* b, int type, std::uint64_t t_us, int instance,
+            std::int16_t x, std::int16_t y, std::int16_t z) {
+  b->Begin(type);
+  b->Put(t_us);
+  if (instance >= 0) b->Put(static_cast<std::uint8_t>(instance));
+  b->Put(x), b->Put(y), b->Put(z);
+  for (std::int16_t ofs : {12, -34, 56, 0, 0, 0}) b->Put(ofs);
+  b->Put<std::uint8_t>(1);
+  b->Put<std::uint32_t>(t_us / 1000);
+}
+
+// A log with every format character (the sizes must add up for the
+// messages after it to be found), PARM, IMU and MAG of the given layout.
+DataFlashBuilder SyntheticDataFlash(bool instance_field) {
+  DataFlashBuilder b;
+  b.Fmt(200, 129, "XTRA", "bBhHiIfdnNZcCeEL", "b,B,h,H,i,I,f,d,n,N,Z,c,C,e,E,L");
+  b.Fmt(201, 84, "XTR2", "MqQa", "M,q,Q,a");
+  b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
+  b.Fmt(29, 54, "IMU", "QBffffffIIfBBHH",
+        "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz");
+  if (instance_field) {
+    DefineMag(&b, 30, "MAG", true);
+  } else {
+    DefineMag(&b, 30, "MAG", false);
+    DefineMag(&b, 31, "MAG2", false);
+  }
+  b.Begin(64), b.Put<std::uint64_t>(500), b.Text("COMPASS_OFS_X", 16), b.Put(12.5f);
+  b.Begin(64), b.Put<std::uint64_t>(501), b.Text("COMPASS_DEV_ID", 16), b.Put(97539.0f);
+  b.Begin(200);
+  b.bytes() += std::string(126, '\x7F');
+  b.Begin(201);
+  b.bytes() += std::string(81, '\x01');
+  b.Begin(29), b.Put<std::uint64_t>(2000000), b.Put<std::uint8_t>(0);
+  for (float v : {0.f, 0.f, 0.f, 0.375f, -0.5f, -9.8125f}) b.Put(v);
+  b.Put<std::uint32_t>(0), b.Put<std::uint32_t>(0), b.Put(25.f);
+  b.Put<std::uint8_t>(1), b.Put<std::uint8_t>(1), b.Put<std::uint16_t>(1000), b.Put<std::uint16_t>(1000);
+  if (instance_field) {
+    PutMag(&b, 30, 2000000, 0, 221, -37, 412);
+    PutMag(&b, 30, 2000250, 1, -150, 98, 377);
+    PutMag(&b, 30, 2100000, 0, 223, -35, 410);
+  } else {
+    PutMag(&b, 30, 2000000, -1, 221, -37, 412);
+    PutMag(&b, 31, 2000250, -1, -150, 98, 377);
+    PutMag(&b, 30, 2100000, -1, 223, -35, 410);
+  }
+  return b;
+}
+
+FlightLog ReadDataFlashBytes(const std::string& bytes) {
+  std::istringstream in(bytes);
+  return ReadDataFlash(in, "t.bin");
+}
+
+std::string DataFlashError(const std::string& bytes) {
+  return ErrorOf([](std::istream& in, const std::string& n) { return ReadDataFlash(in, n); }, bytes);
+}
+
+TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
+  for (bool instance_field : {false, true}) {
+    SCOPED_TRACE(instance_field ? "MAG with I" : "MAG, MAG2");
+    const FlightLog log = ReadDataFlashBytes(SyntheticDataFlash(instance_field).bytes());
+    EXPECT_EQ(log.format, LogFormat::kDataFlash);
+    EXPECT_TRUE(log.warnings.empty());
+    ASSERT_EQ(log.magnetometers.size(), 2u);
+    const LogSeries& m0 = log.magnetometers[0];
+    const LogSeries& m1 = log.magnetometers[1];
+    EXPECT_EQ(m0.name, "MAG");
+    EXPECT_EQ(m1.name, instance_field ? "MAG" : "MAG2");
+    EXPECT_EQ(m0.instance, 0);
+    EXPECT_EQ(m1.instance, 1);
+    EXPECT_EQ(m0.units, "mG");
+    ASSERT_EQ(m0.samples.size(), 2u);
+    ASSERT_EQ(m1.samples.size(), 1u);
+    EXPECT_EQ(m0.samples[0].b, Eigen::Vector3d(221, -37, 412));
+    EXPECT_EQ(m0.samples[0].t_s, 2.0);
+    EXPECT_EQ(m0.samples[1].b, Eigen::Vector3d(223, -35, 410));
+    EXPECT_EQ(m0.samples[1].t_s, 2.1);
+    EXPECT_EQ(m1.samples[0].b, Eigen::Vector3d(-150, 98, 377));
+    EXPECT_EQ(m1.samples[0].t_s, 2.00025);
+    ASSERT_EQ(log.accelerometers.size(), 1u);
+    EXPECT_EQ(log.accelerometers[0].name, "IMU");
+    EXPECT_EQ(log.accelerometers[0].samples[0].b, Eigen::Vector3d(0.375, -0.5, -9.8125));
+    ASSERT_EQ(log.parameters.size(), 2u);
+    EXPECT_EQ(log.parameters[0], std::make_pair(std::string("COMPASS_OFS_X"), 12.5));
+    EXPECT_EQ(log.parameters[1], std::make_pair(std::string("COMPASS_DEV_ID"), 97539.0));
+    std::vector<std::pair<std::string, std::size_t>> messages = {
+        {"IMU", 1}, {"MAG", instance_field ? 3u : 2u}, {"PARM", 2}, {"XTR2", 1}, {"XTRA", 1}};
+    if (!instance_field) messages.insert(messages.begin() + 2, {"MAG2", 1});
+    EXPECT_EQ(log.messages, messages);
+  }
+}
+
+TEST(DataFlashReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
+  const std::string good = SyntheticDataFlash(true).bytes();
+  EXPECT_THAT(DataFlashError("\xA3\x95\x81"), HasSubstr("bad.log: byte 0: expected a DataFlash log"));
+  // FMT whose sizes do not add up; an unknown format character; labels
+  // that do not match the characters.
+  const auto fmt_error = [](int length, const std::string& format, const std::string& labels) {
+    DataFlashBuilder b;
+    b.Fmt(50, length, "TEST", format, labels);
+    return DataFlashError(b.bytes());
+  };
+  EXPECT_THAT(fmt_error(12, "Qf", "TimeUS,V"),
+              HasSubstr("byte 89: FMT for TEST: the fields \"Qf\" take 12 bytes + 3 of "
+                        "header, but the length is 12"));
+  EXPECT_THAT(fmt_error(15, "Qx", "TimeUS,V"), HasSubstr("unknown format character 'x'"));
+  EXPECT_THAT(fmt_error(15, "Qf", "TimeUS"), HasSubstr("2 format characters \"Qf\" but 1 labels"));
+  DataFlashBuilder self;
+  self.Fmt(128, 90, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  EXPECT_THAT(DataFlashError(self.bytes()), HasSubstr("byte 89: FMT defines itself with length 90"));
+  // A message of a type no FMT defines, and bytes where a header should be.
+  DataFlashBuilder u = SyntheticDataFlash(true);
+  const std::size_t at = u.bytes().size();
+  u.Begin(77);
+  u.bytes() += std::string(20, '\x01');
+  EXPECT_THAT(DataFlashError(u.bytes()),
+              HasSubstr("byte " + std::to_string(at) + ": message of type 77, which no FMT"));
+  EXPECT_THAT(DataFlashError(good + "\x12\x34\x56\x78"),
+              HasSubstr("byte " + std::to_string(good.size()) + ": expected a message header"));
+  // Cut inside the definitions (no data yet): an error.
+  EXPECT_THAT(DataFlashError(good.substr(0, 89 + 40)),
+              HasSubstr("byte 89: message of type 128 (89 bytes) runs past the end"));
+}
+
+TEST(DataFlashReader, CutLastMessageAndErasedTailAreWarnings) {
+  const std::string good = SyntheticDataFlash(true).bytes();
+  const FlightLog cut = ReadDataFlashBytes(good.substr(0, good.size() - 10));
+  ASSERT_EQ(cut.warnings.size(), 1u);
+  EXPECT_THAT(cut.warnings[0], HasSubstr("(type 30 at byte " + std::to_string(good.size() - 35) +
+                                         ") is cut short"));
+  EXPECT_EQ(cut.magnetometers[0].samples.size(), 1u);
+  const FlightLog erased = ReadDataFlashBytes(good + std::string(512, '\xFF'));
+  ASSERT_EQ(erased.warnings.size(), 1u);
+  EXPECT_THAT(erased.warnings[0], HasSubstr("512 bytes (from byte " + std::to_string(good.size()) +
+                                            ") are erased flash"));
+  EXPECT_EQ(erased.magnetometers[0].samples.size(), 2u);
+}
+
+TEST(FlightLog, FormatIsToldByContentNotName) {
+  const fs::path dir = testing::ScratchDir();
+  const fs::path ulog = dir / "looks_like.csv", df = dir / "log.ulg", csv = dir / "data.bin";
+  testing::WriteText(ulog, SyntheticULog().bytes());
+  testing::WriteText(df, SyntheticDataFlash(false).bytes());
+  testing::WriteText(csv, "bx,by,bz\n1,2,3\n");
+  EXPECT_EQ(DetectLogFormat(ulog.string()), LogFormat::kULog);
+  EXPECT_EQ(DetectLogFormat(df.string()), LogFormat::kDataFlash);
+  EXPECT_EQ(DetectLogFormat(csv.string()), LogFormat::kNotALog);
+  EXPECT_EQ(ReadFlightLog(ulog.string()).magnetometers.size(), 3u);
+  EXPECT_EQ(ReadFlightLog(df.string()).magnetometers.size(), 2u);
+  EXPECT_THROW(ReadFlightLog(csv.string()), InputError);
+  EXPECT_THROW(DetectLogFormat((dir / "absent").string()), InputError);
+}
+
+// The committed fuzz seeds (tests/fuzz_corpus/*.ulg, *.bin) are these
+// logs; MAGCAL_WRITE_FUZZ_SEEDS=1 rewrites them.
+TEST(FlightLog, FuzzSeedsAreTheSyntheticLogs) {
+  const fs::path corpus = fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus";
+  const std::vector<std::pair<std::string, std::string>> seeds = {
+      {"synthetic.ulg", SyntheticULog().bytes()},
+      {"synthetic_mag_mag2.bin", SyntheticDataFlash(false).bytes()},
+      {"synthetic_mag_instance.bin", SyntheticDataFlash(true).bytes()}};
+  for (const auto& [name, bytes] : seeds) {
+    if (std::getenv("MAGCAL_WRITE_FUZZ_SEEDS") != nullptr) testing::WriteText(corpus / name, bytes);
+    EXPECT_EQ(testing::ReadText(corpus / name), bytes) << name;
+  }
+}
+
+// The real logs ------------------------------------------------------------
+
+std::string SharedLog(const std::string& name) {
+  return std::string(MAGCAL_SHARED_DATA_DIR) + "/px4-ulog-pyulog/" + name;
+}
+
+#define SKIP_IF_ABSENT(path)                                             \
+  if (!fs::exists(path)) {                                               \
+    GTEST_SKIP() << "shared data not found: " << (path)                  \
+                 << " (set up ../shared/data, MAGCAL_SHARED_DATA_DIR)";  \
+  }
+
+double Parameter(const FlightLog& log, const std::string& name) {
+  for (const auto& [n, v] : log.parameters) {
+    if (n == name) return v;
+  }
+  ADD_FAILURE() << "no parameter " << name;
+  return std::nan("");
+}
+
+// Times increase and the field's magnitude lies within [lo, hi] gauss for
+// every sample.
+void ExpectPlausible(const LogSeries& s, double lo, double hi) {
+  for (std::size_t i = 1; i < s.samples.size(); ++i) {
+    ASSERT_GT(s.samples[i].t_s, s.samples[i - 1].t_s) << s.name << " sample " << i;
+  }
+  for (const Sample& x : s.samples) {
+    ASSERT_GE(x.b.norm(), lo) << s.name;
+    ASSERT_LE(x.b.norm(), hi) << s.name;
+  }
+}
+
+// Expected numbers: read independently with a 40-line python3 script (struct
+// module, the specification's layout) that walks the messages, decodes 'P'
+// (struct '<f' / '<i', so each float's exact double) and counts the 'D'
+// messages of each subscription and decodes the first one; not pyulog's
+// test expectations.
+TEST(RealULog, AuavX21FlightHasTheFieldInSensorCombined) {
+  const std::string path = SharedLog("sample.ulg");
+  SKIP_IF_ABSENT(path);
+  const FlightLog log = ReadFlightLog(path);
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  const LogSeries& m = log.magnetometers[0];
+  EXPECT_EQ(m.name, "sensor_combined.magnetometer_ga");
+  ASSERT_EQ(m.samples.size(), 17070u);
+  EXPECT_EQ(m.samples[0].t_s, 112.614307);
+  EXPECT_EQ(m.samples[0].b, Eigen::Vector3d(0.1216617226600647, 0.1450379192829132,
+                                            0.44688117504119873));
+  EXPECT_EQ(m.samples.back().t_s, 181.493506);
+  ExpectPlausible(m, 0.2, 0.7);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_ID"), 262144);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_XOFF"), 0.02824728563427925);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_YOFF"), -0.2002083659172058);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_ZOFF"), -0.13690485060214996);
+  EXPECT_EQ(log.parameters.size(), 499u);
+  ASSERT_EQ(log.accelerometers.size(), 1u);
+  EXPECT_EQ(log.accelerometers[0].samples.size(), 17070u);
+  const Dataset d = DatasetFromLog(log, 0);
+  EXPECT_EQ(d.samples.size(), 17070u);
+}
+
+TEST(RealULog, Px4FmuV4ProWithAppendedDataReadsThrough) {
+  const std::string path = SharedLog("sample_appended_multiple.ulg");
+  SKIP_IF_ABSENT(path);
+  const FlightLog log = ReadFlightLog(path);
+  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front();
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  const LogSeries& m = log.magnetometers[0];
+  EXPECT_EQ(m.name, "sensor_combined.magnetometer_ga");
+  ASSERT_EQ(m.samples.size(), 2373u);
+  EXPECT_EQ(m.samples[0].t_s, 12.262822);
+  EXPECT_EQ(m.samples.back().t_s, 21.880422);
+  EXPECT_EQ(m.samples[0].b, Eigen::Vector3d(0.15530741214752197, -1.0815479755401611,
+                                            0.43016546964645386));
+  // About 1.17 G: this board's readings carry a hard-iron offset of the
+  // order of its CAL_MAG0_XOFF (1.15 G), so the bound is wider.
+  ExpectPlausible(m, 0.2, 1.5);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_ID"), 263178);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_XOFF"), 1.1511715650558472);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_XSCALE"), 0.8055909276008606);
+  EXPECT_EQ(log.parameters.size(), 750u);
+}
+
+TEST(RealULog, CubeOrangeBenchLogHasTwoSensorMagInstances) {
+  const std::string path = SharedLog("sample_log_small.ulg");
+  SKIP_IF_ABSENT(path);
+  const FlightLog log = ReadFlightLog(path);
+  ASSERT_EQ(log.magnetometers.size(), 3u);
+  for (int i = 0; i < 2; ++i) {
+    const LogSeries& m = log.magnetometers[i];
+    EXPECT_EQ(m.name, "sensor_mag");
+    EXPECT_EQ(m.instance, i);
+    EXPECT_EQ(m.samples.size(), 6u);
+    ExpectPlausible(m, 0.2, 0.7);
+  }
+  EXPECT_EQ(log.magnetometers[0].samples[0].t_s, 21.326876);
+  EXPECT_EQ(log.magnetometers[0].samples[0].b,
+            Eigen::Vector3d(-0.033389125019311905, 0.12808050215244293, 0.5963928699493408));
+  EXPECT_EQ(log.magnetometers[1].samples[0].t_s, 21.310848);
+  EXPECT_EQ(log.magnetometers[1].samples.back().b,
+            Eigen::Vector3d(0.4351249933242798, -0.11717604845762253, -0.053323324769735336));
+  EXPECT_EQ(log.magnetometers[2].name, "vehicle_magnetometer.magnetometer_ga");
+  EXPECT_EQ(log.magnetometers[2].samples.size(), 319u);
+  ExpectPlausible(log.magnetometers[2], 0.2, 0.7);
+  // sensor_accel 0, 1, 2 (6 each; its sensor_combined has no magnetometer).
+  ASSERT_EQ(log.accelerometers.size(), 4u);
+  EXPECT_EQ(log.accelerometers[2].samples[0].b,
+            Eigen::Vector3d(0.6771600842475891, 0.272938996553421, -9.899026870727539));
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_ID"), 589858);
+  EXPECT_EQ(Parameter(log, "CAL_MAG0_XOFF"), -0.0025363301392644644);
+  EXPECT_EQ(Parameter(log, "CAL_MAG1_YOFF"), 0.5555028319358826);
+  EXPECT_EQ(log.parameters.size(), 980u);
+}
+
+TEST(RealULog, LogCutAtAnyPointIsReadOrRejectedByName) {
+  const std::string path = SharedLog("sample_log_small.ulg");
+  SKIP_IF_ABSENT(path);
+  const std::string bytes = testing::ReadText(path);
+  // Cuts through the definitions (errors) and through the data (warnings).
+  for (std::size_t cut : {10, 100, 5000, 300001, 600013, 900007}) {
+    std::istringstream in(bytes.substr(0, cut));
+    try {
+      const FlightLog log = ReadULog(in, "cut.ulg");
+      ASSERT_EQ(log.warnings.size(), 1u) << cut;
+      EXPECT_THAT(log.warnings[0], HasSubstr("cut")) << cut;
+    } catch (const InputError& e) {
+      EXPECT_THAT(e.what(), HasSubstr("cut.ulg: byte ")) << cut;
+    }
+  }
+}
+
+// The program ---------------------------------------------------------------
+
+TEST(FlightLogCli, ListPrintsSeriesAndCalMagParameters) {
+  const std::string path = SharedLog("sample_log_small.ulg");
+  SKIP_IF_ABSENT(path);
+  const auto run = testing::RunMagcal("calibrate '" + path + "' --list");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("ulog log"));
+  EXPECT_THAT(run.out, HasSubstr("[1] sensor_mag instance 1: 6 samples"));
+  EXPECT_THAT(run.out, HasSubstr("CAL_MAG0_XOFF = -0.00253633014"));
+  EXPECT_THAT(run.out, HasSubstr("CAL_MAG0_ID = 589858"));
+  EXPECT_THAT(run.out, HasSubstr("sensor_mag/1: 6"));
+}
+
+TEST(FlightLogCli, CalibratesAnInstanceWithANamedStatus) {
+  const std::string path = SharedLog("sample_log_small.ulg");
+  SKIP_IF_ABSENT(path);
+  // A bench log: the calibration may well be undetermined (status 3); the
+  // JSON is written either way.
+  for (int instance : {1, 2}) {
+    const auto run = testing::RunMagcal("calibrate '" + path + "' --instance " +
+                                        std::to_string(instance) + " --json -");
+    EXPECT_TRUE(run.status == 0 || run.status == 3) << run.status << run.err;
+    const nlohmann::json j = nlohmann::json::parse(run.out);
+    if (run.status == 0) {
+      EXPECT_TRUE(j.at("calibration").is_object()) << instance;
+    } else {
+      // Named: 6 samples of instance 1 are too few for the fit.
+      EXPECT_TRUE(j.at("calibration").is_null()) << instance;
+      EXPECT_FALSE(j.at("no_calibration_reason").get<std::string>().empty());
+    }
+    EXPECT_THAT(j.at("warnings").dump(), HasSubstr("fit failed")) << instance;
+  }
+  const auto absent = testing::RunMagcal("calibrate '" + path + "' --instance 7 --json -");
+  EXPECT_EQ(absent.status, 1);
+  EXPECT_THAT(absent.err, HasSubstr("no magnetometer series 7; present: 0 = sensor_mag"));
+}
+
+}  // namespace
+}  // namespace magcal
