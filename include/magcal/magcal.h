@@ -9,6 +9,7 @@
 #include "magcal/csv.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
+#include "magcal/flight_log.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
 #include "magcal/recording.h"
