@@ -1,5 +1,5 @@
-// libFuzzer target: ReadDataFlash on an arbitrary byte buffer. Bad input must end
-// in InputError; anything else (another exception, a sanitizer report, a
+// libFuzzer target: ReadDataFlash on an arbitrary byte buffer. Bad input must
+// end in InputError; anything else (another exception, a sanitizer report, a
 // broken invariant of the FlightLog or of its Dataset) is a crash. Built by
 // scripts/fuzz.sh.
 #include <cmath>
@@ -33,8 +33,10 @@ void CheckInvariants(const magcal::FlightLog& log) {
 
 }  // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
-  std::istringstream in(std::string(reinterpret_cast<const char*>(bytes), size));
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes,
+                                      std::size_t size) {
+  std::istringstream in(
+      std::string(reinterpret_cast<const char*>(bytes), size));
   try {
     CheckInvariants(magcal::ReadDataFlash(in, "fuzz.log"));
   } catch (const magcal::InputError&) {

@@ -33,8 +33,10 @@ void CheckInvariants(const magcal::FlightLog& log) {
 
 }  // namespace
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
-  std::istringstream in(std::string(reinterpret_cast<const char*>(bytes), size));
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes,
+                                      std::size_t size) {
+  std::istringstream in(
+      std::string(reinterpret_cast<const char*>(bytes), size));
   try {
     CheckInvariants(magcal::ReadULog(in, "fuzz.log"));
   } catch (const magcal::InputError&) {

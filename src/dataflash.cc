@@ -1,6 +1,7 @@
 // ArduPilot DataFlash (.bin) reader, after ArduPilot's self-describing log
 // format (AP_Logger/LogStructure.h; the developer page "Adding a new Log
-// Message", https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html):
+// Message",
+// https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html):
 // every message is 0xA3 0x95, a type byte and the fields packed end to end,
 // little endian. Type 128 is FMT, which defines a type: {uint8_t type;
 // uint8_t length (with the 3 header bytes); char name[4]; char format[16];
@@ -39,17 +40,31 @@ constexpr std::size_t kFmtLength = 89;
 // Bytes of one format character; 0 for an unknown one.
 std::size_t CharSize(char c) {
   switch (c) {
-    case 'b': case 'B': case 'M':
+    case 'b':
+    case 'B':
+    case 'M':
       return 1;
-    case 'h': case 'H': case 'c': case 'C':
+    case 'h':
+    case 'H':
+    case 'c':
+    case 'C':
       return 2;
-    case 'i': case 'I': case 'f': case 'e': case 'E': case 'L': case 'n':
+    case 'i':
+    case 'I':
+    case 'f':
+    case 'e':
+    case 'E':
+    case 'L':
+    case 'n':
       return 4;
-    case 'd': case 'q': case 'Q':
+    case 'd':
+    case 'q':
+    case 'Q':
       return 8;
     case 'N':
       return 16;
-    case 'Z': case 'a':
+    case 'Z':
+    case 'a':
       return 64;
     default:
       return 0;
@@ -59,22 +74,39 @@ std::size_t CharSize(char c) {
 // The number a numeric field holds, scaled back; NaN for text and arrays.
 double FieldValue(char c, const unsigned char* p) {
   switch (c) {
-    case 'b': return static_cast<double>(LoadSigned(p, 1));
-    case 'B': case 'M': return static_cast<double>(LoadUnsigned(p, 1));
-    case 'h': return static_cast<double>(LoadSigned(p, 2));
-    case 'H': return static_cast<double>(LoadUnsigned(p, 2));
-    case 'i': return static_cast<double>(LoadSigned(p, 4));
-    case 'I': return static_cast<double>(LoadUnsigned(p, 4));
-    case 'q': return static_cast<double>(LoadSigned(p, 8));
-    case 'Q': return static_cast<double>(LoadUnsigned(p, 8));
-    case 'f': return LoadFloat(p);
-    case 'd': return LoadDouble(p);
-    case 'c': return static_cast<double>(LoadSigned(p, 2)) / 100.0;
-    case 'C': return static_cast<double>(LoadUnsigned(p, 2)) / 100.0;
-    case 'e': return static_cast<double>(LoadSigned(p, 4)) / 100.0;
-    case 'E': return static_cast<double>(LoadUnsigned(p, 4)) / 100.0;
-    case 'L': return static_cast<double>(LoadSigned(p, 4)) * 1e-7;
-    default: return std::numeric_limits<double>::quiet_NaN();
+    case 'b':
+      return static_cast<double>(LoadSigned(p, 1));
+    case 'B':
+    case 'M':
+      return static_cast<double>(LoadUnsigned(p, 1));
+    case 'h':
+      return static_cast<double>(LoadSigned(p, 2));
+    case 'H':
+      return static_cast<double>(LoadUnsigned(p, 2));
+    case 'i':
+      return static_cast<double>(LoadSigned(p, 4));
+    case 'I':
+      return static_cast<double>(LoadUnsigned(p, 4));
+    case 'q':
+      return static_cast<double>(LoadSigned(p, 8));
+    case 'Q':
+      return static_cast<double>(LoadUnsigned(p, 8));
+    case 'f':
+      return LoadFloat(p);
+    case 'd':
+      return LoadDouble(p);
+    case 'c':
+      return static_cast<double>(LoadSigned(p, 2)) / 100.0;
+    case 'C':
+      return static_cast<double>(LoadUnsigned(p, 2)) / 100.0;
+    case 'e':
+      return static_cast<double>(LoadSigned(p, 4)) / 100.0;
+    case 'E':
+      return static_cast<double>(LoadUnsigned(p, 4)) / 100.0;
+    case 'L':
+      return static_cast<double>(LoadSigned(p, 4)) / 1e7;
+    default:
+      return std::numeric_limits<double>::quiet_NaN();
   }
 }
 
@@ -91,7 +123,7 @@ struct Type {
   std::size_t length = 0;  // with the header
   std::map<std::string, Column> columns;
   Role role = Role::kNone;
-  int fixed_instance = 0;  // MAG2 -> 1, ...
+  int fixed_instance = 0;   // MAG2 -> 1, ...
   double time_divisor = 0;  // 1e6 for TimeUS, 1e3 for TimeMS
   Column time, instance, axis[3], parm_name, parm_value;
   bool has_instance = false;
@@ -135,7 +167,8 @@ FlightLog DataFlashReader::Read() {
   log_.format = LogFormat::kDataFlash;
   log_.source = name_;
   const std::size_t n = bytes_.size();
-  if (DetectLogFormat(std::string_view(bytes_.data(), n)) != LogFormat::kDataFlash) {
+  if (DetectLogFormat(std::string_view(bytes_.data(), n)) !=
+      LogFormat::kDataFlash) {
     Fail(0, "expected a DataFlash log: 0xA3 0x95 and the FMT type 128");
   }
   std::size_t pos = 0;
@@ -169,8 +202,10 @@ FlightLog DataFlashReader::Read() {
     if (length > n - pos) {
       if (data_messages_ == 0) {
         Fail(pos, "message of type " + std::to_string(type) + " (" +
-                      std::to_string(length) + " bytes) runs past the end of "
-                      "the file (" + std::to_string(n - pos) + " bytes left)");
+                      std::to_string(length) +
+                      " bytes) runs past the end of "
+                      "the file (" +
+                      std::to_string(n - pos) + " bytes left)");
       }
       log_.warnings.push_back("the last message (type " + std::to_string(type) +
                               " at byte " + std::to_string(pos) +
@@ -193,7 +228,8 @@ FlightLog DataFlashReader::Read() {
   for (const auto& [id, t] : types_) {
     if (t.count > 0) counts[t.name] += t.count;
   }
-  for (const auto& [name, count] : counts) log_.messages.push_back({name, count});
+  for (const auto& [name, count] : counts)
+    log_.messages.push_back({name, count});
   return std::move(log_);
 }
 
@@ -211,7 +247,8 @@ void DataFlashReader::Define(std::size_t at, const unsigned char* p) {
     }
     return;  // known
   }
-  if (t.name.empty()) Fail(at, "FMT for type " + std::to_string(id) + " has no name");
+  if (t.name.empty())
+    Fail(at, "FMT for type " + std::to_string(id) + " has no name");
   // Columns: one label per format character, sizes adding up to the length.
   std::vector<std::string> names;
   std::size_t start = 0;
@@ -238,8 +275,10 @@ void DataFlashReader::Define(std::size_t at, const unsigned char* p) {
   }
   if (offset + 3 != t.length) {
     Fail(at, "FMT for " + t.name + ": the fields \"" + format + "\" take " +
-                 std::to_string(offset) + " bytes + 3 of header, but the "
-                 "length is " + std::to_string(t.length));
+                 std::to_string(offset) +
+                 " bytes + 3 of header, but the "
+                 "length is " +
+                 std::to_string(t.length));
   }
   // What the type feeds: MAG/MAG2/MAG3 (MagX..), IMU/IMU2/IMU3 (AccX..),
   // PARM (Name, Value).
@@ -249,14 +288,17 @@ void DataFlashReader::Define(std::size_t at, const unsigned char* p) {
     *c = it->second;
     return true;
   };
-  const auto numeric = [](const Column& c) { return CharSize(c.format) <= 8 && c.format != 'n'; };
+  const auto numeric = [](const Column& c) {
+    return CharSize(c.format) <= 8 && c.format != 'n';
+  };
   const bool mag = t.name == "MAG" || t.name == "MAG2" || t.name == "MAG3";
   const bool imu = t.name == "IMU" || t.name == "IMU2" || t.name == "IMU3";
   if (mag || imu) {
     const char* ax[3] = {"MagX", "MagY", "MagZ"};
     const char* ac[3] = {"AccX", "AccY", "AccZ"};
     bool ok = true;
-    for (int j = 0; j < 3; ++j) ok = ok && col(mag ? ax[j] : ac[j], &t.axis[j]) && numeric(t.axis[j]);
+    for (int j = 0; j < 3; ++j)
+      ok = ok && col(mag ? ax[j] : ac[j], &t.axis[j]) && numeric(t.axis[j]);
     if (col("TimeUS", &t.time) && numeric(t.time)) {
       t.time_divisor = 1e6;
     } else if (col("TimeMS", &t.time) && numeric(t.time)) {
@@ -265,14 +307,16 @@ void DataFlashReader::Define(std::size_t at, const unsigned char* p) {
       ok = false;
     }
     // An instance is a small integer (B in ArduPilot's MAG and IMU).
-    t.has_instance = col("I", &t.instance) &&
-                     std::string("bBhHM").find(t.instance.format) != std::string::npos;
+    t.has_instance =
+        col("I", &t.instance) &&
+        std::string("bBhHM").find(t.instance.format) != std::string::npos;
     const char last = t.name.back();
     t.fixed_instance = (last == '2') ? 1 : (last == '3') ? 2 : 0;
     if (ok) {
       t.role = mag ? Role::kMag : Role::kImu;
     } else {
-      log_.warnings.push_back(t.name + " lacks the time or field columns; not read");
+      log_.warnings.push_back(t.name +
+                              " lacks the time or field columns; not read");
     }
   } else if (t.name == "PARM") {
     if (col("Name", &t.parm_name) && col("Value", &t.parm_value) &&
@@ -290,16 +334,17 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
       return;
     case Role::kParm: {
       const std::size_t size = CharSize(t.parm_name.format);
-      log_.parameters.push_back({internal::FixedString(p + t.parm_name.offset, size),
-                                 FieldValue(t.parm_value.format, p + t.parm_value.offset)});
+      log_.parameters.push_back(
+          {internal::FixedString(p + t.parm_name.offset, size),
+           FieldValue(t.parm_value.format, p + t.parm_value.offset)});
       return;
     }
     case Role::kMag:
     case Role::kImu: {
-      const int instance =
-          t.has_instance
-              ? static_cast<int>(FieldValue(t.instance.format, p + t.instance.offset))
-              : t.fixed_instance;
+      const int instance = t.has_instance
+                               ? static_cast<int>(FieldValue(
+                                     t.instance.format, p + t.instance.offset))
+                               : t.fixed_instance;
       const bool mag = t.role == Role::kMag;
       internal::SeriesCollector& c = mag ? mags_ : accels_;
       LogSeries* s = c.Get(instance, t.name, instance, mag ? "mG" : "m/s^2");

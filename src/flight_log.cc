@@ -19,9 +19,9 @@ std::string ReadAllBytes(std::istream& in, const std::string& name) {
   std::string bytes((std::istreambuf_iterator<char>(in)),
                     std::istreambuf_iterator<char>());
   if (in.bad()) {
-    throw InputError(name, 0, 0,
-                     "read failed after " + std::to_string(bytes.size()) +
-                         " bytes");
+    throw InputError(
+        name, 0, 0,
+        "read failed after " + std::to_string(bytes.size()) + " bytes");
   }
   return bytes;
 }
@@ -31,8 +31,8 @@ void ThrowAtByte(const std::string& name, std::size_t offset,
   throw InputError(name, 0, 0, "byte " + std::to_string(offset) + ": " + what);
 }
 
-LogSeries* SeriesCollector::Get(int rank, const std::string& name,
-                                int instance, const std::string& units) {
+LogSeries* SeriesCollector::Get(int rank, const std::string& name, int instance,
+                                const std::string& units) {
   LogSeries& s = series_[{rank, name, instance}];
   if (s.name.empty()) {
     s.name = name;
@@ -153,7 +153,8 @@ Dataset DatasetFromLog(const FlightLog& log, int index) {
     }
     return s.empty() ? std::string("none") : s;
   };
-  if (index < 0 || static_cast<std::size_t>(index) >= log.magnetometers.size()) {
+  if (index < 0 ||
+      static_cast<std::size_t>(index) >= log.magnetometers.size()) {
     throw InputError(log.source, 0, 0,
                      "no magnetometer series " + std::to_string(index) +
                          "; present: " + present());

@@ -177,18 +177,20 @@ FlightLog ULogReader::Read() {
     const std::size_t body = pos + kMessageHeaderBytes;
     const std::size_t end = body + size;
     if (next_appended < appended_.size() && end > appended_[next_appended]) {
-      log_.warnings.push_back(
-          "message at byte " + std::to_string(pos) +
-          " runs into the appended data at byte " +
-          std::to_string(appended_[next_appended]) + "; skipped");
+      log_.warnings.push_back("message at byte " + std::to_string(pos) +
+                              " runs into the appended data at byte " +
+                              std::to_string(appended_[next_appended]) +
+                              "; skipped");
       pos = appended_[next_appended];
       continue;
     }
     if (end > n) {
       if (data_messages_ == 0) {
         Fail(pos, std::string("message '") + type + "' of " +
-                      std::to_string(size) + " bytes runs past the end of the "
-                      "file (" + std::to_string(n - body) + " bytes left)");
+                      std::to_string(size) +
+                      " bytes runs past the end of the "
+                      "file (" +
+                      std::to_string(n - body) + " bytes left)");
       }
       log_.warnings.push_back(
           std::string("the last message ('") + type + "' at byte " +
@@ -212,7 +214,8 @@ FlightLog ULogReader::Read() {
         break;
       case 'R':
         if (size < 2) Fail(pos, "expected a msg_id in message 'R'");
-        subscriptions_.erase(static_cast<std::uint16_t>(LoadUnsigned(data_ + body, 2)));
+        subscriptions_.erase(
+            static_cast<std::uint16_t>(LoadUnsigned(data_ + body, 2)));
         break;
       case 'D':
         Data(pos, body, size);
@@ -246,7 +249,8 @@ FlightLog ULogReader::Read() {
   }
   log_.magnetometers = mags_.Take(&log_.warnings);
   log_.accelerometers = accels_.Take(&log_.warnings);
-  for (const auto& [topic, count] : counts_) log_.messages.push_back({topic, count});
+  for (const auto& [topic, count] : counts_)
+    log_.messages.push_back({topic, count});
   return std::move(log_);
 }
 
@@ -259,9 +263,10 @@ void ULogReader::Flags(std::size_t at, std::size_t body, std::size_t size) {
   for (int i = 0; i < 8; ++i) {
     const unsigned known = i == 0 ? 1u : 0u;  // DATA_APPENDED
     if ((incompat[i] & ~known) != 0) {
-      Fail(at, "incompatible flag bits set that this reader does not know "
-               "(incompat_flags[" + std::to_string(i) + "] = " +
-               std::to_string(incompat[i]) + ")");
+      Fail(at,
+           "incompatible flag bits set that this reader does not know "
+           "(incompat_flags[" +
+               std::to_string(i) + "] = " + std::to_string(incompat[i]) + ")");
     }
   }
   if ((incompat[0] & 1u) == 0) return;
@@ -311,7 +316,8 @@ void ULogReader::Definition(std::size_t at, std::size_t body,
       if (field.type.back() != ']' || digits.empty() || digits.size() > 5 ||
           !std::all_of(digits.begin(), digits.end(),
                        [](char c) { return c >= '0' && c <= '9'; })) {
-        Fail(at, "expected an array \"type[n]\" in format field \"" + item + "\"");
+        Fail(at,
+             "expected an array \"type[n]\" in format field \"" + item + "\"");
       }
       field.count = std::stoul(digits);
       if (field.count == 0 || field.count > 0xFFFF) {
@@ -319,7 +325,8 @@ void ULogReader::Definition(std::size_t at, std::size_t body,
       }
       field.type.resize(bracket);
     }
-    if (field.type.empty()) Fail(at, "empty type in format field \"" + item + "\"");
+    if (field.type.empty())
+      Fail(at, "empty type in format field \"" + item + "\"");
     f.fields.push_back(std::move(field));
   }
   formats_[text.substr(0, colon)] = std::move(f);
@@ -361,8 +368,7 @@ void ULogReader::Resolve(Format* f, const std::string& name, std::size_t at,
   f->resolved = true;
 }
 
-void ULogReader::Parameter(std::size_t at, std::size_t body,
-                           std::size_t size) {
+void ULogReader::Parameter(std::size_t at, std::size_t body, std::size_t size) {
   if (size < 1 || data_[body] > size - 1) {
     Fail(at, "expected a key length within parameter message 'P'");
   }
@@ -379,8 +385,9 @@ void ULogReader::Parameter(std::size_t at, std::size_t body,
     Fail(at, "expected an int32_t or float parameter of 4 bytes, found \"" +
                  type + "\" with " + std::to_string(value_size) + " bytes");
   }
-  const double value = type == "float" ? LoadFloat(data_ + value_at)
-                                       : static_cast<double>(LoadSigned(data_ + value_at, 4));
+  const double value =
+      type == "float" ? LoadFloat(data_ + value_at)
+                      : static_cast<double>(LoadSigned(data_ + value_at, 4));
   log_.parameters.push_back({key.substr(space + 1), value});
 }
 
@@ -418,7 +425,8 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
     if (!Find(f, "x", "float", 1, &feed.axis[0]) ||
         !Find(f, "y", "float", 1, &feed.axis[1]) ||
         !Find(f, "z", "float", 1, &feed.axis[2])) {
-      log_.warnings.push_back(sub->topic + " has no float fields x, y, z; not read");
+      log_.warnings.push_back(sub->topic +
+                              " has no float fields x, y, z; not read");
       return;
     }
     feed.collector = c;
@@ -437,12 +445,12 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
   if (sub->topic == "sensor_accel") xyz_feed(&accels_, 0, "m/s^2");
 }
 
-void ULogReader::Subscribe(std::size_t at, std::size_t body,
-                           std::size_t size) {
+void ULogReader::Subscribe(std::size_t at, std::size_t body, std::size_t size) {
   if (size < 4) Fail(at, "expected multi_id, msg_id and a name in message 'A'");
   Subscription sub;
   sub.multi_id = data_[body];
-  const auto msg_id = static_cast<std::uint16_t>(LoadUnsigned(data_ + body + 1, 2));
+  const auto msg_id =
+      static_cast<std::uint16_t>(LoadUnsigned(data_ + body + 1, 2));
   sub.topic = std::string(bytes_, body + 3, size - 3);
   auto it = formats_.find(sub.topic);
   if (it == formats_.end()) {
@@ -453,8 +461,9 @@ void ULogReader::Subscribe(std::size_t at, std::size_t body,
   sub.size = it->second.size;
   sub.min_size = it->second.min_size;
   AddFeeds(&sub, it->second);
-  const std::string key =
-      sub.multi_id > 0 ? sub.topic + "/" + std::to_string(sub.multi_id) : sub.topic;
+  const std::string key = sub.multi_id > 0
+                              ? sub.topic + "/" + std::to_string(sub.multi_id)
+                              : sub.topic;
   sub.count = &counts_[key];
   subscriptions_[msg_id] = std::move(sub);
 }
@@ -472,8 +481,8 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
   if (payload < sub.min_size || payload > sub.size) {
     Fail(at, "data message of " + std::to_string(payload) + " bytes for \"" +
                  sub.topic + "\", whose format has " +
-                 std::to_string(sub.size) + " (" + std::to_string(sub.min_size) +
-                 " without trailing padding)");
+                 std::to_string(sub.size) + " (" +
+                 std::to_string(sub.min_size) + " without trailing padding)");
   }
   ++data_messages_;
   ++*sub.count;
@@ -481,7 +490,8 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
   for (const Feed& feed : sub.feeds) {
     const double t_s = LoadNumber(p + feed.time.offset, feed.time.type) / 1e6;
     double v[3];
-    for (int j = 0; j < 3; ++j) v[j] = LoadNumber(p + feed.axis[j].offset, "float");
+    for (int j = 0; j < 3; ++j)
+      v[j] = LoadNumber(p + feed.axis[j].offset, "float");
     feed.collector->Add(feed.series, t_s, v[0], v[1], v[2]);
   }
 }

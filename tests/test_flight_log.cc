@@ -2,7 +2,8 @@
 // logs written byte by byte from the formats' documents, with exact values
 // to recover and hostile variants; the three real PX4 logs of shared/data;
 // the program's --list and --instance.
-#include "magcal/flight_log.h"
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
@@ -10,15 +11,13 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include "magcal/error.h"
+#include "magcal/flight_log.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -53,7 +52,8 @@ std::string Fixed(const std::string& text, std::size_t n) {
 class ULogBuilder {
  public:
   explicit ULogBuilder(bool flag_bits = true) {
-    bytes_ = std::string("ULog\x01\x12\x35", 7) + '\x01' + Le<std::uint64_t>(1000);
+    bytes_ =
+        std::string("ULog\x01\x12\x35", 7) + '\x01' + Le<std::uint64_t>(1000);
     if (flag_bits) Message('B', std::string(40, '\0'));
   }
   void Message(char type, const std::string& body) {
@@ -70,7 +70,8 @@ class ULogBuilder {
     Message('P', std::string(1, static_cast<char>(key.size())) + key + Le(v));
   }
   void Subscribe(int multi_id, std::uint16_t msg_id, const std::string& topic) {
-    Message('A', std::string(1, static_cast<char>(multi_id)) + Le(msg_id) + topic);
+    Message('A',
+            std::string(1, static_cast<char>(multi_id)) + Le(msg_id) + topic);
   }
   void Data(std::uint16_t msg_id, const std::string& payload) {
     Message('D', Le(msg_id) + payload);
@@ -95,7 +96,8 @@ std::string SensorMag(std::uint64_t t_us, float x, float y, float z,
   return p;
 }
 
-FlightLog ReadULogBytes(const std::string& bytes, const std::string& name = "t.ulg") {
+FlightLog ReadULogBytes(const std::string& bytes,
+                        const std::string& name = "t.ulg") {
   std::istringstream in(bytes);
   return ReadULog(in, name);
 }
@@ -108,8 +110,9 @@ ULogBuilder SyntheticULog() {
   b.Message('I', std::string(1, '\x10') + "char[3] sys_namePX4");
   b.Message('F', kSensorMagFormat);
   b.Message('F', "vec2:float a;int16_t b;uint8_t[2] _padding0;");
-  b.Message('F', "sensor_combined:uint64_t timestamp;vec2[2] nested;float[3] "
-                 "magnetometer_ga;float[3] accelerometer_m_s2;");
+  b.Message('F',
+            "sensor_combined:uint64_t timestamp;vec2[2] nested;float[3] "
+            "magnetometer_ga;float[3] accelerometer_m_s2;");
   b.Param("CAL_MAG0_XOFF", 0.03125f);
   b.Param("CAL_MAG0_ID", std::int32_t{263178});
   b.Subscribe(0, 3, "sensor_mag");
@@ -119,9 +122,11 @@ ULogBuilder SyntheticULog() {
   b.Data(4, SensorMag(1000500, -0.375f, 0.0625f, 0.4375f, false));
   b.Data(3, SensorMag(1100000, 0.2578125f, -0.1171875f, 0.4921875f, false));
   b.Message('L', std::string(1, '6') + Le<std::uint64_t>(1100001) + "hello");
-  const std::string nested = Le(1.5f) + Le<std::int16_t>(-2) + std::string(2, '\0');
+  const std::string nested =
+      Le(1.5f) + Le<std::int16_t>(-2) + std::string(2, '\0');
   b.Data(9, Le<std::uint64_t>(2500000) + nested + nested + Le(0.1875f) +
-                Le(0.3125f) + Le(-0.40625f) + Le(0.5f) + Le(-0.25f) + Le(-9.75f));
+                Le(0.3125f) + Le(-0.40625f) + Le(0.5f) + Le(-0.25f) +
+                Le(-9.75f));
   return b;
 }
 
@@ -154,7 +159,8 @@ TEST(ULogReader, RecoversSeriesParametersAndCountsExactly) {
   ASSERT_EQ(log.accelerometers.size(), 1u);
   EXPECT_EQ(log.accelerometers[0].name, "sensor_combined.accelerometer_m_s2");
   EXPECT_EQ(log.accelerometers[0].units, "m/s^2");
-  EXPECT_EQ(log.accelerometers[0].samples[0].b, Eigen::Vector3d(0.5, -0.25, -9.75));
+  EXPECT_EQ(log.accelerometers[0].samples[0].b,
+            Eigen::Vector3d(0.5, -0.25, -9.75));
   ASSERT_EQ(log.parameters.size(), 2u);
   EXPECT_EQ(log.parameters[0].first, "CAL_MAG0_XOFF");
   EXPECT_EQ(log.parameters[0].second, 0.03125);
@@ -190,12 +196,15 @@ std::string ErrorOf(Reader read, const std::string& bytes) {
 }
 
 std::string ULogError(const std::string& bytes) {
-  return ErrorOf([](std::istream& in, const std::string& n) { return ReadULog(in, n); }, bytes);
+  return ErrorOf(
+      [](std::istream& in, const std::string& n) { return ReadULog(in, n); },
+      bytes);
 }
 
 TEST(ULogReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
   const std::string good = SyntheticULog().bytes();
-  EXPECT_THAT(ULogError(good.substr(0, 10)), HasSubstr("bad.log: byte 0: expected the 16-byte ULog header"));
+  EXPECT_THAT(ULogError(good.substr(0, 10)),
+              HasSubstr("bad.log: byte 0: expected the 16-byte ULog header"));
   std::string magic = good;
   magic[3] = 'x';
   EXPECT_THAT(ULogError(magic), HasSubstr("byte 0: expected the ULog magic"));
@@ -204,8 +213,8 @@ TEST(ULogReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
   ULogBuilder b = SyntheticULog();
   const std::size_t at = b.bytes().size();
   b.Data(77, SensorMag(3000000, 0.f, 0.f, 0.f, true));
-  EXPECT_THAT(ULogError(b.bytes()),
-              HasSubstr("byte " + std::to_string(at) + ": data message for msg_id 77"));
+  EXPECT_THAT(ULogError(b.bytes()), HasSubstr("byte " + std::to_string(at) +
+                                              ": data message for msg_id 77"));
 
   // A data message whose size is not its format's.
   ULogBuilder s = SyntheticULog();
@@ -224,13 +233,19 @@ TEST(ULogReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
     if (subscribe) u.Subscribe(0, 1, f.substr(0, f.find(':')));
     return ULogError(u.bytes());
   };
-  EXPECT_THAT(with_format("no colon here", false), HasSubstr("byte 59: expected a format"));
-  EXPECT_THAT(with_format("t:float", false), HasSubstr("expected \"type name\""));
-  EXPECT_THAT(with_format("t:float[x] a;", false), HasSubstr("expected an array"));
-  EXPECT_THAT(with_format("t:float[0] a;", false), HasSubstr("array length out of range"));
-  EXPECT_THAT(with_format("t:uint64_t timestamp;mystery m;", true),
-              HasSubstr("names the type \"mystery\", which no format message defines"));
-  EXPECT_THAT(with_format("t:uint64_t timestamp;t inner;", true), HasSubstr("nests itself"));
+  EXPECT_THAT(with_format("no colon here", false),
+              HasSubstr("byte 59: expected a format"));
+  EXPECT_THAT(with_format("t:float", false),
+              HasSubstr("expected \"type name\""));
+  EXPECT_THAT(with_format("t:float[x] a;", false),
+              HasSubstr("expected an array"));
+  EXPECT_THAT(with_format("t:float[0] a;", false),
+              HasSubstr("array length out of range"));
+  EXPECT_THAT(
+      with_format("t:uint64_t timestamp;mystery m;", true),
+      HasSubstr("names the type \"mystery\", which no format message defines"));
+  EXPECT_THAT(with_format("t:uint64_t timestamp;t inner;", true),
+              HasSubstr("nests itself"));
   EXPECT_THAT(with_format("t:uint8_t[65535] a;uint8_t b;", true),
               HasSubstr("larger than a message can be"));
 
@@ -239,7 +254,8 @@ TEST(ULogReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
   std::string flags(40, '\0');
   flags[8] = 2;
   f.Message('B', flags);
-  EXPECT_THAT(ULogError(f.bytes()), HasSubstr("byte 16: incompatible flag bits"));
+  EXPECT_THAT(ULogError(f.bytes()),
+              HasSubstr("byte 16: incompatible flag bits"));
 
   // Cut before any data message: an error, not a warning.
   ULogBuilder d;
@@ -256,8 +272,10 @@ TEST(ULogReader, ALastMessageCutShortIsAWarning) {
   // read.
   const FlightLog log = ReadULogBytes(good.substr(0, good.size() - 33));
   ASSERT_EQ(log.warnings.size(), 1u);
-  EXPECT_THAT(log.warnings[0], HasSubstr("is cut short at the end of the file"));
-  EXPECT_THAT(log.warnings[0], HasSubstr("byte " + std::to_string(good.size() - 53)));
+  EXPECT_THAT(log.warnings[0],
+              HasSubstr("is cut short at the end of the file"));
+  EXPECT_THAT(log.warnings[0],
+              HasSubstr("byte " + std::to_string(good.size() - 53)));
   // sensor_combined, without a sample, is not listed.
   ASSERT_EQ(log.magnetometers.size(), 2u);
   EXPECT_EQ(log.magnetometers[0].samples.size(), 2u);
@@ -289,7 +307,8 @@ TEST(ULogReader, AppendedDataIsReadAndAMessageRunningIntoItSkipped) {
   const FlightLog log = ReadULogBytes(bytes);
   ASSERT_EQ(log.magnetometers.size(), 1u);
   ASSERT_EQ(log.magnetometers[0].samples.size(), 2u);
-  EXPECT_EQ(log.magnetometers[0].samples[1].b, Eigen::Vector3d(0.5, 0.125, -0.25));
+  EXPECT_EQ(log.magnetometers[0].samples[1].b,
+            Eigen::Vector3d(0.5, 0.125, -0.25));
   ASSERT_EQ(log.warnings.size(), 1u);
   EXPECT_THAT(log.warnings[0],
               HasSubstr("message at byte " + std::to_string(cut_at) +
@@ -303,7 +322,9 @@ TEST(ULogReader, AppendedDataIsReadAndAMessageRunningIntoItSkipped) {
 // A DataFlash log as ArduPilot writes it: 0xA3 0x95, the type, the fields.
 class DataFlashBuilder {
  public:
-  DataFlashBuilder() { Fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns"); }
+  DataFlashBuilder() {
+    Fmt(128, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
+  }
   void Fmt(int type, int length, const std::string& name,
            const std::string& format, const std::string& labels) {
     Begin(128);
@@ -328,7 +349,8 @@ class DataFlashBuilder {
 
 // The ArduPilot 3.x MAG layout (MAG, MAG2: no instance field) or the newer
 // one with the instance `I`.
-void DefineMag(DataFlashBuilder* b, int type, const std::string& name, bool instance) {
+void DefineMag(DataFlashBuilder* b, int type, const std::string& name,
+               bool instance) {
   if (instance) {
     b->Fmt(type, 35, name, "QBhhhhhhhhhBI",
            "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S");
@@ -352,7 +374,8 @@ void PutMag(DataFlashBuilder* b, int type, std::uint64_t t_us, int instance,
 // messages after it to be found), PARM, IMU and MAG of the given layout.
 DataFlashBuilder SyntheticDataFlash(bool instance_field) {
   DataFlashBuilder b;
-  b.Fmt(200, 129, "XTRA", "bBhHiIfdnNZcCeEL", "b,B,h,H,i,I,f,d,n,N,Z,c,C,e,E,L");
+  b.Fmt(200, 129, "XTRA", "bBhHiIfdnNZcCeEL",
+        "b,B,h,H,i,I,f,d,n,N,Z,c,C,e,E,L");
   b.Fmt(201, 84, "XTR2", "MqQa", "M,q,Q,a");
   b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
   b.Fmt(29, 54, "IMU", "QBffffffIIfBBHH",
@@ -363,8 +386,10 @@ DataFlashBuilder SyntheticDataFlash(bool instance_field) {
     DefineMag(&b, 30, "MAG", false);
     DefineMag(&b, 31, "MAG2", false);
   }
-  b.Begin(64), b.Put<std::uint64_t>(500), b.Text("COMPASS_OFS_X", 16), b.Put(12.5f);
-  b.Begin(64), b.Put<std::uint64_t>(501), b.Text("COMPASS_DEV_ID", 16), b.Put(97539.0f);
+  b.Begin(64), b.Put<std::uint64_t>(500), b.Text("COMPASS_OFS_X", 16),
+      b.Put(12.5f);
+  b.Begin(64), b.Put<std::uint64_t>(501), b.Text("COMPASS_DEV_ID", 16),
+      b.Put(97539.0f);
   b.Begin(200);
   b.bytes() += std::string(126, '\x7F');
   b.Begin(201);
@@ -372,7 +397,8 @@ DataFlashBuilder SyntheticDataFlash(bool instance_field) {
   b.Begin(29), b.Put<std::uint64_t>(2000000), b.Put<std::uint8_t>(0);
   for (float v : {0.f, 0.f, 0.f, 0.375f, -0.5f, -9.8125f}) b.Put(v);
   b.Put<std::uint32_t>(0), b.Put<std::uint32_t>(0), b.Put(25.f);
-  b.Put<std::uint8_t>(1), b.Put<std::uint8_t>(1), b.Put<std::uint16_t>(1000), b.Put<std::uint16_t>(1000);
+  b.Put<std::uint8_t>(1), b.Put<std::uint8_t>(1), b.Put<std::uint16_t>(1000),
+      b.Put<std::uint16_t>(1000);
   if (instance_field) {
     PutMag(&b, 30, 2000000, 0, 221, -37, 412);
     PutMag(&b, 30, 2000250, 1, -150, 98, 377);
@@ -391,13 +417,16 @@ FlightLog ReadDataFlashBytes(const std::string& bytes) {
 }
 
 std::string DataFlashError(const std::string& bytes) {
-  return ErrorOf([](std::istream& in, const std::string& n) { return ReadDataFlash(in, n); }, bytes);
+  return ErrorOf([](std::istream& in,
+                    const std::string& n) { return ReadDataFlash(in, n); },
+                 bytes);
 }
 
 TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
   for (bool instance_field : {false, true}) {
     SCOPED_TRACE(instance_field ? "MAG with I" : "MAG, MAG2");
-    const FlightLog log = ReadDataFlashBytes(SyntheticDataFlash(instance_field).bytes());
+    const FlightLog log =
+        ReadDataFlashBytes(SyntheticDataFlash(instance_field).bytes());
     EXPECT_EQ(log.format, LogFormat::kDataFlash);
     EXPECT_TRUE(log.warnings.empty());
     ASSERT_EQ(log.magnetometers.size(), 2u);
@@ -418,66 +447,114 @@ TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
     EXPECT_EQ(m1.samples[0].t_s, 2.00025);
     ASSERT_EQ(log.accelerometers.size(), 1u);
     EXPECT_EQ(log.accelerometers[0].name, "IMU");
-    EXPECT_EQ(log.accelerometers[0].samples[0].b, Eigen::Vector3d(0.375, -0.5, -9.8125));
+    EXPECT_EQ(log.accelerometers[0].samples[0].b,
+              Eigen::Vector3d(0.375, -0.5, -9.8125));
     ASSERT_EQ(log.parameters.size(), 2u);
-    EXPECT_EQ(log.parameters[0], std::make_pair(std::string("COMPASS_OFS_X"), 12.5));
-    EXPECT_EQ(log.parameters[1], std::make_pair(std::string("COMPASS_DEV_ID"), 97539.0));
+    EXPECT_EQ(log.parameters[0],
+              std::make_pair(std::string("COMPASS_OFS_X"), 12.5));
+    EXPECT_EQ(log.parameters[1],
+              std::make_pair(std::string("COMPASS_DEV_ID"), 97539.0));
     std::vector<std::pair<std::string, std::size_t>> messages = {
-        {"IMU", 1}, {"MAG", instance_field ? 3u : 2u}, {"PARM", 2}, {"XTR2", 1}, {"XTRA", 1}};
+        {"IMU", 1},
+        {"MAG", instance_field ? 3u : 2u},
+        {"PARM", 2},
+        {"XTR2", 1},
+        {"XTRA", 1}};
     if (!instance_field) messages.insert(messages.begin() + 2, {"MAG2", 1});
     EXPECT_EQ(log.messages, messages);
   }
 }
 
+// The scaled characters are read back divided by their factor: an exact
+// integer over 100 or 1e7, correctly rounded, is the double nearest the
+// decimal written here.
+TEST(DataFlashReader, ScaledFormatCharactersAreReadBackDivided) {
+  struct Case {
+    char format;
+    std::string raw;
+    double value;
+  };
+  const std::vector<Case> cases = {
+      {'c', Le<std::int16_t>(-1234), -12.34},
+      {'C', Le<std::uint16_t>(65535), 655.35},
+      {'e', Le<std::int32_t>(-123456), -1234.56},
+      {'E', Le<std::uint32_t>(4000000001u), 40000000.01},
+      {'L', Le<std::int32_t>(-353456789), -35.3456789},
+      {'d', Le(0.1), 0.1},
+      {'b', Le<std::int8_t>(-7), -7.0}};
+  for (const Case& c : cases) {
+    DataFlashBuilder b;
+    b.Fmt(64, static_cast<int>(3 + 8 + 16 + c.raw.size()), "PARM",
+          std::string("QN") + c.format, "TimeUS,Name,Value");
+    b.Begin(64), b.Put<std::uint64_t>(1), b.Text("COMPASS_X", 16);
+    b.bytes() += c.raw;
+    const FlightLog log = ReadDataFlashBytes(b.bytes());
+    ASSERT_EQ(log.parameters.size(), 1u) << c.format;
+    EXPECT_EQ(log.parameters[0].second, c.value) << c.format;
+  }
+}
+
 TEST(DataFlashReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
   const std::string good = SyntheticDataFlash(true).bytes();
-  EXPECT_THAT(DataFlashError("\xA3\x95\x81"), HasSubstr("bad.log: byte 0: expected a DataFlash log"));
+  EXPECT_THAT(DataFlashError("\xA3\x95\x81"),
+              HasSubstr("bad.log: byte 0: expected a DataFlash log"));
   // FMT whose sizes do not add up; an unknown format character; labels
   // that do not match the characters.
-  const auto fmt_error = [](int length, const std::string& format, const std::string& labels) {
+  const auto fmt_error = [](int length, const std::string& format,
+                            const std::string& labels) {
     DataFlashBuilder b;
     b.Fmt(50, length, "TEST", format, labels);
     return DataFlashError(b.bytes());
   };
-  EXPECT_THAT(fmt_error(12, "Qf", "TimeUS,V"),
-              HasSubstr("byte 89: FMT for TEST: the fields \"Qf\" take 12 bytes + 3 of "
-                        "header, but the length is 12"));
-  EXPECT_THAT(fmt_error(15, "Qx", "TimeUS,V"), HasSubstr("unknown format character 'x'"));
-  EXPECT_THAT(fmt_error(15, "Qf", "TimeUS"), HasSubstr("2 format characters \"Qf\" but 1 labels"));
+  EXPECT_THAT(
+      fmt_error(12, "Qf", "TimeUS,V"),
+      HasSubstr("byte 89: FMT for TEST: the fields \"Qf\" take 12 bytes + 3 of "
+                "header, but the length is 12"));
+  EXPECT_THAT(fmt_error(15, "Qx", "TimeUS,V"),
+              HasSubstr("unknown format character 'x'"));
+  EXPECT_THAT(fmt_error(15, "Qf", "TimeUS"),
+              HasSubstr("2 format characters \"Qf\" but 1 labels"));
   DataFlashBuilder self;
   self.Fmt(128, 90, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns");
-  EXPECT_THAT(DataFlashError(self.bytes()), HasSubstr("byte 89: FMT defines itself with length 90"));
+  EXPECT_THAT(DataFlashError(self.bytes()),
+              HasSubstr("byte 89: FMT defines itself with length 90"));
   // A message of a type no FMT defines, and bytes where a header should be.
   DataFlashBuilder u = SyntheticDataFlash(true);
   const std::size_t at = u.bytes().size();
   u.Begin(77);
   u.bytes() += std::string(20, '\x01');
   EXPECT_THAT(DataFlashError(u.bytes()),
-              HasSubstr("byte " + std::to_string(at) + ": message of type 77, which no FMT"));
+              HasSubstr("byte " + std::to_string(at) +
+                        ": message of type 77, which no FMT"));
   EXPECT_THAT(DataFlashError(good + "\x12\x34\x56\x78"),
-              HasSubstr("byte " + std::to_string(good.size()) + ": expected a message header"));
+              HasSubstr("byte " + std::to_string(good.size()) +
+                        ": expected a message header"));
   // Cut inside the definitions (no data yet): an error.
-  EXPECT_THAT(DataFlashError(good.substr(0, 89 + 40)),
-              HasSubstr("byte 89: message of type 128 (89 bytes) runs past the end"));
+  EXPECT_THAT(
+      DataFlashError(good.substr(0, 89 + 40)),
+      HasSubstr("byte 89: message of type 128 (89 bytes) runs past the end"));
 }
 
 TEST(DataFlashReader, CutLastMessageAndErasedTailAreWarnings) {
   const std::string good = SyntheticDataFlash(true).bytes();
   const FlightLog cut = ReadDataFlashBytes(good.substr(0, good.size() - 10));
   ASSERT_EQ(cut.warnings.size(), 1u);
-  EXPECT_THAT(cut.warnings[0], HasSubstr("(type 30 at byte " + std::to_string(good.size() - 35) +
-                                         ") is cut short"));
+  EXPECT_THAT(cut.warnings[0],
+              HasSubstr("(type 30 at byte " + std::to_string(good.size() - 35) +
+                        ") is cut short"));
   EXPECT_EQ(cut.magnetometers[0].samples.size(), 1u);
   const FlightLog erased = ReadDataFlashBytes(good + std::string(512, '\xFF'));
   ASSERT_EQ(erased.warnings.size(), 1u);
-  EXPECT_THAT(erased.warnings[0], HasSubstr("512 bytes (from byte " + std::to_string(good.size()) +
-                                            ") are erased flash"));
+  EXPECT_THAT(erased.warnings[0],
+              HasSubstr("512 bytes (from byte " + std::to_string(good.size()) +
+                        ") are erased flash"));
   EXPECT_EQ(erased.magnetometers[0].samples.size(), 2u);
 }
 
 TEST(FlightLog, FormatIsToldByContentNotName) {
   const fs::path dir = testing::ScratchDir();
-  const fs::path ulog = dir / "looks_like.csv", df = dir / "log.ulg", csv = dir / "data.bin";
+  const fs::path ulog = dir / "looks_like.csv", df = dir / "log.ulg",
+                 csv = dir / "data.bin";
   testing::WriteText(ulog, SyntheticULog().bytes());
   testing::WriteText(df, SyntheticDataFlash(false).bytes());
   testing::WriteText(csv, "bx,by,bz\n1,2,3\n");
@@ -499,7 +576,8 @@ TEST(FlightLog, FuzzSeedsAreTheSyntheticLogs) {
       {"synthetic_mag_mag2.bin", SyntheticDataFlash(false).bytes()},
       {"synthetic_mag_instance.bin", SyntheticDataFlash(true).bytes()}};
   for (const auto& [name, bytes] : seeds) {
-    if (std::getenv("MAGCAL_WRITE_FUZZ_SEEDS") != nullptr) testing::WriteText(corpus / name, bytes);
+    if (std::getenv("MAGCAL_WRITE_FUZZ_SEEDS") != nullptr)
+      testing::WriteText(corpus / name, bytes);
     EXPECT_EQ(testing::ReadText(corpus / name), bytes) << name;
   }
 }
@@ -510,10 +588,10 @@ std::string SharedLog(const std::string& name) {
   return std::string(MAGCAL_SHARED_DATA_DIR) + "/px4-ulog-pyulog/" + name;
 }
 
-#define SKIP_IF_ABSENT(path)                                             \
-  if (!fs::exists(path)) {                                               \
-    GTEST_SKIP() << "shared data not found: " << (path)                  \
-                 << " (set up ../shared/data, MAGCAL_SHARED_DATA_DIR)";  \
+#define SKIP_IF_ABSENT(path)                                            \
+  if (!fs::exists(path)) {                                              \
+    GTEST_SKIP() << "shared data not found: " << (path)                 \
+                 << " (set up ../shared/data, MAGCAL_SHARED_DATA_DIR)"; \
   }
 
 double Parameter(const FlightLog& log, const std::string& name) {
@@ -528,7 +606,8 @@ double Parameter(const FlightLog& log, const std::string& name) {
 // every sample.
 void ExpectPlausible(const LogSeries& s, double lo, double hi) {
   for (std::size_t i = 1; i < s.samples.size(); ++i) {
-    ASSERT_GT(s.samples[i].t_s, s.samples[i - 1].t_s) << s.name << " sample " << i;
+    ASSERT_GT(s.samples[i].t_s, s.samples[i - 1].t_s)
+        << s.name << " sample " << i;
   }
   for (const Sample& x : s.samples) {
     ASSERT_GE(x.b.norm(), lo) << s.name;
@@ -550,8 +629,9 @@ TEST(RealULog, AuavX21FlightHasTheFieldInSensorCombined) {
   EXPECT_EQ(m.name, "sensor_combined.magnetometer_ga");
   ASSERT_EQ(m.samples.size(), 17070u);
   EXPECT_EQ(m.samples[0].t_s, 112.614307);
-  EXPECT_EQ(m.samples[0].b, Eigen::Vector3d(0.1216617226600647, 0.1450379192829132,
-                                            0.44688117504119873));
+  EXPECT_EQ(m.samples[0].b,
+            Eigen::Vector3d(0.1216617226600647, 0.1450379192829132,
+                            0.44688117504119873));
   EXPECT_EQ(m.samples.back().t_s, 181.493506);
   ExpectPlausible(m, 0.2, 0.7);
   EXPECT_EQ(Parameter(log, "CAL_MAG0_ID"), 262144);
@@ -576,8 +656,9 @@ TEST(RealULog, Px4FmuV4ProWithAppendedDataReadsThrough) {
   ASSERT_EQ(m.samples.size(), 2373u);
   EXPECT_EQ(m.samples[0].t_s, 12.262822);
   EXPECT_EQ(m.samples.back().t_s, 21.880422);
-  EXPECT_EQ(m.samples[0].b, Eigen::Vector3d(0.15530741214752197, -1.0815479755401611,
-                                            0.43016546964645386));
+  EXPECT_EQ(m.samples[0].b,
+            Eigen::Vector3d(0.15530741214752197, -1.0815479755401611,
+                            0.43016546964645386));
   // About 1.17 G: this board's readings carry a hard-iron offset of the
   // order of its CAL_MAG0_XOFF (1.15 G), so the bound is wider.
   ExpectPlausible(m, 0.2, 1.5);
@@ -601,17 +682,20 @@ TEST(RealULog, CubeOrangeBenchLogHasTwoSensorMagInstances) {
   }
   EXPECT_EQ(log.magnetometers[0].samples[0].t_s, 21.326876);
   EXPECT_EQ(log.magnetometers[0].samples[0].b,
-            Eigen::Vector3d(-0.033389125019311905, 0.12808050215244293, 0.5963928699493408));
+            Eigen::Vector3d(-0.033389125019311905, 0.12808050215244293,
+                            0.5963928699493408));
   EXPECT_EQ(log.magnetometers[1].samples[0].t_s, 21.310848);
   EXPECT_EQ(log.magnetometers[1].samples.back().b,
-            Eigen::Vector3d(0.4351249933242798, -0.11717604845762253, -0.053323324769735336));
+            Eigen::Vector3d(0.4351249933242798, -0.11717604845762253,
+                            -0.053323324769735336));
   EXPECT_EQ(log.magnetometers[2].name, "vehicle_magnetometer.magnetometer_ga");
   EXPECT_EQ(log.magnetometers[2].samples.size(), 319u);
   ExpectPlausible(log.magnetometers[2], 0.2, 0.7);
   // sensor_accel 0, 1, 2 (6 each; its sensor_combined has no magnetometer).
   ASSERT_EQ(log.accelerometers.size(), 4u);
   EXPECT_EQ(log.accelerometers[2].samples[0].b,
-            Eigen::Vector3d(0.6771600842475891, 0.272938996553421, -9.899026870727539));
+            Eigen::Vector3d(0.6771600842475891, 0.272938996553421,
+                            -9.899026870727539));
   EXPECT_EQ(Parameter(log, "CAL_MAG0_ID"), 589858);
   EXPECT_EQ(Parameter(log, "CAL_MAG0_XOFF"), -0.0025363301392644644);
   EXPECT_EQ(Parameter(log, "CAL_MAG1_YOFF"), 0.5555028319358826);
@@ -668,9 +752,11 @@ TEST(FlightLogCli, CalibratesAnInstanceWithANamedStatus) {
     }
     EXPECT_THAT(j.at("warnings").dump(), HasSubstr("fit failed")) << instance;
   }
-  const auto absent = testing::RunMagcal("calibrate '" + path + "' --instance 7 --json -");
+  const auto absent =
+      testing::RunMagcal("calibrate '" + path + "' --instance 7 --json -");
   EXPECT_EQ(absent.status, 1);
-  EXPECT_THAT(absent.err, HasSubstr("no magnetometer series 7; present: 0 = sensor_mag"));
+  EXPECT_THAT(absent.err,
+              HasSubstr("no magnetometer series 7; present: 0 = sensor_mag"));
 }
 
 }  // namespace

@@ -8,7 +8,8 @@
 //              https://docs.px4.io/main/en/dev_log/ulog_file_format.html
 //   DataFlash: ArduPilot's self-describing binary log, the FMT message and
 //              the format characters of AP_Logger/LogStructure.h, described
-//              in https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html
+//              in
+//              https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html
 //
 // Series read (the fields as logged; units in LogSeries::units):
 //   ULog       sensor_mag x,y,z (gauss), one series per multi_id instance;
