@@ -733,6 +733,16 @@ TEST(FlightLogCli, ListPrintsSeriesAndCalMagParameters) {
   EXPECT_THAT(run.out, HasSubstr("sensor_mag/1: 6"));
 }
 
+TEST(FlightLogCli, ListOfACsvFileSaysCsv) {
+  const fs::path dir = testing::ScratchDir();
+  const fs::path csv = dir / "data.csv";
+  testing::WriteText(csv, "bx,by,bz\n1,2,3\n2,3,4\n");
+  const auto run =
+      testing::RunMagcal("calibrate '" + csv.string() + "' --list");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_THAT(run.out, HasSubstr("csv, free_rotation, 2 samples"));
+}
+
 TEST(FlightLogCli, CalibratesAnInstanceWithANamedStatus) {
   const std::string path = SharedLog("sample_log_small.ulg");
   SKIP_IF_ABSENT(path);
