@@ -74,6 +74,11 @@ struct CalibrateInput {
   // intervals (magcal/static_detect.h) are calibrated, not its samples.
   bool static_detect = false;
   CalibrateOptions options;
+  // A flight log's magnetometer series (--instance; the index --list shows).
+  int instance = 0;
+  // --list: print what the input holds (cli/input.h ListInput), calibrate
+  // nothing.
+  bool list = false;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
@@ -94,8 +99,9 @@ struct CalibrateOutputs {
   bool quiet_progress = false;
 };
 
-// Refuses outputs that name an input (RefuseOverwritingInputs), reads the
-// input and, with a report folder, the static record (ReadStaticRecord: its
+// With --list, prints ListInput to standard output and returns 0. Else
+// refuses outputs that name an input (RefuseOverwritingInputs), reads the
+// input (a CSV file or a flight log, cli/input.h ReadInput) and, with a report folder, the static record (ReadStaticRecord: its
 // sample rate is --rate, else estimated from its t_s column;
 // CLI::ValidationError when it has neither), calibrates, then writes the
 // report, the JSON and the text report asked for. Returns the exit status:
