@@ -771,3 +771,45 @@ TEST(FlightLogCli, CalibratesAnInstanceWithANamedStatus) {
 
 }  // namespace
 }  // namespace magcal
+
+namespace magcal {
+namespace {
+
+// ULogWriter's files read back by the ULog reader: every sample's time and
+// field (float) exactly, the parameters, the units.
+TEST(ULogWriter, WrittenLogReadsBackExactly) {
+  std::ostringstream out;
+  std::vector<Sample> samples;
+  {
+    ULogWriter w(out, {{"CAL_MAG0_XOFF", 0.125f}}, 50.0);
+    for (int i = 0; i < 7; ++i) {
+      Sample s;
+      s.b = Eigen::Vector3d(0.25 + i * 0.015625, -0.375, 0.5 - i * 0.03125);
+      if (i >= 3) s.t_s = 1.0 + 0.5 * i;  // the first three without time stamps
+      samples.push_back(s);
+      w.Write(s);
+    }
+  }
+  std::istringstream in(out.str());
+  const FlightLog log = ReadULog(in, "written.ulg");
+  EXPECT_TRUE(log.warnings.empty());
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  const LogSeries& m = log.magnetometers[0];
+  EXPECT_EQ(m.name, "sensor_mag");
+  EXPECT_EQ(m.units, "gauss");
+  ASSERT_EQ(m.samples.size(), samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    EXPECT_EQ(m.samples[i].b, samples[i].b);  // binary fractions: exact in float
+    // 0, 0.02, 0.04 s at 50 Hz, then the given times (us resolution).
+    const double t = i < 3 ? 0.02 * static_cast<double>(i) : 1.0 + 0.5 * static_cast<double>(i);
+    EXPECT_NEAR(m.samples[i].t_s, t, 1e-6);
+  }
+  ASSERT_EQ(log.parameters.size(), 1u);
+  EXPECT_EQ(log.parameters[0].first, "CAL_MAG0_XOFF");
+  EXPECT_EQ(log.parameters[0].second, 0.125);
+  const Dataset d = DatasetFromLog(log, 0);
+  EXPECT_EQ(d.units, FieldUnits::kGauss);
+}
+
+}  // namespace
+}  // namespace magcal

@@ -38,6 +38,7 @@
 
 #include <cstddef>
 #include <istream>
+#include <ostream>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -105,6 +106,29 @@ FlightLog ReadDataFlash(std::istream& in, const std::string& name);
 // warnings are carried over. Throws InputError naming the series present
 // when there is no such index or the series has no samples.
 Dataset DatasetFromLog(const FlightLog& log, int index);
+
+// A minimal PX4 ULog written as the specification lays it out (the header,
+// the flag bits, the format "sensor_mag:uint64_t timestamp;float x;float
+// y;float z;", one subscription, float parameters, then one data message per
+// sample), for simulated recordings in the form a flight controller logs
+// them (magcal simulate --ulog) and for tests. The samples are in gauss;
+// a sample without a time stamp gets the previous one plus 1 / rate.
+class ULogWriter {
+ public:
+  // Writes the header, the definitions and the parameters. `out` must
+  // outlive the writer.
+  ULogWriter(std::ostream& out,
+             const std::vector<std::pair<std::string, float>>& parameters = {},
+             double rate_hz = 100.0);
+  void Write(const Sample& sample);
+
+ private:
+  void Message(char type, const std::string& body);
+  std::ostream& out_;
+  double dt_s_;
+  double last_t_s_ = 0.0;
+  bool first_ = true;
+};
 
 }  // namespace magcal
 

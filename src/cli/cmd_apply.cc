@@ -5,6 +5,7 @@
 
 #include "cli/calibration_file.h"
 #include "cli/commands.h"
+#include "cli/input.h"
 #include "cli/io.h"
 #include "cli/progress.h"
 #include "magcal/csv.h"
@@ -18,6 +19,7 @@ struct ApplyArgs {
   std::string input;
   std::string output;
   bool quiet = false;
+  int instance = 0;
   InputOptions input_options;
 };
 
@@ -31,6 +33,9 @@ void AddApplyCommandOptions(CLI::App* cmd, ApplyArgs* args) {
                   "The calibrated CSV ('-' = standard output)")
       ->required();
   cmd->add_flag("-q,--quiet", args->quiet, "No progress on standard error");
+  cmd->add_option("--instance", args->instance,
+                  "A log's magnetometer series, by the index calibrate --list shows")
+      ->capture_default_str();
   AddInputOptions(cmd, &args->input_options);
 }
 
@@ -78,13 +83,21 @@ int RunApplyCommand(const ApplyArgs& args) {
   CalibratedWriter rows(writer.stream(), f.calibration);
   Progress progress("apply: rows", ProgressWanted(args.quiet));
   std::size_t count = 0;
-  const Dataset header = ForEachCsvRow(args.input, read, [&](const Sample& s, std::size_t) {
+  const auto write = [&](const Sample& s, std::size_t) {
     rows.Write(s);
     if ((++count & 0xFFFF) == 0) {
       writer.ThrowIfFailed();
       progress.Update(static_cast<double>(count), 0.0);
     }
-  });
+  };
+  Dataset header;
+  if (DetectLogFormat(args.input) != LogFormat::kNotALog) {
+    // A log is read whole (its size bounds the memory), then written.
+    header = ReadInput(args.input, read, args.instance);
+    for (const Sample& s : header.samples) write(s, 0);
+  } else {
+    header = ForEachCsvRow(args.input, read, write);
+  }
   progress.Finish();
   if (f.units != FieldUnits::kRaw && header.units != FieldUnits::kRaw &&
       f.units != header.units) {

@@ -8,6 +8,7 @@
 #include "cli/io.h"
 #include "cli/progress.h"
 #include "magcal/csv.h"
+#include "magcal/flight_log.h"
 #include "magcal/simulator.h"
 
 namespace magcal::cli {
@@ -33,6 +34,7 @@ struct SimulateArgs {
   long long free_count = 0;
   int digits = 17;
   bool quiet = false;
+  bool ulog = false;
   SimulatorOptions sim;
   HandHeldOptions hand_held;  // positions 0: not asked for
 };
@@ -127,19 +129,25 @@ SimulatorOptions SimulatorFromArgs(const SimulateArgs& args) {
 // The CSV rows of simulated samples streamed to an output (AtomicFileWriter),
 // which is opened at the first sample: options the simulator refuses are
 // reported before the output is touched.
+// With `ulog`, a PX4 ULog (ULogWriter: sensor_mag, the readings as gauss)
+// instead of CSV.
 class StreamedSamplesCsv {
  public:
-  StreamedSamplesCsv(const std::string& path, int digits)
-      : path_(path), digits_(digits) {}
+  StreamedSamplesCsv(const std::string& path, int digits, bool ulog = false)
+      : path_(path), digits_(digits), ulog_(ulog) {}
   void Write(const Sample& sample) {
     Open();
-    rows_->Write(sample);
+    if (ulog_) {
+      log_->Write(sample);
+    } else {
+      rows_->Write(sample);
+    }
     file_->ThrowIfFailed();
   }
   // The header if there were no samples, then the file renamed into place.
   void Commit() {
     Open();
-    rows_->Finish();
+    if (rows_) rows_->Finish();
     file_->Commit();
   }
 
@@ -147,12 +155,18 @@ class StreamedSamplesCsv {
   void Open() {
     if (file_) return;
     file_.emplace(path_);
-    rows_.emplace(file_->stream(), digits_);
+    if (ulog_) {
+      log_.emplace(file_->stream());
+    } else {
+      rows_.emplace(file_->stream(), digits_);
+    }
   }
   std::string path_;
   int digits_;
+  bool ulog_;
   std::optional<AtomicFileWriter> file_;  // before rows_, which writes to it
   std::optional<SampleCsvWriter> rows_;
+  std::optional<ULogWriter> log_;
 };
 
 // The simulated samples, written to the output as they are drawn (memory
@@ -167,6 +181,12 @@ int RunSimulate(const SimulateArgs& args) {
     h.field_magnitude = sim.field.magnitude;
     h.seed = sim.seed;
     const Dataset data = SimulateHandHeld(h);
+    if (args.ulog) {
+      StreamedSamplesCsv log(args.output, args.digits, true);
+      for (const Sample& s : data.samples) log.Write(s);
+      log.Commit();
+      return 0;
+    }
     AtomicFileWriter file(args.output);
     file.stream() << "t_s,bx,by,bz\n";
     char buf[256];
@@ -179,7 +199,12 @@ int RunSimulate(const SimulateArgs& args) {
     file.Commit();
     return 0;
   }
-  StreamedSamplesCsv out(args.output, args.digits);
+  if (args.ulog && args.free_count <= 0) {
+    throw CLI::ValidationError(
+        "--ulog", "a ULog holds the field alone: use it with --free N or "
+                  "--hand-held N (the turntable's sweeps and angles need CSV)");
+  }
+  StreamedSamplesCsv out(args.output, args.digits, args.ulog);
   // The rows to come, for the progress line.
   const double steps_per_sweep =
       std::floor(sim.sweep_deg / sim.step_deg + 1e-9) + (sim.repeat_end_point ? 1 : 0);
@@ -208,6 +233,9 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
       ->required();
   cmd->add_flag("-q,--quiet", args->quiet, "No progress on standard error");
+  cmd->add_flag("--ulog", args->ulog,
+                "Write a PX4 ULog (topic sensor_mag, the readings taken as "
+                "gauss) instead of CSV: with --free or --hand-held");
   AddSensorOptions(cmd, args);
   AddExperimentOptions(cmd, args);
 }

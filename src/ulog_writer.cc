@@ -1,0 +1,70 @@
+// The minimal ULog writer of magcal/flight_log.h, after PX4's ULog file
+// format specification (https://docs.px4.io/main/en/dev_log/ulog_file_format.html):
+// every message is a uint16 size (of the body), a uint8 type and the body;
+// numbers are little-endian.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <type_traits>
+
+#include "magcal/flight_log.h"
+
+namespace magcal {
+namespace {
+
+// The little-endian bytes of v, by shifts (whatever the machine's order).
+template <typename T>
+std::string Le(T v) {
+  static_assert(sizeof(T) <= 8, "at most 8 bytes");
+  std::uint64_t u = 0;
+  if constexpr (sizeof(T) == 4 && std::is_floating_point_v<T>) {
+    std::uint32_t w;
+    std::memcpy(&w, &v, 4);
+    u = w;
+  } else {
+    u = static_cast<std::uint64_t>(v);
+  }
+  std::string s;
+  for (std::size_t i = 0; i < sizeof(T); ++i) s += static_cast<char>((u >> (8 * i)) & 0xFF);
+  return s;
+}
+
+}  // namespace
+
+ULogWriter::ULogWriter(std::ostream& out,
+                       const std::vector<std::pair<std::string, float>>& parameters,
+                       double rate_hz)
+    : out_(out), dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01) {
+  // Header: magic "ULog" 0x01 0x12 0x35, version 1, the start time (us).
+  out_ << std::string("ULog\x01\x12\x35", 7) << '\x01' << Le<std::uint64_t>(0);
+  // Flag bits ('B', right after the header): compat, incompat flags and
+  // three appended-data offsets, all zero.
+  Message('B', std::string(40, '\0'));
+  Message('F', "sensor_mag:uint64_t timestamp;float x;float y;float z;");
+  for (const auto& [name, value] : parameters) {
+    const std::string key = "float " + name;
+    if (key.size() > 255) throw std::invalid_argument("ULogWriter: parameter name too long");
+    Message('P', std::string(1, static_cast<char>(key.size())) + key + Le<float>(value));
+  }
+  // add_logged_message: multi_id 0, msg_id 0, the topic's name.
+  Message('A', std::string(1, '\0') + Le<std::uint16_t>(0) + "sensor_mag");
+}
+
+void ULogWriter::Message(char type, const std::string& body) {
+  out_ << Le<std::uint16_t>(static_cast<std::uint16_t>(body.size())) << type << body;
+}
+
+void ULogWriter::Write(const Sample& s) {
+  double t = std::isfinite(s.t_s) ? s.t_s : (first_ ? 0.0 : last_t_s_ + dt_s_);
+  if (!first_ && !(t > last_t_s_)) t = last_t_s_ + dt_s_;
+  first_ = false;
+  last_t_s_ = t;
+  const auto us = static_cast<std::uint64_t>(std::llround(t * 1e6));
+  Message('D', Le<std::uint16_t>(0) + Le<std::uint64_t>(us) +
+                   Le<float>(static_cast<float>(s.b(0))) +
+                   Le<float>(static_cast<float>(s.b(1))) +
+                   Le<float>(static_cast<float>(s.b(2))));
+}
+
+}  // namespace magcal
