@@ -661,6 +661,7 @@ Dataset Reader::Read() {
       kept.Add(s);
     }
     ++rows;
+    if (options_.progress && (rows & 0xFFFF) == 0) options_.progress(rows);
   }
   in_data_ = false;
   if (rows == 0) {

@@ -17,6 +17,8 @@
 // The files: scenarios.h (designs and truths), estimators.h (the estimators
 // on one trial), runner.h (trials, cells and the method), writers.h (the
 // outputs).
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -111,12 +113,16 @@ void AddOptions(CLI::App& app, StudyOptions* o) {
   app.add_flag(
       "--no-plots", [o](std::int64_t) { o->plots = false; },
       "Do not draw the plots with gnuplot");
+  app.add_flag(
+      "-q,--quiet", [o](std::int64_t) { o->progress = false; },
+      "No line per cell on stderr (shown only when stderr is a terminal)");
 }
 
 // Parses the command line into `o` (the values as given, but for the lower
 // limits of --threads, --trials and --samples-per-step). Returns the exit
 // code when the program is to stop: 0 after --help, 2 on a usage error.
 std::optional<int> ParseOptions(int argc, char** argv, StudyOptions* o) {
+  o->progress = isatty(STDERR_FILENO) == 1;
   CLI::App app{
       "magcal_accuracy_study: Monte Carlo of the calibration estimators "
       "against "

@@ -429,8 +429,10 @@ std::vector<CellResult> RunStudy(const std::vector<Scenario>& scenarios,
         summary += " " + rows[r].estimator + " " +
                    Num(rows[r].offset.rmse, "%.3g") + " nT";
       }
+      ++cell;
+      if (!options.progress) continue;
       std::fprintf(stderr, "[%d/%d] %s noise %.3g uT: %d trials in %.2f s;%s\n",
-                   ++cell, cells, scenarios[si].name.c_str(),
+                   cell, cells, scenarios[si].name.c_str(),
                    options.noise_sample_ut[ni], options.trials, dt,
                    summary.empty() ? " (no estimator)" : summary.c_str());
     }

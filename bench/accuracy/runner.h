@@ -59,6 +59,9 @@ struct StudyOptions {
   std::uint64_t seed = 20240611;
   bool quick = false;
   bool plots = true;
+  // The line per cell on stderr ("[k/N] scenario noise: trials in s; rmse"),
+  // the study's progress: shown when stderr is a terminal, unless --quiet.
+  bool progress = false;
   StepWeighting weighting = StepWeighting::kAuto;  // the fits'; --weighting
   double cell_fraction = DirectionBinOptions{}.cell_fraction;  // --cell-fraction
   std::vector<double> noise_sample_ut;
@@ -103,7 +106,8 @@ bool IsBoundRow(const std::string& estimator);
 
 // Runs every cell, scenario by scenario and noise by noise
 // (options.noise_sample_ut), with options.trials trials each on
-// options.threads threads, printing a line per cell on stderr. Returns, per
+// options.threads threads, printing a line per cell on stderr with
+// options.progress. Returns, per
 // cell, one row per applicable estimator chosen by options.estimators (all
 // when empty), then the bound rows.
 std::vector<CellResult> RunStudy(const std::vector<Scenario>& scenarios,

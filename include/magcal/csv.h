@@ -72,6 +72,9 @@ struct ReadOptions {
   DirectionBinOptions bin_options;
   // Turntable sweeps need at least this many distinct angles.
   int min_angles_per_sweep = 3;
+  // Called every 65,536 data rows with the rows read so far, for a progress
+  // display; empty: never.
+  std::function<void(std::size_t)> progress;
 };
 
 // Hostile input (issue 8). A last line without a line end is read; columns

@@ -144,7 +144,12 @@ int CalibrateAndWrite(const CalibrateInput& input,
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.binning;
+  Progress reading("calibrate: rows read", ProgressWanted(outputs.quiet_progress));
+  read.progress = [&reading](std::size_t rows) {
+    reading.Update(static_cast<double>(rows), 0.0);
+  };
   const Dataset data = ReadInput(input.file, read, input.instance);
+  reading.Finish();
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
   StaticDetection detection;
@@ -158,7 +163,8 @@ int CalibrateAndWrite(const CalibrateInput& input,
   progress.Finish();
   if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
   if (with_report) {
-    RunReport(calibrated, out.results, outputs.report_dir, input.report);
+    RunReport(calibrated, out.results, outputs.report_dir, input.report,
+              ProgressWanted(outputs.quiet_progress));
   }
   const bool export_to_stdout = exporting && outputs.export_path == "-";
   if (export_to_stdout && out.results.calibration && outputs.print_report) {
@@ -188,10 +194,13 @@ int CalibrateAndWrite(const CalibrateInput& input,
 }
 
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
-                      const std::string& dir, const ReportCommandOptions& o) {
+                      const std::string& dir, const ReportCommandOptions& o,
+                      bool show_progress) {
   ReportOptions options;
   options.out_dir = dir;
   options.gnuplot = o.gnuplot;
+  Progress progress("report: figures", show_progress);
+  options.progress = [&progress](int done, int total) { progress.Update(done, total); };
   const ReportFiles files = WriteReport(data, results, options);
   std::cerr << "report: " << files.page << " (" << files.figures.size()
             << " figures)\n";

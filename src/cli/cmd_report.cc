@@ -8,19 +8,22 @@ namespace {
 struct ReportArgs {
   std::string out_dir;
   std::string json_path;
+  bool quiet = false;
   CalibrateInput input;
 };
 
 void AddReportCommandOptions(CLI::App* cmd, ReportArgs* args) {
   cmd->add_option("-o,--output", args->out_dir, "Report folder")->required();
   AddJsonOption(cmd, &args->json_path);
+  cmd->add_flag("-q,--quiet", args->quiet, "No progress on standard error");
   AddCalibrateInputOptions(cmd, &args->input);
 }
 
 // The report, and the JSON of `calibrate --json` where asked for.
 int RunReportCommand(const ReportArgs& args) {
-  return CalibrateAndWrite(args.input,
-                           {args.json_path, args.out_dir, "--output", false});
+  CalibrateOutputs outputs{args.json_path, args.out_dir, "--output", false};
+  outputs.quiet_progress = args.quiet;
+  return CalibrateAndWrite(args.input, outputs);
 }
 
 }  // namespace

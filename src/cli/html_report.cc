@@ -433,6 +433,10 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
       }
       fs::rename(tmp_png, dir / (f.name + ".png"));
       out.figures.push_back(f.name + ".png");
+      if (options.progress) {
+        options.progress(static_cast<int>(out.figures.size()),
+                         static_cast<int>(figures.size()));
+      }
     }
   } else {
     out.note = options.draw_figures

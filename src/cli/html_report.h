@@ -4,6 +4,7 @@
 #ifndef MAGCAL_CLI_HTML_REPORT_H_
 #define MAGCAL_CLI_HTML_REPORT_H_
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,8 @@ struct ReportOptions {
   std::string out_dir;           // created if absent
   std::string gnuplot = "gnuplot";  // the program that draws the figures
   bool draw_figures = true;      // false: write data, scripts and page only
+  // Called after each figure drawn (done, total), for a progress display.
+  std::function<void(int, int)> progress;
 };
 
 struct ReportFiles {
@@ -48,9 +51,11 @@ struct ReportCommandOptions {
 void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& read,
                       CalibrateOptions* options);
 
-// Writes the report and prints where to.
+// Writes the report and prints where to; with `show_progress`, a progress
+// line while the figures are drawn (cli/progress.h).
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
-                      const std::string& dir, const ReportCommandOptions& options);
+                      const std::string& dir, const ReportCommandOptions& options,
+                      bool show_progress = false);
 
 // True when `gnuplot` runs and has the pngcairo terminal.
 bool GnuplotAvailable(const std::string& gnuplot);
