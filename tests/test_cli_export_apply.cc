@@ -38,6 +38,15 @@ std::filesystem::path WriteRecording(const std::filesystem::path& dir) {
   return path;
 }
 
+// `calibrate CSV --field 48.5 --json` into cal.json beside it.
+std::filesystem::path CalibrateToJson(const std::filesystem::path& csv) {
+  const auto json = csv.parent_path() / "cal.json";
+  const auto run = testing::RunMagcal("calibrate '" + csv.string() + "' --field 48.5 -q --json '" +
+                                      json.string() + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  return json;
+}
+
 Calibration CalibrationOf(const nlohmann::json& j) {
   Calibration c;
   for (int i = 0; i < 3; ++i) {
@@ -98,11 +107,7 @@ TEST(CliExport, CalibrateWritesUnitsAndFieldAndExportsPx4ToStdout) {
 TEST(CliExport, ExportCommandWritesEachFormatAndRefusesUnknownUnits) {
   const auto dir = testing::ScratchDir();
   const auto csv = WriteRecording(dir);
-  const auto json = dir / "cal.json";
-  ASSERT_EQ(testing::RunMagcal("calibrate '" + csv.string() + "' --field 48.5 -q --json '" +
-                               json.string() + "'")
-                .status,
-            0);
+  const auto json = CalibrateToJson(csv);
   const std::map<std::string, std::string> expect = {{"px4", "CAL_MAG2_XSCALE"},
                                                      {"ardupilot", "COMPASS_DIA3_X,"},
                                                      {"matlab", "A = ["},
@@ -157,11 +162,7 @@ TEST(CliExport, ExportOfNoCalibrationSaysWhyAndWritesNothing) {
 TEST(CliApply, AppliesTheCalibrationToEveryRowAndKeepsTheInputSafe) {
   const auto dir = testing::ScratchDir();
   const auto csv = WriteRecording(dir);
-  const auto json = dir / "cal.json";
-  ASSERT_EQ(testing::RunMagcal("calibrate '" + csv.string() + "' --field 48.5 -q --json '" +
-                               json.string() + "'")
-                .status,
-            0);
+  const auto json = CalibrateToJson(csv);
   const Calibration c =
       CalibrationOf(nlohmann::json::parse(testing::ReadText(json)).at("calibration"));
   const auto out = dir / "calibrated.csv";
