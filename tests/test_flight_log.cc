@@ -5,12 +5,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -18,6 +20,7 @@
 
 #include "magcal/error.h"
 #include "magcal/flight_log.h"
+#include "magcal/static_detect.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -809,6 +812,60 @@ TEST(ULogWriter, WrittenLogReadsBackExactly) {
   EXPECT_EQ(log.parameters[0].second, 0.125);
   const Dataset d = DatasetFromLog(log, 0);
   EXPECT_EQ(d.units, FieldUnits::kGauss);
+}
+
+}  // namespace
+}  // namespace magcal
+
+namespace magcal {
+namespace {
+
+// --static-detect on a log with an accelerometer: the magnetometer is still
+// throughout (the sensor turned about the field, which leaves it still)
+// while the accelerometer moves in the middle third, so the recording holds
+// two positions, not one; the field alone finds one.
+TEST(ULogStaticDetect, TheLogsAccelerometerSplitsWhatTheFieldCannotSee) {
+  ULogBuilder b;
+  b.Message('F', "sensor_mag:uint64_t timestamp;float x;float y;float z;");
+  b.Message('F', "sensor_accel:uint64_t timestamp;float x;float y;float z;");
+  b.Subscribe(0, 1, "sensor_mag");
+  b.Subscribe(0, 2, "sensor_accel");
+  std::mt19937_64 rng(1219);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<Sample> mags;
+  for (int i = 0; i < 900; ++i) {
+    const std::uint64_t t_us = 1000000 + 10000 * static_cast<std::uint64_t>(i);  // 100 Hz
+    Sample m;
+    m.b = Eigen::Vector3d(0.2137, -0.1412, 0.4173) +
+          0.0004 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    m.t_s = 1.0 + 0.01 * i;
+    mags.push_back(m);
+    b.Data(1, Le(t_us) + Le(static_cast<float>(m.b(0))) + Le(static_cast<float>(m.b(1))) +
+                  Le(static_cast<float>(m.b(2))));
+    // Gravity: still, turning (a quarter turn about the field's direction,
+    // as a smooth step), still again.
+    const double phase = std::clamp((i - 300) / 300.0, 0.0, 1.0);
+    const double a = 0.5 * 3.14159265358979 * (3 * phase * phase - 2 * phase * phase * phase);
+    const Eigen::Vector3d g = 9.81 * Eigen::Vector3d(std::sin(a), 0.0, std::cos(a)) +
+                              0.01 * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    b.Data(2, Le(t_us + 2500) + Le(static_cast<float>(g(0))) + Le(static_cast<float>(g(1))) +
+                  Le(static_cast<float>(g(2))));
+  }
+  EXPECT_EQ(DetectStaticIntervals(mags, nullptr).intervals.size(), 1u);
+  const auto dir = testing::ScratchDir();
+  const auto log = dir / "turn_about_field.ulg";
+  {
+    std::ofstream out(log, std::ios::binary);
+    out << b.bytes();
+  }
+  const auto run = testing::RunMagcal("calibrate '" + log.string() +
+                                      "' --static-detect -q --json -");
+  // Two positions determine no calibration (exit 3); the detection is in
+  // the JSON all the same.
+  EXPECT_EQ(run.status, 3) << run.err;
+  EXPECT_THAT(run.err, HasSubstr("with the accelerometer sensor_accel instance 0"));
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j.at("static_detect").at("intervals").get<int>(), 2);
 }
 
 }  // namespace

@@ -48,7 +48,8 @@ ReadOptions StaticReadOptions(const CalibrateInput& input,
 // (DetectStaticIntervals, default options), their summary on standard
 // error, and the dataset of their means to calibrate. Needs every sample in
 // order: free rotation, not decimated.
-Dataset DetectPositions(const Dataset& data, StaticDetection* detection) {
+Dataset DetectPositions(const Dataset& data, const std::string& path,
+                        StaticDetection* detection) {
   if (data.kind == DataKind::kTurntable) {
     throw CLI::ValidationError(
         "--static-detect", data.source + " is turntable data (sweep and angle columns): its "
@@ -60,8 +61,16 @@ Dataset DetectPositions(const Dataset& data, StaticDetection* detection) {
                                std::to_string(data.SampleCount()) +
                                " rows) was read binned: give --bin off");
   }
+  // A log's accelerometer, where it has one: an interval must be still in
+  // both (imu_tk's detector works on the accelerometer alone).
+  std::string accel_name;
+  const std::vector<Eigen::Vector3d> accel = AccelerometerAt(path, data, &accel_name);
+  if (!accel.empty()) {
+    std::cerr << "static-detect: " << data.source << ": with the accelerometer "
+              << accel_name << "\n";
+  }
   try {
-    *detection = DetectStaticIntervals(data.samples, nullptr);
+    *detection = DetectStaticIntervals(data.samples, accel.empty() ? nullptr : &accel);
   } catch (const std::invalid_argument& e) {
     throw CLI::ValidationError("--static-detect", data.source + ": " + e.what());
   }
@@ -153,7 +162,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   CalibrateOptions options = input.options;
   if (with_report) ReadStaticRecord(input.report, static_read, &options);
   StaticDetection detection;
-  const Dataset positions = input.static_detect ? DetectPositions(data, &detection) : Dataset();
+  const Dataset positions = input.static_detect ? DetectPositions(data, input.file, &detection) : Dataset();
   const Dataset& calibrated = input.static_detect ? positions : data;
   Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
   options.progress = [&progress](const std::string& stage, int done, int total) {

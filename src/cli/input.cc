@@ -3,6 +3,7 @@
 
 #include "magcal/error.h"
 
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -82,6 +83,35 @@ std::string ListInput(const std::string& path, const ReadOptions& read) {
   }
   for (const std::string& w : log.warnings) out << "warning: " << w << "\n";
   return out.str();
+}
+
+std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
+                                             std::string* name) {
+  if (DetectLogFormat(path) == LogFormat::kNotALog || data.samples.empty()) return {};
+  const FlightLog log = ReadFlightLog(path);
+  const LogSeries* best = nullptr;
+  for (const LogSeries& a : log.accelerometers) {
+    if (best == nullptr || a.samples.size() > best->samples.size()) best = &a;
+  }
+  if (best == nullptr || best->samples.size() < 2) return {};
+  const std::vector<Sample>& acc = best->samples;
+  const double slack = (acc.back().t_s - acc.front().t_s) / static_cast<double>(acc.size() - 1);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(data.samples.size());
+  std::size_t j = 0;
+  for (const Sample& s : data.samples) {
+    if (!std::isfinite(s.t_s) || s.t_s < acc.front().t_s - slack ||
+        s.t_s > acc.back().t_s + slack) {
+      return {};
+    }
+    // Both series increase in time: the nearest moves forward only.
+    while (j + 1 < acc.size() && std::abs(acc[j + 1].t_s - s.t_s) <= std::abs(acc[j].t_s - s.t_s)) {
+      ++j;
+    }
+    out.push_back(acc[j].b);
+  }
+  *name = best->name + " instance " + std::to_string(best->instance);
+  return out;
 }
 
 }  // namespace magcal::cli

@@ -5,6 +5,7 @@
 #define MAGCAL_CLI_INPUT_H_
 
 #include <string>
+#include <vector>
 
 #include "magcal/csv.h"
 #include "magcal/flight_log.h"
@@ -23,6 +24,15 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
 // parameters (CAL_MAG*, COMPASS_*). For a CSV file, the samples read.
 // Throws InputError.
 std::string ListInput(const std::string& path, const ReadOptions& read);
+
+// A log's accelerometer at the times of `data`'s samples (the log's
+// magnetometer series read by ReadInput), for --static-detect: the series
+// with the most samples, each magnetometer sample paired with the nearest
+// accelerometer sample in time; *name gets the series' name. Empty for a
+// CSV file, a log without accelerometers, or samples without time stamps or
+// outside the accelerometer's time span (by more than one of its intervals).
+std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
+                                             std::string* name);
 
 }  // namespace magcal::cli
 
