@@ -9,6 +9,7 @@
 #include "magcal/csv.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
+#include "magcal/firmware_export.h"
 #include "magcal/flight_log.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
