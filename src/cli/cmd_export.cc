@@ -66,6 +66,7 @@ void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
          "(header), json")
       ->check(CLI::IsMember({"px4", "ardupilot", "matlab", "c", "json"}))
       ->required(format_option == "--format");
+  options->instance_option = instance_option;
   cmd->add_option(instance_option, options->options.instance,
                   "The firmware's sensor slot: PX4 CAL_MAG<n> (0-3), "
                   "ArduPilot compass n+1 (0-2)")
@@ -80,7 +81,7 @@ void WriteExport(const ExportInput& input, const ExportCommandOptions& options,
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
     throw CLI::ValidationError(
-        what.find("--instance") != std::string::npos ? "--instance" : "--units",
+        what.find("--instance") != std::string::npos ? options.instance_option : "--units",
         what);
   }
   WriteFileAtomic(path, r.text);

@@ -39,6 +39,7 @@ Runner AddApplyCommand(CLI::App& app);
 struct ExportCommandOptions {
   ExportOptions options;
   bool given = false;  // the format option was given
+  std::string instance_option = "--instance";  // its name, for messages
 };
 void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
                       const std::string& format_option,
