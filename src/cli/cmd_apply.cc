@@ -110,7 +110,8 @@ int RunApplyCommand(const ApplyArgs& args) {
   if (!args.quiet) {
     std::cerr << "apply: " << count << " rows calibrated"
               << (f.field_given ? std::string(", the field in ") + ToString(f.units)
-                                : std::string(", the field relative (|B| about 1): "
+                                : std::string(", the field relative (|B| about 1 from calibrate, the "
+                                              "sensor's mean scale from export): "
                                               "no field magnitude was given"))
               << "\n";
   }
