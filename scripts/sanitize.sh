@@ -47,4 +47,5 @@ skip+='|^TurntableFit\.OffsetRmseReachesTheKnownAngleBound$'
 skip+='|^CramerRaoBound\.AgreesWithAMonteCarloOfAnEfficientEstimator$'
 skip+='|^FitPartialCoverage\.AutoAtTheBoundOn'
 skip+='|^CellFit\.StandardErrorsMatchMonteCarloScatter$'
+skip+='|^Fit\.StandardErrorsMatchTheMonteCarloScatter$'
 ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$skip"

@@ -102,6 +102,15 @@ bool KnownAngleFit(const Dataset& data, Eigen::Vector3d* offset) {
   return r.summary.IsSolutionUsable();
 }
 
+// The first seed of a noise level's trials: base + 100000 x the level in
+// nT (42, 406), so that each level draws its own noise (the same draws
+// scaled by sigma would give nearly the same ratio at both levels, and the
+// second level would test nothing new). The trial counts stay below 100000:
+// the levels' seed ranges never overlap.
+std::uint64_t LevelSeed(std::uint64_t base, double sigma) {
+  return base + 100000u * static_cast<std::uint64_t>(std::lround(sigma * 1000.0));
+}
+
 CramerRaoOptions Noise(double sigma) {
   CramerRaoOptions options;
   options.observation_noise = Eigen::Vector3d::Constant(sigma);
@@ -119,7 +128,8 @@ TEST_P(NormFitAccuracy, OffsetWithinTenPercentOfTheBoundOnTheSeedDesign) {
   const CramerRaoBound bound = NormOnlyBound(sensor, clean, Noise(sigma));
   ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse =
-      OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, 7100, NormFit);
+      OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, LevelSeed(7100, sigma),
+                 NormFit);
   const double r = rmse / OffsetBound(bound);
   std::printf(
       "[ seed design, sigma %.3g: norm fit offset RMSE %.4g, bound %.4g, %.3fx "
@@ -136,7 +146,8 @@ TEST_P(NormFitAccuracy, OffsetWithinTenPercentOfTheBoundOnFreeRotation) {
   const CramerRaoBound bound = NormOnlyBound(sensor, clean, Noise(sigma));
   ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse =
-      OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, 7300, NormFit);
+      OffsetRmse(clean, sigma, sensor.offset, kNormFitTrials, LevelSeed(7300, sigma),
+                 NormFit);
   const double r = rmse / OffsetBound(bound);
   std::printf(
       "[ free rotation, sigma %.3g: norm fit offset RMSE %.4g, bound %.4g, "
@@ -163,7 +174,7 @@ TEST_P(KnownAngleFitAccuracy,
       KnownAngleBound(sensor, sim.field, clean, Noise(sigma));
   ASSERT_TRUE(bound.IsSolutionUsable()) << bound.message;
   const double rmse = OffsetRmse(clean, sigma, sensor.offset, kKnownAngleTrials,
-                                 7500, KnownAngleFit);
+                                 LevelSeed(7500, sigma), KnownAngleFit);
   const double r = rmse / OffsetBound(bound);
   std::printf(
       "[ seed design, sigma %.3g: known-angle fit offset RMSE %.4g, bound "

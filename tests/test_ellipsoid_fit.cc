@@ -2,6 +2,7 @@
 #include "magcal/ellipsoid_fit.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 
@@ -100,19 +101,40 @@ TEST(EllipsoidFit, UnknownFieldScalesToOne) {
 }
 
 TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
-  // sigma = 0.2 per channel, N = 2000 points: the offset's standard error
-  // is about sigma / sqrt(N / 3) = 0.008 (docs/MATH.md section 5 scaling);
-  // the algebraic fit's bias at sigma / F = 0.4 % is far below 0.05.
+  // sigma = 0.2 per channel, N = 2000 points, field directions uniform.
+  // To first order the algebraic residual is 2 F times the norm residual
+  // |M (b - o)| - F = u^T M n (u the unit field direction, M = W^-1), so the
+  // fit is the norm fit's least squares: the offset's information is
+  // sum M^T u u^T M / sigma^2 = N / (3 sigma^2) M^T M (uniform u; its cross
+  // terms with M are odd in u and vanish), the covariance
+  // 3 sigma^2 / N W W^T, sigma(o_j) = sigma sqrt(3 / N) |row j of W| (about
+  // 0.008). The algebraic fit's bias, of order sigma^2 / F relative, is
+  // below 1e-3 of that. Two-sided, 4 standard errors per axis.
+  constexpr double kSigma = 0.2;
+  constexpr int kPoints = 2000;
   SensorModel truth = testing::NonDiagonalSensor();
-  truth.noise.setConstant(0.2);
-  const Dataset data = SimulateFreeRotation(truth, kField, 2000, 5);
+  truth.noise.setConstant(kSigma);
+  const Dataset data = SimulateFreeRotation(truth, kField, kPoints, 5);
   EllipsoidFitOptions options;
   options.field_magnitude = kField;
   const EllipsoidFitResult r = FitEllipsoid(data, options);
   ASSERT_TRUE(r.IsSolutionUsable());
-  EXPECT_LT((r.calibration.offset - truth.offset).cwiseAbs().maxCoeff(), 0.05);
-  // Residual RMS about the noise projected on the normal, sigma / s ~ 0.2.
-  EXPECT_NEAR(r.residual_rms, 0.2, 0.05);
+  for (int j = 0; j < 3; ++j) {
+    const double se = kSigma * std::sqrt(3.0 / kPoints) * truth.w.row(j).norm();
+    EXPECT_NEAR(r.calibration.offset(j), truth.offset(j), 4.0 * se) << j;
+    std::printf("[ offset %d: error %.2f standard errors ]\n", j,
+                (r.calibration.offset(j) - truth.offset(j)) / se);
+  }
+  // Residual: u^T M n has the variance sigma^2 |M^T u|^2, mean
+  // sigma^2 tr(M M^T) / 3 over uniform u, less the 9 fitted parameters'
+  // share (N - 9) / N. The RMS of N such residuals has the relative
+  // standard error 1 / sqrt(2 N) = 1.6 % (the spread of |M^T u|^2 over the
+  // directions adds a few per cent to that variance); 4 of them: 6.3 %.
+  const Eigen::Matrix3d m = truth.w.inverse();
+  const double expected = kSigma * std::sqrt((m * m.transpose()).trace() / 3.0 *
+                                             (kPoints - 9.0) / kPoints);
+  EXPECT_NEAR(r.residual_rms / expected, 1.0, 4.0 / std::sqrt(2.0 * kPoints))
+      << r.residual_rms << " vs " << expected;
 }
 
 TEST(EllipsoidFit, TooFewPoints) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <ceres/ceres.h>
@@ -14,6 +15,7 @@
 #include "magcal/closed_form.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/simulator.h"
+#include "magcal/turntable_fit.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -365,15 +367,140 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
   // is sqrt(2 / dof) = 0.04 for 1071 dof, and the weights from 25 samples
   // each inflate the mean to about (n - 1) / (n - 3) = 1.09.
   EXPECT_NEAR(r.reduced_chi_square, 1.09, 0.15);
-  // Covariance: the offset's standard error about sigma_step / sqrt(N) =
-  // 0.08 / sqrt(1080) = 0.0024 (docs/MATH.md section 5 scaling), within 2x.
+  // The standard errors' size is checked against the scatter of the
+  // estimates in StandardErrorsMatchTheMonteCarloScatter.
   ASSERT_TRUE(r.covariance_ok);
-  for (int j = 0; j < 3; ++j) {
-    EXPECT_GT(r.offset_std(j), 0.5 * 0.08 / std::sqrt(1080.0));
-    EXPECT_LT(r.offset_std(j), 2.0 * 0.08 / std::sqrt(1080.0));
-  }
+  EXPECT_GT(r.offset_std.minCoeff(), 0.0);
   EXPECT_GT(r.sensitivity_std.minCoeff(), 0.0);
   EXPECT_GT(r.nonorthogonality_std_rad.minCoeff(), 0.0);
+}
+
+// Accumulates, per parameter, z^2 = ((estimate - truth) / reported_std)^2
+// over the trials.
+struct ZSquares {
+  std::vector<double> sum;
+  std::vector<std::string> names;
+  void Add(int k, const std::string& name, double error, double std) {
+    if (sum.size() <= static_cast<std::size_t>(k)) {
+      sum.resize(k + 1, 0.0);
+      names.resize(k + 1);
+    }
+    names[k] = name;
+    sum[k] += (error / std) * (error / std);
+  }
+  void AddVectors(int k0, const std::string& name, const Eigen::Vector3d& estimate,
+                  const Eigen::Vector3d& truth, const Eigen::Vector3d& std) {
+    for (int j = 0; j < 3; ++j) {
+      Add(k0 + j, name + "[" + std::to_string(j) + "]", estimate(j) - truth(j), std(j));
+    }
+  }
+};
+
+// The reported standard errors against the scatter of the estimates over K
+// trials of independent noise (fixed seeds), per parameter: the norm fit's
+// (inverse information), the known-angle turntable fit's, and the bootstrap
+// spread (FitResult::bootstrap_std) of the bias-corrected norm fit.
+//
+// Statistics. For calibrated standard errors z = error / std is N(0, 1), so
+// sum_K z^2 is chi-square with K degrees of freedom: mean z^2 is 1 with the
+// relative standard deviation sqrt(2 / K). The window is 4 of those either
+// side, 1 +- 4 sqrt(2 / K): at K = 60, mean z^2 in [0.27, 1.73], the RMS of
+// z in [0.52, 1.32] (chi-square_60 beyond the upper edge has probability
+// about 1e-3, below the lower edge < 1e-6). A standard error 0.6x the truth
+// gives mean z^2 = 2.8, an estimate moved by 3 of them 10: both fail.
+// The bootstrap spread is itself estimated from R = 8 replicates: per trial
+// s^2 = sigma^2 chi2_{R-1} / (R-1), and a ratio z = e / s has heavy tails.
+// Its check is the pooled ratio sum e^2 / sum s^2 over the trials instead,
+// an F(K, K) variable: mean 1, relative standard deviation
+// sqrt(2 / K + 2 / (K )) = 0.195 at K = 60, window 1 +- 0.78. The
+// bootstrap describes the spread of the uncorrected fit (the corrected one
+// less its estimated bias; the corrected estimate has the extra variance
+// sigma^2 / R of the replicates' mean), so e is the uncorrected fit's error.
+// Noise: 0.4 per sample, 25 samples a step (0.08 a step mean) for the norm
+// and turntable fits; 0.1 per observation, one a step, for the bootstrap
+// (bias ratio sigma sqrt(N) / F = 0.07: the second-order bias, of order
+// 0.07 standard errors, does not move z).
+TEST(Fit, StandardErrorsMatchTheMonteCarloScatter) {
+  constexpr int kTrials = 60;
+  constexpr int kReplicates = 8;
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.4);
+  const GaugeFreeParameters truth = Truth(s);
+  FitOptions norm_options;
+  norm_options.field_magnitude = kField;
+  TurntableFitOptions table_options;
+  table_options.field_magnitude = kField;
+  FitOptions boot_options;
+  boot_options.field_magnitude = kField;
+  boot_options.compute_covariance = false;
+  boot_options.bias_correction = BiasCorrection::kBootstrap;
+  boot_options.bias_replicates = kReplicates;
+  SensorModel clean_sensor = s;
+  clean_sensor.noise.setZero();
+  const Dataset clean = SimulateTurntable(testing::SeedDesign(clean_sensor));
+  ZSquares norm, table;
+  std::vector<double> boot_e2(9, 0.0), boot_s2(9, 0.0);
+  for (int t = 0; t < kTrials; ++t) {
+    SimulatorOptions o = testing::SeedDesign(s, 25);
+    o.seed = 5100 + static_cast<std::uint64_t>(t);
+    const Dataset data = SimulateTurntable(o);
+    const FitResult r = FitCalibration(data, norm_options);
+    ASSERT_TRUE(r.IsSolutionUsable()) << "trial " << t << ": " << r.BriefReport();
+    ASSERT_TRUE(r.covariance_ok);
+    norm.AddVectors(0, "offset", r.gauge_free.offset, truth.offset, r.offset_std);
+    norm.AddVectors(3, "sensitivity", r.gauge_free.sensitivity, truth.sensitivity,
+                    r.sensitivity_std);
+    norm.AddVectors(6, "nonorthogonality", r.gauge_free.nonorthogonality_rad,
+                    truth.nonorthogonality_rad, r.nonorthogonality_std_rad);
+
+    const TurntableFitResult tr = FitTurntable(data, table_options);
+    ASSERT_TRUE(tr.IsSolutionUsable()) << "trial " << t << ": " << tr.BriefReport();
+    ASSERT_TRUE(tr.summary.covariance_ok);
+    table.AddVectors(0, "offset", tr.offset, s.offset, tr.offset_std);
+    table.AddVectors(3, "sensitivity", tr.gauge_free.sensitivity, truth.sensitivity,
+                     tr.sensitivity_std);
+    for (int i = 0; i < 9; ++i) {
+      table.Add(6 + i, "W(" + std::to_string(i / 3) + "," + std::to_string(i % 3) + ")",
+                tr.sensor_matrix(i / 3, i % 3) - s.w(i / 3, i % 3),
+                tr.sensor_matrix_std(i / 3, i % 3));
+    }
+
+    const Dataset one = testing::WithObservationNoise(clean, 0.1, 7300 + t);
+    const FitResult b = FitCalibration(one, boot_options);
+    ASSERT_TRUE(b.IsSolutionUsable()) << "trial " << t << ": " << b.BriefReport();
+    ASSERT_TRUE(b.bias_corrected) << "trial " << t;
+    const GaugeFreeParameters& e = b.estimated_bias;
+    const GaugeFreeParameters& spread = b.bootstrap_std;
+    for (int j = 0; j < 3; ++j) {
+      boot_e2[j] += std::pow(b.gauge_free.offset(j) + e.offset(j) - truth.offset(j), 2);
+      boot_s2[j] += std::pow(spread.offset(j), 2);
+      boot_e2[3 + j] +=
+          std::pow(b.gauge_free.sensitivity(j) + e.sensitivity(j) - truth.sensitivity(j), 2);
+      boot_s2[3 + j] += std::pow(spread.sensitivity(j), 2);
+      boot_e2[6 + j] += std::pow(b.gauge_free.nonorthogonality_rad(j) +
+                                     e.nonorthogonality_rad(j) -
+                                     truth.nonorthogonality_rad(j),
+                                 2);
+      boot_s2[6 + j] += std::pow(spread.nonorthogonality_rad(j), 2);
+    }
+  }
+  const double k = kTrials;
+  const double half = 4.0 * std::sqrt(2.0 / k);
+  const auto check = [&](const char* fit, const ZSquares& z) {
+    for (std::size_t i = 0; i < z.sum.size(); ++i) {
+      const double mean_z2 = z.sum[i] / k;
+      std::printf("[ %s %s: mean z^2 %.3f ]\n", fit, z.names[i].c_str(), mean_z2);
+      EXPECT_NEAR(mean_z2, 1.0, half) << fit << " " << z.names[i];
+    }
+  };
+  check("norm", norm);
+  check("known-angle", table);
+  const double boot_half = 4.0 * std::sqrt(2.0 / k + 2.0 / (k * (kReplicates - 1)));
+  for (int i = 0; i < 9; ++i) {
+    const double ratio = boot_e2[i] / boot_s2[i];
+    std::printf("[ bootstrap parameter %d: sum e^2 / sum s^2 %.3f ]\n", i, ratio);
+    EXPECT_NEAR(ratio, 1.0, boot_half) << "bootstrap parameter " << i;
+  }
 }
 
 // ---------------------------------------------------------------------------

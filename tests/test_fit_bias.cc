@@ -8,11 +8,13 @@
 // "a bias" is |mean| > 8 sd / sqrt(T). The efficiency RMSE / sqrt(CRLB),
 // pooled over the three axes, has a relative standard error between
 // 1 / sqrt(6 T) and 1 / sqrt(2 T) (independent to fully correlated axes):
-// 3.7 % to 6.5 % at T = 120, so the 1.4x is more than 5 standard
-// errors above the 1.02-1.08x the accuracy study measures for the corrected
-// fit (bench/README.md). Seeds are fixed.
+// 3.7 % to 6.5 % at T = 120 (the trials give 4.2 %); the corrected fit must
+// lie within 4 of them of the 1.05x the accuracy study measures for it
+// (bench/README.md, 1.02-1.08x), not merely below the 1.4x. Seeds
+// are fixed.
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -95,6 +97,8 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   using Errors = Eigen::Matrix<double, 6, 1>;
   Errors sum = Errors::Zero(), sum2 = Errors::Zero();
   Errors sum_raw = Errors::Zero(), sum2_raw = Errors::Zero();
+  // Per trial, the squared errors pooled over the axes, and their squares.
+  double q_offset = 0.0, q2_offset = 0.0, q_sens = 0.0, q2_sens = 0.0;
   for (int t = 0; t < kTrials; ++t) {
     const Dataset data = Noisy(clean, kSigma, 9100 + static_cast<std::uint64_t>(t));
     const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
@@ -110,6 +114,11 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
     }
     sum += e;
     sum2 += e.cwiseAbs2();
+    const double qo = e.head<3>().squaredNorm() / 3.0, qs = e.tail<3>().squaredNorm() / 3.0;
+    q_offset += qo;
+    q2_offset += qo * qo;
+    q_sens += qs;
+    q2_sens += qs * qs;
     sum_raw += raw;
     sum2_raw += raw.cwiseAbs2();
   }
@@ -143,8 +152,23 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
       "(uncorrected %.3fx) ]\n",
       kSigma, offset_rmse / offset_bound, sens_rmse / sens_bound,
       raw_sens_rmse / sens_bound);
-  EXPECT_LT(offset_rmse / offset_bound, 1.4);
-  EXPECT_LT(sens_rmse / sens_bound, 1.4);
+  // The efficiencies' standard errors from the trials themselves: the
+  // ratio is sqrt(mean q_t) / bound with q_t a trial's squared error pooled
+  // over the axes, so its relative standard error is sd(q_t) /
+  // (2 mean(q) sqrt(T)) (between 1 / sqrt(6 T) = 3.7 % and 1 / sqrt(2 T) =
+  // 6.5 %, the header's range). Two-sided, 4 of those about the 1.05x the
+  // accuracy study measures for the corrected fit at this noise.
+  const auto ratio_se = [n](double sum_q, double sum_q2) {
+    const double mean = sum_q / n;
+    const double var = (sum_q2 / n - mean * mean) * n / (n - 1.0);
+    return std::sqrt(var) / (2.0 * mean * std::sqrt(n));
+  };
+  const double offset_se = ratio_se(q_offset, q2_offset) * (offset_rmse / offset_bound);
+  const double sens_se = ratio_se(q_sens, q2_sens) * (sens_rmse / sens_bound);
+  std::printf("[ efficiency standard errors: offset %.3f, sensitivity %.3f ]\n", offset_se,
+              sens_se);
+  EXPECT_NEAR(offset_rmse / offset_bound, 1.05, 4.0 * offset_se);
+  EXPECT_NEAR(sens_rmse / sens_bound, 1.05, 4.0 * sens_se);
   EXPECT_GT(raw_sens_rmse / sens_bound, 1.4);  // the target the fit missed
 }
 
@@ -287,9 +311,21 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
     warned = warned || w.find("bootstrap bias correction") != std::string::npos;
   }
   EXPECT_TRUE(warned);
-  // The correction moved the scale by about 2 sigma^2 / F^2 = 0.34 %.
+  // The correction moved the scale by about 2 sigma_r^2 / F^2 (magcal/fit.h;
+  // sigma_r the RMS norm residual, 1.9 here: 0.31 %). The estimated bias is
+  // the mean of R = 32 bootstrap fits less the estimate: its standard error
+  // is the bootstrap spread over sqrt(R) (about 0.04 % relative, 12 % of
+  // the bias). Two-sided, 4 of those per axis.
+  const double expected = 2.0 * automatic.residual_rms * automatic.residual_rms /
+                          (kField * kField);
   for (int j = 0; j < 3; ++j) {
-    EXPECT_GT(automatic.estimated_bias.sensitivity(j) / automatic.gauge_free.sensitivity(j), 0.001);
+    const double s = automatic.gauge_free.sensitivity(j);
+    const double se = automatic.bootstrap_std.sensitivity(j) /
+                      std::sqrt(static_cast<double>(automatic.bias_replicates)) / s;
+    const double relative = automatic.estimated_bias.sensitivity(j) / s;
+    std::printf("[ sensitivity %d: estimated bias %.5f, 2 sigma_r^2 / F^2 %.5f, se %.5f ]\n",
+                j, relative, expected, se);
+    EXPECT_NEAR(relative, expected, 4.0 * se) << j;
   }
 }
 

@@ -367,7 +367,36 @@ TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
   ASSERT_TRUE(cf.IsSolutionUsable());
   const NonlinearityResult r = AnalyzeNonlinearity(data, cf.calibration);
   for (const SweepNonlinearity& k : r.sweeps) {
-    EXPECT_GT(k.circle.max_deviation_percent, 0.1);
+    // The expected deviation, noise-free: the calibrated (p, q) points lie
+    // on an ellipse about its centre c. The 360 steps of 1 deg come in
+    // antipodal pairs about c, so c and R = mean |p_i - c| are a stationary
+    // point of sum (|p_i - c| - R)^2 (the gradient's terms cancel in pairs):
+    // the best circle, and max |d| = max_i ||p_i - c| - R|. To first order
+    // in the ellipse's flattening (a - b) / (a + b), about 2.4 % here (the
+    // rows' non-orthogonality W_jp W_kp + W_jq W_kq over their norms, over
+    // 2), that is 100 (a - b) / (a + b) percent; the exact value below is
+    // what the fit converges to (its tolerance, 1e-9 relative).
+    std::vector<Eigen::Vector2d> pts;
+    for (const Step& st : data.steps) {
+      if (st.sweep != k.sweep) continue;
+      const Eigen::Vector3d c = cf.calibration.Apply(st.mean);
+      pts.emplace_back(c(k.p), c(k.q));
+    }
+    ASSERT_EQ(pts.size(), 360u);
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& v : pts) centre += v;
+    centre /= static_cast<double>(pts.size());
+    double radius = 0.0;
+    for (const Eigen::Vector2d& v : pts) radius += (v - centre).norm();
+    radius /= static_cast<double>(pts.size());
+    double worst = 0.0;
+    for (const Eigen::Vector2d& v : pts) {
+      worst = std::max(worst, std::abs((v - centre).norm() - radius));
+    }
+    EXPECT_NEAR(k.circle.radius, radius, 1e-7 * radius);
+    EXPECT_NEAR(k.circle.max_deviation_percent, 100.0 * worst / radius, 1e-6)
+        << ToString(k.sweep);
+    EXPECT_GT(k.circle.max_deviation_percent, 1.0);  // the ellipse is there
     EXPECT_NEAR(k.harmonics.relative_h2(k.p), 0.0, 1e-12);
     EXPECT_NEAR(k.harmonics.relative_h3(k.p), 0.0, 1e-12);
   }

@@ -135,9 +135,12 @@ TEST(RealDataFit, Qmc5883lNormSpreadNoWorseThanTheAuthors) {
   for (const Sample& s : data.samples) robust.push_back(rh.calibration.Apply(s.b));
   const double spread_huber = NormSpread(robust);
 
-  // The authors' calibration m_cal = A m_raw + B on the same rows.
+  // The authors' calibration m_cal = A m_raw + B on the same rows: the
+  // recording's folder is there, so its parameter file must be too (a
+  // missing file fails the test rather than dropping the comparison).
   double authors = 0.0;
-  if (Exists(params)) {
+  {
+    ASSERT_TRUE(Exists(params)) << "the authors' parameter file is missing: " << params;
     std::ifstream in(params);
     std::vector<double> v;
     double x;
@@ -158,7 +161,8 @@ TEST(RealDataFit, Qmc5883lNormSpreadNoWorseThanTheAuthors) {
   // The published 2.90 % is rounded: no worse than 2.905 %, and no worse
   // than the authors' calibration recomputed on the same rows.
   EXPECT_LE(spread, 0.02905);
-  if (authors > 0.0) EXPECT_LE(spread, authors * 1.0001);
+  EXPECT_GT(authors, 0.0);
+  EXPECT_LE(spread, authors * 1.0001);
 }
 
 // imu_tk's accelerometer record: `t x y z` text, no header.

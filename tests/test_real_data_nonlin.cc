@@ -14,6 +14,7 @@
 // the static record instead).
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -26,6 +27,7 @@
 #include "magcal/csv.h"
 #include "magcal/fit.h"
 #include "magcal/nonlinearity.h"
+#include "magcal/units.h"
 
 namespace magcal {
 namespace {
@@ -37,11 +39,15 @@ bool Available(const std::string& file) {
   return std::ifstream(kDir + file).good();
 }
 
+// The whole test is skipped, with a message, only where the recording's
+// folder is absent (a clone without ../shared/data); with the folder there,
+// a missing file fails the test instead of dropping its checks.
 #define SKIP_WITHOUT(file)                                                  \
-  if (!Available(file)) {                                                   \
-    GTEST_SKIP() << "shared data not found: " << kDir << file               \
+  if (!std::filesystem::is_directory(kDir)) {                               \
+    GTEST_SKIP() << "shared data not found: " << kDir                       \
                  << " (set up ../shared/data to run the real-data checks)"; \
-  }
+  }                                                                         \
+  ASSERT_TRUE(Available(file)) << "missing from the data folder: " << kDir << file
 
 Dataset Read(const std::string& file, Sweep sweep = Sweep::kNone) {
   ReadOptions options;
@@ -151,7 +157,7 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
   };
   for (const Turn& t : turns) {
     SCOPED_TRACE(t.file);
-    if (!Available(t.file)) continue;
+    ASSERT_TRUE(Available(t.file)) << "missing from the data folder: " << kDir << t.file;
     const Dataset data = Read(t.file, t.sweep);
     const NonlinearityResult r = AnalyzeNonlinearity(data, cal, options);
     ASSERT_EQ(r.sweeps.size(), 1u);
@@ -186,7 +192,15 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
     // turning channels, so the circle deviates far beyond the noise floor.
     // This is why, without a turntable, the circle is no nonlinearity
     // measure and the sphere is.
-    EXPECT_GT(k.circle.max_deviation, k.circle.noise_floor);
+    // Noise alone: max |d| over N points has the mean noise_floor and, as
+    // the maximum of 2N one-sided normal tails (Gumbel, scale sigma_r /
+    // sqrt(2 ln 2N)), the standard deviation pi / sqrt(6) sigma_r /
+    // sqrt(2 ln 2N) (0.32 sigma_r at N = 1865). The wobble must lift it
+    // more than 4 of those above the floor.
+    const double n = k.circle.points;
+    const double max_sd = kPi / std::sqrt(6.0) * k.circle.radial_noise /
+                          std::sqrt(2.0 * std::log(2.0 * n));
+    EXPECT_GT(k.circle.max_deviation, k.circle.noise_floor + 4.0 * max_sd);
     // No angles: no harmonics against the table angle, no angle at max.
     EXPECT_FALSE(k.has_angles);
     EXPECT_FALSE(k.harmonics.valid);

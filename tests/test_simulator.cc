@@ -25,6 +25,38 @@ TEST(Simulator, MountsAreCyclicProperRotations) {
   }
 }
 
+// The table of docs/MATH.md section 2.2, every entry: sweep x puts sensor
+// x, y, z along t1, t2, t3; sweep y puts y, z, x; sweep z puts z, x, y.
+// C_k[sensor axis, table axis] = 1, so B(0) = C_k f; an anticyclic mount
+// (y and z swapped) is a reflection the determinant test above would also
+// catch, a different cyclic one (x's mount for y) only this test.
+TEST(Simulator, MountsFollowTheCyclicOrderOfEverySweep) {
+  const struct {
+    Sweep sweep;
+    int along[3];  // the sensor axis along t1, t2, t3
+    int p, q;      // the turning channels
+  } table[] = {{Sweep::kX, {0, 1, 2}, 1, 2},
+               {Sweep::kY, {1, 2, 0}, 2, 0},
+               {Sweep::kZ, {2, 0, 1}, 0, 1}};
+  for (const auto& row : table) {
+    Eigen::Matrix3d want = Eigen::Matrix3d::Zero();
+    for (int t = 0; t < 3; ++t) want(row.along[t], t) = 1.0;
+    EXPECT_EQ(MountMatrix(row.sweep), want) << ToString(row.sweep);
+    int p = -1, q = -1;
+    TurningAxes(row.sweep, &p, &q);
+    EXPECT_EQ(p, row.p) << ToString(row.sweep);
+    EXPECT_EQ(q, row.q) << ToString(row.sweep);
+    // The field as the simulator gives it at theta = 0: f along t1, t2, t3
+    // lands on the sensor axes of the table.
+    FieldModel f;
+    f.axis_azimuth_deg = 37.0;
+    const Eigen::Vector3d b = FieldInSensor(f, row.sweep, 0.0);
+    for (int t = 0; t < 3; ++t) {
+      EXPECT_NEAR(b(row.along[t]), f.InTable()(t), 1e-12) << ToString(row.sweep);
+    }
+  }
+}
+
 TEST(Simulator, FieldTurnsByMinusThetaAboutTheSweepAxis) {
   FieldModel f;
   f.axis_azimuth_deg = 37.0;  // some axial field

@@ -422,10 +422,20 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
   o.reverse_angles = true;
   const TurntableFitResult fixed = FitTurntable(data, o);
   EXPECT_TRUE(fixed.summary.IsSolutionUsable()) << fixed.summary.BriefReport();
-  // 10 standard errors: a loose check that the reversed fit is the truth.
+  // With the option the fit sees the recorded angles again: it is the fit
+  // of the unreversed data, to the solver's tolerance (1e-6 of a standard
+  // error). That fit's error over its standard error is N(0, 1) per
+  // channel (calibrated: Fit.StandardErrorsMatchTheMonteCarloScatter), so
+  // 4 standard errors either side (a false alarm of 6e-5 per channel).
+  Dataset unreversed = data;
+  for (Step& s : unreversed.steps) s.angle_deg = -s.angle_deg;
+  const TurntableFitResult plain =
+      FitTurntable(unreversed, Known(sim.field.magnitude));
+  ASSERT_TRUE(plain.summary.IsSolutionUsable()) << plain.summary.BriefReport();
   for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(fixed.offset(j), plain.offset(j), 1e-6 * plain.offset_std(j));
     EXPECT_NEAR(fixed.offset(j), sim.sensor.offset(j),
-                10 * fixed.offset_std(j));
+                4 * fixed.offset_std(j));
   }
 }
 
