@@ -185,8 +185,19 @@ TEST(RealDataHmc5883l, HandTurnsAsSweepsWithoutAngles) {
         same.sphere.max_deviation_percent, same.sphere.rms_deviation,
         same.sphere.noise_floor);
     // The turns lie on the full sphere's ellipsoid (data README): their
-    // spread about |B| = F is of the full sphere's own order. Factor 3 is a
-    // sanity bound for the different motion, not a measured tolerance.
+    // spread about |B| = F is of the full sphere's own order. From below,
+    // derived: noise alone gives an RMS of sigma_r sqrt(1 - k / N) (k = 0,
+    // centre and radius fixed) with the relative standard error
+    // 1 / sqrt(2 N) (1.6 % at N = 1865); it must not fall 4 of those below.
+    // From above no bound follows from the noise: a turn's |B| - F less the
+    // full sphere's mean deviation within 4 deg of the same direction has
+    // an RMS of 1.5-2.9 sigma_r (measured, 2026-12: 2.9, 2.1, 1.5, 1.5 for
+    // the four turns in the order below), an error between recordings the
+    // noise does not describe. Factor 3 on the full sphere's RMS (the turns
+    // measure 1.76, 0.94, 1.22, 0.98 of it) stays a sanity bound for that.
+    const double n_sphere = same.sphere.points;
+    EXPECT_GT(same.sphere.rms_deviation,
+              same.sphere.radial_noise * (1.0 - 4.0 / std::sqrt(2.0 * n_sphere)));
     EXPECT_LT(same.sphere.rms_deviation, 3.0 * full.sphere.rms_deviation);
     // A hand turn wobbles: the tilt moves the large axial field into the
     // turning channels, so the circle deviates far beyond the noise floor.
