@@ -133,6 +133,8 @@ TEST(EllipsoidFit, NoisyFitIsCloseToTheTruth) {
   const Eigen::Matrix3d m = truth.w.inverse();
   const double expected = kSigma * std::sqrt((m * m.transpose()).trace() / 3.0 *
                                              (kPoints - 9.0) / kPoints);
+  std::printf("[ residual RMS %.5f, expected %.5f: ratio %.4f ]\n", r.residual_rms, expected,
+              r.residual_rms / expected);
   EXPECT_NEAR(r.residual_rms / expected, 1.0, 4.0 / std::sqrt(2.0 * kPoints))
       << r.residual_rms << " vs " << expected;
 }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -372,10 +373,12 @@ TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
     // antipodal pairs about c, so c and R = mean |p_i - c| are a stationary
     // point of sum (|p_i - c| - R)^2 (the gradient's terms cancel in pairs):
     // the best circle, and max |d| = max_i ||p_i - c| - R|. To first order
-    // in the ellipse's flattening (a - b) / (a + b), about 2.4 % here (the
-    // rows' non-orthogonality W_jp W_kp + W_jq W_kq over their norms, over
-    // 2), that is 100 (a - b) / (a + b) percent; the exact value below is
-    // what the fit converges to (its tolerance, 1e-9 relative).
+    // in the ellipse's flattening (a - b) / (a + b) (half the cosine of the
+    // angle between rows p and q of W restricted to columns p, q: 2.4 %,
+    // 1.9 %, 1.5 % for sweeps x, y, z here, measured 2.45, 1.87, 1.47 %)
+    // that is 100 (a - b) / (a + b) percent; the exact value below is what
+    // the fit must converge to (1e-6 of a percent: noise-free data), and
+    // the first-order values put it above 1 %.
     std::vector<Eigen::Vector2d> pts;
     for (const Step& st : data.steps) {
       if (st.sweep != k.sweep) continue;
@@ -396,6 +399,8 @@ TEST(Nonlinearity, ClosedFormCalibrationLeavesTheEllipseOfNonOrthogonality) {
     EXPECT_NEAR(k.circle.radius, radius, 1e-7 * radius);
     EXPECT_NEAR(k.circle.max_deviation_percent, 100.0 * worst / radius, 1e-6)
         << ToString(k.sweep);
+    std::printf("[ sweep %s: max deviation %.4f %% of R ]\n", ToString(k.sweep),
+                k.circle.max_deviation_percent);
     EXPECT_GT(k.circle.max_deviation_percent, 1.0);  // the ellipse is there
     EXPECT_NEAR(k.harmonics.relative_h2(k.p), 0.0, 1e-12);
     EXPECT_NEAR(k.harmonics.relative_h3(k.p), 0.0, 1e-12);
