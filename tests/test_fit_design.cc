@@ -18,6 +18,7 @@
 #include "magcal/pipeline.h"
 #include "magcal/simulator.h"
 #include "magcal/units.h"
+#include "test_util.h"
 
 namespace magcal {
 namespace {
@@ -193,7 +194,7 @@ TEST(FitDesign, HeldShiftBoundsANoiseFreeModelError) {
 }
 
 std::string SharedData(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+  return testing::RealDataPath(name);
 }
 
 TEST(FitDesignRealData, HandHeldSphereModelSaysWhatItsOffsetRestsOn) {

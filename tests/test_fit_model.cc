@@ -395,7 +395,7 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
 }
 
 std::string SharedData(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+  return testing::RealDataPath(name);
 }
 
 // x-io Fusion's hand-held recording (13,514 samples; tilt one-sided: the

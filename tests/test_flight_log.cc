@@ -588,7 +588,7 @@ TEST(FlightLog, FuzzSeedsAreTheSyntheticLogs) {
 // The real logs ------------------------------------------------------------
 
 std::string SharedLog(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/px4-ulog-pyulog/" + name;
+  return testing::RealDataPath("px4-ulog-pyulog/" + name);
 }
 
 #define SKIP_IF_ABSENT(path)                                            \

@@ -12,6 +12,7 @@
 #include "magcal/csv.h"
 #include "magcal/pipeline.h"
 #include "magcal/simulator.h"
+#include "test_util.h"
 
 namespace magcal {
 namespace {
@@ -75,7 +76,7 @@ TEST(PipelineChecks, OneSidedCoverageSaysWhatToAdd) {
 
 TEST(PipelineChecks, FerrarisSessionWarnsOfAMixedRecording) {
   const std::string path =
-      std::string(MAGCAL_SHARED_DATA_DIR) + "/imucal-ferraris/annotated_session.csv";
+      testing::RealDataPath("imucal-ferraris/annotated_session.csv");
   if (!std::ifstream(path).good()) GTEST_SKIP() << "shared data not found: " << path;
   ReadOptions read;
   read.field_columns = {"acc_x", "acc_y", "acc_z"};

@@ -20,7 +20,7 @@ namespace magcal {
 namespace {
 
 std::string SharedData(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+  return testing::RealDataPath(name);
 }
 
 bool Exists(const std::string& path) { return std::ifstream(path).good(); }

@@ -14,6 +14,7 @@
 
 #include "magcal/csv.h"
 #include "magcal/fit.h"
+#include "test_util.h"
 
 namespace magcal {
 namespace {
@@ -149,7 +150,7 @@ TEST(Recording, TooShortIsNotAnalyzed) {
 }
 
 std::string SharedData(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+  return testing::RealDataPath(name);
 }
 
 // The recording of `path` with `columns`, fitted by the norm fit, analysed.

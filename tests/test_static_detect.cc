@@ -298,7 +298,7 @@ TEST(StaticDetectCliTest, SimulateHandHeldThenCalibrate) {
 }
 
 std::string SharedData(const std::string& name) {
-  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+  return testing::RealDataPath(name);
 }
 
 // The Xsens record of imu_tk: "t x y z" per line, raw counts.

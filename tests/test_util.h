@@ -57,6 +57,15 @@ inline std::string TestDataPath(const std::string& name) {
   return std::string(MAGCAL_TEST_DATA_DIR) + "/" + name;
 }
 
+// A real recording, "folder/file": the project's copy in tests/data where it
+// carries one (permissively licensed, tests/data/README.md), else the one in
+// ../shared/data (MAGCAL_SHARED_DATA_DIR), read in place.
+inline std::string RealDataPath(const std::string& name) {
+  const std::string local = TestDataPath(name);
+  if (std::filesystem::exists(local)) return local;
+  return std::string(MAGCAL_SHARED_DATA_DIR) + "/" + name;
+}
+
 // A folder under the test temp dir named after the running test.
 inline std::filesystem::path TestDirName(const std::string& suffix = "") {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
