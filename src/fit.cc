@@ -183,7 +183,15 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
   solver.function_tolerance = options.function_tolerance;
   solver.gradient_tolerance = options.gradient_tolerance;
   solver.parameter_tolerance = options.parameter_tolerance;
-  solver.num_threads = options.num_threads;
+  // Threads only where there are enough residual blocks to share (the
+  // per-point formulations of a large dataset): Ceres starts its thread
+  // pool whenever num_threads > 1, and on the reduced problem (one block)
+  // or a few hundred points each hand-off between the threads costs more
+  // than the evaluation it shares; on a loaded machine, milliseconds of
+  // waiting for the scheduler per iteration.
+  constexpr int kMinBlocksForThreads = 20000;
+  solver.num_threads =
+      problem->NumResidualBlocks() >= kMinBlocksForThreads ? options.num_threads : 1;
   solver.logging_type = ceres::SILENT;
   solver.minimizer_progress_to_stdout = false;
   if (run_off != nullptr) {

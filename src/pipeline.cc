@@ -2,6 +2,7 @@
 #include "magcal/pipeline.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <thread>
 #include <utility>
@@ -259,6 +260,16 @@ void CheckFreeRotation(const Dataset& data, CalibrateResults* r) {
   }
 }
 
+// Runs `stage_fn` and, where `ran()` says it did something, records its
+// wall time under `stage` in r->timings.
+template <typename Stage, typename Ran>
+void Timed(const char* stage, CalibrateResults* r, Stage&& stage_fn, Ran&& ran) {
+  const auto start = std::chrono::steady_clock::now();
+  stage_fn();
+  const std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - start;
+  if (ran()) r->timings.emplace_back(stage, elapsed.count());
+}
+
 }  // namespace
 
 const char* ToString(CalibrationMethod method) {
@@ -288,10 +299,15 @@ CalibrateResults Calibrate(const Dataset& data,
   r.units = data.units;
   r.warnings = data.warnings;
   Choice choice;
-  RunClosedForms(data, options.method, &r, &choice);
-  RunEllipsoidFit(data, options, &r, &choice);
-  RunNormFit(data, options, &r, &choice);
-  RunKnownAngleFit(data, options, &r, &choice);
+  const bool turntable = data.kind == DataKind::kTurntable;
+  Timed("closed_forms", &r, [&] { RunClosedForms(data, options.method, &r, &choice); },
+        [&] { return turntable; });
+  Timed("ellipsoid_fit", &r, [&] { RunEllipsoidFit(data, options, &r, &choice); },
+        [&] { return r.ellipsoid.has_value(); });
+  Timed("norm_fit", &r, [&] { RunNormFit(data, options, &r, &choice); },
+        [&] { return r.fit.has_value(); });
+  Timed("known_angle_fit", &r, [&] { RunKnownAngleFit(data, options, &r, &choice); },
+        [&] { return turntable && r.turntable.has_value(); });
   r.calibration = choice.chosen();
   if (r.calibration) {
     r.calibration->field_given = options.field_magnitude > 0.0;
@@ -300,8 +316,10 @@ CalibrateResults Calibrate(const Dataset& data,
   } else {
     r.no_calibration_reason = choice.Reason();
   }
-  ComputeDiagnostics(data, options, &r);
-  CheckFreeRotation(data, &r);
+  Timed("diagnostics", &r, [&] { ComputeDiagnostics(data, options, &r); },
+        [] { return true; });
+  Timed("free_rotation_checks", &r, [&] { CheckFreeRotation(data, &r); },
+        [&] { return !turntable && !data.samples.empty(); });
   return r;
 }
 

@@ -10,6 +10,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -136,6 +137,14 @@ struct CalibrateResults {
   // The dataset's warnings, then each estimator's and the diagnostics',
   // prefixed by their source ("fit: ", "turntable: ", ...).
   std::vector<std::string> warnings;
+
+  // The wall time in seconds (steady clock) of each stage Calibrate ran, in
+  // the order run: "closed_forms", "ellipsoid_fit", "norm_fit" (with its
+  // covariance and bias correction), "known_angle_fit", "diagnostics"
+  // (noise, nonlinearity, sweep sine fits, Allan deviation) and
+  // "free_rotation_checks" (coverage, recording). A stage that does not
+  // apply to the data or the method is not listed.
+  std::vector<std::pair<std::string, double>> timings;
 };
 
 // Runs the estimators options.method asks for on `data` and chooses the

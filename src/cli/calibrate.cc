@@ -1,6 +1,7 @@
 // The calibrate command's options and its run: read, Calibrate, render (JSON, text, report).
 #include "cli/calibrate.h"
 
+#include <chrono>
 #include <cstdint>
 
 #include "cli/json_view.h"
@@ -41,11 +42,21 @@ bool MethodFromString(const char* text, CalibrationMethod* method) {
 }  // namespace
 
 CalibrateOutput RunCalibrate(const Dataset& data,
-                             const CalibrateOptions& options) {
+                             const CalibrateOptions& options,
+                             bool text_report) {
+  using Clock = std::chrono::steady_clock;
   CalibrateOutput out;
   out.results = Calibrate(data, options);
+  const Clock::time_point start = Clock::now();
   out.json = ToJson(out.results);
-  out.report = TextReport(data, out.results);
+  const Clock::time_point json_done = Clock::now();
+  out.results.timings.emplace_back(
+      "json", std::chrono::duration<double>(json_done - start).count());
+  if (text_report) {
+    out.report = TextReport(data, out.results);
+    out.results.timings.emplace_back(
+        "text", std::chrono::duration<double>(Clock::now() - json_done).count());
+  }
   return out;
 }
 

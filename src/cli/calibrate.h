@@ -22,9 +22,12 @@ struct CalibrateOutput {
   std::string report;   // TextReport(data, results)
 };
 
-// Calibrate, then the JSON and the text views.
+// Calibrate, then the JSON and (with `text_report`; else report stays
+// empty) the text views. results.timings gets the views' stages too
+// ("json", "text").
 CalibrateOutput RunCalibrate(const Dataset& data,
-                             const CalibrateOptions& options);
+                             const CalibrateOptions& options,
+                             bool text_report = true);
 
 // The options `calibrate` and `report` share: --method, --gauge, --field,
 // --robust, --bias-correction, --model, --no-fallback, --weighting,

@@ -1,4 +1,6 @@
 // What `calibrate` and `report` share: input, static record and report.
+#include <chrono>
+#include <cstdio>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -78,7 +80,53 @@ Dataset DetectPositions(const Dataset& data, const std::string& path,
   return StaticDataset(data, *detection);
 }
 
+// The wall time of the stages of CalibrateAndWrite, in the order run.
+class StageTimer {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // Records the time since the last Lap (or the construction) as `stage`.
+  void Lap(const std::string& stage) {
+    const Clock::time_point now = Clock::now();
+    timings_.emplace_back(stage, std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+  // Records the stages `inner` took (measured inside them) in place of the
+  // time since the last Lap, which they account for.
+  void Add(const std::vector<std::pair<std::string, double>>& inner) {
+    timings_.insert(timings_.end(), inner.begin(), inner.end());
+    last_ = Clock::now();
+  }
+  const std::vector<std::pair<std::string, double>>& timings() const { return timings_; }
+
+ private:
+  Clock::time_point last_ = Clock::now();
+  std::vector<std::pair<std::string, double>> timings_;
+};
+
 }  // namespace
+
+std::chrono::steady_clock::time_point& MainStart() {
+  // Until main sets it: the first call (static initialization of this file
+  // at the latest).
+  static std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  return start;
+}
+
+void PrintTimings(const std::vector<std::pair<std::string, double>>& timings,
+                  std::ostream& out) {
+  const double total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - MainStart()).count();
+  double sum = 0.0;
+  char line[160];
+  for (const auto& [stage, seconds] : timings) {
+    std::snprintf(line, sizeof line, "timings: %s %.3f ms\n", stage.c_str(), 1e3 * seconds);
+    out << line;
+    sum += seconds;
+  }
+  std::snprintf(line, sizeof line, "timings: stages %.3f ms, total %.3f ms\n", 1e3 * sum,
+                1e3 * total);
+  out << line;
+}
 
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
   cmd->add_option("file", input->file,
@@ -99,6 +147,10 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "(moving variance against the record's quiet level) and calibrate "
                 "their means, weighted by their standard errors; the intervals "
                 "found go to standard error and the JSON (static_detect)");
+  cmd->add_flag("--timings", input->timings,
+                "Print the wall time of each stage (read, each estimator, "
+                "diagnostics, rendering, writing) and of the whole process to "
+                "standard error");
 }
 
 void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
@@ -150,6 +202,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
       {{"--json", outputs.json_path},
        {outputs.report_option, outputs.report_dir},
        {"--export-file", exporting ? outputs.export_path : std::string()}});
+  StageTimer timer;
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.binning;
@@ -159,21 +212,29 @@ int CalibrateAndWrite(const CalibrateInput& input,
   };
   const Dataset data = ReadInput(input.file, read, input.instance);
   reading.Finish();
+  timer.Lap("read");
   CalibrateOptions options = input.options;
-  if (with_report) ReadStaticRecord(input.report, static_read, &options);
+  if (with_report && !input.report.static_file.empty()) {
+    ReadStaticRecord(input.report, static_read, &options);
+    timer.Lap("read_static_record");
+  }
   StaticDetection detection;
   const Dataset positions = input.static_detect ? DetectPositions(data, input.file, &detection) : Dataset();
+  if (input.static_detect) timer.Lap("static_detect");
   const Dataset& calibrated = input.static_detect ? positions : data;
   Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
   options.progress = [&progress](const std::string& stage, int done, int total) {
     progress.Update(done, total, stage);
   };
-  CalibrateOutput out = RunCalibrate(calibrated, options);
+  // The text report only where it is printed.
+  CalibrateOutput out = RunCalibrate(calibrated, options, outputs.print_report);
   progress.Finish();
+  timer.Add(out.results.timings);
   if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
   if (with_report) {
     RunReport(calibrated, out.results, outputs.report_dir, input.report,
               ProgressWanted(outputs.quiet_progress));
+    timer.Lap("report");
   }
   const bool export_to_stdout = exporting && outputs.export_path == "-";
   if (export_to_stdout && out.results.calibration && outputs.print_report) {
@@ -199,6 +260,8 @@ int CalibrateAndWrite(const CalibrateInput& input,
       WriteExport(e, outputs.export_options, outputs.export_path);
     }
   }
+  timer.Lap("write");
+  if (input.timings) PrintTimings(timer.timings(), std::cerr);
   return out.results.calibration ? 0 : kExitNoCalibration;
 }
 

@@ -8,9 +8,13 @@
 #ifndef MAGCAL_CLI_COMMANDS_H_
 #define MAGCAL_CLI_COMMANDS_H_
 
+#include <chrono>
 #include <functional>
 #include <memory>
+#include <ostream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -32,6 +36,7 @@ Runner AddSimulateCommand(CLI::App& app);
 Runner AddReportCommand(CLI::App& app);
 Runner AddExportCommand(CLI::App& app);
 Runner AddApplyCommand(CLI::App& app);
+Runner AddBatchCommand(CLI::App& app);
 
 // The export options of `export` (--format, required; --instance) and
 // `calibrate` (--export FORMAT; --export-instance): the format and the
@@ -79,6 +84,9 @@ struct CalibrateInput {
   // --list: print what the input holds (cli/input.h ListInput), calibrate
   // nothing.
   bool list = false;
+  // --timings: the wall time of each stage, and of the process since main
+  // started, to standard error (PrintTimings).
+  bool timings = false;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
@@ -108,6 +116,14 @@ struct CalibrateOutputs {
 // 0 with a usable calibration, else kExitNoCalibration.
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs);
+
+// The time main started (set there), for the total of --timings.
+std::chrono::steady_clock::time_point& MainStart();
+// --timings: each stage ("timings: STAGE 1.234 ms", in the order run), then
+// "timings: stages 5.678 ms, total 9.876 ms" (their sum, and the wall time
+// since MainStart()) to `out`.
+void PrintTimings(const std::vector<std::pair<std::string, double>>& timings,
+                  std::ostream& out);
 
 }  // namespace magcal::cli
 

@@ -1,4 +1,5 @@
 // magcal: calibrate 3-axis magnetometers from turntable or free-rotation data.
+#include <chrono>
 #include <exception>
 #include <iostream>
 #include <vector>
@@ -9,6 +10,7 @@
 #include "magcal/error.h"
 
 int main(int argc, char** argv) {
+  magcal::cli::MainStart() = std::chrono::steady_clock::now();
   CLI::App app{
       "magcal: calibration of 3-axis magnetometers (multi-position static "
       "test, ellipsoid fits)"};
@@ -22,6 +24,7 @@ int main(int argc, char** argv) {
       magcal::cli::AddAllanCommand(app),
       magcal::cli::AddExportCommand(app),
       magcal::cli::AddApplyCommand(app),
+      magcal::cli::AddBatchCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });
