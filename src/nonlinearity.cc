@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
+#include <unordered_map>
 
 #include <Eigen/QR>
 
@@ -201,6 +202,11 @@ std::string Fmt(const char* format, double value) {
 
 double ExpectedMaxAbsNormal(long n) {
   if (n <= 0) return 0.0;
+  // 8,000 erfc, log1p and expm1 cost about half a millisecond, and the
+  // circles of one test (and the files of a batch) share their n: each
+  // thread remembers the values it has computed.
+  thread_local std::unordered_map<long, double> computed;
+  if (const auto it = computed.find(n); it != computed.end()) return it->second;
   // integral_0^40 (1 - erf(x / sqrt 2)^n) dx, composite Simpson. The
   // survival function is written -expm1(n log1p(-erfc(x / sqrt 2))) so that
   // it keeps its relative precision where erf^n is close to 1.
@@ -217,7 +223,9 @@ double ExpectedMaxAbsNormal(long n) {
   for (int i = 1; i < intervals; ++i) {
     sum += (i % 2 == 1 ? 4.0 : 2.0) * survival(i * h);
   }
-  return sum * h / 3.0;
+  const double expected = sum * h / 3.0;
+  if (computed.size() < 4096) computed.emplace(n, expected);
+  return expected;
 }
 
 HarmonicAnalysis FitHarmonics(const std::vector<double>& angle_deg,

@@ -150,11 +150,15 @@ TEST(CliBatch, ExitStatusSaysWhetherAllSucceeded) {
                                        Quoted(in / "b_one_sweep.csv") + " -o " +
                                        Quoted(dir / "o2") + " --threads 1");
   EXPECT_EQ(none.status, 3) << none.err;
-  // A missing file is bad input and the others still run: 1.
+  // A missing file is bad input and the others still run: 1. A JSON of an
+  // earlier run under its name goes.
+  fs::create_directories(dir / "o3");
+  testing::WriteText(dir / "o3" / "missing.json", "{}\n");
   const auto missing = testing::RunMagcal("batch " + Quoted(in / "missing.csv") + " " +
                                           Quoted(in / "d_free.csv") + " -o " + Quoted(dir / "o3"));
   EXPECT_EQ(missing.status, 1) << missing.err;
   EXPECT_TRUE(fs::exists(dir / "o3" / "d_free.json"));
+  EXPECT_FALSE(fs::exists(dir / "o3" / "missing.json"));
   // Two files of one stem would write one JSON: a usage error before any.
   fs::create_directories(dir / "other");
   fs::copy_file(in / "d_free.csv", dir / "other" / "d_free.csv");

@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
-#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -20,7 +19,7 @@
 #include "cli/commands.h"
 #include "cli/input.h"
 #include "cli/io.h"
-#include "magcal/error.h"
+#include "magcal/units.h"
 
 namespace magcal::cli {
 namespace {
@@ -152,10 +151,13 @@ FileRow CalibrateFile(const std::string& file, const std::string& json_path,
     row.method = magcal::ToString(c.method);
     row.offset = g.offset;
     row.sensitivity = g.sensitivity;
-    row.nonorthogonality_deg = g.nonorthogonality_rad * (180.0 / M_PI);
+    row.nonorthogonality_deg = g.nonorthogonality_rad * kRadToDeg;
     row.residual_rms = NormResidualRms(data, c);
   } catch (const std::exception& e) {
-    // InputError and the estimators' std::invalid_argument: the file's.
+    // InputError and the estimators' std::invalid_argument: the file's. A
+    // JSON of an earlier run would not be this file's result: removed.
+    std::error_code ec;
+    fs::remove(json_path, ec);
     row = FileRow();
     row.file = file;
     row.status = FileStatus::kInputError;
