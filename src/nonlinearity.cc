@@ -202,9 +202,9 @@ std::string Fmt(const char* format, double value) {
 
 double ExpectedMaxAbsNormal(long n) {
   if (n <= 0) return 0.0;
-  // 8,000 erfc, log1p and expm1 cost about half a millisecond, and the
-  // circles of one test (and the files of a batch) share their n: each
-  // thread remembers the values it has computed.
+  // 8,000 erfc, log1p and expm1 a call (about 0.3 ms), and the circles of
+  // one test (and the files of a batch) share their n: each thread
+  // remembers the values it has computed.
   thread_local std::unordered_map<long, double> computed;
   if (const auto it = computed.find(n); it != computed.end()) return it->second;
   // integral_0^40 (1 - erf(x / sqrt 2)^n) dx, composite Simpson. The
