@@ -22,6 +22,7 @@ string(REPLACE "," ";" header_fields "${header}")
 list(LENGTH header_fields columns)
 math(EXPR last "${n} - 1")
 set(estimators "")
+set(checked_efficiencies 0)
 foreach(i RANGE 1 ${last})
   list(GET lines ${i} row)
   string(REPLACE "," ";" fields "${row}")
@@ -42,7 +43,31 @@ foreach(i RANGE 1 ${last})
     message(FATAL_ERROR "accuracy_study.csv line ${i}: not numbers: ${row}")
   endif()
   list(APPEND estimators ${estimator})
+  # The fits that sit at the bound (the norm fits and the known-angle fit on
+  # the paper's design and on free rotation) must keep their offset
+  # efficiency, RMS error / bound, in the interval their trials allow. The
+  # efficiency squared is the mean of 3K squared standardised errors (K
+  # trials, 3 offset components): mean 1, standard deviation sqrt(2 / 3K),
+  # 0.183 for the quick run's K = 20; four of them either side, 1 +- 0.73,
+  # puts the efficiency in [sqrt(0.27), sqrt(1.73)] = [0.52, 1.32]. (The quick
+  # run is deterministic: fixed seeds, so a row leaves the interval only when
+  # the estimator changed.)
+  list(GET fields 0 scenario)
+  list(GET fields 11 efficiency)
+  if((scenario STREQUAL "seed" OR scenario STREQUAL "free") AND
+     estimator MATCHES "^(fit_triangular|fit_symmetric|turntable)$" AND
+     usable_trials EQUAL 20)
+    if(efficiency LESS 0.52 OR efficiency GREATER 1.32)
+      message(FATAL_ERROR "accuracy_study.csv line ${i}: ${estimator} on ${scenario} at "
+                          "${noise} uT has offset efficiency ${efficiency}, outside the "
+                          "[0.52, 1.32] that 20 trials allow: ${row}")
+    endif()
+    math(EXPR checked_efficiencies "${checked_efficiencies} + 1")
+  endif()
 endforeach()
+if(checked_efficiencies LESS 6)
+  message(FATAL_ERROR "accuracy_study.csv: only ${checked_efficiencies} efficiency rows checked")
+endif()
 foreach(required literal sine_fit ellipsoid fit_triangular fit_symmetric turntable
                  bound_norm_only bound_known_angle)
   if(NOT required IN_LIST estimators)
