@@ -2,6 +2,7 @@
 #include "magcal/firmware_export.h"
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
@@ -246,6 +247,17 @@ const char* ToString(ExportFormat format) {
   return "json";
 }
 
+int MaxExportInstance(ExportFormat format) {
+  switch (format) {
+    case ExportFormat::kPx4:
+      return 3;
+    case ExportFormat::kArduPilot:
+      return 2;
+    default:
+      return std::numeric_limits<int>::max();
+  }
+}
+
 bool ExportFormatFromString(const std::string& text, ExportFormat* format) {
   for (ExportFormat f : {ExportFormat::kPx4, ExportFormat::kArduPilot,
                          ExportFormat::kMatlab, ExportFormat::kC, ExportFormat::kJson}) {
@@ -289,7 +301,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
           "names say, e.g. bx_ut)");
     }
     r.units_factor = o.format == ExportFormat::kPx4 ? gauss : gauss * 1e3;
-    const int max_instance = o.format == ExportFormat::kPx4 ? 3 : 2;
+    const int max_instance = MaxExportInstance(o.format);
     if (o.instance < 0 || o.instance > max_instance) {
       throw std::invalid_argument(
           std::string("export --instance ") + std::to_string(o.instance) +

@@ -136,6 +136,15 @@ TEST(CliExport, ExportCommandWritesEachFormatAndRefusesUnknownUnits) {
   EXPECT_EQ(testing::RunMagcal("export '" + raw_json.string() + "' --format px4 --units uT")
                 .status,
             0);
+  // A sensor slot the firmware does not have: refused before anything is
+  // calibrated or written.
+  const auto slot_json = dir / "slot.json";
+  const auto slot = testing::RunMagcal("calibrate '" + csv.string() +
+                                       "' --field 48.5 -q --export px4 --export-instance 4 --json '" +
+                                       slot_json.string() + "'");
+  EXPECT_EQ(slot.status, 2);
+  EXPECT_THAT(slot.err, HasSubstr("--export-instance"));
+  EXPECT_FALSE(std::filesystem::exists(slot_json));
 }
 
 TEST(CliExport, ExportOfNoCalibrationSaysWhyAndWritesNothing) {

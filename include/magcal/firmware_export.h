@@ -91,6 +91,10 @@ struct ExportResult {
   bool within_limits = true;
 };
 
+// The highest sensor slot of a format: 3 for PX4 (CAL_MAG0-3), 2 for
+// ArduPilot (three compasses); formats without slots take any (INT_MAX).
+int MaxExportInstance(ExportFormat format);
+
 // The file for `options.format`. Throws std::invalid_argument where the
 // format needs units the input does not have (PX4 and ArduPilot need the
 // readings in gauss, milligauss, uT or nT: kRaw is refused, naming --units),

@@ -192,6 +192,15 @@ int CalibrateAndWrite(const CalibrateInput& input,
                    "and needs the field they should have: give --field F");
   }
   const bool exporting = outputs.export_options.given;
+  if (exporting) {
+    const ExportOptions& e = outputs.export_options.options;
+    if (e.instance < 0 || e.instance > MaxExportInstance(e.format)) {
+      throw CLI::ValidationError(
+          outputs.export_options.instance_option,
+          std::to_string(e.instance) + ": " + ToString(e.format) + " has sensor slots 0 to " +
+              std::to_string(MaxExportInstance(e.format)));
+    }
+  }
   if (exporting && outputs.export_path == "-" && outputs.json_path == "-") {
     throw CLI::ValidationError(
         "--export", "the JSON (--json -) and the export both to standard "
