@@ -20,6 +20,9 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+#include <Eigen/LU>
+
 #include "internal/log_bytes.h"
 #include "magcal/flight_log.h"
 
@@ -127,6 +130,10 @@ struct Type {
   double time_divisor = 0;  // 1e6 for TimeUS, 1e3 for TimeMS
   Column time, instance, axis[3], parm_name, parm_value;
   bool has_instance = false;
+  // MAG: the offsets (OfsX..) and motor offsets (MOX.. or MOfsX..) that
+  // ArduPilot applied to the logged field, where the layout has them.
+  Column ofs[3], mot[3];
+  bool has_offsets = false, has_motor = false;
   std::size_t count = 0;
 };
 
@@ -144,11 +151,26 @@ class DataFlashReader {
   }
   void Define(std::size_t at, const unsigned char* p);
   void Message(const Type& t, const unsigned char* p);
+  // The raw sensor field of a logged MAG field (mG) of `instance`: ArduPilot
+  // logs the corrected field (AP_Compass_Backend::correct_field: mag +=
+  // offsets; mag *= COMPASS_SCALE where in 0.85-1.4; mag = D mag, D from
+  // COMPASS_DIA/ODI; then the motor offsets added), so raw = D^-1 (B - mot)
+  // / scale - offsets, with the offsets of the message and D and the scale
+  // from the PARM values logged so far. Sets *motor when a motor offset was
+  // not zero.
+  Eigen::Vector3d UndoCorrection(const Type& t, const unsigned char* p, int instance,
+                                 const Eigen::Vector3d& logged, bool* motor) const;
+  double Param(const std::string& name, double fallback) const {
+    auto it = params_.find(name);
+    return it == params_.end() ? fallback : it->second;
+  }
 
   std::string bytes_;
   const unsigned char* data_ = nullptr;
   std::string name_;
   std::map<unsigned, Type> types_;
+  std::map<std::string, double> params_;  // the PARM values so far
+  std::map<int, std::size_t> undone_, as_logged_, motor_;  // MAG samples by instance
   internal::SeriesCollector mags_, accels_;
   FlightLog log_;
   std::size_t data_messages_ = 0;
@@ -221,6 +243,25 @@ FlightLog DataFlashReader::Read() {
       Message(t, data_ + pos + 3);
     }
     pos += length;
+  }
+  for (const auto& [instance, count] : undone_) {
+    log_.warnings.push_back(
+        "MAG instance " + std::to_string(instance) + ": ArduPilot logs the corrected field; the " +
+        std::to_string(count) +
+        " samples were turned back into the raw sensor field (raw = D^-1 (B - motor offsets) / "
+        "COMPASS_SCALE - offsets, the offsets of each message, D from COMPASS_DIA/ODI as "
+        "logged), which the exported COMPASS_* parameters apply to" +
+        (motor_.count(instance) ? " (" + std::to_string(motor_.at(instance)) +
+                                      " samples had motor compensation: undone after the "
+                                      "matrix, as ArduPilot 4 applies it)"
+                                : std::string()));
+  }
+  for (const auto& [instance, count] : as_logged_) {
+    log_.warnings.push_back(
+        "MAG instance " + std::to_string(instance) + ": the layout has no offset columns "
+        "(OfsX..): the " + std::to_string(count) +
+        " samples are the field as logged, with ArduPilot's calibration in force applied; a "
+        "calibration of them is relative to those parameters, not one to load as it is");
   }
   log_.magnetometers = mags_.Take(&log_.warnings);
   log_.accelerometers = accels_.Take(&log_.warnings);
@@ -306,6 +347,19 @@ void DataFlashReader::Define(std::size_t at, const unsigned char* p) {
     } else {
       ok = false;
     }
+    if (mag) {
+      const char* o[3] = {"OfsX", "OfsY", "OfsZ"};
+      const char* m_new[3] = {"MOX", "MOY", "MOZ"};
+      const char* m_old[3] = {"MOfsX", "MOfsY", "MOfsZ"};
+      t.has_offsets = true;
+      t.has_motor = true;
+      for (int j = 0; j < 3; ++j) {
+        t.has_offsets = t.has_offsets && col(o[j], &t.ofs[j]) && numeric(t.ofs[j]);
+        t.has_motor = t.has_motor &&
+                      ((col(m_new[j], &t.mot[j]) || col(m_old[j], &t.mot[j])) &&
+                       numeric(t.mot[j]));
+      }
+    }
     // An instance is a small integer (B in ArduPilot's MAG and IMU).
     t.has_instance =
         col("I", &t.instance) &&
@@ -337,6 +391,7 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
       log_.parameters.push_back(
           {internal::FixedString(p + t.parm_name.offset, size),
            FieldValue(t.parm_value.format, p + t.parm_value.offset)});
+      params_[log_.parameters.back().first] = log_.parameters.back().second;
       return;
     }
     case Role::kMag:
@@ -348,13 +403,47 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
       const bool mag = t.role == Role::kMag;
       internal::SeriesCollector& c = mag ? mags_ : accels_;
       LogSeries* s = c.Get(instance, t.name, instance, mag ? "mG" : "m/s^2");
-      c.Add(s, FieldValue(t.time.format, p + t.time.offset) / t.time_divisor,
-            FieldValue(t.axis[0].format, p + t.axis[0].offset),
-            FieldValue(t.axis[1].format, p + t.axis[1].offset),
-            FieldValue(t.axis[2].format, p + t.axis[2].offset));
+      Eigen::Vector3d b(FieldValue(t.axis[0].format, p + t.axis[0].offset),
+                        FieldValue(t.axis[1].format, p + t.axis[1].offset),
+                        FieldValue(t.axis[2].format, p + t.axis[2].offset));
+      if (mag && t.has_offsets) {
+        bool motor = false;
+        b = UndoCorrection(t, p, instance, b, &motor);
+        ++undone_[instance];
+        if (motor) ++motor_[instance];
+      } else if (mag) {
+        ++as_logged_[instance];
+      }
+      c.Add(s, FieldValue(t.time.format, p + t.time.offset) / t.time_divisor, b(0), b(1),
+            b(2));
       return;
     }
   }
+}
+
+Eigen::Vector3d DataFlashReader::UndoCorrection(const Type& t, const unsigned char* p,
+                                                int instance, const Eigen::Vector3d& logged,
+                                                bool* motor) const {
+  // Compass 1, 2, 3 (MAG instance 0, 1, 2): COMPASS_DIA_X, COMPASS_DIA2_X, ...
+  const std::string n = instance <= 0 ? "" : std::to_string(instance + 1);
+  const char axes[3] = {'X', 'Y', 'Z'};
+  Eigen::Vector3d ofs, mot = Eigen::Vector3d::Zero(), dia, odi;
+  for (int j = 0; j < 3; ++j) {
+    ofs(j) = FieldValue(t.ofs[j].format, p + t.ofs[j].offset);
+    if (t.has_motor) mot(j) = FieldValue(t.mot[j].format, p + t.mot[j].offset);
+    dia(j) = Param(std::string("COMPASS_DIA") + n + "_" + axes[j], 0.0);
+    odi(j) = Param(std::string("COMPASS_ODI") + n + "_" + axes[j], 0.0);
+  }
+  *motor = mot.squaredNorm() > 0.0;
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  // Zero diagonals: ArduPilot applies no matrix (and sets them to 1).
+  if (!(dia.array() == 0.0).all()) {
+    d << dia(0), odi(0), odi(1), odi(0), dia(1), odi(2), odi(1), odi(2), dia(2);
+  }
+  double scale = Param("COMPASS_SCALE" + n, 0.0);
+  if (!(scale >= 0.85 && scale <= 1.4)) scale = 1.0;  // have_scale_factor()
+  const Eigen::Vector3d unmatrixed = d.fullPivLu().solve(logged - mot);
+  return unmatrixed / scale - ofs;
 }
 
 }  // namespace

@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
+
 #include "magcal/error.h"
 #include "magcal/flight_log.h"
 #include "magcal/static_detect.h"
@@ -431,7 +433,11 @@ TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
     const FlightLog log =
         ReadDataFlashBytes(SyntheticDataFlash(instance_field).bytes());
     EXPECT_EQ(log.format, LogFormat::kDataFlash);
-    EXPECT_TRUE(log.warnings.empty());
+    // The logged MAG field is ArduPilot's corrected one: each instance says
+    // it was turned back into the raw field, and nothing else is warned.
+    ASSERT_EQ(log.warnings.size(), 2u);
+    EXPECT_THAT(log.warnings[0], HasSubstr("MAG instance 0: ArduPilot logs the corrected field"));
+    EXPECT_THAT(log.warnings[1], HasSubstr("MAG instance 1"));
     ASSERT_EQ(log.magnetometers.size(), 2u);
     const LogSeries& m0 = log.magnetometers[0];
     const LogSeries& m1 = log.magnetometers[1];
@@ -442,11 +448,14 @@ TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
     EXPECT_EQ(m0.units, "mG");
     ASSERT_EQ(m0.samples.size(), 2u);
     ASSERT_EQ(m1.samples.size(), 1u);
-    EXPECT_EQ(m0.samples[0].b, Eigen::Vector3d(221, -37, 412));
+    // The logged fields less the message's offsets (12, -34, 56): no
+    // COMPASS_DIA in the log, so no matrix, and no motor offsets.
+    const Eigen::Vector3d ofs(12, -34, 56);
+    EXPECT_EQ(m0.samples[0].b, Eigen::Vector3d(221, -37, 412) - ofs);
     EXPECT_EQ(m0.samples[0].t_s, 2.0);
-    EXPECT_EQ(m0.samples[1].b, Eigen::Vector3d(223, -35, 410));
+    EXPECT_EQ(m0.samples[1].b, Eigen::Vector3d(223, -35, 410) - ofs);
     EXPECT_EQ(m0.samples[1].t_s, 2.1);
-    EXPECT_EQ(m1.samples[0].b, Eigen::Vector3d(-150, 98, 377));
+    EXPECT_EQ(m1.samples[0].b, Eigen::Vector3d(-150, 98, 377) - ofs);
     EXPECT_EQ(m1.samples[0].t_s, 2.00025);
     ASSERT_EQ(log.accelerometers.size(), 1u);
     EXPECT_EQ(log.accelerometers[0].name, "IMU");
@@ -541,13 +550,14 @@ TEST(DataFlashReader, CorruptLogsAreInputErrorsAtTheirByteOffset) {
 TEST(DataFlashReader, CutLastMessageAndErasedTailAreWarnings) {
   const std::string good = SyntheticDataFlash(true).bytes();
   const FlightLog cut = ReadDataFlashBytes(good.substr(0, good.size() - 10));
-  ASSERT_EQ(cut.warnings.size(), 1u);
+  // The cut first, then the two MAG instances' raw-field notes.
+  ASSERT_EQ(cut.warnings.size(), 3u);
   EXPECT_THAT(cut.warnings[0],
               HasSubstr("(type 30 at byte " + std::to_string(good.size() - 35) +
                         ") is cut short"));
   EXPECT_EQ(cut.magnetometers[0].samples.size(), 1u);
   const FlightLog erased = ReadDataFlashBytes(good + std::string(512, '\xFF'));
-  ASSERT_EQ(erased.warnings.size(), 1u);
+  ASSERT_EQ(erased.warnings.size(), 3u);
   EXPECT_THAT(erased.warnings[0],
               HasSubstr("512 bytes (from byte " + std::to_string(good.size()) +
                         ") are erased flash"));
@@ -866,6 +876,86 @@ TEST(ULogStaticDetect, TheLogsAccelerometerSplitsWhatTheFieldCannotSee) {
   EXPECT_THAT(run.err, HasSubstr("with the accelerometer sensor_accel instance 0"));
   const nlohmann::json j = nlohmann::json::parse(run.out);
   EXPECT_EQ(j.at("static_detect").at("intervals").get<int>(), 2);
+}
+
+}  // namespace
+}  // namespace magcal
+
+namespace magcal {
+namespace {
+
+// ArduPilot logs MAG after correct_field: mag += OFS; mag *= SCALE; mag =
+// D mag; + motor offsets. The reader turns it back into the raw field with
+// the message's offsets and the logged COMPASS_DIA/ODI/SCALE of the
+// compass (here compass 2, instance 1: COMPASS_DIA2_X, ...).
+TEST(DataFlashReader, LoggedCorrectedFieldIsTurnedBackIntoTheRawField) {
+  DataFlashBuilder b;
+  b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
+  DefineMag(&b, 30, "MAG", true);
+  const std::pair<const char*, float> params[] = {
+      {"COMPASS_DIA2_X", 1.0625f}, {"COMPASS_DIA2_Y", 0.9375f}, {"COMPASS_DIA2_Z", 1.125f},
+      {"COMPASS_ODI2_X", 0.03125f}, {"COMPASS_ODI2_Y", -0.0625f}, {"COMPASS_ODI2_Z", 0.015625f},
+      {"COMPASS_SCALE2", 1.125f}};
+  for (const auto& [name, value] : params) {
+    b.Begin(64), b.Put<std::uint64_t>(100), b.Text(name, 16), b.Put(value);
+  }
+  Eigen::Matrix3d d;
+  d << 1.0625, 0.03125, -0.0625, 0.03125, 0.9375, 0.015625, -0.0625, 0.015625, 1.125;
+  const double k = 1.125;
+  const Eigen::Vector3d ofs(-23, 41, -7), mot(3, -2, 5);
+  const std::int16_t logged[2][3] = {{231, -118, 402}, {-305, 77, 190}};
+  for (int i = 0; i < 2; ++i) {
+    b.Begin(30);
+    b.Put<std::uint64_t>(3000000 + 10000 * i);
+    b.Put<std::uint8_t>(1);
+    for (std::int16_t v : logged[i]) b.Put(v);
+    for (int j = 0; j < 3; ++j) b.Put(static_cast<std::int16_t>(ofs(j)));
+    for (int j = 0; j < 3; ++j) b.Put(static_cast<std::int16_t>(mot(j)));
+    b.Put<std::uint8_t>(1);
+    b.Put<std::uint32_t>(3000);
+  }
+  const FlightLog log = ReadDataFlashBytes(b.bytes());
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  const LogSeries& m = log.magnetometers[0];
+  ASSERT_EQ(m.samples.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const Eigen::Vector3d field(logged[i][0], logged[i][1], logged[i][2]);
+    const Eigen::Vector3d raw = d.inverse() * (field - mot) / k - ofs;
+    EXPECT_LE((m.samples[i].b - raw).norm(), 1e-9 * raw.norm());
+    // Corrected again as correct_field does, it is the logged field.
+    Eigen::Vector3d again = m.samples[i].b + ofs;
+    again *= k;
+    again = d * again + mot;
+    EXPECT_LE((again - field).norm(), 1e-9 * field.norm());
+  }
+  ASSERT_FALSE(log.warnings.empty());
+  EXPECT_THAT(log.warnings[0], HasSubstr("turned back into the raw sensor field"));
+  EXPECT_THAT(log.warnings[0], HasSubstr("2 samples had motor compensation"));
+}
+
+}  // namespace
+}  // namespace magcal
+
+namespace magcal {
+namespace {
+
+// A series PX4 calibrated before logging says so where it is calibrated:
+// vehicle_magnetometer always, sensor_combined's field as its releases did.
+TEST(FlightLogSeries, CalibratedSeriesSayWhatAnExportIsRelativeTo) {
+  const std::string small = testing::RealDataPath("px4-ulog-pyulog/sample_log_small.ulg");
+  const std::string older = testing::RealDataPath("px4-ulog-pyulog/sample.ulg");
+  if (!fs::exists(small) || !fs::exists(older)) GTEST_SKIP() << "no PX4 logs";
+  const FlightLog log = ReadFlightLog(small);
+  for (std::size_t i = 0; i < log.magnetometers.size(); ++i) {
+    const Dataset d = DatasetFromLog(log, static_cast<int>(i));
+    const bool calibrated = log.magnetometers[i].name.rfind("vehicle_magnetometer", 0) == 0;
+    bool said = false;
+    for (const std::string& w : d.warnings) said = said || w.find("PX4's calibrated field") != std::string::npos;
+    EXPECT_EQ(said, calibrated) << log.magnetometers[i].name;
+  }
+  const Dataset combined = DatasetFromLog(ReadFlightLog(older), 0);
+  ASSERT_FALSE(combined.warnings.empty());
+  EXPECT_THAT(combined.warnings.back(), HasSubstr("sensor_combined.magnetometer_ga"));
 }
 
 }  // namespace
