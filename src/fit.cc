@@ -222,7 +222,13 @@ bool Regauge(Problem& p, Gauge gauge) {
     for (int j : {0, 3, 5}) p.m[j] = std::abs(p.m[j]);
     return true;
   }
-  internal::GaugedParameters(ToGauge(m, gauge), p.m);
+  // Singular values 1e-12 apart pass IsUsable but leave M^T M (their
+  // squares) beyond double's precision: no gauge then, and no usable M.
+  try {
+    internal::GaugedParameters(ToGauge(m, gauge), p.m);
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
   return true;
 }
 

@@ -842,6 +842,21 @@ TEST(FuzzCorpus, EveryInputFitsWithinTheBudgetWithANamedStatus) {
   EXPECT_GE(fitted, 6);
 }
 
+// A few points of one ellipse with sweep labels and no angles: the fitted
+// matrix's singular values were 1e-12 apart, enough for the usability test
+// but not for the gauge (M^T M beyond double precision), and ToGauge's
+// exception escaped Calibrate. Now a named failure and no calibration.
+TEST(FuzzCorpus, NearlySingularMatrixIsANamedFailureNotAnException) {
+  const Dataset data =
+      ReadCsv((fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus" /
+               "crash_singular_gauge_sweep_labels.csv").string());
+  const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
+  ASSERT_TRUE(out.results.fit.has_value());
+  EXPECT_EQ(out.json.at("fit").at("failure"), "not_positive_definite");
+  EXPECT_FALSE(out.results.calibration.has_value() &&
+               out.results.calibration->method == CalibrationMethod::kFit);
+}
+
 // 60-degree sweeps with an outlier (443.6 among values near 48): the
 // information of the solution is singular (its smallest unit-free eigenvalue
 // about 1e-17 of the largest), so the fit is unobservable, stops after its
