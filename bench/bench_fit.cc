@@ -144,6 +144,26 @@ void BM_FitRawSamplesHuber(benchmark::State& state) {
 }
 BENCHMARK(BM_FitRawSamplesHuber)->Unit(benchmark::kMillisecond);
 
+void BM_FitRawSamplesCauchy(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.points = FitPoints::kSamples;
+  o.loss = RobustLoss::kCauchy;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitRawSamplesCauchy)->Unit(benchmark::kMillisecond);
+
+// The robust fit as it was before the loss went into the reduction: one
+// residual block per point with Ceres' loss (the kBlocks formulation with a
+// loss), the same minimum.
+void BM_FitRawSamplesHuberPerPoint(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.points = FitPoints::kSamples;
+  o.loss = RobustLoss::kHuber;
+  o.formulation = CostFormulation::kBlocks;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitRawSamplesHuberPerPoint)->Unit(benchmark::kMillisecond);
+
 void BM_ClosedFormSineFit(benchmark::State& state) {
   const Dataset& data = PaperSizedData();
   for (auto _ : state) {

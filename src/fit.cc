@@ -92,18 +92,23 @@ FitResult Fail(FitResult r, FitStatus status, std::string message) {
   return r;
 }
 
-// Adds the residual blocks of all points to `problem`.
+// Adds the residual blocks of all points to `problem`. The reduced
+// formulation carries a loss inside (re-weighting the points at each
+// evaluation, as Ceres' per-point loss does); the others give it to Ceres,
+// one point per block.
 void AddResiduals(Problem& p, double field, Gauge gauge,
-                  const FitOptions& options, ceres::LossFunction* loss,
+                  const FitOptions& options, std::unique_ptr<ceres::LossFunction> owned,
                   ceres::Problem* problem) {
   const int n = static_cast<int>(p.points.size());
-  if (options.formulation == CostFormulation::kNormalEquations && loss == nullptr) {
+  if (options.formulation == CostFormulation::kNormalEquations) {
     problem->AddResidualBlock(
         new internal::NormResidualNormalEquations(p.points.data(), p.weights.data(),
-                                                  n, field, gauge),
+                                                  n, field, gauge, std::move(owned)),
         nullptr, p.m, p.o);
     return;
   }
+  // The problem owns the loss (one object shared by all blocks).
+  ceres::LossFunction* loss = owned.release();
   if (options.formulation == CostFormulation::kAutoDiff) {
     for (int i = 0; i < n; ++i) {
       problem->AddResidualBlock(
@@ -123,10 +128,10 @@ void AddResiduals(Problem& p, double field, Gauge gauge,
   }
 }
 
-ceres::LossFunction* MakeLoss(RobustLoss loss, double scale) {
+std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss loss, double scale) {
   switch (loss) {
-    case RobustLoss::kHuber: return new ceres::HuberLoss(scale);
-    case RobustLoss::kCauchy: return new ceres::CauchyLoss(scale);
+    case RobustLoss::kHuber: return std::make_unique<ceres::HuberLoss>(scale);
+    case RobustLoss::kCauchy: return std::make_unique<ceres::CauchyLoss>(scale);
     case RobustLoss::kNone: break;
   }
   return nullptr;
@@ -165,7 +170,6 @@ ceres::Solver::Summary Solve(Problem& p, double field, Gauge gauge,
                              double loss_scale, int max_iterations, RunOff* run_off,
                              std::unique_ptr<ceres::Problem>* kept) {
   ceres::Problem::Options problem_options;
-  // The loss is owned by the problem (one object shared by all blocks).
   auto problem = std::make_unique<ceres::Problem>(problem_options);
   AddResiduals(p, field, gauge, options, MakeLoss(loss, loss_scale),
                problem.get());

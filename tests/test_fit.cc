@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -189,6 +190,88 @@ TEST_P(NormCost, NormalEquationsReductionMatchesAutodiff) {
   Eigen::Matrix<double, 10, 1> rho_only;
   ASSERT_TRUE(reduced.Evaluate(params, rho_only.data(), nullptr));
   EXPECT_NEAR(rho_only.squaredNorm(), rr, 1e-12 * rr);
+}
+
+// Cost, gradient and Gauss-Newton matrix of a problem as Ceres' solver sees
+// them (the loss applied by its corrector): 0.5 sum rho, J^T r, J^T J.
+struct Evaluated {
+  double cost = 0.0;
+  Eigen::VectorXd gradient;
+  Eigen::MatrixXd jtj;
+};
+Evaluated EvaluateProblem(ceres::Problem* problem) {
+  Evaluated e;
+  std::vector<double> gradient;
+  ceres::CRSMatrix jacobian;
+  ceres::Problem::EvaluateOptions options;
+  options.apply_loss_function = true;
+  EXPECT_TRUE(problem->Evaluate(options, &e.cost, nullptr, &gradient, &jacobian));
+  e.gradient = Eigen::Map<Eigen::VectorXd>(gradient.data(), gradient.size());
+  e.jtj = Eigen::MatrixXd::Zero(jacobian.num_cols, jacobian.num_cols);
+  Eigen::VectorXd row(jacobian.num_cols);
+  for (int r = 0; r < jacobian.num_rows; ++r) {
+    row.setZero();
+    for (int k = jacobian.rows[r]; k < jacobian.rows[r + 1]; ++k) {
+      row(jacobian.cols[k]) = jacobian.values[k];
+    }
+    e.jtj += row * row.transpose();
+  }
+  return e;
+}
+
+TEST_P(NormCost, RobustReductionMatchesCeresPerPointLoss) {
+  // With a loss inside, the reduced cost function gives the cost, gradient
+  // and Gauss-Newton matrix that Ceres' corrector makes of the per-point
+  // autodiff residuals with the same loss: Huber and Cauchy (rho'' <= 0,
+  // re-weighting only) and Ceres' TolerantLoss (rho'' > 0, the second-order
+  // correction). The perturbed start puts residuals on both sides of the
+  // scales (|r_i| up to about 2).
+  FunctorCase c = MakeCase(GetParam());
+  c.m[2] += 0.004;
+  c.o[1] -= 1.1;
+  const int n = static_cast<int>(c.points.size());
+  using LossMaker = std::function<ceres::LossFunction*()>;
+  const std::vector<std::pair<const char*, LossMaker>> losses = {
+      {"huber", [] { return new ceres::HuberLoss(0.37); }},
+      {"cauchy", [] { return new ceres::CauchyLoss(0.41); }},
+      {"tolerant", [] { return new ceres::TolerantLoss(0.6, 0.23); }}};
+  for (const auto& [name, make] : losses) {
+    SCOPED_TRACE(name);
+    double m[6], o[3];
+    std::copy(c.m, c.m + 6, m);
+    std::copy(c.o, c.o + 3, o);
+    ceres::Problem reduced_problem;
+    reduced_problem.AddResidualBlock(
+        new internal::NormResidualNormalEquations(
+            c.points.data(), c.weights.data(), n, kField, c.gauge,
+            std::unique_ptr<ceres::LossFunction>(make())),
+        nullptr, m, o);
+    ceres::Problem per_point;
+    ceres::LossFunction* loss = make();  // owned by per_point
+    for (int i = 0; i < n; ++i) {
+      per_point.AddResidualBlock(
+          internal::NormResidual::Create(c.points[i], kField, c.weights[i], c.gauge),
+          loss, m, o);
+    }
+    const Evaluated a = EvaluateProblem(&reduced_problem);
+    const Evaluated b = EvaluateProblem(&per_point);
+    ASSERT_EQ(a.gradient.size(), 9);
+    ASSERT_EQ(b.gradient.size(), 9);
+    EXPECT_NEAR(a.cost, b.cost, 1e-12 * b.cost);
+    EXPECT_TRUE(EigenNear(a.gradient, b.gradient, 1e-9 * b.gradient.cwiseAbs().maxCoeff()));
+    for (int i = 0; i < 9; ++i) {
+      for (int j = 0; j < 9; ++j) {
+        EXPECT_NEAR(a.jtj(i, j), b.jtj(i, j), 1e-10 * std::sqrt(b.jtj(i, i) * b.jtj(j, j)));
+      }
+    }
+    // The loss changes the problem: the plain least-squares cost differs.
+    internal::NormResidualNormalEquations plain(c.points.data(), c.weights.data(), n,
+                                                kField, c.gauge);
+    Eigen::Matrix<double, 10, 1> rho;
+    const double* params[2] = {m, o};
+    ASSERT_TRUE(plain.Evaluate(params, rho.data(), nullptr));
+    EXPECT_GT(std::abs(0.5 * rho.squaredNorm() - b.cost), 1e-3 * b.cost);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Gauges, NormCost,
@@ -622,6 +705,48 @@ TEST(Fit, RobustLossDiscountsDisturbances) {
   EXPECT_LT(e_cauchy, 0.5 * e_plain);
   EXPECT_LT(e_cauchy, 10 * 0.0055);
   EXPECT_LT((huber.calibration.offset - s.offset).norm(), e_plain);
+}
+
+TEST(Fit, RobustLossReducedFormulationHasThePerPointMinimum) {
+  // The robust fit in the default (reduced) formulation against the plain
+  // formulation, one autodiff residual block per point with Ceres' loss: the
+  // same minimum to 1e-8 and the same standard errors to 1e-6 relative, for
+  // both losses and both gauges, on samples of which 5 % are disturbed. Both
+  // stop on the same tolerances (function 1e-12 relative): the minima agree
+  // to well below the standard errors (about 5e-3 here).
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  Dataset data = SimulateFreeRotation(s, kField, 1000, 31);
+  const Eigen::Vector3d push(3.4, -4.1, 2.9);
+  for (std::size_t i = 0; i < data.samples.size(); i += 20) data.samples[i].b += push;
+  for (Gauge gauge : {Gauge::kUpperTriangular, Gauge::kSymmetric}) {
+    for (RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
+      SCOPED_TRACE(std::string(ToString(gauge)) + " " + ToString(loss));
+      FitOptions options;
+      options.field_magnitude = kField;
+      options.gauge = gauge;
+      options.loss = loss;
+      const FitResult a = FitCalibration(data, options);
+      ASSERT_TRUE(a.IsSolutionUsable()) << a.summary.BriefReport();
+      for (CostFormulation f : {CostFormulation::kAutoDiff, CostFormulation::kBlocks}) {
+        SCOPED_TRACE(ToString(f));
+        options.formulation = f;
+        const FitResult b = FitCalibration(data, options);
+        ASSERT_TRUE(b.IsSolutionUsable()) << b.summary.BriefReport();
+        EXPECT_EQ(a.loss_scale, b.loss_scale);  // from the same plain fit
+        EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-8));
+        EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-8));
+        for (int j = 0; j < 3; ++j) {
+          EXPECT_NEAR(a.offset_std(j), b.offset_std(j), 1e-6 * b.offset_std(j));
+          EXPECT_NEAR(a.sensitivity_std(j), b.sensitivity_std(j), 1e-6 * b.sensitivity_std(j));
+        }
+        for (int j = 0; j < 6; ++j) {
+          EXPECT_NEAR(a.matrix_std(j), b.matrix_std(j), 1e-6 * b.matrix_std(j));
+        }
+        EXPECT_EQ(a.discounted, b.discounted);
+      }
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------

@@ -158,9 +158,10 @@ struct FitOptions {
   Gauge gauge = Gauge::kUpperTriangular;
   // F in field units; zero or negative: unknown, F = 1 (relative).
   double field_magnitude = 0.0;
-  // Robust loss against magnetic disturbances (with it, every formulation
-  // uses one residual block per point: Ceres applies a loss per block,
-  // and the fit is several times slower). Its scale is loss_scale
+  // Robust loss against magnetic disturbances. The default formulation
+  // applies it inside its reduction (the points re-weighted by the loss at
+  // each evaluation, the steps of Ceres' per-point loss); the others give
+  // it to Ceres with one residual block per point. Its scale is loss_scale
   // times a robust estimate of the residuals' standard deviation
   // (1.4826 MAD of the residuals of a first, plain least-squares fit).
   RobustLoss loss = RobustLoss::kNone;

@@ -7,12 +7,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/cost_function.h>
+#include <ceres/loss_function.h>
 #include <ceres/sized_cost_function.h>
 
 #include "magcal/calibration.h"
@@ -158,15 +161,37 @@ class NormResidualBlock : public ceres::CostFunction {
 // is not the derivative of rho (rho is defined only through the model), so
 // it is checked against autodiff through H and g, not by numeric
 // differentiation. The inverse of its information gives H^-1, the covariance of the
-// full problem. No robust loss: a loss acts on each point's residual.
+// full problem.
+//
+// A robust loss rho(s), s = r_i^2, enters point by point, as Ceres applies
+// a loss to each residual block of the per-point problem (Ceres'
+// internal/ceres/corrector.cc): the cost is sum rho(s_i), and each point's
+// residual and Jacobian row are scaled, r~_i = sqrt(rho'_i) / (1 - a_i) r_i
+// and J~_i = sqrt(rho'_i) (1 - a_i) J_i, where a_i = 1 - sqrt(1 + 2 s_i
+// rho''_i / rho'_i) where rho''_i > 0 (the second-order correction) and 0
+// elsewhere. The reduction is then that of the corrected residuals:
+//   H = sum rho'_i (1 - a_i)^2 J_i^T J_i,  g = sum rho'_i J_i^T r_i,
+// the gradient of the robust cost and the model Ceres' solver builds for the
+// per-point problem, so the steps are again the same. For Huber and Cauchy
+// rho'' <= 0 everywhere, a = 0: each evaluation re-weights the points by
+// rho'(r_i^2) at the current residuals and solves the weighted problem's
+// model, iteratively re-weighted least squares, with Ceres' step control
+// around it. Its fixed point, sum rho'_i r_i dr_i/dtheta = 0, is the robust
+// cost's stationary point: the per-point formulation's minimum.
 class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
  public:
   // Copies the points into a 3 x n matrix (one column a point), so that
   // each evaluation runs over columns with vectorized array operations.
+  // `loss` (or null: plain least squares) is owned by the cost function.
   NormResidualNormalEquations(const Eigen::Vector3d* points,
                               const double* weights, int count, double field,
-                              Gauge gauge)
-      : points_(3, count), weights_(count), field_(field), gauge_(gauge) {
+                              Gauge gauge,
+                              std::unique_ptr<ceres::LossFunction> loss = nullptr)
+      : points_(3, count),
+        weights_(count),
+        field_(field),
+        gauge_(gauge),
+        loss_(std::move(loss)) {
     for (int i = 0; i < count; ++i) {
       points_.col(i) = points[i];
       weights_(i) = weights[i];
@@ -188,7 +213,7 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
     Eigen::Matrix<double, 9, 9> hh = Eigen::Matrix<double, 9, 9>::Zero();
     Eigen::Matrix<double, 9, 1> gg = Eigen::Matrix<double, 9, 1>::Zero();
     Eigen::Matrix<double, 3, Eigen::Dynamic> e, y, u;
-    Eigen::Array<double, 1, Eigen::Dynamic> norm, r;
+    Eigen::Array<double, 1, Eigen::Dynamic> norm, r, jacobian_scale;
     Eigen::Matrix<double, 9, Eigen::Dynamic> rows;
     double sum = 0.0;
     for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
@@ -198,10 +223,18 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
       norm = y.colwise().norm().array();
       const auto w = weights_.segment(begin, c);
       r = w * (norm - field_);
-      sum += r.square().sum();
+      if (loss_ != nullptr) {
+        sum += Robustify(h != nullptr, &r, &jacobian_scale);
+      } else {
+        sum += r.square().sum();
+      }
       if (h == nullptr) continue;
       if (!(norm.minCoeff() > 0.0)) return false;  // a point at the offset
-      u = (y.array().rowwise() * (w / norm)).matrix();  // w g
+      if (loss_ != nullptr) {
+        u = (y.array().rowwise() * (w * jacobian_scale / norm)).matrix();
+      } else {
+        u = (y.array().rowwise() * (w / norm)).matrix();  // w g
+      }
       rows.resize(9, c);
       rows.row(0) = u.row(0).cwiseProduct(e.row(0));
       rows.row(1) = u.row(0).cwiseProduct(e.row(1));
@@ -273,10 +306,35 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
   }
 
  private:
+  // The loss at each residual of `r`: returns sum rho(r_i^2); with
+  // `corrected`, `r` becomes the corrected residuals and `scale` the
+  // factors of the Jacobian rows (Ceres' Corrector for one residual).
+  double Robustify(bool corrected, Eigen::Array<double, 1, Eigen::Dynamic>* r,
+                   Eigen::Array<double, 1, Eigen::Dynamic>* scale) const {
+    double sum = 0.0;
+    if (corrected) scale->resize(r->size());
+    for (Eigen::Index i = 0; i < r->size(); ++i) {
+      const double s = (*r)(i) * (*r)(i);
+      double rho[3];
+      loss_->Evaluate(s, rho);
+      sum += rho[0];
+      if (!corrected) continue;
+      const double sqrt_rho1 = std::sqrt(rho[1]);
+      double one_minus_alpha = 1.0;
+      if (s > 0.0 && rho[2] > 0.0) {
+        one_minus_alpha = std::sqrt(1.0 + 2.0 * s * rho[2] / rho[1]);
+      }
+      (*scale)(i) = sqrt_rho1 * one_minus_alpha;
+      (*r)(i) *= sqrt_rho1 / one_minus_alpha;
+    }
+    return sum;
+  }
+
   Eigen::Matrix<double, 3, Eigen::Dynamic> points_;
   Eigen::Array<double, 1, Eigen::Dynamic> weights_;
   double field_;
   Gauge gauge_;
+  std::unique_ptr<ceres::LossFunction> loss_;
 };
 
 }  // namespace magcal::internal
