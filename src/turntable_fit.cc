@@ -280,26 +280,44 @@ void SetStartParameters(const TurntableStart& start,
   }
 }
 
-// The weighted least-squares problem of model (1): one block of three
-// residuals per step (internal/turntable_cost.h), the drifts held constant
-// unless fitted. Returns the number of residuals.
+// The weighted least-squares problem of model (1): one cost function per
+// sweep, the exact reduction of its step residuals
+// (internal::TurntableSweepCost), or with options.reduce_steps false one
+// autodiff block of three residuals per step (internal::TurntableStepCost,
+// the reference); the drifts held constant unless fitted. Returns the number
+// of step residuals (3 a step) either way.
 int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
-                     double floor, bool fit_drift, Parameters* p,
-                     ceres::Problem* problem) {
+                     double floor, const TurntableFitOptions& options,
+                     Parameters* p, ceres::Problem* problem) {
   int residual_count = 0;
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
+    std::vector<double> theta, turns;
+    std::vector<Eigen::Vector3d> mean, sigma;
     for (std::size_t i = 0; i < d.steps.size(); ++i) {
       const Step& s = d.steps[i];
-      problem->AddResidualBlock(
-          internal::TurntableStepCost::Create(
-              k, s.angle_deg * kDegToRad, (s.angle_deg - d.mid_deg) / 360.0,
-              s.mean, StepSigma(d, i, floor), magnitude),
-          nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
-          p->drift[k].data());
+      theta.push_back(s.angle_deg * kDegToRad);
+      turns.push_back((s.angle_deg - d.mid_deg) / 360.0);
+      mean.push_back(s.mean);
+      sigma.push_back(StepSigma(d, i, floor));
       residual_count += 3;
     }
-    if (!fit_drift) problem->SetParameterBlockConstant(p->drift[k].data());
+    if (options.reduce_steps) {
+      problem->AddResidualBlock(
+          new internal::TurntableSweepCost(k, theta, turns, mean, sigma,
+                                           magnitude),
+          nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
+          p->drift[k].data());
+    } else {
+      for (std::size_t i = 0; i < theta.size(); ++i) {
+        problem->AddResidualBlock(
+            internal::TurntableStepCost::Create(k, theta[i], turns[i], mean[i],
+                                                sigma[i], magnitude),
+            nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
+            p->drift[k].data());
+      }
+    }
+    if (!options.fit_drift) problem->SetParameterBlockConstant(p->drift[k].data());
   }
   return residual_count;
 }
@@ -420,8 +438,8 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
 
   const double floor = NoiseFloor(sweeps);
   ceres::Problem problem;
-  f.residual_count = AddStepResiduals(sweeps, magnitude, floor,
-                                      options.fit_drift, &f.p, &problem);
+  f.residual_count =
+      AddStepResiduals(sweeps, magnitude, floor, options, &f.p, &problem);
   const int n_sweeps = static_cast<int>(sweeps.size());
   f.parameter_count = 13 + n_sweeps * (options.fit_drift ? 4 : 1);
 
