@@ -13,6 +13,7 @@
 #include "fit_test_util.h"
 #include "internal/information.h"
 #include "internal/norm_cost.h"
+#include "problem_eval.h"
 #include "magcal/closed_form.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/simulator.h"
@@ -192,32 +193,8 @@ TEST_P(NormCost, NormalEquationsReductionMatchesAutodiff) {
   EXPECT_NEAR(rho_only.squaredNorm(), rr, 1e-12 * rr);
 }
 
-// Cost, gradient and Gauss-Newton matrix of a problem as Ceres' solver sees
-// them (the loss applied by its corrector): 0.5 sum rho, J^T r, J^T J.
-struct Evaluated {
-  double cost = 0.0;
-  Eigen::VectorXd gradient;
-  Eigen::MatrixXd jtj;
-};
-Evaluated EvaluateProblem(ceres::Problem* problem) {
-  Evaluated e;
-  std::vector<double> gradient;
-  ceres::CRSMatrix jacobian;
-  ceres::Problem::EvaluateOptions options;
-  options.apply_loss_function = true;
-  EXPECT_TRUE(problem->Evaluate(options, &e.cost, nullptr, &gradient, &jacobian));
-  e.gradient = Eigen::Map<Eigen::VectorXd>(gradient.data(), gradient.size());
-  e.jtj = Eigen::MatrixXd::Zero(jacobian.num_cols, jacobian.num_cols);
-  Eigen::VectorXd row(jacobian.num_cols);
-  for (int r = 0; r < jacobian.num_rows; ++r) {
-    row.setZero();
-    for (int k = jacobian.rows[r]; k < jacobian.rows[r + 1]; ++k) {
-      row(jacobian.cols[k]) = jacobian.values[k];
-    }
-    e.jtj += row * row.transpose();
-  }
-  return e;
-}
+using testing::EvaluateProblem;
+using testing::Evaluated;
 
 TEST_P(NormCost, RobustReductionMatchesCeresPerPointLoss) {
   // With a loss inside, the reduced cost function gives the cost, gradient

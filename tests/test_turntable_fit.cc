@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -13,9 +14,11 @@
 #include <vector>
 
 #include "internal/turntable_cost.h"
+#include "magcal/step_noise.h"
 #include "magcal/simulator.h"
 #include "magcal/turntable_fit.h"
 #include "magcal/units.h"
+#include "problem_eval.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -124,6 +127,127 @@ TEST(TurntableModel, AutodiffJacobianMatchesNumeric) {
     ceres::GradientChecker checker(cost.get(), &manifolds, nd);
     ceres::GradientChecker::ProbeResults results;
     EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
+  }
+}
+
+// --- The per-sweep reduction -------------------------------------------------
+
+// One sweep's steps for the reduction tests: recorded angles, turns from the
+// sweep's middle, means from the simulator and standard errors that change
+// from step to step (so that the weights are not one common factor).
+struct SweepSteps {
+  std::vector<double> theta_rad, turns;
+  std::vector<Eigen::Vector3d> mean, sigma;
+};
+SweepSteps StepsOf(const Dataset& data, int k) {
+  SweepSteps s;
+  double mid = 0.0;
+  int n = 0;
+  for (const Step& step : data.steps) {
+    if (SweepIndex(step.sweep) != k) continue;
+    mid += step.angle_deg;
+    ++n;
+  }
+  mid /= n;
+  for (const Step& step : data.steps) {
+    if (SweepIndex(step.sweep) != k) continue;
+    const double i = static_cast<double>(s.theta_rad.size());
+    s.theta_rad.push_back(step.angle_deg * kDegToRad);
+    s.turns.push_back((step.angle_deg - mid) / 360.0);
+    s.mean.push_back(step.mean);
+    s.sigma.push_back(Eigen::Vector3d(0.011 * (1.0 + 0.31 * std::sin(0.7 * i)),
+                                      0.013 * (1.0 + 0.23 * std::cos(1.3 * i)),
+                                      0.0093 * (1.0 + 0.17 * std::sin(2.9 * i))));
+  }
+  return s;
+}
+
+// A point of parameter space away from the truth: the residuals are not
+// zero, so that the cost and gradient are not trivially equal.
+struct SweepParameters {
+  std::array<double, 9> w;
+  double o[3] = {3.71, -1.33, 0.457};
+  double elevation = 0.413;
+  double zero[3] = {-0.771, 0.219, 2.03};
+  double drift[3][3] = {{0.021, -0.013, 0.0071},
+                        {-0.017, 0.0093, 0.031},
+                        {0.0057, -0.027, 0.012}};
+  SweepParameters() {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(w.data()) =
+        MisalignedSensor().w + 0.013 * Eigen::Matrix3d::Ones();
+  }
+};
+
+TEST(TurntableModel, SweepReductionJacobianMatchesNumeric) {
+  // The analytic Jacobian of the reduced residuals is their derivative.
+  SimulatorOptions sim = Experiment({31.0, 40.0}, MisalignedSensor());
+  sim.step_deg = 6.0;  // 7 steps a sweep
+  const Dataset data = SimulateTurntable(sim);
+  for (int k = 0; k < 3; ++k) {
+    SCOPED_TRACE(k);
+    const SweepSteps s = StepsOf(data, k);
+    internal::TurntableSweepCost cost(k, s.theta_rad, s.turns, s.mean, s.sigma,
+                                      sim.field.magnitude);
+    SweepParameters p;
+    const double* params[5] = {p.w.data(), p.o, &p.elevation, &p.zero[k],
+                               p.drift[k]};
+    const std::vector<const ceres::Manifold*> manifolds(5, nullptr);
+    ceres::NumericDiffOptions nd;
+    ceres::GradientChecker checker(&cost, &manifolds, nd);
+    ceres::GradientChecker::ProbeResults results;
+    EXPECT_TRUE(checker.Probe(params, 1e-7, &results)) << results.error_log;
+  }
+}
+
+TEST(TurntableModel, SweepReductionMatchesTheStepResiduals) {
+  // Per sweep, the 13 reduced residuals have the cost, gradient and
+  // Gauss-Newton matrix J^T J of the 3 n step residuals: an identity
+  // (Pythagoras at each channel's linear least-squares solution), so the
+  // tolerances are rounding: 1e-12 of the cost, 1e-9 of the largest gradient
+  // entry, 1e-10 of sqrt(J^T J_ii J^T J_jj). Full 450 deg sweeps (451 steps),
+  // partial 36 deg ones (7 steps, an ill-conditioned sinusoid design) and 3
+  // steps a sweep (fewer steps than the 4 coefficients a channel: X_j is
+  // rank-deficient and the channel's least-squares residual is zero).
+  struct Design {
+    double sweep_deg, step_deg;
+  };
+  for (const Design& design : {Design{450.0, 1.0}, Design{40.0, 6.0},
+                               Design{15.0, 6.0}}) {
+    SCOPED_TRACE(design.sweep_deg);
+    SimulatorOptions sim = Experiment({31.0, design.sweep_deg}, MisalignedSensor());
+    sim.step_deg = design.step_deg;
+    const Dataset data = SimulateTurntable(sim);
+    SweepParameters p, q;  // one copy of the parameters per problem
+    ceres::Problem steps, reduced;
+    for (int k = 0; k < 3; ++k) {
+      const SweepSteps s = StepsOf(data, k);
+      for (std::size_t i = 0; i < s.theta_rad.size(); ++i) {
+        steps.AddResidualBlock(
+            internal::TurntableStepCost::Create(k, s.theta_rad[i], s.turns[i],
+                                                s.mean[i], s.sigma[i],
+                                                sim.field.magnitude),
+            nullptr, p.w.data(), p.o, &p.elevation, &p.zero[k], p.drift[k]);
+      }
+      reduced.AddResidualBlock(
+          new internal::TurntableSweepCost(k, s.theta_rad, s.turns, s.mean,
+                                           s.sigma, sim.field.magnitude),
+          nullptr, q.w.data(), q.o, &q.elevation, &q.zero[k], q.drift[k]);
+    }
+    const testing::Evaluated a = testing::EvaluateProblem(&reduced);
+    const testing::Evaluated b = testing::EvaluateProblem(&steps);
+    ASSERT_EQ(a.gradient.size(), 9 + 3 + 1 + 3 + 9);
+    ASSERT_EQ(b.gradient.size(), a.gradient.size());
+    EXPECT_GT(b.cost, 1.0);
+    EXPECT_NEAR(a.cost, b.cost, 1e-12 * b.cost);
+    EXPECT_TRUE(EigenNear(a.gradient, b.gradient,
+                          1e-9 * b.gradient.cwiseAbs().maxCoeff()));
+    for (Eigen::Index i = 0; i < a.jtj.rows(); ++i) {
+      for (Eigen::Index j = 0; j < a.jtj.cols(); ++j) {
+        EXPECT_NEAR(a.jtj(i, j), b.jtj(i, j),
+                    1e-10 * std::sqrt(b.jtj(i, i) * b.jtj(j, j)))
+            << i << ", " << j;
+      }
+    }
   }
 }
 
@@ -636,6 +760,60 @@ TEST(TurntableFit, StandardErrorsMatchTheBound) {
                         0.02 * bound.misalignment_deg.maxCoeff()));
   // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.
   EXPECT_NEAR(r.summary.reduced_chi_square, 1.0, 5 * std::sqrt(2.0 / 4050));
+}
+
+TEST(TurntableFit, ReducedStepsHaveThePerStepMinimum) {
+  // The reduced problem is the per-step problem (SweepReductionMatchesThe-
+  // StepResiduals), so both solves end at one minimum: the parameters agree
+  // to the solver's tolerance (1e-8, below 1e-5 of a standard error of the
+  // offset, sigma_step / sqrt(N) = 0.041 / sqrt(360) = 2e-3), the standard
+  // errors (the same information) to 1e-6 and the reduced chi-square (the
+  // cost at the minimum, flat there) to 1e-10. Designs: the seed's 360 deg,
+  // 450 deg with a drift per sweep, two sweeps, and per-step weights.
+  struct Design {
+    double sweep_deg;
+    bool fit_drift;
+    const char* sweeps;
+    StepWeighting weighting;
+  };
+  const Design designs[] = {{360.0, false, "xyz", StepWeighting::kAuto},
+                            {450.0, true, "xyz", StepWeighting::kAuto},
+                            {360.0, false, "xy", StepWeighting::kAuto},
+                            {90.0, false, "xyz", StepWeighting::kPerStep}};
+  int seed = 300;
+  for (const Design& design : designs) {
+    SCOPED_TRACE(std::string(design.sweeps) + " " +
+                 std::to_string(design.sweep_deg));
+    SimulatorOptions sim = Experiment({45.0, design.sweep_deg}, MisalignedSensor());
+    sim.sweeps = design.sweeps;
+    Dataset data = Noisy(SimulateTurntable(sim), 0.041, ++seed);
+    if (design.weighting == StepWeighting::kPerStep) {
+      // Standard errors that change from step to step (and are used).
+      for (std::size_t i = 0; i < data.steps.size(); ++i) {
+        data.steps[i].stddev *= 1.0 + 0.4 * std::sin(0.37 * static_cast<double>(i));
+      }
+    }
+    TurntableFitOptions o = Known(sim.field.magnitude);
+    o.fit_drift = design.fit_drift;
+    o.step_weighting = design.weighting;
+    o.reduce_steps = true;
+    const TurntableFitResult a = FitTurntable(data, o);
+    o.reduce_steps = false;
+    const TurntableFitResult b = FitTurntable(data, o);
+    ASSERT_TRUE(a.summary.IsSolutionUsable()) << a.summary.BriefReport();
+    ASSERT_TRUE(b.summary.IsSolutionUsable()) << b.summary.BriefReport();
+    EXPECT_EQ(a.summary.residual_count, b.summary.residual_count);
+    EXPECT_TRUE(EigenNear(a.sensor_matrix, b.sensor_matrix, 1e-8));
+    EXPECT_TRUE(EigenNear(a.offset, b.offset, 1e-8));
+    EXPECT_TRUE(EigenNear(a.misalignment_deg, b.misalignment_deg, 1e-6));
+    ASSERT_TRUE(a.summary.covariance_ok);
+    ASSERT_TRUE(b.summary.covariance_ok);
+    EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6 * b.offset_std.maxCoeff()));
+    EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std,
+                          1e-6 * b.sensitivity_std.maxCoeff()));
+    EXPECT_NEAR(a.summary.reduced_chi_square, b.summary.reduced_chi_square,
+                1e-10 * b.summary.reduced_chi_square);
+  }
 }
 
 }  // namespace

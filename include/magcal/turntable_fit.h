@@ -154,6 +154,13 @@ struct TurntableFitOptions {
   double field_magnitude = 0.0;
   // Fit a linear drift d_k per sweep (3 parameters per sweep).
   bool fit_drift = false;
+  // Reduce each sweep's step residuals to 13 residuals per sweep before the
+  // solver sees them (an exact reduction by QR of the sweep's sinusoid
+  // design: the cost, gradient and information are those of the per-step
+  // residuals; docs/MATH.md section 4.4). false: one residual block per step,
+  // the reference the reduction is tested and benchmarked against. The
+  // answers agree either way.
+  bool reduce_steps = true;
   // Use -theta for every recorded angle: for a table that turns the other
   // way round than docs/MATH.md section 2.
   bool reverse_angles = false;
