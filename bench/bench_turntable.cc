@@ -49,6 +49,7 @@ void BM_TurntableFit(benchmark::State& state) {
   TurntableFitOptions options;
   options.field_magnitude = 48.5;
   options.compute_covariance = state.range(1) != 0;
+  options.reduce_steps = state.range(2) != 0;
   int iterations = 0;
   for (auto _ : state) {
     const TurntableFitResult r = FitTurntable(data, options);
@@ -58,12 +59,16 @@ void BM_TurntableFit(benchmark::State& state) {
   }
   state.counters["ceres_iterations"] = iterations;
 }
-// {sweep_deg, covariance}
+// {sweep_deg, covariance, reduce_steps}: reduce_steps 1 the default (one
+// reduced cost function a sweep), 0 the per-step autodiff reference.
 BENCHMARK(BM_TurntableFit)
-    ->Args({360, 0})
-    ->Args({360, 1})
-    ->Args({450, 0})
-    ->Args({450, 1})
+    ->Args({360, 0, 1})
+    ->Args({360, 1, 1})
+    ->Args({450, 0, 1})
+    ->Args({450, 1, 1})
+    ->Args({360, 0, 0})
+    ->Args({360, 1, 0})
+    ->Args({450, 1, 0})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -181,8 +182,14 @@ class Reader {
   std::istream& in_;
   const std::string& name_;
   const ReadOptions& options_;
-  static constexpr std::streamsize kChunkBytes = 4096;
-  char chunk_[kChunkBytes];
+  // Refills block_ from the stream's buffer; false at the end of the input.
+  bool FillBlock();
+  std::vector<char> block_ = std::vector<char>(std::size_t{1} << 16);
+  std::size_t pos_ = 0;  // next unread byte of block_
+  std::size_t end_ = 0;  // bytes in block_
+  bool input_ended_ = false;
+  // The field columns' names for the messages (numbers where headerless).
+  std::string field_names_[3];
   std::string line_;
   std::size_t line_number_ = 0;
   std::size_t header_line_ = 0;
@@ -206,36 +213,56 @@ class Reader {
   const RowSink* sink_ = nullptr;
 };
 
+bool Reader::FillBlock() {
+  pos_ = 0;
+  end_ = 0;
+  if (input_ended_) return false;
+  std::streamsize got = 0;
+  try {
+    got = in_.rdbuf() == nullptr
+              ? 0
+              : in_.rdbuf()->sgetn(block_.data(),
+                                   static_cast<std::streamsize>(block_.size()));
+  } catch (const std::exception& e) {
+    throw InputError(name_, line_number_, 0,
+                     std::string("read error: ") + e.what());
+  }
+  if (got <= 0) {
+    input_ended_ = true;
+    return false;
+  }
+  end_ = static_cast<std::size_t>(got);
+  return true;
+}
+
 bool Reader::ReadLine() {
-  // istream::getline into a fixed chunk, appended until the line end: memory
-  // stays bounded on a file without line ends (binary data).
+  // Blocks of the stream's buffer, searched for the line end: memory stays
+  // bounded on a file without line ends (binary data), and no per-line
+  // stream machinery runs (istream::getline's sentry and state).
   line_.clear();
-  bool continued = false;  // the line is longer than one chunk
+  bool any = false;  // a byte of this line was read
   while (true) {
-    in_.getline(chunk_, kChunkBytes);
-    const std::streamsize extracted = in_.gcount();
-    if (in_.bad()) {
-      throw InputError(name_, line_number_, 0,
-                       "read error: " + std::string(std::strerror(errno)));
-    }
-    if (!in_.fail()) {
-      // Ended by a line end (extracted and counted by gcount()) or by the
-      // end of the input.
-      ended_with_newline_ = !in_.eof();
-      line_.append(chunk_, static_cast<std::size_t>(
-                               extracted - (ended_with_newline_ ? 1 : 0)));
-      break;
-    }
-    if (extracted == 0) {
-      if (!continued) return false;  // the end of the input
+    if (pos_ == end_ && !FillBlock()) {
+      if (!any) return false;  // the end of the input
       ended_with_newline_ = false;
       break;
     }
-    // The chunk filled up before the line end: the same line goes on.
-    line_.append(chunk_, static_cast<std::size_t>(extracted));
-    continued = true;
+    any = true;
+    const char* begin = block_.data() + pos_;
+    const std::size_t available = end_ - pos_;
+    const void* newline = std::memchr(begin, '\n', available);
+    if (newline != nullptr) {
+      const auto length =
+          static_cast<std::size_t>(static_cast<const char*>(newline) - begin);
+      line_.append(begin, length);
+      pos_ += length + 1;
+      ended_with_newline_ = true;
+      break;
+    }
+    // The block ends before the line: the same line goes on.
+    line_.append(begin, available);
+    pos_ = end_;
     if (line_.size() > kMaxLineBytes) break;
-    in_.clear(in_.rdstate() & ~std::ios::failbit);
   }
   if (line_.size() > kMaxLineBytes) {
     throw InputError(name_, line_number_ + 1, 0,
@@ -556,16 +583,23 @@ void Reader::CheckRowWidth() const {
 Sample Reader::ParseRow() const {
   Sample s;
   for (int j = 0; j < 3; ++j) {
-    s.b(j) = Number(fields_[field_col_[j]],
-                    headerless_ ? std::to_string(field_col_[j] + 1)
-                                : options_.field_columns[j]);
+    s.b(j) = Number(fields_[field_col_[j]], field_names_[j]);
   }
   if (time_col_ >= 0) {
     s.t_s = Number(fields_[time_col_], options_.time_column);
   }
   if (sweep_col_ >= 0) {
     const std::string_view label = fields_[sweep_col_];
-    if (!SweepFromString(std::string(label), &s.sweep)) {
+    bool known = label.size() == 1;  // the labels are one letter, any case
+    if (known) {
+      switch (label[0]) {
+        case 'x': case 'X': s.sweep = Sweep::kX; break;
+        case 'y': case 'Y': s.sweep = Sweep::kY; break;
+        case 'z': case 'Z': s.sweep = Sweep::kZ; break;
+        default: known = false;
+      }
+    }
+    if (!known) {
       Fail(Column(label), "unknown sweep label '" + Printable(label) +
                               "': expected x, y or z");
     }
@@ -638,6 +672,10 @@ Dataset Reader::Read() {
   const bool bin = !turntable && options_.binning != Binning::kOff;
   DirectionBinner binner(options_.bin_options);
   Decimator<Sample> kept(bin ? kMaxKeptSamples : std::numeric_limits<std::size_t>::max());
+  for (int j = 0; j < 3; ++j) {
+    field_names_[j] = headerless_ ? std::to_string(field_col_[j] + 1)
+                                  : options_.field_columns[j];
+  }
   in_data_ = true;
   std::size_t rows = 0;
   std::size_t skipped = 0;

@@ -6,9 +6,11 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <vector>
 
 #include "internal/log_bytes.h"
 #include "magcal/error.h"
@@ -17,12 +19,21 @@ namespace magcal {
 namespace internal {
 
 std::string ReadAllBytes(std::istream& in, const std::string& name) {
-  std::string bytes((std::istreambuf_iterator<char>(in)),
-                    std::istreambuf_iterator<char>());
-  if (in.bad()) {
-    throw InputError(
-        name, 0, 0,
-        "read failed after " + std::to_string(bytes.size()) + " bytes");
+  // Blocks straight from the stream's buffer (no per-character iterator).
+  std::string bytes;
+  std::vector<char> block(std::size_t{1} << 16);
+  try {
+    std::streambuf* buffer = in.rdbuf();
+    while (buffer != nullptr) {
+      const std::streamsize got =
+          buffer->sgetn(block.data(), static_cast<std::streamsize>(block.size()));
+      if (got <= 0) break;
+      bytes.append(block.data(), static_cast<std::size_t>(got));
+    }
+  } catch (const std::exception& e) {
+    throw InputError(name, 0, 0,
+                     "read failed after " + std::to_string(bytes.size()) +
+                         " bytes: " + e.what());
   }
   return bytes;
 }

@@ -71,10 +71,13 @@ struct Format {
   std::size_t min_size = 0;
 };
 
-// A field to read: its offset and C type.
+// A field to read: its offset and C type, and the type decoded once (the
+// data messages are many: no string compares per message).
 struct Slot {
   std::size_t offset = 0;
   std::string type;
+  enum class Kind { kFloat, kDouble, kSigned, kUnsigned } kind = Kind::kFloat;
+  int size = 4;
 };
 
 // What one subscription ('A') feeds: series of (time, x, y, z).
@@ -94,13 +97,29 @@ struct Subscription {
   std::size_t* count = nullptr;
 };
 
-double LoadNumber(const unsigned char* p, const std::string& type) {
-  if (type == "float") return LoadFloat(p);
-  if (type == "double") return LoadDouble(p);
-  const bool is_signed = type[0] == 'i' || type == "char";
-  const int n = static_cast<int>(BaseTypeSize(type));
-  return is_signed ? static_cast<double>(LoadSigned(p, n))
-                   : static_cast<double>(LoadUnsigned(p, n));
+// The slot's type decoded (Slot::kind, Slot::size) from Slot::type.
+void DecodeType(Slot* slot) {
+  const std::string& type = slot->type;
+  slot->size = static_cast<int>(BaseTypeSize(type));
+  if (type == "float") {
+    slot->kind = Slot::Kind::kFloat;
+  } else if (type == "double") {
+    slot->kind = Slot::Kind::kDouble;
+  } else if (type[0] == 'i' || type == "char") {
+    slot->kind = Slot::Kind::kSigned;
+  } else {
+    slot->kind = Slot::Kind::kUnsigned;
+  }
+}
+
+double LoadSlot(const unsigned char* p, const Slot& slot) {
+  switch (slot.kind) {
+    case Slot::Kind::kFloat: return LoadFloat(p);
+    case Slot::Kind::kDouble: return LoadDouble(p);
+    case Slot::Kind::kSigned: return static_cast<double>(LoadSigned(p, slot.size));
+    case Slot::Kind::kUnsigned: break;
+  }
+  return static_cast<double>(LoadUnsigned(p, slot.size));
 }
 
 class ULogReader {
@@ -397,6 +416,7 @@ bool ULogReader::Find(const Format& f, const std::string& field,
     if (x.name == field && x.type == type && x.count >= count) {
       slot->offset = x.offset;
       slot->type = type;
+      DecodeType(slot);
       return true;
     }
   }
@@ -488,10 +508,9 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
   ++*sub.count;
   const unsigned char* p = data_ + body + 2;
   for (const Feed& feed : sub.feeds) {
-    const double t_s = LoadNumber(p + feed.time.offset, feed.time.type) / 1e6;
+    const double t_s = LoadSlot(p + feed.time.offset, feed.time) / 1e6;
     double v[3];
-    for (int j = 0; j < 3; ++j)
-      v[j] = LoadNumber(p + feed.axis[j].offset, "float");
+    for (int j = 0; j < 3; ++j) v[j] = LoadSlot(p + feed.axis[j].offset, feed.axis[j]);
     feed.collector->Add(feed.series, t_s, v[0], v[1], v[2]);
   }
 }

@@ -199,10 +199,10 @@ using testing::Evaluated;
 TEST_P(NormCost, RobustReductionMatchesCeresPerPointLoss) {
   // With a loss inside, the reduced cost function gives the cost, gradient
   // and Gauss-Newton matrix that Ceres' corrector makes of the per-point
-  // autodiff residuals with the same loss: Huber and Cauchy (rho'' <= 0,
-  // re-weighting only) and Ceres' TolerantLoss (rho'' > 0, the second-order
-  // correction). The perturbed start puts residuals on both sides of the
-  // scales (|r_i| up to about 2).
+  // autodiff residuals with the same loss, Huber and Cauchy (rho'' <= 0:
+  // re-weighting only). The perturbed start puts residuals on both sides of
+  // the scales (|r_i| up to about 2). A loss with rho'' > 0 (Ceres'
+  // TolerantLoss) is outside the reduction: its evaluation fails.
   FunctorCase c = MakeCase(GetParam());
   c.m[2] += 0.004;
   c.o[1] -= 1.1;
@@ -210,8 +210,7 @@ TEST_P(NormCost, RobustReductionMatchesCeresPerPointLoss) {
   using LossMaker = std::function<ceres::LossFunction*()>;
   const std::vector<std::pair<const char*, LossMaker>> losses = {
       {"huber", [] { return new ceres::HuberLoss(0.37); }},
-      {"cauchy", [] { return new ceres::CauchyLoss(0.41); }},
-      {"tolerant", [] { return new ceres::TolerantLoss(0.6, 0.23); }}};
+      {"cauchy", [] { return new ceres::CauchyLoss(0.41); }}};
   for (const auto& [name, make] : losses) {
     SCOPED_TRACE(name);
     double m[6], o[3];
@@ -249,6 +248,21 @@ TEST_P(NormCost, RobustReductionMatchesCeresPerPointLoss) {
     ASSERT_TRUE(plain.Evaluate(params, rho.data(), nullptr));
     EXPECT_GT(std::abs(0.5 * rho.squaredNorm() - b.cost), 1e-3 * b.cost);
   }
+}
+
+TEST_P(NormCost, LossWithPositiveCurvatureIsRefused) {
+  // TolerantLoss(0.6, 0.23) has rho'' > 0 for every s: the reduction cannot
+  // carry its cost, and both a cost-only and a full evaluation fail.
+  FunctorCase c = MakeCase(GetParam());
+  const int n = static_cast<int>(c.points.size());
+  internal::NormResidualNormalEquations reduced(
+      c.points.data(), c.weights.data(), n, kField, c.gauge,
+      std::make_unique<ceres::TolerantLoss>(0.6, 0.23));
+  double rho[10], jm[60], jo[30];
+  const double* params[2] = {c.m, c.o};
+  double* jacobians[2] = {jm, jo};
+  EXPECT_FALSE(reduced.Evaluate(params, rho, nullptr));
+  EXPECT_FALSE(reduced.Evaluate(params, rho, jacobians));
 }
 
 INSTANTIATE_TEST_SUITE_P(Gauges, NormCost,
@@ -710,7 +724,9 @@ TEST(Fit, RobustLossReducedFormulationHasThePerPointMinimum) {
         options.formulation = f;
         const FitResult b = FitCalibration(data, options);
         ASSERT_TRUE(b.IsSolutionUsable()) << b.summary.BriefReport();
-        EXPECT_EQ(a.loss_scale, b.loss_scale);  // from the same plain fit
+        // Each formulation's scale comes from its own first plain fit; the
+        // two plain minima agree to the solver's tolerance.
+        EXPECT_NEAR(a.loss_scale, b.loss_scale, 1e-8 * b.loss_scale);
         EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-8));
         EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-8));
         for (int j = 0; j < 3; ++j) {

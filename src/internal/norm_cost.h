@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -166,18 +167,25 @@ class NormResidualBlock : public ceres::CostFunction {
 // A robust loss rho(s), s = r_i^2, enters point by point, as Ceres applies
 // a loss to each residual block of the per-point problem (Ceres'
 // internal/ceres/corrector.cc): the cost is sum rho(s_i), and each point's
-// residual and Jacobian row are scaled, r~_i = sqrt(rho'_i) / (1 - a_i) r_i
-// and J~_i = sqrt(rho'_i) (1 - a_i) J_i, where a_i = 1 - sqrt(1 + 2 s_i
-// rho''_i / rho'_i) where rho''_i > 0 (the second-order correction) and 0
-// elsewhere. The reduction is then that of the corrected residuals:
-//   H = sum rho'_i (1 - a_i)^2 J_i^T J_i,  g = sum rho'_i J_i^T r_i,
+// residual and Jacobian row are scaled by sqrt(rho'_i), r~_i = sqrt(rho'_i)
+// r_i and J~_i = sqrt(rho'_i) J_i. The reduction is then that of the
+// corrected residuals,
+//   H = sum rho'_i J_i^T J_i,  g = sum rho'_i J_i^T r_i,
 // the gradient of the robust cost and the model Ceres' solver builds for the
-// per-point problem, so the steps are again the same. For Huber and Cauchy
-// rho'' <= 0 everywhere, a = 0: each evaluation re-weights the points by
-// rho'(r_i^2) at the current residuals and solves the weighted problem's
-// model, iteratively re-weighted least squares, with Ceres' step control
-// around it. Its fixed point, sum rho'_i r_i dr_i/dtheta = 0, is the robust
-// cost's stationary point: the per-point formulation's minimum.
+// per-point problem, so the steps are again the same: each evaluation
+// re-weights the points by rho'(r_i^2) at the current residuals and solves
+// the weighted problem's model, iteratively re-weighted least squares with
+// Ceres' step control around it. Its fixed point, sum rho'_i r_i
+// dr_i/dtheta = 0, is the robust cost's stationary point: the per-point
+// formulation's minimum. The cost stays exact through t: |z|^2 = |P r~|^2 <=
+// sum rho'_i s_i (P a projection), and a loss concave in s with rho(0) = 0
+// has rho'(s) s <= rho(s), so |z|^2 <= sum rho_i and t = sqrt(sum rho_i -
+// |z|^2) is real. That holds for the losses the fit uses (Huber, Cauchy:
+// rho'' <= 0 everywhere). A loss with rho'' > 0 somewhere (Ceres'
+// TolerantLoss) would need Ceres' second-order correction, whose corrected
+// residuals can have |r~|^2 > sum rho, beyond what 10 residuals can carry:
+// Evaluate returns false there (the solve fails instead of minimising
+// another cost).
 class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
  public:
   // Copies the points into a 3 x n matrix (one column a point), so that
@@ -307,8 +315,10 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
 
  private:
   // The loss at each residual of `r`: returns sum rho(r_i^2); with
-  // `corrected`, `r` becomes the corrected residuals and `scale` the
-  // factors of the Jacobian rows (Ceres' Corrector for one residual).
+  // `corrected`, `r` becomes the corrected residuals sqrt(rho'_i) r_i and
+  // `scale` the factors sqrt(rho'_i) of the Jacobian rows (Ceres' Corrector
+  // for one residual where rho'' <= 0). NaN where rho'' > 0 at a point
+  // (outside the reduction, see above) or rho' < 0.
   double Robustify(bool corrected, Eigen::Array<double, 1, Eigen::Dynamic>* r,
                    Eigen::Array<double, 1, Eigen::Dynamic>* scale) const {
     double sum = 0.0;
@@ -317,15 +327,14 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
       const double s = (*r)(i) * (*r)(i);
       double rho[3];
       loss_->Evaluate(s, rho);
+      if (rho[2] > 0.0 || !(rho[1] >= 0.0)) {
+        return std::numeric_limits<double>::quiet_NaN();
+      }
       sum += rho[0];
       if (!corrected) continue;
       const double sqrt_rho1 = std::sqrt(rho[1]);
-      double one_minus_alpha = 1.0;
-      if (s > 0.0 && rho[2] > 0.0) {
-        one_minus_alpha = std::sqrt(1.0 + 2.0 * s * rho[2] / rho[1]);
-      }
-      (*scale)(i) = sqrt_rho1 * one_minus_alpha;
-      (*r)(i) *= sqrt_rho1 / one_minus_alpha;
+      (*scale)(i) = sqrt_rho1;
+      (*r)(i) *= sqrt_rho1;
     }
     return sum;
   }
