@@ -598,6 +598,11 @@ struct BootstrapWorld {
   std::uint64_t seed;
 };
 
+// One bootstrap refit (defined below, after the fit of one model).
+FitResult FitReplicate(const std::vector<Eigen::Vector3d>& points,
+                       const std::vector<Eigen::Vector3d>& sigma, const Calibration& start,
+                       const FitOptions& options);
+
 // The bootstrap fits: replicate k, on num_threads threads, refits noisy
 // points drawn from its own generator, so that the answer does not depend on
 // how the replicates are shared among the threads. A failed replicate is
@@ -621,7 +626,7 @@ std::vector<std::optional<Calibration>> BootstrapFits(
         for (int j = 0; j < 3; ++j) noisy[i](j) = world.on_surface[i](j) + s(j) * normal(rng);
       }
       try {
-        const FitResult f = FitCalibrationToPoints(noisy, world.sigma, world.start, world.options);
+        const FitResult f = FitReplicate(noisy, world.sigma, world.start, world.options);
         (*iterations)[static_cast<std::size_t>(k)] = f.summary.iterations;
         if (f.IsSolutionUsable()) fits[static_cast<std::size_t>(k)] = f.calibration;
       } catch (const std::exception&) {
@@ -1094,10 +1099,12 @@ std::string WhyStopped(const FitResult& failed, const FitOptions& options, Solve
 // on from `log`: set-up, the solves, the solution, the determinacy tests and
 // the bias correction. With `watch` (a smaller model to fall back on) a
 // solve whose offset runs off is stopped.
+// A bootstrap replicate (`replicate`) needs only the calibration: the bias
+// correction's design test (CorrectBias) is skipped.
 ModelFit FitModelToPoints(const std::vector<Eigen::Vector3d>& points,
                           const std::vector<Eigen::Vector3d>& sigma, const Calibration& start,
                           const FitOptions& options, FitModel model, const SolveLog& log,
-                          bool watch) {
+                          bool watch, bool replicate = false) {
   ModelFit out;
   out.log = log;
   FitResult& r = out.r;
@@ -1133,10 +1140,23 @@ ModelFit FitModelToPoints(const std::vector<Eigen::Vector3d>& points,
     r = *failed;
     return out;
   }
-  CorrectBias(points, sigma, options, &r);
+  if (!replicate) CorrectBias(points, sigma, options, &r);
   r.summary.status = FitStatus::kSuccess;
   r.summary.message = "ok";
   return out;
+}
+
+// A bootstrap refit (ReplicateOptions: the model fitted, no fallback, no
+// correction, no covariance, from the estimate): the fit of that model and
+// nothing a replicate does not use. The design test (AssessNormDesign,
+// twice in a full fit: CorrectBias and JudgeDesign) was about a third of a
+// replicate's time; the estimate the replicates start from is judged by it.
+FitResult FitReplicate(const std::vector<Eigen::Vector3d>& points,
+                       const std::vector<Eigen::Vector3d>& sigma, const Calibration& start,
+                       const FitOptions& options) {
+  return FitModelToPoints(points, sigma, start, options, options.model, SolveLog(), false,
+                          true)
+      .r;
 }
 
 // The models to try: options.model, then with the fallback the smaller
