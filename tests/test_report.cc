@@ -3,6 +3,7 @@
 #include "cli/html_report.h"
 
 #include <filesystem>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/calibrate.h"
+#include "cli/format.h"
 #include "magcal/simulator.h"
 #include "png_util.h"
 #include "test_util.h"
@@ -43,6 +45,17 @@ std::set<std::string> References(const std::string& html) {
   return refs;
 }
 
+// The src= of every <img>.
+std::set<std::string> Images(const std::string& html) {
+  std::set<std::string> refs;
+  const std::regex re("<img[^>]*src\\s*=\\s*['\"]([^'\"]+)['\"]");
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), re);
+       it != std::sregex_iterator(); ++it) {
+    refs.insert((*it)[1]);
+  }
+  return refs;
+}
+
 void ExpectFiguresValid(const fs::path& dir, const cli::ReportFiles& files) {
   for (const std::string& f : files.figures) {
     const testing::PngInfo png = testing::InspectPng(testing::ReadText(dir / f));
@@ -53,9 +66,9 @@ void ExpectFiguresValid(const fs::path& dir, const cli::ReportFiles& files) {
     EXPECT_GT(png.foreground_fraction, 0.01) << f;
   }
   const std::string html = testing::ReadText(files.page);
-  const std::set<std::string> refs = References(html);
-  EXPECT_EQ(refs.size(), files.figures.size());
-  for (const std::string& r : refs) {
+  // The images are the figures drawn; every link is a file beside the page.
+  EXPECT_EQ(Images(html), std::set<std::string>(files.figures.begin(), files.figures.end()));
+  for (const std::string& r : References(html)) {
     EXPECT_TRUE(fs::exists(dir / r)) << "the page refers to a missing file " << r;
   }
   for (const auto& entry : fs::directory_iterator(dir)) {
@@ -112,7 +125,8 @@ TEST_F(Report, FreeRotationProjectionsAndNorm) {
   cli::ReportOptions options;
   options.out_dir = dir.string();
   const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
-  EXPECT_THAT(files.figures, ::testing::UnorderedElementsAre("projections.png", "norm.png"));
+  EXPECT_THAT(files.figures, ::testing::UnorderedElementsAre("projections.png", "norm.png",
+                                                             "coverage.png"));
   ExpectFiguresValid(dir, files);
 }
 
@@ -130,7 +144,8 @@ TEST(ReportWithoutGnuplot, WritesDataScriptsAndSaysHowToGetFigures) {
   EXPECT_TRUE(fs::exists(dir / "sweep_x_lissajous.gp"));
   const std::string html = testing::ReadText(files.page);
   EXPECT_THAT(html, HasSubstr("apt-get install gnuplot-nox"));
-  EXPECT_TRUE(References(html).empty());
+  EXPECT_TRUE(Images(html).empty());
+  for (const std::string& r : References(html)) EXPECT_TRUE(fs::exists(dir / r)) << r;
 }
 
 TEST(ReportCli, CalibrateWithReportAndReportCommand) {
@@ -242,32 +257,284 @@ TEST(ReportCli, StaticRecordRateFromItsTimeStampsAndItsOwnColumns) {
             2);
 }
 
-// Opens the page in headless Chromium and checks the screenshot is not blank.
-TEST(ReportRendering, ChromiumScreenshotIsNotBlank) {
-  if (std::system("command -v chromium >/dev/null 2>&1") != 0) {
+// The turntable report with a static record (the Allan figure) and the
+// readings in uT with the field given, as a test record would be.
+struct TurntableReport {
+  Dataset data;
+  cli::CalibrateOutput result;
+};
+
+TurntableReport TurntableWithAllan() {
+  TurntableReport r;
+  r.data = Turntable();
+  r.data.units = FieldUnits::kMicrotesla;
+  CalibrateOptions options;
+  options.field_magnitude = 48.5;
+  SensorModel s;
+  s.noise.setConstant(0.1);
+  for (const Sample& x : SimulateFreeRotation(s, 1.0, 4096, 3).samples) {
+    options.static_record.push_back(x.b);
+  }
+  options.static_rate_hz = 100;
+  r.result = cli::RunCalibrate(r.data, options);
+  return r;
+}
+
+// The page's structure without a browser: the verdict before any table, the
+// tables folded, the JSON beside it, every image with its alt text.
+TEST(ReportPage, VerdictFirstTablesFoldedJsonBeside) {
+  const TurntableReport r = TurntableWithAllan();
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  options.draw_figures = false;
+  const cli::ReportFiles files = cli::WriteReport(r.data, r.result.results, options);
+  const std::string html = testing::ReadText(files.page);
+  const std::size_t verdict = html.find("id='verdict'");
+  const std::size_t calibration = html.find("id='calibration'");
+  const std::size_t details = html.find("<details");
+  ASSERT_NE(verdict, std::string::npos);
+  ASSERT_NE(calibration, std::string::npos);
+  EXPECT_LT(verdict, calibration);
+  EXPECT_LT(verdict, html.find("<table"));
+  // Every table is inside a folded section, below the figures.
+  EXPECT_LT(html.find("id='figures'"), details);
+  EXPECT_LT(details, html.find("<table"));
+  // The calibration as it is used, and the firmware parameters beside it.
+  EXPECT_THAT(html, HasSubstr("B = M (b - o) = M b + b0"));
+  EXPECT_THAT(html, HasSubstr("b0 = "));
+  EXPECT_THAT(html, HasSubstr("href='px4.params'"));
+  EXPECT_THAT(html, HasSubstr("href='ardupilot.parm'"));
+  EXPECT_TRUE(fs::exists(dir / "px4.params"));
+  EXPECT_THAT(testing::ReadText(dir / "px4.params"), HasSubstr("CAL_MAG0_XOFF"));
+  // Readable names, not keys.
+  EXPECT_THAT(html, HasSubstr("norm residual RMS (uT)"));
+  EXPECT_THAT(html, HasSubstr("offset standard error (uT)"));
+  EXPECT_THAT(html, HasSubstr("href='result.json'"));
+  EXPECT_EQ(nlohmann::json::parse(testing::ReadText(dir / "result.json")),
+            r.result.json);
+  EXPECT_THAT(html, HasSubstr("readings in uT"));
+  // Self-contained: no scripts, nothing from the network.
+  EXPECT_THAT(html, ::testing::Not(HasSubstr("<script")));
+  EXPECT_THAT(html, ::testing::Not(HasSubstr("http")));
+  EXPECT_THAT(html, HasSubstr("@media print"));
+  EXPECT_THAT(html, HasSubstr("break-inside:avoid"));
+}
+
+TEST_F(Report, EveryImageHasAltTextAndEveryAxisItsUnits) {
+  const TurntableReport r = TurntableWithAllan();
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  const cli::ReportFiles files = cli::WriteReport(r.data, r.result.results, options);
+  const std::string html = testing::ReadText(files.page);
+  const std::regex img("<img [^>]*>");
+  int images = 0;
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), img);
+       it != std::sregex_iterator(); ++it, ++images) {
+    EXPECT_THAT(it->str(), ::testing::ContainsRegex("alt='[^']{20,}'")) << it->str();
+  }
+  EXPECT_EQ(images, static_cast<int>(files.figures.size()));
+  // Every axis label names its units: "(uT)", "(deg)", "(s)", or the
+  // relative "(... / |B| ...)" of the coverage map.
+  const std::regex label("set [xy]label '([^']*)'");
+  for (const std::string& gp : files.scripts) {
+    const std::string script = testing::ReadText(dir / gp);
+    int labels = 0;
+    for (auto it = std::sregex_iterator(script.begin(), script.end(), label);
+         it != std::sregex_iterator(); ++it) {
+      const std::string text = (*it)[1];
+      if (text.empty()) continue;  // the upper panel shares the lower's axis
+      ++labels;
+      EXPECT_THAT(text, ::testing::ContainsRegex("\\((uT|deg|s)\\)|^step$|\\|B\\|"))
+          << gp << ": " << text;
+    }
+    EXPECT_GE(labels, 2) << gp;
+    EXPECT_THAT(script, HasSubstr("set format y '%g'")) << gp;
+  }
+  // The Allan figure: error bars, the -1/2 line of white noise, the
+  // recommended tau.
+  const std::string allan = testing::ReadText(dir / "allan.gp");
+  EXPECT_THAT(allan, HasSubstr("yerrorlines"));
+  EXPECT_THAT(allan, HasSubstr("(slope -1/2)"));
+  EXPECT_THAT(allan, HasSubstr("recommended tau"));
+  // The white-noise line starts at the white-noise level at tau0.
+  const AllanResult& a = *r.result.results.allan;
+  EXPECT_THAT(allan, HasSubstr(cli::Fmt("%.9g", a.white_noise(0)) + "*sqrt(0.01/x)"));
+  // Lissajous: equal aspect, one scale for the three panels (uT throughout).
+  const std::string liss = testing::ReadText(dir / "sweep_z_lissajous.gp");
+  EXPECT_THAT(liss, HasSubstr("set size ratio -1"));
+  const std::regex range("set xrange \\[([^:]+):");
+  std::set<std::string> ranges;
+  for (auto it = std::sregex_iterator(liss.begin(), liss.end(), range);
+       it != std::sregex_iterator(); ++it) {
+    ranges.insert((*it)[1]);
+  }
+  EXPECT_EQ(ranges.size(), 1u);
+  ExpectFiguresValid(dir, files);
+}
+
+// A rerun into the folder of an earlier report leaves none of its files
+// that the new one does not write, and nothing else is touched.
+TEST(ReportFolder, RerunRemovesTheEarlierReportsFilesOnly) {
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  options.draw_figures = false;
+  const Dataset turntable = Turntable();
+  cli::WriteReport(turntable, cli::RunCalibrate(turntable, {}).results, options);
+  EXPECT_TRUE(fs::exists(dir / "sweep_x_channels.gp"));
+  testing::WriteText(dir / "notes.txt", "mine\n");
+  // A figure of a report written before the folder had its list of files.
+  testing::WriteText(dir / "sweep_y_lissajous.png", "old");
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  const Dataset free = SimulateFreeRotation(s, 48.5, 3000, 4);
+  const cli::ReportFiles files =
+      cli::WriteReport(free, cli::RunCalibrate(free, {}).results, options);
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    names.insert(entry.path().filename().string());
+  }
+  std::set<std::string> expected = {"index.html", "result.json", "samples.dat",
+                                    "coverage.dat", "notes.txt", ".magcal-report-files"};
+  for (const std::string& gp : files.scripts) expected.insert(gp);
+  EXPECT_EQ(names, expected);
+  EXPECT_EQ(testing::ReadText(dir / "notes.txt"), "mine\n");
+}
+
+TEST(ReportPage, RawUnitsSayHowToGetFirmwareParameters) {
+  const Dataset data = Turntable();  // units raw
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  options.draw_figures = false;
+  const cli::ReportFiles files =
+      cli::WriteReport(data, cli::RunCalibrate(data, {}).results, options);
+  const std::string html = testing::ReadText(files.page);
+  EXPECT_THAT(html, HasSubstr("rerun with --units"));
+  EXPECT_THAT(html, HasSubstr("relative to F"));
+  EXPECT_FALSE(fs::exists(dir / "px4.params"));
+}
+
+TEST(ReportPage, NoCalibrationIsTheVerdict) {
+  // One sweep: the norm fit and the closed forms cannot determine M.
+  Dataset data = Turntable();
+  std::vector<Step> x;
+  for (const Step& s : data.steps) {
+    if (s.sweep == Sweep::kX) x.push_back(s);
+  }
+  data.steps = x;
+  const auto result = cli::RunCalibrate(data, {});
+  ASSERT_FALSE(result.results.calibration.has_value());
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  options.draw_figures = false;
+  const std::string html = testing::ReadText(cli::WriteReport(data, result.results, options).page);
+  EXPECT_THAT(html, HasSubstr("Verdict: no calibration"));
+  EXPECT_THAT(html, HasSubstr("What to do:"));
+  EXPECT_LT(html.find("Verdict"), html.find("<table"));
+}
+
+bool ChromiumAvailable() {
+  return std::system("command -v chromium >/dev/null 2>&1") == 0;
+}
+
+std::string Chromium(const fs::path& profile) {
+  return "timeout 90 chromium --headless --no-sandbox --disable-gpu --disable-quic "
+         "--no-first-run --disable-background-networking --disable-component-update "
+         "--disable-sync --hide-scrollbars --force-device-scale-factor=1 "
+         "--user-data-dir='" + profile.string() + "' ";
+}
+
+// The numbers the probe script writes: "name=value;..." in <pre id='probe'>.
+std::map<std::string, double> ProbeValues(const std::string& dom) {
+  std::map<std::string, double> out;
+  const std::size_t at = dom.find("id=\"probe\">");
+  if (at == std::string::npos) return out;
+  std::istringstream in(dom.substr(at + 11, dom.find("</pre>", at) - at - 11));
+  std::string item;
+  while (std::getline(in, item, ';')) {
+    const std::size_t eq = item.find('=');
+    if (eq != std::string::npos) out[item.substr(0, eq)] = std::stod(item.substr(eq + 1));
+  }
+  return out;
+}
+
+// The page in headless Chromium at 1280 x 900: measured from the DOM (a
+// copy of the page with a probe script, the page itself has none), the
+// verdict, the calibration and the key figure are within the first 900 px,
+// every image loads and no table comes before the verdict; screenshots at
+// 1280 and 390 px width are not blank.
+TEST(ReportRendering, FirstScreenHoldsVerdictCalibrationAndFigure) {
+  if (!ChromiumAvailable()) {
     GTEST_SKIP() << "Chromium is not installed (apt-get install chromium): the "
                     "rendering test needs it";
   }
   if (!cli::GnuplotAvailable("gnuplot")) GTEST_SKIP() << "gnuplot is not installed";
-  const Dataset data = Turntable();
-  const auto result = cli::RunCalibrate(data, {});
+  const TurntableReport r = TurntableWithAllan();
   const fs::path dir = testing::ScratchDir();
   cli::ReportOptions options;
   options.out_dir = (dir / "report").string();
-  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
-  const fs::path shot = dir / "shot.png";
-  const std::string cmd =
-      "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic "
-      "--no-first-run --disable-background-networking --disable-component-update "
-      "--disable-sync --hide-scrollbars --user-data-dir='" + (dir / "profile").string() +
-      "' --window-size=1200,1600 --screenshot='" + shot.string() + "' 'file://" +
-      fs::absolute(files.page).string() + "' >/dev/null 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  const testing::PngInfo png = testing::InspectPng(testing::ReadText(shot));
-  ASSERT_TRUE(png.valid) << png.error;
-  EXPECT_EQ(png.width, 1200);
-  // Text, tables and figures: well over 2 % of the screen is not background.
-  EXPECT_GT(png.foreground_fraction, 0.02);
+  const cli::ReportFiles files = cli::WriteReport(r.data, r.result.results, options);
+  const std::string html = testing::ReadText(files.page);
+  const std::string probe_script =
+      "<script>window.addEventListener('load',function(){"
+      "function top(s){var e=document.querySelector(s);"
+      "return e?e.getBoundingClientRect().top+window.scrollY:-1;}"
+      "function bottom(s){var e=document.querySelector(s);"
+      "return e?e.getBoundingClientRect().bottom+window.scrollY:-1;}"
+      "var im=document.images,broken=0;for(var i=0;i<im.length;i++){"
+      "if(!im[i].complete||im[i].naturalWidth==0)broken++;}"
+      "var v=document.getElementById('verdict'),t=document.getElementsByTagName('table'),"
+      "before=0;for(var i=0;i<t.length;i++){if(v&&(t[i].compareDocumentPosition(v)&"
+      "Node.DOCUMENT_POSITION_FOLLOWING))before++;}"
+      "var p=document.createElement('pre');p.id='probe';p.textContent="
+      "'verdict_top='+top('#verdict')+';verdict_heading_bottom='+bottom('#verdict h2')+"
+      "';calibration_top='+top('#calibration')+';calibration_matrix_bottom='+"
+      "bottom('#calibration pre')+';figure_top='+top('#key-figure img')+"
+      "';figure_bottom='+bottom('#key-figure img')+';images='+im.length+"
+      "';broken='+broken+';tables='+t.length+';tables_before_verdict='+before+"
+      "';page_width='+document.documentElement.scrollWidth;"
+      "document.body.appendChild(p);});</script>";
+  std::string probe = html;
+  probe.insert(probe.rfind("</body>"), probe_script);
+  const fs::path probe_page = dir / "report" / "probe.html";
+  testing::WriteText(probe_page, probe);
+  const fs::path dom_file = dir / "dom.html";
+  const std::string dump = Chromium(dir / "profile") +
+                           "--window-size=1280,900 --virtual-time-budget=10000 "
+                           "--dump-dom 'file://" + fs::absolute(probe_page).string() +
+                           "' >'" + dom_file.string() + "' 2>/dev/null";
+  ASSERT_EQ(std::system(dump.c_str()), 0) << dump;
+  const std::map<std::string, double> v = ProbeValues(testing::ReadText(dom_file));
+  ASSERT_EQ(v.count("verdict_top"), 1u) << "the probe did not run";
+  EXPECT_GE(v.at("verdict_top"), 0);
+  EXPECT_LE(v.at("verdict_heading_bottom"), 900);
+  EXPECT_GE(v.at("calibration_top"), 0);
+  EXPECT_LE(v.at("calibration_matrix_bottom"), 900);
+  EXPECT_GE(v.at("figure_top"), 0);
+  EXPECT_LE(v.at("figure_bottom"), 900);
+  EXPECT_EQ(v.at("images"), static_cast<double>(files.figures.size()));
+  EXPECT_EQ(v.at("broken"), 0);
+  EXPECT_GT(v.at("tables"), 0);
+  EXPECT_EQ(v.at("tables_before_verdict"), 0);
+  EXPECT_LE(v.at("page_width"), 1280);
+  for (const auto& [width, height] : {std::pair<int, int>{1280, 900}, {390, 844}}) {
+    const fs::path shot = dir / ("shot" + std::to_string(width) + ".png");
+    const std::string cmd = Chromium(dir / "profile") + "--window-size=" +
+                            std::to_string(width) + "," + std::to_string(height) +
+                            " --screenshot='" + shot.string() + "' 'file://" +
+                            fs::absolute(files.page).string() + "' >/dev/null 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    const testing::PngInfo png = testing::InspectPng(testing::ReadText(shot));
+    ASSERT_TRUE(png.valid) << png.error;
+    EXPECT_EQ(png.width, width);
+    // Text, the calibration and the key figure: well over 2 % of the screen
+    // is not background.
+    EXPECT_GT(png.foreground_fraction, 0.02) << width;
+  }
 }
 
 }  // namespace
