@@ -437,6 +437,194 @@ TEST(ReportPage, NoCalibrationIsTheVerdict) {
   EXPECT_LT(html.find("Verdict"), html.find("<table"));
 }
 
+// The rows of a gnuplot data file: numbers per line, comments skipped; a
+// blank line ends a block (gnuplot's index counts blocks after two).
+std::vector<std::vector<double>> DataRows(const fs::path& file) {
+  std::vector<std::vector<double>> rows;
+  std::istringstream in(testing::ReadText(file));
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::vector<double> row;
+    for (std::string f; fields >> f;) row.push_back(std::stod(f));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// The known-angle fit's residual per step, as the figure draws it, is the
+// fit's own model: noise-free, the step means are reproduced to rounding,
+// with the angles as recorded and with the angles negated and
+// --reverse-angles, whose fit runs on the negated angles.
+TEST(ReportKnownAngle, ResidualsPerSweepAreTheFittedModels) {
+  for (const bool reversed : {false, true}) {
+    SCOPED_TRACE(reversed ? "reversed angles" : "angles as recorded");
+    SimulatorOptions sim;
+    sim.sensor = testing::NonDiagonalSensor();
+    sim.samples_per_step = 1;
+    sim.step_deg = 5;
+    sim.seed = 12;
+    Dataset data = SimulateTurntable(sim);
+    data.units = FieldUnits::kMicrotesla;
+    CalibrateOptions options;
+    options.method = CalibrationMethod::kTurntable;
+    options.field_magnitude = sim.field.magnitude;
+    if (reversed) {
+      for (Step& st : data.steps) st.angle_deg = -st.angle_deg;
+      options.reverse_angles = true;
+    }
+    const auto result = cli::RunCalibrate(data, options);
+    ASSERT_TRUE(result.results.turntable.has_value());
+    ASSERT_TRUE(result.results.turntable->IsSolutionUsable())
+        << result.results.turntable->summary.message;
+    const fs::path dir = testing::ScratchDir() / (reversed ? "rev" : "fwd");
+    cli::ReportOptions report;
+    report.out_dir = dir.string();
+    report.draw_figures = false;
+    const cli::ReportFiles files = cli::WriteReport(data, result.results, report);
+    EXPECT_THAT(files.scripts, ::testing::Contains("known_angle.gp"));
+    const auto rows = DataRows(dir / "known_angle.dat");
+    ASSERT_EQ(rows.size(), data.steps.size());
+    // Rows in sweep order x, y, z, each sweep's steps in recording order.
+    std::size_t i = 0;
+    for (Sweep k : data.SweepsPresent()) {
+      for (const Step& st : data.StepsOf(k)) {
+        ASSERT_EQ(rows[i].size(), 7u);
+        EXPECT_DOUBLE_EQ(rows[i][0], st.angle_deg);
+        for (int j = 1; j <= 3; ++j) {
+          // Noise-free: the residual is rounding, 1e-9 of the field.
+          EXPECT_NEAR(rows[i][j], 0.0, 1e-9 * sim.field.magnitude) << "row " << i;
+        }
+        ++i;
+      }
+    }
+    const std::string gp = testing::ReadText(dir / "known_angle.gp");
+    EXPECT_THAT(gp, HasSubstr("set xlabel 'turntable angle (deg)'"));
+    EXPECT_THAT(gp, HasSubstr("set ylabel 'residual (uT)'"));
+    EXPECT_THAT(gp, HasSubstr("multiplot layout 3,1"));
+  }
+}
+
+// A model error shows in the residuals: an encoder error in the x sweep's
+// angles (2 deg peak, twice a turn: no angle zero or mount absorbs it)
+// leaves its pattern in that sweep's residuals, whose RMS per sweep is the
+// fit's own.
+TEST(ReportKnownAngle, AnAngleErrorShowsInItsSweepsResiduals) {
+  SimulatorOptions sim;
+  sim.sensor = testing::NonDiagonalSensor();
+  sim.samples_per_step = 1;
+  sim.step_deg = 5;
+  Dataset data = SimulateTurntable(sim);
+  for (Step& st : data.steps) {
+    if (st.sweep == Sweep::kX) st.angle_deg += 2.0 * std::sin(2.0 * st.angle_deg * kDegToRad);
+  }
+  CalibrateOptions options;
+  options.method = CalibrationMethod::kTurntable;
+  const auto result = cli::RunCalibrate(data, options);
+  ASSERT_TRUE(result.results.turntable.has_value());
+  const TurntableFitResult& t = *result.results.turntable;
+  const fs::path dir = testing::ScratchDir();
+  cli::ReportOptions report;
+  report.out_dir = dir.string();
+  report.draw_figures = false;
+  cli::WriteReport(data, result.results, report);
+  const auto rows = DataRows(dir / "known_angle.dat");
+  ASSERT_EQ(rows.size(), data.steps.size());
+  // The figure's residuals have, per sweep, the RMS the fit reports.
+  std::size_t i = 0;
+  for (Sweep k : data.SweepsPresent()) {
+    const std::size_t n = data.StepsOf(k).size();
+    double sum = 0.0;
+    for (std::size_t r = i; r < i + n; ++r) {
+      for (int j = 1; j <= 3; ++j) sum += rows[r][j] * rows[r][j];
+    }
+    i += n;
+    EXPECT_NEAR(std::sqrt(sum / (3.0 * n)), t.residual_rms(SweepIndex(k)),
+                1e-9 * t.residual_rms(SweepIndex(k)) + 1e-12)
+        << ToString(k);
+  }
+  EXPECT_GT(t.residual_rms(0), 10.0 * t.residual_rms(2));
+}
+
+// Hand turns without angles (sweep,bx,by,bz): per sweep, the calibrated
+// channels with the circle and each point's radial deviation against its
+// own polar angle; the free-rotation figures beside them.
+TEST(ReportHandTurns, PerSweepFiguresAgainstThePolarAngle) {
+  SimulatorOptions sim;
+  sim.sensor = testing::NonDiagonalSensor();
+  sim.sensor.noise.setConstant(0.02);
+  sim.samples_per_step = 1;
+  sim.step_deg = 2;
+  sim.seed = 5;
+  const Dataset turntable = SimulateTurntable(sim);
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = "hand turns";
+  for (const Step& st : turntable.steps) {
+    Sample sample;
+    sample.sweep = st.sweep;
+    sample.b = st.mean;
+    data.samples.push_back(sample);
+  }
+  const auto result = cli::RunCalibrate(data, {});
+  ASSERT_TRUE(result.results.calibration.has_value());
+  ASSERT_TRUE(result.results.nonlinearity.has_value());
+  const fs::path dir = testing::ScratchDir();
+  cli::ReportOptions report;
+  report.out_dir = dir.string();
+  report.draw_figures = false;
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, report);
+  EXPECT_THAT(files.scripts, ::testing::IsSupersetOf({"hand_x.gp", "hand_y.gp", "hand_z.gp",
+                                                      "coverage.gp", "projections.gp"}));
+  for (const SweepNonlinearity& k : result.results.nonlinearity->sweeps) {
+    const std::string K = ToString(k.sweep);
+    const auto rows = DataRows(dir / ("hand_" + K + ".dat"));
+    ASSERT_EQ(rows.size(), k.circle.deviations.size()) << K;
+    double max_abs = 0.0, last = -180.0;
+    for (const auto& r : rows) {
+      // In order of the polar angle, within (-180, 180].
+      EXPECT_GE(r[0], last) << K;
+      EXPECT_LE(r[0], 180.0) << K;
+      last = r[0];
+      // Each point's own polar angle about the circle's centre.
+      EXPECT_NEAR(r[0],
+                  std::atan2(r[2] - k.circle.centre(k.q), r[1] - k.circle.centre(k.p)) *
+                      kRadToDeg,
+                  1e-6)
+          << K;
+      max_abs = std::max(max_abs, std::abs(r[3]));
+    }
+    EXPECT_DOUBLE_EQ(max_abs, k.circle.max_deviation) << K;
+    const std::string gp = testing::ReadText(dir / ("hand_" + K + ".gp"));
+    EXPECT_THAT(gp, HasSubstr("set xlabel 'polar angle (deg)'"));
+  }
+  const std::string html = testing::ReadText(files.page);
+  EXPECT_THAT(html, HasSubstr("hand turns about x y z"));
+}
+
+// A real free-rotation recording (an IMU tumbled in all directions): the
+// coverage map and a verdict, the first screen as for the turntable.
+TEST_F(Report, RealFreeRotationRecordingHasTheCoverageMap) {
+  const std::string path = testing::RealDataPath("accmag-ck-explorer/acc_mag_log.csv");
+  ASSERT_TRUE(fs::exists(path)) << path;
+  ReadOptions read;
+  read.field_columns = {"mx", "my", "mz"};
+  const Dataset data = ReadCsv(path, read);
+  const auto result = cli::RunCalibrate(data, {});
+  ASSERT_TRUE(result.results.calibration.has_value()) << result.results.no_calibration_reason;
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
+  EXPECT_THAT(files.figures, ::testing::IsSupersetOf({"coverage.png", "projections.png",
+                                                      "norm.png"}));
+  ExpectFiguresValid(dir, files);
+  const std::string html = testing::ReadText(files.page);
+  EXPECT_THAT(html, HasSubstr("Verdict: "));
+  EXPECT_THAT(html, HasSubstr("of the sphere"));
+  EXPECT_LT(html.find("id='verdict'"), html.find("<table"));
+}
+
 bool ChromiumAvailable() {
   return std::system("command -v chromium >/dev/null 2>&1") == 0;
 }

@@ -21,6 +21,8 @@
 #include "cli/json_view.h"
 #include "magcal/calibration.h"
 #include "magcal/firmware_export.h"
+#include "magcal/turntable_fit.h"
+#include "magcal/turntable_model.h"
 #include "magcal/units.h"
 
 namespace magcal::cli {
@@ -310,6 +312,124 @@ void TurntableFigures(const Dataset& data, const CalibrateResults& results,
            "plot 'norm.dat' u 1:3:4 w p pt 7 ps 0.4 lc palette" + field_line +
            "\nunset multiplot\n",
        "1000,700"});
+}
+
+// The known-angle fit's residual per step, b - (W R_k(-(theta + zero_k)) C_k f
+// + o + d_k tau), each sweep in its own panel against the table angle, with
+// the step means' noise band: where the model (angles, mounts, a linear
+// sensor) holds, the residuals scatter inside it.
+void KnownAngleResidualFigure(const Dataset& data, const CalibrateResults& results,
+                              const AxisUnits& units,
+                              std::vector<std::pair<std::string, std::string>>* files,
+                              std::vector<Figure>* figures) {
+  if (!results.turntable) return;
+  const TurntableFitResult& t = *results.turntable;
+  switch (t.summary.status) {
+    case TurntableFitStatus::kNotRun:
+    case TurntableFitStatus::kTooFewSweeps:
+    case TurntableFitStatus::kStartFailed:
+      return;  // no fitted model to compare with
+    default:
+      break;
+  }
+  const Eigen::Vector3d noise = results.noise.per_channel;
+  const bool have_noise = noise.allFinite();
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w = t.sensor_matrix;
+  const double elevation = t.field_elevation_deg * kDegToRad;
+  std::ostringstream dat;
+  dat << "# per sweep (gnuplot index 0, 1, ...): angle_deg res_x res_y res_z se_x "
+         "se_y se_z\n";
+  std::vector<Sweep> drawn;
+  std::string panels;
+  for (Sweep k : data.SweepsPresent()) {
+    const int ki = SweepIndex(k);
+    if (!std::isfinite(t.residual_rms(ki)) || !std::isfinite(t.angle_zero_deg(ki))) {
+      continue;
+    }
+    const std::vector<Step> steps = data.StepsOf(k);
+    if (steps.empty()) continue;
+    double lo = steps.front().angle_deg, hi = lo;
+    for (const Step& s : steps) {
+      lo = std::min(lo, s.angle_deg);
+      hi = std::max(hi, s.angle_deg);
+    }
+    const double mid = 0.5 * (lo + hi);
+    const Eigen::Vector3d drift = t.drift_per_turn.col(ki);
+    // The fit ran on the angles as recorded or, with --reverse-angles,
+    // negated: the direction whose residual RMS is the fit's own.
+    auto residuals = [&](double sign, double* rms) {
+      std::vector<Eigen::Vector3d> r;
+      double sum = 0.0;
+      for (const Step& s : steps) {
+        const double angle = sign * s.angle_deg;
+        const Eigen::Vector3d b = TurntableReading<double>(
+            ki, w.data(), t.offset.data(), t.field_magnitude, elevation,
+            angle * kDegToRad + t.angle_zero_deg(ki) * kDegToRad, drift.data(),
+            (angle - sign * mid) / 360.0);
+        r.push_back(s.mean - b);
+        sum += r.back().squaredNorm();
+      }
+      *rms = std::sqrt(sum / (3.0 * static_cast<double>(steps.size())));
+      return r;
+    };
+    double rms_fwd = 0.0, rms_rev = 0.0;
+    std::vector<Eigen::Vector3d> res = residuals(1.0, &rms_fwd);
+    const std::vector<Eigen::Vector3d> rev = residuals(-1.0, &rms_rev);
+    if (std::abs(rms_rev - t.residual_rms(ki)) < std::abs(rms_fwd - t.residual_rms(ki))) {
+      res = rev;
+    }
+    dat << "# sweep " << ToString(k) << "\n";
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      dat << Num(steps[i].angle_deg);
+      for (int j = 0; j < 3; ++j) dat << ' ' << Num(res[i](j));
+      for (int j = 0; j < 3; ++j) {
+        dat << ' '
+            << (have_noise ? Num(noise(j) / std::sqrt(std::max(1, steps[i].count)))
+                           : std::string("NaN"));
+      }
+      dat << '\n';
+    }
+    dat << "\n\n";
+    const std::string idx = " index " + std::to_string(drawn.size());
+    const std::string d = "'known_angle.dat'" + idx;
+    const std::string band =
+        have_noise ? d + " u 1:(-$5):5 w filledcurves lc 1 fs transparent solid 0.15 "
+                         "noborder t 'x noise (1 s.e.)', " +
+                         d + " u 1:(-$6):6 w filledcurves lc 2 fs transparent solid "
+                             "0.15 noborder t 'y noise', " +
+                         d + " u 1:(-$7):7 w filledcurves lc 4 fs transparent solid "
+                             "0.15 noborder t 'z noise', "
+                   : std::string();
+    panels += "set title " +
+              Quote(std::string("sweep ") + ToString(k) + ": residual RMS " +
+                    Short(t.residual_rms(ki)) + " " + units.raw + ", " +
+                    Short(t.residual_ratio(ki)) + " x the step noise") +
+              "\nplot " + band + d + " u 1:2 w lp pt 7 ps 0.35 lc 1 t 'x', " + d +
+              " u 1:3 w lp pt 7 ps 0.35 lc 2 t 'y', " + d +
+              " u 1:4 w lp pt 7 ps 0.35 lc 4 t 'z'\n";
+    drawn.push_back(k);
+  }
+  if (drawn.empty()) return;
+  files->emplace_back("known_angle.dat", dat.str());
+  const std::string n = std::to_string(drawn.size());
+  figures->push_back(
+      {"known_angle",
+       "Known-angle turntable fit: the residual of each channel against the "
+       "turntable angle, one panel per sweep, with the noise band of a step mean.",
+       std::string("The known-angle fit (status ") + ToString(t.summary.status) +
+           "): per sweep, each step's residual from the fitted model b = W R(-theta) "
+           "C f + o against the turntable angle, with the standard error of a step "
+           "mean from the pooled within-step noise shaded" +
+           (have_noise ? "" : " (not shown: the steps have one sample each)") +
+           ". Where the angles, the mounts and a linear sensor describe the data, "
+           "the residuals stay in the band; a sinusoid left in them points to a "
+           "mount or angle error, a harmonic pattern to nonlinearity.",
+       std::string(kCommon) + "set multiplot layout " + n +
+           ",1 title 'Known-angle fit: residuals per sweep'\n"
+           "set key outside right top\nset xlabel 'turntable angle (deg)'\n"
+           "set ylabel " + Quote(units.Raw("residual")) + "\n" + panels +
+           "unset multiplot\n",
+       "1100," + std::to_string(120 + 280 * static_cast<int>(drawn.size()))});
 }
 
 // The coverage map's grid: equal-area bands in the calibrated direction's
@@ -1166,7 +1286,7 @@ std::set<std::string> EarlierReportFiles(const fs::path& dir) {
   const std::regex owned(
       "(index\\.html|result\\.json|px4\\.params|ardupilot\\.parm|"
       "(sweep_[xyz](_channels|_lissajous|_deviation)?|hand_[xyz]|norm|samples|"
-      "projections|coverage|allan)\\.(png|gp|dat))");
+      "projections|coverage|allan|known_angle)\\.(png|gp|dat))");
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
@@ -1206,6 +1326,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
     TurntableFigures(data, results, cal,
                      nonlinearity ? *nonlinearity : NonlinearityResult(), units, &files,
                      &figures);
+    KnownAngleResidualFigure(data, results, units, &files, &figures);
   } else {
     FreeRotationFigures(data, results, cal, units, &files, &figures);
     PolarSweepFigures(data, results, cal, units, &files, &figures);
