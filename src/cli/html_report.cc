@@ -206,7 +206,7 @@ void TurntableFigures(const Dataset& data, const CalibrateResults& results,
              (have_noise ? "." : " (not shown: the steps have one sample each)."),
          std::string(kCommon) + "set multiplot title 'Sweep " + K +
              ": channels against the angle'\nset lmargin 12\nset rmargin 22\n"
-             "set key outside right top\nset xrange [*:*]\n"
+             "set key outside right top\nset autoscale xfix\n"
              "set size 1,0.64\nset origin 0,0.33\nset format x ''\nset xlabel ''\n"
              "set ylabel " + Quote(units.Raw("reading")) + "\n"
              "plot " + d + " u 1:5 w l lw 1.5 lc 1 t 'fit x', " + d +
@@ -283,7 +283,7 @@ void TurntableFigures(const Dataset& data, const CalibrateResults& results,
              " % of R) at " + Short(m.angle_deg) + " deg is marked.",
          std::string(kCommon) + "set title 'Sweep " + K +
              ": deviation from the circle'\n"
-             "set xlabel 'turntable angle (deg)'\nset ylabel " +
+             "set xlabel 'turntable angle (deg)'\nset autoscale xfix\nset ylabel " +
              Quote(units.Cal("radial deviation")) + "\nset key top right\n"
              "plot " + d + " u 1:14 w lp pt 7 ps 0.3 lc 1 t 'deviation', '-' u 1:2 w p "
              "pt 6 ps 2.5 lw 2 lc rgb 'red' t 'max |deviation|'" + floor_lines + "\n" +
@@ -402,11 +402,11 @@ void KnownAngleResidualFigure(const Dataset& data, const CalibrateResults& resul
                    : std::string();
     panels += "set title " +
               Quote(std::string("sweep ") + ToString(k) + ": residual RMS " +
-                    Short(t.residual_rms(ki)) + " " + units.raw + ", " +
-                    Short(t.residual_ratio(ki)) + " x the step noise") +
-              "\nplot " + band + d + " u 1:2 w lp pt 7 ps 0.35 lc 1 t 'x', " + d +
-              " u 1:3 w lp pt 7 ps 0.35 lc 2 t 'y', " + d +
-              " u 1:4 w lp pt 7 ps 0.35 lc 4 t 'z'\n";
+                    Brief(t.residual_rms(ki)) + " " + units.raw + ", " +
+                    Brief(t.residual_ratio(ki)) + " x the step noise") +
+              "\nplot " + band + d + " u 1:2 w p pt 7 ps 0.4 lc 1 t 'x', " + d +
+              " u 1:3 w p pt 7 ps 0.4 lc 2 t 'y', " + d +
+              " u 1:4 w p pt 7 ps 0.4 lc 4 t 'z'\n";
     drawn.push_back(k);
   }
   if (drawn.empty()) return;
@@ -426,7 +426,8 @@ void KnownAngleResidualFigure(const Dataset& data, const CalibrateResults& resul
            "mount or angle error, a harmonic pattern to nonlinearity.",
        std::string(kCommon) + "set multiplot layout " + n +
            ",1 title 'Known-angle fit: residuals per sweep'\n"
-           "set key outside right top\nset xlabel 'turntable angle (deg)'\n"
+           "set key outside right top\nset autoscale xfix\n"
+           "set xlabel 'turntable angle (deg)'\n"
            "set ylabel " + Quote(units.Raw("residual")) + "\n" + panels +
            "unset multiplot\n",
        "1100," + std::to_string(120 + 280 * static_cast<int>(drawn.size()))});
@@ -539,17 +540,14 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
     ++total;
   }
   if (total == 0) return;
-  int empty = 0, max_count = 1;
+  int empty = 0;
   std::ostringstream cov;
   cov << "# longitude_deg u_z fraction_of_uniform (cell centres; 0: no samples)\n";
   const double uniform = static_cast<double>(total) / count.size();
-  double max_rel = 0.0;
   for (int b = 0; b < kCoverageBands; ++b) {
     for (int k = 0; k < kCoverageSectors; ++k) {
       const int c = count[b * kCoverageSectors + k];
       if (c == 0) ++empty;
-      max_count = std::max(max_count, c);
-      max_rel = std::max(max_rel, c / uniform);
       cov << Num(-180.0 + (k + 0.5) * 360.0 / kCoverageSectors) << ' '
           << Num(-1.0 + (b + 0.5) * 2.0 / kCoverageBands) << ' ' << Num(c / uniform)
           << '\n';
@@ -557,7 +555,9 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
     cov << '\n';
   }
   files->emplace_back("coverage.dat", cov.str());
-  const double top = std::max(2.0, std::ceil(max_rel));
+  // The colour scale stops at 4 times a uniform cover (denser cells take
+  // its darkest colour): the map is about where samples are missing.
+  constexpr double top = 4.0;
   figures->push_back(
       {"coverage",
        "Coverage map: the density of the calibrated field directions on the sphere, "
@@ -568,7 +568,7 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
        "angles. Colour: samples per cell relative to a uniform cover (1 = " +
            Short(uniform) + " samples in each of the " +
            std::to_string(kCoverageBands * kCoverageSectors) +
-           " cells); white: no samples (" + std::to_string(empty) + " cells, " +
+           " cells; 4 and more take the darkest green); white: no samples (" + std::to_string(empty) + " cells, " +
            Short(100.0 * empty / count.size()) +
            " % of the sphere). The labels mark the field along the sensor's axes.",
        std::string(kCommon) +
@@ -577,7 +577,8 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
            "set ylabel 'B_z / |B| (sin of latitude)'\n"
            "set xrange [-180:180]\nset yrange [-1:1]\nset xtics 60\nset ytics 0.5\n"
            "set size ratio " + Num(2.0 / 360.0 * 180.0 / kPi) + "\n"
-           "set cbrange [0:" + Num(top) + "]\nset cblabel 'density / uniform'\n"
+           "set cbrange [0:" + Num(top) + "]\nset cblabel 'samples per cell / uniform'\n"
+           "set cbtics ('0' 0, '0.5' 0.5, '1' 1, '2' 2, '3' 3, '>= 4' 4)\n"
            "set palette defined (0 'white', 0.001 '#fde0c5', " + Num(0.5 / top) +
            " '#fdae61', " + Num(1.0 / top) + " '#66bd63', 1 '#1a5e20')\n"
            "unset key\nset grid front\n"
@@ -585,8 +586,9 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
            "set label '-x' at -180,0 left front\nset label '+y' at 90,0 center front\n"
            "set label '-y' at -90,0 center front\nset label '+z' at 0,0.93 center front\n"
            "set label '-z' at 0,-0.93 center front\n"
-           "plot 'coverage.dat' u 1:2:3 w image\n",
-       "1100,560"});
+           "plot 'coverage.dat' u 1:2:(" + Num(top) + " < $3 ? " + Num(top) +
+           " : $3) w image\n",
+       "1100,470"});
 }
 
 // The known-angle and free-rotation sweeps of hand turns without angles
@@ -695,10 +697,16 @@ void AllanFigure(const AllanResult& allan, const AxisUnits& units,
   if (allan.recommended_samples_per_step > 0) {
     rec_text = std::string(allan.minimum_found ? "" : ">= ") + Short(tau_rec) + " s (" +
                std::to_string(allan.recommended_samples_per_step) + " samples per step)";
+    // The label on the side of the line with room for it: right of a tau
+    // in the grid's lower half (on the log scale), else left.
+    const double lo = allan.tau_s.empty() ? tau_rec : allan.tau_s.front();
+    const double hi = allan.tau_s.empty() ? tau_rec : allan.tau_s.back();
+    const bool right = tau_rec * tau_rec <= lo * hi;
     mark = "set arrow from " + Num(tau_rec) + ", graph 0 to " + Num(tau_rec) +
            ", graph 1 nohead lw 2 lc rgb '#aa0000' front\nset label " +
            Quote("recommended tau " + rec_text) + " at " + Num(tau_rec) +
-           ", graph 0.95 left offset 0.5,0 tc rgb '#aa0000' front\n";
+           (right ? ", graph 0.95 left offset 0.5,0" : ", graph 0.95 right offset -0.5,0") +
+           " tc rgb '#aa0000' front\n";
   }
   figures->push_back(
       {"allan",
@@ -889,6 +897,25 @@ std::string Advice(const std::string& failure) {
   return "";
 }
 
+// What to do about a warning, by what it is about.
+std::string WarningAdvice(const std::string& warning) {
+  const std::pair<const char*, const char*> advice[] = {
+      {"coverage:", "turn the sensor towards the white areas of the coverage map and "
+                    "record again"},
+      {"recording:", "calibrate the still positions alone (--static-detect) or the "
+                     "motion alone"},
+      {"noise unknown", "give a static record (--static FILE) or record several "
+                        "samples per step, so that the noise floors can be computed"},
+      {"do not determine the full model", "cover more directions (see the coverage "
+                                          "map): the full model needs them"},
+      {"angles_reversed", "the table turns the other way: rerun with --reverse-angles"},
+  };
+  for (const auto& [key, what] : advice) {
+    if (warning.find(key) != std::string::npos) return what;
+  }
+  return Advice(warning);
+}
+
 enum class Level { kGood, kCheck, kFail };
 
 struct Finding {
@@ -1035,7 +1062,7 @@ const char* kStyle =
     "*{box-sizing:border-box}"
     "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;"
     "max-width:1240px;margin:0 auto;padding:.8em 1.2em;color:#222;line-height:1.35}"
-    "h1{font-size:1.35em;margin:.2em 0}h2{font-size:1.15em;margin:.6em 0 .3em}"
+    "h1{font-size:1.35em;margin:.2em 0;overflow-wrap:anywhere}h2{font-size:1.15em;margin:.6em 0 .3em}"
     "h2.section{border-bottom:1px solid #ccc;margin-top:1.6em}"
     "p.what{margin:.2em 0 .6em;color:#444}"
     ".first{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,1.05fr);"
@@ -1055,7 +1082,7 @@ const char* kStyle =
     "table.matrix td{border:none;text-align:right;font-family:monospace}"
     "figure{margin:.8em 0}img{max-width:100%;height:auto;border:1px solid #eee}"
     "figcaption{font-size:.88em;color:#444}"
-    "#key-figure{margin:.5em 0 0}"
+    "#key-figure{margin:.5em 0 0}#key-figure img{max-height:500px;width:auto}"
     "details{margin:.4em 0}summary{cursor:pointer;font-weight:600}"
     ".details-body{overflow-x:auto}"
     "@media (max-width:900px){.first{display:block}body{padding:.5em .7em}}"
@@ -1173,7 +1200,11 @@ std::string Page(const PageInputs& in) {
     }
     constexpr std::size_t kShown = 4;
     for (std::size_t i = 0; i < results.warnings.size() && i < kShown; ++i) {
-      h << "<li class='check'>Warning: " << Html(results.warnings[i]) << "</li>";
+      const std::string todo = WarningAdvice(results.warnings[i]);
+      h << "<li class='check'>Warning: " << Html(results.warnings[i])
+        << (todo.empty() ? "" : " <span class='todo'>What to do: " + Html(todo) +
+                                    ".</span>")
+        << "</li>";
     }
     if (results.warnings.size() > kShown) {
       h << "<li class='check'><details><summary>" << results.warnings.size() - kShown
