@@ -2,6 +2,8 @@
 // only to files that exist, and it renders in a browser.
 #include "cli/html_report.h"
 
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <regex>
@@ -111,9 +113,10 @@ TEST_F(Report, TurntableFiguresAndPage) {
   }
   ExpectFiguresValid(dir, files);
   const std::string html = testing::ReadText(files.page);
-  EXPECT_THAT(html, HasSubstr("closed_form"));
-  EXPECT_THAT(html, HasSubstr("literal"));
-  EXPECT_THAT(html, HasSubstr("sine_fit"));
+  // The closed forms' tables, folded, under readable names.
+  EXPECT_THAT(html, HasSubstr("<summary>closed forms (the paper&#39;s eqs 6-11)</summary>"));
+  EXPECT_THAT(html, HasSubstr("<th title='literal'>literal</th>"));
+  EXPECT_THAT(html, HasSubstr("<th title='sine_fit'>sine fit</th>"));
 }
 
 TEST_F(Report, FreeRotationProjectionsAndNorm) {
@@ -594,7 +597,8 @@ TEST(ReportHandTurns, PerSweepFiguresAgainstThePolarAngle) {
           << K;
       max_abs = std::max(max_abs, std::abs(r[3]));
     }
-    EXPECT_DOUBLE_EQ(max_abs, k.circle.max_deviation) << K;
+    // The file's 9 significant digits: a relative rounding of 5e-9.
+    EXPECT_NEAR(max_abs, k.circle.max_deviation, 1e-8 * k.circle.max_deviation) << K;
     const std::string gp = testing::ReadText(dir / ("hand_" + K + ".gp"));
     EXPECT_THAT(gp, HasSubstr("set xlabel 'polar angle (deg)'"));
   }
@@ -625,20 +629,70 @@ TEST_F(Report, RealFreeRotationRecordingHasTheCoverageMap) {
   EXPECT_LT(html.find("id='verdict'"), html.find("<table"));
 }
 
+// Headless Chromium, where installed (CI installs it; elsewhere the
+// rendering tests skip). As root it needs --no-sandbox; each run gets its
+// own profile folder and a time limit.
 bool ChromiumAvailable() {
   return std::system("command -v chromium >/dev/null 2>&1") == 0;
 }
 
-std::string Chromium(const fs::path& profile) {
-  return "timeout 90 chromium --headless --no-sandbox --disable-gpu --disable-quic "
+std::string Chromium(const fs::path& profile, int width, int height) {
+  return "timeout 60 chromium --headless --no-sandbox --disable-gpu --disable-quic "
          "--no-first-run --disable-background-networking --disable-component-update "
-         "--disable-sync --hide-scrollbars --force-device-scale-factor=1 "
-         "--user-data-dir='" + profile.string() + "' ";
+         "--disable-sync --disable-extensions --hide-scrollbars "
+         "--force-device-scale-factor=1 --virtual-time-budget=5000 --window-size=" +
+         std::to_string(width) + "," + std::to_string(height) + " --user-data-dir='" +
+         profile.string() + "' ";
 }
 
-// The numbers the probe script writes: "name=value;..." in <pre id='probe'>.
-std::map<std::string, double> ProbeValues(const std::string& dom) {
+// The probe: a page beside the report's (which has no script) that shows
+// it in a frame of width x height and, once it and every image have
+// loaded, writes "name=value;..." into <pre id='probe'>: the document
+// positions of the verdict, the calibration and the key figure, the images
+// and how many failed to load, the tables and how many come before the
+// verdict, the page's width. A frame, since headless Chromium lays a page
+// out no narrower than 500 px, wider than a phone.
+std::string ProbePage(int width, int height) {
+  return "<!DOCTYPE html><html><body style='margin:0'><iframe id='f' "
+         "src='index.html' width='" + std::to_string(width) + "' height='" +
+         std::to_string(height) +
+         "' style='border:0;display:block'></iframe><pre id='probe'></pre><script>"
+         "window.addEventListener('load',function(){"
+         "var D=document.getElementById('f').contentDocument,W=D.defaultView;"
+         "function top(s){var e=D.querySelector(s);"
+         "return e?e.getBoundingClientRect().top+W.scrollY:-1;}"
+         "function bottom(s){var e=D.querySelector(s);"
+         "return e?e.getBoundingClientRect().bottom+W.scrollY:-1;}"
+         "var im=D.images,broken=0;for(var i=0;i<im.length;i++){"
+         "if(!im[i].complete||im[i].naturalWidth==0)broken++;}"
+         "var v=D.getElementById('verdict'),t=D.getElementsByTagName('table'),"
+         "before=0;for(var i=0;i<t.length;i++){if(v&&(t[i].compareDocumentPosition(v)&"
+         "Node.DOCUMENT_POSITION_FOLLOWING))before++;}"
+         "document.getElementById('probe').textContent="
+         "'verdict_top='+top('#verdict')+';verdict_heading_bottom='+bottom('#verdict h2')+"
+         "';calibration_top='+top('#calibration')+';calibration_matrix_bottom='+"
+         "bottom('#calibration pre')+';figure_top='+top('#key-figure img')+"
+         "';figure_bottom='+bottom('#key-figure img')+';images='+im.length+"
+         "';broken='+broken+';tables='+t.length+';tables_before_verdict='+before+"
+         "';viewport_width='+W.innerWidth+';page_width='+D.documentElement.scrollWidth;"
+         "});</script></body></html>\n";
+}
+
+// The probe's numbers for `page` rendered at width x height.
+std::map<std::string, double> Probe(const fs::path& page, const fs::path& work, int width,
+                                    int height) {
+  const fs::path probe_page = page.parent_path() / "probe.html";
+  testing::WriteText(probe_page, ProbePage(width, height));
+  const fs::path dom_file = work / ("dom" + std::to_string(width) + ".html");
+  const std::string cmd = Chromium(work / "profile", std::max(width, 500), height + 40) +
+                          "--allow-file-access-from-files --dump-dom 'file://" +
+                          fs::absolute(probe_page).string() + "' >'" + dom_file.string() +
+                          "' 2>/dev/null";
+  const int rc = std::system(cmd.c_str());
+  fs::remove(probe_page);
+  EXPECT_EQ(rc, 0) << cmd;
   std::map<std::string, double> out;
+  const std::string dom = testing::ReadText(dom_file);
   const std::size_t at = dom.find("id=\"probe\">");
   if (at == std::string::npos) return out;
   std::istringstream in(dom.substr(at + 11, dom.find("</pre>", at) - at - 11));
@@ -647,82 +701,97 @@ std::map<std::string, double> ProbeValues(const std::string& dom) {
     const std::size_t eq = item.find('=');
     if (eq != std::string::npos) out[item.substr(0, eq)] = std::stod(item.substr(eq + 1));
   }
+  EXPECT_EQ(out.count("viewport_width") ? out.at("viewport_width") : 0.0,
+            static_cast<double>(width));
   return out;
 }
 
-// The page in headless Chromium at 1280 x 900: measured from the DOM (a
-// copy of the page with a probe script, the page itself has none), the
-// verdict, the calibration and the key figure are within the first 900 px,
-// every image loads and no table comes before the verdict; screenshots at
-// 1280 and 390 px width are not blank.
-TEST(ReportRendering, FirstScreenHoldsVerdictCalibrationAndFigure) {
-  if (!ChromiumAvailable()) {
-    GTEST_SKIP() << "Chromium is not installed (apt-get install chromium): the "
-                    "rendering test needs it";
-  }
-  if (!cli::GnuplotAvailable("gnuplot")) GTEST_SKIP() << "gnuplot is not installed";
-  const TurntableReport r = TurntableWithAllan();
-  const fs::path dir = testing::ScratchDir();
-  cli::ReportOptions options;
-  options.out_dir = (dir / "report").string();
-  const cli::ReportFiles files = cli::WriteReport(r.data, r.result.results, options);
-  const std::string html = testing::ReadText(files.page);
-  const std::string probe_script =
-      "<script>window.addEventListener('load',function(){"
-      "function top(s){var e=document.querySelector(s);"
-      "return e?e.getBoundingClientRect().top+window.scrollY:-1;}"
-      "function bottom(s){var e=document.querySelector(s);"
-      "return e?e.getBoundingClientRect().bottom+window.scrollY:-1;}"
-      "var im=document.images,broken=0;for(var i=0;i<im.length;i++){"
-      "if(!im[i].complete||im[i].naturalWidth==0)broken++;}"
-      "var v=document.getElementById('verdict'),t=document.getElementsByTagName('table'),"
-      "before=0;for(var i=0;i<t.length;i++){if(v&&(t[i].compareDocumentPosition(v)&"
-      "Node.DOCUMENT_POSITION_FOLLOWING))before++;}"
-      "var p=document.createElement('pre');p.id='probe';p.textContent="
-      "'verdict_top='+top('#verdict')+';verdict_heading_bottom='+bottom('#verdict h2')+"
-      "';calibration_top='+top('#calibration')+';calibration_matrix_bottom='+"
-      "bottom('#calibration pre')+';figure_top='+top('#key-figure img')+"
-      "';figure_bottom='+bottom('#key-figure img')+';images='+im.length+"
-      "';broken='+broken+';tables='+t.length+';tables_before_verdict='+before+"
-      "';page_width='+document.documentElement.scrollWidth;"
-      "document.body.appendChild(p);});</script>";
-  std::string probe = html;
-  probe.insert(probe.rfind("</body>"), probe_script);
-  const fs::path probe_page = dir / "report" / "probe.html";
-  testing::WriteText(probe_page, probe);
-  const fs::path dom_file = dir / "dom.html";
-  const std::string dump = Chromium(dir / "profile") +
-                           "--window-size=1280,900 --virtual-time-budget=10000 "
-                           "--dump-dom 'file://" + fs::absolute(probe_page).string() +
-                           "' >'" + dom_file.string() + "' 2>/dev/null";
-  ASSERT_EQ(std::system(dump.c_str()), 0) << dump;
-  const std::map<std::string, double> v = ProbeValues(testing::ReadText(dom_file));
-  ASSERT_EQ(v.count("verdict_top"), 1u) << "the probe did not run";
+// A screenshot of `page` at width x height, checked as a PNG of that size
+// that is not blank.
+void ExpectScreenshotNotBlank(const fs::path& page, const fs::path& work, int width,
+                              int height) {
+  const fs::path shot = work / ("shot" + std::to_string(width) + ".png");
+  const std::string cmd = Chromium(work / "profile", width, height) + "--screenshot='" +
+                          shot.string() + "' 'file://" + fs::absolute(page).string() +
+                          "' >/dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const testing::PngInfo png = testing::InspectPng(testing::ReadText(shot));
+  ASSERT_TRUE(png.valid) << png.error;
+  EXPECT_EQ(png.width, width);
+  EXPECT_EQ(png.height, height);
+  // Text, the calibration and the key figure: well over 2 % of the screen
+  // is not background.
+  EXPECT_GT(png.foreground_fraction, 0.02) << width;
+}
+
+// The first screen's checks at 1280 x 900, from the DOM: the verdict, the
+// calibration and the key figure within the first 900 px, every image
+// loaded, no table before the verdict, nothing wider than the window.
+void ExpectFirstScreen(const std::map<std::string, double>& v, std::size_t figures) {
+  ASSERT_EQ(v.count("page_width"), 1u) << "the probe did not run";
   EXPECT_GE(v.at("verdict_top"), 0);
   EXPECT_LE(v.at("verdict_heading_bottom"), 900);
   EXPECT_GE(v.at("calibration_top"), 0);
   EXPECT_LE(v.at("calibration_matrix_bottom"), 900);
   EXPECT_GE(v.at("figure_top"), 0);
   EXPECT_LE(v.at("figure_bottom"), 900);
-  EXPECT_EQ(v.at("images"), static_cast<double>(files.figures.size()));
+  EXPECT_EQ(v.at("images"), static_cast<double>(figures));
   EXPECT_EQ(v.at("broken"), 0);
   EXPECT_GT(v.at("tables"), 0);
   EXPECT_EQ(v.at("tables_before_verdict"), 0);
   EXPECT_LE(v.at("page_width"), 1280);
-  for (const auto& [width, height] : {std::pair<int, int>{1280, 900}, {390, 844}}) {
-    const fs::path shot = dir / ("shot" + std::to_string(width) + ".png");
-    const std::string cmd = Chromium(dir / "profile") + "--window-size=" +
-                            std::to_string(width) + "," + std::to_string(height) +
-                            " --screenshot='" + shot.string() + "' 'file://" +
-                            fs::absolute(files.page).string() + "' >/dev/null 2>&1";
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    const testing::PngInfo png = testing::InspectPng(testing::ReadText(shot));
-    ASSERT_TRUE(png.valid) << png.error;
-    EXPECT_EQ(png.width, width);
-    // Text, the calibration and the key figure: well over 2 % of the screen
-    // is not background.
-    EXPECT_GT(png.foreground_fraction, 0.02) << width;
+}
+
+class ReportRendering : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!ChromiumAvailable()) {
+      GTEST_SKIP() << "Chromium is not installed (apt-get install chromium): the "
+                      "rendering tests need it";
+    }
+    if (!cli::GnuplotAvailable("gnuplot")) GTEST_SKIP() << "gnuplot is not installed";
   }
+};
+
+// The turntable page in headless Chromium: the first screen at 1280 x 900;
+// at a phone's 390 px the page is no wider than the screen; screenshots at
+// both widths are not blank.
+TEST_F(ReportRendering, TurntableFirstScreenHoldsVerdictCalibrationAndFigure) {
+  const TurntableReport r = TurntableWithAllan();
+  const fs::path dir = testing::ScratchDir();
+  cli::ReportOptions options;
+  options.out_dir = (dir / "report").string();
+  const cli::ReportFiles files = cli::WriteReport(r.data, r.result.results, options);
+  ASSERT_TRUE(files.figures_drawn);
+  ExpectFirstScreen(Probe(files.page, dir, 1280, 900), files.figures.size());
+  const std::map<std::string, double> phone = Probe(files.page, dir, 390, 844);
+  ASSERT_EQ(phone.count("page_width"), 1u) << "the probe did not run";
+  EXPECT_LE(phone.at("page_width"), 390);
+  EXPECT_EQ(phone.at("broken"), 0);
+  // On a phone the verdict still comes first, its heading on the first screen.
+  EXPECT_LE(phone.at("verdict_heading_bottom"), 844);
+  ExpectScreenshotNotBlank(files.page, dir, 1280, 900);
+  ExpectScreenshotNotBlank(files.page, dir, 390, 844);
+}
+
+// The free-rotation page (projections, the coverage map, the norm as the
+// key figure) passes the same first-screen checks.
+TEST_F(ReportRendering, FreeRotationFirstScreenHoldsVerdictCalibrationAndFigure) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  Dataset data = SimulateFreeRotation(s, 48.5, 3000, 4);
+  data.units = FieldUnits::kMicrotesla;
+  CalibrateOptions calibrate;
+  calibrate.field_magnitude = 48.5;
+  const auto result = cli::RunCalibrate(data, calibrate);
+  ASSERT_TRUE(result.results.calibration.has_value());
+  const fs::path dir = testing::ScratchDir();
+  cli::ReportOptions options;
+  options.out_dir = (dir / "report").string();
+  const cli::ReportFiles files = cli::WriteReport(data, result.results, options);
+  ASSERT_TRUE(files.figures_drawn);
+  EXPECT_THAT(files.figures, ::testing::Contains("coverage.png"));
+  ExpectFirstScreen(Probe(files.page, dir, 1280, 900), files.figures.size());
 }
 
 }  // namespace

@@ -248,7 +248,8 @@ void TurntableFigures(const Dataset& data, const CalibrateResults& results,
                            "its own") +
              " with equal aspect; dashed, the ideal circle about the origin (radius " +
              Short(radius) + " " + units.cal + " calibrated" +
-             (same_units ? "" : ", " + Short(r_raw) + " " + units.raw + " raw") + ").",
+             (same_units ? "" : ", " + Short(r_raw) + " " + units.raw + " in the raw panels") +
+             ").",
          std::string(kCommon) + "set multiplot layout 1,3 title 'Sweep " + K +
              ": Lissajous figure of b_" + P + ", b_" + Q +
              "'\nset size ratio -1\nunset key\nset parametric\nset trange [0:2*pi]\n" +
@@ -1231,8 +1232,8 @@ std::string Page(const PageInputs& in) {
     const ChosenCalibration& c = *results.calibration;
     h << "<h2>Calibration: " << Html(MethodInWords(c.method)) << "</h2>\n<p>"
       << Html(c.reason) << "</p>\n"
-      << "<p>B = M (b - o) = M b + b0, b in " << Html(units.raw) << ", B in "
-      << Html(units.cal)
+      << "<p>B = M (b - o) = M b + b0, b in " << Html(units.raw) << ", B "
+      << Html(c.field_given ? "in " + units.cal : units.cal)
       << (c.field_given ? " (F = " + Short(c.field_magnitude) + " given)"
                         : std::string(" (|B| = 1 at the local field; --field F gives "
                                       "absolute units)"))
