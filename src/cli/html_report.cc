@@ -305,7 +305,7 @@ void TurntableFigures(const Dataset& data, const CalibrateResults& results,
        "coloured by sweep (x, y, z).",
        std::string(kCommon) +
            "set multiplot layout 2,1 title 'Norm before and after calibration'\n"
-           "unset key\nset xlabel 'step'\nset palette defined (0 '#1f77b4', 1 "
+           "unset key\nset autoscale xfix\nset xlabel 'step'\nset palette defined (0 '#1f77b4', 1 "
            "'#2ca02c', 2 '#d62728')\nset cbrange [0:2]\nunset colorbox\n"
            "set ylabel " + Quote(units.Raw("|b|")) + "\nset title 'raw'\n"
            "plot 'norm.dat' u 1:2:4 w p pt 7 ps 0.4 lc palette\n"
@@ -511,7 +511,7 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
        "onto); after, it should be flat to the noise.",
        std::string(kCommon) +
            "set multiplot layout 2,1 title 'Norm before and after calibration'\n"
-           "unset key\nset xlabel 'sample'\n"
+           "unset key\nset autoscale xfix\nset xlabel 'sample'\n"
            "set ylabel " + Quote(units.Raw("|b|")) + "\nset title 'raw'\n"
            "plot 'samples.dat' u 1:8 w p pt 7 ps 0.2 lc 1\n"
            "set ylabel " + Quote(units.Cal("|M (b - o)|")) + "\nset title 'calibrated'\n"
@@ -1230,8 +1230,8 @@ std::string Page(const PageInputs& in) {
   h << "<section id='calibration' class='cal'>\n";
   if (results.calibration) {
     const ChosenCalibration& c = *results.calibration;
-    h << "<h2>Calibration: " << Html(MethodInWords(c.method)) << "</h2>\n<p>"
-      << Html(c.reason) << "</p>\n"
+    h << "<h2>Calibration: " << Html(MethodInWords(c.method)) << "</h2>\n<p>Chosen: "
+      << Html(c.reason) << ".</p>\n"
       << "<p>B = M (b - o) = M b + b0, b in " << Html(units.raw) << ", B "
       << Html(c.field_given ? "in " + units.cal : units.cal)
       << (c.field_given ? " (F = " + Short(c.field_magnitude) + " given)"
