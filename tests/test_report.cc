@@ -440,6 +440,41 @@ TEST(ReportPage, NoCalibrationIsTheVerdict) {
   EXPECT_LT(html.find("Verdict"), html.find("<table"));
 }
 
+// Free rotation has no repeated samples; with a static record the verdict
+// compares the calibrated norm with what the record's white noise alone
+// gives. Both records have sigma = 0.1 per channel: the ratio is 1 within
+// the sampling error of the two RMS values (1 / sqrt(2 N): 1.3 % for the
+// 3000 samples, 1.1 % for the 4096 of the record; the fit's 9 parameters
+// shrink the residual by sqrt(1 - 9 / 3000), 0.15 %), so [0.92, 1.08]
+// holds at more than 4 sigma.
+TEST(ReportPage, FreeRotationNoiseFromTheStaticRecord) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  const Dataset data = SimulateFreeRotation(s, 48.5, 3000, 4);
+  CalibrateOptions options;
+  // Still: a field of magnitude 0 reads the offset plus the noise.
+  SensorModel still;
+  still.noise.setConstant(0.1);
+  for (const Sample& x : SimulateFreeRotation(still, 0.0, 4096, 3).samples) {
+    options.static_record.push_back(x.b);
+  }
+  options.static_rate_hz = 50;
+  const auto result = cli::RunCalibrate(data, options);
+  ASSERT_TRUE(result.results.calibration.has_value());
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions report;
+  report.out_dir = dir.string();
+  report.draw_figures = false;
+  const std::string html = testing::ReadText(cli::WriteReport(data, result.results, report).page);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      html, m, std::regex("white noise alone gives ([-0-9.e+]+) \\(ratio ([-0-9.e+]+)\\)")))
+      << html.substr(0, 4000);
+  EXPECT_GT(std::stod(m[2]), 0.92);
+  EXPECT_LT(std::stod(m[2]), 1.08);
+  EXPECT_THAT(html, HasSubstr("consistent with the noise"));
+}
+
 // The rows of a gnuplot data file: numbers per line, comments skipped; a
 // blank line ends a block (gnuplot's index counts blocks after two).
 std::vector<std::vector<double>> DataRows(const fs::path& file) {

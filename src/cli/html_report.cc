@@ -905,8 +905,9 @@ std::string WarningAdvice(const std::string& warning) {
                     "record again"},
       {"recording:", "calibrate the still positions alone (--static-detect) or the "
                      "motion alone"},
-      {"noise unknown", "give a static record (--static FILE) or record several "
-                        "samples per step, so that the noise floors can be computed"},
+      {"noise unknown", "record several samples in each orientation (turntable "
+                        "steps, or still positions with --static-detect), so that the "
+                        "noise floors can be computed"},
       {"do not determine the full model", "cover more directions (see the coverage "
                                           "map): the full model needs them"},
       {"angles_reversed", "the table turns the other way: rerun with --reverse-angles"},
@@ -951,8 +952,30 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
   }
   if (count > 0) {
     const double rms = std::sqrt(sum2 / static_cast<double>(count));
-    const double noise =
-        results.nonlinearity ? results.nonlinearity->sphere.radial_noise : NAN;
+    double noise = results.nonlinearity ? results.nonlinearity->sphere.radial_noise : NAN;
+    // Free rotation has no repeated samples; a static record's white noise
+    // sigma_j per sample (the Allan deviation's level at tau0) gives what
+    // noise alone does to the norm: at a calibrated direction u,
+    // |M (b + e - o)| - |M (b - o)| = u . M e to first order, of variance
+    // sum_j (M^T u)_j^2 sigma_j^2, averaged over the samples.
+    std::string noise_source = "noise alone";
+    if (!(std::isfinite(noise) && noise > 0.0) && data.kind != DataKind::kTurntable &&
+        results.allan && results.allan->white_noise.allFinite()) {
+      const Eigen::Vector3d var = results.allan->white_noise.cwiseAbs2();
+      double sum = 0.0;
+      std::size_t used = 0;
+      for (const Sample& s : data.samples) {
+        const Eigen::Vector3d c = cal.Apply(s.b);
+        if (!(c.norm() > 0.0)) continue;
+        const Eigen::Vector3d g = cal.matrix.transpose() * (c / c.norm());
+        sum += g.cwiseAbs2().dot(var);
+        ++used;
+      }
+      if (used > 0) {
+        noise = std::sqrt(sum / static_cast<double>(used));
+        noise_source = "the static record's white noise alone";
+      }
+    }
     std::string t = "Calibrated norm: |M (b - o)| - F has RMS " + Brief(rms) + " " +
                     units.cal + " (" + Brief(100.0 * rms / F) + " % of F), max " +
                     Brief(worst) + " over " + std::to_string(count) +
@@ -960,7 +983,8 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
     Level level = Level::kGood;
     if (std::isfinite(noise) && noise > 0.0) {
       const double ratio = rms / noise;
-      t += "; noise alone gives " + Brief(noise) + " (ratio " + Brief(ratio) + ")";
+      t += "; " + noise_source + " gives " + Brief(noise) + " (ratio " + Brief(ratio) +
+           ")";
       if (ratio > 2.0) {
         level = Level::kCheck;
         t += ": more than the noise explains (nonlinearity, interference, or the "
@@ -970,7 +994,7 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
       }
     } else {
       t += "; the noise is unknown (free rotation without repeated samples): give a "
-           "static record with --static to compare";
+           "static record of the sensor with --static to compare";
     }
     out.push_back({level, Html(t) + "."});
   }
@@ -1018,8 +1042,10 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
                                          "whole matrix")) + "."});
   } else if (results.coverage && results.coverage->analyzed) {
     const SphereCoverage& c = *results.coverage;
-    std::string t = "Coverage: " + Brief(100.0 * c.cell_fraction) +
-                    " % of the sphere's cells hold samples (see the coverage map)";
+    std::string t = "Coverage: " + Brief(100.0 * c.cell_fraction) + " % of " +
+                    std::to_string(c.cell_counts.size()) +
+                    " equal-area cells of the sphere hold samples (the coverage map "
+                    "below uses finer cells)";
     if (!c.hints.empty()) t += "; " + c.Summary();
     out.push_back({c.hints.empty() ? Level::kGood : Level::kCheck, Html(t) + "."});
   }
