@@ -985,10 +985,12 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
       const double ratio = rms / noise;
       t += "; " + noise_source + " gives " + Brief(noise) + " (ratio " + Brief(ratio) +
            ")";
-      if (ratio > 2.0) {
+      // The RMS of many residuals scatters by 1 / sqrt(2 N) (2 % for 1000):
+      // a quarter above the noise is not chance.
+      if (ratio > 1.25) {
         level = Level::kCheck;
-        t += ": more than the noise explains (nonlinearity, interference, or the "
-             "sensor moving within steps)";
+        t += ": more than the noise explains (nonlinearity, interference, the "
+             "sensor moving within steps, or a noise record from elsewhere)";
       } else {
         t += ": consistent with the noise";
       }
