@@ -642,7 +642,7 @@ void PolarSweepFigures(const Dataset& data, const CalibrateResults& results,
          "Hand turns about " + K + ": the calibrated turning channels with their "
              "best circle, and the radial deviation against each point's polar angle.",
          "Hand turns about " + K + " (no table angles): left, the calibrated channels " +
-             P + " and " + Q + " with the ideal circle; right, each point's radial "
+             P + " and " + Q + " with their best circle (dashed); right, each point's radial "
              "deviation from the best circle against its own polar angle about the "
              "circle's centre (max " + Short(nl.circle.max_deviation) + " " + units.cal +
              (std::isfinite(floor) ? ", noise floor " + Short(floor) : std::string()) +
@@ -653,7 +653,9 @@ void PolarSweepFigures(const Dataset& data, const CalibrateResults& results,
              ":" + Num(L) + "]\nset xlabel " + Quote(units.Cal("B_" + P)) +
              "\nset ylabel " + Quote(units.Cal("B_" + Q)) +
              "\nset title 'calibrated'\nplot " + d + " u 2:3 w p pt 7 ps 0.3 lc 4, " +
-             Circle(nl.circle.radius, "") +
+             Num(nl.circle.centre(p)) + "+" + Num(nl.circle.radius) + "*cos(t), " +
+             Num(nl.circle.centre(q)) + "+" + Num(nl.circle.radius) +
+             "*sin(t) w l dt 2 lw 1.5 lc rgb 'black' notitle" +
              "\nunset parametric\nset size noratio\nset autoscale\nset key top right\n"
              "set xrange [-180:180]\nset xtics 90\n"
              "set xlabel 'polar angle (deg)'\nset ylabel " +
