@@ -475,6 +475,41 @@ TEST(ReportPage, FreeRotationNoiseFromTheStaticRecord) {
   EXPECT_THAT(html, HasSubstr("consistent with the noise"));
 }
 
+// The coverage map's cells: 18 bands x 36 sectors of equal area, each the
+// samples in it over a uniform cover's share, so the cells average exactly
+// 1 (to the file's 9 digits); the caption counts the empty cells as the
+// data file has them.
+TEST(ReportPage, CoverageMapCellsAverageOneAndTheCaptionCountsTheEmpty) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.1);
+  const Dataset data = SimulateFreeRotation(s, 48.5, 3000, 4);
+  const auto result = cli::RunCalibrate(data, {});
+  ASSERT_TRUE(result.results.calibration.has_value());
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions report;
+  report.out_dir = dir.string();
+  report.draw_figures = false;
+  const std::string html = testing::ReadText(cli::WriteReport(data, result.results, report).page);
+  std::istringstream in(testing::ReadText(dir / "coverage.dat"));
+  double sum = 0.0;
+  int cells = 0, empty = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    double lon = 0, uz = 0, rel = -1;
+    f >> lon >> uz >> rel;
+    EXPECT_GE(rel, 0.0);
+    EXPECT_LE(std::abs(lon), 180.0);
+    EXPECT_LE(std::abs(uz), 1.0);
+    sum += rel;
+    ++cells;
+    if (rel == 0.0) ++empty;
+  }
+  ASSERT_EQ(cells, 18 * 36);
+  EXPECT_NEAR(sum / cells, 1.0, 1e-8);
+  EXPECT_THAT(html, HasSubstr("white: no samples (" + std::to_string(empty) + " cells"));
+}
+
 // The rows of a gnuplot data file: numbers per line, comments skipped; a
 // blank line ends a block (gnuplot's index counts blocks after two).
 std::vector<std::vector<double>> DataRows(const fs::path& file) {
