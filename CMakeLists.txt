@@ -14,6 +14,8 @@ option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_BENCH "Build the benchmarks" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_FUZZ "Build libFuzzer targets (clang only)" OFF)
+# MAGCAL_BUILD_PYTHON (the Python module, python/) is set in python/magcal_python.cmake:
+# ON by default where pybind11, the Python headers and numpy are found.
 # The install rules (library, headers, package config, program). Off as a
 # subproject: the parent usually links magcal into its own targets and
 # installs those; a parent that ships magcal itself (e.g. shared) turns it on.
@@ -82,18 +84,33 @@ if(MAGCAL_INSTALL)
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
 endif()
 
-if(MAGCAL_BUILD_CLI)
+include(python/magcal_python.cmake)  # decides MAGCAL_BUILD_PYTHON
+
+# The JSON view of the pipeline's results (src/cli/json_view.cc, the
+# README's contract): one internal library, linked by the program and the
+# Python module, so that both give the same JSON.
+set(MAGCAL_JSON_VIEW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/json_view.cc
+                             ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/format.cc)
+if(MAGCAL_BUILD_CLI OR MAGCAL_BUILD_PYTHON)
   find_package(nlohmann_json 3 REQUIRED)
+  add_library(magcal_json_view STATIC ${MAGCAL_JSON_VIEW_SOURCES})
+  set_target_properties(magcal_json_view PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(magcal_json_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(magcal_json_view PUBLIC magcal nlohmann_json::nlohmann_json)
+endif()
+
+if(MAGCAL_BUILD_CLI)
   find_package(CLI11 REQUIRED)
   file(GLOB MAGCAL_CLI_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cc)
   # The program's code, as a library so that tests and the fuzzers can call
   # the same pipeline.
   list(FILTER MAGCAL_CLI_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+  list(REMOVE_ITEM MAGCAL_CLI_SOURCES ${MAGCAL_JSON_VIEW_SOURCES})
   add_library(magcal_cli STATIC ${MAGCAL_CLI_SOURCES})
   target_include_directories(magcal_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-  target_link_libraries(magcal_cli PUBLIC magcal nlohmann_json::nlohmann_json
-                                          CLI11::CLI11)
+  target_link_libraries(magcal_cli PUBLIC magcal magcal_json_view
+                                          nlohmann_json::nlohmann_json CLI11::CLI11)
   add_executable(magcal_program src/cli/main.cc)
   set_target_properties(magcal_program PROPERTIES OUTPUT_NAME magcal)
   target_link_libraries(magcal_program PRIVATE magcal_cli)
@@ -122,4 +139,7 @@ if(MAGCAL_BUILD_BENCH)
 endif()
 if(MAGCAL_FUZZ)
   add_subdirectory(fuzz)
+endif()
+if(MAGCAL_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()

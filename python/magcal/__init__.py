@@ -1,0 +1,64 @@
+"""magcal: calibration of 3-axis magnetometers, the C++ library from Python.
+
+The same pipeline and the same answers as the `magcal` program::
+
+    import magcal
+    data = magcal.Dataset.from_csv("examples/data/hmc2003_turntable.csv")
+    result = magcal.calibrate(data, field=48.5)
+    result.calibration.matrix        # M, (3, 3) ndarray: B = M (b - o)
+    result.fit.offset_std            # the fit's standard errors
+    B = result.calibration.apply(data.step_means)
+    result.to_dict()                 # == the JSON of `magcal calibrate --json`
+
+Options are strings, checked by the library (a bad one raises ValueError
+naming those accepted); bad input raises InputError (a ValueError with file,
+line and column). The GIL is released while data are read and fitted, so
+threads can calibrate several datasets at once. docs/MATH.md gives the model.
+"""
+
+from ._magcal import (AllanResult, Calibration, CramerRaoBound, Dataset, InputError,
+                      allan, crlb_known_angle, crlb_norm_only, simulate_free,
+                      simulate_turntable)
+from ._magcal import _calibrate
+from ._results import ChosenCalibration, Result, Section
+
+__all__ = [
+    "AllanResult", "Calibration", "ChosenCalibration", "CramerRaoBound", "Dataset",
+    "InputError", "Result", "Section", "allan", "calibrate", "crlb_known_angle",
+    "crlb_norm_only", "simulate_free", "simulate_turntable",
+]
+
+
+def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
+              bias_correction="auto", *, model="full", fallback=True,
+              weighting="auto", binning="auto", reverse_angles=False, threads=0,
+              static_record=None, static_rate_hz=None):
+    """Calibrates `data` (a Dataset) as `magcal calibrate` does and returns
+    its Result, whose to_dict() is the program's JSON.
+
+    method: the estimator whose result becomes the calibration: "fit" (the
+        norm fit, default), "sine_fit", "literal" (the paper's closed forms,
+        turntable data), "ellipsoid", "turntable" (the known-angle fit, with
+        the misalignment), "all".
+    field: the local field magnitude in the readings' units; None: F = 1.
+    gauge: "triangular" (upper-triangular M) or "symmetric".
+    robust: None (or "none"), "huber", "cauchy".
+    bias_correction: "auto", "bootstrap", "none".
+    model: the norm fit's model, "full", "diagonal", "sphere", "offset_only"
+        (needs field); fallback: False fits that model only.
+    weighting: turntable step weights, "auto", "pooled", "per_step".
+    binning: free rotation, direction cells: "auto", "on", "off".
+    reverse_angles: the table turns the other way (the known-angle fit).
+    threads: threads of the bootstrap refits; 0: every core.
+    static_record, static_rate_hz: a static record ((n, 3) float64) and its
+        rate for the Allan deviation.
+
+    Raises ValueError for a bad option or array. The GIL is released while
+    the pipeline runs.
+    """
+    if not isinstance(data, Dataset):
+        raise TypeError(f"data must be a magcal.Dataset; got {type(data).__name__}")
+    d, matrix, offset, timings = _calibrate(
+        data, method, field, gauge, robust, bias_correction, model, fallback,
+        weighting, binning, reverse_angles, threads, static_record, static_rate_hz)
+    return Result(d, matrix, offset, timings)
