@@ -50,6 +50,15 @@ endif()
 set(MAGCAL_PYTHON_INSTALL_DIR ${magcal_python_rel_dir} CACHE STRING
     "Where the Python package magcal is installed, relative to the prefix")
 
+if(MAGCAL_LIBRARY_TYPE STREQUAL "SHARED_LIBRARY")
+  # Installed, the extension finds libmagcal in the library folder.
+  file(RELATIVE_PATH magcal_python_to_lib
+       ${CMAKE_INSTALL_PREFIX}/${MAGCAL_PYTHON_INSTALL_DIR}/magcal
+       ${CMAKE_INSTALL_FULL_LIBDIR})
+  set_target_properties(magcal_python PROPERTIES
+    INSTALL_RPATH "$ORIGIN/${magcal_python_to_lib}")
+endif()
+
 if(MAGCAL_INSTALL)
   install(TARGETS magcal_python
     LIBRARY DESTINATION ${MAGCAL_PYTHON_INSTALL_DIR}/magcal COMPONENT python)
@@ -66,6 +75,7 @@ if(MAGCAL_BUILD_TESTS)
                   RESULT_VARIABLE magcal_pytest_rc OUTPUT_QUIET ERROR_QUIET)
   set(magcal_python_env
     PYTHONPATH=${CMAKE_BINARY_DIR}/python
+    PYTHONDONTWRITEBYTECODE=1
     MAGCAL_EXAMPLES_DATA_DIR=${PROJECT_SOURCE_DIR}/examples/data)
   if(TARGET magcal_program)
     list(APPEND magcal_python_env MAGCAL_PROGRAM=$<TARGET_FILE:magcal_program>)
@@ -87,6 +97,12 @@ if(MAGCAL_BUILD_TESTS)
             ${PROJECT_SOURCE_DIR}/examples/data/hmc2003_turntable.csv
             --field 48.5 --plot ${CMAKE_CURRENT_BINARY_DIR}/calibrate_recording.png)
   set_tests_properties(example_python_calibrate_recording PROPERTIES
+    ENVIRONMENT "${magcal_python_env}" TIMEOUT 300)
+  # The overhead benchmark's script, once (no timing compared): it keeps
+  # working.
+  add_test(NAME bench_python_overhead_quick
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/bench/python_overhead.py --quick)
+  set_tests_properties(bench_python_overhead_quick PROPERTIES
     ENVIRONMENT "${magcal_python_env}" TIMEOUT 300)
   # The installed package: `cmake --install --component python` into a
   # staging prefix, then imported from there and used.

@@ -10,7 +10,8 @@
 # a virtual environment) is passed over for the one the packages belong to.
 
 set(MAGCAL_PYTHON_FOUND OFF)
-if(NOT DEFINED MAGCAL_BUILD_PYTHON OR MAGCAL_BUILD_PYTHON)
+# As a subproject the module is off unless asked for: no search then.
+if((NOT DEFINED MAGCAL_BUILD_PYTHON AND MAGCAL_MASTER_PROJECT) OR MAGCAL_BUILD_PYTHON)
   if(NOT Python3_EXECUTABLE)
     set(magcal_python_candidates)
     if(EXISTS /usr/bin/python3)

@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev
   gnuplot-nox zlib1g-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 
 # The report's rendering test opens the page in headless Chromium; it skips

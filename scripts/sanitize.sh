@@ -21,11 +21,14 @@ sanitize="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame
 # on x86-64, so restoring the default is exact, not a workaround.
 eigen="-DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 
+# No Python module: instrumented, it cannot be loaded into the uninstrumented
+# interpreter (the ASan runtime must come first); its C++ is the library's,
+# which the suite here covers, and its tests run in the normal build.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
   -DCMAKE_CXX_FLAGS="$sanitize $eigen" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="$sanitize" \
-  -DMAGCAL_BUILD_BENCH=OFF
+  -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_PYTHON=OFF
 cmake --build "$build" -j"$jobs"
 
 # abort_on_error: a sanitizer report kills the process with a signal, so a

@@ -50,15 +50,16 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
     binning: free rotation, direction cells: "auto", "on", "off".
     reverse_angles: the table turns the other way (the known-angle fit).
     threads: threads of the bootstrap refits; 0: every core.
-    static_record, static_rate_hz: a static record ((n, 3) float64) and its
-        rate for the Allan deviation.
+    static_record, static_rate_hz: a static record ((n, 3) float64, in time
+        order, at least 16 samples) and its rate, Hz: its Allan deviation is
+        result.allan.
 
     Raises ValueError for a bad option or array. The GIL is released while
     the pipeline runs.
     """
     if not isinstance(data, Dataset):
         raise TypeError(f"data must be a magcal.Dataset; got {type(data).__name__}")
-    d, matrix, offset, timings = _calibrate(
+    d, matrix, offset, timings, allan_result = _calibrate(
         data, method, field, gauge, robust, bias_correction, model, fallback,
         weighting, binning, reverse_angles, threads, static_record, static_rate_hz)
-    return Result(d, matrix, offset, timings)
+    return Result(d, matrix, offset, timings, allan_result)

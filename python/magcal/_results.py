@@ -37,6 +37,8 @@ class Section:
         object.__setattr__(self, "_d", d)
 
     def __getattr__(self, name):
+        if name.startswith("__") or name == "_d":
+            raise AttributeError(name)
         try:
             return _value(self._d[name])
         except KeyError:
@@ -84,6 +86,8 @@ class ChosenCalibration(Calibration):
                      doc="The field magnitude given, or None (F = 1).")
 
     def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
         d = self.__dict__.get("_d", {})
         if name in d:
             return _value(d[name])
@@ -98,27 +102,69 @@ class ChosenCalibration(Calibration):
                 f"{self.matrix.tolist()}, offset {self.offset.tolist()}>")
 
 
+def _optional_section(key, doc):
+    def get(self):
+        v = self._d.get(key)
+        return None if v is None else Section(v)
+    return property(get, doc=doc)
+
+
 class Result(Section):
     """What magcal.calibrate returns: the program's JSON (`magcal calibrate
-    --json`) as attributes, ``to_dict()`` equal to it. ``calibration`` is a
-    ChosenCalibration (None when the data determine none; then
-    ``no_calibration_reason`` says why), ``timings`` the wall time of each
-    stage, s."""
+    --json`, the README's JSON contract) as attributes, ``to_dict()`` equal
+    to it. ``calibration`` is a ChosenCalibration (None when the data
+    determine none; then ``no_calibration_reason`` says why); the sections
+    an estimator fills (``closed_form``, ``ellipsoid``, ``fit``,
+    ``turntable``, ``coverage``, ``recording``) are None where it did not
+    run; ``allan`` the AllanResult of the static record (or None),
+    ``timings`` the wall time of each stage, s."""
 
-    __slots__ = ("_calibration", "_timings")
+    __slots__ = ("_calibration", "_timings", "_allan")
 
-    def __init__(self, d, matrix, offset, timings):
+    def __init__(self, d, matrix, offset, timings, allan=None):
         Section.__init__(self, d)
         cal = None
         if matrix is not None:
             cal = ChosenCalibration(matrix, offset, d["calibration"])
         object.__setattr__(self, "_calibration", cal)
         object.__setattr__(self, "_timings", timings)
+        object.__setattr__(self, "_allan", allan)
 
     @property
     def calibration(self):
         """The chosen calibration (ChosenCalibration), or None."""
         return self._calibration
+
+    closed_form = _optional_section(
+        "closed_form", "The paper's closed forms (literal, sine_fit): turntable data.")
+    ellipsoid = _optional_section("ellipsoid", "The algebraic ellipsoid fit, where run.")
+    fit = _optional_section("fit", "The norm fit, where run.")
+    turntable = _optional_section("turntable", "The known-angle fit, where run.")
+    coverage = _optional_section("coverage", "Free rotation: the sphere's coverage.")
+    recording = _optional_section("recording", "Free rotation: rest and motion.")
+    nonlinearity = _optional_section(
+        "nonlinearity", "The circles and the sphere under the calibration, or None.")
+    noise = _optional_section("noise", "The pooled within-step noise.")
+
+    @property
+    def warnings(self):
+        """The warnings (list of str)."""
+        return list(self._d["warnings"])
+
+    @property
+    def units(self):
+        """The readings' units: 'raw', 'gauss', 'mG', 'uT' or 'nT'."""
+        return self._d["units"]
+
+    @property
+    def no_calibration_reason(self):
+        """None, or why no estimator gave a calibration."""
+        return self._d["no_calibration_reason"]
+
+    @property
+    def allan(self):
+        """The AllanResult of calibrate's static_record, or None."""
+        return self._allan
 
     @property
     def timings(self):

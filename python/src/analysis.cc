@@ -72,7 +72,8 @@ AllanResult AllanArgs(py::handle b, double rate_hz, py::handle taus, int min_clu
   o.rate_hz = rate_hz;
   o.min_clusters = min_clusters;
   if (!taus.is_none()) {
-    auto t = FloatArray(taus, "taus", 1, 0).unchecked<1>();
+    const py::array_t<double> tau_array = FloatArray(taus, "taus", 1, 0);
+    auto t = tau_array.unchecked<1>();
     for (py::ssize_t i = 0; i < t.shape(0); ++i) o.tau_s.push_back(t(i));
   }
   std::string error;

@@ -26,7 +26,8 @@ std::string ExpectedShape(int ndim, py::ssize_t last) {
 }  // namespace
 
 py::array_t<double> FloatArray(py::handle obj, const std::string& name, int ndim,
-                               py::ssize_t last) {
+                               py::ssize_t last, const char* shape) {
+  const std::string expected = shape ? std::string(shape) : ExpectedShape(ndim, last);
   py::array a;
   if (py::isinstance<py::array>(obj)) {
     a = py::reinterpret_borrow<py::array>(obj);
@@ -43,14 +44,14 @@ py::array_t<double> FloatArray(py::handle obj, const std::string& name, int ndim
     }
     if (!a) {
       PyErr_Clear();
-      throw py::value_error(name + " must be a float64 array of shape " +
-                            ExpectedShape(ndim, last) + "; got " +
+      throw py::value_error(name + " must be a float64 array of shape " + expected +
+                            "; got " +
                             py::str(py::type::handle_of(obj)).cast<std::string>());
     }
   }
   if (a.ndim() != ndim || (last > 0 && a.shape(ndim - 1) != last)) {
-    throw py::value_error(name + " must have shape " + ExpectedShape(ndim, last) +
-                          "; got shape " + ShapeText(a));
+    throw py::value_error(name + " must have shape " + expected + "; got shape " +
+                          ShapeText(a));
   }
   // float64 already: no copy, whatever the strides.
   py::array_t<double> d = py::array_t<double>::ensure(a);
@@ -92,12 +93,14 @@ Eigen::Vector3d Vector3(py::handle obj, const std::string& name, bool scalar_ok)
                      py::reinterpret_borrow<py::array>(obj).ndim() == 0))) {
     return Eigen::Vector3d::Constant(Finite(obj, name));
   }
-  auto r = FloatArray(obj, name, 1, 3).unchecked<1>();
+  const py::array_t<double> a = FloatArray(obj, name, 1, 3);
+  auto r = a.unchecked<1>();
   return Eigen::Vector3d(r(0), r(1), r(2));
 }
 
 Eigen::Matrix3d Matrix3(py::handle obj, const std::string& name) {
-  auto r = FloatArray(obj, name, 2, 3).unchecked<2>();
+  const py::array_t<double> a = FloatArray(obj, name, 2, 3, "(3, 3)");
+  auto r = a.unchecked<2>();
   if (r.shape(0) != 3) {
     throw py::value_error(name + " must have shape (3, 3); got shape (" +
                           std::to_string(r.shape(0)) + ", 3)");

@@ -21,10 +21,11 @@ namespace py = pybind11;
 
 // The array `obj` (or a sequence numpy converts to float64) as a float64
 // array of `ndim` dimensions whose last one is `last` (0: any), without a
-// copy for a float64 array. Raises ValueError naming `name` for another
-// dtype, number of dimensions or shape, or a non-finite entry.
+// copy for a float64 array. Raises ValueError naming `name` (and `shape`,
+// the expected shape in words, where given) for another dtype, number of
+// dimensions or shape, or a non-finite entry.
 py::array_t<double> FloatArray(py::handle obj, const std::string& name, int ndim,
-                               py::ssize_t last);
+                               py::ssize_t last, const char* shape = nullptr);
 // (n, 3) field readings, n >= 1 unless allow_empty.
 py::array_t<double> FieldArray(py::handle obj, const std::string& name,
                                bool allow_empty = false);

@@ -82,7 +82,8 @@ py::array Apply(const Calibration& c, py::handle b) {
 
 // The pipeline: options from the keywords (each enum by its FromString),
 // Calibrate and ToJson with the GIL released. Returns (the JSON as a dict,
-// the chosen calibration's M and o or None, the stage timings).
+// the chosen calibration's M and o or None, the stage timings, the Allan
+// deviation of the static record or None).
 py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handle field,
                        const std::string& gauge, py::handle robust,
                        const std::string& bias_correction, const std::string& model,
@@ -148,7 +149,9 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
   }
   py::dict timings;
   for (const auto& [stage, seconds] : results.timings) timings[py::str(stage)] = seconds;
-  return py::make_tuple(JsonToPython(json), matrix, offset, timings);
+  py::object allan = py::none();
+  if (results.allan) allan = py::cast(std::move(*results.allan));
+  return py::make_tuple(JsonToPython(json), matrix, offset, timings, allan);
 }
 
 }  // namespace
@@ -189,7 +192,8 @@ strides) and finite; ValueError otherwise. The GIL is released over the rows.
   m.def("_calibrate", &RunCalibrate, "data"_a, "method"_a, "field"_a, "gauge"_a, "robust"_a,
         "bias_correction"_a, "model"_a, "fallback"_a, "weighting"_a, "binning"_a,
         "reverse_angles"_a, "threads"_a, "static_record"_a, "static_rate_hz"_a,
-        "The pipeline behind magcal.calibrate: (JSON dict, M or None, o or None, timings).");
+        "The pipeline behind magcal.calibrate: (JSON dict, M or None, o or None, timings, "
+        "AllanResult or None).");
 }
 
 }  // namespace magcal::python
