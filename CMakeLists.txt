@@ -14,8 +14,8 @@ option(MAGCAL_BUILD_TESTS "Build the tests" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_EXAMPLES "Build the examples" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_BUILD_BENCH "Build the benchmarks" ${MAGCAL_MASTER_PROJECT})
 option(MAGCAL_FUZZ "Build libFuzzer targets (clang only)" OFF)
-# MAGCAL_BUILD_PYTHON (the Python module, python/) is set in python/magcal_python.cmake:
-# ON by default where pybind11, the Python headers and numpy are found.
+# MAGCAL_BUILD_PYTHON (the Python module, python/: AUTO, ON, OFF) is in python/magcal_python.cmake:
+# AUTO by default, on where pybind11, the Python headers and numpy are found.
 # The install rules (library, headers, package config, program). Off as a
 # subproject: the parent usually links magcal into its own targets and
 # installs those; a parent that ships magcal itself (e.g. shared) turns it on.
@@ -84,14 +84,14 @@ if(MAGCAL_INSTALL)
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
 endif()
 
-include(python/magcal_python.cmake)  # decides MAGCAL_BUILD_PYTHON
+include(python/magcal_python.cmake)  # sets MAGCAL_PYTHON
 
 # The JSON view of the pipeline's results (src/cli/json_view.cc, the
 # README's contract): one internal library, linked by the program and the
 # Python module, so that both give the same JSON.
 set(MAGCAL_JSON_VIEW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/json_view.cc
                              ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/format.cc)
-if(MAGCAL_BUILD_CLI OR MAGCAL_BUILD_PYTHON)
+if(MAGCAL_BUILD_CLI OR MAGCAL_PYTHON)
   find_package(nlohmann_json 3 REQUIRED)
   add_library(magcal_json_view STATIC ${MAGCAL_JSON_VIEW_SOURCES})
   set_target_properties(magcal_json_view PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -140,6 +140,6 @@ endif()
 if(MAGCAL_FUZZ)
   add_subdirectory(fuzz)
 endif()
-if(MAGCAL_BUILD_PYTHON)
+if(MAGCAL_PYTHON)
   add_subdirectory(python)
 endif()

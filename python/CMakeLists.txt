@@ -87,8 +87,9 @@ if(MAGCAL_BUILD_TESTS)
     set_tests_properties(python_pytest PROPERTIES
       ENVIRONMENT "${magcal_python_env}" TIMEOUT 600)
   else()
-    message(STATUS "magcal: pytest not found for ${Python3_EXECUTABLE}: "
-                   "no python_pytest test (Debian: python3-pytest)")
+    message(WARNING "magcal: ${Python3_EXECUTABLE} cannot import pytest: no "
+                    "python_pytest test (Debian: python3-pytest, which "
+                    "scripts/install-deps.sh installs)")
   endif()
   # The example script, as a smoke test.
   add_test(NAME example_python_calibrate_recording
@@ -104,8 +105,8 @@ if(MAGCAL_BUILD_TESTS)
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/bench/python_overhead.py --quick)
   set_tests_properties(bench_python_overhead_quick PROPERTIES
     ENVIRONMENT "${magcal_python_env}" TIMEOUT 300)
-  # The installed package: `cmake --install --component python` into a
-  # staging prefix, then imported from there and used.
+  # The installed package: `cmake --install` into a staging prefix, then
+  # imported from there and used.
   if(MAGCAL_INSTALL)
     add_test(NAME python_installed
       COMMAND ${CMAKE_COMMAND}

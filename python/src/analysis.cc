@@ -78,10 +78,10 @@ AllanResult AllanArgs(py::handle b, double rate_hz, py::handle taus, int min_clu
   }
   std::string error;
   if (!o.IsValid(&error)) throw py::value_error(error);
+  py::gil_scoped_release release;
   auto r = field.unchecked<2>();
   Eigen::MatrixX3d samples(r.shape(0), 3);
   for (py::ssize_t i = 0; i < r.shape(0); ++i) samples.row(i) = Row(r, i).transpose();
-  py::gil_scoped_release release;
   return ComputeAllan(samples, o);
 }
 

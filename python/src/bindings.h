@@ -5,6 +5,7 @@
 #ifndef MAGCAL_PYTHON_BINDINGS_H_
 #define MAGCAL_PYTHON_BINDINGS_H_
 
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -13,7 +14,13 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "magcal/calibration.h"
+#include "magcal/direction_cells.h"
+#include "magcal/fit.h"
+#include "magcal/pipeline.h"
 #include "magcal/simulator.h"
+#include "magcal/step_noise.h"
+#include "magcal/units.h"
 
 namespace magcal::python {
 
@@ -48,13 +55,17 @@ py::array_t<double> ToArray(const Eigen::MatrixXd& m);
 py::array_t<double> ToArray(const std::vector<double>& v);
 
 // Parses `text` with the enum's FromString, or raises ValueError
-// "NAME='TEXT' is not one of ACCEPTED".
+// "NAME='TEXT' is not one of A, B, C" (the names of `values` by the
+// library's ToString, then `also`).
 template <typename Enum>
 Enum ParseEnum(const std::string& name, const std::string& text,
-               bool (*from_string)(const std::string&, Enum*), const char* accepted) {
+               bool (*from_string)(const std::string&, Enum*),
+               std::initializer_list<Enum> values, const char* also = "") {
   Enum e{};
   if (!from_string(text, &e)) {
-    throw py::value_error(name + "='" + text + "' is not one of " + accepted);
+    std::string accepted;
+    for (Enum v : values) accepted += (accepted.empty() ? "" : ", ") + std::string(ToString(v));
+    throw py::value_error(name + "='" + text + "' is not one of " + accepted + also);
   }
   return e;
 }

@@ -52,6 +52,15 @@ py::object JsonToPython(const nlohmann::json& j) {
   }
 }
 
+// A string option given as a Python object (robust may be None too).
+std::string Text(py::handle obj, const char* name) {
+  if (!py::isinstance<py::str>(obj)) {
+    throw py::value_error(std::string(name) + " must be a string or None; got " +
+                          py::repr(obj).cast<std::string>());
+  }
+  return obj.cast<std::string>();
+}
+
 Calibration MakeCalibration(py::handle matrix, py::handle offset) {
   Calibration c;
   if (!matrix.is_none()) c.matrix = Matrix3(matrix, "matrix");
@@ -92,7 +101,10 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
                        py::handle static_record, py::handle static_rate_hz) {
   CalibrateOptions o;
   o.method = ParseEnum<CalibrationMethod>("method", method, CalibrationMethodFromString,
-                                          "fit, sine_fit, literal, ellipsoid, turntable, all");
+                                          {CalibrationMethod::kFit, CalibrationMethod::kSineFit,
+                                           CalibrationMethod::kLiteral,
+                                           CalibrationMethod::kEllipsoid,
+                                           CalibrationMethod::kTurntable, CalibrationMethod::kAll});
   if (!field.is_none()) {
     o.field_magnitude = Finite(field, "field");
     if (!(o.field_magnitude > 0.0)) {
@@ -100,16 +112,22 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
                             "readings' units), or None for F = 1");
     }
   }
-  o.gauge = ParseEnum<Gauge>("gauge", gauge, GaugeFromString, "triangular, symmetric");
+  o.gauge = ParseEnum<Gauge>("gauge", gauge, GaugeFromString,
+                             {Gauge::kUpperTriangular, Gauge::kSymmetric});
   o.robust = robust.is_none()
                  ? RobustLoss::kNone
-                 : ParseEnum<RobustLoss>("robust", robust.cast<std::string>(),
-                                         RobustLossFromString, "none, huber, cauchy (or None)");
+                 : ParseEnum<RobustLoss>("robust", Text(robust, "robust"),
+                                         RobustLossFromString,
+                                         {RobustLoss::kNone, RobustLoss::kHuber,
+                                          RobustLoss::kCauchy},
+                                         " (or None)");
   o.bias_correction = ParseEnum<BiasCorrection>("bias_correction", bias_correction,
                                                 BiasCorrectionFromString,
-                                                "auto, bootstrap, none");
+                                                {BiasCorrection::kAuto, BiasCorrection::kBootstrap,
+                                                 BiasCorrection::kNone});
   o.fit_model = ParseEnum<FitModel>("model", model, FitModelFromString,
-                                    "full, diagonal, sphere, offset_only");
+                                    {FitModel::kFull, FitModel::kDiagonal, FitModel::kSphere,
+                                     FitModel::kOffsetOnly});
   if (o.fit_model == FitModel::kOffsetOnly && !(o.field_magnitude > 0.0)) {
     throw py::value_error(
         "model='offset_only' holds M = I, the readings in the field's units, and needs "
@@ -118,8 +136,10 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
   o.fit_fallback = fallback;
   o.step_weighting = ParseEnum<StepWeighting>("weighting", weighting,
                                               StepWeightingFromString,
-                                              "auto, pooled, per_step");
-  o.binning = ParseEnum<Binning>("binning", binning, BinningFromString, "auto, on, off");
+                                              {StepWeighting::kAuto, StepWeighting::kPooled,
+                                               StepWeighting::kPerStep});
+  o.binning = ParseEnum<Binning>("binning", binning, BinningFromString,
+                                 {Binning::kAuto, Binning::kOn, Binning::kOff});
   o.reverse_angles = reverse_angles;
   if (threads < 0) throw py::value_error("threads must not be negative (0: every core)");
   o.num_threads = threads;

@@ -2,6 +2,8 @@
 // from numpy arrays.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -22,7 +24,8 @@ std::string Path(py::handle path) {
 
 FieldUnits UnitsArg(const std::string& text) {
   return ParseEnum<FieldUnits>("units", text, FieldUnitsFromString,
-                               "raw, gauss, mG, uT, nT");
+                               {FieldUnits::kRaw, FieldUnits::kGauss, FieldUnits::kMilligauss,
+                                FieldUnits::kMicrotesla, FieldUnits::kNanotesla});
 }
 
 // The label of row i: 'x', 'y', 'z' (either case) or 0, 1, 2.
@@ -68,8 +71,34 @@ std::vector<Sweep> SweepLabels(py::handle sweep, py::ssize_t n) {
       if (r(i) < 0 || r(i) > 2) SweepLabel(py::int_(r(i)), i);  // raises
       labels[static_cast<std::size_t>(i)] = kAllSweeps[r(i)];
     }
+  } else if (kind == 'U' || kind == 'S') {
+    // numpy str (UCS-4) or bytes arrays, read in place: an item is its
+    // characters padded with zeros to the item size.
+    const py::ssize_t char_size = kind == 'U' ? 4 : 1;
+    const py::ssize_t chars = a.itemsize() / char_size;
+    const auto* base = static_cast<const unsigned char*>(a.data());
+    const py::ssize_t stride = a.strides(0);
+    for (py::ssize_t i = 0; i < n; ++i) {
+      const unsigned char* item = base + i * stride;
+      std::string text;
+      bool ascii = true;
+      for (py::ssize_t c = 0; c < chars; ++c) {
+        std::uint32_t code = 0;
+        if (kind == 'U') {
+          std::memcpy(&code, item + 4 * c, 4);
+        } else {
+          code = item[c];
+        }
+        if (code == 0) break;
+        if (code > 127) ascii = false;
+        text.push_back(static_cast<char>(code & 0x7f));
+      }
+      Sweep label = Sweep::kNone;
+      if (!ascii || !SweepFromString(text, &label)) label = SweepLabel(a[py::int_(i)], i);
+      labels[static_cast<std::size_t>(i)] = label;
+    }
   } else {
-    // Strings (str, bytes or object arrays): one item at a time.
+    // Python objects (an object array or a list of str): one at a time.
     for (py::ssize_t i = 0; i < n; ++i) {
       labels[static_cast<std::size_t>(i)] = SweepLabel(a[py::int_(i)], i);
     }
@@ -234,7 +263,8 @@ ReadOptions CsvOptions(py::handle columns, py::handle delimiter, bool no_header,
   r.angle_column = angle_column;
   r.time_column = time_column;
   r.keep_samples = keep_samples;
-  r.binning = ParseEnum<Binning>("binning", binning, BinningFromString, "auto, on, off");
+  r.binning = ParseEnum<Binning>("binning", binning, BinningFromString,
+                                 {Binning::kAuto, Binning::kOn, Binning::kOff});
   if (min_angles_per_sweep < 1) {
     throw py::value_error("min_angles_per_sweep must be at least 1");
   }

@@ -1,6 +1,7 @@
-# The installed Python package: `cmake --install BINARY_DIR --component
-# python --prefix PREFIX`, then PYTHON imports magcal from
-# PREFIX/PACKAGE_DIR (and not from the build tree) and calibrates SAMPLE.
+# The installed Python package: `cmake --install BINARY_DIR --prefix PREFIX`
+# (everything, as a user installs it: the library, the program and the
+# package beside them), then PYTHON imports magcal from PREFIX/PACKAGE_DIR
+# (and not from the build tree) and calibrates SAMPLE.
 #
 # Variables: PYTHON, BINARY_DIR, PREFIX, PACKAGE_DIR (relative to the
 # prefix), SAMPLE.
@@ -13,8 +14,8 @@ function(run what)
 endfunction()
 
 file(REMOVE_RECURSE ${PREFIX})
-run("installing the python component"
-    ${CMAKE_COMMAND} --install ${BINARY_DIR} --component python --prefix ${PREFIX})
+run("installing into ${PREFIX}"
+    ${CMAKE_COMMAND} --install ${BINARY_DIR} --prefix ${PREFIX})
 set(package ${PREFIX}/${PACKAGE_DIR}/magcal)
 foreach(f __init__.py __init__.pyi _results.py py.typed)
   if(NOT EXISTS ${package}/${f})
