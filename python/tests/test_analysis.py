@@ -117,7 +117,7 @@ def test_crlb_known_angle_is_the_fits_standard_error():
     design = magcal.simulate_turntable(noise=0.0, **kwargs)
     bound = magcal.crlb_known_angle(design, matrix=W, offset=OFFSET, noise=0.3, field=FIELD)
     assert bound.usable, bound.message
-    assert "zero_x" in bound.chart
+    assert "zero_x_rad" in bound.chart and "field_elevation_rad" in bound.chart
     data = magcal.simulate_turntable(noise=0.3, seed=8, **kwargs)
     r = magcal.calibrate(data, method="turntable", field=FIELD, weighting="pooled")
     np.testing.assert_allclose(r.turntable.offset_std, bound.offset_std, rtol=0.05)

@@ -38,8 +38,9 @@ def test_a_bad_value_names_the_accepted_ones(small, option):
 @pytest.mark.parametrize("option, value",
                          [(o, v) for o in sorted(ACCEPTED) for v in ACCEPTED[o]])
 def test_every_listed_value_is_accepted(small, option, value):
-    r = magcal.calibrate(small, field=FIELD, bias_correction="none",
-                         **{option: value})
+    kwargs = {"field": FIELD, "bias_correction": "none"}  # quick: no bootstrap
+    kwargs[option] = value
+    r = magcal.calibrate(small, **kwargs)
     assert r.calibration is not None, r.no_calibration_reason
 
 
@@ -75,8 +76,9 @@ def test_input_error_carries_the_location(program, tmp_path):
         magcal.Dataset.from_csv(path)
     err = e.value
     assert isinstance(err, ValueError)
-    assert err.file == str(path) and err.line == 3 and err.column == 4
-    assert str(err) == f"{path}:3:4: {err.message}"
+    # Line 3 "x,1,1,abc,3": the number expected at character 7.
+    assert err.file == str(path) and err.line == 3 and err.column == 7
+    assert str(err) == f"{path}:3:7: {err.message}"
     # The program's message for the same file.
     r = run_program(program, "calibrate", path, ok=(1,))
     assert str(err) in r.stderr
