@@ -33,6 +33,18 @@ const Dataset& PaperSizedSamples() {
   return data;
 }
 
+// The step means only, as Dataset.turntable makes them from numpy arrays
+// (and ReadCsv from a file): no raw samples kept.
+const Dataset& PaperSizedSteps() {
+  static const Dataset data = [] {
+    Dataset d = PaperSizedSamples();
+    d.samples.clear();
+    d.samples.shrink_to_fit();
+    return d;
+  }();
+  return data;
+}
+
 CalibrateOptions PaperOptions() {
   CalibrateOptions o;
   o.field_magnitude = 48.5;  // method fit, every other option the default
@@ -41,7 +53,7 @@ CalibrateOptions PaperOptions() {
 
 // Calibrate and the JSON view: what magcal.calibrate runs on a Dataset.
 void BM_CalibratePaperSized(benchmark::State& state) {
-  const Dataset& data = PaperSizedSamples();
+  const Dataset& data = PaperSizedSteps();
   const CalibrateOptions options = PaperOptions();
   for (auto _ : state) {
     const CalibrateResults r = Calibrate(data, options);

@@ -5,16 +5,19 @@ samples; the sensor, noise and seed of bench/bench_pipeline.cc) against the
 C++ call (BM_CalibratePaperSized, BM_CalibratePaperSizedFromSamples).
 
     PYTHONPATH=build/python python3 bench/python_overhead.py \\
-        --bench build/bin/magcal_bench --repetitions 30
+        --bench build/bin/magcal_bench
 
-Times, each the median of --repetitions runs:
+Rounds of the C++ benchmarks (--repetitions each) and the Python calls
+(--repetitions of the mean of 20 calls each), interleaved so that a change
+of the machine's load meets both; the median and the minimum of each:
   calibrate          magcal.calibrate(data, field=48.5) on a Dataset made
                      from the numpy arrays: against BM_CalibratePaperSized
                      (Calibrate + the JSON view);
   from_numpy         Dataset.turntable(sweep, angle_deg, b) from the
                      (135000, 3) float64 array, then magcal.calibrate:
                      against BM_CalibratePaperSizedFromSamples.
-Without --bench only the Python side is timed. --quick: one repetition and
+  turntable_only     Dataset.turntable alone (averaging the samples into steps).
+Without --bench only the Python side is timed. --quick: one call each and
 no comparison (the ctest smoke run).
 """
 
@@ -44,37 +47,42 @@ def paper_sized_arrays():
     return sweep, angle, sim.samples, sim
 
 
-def median_ms(fn, repetitions):
+def python_ms(fn, repetitions, inner):
+    """Per repetition, the mean wall time of `inner` calls, ms."""
     fn()  # warm up
     times = []
     for _ in range(repetitions):
         t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
+        for _ in range(inner):
+            fn()
+        times.append(1e3 * (time.perf_counter() - t0) / inner)
+    return times
 
 
 def cpp_ms(bench, repetitions):
+    """Per repetition, the wall time per iteration of each C++ benchmark, ms."""
     out = subprocess.run(
         [bench, "--benchmark_filter=BM_CalibratePaperSized",
-         f"--benchmark_repetitions={repetitions}", "--benchmark_format=json",
-         "--benchmark_report_aggregates_only=true"],
+         f"--benchmark_repetitions={repetitions}", "--benchmark_format=json"],
         check=True, capture_output=True, text=True).stdout
-    medians = {}
+    times = {}
     for b in json.loads(out)["benchmarks"]:
-        if b.get("aggregate_name") == "median":
+        if b.get("run_type", "iteration") == "iteration":
             scale = {"ms": 1.0, "us": 1e-3, "ns": 1e-6, "s": 1e3}[b["time_unit"]]
-            medians[b["run_name"]] = b["real_time"] * scale
-    return medians
+            times.setdefault(b["run_name"], []).append(b["real_time"] * scale)
+    return times
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bench", help="build/bin/magcal_bench, for the C++ figures")
-    parser.add_argument("--repetitions", type=int, default=30)
+    parser.add_argument("--rounds", type=int, default=6,
+                        help="rounds of C++ then Python runs, interleaved (default 6)")
+    parser.add_argument("--repetitions", type=int, default=5,
+                        help="repetitions of each side per round (default 5)")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    reps = 1 if args.quick else args.repetitions
+    rounds, reps, inner = (1, 1, 1) if args.quick else (args.rounds, args.repetitions, 20)
 
     sweep, angle, b, sim = paper_sized_arrays()
     assert b.shape == (135000, 3) and b.dtype == np.float64
@@ -83,24 +91,37 @@ def main():
     r = magcal.calibrate(data, field=48.5)
     assert r.calibration is not None, r.no_calibration_reason
 
-    py = {
-        "calibrate": median_ms(lambda: magcal.calibrate(data, field=48.5), reps),
-        "from_numpy": median_ms(
-            lambda: magcal.calibrate(magcal.Dataset.turntable(sweep, angle, b), field=48.5),
-            reps),
-        "turntable_only": median_ms(lambda: magcal.Dataset.turntable(sweep, angle, b), reps),
+    cases = {
+        "calibrate": lambda: magcal.calibrate(data, field=48.5),
+        "from_numpy": lambda: magcal.calibrate(magcal.Dataset.turntable(sweep, angle, b),
+                                               field=48.5),
+        "turntable_only": lambda: magcal.Dataset.turntable(sweep, angle, b),
     }
-    print(f"python: calibrate {py['calibrate']:.3f} ms, Dataset.turntable + calibrate "
-          f"{py['from_numpy']:.3f} ms (Dataset.turntable alone {py['turntable_only']:.3f} ms); "
-          f"median of {reps}")
-    if args.bench and not args.quick:
-        cpp = cpp_ms(args.bench, reps)
-        pairs = [("calibrate", "BM_CalibratePaperSized"),
-                 ("from_numpy", "BM_CalibratePaperSizedFromSamples")]
-        for name, bench_name in pairs:
-            c = cpp[bench_name]
-            print(f"{name}: python {py[name]:.3f} ms, C++ {bench_name} {c:.3f} ms, "
-                  f"overhead {100 * (py[name] / c - 1):+.1f} %")
+    pairs = {"calibrate": "BM_CalibratePaperSized",
+             "from_numpy": "BM_CalibratePaperSizedFromSamples"}
+    py = {name: [] for name in cases}
+    cpp = {name: [] for name in pairs.values()}
+    compare = args.bench and not args.quick
+    for _ in range(rounds):
+        # Interleaved, so that a change of the machine's load meets both.
+        if compare:
+            for name, t in cpp_ms(args.bench, reps).items():
+                cpp[name] += t
+        for name, fn in cases.items():
+            py[name] += python_ms(fn, reps, inner)
+
+    def summary(t):
+        return f"median {statistics.median(t):.3f} ms, min {min(t):.3f} ms"
+
+    n = rounds * reps
+    for name, t in py.items():
+        print(f"python {name}: {summary(t)} ({n} repetitions of {inner} calls)")
+    if compare:
+        for name, bench_name in pairs.items():
+            c, p = cpp[bench_name], py[name]
+            print(f"C++ {bench_name}: {summary(c)} ({len(c)} repetitions)")
+            print(f"overhead of {name}: median {100 * (statistics.median(p) / statistics.median(c) - 1):+.1f} %, "
+                  f"min {100 * (min(p) / min(c) - 1):+.1f} %")
     return 0
 
 

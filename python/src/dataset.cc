@@ -78,8 +78,17 @@ std::vector<Sweep> SweepLabels(py::handle sweep, py::ssize_t n) {
     const py::ssize_t chars = a.itemsize() / char_size;
     const auto* base = static_cast<const unsigned char*>(a.data());
     const py::ssize_t stride = a.strides(0);
+    const py::ssize_t item_size = a.itemsize();
+    // Consecutive rows mostly share their label: an item equal to the one
+    // before it is not parsed again.
+    const unsigned char* previous = nullptr;
     for (py::ssize_t i = 0; i < n; ++i) {
       const unsigned char* item = base + i * stride;
+      if (previous != nullptr && std::equal(item, item + item_size, previous)) {
+        labels[static_cast<std::size_t>(i)] = labels[static_cast<std::size_t>(i - 1)];
+        continue;
+      }
+      previous = item;
       std::string text;
       bool ascii = true;
       for (py::ssize_t c = 0; c < chars; ++c) {
