@@ -91,3 +91,20 @@ def test_the_stubs_keywords_are_the_functions(name):
         args = first[first.index("(") + 1:first.rindex(") ->")]
         runtime = [a.split(":")[0].strip() for a in args.split(", ") if a.strip() != "*"]
     assert stub == runtime
+
+
+def test_the_readmes_python_example_runs():
+    """The README's Python section, as a new user pastes it (from the
+    repository's root, where its path to the bundled sample points)."""
+    import os
+    import subprocess
+    import sys
+    repo = Path(__file__).resolve().parents[2]
+    text = (repo / "README.md").read_text()
+    start = text.index("```python\n") + len("```python\n")
+    code = text[start:text.index("```\n", start)]
+    assert "magcal.calibrate" in code
+    r = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True, text=True,
+                       env=dict(os.environ), timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("turntable [["), r.stdout
