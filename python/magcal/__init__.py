@@ -16,6 +16,15 @@ line and column). The GIL is released while data are read and fitted, so
 threads can calibrate several datasets at once. docs/MATH.md gives the model.
 """
 
+try:
+    import numpy as _numpy  # noqa: F401  (the extension's arrays are numpy's)
+except ImportError as e:  # pragma: no cover
+    import sys as _sys
+    raise ImportError(
+        f"magcal needs numpy, which {_sys.executable} cannot import: use the interpreter "
+        "magcal was built for (the one CMake named; on Debian /usr/bin/python3, with "
+        "python3-numpy)") from e
+
 from ._magcal import (AllanResult, Calibration, CramerRaoBound, Dataset, InputError,
                       allan, crlb_known_angle, crlb_norm_only, simulate_free,
                       simulate_turntable)
