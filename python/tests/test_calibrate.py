@@ -83,10 +83,13 @@ def test_arrays_give_the_files_result(sample, sample_arrays):
         assert data.kind == "turntable" and data.sample_count == len(b)
         np.testing.assert_array_equal(data.step_means, sample.step_means)
         assert magcal.calibrate(data, field=48.5).to_dict() == from_file
-    # Sweeps as 0, 1, 2 too.
+    # Sweep labels as 0, 1, 2, as bytes, as Python objects (a pandas column),
+    # in upper case, and strided.
     codes = np.searchsorted(np.array(["x", "y", "z"]), sweep)
-    np.testing.assert_array_equal(
-        magcal.Dataset.turntable(codes, angle, b).step_means, sample.step_means)
+    wide = np.repeat(np.char.upper(sweep), 2)[::2]
+    for labels in (codes, sweep.astype("S1"), sweep.astype(object), wide, list(sweep)):
+        np.testing.assert_array_equal(
+            magcal.Dataset.turntable(labels, angle, b).step_means, sample.step_means)
 
 
 def test_noise_free_turntable_recovers_the_sensor():
