@@ -72,8 +72,7 @@ if(MAGCAL_BUILD_PYTHON STREQUAL "AUTO" OR MAGCAL_BUILD_PYTHON)
     find_package(Python3 3.6 COMPONENTS Interpreter Development.Module NumPy QUIET)
     if(NOT Python3_FOUND)
       list(APPEND magcal_python_why
-           "${Python3_EXECUTABLE}: the Python headers (Development.Module) or numpy's "
-           "were not found")
+           "${Python3_EXECUTABLE}: its headers (Development.Module) or numpy's were not found")
     else()
       find_package(pybind11 2.6 CONFIG QUIET)
       if(pybind11_FOUND)
