@@ -155,13 +155,28 @@ Dataset Turntable(py::handle sweep, py::handle angle_deg, py::handle b,
     auto a = angles.unchecked<1>();
     StepAccumulator acc;
     if (keep_samples) data.samples.reserve(static_cast<std::size_t>(n));
-    for (py::ssize_t i = 0; i < n; ++i) {
-      Sample s;
-      s.sweep = labels[static_cast<std::size_t>(i)];
-      s.angle_deg = a(i);
-      s.b = Row(f, i);
-      acc.Add(s.sweep, s.angle_deg, s.b, 0);
-      if (keep_samples) data.samples.push_back(s);
+    // The rows copied a block at a time, then added: a reading written just
+    // before Add reads it back stalls on the store (about twice the time of
+    // the whole loop, measured).
+    constexpr py::ssize_t kBlock = 512;
+    std::vector<Eigen::Vector3d> rows(static_cast<std::size_t>(std::min(n, kBlock)));
+    for (py::ssize_t begin = 0; begin < n; begin += kBlock) {
+      const py::ssize_t end = std::min(n, begin + kBlock);
+      for (py::ssize_t i = begin; i < end; ++i) {
+        rows[static_cast<std::size_t>(i - begin)] = Row(f, i);
+      }
+      for (py::ssize_t i = begin; i < end; ++i) {
+        const Eigen::Vector3d& row = rows[static_cast<std::size_t>(i - begin)];
+        const Sweep sweep = labels[static_cast<std::size_t>(i)];
+        acc.Add(sweep, a(i), row, 0);
+        if (keep_samples) {
+          Sample s;
+          s.sweep = sweep;
+          s.angle_deg = a(i);
+          s.b = row;
+          data.samples.push_back(s);
+        }
+      }
     }
     data.steps = acc.Finish();
   }
