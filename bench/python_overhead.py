@@ -9,7 +9,10 @@ C++ call (BM_CalibratePaperSized, BM_CalibratePaperSizedFromSamples).
 
 Rounds of the C++ benchmarks (--repetitions each) and the Python calls
 (--repetitions of the mean of 20 calls each), interleaved so that a change
-of the machine's load meets both; the median and the minimum of each:
+of the machine's load meets both; the median and the minimum of each, of
+the wall time and of the CPU time of the calling thread (Python
+time.thread_time, Google Benchmark's CPU time: the calls here run on one
+thread):
   calibrate          magcal.calibrate(data, field=48.5) on a Dataset made
                      from the numpy arrays: against BM_CalibratePaperSized
                      (Calibrate + the JSON view);
@@ -48,15 +51,17 @@ def paper_sized_arrays():
 
 
 def python_ms(fn, repetitions, inner):
-    """Per repetition, the mean wall time of `inner` calls, ms."""
+    """Per repetition, the mean wall time and the mean CPU time of this
+    thread (the calls run on it) of `inner` calls, ms."""
     fn()  # warm up
-    times = []
+    wall, cpu = [], []
     for _ in range(repetitions):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         for _ in range(inner):
             fn()
-        times.append(1e3 * (time.perf_counter() - t0) / inner)
-    return times
+        wall.append(1e3 * (time.perf_counter() - t0) / inner)
+        cpu.append(1e3 * (time.thread_time() - c0) / inner)
+    return wall, cpu
 
 
 def cpp_ms(bench, repetitions):
@@ -69,7 +74,9 @@ def cpp_ms(bench, repetitions):
     for b in json.loads(out)["benchmarks"]:
         if b.get("run_type", "iteration") == "iteration":
             scale = {"ms": 1.0, "us": 1e-3, "ns": 1e-6, "s": 1e3}[b["time_unit"]]
-            times.setdefault(b["run_name"], []).append(b["real_time"] * scale)
+            wall, cpu = times.setdefault(b["run_name"], ([], []))
+            wall.append(b["real_time"] * scale)
+            cpu.append(b["cpu_time"] * scale)
     return times
 
 
@@ -99,19 +106,29 @@ def main():
     }
     pairs = {"calibrate": "BM_CalibratePaperSized",
              "from_numpy": "BM_CalibratePaperSizedFromSamples"}
-    py = {name: [] for name in cases}
-    cpp = {name: [] for name in pairs.values()}
+    py = {name: ([], []) for name in cases}
+    cpp = {name: ([], []) for name in pairs.values()}
     compare = args.bench and not args.quick
     for _ in range(rounds):
         # Interleaved, so that a change of the machine's load meets both.
         if compare:
-            for name, t in cpp_ms(args.bench, reps).items():
-                cpp[name] += t
+            for name, (wall, cpu) in cpp_ms(args.bench, reps).items():
+                cpp[name][0].extend(wall)
+                cpp[name][1].extend(cpu)
         for name, fn in cases.items():
-            py[name] += python_ms(fn, reps, inner)
+            wall, cpu = python_ms(fn, reps, inner)
+            py[name][0].extend(wall)
+            py[name][1].extend(cpu)
 
     def summary(t):
-        return f"median {statistics.median(t):.3f} ms, min {min(t):.3f} ms"
+        return (f"wall median {statistics.median(t[0]):.3f} ms, min {min(t[0]):.3f} ms; "
+                f"CPU median {statistics.median(t[1]):.3f} ms, min {min(t[1]):.3f} ms")
+
+    def overhead(p, c):
+        return ", ".join(
+            f"{what} median {100 * (statistics.median(p[k]) / statistics.median(c[k]) - 1):+.1f} %"
+            f" min {100 * (min(p[k]) / min(c[k]) - 1):+.1f} %"
+            for k, what in ((0, "wall"), (1, "CPU")))
 
     n = rounds * reps
     for name, t in py.items():
@@ -119,9 +136,8 @@ def main():
     if compare:
         for name, bench_name in pairs.items():
             c, p = cpp[bench_name], py[name]
-            print(f"C++ {bench_name}: {summary(c)} ({len(c)} repetitions)")
-            print(f"overhead of {name}: median {100 * (statistics.median(p) / statistics.median(c) - 1):+.1f} %, "
-                  f"min {100 * (min(p) / min(c) - 1):+.1f} %")
+            print(f"C++ {bench_name}: {summary(c)} ({len(c[0])} repetitions)")
+            print(f"overhead of {name}: {overhead(p, c)}")
     return 0
 
 
