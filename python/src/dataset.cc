@@ -155,9 +155,9 @@ Dataset Turntable(py::handle sweep, py::handle angle_deg, py::handle b,
     auto a = angles.unchecked<1>();
     StepAccumulator acc;
     if (keep_samples) data.samples.reserve(static_cast<std::size_t>(n));
-    // The rows copied a block at a time, then added: a reading written just
-    // before Add reads it back stalls on the store (about twice the time of
-    // the whole loop, measured).
+    // The rows copied a block at a time, then added: with each row written
+    // just before Add read it back, the loop took 3.3 ms instead of 2.2 ms
+    // on the paper-sized 135,000 rows (bench/README.md, "Python binding").
     constexpr py::ssize_t kBlock = 512;
     std::vector<Eigen::Vector3d> rows(static_cast<std::size_t>(std::min(n, kBlock)));
     for (py::ssize_t begin = 0; begin < n; begin += kBlock) {
