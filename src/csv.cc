@@ -590,16 +590,7 @@ Sample Reader::ParseRow() const {
   }
   if (sweep_col_ >= 0) {
     const std::string_view label = fields_[sweep_col_];
-    bool known = label.size() == 1;  // the labels are one letter, any case
-    if (known) {
-      switch (label[0]) {
-        case 'x': case 'X': s.sweep = Sweep::kX; break;
-        case 'y': case 'Y': s.sweep = Sweep::kY; break;
-        case 'z': case 'Z': s.sweep = Sweep::kZ; break;
-        default: known = false;
-      }
-    }
-    if (!known) {
+    if (!SweepFromString(std::string(label), &s.sweep)) {
       Fail(Column(label), "unknown sweep label '" + Printable(label) +
                               "': expected x, y or z");
     }

@@ -1,12 +1,9 @@
 // Sweeps, samples and steps of a recording, and the step averaging.
 #include "magcal/sweep_data.h"
 
-#include <cctype>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-
-#include "internal/enum_string.h"
 
 namespace magcal {
 
@@ -21,12 +18,15 @@ const char* ToString(Sweep sweep) {
 }
 
 bool SweepFromString(const std::string& text, Sweep* sweep) {
-  // The labels are one letter; an upper-case one reads as its lower case.
+  // The labels are one letter (ToString's); an upper-case one reads as its
+  // lower case. A switch, not a lookup: the CSV reader calls this per row.
   if (text.size() != 1) return false;
-  const std::string lower(
-      1, static_cast<char>(std::tolower(static_cast<unsigned char>(text[0]))));
-  return internal::EnumFromString(lower, {Sweep::kX, Sweep::kY, Sweep::kZ},
-                                  sweep);
+  switch (text[0]) {
+    case 'x': case 'X': *sweep = Sweep::kX; return true;
+    case 'y': case 'Y': *sweep = Sweep::kY; return true;
+    case 'z': case 'Z': *sweep = Sweep::kZ; return true;
+    default: return false;
+  }
 }
 
 int SweepIndex(Sweep sweep) {

@@ -71,13 +71,12 @@ struct Format {
   std::size_t min_size = 0;
 };
 
-// A field to read: its offset and C type, and the type decoded once (the
-// data messages are many: no string compares per message).
+// A field to read: its offset and its C type, decoded once (the data
+// messages are many: no string compares per message).
 struct Slot {
   std::size_t offset = 0;
-  std::string type;
   enum class Kind { kFloat, kDouble, kSigned, kUnsigned } kind = Kind::kFloat;
-  int size = 4;
+  int size = 4;  // bytes
 };
 
 // What one subscription ('A') feeds: series of (time, x, y, z).
@@ -97,9 +96,8 @@ struct Subscription {
   std::size_t* count = nullptr;
 };
 
-// The slot's type decoded (Slot::kind, Slot::size) from Slot::type.
-void DecodeType(Slot* slot) {
-  const std::string& type = slot->type;
+// The C type `type` decoded into the slot's kind and size.
+void DecodeType(const std::string& type, Slot* slot) {
   slot->size = static_cast<int>(BaseTypeSize(type));
   if (type == "float") {
     slot->kind = Slot::Kind::kFloat;
@@ -415,8 +413,7 @@ bool ULogReader::Find(const Format& f, const std::string& field,
   for (const Field& x : f.fields) {
     if (x.name == field && x.type == type && x.count >= count) {
       slot->offset = x.offset;
-      slot->type = type;
-      DecodeType(slot);
+      DecodeType(type, slot);
       return true;
     }
   }
@@ -436,7 +433,10 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
     feed.collector = c;
     feed.series = c->Get(rank, sub->topic + "." + field, sub->multi_id, units);
     feed.time = time;
-    for (int j = 0; j < 3; ++j) feed.axis[j] = {v.offset + 4 * j, "float"};
+    for (int j = 0; j < 3; ++j) {
+      feed.axis[j] = v;  // the float elements of the vector field
+      feed.axis[j].offset = v.offset + 4 * j;
+    }
     sub->feeds.push_back(feed);
   };
   const auto xyz_feed = [&](internal::SeriesCollector* c, int rank,
