@@ -78,6 +78,15 @@ void BM_FitStepMeansBiasCorrected(benchmark::State& state) {
 }
 BENCHMARK(BM_FitStepMeansBiasCorrected)->Unit(benchmark::kMillisecond);
 
+// The analytic second-order bias correction (one pass, docs/MATH.md 8.4):
+// what BiasCorrection::kAuto runs where the bias matters.
+void BM_FitStepMeansBiasCorrectedAnalytic(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.bias_correction = BiasCorrection::kAnalytic;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitStepMeansBiasCorrectedAnalytic)->Unit(benchmark::kMillisecond);
+
 void BM_FitStepMeansPlainAutodiff(benchmark::State& state) {
   FitOptions o = BaseOptions();
   o.formulation = CostFormulation::kAutoDiff;
@@ -115,6 +124,14 @@ void BM_FitRawSamplesBiasCorrected(benchmark::State& state) {
 }
 BENCHMARK(BM_FitRawSamplesBiasCorrected)->Arg(1)->Arg(2)
     ->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_FitRawSamplesBiasCorrectedAnalytic(benchmark::State& state) {
+  FitOptions o = BaseOptions();
+  o.points = FitPoints::kSamples;
+  o.bias_correction = BiasCorrection::kAnalytic;
+  RunFit(state, o);
+}
+BENCHMARK(BM_FitRawSamplesBiasCorrectedAnalytic)->Unit(benchmark::kMillisecond);
 
 // Blocks of points_per_block samples in one cost function with the
 // analytic Jacobian, DENSE_NORMAL_CHOLESKY.

@@ -29,6 +29,7 @@
 #include "internal/solver_text.h"
 #include "internal/gauge_free.h"
 #include "internal/information.h"
+#include "internal/norm_bias.h"
 #include "internal/norm_cost.h"
 #include "internal/norm_design.h"
 #include "internal/split_mix.h"
@@ -728,11 +729,71 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   ApplyBiasCorrection(corrected, r);
   r->bootstrap_std = BootstrapSpread(derived);
   r->bias_corrected = true;
+  r->bias_method = BiasCorrection::kBootstrap;
   r->bias_replicates = used;
   if (failed > 0) {
     r->warnings.push_back("bias correction: " + std::to_string(failed) + " of " +
                           std::to_string(replicates) + " bootstrap fits failed");
   }
+  return true;
+}
+
+// The analytic second-order correction (internal/norm_bias.h, docs/MATH.md
+// section 8.4): the bias of the estimating equation evaluated once at the
+// fitted ellipsoid's points with the bootstrap's noise, subtracted. The
+// weights are the fit's: 1 / sigma_i^2 of the re-weighted fit (NormSigmas),
+// times rho' of the robust loss at the solution's residuals. Returns false
+// with a warning in r when it cannot; r is then unchanged but for it.
+bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
+                            const std::vector<Eigen::Vector3d>& sigma,
+                            const FitOptions& options, FitResult* r) {
+  const Calibration c = r->calibration;
+  const double field = r->field_magnitude;
+  const Eigen::Vector3d level = BootstrapNoise(points, sigma, c, field, r->model);
+  std::vector<double> weights;
+  if (r->weighted && !sigma.empty()) {
+    weights = NormSigmas(points, sigma, c);
+    for (double& w : weights) w = 1.0 / (w * w);
+  }
+  if (options.loss != RobustLoss::kNone && r->loss_scale > 0.0) {
+    const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, r->loss_scale);
+    if (weights.empty()) weights.assign(points.size(), 1.0);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double ri = c.Apply(points[i]).norm() - field;
+      double rho[3];
+      loss->Evaluate(weights[i] * ri * ri, rho);
+      weights[i] *= rho[1];
+    }
+  }
+  const std::vector<Eigen::Vector3d> noise =
+      sigma.empty() ? std::vector<Eigen::Vector3d>{level} : sigma;
+  Eigen::Matrix<double, kParameters, 1> beta;
+  if (!internal::NormFitBias(OnSurface(points, c, field), noise, weights, c, field,
+                             options.gauge, r->model, &beta)) {
+    r->warnings.push_back(
+        "bias correction skipped: the analytic bias could not be evaluated (a point at "
+        "the offset, or singular information)");
+    return false;
+  }
+  const Eigen::Matrix<double, kParameters, 1> theta = ParametersOf(c, options.gauge) - beta;
+  Calibration corrected;
+  corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
+  corrected.offset = theta.tail<3>();
+  if (!IsUsable(corrected)) {
+    r->warnings.push_back("bias correction skipped: the corrected matrix is singular");
+    return false;
+  }
+  corrected.matrix = ToGauge(corrected.matrix, options.gauge);
+  ApplyBiasCorrection(corrected, r);
+  r->bootstrap_noise = level;
+  r->noise_estimated = sigma.empty();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r->bootstrap_std.offset.setConstant(nan);
+  r->bootstrap_std.sensitivity.setConstant(nan);
+  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
+  r->bias_corrected = true;
+  r->bias_method = BiasCorrection::kAnalytic;
+  r->bias_replicates = 0;
   return true;
 }
 
@@ -1028,8 +1089,15 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
           .std_ratio;
   const double predicted = PredictedOffsetBias(*r);
   const bool significant = predicted > options.bias_ratio_threshold;
-  if (options.bias_correction == BiasCorrection::kBootstrap ||
-      (options.bias_correction == BiasCorrection::kAuto && significant)) {
+  const bool bootstrap = options.bias_correction == BiasCorrection::kBootstrap;
+  const bool analytic = options.bias_correction == BiasCorrection::kAnalytic ||
+                        (options.bias_correction == BiasCorrection::kAuto && significant);
+  if (analytic) {
+    if (AnalyticBiasCorrection(points, sigma, options, r)) {
+      NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
+                    &r->residual_max);
+    }
+  } else if (bootstrap) {
     if (BootstrapBiasCorrection(points, sigma, options, r)) {
       MarkHeld(r->model, &r->bootstrap_std.sensitivity, &r->bootstrap_std.nonorthogonality_rad);
       NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
@@ -1041,8 +1109,8 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                   "the noise is high enough for the fit's second-order bias to "
                   "matter (bias ratio sigma_r sqrt(n) / F = %.2f, times the "
                   "design_std_ratio %.2f, > %.2f): about "
-                  "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bootstrap bias "
-                  "correction",
+                  "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bias "
+                  "correction (analytic, or auto)",
                   r->bias_ratio, DesignFactor(*r),
                   options.bias_ratio_threshold,
                   2e6 * r->residual_rms * r->residual_rms /
@@ -1374,11 +1442,14 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
     r->summary.status = FitStatus::kWeak;
     r->summary.message = internal::Format(
         "the fit's second-order noise bias is predicted at about %.1f of the offset's "
-        "standard errors (bias_ratio %.2f times design_std_ratio %.1f) and the bootstrap "
-        "could not remove it (its refits did not converge): the offset would be wrong by "
+        "standard errors (bias_ratio %.2f times design_std_ratio %.1f) and the bias "
+        "correction could not remove it (%s): the offset would be wrong by "
         "more than its standard errors say. More points, less noise per point (averaging), "
         "or orientations that spread the field over the sphere",
-        bias, r->bias_ratio, d.std_ratio);
+        bias, r->bias_ratio, d.std_ratio,
+        options.bias_correction == BiasCorrection::kBootstrap
+            ? "its refits did not converge"
+            : "it could not be evaluated, or gave a singular matrix");
     return;
   }
   if (!(d.std_ratio > options.max_design_std_ratio)) return;
@@ -1443,16 +1514,78 @@ void CellBias(const FitOptions& options, double field_variance, FitResult* r) {
   r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
   // The design's factor as for the samples' own fit (CorrectBias).
   if (PredictedOffsetBias(*r) <= options.bias_ratio_threshold &&
-      options.bias_correction != BiasCorrection::kBootstrap) {
+      options.bias_correction != BiasCorrection::kBootstrap &&
+      options.bias_correction != BiasCorrection::kAnalytic) {
     return;
   }
   r->warnings.push_back(internal::Format(
       "the noise is high enough for the fit's second-order bias to matter (bias ratio "
       "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 sigma_r^2 / "
       "F^2 = %.0f ppm of scale; the bootstrap bias correction is not run on direction "
-      "cells: fit every sample (binning off) to remove it",
+      "cells: use the analytic one (or auto), or fit every sample (binning off)",
       r->bias_ratio, DesignFactor(*r),
       2e6 * field_variance / (r->field_magnitude * r->field_magnitude)));
+}
+
+// Whether the analytic correction runs on a cell fit: asked for, or kAuto
+// where the samples' bias matters (CellBias has set bias_ratio).
+bool CellCorrectionWanted(const FitOptions& options, const FitResult& r) {
+  return options.bias_correction == BiasCorrection::kAnalytic ||
+         (options.bias_correction == BiasCorrection::kAuto &&
+          PredictedOffsetBias(r) > options.bias_ratio_threshold);
+}
+
+// The analytic correction of a cell fit: the samples' own second-order bias,
+// which the cell fit follows (its cell means keep the samples' mean norm to
+// second order). The estimating equation is the cell fit's, sum_i c_i r_i
+// grad r_i with c_i = 1 / sigma_i^2 of the cell sigmas (count / (sigma^2
+// |M^T v|^2)), and every sample's noise is sigma on each channel: beta of
+// norm_bias.h with those weights and the noise of one sample. Replaces the
+// CellBias warning when it succeeds.
+void CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
+                            const std::vector<Eigen::Vector3d>& cell_sigmas,
+                            double sample_sigma, const FitOptions& options, FitResult* r) {
+  const Calibration c = r->calibration;
+  const double field = r->field_magnitude;
+  std::vector<double> weights = NormSigmas(means, cell_sigmas, c);
+  Eigen::Matrix<double, kParameters, 1> beta;
+  bool ok = !weights.empty();
+  if (ok) {
+    for (double& w : weights) w = 1.0 / (w * w);
+    ok = internal::NormFitBias(OnSurface(means, c, field),
+                               {Eigen::Vector3d::Constant(sample_sigma)}, weights, c, field,
+                               options.gauge, r->model, &beta);
+  }
+  Calibration corrected;
+  if (ok) {
+    const Eigen::Matrix<double, kParameters, 1> theta = ParametersOf(c, options.gauge) - beta;
+    corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
+    corrected.offset = theta.tail<3>();
+    ok = IsUsable(corrected);
+  }
+  if (!ok) {
+    r->warnings.push_back(
+        "bias correction skipped: the analytic bias of the cell fit could not be evaluated");
+    return;
+  }
+  corrected.matrix = ToGauge(corrected.matrix, options.gauge);
+  ApplyBiasCorrection(corrected, r);
+  r->bootstrap_noise = Eigen::Vector3d::Constant(sample_sigma);
+  r->noise_estimated = true;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r->bootstrap_std.offset.setConstant(nan);
+  r->bootstrap_std.sensitivity.setConstant(nan);
+  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
+  r->bias_corrected = true;
+  r->bias_method = BiasCorrection::kAnalytic;
+  r->bias_replicates = 0;
+  // The warning CellBias gave is answered.
+  r->warnings.erase(std::remove_if(r->warnings.begin(), r->warnings.end(),
+                                   [](const std::string& w) {
+                                     return w.find("not run on direction cells") !=
+                                            std::string::npos;
+                                   }),
+                    r->warnings.end());
 }
 
 // The norm fit of direction cells (docs/MATH.md section 3.6): the cell
@@ -1511,7 +1644,13 @@ FitResult FitCells(const Dataset& data, const FitOptions& options) {
   FitResult out = FitCalibrationToPoints(
       corrected, internal::CountSigmas(binned, std::sqrt(variance)), first.calibration, o2);
   DescribeCells(binned, first, warnings, &out);
-  if (out.IsSolutionUsable()) CellBias(options, noise.field_variance, &out);
+  if (out.IsSolutionUsable()) {
+    CellBias(options, noise.field_variance, &out);
+    if (CellCorrectionWanted(options, out)) {
+      CellAnalyticCorrection(corrected, internal::CountSigmas(binned, std::sqrt(variance)),
+                             std::sqrt(variance), options, &out);
+    }
+  }
   return out;
 }
 
@@ -1545,6 +1684,7 @@ const char* ToString(BiasCorrection correction) {
     case BiasCorrection::kNone: return "none";
     case BiasCorrection::kBootstrap: return "bootstrap";
     case BiasCorrection::kAuto: return "auto";
+    case BiasCorrection::kAnalytic: return "analytic";
   }
   return "unknown";
 }
@@ -1552,7 +1692,9 @@ const char* ToString(BiasCorrection correction) {
 bool BiasCorrectionFromString(const std::string& text,
                               BiasCorrection* correction) {
   return internal::EnumFromString(
-      text, {BiasCorrection::kNone, BiasCorrection::kBootstrap, BiasCorrection::kAuto},
+      text,
+      {BiasCorrection::kNone, BiasCorrection::kBootstrap, BiasCorrection::kAuto,
+       BiasCorrection::kAnalytic},
       correction);
 }
 

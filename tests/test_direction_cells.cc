@@ -3,6 +3,7 @@
 #include "magcal/direction_cells.h"
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -157,6 +158,67 @@ TEST(CellFit, AgreesWithPerSampleFitOnNoisyData) {
     EXPECT_NEAR(cells.offset_std(j) / all.offset_std(j), 1.0, 0.08) << j;
     EXPECT_NEAR(cells.sensitivity_std(j) / all.sensitivity_std(j), 1.0, 0.08) << j;
   }
+}
+
+// The analytic bias correction on cells (docs/MATH.md section 8.4): the cell
+// fit follows the samples' own fit to second order, noise bias included, so
+// the correction of the samples' bias, evaluated at the cells, must give
+// what the per-sample fit's own correction gives. At 1.5 raw units per
+// channel (3 % of the radius) on N = 300,000 samples the scale bias is
+// about 2 sigma^2 / R^2 = 1,900 ppm, some 30 standard errors
+// (sigma / (R sqrt(N)) = 56 ppm). The two corrected estimates are two
+// estimators of the same parameters; as in AgreesWithPerSampleFitOnNoisyData
+// their offsets may differ by a fraction of the offset's standard error:
+// 0.25 of it. (Their sensitivities differ by up to one standard error
+// here with or without the correction: at this noise, twice the cell size,
+// the cell fit's curvature term is no longer small; the correction must not
+// add to that.) Their estimated biases differ by
+// the weighting (the cells weight by count / |M^T u|^2, the samples alike:
+// (s_max / s_min)^2 ~ 1.4 over this sensor's shell) and the noise level
+// (1 / sqrt(N) relative): within 10 % of the scale bias.
+TEST(CellFit, AnalyticCorrectionFollowsThePerSampleFit) {
+  SensorModel sensor = NonDiagonalSensor();
+  sensor.noise = Eigen::Vector3d::Constant(1.5);
+  const Dataset data = SimulateFreeRotation(sensor, kField, 300000, 29);
+  FitOptions on = Options(Binning::kOn), off = Options(Binning::kOff);
+  on.bias_correction = off.bias_correction = BiasCorrection::kAnalytic;
+  const FitResult cells = FitCalibration(data, on);
+  const FitResult all = FitCalibration(data, off);
+  ASSERT_TRUE(cells.IsSolutionUsable()) << cells.summary.message;
+  ASSERT_TRUE(all.IsSolutionUsable()) << all.summary.message;
+  ASSERT_TRUE(cells.binned);
+  ASSERT_TRUE(cells.bias_corrected);
+  ASSERT_TRUE(all.bias_corrected);
+  EXPECT_EQ(cells.bias_method, BiasCorrection::kAnalytic);
+  for (const std::string& w : cells.warnings) {
+    EXPECT_EQ(w.find("not run on direction cells"), std::string::npos) << w;
+  }
+  for (int j = 0; j < 3; ++j) {
+    const double s = all.gauge_free.sensitivity(j);
+    std::printf("[ axis %d: offset cells-all %.4g (se %.4g); sensitivity %.4g (se %.4g); "
+                "bias cells %.4g all %.4g ]\n",
+                j, cells.gauge_free.offset(j) - all.gauge_free.offset(j), all.offset_std(j),
+                cells.gauge_free.sensitivity(j) - s, all.sensitivity_std(j),
+                cells.estimated_bias.sensitivity(j) / s, all.estimated_bias.sensitivity(j) / s);
+    EXPECT_LT(std::abs(cells.gauge_free.offset(j) - all.gauge_free.offset(j)),
+              0.25 * all.offset_std(j))
+        << j;
+    EXPECT_NEAR(cells.estimated_bias.sensitivity(j), all.estimated_bias.sensitivity(j),
+                0.1 * std::abs(all.estimated_bias.sensitivity(j)))
+        << j;
+    EXPECT_GT(all.estimated_bias.sensitivity(j) / s, 10.0 * all.sensitivity_std(j) / s) << j;
+  }
+  // Without the correction the cell fit warns, and the bootstrap is not run
+  // on cells.
+  on.bias_correction = BiasCorrection::kBootstrap;
+  const FitResult bootstrap = FitCalibration(data, on);
+  ASSERT_TRUE(bootstrap.IsSolutionUsable());
+  EXPECT_FALSE(bootstrap.bias_corrected);
+  bool warned = false;
+  for (const std::string& w : bootstrap.warnings) {
+    warned = warned || w.find("not run on direction cells") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
 }
 
 // The cell fit's standard errors against the scatter of its estimates over

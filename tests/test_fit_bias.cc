@@ -1,4 +1,4 @@
-// The fit's second-order bias and its bootstrap correction (magcal/fit.h,
+// The fit's second-order bias and its corrections (bootstrap and analytic) (magcal/fit.h,
 // "Bias at high noise"; issue 5 item 4: the fit within 1.4x of the bound at
 // about 6 % noise).
 //
@@ -80,8 +80,10 @@ TEST(FitBias, NoiseFreeDataAreRecoveredWithTheCorrectionOn) {
   }
 }
 
-// Issue 5 item 4 at 3 uT per observation, 6.2 % of F, on the axis_ns design.
-TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
+// Issue 5 item 4 at 3 uT per observation, 6.2 % of F, on the axis_ns design,
+// for each correction (issue 16 item 2: the analytic one as well as the
+// bootstrap).
+void ExpectBiasRemovedAtSixPercentNoise(BiasCorrection correction) {
   constexpr double kSigma = 3.0;
   constexpr int kTrials = 120;
   const SensorModel sensor = testing::NonDiagonalSensor();
@@ -101,9 +103,10 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   double q_offset = 0.0, q2_offset = 0.0, q_sens = 0.0, q2_sens = 0.0;
   for (int t = 0; t < kTrials; ++t) {
     const Dataset data = Noisy(clean, kSigma, 9100 + static_cast<std::uint64_t>(t));
-    const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
+    const FitResult r = FitCalibration(data, Options(correction));
     ASSERT_TRUE(r.IsSolutionUsable()) << "trial " << t << ": " << r.summary.message;
     ASSERT_TRUE(r.bias_corrected) << "trial " << t;
+    ASSERT_EQ(r.bias_method, correction) << "trial " << t;
     Errors e, raw;
     for (int j = 0; j < 3; ++j) {
       e(j) = r.gauge_free.offset(j) - truth.offset(j);
@@ -148,9 +151,9 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   const double sens_bound = std::sqrt(rel_bound.squaredNorm() / 3.0);
   const double raw_sens_rmse = std::sqrt(sum2_raw.tail<3>().sum() / (3.0 * n));
   std::printf(
-      "[ axis_ns, sigma %.3g: offset %.3fx, sensitivity %.3fx the bound "
+      "[ %s, axis_ns, sigma %.3g: offset %.3fx, sensitivity %.3fx the bound "
       "(uncorrected %.3fx) ]\n",
-      kSigma, offset_rmse / offset_bound, sens_rmse / sens_bound,
+      ToString(correction), kSigma, offset_rmse / offset_bound, sens_rmse / sens_bound,
       raw_sens_rmse / sens_bound);
   // The efficiencies' standard errors from the trials themselves: the
   // ratio is sqrt(mean q_t) / bound with q_t a trial's squared error pooled
@@ -170,6 +173,14 @@ TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
   EXPECT_NEAR(offset_rmse / offset_bound, 1.05, 4.0 * offset_se);
   EXPECT_NEAR(sens_rmse / sens_bound, 1.05, 4.0 * sens_se);
   EXPECT_GT(raw_sens_rmse / sens_bound, 1.4);  // the target the fit missed
+}
+
+TEST(FitBias, BootstrapRemovesTheBiasAtSixPercentNoise) {
+  ExpectBiasRemovedAtSixPercentNoise(BiasCorrection::kBootstrap);
+}
+
+TEST(FitBias, AnalyticCorrectionRemovesTheBiasAtSixPercentNoise) {
+  ExpectBiasRemovedAtSixPercentNoise(BiasCorrection::kAnalytic);
 }
 
 // The noise level from the residuals: per channel, the least squares of
@@ -299,8 +310,13 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   ASSERT_TRUE(automatic.IsSolutionUsable());
   EXPECT_GT(automatic.bias_ratio, 0.3);
   EXPECT_TRUE(automatic.bias_corrected);
-  const FitResult forced = FitCalibration(high, Options(BiasCorrection::kBootstrap));
+  EXPECT_EQ(automatic.bias_method, BiasCorrection::kAnalytic);
+  EXPECT_EQ(automatic.bias_replicates, 0);
+  const FitResult forced = FitCalibration(high, Options(BiasCorrection::kAnalytic));
   EXPECT_EQ(automatic.calibration.offset, forced.calibration.offset);
+  const FitResult bootstrap = FitCalibration(high, Options(BiasCorrection::kBootstrap));
+  ASSERT_TRUE(bootstrap.bias_corrected);
+  EXPECT_EQ(bootstrap.bias_method, BiasCorrection::kBootstrap);
 
   const FitResult none = FitCalibration(high, Options(BiasCorrection::kNone));
   ASSERT_TRUE(none.IsSolutionUsable());
@@ -308,24 +324,33 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   EXPECT_EQ(none.bias_ratio, automatic.bias_ratio);
   bool warned = false;
   for (const std::string& w : none.warnings) {
-    warned = warned || w.find("bootstrap bias correction") != std::string::npos;
+    warned = warned || w.find("use the bias correction") != std::string::npos;
   }
   EXPECT_TRUE(warned);
-  // The correction moved the scale by about 2 sigma_r^2 / F^2 (magcal/fit.h;
-  // sigma_r the RMS norm residual, 1.9 here: 0.31 %). The estimated bias is
+  // The bootstrap moved the scale by about 2 sigma_r^2 / F^2 (magcal/fit.h;
+  // sigma_r the RMS norm residual, 1.9 here: 0.31 %). Its estimated bias is
   // the mean of R = 32 bootstrap fits less the estimate: its standard error
   // is the bootstrap spread over sqrt(R) (about 0.04 % relative, 12 % of
-  // the bias). Two-sided, 4 of those per axis.
-  const double expected = 2.0 * automatic.residual_rms * automatic.residual_rms /
+  // the bias). Two-sided, 4 of those per axis. The analytic correction
+  // estimates the same bias of the same estimate, up to terms of order
+  // sigma^4 (under 1 % of it here): within the same 4 standard errors of
+  // the bootstrap's, for the sensitivities and the offset.
+  const double expected = 2.0 * bootstrap.residual_rms * bootstrap.residual_rms /
                           (kField * kField);
+  const double replicates = static_cast<double>(bootstrap.bias_replicates);
   for (int j = 0; j < 3; ++j) {
-    const double s = automatic.gauge_free.sensitivity(j);
-    const double se = automatic.bootstrap_std.sensitivity(j) /
-                      std::sqrt(static_cast<double>(automatic.bias_replicates)) / s;
-    const double relative = automatic.estimated_bias.sensitivity(j) / s;
-    std::printf("[ sensitivity %d: estimated bias %.5f, 2 sigma_r^2 / F^2 %.5f, se %.5f ]\n",
-                j, relative, expected, se);
+    const double s = bootstrap.gauge_free.sensitivity(j);
+    const double se = bootstrap.bootstrap_std.sensitivity(j) / std::sqrt(replicates) / s;
+    const double relative = bootstrap.estimated_bias.sensitivity(j) / s;
+    const double analytic = automatic.estimated_bias.sensitivity(j) / s;
+    std::printf("[ sensitivity %d: bootstrap bias %.5f, analytic %.5f, 2 sigma_r^2 / F^2 "
+                "%.5f, se %.5f ]\n",
+                j, relative, analytic, expected, se);
     EXPECT_NEAR(relative, expected, 4.0 * se) << j;
+    EXPECT_NEAR(analytic, relative, 4.0 * se) << j;
+    EXPECT_NEAR(automatic.estimated_bias.offset(j), bootstrap.estimated_bias.offset(j),
+                4.0 * bootstrap.bootstrap_std.offset(j) / std::sqrt(replicates))
+        << j;
   }
 }
 
@@ -344,6 +369,8 @@ TEST(FitBias, InvalidOptionsAreRejected) {
   EXPECT_TRUE(BiasCorrectionFromString("bootstrap", &c));
   EXPECT_EQ(c, BiasCorrection::kBootstrap);
   EXPECT_STREQ(ToString(BiasCorrection::kAuto), "auto");
+  EXPECT_TRUE(BiasCorrectionFromString("analytic", &c));
+  EXPECT_EQ(c, BiasCorrection::kAnalytic);
   EXPECT_FALSE(BiasCorrectionFromString("jackknife", &c));
 }
 
@@ -377,6 +404,22 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
     EXPECT_EQ(b["offset_bias"][j].get<double>(), r.estimated_bias.offset(j));
   }
 
+  // The analytic correction: no replicates and no spread.
+  options.bias_correction = BiasCorrection::kAnalytic;
+  const cli::CalibrateOutput analytic = cli::RunCalibrate(data, options);
+  const nlohmann::json& a = analytic.json["fit"]["bias_correction"];
+  ASSERT_TRUE(a.is_object());
+  EXPECT_EQ(a["method"], "analytic");
+  EXPECT_EQ(a["replicates"], 0);
+  for (const char* key : {"offset_bias", "sensitivity_bias", "noise"}) {
+    ASSERT_TRUE(a[key].is_array()) << key;
+  }
+  for (const char* key : {"offset_std", "sensitivity_std", "nonorthogonality_std_deg"}) {
+    EXPECT_TRUE(a[key].is_null()) << key;
+  }
+  EXPECT_NE(analytic.report.find("bias-corrected (analytic"), std::string::npos);
+  EXPECT_EQ(analytic.report.find("bootstrap std"), std::string::npos);
+
   options.bias_correction = BiasCorrection::kNone;
   const cli::CalibrateOutput plain = cli::RunCalibrate(data, options);
   EXPECT_TRUE(plain.json["fit"]["bias_correction"].is_null());
@@ -396,6 +439,7 @@ TEST(FitBias, CommandLineOption) {
   // The default is auto, and 2 uT on one sample per step is well above
   // the threshold.
   EXPECT_TRUE(j["fit"]["bias_correction"].is_object());
+  EXPECT_EQ(j["fit"]["bias_correction"]["method"], "analytic");
   const auto off = testing::RunMagcal("calibrate '" + csv.string() +
                                       "' --field 48.5 --bias-correction none --json -");
   ASSERT_EQ(off.status, 0) << off.err;

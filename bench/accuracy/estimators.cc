@@ -119,6 +119,11 @@ EstimatorOutput FitBootstrap(const Dataset& data, const StudyContext& context) {
   return FitInGauge(data, context, Gauge::kUpperTriangular,
                     BiasCorrection::kBootstrap);
 }
+// The triangular fit with the analytic second-order bias correction.
+EstimatorOutput FitAnalytic(const Dataset& data, const StudyContext& context) {
+  return FitInGauge(data, context, Gauge::kUpperTriangular,
+                    BiasCorrection::kAnalytic);
+}
 // The triangular fit with the bias correction left to the library
 // (BiasCorrection::kAuto: what `magcal calibrate` runs by default).
 EstimatorOutput FitAuto(const Dataset& data, const StudyContext& context) {
@@ -162,6 +167,8 @@ const std::vector<Estimator>& AllEstimators() {
        HeadingGauge::kSymmetric, FitSymmetric},
       {"fit_bootstrap", AnyData, BoundKind::kNormOnly, true,
        HeadingGauge::kUpperTriangular, FitBootstrap},
+      {"fit_analytic", AnyData, BoundKind::kNormOnly, true,
+       HeadingGauge::kUpperTriangular, FitAnalytic},
       {"fit_auto", AnyData, BoundKind::kNormOnly, true,
        HeadingGauge::kUpperTriangular, FitAuto},
       {"fit_binned", FreeOnly, BoundKind::kNormOnly, true,

@@ -40,10 +40,15 @@
 // taken for noise: src/fit.cc NoiseFromResiduals), the fit is repeated
 // from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
 // leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
-// kAuto corrects only when bias_ratio * max(1, design_std_ratio) >
-// FitOptions::bias_ratio_threshold; without the correction such a fit
-// carries a warning, and where the correction ran and failed with that
-// product above 1 the fit is kWeak. design_std_ratio (FitResult) is how
+// kAnalytic computes the same bias once from the estimate, the points
+// projected on it and the same noise: the second-order expansion of the
+// fit's estimating equation (docs/MATH.md section 8.4), at about the cost of
+// one more pass over the points and with no added variance; in the
+// accuracy study it removes the bias as well as the bootstrap.
+// kAuto corrects, analytically, only when bias_ratio *
+// max(1, design_std_ratio) > FitOptions::bias_ratio_threshold; without the
+// correction such a fit carries a warning, and where the correction ran and
+// failed with that product above 1 the fit is kWeak. design_std_ratio (FitResult) is how
 // much the design inflates the offset's standard errors over those of the
 // same points spread over the whole sphere: about 1 for full coverage (the
 // rule is then the scale's), several where one side of the sphere is
@@ -127,10 +132,13 @@ bool CostFormulationFromString(const std::string& text,
 enum class BiasCorrection {
   kNone,       // the maximum-likelihood estimate as it is
   kBootstrap,  // second-order bias removed (see the top of this header)
-  kAuto,       // kBootstrap when bias_ratio * max(1, design_std_ratio)
+  kAuto,       // kAnalytic when bias_ratio * max(1, design_std_ratio)
                // > bias_ratio_threshold
+  kAnalytic,   // second-order bias evaluated once at the estimate and
+               // subtracted (docs/MATH.md section 8.4)
 };
-const char* ToString(BiasCorrection correction);  // "none", "bootstrap", "auto"
+// "none", "bootstrap", "auto", "analytic"
+const char* ToString(BiasCorrection correction);
 bool BiasCorrectionFromString(const std::string& text,
                               BiasCorrection* correction);
 
@@ -406,6 +414,9 @@ struct FitResult {
   // per-point sigmas, or the level estimated from the residuals).
   double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
   bool bias_corrected = false;
+  // How: kAnalytic or kBootstrap (kNone when not corrected). The analytic
+  // correction has no replicates and no spread (bootstrap_std NaN).
+  BiasCorrection bias_method = BiasCorrection::kNone;
   int bias_replicates = 0;
   int bias_iterations = 0;  // solver iterations of all bootstrap fits
   GaugeFreeParameters estimated_bias;  // subtracted from calibration

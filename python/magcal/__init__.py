@@ -52,7 +52,7 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
     field: the local field magnitude in the readings' units; None: F = 1.
     gauge: "triangular" (upper-triangular M) or "symmetric".
     robust: None (or "none"), "huber", "cauchy".
-    bias_correction: "auto", "bootstrap", "none".
+    bias_correction: "auto", "analytic", "bootstrap", "none".
     model: the norm fit's model, "full", "diagonal", "sphere", "offset_only"
         (needs field); fallback: False fits that model only.
     weighting: turntable step weights, "auto", "pooled", "per_step".

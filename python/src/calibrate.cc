@@ -123,7 +123,8 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
                                          " (or None)");
   o.bias_correction = ParseEnum<BiasCorrection>("bias_correction", bias_correction,
                                                 BiasCorrectionFromString,
-                                                {BiasCorrection::kAuto, BiasCorrection::kBootstrap,
+                                                {BiasCorrection::kAuto, BiasCorrection::kAnalytic,
+                                                 BiasCorrection::kBootstrap,
                                                  BiasCorrection::kNone});
   o.fit_model = ParseEnum<FitModel>("model", model, FitModelFromString,
                                     {FitModel::kFull, FitModel::kDiagonal, FitModel::kSphere,

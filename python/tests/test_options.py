@@ -12,7 +12,7 @@ ACCEPTED = {
     "method": ["fit", "sine_fit", "literal", "ellipsoid", "turntable", "all"],
     "gauge": ["triangular", "symmetric"],
     "robust": ["none", "huber", "cauchy"],
-    "bias_correction": ["auto", "bootstrap", "none"],
+    "bias_correction": ["auto", "analytic", "bootstrap", "none"],
     "model": ["full", "diagonal", "sphere", "offset_only"],
     "weighting": ["auto", "pooled", "per_step"],
     "binning": ["auto", "on", "off"],

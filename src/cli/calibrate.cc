@@ -80,10 +80,11 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
                 "none|huber|cauchy",
                 "Robust loss against disturbances: none, huber, cauchy");
   AddEnumOption(cmd, "--bias-correction", &options->bias_correction,
-                BiasCorrectionFromString, "auto|bootstrap|none",
-                "The fit's second-order noise bias: auto (remove it by a "
-                "bootstrap where the noise makes it matter), bootstrap "
-                "(always), none");
+                BiasCorrectionFromString, "auto|analytic|bootstrap|none",
+                "The fit's second-order noise bias: auto (remove it where the "
+                "noise makes it matter, by the analytic correction), analytic "
+                "(always), bootstrap (always, by 32 refits of simulated data), "
+                "none");
   AddEnumOption(cmd, "--model", &options->fit_model, FitModelFromString,
                 "full|diagonal|sphere|offset_only",
                 "The norm fit's model: full (M with its cross-axis terms, "

@@ -153,8 +153,9 @@ nlohmann::json FitJson(const FitResult& r) {
   j["loss_scale"] = r.loss_scale;
   j["bias_ratio"] = r.bias_ratio;
   if (r.bias_corrected) {
+    const bool analytic = r.bias_method == BiasCorrection::kAnalytic;
     j["bias_correction"] = {
-        {"method", "bootstrap"},
+        {"method", ToString(r.bias_method)},
         {"replicates", r.bias_replicates},
         {"offset_bias", ToJson(r.estimated_bias.offset)},
         {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
@@ -166,6 +167,12 @@ nlohmann::json FitJson(const FitResult& r) {
          Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))},
         {"noise", ToJson(r.bootstrap_noise)},
         {"noise_estimated", r.noise_estimated}};
+    if (analytic) {
+      // No replicates, no spread: the standard errors are the fit's own.
+      for (const char* key : {"offset_std", "sensitivity_std", "nonorthogonality_std_deg"}) {
+        j["bias_correction"][key] = nullptr;
+      }
+    }
   } else {
     j["bias_correction"] = nullptr;
   }

@@ -158,14 +158,17 @@ void FitReport(const FitResult& r, std::ostream& out) {
         << r.discounted << " points discounted\n";
   }
   if (r.bias_corrected) {
-    out << "  bias-corrected (bootstrap, " << r.bias_replicates
-        << " fits, noise " << Vec(r.bootstrap_noise)
+    const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+    out << "  bias-corrected ("
+        << (bootstrap ? "bootstrap, " + std::to_string(r.bias_replicates) + " fits"
+                      : std::string("analytic, second order"))
+        << ", noise " << Vec(r.bootstrap_noise)
         << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
         << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
         << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
         << "                non-orthogonality deg "
-        << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n"
-        << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
+        << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n";
+    if (bootstrap) out << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
   }
 }
 
