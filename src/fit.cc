@@ -18,6 +18,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <ceres/ceres.h>
 
@@ -738,6 +739,84 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   return true;
 }
 
+// Above this change of the analytic bias between the estimate and the
+// corrected estimate, in standard errors (the Mahalanobis length in the
+// Fisher information), the second-order expansion does not describe the
+// bias: the next term is then comparable to the error the correction
+// removes. Measured in the accuracy study at 2 and 3 uT: at most 0.25
+// standard errors on every design with full or one-sided coverage that the
+// fit determines (seed 0.10, axis_ns 0.25, partial 0.24, partial45 0.35),
+// 1.83 on axis_vertical70 (the field 20 deg from the table's axis, where the
+// correction still brings the offset from 0.66x to 0.29x the bound); 46-94
+// on the usable fits of axis_vertical89 (1 deg from the axis), whose offsets
+// were 5 or more of their standard errors off. 5 lies between.
+constexpr double kMaxBiasChange = 5.0;
+
+// The analytic bias of the model's fit at `c` for the points (projected on
+// c's ellipsoid), their noise and weights (NormFitBias), checked by its
+// change at the corrected estimate, in the standard errors of the points'
+// noise `point_noise` (per point; empty: `noise`, which is per point or
+// one for all): the corrected calibration, or nullopt with *why.
+std::optional<Calibration> AnalyticCorrected(const std::vector<Eigen::Vector3d>& points,
+                                             const std::vector<Eigen::Vector3d>& noise,
+                                             const std::vector<double>& weights,
+                                             const Calibration& c, double field, Gauge gauge,
+                                             FitModel model, std::string* why,
+                                             const std::vector<Eigen::Vector3d>& point_noise = {}) {
+  Eigen::Matrix<double, kParameters, 1> beta, again;
+  Eigen::MatrixXd information;
+  if (!internal::NormFitBias(OnSurface(points, c, field), noise, weights, c, field, gauge,
+                             model, &beta, &information, point_noise)) {
+    *why = "the analytic bias could not be evaluated (a point at the offset, or singular "
+           "information)";
+    return std::nullopt;
+  }
+  const Eigen::Matrix<double, kParameters, 1> theta = ParametersOf(c, gauge) - beta;
+  Calibration corrected;
+  corrected.matrix = internal::GaugedMatrix(theta.data(), gauge);
+  corrected.offset = theta.tail<3>();
+  if (!IsUsable(corrected)) {
+    *why = "the corrected matrix is singular";
+    return std::nullopt;
+  }
+  if (!internal::NormFitBias(OnSurface(points, corrected, field), noise, weights, corrected,
+                             field, gauge, model, &again)) {
+    *why = "the analytic bias could not be evaluated at the corrected estimate";
+    return std::nullopt;
+  }
+  // The change in the model's coordinates (ModelBasis has orthogonal
+  // columns: its least squares solve is exact), in standard errors.
+  const Eigen::MatrixXd basis = internal::ModelBasis(model);
+  const Eigen::VectorXd change = basis.colPivHouseholderQr().solve(
+      Eigen::VectorXd(again - beta));
+  const double change_se = std::sqrt(std::max(0.0, change.dot(information * change)));
+  if (!(change_se <= kMaxBiasChange)) {
+    *why = internal::Format(
+        "the noise bias is beyond second order: the analytic bias evaluated at the "
+        "corrected estimate differs from that at the estimate by %.3g standard errors "
+        "(above %.0f); the data determine the calibration too weakly for this noise",
+        change_se, kMaxBiasChange);
+    return std::nullopt;
+  }
+  corrected.matrix = ToGauge(corrected.matrix, gauge);
+  return corrected;
+}
+
+// Records an analytic correction in r (no replicates, no spread).
+void RecordAnalytic(const Calibration& corrected, const Eigen::Vector3d& level,
+                    bool noise_estimated, FitResult* r) {
+  ApplyBiasCorrection(corrected, r);
+  r->bootstrap_noise = level;
+  r->noise_estimated = noise_estimated;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r->bootstrap_std.offset.setConstant(nan);
+  r->bootstrap_std.sensitivity.setConstant(nan);
+  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
+  r->bias_corrected = true;
+  r->bias_method = BiasCorrection::kAnalytic;
+  r->bias_replicates = 0;
+}
+
 // The analytic second-order correction (internal/norm_bias.h, docs/MATH.md
 // section 8.4): the bias of the estimating equation evaluated once at the
 // fitted ellipsoid's points with the bootstrap's noise, subtracted. The
@@ -767,33 +846,14 @@ bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   }
   const std::vector<Eigen::Vector3d> noise =
       sigma.empty() ? std::vector<Eigen::Vector3d>{level} : sigma;
-  Eigen::Matrix<double, kParameters, 1> beta;
-  if (!internal::NormFitBias(OnSurface(points, c, field), noise, weights, c, field,
-                             options.gauge, r->model, &beta)) {
-    r->warnings.push_back(
-        "bias correction skipped: the analytic bias could not be evaluated (a point at "
-        "the offset, or singular information)");
+  std::string why;
+  const std::optional<Calibration> corrected =
+      AnalyticCorrected(points, noise, weights, c, field, options.gauge, r->model, &why);
+  if (!corrected) {
+    r->warnings.push_back("bias correction skipped: " + why);
     return false;
   }
-  const Eigen::Matrix<double, kParameters, 1> theta = ParametersOf(c, options.gauge) - beta;
-  Calibration corrected;
-  corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
-  corrected.offset = theta.tail<3>();
-  if (!IsUsable(corrected)) {
-    r->warnings.push_back("bias correction skipped: the corrected matrix is singular");
-    return false;
-  }
-  corrected.matrix = ToGauge(corrected.matrix, options.gauge);
-  ApplyBiasCorrection(corrected, r);
-  r->bootstrap_noise = level;
-  r->noise_estimated = sigma.empty();
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  r->bootstrap_std.offset.setConstant(nan);
-  r->bootstrap_std.sensitivity.setConstant(nan);
-  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
-  r->bias_corrected = true;
-  r->bias_method = BiasCorrection::kAnalytic;
-  r->bias_replicates = 0;
+  RecordAnalytic(*corrected, level, sigma.empty(), r);
   return true;
 }
 
@@ -1545,40 +1605,20 @@ bool CellCorrectionWanted(const FitOptions& options, const FitResult& r) {
 void CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
                             const std::vector<Eigen::Vector3d>& cell_sigmas,
                             double sample_sigma, const FitOptions& options, FitResult* r) {
-  const Calibration c = r->calibration;
-  const double field = r->field_magnitude;
-  std::vector<double> weights = NormSigmas(means, cell_sigmas, c);
-  Eigen::Matrix<double, kParameters, 1> beta;
-  bool ok = !weights.empty();
-  if (ok) {
-    for (double& w : weights) w = 1.0 / (w * w);
-    ok = internal::NormFitBias(OnSurface(means, c, field),
-                               {Eigen::Vector3d::Constant(sample_sigma)}, weights, c, field,
-                               options.gauge, r->model, &beta);
-  }
-  Calibration corrected;
-  if (ok) {
-    const Eigen::Matrix<double, kParameters, 1> theta = ParametersOf(c, options.gauge) - beta;
-    corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
-    corrected.offset = theta.tail<3>();
-    ok = IsUsable(corrected);
-  }
-  if (!ok) {
-    r->warnings.push_back(
-        "bias correction skipped: the analytic bias of the cell fit could not be evaluated");
+  std::vector<double> weights = NormSigmas(means, cell_sigmas, r->calibration);
+  for (double& w : weights) w = 1.0 / (w * w);
+  std::string why = "the cell sigmas could not be evaluated";
+  const Eigen::Vector3d level = Eigen::Vector3d::Constant(sample_sigma);
+  const std::optional<Calibration> corrected =
+      weights.empty() ? std::nullopt
+                      : AnalyticCorrected(means, {level}, weights, r->calibration,
+                                          r->field_magnitude, options.gauge, r->model, &why,
+                                          cell_sigmas);
+  if (!corrected) {
+    r->warnings.push_back("bias correction skipped: " + why);
     return;
   }
-  corrected.matrix = ToGauge(corrected.matrix, options.gauge);
-  ApplyBiasCorrection(corrected, r);
-  r->bootstrap_noise = Eigen::Vector3d::Constant(sample_sigma);
-  r->noise_estimated = true;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  r->bootstrap_std.offset.setConstant(nan);
-  r->bootstrap_std.sensitivity.setConstant(nan);
-  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
-  r->bias_corrected = true;
-  r->bias_method = BiasCorrection::kAnalytic;
-  r->bias_replicates = 0;
+  RecordAnalytic(*corrected, level, true, r);
   // The warning CellBias gave is answered.
   r->warnings.erase(std::remove_if(r->warnings.begin(), r->warnings.end(),
                                    [](const std::string& w) {

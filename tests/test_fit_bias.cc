@@ -354,6 +354,56 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   }
 }
 
+// Where the data determine the calibration too weakly for the noise, the
+// second-order expansion does not hold and the analytic correction must say
+// so rather than answer (docs/MATH.md section 8.4): the turntable axis
+// vertical with the field 1 deg from it, 3 uT per observation (the study's
+// axis_vertical89). Most trials do not converge at all; of those whose
+// uncorrected fit converges (3 % in the study), the analytic bias evaluated
+// at its own corrected estimate moved by 46-94 standard errors there, far
+// above the 5 allowed. The first of seeds 0, 1, ... whose plain fit
+// converges is taken (deterministic). The same design with the field 20 deg
+// from the axis (axis_vertical70) stays correctable: 1.83 standard errors
+// at most over 1,000 trials.
+TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
+  const auto vertical = [](double field_from_axis_deg) {
+    SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
+    o.sensor.noise.setZero();
+    // The axis north-south and the field's inclination its angle from the
+    // axis (as test_fit_design.cc VerticalAxis).
+    o.field.axis_azimuth_deg = 0.0;
+    o.field.inclination_deg = field_from_axis_deg;
+    return SimulateTurntable(o);
+  };
+  FitOptions plain = Options(BiasCorrection::kNone);
+  plain.fallback = false;
+  FitOptions analytic = Options(BiasCorrection::kAnalytic);
+  analytic.fallback = false;
+  const Dataset near_axis = vertical(1.0);
+  int found = -1;
+  for (int seed = 0; seed < 400 && found < 0; ++seed) {
+    const Dataset data = Noisy(near_axis, 3.0, 7000 + static_cast<std::uint64_t>(seed));
+    if (!FitCalibration(data, plain).IsSolutionUsable()) continue;
+    found = seed;
+    const FitResult r = FitCalibration(data, analytic);
+    EXPECT_FALSE(r.bias_corrected);
+    EXPECT_EQ(r.summary.status, FitStatus::kWeak) << r.summary.message;
+    EXPECT_THAT(r.summary.message, HasSubstr("bias correction could not remove it"));
+    bool said = false;
+    for (const std::string& w : r.warnings) {
+      said = said || w.find("beyond second order") != std::string::npos;
+    }
+    EXPECT_TRUE(said);
+  }
+  ASSERT_GE(found, 0) << "no converging trial among 400 seeds";
+  std::printf("[ field 1 deg from the axis: seed %d converges uncorrected ]\n", found);
+
+  const FitResult r =
+      FitCalibration(Noisy(vertical(20.0), 3.0, 7), Options(BiasCorrection::kAnalytic));
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
+  EXPECT_TRUE(r.bias_corrected) << ::testing::PrintToString(r.warnings);
+}
+
 TEST(FitBias, InvalidOptionsAreRejected) {
   FitOptions o;
   o.bias_replicates = 1;

@@ -57,8 +57,10 @@ bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Cal
 bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
                  const std::vector<Eigen::Vector3d>& s, const std::vector<double>& c,
                  const Calibration& calibration, double field, Gauge gauge, FitModel model,
-                 Eigen::Matrix<double, 9, 1>* bias) {
+                 Eigen::Matrix<double, 9, 1>* bias, Eigen::MatrixXd* information,
+                 const std::vector<Eigen::Vector3d>& information_noise) {
   Eigen::Matrix<double, 9, 9> a = Eigen::Matrix<double, 9, 9>::Zero();
+  Eigen::Matrix<double, 9, 9> fisher = Eigen::Matrix<double, 9, 9>::Zero();
   Eigen::Matrix<double, 9, 1> sum = Eigen::Matrix<double, 9, 1>::Zero();
   Eigen::Matrix<double, 9, 1> score, gradient;
   for (std::size_t i = 0; i < on_surface.size(); ++i) {
@@ -69,8 +71,18 @@ bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
     const double ci = c.empty() ? 1.0 : c[i];
     a.selfadjointView<Eigen::Lower>().rankUpdate(gradient, ci);
     sum += ci * score;
+    if (information != nullptr) {
+      // r_b S r_b^T: the last three entries of the gradient are -r_b.
+      const Eigen::Vector3d& ni = information_noise.empty() ? si : information_noise[i];
+      const double variance = gradient.tail<3>().cwiseAbs2().dot(ni.cwiseAbs2());
+      if (!(variance > 0.0)) return false;
+      fisher.selfadjointView<Eigen::Lower>().rankUpdate(gradient, 1.0 / variance);
+    }
   }
   const Eigen::MatrixXd basis = ModelBasis(model);
+  if (information != nullptr) {
+    *information = basis.transpose() * fisher.selfadjointView<Eigen::Lower>() * basis;
+  }
   const Eigen::MatrixXd reduced =
       basis.transpose() * a.selfadjointView<Eigen::Lower>() * basis;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(reduced);

@@ -37,10 +37,15 @@ bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Cal
 // `c` (per point, or empty for 1). Zero outside the model's directions
 // (ModelBasis). False when the information is singular or a point lies at
 // the offset.
+// With `information` (optional): the Fisher information of the model's k
+// parameters (ModelBasis coordinates), sum_i grad r_i grad r_i^T /
+// (r_b S_i r_b^T), whose inverse is the first-order covariance, for the
+// noise `information_noise` of the points (per point; empty: `s`).
 bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
                  const std::vector<Eigen::Vector3d>& s, const std::vector<double>& c,
                  const Calibration& calibration, double field, Gauge gauge, FitModel model,
-                 Eigen::Matrix<double, 9, 1>* bias);
+                 Eigen::Matrix<double, 9, 1>* bias, Eigen::MatrixXd* information = nullptr,
+                 const std::vector<Eigen::Vector3d>& information_noise = {});
 
 }  // namespace magcal::internal
 
