@@ -743,13 +743,15 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
 // corrected estimate, in standard errors (the Mahalanobis length in the
 // Fisher information), the second-order expansion does not describe the
 // bias: the next term is then comparable to the error the correction
-// removes. Measured in the accuracy study at 2 and 3 uT: at most 0.25
-// standard errors on every design with full or one-sided coverage that the
-// fit determines (seed 0.10, axis_ns 0.25, partial 0.24, partial45 0.35),
-// 1.83 on axis_vertical70 (the field 20 deg from the table's axis, where the
-// correction still brings the offset from 0.66x to 0.29x the bound); 46-94
-// on the usable fits of axis_vertical89 (1 deg from the axis), whose offsets
-// were 5 or more of their standard errors off. 5 lies between.
+// removes. Measured in the accuracy study: at 2 and 3 uT over 1,000 trials
+// at most 0.10 standard errors on seed, 0.25 on axis_ns and 1.83 on
+// axis_vertical70 (the field 20 deg from the table's axis, where the
+// correction still brings the offset from 0.66x to 0.29x the bound at 3 uT);
+// at 3 uT over 40 trials 0.24 on partial and 0.35 on partial45 (fits of
+// smaller models there); 46-94 on the usable fits of axis_vertical89 (1 deg
+// from the axis), whose offsets were 5 or more of their standard errors off.
+// 5 lies between. (On partial at 2 uT it refuses 237 of 500 fits, whose
+// offsets are 5x the bound, where the bootstrap's refits fail on 266.)
 constexpr double kMaxBiasChange = 5.0;
 
 // The analytic bias of the model's fit at `c` for the points (projected on

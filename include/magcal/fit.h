@@ -42,9 +42,11 @@
 // leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
 // kAnalytic computes the same bias once from the estimate, the points
 // projected on it and the same noise: the second-order expansion of the
-// fit's estimating equation (docs/MATH.md section 8.4), at about the cost of
-// one more pass over the points and with no added variance; in the
-// accuracy study it removes the bias as well as the bootstrap.
+// fit's estimating equation (docs/MATH.md section 8.4), at the cost of two
+// more passes over the points and with no added variance; in the accuracy
+// study it removes the bias as well as the bootstrap. Where its bias,
+// evaluated again at the corrected estimate, moves by more than 5 standard
+// errors, the expansion does not hold there: it is refused with a warning.
 // kAuto corrects, analytically, only when bias_ratio *
 // max(1, design_std_ratio) > FitOptions::bias_ratio_threshold; without the
 // correction such a fit carries a warning, and where the correction ran and
