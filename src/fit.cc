@@ -750,8 +750,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
 // at 3 uT over 40 trials 0.24 on partial and 0.35 on partial45 (fits of
 // smaller models there); 46-94 on the usable fits of axis_vertical89 (1 deg
 // from the axis), whose offsets were 5 or more of their standard errors off.
-// 5 lies between. (On partial at 2 uT it refuses 237 of 500 fits, whose
-// offsets are 5x the bound, where the bootstrap's refits fail on 266.)
+// 5 lies between. (On partial at 2 uT it refuses 237 of 500 fits, where the
+// bootstrap's refits fail on 266; the fits accepted by either are still 5x
+// the bound there: the check catches the worst, not every one.)
 constexpr double kMaxBiasChange = 5.0;
 
 // The analytic bias of the model's fit at `c` for the points (projected on
