@@ -2,7 +2,8 @@
 # Builds the libFuzzer targets (fuzz/) with clang 14 and
 # -fsanitize=fuzzer,address,undefined in build-fuzz/, then runs each from the
 # seed corpus tests/fuzz_corpus/. Exits non-zero if a target crashes or
-# times out (the input is kept in build-fuzz/artifacts/TARGET/).
+# times out (the input is kept in build-fuzz/artifacts/TARGET/). Line tables
+# only (-g1): the reports' file and line, at a quarter of full -g's size.
 #
 # Two modes:
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]
@@ -39,6 +40,7 @@ if command -v ccache >/dev/null 2>&1; then launcher=(-DCMAKE_CXX_COMPILER_LAUNCH
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" "${launcher[@]}" \
   -DCMAKE_CXX_FLAGS="$sanitize -fsanitize=fuzzer-no-link" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" \
   -DMAGCAL_FUZZ=ON -DMAGCAL_BUILD_TESTS=OFF -DMAGCAL_BUILD_EXAMPLES=OFF \
   -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_PYTHON=OFF

@@ -3,7 +3,10 @@
 # UndefinedBehaviorSanitizer (-fno-sanitize-recover=all: the first report
 # fails the test) in build-asan/ and runs ctest there. Debug build at -O1:
 # Eigen's index assertions stay on. Ceres and the other system libraries are
-# not instrumented.
+# not instrumented. Debug information: line tables only (-g1), which is what
+# the sanitizers' reports print (file and line of every frame); full -g made
+# each test object 3.5 times as large and its compile 25 % slower (measured on
+# tests/test_fit.cc: 75 MB and 86 s against 21 MB and 68 s).
 #
 # Usage: scripts/sanitize.sh   (compiler: $SANITIZE_CXX, default g++)
 set -euo pipefail
@@ -26,7 +29,7 @@ eigen="-DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 # which the suite here covers, and its tests run in the normal build.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Debug \
   -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
-  -DCMAKE_CXX_FLAGS="$sanitize $eigen" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+  -DCMAKE_CXX_FLAGS="$sanitize $eigen" -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" \
   -DCMAKE_EXE_LINKER_FLAGS="$sanitize" -DCMAKE_SHARED_LINKER_FLAGS="$sanitize" \
   -DMAGCAL_BUILD_BENCH=OFF -DMAGCAL_BUILD_PYTHON=OFF
 cmake --build "$build" -j"$jobs"
