@@ -36,21 +36,28 @@ Eigen::Vector3d OnSurface(const Calibration& c, const Eigen::Vector3d& u) {
   return c.matrix.inverse() * (kField * u.normalized()) + c.offset;
 }
 
-// r(b) grad_theta r(b): the score of one point, r from the block functor
-// with unit weight, its Jacobian the gradient (an independent code path
-// from ExpectedScore's).
-Vector9 Score(const Eigen::Vector3d& b, const Calibration& c, Gauge gauge) {
+// The residual r(b) of one point and its gradient in the 9 parameters,
+// from the block functor with unit weight (an independent code path from
+// ExpectedScore's).
+Vector9 Gradient(const Eigen::Vector3d& b, const Calibration& c, Gauge gauge, double* r) {
   double p[6];
   internal::GaugedParameters(c.matrix, p);
   const double* parameters[2] = {p, c.offset.data()};
   const double weight = 1.0;
   const internal::NormResidualBlock block(&b, &weight, 1, kField, gauge);
-  double r = 0.0, jm[6], jo[3];
+  double jm[6], jo[3];
   double* jacobians[2] = {jm, jo};
-  EXPECT_TRUE(block.Evaluate(parameters, &r, jacobians));
+  EXPECT_TRUE(block.Evaluate(parameters, r, jacobians));
   Vector9 g;
   for (int a = 0; a < 6; ++a) g(a) = jm[a];
   for (int a = 0; a < 3; ++a) g(6 + a) = jo[a];
+  return g;
+}
+
+// r(b) grad_theta r(b): the score of one point.
+Vector9 Score(const Eigen::Vector3d& b, const Calibration& c, Gauge gauge) {
+  double r = 0.0;
+  const Vector9 g = Gradient(b, c, gauge, &r);
   return r * g;
 }
 
@@ -71,7 +78,6 @@ TEST(NormBias, ExpectedScoreIsTheSecondOrderExpectationOfTheScore) {
       const Eigen::Vector3d b = OnSurface(c, u);
       Vector9 score, gradient;
       ASSERT_TRUE(internal::ExpectedScore(b, s, c, kField, gauge, &score, &gradient));
-      // The gradient: the block's Jacobian.
       const double r0 = (c.matrix * (b - c.offset)).norm() - kField;
       EXPECT_NEAR(r0, 0.0, 1e-12);
       const double h = 1e-3 * kField;
@@ -91,16 +97,9 @@ TEST(NormBias, ExpectedScoreIsTheSecondOrderExpectationOfTheScore) {
             << "gauge " << ToString(gauge) << ", entry " << a;
       }
       // The gradient: the block's Jacobian at the same point (to rounding).
-      double p[6];
-      internal::GaugedParameters(c.matrix, p);
-      const double* parameters[2] = {p, c.offset.data()};
-      const double weight = 1.0;
-      const internal::NormResidualBlock block(&b, &weight, 1, kField, gauge);
-      double r = 0.0, jm[6], jo[3];
-      double* jacobians[2] = {jm, jo};
-      ASSERT_TRUE(block.Evaluate(parameters, &r, jacobians));
-      for (int a = 0; a < 6; ++a) EXPECT_NEAR(gradient(a), jm[a], 1e-12);
-      for (int a = 0; a < 3; ++a) EXPECT_NEAR(gradient(6 + a), jo[a], 1e-12);
+      double r = 0.0;
+      const Vector9 block_gradient = Gradient(b, c, gauge, &r);
+      for (int a = 0; a < 9; ++a) EXPECT_NEAR(gradient(a), block_gradient(a), 1e-12) << a;
     }
   }
 }
