@@ -768,8 +768,8 @@ std::optional<Calibration> AnalyticCorrected(const std::vector<Eigen::Vector3d>&
                                              const std::vector<Eigen::Vector3d>& point_noise = {}) {
   Eigen::Matrix<double, kParameters, 1> beta, again;
   Eigen::MatrixXd information;
-  if (!internal::NormFitBias(OnSurface(points, c, field), noise, weights, c, field, gauge,
-                             model, &beta, &information, point_noise)) {
+  if (!internal::NormFitBias(OnSurface(points, c, field), noise, weights, c, gauge, model,
+                             &beta, &information, point_noise)) {
     *why = "the analytic bias could not be evaluated (a point at the offset, or singular "
            "information)";
     return std::nullopt;
@@ -783,7 +783,7 @@ std::optional<Calibration> AnalyticCorrected(const std::vector<Eigen::Vector3d>&
     return std::nullopt;
   }
   if (!internal::NormFitBias(OnSurface(points, corrected, field), noise, weights, corrected,
-                             field, gauge, model, &again)) {
+                             gauge, model, &again)) {
     *why = "the analytic bias could not be evaluated at the corrected estimate";
     return std::nullopt;
   }
@@ -1568,44 +1568,14 @@ void DescribeCells(const DirectionCells& binned, const FitResult& first,
   out->warnings = std::move(all);
 }
 
-// The bias ratio of a cell fit: that of the samples' own fit, which the
-// cell fit follows to second order (noise included), sigma_r sqrt(N) / F with
-// sigma_r the samples' norm residual; the bootstrap is not run on cells (it
-// would resimulate the cell means, not the samples), so where the ratio is
-// significant the warning says so.
-void CellBias(const FitOptions& options, double field_variance, FitResult* r) {
-  r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
-  // The design's factor as for the samples' own fit (CorrectBias).
-  if (PredictedOffsetBias(*r) <= options.bias_ratio_threshold &&
-      options.bias_correction != BiasCorrection::kBootstrap &&
-      options.bias_correction != BiasCorrection::kAnalytic) {
-    return;
-  }
-  r->warnings.push_back(internal::Format(
-      "the noise is high enough for the fit's second-order bias to matter (bias ratio "
-      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 sigma_r^2 / "
-      "F^2 = %.0f ppm of scale; the bootstrap bias correction is not run on direction "
-      "cells: use the analytic one (or auto), or fit every sample (binning off)",
-      r->bias_ratio, DesignFactor(*r),
-      2e6 * field_variance / (r->field_magnitude * r->field_magnitude)));
-}
-
-// Whether the analytic correction runs on a cell fit: asked for, or kAuto
-// where the samples' bias matters (CellBias has set bias_ratio).
-bool CellCorrectionWanted(const FitOptions& options, const FitResult& r) {
-  return options.bias_correction == BiasCorrection::kAnalytic ||
-         (options.bias_correction == BiasCorrection::kAuto &&
-          PredictedOffsetBias(r) > options.bias_ratio_threshold);
-}
-
 // The analytic correction of a cell fit: the samples' own second-order bias,
 // which the cell fit follows (its cell means keep the samples' mean norm to
 // second order). The estimating equation is the cell fit's, sum_i c_i r_i
 // grad r_i with c_i = 1 / sigma_i^2 of the cell sigmas (count / (sigma^2
 // |M^T v|^2)), and every sample's noise is sigma on each channel: beta of
-// norm_bias.h with those weights and the noise of one sample. Replaces the
-// CellBias warning when it succeeds.
-void CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
+// norm_bias.h with those weights and the noise of one sample. False with a
+// warning when it cannot.
+bool CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
                             const std::vector<Eigen::Vector3d>& cell_sigmas,
                             double sample_sigma, const FitOptions& options, FitResult* r) {
   std::vector<double> weights = NormSigmas(means, cell_sigmas, r->calibration);
@@ -1619,16 +1589,42 @@ void CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
                                           cell_sigmas);
   if (!corrected) {
     r->warnings.push_back("bias correction skipped: " + why);
-    return;
+    return false;
   }
   RecordAnalytic(*corrected, level, true, r);
-  // The warning CellBias gave is answered.
-  r->warnings.erase(std::remove_if(r->warnings.begin(), r->warnings.end(),
-                                   [](const std::string& w) {
-                                     return w.find("not run on direction cells") !=
-                                            std::string::npos;
-                                   }),
-                    r->warnings.end());
+  return true;
+}
+
+// The bias of a cell fit: its ratio is that of the samples' own fit, which
+// the cell fit follows to second order (noise included), sigma_r sqrt(N) / F
+// with sigma_r the samples' norm residual. The analytic correction runs
+// where asked for, or with kAuto where the bias matters (as CorrectBias);
+// the bootstrap is not run on cells (it would resimulate the cell means, not
+// the samples). Where the bias matters, or a correction was asked for, and
+// none was made, the warning says so.
+void CellBias(const std::vector<Eigen::Vector3d>& means,
+              const std::vector<Eigen::Vector3d>& cell_sigmas, double sample_sigma,
+              const FitOptions& options, double field_variance, FitResult* r) {
+  r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
+  // The design's factor as for the samples' own fit (CorrectBias).
+  const bool significant = PredictedOffsetBias(*r) > options.bias_ratio_threshold;
+  const bool analytic = options.bias_correction == BiasCorrection::kAnalytic ||
+                        (options.bias_correction == BiasCorrection::kAuto && significant);
+  if (analytic && CellAnalyticCorrection(means, cell_sigmas, sample_sigma, options, r)) return;
+  if (!significant && options.bias_correction != BiasCorrection::kBootstrap &&
+      options.bias_correction != BiasCorrection::kAnalytic) {
+    return;
+  }
+  r->warnings.push_back(internal::Format(
+      "the noise is high enough for the fit's second-order bias to matter (bias ratio "
+      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 sigma_r^2 / "
+      "F^2 = %.0f ppm of scale; %s",
+      r->bias_ratio, DesignFactor(*r),
+      2e6 * field_variance / (r->field_magnitude * r->field_magnitude),
+      analytic ? "the analytic correction could not remove it (above): fit every sample "
+                 "(binning off), or average more samples per point"
+               : "the bootstrap bias correction is not run on direction cells: use the "
+                 "analytic one (or auto), or fit every sample (binning off)"));
 }
 
 // The norm fit of direction cells (docs/MATH.md section 3.6): the cell
@@ -1684,15 +1680,13 @@ FitResult FitCells(const Dataset& data, const FitOptions& options) {
   o2.initial = first.calibration;
   o2.model = first.model;
   o2.fallback = false;
-  FitResult out = FitCalibrationToPoints(
-      corrected, internal::CountSigmas(binned, std::sqrt(variance)), first.calibration, o2);
+  const std::vector<Eigen::Vector3d> cell_sigmas =
+      internal::CountSigmas(binned, std::sqrt(variance));
+  FitResult out = FitCalibrationToPoints(corrected, cell_sigmas, first.calibration, o2);
   DescribeCells(binned, first, warnings, &out);
   if (out.IsSolutionUsable()) {
-    CellBias(options, noise.field_variance, &out);
-    if (CellCorrectionWanted(options, out)) {
-      CellAnalyticCorrection(corrected, internal::CountSigmas(binned, std::sqrt(variance)),
-                             std::sqrt(variance), options, &out);
-    }
+    CellBias(corrected, cell_sigmas, std::sqrt(variance), options, noise.field_variance,
+             &out);
   }
   return out;
 }

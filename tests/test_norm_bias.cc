@@ -77,7 +77,7 @@ TEST(NormBias, ExpectedScoreIsTheSecondOrderExpectationOfTheScore) {
           Eigen::Vector3d(0.05, 0.2, 0.97)}) {
       const Eigen::Vector3d b = OnSurface(c, u);
       Vector9 score, gradient;
-      ASSERT_TRUE(internal::ExpectedScore(b, s, c, kField, gauge, &score, &gradient));
+      ASSERT_TRUE(internal::ExpectedScore(b, s, c, gauge, &score, &gradient));
       const double r0 = (c.matrix * (b - c.offset)).norm() - kField;
       EXPECT_NEAR(r0, 0.0, 1e-12);
       const double h = 1e-3 * kField;
@@ -129,7 +129,7 @@ TEST(NormBias, SphereBiasIsTwoSigmaSquaredOverFSquared) {
   }
   const double expected = -2.0 * kSigma * kSigma * std::pow(kScale, 3) / (kField * kField);
   Vector9 bias;
-  ASSERT_TRUE(internal::NormFitBias(points, {Eigen::Vector3d::Constant(kSigma)}, {}, c, kField,
+  ASSERT_TRUE(internal::NormFitBias(points, {Eigen::Vector3d::Constant(kSigma)}, {}, c,
                                     Gauge::kUpperTriangular, FitModel::kSphere, &bias));
   for (int a : {0, 3, 5}) EXPECT_NEAR(bias(a), expected, 1e-12 * std::abs(expected));
   for (int a : {1, 2, 4}) EXPECT_EQ(bias(a), 0.0);  // outside the model
@@ -140,7 +140,7 @@ TEST(NormBias, SphereBiasIsTwoSigmaSquaredOverFSquared) {
   for (const Eigen::Vector3d& b : points) {
     if ((b - c.offset).z() > 0.0) cap.push_back(b);
   }
-  ASSERT_TRUE(internal::NormFitBias(cap, {Eigen::Vector3d::Constant(kSigma)}, {}, c, kField,
+  ASSERT_TRUE(internal::NormFitBias(cap, {Eigen::Vector3d::Constant(kSigma)}, {}, c,
                                     Gauge::kUpperTriangular, FitModel::kSphere, &bias));
   // Along the cap's axis (z), by more than the sphere's scale bias times
   // the radius would suggest is negligible: at least 1e-3 of it.
@@ -160,13 +160,13 @@ TEST(NormBias, CommonWeightLeavesTheBiasUnchanged) {
   }
   const std::vector<Eigen::Vector3d> s = {Eigen::Vector3d(0.83, 1.27, 0.61)};
   Vector9 plain, common, unequal;
-  ASSERT_TRUE(internal::NormFitBias(points, s, {}, c, kField, Gauge::kUpperTriangular,
+  ASSERT_TRUE(internal::NormFitBias(points, s, {}, c, Gauge::kUpperTriangular,
                                     FitModel::kFull, &plain));
   ASSERT_TRUE(internal::NormFitBias(points, s, std::vector<double>(points.size(), 3.7), c,
-                                    kField, Gauge::kUpperTriangular, FitModel::kFull, &common));
+                                    Gauge::kUpperTriangular, FitModel::kFull, &common));
   std::vector<double> w(points.size());
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = 0.5 + static_cast<double>(i % 3);
-  ASSERT_TRUE(internal::NormFitBias(points, s, w, c, kField, Gauge::kUpperTriangular,
+  ASSERT_TRUE(internal::NormFitBias(points, s, w, c, Gauge::kUpperTriangular,
                                     FitModel::kFull, &unequal));
   for (int a = 0; a < 9; ++a) {
     EXPECT_NEAR(common(a), plain(a), 1e-12 * plain.cwiseAbs().maxCoeff());
@@ -174,7 +174,7 @@ TEST(NormBias, CommonWeightLeavesTheBiasUnchanged) {
   EXPECT_GT((unequal - plain).cwiseAbs().maxCoeff(), 1e-6 * plain.cwiseAbs().maxCoeff());
   // A point at the offset cannot be evaluated.
   points.push_back(c.offset);
-  EXPECT_FALSE(internal::NormFitBias(points, s, {}, c, kField, Gauge::kUpperTriangular,
+  EXPECT_FALSE(internal::NormFitBias(points, s, {}, c, Gauge::kUpperTriangular,
                                      FitModel::kFull, &plain));
 }
 

@@ -153,7 +153,9 @@ nlohmann::json FitJson(const FitResult& r) {
   j["loss_scale"] = r.loss_scale;
   j["bias_ratio"] = r.bias_ratio;
   if (r.bias_corrected) {
-    const bool analytic = r.bias_method == BiasCorrection::kAnalytic;
+    const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+    // The analytic correction has no replicates and no spread: its
+    // standard errors are the fit's own.
     j["bias_correction"] = {
         {"method", ToString(r.bias_method)},
         {"replicates", r.bias_replicates},
@@ -161,18 +163,14 @@ nlohmann::json FitJson(const FitResult& r) {
         {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
         {"nonorthogonality_bias_deg",
          Estimated(angles, Angles(r.estimated_bias.nonorthogonality_rad))},
-        {"offset_std", ToJson(r.bootstrap_std.offset)},
-        {"sensitivity_std", Estimated(scales, ToJson(r.bootstrap_std.sensitivity))},
+        {"offset_std", bootstrap ? ToJson(r.bootstrap_std.offset) : nlohmann::json()},
+        {"sensitivity_std", bootstrap ? Estimated(scales, ToJson(r.bootstrap_std.sensitivity))
+                                      : nlohmann::json()},
         {"nonorthogonality_std_deg",
-         Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))},
+         bootstrap ? Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))
+                   : nlohmann::json()},
         {"noise", ToJson(r.bootstrap_noise)},
         {"noise_estimated", r.noise_estimated}};
-    if (analytic) {
-      // No replicates, no spread: the standard errors are the fit's own.
-      for (const char* key : {"offset_std", "sensitivity_std", "nonorthogonality_std_deg"}) {
-        j["bias_correction"][key] = nullptr;
-      }
-    }
   } else {
     j["bias_correction"] = nullptr;
   }

@@ -4,7 +4,6 @@
 #include <Eigen/Cholesky>
 
 #include "internal/fit_model.h"
-#include "internal/norm_cost.h"
 
 namespace magcal::internal {
 
@@ -17,9 +16,8 @@ namespace magcal::internal {
 // in the symmetric gauge an off-diagonal parameter moves M_jk and M_kj and
 // takes the sum of both.
 bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Calibration& c,
-                   double field, Gauge gauge, Eigen::Matrix<double, 9, 1>* score,
+                   Gauge gauge, Eigen::Matrix<double, 9, 1>* score,
                    Eigen::Matrix<double, 9, 1>* gradient) {
-  (void)field;  // r = 0 on the surface: F enters through the point only
   const Eigen::Matrix3d& m = c.matrix;
   const Eigen::Vector3d d = b - c.offset;
   const Eigen::Vector3d y = m * d;
@@ -56,7 +54,7 @@ bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Cal
 
 bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
                  const std::vector<Eigen::Vector3d>& s, const std::vector<double>& c,
-                 const Calibration& calibration, double field, Gauge gauge, FitModel model,
+                 const Calibration& calibration, Gauge gauge, FitModel model,
                  Eigen::Matrix<double, 9, 1>* bias, Eigen::MatrixXd* information,
                  const std::vector<Eigen::Vector3d>& information_noise) {
   Eigen::Matrix<double, 9, 9> a = Eigen::Matrix<double, 9, 9>::Zero();
@@ -65,7 +63,7 @@ bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
   Eigen::Matrix<double, 9, 1> score, gradient;
   for (std::size_t i = 0; i < on_surface.size(); ++i) {
     const Eigen::Vector3d& si = s.size() == 1 ? s[0] : s[i];
-    if (!ExpectedScore(on_surface[i], si, calibration, field, gauge, &score, &gradient)) {
+    if (!ExpectedScore(on_surface[i], si, calibration, gauge, &score, &gradient)) {
       return false;
     }
     const double ci = c.empty() ? 1.0 : c[i];

@@ -26,9 +26,10 @@ namespace magcal::internal {
 // One point's expected estimating function E[psi] (9: the 6 entries of M in
 // the gauge's chart, GaugedMatrix, then o) at the point b on the surface,
 // with per-channel noise standard deviations s (diagonal S), for
-// M and o of `c` and the field F. False where M (b - o) = 0.
+// M and o of `c` (F enters through the point only: r = 0 on the surface).
+// False where M (b - o) = 0.
 bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Calibration& c,
-                   double field, Gauge gauge, Eigen::Matrix<double, 9, 1>* score,
+                   Gauge gauge, Eigen::Matrix<double, 9, 1>* score,
                    Eigen::Matrix<double, 9, 1>* gradient);
 
 // The second-order bias beta of the chart's 9 parameters (GaugedParameters,
@@ -43,7 +44,7 @@ bool ExpectedScore(const Eigen::Vector3d& b, const Eigen::Vector3d& s, const Cal
 // noise `information_noise` of the points (per point; empty: `s`).
 bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
                  const std::vector<Eigen::Vector3d>& s, const std::vector<double>& c,
-                 const Calibration& calibration, double field, Gauge gauge, FitModel model,
+                 const Calibration& calibration, Gauge gauge, FitModel model,
                  Eigen::Matrix<double, 9, 1>* bias, Eigen::MatrixXd* information = nullptr,
                  const std::vector<Eigen::Vector3d>& information_noise = {});
 
