@@ -1512,7 +1512,7 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
         bias, r->bias_ratio, d.std_ratio,
         options.bias_correction == BiasCorrection::kBootstrap
             ? "its refits did not converge"
-            : "it could not be evaluated, or gave a singular matrix");
+            : "the analytic correction was refused: see the warning that says why");
     return;
   }
   if (!(d.std_ratio > options.max_design_std_ratio)) return;
