@@ -75,6 +75,17 @@ void Split(std::string_view line, char delimiter,
   }
 }
 
+// Parses the whole of `text` (a leading '+' accepted) as a finite double
+// into *value: false where Reader::Number would throw (an empty field, a
+// partly numeric one, inf, nan, a value out of range).
+bool ParseFinite(std::string_view text, double* value) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, *value);
+  return !text.empty() && ec == std::errc() && ptr == end &&
+         std::isfinite(*value);
+}
+
 // The delimiter of a header (or first data) line: the most frequent of ',',
 // ';' and tab; where it has none of them, runs of spaces.
 char DetectDelimiter(std::string_view line) {
@@ -144,6 +155,8 @@ class Reader {
  private:
   // Next line into line_, without its line end; false at the end of the
   // input. Throws for a line longer than kMaxLineBytes and for UTF-16.
+  // line_ views block_ where the line lies in it, line_buf_ where it
+  // crosses a block's end: valid until the next call.
   bool ReadLine();
   // Next line that is neither blank nor a comment; false at the end.
   bool NextContentLine();
@@ -171,6 +184,13 @@ class Reader {
   void CheckRowWidth() const;
   // The sample of the row in fields_.
   Sample ParseRow() const;
+  // The sample of the data row in line_, parsed as it is split (no field
+  // vector, no messages): true for a row of finite numbers and valid sweep
+  // labels in the columns read, with as many fields as CheckRowWidth
+  // wants. False for every other row, which Split, CheckRowWidth and
+  // ParseRow then reject with the message (or read, where a column has two
+  // roles); so both paths give the same samples and the same errors.
+  bool FastRow(Sample* s) const;
   // Throws unless the row's time stamp is after the previous row's.
   void CheckTimeIncreases(double t_s);
   double Number(std::string_view field, const std::string& column_name) const;
@@ -190,7 +210,8 @@ class Reader {
   bool input_ended_ = false;
   // The field columns' names for the messages (numbers where headerless).
   std::string field_names_[3];
-  std::string line_;
+  std::string_view line_;
+  std::string line_buf_;
   std::size_t line_number_ = 0;
   std::size_t header_line_ = 0;
   double last_time_s_ = 0.0;       // the previous row's time stamp
@@ -199,6 +220,18 @@ class Reader {
   bool ended_with_newline_ = true;
   bool in_data_ = false;  // reading data rows (past the header)
   std::vector<std::string_view> fields_;
+  // What FastRow does with field i: one of the Role values.
+  enum Role : signed char {
+    kIgnore,
+    kFieldX,
+    kFieldY,
+    kFieldZ,
+    kTime,
+    kSweep,
+    kAngle
+  };
+  std::vector<Role> roles_;
+  bool fast_rows_ = true;  // FastRow may read the rows
   int field_col_[3] = {-1, -1, -1};
   int sweep_col_ = -1;
   int angle_col_ = -1;
@@ -238,13 +271,16 @@ bool Reader::FillBlock() {
 bool Reader::ReadLine() {
   // Blocks of the stream's buffer, searched for the line end: memory stays
   // bounded on a file without line ends (binary data), and no per-line
-  // stream machinery runs (istream::getline's sentry and state).
-  line_.clear();
-  bool any = false;  // a byte of this line was read
+  // stream machinery runs (istream::getline's sentry and state). A line
+  // inside the block is not copied.
+  line_buf_.clear();
+  bool any = false;      // a byte of this line was read
+  bool crossed = false;  // the line began in an earlier block (line_buf_)
   while (true) {
     if (pos_ == end_ && !FillBlock()) {
       if (!any) return false;  // the end of the input
       ended_with_newline_ = false;
+      line_ = line_buf_;
       break;
     }
     any = true;
@@ -254,15 +290,24 @@ bool Reader::ReadLine() {
     if (newline != nullptr) {
       const auto length =
           static_cast<std::size_t>(static_cast<const char*>(newline) - begin);
-      line_.append(begin, length);
+      if (crossed) {
+        line_buf_.append(begin, length);
+        line_ = line_buf_;
+      } else {
+        line_ = std::string_view(begin, length);
+      }
       pos_ += length + 1;
       ended_with_newline_ = true;
       break;
     }
     // The block ends before the line: the same line goes on.
-    line_.append(begin, available);
+    line_buf_.append(begin, available);
+    crossed = true;
     pos_ = end_;
-    if (line_.size() > kMaxLineBytes) break;
+    if (line_buf_.size() > kMaxLineBytes) {
+      line_ = line_buf_;
+      break;
+    }
   }
   if (line_.size() > kMaxLineBytes) {
     throw InputError(name_, line_number_ + 1, 0,
@@ -289,7 +334,7 @@ bool Reader::NextContentLine() {
         static_cast<unsigned char>(line_[0]) == 0xEF &&
         static_cast<unsigned char>(line_[1]) == 0xBB &&
         static_cast<unsigned char>(line_[2]) == 0xBF) {
-      line_.erase(0, 3);  // UTF-8 byte-order mark
+      line_.remove_prefix(3);  // UTF-8 byte-order mark
     }
     const std::string_view t = Trim(line_);
     if (t.empty() || t.front() == '#') continue;
@@ -601,8 +646,49 @@ Sample Reader::ParseRow() const {
   return s;
 }
 
+bool Reader::FastRow(Sample* s) const {
+  if (!fast_rows_ || delim_ == ' ') return false;  // runs of spaces: Split's
+  const char* p = line_.data();
+  const char* const end = p + line_.size();
+  std::size_t i = 0;  // the field's index
+  while (true) {
+    const char* at = p;
+    while (at != end && *at != delim_) ++at;
+    const std::string_view f =
+        Trim(std::string_view(p, static_cast<std::size_t>(at - p)));
+    if (i < roles_.size()) {
+      switch (roles_[i]) {
+        case kIgnore:
+          break;
+        case kFieldX:
+        case kFieldY:
+        case kFieldZ:
+          if (!ParseFinite(f, &s->b(roles_[i] - kFieldX))) return false;
+          break;
+        case kTime:
+          if (!ParseFinite(f, &s->t_s)) return false;
+          break;
+        case kAngle:
+          if (!ParseFinite(f, &s->angle_deg)) return false;
+          break;
+        case kSweep:
+          if (f.size() != 1 || !SweepFromString(std::string(f), &s->sweep))
+            return false;
+          break;
+      }
+    } else if (!headerless_ && !f.empty()) {
+      return false;  // a field beyond the header's
+    }
+    ++i;
+    if (at == end) break;
+    p = at + 1;
+  }
+  return i >= min_fields_;
+}
+
 void Reader::CheckTimeIncreases(double t_s) {
   if (last_time_line_ > 0 && !(t_s > last_time_s_)) {
+    Split(line_, delim_, &fields_);  // FastRow leaves no fields
     Fail(Column(fields_[time_col_]),
          "time " + ShortestText(t_s) + " s in column '" +
              options_.time_column +
@@ -667,6 +753,18 @@ Dataset Reader::Read() {
     field_names_[j] = headerless_ ? std::to_string(field_col_[j] + 1)
                                   : options_.field_columns[j];
   }
+  roles_.assign(headerless_ ? min_fields_ : header_fields_, kIgnore);
+  const auto assign = [&](int col, Role role) {
+    if (col < 0) return;
+    // A column with two roles (--columns 1,1,2) is ParseRow's alone.
+    fast_rows_ = fast_rows_ && roles_[col] == kIgnore;
+    roles_[col] = role;
+  };
+  for (int j = 0; j < 3; ++j)
+    assign(field_col_[j], static_cast<Role>(kFieldX + j));
+  assign(time_col_, kTime);
+  assign(sweep_col_, kSweep);
+  assign(angle_col_, kAngle);
   in_data_ = true;
   std::size_t rows = 0;
   std::size_t skipped = 0;
@@ -676,9 +774,12 @@ Dataset Reader::Read() {
       ++skipped;
       continue;
     }
-    Split(line_, delim_, &fields_);
-    CheckRowWidth();
-    const Sample s = ParseRow();
+    Sample s;
+    if (!FastRow(&s)) {
+      Split(line_, delim_, &fields_);
+      CheckRowWidth();
+      s = ParseRow();
+    }
     if (time_col_ >= 0) CheckTimeIncreases(s.t_s);
     if (sink_ != nullptr) {
       (*sink_)(s, line_number_);

@@ -24,6 +24,19 @@ std::string ReadAllBytes(std::istream& in, const std::string& name) {
   std::vector<char> block(std::size_t{1} << 16);
   try {
     std::streambuf* buffer = in.rdbuf();
+    // A file or string stream tells its size: the bytes are held once,
+    // without the copies and the twice-touched memory of a growing string.
+    // A pipe does not (-1), and the string grows.
+    if (buffer != nullptr) {
+      const auto here = buffer->pubseekoff(0, std::ios::cur, std::ios::in);
+      if (here != std::streampos(-1)) {
+        const auto end = buffer->pubseekoff(0, std::ios::end, std::ios::in);
+        buffer->pubseekpos(here, std::ios::in);
+        if (end != std::streampos(-1) && end > here) {
+          bytes.reserve(static_cast<std::size_t>(end - here));
+        }
+      }
+    }
     while (buffer != nullptr) {
       const std::streamsize got =
           buffer->sgetn(block.data(), static_cast<std::streamsize>(block.size()));

@@ -157,7 +157,27 @@ class ULogReader {
   FlightLog log_;
   std::size_t data_messages_ = 0;
   std::size_t unknown_messages_ = 0;
+  // Data messages per msg_id, counted ahead of the parse (CountData), so
+  // that each series is allocated once.
+  std::unordered_map<std::uint16_t, std::size_t> data_counts_;
+  void CountData();
 };
+
+void ULogReader::CountData() {
+  // Message headers only; a count that a damaged file makes wrong costs
+  // memory or a reallocation, never a sample (the parse checks each one).
+  const std::size_t n = bytes_.size();
+  std::size_t pos = kHeaderBytes;
+  while (n - pos >= kMessageHeaderBytes + 2) {
+    const std::size_t size = LoadUnsigned(data_ + pos, 2);
+    if (data_[pos + 2] == 'D' && size >= 2) {
+      ++data_counts_[static_cast<std::uint16_t>(
+          LoadUnsigned(data_ + pos + kMessageHeaderBytes, 2))];
+    }
+    pos += kMessageHeaderBytes + size;
+    if (pos > n) break;
+  }
+}
 
 FlightLog ULogReader::Read() {
   log_.format = LogFormat::kULog;
@@ -170,6 +190,7 @@ FlightLog ULogReader::Read() {
                       std::to_string(n) + " bytes"
                 : "expected the ULog magic \"ULog\" 0x01 0x12 0x35");
   }
+  CountData();
   std::size_t pos = kHeaderBytes;
   std::size_t next_appended = 0;  // index into appended_
   bool first = true;
@@ -481,6 +502,17 @@ void ULogReader::Subscribe(std::size_t at, std::size_t body, std::size_t size) {
   sub.size = it->second.size;
   sub.min_size = it->second.min_size;
   AddFeeds(&sub, it->second);
+  const auto counted = data_counts_.find(msg_id);
+  if (counted != data_counts_.end()) {
+    // No more messages than the rest of the file holds at this size.
+    const std::size_t fit =
+        (bytes_.size() - at) /
+        (kMessageHeaderBytes + 2 + std::max<std::size_t>(sub.min_size, 1));
+    const std::size_t expected = std::min(counted->second, fit);
+    for (const Feed& feed : sub.feeds) {
+      feed.series->samples.reserve(feed.series->samples.size() + expected);
+    }
+  }
   const std::string key = sub.multi_id > 0
                               ? sub.topic + "/" + std::to_string(sub.multi_id)
                               : sub.topic;

@@ -1,12 +1,16 @@
 // The CSV world beyond commas: delimiters detected or given, files without
 // a header, units from the column names, and errors that name the option
 // that fixes them.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "magcal/csv.h"
 #include "magcal/error.h"
@@ -164,6 +168,123 @@ TEST(CsvFormats, RowsOneAtATimeAreTheRowsOfReadCsv) {
   const Dataset all = ReadCsv(path.string(), keep);
   ASSERT_EQ(all.samples.size(), rows.size());
   for (std::size_t i = 0; i < rows.size(); ++i) EXPECT_EQ(all.samples[i].b, rows[i].b);
+}
+
+// The reader parses a delimited row as it splits it, and hands every row it
+// cannot read that way (a bad field, too few fields) to the general path,
+// the one that runs for space-delimited files. So the same rows must give
+// the same samples, bit for bit, with every delimiter and with spaces: rows
+// in every number form std::from_chars reads (signs, exponents, zeros,
+// subnormals, integers), spaces and tabs around fields, CRLF, comments,
+// empty trailing fields and lines that cross the reader's 64 KiB blocks.
+TEST(CsvFormats, EveryDelimiterReadsTheSameSamplesAsSpaces) {
+  std::mt19937_64 rng(20261223);
+  std::uniform_real_distribution<double> u(-60.0, 60.0);
+  std::uniform_int_distribution<int> form(0, 9);
+  const auto number = [&](double v) -> std::string {
+    char buf[64];
+    switch (form(rng)) {
+      case 0:
+        return "0";
+      case 1:
+        return "-0.0";
+      case 2:
+        std::snprintf(buf, sizeof buf, "+%.6f", v);
+        return buf;
+      case 3:
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        return buf;
+      case 4:
+        std::snprintf(buf, sizeof buf, "%.3e", v);
+        return buf;
+      case 5:
+        std::snprintf(buf, sizeof buf, "%.2E", v * 1e-300);
+        return buf;
+      case 6:
+        std::snprintf(buf, sizeof buf, "%.4g", v * 1e-310);
+        return buf;  // subnormal
+      case 7:
+        std::snprintf(buf, sizeof buf, "%d", static_cast<int>(v * 100));
+        return buf;
+      case 8:
+        std::snprintf(buf, sizeof buf, "%.0f.", v);
+        return buf;
+      default:
+        std::snprintf(buf, sizeof buf, "%.7g", v);
+        return buf;
+    }
+  };
+  // Rows as fields: sweep, angle, t_s, bx, by, bz, note.
+  std::vector<std::vector<std::string>> rows;
+  double t = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    t += 0.01 + 1e-3 * (u(rng) + 60.0);
+    char time[32];
+    std::snprintf(time, sizeof time, "%.17g", t);
+    const std::string note =
+        i % 1000 == 7 ? std::string(70000, 'n') : "n" + std::to_string(i);
+    rows.push_back({std::string(1, "xyzXYZ"[i / 500]),
+                    std::to_string(i / 10 % 40), time, number(u(rng)),
+                    number(u(rng)), number(u(rng)), note});
+  }
+  const auto file = [&](const std::string& sep) {
+    std::string text = "# a comment\nsweep" + sep + "angle_deg" + sep + "t_s" +
+                       sep + "bx" + sep + "by" + sep + "bz" + sep + "note\n";
+    std::mt19937 layout(7);  // the same lines in every file
+    std::uniform_int_distribution<int> pick(0, 7);
+    for (const auto& row : rows) {
+      for (std::size_t j = 0; j < row.size(); ++j) {
+        const int p = pick(layout);
+        const std::string pad = sep == " "              ? ""
+                                : p == 0                ? " "
+                                : p == 1 && sep != "\t" ? "\t "
+                                                        : "";
+        text += (j > 0 ? sep : "") + pad + row[j] + pad;
+      }
+      if (pick(layout) == 0 && sep != " ")
+        text += sep;  // an empty trailing field
+      const int e = pick(layout);
+      text += e == 0   ? "\r\n"
+              : e == 1 ? "\n# between rows\n"
+              : e == 2 ? "\n\n"
+                       : "\n";
+    }
+    return text;
+  };
+  ReadOptions o;
+  o.keep_samples = true;
+  o.time_column = "t_s";
+  const Dataset reference = Read(file(" "), o);
+  ASSERT_EQ(reference.samples.size(), rows.size());
+  for (const std::string sep : {",", ";", "\t"}) {
+    SCOPED_TRACE("delimiter '" + sep + "'");
+    const std::string text = file(sep);
+    const Dataset d = Read(text, o);
+    ASSERT_EQ(d.samples.size(), rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Sample& a = d.samples[i];
+      const Sample& b = reference.samples[i];
+      ASSERT_TRUE(a.sweep == b.sweep && a.angle_deg == b.angle_deg &&
+                  a.t_s == b.t_s &&
+                  std::signbit(a.b(0)) == std::signbit(b.b(0)) && a.b == b.b)
+          << "row " << i;
+    }
+    ASSERT_EQ(d.steps.size(), reference.steps.size());
+    for (std::size_t k = 0; k < d.steps.size(); ++k) {
+      EXPECT_EQ(d.steps[k].mean, reference.steps[k].mean);
+      EXPECT_EQ(d.steps[k].first_line, reference.steps[k].first_line);
+    }
+  }
+}
+
+// A column with two roles (the field's x and y in one column) is read by
+// the general path: each role gets the value.
+TEST(CsvFormats, ColumnWithTwoRolesFillsBoth) {
+  ReadOptions o;
+  o.field_positions = {2, 2, 1};
+  const Dataset d = Read("1.5,2.25\n-3.5,4.75\n", o);
+  ASSERT_EQ(d.samples.size(), 2u);
+  EXPECT_EQ(d.samples[1].b, Eigen::Vector3d(4.75, 4.75, -3.5));
 }
 
 }  // namespace

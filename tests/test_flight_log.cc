@@ -824,6 +824,58 @@ TEST(ULogWriter, WrittenLogReadsBackExactly) {
   EXPECT_EQ(d.units, FieldUnits::kGauss);
 }
 
+// A stream buffer over a string that cannot seek (std::streambuf's
+// seekoff and seekpos fail), as a pipe.
+class PipeBuffer : public std::streambuf {
+ public:
+  explicit PipeBuffer(std::string bytes) : bytes_(std::move(bytes)) {
+    setg(bytes_.data(), bytes_.data(), bytes_.data() + bytes_.size());
+  }
+
+ private:
+  std::string bytes_;
+};
+
+// The reader sizes its memory from what the stream and the log tell: the
+// file's bytes from a seekable stream's size, each series from the data
+// messages counted ahead. From a stream that cannot seek, or one already
+// partly read, it reads the same log.
+TEST(ULogReader, SeriesAreAllocatedOnceAndPipesReadTheSame) {
+  std::ostringstream out;
+  {
+    ULogWriter w(out, {}, 50.0);
+    for (int i = 0; i < 1000; ++i) {
+      Sample s;
+      s.b = Eigen::Vector3d(0.25 + i * 0.0009765625, -0.375, 0.5);
+      w.Write(s);
+    }
+  }
+  const std::string bytes = out.str();
+  std::istringstream file(bytes);
+  const FlightLog log = ReadULog(file, "written.ulg");
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  const std::vector<Sample>& read = log.magnetometers[0].samples;
+  ASSERT_EQ(read.size(), 1000u);
+  EXPECT_EQ(read.capacity(), read.size());  // counted, not grown (1024)
+
+  PipeBuffer pipe_buffer(bytes);
+  std::istream pipe(&pipe_buffer);
+  const FlightLog piped = ReadULog(pipe, "pipe");
+  ASSERT_EQ(piped.magnetometers.size(), 1u);
+  ASSERT_EQ(piped.magnetometers[0].samples.size(), read.size());
+
+  std::istringstream after_prefix("junk" + bytes);
+  after_prefix.ignore(4);
+  const FlightLog rest = ReadULog(after_prefix, "rest");
+  ASSERT_EQ(rest.magnetometers.size(), 1u);
+  ASSERT_EQ(rest.magnetometers[0].samples.size(), read.size());
+  for (std::size_t i = 0; i < read.size(); ++i) {
+    ASSERT_EQ(piped.magnetometers[0].samples[i].b, read[i].b);
+    ASSERT_EQ(piped.magnetometers[0].samples[i].t_s, read[i].t_s);
+    ASSERT_EQ(rest.magnetometers[0].samples[i].b, read[i].b);
+  }
+}
+
 }  // namespace
 }  // namespace magcal
 
