@@ -1483,9 +1483,13 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
   const double held = (d.held_offset_shift.array() / r->offset_std.array()).maxCoeff();
   if (r->model != FitModel::kFull && r->covariance_ok && held > 3.0) {
     r->warnings.push_back(internal::Format(
-        "the %s model's offset rests on what it holds: %.0f deg of non-orthogonality or "
-        "%.0f %% of sensitivity difference between axes would move it by up to %.0f of its "
-        "standard errors (held_offset_shift), and the data cannot tell. Orientations that "
+        "the %s model's offset rests on what it holds: %.0f deg of "
+        "non-orthogonality or "
+        "%.0f %% of sensitivity difference between axes would move it by up to "
+        "%.0f of its "
+        "standard errors (held_offset_shift), and the data show only part of "
+        "that "
+        "(held_misfit). Orientations that "
         "spread the field over the whole sphere let the full model be fitted",
         ModelName(r->model).c_str(), internal::kHeldAngleDeg,
         100.0 * internal::kHeldScaleFraction, held));
@@ -1497,6 +1501,49 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
     if (EstimatesSensitivity(r->model)) {
       r->sensitivity_std = (r->sensitivity_std.cwiseAbs2() +
                             d.held_sensitivity_shift.cwiseAbs2()).cwiseSqrt();
+    }
+  }
+  if (r->model != FitModel::kFull) {
+    const internal::HeldMisfit m = internal::AssessHeldMisfit(
+        points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
+        r->calibration, r->field_magnitude, r->model);
+    r->held_misfit_chi2 = m.chi2;
+    r->held_misfit_dof = m.dof;
+    r->held_misfit_fraction = m.structure_fraction;
+    const bool misfit = m.evaluated && m.chi2 > internal::ChiSquare999(m.dof) &&
+                        m.structure_fraction > internal::kHeldStructureFraction;
+    if (misfit && held <= 1.0) {
+      // What the model holds does not move the offset here (coverage on
+      // every side): the offset stands, the matrix is not the sensor's.
+      r->warnings.push_back(
+          internal::Format("the %s model leaves the residuals' dependence on "
+                           "the field's direction that "
+                           "unequal sensitivities or non-orthogonal axes would "
+                           "(held_misfit chi^2 %.0f on %d "
+                           "degrees of freedom, %.2f %% of the field): its "
+                           "matrix is not the sensor's; on "
+                           "these points what it holds moves the offset by "
+                           "less than one standard error",
+                           ModelName(r->model).c_str(), m.chi2, m.dof,
+                           100.0 * m.structure_fraction));
+    } else if (misfit) {
+      r->summary.status = FitStatus::kWeak;
+      r->summary.message = internal::Format(
+          "the %s model does not fit the points: its residuals follow the "
+          "field's direction "
+          "as unequal sensitivities or non-orthogonal axes would (held_misfit "
+          "chi^2 %.0f on "
+          "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of "
+          "the field, beyond "
+          "the %.1f %% that 1 %% of what it holds would leave). Its offset "
+          "would rest on an "
+          "assumption the data contradict. Orientations that spread the field "
+          "over the "
+          "sphere let the full model be fitted",
+          ModelName(r->model).c_str(), m.chi2, m.dof,
+          internal::ChiSquare999(m.dof), 100.0 * m.structure_fraction,
+          100.0 * internal::kHeldStructureFraction);
+      return;
     }
   }
   const double bias = PredictedOffsetBias(*r);

@@ -362,9 +362,9 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
 // uncorrected fit converges (3 % in the study), the analytic bias evaluated
 // at its own corrected estimate moved by 46-94 standard errors there, far
 // above the 5 allowed. The first of seeds 0, 1, ... whose plain fit
-// converges is taken (deterministic). The same design with the field 20 deg
-// from the axis (axis_vertical70) stays correctable: 1.83 standard errors
-// at most over 1,000 trials.
+// converges is taken (deterministic). With the field 20 deg from the axis
+// the correction is not refused (axis_vertical70: 1.83 standard errors at
+// most over 1,000 trials).
 TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
   const auto vertical = [](double field_from_axis_deg) {
     SimulatorOptions o = testing::SeedDesign(testing::NonDiagonalSensor());
@@ -398,10 +398,21 @@ TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
   ASSERT_GE(found, 0) << "no converging trial among 400 seeds";
   std::printf("[ field 1 deg from the axis: seed %d converges uncorrected ]\n", found);
 
+  // At 20 deg the full model does not converge at this noise (none of
+  // seeds 7-199 does) and the fallback fits the diagonal one. Its correction
+  // is not refused as beyond second order; the fit is weak for another
+  // reason: the diagonal model leaves the residual structure of the
+  // sensor's cross-axis terms (held_misfit, docs/MATH.md section 5.7).
   const FitResult r =
       FitCalibration(Noisy(vertical(20.0), 3.0, 7), Options(BiasCorrection::kAnalytic));
-  ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  EXPECT_TRUE(r.bias_corrected) << ::testing::PrintToString(r.warnings);
+  EXPECT_EQ(r.model, FitModel::kDiagonal) << r.model_reason;
+  for (const std::string& w : r.warnings) {
+    EXPECT_EQ(w.find("beyond second order"), std::string::npos) << w;
+  }
+  EXPECT_EQ(r.summary.status, FitStatus::kWeak);
+  EXPECT_THAT(r.summary.message,
+              HasSubstr("the diagonal model does not fit the points"));
+  EXPECT_GT(r.held_misfit_chi2, 16.266);  // the 0.999 quantile of chi^2_3
 }
 
 TEST(FitBias, InvalidOptionsAreRejected) {

@@ -209,7 +209,9 @@ TEST(FitDesignRealData, HandHeldSphereModelSaysWhatItsOffsetRestsOn) {
       cli::RunCalibrate(ReadCsv(path, read), CalibrateOptions());
   ASSERT_TRUE(out.results.fit.has_value());
   const FitResult& f = *out.results.fit;
-  ASSERT_TRUE(f.IsSolutionUsable()) << f.summary.message;
+  // Weak: the data contradict the sphere (held_misfit; test_fit_model.cc
+  // FusionHandHeldFallsBackToTheSphere). What it holds is still reported.
+  EXPECT_EQ(f.summary.status, FitStatus::kWeak) << f.summary.message;
   EXPECT_EQ(f.model, FitModel::kSphere);
   // One-sided tilt: the sphere's offset moves by several tenths of a uT per
   // 1 % of sensitivity difference, many times its standard error from the

@@ -254,6 +254,62 @@ TEST(FitModel, OneSidedCapFallsBackToTheSphere) {
   EXPECT_FALSE(FitCalibration(d, none).IsSolutionUsable());
 }
 
+// The held-misfit test (docs/MATH.md section 5.7) where the sphere model is
+// right: on the 60 deg cap of OneSidedCapFallsBackToTheSphere, over 60
+// seeds, chi^2 has 5 degrees of freedom and its mean is 5 within 4 of its
+// standard errors, sqrt(2 * 5 / 60) = 0.41; at the 0.999 quantile the fit
+// is refused in 0.06 of 60 trials on average, so at most one is allowed.
+TEST(FitModel, HeldMisfitIsChiSquareWhereTheSphereIsRight) {
+  const double sigma = 0.6;
+  const SensorModel s = Sensor(Eigen::Matrix3d::Identity() * 1.07, sigma);
+  double sum = 0.0;
+  int trials = 0, refused = 0;
+  for (std::uint64_t seed = 1; seed <= 60; ++seed) {
+    const Dataset d = Coverage(
+        s, 2000, seed, [](const Eigen::Vector3d& u) { return u.z() > 0.5; });
+    const FitResult r = FitCalibration(d, FitOptions());
+    if (r.model != FitModel::kSphere) continue;  // the fallback's choice
+    ASSERT_EQ(r.held_misfit_dof, 5) << r.model_reason;
+    ++trials;
+    sum += r.held_misfit_chi2;
+    refused += r.summary.status == FitStatus::kWeak;
+  }
+  ASSERT_GE(trials, 50);
+  EXPECT_NEAR(sum / trials, 5.0, 4.0 * std::sqrt(10.0 / trials));
+  EXPECT_LE(refused, 1);
+}
+
+// The same cap with a sensor that is not a sphere: sensitivities 1.09,
+// 1.02 and 0.97 with cross-axis terms near 1 deg. The full and the diagonal
+// model are still not determined, and the sphere model they fall back to
+// leaves the residuals' dependence on direction that those differences
+// make: the fit is weak, with the reason, where it used to give the sphere's
+// offset, wrong by many of its standard errors.
+TEST(FitModel, SphereFallbackThatTheDataContradictIsWeak) {
+  const double sigma = 0.6;
+  Eigen::Matrix3d w;
+  w << 1.09, 0.017, -0.012, 0.0, 1.02, 0.021, 0.0, 0.0, 0.97;
+  const SensorModel s = Sensor(w, sigma);
+  const Dataset d = Coverage(
+      s, 4000, 17, [](const Eigen::Vector3d& u) { return u.z() > 0.5; });
+  const FitResult r = FitCalibration(d, FitOptions());
+  EXPECT_EQ(r.model, FitModel::kSphere) << r.model_reason;
+  EXPECT_EQ(r.summary.status, FitStatus::kWeak) << r.summary.message;
+  EXPECT_FALSE(r.IsSolutionUsable());
+  EXPECT_THAT(r.summary.message,
+              HasSubstr("the sphere model does not fit the points"));
+  EXPECT_THAT(r.summary.message, HasSubstr("spread the field over the sphere"));
+  EXPECT_EQ(r.held_misfit_dof, 5);
+  EXPECT_GT(r.held_misfit_chi2,
+            22.458);  // far beyond: the 0.999 quantile of chi^2_5 is 20.5
+  EXPECT_GT(r.held_misfit_fraction, 0.003);
+  // What the test guards against: the sphere's offset is many of its own
+  // standard errors off.
+  const Eigen::Vector3d z =
+      (r.calibration.offset - s.offset).cwiseQuotient(r.offset_std);
+  EXPECT_GT(z.cwiseAbs().maxCoeff(), 5.0) << z.transpose();
+}
+
 // One plane and a little: directions within 1.1 deg of the x-y plane and a
 // cluster within 18 deg of +z. The plane alone leaves the z offset to second
 // order; the cluster fixes it only together with one scale.
@@ -403,6 +459,9 @@ std::string SharedData(const std::string& name) {
 // used to stop after 100 iterations, no_convergence, with non-orthogonalities
 // of 70-76 deg); now the pipeline says the coverage is one-sided and gives the
 // model the data determine, the sphere, near the recording's |m| of 42.8 uT.
+// The sphere's residuals then follow the field's direction far beyond what
+// 1 % of sensitivity difference would leave (held_misfit, docs/MATH.md
+// section 5.7): the data contradict it, and the fit is weak, no calibration.
 TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   const std::string path = SharedData("fusion-xio/sensor_data.csv");
   if (!std::ifstream(path).good()) {
@@ -412,11 +471,20 @@ TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   read.field_columns = {"Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)"};
   const Dataset data = ReadCsv(path, read);
   const cli::CalibrateOutput out = cli::RunCalibrate(data, CalibrateOptions());
-  ASSERT_TRUE(out.results.calibration.has_value()) << out.results.no_calibration_reason;
   ASSERT_TRUE(out.results.fit.has_value());
   const FitResult& f = *out.results.fit;
-  ASSERT_TRUE(f.IsSolutionUsable()) << f.summary.message;
   EXPECT_EQ(f.model, FitModel::kSphere) << f.model_reason;
+  EXPECT_EQ(f.summary.status, FitStatus::kWeak) << f.summary.message;
+  EXPECT_THAT(f.summary.message,
+              HasSubstr("the sphere model does not fit the points"));
+  EXPECT_EQ(f.held_misfit_dof, 5);
+  EXPECT_GT(f.held_misfit_chi2,
+            1000.0);  // measured 20,740; the 0.999 quantile is 20.5
+  EXPECT_GT(f.held_misfit_fraction, 0.01);  // measured 2.7 %
+  EXPECT_FALSE(out.results.calibration.has_value());
+  EXPECT_THAT(out.results.no_calibration_reason,
+              HasSubstr("does not fit the points"));
+  EXPECT_EQ(out.json.at("fit").at("held_misfit").at("dof"), 5);
   EXPECT_THAT(f.model_reason, HasSubstr("Full model:"));
   EXPECT_THAT(f.model_reason, HasSubstr("points on one side of the sphere"));
   EXPECT_LE(f.gauge_free.nonorthogonality_rad.cwiseAbs().maxCoeff(), 0.0);
@@ -453,12 +521,14 @@ TEST(FitModelRealData, CommandLineModelAndNoFallback) {
   const std::string common = "calibrate -q '" + path +
                              "' --columns 'Magnetometer X (uT),Magnetometer Y (uT),"
                              "Magnetometer Z (uT)' --bias-correction none --json '";
+  // The sphere asked for: fitted, and weak (the data contradict it, as in
+  // FusionHandHeldFallsBackToTheSphere): exit status 3, no calibration.
   const auto sphere = testing::RunMagcal(common + (dir / "s.json").string() + "' --model sphere");
-  ASSERT_EQ(sphere.status, 0) << sphere.err;
+  ASSERT_EQ(sphere.status, 3) << sphere.err;
   const nlohmann::json s = nlohmann::json::parse(testing::ReadText(dir / "s.json"));
   EXPECT_EQ(s.at("fit").at("model"), "sphere");
   EXPECT_TRUE(s.at("fit").at("model_reason").is_null());
-  EXPECT_TRUE(s.at("fit").at("failure").is_null());
+  EXPECT_EQ(s.at("fit").at("failure"), "weak");
   const auto none = testing::RunMagcal(common + (dir / "n.json").string() + "' --no-fallback");
   const nlohmann::json n = nlohmann::json::parse(testing::ReadText(dir / "n.json"));
   EXPECT_EQ(n.at("fit").at("model"), "full");

@@ -407,6 +407,19 @@ struct FitResult {
   // errors then include what the model assumes. Zero for the full model;
   // NaN when not evaluated.
   Eigen::Vector3d held_offset_shift = Eigen::Vector3d::Zero();
+  // A model that holds parameters: whether it fits its points (docs/MATH.md
+  // section 5.7). The residuals regressed on the quadratics of the field's
+  // direction that what it holds would leave: chi^2 on dof degrees of
+  // freedom where the model is right, at any noise level, and the RMS of
+  // that structure over the field. Above the 0.999 quantile and 0.3 % of
+  // the field (what 1 % of sensitivity difference leaves) the data
+  // contradict what the model holds: the fit is kWeak where that moves the
+  // offset by more than one standard error (held_offset_shift), and warns
+  // that the matrix is not the sensor's where it does not. NaN (dof 0) for
+  // the full model and where not evaluated.
+  double held_misfit_chi2 = std::numeric_limits<double>::quiet_NaN();
+  int held_misfit_dof = 0;
+  double held_misfit_fraction = std::numeric_limits<double>::quiet_NaN();
   // The bias correction, when asked for and successful: the estimated bias
   // of the uncorrected fit (mean of the bootstrap fits less the estimate),
   // which has been subtracted from `calibration` and `gauge_free`, and the

@@ -141,6 +141,14 @@ void FitReport(const FitResult& r, std::ostream& out) {
         << " (the offset's move if the axes were 1 deg non-orthogonal or 1 % apart in "
            "sensitivity)\n";
   }
+  if (r.held_misfit_dof > 0 && std::isfinite(r.held_misfit_chi2)) {
+    out << "  held_misfit chi^2 " << Fmt("%.3g", r.held_misfit_chi2) << " on "
+        << r.held_misfit_dof << " dof, "
+        << Fmt("%.2g", 100.0 * r.held_misfit_fraction)
+        << " % of the field (the residuals' dependence on direction that what "
+           "the model "
+           "holds leaves; above the 0.999 quantile and 0.3 % is weak)\n";
+  }
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
       << Fmt("%.4g", r.residual_rms_start) << ", max "

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <cmath>
 #include <cstddef>
 
@@ -150,6 +151,92 @@ NormDesign AssessNormDesign(const std::vector<Eigen::Vector3d>& points,
     out.held_sensitivity_shift = SensitivityShifts(u, error).rowwise().norm();
   }
   out.evaluated = true;
+  return out;
+}
+
+double ChiSquare999(int dof) {
+  static constexpr double kQuantile[6] = {10.828, 13.816, 16.266,
+                                          18.467, 20.515, 22.458};
+  return dof >= 1 && dof <= 6 ? kQuantile[dof - 1]
+                              : std::numeric_limits<double>::quiet_NaN();
+}
+
+HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
+                            const std::vector<Eigen::Vector3d>& sigmas,
+                            const Calibration& c, double field,
+                            FitModel model) {
+  HeldMisfit out;
+  // The quadratics u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z: those
+  // of the scales the model fits, then those it holds.
+  std::vector<int> fitted, held;
+  bool constant = false;  // one scale: the constant u^T u = 1
+  switch (model) {
+    case FitModel::kFull:
+      return out;
+    case FitModel::kDiagonal:
+      fitted = {0, 1, 2};
+      held = {3, 4, 5};
+      break;
+    case FitModel::kSphere:
+      constant = true;
+      held = {0, 1, 2, 3, 4, 5};
+      break;
+    case FitModel::kOffsetOnly:
+      held = {0, 1, 2, 3, 4, 5};
+      break;
+  }
+  const auto n = static_cast<Eigen::Index>(points.size());
+  const Eigen::Index p0 =
+      3 + (constant ? 1 : 0) + static_cast<Eigen::Index>(fitted.size());
+  const Eigen::Index p1 = p0 + static_cast<Eigen::Index>(held.size());
+  if (n <= p1 || !(field > 0.0)) return out;
+  Eigen::MatrixXd x(n, p1);
+  Eigen::VectorXd y(n), weight(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d v =
+        c.matrix * (points[static_cast<std::size_t>(i)] - c.offset);
+    const double norm = v.norm();
+    if (!(norm > 0.0) || !std::isfinite(norm)) return out;
+    const Eigen::Vector3d u = v / norm;
+    // The residual's noise along u: the gradient u^T M times the channels'.
+    double w = 1.0;
+    if (!sigmas.empty()) {
+      const double sd = (c.matrix.transpose() * u)
+                            .cwiseProduct(sigmas[static_cast<std::size_t>(i)])
+                            .norm();
+      if (!(sd > 0.0) || !std::isfinite(sd)) return out;
+      w = 1.0 / sd;
+    }
+    const double q[6] = {u.x() * u.x(), u.y() * u.y(), u.z() * u.z(),
+                         u.x() * u.y(), u.x() * u.z(), u.y() * u.z()};
+    Eigen::Index k = 0;
+    for (int j = 0; j < 3; ++j) x(i, k++) = w * u(j);
+    if (constant) x(i, k++) = w;
+    for (int j : fitted) x(i, k++) = w * q[j];
+    for (int j : held) x(i, k++) = w * q[j];
+    y(i) = w * (norm - field) / field;
+    weight(i) = w;
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> reduced(x.leftCols(p0));
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> augmented(x);
+  reduced.setThreshold(1e-10);
+  augmented.setThreshold(1e-10);
+  const Eigen::VectorXd fit0 = x.leftCols(p0) * reduced.solve(y);
+  const Eigen::VectorXd fit1 = x * augmented.solve(y);
+  const double rss1 = (y - fit1).squaredNorm();
+  const double drop = std::max(0.0, (y - fit0).squaredNorm() - rss1);
+  out.dof = static_cast<int>(augmented.rank() - reduced.rank());
+  const double variance = rss1 / static_cast<double>(n - augmented.rank());
+  if (out.dof < 1 || !(variance > 0.0)) return out;
+  out.evaluated = true;
+  out.chi2 = drop / variance;
+  // The part the held quadratics explain, RMS over the points, unweighted,
+  // less what they explain of the noise alone (dof of the noise variance,
+  // in expectation): about 0 where the model is right.
+  const double explained =
+      ((fit1 - fit0).array() / weight.array()).square().mean();
+  out.structure_fraction = std::sqrt(
+      explained * std::max(0.0, 1.0 - static_cast<double>(out.dof) / out.chi2));
   return out;
 }
 

@@ -66,6 +66,38 @@ NormDesign AssessNormDesign(const std::vector<Eigen::Vector3d>& points,
                             const std::vector<Eigen::Vector3d>& sigmas,
                             const Calibration& c, double field, FitModel model);
 
+// Whether a model that holds parameters fits its points (docs/MATH.md
+// section 5.7). Held non-orthogonality and sensitivity differences leave a
+// residual that is a quadratic form in the field's direction u_i (the unit
+// vector of M (b_i - o)): r_i = |M (b_i - o)| - F ~ F u_i^T E u_i, E the
+// symmetric error of what is held. The residuals are regressed, weighted by
+// their noise along u_i, on what the fit could absorb (the offset's u_i,
+// and the quadratics of the scales it fits) and then also on the held
+// quadratics; the drop in the weighted sum of squares over the augmented
+// fit's residual variance is chi^2 with `dof` degrees of freedom (the rank
+// the held quadratics add) where the model is right, whatever the noise
+// level. structure_fraction is the RMS of the fitted held part over F, less
+// the share the noise alone gives it (dof / chi2 of it): about 0 where the
+// model is right.
+struct HeldMisfit {
+  bool evaluated = false;
+  double chi2 = std::numeric_limits<double>::quiet_NaN();
+  int dof = 0;
+  double structure_fraction = std::numeric_limits<double>::quiet_NaN();
+};
+HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
+                            const std::vector<Eigen::Vector3d>& sigmas,
+                            const Calibration& c, double field, FitModel model);
+
+// The held parameters' stated sizes as a residual structure: 1 % of
+// sensitivity difference on one axis leaves 0.30 % of F RMS over the
+// sphere (sqrt(E[u_x^4] - E[u_x^2]^2) = sqrt(4/45) = 0.298, times 1 %).
+inline constexpr double kHeldStructureFraction = 0.003;
+
+// The 0.999 quantile of chi^2 with dof = 1..6 degrees of freedom (NaN
+// beyond).
+double ChiSquare999(int dof);
+
 }  // namespace magcal::internal
 
 #endif  // MAGCAL_INTERNAL_NORM_DESIGN_H_
