@@ -1510,8 +1510,9 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
     r->held_misfit_chi2 = m.chi2;
     r->held_misfit_dof = m.dof;
     r->held_misfit_fraction = m.structure_fraction;
+    r->held_misfit_stated_fraction = m.stated_fraction;
     const bool misfit = m.evaluated && m.chi2 > internal::ChiSquare999(m.dof) &&
-                        m.structure_fraction > internal::kHeldStructureFraction;
+                        m.structure_fraction > m.stated_fraction;
     if (misfit && held <= 1.0) {
       // What the model holds does not move the offset here (coverage on
       // every side): the offset stands, the matrix is not the sensor's.
@@ -1534,15 +1535,15 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
           "as unequal sensitivities or non-orthogonal axes would (held_misfit "
           "chi^2 %.0f on "
           "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of "
-          "the field, beyond "
-          "the %.1f %% that 1 %% of what it holds would leave). Its offset "
+          "the field, beyond the %.2f %% that what it holds could leave "
+          "within 1 deg and 1 %%). Its offset "
           "would rest on an "
           "assumption the data contradict. Orientations that spread the field "
           "over the "
           "sphere let the full model be fitted",
           ModelName(r->model).c_str(), m.chi2, m.dof,
           internal::ChiSquare999(m.dof), 100.0 * m.structure_fraction,
-          100.0 * internal::kHeldStructureFraction);
+          100.0 * m.stated_fraction);
       return;
     }
   }

@@ -302,7 +302,7 @@ TEST(FitModel, SphereFallbackThatTheDataContradictIsWeak) {
   EXPECT_EQ(r.held_misfit_dof, 5);
   EXPECT_GT(r.held_misfit_chi2,
             22.458);  // far beyond: the 0.999 quantile of chi^2_5 is 20.5
-  EXPECT_GT(r.held_misfit_fraction, 0.003);
+  EXPECT_GT(r.held_misfit_fraction, r.held_misfit_stated_fraction);
   // What the test guards against: the sphere's offset is many of its own
   // standard errors off.
   const Eigen::Vector3d z =
@@ -481,6 +481,7 @@ TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   EXPECT_GT(f.held_misfit_chi2,
             1000.0);  // measured 20,740; the 0.999 quantile is 20.5
   EXPECT_GT(f.held_misfit_fraction, 0.01);  // measured 2.7 %
+  EXPECT_LT(f.held_misfit_stated_fraction, 0.01);  // measured 0.49 %
   EXPECT_FALSE(out.results.calibration.has_value());
   EXPECT_THAT(out.results.no_calibration_reason,
               HasSubstr("does not fit the points"));

@@ -411,15 +411,19 @@ struct FitResult {
   // section 5.7). The residuals regressed on the quadratics of the field's
   // direction that what it holds would leave: chi^2 on dof degrees of
   // freedom where the model is right, at any noise level, and the RMS of
-  // that structure over the field. Above the 0.999 quantile and 0.3 % of
-  // the field (what 1 % of sensitivity difference leaves) the data
-  // contradict what the model holds: the fit is kWeak where that moves the
-  // offset by more than one standard error (held_offset_shift), and warns
+  // that structure over the field. Above the 0.999 quantile and above the
+  // most that what it holds within 1 deg and 1 % could leave on these
+  // points, the data contradict the model: the fit is kWeak where that moves
+  // the offset by more than one standard error (held_offset_shift), and warns
   // that the matrix is not the sensor's where it does not. NaN (dof 0) for
   // the full model and where not evaluated.
   double held_misfit_chi2 = std::numeric_limits<double>::quiet_NaN();
   int held_misfit_dof = 0;
   double held_misfit_fraction = std::numeric_limits<double>::quiet_NaN();
+  // The most that what the model holds within 1 deg and 1 % could leave
+  // on these points (over the field): the bound held_misfit_fraction is
+  // held to.
+  double held_misfit_stated_fraction = std::numeric_limits<double>::quiet_NaN();
   // The bias correction, when asked for and successful: the estimated bias
   // of the uncorrected fit (mean of the bootstrap fits less the estimate),
   // which has been subtracted from `calibration` and `gauge_free`, and the

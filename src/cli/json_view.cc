@@ -179,12 +179,15 @@ nlohmann::json FitJson(const FitResult& r) {
   j["information_ratio"] = r.information_ratio;
   j["design_std_ratio"] = Number(r.design_std_ratio);
   j["held_offset_shift"] = Numbers(r.held_offset_shift);
-  j["held_misfit"] = r.held_misfit_dof > 0
-                         ? nlohmann::json{{"chi2", Number(r.held_misfit_chi2)},
-                                          {"dof", r.held_misfit_dof},
-                                          {"fraction_of_field",
-                                           Number(r.held_misfit_fraction)}}
-                         : nlohmann::json(nullptr);
+  j["held_misfit"] =
+      r.held_misfit_dof > 0
+          ? nlohmann::json{{"chi2", Number(r.held_misfit_chi2)},
+                           {"dof", r.held_misfit_dof},
+                           {"fraction_of_field",
+                            Number(r.held_misfit_fraction)},
+                           {"stated_fraction_of_field",
+                            Number(r.held_misfit_stated_fraction)}}
+          : nlohmann::json(nullptr);
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
   j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr)

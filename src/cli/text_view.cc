@@ -147,7 +147,9 @@ void FitReport(const FitResult& r, std::ostream& out) {
         << Fmt("%.2g", 100.0 * r.held_misfit_fraction)
         << " % of the field (the residuals' dependence on direction that what "
            "the model "
-           "holds leaves; above the 0.999 quantile and 0.3 % is weak)\n";
+           "holds leaves; above the 0.999 quantile and what 1 deg and 1 % "
+           "could leave, "
+           "the data contradict the model)\n";
   }
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "

@@ -237,6 +237,22 @@ HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
       ((fit1 - fit0).array() / weight.array()).square().mean();
   out.structure_fraction = std::sqrt(
       explained * std::max(0.0, 1.0 - static_cast<double>(out.dof) / out.chi2));
+  // The most that what the model holds, within its stated sizes, could
+  // show: each held quadratic at its size (1 % of sensitivity for a square,
+  // tan 1 deg for a product, the coefficient of a triangular M's
+  // off-diagonal entry) less what the fitted columns absorb of it, the RMS
+  // of those summed (the triangle inequality: a bound on any combination).
+  double stated = 0.0;
+  for (std::size_t k = 0; k < held.size(); ++k) {
+    const Eigen::VectorXd column = x.col(p0 + static_cast<Eigen::Index>(k));
+    const Eigen::VectorXd visible =
+        column - x.leftCols(p0) * reduced.solve(column);
+    const double size =
+        held[k] < 3 ? kHeldScaleFraction : std::tan(kHeldAngleDeg * kDegToRad);
+    stated +=
+        size * std::sqrt((visible.array() / weight.array()).square().mean());
+  }
+  out.stated_fraction = stated;
   return out;
 }
 

@@ -84,15 +84,15 @@ struct HeldMisfit {
   double chi2 = std::numeric_limits<double>::quiet_NaN();
   int dof = 0;
   double structure_fraction = std::numeric_limits<double>::quiet_NaN();
+  // The largest structure (RMS over F) that the held parameters within
+  // their stated sizes (kHeldAngleDeg, kHeldScaleFraction) could leave on
+  // these points after the fitted ones absorb their part: the sum over
+  // the held quadratics of each one's visible RMS at its size.
+  double stated_fraction = std::numeric_limits<double>::quiet_NaN();
 };
 HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
                             const std::vector<Eigen::Vector3d>& sigmas,
                             const Calibration& c, double field, FitModel model);
-
-// The held parameters' stated sizes as a residual structure: 1 % of
-// sensitivity difference on one axis leaves 0.30 % of F RMS over the
-// sphere (sqrt(E[u_x^4] - E[u_x^2]^2) = sqrt(4/45) = 0.298, times 1 %).
-inline constexpr double kHeldStructureFraction = 0.003;
 
 // The 0.999 quantile of chi^2 with dof = 1..6 degrees of freedom (NaN
 // beyond).
