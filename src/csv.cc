@@ -349,9 +349,11 @@ bool Reader::NextContentLine() {
 
 double Reader::Number(std::string_view field,
                       const std::string& column_name) const {
+  // What is accepted is ParseFinite's (FastRow's too); the rest says why not.
+  double value = 0.0;
+  if (ParseFinite(field, &value)) return value;
   std::string_view s = field;
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  double value = 0.0;
   const char* end = s.data() + s.size();
   const auto [ptr, ec] = std::from_chars(s.data(), end, value);
   if (field.empty()) {

@@ -1483,12 +1483,9 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
   const double held = (d.held_offset_shift.array() / r->offset_std.array()).maxCoeff();
   if (r->model != FitModel::kFull && r->covariance_ok && held > 3.0) {
     r->warnings.push_back(internal::Format(
-        "the %s model's offset rests on what it holds: %.0f deg of "
-        "non-orthogonality or "
-        "%.0f %% of sensitivity difference between axes would move it by up to "
-        "%.0f of its "
-        "standard errors (held_offset_shift), and the data show only part of "
-        "that "
+        "the %s model's offset rests on what it holds: %.0f deg of non-orthogonality or "
+        "%.0f %% of sensitivity difference between axes would move it by up to %.0f of its "
+        "standard errors (held_offset_shift), and the data show only part of that "
         "(held_misfit). Orientations that "
         "spread the field over the whole sphere let the full model be fitted",
         ModelName(r->model).c_str(), internal::kHeldAngleDeg,
@@ -1516,31 +1513,21 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
     if (misfit && held <= 1.0) {
       // What the model holds does not move the offset here (coverage on
       // every side): the offset stands, the matrix is not the sensor's.
-      r->warnings.push_back(
-          internal::Format("the %s model leaves the residuals' dependence on "
-                           "the field's direction that "
-                           "unequal sensitivities or non-orthogonal axes would "
-                           "(held_misfit chi^2 %.0f on %d "
-                           "degrees of freedom, %.2f %% of the field): its "
-                           "matrix is not the sensor's; on "
-                           "these points what it holds moves the offset by "
-                           "less than one standard error",
-                           ModelName(r->model).c_str(), m.chi2, m.dof,
-                           100.0 * m.structure_fraction));
+      r->warnings.push_back(internal::Format(
+          "the %s model leaves the residuals' dependence on the field's direction that "
+          "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on %d "
+          "degrees of freedom, %.2f %% of the field): its matrix is not the sensor's; on "
+          "these points what it holds moves the offset by less than one standard error",
+          ModelName(r->model).c_str(), m.chi2, m.dof, 100.0 * m.structure_fraction));
     } else if (misfit) {
       r->summary.status = FitStatus::kWeak;
       r->summary.message = internal::Format(
-          "the %s model does not fit the points: its residuals follow the "
-          "field's direction "
-          "as unequal sensitivities or non-orthogonal axes would (held_misfit "
-          "chi^2 %.0f on "
-          "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of "
-          "the field, beyond the %.2f %% that what it holds could leave "
-          "within 1 deg and 1 %%). Its offset "
-          "would rest on an "
-          "assumption the data contradict. Orientations that spread the field "
-          "over the "
-          "sphere let the full model be fitted",
+          "the %s model does not fit the points: its residuals follow the field's direction "
+          "as unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on "
+          "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of the field, "
+          "beyond the %.2f %% that what it holds could leave within 1 deg and 1 %%). Its "
+          "offset would rest on an assumption the data contradict. Orientations that "
+          "spread the field over the sphere let the full model be fitted",
           ModelName(r->model).c_str(), m.chi2, m.dof,
           internal::ChiSquare999(m.dof), 100.0 * m.structure_fraction,
           100.0 * m.stated_fraction);
