@@ -377,8 +377,9 @@ TEST_F(Report, EveryImageHasAltTextAndEveryAxisItsUnits) {
   ExpectFiguresValid(dir, files);
 }
 
-// A rerun into the folder of an earlier report leaves none of its files
-// that the new one does not write, and nothing else is touched.
+// A rerun into the folder of an earlier report leaves none of the files its
+// manifest lists that the new one does not write, and nothing else is
+// touched.
 TEST(ReportFolder, RerunRemovesTheEarlierReportsFilesOnly) {
   const fs::path dir = testing::ScratchDir() / "report";
   cli::ReportOptions options;
@@ -388,7 +389,8 @@ TEST(ReportFolder, RerunRemovesTheEarlierReportsFilesOnly) {
   cli::WriteReport(turntable, cli::RunCalibrate(turntable, {}).results, options);
   EXPECT_TRUE(fs::exists(dir / "sweep_x_channels.gp"));
   testing::WriteText(dir / "notes.txt", "mine\n");
-  // A figure of a report written before the folder had its list of files.
+  // A file named like a report's that no manifest lists (the user's, or a
+  // report's written before the folder had its list of files): kept.
   testing::WriteText(dir / "sweep_y_lissajous.png", "old");
   SensorModel s = testing::NonDiagonalSensor();
   s.noise.setConstant(0.1);
@@ -400,10 +402,12 @@ TEST(ReportFolder, RerunRemovesTheEarlierReportsFilesOnly) {
     names.insert(entry.path().filename().string());
   }
   std::set<std::string> expected = {"index.html", "result.json", "samples.dat",
-                                    "coverage.dat", "notes.txt", ".magcal-report-files"};
+                                    "coverage.dat", "notes.txt", ".magcal-report-files",
+                                    "sweep_y_lissajous.png"};
   for (const std::string& gp : files.scripts) expected.insert(gp);
   EXPECT_EQ(names, expected);
   EXPECT_EQ(testing::ReadText(dir / "notes.txt"), "mine\n");
+  EXPECT_EQ(testing::ReadText(dir / "sweep_y_lissajous.png"), "old");
 }
 
 TEST(ReportPage, RawUnitsSayHowToGetFirmwareParameters) {

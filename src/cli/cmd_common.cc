@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -178,6 +179,19 @@ void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
   options->static_rate_hz = rate_hz;
 }
 
+ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
+                          const std::string& source) {
+  ExportInput e;
+  e.calibration = c.calibration;
+  e.units = units;
+  e.field_magnitude = c.field_magnitude;
+  e.field_given = c.field_given;
+  e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
+  e.method = ToString(c.method);
+  e.source = source;
+  return e;
+}
+
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
   if (input.list) {
@@ -206,11 +220,13 @@ int CalibrateAndWrite(const CalibrateInput& input,
         "--export", "the JSON (--json -) and the export both to standard "
                     "output: give --export-file PATH");
   }
+  std::vector<OutputFolder> folders;
+  if (with_report) folders.push_back(ReportFolder(outputs.report_option, outputs.report_dir));
   RefuseOverwritingInputs(
       {input.file, input.report.static_file},
       {{"--json", outputs.json_path},
-       {outputs.report_option, outputs.report_dir},
-       {"--export-file", exporting ? outputs.export_path : std::string()}});
+       {"--export-file", exporting ? outputs.export_path : std::string()}},
+      folders);
   StageTimer timer;
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
@@ -240,6 +256,14 @@ int CalibrateAndWrite(const CalibrateInput& input,
   progress.Finish();
   timer.Add(out.results.timings);
   if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
+  // Every output made in memory before the first is written: an export
+  // that cannot be made (no units) leaves no JSON and no report behind.
+  std::optional<ExportInput> export_input;
+  ExportResult export_result;
+  if (exporting && out.results.calibration) {
+    export_input = ExportInputOf(*out.results.calibration, out.results.units, data.source);
+    export_result = RenderExport(*export_input, outputs.export_options);
+  }
   if (with_report) {
     RunReport(calibrated, out.results, outputs.report_dir, input.report,
               ProgressWanted(outputs.quiet_progress));
@@ -254,19 +278,11 @@ int CalibrateAndWrite(const CalibrateInput& input,
     WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
   }
   if (exporting) {
-    if (!out.results.calibration) {
+    if (!export_input) {
       std::cerr << "export: nothing written: the data determine no calibration\n";
     } else {
-      const ChosenCalibration& c = *out.results.calibration;
-      ExportInput e;
-      e.calibration = c.calibration;
-      e.units = out.results.units;
-      e.field_magnitude = c.field_magnitude;
-      e.field_given = c.field_given;
-      e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
-      e.method = ToString(c.method);
-      e.source = data.source;
-      WriteExport(e, outputs.export_options, outputs.export_path);
+      WriteExport(export_result, *export_input, outputs.export_options,
+                  outputs.export_path);
     }
   }
   timer.Lap("write");

@@ -46,7 +46,7 @@ int RunExportCommand(const ExportArgs& args) {
   }
   ExportInput in = f.ToExportInput();
   if (in.source.empty()) in.source = args.calibration_file;
-  WriteExport(in, args.options, args.output);
+  WriteExport(RenderExport(in, args.options), in, args.options, args.output);
   return 0;
 }
 
@@ -73,17 +73,19 @@ void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
       ->capture_default_str();
 }
 
-void WriteExport(const ExportInput& input, const ExportCommandOptions& options,
-                 const std::string& path) {
-  ExportResult r;
+ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& options) {
   try {
-    r = ExportCalibration(input, options.options);
+    return ExportCalibration(input, options.options);
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
     throw CLI::ValidationError(
         what.find("--instance") != std::string::npos ? options.instance_option : "--units",
         what);
   }
+}
+
+void WriteExport(const ExportResult& r, const ExportInput& input,
+                 const ExportCommandOptions& options, const std::string& path) {
   WriteFileAtomic(path, r.text);
   for (const std::string& w : r.warnings) std::cerr << "export: warning: " << w << "\n";
   if (r.dropped_rotation_deg > 0.0 && !input.keeps_rotation) {

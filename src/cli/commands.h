@@ -49,12 +49,19 @@ struct ExportCommandOptions {
 void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
                       const std::string& format_option,
                       const std::string& instance_option);
-// Exports `input` to `path` ("-" = standard output) through
-// WriteFileAtomic, the warnings to standard error. The export's
-// std::invalid_argument (units not known, an instance out of range)
-// becomes a CLI::ValidationError (exit status 2) naming --units.
-void WriteExport(const ExportInput& input, const ExportCommandOptions& options,
-                 const std::string& path);
+// What the export of the chosen calibration `c` of readings in `units`
+// from `source` holds.
+ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
+                          const std::string& source);
+// The export of `input` in memory, before any output is written. The
+// export's std::invalid_argument (units not known, an instance out of range)
+// becomes a CLI::ValidationError (exit status 2) naming --units or the
+// instance option.
+ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& options);
+// Writes the rendered export `r` of `input` to `path` ("-" = standard
+// output) through WriteFileAtomic, its warnings to standard error.
+void WriteExport(const ExportResult& r, const ExportInput& input,
+                 const ExportCommandOptions& options, const std::string& path);
 
 // Registers the subcommand `name` whose command line fills an Args
 // (`add_options` registers the options) and returns the runner that calls

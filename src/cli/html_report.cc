@@ -16,6 +16,7 @@
 
 #include <Eigen/Dense>
 
+#include "cli/commands.h"
 #include "cli/format.h"
 #include "cli/io.h"
 #include "cli/json_view.h"
@@ -1332,32 +1333,32 @@ std::string GnuplotScript(const Figure& f, const std::string& output) {
          Quote(output) + "\n" + f.script + "unset output\n";
 }
 
-// The files of an earlier report in `dir`: those its manifest lists, and
-// those named as a report names them (a folder written before the
-// manifest existed).
+// The files of an earlier report in `dir`: those its manifest lists that
+// are named as a report names them. A file the manifest does not list is
+// never removed, whatever its name.
 std::set<std::string> EarlierReportFiles(const fs::path& dir) {
   std::set<std::string> out;
   std::ifstream manifest(dir / kManifest);
   for (std::string line; std::getline(manifest, line);) {
-    // Only plain names in the folder.
-    if (!line.empty() && line.find('/') == std::string::npos && line != "." &&
-        line != "..") {
-      out.insert(line);
-    }
-  }
-  const std::regex owned(
-      "(index\\.html|result\\.json|px4\\.params|ardupilot\\.parm|"
-      "(sweep_[xyz](_channels|_lissajous|_deviation)?|hand_[xyz]|norm|samples|"
-      "projections|coverage|allan|known_angle)\\.(png|gp|dat))");
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    if (entry.is_regular_file(ec) && std::regex_match(name, owned)) out.insert(name);
+    if (IsReportFileName(line)) out.insert(line);
   }
   return out;
 }
 
 }  // namespace
+
+bool IsReportFileName(const std::string& name) {
+  static const std::regex owned(
+      "(index\\.html|result\\.json|px4\\.params|ardupilot\\.parm|"
+      "(sweep_[xyz](_channels|_lissajous|_deviation)?|hand_[xyz]|norm|samples|"
+      "projections|coverage|allan|known_angle)\\.(png|gp|dat)|"
+      "[a-z_]+\\.(png|gp)\\.tmp)");
+  return name == kManifest || std::regex_match(name, owned);
+}
+
+OutputFolder ReportFolder(const std::string& option, const std::string& dir) {
+  return OutputFolder{option, dir, IsReportFileName};
+}
 
 bool GnuplotAvailable(const std::string& gnuplot) {
   const std::string cmd = "'" + gnuplot +
@@ -1401,15 +1402,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   std::vector<std::pair<std::string, std::string>> firmware;
   std::string firmware_note;
   if (results.calibration) {
-    const ChosenCalibration& c = *results.calibration;
-    ExportInput e;
-    e.calibration = c.calibration;
-    e.units = results.units;
-    e.field_magnitude = c.field_magnitude;
-    e.field_given = c.field_given;
-    e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
-    e.method = ToString(c.method);
-    e.source = data.source;
+    const ExportInput e = ExportInputOf(*results.calibration, results.units, data.source);
     if (results.units == FieldUnits::kRaw) {
       firmware_note =
           "Firmware parameters (PX4, ArduPilot) need the readings' units: rerun with "
@@ -1450,6 +1443,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
       // Drawn to a temporary name and renamed, like every other file.
       const fs::path tmp_png = dir / (f.name + ".png.tmp");
       const fs::path tmp_gp = dir / (f.name + ".gp.tmp");
+      const TemporaryFile script_guard(tmp_gp.string()), png_guard(tmp_png.string());
       WriteFileAtomic(tmp_gp.string(), GnuplotScript(f, tmp_png.filename().string()));
       const std::string run = "cd '" + dir.string() + "' && '" + options.gnuplot +
                               "' '" + tmp_gp.filename().string() +

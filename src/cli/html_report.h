@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/io.h"
 #include "magcal/csv.h"
 #include "magcal/pipeline.h"
 #include "magcal/sweep_data.h"
@@ -56,6 +57,13 @@ void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& rea
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& options,
                       bool show_progress = false);
+
+// True when `name` is one a report writes in its folder (the page, its
+// JSON and parameter files, figures, their data and scripts, the manifest
+// and the figures' temporaries): the names a report may replace or remove.
+bool IsReportFileName(const std::string& name);
+// The report folder `dir` of option `option`, for RefuseOverwritingInputs.
+OutputFolder ReportFolder(const std::string& option, const std::string& dir);
 
 // True when `gnuplot` runs and has the pngcairo terminal.
 bool GnuplotAvailable(const std::string& gnuplot);

@@ -1,34 +1,102 @@
 // Output files never half-written, and the options that say how to read a CSV file.
 #include "cli/io.h"
 
+#include <signal.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 
 namespace magcal::cli {
 
+namespace {
+
+namespace fs = std::filesystem;
+
+// The path as the file system resolves it: absolute, with ".", ".." and the
+// links of its existing part resolved.
+fs::path Resolved(const std::string& path) {
+  std::error_code ec;
+  fs::path p = fs::absolute(path, ec);
+  if (ec) return fs::path(path);
+  fs::path r = fs::weakly_canonical(p, ec);
+  if (ec) r = p.lexically_normal();
+  // "r/" and "r/." are the folder "r".
+  while (r.has_relative_path() && !r.has_filename()) r = r.parent_path();
+  return r;
+}
+
+// True when `a` and `b` name one file: the same path, another spelling of
+// it, or a link (symbolic or hard) to the same file.
+bool SameFile(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  std::error_code ec;
+  if (fs::equivalent(a, b, ec)) return true;
+  return Resolved(a) == Resolved(b);
+}
+
+}  // namespace
+
 void RefuseOverwritingInputs(
     const std::vector<std::string>& inputs,
-    const std::vector<std::pair<std::string, std::string>>& outputs) {
-  namespace fs = std::filesystem;
-  for (const auto& [option, path] : outputs) {
-    if (path.empty() || path == "-") continue;
+    const std::vector<std::pair<std::string, std::string>>& outputs,
+    const std::vector<OutputFolder>& folders) {
+  auto written = [](const std::string& path) { return !path.empty() && path != "-"; };
+  for (std::size_t k = 0; k < outputs.size(); ++k) {
+    const auto& [option, path] = outputs[k];
+    if (!written(path)) continue;
     for (const std::string& input : inputs) {
-      std::error_code ec;
-      const bool same = path == input || fs::equivalent(path, input, ec);
-      if (same) {
+      if (!input.empty() && SameFile(path, input)) {
         throw CLI::ValidationError(option + " " + path + " names the input file " +
                                    input + ": it would be overwritten (nothing written)");
       }
     }
+    for (std::size_t m = 0; m < k; ++m) {
+      if (written(outputs[m].second) && SameFile(path, outputs[m].second)) {
+        throw CLI::ValidationError(option + " " + path + " and " + outputs[m].first +
+                                   " " + outputs[m].second +
+                                   " name the same file: one output would replace "
+                                   "the other (nothing written)");
+      }
+    }
+  }
+  for (const OutputFolder& folder : folders) {
+    if (!written(folder.path)) continue;
+    for (const std::string& input : inputs) {
+      if (!input.empty() && SameFile(folder.path, input)) {
+        throw CLI::ValidationError(folder.option + " " + folder.path +
+                                   " names the input file " + input +
+                                   ": it would be overwritten (nothing written)");
+      }
+    }
+    const fs::path dir = Resolved(folder.path);
+    auto refuse_inside = [&](const std::string& file, const std::string& what) {
+      if (!written(file)) return;
+      const fs::path p = Resolved(file);
+      std::error_code ec;
+      const bool inside = p.parent_path() == dir || fs::equivalent(p.parent_path(), dir, ec);
+      const std::string name = p.filename().string();
+      if (inside && folder.owns(name)) {
+        throw CLI::ValidationError(
+            folder.option + " " + folder.path + " would write or remove " + name +
+            " in that folder, which is " + what + " " + file +
+            " (nothing written): choose another folder");
+      }
+    };
+    for (const std::string& input : inputs) refuse_inside(input, "the input file");
+    for (const auto& [option, path] : outputs) refuse_inside(path, "the output " + option);
   }
 }
 
@@ -39,12 +107,67 @@ constexpr std::size_t kWriteBufferBytes = std::size_t{1} << 20;
 
 }  // namespace
 
+namespace {
+
+// The registered temporary files: a slot holds a path of its own (strdup) or
+// null. The signal handler takes each path out and unlinks it; both are
+// async-signal-safe (a lock-free atomic exchange, unlink).
+constexpr int kTemporarySlots = 64;
+std::atomic<char*> g_temporaries[kTemporarySlots];
+static_assert(std::atomic<char*>::is_always_lock_free,
+              "the signal handler needs lock-free slots");
+
+extern "C" void RemoveTemporariesAndReraise(int signal_number) {
+  for (std::atomic<char*>& slot : g_temporaries) {
+    char* path = slot.exchange(nullptr);
+    if (path != nullptr) ::unlink(path);
+  }
+  // The default action (the program ends with the signal's status).
+  struct sigaction action {};
+  action.sa_handler = SIG_DFL;
+  sigemptyset(&action.sa_mask);
+  ::sigaction(signal_number, &action, nullptr);
+  ::raise(signal_number);
+}
+
+}  // namespace
+
+void InstallSignalCleanup() {
+  struct sigaction action {};
+  action.sa_handler = RemoveTemporariesAndReraise;
+  sigemptyset(&action.sa_mask);
+  for (int s : {SIGINT, SIGTERM, SIGHUP}) {
+    // A signal the caller ignores (nohup) stays ignored.
+    struct sigaction old {};
+    if (::sigaction(s, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    ::sigaction(s, &action, nullptr);
+  }
+}
+
+TemporaryFile::TemporaryFile(const std::string& path) {
+  char* copy = ::strdup(path.c_str());
+  if (copy == nullptr) return;
+  for (int i = 0; i < kTemporarySlots; ++i) {
+    char* empty = nullptr;
+    if (g_temporaries[i].compare_exchange_strong(empty, copy)) {
+      slot_ = i;
+      return;
+    }
+  }
+  std::free(copy);
+}
+
+TemporaryFile::~TemporaryFile() {
+  if (slot_ >= 0) std::free(g_temporaries[slot_].exchange(nullptr));
+}
+
 AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path) {
   if (path == "-") return;
   std::random_device rd;
   char suffix[32];
   std::snprintf(suffix, sizeof suffix, ".tmp-%08x", rd());
   tmp_ = path + suffix;
+  registered_ = std::make_unique<TemporaryFile>(tmp_);
   buffer_.resize(kWriteBufferBytes);
   file_.rdbuf()->pubsetbuf(buffer_.data(),
                            static_cast<std::streamsize>(buffer_.size()));

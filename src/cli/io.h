@@ -5,6 +5,8 @@
 
 #include <array>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <ostream>
 #include <string>
 #include <utility>
@@ -17,13 +19,16 @@
 
 namespace magcal::cli {
 
+class TemporaryFile;
+
 // An output file written as a stream and never left half-written: the
 // bytes go to a temporary file in the same folder (PATH.tmp-XXXXXXXX) that
 // Commit() renames into place. A writer destroyed without Commit() (an
 // exception on the way) removes its temporary file, and a file already at
 // `path` is left as it was. "-" = standard output, written as it comes.
-// The check that an output does not name an input (RefuseOverwritingInputs)
-// is the caller's, before the writer is made.
+// The temporary file is removed on SIGINT/SIGTERM too (TemporaryFile). The
+// check that an output does not name an input (RefuseOverwritingInputs) is
+// the caller's, before the writer is made.
 class AtomicFileWriter {
  public:
   // Opens the temporary file; throws std::runtime_error naming the path.
@@ -45,6 +50,7 @@ class AtomicFileWriter {
   std::string tmp_;  // empty for standard output
   std::vector<char> buffer_;
   std::ofstream file_;
+  std::unique_ptr<TemporaryFile> registered_;  // removed on a signal
   bool committed_ = false;
 };
 
@@ -62,14 +68,43 @@ void WriteResults(const std::string& json_path, const nlohmann::json& json,
 // The --json option of the commands that write JSON.
 void AddJsonOption(CLI::App* cmd, std::string* json_path);
 
+// A folder that a command writes several files into (the report's): the
+// names it may write or remove there. An input or another output of the run
+// that lies in the folder under such a name is refused.
+struct OutputFolder {
+  std::string option;  // "--report"
+  std::string path;
+  std::function<bool(const std::string& name)> owns;
+};
+
 // Refuses (CLI::ValidationError, exit status 2, before anything is read or
-// written) an output that names one of the inputs: the same path, or another
-// path or link to the same file (same device and inode). `outputs` pairs the
-// option's name ("--json") with its path; "-" (standard output) and empty
-// paths are skipped, and so are outputs that do not exist yet.
+// written) a run whose outputs would write over one of its inputs or over
+// each other: an output that names an input, or another output, by the same
+// path, another spelling of it, or a link to the same file (same device and
+// inode); and an input or output file that lies in one of `folders` under a
+// name the folder's writer owns. `outputs` pairs the option's name
+// ("--json") with its path; "-" (standard output) and empty paths are
+// skipped.
 void RefuseOverwritingInputs(
     const std::vector<std::string>& inputs,
-    const std::vector<std::pair<std::string, std::string>>& outputs);
+    const std::vector<std::pair<std::string, std::string>>& outputs,
+    const std::vector<OutputFolder>& folders = {});
+
+// The temporary files of a run, removed when a signal (SIGINT, SIGTERM,
+// SIGHUP) ends the program: InstallSignalCleanup() sets the handlers (once,
+// in main); a TemporaryFile registers a path for its lifetime (at most 64 at
+// once; more are not removed on a signal, only by their owners).
+void InstallSignalCleanup();
+class TemporaryFile {
+ public:
+  explicit TemporaryFile(const std::string& path);
+  ~TemporaryFile();  // unregisters; the owner removes or renames the file
+  TemporaryFile(const TemporaryFile&) = delete;
+  TemporaryFile& operator=(const TemporaryFile&) = delete;
+
+ private:
+  int slot_ = -1;
+};
 
 // Options shared by the commands that read a CSV file (--columns,
 // --delimiter, --no-header, --units, --skip-lines, --skip-rows).

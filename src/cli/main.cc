@@ -7,10 +7,13 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.h"
+#include "cli/io.h"
 #include "magcal/error.h"
 
 int main(int argc, char** argv) {
   magcal::cli::MainStart() = std::chrono::steady_clock::now();
+  // An interrupted run leaves no temporary file behind.
+  magcal::cli::InstallSignalCleanup();
   CLI::App app{
       "magcal: calibration of 3-axis magnetometers (multi-position static "
       "test, ellipsoid fits)"};
