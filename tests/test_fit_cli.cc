@@ -95,5 +95,44 @@ TEST(FitCli, FailureIsNamed) {
   EXPECT_NE(out.report.find("FAILED (single_sweep)"), std::string::npos);
 }
 
+// One sweep, every estimator: what no estimator produced is null in the JSON
+// and "not determined" (or absent) in the text, never an identity, zeros or
+// a scaled default.
+TEST(FitCli, ValuesNoEstimatorProducedAreNull) {
+  SimulatorOptions o = magcal::testing::SeedDesign(magcal::testing::NonDiagonalSensor());
+  o.sweeps = "x";
+  o.step_deg = 5.0;
+  CalibrateOptions options;
+  options.method = CalibrationMethod::kAll;
+  for (const double field : {0.0, 48.5}) {
+    options.field_magnitude = field;
+    const CalibrateOutput out = RunCalibrate(SimulateTurntable(o), options);
+    const nlohmann::json& fit = out.json.at("fit");
+    for (const char* key : {"matrix", "offset", "bias", "sensitivity", "nonorthogonality_deg",
+                            "offset_std", "residual_rms", "residual_max",
+                            "reduced_chi_square", "information_ratio"}) {
+      EXPECT_TRUE(fit.at(key).is_null()) << "fit." << key << " " << fit.at(key);
+    }
+    const nlohmann::json& tt = out.json.at("turntable");
+    EXPECT_EQ(tt.at("status"), "too_few_sweeps");
+    for (const char* key : {"matrix", "sensor_matrix", "offset", "offset_std", "sensitivity",
+                            "sensitivity_std", "misalignment_deg", "field_elevation_deg",
+                            "reduced_chi2"}) {
+      EXPECT_TRUE(tt.at(key).is_null()) << "turntable." << key << " " << tt.at(key);
+    }
+    const nlohmann::json& el = out.json.at("ellipsoid");
+    for (const char* key : {"matrix", "offset", "residual_rms", "sensitivity"}) {
+      EXPECT_TRUE(el.at(key).is_null()) << "ellipsoid." << key << " " << el.at(key);
+    }
+    for (const char* form : {"literal", "sine_fit"}) {
+      const nlohmann::json& cf = out.json.at("closed_form").at(form);
+      EXPECT_TRUE(cf.at("additive").is_null()) << form;
+      EXPECT_TRUE(cf.at("multiplicative").is_null()) << form;
+    }
+    EXPECT_TRUE(out.json.at("calibration").is_null());
+    EXPECT_EQ(out.report.find("+- 0 "), std::string::npos) << out.report;
+  }
+}
+
 }  // namespace
 }  // namespace magcal::cli

@@ -140,6 +140,12 @@ def test_no_calibration_is_none_with_the_reason():
     assert r.calibration is None and r.to_dict()["calibration"] is None
     assert r.no_calibration_reason and r.nonlinearity is None
     assert "no calibration" in repr(r)
+    # What no estimator produced is None, not an identity or zeros.
+    d = magcal.calibrate(data, field=FIELD, method="all").to_dict()
+    for key in ("matrix", "offset", "sensitivity", "residual_rms", "offset_std"):
+        assert d["fit"][key] is None, key
+    for key in ("matrix", "sensor_matrix", "offset", "offset_std"):
+        assert d["turntable"][key] is None, key
 
 
 def test_apply_matches_the_program(program, sample, sample_csv, tmp_path):

@@ -97,10 +97,15 @@ nlohmann::json ChannelCheckJson(const ChannelCheck& c) {
 
 }  // namespace
 
+// The keys of CalibrationJson (matrix, offset, bias) null: no estimate.
+void NoCalibration(nlohmann::json* j) {
+  for (const char* key : {"matrix", "offset", "bias"}) (*j)[key] = nullptr;
+}
+
 nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
   nlohmann::json j;
-  j["additive"] = ToJson(r.additive);
-  j["multiplicative"] = ToJson(r.multiplicative);
+  j["additive"] = Estimated(r.HasConstants(), ToJson(r.additive));
+  j["multiplicative"] = Estimated(r.HasConstants(), ToJson(r.multiplicative));
   nlohmann::json sweeps = nlohmann::json::object();
   for (const SweepConstants& s : r.sweeps) {
     sweeps[ToString(s.sweep)] = {{"offset", ToJson(s.offset)},
@@ -119,26 +124,30 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
 }
 
 nlohmann::json FitJson(const FitResult& r) {
+  // A fit that failed before its first solve (too few points, one sweep)
+  // estimated nothing: its values are null, not the defaults.
+  const bool solved = r.summary.solves > 0;
   nlohmann::json j = CalibrationJson(r.calibration);
+  if (!solved) NoCalibration(&j);
   j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
   j["gauge"] = ToString(r.gauge);
   j["start"] = ToString(r.start_used);
   j["model"] = ToString(r.model);
   j["model_reason"] = Text(r.model_reason);
-  j["sensitivity"] = ToJson(r.gauge_free.sensitivity);
-  j["nonorthogonality_deg"] = Angles(r.gauge_free.nonorthogonality_rad);
+  j["sensitivity"] = Estimated(solved, ToJson(r.gauge_free.sensitivity));
+  j["nonorthogonality_deg"] = Estimated(solved, Angles(r.gauge_free.nonorthogonality_rad));
   const bool scales = EstimatesSensitivity(r.model);
   const bool angles = EstimatesNonorthogonality(r.model);
   j["offset_std"] = Estimated(r.covariance_ok, ToJson(r.offset_std));
   j["sensitivity_std"] = Estimated(r.covariance_ok && scales, ToJson(r.sensitivity_std));
   j["nonorthogonality_std_deg"] =
       Estimated(r.covariance_ok && angles, Angles(r.nonorthogonality_std_rad));
-  j["residual_rms"] = r.residual_rms;
-  j["residual_max"] = r.residual_max;
-  j["residual_rms_start"] = r.residual_rms_start;
-  j["residual_max_start"] = r.residual_max_start;
-  j["reduced_chi_square"] = r.reduced_chi_square;
+  j["residual_rms"] = Estimated(solved, r.residual_rms);
+  j["residual_max"] = Estimated(solved, r.residual_max);
+  j["residual_rms_start"] = Estimated(solved, r.residual_rms_start);
+  j["residual_max_start"] = Estimated(solved, r.residual_max_start);
+  j["reduced_chi_square"] = Estimated(solved, r.reduced_chi_square);
   j["weighted"] = r.weighted;
   j["step_weighting"] = r.step_weighting;
   j["points"] = r.points;
@@ -176,7 +185,7 @@ nlohmann::json FitJson(const FitResult& r) {
   }
   j["iterations"] = r.summary.iterations;
   j["bias_iterations"] = r.bias_iterations;
-  j["information_ratio"] = r.information_ratio;
+  j["information_ratio"] = Estimated(solved, r.information_ratio);
   j["design_std_ratio"] = Number(r.design_std_ratio);
   j["held_offset_shift"] = Numbers(r.held_offset_shift);
   j["held_misfit"] =
@@ -197,7 +206,9 @@ nlohmann::json FitJson(const FitResult& r) {
 }
 
 nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
+  const bool usable = r.IsSolutionUsable();
   nlohmann::json j = CalibrationJson(r.calibration);
+  if (!usable) NoCalibration(&j);
   const Calibration& c = r.calibration;
   j["field"] = r.field_magnitude;
   j["field_given"] = r.field_given;
@@ -206,8 +217,8 @@ nlohmann::json EllipsoidJson(const EllipsoidFitResult& r) {
   j["sensitivity"] = r.IsSolutionUsable() ? ToJson(g.sensitivity) : nlohmann::json(nullptr);
   j["nonorthogonality_deg"] =
       r.IsSolutionUsable() ? Angles(g.nonorthogonality_rad) : nlohmann::json(nullptr);
-  j["residual_rms"] = r.residual_rms;
-  j["residual_max"] = r.residual_max;
+  j["residual_rms"] = Estimated(usable, r.residual_rms);
+  j["residual_max"] = Estimated(usable, r.residual_max);
   j["points"] = r.points;
   j["coverage"] = r.coverage_ratio;
   j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(ToString(r.status));
@@ -226,24 +237,28 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   // The JSON spelling of the known-angle fit's success is "converged".
   j["status"] = s.IsSolutionUsable() ? "converged" : ToString(s.status);
   j["failure"] = s.IsSolutionUsable() ? nlohmann::json(nullptr) : nlohmann::json(s.message);
-  j["matrix"] = ToJson(r.calibration.matrix);
-  j["sensor_matrix"] = ToJson(r.sensor_matrix);
-  j["offset"] = ToJson(r.offset);
-  j["bias"] = ToJson(r.calibration.Bias());
-  j["offset_std"] = ToJson(r.offset_std);
-  j["sensitivity"] = ToJson(r.gauge_free.sensitivity);
-  j["sensitivity_std"] = ToJson(r.sensitivity_std);
-  j["misalignment_deg"] = Numbers(r.misalignment_deg);
-  j["misalignment_std_deg"] = ToJson(r.misalignment_std_deg);
-  j["field_magnitude"] = r.field_magnitude;
-  j["field_elevation_deg"] = r.field_elevation_deg;
-  j["field_elevation_std_deg"] = r.field_elevation_std_deg;
-  j["angle_zero_deg"] = PerSweep(r.angle_zero_deg);
-  j["residual_rms_per_sweep"] = PerSweep(r.residual_rms);
+  // Failed before its solve (too few sweeps, no start): nothing estimated.
+  const bool solved = s.status != TurntableFitStatus::kTooFewSweeps &&
+                      s.status != TurntableFitStatus::kStartFailed;
+  const bool se = solved && s.covariance_ok;
+  j["matrix"] = Estimated(solved, ToJson(r.calibration.matrix));
+  j["sensor_matrix"] = Estimated(solved, ToJson(r.sensor_matrix));
+  j["offset"] = Estimated(solved, ToJson(r.offset));
+  j["bias"] = Estimated(solved, ToJson(r.calibration.Bias()));
+  j["offset_std"] = Estimated(se, ToJson(r.offset_std));
+  j["sensitivity"] = Estimated(solved, ToJson(r.gauge_free.sensitivity));
+  j["sensitivity_std"] = Estimated(se, ToJson(r.sensitivity_std));
+  j["misalignment_deg"] = Estimated(solved, Numbers(r.misalignment_deg));
+  j["misalignment_std_deg"] = Estimated(se, ToJson(r.misalignment_std_deg));
+  j["field_magnitude"] = Estimated(solved, r.field_magnitude);
+  j["field_elevation_deg"] = Estimated(solved, r.field_elevation_deg);
+  j["field_elevation_std_deg"] = Estimated(se, r.field_elevation_std_deg);
+  j["angle_zero_deg"] = Estimated(solved, PerSweep(r.angle_zero_deg));
+  j["residual_rms_per_sweep"] = Estimated(solved, PerSweep(r.residual_rms));
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
   j["step_weighting"] = r.step_weighting;
-  j["reduced_chi2"] = Number(s.reduced_chi_square);
-  j["information_ratio"] = s.information_ratio;
+  j["reduced_chi2"] = Estimated(solved, Number(s.reduced_chi_square));
+  j["information_ratio"] = Estimated(solved, s.information_ratio);
   j["design_std_ratio"] = Number(s.design_std_ratio);
   j["iterations"] = s.iterations;
   return j;

@@ -196,15 +196,20 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
     out << (i == 0 ? "  W  " : "     ")
         << FormatVector(r.sensor_matrix.row(i).transpose()) << "\n";
   }
-  out << "  o  " << FormatVector(r.offset) << "   +- "
-      << FormatVector(r.offset_std, "%10.3g") << "\n";
-  out << "  sensitivity      " << FormatVector(r.gauge_free.sensitivity) << "   +- "
-      << FormatVector(r.sensitivity_std, "%10.3g") << "\n";
-  out << "  misalignment deg " << FormatVector(r.misalignment_deg) << "   +- "
-      << FormatVector(r.misalignment_std_deg, "%10.3g") << "\n";
+  // Standard errors where the information determines them.
+  const auto se = [&r](const Eigen::Vector3d& v) {
+    return r.summary.covariance_ok ? "   +- " + FormatVector(v, "%10.3g")
+                           : std::string("   +- not determined");
+  };
+  out << "  o  " << FormatVector(r.offset) << se(r.offset_std) << "\n";
+  out << "  sensitivity      " << FormatVector(r.gauge_free.sensitivity)
+      << se(r.sensitivity_std) << "\n";
+  out << "  misalignment deg " << FormatVector(r.misalignment_deg)
+      << se(r.misalignment_std_deg) << "\n";
   out << "  field elevation from the turning plane " << r.field_elevation_deg
-      << " deg +- " << r.field_elevation_std_deg << " (field magnitude "
-      << r.field_magnitude << ")\n";
+      << " deg +- "
+      << (r.summary.covariance_ok ? Fmt("%g", r.field_elevation_std_deg) : "not determined")
+      << " (field magnitude " << r.field_magnitude << ")\n";
   out << "  sweep  angle zero deg  residual RMS  step noise\n";
   for (Sweep k : kAllSweeps) {
     const int i = SweepIndex(k);
