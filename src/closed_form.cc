@@ -8,6 +8,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include <Eigen/Cholesky>
 #include <Eigen/QR>
 
 #include "internal/angle_span.h"
@@ -57,11 +58,30 @@ double Span(const std::vector<Step>& steps) {
 
 // The constants of a sweep before any are computed: which sweep, its steps
 // and its span.
+// sqrt(N P_00), P = (A^T A)^-1 of the sine fit's design [1 cos sin] over
+// the steps' angles: the offset's standard error over sigma / sqrt(N).
+// Infinite where the design is singular (fewer than 3 positions).
+double DesignStdRatio(const std::vector<Step>& steps) {
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  for (const Step& s : steps) {
+    const double t = s.angle_deg * kDegToRad;
+    const Eigen::Vector3d a(1.0, std::cos(t), std::sin(t));
+    ata += a * a.transpose();
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  const Eigen::Vector3d p0 = ldlt.solve(Eigen::Vector3d::UnitX());
+  const double ratio = std::sqrt(static_cast<double>(steps.size()) * p0(0));
+  return ldlt.info() == Eigen::Success && std::isfinite(ratio) && p0(0) > 0.0
+             ? ratio
+             : std::numeric_limits<double>::infinity();
+}
+
 SweepConstants Describe(Sweep sweep, const std::vector<Step>& steps) {
   SweepConstants c;
   c.sweep = sweep;
   c.steps = static_cast<int>(steps.size());
   c.span_deg = Span(steps);
+  c.design_std_ratio = DesignStdRatio(steps);
   return c;
 }
 
@@ -111,6 +131,7 @@ constexpr internal::EnumName<ClosedFormStatus> kStatusNames[] = {
     {ClosedFormStatus::kSubnormal, "subnormal"},
     {ClosedFormStatus::kOverflow, "overflow"},
     {ClosedFormStatus::kAssumptionsViolated, "assumptions_violated"},
+    {ClosedFormStatus::kWeak, "weak"},
 };
 
 // RMS of x with a prescaling by max |x|, so that the squares of values
@@ -372,6 +393,37 @@ std::string ComparabilityWarning(int j, const ChannelAverage& a) {
          "different directions, or the field changed)";
 }
 
+// The sweeps' amplitudes of each channel and the sweeps' lengths against
+// the form's limits: kWeak with the reason where either is beyond them.
+void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
+                 const ClosedFormOptions& options, ClosedFormResult* r) {
+  std::string why;
+  for (const SweepConstants& s : sine_fits) {
+    if (s.design_std_ratio > options.max_design_std_ratio) {
+      why = std::string("sweep ") + ToString(s.sweep) +
+            Fmt(" spans %.4g deg, too short for its sinusoid: ", s.span_deg) +
+            Fmt("its offset's standard error is %.3g times ", s.design_std_ratio) +
+            Fmt("what whole turns give (above %.3g)", options.max_design_std_ratio);
+      break;
+    }
+  }
+  for (int j = 0; j < 3 && why.empty(); ++j) {
+    const ChannelAverage a = AverageOverTurningSweeps(j, r->sweeps, sine_fits);
+    if (a.sine_amplitudes.size() != 2) continue;
+    const double spread = std::abs(a.sine_amplitudes[0] - a.sine_amplitudes[1]) /
+                          (0.5 * (a.sine_amplitudes[0] + a.sine_amplitudes[1]));
+    if (spread > options.max_amplitude_spread) {
+      why = std::string("channel ") + kChannelNames[j] + "'s amplitude differs by " +
+            Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +
+            a.used[1] + Fmt(" (above %.3g %%)", 100.0 * options.max_amplitude_spread) +
+            ": eq 11's relative scales are off by as much";
+    }
+  }
+  if (why.empty()) return;
+  r->status = ClosedFormStatus::kWeak;
+  r->message = "weak: " + why + "; the constants start the fits, they are not a calibration";
+}
+
 // Channel j's averaged constants are finite and its amplitude neither at the
 // rounding level of its offset nor subnormal: a channel that does not turn
 // has an m_jj (eq 11) of noise.
@@ -418,14 +470,28 @@ bool CombineChannel(int j, const std::vector<SweepConstants>& sine_fits,
   return CheckChannel(j, r);
 }
 
-// eqs 10-11, m_jj = A_min / A_jj, and the calibration B = M (b - o).
-void ApplyMultiplicative(ClosedFormResult* r) {
+// eqs 10-11, m_jj = A_min / A_jj, and the calibration B = M (b - o) with
+// M = s diag(m), s such that the RMS of |M (b - o)| over the step means is
+// the field (1 when not given).
+void ApplyMultiplicative(const Dataset& data, const ClosedFormOptions& options,
+                         ClosedFormResult* r) {
   const double a_min = r->channel_amplitude.minCoeff();  // eq 10
   r->multiplicative = r->channel_amplitude.cwiseInverse() * a_min;  // eq 11
-  r->calibration.matrix = r->multiplicative.asDiagonal();
   r->calibration.offset = -r->additive;
+  r->field_given = options.field_magnitude > 0.0;
+  r->field_magnitude = r->field_given ? options.field_magnitude : 1.0;
+  // The RMS scaled by the largest norm, so that squares cannot overflow.
+  Eigen::VectorXd norms(static_cast<Eigen::Index>(data.steps.size()));
+  for (std::size_t i = 0; i < data.steps.size(); ++i) {
+    norms(static_cast<Eigen::Index>(i)) =
+        (r->multiplicative.asDiagonal() * (data.steps[i].mean - r->calibration.offset))
+            .stableNorm();
+  }
+  const double rms = ScaledRms(norms);
+  r->calibration.matrix = (r->field_magnitude / rms) * r->multiplicative.asDiagonal().toDenseMatrix();
   bool finite = r->additive.allFinite() && r->channel_amplitude.allFinite() &&
-                r->multiplicative.allFinite();
+                r->multiplicative.allFinite() && r->calibration.matrix.allFinite() &&
+                rms > 0.0;
   for (const SweepConstants& s : r->sweeps) finite = finite && AllFinite(s);
   if (!finite) {
     Fail(r, ClosedFormStatus::kOverflow,
@@ -451,8 +517,10 @@ ClosedFormResult ComputeClosedForm(const Dataset& data,
   for (int j = 0; j < 3; ++j) {
     if (!CombineChannel(j, sine_fits, &r)) return r;
   }
-  ApplyMultiplicative(&r);
+  ApplyMultiplicative(data, options, &r);
+  if (r.status != ClosedFormStatus::kSuccess) return r;
   internal::CheckClosedFormAssumptions(data, sine_fits, options, &r);
+  if (r.status == ClosedFormStatus::kSuccess) JudgeDesign(sine_fits, options, &r);
   return r;
 }
 

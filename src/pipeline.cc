@@ -77,9 +77,10 @@ void Failed(const std::string& why, CalibrateResults* r, Choice* choice) {
 }
 
 // The closed forms of turntable data, and the choice among them.
-void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* r,
-                    Choice* choice) {
+void RunClosedForms(const Dataset& data, const CalibrateOptions& options,
+                    CalibrateResults* r, Choice* choice) {
   using M = CalibrationMethod;
+  const M m = options.method;
   std::vector<std::string>& warnings = r->warnings;
   if (data.kind != DataKind::kTurntable) {
     if (m == M::kSineFit || m == M::kLiteral) {
@@ -87,8 +88,10 @@ void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* 
     }
     return;
   }
-  r->literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-  r->sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+  ClosedFormOptions o;
+  o.field_magnitude = options.field_magnitude;
+  r->literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral, o);
+  r->sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit, o);
   for (const std::string& w : r->literal->warnings) warnings.push_back("literal: " + w);
   for (const std::string& w : r->sine_fit->warnings) warnings.push_back("sine_fit: " + w);
   for (const std::string& w : r->sine_fit->assumption_warnings) {
@@ -103,6 +106,8 @@ void RunClosedForms(const Dataset& data, CalibrationMethod m, CalibrateResults* 
                        ? "the closed form with sine fits, as the literal one "
                          "failed: " + r->literal->message
                        : "the closed form with sine fits of the turntable sweeps");
+  } else if (r->sine_fit->status == ClosedFormStatus::kWeak) {
+    Failed("no closed-form calibration: " + r->sine_fit->message, r, choice);
   } else if (r->sine_fit->status == ClosedFormStatus::kAssumptionsViolated) {
     Failed("no closed-form calibration: its assumptions fail (the sine_fit "
            "warnings say which and by how much)",
@@ -300,7 +305,7 @@ CalibrateResults Calibrate(const Dataset& data,
   r.warnings = data.warnings;
   Choice choice;
   const bool turntable = data.kind == DataKind::kTurntable;
-  Timed("closed_forms", &r, [&] { RunClosedForms(data, options.method, &r, &choice); },
+  Timed("closed_forms", &r, [&] { RunClosedForms(data, options, &r, &choice); },
         [&] { return turntable; });
   Timed("ellipsoid_fit", &r, [&] { RunEllipsoidFit(data, options, &r, &choice); },
         [&] { return r.ellipsoid.has_value(); });

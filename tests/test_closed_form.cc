@@ -43,8 +43,55 @@ TEST(SineFit, RecoversTheDiagonalSensorExactly) {
   EXPECT_TRUE(EigenNear(r.channel_amplitude, sim.field.magnitude * w, 1e-9));
   // eq 11: m_jj = A_min / A_jj = w_min / w_j.
   EXPECT_TRUE(EigenNear(r.multiplicative, w.cwiseInverse() * w.minCoeff(), 1e-9));
-  EXPECT_TRUE(EigenNear(r.calibration.Bias(),
-                        -r.multiplicative.cwiseProduct(sim.sensor.offset), 1e-9));
+  // The calibration maps onto the field, 1 when none is given: M = diag(m)
+  // / (w_min F) = diag(1 / (F w_j)), and b0 = -M o.
+  const Eigen::Matrix3d m = (w * sim.field.magnitude).cwiseInverse().asDiagonal();
+  EXPECT_TRUE(EigenNear(r.calibration.matrix, m, 1e-9));
+  EXPECT_TRUE(EigenNear(r.calibration.Bias(), Eigen::Vector3d(-m * sim.sensor.offset), 1e-9));
+  EXPECT_FALSE(r.field_given);
+}
+
+// With the field given, every step's calibrated field has that magnitude:
+// M = diag(1 / w_j) when it is the simulated one, for both forms.
+TEST(ClosedForm, MapsOntoTheGivenField) {
+  const SimulatorOptions sim = NoiseFreeDiagonal();
+  ClosedFormOptions options;
+  options.field_magnitude = sim.field.magnitude;
+  const Dataset data = SimulateTurntable(sim);
+  for (const ClosedFormMethod method : {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(data, method, options);
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+    EXPECT_TRUE(r.field_given);
+    EXPECT_TRUE(EigenNear(r.calibration.matrix,
+                          Eigen::Matrix3d(sim.sensor.w.inverse()), 1e-9))
+        << ToString(method);
+    for (const Step& step : data.steps) {
+      EXPECT_NEAR(r.calibration.Apply(step.mean).norm(), sim.field.magnitude, 1e-9);
+    }
+    // The paper's relative constants stay as eq 11 defines them.
+    const Eigen::Vector3d w = sim.sensor.w.diagonal();
+    EXPECT_TRUE(EigenNear(r.multiplicative, w.cwiseInverse() * w.minCoeff(), 1e-9));
+  }
+}
+
+// Sweeps too short for their sinusoid (30 deg: the offset's standard error
+// 97 times what whole turns give) make the form weak, with the reason; 120
+// deg (5.6 times) does not.
+TEST(ClosedForm, SweepTooShortForItsSinusoidIsWeak) {
+  SimulatorOptions sim = NoiseFreeDiagonal();
+  sim.sweep_deg = 30.0;
+  ClosedFormResult r = ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
+  EXPECT_EQ(r.status, ClosedFormStatus::kWeak) << r.message;
+  EXPECT_THAT(r.message, HasSubstr("too short for its sinusoid"));
+  ASSERT_FALSE(r.sweeps.empty());
+  EXPECT_NEAR(r.sweeps[0].design_std_ratio, 97.5, 0.5);
+  sim.sweep_deg = 120.0;
+  r = ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
+  EXPECT_TRUE(r.IsSolutionUsable()) << r.message;
+  EXPECT_NEAR(r.sweeps[0].design_std_ratio, 5.6, 0.1);
+  sim.sweep_deg = 360.0;
+  r = ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
+  EXPECT_NEAR(r.sweeps[0].design_std_ratio, 1.0, 1e-9);
 }
 
 TEST(SineFit, PhasesFollowTheAngleConvention) {
@@ -110,7 +157,15 @@ TEST(Literal, EqualsEquations6To11ByHand) {
       EXPECT_NEAR(r.sweeps[k].amplitude(j), rms[j][k], 1e-12);
     }
   }
-  EXPECT_TRUE(EigenNear(r.calibration.Bias(), -m.cwiseProduct(-b0), 1e-12));
+  // M = s diag(m) with s mapping the step means onto |B| = 1 in RMS, and
+  // b0 = -M o with o = -b0 (eq 8's additive constant).
+  double sum2 = 0.0;
+  for (const Step& step : data.steps) {
+    sum2 += m.cwiseProduct(step.mean + b0).squaredNorm();
+  }
+  const double s = 1.0 / std::sqrt(sum2 / static_cast<double>(data.steps.size()));
+  EXPECT_TRUE(EigenNear(r.calibration.matrix, Eigen::Matrix3d((s * m).asDiagonal()), 1e-12));
+  EXPECT_TRUE(EigenNear(r.calibration.Bias(), Eigen::Vector3d(-s * m.cwiseProduct(-b0)), 1e-12));
 }
 
 // The paper's own 450 degree sweeps: the literal mean is biased, the sine fit
@@ -167,16 +222,23 @@ TEST(Literal, RepeatedEndPointBiasAndWarning) {
   EXPECT_TRUE(EigenNear(sine.calibration.offset, sim.sensor.offset, 1e-9));
 }
 
-TEST(ClosedForm, WarnsWhenSweepsAreNotComparable) {
+// Sweeps whose amplitudes differ (the axis turned between them) are not
+// comparable: eq 11's relative scales are off by as much, so the form is
+// weak, with the warning, and its constants start the fits only.
+TEST(ClosedForm, SweepsThatAreNotComparableMakeItWeak) {
   SimulatorOptions sim = NoiseFreeDiagonal();
   sim.sweeps = "xy";
   Dataset data = SimulateTurntable(sim);
   sim.sweeps = "z";
   sim.field.axis_azimuth_deg = 20.0;  // the z sweep with the axis turned
   for (const Step& s : SimulateTurntable(sim).steps) data.steps.push_back(s);
-  const ClosedFormResult r = ComputeClosedForm(data, ClosedFormMethod::kLiteral);
-  ASSERT_TRUE(r.IsSolutionUsable());
-  EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("not comparable")));
+  for (const ClosedFormMethod method : {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
+    const ClosedFormResult r = ComputeClosedForm(data, method);
+    EXPECT_EQ(r.status, ClosedFormStatus::kWeak) << r.message;
+    EXPECT_TRUE(r.HasConstants());
+    EXPECT_THAT(r.message, HasSubstr("amplitude differs"));
+    EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("not comparable")));
+  }
 }
 
 TEST(ClosedForm, OneSweepCannotGiveAllChannels) {
@@ -222,7 +284,7 @@ TEST(SineFit, NoisyOffsetWithinItsStandardError) {
 TEST(ClosedForm, NamesRoundTrip) {
   using S = ClosedFormStatus;
   for (S s : {S::kNotRun, S::kSuccess, S::kTooFewSteps, S::kChannelNotTurning,
-              S::kSubnormal, S::kOverflow, S::kAssumptionsViolated}) {
+              S::kSubnormal, S::kOverflow, S::kAssumptionsViolated, S::kWeak}) {
     S parsed = S::kNotRun;
     ASSERT_TRUE(ClosedFormStatusFromString(ToString(s), &parsed)) << ToString(s);
     EXPECT_EQ(parsed, s);

@@ -872,8 +872,11 @@ TEST(FuzzCorpus, OutlierWithShortSweepsIsUnobservable) {
   EXPECT_THAT(r.summary.message, HasSubstr("do not determine"));
   EXPECT_LT(r.information_ratio, o.min_information_ratio);
   EXPECT_EQ(r.bias_iterations, 0);  // no bootstrap on an undetermined fit
+  // Nor the closed form, whose sweeps' amplitudes the outlier makes
+  // disagree by 173 %: no calibration.
   const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
-  EXPECT_NE(out.json.at("calibration").at("method"), "fit");
+  EXPECT_TRUE(out.json.at("calibration").is_null());
+  EXPECT_EQ(out.json.at("closed_form").at("sine_fit").at("status"), "weak");
   EXPECT_EQ(out.json.at("fit").at("failure"), "unobservable");
 }
 
@@ -890,8 +893,10 @@ TEST(FuzzCorpus, OutlierWithPartialSweepsFailsByName) {
   EXPECT_FALSE(r.IsSolutionUsable());
   EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("sine-fit start rejected")));
   EXPECT_EQ(r.bias_iterations, 0);
+  // The closed form's amplitudes disagree by 42 %: no calibration either.
   const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
-  EXPECT_NE(out.json.at("calibration").at("method"), "fit");
+  EXPECT_TRUE(out.json.at("calibration").is_null());
+  EXPECT_EQ(out.json.at("closed_form").at("sine_fit").at("status"), "weak");
 }
 
 }  // namespace

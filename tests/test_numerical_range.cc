@@ -73,10 +73,11 @@ TEST_P(ClosedFormRange, NoiseFreeRecoveryIsExact) {
   EXPECT_TRUE(EigenNear(r.multiplicative,
                         Eigen::Vector3d(c.scale.cwiseInverse() * c.scale.minCoeff()),
                         1e-9));
-  // The calibrated field has the magnitude min(s) |B| at every step.
+  // The calibrated field has the magnitude 1 (no field given: relative, as
+  // every estimator's) at every step.
   for (std::size_t i = 0; i < data.steps.size(); i += 37) {
     const Eigen::Vector3d b = r.calibration.Apply(data.steps[i].mean);
-    EXPECT_NEAR(b.norm() / (c.scale.minCoeff() * c.field), 1.0, 1e-9) << i;
+    EXPECT_NEAR(b.norm(), 1.0, 1e-9) << i;
   }
 }
 

@@ -2,11 +2,13 @@
 // choice of the calibration, and the JSON view equal to `calibrate --json`.
 #include "magcal/pipeline.h"
 
+#include <filesystem>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "cli/json_view.h"
+#include "magcal/closed_form.h"
 #include "magcal/csv.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
@@ -102,6 +104,79 @@ TEST(Pipeline, FreeRotationSimulation) {
   EXPECT_EQ(t.turntable->summary.status, TurntableFitStatus::kNotRun);
   ASSERT_TRUE(t.calibration.has_value());
   EXPECT_EQ(t.calibration->method, CalibrationMethod::kFit);  // the fallback
+}
+
+// The counts-scaled sensor (scales 1170, 1030, 1210 counts per
+// gauss, field 0.5 gauss, noise 2 counts, 20 samples a step).
+SimulatorOptions CountsSensor(double sweep_deg) {
+  SimulatorOptions sim;
+  sim.sensor.w = Eigen::Vector3d(1170.0, 1030.0, 1210.0).asDiagonal();
+  sim.sensor.offset << 100.0, -50.0, 30.0;
+  sim.sensor.noise.setConstant(2.0);
+  sim.field.magnitude = 0.5;
+  sim.sweep_deg = sweep_deg;
+  sim.samples_per_step = 20;
+  sim.seed = 11;
+  return sim;
+}
+
+// With the field given, the closed form maps onto it like every estimator:
+// |B| of the calibrated steps is F. Per step |B| has the noise F sigma /
+// (A sqrt(20)) ~ 0.5 * 2 / (1030 * 4.5) = 2.2e-4; the closed form's scale
+// errs by sigma sqrt(2 / N) / (A sqrt(20)) ~ 3.2e-5 relative (N = 360
+// steps a sweep): the mean |B| within 1e-3 of F is over 30 of those.
+TEST(Pipeline, ClosedFormMapsOntoTheGivenField) {
+  CalibrateOptions options;
+  options.method = CalibrationMethod::kSineFit;
+  options.field_magnitude = 0.5;
+  const Dataset data = SimulateTurntable(CountsSensor(360.0));
+  const CalibrateResults r = Calibrate(data, options);
+  ASSERT_TRUE(r.calibration.has_value()) << r.no_calibration_reason;
+  EXPECT_EQ(r.calibration->method, CalibrationMethod::kSineFit);
+  double sum = 0.0;
+  for (const Step& step : data.steps) sum += r.calibration->calibration.Apply(step.mean).norm();
+  EXPECT_NEAR(sum / static_cast<double>(data.steps.size()), 0.5, 0.5e-3);
+}
+
+// The closed form whose own checks fail (30 deg sweeps, the offset's
+// standard error 97 times that of whole turns) is not the fallback of a
+// weak norm fit: no calibration (null, exit status 3), nothing exported.
+TEST(Pipeline, NoFallbackToAClosedFormWhoseChecksFail) {
+  CalibrateOptions options;
+  options.field_magnitude = 0.5;
+  const CalibrateResults r = Calibrate(SimulateTurntable(CountsSensor(30.0)), options);
+  ASSERT_TRUE(r.fit.has_value());
+  EXPECT_FALSE(r.fit->IsSolutionUsable());
+  EXPECT_EQ(r.sine_fit->status, ClosedFormStatus::kWeak) << r.sine_fit->message;
+  EXPECT_FALSE(r.calibration.has_value()) << ToString(r.calibration->method);
+  EXPECT_NE(r.no_calibration_reason.find("too short for its sinusoid"), std::string::npos)
+      << r.no_calibration_reason;
+
+  const std::filesystem::path dir = testing::ScratchDir();
+  const std::string csv = (dir / "c.csv").string();
+  const testing::ProgramRun sim = testing::RunMagcal(
+      "simulate -o '" + csv + "' --scale 1170,1030,1210 --field 0.5 --offset 100,-50,30 "
+      "--noise 2 --sweep-deg 30 --samples-per-step 20 -q");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const testing::ProgramRun run = testing::RunMagcal(
+      "calibrate '" + csv + "' --field 0.5 --units gauss -q --json '" +
+      (dir / "c.json").string() + "' --export px4 --export-file '" +
+      (dir / "c.params").string() + "'");
+  EXPECT_EQ(run.status, 3) << run.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "c.params"));
+}
+
+// 30 deg sweeps at 89 deg inclination: the sweeps' amplitudes disagree (and
+// the sweeps are short); the closed form is weak, never a success.
+TEST(Pipeline, ClosedFormOfDisagreeingSweepsIsWeak) {
+  SimulatorOptions sim;
+  sim.field.inclination_deg = 89.0;
+  sim.sweep_deg = 30.0;
+  sim.sensor.noise.setConstant(2.0);
+  sim.samples_per_step = 20;
+  const ClosedFormResult r =
+      ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
+  EXPECT_EQ(r.status, ClosedFormStatus::kWeak) << r.message;
 }
 
 TEST(Pipeline, SingleSweepHasNoCalibrationAndSaysWhy) {

@@ -77,6 +77,12 @@ enum class ClosedFormStatus {
   // (ClosedFormResult::assumption_warnings say which and how much): not a
   // calibration.
   kAssumptionsViolated,
+  // The constants are computed, but they do not determine the calibration
+  // within what the form assumes: a channel's amplitudes in its two sweeps
+  // differ by more than ClosedFormOptions::max_amplitude_spread, or a sweep
+  // is too short for its sinusoid (SweepConstants::design_std_ratio above
+  // ClosedFormOptions::max_design_std_ratio). A start, not a calibration.
+  kWeak,
 };
 const char* ToString(ClosedFormStatus status);  // "success", ...
 bool ClosedFormStatusFromString(const std::string& text,
@@ -104,6 +110,18 @@ struct ClosedFormOptions {
   // is itself too uncertain for a test at 5 of them (Student's t with 20
   // degrees of freedom exceeds 5 with probability 7e-5, with 1 with 0.13).
   long min_noise_degrees_of_freedom = 20;
+  // Eq 11 makes the channels' amplitudes equal, relative to the smallest;
+  // the calibration maps onto this field magnitude (0: not given, 1 as the
+  // other estimators do), scaled so that the RMS of |M (b - o)| over the
+  // step means is F.
+  double field_magnitude = 0.0;
+  // The relative difference of a channel's sine-fit amplitudes in its two
+  // sweeps above which the sweeps are not comparable (the form is weak):
+  // eq 11's relative scales would be off by that much.
+  double max_amplitude_spread = 0.02;
+  // A sweep's offset standard error over what the same steps spread over
+  // whole turns give, above which the form is weak (30, as the fits').
+  double max_design_std_ratio = 30.0;
 };
 
 // The per-sweep constants of one sweep, per channel j = x, y, z.
@@ -111,6 +129,11 @@ struct SweepConstants {
   Sweep sweep = Sweep::kNone;
   int steps = 0;
   double span_deg = 0.0;  // last angle - first angle + step
+  // The sine fit's offset standard error over what the same number of steps
+  // spread over whole turns give, sqrt(N P_00) with P = (A^T A)^-1 of the
+  // design [1 cos(theta) sin(theta)]: 1 on whole turns, 2.3 on a half turn,
+  // 10 on 90 deg, 97 on 30 deg.
+  double design_std_ratio = 1.0;
   // Literal: mean (eq 6). Sine fit: c.
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();
   // Literal: RMS about the mean (eq 7), A / sqrt(2) on whole turns.
@@ -176,9 +199,13 @@ struct ClosedFormResult {
   Eigen::Vector3d channel_amplitude = Eigen::Vector3d::Zero();
   // eqs 10-11: m_jj = A_min / A_jj.
   Eigen::Vector3d multiplicative = Eigen::Vector3d::Ones();
-  // The consistent calibration B = M (b - o): M = diag(m), o = -additive,
-  // so that b0 = -M o (not the paper's b0 = -o).
+  // The consistent calibration B = M (b - o): M = s diag(m), o = -additive,
+  // so that b0 = -M o (not the paper's b0 = -o); s maps the step means onto
+  // the field (ClosedFormOptions::field_magnitude, 1 when not given) in the
+  // RMS of |B|, as every other estimator's calibration does.
   Calibration calibration;
+  double field_magnitude = 1.0;
+  bool field_given = false;
   // Where the form's assumptions fail (not a whole number of turns, repeated
   // end point, sweeps not comparable, a channel that turns in one sweep).
   std::vector<std::string> warnings;
@@ -209,7 +236,8 @@ struct ClosedFormResult {
   // start for the fits, not a calibration.
   bool HasConstants() const {
     return status == ClosedFormStatus::kSuccess ||
-           status == ClosedFormStatus::kAssumptionsViolated;
+           status == ClosedFormStatus::kAssumptionsViolated ||
+           status == ClosedFormStatus::kWeak;
   }
   // One line: status and message.
   std::string BriefReport() const;

@@ -111,7 +111,8 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
     sweeps[ToString(s.sweep)] = {{"offset", ToJson(s.offset)},
                                  {"amplitude", ToJson(s.amplitude)},
                                  {"steps", s.steps},
-                                 {"span_deg", s.span_deg}};
+                                 {"span_deg", s.span_deg},
+                                 {"design_std_ratio", Number(s.design_std_ratio)}};
   }
   j["sweeps"] = sweeps;
   j["status"] = ToString(r.status);
