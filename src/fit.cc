@@ -1371,12 +1371,33 @@ std::string PointsOf(const Dataset& data, bool use_steps, StepWeighting weightin
 // enough points. The failed result, or nothing.
 std::optional<FitResult> CheckDataSize(const Dataset& data, const FitOptions& options,
                                        const FitResult& r) {
-  if (data.kind == DataKind::kTurntable && data.SweepsPresent().size() < 2) {
-    return Fail(r, FitStatus::kSingleSweep,
-                "the data hold " + std::to_string(data.SweepsPresent().size()) +
-                    " sweep(s): one sweep traces one ellipse in a plane, and "
-                    "the calibration needs sweeps about at least two axes "
-                    "(three for a well-determined fit)");
+  if (data.kind == DataKind::kTurntable) {
+    // A sweep turns through at least 3 distinct angles; one at fewer adds
+    // points, not an ellipse.
+    int turning = 0;
+    std::string short_sweeps;
+    for (Sweep k : data.SweepsPresent()) {
+      std::vector<double> angles;
+      for (const Step& s : data.StepsOf(k)) angles.push_back(s.angle_deg);
+      std::sort(angles.begin(), angles.end());
+      const auto distinct = std::unique(angles.begin(), angles.end()) - angles.begin();
+      if (distinct >= 3) {
+        ++turning;
+      } else {
+        short_sweeps += std::string(short_sweeps.empty() ? "" : ", ") + "sweep " +
+                        ToString(k) + " has " + std::to_string(distinct) +
+                        " distinct angle" + (distinct == 1 ? "" : "s");
+      }
+    }
+    if (turning < 2) {
+      return Fail(r, FitStatus::kSingleSweep,
+                  "the data hold " + std::to_string(turning) +
+                      " sweep(s) through at least 3 distinct angles" +
+                      (short_sweeps.empty() ? std::string() : " (" + short_sweeps + ")") +
+                      ": one sweep traces one ellipse in a plane, and the calibration "
+                      "needs sweeps about at least two axes (three for a well-determined "
+                      "fit)");
+    }
   }
   const int min_points = std::max(options.min_points, 10);
   if (r.points < min_points) {
@@ -1480,59 +1501,72 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
   r->design_std_ratio = d.std_ratio;
   r->held_offset_shift = d.held_offset_shift;
   if (!d.evaluated) return;
-  const double held = (d.held_offset_shift.array() / r->offset_std.array()).maxCoeff();
-  if (r->model != FitModel::kFull && r->covariance_ok && held > 3.0) {
-    r->warnings.push_back(internal::Format(
-        "the %s model's offset rests on what it holds: %.0f deg of non-orthogonality or "
-        "%.0f %% of sensitivity difference between axes would move it by up to %.0f of its "
-        "standard errors (held_offset_shift), and the data show only part of that "
-        "(held_misfit). Orientations that "
-        "spread the field over the whole sphere let the full model be fitted",
-        ModelName(r->model).c_str(), internal::kHeldAngleDeg,
-        100.0 * internal::kHeldScaleFraction, held));
-  }
-  // What the model holds is part of the offset's uncertainty: a standard
-  // error from the data alone would claim what only the assumption gives.
-  if (r->model != FitModel::kFull && r->covariance_ok) {
-    r->offset_std = (r->offset_std.cwiseAbs2() + d.held_offset_shift.cwiseAbs2()).cwiseSqrt();
-    if (EstimatesSensitivity(r->model)) {
-      r->sensitivity_std = (r->sensitivity_std.cwiseAbs2() +
-                            d.held_sensitivity_shift.cwiseAbs2()).cwiseSqrt();
-    }
-  }
+  // Whether the points contradict the model, first: where they do, what it
+  // holds is sized by what they show, the larger of the measured structure
+  // and the stated sizes (the shifts are linear in the sizes).
+  internal::HeldMisfit m;
+  bool misfit = false;
   if (r->model != FitModel::kFull) {
-    const internal::HeldMisfit m = internal::AssessHeldMisfit(
-        points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
-        r->calibration, r->field_magnitude, r->model);
+    m = internal::AssessHeldMisfit(points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
+                                   r->calibration, r->field_magnitude, r->model);
     r->held_misfit_chi2 = m.chi2;
     r->held_misfit_dof = m.dof;
     r->held_misfit_fraction = m.structure_fraction;
     r->held_misfit_stated_fraction = m.stated_fraction;
-    const bool misfit = m.evaluated && m.chi2 > internal::ChiSquare999(m.dof) &&
-                        m.structure_fraction > m.stated_fraction;
-    if (misfit && held <= 1.0) {
-      // What the model holds does not move the offset here (coverage on
-      // every side): the offset stands, the matrix is not the sensor's.
-      r->warnings.push_back(internal::Format(
-          "the %s model leaves the residuals' dependence on the field's direction that "
-          "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on %d "
-          "degrees of freedom, %.2f %% of the field): its matrix is not the sensor's; on "
-          "these points what it holds moves the offset by less than one standard error",
-          ModelName(r->model).c_str(), m.chi2, m.dof, 100.0 * m.structure_fraction));
-    } else if (misfit) {
-      r->summary.status = FitStatus::kWeak;
-      r->summary.message = internal::Format(
-          "the %s model does not fit the points: its residuals follow the field's direction "
-          "as unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on "
-          "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of the field, "
-          "beyond the %.2f %% that what it holds could leave within 1 deg and 1 %%). Its "
-          "offset would rest on an assumption the data contradict. Orientations that "
-          "spread the field over the sphere let the full model be fitted",
-          ModelName(r->model).c_str(), m.chi2, m.dof,
-          internal::ChiSquare999(m.dof), 100.0 * m.structure_fraction,
-          100.0 * m.stated_fraction);
-      return;
+    misfit = m.evaluated && m.chi2 > internal::ChiSquare999(m.dof) &&
+             m.structure_fraction > m.stated_fraction;
+  }
+  const double size = misfit ? m.structure_fraction / m.stated_fraction : 1.0;
+  r->held_size_factor = r->model != FitModel::kFull ? size : 1.0;
+  r->held_offset_shift = size * d.held_offset_shift;
+  const Eigen::Vector3d sensitivity_shift = size * d.held_sensitivity_shift;
+  const double held = (r->held_offset_shift.array() / r->offset_std.array()).maxCoeff();
+  if (r->model != FitModel::kFull && r->covariance_ok && held > 3.0) {
+    r->warnings.push_back(internal::Format(
+        "the %s model's offset rests on what it holds: %.2g deg of non-orthogonality or "
+        "%.2g %% of sensitivity difference between axes (%s) would move it by up to %.0f "
+        "of its standard errors (held_offset_shift). Orientations that "
+        "spread the field over the whole sphere let the full model be fitted",
+        ModelName(r->model).c_str(), size * internal::kHeldAngleDeg,
+        100.0 * size * internal::kHeldScaleFraction,
+        misfit ? "what the held misfit shows, beyond the stated 1 deg and 1 %"
+               : "the stated sizes; the data show only part of that (held_misfit)",
+        held));
+  }
+  // What the model holds is part of the offset's uncertainty: a standard
+  // error from the data alone would claim what only the assumption gives.
+  if (r->model != FitModel::kFull && r->covariance_ok) {
+    r->offset_std = (r->offset_std.cwiseAbs2() + r->held_offset_shift.cwiseAbs2()).cwiseSqrt();
+    if (EstimatesSensitivity(r->model)) {
+      r->sensitivity_std =
+          (r->sensitivity_std.cwiseAbs2() + sensitivity_shift.cwiseAbs2()).cwiseSqrt();
     }
+  }
+  if (misfit && held <= 1.0) {
+    // What the model holds does not move the offset here (coverage on
+    // every side): the offset stands, the matrix is not the sensor's.
+    r->warnings.push_back(internal::Format(
+        "the %s model leaves the residuals' dependence on the field's direction that "
+        "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on %d "
+        "degrees of freedom, %.2f %% of the field): its matrix is not the sensor's; on "
+        "these points what it holds, at the %.2g deg and %.2g %% the misfit shows, moves "
+        "the offset by less than one standard error",
+        ModelName(r->model).c_str(), m.chi2, m.dof, 100.0 * m.structure_fraction,
+        size * internal::kHeldAngleDeg, 100.0 * size * internal::kHeldScaleFraction));
+  } else if (misfit) {
+    r->summary.status = FitStatus::kWeak;
+    r->summary.message = internal::Format(
+        "the %s model does not fit the points: its residuals follow the field's direction "
+        "as unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on "
+        "%d degrees of freedom, above %.1f, the 0.999 quantile; %.2f %% of the field, "
+        "beyond the %.2f %% that what it holds could leave within 1 deg and 1 %%). At the "
+        "%.2g deg and %.2g %% that shows, what it holds moves the offset by up to %.1f of "
+        "its standard errors: its offset would rest on an assumption the data contradict. "
+        "Orientations that spread the field over the sphere let the full model be fitted",
+        ModelName(r->model).c_str(), m.chi2, m.dof, internal::ChiSquare999(m.dof),
+        100.0 * m.structure_fraction, 100.0 * m.stated_fraction,
+        size * internal::kHeldAngleDeg, 100.0 * size * internal::kHeldScaleFraction, held);
+    return;
   }
   const double bias = PredictedOffsetBias(*r);
   if (options.bias_correction != BiasCorrection::kNone && !r->bias_corrected &&

@@ -304,10 +304,41 @@ TEST(FitModel, SphereFallbackThatTheDataContradictIsWeak) {
             22.458);  // far beyond: the 0.999 quantile of chi^2_5 is 20.5
   EXPECT_GT(r.held_misfit_fraction, r.held_misfit_stated_fraction);
   // What the test guards against: the sphere's offset is many of its own
-  // standard errors off.
+  // standard errors off, even with what it holds sized by the misfit (the
+  // misfit's size over the stated one) in them.
+  EXPECT_NEAR(r.held_size_factor, r.held_misfit_fraction / r.held_misfit_stated_fraction,
+              1e-12);
+  EXPECT_GT(r.held_size_factor, 1.0);
   const Eigen::Vector3d z =
       (r.calibration.offset - s.offset).cwiseQuotient(r.offset_std);
-  EXPECT_GT(z.cwiseAbs().maxCoeff(), 5.0) << z.transpose();
+  EXPECT_GT(z.cwiseAbs().maxCoeff(), 4.0) << z.transpose();
+}
+
+// Issue 28's hemisphere: 300 samples with the field's direction above the
+// x-y plane, 3 uT of noise (6 % of F), a sensor 1-2 deg non-orthogonal with
+// sensitivities 7 % apart. The full model is not determined there and the
+// sphere it falls back to leaves a misfit of about 4 % of F, beyond the 1.6 %
+// the stated 1 deg and 1 % could: sized by that, what the sphere holds moves
+// the offset by more than its standard error, so the fit is weak. Over 30
+// seeds no fit is accepted more than 4 of its own standard errors off
+// (before the sizes followed the data: 9 of 30 were, and none was weak).
+TEST(FitModel, HemisphereSphereFallbackIsSizedByItsMisfit) {
+  Eigen::Matrix3d w;
+  w << 1.0731, 0.0213, -0.0147, 0.0089, 0.9418, 0.0311, -0.0262, 0.0175, 1.1123;
+  SensorModel s = Sensor(w, 3.0);
+  s.offset << 13.7, -21.3, 7.45;
+  int weak = 0;
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    Dataset d = Coverage(s, 700, seed, [](const Eigen::Vector3d& u) { return u.z() > 0.0; });
+    d.samples.resize(std::min<std::size_t>(d.samples.size(), 300));
+    const FitResult r = FitCalibration(d, FitOptions());
+    if (r.summary.status == FitStatus::kWeak) ++weak;
+    if (!r.IsSolutionUsable()) continue;
+    const Eigen::Vector3d z = (r.calibration.offset - s.offset).cwiseQuotient(r.offset_std);
+    EXPECT_LE(z.cwiseAbs().maxCoeff(), 4.0)
+        << "seed " << seed << " model " << ToString(r.model) << " z " << z.transpose();
+  }
+  EXPECT_GE(weak, 25);
 }
 
 // One plane and a little: directions within 1.1 deg of the x-y plane and a

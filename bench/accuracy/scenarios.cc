@@ -76,6 +76,24 @@ void AddPartialScenarios(std::vector<Scenario>* v) {
     s.cap_half_angle_deg = c.half_angle_deg;
     v->push_back(s);
   }
+  // Issue 28 item 4: a hemisphere alone, 300 samples, a sensor 1-2 deg
+  // non-orthogonal with sensitivities 7 % apart: the full model is not
+  // determined, and the smaller one it falls back to must not be
+  // confidently wrong (a trust scenario).
+  Scenario h;
+  h.name = "hemisphere";
+  h.description =
+      "partial coverage: 300 free-rotation samples with the field within 90 deg of "
+      "sensor +z (uniform over the hemisphere, no circle), sensitivities 7 % apart, "
+      "1-2 deg non-orthogonality";
+  h.sensor.w << 1.0731, 0.0213, -0.0147, 0.0089, 0.9418, 0.0311, -0.0262, 0.0175, 1.1123;
+  h.sensor.offset << 13.7, -21.3, 7.45;
+  h.kind = DataKind::kFreeRotation;
+  h.cap_half_angle_deg = 90.0;
+  h.cap_circle = false;
+  h.free_samples = 300;
+  h.trust = true;
+  v->push_back(h);
 }
 
 }  // namespace
@@ -84,7 +102,7 @@ std::vector<Eigen::Vector3d> PartialCoverageDirections(const Scenario& s,
                                                         int count) {
   std::mt19937_64 rng(0x5eed);
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  const int circle = count / 3;
+  const int circle = s.cap_circle ? count / 3 : 0;
   const double cos_cap = std::cos(s.cap_half_angle_deg * kDegToRad);
   std::vector<Eigen::Vector3d> u;
   u.reserve(static_cast<std::size_t>(count));
@@ -191,8 +209,9 @@ Dataset CleanDesign(const Scenario& s, int samples_per_step) {
     SensorModel clean = s.sensor;
     clean.noise.setZero();
     // As many samples as the turntable design has.
-    const int count =
-        3 * static_cast<int>(std::lround(s.sweep_deg)) * samples_per_step;
+    const int count = s.free_samples > 0
+                          ? s.free_samples
+                          : 3 * static_cast<int>(std::lround(s.sweep_deg)) * samples_per_step;
     if (s.cap_half_angle_deg <= 0.0)
       return SimulateFreeRotation(clean, s.field.magnitude, count, 0x5eed);
     Dataset d;

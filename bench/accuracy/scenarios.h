@@ -47,6 +47,12 @@ struct Scenario {
   // sensor's z axis held across the field) at equally spaced angles over
   // 360 deg. Random cap directions, drawn once with a fixed seed.
   double cap_half_angle_deg = 0.0;
+  // With a cap: false leaves out the horizontal circle (every sample on the
+  // cap).
+  bool cap_circle = true;
+  // > 0: this many free-rotation samples (else as many as the turntable
+  // design has steps).
+  int free_samples = 0;
 };
 
 // Where a scenario's rows go: accuracy_study.md, accuracy_trust.md

@@ -424,6 +424,12 @@ struct FitResult {
   // on these points (over the field): the bound held_misfit_fraction is
   // held to.
   double held_misfit_stated_fraction = std::numeric_limits<double>::quiet_NaN();
+  // The sizes of what the model holds, over the stated 1 deg and 1 %: 1, or
+  // where the points contradict the model, held_misfit_fraction over
+  // held_misfit_stated_fraction (the larger of what the data show and what
+  // is stated). held_offset_shift and the inflated standard errors are at
+  // these sizes.
+  double held_size_factor = 1.0;
   // The bias correction, when asked for and successful: the estimated bias
   // of the uncorrected fit (mean of the bootstrap fits less the estimate),
   // which has been subtracted from `calibration` and `gauge_free`, and the

@@ -133,6 +133,10 @@ struct HandHeldPosition {
 // is not positive.
 Dataset SimulateHandHeld(const HandHeldOptions& options,
                          std::vector<HandHeldPosition>* positions = nullptr);
+// The same samples, in the same order, handed to `sink` as they are drawn
+// (memory does not grow with the recording's length).
+void SimulateHandHeldSamples(const HandHeldOptions& options, const SampleSink& sink,
+                             std::vector<HandHeldPosition>* positions = nullptr);
 
 }  // namespace magcal
 

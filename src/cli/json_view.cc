@@ -196,7 +196,8 @@ nlohmann::json FitJson(const FitResult& r) {
                            {"fraction_of_field",
                             Number(r.held_misfit_fraction)},
                            {"stated_fraction_of_field",
-                            Number(r.held_misfit_stated_fraction)}}
+                            Number(r.held_misfit_stated_fraction)},
+                           {"size_factor", Number(r.held_size_factor)}}
           : nlohmann::json(nullptr);
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
