@@ -394,19 +394,47 @@ double Reader::Number(std::string_view field,
   return value;
 }
 
-// Whether header name `name` is `want` with a units suffix (bx_ut for bx),
-// and its units.
-bool MatchesWithUnits(std::string_view name, const std::string& want,
-                      FieldUnits* units) {
-  if (name.size() <= want.size() + 1 || name[want.size()] != '_' ||
-      !EqualsIgnoreCase(name.substr(0, want.size()), want)) {
-    return false;
+// The units a column name states at its end, after an underscore
+// ("bx_ut"), in parentheses ("Mag X (uT)") or in brackets ("mx [gauss]"),
+// and in *stem the name before them (trailing spaces and the underscore
+// left out); kRaw and the whole name where it states none.
+FieldUnits UnitsOfColumnName(std::string_view name, std::string_view* stem) {
+  auto trim_end = [](std::string_view t) {
+    while (!t.empty() && (t.back() == ' ' || t.back() == '\t')) t.remove_suffix(1);
+    return t;
+  };
+  const std::string_view n = trim_end(name);
+  *stem = n;
+  std::string_view unit, before;
+  if (!n.empty() && (n.back() == ')' || n.back() == ']')) {
+    const std::size_t open = n.rfind(n.back() == ')' ? '(' : '[');
+    if (open == std::string_view::npos) return FieldUnits::kRaw;
+    unit = n.substr(open + 1, n.size() - open - 2);
+    while (!unit.empty() && unit.front() == ' ') unit.remove_prefix(1);
+    unit = trim_end(unit);
+    before = trim_end(n.substr(0, open));
+  } else {
+    const std::size_t underscore = n.rfind('_');
+    if (underscore == std::string_view::npos) return FieldUnits::kRaw;
+    unit = n.substr(underscore + 1);
+    before = n.substr(0, underscore);
   }
   FieldUnits u = FieldUnits::kRaw;
-  if (!FieldUnitsFromString(std::string(name.substr(want.size() + 1)), &u) ||
+  if (before.empty() || !FieldUnitsFromString(std::string(unit), &u) ||
       u == FieldUnits::kRaw) {
-    return false;
+    return FieldUnits::kRaw;
   }
+  *stem = before;
+  return u;
+}
+
+// Whether header name `name` is `want` with a units suffix (bx_ut, "bx (uT)"
+// for bx), and its units.
+bool MatchesWithUnits(std::string_view name, const std::string& want,
+                      FieldUnits* units) {
+  std::string_view stem;
+  const FieldUnits u = UnitsOfColumnName(name, &stem);
+  if (u == FieldUnits::kRaw || !EqualsIgnoreCase(stem, want)) return false;
   *units = u;
   return true;
 }
@@ -468,9 +496,12 @@ void Reader::ParseHeader() {
     int found = -1;
     for (std::size_t i = 0; i < fields_.size(); ++i) {
       FieldUnits u = FieldUnits::kRaw;
-      const bool match = EqualsIgnoreCase(fields_[i], want) ||
-                         (with_units && MatchesWithUnits(fields_[i], want, &u));
+      const bool exact = EqualsIgnoreCase(fields_[i], want);
+      const bool match = exact || (with_units && MatchesWithUnits(fields_[i], want, &u));
       if (!match) continue;
+      // A name given whole (--columns x_gauss,...) keeps the units it states.
+      std::string_view stem;
+      if (exact && with_units) u = UnitsOfColumnName(fields_[i], &stem);
       if (found >= 0) {
         Fail(Column(fields_[i]), "column '" + want + "' appears twice (fields " +
                                      std::to_string(found + 1) + " and " +

@@ -319,8 +319,8 @@ std::string NonlinearityResult::BriefReport() const {
 namespace {
 
 // The per-sample noise behind the noise floors: the options' if given, else
-// the pooled within-step scatter (result->noise), else unknown with a
-// warning.
+// the pooled within-step scatter (result->noise), else unknown (with a
+// warning on turntable data, where repeated samples would have given it).
 void ChooseNoise(const Dataset& data, const NonlinearityOptions& options,
                  NonlinearityResult* result) {
   result->noise = EstimateStepNoise(data);
@@ -328,7 +328,9 @@ void ChooseNoise(const Dataset& data, const NonlinearityOptions& options,
     result->noise_used = options.sample_noise;
   } else if (result->noise.valid()) {
     result->noise_used = result->noise.per_channel;
-  } else {
+  } else if (data.kind == DataKind::kTurntable) {
+    // Free rotation never repeats a sample: its floors are null without a
+    // word, and the report says the residuals estimate the noise.
     result->warnings.push_back(
         "per-sample noise unknown (no step has two or more samples and none "
         "was given): noise floors are not computed");

@@ -158,8 +158,8 @@ Eigen::Quaterniond RandomRotation(std::mt19937_64& rng,
 
 }  // namespace
 
-Dataset SimulateHandHeld(const HandHeldOptions& options,
-                         std::vector<HandHeldPosition>* positions) {
+void SimulateHandHeldSamples(const HandHeldOptions& options, const SampleSink& sink,
+                             std::vector<HandHeldPosition>* positions) {
   if (options.positions < 1 || options.samples_per_position < 1 ||
       options.transition_samples < 0 || !(options.rate_hz > 0.0)) {
     throw std::invalid_argument(
@@ -169,20 +169,20 @@ Dataset SimulateHandHeld(const HandHeldOptions& options,
   std::mt19937_64 rng(options.seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   // The field in the room; the orientation q maps sensor axes to room axes,
-  // so that the sensor sees q^-1 f.
+  // so that the sensor sees q^-1 f. The orientations are drawn first (32
+  // bytes each), the samples streamed.
   const Eigen::Vector3d room_field(0.0, 0.0, options.field_magnitude);
   std::vector<Eigen::Quaterniond> q;
+  q.reserve(static_cast<std::size_t>(options.positions));
   for (int k = 0; k < options.positions; ++k) q.push_back(RandomRotation(rng, normal));
-  Dataset data;
-  data.kind = DataKind::kFreeRotation;
-  data.source = "simulated hand-held";
   if (positions != nullptr) positions->clear();
+  long long count = 0;
   auto add = [&](const Eigen::Quaterniond& r) {
     Sample s;
     s.b = AddNoise(options.sensor, options.sensor.Reading(r.conjugate() * room_field), rng,
                    normal);
-    s.t_s = static_cast<double>(data.samples.size()) / options.rate_hz;
-    data.samples.push_back(s);
+    s.t_s = static_cast<double>(count++) / options.rate_hz;
+    sink(s);
   };
   for (int k = 0; k < options.positions; ++k) {
     if (k > 0) {
@@ -197,13 +197,22 @@ Dataset SimulateHandHeld(const HandHeldOptions& options,
     const int held = k == 0 ? std::max(options.samples_per_position, options.initial_samples)
                             : options.samples_per_position;
     HandHeldPosition p;
-    p.begin = static_cast<int>(data.samples.size());
+    p.begin = static_cast<int>(count);
     p.field = q[k].conjugate() * room_field;
     p.reading = options.sensor.Reading(p.field);
     for (int i = 0; i < held; ++i) add(q[k]);
-    p.end = static_cast<int>(data.samples.size());
+    p.end = static_cast<int>(count);
     if (positions != nullptr) positions->push_back(p);
   }
+}
+
+Dataset SimulateHandHeld(const HandHeldOptions& options,
+                         std::vector<HandHeldPosition>* positions) {
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = "simulated hand-held";
+  SimulateHandHeldSamples(
+      options, [&data](const Sample& s) { data.samples.push_back(s); }, positions);
   return data;
 }
 

@@ -33,7 +33,7 @@ bool FieldUnitsFromString(const std::string& text, FieldUnits* units) {
     u = FieldUnits::kGauss;
   } else if (t == "mg" || t == "milligauss") {
     u = FieldUnits::kMilligauss;
-  } else if (t == "ut" || t == "microtesla") {
+  } else if (t == "ut" || t == "microtesla" || t == "\xc2\xb5t" || t == "\xce\xbct") {
     u = FieldUnits::kMicrotesla;
   } else if (t == "nt" || t == "nanotesla") {
     u = FieldUnits::kNanotesla;

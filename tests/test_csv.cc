@@ -247,7 +247,6 @@ INSTANTIATE_TEST_SUITE_P(
         CliCase{"non_finite", "bx,by,bz\n1,2,nan\n", ":2:5: expected a finite number"},
         CliCase{"unknown_sweep", "sweep,angle_deg,bx,by,bz\nq,0,1,2,3\n", ":2:1: unknown sweep label"},
         CliCase{"too_few_fields", "bx,by,bz\n1,2\n", ":2:4: row has 2 fields"},
-        CliCase{"few_angles", "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,1,1,2,3\n", ":2: sweep x has 2 distinct angles"},
         CliCase{"time_back", "t_s,bx,by,bz\n0.1,1,2,3\n0.05,1,2,3\n",
                 ":3:1: time 0.05 s in column 't_s' goes back from the time of "
                 "line 2, 0.1 s: expected times that increase"}),

@@ -116,6 +116,37 @@ TEST(CsvFormats, UnitsSuffixSetsTheUnits) {
   EXPECT_EQ(Read("mx_ut,my_ut,mz_ut\n1,2,3\n", mx).units, FieldUnits::kMicrotesla);
 }
 
+// The units a name states whole, in parentheses or brackets: read wherever
+// the name matches, also when --columns gives the whole name; the hint's own
+// suggestion keeps them.
+TEST(CsvFormats, UnitsInTheColumnNamesAreReadHoweverTheyAreNamed) {
+  ReadOptions whole;
+  whole.field_columns = {"x_gauss", "y_gauss", "z_gauss"};
+  EXPECT_EQ(Read("x_gauss,y_gauss,z_gauss\n0.1,0.2,0.3\n", whole).units, FieldUnits::kGauss);
+  whole.field_columns = {"mag_x_ut", "mag_y_ut", "mag_z_ut"};
+  EXPECT_EQ(Read("ax,ay,az,mag_x_ut,mag_y_ut,mag_z_ut\n0,0,1,1,2,3\n", whole).units,
+            FieldUnits::kMicrotesla);
+  ReadOptions spaced;
+  spaced.field_columns = {"Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)"};
+  EXPECT_EQ(Read("Magnetometer X (uT),Magnetometer Y (uT),Magnetometer Z (uT)\n1,2,3\n",
+                 spaced)
+                .units,
+            FieldUnits::kMicrotesla);
+  spaced.field_columns = {"Mag X", "Mag Y", "Mag Z"};
+  EXPECT_EQ(Read("Mag X (mG),Mag Y (mG),Mag Z (mG)\n1,2,3\n", spaced).units,
+            FieldUnits::kMilligauss);
+  // The default names with the units after them.
+  EXPECT_EQ(Read("bx (uT),by (uT),bz (uT)\n1,2,3\n").units, FieldUnits::kMicrotesla);
+  EXPECT_EQ(Read("bx [gauss],by [gauss],bz [gauss]\n0.1,0.2,0.3\n").units, FieldUnits::kGauss);
+  EXPECT_EQ(Read("bx (\xc2\xb5T),by (\xc2\xb5T),bz (\xc2\xb5T)\n1,2,3\n").units,
+            FieldUnits::kMicrotesla);
+  // A parenthesis that names no units is part of the name: raw.
+  ReadOptions other;
+  other.field_columns = {"bx (raw)", "by (raw)", "bz (raw)"};
+  EXPECT_EQ(Read("bx (raw),by (raw),bz (raw)\n1,2,3\n", other).units, FieldUnits::kRaw);
+  EXPECT_THAT(ErrorOf("bx (uT),by (uT),bz (nT)\n1,2,3\n"), HasSubstr("same units"));
+}
+
 TEST(CsvFormats, UnitsThatDisagreeAreAnError) {
   EXPECT_THAT(ErrorOf("bx_ut,by_ut,bz_nt\n1,2,3\n"), HasSubstr("same units"));
   ReadOptions o;

@@ -553,8 +553,6 @@ std::vector<BadFile> BadFiles() {
   std::string big = "sweep,angle_deg,bx,by,bz\n";
   for (int a = 0; a < 4; ++a) big += "x," + std::to_string(90 * a) + ",1e308,2,3\n"
                                      "x," + std::to_string(90 * a) + ",-1e308,2,3\n";
-  std::string one_step = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,0,1.5,2,3\n"
-                         "y,0,1,2,3\ny,90,1,2,4\ny,180,1,2,5\n";
   std::string nan_mid = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2,3\n"
                         "x,20,1,nan,3\nx,30,1,2,3\n";
   std::string garbage(5000, '\0');
@@ -570,7 +568,6 @@ std::vector<BadFile> BadFiles() {
       {"bom_utf16.csv", std::string("\xFF\xFE" "b\0x\0", 6), ":1:", "UTF-16"},
       {"garbage.csv", garbage, ":", ""},
       {"duplicate.csv", "bx,by,bz,by\n1,2,3,4\n", ":1:", "appears twice"},
-      {"one_step.csv", one_step, ":2:", "distinct angle"},
   };
 }
 
@@ -613,10 +610,25 @@ TEST(HostileProgram, DegenerateDataGiveNoCalibrationAndSayWhy) {
                   std::to_string(a) + "\n";
     }
   }
+  // A sweep at a single angle: read, and named by the estimators.
+  const std::string one_step = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,0,1.5,2,3\n"
+                               "y,0,1,2,3\ny,90,1,2,4\ny,180,1,2,5\n";
+  std::string one_angle_z = "sweep,angle_deg,bx,by,bz\n";
+  {
+    std::istringstream rows(TurntableCsv(DiagonalSensor()));
+    std::string line;
+    std::getline(rows, line);  // the header
+    while (std::getline(rows, line)) {
+      if (line.rfind("z,", 0) == 0) line = "z,0" + line.substr(line.find(',', 2));
+      one_angle_z += line + "\n";
+    }
+  }
   const std::pair<const char*, std::string> cases[] = {
       {"does not change", identical},
       {"channel z turns in no sweep", TurntableCsv(single)},
       {"distinct turntable position", repeated},
+      {"sweep x has 1 distinct angle", one_step},
+      {"sweep z has 1 steps", one_angle_z},
   };
   for (const auto& [words, content] : cases) {
     SCOPED_TRACE(words);

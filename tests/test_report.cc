@@ -479,6 +479,26 @@ TEST(ReportPage, FreeRotationNoiseFromTheStaticRecord) {
   EXPECT_THAT(html, HasSubstr("consistent with the noise"));
 }
 
+// Ideal free rotation (2000 samples over the whole sphere, no static
+// record): the data determine the calibration, so the verdict is green; the
+// noise, known only from the residuals, is said, not a reason for amber.
+TEST(ReportPage, IdealFreeRotationIsGreen) {
+  SensorModel s = testing::NonDiagonalSensor();
+  s.noise.setConstant(0.05);
+  const Dataset data = SimulateFreeRotation(s, 48.5, 2000, 9);
+  const auto result = cli::RunCalibrate(data, CalibrateOptions());
+  ASSERT_TRUE(result.results.calibration.has_value());
+  EXPECT_TRUE(result.results.warnings.empty()) << result.results.warnings.front();
+  const fs::path dir = testing::ScratchDir() / "report";
+  cli::ReportOptions report;
+  report.out_dir = dir.string();
+  report.draw_figures = false;
+  const std::string html = testing::ReadText(cli::WriteReport(data, result.results, report).page);
+  EXPECT_THAT(html, HasSubstr("<section id='verdict' class='verdict good'>"));
+  EXPECT_THAT(html, HasSubstr("the noise estimated from its residuals"));
+  EXPECT_THAT(html, HasSubstr("this RMS is itself its estimate"));
+}
+
 // The coverage map's cells: 18 bands x 36 sectors of equal area, each the
 // samples in it over a uniform cover's share, so the cells average exactly
 // 1 (to the file's 9 digits); the caption counts the empty cells as the

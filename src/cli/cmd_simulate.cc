@@ -174,27 +174,25 @@ class StreamedSamplesCsv {
 int RunSimulate(const SimulateArgs& args) {
   const SimulatorOptions sim = SimulatorFromArgs(args);
   if (args.hand_held.positions > 0) {
-    // The hand-held recording is in memory (positions x (hold + move)
-    // samples) and written with its time stamps.
+    // The hand-held recording, streamed with its time stamps.
     HandHeldOptions h = args.hand_held;
     h.sensor = sim.sensor;
     h.field_magnitude = sim.field.magnitude;
     h.seed = sim.seed;
-    const Dataset data = SimulateHandHeld(h);
     if (args.ulog) {
       StreamedSamplesCsv log(args.output, args.digits, true);
-      for (const Sample& s : data.samples) log.Write(s);
+      SimulateHandHeldSamples(h, [&log](const Sample& s) { log.Write(s); });
       log.Commit();
       return 0;
     }
     AtomicFileWriter file(args.output);
     file.stream() << "t_s,bx,by,bz\n";
     char buf[256];
-    for (const Sample& s : data.samples) {
+    SimulateHandHeldSamples(h, [&](const Sample& s) {
       std::snprintf(buf, sizeof buf, "%.17g,%.*g,%.*g,%.*g\n", s.t_s, args.digits, s.b(0),
                     args.digits, s.b(1), args.digits, s.b(2));
       file.stream() << buf;
-    }
+    });
     file.ThrowIfFailed();
     file.Commit();
     return 0;

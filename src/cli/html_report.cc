@@ -928,10 +928,14 @@ struct Finding {
   std::string text;  // HTML
 };
 
-// The evidence of the verdict: each with its level.
+// The evidence of the verdict: each with its level; *noise_known false
+// where no noise apart from the fit's residuals is known (free rotation
+// without a static record).
 std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& results,
-                              const Calibration& cal, const AxisUnits& units) {
+                              const Calibration& cal, const AxisUnits& units,
+                              bool* noise_known) {
   std::vector<Finding> out;
+  *noise_known = true;
   if (!results.calibration) return out;
   const ChosenCalibration& chosen = *results.calibration;
   const double F = chosen.field_magnitude;
@@ -998,8 +1002,13 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
         t += ": consistent with the noise";
       }
     } else {
-      t += "; the noise is unknown (free rotation without repeated samples): give a "
-           "static record of the sensor with --static to compare";
+      // No noise apart from the fit: the residuals are the noise's estimate,
+      // which says nothing against the calibration.
+      *noise_known = false;
+      t += "; the per-sample noise is not measured apart from the fit (free rotation "
+           "without repeated samples), so this RMS is itself its estimate: give a "
+           "static record of the sensor with --static to compare it with an "
+           "independent one";
     }
     out.push_back({level, Html(t) + "."});
   }
@@ -1198,7 +1207,8 @@ std::string Page(const PageInputs& in) {
     << ".</p></header>\n";
 
   // The verdict.
-  std::vector<Finding> evidence = Evidence(data, results, in.cal, units);
+  bool noise_known = true;
+  std::vector<Finding> evidence = Evidence(data, results, in.cal, units, &noise_known);
   std::vector<std::string> failures;
   CollectFailures(result, "", &failures);
   Level level = !results.calibration ? Level::kFail : Level::kGood;
@@ -1212,8 +1222,10 @@ std::string Page(const PageInputs& in) {
     h << "Verdict: no calibration";
   } else if (level == Level::kCheck) {
     h << "Verdict: calibrated, with points to check";
-  } else {
+  } else if (noise_known) {
     h << "Verdict: good calibration, consistent with the noise";
+  } else {
+    h << "Verdict: good calibration (the noise estimated from its residuals)";
   }
   h << "</h2>\n";
   // Failures and warnings first, in words, with what to do.

@@ -287,6 +287,10 @@ int Position(const std::string& text) {
 
 ReadOptions InputOptions::Resolve() const {
   ReadOptions r = read;
+  // A sweep at one or two angles is read: it is a design that does not
+  // determine the calibration, which the estimators name (exit status 3),
+  // not bad input.
+  r.min_angles_per_sweep = 1;
   if (!columns.empty()) {
     const std::array<std::string, 3> names = ParseColumnNames(columns, "--columns");
     const int p[3] = {Position(names[0]), Position(names[1]), Position(names[2])};
