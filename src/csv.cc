@@ -814,6 +814,8 @@ Dataset Reader::Read() {
       s = ParseRow();
     }
     if (time_col_ >= 0) CheckTimeIncreases(s.t_s);
+    s.line = static_cast<std::uint32_t>(
+        std::min<std::size_t>(line_number_, std::numeric_limits<std::uint32_t>::max()));
     if (sink_ != nullptr) {
       (*sink_)(s, line_number_);
     } else if (turntable) {

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "internal/enum_string.h"
+#include "internal/outliers.h"
 
 namespace magcal {
 namespace {
@@ -298,8 +299,10 @@ bool CalibrationMethodFromString(const std::string& text,
       method);
 }
 
-CalibrateResults Calibrate(const Dataset& data,
-                           const CalibrateOptions& options) {
+namespace {
+
+// The estimators and diagnostics on `data` as it is.
+CalibrateResults CalibrateAll(const Dataset& data, const CalibrateOptions& options) {
   CalibrateResults r;
   r.units = data.units;
   r.warnings = data.warnings;
@@ -325,6 +328,66 @@ CalibrateResults Calibrate(const Dataset& data,
         [] { return true; });
   Timed("free_rotation_checks", &r, [&] { CheckFreeRotation(data, &r); },
         [&] { return !turntable && !data.samples.empty(); });
+  return r;
+}
+
+// The flagged points of `data` as OutlierPoints, and a warning for each (the
+// first 20; then how many more).
+void AddOutliers(const Dataset& data, const std::vector<internal::FlaggedPoint>& flagged,
+                 CalibrateResults* r) {
+  constexpr std::size_t kNamed = 20;
+  const bool turntable = data.kind == DataKind::kTurntable;
+  std::vector<std::string> named;
+  for (const internal::FlaggedPoint& f : flagged) {
+    OutlierPoint p;
+    p.score = f.score;
+    p.reason = f.reason;
+    if (turntable) {
+      const Step& s = data.steps[f.index];
+      p.line = s.first_line;
+      p.sweep = s.sweep;
+      p.angle_deg = s.angle_deg;
+    } else {
+      p.line = data.samples[f.index].line;
+    }
+    if (named.size() < kNamed) {
+      const std::string where =
+          p.line > 0 ? data.source + ":" + std::to_string(p.line)
+                     : (turntable ? "step " : "sample ") + std::to_string(f.index + 1);
+      named.push_back("outlier: " + where + ": " + p.reason + "; left out");
+    }
+    r->outliers.push_back(std::move(p));
+  }
+  if (flagged.size() > kNamed) {
+    named.push_back("outlier: " + std::to_string(flagged.size() - kNamed) +
+                    " more left out (the JSON's outliers list them all)");
+  }
+  r->warnings.insert(r->warnings.begin(), named.begin(), named.end());
+}
+
+}  // namespace
+
+CalibrateResults Calibrate(const Dataset& data, const CalibrateOptions& options) {
+  if (!options.screen_outliers) return CalibrateAll(data, options);
+  // Before: points no calibration of the rest could explain.
+  std::vector<internal::FlaggedPoint> before = data.kind == DataKind::kTurntable
+                                                   ? internal::FlagTurntableSteps(data)
+                                                   : internal::FlagFarSamples(data);
+  Dataset screened = internal::WithoutFlagged(data, before);
+  CalibrateResults r = CalibrateAll(screened, options);
+  // After: free-rotation readings whose calibrated norm the rest contradict;
+  // the calibration made once more without them.
+  if (r.calibration && data.kind == DataKind::kFreeRotation) {
+    const std::vector<internal::FlaggedPoint> after = internal::FlagNormResiduals(
+        screened, r.calibration->calibration, r.calibration->field_magnitude);
+    if (!after.empty()) {
+      Dataset again = internal::WithoutFlagged(screened, after);
+      r = CalibrateAll(again, options);
+      AddOutliers(screened, after, &r);
+      screened = std::move(again);
+    }
+  }
+  AddOutliers(data, before, &r);
   return r;
 }
 

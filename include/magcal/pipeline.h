@@ -78,6 +78,23 @@ struct CalibrateOptions {
   // positive.
   std::vector<Eigen::Vector3d> static_record;
   double static_rate_hz = 0.0;
+  // Gross outliers (docs/MATH.md section 2.9) found and left out before the
+  // estimators run (turntable steps against each sweep's sinusoid,
+  // free-rotation readings far outside the cloud) and after the chosen
+  // calibration (free-rotation norms), each named in a warning; false keeps
+  // every point.
+  bool screen_outliers = true;
+};
+
+// A point left out as a gross outlier: where it is (its file line, 0 where
+// none; the step's sweep and angle on turntable data), its robust score and
+// why.
+struct OutlierPoint {
+  std::size_t line = 0;
+  Sweep sweep = Sweep::kNone;
+  double angle_deg = 0.0;
+  double score = 0.0;
+  std::string reason;
 };
 
 // The calibration Calibrate chose, by which estimator and why.
@@ -134,8 +151,13 @@ struct CalibrateResults {
   std::vector<SweepConstants> sweep_sine_fits;
   std::optional<NonlinearityResult> uncalibrated_nonlinearity;
 
+  // The points left out as gross outliers (CalibrateOptions::
+  // screen_outliers), in the data's order; every estimator and diagnostic
+  // above ran without them.
+  std::vector<OutlierPoint> outliers;
+
   // The dataset's warnings, then each estimator's and the diagnostics',
-  // prefixed by their source ("fit: ", "turntable: ", ...).
+  // prefixed by their source ("fit: ", "turntable: ", "outlier: ", ...).
   std::vector<std::string> warnings;
 
   // The wall time in seconds (steady clock) of each stage Calibrate ran, in

@@ -43,6 +43,9 @@ struct Sample {
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // raw reading, input units
   // Time stamp, s (the CSV's time column when present; NaN otherwise).
   double t_s = std::numeric_limits<double>::quiet_NaN();
+  // 1-based line of the sample's row in its file (0 when simulated or from
+  // a log; saturated at 2^32 - 1).
+  std::uint32_t line = 0;
 };
 
 // One turntable position: the samples taken at one angle of one sweep,

@@ -94,6 +94,11 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
   cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit_fallback = false; },
                 "Fit the --model only: no smaller model where the data do not "
                 "determine it");
+  cmd->add_flag("--keep-outliers",
+                [options](std::int64_t) { options->screen_outliers = false; },
+                "Keep every point: no gross outlier (a saturated or dropped reading, "
+                "a wrong label or angle) is found and left out (docs/MATH.md "
+                "section 2.9)");
   AddEnumOption(cmd, "--weighting", &options->step_weighting,
                 StepWeightingFromString, "auto|pooled|per_step",
                 "Weights of the turntable step means in both fits: auto "

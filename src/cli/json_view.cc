@@ -361,6 +361,17 @@ nlohmann::json ToJson(const CalibrateResults& r) {
   if (r.ellipsoid) j["ellipsoid"] = EllipsoidJson(*r.ellipsoid);
   if (r.fit) j["fit"] = FitJson(*r.fit);
   if (r.turntable) j["turntable"] = TurntableJson(*r.turntable);
+  nlohmann::json outliers = nlohmann::json::array();
+  for (const OutlierPoint& p : r.outliers) {
+    outliers.push_back({{"line", p.line > 0 ? nlohmann::json(p.line) : nlohmann::json()},
+                        {"sweep", p.sweep == Sweep::kNone ? nlohmann::json()
+                                                          : nlohmann::json(ToString(p.sweep))},
+                        {"angle_deg", p.sweep == Sweep::kNone ? nlohmann::json()
+                                                              : nlohmann::json(p.angle_deg)},
+                        {"score", Number(p.score)},
+                        {"reason", p.reason}});
+  }
+  j["outliers"] = outliers;
   // No usable calibration: null, never an identity standing in for one,
   // and the reason beside it.
   if (r.calibration) {
