@@ -27,6 +27,7 @@
 #include "internal/enum_string.h"
 #include "internal/fit_model.h"
 #include "internal/reading_scale.h"
+#include "internal/robust_loss.h"
 #include "internal/solver_text.h"
 #include "internal/gauge_free.h"
 #include "internal/information.h"
@@ -130,14 +131,7 @@ void AddResiduals(Problem& p, double field, Gauge gauge,
   }
 }
 
-std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss loss, double scale) {
-  switch (loss) {
-    case RobustLoss::kHuber: return std::make_unique<ceres::HuberLoss>(scale);
-    case RobustLoss::kCauchy: return std::make_unique<ceres::CauchyLoss>(scale);
-    case RobustLoss::kNone: break;
-  }
-  return nullptr;
-}
+using internal::MakeLoss;
 
 // How far the offset may run from the start's, in start radii, before a
 // smaller model's fit with a yet smaller one to fall back on is stopped
@@ -436,9 +430,8 @@ double LossScale(const Problem& p, double field, const FitOptions& options) {
     res[i] = p.weights[i] * (c.Apply(p.points[i]).norm() - field);
   }
   const double sigma_hat = 1.4826 * MedianAbs(res);
-  const double k = options.loss_scale > 0.0
-                       ? options.loss_scale
-                       : (options.loss == RobustLoss::kHuber ? 1.345 : 2.385);
+  const double k =
+      options.loss_scale > 0.0 ? options.loss_scale : internal::LossTuning(options.loss);
   return k * (sigma_hat > 0.0 ? sigma_hat : 1.0);
 }
 

@@ -187,6 +187,7 @@ void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
   t.field_magnitude = options.field_magnitude;
   t.reverse_angles = options.reverse_angles;
   t.step_weighting = options.step_weighting;
+  t.loss = options.robust;
   r->turntable = FitTurntable(data, t);
   const TurntableFitSummary& s = r->turntable->summary;
   for (const std::string& w : s.warnings) r->warnings.push_back("turntable: " + w);

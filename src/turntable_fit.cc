@@ -22,6 +22,7 @@
 
 #include "internal/enum_string.h"
 #include "internal/reading_scale.h"
+#include "internal/robust_loss.h"
 #include "internal/solver_text.h"
 #include "internal/gauge_free.h"
 #include "internal/step_weights.h"
@@ -140,6 +141,8 @@ struct FitOnce {
   double worst_relative_std = 0.0;
   int residual_count = 0;
   int parameter_count = 0;
+  double loss_scale = 0.0;  // with a robust loss
+  int discounted = 0;
 };
 
 // --- The steps of the closed-form start (ComputeTurntableStart) --------------
@@ -288,7 +291,8 @@ void SetStartParameters(const TurntableStart& start,
 // of step residuals (3 a step) either way.
 int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
                      double floor, const TurntableFitOptions& options,
-                     Parameters* p, ceres::Problem* problem) {
+                     Parameters* p, ceres::Problem* problem,
+                     ceres::LossFunction* loss = nullptr) {
   int residual_count = 0;
   for (const SweepData& d : sweeps) {
     const int k = SweepIndex(d.sweep);
@@ -302,7 +306,7 @@ int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
       sigma.push_back(StepSigma(d, i, floor));
       residual_count += 3;
     }
-    if (options.reduce_steps) {
+    if (options.reduce_steps && loss == nullptr) {
       problem->AddResidualBlock(
           new internal::TurntableSweepCost(k, theta, turns, mean, sigma,
                                            magnitude),
@@ -313,7 +317,7 @@ int AddStepResiduals(const std::vector<SweepData>& sweeps, double magnitude,
         problem->AddResidualBlock(
             internal::TurntableStepCost::Create(k, theta[i], turns[i], mean[i],
                                                 sigma[i], magnitude),
-            nullptr, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
+            loss, p->w.data(), p->o.data(), &p->elevation, &p->zero[k],
             p->drift[k].data());
       }
     }
@@ -447,6 +451,49 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   f.solved = f.ceres.IsSolutionUsable() &&
              f.ceres.termination_type != ceres::NO_CONVERGENCE;
   f.cost = f.ceres.final_cost;
+  if (options.loss != RobustLoss::kNone && f.solved) {
+    // The loss on each step's block, its scale from the least-squares
+    // residuals (whitened: in the steps' standard errors), solved from the
+    // least-squares estimate; the information then the loss's.
+    ceres::Problem::Options owned;
+    owned.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem robust(owned);
+    TurntableFitOptions per_step = options;
+    per_step.reduce_steps = false;
+    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &robust);
+    std::vector<double> residuals;
+    robust.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
+    std::vector<double> dev(residuals.size());
+    for (std::size_t i = 0; i < residuals.size(); ++i) dev[i] = std::abs(residuals[i]);
+    std::nth_element(dev.begin(), dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2),
+                     dev.end());
+    const double sigma_hat = dev.empty() ? 1.0 : 1.4826 * dev[dev.size() / 2];
+    f.loss_scale = options.loss_scale > 0.0
+                       ? options.loss_scale
+                       : internal::LossTuning(options.loss) * std::sqrt(3.0) *
+                             (sigma_hat > 0.0 ? sigma_hat : 1.0);
+    const std::unique_ptr<ceres::LossFunction> loss =
+        internal::MakeLoss(options.loss, f.loss_scale);
+    ceres::Problem weighted(owned);
+    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &weighted, loss.get());
+    Solve(options, &weighted, &f.ceres);
+    f.solved = f.ceres.IsSolutionUsable() &&
+               f.ceres.termination_type != ceres::NO_CONVERGENCE;
+    f.cost = f.ceres.final_cost;
+    robust.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
+    f.discounted = 0;
+    for (std::size_t i = 0; i + 2 < residuals.size(); i += 3) {
+      const double s2 = residuals[i] * residuals[i] + residuals[i + 1] * residuals[i + 1] +
+                        residuals[i + 2] * residuals[i + 2];
+      f.discounted += internal::LossWeight(options.loss, f.loss_scale, s2) < 0.5;
+    }
+    PutInGauge(&f.p);
+    SweepResiduals(sweeps, magnitude, floor, &f);
+    if (covariance && f.solved) {
+      EvaluateDeterminacy(sweeps, magnitude, options, &weighted, &f);
+    }
+    return f;
+  }
   PutInGauge(&f.p);
   SweepResiduals(sweeps, magnitude, floor, &f);
   if (covariance && f.solved) {
@@ -634,6 +681,8 @@ void FillEstimates(const FitOnce& f, const std::vector<SweepData>& sweeps,
   r->residual_rms = f.residual_rms;
   r->step_noise = f.step_noise;
   r->residual_ratio = f.ratio;
+  r->loss_scale = f.loss_scale;
+  r->discounted = f.discounted;
   if (det > 0.0) {
     r->misalignment_rotation =
         MisalignmentRotation(r->calibration.matrix, &r->upper_triangular);
@@ -1020,6 +1069,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   r.field_magnitude = magnitude;
   const StepSigmas weights = EstimateStepSigmas(data, options.step_weighting);
   r.step_weighting = internal::DescribeStepWeights(weights, "residual_rms");
+  r.loss = options.loss;
   std::vector<SweepData> sweeps;
   if (!CollectSweeps(data, options, weights, &sweeps, &sum)) return r;
 

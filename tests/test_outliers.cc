@@ -202,6 +202,45 @@ TEST(Outliers, FreeRotationBadReadingsAreNamedAndLeftOut) {
   EXPECT_LE(clean_flags, 1);
 }
 
+// --robust reaches the known-angle fit: with the screening off, the issue's
+// stray row (z, 200.5 deg, a reading of zero) pulls the least-squares
+// known-angle fit's offset many standard errors off; Huber and Cauchy
+// losses discount that one step and the offset is within 3 of them.
+TEST(Outliers, RobustLossReachesTheKnownAngleFit) {
+  SimulatorOptions sim;
+  sim.sensor = Item3Sensor(0.05);
+  sim.field.inclination_deg = 70.0;
+  sim.field.axis_azimuth_deg = 0.0;
+  sim.step_deg = 2.0;
+  sim.samples_per_step = 20;
+  sim.seed = 3;
+  Dataset data = SimulateTurntable(sim);
+  Step bad;
+  bad.sweep = Sweep::kZ;
+  bad.angle_deg = 200.5;
+  bad.count = 1;
+  const auto at = std::find_if(data.steps.begin(), data.steps.end(), [](const Step& s) {
+    return s.sweep == Sweep::kZ && s.angle_deg > 200.5;
+  });
+  data.steps.insert(at, bad);
+  CalibrateOptions options;
+  options.method = CalibrationMethod::kTurntable;
+  options.screen_outliers = false;
+  const CalibrateResults plain = Calibrate(data, options);
+  ASSERT_TRUE(plain.turntable.has_value());
+  EXPECT_GT(WorstZ(plain.turntable->offset, plain.turntable->offset_std, sim.sensor.offset), 5.0);
+  for (const RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
+    options.robust = loss;
+    const CalibrateResults r = Calibrate(data, options);
+    ASSERT_TRUE(r.turntable.has_value());
+    ASSERT_TRUE(r.turntable->IsSolutionUsable()) << r.turntable->summary.message;
+    EXPECT_EQ(r.turntable->loss, loss);
+    EXPECT_GE(r.turntable->discounted, 1);
+    EXPECT_LE(WorstZ(r.turntable->offset, r.turntable->offset_std, sim.sensor.offset), 3.0)
+        << ToString(loss);
+  }
+}
+
 // The program names the row by file and line, and the JSON lists it; the
 // issue's free-rotation case (2,000 good rows and one 32767,32767,32767) is
 // calibrated where it was "coplanar".

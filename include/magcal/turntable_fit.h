@@ -78,6 +78,7 @@
 
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
+#include "magcal/fit.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_model.h"
@@ -185,6 +186,13 @@ struct TurntableFitOptions {
   // of the largest sine-fit amplitude or offset), the sweep's sine-fit
   // residual RMS in that channel.
   StepWeighting step_weighting = StepWeighting::kAuto;
+  // A robust loss on each step's three residuals (in their standard
+  // errors): the least-squares fit first, then the loss with the scale
+  // loss_scale (0: the loss's tuning constant, 1.345 Huber or 2.385 Cauchy,
+  // times sqrt(3) times 1.4826 MAD of the whitened residuals), one residual
+  // block per step.
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 0.0;
   // Ceres stopping rules.
   int max_iterations = 100;
   double function_tolerance = 1e-14;
@@ -280,6 +288,11 @@ struct TurntableFitResult {
   // kAuto's test split them, or "residual_rms" (no within-step noise: each
   // sweep's sine-fit residual RMS).
   std::string step_weighting = "residual_rms";
+  // With a robust loss: its scale (in the steps' standard errors) and the
+  // steps it gives less than half a least-squares step's weight.
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 0.0;
+  int discounted = 0;
   TurntableStart start;  // the closed-form start
   TurntableFitSummary summary;
 

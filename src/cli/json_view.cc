@@ -259,6 +259,9 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   j["residual_rms_per_sweep"] = Estimated(solved, PerSweep(r.residual_rms));
   j["step_noise_per_sweep"] = PerSweep(r.step_noise);
   j["step_weighting"] = r.step_weighting;
+  j["robust"] = ToString(r.loss);
+  j["discounted"] = r.discounted;
+  j["loss_scale"] = r.loss != RobustLoss::kNone ? Number(r.loss_scale) : nlohmann::json();
   j["reduced_chi2"] = Estimated(solved, Number(s.reduced_chi_square));
   j["information_ratio"] = Estimated(solved, s.information_ratio);
   j["design_std_ratio"] = Number(s.design_std_ratio);
