@@ -39,7 +39,17 @@ Eigen::Vector3d RotationVectorDeg(const Eigen::Matrix3d& rotation) {
 }
 
 GaugeFreeParameters GaugeFree(const Calibration& calibration) {
-  return GaugeFreeFromSensor(calibration.matrix.inverse(), calibration.offset);
+  // W = M^-1 through M scaled by a power of two near its largest entry
+  // (exact), so that the determinant of a 3 x 3 inverse neither overflows
+  // nor underflows for M in any units.
+  const double largest = calibration.matrix.cwiseAbs().maxCoeff();
+  const int k = largest > 0.0 && std::isfinite(largest) ? std::ilogb(largest) : 0;
+  Eigen::Matrix3d scaled = calibration.matrix;
+  for (int i = 0; i < 9; ++i) scaled.data()[i] = std::ldexp(scaled.data()[i], -k);
+  // W 2^k: its sensitivities scaled back after (they square W's entries).
+  GaugeFreeParameters g = GaugeFreeFromSensor(scaled.inverse(), calibration.offset);
+  for (int j = 0; j < 3; ++j) g.sensitivity(j) = std::ldexp(g.sensitivity(j), -k);
+  return g;
 }
 
 const char* ToString(Gauge gauge) {

@@ -15,6 +15,7 @@
 
 #include "internal/coverage.h"
 #include "internal/enum_table.h"
+#include "internal/reading_scale.h"
 
 namespace magcal {
 namespace {
@@ -287,7 +288,18 @@ EllipsoidFitResult FitEllipsoid(const Dataset& data,
     points.reserve(data.samples.size());
     for (const Sample& s : data.samples) points.push_back(s.b);
   }
-  return FitEllipsoid(points, options);
+  // The points divided by a power of two near the largest |reading| (exact),
+  // so that the algebraic fit's fourth powers neither overflow nor
+  // underflow; the calibration mapped back: B = M' (b / s - o') = (M' / s)
+  // (b - s o'), the residuals in field units unchanged.
+  const double s = internal::ReadingScale(data);
+  if (s == 1.0) return FitEllipsoid(points, options);
+  EllipsoidFitOptions scaled = options;
+  for (Eigen::Vector3d& p : points) p /= s;
+  EllipsoidFitResult r = FitEllipsoid(points, scaled);
+  r.calibration.matrix /= s;
+  r.calibration.offset *= s;
+  return r;
 }
 
 }  // namespace magcal

@@ -1972,9 +1972,11 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
       scaled.field_magnitude = options.field_magnitude / s;
       scaled.initial.offset = options.initial.offset / s;
     } else {
-      scaled.initial = internal::UnscaleCalibration(options.initial, 1.0 / s);
+      // The given start as one of the readings divided by s.
+      scaled.initial.matrix = options.initial.matrix * s;
+      scaled.initial.offset = options.initial.offset / s;
     }
-    FitResult r = FitCalibration(internal::ScaleReadings(data, 1.0 / s), scaled);
+    FitResult r = FitCalibration(internal::ScaleReadings(data, s), scaled);
     internal::UnscaleFitResult(s, field_given, &r);
     return r;
   }

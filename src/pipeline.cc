@@ -9,6 +9,7 @@
 
 #include "internal/enum_string.h"
 #include "internal/outliers.h"
+#include "internal/text_format.h"
 
 namespace magcal {
 namespace {
@@ -318,6 +319,18 @@ CalibrateResults CalibrateAll(const Dataset& data, const CalibrateOptions& optio
   Timed("known_angle_fit", &r, [&] { RunKnownAngleFit(data, options, &r, &choice); },
         [&] { return turntable && r.turntable.has_value(); });
   r.calibration = choice.chosen();
+  if (r.calibration && !(r.calibration->calibration.matrix.allFinite() &&
+                         r.calibration->calibration.offset.allFinite())) {
+    // Readings so small (subnormal) that the matrix mapping them onto the
+    // field lies beyond the doubles: no calibration rather than infinities.
+    Failed(internal::Format("the %s calibration is not representable in doubles (its "
+                            "matrix maps readings of this size onto F = %g): give the "
+                            "field in the readings' units (--field), or rescale them",
+                            ToString(r.calibration->method),
+                            options.field_magnitude > 0.0 ? options.field_magnitude : 1.0),
+           &r, &choice);
+    r.calibration.reset();
+  }
   if (r.calibration) {
     r.calibration->field_given = options.field_magnitude > 0.0;
     r.calibration->field_magnitude =

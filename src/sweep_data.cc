@@ -100,12 +100,30 @@ void StepAccumulator::Add(Sweep sweep, double angle_deg,
     current_.angle_deg = angle_deg;
     current_.first_line = line;
     m2_.setZero();
+    // The step's readings are accumulated divided by a power of two near
+    // its first reading (exact), so that the squared deviations neither
+    // overflow near the largest double nor underflow near the smallest.
+    const double largest = b.cwiseAbs().maxCoeff();
+    exponent_ = largest > 0.0 && std::isfinite(largest) ? std::ilogb(largest) : 0;
   }
-  // Welford's update of mean and sum of squared deviations.
+  // A reading far above the step's scale (a first reading of 0 or a tiny
+  // one) moves the scale up to it, the mean and the sum of squares with it.
+  const double size = b.cwiseAbs().maxCoeff();
+  if (size > 0.0 && std::isfinite(size) && std::ilogb(size) > exponent_ + 64) {
+    const int e = std::ilogb(size);
+    for (int j = 0; j < 3; ++j) {
+      current_.mean(j) = std::ldexp(current_.mean(j), exponent_ - e);
+      m2_(j) = std::ldexp(m2_(j), 2 * (exponent_ - e));
+    }
+    exponent_ = e;
+  }
+  // Welford's update of mean and sum of squared deviations, scaled.
   ++current_.count;
-  const Eigen::Vector3d delta = b - current_.mean;
+  const Eigen::Vector3d x(std::ldexp(b(0), -exponent_), std::ldexp(b(1), -exponent_),
+                          std::ldexp(b(2), -exponent_));
+  const Eigen::Vector3d delta = x - current_.mean;
   current_.mean += delta / static_cast<double>(current_.count);
-  m2_ += delta.cwiseProduct(b - current_.mean);
+  m2_ += delta.cwiseProduct(x - current_.mean);
 }
 
 void StepAccumulator::Close() {
@@ -115,6 +133,10 @@ void StepAccumulator::Close() {
         (m2_ / static_cast<double>(current_.count - 1)).cwiseMax(0.0).cwiseSqrt();
   } else {
     current_.stddev.setZero();
+  }
+  for (int j = 0; j < 3; ++j) {
+    current_.mean(j) = std::ldexp(current_.mean(j), exponent_);
+    current_.stddev(j) = std::ldexp(current_.stddev(j), exponent_);
   }
   steps_.push_back(current_);
   open_ = false;
@@ -129,17 +151,26 @@ std::vector<Step> StepAccumulator::Finish() {
 
 NoiseEstimate EstimateStepNoise(const Dataset& data) {
   NoiseEstimate e;
+  // The spreads divided by a power of two near the largest before they are
+  // squared, so that the pooling neither overflows nor underflows.
+  double largest = 0.0;
+  for (const Step& s : data.steps) {
+    if (s.count >= 2 && s.stddev.allFinite()) largest = std::max(largest, s.stddev.maxCoeff());
+  }
+  const int k = largest > 0.0 && std::isfinite(largest) ? std::ilogb(largest) : 0;
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Step& s : data.steps) {
     if (s.count < 2) continue;
     // (n_s - 1) s_s^2 is the step's sum of squared deviations.
-    sum += static_cast<double>(s.count - 1) * s.stddev.cwiseAbs2();
+    const Eigen::Vector3d scaled(std::ldexp(s.stddev(0), -k), std::ldexp(s.stddev(1), -k),
+                                 std::ldexp(s.stddev(2), -k));
+    sum += static_cast<double>(s.count - 1) * scaled.cwiseAbs2();
     e.degrees_of_freedom += s.count - 1;
     ++e.steps_used;
   }
   if (e.degrees_of_freedom > 0) {
-    e.per_channel =
-        (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
+    e.per_channel = (sum / static_cast<double>(e.degrees_of_freedom)).cwiseSqrt();
+    for (int j = 0; j < 3; ++j) e.per_channel(j) = std::ldexp(e.per_channel(j), k);
   }
   return e;
 }

@@ -1058,7 +1058,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   // once.
   if (const double s = internal::ReadingScale(data); s != 1.0) {
     TurntableFitResult scaled =
-        FitTurntable(internal::ScaleReadings(data, 1.0 / s), options);
+        FitTurntable(internal::ScaleReadings(data, s), options);
     internal::UnscaleTurntableFitResult(s, &scaled);
     return scaled;
   }

@@ -114,17 +114,26 @@ TEST(HostileValues, SubnormalValuesReadAsTheNearestDouble) {
   EXPECT_THAT(e.message(), HasSubstr("too small"));
 }
 
-// Samples that differ by about 2e308 within one step: Welford's mean and
-// spread overflow, and the reader says so at the step's first line.
+// Samples that differ by about 2e308 within one step: the step is averaged
+// divided by a power of two, so its mean (0) and spread (sqrt(2) 1e308) are
+// exact; at 1.7e308 the spread itself (2.4e308) is beyond the doubles, and
+// the reader says so at the step's first line.
 TEST(HostileValues, OverflowWhileAveragingAStepIsAnError) {
-  std::string csv = "sweep,angle_deg,bx,by,bz\n";
-  for (const char* k : {"x", "y", "z"}) {
-    for (int a = 0; a < 360; a += 90) {
-      csv += std::string(k) + "," + std::to_string(a) + ",1e308,2,3\n";
-      csv += std::string(k) + "," + std::to_string(a) + ",-1e308,2,3\n";
+  auto table = [](const char* value) {
+    std::string csv = "sweep,angle_deg,bx,by,bz\n";
+    for (const char* k : {"x", "y", "z"}) {
+      for (int a = 0; a < 360; a += 90) {
+        csv += std::string(k) + "," + std::to_string(a) + "," + value + ",2,3\n";
+        csv += std::string(k) + "," + std::to_string(a) + ",-" + value + ",2,3\n";
+      }
     }
-  }
-  const InputError e = ReadError(csv);
+    return csv;
+  };
+  const Dataset d = Read(table("1e308"));
+  ASSERT_EQ(d.steps.size(), 12u);
+  EXPECT_EQ(d.steps[0].mean(0), 0.0);
+  EXPECT_NEAR(d.steps[0].stddev(0) / 1e308, std::sqrt(2.0), 1e-15);
+  const InputError e = ReadError(table("1.7e308"));
   EXPECT_EQ(e.line(), 2u);
   EXPECT_THAT(e.message(), HasSubstr("overflows double"));
 }
@@ -551,8 +560,8 @@ struct BadFile {
 
 std::vector<BadFile> BadFiles() {
   std::string big = "sweep,angle_deg,bx,by,bz\n";
-  for (int a = 0; a < 4; ++a) big += "x," + std::to_string(90 * a) + ",1e308,2,3\n"
-                                     "x," + std::to_string(90 * a) + ",-1e308,2,3\n";
+  for (int a = 0; a < 4; ++a) big += "x," + std::to_string(90 * a) + ",1.7e308,2,3\n"
+                                     "x," + std::to_string(90 * a) + ",-1.7e308,2,3\n";
   std::string nan_mid = "sweep,angle_deg,bx,by,bz\nx,0,1,2,3\nx,10,1,2,3\n"
                         "x,20,1,nan,3\nx,30,1,2,3\n";
   std::string garbage(5000, '\0');
@@ -713,8 +722,16 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
   SimulatorOptions o = DiagonalSensor(3e305);
   o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
   const cli::CalibrateOutput out = cli::RunCalibrate(Read(TurntableCsv(o)), {});
-  EXPECT_TRUE(out.json.at("calibration").is_null());
+  // The closed form's sums overflow and it says so; the norm fit, of the
+  // readings divided by 2^1023, gives the exact calibration (noise-free):
+  // finite, the offset to 1e-9.
   EXPECT_THAT(out.json.at("warnings").dump(), HasSubstr("numerical overflow"));
+  ASSERT_FALSE(out.json.at("calibration").is_null()) << out.report;
+  EXPECT_EQ(out.json.at("calibration").at("method"), "fit");
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(out.json.at("calibration").at("offset")[j].get<double>() / o.sensor.offset(j),
+                1.0, 1e-9);
+  }
   o.sensor.offset = Eigen::Vector3d(8e307, -8e307, 7.9e307);
   const cli::CalibrateOutput ok = cli::RunCalibrate(Read(TurntableCsv(o)), {});
   const nlohmann::json& c = ok.json.at("calibration");

@@ -4,16 +4,20 @@
 // is M' = M / s, o' = s o (F fixed to 1 or given in field units). A status
 // is the same at every scale, and no message carries a solver's pointer,
 // nan or inf.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "magcal/calibration.h"
+#include "magcal/csv.h"
 #include "magcal/pipeline.h"
 #include "magcal/simulator.h"
 
@@ -177,6 +181,75 @@ TEST(ScaleFree, IndependentlySimulatedDataGiveTheSameCalibration) {
     EXPECT_LT((g - gram).norm() / gram.norm(), 1e-9) << s;
     EXPECT_LT((c.offset / s - sensor.offset).norm() / sensor.offset.norm(), 1e-9) << s;
   }
+}
+
+// The whole double range through the reader (issue 28 item 6): the same
+// recording written at readings times f and read back gives the same
+// calibration (M' = M / f, o' = f o), the same noise (times f) and the same
+// ellipsoid sensitivities (times f), wherever the readings are normal
+// doubles: the step accumulator, the noise pooling, the coverage, the
+// ellipsoid fit and the gauge-free parameters divide by a power of two
+// before they square. Tolerance 1e-8: the noisy fits' stopping rule (above);
+// the written values round at 1e-17.
+Dataset ReadAtScale(const std::vector<Sample>& samples, double f) {
+  std::vector<Sample> scaled = samples;
+  for (Sample& x : scaled) x.b *= f;
+  std::ostringstream out;
+  WriteSamplesCsv(out, scaled);
+  std::istringstream in(out.str());
+  return ReadCsv(in, "scaled.csv");
+}
+
+TEST(ScaleFree, WholeDoubleRangeThroughTheReader) {
+  SimulatorOptions sim;
+  sim.sensor = Sensor();
+  sim.step_deg = 10.0;
+  sim.samples_per_step = 5;
+  sim.keep_samples = true;
+  sim.field.axis_azimuth_deg = 70.0;
+  const std::vector<Sample> table = SimulateTurntable(sim).samples;
+  const std::vector<Sample> free = SimulateFreeRotation(Sensor(), 48.5, 2000, 31).samples;
+  double largest = 0.0;
+  for (const Sample& x : free) largest = std::max(largest, x.b.cwiseAbs().maxCoeff());
+  CalibrateOptions options;
+  options.method = CalibrationMethod::kAll;
+  const CalibrateResults table1 = Calibrate(ReadAtScale(table, 1.0), options);
+  const CalibrateResults free1 = Calibrate(ReadAtScale(free, 1.0), options);
+  ASSERT_TRUE(table1.calibration && free1.calibration && table1.ellipsoid && free1.ellipsoid);
+  struct Case {
+    const std::vector<Sample>* samples;
+    const CalibrateResults* base;
+    double f;
+  };
+  const Case cases[] = {{&table, &table1, 1e160},  {&table, &table1, 1e-170},
+                        {&table, &table1, 1e120},  {&table, &table1, 1e-120},
+                        {&table, &table1, 1e300},  {&free, &free1, 1e300},
+                        {&free, &free1, 1e-300},   {&free, &free1, 1.7e308 / largest}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.f);
+    const CalibrateResults r = Calibrate(ReadAtScale(*c.samples, c.f), options);
+    ASSERT_TRUE(r.calibration.has_value()) << r.no_calibration_reason;
+    EXPECT_EQ(r.calibration->method, c.base->calibration->method);
+    EXPECT_LT(Difference(c.base->calibration->calibration, r.calibration->calibration, c.f),
+              1e-8);
+    ASSERT_TRUE(r.ellipsoid.has_value());
+    ASSERT_TRUE(r.ellipsoid->IsSolutionUsable()) << r.ellipsoid->message;
+    const Eigen::Vector3d sens = GaugeFree(r.ellipsoid->calibration).sensitivity / c.f;
+    const Eigen::Vector3d sens1 = GaugeFree(c.base->ellipsoid->calibration).sensitivity;
+    EXPECT_LT((sens - sens1).norm() / sens1.norm(), 1e-8);
+    if (c.base->noise.valid()) {
+      ASSERT_TRUE(r.noise.valid());
+      EXPECT_LT((r.noise.per_channel / c.f - c.base->noise.per_channel).norm() /
+                    c.base->noise.per_channel.norm(),
+                1e-12);
+    }
+  }
+  // Subnormal readings: the calibration onto F = 1 is beyond the doubles,
+  // and that is said, not written as infinities.
+  const CalibrateResults tiny = Calibrate(ReadAtScale(free, 1e-311), CalibrateOptions());
+  EXPECT_FALSE(tiny.calibration.has_value());
+  EXPECT_NE(tiny.no_calibration_reason.find("not representable"), std::string::npos)
+      << tiny.no_calibration_reason;
 }
 
 }  // namespace

@@ -121,8 +121,9 @@ class StepAccumulator {
   void Close();
   std::vector<Step> steps_;
   bool open_ = false;
-  Step current_;
+  Step current_;  // its mean in units of 2^exponent_ while open
   Eigen::Vector3d m2_ = Eigen::Vector3d::Zero();
+  int exponent_ = 0;
 };
 
 // Per-channel noise of one sample (1 sigma, raw units) pooled from the

@@ -11,12 +11,21 @@ namespace magcal::internal {
 
 double CoverageRatio(const std::vector<Eigen::Vector3d>& points) {
   if (points.size() < 2) return 0.0;
+  // The points divided by a power of two near the largest |coordinate|
+  // (exact; the ratio is unit-free), so that the scatter neither overflows
+  // nor underflows.
+  double largest = 0.0;
+  for (const Eigen::Vector3d& p : points) largest = std::max(largest, p.cwiseAbs().maxCoeff());
+  const int k = largest > 0.0 && std::isfinite(largest) ? std::ilogb(largest) : 0;
+  auto scaled = [k](const Eigen::Vector3d& p) {
+    return Eigen::Vector3d(std::ldexp(p(0), -k), std::ldexp(p(1), -k), std::ldexp(p(2), -k));
+  };
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& p : points) mean += p;
+  for (const Eigen::Vector3d& p : points) mean += scaled(p);
   mean /= static_cast<double>(points.size());
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (const Eigen::Vector3d& p : points) {
-    const Eigen::Vector3d d = p - mean;
+    const Eigen::Vector3d d = scaled(p) - mean;
     scatter.noalias() += d * d.transpose();
   }
   const Eigen::Vector3d lambda =

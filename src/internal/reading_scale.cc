@@ -22,21 +22,25 @@ double LargestReading(const Dataset& data) {
 double ReadingScale(const Dataset& data) {
   const double largest = LargestReading(data);
   if (!(largest > 0.0) || !std::isfinite(largest)) return 1.0;
-  return std::ldexp(1.0, static_cast<int>(std::lround(std::log2(largest))));
+  // At most 2^1023, the largest power of two (readings near the largest
+  // double then lie below 2).
+  const long k = std::min(std::lround(std::log2(largest)), 1023L);
+  return std::ldexp(1.0, static_cast<int>(k));
 }
 
-Dataset ScaleReadings(const Dataset& data, double f) {
+Dataset ScaleReadings(const Dataset& data, double s) {
+  // Divided, not multiplied by 1 / s: a subnormal s has no finite inverse.
   Dataset d = data;
-  for (Step& s : d.steps) {
-    s.mean *= f;
-    s.stddev *= f;
+  for (Step& st : d.steps) {
+    st.mean /= s;
+    st.stddev /= s;
   }
-  for (Sample& s : d.samples) s.b *= f;
+  for (Sample& x : d.samples) x.b /= s;
   for (DirectionCell& c : d.cells.cells) {
-    c.mean *= f;
-    c.scatter *= f * f;
+    c.mean /= s;
+    c.scatter = c.scatter / s / s;
   }
-  d.cells.cell_size *= f;
+  d.cells.cell_size /= s;
   return d;
 }
 

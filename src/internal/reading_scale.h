@@ -25,8 +25,9 @@ namespace magcal::internal {
 // already in [0.7, 1.42).
 double ReadingScale(const Dataset& data);
 
-// The data with every reading, step mean and step spread multiplied by f.
-Dataset ScaleReadings(const Dataset& data, double f);
+// The data with every reading, step mean and step spread divided by s (a
+// power of two: exact).
+Dataset ScaleReadings(const Dataset& data, double s);
 
 // A calibration of readings b~ = b / s as one of b.
 Calibration UnscaleCalibration(const Calibration& c, double s);
