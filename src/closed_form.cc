@@ -359,19 +359,21 @@ ChannelAverage AverageOverTurningSweeps(
     int j, const std::vector<SweepConstants>& sweeps,
     const std::vector<SweepConstants>& sine_fits) {
   ChannelAverage a;
-  double offset_sum = 0.0, amp_sum = 0.0;
+  // Halves summed (a channel turns in at most two sweeps; halving is
+  // exact), so that two offsets near the largest double average to theirs.
+  double offset_half_sum = 0.0, amp_half_sum = 0.0;
   for (std::size_t i = 0; i < sweeps.size(); ++i) {
     const SweepConstants& s = sweeps[i];
     if (SweepIndex(s.sweep) == j) continue;
-    offset_sum += s.offset(j);
-    amp_sum += s.amplitude(j);
+    offset_half_sum += 0.5 * s.offset(j);
+    amp_half_sum += 0.5 * s.amplitude(j);
     a.sine_amplitudes.push_back(sine_fits[i].amplitude(j));
     a.used += ToString(s.sweep);
   }
   if (a.sine_amplitudes.empty()) return a;
-  const double count = static_cast<double>(a.sine_amplitudes.size());
-  a.additive = -offset_sum / count;  // eq 8
-  a.amplitude = amp_sum / count;     // eq 9
+  const double factor = 2.0 / static_cast<double>(a.sine_amplitudes.size());
+  a.additive = -offset_half_sum * factor;  // eq 8
+  a.amplitude = amp_half_sum * factor;     // eq 9
   return a;
 }
 

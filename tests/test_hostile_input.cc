@@ -172,14 +172,17 @@ TEST(HostileValues, ClosedFormIsExactNear1e308OrSaysItOverflows) {
     EXPECT_TRUE(EigenNear(r.multiplicative, s.cwiseInverse() * s.minCoeff(),
                           1e-9));
   }
+  // Offsets of 1.5e308: eqs 8-9 average halves, so the sum of two such
+  // offsets no longer overflows and the constants are exact there too.
   o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
   const Dataset over = Read(TurntableCsv(o));
   for (ClosedFormMethod method :
        {ClosedFormMethod::kLiteral, ClosedFormMethod::kSineFit}) {
     SCOPED_TRACE(ToString(method));
     const ClosedFormResult r = ComputeClosedForm(over, method);
-    EXPECT_FALSE(r.IsSolutionUsable());
-    EXPECT_THAT(r.message, HasSubstr("numerical overflow in eqs 8-9, channel x"));
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+    EXPECT_TRUE(EigenNear(Eigen::Vector3d(r.calibration.offset / 1e308),
+                          Eigen::Vector3d(o.sensor.offset / 1e308), 1e-9));
   }
 }
 
@@ -722,10 +725,8 @@ TEST(HostileProgram, RunCalibrateNeverGivesANonFiniteCalibration) {
   SimulatorOptions o = DiagonalSensor(3e305);
   o.sensor.offset = Eigen::Vector3d(1.5e308, -1.5e308, 1.4e308);
   const cli::CalibrateOutput out = cli::RunCalibrate(Read(TurntableCsv(o)), {});
-  // The closed form's sums overflow and it says so; the norm fit, of the
-  // readings divided by 2^1023, gives the exact calibration (noise-free):
-  // finite, the offset to 1e-9.
-  EXPECT_THAT(out.json.at("warnings").dump(), HasSubstr("numerical overflow"));
+  // The closed form and the norm fit, of the readings divided by 2^1023,
+  // give the exact calibration (noise-free): finite, the offset to 1e-9.
   ASSERT_FALSE(out.json.at("calibration").is_null()) << out.report;
   EXPECT_EQ(out.json.at("calibration").at("method"), "fit");
   for (int j = 0; j < 3; ++j) {

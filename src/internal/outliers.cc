@@ -173,10 +173,39 @@ std::vector<FlaggedPoint> FlagTurntableSteps(const Dataset& data) {
   return out;
 }
 
-std::vector<FlaggedPoint> FlagFarSamples(const Dataset& data) {
+namespace {
+
+// The samples i whose score |v_i - median(v)| / (1.4826 MAD(v)) (signed
+// with `one_sided`: only above the median) is beyond the threshold for n
+// samples and for which `also` holds, with the reason `why` gives; at most
+// kMaxSampleShare of them, else none.
+template <typename Also, typename Why>
+std::vector<FlaggedPoint> FlagSamples(const std::vector<double>& v, double floor,
+                                      bool one_sided, Also also, Why why) {
   std::vector<FlaggedPoint> out;
+  const std::size_t n = v.size();
+  double median = 0.0, scale = 0.0;
+  RobustLocationScale(v, floor, &median, &scale);
+  const double t = OutlierThreshold(n) * ScaleAllowance(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double z = one_sided ? (v[i] - median) / scale : std::abs(v[i] - median) / scale;
+    if (!(z > t) || !also(i, median)) continue;
+    out.push_back(FlaggedPoint{i, z, why(i, z, t, median)});
+  }
+  return AtMost(std::move(out), n, kMaxSampleShare);
+}
+
+// "the reading (x, y, z)" of sample i.
+std::string Reading(const Dataset& data, std::size_t i) {
+  const Eigen::Vector3d& b = data.samples[i].b;
+  return Format("the reading (%.6g, %.6g, %.6g)", b(0), b(1), b(2));
+}
+
+}  // namespace
+
+std::vector<FlaggedPoint> FlagFarSamples(const Dataset& data) {
   const std::size_t n = data.samples.size();
-  if (data.kind != DataKind::kFreeRotation || n < 20 || !data.cells.empty()) return out;
+  if (data.kind != DataKind::kFreeRotation || n < 20 || !data.cells.empty()) return {};
   Eigen::Vector3d centre;
   for (int j = 0; j < 3; ++j) {
     std::vector<double> v(n);
@@ -185,49 +214,32 @@ std::vector<FlaggedPoint> FlagFarSamples(const Dataset& data) {
   }
   std::vector<double> r(n);
   for (std::size_t i = 0; i < n; ++i) r[i] = (data.samples[i].b - centre).norm();
-  double median = 0.0, scale = 0.0;
-  RobustLocationScale(r, 1e-9 * centre.norm(), &median, &scale);
-  const double t = OutlierThreshold(n) * ScaleAllowance(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double z = (r[i] - median) / scale;
-    if (!(r[i] > 20.0 * median && z > t)) continue;
-    FlaggedPoint p;
-    p.index = i;
-    p.score = z;
-    p.reason = Format("the reading (%.6g, %.6g, %.6g) lies %.3g times as far from the "
-                      "samples' median as the median sample: a saturated or wildly wrong "
-                      "reading",
-                      data.samples[i].b(0), data.samples[i].b(1), data.samples[i].b(2),
+  return FlagSamples(
+      r, 1e-9 * centre.norm(), true,
+      [&r](std::size_t i, double median) { return r[i] > 20.0 * median; },
+      [&](std::size_t i, double, double, double median) {
+        return Reading(data, i) +
+               Format(" lies %.3g times as far from the samples' median as the median "
+                      "sample: a saturated or wildly wrong reading",
                       r[i] / median);
-    out.push_back(p);
-  }
-  return AtMost(std::move(out), n, kMaxSampleShare);
+      });
 }
 
 std::vector<FlaggedPoint> FlagNormResiduals(const Dataset& data, const Calibration& c,
                                             double field) {
-  std::vector<FlaggedPoint> out;
   const std::size_t n = data.samples.size();
-  if (data.kind != DataKind::kFreeRotation || n < 20 || !data.cells.empty()) return out;
+  if (data.kind != DataKind::kFreeRotation || n < 20 || !data.cells.empty()) return {};
   std::vector<double> e(n);
   for (std::size_t i = 0; i < n; ++i) e[i] = c.Apply(data.samples[i].b).norm() - field;
-  double median = 0.0, scale = 0.0;
-  RobustLocationScale(e, 1e-9 * field, &median, &scale);
-  const double t = OutlierThreshold(n) * ScaleAllowance(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double z = std::abs(e[i] - median) / scale;
-    if (!(z > t)) continue;
-    FlaggedPoint p;
-    p.index = i;
-    p.score = z;
-    p.reason = Format("the reading (%.6g, %.6g, %.6g) calibrates to a norm %.3g robust "
-                      "standard errors from the others' (beyond %.3g for %zu samples): a "
-                      "dropped, saturated or disturbed reading",
-                      data.samples[i].b(0), data.samples[i].b(1), data.samples[i].b(2), z, t,
-                      n);
-    out.push_back(p);
-  }
-  return AtMost(std::move(out), n, kMaxSampleShare);
+  return FlagSamples(
+      e, 1e-9 * field, false, [](std::size_t, double) { return true; },
+      [&](std::size_t i, double z, double t, double) {
+        return Reading(data, i) +
+               Format(" calibrates to a norm %.3g robust standard errors from the others' "
+                      "(beyond %.3g for %zu samples): a dropped, saturated or disturbed "
+                      "reading",
+                      z, t, n);
+      });
 }
 
 Dataset WithoutFlagged(const Dataset& data, const std::vector<FlaggedPoint>& flagged) {
