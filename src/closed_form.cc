@@ -377,6 +377,14 @@ ChannelAverage AverageOverTurningSweeps(
   return a;
 }
 
+// A channel's sine-fit amplitudes in its two sweeps: their difference over
+// their mean (0 with one sweep).
+double AmplitudeSpread(const ChannelAverage& a) {
+  const std::vector<double>& amps = a.sine_amplitudes;
+  if (amps.size() != 2) return 0.0;
+  return std::abs(amps[0] - amps[1]) / (0.5 * (amps[0] + amps[1]));
+}
+
 // The warning that eqs 8-9 rest on one sweep, or on two sweeps whose
 // amplitudes differ by more than 2 %; empty when neither.
 std::string ComparabilityWarning(int j, const ChannelAverage& a) {
@@ -386,8 +394,7 @@ std::string ComparabilityWarning(int j, const ChannelAverage& a) {
     return channel + " turns only in sweep " + a.used +
            ": eqs 8-9 average over one sweep, not two";
   }
-  const double spread =
-      std::abs(amps[0] - amps[1]) / (0.5 * (amps[0] + amps[1]));
+  const double spread = AmplitudeSpread(a);
   if (!(spread > 0.02)) return std::string();
   return channel + "'s amplitude differs by " + Fmt("%.3g %%", 100.0 * spread) +
          " between sweeps " + a.used[0] + " and " + a.used[1] +
@@ -411,9 +418,7 @@ void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
   }
   for (int j = 0; j < 3 && why.empty(); ++j) {
     const ChannelAverage a = AverageOverTurningSweeps(j, r->sweeps, sine_fits);
-    if (a.sine_amplitudes.size() != 2) continue;
-    const double spread = std::abs(a.sine_amplitudes[0] - a.sine_amplitudes[1]) /
-                          (0.5 * (a.sine_amplitudes[0] + a.sine_amplitudes[1]));
+    const double spread = AmplitudeSpread(a);
     if (spread > options.max_amplitude_spread) {
       why = std::string("channel ") + kChannelNames[j] + "'s amplitude differs by " +
             Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +

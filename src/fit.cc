@@ -132,6 +132,7 @@ void AddResiduals(Problem& p, double field, Gauge gauge,
 }
 
 using internal::MakeLoss;
+using internal::MedianAbs;
 
 // How far the offset may run from the start's, in start radii, before a
 // smaller model's fit with a yet smaller one to fall back on is stopped
@@ -247,13 +248,6 @@ std::vector<double> NormSigmas(const std::vector<Eigen::Vector3d>& points,
     if (!(out[i] > 0.0) || !std::isfinite(out[i])) return {};
   }
   return out;
-}
-
-double MedianAbs(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  for (double& x : v) x = std::abs(x);
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
 }
 
 using internal::SplitMix64;

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -451,53 +452,43 @@ FitOnce Fit(const std::vector<SweepData>& sweeps, double magnitude,
   f.solved = f.ceres.IsSolutionUsable() &&
              f.ceres.termination_type != ceres::NO_CONVERGENCE;
   f.cost = f.ceres.final_cost;
+  // With a robust loss: the loss on each step's block, its scale from the
+  // least-squares residuals (whitened: in the steps' standard errors),
+  // solved from the least-squares estimate; the information then the loss's.
+  ceres::Problem::Options owned;
+  owned.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  std::unique_ptr<ceres::LossFunction> loss;
+  std::optional<ceres::Problem> weighted;
   if (options.loss != RobustLoss::kNone && f.solved) {
-    // The loss on each step's block, its scale from the least-squares
-    // residuals (whitened: in the steps' standard errors), solved from the
-    // least-squares estimate; the information then the loss's.
-    ceres::Problem::Options owned;
-    owned.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem robust(owned);
+    ceres::Problem plain(owned);
     TurntableFitOptions per_step = options;
     per_step.reduce_steps = false;
-    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &robust);
+    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &plain);
     std::vector<double> residuals;
-    robust.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
-    std::vector<double> dev(residuals.size());
-    for (std::size_t i = 0; i < residuals.size(); ++i) dev[i] = std::abs(residuals[i]);
-    std::nth_element(dev.begin(), dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2),
-                     dev.end());
-    const double sigma_hat = dev.empty() ? 1.0 : 1.4826 * dev[dev.size() / 2];
+    plain.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
+    const double sigma_hat = 1.4826 * internal::MedianAbs(residuals);
     f.loss_scale = options.loss_scale > 0.0
                        ? options.loss_scale
                        : internal::LossTuning(options.loss) * std::sqrt(3.0) *
                              (sigma_hat > 0.0 ? sigma_hat : 1.0);
-    const std::unique_ptr<ceres::LossFunction> loss =
-        internal::MakeLoss(options.loss, f.loss_scale);
-    ceres::Problem weighted(owned);
-    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &weighted, loss.get());
-    Solve(options, &weighted, &f.ceres);
+    loss = internal::MakeLoss(options.loss, f.loss_scale);
+    weighted.emplace(owned);
+    AddStepResiduals(sweeps, magnitude, floor, per_step, &f.p, &*weighted, loss.get());
+    Solve(options, &*weighted, &f.ceres);
     f.solved = f.ceres.IsSolutionUsable() &&
                f.ceres.termination_type != ceres::NO_CONVERGENCE;
     f.cost = f.ceres.final_cost;
-    robust.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
-    f.discounted = 0;
+    plain.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &residuals, nullptr, nullptr);
     for (std::size_t i = 0; i + 2 < residuals.size(); i += 3) {
       const double s2 = residuals[i] * residuals[i] + residuals[i + 1] * residuals[i + 1] +
                         residuals[i + 2] * residuals[i + 2];
       f.discounted += internal::LossWeight(options.loss, f.loss_scale, s2) < 0.5;
     }
-    PutInGauge(&f.p);
-    SweepResiduals(sweeps, magnitude, floor, &f);
-    if (covariance && f.solved) {
-      EvaluateDeterminacy(sweeps, magnitude, options, &weighted, &f);
-    }
-    return f;
   }
   PutInGauge(&f.p);
   SweepResiduals(sweeps, magnitude, floor, &f);
   if (covariance && f.solved) {
-    EvaluateDeterminacy(sweeps, magnitude, options, &problem, &f);
+    EvaluateDeterminacy(sweeps, magnitude, options, weighted ? &*weighted : &problem, &f);
   }
   return f;
 }

@@ -25,6 +25,15 @@ inline std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss loss, double sca
   return nullptr;
 }
 
+// The median of |v| (the upper middle one for an even count; 0 when
+// empty): 1.4826 times it estimates the standard deviation of residuals v.
+inline double MedianAbs(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  for (double& x : v) x = std::abs(x);
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
 // The loss's usual tuning constant in standard deviations of a residual:
 // 95 % efficiency at the normal (1.345 Huber, 2.385 Cauchy).
 inline double LossTuning(RobustLoss loss) {
