@@ -35,9 +35,10 @@ find_package(Ceres 2.0 REQUIRED)
 
 include(GNUInstallDirs)
 
-file(GLOB MAGCAL_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/internal/*.cc)
+# The library: every source under src/ but the program's (src/cli/).
+file(GLOB_RECURSE MAGCAL_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+list(FILTER MAGCAL_SOURCES EXCLUDE REGEX "/src/cli/")
 # Static by default; shared (libmagcal.so) with BUILD_SHARED_LIBS=ON.
 add_library(magcal ${MAGCAL_SOURCES})
 add_library(magcal::magcal ALIAS magcal)
@@ -86,11 +87,11 @@ endif()
 
 include(python/magcal_python.cmake)  # sets MAGCAL_PYTHON
 
-# The JSON view of the pipeline's results (src/cli/json_view.cc, the
+# The JSON view of the pipeline's results (src/cli/views/json_view.cc, the
 # README's contract): one internal library, linked by the program and the
 # Python module, so that both give the same JSON.
-set(MAGCAL_JSON_VIEW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/json_view.cc
-                             ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/format.cc)
+set(MAGCAL_JSON_VIEW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/views/json_view.cc
+                             ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/views/format.cc)
 if(MAGCAL_BUILD_CLI OR MAGCAL_PYTHON)
   find_package(nlohmann_json 3 REQUIRED)
   add_library(magcal_json_view STATIC ${MAGCAL_JSON_VIEW_SOURCES})
@@ -101,11 +102,11 @@ endif()
 
 if(MAGCAL_BUILD_CLI)
   find_package(CLI11 REQUIRED)
-  file(GLOB MAGCAL_CLI_SOURCES CONFIGURE_DEPENDS
+  file(GLOB_RECURSE MAGCAL_CLI_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cc)
   # The program's code, as a library so that tests and the fuzzers can call
   # the same pipeline.
-  list(FILTER MAGCAL_CLI_SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+  list(FILTER MAGCAL_CLI_SOURCES EXCLUDE REGEX ".*/cli/main\\.cc$")
   list(REMOVE_ITEM MAGCAL_CLI_SOURCES ${MAGCAL_JSON_VIEW_SOURCES})
   add_library(magcal_cli STATIC ${MAGCAL_CLI_SOURCES})
   target_include_directories(magcal_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

@@ -3,7 +3,7 @@ find_package(benchmark REQUIRED)
 # The speed suite: every bench/bench_*.cc in one Google Benchmark program.
 file(GLOB MAGCAL_BENCH_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cc)
-# The pipeline benchmark renders the JSON (src/cli/json_view.cc).
+# The pipeline benchmark renders the JSON (src/cli/views/json_view.cc).
 if(NOT TARGET magcal_json_view)
   list(FILTER MAGCAL_BENCH_SOURCES EXCLUDE REGEX ".*/bench_pipeline\\.cc$")
 endif()

@@ -9,7 +9,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "cli/json_view.h"
+#include "cli/views/json_view.h"
 #include "magcal/pipeline.h"
 #include "magcal/simulator.h"
 

@@ -2,9 +2,10 @@ find_package(GTest REQUIRED)
 find_package(ZLIB REQUIRED)  # the tests' PNG reader
 include(GoogleTest)
 
-# One test program from every tests/test_*.cc: each file a module.
-file(GLOB MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cc)
+# One test program from every test_*.cc in the folders that mirror src/
+# (core, io, estimators, diagnostics, design, pipeline, cli): each file a module.
+file(GLOB_RECURSE MAGCAL_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/*/test_*.cc)
 add_executable(magcal_tests ${MAGCAL_TEST_SOURCES})
 target_link_libraries(magcal_tests PRIVATE magcal Ceres::ceres GTest::gtest_main
                                            GTest::gmock ZLIB::ZLIB)

@@ -6,7 +6,7 @@
 // The residual of point i is the geometric one
 //   r_i = (|M (b_i - o)| - F) / sigma_i,
 // the distance of the calibrated point from the sphere of radius F, in units
-// of its own standard deviation (see src/fit.cc for why this form and not
+// of its own standard deviation (see src/estimators/norm_fit/fit.cc for why this form and not
 // the algebraic |M (b - o)|^2 - F^2). sigma_i is the first-order standard
 // deviation of |M (b_i - o)| from the per-channel standard errors of the
 // point, evaluated at the solution (fixed-point re-weighting); without
@@ -37,7 +37,7 @@
 // on the fitted ellipsoid, noise of the fitted level is added (the given
 // per-point sigmas, or a per-channel level from the residuals, capped by
 // the scatter of successive residuals so that smooth model error is not
-// taken for noise: src/fit.cc NoiseFromResiduals), the fit is repeated
+// taken for noise: src/estimators/norm_fit/fit.cc NoiseFromResiduals), the fit is repeated
 // from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
 // leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
 // kAnalytic computes the same bias once from the estimate, the points
@@ -224,7 +224,7 @@ struct FitOptions {
   // progress display; it must not throw.
   std::function<void(int, int)> bootstrap_progress;
   // Standard errors from the inverse of the information J^T J at the
-  // solution (src/internal/information.h; one more Jacobian evaluation).
+  // solution (src/estimators/common/information.h; one more Jacobian evaluation).
   bool compute_covariance = true;
   // Failure checks: fewer points than this (at least 10), or coverage
   // sqrt(lambda_min / lambda_max) of the centred points below

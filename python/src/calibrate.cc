@@ -1,13 +1,13 @@
 // magcal.Calibration and the pipeline call behind magcal.calibrate: the
 // library's Calibrate and the program's JSON view of its results
-// (src/cli/json_view.h), so that the result is the program's JSON.
+// (src/cli/views/json_view.h), so that the result is the program's JSON.
 #include <cmath>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "bindings.h"
-#include "cli/json_view.h"
+#include "cli/views/json_view.h"
 #include "magcal/calibration.h"
 #include "magcal/pipeline.h"
 

@@ -4,8 +4,8 @@
 #include <chrono>
 #include <cstdint>
 
-#include "cli/json_view.h"
-#include "cli/text_view.h"
+#include "cli/views/json_view.h"
+#include "cli/views/text_view.h"
 
 namespace magcal::cli {
 namespace {

@@ -1,0 +1,117 @@
+// Reading a calibration back from magcal's JSON.
+#include "cli/commands/calibration_file.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "magcal/error.h"
+
+namespace magcal::cli {
+namespace {
+
+[[noreturn]] void Fail(const std::string& path, const std::string& message) {
+  throw InputError(path, 0, 0, message);
+}
+
+double Number(const nlohmann::json& v, const std::string& path, const std::string& key) {
+  if (!v.is_number() || !std::isfinite(v.get<double>())) {
+    Fail(path, "'" + key + "': expected a finite number, found " + v.dump());
+  }
+  return v.get<double>();
+}
+
+Eigen::Vector3d Vector(const nlohmann::json& v, const std::string& path,
+                       const std::string& key) {
+  if (!v.is_array() || v.size() != 3) {
+    Fail(path, "'" + key + "': expected an array of 3 numbers, found " +
+                   v.dump().substr(0, 80));
+  }
+  Eigen::Vector3d out;
+  for (int j = 0; j < 3; ++j) out(j) = Number(v[j], path, key);
+  return out;
+}
+
+}  // namespace
+
+ExportInput CalibrationFile::ToExportInput() const {
+  ExportInput in;
+  in.calibration = calibration;
+  in.units = units;
+  in.field_magnitude = field_magnitude;
+  in.field_given = field_given;
+  in.keeps_rotation = method == "turntable";
+  in.method = method;
+  in.source = source;
+  return in;
+}
+
+CalibrationFile ReadCalibrationFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    Fail(path, "cannot open file for reading: " + std::string(std::strerror(errno)));
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    Fail(path, "not JSON at byte " + std::to_string(e.byte) +
+                   ": expected the JSON of magcal calibrate --json or of "
+                   "magcal export --format json");
+  }
+  if (!j.is_object()) Fail(path, "expected a JSON object");
+  CalibrationFile f;
+  const nlohmann::json* c = nullptr;
+  if (j.value("format", "") == "magcal-calibration") {
+    c = &j;
+  } else if (j.contains("calibration")) {
+    if (j["calibration"].is_null()) {
+      Fail(path, "holds no calibration (the data did not determine one): " +
+                     j.value("no_calibration_reason", std::string("no reason given")));
+    }
+    c = &j["calibration"];
+    if (!c->is_object()) Fail(path, "'calibration': expected an object");
+  } else {
+    Fail(path, "no 'calibration' key: expected the JSON of magcal calibrate "
+               "--json or of magcal export --format json");
+  }
+  if (!c->contains("matrix")) Fail(path, "'calibration.matrix' is missing");
+  if (!c->contains("offset")) Fail(path, "'calibration.offset' is missing");
+  const nlohmann::json& m = (*c)["matrix"];
+  if (!m.is_array() || m.size() != 3) {
+    Fail(path, "'matrix': expected 3 rows of 3 numbers");
+  }
+  for (int i = 0; i < 3; ++i) {
+    f.calibration.matrix.row(i) = Vector(m[i], path, "matrix").transpose();
+  }
+  f.calibration.offset = Vector((*c)["offset"], path, "offset");
+  if (c->contains("units") && (*c)["units"].is_string()) {
+    if (!FieldUnitsFromString((*c)["units"].get<std::string>(), &f.units)) {
+      Fail(path, "'units': expected gauss, mG, uT, nT or raw, found " +
+                     (*c)["units"].dump());
+    }
+  }
+  if (c->contains("field") && !(*c)["field"].is_null()) {
+    f.field_magnitude = Number((*c)["field"], path, "field");
+    f.field_given = f.field_magnitude > 0.0;
+    if (!f.field_given) Fail(path, "'field': expected a positive number or null");
+  }
+  if (c->contains("method") && (*c)["method"].is_string()) {
+    f.method = (*c)["method"].get<std::string>();
+  }
+  if (c->contains("source") && (*c)["source"].is_string()) {
+    f.source = (*c)["source"].get<std::string>();
+  }
+  if (!(f.calibration.matrix.determinant() > 0.0)) {
+    Fail(path, "'matrix': expected a matrix with a positive determinant");
+  }
+  return f;
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,138 @@
+// The magcal program's subcommands. Each Add*Command registers a subcommand
+// on the app and returns the function that runs it after parsing; the
+// function returns the exit status: 0 with a usable calibration (or for
+// commands that calibrate nothing), 1 bad input, 2 usage, 3 the input was
+// read but does not determine a calibration (calibrate, report: the JSON
+// and the report are still written and say why). Usage errors are CLI11's;
+// InputError and other exceptions are caught in main.
+#ifndef MAGCAL_CLI_COMMANDS_H_
+#define MAGCAL_CLI_COMMANDS_H_
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "cli/calibrate.h"
+#include "cli/report/html_report.h"
+#include "cli/io.h"
+#include "magcal/firmware_export.h"
+
+namespace magcal::cli {
+
+using Runner = std::function<int()>;
+
+// Exit status: the input was read but determines no calibration.
+constexpr int kExitNoCalibration = 3;
+
+Runner AddAllanCommand(CLI::App& app);
+Runner AddCalibrateCommand(CLI::App& app);
+Runner AddSimulateCommand(CLI::App& app);
+Runner AddReportCommand(CLI::App& app);
+Runner AddExportCommand(CLI::App& app);
+Runner AddApplyCommand(CLI::App& app);
+Runner AddBatchCommand(CLI::App& app);
+
+// The export options of `export` (--format, required; --instance) and
+// `calibrate` (--export FORMAT; --export-instance): the format and the
+// firmware's sensor slot.
+struct ExportCommandOptions {
+  ExportOptions options;
+  bool given = false;  // the format option was given
+  std::string instance_option = "--instance";  // its name, for messages
+};
+void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
+                      const std::string& format_option,
+                      const std::string& instance_option);
+// What the export of the chosen calibration `c` of readings in `units`
+// from `source` holds.
+ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
+                          const std::string& source);
+// The export of `input` in memory, before any output is written. The
+// export's std::invalid_argument (units not known, an instance out of range)
+// becomes a CLI::ValidationError (exit status 2) naming --units or the
+// instance option.
+ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& options);
+// Writes the rendered export `r` of `input` to `path` ("-" = standard
+// output) through WriteFileAtomic, its warnings to standard error.
+void WriteExport(const ExportResult& r, const ExportInput& input,
+                 const ExportCommandOptions& options, const std::string& path);
+
+// Registers the subcommand `name` whose command line fills an Args
+// (`add_options` registers the options) and returns the runner that calls
+// `run` on it.
+template <typename Args>
+Runner AddCommand(CLI::App& app, const std::string& name,
+                  const std::string& description,
+                  void (*add_options)(CLI::App*, Args*),
+                  int (*run)(const Args&)) {
+  auto args = std::make_shared<Args>();
+  add_options(app.add_subcommand(name, description), args.get());
+  return [args, run]() { return run(*args); };
+}
+
+// What `calibrate` and `report` share: the input file and how to read it,
+// the report's options (the static record among them) and the estimators'.
+struct CalibrateInput {
+  std::string file;
+  InputOptions input_options;
+  ReportCommandOptions report;
+  std::string static_columns;  // --static-columns: "mx,my,mz"
+  // --static-detect: a hand-held static test; the recording's static
+  // intervals (magcal/static_detect.h) are calibrated, not its samples.
+  bool static_detect = false;
+  CalibrateOptions options;
+  // A flight log's magnetometer series (--instance; the index --list shows).
+  int instance = 0;
+  // --list: print what the input holds (cli/input.h ListInput), calibrate
+  // nothing.
+  bool list = false;
+  // --timings: the wall time of each stage, and of the process since main
+  // started, to standard error (PrintTimings).
+  bool timings = false;
+};
+// Registers FILE and the input, report and calibrate options on `cmd`.
+void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);
+
+// Where `calibrate` and `report` write: the JSON (--json; "-" = standard
+// output), the report folder (under the option `report_option`) and, with
+// `print_report`, the text report.
+struct CalibrateOutputs {
+  std::string json_path;
+  std::string report_dir;
+  std::string report_option;  // "--report", "--output"
+  bool print_report = false;
+  // calibrate --export FORMAT [--export-file PATH]: the calibration in a
+  // firmware's form too (none without a calibration).
+  ExportCommandOptions export_options;
+  std::string export_path = "-";
+  // --quiet: no progress line on standard error either.
+  bool quiet_progress = false;
+};
+
+// With --list, prints ListInput to standard output and returns 0. Else
+// refuses outputs that name an input (RefuseOverwritingInputs), reads the
+// input (a CSV file or a flight log, cli/input.h ReadInput) and, with a report folder, the static record (ReadStaticRecord: its
+// sample rate is --rate, else estimated from its t_s column;
+// CLI::ValidationError when it has neither), calibrates, then writes the
+// report, the JSON and the text report asked for. Returns the exit status:
+// 0 with a usable calibration, else kExitNoCalibration.
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs);
+
+// The time main started (set there), for the total of --timings.
+std::chrono::steady_clock::time_point& MainStart();
+// --timings: each stage ("timings: STAGE 1.234 ms", in the order run), then
+// "timings: stages 5.678 ms, total 9.876 ms" (their sum, and the wall time
+// since MainStart()) to `out`.
+void PrintTimings(const std::vector<std::pair<std::string, double>>& timings,
+                  std::ostream& out);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_COMMANDS_H_

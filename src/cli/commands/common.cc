@@ -1,0 +1,308 @@
+// What `calibrate` and `report` share: input, static record and report.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+#include "cli/calibrate.h"
+#include "cli/commands/commands.h"
+#include "cli/input.h"
+#include "cli/views/json_view.h"
+#include "cli/progress.h"
+#include "magcal/csv.h"
+#include "magcal/static_detect.h"
+
+namespace magcal::cli {
+namespace {
+
+// The report options of `report` and `calibrate --report`, the static
+// record's among them.
+void AddReportOptions(CLI::App* cmd, CalibrateInput* input) {
+  ReportCommandOptions* o = &input->report;
+  cmd->add_option("--static", o->static_file,
+                  "A static record (bx,by,bz[,t_s]) for the Allan deviation "
+                  "figure");
+  cmd->add_option("--static-columns", input->static_columns,
+                  "Names of the static record's three field columns "
+                  "(default: those of --columns)");
+  cmd->add_option("--rate", o->rate_hz,
+                  "Sample rate of the static record, Hz (default: estimated "
+                  "from its t_s column)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--gnuplot", o->gnuplot, "The gnuplot program")
+      ->capture_default_str();
+}
+
+// How to read the static record: as the input (`read`) but with the field
+// columns of --static-columns where given.
+ReadOptions StaticReadOptions(const CalibrateInput& input,
+                              const ReadOptions& read) {
+  ReadOptions r = read;
+  if (!input.static_columns.empty()) {
+    r.field_columns =
+        ParseColumnNames(input.static_columns, "--static-columns");
+  }
+  return r;
+}
+
+// --static-detect: the static intervals of the recording `data`
+// (DetectStaticIntervals, default options), their summary on standard
+// error, and the dataset of their means to calibrate. Needs every sample in
+// order: free rotation, not decimated.
+Dataset DetectPositions(const Dataset& data, const std::string& path,
+                        StaticDetection* detection) {
+  if (data.kind == DataKind::kTurntable) {
+    throw CLI::ValidationError(
+        "--static-detect", data.source + " is turntable data (sweep and angle columns): its "
+                                         "steps are its positions already");
+  }
+  if (data.samples.size() != data.SampleCount()) {
+    throw CLI::ValidationError(
+        "--static-detect", "needs every sample of " + data.source + " in order, and the file (" +
+                               std::to_string(data.SampleCount()) +
+                               " rows) was read binned: give --bin off");
+  }
+  // A log's accelerometer, where it has one: an interval must be still in
+  // both (imu_tk's detector works on the accelerometer alone).
+  std::string accel_name;
+  const std::vector<Eigen::Vector3d> accel = AccelerometerAt(path, data, &accel_name);
+  if (!accel.empty()) {
+    std::cerr << "static-detect: " << data.source << ": with the accelerometer "
+              << accel_name << "\n";
+  }
+  try {
+    *detection = DetectStaticIntervals(data.samples, accel.empty() ? nullptr : &accel);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--static-detect", data.source + ": " + e.what());
+  }
+  std::cerr << "static-detect: " << data.source << ": " << detection->summary << "\n";
+  return StaticDataset(data, *detection);
+}
+
+// The wall time of the stages of CalibrateAndWrite, in the order run.
+class StageTimer {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // Records the time since the last Lap (or the construction) as `stage`.
+  void Lap(const std::string& stage) {
+    const Clock::time_point now = Clock::now();
+    timings_.emplace_back(stage, std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+  // Records the stages `inner` took (measured inside them) in place of the
+  // time since the last Lap, which they account for.
+  void Add(const std::vector<std::pair<std::string, double>>& inner) {
+    timings_.insert(timings_.end(), inner.begin(), inner.end());
+    last_ = Clock::now();
+  }
+  const std::vector<std::pair<std::string, double>>& timings() const { return timings_; }
+
+ private:
+  Clock::time_point last_ = Clock::now();
+  std::vector<std::pair<std::string, double>> timings_;
+};
+
+}  // namespace
+
+std::chrono::steady_clock::time_point& MainStart() {
+  // Until main sets it: the first call (static initialization of this file
+  // at the latest).
+  static std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  return start;
+}
+
+void PrintTimings(const std::vector<std::pair<std::string, double>>& timings,
+                  std::ostream& out) {
+  const double total =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - MainStart()).count();
+  double sum = 0.0;
+  char line[160];
+  for (const auto& [stage, seconds] : timings) {
+    std::snprintf(line, sizeof line, "timings: %s %.3f ms\n", stage.c_str(), 1e3 * seconds);
+    out << line;
+    sum += seconds;
+  }
+  std::snprintf(line, sizeof line, "timings: stages %.3f ms, total %.3f ms\n", 1e3 * sum,
+                1e3 * total);
+  out << line;
+}
+
+void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
+  cmd->add_option("file", input->file,
+                  "Input CSV file, or a PX4 ULog or ArduPilot DataFlash log")
+      ->required();
+  AddInputOptions(cmd, &input->input_options);
+  cmd->add_option("--instance", input->instance,
+                  "A log's magnetometer series, by the index --list shows")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--list", input->list,
+                "Print the input's series, topics and magnetometer "
+                "parameters, and calibrate nothing");
+  AddReportOptions(cmd, input);
+  AddCalibrateOptions(cmd, &input->options);
+  cmd->add_flag("--static-detect", input->static_detect,
+                "A hand-held static test: find the recording's static intervals "
+                "(moving variance against the record's quiet level) and calibrate "
+                "their means, weighted by their standard errors; the intervals "
+                "found go to standard error and the JSON (static_detect)");
+  cmd->add_flag("--timings", input->timings,
+                "Print the wall time of each stage (read, each estimator, "
+                "diagnostics, rendering, writing) and of the whole process to "
+                "standard error");
+}
+
+void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
+                      CalibrateOptions* options) {
+  if (o.static_file.empty()) return;
+  ReadOptions r = read;
+  r.skip_rows = 0;
+  r.binning = Binning::kOff;  // the Allan deviation needs every sample
+  const Dataset record = ReadCsv(o.static_file, r);
+  double rate_hz = o.rate_hz;
+  std::string rate_note;
+  if (!(rate_hz > 0) &&
+      !RateFromTimeStamps(record.samples, &rate_hz, &rate_note)) {
+    throw CLI::ValidationError(
+        "--static", "needs --rate HZ: " + o.static_file + " has no " +
+                        read.time_column +
+                        " column to estimate the sample rate from");
+  }
+  if (!rate_note.empty()) {
+    std::cerr << "report: static record " << o.static_file << ": "
+              << rate_note << "\n";
+  }
+  for (const Sample& s : record.samples) options->static_record.push_back(s.b);
+  for (const Step& s : record.steps) options->static_record.push_back(s.mean);
+  options->static_rate_hz = rate_hz;
+}
+
+ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
+                          const std::string& source) {
+  ExportInput e;
+  e.calibration = c.calibration;
+  e.units = units;
+  e.field_magnitude = c.field_magnitude;
+  e.field_given = c.field_given;
+  e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
+  e.method = ToString(c.method);
+  e.source = source;
+  return e;
+}
+
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs) {
+  if (input.list) {
+    std::cout << ListInput(input.file, input.input_options.Resolve());
+    return 0;
+  }
+  const bool with_report = !outputs.report_dir.empty();
+  if (input.options.fit_model == FitModel::kOffsetOnly &&
+      !(input.options.field_magnitude > 0.0)) {
+    throw CLI::ValidationError(
+        "--model", "offset_only holds M = I, the readings in the field's units, "
+                   "and needs the field they should have: give --field F");
+  }
+  const bool exporting = outputs.export_options.given;
+  if (exporting) {
+    const ExportOptions& e = outputs.export_options.options;
+    if (e.instance < 0 || e.instance > MaxExportInstance(e.format)) {
+      throw CLI::ValidationError(
+          outputs.export_options.instance_option,
+          std::to_string(e.instance) + ": " + ToString(e.format) + " has sensor slots 0 to " +
+              std::to_string(MaxExportInstance(e.format)));
+    }
+  }
+  if (exporting && outputs.export_path == "-" && outputs.json_path == "-") {
+    throw CLI::ValidationError(
+        "--export", "the JSON (--json -) and the export both to standard "
+                    "output: give --export-file PATH");
+  }
+  std::vector<OutputFolder> folders;
+  if (with_report) folders.push_back(ReportFolder(outputs.report_option, outputs.report_dir));
+  RefuseOverwritingInputs(
+      {input.file, input.report.static_file},
+      {{"--json", outputs.json_path},
+       {"--export-file", exporting ? outputs.export_path : std::string()}},
+      folders);
+  StageTimer timer;
+  ReadOptions read = input.input_options.Resolve();
+  const ReadOptions static_read = StaticReadOptions(input, read);
+  read.binning = input.options.binning;
+  Progress reading("calibrate: rows read", ProgressWanted(outputs.quiet_progress));
+  read.progress = [&reading](std::size_t rows) {
+    reading.Update(static_cast<double>(rows), 0.0);
+  };
+  const Dataset data = ReadInput(input.file, read, input.instance);
+  reading.Finish();
+  timer.Lap("read");
+  CalibrateOptions options = input.options;
+  if (with_report && !input.report.static_file.empty()) {
+    ReadStaticRecord(input.report, static_read, &options);
+    timer.Lap("read_static_record");
+  }
+  StaticDetection detection;
+  const Dataset positions = input.static_detect ? DetectPositions(data, input.file, &detection) : Dataset();
+  if (input.static_detect) timer.Lap("static_detect");
+  const Dataset& calibrated = input.static_detect ? positions : data;
+  Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
+  options.progress = [&progress](const std::string& stage, int done, int total) {
+    progress.Update(done, total, stage);
+  };
+  // The text report only where it is printed.
+  CalibrateOutput out = RunCalibrate(calibrated, options, outputs.print_report);
+  progress.Finish();
+  timer.Add(out.results.timings);
+  if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
+  // Every output made in memory before the first is written: an export
+  // that cannot be made (no units) leaves no JSON and no report behind.
+  std::optional<ExportInput> export_input;
+  ExportResult export_result;
+  if (exporting && out.results.calibration) {
+    export_input = ExportInputOf(*out.results.calibration, out.results.units, data.source);
+    export_result = RenderExport(*export_input, outputs.export_options);
+  }
+  if (with_report) {
+    RunReport(calibrated, out.results, outputs.report_dir, input.report,
+              ProgressWanted(outputs.quiet_progress));
+    timer.Lap("report");
+  }
+  const bool export_to_stdout = exporting && outputs.export_path == "-";
+  if (export_to_stdout && out.results.calibration && outputs.print_report) {
+    // The parameter file takes standard output; the report goes to stderr.
+    WriteResults(outputs.json_path, out.json, true, out.report);
+    std::cerr << out.report;
+  } else {
+    WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
+  }
+  if (exporting) {
+    if (!export_input) {
+      std::cerr << "export: nothing written: the data determine no calibration\n";
+    } else {
+      WriteExport(export_result, *export_input, outputs.export_options,
+                  outputs.export_path);
+    }
+  }
+  timer.Lap("write");
+  if (input.timings) PrintTimings(timer.timings(), std::cerr);
+  return out.results.calibration ? 0 : kExitNoCalibration;
+}
+
+ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
+                      const std::string& dir, const ReportCommandOptions& o,
+                      bool show_progress) {
+  ReportOptions options;
+  options.out_dir = dir;
+  options.gnuplot = o.gnuplot;
+  Progress progress("report: figures", show_progress);
+  options.progress = [&progress](int done, int total) { progress.Update(done, total); };
+  const ReportFiles files = WriteReport(data, results, options);
+  std::cerr << "report: " << files.page << " (" << files.figures.size()
+            << " figures)\n";
+  if (!files.figures_drawn) std::cerr << "report: " << files.note << "\n";
+  return files;
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,251 @@
+// magcal simulate [sensor and experiment options] -o FILE.csv
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <string>
+
+#include "cli/commands/commands.h"
+#include "cli/io.h"
+#include "cli/progress.h"
+#include "magcal/csv.h"
+#include "magcal/flight_log.h"
+#include "magcal/simulator.h"
+
+namespace magcal::cli {
+namespace {
+
+template <int N>
+Eigen::Matrix<double, N, 1> ToVector(const std::vector<double>& v,
+                                     const char* name) {
+  if (v.empty()) return Eigen::Matrix<double, N, 1>::Zero();
+  if (static_cast<int>(v.size()) == 1) {
+    return Eigen::Matrix<double, N, 1>::Constant(v[0]);
+  }
+  if (static_cast<int>(v.size()) != N) {
+    throw CLI::ValidationError(name, "expected 1 or " + std::to_string(N) +
+                                         " comma-separated values");
+  }
+  return Eigen::Map<const Eigen::Matrix<double, N, 1>>(v.data());
+}
+
+struct SimulateArgs {
+  std::string output;
+  std::vector<double> matrix, scale, offset, noise, k2, k3;
+  long long free_count = 0;
+  int digits = 17;
+  bool quiet = false;
+  bool ulog = false;
+  SimulatorOptions sim;
+  HandHeldOptions hand_held;  // positions 0: not asked for
+};
+
+// The sensor model of eq 1 with its nonlinearity and noise: W, o, k2, k3.
+void AddSensorOptions(CLI::App* cmd, SimulateArgs* args) {
+  cmd->add_option("--matrix", args->matrix,
+                  "Sensor matrix W, 9 values row-major (b = W B + o)")
+      ->delimiter(',');
+  cmd->add_option("--scale", args->scale,
+                  "Diagonal of W (1 or 3 values), when --matrix is not given")
+      ->delimiter(',');
+  cmd->add_option("--offset", args->offset, "Offset o (3 values)")->delimiter(',');
+  cmd->add_option("--noise", args->noise,
+                  "White noise per sample, 1 sigma (1 or 3 values)")
+      ->delimiter(',');
+  cmd->add_option("--k2", args->k2, "Quadratic nonlinearity per channel")
+      ->delimiter(',');
+  cmd->add_option("--k3", args->k3, "Cubic nonlinearity per channel")
+      ->delimiter(',');
+}
+
+// The field and the turntable experiment of docs/MATH.md section 2 (or free
+// rotation), the random seed and the digits written.
+void AddExperimentOptions(CLI::App* cmd, SimulateArgs* args) {
+  cmd->add_option("--field", args->sim.field.magnitude, "Field magnitude")
+      ->capture_default_str();
+  cmd->add_option("--inclination", args->sim.field.inclination_deg,
+                  "Field inclination, deg")
+      ->capture_default_str();
+  cmd->add_option("--azimuth", args->sim.field.axis_azimuth_deg,
+                  "Azimuth of the turntable axis from magnetic north, deg "
+                  "(90 = east-west)")
+      ->capture_default_str();
+  cmd->add_option("--sweeps", args->sim.sweeps, "Sweeps to run, e.g. xyz")
+      ->capture_default_str();
+  cmd->add_option("--sweep-deg", args->sim.sweep_deg, "Length of each sweep, deg")
+      ->capture_default_str();
+  cmd->add_option("--step-deg", args->sim.step_deg, "Angle step, deg")
+      ->capture_default_str();
+  cmd->add_option("--samples-per-step", args->sim.samples_per_step,
+                  "Samples at each step")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--free", args->free_count,
+                  "Simulate free rotation with this many samples instead")
+      ->check(CLI::PositiveNumber);
+  args->hand_held.positions = 0;
+  cmd->add_option("--hand-held", args->hand_held.positions,
+                  "Simulate a hand-held static test with this many random "
+                  "orientations instead (t_s,bx,by,bz; for calibrate "
+                  "--static-detect)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--hold", args->hand_held.samples_per_position,
+                  "Hand-held: samples held still in each orientation")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--move", args->hand_held.transition_samples,
+                  "Hand-held: samples of each smooth move between orientations")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--rate", args->hand_held.rate_hz, "Hand-held: sample rate, Hz")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", args->sim.seed, "Random seed")->capture_default_str();
+  cmd->add_option("--digits", args->digits,
+                  "Significant digits of the readings (17 = exact)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 17));
+}
+
+// The simulator's options with the sensor of the command line; throws
+// CLI::ValidationError for a vector of the wrong length.
+SimulatorOptions SimulatorFromArgs(const SimulateArgs& args) {
+  SimulatorOptions sim = args.sim;
+  if (!args.matrix.empty()) {
+    if (args.matrix.size() != 9) {
+      throw CLI::ValidationError("--matrix", "expected 9 values");
+    }
+    sim.sensor.w = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+        args.matrix.data());
+  } else if (!args.scale.empty()) {
+    sim.sensor.w = ToVector<3>(args.scale, "--scale").asDiagonal();
+  }
+  sim.sensor.offset = ToVector<3>(args.offset, "--offset");
+  sim.sensor.noise = ToVector<3>(args.noise, "--noise");
+  sim.sensor.k2 = ToVector<3>(args.k2, "--k2");
+  sim.sensor.k3 = ToVector<3>(args.k3, "--k3");
+  return sim;
+}
+
+// The CSV rows of simulated samples streamed to an output (AtomicFileWriter),
+// which is opened at the first sample: options the simulator refuses are
+// reported before the output is touched.
+// With `ulog`, a PX4 ULog (ULogWriter: sensor_mag, the readings as gauss)
+// instead of CSV.
+class StreamedSamplesCsv {
+ public:
+  StreamedSamplesCsv(const std::string& path, int digits, bool ulog = false)
+      : path_(path), digits_(digits), ulog_(ulog) {}
+  void Write(const Sample& sample) {
+    Open();
+    if (ulog_) {
+      log_->Write(sample);
+    } else {
+      rows_->Write(sample);
+    }
+    file_->ThrowIfFailed();
+  }
+  // The header if there were no samples, then the file renamed into place.
+  void Commit() {
+    Open();
+    if (rows_) rows_->Finish();
+    file_->Commit();
+  }
+
+ private:
+  void Open() {
+    if (file_) return;
+    file_.emplace(path_);
+    if (ulog_) {
+      log_.emplace(file_->stream());
+    } else {
+      rows_.emplace(file_->stream(), digits_);
+    }
+  }
+  std::string path_;
+  int digits_;
+  bool ulog_;
+  std::optional<AtomicFileWriter> file_;  // before rows_, which writes to it
+  std::optional<SampleCsvWriter> rows_;
+  std::optional<ULogWriter> log_;
+};
+
+// The simulated samples, written to the output as they are drawn (memory
+// does not grow with the number of samples).
+int RunSimulate(const SimulateArgs& args) {
+  const SimulatorOptions sim = SimulatorFromArgs(args);
+  if (args.hand_held.positions > 0) {
+    // The hand-held recording, streamed with its time stamps.
+    HandHeldOptions h = args.hand_held;
+    h.sensor = sim.sensor;
+    h.field_magnitude = sim.field.magnitude;
+    h.seed = sim.seed;
+    if (args.ulog) {
+      StreamedSamplesCsv log(args.output, args.digits, true);
+      SimulateHandHeldSamples(h, [&log](const Sample& s) { log.Write(s); });
+      log.Commit();
+      return 0;
+    }
+    AtomicFileWriter file(args.output);
+    file.stream() << "t_s,bx,by,bz\n";
+    char buf[256];
+    SimulateHandHeldSamples(h, [&](const Sample& s) {
+      std::snprintf(buf, sizeof buf, "%.17g,%.*g,%.*g,%.*g\n", s.t_s, args.digits, s.b(0),
+                    args.digits, s.b(1), args.digits, s.b(2));
+      file.stream() << buf;
+    });
+    file.ThrowIfFailed();
+    file.Commit();
+    return 0;
+  }
+  if (args.ulog && args.free_count <= 0) {
+    throw CLI::ValidationError(
+        "--ulog", "a ULog holds the field alone: use it with --free N or "
+                  "--hand-held N (the turntable's sweeps and angles need CSV)");
+  }
+  StreamedSamplesCsv out(args.output, args.digits, args.ulog);
+  // The rows to come, for the progress line.
+  const double steps_per_sweep =
+      std::floor(sim.sweep_deg / sim.step_deg + 1e-9) + (sim.repeat_end_point ? 1 : 0);
+  const double total =
+      args.free_count > 0
+          ? static_cast<double>(args.free_count)
+          : static_cast<double>(sim.sweeps.size()) * steps_per_sweep * sim.samples_per_step;
+  Progress progress("simulate: rows", ProgressWanted(args.quiet));
+  double rows = 0;
+  const SampleSink sink = [&](const Sample& s) {
+    out.Write(s);
+    if ((static_cast<long long>(++rows) & 0xFFFF) == 0) progress.Update(rows, total);
+  };
+  if (args.free_count > 0) {
+    SimulateFreeRotationSamples(sim.sensor, sim.field.magnitude,
+                                args.free_count, sim.seed, sink);
+  } else {
+    SimulateTurntableSamples(sim, sink);
+  }
+  progress.Finish();
+  out.Commit();
+  return 0;
+}
+
+void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
+  cmd->add_option("-o,--output", args->output, "Output CSV ('-' = stdout)")
+      ->required();
+  cmd->add_flag("-q,--quiet", args->quiet, "No progress on standard error");
+  cmd->add_flag("--ulog", args->ulog,
+                "Write a PX4 ULog (topic sensor_mag, the readings taken as "
+                "gauss) instead of CSV: with --free or --hand-held");
+  AddSensorOptions(cmd, args);
+  AddExperimentOptions(cmd, args);
+}
+
+}  // namespace
+
+Runner AddSimulateCommand(CLI::App& app) {
+  return AddCommand<SimulateArgs>(
+      app, "simulate",
+      "Simulate the turntable test (docs/MATH.md section 2) or free rotation "
+      "and write the raw samples as CSV",
+      AddSimulateOptions, RunSimulate);
+}
+
+}  // namespace magcal::cli
