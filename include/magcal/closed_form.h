@@ -1,51 +1,17 @@
-// The paper's closed-form constants (eqs 6-11), in two forms.
-//
+// The paper's closed-form constants (eqs 6-11), in two forms
+// (docs/MATH.md sections 2.6-2.8):
 //   kLiteral  eqs 6-11 as written: per sweep and channel the mean (eq 6) and
 //             the RMS about the mean (eq 7) of the step means. Right only over
-//             whole turns with no repeated end point, with the turntable axis
-//             in the same direction for all sweeps (docs/MATH.md section 2).
-//   kSineFit  per sweep and channel the least-squares fit of
-//             c + u cos(theta) + v sin(theta) against the known angle (the
-//             three-parameter fit of IEEE Std 1057): offset c, amplitude
-//             sqrt(u^2 + v^2) and phase, unbiased for any sweep length.
-// Both combine the sweeps by eqs 8-11.
-//
-// The checks of the form's own assumptions (ClosedFormOptions, ChannelCheck).
-// In sweep k channel j reads c_jk + u cos(theta) + v sin(theta) with
-//   c_jk = o_j + f_a W_jk    (docs/MATH.md section 2.4),
-// f_a the field along the turntable axis, W_jk the cross term of channel j
-// to the axis channel k (misalignment to the fixture, non-orthogonality).
-// Eq 8 averages c_jk over the two sweeps k1, k2 in which channel j turns, so
-// it returns o_j + f_a (W_jk1 + W_jk2) / 2: right only with no field along
-// the axis (the paper's axis horizontal and east-west) or a sensor aligned
-// with the fixture. Both failures show in the data:
-//   - the two sweeps disagree: c_jk1 - c_jk2 = f_a (W_jk1 - W_jk2);
-//   - the axial channel j of sweep j wobbles with amplitude
-//     f_p sqrt(W_jk1^2 + W_jk2^2) (f_p the field across the axis) about its
-//     mean c_jj = o_j + f_a W_jj.
-// With kappa_j = wobble amplitude / channel j's turning amplitude
-// (sqrt(W_jk1^2 + W_jk2^2) / W_jj to first order) and a_j = c_jj - (the
-// eq 8 offset) (f_a W_jj to first order), Q_j = (kappa_j a_j)^2 =
-// f_a^2 (W_jk1^2 + W_jk2^2) and the disagreement d_j = c_jk1 - c_jk2 give
-// the error of eq 8, e_j = f_a (W_jk1 + W_jk2) / 2, in size:
-//   |e_j| = sqrt(max(2 Q_j - d_j^2, 0)) / 2   <=   kappa_j |a_j| / sqrt(2).
-// A wobble with no field along the axis (a_j = 0) does not bias eq 8: it is
-// reported, not a failure.
-//
-// Standard errors, from the step noise. sigma_ij^2, the noise variance of
-// step mean i of channel j: stddev^2 / count when every step of the sweep
-// has at least 2 samples, else the sine fit's residual variance
-// N rms^2 / (N - 3) for every step. The sine-fit offset is c = sum_i g_i b_i
-// with g the first row of (A^T A)^-1 A^T, A's rows (1, cos theta_i,
-// sin theta_i), so
-//   se(c)^2 = sum_i g_i^2 sigma_i^2 = [P (sum_i sigma_i^2 a_i a_i^T) P]_00,
-//   P = (A^T A)^-1,
-// and the amplitude's by the delta method on the (u, v) block. On whole,
-// evenly spaced turns with equal noise A^T A = diag(N, N/2, N/2): se(c) =
-// sigma / sqrt(N) (the mean of N step means), se(A) = sigma sqrt(2 / N). On
-// 450 deg sweeps of 1 deg steps (0..449, N = 450) P_00 = 1.061 / N: se(c) =
-// 1.030 sigma / sqrt(N); over half a turn (N = 180) 5.28 / N. Every standard error is at least 1e-9 of the
-// channel's |offset| + amplitude, the rounding level of noise-free data.
+//             whole turns with no repeated end point.
+//   kSineFit  per sweep and channel the three-parameter fit of IEEE Std 1057,
+//             c + u cos(theta) + v sin(theta) against the known angle:
+//             unbiased for any sweep length.
+// Both combine the sweeps by eqs 8-11. The checks of the form's own
+// assumptions (ClosedFormOptions, ChannelCheck; section 2.8): two sweeps that
+// disagree on a channel's offset, or an axial channel that wobbles with a
+// field along the axis, and the error of eq 8 they imply. Standard errors
+// come from the step noise (section 2.7), at least 1e-9 of the channel's
+// |offset| + amplitude.
 #ifndef MAGCAL_CLOSED_FORM_H_
 #define MAGCAL_CLOSED_FORM_H_
 

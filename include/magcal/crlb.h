@@ -1,35 +1,16 @@
 // The Cramer-Rao bound: how good an estimator of the calibration can be
-// (docs/MATH.md section 5), for the two models the estimators use.
-//
-//   norm-only    eq 2, |M (b_i - o)| = F: all that free-rotation data (or
-//                turntable data with the angles ignored) constrain. Per
-//                observation g_i = |M (b_i - o)|^2 - F^2, and
-//                  I = sum_i grad g_i grad g_i^T / (grad_b g_i^T Sigma_i grad_b g_i)
-//                in the gauged chart of docs/MATH.md section 4: M upper
-//                triangular (6) and o (3), F known.
-//   known-angle  turntable data with the angles and the mounts:
-//                  b_i = W R_k(-(theta_i + z_k)) C_k f_table + o + n_i
-//                (simulator.h: FieldInSensor, MountMatrix), and
-//                  I = sum_i J_i^T Sigma_i^-1 J_i,
-//                J_i the Jacobian of the predicted reading. Chart: W (9,
-//                row-major), o (3), the field's elevation out of the plane
-//                across the turntable axis (1) and the sweeps' angle zeros
-//                z_k (one a sweep present). A common shift of all angle zeros
-//                equals a turn of the field about the axis, so the field's
-//                direction within the plane across the axis is held at its
-//                true value (the gauge); when the angle zeros are known
-//                instead, that direction is estimated. The field magnitude F
-//                is known (it trades with the scale of W).
-//
-// Both evaluate the information at the truth on a noise-free design, invert
-// it and map it to the gauge-free quantities of docs/MATH.md section 1 by the
-// delta method (Jacobian of the map by forward-mode automatic
-// differentiation). The nonlinearity terms of SensorModel (k2, k3) are not
-// part of either model and are ignored.
-//
-// Not knowing F changes none of the bounds on o, the non-orthogonality
-// angles, the relative sensitivities or the misalignment (they do not depend
-// on the scale that F fixes); only the absolute sensitivities need F.
+// (docs/MATH.md section 5), for the two models the estimators use:
+//   norm-only    eq 2, |M (b_i - o)| = F (section 5.1): all that free-rotation
+//                data (or turntable data with the angles ignored) constrain;
+//                chart M upper triangular (6) and o (3), F known.
+//   known-angle  the turntable model with the angles and the mounts (section
+//                5.2; turntable_model.h); chart W (9), o (3), the field's
+//                elevation and the sweeps' angle zeros, the field's direction
+//                across the axis held at its true value (the gauge).
+// Both evaluate the information at the truth on a noise-free design and map
+// it to the gauge-free quantities (section 1.5) by the delta method; the
+// nonlinearity terms k2, k3 are ignored. Not knowing F changes none of the
+// bounds but those on the absolute sensitivities.
 #ifndef MAGCAL_CRLB_H_
 #define MAGCAL_CRLB_H_
 

@@ -1,27 +1,16 @@
-// Bounded memory for free-rotation data (issue 13 item 7): the raw readings
-// binned into small cells on the ellipsoid shell, and an evenly decimated
-// time series of the samples.
-//
-// Cells. The readings are binned into cubes of side h in raw-reading space
-// (integer coordinates floor((b - c) / h), c the mean of the first samples);
-// the cubes that the ellipsoid shell crosses are small direction cells.
-// h = cell_fraction * R, R the RMS distance of the first radius_samples
-// readings from their mean (the radius of the shell for data covering it;
-// smaller, so the cells finer, for data that start on one side). Each cell
-// keeps its count, mean and scatter (sum of outer products of deviations
-// from the mean, Welford), so the first two moments of its samples are
-// exact. Where the cells would exceed max_cells, h is doubled and the
-// cells merged exactly (the grid of 2h nests the grid of h), so memory is
-// bounded whatever the data. The fit (magcal/fit.h, FitOptions::binning)
-// uses the cell means, weighted by count, with a second-order correction of
-// the shell's curvature within each cell from the scatter (docs/MATH.md
-// section 3.6).
-//
-// Decimated series. SampleDecimator keeps every k-th sample, at most
-// capacity of them: when full, k doubles and every other kept sample is
-// dropped, so the kept samples are always evenly spaced in the recording
-// (indices 0, k, 2k, ...). What needs samples in time order (the
-// mixed-recording test, the sphere coverage, the report's figures) uses it.
+// Bounded memory for free-rotation data (docs/MATH.md section 3.6): the raw
+// readings binned into small cells on the ellipsoid shell, and an evenly
+// decimated time series of the samples.
+// Cells: cubes of side h = cell_fraction * R in raw-reading space (R the RMS
+// distance of the first radius_samples readings from their mean), each
+// keeping its count, mean and scatter exactly (Welford); beyond max_cells h
+// doubles and the cells merge exactly, so memory is bounded whatever the
+// data. The fit (magcal/fit.h, FitOptions::binning) uses the cell means,
+// weighted by count, with a second-order correction of the shell's curvature.
+// Decimated series: SampleDecimator keeps every k-th sample, at most capacity
+// of them, doubling k when full, so the kept samples stay evenly spaced; what
+// needs samples in time order (the mixed-recording test, the sphere coverage,
+// the report's figures) uses it.
 #ifndef MAGCAL_DIRECTION_CELLS_H_
 #define MAGCAL_DIRECTION_CELLS_H_
 

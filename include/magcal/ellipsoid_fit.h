@@ -1,24 +1,13 @@
 // The algebraic ellipsoid-specific fit of Li and Griffiths (2004) for
-// free-rotation data (docs/MATH.md section 3): an estimator of its own and the
-// start of the nonlinear fit (magcal/fit.h) when the data have no angles.
-//
-// The quadric
-//   a x^2 + b y^2 + c z^2 + 2 f y z + 2 g x z + 2 h x y
-//     + 2 p x + 2 q y + 2 r z + d = 0
-// is linear in its 10 coefficients v. Li and Griffiths minimize |D v|^2
-// (D the design matrix, one row per point) subject to k J - I^2 = 1 with
-// k = 4, I = a + b + c, J = a b + b c + a c - f^2 - g^2 - h^2. That
-// constraint is sufficient for an ellipsoid, so the answer is an ellipsoid
-// whenever the problem has a solution; with k = 4 it is exact for ellipsoids
-// whose shortest semi-axis is at least half the longest, which every
-// magnetometer in practice satisfies (axis ratios near 1).
-//
-// From the quadric matrix A (the 3x3 part) and linear part p:
-//   centre o = -A^-1 p,  (b - o)^T A (b - o) = o^T A o - d =: rho,
-//   M^T M = F^2 A / rho,
-// so that |M (b - o)| = F on the fitted ellipsoid. M is then put in the
-// requested gauge (docs/MATH.md section 4). The fit is algebraic, not geometric:
-// it is biased at low signal-to-noise (docs/MATH.md section 5); use it as a start.
+// free-rotation data (docs/MATH.md section 3.1): an estimator of its own and
+// the start of the nonlinear fit (magcal/fit.h) when the data have no angles.
+// It minimizes |D v|^2 over the quadric's 10 coefficients v subject to
+// k J - I^2 = 1 (k = 4): an ellipsoid whenever the problem has a solution,
+// exact for ellipsoids whose shortest semi-axis is at least half the longest.
+// From the quadric's matrix A and linear part p, o = -A^-1 p and
+// M^T M = F^2 A / rho, M then put in the requested gauge (section 4). The fit
+// is algebraic, not geometric: it is biased at low signal-to-noise (section
+// 5); use it as a start.
 #ifndef MAGCAL_ELLIPSOID_FIT_H_
 #define MAGCAL_ELLIPSOID_FIT_H_
 

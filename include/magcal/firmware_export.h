@@ -1,35 +1,14 @@
 // A calibration in the form its consumer applies: PX4 and ArduPilot
-// parameters, MATLAB magcal's A and b, a C header, a JSON file.
-//
-// magcal's calibration is B = M (b - o) (magcal/calibration.h) with M in
-// the gauge the fit chose, b in the readings' units and B in the field's.
-// Each consumer applies its own formula, in its own units:
-//
-//   PX4 (src/lib/sensor_calibration/Magnetometer.hpp, Correct()):
-//       B = S (raw - offset), raw and B in gauss, S symmetric:
-//       CAL_MAGn_{X,Y,Z}SCALE = diag S, CAL_MAGn_{X,Y,Z}ODIAG = S(0,1),
-//       S(0,2), S(1,2) (Magnetometer::set_offdiagonal), CAL_MAGn_{X,Y,Z}OFF
-//       = offset; written as a QGroundControl parameter file.
-//   ArduPilot (AP_Compass_Backend::correct_field):
-//       mag += offsets; mag *= COMPASS_SCALE (where set); mag = D mag with
-//       D symmetric: COMPASS_DIA_{X,Y,Z} its diagonal, COMPASS_ODI_{X,Y,Z}
-//       = D(0,1), D(0,2), D(1,2); so B = D (raw + OFS), raw and B in
-//       milligauss, OFS = -o; written as a .parm file (NAME,VALUE).
-//   MATLAB magcal: C = (D - b) A, rows of readings, so A = M^T, b = o^T.
-//   C header: static const float arrays, B = M (b - o).
-//   JSON: the matrix and offset as numbers, B = M (b - o).
-//
-// A norm-only calibration determines M up to a rotation (docs/MATH.md
-// section 4); it is written in the symmetric gauge these consumers assume
-// (M = Q P, P symmetric: ToGauge), which rotates the calibrated field by
-// Q^T and leaves its magnitude. A known-angle calibration's M holds the
-// fixture rotation, which is physical: MATLAB, the C header and the JSON
-// keep M as it is, and the PX4 and ArduPilot forms, symmetric by
-// construction, drop it and say how large it was. Where no field magnitude
-// was given (the calibration maps onto |B| = 1), the matrix is scaled to
-// det = 1, so that the calibrated field keeps the sensor's mean scale in
-// the readings' units (PX4 and ArduPilot expect the field in gauss and
-// milligauss, not relative).
+// parameters, MATLAB magcal's A and b, a C header, a JSON file
+// (docs/MATH.md section 9.1; each format's formula and source: docs/cli.md,
+// "Firmware parameters"). magcal's B = M (b - o) becomes PX4's
+// B = S (raw - offset) in gauss, ArduPilot's B = D (raw + OFS) in milligauss
+// (OFS = -o), MATLAB's C = (D - b) A (A = M^T, b = o^T). A norm-only M is
+// written in the symmetric gauge these consumers assume (M = Q P: ToGauge),
+// which turns the calibrated field by Q^T; a known-angle M's fixture
+// rotation is kept by MATLAB, the C header and the JSON, and dropped, with
+// its size said, by PX4 and ArduPilot. Without a field magnitude the matrix
+// is scaled to det = 1, so the field keeps the sensor's mean scale.
 #ifndef MAGCAL_FIRMWARE_EXPORT_H_
 #define MAGCAL_FIRMWARE_EXPORT_H_
 

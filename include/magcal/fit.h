@@ -1,80 +1,16 @@
-// The full-matrix calibration fit: nonlinear least squares of eq 1 under the
-// constraint of eq 2, |M (b_i - o)| = F (docs/MATH.md sections 3-5), on turntable
-// step means or on free-rotation samples.
-//
-// Model and residual. B = M (b - o), and every point should have |B| = F.
-// The residual of point i is the geometric one
-//   r_i = (|M (b_i - o)| - F) / sigma_i,
-// the distance of the calibrated point from the sphere of radius F, in units
-// of its own standard deviation (see src/estimators/norm_fit/fit.cc for why this form and not
-// the algebraic |M (b - o)|^2 - F^2). sigma_i is the first-order standard
-// deviation of |M (b_i - o)| from the per-channel standard errors of the
-// point, evaluated at the solution (fixed-point re-weighting); without
-// per-point noise (raw samples) sigma_i = 1.
-//
-// Gauge (docs/MATH.md section 4), fixed explicitly. |M (b - o)| is unchanged by
-// M -> Q M for every rotation Q, so only 9 of the 12 numbers of (M, o) are
-// determined. The fit estimates
-//   Gauge::kUpperTriangular (default): M upper triangular with a positive
-//     diagonal, 6 + 3 parameters (Basalt, imu_tk style);
-//   Gauge::kSymmetric: M symmetric positive definite, 6 + 3 parameters (the
-//     form MATLAB magcal, PX4, ArduPilot and Magneto report).
-// Both give the same M^T M, offset and gauge-free quantities (ToGauge
-// converts). The scale: with the field magnitude given, F is that value;
-// unknown, F = 1 and calibrated magnitudes are relative to the local field
-// (FitResult::field_given = false). F is never a free parameter: M and F
-// trade off exactly.
-//
-// Bias at high noise. The geometric fit is maximum likelihood and, like
-// every such fit of a curved surface to noisy points, biased to second
-// order in the noise: the scale by about 2 sigma_r^2 / F^2 (sigma_r the RMS
-// norm residual), the offset and shape by terms of the same order (measured
-// figures: bench/README.md, accuracy study). The standard error of the
-// scale is about sigma_r / (F sqrt(n)), so FitResult::bias_ratio =
-// sigma_r sqrt(n) / F is half the scale bias in standard errors.
-// FitOptions::bias_correction = kBootstrap removes the bias by a parametric
-// bootstrap (Efron and Tibshirani 1993, ch. 10): the points are projected
-// on the fitted ellipsoid, noise of the fitted level is added (the given
-// per-point sigmas, or a per-channel level from the residuals, capped by
-// the scatter of successive residuals so that smooth model error is not
-// taken for noise: src/estimators/norm_fit/fit.cc NoiseFromResiduals), the fit is repeated
-// from the estimate and theta_corrected = 2 theta_hat - mean(theta*). That
-// leaves a bias of order sigma^4 and adds 1 / replicates to the variance.
-// kAnalytic computes the same bias once from the estimate, the points
-// projected on it and the same noise: the second-order expansion of the
-// fit's estimating equation (docs/MATH.md section 8.4), at the cost of two
-// more passes over the points and with no added variance; in the accuracy
-// study it removes the bias as well as the bootstrap. Where its bias,
-// evaluated again at the corrected estimate, moves by more than 5 standard
-// errors, the expansion does not hold there: it is refused with a warning.
-// kAuto corrects, analytically, only when bias_ratio *
-// max(1, design_std_ratio) > FitOptions::bias_ratio_threshold; without the
-// correction such a fit carries a warning, and where the correction ran and
-// failed with that product above 1 the fit is kWeak. design_std_ratio (FitResult) is how
-// much the design inflates the offset's standard errors over those of the
-// same points spread over the whole sphere: about 1 for full coverage (the
-// rule is then the scale's), several where one side of the sphere is
-// missing, where the offset's bias in standard errors grows by about that
-// factor
-// (issue 13: at 0.2 % of F on a hemisphere the fit's offset error is then
-// mostly bias).
-// With a robust loss the refits use the loss too, but the simulated noise
-// has no outliers and a level estimated from all residuals, the discounted
-// ones included: give per-point sigmas, or correct without the loss.
-//
-// Smaller models (docs/MATH.md section 3.2). Where the data do not
-// determine the full matrix, FitOptions::fallback fits the largest model
-// they do determine, tried in the order full matrix, diagonal scale, offset
-// and one scale, offset only (FitModel): the choice MATLAB's magcal makes
-// among 'sym', 'diag' and 'eye' and MotionCal among its 10-, 7- and
-// 4-element fits, made here by the determinacy tests on each model's own
-// parameters rather than by the residual. FitResult::model says which model,
-// FitResult::model_reason why.
-//
-// Start. Turntable data: the sine-fit closed form (ComputeClosedForm
-// kSineFit); free-rotation data: the algebraic ellipsoid fit
-// (magcal/ellipsoid_fit.h). The start is rescaled so that the RMS of
-// |M (b_i - o)| is F and put in the gauge.
+// The norm fit: nonlinear least squares of eq 1 under the constraint of
+// eq 2, |M (b_i - o)| = F, on turntable step means, free-rotation samples or
+// direction cells, in one of four models (FitModel: the full matrix, a scale
+// per axis, one scale, the offset alone; docs/MATH.md sections 3.2, 3.6).
+// Residual: the geometric r_i = (|M (b_i - o)| - F) / sigma_i. Gauge
+// (section 4): M upper triangular (default) or symmetric, 6 + 3 parameters;
+// F is given or 1, never free. Start: the sine-fit closed form (turntable)
+// or the ellipsoid fit (free rotation). Contract: FitResult::summary says
+// whether the fit is usable and why not (determinacy, and the design
+// verdict kWeak: sections 5.6-5.7); standard errors from the information at
+// the solution; the second-order noise bias removed analytically or by a
+// parametric bootstrap (section 8); where the data do not determine the
+// model asked for, the largest smaller one they do (FitOptions::fallback).
 #ifndef MAGCAL_FIT_H_
 #define MAGCAL_FIT_H_
 
@@ -297,10 +233,16 @@ enum class FitStatus {
   kNoConvergence,        // the solver stopped before converging
   kUnobservable,         // the data do not determine every parameter
   kIterationBudget,      // FitOptions::iteration_budget spent, not converged
-  kWeak,                 // determined, but far worse than the points could
-                         // give (FitOptions::max_design_std_ratio), or with
-                         // a second-order bias the bootstrap was needed for
-                         // and could not remove (BiasCorrection)
+  kWeak,                 // determined, but not to be trusted: the offset
+                         // far worse than the points could give
+                         // (design_std_ratio above FitOptions::
+                         // max_design_std_ratio); or a second-order bias
+                         // above one standard error (bias_ratio times
+                         // max(1, design_std_ratio)) that the bias
+                         // correction, analytic or bootstrap, could not
+                         // remove; or a smaller model the points contradict
+                         // (held_misfit) where what it holds moves the offset
+                         // by more than one standard error
 };
 const char* ToString(FitStatus status);  // "success", "no_convergence", ...
 bool FitStatusFromString(const std::string& text, FitStatus* status);

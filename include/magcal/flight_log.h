@@ -1,38 +1,15 @@
 // Flight-controller logs as input: PX4 ULog (.ulg) and ArduPilot DataFlash
 // (.bin) files, read for their magnetometer and accelerometer series and
-// their parameters (issue 14 item 1). The format is told by the file's first
-// bytes, never by its name.
-//
-// Sources (the readers follow them, not another reader's code):
-//   ULog:      PX4's "ULog File Format" specification,
-//              https://docs.px4.io/main/en/dev_log/ulog_file_format.html
-//   DataFlash: ArduPilot's self-describing binary log, the FMT message and
-//              the format characters of AP_Logger/LogStructure.h, described
-//              in
-//              https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html
-//
-// Series read (the fields as logged; units in LogSeries::units):
-//   ULog       sensor_mag x,y,z (gauss), one series per multi_id instance;
-//              sensor_combined magnetometer_ga[3] (gauss, older PX4) and
-//              accelerometer_m_s2[3]; vehicle_magnetometer magnetometer_ga[3]
-//              (gauss; PX4 has applied its own calibration to it);
-//              sensor_accel x,y,z (m/s^2). Time: the `timestamp` field, us.
-//   DataFlash  MAG, MAG2, MAG3 (MagX,MagY,MagZ, milligauss) or one MAG with
-//              an instance field `I`; IMU, IMU2, IMU3 or IMU with `I`
-//              (AccX,AccY,AccZ, m/s^2). Time: TimeUS. ArduPilot logs the
-//              field with its own offsets (OfsX..) applied.
-// Parameters: ULog 'P' messages (int32_t and float), DataFlash PARM
-// (Name, Value), in file order (a parameter set twice appears twice).
-//
-// Errors: InputError naming the file, the byte offset and what was expected
-// (line and column 0, the offset in the message) for a bad magic, a message
-// running past the end of the file, a data message for an undefined message
-// id or type, a format that does not parse, sizes that do not add up. One
-// exception each: a last message cut short at the end of the file (a log cut
-// at power-off) is a warning (FlightLog::warnings) when everything before it
-// parsed; so is, in DataFlash, a tail of erased flash (0x00 or 0xFF bytes).
-// Memory: the file's bytes and the series read; no allocation is sized by a
-// length field that has not been checked against the bytes present.
+// their parameters. The format is told by the file's first bytes, never by
+// its name. The readers follow the formats' own descriptions, not another
+// reader's code: https://docs.px4.io/main/en/dev_log/ulog_file_format.html
+// and https://ardupilot.org/dev/docs/code-overview-adding-a-new-log-message.html
+// (the FMT message, AP_Logger/LogStructure.h); the series, units and
+// parameters read: docs/cli.md, "Flight-controller logs". Errors: InputError
+// naming the file, the byte offset and what was expected; a last message cut
+// at the end of the file (a log cut at power-off), or in DataFlash a tail of
+// erased flash, is a warning (FlightLog::warnings). Memory: the file's bytes
+// and the series read; no allocation is sized by an unchecked length field.
 #ifndef MAGCAL_FLIGHT_LOG_H_
 #define MAGCAL_FLIGHT_LOG_H_
 

@@ -1,34 +1,14 @@
 // Nonlinearity as the deviation from the ideal circle (Hudak et al. 2010,
-// Figs 4-6; docs/MATH.md section 6), the deviation from the sphere |B| = F,
-// harmonic analysis against the known angle, and the per-sample noise from
-// the scatter within steps.
-//
-// The circle of a sweep: the calibrated step means M (b - o) of the sweep,
-// the two channels that turn (TurningAxes), and the GEOMETRIC best circle:
-// the centre c and radius R minimising sum_i (|p_i - c| - R)^2 (orthogonal
-// distances; algebraic Kasa start, then Levenberg-Marquardt). The centre is
-// free, so an offset error of the calibration does not count as
-// nonlinearity; a gain or non-orthogonality error (an ellipse) does.
-// The radial deviation is d_i = |p_i - c| - R.
-//
-// The sphere: all calibrated points (step means of turntable data, samples
-// of free-rotation data), the geometric best sphere (centre and radius free
-// by default), d_i = |p_i - c| - R.
-//
-// The noise floor: what noise alone makes of max_i |d_i|. With sigma_r the
-// radial noise of one point after calibration, the N deviations are about
-// N(0, sigma_r^2 (1 - k / N)) (k = the fitted unknowns: 3 for a circle, 4 for
-// a sphere, fewer when its centre or radius is fixed; the usual loss of
-// degrees of freedom of least-squares residuals), and
-//   noise_floor = sigma_r sqrt(1 - k / N) E[max_{i<=N} |Z_i|],  Z_i ~ N(0, 1),
-// computed by ExpectedMaxAbsNormal(N) below (about 3.1 for N = 360).
-// sigma_r^2 is the mean over the points of u_i^T C_i u_i: u_i the radial
-// unit vector, C_i = M diag(sigma_j^2 / n_i) M^T the covariance of the
-// calibrated point, sigma_j the per-sample noise of raw channel j and n_i
-// the samples averaged into the point. Using one sigma_r for all points is
-// exact for isotropic noise after calibration; where the radial noise
-// varies around the circle (unequal channel noise, M far from a scaled
-// rotation) the true expected maximum is somewhat higher.
+// Figs 4-6; docs/MATH.md section 6.1), the deviation from the sphere
+// |B| = F, harmonic analysis against the known angle (section 6.3), and the
+// per-sample noise from the scatter within steps (section 7.1).
+// The circle of a sweep: the geometric best circle through the calibrated
+// step means of its two turning channels (TurningAxes), centre free, so an
+// offset error of the calibration does not count as nonlinearity and a gain
+// or non-orthogonality error does; the sphere likewise over all calibrated
+// points. The deviation is d_i = |p_i - c| - R; its noise floor (section
+// 6.2) is what noise alone makes of max_i |d_i|,
+// sigma_r sqrt(1 - k / N) E[max_{i<=N} |Z_i|] (ExpectedMaxAbsNormal).
 #ifndef MAGCAL_NONLINEARITY_H_
 #define MAGCAL_NONLINEARITY_H_
 

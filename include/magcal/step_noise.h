@@ -3,8 +3,8 @@
 // A step of n samples has the mean's standard error sigma / sqrt(n). Its own
 // sample standard deviation estimates sigma with n - 1 degrees of freedom:
 // with 4 samples (3 degrees of freedom) it is off by a factor of 2 either
-// way in one step of six, and weighting by it costs the fits 1.3x to 2.7x of
-// their Cramer-Rao bound. The noise the steps share, pooled over the whole
+// way in one step of six, and weighting by it costs the fits a multiple of
+// their Cramer-Rao bound (bench/README.md). The noise the steps share, pooled over the whole
 // test (EstimateStepNoise: sum_s (n_s - 1) s_s^2 / sum_s (n_s - 1), with
 // thousands of degrees of freedom), has no such scatter. So each channel's
 // steps get the pooled sigma_j / sqrt(n_s), unless Bartlett's test of equal

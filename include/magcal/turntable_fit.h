@@ -1,73 +1,15 @@
 // The known-angle turntable fit: all 12 parameters of b = W B + o from the
-// multi-position static test, misalignment included (docs/MATH.md sections 2, 4).
-//
-// The norm constraint of eq 2 cannot see a rotation of M (docs/MATH.md section 4).
-// The turntable angles that the paper records can: with sweeps about two or
-// three sensor axes in known mounts, the explicit model
-//
-//   b_i = W R_k(-(theta_i + zero_k)) C_k f + o + d_k tau_i + n_i      (1)
-//
-// fixes W (9, no gauge), o (3), the field's direction relative to the
-// turntable axis and each sweep's angle zero. Here k is the step's sweep,
-// C_k = MountMatrix(k) (sensor axis k along the turntable axis t1, cyclic
-// order), R_k(a) the rotation about sensor axis k by a (eq 3), theta_i the
-// recorded table angle, f the field in table axes, d_k an optional linear
-// drift per sweep (raw units per turn) and tau_i = (theta_i - mid_k) / 360
-// the turns from the middle of the sweep. This is exactly the simulator's
-// FieldInSensor (simulator.h) with the angle zero of
-// SimulatorOptions::angle_zero_deg.
-//
-// Parameterization of the field (magnitude F):
-//
-//   f = F (sin(e), cos(e) cos(phi), cos(e) sin(phi))
-//
-// e is the field's elevation out of the plane in which the table turns,
-// positive toward +t1: f_a = F sin(e) along the axis, f_p = F cos(e) across it.
-// The axis pointing magnetic east-west gives e = 0; north-south gives
-// e = +-(90 deg - inclination).
-//
-// The gauge (stated here, fixed explicitly):
-// - phi, the azimuth of the field about the turntable axis, is degenerate
-//   with the angle zeros: R_t1(a) commutes with the table's rotation, so
-//   phi -> phi + a, zero_k -> zero_k + a for all k leaves (1) unchanged. The
-//   fit fixes phi = 0 and keeps every sweep's zero free: zero_k is then the
-//   true rotation, at table angle 0, from the position where the field's
-//   perpendicular part lies along t2 (for simulated data,
-//   zero_k = angle_zero_deg[k] - phi_true).
-// - (W, e, zero_k) -> (-W, -e, zero_k + 180 deg) leaves (1) unchanged (the
-//   field reversed). The fit takes the branch with trace(W) > 0: the sensor
-//   axes point along the fixture axes rather than against them.
-// - Unknown magnitude: the scale of W trades with F.
-//   TurntableFitOptions::field_magnitude <= 0 fixes F = 1, so that
-//   M = W^-1 calibrates to units of the local field.
-// - Nothing else is degenerate when sweeps about two or more distinct axes
-//   are present: the rotation gauge of the norm-only fit is gone.
-//   With only two sweeps, reversing all angles is indistinguishable from a
-//   sensor axis reversed (det W < 0), so the reversal check needs three.
-//
-// Reversed angles and wrong mounts (the named failures). Flipping the sign
-// of column j of W is the same as reversing the angles of the two sweeps
-// other than j (conjugating R_k by the reflection of axis j), and a sensor
-// mounted upside down in sweep k (turned 180 deg about a turning axis) is
-// the same as sweep k turned the other way. So the data fix only the parity
-// of the set of reversed sweeps; which set it is comes from requiring the
-// sensor axes to lie along the fixture axes (each column of W largest and
-// positive on the diagonal). When a sweep's residual exceeds
-// max_residual_ratio times its step noise, FitTurntable (1) fits each pair
-// of sweeps and names the one sweep without which the other two fit, and
-// (2) refits with all angles reversed: if that fits much better, the signs
-// of diag(W) say whether the table turned the other way (all three) or one
-// sweep did (its axis mounted against the turntable axis).
-//
-// Misalignment (the rotation a norm-only fit cannot see): M = W^-1 is
-// factored as M = R_mis U_M with U_M upper triangular with a positive
-// diagonal (the library's Gauge::kUpperTriangular, = ToGauge(M,
-// kUpperTriangular)), i.e. the RQ decomposition W = U R_mis^T with U = U_M^-1
-// upper triangular. U_M (b - o) is the field in the sensor's own frame (z
-// along the z sensing axis, y in the plane of the y and z sensing axes): what
-// a norm-only fit in the upper-triangular gauge delivers. R_mis turns it into
-// the fixture's frame. misalignment_deg is the rotation vector of R_mis in
-// degrees (for small angles: the rotations about x, y, z).
+// multi-position static test, misalignment included (docs/MATH.md sections
+// 2, 4.4). Model (turntable_model.h): b_i = W R_k(-(theta_i + zero_k)) C_k f
+// + o + d_k tau_i + n_i, the field f = F (sin e, cos e cos phi, cos e sin phi)
+// in table axes. Gauge: phi = 0 (it trades with the angle zeros), the branch
+// with trace(W) > 0, F = 1 where the magnitude is not given; nothing else is
+// degenerate with sweeps about two or more axes. Misalignment: M = W^-1 =
+// R_mis U_M with U_M upper triangular (the norm fit's gauge);
+// misalignment_deg is R_mis's rotation vector. Contract: a sweep whose
+// residual exceeds max_residual_ratio times its step noise is named (reversed
+// angles, a wrong mount); an undetermined parameter or a weak design
+// (section 5.5) is a status, with the reason in words.
 #ifndef MAGCAL_TURNTABLE_FIT_H_
 #define MAGCAL_TURNTABLE_FIT_H_
 

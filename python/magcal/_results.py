@@ -27,7 +27,7 @@ def _value(v):
 
 
 class Section:
-    """One object of the JSON contract (README "JSON output"): each key an
+    """One object of the JSON contract (docs/json.md): each key an
     attribute, nested objects Sections, vectors and matrices float64 arrays
     (a copy each time), null None. ``to_dict()`` gives the JSON object."""
 
@@ -111,7 +111,7 @@ def _optional_section(key, doc):
 
 class Result(Section):
     """What magcal.calibrate returns: the program's JSON (`magcal calibrate
-    --json`, the README's JSON contract) as attributes, ``to_dict()`` equal
+    --json`, docs/json.md) as attributes, ``to_dict()`` equal
     to it. ``calibration`` is a ChosenCalibration (None when the data
     determine none; then ``no_calibration_reason`` says why); the sections
     an estimator fills (``closed_form``, ``ellipsoid``, ``fit``,

@@ -332,7 +332,7 @@ Dataset.turntable, Dataset.free or the simulators; read-only.
           "time_column"_a = "t_s", "keep_samples"_a = false, "binning"_a = "auto",
           "min_angles_per_sweep"_a = 3,
           R"doc(
-Reads a CSV file as `magcal calibrate` does (the README's input format):
+Reads a CSV file as `magcal calibrate` does (docs/cli.md, "Input CSV"):
 turntable data with columns sweep,angle_deg,bx,by,bz, free rotation with
 bx,by,bz (any order; units suffixes such as bx_ut set the units).
 
