@@ -8,8 +8,9 @@
 # real recordings in tests/data. For each: the text view, the JSON and the exit
 # status under several option sets (default; --method all; --robust huber with
 # the analytic correction; --model diagonal without fallback; --gauge
-# symmetric with a field; --keep-outliers), and the firmware exports of the
-# example. Timings are not printed, so the files are deterministic.
+# symmetric with a field; --keep-outliers), the firmware exports of the
+# example, and the report folders of seven kinds of recording. Timings are
+# not printed, so the files are deterministic.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 magcal="${1:?usage: scripts/snapshot.sh MAGCAL OUT_DIR}"
@@ -65,4 +66,22 @@ for format in px4 ardupilot matlab c json; do
 done
 # The paths the program prints name the output folder: write them relative.
 sed -i "s#$out/##g" "$out"/*.out "$out"/*.err
-echo "snapshot: $(ls "$out" | wc -l) files in $out"
+
+# The reports: every file of each folder (HTML, gnuplot scripts, data, figures).
+report() {  # name, then the program's arguments after `report`
+  local name="$1"
+  shift
+  "$magcal" report "$@" -o "$out/report.$name" >"$out/report.$name.log" 2>&1
+  echo "$?" >"$out/report.$name.rc"
+}
+report turntable "$example"
+report turntable_static "$example" --method all --rate 50 \
+  --static tests/data/px4-mag-data1/px4_mag_data1.csv --static-columns x_gauss,y_gauss,z_gauss
+report free tests/data/px4-mag-data1/px4_mag_data1.csv --columns x_gauss,y_gauss,z_gauss
+report hand tests/data/qmc5883l-tomisuarez2/filtered_raw_data.csv --columns mx,my,mz --skip-lines 2
+report ulog tests/data/px4-ulog-pyulog/sample_log_small.ulg
+report partial tests/fuzz_corpus/turntable_noisy_partial.csv
+report static_detect tests/data/fusion-xio/sensor_data.csv --static-detect \
+  --columns 'Magnetometer X (uT),Magnetometer Y (uT),Magnetometer Z (uT)'
+sed -i "s#$out/##g" "$out"/report.*.log
+echo "snapshot: $(find "$out" -type f | wc -l) files in $out"

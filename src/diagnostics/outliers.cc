@@ -48,8 +48,91 @@ void RobustLocationScale(const std::vector<double>& v, double floor, double* med
   *scale = std::max(kMadToSigma * Median(dev), floor);
 }
 
+// The weighted sine fit (weights: the steps' counts) of the steps not
+// `left_out`, in *x (rows c, u, v; columns the channels), and in *largest the
+// largest |mean| of all the steps. False where the fit is singular or not
+// finite.
+bool FitKeptSine(const Dataset& data, const std::vector<std::size_t>& steps,
+                 const std::vector<bool>& left_out, Eigen::Matrix3d* x, double* largest) {
+  const std::size_t n = steps.size();
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d aty = Eigen::Matrix3d::Zero();
+  *largest = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Step& s = data.steps[steps[i]];
+    *largest = std::max(*largest, s.mean.cwiseAbs().maxCoeff());
+    if (left_out[i]) continue;
+    const double th = s.angle_deg * kDegToRad;
+    const Eigen::Vector3d a(1.0, std::cos(th), std::sin(th));
+    const double w = static_cast<double>(std::max(s.count, 1));
+    ata += w * a * a.transpose();
+    aty += w * a * s.mean.transpose();
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() != Eigen::Success) return false;
+  *x = ldlt.solve(aty);
+  return x->allFinite();
+}
+
+// Per channel, the steps' residuals from the sine fit x times sqrt(count):
+// one sample's noise, whatever the count.
+std::vector<std::vector<double>> SineResiduals(const Dataset& data,
+                                               const std::vector<std::size_t>& steps,
+                                               const Eigen::Matrix3d& x) {
+  const std::size_t n = steps.size();
+  std::vector<std::vector<double>> u(3, std::vector<double>(n));
+  for (std::size_t i = 0; i < n; ++i) {
+    const Step& s = data.steps[steps[i]];
+    const double th = s.angle_deg * kDegToRad;
+    const Eigen::Vector3d a(1.0, std::cos(th), std::sin(th));
+    const Eigen::Vector3d r = s.mean - x.transpose() * a;
+    const double w = std::sqrt(static_cast<double>(std::max(s.count, 1)));
+    for (int j = 0; j < 3; ++j) u[j][i] = w * r(j);
+  }
+  return u;
+}
+
+// Each step's score, its largest |u - median| / scale over the channels (that
+// channel in *channel), the median and scale of each channel from the steps
+// not `left_out`, the scale at least `floor`.
+void ScoreSteps(const std::vector<std::vector<double>>& u, const std::vector<bool>& left_out,
+                double floor, std::vector<double>* score, std::vector<int>* channel) {
+  const std::size_t n = left_out.size();
+  std::fill(score->begin(), score->end(), 0.0);
+  for (int j = 0; j < 3; ++j) {
+    std::vector<double> kept;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!left_out[i]) kept.push_back(u[j][i]);
+    }
+    double median = 0.0, scale = 0.0;
+    RobustLocationScale(kept, floor, &median, &scale);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double z = std::abs(u[j][i] - median) / scale;
+      if (z > (*score)[i]) {
+        (*score)[i] = z;
+        (*channel)[i] = j;
+      }
+    }
+  }
+}
+
+// Why step s is flagged: its score in `channel` beyond the threshold t for
+// the sweep's n steps.
+std::string StepReason(const Step& s, double score, int channel, double t, std::size_t n) {
+  return Format("the step of sweep %s at %.6g deg (", ToString(s.sweep), s.angle_deg) +
+         std::to_string(s.count) + (s.count == 1 ? " sample" : " samples") +
+         Format(") lies %.3g robust standard errors from the sweep's sinusoid in "
+                "channel ",
+                score) +
+         "xyz"[channel] +
+         Format(" (beyond %.3g for %zu steps): a wrong sweep label or angle, or a "
+                "saturated, dropped or spiked reading",
+                t, n);
+}
+
 // One sweep's steps (indices into data.steps) screened against their
-// sinusoid; the flagged ones appended to *out.
+// sinusoid, refitted without the flagged steps up to kRounds times; the
+// flagged ones appended to *out.
 void ScreenSweep(const Dataset& data, const std::vector<std::size_t>& steps,
                  std::vector<FlaggedPoint>* out) {
   const std::size_t n = steps.size();
@@ -59,54 +142,15 @@ void ScreenSweep(const Dataset& data, const std::vector<std::size_t>& steps,
   std::vector<double> score(n, 0.0);
   std::vector<int> channel(n, 0);
   for (int round = 0; round < kRounds; ++round) {
-    // The weighted sine fit of the steps kept.
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Matrix3d aty = Eigen::Matrix3d::Zero();
+    Eigen::Matrix3d x;
     double largest = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Step& s = data.steps[steps[i]];
-      largest = std::max(largest, s.mean.cwiseAbs().maxCoeff());
-      if (left_out[i]) continue;
-      const double th = s.angle_deg * kDegToRad;
-      const Eigen::Vector3d a(1.0, std::cos(th), std::sin(th));
-      const double w = static_cast<double>(std::max(s.count, 1));
-      ata += w * a * a.transpose();
-      aty += w * a * s.mean.transpose();
-    }
-    const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
-    if (ldlt.info() != Eigen::Success) return;
-    const Eigen::Matrix3d x = ldlt.solve(aty);  // rows: c, u, v; columns: channels
-    if (!x.allFinite()) return;
-    // Residuals times sqrt(count): one sample's noise, whatever the count.
-    std::vector<std::vector<double>> u(3, std::vector<double>(n));
-    for (std::size_t i = 0; i < n; ++i) {
-      const Step& s = data.steps[steps[i]];
-      const double th = s.angle_deg * kDegToRad;
-      const Eigen::Vector3d a(1.0, std::cos(th), std::sin(th));
-      const Eigen::Vector3d r = s.mean - x.transpose() * a;
-      const double w = std::sqrt(static_cast<double>(std::max(s.count, 1)));
-      for (int j = 0; j < 3; ++j) u[j][i] = w * r(j);
-    }
+    if (!FitKeptSine(data, steps, left_out, &x, &largest)) return;
+    const std::vector<std::vector<double>> u = SineResiduals(data, steps, x);
     // The scales from the steps kept; a floor at the rounding level of the
     // readings, so that noise-free data flag nothing.
+    ScoreSteps(u, left_out, 1e-9 * largest, &score, &channel);
     std::vector<bool> flag(n, false);
     std::size_t flagged = 0;
-    std::fill(score.begin(), score.end(), 0.0);
-    for (int j = 0; j < 3; ++j) {
-      std::vector<double> kept;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!left_out[i]) kept.push_back(u[j][i]);
-      }
-      double median = 0.0, scale = 0.0;
-      RobustLocationScale(kept, 1e-9 * largest, &median, &scale);
-      for (std::size_t i = 0; i < n; ++i) {
-        const double z = std::abs(u[j][i] - median) / scale;
-        if (z > score[i]) {
-          score[i] = z;
-          channel[i] = j;
-        }
-      }
-    }
     for (std::size_t i = 0; i < n; ++i) {
       flag[i] = score[i] > t;
       flagged += flag[i];
@@ -117,19 +161,10 @@ void ScreenSweep(const Dataset& data, const std::vector<std::size_t>& steps,
   }
   for (std::size_t i = 0; i < n; ++i) {
     if (!left_out[i]) continue;
-    const Step& s = data.steps[steps[i]];
     FlaggedPoint p;
     p.index = steps[i];
     p.score = score[i];
-    p.reason = Format("the step of sweep %s at %.6g deg (", ToString(s.sweep), s.angle_deg) +
-               std::to_string(s.count) + (s.count == 1 ? " sample" : " samples") +
-               Format(") lies %.3g robust standard errors from the sweep's sinusoid in "
-                      "channel ",
-                      score[i]) +
-               "xyz"[channel[i]] +
-               Format(" (beyond %.3g for %zu steps): a wrong sweep label or angle, or a "
-                      "saturated, dropped or spiked reading",
-                      t, n);
+    p.reason = StepReason(data.steps[steps[i]], score[i], channel[i], t, n);
     out->push_back(p);
   }
 }

@@ -185,9 +185,13 @@ bool StaticDetectOptions::IsValid(std::string* why) const {
   return true;
 }
 
-StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
-                                      const std::vector<Eigen::Vector3d>* accel,
-                                      const StaticDetectOptions& options) {
+namespace {
+
+// Valid options, at least one window of samples and, when given, one
+// accelerometer reading per sample; std::invalid_argument otherwise.
+void CheckDetectInput(const std::vector<Sample>& samples,
+                      const std::vector<Eigen::Vector3d>* accel,
+                      const StaticDetectOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::invalid_argument("StaticDetectOptions: " + why);
   const int n = static_cast<int>(samples.size());
@@ -201,23 +205,26 @@ StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
                                 " accelerometer readings for " + std::to_string(n) +
                                 " samples");
   }
-  StaticDetection d;
-  std::vector<Eigen::Vector3d> field(samples.size());
-  for (int i = 0; i < n; ++i) field[i] = samples[i].b;
-  std::vector<char> window_still(n - options.window + 1, 1);
-  MarkStill(field, options, &window_still, &d.quiet_level, &d.threshold);
-  d.accel_quiet_level = d.accel_threshold = kNaN;
-  if (accel != nullptr) {
-    MarkStill(*accel, options, &window_still, &d.accel_quiet_level, &d.accel_threshold);
-  }
-  // A sample is still when a still window covers it.
+}
+
+// Which of n samples are still: those a still window (of `window` samples,
+// window_still[j] for the window starting at j) covers.
+std::vector<char> StillSamples(const std::vector<char>& window_still, int n, int window) {
   std::vector<char> still(n, 0);
   int covered = 0;  // still[0 .. covered) is set where due
   for (int j = 0; j < static_cast<int>(window_still.size()); ++j) {
     if (!window_still[j]) continue;
-    for (int i = std::max(j, covered); i < j + options.window; ++i) still[i] = 1;
-    covered = std::max(covered, j + options.window);
+    for (int i = std::max(j, covered); i < j + window; ++i) still[i] = 1;
+    covered = std::max(covered, j + window);
   }
+  return still;
+}
+
+// The runs of still samples, their edges trimmed, as intervals and steps in
+// *d, or as dropped where too short; returns the samples the kept ones hold.
+int CollectIntervals(const std::vector<Sample>& samples, const std::vector<char>& still,
+                     const StaticDetectOptions& options, StaticDetection* d) {
+  const int n = static_cast<int>(samples.size());
   const double period = SamplePeriod(samples);
   int kept = 0;
   for (int i = 0; i < n;) {
@@ -232,8 +239,8 @@ StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
     TrimEdges(samples, options, &begin, &end);
     i = run_end;
     if (end - begin < 2) {
-      ++d.dropped_short;
-      d.dropped.push_back({begin, end, kNaN, "too short"});
+      ++d->dropped_short;
+      d->dropped.push_back({begin, end, kNaN, "too short"});
       continue;
     }
     StaticInterval s = MakeInterval(samples, begin, end, period);
@@ -241,8 +248,8 @@ StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
         s.count < options.min_samples ||
         (std::isfinite(s.duration_s) && s.duration_s < options.min_duration_s);
     if (too_short) {
-      ++d.dropped_short;
-      d.dropped.push_back({begin, end, s.duration_s, "too short"});
+      ++d->dropped_short;
+      d->dropped.push_back({begin, end, s.duration_s, "too short"});
     } else {
       kept += s.count;
       Step step;
@@ -250,10 +257,31 @@ StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
       step.stddev = s.stddev;
       step.count = s.count;
       step.first_line = static_cast<std::size_t>(begin) + 1;
-      d.steps.push_back(step);
-      d.intervals.push_back(s);
+      d->steps.push_back(step);
+      d->intervals.push_back(s);
     }
   }
+  return kept;
+}
+
+}  // namespace
+
+StaticDetection DetectStaticIntervals(const std::vector<Sample>& samples,
+                                      const std::vector<Eigen::Vector3d>* accel,
+                                      const StaticDetectOptions& options) {
+  CheckDetectInput(samples, accel, options);
+  const int n = static_cast<int>(samples.size());
+  StaticDetection d;
+  std::vector<Eigen::Vector3d> field(samples.size());
+  for (int i = 0; i < n; ++i) field[i] = samples[i].b;
+  std::vector<char> window_still(n - options.window + 1, 1);
+  MarkStill(field, options, &window_still, &d.quiet_level, &d.threshold);
+  d.accel_quiet_level = d.accel_threshold = kNaN;
+  if (accel != nullptr) {
+    MarkStill(*accel, options, &window_still, &d.accel_quiet_level, &d.accel_threshold);
+  }
+  const std::vector<char> still = StillSamples(window_still, n, options.window);
+  const int kept = CollectIntervals(samples, still, options, &d);
   d.moving_samples = n - kept;
   d.transitions = d.intervals.empty() ? 0 : static_cast<int>(d.intervals.size()) - 1;
   Summarize(options, accel != nullptr, &d);

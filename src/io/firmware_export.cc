@@ -229,6 +229,54 @@ void CheckLimits(const ExportInput& in, const ExportOptions& o, ExportResult* r)
   }
 }
 
+// For the firmware formats (px4, ardupilot): their units factor (gauss,
+// milligauss per input unit) into r->units_factor. Throws where the
+// readings' units are not known or the instance is beyond the format's
+// sensor slots.
+void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
+                        ExportResult* r) {
+  if (o.format != ExportFormat::kPx4 && o.format != ExportFormat::kArduPilot) return;
+  const double gauss = GaussPerUnit(in.units);
+  if (!(gauss > 0.0)) {
+    throw std::invalid_argument(
+        std::string("export --format ") + ToString(o.format) +
+        ": the readings' units are not known (" + ToString(in.units) +
+        "): the firmware takes " +
+        (o.format == ExportFormat::kPx4 ? "gauss" : "milligauss") +
+        "; give --units gauss|mG|uT|nT (or calibrate a file whose column "
+        "names say, e.g. bx_ut)");
+  }
+  r->units_factor = o.format == ExportFormat::kPx4 ? gauss : gauss * 1e3;
+  const int max_instance = MaxExportInstance(o.format);
+  if (o.instance < 0 || o.instance > max_instance) {
+    throw std::invalid_argument(
+        std::string("export --instance ") + std::to_string(o.instance) +
+        ": " + ToString(o.format) + " has sensor slots 0 to " +
+        std::to_string(max_instance));
+  }
+}
+
+// The file of the format o.format into r->text.
+void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
+  switch (o.format) {
+    case ExportFormat::kPx4:
+      r->text = Px4File(in, o, *r);
+      break;
+    case ExportFormat::kArduPilot:
+      r->text = ArduPilotFile(in, o, *r);
+      break;
+    case ExportFormat::kMatlab:
+      r->text = MatlabFile(in, *r);
+      break;
+    case ExportFormat::kC:
+      r->text = CFile(in, *r);
+      break;
+    case ExportFormat::kJson:
+      r->text = JsonFile(in, *r);
+      break;
+  }
+}
+
 }  // namespace
 
 const char* ToString(ExportFormat format) {
@@ -289,26 +337,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
     if (r.dropped_rotation_deg < 1e-9) r.dropped_rotation_deg = 0.0;
   }
   r.scale = in.field_given ? 1.0 : 1.0 / std::cbrt(p.determinant());
-  if (o.format == ExportFormat::kPx4 || o.format == ExportFormat::kArduPilot) {
-    const double gauss = GaussPerUnit(in.units);
-    if (!(gauss > 0.0)) {
-      throw std::invalid_argument(
-          std::string("export --format ") + ToString(o.format) +
-          ": the readings' units are not known (" + ToString(in.units) +
-          "): the firmware takes " +
-          (o.format == ExportFormat::kPx4 ? "gauss" : "milligauss") +
-          "; give --units gauss|mG|uT|nT (or calibrate a file whose column "
-          "names say, e.g. bx_ut)");
-    }
-    r.units_factor = o.format == ExportFormat::kPx4 ? gauss : gauss * 1e3;
-    const int max_instance = MaxExportInstance(o.format);
-    if (o.instance < 0 || o.instance > max_instance) {
-      throw std::invalid_argument(
-          std::string("export --instance ") + std::to_string(o.instance) +
-          ": " + ToString(o.format) + " has sensor slots 0 to " +
-          std::to_string(max_instance));
-    }
-  }
+  CheckFirmwareInput(in, o, &r);
   r.calibration.matrix = r.scale * p;
   r.calibration.offset = r.units_factor * in.calibration.offset;
   if (in.keeps_rotation && r.dropped_rotation_deg > 0.0) {
@@ -319,23 +348,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
         " field is rotated by it (set the board alignment separately)");
   }
   CheckLimits(in, o, &r);
-  switch (o.format) {
-    case ExportFormat::kPx4:
-      r.text = Px4File(in, o, r);
-      break;
-    case ExportFormat::kArduPilot:
-      r.text = ArduPilotFile(in, o, r);
-      break;
-    case ExportFormat::kMatlab:
-      r.text = MatlabFile(in, r);
-      break;
-    case ExportFormat::kC:
-      r.text = CFile(in, r);
-      break;
-    case ExportFormat::kJson:
-      r.text = JsonFile(in, r);
-      break;
-  }
+  WriteText(in, o, &r);
   return r;
 }
 

@@ -4,9 +4,7 @@
 #include "magcal/units.h"
 
 #include <cerrno>
-#include <cmath>
 #include <cstring>
-#include <exception>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -16,87 +14,6 @@
 #include "magcal/error.h"
 
 namespace magcal {
-namespace internal {
-
-std::string ReadAllBytes(std::istream& in, const std::string& name) {
-  // Blocks straight from the stream's buffer (no per-character iterator).
-  std::string bytes;
-  std::vector<char> block(std::size_t{1} << 16);
-  try {
-    std::streambuf* buffer = in.rdbuf();
-    // A file or string stream tells its size: the bytes are held once,
-    // without the copies and the twice-touched memory of a growing string.
-    // A pipe does not (-1), and the string grows.
-    if (buffer != nullptr) {
-      const auto here = buffer->pubseekoff(0, std::ios::cur, std::ios::in);
-      if (here != std::streampos(-1)) {
-        const auto end = buffer->pubseekoff(0, std::ios::end, std::ios::in);
-        buffer->pubseekpos(here, std::ios::in);
-        if (end != std::streampos(-1) && end > here) {
-          bytes.reserve(static_cast<std::size_t>(end - here));
-        }
-      }
-    }
-    while (buffer != nullptr) {
-      const std::streamsize got =
-          buffer->sgetn(block.data(), static_cast<std::streamsize>(block.size()));
-      if (got <= 0) break;
-      bytes.append(block.data(), static_cast<std::size_t>(got));
-    }
-  } catch (const std::exception& e) {
-    throw InputError(name, 0, 0,
-                     "read failed after " + std::to_string(bytes.size()) +
-                         " bytes: " + e.what());
-  }
-  return bytes;
-}
-
-void ThrowAtByte(const std::string& name, std::size_t offset,
-                 const std::string& what) {
-  throw InputError(name, 0, 0, "byte " + std::to_string(offset) + ": " + what);
-}
-
-LogSeries* SeriesCollector::Get(int rank, const std::string& name, int instance,
-                                const std::string& units) {
-  LogSeries& s = series_[{rank, name, instance}];
-  if (s.name.empty()) {
-    s.name = name;
-    s.instance = instance;
-    s.units = units;
-  }
-  return &s;
-}
-
-void SeriesCollector::Add(LogSeries* s, double t_s, double x, double y,
-                          double z) {
-  if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) ||
-      !std::isfinite(t_s)) {
-    ++non_finite_;
-    return;
-  }
-  Sample sample;
-  sample.b = Eigen::Vector3d(x, y, z);
-  sample.t_s = t_s;
-  s->samples.push_back(sample);
-}
-
-std::vector<LogSeries> SeriesCollector::Take(
-    std::vector<std::string>* warnings) {
-  std::vector<LogSeries> out;
-  // A topic subscribed but never logged is no series.
-  for (auto& [key, s] : series_) {
-    if (!s.samples.empty()) out.push_back(std::move(s));
-  }
-  series_.clear();
-  if (non_finite_ > 0) {
-    warnings->push_back(std::to_string(non_finite_) +
-                        " samples with a non-finite value or time skipped");
-    non_finite_ = 0;
-  }
-  return out;
-}
-
-}  // namespace internal
 
 const char* ToString(LogFormat format) {
   switch (format) {

@@ -1,8 +1,9 @@
 // What the ULog and DataFlash readers share: the file's bytes, little-endian
 // loads that do not depend on the host's byte order, errors at a byte
-// offset, and the series being filled.
-#ifndef MAGCAL_INTERNAL_LOG_BYTES_H_
-#define MAGCAL_INTERNAL_LOG_BYTES_H_
+// offset, the series being filled, and LogBytes, the base of both readers
+// (the bytes, the log being built, a message cut short, the log's end).
+#ifndef MAGCAL_IO_LOG_BYTES_H_
+#define MAGCAL_IO_LOG_BYTES_H_
 
 #include <cstddef>
 #include <cstdint>
@@ -81,6 +82,31 @@ class SeriesCollector {
   std::size_t non_finite_ = 0;
 };
 
+// The base of the ULog and DataFlash readers: the file's bytes, its name
+// for the messages, and the log being built from them.
+class LogBytes {
+ protected:
+  LogBytes(std::string bytes, std::string name, LogFormat format);
+
+  [[noreturn]] void Fail(std::size_t at, const std::string& what) const {
+    ThrowAtByte(name_, at, what);
+  }
+  // A message at byte `at` that the end of the file cuts short: an error
+  // (`failure`) while no data message was read, else `warning` in the log.
+  void CutShort(std::size_t at, const std::string& failure,
+                const std::string& warning);
+  // The log read: its series (and their warnings) and `counts`, the data
+  // messages by name.
+  FlightLog Finish(const std::map<std::string, std::size_t>& counts);
+
+  std::string bytes_;
+  const unsigned char* data_ = nullptr;
+  std::string name_;
+  SeriesCollector mags_, accels_;
+  FlightLog log_;
+  std::size_t data_messages_ = 0;
+};
+
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_LOG_BYTES_H_
+#endif  // MAGCAL_IO_LOG_BYTES_H_

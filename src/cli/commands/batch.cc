@@ -258,18 +258,10 @@ std::string SummaryMarkdown(const std::vector<FileRow>& rows) {
   return out.str();
 }
 
-int RunBatchCommand(const BatchArgs& args) {
-  if (args.options.fit_model == FitModel::kOffsetOnly && !(args.options.field_magnitude > 0.0)) {
-    throw CLI::ValidationError(
-        "--model", "offset_only holds M = I, the readings in the field's units, "
-                   "and needs the field they should have: give --field F");
-  }
-  const std::vector<std::string> files = ExpandInputs(args.inputs);
-  if (files.empty()) {
-    throw CLI::ValidationError("inputs", "no *.csv, *.ulg or *.bin file in the folders given");
-  }
-  // Each file's JSON path; two files of one stem would write one file.
-  const fs::path out_dir(args.out_dir);
+// Each file's JSON path in `out_dir`; two files of one stem would write
+// one file (CLI::ValidationError).
+std::vector<std::string> JsonPaths(const std::vector<std::string>& files,
+                                   const fs::path& out_dir) {
   std::vector<std::string> json_paths;
   std::map<std::string, std::string> by_stem;
   for (const std::string& file : files) {
@@ -281,21 +273,14 @@ int RunBatchCommand(const BatchArgs& args) {
     }
     json_paths.push_back((out_dir / (stem + ".json")).string());
   }
-  std::vector<std::pair<std::string, std::string>> outputs;
-  for (const std::string& p : json_paths) outputs.emplace_back("--output", p);
-  outputs.emplace_back("--output", (out_dir / "summary.csv").string());
-  outputs.emplace_back("--output", (out_dir / "summary.md").string());
-  RefuseOverwritingInputs(files, outputs);
-  ReadOptions read = args.input_options.Resolve();
-  read.binning = args.options.binning;
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (!fs::is_directory(out_dir)) {
-    throw std::runtime_error(args.out_dir + ": cannot create the folder" +
-                             (ec ? ": " + ec.message() : std::string()));
-  }
+  return json_paths;
+}
 
-  // The pool: each thread takes the next file until none is left.
+// Calibrates `files` into `json_paths` on a pool of threads: each thread
+// takes the next file until none is left. The rows in file order.
+std::vector<FileRow> CalibrateFiles(const std::vector<std::string>& files,
+                                    const std::vector<std::string>& json_paths,
+                                    const BatchArgs& args, const ReadOptions& read) {
   const int threads = static_cast<int>(std::min<std::size_t>(
       files.size(), args.threads > 0
                         ? static_cast<std::size_t>(args.threads)
@@ -311,13 +296,13 @@ int RunBatchCommand(const BatchArgs& args) {
   for (int t = 1; t < threads; ++t) pool.emplace_back(work);
   work();
   for (std::thread& t : pool) t.join();
+  return rows;
+}
 
-  // Failures first (bad input, then no calibration), each group in file order.
-  std::stable_sort(rows.begin(), rows.end(), [](const FileRow& a, const FileRow& b) {
-    return static_cast<int>(a.status) < static_cast<int>(b.status);
-  });
-  WriteFileAtomic((out_dir / "summary.csv").string(), SummaryCsv(rows));
-  WriteFileAtomic((out_dir / "summary.md").string(), SummaryMarkdown(rows));
+// Prints each failure of `rows` and the counts to standard error; returns
+// the exit status: 1 with a bad input, else kExitNoCalibration with a file
+// that determines none, else 0.
+int PrintBatchSummary(const std::vector<FileRow>& rows, const fs::path& out_dir) {
   std::map<FileStatus, int> counts;
   for (const FileRow& r : rows) {
     ++counts[r.status];
@@ -333,6 +318,38 @@ int RunBatchCommand(const BatchArgs& args) {
   if (counts[FileStatus::kInputError] > 0) return 1;
   if (counts[FileStatus::kNoCalibration] > 0) return kExitNoCalibration;
   return 0;
+}
+
+int RunBatchCommand(const BatchArgs& args) {
+  RequireFieldForOffsetOnly(args.options);
+  const std::vector<std::string> files = ExpandInputs(args.inputs);
+  if (files.empty()) {
+    throw CLI::ValidationError("inputs", "no *.csv, *.ulg or *.bin file in the folders given");
+  }
+  const fs::path out_dir(args.out_dir);
+  const std::vector<std::string> json_paths = JsonPaths(files, out_dir);
+  std::vector<std::pair<std::string, std::string>> outputs;
+  for (const std::string& p : json_paths) outputs.emplace_back("--output", p);
+  outputs.emplace_back("--output", (out_dir / "summary.csv").string());
+  outputs.emplace_back("--output", (out_dir / "summary.md").string());
+  RefuseOverwritingInputs(files, outputs);
+  ReadOptions read = args.input_options.Resolve();
+  read.binning = args.options.binning;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (!fs::is_directory(out_dir)) {
+    throw std::runtime_error(args.out_dir + ": cannot create the folder" +
+                             (ec ? ": " + ec.message() : std::string()));
+  }
+  std::vector<FileRow> rows = CalibrateFiles(files, json_paths, args, read);
+
+  // Failures first (bad input, then no calibration), each group in file order.
+  std::stable_sort(rows.begin(), rows.end(), [](const FileRow& a, const FileRow& b) {
+    return static_cast<int>(a.status) < static_cast<int>(b.status);
+  });
+  WriteFileAtomic((out_dir / "summary.csv").string(), SummaryCsv(rows));
+  WriteFileAtomic((out_dir / "summary.md").string(), SummaryMarkdown(rows));
+  return PrintBatchSummary(rows, out_dir);
 }
 
 }  // namespace

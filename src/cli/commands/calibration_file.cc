@@ -50,7 +50,10 @@ ExportInput CalibrationFile::ToExportInput() const {
   return in;
 }
 
-CalibrationFile ReadCalibrationFile(const std::string& path) {
+namespace {
+
+// The JSON object in the file `path`.
+nlohmann::json ReadJsonObject(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     Fail(path, "cannot open file for reading: " + std::string(std::strerror(errno)));
@@ -66,7 +69,12 @@ CalibrationFile ReadCalibrationFile(const std::string& path) {
                    "magcal export --format json");
   }
   if (!j.is_object()) Fail(path, "expected a JSON object");
-  CalibrationFile f;
+  return j;
+}
+
+// The calibration object of `j`: the whole of an export's JSON, the
+// "calibration" of calibrate's.
+const nlohmann::json* CalibrationObject(const nlohmann::json& j, const std::string& path) {
   const nlohmann::json* c = nullptr;
   if (j.value("format", "") == "magcal-calibration") {
     c = &j;
@@ -81,6 +89,15 @@ CalibrationFile ReadCalibrationFile(const std::string& path) {
     Fail(path, "no 'calibration' key: expected the JSON of magcal calibrate "
                "--json or of magcal export --format json");
   }
+  return c;
+}
+
+}  // namespace
+
+CalibrationFile ReadCalibrationFile(const std::string& path) {
+  const nlohmann::json j = ReadJsonObject(path);
+  CalibrationFile f;
+  const nlohmann::json* c = CalibrationObject(j, path);
   if (!c->contains("matrix")) Fail(path, "'calibration.matrix' is missing");
   if (!c->contains("offset")) Fail(path, "'calibration.offset' is missing");
   const nlohmann::json& m = (*c)["matrix"];

@@ -76,6 +76,26 @@ Runner AddCommand(CLI::App& app, const std::string& name,
   return [args, run]() { return run(*args); };
 }
 
+// The command-line options of a report (`magcal report`, `calibrate
+// --report`).
+struct ReportCommandOptions {
+  std::string static_file;
+  double rate_hz = 0.0;
+  std::string gnuplot = "gnuplot";
+};
+
+// Reads the static record of --static/--rate, if any, into
+// options->static_record and options->static_rate_hz (before Calibrate).
+// Throws CLI::ValidationError for --static without --rate.
+void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& read,
+                      CalibrateOptions* options);
+
+// Writes the report and prints where to; with `show_progress`, a progress
+// line while the figures are drawn (cli/progress.h).
+ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
+                      const std::string& dir, const ReportCommandOptions& options,
+                      bool show_progress = false);
+
 // What `calibrate` and `report` share: the input file and how to read it,
 // the report's options (the static record among them) and the estimators'.
 struct CalibrateInput {
@@ -114,6 +134,10 @@ struct CalibrateOutputs {
   // --quiet: no progress line on standard error either.
   bool quiet_progress = false;
 };
+
+// Throws CLI::ValidationError (--model) for the offset_only model without
+// the field magnitude (--field).
+void RequireFieldForOffsetOnly(const CalibrateOptions& options);
 
 // With --list, prints ListInput to standard output and returns 0. Else
 // refuses outputs that name an input (RefuseOverwritingInputs), reads the

@@ -192,19 +192,22 @@ ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
   return e;
 }
 
-int CalibrateAndWrite(const CalibrateInput& input,
-                      const CalibrateOutputs& outputs) {
-  if (input.list) {
-    std::cout << ListInput(input.file, input.input_options.Resolve());
-    return 0;
-  }
-  const bool with_report = !outputs.report_dir.empty();
-  if (input.options.fit_model == FitModel::kOffsetOnly &&
-      !(input.options.field_magnitude > 0.0)) {
+void RequireFieldForOffsetOnly(const CalibrateOptions& options) {
+  if (options.fit_model == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) {
     throw CLI::ValidationError(
         "--model", "offset_only holds M = I, the readings in the field's units, "
                    "and needs the field they should have: give --field F");
   }
+}
+
+namespace {
+
+// Refuses, before anything is read, options that cannot be met: offset_only
+// without --field, an export's instance out of range, the JSON and the
+// export both to standard output, and outputs that name an input.
+void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outputs) {
+  const bool with_report = !outputs.report_dir.empty();
+  RequireFieldForOffsetOnly(input.options);
   const bool exporting = outputs.export_options.given;
   if (exporting) {
     const ExportOptions& e = outputs.export_options.options;
@@ -227,16 +230,60 @@ int CalibrateAndWrite(const CalibrateInput& input,
       {{"--json", outputs.json_path},
        {"--export-file", exporting ? outputs.export_path : std::string()}},
       folders);
-  StageTimer timer;
-  ReadOptions read = input.input_options.Resolve();
-  const ReadOptions static_read = StaticReadOptions(input, read);
-  read.binning = input.options.binning;
-  Progress reading("calibrate: rows read", ProgressWanted(outputs.quiet_progress));
+}
+
+// Reads the input of `input` with `read`, with a progress line of the rows
+// read unless `quiet`.
+Dataset ReadWithProgress(const CalibrateInput& input, ReadOptions read, bool quiet) {
+  Progress reading("calibrate: rows read", ProgressWanted(quiet));
   read.progress = [&reading](std::size_t rows) {
     reading.Update(static_cast<double>(rows), 0.0);
   };
   const Dataset data = ReadInput(input.file, read, input.instance);
   reading.Finish();
+  return data;
+}
+
+// Writes the JSON, the text report and the export (`export_input`, none
+// without a calibration) that `outputs` ask for.
+void WriteOutputs(const CalibrateOutput& out, const CalibrateOutputs& outputs,
+                  const std::optional<ExportInput>& export_input,
+                  const ExportResult& export_result) {
+  const bool exporting = outputs.export_options.given;
+  const bool export_to_stdout = exporting && outputs.export_path == "-";
+  if (export_to_stdout && out.results.calibration && outputs.print_report) {
+    // The parameter file takes standard output; the report goes to stderr.
+    WriteResults(outputs.json_path, out.json, true, out.report);
+    std::cerr << out.report;
+  } else {
+    WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
+  }
+  if (exporting) {
+    if (!export_input) {
+      std::cerr << "export: nothing written: the data determine no calibration\n";
+    } else {
+      WriteExport(export_result, *export_input, outputs.export_options,
+                  outputs.export_path);
+    }
+  }
+}
+
+}  // namespace
+
+int CalibrateAndWrite(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs) {
+  if (input.list) {
+    std::cout << ListInput(input.file, input.input_options.Resolve());
+    return 0;
+  }
+  const bool with_report = !outputs.report_dir.empty();
+  RefuseBadOutputs(input, outputs);
+  const bool exporting = outputs.export_options.given;
+  StageTimer timer;
+  ReadOptions read = input.input_options.Resolve();
+  const ReadOptions static_read = StaticReadOptions(input, read);
+  read.binning = input.options.binning;
+  const Dataset data = ReadWithProgress(input, read, outputs.quiet_progress);
   timer.Lap("read");
   CalibrateOptions options = input.options;
   if (with_report && !input.report.static_file.empty()) {
@@ -269,22 +316,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
               ProgressWanted(outputs.quiet_progress));
     timer.Lap("report");
   }
-  const bool export_to_stdout = exporting && outputs.export_path == "-";
-  if (export_to_stdout && out.results.calibration && outputs.print_report) {
-    // The parameter file takes standard output; the report goes to stderr.
-    WriteResults(outputs.json_path, out.json, true, out.report);
-    std::cerr << out.report;
-  } else {
-    WriteResults(outputs.json_path, out.json, !outputs.print_report, out.report);
-  }
-  if (exporting) {
-    if (!export_input) {
-      std::cerr << "export: nothing written: the data determine no calibration\n";
-    } else {
-      WriteExport(export_result, *export_input, outputs.export_options,
-                  outputs.export_path);
-    }
-  }
+  WriteOutputs(out, outputs, export_input, export_result);
   timer.Lap("write");
   if (input.timings) PrintTimings(timer.timings(), std::cerr);
   return out.results.calibration ? 0 : kExitNoCalibration;

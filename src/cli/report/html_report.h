@@ -38,26 +38,6 @@ struct ReportFiles {
 ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
                         const ReportOptions& options);
 
-// The command-line options of a report (`magcal report`, `calibrate
-// --report`).
-struct ReportCommandOptions {
-  std::string static_file;
-  double rate_hz = 0.0;
-  std::string gnuplot = "gnuplot";
-};
-
-// Reads the static record of --static/--rate, if any, into
-// options->static_record and options->static_rate_hz (before Calibrate).
-// Throws CLI::ValidationError for --static without --rate.
-void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& read,
-                      CalibrateOptions* options);
-
-// Writes the report and prints where to; with `show_progress`, a progress
-// line while the figures are drawn (cli/progress.h).
-ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
-                      const std::string& dir, const ReportCommandOptions& options,
-                      bool show_progress = false);
-
 // True when `name` is one a report writes in its folder (the page, its
 // JSON and parameter files, figures, their data and scripts, the manifest
 // and the figures' temporaries): the names a report may replace or remove.

@@ -124,6 +124,47 @@ nlohmann::json ClosedFormJson(const ClosedFormResult& r) {
   return j;
 }
 
+namespace {
+
+// The bias correction of the norm fit `r` (null without one); `scales`
+// and `angles`: the model estimates the sensitivities and the angles.
+nlohmann::json BiasCorrectionJson(const FitResult& r, bool scales, bool angles) {
+  if (!r.bias_corrected) return nullptr;
+  const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+  // The analytic correction has no replicates and no spread: its
+  // standard errors are the fit's own.
+  return {
+      {"method", ToString(r.bias_method)},
+      {"replicates", r.bias_replicates},
+      {"offset_bias", ToJson(r.estimated_bias.offset)},
+      {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
+      {"nonorthogonality_bias_deg",
+       Estimated(angles, Angles(r.estimated_bias.nonorthogonality_rad))},
+      {"offset_std", bootstrap ? ToJson(r.bootstrap_std.offset) : nlohmann::json()},
+      {"sensitivity_std", bootstrap ? Estimated(scales, ToJson(r.bootstrap_std.sensitivity))
+                                    : nlohmann::json()},
+      {"nonorthogonality_std_deg",
+       bootstrap ? Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))
+                 : nlohmann::json()},
+      {"noise", ToJson(r.bootstrap_noise)},
+      {"noise_estimated", r.noise_estimated}};
+}
+
+// The held-out misfit of the norm fit `r` (null where it has none).
+nlohmann::json HeldMisfitJson(const FitResult& r) {
+  return r.held_misfit_dof > 0
+          ? nlohmann::json{{"chi2", Number(r.held_misfit_chi2)},
+                           {"dof", r.held_misfit_dof},
+                           {"fraction_of_field",
+                            Number(r.held_misfit_fraction)},
+                           {"stated_fraction_of_field",
+                            Number(r.held_misfit_stated_fraction)},
+                           {"size_factor", Number(r.held_size_factor)}}
+          : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
 nlohmann::json FitJson(const FitResult& r) {
   // A fit that failed before its first solve (too few points, one sweep)
   // estimated nothing: its values are null, not the defaults.
@@ -162,43 +203,13 @@ nlohmann::json FitJson(const FitResult& r) {
   j["discounted"] = r.discounted;
   j["loss_scale"] = r.loss_scale;
   j["bias_ratio"] = r.bias_ratio;
-  if (r.bias_corrected) {
-    const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
-    // The analytic correction has no replicates and no spread: its
-    // standard errors are the fit's own.
-    j["bias_correction"] = {
-        {"method", ToString(r.bias_method)},
-        {"replicates", r.bias_replicates},
-        {"offset_bias", ToJson(r.estimated_bias.offset)},
-        {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
-        {"nonorthogonality_bias_deg",
-         Estimated(angles, Angles(r.estimated_bias.nonorthogonality_rad))},
-        {"offset_std", bootstrap ? ToJson(r.bootstrap_std.offset) : nlohmann::json()},
-        {"sensitivity_std", bootstrap ? Estimated(scales, ToJson(r.bootstrap_std.sensitivity))
-                                      : nlohmann::json()},
-        {"nonorthogonality_std_deg",
-         bootstrap ? Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))
-                   : nlohmann::json()},
-        {"noise", ToJson(r.bootstrap_noise)},
-        {"noise_estimated", r.noise_estimated}};
-  } else {
-    j["bias_correction"] = nullptr;
-  }
+  j["bias_correction"] = BiasCorrectionJson(r, scales, angles);
   j["iterations"] = r.summary.iterations;
   j["bias_iterations"] = r.bias_iterations;
   j["information_ratio"] = Estimated(solved, r.information_ratio);
   j["design_std_ratio"] = Number(r.design_std_ratio);
   j["held_offset_shift"] = Numbers(r.held_offset_shift);
-  j["held_misfit"] =
-      r.held_misfit_dof > 0
-          ? nlohmann::json{{"chi2", Number(r.held_misfit_chi2)},
-                           {"dof", r.held_misfit_dof},
-                           {"fraction_of_field",
-                            Number(r.held_misfit_fraction)},
-                           {"stated_fraction_of_field",
-                            Number(r.held_misfit_stated_fraction)},
-                           {"size_factor", Number(r.held_size_factor)}}
-          : nlohmann::json(nullptr);
+  j["held_misfit"] = HeldMisfitJson(r);
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
   j["failure"] = r.IsSolutionUsable() ? nlohmann::json(nullptr)

@@ -114,23 +114,9 @@ void GaugeFreeLines(const FitResult& r, std::ostream& out) {
       << "\n";
 }
 
-void FitReport(const FitResult& r, std::ostream& out) {
-  out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
-      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
-  ModelLines(r, out);
-  if (!r.IsSolutionUsable()) {
-    out << "  FAILED (" << ToString(r.summary.status) << "): "
-        << r.summary.message << "\n";
-    if (r.summary.status != FitStatus::kNoConvergence) return;
-    out << "  the values below are where the solver stopped: do not use them\n";
-  }
-  out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
-      << ", start " << ToString(r.start_used) << ", " << r.summary.iterations
-      << " iterations, " << (r.summary.converged ? "converged" : "NOT converged")
-      << "\n";
-  MatrixLines(r.calibration, out);
-  GaugeFreeLines(r, out);
-  if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
+// The norm fit's design: its offset error over a full sphere's, and what
+// the model holds would move or leave.
+void DesignLines(const FitResult& r, std::ostream& out) {
   if (std::isfinite(r.design_std_ratio)) {
     out << "  design_std_ratio " << Fmt("%.3g", r.design_std_ratio)
         << " (the offset's standard error over what as many points spread over the "
@@ -151,6 +137,42 @@ void FitReport(const FitResult& r, std::ostream& out) {
            "could leave, "
            "the data contradict the model)\n";
   }
+}
+
+// The norm fit's bias correction, where it made one.
+void BiasCorrectionLines(const FitResult& r, std::ostream& out) {
+  if (!r.bias_corrected) return;
+  const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+  out << "  bias-corrected ("
+      << (bootstrap ? "bootstrap, " + std::to_string(r.bias_replicates) + " fits"
+                    : std::string("analytic, second order"))
+      << ", noise " << Vec(r.bootstrap_noise)
+      << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
+      << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
+      << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
+      << "                non-orthogonality deg "
+      << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n";
+  if (bootstrap) out << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
+}
+
+void FitReport(const FitResult& r, std::ostream& out) {
+  out << "Fit: least squares of |M (b - o)| = F (eqs 1-2), " << ToString(r.gauge)
+      << " M, " << FieldText(r.field_magnitude, r.field_given) << "\n";
+  ModelLines(r, out);
+  if (!r.IsSolutionUsable()) {
+    out << "  FAILED (" << ToString(r.summary.status) << "): "
+        << r.summary.message << "\n";
+    if (r.summary.status != FitStatus::kNoConvergence) return;
+    out << "  the values below are where the solver stopped: do not use them\n";
+  }
+  out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
+      << ", start " << ToString(r.start_used) << ", " << r.summary.iterations
+      << " iterations, " << (r.summary.converged ? "converged" : "NOT converged")
+      << "\n";
+  MatrixLines(r.calibration, out);
+  GaugeFreeLines(r, out);
+  if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
+  DesignLines(r, out);
   out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
       << Fmt("%.4g", r.residual_max) << " (start: RMS "
       << Fmt("%.4g", r.residual_rms_start) << ", max "
@@ -167,19 +189,7 @@ void FitReport(const FitResult& r, std::ostream& out) {
     out << "  robust loss scale " << Fmt("%.4g", r.loss_scale) << ": "
         << r.discounted << " points discounted\n";
   }
-  if (r.bias_corrected) {
-    const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
-    out << "  bias-corrected ("
-        << (bootstrap ? "bootstrap, " + std::to_string(r.bias_replicates) + " fits"
-                      : std::string("analytic, second order"))
-        << ", noise " << Vec(r.bootstrap_noise)
-        << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
-        << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
-        << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
-        << "                non-orthogonality deg "
-        << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n";
-    if (bootstrap) out << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
-  }
+  BiasCorrectionLines(r, out);
 }
 
 void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
@@ -281,6 +291,42 @@ void Section(const std::optional<Result>& result,
   out << "\n";
 }
 
+// The diagnostics after the calibration: the coverage of the sphere, the
+// recording's structure and the noise per sample, where known.
+void DiagnosticsLines(const CalibrateResults& r, std::ostream& out) {
+  if (r.coverage && r.coverage->analyzed) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "Coverage of the sphere of field directions: %.0f %% of 128 equal-area "
+                  "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
+                  100.0 * r.coverage->cell_fraction, r.coverage->mean_resultant);
+    out << "\n" << buf;
+  }
+  if (r.recording && r.recording->analyzed) {
+    // The ratio needs samples both at rest and moving.
+    char ratio[48] = "not defined";
+    if (std::isfinite(r.recording->residual_ratio)) {
+      std::snprintf(ratio, sizeof ratio, "%.2f", r.recording->residual_ratio);
+    }
+    char buf[240];
+    std::snprintf(buf, sizeof buf,
+                  "Recording: %.0f %% at rest, %d distinct static positions, norm residual "
+                  "moving / at rest %s%s\n",
+                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions, ratio,
+                  r.recording->mixed ? " (mixed: see warnings)" : "");
+    out << buf;
+  }
+  if (r.noise.valid()) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "Noise per sample (pooled within-step scatter, %ld dof): "
+                  "%.4g %.4g %.4g\n",
+                  r.noise.degrees_of_freedom, r.noise.per_channel(0),
+                  r.noise.per_channel(1), r.noise.per_channel(2));
+    out << "\n" << buf;
+  }
+}
+
 }  // namespace
 
 std::string TextReport(const Dataset& data, const CalibrateResults& r) {
@@ -314,37 +360,7 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
     out << "NO CALIBRATION: the data do not determine one.\n  "
         << r.no_calibration_reason << "\n";
   }
-  if (r.coverage && r.coverage->analyzed) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "Coverage of the sphere of field directions: %.0f %% of 128 equal-area "
-                  "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
-                  100.0 * r.coverage->cell_fraction, r.coverage->mean_resultant);
-    out << "\n" << buf;
-  }
-  if (r.recording && r.recording->analyzed) {
-    // The ratio needs samples both at rest and moving.
-    char ratio[48] = "not defined";
-    if (std::isfinite(r.recording->residual_ratio)) {
-      std::snprintf(ratio, sizeof ratio, "%.2f", r.recording->residual_ratio);
-    }
-    char buf[240];
-    std::snprintf(buf, sizeof buf,
-                  "Recording: %.0f %% at rest, %d distinct static positions, norm residual "
-                  "moving / at rest %s%s\n",
-                  100.0 * r.recording->rest_fraction, r.recording->distinct_positions, ratio,
-                  r.recording->mixed ? " (mixed: see warnings)" : "");
-    out << buf;
-  }
-  if (r.noise.valid()) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf,
-                  "Noise per sample (pooled within-step scatter, %ld dof): "
-                  "%.4g %.4g %.4g\n",
-                  r.noise.degrees_of_freedom, r.noise.per_channel(0),
-                  r.noise.per_channel(1), r.noise.per_channel(2));
-    out << "\n" << buf;
-  }
+  DiagnosticsLines(r, out);
   if (!r.warnings.empty()) {
     out << "\nWarnings:\n";
     for (const std::string& w : r.warnings) out << "  - " << w << "\n";

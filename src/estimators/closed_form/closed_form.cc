@@ -1,22 +1,33 @@
-// The paper's closed-form constants (eqs 6-11): per-sweep means and RMS or
-// sine fits, combined per channel by eqs 8-11.
+// The paper's closed-form constants (eqs 6-11), ComputeClosedForm: the
+// input's checks, each sweep's constants (sweep_constants.cc), their
+// combination per channel by eqs 8-11 and the design verdict; the enum strings.
 #include "magcal/closed_form.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
 
-#include <Eigen/Cholesky>
-#include <Eigen/QR>
-
-#include "estimators/closed_form/angle_span.h"
 #include "estimators/closed_form/checks.h"
+#include "estimators/closed_form/parts.h"
 #include "internal/enum_table.h"
-#include "magcal/units.h"
 
 namespace magcal {
+namespace internal {
+
+std::string Fmt(const char* format, double a, double b) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, format, a, b);
+  return buf;
+}
+
+}  // namespace internal
+
 namespace {
 constexpr const char* kOverflowMessage =
     "the constants are not finite (input values near the largest double, "
@@ -28,62 +39,6 @@ constexpr double kMinRelativeAmplitude = 1e-10;
 // steps have fewer than 52 significant bits.
 constexpr double kMinAmplitude =
     std::numeric_limits<double>::min() / std::numeric_limits<double>::epsilon();
-
-std::string Fmt(const char* format, double a, double b = 0.0) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, format, a, b);
-  return buf;
-}
-
-// Typical angle step: the median of |successive differences|.
-double TypicalStep(const std::vector<Step>& steps) {
-  std::vector<double> d;
-  for (std::size_t i = 1; i < steps.size(); ++i) {
-    d.push_back(std::abs(steps[i].angle_deg - steps[i - 1].angle_deg));
-  }
-  if (d.empty()) return 0.0;
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
-}
-
-double Span(const std::vector<Step>& steps) {
-  if (steps.empty()) return 0.0;
-  // A shuffled file, or angles logged modulo 360 deg (estimators/closed_form/angle_span.h).
-  if (!internal::AnglesMonotonic(steps)) {
-    return internal::UnorderedSpanDeg(steps);
-  }
-  return std::abs(steps.back().angle_deg - steps.front().angle_deg) +
-         TypicalStep(steps);
-}
-
-// The constants of a sweep before any are computed: which sweep, its steps
-// and its span.
-// sqrt(N P_00), P = (A^T A)^-1 of the sine fit's design [1 cos sin] over
-// the steps' angles: the offset's standard error over sigma / sqrt(N).
-// Infinite where the design is singular (fewer than 3 positions).
-double DesignStdRatio(const std::vector<Step>& steps) {
-  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-  for (const Step& s : steps) {
-    const double t = s.angle_deg * kDegToRad;
-    const Eigen::Vector3d a(1.0, std::cos(t), std::sin(t));
-    ata += a * a.transpose();
-  }
-  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
-  const Eigen::Vector3d p0 = ldlt.solve(Eigen::Vector3d::UnitX());
-  const double ratio = std::sqrt(static_cast<double>(steps.size()) * p0(0));
-  return ldlt.info() == Eigen::Success && std::isfinite(ratio) && p0(0) > 0.0
-             ? ratio
-             : std::numeric_limits<double>::infinity();
-}
-
-SweepConstants Describe(Sweep sweep, const std::vector<Step>& steps) {
-  SweepConstants c;
-  c.sweep = sweep;
-  c.steps = static_cast<int>(steps.size());
-  c.span_deg = Span(steps);
-  c.design_std_ratio = DesignStdRatio(steps);
-  return c;
-}
 
 // Two angles closer than this (modulo 360 deg) are one turntable position.
 constexpr double kSamePositionDeg = 1e-9;
@@ -133,15 +88,6 @@ constexpr internal::EnumName<ClosedFormStatus> kStatusNames[] = {
     {ClosedFormStatus::kAssumptionsViolated, "assumptions_violated"},
     {ClosedFormStatus::kWeak, "weak"},
 };
-
-// RMS of x with a prescaling by max |x|, so that the squares of values
-// above about 1e154 do not overflow.
-double ScaledRms(const Eigen::VectorXd& x) {
-  const double scale = x.cwiseAbs().maxCoeff();
-  if (!(scale > 0.0) || !std::isfinite(scale)) return scale;
-  return scale * std::sqrt((x / scale).squaredNorm() /
-                           static_cast<double>(x.size()));
-}
 }  // namespace
 
 const char* ToString(ClosedFormMethod method) {
@@ -174,97 +120,6 @@ const SweepConstants* ClosedFormResult::Find(Sweep sweep) const {
   return nullptr;
 }
 
-SweepConstants LiteralSweepConstants(Sweep sweep,
-                                     const std::vector<Step>& steps) {
-  SweepConstants c = Describe(sweep, steps);
-  if (steps.empty()) return c;
-  const Eigen::Index n = static_cast<Eigen::Index>(steps.size());
-  // Summing b / N rather than b keeps the sum finite for |b| near the
-  // largest double; noise-free it is the same mean to rounding.
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const Step& s : steps) sum += s.mean / static_cast<double>(n);
-  c.offset = sum;  // eq 6: b_jk0 = 1/N sum_i b_jki
-  Eigen::MatrixXd d(n, 3);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    d.row(i) = (steps[i].mean - c.offset).transpose();
-  }
-  // eq 7: b_jkA = sqrt(1/N sum (b - b0)^2)
-  for (int j = 0; j < 3; ++j) c.amplitude(j) = ScaledRms(d.col(j));
-  return c;
-}
-
-SweepConstants SineFitSweepConstants(Sweep sweep,
-                                     const std::vector<Step>& steps) {
-  SweepConstants c = Describe(sweep, steps);
-  if (steps.size() < 3) return c;
-  const Eigen::Index n = static_cast<Eigen::Index>(steps.size());
-  Eigen::MatrixXd a(n, 3);
-  Eigen::MatrixXd y(n, 3);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double t = steps[i].angle_deg * kDegToRad;
-    a(i, 0) = 1.0;
-    a(i, 1) = std::cos(t);
-    a(i, 2) = std::sin(t);
-    y.row(i) = steps[i].mean.transpose();
-  }
-  // Each channel is scaled by a power of two near its largest |b| (exact in
-  // floating point) so that the Householder products cannot overflow for
-  // readings near the largest double; the fit is linear in b.
-  Eigen::Vector3d scale = Eigen::Vector3d::Ones();
-  for (int j = 0; j < 3; ++j) {
-    const double m = y.col(j).cwiseAbs().maxCoeff();
-    if (m > 0.0 && std::isfinite(m)) scale(j) = std::ldexp(1.0, std::ilogb(m));
-    y.col(j) /= scale(j);
-  }
-  // IEEE Std 1057 three-parameter fit: b = c + u cos(theta) + v sin(theta).
-  Eigen::MatrixXd x = a.colPivHouseholderQr().solve(y);
-  const Eigen::MatrixXd r = (y - a * x) * scale.asDiagonal();
-  x = x * scale.asDiagonal();
-  for (int j = 0; j < 3; ++j) {
-    c.offset(j) = x(0, j);
-    c.cos_coefficient(j) = x(1, j);
-    c.sin_coefficient(j) = x(2, j);
-    c.amplitude(j) = std::hypot(x(1, j), x(2, j));
-  }
-  for (int j = 0; j < 3; ++j) c.residual_rms(j) = ScaledRms(r.col(j));
-  return c;
-}
-
-std::vector<std::string> LiteralAssumptionWarnings(
-    Sweep sweep, const std::vector<Step>& steps) {
-  std::vector<std::string> w;
-  if (steps.size() < 2) return w;
-  const std::string name = std::string("sweep ") + ToString(sweep);
-  const double step = TypicalStep(steps);
-  const double covered = std::abs(steps.back().angle_deg - steps.front().angle_deg);
-  const double turns_closed = covered / 360.0;
-  if (covered > 0.0 && std::abs(turns_closed - std::round(turns_closed)) < 1e-9) {
-    w.push_back(name + " records its end point twice (" +
-                Fmt("%.6g and %.6g deg", steps.front().angle_deg,
-                    steps.back().angle_deg) +
-                "): the literal mean and RMS count that angle twice");
-    return w;
-  }
-  const double span = covered + step;
-  const double turns = span / 360.0;
-  if (std::abs(turns - std::round(turns)) > 1e-6 || std::round(turns) < 1) {
-    w.push_back(name + Fmt(" covers %.6g deg (%.4g turns)", span, turns) +
-                ", not a whole number of turns: the literal mean and RMS are "
-                "biased (the offset by up to 0.18 of the amplitude); the "
-                "sine fit is not");
-  }
-  for (std::size_t i = 1; i < steps.size(); ++i) {
-    const double d = std::abs(steps[i].angle_deg - steps[i - 1].angle_deg);
-    if (std::abs(d - step) > 1e-6 * std::max(1.0, step)) {
-      w.push_back(name + " has unevenly spaced angles (" +
-                  Fmt("%.6g deg where the typical step is %.6g deg", d, step) +
-                  "): the literal mean and RMS weight the angles unevenly");
-      break;
-    }
-  }
-  return w;
-}
-
 namespace {
 
 constexpr const char* kChannelNames = "xyz";
@@ -287,7 +142,7 @@ void CheckInput(const Dataset& data) {
     if (!s.mean.allFinite() || !std::isfinite(s.angle_deg)) {
       throw std::invalid_argument(
           std::string("ComputeClosedForm: the step of sweep ") +
-          ToString(s.sweep) + Fmt(" at angle %.17g deg", s.angle_deg) +
+          ToString(s.sweep) + internal::Fmt(" at angle %.17g deg", s.angle_deg) +
           (s.first_line > 0 ? " (line " + std::to_string(s.first_line) + ")"
                             : std::string()) +
           " has a non-finite angle or mean: expected finite numbers");
@@ -396,7 +251,7 @@ std::string ComparabilityWarning(int j, const ChannelAverage& a) {
   }
   const double spread = AmplitudeSpread(a);
   if (!(spread > 0.02)) return std::string();
-  return channel + "'s amplitude differs by " + Fmt("%.3g %%", 100.0 * spread) +
+  return channel + "'s amplitude differs by " + internal::Fmt("%.3g %%", 100.0 * spread) +
          " between sweeps " + a.used[0] + " and " + a.used[1] +
          ": the sweeps are not comparable (the turntable axis pointed in "
          "different directions, or the field changed)";
@@ -410,9 +265,9 @@ void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
   for (const SweepConstants& s : sine_fits) {
     if (s.design_std_ratio > options.max_design_std_ratio) {
       why = std::string("sweep ") + ToString(s.sweep) +
-            Fmt(" spans %.4g deg, too short for its sinusoid: ", s.span_deg) +
-            Fmt("its offset's standard error is %.3g times ", s.design_std_ratio) +
-            Fmt("what whole turns give (above %.3g)", options.max_design_std_ratio);
+            internal::Fmt(" spans %.4g deg, too short for its sinusoid: ", s.span_deg) +
+            internal::Fmt("its offset's standard error is %.3g times ", s.design_std_ratio) +
+            internal::Fmt("what whole turns give (above %.3g)", options.max_design_std_ratio);
       break;
     }
   }
@@ -421,8 +276,8 @@ void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
     const double spread = AmplitudeSpread(a);
     if (spread > options.max_amplitude_spread) {
       why = std::string("channel ") + kChannelNames[j] + "'s amplitude differs by " +
-            Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +
-            a.used[1] + Fmt(" (above %.3g %%)", 100.0 * options.max_amplitude_spread) +
+            internal::Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +
+            a.used[1] + internal::Fmt(" (above %.3g %%)", 100.0 * options.max_amplitude_spread) +
             ": eq 11's relative scales are off by as much";
     }
   }
@@ -445,14 +300,14 @@ bool CheckChannel(int j, ClosedFormResult* r) {
   }
   if (!(amplitude > kMinRelativeAmplitude * std::abs(additive))) {
     return Fail(r, ClosedFormStatus::kChannelNotTurning,
-                channel + Fmt(" does not change in the sweeps in which it "
+                channel + internal::Fmt(" does not change in the sweeps in which it "
                               "should turn (amplitude %.3g, at the rounding "
                               "level of its offset %.3g)",
                               amplitude, std::abs(additive)));
   }
   if (!(amplitude >= kMinAmplitude)) {
     return Fail(r, ClosedFormStatus::kSubnormal,
-                channel + Fmt("'s amplitude %.3g is below %.3g, where doubles "
+                channel + internal::Fmt("'s amplitude %.3g is below %.3g, where doubles "
                               "lose precision (subnormal numbers): rescale "
                               "the input",
                               amplitude, kMinAmplitude));
@@ -494,7 +349,7 @@ void ApplyMultiplicative(const Dataset& data, const ClosedFormOptions& options,
         (r->multiplicative.asDiagonal() * (data.steps[i].mean - r->calibration.offset))
             .stableNorm();
   }
-  const double rms = ScaledRms(norms);
+  const double rms = internal::ScaledRms(norms);
   r->calibration.matrix = (r->field_magnitude / rms) * r->multiplicative.asDiagonal().toDenseMatrix();
   bool finite = r->additive.allFinite() && r->channel_amplitude.allFinite() &&
                 r->multiplicative.allFinite() && r->calibration.matrix.allFinite() &&

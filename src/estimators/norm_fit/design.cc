@@ -82,6 +82,93 @@ Eigen::MatrixXd SensitivityShifts(const Eigen::Matrix3d& u,
   return out;
 }
 
+// The quadratics u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z (0 to 5):
+// those of the scales a model fits, then those it holds.
+struct Quadratics {
+  std::vector<int> fitted, held;
+  bool constant = false;  // one scale: the constant u^T u = 1
+};
+
+// The quadratics of `model` (none for the full model, which holds nothing).
+Quadratics QuadraticsOf(FitModel model) {
+  Quadratics q;
+  switch (model) {
+    case FitModel::kFull:
+      break;
+    case FitModel::kDiagonal:
+      q.fitted = {0, 1, 2};
+      q.held = {3, 4, 5};
+      break;
+    case FitModel::kSphere:
+      q.constant = true;
+      q.held = {0, 1, 2, 3, 4, 5};
+      break;
+    case FitModel::kOffsetOnly:
+      q.held = {0, 1, 2, 3, 4, 5};
+      break;
+  }
+  return q;
+}
+
+// The weighted regression of the held misfit, one row a point: in *x the
+// columns u (the offset's), the constant (one scale), the fitted quadratics
+// and the held ones, in *y the residual over F, each times the point's weight
+// 1 / (the residual's noise along u), which goes in *weight. False where a
+// point's direction or noise is not finite.
+bool MisfitRegression(const std::vector<Eigen::Vector3d>& points,
+                      const std::vector<Eigen::Vector3d>& sigmas, const Calibration& c,
+                      double field, const Quadratics& quadratics, Eigen::MatrixXd* x,
+                      Eigen::VectorXd* y, Eigen::VectorXd* weight) {
+  const Eigen::Index n = x->rows();
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d v =
+        c.matrix * (points[static_cast<std::size_t>(i)] - c.offset);
+    const double norm = v.norm();
+    if (!(norm > 0.0) || !std::isfinite(norm)) return false;
+    const Eigen::Vector3d u = v / norm;
+    // The residual's noise along u: the gradient u^T M times the channels'.
+    double w = 1.0;
+    if (!sigmas.empty()) {
+      const double sd = (c.matrix.transpose() * u)
+                            .cwiseProduct(sigmas[static_cast<std::size_t>(i)])
+                            .norm();
+      if (!(sd > 0.0) || !std::isfinite(sd)) return false;
+      w = 1.0 / sd;
+    }
+    const double q[6] = {u.x() * u.x(), u.y() * u.y(), u.z() * u.z(),
+                         u.x() * u.y(), u.x() * u.z(), u.y() * u.z()};
+    Eigen::Index k = 0;
+    for (int j = 0; j < 3; ++j) (*x)(i, k++) = w * u(j);
+    if (quadratics.constant) (*x)(i, k++) = w;
+    for (int j : quadratics.fitted) (*x)(i, k++) = w * q[j];
+    for (int j : quadratics.held) (*x)(i, k++) = w * q[j];
+    (*y)(i) = w * (norm - field) / field;
+    (*weight)(i) = w;
+  }
+  return true;
+}
+
+// The most that what the model holds, within its stated sizes, could
+// show: each held quadratic at its size (1 % of sensitivity for a square,
+// tan 1 deg for a product, the coefficient of a triangular M's
+// off-diagonal entry) less what the fitted columns absorb of it, the RMS
+// of those summed (the triangle inequality: a bound on any combination).
+double StatedFraction(const Eigen::MatrixXd& x, Eigen::Index p0,
+                      const Eigen::ColPivHouseholderQR<Eigen::MatrixXd>& reduced,
+                      const std::vector<int>& held, const Eigen::VectorXd& weight) {
+  double stated = 0.0;
+  for (std::size_t k = 0; k < held.size(); ++k) {
+    const Eigen::VectorXd column = x.col(p0 + static_cast<Eigen::Index>(k));
+    const Eigen::VectorXd visible =
+        column - x.leftCols(p0) * reduced.solve(column);
+    const double size =
+        held[k] < 3 ? kHeldScaleFraction : std::tan(kHeldAngleDeg * kDegToRad);
+    stated +=
+        size * std::sqrt((visible.array() / weight.array()).square().mean());
+  }
+  return stated;
+}
+
 }  // namespace
 
 Eigen::MatrixXd NormOnlyInformation(
@@ -166,57 +253,16 @@ HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
                             const Calibration& c, double field,
                             FitModel model) {
   HeldMisfit out;
-  // The quadratics u_x^2, u_y^2, u_z^2, u_x u_y, u_x u_z, u_y u_z: those
-  // of the scales the model fits, then those it holds.
-  std::vector<int> fitted, held;
-  bool constant = false;  // one scale: the constant u^T u = 1
-  switch (model) {
-    case FitModel::kFull:
-      return out;
-    case FitModel::kDiagonal:
-      fitted = {0, 1, 2};
-      held = {3, 4, 5};
-      break;
-    case FitModel::kSphere:
-      constant = true;
-      held = {0, 1, 2, 3, 4, 5};
-      break;
-    case FitModel::kOffsetOnly:
-      held = {0, 1, 2, 3, 4, 5};
-      break;
-  }
+  if (model == FitModel::kFull) return out;
+  const Quadratics q = QuadraticsOf(model);
   const auto n = static_cast<Eigen::Index>(points.size());
   const Eigen::Index p0 =
-      3 + (constant ? 1 : 0) + static_cast<Eigen::Index>(fitted.size());
-  const Eigen::Index p1 = p0 + static_cast<Eigen::Index>(held.size());
+      3 + (q.constant ? 1 : 0) + static_cast<Eigen::Index>(q.fitted.size());
+  const Eigen::Index p1 = p0 + static_cast<Eigen::Index>(q.held.size());
   if (n <= p1 || !(field > 0.0)) return out;
   Eigen::MatrixXd x(n, p1);
   Eigen::VectorXd y(n), weight(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Vector3d v =
-        c.matrix * (points[static_cast<std::size_t>(i)] - c.offset);
-    const double norm = v.norm();
-    if (!(norm > 0.0) || !std::isfinite(norm)) return out;
-    const Eigen::Vector3d u = v / norm;
-    // The residual's noise along u: the gradient u^T M times the channels'.
-    double w = 1.0;
-    if (!sigmas.empty()) {
-      const double sd = (c.matrix.transpose() * u)
-                            .cwiseProduct(sigmas[static_cast<std::size_t>(i)])
-                            .norm();
-      if (!(sd > 0.0) || !std::isfinite(sd)) return out;
-      w = 1.0 / sd;
-    }
-    const double q[6] = {u.x() * u.x(), u.y() * u.y(), u.z() * u.z(),
-                         u.x() * u.y(), u.x() * u.z(), u.y() * u.z()};
-    Eigen::Index k = 0;
-    for (int j = 0; j < 3; ++j) x(i, k++) = w * u(j);
-    if (constant) x(i, k++) = w;
-    for (int j : fitted) x(i, k++) = w * q[j];
-    for (int j : held) x(i, k++) = w * q[j];
-    y(i) = w * (norm - field) / field;
-    weight(i) = w;
-  }
+  if (!MisfitRegression(points, sigmas, c, field, q, &x, &y, &weight)) return out;
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> reduced(x.leftCols(p0));
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> augmented(x);
   reduced.setThreshold(1e-10);
@@ -237,22 +283,7 @@ HeldMisfit AssessHeldMisfit(const std::vector<Eigen::Vector3d>& points,
       ((fit1 - fit0).array() / weight.array()).square().mean();
   out.structure_fraction = std::sqrt(
       explained * std::max(0.0, 1.0 - static_cast<double>(out.dof) / out.chi2));
-  // The most that what the model holds, within its stated sizes, could
-  // show: each held quadratic at its size (1 % of sensitivity for a square,
-  // tan 1 deg for a product, the coefficient of a triangular M's
-  // off-diagonal entry) less what the fitted columns absorb of it, the RMS
-  // of those summed (the triangle inequality: a bound on any combination).
-  double stated = 0.0;
-  for (std::size_t k = 0; k < held.size(); ++k) {
-    const Eigen::VectorXd column = x.col(p0 + static_cast<Eigen::Index>(k));
-    const Eigen::VectorXd visible =
-        column - x.leftCols(p0) * reduced.solve(column);
-    const double size =
-        held[k] < 3 ? kHeldScaleFraction : std::tan(kHeldAngleDeg * kDegToRad);
-    stated +=
-        size * std::sqrt((visible.array() / weight.array()).square().mean());
-  }
-  out.stated_fraction = stated;
+  out.stated_fraction = StatedFraction(x, p0, reduced, q.held, weight);
   return out;
 }
 

@@ -1,0 +1,271 @@
+// The CSV reader's rows: the fast parse of a row as it is split, the
+// general path (Split, CheckRowWidth, ParseRow, Number) that gives each
+// rejected row its message, and the check that time stamps increase. The
+// fast parse is inline in NextRow, the one call per row from the driver.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <locale>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+#include "io/csv/reader.h"
+
+namespace magcal::internal::csv {
+namespace {
+
+// The name of a delimiter for messages.
+std::string DelimiterName(char d) {
+  switch (d) {
+    case ',':
+      return "comma";
+    case ';':
+      return "semicolon";
+    case '\t':
+      return "tab";
+    default:
+      return "spaces";
+  }
+}
+
+// The shortest %g text (15 to 17 digits) that reads back as `v`.
+std::string ShortestText(double v) {
+  char buf[32];
+  for (int digits = 15; digits < 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) return buf;
+  }
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+// Splits a line at `delimiter` into trimmed fields, or at runs of spaces
+// and tabs for ' ' (leading and trailing ones ignored); reuses `fields`'
+// storage.
+void Split(std::string_view line, char delimiter,
+           std::vector<std::string_view>* fields) {
+  fields->clear();
+  if (delimiter == ' ') {
+    const std::string_view t = Trim(line);
+    std::size_t i = 0;
+    while (i < t.size()) {
+      std::size_t j = i;
+      while (j < t.size() && t[j] != ' ' && t[j] != '\t') ++j;
+      fields->push_back(t.substr(i, j - i));
+      while (j < t.size() && (t[j] == ' ' || t[j] == '\t')) ++j;
+      i = j;
+    }
+    if (fields->empty()) fields->push_back(t);
+    return;
+  }
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t at = line.find(delimiter, start);
+    if (at == std::string_view::npos) {
+      fields->push_back(Trim(line.substr(start)));
+      return;
+    }
+    fields->push_back(Trim(line.substr(start, at - start)));
+    start = at + 1;
+  }
+}
+
+std::string Printable(std::string_view s) {
+  std::string out;
+  for (char c : s.substr(0, 40)) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u >= 0x20 && u < 0x7f) {
+      out += c;
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", u);
+      out += hex;
+    }
+  }
+  if (s.size() > 40) out += "...";
+  return out;
+}
+
+double Reader::Number(std::string_view field,
+                      const std::string& column_name) const {
+  // What is accepted is ParseFinite's (FastRow's too); the rest says why not.
+  double value = 0.0;
+  if (ParseFinite(field, &value)) return value;
+  std::string_view s = field;
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  const char* end = s.data() + s.size();
+  const auto [ptr, ec] = std::from_chars(s.data(), end, value);
+  if (field.empty()) {
+    Fail(Column(field), "expected a number in column '" + column_name +
+                            "', found an empty field");
+  }
+  if (ec == std::errc::result_out_of_range && ptr == end) {
+    // from_chars parses subnormal values (down to 4.9e-324) and reports
+    // values that round to zero or to infinity as out of range. A classic-
+    // locale stream tells which of the two: it stores +-DBL_MAX on overflow
+    // and 0 on underflow.
+    std::istringstream number{std::string(s)};
+    number.imbue(std::locale::classic());
+    double v = 0.0;
+    number >> v;
+    const bool too_large = std::abs(v) > 1.0;
+    Fail(Column(field),
+         "value '" + Printable(field) + "' in column '" + column_name +
+             (too_large ? "' is too large: beyond the largest double, "
+                          "1.8e308"
+                        : "' is too small: it rounds to zero, below the "
+                          "smallest subnormal double, 4.9e-324"));
+  }
+  if (ec != std::errc() || ptr != end) {
+    const bool decimal_comma =
+        delim_ != ',' && field.find(',') != std::string_view::npos;
+    Fail(Column(field), "expected a number in column '" + column_name +
+                            "', found '" + Printable(field) + "'" +
+                            (decimal_comma
+                                 ? " (a decimal comma? the decimal point "
+                                   "must be '.')"
+                                 : ""));
+  }
+  if (!std::isfinite(value)) {
+    Fail(Column(field), "expected a finite number in column '" + column_name +
+                            "', found '" + Printable(field) + "'");
+  }
+  return value;
+}
+
+void Reader::CheckRowWidth() const {
+  if (headerless_) {
+    if (fields_.size() < min_fields_) {
+      Fail(line_.size() + 1,
+           "row has " + std::to_string(fields_.size()) + " field" +
+               (fields_.size() == 1 ? "" : "s") + " (" + DelimiterName(delim_) +
+               " as delimiter), expected at least " +
+               std::to_string(min_fields_) +
+               " for the field columns' positions");
+    }
+    return;
+  }
+  if (fields_.size() < min_fields_) {
+    Fail(line_.size() + 1,
+         "row has " + std::to_string(fields_.size()) + " field" +
+             (fields_.size() == 1 ? "" : "s") + ", expected " +
+             std::to_string(header_fields_) + " as in the header (line " +
+             std::to_string(header_line_) + ")");
+  }
+  for (std::size_t i = header_fields_; i < fields_.size(); ++i) {
+    if (!fields_[i].empty()) {
+      Fail(Column(fields_[i]),
+           "row has " + std::to_string(fields_.size()) +
+               " fields, expected " + std::to_string(header_fields_) +
+               " as in the header (line " + std::to_string(header_line_) + ")");
+    }
+  }
+}
+
+Sample Reader::ParseRow() const {
+  Sample s;
+  for (int j = 0; j < 3; ++j) {
+    s.b(j) = Number(fields_[field_col_[j]], field_names_[j]);
+  }
+  if (time_col_ >= 0) {
+    s.t_s = Number(fields_[time_col_], options_.time_column);
+  }
+  if (sweep_col_ >= 0) {
+    const std::string_view label = fields_[sweep_col_];
+    if (!SweepFromString(std::string(label), &s.sweep)) {
+      Fail(Column(label), "unknown sweep label '" + Printable(label) +
+                              "': expected x, y or z");
+    }
+  }
+  if (angle_col_ >= 0) {
+    s.angle_deg = Number(fields_[angle_col_], options_.angle_column);
+  }
+  return s;
+}
+
+bool Reader::FastRow(Sample* s) const {
+  if (!fast_rows_ || delim_ == ' ') return false;  // runs of spaces: Split's
+  const char* p = line_.data();
+  const char* const end = p + line_.size();
+  std::size_t i = 0;  // the field's index
+  while (true) {
+    const char* at = p;
+    while (at != end && *at != delim_) ++at;
+    const std::string_view f =
+        Trim(std::string_view(p, static_cast<std::size_t>(at - p)));
+    if (i < roles_.size()) {
+      switch (roles_[i]) {
+        case kIgnore:
+          break;
+        case kFieldX:
+        case kFieldY:
+        case kFieldZ:
+          if (!ParseFinite(f, &s->b(roles_[i] - kFieldX))) return false;
+          break;
+        case kTime:
+          if (!ParseFinite(f, &s->t_s)) return false;
+          break;
+        case kAngle:
+          if (!ParseFinite(f, &s->angle_deg)) return false;
+          break;
+        case kSweep:
+          if (f.size() != 1 || !SweepFromString(std::string(f), &s->sweep))
+            return false;
+          break;
+      }
+    } else if (!headerless_ && !f.empty()) {
+      return false;  // a field beyond the header's
+    }
+    ++i;
+    if (at == end) break;
+    p = at + 1;
+  }
+  return i >= min_fields_;
+}
+
+void Reader::CheckTimeIncreases(double t_s) {
+  if (last_time_line_ > 0 && !(t_s > last_time_s_)) {
+    Split(line_, delim_, &fields_);  // FastRow leaves no fields
+    Fail(Column(fields_[time_col_]),
+         "time " + ShortestText(t_s) + " s in column '" +
+             options_.time_column +
+             (t_s == last_time_s_ ? "' repeats" : "' goes back from") +
+             " the time of line " + std::to_string(last_time_line_) + ", " +
+             ShortestText(last_time_s_) +
+             " s: expected times that increase from row to row");
+  }
+  last_time_s_ = t_s;
+  last_time_line_ = line_number_;
+}
+
+bool Reader::NextRow(Sample* s) {
+  while (pending_line_ || NextContentLine()) {
+    pending_line_ = false;
+    if (skipped_rows_ < options_.skip_rows) {
+      ++skipped_rows_;
+      continue;
+    }
+    *s = Sample();
+    if (!FastRow(s)) {
+      Split(line_, delim_, &fields_);
+      CheckRowWidth();
+      *s = ParseRow();
+    }
+    if (time_col_ >= 0) CheckTimeIncreases(s->t_s);
+    s->line = static_cast<std::uint32_t>(
+        std::min<std::size_t>(line_number_, std::numeric_limits<std::uint32_t>::max()));
+    return true;
+  }
+  return false;
+}
+
+}  // namespace magcal::internal::csv
