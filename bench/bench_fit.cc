@@ -42,7 +42,7 @@ const Dataset& PaperSizedData() {
 FitOptions BaseOptions() {
   FitOptions o;
   o.field_magnitude = 48.5;
-  o.compute_covariance = false;
+  o.determinacy.compute_covariance = false;
   return o;
 }
 
@@ -65,7 +65,7 @@ BENCHMARK(BM_FitStepMeans)->Unit(benchmark::kMillisecond);
 
 void BM_FitStepMeansWithCovariance(benchmark::State& state) {
   FitOptions o = BaseOptions();
-  o.compute_covariance = true;
+  o.determinacy.compute_covariance = true;
   RunFit(state, o);
 }
 BENCHMARK(BM_FitStepMeansWithCovariance)->Unit(benchmark::kMillisecond);
@@ -148,7 +148,7 @@ BENCHMARK(BM_FitRawSamplesBlocked)->Arg(64)->Arg(512)->Arg(4096)
 void BM_FitRawSamplesWithCovariance(benchmark::State& state) {
   FitOptions o = BaseOptions();
   o.points = FitPoints::kSamples;
-  o.compute_covariance = true;
+  o.determinacy.compute_covariance = true;
   RunFit(state, o);
 }
 BENCHMARK(BM_FitRawSamplesWithCovariance)->Unit(benchmark::kMillisecond);

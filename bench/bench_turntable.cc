@@ -48,7 +48,7 @@ void BM_TurntableFit(benchmark::State& state) {
   const Dataset& data = Steps(static_cast<int>(state.range(0)));
   TurntableFitOptions options;
   options.field_magnitude = 48.5;
-  options.compute_covariance = state.range(1) != 0;
+  options.determinacy.compute_covariance = state.range(1) != 0;
   options.reduce_steps = state.range(2) != 0;
   int iterations = 0;
   for (auto _ : state) {

@@ -100,7 +100,7 @@ EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
   options.gauge = gauge;
   options.bias_correction = correction;
   options.field_magnitude = context.field_magnitude;
-  options.compute_covariance = context.standard_errors;
+  options.determinacy.compute_covariance = context.standard_errors;
   options.step_weighting = context.weighting;
   const FitResult r = FitCalibration(data, options);
   return WithStandardErrors(r.IsSolutionUsable(), r.calibration,
@@ -138,7 +138,7 @@ EstimatorOutput FitBinned(const Dataset& data, const StudyContext& context) {
 EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   TurntableFitOptions options;
   options.field_magnitude = context.field_magnitude;
-  options.compute_covariance = context.standard_errors;
+  options.determinacy.compute_covariance = context.standard_errors;
   options.check_reversed = false;  // the simulated angles are never reversed
   options.step_weighting = context.weighting;
   const TurntableFitResult r = FitTurntable(data, options);

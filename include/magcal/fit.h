@@ -23,14 +23,11 @@
 
 #include "magcal/calibration.h"
 #include "magcal/direction_cells.h"
+#include "magcal/estimator_options.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal {
-
-enum class RobustLoss { kNone, kHuber, kCauchy };
-const char* ToString(RobustLoss loss);  // "none", "huber", "cauchy"
-bool RobustLossFromString(const std::string& text, RobustLoss* loss);
 
 enum class FitStart {
   kAuto,        // closed form for turntable data, ellipsoid otherwise
@@ -139,8 +136,8 @@ struct FitOptions {
   StepWeighting step_weighting = StepWeighting::kAuto;
   FitStart start = FitStart::kAuto;
   Calibration initial;  // used with FitStart::kGiven
-  // Solver limits (Ceres' Levenberg-Marquardt). max_iterations bounds one
-  // solve; iteration_budget bounds the sum over all solves of one fit (the
+  // Solver limits (Ceres' Levenberg-Marquardt). solver.max_iterations
+  // bounds one solve; iteration_budget bounds the sum over all solves of one fit (the
   // plain solve, the re-weighting rounds and the robust pass): a fit that
   // has not converged when it is spent fails with kIterationBudget. Each
   // bootstrap replicate of the bias correction may take at most
@@ -148,45 +145,34 @@ struct FitOptions {
   // more counts as failed). So no call runs more than
   // iteration_budget + bias_replicates * bootstrap_max_iterations
   // iterations (200 + 32 * 20 = 840 with the defaults).
-  int max_iterations = 100;
+  SolverControl solver;  // max_iterations: one solve
   int iteration_budget = 200;
   int bootstrap_max_iterations = 20;
-  double function_tolerance = 1e-12;
-  double gradient_tolerance = 1e-14;
-  double parameter_tolerance = 1e-12;
   int num_threads = 1;  // Ceres' threads; the bootstrap's replicates too
   // Called as the bootstrap's replicates finish, with (done, total), one
   // call at a time (from the fitting threads); empty: never. For a
   // progress display; it must not throw.
   std::function<void(int, int)> bootstrap_progress;
-  // Standard errors from the inverse of the information J^T J at the
-  // solution (src/estimators/common/information.h; one more Jacobian evaluation).
-  bool compute_covariance = true;
   // Failure checks: fewer points than this (at least 10), or coverage
   // sqrt(lambda_min / lambda_max) of the centred points below
   // min_coverage_ratio (coplanar data).
   int min_points = 10;
   double min_coverage_ratio = 0.02;
-  // Determinacy: the smallest eigenvalue of the unit-free (Jacobi-scaled)
-  // information J^T J over its largest (FitResult::information_ratio); below
-  // min_information_ratio the data do not determine every parameter and the
-  // fit fails with kUnobservable (Ceres' own covariance refuses below 1e-14
-  // of the unscaled matrix).
-  double min_information_ratio = 1e-10;
-  // The second test: a parameter whose standard error exceeds this fraction
-  // of its natural scale (M's entries: the RMS row norm of M; offsets: the
-  // field in raw units) is not determined either (kUnobservable).
-  double max_relative_std = 0.5;
-  // The design test (docs/MATH.md section 5.6), on a fit that passed both:
-  // the offset's standard errors from the expected information at the
-  // estimate (the points moved onto the fitted surface) over what the same
-  // points spread over the whole sphere would give, sqrt(3 / sum 1 /
-  // sigma_i^2) (FitResult::design_std_ratio). Above max_design_std_ratio
-  // the parameters are determined but that many times worse than the points
-  // could give (near a turntable axis, where the observed information also
-  // overstates what they fix): kWeak, not a usable calibration. No fallback
-  // follows (a smaller model would rest on its assumptions instead).
-  double max_design_std_ratio = 30.0;
+  // Determinacy (magcal/estimator_options.h): below min_information_ratio
+  // or above max_relative_std (of a parameter's natural scale: M's entries
+  // the RMS row norm of M, offsets the field in raw units) the fit fails
+  // with kUnobservable (Ceres' own covariance refuses below 1e-14 of the
+  // unscaled matrix). The design test (docs/MATH.md section 5.6), on a fit
+  // that passed both: the offset's standard errors from the expected
+  // information at the estimate (the points moved onto the fitted surface)
+  // over what the same points spread over the whole sphere would give,
+  // sqrt(3 / sum 1 / sigma_i^2) (FitResult::design_std_ratio). Above
+  // max_design_std_ratio the parameters are determined but that many times
+  // worse than the points could give (near a turntable axis, where the
+  // observed information also overstates what they fix): kWeak, not a
+  // usable calibration. No fallback follows (a smaller model would rest on
+  // its assumptions instead).
+  DeterminacyOptions determinacy;
   // The model to fit and, with fallback, where the data do not determine it
   // (either test above, on the model's own parameters; or its solve runs off
   // to a singular M, or stops unconverged with the offset further from the
@@ -331,10 +317,10 @@ struct FitResult {
   double loss_scale = 0.0;  // the loss's scale, in units of r_i
   double coverage_ratio = 0.0;
   // Smallest over largest eigenvalue of the unit-free information at the
-  // solution (see FitOptions::min_information_ratio); 0 when not evaluated.
+  // solution (see FitOptions::determinacy); 0 when not evaluated.
   double information_ratio = 0.0;
-  // The design test (FitOptions::max_design_std_ratio): the offset's largest
-  // standard error from the expected information at the estimate over
+  // The design test (FitOptions::determinacy.max_design_std_ratio): the
+  // offset's largest standard error from the expected information at the estimate over
   // sqrt(3 / sum 1 / sigma_i^2); NaN when not evaluated (no solution, or
   // the expected information is singular).
   double design_std_ratio = std::numeric_limits<double>::quiet_NaN();

@@ -45,29 +45,38 @@ const char* ToString(CalibrationMethod method);
 bool CalibrationMethodFromString(const std::string& text,
                                  CalibrationMethod* method);
 
+// The norm fit's options in the pipeline: FitOptions with the bias
+// correction kAuto.
+inline FitOptions PipelineFitOptions() {
+  FitOptions o;
+  o.bias_correction = BiasCorrection::kAuto;
+  return o;
+}
+
 struct CalibrateOptions {
   CalibrationMethod method = CalibrationMethod::kFit;
-  // The fits' gauge, field magnitude (0: unknown, F = 1), the norm fit's
-  // robust loss and second-order bias correction (fit.h: auto runs the
-  // bootstrap where the noise makes the bias matter).
+  // What the estimators share, set by Calibrate in each one's options: the
+  // gauge of M, the field magnitude (0: unknown, F = 1), the fits' robust
+  // loss and the weights of the step means in both fits
+  // (magcal/step_noise.h).
   Gauge gauge = Gauge::kUpperTriangular;
   double field_magnitude = 0.0;
   RobustLoss robust = RobustLoss::kNone;
-  BiasCorrection bias_correction = BiasCorrection::kAuto;
-  // The norm fit's model and its fallback to the largest smaller model the
-  // data determine (fit.h FitOptions::model, fallback); a smaller model
-  // chosen puts a warning in CalibrateResults::warnings.
-  FitModel fit_model = FitModel::kFull;
-  bool fit_fallback = true;
-  // The weights of the step means in both fits (FitOptions::step_weighting,
-  // TurntableFitOptions::step_weighting; magcal/step_noise.h).
   StepWeighting step_weighting = StepWeighting::kAuto;
-  // Free rotation: direction cells (FitOptions::binning; the CLI also reads
-  // the file with ReadOptions::binning set to it).
-  Binning binning = Binning::kAuto;
-  // The known-angle fit: the table turns the other way than docs/MATH.md
-  // section 2.
-  bool reverse_angles = false;
+  // The norm fit's own options (magcal/fit.h): its model and the fallback
+  // to the largest smaller model the data determine (a smaller model chosen
+  // puts a warning in CalibrateResults::warnings), the second-order bias
+  // correction (auto here: removed where the noise makes it matter),
+  // direction cells on free rotation (the CLI also reads the file with
+  // ReadOptions::binning set to fit.binning), the determinacy tests and the
+  // solver. Its gauge, field_magnitude, loss, step_weighting, num_threads
+  // and bootstrap_progress are set from this struct's.
+  FitOptions fit = PipelineFitOptions();
+  // The known-angle fit's own options (magcal/turntable_fit.h): e.g.
+  // reverse_angles (the table turns the other way than docs/MATH.md section
+  // 2), its determinacy tests and solver. Its field_magnitude, loss and
+  // step_weighting are set from this struct's.
+  TurntableFitOptions turntable;
   // Threads of the norm fit (its bootstrap refits); 0: every core.
   int num_threads = 0;
   // Progress of the long parts (the bootstrap's replicates: "bootstrap",

@@ -20,7 +20,7 @@
 
 #include "magcal/calibration.h"
 #include "magcal/closed_form.h"
-#include "magcal/fit.h"
+#include "magcal/estimator_options.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_model.h"
@@ -37,9 +37,9 @@ enum class TurntableFitStatus {
   kLargeResiduals,  // a sweep does not fit: wrong mount or reversed angles
   kAnglesReversed,  // theta -> -theta fits much better
   kUnobservable,    // the data do not determine every parameter
-  // Determined, but W's standard errors exceed TurntableFitOptions::
-  // max_design_std_ratio times what the same steps would give with the
-  // field across the turntable axis: not a calibration to use.
+  // Determined, but W's standard errors exceed max_design_std_ratio
+  // (TurntableFitOptions::determinacy) times what the same steps would give
+  // with the field across the turntable axis: not a calibration to use.
   kWeak,
 };
 const char* ToString(TurntableFitStatus status);  // "success", ...
@@ -135,33 +135,22 @@ struct TurntableFitOptions {
   // block per step.
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.0;
-  // Ceres stopping rules.
-  int max_iterations = 100;
-  double function_tolerance = 1e-14;
-  double gradient_tolerance = 1e-16;
-  double parameter_tolerance = 1e-14;
-  // Standard errors from the inverse of the information J^T J.
-  bool compute_covariance = true;
-  // Determinacy: the smallest eigenvalue of the unit-free (Jacobi-scaled)
-  // information over all free parameters, over its largest
-  // (TurntableFitSummary::information_ratio); below this the data do not
-  // determine every parameter (e.g. the field along a turntable axis:
-  // that sweep shows no rotating field) and the status is kUnobservable.
-  double min_information_ratio = 1e-10;
-  // The second test: a parameter whose standard error exceeds this fraction
-  // of its natural scale (W's entries: the RMS row norm of W; offsets and
-  // drifts: the field in raw units, F times that; angles: 1 rad) is not
-  // determined either (kUnobservable).
-  double max_relative_std = 0.5;
-  // The third test, of the design: W's largest standard error over
-  // sigma sqrt(3) / (F sqrt(N)), what N steps of noise sigma (the RMS step
-  // noise) give on every entry of W with the field across the turntable
-  // axis (the paper's design; docs/MATH.md section 5.5), above this is
-  // kWeak. Measured (5 deg steps, a misaligned sensor): 1.2-1.3 on the
-  // paper's design; the field close to the axis leaves the rotating part
-  // F cos(I), and the ratio grows as 0.7 / cos(I): 8 at 85 deg, 20 at 88,
-  // 40 at 89, 80 at 89.5 (whatever the noise).
-  double max_design_std_ratio = 30.0;
+  // Ceres' stopping rules (magcal/estimator_options.h), tighter than the
+  // norm fit's: the reduced residuals of a sweep (reduce_steps) converge
+  // to them.
+  SolverControl solver = {100, 1e-14, 1e-16, 1e-14};
+  // Determinacy (magcal/estimator_options.h), over all free parameters:
+  // the information ratio (TurntableFitSummary::information_ratio; e.g. the
+  // field along a turntable axis, where that sweep shows no rotating field,
+  // is below it) and the relative standard errors (W's entries against the
+  // RMS row norm of W; offsets and drifts against the field in raw units, F
+  // times that; angles against 1 rad) give kUnobservable. The design test:
+  // W's largest standard error over sigma sqrt(3) / (F sqrt(N)), what N
+  // steps of noise sigma (the RMS step noise) give on every entry of W with
+  // the field across the turntable axis (the paper's design; docs/MATH.md
+  // section 5.5), above max_design_std_ratio is kWeak (bench/README.md has
+  // the ratio measured against the field's angle to the axis).
+  DeterminacyOptions determinacy;
 
   // False, with the reason in *error, when an option is out of range.
   bool IsValid(std::string* error) const;
@@ -173,9 +162,9 @@ struct TurntableFitSummary {
   // RMS 40x the step noise: wrong mount or reversed angles?").
   std::string message = "FitTurntable was not called.";
   std::string ceres_report;  // ceres::Solver::Summary::BriefReport()
-  double information_ratio = 0.0;  // see TurntableFitOptions::min_information_ratio
-  // W's largest standard error against the design's (TurntableFitOptions::
-  // max_design_std_ratio); NaN when not computed (no covariance, or noise
+  double information_ratio = 0.0;  // see TurntableFitOptions::determinacy
+  // W's largest standard error against the design's (max_design_std_ratio,
+  // TurntableFitOptions::determinacy); NaN when not computed (no covariance, or noise
   // at the rounding level).
   double design_std_ratio = std::nan("");
   int iterations = 0;

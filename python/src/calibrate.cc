@@ -121,27 +121,27 @@ py::tuple RunCalibrate(const Dataset& data, const std::string& method, py::handl
                                          {RobustLoss::kNone, RobustLoss::kHuber,
                                           RobustLoss::kCauchy},
                                          " (or None)");
-  o.bias_correction = ParseEnum<BiasCorrection>("bias_correction", bias_correction,
+  o.fit.bias_correction = ParseEnum<BiasCorrection>("bias_correction", bias_correction,
                                                 BiasCorrectionFromString,
                                                 {BiasCorrection::kAuto, BiasCorrection::kAnalytic,
                                                  BiasCorrection::kBootstrap,
                                                  BiasCorrection::kNone});
-  o.fit_model = ParseEnum<FitModel>("model", model, FitModelFromString,
+  o.fit.model = ParseEnum<FitModel>("model", model, FitModelFromString,
                                     {FitModel::kFull, FitModel::kDiagonal, FitModel::kSphere,
                                      FitModel::kOffsetOnly});
-  if (o.fit_model == FitModel::kOffsetOnly && !(o.field_magnitude > 0.0)) {
+  if (o.fit.model == FitModel::kOffsetOnly && !(o.field_magnitude > 0.0)) {
     throw py::value_error(
         "model='offset_only' holds M = I, the readings in the field's units, and needs "
         "the field they should have: give field=F");
   }
-  o.fit_fallback = fallback;
+  o.fit.fallback = fallback;
   o.step_weighting = ParseEnum<StepWeighting>("weighting", weighting,
                                               StepWeightingFromString,
                                               {StepWeighting::kAuto, StepWeighting::kPooled,
                                                StepWeighting::kPerStep});
-  o.binning = ParseEnum<Binning>("binning", binning, BinningFromString,
+  o.fit.binning = ParseEnum<Binning>("binning", binning, BinningFromString,
                                  {Binning::kAuto, Binning::kOn, Binning::kOff});
-  o.reverse_angles = reverse_angles;
+  o.turntable.reverse_angles = reverse_angles;
   if (threads < 0) throw py::value_error("threads must not be negative (0: every core)");
   o.num_threads = threads;
   if (!static_record.is_none()) {

@@ -79,19 +79,19 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
   AddEnumOption(cmd, "--robust", &options->robust, RobustLossFromString,
                 "none|huber|cauchy",
                 "Robust loss against disturbances: none, huber, cauchy");
-  AddEnumOption(cmd, "--bias-correction", &options->bias_correction,
+  AddEnumOption(cmd, "--bias-correction", &options->fit.bias_correction,
                 BiasCorrectionFromString, "auto|analytic|bootstrap|none",
                 "The fit's second-order noise bias: auto (remove it where the "
                 "noise makes it matter, by the analytic correction), analytic "
                 "(always), bootstrap (always, by 32 refits of simulated data), "
                 "none");
-  AddEnumOption(cmd, "--model", &options->fit_model, FitModelFromString,
+  AddEnumOption(cmd, "--model", &options->fit.model, FitModelFromString,
                 "full|diagonal|sphere|offset_only",
                 "The norm fit's model: full (M with its cross-axis terms, "
                 "default), diagonal (a scale per axis), sphere (one scale), "
                 "offset_only (M = I; needs --field); where the data do not "
                 "determine it, the largest smaller one they do");
-  cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit_fallback = false; },
+  cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit.fallback = false; },
                 "Fit the --model only: no smaller model where the data do not "
                 "determine it");
   cmd->add_flag("--keep-outliers",
@@ -106,13 +106,13 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
                 "each step's count, unless a channel's noise differs "
                 "between steps by Bartlett's test; default), pooled "
                 "(always), per_step (each step's own standard error)");
-  AddEnumOption(cmd, "--bin", &options->binning, BinningFromString, "auto|on|off",
+  AddEnumOption(cmd, "--bin", &options->fit.binning, BinningFromString, "auto|on|off",
                 "Free rotation: fit direction cells (cell means, weighted by "
                 "count) instead of every sample: auto (above 262,144 samples, "
                 "default; the file is binned while read and keeps an evenly "
                 "decimated series of 262,144 samples), on, off (every sample "
                 "kept and fitted, memory growing with the rows)");
-  cmd->add_flag("--reverse-angles", options->reverse_angles,
+  cmd->add_flag("--reverse-angles", options->turntable.reverse_angles,
                 "The table turns the other way round (angles -> -angles) for "
                 "the known-angle fit");
 }

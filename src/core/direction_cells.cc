@@ -5,7 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
 
 namespace magcal {
 namespace {
@@ -31,19 +31,20 @@ void Merge(const DirectionCell& b, DirectionCell* a) {
 
 std::int64_t FloorDiv2(std::int64_t k) { return k >= 0 ? k / 2 : -((-k + 1) / 2); }
 
+constexpr internal::EnumName<Binning> kBinningNames[] = {
+    {Binning::kAuto, "auto"},
+    {Binning::kOn, "on"},
+    {Binning::kOff, "off"},
+};
+
 }  // namespace
 
 const char* ToString(Binning binning) {
-  switch (binning) {
-    case Binning::kAuto: return "auto";
-    case Binning::kOn: return "on";
-    case Binning::kOff: return "off";
-  }
-  return "unknown";
+  return internal::NameOf(binning, kBinningNames);
 }
 
 bool BinningFromString(const std::string& text, Binning* binning) {
-  return internal::EnumFromString(text, {Binning::kAuto, Binning::kOn, Binning::kOff}, binning);
+  return internal::ValueOf(text, kBinningNames, binning);
 }
 
 bool DirectionBinOptions::IsValid(std::string* error) const {

@@ -7,7 +7,7 @@
 
 #include <unsupported/Eigen/SpecialFunctions>
 
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
 
 namespace magcal {
 namespace {
@@ -40,23 +40,21 @@ double BartlettStatistic(const Dataset& data, int j, int* k) {
   return (dof * std::log(pooled) - log_sum) / c;
 }
 
+constexpr internal::EnumName<StepWeighting> kStepWeightingNames[] = {
+    {StepWeighting::kAuto, "auto"},
+    {StepWeighting::kPooled, "pooled"},
+    {StepWeighting::kPerStep, "per_step"},
+};
+
 }  // namespace
 
+// A value outside the enum is "?" here, not "unknown", as it always was.
 const char* ToString(StepWeighting weighting) {
-  switch (weighting) {
-    case StepWeighting::kAuto:
-      return "auto";
-    case StepWeighting::kPooled:
-      return "pooled";
-    case StepWeighting::kPerStep:
-      return "per_step";
-  }
-  return "?";
+  return internal::NameOf(weighting, kStepWeightingNames, "?");
 }
 
 bool StepWeightingFromString(const std::string& text, StepWeighting* weighting) {
-  return internal::EnumFromString(
-      text, {StepWeighting::kAuto, StepWeighting::kPooled, StepWeighting::kPerStep}, weighting);
+  return internal::ValueOf(text, kStepWeightingNames, weighting);
 }
 
 double ChiSquareUpperTail(double x, int k) {

@@ -10,7 +10,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
 #include "estimators/common/gauge_free.h"
 #include "estimators/norm_fit/design.h"
 #include "magcal/turntable_model.h"
@@ -297,21 +297,20 @@ Eigen::MatrixXd KnownAngleDeltaJacobian(const Eigen::Matrix3d& w,
   return jac;
 }
 
+constexpr internal::EnumName<CramerRaoStatus> kCramerRaoStatusNames[] = {
+    {CramerRaoStatus::kNotRun, "not_run"},
+    {CramerRaoStatus::kSuccess, "success"},
+    {CramerRaoStatus::kSingular, "singular"},
+};
+
 }  // namespace
 
 const char* ToString(CramerRaoStatus status) {
-  switch (status) {
-    case CramerRaoStatus::kNotRun: return "not_run";
-    case CramerRaoStatus::kSuccess: return "success";
-    case CramerRaoStatus::kSingular: return "singular";
-  }
-  return "unknown";
+  return internal::NameOf(status, kCramerRaoStatusNames);
 }
 
 bool CramerRaoStatusFromString(const std::string& text, CramerRaoStatus* status) {
-  return internal::EnumFromString(
-      text, {CramerRaoStatus::kNotRun, CramerRaoStatus::kSuccess, CramerRaoStatus::kSingular},
-      status);
+  return internal::ValueOf(text, kCramerRaoStatusNames, status);
 }
 
 std::string CramerRaoBound::BriefReport() const {

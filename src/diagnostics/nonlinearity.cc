@@ -14,6 +14,7 @@
 #include "diagnostics/best_sphere.h"
 #include "internal/enum_table.h"
 #include "magcal/units.h"
+#include "internal/text_format.h"
 
 namespace magcal {
 namespace {
@@ -192,12 +193,6 @@ ShapeDeviation FitSphere(const std::vector<Point>& points,
   return s;
 }
 
-std::string Fmt(const char* format, double value) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, value);
-  return buf;
-}
-
 }  // namespace
 
 double ExpectedMaxAbsNormal(long n) {
@@ -301,12 +296,12 @@ std::string NonlinearityResult::BriefReport() const {
       out << ToString(s.status) << " (" << s.points << " points)\n";
       return;
     }
-    out << "R " << Fmt("%.6g", s.radius) << ", max |d| "
-        << Fmt("%.4g", s.max_deviation) << " ("
-        << Fmt("%.3g", s.max_deviation_percent) << " % of R), rms "
-        << Fmt("%.4g", s.rms_deviation) << ", noise floor "
+    out << "R " << internal::Format("%.6g", s.radius) << ", max |d| "
+        << internal::Format("%.4g", s.max_deviation) << " ("
+        << internal::Format("%.3g", s.max_deviation_percent) << " % of R), rms "
+        << internal::Format("%.4g", s.rms_deviation) << ", noise floor "
         << (std::isnan(s.noise_floor) ? std::string("unknown")
-                                      : Fmt("%.4g", s.noise_floor))
+                                      : internal::Format("%.4g", s.noise_floor))
         << " (" << s.points << " points)\n";
   };
   for (const SweepNonlinearity& k : sweeps) {

@@ -14,13 +14,20 @@ struct EnumName {
   const char* name;
 };
 
-// The name of `value` in `table`; "unknown" for a value it does not list.
+// The name of `value` in `table`; `fallback` for a value it does not list.
 template <typename E, std::size_t N>
-const char* NameOf(E value, const EnumName<E> (&table)[N]) {
+const char* NameOf(E value, const EnumName<E> (&table)[N],
+                   const char* fallback) {
   for (const EnumName<E>& e : table) {
     if (e.value == value) return e.name;
   }
-  return "unknown";
+  return fallback;
+}
+
+// The name of `value` in `table`; "unknown" for a value it does not list.
+template <typename E, std::size_t N>
+const char* NameOf(E value, const EnumName<E> (&table)[N]) {
+  return NameOf(value, table, "unknown");
 }
 
 // Sets *out to the value named `text` in `table`; false if none is.

@@ -7,7 +7,7 @@
 #include <thread>
 #include <utility>
 
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
 #include "diagnostics/outliers.h"
 #include "internal/text_format.h"
 
@@ -18,15 +18,11 @@ constexpr const char* kNeedsTurntableData =
     "the known-angle fit needs turntable data (sweep and angle columns)";
 
 FitOptions MakeFitOptions(const CalibrateOptions& options) {
-  FitOptions o;
+  FitOptions o = options.fit;
   o.gauge = options.gauge;
   o.field_magnitude = options.field_magnitude;
   o.loss = options.robust;
-  o.bias_correction = options.bias_correction;
-  o.model = options.fit_model;
-  o.fallback = options.fit_fallback;
   o.step_weighting = options.step_weighting;
-  o.binning = options.binning;
   if (options.progress) {
     const auto progress = options.progress;
     o.bootstrap_progress = [progress](int done, int total) {
@@ -150,10 +146,10 @@ void RunNormFit(const Dataset& data, const CalibrateOptions& options,
     // A smaller model than asked for says so in the reason (its warning,
     // among f.warnings, says why).
     const std::string model =
-        f.model == options.fit_model ? ""
+        f.model == options.fit.model ? ""
                                      : std::string(", its ") + ToString(f.model) +
                                            " model (the data do not determine the " +
-                                           ToString(options.fit_model) + " one)";
+                                           ToString(options.fit.model) + " one)";
     choice->Choose(f.calibration, M::kFit,
                    (m == M::kFit ? "method fit"
                                  : std::string("the norm fit (method ") + ToString(m) +
@@ -184,9 +180,8 @@ void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
     Failed(std::string("turntable: ") + kNeedsTurntableData, r, choice);
     return;
   }
-  TurntableFitOptions t;
+  TurntableFitOptions t = options.turntable;
   t.field_magnitude = options.field_magnitude;
-  t.reverse_angles = options.reverse_angles;
   t.step_weighting = options.step_weighting;
   t.loss = options.robust;
   r->turntable = FitTurntable(data, t);
@@ -280,25 +275,25 @@ void Timed(const char* stage, CalibrateResults* r, Stage&& stage_fn, Ran&& ran) 
 
 }  // namespace
 
+namespace {
+
+constexpr internal::EnumName<CalibrationMethod> kMethodNames[] = {
+    {CalibrationMethod::kFit, "fit"},
+    {CalibrationMethod::kSineFit, "sine_fit"},
+    {CalibrationMethod::kLiteral, "literal"},
+    {CalibrationMethod::kEllipsoid, "ellipsoid"},
+    {CalibrationMethod::kTurntable, "turntable"},
+    {CalibrationMethod::kAll, "all"},
+};
+
+}  // namespace
+
 const char* ToString(CalibrationMethod method) {
-  switch (method) {
-    case CalibrationMethod::kFit: return "fit";
-    case CalibrationMethod::kSineFit: return "sine_fit";
-    case CalibrationMethod::kLiteral: return "literal";
-    case CalibrationMethod::kEllipsoid: return "ellipsoid";
-    case CalibrationMethod::kTurntable: return "turntable";
-    case CalibrationMethod::kAll: return "all";
-  }
-  return "unknown";
+  return internal::NameOf(method, kMethodNames);
 }
 
-bool CalibrationMethodFromString(const std::string& text,
-                                 CalibrationMethod* method) {
-  return internal::EnumFromString(
-      text,
-      {CalibrationMethod::kFit, CalibrationMethod::kSineFit, CalibrationMethod::kLiteral,
-       CalibrationMethod::kEllipsoid, CalibrationMethod::kTurntable, CalibrationMethod::kAll},
-      method);
+bool CalibrationMethodFromString(const std::string& text, CalibrationMethod* method) {
+  return internal::ValueOf(text, kMethodNames, method);
 }
 
 namespace {

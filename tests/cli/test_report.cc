@@ -568,7 +568,7 @@ TEST(ReportKnownAngle, ResidualsPerSweepAreTheFittedModels) {
     options.field_magnitude = sim.field.magnitude;
     if (reversed) {
       for (Step& st : data.steps) st.angle_deg = -st.angle_deg;
-      options.reverse_angles = true;
+      options.turntable.reverse_angles = true;
     }
     const auto result = cli::RunCalibrate(data, options);
     ASSERT_TRUE(result.results.turntable.has_value());

@@ -66,7 +66,7 @@ void ExpectSameAtEveryScale(const Dataset& base, CalibrationMethod method,
                             double tolerance) {
   CalibrateOptions o;
   o.method = method;
-  o.bias_correction = BiasCorrection::kNone;
+  o.fit.bias_correction = BiasCorrection::kNone;
   const CalibrateResults ref = Calibrate(base, o);
   ASSERT_TRUE(ref.calibration.has_value()) << ref.no_calibration_reason;
   // nT from uT, mT, 2^24 counts over 57 units, and near the ends of the
@@ -123,8 +123,8 @@ TEST(ScaleFree, GivenFieldInTheSameUnitsGivesTheSameMatrix) {
     const Dataset base = FreeRotation(false);
     CalibrateOptions o;
     o.method = CalibrationMethod::kFit;
-    o.bias_correction = BiasCorrection::kNone;
-    o.fit_model = model;
+    o.fit.bias_correction = BiasCorrection::kNone;
+    o.fit.model = model;
     o.field_magnitude = 48.5;
     const CalibrateResults ref = Calibrate(base, o);
     ASSERT_TRUE(ref.calibration.has_value()) << ref.no_calibration_reason;

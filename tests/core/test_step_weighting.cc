@@ -116,7 +116,7 @@ bool NormFit(const Dataset& data, StepWeighting weighting,
              Eigen::Vector3d* offset) {
   FitOptions options;
   options.field_magnitude = kField;
-  options.compute_covariance = false;
+  options.determinacy.compute_covariance = false;
   options.step_weighting = weighting;
   const FitResult r = FitCalibration(data, options);
   EXPECT_EQ(r.step_weighting, ToString(weighting));
@@ -128,7 +128,7 @@ bool KnownAngleFit(const Dataset& data, StepWeighting weighting,
                    Eigen::Vector3d* offset) {
   TurntableFitOptions options;
   options.field_magnitude = kField;
-  options.compute_covariance = false;
+  options.determinacy.compute_covariance = false;
   options.check_reversed = false;  // the simulated angles are never reversed
   options.step_weighting = weighting;
   const TurntableFitResult r = FitTurntable(data, options);
@@ -150,11 +150,11 @@ TEST(FitStepWeighting, AutoChoosesThePooledNoiseForEqualNoise) {
   const Dataset data = SimulateTurntable(design);
   FitOptions fit;
   fit.field_magnitude = kField;
-  fit.compute_covariance = false;
+  fit.determinacy.compute_covariance = false;
   EXPECT_EQ(FitCalibration(data, fit).step_weighting, "pooled");
   TurntableFitOptions turntable;
   turntable.field_magnitude = kField;
-  turntable.compute_covariance = false;
+  turntable.determinacy.compute_covariance = false;
   EXPECT_EQ(FitTurntable(data, turntable).step_weighting, "pooled");
 }
 
@@ -187,7 +187,7 @@ TEST(FitStepWeighting, PooledStepErrorsAreTheBootstrapNoise) {
   const Dataset data = SimulateTurntable(testing::SeedDesign(sensor, 4));
   FitOptions options;
   options.field_magnitude = kField;
-  options.compute_covariance = false;
+  options.determinacy.compute_covariance = false;
   options.bias_correction = BiasCorrection::kBootstrap;
   const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;

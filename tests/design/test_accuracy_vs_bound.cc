@@ -86,7 +86,7 @@ double OffsetRmse(
 bool NormFit(const Dataset& data, Eigen::Vector3d* offset) {
   FitOptions options;
   options.field_magnitude = kField;
-  options.compute_covariance = false;
+  options.determinacy.compute_covariance = false;
   const FitResult r = FitCalibration(data, options);
   *offset = r.calibration.offset;
   return r.IsSolutionUsable();
@@ -95,7 +95,7 @@ bool NormFit(const Dataset& data, Eigen::Vector3d* offset) {
 bool KnownAngleFit(const Dataset& data, Eigen::Vector3d* offset) {
   TurntableFitOptions options;
   options.field_magnitude = kField;
-  options.compute_covariance = false;
+  options.determinacy.compute_covariance = false;
   options.check_reversed = false;  // the simulated angles are never reversed
   const TurntableFitResult r = FitTurntable(data, options);
   *offset = r.offset;

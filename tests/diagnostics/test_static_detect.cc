@@ -182,7 +182,7 @@ TEST(StaticDetectTest, CalibrateRunsTheNormFitOnly) {
   EXPECT_TRUE(r.fit->weighted);
   // Direction cells are for samples: the positions are fitted as steps
   // whatever the binning asks.
-  c.binning = Binning::kOn;
+  c.fit.binning = Binning::kOn;
   c.method = CalibrationMethod::kFit;
   const CalibrateResults binned = Calibrate(positions, c);
   ASSERT_TRUE(binned.fit.has_value());

@@ -506,7 +506,7 @@ TEST(Fit, StandardErrorsMatchTheMonteCarloScatter) {
   table_options.field_magnitude = kField;
   FitOptions boot_options;
   boot_options.field_magnitude = kField;
-  boot_options.compute_covariance = false;
+  boot_options.determinacy.compute_covariance = false;
   boot_options.bias_correction = BiasCorrection::kBootstrap;
   boot_options.bias_replicates = kReplicates;
   SensorModel clean_sensor = s;
@@ -627,7 +627,7 @@ TEST(FitStatuss, NoConvergence) {
   FitOptions options;
   options.field_magnitude = kField;
   options.start = FitStart::kGiven;  // identity and zero offset: far off
-  options.max_iterations = 1;
+  options.solver.max_iterations = 1;
   const FitResult r = FitCalibration(data, options);
   EXPECT_EQ(r.summary.status, FitStatus::kNoConvergence);
   EXPECT_FALSE(r.summary.converged);
@@ -645,7 +645,7 @@ TEST(FitStatuss, NotRunSaysSo) {
 TEST(FitStatuss, InvalidOptionsAndDataThrow) {
   const Dataset free = SimulateFreeRotation(testing::NonDiagonalSensor(), kField, 50, 2);
   FitOptions bad;
-  bad.max_iterations = 0;
+  bad.solver.max_iterations = 0;
   EXPECT_THROW(FitCalibration(free, bad), std::invalid_argument);
   FitOptions cf;
   cf.start = FitStart::kClosedForm;
@@ -793,7 +793,7 @@ TEST(FitAccuracy, OffsetRmseReachesTheNormOnlyBound) {
     o.seed = 1000 + seed;
     FitOptions options;
     options.field_magnitude = kField;
-    options.compute_covariance = false;
+    options.determinacy.compute_covariance = false;
     const FitResult r = FitCalibration(SimulateTurntable(o), options);
     ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
     sum2 += (r.calibration.offset - s.offset).squaredNorm();

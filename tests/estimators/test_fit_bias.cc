@@ -57,7 +57,7 @@ Dataset Noisy(const Dataset& clean, double sigma, std::uint64_t seed) {
 FitOptions Options(BiasCorrection correction) {
   FitOptions o;
   o.field_magnitude = kField;
-  o.compute_covariance = false;
+  o.determinacy.compute_covariance = false;
   o.bias_correction = correction;
   return o;
 }
@@ -439,7 +439,7 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
   const Dataset data = Noisy(CleanTurntable(testing::NonDiagonalSensor(), 90.0), 2.0, 8);
   cli::CalibrateOptions options;
   options.field_magnitude = kField;
-  options.bias_correction = BiasCorrection::kBootstrap;
+  options.fit.bias_correction = BiasCorrection::kBootstrap;
   const cli::CalibrateOutput out = cli::RunCalibrate(data, options);
   const nlohmann::json& f = out.json["fit"];
   ASSERT_TRUE(f["bias_correction"].is_object());
@@ -466,7 +466,7 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
   }
 
   // The analytic correction: no replicates and no spread.
-  options.bias_correction = BiasCorrection::kAnalytic;
+  options.fit.bias_correction = BiasCorrection::kAnalytic;
   const cli::CalibrateOutput analytic = cli::RunCalibrate(data, options);
   const nlohmann::json& a = analytic.json["fit"]["bias_correction"];
   ASSERT_TRUE(a.is_object());
@@ -481,7 +481,7 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
   EXPECT_NE(analytic.report.find("bias-corrected (analytic"), std::string::npos);
   EXPECT_EQ(analytic.report.find("bootstrap std"), std::string::npos);
 
-  options.bias_correction = BiasCorrection::kNone;
+  options.fit.bias_correction = BiasCorrection::kNone;
   const cli::CalibrateOutput plain = cli::RunCalibrate(data, options);
   EXPECT_TRUE(plain.json["fit"]["bias_correction"].is_null());
 }

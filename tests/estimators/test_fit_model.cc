@@ -440,8 +440,8 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   const Dataset d = Coverage(s, 20000, 7, [](const Eigen::Vector3d& u) { return u.z() > 0.95; });
   CalibrateOptions options;
   options.field_magnitude = kField;
-  options.fit_model = FitModel::kOffsetOnly;
-  options.bias_correction = BiasCorrection::kBootstrap;
+  options.fit.model = FitModel::kOffsetOnly;
+  options.fit.bias_correction = BiasCorrection::kBootstrap;
   const cli::CalibrateOutput out = cli::RunCalibrate(d, options);
   ASSERT_TRUE(out.results.fit.has_value());
   const FitResult& r = *out.results.fit;
@@ -471,7 +471,7 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   so.sweeps = "xy";
   so.step_deg = 5.0;
   so.samples_per_step = 1;
-  options.fit_model = FitModel::kFull;
+  options.fit.model = FitModel::kFull;
   const cli::CalibrateOutput two = cli::RunCalibrate(SimulateTurntable(so), options);
   ASSERT_TRUE(two.results.fit.has_value());
   EXPECT_EQ(two.results.fit->model, FitModel::kDiagonal) << two.results.fit->model_reason;
@@ -535,7 +535,7 @@ TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   // Without the fallback: the full model's honest failure, no calibration
   // from the fit.
   CalibrateOptions full;
-  full.fit_fallback = false;
+  full.fit.fallback = false;
   const CalibrateResults r = Calibrate(data, full);
   ASSERT_TRUE(r.fit.has_value());
   EXPECT_FALSE(r.fit->IsSolutionUsable());

@@ -101,7 +101,7 @@ MonteCarlo RunAuto(const SensorModel& sensor, const Dataset& clean,
                    double sigma, int trials) {
   FitOptions o;
   o.field_magnitude = kField;
-  o.compute_covariance = false;
+  o.determinacy.compute_covariance = false;
   o.bias_correction = BiasCorrection::kAuto;
   MonteCarlo mc;
   double sum2 = 0.0;
@@ -157,7 +157,7 @@ TEST(FitPartialCoverage, WholeSphereKeepsTheScaleRule) {
   const Dataset data = SimulateFreeRotation(sensor, kField, 1080, 31);
   FitOptions o;
   o.field_magnitude = kField;
-  o.compute_covariance = false;
+  o.determinacy.compute_covariance = false;
   o.bias_correction = BiasCorrection::kAuto;
   const FitResult r = FitCalibration(data, o);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;

@@ -347,7 +347,7 @@ TEST(TurntableFit, FieldAlongTheAxisIsUnobservable) {
       EXPECT_FALSE(r.summary.covariance_ok);
     } else {
       EXPECT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
-      EXPECT_GT(r.summary.information_ratio, Known(0.0).min_information_ratio);
+      EXPECT_GT(r.summary.information_ratio, Known(0.0).determinacy.min_information_ratio);
       EXPECT_TRUE(r.summary.covariance_ok);
     }
   }
@@ -712,7 +712,7 @@ TEST(TurntableFit, OffsetRmseReachesTheKnownAngleBound) {
               0.25);
   TurntableFitOptions o = Known(sim.field.magnitude);
   o.check_reversed = false;
-  o.compute_covariance = false;
+  o.determinacy.compute_covariance = false;
   const Eigen::Vector3d misalignment_deg =
       RotationVectorDeg(MisalignedRotation());
   Eigen::Vector3d sq = Eigen::Vector3d::Zero(),

@@ -843,7 +843,7 @@ void ExpectBoundedAndNamed(const FitResult& r, const FitOptions& o, const std::s
   EXPECT_LE(r.bias_iterations, o.bias_replicates * o.bootstrap_max_iterations) << what;
   if (r.IsSolutionUsable()) {
     EXPECT_TRUE(r.calibration.matrix.allFinite() && r.calibration.offset.allFinite()) << what;
-    EXPECT_GE(r.information_ratio, o.min_information_ratio) << what;
+    EXPECT_GE(r.information_ratio, o.determinacy.min_information_ratio) << what;
     EXPECT_TRUE(r.covariance_ok) << what;
   } else {
     EXPECT_NE(r.summary.status, FitStatus::kNotRun) << what;
@@ -900,7 +900,7 @@ TEST(FuzzCorpus, OutlierWithShortSweepsIsUnobservable) {
   ExpectBoundedAndNamed(r, o, "60 deg sweeps");
   EXPECT_EQ(r.summary.status, FitStatus::kUnobservable) << r.summary.message;
   EXPECT_THAT(r.summary.message, HasSubstr("do not determine"));
-  EXPECT_LT(r.information_ratio, o.min_information_ratio);
+  EXPECT_LT(r.information_ratio, o.determinacy.min_information_ratio);
   EXPECT_EQ(r.bias_iterations, 0);  // no bootstrap on an undetermined fit
   // Nor the closed form, whose sweeps' amplitudes the outlier makes
   // disagree by 173 %: no calibration.

@@ -81,7 +81,7 @@ TEST(PipelineChecks, FerrarisSessionWarnsOfAMixedRecording) {
   ReadOptions read;
   read.field_columns = {"acc_x", "acc_y", "acc_z"};
   CalibrateOptions options;
-  options.bias_correction = BiasCorrection::kNone;
+  options.fit.bias_correction = BiasCorrection::kNone;
   const CalibrateResults r = Calibrate(ReadCsv(path, read), options);
   ASSERT_TRUE(r.recording.has_value());
   EXPECT_TRUE(r.recording->mixed);

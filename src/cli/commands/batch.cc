@@ -334,7 +334,7 @@ int RunBatchCommand(const BatchArgs& args) {
   outputs.emplace_back("--output", (out_dir / "summary.md").string());
   RefuseOverwritingInputs(files, outputs);
   ReadOptions read = args.input_options.Resolve();
-  read.binning = args.options.binning;
+  read.binning = args.options.fit.binning;
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (!fs::is_directory(out_dir)) {

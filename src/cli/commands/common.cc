@@ -193,7 +193,7 @@ ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
 }
 
 void RequireFieldForOffsetOnly(const CalibrateOptions& options) {
-  if (options.fit_model == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) {
+  if (options.fit.model == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) {
     throw CLI::ValidationError(
         "--model", "offset_only holds M = I, the readings in the field's units, "
                    "and needs the field they should have: give --field F");
@@ -282,7 +282,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   StageTimer timer;
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
-  read.binning = input.options.binning;
+  read.binning = input.options.fit.binning;
   const Dataset data = ReadWithProgress(input, read, outputs.quiet_progress);
   timer.Lap("read");
   CalibrateOptions options = input.options;

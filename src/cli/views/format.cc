@@ -2,14 +2,13 @@
 #include "cli/views/format.h"
 
 #include <cmath>
-#include <cstdio>
+
+#include "internal/text_format.h"
 
 namespace magcal::cli {
 
 std::string Fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
+  return magcal::internal::Format(format, v);
 }
 
 std::string FormatVector(const Eigen::Vector3d& v, const char* format) {

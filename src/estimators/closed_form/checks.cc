@@ -11,6 +11,7 @@
 #include <Eigen/LU>
 
 #include "magcal/units.h"
+#include "internal/text_format.h"
 
 namespace magcal::internal {
 namespace {
@@ -20,13 +21,6 @@ constexpr const char* kChannelNames = "xyz";
 // Standard errors are at least this fraction of the channel's largest
 // |offset| or amplitude: the rounding level of noise-free data.
 constexpr double kRoundingFloor = 1e-9;
-
-template <typename... Args>
-std::string Fmt(const char* format, Args... args) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, format, args...);
-  return buf;
-}
 
 // One sweep's noise per channel: the standard errors of its sine fit's
 // offset and amplitude, the RMS of its step means about their mean and the
@@ -268,14 +262,14 @@ std::string Cause(int j, const std::array<ChannelCheck, 3>& checks,
            "between them (drift, a magnetic object moved), the turntable "
            "axis pointed differently, or the channel responds nonlinearly";
   }
-  std::string cause = Fmt(
+  std::string cause = Format(
       "the field is %.3g deg out of the plane across the turntable axis (the "
       "axis is not horizontal, or not magnetic east-west: the field is not "
       "across it)",
       checks[axial].field_angle_deg);
   const ChannelCheck& c = checks[j];
   if (c.axial_wobble_z > options.min_wobble_sigma) {
-    cause += Fmt(", and the sensor's axes are off the fixture's "
+    cause += Format(", and the sensor's axes are off the fixture's "
                  "(misalignment or non-orthogonality: channel %c wobbles in "
                  "sweep %c at %.3g times its noise)",
                  kChannelNames[j], kChannelNames[j], c.axial_wobble_ratio);
@@ -290,10 +284,10 @@ std::string Cause(int j, const std::array<ChannelCheck, 3>& checks,
 // half the disagreement.
 std::string ErrorSize(const ChannelCheck& c, const ClosedFormOptions& options) {
   if (c.axial_wobble_z > options.min_wobble_sigma) {
-    return Fmt("eq 8's additive constant is off by about %.3g (at most %.3g)",
+    return Format("eq 8's additive constant is off by about %.3g (at most %.3g)",
                c.implied_offset_error, c.implied_offset_error_bound);
   }
-  return Fmt("eq 8's additive constant is off by up to about %.3g (half "
+  return Format("eq 8's additive constant is off by up to about %.3g (half "
              "the disagreement)",
              std::abs(c.offset_estimate(0) - c.offset_estimate(1)) / 2.0);
 }
@@ -308,7 +302,7 @@ std::string ChannelWarning(int j, const std::array<ChannelCheck, 3>& checks,
   }
   if (c.disagreement_sigma > options.max_disagreement_sigma) {
     return channel +
-           Fmt(": sweeps %s and %s give offsets %.4g and %.4g (standard "
+           Format(": sweeps %s and %s give offsets %.4g and %.4g (standard "
                "errors %.2g, %.2g), %.3g standard errors apart: ",
                ToString(c.sweeps[0]), ToString(c.sweeps[1]),
                c.offset_estimate(0), c.offset_estimate(1),
@@ -320,12 +314,12 @@ std::string ChannelWarning(int j, const std::array<ChannelCheck, 3>& checks,
       c.implied_offset_error >
           options.max_implied_error_sigma * c.additive_standard_error) {
     return channel +
-           Fmt(": its wobble in sweep %c (%.3g times its noise) and its axial "
+           Format(": its wobble in sweep %c (%.3g times its noise) and its axial "
                "reading %.4g (%.3g standard errors from its offset) imply that ",
                kChannelNames[j], c.axial_wobble_ratio, c.axial_field,
                std::abs(c.axial_field) / c.axial_field_standard_error) +
            ErrorSize(c, options) +
-           Fmt(", %.3g standard errors: ",
+           Format(", %.3g standard errors: ",
                c.implied_offset_error / c.additive_standard_error) +
            Cause(j, checks, options);
   }
@@ -355,7 +349,7 @@ void CheckClosedFormAssumptions(const Dataset& data,
       r->status = ClosedFormStatus::kChannelNotTurning;
       r->message =
           std::string("channel ") + kChannelNames[j] +
-          Fmt(" does not turn above its noise (amplitude %.3g standard "
+          Format(" does not turn above its noise (amplitude %.3g standard "
               "errors, fewer than %.3g): the field lies (nearly) along the "
               "turntable axis",
               c.amplitude_sigma, options.min_amplitude_sigma);

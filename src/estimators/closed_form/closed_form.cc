@@ -16,18 +16,9 @@
 #include "estimators/closed_form/checks.h"
 #include "estimators/closed_form/parts.h"
 #include "internal/enum_table.h"
+#include "internal/text_format.h"
 
 namespace magcal {
-namespace internal {
-
-std::string Fmt(const char* format, double a, double b) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, format, a, b);
-  return buf;
-}
-
-}  // namespace internal
-
 namespace {
 constexpr const char* kOverflowMessage =
     "the constants are not finite (input values near the largest double, "
@@ -142,7 +133,7 @@ void CheckInput(const Dataset& data) {
     if (!s.mean.allFinite() || !std::isfinite(s.angle_deg)) {
       throw std::invalid_argument(
           std::string("ComputeClosedForm: the step of sweep ") +
-          ToString(s.sweep) + internal::Fmt(" at angle %.17g deg", s.angle_deg) +
+          ToString(s.sweep) + internal::Format(" at angle %.17g deg", s.angle_deg) +
           (s.first_line > 0 ? " (line " + std::to_string(s.first_line) + ")"
                             : std::string()) +
           " has a non-finite angle or mean: expected finite numbers");
@@ -251,7 +242,7 @@ std::string ComparabilityWarning(int j, const ChannelAverage& a) {
   }
   const double spread = AmplitudeSpread(a);
   if (!(spread > 0.02)) return std::string();
-  return channel + "'s amplitude differs by " + internal::Fmt("%.3g %%", 100.0 * spread) +
+  return channel + "'s amplitude differs by " + internal::Format("%.3g %%", 100.0 * spread) +
          " between sweeps " + a.used[0] + " and " + a.used[1] +
          ": the sweeps are not comparable (the turntable axis pointed in "
          "different directions, or the field changed)";
@@ -265,9 +256,9 @@ void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
   for (const SweepConstants& s : sine_fits) {
     if (s.design_std_ratio > options.max_design_std_ratio) {
       why = std::string("sweep ") + ToString(s.sweep) +
-            internal::Fmt(" spans %.4g deg, too short for its sinusoid: ", s.span_deg) +
-            internal::Fmt("its offset's standard error is %.3g times ", s.design_std_ratio) +
-            internal::Fmt("what whole turns give (above %.3g)", options.max_design_std_ratio);
+            internal::Format(" spans %.4g deg, too short for its sinusoid: ", s.span_deg) +
+            internal::Format("its offset's standard error is %.3g times ", s.design_std_ratio) +
+            internal::Format("what whole turns give (above %.3g)", options.max_design_std_ratio);
       break;
     }
   }
@@ -276,8 +267,8 @@ void JudgeDesign(const std::vector<SweepConstants>& sine_fits,
     const double spread = AmplitudeSpread(a);
     if (spread > options.max_amplitude_spread) {
       why = std::string("channel ") + kChannelNames[j] + "'s amplitude differs by " +
-            internal::Fmt("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +
-            a.used[1] + internal::Fmt(" (above %.3g %%)", 100.0 * options.max_amplitude_spread) +
+            internal::Format("%.3g %%", 100.0 * spread) + " between sweeps " + a.used[0] + " and " +
+            a.used[1] + internal::Format(" (above %.3g %%)", 100.0 * options.max_amplitude_spread) +
             ": eq 11's relative scales are off by as much";
     }
   }
@@ -300,14 +291,14 @@ bool CheckChannel(int j, ClosedFormResult* r) {
   }
   if (!(amplitude > kMinRelativeAmplitude * std::abs(additive))) {
     return Fail(r, ClosedFormStatus::kChannelNotTurning,
-                channel + internal::Fmt(" does not change in the sweeps in which it "
+                channel + internal::Format(" does not change in the sweeps in which it "
                               "should turn (amplitude %.3g, at the rounding "
                               "level of its offset %.3g)",
                               amplitude, std::abs(additive)));
   }
   if (!(amplitude >= kMinAmplitude)) {
     return Fail(r, ClosedFormStatus::kSubnormal,
-                channel + internal::Fmt("'s amplitude %.3g is below %.3g, where doubles "
+                channel + internal::Format("'s amplitude %.3g is below %.3g, where doubles "
                               "lose precision (subnormal numbers): rescale "
                               "the input",
                               amplitude, kMinAmplitude));

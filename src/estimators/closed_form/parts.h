@@ -9,9 +9,6 @@
 
 namespace magcal::internal {
 
-// Up to two doubles printed with the printf `format` (at most 127
-// characters).
-std::string Fmt(const char* format, double a, double b = 0.0);
 
 // RMS of x with a prescaling by max |x|, so that the squares of values
 // above about 1e154 do not overflow.

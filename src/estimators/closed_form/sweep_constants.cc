@@ -15,6 +15,7 @@
 #include "estimators/closed_form/parts.h"
 #include "magcal/closed_form.h"
 #include "magcal/units.h"
+#include "internal/text_format.h"
 
 namespace magcal {
 namespace internal {
@@ -149,7 +150,7 @@ std::vector<std::string> LiteralAssumptionWarnings(
   const double turns_closed = covered / 360.0;
   if (covered > 0.0 && std::abs(turns_closed - std::round(turns_closed)) < 1e-9) {
     w.push_back(name + " records its end point twice (" +
-                internal::Fmt("%.6g and %.6g deg", steps.front().angle_deg,
+                internal::Format("%.6g and %.6g deg", steps.front().angle_deg,
                     steps.back().angle_deg) +
                 "): the literal mean and RMS count that angle twice");
     return w;
@@ -157,7 +158,7 @@ std::vector<std::string> LiteralAssumptionWarnings(
   const double span = covered + step;
   const double turns = span / 360.0;
   if (std::abs(turns - std::round(turns)) > 1e-6 || std::round(turns) < 1) {
-    w.push_back(name + internal::Fmt(" covers %.6g deg (%.4g turns)", span, turns) +
+    w.push_back(name + internal::Format(" covers %.6g deg (%.4g turns)", span, turns) +
                 ", not a whole number of turns: the literal mean and RMS are "
                 "biased (the offset by up to 0.18 of the amplitude); the "
                 "sine fit is not");
@@ -166,7 +167,7 @@ std::vector<std::string> LiteralAssumptionWarnings(
     const double d = std::abs(steps[i].angle_deg - steps[i - 1].angle_deg);
     if (std::abs(d - step) > 1e-6 * std::max(1.0, step)) {
       w.push_back(name + " has unevenly spaced angles (" +
-                  internal::Fmt("%.6g deg where the typical step is %.6g deg", d, step) +
+                  internal::Format("%.6g deg where the typical step is %.6g deg", d, step) +
                   "): the literal mean and RMS weight the angles unevenly");
       break;
     }

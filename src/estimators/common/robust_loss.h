@@ -10,7 +10,7 @@
 
 #include <ceres/loss_function.h>
 
-#include "magcal/fit.h"
+#include "magcal/estimator_options.h"
 
 namespace magcal::internal {
 

@@ -31,14 +31,15 @@ FitOptions ReplicateOptions(const FitOptions& options, FitModel model) {
   sub.model = model;
   sub.fallback = false;
   sub.bias_correction = BiasCorrection::kNone;
-  sub.compute_covariance = false;
+  sub.determinacy.compute_covariance = false;
   sub.start = FitStart::kGiven;
   sub.num_threads = 1;  // the replicates share the threads instead
   sub.bootstrap_progress = nullptr;
   // A replicate starts at the estimate, one noise draw away from its own
   // optimum: a few iterations. One that needs more counts as failed.
-  sub.max_iterations = std::min(options.max_iterations, options.bootstrap_max_iterations);
-  sub.iteration_budget = sub.max_iterations;
+  sub.solver.max_iterations =
+      std::min(options.solver.max_iterations, options.bootstrap_max_iterations);
+  sub.iteration_budget = sub.solver.max_iterations;
   return sub;
 }
 

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "diagnostics/coverage.h"
+#include "estimators/common/option_checks.h"
 #include "estimators/common/reading_scale.h"
 #include "estimators/common/step_weights.h"
 #include "estimators/norm_fit/parts.h"
@@ -158,23 +159,17 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(loss_scale >= 0.0) || !std::isfinite(loss_scale)) {
     return fail("loss_scale must be zero (default) or positive");
   }
-  if (max_iterations < 1) return fail("max_iterations must be at least 1");
+  if (!internal::PartIsValid(solver, "solver", error) ||
+      !internal::PartIsValid(determinacy, "determinacy", error)) {
+    return false;
+  }
   if (iteration_budget < 1) return fail("iteration_budget must be at least 1");
   if (bootstrap_max_iterations < 1) {
     return fail("bootstrap_max_iterations must be at least 1");
   }
-  if (!(min_information_ratio >= 0.0) || !(min_information_ratio < 1.0)) {
-    return fail("min_information_ratio must be in [0, 1)");
-  }
   if (!(max_start_residual > 0.0)) return fail("max_start_residual must be positive");
-  if (!(max_design_std_ratio > 0.0)) return fail("max_design_std_ratio must be positive");
-  if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
   if (model == FitModel::kOffsetOnly && !(field_magnitude > 0.0)) {
     return fail("model offset_only needs field_magnitude (M = I: the readings in field units)");
-  }
-  if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
-      !(parameter_tolerance >= 0.0)) {
-    return fail("tolerances must not be negative");
   }
   if (num_threads < 1) return fail("num_threads must be at least 1");
   if (points_per_block < 1) return fail("points_per_block must be at least 1");

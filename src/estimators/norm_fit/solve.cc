@@ -15,6 +15,7 @@
 #include "estimators/common/gauge_free.h"
 #include "estimators/common/information.h"
 #include "estimators/common/robust_loss.h"
+#include "estimators/common/solver.h"
 #include "estimators/common/solver_text.h"
 #include "estimators/norm_fit/cost.h"
 #include "estimators/norm_fit/model.h"
@@ -88,19 +89,14 @@ ceres::Solver::Summary Solve(NormProblem& p, double field, Gauge gauge,
   AddResiduals(p, field, gauge, options, MakeLoss(loss, loss_scale),
                problem.get());
   internal::RestrictToModel(p.model, p.m, problem.get());
-  ceres::Solver::Options solver;
-  solver.minimizer_type = ceres::TRUST_REGION;
-  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  ceres::Solver::Options solver = SolverOptionsOf(options.solver);
+  solver.max_num_iterations = max_iterations;  // within the fit's budget
   // The plain formulation as it is usually written; the blocked one has 9
   // columns and many rows, where the normal equations (with Ceres' Jacobi
   // column scaling) are accurate and cheapest; the reduced one has 10 rows.
   solver.linear_solver_type = options.formulation == CostFormulation::kAutoDiff
                                   ? ceres::DENSE_QR
                                   : ceres::DENSE_NORMAL_CHOLESKY;
-  solver.max_num_iterations = max_iterations;
-  solver.function_tolerance = options.function_tolerance;
-  solver.gradient_tolerance = options.gradient_tolerance;
-  solver.parameter_tolerance = options.parameter_tolerance;
   // Threads only where there are enough residual blocks to share (the
   // per-point formulations of a large dataset): Ceres starts its thread
   // pool whenever num_threads > 1, and on the reduced problem (one block)
@@ -110,8 +106,6 @@ ceres::Solver::Summary Solve(NormProblem& p, double field, Gauge gauge,
   constexpr int kMinBlocksForThreads = 20000;
   solver.num_threads =
       problem->NumResidualBlocks() >= kMinBlocksForThreads ? options.num_threads : 1;
-  solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = false;
   if (run_off != nullptr) {
     solver.update_state_every_iteration = true;
     solver.callbacks.push_back(run_off);
@@ -277,7 +271,7 @@ void SolveLog::Fill(const ceres::Solver::Summary& last, FitSummary* out) const {
 void Solves::Run(double field, const FitOptions& options, RobustLoss loss,
                  double loss_scale) {
   const int limit =
-      std::min(options.max_iterations, options.iteration_budget - log.iterations);
+      std::min(options.solver.max_iterations, options.iteration_budget - log.iterations);
   s = Solve(p, field, options.gauge, options, loss, loss_scale, limit, run_off.get(),
             &problem);
   log.Add(s);
@@ -316,7 +310,7 @@ StepOutcome SolveAll(const std::vector<Eigen::Vector3d>& points,
   if (solves->s.IsSolutionUsable() && Regauge(solves->p, options.gauge)) {
     const internal::Information info = solves->Information();
     r->information_ratio = info.ratio;
-    if (info.evaluated && info.ratio < options.min_information_ratio) {
+    if (info.evaluated && info.ratio < options.determinacy.min_information_ratio) {
       solves->log.Fill(solves->s, &r->summary);
       return Refuse(*r, FitStatus::kUnobservable,
                     UnobservableMessage(info, options, r->model));

@@ -3,132 +3,110 @@
 #include <cstdio>
 #include <string>
 
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
 #include "magcal/fit.h"
 
 namespace magcal {
 
-const char* ToString(RobustLoss loss) {
-  switch (loss) {
-    case RobustLoss::kHuber: return "huber";
-    case RobustLoss::kCauchy: return "cauchy";
-    case RobustLoss::kNone: break;
-  }
-  return "none";
-}
+namespace {
 
-bool RobustLossFromString(const std::string& text, RobustLoss* loss) {
-  return internal::EnumFromString(
-      text, {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}, loss);
-}
+constexpr internal::EnumName<CostFormulation> kCostFormulationNames[] = {
+    {CostFormulation::kNormalEquations, "normal_equations"},
+    {CostFormulation::kBlocks, "blocks"},
+    {CostFormulation::kAutoDiff, "autodiff"},
+};
+
+constexpr internal::EnumName<BiasCorrection> kBiasCorrectionNames[] = {
+    {BiasCorrection::kNone, "none"},
+    {BiasCorrection::kBootstrap, "bootstrap"},
+    {BiasCorrection::kAuto, "auto"},
+    {BiasCorrection::kAnalytic, "analytic"},
+};
+
+constexpr internal::EnumName<FitStart> kFitStartNames[] = {
+    {FitStart::kAuto, "auto"},
+    {FitStart::kClosedForm, "sine_fit"},
+    {FitStart::kEllipsoid, "ellipsoid"},
+    {FitStart::kGiven, "given"},
+};
+
+constexpr internal::EnumName<FitStatus> kFitStatusNames[] = {
+    {FitStatus::kSuccess, "success"},
+    {FitStatus::kNotRun, "not_run"},
+    {FitStatus::kTooFewPoints, "too_few_points"},
+    {FitStatus::kSingleSweep, "single_sweep"},
+    {FitStatus::kCoplanar, "coplanar"},
+    {FitStatus::kStartFailed, "start_failed"},
+    {FitStatus::kNotPositiveDefinite, "not_positive_definite"},
+    {FitStatus::kNoConvergence, "no_convergence"},
+    {FitStatus::kUnobservable, "unobservable"},
+    {FitStatus::kIterationBudget, "iteration_budget"},
+    {FitStatus::kWeak, "weak"},
+};
+
+constexpr internal::EnumName<FitModel> kFitModelNames[] = {
+    {FitModel::kFull, "full"},
+    {FitModel::kDiagonal, "diagonal"},
+    {FitModel::kSphere, "sphere"},
+    {FitModel::kOffsetOnly, "offset_only"},
+};
+
+constexpr internal::EnumName<FitPoints> kFitPointsNames[] = {
+    {FitPoints::kAuto, "auto"},
+    {FitPoints::kSteps, "steps"},
+    {FitPoints::kSamples, "samples"},
+};
+
+}  // namespace
 
 const char* ToString(CostFormulation formulation) {
-  switch (formulation) {
-    case CostFormulation::kNormalEquations: return "normal_equations";
-    case CostFormulation::kBlocks: return "blocks";
-    case CostFormulation::kAutoDiff: return "autodiff";
-  }
-  return "unknown";
+  return internal::NameOf(formulation, kCostFormulationNames);
 }
 
 const char* ToString(BiasCorrection correction) {
-  switch (correction) {
-    case BiasCorrection::kNone: return "none";
-    case BiasCorrection::kBootstrap: return "bootstrap";
-    case BiasCorrection::kAuto: return "auto";
-    case BiasCorrection::kAnalytic: return "analytic";
-  }
-  return "unknown";
+  return internal::NameOf(correction, kBiasCorrectionNames);
 }
 
 bool BiasCorrectionFromString(const std::string& text,
                               BiasCorrection* correction) {
-  return internal::EnumFromString(
-      text,
-      {BiasCorrection::kNone, BiasCorrection::kBootstrap, BiasCorrection::kAuto,
-       BiasCorrection::kAnalytic},
-      correction);
+  return internal::ValueOf(text, kBiasCorrectionNames, correction);
 }
 
 const char* ToString(FitStart start) {
-  switch (start) {
-    case FitStart::kAuto: return "auto";
-    case FitStart::kClosedForm: return "sine_fit";
-    case FitStart::kEllipsoid: return "ellipsoid";
-    case FitStart::kGiven: return "given";
-  }
-  return "unknown";
+  return internal::NameOf(start, kFitStartNames);
 }
 
 const char* ToString(FitStatus status) {
-  switch (status) {
-    case FitStatus::kSuccess: return "success";
-    case FitStatus::kNotRun: return "not_run";
-    case FitStatus::kTooFewPoints: return "too_few_points";
-    case FitStatus::kSingleSweep: return "single_sweep";
-    case FitStatus::kCoplanar: return "coplanar";
-    case FitStatus::kStartFailed: return "start_failed";
-    case FitStatus::kNotPositiveDefinite: return "not_positive_definite";
-    case FitStatus::kNoConvergence: return "no_convergence";
-    case FitStatus::kUnobservable: return "unobservable";
-    case FitStatus::kIterationBudget: return "iteration_budget";
-    case FitStatus::kWeak: return "weak";
-  }
-  return "unknown";
+  return internal::NameOf(status, kFitStatusNames);
 }
 
 const char* ToString(FitModel model) {
-  switch (model) {
-    case FitModel::kFull: return "full";
-    case FitModel::kDiagonal: return "diagonal";
-    case FitModel::kSphere: return "sphere";
-    case FitModel::kOffsetOnly: return "offset_only";
-  }
-  return "unknown";
+  return internal::NameOf(model, kFitModelNames);
 }
 
 bool FitModelFromString(const std::string& text, FitModel* model) {
-  return internal::EnumFromString(
-      text, {FitModel::kFull, FitModel::kDiagonal, FitModel::kSphere, FitModel::kOffsetOnly},
-      model);
+  return internal::ValueOf(text, kFitModelNames, model);
 }
 
 const char* ToString(FitPoints points) {
-  switch (points) {
-    case FitPoints::kAuto: return "auto";
-    case FitPoints::kSteps: return "steps";
-    case FitPoints::kSamples: return "samples";
-  }
-  return "unknown";
+  return internal::NameOf(points, kFitPointsNames);
 }
 
 bool FitStartFromString(const std::string& text, FitStart* start) {
-  return internal::EnumFromString(
-      text, {FitStart::kAuto, FitStart::kClosedForm, FitStart::kEllipsoid, FitStart::kGiven},
-      start);
+  return internal::ValueOf(text, kFitStartNames, start);
 }
 
 bool FitPointsFromString(const std::string& text, FitPoints* points) {
-  return internal::EnumFromString(
-      text, {FitPoints::kAuto, FitPoints::kSteps, FitPoints::kSamples}, points);
+  return internal::ValueOf(text, kFitPointsNames, points);
 }
 
 bool CostFormulationFromString(const std::string& text,
                                CostFormulation* formulation) {
-  return internal::EnumFromString(text,
-                                  {CostFormulation::kNormalEquations,
-                                   CostFormulation::kBlocks, CostFormulation::kAutoDiff},
-                                  formulation);
+  return internal::ValueOf(text, kCostFormulationNames, formulation);
 }
 
 bool FitStatusFromString(const std::string& text, FitStatus* status) {
-  return internal::EnumFromString(
-      text,
-      {FitStatus::kNotRun, FitStatus::kSuccess, FitStatus::kTooFewPoints,
-       FitStatus::kSingleSweep, FitStatus::kCoplanar, FitStatus::kStartFailed,
-       FitStatus::kNotPositiveDefinite, FitStatus::kNoConvergence,
-       FitStatus::kUnobservable, FitStatus::kIterationBudget, FitStatus::kWeak},
-      status);
+  return internal::ValueOf(text, kFitStatusNames, status);
 }
 
 std::string FitSummary::BriefReport() const {

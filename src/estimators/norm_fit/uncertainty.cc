@@ -148,18 +148,18 @@ std::string UnobservableMessage(const internal::Information& info,
            "solution is not finite";
   }
   return internal::UndeterminedMessage(internal::ModelParameterNames(model, options.gauge),
-                                       info, options.min_information_ratio,
+                                       info, options.determinacy.min_information_ratio,
                                        kRecordMoreDirections);
 }
 
 Determinacy TestDeterminacy(const FitOptions& options, Solves* solves, const FitResult& r) {
   Determinacy d;
   d.info = solves->Information();
-  if (!d.info.evaluated || d.info.ratio < options.min_information_ratio) {
+  if (!d.info.evaluated || d.info.ratio < options.determinacy.min_information_ratio) {
     d.why = UnobservableMessage(d.info, options, r.model);
     return d;
   }
-  if (!d.info.Covariance(options.min_information_ratio, &d.cov)) {
+  if (!d.info.Covariance(options.determinacy.min_information_ratio, &d.cov)) {
     d.cov.resize(0, 0);
     return d;
   }
@@ -168,11 +168,11 @@ Determinacy TestDeterminacy(const FitOptions& options, Solves* solves, const Fit
   double worst = 0.0;
   const std::vector<int> poor = internal::PoorlyDetermined(
       d.cov, internal::ModelParameterScales(r.model, r.calibration.matrix, r.field_magnitude),
-      options.max_relative_std, &worst);
+      options.determinacy.max_relative_std, &worst);
   if (!poor.empty()) {
     d.why = internal::UndeterminedMessage(
         internal::ModelParameterNames(r.model, options.gauge), poor, worst,
-        options.max_relative_std, kRecordMoreDirections);
+        options.determinacy.max_relative_std, kRecordMoreDirections);
   }
   return d;
 }
@@ -188,7 +188,7 @@ StepOutcome DetermineSolution(const FitOptions& options, Solves* solves,
   const Determinacy d = TestDeterminacy(options, solves, *r);
   r->information_ratio = d.info.ratio;
   if (!d.why.empty()) return Refuse(*r, FitStatus::kUnobservable, d.why);
-  if (d.cov.size() == 0 || !options.compute_covariance) return Proceed();
+  if (d.cov.size() == 0 || !options.determinacy.compute_covariance) return Proceed();
   if (r->model == FitModel::kFull) {
     StandardErrors(d.cov, solves->p, options.gauge, r);
   } else {

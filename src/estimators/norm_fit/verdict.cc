@@ -149,14 +149,14 @@ bool MarkBiasWeak(const FitOptions& options, const internal::NormDesign& d, FitR
 // max_design_std_ratio times worse than points spread over the sphere.
 void MarkDesignWeak(const FitOptions& options, const internal::NormDesign& d,
                     FitResult* r) {
-  if (!(d.std_ratio > options.max_design_std_ratio)) return;
+  if (!(d.std_ratio > options.determinacy.max_design_std_ratio)) return;
   MarkWeak(internal::Format(
                "the points determine the offset %.0f times worse than as many spread over "
                "the sphere would (design_std_ratio, above %.0f is weak): the field's "
                "directions cover little of the sphere (on a turntable: the field lies near "
                "the table's axis). Add orientations that turn the field across the sensor's "
                "axes, or use the known-angle fit",
-               d.std_ratio, options.max_design_std_ratio),
+               d.std_ratio, options.determinacy.max_design_std_ratio),
            r);
 }
 

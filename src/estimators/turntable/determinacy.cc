@@ -13,6 +13,7 @@
 #include "estimators/common/information.h"
 #include "estimators/turntable/parts.h"
 #include "magcal/units.h"
+#include "internal/text_format.h"
 
 namespace magcal::internal {
 namespace {
@@ -86,7 +87,7 @@ void EvaluateDeterminacy(const std::vector<TurntableSweep>& sweeps, double magni
       InformationBlocks(sweeps, options.fit_drift, &p, &f->parameter_names);
   f->information = internal::EvaluateInformation(problem, blocks);
   Eigen::MatrixXd c;
-  if (!f->information.Covariance(options.min_information_ratio, &c)) return;
+  if (!f->information.Covariance(options.determinacy.min_information_ratio, &c)) return;
   f->covariance = c.topLeftCorner<13, 13>();
   // The natural scales, in the order of `blocks`.
   const double w_scale = p.W().norm() / std::sqrt(3.0);
@@ -96,7 +97,7 @@ void EvaluateDeterminacy(const std::vector<TurntableSweep>& sweeps, double magni
   if (options.fit_drift)
     scale.tail(3 * sweeps.size()).setConstant(w_scale * magnitude);
   f->poorly_determined = internal::PoorlyDetermined(
-      c, scale, options.max_relative_std, &f->worst_relative_std);
+      c, scale, options.determinacy.max_relative_std, &f->worst_relative_std);
   f->covariance_ok = f->poorly_determined.empty();
 }
 
@@ -104,13 +105,13 @@ std::string UnobservableMessage(const TurntableFitOnce& f, const TurntableFitOpt
   if (!f.poorly_determined.empty()) {
     return internal::UndeterminedMessage(
         f.parameter_names, f.poorly_determined, f.worst_relative_std,
-        options.max_relative_std,
+        options.determinacy.max_relative_std,
         "A sweep whose readings hardly turn (the field near its turntable "
         "axis) determines neither its channels' offsets nor their scale: "
         "tilt the axis away from the field");
   }
   return internal::UndeterminedMessage(
-      f.parameter_names, f.information, options.min_information_ratio,
+      f.parameter_names, f.information, options.determinacy.min_information_ratio,
       "A sweep whose readings do not turn (the field along its turntable "
       "axis) determines neither its channels' offsets nor their scale: "
       "tilt the axis away from the field");
@@ -118,7 +119,7 @@ std::string UnobservableMessage(const TurntableFitOnce& f, const TurntableFitOpt
 
 bool IsUnobservable(const TurntableFitOnce& f, const TurntableFitOptions& options) {
   return f.information.evaluated &&
-         (f.information.ratio < options.min_information_ratio ||
+         (f.information.ratio < options.determinacy.min_information_ratio ||
           !f.poorly_determined.empty());
 }
 
@@ -127,7 +128,7 @@ void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& op
   TurntableFitSummary& sum = r->summary;
   sum.covariance_ok = f.covariance_ok;
   sum.information_ratio = f.information.ratio;
-  if (options.compute_covariance && !f.covariance_ok && f.solved &&
+  if (options.determinacy.compute_covariance && !f.covariance_ok && f.solved &&
       !unobservable) {
     sum.warnings.push_back(
         "the information matrix could not be inverted: no standard errors");
@@ -161,16 +162,16 @@ void TestDesign(const std::vector<TurntableSweep>& sweeps, double magnitude,
   const double design = sigma * std::sqrt(3.0) / (magnitude * std::sqrt(steps));
   sum.design_std_ratio = r->sensor_matrix_std.maxCoeff() / design;
   if (sum.status != TurntableFitStatus::kSuccess ||
-      !(sum.design_std_ratio > options.max_design_std_ratio)) {
+      !(sum.design_std_ratio > options.determinacy.max_design_std_ratio)) {
     return;
   }
   sum.status = TurntableFitStatus::kWeak;
   sum.message =
-      Fmt("weakly determined: W's standard errors reach %.0fx what these steps "
+      Format("weakly determined: W's standard errors reach %.0fx what these steps "
           "would give with the field across the turntable axis",
           sum.design_std_ratio) +
-      Fmt(" (above %.0fx is weak)", options.max_design_std_ratio) +
-      Fmt("; the field stands %.1f deg out of the plane the table turns in: "
+      Format(" (above %.0fx is weak)", options.determinacy.max_design_std_ratio) +
+      Format("; the field stands %.1f deg out of the plane the table turns in: "
           "turn the axis so that the field lies across it",
           std::abs(r->field_elevation_deg));
 }

@@ -12,6 +12,7 @@
 #include "estimators/common/solver_text.h"
 #include "estimators/turntable/parts.h"
 #include "magcal/units.h"
+#include "internal/text_format.h"
 
 namespace magcal::internal {
 namespace {
@@ -135,7 +136,7 @@ std::string OddSweepOut(const std::vector<TurntableSweep>& sweeps, const Turntab
     if (e.sweep != d.sweep) others.push_back(e.sweep);
   }
   return std::string("sweep ") + ToString(d.sweep) + " residual RMS " +
-         Fmt("%.3g", ratio) +
+         Format("%.3g", ratio) +
          "x the step noise under the model "
          "fitted to sweeps " +
          SweepList(others) +
@@ -155,7 +156,7 @@ std::string LargeResidualMessage(const std::vector<TurntableSweep>& sweeps,
   for (Sweep k : bad) {
     if (!s.empty()) s += "; ";
     s += std::string("sweep ") + ToString(k) + " residual RMS " +
-         Fmt("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
+         Format("%.3g", f.ratio(SweepIndex(k))) + "x the step noise";
   }
   std::string message = s + ": wrong mount or reversed angles?";
   if (!f.solved) {
@@ -232,7 +233,7 @@ void CheckReversedAngles(const std::vector<TurntableSweep>& sweeps, const Turnta
   const std::vector<Sweep> reversed = ReversalsFromSigns(g.p.W(), true);
   sum->message +=
       " With the angles reversed (theta -> -theta) the fit's cost is " +
-      Fmt("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
+      Format("%.3g", f.cost / std::max(g.cost, 1e-300)) + "x lower";
   if (reversed.size() == 3) {
     sum->message +=
         ": the table turns the other way than docs/MATH.md section 2 (rerun "

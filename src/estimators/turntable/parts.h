@@ -20,8 +20,6 @@
 
 namespace magcal::internal {
 
-// One double printed with the printf `format` (at most 159 characters).
-std::string Fmt(const char* format, double a);
 
 // One sweep as the fit sees it: its steps with the angles in the fit's
 // direction, its sine-fit constants and the weights.
@@ -91,8 +89,8 @@ TurntableFitOnce Fit(const std::vector<TurntableSweep>& sweeps, double magnitude
 
 // --- determinacy.cc ---------------------------------------------------------
 
-// The determinacy tests (TurntableFitOptions::min_information_ratio and
-// max_relative_std) on the information over every free parameter, and
+// The determinacy tests (TurntableFitOptions::determinacy: the information
+// ratio and the relative standard errors) on the information over every free parameter, and
 // Cov(W, o, e) with the others marginalized when both pass.
 void EvaluateDeterminacy(const std::vector<TurntableSweep>& sweeps, double magnitude,
                          const TurntableFitOptions& options, ceres::Problem* problem,
@@ -112,7 +110,7 @@ bool IsUnobservable(const TurntableFitOnce& f, const TurntableFitOptions& option
 void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& options,
                         bool unobservable, TurntableFitResult* r);
 
-// The design test (TurntableFitOptions::max_design_std_ratio): W's largest
+// The design test (TurntableFitOptions::determinacy.max_design_std_ratio): W's largest
 // standard error against sigma sqrt(3) / (F sqrt(N)), the N steps' noise
 // sigma with the field across the axis (sum f f^T = N F^2 / 3 I, the
 // information of each row of W). A fit that passes the other tests but

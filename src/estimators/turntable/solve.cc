@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "estimators/common/robust_loss.h"
+#include "estimators/common/solver.h"
 #include "estimators/turntable/cost.h"
 #include "estimators/turntable/parts.h"
 #include "magcal/units.h"
@@ -111,14 +112,8 @@ int AddStepResiduals(const std::vector<TurntableSweep>& sweeps, double magnitude
 // Ceres's dense Levenberg-Marquardt with the options' stopping rules.
 void Solve(const TurntableFitOptions& options, ceres::Problem* problem,
            ceres::Solver::Summary* summary) {
-  ceres::Solver::Options solver;
+  ceres::Solver::Options solver = SolverOptionsOf(options.solver);
   solver.linear_solver_type = ceres::DENSE_QR;
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = options.function_tolerance;
-  solver.gradient_tolerance = options.gradient_tolerance;
-  solver.parameter_tolerance = options.parameter_tolerance;
-  solver.num_threads = 1;
-  solver.logging_type = ceres::SILENT;
   ceres::Solve(solver, problem, summary);
 }
 

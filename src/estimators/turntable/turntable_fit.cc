@@ -12,24 +12,16 @@
 #include <utility>
 #include <vector>
 
+#include "estimators/common/option_checks.h"
 #include "estimators/common/reading_scale.h"
 #include "estimators/common/solver_text.h"
 #include "estimators/common/step_weights.h"
 #include "estimators/turntable/parts.h"
-#include "internal/enum_string.h"
+#include "internal/enum_table.h"
+#include "internal/text_format.h"
 #include "magcal/units.h"
 
 namespace magcal {
-namespace internal {
-
-std::string Fmt(const char* format, double a) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, format, a);
-  return buf;
-}
-
-}  // namespace internal
-
 using internal::TurntableFitOnce;
 using internal::TurntableSweep;
 
@@ -123,67 +115,53 @@ void FillEstimates(const TurntableFitOnce& f, const std::vector<TurntableSweep>&
   }
 }
 
+
+constexpr internal::EnumName<TurntableFitStatus> kStatusNames[] = {
+    {TurntableFitStatus::kNotRun, "not_run"},
+    {TurntableFitStatus::kSuccess, "success"},
+    {TurntableFitStatus::kNoConvergence, "no_convergence"},
+    {TurntableFitStatus::kTooFewSweeps, "too_few_sweeps"},
+    {TurntableFitStatus::kStartFailed, "start_failed"},
+    {TurntableFitStatus::kLargeResiduals, "large_residuals"},
+    {TurntableFitStatus::kAnglesReversed, "angles_reversed"},
+    {TurntableFitStatus::kUnobservable, "unobservable"},
+    {TurntableFitStatus::kWeak, "weak"},
+};
+
 }  // namespace
 
 const char* ToString(TurntableFitStatus status) {
-  switch (status) {
-    case TurntableFitStatus::kNotRun: return "not_run";
-    case TurntableFitStatus::kSuccess: return "success";
-    case TurntableFitStatus::kNoConvergence: return "no_convergence";
-    case TurntableFitStatus::kTooFewSweeps: return "too_few_sweeps";
-    case TurntableFitStatus::kStartFailed: return "start_failed";
-    case TurntableFitStatus::kLargeResiduals: return "large_residuals";
-    case TurntableFitStatus::kAnglesReversed: return "angles_reversed";
-    case TurntableFitStatus::kUnobservable: return "unobservable";
-    case TurntableFitStatus::kWeak: return "weak";
-  }
-  return "unknown";
+  return internal::NameOf(status, kStatusNames);
 }
 
-bool TurntableFitStatusFromString(const std::string& text,
-                                  TurntableFitStatus* status) {
-  return internal::EnumFromString(
-      text,
-      {TurntableFitStatus::kNotRun, TurntableFitStatus::kSuccess,
-       TurntableFitStatus::kNoConvergence, TurntableFitStatus::kTooFewSweeps,
-       TurntableFitStatus::kStartFailed, TurntableFitStatus::kLargeResiduals,
-       TurntableFitStatus::kAnglesReversed, TurntableFitStatus::kUnobservable,
-       TurntableFitStatus::kWeak},
-      status);
+bool TurntableFitStatusFromString(const std::string& text, TurntableFitStatus* status) {
+  return internal::ValueOf(text, kStatusNames, status);
 }
 
 bool TurntableFitOptions::IsValid(std::string* error) const {
   auto fail = [error](const char* why) {
-    if (error) *error = why;
+    if (error != nullptr) *error = why;
     return false;
   };
-  if (!(field_magnitude == field_magnitude))
-    return fail("field_magnitude is NaN");
-  if (!(max_residual_ratio > 0.0))
-    return fail("max_residual_ratio must be > 0");
+  if (!std::isfinite(field_magnitude)) return fail("field_magnitude is not finite");
+  if (!(max_residual_ratio > 0.0)) return fail("max_residual_ratio must be positive");
   if (!(reversed_cost_fraction > 0.0 && reversed_cost_fraction <= 1.0)) {
     return fail("reversed_cost_fraction must be in (0, 1]");
   }
-  if (max_iterations < 0) return fail("max_iterations must be >= 0");
-  if (!(function_tolerance >= 0.0) || !(gradient_tolerance >= 0.0) ||
-      !(parameter_tolerance >= 0.0)) {
-    return fail("tolerances must be >= 0");
+  if (!(loss_scale >= 0.0) || !std::isfinite(loss_scale)) {
+    return fail("loss_scale must be zero (default) or positive");
   }
-  if (!(min_information_ratio >= 0.0) || !(min_information_ratio < 1.0)) {
-    return fail("min_information_ratio must be in [0, 1)");
-  }
-  if (!(max_relative_std > 0.0)) return fail("max_relative_std must be positive");
-  if (!(max_design_std_ratio > 0.0)) return fail("max_design_std_ratio must be positive");
-  return true;
+  return internal::PartIsValid(solver, "solver", error) &&
+         internal::PartIsValid(determinacy, "determinacy", error);
 }
 
 std::string TurntableFitSummary::BriefReport() const {
   std::string s = std::string("Known-angle turntable fit: ") + ToString(status);
   if (status == TurntableFitStatus::kNotRun) return s + ". " + message;
   s += ", " + std::to_string(iterations) + " iterations";
-  s += internal::Fmt(", cost %.6g", initial_cost) +
-       internal::Fmt(" -> %.6g", final_cost);
-  s += internal::Fmt(", reduced chi-square %.4g", reduced_chi_square);
+  s += internal::Format(", cost %.6g", initial_cost) +
+       internal::Format(" -> %.6g", final_cost);
+  s += internal::Format(", reduced chi-square %.4g", reduced_chi_square);
   if (status != TurntableFitStatus::kSuccess) s += ". " + message;
   return s;
 }
@@ -219,7 +197,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   if (!CollectSweeps(data, options, weights, &sweeps, &sum)) return r;
 
   const TurntableFitOnce f =
-      internal::Fit(sweeps, magnitude, options, options.compute_covariance);
+      internal::Fit(sweeps, magnitude, options, options.determinacy.compute_covariance);
   r.start = f.start;
   if (!f.start.IsSolutionUsable()) {
     sum.status = TurntableFitStatus::kStartFailed;
