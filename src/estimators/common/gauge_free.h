@@ -135,6 +135,24 @@ Eigen::MatrixXd DeltaJacobian(const F& f, const Eigen::VectorXd& x) {
   return jac;
 }
 
+// The delta method: the covariance J C J^T of f(x), J = d f / d x at x, for
+// x with covariance c.
+template <typename F, typename Covariance>
+Eigen::MatrixXd DeltaCovariance(const F& f, const Eigen::VectorXd& x, const Covariance& c) {
+  const Eigen::MatrixXd jac = DeltaJacobian(f, x);
+  return jac * c * jac.transpose();
+}
+
+// The sensitivities and non-orthogonalities (GaugeFreeOf's 6 entries from
+// kSensitivityIndex) of the sensor matrix w, on DeltaScalar: what both fits'
+// standard errors of the shape come from.
+inline Eigen::Matrix<DeltaScalar, 6, 1> ShapeOf(const Eigen::Matrix<DeltaScalar, 3, 3>& w) {
+  const Eigen::Index n = w(0, 0).derivatives().size();
+  Eigen::Matrix<DeltaScalar, 3, 1> o;
+  for (int j = 0; j < 3; ++j) o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(n));
+  return GaugeFreeOf<DeltaScalar>(w, o, false).segment<6>(kSensitivityIndex);
+}
+
 // W (row-major) from the first 9 entries of a DeltaVector.
 inline Eigen::Matrix<DeltaScalar, 3, 3> RowMajorMatrix(const DeltaVector& x,
                                                        int first = 0) {

@@ -37,18 +37,12 @@ void StandardErrors(const Eigen::MatrixXd& cov, const NormProblem& p, Gauge gaug
   }
   // d(s, gamma) / d(entries of M), W = M^-1.
   const Eigen::Matrix<double, 6, 1> chart = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(p.m);
-  const Eigen::MatrixXd jac = internal::DeltaJacobian(
+  const Eigen::Matrix<double, 6, 6> cd = internal::DeltaCovariance(
       [gauge](const internal::DeltaVector& x) -> internal::DeltaVector {
-        using internal::DeltaScalar;
-        const Eigen::Matrix<DeltaScalar, 3, 3> m =
-            internal::GaugedMatrix<DeltaScalar>(x.data(), gauge);
-        Eigen::Matrix<DeltaScalar, 3, 1> o;
-        for (int j = 0; j < 3; ++j) o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(6));
-        return internal::GaugeFreeOf<DeltaScalar>(m.inverse(), o, false)
-            .segment<6>(kSensitivityIndex);
+        return internal::ShapeOf(
+            internal::GaugedMatrix<internal::DeltaScalar>(x.data(), gauge).inverse());
       },
-      chart);
-  const Eigen::Matrix<double, 6, 6> cd = jac * cmm * jac.transpose();
+      chart, cmm);
   for (int j = 0; j < 3; ++j) {
     r->sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
     r->nonorthogonality_std_rad(j) = std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));

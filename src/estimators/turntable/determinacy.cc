@@ -53,28 +53,22 @@ Eigen::Matrix<double, 6, 6> DerivedCovariance(
     const Eigen::Matrix<double, 9, 9>& cw) {
   Eigen::Matrix<double, 9, 1> w_row_major;
   for (int i = 0; i < 9; ++i) w_row_major(i) = sensor_matrix(i / 3, i % 3);
-  const Eigen::MatrixXd jac = internal::DeltaJacobian(
+  return internal::DeltaCovariance(
       [det](const internal::DeltaVector& x) -> internal::DeltaVector {
         using internal::DeltaScalar;
         const Eigen::Matrix<DeltaScalar, 3, 3> w = internal::RowMajorMatrix(x);
-        Eigen::Matrix<DeltaScalar, 3, 1> o;
-        for (int j = 0; j < 3; ++j)
-          o(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
         internal::DeltaVector out(6);
-        out.head<3>() = internal::GaugeFreeOf<DeltaScalar>(w, o, false)
-                            .segment<3>(kSensitivityIndex);
+        out.head<3>() = internal::ShapeOf(w).head<3>();
         if (det > 0.0) {
           out.tail<3>() = internal::RotationVectorOf<DeltaScalar>(
                               internal::MisalignmentOf<DeltaScalar>(w)) *
                           DeltaScalar(kRadToDeg);
         } else {
-          for (int j = 3; j < 6; ++j)
-            out(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
+          for (int j = 3; j < 6; ++j) out(j) = DeltaScalar(0.0, Eigen::VectorXd::Zero(9));
         }
         return out;
       },
-      w_row_major);
-  return jac * cw * jac.transpose();
+      w_row_major, cw);
 }
 
 }  // namespace
