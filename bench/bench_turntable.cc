@@ -112,7 +112,7 @@ void BM_TurntableAccuracy(benchmark::State& state) {
       if (!r.summary.IsSolutionUsable()) continue;
       ++usable;
       mse += (r.offset - sim.sensor.offset).squaredNorm() / 3.0;
-      std_sum += r.offset_std.mean();
+      std_sum += r.uncertainty.offset_std.mean();
     }
   }
   const double rmse = std::sqrt(mse / usable), sd = std_sum / usable;

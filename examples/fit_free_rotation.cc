@@ -28,16 +28,19 @@ int main() {
   const magcal::GaugeFreeParameters truth =
       magcal::GaugeFreeFromSensor(sensor.w, sensor.offset);
   for (int j = 0; j < 3; ++j) {
-    std::printf("offset %c: %8.4f +- %.4f (true %8.4f)   sensitivity %.5f +- "
-                "%.5f (true %.5f)\n",
-                "xyz"[j], fit.calibration.offset(j), fit.offset_std(j),
-                truth.offset(j), fit.gauge_free.sensitivity(j),
-                fit.sensitivity_std(j), truth.sensitivity(j));
+    std::printf(
+        "offset %c: %8.4f +- %.4f (true %8.4f)   sensitivity %.5f +- "
+        "%.5f (true %.5f)\n",
+        "xyz"[j], fit.calibration.offset(j), fit.uncertainty.offset_std(j),
+        truth.offset(j), fit.gauge_free.sensitivity(j),
+        fit.uncertainty.sensitivity_std(j), truth.sensitivity(j));
   }
   std::printf("norm residual RMS: start %.4f, fit %.4f uT\n",
-              fit.residual_rms_start, fit.residual_rms);
+              fit.points.residual_rms_start, fit.points.residual_rms);
   // The fitted offset should be within a few standard errors of the truth.
   const double z = ((fit.calibration.offset - sensor.offset).array() /
-                    fit.offset_std.array()).abs().maxCoeff();
+                    fit.uncertainty.offset_std.array())
+                       .abs()
+                       .maxCoeff();
   return z < 5.0 ? 0 : 1;
 }

@@ -49,14 +49,14 @@ int main() {
   std::printf("  true    %8.4f %8.4f %8.4f   |.| = %.4f\n", truth(0), truth(1),
               truth(2), truth.norm());
   const Eigen::Vector3d& est = fit.misalignment_deg;
-  const Eigen::Vector3d& sd = fit.misalignment_std_deg;
+  const Eigen::Vector3d& sd = fit.uncertainty.misalignment_std_deg;
   std::printf("  fitted  %8.4f %8.4f %8.4f   |.| = %.4f\n", est(0), est(1),
               est(2), est.norm());
   std::printf("  +-      %8.4f %8.4f %8.4f   (1 sigma, ceres::Covariance)\n",
               sd(0), sd(1), sd(2));
   std::printf("offset  %.4f %.4f %.4f uT (true 2.31 -0.87 1.54) +- %.2g\n",
               fit.offset(0), fit.offset(1), fit.offset(2),
-              fit.offset_std.maxCoeff());
+              fit.uncertainty.offset_std.maxCoeff());
   // A smoke test: the recovered rotation within 5 sigma of the truth.
   for (int j = 0; j < 3; ++j) {
     if (std::abs(est(j) - truth(j)) > 5 * sd(j)) return 1;

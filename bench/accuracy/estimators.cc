@@ -103,9 +103,10 @@ EstimatorOutput FitInGauge(const Dataset& data, const StudyContext& context,
   options.determinacy.compute_covariance = context.standard_errors;
   options.step_weighting = context.weighting;
   const FitResult r = FitCalibration(data, options);
-  return WithStandardErrors(r.IsSolutionUsable(), r.calibration,
-                            ToString(r.summary.status), r.covariance_ok,
-                            r.offset_std, r.sensitivity_std);
+  return WithStandardErrors(
+      r.IsSolutionUsable(), r.calibration, ToString(r.summary.status),
+      r.uncertainty.covariance_ok, r.uncertainty.offset_std,
+      r.uncertainty.sensitivity_std);
 }
 EstimatorOutput FitTriangular(const Dataset& data,
                               const StudyContext& context) {
@@ -142,9 +143,10 @@ EstimatorOutput Turntable(const Dataset& data, const StudyContext& context) {
   options.check_reversed = false;  // the simulated angles are never reversed
   options.step_weighting = context.weighting;
   const TurntableFitResult r = FitTurntable(data, options);
-  return WithStandardErrors(r.summary.IsSolutionUsable(), r.calibration,
-                            ToString(r.summary.status), r.summary.covariance_ok,
-                            r.offset_std, r.sensitivity_std);
+  return WithStandardErrors(
+      r.summary.IsSolutionUsable(), r.calibration, ToString(r.summary.status),
+      r.uncertainty.covariance_ok, r.uncertainty.offset_std,
+      r.uncertainty.sensitivity_std);
 }
 
 }  // namespace

@@ -166,7 +166,7 @@ struct FitOptions {
   // that passed both: the offset's standard errors from the expected
   // information at the estimate (the points moved onto the fitted surface)
   // over what the same points spread over the whole sphere would give,
-  // sqrt(3 / sum 1 / sigma_i^2) (FitResult::design_std_ratio). Above
+  // sqrt(3 / sum 1 / sigma_i^2) (FitSummary::design_std_ratio). Above
   // max_design_std_ratio the parameters are determined but that many times
   // worse than the points could give (near a turntable axis, where the
   // observed information also overstates what they fix): kWeak, not a
@@ -249,6 +249,19 @@ struct FitSummary {
   double initial_cost = 0.0;  // 1/2 sum rho(r_i^2) at the start
   double final_cost = 0.0;
   double solve_time_s = 0.0;  // Ceres' time over all solves
+  // Weighted residuals: sum r_i^2 / (n - k), k the model's parameters (9 for
+  // the full model; about 1 when the step standard errors describe the
+  // scatter; meaningless with unit weights).
+  double reduced_chi_square = 0.0;
+  // Smallest over largest eigenvalue of the unit-free information at the
+  // solution (see FitOptions::determinacy); 0 when not evaluated.
+  double information_ratio = 0.0;
+  // The design test (FitOptions::determinacy.max_design_std_ratio): the
+  // offset's largest standard error from the expected information at the
+  // estimate over sqrt(3 / sum 1 / sigma_i^2); NaN when not evaluated (no
+  // solution, or the expected information is singular).
+  double design_std_ratio = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> warnings;
 
   bool IsSolutionUsable() const { return status == FitStatus::kSuccess; }
   // One line: outcome, iterations, cost.
@@ -257,30 +270,14 @@ struct FitSummary {
   std::string FullReport() const;
 };
 
-struct FitResult {
-  // The fitted calibration, M in `gauge`. On failure: the start, if any.
-  Calibration calibration;
-  Calibration start;  // the start, in `gauge`, scaled to F
-  FitStart start_used = FitStart::kAuto;
-  Gauge gauge = Gauge::kUpperTriangular;
-  double field_magnitude = 1.0;  // F
-  bool field_given = false;
-  // The model fitted (FitOptions::model, or a smaller one by the fallback),
-  // and, when it is not FitOptions::model, why: which parameters the data
-  // did not determine in each larger model. On failure after a fallback:
-  // why none of the smaller models was fitted either (the result is then
-  // the first model's). Empty otherwise.
-  FitModel model = FitModel::kFull;
-  std::string model_reason;
-  // Offset, sensitivities and non-orthogonality angles (docs/MATH.md section 1).
-  GaugeFreeParameters gauge_free;
-  // 1-sigma standard errors from the inverse information in the gauged chart,
-  // mapped by the delta method to the derived quantities. Residuals carry
-  // their own standard deviations when the data give them (step standard
-  // errors); otherwise (raw samples) the covariance is scaled by the
-  // reduced chi-square. Zero when not computed (covariance_ok = false);
-  // NaN where the model holds the quantity (EstimatesSensitivity,
-  // EstimatesNonorthogonality): not estimated, no standard error.
+// Standard errors: 1 sigma from the inverse information in the gauged
+// chart, mapped by the delta method to the derived quantities. Residuals
+// carry their own standard deviations when the data give them (step
+// standard errors); otherwise (raw samples) the covariance is scaled by the
+// reduced chi-square. Zero when not computed (covariance_ok = false); NaN
+// where the model holds the quantity (EstimatesSensitivity,
+// EstimatesNonorthogonality): not estimated, no standard error.
+struct FitUncertainty {
   Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
   Eigen::Vector3d nonorthogonality_std_rad = Eigen::Vector3d::Zero();
@@ -288,42 +285,13 @@ struct FitResult {
       Eigen::Matrix<double, 6, 1>::Zero();  // of the 6 free entries of M
                                             // (NaN where the model holds one)
   bool covariance_ok = false;
-  // Norm residual |M (b_i - o)| - F in field units, at the start and after
-  // the fit.
-  double residual_rms_start = 0.0;
-  double residual_max_start = 0.0;
-  double residual_rms = 0.0;
-  double residual_max = 0.0;
-  // Weighted residuals: sum r_i^2 / (n - k), k the model's parameters (9 for
-  // the full model; about 1 when the step standard errors describe the
-  // scatter; meaningless with unit weights).
-  double reduced_chi_square = 0.0;
-  bool weighted = false;  // residuals divided by per-point sigma
-  // The step means' weights (FitOptions::step_weighting): "pooled",
-  // "per_step", per channel ("pooled x y, per_step z") where kAuto's test
-  // split them, or "none" (unit weights: raw samples, or steps without
-  // within-step noise).
-  std::string step_weighting = "none";
-  int points = 0;
-  // Direction cells (FitOptions::binning): whether the points were cell
-  // means, the cells' side h in raw units and the samples behind them.
-  bool binned = false;
-  double cell_size = 0.0;
-  double samples = 0.0;
-  // Points the robust loss gives less than half the weight of a
-  // least-squares residual (0 without a loss).
-  int discounted = 0;
-  RobustLoss loss = RobustLoss::kNone;
-  double loss_scale = 0.0;  // the loss's scale, in units of r_i
+};
+
+// How well the points could determine the calibration, and what a smaller
+// model's assumptions cost (docs/MATH.md sections 5.6-5.7). The design
+// ratio itself, on which the status is decided, is in FitSummary.
+struct FitDesign {
   double coverage_ratio = 0.0;
-  // Smallest over largest eigenvalue of the unit-free information at the
-  // solution (see FitOptions::determinacy); 0 when not evaluated.
-  double information_ratio = 0.0;
-  // The design test (FitOptions::determinacy.max_design_std_ratio): the
-  // offset's largest standard error from the expected information at the estimate over
-  // sqrt(3 / sum 1 / sigma_i^2); NaN when not evaluated (no solution, or
-  // the expected information is singular).
-  double design_std_ratio = std::numeric_limits<double>::quiet_NaN();
   // A model that holds parameters (diagonal, sphere, offset only): per
   // axis, how far the offset would move, raw units, if what it holds were
   // off by 1 deg of non-orthogonality and 1 % of sensitivity difference
@@ -358,26 +326,81 @@ struct FitResult {
   // is stated). held_offset_shift and the inflated standard errors are at
   // these sizes.
   double held_size_factor = 1.0;
-  // The bias correction, when asked for and successful: the estimated bias
-  // of the uncorrected fit (mean of the bootstrap fits less the estimate),
-  // which has been subtracted from `calibration` and `gauge_free`, and the
-  // standard deviations of the bootstrap fits (a second set of standard
-  // errors, from the simulated noise rather than the linearization). The
-  // noise the bootstrap used: per channel, raw units (the RMS of the given
-  // per-point sigmas, or the level estimated from the residuals).
-  double bias_ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
-  bool bias_corrected = false;
+};
+
+// The bias correction, when asked for and successful: the estimated bias of
+// the uncorrected fit (mean of the bootstrap fits less the estimate, or the
+// analytic second-order term), which has been subtracted from `calibration`
+// and `gauge_free`, and the standard deviations of the bootstrap fits (a
+// second set of standard errors, from the simulated noise rather than the
+// linearization). The noise the correction used: per channel, raw units (the
+// RMS of the given per-point sigmas, or the level estimated from the
+// residuals).
+struct FitBias {
+  double ratio = 0.0;  // sigma_r sqrt(n) / F, before any correction
+  bool corrected = false;
   // How: kAnalytic or kBootstrap (kNone when not corrected). The analytic
   // correction has no replicates and no spread (bootstrap_std NaN).
-  BiasCorrection bias_method = BiasCorrection::kNone;
-  int bias_replicates = 0;
-  int bias_iterations = 0;  // solver iterations of all bootstrap fits
-  GaugeFreeParameters estimated_bias;  // subtracted from calibration
+  BiasCorrection method = BiasCorrection::kNone;
+  int replicates = 0;
+  int iterations = 0;                 // solver iterations of all bootstrap fits
+  GaugeFreeParameters estimated;      // subtracted from calibration
   GaugeFreeParameters bootstrap_std;  // spread of the bootstrap fits (NaN: held)
-  Eigen::Vector3d bootstrap_noise = Eigen::Vector3d::Zero();
-  bool noise_estimated = false;  // bootstrap_noise from the residuals
-  std::vector<std::string> warnings;
-  FitSummary summary;
+  Eigen::Vector3d noise = Eigen::Vector3d::Zero();
+  bool noise_estimated = false;  // noise from the residuals
+};
+
+// The points fitted and how the calibration fits them.
+struct FittedPoints {
+  int count = 0;
+  // Direction cells (FitOptions::binning): whether the points were cell
+  // means, the cells' side h in raw units and the samples behind them.
+  bool binned = false;
+  double cell_size = 0.0;
+  double samples = 0.0;
+  bool weighted = false;  // residuals divided by per-point sigma
+  // The step means' weights (FitOptions::step_weighting): "pooled",
+  // "per_step", per channel ("pooled x y, per_step z") where kAuto's test
+  // split them, or "none" (unit weights: raw samples, or steps without
+  // within-step noise).
+  std::string step_weighting = "none";
+  // Norm residual |M (b_i - o)| - F in field units, at the start and after
+  // the fit.
+  double residual_rms_start = 0.0;
+  double residual_max_start = 0.0;
+  double residual_rms = 0.0;
+  double residual_max = 0.0;
+  // Points the robust loss gives less than half the weight of a
+  // least-squares residual (0 without a loss).
+  int discounted = 0;
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 0.0;  // the loss's scale, in units of r_i
+};
+
+struct FitResult {
+  // The fitted calibration, M in `gauge`. On failure: the start, if any.
+  Calibration calibration;
+  Calibration start;  // the start, in `gauge`, scaled to F
+  FitStart start_used = FitStart::kAuto;
+  Gauge gauge = Gauge::kUpperTriangular;
+  double field_magnitude = 1.0;  // F
+  bool field_given = false;
+  // The model fitted (FitOptions::model, or a smaller one by the fallback),
+  // and, when it is not FitOptions::model, why: which parameters the data
+  // did not determine in each larger model. On failure after a fallback:
+  // why none of the smaller models was fitted either (the result is then
+  // the first model's). Empty otherwise.
+  FitModel model = FitModel::kFull;
+  std::string model_reason;
+  // Offset, sensitivities and non-orthogonality angles (docs/MATH.md section
+  // 1).
+  GaugeFreeParameters gauge_free;
+  FitUncertainty uncertainty;
+  FitDesign design;
+  FitBias bias;
+  FittedPoints points;
+  FitSummary
+      summary;  // the status, why, the warnings and the numbers they rest on
 
   bool IsSolutionUsable() const { return summary.IsSolutionUsable(); }
   std::string BriefReport() const { return summary.BriefReport(); }

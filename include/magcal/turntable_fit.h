@@ -177,13 +177,44 @@ struct TurntableFitSummary {
   double reduced_chi_square = 0.0;
   // The reversed-angle check (NaN when not run).
   double reversed_cost = std::nan("");
-  bool covariance_ok = false;
   std::vector<std::string> warnings;
 
   bool IsSolutionUsable() const {
     return status == TurntableFitStatus::kSuccess;
   }
   std::string BriefReport() const;
+};
+
+// Standard errors (the inverse information, delta method for the derived
+// quantities); zero when the covariance was not computed (covariance_ok
+// false).
+struct TurntableUncertainty {
+  Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d misalignment_std_deg = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sensor_matrix_std = Eigen::Matrix3d::Zero();
+  double field_elevation_std_deg = 0.0;
+  bool covariance_ok = false;
+};
+
+// The steps fitted and how the model fits them. Per sweep x, y, z (NaN for
+// absent sweeps): the RMS of the unweighted residual over the sweep's steps
+// and channels (raw units), the step noise (RMS of the per-channel sine-fit
+// residual) and their ratio.
+struct TurntablePoints {
+  Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d residual_ratio = Eigen::Vector3d::Constant(std::nan(""));
+  // The step means' weights (TurntableFitOptions::step_weighting):
+  // "pooled", "per_step", per channel ("pooled x y, per_step z") where
+  // kAuto's test split them, or "residual_rms" (no within-step noise: each
+  // sweep's sine-fit residual RMS).
+  std::string step_weighting = "residual_rms";
+  // With a robust loss: its scale (in the steps' standard errors) and the
+  // steps it gives less than half a least-squares step's weight.
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 0.0;
+  int discounted = 0;
 };
 
 struct TurntableFitResult {
@@ -198,32 +229,12 @@ struct TurntableFitResult {
   GaugeFreeParameters gauge_free;  // offset, sensitivities, non-orthogonality
   double field_elevation_deg = 0.0;
   double field_magnitude = 1.0;  // F used (1 when unknown)
-  // Per sweep x, y, z (NaN for absent sweeps): angle zero (deg), drift (raw
-  // units per turn, zero unless fitted), RMS of the unweighted residual over
-  // the sweep's steps and channels (raw units), the step noise (RMS of the
-  // per-channel sine-fit residual) and their ratio.
+  // Per sweep x, y, z (NaN for absent sweeps): angle zero (deg) and drift
+  // (raw units per turn, zero unless fitted).
   Eigen::Vector3d angle_zero_deg = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Matrix3d drift_per_turn = Eigen::Matrix3d::Zero();  // column k = d_k
-  Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
-  Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
-  Eigen::Vector3d residual_ratio = Eigen::Vector3d::Constant(std::nan(""));
-  // Standard errors (the inverse information, delta method for the derived
-  // quantities); zero when the covariance was not computed.
-  Eigen::Vector3d offset_std = Eigen::Vector3d::Zero();
-  Eigen::Vector3d sensitivity_std = Eigen::Vector3d::Zero();
-  Eigen::Vector3d misalignment_std_deg = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d sensor_matrix_std = Eigen::Matrix3d::Zero();
-  double field_elevation_std_deg = 0.0;
-  // The step means' weights (TurntableFitOptions::step_weighting):
-  // "pooled", "per_step", per channel ("pooled x y, per_step z") where
-  // kAuto's test split them, or "residual_rms" (no within-step noise: each
-  // sweep's sine-fit residual RMS).
-  std::string step_weighting = "residual_rms";
-  // With a robust loss: its scale (in the steps' standard errors) and the
-  // steps it gives less than half a least-squares step's weight.
-  RobustLoss loss = RobustLoss::kNone;
-  double loss_scale = 0.0;
-  int discounted = 0;
+  TurntableUncertainty uncertainty;
+  TurntablePoints points;
   TurntableStart start;  // the closed-form start
   TurntableFitSummary summary;
 

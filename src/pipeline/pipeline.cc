@@ -141,7 +141,8 @@ void RunNormFit(const Dataset& data, const CalibrateOptions& options,
   if (m != M::kFit && m != M::kAll && m != M::kTurntable) return;
   r->fit = FitCalibration(data, MakeFitOptions(options));
   const FitResult& f = *r->fit;
-  for (const std::string& w : f.warnings) r->warnings.push_back("fit: " + w);
+  for (const std::string& w : f.summary.warnings)
+    r->warnings.push_back("fit: " + w);
   if (f.IsSolutionUsable()) {
     // A smaller model than asked for says so in the reason (its warning,
     // among f.warnings, says why).

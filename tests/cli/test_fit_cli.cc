@@ -48,7 +48,7 @@ TEST(FitCli, DefaultMethodIsTheFit) {
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(f["offset"][k].get<double>(), r.calibration.offset(k));
     EXPECT_EQ(j["calibration"]["bias"][k].get<double>(), r.calibration.Bias()(k));
-    EXPECT_EQ(f["offset_std"][k].get<double>(), r.offset_std(k));
+    EXPECT_EQ(f["offset_std"][k].get<double>(), r.uncertainty.offset_std(k));
   }
   EXPECT_NE(out.report.find("Fit: least squares"), std::string::npos);
   EXPECT_NE(out.report.find("+-"), std::string::npos);

@@ -636,11 +636,12 @@ TEST(ReportKnownAngle, AnAngleErrorShowsInItsSweepsResiduals) {
       for (int j = 1; j <= 3; ++j) sum += rows[r][j] * rows[r][j];
     }
     i += n;
-    EXPECT_NEAR(std::sqrt(sum / (3.0 * n)), t.residual_rms(SweepIndex(k)),
-                1e-9 * t.residual_rms(SweepIndex(k)) + 1e-12)
+    EXPECT_NEAR(std::sqrt(sum / (3.0 * n)),
+                t.points.residual_rms(SweepIndex(k)),
+                1e-9 * t.points.residual_rms(SweepIndex(k)) + 1e-12)
         << ToString(k);
   }
-  EXPECT_GT(t.residual_rms(0), 10.0 * t.residual_rms(2));
+  EXPECT_GT(t.points.residual_rms(0), 10.0 * t.points.residual_rms(2));
 }
 
 // Hand turns without angles (sweep,bx,by,bz): per sweep, the calibrated

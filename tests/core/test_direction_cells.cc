@@ -116,10 +116,10 @@ TEST(CellFit, NoiseFreeRecoversMtMAndOffset) {
   const Dataset data = SimulateFreeRotation(sensor, kField, 300000, 17);
   const FitResult r = FitCalibration(data, Options(Binning::kAuto));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  EXPECT_TRUE(r.binned);  // 300,000 > kMaxKeptSamples
-  EXPECT_EQ(r.samples, 300000.0);
+  EXPECT_TRUE(r.points.binned);  // 300,000 > kMaxKeptSamples
+  EXPECT_EQ(r.points.samples, 300000.0);
   const double radius = kField * sensor.w.norm() / std::sqrt(3.0);
-  const double ratio = r.cell_size / radius;
+  const double ratio = r.points.cell_size / radius;
   EXPECT_NEAR(ratio, DirectionBinOptions{}.cell_fraction, 0.05);
   const double tol = std::pow(ratio, 3);
   const Eigen::Matrix3d w_inv = sensor.w.inverse();
@@ -147,16 +147,21 @@ TEST(CellFit, AgreesWithPerSampleFitOnNoisyData) {
   const FitResult all = FitCalibration(data, Options(Binning::kOff));
   ASSERT_TRUE(cells.IsSolutionUsable()) << cells.summary.message;
   ASSERT_TRUE(all.IsSolutionUsable()) << all.summary.message;
-  EXPECT_TRUE(cells.binned);
-  EXPECT_FALSE(all.binned);
-  ASSERT_TRUE(cells.covariance_ok);
-  ASSERT_TRUE(all.covariance_ok);
+  EXPECT_TRUE(cells.points.binned);
+  EXPECT_FALSE(all.points.binned);
+  ASSERT_TRUE(cells.uncertainty.covariance_ok);
+  ASSERT_TRUE(all.uncertainty.covariance_ok);
   for (int j = 0; j < 3; ++j) {
     EXPECT_LT(std::abs(cells.gauge_free.offset(j) - all.gauge_free.offset(j)),
-              0.25 * all.offset_std(j))
+              0.25 * all.uncertainty.offset_std(j))
         << j;
-    EXPECT_NEAR(cells.offset_std(j) / all.offset_std(j), 1.0, 0.08) << j;
-    EXPECT_NEAR(cells.sensitivity_std(j) / all.sensitivity_std(j), 1.0, 0.08) << j;
+    EXPECT_NEAR(cells.uncertainty.offset_std(j) / all.uncertainty.offset_std(j),
+                1.0, 0.08)
+        << j;
+    EXPECT_NEAR(cells.uncertainty.sensitivity_std(j) /
+                    all.uncertainty.sensitivity_std(j),
+                1.0, 0.08)
+        << j;
   }
 }
 
@@ -186,36 +191,43 @@ TEST(CellFit, AnalyticCorrectionFollowsThePerSampleFit) {
   const FitResult all = FitCalibration(data, off);
   ASSERT_TRUE(cells.IsSolutionUsable()) << cells.summary.message;
   ASSERT_TRUE(all.IsSolutionUsable()) << all.summary.message;
-  ASSERT_TRUE(cells.binned);
-  ASSERT_TRUE(cells.bias_corrected);
-  ASSERT_TRUE(all.bias_corrected);
-  EXPECT_EQ(cells.bias_method, BiasCorrection::kAnalytic);
-  for (const std::string& w : cells.warnings) {
+  ASSERT_TRUE(cells.points.binned);
+  ASSERT_TRUE(cells.bias.corrected);
+  ASSERT_TRUE(all.bias.corrected);
+  EXPECT_EQ(cells.bias.method, BiasCorrection::kAnalytic);
+  for (const std::string& w : cells.summary.warnings) {
     EXPECT_EQ(w.find("not run on direction cells"), std::string::npos) << w;
   }
   for (int j = 0; j < 3; ++j) {
     const double s = all.gauge_free.sensitivity(j);
-    std::printf("[ axis %d: offset cells-all %.4g (se %.4g); sensitivity %.4g (se %.4g); "
-                "bias cells %.4g all %.4g ]\n",
-                j, cells.gauge_free.offset(j) - all.gauge_free.offset(j), all.offset_std(j),
-                cells.gauge_free.sensitivity(j) - s, all.sensitivity_std(j),
-                cells.estimated_bias.sensitivity(j) / s, all.estimated_bias.sensitivity(j) / s);
+    std::printf(
+        "[ axis %d: offset cells-all %.4g (se %.4g); sensitivity %.4g (se "
+        "%.4g); "
+        "bias cells %.4g all %.4g ]\n",
+        j, cells.gauge_free.offset(j) - all.gauge_free.offset(j),
+        all.uncertainty.offset_std(j), cells.gauge_free.sensitivity(j) - s,
+        all.uncertainty.sensitivity_std(j),
+        cells.bias.estimated.sensitivity(j) / s,
+        all.bias.estimated.sensitivity(j) / s);
     EXPECT_LT(std::abs(cells.gauge_free.offset(j) - all.gauge_free.offset(j)),
-              0.25 * all.offset_std(j))
+              0.25 * all.uncertainty.offset_std(j))
         << j;
-    EXPECT_NEAR(cells.estimated_bias.sensitivity(j), all.estimated_bias.sensitivity(j),
-                0.1 * std::abs(all.estimated_bias.sensitivity(j)))
+    EXPECT_NEAR(cells.bias.estimated.sensitivity(j),
+                all.bias.estimated.sensitivity(j),
+                0.1 * std::abs(all.bias.estimated.sensitivity(j)))
         << j;
-    EXPECT_GT(all.estimated_bias.sensitivity(j) / s, 10.0 * all.sensitivity_std(j) / s) << j;
+    EXPECT_GT(all.bias.estimated.sensitivity(j) / s,
+              10.0 * all.uncertainty.sensitivity_std(j) / s)
+        << j;
   }
   // Without the correction the cell fit warns, and the bootstrap is not run
   // on cells.
   on.bias_correction = BiasCorrection::kBootstrap;
   const FitResult bootstrap = FitCalibration(data, on);
   ASSERT_TRUE(bootstrap.IsSolutionUsable());
-  EXPECT_FALSE(bootstrap.bias_corrected);
+  EXPECT_FALSE(bootstrap.bias.corrected);
   bool warned = false;
-  for (const std::string& w : bootstrap.warnings) {
+  for (const std::string& w : bootstrap.summary.warnings) {
     warned = warned || w.find("not run on direction cells") != std::string::npos;
   }
   EXPECT_TRUE(warned);
@@ -234,9 +246,9 @@ TEST(CellFit, StandardErrorsMatchMonteCarloScatter) {
     const Dataset data = SimulateFreeRotation(sensor, kField, 60000, 100 + t);
     const FitResult r = FitCalibration(data, Options(Binning::kOn));
     ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-    ASSERT_TRUE(r.covariance_ok);
+    ASSERT_TRUE(r.uncertainty.covariance_ok);
     scatter2 += (r.gauge_free.offset - sensor.offset).squaredNorm();
-    reported2 += r.offset_std.squaredNorm();
+    reported2 += r.uncertainty.offset_std.squaredNorm();
   }
   EXPECT_NEAR(std::sqrt(scatter2 / reported2), 1.0, 0.3);
 }
@@ -261,7 +273,7 @@ TEST(CellFit, LargeCsvIsBinnedWhileRead) {
   }
   const FitResult r = FitCalibration(data, Options(Binning::kAuto));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  EXPECT_TRUE(r.binned);
+  EXPECT_TRUE(r.points.binned);
   // The per-sample fit needs the samples that were not kept.
   EXPECT_THROW(FitCalibration(data, Options(Binning::kOff)), std::invalid_argument);
   // Read with binning off, every sample is there.
@@ -287,7 +299,7 @@ TEST(CellFit, SmallCsvKeepsEverySample) {
   EXPECT_TRUE(data.cells.empty());
   EXPECT_EQ(data.SampleCount(), 5000u);
   const FitResult r = FitCalibration(data, Options(Binning::kAuto));
-  EXPECT_FALSE(r.binned);
+  EXPECT_FALSE(r.points.binned);
 }
 
 // magcal calibrate --bin: on fits cells (fit.cells says how many, of how

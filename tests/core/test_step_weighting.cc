@@ -119,7 +119,7 @@ bool NormFit(const Dataset& data, StepWeighting weighting,
   options.determinacy.compute_covariance = false;
   options.step_weighting = weighting;
   const FitResult r = FitCalibration(data, options);
-  EXPECT_EQ(r.step_weighting, ToString(weighting));
+  EXPECT_EQ(r.points.step_weighting, ToString(weighting));
   *offset = r.calibration.offset;
   return r.IsSolutionUsable();
 }
@@ -132,7 +132,7 @@ bool KnownAngleFit(const Dataset& data, StepWeighting weighting,
   options.check_reversed = false;  // the simulated angles are never reversed
   options.step_weighting = weighting;
   const TurntableFitResult r = FitTurntable(data, options);
-  EXPECT_EQ(r.step_weighting, ToString(weighting));
+  EXPECT_EQ(r.points.step_weighting, ToString(weighting));
   *offset = r.offset;
   return r.summary.IsSolutionUsable();
 }
@@ -151,11 +151,11 @@ TEST(FitStepWeighting, AutoChoosesThePooledNoiseForEqualNoise) {
   FitOptions fit;
   fit.field_magnitude = kField;
   fit.determinacy.compute_covariance = false;
-  EXPECT_EQ(FitCalibration(data, fit).step_weighting, "pooled");
+  EXPECT_EQ(FitCalibration(data, fit).points.step_weighting, "pooled");
   TurntableFitOptions turntable;
   turntable.field_magnitude = kField;
   turntable.determinacy.compute_covariance = false;
-  EXPECT_EQ(FitTurntable(data, turntable).step_weighting, "pooled");
+  EXPECT_EQ(FitTurntable(data, turntable).points.step_weighting, "pooled");
 }
 
 TEST(FitStepWeighting, OneSamplePerStepLeavesUnitWeightsAndTheResidualRms) {
@@ -165,12 +165,12 @@ TEST(FitStepWeighting, OneSamplePerStepLeavesUnitWeightsAndTheResidualRms) {
   FitOptions fit;
   fit.field_magnitude = kField;
   const FitResult r = FitCalibration(data, fit);
-  EXPECT_EQ(r.step_weighting, "none");
-  EXPECT_FALSE(r.weighted);
+  EXPECT_EQ(r.points.step_weighting, "none");
+  EXPECT_FALSE(r.points.weighted);
   TurntableFitOptions turntable;
   turntable.field_magnitude = kField;
   const TurntableFitResult t = FitTurntable(data, turntable);
-  EXPECT_EQ(t.step_weighting, "residual_rms");
+  EXPECT_EQ(t.points.step_weighting, "residual_rms");
   EXPECT_TRUE(t.summary.IsSolutionUsable()) << t.summary.message;
   // Weighted by the sine fits' residual RMS, which is the step noise.
   EXPECT_NEAR(t.summary.reduced_chi_square, 1.0, 0.15);
@@ -191,15 +191,15 @@ TEST(FitStepWeighting, PooledStepErrorsAreTheBootstrapNoise) {
   options.bias_correction = BiasCorrection::kBootstrap;
   const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  ASSERT_TRUE(r.bias_corrected);
-  EXPECT_EQ(r.step_weighting, "pooled");
+  ASSERT_TRUE(r.bias.corrected);
+  EXPECT_EQ(r.points.step_weighting, "pooled");
   const Eigen::Vector3d pooled = EstimateStepNoise(data).per_channel / 2.0;
   Eigen::Vector3d ms = Eigen::Vector3d::Zero();
   for (const Step& s : data.steps) ms += s.StandardError().cwiseAbs2();
   ms = (ms / static_cast<double>(data.steps.size())).cwiseSqrt();
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(r.bootstrap_noise(j), pooled(j), 1e-12 * pooled(j));
-    EXPECT_NEAR(r.bootstrap_noise(j), ms(j), 1e-12 * ms(j));
+    EXPECT_NEAR(r.bias.noise(j), pooled(j), 1e-12 * pooled(j));
+    EXPECT_NEAR(r.bias.noise(j), ms(j), 1e-12 * ms(j));
   }
 }
 

@@ -126,14 +126,14 @@ TEST(Outliers, TurntableStrayStepsAreNamedAndLeftOut) {
     for (std::size_t line : inserted) EXPECT_EQ(named.count(line), 1u) << "seed " << seed;
     EXPECT_EQ(b.outliers.size(), inserted.size() + a.outliers.size()) << "seed " << seed;
     ASSERT_TRUE(b.turntable->IsSolutionUsable()) << b.turntable->summary.message;
-    const Eigen::Vector3d std = a.turntable->offset_std;
+    const Eigen::Vector3d std = a.turntable->uncertainty.offset_std;
     EXPECT_TRUE(testing::EigenNear(Eigen::Vector3d((b.turntable->offset - a.turntable->offset)
                                                        .cwiseQuotient(std)),
                                    Eigen::Vector3d::Zero(), 1e-9))
         << "seed " << seed;
     EXPECT_TRUE(testing::EigenNear(
         Eigen::Vector3d((b.fit->calibration.offset - a.fit->calibration.offset)
-                            .cwiseQuotient(a.fit->offset_std)),
+                            .cwiseQuotient(a.fit->uncertainty.offset_std)),
         Eigen::Vector3d::Zero(), 1e-9))
         << "seed " << seed;
     for (int j = 0; j < 3; ++j) {
@@ -187,7 +187,7 @@ TEST(Outliers, FreeRotationBadReadingsAreNamedAndLeftOut) {
     const std::set<std::size_t> named = Lines(b);
     for (std::size_t line : inserted) EXPECT_EQ(named.count(line), 1u) << "seed " << seed;
     EXPECT_EQ(b.outliers.size(), inserted.size() + a.outliers.size()) << "seed " << seed;
-    const Eigen::Vector3d std = a.fit->offset_std;
+    const Eigen::Vector3d std = a.fit->uncertainty.offset_std;
     EXPECT_TRUE(testing::EigenNear(
         Eigen::Vector3d((b.calibration->calibration.offset - a.calibration->calibration.offset)
                             .cwiseQuotient(std)),
@@ -228,15 +228,19 @@ TEST(Outliers, RobustLossReachesTheKnownAngleFit) {
   options.screen_outliers = false;
   const CalibrateResults plain = Calibrate(data, options);
   ASSERT_TRUE(plain.turntable.has_value());
-  EXPECT_GT(WorstZ(plain.turntable->offset, plain.turntable->offset_std, sim.sensor.offset), 5.0);
+  EXPECT_GT(WorstZ(plain.turntable->offset,
+                   plain.turntable->uncertainty.offset_std, sim.sensor.offset),
+            5.0);
   for (const RobustLoss loss : {RobustLoss::kHuber, RobustLoss::kCauchy}) {
     options.robust = loss;
     const CalibrateResults r = Calibrate(data, options);
     ASSERT_TRUE(r.turntable.has_value());
     ASSERT_TRUE(r.turntable->IsSolutionUsable()) << r.turntable->summary.message;
-    EXPECT_EQ(r.turntable->loss, loss);
-    EXPECT_GE(r.turntable->discounted, 1);
-    EXPECT_LE(WorstZ(r.turntable->offset, r.turntable->offset_std, sim.sensor.offset), 3.0)
+    EXPECT_EQ(r.turntable->points.loss, loss);
+    EXPECT_GE(r.turntable->points.discounted, 1);
+    EXPECT_LE(WorstZ(r.turntable->offset, r.turntable->uncertainty.offset_std,
+                     sim.sensor.offset),
+              3.0)
         << ToString(loss);
   }
 }

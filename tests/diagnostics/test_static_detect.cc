@@ -84,7 +84,7 @@ TEST(StaticDetectTest, NoiseFreeHandHeldIsExact) {
   ASSERT_EQ(positions.steps.size(), truth.size());
   const FitResult f = FitCalibration(positions, FieldFit(o.field_magnitude));
   ASSERT_TRUE(f.IsSolutionUsable()) << f.summary.message;
-  EXPECT_EQ(f.points, o.positions);
+  EXPECT_EQ(f.points.count, o.positions);
   EXPECT_LT((f.calibration.offset - o.sensor.offset).norm(), 1e-9);
   const Eigen::Matrix3d mtm = f.calibration.matrix.transpose() * f.calibration.matrix;
   EXPECT_LT((mtm - TrueMtM(o.sensor)).norm(), 1e-9);
@@ -143,21 +143,26 @@ TEST(StaticDetectTest, NoisyHandHeldFindsEveryPosition) {
 
   const FitResult f = FitCalibration(StaticDataset(rec, d), FieldFit(o.field_magnitude));
   ASSERT_TRUE(f.IsSolutionUsable()) << f.summary.message;
-  ASSERT_TRUE(f.covariance_ok);
-  EXPECT_TRUE(f.weighted);
+  ASSERT_TRUE(f.uncertainty.covariance_ok);
+  EXPECT_TRUE(f.points.weighted);
   const GaugeFreeParameters g = GaugeFreeFromSensor(o.sensor.w, o.sensor.offset);
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(f.calibration.offset(j), o.sensor.offset(j), 4.0 * f.offset_std(j)) << j;
-    EXPECT_NEAR(f.gauge_free.sensitivity(j), g.sensitivity(j), 4.0 * f.sensitivity_std(j))
+    EXPECT_NEAR(f.calibration.offset(j), o.sensor.offset(j),
+                4.0 * f.uncertainty.offset_std(j))
         << j;
-    std::printf("  axis %d: offset %.5f (truth %.5f, std %.5f), sensitivity %.6f "
-                "(truth %.6f, std %.6f)\n",
-                j, f.calibration.offset(j), o.sensor.offset(j), f.offset_std(j),
-                f.gauge_free.sensitivity(j), g.sensitivity(j), f.sensitivity_std(j));
+    EXPECT_NEAR(f.gauge_free.sensitivity(j), g.sensitivity(j),
+                4.0 * f.uncertainty.sensitivity_std(j))
+        << j;
+    std::printf(
+        "  axis %d: offset %.5f (truth %.5f, std %.5f), sensitivity %.6f "
+        "(truth %.6f, std %.6f)\n",
+        j, f.calibration.offset(j), o.sensor.offset(j),
+        f.uncertainty.offset_std(j), f.gauge_free.sensitivity(j),
+        g.sensitivity(j), f.uncertainty.sensitivity_std(j));
   }
   // The weights describe the scatter: the reduced chi-square of 36 - 9
   // degrees of freedom is 1 within 4 sqrt(2 / 27) = 1.09.
-  EXPECT_NEAR(f.reduced_chi_square, 1.0, 4.0 * std::sqrt(2.0 / 27.0));
+  EXPECT_NEAR(f.summary.reduced_chi_square, 1.0, 4.0 * std::sqrt(2.0 / 27.0));
 }
 
 // The pipeline on the positions: the norm fit runs and is chosen; the
@@ -178,8 +183,8 @@ TEST(StaticDetectTest, CalibrateRunsTheNormFitOnly) {
   ASSERT_TRUE(r.calibration.has_value());
   EXPECT_EQ(r.calibration->method, CalibrationMethod::kFit);
   ASSERT_TRUE(r.fit.has_value());
-  EXPECT_EQ(r.fit->points, o.positions);
-  EXPECT_TRUE(r.fit->weighted);
+  EXPECT_EQ(r.fit->points.count, o.positions);
+  EXPECT_TRUE(r.fit->points.weighted);
   // Direction cells are for samples: the positions are fitted as steps
   // whatever the binning asks.
   c.fit.binning = Binning::kOn;
@@ -187,8 +192,8 @@ TEST(StaticDetectTest, CalibrateRunsTheNormFitOnly) {
   const CalibrateResults binned = Calibrate(positions, c);
   ASSERT_TRUE(binned.fit.has_value());
   EXPECT_TRUE(binned.fit->IsSolutionUsable()) << binned.fit->summary.message;
-  EXPECT_FALSE(binned.fit->binned);
-  EXPECT_EQ(binned.fit->points, o.positions);
+  EXPECT_FALSE(binned.fit->points.binned);
+  EXPECT_EQ(binned.fit->points.count, o.positions);
   // The pooled within-interval noise is the sensor's, within 5 of its
   // standard errors sigma / sqrt(2 dof).
   ASSERT_TRUE(r.noise.valid());
@@ -364,13 +369,13 @@ TEST(StaticDetectRealTest, XsensAccelerometerPoses) {
   const double g = 9.81744;
   const FitResult f = FitCalibration(StaticDataset(rec, d), FieldFit(g));
   ASSERT_TRUE(f.IsSolutionUsable()) << f.summary.message;
-  ASSERT_TRUE(f.covariance_ok);
+  ASSERT_TRUE(f.uncertainty.covariance_ok);
   const Eigen::Matrix3d m_imutk = t * k;
   const GaugeFreeParameters ref = GaugeFree(Calibration{m_imutk, bias});
-  const double birge = std::sqrt(std::max(f.reduced_chi_square, 1.0));
+  const double birge = std::sqrt(std::max(f.summary.reduced_chi_square, 1.0));
   for (int j = 0; j < 3; ++j) {
-    const double so = birge * f.offset_std(j);
-    const double ss = birge * f.sensitivity_std(j);
+    const double so = birge * f.uncertainty.offset_std(j);
+    const double ss = birge * f.uncertainty.sensitivity_std(j);
     const double d_offset = std::abs(f.calibration.offset(j) - bias(j));
     const double ds = std::abs(f.gauge_free.sensitivity(j) - ref.sensitivity(j));
     std::printf("  axis %d: offset %.3f (imu_tk %.3f; scaled std %.3f, %.2f of them), "
@@ -383,9 +388,11 @@ TEST(StaticDetectRealTest, XsensAccelerometerPoses) {
   }
   const Eigen::Matrix3d mtm = f.calibration.matrix.transpose() * f.calibration.matrix;
   const Eigen::Matrix3d ref_mtm = m_imutk.transpose() * m_imutk;
-  std::printf("  |M^T M - imu_tk's| / |imu_tk's| = %.2e; residual rms %.4f m/s^2, "
-              "reduced chi-square %.2f\n",
-              (mtm - ref_mtm).norm() / ref_mtm.norm(), f.residual_rms, f.reduced_chi_square);
+  std::printf(
+      "  |M^T M - imu_tk's| / |imu_tk's| = %.2e; residual rms %.4f m/s^2, "
+      "reduced chi-square %.2f\n",
+      (mtm - ref_mtm).norm() / ref_mtm.norm(), f.points.residual_rms,
+      f.summary.reduced_chi_square);
 }
 
 }  // namespace

@@ -88,7 +88,7 @@ TEST(EstimatorOptions, ThePipelineReachesEveryFitOption) {
   ASSERT_EQ(plain.fit->summary.status, FitStatus::kSuccess) << plain.fit->summary.message;
   ASSERT_EQ(plain.turntable->summary.status, TurntableFitStatus::kSuccess)
       << plain.turntable->summary.message;
-  const double norm_ratio = plain.fit->design_std_ratio;
+  const double norm_ratio = plain.fit->summary.design_std_ratio;
   const double known_ratio = plain.turntable->summary.design_std_ratio;
   ASSERT_TRUE(norm_ratio > 0.0 && known_ratio > 0.0);
 

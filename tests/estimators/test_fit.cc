@@ -301,9 +301,9 @@ TEST_P(FitRecovery, TurntableFromBothStarts) {
   ExpectGaugeFreeNear(a.gauge_free, Truth(truth), 1e-9);
   ExpectGaugeFreeNear(b.gauge_free, Truth(truth), 1e-9);
   EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-9));
-  EXPECT_LT(a.residual_max, 1e-9 * kField);
+  EXPECT_LT(a.points.residual_max, 1e-9 * kField);
   // The diagonal closed form does not fit a non-diagonal sensor.
-  EXPECT_GT(a.residual_rms_start, 1e3 * a.residual_rms);
+  EXPECT_GT(a.points.residual_rms_start, 1e3 * a.points.residual_rms);
 }
 
 TEST_P(FitRecovery, FreeRotation) {
@@ -343,8 +343,10 @@ TEST_P(FitRecovery, PlainAutodiffFormulationGivesTheSameAnswer) {
     ASSERT_TRUE(b.IsSolutionUsable());
     EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-9));
     EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-9));
-    EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-7));
-    EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std, 1e-7));
+    EXPECT_TRUE(
+        EigenNear(a.uncertainty.offset_std, b.uncertainty.offset_std, 1e-7));
+    EXPECT_TRUE(EigenNear(a.uncertainty.sensitivity_std,
+                          b.uncertainty.sensitivity_std, 1e-7));
     EXPECT_EQ(a.summary.iterations, b.summary.iterations);
   }
 }
@@ -406,8 +408,10 @@ TEST(Fit, SymmetricAndTriangularGiveTheSameGaugeFreeResult) {
   EXPECT_TRUE(EigenNear(b.calibration.matrix, b.calibration.matrix.transpose(), 1e-15));
   EXPECT_EQ(a.calibration.matrix(2, 0), 0.0);
   ExpectGaugeFreeNear(a.gauge_free, b.gauge_free, 1e-9);
-  EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6));
-  EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std, 1e-6));
+  EXPECT_TRUE(
+      EigenNear(a.uncertainty.offset_std, b.uncertainty.offset_std, 1e-6));
+  EXPECT_TRUE(EigenNear(a.uncertainty.sensitivity_std,
+                        b.uncertainty.sensitivity_std, 1e-6));
   EXPECT_TRUE(EigenNear(ToGauge(a.calibration.matrix, Gauge::kSymmetric),
                         b.calibration.matrix, 1e-9));
 }
@@ -433,20 +437,20 @@ TEST(Fit, StepStandardErrorsWeightTheResiduals) {
   options.field_magnitude = kField;
   const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.IsSolutionUsable());
-  EXPECT_TRUE(r.weighted);
+  EXPECT_TRUE(r.points.weighted);
   // Plain solve, then re-weighting at the solution: at least 2 solves.
   EXPECT_GE(r.summary.solves, 2);
   EXPECT_NE(r.summary.FullReport().find("converged: yes"), std::string::npos);
   // Residuals in units of their own sigma: chi^2 / dof about 1. Its spread
   // is sqrt(2 / dof) = 0.04 for 1071 dof, and the weights from 25 samples
   // each inflate the mean to about (n - 1) / (n - 3) = 1.09.
-  EXPECT_NEAR(r.reduced_chi_square, 1.09, 0.15);
+  EXPECT_NEAR(r.summary.reduced_chi_square, 1.09, 0.15);
   // The standard errors' size is checked against the scatter of the
   // estimates in StandardErrorsMatchTheMonteCarloScatter.
-  ASSERT_TRUE(r.covariance_ok);
-  EXPECT_GT(r.offset_std.minCoeff(), 0.0);
-  EXPECT_GT(r.sensitivity_std.minCoeff(), 0.0);
-  EXPECT_GT(r.nonorthogonality_std_rad.minCoeff(), 0.0);
+  ASSERT_TRUE(r.uncertainty.covariance_ok);
+  EXPECT_GT(r.uncertainty.offset_std.minCoeff(), 0.0);
+  EXPECT_GT(r.uncertainty.sensitivity_std.minCoeff(), 0.0);
+  EXPECT_GT(r.uncertainty.nonorthogonality_std_rad.minCoeff(), 0.0);
 }
 
 // Accumulates, per parameter, z^2 = ((estimate - truth) / reported_std)^2
@@ -520,31 +524,36 @@ TEST(Fit, StandardErrorsMatchTheMonteCarloScatter) {
     const Dataset data = SimulateTurntable(o);
     const FitResult r = FitCalibration(data, norm_options);
     ASSERT_TRUE(r.IsSolutionUsable()) << "trial " << t << ": " << r.BriefReport();
-    ASSERT_TRUE(r.covariance_ok);
-    norm.AddVectors(0, "offset", r.gauge_free.offset, truth.offset, r.offset_std);
-    norm.AddVectors(3, "sensitivity", r.gauge_free.sensitivity, truth.sensitivity,
-                    r.sensitivity_std);
+    ASSERT_TRUE(r.uncertainty.covariance_ok);
+    norm.AddVectors(0, "offset", r.gauge_free.offset, truth.offset,
+                    r.uncertainty.offset_std);
+    norm.AddVectors(3, "sensitivity", r.gauge_free.sensitivity,
+                    truth.sensitivity, r.uncertainty.sensitivity_std);
     norm.AddVectors(6, "nonorthogonality", r.gauge_free.nonorthogonality_rad,
-                    truth.nonorthogonality_rad, r.nonorthogonality_std_rad);
+                    truth.nonorthogonality_rad,
+                    r.uncertainty.nonorthogonality_std_rad);
 
     const TurntableFitResult tr = FitTurntable(data, table_options);
     ASSERT_TRUE(tr.IsSolutionUsable()) << "trial " << t << ": " << tr.BriefReport();
-    ASSERT_TRUE(tr.summary.covariance_ok);
-    table.AddVectors(0, "offset", tr.offset, s.offset, tr.offset_std);
-    table.AddVectors(3, "sensitivity", tr.gauge_free.sensitivity, truth.sensitivity,
-                     tr.sensitivity_std);
+    ASSERT_TRUE(tr.uncertainty.covariance_ok);
+    table.AddVectors(0, "offset", tr.offset, s.offset,
+                     tr.uncertainty.offset_std);
+    table.AddVectors(3, "sensitivity", tr.gauge_free.sensitivity,
+                     truth.sensitivity, tr.uncertainty.sensitivity_std);
     for (int i = 0; i < 9; ++i) {
-      table.Add(6 + i, "W(" + std::to_string(i / 3) + "," + std::to_string(i % 3) + ")",
-                tr.sensor_matrix(i / 3, i % 3) - s.w(i / 3, i % 3),
-                tr.sensor_matrix_std(i / 3, i % 3));
+      table.Add(
+          6 + i,
+          "W(" + std::to_string(i / 3) + "," + std::to_string(i % 3) + ")",
+          tr.sensor_matrix(i / 3, i % 3) - s.w(i / 3, i % 3),
+          tr.uncertainty.sensor_matrix_std(i / 3, i % 3));
     }
 
     const Dataset one = testing::WithObservationNoise(clean, 0.1, 7300 + t);
     const FitResult b = FitCalibration(one, boot_options);
     ASSERT_TRUE(b.IsSolutionUsable()) << "trial " << t << ": " << b.BriefReport();
-    ASSERT_TRUE(b.bias_corrected) << "trial " << t;
-    const GaugeFreeParameters& e = b.estimated_bias;
-    const GaugeFreeParameters& spread = b.bootstrap_std;
+    ASSERT_TRUE(b.bias.corrected) << "trial " << t;
+    const GaugeFreeParameters& e = b.bias.estimated;
+    const GaugeFreeParameters& spread = b.bias.bootstrap_std;
     for (int j = 0; j < 3; ++j) {
       boot_e2[j] += std::pow(b.gauge_free.offset(j) + e.offset(j) - truth.offset(j), 2);
       boot_s2[j] += std::pow(spread.offset(j), 2);
@@ -605,7 +614,7 @@ TEST(FitStatuss, CoplanarFreeRotation) {
   for (const Step& s : sweep.steps) data.samples.push_back({Sweep::kNone, 0.0, s.mean});
   const FitResult r = FitCalibration(data);
   EXPECT_EQ(r.summary.status, FitStatus::kCoplanar);
-  EXPECT_LT(r.coverage_ratio, 1e-9);
+  EXPECT_LT(r.design.coverage_ratio, 1e-9);
   // The same from a given start: checked before solving.
   FitOptions given;
   given.start = FitStart::kGiven;
@@ -683,12 +692,12 @@ TEST(Fit, RobustLossDiscountsDisturbances) {
   options.loss = RobustLoss::kCauchy;
   const FitResult cauchy = FitCalibration(data, options);
   ASSERT_TRUE(plain.IsSolutionUsable() && huber.IsSolutionUsable() && cauchy.IsSolutionUsable());
-  EXPECT_EQ(plain.discounted, 0);
+  EXPECT_EQ(plain.points.discounted, 0);
   // Every visible disturbance is discounted, and few clean samples (a clean
   // residual exceeds 2 c = 2.7 sigma with probability 0.7 %, 7 of 950).
-  EXPECT_GE(huber.discounted, visible);
-  EXPECT_LE(huber.discounted, disturbed + 20);
-  EXPECT_GE(cauchy.discounted, visible);
+  EXPECT_GE(huber.points.discounted, visible);
+  EXPECT_LE(huber.points.discounted, disturbed + 20);
+  EXPECT_GE(cauchy.points.discounted, visible);
   // Offset error: the robust fits are closer to the truth than the plain
   // one, and within 10 standard errors (sigma / sqrt(N / 3) = 0.0055).
   const double e_plain = (plain.calibration.offset - s.offset).norm();
@@ -726,17 +735,22 @@ TEST(Fit, RobustLossReducedFormulationHasThePerPointMinimum) {
         ASSERT_TRUE(b.IsSolutionUsable()) << b.summary.BriefReport();
         // Each formulation's scale comes from its own first plain fit; the
         // two plain minima agree to the solver's tolerance.
-        EXPECT_NEAR(a.loss_scale, b.loss_scale, 1e-8 * b.loss_scale);
+        EXPECT_NEAR(a.points.loss_scale, b.points.loss_scale,
+                    1e-8 * b.points.loss_scale);
         EXPECT_TRUE(EigenNear(a.calibration.matrix, b.calibration.matrix, 1e-8));
         EXPECT_TRUE(EigenNear(a.calibration.offset, b.calibration.offset, 1e-8));
         for (int j = 0; j < 3; ++j) {
-          EXPECT_NEAR(a.offset_std(j), b.offset_std(j), 1e-6 * b.offset_std(j));
-          EXPECT_NEAR(a.sensitivity_std(j), b.sensitivity_std(j), 1e-6 * b.sensitivity_std(j));
+          EXPECT_NEAR(a.uncertainty.offset_std(j), b.uncertainty.offset_std(j),
+                      1e-6 * b.uncertainty.offset_std(j));
+          EXPECT_NEAR(a.uncertainty.sensitivity_std(j),
+                      b.uncertainty.sensitivity_std(j),
+                      1e-6 * b.uncertainty.sensitivity_std(j));
         }
         for (int j = 0; j < 6; ++j) {
-          EXPECT_NEAR(a.matrix_std(j), b.matrix_std(j), 1e-6 * b.matrix_std(j));
+          EXPECT_NEAR(a.uncertainty.matrix_std(j), b.uncertainty.matrix_std(j),
+                      1e-6 * b.uncertainty.matrix_std(j));
         }
-        EXPECT_EQ(a.discounted, b.discounted);
+        EXPECT_EQ(a.points.discounted, b.points.discounted);
       }
     }
   }

@@ -67,16 +67,16 @@ TEST(FitBias, NoiseFreeDataAreRecoveredWithTheCorrectionOn) {
   const Dataset data = CleanTurntable(sensor, 90.0);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  ASSERT_TRUE(r.bias_corrected);
-  EXPECT_EQ(r.bias_replicates, 32);
-  EXPECT_TRUE(r.noise_estimated);
+  ASSERT_TRUE(r.bias.corrected);
+  EXPECT_EQ(r.bias.replicates, 32);
+  EXPECT_TRUE(r.bias.noise_estimated);
   const GaugeFreeParameters truth = GaugeFreeFromSensor(sensor.w, sensor.offset);
   for (int j = 0; j < 3; ++j) {
     EXPECT_NEAR(r.gauge_free.offset(j), truth.offset(j), 1e-9);
     EXPECT_NEAR(r.gauge_free.sensitivity(j), truth.sensitivity(j), 1e-9);
     EXPECT_NEAR(r.gauge_free.nonorthogonality_rad(j), truth.nonorthogonality_rad(j), 1e-9);
-    EXPECT_NEAR(r.estimated_bias.offset(j), 0.0, 1e-9);
-    EXPECT_NEAR(r.bootstrap_noise(j), 0.0, 1e-9);
+    EXPECT_NEAR(r.bias.estimated.offset(j), 0.0, 1e-9);
+    EXPECT_NEAR(r.bias.noise(j), 0.0, 1e-9);
   }
 }
 
@@ -105,15 +105,17 @@ void ExpectBiasRemovedAtSixPercentNoise(BiasCorrection correction) {
     const Dataset data = Noisy(clean, kSigma, 9100 + static_cast<std::uint64_t>(t));
     const FitResult r = FitCalibration(data, Options(correction));
     ASSERT_TRUE(r.IsSolutionUsable()) << "trial " << t << ": " << r.summary.message;
-    ASSERT_TRUE(r.bias_corrected) << "trial " << t;
-    ASSERT_EQ(r.bias_method, correction) << "trial " << t;
+    ASSERT_TRUE(r.bias.corrected) << "trial " << t;
+    ASSERT_EQ(r.bias.method, correction) << "trial " << t;
     Errors e, raw;
     for (int j = 0; j < 3; ++j) {
       e(j) = r.gauge_free.offset(j) - truth.offset(j);
-      raw(j) = e(j) + r.estimated_bias.offset(j);
+      raw(j) = e(j) + r.bias.estimated.offset(j);
       e(3 + j) = r.gauge_free.sensitivity(j) / truth.sensitivity(j) - 1.0;
-      raw(3 + j) = (r.gauge_free.sensitivity(j) + r.estimated_bias.sensitivity(j)) /
-                       truth.sensitivity(j) - 1.0;
+      raw(3 + j) =
+          (r.gauge_free.sensitivity(j) + r.bias.estimated.sensitivity(j)) /
+              truth.sensitivity(j) -
+          1.0;
     }
     sum += e;
     sum2 += e.cwiseAbs2();
@@ -195,8 +197,8 @@ TEST(FitBias, NoiseLevelPerChannelFromTheResiduals) {
   const Dataset data = SimulateFreeRotation(sensor, kField, kSamples, 4242);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  ASSERT_TRUE(r.bias_corrected);
-  EXPECT_TRUE(r.noise_estimated);
+  ASSERT_TRUE(r.bias.corrected);
+  EXPECT_TRUE(r.bias.noise_estimated);
 
   const Eigen::Matrix3d m = sensor.w.inverse();
   const Eigen::Vector3d v = sensor.noise.cwiseAbs2();
@@ -211,7 +213,7 @@ TEST(FitBias, NoiseLevelPerChannelFromTheResiduals) {
   const Eigen::Matrix3d inv = ata.inverse();
   const Eigen::Matrix3d cov = inv * meat * inv;
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(r.bootstrap_noise(j) * r.bootstrap_noise(j), v(j),
+    EXPECT_NEAR(r.bias.noise(j) * r.bias.noise(j), v(j),
                 4.0 * std::sqrt(cov(j, j)))
         << "channel " << j;
   }
@@ -235,11 +237,13 @@ TEST(FitBias, ModelErrorIsNotTakenForNoise) {
   const Dataset data = Noisy(clean, kSigma, 77);
   const FitResult r = FitCalibration(data, Options(BiasCorrection::kBootstrap));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  ASSERT_TRUE(r.bias_corrected);
-  EXPECT_GT(r.residual_rms, 3.0 * kSigma);  // the residuals are mostly model error
-  const double rms_level = std::sqrt(r.bootstrap_noise.squaredNorm() / 3.0);
-  std::printf("[ residual RMS %.4g, bootstrap noise %.4g %.4g %.4g ]\n", r.residual_rms,
-              r.bootstrap_noise(0), r.bootstrap_noise(1), r.bootstrap_noise(2));
+  ASSERT_TRUE(r.bias.corrected);
+  EXPECT_GT(r.points.residual_rms,
+            3.0 * kSigma);  // the residuals are mostly model error
+  const double rms_level = std::sqrt(r.bias.noise.squaredNorm() / 3.0);
+  std::printf("[ residual RMS %.4g, bootstrap noise %.4g %.4g %.4g ]\n",
+              r.points.residual_rms, r.bias.noise(0), r.bias.noise(1),
+              r.bias.noise(2));
   EXPECT_NEAR(rms_level / kSigma, 1.0, 0.2);
 }
 
@@ -254,13 +258,13 @@ TEST(FitBias, GivenStepErrorsAreTheBootstrapNoise) {
   options.step_weighting = StepWeighting::kPerStep;
   const FitResult r = FitCalibration(data, options);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  ASSERT_TRUE(r.weighted);
-  ASSERT_TRUE(r.bias_corrected);
-  EXPECT_FALSE(r.noise_estimated);
+  ASSERT_TRUE(r.points.weighted);
+  ASSERT_TRUE(r.bias.corrected);
+  EXPECT_FALSE(r.bias.noise_estimated);
   Eigen::Vector3d ms = Eigen::Vector3d::Zero();
   for (const Step& s : data.steps) ms += s.StandardError().cwiseAbs2();
   ms = (ms / static_cast<double>(data.steps.size())).cwiseSqrt();
-  for (int j = 0; j < 3; ++j) EXPECT_DOUBLE_EQ(r.bootstrap_noise(j), ms(j));
+  for (int j = 0; j < 3; ++j) EXPECT_DOUBLE_EQ(r.bias.noise(j), ms(j));
 }
 
 // Deterministic for given data and seed, whatever the threads; another seed
@@ -279,16 +283,16 @@ TEST(FitBias, DeterministicAndSeedDependentWithinTheReplicatesError) {
   o.num_threads = 1;
   o.bias_seed += 1;
   const FitResult c = FitCalibration(data, o);
-  ASSERT_TRUE(a.bias_corrected && b.bias_corrected && c.bias_corrected);
+  ASSERT_TRUE(a.bias.corrected && b.bias.corrected && c.bias.corrected);
   EXPECT_EQ(a.calibration.matrix, b.calibration.matrix);
   EXPECT_EQ(a.calibration.offset, b.calibration.offset);
   EXPECT_NE(a.calibration.offset, c.calibration.offset);
-  const double k = a.bias_replicates;
+  const double k = a.bias.replicates;
   for (int j = 0; j < 3; ++j) {
     EXPECT_LT(std::abs(a.calibration.offset(j) - c.calibration.offset(j)),
-              4.0 * std::sqrt(2.0 / k) * a.bootstrap_std.offset(j))
+              4.0 * std::sqrt(2.0 / k) * a.bias.bootstrap_std.offset(j))
         << j;
-    EXPECT_GT(a.bootstrap_std.offset(j), 0.0);
+    EXPECT_GT(a.bias.bootstrap_std.offset(j), 0.0);
   }
 }
 
@@ -298,32 +302,34 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   // 0.042 uT (the HMC2003 per sample): ratio about 0.042 sqrt(1080) / 48.5.
   const FitResult low = FitCalibration(Noisy(clean, 0.042, 5), Options(BiasCorrection::kAuto));
   ASSERT_TRUE(low.IsSolutionUsable());
-  EXPECT_FALSE(low.bias_corrected);
-  EXPECT_NEAR(low.bias_ratio,
-              low.residual_rms * std::sqrt(static_cast<double>(low.points)) / kField,
+  EXPECT_FALSE(low.bias.corrected);
+  EXPECT_NEAR(low.bias.ratio,
+              low.points.residual_rms *
+                  std::sqrt(static_cast<double>(low.points.count)) / kField,
               1e-15);
-  EXPECT_LT(low.bias_ratio, 0.1);
-  for (const std::string& w : low.warnings) EXPECT_THAT(w, Not(HasSubstr("bias")));
+  EXPECT_LT(low.bias.ratio, 0.1);
+  for (const std::string& w : low.summary.warnings)
+    EXPECT_THAT(w, Not(HasSubstr("bias")));
 
   const Dataset high = Noisy(clean, 2.0, 6);
   const FitResult automatic = FitCalibration(high, Options(BiasCorrection::kAuto));
   ASSERT_TRUE(automatic.IsSolutionUsable());
-  EXPECT_GT(automatic.bias_ratio, 0.3);
-  EXPECT_TRUE(automatic.bias_corrected);
-  EXPECT_EQ(automatic.bias_method, BiasCorrection::kAnalytic);
-  EXPECT_EQ(automatic.bias_replicates, 0);
+  EXPECT_GT(automatic.bias.ratio, 0.3);
+  EXPECT_TRUE(automatic.bias.corrected);
+  EXPECT_EQ(automatic.bias.method, BiasCorrection::kAnalytic);
+  EXPECT_EQ(automatic.bias.replicates, 0);
   const FitResult forced = FitCalibration(high, Options(BiasCorrection::kAnalytic));
   EXPECT_EQ(automatic.calibration.offset, forced.calibration.offset);
   const FitResult bootstrap = FitCalibration(high, Options(BiasCorrection::kBootstrap));
-  ASSERT_TRUE(bootstrap.bias_corrected);
-  EXPECT_EQ(bootstrap.bias_method, BiasCorrection::kBootstrap);
+  ASSERT_TRUE(bootstrap.bias.corrected);
+  EXPECT_EQ(bootstrap.bias.method, BiasCorrection::kBootstrap);
 
   const FitResult none = FitCalibration(high, Options(BiasCorrection::kNone));
   ASSERT_TRUE(none.IsSolutionUsable());
-  EXPECT_FALSE(none.bias_corrected);
-  EXPECT_EQ(none.bias_ratio, automatic.bias_ratio);
+  EXPECT_FALSE(none.bias.corrected);
+  EXPECT_EQ(none.bias.ratio, automatic.bias.ratio);
   bool warned = false;
-  for (const std::string& w : none.warnings) {
+  for (const std::string& w : none.summary.warnings) {
     warned = warned || w.find("use the bias correction") != std::string::npos;
   }
   EXPECT_TRUE(warned);
@@ -335,21 +341,23 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   // estimates the same bias of the same estimate, up to terms of order
   // sigma^4 (under 1 % of it here): within the same 4 standard errors of
   // the bootstrap's, for the sensitivities and the offset.
-  const double expected = 2.0 * bootstrap.residual_rms * bootstrap.residual_rms /
-                          (kField * kField);
-  const double replicates = static_cast<double>(bootstrap.bias_replicates);
+  const double expected = 2.0 * bootstrap.points.residual_rms *
+                          bootstrap.points.residual_rms / (kField * kField);
+  const double replicates = static_cast<double>(bootstrap.bias.replicates);
   for (int j = 0; j < 3; ++j) {
     const double s = bootstrap.gauge_free.sensitivity(j);
-    const double se = bootstrap.bootstrap_std.sensitivity(j) / std::sqrt(replicates) / s;
-    const double relative = bootstrap.estimated_bias.sensitivity(j) / s;
-    const double analytic = automatic.estimated_bias.sensitivity(j) / s;
+    const double se =
+        bootstrap.bias.bootstrap_std.sensitivity(j) / std::sqrt(replicates) / s;
+    const double relative = bootstrap.bias.estimated.sensitivity(j) / s;
+    const double analytic = automatic.bias.estimated.sensitivity(j) / s;
     std::printf("[ sensitivity %d: bootstrap bias %.5f, analytic %.5f, 2 sigma_r^2 / F^2 "
                 "%.5f, se %.5f ]\n",
                 j, relative, analytic, expected, se);
     EXPECT_NEAR(relative, expected, 4.0 * se) << j;
     EXPECT_NEAR(analytic, relative, 4.0 * se) << j;
-    EXPECT_NEAR(automatic.estimated_bias.offset(j), bootstrap.estimated_bias.offset(j),
-                4.0 * bootstrap.bootstrap_std.offset(j) / std::sqrt(replicates))
+    EXPECT_NEAR(
+        automatic.bias.estimated.offset(j), bootstrap.bias.estimated.offset(j),
+        4.0 * bootstrap.bias.bootstrap_std.offset(j) / std::sqrt(replicates))
         << j;
   }
 }
@@ -386,11 +394,11 @@ TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
     if (!FitCalibration(data, plain).IsSolutionUsable()) continue;
     found = seed;
     const FitResult r = FitCalibration(data, analytic);
-    EXPECT_FALSE(r.bias_corrected);
+    EXPECT_FALSE(r.bias.corrected);
     EXPECT_EQ(r.summary.status, FitStatus::kWeak) << r.summary.message;
     EXPECT_THAT(r.summary.message, HasSubstr("bias correction could not remove it"));
     bool said = false;
-    for (const std::string& w : r.warnings) {
+    for (const std::string& w : r.summary.warnings) {
       said = said || w.find("beyond second order") != std::string::npos;
     }
     EXPECT_TRUE(said);
@@ -406,13 +414,14 @@ TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
   const FitResult r =
       FitCalibration(Noisy(vertical(20.0), 3.0, 7), Options(BiasCorrection::kAnalytic));
   EXPECT_EQ(r.model, FitModel::kDiagonal) << r.model_reason;
-  for (const std::string& w : r.warnings) {
+  for (const std::string& w : r.summary.warnings) {
     EXPECT_EQ(w.find("beyond second order"), std::string::npos) << w;
   }
   EXPECT_EQ(r.summary.status, FitStatus::kWeak);
   EXPECT_THAT(r.summary.message,
               HasSubstr("the diagonal model does not fit the points"));
-  EXPECT_GT(r.held_misfit_chi2, 16.266);  // the 0.999 quantile of chi^2_3
+  EXPECT_GT(r.design.held_misfit_chi2,
+            16.266);  // the 0.999 quantile of chi^2_3
 }
 
 TEST(FitBias, InvalidOptionsAreRejected) {
@@ -462,7 +471,7 @@ TEST(FitBias, CalibrateJsonCarriesTheCorrection) {
   const FitResult r = FitCalibration(data, fo);
   for (int j = 0; j < 3; ++j) {
     EXPECT_EQ(f["offset"][j].get<double>(), r.calibration.offset(j));
-    EXPECT_EQ(b["offset_bias"][j].get<double>(), r.estimated_bias.offset(j));
+    EXPECT_EQ(b["offset_bias"][j].get<double>(), r.bias.estimated.offset(j));
   }
 
   // The analytic correction: no replicates and no spread.

@@ -70,9 +70,9 @@ TEST(FitDesign, FullCoverageIsAsGoodAsTheSphereAllows) {
   const FitResult r =
       FitGivenField(SimulateFreeRotation(TiltedSensor(), kField, 3000, 7));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  EXPECT_GT(r.design_std_ratio, 0.8);
-  EXPECT_LT(r.design_std_ratio, 1.6);
-  EXPECT_EQ(r.held_offset_shift, Eigen::Vector3d::Zero());
+  EXPECT_GT(r.summary.design_std_ratio, 0.8);
+  EXPECT_LT(r.summary.design_std_ratio, 1.6);
+  EXPECT_EQ(r.design.held_offset_shift, Eigen::Vector3d::Zero());
 }
 
 TEST(FitDesign, RatioGrowsAsOneOverCosineSquaredAndIsWeakNearTheAxis) {
@@ -88,17 +88,17 @@ TEST(FitDesign, RatioGrowsAsOneOverCosineSquaredAndIsWeakNearTheAxis) {
     const FitResult r =
         FitGivenField(SimulateTurntable(VerticalAxis(inclination, 3)));
     const double c = std::cos(inclination * kDegToRad);
-    products.push_back(r.design_std_ratio * c * c);
+    products.push_back(r.summary.design_std_ratio * c * c);
     EXPECT_EQ(r.model, FitModel::kFull)
         << inclination << ": " << r.model_reason;
     if (inclination < 77.0) {
       EXPECT_TRUE(r.IsSolutionUsable())
           << inclination << ": " << r.summary.message;
-      EXPECT_LT(r.design_std_ratio, 30.0);
+      EXPECT_LT(r.summary.design_std_ratio, 30.0);
     } else {
       // 80 deg: 1 / cos^2 = 33 times the ratio at 0 deg, above 30.
       EXPECT_EQ(r.summary.status, FitStatus::kWeak) << r.summary.message;
-      EXPECT_GT(r.design_std_ratio, 30.0);
+      EXPECT_GT(r.summary.design_std_ratio, 30.0);
       EXPECT_THAT(r.summary.message, HasSubstr("design_std_ratio"));
       EXPECT_THAT(r.summary.message, HasSubstr("known-angle fit"));
     }
@@ -148,18 +148,18 @@ TEST(FitDesign, FallbackModelsStandardErrorsIncludeWhatTheyHold) {
     const FitResult r = FitGivenField(SimulateTurntable(sim));
     ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
     ASSERT_EQ(r.model, FitModel::kDiagonal) << r.model_reason;
-    ASSERT_TRUE(r.covariance_ok);
+    ASSERT_TRUE(r.uncertainty.covariance_ok);
     const Eigen::Vector3d error =
         (r.gauge_free.offset - sim.sensor.offset).cwiseAbs();
-    const Eigen::Vector3d data_part =
-        (r.offset_std.cwiseAbs2() - r.held_offset_shift.cwiseAbs2())
-            .cwiseSqrt();
-    worst_with =
-        std::max(worst_with, error.cwiseQuotient(r.offset_std).maxCoeff());
+    const Eigen::Vector3d data_part = (r.uncertainty.offset_std.cwiseAbs2() -
+                                       r.design.held_offset_shift.cwiseAbs2())
+                                          .cwiseSqrt();
+    worst_with = std::max(
+        worst_with, error.cwiseQuotient(r.uncertainty.offset_std).maxCoeff());
     worst_without =
         std::max(worst_without, error.cwiseQuotient(data_part).maxCoeff());
     bool warned = false;
-    for (const std::string& w : r.warnings) {
+    for (const std::string& w : r.summary.warnings) {
       warned = warned ||
                w.find("offset rests on what it holds") != std::string::npos;
     }
@@ -190,7 +190,7 @@ TEST(FitDesign, HeldShiftBoundsANoiseFreeModelError) {
       (r.gauge_free.offset - sim.sensor.offset).cwiseAbs();
   EXPECT_GT(error.maxCoeff(), 1e-3);  // the held entry does move the offset
   for (int j = 0; j < 3; ++j)
-    EXPECT_LE(error(j), 0.2 * r.held_offset_shift(j) * 1.02);
+    EXPECT_LE(error(j), 0.2 * r.design.held_offset_shift(j) * 1.02);
 }
 
 std::string SharedData(const std::string& name) {
@@ -216,11 +216,11 @@ TEST(FitDesignRealData, HandHeldSphereModelSaysWhatItsOffsetRestsOn) {
   // One-sided tilt: the sphere's offset moves by several tenths of a uT per
   // 1 % of sensitivity difference, many times its standard error from the
   // data (0.05-0.09 uT); the reported standard errors include it.
-  EXPECT_GT(f.held_offset_shift.minCoeff(), 0.2);
+  EXPECT_GT(f.design.held_offset_shift.minCoeff(), 0.2);
   for (int j = 0; j < 3; ++j)
-    EXPECT_GE(f.offset_std(j), f.held_offset_shift(j));
-  EXPECT_GT(f.design_std_ratio, 1.0);
-  EXPECT_LT(f.design_std_ratio, 30.0);
+    EXPECT_GE(f.uncertainty.offset_std(j), f.design.held_offset_shift(j));
+  EXPECT_GT(f.summary.design_std_ratio, 1.0);
+  EXPECT_LT(f.summary.design_std_ratio, 30.0);
   bool warned = false;
   for (const std::string& w : out.results.warnings) {
     warned = warned ||
@@ -231,9 +231,9 @@ TEST(FitDesignRealData, HandHeldSphereModelSaysWhatItsOffsetRestsOn) {
   const nlohmann::json& j = out.json.at("fit");
   ASSERT_EQ(j.at("held_offset_shift").size(), 3u);
   EXPECT_NEAR(j.at("held_offset_shift")[0].get<double>(),
-              f.held_offset_shift(0), 1e-12);
-  EXPECT_NEAR(j.at("design_std_ratio").get<double>(), f.design_std_ratio,
-              1e-12);
+              f.design.held_offset_shift(0), 1e-12);
+  EXPECT_NEAR(j.at("design_std_ratio").get<double>(),
+              f.summary.design_std_ratio, 1e-12);
 }
 
 }  // namespace

@@ -94,8 +94,8 @@ void ExpectSphereNear(const FitResult& r, const SensorModel& s, const Dataset& d
     const double fitted = r.field_magnitude / r.calibration.matrix(0, 0);
     EXPECT_NEAR(fitted, s.w(0, 0) * kField, 5.0 * sd(3)) << "radius";
   }
-  EXPECT_TRUE(r.covariance_ok);
-  EXPECT_GT(r.offset_std.minCoeff(), 0.0);
+  EXPECT_TRUE(r.uncertainty.covariance_ok);
+  EXPECT_GT(r.uncertainty.offset_std.minCoeff(), 0.0);
 }
 
 TEST(FitModel, NamesRoundTripAndOffsetOnlyNeedsTheField) {
@@ -171,7 +171,7 @@ TEST(FitModel, FullModelRecoversItsOwnTruthWithoutNoise) {
     const Eigen::Matrix3d m = r.calibration.matrix;
     EXPECT_TRUE(EigenNear(m.transpose() * m, mtm, 1e-9)) << ToString(gauge);
     EXPECT_TRUE(EigenNear(r.calibration.offset, s.offset, 1e-9)) << ToString(gauge);
-    EXPECT_TRUE(r.nonorthogonality_std_rad.allFinite());
+    EXPECT_TRUE(r.uncertainty.nonorthogonality_std_rad.allFinite());
   }
 }
 
@@ -197,7 +197,7 @@ TEST(FitModel, FullCoverageKeepsTheFullModelBitForBit) {
                         3 * sizeof(double)),
             0);
   EXPECT_EQ(a.summary.iterations, b.summary.iterations);
-  EXPECT_EQ(a.offset_std, b.offset_std);
+  EXPECT_EQ(a.uncertainty.offset_std, b.uncertainty.offset_std);
 }
 
 // Two turntable sweeps (about x and y, the field across the axis) trace two
@@ -222,7 +222,7 @@ TEST(FitModel, TwoSweepsFallBackToTheDiagonalModel) {
   EXPECT_TRUE(EigenNear(r.calibration.matrix, so.sensor.w.inverse(), 1e-9));
   EXPECT_TRUE(EigenNear(r.calibration.offset, so.sensor.offset, 1e-9));
   bool warned = false;
-  for (const std::string& w : r.warnings) {
+  for (const std::string& w : r.summary.warnings) {
     warned = warned || w.find("fitted the diagonal model") != std::string::npos;
   }
   EXPECT_TRUE(warned);
@@ -269,9 +269,9 @@ TEST(FitModel, HeldMisfitIsChiSquareWhereTheSphereIsRight) {
         s, 2000, seed, [](const Eigen::Vector3d& u) { return u.z() > 0.5; });
     const FitResult r = FitCalibration(d, FitOptions());
     if (r.model != FitModel::kSphere) continue;  // the fallback's choice
-    ASSERT_EQ(r.held_misfit_dof, 5) << r.model_reason;
+    ASSERT_EQ(r.design.held_misfit_dof, 5) << r.model_reason;
     ++trials;
-    sum += r.held_misfit_chi2;
+    sum += r.design.held_misfit_chi2;
     refused += r.summary.status == FitStatus::kWeak;
   }
   ASSERT_GE(trials, 50);
@@ -299,18 +299,21 @@ TEST(FitModel, SphereFallbackThatTheDataContradictIsWeak) {
   EXPECT_THAT(r.summary.message,
               HasSubstr("the sphere model does not fit the points"));
   EXPECT_THAT(r.summary.message, HasSubstr("spread the field over the sphere"));
-  EXPECT_EQ(r.held_misfit_dof, 5);
-  EXPECT_GT(r.held_misfit_chi2,
+  EXPECT_EQ(r.design.held_misfit_dof, 5);
+  EXPECT_GT(r.design.held_misfit_chi2,
             22.458);  // far beyond: the 0.999 quantile of chi^2_5 is 20.5
-  EXPECT_GT(r.held_misfit_fraction, r.held_misfit_stated_fraction);
+  EXPECT_GT(r.design.held_misfit_fraction,
+            r.design.held_misfit_stated_fraction);
   // What the test guards against: the sphere's offset is many of its own
   // standard errors off, even with what it holds sized by the misfit (the
   // misfit's size over the stated one) in them.
-  EXPECT_NEAR(r.held_size_factor, r.held_misfit_fraction / r.held_misfit_stated_fraction,
-              1e-12);
-  EXPECT_GT(r.held_size_factor, 1.0);
+  EXPECT_NEAR(
+      r.design.held_size_factor,
+      r.design.held_misfit_fraction / r.design.held_misfit_stated_fraction,
+      1e-12);
+  EXPECT_GT(r.design.held_size_factor, 1.0);
   const Eigen::Vector3d z =
-      (r.calibration.offset - s.offset).cwiseQuotient(r.offset_std);
+      (r.calibration.offset - s.offset).cwiseQuotient(r.uncertainty.offset_std);
   EXPECT_GT(z.cwiseAbs().maxCoeff(), 4.0) << z.transpose();
 }
 
@@ -334,7 +337,8 @@ TEST(FitModel, HemisphereSphereFallbackIsSizedByItsMisfit) {
     const FitResult r = FitCalibration(d, FitOptions());
     if (r.summary.status == FitStatus::kWeak) ++weak;
     if (!r.IsSolutionUsable()) continue;
-    const Eigen::Vector3d z = (r.calibration.offset - s.offset).cwiseQuotient(r.offset_std);
+    const Eigen::Vector3d z = (r.calibration.offset - s.offset)
+                                  .cwiseQuotient(r.uncertainty.offset_std);
     EXPECT_LE(z.cwiseAbs().maxCoeff(), 4.0)
         << "seed " << seed << " model " << ToString(r.model) << " z " << z.transpose();
   }
@@ -446,17 +450,17 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   ASSERT_TRUE(out.results.fit.has_value());
   const FitResult& r = *out.results.fit;
   ASSERT_EQ(r.model, FitModel::kOffsetOnly) << r.model_reason;
-  ASSERT_TRUE(r.covariance_ok);
-  EXPECT_TRUE(r.offset_std.allFinite());
-  EXPECT_TRUE(r.sensitivity_std.array().isNaN().all());
-  EXPECT_TRUE(r.nonorthogonality_std_rad.array().isNaN().all());
-  EXPECT_TRUE(r.matrix_std.array().isNaN().all());
+  ASSERT_TRUE(r.uncertainty.covariance_ok);
+  EXPECT_TRUE(r.uncertainty.offset_std.allFinite());
+  EXPECT_TRUE(r.uncertainty.sensitivity_std.array().isNaN().all());
+  EXPECT_TRUE(r.uncertainty.nonorthogonality_std_rad.array().isNaN().all());
+  EXPECT_TRUE(r.uncertainty.matrix_std.array().isNaN().all());
   const nlohmann::json& f = out.json.at("fit");
   EXPECT_EQ(f.at("model"), "offset_only");
   EXPECT_FALSE(f.at("offset_std").is_null());
   EXPECT_TRUE(f.at("sensitivity_std").is_null());
   EXPECT_TRUE(f.at("nonorthogonality_std_deg").is_null());
-  ASSERT_TRUE(r.bias_corrected);
+  ASSERT_TRUE(r.bias.corrected);
   const nlohmann::json& b = f.at("bias_correction");
   EXPECT_FALSE(b.at("offset_std").is_null());
   EXPECT_TRUE(b.at("sensitivity_std").is_null());
@@ -477,8 +481,8 @@ TEST(FitModel, HeldParametersHaveNoStandardError) {
   EXPECT_EQ(two.results.fit->model, FitModel::kDiagonal) << two.results.fit->model_reason;
   EXPECT_FALSE(two.json.at("fit").at("sensitivity_std").is_null());
   EXPECT_TRUE(two.json.at("fit").at("nonorthogonality_std_deg").is_null());
-  EXPECT_TRUE(std::isnan(two.results.fit->matrix_std(1)));
-  EXPECT_TRUE(std::isfinite(two.results.fit->matrix_std(0)));
+  EXPECT_TRUE(std::isnan(two.results.fit->uncertainty.matrix_std(1)));
+  EXPECT_TRUE(std::isfinite(two.results.fit->uncertainty.matrix_std(0)));
 }
 
 std::string SharedData(const std::string& name) {
@@ -508,11 +512,11 @@ TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   EXPECT_EQ(f.summary.status, FitStatus::kWeak) << f.summary.message;
   EXPECT_THAT(f.summary.message,
               HasSubstr("the sphere model does not fit the points"));
-  EXPECT_EQ(f.held_misfit_dof, 5);
-  EXPECT_GT(f.held_misfit_chi2,
+  EXPECT_EQ(f.design.held_misfit_dof, 5);
+  EXPECT_GT(f.design.held_misfit_chi2,
             1000.0);  // measured 20,740; the 0.999 quantile is 20.5
-  EXPECT_GT(f.held_misfit_fraction, 0.01);  // measured 2.7 %
-  EXPECT_LT(f.held_misfit_stated_fraction, 0.01);  // measured 0.49 %
+  EXPECT_GT(f.design.held_misfit_fraction, 0.01);         // measured 2.7 %
+  EXPECT_LT(f.design.held_misfit_stated_fraction, 0.01);  // measured 0.49 %
   EXPECT_FALSE(out.results.calibration.has_value());
   EXPECT_THAT(out.results.no_calibration_reason,
               HasSubstr("does not fit the points"));

@@ -109,8 +109,8 @@ MonteCarlo RunAuto(const SensorModel& sensor, const Dataset& clean,
     const FitResult r = FitCalibration(Noisy(clean, sigma, 4099 + t), o);
     EXPECT_TRUE(r.IsSolutionUsable()) << r.summary.message;
     sum2 += (r.calibration.offset - sensor.offset).squaredNorm();
-    mc.corrected += r.bias_corrected;
-    mc.inflation = r.design_std_ratio;
+    mc.corrected += r.bias.corrected;
+    mc.inflation = r.summary.design_std_ratio;
   }
   mc.offset_rmse = std::sqrt(sum2 / (3.0 * trials));
   return mc;
@@ -161,8 +161,8 @@ TEST(FitPartialCoverage, WholeSphereKeepsTheScaleRule) {
   o.bias_correction = BiasCorrection::kAuto;
   const FitResult r = FitCalibration(data, o);
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
-  EXPECT_NEAR(r.design_std_ratio, 1.0, 0.2);
-  EXPECT_FALSE(r.bias_corrected);
+  EXPECT_NEAR(r.summary.design_std_ratio, 1.0, 0.2);
+  EXPECT_FALSE(r.bias.corrected);
 }
 
 }  // namespace

@@ -131,7 +131,7 @@ TEST(FitOutliers, RobustLossStaysWithinOneAndAHalfTimesTheCleanError) {
     clean2 += (c.calibration.offset - s.offset).squaredNorm();
     plain2 += (p.calibration.offset - s.offset).squaredNorm();
     robust2 += (r.calibration.offset - s.offset).squaredNorm();
-    discounted_min = std::min(discounted_min, r.discounted);
+    discounted_min = std::min(discounted_min, r.points.discounted);
   }
   const double clean_rmse = std::sqrt(clean2 / 72), robust_rmse = std::sqrt(robust2 / 72),
                plain_rmse = std::sqrt(plain2 / 72);

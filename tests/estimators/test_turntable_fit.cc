@@ -307,7 +307,7 @@ TEST_P(NoiseFree, FitRecoversAllTwelveParameters) {
       RotationVectorDeg(MisalignedRotation());
   EXPECT_TRUE(EigenNear(r.misalignment_deg, misalignment_deg, 1e-9));
   EXPECT_TRUE(EigenNear(r.calibration.matrix, sim.sensor.w.inverse(), 1e-9));
-  for (int k = 0; k < 3; ++k) EXPECT_LT(r.residual_rms(k), 1e-9);
+  for (int k = 0; k < 3; ++k) EXPECT_LT(r.points.residual_rms(k), 1e-9);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -344,11 +344,11 @@ TEST(TurntableFit, FieldAlongTheAxisIsUnobservable) {
       // angle zeros: nothing turns).
       EXPECT_THAT(r.summary.message, ::testing::HasSubstr("do not determine"));
       EXPECT_THAT(r.summary.message, ::testing::HasSubstr("standard error"));
-      EXPECT_FALSE(r.summary.covariance_ok);
+      EXPECT_FALSE(r.uncertainty.covariance_ok);
     } else {
       EXPECT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
       EXPECT_GT(r.summary.information_ratio, Known(0.0).determinacy.min_information_ratio);
-      EXPECT_TRUE(r.summary.covariance_ok);
+      EXPECT_TRUE(r.uncertainty.covariance_ok);
     }
   }
 }
@@ -393,26 +393,27 @@ TEST(TurntableFit, FieldNearTheAxisIsDeterminedOrNamed) {
           EXPECT_FALSE(r.summary.IsSolutionUsable()) << where;
         }
         if (!r.summary.IsSolutionUsable()) continue;
-        ASSERT_TRUE(r.summary.covariance_ok) << where;
+        ASSERT_TRUE(r.uncertainty.covariance_ok) << where;
         for (int j = 0; j < 3; ++j) {
-          EXPECT_NEAR(r.offset(j), sim.sensor.offset(j), 5 * r.offset_std(j))
+          EXPECT_NEAR(r.offset(j), sim.sensor.offset(j),
+                      5 * r.uncertainty.offset_std(j))
               << where;
         }
         for (int i = 0; i < 9; ++i) {
           EXPECT_NEAR(r.sensor_matrix(i / 3, i % 3), sim.sensor.w(i / 3, i % 3),
-                      5 * r.sensor_matrix_std(i / 3, i % 3))
+                      5 * r.uncertainty.sensor_matrix_std(i / 3, i % 3))
               << where << ", W(" << i / 3 << "," << i % 3 << ")";
         }
         EXPECT_NEAR(r.field_elevation_deg,
                     TruthOf(sim.field).elevation_rad * kRadToDeg,
-                    5 * r.field_elevation_std_deg)
+                    5 * r.uncertainty.field_elevation_std_deg)
             << where;
         if (elevation_deg > 89.0) continue;
         const GaugeFreeParameters g =
             GaugeFreeFromSensor(sim.sensor.w, sim.sensor.offset);
         for (int j = 0; j < 3; ++j) {
           EXPECT_NEAR(r.gauge_free.sensitivity(j), g.sensitivity(j),
-                      5 * r.sensitivity_std(j))
+                      5 * r.uncertainty.sensitivity_std(j))
               << where << ", sensitivity " << j;
         }
       }
@@ -439,7 +440,7 @@ TEST(TurntableFit, SensitivityStandardErrorsHoldNearTheAxis) {
       GaugeFreeFromSensor(sim.sensor.w, sim.sensor.offset);
   for (int j = 0; j < 3; ++j) {
     EXPECT_NEAR(r.gauge_free.sensitivity(j), g.sensitivity(j),
-                5 * r.sensitivity_std(j))
+                5 * r.uncertainty.sensitivity_std(j))
         << "sensitivity " << j << ": " << r.summary.BriefReport();
   }
 }
@@ -557,9 +558,10 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
       FitTurntable(unreversed, Known(sim.field.magnitude));
   ASSERT_TRUE(plain.summary.IsSolutionUsable()) << plain.summary.BriefReport();
   for (int j = 0; j < 3; ++j) {
-    EXPECT_NEAR(fixed.offset(j), plain.offset(j), 1e-6 * plain.offset_std(j));
+    EXPECT_NEAR(fixed.offset(j), plain.offset(j),
+                1e-6 * plain.uncertainty.offset_std(j));
     EXPECT_NEAR(fixed.offset(j), sim.sensor.offset(j),
-                4 * fixed.offset_std(j));
+                4 * fixed.uncertainty.offset_std(j));
   }
 }
 
@@ -753,10 +755,11 @@ TEST(TurntableFit, StandardErrorsMatchTheBound) {
   const TurntableFitResult r =
       FitTurntable(Noisy(clean, kSigmaStep, 77), Known(sim.field.magnitude));
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
-  ASSERT_TRUE(r.summary.covariance_ok);
-  EXPECT_TRUE(
-      EigenNear(r.offset_std, bound.offset, 0.02 * bound.offset.maxCoeff()));
-  EXPECT_TRUE(EigenNear(r.misalignment_std_deg, bound.misalignment_deg,
+  ASSERT_TRUE(r.uncertainty.covariance_ok);
+  EXPECT_TRUE(EigenNear(r.uncertainty.offset_std, bound.offset,
+                        0.02 * bound.offset.maxCoeff()));
+  EXPECT_TRUE(EigenNear(r.uncertainty.misalignment_std_deg,
+                        bound.misalignment_deg,
                         0.02 * bound.misalignment_deg.maxCoeff()));
   // reduced chi2 = 1 +- sqrt(2 / dof), dof about 3 * 3 * 450.
   EXPECT_NEAR(r.summary.reduced_chi_square, 1.0, 5 * std::sqrt(2.0 / 4050));
@@ -806,11 +809,13 @@ TEST(TurntableFit, ReducedStepsHaveThePerStepMinimum) {
     EXPECT_TRUE(EigenNear(a.sensor_matrix, b.sensor_matrix, 1e-8));
     EXPECT_TRUE(EigenNear(a.offset, b.offset, 1e-8));
     EXPECT_TRUE(EigenNear(a.misalignment_deg, b.misalignment_deg, 1e-6));
-    ASSERT_TRUE(a.summary.covariance_ok);
-    ASSERT_TRUE(b.summary.covariance_ok);
-    EXPECT_TRUE(EigenNear(a.offset_std, b.offset_std, 1e-6 * b.offset_std.maxCoeff()));
-    EXPECT_TRUE(EigenNear(a.sensitivity_std, b.sensitivity_std,
-                          1e-6 * b.sensitivity_std.maxCoeff()));
+    ASSERT_TRUE(a.uncertainty.covariance_ok);
+    ASSERT_TRUE(b.uncertainty.covariance_ok);
+    EXPECT_TRUE(EigenNear(a.uncertainty.offset_std, b.uncertainty.offset_std,
+                          1e-6 * b.uncertainty.offset_std.maxCoeff()));
+    EXPECT_TRUE(EigenNear(a.uncertainty.sensitivity_std,
+                          b.uncertainty.sensitivity_std,
+                          1e-6 * b.uncertainty.sensitivity_std.maxCoeff()));
     EXPECT_NEAR(a.summary.reduced_chi_square, b.summary.reduced_chi_square,
                 1e-10 * b.summary.reduced_chi_square);
   }

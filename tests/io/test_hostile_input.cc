@@ -840,11 +840,13 @@ FitOptions ProgramFitOptions() {
 
 void ExpectBoundedAndNamed(const FitResult& r, const FitOptions& o, const std::string& what) {
   EXPECT_LE(r.summary.iterations, o.iteration_budget) << what;
-  EXPECT_LE(r.bias_iterations, o.bias_replicates * o.bootstrap_max_iterations) << what;
+  EXPECT_LE(r.bias.iterations, o.bias_replicates * o.bootstrap_max_iterations)
+      << what;
   if (r.IsSolutionUsable()) {
     EXPECT_TRUE(r.calibration.matrix.allFinite() && r.calibration.offset.allFinite()) << what;
-    EXPECT_GE(r.information_ratio, o.determinacy.min_information_ratio) << what;
-    EXPECT_TRUE(r.covariance_ok) << what;
+    EXPECT_GE(r.summary.information_ratio, o.determinacy.min_information_ratio)
+        << what;
+    EXPECT_TRUE(r.uncertainty.covariance_ok) << what;
   } else {
     EXPECT_NE(r.summary.status, FitStatus::kNotRun) << what;
     EXPECT_FALSE(r.summary.message.empty()) << what;
@@ -900,8 +902,8 @@ TEST(FuzzCorpus, OutlierWithShortSweepsIsUnobservable) {
   ExpectBoundedAndNamed(r, o, "60 deg sweeps");
   EXPECT_EQ(r.summary.status, FitStatus::kUnobservable) << r.summary.message;
   EXPECT_THAT(r.summary.message, HasSubstr("do not determine"));
-  EXPECT_LT(r.information_ratio, o.determinacy.min_information_ratio);
-  EXPECT_EQ(r.bias_iterations, 0);  // no bootstrap on an undetermined fit
+  EXPECT_LT(r.summary.information_ratio, o.determinacy.min_information_ratio);
+  EXPECT_EQ(r.bias.iterations, 0);  // no bootstrap on an undetermined fit
   // Nor the closed form, whose sweeps' amplitudes the outlier makes
   // disagree by 173 %: no calibration.
   const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
@@ -921,8 +923,9 @@ TEST(FuzzCorpus, OutlierWithPartialSweepsFailsByName) {
   const FitResult r = FitCalibration(data, o);
   ExpectBoundedAndNamed(r, o, "partial sweeps");
   EXPECT_FALSE(r.IsSolutionUsable());
-  EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("sine-fit start rejected")));
-  EXPECT_EQ(r.bias_iterations, 0);
+  EXPECT_THAT(r.summary.warnings,
+              ::testing::Contains(HasSubstr("sine-fit start rejected")));
+  EXPECT_EQ(r.bias.iterations, 0);
   // The closed form's amplitudes disagree by 42 %: no calibration either.
   const cli::CalibrateOutput out = cli::RunCalibrate(data, {});
   EXPECT_TRUE(out.json.at("calibration").is_null());

@@ -84,10 +84,11 @@ TEST(RealDataFit, Px4MagData1SymmetricGauge) {
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.BriefReport();
   const Eigen::Vector3d o = r.calibration.offset;
   const Eigen::Vector3d diag = r.calibration.matrix.diagonal();
-  std::printf("[ px4: sphere radius %.4f G; offset %.4f %.4f %.4f; diagonal "
-              "%.4f %.4f %.4f; coverage %.3f; residual RMS %.4g G ]\n",
-              radius, o(0), o(1), o(2), diag(0), diag(1), diag(2),
-              r.coverage_ratio, r.residual_rms);
+  std::printf(
+      "[ px4: sphere radius %.4f G; offset %.4f %.4f %.4f; diagonal "
+      "%.4f %.4f %.4f; coverage %.3f; residual RMS %.4g G ]\n",
+      radius, o(0), o(1), o(2), diag(0), diag(1), diag(2),
+      r.design.coverage_ratio, r.points.residual_rms);
   // PX4's test: radius 0.4 +- 0.1, offset and diagonal +- 0.01.
   EXPECT_NEAR(radius, 0.4, 0.1);
   EXPECT_NEAR(o(0), -0.18, 0.01);
@@ -153,11 +154,12 @@ TEST(RealDataFit, Qmc5883lNormSpreadNoWorseThanTheAuthors) {
     for (const Sample& s : data.samples) theirs.push_back(a * s.b + b);
     authors = NormSpread(theirs);
   }
-  std::printf("[ qmc5883l: %zu samples, norm spread %.4f %% (Huber: %.4f %%, "
-              "%d discounted; authors' calibration on the same rows: %.4f %%, "
-              "published 2.90 %%), %d iterations ]\n",
-              data.samples.size(), 100 * spread, 100 * spread_huber,
-              rh.discounted, 100 * authors, r.summary.iterations);
+  std::printf(
+      "[ qmc5883l: %zu samples, norm spread %.4f %% (Huber: %.4f %%, "
+      "%d discounted; authors' calibration on the same rows: %.4f %%, "
+      "published 2.90 %%), %d iterations ]\n",
+      data.samples.size(), 100 * spread, 100 * spread_huber,
+      rh.points.discounted, 100 * authors, r.summary.iterations);
   // The published 2.90 % is rounded: no worse than 2.905 %, and no worse
   // than the authors' calibration recomputed on the same rows.
   EXPECT_LE(spread, 0.02905);
@@ -273,9 +275,11 @@ TEST(RealDataFit, ImuTkXsensAccelerometer) {
       "%%; non-orthogonality diff %.4f %.4f %.4f deg; |a| - g RMS on the "
       "intervals: ours %.4g, imu_tk %.4g m/s^2 ]\n",
       steps.size(), o(0) - ref.offset(0), o(1) - ref.offset(1),
-      o(2) - ref.offset(2), r.offset_std(0), r.offset_std(1), r.offset_std(2),
+      o(2) - ref.offset(2), r.uncertainty.offset_std(0),
+      r.uncertainty.offset_std(1), r.uncertainty.offset_std(2),
       100 * scale_rel(0), 100 * scale_rel(1), 100 * scale_rel(2),
-      angle_diff_deg(0), angle_diff_deg(1), angle_diff_deg(2), rms_ours, rms_ref);
+      angle_diff_deg(0), angle_diff_deg(1), angle_diff_deg(2), rms_ours,
+      rms_ref);
   // Agreement: offsets within 10 counts (about 0.025 m/s^2, 0.25 % of g),
   // scale factors within 0.1 %, angles within 0.05 deg; and our fit is at
   // least as consistent with |a| = g on these intervals (it minimizes that).

@@ -305,7 +305,8 @@ std::vector<Eigen::Vector3d> KnownAngleResiduals(const TurntableFitResult& t, in
   double rms_fwd = 0.0, rms_rev = 0.0;
   std::vector<Eigen::Vector3d> res = residuals(1.0, &rms_fwd);
   const std::vector<Eigen::Vector3d> rev = residuals(-1.0, &rms_rev);
-  if (std::abs(rms_rev - t.residual_rms(ki)) < std::abs(rms_fwd - t.residual_rms(ki))) {
+  if (std::abs(rms_rev - t.points.residual_rms(ki)) <
+      std::abs(rms_fwd - t.points.residual_rms(ki))) {
     res = rev;
   }
   return res;
@@ -347,8 +348,8 @@ std::string KnownAnglePanel(const TurntableFitResult& t, Sweep k, std::size_t in
                  : std::string();
   return "set title " +
          Quote(std::string("sweep ") + ToString(k) + ": residual RMS " +
-               Brief(t.residual_rms(ki)) + " " + units.raw + ", " +
-               Brief(t.residual_ratio(ki)) + " x the step noise") +
+               Brief(t.points.residual_rms(ki)) + " " + units.raw + ", " +
+               Brief(t.points.residual_ratio(ki)) + " x the step noise") +
          "\nplot " + band + d + " u 1:2 w p pt 7 ps 0.4 lc 1 t 'x', " + d +
          " u 1:3 w p pt 7 ps 0.4 lc 2 t 'y', " + d +
          " u 1:4 w p pt 7 ps 0.4 lc 4 t 'z'\n";
@@ -375,7 +376,8 @@ void KnownAngleResidualFigure(const Dataset& data, const CalibrateResults& resul
   std::string panels;
   for (Sweep k : data.SweepsPresent()) {
     const int ki = SweepIndex(k);
-    if (!std::isfinite(t.residual_rms(ki)) || !std::isfinite(t.angle_zero_deg(ki))) {
+    if (!std::isfinite(t.points.residual_rms(ki)) ||
+        !std::isfinite(t.angle_zero_deg(ki))) {
       continue;
     }
     const std::vector<Step> steps = data.StepsOf(k);

@@ -255,10 +255,12 @@ void AddCoverageFinding(const Dataset& data, const CalibrateResults& results,
 Finding OffsetErrorFinding(const CalibrateResults& results, const AxisUnits& units) {
   const ChosenCalibration& chosen = *results.calibration;
   const Eigen::Vector3d* se = nullptr;
-  if (chosen.method == CalibrationMethod::kFit && results.fit && results.fit->covariance_ok) {
-    se = &results.fit->offset_std;
-  } else if (chosen.method == CalibrationMethod::kTurntable && results.turntable) {
-    se = &results.turntable->offset_std;
+  if (chosen.method == CalibrationMethod::kFit && results.fit &&
+      results.fit->uncertainty.covariance_ok) {
+    se = &results.fit->uncertainty.offset_std;
+  } else if (chosen.method == CalibrationMethod::kTurntable &&
+             results.turntable) {
+    se = &results.turntable->uncertainty.offset_std;
   }
   if (se != nullptr && se->allFinite()) {
     return {Level::kGood, Html("Offset standard errors: " + Brief((*se)(0)) + ", " +
@@ -273,12 +275,14 @@ Finding OffsetErrorFinding(const CalibrateResults& results, const AxisUnits& uni
 // Observability: the norm fit's design against a full sphere's, and the
 // model it fell back to.
 void AddObservabilityFindings(const FitResult& f, std::vector<Finding>* out) {
-  if (std::isfinite(f.design_std_ratio) && f.design_std_ratio > 30.0) {
-    out->push_back({Level::kCheck,
-                    Html("Observability: the offset's standard error is " +
-                         Brief(f.design_std_ratio) +
-                         " times what as many points over the whole sphere would give: "
-                         "cover more directions.")});
+  if (std::isfinite(f.summary.design_std_ratio) &&
+      f.summary.design_std_ratio > 30.0) {
+    out->push_back(
+        {Level::kCheck,
+         Html("Observability: the offset's standard error is " +
+              Brief(f.summary.design_std_ratio) +
+              " times what as many points over the whole sphere would give: "
+              "cover more directions.")});
   }
   if (!f.model_reason.empty()) {
     out->push_back({Level::kCheck,

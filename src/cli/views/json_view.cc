@@ -129,38 +129,43 @@ namespace {
 // The bias correction of the norm fit `r` (null without one); `scales`
 // and `angles`: the model estimates the sensitivities and the angles.
 nlohmann::json BiasCorrectionJson(const FitResult& r, bool scales, bool angles) {
-  if (!r.bias_corrected) return nullptr;
-  const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+  if (!r.bias.corrected) return nullptr;
+  const bool bootstrap = r.bias.method == BiasCorrection::kBootstrap;
   // The analytic correction has no replicates and no spread: its
   // standard errors are the fit's own.
   return {
-      {"method", ToString(r.bias_method)},
-      {"replicates", r.bias_replicates},
-      {"offset_bias", ToJson(r.estimated_bias.offset)},
-      {"sensitivity_bias", Estimated(scales, ToJson(r.estimated_bias.sensitivity))},
+      {"method", ToString(r.bias.method)},
+      {"replicates", r.bias.replicates},
+      {"offset_bias", ToJson(r.bias.estimated.offset)},
+      {"sensitivity_bias",
+       Estimated(scales, ToJson(r.bias.estimated.sensitivity))},
       {"nonorthogonality_bias_deg",
-       Estimated(angles, Angles(r.estimated_bias.nonorthogonality_rad))},
-      {"offset_std", bootstrap ? ToJson(r.bootstrap_std.offset) : nlohmann::json()},
-      {"sensitivity_std", bootstrap ? Estimated(scales, ToJson(r.bootstrap_std.sensitivity))
-                                    : nlohmann::json()},
-      {"nonorthogonality_std_deg",
-       bootstrap ? Estimated(angles, Angles(r.bootstrap_std.nonorthogonality_rad))
+       Estimated(angles, Angles(r.bias.estimated.nonorthogonality_rad))},
+      {"offset_std",
+       bootstrap ? ToJson(r.bias.bootstrap_std.offset) : nlohmann::json()},
+      {"sensitivity_std",
+       bootstrap ? Estimated(scales, ToJson(r.bias.bootstrap_std.sensitivity))
                  : nlohmann::json()},
-      {"noise", ToJson(r.bootstrap_noise)},
-      {"noise_estimated", r.noise_estimated}};
+      {"nonorthogonality_std_deg",
+       bootstrap ? Estimated(angles,
+                             Angles(r.bias.bootstrap_std.nonorthogonality_rad))
+                 : nlohmann::json()},
+      {"noise", ToJson(r.bias.noise)},
+      {"noise_estimated", r.bias.noise_estimated}};
 }
 
 // The held-out misfit of the norm fit `r` (null where it has none).
 nlohmann::json HeldMisfitJson(const FitResult& r) {
-  return r.held_misfit_dof > 0
-          ? nlohmann::json{{"chi2", Number(r.held_misfit_chi2)},
-                           {"dof", r.held_misfit_dof},
-                           {"fraction_of_field",
-                            Number(r.held_misfit_fraction)},
-                           {"stated_fraction_of_field",
-                            Number(r.held_misfit_stated_fraction)},
-                           {"size_factor", Number(r.held_size_factor)}}
-          : nlohmann::json(nullptr);
+  return r.design.held_misfit_dof > 0
+             ? nlohmann::json{{"chi2", Number(r.design.held_misfit_chi2)},
+                              {"dof", r.design.held_misfit_dof},
+                              {"fraction_of_field",
+                               Number(r.design.held_misfit_fraction)},
+                              {"stated_fraction_of_field",
+                               Number(r.design.held_misfit_stated_fraction)},
+                              {"size_factor",
+                               Number(r.design.held_size_factor)}}
+             : nlohmann::json(nullptr);
 }
 
 }  // namespace
@@ -181,34 +186,39 @@ nlohmann::json FitJson(const FitResult& r) {
   j["nonorthogonality_deg"] = Estimated(solved, Angles(r.gauge_free.nonorthogonality_rad));
   const bool scales = EstimatesSensitivity(r.model);
   const bool angles = EstimatesNonorthogonality(r.model);
-  j["offset_std"] = Estimated(r.covariance_ok, ToJson(r.offset_std));
-  j["sensitivity_std"] = Estimated(r.covariance_ok && scales, ToJson(r.sensitivity_std));
+  j["offset_std"] =
+      Estimated(r.uncertainty.covariance_ok, ToJson(r.uncertainty.offset_std));
+  j["sensitivity_std"] = Estimated(r.uncertainty.covariance_ok && scales,
+                                   ToJson(r.uncertainty.sensitivity_std));
   j["nonorthogonality_std_deg"] =
-      Estimated(r.covariance_ok && angles, Angles(r.nonorthogonality_std_rad));
-  j["residual_rms"] = Estimated(solved, r.residual_rms);
-  j["residual_max"] = Estimated(solved, r.residual_max);
-  j["residual_rms_start"] = Estimated(solved, r.residual_rms_start);
-  j["residual_max_start"] = Estimated(solved, r.residual_max_start);
-  j["reduced_chi_square"] = Estimated(solved, r.reduced_chi_square);
-  j["weighted"] = r.weighted;
-  j["step_weighting"] = r.step_weighting;
-  j["points"] = r.points;
-  if (r.binned) {
-    j["cells"] = {{"cells", r.points}, {"cell_size", r.cell_size}, {"samples", r.samples}};
+      Estimated(r.uncertainty.covariance_ok && angles,
+                Angles(r.uncertainty.nonorthogonality_std_rad));
+  j["residual_rms"] = Estimated(solved, r.points.residual_rms);
+  j["residual_max"] = Estimated(solved, r.points.residual_max);
+  j["residual_rms_start"] = Estimated(solved, r.points.residual_rms_start);
+  j["residual_max_start"] = Estimated(solved, r.points.residual_max_start);
+  j["reduced_chi_square"] = Estimated(solved, r.summary.reduced_chi_square);
+  j["weighted"] = r.points.weighted;
+  j["step_weighting"] = r.points.step_weighting;
+  j["points"] = r.points.count;
+  if (r.points.binned) {
+    j["cells"] = {{"cells", r.points.count},
+                  {"cell_size", r.points.cell_size},
+                  {"samples", r.points.samples}};
   } else {
     j["cells"] = nullptr;
   }
-  j["coverage"] = r.coverage_ratio;
-  j["robust"] = ToString(r.loss);
-  j["discounted"] = r.discounted;
-  j["loss_scale"] = r.loss_scale;
-  j["bias_ratio"] = r.bias_ratio;
+  j["coverage"] = r.design.coverage_ratio;
+  j["robust"] = ToString(r.points.loss);
+  j["discounted"] = r.points.discounted;
+  j["loss_scale"] = r.points.loss_scale;
+  j["bias_ratio"] = r.bias.ratio;
   j["bias_correction"] = BiasCorrectionJson(r, scales, angles);
   j["iterations"] = r.summary.iterations;
-  j["bias_iterations"] = r.bias_iterations;
-  j["information_ratio"] = Estimated(solved, r.information_ratio);
-  j["design_std_ratio"] = Number(r.design_std_ratio);
-  j["held_offset_shift"] = Numbers(r.held_offset_shift);
+  j["bias_iterations"] = r.bias.iterations;
+  j["information_ratio"] = Estimated(solved, r.summary.information_ratio);
+  j["design_std_ratio"] = Number(r.summary.design_std_ratio);
+  j["held_offset_shift"] = Numbers(r.design.held_offset_shift);
   j["held_misfit"] = HeldMisfitJson(r);
   j["converged"] = r.summary.converged;
   j["termination"] = r.summary.termination;
@@ -253,26 +263,31 @@ nlohmann::json TurntableJson(const TurntableFitResult& r) {
   // Failed before its solve (too few sweeps, no start): nothing estimated.
   const bool solved = s.status != TurntableFitStatus::kTooFewSweeps &&
                       s.status != TurntableFitStatus::kStartFailed;
-  const bool se = solved && s.covariance_ok;
+  const bool se = solved && r.uncertainty.covariance_ok;
   j["matrix"] = Estimated(solved, ToJson(r.calibration.matrix));
   j["sensor_matrix"] = Estimated(solved, ToJson(r.sensor_matrix));
   j["offset"] = Estimated(solved, ToJson(r.offset));
   j["bias"] = Estimated(solved, ToJson(r.calibration.Bias()));
-  j["offset_std"] = Estimated(se, ToJson(r.offset_std));
+  j["offset_std"] = Estimated(se, ToJson(r.uncertainty.offset_std));
   j["sensitivity"] = Estimated(solved, ToJson(r.gauge_free.sensitivity));
-  j["sensitivity_std"] = Estimated(se, ToJson(r.sensitivity_std));
+  j["sensitivity_std"] = Estimated(se, ToJson(r.uncertainty.sensitivity_std));
   j["misalignment_deg"] = Estimated(solved, Numbers(r.misalignment_deg));
-  j["misalignment_std_deg"] = Estimated(se, ToJson(r.misalignment_std_deg));
+  j["misalignment_std_deg"] =
+      Estimated(se, ToJson(r.uncertainty.misalignment_std_deg));
   j["field_magnitude"] = Estimated(solved, r.field_magnitude);
   j["field_elevation_deg"] = Estimated(solved, r.field_elevation_deg);
-  j["field_elevation_std_deg"] = Estimated(se, r.field_elevation_std_deg);
+  j["field_elevation_std_deg"] =
+      Estimated(se, r.uncertainty.field_elevation_std_deg);
   j["angle_zero_deg"] = Estimated(solved, PerSweep(r.angle_zero_deg));
-  j["residual_rms_per_sweep"] = Estimated(solved, PerSweep(r.residual_rms));
-  j["step_noise_per_sweep"] = PerSweep(r.step_noise);
-  j["step_weighting"] = r.step_weighting;
-  j["robust"] = ToString(r.loss);
-  j["discounted"] = r.discounted;
-  j["loss_scale"] = r.loss != RobustLoss::kNone ? Number(r.loss_scale) : nlohmann::json();
+  j["residual_rms_per_sweep"] =
+      Estimated(solved, PerSweep(r.points.residual_rms));
+  j["step_noise_per_sweep"] = PerSweep(r.points.step_noise);
+  j["step_weighting"] = r.points.step_weighting;
+  j["robust"] = ToString(r.points.loss);
+  j["discounted"] = r.points.discounted;
+  j["loss_scale"] = r.points.loss != RobustLoss::kNone
+                        ? Number(r.points.loss_scale)
+                        : nlohmann::json();
   j["reduced_chi2"] = Estimated(solved, Number(s.reduced_chi_square));
   j["information_ratio"] = Estimated(solved, s.information_ratio);
   j["design_std_ratio"] = Number(s.design_std_ratio);

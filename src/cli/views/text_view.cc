@@ -98,18 +98,22 @@ std::string Held(const Eigen::Vector3d& v, const FitResult& r, double scale = 1.
 // standard errors where the model estimates them.
 void GaugeFreeLines(const FitResult& r, std::ostream& out) {
   const GaugeFreeParameters& g = r.gauge_free;
-  out << "  o  " << WithErrors(r.calibration.offset, r.offset_std, r.covariance_ok)
+  out << "  o  "
+      << WithErrors(r.calibration.offset, r.uncertainty.offset_std,
+                    r.uncertainty.covariance_ok)
       << "\n";
   out << "  b0 " << Vec(r.calibration.Bias()) << "   (b0 = -M o)\n";
   out << "  sensitivity s_j (raw units per field unit)\n     "
       << (EstimatesSensitivity(r.model)
-              ? WithErrors(g.sensitivity, r.sensitivity_std, r.covariance_ok)
+              ? WithErrors(g.sensitivity, r.uncertainty.sensitivity_std,
+                           r.uncertainty.covariance_ok)
               : Held(g.sensitivity, r))
       << "\n";
   out << "  non-orthogonality xy xz yz, deg\n     "
       << (EstimatesNonorthogonality(r.model)
-              ? WithErrors(g.nonorthogonality_rad, r.nonorthogonality_std_rad,
-                           r.covariance_ok, kRadToDeg)
+              ? WithErrors(g.nonorthogonality_rad,
+                           r.uncertainty.nonorthogonality_std_rad,
+                           r.uncertainty.covariance_ok, kRadToDeg)
               : Held(g.nonorthogonality_rad, r, kRadToDeg))
       << "\n";
 }
@@ -117,20 +121,23 @@ void GaugeFreeLines(const FitResult& r, std::ostream& out) {
 // The norm fit's design: its offset error over a full sphere's, and what
 // the model holds would move or leave.
 void DesignLines(const FitResult& r, std::ostream& out) {
-  if (std::isfinite(r.design_std_ratio)) {
-    out << "  design_std_ratio " << Fmt("%.3g", r.design_std_ratio)
-        << " (the offset's standard error over what as many points spread over the "
+  if (std::isfinite(r.summary.design_std_ratio)) {
+    out << "  design_std_ratio " << Fmt("%.3g", r.summary.design_std_ratio)
+        << " (the offset's standard error over what as many points spread over "
+           "the "
            "sphere would give; above 30 is weak)\n";
   }
-  if (r.model != FitModel::kFull && r.held_offset_shift.allFinite()) {
-    out << "  held_offset_shift " << Vec(r.held_offset_shift)
-        << " (the offset's move if the axes were 1 deg non-orthogonal or 1 % apart in "
+  if (r.model != FitModel::kFull && r.design.held_offset_shift.allFinite()) {
+    out << "  held_offset_shift " << Vec(r.design.held_offset_shift)
+        << " (the offset's move if the axes were 1 deg non-orthogonal or 1 % "
+           "apart in "
            "sensitivity)\n";
   }
-  if (r.held_misfit_dof > 0 && std::isfinite(r.held_misfit_chi2)) {
-    out << "  held_misfit chi^2 " << Fmt("%.3g", r.held_misfit_chi2) << " on "
-        << r.held_misfit_dof << " dof, "
-        << Fmt("%.2g", 100.0 * r.held_misfit_fraction)
+  if (r.design.held_misfit_dof > 0 &&
+      std::isfinite(r.design.held_misfit_chi2)) {
+    out << "  held_misfit chi^2 " << Fmt("%.3g", r.design.held_misfit_chi2)
+        << " on " << r.design.held_misfit_dof << " dof, "
+        << Fmt("%.2g", 100.0 * r.design.held_misfit_fraction)
         << " % of the field (the residuals' dependence on direction that what "
            "the model "
            "holds leaves; above the 0.999 quantile and what 1 deg and 1 % "
@@ -141,18 +148,22 @@ void DesignLines(const FitResult& r, std::ostream& out) {
 
 // The norm fit's bias correction, where it made one.
 void BiasCorrectionLines(const FitResult& r, std::ostream& out) {
-  if (!r.bias_corrected) return;
-  const bool bootstrap = r.bias_method == BiasCorrection::kBootstrap;
+  if (!r.bias.corrected) return;
+  const bool bootstrap = r.bias.method == BiasCorrection::kBootstrap;
   out << "  bias-corrected ("
-      << (bootstrap ? "bootstrap, " + std::to_string(r.bias_replicates) + " fits"
-                    : std::string("analytic, second order"))
-      << ", noise " << Vec(r.bootstrap_noise)
-      << (r.noise_estimated ? " from the residuals" : " as given") << ")\n"
-      << "  removed bias: offset " << Vec(r.estimated_bias.offset) << "\n"
-      << "                sensitivity " << Vec(r.estimated_bias.sensitivity) << "\n"
+      << (bootstrap
+              ? "bootstrap, " + std::to_string(r.bias.replicates) + " fits"
+              : std::string("analytic, second order"))
+      << ", noise " << Vec(r.bias.noise)
+      << (r.bias.noise_estimated ? " from the residuals" : " as given") << ")\n"
+      << "  removed bias: offset " << Vec(r.bias.estimated.offset) << "\n"
+      << "                sensitivity " << Vec(r.bias.estimated.sensitivity)
+      << "\n"
       << "                non-orthogonality deg "
-      << Vec(kRadToDeg * r.estimated_bias.nonorthogonality_rad) << "\n";
-  if (bootstrap) out << "  bootstrap std: offset " << Vec(r.bootstrap_std.offset) << "\n";
+      << Vec(kRadToDeg * r.bias.estimated.nonorthogonality_rad) << "\n";
+  if (bootstrap)
+    out << "  bootstrap std: offset " << Vec(r.bias.bootstrap_std.offset)
+        << "\n";
 }
 
 void FitReport(const FitResult& r, std::ostream& out) {
@@ -165,29 +176,34 @@ void FitReport(const FitResult& r, std::ostream& out) {
     if (r.summary.status != FitStatus::kNoConvergence) return;
     out << "  the values below are where the solver stopped: do not use them\n";
   }
-  out << "  " << r.points << " points" << (r.weighted ? ", weighted by their standard errors" : ", unit weights")
+  out << "  " << r.points.count << " points"
+      << (r.points.weighted ? ", weighted by their standard errors"
+                            : ", unit weights")
       << ", start " << ToString(r.start_used) << ", " << r.summary.iterations
-      << " iterations, " << (r.summary.converged ? "converged" : "NOT converged")
-      << "\n";
+      << " iterations, "
+      << (r.summary.converged ? "converged" : "NOT converged") << "\n";
   MatrixLines(r.calibration, out);
   GaugeFreeLines(r, out);
-  if (!r.covariance_ok && r.IsSolutionUsable()) out << "  (no standard errors)\n";
+  if (!r.uncertainty.covariance_ok && r.IsSolutionUsable())
+    out << "  (no standard errors)\n";
   DesignLines(r, out);
-  out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.residual_rms) << ", max "
-      << Fmt("%.4g", r.residual_max) << " (start: RMS "
-      << Fmt("%.4g", r.residual_rms_start) << ", max "
-      << Fmt("%.4g", r.residual_max_start) << ")\n";
-  if (r.weighted) {
-    out << "  reduced chi-square " << Fmt("%.4g", r.reduced_chi_square) << "\n";
+  out << "  norm residual |B| - F: RMS " << Fmt("%.4g", r.points.residual_rms)
+      << ", max " << Fmt("%.4g", r.points.residual_max) << " (start: RMS "
+      << Fmt("%.4g", r.points.residual_rms_start) << ", max "
+      << Fmt("%.4g", r.points.residual_max_start) << ")\n";
+  if (r.points.weighted) {
+    out << "  reduced chi-square " << Fmt("%.4g", r.summary.reduced_chi_square)
+        << "\n";
   }
-  if (r.binned) {
-    out << "  fitted " << r.points << " direction cells (side " << Fmt("%.4g", r.cell_size)
-        << " raw units) of " << Fmt("%.0f", r.samples)
+  if (r.points.binned) {
+    out << "  fitted " << r.points.count << " direction cells (side "
+        << Fmt("%.4g", r.points.cell_size) << " raw units) of "
+        << Fmt("%.0f", r.points.samples)
         << " samples; residuals are the cell means'\n";
   }
-  if (r.loss_scale > 0.0) {
-    out << "  robust loss scale " << Fmt("%.4g", r.loss_scale) << ": "
-        << r.discounted << " points discounted\n";
+  if (r.points.loss_scale > 0.0) {
+    out << "  robust loss scale " << Fmt("%.4g", r.points.loss_scale) << ": "
+        << r.points.discounted << " points discounted\n";
   }
   BiasCorrectionLines(r, out);
 }
@@ -208,26 +224,29 @@ void TurntableReport(const TurntableFitResult& r, std::ostream& out) {
   }
   // Standard errors where the information determines them.
   const auto se = [&r](const Eigen::Vector3d& v) {
-    return r.summary.covariance_ok ? "   +- " + FormatVector(v, "%10.3g")
-                           : std::string("   +- not determined");
+    return r.uncertainty.covariance_ok ? "   +- " + FormatVector(v, "%10.3g")
+                                       : std::string("   +- not determined");
   };
-  out << "  o  " << FormatVector(r.offset) << se(r.offset_std) << "\n";
+  out << "  o  " << FormatVector(r.offset) << se(r.uncertainty.offset_std)
+      << "\n";
   out << "  sensitivity      " << FormatVector(r.gauge_free.sensitivity)
-      << se(r.sensitivity_std) << "\n";
+      << se(r.uncertainty.sensitivity_std) << "\n";
   out << "  misalignment deg " << FormatVector(r.misalignment_deg)
-      << se(r.misalignment_std_deg) << "\n";
+      << se(r.uncertainty.misalignment_std_deg) << "\n";
   out << "  field elevation from the turning plane " << r.field_elevation_deg
       << " deg +- "
-      << (r.summary.covariance_ok ? Fmt("%g", r.field_elevation_std_deg) : "not determined")
+      << (r.uncertainty.covariance_ok
+              ? Fmt("%g", r.uncertainty.field_elevation_std_deg)
+              : "not determined")
       << " (field magnitude " << r.field_magnitude << ")\n";
   out << "  sweep  angle zero deg  residual RMS  step noise\n";
   for (Sweep k : kAllSweeps) {
     const int i = SweepIndex(k);
-    if (!std::isfinite(r.residual_rms(i))) continue;
+    if (!std::isfinite(r.points.residual_rms(i))) continue;
     char buf[128];
     std::snprintf(buf, sizeof buf, "  %s     %12.6g  %12.4g  %10.4g\n",
-                  ToString(k), r.angle_zero_deg(i), r.residual_rms(i),
-                  r.step_noise(i));
+                  ToString(k), r.angle_zero_deg(i), r.points.residual_rms(i),
+                  r.points.step_noise(i));
     out << buf;
   }
 }

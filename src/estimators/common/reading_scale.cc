@@ -66,23 +66,24 @@ void UnscaleWithTheField(double s, FitResult* r) {
   r->calibration.offset *= s;
   r->start.offset *= s;
   r->gauge_free.offset *= s;
-  r->offset_std *= s;
-  r->held_offset_shift *= s;
-  r->estimated_bias.offset *= s;
-  r->bootstrap_std.offset *= s;
-  r->bootstrap_noise *= s;
+  r->uncertainty.offset_std *= s;
+  r->design.held_offset_shift *= s;
+  r->bias.estimated.offset *= s;
+  r->bias.bootstrap_std.offset *= s;
+  r->bias.noise *= s;
   r->field_magnitude *= s;
-  r->residual_rms_start *= s;
-  r->residual_max_start *= s;
-  r->residual_rms *= s;
-  r->residual_max *= s;
-  if (!r->weighted) r->loss_scale *= s;  // in units of the residuals
+  r->points.residual_rms_start *= s;
+  r->points.residual_max_start *= s;
+  r->points.residual_rms *= s;
+  r->points.residual_max *= s;
+  if (!r->points.weighted)
+    r->points.loss_scale *= s;  // in units of the residuals
 }
 
 }  // namespace
 
 void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
-  r->cell_size *= s;  // raw units
+  r->points.cell_size *= s;  // raw units
   if (field_scaled) {
     UnscaleWithTheField(s, r);
     return;
@@ -90,13 +91,13 @@ void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
   r->calibration = UnscaleCalibration(r->calibration, s);
   r->start = UnscaleCalibration(r->start, s);
   r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
-  r->offset_std *= s;
-  r->held_offset_shift *= s;
-  r->sensitivity_std *= s;
-  r->matrix_std /= s;
-  r->estimated_bias = UnscaleGaugeFree(r->estimated_bias, s);
-  r->bootstrap_std = UnscaleGaugeFree(r->bootstrap_std, s);
-  r->bootstrap_noise *= s;
+  r->uncertainty.offset_std *= s;
+  r->design.held_offset_shift *= s;
+  r->uncertainty.sensitivity_std *= s;
+  r->uncertainty.matrix_std /= s;
+  r->bias.estimated = UnscaleGaugeFree(r->bias.estimated, s);
+  r->bias.bootstrap_std = UnscaleGaugeFree(r->bias.bootstrap_std, s);
+  r->bias.noise *= s;
   // F = 1 in both: residuals, the loss scale, chi-square and the
   // information ratio are in field units or unit-free.
 }
@@ -108,11 +109,11 @@ void UnscaleTurntableFitResult(double s, TurntableFitResult* r) {
   r->upper_triangular *= s;
   r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
   r->drift_per_turn *= s;
-  r->residual_rms *= s;
-  r->step_noise *= s;
-  r->offset_std *= s;
-  r->sensitivity_std *= s;
-  r->sensor_matrix_std *= s;
+  r->points.residual_rms *= s;
+  r->points.step_noise *= s;
+  r->uncertainty.offset_std *= s;
+  r->uncertainty.sensitivity_std *= s;
+  r->uncertainty.sensor_matrix_std *= s;
   r->start.w *= s;
   r->start.offset *= s;
 }

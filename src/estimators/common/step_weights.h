@@ -1,5 +1,5 @@
 // How the fits weighted the step means, in words (FitResult and
-// TurntableFitResult::step_weighting).
+// TurntableFitResult::points.step_weighting).
 #ifndef MAGCAL_INTERNAL_STEP_WEIGHTS_H_
 #define MAGCAL_INTERNAL_STEP_WEIGHTS_H_
 

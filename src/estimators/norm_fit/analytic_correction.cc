@@ -91,15 +91,15 @@ std::optional<Calibration> AnalyticCorrected(const std::vector<Eigen::Vector3d>&
 void RecordAnalytic(const Calibration& corrected, const Eigen::Vector3d& level,
                     bool noise_estimated, FitResult* r) {
   ApplyBiasCorrection(corrected, r);
-  r->bootstrap_noise = level;
-  r->noise_estimated = noise_estimated;
+  r->bias.noise = level;
+  r->bias.noise_estimated = noise_estimated;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  r->bootstrap_std.offset.setConstant(nan);
-  r->bootstrap_std.sensitivity.setConstant(nan);
-  r->bootstrap_std.nonorthogonality_rad.setConstant(nan);
-  r->bias_corrected = true;
-  r->bias_method = BiasCorrection::kAnalytic;
-  r->bias_replicates = 0;
+  r->bias.bootstrap_std.offset.setConstant(nan);
+  r->bias.bootstrap_std.sensitivity.setConstant(nan);
+  r->bias.bootstrap_std.nonorthogonality_rad.setConstant(nan);
+  r->bias.corrected = true;
+  r->bias.method = BiasCorrection::kAnalytic;
+  r->bias.replicates = 0;
 }
 
 bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
@@ -109,12 +109,13 @@ bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const double field = r->field_magnitude;
   const Eigen::Vector3d level = BootstrapNoise(points, sigma, c, field, r->model);
   std::vector<double> weights;
-  if (r->weighted && !sigma.empty()) {
+  if (r->points.weighted && !sigma.empty()) {
     weights = NormSigmas(points, sigma, c);
     for (double& w : weights) w = 1.0 / (w * w);
   }
-  if (options.loss != RobustLoss::kNone && r->loss_scale > 0.0) {
-    const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options.loss, r->loss_scale);
+  if (options.loss != RobustLoss::kNone && r->points.loss_scale > 0.0) {
+    const std::unique_ptr<ceres::LossFunction> loss =
+        MakeLoss(options.loss, r->points.loss_scale);
     if (weights.empty()) weights.assign(points.size(), 1.0);
     for (std::size_t i = 0; i < points.size(); ++i) {
       const double ri = c.Apply(points[i]).norm() - field;
@@ -129,7 +130,7 @@ bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const std::optional<Calibration> corrected =
       AnalyticCorrected(points, noise, weights, c, field, options.gauge, r->model, &why);
   if (!corrected) {
-    r->warnings.push_back("bias correction skipped: " + why);
+    r->summary.warnings.push_back("bias correction skipped: " + why);
     return false;
   }
   RecordAnalytic(*corrected, level, sigma.empty(), r);

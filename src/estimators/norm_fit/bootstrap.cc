@@ -142,15 +142,15 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
                              BootstrapNoise(points, sigma, c, r->field_magnitude, r->model),
                              c, ReplicateOptions(options, r->model),
                              NoiseSeed(options.bias_seed, points)};
-  r->bootstrap_noise = world.level;
-  r->noise_estimated = sigma.empty();
+  r->bias.noise = world.level;
+  r->bias.noise_estimated = sigma.empty();
   const Eigen::Matrix<double, kParameters, 1> theta_hat = ParametersOf(c, options.gauge);
   const int replicates = options.bias_replicates;  // >= 2 (IsValid)
   std::vector<int> iterations;
   const std::vector<std::optional<Calibration>> fits =
       BootstrapFits(world, replicates, options.num_threads, refit,
                     options.bootstrap_progress, &iterations);
-  for (int it : iterations) r->bias_iterations += it;
+  for (int it : iterations) r->bias.iterations += it;
 
   Eigen::Matrix<double, kParameters, 1> sum = Eigen::Matrix<double, kParameters, 1>::Zero();
   std::vector<Eigen::Matrix<double, 9, 1>> derived;
@@ -166,8 +166,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   }
   const int used = replicates - failed;
   if (used < 2 || 4 * failed > replicates) {
-    r->warnings.push_back("bias correction skipped: " + std::to_string(failed) + " of " +
-                          std::to_string(replicates) + " bootstrap fits failed");
+    r->summary.warnings.push_back(
+        "bias correction skipped: " + std::to_string(failed) + " of " +
+        std::to_string(replicates) + " bootstrap fits failed");
     return false;
   }
   const Eigen::Matrix<double, kParameters, 1> theta =
@@ -176,18 +177,20 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   corrected.matrix = internal::GaugedMatrix(theta.data(), options.gauge);
   corrected.offset = theta.tail<3>();
   if (!IsUsable(corrected)) {
-    r->warnings.push_back("bias correction skipped: the corrected matrix is singular");
+    r->summary.warnings.push_back(
+        "bias correction skipped: the corrected matrix is singular");
     return false;
   }
   corrected.matrix = ToGauge(corrected.matrix, options.gauge);
   ApplyBiasCorrection(corrected, r);
-  r->bootstrap_std = BootstrapSpread(derived);
-  r->bias_corrected = true;
-  r->bias_method = BiasCorrection::kBootstrap;
-  r->bias_replicates = used;
+  r->bias.bootstrap_std = BootstrapSpread(derived);
+  r->bias.corrected = true;
+  r->bias.method = BiasCorrection::kBootstrap;
+  r->bias.replicates = used;
   if (failed > 0) {
-    r->warnings.push_back("bias correction: " + std::to_string(failed) + " of " +
-                          std::to_string(replicates) + " bootstrap fits failed");
+    r->summary.warnings.push_back("bias correction: " + std::to_string(failed) +
+                                  " of " + std::to_string(replicates) +
+                                  " bootstrap fits failed");
   }
   return true;
 }

@@ -24,21 +24,23 @@ namespace {
 // solves, start and warnings carried into the second pass's result.
 void DescribeCells(const DirectionCells& binned, const FitResult& first,
                    const std::vector<std::string>& warnings, FitResult* out) {
-  out->binned = true;
-  out->cell_size = binned.cell_size;
-  out->samples = static_cast<double>(binned.sample_count);
+  out->points.binned = true;
+  out->points.cell_size = binned.cell_size;
+  out->points.samples = static_cast<double>(binned.sample_count);
   out->summary.iterations += first.summary.iterations;
   out->summary.solves += first.summary.solves;
   out->summary.solve_time_s += first.summary.solve_time_s;
   out->start = first.start;
   out->start_used = first.start_used;
-  out->residual_rms_start = first.residual_rms_start;
-  out->residual_max_start = first.residual_max_start;
+  out->points.residual_rms_start = first.points.residual_rms_start;
+  out->points.residual_max_start = first.points.residual_max_start;
   out->model_reason = first.model_reason;
   std::vector<std::string> all = warnings;
-  all.insert(all.end(), first.warnings.begin(), first.warnings.end());
-  all.insert(all.end(), out->warnings.begin(), out->warnings.end());
-  out->warnings = std::move(all);
+  all.insert(all.end(), first.summary.warnings.begin(),
+             first.summary.warnings.end());
+  all.insert(all.end(), out->summary.warnings.begin(),
+             out->summary.warnings.end());
+  out->summary.warnings = std::move(all);
 }
 
 // The analytic correction of a cell fit: the samples' own second-order bias,
@@ -61,7 +63,7 @@ bool CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
                                           r->field_magnitude, options.gauge, r->model, &why,
                                           cell_sigmas);
   if (!corrected) {
-    r->warnings.push_back("bias correction skipped: " + why);
+    r->summary.warnings.push_back("bias correction skipped: " + why);
     return false;
   }
   RecordAnalytic(*corrected, level, true, r);
@@ -78,7 +80,8 @@ bool CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
 void CellBias(const std::vector<Eigen::Vector3d>& means,
               const std::vector<Eigen::Vector3d>& cell_sigmas, double sample_sigma,
               const FitOptions& options, double field_variance, FitResult* r) {
-  r->bias_ratio = std::sqrt(field_variance * r->samples) / r->field_magnitude;
+  r->bias.ratio =
+      std::sqrt(field_variance * r->points.samples) / r->field_magnitude;
   // The design's factor as for the samples' own fit (CorrectBias).
   const bool significant = PredictedOffsetBias(*r) > options.bias_ratio_threshold;
   const bool analytic = options.bias_correction == BiasCorrection::kAnalytic ||
@@ -88,15 +91,19 @@ void CellBias(const std::vector<Eigen::Vector3d>& means,
       options.bias_correction != BiasCorrection::kAnalytic) {
     return;
   }
-  r->warnings.push_back(internal::Format(
-      "the noise is high enough for the fit's second-order bias to matter (bias ratio "
-      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 sigma_r^2 / "
+  r->summary.warnings.push_back(internal::Format(
+      "the noise is high enough for the fit's second-order bias to matter "
+      "(bias ratio "
+      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 "
+      "sigma_r^2 / "
       "F^2 = %.0f ppm of scale; %s",
-      r->bias_ratio, DesignFactor(*r),
+      r->bias.ratio, DesignFactor(*r),
       2e6 * field_variance / (r->field_magnitude * r->field_magnitude),
-      analytic ? "the analytic correction could not remove it (above): fit every sample "
+      analytic ? "the analytic correction could not remove it (above): fit "
+                 "every sample "
                  "(binning off), or average more samples per point"
-               : "the bootstrap bias correction is not run on direction cells: use the "
+               : "the bootstrap bias correction is not run on direction cells: "
+                 "use the "
                  "analytic one (or auto), or fit every sample (binning off)"));
 }
 
@@ -128,9 +135,9 @@ FitResult FitCells(const Dataset& data, const FitOptions& options) {
   means.reserve(binned.cells.size());
   for (const DirectionCell& c : binned.cells) means.push_back(c.mean);
   FitResult r = NewResult(options, means.size());
-  r.binned = true;
-  r.cell_size = binned.cell_size;
-  r.samples = static_cast<double>(binned.sample_count);
+  r.points.binned = true;
+  r.points.cell_size = binned.cell_size;
+  r.points.samples = static_cast<double>(binned.sample_count);
   if (StepOutcome o = CheckDataSize(data, options, r); o.refused) return o.failure;
   Calibration start;
   FitStart used = options.start;
@@ -147,10 +154,11 @@ FitResult FitCells(const Dataset& data, const FitOptions& options) {
       internal::CurvatureCorrectedMeans(binned, start, 0.0),
       internal::CountSigmas(binned, 1.0), start, o1);
   if (!first.IsSolutionUsable()) {
-    first.warnings.insert(first.warnings.begin(), warnings.begin(), warnings.end());
-    first.binned = true;
-    first.cell_size = binned.cell_size;
-    first.samples = r.samples;
+    first.summary.warnings.insert(first.summary.warnings.begin(),
+                                  warnings.begin(), warnings.end());
+    first.points.binned = true;
+    first.points.cell_size = binned.cell_size;
+    first.points.samples = r.points.samples;
     return first;
   }
   const std::vector<Eigen::Vector3d> corrected =

@@ -52,29 +52,36 @@ void ApplyBiasCorrection(const Calibration& corrected, FitResult* r) {
   const GaugeFreeParameters before = r->gauge_free;
   r->calibration = corrected;
   r->gauge_free = GaugeFree(corrected);
-  r->estimated_bias.offset = before.offset - r->gauge_free.offset;
-  r->estimated_bias.sensitivity = before.sensitivity - r->gauge_free.sensitivity;
-  r->estimated_bias.nonorthogonality_rad =
+  r->bias.estimated.offset = before.offset - r->gauge_free.offset;
+  r->bias.estimated.sensitivity =
+      before.sensitivity - r->gauge_free.sensitivity;
+  r->bias.estimated.nonorthogonality_rad =
       before.nonorthogonality_rad - r->gauge_free.nonorthogonality_rad;
 }
 
 double DesignFactor(const FitResult& r) {
-  return std::isfinite(r.design_std_ratio) ? std::max(1.0, r.design_std_ratio) : 1.0;
+  return std::isfinite(r.summary.design_std_ratio)
+             ? std::max(1.0, r.summary.design_std_ratio)
+             : 1.0;
 }
 
-double PredictedOffsetBias(const FitResult& r) { return r.bias_ratio * DesignFactor(r); }
+double PredictedOffsetBias(const FitResult& r) {
+  return r.bias.ratio * DesignFactor(r);
+}
 
 void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                  const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
                  const Refit& refit, FitResult* r) {
-  r->bias_ratio =
-      r->residual_rms * std::sqrt(static_cast<double>(points.size())) / r->field_magnitude;
+  r->bias.ratio = r->points.residual_rms *
+                  std::sqrt(static_cast<double>(points.size())) /
+                  r->field_magnitude;
   // One-sided coverage makes the offset's bias larger in its standard
   // errors than the scale's (magcal/fit.h): the ratio grows by the
   // offset's standard-error inflation.
-  r->design_std_ratio =
-      internal::AssessNormDesign(points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
-                                 r->calibration, r->field_magnitude, r->model)
+  r->summary.design_std_ratio =
+      internal::AssessNormDesign(
+          points, r->points.weighted ? sigma : std::vector<Eigen::Vector3d>(),
+          r->calibration, r->field_magnitude, r->model)
           .std_ratio;
   const double predicted = PredictedOffsetBias(*r);
   const bool significant = predicted > options.bias_ratio_threshold;
@@ -83,14 +90,15 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                         (options.bias_correction == BiasCorrection::kAuto && significant);
   if (analytic) {
     if (AnalyticBiasCorrection(points, sigma, options, r)) {
-      NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
-                    &r->residual_max);
+      NormResiduals(points, r->calibration, r->field_magnitude,
+                    &r->points.residual_rms, &r->points.residual_max);
     }
   } else if (bootstrap) {
     if (BootstrapBiasCorrection(points, sigma, options, refit, r)) {
-      MarkHeld(r->model, &r->bootstrap_std.sensitivity, &r->bootstrap_std.nonorthogonality_rad);
-      NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
-                    &r->residual_max);
+      MarkHeld(r->model, &r->bias.bootstrap_std.sensitivity,
+               &r->bias.bootstrap_std.nonorthogonality_rad);
+      NormResiduals(points, r->calibration, r->field_magnitude,
+                    &r->points.residual_rms, &r->points.residual_max);
     }
   } else if (significant) {
     char buf[400];
@@ -100,11 +108,10 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                   "design_std_ratio %.2f, > %.2f): about "
                   "2 sigma_r^2 / F^2 = %.0f ppm of scale; use the bias "
                   "correction (analytic, or auto)",
-                  r->bias_ratio, DesignFactor(*r),
-                  options.bias_ratio_threshold,
-                  2e6 * r->residual_rms * r->residual_rms /
+                  r->bias.ratio, DesignFactor(*r), options.bias_ratio_threshold,
+                  2e6 * r->points.residual_rms * r->points.residual_rms /
                       (r->field_magnitude * r->field_magnitude));
-    r->warnings.push_back(buf);
+    r->summary.warnings.push_back(buf);
   }
 }
 

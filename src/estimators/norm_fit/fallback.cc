@@ -82,7 +82,7 @@ ModelFit SolveModel(const std::vector<Eigen::Vector3d>& points,
   r.model = model;
   // Called directly, the start is the caller's.
   r.start_used = options.start == FitStart::kAuto ? FitStart::kGiven : options.start;
-  r.loss = options.loss;
+  r.points.loss = options.loss;
   r.calibration = start;
   if (StepOutcome o = CheckCoverageAndStart(points, start, options, &r); o.refused) {
     r = std::move(o.failure);
@@ -90,7 +90,7 @@ ModelFit SolveModel(const std::vector<Eigen::Vector3d>& points,
   }
   Solves solves;
   solves.log = log;
-  solves.p = StartProblem(points, sigma, r.start, model, &r.weighted);
+  solves.p = StartProblem(points, sigma, r.start, model, &r.points.weighted);
   if (watch) {
     // The start's radius in raw units: F over the RMS row norm of M.
     const double radius = r.field_magnitude * std::sqrt(3.0) / r.start.matrix.norm();
@@ -202,10 +202,11 @@ FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
     log = next.log;
     if (next.r.IsSolutionUsable()) {
       next.r.model_reason = reason;
-      next.r.warnings.insert(next.r.warnings.begin(),
-                             "the data do not determine the " + ModelName(models.front()) +
-                                 " model: fitted the " + internal::ModelDescription(models[k]) +
-                                 " instead. " + reason);
+      next.r.summary.warnings.insert(
+          next.r.summary.warnings.begin(),
+          "the data do not determine the " + ModelName(models.front()) +
+              " model: fitted the " + internal::ModelDescription(models[k]) +
+              " instead. " + reason);
       return next.r;
     }
     reason += ". " + ModelReason(next);

@@ -52,9 +52,9 @@ StepOutcome CheckDataSize(const Dataset& data, const FitOptions& options,
     }
   }
   const int min_points = std::max(options.min_points, 10);
-  if (r.points < min_points) {
+  if (r.points.count < min_points) {
     return Refuse(r, FitStatus::kTooFewPoints,
-                  internal::TooFewPointsMessage(r.points, min_points));
+                  internal::TooFewPointsMessage(r.points.count, min_points));
   }
   return Proceed();
 }
@@ -109,7 +109,7 @@ bool UsesSteps(const Dataset& data, const FitOptions& options) {
 // The points to fit: the step means with the standard errors of
 // EstimateStepSigmas under `weighting` (docs/MATH.md section 2.5; no sigmas,
 // so unit weights, without a within-step noise), or the raw samples with
-// unit weights. Returns the weighting used (FitResult::step_weighting).
+// unit weights. Returns the weighting used (FitResult::points.step_weighting).
 std::string PointsOf(const Dataset& data, bool use_steps, StepWeighting weighting,
                      std::vector<Eigen::Vector3d>* points,
                      std::vector<Eigen::Vector3d>* sigma) {
@@ -211,7 +211,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   const std::string weighting =
       PointsOf(data, use_steps, options.step_weighting, &points, &sigma);
   FitResult r = internal::NewResult(options, points.size());
-  r.step_weighting = weighting;
+  r.points.step_weighting = weighting;
   if (internal::StepOutcome o = internal::CheckDataSize(data, options, r); o.refused) {
     return o.failure;
   }
@@ -235,14 +235,15 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
                        "); starting from the ellipsoid fit");
     if (internal::StepOutcome o = internal::EllipsoidStart(points, options, r, &start);
         o.refused) {
-      o.failure.warnings = warnings;
+      o.failure.summary.warnings = warnings;
       return o.failure;
     }
     o.start = FitStart::kEllipsoid;
     out = FitCalibrationToPoints(points, sigma, start, o);
   }
-  out.warnings.insert(out.warnings.begin(), warnings.begin(), warnings.end());
-  out.step_weighting = weighting;
+  out.summary.warnings.insert(out.summary.warnings.begin(), warnings.begin(),
+                              warnings.end());
+  out.points.step_weighting = weighting;
   return out;
 }
 

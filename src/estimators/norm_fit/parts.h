@@ -61,7 +61,7 @@ inline FitResult NewResult(const FitOptions& options, std::size_t n) {
   r.gauge = options.gauge;
   r.field_given = options.field_magnitude > 0.0;
   r.field_magnitude = r.field_given ? options.field_magnitude : 1.0;
-  r.points = static_cast<int>(n);
+  r.points.count = static_cast<int>(n);
   return r;
 }
 
@@ -315,8 +315,9 @@ FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
 // "full", "offset-only": the model's name in the messages.
 std::string ModelName(FitModel model);
 
-// The design test and the held parameters' shift (FitOptions::
-// max_design_std_ratio, FitResult::design_std_ratio, held_offset_shift;
+// The design test and the held parameters' shift (FitOptions::determinacy.
+// max_design_std_ratio, FitSummary::design_std_ratio,
+// FitDesign::held_offset_shift;
 // docs/MATH.md section 5.6) on a usable fit: the held parameters join the
 // offset's (and sensitivities') standard errors, and a fit the design or
 // the held misfit leaves weak becomes kWeak. The messages give ratios only:

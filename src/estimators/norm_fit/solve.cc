@@ -159,18 +159,18 @@ void WeightedResiduals(const NormProblem& p, const Calibration& c,
   for (std::size_t i = 0; i < p.points.size(); ++i) {
     const double ri = p.weights[i] * (c.Apply(p.points[i]).norm() - r->field_magnitude);
     chi2 += ri * ri;
-    if (options.loss != RobustLoss::kNone && r->loss_scale > 0.0) {
+    if (options.loss != RobustLoss::kNone && r->points.loss_scale > 0.0) {
       // Weight rho'(r^2) < 1/2: Huber beyond 2 c, Cauchy beyond c.
-      const double a = std::abs(ri) / r->loss_scale;
+      const double a = std::abs(ri) / r->points.loss_scale;
       if ((options.loss == RobustLoss::kHuber && a > 2.0) ||
           (options.loss == RobustLoss::kCauchy && a > 1.0)) {
-        ++r->discounted;
+        ++r->points.discounted;
       }
     }
   }
   const double dof =
       static_cast<double>(p.points.size()) - internal::ModelParameters(p.model);
-  r->reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
+  r->summary.reduced_chi_square = dof > 0.0 ? chi2 / dof : 0.0;
 }
 
 // Why a solve was stopped by RunOff: where the offset runs off, the cost
@@ -309,18 +309,20 @@ StepOutcome SolveAll(const std::vector<Eigen::Vector3d>& points,
   solves->Run(r->field_magnitude, options, RobustLoss::kNone, 0.0);
   if (solves->s.IsSolutionUsable() && Regauge(solves->p, options.gauge)) {
     const internal::Information info = solves->Information();
-    r->information_ratio = info.ratio;
+    r->summary.information_ratio = info.ratio;
     if (info.evaluated && info.ratio < options.determinacy.min_information_ratio) {
       solves->log.Fill(solves->s, &r->summary);
       return Refuse(*r, FitStatus::kUnobservable,
                     UnobservableMessage(info, options, r->model));
     }
   }
-  Reweight(points, sigma, options, r->field_magnitude, r->weighted, solves);
+  Reweight(points, sigma, options, r->field_magnitude, r->points.weighted,
+           solves);
   if (options.loss != RobustLoss::kNone && solves->s.IsSolutionUsable() &&
       solves->BudgetLeft(options) && Regauge(solves->p, options.gauge)) {
-    r->loss_scale = LossScale(solves->p, r->field_magnitude, options);
-    solves->Run(r->field_magnitude, options, options.loss, r->loss_scale);
+    r->points.loss_scale = LossScale(solves->p, r->field_magnitude, options);
+    solves->Run(r->field_magnitude, options, options.loss,
+                r->points.loss_scale);
   }
   solves->log.Fill(solves->s, &r->summary);
   return Proceed();
@@ -335,8 +337,8 @@ StepOutcome TakeSolution(const std::vector<Eigen::Vector3d>& points,
   }
   r->calibration = solves->Current(options.gauge);
   r->gauge_free = GaugeFree(r->calibration);
-  NormResiduals(points, r->calibration, r->field_magnitude, &r->residual_rms,
-                &r->residual_max);
+  NormResiduals(points, r->calibration, r->field_magnitude,
+                &r->points.residual_rms, &r->points.residual_max);
   WeightedResiduals(solves->p, r->calibration, options, r);
   if (r->summary.converged) return Proceed();
   if (solves->RanOff()) return Refuse(*r, FitStatus::kNoConvergence, RunOffMessage());

@@ -41,13 +41,15 @@ std::optional<Calibration> ScaledStart(const std::vector<Eigen::Vector3d>& point
 
 std::string StartResidualMessage(const FitResult& r, const FitOptions& options) {
   char buf[320];
-  std::snprintf(buf, sizeof buf,
-                "the start (%s) leaves norm residuals of %.3g %% of the field "
-                "(RMS; at most %.3g %% can start the fit): the points do not lie "
-                "near one ellipsoid (outliers, or a field that changed during "
-                "the recording)",
-                ToString(r.start_used), 100.0 * r.residual_rms_start / r.field_magnitude,
-                100.0 * options.max_start_residual);
+  std::snprintf(
+      buf, sizeof buf,
+      "the start (%s) leaves norm residuals of %.3g %% of the field "
+      "(RMS; at most %.3g %% can start the fit): the points do not lie "
+      "near one ellipsoid (outliers, or a field that changed during "
+      "the recording)",
+      ToString(r.start_used),
+      100.0 * r.points.residual_rms_start / r.field_magnitude,
+      100.0 * options.max_start_residual);
   return buf;
 }
 
@@ -70,7 +72,7 @@ StepOutcome EllipsoidStart(const std::vector<Eigen::Vector3d>& points,
       return Refuse(r, FitStatus::kTooFewPoints, e.message);
     case EllipsoidFitStatus::kCoplanar: {
       StepOutcome out = Refuse(r, FitStatus::kCoplanar, e.message);
-      out.failure.coverage_ratio = e.coverage_ratio;
+      out.failure.design.coverage_ratio = e.coverage_ratio;
       return out;
     }
     case EllipsoidFitStatus::kNotPositiveDefinite:
@@ -86,8 +88,8 @@ StepOutcome CheckCoverageAndStart(const std::vector<Eigen::Vector3d>& points,
                                   const FitOptions& options, FitResult* r) {
   std::string why;
   switch (internal::CheckCoverage(points, options.min_points,
-                                  options.min_coverage_ratio, &r->coverage_ratio,
-                                  &why)) {
+                                  options.min_coverage_ratio,
+                                  &r->design.coverage_ratio, &why)) {
     case internal::CoverageCheck::kTooFewPoints:
       return Refuse(*r, FitStatus::kTooFewPoints, why);
     case internal::CoverageCheck::kCoplanar:
@@ -101,9 +103,10 @@ StepOutcome CheckCoverageAndStart(const std::vector<Eigen::Vector3d>& points,
   if (!c0) return Refuse(*r, FitStatus::kNotPositiveDefinite, why);
   r->start = *c0;
   r->calibration = *c0;
-  NormResiduals(points, *c0, r->field_magnitude, &r->residual_rms_start,
-                &r->residual_max_start);
-  if (!(r->residual_rms_start <= options.max_start_residual * r->field_magnitude)) {
+  NormResiduals(points, *c0, r->field_magnitude, &r->points.residual_rms_start,
+                &r->points.residual_max_start);
+  if (!(r->points.residual_rms_start <=
+        options.max_start_residual * r->field_magnitude)) {
     return Refuse(*r, FitStatus::kStartFailed, StartResidualMessage(*r, options));
   }
   return Proceed();

@@ -31,9 +31,10 @@ constexpr const char* kRecordMoreDirections =
 void StandardErrors(const Eigen::MatrixXd& cov, const NormProblem& p, Gauge gauge,
                     FitResult* r) {
   const Eigen::Matrix<double, 6, 6> cmm = cov.topLeftCorner<6, 6>();
-  for (int j = 0; j < 6; ++j) r->matrix_std(j) = std::sqrt(std::max(cmm(j, j), 0.0));
+  for (int j = 0; j < 6; ++j)
+    r->uncertainty.matrix_std(j) = std::sqrt(std::max(cmm(j, j), 0.0));
   for (int j = 0; j < 3; ++j) {
-    r->offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
+    r->uncertainty.offset_std(j) = std::sqrt(std::max(cov(6 + j, 6 + j), 0.0));
   }
   // d(s, gamma) / d(entries of M), W = M^-1.
   const Eigen::Matrix<double, 6, 1> chart = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(p.m);
@@ -44,10 +45,11 @@ void StandardErrors(const Eigen::MatrixXd& cov, const NormProblem& p, Gauge gaug
       },
       chart, cmm);
   for (int j = 0; j < 3; ++j) {
-    r->sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
-    r->nonorthogonality_std_rad(j) = std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));
+    r->uncertainty.sensitivity_std(j) = std::sqrt(std::max(cd(j, j), 0.0));
+    r->uncertainty.nonorthogonality_std_rad(j) =
+        std::sqrt(std::max(cd(3 + j, 3 + j), 0.0));
   }
-  r->covariance_ok = true;
+  r->uncertainty.covariance_ok = true;
 }
 
 }  // namespace
@@ -158,7 +160,7 @@ Determinacy TestDeterminacy(const FitOptions& options, Solves* solves, const Fit
     return d;
   }
   // Unit weights carry no noise level: scale by the residual variance.
-  if (!r.weighted) d.cov *= r.reduced_chi_square;
+  if (!r.points.weighted) d.cov *= r.summary.reduced_chi_square;
   double worst = 0.0;
   const std::vector<int> poor = internal::PoorlyDetermined(
       d.cov, internal::ModelParameterScales(r.model, r.calibration.matrix, r.field_magnitude),
@@ -180,7 +182,7 @@ void MarkHeld(FitModel model, Eigen::Vector3d* sensitivity, Eigen::Vector3d* ang
 StepOutcome DetermineSolution(const FitOptions& options, Solves* solves,
                               FitResult* r) {
   const Determinacy d = TestDeterminacy(options, solves, *r);
-  r->information_ratio = d.info.ratio;
+  r->summary.information_ratio = d.info.ratio;
   if (!d.why.empty()) return Refuse(*r, FitStatus::kUnobservable, d.why);
   if (d.cov.size() == 0 || !options.determinacy.compute_covariance) return Proceed();
   if (r->model == FitModel::kFull) {
@@ -188,9 +190,11 @@ StepOutcome DetermineSolution(const FitOptions& options, Solves* solves,
   } else {
     const Eigen::MatrixXd basis = internal::ModelBasis(r->model);
     StandardErrors(basis * d.cov * basis.transpose(), solves->p, options.gauge, r);
-    MarkHeld(r->model, &r->sensitivity_std, &r->nonorthogonality_std_rad);
+    MarkHeld(r->model, &r->uncertainty.sensitivity_std,
+             &r->uncertainty.nonorthogonality_std_rad);
     for (int j = 0; j < 6; ++j) {
-      if (basis.row(j).isZero()) r->matrix_std(j) = std::numeric_limits<double>::quiet_NaN();
+      if (basis.row(j).isZero())
+        r->uncertainty.matrix_std(j) = std::numeric_limits<double>::quiet_NaN();
     }
   }
   return Proceed();

@@ -36,35 +36,42 @@ Held AssessHeld(const std::vector<Eigen::Vector3d>& points,
                 FitResult* r) {
   Held h;
   if (r->model != FitModel::kFull) {
-    h.m = internal::AssessHeldMisfit(points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(),
-                                     r->calibration, r->field_magnitude, r->model);
-    r->held_misfit_chi2 = h.m.chi2;
-    r->held_misfit_dof = h.m.dof;
-    r->held_misfit_fraction = h.m.structure_fraction;
-    r->held_misfit_stated_fraction = h.m.stated_fraction;
+    h.m = internal::AssessHeldMisfit(
+        points, r->points.weighted ? sigma : std::vector<Eigen::Vector3d>(),
+        r->calibration, r->field_magnitude, r->model);
+    r->design.held_misfit_chi2 = h.m.chi2;
+    r->design.held_misfit_dof = h.m.dof;
+    r->design.held_misfit_fraction = h.m.structure_fraction;
+    r->design.held_misfit_stated_fraction = h.m.stated_fraction;
     h.misfit = h.m.evaluated && h.m.chi2 > internal::ChiSquare999(h.m.dof) &&
                h.m.structure_fraction > h.m.stated_fraction;
   }
   h.size = h.misfit ? h.m.structure_fraction / h.m.stated_fraction : 1.0;
-  r->held_size_factor = r->model != FitModel::kFull ? h.size : 1.0;
-  r->held_offset_shift = h.size * d.held_offset_shift;
-  h.shift = (r->held_offset_shift.array() / r->offset_std.array()).maxCoeff();
+  r->design.held_size_factor = r->model != FitModel::kFull ? h.size : 1.0;
+  r->design.held_offset_shift = h.size * d.held_offset_shift;
+  h.shift =
+      (r->design.held_offset_shift.array() / r->uncertainty.offset_std.array())
+          .maxCoeff();
   return h;
 }
 
 // The warning where what the model holds would move its offset by more
 // than three of its standard errors.
 void WarnHeldShift(const Held& h, FitResult* r) {
-  if (r->model != FitModel::kFull && r->covariance_ok && h.shift > 3.0) {
-    r->warnings.push_back(internal::Format(
-        "the %s model's offset rests on what it holds: %.2g deg of non-orthogonality or "
-        "%.2g %% of sensitivity difference between axes (%s) would move it by up to %.0f "
+  if (r->model != FitModel::kFull && r->uncertainty.covariance_ok &&
+      h.shift > 3.0) {
+    r->summary.warnings.push_back(internal::Format(
+        "the %s model's offset rests on what it holds: %.2g deg of "
+        "non-orthogonality or "
+        "%.2g %% of sensitivity difference between axes (%s) would move it by "
+        "up to %.0f "
         "of its standard errors (held_offset_shift). Orientations that "
         "spread the field over the whole sphere let the full model be fitted",
         ModelName(r->model).c_str(), h.size * internal::kHeldAngleDeg,
         100.0 * h.size * internal::kHeldScaleFraction,
-        h.misfit ? "what the held misfit shows, beyond the stated 1 deg and 1 %"
-                 : "the stated sizes; the data show only part of that (held_misfit)",
+        h.misfit
+            ? "what the held misfit shows, beyond the stated 1 deg and 1 %"
+            : "the stated sizes; the data show only part of that (held_misfit)",
         h.shift));
   }
 }
@@ -75,11 +82,15 @@ void WarnHeldShift(const Held& h, FitResult* r) {
 // sensitivities) by the held parameters' shifts.
 void AddHeldToStandardErrors(const Held& h, const internal::NormDesign& d, FitResult* r) {
   const Eigen::Vector3d sensitivity_shift = h.size * d.held_sensitivity_shift;
-  if (r->model != FitModel::kFull && r->covariance_ok) {
-    r->offset_std = (r->offset_std.cwiseAbs2() + r->held_offset_shift.cwiseAbs2()).cwiseSqrt();
+  if (r->model != FitModel::kFull && r->uncertainty.covariance_ok) {
+    r->uncertainty.offset_std = (r->uncertainty.offset_std.cwiseAbs2() +
+                                 r->design.held_offset_shift.cwiseAbs2())
+                                    .cwiseSqrt();
     if (EstimatesSensitivity(r->model)) {
-      r->sensitivity_std =
-          (r->sensitivity_std.cwiseAbs2() + sensitivity_shift.cwiseAbs2()).cwiseSqrt();
+      r->uncertainty.sensitivity_std =
+          (r->uncertainty.sensitivity_std.cwiseAbs2() +
+           sensitivity_shift.cwiseAbs2())
+              .cwiseSqrt();
     }
   }
 }
@@ -87,14 +98,19 @@ void AddHeldToStandardErrors(const Held& h, const internal::NormDesign& d, FitRe
 // A misfit where what the model holds does not move the offset (coverage on
 // every side): the offset stands, the matrix is not the sensor's.
 void WarnHeldMisfit(const Held& h, FitResult* r) {
-  r->warnings.push_back(internal::Format(
-      "the %s model leaves the residuals' dependence on the field's direction that "
-      "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 %.0f on %d "
-      "degrees of freedom, %.2f %% of the field): its matrix is not the sensor's; on "
-      "these points what it holds, at the %.2g deg and %.2g %% the misfit shows, moves "
+  r->summary.warnings.push_back(internal::Format(
+      "the %s model leaves the residuals' dependence on the field's direction "
+      "that "
+      "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 "
+      "%.0f on %d "
+      "degrees of freedom, %.2f %% of the field): its matrix is not the "
+      "sensor's; on "
+      "these points what it holds, at the %.2g deg and %.2g %% the misfit "
+      "shows, moves "
       "the offset by less than one standard error",
-      ModelName(r->model).c_str(), h.m.chi2, h.m.dof, 100.0 * h.m.structure_fraction,
-      h.size * internal::kHeldAngleDeg, 100.0 * h.size * internal::kHeldScaleFraction));
+      ModelName(r->model).c_str(), h.m.chi2, h.m.dof,
+      100.0 * h.m.structure_fraction, h.size * internal::kHeldAngleDeg,
+      100.0 * h.size * internal::kHeldScaleFraction));
 }
 
 // Sets the kWeak verdict and its message.
@@ -127,21 +143,26 @@ void MarkMisfitWeak(const Held& h, FitResult* r) {
 // asked-for correction did not remove it; whether it did so.
 bool MarkBiasWeak(const FitOptions& options, const internal::NormDesign& d, FitResult* r) {
   const double bias = PredictedOffsetBias(*r);
-  if (!(options.bias_correction != BiasCorrection::kNone && !r->bias_corrected &&
-        bias > kMaxUncorrectedBias)) {
+  if (!(options.bias_correction != BiasCorrection::kNone &&
+        !r->bias.corrected && bias > kMaxUncorrectedBias)) {
     return false;
   }
-  MarkWeak(internal::Format(
-               "the fit's second-order noise bias is predicted at about %.1f of the "
-               "offset's standard errors (bias_ratio %.2f times design_std_ratio %.1f) and "
-               "the bias correction could not remove it (%s): the offset would be wrong by "
-               "more than its standard errors say. More points, less noise per point "
-               "(averaging), or orientations that spread the field over the sphere",
-               bias, r->bias_ratio, d.std_ratio,
-               options.bias_correction == BiasCorrection::kBootstrap
-                   ? "its refits did not converge"
-                   : "the analytic correction was refused: see the warning that says why"),
-           r);
+  MarkWeak(
+      internal::Format(
+          "the fit's second-order noise bias is predicted at about %.1f of the "
+          "offset's standard errors (bias_ratio %.2f times design_std_ratio "
+          "%.1f) and "
+          "the bias correction could not remove it (%s): the offset would be "
+          "wrong by "
+          "more than its standard errors say. More points, less noise per "
+          "point "
+          "(averaging), or orientations that spread the field over the sphere",
+          bias, r->bias.ratio, d.std_ratio,
+          options.bias_correction == BiasCorrection::kBootstrap
+              ? "its refits did not converge"
+              : "the analytic correction was refused: see the warning that "
+                "says why"),
+      r);
   return true;
 }
 
@@ -167,10 +188,10 @@ void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
                  FitResult* r) {
   if (!r->IsSolutionUsable()) return;
   const internal::NormDesign d = internal::AssessNormDesign(
-      points, r->weighted ? sigma : std::vector<Eigen::Vector3d>(), r->calibration,
-      r->field_magnitude, r->model);
-  r->design_std_ratio = d.std_ratio;
-  r->held_offset_shift = d.held_offset_shift;
+      points, r->points.weighted ? sigma : std::vector<Eigen::Vector3d>(),
+      r->calibration, r->field_magnitude, r->model);
+  r->summary.design_std_ratio = d.std_ratio;
+  r->design.held_offset_shift = d.held_offset_shift;
   if (!d.evaluated) return;
   const Held h = AssessHeld(points, sigma, d, r);
   WarnHeldShift(h, r);

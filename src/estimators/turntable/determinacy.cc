@@ -120,7 +120,7 @@ bool IsUnobservable(const TurntableFitOnce& f, const TurntableFitOptions& option
 void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& options,
                         bool unobservable, TurntableFitResult* r) {
   TurntableFitSummary& sum = r->summary;
-  sum.covariance_ok = f.covariance_ok;
+  r->uncertainty.covariance_ok = f.covariance_ok;
   sum.information_ratio = f.information.ratio;
   if (options.determinacy.compute_covariance && !f.covariance_ok && f.solved &&
       !unobservable) {
@@ -129,16 +129,18 @@ void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& op
   }
   if (!f.covariance_ok) return;
   const Eigen::Matrix<double, 13, 13>& c = f.covariance;
-  for (int j = 0; j < 3; ++j) r->offset_std(j) = std::sqrt(c(9 + j, 9 + j));
+  for (int j = 0; j < 3; ++j)
+    r->uncertainty.offset_std(j) = std::sqrt(c(9 + j, 9 + j));
   for (int i = 0; i < 9; ++i) {
-    r->sensor_matrix_std(i / 3, i % 3) = std::sqrt(c(i, i));
+    r->uncertainty.sensor_matrix_std(i / 3, i % 3) = std::sqrt(c(i, i));
   }
-  r->field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
+  r->uncertainty.field_elevation_std_deg = std::sqrt(c(12, 12)) * kRadToDeg;
   const double det = r->sensor_matrix.determinant();
   const Eigen::Matrix<double, 6, 6> cd =
       DerivedCovariance(r->sensor_matrix, det, c.topLeftCorner<9, 9>());
-  r->sensitivity_std = cd.diagonal().head<3>().cwiseSqrt();
-  if (det > 0.0) r->misalignment_std_deg = cd.diagonal().tail<3>().cwiseSqrt();
+  r->uncertainty.sensitivity_std = cd.diagonal().head<3>().cwiseSqrt();
+  if (det > 0.0)
+    r->uncertainty.misalignment_std_deg = cd.diagonal().tail<3>().cwiseSqrt();
 }
 
 void TestDesign(const std::vector<TurntableSweep>& sweeps, double magnitude,
@@ -147,14 +149,15 @@ void TestDesign(const std::vector<TurntableSweep>& sweeps, double magnitude,
   double noise2 = 0.0;
   int steps = 0;
   for (const TurntableSweep& d : sweeps) {
-    noise2 += std::pow(r->step_noise(SweepIndex(d.sweep)), 2);
+    noise2 += std::pow(r->points.step_noise(SweepIndex(d.sweep)), 2);
     steps += static_cast<int>(d.steps.size());
   }
   const double sigma = std::sqrt(noise2 / static_cast<double>(sweeps.size()));
   const double scale = r->sensor_matrix.norm() * magnitude;
-  if (!sum.covariance_ok || !(sigma > 1e-10 * scale) || steps == 0) return;
+  if (!r->uncertainty.covariance_ok || !(sigma > 1e-10 * scale) || steps == 0)
+    return;
   const double design = sigma * std::sqrt(3.0) / (magnitude * std::sqrt(steps));
-  sum.design_std_ratio = r->sensor_matrix_std.maxCoeff() / design;
+  sum.design_std_ratio = r->uncertainty.sensor_matrix_std.maxCoeff() / design;
   if (sum.status != TurntableFitStatus::kSuccess ||
       !(sum.design_std_ratio > options.determinacy.max_design_std_ratio)) {
     return;

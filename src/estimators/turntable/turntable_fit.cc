@@ -97,11 +97,11 @@ void FillEstimates(const TurntableFitOnce& f, const std::vector<TurntableSweep>&
     r->drift_per_turn.col(k) =
         Eigen::Vector3d(p.drift[k][0], p.drift[k][1], p.drift[k][2]);
   }
-  r->residual_rms = f.residual_rms;
-  r->step_noise = f.step_noise;
-  r->residual_ratio = f.ratio;
-  r->loss_scale = f.loss_scale;
-  r->discounted = f.discounted;
+  r->points.residual_rms = f.residual_rms;
+  r->points.step_noise = f.step_noise;
+  r->points.residual_ratio = f.ratio;
+  r->points.loss_scale = f.loss_scale;
+  r->points.discounted = f.discounted;
   if (det > 0.0) {
     r->misalignment_rotation =
         MisalignmentRotation(r->calibration.matrix, &r->upper_triangular);
@@ -191,8 +191,9 @@ TurntableFitResult FitTurntable(const Dataset& data,
       options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
   const StepSigmas weights = EstimateStepSigmas(data, options.step_weighting);
-  r.step_weighting = internal::DescribeStepWeights(weights, "residual_rms");
-  r.loss = options.loss;
+  r.points.step_weighting =
+      internal::DescribeStepWeights(weights, "residual_rms");
+  r.points.loss = options.loss;
   std::vector<TurntableSweep> sweeps;
   if (!CollectSweeps(data, options, weights, &sweeps, &sum)) return r;
 
