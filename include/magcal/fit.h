@@ -261,6 +261,8 @@ struct FitSummary {
   // estimate over sqrt(3 / sum 1 / sigma_i^2); NaN when not evaluated (no
   // solution, or the expected information is singular).
   double design_std_ratio = std::numeric_limits<double>::quiet_NaN();
+  // The threshold the design test held it to (FitOptions::determinacy).
+  double max_design_std_ratio = 0.0;
   std::vector<std::string> warnings;
 
   bool IsSolutionUsable() const { return status == FitStatus::kSuccess; }

@@ -7,7 +7,9 @@
 #ifndef MAGCAL_PIPELINE_H_
 #define MAGCAL_PIPELINE_H_
 
+#include <cstddef>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -119,6 +121,23 @@ struct ChosenCalibration {
   bool field_given = false;
 };
 
+// The chosen calibration's norm |M (b - o)| - F over the points the report
+// draws (the steps of turntable data, else the samples; gross outliers
+// included), and what noise alone would give it.
+struct NormCheck {
+  double rms = 0.0;
+  double max = 0.0;
+  std::size_t points = 0;
+  // The norm's standard deviation from noise alone: the within-step
+  // scatter's (NonlinearityResult::sphere.radial_noise), else, on free
+  // rotation, a static record's white noise carried through the
+  // calibration (sum_j (M^T u)_j^2 sigma_j^2 at each calibrated direction
+  // u, averaged over the samples); NaN where neither is known (the RMS is
+  // then the noise's only estimate).
+  double noise = std::numeric_limits<double>::quiet_NaN();
+  bool noise_from_static_record = false;
+};
+
 struct CalibrateResults {
   // The readings' units (Dataset::units): the calibrated field is in them
   // where a field magnitude was given.
@@ -146,6 +165,9 @@ struct CalibrateResults {
   NoiseEstimate noise;
   // The Allan deviation of options.static_record, when given.
   std::optional<AllanResult> allan;
+  // The chosen calibration's norm against F and the noise (absent without
+  // a calibration).
+  std::optional<NormCheck> norm_check;
 
   // Free-rotation data: the coverage of the sphere of field directions and
   // its hints (under the chosen calibration, else the norm fit's or the

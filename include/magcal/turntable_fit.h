@@ -167,6 +167,9 @@ struct TurntableFitSummary {
   // TurntableFitOptions::determinacy); NaN when not computed (no covariance, or noise
   // at the rounding level).
   double design_std_ratio = std::nan("");
+  // The threshold the design test held it to (TurntableFitOptions::
+  // determinacy).
+  double max_design_std_ratio = 0.0;
   int iterations = 0;
   double initial_cost = 0.0;  // 1/2 sum of squared weighted residuals
   double final_cost = 0.0;
@@ -229,6 +232,8 @@ struct TurntableFitResult {
   GaugeFreeParameters gauge_free;  // offset, sensitivities, non-orthogonality
   double field_elevation_deg = 0.0;
   double field_magnitude = 1.0;  // F used (1 when unknown)
+  // The fit ran on the angles negated (TurntableFitOptions::reverse_angles).
+  bool angles_reversed = false;
   // Per sweep x, y, z (NaN for absent sweeps): angle zero (deg) and drift
   // (raw units per turn, zero unless fitted).
   Eigen::Vector3d angle_zero_deg = Eigen::Vector3d::Constant(std::nan(""));

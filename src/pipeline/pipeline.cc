@@ -10,6 +10,7 @@
 #include "internal/enum_table.h"
 #include "diagnostics/outliers.h"
 #include "internal/text_format.h"
+#include "pipeline/norm_check.h"
 
 namespace magcal {
 namespace {
@@ -378,7 +379,11 @@ void AddOutliers(const Dataset& data, const std::vector<internal::FlaggedPoint>&
 }  // namespace
 
 CalibrateResults Calibrate(const Dataset& data, const CalibrateOptions& options) {
-  if (!options.screen_outliers) return CalibrateAll(data, options);
+  if (!options.screen_outliers) {
+    CalibrateResults r = CalibrateAll(data, options);
+    internal::AddNormCheck(data, &r);
+    return r;
+  }
   // Before: points no calibration of the rest could explain.
   std::vector<internal::FlaggedPoint> before = data.kind == DataKind::kTurntable
                                                    ? internal::FlagTurntableSteps(data)
@@ -398,6 +403,7 @@ CalibrateResults Calibrate(const Dataset& data, const CalibrateOptions& options)
     }
   }
   AddOutliers(data, before, &r);
+  internal::AddNormCheck(data, &r);
   return r;
 }
 

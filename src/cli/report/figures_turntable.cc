@@ -286,30 +286,18 @@ std::vector<Eigen::Vector3d> KnownAngleResiduals(const TurntableFitResult& t, in
   const double mid = 0.5 * (lo + hi);
   const Eigen::Vector3d drift = t.drift_per_turn.col(ki);
   // The fit ran on the angles as recorded or, with --reverse-angles,
-  // negated: the direction whose residual RMS is the fit's own.
-  auto residuals = [&](double sign, double* rms) {
-    std::vector<Eigen::Vector3d> r;
-    double sum = 0.0;
-    for (const Step& s : steps) {
-      const double angle = sign * s.angle_deg;
-      const Eigen::Vector3d b = TurntableReading<double>(
-          ki, w.data(), t.offset.data(), t.field_magnitude, elevation,
-          angle * kDegToRad + t.angle_zero_deg(ki) * kDegToRad, drift.data(),
-          (angle - sign * mid) / 360.0);
-      r.push_back(s.mean - b);
-      sum += r.back().squaredNorm();
-    }
-    *rms = std::sqrt(sum / (3.0 * static_cast<double>(steps.size())));
-    return r;
-  };
-  double rms_fwd = 0.0, rms_rev = 0.0;
-  std::vector<Eigen::Vector3d> res = residuals(1.0, &rms_fwd);
-  const std::vector<Eigen::Vector3d> rev = residuals(-1.0, &rms_rev);
-  if (std::abs(rms_rev - t.points.residual_rms(ki)) <
-      std::abs(rms_fwd - t.points.residual_rms(ki))) {
-    res = rev;
+  // negated.
+  const double sign = t.angles_reversed ? -1.0 : 1.0;
+  std::vector<Eigen::Vector3d> r;
+  for (const Step& s : steps) {
+    const double angle = sign * s.angle_deg;
+    const Eigen::Vector3d b = TurntableReading<double>(
+        ki, w.data(), t.offset.data(), t.field_magnitude, elevation,
+        angle * kDegToRad + t.angle_zero_deg(ki) * kDegToRad, drift.data(),
+        (angle - sign * mid) / 360.0);
+    r.push_back(s.mean - b);
   }
-  return res;
+  return r;
 }
 
 // Writes sweep k's block of known_angle.dat: per step the angle, the

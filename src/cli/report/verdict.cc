@@ -96,76 +96,20 @@ struct Finding {
   std::string text;  // HTML
 };
 
-// The residuals |M (b - o)| - F of the calibrated norm over the points the
-// figures show (the steps of turntable data, else the samples).
-struct NormResiduals {
-  double sum2 = 0.0, worst = 0.0;
-  std::size_t count = 0;
-};
-
-NormResiduals CalibratedNormResiduals(const Dataset& data, const Calibration& cal,
-                                      double F) {
-  NormResiduals n;
-  if (data.kind == DataKind::kTurntable) {
-    for (const Step& s : data.steps) {
-      const double r = cal.Apply(s.mean).norm() - F;
-      n.sum2 += r * r;
-      n.worst = std::max(n.worst, std::abs(r));
-      ++n.count;
-    }
-  } else {
-    for (const Sample& s : data.samples) {
-      const double r = cal.Apply(s.b).norm() - F;
-      n.sum2 += r * r;
-      n.worst = std::max(n.worst, std::abs(r));
-      ++n.count;
-    }
-  }
-  return n;
-}
-
-// Free rotation has no repeated samples; a static record's white noise
-// sigma_j per sample (the Allan deviation's level at tau0) gives what
-// noise alone does to the norm: at a calibrated direction u,
-// |M (b + e - o)| - |M (b - o)| = u . M e to first order, of variance
-// sum_j (M^T u)_j^2 sigma_j^2, averaged over the samples. Sets *noise and
-// returns true where a sample has a calibrated direction.
-bool StaticRecordNoise(const Dataset& data, const CalibrateResults& results,
-                       const Calibration& cal, double* noise) {
-  const Eigen::Vector3d var = results.allan->white_noise.cwiseAbs2();
-  double sum = 0.0;
-  std::size_t used = 0;
-  for (const Sample& s : data.samples) {
-    const Eigen::Vector3d c = cal.Apply(s.b);
-    if (!(c.norm() > 0.0)) continue;
-    const Eigen::Vector3d g = cal.matrix.transpose() * (c / c.norm());
-    sum += g.cwiseAbs2().dot(var);
-    ++used;
-  }
-  if (used == 0) return false;
-  *noise = std::sqrt(sum / static_cast<double>(used));
-  return true;
-}
-
 // The calibrated norm against F and against the noise, where there are
 // points; *noise_known false where no noise apart from the fit is known.
 void AddNormFinding(const Dataset& data, const CalibrateResults& results,
-                    const Calibration& cal, const AxisUnits& units, bool* noise_known,
-                    std::vector<Finding>* out) {
+                    const AxisUnits& units, bool* noise_known, std::vector<Finding>* out) {
+  if (!results.norm_check || results.norm_check->points == 0) return;
+  const NormCheck& n = *results.norm_check;
   const double F = results.calibration->field_magnitude;
-  const NormResiduals n = CalibratedNormResiduals(data, cal, F);
-  if (n.count == 0) return;
-  const double rms = std::sqrt(n.sum2 / static_cast<double>(n.count));
-  double noise = results.nonlinearity ? results.nonlinearity->sphere.radial_noise : NAN;
-  std::string noise_source = "noise alone";
-  if (!(std::isfinite(noise) && noise > 0.0) && data.kind != DataKind::kTurntable &&
-      results.allan && results.allan->white_noise.allFinite() &&
-      StaticRecordNoise(data, results, cal, &noise)) {
-    noise_source = "the static record's white noise alone";
-  }
+  const double rms = n.rms;
+  const double noise = n.noise;
+  const std::string noise_source =
+      n.noise_from_static_record ? "the static record's white noise alone" : "noise alone";
   std::string t = "Calibrated norm: |M (b - o)| - F has RMS " + Brief(rms) + " " +
                   units.cal + " (" + Brief(100.0 * rms / F) + " % of F), max " +
-                  Brief(n.worst) + " over " + std::to_string(n.count) +
+                  Brief(n.max) + " over " + std::to_string(n.points) +
                   (data.kind == DataKind::kTurntable ? " steps" : " samples");
   Level level = Level::kGood;
   if (std::isfinite(noise) && noise > 0.0) {
@@ -276,7 +220,7 @@ Finding OffsetErrorFinding(const CalibrateResults& results, const AxisUnits& uni
 // model it fell back to.
 void AddObservabilityFindings(const FitResult& f, std::vector<Finding>* out) {
   if (std::isfinite(f.summary.design_std_ratio) &&
-      f.summary.design_std_ratio > 30.0) {
+      f.summary.design_std_ratio > f.summary.max_design_std_ratio) {
     out->push_back(
         {Level::kCheck,
          Html("Observability: the offset's standard error is " +
@@ -300,7 +244,7 @@ std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& resul
   std::vector<Finding> out;
   *noise_known = true;
   if (!results.calibration) return out;
-  AddNormFinding(data, results, cal, units, noise_known, &out);
+  AddNormFinding(data, results, units, noise_known, &out);
   if (results.nonlinearity) AddNonlinearityFindings(*results.nonlinearity, units, &out);
   // Coverage.
   AddCoverageFinding(data, results, &out);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "cli/views/format.h"
+#include "internal/text_format.h"
 
 namespace magcal::cli {
 namespace {
@@ -124,8 +125,8 @@ void DesignLines(const FitResult& r, std::ostream& out) {
   if (std::isfinite(r.summary.design_std_ratio)) {
     out << "  design_std_ratio " << Fmt("%.3g", r.summary.design_std_ratio)
         << " (the offset's standard error over what as many points spread over "
-           "the "
-           "sphere would give; above 30 is weak)\n";
+           "the sphere would give; above "
+        << Fmt("%.3g", r.summary.max_design_std_ratio) << " is weak)\n";
   }
   if (r.model != FitModel::kFull && r.design.held_offset_shift.allFinite()) {
     out << "  held_offset_shift " << Vec(r.design.held_offset_shift)
@@ -314,12 +315,12 @@ void Section(const std::optional<Result>& result,
 // recording's structure and the noise per sample, where known.
 void DiagnosticsLines(const CalibrateResults& r, std::ostream& out) {
   if (r.coverage && r.coverage->analyzed) {
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "Coverage of the sphere of field directions: %.0f %% of 128 equal-area "
-                  "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
-                  100.0 * r.coverage->cell_fraction, r.coverage->mean_resultant);
-    out << "\n" << buf;
+    out << "\n"
+        << magcal::internal::Format(
+               "Coverage of the sphere of field directions: %.0f %% of %zu equal-area "
+               "cells, mean resultant %.2f (0: all round, 1: one direction)\n",
+               100.0 * r.coverage->cell_fraction, r.coverage->cell_counts.size(),
+               r.coverage->mean_resultant);
   }
   if (r.recording && r.recording->analyzed) {
     // The ratio needs samples both at rest and moving.

@@ -186,6 +186,7 @@ void MarkDesignWeak(const FitOptions& options, const internal::NormDesign& d,
 void JudgeDesign(const std::vector<Eigen::Vector3d>& points,
                  const std::vector<Eigen::Vector3d>& sigma, const FitOptions& options,
                  FitResult* r) {
+  r->summary.max_design_std_ratio = options.determinacy.max_design_std_ratio;
   if (!r->IsSolutionUsable()) return;
   const internal::NormDesign d = internal::AssessNormDesign(
       points, r->points.weighted ? sigma : std::vector<Eigen::Vector3d>(),

@@ -146,6 +146,7 @@ void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& op
 void TestDesign(const std::vector<TurntableSweep>& sweeps, double magnitude,
                 const TurntableFitOptions& options, TurntableFitResult* r) {
   TurntableFitSummary& sum = r->summary;
+  sum.max_design_std_ratio = options.determinacy.max_design_std_ratio;
   double noise2 = 0.0;
   int steps = 0;
   for (const TurntableSweep& d : sweeps) {

@@ -190,6 +190,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   const double magnitude =
       options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
   r.field_magnitude = magnitude;
+  r.angles_reversed = options.reverse_angles;
   const StepSigmas weights = EstimateStepSigmas(data, options.step_weighting);
   r.points.step_weighting =
       internal::DescribeStepWeights(weights, "residual_rms");
