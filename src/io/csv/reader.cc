@@ -1,6 +1,6 @@
-// The CSV reader's driver: the header, the units, the rows into steps
-// (turntable) or binned and decimated samples (free rotation) or a sink,
-// the checks of whole sweeps, and the entry points of magcal/csv.h.
+// The CSV reader's set-up and checks: the units, the columns' roles, the
+// checks of whole sweeps, and the entry points of magcal/csv.h (the
+// driver, Reader::Read, is in rows.cc with the per-row path it calls).
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
@@ -85,58 +85,6 @@ void Reader::AssignRoles() {
   assign(time_col_, kTime);
   assign(sweep_col_, kSweep);
   assign(angle_col_, kAngle);
-}
-
-Dataset Reader::Read() {
-  Dataset data;
-  data.source = name_;
-  ReadHeader();
-  ResolveUnits();
-  data.units = units_;
-  const bool turntable = angle_col_ >= 0;
-  data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
-
-  StepAccumulator steps;
-  // Free rotation: binned while read unless kOff, the samples decimated
-  // beyond kMaxKeptSamples (all kept with kOff).
-  const bool bin = !turntable && options_.binning != Binning::kOff;
-  DirectionBinner binner(options_.bin_options);
-  Decimator<Sample> kept(bin ? kMaxKeptSamples : std::numeric_limits<std::size_t>::max());
-  AssignRoles();
-  in_data_ = true;
-  std::size_t rows = 0;
-  Sample s;
-  while (NextRow(&s)) {
-    if (sink_ != nullptr) {
-      (*sink_)(s, line_number_);
-    } else if (turntable) {
-      steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
-      if (options_.keep_samples) data.samples.push_back(s);
-    } else {
-      if (bin) binner.Add(s.b);
-      kept.Add(s);
-    }
-    ++rows;
-    if (options_.progress && (rows & 0xFFFF) == 0) options_.progress(rows);
-  }
-  in_data_ = false;
-  if (rows == 0) {
-    throw InputError(name_, header_line_, 0,
-                     headerless_ ? "no data rows" : "no data rows after the header");
-  }
-  if (sink_ != nullptr) return data;
-  if (turntable) {
-    data.steps = steps.Finish();
-    CheckSteps(data.steps);
-    CheckDistinctAngles(data);
-  } else {
-    data.sample_stride = kept.stride();
-    data.samples = kept.Take();
-    if (bin && (options_.binning == Binning::kOn || rows > kMaxKeptSamples)) {
-      data.cells = binner.Finish();
-    }
-  }
-  return data;
 }
 
 }  // namespace internal::csv

@@ -1,6 +1,6 @@
-// The CSV reader's class and what its parts share: the line reader
-// (lines.cc), the header (header.cc), the rows (rows.cc) and the driver
-// (reader.cc). Trim and ParseFinite are inline here: the fast row parse
+// The CSV reader's class and what its parts share: the header (header.cc),
+// the per-row path with the line reader and the driver (rows.cc), the set-up
+// and checks (reader.cc). Trim and ParseFinite are inline here: the fast row parse
 // calls them per field.
 #ifndef MAGCAL_IO_CSV_READER_H_
 #define MAGCAL_IO_CSV_READER_H_

@@ -1,13 +1,17 @@
-// The CSV reader's rows: the fast parse of a row as it is split, the
-// general path (Split, CheckRowWidth, ParseRow, Number) that gives each
-// rejected row its message, and the check that time stamps increase. The
-// fast parse is inline in NextRow, the one call per row from the driver.
+// The CSV reader's per-row path, in one translation unit so that the
+// compiler inlines it: the fast parse of a row as it is split, the general
+// path (Split, CheckRowWidth, ParseRow, Number) that gives each rejected row
+// its message, the check that time stamps increase, the line reader (blocks,
+// bounded lines, UTF-16 refused, comments, a byte-order mark) and the driver
+// that turns the rows into steps, samples or a sink.
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <exception>
 #include <limits>
 #include <locale>
 #include <sstream>
@@ -266,6 +270,163 @@ bool Reader::NextRow(Sample* s) {
     return true;
   }
   return false;
+}
+
+// --- The line reader ---------------------------------------------------
+
+bool Reader::FillBlock() {
+  pos_ = 0;
+  end_ = 0;
+  if (input_ended_) return false;
+  std::streamsize got = 0;
+  try {
+    got = in_.rdbuf() == nullptr
+              ? 0
+              : in_.rdbuf()->sgetn(block_.data(),
+                                   static_cast<std::streamsize>(block_.size()));
+  } catch (const std::exception& e) {
+    throw InputError(name_, line_number_, 0,
+                     std::string("read error: ") + e.what());
+  }
+  if (got <= 0) {
+    input_ended_ = true;
+    return false;
+  }
+  end_ = static_cast<std::size_t>(got);
+  return true;
+}
+
+bool Reader::ReadLine() {
+  // Blocks of the stream's buffer, searched for the line end: memory stays
+  // bounded on a file without line ends (binary data), and no per-line
+  // stream machinery runs (istream::getline's sentry and state). A line
+  // inside the block is not copied.
+  line_buf_.clear();
+  bool any = false;      // a byte of this line was read
+  bool crossed = false;  // the line began in an earlier block (line_buf_)
+  while (true) {
+    if (pos_ == end_ && !FillBlock()) {
+      if (!any) return false;  // the end of the input
+      ended_with_newline_ = false;
+      line_ = line_buf_;
+      break;
+    }
+    any = true;
+    const char* begin = block_.data() + pos_;
+    const std::size_t available = end_ - pos_;
+    const void* newline = std::memchr(begin, '\n', available);
+    if (newline != nullptr) {
+      const auto length =
+          static_cast<std::size_t>(static_cast<const char*>(newline) - begin);
+      if (crossed) {
+        line_buf_.append(begin, length);
+        line_ = line_buf_;
+      } else {
+        line_ = std::string_view(begin, length);
+      }
+      pos_ += length + 1;
+      ended_with_newline_ = true;
+      break;
+    }
+    // The block ends before the line: the same line goes on.
+    line_buf_.append(begin, available);
+    crossed = true;
+    pos_ = end_;
+    if (line_buf_.size() > kMaxLineBytes) {
+      line_ = line_buf_;
+      break;
+    }
+  }
+  if (line_.size() > kMaxLineBytes) {
+    throw InputError(name_, line_number_ + 1, 0,
+                     "line longer than " + std::to_string(kMaxLineBytes) +
+                         " bytes: expected CSV text");
+  }
+  ++line_number_;
+  saw_any_byte_ = true;
+  if (line_number_ == 1 && line_.size() >= 2) {
+    const auto b0 = static_cast<unsigned char>(line_[0]);
+    const auto b1 = static_cast<unsigned char>(line_[1]);
+    if ((b0 == 0xFF && b1 == 0xFE) || (b0 == 0xFE && b1 == 0xFF)) {
+      throw InputError(name_, 1, 0,
+                       "UTF-16 text (a UTF-16 byte-order mark): expected "
+                       "ASCII or UTF-8 CSV");
+    }
+  }
+  return true;
+}
+
+bool Reader::NextContentLine() {
+  while (ReadLine()) {
+    if (line_number_ == 1 && line_.size() >= 3 &&
+        static_cast<unsigned char>(line_[0]) == 0xEF &&
+        static_cast<unsigned char>(line_[1]) == 0xBB &&
+        static_cast<unsigned char>(line_[2]) == 0xBF) {
+      line_.remove_prefix(3);  // UTF-8 byte-order mark
+    }
+    const std::string_view t = Trim(line_);
+    if (t.empty() || t.front() == '#') continue;
+    if (t.find('\0') != std::string_view::npos) {
+      throw InputError(name_, line_number_, 0,
+                       "binary data (a NUL byte): expected CSV text");
+    }
+    return true;
+  }
+  return false;
+}
+
+// --- The driver: the rows into steps, samples or a sink -------------------
+
+Dataset Reader::Read() {
+  Dataset data;
+  data.source = name_;
+  ReadHeader();
+  ResolveUnits();
+  data.units = units_;
+  const bool turntable = angle_col_ >= 0;
+  data.kind = turntable ? DataKind::kTurntable : DataKind::kFreeRotation;
+
+  StepAccumulator steps;
+  // Free rotation: binned while read unless kOff, the samples decimated
+  // beyond kMaxKeptSamples (all kept with kOff).
+  const bool bin = !turntable && options_.binning != Binning::kOff;
+  DirectionBinner binner(options_.bin_options);
+  Decimator<Sample> kept(bin ? kMaxKeptSamples : std::numeric_limits<std::size_t>::max());
+  AssignRoles();
+  in_data_ = true;
+  std::size_t rows = 0;
+  Sample s;
+  while (NextRow(&s)) {
+    if (sink_ != nullptr) {
+      (*sink_)(s, line_number_);
+    } else if (turntable) {
+      steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
+      if (options_.keep_samples) data.samples.push_back(s);
+    } else {
+      if (bin) binner.Add(s.b);
+      kept.Add(s);
+    }
+    ++rows;
+    if (options_.progress && (rows & 0xFFFF) == 0) options_.progress(rows);
+  }
+  in_data_ = false;
+  if (rows == 0) {
+    throw InputError(name_, header_line_, 0,
+                     headerless_ ? "no data rows" : "no data rows after the header");
+  }
+  if (sink_ != nullptr) return data;
+  if (turntable) {
+    data.steps = steps.Finish();
+    CheckSteps(data.steps);
+    CheckDistinctAngles(data);
+  } else {
+    data.sample_stride = kept.stride();
+    data.samples = kept.Take();
+    if (bin && (options_.binning == Binning::kOn || rows > kMaxKeptSamples)) {
+      data.cells = binner.Finish();
+    }
+  }
+  return data;
 }
 
 }  // namespace magcal::internal::csv

@@ -1,6 +1,6 @@
 // The ULog reader's class and the format's pieces its parts share: the
-// message layout below, the formats ('F', formats.cc), the subscriptions
-// and data ('A', 'D', subscriptions.cc) and the message loop (reader.cc).
+// message layout below, the formats ('F', formats.cc), and the
+// subscriptions, data ('A', 'D') and message loop (reader.cc).
 // After PX4's "ULog File Format" specification
 // (https://docs.px4.io/main/en/dev_log/ulog_file_format.html):
 //   header   16 bytes: "ULog" 0x01 0x12 0x35, version (1 byte), start time
