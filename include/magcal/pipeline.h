@@ -150,7 +150,7 @@ struct CalibrateResults {
   // With method fit, turntable or all.
   std::optional<FitResult> fit;
   // With method turntable or all. On free-rotation data the fit is not run:
-  // summary.status is kNotRun and summary.failure says why.
+  // summary.status is kNotRun and summary.message says why.
   std::optional<TurntableFitResult> turntable;
 
   // Absent when no estimator gave a usable calibration; then
