@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 status=0
 for f in "$@"; do
-  flock /tmp/magcal-build.lock g++ -std=c++17 -fsyntax-only -Wall -Wextra \
+  flock "${TMPDIR:-/tmp}/magcal-build.lock" g++ -std=c++17 -fsyntax-only -Wall -Wextra \
     -Iinclude -Isrc -Itests -I/usr/include/eigen3 "$f" || status=1
 done
 exit $status
