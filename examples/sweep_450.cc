@@ -27,7 +27,8 @@ int main() {
       ok = err.cwiseAbs().maxCoeff() < 0.01;  // noise alone: ~0.002 uT
     } else {
       ok = err.cwiseAbs().maxCoeff() > 1.0;  // the bias is several uT
-      for (const auto& w : r.warnings) std::printf("  warning: %s\n", w.c_str());
+      for (const auto& w : r.warnings)
+        std::printf("  warning: %s\n", w.message.c_str());
     }
     if (!ok) break;
   }

@@ -2,8 +2,10 @@
 #ifndef MAGCAL_TESTS_TEST_UTIL_H_
 #define MAGCAL_TESTS_TEST_UTIL_H_
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,11 +13,17 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <Eigen/Core>
-#include <gtest/gtest.h>
+#include <vector>
 
 #include "magcal/simulator.h"
+#include "magcal/warning.h"
+
+namespace magcal {
+// gtest prints a code by its name.
+inline void PrintTo(WarningCode code, std::ostream* os) {
+  *os << ToString(code);
+}
+}  // namespace magcal
 
 namespace magcal::testing {
 
@@ -44,6 +52,20 @@ template <typename A, typename B>
 
 // A sensor that is not diagonal and has no round numbers: scale differences,
 // non-orthogonality and soft iron, offset of a few uT.
+// The warnings' messages, for matching their words.
+inline std::vector<std::string> Messages(const std::vector<Warning>& warnings) {
+  std::vector<std::string> out;
+  for (const Warning& w : warnings) out.push_back(w.message);
+  return out;
+}
+
+// The warnings' codes, in order.
+inline std::vector<WarningCode> Codes(const std::vector<Warning>& warnings) {
+  std::vector<WarningCode> out;
+  for (const Warning& w : warnings) out.push_back(w.code);
+  return out;
+}
+
 inline SensorModel NonDiagonalSensor() {
   SensorModel s;
   s.w << 1.0731, 0.0213, -0.0147,

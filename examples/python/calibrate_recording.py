@@ -37,8 +37,8 @@ def main():
     print("o =", cal.offset, " b0 = -M o =", cal.bias)
     if result.fit is not None and result.fit.offset_std is not None:
         print("offset standard errors (norm fit):", result.fit.offset_std)
-    for w in result.warnings:
-        print("warning:", w)
+    for code, w in zip(result.warning_codes, result.warnings):
+        print(f"warning ({code}):", w)
 
     # The readings: step means of turntable data, samples of free rotation.
     raw = data.step_means if data.kind == "turntable" else data.samples

@@ -15,15 +15,15 @@
 #ifndef MAGCAL_CLOSED_FORM_H_
 #define MAGCAL_CLOSED_FORM_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "magcal/calibration.h"
 #include "magcal/sweep_data.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -174,7 +174,7 @@ struct ClosedFormResult {
   bool field_given = false;
   // Where the form's assumptions fail (not a whole number of turns, repeated
   // end point, sweeps not comparable, a channel that turns in one sweep).
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
   // "ok" when the constants could be computed; otherwise why not: a sweep
   // with fewer than 3 steps or fewer than 3 distinct turntable positions
   // (angles modulo 360 deg: 0, 360 and 720 are one position), a channel that

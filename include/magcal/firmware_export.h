@@ -12,13 +12,13 @@
 #ifndef MAGCAL_FIRMWARE_EXPORT_H_
 #define MAGCAL_FIRMWARE_EXPORT_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "magcal/calibration.h"
 #include "magcal/units.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -66,7 +66,7 @@ struct ExportResult {
   // Where the values lie outside what the consumer accepts (PX4: a scale
   // that is not positive, offsets beyond 1.3 gauss; ArduPilot: the
   // calibrator's limits), and what the form loses: one sentence each.
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
   bool within_limits = true;
 };
 

@@ -14,18 +14,18 @@
 #ifndef MAGCAL_FIT_H_
 #define MAGCAL_FIT_H_
 
-#include <limits>
+#include <Eigen/Core>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "magcal/calibration.h"
 #include "magcal/direction_cells.h"
 #include "magcal/estimator_options.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -263,7 +263,7 @@ struct FitSummary {
   double design_std_ratio = std::numeric_limits<double>::quiet_NaN();
   // The threshold the design test held it to (FitOptions::determinacy).
   double max_design_std_ratio = 0.0;
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 
   bool IsSolutionUsable() const { return status == FitStatus::kSuccess; }
   // One line: outcome, iterations, cost.

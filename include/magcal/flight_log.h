@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "magcal/sweep_data.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -66,7 +67,7 @@ struct FlightLog {
   // message type (DataFlash) with its number of data messages, sorted by
   // name.
   std::vector<std::pair<std::string, std::size_t>> messages;
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 };
 
 // Reads a ULog or DataFlash file (DetectLogFormat decides). Throws

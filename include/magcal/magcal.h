@@ -10,16 +10,17 @@
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
 #include "magcal/firmware_export.h"
+#include "magcal/fit.h"
 #include "magcal/flight_log.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
 #include "magcal/recording.h"
-#include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "magcal/sphere_coverage.h"
 #include "magcal/static_detect.h"
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"
+#include "magcal/warning.h"
 
 #endif  // MAGCAL_MAGCAL_H_

@@ -12,14 +12,14 @@
 #ifndef MAGCAL_NONLINEARITY_H_
 #define MAGCAL_NONLINEARITY_H_
 
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "magcal/calibration.h"
 #include "magcal/sweep_data.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -154,7 +154,7 @@ struct NonlinearityResult {
   NoiseEstimate noise;          // pooled from the data
   Eigen::Vector3d noise_used =  // per-sample noise behind the floors
       Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 
   // One line per sweep and the sphere.
   std::string BriefReport() const;

@@ -7,6 +7,7 @@
 #ifndef MAGCAL_PIPELINE_H_
 #define MAGCAL_PIPELINE_H_
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <functional>
 #include <limits>
@@ -14,8 +15,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "magcal/allan.h"
 #include "magcal/calibration.h"
@@ -27,6 +26,7 @@
 #include "magcal/sphere_coverage.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_fit.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -189,7 +189,7 @@ struct CalibrateResults {
 
   // The dataset's warnings, then each estimator's and the diagnostics',
   // prefixed by their source ("fit: ", "turntable: ", "outlier: ", ...).
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 
   // The wall time in seconds (steady clock) of each stage Calibrate ran, in
   // the order run: "closed_forms", "ellipsoid_fit", "norm_fit" (with its

@@ -3,6 +3,7 @@
 #ifndef MAGCAL_SWEEP_DATA_H_
 #define MAGCAL_SWEEP_DATA_H_
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -11,10 +12,9 @@
 #include <string_view>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "magcal/direction_cells.h"
 #include "magcal/units.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -95,7 +95,7 @@ struct Dataset {
   // FitOptions::binning asks for cells).
   DirectionCells cells;
   // Non-fatal remarks made while reading.
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 
   // The sweeps that have at least one step, in x, y, z order.
   std::vector<Sweep> SweepsPresent() const;

@@ -24,6 +24,7 @@
 #include "magcal/step_noise.h"
 #include "magcal/sweep_data.h"
 #include "magcal/turntable_model.h"
+#include "magcal/warning.h"
 
 namespace magcal {
 
@@ -180,7 +181,7 @@ struct TurntableFitSummary {
   double reduced_chi_square = 0.0;
   // The reversed-angle check (NaN when not run).
   double reversed_cost = std::nan("");
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
 
   bool IsSolutionUsable() const {
     return status == TurntableFitStatus::kSuccess;

@@ -152,6 +152,12 @@ class Result(Section):
         return list(self._d["warnings"])
 
     @property
+    def warning_codes(self):
+        """Each warning's stable code, in the order of warnings (list of str):
+        'weak_design', 'coverage_gap', ... (docs/json.md lists them)."""
+        return list(self._d["warning_codes"])
+
+    @property
     def units(self):
         """The readings' units: 'raw', 'gauss', 'mG', 'uT' or 'nT'."""
         return self._d["units"]

@@ -313,10 +313,11 @@ Dataset.turntable, Dataset.free or the simulators; read-only.
 )doc")
       .def_static(
           "from_csv",
-          [](py::handle path, py::handle columns, py::handle delimiter, bool no_header,
-             py::handle units, std::size_t skip_lines, std::size_t skip_rows,
-             const std::string& sweep_column, const std::string& angle_column,
-             const std::string& time_column, bool keep_samples, const std::string& binning,
+          [](py::handle path, py::handle columns, py::handle delimiter,
+             bool no_header, py::handle units, std::size_t skip_lines,
+             std::size_t skip_rows, const std::string& sweep_column,
+             const std::string& angle_column, const std::string& time_column,
+             bool keep_samples, const std::string& binning,
              int min_angles_per_sweep) {
             const std::string p = Path(path);
             const ReadOptions r =
@@ -326,11 +327,12 @@ Dataset.turntable, Dataset.free or the simulators; read-only.
             py::gil_scoped_release release;
             return ReadCsv(p, r);
           },
-          "path"_a, py::kw_only(), "columns"_a = py::none(), "delimiter"_a = py::none(),
-          "no_header"_a = false, "units"_a = py::none(), "skip_lines"_a = 0,
-          "skip_rows"_a = 0, "sweep_column"_a = "sweep", "angle_column"_a = "angle_deg",
-          "time_column"_a = "t_s", "keep_samples"_a = false, "binning"_a = "auto",
-          "min_angles_per_sweep"_a = 3,
+          "path"_a, py::kw_only(), "columns"_a = py::none(),
+          "delimiter"_a = py::none(), "no_header"_a = false,
+          "units"_a = py::none(), "skip_lines"_a = 0, "skip_rows"_a = 0,
+          "sweep_column"_a = "sweep", "angle_column"_a = "angle_deg",
+          "time_column"_a = "t_s", "keep_samples"_a = false,
+          "binning"_a = "auto", "min_angles_per_sweep"_a = 3,
           R"doc(
 Reads a CSV file as `magcal calibrate` does (docs/cli.md, "Input CSV"):
 turntable data with columns sweep,angle_deg,bx,by,bz, free rotation with
@@ -353,7 +355,8 @@ released while the file is read.
           "from_log",
           [](py::handle path, int instance) {
             const std::string p = Path(path);
-            if (instance < 0) throw py::value_error("instance must not be negative");
+            if (instance < 0)
+              throw py::value_error("instance must not be negative");
             py::gil_scoped_release release;
             return DatasetFromLog(ReadFlightLog(p), instance);
           },
@@ -364,9 +367,9 @@ LOG --list` shows) of a PX4 ULog or ArduPilot DataFlash log as free-rotation
 data with time stamps. Raises magcal.InputError. The GIL is released while
 the log is read.
 )doc")
-      .def_static("turntable", &Turntable, "sweep"_a, "angle_deg"_a, "b"_a, py::kw_only(),
-                  "units"_a = "raw", "source"_a = "array", "min_angles_per_sweep"_a = 3,
-                  "keep_samples"_a = false,
+      .def_static("turntable", &Turntable, "sweep"_a, "angle_deg"_a, "b"_a,
+                  py::kw_only(), "units"_a = "raw", "source"_a = "array",
+                  "min_angles_per_sweep"_a = 3, "keep_samples"_a = false,
                   R"doc(
 Turntable data from arrays, one row a sample: sweep (the sensor axis along
 the table axis: 'x', 'y', 'z' or 0, 1, 2 a row, or one label for all rows),
@@ -386,31 +389,51 @@ order, with optional time stamps t_s (n,) in seconds, increasing. Raises
 ValueError for the wrong shape or dtype or a non-finite value.
 )doc")
       .def_property_readonly(
-          "kind", [](const Dataset& d) { return std::string(ToString(d.kind)); },
+          "kind",
+          [](const Dataset& d) { return std::string(ToString(d.kind)); },
           "'turntable' or 'free_rotation'.")
       .def_property_readonly(
           "source", [](const Dataset& d) { return d.source; },
-          "Where the data came from (the file, 'simulated', or the source given).")
+          "Where the data came from (the file, 'simulated', or the source "
+          "given).")
       .def_property_readonly(
-          "units", [](const Dataset& d) { return std::string(ToString(d.units)); },
+          "units",
+          [](const Dataset& d) { return std::string(ToString(d.units)); },
           "The readings' units: 'raw', 'gauss', 'mG', 'uT' or 'nT'.")
       .def_property_readonly(
-          "warnings", [](const Dataset& d) { return d.warnings; },
+          "warnings",
+          [](const Dataset& d) {
+            std::vector<std::string> out;
+            for (const Warning& w : d.warnings) out.push_back(w.message);
+            return out;
+          },
           "Remarks made while reading.")
-      .def_property_readonly("sample_count", &Dataset::SampleCount,
-                             "Samples behind the steps, the cells or the samples.")
+      .def_property_readonly(
+          "warning_codes",
+          [](const Dataset& d) {
+            std::vector<std::string> out;
+            for (const Warning& w : d.warnings) out.push_back(ToString(w.code));
+            return out;
+          },
+          "Each warning's stable code, in the order of warnings.")
+      .def_property_readonly(
+          "sample_count", &Dataset::SampleCount,
+          "Samples behind the steps, the cells or the samples.")
       .def_property_readonly(
           "samples",
           [](const Dataset& d) {
             py::array_t<double> a({static_cast<py::ssize_t>(d.samples.size()), py::ssize_t{3}});
             auto w = a.mutable_unchecked<2>();
             for (std::size_t i = 0; i < d.samples.size(); ++i) {
-              for (int j = 0; j < 3; ++j) w(static_cast<py::ssize_t>(i), j) = d.samples[i].b(j);
+              for (int j = 0; j < 3; ++j)
+                w(static_cast<py::ssize_t>(i), j) = d.samples[i].b(j);
             }
             return a;
           },
-          "The kept raw samples, (n, 3) (a copy): every sample of free rotation "
-          "(decimated above 262,144 rows read binned), turntable samples only with "
+          "The kept raw samples, (n, 3) (a copy): every sample of free "
+          "rotation "
+          "(decimated above 262,144 rows read binned), turntable samples only "
+          "with "
           "keep_samples.")
       .def_property_readonly(
           "t_s",
@@ -424,7 +447,8 @@ ValueError for the wrong shape or dtype or a non-finite value.
           "step_means",
           [](const Dataset& d) {
             Eigen::MatrixXd a(d.steps.size(), 3);
-            for (std::size_t i = 0; i < d.steps.size(); ++i) a.row(i) = d.steps[i].mean;
+            for (std::size_t i = 0; i < d.steps.size(); ++i)
+              a.row(i) = d.steps[i].mean;
             return ToArray(a);
           },
           "Turntable: the mean reading of each step, (n, 3).")
@@ -432,7 +456,8 @@ ValueError for the wrong shape or dtype or a non-finite value.
           "step_stddev",
           [](const Dataset& d) {
             Eigen::MatrixXd a(d.steps.size(), 3);
-            for (std::size_t i = 0; i < d.steps.size(); ++i) a.row(i) = d.steps[i].stddev;
+            for (std::size_t i = 0; i < d.steps.size(); ++i)
+              a.row(i) = d.steps[i].stddev;
             return ToArray(a);
           },
           "Turntable: the sample standard deviation within each step, (n, 3).")
@@ -459,7 +484,8 @@ ValueError for the wrong shape or dtype or a non-finite value.
                              "Turntable: each step's sweep, 'x', 'y' or 'z'.")
       .def("__repr__", [](const Dataset& d) {
         std::string s = "<magcal.Dataset " + std::string(ToString(d.kind)) + ", ";
-        if (d.kind == DataKind::kTurntable) s += std::to_string(d.steps.size()) + " steps, ";
+        if (d.kind == DataKind::kTurntable)
+          s += std::to_string(d.steps.size()) + " steps, ";
         s += std::to_string(d.SampleCount()) + " samples, units " + ToString(d.units) +
              ", source '" + d.source + "'>";
         return s;

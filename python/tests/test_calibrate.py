@@ -59,6 +59,8 @@ def test_attributes_mirror_the_json(sample):
     assert result.nonlinearity.x.max_deviation == d["nonlinearity"]["x"]["max_deviation"]
     assert result.closed_form.sine_fit.status == "success"
     assert result.warnings == d["warnings"]
+    assert result.warning_codes == d["warning_codes"]
+    assert len(result.warning_codes) == len(result.warnings)
     assert result.no_calibration_reason is None
     assert result.fit.to_dict() == d["fit"]
     # A view is read-only and a copy: changing to_dict() or an array changes nothing.

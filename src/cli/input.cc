@@ -81,7 +81,7 @@ std::string ListInput(const std::string& path, const ReadOptions& read) {
   for (const auto& [name, count] : log.messages) {
     out << "  " << name << ": " << count << "\n";
   }
-  for (const std::string& w : log.warnings) out << "warning: " << w << "\n";
+  for (const Warning& w : log.warnings) out << "warning: " << w.message << "\n";
   return out.str();
 }
 

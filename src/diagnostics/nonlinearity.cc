@@ -327,8 +327,9 @@ void ChooseNoise(const Dataset& data, const NonlinearityOptions& options,
     // Free rotation never repeats a sample: its floors are null without a
     // word, and the report says the residuals estimate the noise.
     result->warnings.push_back(
-        "per-sample noise unknown (no step has two or more samples and none "
-        "was given): noise floors are not computed");
+        {WarningCode::kNoiseUnknown,
+         "per-sample noise unknown (no step has two or more samples "
+         "and none was given): noise floors are not computed"});
   }
 }
 
@@ -402,8 +403,9 @@ SweepNonlinearity AnalyzeSweep(const Dataset& data, Sweep k, bool turntable,
   });
   sn.circle = FitCircle(pts, sn.p, sn.q, m, result->noise_used, options);
   if (!sn.circle.IsSolutionUsable()) {
-    result->warnings.push_back(std::string("circle ") + ToString(k) + ": " +
-                               ToString(sn.circle.status));
+    result->warnings.push_back({WarningCode::kNonlinearityFitFailed,
+                                std::string("circle ") + ToString(k) + ": " +
+                                    ToString(sn.circle.status)});
   }
   sn.axial_stddev = AxialStddev(pts, SweepIndex(k));
   if (sn.has_angles) sn.harmonics = RawHarmonics(data, k, turntable);
@@ -435,8 +437,9 @@ NonlinearityResult AnalyzeNonlinearity(const Dataset& data,
   }
   result.sphere = FitSphere(all, m, result.noise_used, options);
   if (!result.sphere.IsSolutionUsable()) {
-    result.warnings.push_back(std::string("sphere: ") +
-                              ToString(result.sphere.status));
+    result.warnings.push_back(
+        {WarningCode::kNonlinearityFitFailed,
+         std::string("sphere: ") + ToString(result.sphere.status)});
   }
   return result;
 }

@@ -55,7 +55,8 @@ std::string Preamble(const ExportInput& in, const ExportResult& r,
                               : " (the norm fit does not determine it)")
         << "\n";
   }
-  for (const std::string& w : r.warnings) out << c << " WARNING: " << w << "\n";
+  for (const Warning& w : r.warnings)
+    out << c << " WARNING: " << w.message << "\n";
   return out.str();
 }
 
@@ -181,7 +182,7 @@ std::string JsonFile(const ExportInput& in, const ExportResult& r) {
       << "  \"source\": " << str(in.source) << ",\n"
       << "  \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) {
-    out << (i ? ", " : "") << str(r.warnings[i]);
+    out << (i ? ", " : "") << str(r.warnings[i].message);
   }
   out << "]\n}\n";
   return out.str();
@@ -192,7 +193,7 @@ void CheckLimits(const ExportInput& in, const ExportOptions& o, ExportResult* r)
   const Eigen::Matrix3d& s = r->calibration.matrix;
   const Eigen::Vector3d& off = r->calibration.offset;
   auto warn = [r](const std::string& w) {
-    r->warnings.push_back(w);
+    r->warnings.push_back({WarningCode::kExportLimit, w});
     r->within_limits = false;
   };
   if (o.format == ExportFormat::kPx4) {
@@ -342,10 +343,11 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
   r.calibration.offset = r.units_factor * in.calibration.offset;
   if (in.keeps_rotation && r.dropped_rotation_deg > 0.0) {
     r.warnings.push_back(
-        "the known-angle calibration's rotation to the fixture (" +
-        Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
-        ToString(o.format) +
-        " field is rotated by it (set the board alignment separately)");
+        {WarningCode::kRotationDropped,
+         "the known-angle calibration's rotation to the fixture (" +
+             Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
+             ToString(o.format) +
+             " field is rotated by it (set the board alignment separately)"});
   }
   CheckLimits(in, o, &r);
   WriteText(in, o, &r);

@@ -116,15 +116,21 @@ Dataset DatasetFromLog(const FlightLog& log, int index) {
   // PX4's calibrated series: what it logs after its own calibration.
   if (m.name.rfind("vehicle_magnetometer", 0) == 0) {
     data.warnings.push_back(
-        "vehicle_magnetometer is PX4's calibrated field (CAL_MAG* applied on board): a "
-        "calibration of it is relative to the parameters in force, not one to load as it "
-        "is; calibrate the raw sensor_mag series instead (--list)");
+        {WarningCode::kCalibratedInput,
+         "vehicle_magnetometer is PX4's calibrated field (CAL_MAG* applied on "
+         "board): a "
+         "calibration of it is relative to the parameters in force, not one to "
+         "load as it "
+         "is; calibrate the raw sensor_mag series instead (--list)"});
   } else if (m.name.rfind("sensor_combined", 0) == 0) {
-    data.warnings.push_back(
-        "sensor_combined.magnetometer_ga: PX4 releases of this layout applied the "
-        "CAL_MAG0_* offsets and scales in the driver before logging; where --list shows "
-        "them other than 0 and 1, the field is already calibrated and an export is "
-        "relative to them");
+    data.warnings.push_back({WarningCode::kCalibratedInput,
+                             "sensor_combined.magnetometer_ga: PX4 releases of "
+                             "this layout applied the "
+                             "CAL_MAG0_* offsets and scales in the driver "
+                             "before logging; where --list shows "
+                             "them other than 0 and 1, the field is already "
+                             "calibrated and an export is "
+                             "relative to them"});
   }
   // "gauss" (PX4), "mG" (ArduPilot): the export converts from them.
   FieldUnits units = FieldUnits::kRaw;

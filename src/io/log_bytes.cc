@@ -73,8 +73,7 @@ void SeriesCollector::Add(LogSeries* s, double t_s, double x, double y,
   s->samples.push_back(sample);
 }
 
-std::vector<LogSeries> SeriesCollector::Take(
-    std::vector<std::string>* warnings) {
+std::vector<LogSeries> SeriesCollector::Take(std::vector<Warning>* warnings) {
   std::vector<LogSeries> out;
   // A topic subscribed but never logged is no series.
   for (auto& [key, s] : series_) {
@@ -82,13 +81,14 @@ std::vector<LogSeries> SeriesCollector::Take(
   }
   series_.clear();
   if (non_finite_ > 0) {
-    warnings->push_back(std::to_string(non_finite_) +
-                        " samples with a non-finite value or time skipped");
+    warnings->push_back(
+        {WarningCode::kSamplesDropped,
+         std::to_string(non_finite_) +
+             " samples with a non-finite value or time skipped"});
     non_finite_ = 0;
   }
   return out;
 }
-
 
 LogBytes::LogBytes(std::string bytes, std::string name, LogFormat format)
     : bytes_(std::move(bytes)), name_(std::move(name)) {
@@ -100,7 +100,7 @@ LogBytes::LogBytes(std::string bytes, std::string name, LogFormat format)
 void LogBytes::CutShort(std::size_t at, const std::string& failure,
                         const std::string& warning) {
   if (data_messages_ == 0) Fail(at, failure);
-  log_.warnings.push_back(warning);
+  log_.warnings.push_back({WarningCode::kLogTruncated, warning});
 }
 
 FlightLog LogBytes::Finish(const std::map<std::string, std::size_t>& counts) {

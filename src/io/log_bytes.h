@@ -75,7 +75,7 @@ class SeriesCollector {
   // Appends b at t_s unless b is not finite (counted instead).
   void Add(LogSeries* s, double t_s, double x, double y, double z);
   // The series in key order, and a warning for skipped samples.
-  std::vector<LogSeries> Take(std::vector<std::string>* warnings);
+  std::vector<LogSeries> Take(std::vector<Warning>* warnings);
 
  private:
   std::map<std::tuple<int, std::string, int>, LogSeries> series_;

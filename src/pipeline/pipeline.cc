@@ -70,9 +70,16 @@ class Choice {
 };
 
 // A failure that is both a warning and a reason in the choice.
-void Failed(const std::string& why, CalibrateResults* r, Choice* choice) {
-  r->warnings.push_back(why);
+void Failed(const std::string& why, CalibrateResults* r, Choice* choice,
+            WarningCode code = WarningCode::kEstimatorFailed) {
+  r->warnings.push_back({code, why});
   choice->Failed(why);
+}
+
+// Each of `from`'s warnings into *to, its message prefixed by its source.
+void AddWarnings(const std::string& source, const std::vector<Warning>& from,
+                 std::vector<Warning>* to) {
+  for (const Warning& w : from) to->push_back({w.code, source + w.message});
 }
 
 // The closed forms of turntable data, and the choice among them.
@@ -80,10 +87,10 @@ void RunClosedForms(const Dataset& data, const CalibrateOptions& options,
                     CalibrateResults* r, Choice* choice) {
   using M = CalibrationMethod;
   const M m = options.method;
-  std::vector<std::string>& warnings = r->warnings;
   if (data.kind != DataKind::kTurntable) {
     if (m == M::kSineFit || m == M::kLiteral) {
-      Failed("free-rotation data: the closed form needs turntable sweeps", r, choice);
+      Failed("free-rotation data: the closed form needs turntable sweeps", r,
+             choice, WarningCode::kMethodNotApplicable);
     }
     return;
   }
@@ -91,10 +98,11 @@ void RunClosedForms(const Dataset& data, const CalibrateOptions& options,
   o.field_magnitude = options.field_magnitude;
   r->literal = ComputeClosedForm(data, ClosedFormMethod::kLiteral, o);
   r->sine_fit = ComputeClosedForm(data, ClosedFormMethod::kSineFit, o);
-  for (const std::string& w : r->literal->warnings) warnings.push_back("literal: " + w);
-  for (const std::string& w : r->sine_fit->warnings) warnings.push_back("sine_fit: " + w);
+  AddWarnings("literal: ", r->literal->warnings, &r->warnings);
+  AddWarnings("sine_fit: ", r->sine_fit->warnings, &r->warnings);
   for (const std::string& w : r->sine_fit->assumption_warnings) {
-    warnings.push_back("sine_fit: " + w);
+    r->warnings.push_back(
+        {WarningCode::kClosedFormAssumptions, "sine_fit: " + w});
   }
   if (m == M::kLiteral && r->literal->IsSolutionUsable()) {
     choice->Choose(r->literal->calibration, M::kLiteral,
@@ -142,8 +150,7 @@ void RunNormFit(const Dataset& data, const CalibrateOptions& options,
   if (m != M::kFit && m != M::kAll && m != M::kTurntable) return;
   r->fit = FitCalibration(data, MakeFitOptions(options));
   const FitResult& f = *r->fit;
-  for (const std::string& w : f.summary.warnings)
-    r->warnings.push_back("fit: " + w);
+  AddWarnings("fit: ", f.summary.warnings, &r->warnings);
   if (f.IsSolutionUsable()) {
     // A smaller model than asked for says so in the reason (its warning,
     // among f.warnings, says why).
@@ -162,9 +169,11 @@ void RunNormFit(const Dataset& data, const CalibrateOptions& options,
   const std::string why = "fit failed (" + std::string(ToString(f.summary.status)) +
                           "): " + f.summary.message;
   r->warnings.push_back(
-      why + (choice->chosen() ? "; the calibration is the " +
-                                    std::string(ToString(choice->chosen()->method)) + " one"
-                              : std::string("; no calibration")));
+      {WarningCode::kEstimatorFailed,
+       why + (choice->chosen()
+                  ? "; the calibration is the " +
+                        std::string(ToString(choice->chosen()->method)) + " one"
+                  : std::string("; no calibration"))});
   choice->Failed(why);
 }
 
@@ -179,7 +188,8 @@ void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
     t.summary.status = TurntableFitStatus::kNotRun;
     t.summary.message = kNeedsTurntableData;
     r->turntable = std::move(t);
-    Failed(std::string("turntable: ") + kNeedsTurntableData, r, choice);
+    Failed(std::string("turntable: ") + kNeedsTurntableData, r, choice,
+           WarningCode::kMethodNotApplicable);
     return;
   }
   TurntableFitOptions t = options.turntable;
@@ -188,7 +198,7 @@ void RunKnownAngleFit(const Dataset& data, const CalibrateOptions& options,
   t.loss = options.robust;
   r->turntable = FitTurntable(data, t);
   const TurntableFitSummary& s = r->turntable->summary;
-  for (const std::string& w : s.warnings) r->warnings.push_back("turntable: " + w);
+  AddWarnings("turntable: ", s.warnings, &r->warnings);
   if (s.IsSolutionUsable()) {
     choice->Choose(r->turntable->calibration, M::kTurntable,
                    std::string("method ") + ToString(m) + ": the known-angle fit converged");
@@ -205,8 +215,7 @@ void ComputeDiagnostics(const Dataset& data, const CalibrateOptions& options,
   r->noise = EstimateStepNoise(data);
   if (r->calibration) {
     r->nonlinearity = AnalyzeNonlinearity(data, r->calibration->calibration);
-    for (const std::string& w : r->nonlinearity->warnings)
-      r->warnings.push_back("nonlinearity: " + w);
+    AddWarnings("nonlinearity: ", r->nonlinearity->warnings, &r->warnings);
   } else if (data.kind == DataKind::kTurntable) {
     r->uncalibrated_nonlinearity = AnalyzeNonlinearity(data, Calibration());
   }
@@ -255,13 +264,16 @@ void CheckFreeRotation(const Dataset& data, CalibrateResults* r) {
     r->coverage = AnalyzeSphereCoverage(samples, *map);
     const std::string hints = r->coverage->Summary();
     if (!hints.empty()) {
-      r->warnings.push_back("coverage: " + hints);
+      r->warnings.push_back({WarningCode::kCoverageGap, "coverage: " + hints});
       if (!r->calibration) r->no_calibration_reason += "; coverage: " + hints;
     }
   }
   if (r->calibration) {
     r->recording = AnalyzeRecording(samples, r->calibration->calibration);
-    if (r->recording->mixed) r->warnings.push_back("recording: " + r->recording->message);
+    if (r->recording->mixed) {
+      r->warnings.push_back({WarningCode::kMixedRecording,
+                             "recording: " + r->recording->message});
+    }
   }
 }
 
@@ -320,12 +332,13 @@ CalibrateResults CalibrateAll(const Dataset& data, const CalibrateOptions& optio
                          r.calibration->calibration.offset.allFinite())) {
     // Readings so small (subnormal) that the matrix mapping them onto the
     // field lies beyond the doubles: no calibration rather than infinities.
-    Failed(internal::Format("the %s calibration is not representable in doubles (its "
-                            "matrix maps readings of this size onto F = %g): give the "
-                            "field in the readings' units (--field), or rescale them",
-                            ToString(r.calibration->method),
-                            options.field_magnitude > 0.0 ? options.field_magnitude : 1.0),
-           &r, &choice);
+    Failed(internal::Format(
+               "the %s calibration is not representable in doubles (its "
+               "matrix maps readings of this size onto F = %g): give the "
+               "field in the readings' units (--field), or rescale them",
+               ToString(r.calibration->method),
+               options.field_magnitude > 0.0 ? options.field_magnitude : 1.0),
+           &r, &choice, WarningCode::kNotRepresentable);
     r.calibration.reset();
   }
   if (r.calibration) {
@@ -348,7 +361,7 @@ void AddOutliers(const Dataset& data, const std::vector<internal::FlaggedPoint>&
                  CalibrateResults* r) {
   constexpr std::size_t kNamed = 20;
   const bool turntable = data.kind == DataKind::kTurntable;
-  std::vector<std::string> named;
+  std::vector<Warning> named;
   for (const internal::FlaggedPoint& f : flagged) {
     OutlierPoint p;
     p.score = f.score;
@@ -365,13 +378,15 @@ void AddOutliers(const Dataset& data, const std::vector<internal::FlaggedPoint>&
       const std::string where =
           p.line > 0 ? data.source + ":" + std::to_string(p.line)
                      : (turntable ? "step " : "sample ") + std::to_string(f.index + 1);
-      named.push_back("outlier: " + where + ": " + p.reason + "; left out");
+      named.push_back({WarningCode::kOutlier,
+                       "outlier: " + where + ": " + p.reason + "; left out"});
     }
     r->outliers.push_back(std::move(p));
   }
   if (flagged.size() > kNamed) {
-    named.push_back("outlier: " + std::to_string(flagged.size() - kNamed) +
-                    " more left out (the JSON's outliers list them all)");
+    named.push_back({WarningCode::kOutlier,
+                     "outlier: " + std::to_string(flagged.size() - kNamed) +
+                         " more left out (the JSON's outliers list them all)"});
   }
   r->warnings.insert(r->warnings.begin(), named.begin(), named.end());
 }

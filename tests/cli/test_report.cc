@@ -444,6 +444,30 @@ TEST(ReportPage, NoCalibrationIsTheVerdict) {
   EXPECT_LT(html.find("Verdict"), html.find("<table"));
 }
 
+TEST(ReportPage, AdviceKeysOnTheWarningCodeNotItsWords) {
+  // A coverage-gap warning worded without "coverage:" gets the coverage
+  // advice; an outlier warning that says "coverage:" does not.
+  const Dataset data = Turntable();
+  CalibrateResults results = cli::RunCalibrate(data, {}).results;
+  ASSERT_TRUE(results.calibration.has_value());
+  results.warnings = {{WarningCode::kCoverageGap, "few samples towards -z"},
+                      {WarningCode::kOutlier, "outlier: coverage: step 3"}};
+  const fs::path dir = testing::ScratchDir() / "report_codes";
+  cli::ReportOptions options;
+  options.out_dir = dir.string();
+  options.draw_figures = false;
+  const std::string html =
+      testing::ReadText(cli::WriteReport(data, results, options).page);
+  const std::string advice =
+      "turn the sensor towards the white areas of the coverage map";
+  const std::size_t first = html.find(advice);
+  ASSERT_NE(first, std::string::npos);
+  EXPECT_EQ(html.find(advice, first + 1),
+            std::string::npos);  // once: the gap's
+  EXPECT_LT(html.find("few samples towards -z"), first);
+  EXPECT_LT(first, html.find("outlier: coverage: step 3"));
+}
+
 // Free rotation has no repeated samples; with a static record the verdict
 // compares the calibrated norm with what the record's white noise alone
 // gives. Both records have sigma = 0.1 per channel: the ratio is 1 within
@@ -488,7 +512,8 @@ TEST(ReportPage, IdealFreeRotationIsGreen) {
   const Dataset data = SimulateFreeRotation(s, 48.5, 2000, 9);
   const auto result = cli::RunCalibrate(data, CalibrateOptions());
   ASSERT_TRUE(result.results.calibration.has_value());
-  EXPECT_TRUE(result.results.warnings.empty()) << result.results.warnings.front();
+  EXPECT_TRUE(result.results.warnings.empty())
+      << result.results.warnings.front().message;
   const fs::path dir = testing::ScratchDir() / "report";
   cli::ReportOptions report;
   report.out_dir = dir.string();

@@ -1,19 +1,19 @@
 // Direction cells and the decimated series (direction_cells.h), and the
 // norm fit of free-rotation data on cells (fit.h, FitOptions::binning).
-#include "magcal/direction_cells.h"
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
 
-#include <Eigen/Dense>
-#include <fstream>
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include "magcal/csv.h"
+#include "magcal/direction_cells.h"
 #include "magcal/fit.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
@@ -195,7 +195,8 @@ TEST(CellFit, AnalyticCorrectionFollowsThePerSampleFit) {
   ASSERT_TRUE(cells.bias.corrected);
   ASSERT_TRUE(all.bias.corrected);
   EXPECT_EQ(cells.bias.method, BiasCorrection::kAnalytic);
-  for (const std::string& w : cells.summary.warnings) {
+  for (const std::string& w :
+       magcal::testing::Messages(cells.summary.warnings)) {
     EXPECT_EQ(w.find("not run on direction cells"), std::string::npos) << w;
   }
   for (int j = 0; j < 3; ++j) {
@@ -227,10 +228,13 @@ TEST(CellFit, AnalyticCorrectionFollowsThePerSampleFit) {
   ASSERT_TRUE(bootstrap.IsSolutionUsable());
   EXPECT_FALSE(bootstrap.bias.corrected);
   bool warned = false;
-  for (const std::string& w : bootstrap.summary.warnings) {
+  for (const std::string& w :
+       magcal::testing::Messages(bootstrap.summary.warnings)) {
     warned = warned || w.find("not run on direction cells") != std::string::npos;
   }
   EXPECT_TRUE(warned);
+  EXPECT_THAT(magcal::testing::Codes(bootstrap.summary.warnings),
+              ::testing::Contains(WarningCode::kNoiseBias));
 }
 
 // The cell fit's standard errors against the scatter of its estimates over

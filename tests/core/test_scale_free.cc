@@ -80,7 +80,8 @@ void ExpectSameAtEveryScale(const Dataset& base, CalibrationMethod method,
     EXPECT_EQ(r.calibration->method, ref.calibration->method);
     EXPECT_LT(Difference(ref.calibration->calibration, r.calibration->calibration, s),
               tolerance);
-    for (const std::string& w : r.warnings) EXPECT_FALSE(Leaks(w)) << w;
+    for (const Warning& w : r.warnings)
+      EXPECT_FALSE(Leaks(w.message)) << w.message;
   }
 }
 

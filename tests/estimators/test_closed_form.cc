@@ -199,7 +199,10 @@ TEST(Literal, FourHundredFiftyDegreeBiasIsTheAnalyticValue) {
   EXPECT_NEAR(expected, 2.0 * (u + v) / (5.0 * kPi) + 0.5 * (u - v) / 450.0,
               0.01 * amplitude / 450.0);
   EXPECT_GT(std::abs(expected), 1.0);  // a bias of uT, larger than the offset
-  EXPECT_THAT(lit.warnings, ::testing::Contains(HasSubstr("not a whole number of turns")));
+  EXPECT_THAT(magcal::testing::Messages(lit.warnings),
+              ::testing::Contains(HasSubstr("not a whole number of turns")));
+  EXPECT_THAT(magcal::testing::Codes(lit.warnings),
+              ::testing::Each(WarningCode::kLiteralAssumptions));
   // The sine fit shows none.
   ASSERT_TRUE(sine.IsSolutionUsable());
   EXPECT_TRUE(EigenNear(sine.calibration.offset, sim.sensor.offset, 1e-9));
@@ -217,7 +220,8 @@ TEST(Literal, RepeatedEndPointBiasAndWarning) {
   const Eigen::Vector3d f = sim.field.InTable();
   const double u = sim.sensor.w(1, 1) * f(1);
   EXPECT_NEAR(lit.Find(Sweep::kX)->offset(1) - sim.sensor.offset(1), u / 361.0, 1e-9);
-  EXPECT_THAT(lit.warnings, ::testing::Contains(HasSubstr("end point twice")));
+  EXPECT_THAT(magcal::testing::Messages(lit.warnings),
+              ::testing::Contains(HasSubstr("end point twice")));
   const ClosedFormResult sine = ComputeClosedForm(data, ClosedFormMethod::kSineFit);
   EXPECT_TRUE(EigenNear(sine.calibration.offset, sim.sensor.offset, 1e-9));
 }
@@ -237,7 +241,10 @@ TEST(ClosedForm, SweepsThatAreNotComparableMakeItWeak) {
     EXPECT_EQ(r.status, ClosedFormStatus::kWeak) << r.message;
     EXPECT_TRUE(r.HasConstants());
     EXPECT_THAT(r.message, HasSubstr("amplitude differs"));
-    EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("not comparable")));
+    EXPECT_THAT(magcal::testing::Messages(r.warnings),
+                ::testing::Contains(HasSubstr("not comparable")));
+    EXPECT_THAT(magcal::testing::Codes(r.warnings),
+                ::testing::Contains(WarningCode::kSweepsDiffer));
   }
 }
 
@@ -257,7 +264,9 @@ TEST(ClosedForm, TwoSweepsWarnAboutSingleSweepChannels) {
       ComputeClosedForm(SimulateTurntable(sim), ClosedFormMethod::kSineFit);
   ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_TRUE(EigenNear(r.calibration.offset, sim.sensor.offset, 1e-9));
-  EXPECT_THAT(r.warnings, ::testing::Contains(HasSubstr("channel x turns only in sweep y")));
+  EXPECT_THAT(
+      magcal::testing::Messages(r.warnings),
+      ::testing::Contains(HasSubstr("channel x turns only in sweep y")));
 }
 
 TEST(ClosedForm, RejectsFreeRotationData) {

@@ -308,7 +308,7 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
                   std::sqrt(static_cast<double>(low.points.count)) / kField,
               1e-15);
   EXPECT_LT(low.bias.ratio, 0.1);
-  for (const std::string& w : low.summary.warnings)
+  for (const std::string& w : magcal::testing::Messages(low.summary.warnings))
     EXPECT_THAT(w, Not(HasSubstr("bias")));
 
   const Dataset high = Noisy(clean, 2.0, 6);
@@ -329,10 +329,13 @@ TEST(FitBias, AutoCorrectsOnlyWhereTheBiasMatters) {
   EXPECT_FALSE(none.bias.corrected);
   EXPECT_EQ(none.bias.ratio, automatic.bias.ratio);
   bool warned = false;
-  for (const std::string& w : none.summary.warnings) {
+  for (const std::string& w :
+       magcal::testing::Messages(none.summary.warnings)) {
     warned = warned || w.find("use the bias correction") != std::string::npos;
   }
   EXPECT_TRUE(warned);
+  EXPECT_THAT(magcal::testing::Codes(none.summary.warnings),
+              ::testing::Contains(WarningCode::kNoiseBias));
   // The bootstrap moved the scale by about 2 sigma_r^2 / F^2 (magcal/fit.h;
   // sigma_r the RMS norm residual, 1.9 here: 0.31 %). Its estimated bias is
   // the mean of R = 32 bootstrap fits less the estimate: its standard error
@@ -398,7 +401,7 @@ TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
     EXPECT_EQ(r.summary.status, FitStatus::kWeak) << r.summary.message;
     EXPECT_THAT(r.summary.message, HasSubstr("bias correction could not remove it"));
     bool said = false;
-    for (const std::string& w : r.summary.warnings) {
+    for (const std::string& w : magcal::testing::Messages(r.summary.warnings)) {
       said = said || w.find("beyond second order") != std::string::npos;
     }
     EXPECT_TRUE(said);
@@ -414,7 +417,7 @@ TEST(FitBias, AnalyticCorrectionBeyondSecondOrderIsRefused) {
   const FitResult r =
       FitCalibration(Noisy(vertical(20.0), 3.0, 7), Options(BiasCorrection::kAnalytic));
   EXPECT_EQ(r.model, FitModel::kDiagonal) << r.model_reason;
-  for (const std::string& w : r.summary.warnings) {
+  for (const std::string& w : magcal::testing::Messages(r.summary.warnings)) {
     EXPECT_EQ(w.find("beyond second order"), std::string::npos) << w;
   }
   EXPECT_EQ(r.summary.status, FitStatus::kWeak);

@@ -159,11 +159,13 @@ TEST(FitDesign, FallbackModelsStandardErrorsIncludeWhatTheyHold) {
     worst_without =
         std::max(worst_without, error.cwiseQuotient(data_part).maxCoeff());
     bool warned = false;
-    for (const std::string& w : r.summary.warnings) {
+    for (const std::string& w : magcal::testing::Messages(r.summary.warnings)) {
       warned = warned ||
                w.find("offset rests on what it holds") != std::string::npos;
     }
     EXPECT_TRUE(warned);
+    EXPECT_THAT(magcal::testing::Codes(r.summary.warnings),
+                ::testing::Contains(WarningCode::kWeakDesign));
   }
   EXPECT_LT(worst_with, 3.0);
   EXPECT_GT(worst_without, 10.0);
@@ -222,12 +224,14 @@ TEST(FitDesignRealData, HandHeldSphereModelSaysWhatItsOffsetRestsOn) {
   EXPECT_GT(f.summary.design_std_ratio, 1.0);
   EXPECT_LT(f.summary.design_std_ratio, 30.0);
   bool warned = false;
-  for (const std::string& w : out.results.warnings) {
+  for (const std::string& w : magcal::testing::Messages(out.results.warnings)) {
     warned = warned ||
              w.rfind("fit: the sphere model's offset rests on what it holds",
                      0) == 0;
   }
   EXPECT_TRUE(warned);
+  EXPECT_THAT(magcal::testing::Codes(out.results.warnings),
+              ::testing::Contains(WarningCode::kWeakDesign));
   const nlohmann::json& j = out.json.at("fit");
   ASSERT_EQ(j.at("held_offset_shift").size(), 3u);
   EXPECT_NEAR(j.at("held_offset_shift")[0].get<double>(),

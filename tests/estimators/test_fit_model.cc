@@ -222,10 +222,13 @@ TEST(FitModel, TwoSweepsFallBackToTheDiagonalModel) {
   EXPECT_TRUE(EigenNear(r.calibration.matrix, so.sensor.w.inverse(), 1e-9));
   EXPECT_TRUE(EigenNear(r.calibration.offset, so.sensor.offset, 1e-9));
   bool warned = false;
-  for (const std::string& w : r.summary.warnings) {
+  for (const std::string& w : magcal::testing::Messages(r.summary.warnings)) {
     warned = warned || w.find("fitted the diagonal model") != std::string::npos;
   }
   EXPECT_TRUE(warned);
+  EXPECT_THAT(magcal::testing::Codes(r.summary.warnings),
+              ::testing::ElementsAre(WarningCode::kTwoSweeps,
+                                     WarningCode::kModelFallback));
   o.fallback = false;
   const FitResult full = FitCalibration(d, o);
   EXPECT_EQ(full.summary.status, FitStatus::kUnobservable) << full.summary.message;
@@ -417,10 +420,12 @@ TEST(FitModel, PipelineAndJsonCarryTheModel) {
   ASSERT_TRUE(out.results.calibration.has_value());
   EXPECT_THAT(out.results.calibration->reason, HasSubstr("sphere model"));
   bool warned = false;
-  for (const std::string& w : out.results.warnings) {
+  for (const std::string& w : magcal::testing::Messages(out.results.warnings)) {
     warned = warned || w.rfind("fit: the data do not determine the full model", 0) == 0;
   }
   EXPECT_TRUE(warned);
+  EXPECT_THAT(magcal::testing::Codes(out.results.warnings),
+              ::testing::Contains(WarningCode::kModelFallback));
   const nlohmann::json& f = out.json.at("fit");
   EXPECT_EQ(f.at("model"), "sphere");
   EXPECT_THAT(f.at("model_reason").get<std::string>(), HasSubstr("Full model:"));
@@ -528,12 +533,16 @@ TEST(FitModelRealData, FusionHandHeldFallsBackToTheSphere) {
   EXPECT_GT(radius, 40.0);
   EXPECT_LT(radius, 46.0);
   bool fit_warning = false, coverage_warning = false;
-  for (const std::string& w : out.results.warnings) {
+  for (const std::string& w : magcal::testing::Messages(out.results.warnings)) {
     fit_warning = fit_warning || w.rfind("fit: the data do not determine the full model", 0) == 0;
     coverage_warning = coverage_warning || w.rfind("coverage: no samples with the field", 0) == 0;
   }
   EXPECT_TRUE(fit_warning);
   EXPECT_TRUE(coverage_warning);
+  EXPECT_THAT(magcal::testing::Codes(out.results.warnings),
+              ::testing::Contains(WarningCode::kModelFallback));
+  EXPECT_THAT(magcal::testing::Codes(out.results.warnings),
+              ::testing::Contains(WarningCode::kCoverageGap));
   EXPECT_TRUE(out.json.at("fit").at("nonorthogonality_std_deg").is_null());
 
   // Without the fallback: the full model's honest failure, no calibration

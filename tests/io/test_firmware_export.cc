@@ -274,7 +274,8 @@ TEST(FirmwareExport, KnownAngleCalibrationKeepsItsRotationWhereTheFormatCan) {
   const ExportResult px4 = ExportCalibration(in, o);
   EXPECT_NEAR(px4.dropped_rotation_deg, AngleDeg(PolarRotation(in.calibration.matrix)), 1e-9);
   ASSERT_FALSE(px4.warnings.empty());
-  EXPECT_THAT(px4.warnings[0], HasSubstr("rotation to the fixture"));
+  EXPECT_THAT(px4.warnings[0].message, HasSubstr("rotation to the fixture"));
+  EXPECT_EQ(px4.warnings[0].code, WarningCode::kRotationDropped);
   EXPECT_THAT(px4.text, HasSubstr("WARNING"));
 }
 

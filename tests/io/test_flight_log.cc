@@ -138,7 +138,7 @@ ULogBuilder SyntheticULog() {
 TEST(ULogReader, RecoversSeriesParametersAndCountsExactly) {
   const FlightLog log = ReadULogBytes(SyntheticULog().bytes());
   EXPECT_EQ(log.format, LogFormat::kULog);
-  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front();
+  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front().message;
   ASSERT_EQ(log.magnetometers.size(), 3u);
   const LogSeries& m0 = log.magnetometers[0];
   EXPECT_EQ(m0.name, "sensor_mag");
@@ -277,10 +277,11 @@ TEST(ULogReader, ALastMessageCutShortIsAWarning) {
   // read.
   const FlightLog log = ReadULogBytes(good.substr(0, good.size() - 33));
   ASSERT_EQ(log.warnings.size(), 1u);
-  EXPECT_THAT(log.warnings[0],
+  EXPECT_THAT(log.warnings[0].message,
               HasSubstr("is cut short at the end of the file"));
-  EXPECT_THAT(log.warnings[0],
+  EXPECT_THAT(log.warnings[0].message,
               HasSubstr("byte " + std::to_string(good.size() - 53)));
+  EXPECT_EQ(log.warnings[0].code, WarningCode::kLogTruncated);
   // sensor_combined, without a sample, is not listed.
   ASSERT_EQ(log.magnetometers.size(), 2u);
   EXPECT_EQ(log.magnetometers[0].samples.size(), 2u);
@@ -288,7 +289,8 @@ TEST(ULogReader, ALastMessageCutShortIsAWarning) {
   // Two bytes of a next header: a warning too.
   const FlightLog two = ReadULogBytes(good + "\x05");
   ASSERT_EQ(two.warnings.size(), 1u);
-  EXPECT_THAT(two.warnings[0], HasSubstr("cut message header"));
+  EXPECT_THAT(two.warnings[0].message, HasSubstr("cut message header"));
+  EXPECT_EQ(two.warnings[0].code, WarningCode::kLogTruncated);
 }
 
 TEST(ULogReader, AppendedDataIsReadAndAMessageRunningIntoItSkipped) {
@@ -315,7 +317,8 @@ TEST(ULogReader, AppendedDataIsReadAndAMessageRunningIntoItSkipped) {
   EXPECT_EQ(log.magnetometers[0].samples[1].b,
             Eigen::Vector3d(0.5, 0.125, -0.25));
   ASSERT_EQ(log.warnings.size(), 1u);
-  EXPECT_THAT(log.warnings[0],
+  EXPECT_EQ(log.warnings[0].code, WarningCode::kLogSkipped);
+  EXPECT_THAT(log.warnings[0].message,
               HasSubstr("message at byte " + std::to_string(cut_at) +
                         " runs into the appended data at byte " +
                         std::to_string(appended)));
@@ -436,8 +439,13 @@ TEST(DataFlashReader, RecoversBothMagLayoutsExactly) {
     // The logged MAG field is ArduPilot's corrected one: each instance says
     // it was turned back into the raw field, and nothing else is warned.
     ASSERT_EQ(log.warnings.size(), 2u);
-    EXPECT_THAT(log.warnings[0], HasSubstr("MAG instance 0: ArduPilot logs the corrected field"));
-    EXPECT_THAT(log.warnings[1], HasSubstr("MAG instance 1"));
+    EXPECT_THAT(
+        log.warnings[0].message,
+        HasSubstr("MAG instance 0: ArduPilot logs the corrected field"));
+    EXPECT_THAT(log.warnings[1].message, HasSubstr("MAG instance 1"));
+    EXPECT_THAT(magcal::testing::Codes(log.warnings),
+                ::testing::ElementsAre(WarningCode::kRawReconstructed,
+                                       WarningCode::kRawReconstructed));
     ASSERT_EQ(log.magnetometers.size(), 2u);
     const LogSeries& m0 = log.magnetometers[0];
     const LogSeries& m1 = log.magnetometers[1];
@@ -552,15 +560,17 @@ TEST(DataFlashReader, CutLastMessageAndErasedTailAreWarnings) {
   const FlightLog cut = ReadDataFlashBytes(good.substr(0, good.size() - 10));
   // The cut first, then the two MAG instances' raw-field notes.
   ASSERT_EQ(cut.warnings.size(), 3u);
-  EXPECT_THAT(cut.warnings[0],
+  EXPECT_THAT(cut.warnings[0].message,
               HasSubstr("(type 30 at byte " + std::to_string(good.size() - 35) +
                         ") is cut short"));
+  EXPECT_EQ(cut.warnings[0].code, WarningCode::kLogTruncated);
   EXPECT_EQ(cut.magnetometers[0].samples.size(), 1u);
   const FlightLog erased = ReadDataFlashBytes(good + std::string(512, '\xFF'));
   ASSERT_EQ(erased.warnings.size(), 3u);
-  EXPECT_THAT(erased.warnings[0],
+  EXPECT_THAT(erased.warnings[0].message,
               HasSubstr("512 bytes (from byte " + std::to_string(good.size()) +
                         ") are erased flash"));
+  EXPECT_EQ(erased.warnings[0].code, WarningCode::kLogTruncated);
   EXPECT_EQ(erased.magnetometers[0].samples.size(), 2u);
 }
 
@@ -662,7 +672,7 @@ TEST(RealULog, Px4FmuV4ProWithAppendedDataReadsThrough) {
   const std::string path = SharedLog("sample_appended_multiple.ulg");
   SKIP_IF_ABSENT(path);
   const FlightLog log = ReadFlightLog(path);
-  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front();
+  EXPECT_TRUE(log.warnings.empty()) << log.warnings.front().message;
   ASSERT_EQ(log.magnetometers.size(), 1u);
   const LogSeries& m = log.magnetometers[0];
   EXPECT_EQ(m.name, "sensor_combined.magnetometer_ga");
@@ -725,7 +735,7 @@ TEST(RealULog, LogCutAtAnyPointIsReadOrRejectedByName) {
     try {
       const FlightLog log = ReadULog(in, "cut.ulg");
       ASSERT_EQ(log.warnings.size(), 1u) << cut;
-      EXPECT_THAT(log.warnings[0], HasSubstr("cut")) << cut;
+      EXPECT_THAT(log.warnings[0].message, HasSubstr("cut")) << cut;
     } catch (const InputError& e) {
       EXPECT_THAT(e.what(), HasSubstr("cut.ulg: byte ")) << cut;
     }
@@ -981,8 +991,10 @@ TEST(DataFlashReader, LoggedCorrectedFieldIsTurnedBackIntoTheRawField) {
     EXPECT_LE((again - field).norm(), 1e-9 * field.norm());
   }
   ASSERT_FALSE(log.warnings.empty());
-  EXPECT_THAT(log.warnings[0], HasSubstr("turned back into the raw sensor field"));
-  EXPECT_THAT(log.warnings[0], HasSubstr("2 samples had motor compensation"));
+  EXPECT_THAT(log.warnings[0].message,
+              HasSubstr("turned back into the raw sensor field"));
+  EXPECT_THAT(log.warnings[0].message,
+              HasSubstr("2 samples had motor compensation"));
 }
 
 }  // namespace
@@ -1002,12 +1014,15 @@ TEST(FlightLogSeries, CalibratedSeriesSayWhatAnExportIsRelativeTo) {
     const Dataset d = DatasetFromLog(log, static_cast<int>(i));
     const bool calibrated = log.magnetometers[i].name.rfind("vehicle_magnetometer", 0) == 0;
     bool said = false;
-    for (const std::string& w : d.warnings) said = said || w.find("PX4's calibrated field") != std::string::npos;
+    for (const std::string& w : magcal::testing::Messages(d.warnings))
+      said = said || w.find("PX4's calibrated field") != std::string::npos;
     EXPECT_EQ(said, calibrated) << log.magnetometers[i].name;
   }
   const Dataset combined = DatasetFromLog(ReadFlightLog(older), 0);
   ASSERT_FALSE(combined.warnings.empty());
-  EXPECT_THAT(combined.warnings.back(), HasSubstr("sensor_combined.magnetometer_ga"));
+  EXPECT_THAT(combined.warnings.back().message,
+              HasSubstr("sensor_combined.magnetometer_ga"));
+  EXPECT_EQ(combined.warnings.back().code, WarningCode::kCalibratedInput);
 }
 
 }  // namespace

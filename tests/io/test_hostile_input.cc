@@ -923,7 +923,7 @@ TEST(FuzzCorpus, OutlierWithPartialSweepsFailsByName) {
   const FitResult r = FitCalibration(data, o);
   ExpectBoundedAndNamed(r, o, "partial sweeps");
   EXPECT_FALSE(r.IsSolutionUsable());
-  EXPECT_THAT(r.summary.warnings,
+  EXPECT_THAT(magcal::testing::Messages(r.summary.warnings),
               ::testing::Contains(HasSubstr("sine-fit start rejected")));
   EXPECT_EQ(r.bias.iterations, 0);
   // The closed form's amplitudes disagree by 42 %: no calibration either.

@@ -1,12 +1,13 @@
 // The pipeline's checks of free-rotation data: the coverage hints and the
 // mixed-recording warning reach CalibrateResults, its warnings, the reason
 // when there is no calibration, and the JSON.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
 #include <fstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
-#include <gtest/gtest.h>
 
 #include "cli/views/json_view.h"
 #include "magcal/csv.h"
@@ -17,9 +18,20 @@
 namespace magcal {
 namespace {
 
-bool HasWarning(const CalibrateResults& r, const std::string& prefix) {
-  for (const std::string& w : r.warnings) {
-    if (w.rfind(prefix, 0) == 0) return true;
+// A warning with `code` whose message begins with `prefix`.
+bool HasWarning(const CalibrateResults& r, WarningCode code,
+                const std::string& prefix) {
+  for (const Warning& w : r.warnings) {
+    if (w.code == code && w.message.rfind(prefix, 0) == 0) return true;
+  }
+  return false;
+}
+
+// Any warning with `code`, or whose message begins with `prefix`.
+bool AnyWarning(const CalibrateResults& r, WarningCode code,
+                const std::string& prefix) {
+  for (const Warning& w : r.warnings) {
+    if (w.code == code || w.message.rfind(prefix, 0) == 0) return true;
   }
   return false;
 }
@@ -40,11 +52,11 @@ TEST(PipelineChecks, FullSphereHasCoverageAndNoHints) {
   ASSERT_TRUE(r.calibration.has_value()) << r.no_calibration_reason;
   ASSERT_TRUE(r.coverage.has_value());
   EXPECT_TRUE(r.coverage->hints.empty()) << r.coverage->Summary();
-  EXPECT_FALSE(HasWarning(r, "coverage: "));
+  EXPECT_FALSE(AnyWarning(r, WarningCode::kCoverageGap, "coverage: "));
   // Random orientations in time order: no rest at all, so not mixed.
   ASSERT_TRUE(r.recording.has_value());
   EXPECT_FALSE(r.recording->mixed);
-  EXPECT_FALSE(HasWarning(r, "recording: "));
+  EXPECT_FALSE(AnyWarning(r, WarningCode::kMixedRecording, "recording: "));
   const nlohmann::json j = cli::ToJson(r);
   EXPECT_EQ(j["coverage"]["hints"].size(), 0u);
   EXPECT_DOUBLE_EQ(j["coverage"]["cell_fraction"].get<double>(), r.coverage->cell_fraction);
@@ -64,10 +76,17 @@ TEST(PipelineChecks, OneSidedCoverageSaysWhatToAdd) {
   data.samples = kept;
   const CalibrateResults r = Calibrate(data);
   ASSERT_TRUE(r.coverage.has_value());
-  EXPECT_TRUE(HasWarning(r, "coverage: no samples with the field along the sensor's -z axis"))
-      << (r.warnings.empty() ? "" : r.warnings.back());
+  EXPECT_TRUE(HasWarning(
+      r, WarningCode::kCoverageGap,
+      "coverage: no samples with the field along the sensor's -z axis"))
+      << (r.warnings.empty() ? "" : r.warnings.back().message);
   const nlohmann::json j = cli::ToJson(r);
   ASSERT_EQ(j["coverage"]["hints"].size(), 1u);
+  // The JSON's codes stand beside its warnings, one each.
+  ASSERT_EQ(j["warning_codes"].size(), j["warnings"].size());
+  EXPECT_NE(std::find(j["warning_codes"].begin(), j["warning_codes"].end(),
+                      "coverage_gap"),
+            j["warning_codes"].end());
   EXPECT_EQ(j["coverage"]["axis_fraction"]["-z"].get<double>(), 0.0);
   if (!r.calibration) {
     EXPECT_NE(r.no_calibration_reason.find("coverage: "), std::string::npos);
@@ -85,7 +104,9 @@ TEST(PipelineChecks, FerrarisSessionWarnsOfAMixedRecording) {
   const CalibrateResults r = Calibrate(ReadCsv(path, read), options);
   ASSERT_TRUE(r.recording.has_value());
   EXPECT_TRUE(r.recording->mixed);
-  EXPECT_TRUE(HasWarning(r, "recording: a mixed recording: 6 distinct static positions"));
+  EXPECT_TRUE(
+      HasWarning(r, WarningCode::kMixedRecording,
+                 "recording: a mixed recording: 6 distinct static positions"));
   const nlohmann::json j = cli::ToJson(r);
   EXPECT_TRUE(j["recording"]["mixed"].get<bool>());
   EXPECT_EQ(j["recording"]["distinct_positions"].get<int>(), 6);

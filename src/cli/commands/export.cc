@@ -87,7 +87,8 @@ ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& 
 void WriteExport(const ExportResult& r, const ExportInput& input,
                  const ExportCommandOptions& options, const std::string& path) {
   WriteFileAtomic(path, r.text);
-  for (const std::string& w : r.warnings) std::cerr << "export: warning: " << w << "\n";
+  for (const Warning& w : r.warnings)
+    std::cerr << "export: warning: " << w.message << "\n";
   if (r.dropped_rotation_deg > 0.0 && !input.keeps_rotation) {
     std::cerr << "export: written in the symmetric gauge "
               << ToString(options.options.format)

@@ -212,8 +212,9 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   } else {
     out.note = NotDrawnNote(options.draw_figures);
   }
-  internal::PageInputs page{&data, &results, &json, &figures, &out, units, cal,
-                            firmware, firmware_note, "norm"};
+  internal::PageInputs page{&data,         &results, &json,         &figures,
+                            &out,          units,    cal,           firmware,
+                            firmware_note, "norm",   options.limits};
   out.page = (dir / "index.html").string();
   WriteFileAtomic(out.page, internal::Page(page));
 

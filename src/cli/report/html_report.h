@@ -15,12 +15,25 @@
 
 namespace magcal::cli {
 
+// What the verdict holds its evidence to: above either ratio a finding asks
+// for a check.
+struct VerdictLimits {
+  // The calibrated norm's RMS over what noise alone gives. The RMS of N
+  // residuals scatters by 1 / sqrt(2 N) (2 % for 1000): a quarter above the
+  // noise is not chance.
+  double norm_to_noise = 1.25;
+  // A sweep's largest deviation from its circle over its noise floor (the
+  // floor is what noise alone makes of the maximum, docs/MATH.md section 6.2).
+  double nonlinearity_to_floor = 1.5;
+};
+
 struct ReportOptions {
   std::string out_dir;           // created if absent
   std::string gnuplot = "gnuplot";  // the program that draws the figures
   bool draw_figures = true;      // false: write data, scripts and page only
   // Called after each figure drawn (done, total), for a progress display.
   std::function<void(int, int)> progress;
+  VerdictLimits limits;
 };
 
 struct ReportFiles {

@@ -291,7 +291,7 @@ std::string Page(const PageInputs& in) {
 
   // The verdict.
   h << "<div class='first'>\n";
-  VerdictSection(data, results, result, in.cal, units, h);
+  VerdictSection(data, results, result, in.cal, units, in.limits, h);
   h << "<div>\n";
   WriteCalibrationSection(in, h);
   for (const Figure& f : *in.figures) {

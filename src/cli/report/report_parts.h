@@ -105,7 +105,8 @@ const char* MethodInWords(CalibrationMethod m);
 // what to do, and the evidence.
 void VerdictSection(const Dataset& data, const CalibrateResults& results,
                     const nlohmann::json& result, const Calibration& cal,
-                    const AxisUnits& units, std::ostream& h);
+                    const AxisUnits& units, const VerdictLimits& limits,
+                    std::ostream& h);
 
 // ---- The page (page.cc) -----------------------------------------------------
 
@@ -120,6 +121,7 @@ struct PageInputs {
   std::vector<std::pair<std::string, std::string>> firmware;  // file, label
   std::string firmware_note;
   std::string key_figure;  // the figure on the first screen
+  VerdictLimits limits;
 };
 
 std::string Page(const PageInputs& in);

@@ -33,23 +33,35 @@ const char* MethodInWords(CalibrationMethod m) {
 
 namespace {
 
+// An estimator's failure as the report shows it: where ("closed_form.
+// sine_fit"), why, and its status's stable name.
+struct Failure {
+  std::string text;    // "path: reason"
+  std::string status;  // e.g. "no_convergence"
+};
+
 // Failure reasons anywhere in the result: keys named "failure" that are not
-// null.
+// null. Their status is the "status" beside them, or the failure itself
+// where it is the status's name (the norm and ellipsoid fits).
 void CollectFailures(const nlohmann::json& v, const std::string& path,
-                     std::vector<std::string>* out) {
+                     std::vector<Failure>* out) {
   if (!v.is_object()) return;
   for (const auto& [key, value] : v.items()) {
     const std::string p = path.empty() ? key : path + "." + key;
     if (key == "failure" && value.is_string()) {
-      out->push_back(p + ": " + value.get<std::string>());
+      const auto status = v.find("status");
+      out->push_back({p + ": " + value.get<std::string>(),
+                      status != v.end() && status->is_string()
+                          ? status->get<std::string>()
+                          : value.get<std::string>()});
     } else {
       CollectFailures(value, p, out);
     }
   }
 }
 
-// What to do about a failed estimator, by its named reason.
-std::string Advice(const std::string& failure) {
+// What to do about a failed estimator, by its status.
+std::string Advice(const std::string& status) {
   const std::pair<const char*, const char*> advice[] = {
       {"too_few_points", "record more orientations (steps or samples)"},
       {"single_sweep", "record turns about a second and a third axis"},
@@ -64,29 +76,34 @@ std::string Advice(const std::string& failure) {
        "the residuals exceed the noise: check the angles and the fixture"},
   };
   for (const auto& [key, what] : advice) {
-    if (failure.find(key) != std::string::npos) return what;
+    if (status == key) return what;
   }
   return "";
 }
 
-// What to do about a warning, by what it is about.
-std::string WarningAdvice(const std::string& warning) {
-  const std::pair<const char*, const char*> advice[] = {
-      {"coverage:", "turn the sensor towards the white areas of the coverage map and "
-                    "record again"},
-      {"recording:", "calibrate the still positions alone (--static-detect) or the "
-                     "motion alone"},
-      {"noise unknown", "record several samples in each orientation (turntable "
-                        "steps, or still positions with --static-detect), so that the "
-                        "noise floors can be computed"},
-      {"do not determine the full model", "cover more directions (see the coverage "
-                                          "map): the full model needs them"},
-      {"angles_reversed", "the table turns the other way: rerun with --reverse-angles"},
+// What to do about a warning, by its code. An estimator's failure has its
+// advice on its own line (Advice).
+std::string WarningAdvice(WarningCode code) {
+  using W = WarningCode;
+  const std::pair<W, const char*> advice[] = {
+      {W::kCoverageGap,
+       "turn the sensor towards the white areas of the coverage map and "
+       "record again"},
+      {W::kMixedRecording,
+       "calibrate the still positions alone (--static-detect) or the "
+       "motion alone"},
+      {W::kNoiseUnknown,
+       "record several samples in each orientation (turntable "
+       "steps, or still positions with --static-detect), so that the "
+       "noise floors can be computed"},
+      {W::kModelFallback,
+       "cover more directions (see the coverage map): the model asked "
+       "for needs them"},
   };
   for (const auto& [key, what] : advice) {
-    if (warning.find(key) != std::string::npos) return what;
+    if (code == key) return what;
   }
-  return Advice(warning);
+  return "";
 }
 
 enum class Level { kGood, kCheck, kFail };
@@ -99,7 +116,8 @@ struct Finding {
 // The calibrated norm against F and against the noise, where there are
 // points; *noise_known false where no noise apart from the fit is known.
 void AddNormFinding(const Dataset& data, const CalibrateResults& results,
-                    const AxisUnits& units, bool* noise_known, std::vector<Finding>* out) {
+                    const AxisUnits& units, double limit, bool* noise_known,
+                    std::vector<Finding>* out) {
   if (!results.norm_check || results.norm_check->points == 0) return;
   const NormCheck& n = *results.norm_check;
   const double F = results.calibration->field_magnitude;
@@ -116,9 +134,7 @@ void AddNormFinding(const Dataset& data, const CalibrateResults& results,
     const double ratio = rms / noise;
     t += "; " + noise_source + " gives " + Brief(noise) + " (ratio " + Brief(ratio) +
          ")";
-    // The RMS of many residuals scatters by 1 / sqrt(2 N) (2 % for 1000):
-    // a quarter above the noise is not chance.
-    if (ratio > 1.25) {
+    if (ratio > limit) {
       level = Level::kCheck;
       t += ": more than the noise explains (nonlinearity, interference, the "
            "sensor moving within steps, or a noise record from elsewhere)";
@@ -139,7 +155,8 @@ void AddNormFinding(const Dataset& data, const CalibrateResults& results,
 
 // Each sweep's largest deviation from its circle against the noise floor.
 void AddNonlinearityFindings(const NonlinearityResult& nonlinearity,
-                             const AxisUnits& units, std::vector<Finding>* out) {
+                             const AxisUnits& units, double limit,
+                             std::vector<Finding>* out) {
   for (const SweepNonlinearity& s : nonlinearity.sweeps) {
     const ShapeDeviation& c = s.circle;
     if (!c.IsSolutionUsable()) continue;
@@ -153,10 +170,11 @@ void AddNonlinearityFindings(const NonlinearityResult& nonlinearity,
       const double ratio = c.max_deviation / c.noise_floor;
       t += ", noise floor " + Brief(c.noise_floor);
       if (ratio > 1.0) {
-        level = ratio > 1.5 ? Level::kCheck : Level::kGood;
+        level = ratio > limit ? Level::kCheck : Level::kGood;
         t += " (" + Brief(ratio) + " times: " +
-             (ratio > 1.5 ? "a deviation the linear model does not remove"
-                          : "at the noise") + ")";
+             (ratio > limit ? "a deviation the linear model does not remove"
+                            : "at the noise") +
+             ")";
       } else {
         t += " (within it)";
       }
@@ -238,14 +256,18 @@ void AddObservabilityFindings(const FitResult& f, std::vector<Finding>* out) {
 // The evidence of the verdict: each with its level; *noise_known false
 // where no noise apart from the fit's residuals is known (free rotation
 // without a static record).
-std::vector<Finding> Evidence(const Dataset& data, const CalibrateResults& results,
+std::vector<Finding> Evidence(const Dataset& data,
+                              const CalibrateResults& results,
                               const Calibration& cal, const AxisUnits& units,
-                              bool* noise_known) {
+                              const VerdictLimits& limits, bool* noise_known) {
   std::vector<Finding> out;
   *noise_known = true;
   if (!results.calibration) return out;
-  AddNormFinding(data, results, units, noise_known, &out);
-  if (results.nonlinearity) AddNonlinearityFindings(*results.nonlinearity, units, &out);
+  AddNormFinding(data, results, units, limits.norm_to_noise, noise_known, &out);
+  if (results.nonlinearity) {
+    AddNonlinearityFindings(*results.nonlinearity, units,
+                            limits.nonlinearity_to_floor, &out);
+  }
   // Coverage.
   AddCoverageFinding(data, results, &out);
   out.push_back(OffsetErrorFinding(results, units));
@@ -277,34 +299,37 @@ const char* VerdictTitle(Level level, bool noise_known) {
 }
 
 // Failures and warnings first, in words, with what to do.
-void WriteAlerts(const CalibrateResults& results, const std::vector<std::string>& failures,
-                 std::ostream& h) {
+void WriteAlerts(const CalibrateResults& results,
+                 const std::vector<Failure>& failures, std::ostream& h) {
   if (!results.calibration || !failures.empty() || !results.warnings.empty()) {
     h << "<ul class='alerts'>";
     if (!results.calibration) {
       h << "<li class='fail'>No estimator gave a usable calibration: "
         << Html(results.no_calibration_reason) << "</li>";
     }
-    for (const std::string& f : failures) {
-      const std::string todo = Advice(f);
-      h << "<li class='" << (results.calibration ? "check" : "fail") << "'>Failed: "
-        << Html(f) << (todo.empty() ? "" : " <span class='todo'>What to do: " +
-                                               Html(todo) + ".</span>")
+    for (const Failure& f : failures) {
+      const std::string todo = Advice(f.status);
+      h << "<li class='" << (results.calibration ? "check" : "fail")
+        << "'>Failed: " << Html(f.text)
+        << (todo.empty()
+                ? ""
+                : " <span class='todo'>What to do: " + Html(todo) + ".</span>")
         << "</li>";
     }
     constexpr std::size_t kShown = 4;
     for (std::size_t i = 0; i < results.warnings.size() && i < kShown; ++i) {
-      const std::string todo = WarningAdvice(results.warnings[i]);
-      h << "<li class='check'>Warning: " << Html(results.warnings[i])
-        << (todo.empty() ? "" : " <span class='todo'>What to do: " + Html(todo) +
-                                    ".</span>")
+      const std::string todo = WarningAdvice(results.warnings[i].code);
+      h << "<li class='check'>Warning: " << Html(results.warnings[i].message)
+        << (todo.empty()
+                ? ""
+                : " <span class='todo'>What to do: " + Html(todo) + ".</span>")
         << "</li>";
     }
     if (results.warnings.size() > kShown) {
       h << "<li class='check'><details><summary>" << results.warnings.size() - kShown
         << " more warnings</summary><ul>";
       for (std::size_t i = kShown; i < results.warnings.size(); ++i) {
-        h << "<li>" << Html(results.warnings[i]) << "</li>";
+        h << "<li>" << Html(results.warnings[i].message) << "</li>";
       }
       h << "</ul></details></li>";
     }
@@ -316,10 +341,12 @@ void WriteAlerts(const CalibrateResults& results, const std::vector<std::string>
 
 void VerdictSection(const Dataset& data, const CalibrateResults& results,
                     const nlohmann::json& result, const Calibration& cal,
-                    const AxisUnits& units, std::ostream& h) {
+                    const AxisUnits& units, const VerdictLimits& limits,
+                    std::ostream& h) {
   bool noise_known = true;
-  std::vector<Finding> evidence = Evidence(data, results, cal, units, &noise_known);
-  std::vector<std::string> failures;
+  std::vector<Finding> evidence =
+      Evidence(data, results, cal, units, limits, &noise_known);
+  std::vector<Failure> failures;
   CollectFailures(result, "", &failures);
   const Level level = VerdictLevel(results, evidence);
   const char* cls = level == Level::kGood ? "good" : level == Level::kCheck ? "check" : "fail";

@@ -427,8 +427,13 @@ nlohmann::json ToJson(const CalibrateResults& r) {
   if (r.coverage && r.coverage->analyzed) j["coverage"] = CoverageJson(*r.coverage);
   if (r.recording) j["recording"] = RecordingJson(*r.recording);
   nlohmann::json warnings = nlohmann::json::array();
-  for (const std::string& w : r.warnings) warnings.push_back(w);
+  nlohmann::json codes = nlohmann::json::array();
+  for (const Warning& w : r.warnings) {
+    warnings.push_back(w.message);
+    codes.push_back(ToString(w.code));
+  }
   j["warnings"] = warnings;
+  j["warning_codes"] = codes;
   return j;
 }
 

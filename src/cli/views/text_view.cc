@@ -383,7 +383,7 @@ std::string TextReport(const Dataset& data, const CalibrateResults& r) {
   DiagnosticsLines(r, out);
   if (!r.warnings.empty()) {
     out << "\nWarnings:\n";
-    for (const std::string& w : r.warnings) out << "  - " << w << "\n";
+    for (const Warning& w : r.warnings) out << "  - " << w.message << "\n";
   }
   return out.str();
 }

@@ -160,7 +160,7 @@ bool ComputeSweepConstants(const Dataset& data, ClosedFormResult* r,
     if (r->method == ClosedFormMethod::kLiteral) {
       r->sweeps.push_back(LiteralSweepConstants(k, steps));
       for (std::string& w : LiteralAssumptionWarnings(k, steps)) {
-        r->warnings.push_back(std::move(w));
+        r->warnings.push_back({WarningCode::kLiteralAssumptions, std::move(w)});
       }
     } else {
       r->sweeps.push_back(sine_fits->back());
@@ -319,7 +319,8 @@ bool CombineChannel(int j, const std::vector<SweepConstants>& sine_fits,
   r->additive(j) = a.additive;
   r->channel_amplitude(j) = a.amplitude;
   std::string warning = ComparabilityWarning(j, a);
-  if (!warning.empty()) r->warnings.push_back(std::move(warning));
+  if (!warning.empty())
+    r->warnings.push_back({WarningCode::kSweepsDiffer, std::move(warning)});
   return CheckChannel(j, r);
 }
 

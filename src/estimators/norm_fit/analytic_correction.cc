@@ -130,7 +130,8 @@ bool AnalyticBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const std::optional<Calibration> corrected =
       AnalyticCorrected(points, noise, weights, c, field, options.gauge, r->model, &why);
   if (!corrected) {
-    r->summary.warnings.push_back("bias correction skipped: " + why);
+    r->summary.warnings.push_back({WarningCode::kBiasCorrectionSkipped,
+                                   "bias correction skipped: " + why});
     return false;
   }
   RecordAnalytic(*corrected, level, sigma.empty(), r);

@@ -167,8 +167,9 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   const int used = replicates - failed;
   if (used < 2 || 4 * failed > replicates) {
     r->summary.warnings.push_back(
-        "bias correction skipped: " + std::to_string(failed) + " of " +
-        std::to_string(replicates) + " bootstrap fits failed");
+        {WarningCode::kBiasCorrectionSkipped,
+         "bias correction skipped: " + std::to_string(failed) + " of " +
+             std::to_string(replicates) + " bootstrap fits failed"});
     return false;
   }
   const Eigen::Matrix<double, kParameters, 1> theta =
@@ -178,7 +179,8 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   corrected.offset = theta.tail<3>();
   if (!IsUsable(corrected)) {
     r->summary.warnings.push_back(
-        "bias correction skipped: the corrected matrix is singular");
+        {WarningCode::kBiasCorrectionSkipped,
+         "bias correction skipped: the corrected matrix is singular"});
     return false;
   }
   corrected.matrix = ToGauge(corrected.matrix, options.gauge);
@@ -188,9 +190,10 @@ bool BootstrapBiasCorrection(const std::vector<Eigen::Vector3d>& points,
   r->bias.method = BiasCorrection::kBootstrap;
   r->bias.replicates = used;
   if (failed > 0) {
-    r->summary.warnings.push_back("bias correction: " + std::to_string(failed) +
-                                  " of " + std::to_string(replicates) +
-                                  " bootstrap fits failed");
+    r->summary.warnings.push_back(
+        {WarningCode::kBiasCorrectionPartial,
+         "bias correction: " + std::to_string(failed) + " of " +
+             std::to_string(replicates) + " bootstrap fits failed"});
   }
   return true;
 }

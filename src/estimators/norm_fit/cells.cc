@@ -23,7 +23,7 @@ namespace {
 // What the cell fit's result says about its cells, and the first pass's
 // solves, start and warnings carried into the second pass's result.
 void DescribeCells(const DirectionCells& binned, const FitResult& first,
-                   const std::vector<std::string>& warnings, FitResult* out) {
+                   const std::vector<Warning>& warnings, FitResult* out) {
   out->points.binned = true;
   out->points.cell_size = binned.cell_size;
   out->points.samples = static_cast<double>(binned.sample_count);
@@ -35,7 +35,7 @@ void DescribeCells(const DirectionCells& binned, const FitResult& first,
   out->points.residual_rms_start = first.points.residual_rms_start;
   out->points.residual_max_start = first.points.residual_max_start;
   out->model_reason = first.model_reason;
-  std::vector<std::string> all = warnings;
+  std::vector<Warning> all = warnings;
   all.insert(all.end(), first.summary.warnings.begin(),
              first.summary.warnings.end());
   all.insert(all.end(), out->summary.warnings.begin(),
@@ -63,7 +63,8 @@ bool CellAnalyticCorrection(const std::vector<Eigen::Vector3d>& means,
                                           r->field_magnitude, options.gauge, r->model, &why,
                                           cell_sigmas);
   if (!corrected) {
-    r->summary.warnings.push_back("bias correction skipped: " + why);
+    r->summary.warnings.push_back({WarningCode::kBiasCorrectionSkipped,
+                                   "bias correction skipped: " + why});
     return false;
   }
   RecordAnalytic(*corrected, level, true, r);
@@ -91,20 +92,24 @@ void CellBias(const std::vector<Eigen::Vector3d>& means,
       options.bias_correction != BiasCorrection::kAnalytic) {
     return;
   }
-  r->summary.warnings.push_back(internal::Format(
-      "the noise is high enough for the fit's second-order bias to matter "
-      "(bias ratio "
-      "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): about 2 "
-      "sigma_r^2 / "
-      "F^2 = %.0f ppm of scale; %s",
-      r->bias.ratio, DesignFactor(*r),
-      2e6 * field_variance / (r->field_magnitude * r->field_magnitude),
-      analytic ? "the analytic correction could not remove it (above): fit "
+  r->summary.warnings.push_back(
+      {WarningCode::kNoiseBias,
+       internal::Format(
+           "the noise is high enough for the fit's second-order bias to matter "
+           "(bias ratio "
+           "sigma_r sqrt(n) / F = %.2f, times the design_std_ratio %.2f): "
+           "about 2 "
+           "sigma_r^2 / "
+           "F^2 = %.0f ppm of scale; %s",
+           r->bias.ratio, DesignFactor(*r),
+           2e6 * field_variance / (r->field_magnitude * r->field_magnitude),
+           analytic
+               ? "the analytic correction could not remove it (above): fit "
                  "every sample "
                  "(binning off), or average more samples per point"
                : "the bootstrap bias correction is not run on direction cells: "
                  "use the "
-                 "analytic one (or auto), or fit every sample (binning off)"));
+                 "analytic one (or auto), or fit every sample (binning off)")});
 }
 
 }  // namespace
@@ -141,7 +146,7 @@ FitResult FitCells(const Dataset& data, const FitOptions& options) {
   if (StepOutcome o = CheckDataSize(data, options, r); o.refused) return o.failure;
   Calibration start;
   FitStart used = options.start;
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
   if (StepOutcome o = ChooseStart(data, means, options, r, &start, &used, &warnings);
       o.refused) {
     return o.failure;

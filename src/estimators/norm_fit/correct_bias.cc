@@ -111,7 +111,7 @@ void CorrectBias(const std::vector<Eigen::Vector3d>& points,
                   r->bias.ratio, DesignFactor(*r), options.bias_ratio_threshold,
                   2e6 * r->points.residual_rms * r->points.residual_rms /
                       (r->field_magnitude * r->field_magnitude));
-    r->summary.warnings.push_back(buf);
+    r->summary.warnings.push_back({WarningCode::kNoiseBias, buf});
   }
 }
 

@@ -204,9 +204,11 @@ FitResult FitWithFallback(const std::vector<Eigen::Vector3d>& points,
       next.r.model_reason = reason;
       next.r.summary.warnings.insert(
           next.r.summary.warnings.begin(),
-          "the data do not determine the " + ModelName(models.front()) +
-              " model: fitted the " + internal::ModelDescription(models[k]) +
-              " instead. " + reason);
+          Warning{WarningCode::kModelFallback,
+                  "the data do not determine the " + ModelName(models.front()) +
+                      " model: fitted the " +
+                      internal::ModelDescription(models[k]) + " instead. " +
+                      reason});
       return next.r;
     }
     reason += ". " + ModelReason(next);

@@ -218,7 +218,7 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
 
   Calibration start;
   FitStart used = options.start;
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
   if (internal::StepOutcome o =
           internal::ChooseStart(data, points, options, r, &start, &used, &warnings);
       o.refused) {
@@ -231,8 +231,9 @@ FitResult FitCalibration(const Dataset& data, const FitOptions& options) {
   // outliers) is replaced by the ellipsoid start rather than followed.
   if (out.summary.status == FitStatus::kStartFailed && used == FitStart::kClosedForm &&
       options.start == FitStart::kAuto) {
-    warnings.push_back("sine-fit start rejected (" + out.summary.message +
-                       "); starting from the ellipsoid fit");
+    warnings.push_back({WarningCode::kStartRejected,
+                        "sine-fit start rejected (" + out.summary.message +
+                            "); starting from the ellipsoid fit"});
     if (internal::StepOutcome o = internal::EllipsoidStart(points, options, r, &start);
         o.refused) {
       o.failure.summary.warnings = warnings;

@@ -179,9 +179,11 @@ StepOutcome CheckCoverageAndStart(const std::vector<Eigen::Vector3d>& points,
 // The start: the given one, the sine-fit closed form of turntable data
 // (the ellipsoid fit where it fails) or the ellipsoid fit. Sets *start and
 // *used (from options.start), adds warnings.
-StepOutcome ChooseStart(const Dataset& data, const std::vector<Eigen::Vector3d>& points,
-                        const FitOptions& options, const FitResult& r, Calibration* start,
-                        FitStart* used, std::vector<std::string>* warnings);
+StepOutcome ChooseStart(const Dataset& data,
+                        const std::vector<Eigen::Vector3d>& points,
+                        const FitOptions& options, const FitResult& r,
+                        Calibration* start, FitStart* used,
+                        std::vector<Warning>* warnings);
 
 // ---------------------------------------------------------------------------
 // Determinacy, standard errors and noise (uncertainty.cc).

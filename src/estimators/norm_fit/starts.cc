@@ -116,12 +116,13 @@ StepOutcome ChooseStart(const Dataset& data,
                         const std::vector<Eigen::Vector3d>& points,
                         const FitOptions& options, const FitResult& r,
                         Calibration* start, FitStart* used,
-                        std::vector<std::string>* warnings) {
+                        std::vector<Warning>* warnings) {
   const bool turntable = data.kind == DataKind::kTurntable;
   if (turntable && data.SweepsPresent().size() == 2) {
     warnings->push_back(
-        "two sweeps only: two ellipses leave the ellipsoid poorly determined; "
-        "record all three");
+        {WarningCode::kTwoSweeps,
+         "two sweeps only: two ellipses leave the ellipsoid poorly "
+         "determined; record all three"});
   }
   if (*used == FitStart::kAuto) *used = turntable ? FitStart::kClosedForm : FitStart::kEllipsoid;
   if (*used == FitStart::kGiven) {
@@ -132,8 +133,9 @@ StepOutcome ChooseStart(const Dataset& data,
     if (cf.HasConstants()) {
       *start = cf.calibration;
     } else {
-      warnings->push_back("sine-fit start failed (" + cf.message +
-                          "); starting from the ellipsoid fit");
+      warnings->push_back({WarningCode::kStartRejected,
+                           "sine-fit start failed (" + cf.message +
+                               "); starting from the ellipsoid fit"});
       *used = FitStart::kEllipsoid;
     }
   }

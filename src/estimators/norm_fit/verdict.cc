@@ -60,19 +60,24 @@ Held AssessHeld(const std::vector<Eigen::Vector3d>& points,
 void WarnHeldShift(const Held& h, FitResult* r) {
   if (r->model != FitModel::kFull && r->uncertainty.covariance_ok &&
       h.shift > 3.0) {
-    r->summary.warnings.push_back(internal::Format(
-        "the %s model's offset rests on what it holds: %.2g deg of "
-        "non-orthogonality or "
-        "%.2g %% of sensitivity difference between axes (%s) would move it by "
-        "up to %.0f "
-        "of its standard errors (held_offset_shift). Orientations that "
-        "spread the field over the whole sphere let the full model be fitted",
-        ModelName(r->model).c_str(), h.size * internal::kHeldAngleDeg,
-        100.0 * h.size * internal::kHeldScaleFraction,
-        h.misfit
-            ? "what the held misfit shows, beyond the stated 1 deg and 1 %"
-            : "the stated sizes; the data show only part of that (held_misfit)",
-        h.shift));
+    r->summary.warnings.push_back(
+        {WarningCode::kWeakDesign,
+         internal::Format(
+             "the %s model's offset rests on what it holds: %.2g deg of "
+             "non-orthogonality or "
+             "%.2g %% of sensitivity difference between axes (%s) would move "
+             "it by "
+             "up to %.0f "
+             "of its standard errors (held_offset_shift). Orientations that "
+             "spread the field over the whole sphere let the full model be "
+             "fitted",
+             ModelName(r->model).c_str(), h.size * internal::kHeldAngleDeg,
+             100.0 * h.size * internal::kHeldScaleFraction,
+             h.misfit
+                 ? "what the held misfit shows, beyond the stated 1 deg and 1 %"
+                 : "the stated sizes; the data show only part of that "
+                   "(held_misfit)",
+             h.shift)});
   }
 }
 
@@ -98,19 +103,23 @@ void AddHeldToStandardErrors(const Held& h, const internal::NormDesign& d, FitRe
 // A misfit where what the model holds does not move the offset (coverage on
 // every side): the offset stands, the matrix is not the sensor's.
 void WarnHeldMisfit(const Held& h, FitResult* r) {
-  r->summary.warnings.push_back(internal::Format(
-      "the %s model leaves the residuals' dependence on the field's direction "
-      "that "
-      "unequal sensitivities or non-orthogonal axes would (held_misfit chi^2 "
-      "%.0f on %d "
-      "degrees of freedom, %.2f %% of the field): its matrix is not the "
-      "sensor's; on "
-      "these points what it holds, at the %.2g deg and %.2g %% the misfit "
-      "shows, moves "
-      "the offset by less than one standard error",
-      ModelName(r->model).c_str(), h.m.chi2, h.m.dof,
-      100.0 * h.m.structure_fraction, h.size * internal::kHeldAngleDeg,
-      100.0 * h.size * internal::kHeldScaleFraction));
+  r->summary.warnings.push_back(
+      {WarningCode::kHeldMisfit,
+       internal::Format(
+           "the %s model leaves the residuals' dependence on the field's "
+           "direction "
+           "that "
+           "unequal sensitivities or non-orthogonal axes would (held_misfit "
+           "chi^2 "
+           "%.0f on %d "
+           "degrees of freedom, %.2f %% of the field): its matrix is not the "
+           "sensor's; on "
+           "these points what it holds, at the %.2g deg and %.2g %% the misfit "
+           "shows, moves "
+           "the offset by less than one standard error",
+           ModelName(r->model).c_str(), h.m.chi2, h.m.dof,
+           100.0 * h.m.structure_fraction, h.size * internal::kHeldAngleDeg,
+           100.0 * h.size * internal::kHeldScaleFraction)});
 }
 
 // Sets the kWeak verdict and its message.

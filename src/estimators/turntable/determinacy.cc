@@ -125,7 +125,8 @@ void FillStandardErrors(const TurntableFitOnce& f, const TurntableFitOptions& op
   if (options.determinacy.compute_covariance && !f.covariance_ok && f.solved &&
       !unobservable) {
     sum.warnings.push_back(
-        "the information matrix could not be inverted: no standard errors");
+        {WarningCode::kNoStandardErrors,
+         "the information matrix could not be inverted: no standard errors"});
   }
   if (!f.covariance_ok) return;
   const Eigen::Matrix<double, 13, 13>& c = f.covariance;

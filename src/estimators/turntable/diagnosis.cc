@@ -177,16 +177,18 @@ void WarnAboutTheAxes(const Eigen::Matrix3d& w, TurntableFitSummary* sum) {
   const std::vector<Sweep> pairs = ReversalsFromSigns(w, false);
   if (!pairs.empty()) {
     sum->warnings.push_back(
-        "W has negative diagonal entries: the data fit equally well with "
-        "the angles of sweeps " +
-        SweepList(pairs) +
-        " reversed and a W with a positive diagonal (a sensor turned 180 "
-        "deg on the fixture, or channel signs reversed)");
+        {WarningCode::kAxesFlipped,
+         "W has negative diagonal entries: the data fit equally well with "
+         "the angles of sweeps " +
+             SweepList(pairs) +
+             " reversed and a W with a positive diagonal (a sensor turned 180 "
+             "deg on the fixture, or channel signs reversed)"});
   } else if (!AxesAlongFixture(w)) {
     sum->warnings.push_back(
-        "W is not diagonally dominant: the sensor axes do not lie along "
-        "the fixture axes (sweeps labelled with the wrong axes, or the "
-        "sensor turned on the fixture?)");
+        {WarningCode::kAxesOffFixture,
+         "W is not diagonally dominant: the sensor axes do not lie along "
+         "the fixture axes (sweeps labelled with the wrong axes, or the "
+         "sensor turned on the fixture?)"});
   }
 }
 

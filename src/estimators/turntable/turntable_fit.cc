@@ -109,9 +109,10 @@ void FillEstimates(const TurntableFitOnce& f, const std::vector<TurntableSweep>&
   } else {
     r->misalignment_deg.setConstant(std::nan(""));
     r->summary.warnings.push_back(
-        "det W <= 0: the fitted sensor axes are left-handed (a channel's "
-        "sign reversed; with only two sweeps, reversed angles look the "
-        "same); no misalignment rotation");
+        {WarningCode::kLeftHanded,
+         "det W <= 0: the fitted sensor axes are left-handed (a channel's "
+         "sign reversed; with only two sweeps, reversed angles look the "
+         "same); no misalignment rotation"});
   }
 }
 

@@ -157,8 +157,9 @@ void DataFlashReader::AssignRole(Type* type) {
     if (ok) {
       t.role = mag ? Role::kMag : Role::kImu;
     } else {
-      log_.warnings.push_back(t.name +
-                              " lacks the time or field columns; not read");
+      log_.warnings.push_back(
+          {WarningCode::kSeriesNotRead,
+           t.name + " lacks the time or field columns; not read"});
     }
   } else if (t.name == "PARM") {
     if (FindColumn(t, "Name", &t.parm_name) &&

@@ -77,14 +77,17 @@ FlightLog DataFlashReader::Read() {
   while (pos < n) {
     if (n - pos < 3 || data_[pos] != kHead1 || data_[pos + 1] != kHead2) {
       if (ErasedTail(data_ + pos, n - pos)) {
-        log_.warnings.push_back("the last " + std::to_string(n - pos) +
-                                " bytes (from byte " + std::to_string(pos) +
-                                ") are erased flash; ignored");
+        log_.warnings.push_back(
+            {WarningCode::kLogTruncated,
+             "the last " + std::to_string(n - pos) + " bytes (from byte " +
+                 std::to_string(pos) + ") are erased flash; ignored"});
         break;
       }
       if (n - pos < 3 && data_messages_ > 0) {
-        log_.warnings.push_back("the last " + std::to_string(n - pos) +
-                                " bytes are a cut message header; ignored");
+        log_.warnings.push_back(
+            {WarningCode::kLogTruncated,
+             "the last " + std::to_string(n - pos) +
+                 " bytes are a cut message header; ignored"});
         break;
       }
       Fail(pos, "expected a message header 0xA3 0x95");
@@ -131,22 +134,31 @@ std::size_t DataFlashReader::Length(std::size_t at, unsigned type) const {
 void DataFlashReader::WarnCorrections() {
   for (const auto& [instance, count] : undone_) {
     log_.warnings.push_back(
-        "MAG instance " + std::to_string(instance) + ": ArduPilot logs the corrected field; the " +
-        std::to_string(count) +
-        " samples were turned back into the raw sensor field (raw = D^-1 (B - motor offsets) / "
-        "COMPASS_SCALE - offsets, the offsets of each message, D from COMPASS_DIA/ODI as "
-        "logged), which the exported COMPASS_* parameters apply to" +
-        (motor_.count(instance) ? " (" + std::to_string(motor_.at(instance)) +
-                                      " samples had motor compensation: undone after the "
-                                      "matrix, as ArduPilot 4 applies it)"
-                                : std::string()));
+        {WarningCode::kRawReconstructed,
+         "MAG instance " + std::to_string(instance) +
+             ": ArduPilot logs the corrected field; the " +
+             std::to_string(count) +
+             " samples were turned back into the raw sensor field (raw = D^-1 "
+             "(B - motor offsets) / "
+             "COMPASS_SCALE - offsets, the offsets of each message, D from "
+             "COMPASS_DIA/ODI as "
+             "logged), which the exported COMPASS_* parameters apply to" +
+             (motor_.count(instance)
+                  ? " (" + std::to_string(motor_.at(instance)) +
+                        " samples had motor compensation: undone after the "
+                        "matrix, as ArduPilot 4 applies it)"
+                  : std::string())});
   }
   for (const auto& [instance, count] : as_logged_) {
-    log_.warnings.push_back(
-        "MAG instance " + std::to_string(instance) + ": the layout has no offset columns "
-        "(OfsX..): the " + std::to_string(count) +
-        " samples are the field as logged, with ArduPilot's calibration in force applied; a "
-        "calibration of them is relative to those parameters, not one to load as it is");
+    log_.warnings.push_back({WarningCode::kCalibratedInput,
+                             "MAG instance " + std::to_string(instance) +
+                                 ": the layout has no offset columns "
+                                 "(OfsX..): the " +
+                                 std::to_string(count) +
+                                 " samples are the field as logged, with "
+                                 "ArduPilot's calibration in force applied; a "
+                                 "calibration of them is relative to those "
+                                 "parameters, not one to load as it is"});
   }
 }
 

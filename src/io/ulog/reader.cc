@@ -79,8 +79,9 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
     if (!Find(f, "x", "float", 1, &feed.axis[0]) ||
         !Find(f, "y", "float", 1, &feed.axis[1]) ||
         !Find(f, "z", "float", 1, &feed.axis[2])) {
-      log_.warnings.push_back(sub->topic +
-                              " has no float fields x, y, z; not read");
+      log_.warnings.push_back(
+          {WarningCode::kSeriesNotRead,
+           sub->topic + " has no float fields x, y, z; not read"});
       return;
     }
     feed.collector = c;
@@ -215,10 +216,11 @@ FlightLog ULogReader::Read() {
     const std::size_t body = pos + kMessageHeaderBytes;
     const std::size_t end = body + size;
     if (next_appended < appended_.size() && end > appended_[next_appended]) {
-      log_.warnings.push_back("message at byte " + std::to_string(pos) +
-                              " runs into the appended data at byte " +
-                              std::to_string(appended_[next_appended]) +
-                              "; skipped");
+      log_.warnings.push_back({WarningCode::kLogSkipped,
+                               "message at byte " + std::to_string(pos) +
+                                   " runs into the appended data at byte " +
+                                   std::to_string(appended_[next_appended]) +
+                                   "; skipped"});
       pos = appended_[next_appended];
       continue;
     }
@@ -237,8 +239,9 @@ FlightLog ULogReader::Read() {
     pos = end;
   }
   if (unknown_messages_ > 0) {
-    log_.warnings.push_back(std::to_string(unknown_messages_) +
-                            " messages of unknown type skipped");
+    log_.warnings.push_back(
+        {WarningCode::kLogSkipped, std::to_string(unknown_messages_) +
+                                       " messages of unknown type skipped"});
   }
   return Finish(counts_);
 }
