@@ -65,6 +65,10 @@ struct AllanResult {
   std::vector<std::int64_t> m;  // [K]
   Eigen::MatrixXd oadev;        // [3][K], overlapping
   Eigen::MatrixXd adev;         // [3][K], non-overlapping (eq 12)
+  // The relative 1-sigma uncertainty of oadev at each tau, the same for the
+  // three channels: 1 / sqrt(2 (n - 1)) with n = floor(M / m) clusters
+  // (IEEE Std 952 annex C; the grid keeps n >= AllanOptions::min_clusters).
+  std::vector<double> relative_error;  // [K]
   // White-noise level per channel: the overlapping deviation at tau0
   // (m = 1), which for white noise is the 1-sigma noise of one sample
   // (sigma^2(tau0) = E[(y_{k+1} - y_k)^2] / 2 = sigma^2). Taken at tau0 and

@@ -110,6 +110,10 @@ struct SweepConstants {
   Eigen::Vector3d sin_coefficient = Eigen::Vector3d::Zero();
   // Sine fit only: RMS of the fit residual per channel.
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Zero();
+
+  // Sine fit only: the fitted reading at `angle_deg`,
+  // c + u cos(theta) + v sin(theta).
+  Eigen::Vector3d SineFitAt(double angle_deg) const;
 };
 
 // The assumption checks of one channel j, from the sine fits (for both

@@ -14,6 +14,7 @@
 #define MAGCAL_TURNTABLE_FIT_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -209,6 +210,10 @@ struct TurntablePoints {
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d residual_ratio = Eigen::Vector3d::Constant(std::nan(""));
+  // Per sweep (index 0, 1, 2: x, y, z), each step's residual in raw units,
+  // the step mean minus the fitted model's reading, the steps in
+  // Dataset::StepsOf order; empty for a sweep not fitted.
+  std::array<std::vector<Eigen::Vector3d>, 3> step_residuals;
   // The step means' weights (TurntableFitOptions::step_weighting):
   // "pooled", "per_step", per channel ("pooled x y, per_step z") where
   // kAuto's test split them, or "residual_rms" (no within-step noise: each

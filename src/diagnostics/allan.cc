@@ -177,7 +177,14 @@ AllanResult ComputeAllan(const Eigen::Ref<const Eigen::MatrixX3d>& samples,
   const double tau0 = 1.0 / options.rate_hz;
   r.m = AveragingFactors(options, n);
   const auto k = static_cast<Eigen::Index>(r.m.size());
-  for (std::int64_t m : r.m) r.tau_s.push_back(static_cast<double>(m) * tau0);
+  for (std::int64_t m : r.m) {
+    r.tau_s.push_back(static_cast<double>(m) * tau0);
+    const double clusters =
+        std::floor(static_cast<double>(n) / static_cast<double>(m));
+    r.relative_error.push_back(clusters > 1.0
+                                   ? 1.0 / std::sqrt(2.0 * (clusters - 1.0))
+                                   : std::numeric_limits<double>::infinity());
+  }
   r.oadev.resize(3, k);
   r.adev.resize(3, k);
   std::vector<double> s;

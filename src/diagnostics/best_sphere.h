@@ -2,8 +2,8 @@
 // points: the centre c and radius R that minimise sum_i (|p_i - c| - R)^2,
 // the sum of squared radial (orthogonal) distances. Used by the nonlinearity
 // measures of docs/MATH.md section 6; no Ceres (the problem has 3 or 4 unknowns).
-#ifndef MAGCAL_INTERNAL_BEST_SPHERE_H_
-#define MAGCAL_INTERNAL_BEST_SPHERE_H_
+#ifndef MAGCAL_DIAGNOSTICS_BEST_SPHERE_H_
+#define MAGCAL_DIAGNOSTICS_BEST_SPHERE_H_
 
 #include <vector>
 
@@ -51,4 +51,4 @@ extern template BestSphere<3> FitBestSphere<3>(
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_BEST_SPHERE_H_
+#endif  // MAGCAL_DIAGNOSTICS_BEST_SPHERE_H_

@@ -1,7 +1,7 @@
 // The preconditions that the ellipsoid fit and the norm fit share: enough
 // points, and points that are not (nearly) in one plane.
-#ifndef MAGCAL_INTERNAL_COVERAGE_H_
-#define MAGCAL_INTERNAL_COVERAGE_H_
+#ifndef MAGCAL_DIAGNOSTICS_COVERAGE_H_
+#define MAGCAL_DIAGNOSTICS_COVERAGE_H_
 
 #include <string>
 #include <vector>
@@ -29,4 +29,4 @@ CoverageCheck CheckCoverage(const std::vector<Eigen::Vector3d>& points,
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_COVERAGE_H_
+#endif  // MAGCAL_DIAGNOSTICS_COVERAGE_H_

@@ -2,8 +2,8 @@
 // saturated or dropped reading, a wrong sweep label or angle, a step with a
 // spike in it), found by residuals against a median-based scale with a
 // threshold set by the number of points (docs/MATH.md section 2.9).
-#ifndef MAGCAL_INTERNAL_OUTLIERS_H_
-#define MAGCAL_INTERNAL_OUTLIERS_H_
+#ifndef MAGCAL_DIAGNOSTICS_OUTLIERS_H_
+#define MAGCAL_DIAGNOSTICS_OUTLIERS_H_
 
 #include <cstddef>
 #include <string>
@@ -58,4 +58,4 @@ Dataset WithoutFlagged(const Dataset& data, const std::vector<FlaggedPoint>& fla
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_OUTLIERS_H_
+#endif  // MAGCAL_DIAGNOSTICS_OUTLIERS_H_

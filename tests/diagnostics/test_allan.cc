@@ -77,6 +77,12 @@ TEST(Allan, ComputeAllanAgreesWithTheSingleChannelFunctions) {
   ExpectRelative(r.white_noise(0), 0.2922319, 1e-6);
   EXPECT_NEAR(r.white_noise_density(0), r.white_noise(0) * std::sqrt(0.25),
               1e-15);
+  // The relative error of each tau: 1 / sqrt(2 (n - 1)), n = floor(1000 / m)
+  // clusters: 1000, 100 and 10.
+  ASSERT_EQ(r.relative_error.size(), 3u);
+  EXPECT_DOUBLE_EQ(r.relative_error[0], 1.0 / std::sqrt(2.0 * 999.0));
+  EXPECT_DOUBLE_EQ(r.relative_error[1], 1.0 / std::sqrt(2.0 * 99.0));
+  EXPECT_DOUBLE_EQ(r.relative_error[2], 1.0 / std::sqrt(2.0 * 9.0));
 }
 
 TEST(Allan, OctaveGridStopsAtTheClusterLimit) {

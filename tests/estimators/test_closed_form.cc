@@ -110,6 +110,27 @@ TEST(SineFit, PhasesFollowTheAngleConvention) {
   EXPECT_NEAR(x->sin_coefficient(2), -wz * f(1), 1e-9);
 }
 
+TEST(SineFit, SineFitAtReproducesNoiseFreeStepMeans) {
+  // Noise-free steps lie on the fitted sinusoid c + u cos + v sin: at each
+  // step's angle SineFitAt gives its mean, in every sweep and channel, and
+  // on a 450 deg sweep too (the sine fit does not need whole turns).
+  for (const double sweep_deg : {360.0, 450.0}) {
+    SimulatorOptions sim = NoiseFreeDiagonal();
+    sim.sweep_deg = sweep_deg;
+    const Dataset data = SimulateTurntable(sim);
+    const ClosedFormResult r =
+        ComputeClosedForm(data, ClosedFormMethod::kSineFit);
+    for (Sweep k : data.SweepsPresent()) {
+      const SweepConstants* c = r.Find(k);
+      ASSERT_NE(c, nullptr);
+      for (const Step& s : data.StepsOf(k)) {
+        EXPECT_TRUE(EigenNear(c->SineFitAt(s.angle_deg), s.mean, 1e-9))
+            << s.angle_deg;
+      }
+    }
+  }
+}
+
 // eqs 6-11 evaluated by hand, independently of the library's code.
 TEST(Literal, EqualsEquations6To11ByHand) {
   SimulatorOptions sim;

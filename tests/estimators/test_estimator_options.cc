@@ -24,44 +24,48 @@ std::string Why(const Options& options) {
   return options.IsValid(&why) ? std::string() : why;
 }
 
+// One invalid setting of the parts both fits share, and its wording.
+struct SharedCase {
+  const char* why;
+  void (*set)(SolverControl& solver, DeterminacyOptions& determinacy,
+              double& loss_scale);
+};
+
 TEST(EstimatorOptions, BothFitsCheckTheSharedPartsInOneWording) {
-  FitOptions norm;
-  TurntableFitOptions known;
-  EXPECT_EQ(Why(norm), "");
-  EXPECT_EQ(Why(known), "");
-
-  norm.solver.max_iterations = 0;
-  known.solver.max_iterations = 0;
-  EXPECT_EQ(Why(norm), "solver: max_iterations must be at least 1");
-  EXPECT_EQ(Why(known), Why(norm));
-
-  norm = FitOptions();
-  known = TurntableFitOptions();
-  norm.solver.gradient_tolerance = -1e-15;
-  known.solver.parameter_tolerance = -1e-15;
-  EXPECT_EQ(Why(norm), "solver: tolerances must not be negative");
-  EXPECT_EQ(Why(known), Why(norm));
-
-  norm = FitOptions();
-  known = TurntableFitOptions();
-  norm.determinacy.min_information_ratio = 1.0;
-  known.determinacy.min_information_ratio = 1.0;
-  EXPECT_EQ(Why(norm), "determinacy: min_information_ratio must be in [0, 1)");
-  EXPECT_EQ(Why(known), Why(norm));
-
-  norm = FitOptions();
-  known = TurntableFitOptions();
-  norm.determinacy.max_design_std_ratio = 0.0;
-  known.determinacy.max_design_std_ratio = 0.0;
-  EXPECT_EQ(Why(norm), "determinacy: max_design_std_ratio must be positive");
-  EXPECT_EQ(Why(known), Why(norm));
-
-  norm = FitOptions();
-  known = TurntableFitOptions();
-  norm.loss_scale = -1.0;
-  known.loss_scale = -1.0;
-  EXPECT_EQ(Why(norm), "loss_scale must be zero (default) or positive");
-  EXPECT_EQ(Why(known), Why(norm));
+  EXPECT_EQ(Why(FitOptions()), "");
+  EXPECT_EQ(Why(TurntableFitOptions()), "");
+  const SharedCase cases[] = {
+      {"solver: max_iterations must be at least 1",
+       [](SolverControl& s, DeterminacyOptions&, double&) {
+         s.max_iterations = 0;
+       }},
+      {"solver: tolerances must not be negative",
+       [](SolverControl& s, DeterminacyOptions&, double&) {
+         s.gradient_tolerance = -1e-15;
+       }},
+      {"solver: tolerances must not be negative",
+       [](SolverControl& s, DeterminacyOptions&, double&) {
+         s.parameter_tolerance = -1e-15;
+       }},
+      {"determinacy: min_information_ratio must be in [0, 1)",
+       [](SolverControl&, DeterminacyOptions& d, double&) {
+         d.min_information_ratio = 1.0;
+       }},
+      {"determinacy: max_design_std_ratio must be positive",
+       [](SolverControl&, DeterminacyOptions& d, double&) {
+         d.max_design_std_ratio = 0.0;
+       }},
+      {"loss_scale must be zero (default) or positive",
+       [](SolverControl&, DeterminacyOptions&, double& l) { l = -1.0; }},
+  };
+  for (const SharedCase& c : cases) {
+    FitOptions norm;
+    TurntableFitOptions known;
+    c.set(norm.solver, norm.determinacy, norm.loss_scale);
+    c.set(known.solver, known.determinacy, known.loss_scale);
+    EXPECT_EQ(Why(norm), c.why);
+    EXPECT_EQ(Why(known), c.why);
+  }
 }
 
 TEST(EstimatorOptions, EachFitKeepsItsOwnStoppingRules) {

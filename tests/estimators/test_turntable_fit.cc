@@ -565,6 +565,60 @@ TEST(TurntableFit, ReversedAnglesAreNamedAndTheOptionFixesThem) {
   }
 }
 
+// The known-angle fit's per-step residuals are each step mean minus the
+// fitted model's reading (eq 1 at the step's angle, the sweep's zero and
+// drift), in raw units and Dataset::StepsOf order: recomputed here from the
+// public result to rounding (1e-9 of F), and their RMS per sweep is
+// points.residual_rms. With --reverse-angles on reversed data they are those
+// of the unreversed fit (to the solver's 1e-6 of the 0.041 noise).
+TEST(TurntableFit, StepResidualsAreTheStepsMinusTheFittedModel) {
+  const SimulatorOptions sim = Experiment({45.0, 360.0}, MisalignedSensor());
+  const Dataset data = Noisy(SimulateTurntable(sim), 0.041, 23);
+  const TurntableFitResult r = FitTurntable(data, Known(sim.field.magnitude));
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w = r.sensor_matrix;
+  for (Sweep k : kAllSweeps) {
+    const int ki = SweepIndex(k);
+    const std::vector<Step> steps = data.StepsOf(k);
+    const std::vector<Eigen::Vector3d>& res = r.points.step_residuals[ki];
+    ASSERT_EQ(res.size(), steps.size());
+    double lo = steps.front().angle_deg, hi = lo, sum = 0.0;
+    for (const Step& s : steps) {
+      lo = std::min(lo, s.angle_deg);
+      hi = std::max(hi, s.angle_deg);
+    }
+    const Eigen::Vector3d drift = r.drift_per_turn.col(ki);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const Eigen::Vector3d b = TurntableReading<double>(
+          ki, w.data(), r.offset.data(), r.field_magnitude,
+          r.field_elevation_deg * kDegToRad,
+          (steps[i].angle_deg + r.angle_zero_deg(ki)) * kDegToRad, drift.data(),
+          (steps[i].angle_deg - 0.5 * (lo + hi)) / 360.0);
+      EXPECT_TRUE(
+          EigenNear(res[i], steps[i].mean - b, 1e-9 * sim.field.magnitude))
+          << i;
+      sum += res[i].squaredNorm();
+    }
+    EXPECT_NEAR(std::sqrt(sum / (3.0 * static_cast<double>(steps.size()))),
+                r.points.residual_rms(ki), 1e-12 * r.points.residual_rms(ki));
+  }
+
+  Dataset reversed = data;
+  for (Step& s : reversed.steps) s.angle_deg = -s.angle_deg;
+  TurntableFitOptions o = Known(sim.field.magnitude);
+  o.reverse_angles = true;
+  const TurntableFitResult fixed = FitTurntable(reversed, o);
+  ASSERT_TRUE(fixed.summary.IsSolutionUsable()) << fixed.summary.BriefReport();
+  for (int ki = 0; ki < 3; ++ki) {
+    ASSERT_EQ(fixed.points.step_residuals[ki].size(),
+              r.points.step_residuals[ki].size());
+    for (std::size_t i = 0; i < r.points.step_residuals[ki].size(); ++i) {
+      EXPECT_TRUE(EigenNear(fixed.points.step_residuals[ki][i],
+                            r.points.step_residuals[ki][i], 1e-6 * 0.041));
+    }
+  }
+}
+
 TEST(TurntableFit, SweepMountedUpsideDownIsNamed) {
   // Sweep y with the sensor turned 180 deg about its x axis on the fixture
   // (axis y against the turntable axis): B' = R_x(pi) B. Since

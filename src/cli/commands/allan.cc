@@ -82,6 +82,7 @@ nlohmann::json AllanJson(const AllanResult& r) {
   }
   j["oadev"] = oadev;
   j["adev"] = adev;
+  j["oadev_relative_error"] = r.relative_error;
   j["white_noise"] = ToJson(r.white_noise);
   j["white_noise_density"] = ToJson(r.white_noise_density);
   j["recommended_samples_per_step"] = r.recommended_samples_per_step;

@@ -1,8 +1,8 @@
 // A calibration read back from the JSON that `magcal calibrate --json`
 // writes (its "calibration" object) or that `magcal export --format json`
 // writes (format "magcal-calibration"), for `export` and `apply`.
-#ifndef MAGCAL_CLI_CALIBRATION_FILE_H_
-#define MAGCAL_CLI_CALIBRATION_FILE_H_
+#ifndef MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
+#define MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
 
 #include <string>
 
@@ -31,4 +31,4 @@ CalibrationFile ReadCalibrationFile(const std::string& path);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_CALIBRATION_FILE_H_
+#endif  // MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_

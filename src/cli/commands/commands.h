@@ -5,8 +5,8 @@
 // read but does not determine a calibration (calibrate, report: the JSON
 // and the report are still written and say why). Usage errors are CLI11's;
 // InputError and other exceptions are caught in main.
-#ifndef MAGCAL_CLI_COMMANDS_H_
-#define MAGCAL_CLI_COMMANDS_H_
+#ifndef MAGCAL_CLI_COMMANDS_COMMANDS_H_
+#define MAGCAL_CLI_COMMANDS_COMMANDS_H_
 
 #include <chrono>
 #include <functional>
@@ -159,4 +159,4 @@ void PrintTimings(const std::vector<std::pair<std::string, double>>& timings,
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_COMMANDS_H_
+#endif  // MAGCAL_CLI_COMMANDS_COMMANDS_H_

@@ -7,10 +7,11 @@
 #include <string>
 
 #include "cli/calibrate.h"
+#include "cli/commands/calibration_file.h"
 #include "cli/commands/commands.h"
 #include "cli/input.h"
-#include "cli/views/json_view.h"
 #include "cli/progress.h"
+#include "cli/views/json_view.h"
 #include "magcal/csv.h"
 #include "magcal/static_detect.h"
 
@@ -181,15 +182,11 @@ void ReadStaticRecord(const ReportCommandOptions& o, const ReadOptions& read,
 
 ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
                           const std::string& source) {
-  ExportInput e;
-  e.calibration = c.calibration;
-  e.units = units;
-  e.field_magnitude = c.field_magnitude;
-  e.field_given = c.field_given;
-  e.keeps_rotation = c.method == CalibrationMethod::kTurntable;
-  e.method = ToString(c.method);
-  e.source = source;
-  return e;
+  // The same as the calibration written to a file and read back.
+  const CalibrationFile file{c.calibration,      units,
+                             c.field_magnitude,  c.field_given,
+                             ToString(c.method), source};
+  return file.ToExportInput();
 }
 
 void RequireFieldForOffsetOnly(const CalibrateOptions& options) {

@@ -14,15 +14,11 @@ namespace magcal::cli::internal {
 void AllanFigure(const AllanResult& allan, const AxisUnits& units, DataFiles* files,
                  std::vector<Figure>* figures) {
   std::ostringstream dat;
-  // The relative 1-sigma uncertainty of the deviation at averaging factor m:
-  // about 1 / sqrt(2 (n - 1)) with n = floor(M / m) clusters (IEEE Std 952
-  // annex C; the grid's bound, AllanOptions::min_clusters).
+  // The error bars: AllanResult::relative_error, clipped at 0.9 so that the
+  // lower bar stays above zero on the log axis.
   dat << "# tau_s oadev_x oadev_y oadev_z relative_error\n";
   for (std::size_t k = 0; k < allan.tau_s.size(); ++k) {
-    const double clusters =
-        std::floor(static_cast<double>(allan.samples) / static_cast<double>(allan.m[k]));
-    const double rel =
-        clusters > 1.0 ? std::min(0.9, 1.0 / std::sqrt(2.0 * (clusters - 1.0))) : 0.9;
+    const double rel = std::min(0.9, allan.relative_error[k]);
     dat << Num(allan.tau_s[k]) << ' ' << Num(allan.oadev(0, k)) << ' '
         << Num(allan.oadev(1, k)) << ' ' << Num(allan.oadev(2, k)) << ' ' << Num(rel)
         << '\n';

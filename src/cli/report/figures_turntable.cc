@@ -1,15 +1,13 @@
 // The report's figures of turntable data: per sweep its channels against the
 // angle, its Lissajous figures and its deviation from the circle; the norm
 // of every step; the known-angle fit's residuals.
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-#include <Eigen/Dense>
-
 #include "cli/report/report_parts.h"
 #include "magcal/turntable_fit.h"
-#include "magcal/turntable_model.h"
 #include "magcal/units.h"
 
 namespace magcal::cli::internal {
@@ -37,9 +35,7 @@ std::string SweepDat(const std::vector<Step>& steps, const SweepConstants& sine,
       << " radial_dev res_x res_y res_z se_x se_y se_z\n";
   for (std::size_t i = 0; i < steps.size(); ++i) {
     const Step& s = steps[i];
-    const double t = s.angle_deg * kDegToRad;
-    const Eigen::Vector3d fit = sine.offset + sine.cos_coefficient * std::cos(t) +
-                                sine.sin_coefficient * std::sin(t);
+    const Eigen::Vector3d fit = sine.SineFitAt(s.angle_deg);
     const Eigen::Vector3d comp = s.mean - cal.offset;
     const Eigen::Vector3d c = cal.Apply(s.mean);
     const Eigen::Vector3d res = s.mean - fit;
@@ -273,33 +269,6 @@ bool HasFittedModel(const TurntableFitResult& t) {
   return true;
 }
 
-// The residual of each step of sweep `ki` from the known-angle fit `t`.
-std::vector<Eigen::Vector3d> KnownAngleResiduals(const TurntableFitResult& t, int ki,
-                                                 const std::vector<Step>& steps) {
-  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w = t.sensor_matrix;
-  const double elevation = t.field_elevation_deg * kDegToRad;
-  double lo = steps.front().angle_deg, hi = lo;
-  for (const Step& s : steps) {
-    lo = std::min(lo, s.angle_deg);
-    hi = std::max(hi, s.angle_deg);
-  }
-  const double mid = 0.5 * (lo + hi);
-  const Eigen::Vector3d drift = t.drift_per_turn.col(ki);
-  // The fit ran on the angles as recorded or, with --reverse-angles,
-  // negated.
-  const double sign = t.angles_reversed ? -1.0 : 1.0;
-  std::vector<Eigen::Vector3d> r;
-  for (const Step& s : steps) {
-    const double angle = sign * s.angle_deg;
-    const Eigen::Vector3d b = TurntableReading<double>(
-        ki, w.data(), t.offset.data(), t.field_magnitude, elevation,
-        angle * kDegToRad + t.angle_zero_deg(ki) * kDegToRad, drift.data(),
-        (angle - sign * mid) / 360.0);
-    r.push_back(s.mean - b);
-  }
-  return r;
-}
-
 // Writes sweep k's block of known_angle.dat: per step the angle, the
 // residuals `res` and the standard error of a step mean.
 void WriteKnownAngleBlock(Sweep k, const std::vector<Step>& steps,
@@ -369,8 +338,9 @@ void KnownAngleResidualFigure(const Dataset& data, const CalibrateResults& resul
       continue;
     }
     const std::vector<Step> steps = data.StepsOf(k);
-    if (steps.empty()) continue;
-    WriteKnownAngleBlock(k, steps, KnownAngleResiduals(t, ki, steps), noise, dat);
+    const std::vector<Eigen::Vector3d>& res = t.points.step_residuals[ki];
+    if (steps.empty() || res.size() != steps.size()) continue;
+    WriteKnownAngleBlock(k, steps, res, noise, dat);
     panels += KnownAnglePanel(t, k, drawn.size(), have_noise, units);
     drawn.push_back(k);
   }

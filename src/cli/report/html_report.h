@@ -1,8 +1,8 @@
 // The calibration report: figures like the paper's (drawn by gnuplot) and one
 // HTML page with the tables of constants, warnings and failure reasons, a
 // pure view of the pipeline's results.
-#ifndef MAGCAL_CLI_HTML_REPORT_H_
-#define MAGCAL_CLI_HTML_REPORT_H_
+#ifndef MAGCAL_CLI_REPORT_HTML_REPORT_H_
+#define MAGCAL_CLI_REPORT_HTML_REPORT_H_
 
 #include <functional>
 #include <string>
@@ -63,4 +63,4 @@ bool GnuplotAvailable(const std::string& gnuplot);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_HTML_REPORT_H_
+#endif  // MAGCAL_CLI_REPORT_HTML_REPORT_H_

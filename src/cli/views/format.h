@@ -1,7 +1,7 @@
 // Formatting shared by the program's views: numbers and vectors as text,
 // vectors, matrices and calibrations as JSON.
-#ifndef MAGCAL_CLI_FORMAT_H_
-#define MAGCAL_CLI_FORMAT_H_
+#ifndef MAGCAL_CLI_VIEWS_FORMAT_H_
+#define MAGCAL_CLI_VIEWS_FORMAT_H_
 
 #include <string>
 
@@ -31,4 +31,4 @@ nlohmann::json CalibrationJson(const Calibration& c);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_FORMAT_H_
+#endif  // MAGCAL_CLI_VIEWS_FORMAT_H_

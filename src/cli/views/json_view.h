@@ -1,7 +1,7 @@
 // The JSON of `magcal calibrate --json`, the contract documented in the
 // README, as a pure function of the pipeline's results.
-#ifndef MAGCAL_CLI_JSON_VIEW_H_
-#define MAGCAL_CLI_JSON_VIEW_H_
+#ifndef MAGCAL_CLI_VIEWS_JSON_VIEW_H_
+#define MAGCAL_CLI_VIEWS_JSON_VIEW_H_
 
 #include <nlohmann/json.hpp>
 
@@ -98,4 +98,4 @@ nlohmann::json StaticDetectJson(const StaticDetection& d);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_JSON_VIEW_H_
+#endif  // MAGCAL_CLI_VIEWS_JSON_VIEW_H_

@@ -1,7 +1,7 @@
 // The readable report of `magcal calibrate`, a pure function of the
 // pipeline's results (and the dataset it describes).
-#ifndef MAGCAL_CLI_TEXT_VIEW_H_
-#define MAGCAL_CLI_TEXT_VIEW_H_
+#ifndef MAGCAL_CLI_VIEWS_TEXT_VIEW_H_
+#define MAGCAL_CLI_VIEWS_TEXT_VIEW_H_
 
 #include <string>
 
@@ -14,4 +14,4 @@ std::string TextReport(const Dataset& data, const CalibrateResults& results);
 
 }  // namespace magcal::cli
 
-#endif  // MAGCAL_CLI_TEXT_VIEW_H_
+#endif  // MAGCAL_CLI_VIEWS_TEXT_VIEW_H_

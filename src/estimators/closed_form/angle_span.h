@@ -1,7 +1,7 @@
 // The angle a sweep covers when its steps are not in angle order (a shuffled
 // file, or angles logged modulo 360 deg).
-#ifndef MAGCAL_INTERNAL_ANGLE_SPAN_H_
-#define MAGCAL_INTERNAL_ANGLE_SPAN_H_
+#ifndef MAGCAL_ESTIMATORS_CLOSED_FORM_ANGLE_SPAN_H_
+#define MAGCAL_ESTIMATORS_CLOSED_FORM_ANGLE_SPAN_H_
 
 #include <vector>
 
@@ -26,4 +26,4 @@ double UnorderedSpanDeg(const std::vector<Step>& steps);
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_ANGLE_SPAN_H_
+#endif  // MAGCAL_ESTIMATORS_CLOSED_FORM_ANGLE_SPAN_H_

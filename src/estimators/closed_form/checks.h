@@ -1,8 +1,8 @@
 // The checks of the closed form's own assumptions (magcal/closed_form.h):
 // the two sweeps' offsets of each channel, their standard errors from the
 // step noise, the axial channels' wobble and what they imply for eq 8.
-#ifndef MAGCAL_INTERNAL_CLOSED_FORM_CHECKS_H_
-#define MAGCAL_INTERNAL_CLOSED_FORM_CHECKS_H_
+#ifndef MAGCAL_ESTIMATORS_CLOSED_FORM_CHECKS_H_
+#define MAGCAL_ESTIMATORS_CLOSED_FORM_CHECKS_H_
 
 #include <vector>
 
@@ -22,4 +22,4 @@ void CheckClosedFormAssumptions(const Dataset& data,
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_CLOSED_FORM_CHECKS_H_
+#endif  // MAGCAL_ESTIMATORS_CLOSED_FORM_CHECKS_H_

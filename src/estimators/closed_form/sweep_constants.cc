@@ -29,6 +29,11 @@ double ScaledRms(const Eigen::VectorXd& x) {
 
 }  // namespace internal
 
+Eigen::Vector3d SweepConstants::SineFitAt(double angle_deg) const {
+  const double t = angle_deg * kDegToRad;
+  return offset + cos_coefficient * std::cos(t) + sin_coefficient * std::sin(t);
+}
+
 namespace {
 
 // Typical angle step: the median of |successive differences|.

@@ -4,8 +4,8 @@
 // templated on the scalar so that the double results and the delta method's
 // Jacobians (DeltaJacobian) come from the same code. Vector layout:
 // kGaugeFreeSize and the k...Index constants of magcal/calibration.h.
-#ifndef MAGCAL_INTERNAL_GAUGE_FREE_H_
-#define MAGCAL_INTERNAL_GAUGE_FREE_H_
+#ifndef MAGCAL_ESTIMATORS_COMMON_GAUGE_FREE_H_
+#define MAGCAL_ESTIMATORS_COMMON_GAUGE_FREE_H_
 
 #include <cmath>
 
@@ -165,4 +165,4 @@ inline Eigen::Matrix<DeltaScalar, 3, 3> RowMajorMatrix(const DeltaVector& x,
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_GAUGE_FREE_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_GAUGE_FREE_H_

@@ -3,8 +3,8 @@
 // that follow from it. Used instead of ceres::Covariance so that a
 // rank-deficient problem is a status (with the directions the data do not
 // determine) rather than a log line on stderr.
-#ifndef MAGCAL_INTERNAL_INFORMATION_H_
-#define MAGCAL_INTERNAL_INFORMATION_H_
+#ifndef MAGCAL_ESTIMATORS_COMMON_INFORMATION_H_
+#define MAGCAL_ESTIMATORS_COMMON_INFORMATION_H_
 
 #include <string>
 #include <vector>
@@ -68,4 +68,4 @@ Information EvaluateInformation(ceres::Problem* problem,
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_INFORMATION_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_INFORMATION_H_

@@ -5,14 +5,13 @@
 // scaled readings are exact and the fit sees the same mantissas; with
 // b = s b~ the calibration of eq 1 is M = M~ / s, o = s o~, W = s W~, and
 // every quantity in raw units scales by s (field units, angles and ratios
-// do not change).
-#ifndef MAGCAL_INTERNAL_READING_SCALE_H_
-#define MAGCAL_INTERNAL_READING_SCALE_H_
+// do not change). Each fit maps its own result back (UnscaleFitResult in
+// norm_fit/fit.cc, UnscaleTurntableFitResult in turntable/turntable_fit.cc).
+#ifndef MAGCAL_ESTIMATORS_COMMON_READING_SCALE_H_
+#define MAGCAL_ESTIMATORS_COMMON_READING_SCALE_H_
 
 #include "magcal/calibration.h"
-#include "magcal/fit.h"
 #include "magcal/sweep_data.h"
-#include "magcal/turntable_fit.h"
 
 namespace magcal::internal {
 
@@ -33,14 +32,6 @@ Dataset ScaleReadings(const Dataset& data, double s);
 Calibration UnscaleCalibration(const Calibration& c, double s);
 GaugeFreeParameters UnscaleGaugeFree(const GaugeFreeParameters& g, double s);
 
-// The fits' results on readings divided by s, as results on the readings.
-// The norm fit with a given field F fits b / s with the field F / s: M is
-// the same, the offsets and everything in field units (F, the norm
-// residuals) scale by s (`field_scaled`); without one, F = 1 in both and
-// M = M~ / s.
-void UnscaleFitResult(double s, bool field_scaled, FitResult* r);
-void UnscaleTurntableFitResult(double s, TurntableFitResult* r);
-
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_READING_SCALE_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_READING_SCALE_H_

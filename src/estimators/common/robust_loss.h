@@ -1,7 +1,7 @@
 // The robust losses of the fits (RobustLoss) as Ceres loss functions, and
 // the scale they take from a fit's residuals.
-#ifndef MAGCAL_INTERNAL_ROBUST_LOSS_H_
-#define MAGCAL_INTERNAL_ROBUST_LOSS_H_
+#ifndef MAGCAL_ESTIMATORS_COMMON_ROBUST_LOSS_H_
+#define MAGCAL_ESTIMATORS_COMMON_ROBUST_LOSS_H_
 
 #include <algorithm>
 #include <cmath>
@@ -54,4 +54,4 @@ inline double LossWeight(RobustLoss loss, double scale, double s) {
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_ROBUST_LOSS_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_ROBUST_LOSS_H_

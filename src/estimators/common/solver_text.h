@@ -1,8 +1,8 @@
 // What Ceres' termination means, in words that carry no pointer, nan or inf
 // (the solver's own messages may dump parameter blocks with their addresses
 // and non-finite values: they are the solver's internals, not the user's).
-#ifndef MAGCAL_INTERNAL_SOLVER_TEXT_H_
-#define MAGCAL_INTERNAL_SOLVER_TEXT_H_
+#ifndef MAGCAL_ESTIMATORS_COMMON_SOLVER_TEXT_H_
+#define MAGCAL_ESTIMATORS_COMMON_SOLVER_TEXT_H_
 
 #include <string>
 
@@ -28,4 +28,4 @@ std::string ScrubSolverText(const std::string& text);
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_SOLVER_TEXT_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_SOLVER_TEXT_H_

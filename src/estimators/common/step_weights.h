@@ -1,7 +1,7 @@
 // How the fits weighted the step means, in words (FitResult and
 // TurntableFitResult::points.step_weighting).
-#ifndef MAGCAL_INTERNAL_STEP_WEIGHTS_H_
-#define MAGCAL_INTERNAL_STEP_WEIGHTS_H_
+#ifndef MAGCAL_ESTIMATORS_COMMON_STEP_WEIGHTS_H_
+#define MAGCAL_ESTIMATORS_COMMON_STEP_WEIGHTS_H_
 
 #include <cstddef>
 #include <string>
@@ -27,4 +27,4 @@ inline std::string DescribeStepWeights(const StepSigmas& w, const char* none) {
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_STEP_WEIGHTS_H_
+#endif  // MAGCAL_ESTIMATORS_COMMON_STEP_WEIGHTS_H_

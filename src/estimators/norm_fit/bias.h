@@ -11,8 +11,8 @@
 // equation's Taylor expansion; the terms left out are of order sigma^2 / n
 // and sigma^4). Evaluated at the fitted ellipsoid's points: the bias
 // corrected estimate theta - beta has a bias of those orders.
-#ifndef MAGCAL_INTERNAL_NORM_BIAS_H_
-#define MAGCAL_INTERNAL_NORM_BIAS_H_
+#ifndef MAGCAL_ESTIMATORS_NORM_FIT_BIAS_H_
+#define MAGCAL_ESTIMATORS_NORM_FIT_BIAS_H_
 
 #include <vector>
 
@@ -50,4 +50,4 @@ bool NormFitBias(const std::vector<Eigen::Vector3d>& on_surface,
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_NORM_BIAS_H_
+#endif  // MAGCAL_ESTIMATORS_NORM_FIT_BIAS_H_

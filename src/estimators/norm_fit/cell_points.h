@@ -1,6 +1,6 @@
 // The points a norm fit of direction cells fits (docs/MATH.md section 3.6).
-#ifndef MAGCAL_INTERNAL_CELL_POINTS_H_
-#define MAGCAL_INTERNAL_CELL_POINTS_H_
+#ifndef MAGCAL_ESTIMATORS_NORM_FIT_CELL_POINTS_H_
+#define MAGCAL_ESTIMATORS_NORM_FIT_CELL_POINTS_H_
 
 #include <vector>
 
@@ -39,4 +39,4 @@ std::vector<Eigen::Vector3d> CountSigmas(const DirectionCells& cells, double sig
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_CELL_POINTS_H_
+#endif  // MAGCAL_ESTIMATORS_NORM_FIT_CELL_POINTS_H_

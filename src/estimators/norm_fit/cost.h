@@ -2,8 +2,8 @@
 //   r_i = w_i (|M (b_i - o)| - F),  w_i = 1 / sigma_i,
 // of eq 2 in the gauged chart of docs/MATH.md section 4. Parameter blocks: the 6
 // free entries of M (GaugedMatrix) and the offset o (3).
-#ifndef MAGCAL_INTERNAL_NORM_COST_H_
-#define MAGCAL_INTERNAL_NORM_COST_H_
+#ifndef MAGCAL_ESTIMATORS_NORM_FIT_COST_H_
+#define MAGCAL_ESTIMATORS_NORM_FIT_COST_H_
 
 #include <algorithm>
 #include <cmath>
@@ -348,4 +348,4 @@ class NormResidualNormalEquations : public ceres::SizedCostFunction<10, 6, 3> {
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_NORM_COST_H_
+#endif  // MAGCAL_ESTIMATORS_NORM_FIT_COST_H_

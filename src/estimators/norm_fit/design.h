@@ -5,8 +5,8 @@
 // information mistakes for curvature near a turntable axis; and, for a
 // model that holds parameters, how far the offset would move if what it
 // holds were off by a stated amount.
-#ifndef MAGCAL_INTERNAL_NORM_DESIGN_H_
-#define MAGCAL_INTERNAL_NORM_DESIGN_H_
+#ifndef MAGCAL_ESTIMATORS_NORM_FIT_DESIGN_H_
+#define MAGCAL_ESTIMATORS_NORM_FIT_DESIGN_H_
 
 #include <Eigen/Core>
 #include <limits>
@@ -100,4 +100,4 @@ double ChiSquare999(int dof);
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_NORM_DESIGN_H_
+#endif  // MAGCAL_ESTIMATORS_NORM_FIT_DESIGN_H_

@@ -59,6 +59,54 @@ StepOutcome CheckDataSize(const Dataset& data, const FitOptions& options,
   return Proceed();
 }
 
+namespace {
+
+// Field and raw units both scaled by s: M and the sensitivities (W = M^-1)
+// are unchanged, offsets and field-unit quantities scale by s.
+void UnscaleWithTheField(double s, FitResult* r) {
+  r->calibration.offset *= s;
+  r->start.offset *= s;
+  r->gauge_free.offset *= s;
+  r->uncertainty.offset_std *= s;
+  r->design.held_offset_shift *= s;
+  r->bias.estimated.offset *= s;
+  r->bias.bootstrap_std.offset *= s;
+  r->bias.noise *= s;
+  r->field_magnitude *= s;
+  r->points.residual_rms_start *= s;
+  r->points.residual_max_start *= s;
+  r->points.residual_rms *= s;
+  r->points.residual_max *= s;
+  if (!r->points.weighted)
+    r->points.loss_scale *= s;  // in units of the residuals
+}
+
+}  // namespace
+
+// The norm fit's result on readings divided by s, as one on the readings.
+// With a given field F it fitted b / s with the field F / s: M is the same,
+// the offsets and everything in field units (F, the norm residuals) scale
+// by s (`field_scaled`); without one, F = 1 in both and M = M~ / s.
+void UnscaleFitResult(double s, bool field_scaled, FitResult* r) {
+  r->points.cell_size *= s;  // raw units
+  if (field_scaled) {
+    UnscaleWithTheField(s, r);
+    return;
+  }
+  r->calibration = UnscaleCalibration(r->calibration, s);
+  r->start = UnscaleCalibration(r->start, s);
+  r->gauge_free = UnscaleGaugeFree(r->gauge_free, s);
+  r->uncertainty.offset_std *= s;
+  r->design.held_offset_shift *= s;
+  r->uncertainty.sensitivity_std *= s;
+  r->uncertainty.matrix_std /= s;
+  r->bias.estimated = UnscaleGaugeFree(r->bias.estimated, s);
+  r->bias.bootstrap_std = UnscaleGaugeFree(r->bias.bootstrap_std, s);
+  r->bias.noise *= s;
+  // F = 1 in both: residuals, the loss scale, chi-square and the
+  // information ratio are in field units or unit-free.
+}
+
 }  // namespace internal
 
 namespace {

@@ -2,8 +2,8 @@
 // which directions of the chart's 9 parameters (the 6 free entries of M,
 // GaugedMatrix, then the 3 of o) each model lets the fit move, how Ceres
 // holds the others, and the names, scales and start that go with them.
-#ifndef MAGCAL_INTERNAL_FIT_MODEL_H_
-#define MAGCAL_INTERNAL_FIT_MODEL_H_
+#ifndef MAGCAL_ESTIMATORS_NORM_FIT_MODEL_H_
+#define MAGCAL_ESTIMATORS_NORM_FIT_MODEL_H_
 
 #include <string>
 #include <vector>
@@ -61,4 +61,4 @@ std::string ModelDescription(FitModel model);
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_FIT_MODEL_H_
+#endif  // MAGCAL_ESTIMATORS_NORM_FIT_MODEL_H_

@@ -1,8 +1,8 @@
 // Cost functor of the known-angle turntable fit
 // (magcal/turntable_fit.h, model (1); magcal/turntable_model.h): the weighted residual of one
 // step.
-#ifndef MAGCAL_INTERNAL_TURNTABLE_COST_H_
-#define MAGCAL_INTERNAL_TURNTABLE_COST_H_
+#ifndef MAGCAL_ESTIMATORS_TURNTABLE_COST_H_
+#define MAGCAL_ESTIMATORS_TURNTABLE_COST_H_
 
 #include <algorithm>
 #include <cmath>
@@ -204,4 +204,4 @@ class TurntableSweepCost : public ceres::SizedCostFunction<13, 9, 3, 1, 1, 3> {
 
 }  // namespace magcal::internal
 
-#endif  // MAGCAL_INTERNAL_TURNTABLE_COST_H_
+#endif  // MAGCAL_ESTIMATORS_TURNTABLE_COST_H_

@@ -67,6 +67,8 @@ struct TurntableFitOnce {
   Eigen::Vector3d residual_rms = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d step_noise = Eigen::Vector3d::Constant(std::nan(""));
   Eigen::Vector3d ratio = Eigen::Vector3d::Constant(std::nan(""));
+  // Per sweep index, each step's mean minus the model's reading.
+  std::array<std::vector<Eigen::Vector3d>, 3> step_residuals;
   Eigen::Matrix<double, 13, 13> covariance =
       Eigen::Matrix<double, 13, 13>::Zero();
   bool covariance_ok = false;

@@ -133,18 +133,23 @@ void PutInGauge(TurntableParameters* p) {
   for (double& z : p->zero) z = WrapPi(z);
 }
 
-// The unweighted residual RMS per sweep against the sweep's step noise.
+// Each step's residual, and the unweighted residual RMS per sweep against
+// the sweep's step noise.
 void SweepResiduals(const std::vector<TurntableSweep>& sweeps, double magnitude,
                     double floor, TurntableFitOnce* f) {
   const TurntableParameters& p = f->p;
   for (const TurntableSweep& d : sweeps) {
     const int k = SweepIndex(d.sweep);
     double sum = 0.0;
+    std::vector<Eigen::Vector3d>& res =
+        f->step_residuals[static_cast<std::size_t>(k)];
+    res.clear();
     for (const Step& s : d.steps) {
       const Eigen::Vector3d b = TurntableReading<double>(
           k, p.w.data(), p.o.data(), magnitude, p.elevation,
           s.angle_deg * kDegToRad + p.zero[k], p.drift[k].data(),
           (s.angle_deg - d.mid_deg) / 360.0);
+      res.push_back(s.mean - b);
       sum += (b - s.mean).squaredNorm();
     }
     f->residual_rms(k) =

@@ -27,6 +27,27 @@ using internal::TurntableSweep;
 
 namespace {
 
+// The known-angle result on readings divided by s, as one on the readings:
+// W, the offsets and everything in raw units scale by s.
+void UnscaleTurntableFitResult(double s, TurntableFitResult* r) {
+  r->calibration = internal::UnscaleCalibration(r->calibration, s);
+  r->sensor_matrix *= s;
+  r->offset *= s;
+  r->upper_triangular *= s;
+  r->gauge_free = internal::UnscaleGaugeFree(r->gauge_free, s);
+  r->drift_per_turn *= s;
+  r->points.residual_rms *= s;
+  r->points.step_noise *= s;
+  for (std::vector<Eigen::Vector3d>& sweep : r->points.step_residuals) {
+    for (Eigen::Vector3d& e : sweep) e *= s;
+  }
+  r->uncertainty.offset_std *= s;
+  r->uncertainty.sensitivity_std *= s;
+  r->uncertainty.sensor_matrix_std *= s;
+  r->start.w *= s;
+  r->start.offset *= s;
+}
+
 // The standard errors of sweep k's steps (in Dataset::StepsOf order) out of
 // those of all steps; empty without a within-step noise.
 std::vector<Eigen::Vector3d> SigmasOf(const Dataset& data, const StepSigmas& all,
@@ -100,6 +121,7 @@ void FillEstimates(const TurntableFitOnce& f, const std::vector<TurntableSweep>&
   r->points.residual_rms = f.residual_rms;
   r->points.step_noise = f.step_noise;
   r->points.residual_ratio = f.ratio;
+  r->points.step_residuals = f.step_residuals;
   r->points.loss_scale = f.loss_scale;
   r->points.discounted = f.discounted;
   if (det > 0.0) {
@@ -183,7 +205,7 @@ TurntableFitResult FitTurntable(const Dataset& data,
   if (const double s = internal::ReadingScale(data); s != 1.0) {
     TurntableFitResult scaled =
         FitTurntable(internal::ScaleReadings(data, s), options);
-    internal::UnscaleTurntableFitResult(s, &scaled);
+    UnscaleTurntableFitResult(s, &scaled);
     return scaled;
   }
   TurntableFitResult r;
