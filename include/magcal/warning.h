@@ -50,6 +50,9 @@ enum class WarningCode {
   kLogTruncated,      // the end of the log is cut short or erased
   kLogSkipped,        // messages inside the log skipped
   kSamplesDropped,    // samples with non-finite values dropped
+  // The Allan deviation.
+  kTauDropped,  // a tau asked for that the record has no room for (magcal
+                // allan)
   // The firmware export.
   kExportLimit,      // a value the firmware would refuse or clip
   kRotationDropped,  // the export's form has no place for the rotation

@@ -38,6 +38,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kLogTruncated, "log_truncated"},
     {W::kLogSkipped, "log_skipped"},
     {W::kSamplesDropped, "samples_dropped"},
+    {W::kTauDropped, "tau_dropped"},
     {W::kExportLimit, "export_limit"},
     {W::kRotationDropped, "rotation_dropped"},
 };

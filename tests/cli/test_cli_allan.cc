@@ -89,6 +89,14 @@ TEST(CliAllan, OctaveGridJsonAndWhiteNoise) {
   }
   EXPECT_GE(j["recommended_samples_per_step"].get<std::int64_t>(), 1);
   EXPECT_EQ(j["samples"].get<int>(), n);
+  // Each tau's relative error: 1 / sqrt(2 (n - 1)) for n = floor(4096 / m).
+  ASSERT_EQ(j["oadev_relative_error"].size(), grid.size());
+  for (std::size_t k = 0; k < grid.size(); ++k) {
+    const double clusters = std::floor(static_cast<double>(n) / grid[k]);
+    EXPECT_DOUBLE_EQ(j["oadev_relative_error"][k].get<double>(),
+                     1.0 / std::sqrt(2.0 * (clusters - 1.0)));
+  }
+  EXPECT_TRUE(j["warning_codes"].empty());
 }
 
 TEST(CliAllan, ColumnsSkipRowsAndRateFromTimeStamps) {
@@ -150,6 +158,8 @@ TEST(CliAllan, TausOutsideTheRecordAreDroppedWithAWarning) {
   EXPECT_NE(too_long.find("4.9 s"), std::string::npos) << too_long;
   EXPECT_NE(j["warnings"][1].get<std::string>().find("less than one sample"),
             std::string::npos);
+  EXPECT_EQ(j["warning_codes"],
+            nlohmann::json::array({"tau_dropped", "tau_dropped"}));
   // The warnings are in the text report too.
   const auto run = testing::RunMagcal("allan '" + csv + "' --rate 10 --tau 0.5,5");
   EXPECT_EQ(run.status, 0) << run.err;

@@ -17,7 +17,7 @@ namespace {
 
 std::string Report(const AllanResult& r, const std::string& source,
                    const std::string& rate_note,
-                   const std::vector<std::string>& warnings) {
+                   const std::vector<Warning>& warnings) {
   std::ostringstream out;
   char buf[256];
   out << "magcal allan: " << source << "\n";
@@ -26,7 +26,7 @@ std::string Report(const AllanResult& r, const std::string& source,
                 static_cast<double>(r.samples) / r.rate_hz);
   out << buf;
   if (!rate_note.empty()) out << "  " << rate_note << "\n";
-  for (const std::string& w : warnings) out << "  warning: " << w << "\n";
+  for (const Warning& w : warnings) out << "  warning: " << w.message << "\n";
   out << "\n  Allan deviation, input units: overlapping (IEEE 952 / NIST SP "
          "1065) and non-overlapping (eq 12)\n";
   out << "       tau_s         m     oadev_x     oadev_y     oadev_z"
@@ -177,7 +177,7 @@ std::string TauOutsideRecord(double tau, double rate_hz, std::int64_t n) {
 // with a warning. Throws InputError when none is left.
 std::vector<double> TausInRecord(const AllanArgs& args, double rate_hz,
                                  std::int64_t n,
-                                 std::vector<std::string>* warnings) {
+                                 std::vector<Warning>* warnings) {
   const double tau0 = 1.0 / rate_hz;
   char range[128];
   std::snprintf(range, sizeof range,
@@ -191,7 +191,8 @@ std::vector<double> TausInRecord(const AllanArgs& args, double rate_hz,
       kept.push_back(tau);
       continue;
     }
-    warnings->push_back(why + ": dropped; the record has room for " + range);
+    warnings->push_back({WarningCode::kTauDropped,
+                         why + ": dropped; the record has room for " + range});
     reasons += (reasons.empty() ? "" : "; ") + why;
   }
   if (!args.tau_s.empty() && kept.empty()) {
@@ -224,14 +225,19 @@ int RunAllan(const AllanArgs& args) {
   std::string rate_note;
   AllanOptions options = ResolveAllanOptions(args, data, read, &rate_note);
   const Eigen::MatrixX3d samples = SampleMatrix(args.input, data);
-  std::vector<std::string> warnings;
+  std::vector<Warning> warnings;
   options.tau_s =
       TausInRecord(args, options.rate_hz, samples.rows(), &warnings);
   const AllanResult result = ComputeAllan(samples, options);
   nlohmann::json j = AllanJson(result);
   j["source"] = data.source;
   if (!rate_note.empty()) j["rate_note"] = rate_note;
-  j["warnings"] = warnings;
+  j["warnings"] = nlohmann::json::array();
+  j["warning_codes"] = nlohmann::json::array();
+  for (const Warning& w : warnings) {
+    j["warnings"].push_back(w.message);
+    j["warning_codes"].push_back(ToString(w.code));
+  }
   WriteResults(args.json_path, j, args.quiet,
                Report(result, data.source, rate_note, warnings));
   return 0;
