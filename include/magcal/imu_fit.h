@@ -1,0 +1,112 @@
+// The magnetometer calibrated together with its accelerometer (docs/MATH.md
+// section 10). In every static pose i with attitude R_i (world to body) the
+// accelerometer reads a_i = W_a R_i (0, 0, g) + o_a and the magnetometer
+// b_i = W_m R_i F (cos dip, 0, -sin dip) + o_m, each with white noise; the
+// world frame has z up and x towards magnetic north. The accelerometer's axes
+// define the body: W_a is upper triangular (its gauge), so W_m is general
+// and carries the rotation between the two sensors, which no norm fit can
+// see. Every parameter is fitted by maximum likelihood, the attitudes as
+// nuisances, started from the two norm fits (magcal/fit.h) and the
+// dot-product alignment (the angle between gravity and the field is the
+// same in every pose). Contract: the data that do not determine the fit
+// (too few poses, poses about one axis) get a named status, never a
+// calibration.
+#ifndef MAGCAL_IMU_FIT_H_
+#define MAGCAL_IMU_FIT_H_
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "magcal/calibration.h"
+#include "magcal/estimator_options.h"
+#include "magcal/warning.h"
+
+namespace magcal {
+
+// One static pose: both sensors' readings (means of the samples at rest).
+struct ImuPose {
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();  // magnetometer, its units
+  Eigen::Vector3d a = Eigen::Vector3d::Zero();  // accelerometer, its units
+  std::size_t line = 0;  // 1-based line in its file, 0: none
+};
+
+struct ImuFitOptions {
+  // F in the magnetometer's output units; 0: 1 (relative).
+  double field_magnitude = 0.0;
+  // |g| in the accelerometer's output units: 1 for readings in g, 9.80665
+  // for m/s^2 (positive).
+  double gravity = 1.0;
+  // Each sensor's per-axis noise of one pose, in its raw units; 0 (default):
+  // estimated from the joint fit's residuals (a second solve with them).
+  double mag_noise = 0.0;
+  double accel_noise = 0.0;
+  SolverControl solver = {200, 1e-14, 1e-16, 1e-14};
+  DeterminacyOptions determinacy;
+
+  bool IsValid(std::string* error) const;
+};
+
+enum class ImuFitStatus {
+  kSuccess,
+  kTooFewPoses,    // fewer than 10 poses (each norm fit of the start needs 10)
+  kStartFailed,    // a norm fit or the alignment of the start failed
+  kNoConvergence,  // Ceres stopped without converging
+  kUnobservable,   // the data do not determine every parameter (poses about one
+                   // axis)
+};
+const char* ToString(ImuFitStatus status);  // "success", "too_few_poses", ...
+
+struct ImuFitResult {
+  ImuFitStatus status = ImuFitStatus::kStartFailed;
+  std::string message;
+  std::vector<Warning> warnings;
+
+  // The magnetometer into the body (accelerometer) frame: B_body = M (b - o),
+  // |B_body| = F. M = alignment U with U upper triangular (the magnetometer's
+  // own triangular gauge, the norm fit's M) and `alignment` a rotation.
+  Calibration magnetometer;
+  // The accelerometer: g_body = M_a (a - o_a), M_a upper triangular, |g_body| =
+  // g.
+  Calibration accelerometer;
+  Eigen::Matrix3d alignment = Eigen::Matrix3d::Identity();
+  // Its rotation vector (angle times axis, deg), the angle, and their
+  // standard errors (deg).
+  Eigen::Vector3d alignment_deg = Eigen::Vector3d::Zero();
+  Eigen::Vector3d alignment_std_deg = Eigen::Vector3d::Constant(kNaN);
+  double alignment_angle_deg = kNaN;
+  // The dip: the angle of the field below the horizontal (deg), with its
+  // standard error.
+  double dip_deg = kNaN;
+  double dip_std_deg = kNaN;
+  // Standard errors of the offsets (raw units).
+  Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Constant(kNaN);
+  Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Constant(kNaN);
+  // Per pose, the attitude R_i (world to body).
+  std::vector<Eigen::Matrix3d> attitudes;
+  // The per-axis noise the fit weighted each sensor by (given, or from the
+  // residuals), and each sensor's residual RMS per axis.
+  double mag_noise = kNaN;
+  double accel_noise = kNaN;
+  double mag_residual_rms = kNaN;
+  double accel_residual_rms = kNaN;
+  // The unit-free information's smallest over largest eigenvalue.
+  double information_ratio = 0.0;
+  int iterations = 0;
+  std::size_t poses = 0;
+
+  bool IsSolutionUsable() const { return status == ImuFitStatus::kSuccess; }
+
+ private:
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+};
+
+// Throws std::invalid_argument for options that are not IsValid.
+ImuFitResult FitImu(const std::vector<ImuPose>& poses,
+                    const ImuFitOptions& options = {});
+
+}  // namespace magcal
+
+#endif  // MAGCAL_IMU_FIT_H_

@@ -1,0 +1,297 @@
+// The joint magnetometer-accelerometer fit (magcal/imu_fit.h): the solve,
+// the noise from the residuals, the determinacy, the standard errors and
+// the result.
+#include "magcal/imu_fit.h"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "estimators/common/information.h"
+#include "estimators/common/option_checks.h"
+#include "estimators/common/solver.h"
+#include "estimators/imu/parts.h"
+#include "internal/enum_table.h"
+#include "magcal/units.h"
+
+namespace magcal {
+namespace {
+
+using internal::ImuParameters;
+
+constexpr std::size_t kMinPoses = 10;
+// Parameters apart from the attitudes: W_a 6, o_a 3, W_m 9, o_m 3, dip 1.
+constexpr int kCalibrationParameters = 22;
+constexpr int kWmIndex = 9, kOmIndex = 18, kOaIndex = 6, kDipIndex = 21;
+
+constexpr internal::EnumName<ImuFitStatus> kStatusNames[] = {
+    {ImuFitStatus::kSuccess, "success"},
+    {ImuFitStatus::kTooFewPoses, "too_few_poses"},
+    {ImuFitStatus::kStartFailed, "start_failed"},
+    {ImuFitStatus::kNoConvergence, "no_convergence"},
+    {ImuFitStatus::kUnobservable, "unobservable"},
+};
+
+// Each sensor's residual RMS per axis (raw units) under p.
+void ResidualRms(const std::vector<ImuPose>& poses, const ImuParameters& p,
+                 double gravity, double field, double* accel, double* mag) {
+  double sa = 0.0, sm = 0.0;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    Eigen::Vector3d a, b;
+    internal::ImuModel(p, i, gravity, field, &a, &b);
+    sa += (a - poses[i].a).squaredNorm();
+    sm += (b - poses[i].b).squaredNorm();
+  }
+  const double n = 3.0 * static_cast<double>(poses.size());
+  *accel = std::sqrt(sa / n);
+  *mag = std::sqrt(sm / n);
+}
+
+// The residual degrees of freedom of each sensor: 3N less the leverages of
+// its rows, sum_i h_ii with H = J (J^T J)^-1 J^T the hat matrix of the
+// whitened problem (the parameters' share of each sensor's residuals). False
+// where J is rank-deficient.
+bool SensorDof(ceres::Problem* problem, double* dof_a, double* dof_m) {
+  ceres::CRSMatrix crs;
+  if (!problem->Evaluate(ceres::Problem::EvaluateOptions(), nullptr, nullptr,
+                         nullptr, &crs)) {
+    return false;
+  }
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r) {
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k)
+      j(r, crs.cols[k]) = crs.values[k];
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(j);
+  if (qr.rank() < j.cols()) return false;
+  const Eigen::MatrixXd q =
+      qr.householderQ() * Eigen::MatrixXd::Identity(j.rows(), j.cols());
+  *dof_a = 0.0;
+  *dof_m = 0.0;
+  for (Eigen::Index r = 0; r < j.rows(); ++r) {
+    // Each pose's block: 3 accelerometer rows, then 3 magnetometer rows.
+    (r % 6 < 3 ? *dof_a : *dof_m) += 1.0 - q.row(r).squaredNorm();
+  }
+  return *dof_a > 0.0 && *dof_m > 0.0;
+}
+
+// One maximum-likelihood solve from p with the noises sigma_a, sigma_m;
+// `problem` keeps the residuals for the information.
+ceres::Solver::Summary Solve(const std::vector<ImuPose>& poses,
+                             const ImuFitOptions& options, double field,
+                             double sigma_a, double sigma_m, ImuParameters* p,
+                             std::unique_ptr<ceres::Problem>* problem) {
+  *problem = std::make_unique<ceres::Problem>();
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    (*problem)->AddResidualBlock(
+        new ceres::AutoDiffCostFunction<internal::ImuPoseCost, 6, 6, 3, 9, 3, 1,
+                                        3>(new internal::ImuPoseCost(
+            poses[i], options.gravity, field, sigma_a, sigma_m)),
+        nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
+        &p->dip, p->attitude[i].data());
+  }
+  ceres::Solver::Options solver = internal::SolverOptionsOf(options.solver);
+  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, problem->get(), &summary);
+  return summary;
+}
+
+// The names of the calibration's parameters, for the undetermined message.
+std::vector<std::string> ParameterNames(std::size_t poses) {
+  std::vector<std::string> n = {"W_a(1,1)", "W_a(1,2)", "W_a(1,3)",
+                                "W_a(2,2)", "W_a(2,3)", "W_a(3,3)",
+                                "o_a x",    "o_a y",    "o_a z"};
+  for (int r = 1; r <= 3; ++r) {
+    for (int c = 1; c <= 3; ++c)
+      n.push_back("W_m(" + std::to_string(r) + "," + std::to_string(c) + ")");
+  }
+  for (const char* s : {"o_m x", "o_m y", "o_m z", "dip"}) n.emplace_back(s);
+  for (std::size_t i = 0; i < poses; ++i) {
+    for (const char* s : {" roll", " pitch", " yaw"})
+      n.push_back("pose " + std::to_string(i + 1) + s);
+  }
+  return n;
+}
+
+// The alignment's rotation vector (deg) of the magnetometer matrix W_m.
+Eigen::Vector3d AlignmentOf(const Eigen::Matrix<double, 9, 1>& wm) {
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w =
+      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wm.data());
+  return RotationVectorDeg(MisalignmentRotation(w.inverse()));
+}
+
+// The standard errors of the alignment's rotation vector from the
+// covariance of W_m (the delta method, central differences).
+Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c) {
+  const Eigen::Matrix<double, 9, 1> wm =
+      Eigen::Map<const Eigen::Matrix<double, 9, 1>>(p.wm.data());
+  const double h = 1e-6 * wm.norm() / 3.0;
+  Eigen::Matrix<double, 3, 9> jac;
+  for (int k = 0; k < 9; ++k) {
+    Eigen::Matrix<double, 9, 1> up = wm, down = wm;
+    up(k) += h;
+    down(k) -= h;
+    jac.col(k) = (AlignmentOf(up) - AlignmentOf(down)) / (2.0 * h);
+  }
+  const Eigen::Matrix<double, 9, 9> cw = c.block<9, 9>(kWmIndex, kWmIndex);
+  return (jac * cw * jac.transpose()).diagonal().cwiseSqrt();
+}
+
+// The calibrations, alignment, dip and attitudes of p into r.
+void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
+  r->accelerometer.matrix = p.Wa().inverse();
+  r->accelerometer.offset = Eigen::Vector3d(p.oa[0], p.oa[1], p.oa[2]);
+  r->magnetometer.matrix = p.Wm().inverse();
+  r->magnetometer.offset = Eigen::Vector3d(p.om[0], p.om[1], p.om[2]);
+  r->dip_deg = p.dip * kRadToDeg;
+  if (r->magnetometer.matrix.determinant() > 0.0) {
+    r->alignment = MisalignmentRotation(r->magnetometer.matrix);
+    r->alignment_deg = RotationVectorDeg(r->alignment);
+    r->alignment_angle_deg = r->alignment_deg.norm();
+  }
+  r->attitudes.clear();
+  for (const std::array<double, 3>& aa : p.attitude) {
+    Eigen::Matrix3d m;
+    ceres::AngleAxisToRotationMatrix(aa.data(), m.data());
+    r->attitudes.push_back(m);
+  }
+}
+
+// The determinacy test and the standard errors; false (kUnobservable set)
+// where the information does not determine every parameter.
+bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
+                        const ImuFitOptions& options, ImuFitResult* r) {
+  std::vector<double*> blocks = {p->wa.data(), p->oa.data(), p->wm.data(),
+                                 p->om.data(), &p->dip};
+  for (std::array<double, 3>& aa : p->attitude) blocks.push_back(aa.data());
+  const internal::Information info =
+      internal::EvaluateInformation(problem, blocks);
+  r->information_ratio = info.ratio;
+  Eigen::MatrixXd c;
+  if (!info.evaluated ||
+      !info.Covariance(options.determinacy.min_information_ratio, &c)) {
+    r->status = ImuFitStatus::kUnobservable;
+    r->message = internal::UndeterminedMessage(
+        ParameterNames(p->attitude.size()), info,
+        options.determinacy.min_information_ratio,
+        "turn the device about more than one axis: poses spread over the "
+        "sphere "
+        "determine both sensors and their rotation");
+    return false;
+  }
+  for (int j = 0; j < 3; ++j) {
+    r->accel_offset_std(j) = std::sqrt(c(kOaIndex + j, kOaIndex + j));
+    r->mag_offset_std(j) = std::sqrt(c(kOmIndex + j, kOmIndex + j));
+  }
+  r->dip_std_deg = std::sqrt(c(kDipIndex, kDipIndex)) * kRadToDeg;
+  r->alignment_std_deg = AlignmentStd(*p, c);
+  return true;
+}
+
+}  // namespace
+
+const char* ToString(ImuFitStatus status) {
+  return internal::NameOf(status, kStatusNames);
+}
+
+bool ImuFitOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!(field_magnitude >= 0.0) || !std::isfinite(field_magnitude)) {
+    return fail("field_magnitude must be zero (relative) or positive");
+  }
+  if (!(gravity > 0.0) || !std::isfinite(gravity))
+    return fail("gravity must be positive");
+  if (!(mag_noise >= 0.0) || !std::isfinite(mag_noise) ||
+      !(accel_noise >= 0.0) || !std::isfinite(accel_noise)) {
+    return fail(
+        "mag_noise and accel_noise must be zero (estimated) or positive");
+  }
+  return internal::PartIsValid(solver, "solver", error) &&
+         internal::PartIsValid(determinacy, "determinacy", error);
+}
+
+ImuFitResult FitImu(const std::vector<ImuPose>& poses,
+                    const ImuFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitImu: " + why);
+  ImuFitResult r;
+  r.poses = poses.size();
+  if (poses.size() < kMinPoses) {
+    r.status = ImuFitStatus::kTooFewPoses;
+    r.message = std::to_string(poses.size()) + " poses; at least " +
+                std::to_string(kMinPoses) +
+                " are needed (each sensor's norm fit of the start needs 10)";
+    return r;
+  }
+  for (const ImuPose& q : poses) {
+    if (!q.a.allFinite() || !q.b.allFinite()) {
+      throw std::invalid_argument("FitImu: a pose has a non-finite reading");
+    }
+  }
+  const double field =
+      options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
+  ImuParameters p;
+  if (!internal::ImuStart(poses, options, &p, &why)) {
+    r.status = ImuFitStatus::kStartFailed;
+    r.message = why;
+    return r;
+  }
+  // Noise from the start's residuals, floored so that noise-free data weigh
+  // the sensors by their scale; then, unless given, from the fit's own.
+  double rms_a = 0.0, rms_m = 0.0;
+  ResidualRms(poses, p, options.gravity, field, &rms_a, &rms_m);
+  double sigma_a = options.accel_noise > 0.0
+                       ? options.accel_noise
+                       : std::max(rms_a, 1e-9 * options.gravity);
+  double sigma_m = options.mag_noise > 0.0 ? options.mag_noise
+                                           : std::max(rms_m, 1e-9 * field);
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary summary =
+      Solve(poses, options, field, sigma_a, sigma_m, &p, &problem);
+  r.iterations = static_cast<int>(summary.iterations.size());
+  const bool estimate = !(options.accel_noise > 0.0 && options.mag_noise > 0.0);
+  if (estimate && summary.IsSolutionUsable()) {
+    // Each sensor's residual variance over its degrees of freedom left
+    // (without the leverages: the two share 3N - 22 equally).
+    const double n = static_cast<double>(poses.size());
+    double dof_a = 0.5 * (3.0 * n - kCalibrationParameters), dof_m = dof_a;
+    SensorDof(problem.get(), &dof_a, &dof_m);
+    ResidualRms(poses, p, options.gravity, field, &rms_a, &rms_m);
+    if (!(options.accel_noise > 0.0)) {
+      sigma_a = std::max(rms_a * std::sqrt(3.0 * n / std::max(dof_a, 1.0)),
+                         1e-12 * options.gravity);
+    }
+    if (!(options.mag_noise > 0.0)) {
+      sigma_m = std::max(rms_m * std::sqrt(3.0 * n / std::max(dof_m, 1.0)),
+                         1e-12 * field);
+    }
+    summary = Solve(poses, options, field, sigma_a, sigma_m, &p, &problem);
+    r.iterations += static_cast<int>(summary.iterations.size());
+  }
+  r.accel_noise = sigma_a;
+  r.mag_noise = sigma_m;
+  ResidualRms(poses, p, options.gravity, field, &r.accel_residual_rms,
+              &r.mag_residual_rms);
+  FillEstimates(p, &r);
+  if (!summary.IsSolutionUsable() ||
+      summary.termination_type == ceres::NO_CONVERGENCE) {
+    r.status = ImuFitStatus::kNoConvergence;
+    r.message = "the joint fit did not converge: " + summary.message;
+    return r;
+  }
+  if (!FillStandardErrors(problem.get(), &p, options, &r)) return r;
+  r.status = ImuFitStatus::kSuccess;
+  r.message = "converged";
+  return r;
+}
+
+}  // namespace magcal

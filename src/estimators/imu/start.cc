@@ -1,0 +1,171 @@
+// The start of the joint fit (parts.h): each sensor's norm fit, the rotation
+// between their frames and the dip from the dot products of gravity and the
+// field, and each pose's attitude from its two directions.
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "estimators/common/solver.h"
+#include "estimators/imu/parts.h"
+#include "magcal/fit.h"
+#include "magcal/sweep_data.h"
+
+namespace magcal::internal {
+namespace {
+
+// The norm fit of one sensor's readings onto `magnitude`; false, with the
+// reason, where it gives no calibration.
+bool NormFit(const std::vector<Eigen::Vector3d>& readings, double magnitude,
+             const char* sensor, Calibration* out, std::string* why) {
+  Dataset data;
+  data.kind = DataKind::kFreeRotation;
+  data.source = sensor;
+  for (const Eigen::Vector3d& r : readings) {
+    Sample s;
+    s.b = r;
+    data.samples.push_back(s);
+  }
+  FitOptions o;
+  o.field_magnitude = magnitude;
+  o.bias_correction = BiasCorrection::kNone;
+  const FitResult f = FitCalibration(data, o);
+  if (!f.IsSolutionUsable()) {
+    *why = std::string("the ") + sensor + "'s norm fit failed (" +
+           ToString(f.summary.status) + "): " + f.summary.message;
+    return false;
+  }
+  *out = f.calibration;
+  return true;
+}
+
+// u . (R v) = s for every pose: the dot product of gravity and the field,
+// the same in every pose, fixes the rotation R between the two frames.
+struct DotCost {
+  DotCost(const Eigen::Vector3d& u, const Eigen::Vector3d& v) : u_(u), v_(v) {}
+  template <typename T>
+  bool operator()(const T* rot, const T* s, T* r) const {
+    const T v[3] = {T(v_(0)), T(v_(1)), T(v_(2))};
+    T rv[3];
+    ceres::AngleAxisRotatePoint(rot, v, rv);
+    r[0] = T(u_(0)) * rv[0] + T(u_(1)) * rv[1] + T(u_(2)) * rv[2] - s[0];
+    return true;
+  }
+  Eigen::Vector3d u_, v_;
+};
+
+// The rotation R (magnetometer frame to body) and s = -sin(dip) from the
+// unit directions u_i (up) and v_i (the field).
+bool DotAlignment(const std::vector<Eigen::Vector3d>& u,
+                  const std::vector<Eigen::Vector3d>& v,
+                  Eigen::Matrix3d* rotation, double* s, std::string* why) {
+  double rot[3] = {0.0, 0.0, 0.0};
+  double dot = 0.0;
+  for (std::size_t i = 0; i < u.size(); ++i)
+    dot += u[i].dot(v[i]) / static_cast<double>(u.size());
+  ceres::Problem problem;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DotCost, 1, 3, 1>(
+                                 new DotCost(u[i], v[i])),
+                             nullptr, rot, &dot);
+  }
+  ceres::Solver::Options options =
+      SolverOptionsOf(SolverControl{100, 1e-14, 1e-16, 1e-14});
+  options.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!summary.IsSolutionUsable() || !(std::abs(dot) < 1.0)) {
+    *why =
+        "the alignment of the two sensors' frames failed: " + summary.message;
+    return false;
+  }
+  ceres::AngleAxisToRotationMatrix(rot,
+                                   rotation->data());  // column-major, as Eigen
+  *s = dot;
+  return true;
+}
+
+// The rotation (world to body) taking up_w to u and the field's world
+// direction m_w into the plane of u and f (TRIAD: up exact).
+Eigen::Matrix3d Triad(const Eigen::Vector3d& u, const Eigen::Vector3d& f,
+                      const Eigen::Vector3d& m_w) {
+  const Eigen::Vector3d up_w(0.0, 0.0, 1.0);
+  Eigen::Matrix3d body, world;
+  body.col(0) = u.normalized();
+  body.col(1) = u.cross(f).normalized();
+  body.col(2) = body.col(0).cross(body.col(1));
+  world.col(0) = up_w;
+  world.col(1) = up_w.cross(m_w).normalized();
+  world.col(2) = world.col(0).cross(world.col(1));
+  return body * world.transpose();
+}
+
+}  // namespace
+
+Eigen::Matrix3d ImuParameters::Wa() const {
+  Eigen::Matrix3d w;
+  w << wa[0], wa[1], wa[2], 0.0, wa[3], wa[4], 0.0, 0.0, wa[5];
+  return w;
+}
+
+Eigen::Matrix3d ImuParameters::Wm() const {
+  return Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
+      wm.data());
+}
+
+bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
+              ImuParameters* p, std::string* why) {
+  const double field =
+      options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
+  std::vector<Eigen::Vector3d> a, b;
+  for (const ImuPose& q : poses) {
+    a.push_back(q.a);
+    b.push_back(q.b);
+  }
+  Calibration acc, mag;
+  if (!NormFit(a, options.gravity, "accelerometer", &acc, why) ||
+      !NormFit(b, field, "magnetometer", &mag, why)) {
+    return false;
+  }
+  std::vector<Eigen::Vector3d> u, v;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    u.push_back(acc.Apply(a[i]).normalized());
+    v.push_back(mag.Apply(b[i]).normalized());
+  }
+  Eigen::Matrix3d rotation;
+  double s = 0.0;
+  if (!DotAlignment(u, v, &rotation, &s, why)) return false;
+  const Eigen::Matrix3d wa = acc.matrix.inverse();
+  p->wa = {wa(0, 0), wa(0, 1), wa(0, 2), wa(1, 1), wa(1, 2), wa(2, 2)};
+  for (int j = 0; j < 3; ++j) p->oa[j] = acc.offset(j);
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> wm =
+      (rotation * mag.matrix).inverse();
+  for (int k = 0; k < 9; ++k) p->wm[k] = wm.data()[k];
+  for (int j = 0; j < 3; ++j) p->om[j] = mag.offset(j);
+  p->dip = std::asin(-s);
+  const Eigen::Vector3d m_w(std::cos(p->dip), 0.0, -std::sin(p->dip));
+  p->attitude.clear();
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Matrix3d r = Triad(u[i], rotation * v[i], m_w);
+    std::array<double, 3> aa{};
+    ceres::RotationMatrixToAngleAxis(r.data(), aa.data());
+    p->attitude.push_back(aa);
+  }
+  return true;
+}
+
+void ImuModel(const ImuParameters& p, std::size_t i, double gravity,
+              double field, Eigen::Vector3d* a, Eigen::Vector3d* b) {
+  Eigen::Matrix3d r;
+  ceres::AngleAxisToRotationMatrix(p.attitude[i].data(), r.data());
+  const Eigen::Vector3d up = r * Eigen::Vector3d(0.0, 0.0, gravity);
+  const Eigen::Vector3d m =
+      r * (field * Eigen::Vector3d(std::cos(p.dip), 0.0, -std::sin(p.dip)));
+  *a = p.Wa() * up + Eigen::Vector3d(p.oa[0], p.oa[1], p.oa[2]);
+  *b = p.Wm() * m + Eigen::Vector3d(p.om[0], p.om[1], p.om[2]);
+}
+
+}  // namespace magcal::internal

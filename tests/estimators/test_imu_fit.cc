@@ -1,0 +1,200 @@
+// The joint magnetometer-accelerometer fit (magcal/imu_fit.h): exact
+// recovery of both sensors, their rotation, the dip and the attitudes from
+// noise-free poses; standard errors that match the scatter over seeds; and
+// named statuses for the designs that do not determine it.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "magcal/imu_fit.h"
+#include "magcal/units.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::EigenNear;
+
+// A sensor pair with non-round, non-diagonal truths: the accelerometer's W_a
+// upper triangular (it defines the body), the magnetometer's own
+// non-orthogonal W_m0 and a 2 deg rotation to the body about a
+// non-principal axis (W_m = W_m0 R^T, so that M_m = R W_m0^-1).
+struct Truth {
+  Eigen::Matrix3d wa, wm0, rotation;
+  Eigen::Vector3d oa, om;
+  double gravity = 1.0, field = 48.5, dip_deg = 66.6;
+
+  Eigen::Matrix3d Wm() const { return wm0 * rotation.transpose(); }
+};
+
+Truth SapLike() {
+  Truth t;
+  t.wa << 1.0213, 0.0127, -0.0084, 0.0, 0.9871, 0.0153, 0.0, 0.0, 1.0042;
+  t.oa = Eigen::Vector3d(0.0213, -0.0137, 0.0311);
+  t.wm0 << 1.037, 0.021, -0.013, 0.0, 0.962, 0.028, 0.0, 0.0, 1.011;
+  t.rotation = Eigen::AngleAxisd(2.0 * kDegToRad,
+                                 Eigen::Vector3d(0.36, -0.48, 0.8).normalized())
+                   .toRotationMatrix();
+  t.om = Eigen::Vector3d(31.7, -18.2, 45.3);
+  return t;
+}
+
+// n poses with attitudes uniform over the rotations (seeded), readings with
+// white noise sigma_a, sigma_m per axis; *attitudes the truth (world to body).
+std::vector<ImuPose> Poses(const Truth& t, int n, double sigma_a,
+                           double sigma_m, std::uint64_t seed,
+                           std::vector<Eigen::Matrix3d>* attitudes = nullptr) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const double dip = t.dip_deg * kDegToRad;
+  const Eigen::Vector3d up(0.0, 0.0, t.gravity);
+  const Eigen::Vector3d m =
+      t.field * Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip));
+  std::vector<ImuPose> poses;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Quaterniond q(z(rng), z(rng), z(rng), z(rng));
+    const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
+    if (attitudes != nullptr) attitudes->push_back(r);
+    ImuPose p;
+    p.a = t.wa * (r * up) + t.oa +
+          sigma_a * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    p.b = t.Wm() * (r * m) + t.om +
+          sigma_m * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+ImuFitOptions Options(const Truth& t) {
+  ImuFitOptions o;
+  o.field_magnitude = t.field;
+  o.gravity = t.gravity;
+  return o;
+}
+
+TEST(ImuFit, NoiseFreePosesGiveBothSensorsTheirRotationAndTheDip) {
+  const Truth t = SapLike();
+  std::vector<Eigen::Matrix3d> attitudes;
+  const std::vector<ImuPose> poses = Poses(t, 24, 0.0, 0.0, 7, &attitudes);
+  const ImuFitResult r = FitImu(poses, Options(t));
+  ASSERT_TRUE(r.IsSolutionUsable()) << ToString(r.status) << ": " << r.message;
+  EXPECT_TRUE(EigenNear(r.accelerometer.matrix, t.wa.inverse(), 1e-9));
+  EXPECT_TRUE(EigenNear(r.accelerometer.offset, t.oa, 1e-9));
+  EXPECT_TRUE(EigenNear(r.magnetometer.matrix, t.Wm().inverse(), 1e-9));
+  EXPECT_TRUE(EigenNear(r.magnetometer.offset, t.om, 1e-9));
+  EXPECT_TRUE(EigenNear(r.alignment, t.rotation, 1e-9));
+  EXPECT_NEAR(r.alignment_angle_deg, 2.0, 1e-9);
+  EXPECT_NEAR(r.dip_deg, t.dip_deg, 1e-9);
+  ASSERT_EQ(r.attitudes.size(), attitudes.size());
+  for (std::size_t i = 0; i < attitudes.size(); ++i) {
+    EXPECT_TRUE(EigenNear(r.attitudes[i], attitudes[i], 1e-9)) << i;
+  }
+  // In the body frame the calibrated field and gravity keep the dip in every
+  // pose: sin(dip) = -(up . B) / (|up| |B|).
+  for (const ImuPose& p : poses) {
+    const Eigen::Vector3d up = r.accelerometer.Apply(p.a),
+                          b = r.magnetometer.Apply(p.b);
+    EXPECT_NEAR(std::asin(-up.dot(b) / (up.norm() * b.norm())) * kRadToDeg,
+                t.dip_deg, 1e-9);
+  }
+}
+
+TEST(ImuFit, StandardErrorsMatchTheScatterOverSeeds) {
+  // SAP-like noise, 24 poses: each seed's errors of the rotation vector's
+  // three components and of the dip over their standard errors are about
+  // N(0, 1) (t with 3N - 22 = 50 degrees of freedom where the noise is
+  // estimated: RMS 1.02). Over 100 seeds, 400 such ratios: their RMS has a
+  // sampling error of 1 / sqrt(800) = 3.5 %, so [0.85, 1.2] is over 4 of it
+  // either side; beyond 3 lie 0.27 % of N(0, 1), about 1 of 400, and more
+  // than 8 would be a 1e-4 chance.
+  const Truth t = SapLike();
+  const Eigen::Vector3d truth_deg = RotationVectorDeg(t.rotation);
+  double sum = 0.0;
+  int count = 0, beyond3 = 0;
+  for (std::uint64_t seed = 1; seed <= 100; ++seed) {
+    const ImuFitResult r =
+        FitImu(Poses(t, 24, 0.001, 0.05, 1000 + seed), Options(t));
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    for (int j = 0; j < 4; ++j) {
+      const double z =
+          j < 3 ? (r.alignment_deg(j) - truth_deg(j)) / r.alignment_std_deg(j)
+                : (r.dip_deg - t.dip_deg) / r.dip_std_deg;
+      sum += z * z;
+      ++count;
+      beyond3 += std::abs(z) > 3.0;
+    }
+  }
+  const double rms = std::sqrt(sum / count);
+  std::printf(
+      "imu fit: RMS of error / standard error %.3f over %d, %d beyond 3\n", rms,
+      count, beyond3);
+  EXPECT_GT(rms, 0.85);
+  EXPECT_LT(rms, 1.2);
+  EXPECT_LE(beyond3, 8);
+}
+
+TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {
+  // sigma_hat^2 = RSS / (3N - 22) per sensor: with N = 60 (158 degrees of
+  // freedom, 3N = 180 per sensor) its relative sampling error is about
+  // 1 / sqrt(2 * 180 * 158 / 180) = 5.6 %: within 20 % of the truth.
+  const Truth t = SapLike();
+  const ImuFitResult r = FitImu(Poses(t, 60, 0.001, 0.05, 77), Options(t));
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  std::printf(
+      "imu fit: noise %.4g g, %.4g uT; alignment %.3f +- %.3f deg, dip %.3f +- "
+      "%.3f deg\n",
+      r.accel_noise, r.mag_noise, r.alignment_angle_deg,
+      r.alignment_std_deg.norm(), r.dip_deg, r.dip_std_deg);
+  EXPECT_NEAR(r.accel_noise / 0.001, 1.0, 0.2);
+  EXPECT_NEAR(r.mag_noise / 0.05, 1.0, 0.2);
+}
+
+TEST(ImuFit, TooFewPosesAndPosesAboutOneAxisAreStatuses) {
+  const Truth t = SapLike();
+  const ImuFitResult few = FitImu(Poses(t, 9, 0.001, 0.05, 3), Options(t));
+  EXPECT_EQ(few.status, ImuFitStatus::kTooFewPoses);
+  EXPECT_FALSE(few.IsSolutionUsable());
+  EXPECT_NE(few.message.find("9 poses; at least 10"), std::string::npos)
+      << few.message;
+
+  // 24 poses turned about the body's z axis only: the readings lie on two
+  // circles, which determine neither sensor.
+  std::vector<ImuPose> one_axis;
+  const double dip = t.dip_deg * kDegToRad;
+  const Eigen::Matrix3d tilt =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (int i = 0; i < 24; ++i) {
+    const Eigen::Matrix3d r =
+        Eigen::AngleAxisd(0.26 * i, Eigen::Vector3d::UnitZ())
+            .toRotationMatrix() *
+        tilt;
+    ImuPose p;
+    p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa;
+    p.b = t.Wm() * (r * (t.field *
+                         Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) +
+          t.om;
+    one_axis.push_back(p);
+  }
+  const ImuFitResult one = FitImu(one_axis, Options(t));
+  EXPECT_FALSE(one.IsSolutionUsable());
+  EXPECT_EQ(one.status, ImuFitStatus::kStartFailed) << one.message;
+  EXPECT_NE(one.message.find("norm fit failed"), std::string::npos)
+      << one.message;
+}
+
+TEST(ImuFit, InvalidOptionsThrow) {
+  ImuFitOptions o;
+  o.gravity = 0.0;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why, "gravity must be positive");
+  EXPECT_THROW(FitImu(Poses(SapLike(), 24, 0.0, 0.0, 1), o),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace magcal

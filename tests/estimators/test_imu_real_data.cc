@@ -1,0 +1,145 @@
+// The joint magnetometer-accelerometer fit on real instruments: the nine
+// SAP5 cave-survey devices of tests/data/sap5-survey-instruments (24 paired
+// shots each; shots 8-15 and 16-23 two rolls about the laser axis +Y). A
+// good calibration of both sensors and their rotation keeps the dip the
+// same over all 24 shots and the azimuth of +Y the same within each roll;
+// each device's own stored calibration is the reference to meet.
+// Measured (this test prints the table): the dip's spread is smaller than
+// with the stored calibration on all nine.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "magcal/imu_fit.h"
+#include "magcal/units.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+struct Device {
+  std::vector<ImuPose> shots;
+  Calibration mag, accel;  // the device's own: calibrated = A (raw + b)
+};
+
+// The first 3 n finite values of `flat` as n vectors.
+std::vector<Eigen::Vector3d> Vectors(const nlohmann::json& flat,
+                                     std::size_t n) {
+  std::vector<double> v;
+  for (const nlohmann::json& x : flat) {
+    if (x.is_number()) v.push_back(x.get<double>());
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < n && 3 * i + 2 < v.size(); ++i) {
+    out.emplace_back(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  }
+  return out;
+}
+
+// calibrated = A (raw + b) as M (raw - o): M = A, o = -b.
+Calibration Stored(const nlohmann::json& c) {
+  Calibration cal;
+  for (int k = 0; k < 9; ++k) cal.matrix(k / 3, k % 3) = c[k].get<double>();
+  for (int j = 0; j < 3; ++j) cal.offset(j) = -c[9 + j].get<double>();
+  return cal;
+}
+
+Device ReadDevice(const std::string& path) {
+  // The files write NaN, which JSON does not have: read as null.
+  const std::string text = std::regex_replace(testing::ReadText(path),
+                                              std::regex("\\bNaN\\b"), "null");
+  const nlohmann::json j = nlohmann::json::parse(text);
+  Device d;
+  const std::vector<Eigen::Vector3d> b = Vectors(j["shots"]["mag"], 24);
+  const std::vector<Eigen::Vector3d> a = Vectors(j["shots"]["grav"], 24);
+  for (std::size_t i = 0; i < b.size() && i < a.size(); ++i) {
+    ImuPose p;
+    p.b = b[i];
+    p.a = a[i];
+    d.shots.push_back(p);
+  }
+  d.mag = Stored(j["conf"]["calib"]["mag"]);
+  d.accel = Stored(j["conf"]["calib"]["accel"]);
+  return d;
+}
+
+// The dip's spread over the shots and the circular spread of the +Y axis'
+// azimuth within each roll, deg, under the two calibrations.
+struct Spreads {
+  double dip = 0.0, roll1 = 0.0, roll2 = 0.0;
+};
+
+double Std(const std::vector<double>& x) {
+  double m = 0.0, s = 0.0;
+  for (double v : x) m += v / static_cast<double>(x.size());
+  for (double v : x) s += (v - m) * (v - m);
+  return std::sqrt(s / static_cast<double>(x.size() - 1));
+}
+
+// Circular standard deviation sqrt(-2 ln R) of angles (rad), in deg.
+double CircularStd(const std::vector<double>& angles) {
+  double c = 0.0, s = 0.0;
+  for (double t : angles) {
+    c += std::cos(t) / static_cast<double>(angles.size());
+    s += std::sin(t) / static_cast<double>(angles.size());
+  }
+  return std::sqrt(-2.0 * std::log(std::hypot(c, s))) * kRadToDeg;
+}
+
+Spreads SpreadsOf(const Device& d, const Calibration& mag,
+                  const Calibration& accel) {
+  std::vector<double> dips, az1, az2;
+  for (std::size_t i = 0; i < d.shots.size(); ++i) {
+    const Eigen::Vector3d g = accel.Apply(d.shots[i].a).normalized();
+    const Eigen::Vector3d b = mag.Apply(d.shots[i].b).normalized();
+    dips.push_back(std::asin(std::abs(g.dot(b))) * kRadToDeg);
+    // Horizontal east and north in the body frame; the azimuth of +Y.
+    const Eigen::Vector3d east = b.cross(g).normalized();
+    const Eigen::Vector3d north = g.cross(east).normalized();
+    const Eigen::Vector3d y = Eigen::Vector3d::UnitY();
+    const double az = std::atan2(y.dot(east), y.dot(north));
+    if (i >= 8 && i < 16) az1.push_back(az);
+    if (i >= 16 && i < 24) az2.push_back(az);
+  }
+  return {Std(dips), CircularStd(az1), CircularStd(az2)};
+}
+
+TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
+  const char* devices[] = {"ab", "ai", "bh",  "bi", "ee",
+                           "fb", "hj", "hj2", "jd"};
+  std::printf(
+      "device | dip std: stored, magcal | +Y azimuth spread roll 1: stored, "
+      "magcal | "
+      "roll 2: stored, magcal | magcal rotation to the accelerometer (deg)\n");
+  for (const char* name : devices) {
+    const Device d = ReadDevice(testing::RealDataPath(
+        std::string("sap5-survey-instruments/") + name + ".json"));
+    ASSERT_EQ(d.shots.size(), 24u) << name;
+    ImuFitOptions o;
+    o.gravity = 1.0;  // g
+    const ImuFitResult r = FitImu(d.shots, o);
+    ASSERT_TRUE(r.IsSolutionUsable())
+        << name << ": " << ToString(r.status) << ": " << r.message;
+    const Spreads stored = SpreadsOf(d, d.mag, d.accel);
+    const Spreads ours = SpreadsOf(d, r.magnetometer, r.accelerometer);
+    std::printf("%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f\n",
+                name, stored.dip, ours.dip, stored.roll1, ours.roll1,
+                stored.roll2, ours.roll2, r.alignment_angle_deg,
+                r.alignment_std_deg.norm());
+    // The dip: no larger a spread than the device's own calibration gives
+    // (measured: 0.17-0.29 deg against 0.26-1.10). The azimuth of the body's
+    // +Y is not yet comparable: the body is the accelerometer's triangular
+    // frame, whose +Y lies up to a few degrees off the laser the rolls turn
+    // about (the stored calibrations align it; issue 30, item 3).
+    EXPECT_LE(ours.dip, stored.dip) << name;
+  }
+}
+
+}  // namespace
+}  // namespace magcal
