@@ -101,6 +101,38 @@ CramerRaoBound KnownAngleBound(const SensorModel& sensor,
                                const FieldModel& field, const Dataset& design,
                                const CramerRaoOptions& options = {});
 
+// The joint magnetometer-accelerometer model (magcal/imu_fit.h, docs/MATH.md
+// section 10): its truth and the bound on what FitImu estimates, the poses'
+// attitudes as nuisance parameters, from the information at the truth on
+// noise-free readings with per-axis noises accel_noise and mag_noise.
+struct ImuTruth {
+  Eigen::Matrix3d accel_w =
+      Eigen::Matrix3d::Identity();  // W_a, upper triangular
+  Eigen::Vector3d accel_offset = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d mag_w = Eigen::Matrix3d::Identity();  // W_m
+  Eigen::Vector3d mag_offset = Eigen::Vector3d::Zero();
+  double gravity = 1.0;
+  double field = 1.0;
+  double dip_deg = 60.0;
+  std::vector<Eigen::Matrix3d> attitudes;  // per pose, world to body
+};
+
+struct ImuBound {
+  CramerRaoStatus status =
+      CramerRaoStatus::kNotRun;  // kSingular: not determined
+  Eigen::Vector3d alignment_std_deg =
+      Eigen::Vector3d::Zero();  // the rotation vector's
+  double dip_std_deg = 0.0;
+  Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Zero();
+  Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Zero();
+  // A level vehicle's heading error over headings 0-359 deg: RMS and largest.
+  double heading_error_rms_deg = 0.0;
+  double heading_error_max_deg = 0.0;
+};
+
+ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
+                           double mag_noise);
+
 }  // namespace magcal
 
 #endif  // MAGCAL_CRLB_H_

@@ -81,6 +81,11 @@ struct ImuFitResult {
   // standard error.
   double dip_deg = kNaN;
   double dip_std_deg = kNaN;
+  // The heading error the calibration's uncertainty predicts (1 sigma, deg)
+  // for a level vehicle whose forward axis is the body's x, over headings 0
+  // to 359 deg: its RMS and its largest (docs/MATH.md section 10.4).
+  double heading_error_rms_deg = kNaN;
+  double heading_error_max_deg = kNaN;
   // Standard errors of the offsets (raw units).
   Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Constant(kNaN);
   Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Constant(kNaN);
@@ -102,6 +107,14 @@ struct ImuFitResult {
  private:
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The heading (deg, east of magnetic north, in [0, 360)) of the body's x
+// axis from an accelerometer reading `a` and a magnetometer reading `b`
+// under the two calibrations: the field's horizontal part against the
+// calibrated gravity (tilt-compensated).
+double HeadingDeg(const Calibration& accelerometer,
+                  const Calibration& magnetometer, const Eigen::Vector3d& a,
+                  const Eigen::Vector3d& b);
 
 // Throws std::invalid_argument for options that are not IsValid.
 ImuFitResult FitImu(const std::vector<ImuPose>& poses,

@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "magcal/crlb.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 #include "test_util.h"
@@ -135,6 +136,119 @@ TEST(ImuFit, StandardErrorsMatchTheScatterOverSeeds) {
   EXPECT_GT(rms, 0.85);
   EXPECT_LT(rms, 1.2);
   EXPECT_LE(beyond3, 8);
+}
+
+// A level vehicle's readings at heading psi (deg east of north): its x axis
+// at (cos psi, -sin psi, 0) in the world (x north, y west, z up).
+void LevelReadings(const Truth& t, double psi_deg, Eigen::Vector3d* a,
+                   Eigen::Vector3d* b) {
+  const double psi = psi_deg * kDegToRad, dip = t.dip_deg * kDegToRad;
+  Eigen::Matrix3d axes;
+  axes.col(0) = Eigen::Vector3d(std::cos(psi), -std::sin(psi), 0.0);
+  axes.col(2) = Eigen::Vector3d::UnitZ();
+  axes.col(1) = axes.col(2).cross(axes.col(0));
+  const Eigen::Matrix3d r = axes.transpose();  // world to body
+  *a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa;
+  *b = t.Wm() * (r * (t.field *
+                      Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) +
+       t.om;
+}
+
+TEST(ImuFit, HeadingIsExactNoiseFreeAndItsPredictedErrorMatchesTheScatter) {
+  const Truth t = SapLike();
+  const ImuFitResult exact = FitImu(Poses(t, 24, 0.0, 0.0, 7), Options(t));
+  ASSERT_TRUE(exact.IsSolutionUsable()) << exact.message;
+  for (double psi : {0.0, 37.3, 161.9, 270.0, 333.3}) {
+    Eigen::Vector3d a, b;
+    LevelReadings(t, psi, &a, &b);
+    EXPECT_NEAR(HeadingDeg(exact.accelerometer, exact.magnetometer, a, b), psi,
+                1e-9);
+  }
+  // With noise, the heading error of each seed's calibration over headings
+  // 0, 5, ..., 355 against the error its covariance predicts: over 100
+  // seeds the two RMS agree within 20 % (issue 30's target; the RMS over
+  // seeds has a sampling error of about 1 / sqrt(2 * 100) = 7 % per
+  // heading, less over the 72 headings).
+  double actual = 0.0, predicted = 0.0;
+  int n = 0;
+  for (std::uint64_t seed = 1; seed <= 100; ++seed) {
+    const ImuFitResult r =
+        FitImu(Poses(t, 24, 0.001, 0.05, 5000 + seed), Options(t));
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    predicted += r.heading_error_rms_deg * r.heading_error_rms_deg;
+    EXPECT_GE(r.heading_error_max_deg, r.heading_error_rms_deg);
+    for (int psi = 0; psi < 360; psi += 5) {
+      Eigen::Vector3d a, b;
+      LevelReadings(t, psi, &a, &b);
+      double e = HeadingDeg(r.accelerometer, r.magnetometer, a, b) - psi;
+      e -= 360.0 * std::round(e / 360.0);
+      actual += e * e;
+      ++n;
+    }
+  }
+  const double rms_actual = std::sqrt(actual / n),
+               rms_predicted = std::sqrt(predicted / 100.0);
+  std::printf("imu fit: heading error RMS %.4f deg, predicted %.4f deg\n",
+              rms_actual, rms_predicted);
+  EXPECT_NEAR(rms_actual / rms_predicted, 1.0, 0.2);
+}
+
+TEST(ImuFit, RotationAndDipRmseReachTheBound) {
+  // One design (24 attitudes, seed 7), 100 noise seeds: the RMSE of the
+  // rotation vector's components and of the dip over the Cramer-Rao bound
+  // of the same design (crlb.h, ImuCramerRaoBound), pooled over the four.
+  // Each RMSE over 100 seeds has a sampling error of 1 / sqrt(200) = 7 %,
+  // the pooled one about half that: 1.1 (issue 30's target) is 3 of it
+  // above an efficient estimator's 1.
+  const Truth t = SapLike();
+  std::vector<Eigen::Matrix3d> attitudes;
+  Poses(t, 24, 0.0, 0.0, 7, &attitudes);
+  ImuTruth truth;
+  truth.accel_w = t.wa;
+  truth.accel_offset = t.oa;
+  truth.mag_w = t.Wm();
+  truth.mag_offset = t.om;
+  truth.gravity = t.gravity;
+  truth.field = t.field;
+  truth.dip_deg = t.dip_deg;
+  truth.attitudes = attitudes;
+  const ImuBound bound = ImuCramerRaoBound(truth, 0.001, 0.05);
+  ASSERT_EQ(bound.status, CramerRaoStatus::kSuccess);
+  const Eigen::Vector3d truth_deg = RotationVectorDeg(t.rotation);
+  std::mt19937_64 rng(99);
+  std::normal_distribution<double> z(0.0, 1.0);
+  Eigen::Vector4d sq = Eigen::Vector4d::Zero();
+  const double dip = t.dip_deg * kDegToRad;
+  for (int seed = 0; seed < 100; ++seed) {
+    std::vector<ImuPose> poses;
+    for (const Eigen::Matrix3d& r : attitudes) {
+      ImuPose p;
+      p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa +
+            0.001 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+      p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0,
+                                                     -std::sin(dip)))) +
+            t.om + 0.05 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+      poses.push_back(p);
+    }
+    const ImuFitResult r = FitImu(poses, Options(t));
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    const Eigen::Vector3d e = r.alignment_deg - truth_deg;
+    sq += Eigen::Vector4d(e(0) * e(0), e(1) * e(1), e(2) * e(2),
+                          (r.dip_deg - t.dip_deg) * (r.dip_deg - t.dip_deg));
+  }
+  const Eigen::Vector4d b(bound.alignment_std_deg(0),
+                          bound.alignment_std_deg(1),
+                          bound.alignment_std_deg(2), bound.dip_std_deg);
+  const Eigen::Vector4d ratio = (sq / 100.0).cwiseSqrt().cwiseQuotient(b);
+  const double pooled = std::sqrt(ratio.squaredNorm() / 4.0);
+  std::printf(
+      "imu fit: RMSE over the bound %.3f %.3f %.3f (rotation), %.3f (dip), "
+      "pooled %.3f; "
+      "bound %.4f deg, heading %.4f deg RMS\n",
+      ratio(0), ratio(1), ratio(2), ratio(3), pooled,
+      bound.alignment_std_deg.norm(), bound.heading_error_rms_deg);
+  EXPECT_LT(pooled, 1.1);
+  EXPECT_GT(pooled, 0.85);
 }
 
 TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {

@@ -116,7 +116,9 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
   std::printf(
       "device | dip std: stored, magcal | +Y azimuth spread roll 1: stored, "
       "magcal | "
-      "roll 2: stored, magcal | magcal rotation to the accelerometer (deg)\n");
+      "roll 2: stored, magcal | magcal rotation to the accelerometer (deg) | "
+      "predicted level "
+      "heading error RMS (deg)\n");
   for (const char* name : devices) {
     const Device d = ReadDevice(testing::RealDataPath(
         std::string("sap5-survey-instruments/") + name + ".json"));
@@ -128,10 +130,11 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
         << name << ": " << ToString(r.status) << ": " << r.message;
     const Spreads stored = SpreadsOf(d, d.mag, d.accel);
     const Spreads ours = SpreadsOf(d, r.magnetometer, r.accelerometer);
-    std::printf("%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f\n",
-                name, stored.dip, ours.dip, stored.roll1, ours.roll1,
-                stored.roll2, ours.roll2, r.alignment_angle_deg,
-                r.alignment_std_deg.norm());
+    std::printf(
+        "%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f | %.2f\n",
+        name, stored.dip, ours.dip, stored.roll1, ours.roll1, stored.roll2,
+        ours.roll2, r.alignment_angle_deg, r.alignment_std_deg.norm(),
+        r.heading_error_rms_deg);
     // The dip: no larger a spread than the device's own calibration gives
     // (measured: 0.17-0.29 deg against 0.26-1.10). The azimuth of the body's
     // +Y is not yet comparable: the body is the accelerometer's triangular

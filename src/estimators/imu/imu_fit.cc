@@ -20,14 +20,27 @@
 #include "magcal/units.h"
 
 namespace magcal {
+
+double HeadingDeg(const Calibration& accelerometer,
+                  const Calibration& magnetometer, const Eigen::Vector3d& a,
+                  const Eigen::Vector3d& b) {
+  const Eigen::Vector3d up = accelerometer.Apply(a).normalized();
+  const Eigen::Vector3d f = magnetometer.Apply(b);
+  const Eigen::Vector3d north = (f - f.dot(up) * up).normalized();
+  const Eigen::Vector3d east = north.cross(up);
+  const double heading = std::atan2(east(0), north(0)) * kRadToDeg;
+  return heading < 0.0 ? heading + 360.0 : heading;
+}
+
 namespace {
 
 using internal::ImuParameters;
 
 constexpr std::size_t kMinPoses = 10;
-// Parameters apart from the attitudes: W_a 6, o_a 3, W_m 9, o_m 3, dip 1.
-constexpr int kCalibrationParameters = 22;
-constexpr int kWmIndex = 9, kOmIndex = 18, kOaIndex = 6, kDipIndex = 21;
+using internal::kCalibrationParameters;
+using internal::kDipIndex;
+using internal::kOaIndex;
+using internal::kOmIndex;
 
 constexpr internal::EnumName<ImuFitStatus> kStatusNames[] = {
     {ImuFitStatus::kSuccess, "success"},
@@ -119,30 +132,6 @@ std::vector<std::string> ParameterNames(std::size_t poses) {
   return n;
 }
 
-// The alignment's rotation vector (deg) of the magnetometer matrix W_m.
-Eigen::Vector3d AlignmentOf(const Eigen::Matrix<double, 9, 1>& wm) {
-  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w =
-      Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wm.data());
-  return RotationVectorDeg(MisalignmentRotation(w.inverse()));
-}
-
-// The standard errors of the alignment's rotation vector from the
-// covariance of W_m (the delta method, central differences).
-Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c) {
-  const Eigen::Matrix<double, 9, 1> wm =
-      Eigen::Map<const Eigen::Matrix<double, 9, 1>>(p.wm.data());
-  const double h = 1e-6 * wm.norm() / 3.0;
-  Eigen::Matrix<double, 3, 9> jac;
-  for (int k = 0; k < 9; ++k) {
-    Eigen::Matrix<double, 9, 1> up = wm, down = wm;
-    up(k) += h;
-    down(k) -= h;
-    jac.col(k) = (AlignmentOf(up) - AlignmentOf(down)) / (2.0 * h);
-  }
-  const Eigen::Matrix<double, 9, 9> cw = c.block<9, 9>(kWmIndex, kWmIndex);
-  return (jac * cw * jac.transpose()).diagonal().cwiseSqrt();
-}
-
 // The calibrations, alignment, dip and attitudes of p into r.
 void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
   r->accelerometer.matrix = p.Wa().inverse();
@@ -166,7 +155,8 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
 // The determinacy test and the standard errors; false (kUnobservable set)
 // where the information does not determine every parameter.
 bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
-                        const ImuFitOptions& options, ImuFitResult* r) {
+                        const ImuFitOptions& options, double field,
+                        ImuFitResult* r) {
   std::vector<double*> blocks = {p->wa.data(), p->oa.data(), p->wm.data(),
                                  p->om.data(), &p->dip};
   for (std::array<double, 3>& aa : p->attitude) blocks.push_back(aa.data());
@@ -190,7 +180,10 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
     r->mag_offset_std(j) = std::sqrt(c(kOmIndex + j, kOmIndex + j));
   }
   r->dip_std_deg = std::sqrt(c(kDipIndex, kDipIndex)) * kRadToDeg;
-  r->alignment_std_deg = AlignmentStd(*p, c);
+  r->alignment_std_deg = internal::AlignmentStd(*p, c);
+  internal::PredictHeadingError(*p, c, options.gravity, field,
+                                &r->heading_error_rms_deg,
+                                &r->heading_error_max_deg);
   return true;
 }
 
@@ -288,7 +281,7 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
     r.message = "the joint fit did not converge: " + summary.message;
     return r;
   }
-  if (!FillStandardErrors(problem.get(), &p, options, &r)) return r;
+  if (!FillStandardErrors(problem.get(), &p, options, field, &r)) return r;
   r.status = ImuFitStatus::kSuccess;
   r.message = "converged";
   return r;

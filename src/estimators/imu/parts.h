@@ -15,6 +15,11 @@
 
 namespace magcal::internal {
 
+// The columns of the parameters in the information: W_a 0-5, o_a 6-8, W_m
+// 9-17, o_m 18-20, the dip 21, then each pose's attitude.
+inline constexpr int kOaIndex = 6, kWmIndex = 9, kOmIndex = 18, kDipIndex = 21;
+inline constexpr int kCalibrationParameters = 22;
+
 // The parameters of the model in Ceres' layout.
 struct ImuParameters {
   // W_a upper triangular, row by row: (0,0) (0,1) (0,2) (1,1) (1,2) (2,2).
@@ -72,6 +77,19 @@ struct ImuPoseCost {
 // alignment fails.
 bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
               ImuParameters* p, std::string* why);
+
+// The standard errors (deg) of the alignment's rotation vector from the
+// covariance c of the parameters (W_m at columns 9-17), by the delta method.
+Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c);
+
+// The heading error (1 sigma, deg) the covariance c of the calibration's
+// parameters (its first 21 columns: W_a, o_a, W_m, o_m) predicts for a level
+// vehicle at every whole degree of heading, from the gradient of the
+// computed heading at the model's readings: *rms_deg over the headings and
+// *max_deg the largest.
+void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
+                         double gravity, double field, double* rms_deg,
+                         double* max_deg);
 
 // The model's readings of pose i under p.
 void ImuModel(const ImuParameters& p, std::size_t i, double gravity,

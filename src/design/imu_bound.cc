@@ -1,0 +1,73 @@
+// The Cramer-Rao bound of the joint magnetometer-accelerometer model
+// (magcal/crlb.h): the information of FitImu's own residuals at the truth.
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Dense>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "estimators/common/information.h"
+#include "estimators/imu/parts.h"
+#include "magcal/crlb.h"
+#include "magcal/units.h"
+
+namespace magcal {
+
+ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
+                           double mag_noise) {
+  internal::ImuParameters p;
+  const Eigen::Matrix3d& wa = truth.accel_w;
+  p.wa = {wa(0, 0), wa(0, 1), wa(0, 2), wa(1, 1), wa(1, 2), wa(2, 2)};
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> wm = truth.mag_w;
+  for (int k = 0; k < 9; ++k) p.wm[k] = wm.data()[k];
+  for (int j = 0; j < 3; ++j) {
+    p.oa[j] = truth.accel_offset(j);
+    p.om[j] = truth.mag_offset(j);
+  }
+  p.dip = truth.dip_deg * kDegToRad;
+  for (const Eigen::Matrix3d& r : truth.attitudes) {
+    std::array<double, 3> aa{};
+    ceres::RotationMatrixToAngleAxis(r.data(), aa.data());
+    p.attitude.push_back(aa);
+  }
+  ceres::Problem problem;
+  std::vector<double*> blocks = {p.wa.data(), p.oa.data(), p.wm.data(),
+                                 p.om.data(), &p.dip};
+  for (std::size_t i = 0; i < p.attitude.size(); ++i) {
+    ImuPose pose;
+    internal::ImuModel(p, i, truth.gravity, truth.field, &pose.a, &pose.b);
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<internal::ImuPoseCost, 6, 6, 3, 9, 3, 1,
+                                        3>(new internal::ImuPoseCost(
+            pose, truth.gravity, truth.field, accel_noise, mag_noise)),
+        nullptr, p.wa.data(), p.oa.data(), p.wm.data(), p.om.data(), &p.dip,
+        p.attitude[i].data());
+    blocks.push_back(p.attitude[i].data());
+  }
+  ImuBound b;
+  const internal::Information info =
+      internal::EvaluateInformation(&problem, blocks);
+  Eigen::MatrixXd c;
+  if (!info.evaluated || !info.Covariance(1e-12, &c)) {
+    b.status = CramerRaoStatus::kSingular;
+    return b;
+  }
+  b.status = CramerRaoStatus::kSuccess;
+  b.alignment_std_deg = internal::AlignmentStd(p, c);
+  b.dip_std_deg =
+      std::sqrt(c(internal::kDipIndex, internal::kDipIndex)) * kRadToDeg;
+  for (int j = 0; j < 3; ++j) {
+    b.accel_offset_std(j) =
+        std::sqrt(c(internal::kOaIndex + j, internal::kOaIndex + j));
+    b.mag_offset_std(j) =
+        std::sqrt(c(internal::kOmIndex + j, internal::kOmIndex + j));
+  }
+  internal::PredictHeadingError(p, c, truth.gravity, truth.field,
+                                &b.heading_error_rms_deg,
+                                &b.heading_error_max_deg);
+  return b;
+}
+
+}  // namespace magcal
