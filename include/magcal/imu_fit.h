@@ -116,6 +116,25 @@ double HeadingDeg(const Calibration& accelerometer,
                   const Calibration& magnetometer, const Eigen::Vector3d& a,
                   const Eigen::Vector3d& b);
 
+// Where a body axis points at each pose: its azimuth (deg east of magnetic
+// north, in [0, 360)) and inclination (deg above the horizontal), from the
+// fitted attitudes.
+struct AxisDirection {
+  double azimuth_deg = 0.0;
+  double inclination_deg = 0.0;
+};
+std::vector<AxisDirection> AxisDirections(const ImuFitResult& result, const Eigen::Vector3d& axis);
+
+// A pointing axis (a survey instrument's laser) in the body frame, from
+// groups of poses that each point it at one target while rolling about it:
+// the unit vector whose world direction varies least within the groups (the
+// smallest eigenvector of sum_g sum_i (R_i - mean_g R)(R_i - mean_g R)^T),
+// its sign that of `nominal`. Needs the attitudes (a usable result) and at
+// least one group of two poses; throws std::invalid_argument otherwise.
+Eigen::Vector3d FitPointingAxis(const ImuFitResult& result,
+                                const std::vector<std::vector<std::size_t>>& groups,
+                                const Eigen::Vector3d& nominal);
+
 // Throws std::invalid_argument for options that are not IsValid.
 ImuFitResult FitImu(const std::vector<ImuPose>& poses,
                     const ImuFitOptions& options = {});

@@ -251,6 +251,54 @@ TEST(ImuFit, RotationAndDipRmseReachTheBound) {
   EXPECT_GT(pooled, 0.85);
 }
 
+TEST(ImuFit, APointingAxisIsFoundFromRollsAndItsDirectionsAreTheTargets) {
+  // A laser 0.7 deg off the body's +Y, pointed at two targets (azimuth 30
+  // and 250 deg, inclination 10 and -25) and rolled 45 deg a shot about
+  // itself, 8 shots each, after 8 poses spread over the sphere: the fitted
+  // axis is the laser, and its azimuth and inclination at every rolled shot
+  // are the target's (noise-free: 1e-9).
+  const Truth t = SapLike();
+  const Eigen::Vector3d laser =
+      (Eigen::AngleAxisd(0.7 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) * Eigen::Vector3d::UnitY())
+          .normalized();
+  std::vector<Eigen::Matrix3d> attitudes;
+  Poses(t, 8, 0.0, 0.0, 11, &attitudes);
+  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
+  std::vector<std::vector<std::size_t>> groups(2);
+  for (int g = 0; g < 2; ++g) {
+    const double az = targets[g][0] * kDegToRad, inc = targets[g][1] * kDegToRad;
+    // World x north, y west, z up.
+    const Eigen::Vector3d w(std::cos(inc) * std::cos(az), -std::cos(inc) * std::sin(az),
+                            std::sin(inc));
+    const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(w, laser).toRotationMatrix();
+    for (int k = 0; k < 8; ++k) {
+      groups[g].push_back(attitudes.size());
+      attitudes.push_back(Eigen::AngleAxisd(0.25 * kPi * k + 0.1, laser).toRotationMatrix() * r0);
+    }
+  }
+  const double dip = t.dip_deg * kDegToRad;
+  std::vector<ImuPose> poses;
+  for (const Eigen::Matrix3d& r : attitudes) {
+    ImuPose p;
+    p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa;
+    p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) + t.om;
+    poses.push_back(p);
+  }
+  const ImuFitResult r = FitImu(poses, Options(t));
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  const Eigen::Vector3d found = FitPointingAxis(r, groups, Eigen::Vector3d::UnitY());
+  EXPECT_TRUE(EigenNear(found, laser, 1e-9));
+  const std::vector<AxisDirection> d = AxisDirections(r, found);
+  ASSERT_EQ(d.size(), poses.size());
+  for (int g = 0; g < 2; ++g) {
+    for (std::size_t i : groups[g]) {
+      EXPECT_NEAR(d[i].azimuth_deg, targets[g][0], 1e-9) << i;
+      EXPECT_NEAR(d[i].inclination_deg, targets[g][1], 1e-9) << i;
+    }
+  }
+  EXPECT_THROW(FitPointingAxis(r, {{3}}, Eigen::Vector3d::UnitY()), std::invalid_argument);
+}
+
 TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {
   // sigma_hat^2 = RSS / (3N - 22) per sensor: with N = 60 (158 degrees of
   // freedom, 3N = 180 per sensor) its relative sampling error is about

@@ -5,7 +5,8 @@
 // same over all 24 shots and the azimuth of +Y the same within each roll;
 // each device's own stored calibration is the reference to meet.
 // Measured (this test prints the table): the dip's spread is smaller than
-// with the stored calibration on all nine.
+// with the stored calibration on all nine; the laser's azimuth spread is
+// not yet (see below).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -129,17 +130,30 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
     ASSERT_TRUE(r.IsSolutionUsable())
         << name << ": " << ToString(r.status) << ": " << r.message;
     const Spreads stored = SpreadsOf(d, d.mag, d.accel);
-    const Spreads ours = SpreadsOf(d, r.magnetometer, r.accelerometer);
+    Spreads ours = SpreadsOf(d, r.magnetometer, r.accelerometer);
+    // The laser's direction in the body from the two rolls (as the devices'
+    // own calibration aligns it), and its azimuth's spread in each roll.
+    std::vector<std::vector<std::size_t>> rolls(2);
+    for (std::size_t i = 8; i < 24; ++i) rolls[i < 16 ? 0 : 1].push_back(i);
+    const Eigen::Vector3d laser = FitPointingAxis(r, rolls, Eigen::Vector3d::UnitY());
+    const std::vector<AxisDirection> dirs = AxisDirections(r, laser);
+    std::vector<double> az[2];
+    for (int g = 0; g < 2; ++g) {
+      for (std::size_t i : rolls[g]) az[g].push_back(dirs[i].azimuth_deg * kDegToRad);
+    }
+    ours.roll1 = CircularStd(az[0]);
+    ours.roll2 = CircularStd(az[1]);
     std::printf(
         "%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f | %.2f\n",
         name, stored.dip, ours.dip, stored.roll1, ours.roll1, stored.roll2,
         ours.roll2, r.alignment_angle_deg, r.alignment_std_deg.norm(),
         r.heading_error_rms_deg);
     // The dip: no larger a spread than the device's own calibration gives
-    // (measured: 0.17-0.29 deg against 0.26-1.10). The azimuth of the body's
-    // +Y is not yet comparable: the body is the accelerometer's triangular
-    // frame, whose +Y lies up to a few degrees off the laser the rolls turn
-    // about (the stored calibrations align it; issue 30, item 3).
+    // (measured: 0.17-0.29 deg against 0.26-1.10). The laser's azimuth, with
+    // the laser fitted from the rolls: 0.13-0.44 deg in the first roll
+    // against the stored 0.08-0.35 (larger on all nine), 0.28-0.67 in the
+    // second against 0.23-0.75 (smaller on six): not yet the target, which
+    // wants the rolls' common target in the fit itself (issue 30).
     EXPECT_LE(ours.dip, stored.dip) << name;
   }
 }
