@@ -299,6 +299,27 @@ TEST(ImuFit, APointingAxisIsFoundFromRollsAndItsDirectionsAreTheTargets) {
   EXPECT_THROW(FitPointingAxis(r, {{3}}, Eigen::Vector3d::UnitY()), std::invalid_argument);
 }
 
+TEST(ImuFit, AMagnetometerMountedTurnedIsFoundWhateverTheTurn) {
+  // The magnetometer's axes turned against the accelerometer's by a quarter
+  // or half turn (a board mounted rotated) besides the 2 deg: the start's
+  // dot-product alignment, begun at no rotation, still reaches the whole
+  // rotation (for these three turns; no search over the cube's turns yet).
+  for (const Eigen::Matrix3d& mount :
+       {Eigen::Matrix3d(Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitZ())),
+        Eigen::Matrix3d(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX())),
+        Eigen::Matrix3d(
+            Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitY()) *
+            Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitX()))}) {
+    Truth t = SapLike();
+    t.rotation = t.rotation * mount;
+    const ImuFitResult r = FitImu(Poses(t, 24, 0.0, 0.0, 7), Options(t));
+    ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+    EXPECT_TRUE(EigenNear(r.magnetometer.matrix, t.Wm().inverse(), 1e-9));
+    EXPECT_TRUE(EigenNear(r.alignment, t.rotation, 1e-9));
+    EXPECT_NEAR(r.dip_deg, t.dip_deg, 1e-9);
+  }
+}
+
 TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {
   // sigma_hat^2 = RSS / (3N - 22) per sensor: with N = 60 (158 degrees of
   // freedom, 3N = 180 per sensor) its relative sampling error is about

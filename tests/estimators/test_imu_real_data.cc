@@ -115,8 +115,9 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
   const char* devices[] = {"ab", "ai", "bh",  "bi", "ee",
                            "fb", "hj", "hj2", "jd"};
   std::printf(
-      "device | dip std: stored, magcal | +Y azimuth spread roll 1: stored, "
-      "magcal | "
+      "device | dip std: stored, magcal | laser azimuth spread roll 1: stored "
+      "(its +Y), "
+      "magcal (fitted laser) | "
       "roll 2: stored, magcal | magcal rotation to the accelerometer (deg) | "
       "predicted level "
       "heading error RMS (deg)\n");
