@@ -11,7 +11,8 @@ pybind11_add_module(magcal_python MODULE
   src/arrays.cc
   src/dataset.cc
   src/calibrate.cc
-  src/analysis.cc)
+  src/analysis.cc
+  src/imu.cc)
 set_target_properties(magcal_python PROPERTIES
   OUTPUT_NAME _magcal
   LIBRARY_OUTPUT_DIRECTORY ${MAGCAL_PYTHON_PACKAGE_DIR})

@@ -25,16 +25,16 @@ except ImportError as e:  # pragma: no cover
         "magcal was built for (the one CMake named; on Debian /usr/bin/python3, with "
         "python3-numpy)") from e
 
-from ._magcal import (AllanResult, Calibration, CramerRaoBound, Dataset, InputError,
-                      allan, crlb_known_angle, crlb_norm_only, simulate_free,
-                      simulate_turntable)
+from ._magcal import (AllanResult, Calibration, CramerRaoBound, Dataset, ImuResult,
+                      InputError, allan, crlb_known_angle, crlb_norm_only, fit_imu,
+                      simulate_free, simulate_turntable)
 from ._magcal import _calibrate
 from ._results import ChosenCalibration, Result, Section
 
 __all__ = [
     "AllanResult", "Calibration", "ChosenCalibration", "CramerRaoBound", "Dataset",
-    "InputError", "Result", "Section", "allan", "calibrate", "crlb_known_angle",
-    "crlb_norm_only", "simulate_free", "simulate_turntable",
+    "ImuResult", "InputError", "Result", "Section", "allan", "calibrate",
+    "crlb_known_angle", "crlb_norm_only", "fit_imu", "simulate_free", "simulate_turntable",
 ]
 
 

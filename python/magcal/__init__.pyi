@@ -278,3 +278,42 @@ def simulate_free(count: int, *, matrix: Optional[_Floats] = ...,
                   k2: Optional[_Vector3] = ..., k3: Optional[_Vector3] = ...,
                   field: float = ..., seed: int = ...) -> Dataset:
     """Free rotation (`magcal simulate --free N`)."""
+class ImuResult:
+    """The magnetometer calibrated with its accelerometer."""
+
+    @property
+    def status(self) -> Literal["success", "too_few_poses", "start_failed", "no_convergence",
+                                "unobservable"]: ...
+    @property
+    def message(self) -> str: ...
+    @property
+    def usable(self) -> bool: ...
+    @property
+    def magnetometer(self) -> Calibration: ...
+    @property
+    def accelerometer(self) -> Calibration: ...
+    @property
+    def alignment(self) -> npt.NDArray[np.float64]:
+        """(3, 3)."""
+    @property
+    def alignment_deg(self) -> npt.NDArray[np.float64]:
+        """(3,)."""
+    @property
+    def alignment_std_deg(self) -> npt.NDArray[np.float64]:
+        """(3,)."""
+    @property
+    def dip_deg(self) -> float: ...
+    @property
+    def dip_std_deg(self) -> float: ...
+    @property
+    def heading_error_rms_deg(self) -> float: ...
+    @property
+    def heading_error_max_deg(self) -> float: ...
+    @property
+    def mag_noise(self) -> float: ...
+    @property
+    def accel_noise(self) -> float: ...
+
+def fit_imu(b: _Floats, a: _Floats, *, field: Optional[float] = ..., gravity: float = ...,
+            mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...) -> ImuResult:
+    """Calibrates a magnetometer with its accelerometer from static poses."""

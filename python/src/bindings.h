@@ -79,6 +79,7 @@ SensorModel SensorFromArgs(py::handle matrix, py::handle offset, py::handle nois
 void BindDataset(py::module_& m);
 void BindCalibrate(py::module_& m);
 void BindAnalysis(py::module_& m);
+void BindImu(py::module_& m);
 
 }  // namespace magcal::python
 

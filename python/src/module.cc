@@ -42,4 +42,5 @@ PYBIND11_MODULE(_magcal, m) {
   magcal::python::BindDataset(m);
   magcal::python::BindCalibrate(m);
   magcal::python::BindAnalysis(m);
+  magcal::python::BindImu(m);
 }

@@ -1,0 +1,68 @@
+"""magcal.fit_imu: the magnetometer calibrated with its accelerometer, the same
+numbers as the library's (noise-free truths recovered), and errors named."""
+
+import math
+
+import numpy as np
+import pytest
+
+import magcal
+
+
+def rotation(q):
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def axis_angle(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return rotation(np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis]))
+
+
+WA = np.array([[1.0213, 0.0127, -0.0084], [0.0, 0.9871, 0.0153], [0.0, 0.0, 1.0042]])
+OA = np.array([0.0213, -0.0137, 0.0311])
+WM0 = np.array([[1.037, 0.021, -0.013], [0.0, 0.962, 0.028], [0.0, 0.0, 1.011]])
+R = axis_angle([0.36, -0.48, 0.8], math.radians(2.0))
+OM = np.array([31.7, -18.2, 45.3])
+F, DIP = 48.5, math.radians(66.6)
+
+
+def poses(n, seed):
+    rng = np.random.default_rng(seed)
+    up = np.array([0.0, 0.0, 1.0])
+    m = F * np.array([math.cos(DIP), 0.0, -math.sin(DIP)])
+    wm = WM0 @ R.T
+    a = np.array([WA @ (rotation(q) @ up) + OA for q in rng.normal(size=(n, 4))])
+    rng = np.random.default_rng(seed)
+    b = np.array([wm @ (rotation(q) @ m) + OM for q in rng.normal(size=(n, 4))])
+    return b, a
+
+
+def test_noise_free_poses_give_both_sensors_and_their_rotation():
+    b, a = poses(24, 3)
+    r = magcal.fit_imu(b, a, field=F)
+    assert r.usable and r.status == "success", r.message
+    np.testing.assert_allclose(r.accelerometer.matrix, np.linalg.inv(WA), atol=1e-9)
+    np.testing.assert_allclose(r.accelerometer.offset, OA, atol=1e-9)
+    np.testing.assert_allclose(r.magnetometer.matrix, np.linalg.inv(WM0 @ R.T), atol=1e-9)
+    np.testing.assert_allclose(r.magnetometer.offset, OM, atol=1e-9)
+    np.testing.assert_allclose(r.alignment, R, atol=1e-9)
+    assert abs(np.linalg.norm(r.alignment_deg) - 2.0) < 1e-9
+    assert abs(r.dip_deg - math.degrees(DIP)) < 1e-9
+    assert r.alignment_std_deg.shape == (3,)
+    assert repr(r) == "<magcal.ImuResult success>"
+
+
+def test_too_few_poses_is_a_status_and_bad_arrays_raise():
+    b, a = poses(9, 3)
+    r = magcal.fit_imu(b, a, field=F)
+    assert r.status == "too_few_poses" and not r.usable
+    assert "9 poses; at least 10" in r.message
+    with pytest.raises(ValueError, match="same number of rows"):
+        magcal.fit_imu(b, a[:5])
+    with pytest.raises(ValueError, match="gravity must be positive"):
+        magcal.fit_imu(b, a, gravity=0.0)
+    with pytest.raises(ValueError, match="mag_noise must be positive"):
+        magcal.fit_imu(b, a, mag_noise=-1.0)
