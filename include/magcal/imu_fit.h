@@ -29,7 +29,9 @@ namespace magcal {
 // One static pose: both sensors' readings (means of the samples at rest).
 struct ImuPose {
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // magnetometer, its units
-  Eigen::Vector3d a = Eigen::Vector3d::Zero();  // accelerometer, its units
+  // Accelerometer, its units: the specific force, +g on the axis pointing
+  // up (negate the readings of one that reports the gravity vector).
+  Eigen::Vector3d a = Eigen::Vector3d::Zero();
   std::size_t line = 0;  // 1-based line in its file, 0: none
 };
 

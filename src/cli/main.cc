@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
       magcal::cli::AddExportCommand(app),
       magcal::cli::AddApplyCommand(app),
       magcal::cli::AddBatchCommand(app),
+      magcal::cli::AddImuCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });

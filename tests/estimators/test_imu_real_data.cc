@@ -62,11 +62,18 @@ Device ReadDevice(const std::string& path) {
   for (std::size_t i = 0; i < b.size() && i < a.size(); ++i) {
     ImuPose p;
     p.b = b[i];
-    p.a = a[i];
+    // shots.grav is the gravity vector (+1 g pointing down: the dip comes
+    // out at -66.7 deg as read, +66.7 negated, as at the devices' northern
+    // sites); the fit wants the specific force, +1 g up.
+    p.a = -a[i];
     d.shots.push_back(p);
   }
   d.mag = Stored(j["conf"]["calib"]["mag"]);
+  // The stored calibration of the readings as they are, for the negated
+  // ones: A (raw + b) = (-A) (-raw - b).
   d.accel = Stored(j["conf"]["calib"]["accel"]);
+  d.accel.matrix = -d.accel.matrix;
+  d.accel.offset = -d.accel.offset;
   return d;
 }
 

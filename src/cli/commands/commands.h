@@ -37,6 +37,7 @@ Runner AddReportCommand(CLI::App& app);
 Runner AddExportCommand(CLI::App& app);
 Runner AddApplyCommand(CLI::App& app);
 Runner AddBatchCommand(CLI::App& app);
+Runner AddImuCommand(CLI::App& app);
 
 // The export options of `export` (--format, required; --instance) and
 // `calibrate` (--export FORMAT; --export-instance): the format and the
