@@ -14,11 +14,11 @@
 #ifndef MAGCAL_CRLB_H_
 #define MAGCAL_CRLB_H_
 
+#include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "magcal/calibration.h"
 #include "magcal/simulator.h"
@@ -120,16 +120,20 @@ struct ImuTruth {
 struct ImuBound {
   CramerRaoStatus status =
       CramerRaoStatus::kNotRun;  // kSingular: not determined
+  // NaN where the bound is not computed (kSingular).
   Eigen::Vector3d alignment_std_deg =
-      Eigen::Vector3d::Zero();  // the rotation vector's
-  double dip_std_deg = 0.0;
-  Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Zero();
-  Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Zero();
+      Eigen::Vector3d::Constant(std::nan(""));  // rotation vector
+  double dip_std_deg = std::nan("");
+  Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Constant(std::nan(""));
+  Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Constant(std::nan(""));
   // A level vehicle's heading error over headings 0-359 deg: RMS and largest.
-  double heading_error_rms_deg = 0.0;
-  double heading_error_max_deg = 0.0;
+  double heading_error_rms_deg = std::nan("");
+  double heading_error_max_deg = std::nan("");
 };
 
+// Throws std::invalid_argument for fewer than 8 attitudes, noises, gravity
+// or field that are not positive and finite, or an accel_w that is not upper
+// triangular with a positive diagonal.
 ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
                            double mag_noise);
 

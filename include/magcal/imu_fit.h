@@ -10,7 +10,11 @@
 // dot-product alignment (the angle between gravity and the field is the
 // same in every pose). Contract: the data that do not determine the fit
 // (too few poses, poses about one axis) get a named status, never a
-// calibration.
+// calibration: a result that is not IsSolutionUsable holds identity
+// calibrations, no attitudes and NaN for every estimate. The magnetometer
+// is taken to have the accelerometer's handedness: one with an axis reversed
+// fits as well with -W_m and the dip negated, headings 180 deg off (a
+// negative dip is a warning, negative_dip).
 #ifndef MAGCAL_IMU_FIT_H_
 #define MAGCAL_IMU_FIT_H_
 
@@ -54,6 +58,8 @@ struct ImuFitOptions {
 enum class ImuFitStatus {
   kSuccess,
   kTooFewPoses,    // fewer than 10 poses (each norm fit of the start needs 10)
+  kTooManyPoses,   // more than 500 (the fit is dense: average the samples of a
+                   // pose)
   kStartFailed,    // a norm fit or the alignment of the start failed
   kNoConvergence,  // Ceres stopped without converging
   kUnobservable,   // the data do not determine every parameter (poses about one
@@ -74,8 +80,8 @@ struct ImuFitResult {
   // g.
   Calibration accelerometer;
   Eigen::Matrix3d alignment = Eigen::Matrix3d::Identity();
-  // Its rotation vector (angle times axis, deg), the angle, and their
-  // standard errors (deg).
+  // Its rotation vector (angle times axis, deg) with the standard errors of
+  // its components, and its angle (deg).
   Eigen::Vector3d alignment_deg = Eigen::Vector3d::Zero();
   Eigen::Vector3d alignment_std_deg = Eigen::Vector3d::Constant(kNaN);
   double alignment_angle_deg = kNaN;
@@ -113,7 +119,8 @@ struct ImuFitResult {
 // The heading (deg, east of magnetic north, in [0, 360)) of the body's x
 // axis from an accelerometer reading `a` and a magnetometer reading `b`
 // under the two calibrations: the field's horizontal part against the
-// calibrated gravity (tilt-compensated).
+// calibrated gravity (tilt-compensated). NaN where the calibrated gravity or
+// the field's horizontal part is zero (no heading).
 double HeadingDeg(const Calibration& accelerometer,
                   const Calibration& magnetometer, const Eigen::Vector3d& a,
                   const Eigen::Vector3d& b);
@@ -125,14 +132,16 @@ struct AxisDirection {
   double azimuth_deg = 0.0;
   double inclination_deg = 0.0;
 };
+// Throws std::invalid_argument for a result that is not usable or a zero axis.
 std::vector<AxisDirection> AxisDirections(const ImuFitResult& result, const Eigen::Vector3d& axis);
 
 // A pointing axis (a survey instrument's laser) in the body frame, from
 // groups of poses that each point it at one target while rolling about it:
 // the unit vector whose world direction varies least within the groups (the
 // smallest eigenvector of sum_g sum_i (R_i - mean_g R)(R_i - mean_g R)^T),
-// its sign that of `nominal`. Needs the attitudes (a usable result) and at
-// least one group of two poses; throws std::invalid_argument otherwise.
+// its sign that of `nominal`. Throws std::invalid_argument for a result that
+// is not usable, a pose index out of range, no group of two poses, or groups
+// whose attitudes do not vary (they do not determine the axis).
 Eigen::Vector3d FitPointingAxis(const ImuFitResult& result,
                                 const std::vector<std::vector<std::size_t>>& groups,
                                 const Eigen::Vector3d& nominal);

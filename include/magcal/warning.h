@@ -40,6 +40,9 @@ enum class WarningCode {
                       // reversed)
   kAxesOffFixture,    // the sensor axes do not lie along the fixture axes
   kLeftHanded,        // det W <= 0
+  // The joint magnetometer-accelerometer fit.
+  kNegativeDip,  // southern hemisphere, or a magnetometer axis (or the
+                 // accelerometer) reversed
   // The diagnostics.
   kNoiseUnknown,           // no noise floors: no step has two samples
   kNonlinearityFitFailed,  // a circle or sphere of the nonlinearity did not fit

@@ -282,8 +282,8 @@ class ImuResult:
     """The magnetometer calibrated with its accelerometer."""
 
     @property
-    def status(self) -> Literal["success", "too_few_poses", "start_failed", "no_convergence",
-                                "unobservable"]: ...
+    def status(self) -> Literal["success", "too_few_poses", "too_many_poses", "start_failed",
+                                "no_convergence", "unobservable"]: ...
     @property
     def message(self) -> str: ...
     @property

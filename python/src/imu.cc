@@ -41,12 +41,12 @@ double PositiveOrZero(py::handle obj, const char* name) {
 }
 
 ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
-                        double gravity, py::handle mag_noise,
+                        py::handle gravity, py::handle mag_noise,
                         py::handle accel_noise) {
   const std::vector<ImuPose> poses = PosesOf(b, a);
   ImuFitOptions o;
   o.field_magnitude = PositiveOrZero(field, "field");
-  o.gravity = gravity;
+  o.gravity = Finite(gravity, "gravity");
   o.mag_noise = PositiveOrZero(mag_noise, "mag_noise");
   o.accel_noise = PositiveOrZero(accel_noise, "accel_noise");
   std::string why;
@@ -60,13 +60,15 @@ ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
 void BindImu(py::module_& m) {
   py::class_<ImuFitResult>(m, "ImuResult", R"doc(
 The magnetometer calibrated with its accelerometer (docs/MATH.md section 10):
-both sensors, the rotation between them, the dip and each pose's attitude,
-with standard errors; status says whether it is usable.
+both sensors, the rotation between them and the dip, with standard errors,
+and the predicted heading error; status says whether it is usable (when it
+is not, the calibrations are identities and the estimates NaN).
 )doc")
       .def_property_readonly(
           "status",
           [](const ImuFitResult& r) { return std::string(ToString(r.status)); },
-          "'success', 'too_few_poses', 'start_failed', 'no_convergence' or "
+          "'success', 'too_few_poses', 'too_many_poses', 'start_failed', "
+          "'no_convergence' or "
           "'unobservable'.")
       .def_readonly("message", &ImuFitResult::message,
                     "Why, when not 'success'.")

@@ -30,6 +30,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kAxesFlipped, "axes_flipped"},
     {W::kAxesOffFixture, "axes_off_fixture"},
     {W::kLeftHanded, "left_handed"},
+    {W::kNegativeDip, "negative_dip"},
     {W::kNoiseUnknown, "noise_unknown"},
     {W::kNonlinearityFitFailed, "nonlinearity_fit_failed"},
     {W::kCalibratedInput, "calibrated_input"},

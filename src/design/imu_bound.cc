@@ -6,6 +6,8 @@
 #include <Eigen/Dense>
 #include <array>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "estimators/common/information.h"
@@ -15,8 +17,43 @@
 
 namespace magcal {
 
+namespace {
+
+bool PositiveFinite(double v) { return v > 0.0 && std::isfinite(v); }
+
+void CheckTruth(const ImuTruth& t, double accel_noise, double mag_noise) {
+  auto fail = [](const std::string& why) {
+    throw std::invalid_argument("ImuCramerRaoBound: " + why);
+  };
+  if (t.attitudes.size() < 8) {
+    fail(std::to_string(t.attitudes.size()) +
+         " attitudes; at least 8 are needed");
+  }
+  if (!PositiveFinite(accel_noise) || !PositiveFinite(mag_noise)) {
+    fail("accel_noise and mag_noise must be positive");
+  }
+  if (!PositiveFinite(t.gravity) || !PositiveFinite(t.field)) {
+    fail("gravity and field must be positive");
+  }
+  const Eigen::Matrix3d& w = t.accel_w;
+  if (w(1, 0) != 0.0 || w(2, 0) != 0.0 || w(2, 1) != 0.0 ||
+      !(w.diagonal().minCoeff() > 0.0)) {
+    fail(
+        "accel_w must be upper triangular with a positive diagonal (the body's "
+        "gauge)");
+  }
+  if (!t.mag_w.allFinite() || !t.accel_w.allFinite() ||
+      !t.accel_offset.allFinite() || !t.mag_offset.allFinite() ||
+      !std::isfinite(t.dip_deg)) {
+    fail("the truth is not finite");
+  }
+}
+
+}  // namespace
+
 ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
                            double mag_noise) {
+  CheckTruth(truth, accel_noise, mag_noise);
   internal::ImuParameters p;
   const Eigen::Matrix3d& wa = truth.accel_w;
   p.wa = {wa(0, 0), wa(0, 1), wa(0, 2), wa(1, 1), wa(1, 2), wa(2, 2)};

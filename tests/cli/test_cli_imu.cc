@@ -145,6 +145,10 @@ TEST(CliImu, MissingAccelerometerColumnsAndTooFewPosesAreNamed) {
   EXPECT_EQ(j["status"], "too_few_poses");
   EXPECT_TRUE(j["calibration"].is_null());
 
+  const auto positions = testing::RunMagcal(
+      "imu '" + (dir / "few.csv").string() + "' --columns 1,2,3");
+  EXPECT_EQ(positions.status, 2);
+  EXPECT_NE(positions.err.find("by name"), std::string::npos) << positions.err;
   const auto bad_axis =
       testing::RunMagcal("imu '" + (dir / "few.csv").string() + "' --axis y");
   EXPECT_EQ(bad_axis.status, 2);

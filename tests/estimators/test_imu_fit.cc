@@ -2,6 +2,7 @@
 // recovery of both sensors, their rotation, the dip and the attitudes from
 // noise-free poses; standard errors that match the scatter over seeds; and
 // named statuses for the designs that do not determine it.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -320,10 +321,12 @@ TEST(ImuFit, AMagnetometerMountedTurnedIsFoundWhateverTheTurn) {
   }
 }
 
-TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {
-  // sigma_hat^2 = RSS / (3N - 22) per sensor: with N = 60 (158 degrees of
-  // freedom, 3N = 180 per sensor) its relative sampling error is about
-  // 1 / sqrt(2 * 180 * 158 / 180) = 5.6 %: within 20 % of the truth.
+TEST(ImuFit, TheNoiseIsEstimatedFromTheResiduals) {  // sigma_hat^2 = RSS / dof
+                                                     // per sensor, dof its 3N
+                                                     // rows less their
+  // leverages (their sum over both sensors is 22 + 3N): with N = 60 about
+  // 79 per sensor, so the relative sampling error of sigma_hat is about
+  // 1 / sqrt(2 * 79) = 8 %: within 20 % of the truth (2.5 of it).
   const Truth t = SapLike();
   const ImuFitResult r = FitImu(Poses(t, 60, 0.001, 0.05, 77), Options(t));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
@@ -343,6 +346,17 @@ TEST(ImuFit, TooFewPosesAndPosesAboutOneAxisAreStatuses) {
   EXPECT_FALSE(few.IsSolutionUsable());
   EXPECT_NE(few.message.find("9 poses; at least 10"), std::string::npos)
       << few.message;
+  // Not usable: no calibration, attitudes or estimates, and the direction
+  // functions refuse it.
+  EXPECT_TRUE(few.magnetometer.matrix.isIdentity());
+  EXPECT_TRUE(few.attitudes.empty());
+  EXPECT_TRUE(std::isnan(few.dip_deg));
+  EXPECT_THROW(AxisDirections(few, Eigen::Vector3d::UnitY()),
+               std::invalid_argument);
+  const ImuFitResult many = FitImu(Poses(t, 501, 0.001, 0.05, 3), Options(t));
+  EXPECT_EQ(many.status, ImuFitStatus::kTooManyPoses);
+  EXPECT_NE(many.message.find("at most 500"), std::string::npos)
+      << many.message;
 
   // 24 poses turned about the body's z axis only: the readings lie on two
   // circles, which determine neither sensor.
@@ -367,6 +381,32 @@ TEST(ImuFit, TooFewPosesAndPosesAboutOneAxisAreStatuses) {
   EXPECT_EQ(one.status, ImuFitStatus::kStartFailed) << one.message;
   EXPECT_NE(one.message.find("norm fit failed"), std::string::npos)
       << one.message;
+}
+
+TEST(ImuFit, AMagnetometerAxisReversedGivesANegativeDipAndSaysSo) {
+  // One magnetometer axis reversed against the accelerometer's: the data fit
+  // -W_m with the dip negated exactly as well (docs/MATH.md section 10.1),
+  // so the fit cannot tell; it says so in a warning.
+  Truth t = SapLike();
+  t.wm0.row(2) = -t.wm0.row(2);
+  const ImuFitResult r = FitImu(Poses(t, 24, 0.0, 0.0, 7), Options(t));
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  EXPECT_NEAR(r.dip_deg, -t.dip_deg, 1e-9);
+  EXPECT_THAT(magcal::testing::Codes(r.warnings),
+              ::testing::Contains(WarningCode::kNegativeDip));
+  const ImuFitResult right =
+      FitImu(Poses(SapLike(), 24, 0.0, 0.0, 7), Options(t));
+  EXPECT_TRUE(right.warnings.empty());
+}
+
+TEST(ImuFit, TheBoundRefusesATruthItCannotUse) {
+  ImuTruth truth;
+  EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05),
+               std::invalid_argument);  // no attitudes
+  truth.attitudes.assign(24, Eigen::Matrix3d::Identity());
+  EXPECT_THROW(ImuCramerRaoBound(truth, 0.0, 0.05), std::invalid_argument);
+  truth.accel_w(2, 0) = 0.01;
+  EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05), std::invalid_argument);
 }
 
 TEST(ImuFit, InvalidOptionsThrow) {

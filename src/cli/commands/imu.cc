@@ -1,6 +1,7 @@
 // magcal imu FILE.csv [--accel-columns ax,ay,az] [--gravity G] [--axis +y]
 // [--json OUT|-]: the magnetometer calibrated with its accelerometer
 // (magcal/imu_fit.h), one row of the file a static pose.
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -78,6 +79,21 @@ void AddImuOptions(CLI::App* cmd, ImuArgs* args) {
 std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
   ReadOptions read = args.input_options.Resolve();
   read.binning = Binning::kOff;  // a row is a pose
+  // Positions would name the field's columns for both reads.
+  if (read.no_header || read.field_positions != std::array<int, 3>{0, 0, 0}) {
+    throw CLI::ValidationError(
+        "--columns",
+        "imu reads its columns by name: the file needs a header, and "
+        "--columns names (not positions)");
+  }
+  for (const std::string& c : args.accel_columns) {
+    for (const std::string& f : read.field_columns) {
+      if (c == f) {
+        throw CLI::ValidationError("--accel-columns",
+                                   "'" + c + "' is also a field column");
+      }
+    }
+  }
   const Dataset field = ReadCsv(args.input, read);
   if (field.kind != DataKind::kFreeRotation) {
     throw InputError(args.input, 0, 0,
@@ -101,9 +117,22 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
     throw InputError(e.file(), e.line(), e.column(),
                      "the accelerometer's columns: " + message);
   }
+  if (a.samples.size() != field.samples.size()) {
+    throw InputError(args.input, 0, 0,
+                     "the field's and the accelerometer's columns give " +
+                         std::to_string(field.samples.size()) + " and " +
+                         std::to_string(a.samples.size()) +
+                         " rows: expected one pose a row");
+  }
   std::vector<ImuPose> poses;
-  for (std::size_t i = 0; i < field.samples.size() && i < a.samples.size();
-       ++i) {
+  for (std::size_t i = 0; i < field.samples.size(); ++i) {
+    if (a.samples[i].line != field.samples[i].line) {
+      throw InputError(args.input, field.samples[i].line, 0,
+                       "the accelerometer's row is line " +
+                           std::to_string(a.samples[i].line) +
+                           ": expected the field's and the accelerometer's "
+                           "columns on one line");
+    }
     ImuPose p;
     p.b = field.samples[i].b;
     p.a = static_cast<double>(args.accel_sign) * a.samples[i].b;

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -17,6 +18,7 @@
 #include "estimators/common/solver.h"
 #include "estimators/imu/parts.h"
 #include "internal/enum_table.h"
+#include "internal/text_format.h"
 #include "magcal/units.h"
 
 namespace magcal {
@@ -24,9 +26,14 @@ namespace magcal {
 double HeadingDeg(const Calibration& accelerometer,
                   const Calibration& magnetometer, const Eigen::Vector3d& a,
                   const Eigen::Vector3d& b) {
-  const Eigen::Vector3d up = accelerometer.Apply(a).normalized();
+  const Eigen::Vector3d g = accelerometer.Apply(a);
   const Eigen::Vector3d f = magnetometer.Apply(b);
-  const Eigen::Vector3d north = (f - f.dot(up) * up).normalized();
+  if (!(g.norm() > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d up = g.normalized();
+  const Eigen::Vector3d horizontal = f - f.dot(up) * up;
+  if (!(horizontal.norm() > 1e-12 * f.norm()))
+    return std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d north = horizontal.normalized();
   const Eigen::Vector3d east = north.cross(up);
   const double heading = std::atan2(east(0), north(0)) * kRadToDeg;
   return heading < 0.0 ? heading + 360.0 : heading;
@@ -37,6 +44,8 @@ namespace {
 using internal::ImuParameters;
 
 constexpr std::size_t kMinPoses = 10;
+// The information and the leverages are dense: (22 + 3N)^2 and 6N (22 + 3N).
+constexpr std::size_t kMaxPoses = 500;
 using internal::kCalibrationParameters;
 using internal::kDipIndex;
 using internal::kOaIndex;
@@ -45,6 +54,7 @@ using internal::kOmIndex;
 constexpr internal::EnumName<ImuFitStatus> kStatusNames[] = {
     {ImuFitStatus::kSuccess, "success"},
     {ImuFitStatus::kTooFewPoses, "too_few_poses"},
+    {ImuFitStatus::kTooManyPoses, "too_many_poses"},
     {ImuFitStatus::kStartFailed, "start_failed"},
     {ImuFitStatus::kNoConvergence, "no_convergence"},
     {ImuFitStatus::kUnobservable, "unobservable"},
@@ -126,7 +136,7 @@ std::vector<std::string> ParameterNames(std::size_t poses) {
   }
   for (const char* s : {"o_m x", "o_m y", "o_m z", "dip"}) n.emplace_back(s);
   for (std::size_t i = 0; i < poses; ++i) {
-    for (const char* s : {" roll", " pitch", " yaw"})
+    for (const char* s : {" rotation x", " rotation y", " rotation z"})
       n.push_back("pose " + std::to_string(i + 1) + s);
   }
   return n;
@@ -141,7 +151,7 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
   r->dip_deg = p.dip * kRadToDeg;
   if (r->magnetometer.matrix.determinant() > 0.0) {
     r->alignment = MisalignmentRotation(r->magnetometer.matrix);
-    r->alignment_deg = RotationVectorDeg(r->alignment);
+    r->alignment_deg = internal::RotationVectorOfAlignment(r->alignment);
     r->alignment_angle_deg = r->alignment_deg.norm();
   }
   r->attitudes.clear();
@@ -150,6 +160,26 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
     ceres::AngleAxisToRotationMatrix(aa.data(), m.data());
     r->attitudes.push_back(m);
   }
+}
+
+constexpr const char* kAdvice =
+    "turn the device about more than one axis: poses spread over the sphere "
+    "determine both "
+    "sensors and their rotation";
+
+// Each parameter's natural scale for the second determinacy test: a
+// matrix's entries its RMS entry, the offsets the readings' size (g |W_a|,
+// F |W_m|), the dip and the attitudes one radian.
+Eigen::VectorXd ParameterScales(const ImuParameters& p, double gravity,
+                                double field) {
+  Eigen::VectorXd s =
+      Eigen::VectorXd::Ones(kCalibrationParameters + 3 * p.attitude.size());
+  const double wa = p.Wa().norm() / std::sqrt(6.0), wm = p.Wm().norm() / 3.0;
+  s.segment(0, 6).setConstant(wa);
+  s.segment(kOaIndex, 3).setConstant(gravity * wa);
+  s.segment(internal::kWmIndex, 9).setConstant(wm);
+  s.segment(kOmIndex, 3).setConstant(field * wm);
+  return s;
 }
 
 // The determinacy test and the standard errors; false (kUnobservable set)
@@ -169,10 +199,19 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
     r->status = ImuFitStatus::kUnobservable;
     r->message = internal::UndeterminedMessage(
         ParameterNames(p->attitude.size()), info,
-        options.determinacy.min_information_ratio,
-        "turn the device about more than one axis: poses spread over the "
-        "sphere "
-        "determine both sensors and their rotation");
+        options.determinacy.min_information_ratio, kAdvice);
+    return false;
+  }
+  // The second test: a standard error beyond its parameter's scale.
+  double worst = 0.0;
+  const std::vector<int> poor =
+      internal::PoorlyDetermined(c, ParameterScales(*p, options.gravity, field),
+                                 options.determinacy.max_relative_std, &worst);
+  if (!poor.empty()) {
+    r->status = ImuFitStatus::kUnobservable;
+    r->message = internal::UndeterminedMessage(
+        ParameterNames(p->attitude.size()), poor, worst,
+        options.determinacy.max_relative_std, kAdvice);
     return false;
   }
   for (int j = 0; j < 3; ++j) {
@@ -212,53 +251,48 @@ bool ImuFitOptions::IsValid(std::string* error) const {
          internal::PartIsValid(determinacy, "determinacy", error);
 }
 
-ImuFitResult FitImu(const std::vector<ImuPose>& poses,
-                    const ImuFitOptions& options) {
-  std::string why;
-  if (!options.IsValid(&why)) throw std::invalid_argument("FitImu: " + why);
-  ImuFitResult r;
-  r.poses = poses.size();
-  if (poses.size() < kMinPoses) {
-    r.status = ImuFitStatus::kTooFewPoses;
-    r.message = std::to_string(poses.size()) + " poses; at least " +
-                std::to_string(kMinPoses) +
-                " are needed (each sensor's norm fit of the start needs 10)";
-    return r;
-  }
-  for (const ImuPose& q : poses) {
-    if (!q.a.allFinite() || !q.b.allFinite()) {
-      throw std::invalid_argument("FitImu: a pose has a non-finite reading");
-    }
-  }
-  const double field =
-      options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
-  ImuParameters p;
-  if (!internal::ImuStart(poses, options, &p, &why)) {
-    r.status = ImuFitStatus::kStartFailed;
-    r.message = why;
-    return r;
-  }
-  // Noise from the start's residuals, floored so that noise-free data weigh
-  // the sensors by their scale; then, unless given, from the fit's own.
+namespace {
+
+// The result of a fit that is not usable: its status, why, and the counts;
+// no calibration, attitudes or estimates.
+ImuFitResult NotUsable(ImuFitStatus status, const std::string& message,
+                       const ImuFitResult& r) {
+  ImuFitResult out;
+  out.status = status;
+  out.message = message;
+  out.poses = r.poses;
+  out.iterations = r.iterations;
+  out.information_ratio = r.information_ratio;
+  out.warnings = r.warnings;
+  return out;
+}
+
+// The solve from the start p: with the noises given, or from the start's
+// residuals and then, solved once, each sensor's own residuals over its
+// degrees of freedom (the leverages), solved again with them.
+ceres::Solver::Summary SolveWithNoise(const std::vector<ImuPose>& poses,
+                                      const ImuFitOptions& options,
+                                      double field, ImuParameters* p,
+                                      std::unique_ptr<ceres::Problem>* problem,
+                                      ImuFitResult* r) {
   double rms_a = 0.0, rms_m = 0.0;
-  ResidualRms(poses, p, options.gravity, field, &rms_a, &rms_m);
+  ResidualRms(poses, *p, options.gravity, field, &rms_a, &rms_m);
+  // Floored so that noise-free data weigh the sensors by their scale.
   double sigma_a = options.accel_noise > 0.0
                        ? options.accel_noise
                        : std::max(rms_a, 1e-9 * options.gravity);
   double sigma_m = options.mag_noise > 0.0 ? options.mag_noise
                                            : std::max(rms_m, 1e-9 * field);
-  std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Summary summary =
-      Solve(poses, options, field, sigma_a, sigma_m, &p, &problem);
-  r.iterations = static_cast<int>(summary.iterations.size());
-  const bool estimate = !(options.accel_noise > 0.0 && options.mag_noise > 0.0);
-  if (estimate && summary.IsSolutionUsable()) {
-    // Each sensor's residual variance over its degrees of freedom left
-    // (without the leverages: the two share 3N - 22 equally).
+      Solve(poses, options, field, sigma_a, sigma_m, p, problem);
+  r->iterations = static_cast<int>(summary.iterations.size());
+  if (!(options.accel_noise > 0.0 && options.mag_noise > 0.0) &&
+      summary.IsSolutionUsable()) {
     const double n = static_cast<double>(poses.size());
+    // Without the leverages the two share 3N - 22 equally.
     double dof_a = 0.5 * (3.0 * n - kCalibrationParameters), dof_m = dof_a;
-    SensorDof(problem.get(), &dof_a, &dof_m);
-    ResidualRms(poses, p, options.gravity, field, &rms_a, &rms_m);
+    SensorDof(problem->get(), &dof_a, &dof_m);
+    ResidualRms(poses, *p, options.gravity, field, &rms_a, &rms_m);
     if (!(options.accel_noise > 0.0)) {
       sigma_a = std::max(rms_a * std::sqrt(3.0 * n / std::max(dof_a, 1.0)),
                          1e-12 * options.gravity);
@@ -267,21 +301,84 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
       sigma_m = std::max(rms_m * std::sqrt(3.0 * n / std::max(dof_m, 1.0)),
                          1e-12 * field);
     }
-    summary = Solve(poses, options, field, sigma_a, sigma_m, &p, &problem);
-    r.iterations += static_cast<int>(summary.iterations.size());
+    summary = Solve(poses, options, field, sigma_a, sigma_m, p, problem);
+    r->iterations += static_cast<int>(summary.iterations.size());
   }
-  r.accel_noise = sigma_a;
-  r.mag_noise = sigma_m;
+  r->accel_noise = sigma_a;
+  r->mag_noise = sigma_m;
+  return summary;
+}
+
+// The pose counts the fit takes; the status and why where it does not.
+bool CountsFit(std::size_t n, ImuFitResult* r) {
+  if (n < kMinPoses) {
+    *r = NotUsable(
+        ImuFitStatus::kTooFewPoses,
+        std::to_string(n) + " poses; at least " + std::to_string(kMinPoses) +
+            " are needed (each sensor's norm fit of the start needs 10)",
+        *r);
+    return false;
+  }
+  if (n > kMaxPoses) {
+    *r = NotUsable(
+        ImuFitStatus::kTooManyPoses,
+        std::to_string(n) + " poses; at most " + std::to_string(kMaxPoses) +
+            ": a pose is the mean of the samples at rest (average them, or "
+            "find the still intervals first)",
+        *r);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+ImuFitResult FitImu(const std::vector<ImuPose>& poses,
+                    const ImuFitOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("FitImu: " + why);
+  for (const ImuPose& q : poses) {
+    if (!q.a.allFinite() || !q.b.allFinite()) {
+      throw std::invalid_argument("FitImu: a pose has a non-finite reading");
+    }
+  }
+  ImuFitResult r;
+  r.poses = poses.size();
+  if (!CountsFit(poses.size(), &r)) return r;
+  const double field =
+      options.field_magnitude > 0.0 ? options.field_magnitude : 1.0;
+  ImuParameters p;
+  if (!internal::ImuStart(poses, options, &p, &why)) {
+    return NotUsable(ImuFitStatus::kStartFailed, why, r);
+  }
+  std::unique_ptr<ceres::Problem> problem;
+  const ceres::Solver::Summary summary =
+      SolveWithNoise(poses, options, field, &p, &problem, &r);
+  if (!summary.IsSolutionUsable() ||
+      summary.termination_type == ceres::NO_CONVERGENCE) {
+    return NotUsable(ImuFitStatus::kNoConvergence,
+                     "the joint fit did not converge: " + summary.message, r);
+  }
   ResidualRms(poses, p, options.gravity, field, &r.accel_residual_rms,
               &r.mag_residual_rms);
   FillEstimates(p, &r);
-  if (!summary.IsSolutionUsable() ||
-      summary.termination_type == ceres::NO_CONVERGENCE) {
-    r.status = ImuFitStatus::kNoConvergence;
-    r.message = "the joint fit did not converge: " + summary.message;
-    return r;
+  if (options.determinacy.compute_covariance &&
+      !FillStandardErrors(problem.get(), &p, options, field, &r)) {
+    return NotUsable(r.status, r.message, r);
   }
-  if (!FillStandardErrors(problem.get(), &p, options, field, &r)) return r;
+  if (r.dip_deg < 0.0) {
+    r.warnings.push_back(
+        {WarningCode::kNegativeDip,
+         internal::Format(
+             "the dip is %.2f deg, negative: right in the southern hemisphere; "
+             "in "
+             "the northern, one of the magnetometer's axes is reversed against "
+             "the accelerometer's (the headings are then 180 deg off), or the "
+             "accelerometer reports the gravity vector rather than the "
+             "specific "
+             "force (negate its readings)",
+             r.dip_deg)});
+  }
   r.status = ImuFitStatus::kSuccess;
   r.message = "converged";
   return r;

@@ -78,6 +78,10 @@ struct ImuPoseCost {
 bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
               ImuParameters* p, std::string* why);
 
+// The rotation vector (deg) of a rotation, right up to and at 180 deg
+// (Eigen's angle-axis; RotationVectorDeg's small-angle form is not).
+Eigen::Vector3d RotationVectorOfAlignment(const Eigen::Matrix3d& rotation);
+
 // The standard errors (deg) of the alignment's rotation vector from the
 // covariance c of the parameters (W_m at columns 9-17), by the delta method.
 Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c);

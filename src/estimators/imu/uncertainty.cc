@@ -1,6 +1,7 @@
 // The joint fit's uncertainty (parts.h): the standard errors of the
 // rotation between the sensors, and the heading error a covariance predicts.
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
@@ -14,10 +15,15 @@ namespace {
 Eigen::Vector3d AlignmentOf(const Eigen::Matrix<double, 9, 1>& wm) {
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> w =
       Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wm.data());
-  return RotationVectorDeg(MisalignmentRotation(w.inverse()));
+  return RotationVectorOfAlignment(MisalignmentRotation(w.inverse()));
 }
 
 }  // namespace
+
+Eigen::Vector3d RotationVectorOfAlignment(const Eigen::Matrix3d& rotation) {
+  const Eigen::AngleAxisd aa(rotation);
+  return aa.angle() * kRadToDeg * aa.axis();
+}
 
 Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c) {
   const Eigen::Matrix<double, 9, 1> wm =
