@@ -55,37 +55,25 @@ ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
                            double mag_noise) {
   CheckTruth(truth, accel_noise, mag_noise);
   internal::ImuParameters p;
-  const Eigen::Matrix3d& wa = truth.accel_w;
-  p.wa = {wa(0, 0), wa(0, 1), wa(0, 2), wa(1, 1), wa(1, 2), wa(2, 2)};
-  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> wm = truth.mag_w;
-  for (int k = 0; k < 9; ++k) p.wm[k] = wm.data()[k];
+  p.SetMatrices(truth.accel_w, truth.mag_w);
   for (int j = 0; j < 3; ++j) {
     p.oa[j] = truth.accel_offset(j);
     p.om[j] = truth.mag_offset(j);
   }
   p.dip = truth.dip_deg * kDegToRad;
-  for (const Eigen::Matrix3d& r : truth.attitudes) {
-    std::array<double, 3> aa{};
-    ceres::RotationMatrixToAngleAxis(r.data(), aa.data());
-    p.attitude.push_back(aa);
+  for (const Eigen::Matrix3d& r : truth.attitudes) p.AddAttitude(r);
+  // Noise-free readings: the model's at the truth.
+  std::vector<ImuPose> poses(p.attitude.size());
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    internal::ImuModel(p, i, truth.gravity, truth.field, &poses[i].a,
+                       &poses[i].b);
   }
   ceres::Problem problem;
-  std::vector<double*> blocks = {p.wa.data(), p.oa.data(), p.wm.data(),
-                                 p.om.data(), &p.dip};
-  for (std::size_t i = 0; i < p.attitude.size(); ++i) {
-    ImuPose pose;
-    internal::ImuModel(p, i, truth.gravity, truth.field, &pose.a, &pose.b);
-    problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<internal::ImuPoseCost, 6, 6, 3, 9, 3, 1,
-                                        3>(new internal::ImuPoseCost(
-            pose, truth.gravity, truth.field, accel_noise, mag_noise)),
-        nullptr, p.wa.data(), p.oa.data(), p.wm.data(), p.om.data(), &p.dip,
-        p.attitude[i].data());
-    blocks.push_back(p.attitude[i].data());
-  }
+  internal::AddPoseResiduals(poses, truth.gravity, truth.field, accel_noise,
+                             mag_noise, &p, &problem);
   ImuBound b;
   const internal::Information info =
-      internal::EvaluateInformation(&problem, blocks);
+      internal::EvaluateInformation(&problem, p.Blocks());
   Eigen::MatrixXd c;
   if (!info.evaluated || !info.Covariance(1e-12, &c)) {
     b.status = CramerRaoStatus::kSingular;

@@ -110,14 +110,8 @@ ceres::Solver::Summary Solve(const std::vector<ImuPose>& poses,
                              double sigma_a, double sigma_m, ImuParameters* p,
                              std::unique_ptr<ceres::Problem>* problem) {
   *problem = std::make_unique<ceres::Problem>();
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    (*problem)->AddResidualBlock(
-        new ceres::AutoDiffCostFunction<internal::ImuPoseCost, 6, 6, 3, 9, 3, 1,
-                                        3>(new internal::ImuPoseCost(
-            poses[i], options.gravity, field, sigma_a, sigma_m)),
-        nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
-        &p->dip, p->attitude[i].data());
-  }
+  internal::AddPoseResiduals(poses, options.gravity, field, sigma_a, sigma_m, p,
+                             problem->get());
   ceres::Solver::Options solver = internal::SolverOptionsOf(options.solver);
   solver.linear_solver_type = ceres::DENSE_SCHUR;
   ceres::Solver::Summary summary;
@@ -155,11 +149,8 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
     r->alignment_angle_deg = r->alignment_deg.norm();
   }
   r->attitudes.clear();
-  for (const std::array<double, 3>& aa : p.attitude) {
-    Eigen::Matrix3d m;
-    ceres::AngleAxisToRotationMatrix(aa.data(), m.data());
-    r->attitudes.push_back(m);
-  }
+  for (std::size_t i = 0; i < p.attitude.size(); ++i)
+    r->attitudes.push_back(p.Attitude(i));
 }
 
 constexpr const char* kAdvice =
@@ -187,11 +178,8 @@ Eigen::VectorXd ParameterScales(const ImuParameters& p, double gravity,
 bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
                         const ImuFitOptions& options, double field,
                         ImuFitResult* r) {
-  std::vector<double*> blocks = {p->wa.data(), p->oa.data(), p->wm.data(),
-                                 p->om.data(), &p->dip};
-  for (std::array<double, 3>& aa : p->attitude) blocks.push_back(aa.data());
   const internal::Information info =
-      internal::EvaluateInformation(problem, blocks);
+      internal::EvaluateInformation(problem, p->Blocks());
   r->information_ratio = info.ratio;
   Eigen::MatrixXd c;
   if (!info.evaluated ||

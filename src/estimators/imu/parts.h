@@ -3,6 +3,7 @@
 #ifndef MAGCAL_ESTIMATORS_IMU_PARTS_H_
 #define MAGCAL_ESTIMATORS_IMU_PARTS_H_
 
+#include <ceres/problem.h>
 #include <ceres/rotation.h>
 
 #include <Eigen/Core>
@@ -33,7 +34,19 @@ struct ImuParameters {
 
   Eigen::Matrix3d Wa() const;
   Eigen::Matrix3d Wm() const;
+  // Sets W_a (its upper triangle) and W_m.
+  void SetMatrices(const Eigen::Matrix3d& w_a, const Eigen::Matrix3d& w_m);
+  // Appends an attitude (world to body); the attitude of pose i.
+  void AddAttitude(const Eigen::Matrix3d& rotation);
+  Eigen::Matrix3d Attitude(std::size_t i) const;
+  // Every block, in the information's column order.
+  std::vector<double*> Blocks();
 };
+
+// The residual blocks (ImuPoseCost) of every pose under p in `problem`.
+void AddPoseResiduals(const std::vector<ImuPose>& poses, double gravity,
+                      double field, double sigma_a, double sigma_m,
+                      ImuParameters* p, ceres::Problem* problem);
 
 // The whitened residuals of pose i: (a_model - a) / sigma_a, then
 // (b_model - b) / sigma_m.

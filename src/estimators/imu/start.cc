@@ -116,6 +116,44 @@ Eigen::Matrix3d ImuParameters::Wm() const {
       wm.data());
 }
 
+void ImuParameters::SetMatrices(const Eigen::Matrix3d& w_a,
+                                const Eigen::Matrix3d& w_m) {
+  wa = {w_a(0, 0), w_a(0, 1), w_a(0, 2), w_a(1, 1), w_a(1, 2), w_a(2, 2)};
+  Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(wm.data()) = w_m;
+}
+
+void ImuParameters::AddAttitude(const Eigen::Matrix3d& rotation) {
+  std::array<double, 3> aa{};
+  ceres::RotationMatrixToAngleAxis(rotation.data(),
+                                   aa.data());  // column-major, as Eigen
+  attitude.push_back(aa);
+}
+
+Eigen::Matrix3d ImuParameters::Attitude(std::size_t i) const {
+  Eigen::Matrix3d r;
+  ceres::AngleAxisToRotationMatrix(attitude[i].data(), r.data());
+  return r;
+}
+
+std::vector<double*> ImuParameters::Blocks() {
+  std::vector<double*> blocks = {wa.data(), oa.data(), wm.data(), om.data(),
+                                 &dip};
+  for (std::array<double, 3>& aa : attitude) blocks.push_back(aa.data());
+  return blocks;
+}
+
+void AddPoseResiduals(const std::vector<ImuPose>& poses, double gravity,
+                      double field, double sigma_a, double sigma_m,
+                      ImuParameters* p, ceres::Problem* problem) {
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    problem->AddResidualBlock(
+        new ceres::AutoDiffCostFunction<ImuPoseCost, 6, 6, 3, 9, 3, 1, 3>(
+            new ImuPoseCost(poses[i], gravity, field, sigma_a, sigma_m)),
+        nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
+        &p->dip, p->attitude[i].data());
+  }
+}
+
 bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
               ImuParameters* p, std::string* why) {
   const double field =
@@ -138,29 +176,23 @@ bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
   Eigen::Matrix3d rotation;
   double s = 0.0;
   if (!DotAlignment(u, v, &rotation, &s, why)) return false;
-  const Eigen::Matrix3d wa = acc.matrix.inverse();
-  p->wa = {wa(0, 0), wa(0, 1), wa(0, 2), wa(1, 1), wa(1, 2), wa(2, 2)};
-  for (int j = 0; j < 3; ++j) p->oa[j] = acc.offset(j);
-  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> wm =
-      (rotation * mag.matrix).inverse();
-  for (int k = 0; k < 9; ++k) p->wm[k] = wm.data()[k];
-  for (int j = 0; j < 3; ++j) p->om[j] = mag.offset(j);
+  p->SetMatrices(acc.matrix.inverse(), (rotation * mag.matrix).inverse());
+  for (int j = 0; j < 3; ++j) {
+    p->oa[j] = acc.offset(j);
+    p->om[j] = mag.offset(j);
+  }
   p->dip = std::asin(-s);
   const Eigen::Vector3d m_w(std::cos(p->dip), 0.0, -std::sin(p->dip));
   p->attitude.clear();
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Eigen::Matrix3d r = Triad(u[i], rotation * v[i], m_w);
-    std::array<double, 3> aa{};
-    ceres::RotationMatrixToAngleAxis(r.data(), aa.data());
-    p->attitude.push_back(aa);
+    p->AddAttitude(Triad(u[i], rotation * v[i], m_w));
   }
   return true;
 }
 
 void ImuModel(const ImuParameters& p, std::size_t i, double gravity,
               double field, Eigen::Vector3d* a, Eigen::Vector3d* b) {
-  Eigen::Matrix3d r;
-  ceres::AngleAxisToRotationMatrix(p.attitude[i].data(), r.data());
+  const Eigen::Matrix3d r = p.Attitude(i);
   const Eigen::Vector3d up = r * Eigen::Vector3d(0.0, 0.0, gravity);
   const Eigen::Vector3d m =
       r * (field * Eigen::Vector3d(std::cos(p.dip), 0.0, -std::sin(p.dip)));
