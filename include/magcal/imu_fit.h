@@ -39,6 +39,13 @@ struct ImuPose {
   std::size_t line = 0;  // 1-based line in its file, 0: none
 };
 
+// Where a body axis points: its azimuth (deg east of magnetic north, in
+// [0, 360)) and inclination (deg above the horizontal).
+struct AxisDirection {
+  double azimuth_deg = 0.0;
+  double inclination_deg = 0.0;
+};
+
 struct ImuFitOptions {
   // F in the magnetometer's output units; 0: 1 (relative).
   double field_magnitude = 0.0;
@@ -49,6 +56,16 @@ struct ImuFitOptions {
   // estimated from the joint fit's residuals (a second solve with them).
   double mag_noise = 0.0;
   double accel_noise = 0.0;
+  // Groups of poses (indices into the poses) that each point one device
+  // axis at one fixed target while rolling about it: a survey instrument's
+  // laser shots. The fit then holds that axis' world direction the same
+  // within each group and fits the axis in the body (near
+  // `pointing_axis`, not necessarily along it). Each group has at least two
+  // poses; no pose is in two. Empty (default): no constraint.
+  std::vector<std::vector<std::size_t>> pointing_groups;
+  // The pointing axis' nominal direction in the body (e.g. +y), needed with
+  // groups.
+  Eigen::Vector3d pointing_axis = Eigen::Vector3d::Zero();
   SolverControl solver = {200, 1e-14, 1e-16, 1e-14};
   DeterminacyOptions determinacy;
 
@@ -94,6 +111,14 @@ struct ImuFitResult {
   // to 359 deg: its RMS and its largest (docs/MATH.md section 10.4).
   double heading_error_rms_deg = kNaN;
   double heading_error_max_deg = kNaN;
+  // With pointing groups: the pointing axis in the body (unit), its angle
+  // from the nominal axis and its standard error (deg, the 1-sigma cone:
+  // the two tilts' variances summed, square-rooted), and each group's target
+  // (the axis' world direction, fitted), in the groups' order.
+  Eigen::Vector3d pointing_axis = Eigen::Vector3d::Constant(kNaN);
+  double pointing_axis_angle_deg = kNaN;
+  double pointing_axis_std_deg = kNaN;
+  std::vector<AxisDirection> targets;
   // Standard errors of the offsets (raw units).
   Eigen::Vector3d mag_offset_std = Eigen::Vector3d::Constant(kNaN);
   Eigen::Vector3d accel_offset_std = Eigen::Vector3d::Constant(kNaN);
@@ -125,15 +150,20 @@ double HeadingDeg(const Calibration& accelerometer,
                   const Calibration& magnetometer, const Eigen::Vector3d& a,
                   const Eigen::Vector3d& b);
 
-// Where a body axis points at each pose: its azimuth (deg east of magnetic
-// north, in [0, 360)) and inclination (deg above the horizontal), from the
-// fitted attitudes.
-struct AxisDirection {
-  double azimuth_deg = 0.0;
-  double inclination_deg = 0.0;
-};
-// Throws std::invalid_argument for a result that is not usable or a zero axis.
-std::vector<AxisDirection> AxisDirections(const ImuFitResult& result, const Eigen::Vector3d& axis);
+// Where a body axis points at each pose, from the fitted attitudes. Throws
+// std::invalid_argument for a result that is not usable or a zero axis.
+std::vector<AxisDirection> AxisDirections(const ImuFitResult& result,
+                                          const Eigen::Vector3d& axis);
+
+// Where a body axis points, from one pose's own readings under the two
+// calibrations (what the device itself computes for a shot): the field's
+// horizontal part gives north, the calibrated gravity up. NaN where there is
+// no heading (see HeadingDeg). Throws std::invalid_argument for a zero axis.
+AxisDirection AxisDirectionOf(const Calibration& accelerometer,
+                              const Calibration& magnetometer,
+                              const Eigen::Vector3d& a,
+                              const Eigen::Vector3d& b,
+                              const Eigen::Vector3d& axis);
 
 // A pointing axis (a survey instrument's laser) in the body frame, from
 // groups of poses that each point it at one target while rolling about it:
@@ -141,7 +171,9 @@ std::vector<AxisDirection> AxisDirections(const ImuFitResult& result, const Eige
 // smallest eigenvector of sum_g sum_i (R_i - mean_g R)(R_i - mean_g R)^T),
 // its sign that of `nominal`. Throws std::invalid_argument for a result that
 // is not usable, a pose index out of range, no group of two poses, or groups
-// whose attitudes do not vary (they do not determine the axis).
+// whose attitudes do not vary (they do not determine the axis). (The fit
+// itself does better with ImuFitOptions::pointing_groups: this only reads
+// the free fit's attitudes.)
 Eigen::Vector3d FitPointingAxis(const ImuFitResult& result,
                                 const std::vector<std::vector<std::size_t>>& groups,
                                 const Eigen::Vector3d& nominal);

@@ -252,52 +252,158 @@ TEST(ImuFit, RotationAndDipRmseReachTheBound) {
   EXPECT_GT(pooled, 0.85);
 }
 
-TEST(ImuFit, APointingAxisIsFoundFromRollsAndItsDirectionsAreTheTargets) {
-  // A laser 0.7 deg off the body's +Y, pointed at two targets (azimuth 30
-  // and 250 deg, inclination 10 and -25) and rolled 45 deg a shot about
-  // itself, 8 shots each, after 8 poses spread over the sphere: the fitted
-  // axis is the laser, and its azimuth and inclination at every rolled shot
-  // are the target's (noise-free: 1e-9).
-  const Truth t = SapLike();
-  const Eigen::Vector3d laser =
-      (Eigen::AngleAxisd(0.7 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) * Eigen::Vector3d::UnitY())
-          .normalized();
+// A survey instrument's calibration shots: a laser 0.7 deg off the body's
+// +Y, 8 poses spread over the sphere, then two groups of 8 pointing the
+// laser at a target (azimuth 30 and 250 deg, inclination 10 and -25) while
+// rolling 45 deg a shot about it; readings with white noise.
+struct PointingDesign {
+  Eigen::Vector3d laser;
   std::vector<Eigen::Matrix3d> attitudes;
-  Poses(t, 8, 0.0, 0.0, 11, &attitudes);
-  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
-  std::vector<std::vector<std::size_t>> groups(2);
-  for (int g = 0; g < 2; ++g) {
-    const double az = targets[g][0] * kDegToRad, inc = targets[g][1] * kDegToRad;
-    // World x north, y west, z up.
-    const Eigen::Vector3d w(std::cos(inc) * std::cos(az), -std::cos(inc) * std::sin(az),
-                            std::sin(inc));
-    const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(w, laser).toRotationMatrix();
-    for (int k = 0; k < 8; ++k) {
-      groups[g].push_back(attitudes.size());
-      attitudes.push_back(Eigen::AngleAxisd(0.25 * kPi * k + 0.1, laser).toRotationMatrix() * r0);
-    }
-  }
-  const double dip = t.dip_deg * kDegToRad;
+  std::vector<std::vector<std::size_t>> groups;
   std::vector<ImuPose> poses;
-  for (const Eigen::Matrix3d& r : attitudes) {
-    ImuPose p;
-    p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa;
-    p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) + t.om;
-    poses.push_back(p);
-  }
-  const ImuFitResult r = FitImu(poses, Options(t));
-  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
-  const Eigen::Vector3d found = FitPointingAxis(r, groups, Eigen::Vector3d::UnitY());
-  EXPECT_TRUE(EigenNear(found, laser, 1e-9));
-  const std::vector<AxisDirection> d = AxisDirections(r, found);
-  ASSERT_EQ(d.size(), poses.size());
+  double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
+};
+
+PointingDesign Pointing(const Truth& t, double sigma_a, double sigma_m,
+                        std::uint64_t seed) {
+  PointingDesign s;
+  s.laser = (Eigen::AngleAxisd(0.7 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) *
+             Eigen::Vector3d::UnitY())
+                .normalized();
+  Poses(t, 8, 0.0, 0.0, 11, &s.attitudes);
+  s.groups.resize(2);
   for (int g = 0; g < 2; ++g) {
-    for (std::size_t i : groups[g]) {
-      EXPECT_NEAR(d[i].azimuth_deg, targets[g][0], 1e-9) << i;
-      EXPECT_NEAR(d[i].inclination_deg, targets[g][1], 1e-9) << i;
+    const double az = s.targets[g][0] * kDegToRad,
+                 inc = s.targets[g][1] * kDegToRad;
+    // World x north, y west, z up.
+    const Eigen::Vector3d w(std::cos(inc) * std::cos(az),
+                            -std::cos(inc) * std::sin(az), std::sin(inc));
+    const Eigen::Matrix3d r0 =
+        Eigen::Quaterniond::FromTwoVectors(w, s.laser).toRotationMatrix();
+    for (int k = 0; k < 8; ++k) {
+      s.groups[g].push_back(s.attitudes.size());
+      s.attitudes.push_back(
+          Eigen::AngleAxisd(0.25 * kPi * k + 0.1, s.laser).toRotationMatrix() *
+          r0);
     }
   }
-  EXPECT_THROW(FitPointingAxis(r, {{3}}, Eigen::Vector3d::UnitY()), std::invalid_argument);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const double dip = t.dip_deg * kDegToRad;
+  for (const Eigen::Matrix3d& r : s.attitudes) {
+    ImuPose p;
+    p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa +
+          sigma_a * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0,
+                                                     -std::sin(dip)))) +
+          t.om + sigma_m * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    s.poses.push_back(p);
+  }
+  return s;
+}
+
+TEST(ImuFit, APointingAxisIsFoundFromRollsAndItsDirectionsAreTheTargets) {
+  // Noise-free: the axis fitted afterwards from the free fit's attitudes is
+  // the laser, and its azimuth and inclination at every rolled shot are the
+  // target's (1e-9).
+  const Truth t = SapLike();
+  const PointingDesign s = Pointing(t, 0.0, 0.0, 1);
+  const ImuFitResult r = FitImu(s.poses, Options(t));
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  const Eigen::Vector3d found =
+      FitPointingAxis(r, s.groups, Eigen::Vector3d::UnitY());
+  EXPECT_TRUE(EigenNear(found, s.laser, 1e-9));
+  const std::vector<AxisDirection> d = AxisDirections(r, found);
+  ASSERT_EQ(d.size(), s.poses.size());
+  for (int g = 0; g < 2; ++g) {
+    for (std::size_t i : s.groups[g]) {
+      EXPECT_NEAR(d[i].azimuth_deg, s.targets[g][0], 1e-9) << i;
+      EXPECT_NEAR(d[i].inclination_deg, s.targets[g][1], 1e-9) << i;
+    }
+  }
+  EXPECT_THROW(FitPointingAxis(r, {{3}}, Eigen::Vector3d::UnitY()),
+               std::invalid_argument);
+}
+
+TEST(ImuFit, PointingGroupsHoldEachTargetInTheFit) {
+  // Noise-free, the groups in the fit: every parameter, the laser (0.7 deg
+  // off +Y) and the two targets exact (1e-9), and each shot's own readings
+  // point the laser at its target.
+  const Truth t = SapLike();
+  const PointingDesign s = Pointing(t, 0.0, 0.0, 1);
+  ImuFitOptions o = Options(t);
+  o.pointing_groups = s.groups;
+  o.pointing_axis = Eigen::Vector3d::UnitY();
+  const ImuFitResult r = FitImu(s.poses, o);
+  ASSERT_TRUE(r.IsSolutionUsable()) << ToString(r.status) << ": " << r.message;
+  EXPECT_TRUE(EigenNear(r.accelerometer.matrix, t.wa.inverse(), 1e-9));
+  EXPECT_TRUE(EigenNear(r.magnetometer.matrix, t.Wm().inverse(), 1e-9));
+  EXPECT_TRUE(EigenNear(r.magnetometer.offset, t.om, 1e-9));
+  EXPECT_NEAR(r.dip_deg, t.dip_deg, 1e-9);
+  EXPECT_TRUE(EigenNear(r.pointing_axis, s.laser, 1e-9));
+  EXPECT_NEAR(r.pointing_axis_angle_deg, 0.7, 1e-9);
+  ASSERT_EQ(r.targets.size(), 2u);
+  for (int g = 0; g < 2; ++g) {
+    EXPECT_NEAR(r.targets[g].azimuth_deg, s.targets[g][0], 1e-9);
+    EXPECT_NEAR(r.targets[g].inclination_deg, s.targets[g][1], 1e-9);
+    for (std::size_t i : s.groups[g]) {
+      EXPECT_TRUE(EigenNear(r.attitudes[i], s.attitudes[i], 1e-9)) << i;
+      const AxisDirection d =
+          AxisDirectionOf(r.accelerometer, r.magnetometer, s.poses[i].a,
+                          s.poses[i].b, r.pointing_axis);
+      EXPECT_NEAR(d.azimuth_deg, s.targets[g][0], 1e-9) << i;
+      EXPECT_NEAR(d.inclination_deg, s.targets[g][1], 1e-9) << i;
+    }
+  }
+  // A group whose poses do not roll leaves the axis undetermined: a status.
+  PointingDesign still = s;
+  for (std::size_t i : still.groups[0]) {
+    still.poses[i] = still.poses[still.groups[0][0]];
+  }
+  still.groups.resize(1);
+  o.pointing_groups = still.groups;
+  const ImuFitResult u = FitImu(still.poses, o);
+  EXPECT_EQ(u.status, ImuFitStatus::kUnobservable) << u.message;
+  EXPECT_THAT(u.message, ::testing::HasSubstr("pointing axis tilt"));
+  // Groups that name no pose, or one twice, are the caller's error.
+  o.pointing_groups = {{0, 1}, {1, 2}};
+  EXPECT_THROW(FitImu(s.poses, o), std::invalid_argument);
+  o.pointing_groups = {{0, 40}};
+  EXPECT_THROW(FitImu(s.poses, o), std::invalid_argument);
+  o.pointing_groups = {{3}};
+  EXPECT_THROW(FitImu(s.poses, o), std::invalid_argument);
+  o.pointing_groups = s.groups;
+  o.pointing_axis = Eigen::Vector3d::Zero();
+  EXPECT_THROW(FitImu(s.poses, o), std::invalid_argument);
+}
+
+TEST(ImuFit, ThePointingAxisStandardErrorMatchesTheScatter) {
+  // SAP-like noise (1 mg, 0.05 uT) over 60 seeds: the laser's error (its two
+  // components across +Y's normal plane) over its standard error is
+  // chi-square with 2 degrees of freedom, the error squared over
+  // pointing_axis_std_deg^2 (the two variances summed) about 1 when they
+  // are alike: mean 1 with the standard deviation 1/sqrt(60) = 0.13 of an
+  // exponential's mean; 4 of them allowed.
+  const Truth t = SapLike();
+  double sum = 0.0;
+  const int seeds = 60;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const PointingDesign s = Pointing(t, 1e-3, 0.05, 100 + seed);
+    ImuFitOptions o = Options(t);
+    o.pointing_groups = s.groups;
+    o.pointing_axis = Eigen::Vector3d::UnitY();
+    o.accel_noise = 1e-3;
+    o.mag_noise = 0.05;
+    const ImuFitResult r = FitImu(s.poses, o);
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    const double err =
+        std::acos(std::min(1.0, r.pointing_axis.dot(s.laser))) * kRadToDeg;
+    sum += err * err / (r.pointing_axis_std_deg * r.pointing_axis_std_deg);
+  }
+  const double mean = sum / seeds;
+  std::printf("pointing axis: mean (error / std)^2 %.3f over %d seeds\n",
+              mean, seeds);
+  EXPECT_NEAR(mean, 1.0, 4.0 / std::sqrt(static_cast<double>(seeds)));
 }
 
 TEST(ImuFit, AMagnetometerMountedTurnedIsFoundWhateverTheTurn) {

@@ -6,7 +6,8 @@
 // each device's own stored calibration is the reference to meet.
 // Measured (this test prints the table): the dip's spread is smaller than
 // with the stored calibration on all nine; the laser's azimuth spread is
-// not yet (see below).
+// smaller in the second roll on seven, larger in the first on eight (see
+// below).
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -132,36 +133,66 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
     const Device d = ReadDevice(testing::RealDataPath(
         std::string("sap5-survey-instruments/") + name + ".json"));
     ASSERT_EQ(d.shots.size(), 24u) << name;
+    // Shots 8-15 and 16-23 point the laser (+Y, nominally) at one target
+    // each: the fit holds its direction within each roll.
+    std::vector<std::vector<std::size_t>> rolls(2);
+    for (std::size_t i = 8; i < 24; ++i) rolls[i < 16 ? 0 : 1].push_back(i);
     ImuFitOptions o;
     o.gravity = 1.0;  // g
+    o.pointing_groups = rolls;
+    o.pointing_axis = Eigen::Vector3d::UnitY();
     const ImuFitResult r = FitImu(d.shots, o);
     ASSERT_TRUE(r.IsSolutionUsable())
         << name << ": " << ToString(r.status) << ": " << r.message;
     const Spreads stored = SpreadsOf(d, d.mag, d.accel);
     Spreads ours = SpreadsOf(d, r.magnetometer, r.accelerometer);
-    // The laser's direction in the body from the two rolls (as the devices'
-    // own calibration aligns it), and its azimuth's spread in each roll.
-    std::vector<std::vector<std::size_t>> rolls(2);
-    for (std::size_t i = 8; i < 24; ++i) rolls[i < 16 ? 0 : 1].push_back(i);
-    const Eigen::Vector3d laser = FitPointingAxis(r, rolls, Eigen::Vector3d::UnitY());
-    const std::vector<AxisDirection> dirs = AxisDirections(r, laser);
-    std::vector<double> az[2];
-    for (int g = 0; g < 2; ++g) {
-      for (std::size_t i : rolls[g]) az[g].push_back(dirs[i].azimuth_deg * kDegToRad);
-    }
-    ours.roll1 = CircularStd(az[0]);
-    ours.roll2 = CircularStd(az[1]);
+    // The fitted laser's azimuth in each roll, from each shot's own
+    // readings (what the device computes), as the stored calibration's.
+    auto roll_spreads = [&](const ImuFitResult& fit,
+                            const Eigen::Vector3d& laser, double* s1,
+                            double* s2) {
+      std::vector<double> az[2];
+      for (int g = 0; g < 2; ++g) {
+        for (std::size_t i : rolls[g]) {
+          const AxisDirection dir =
+              AxisDirectionOf(fit.accelerometer, fit.magnetometer,
+                              d.shots[i].a, d.shots[i].b, laser);
+          az[g].push_back(dir.azimuth_deg * kDegToRad);
+        }
+      }
+      *s1 = CircularStd(az[0]);
+      *s2 = CircularStd(az[1]);
+    };
+    roll_spreads(r, r.pointing_axis, &ours.roll1, &ours.roll2);
+    // The same without the constraint: the free fit, its laser from its
+    // attitudes afterwards.
+    ImuFitOptions free_options = o;
+    free_options.pointing_groups.clear();
+    const ImuFitResult free_fit = FitImu(d.shots, free_options);
+    ASSERT_TRUE(free_fit.IsSolutionUsable()) << name;
+    Spreads free = SpreadsOf(d, free_fit.magnetometer, free_fit.accelerometer);
+    roll_spreads(free_fit,
+                 FitPointingAxis(free_fit, rolls, Eigen::Vector3d::UnitY()),
+                 &free.roll1, &free.roll2);
     std::printf(
-        "%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f | %.2f\n",
+        "%s | %.2f, %.2f | %.2f, %.2f | %.2f, %.2f | %.2f +- %.2f | %.2f | "
+        "laser %.2f +- %.2f deg off +Y | noise %.3f uT, %.2f mg | free fit: "
+        "dip %.2f, rolls %.2f, %.2f\n",
         name, stored.dip, ours.dip, stored.roll1, ours.roll1, stored.roll2,
         ours.roll2, r.alignment_angle_deg, r.alignment_std_deg.norm(),
-        r.heading_error_rms_deg);
-    // The dip: no larger a spread than the device's own calibration gives
-    // (measured: 0.17-0.29 deg against 0.26-1.10). The laser's azimuth, with
-    // the laser fitted from the rolls: 0.13-0.44 deg in the first roll
-    // against the stored 0.08-0.35 (larger on all nine), 0.28-0.67 in the
-    // second against 0.23-0.75 (smaller on six): not yet the target, which
-    // wants the rolls' common target in the fit itself (issue 30).
+        r.heading_error_rms_deg, r.pointing_axis_angle_deg,
+        r.pointing_axis_std_deg, r.mag_noise, 1e3 * r.accel_noise, free.dip, free.roll1, free.roll2);
+    // Measured (deg): the dip's spread 0.17-0.29 against the stored
+    // calibration's 0.26-1.10, smaller on all nine. The fitted laser's
+    // azimuth spread in the first roll 0.15-0.31 against the stored
+    // 0.08-0.35: larger on eight of nine, so the issue's target is not met
+    // there (the stored spreads of 0.08-0.15 lie far below what this fit's
+    // residuals, 0.1-0.27 uT and 0.9-1.9 mg per axis, allow a shot; the
+    // stored second roll, 0.23-0.75, is not). In the second roll 0.24-0.59
+    // against 0.23-0.75: smaller on seven. Holding the rolls' target in the
+    // fit lowers the two rolls' spreads summed on all nine against the free
+    // fit's (0.14-0.45 and 0.27-0.66), at the same dip spread.
+    EXPECT_LT(ours.roll1 + ours.roll2, free.roll1 + free.roll2) << name;
     EXPECT_LE(ours.dip, stored.dip) << name;
   }
 }

@@ -3,10 +3,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "estimators/imu/parts.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 
@@ -53,30 +55,48 @@ Eigen::Vector3d FitPointingAxis(const ImuFitResult& result,
       }
     }
   }
-  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
   bool any = false;
-  for (const std::vector<std::size_t>& g : groups) {
-    if (g.size() < 2) continue;
-    Eigen::Matrix3d mean = Eigen::Matrix3d::Zero();
-    for (std::size_t i : g)
-      mean += result.attitudes[i] / static_cast<double>(g.size());
-    for (std::size_t i : g) {
-      const Eigen::Matrix3d d = result.attitudes[i] - mean;
-      s += d * d.transpose();
-    }
-    any = true;
+  for (const std::vector<std::size_t>& g : groups) any = any || g.size() >= 2;
+  if (!any) {
+    throw std::invalid_argument(
+        "FitPointingAxis: needs a group of at least two poses");
   }
-  if (!any) throw std::invalid_argument("FitPointingAxis: needs a group of at least two poses");
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s);
-  // Rolled about one axis, one eigenvalue is near zero and the other two
-  // are not; attitudes that do not vary leave all three near zero.
-  if (!(eig.eigenvalues()(1) > 1e-12 * std::max(1.0, eig.eigenvalues()(2)))) {
+  bool varies = false;
+  const Eigen::Vector3d axis =
+      internal::PointingAxisOf(result.attitudes, groups, nominal, &varies);
+  if (!varies) {
     throw std::invalid_argument(
         "FitPointingAxis: the groups' attitudes do not vary: they do not "
         "determine the axis");
   }
-  Eigen::Vector3d axis = eig.eigenvectors().col(0);
-  return axis.dot(nominal) < 0.0 ? Eigen::Vector3d(-axis) : axis;
+  return axis;
+}
+
+AxisDirection AxisDirectionOf(const Calibration& accelerometer,
+                              const Calibration& magnetometer,
+                              const Eigen::Vector3d& a,
+                              const Eigen::Vector3d& b,
+                              const Eigen::Vector3d& axis) {
+  if (!(axis.norm() > 0.0) || !axis.allFinite()) {
+    throw std::invalid_argument(
+        "AxisDirectionOf: the axis is zero or not finite");
+  }
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d g = accelerometer.Apply(a);
+  const Eigen::Vector3d f = magnetometer.Apply(b);
+  AxisDirection d{kNaN, kNaN};
+  if (!(g.norm() > 0.0)) return d;
+  const Eigen::Vector3d up = g.normalized();
+  const Eigen::Vector3d horizontal = f - f.dot(up) * up;
+  if (!(horizontal.norm() > 1e-12 * f.norm())) return d;
+  const Eigen::Vector3d north = horizontal.normalized();
+  const Eigen::Vector3d east = north.cross(up);
+  const Eigen::Vector3d e = axis.normalized();
+  d.azimuth_deg = std::atan2(e.dot(east), e.dot(north)) * kRadToDeg;
+  if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
+  d.inclination_deg =
+      std::asin(std::max(-1.0, std::min(1.0, e.dot(up)))) * kRadToDeg;
+  return d;
 }
 
 }  // namespace magcal

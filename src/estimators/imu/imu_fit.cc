@@ -6,6 +6,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -119,8 +120,9 @@ ceres::Solver::Summary Solve(const std::vector<ImuPose>& poses,
   return summary;
 }
 
-// The names of the calibration's parameters, for the undetermined message.
-std::vector<std::string> ParameterNames(std::size_t poses) {
+// The names of the parameters in the information's columns, for the
+// undetermined message.
+std::vector<std::string> ParameterNames(const ImuParameters& p) {
   std::vector<std::string> n = {"W_a(1,1)", "W_a(1,2)", "W_a(1,3)",
                                 "W_a(2,2)", "W_a(2,3)", "W_a(3,3)",
                                 "o_a x",    "o_a y",    "o_a z"};
@@ -129,9 +131,22 @@ std::vector<std::string> ParameterNames(std::size_t poses) {
       n.push_back("W_m(" + std::to_string(r) + "," + std::to_string(c) + ")");
   }
   for (const char* s : {"o_m x", "o_m y", "o_m z", "dip"}) n.emplace_back(s);
-  for (std::size_t i = 0; i < poses; ++i) {
-    for (const char* s : {" rotation x", " rotation y", " rotation z"})
-      n.push_back("pose " + std::to_string(i + 1) + s);
+  if (p.Pointed()) {
+    n.emplace_back("pointing axis tilt 1");
+    n.emplace_back("pointing axis tilt 2");
+  }
+  for (std::size_t i = 0; i < p.attitude.size(); ++i) {
+    const std::string pose = "pose " + std::to_string(i + 1);
+    if (p.PoseBlockSize(i) == 1) {
+      n.push_back(pose + " roll about the pointing axis");
+    } else if (p.Pointed() && p.anchor[i] >= 0) {
+      for (const char* s : {" target rotation x", " target rotation y",
+                            " target rotation z"})
+        n.push_back(pose + s);
+    } else {
+      for (const char* s : {" rotation x", " rotation y", " rotation z"})
+        n.push_back(pose + s);
+    }
   }
   return n;
 }
@@ -151,6 +166,23 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
   r->attitudes.clear();
   for (std::size_t i = 0; i < p.attitude.size(); ++i)
     r->attitudes.push_back(p.Attitude(i));
+  r->targets.clear();
+  if (p.Pointed()) {
+    r->pointing_axis = p.PointingAxis();
+    r->pointing_axis_angle_deg =
+        std::acos(std::max(-1.0, std::min(1.0, r->pointing_axis.dot(p.n)))) *
+        kRadToDeg;
+    for (std::size_t i = 0; i < p.attitude.size(); ++i) {
+      if (p.anchor[i] != static_cast<long>(i)) continue;
+      const Eigen::Vector3d w = p.Target(i);  // x north, y west, z up
+      AxisDirection d;
+      d.azimuth_deg = std::atan2(-w(1), w(0)) * kRadToDeg;
+      if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
+      d.inclination_deg =
+          std::asin(std::max(-1.0, std::min(1.0, w(2)))) * kRadToDeg;
+      r->targets.push_back(d);
+    }
+  }
 }
 
 constexpr const char* kAdvice =
@@ -160,11 +192,10 @@ constexpr const char* kAdvice =
 
 // Each parameter's natural scale for the second determinacy test: a
 // matrix's entries its RMS entry, the offsets the readings' size (g |W_a|,
-// F |W_m|), the dip and the attitudes one radian.
+// F |W_m|), the dip, the tilts and the attitudes one radian.
 Eigen::VectorXd ParameterScales(const ImuParameters& p, double gravity,
                                 double field) {
-  Eigen::VectorXd s =
-      Eigen::VectorXd::Ones(kCalibrationParameters + 3 * p.attitude.size());
+  Eigen::VectorXd s = Eigen::VectorXd::Ones(p.Columns());
   const double wa = p.Wa().norm() / std::sqrt(6.0), wm = p.Wm().norm() / 3.0;
   s.segment(0, 6).setConstant(wa);
   s.segment(kOaIndex, 3).setConstant(gravity * wa);
@@ -186,7 +217,7 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
       !info.Covariance(options.determinacy.min_information_ratio, &c)) {
     r->status = ImuFitStatus::kUnobservable;
     r->message = internal::UndeterminedMessage(
-        ParameterNames(p->attitude.size()), info,
+        ParameterNames(*p), info,
         options.determinacy.min_information_ratio, kAdvice);
     return false;
   }
@@ -198,7 +229,7 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
   if (!poor.empty()) {
     r->status = ImuFitStatus::kUnobservable;
     r->message = internal::UndeterminedMessage(
-        ParameterNames(p->attitude.size()), poor, worst,
+        ParameterNames(*p), poor, worst,
         options.determinacy.max_relative_std, kAdvice);
     return false;
   }
@@ -208,6 +239,11 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
   }
   r->dip_std_deg = std::sqrt(c(kDipIndex, kDipIndex)) * kRadToDeg;
   r->alignment_std_deg = internal::AlignmentStd(*p, c);
+  if (p->Pointed()) {
+    const double v = c(kCalibrationParameters, kCalibrationParameters) +
+                     c(kCalibrationParameters + 1, kCalibrationParameters + 1);
+    r->pointing_axis_std_deg = std::sqrt(v) * kRadToDeg;
+  }
   internal::PredictHeadingError(*p, c, options.gravity, field,
                                 &r->heading_error_rms_deg,
                                 &r->heading_error_max_deg);
@@ -234,6 +270,13 @@ bool ImuFitOptions::IsValid(std::string* error) const {
       !(accel_noise >= 0.0) || !std::isfinite(accel_noise)) {
     return fail(
         "mag_noise and accel_noise must be zero (estimated) or positive");
+  }
+  if (!pointing_groups.empty() &&
+      (!(pointing_axis.norm() > 0.0) || !pointing_axis.allFinite())) {
+    return fail("pointing_groups need a pointing_axis (nonzero, finite)");
+  }
+  for (const std::vector<std::size_t>& g : pointing_groups) {
+    if (g.size() < 2) return fail("a pointing group needs at least two poses");
   }
   return internal::PartIsValid(solver, "solver", error) &&
          internal::PartIsValid(determinacy, "determinacy", error);
@@ -330,6 +373,21 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
       throw std::invalid_argument("FitImu: a pose has a non-finite reading");
     }
   }
+  std::vector<bool> grouped(poses.size(), false);
+  for (const std::vector<std::size_t>& g : options.pointing_groups) {
+    for (std::size_t i : g) {
+      if (i >= poses.size()) {
+        throw std::invalid_argument(
+            "FitImu: pointing group pose " + std::to_string(i) +
+            " is not among the " + std::to_string(poses.size()) + " poses");
+      }
+      if (grouped[i]) {
+        throw std::invalid_argument("FitImu: pose " + std::to_string(i) +
+                                    " is in two pointing groups");
+      }
+      grouped[i] = true;
+    }
+  }
   ImuFitResult r;
   r.poses = poses.size();
   if (!CountsFit(poses.size(), &r)) return r;
@@ -340,8 +398,24 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
     return NotUsable(ImuFitStatus::kStartFailed, why, r);
   }
   std::unique_ptr<ceres::Problem> problem;
-  const ceres::Solver::Summary summary =
+  ceres::Solver::Summary summary =
       SolveWithNoise(poses, options, field, &p, &problem, &r);
+  if (summary.IsSolutionUsable() &&
+      summary.termination_type != ceres::NO_CONVERGENCE &&
+      !options.pointing_groups.empty()) {
+    // The free fit's attitudes start the pointed one: the axis they roll
+    // about, each group's target and each pose's roll.
+    std::vector<Eigen::Matrix3d> attitudes;
+    for (std::size_t i = 0; i < p.attitude.size(); ++i)
+      attitudes.push_back(p.Attitude(i));
+    bool varies = false;
+    const Eigen::Vector3d u = internal::PointingAxisOf(
+        attitudes, options.pointing_groups, options.pointing_axis, &varies);
+    p.Point(options.pointing_axis, u, options.pointing_groups);
+    const int free_iterations = r.iterations;
+    summary = SolveWithNoise(poses, options, field, &p, &problem, &r);
+    r.iterations += free_iterations;
+  }
   if (!summary.IsSolutionUsable() ||
       summary.termination_type == ceres::NO_CONVERGENCE) {
     return NotUsable(ImuFitStatus::kNoConvergence,

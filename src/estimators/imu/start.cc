@@ -5,6 +5,7 @@
 #include <ceres/rotation.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -129,28 +130,151 @@ void ImuParameters::AddAttitude(const Eigen::Matrix3d& rotation) {
   attitude.push_back(aa);
 }
 
-Eigen::Matrix3d ImuParameters::Attitude(std::size_t i) const {
+namespace {
+
+Eigen::Matrix3d Exp(const Eigen::Vector3d& v) {
   Eigen::Matrix3d r;
-  ceres::AngleAxisToRotationMatrix(attitude[i].data(), r.data());
+  ceres::AngleAxisToRotationMatrix(v.data(), r.data());  // column-major
   return r;
+}
+
+Eigen::Vector3d Log(const Eigen::Matrix3d& r) {
+  Eigen::Vector3d v;
+  ceres::RotationMatrixToAngleAxis(r.data(), v.data());
+  return v;
+}
+
+}  // namespace
+
+Eigen::Matrix3d ImuParameters::Attitude(std::size_t i) const {
+  if (!Pointed() || anchor[i] < 0) {
+    return Exp(Eigen::Vector3d(attitude[i][0], attitude[i][1], attitude[i][2]));
+  }
+  const std::array<double, 3>& d = attitude[static_cast<std::size_t>(anchor[i])];
+  const double theta =
+      static_cast<std::size_t>(anchor[i]) == i ? 0.0 : attitude[i][0];
+  const Eigen::Matrix3d a = Exp(tilt[0] * e1 + tilt[1] * e2);
+  return a * Exp(-theta * n) *
+         Exp(Eigen::Vector3d(d[0], d[1], d[2])).transpose();
+}
+
+Eigen::Vector3d ImuParameters::PointingAxis() const {
+  return Exp(tilt[0] * e1 + tilt[1] * e2) * n;
+}
+
+Eigen::Vector3d ImuParameters::Target(std::size_t first) const {
+  const std::array<double, 3>& d = attitude[first];
+  return Exp(Eigen::Vector3d(d[0], d[1], d[2])) * n;
+}
+
+void ImuParameters::Point(const Eigen::Vector3d& nominal,
+                          const Eigen::Vector3d& u,
+                          const std::vector<std::vector<std::size_t>>& groups) {
+  std::vector<Eigen::Matrix3d> r;
+  for (std::size_t i = 0; i < attitude.size(); ++i) r.push_back(Attitude(i));
+  n = nominal.normalized();
+  e1 = n.unitOrthogonal();
+  e2 = n.cross(e1);
+  // The rotation about n x u taking n to u.
+  const Eigen::Vector3d cross = n.cross(u);
+  const double angle = std::atan2(cross.norm(), n.dot(u));
+  const Eigen::Vector3d alpha =
+      cross.norm() > 0.0 ? Eigen::Vector3d(angle * cross.normalized())
+                         : Eigen::Vector3d::Zero();
+  tilt = {alpha.dot(e1), alpha.dot(e2)};
+  const Eigen::Matrix3d a = Exp(tilt[0] * e1 + tilt[1] * e2);
+  anchor.assign(attitude.size(), -1);
+  for (const std::vector<std::size_t>& g : groups) {
+    const std::size_t first = g.front();
+    // R_first = A D^T.
+    const Eigen::Matrix3d d = r[first].transpose() * a;
+    const Eigen::Vector3d dv = Log(d);
+    attitude[first] = {dv(0), dv(1), dv(2)};
+    for (std::size_t i : g) {
+      anchor[i] = static_cast<long>(first);
+      if (i == first) continue;
+      // Rot_n(theta) = D^T R_i^T A, nearly.
+      const Eigen::Matrix3d m = d.transpose() * r[i].transpose() * a;
+      const Eigen::Vector3d me1 = m * e1;
+      attitude[i] = {std::atan2(e2.dot(me1), e1.dot(me1)), 0.0, 0.0};
+    }
+  }
 }
 
 std::vector<double*> ImuParameters::Blocks() {
   std::vector<double*> blocks = {wa.data(), oa.data(), wm.data(), om.data(),
                                  &dip};
+  if (Pointed()) blocks.push_back(tilt.data());
   for (std::array<double, 3>& aa : attitude) blocks.push_back(aa.data());
   return blocks;
+}
+
+int ImuParameters::PoseBlockSize(std::size_t i) const {
+  return Pointed() && anchor[i] >= 0 &&
+                 static_cast<std::size_t>(anchor[i]) != i
+             ? 1
+             : 3;
+}
+
+int ImuParameters::Columns() const {
+  int c = kCalibrationParameters + (Pointed() ? 2 : 0);
+  for (std::size_t i = 0; i < attitude.size(); ++i) c += PoseBlockSize(i);
+  return c;
+}
+
+Eigen::Vector3d PointingAxisOf(
+    const std::vector<Eigen::Matrix3d>& attitudes,
+    const std::vector<std::vector<std::size_t>>& groups,
+    const Eigen::Vector3d& nominal, bool* varies) {
+  Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+  for (const std::vector<std::size_t>& g : groups) {
+    if (g.size() < 2) continue;
+    Eigen::Matrix3d mean = Eigen::Matrix3d::Zero();
+    for (std::size_t i : g)
+      mean += attitudes[i] / static_cast<double>(g.size());
+    for (std::size_t i : g) {
+      const Eigen::Matrix3d d = attitudes[i] - mean;
+      s += d * d.transpose();
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(s);
+  // Rolled about one axis, one eigenvalue is near zero and the other two
+  // are not; attitudes that do not vary leave all three near zero.
+  *varies = eig.eigenvalues()(1) > 1e-12 * std::max(1.0, eig.eigenvalues()(2));
+  if (!*varies) return nominal.normalized();
+  const Eigen::Vector3d axis = eig.eigenvectors().col(0);
+  return axis.dot(nominal) < 0.0 ? Eigen::Vector3d(-axis) : axis;
 }
 
 void AddPoseResiduals(const std::vector<ImuPose>& poses, double gravity,
                       double field, double sigma_a, double sigma_m,
                       ImuParameters* p, ceres::Problem* problem) {
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    problem->AddResidualBlock(
-        new ceres::AutoDiffCostFunction<ImuPoseCost, 6, 6, 3, 9, 3, 1, 3>(
-            new ImuPoseCost(poses[i], gravity, field, sigma_a, sigma_m)),
-        nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
-        &p->dip, p->attitude[i].data());
+    if (!p->Pointed() || p->anchor[i] < 0) {
+      problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ImuPoseCost, 6, 6, 3, 9, 3, 1, 3>(
+              new ImuPoseCost(poses[i], gravity, field, sigma_a, sigma_m)),
+          nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
+          &p->dip, p->attitude[i].data());
+      continue;
+    }
+    const std::size_t first = static_cast<std::size_t>(p->anchor[i]);
+    auto* cost =
+        new PointedPoseCost(poses[i], gravity, field, sigma_a, sigma_m, *p);
+    if (first == i) {
+      problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1,
+                                          2, 3>(cost),
+          nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
+          &p->dip, p->tilt.data(), p->attitude[first].data());
+    } else {
+      problem->AddResidualBlock(
+          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1,
+                                          2, 3, 1>(cost),
+          nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
+          &p->dip, p->tilt.data(), p->attitude[first].data(),
+          p->attitude[i].data());
+    }
   }
 }
 
