@@ -267,9 +267,10 @@ struct PointingDesign {
 PointingDesign Pointing(const Truth& t, double sigma_a, double sigma_m,
                         std::uint64_t seed) {
   PointingDesign s;
-  s.laser = (Eigen::AngleAxisd(0.7 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) *
-             Eigen::Vector3d::UnitY())
-                .normalized();
+  s.laser =
+      (Eigen::AngleAxisd(0.7 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) *
+       Eigen::Vector3d::UnitY())
+          .normalized();
   Poses(t, 8, 0.0, 0.0, 11, &s.attitudes);
   s.groups.resize(2);
   for (int g = 0; g < 2; ++g) {
@@ -294,8 +295,8 @@ PointingDesign Pointing(const Truth& t, double sigma_a, double sigma_m,
     ImuPose p;
     p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa +
           sigma_a * Eigen::Vector3d(z(rng), z(rng), z(rng));
-    p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0,
-                                                     -std::sin(dip)))) +
+    p.b = t.Wm() * (r * (t.field *
+                         Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) +
           t.om + sigma_m * Eigen::Vector3d(z(rng), z(rng), z(rng));
     s.poses.push_back(p);
   }
@@ -401,8 +402,8 @@ TEST(ImuFit, ThePointingAxisStandardErrorMatchesTheScatter) {
     sum += err * err / (r.pointing_axis_std_deg * r.pointing_axis_std_deg);
   }
   const double mean = sum / seeds;
-  std::printf("pointing axis: mean (error / std)^2 %.3f over %d seeds\n",
-              mean, seeds);
+  std::printf("pointing axis: mean (error / std)^2 %.3f over %d seeds\n", mean,
+              seeds);
   EXPECT_NEAR(mean, 1.0, 4.0 / std::sqrt(static_cast<double>(seeds)));
 }
 

@@ -155,8 +155,8 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
       for (int g = 0; g < 2; ++g) {
         for (std::size_t i : rolls[g]) {
           const AxisDirection dir =
-              AxisDirectionOf(fit.accelerometer, fit.magnetometer,
-                              d.shots[i].a, d.shots[i].b, laser);
+              AxisDirectionOf(fit.accelerometer, fit.magnetometer, d.shots[i].a,
+                              d.shots[i].b, laser);
           az[g].push_back(dir.azimuth_deg * kDegToRad);
         }
       }
@@ -181,7 +181,8 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
         name, stored.dip, ours.dip, stored.roll1, ours.roll1, stored.roll2,
         ours.roll2, r.alignment_angle_deg, r.alignment_std_deg.norm(),
         r.heading_error_rms_deg, r.pointing_axis_angle_deg,
-        r.pointing_axis_std_deg, r.mag_noise, 1e3 * r.accel_noise, free.dip, free.roll1, free.roll2);
+        r.pointing_axis_std_deg, r.mag_noise, 1e3 * r.accel_noise, free.dip,
+        free.roll1, free.roll2);
     // Measured (deg): the dip's spread 0.17-0.29 against the stored
     // calibration's 0.26-1.10, smaller on all nine. The fitted laser's
     // azimuth spread in the first roll 0.15-0.31 against the stored

@@ -140,8 +140,8 @@ std::vector<std::string> ParameterNames(const ImuParameters& p) {
     if (p.PoseBlockSize(i) == 1) {
       n.push_back(pose + " roll about the pointing axis");
     } else if (p.Pointed() && p.anchor[i] >= 0) {
-      for (const char* s : {" target rotation x", " target rotation y",
-                            " target rotation z"})
+      for (const char* s :
+           {" target rotation x", " target rotation y", " target rotation z"})
         n.push_back(pose + s);
     } else {
       for (const char* s : {" rotation x", " rotation y", " rotation z"})
@@ -217,8 +217,8 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
       !info.Covariance(options.determinacy.min_information_ratio, &c)) {
     r->status = ImuFitStatus::kUnobservable;
     r->message = internal::UndeterminedMessage(
-        ParameterNames(*p), info,
-        options.determinacy.min_information_ratio, kAdvice);
+        ParameterNames(*p), info, options.determinacy.min_information_ratio,
+        kAdvice);
     return false;
   }
   // The second test: a standard error beyond its parameter's scale.
@@ -229,8 +229,8 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
   if (!poor.empty()) {
     r->status = ImuFitStatus::kUnobservable;
     r->message = internal::UndeterminedMessage(
-        ParameterNames(*p), poor, worst,
-        options.determinacy.max_relative_std, kAdvice);
+        ParameterNames(*p), poor, worst, options.determinacy.max_relative_std,
+        kAdvice);
     return false;
   }
   for (int j = 0; j < 3; ++j) {
@@ -377,9 +377,9 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
   for (const std::vector<std::size_t>& g : options.pointing_groups) {
     for (std::size_t i : g) {
       if (i >= poses.size()) {
-        throw std::invalid_argument(
-            "FitImu: pointing group pose " + std::to_string(i) +
-            " is not among the " + std::to_string(poses.size()) + " poses");
+        throw std::invalid_argument("FitImu: pointing group pose " +
+                                    std::to_string(i) + " is not among the " +
+                                    std::to_string(poses.size()) + " poses");
       }
       if (grouped[i]) {
         throw std::invalid_argument("FitImu: pose " + std::to_string(i) +

@@ -150,7 +150,8 @@ Eigen::Matrix3d ImuParameters::Attitude(std::size_t i) const {
   if (!Pointed() || anchor[i] < 0) {
     return Exp(Eigen::Vector3d(attitude[i][0], attitude[i][1], attitude[i][2]));
   }
-  const std::array<double, 3>& d = attitude[static_cast<std::size_t>(anchor[i])];
+  const std::array<double, 3>& d =
+      attitude[static_cast<std::size_t>(anchor[i])];
   const double theta =
       static_cast<std::size_t>(anchor[i]) == i ? 0.0 : attitude[i][0];
   const Eigen::Matrix3d a = Exp(tilt[0] * e1 + tilt[1] * e2);
@@ -210,8 +211,7 @@ std::vector<double*> ImuParameters::Blocks() {
 }
 
 int ImuParameters::PoseBlockSize(std::size_t i) const {
-  return Pointed() && anchor[i] >= 0 &&
-                 static_cast<std::size_t>(anchor[i]) != i
+  return Pointed() && anchor[i] >= 0 && static_cast<std::size_t>(anchor[i]) != i
              ? 1
              : 3;
 }
@@ -263,14 +263,14 @@ void AddPoseResiduals(const std::vector<ImuPose>& poses, double gravity,
         new PointedPoseCost(poses[i], gravity, field, sigma_a, sigma_m, *p);
     if (first == i) {
       problem->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1,
-                                          2, 3>(cost),
+          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1, 2,
+                                          3>(cost),
           nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
           &p->dip, p->tilt.data(), p->attitude[first].data());
     } else {
       problem->AddResidualBlock(
-          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1,
-                                          2, 3, 1>(cost),
+          new ceres::AutoDiffCostFunction<PointedPoseCost, 6, 6, 3, 9, 3, 1, 2,
+                                          3, 1>(cost),
           nullptr, p->wa.data(), p->oa.data(), p->wm.data(), p->om.data(),
           &p->dip, p->tilt.data(), p->attitude[first].data(),
           p->attitude[i].data());
