@@ -60,14 +60,40 @@ CalibrateOutput RunCalibrate(const Dataset& data,
   return out;
 }
 
-void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options) {
-  AddEnumOption(cmd, "--method", &options->method, MethodFromString,
-                "sine_fit|literal|ellipsoid|fit|turntable|all",
-                "Estimator for 'calibration': sine_fit, literal (closed "
-                "forms, turntable data), ellipsoid (algebraic), fit "
-                "(nonlinear least squares under |B| = F), turntable (the "
-                "known-angle fit: all 12 parameters, misalignment included), "
-                "all (default: fit)");
+void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options,
+                         bool* imu) {
+  const std::string help =
+      "Estimator for 'calibration': sine_fit, literal (closed "
+      "forms, turntable data), ellipsoid (algebraic), fit "
+      "(nonlinear least squares under |B| = F), turntable (the "
+      "known-angle fit: all 12 parameters, misalignment included), "
+      "all (default: fit)";
+  if (imu == nullptr) {
+    AddEnumOption(cmd, "--method", &options->method, MethodFromString,
+                  "sine_fit|literal|ellipsoid|fit|turntable|all", help);
+  } else {
+    const std::string names =
+        "sine_fit|literal|ellipsoid|fit|turntable|all|imu";
+    CLI::Validator check(
+        [names](std::string& text) {
+          CalibrationMethod m;
+          return text == "imu" || MethodFromString(text.c_str(), &m)
+                     ? std::string()
+                     : "'" + text + "' is not one of " + names;
+        },
+        names);
+    cmd->add_option_function<std::string>(
+           "--method",
+           [options, imu](const std::string& text) {
+             *imu = text == "imu";
+             if (!*imu) MethodFromString(text.c_str(), &options->method);
+           },
+           help +
+               "; imu: the magnetometer with its accelerometer (one row a "
+               "static pose, --accel-columns), into the body frame")
+        ->check(check)
+        ->option_text(names);
+  }
   AddEnumOption(cmd, "--gauge", &options->gauge, GaugeFromString,
                 "triangular|symmetric",
                 "Form of M: triangular (upper, default) or symmetric "

@@ -32,8 +32,11 @@ CalibrateOutput RunCalibrate(const Dataset& data,
 // The options `calibrate` and `report` share: --method, --gauge, --field,
 // --robust, --bias-correction, --model, --no-fallback, --weighting,
 // --reverse-angles. Each enumerated option is parsed by its enum's
-// FromString.
-void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options);
+// FromString. With `imu`, --method also takes "imu" (the joint fit with the
+// accelerometer, cli/commands/imu.h), which sets *imu and leaves
+// options->method.
+void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options,
+                         bool* imu = nullptr);
 
 }  // namespace magcal::cli
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -87,10 +88,14 @@ TEST(CliImu, TheJsonHoldsTheLibrarysFit) {
   EXPECT_NEAR(j["heading"]["error_rms_deg"].get<double>(),
               r.heading_error_rms_deg, 1e-10);
   ASSERT_EQ(j["heading"]["per_pose"].size(), 24u);
-  const std::vector<AxisDirection> d =
-      AxisDirections(r, Eigen::Vector3d::UnitY());
+  // Each pose's own readings give its azimuth.
+  const AxisDirection d =
+      AxisDirectionOf(r.accelerometer, r.magnetometer, poses[5].a, poses[5].b,
+                      Eigen::Vector3d::UnitY());
   EXPECT_NEAR(j["heading"]["per_pose"][5]["azimuth_deg"].get<double>(),
-              d[5].azimuth_deg, 1e-9);
+              d.azimuth_deg, 1e-9);
+  EXPECT_NEAR(j["heading"]["per_pose"][5]["inclination_deg"].get<double>(),
+              d.inclination_deg, 1e-9);
   EXPECT_EQ(j["heading"]["per_pose"][5]["line"],
             7);  // the header, then poses 0-4
 }
@@ -153,6 +158,142 @@ TEST(CliImu, MissingAccelerometerColumnsAndTooFewPosesAreNamed) {
       testing::RunMagcal("imu '" + (dir / "few.csv").string() + "' --axis y");
   EXPECT_EQ(bad_axis.status, 2);
   EXPECT_NE(bad_axis.err.find("--axis"), std::string::npos) << bad_axis.err;
+}
+
+TEST(CliImu, CalibrateMethodImuIsTheJointFit) {
+  const auto dir = testing::ScratchDir();
+  std::vector<ImuPose> poses;
+  testing::WriteText(dir / "poses.csv", PosesCsv(24, &poses));
+  const std::string file = "'" + (dir / "poses.csv").string() + "'";
+  const auto imu = testing::RunMagcal("imu " + file + " --field 48.5 --axis "
+                                      "+x -q --json -");
+  const auto calibrate = testing::RunMagcal(
+      "calibrate " + file + " --method imu --field 48.5 --axis +x -q --json -");
+  ASSERT_EQ(imu.status, 0) << imu.err;
+  ASSERT_EQ(calibrate.status, 0) << calibrate.err;
+  EXPECT_EQ(nlohmann::json::parse(imu.out),
+            nlohmann::json::parse(calibrate.out));
+  // Options of the other method are usage errors naming them.
+  for (const std::string& extra :
+       {std::string(" --method imu --robust huber"),
+        std::string(" --method imu --report '") + (dir / "r").string() + "'",
+        std::string(" --method imu --export px4"),
+        std::string(" --axis +y"), std::string(" --rolls 1-8")}) {
+    const auto bad = testing::RunMagcal("calibrate " + file + extra);
+    EXPECT_EQ(bad.status, 2) << extra << ": " << bad.err;
+    const std::string name = extra.substr(extra.rfind(" --"), 8);
+    EXPECT_NE(bad.err.find(name.substr(1, 6)), std::string::npos)
+        << extra << ": " << bad.err;
+  }
+  const auto report = testing::RunMagcal(
+      "report " + file + " --method imu -o '" + (dir / "r").string() + "'");
+  EXPECT_EQ(report.status, 2) << report.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "r"));
+}
+
+// A SAP5 instrument's 24 shots (tests/data/sap5-survey-instruments) as a
+// CSV, one row a shot: ax,ay,az (its gravity vector, g) then bx,by,bz (uT),
+// and the shots as the fit takes them (the accelerometer negated).
+std::string SapCsv(const std::string& device, std::vector<ImuPose>* shots) {
+  const std::string text = std::regex_replace(
+      testing::ReadText(testing::RealDataPath("sap5-survey-instruments/" +
+                                              device + ".json")),
+      std::regex("\\bNaN\\b"), "null");
+  const nlohmann::json j = nlohmann::json::parse(text);
+  std::vector<double> m, g;
+  for (const nlohmann::json& x : j["shots"]["mag"])
+    if (x.is_number()) m.push_back(x.get<double>());
+  for (const nlohmann::json& x : j["shots"]["grav"])
+    if (x.is_number()) g.push_back(x.get<double>());
+  std::string csv = "ax,ay,az,bx,by,bz\n";
+  char buf[240];
+  for (std::size_t i = 0; i < 24; ++i) {
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  g[3 * i], g[3 * i + 1], g[3 * i + 2], m[3 * i], m[3 * i + 1],
+                  m[3 * i + 2]);
+    csv += buf;
+    ImuPose p;
+    p.a = -Eigen::Vector3d(g[3 * i], g[3 * i + 1], g[3 * i + 2]);
+    p.b = Eigen::Vector3d(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
+    shots->push_back(p);
+  }
+  return csv;
+}
+
+TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
+  // magcal calibrate FILE --method imu --axis +y --rolls 9-16,17-24 on a
+  // SAP5 device: the library's pointed fit, and each roll's target with the
+  // spread of the laser's azimuth and inclination over its shots.
+  const auto dir = testing::ScratchDir();
+  std::vector<ImuPose> shots;
+  testing::WriteText(dir / "ab.csv", SapCsv("ab", &shots));
+  const std::string file = "'" + (dir / "ab.csv").string() + "'";
+  const auto run = testing::RunMagcal(
+      "calibrate " + file +
+      " --method imu --accel-sign -1 --axis +y --rolls 9-16,17-24 --json '" +
+      (dir / "ab.json").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("roll 2 (poses 17-24)"), std::string::npos)
+      << run.out;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "ab.json"));
+  ImuFitOptions o;
+  o.pointing_axis = Eigen::Vector3d::UnitY();
+  o.pointing_groups = {{8, 9, 10, 11, 12, 13, 14, 15},
+                       {16, 17, 18, 19, 20, 21, 22, 23}};
+  const ImuFitResult r = FitImu(shots, o);
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  const nlohmann::json& h = j["heading"];
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(h["pointing_axis"]["body"][k].get<double>(),
+                r.pointing_axis(k), 1e-12);
+  }
+  EXPECT_NEAR(h["pointing_axis"]["angle_deg"].get<double>(),
+              r.pointing_axis_angle_deg, 1e-10);
+  ASSERT_EQ(h["rolls"].size(), 2u);
+  for (int g = 0; g < 2; ++g) {
+    const nlohmann::json& roll = h["rolls"][g];
+    EXPECT_EQ(roll["poses"][0], 9 + 8 * g);
+    EXPECT_EQ(roll["poses"][1], 16 + 8 * g);
+    EXPECT_NEAR(roll["azimuth_deg"].get<double>(), r.targets[g].azimuth_deg,
+                1e-10);
+    // The circular spread sqrt(-2 ln R) of the shots' own azimuths.
+    double c = 0.0, s = 0.0;
+    for (std::size_t i = 8 + 8 * g; i < 16 + 8 * g; ++i) {
+      const double az = AxisDirectionOf(r.accelerometer, r.magnetometer,
+                                        shots[i].a, shots[i].b, r.pointing_axis)
+                            .azimuth_deg *
+                        kDegToRad;
+      c += std::cos(az) / 8.0;
+      s += std::sin(az) / 8.0;
+    }
+    EXPECT_NEAR(roll["azimuth_spread_deg"].get<double>(),
+                std::sqrt(-2.0 * std::log(std::hypot(c, s))) * kRadToDeg,
+                1e-9);
+  }
+  // Every pose's azimuth is the fitted laser's.
+  ASSERT_EQ(h["per_pose"].size(), 24u);
+  EXPECT_NEAR(h["per_pose"][12]["azimuth_deg"].get<double>(),
+              AxisDirectionOf(r.accelerometer, r.magnetometer, shots[12].a,
+                              shots[12].b, r.pointing_axis)
+                  .azimuth_deg,
+              1e-9);
+  EXPECT_GT(j["dip_spread_deg"].get<double>(), 0.0);
+  // Bad rolls are usage errors naming --rolls.
+  for (const std::string& rolls :
+       {std::string("16-9"), std::string("9-30"), std::string("9-16,12-20"),
+        std::string("9"), std::string("a-b")}) {
+    const auto bad = testing::RunMagcal("calibrate " + file +
+                                        " --method imu --axis +y --rolls " +
+                                        rolls);
+    EXPECT_EQ(bad.status, 2) << rolls << ": " << bad.err;
+    EXPECT_NE(bad.err.find("--rolls"), std::string::npos) << bad.err;
+  }
+  const auto no_axis = testing::RunMagcal("calibrate " + file +
+                                          " --method imu --rolls 9-16");
+  EXPECT_EQ(no_axis.status, 2) << no_axis.err;
+  EXPECT_NE(no_axis.err.find("needs --axis"), std::string::npos)
+      << no_axis.err;
 }
 
 }  // namespace

@@ -12,7 +12,42 @@ struct CalibrateArgs {
   ExportCommandOptions export_options;
   std::string export_path = "-";
   CalibrateInput input;
+  ImuCliOptions imu;
+  CLI::App* cmd = nullptr;  // to tell which options were given
 };
+
+// The options that apply to the pipeline only, and those to --method imu
+// only.
+constexpr const char* kPipelineOnly[] = {
+    "--report",       "--export",    "--export-instance", "--export-file",
+    "--gauge",        "--robust",    "--bias-correction", "--model",
+    "--no-fallback",  "--keep-outliers", "--weighting",   "--bin",
+    "--reverse-angles", "--static-detect", "--static",    "--rate",
+    "--static-columns", "--instance", "--list", "--gnuplot", "--timings"};
+constexpr const char* kImuOnly[] = {"--accel-columns", "--gravity",
+                                    "--accel-sign", "--axis", "--rolls"};
+
+// Throws CLI::ValidationError for an option given that the method does not
+// take.
+void RefuseOptionsOfTheOtherMethod(const CalibrateArgs& args) {
+  if (args.cmd == nullptr) return;
+  if (args.input.imu) {
+    for (const char* name : kPipelineOnly) {
+      if (args.cmd->get_option_no_throw(name) != nullptr &&
+          args.cmd->count(name) > 0) {
+        throw CLI::ValidationError(
+            name, "does not apply to --method imu (the joint fit writes its "
+                  "JSON and text; its report and exports are not built yet)");
+      }
+    }
+    return;
+  }
+  for (const char* name : kImuOnly) {
+    if (args.cmd->count(name) > 0) {
+      throw CLI::ValidationError(name, "applies to --method imu only");
+    }
+  }
+}
 
 void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
   AddJsonOption(cmd, &args->json_path);
@@ -25,9 +60,17 @@ void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
                   "Where --export writes ('-' = standard output, default; the "
                   "report then goes to standard error)");
   AddCalibrateInputOptions(cmd, &args->input);
+  AddImuCliOptions(cmd, &args->imu);
+  args->cmd = cmd;
 }
 
 int RunCalibrateCommand(const CalibrateArgs& args) {
+  RefuseOptionsOfTheOtherMethod(args);
+  if (args.input.imu) {
+    return RunImuFit(args.input.file, args.input.input_options,
+                     args.input.options.field_magnitude, args.imu,
+                     args.json_path, args.quiet);
+  }
   CalibrateOutputs outputs{args.json_path, args.report_dir, "--report", !args.quiet};
   outputs.export_options = args.export_options;
   outputs.export_path = args.export_path;
@@ -41,7 +84,8 @@ Runner AddCalibrateCommand(CLI::App& app) {
   return AddCommand<CalibrateArgs>(
       app, "calibrate",
       "Calibrate from a CSV file: turntable (sweep,angle_deg,bx,by,bz) or "
-      "free rotation (bx,by,bz)",
+      "free rotation (bx,by,bz); with --method imu, static poses with the "
+      "accelerometer (bx,by,bz,ax,ay,az)",
       AddCalibrateCommandOptions, RunCalibrateCommand);
 }
 

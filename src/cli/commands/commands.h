@@ -97,6 +97,24 @@ ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& options,
                       bool show_progress = false);
 
+// The joint fit's options (`magcal imu`, `calibrate --method imu`): the
+// accelerometer's columns, units and sign, the pointing axis and its rolls.
+struct ImuCliOptions {
+  std::vector<std::string> accel_columns = {"ax", "ay", "az"};
+  double gravity = 1.0;
+  int accel_sign = 1;
+  std::string axis;   // --axis: "+y", ...
+  std::string rolls;  // --rolls: "9-16,17-24", 1-based pose numbers
+};
+// Registers --accel-columns, --gravity, --accel-sign, --axis and --rolls.
+void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
+// The joint fit of `file` (one row a pose, read with `input`) under `field`
+// (0: relative), its JSON to `json_path` and, unless `quiet`, its text
+// report; the exit status (0, or 3 where the poses do not determine it).
+int RunImuFit(const std::string& file, const InputOptions& input,
+              double field, const ImuCliOptions& options,
+              const std::string& json_path, bool quiet);
+
 // What `calibrate` and `report` share: the input file and how to read it,
 // the report's options (the static record among them) and the estimators'.
 struct CalibrateInput {
@@ -116,6 +134,9 @@ struct CalibrateInput {
   // --timings: the wall time of each stage, and of the process since main
   // started, to standard error (PrintTimings).
   bool timings = false;
+  // --method imu: the joint fit with the accelerometer (cli/commands/imu.h)
+  // instead of the pipeline.
+  bool imu = false;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);

@@ -143,7 +143,7 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "Print the input's series, topics and magnetometer "
                 "parameters, and calibrate nothing");
   AddReportOptions(cmd, input);
-  AddCalibrateOptions(cmd, &input->options);
+  AddCalibrateOptions(cmd, &input->options, &input->imu);
   cmd->add_flag("--static-detect", input->static_detect,
                 "A hand-held static test: find the recording's static intervals "
                 "(moving variance against the record's quiet level) and calibrate "

@@ -1,6 +1,7 @@
 // magcal imu FILE.csv [--accel-columns ax,ay,az] [--gravity G] [--axis +y]
 // [--json OUT|-]: the magnetometer calibrated with its accelerometer
 // (magcal/imu_fit.h), one row of the file a static pose.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -14,20 +15,19 @@
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/imu_fit.h"
+#include "magcal/units.h"
 
 namespace magcal::cli {
 namespace {
 
+// What one run of the joint fit reads and writes.
 struct ImuArgs {
   std::string input;
   std::string json_path;
-  std::vector<std::string> accel_columns = {"ax", "ay", "az"};
-  double gravity = 1.0;
-  int accel_sign = 1;
   double field_magnitude = 0.0;
-  std::string axis;
   bool quiet = false;
   InputOptions input_options;
+  ImuCliOptions imu;
 };
 
 // "+x", "-y", ...: the body axis, or throws CLI::ValidationError.
@@ -42,33 +42,56 @@ Eigen::Vector3d AxisOf(const std::string& text) {
       "--axis", "expected +x, -x, +y, -y, +z or -z, found '" + text + "'");
 }
 
-void AddImuOptions(CLI::App* cmd, ImuArgs* args) {
+// "9-16,17-24": groups of 1-based pose numbers, each a range, as 0-based
+// indices into `poses` poses; throws CLI::ValidationError naming --rolls.
+std::vector<std::vector<std::size_t>> RollsOf(const std::string& text,
+                                              std::size_t poses) {
+  std::vector<std::vector<std::size_t>> groups;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    unsigned long first = 0, last = 0;
+    char dash = 0, extra = 0;
+    std::istringstream range(item);
+    if (!(range >> first >> dash >> last) || dash != '-' || (range >> extra) ||
+        first < 1 || last <= first) {
+      throw CLI::ValidationError(
+          "--rolls", "expected ranges of pose numbers like 9-16,17-24 "
+                     "(first < last, from 1), found '" +
+                         item + "'");
+    }
+    if (last > poses) {
+      throw CLI::ValidationError(
+          "--rolls", "'" + item + "' names pose " + std::to_string(last) +
+                         "; the file has " + std::to_string(poses) + " poses");
+    }
+    std::vector<std::size_t> g;
+    for (unsigned long i = first; i <= last; ++i) g.push_back(i - 1);
+    for (const std::vector<std::size_t>& h : groups) {
+      if (!(g.back() < h.front() || g.front() > h.back())) {
+        throw CLI::ValidationError("--rolls",
+                                   "'" + item + "' overlaps another roll");
+      }
+    }
+    groups.push_back(g);
+  }
+  if (groups.empty()) {
+    throw CLI::ValidationError("--rolls", "expected ranges like 9-16,17-24");
+  }
+  return groups;
+}
+
+void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
   cmd->add_option(
          "file", args->input,
          "Input CSV: one row a static pose, the field's columns (bx,by,bz) and "
          "the accelerometer's (ax,ay,az)")
       ->required();
-  cmd->add_option("--accel-columns", args->accel_columns,
-                  "The accelerometer's three columns (default ax,ay,az)")
-      ->delimiter(',')
-      ->expected(3);
-  cmd->add_option("--gravity", args->gravity,
-                  "|g| in the accelerometer's units: 1 for g (default), "
-                  "9.80665 for m/s^2")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option(
-         "--accel-sign", args->accel_sign,
-         "1 (default): the accelerometer reads +g on the axis pointing up (the "
-         "specific force); -1: it reads the gravity vector (+g pointing down), "
-         "and its columns are negated before the fit")
-      ->check(CLI::IsMember({1, -1}));
   cmd->add_option(
          "--field", args->field_magnitude,
          "Local field magnitude F in output units; omitted: F = 1 (relative)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option(
-      "--axis", args->axis,
-      "A body axis (+x, -y, ...): its azimuth and inclination at every pose");
+  AddImuCliOptions(cmd, &args->imu);
   AddJsonOption(cmd, &args->json_path);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
   AddInputOptions(cmd, &args->input_options);
@@ -86,7 +109,7 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
         "imu reads its columns by name: the file needs a header, and "
         "--columns names (not positions)");
   }
-  for (const std::string& c : args.accel_columns) {
+  for (const std::string& c : args.imu.accel_columns) {
     for (const std::string& f : read.field_columns) {
       if (c == f) {
         throw CLI::ValidationError("--accel-columns",
@@ -103,7 +126,7 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
   }
   ReadOptions accel = read;
   accel.units = FieldUnits::kRaw;
-  for (int j = 0; j < 3; ++j) accel.field_columns[j] = args.accel_columns[j];
+  for (int j = 0; j < 3; ++j) accel.field_columns[j] = args.imu.accel_columns[j];
   Dataset a;
   try {
     a = ReadCsv(args.input, accel);
@@ -135,11 +158,64 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
     }
     ImuPose p;
     p.b = field.samples[i].b;
-    p.a = static_cast<double>(args.accel_sign) * a.samples[i].b;
+    p.a = static_cast<double>(args.imu.accel_sign) * a.samples[i].b;
     p.line = field.samples[i].line;
     poses.push_back(p);
   }
   return poses;
+}
+
+// The spreads (standard deviations over the poses) of each sensor's
+// calibrated norm over its magnitude, and of the dip (deg), from each pose's
+// readings.
+struct Spreads {
+  double mag_norm = 0.0, accel_norm = 0.0, dip = 0.0;
+};
+
+double StdOf(const std::vector<double>& x) {
+  if (x.size() < 2) return 0.0;
+  double m = 0.0, s = 0.0;
+  for (double v : x) m += v / static_cast<double>(x.size());
+  for (double v : x) s += (v - m) * (v - m);
+  return std::sqrt(s / static_cast<double>(x.size() - 1));
+}
+
+Spreads SpreadsOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
+                  double gravity, double field) {
+  std::vector<double> mag, accel, dip;
+  for (const ImuPose& q : poses) {
+    const Eigen::Vector3d up = r.accelerometer.Apply(q.a);
+    const Eigen::Vector3d b = r.magnetometer.Apply(q.b);
+    accel.push_back(up.norm() / gravity);
+    mag.push_back(b.norm() / field);
+    dip.push_back(std::asin(std::max(
+                      -1.0, std::min(1.0, -up.dot(b) / (up.norm() * b.norm())))) *
+                  kRadToDeg);
+  }
+  return {StdOf(mag), StdOf(accel), StdOf(dip)};
+}
+
+// A roll's spread: the circular standard deviation sqrt(-2 ln R) of the
+// pointing axis' azimuth from each shot's readings, and the standard
+// deviation of its inclination (deg).
+struct RollSpread {
+  double azimuth = 0.0, inclination = 0.0;
+};
+
+RollSpread SpreadOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
+                    const std::vector<std::size_t>& group) {
+  double c = 0.0, s = 0.0;
+  std::vector<double> inclination;
+  for (std::size_t i : group) {
+    const AxisDirection d = AxisDirectionOf(
+        r.accelerometer, r.magnetometer, poses[i].a, poses[i].b,
+        r.pointing_axis);
+    c += std::cos(d.azimuth_deg * kDegToRad) / static_cast<double>(group.size());
+    s += std::sin(d.azimuth_deg * kDegToRad) / static_cast<double>(group.size());
+    inclination.push_back(d.inclination_deg);
+  }
+  const double length = std::min(1.0, std::hypot(c, s));
+  return {std::sqrt(-2.0 * std::log(length)) * kRadToDeg, StdOf(inclination)};
 }
 
 nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
@@ -161,8 +237,8 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
     j["calibration"]["noise"] = Number(r.mag_noise);
     j["calibration"]["residual_rms"] = Number(r.mag_residual_rms);
     j["accelerometer"] = CalibrationJson(r.accelerometer);
-    j["accelerometer"]["gravity"] = args.gravity;
-    j["accelerometer"]["sign"] = args.accel_sign;
+    j["accelerometer"]["gravity"] = args.imu.gravity;
+    j["accelerometer"]["sign"] = args.imu.accel_sign;
     j["accelerometer"]["offset_std"] = Numbers(r.accel_offset_std);
     j["accelerometer"]["noise"] = Number(r.accel_noise);
     j["accelerometer"]["residual_rms"] = Number(r.accel_residual_rms);
@@ -170,29 +246,63 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
                       {"rotation_vector_deg", ToJson(r.alignment_deg)},
                       {"rotation_vector_std_deg", Numbers(r.alignment_std_deg)},
                       {"angle_deg", Number(r.alignment_angle_deg)}};
+    const Spreads spreads = SpreadsOf(r, poses, args.imu.gravity,
+                                      args.field_magnitude > 0.0
+                                          ? args.field_magnitude
+                                          : 1.0);
+    j["calibration"]["norm_spread"] = Number(spreads.mag_norm);
+    j["accelerometer"]["norm_spread"] = Number(spreads.accel_norm);
     j["dip_deg"] = Number(r.dip_deg);
     j["dip_std_deg"] = Number(r.dip_std_deg);
+    j["dip_spread_deg"] = Number(spreads.dip);
     j["heading"] = {{"error_rms_deg", Number(r.heading_error_rms_deg)},
                     {"error_max_deg", Number(r.heading_error_max_deg)}};
-    if (!args.axis.empty()) {
+    if (!args.imu.axis.empty()) {
+      // The axis (the fitted pointing axis with --rolls) at every pose, from
+      // the pose's own readings.
+      const Eigen::Vector3d axis = r.pointing_axis.allFinite()
+                                       ? r.pointing_axis
+                                       : AxisOf(args.imu.axis);
       nlohmann::json per_pose = nlohmann::json::array();
-      const std::vector<AxisDirection> d = AxisDirections(r, AxisOf(args.axis));
-      for (std::size_t i = 0; i < d.size(); ++i) {
-        per_pose.push_back({{"line", poses[i].line},
-                            {"azimuth_deg", Number(d[i].azimuth_deg)},
-                            {"inclination_deg", Number(d[i].inclination_deg)}});
+      for (const ImuPose& q : poses) {
+        const AxisDirection d =
+            AxisDirectionOf(r.accelerometer, r.magnetometer, q.a, q.b, axis);
+        per_pose.push_back({{"line", q.line},
+                            {"azimuth_deg", Number(d.azimuth_deg)},
+                            {"inclination_deg", Number(d.inclination_deg)}});
       }
-      j["heading"]["axis"] = args.axis;
+      j["heading"]["axis"] = args.imu.axis;
       j["heading"]["per_pose"] = per_pose;
+    }
+    if (r.pointing_axis.allFinite()) {
+      j["heading"]["pointing_axis"] = {
+          {"body", ToJson(r.pointing_axis)},
+          {"angle_deg", Number(r.pointing_axis_angle_deg)},
+          {"std_deg", Number(r.pointing_axis_std_deg)}};
+      nlohmann::json rolls = nlohmann::json::array();
+      const std::vector<std::vector<std::size_t>> groups =
+          RollsOf(args.imu.rolls, poses.size());
+      for (std::size_t g = 0; g < groups.size() && g < r.targets.size(); ++g) {
+        const RollSpread s = SpreadOf(r, poses, groups[g]);
+        rolls.push_back(
+            {{"poses", {groups[g].front() + 1, groups[g].back() + 1}},
+             {"azimuth_deg", Number(r.targets[g].azimuth_deg)},
+             {"inclination_deg", Number(r.targets[g].inclination_deg)},
+             {"azimuth_spread_deg", Number(s.azimuth)},
+             {"inclination_spread_deg", Number(s.inclination)}});
+      }
+      j["heading"]["rolls"] = rolls;
     }
   }
   return j;
 }
 
-std::string ImuReport(const ImuArgs& args, const ImuFitResult& r) {
+std::string ImuReport(const ImuArgs& args, const std::vector<ImuPose>& poses,
+                      const ImuFitResult& r) {
   std::ostringstream out;
   char buf[256];
-  out << "magcal imu: " << args.input << ", " << r.poses << " poses\n";
+  out << "magcal imu (the magnetometer with its accelerometer): "
+      << args.input << ", " << r.poses << " poses\n";
   if (!r.IsSolutionUsable()) {
     out << "  NO CALIBRATION (" << ToString(r.status) << "): " << r.message
         << "\n";
@@ -209,28 +319,71 @@ std::string ImuReport(const ImuArgs& args, const ImuFitResult& r) {
       << FormatVector(r.magnetometer.matrix.row(2).transpose(), " %13.6g")
       << "\n"
       << "    o = " << FormatVector(r.magnetometer.offset, " %13.6g") << "\n";
+  const Spreads spreads = SpreadsOf(
+      r, poses, args.imu.gravity,
+      args.field_magnitude > 0.0 ? args.field_magnitude : 1.0);
   std::snprintf(
       buf, sizeof buf,
-      "  rotation to the accelerometer %.3f deg; dip %.3f +- %.3f deg\n"
+      "  accelerometer: offset (%.6g, %.6g, %.6g); norm spread %.3g %%, "
+      "magnetometer's %.3g %%\n",
+      r.accelerometer.offset(0), r.accelerometer.offset(1),
+      r.accelerometer.offset(2), 100.0 * spreads.accel_norm,
+      100.0 * spreads.mag_norm);
+  out << buf;
+  std::snprintf(
+      buf, sizeof buf,
+      "  rotation to the accelerometer %.3f deg; dip %.3f +- %.3f deg "
+      "(spread over the poses %.3f deg)\n"
       "  predicted heading error (level, 1 sigma): RMS %.3f deg, max %.3f "
       "deg\n",
-      r.alignment_angle_deg, r.dip_deg, r.dip_std_deg, r.heading_error_rms_deg,
+      r.alignment_angle_deg, r.dip_deg, r.dip_std_deg, spreads.dip,
+      r.heading_error_rms_deg,
       r.heading_error_max_deg);
   out << buf;
+  if (r.pointing_axis.allFinite()) {
+    std::snprintf(buf, sizeof buf,
+                  "  pointing axis (%s nominal) %.3f +- %.3f deg off it: "
+                  "(%.5f, %.5f, %.5f) in the body\n",
+                  args.imu.axis.c_str(), r.pointing_axis_angle_deg,
+                  r.pointing_axis_std_deg, r.pointing_axis(0),
+                  r.pointing_axis(1), r.pointing_axis(2));
+    out << buf;
+    const std::vector<std::vector<std::size_t>> groups =
+        RollsOf(args.imu.rolls, poses.size());
+    for (std::size_t g = 0; g < groups.size() && g < r.targets.size(); ++g) {
+      const RollSpread s = SpreadOf(r, poses, groups[g]);
+      std::snprintf(buf, sizeof buf,
+                    "  roll %zu (poses %zu-%zu): azimuth %.2f deg (spread "
+                    "%.2f), inclination %.2f deg (spread %.2f)\n",
+                    g + 1, groups[g].front() + 1, groups[g].back() + 1,
+                    r.targets[g].azimuth_deg, s.azimuth,
+                    r.targets[g].inclination_deg, s.inclination);
+      out << buf;
+    }
+  }
   return out.str();
 }
 
 int RunImu(const ImuArgs& args) {
   RefuseOverwritingInputs({args.input}, {{"--json", args.json_path}});
-  if (!args.axis.empty()) AxisOf(args.axis);  // a bad --axis before any work
+  if (!args.imu.axis.empty()) AxisOf(args.imu.axis);  // before any work
+  if (!args.imu.rolls.empty() && args.imu.axis.empty()) {
+    throw CLI::ValidationError(
+        "--rolls", "needs --axis: the nominal pointing axis the rolls turn "
+                   "about (+y for a laser along +y)");
+  }
   const std::vector<ImuPose> poses = ReadPoses(args);
   ImuFitOptions o;
   o.field_magnitude = args.field_magnitude;
-  o.gravity = args.gravity;
+  o.gravity = args.imu.gravity;
+  if (!args.imu.rolls.empty()) {
+    o.pointing_groups = RollsOf(args.imu.rolls, poses.size());
+    o.pointing_axis = AxisOf(args.imu.axis);
+  }
   const ImuFitResult r = FitImu(poses, o);
   WriteResults(args.json_path, ImuJson(args, poses, r), args.quiet,
-               ImuReport(args, r));
-  return r.IsSolutionUsable() ? 0 : 3;
+               ImuReport(args, poses, r));
+  return r.IsSolutionUsable() ? 0 : kExitNoCalibration;
 }
 
 }  // namespace
@@ -242,7 +395,45 @@ Runner AddImuCommand(CLI::App& app) {
                              "pose: bx,by,bz,ax,ay,az): both sensors, the "
                              "rotation between them, the dip and "
                              "the predicted heading error",
-                             AddImuOptions, RunImu);
+                             AddImuFileOptions, RunImu);
+}
+
+void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
+  cmd->add_option("--accel-columns", options->accel_columns,
+                  "imu: the accelerometer's three columns (default ax,ay,az)")
+      ->delimiter(',')
+      ->expected(3);
+  cmd->add_option("--gravity", options->gravity,
+                  "imu: |g| in the accelerometer's units: 1 for g (default), "
+                  "9.80665 for m/s^2")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option(
+         "--accel-sign", options->accel_sign,
+         "imu: 1 (default): the accelerometer reads +g on the axis pointing "
+         "up (the specific force); -1: it reads the gravity vector (+g "
+         "pointing down), and its columns are negated before the fit")
+      ->check(CLI::IsMember({1, -1}));
+  cmd->add_option("--axis", options->axis,
+                  "imu: a body axis (+x, -y, ...): its azimuth and "
+                  "inclination at every pose");
+  cmd->add_option(
+      "--rolls", options->rolls,
+      "imu: poses (1-based, in file order) that point --axis at one target "
+      "while rolling about it, as ranges: 9-16,17-24; the fit holds each "
+      "roll's target and fits the axis in the body");
+}
+
+int RunImuFit(const std::string& file, const InputOptions& input,
+              double field, const ImuCliOptions& options,
+              const std::string& json_path, bool quiet) {
+  ImuArgs args;
+  args.input = file;
+  args.input_options = input;
+  args.field_magnitude = field;
+  args.imu = options;
+  args.json_path = json_path;
+  args.quiet = quiet;
+  return RunImu(args);
 }
 
 }  // namespace magcal::cli

@@ -21,6 +21,11 @@ void AddReportCommandOptions(CLI::App* cmd, ReportArgs* args) {
 
 // The report, and the JSON of `calibrate --json` where asked for.
 int RunReportCommand(const ReportArgs& args) {
+  if (args.input.imu) {
+    throw CLI::ValidationError(
+        "--method", "imu: the joint fit's report is not built yet (use "
+                    "magcal calibrate --method imu for its JSON and text)");
+  }
   CalibrateOutputs outputs{args.json_path, args.out_dir, "--output", false};
   outputs.quiet_progress = args.quiet;
   return CalibrateAndWrite(args.input, outputs);
