@@ -38,7 +38,16 @@ target_include_directories(magcal_accuracy_study PRIVATE
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(magcal_accuracy_study PRIVATE -Wall -Wextra)
 endif()
+# The joint magnetometer-accelerometer fit against its bound (issue 30).
+add_executable(magcal_imu_study imu_study.cc)
+target_link_libraries(magcal_imu_study PRIVATE magcal CLI11::CLI11)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(magcal_imu_study PRIVATE -Wall -Wextra)
+endif()
 if(MAGCAL_BUILD_TESTS)
+  add_test(NAME imu_study_quick
+    COMMAND magcal_imu_study --quick --out ${CMAKE_CURRENT_BINARY_DIR}/imu_study_quick)
+  set_tests_properties(imu_study_quick PROPERTIES TIMEOUT 120)
   add_test(NAME accuracy_study_quick
     COMMAND ${CMAKE_COMMAND}
       -DPROGRAM=$<TARGET_FILE:magcal_accuracy_study>

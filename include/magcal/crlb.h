@@ -115,6 +115,11 @@ struct ImuTruth {
   double field = 1.0;
   double dip_deg = 60.0;
   std::vector<Eigen::Matrix3d> attitudes;  // per pose, world to body
+  // Groups of poses that point `pointing_axis` (body, unit) at one target
+  // each, as ImuFitOptions::pointing_groups: the bound of the fit that
+  // holds each target. Empty: the free fit's bound.
+  std::vector<std::vector<std::size_t>> pointing_groups;
+  Eigen::Vector3d pointing_axis = Eigen::Vector3d::Zero();
 };
 
 struct ImuBound {
@@ -129,11 +134,16 @@ struct ImuBound {
   // A level vehicle's heading error over headings 0-359 deg: RMS and largest.
   double heading_error_rms_deg = std::nan("");
   double heading_error_max_deg = std::nan("");
+  // With pointing groups: the pointing axis' 1-sigma cone (deg), as
+  // ImuFitResult::pointing_axis_std_deg.
+  double pointing_axis_std_deg = std::nan("");
 };
 
 // Throws std::invalid_argument for fewer than 8 attitudes, noises, gravity
-// or field that are not positive and finite, or an accel_w that is not upper
-// triangular with a positive diagonal.
+// or field that are not positive and finite, an accel_w that is not upper
+// triangular with a positive diagonal, or pointing groups that are not
+// valid ImuFitOptions groups of these attitudes, lack a unit pointing_axis,
+// or whose attitudes do not hold that axis at one world direction (1e-9).
 ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
                            double mag_noise);
 

@@ -13,6 +13,7 @@
 #define MAGCAL_FIRMWARE_EXPORT_H_
 
 #include <Eigen/Core>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -36,9 +37,23 @@ struct ExportInput {
   // field_given false, |B| = 1 (relative).
   double field_magnitude = 1.0;
   bool field_given = false;
-  // M holds a rotation to the fixture (the known-angle fit): kept where the
-  // format can, reported where it cannot.
+  // M holds a rotation to the fixture (the known-angle fit), or with
+  // rotation_to_accelerometer the magnetometer's into the accelerometer's
+  // axes (the joint fit, imu_fit.h): kept where the format can, reported
+  // where it cannot, with the level heading error it leaves where dip_deg
+  // is given.
   bool keeps_rotation = false;
+  bool rotation_to_accelerometer = false;
+  double dip_deg = std::numeric_limits<double>::quiet_NaN();
+  // The joint fit's accelerometer, written beside the magnetometer: PX4
+  // CAL_ACC<instance>_{X,Y,Z}{OFF,SCALE}, ArduPilot INS_ACC[n]OFFS_* and
+  // INS_ACC[n]SCAL_* (both a = scale (raw - offset) per axis, m/s^2),
+  // MATLAB's A_acc and b_acc, the C header's magcal_accel_*, the JSON's
+  // "accelerometer". The firmware take no cross-axis terms: they are left
+  // out, with the tilt error that leaves in a warning (rotation_dropped).
+  bool has_accelerometer = false;
+  Calibration accelerometer;        // g = M_a (a - o_a), a in its own units
+  double accel_ms2_per_unit = 1.0;  // 9.80665 for readings in g
   // For the file's comments: the estimator and the data.
   std::string method;
   std::string source;
@@ -68,6 +83,15 @@ struct ExportResult {
   // calibrator's limits), and what the form loses: one sentence each.
   std::vector<Warning> warnings;
   bool within_limits = true;
+  // With a dropped rotation to the accelerometer and the dip: the level
+  // heading error it leaves, the largest over headings (deg).
+  double dropped_heading_error_deg = 0.0;
+  // With an accelerometer: what the file holds (the firmware's m/s^2 and
+  // diagonal for PX4 and ArduPilot, M_a and o_a in the readings' units for
+  // the others), and the largest tilt error the dropped cross-axis terms
+  // leave (deg, over all attitudes).
+  Calibration accelerometer;
+  double accel_dropped_tilt_deg = 0.0;
 };
 
 // The highest sensor slot of a format: 3 for PX4 (CAL_MAG0-3), 2 for

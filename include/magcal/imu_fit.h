@@ -68,6 +68,12 @@ struct ImuFitOptions {
   Eigen::Vector3d pointing_axis = Eigen::Vector3d::Zero();
   SolverControl solver = {200, 1e-14, 1e-16, 1e-14};
   DeterminacyOptions determinacy;
+  // Below this information ratio (ImuFitResult::information_ratio) the fit
+  // warns weak_design: the poses nearly fail to determine the model (poses
+  // spread over the sphere give 1e-4 and more; a turntable whose axis is
+  // perpendicular to the field, 1e-6, its bound singular: docs/MATH.md
+  // section 10.6), and the estimates and standard errors rest on the noise.
+  double weak_information_ratio = 1e-5;
 
   bool IsValid(std::string* error) const;
 };

@@ -10,6 +10,8 @@ namespace magcal {
 inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kDegToRad = kPi / 180.0;
 inline constexpr double kRadToDeg = 180.0 / kPi;
+// Standard gravity (m/s^2), for accelerometer readings in g.
+inline constexpr double kStandardGravity = 9.80665;
 
 // The units of a recording's field readings: from a column-name suffix
 // (bx_ut, mag_x_gauss; ReadCsv), the log format (PX4 gauss, ArduPilot

@@ -29,7 +29,8 @@ enum class WarningCode {
   kTwoSweeps,              // turntable data with two sweeps: a poor ellipsoid
   kStartRejected,          // the start asked for failed; another was used
   kModelFallback,          // the data do not determine the model asked for
-  kWeakDesign,             // the offset rests on what the model holds fixed
+  kWeakDesign,             // the offset rests on what the model holds fixed;
+                           // the joint fit: the poses barely determine it
   kHeldMisfit,             // the residuals show what the model holds fixed
   kNoiseBias,              // the second-order bias matters and is not removed
   kBiasCorrectionSkipped,  // the bias correction could not be made

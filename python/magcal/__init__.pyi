@@ -313,7 +313,24 @@ class ImuResult:
     def mag_noise(self) -> float: ...
     @property
     def accel_noise(self) -> float: ...
+    @property
+    def pointing_axis(self) -> npt.NDArray[np.float64]:
+        """(3,); NaN without pointing groups."""
+    @property
+    def information_ratio(self) -> float: ...
+    @property
+    def pointing_axis_angle_deg(self) -> float: ...
+    @property
+    def pointing_axis_std_deg(self) -> float: ...
+    @property
+    def targets(self) -> List[Tuple[float, float]]:
+        """Each pointing group's (azimuth_deg, inclination_deg)."""
+    def directions(self, b: _Floats, a: _Floats,
+                   axis: Sequence[float]) -> npt.NDArray[np.float64]:
+        """(n, 2): each pose's azimuth and inclination of `axis`, deg."""
 
 def fit_imu(b: _Floats, a: _Floats, *, field: Optional[float] = ..., gravity: float = ...,
-            mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...) -> ImuResult:
+            mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...,
+            pointing_axis: Optional[Sequence[float]] = ...,
+            pointing_groups: Optional[Sequence[Sequence[int]]] = ...) -> ImuResult:
     """Calibrates a magnetometer with its accelerometer from static poses."""

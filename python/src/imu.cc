@@ -40,11 +40,54 @@ double PositiveOrZero(py::handle obj, const char* name) {
   return v;
 }
 
+// A unit-less 3-vector from a sequence of three finite numbers.
+Eigen::Vector3d VectorOf(py::handle obj, const char* name) {
+  const py::sequence seq = py::reinterpret_borrow<py::sequence>(obj);
+  if (!py::isinstance<py::sequence>(obj) || py::len(seq) != 3) {
+    throw py::value_error(std::string(name) + " must be 3 numbers");
+  }
+  Eigen::Vector3d v;
+  for (int j = 0; j < 3; ++j) v(j) = Finite(seq[j], name);
+  if (!(v.norm() > 0.0)) throw py::value_error(std::string(name) + " is zero");
+  return v;
+}
+
 ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
                         py::handle gravity, py::handle mag_noise,
-                        py::handle accel_noise) {
+                        py::handle accel_noise, py::handle pointing_axis,
+                        py::handle pointing_groups) {
   const std::vector<ImuPose> poses = PosesOf(b, a);
   ImuFitOptions o;
+  if (pointing_groups.is_none() != pointing_axis.is_none()) {
+    throw py::value_error(
+        "pointing_groups and pointing_axis go together: both or neither");
+  }
+  if (!pointing_groups.is_none()) {
+    o.pointing_axis = VectorOf(pointing_axis, "pointing_axis");
+    for (py::handle g : pointing_groups) {
+      std::vector<std::size_t> group;
+      for (py::handle i : g) {
+        const long index = py::cast<long>(i);
+        if (index < 0 || static_cast<std::size_t>(index) >= poses.size()) {
+          throw py::value_error("pointing group pose " + std::to_string(index) +
+                                " is not among the " +
+                                std::to_string(poses.size()) + " poses");
+        }
+        group.push_back(static_cast<std::size_t>(index));
+      }
+      o.pointing_groups.push_back(group);
+    }
+    std::vector<bool> seen(poses.size(), false);
+    for (const std::vector<std::size_t>& g : o.pointing_groups) {
+      for (std::size_t i : g) {
+        if (seen[i]) {
+          throw py::value_error("pose " + std::to_string(i) +
+                                " is in two pointing groups");
+        }
+        seen[i] = true;
+      }
+    }
+  }
   o.field_magnitude = PositiveOrZero(field, "field");
   o.gravity = Finite(gravity, "gravity");
   o.mag_noise = PositiveOrZero(mag_noise, "mag_noise");
@@ -101,6 +144,49 @@ is not, the calibrations are identities and the estimates NaN).
       .def_readonly("heading_error_max_deg",
                     &ImuFitResult::heading_error_max_deg,
                     "Its largest over the headings, degrees.")
+      .def_property_readonly(
+          "pointing_axis",
+          [](const ImuFitResult& r) { return ToArray(r.pointing_axis); },
+          "With pointing_groups: the fitted pointing axis in the body, (3,), "
+          "unit; NaN without.")
+      .def_readonly("pointing_axis_angle_deg",
+                    &ImuFitResult::pointing_axis_angle_deg,
+                    "Its angle from the nominal pointing_axis, degrees.")
+      .def_readonly("pointing_axis_std_deg",
+                    &ImuFitResult::pointing_axis_std_deg,
+                    "Its standard error (the 1-sigma cone), degrees.")
+      .def_property_readonly(
+          "targets",
+          [](const ImuFitResult& r) {
+            py::list out;
+            for (const AxisDirection& d : r.targets)
+              out.append(py::make_tuple(d.azimuth_deg, d.inclination_deg));
+            return out;
+          },
+          "Each pointing group's target: (azimuth_deg, inclination_deg).")
+      .def(
+          "directions",
+          [](const ImuFitResult& r, py::handle b, py::handle a,
+             py::handle axis) {
+            const std::vector<ImuPose> poses = PosesOf(b, a);
+            const Eigen::Vector3d e = VectorOf(axis, "axis");
+            Eigen::MatrixXd out(static_cast<Eigen::Index>(poses.size()), 2);
+            for (std::size_t i = 0; i < poses.size(); ++i) {
+              const AxisDirection d = AxisDirectionOf(
+                  r.accelerometer, r.magnetometer, poses[i].a, poses[i].b, e);
+              out(static_cast<Eigen::Index>(i), 0) = d.azimuth_deg;
+              out(static_cast<Eigen::Index>(i), 1) = d.inclination_deg;
+            }
+            return ToArray(out);
+          },
+          "b"_a, "a"_a, "axis"_a,
+          "Where a body axis points at each pose, from the pose's own "
+          "readings under the two calibrations: an (n, 2) array of azimuth "
+          "(deg east of magnetic north) and inclination (deg above the "
+          "horizontal).")
+      .def_readonly("information_ratio", &ImuFitResult::information_ratio,
+                    "The unit-free information's smallest over largest "
+                    "eigenvalue (how well the poses determine the model).")
       .def_readonly("mag_noise", &ImuFitResult::mag_noise,
                     "The magnetometer's per-axis noise the fit used.")
       .def_readonly("accel_noise", &ImuFitResult::accel_noise,
@@ -111,13 +197,19 @@ is not, the calibrations are identities and the estimates NaN).
 
   m.def("fit_imu", &FitImuArgs, "b"_a, "a"_a, py::kw_only(),
         "field"_a = py::none(), "gravity"_a = 1.0, "mag_noise"_a = py::none(),
-        "accel_noise"_a = py::none(), R"doc(
+        "accel_noise"_a = py::none(), "pointing_axis"_a = py::none(),
+        "pointing_groups"_a = py::none(), R"doc(
 Calibrates a magnetometer with its accelerometer from static poses: b the
 field readings and a the accelerometer's, (n, 3) each, row i one pose (n >=
 10, spread over the sphere); field F (None: relative), gravity |g| in a's
 units (1 for g, 9.80665 for m/s^2); mag_noise, accel_noise the per-axis
-noise of a pose (None: from the residuals). Returns an ImuResult. Raises
-ValueError for arrays of other shapes, non-finite values or bad numbers.
+noise of a pose (None: from the residuals). pointing_groups, lists of
+0-based pose indices that each point the body axis pointing_axis (3
+numbers, e.g. (0, 1, 0)) at one target while rolling about it (a survey
+instrument's laser shots), make the fit hold each group's target and fit
+the axis (docs/MATH.md section 10.5). Returns an ImuResult. Raises
+ValueError for arrays of other shapes, non-finite values, bad numbers or
+groups.
 )doc");
 }
 

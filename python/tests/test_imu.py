@@ -66,3 +66,52 @@ def test_too_few_poses_is_a_status_and_bad_arrays_raise():
         magcal.fit_imu(b, a, gravity=0.0)
     with pytest.raises(ValueError, match="mag_noise must be positive"):
         magcal.fit_imu(b, a, mag_noise=-1.0)
+
+
+def rolled_shots():
+    """8 poses spread over the sphere, then two rolls of 8 pointing a laser
+    0.7 deg off +y at a target (azimuth 30 and 250 deg, inclination 10 and
+    -25), 45 deg a shot: noise-free readings, the groups and the laser."""
+    laser = axis_angle([0.6, 0.0, 0.8], math.radians(0.7)) @ np.array([0.0, 1.0, 0.0])
+    rng = np.random.default_rng(11)
+    attitudes = [rotation(q) for q in rng.normal(size=(8, 4))]
+    groups = []
+    for az, inc in ((30.0, 10.0), (250.0, -25.0)):
+        az, inc = math.radians(az), math.radians(inc)
+        w = np.array([math.cos(inc) * math.cos(az), -math.cos(inc) * math.sin(az), math.sin(inc)])
+        # The rotation taking w (world) to the laser (body), about w x laser.
+        c = np.cross(w, laser)
+        r0 = axis_angle(c, math.atan2(np.linalg.norm(c), w @ laser))
+        groups.append(list(range(len(attitudes), len(attitudes) + 8)))
+        attitudes += [axis_angle(laser, 0.25 * math.pi * k + 0.1) @ r0 for k in range(8)]
+    up = np.array([0.0, 0.0, 1.0])
+    m = F * np.array([math.cos(DIP), 0.0, -math.sin(DIP)])
+    a = np.array([WA @ (r @ up) + OA for r in attitudes])
+    b = np.array([WM0 @ R.T @ (r @ m) + OM for r in attitudes])
+    return b, a, groups, laser
+
+
+def test_pointing_groups_hold_each_target():
+    b, a, groups, laser = rolled_shots()
+    r = magcal.fit_imu(b, a, field=F, pointing_axis=(0, 1, 0), pointing_groups=groups)
+    assert r.usable, r.message
+    np.testing.assert_allclose(r.pointing_axis, laser, atol=1e-9)
+    assert abs(r.pointing_axis_angle_deg - 0.7) < 1e-9
+    assert r.pointing_axis_std_deg > 0
+    np.testing.assert_allclose(r.targets, [(30.0, 10.0), (250.0, -25.0)], atol=1e-9)
+    d = r.directions(b, a, r.pointing_axis)
+    assert d.shape == (24, 2)
+    np.testing.assert_allclose(d[8:16], [(30.0, 10.0)] * 8, atol=1e-9)
+    np.testing.assert_allclose(d[16:], [(250.0, -25.0)] * 8, atol=1e-9)
+    free = magcal.fit_imu(b, a, field=F)
+    assert math.isnan(free.pointing_axis[0]) and free.targets == []
+    with pytest.raises(ValueError, match="both or neither"):
+        magcal.fit_imu(b, a, pointing_groups=groups)
+    with pytest.raises(ValueError, match="not among the 24 poses"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[0, 30]])
+    with pytest.raises(ValueError, match="in two pointing groups"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[0, 1], [1, 2]])
+    with pytest.raises(ValueError, match="at least two poses"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[3]])
+    with pytest.raises(ValueError, match="pointing_axis is zero"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 0, 0), pointing_groups=groups)

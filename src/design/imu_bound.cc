@@ -42,6 +42,29 @@ void CheckTruth(const ImuTruth& t, double accel_noise, double mag_noise) {
         "accel_w must be upper triangular with a positive diagonal (the body's "
         "gauge)");
   }
+  if (!t.pointing_groups.empty()) {
+    if (!(std::abs(t.pointing_axis.norm() - 1.0) < 1e-9)) {
+      fail("pointing_axis must be a unit vector");
+    }
+    std::vector<bool> seen(t.attitudes.size(), false);
+    for (const std::vector<std::size_t>& g : t.pointing_groups) {
+      if (g.size() < 2) fail("a pointing group needs at least two poses");
+      for (std::size_t i : g) {
+        if (i >= t.attitudes.size() || seen[i]) {
+          fail("pointing group pose " + std::to_string(i) +
+               " is out of range or in two groups");
+        }
+        seen[i] = true;
+        const Eigen::Vector3d w = t.attitudes[i].transpose() * t.pointing_axis;
+        const Eigen::Vector3d w0 =
+            t.attitudes[g.front()].transpose() * t.pointing_axis;
+        if (!((w - w0).norm() < 1e-9)) {
+          fail("pose " + std::to_string(i) +
+               " does not point pointing_axis at its group's target");
+        }
+      }
+    }
+  }
   if (!t.mag_w.allFinite() || !t.accel_w.allFinite() ||
       !t.accel_offset.allFinite() || !t.mag_offset.allFinite() ||
       !std::isfinite(t.dip_deg)) {
@@ -62,6 +85,10 @@ ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
   }
   p.dip = truth.dip_deg * kDegToRad;
   for (const Eigen::Matrix3d& r : truth.attitudes) p.AddAttitude(r);
+  // The truth's own axis as the nominal one: the tilts at zero.
+  if (!truth.pointing_groups.empty()) {
+    p.Point(truth.pointing_axis, truth.pointing_axis, truth.pointing_groups);
+  }
   // Noise-free readings: the model's at the truth.
   std::vector<ImuPose> poses(p.attitude.size());
   for (std::size_t i = 0; i < poses.size(); ++i) {
@@ -92,6 +119,10 @@ ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
   internal::PredictHeadingError(p, c, truth.gravity, truth.field,
                                 &b.heading_error_rms_deg,
                                 &b.heading_error_max_deg);
+  if (p.Pointed()) {
+    const int t = internal::kCalibrationParameters;
+    b.pointing_axis_std_deg = std::sqrt(c(t, t) + c(t + 1, t + 1)) * kRadToDeg;
+  }
   return b;
 }
 

@@ -1,13 +1,14 @@
 // The firmware export of magcal/firmware_export.h.
 #include "magcal/firmware_export.h"
 
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
-
-#include <Eigen/LU>
 
 namespace magcal {
 namespace {
@@ -79,6 +80,18 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
   line("XODIAG", s(0, 1));
   line("YODIAG", s(0, 2));
   line("ZODIAG", s(1, 2));
+  if (in.has_accelerometer) {
+    // PX4 Accelerometer::Correct: (raw - offset) .* scale, m/s^2.
+    const std::string a = "CAL_ACC" + std::to_string(o.instance) + "_";
+    for (int j = 0; j < 3; ++j) {
+      out << "1\t1\t" << a << axes[j] << "OFF\t"
+          << Num(r.accelerometer.offset(j)) << "\t9\n";
+    }
+    for (int j = 0; j < 3; ++j) {
+      out << "1\t1\t" << a << axes[j] << "SCALE\t"
+          << Num(r.accelerometer.matrix(j, j)) << "\t9\n";
+    }
+  }
   return out.str();
 }
 
@@ -102,6 +115,18 @@ std::string ArduPilotFile(const ExportInput& in, const ExportOptions& o,
       << "COMPASS_ODI" << n << "_Z," << Num(d(1, 2)) << "\n";
   // The scale is in D; COMPASS_SCALE 1 applies no further factor.
   out << "COMPASS_SCALE" << n << ",1\n";
+  if (in.has_accelerometer) {
+    // AP_InertialSensor: accel -= INS_ACCOFFS; accel *= INS_ACCSCAL (sensor
+    // frame, m/s^2).
+    for (int j = 0; j < 3; ++j) {
+      out << "INS_ACC" << n << "OFFS_" << axes[j] << ","
+          << Num(r.accelerometer.offset(j)) << "\n";
+    }
+    for (int j = 0; j < 3; ++j) {
+      out << "INS_ACC" << n << "SCAL_" << axes[j] << ","
+          << Num(r.accelerometer.matrix(j, j)) << "\n";
+    }
+  }
   return out.str();
 }
 
@@ -117,6 +142,18 @@ std::string MatlabFile(const ExportInput& in, const ExportResult& r) {
   out << "];\nb = [" << Num17(r.calibration.offset(0)) << " "
       << Num17(r.calibration.offset(1)) << " " << Num17(r.calibration.offset(2))
       << "];\n";
+  if (in.has_accelerometer) {
+    const Eigen::Matrix3d aa = r.accelerometer.matrix.transpose();
+    out << "% the accelerometer: G = (D_acc - b_acc) * A_acc, its units\n";
+    out << "A_acc = [";
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) out << Num17(aa(i, j)) << (j < 2 ? " " : "");
+      out << (i < 2 ? "; " : "");
+    }
+    out << "];\nb_acc = [" << Num17(r.accelerometer.offset(0)) << " "
+        << Num17(r.accelerometer.offset(1)) << " "
+        << Num17(r.accelerometer.offset(2)) << "];\n";
+  }
   return out.str();
 }
 
@@ -138,7 +175,24 @@ std::string CFile(const ExportInput& in, const ExportResult& r) {
     }
     out << "}" << (i < 2 ? "," : "") << "\n";
   }
-  out << "};\n\n#endif /* MAGCAL_CALIBRATION_PARAMS_H_ */\n";
+  out << "};\n";
+  if (in.has_accelerometer) {
+    const Eigen::Vector3d& ao = r.accelerometer.offset;
+    out << "/* the accelerometer: G[i] = sum_j magcal_accel_matrix[i][j] * "
+           "(raw[j] - magcal_accel_offset[j]), its units */\n";
+    out << "static const float magcal_accel_offset[3] = {" << Num(ao(0))
+        << "f, " << Num(ao(1)) << "f, " << Num(ao(2)) << "f};\n";
+    out << "static const float magcal_accel_matrix[3][3] = {\n";
+    for (int i = 0; i < 3; ++i) {
+      out << "    {";
+      for (int j = 0; j < 3; ++j) {
+        out << Num(r.accelerometer.matrix(i, j)) << "f" << (j < 2 ? ", " : "");
+      }
+      out << "}" << (i < 2 ? "," : "") << "\n";
+    }
+    out << "};\n";
+  }
+  out << "\n#endif /* MAGCAL_CALIBRATION_PARAMS_H_ */\n";
   return out.str();
 }
 
@@ -175,10 +229,23 @@ std::string JsonFile(const ExportInput& in, const ExportResult& r) {
   out << "],\n  \"offset\": [" << Num17(o(0)) << ", " << Num17(o(1)) << ", "
       << Num17(o(2)) << "],\n"
       << "  \"units\": " << str(ToString(in.units)) << ",\n"
-      << "  \"field\": " << (in.field_given ? Num17(in.field_magnitude) : "null") << ",\n"
+      << "  \"field\": "
+      << (in.field_given ? Num17(in.field_magnitude) : "null") << ",\n"
       << "  \"scale\": " << Num17(r.scale) << ",\n"
-      << "  \"rotation_dropped_deg\": " << Num17(r.dropped_rotation_deg) << ",\n"
-      << "  \"method\": " << str(in.method) << ",\n"
+      << "  \"rotation_dropped_deg\": " << Num17(r.dropped_rotation_deg)
+      << ",\n";
+  if (in.has_accelerometer) {
+    const Eigen::Matrix3d& am = r.accelerometer.matrix;
+    const Eigen::Vector3d& ao = r.accelerometer.offset;
+    out << "  \"accelerometer\": {\"apply\": \"g = M (a - o)\", \"matrix\": [";
+    for (int i = 0; i < 3; ++i) {
+      out << "[" << Num17(am(i, 0)) << ", " << Num17(am(i, 1)) << ", "
+          << Num17(am(i, 2)) << "]" << (i < 2 ? ", " : "");
+    }
+    out << "], \"offset\": [" << Num17(ao(0)) << ", " << Num17(ao(1)) << ", "
+        << Num17(ao(2)) << "]},\n";
+  }
+  out << "  \"method\": " << str(in.method) << ",\n"
       << "  \"source\": " << str(in.source) << ",\n"
       << "  \"warnings\": [";
   for (std::size_t i = 0; i < r.warnings.size(); ++i) {
@@ -257,6 +324,69 @@ void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
   }
 }
 
+// The largest heading error (deg) over headings 0-359 of a level body whose
+// field is turned by q^T (the exported field q^T B), under the dip.
+double LevelHeadingError(const Eigen::Matrix3d& q, double dip_deg) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const Eigen::Vector3d m_w(std::cos(dip_deg * kDeg), 0.0,
+                            -std::sin(dip_deg * kDeg));
+  auto heading = [](const Eigen::Vector3d& b) {
+    // Up is the body's z; north the field's horizontal part.
+    const Eigen::Vector3d north(b(0), b(1), 0.0);
+    const Eigen::Vector3d east = north.cross(Eigen::Vector3d::UnitZ());
+    return std::atan2(east(0), north(0));
+  };
+  double worst = 0.0;
+  for (int psi = 0; psi < 360; ++psi) {
+    const double c = std::cos(psi * kDeg), s = std::sin(psi * kDeg);
+    Eigen::Matrix3d rz;  // world to body of the level body at heading psi
+    rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+    const Eigen::Vector3d b = rz * m_w;
+    double e = heading(q.transpose() * b) - heading(b);
+    e = std::remainder(e, 2.0 * 3.14159265358979323846);
+    worst = std::max(worst, std::abs(e) / kDeg);
+  }
+  return worst;
+}
+
+// The accelerometer's part of the file into r: PX4 and ArduPilot take an
+// offset and a scale per axis in m/s^2 (the cross-axis terms left out,
+// with the tilt error they leave over directions spread over the sphere),
+// the other formats M_a and o_a as they are.
+void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
+                         ExportResult* r) {
+  const Eigen::Matrix3d& m = in.accelerometer.matrix;
+  if (!NeedsSymmetric(o.format)) {
+    r->accelerometer = in.accelerometer;
+    return;
+  }
+  r->accelerometer.offset = in.accel_ms2_per_unit * in.accelerometer.offset;
+  r->accelerometer.matrix = m.diagonal().asDiagonal();
+  // Over 2,000 body directions n (a Fibonacci sphere): the reading
+  // W_a n, and the angle between n and what the diagonal makes of it.
+  const Eigen::Matrix3d w = m.inverse();
+  const Eigen::Matrix3d d = r->accelerometer.matrix;
+  constexpr int kDirections = 2000;
+  double worst = 0.0;
+  for (int k = 0; k < kDirections; ++k) {
+    const double z = 1.0 - (2.0 * k + 1.0) / kDirections;
+    const double phi = 2.39996322972865332 * k;  // the golden angle
+    const double rho = std::sqrt(1.0 - z * z);
+    const Eigen::Vector3d n(rho * std::cos(phi), rho * std::sin(phi), z);
+    const Eigen::Vector3d g = d * (w * n);
+    worst = std::max(worst, std::atan2(g.cross(n).norm(), g.dot(n)));
+  }
+  r->accel_dropped_tilt_deg = worst * 180.0 / 3.14159265358979323846;
+  if (r->accel_dropped_tilt_deg > 1e-9) {
+    r->warnings.push_back(
+        {WarningCode::kRotationDropped,
+         "the accelerometer's cross-axis terms are not in this form (" +
+             std::string(ToString(o.format)) +
+             " takes a scale per axis): a tilt error of up to " +
+             Num(r->accel_dropped_tilt_deg) + " deg"});
+  }
+}
+
 // The file of the format o.format into r->text.
 void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
   switch (o.format) {
@@ -328,6 +458,15 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
   if (in.field_given && !(in.field_magnitude > 0.0 && std::isfinite(in.field_magnitude))) {
     throw std::invalid_argument("export: the field magnitude must be positive");
   }
+  if (in.has_accelerometer && (!in.accelerometer.matrix.allFinite() ||
+                               !in.accelerometer.offset.allFinite() ||
+                               !(in.accelerometer.matrix.determinant() > 0.0) ||
+                               !(in.accel_ms2_per_unit > 0.0 &&
+                                 std::isfinite(in.accel_ms2_per_unit)))) {
+    throw std::invalid_argument(
+        "export: the accelerometer's matrix must be finite with a positive "
+        "determinant, and its units' factor positive");
+  }
   ExportResult r;
   const bool symmetric = NeedsSymmetric(o.format) || !in.keeps_rotation;
   Eigen::Matrix3d p = m;
@@ -342,13 +481,30 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
   r.calibration.matrix = r.scale * p;
   r.calibration.offset = r.units_factor * in.calibration.offset;
   if (in.keeps_rotation && r.dropped_rotation_deg > 0.0) {
-    r.warnings.push_back(
-        {WarningCode::kRotationDropped,
-         "the known-angle calibration's rotation to the fixture (" +
-             Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
-             ToString(o.format) +
-             " field is rotated by it (set the board alignment separately)"});
+    if (in.rotation_to_accelerometer) {
+      std::string heading;
+      if (std::isfinite(in.dip_deg)) {
+        r.dropped_heading_error_deg =
+            LevelHeadingError(r.dropped_rotation, in.dip_deg);
+        heading = ", a level heading error of up to " +
+                  Num(r.dropped_heading_error_deg) + " deg";
+      }
+      r.warnings.push_back(
+          {WarningCode::kRotationDropped,
+           "the magnetometer's rotation into the accelerometer's axes (" +
+               Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
+               ToString(o.format) + " field is rotated by it" + heading +
+               " (use a format that keeps it: matlab, c, json)"});
+    } else {
+      r.warnings.push_back(
+          {WarningCode::kRotationDropped,
+           "the known-angle calibration's rotation to the fixture (" +
+               Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
+               ToString(o.format) +
+               " field is rotated by it (set the board alignment separately)"});
+    }
   }
+  if (in.has_accelerometer) ExportAccelerometer(in, o, &r);
   CheckLimits(in, o, &r);
   WriteText(in, o, &r);
   return r;

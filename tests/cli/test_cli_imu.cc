@@ -177,7 +177,6 @@ TEST(CliImu, CalibrateMethodImuIsTheJointFit) {
   for (const std::string& extra :
        {std::string(" --method imu --robust huber"),
         std::string(" --method imu --report '") + (dir / "r").string() + "'",
-        std::string(" --method imu --export px4"),
         std::string(" --axis +y"), std::string(" --rolls 1-8")}) {
     const auto bad = testing::RunMagcal("calibrate " + file + extra);
     EXPECT_EQ(bad.status, 2) << extra << ": " << bad.err;
@@ -289,6 +288,43 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
     EXPECT_EQ(bad.status, 2) << rolls << ": " << bad.err;
     EXPECT_NE(bad.err.find("--rolls"), std::string::npos) << bad.err;
   }
+  // The export: the magnetometer into the body and the accelerometer, its
+  // rotation to the accelerometer said where the format drops it; without
+  // the units, a usage error before any output.
+  const auto px4 =
+      testing::RunMagcal("calibrate " + file +
+                         " --method imu --accel-sign -1 --units uT -q "
+                         "--export px4 --export-file '" +
+                         (dir / "ab.params").string() + "'");
+  ASSERT_EQ(px4.status, 0) << px4.err;
+  const std::string params = testing::ReadText(dir / "ab.params");
+  EXPECT_NE(params.find("CAL_ACC0_XOFF"), std::string::npos) << params;
+  EXPECT_NE(params.find("CAL_MAG0_XOFF"), std::string::npos) << params;
+  EXPECT_NE(px4.err.find("level heading error of up to"), std::string::npos)
+      << px4.err;
+  // The same file from the JSON by magcal export (its accelerometer and dip
+  // read back).
+  const auto json =
+      testing::RunMagcal("calibrate " + file +
+                         " --method imu --accel-sign -1 --units uT -q "
+                         "--json '" +
+                         (dir / "ab_ut.json").string() + "'");
+  ASSERT_EQ(json.status, 0) << json.err;
+  const auto exported = testing::RunMagcal(
+      "export '" + (dir / "ab_ut.json").string() + "' --format px4 -o '" +
+      (dir / "ab2.params").string() + "'");
+  ASSERT_EQ(exported.status, 0) << exported.err;
+  const std::string params2 = testing::ReadText(dir / "ab2.params");
+  EXPECT_EQ(params2.substr(params2.find("1\t1\tCAL_MAG0_XOFF")),
+            params.substr(params.find("1\t1\tCAL_MAG0_XOFF")));
+  const auto no_units =
+      testing::RunMagcal("calibrate " + file +
+                         " --method imu --accel-sign -1 --export px4 "
+                         "--json '" +
+                         (dir / "none.json").string() + "'");
+  EXPECT_EQ(no_units.status, 2) << no_units.err;
+  EXPECT_NE(no_units.err.find("--units"), std::string::npos) << no_units.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "none.json"));
   const auto no_axis = testing::RunMagcal("calibrate " + file +
                                           " --method imu --rolls 9-16");
   EXPECT_EQ(no_axis.status, 2) << no_axis.err;

@@ -516,6 +516,59 @@ TEST(ImuFit, TheBoundRefusesATruthItCannotUse) {
   EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05), std::invalid_argument);
 }
 
+TEST(ImuFit, ATurntableAxisPerpendicularToTheFieldIsAWeakDesign) {
+  // The paper's three sweeps about x, y, z on a horizontal table, 10 deg
+  // steps, noise 1 mg and 0.05 uT. With the axis east-west (perpendicular
+  // to the field) gravity and the field share one body plane a sweep: the
+  // bound is singular, the noise-free fit unobservable, and the noisy one
+  // converges with an information ratio near 1e-6 and says weak_design
+  // (docs/MATH.md section 10.6). With the axis at 45 deg none of that.
+  const Truth t = SapLike();
+  auto sweeps = [&](double azimuth_deg, double sa, double sm) {
+    const Eigen::Vector3d axis(std::cos(azimuth_deg * kDegToRad),
+                               -std::sin(azimuth_deg * kDegToRad), 0.0);
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> z(0.0, 1.0);
+    const double dip = t.dip_deg * kDegToRad;
+    std::vector<ImuPose> poses;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Matrix3d mount =
+          Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::Unit(k), axis)
+              .toRotationMatrix();
+      for (int step = 0; step < 36; ++step) {
+        const Eigen::Matrix3d r =
+            (Eigen::AngleAxisd(10.0 * step * kDegToRad, axis) * mount)
+                .transpose();
+        ImuPose p;
+        p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa +
+              sa * Eigen::Vector3d(z(rng), z(rng), z(rng));
+        p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0,
+                                                       -std::sin(dip)))) +
+              t.om + sm * Eigen::Vector3d(z(rng), z(rng), z(rng));
+        poses.push_back(p);
+      }
+    }
+    return FitImu(poses, Options(t));
+  };
+  EXPECT_EQ(sweeps(90.0, 0.0, 0.0).status, ImuFitStatus::kUnobservable);
+  const ImuFitResult ew = sweeps(90.0, 1e-3, 0.05);
+  ASSERT_TRUE(ew.IsSolutionUsable()) << ew.message;
+  EXPECT_LT(ew.information_ratio, 1e-5);
+  EXPECT_THAT(testing::Codes(ew.warnings),
+              ::testing::Contains(WarningCode::kWeakDesign));
+  const ImuFitResult az45 = sweeps(45.0, 1e-3, 0.05);
+  ASSERT_TRUE(az45.IsSolutionUsable()) << az45.message;
+  EXPECT_GT(az45.information_ratio, 1e-4);
+  EXPECT_TRUE(az45.warnings.empty())
+      << ::testing::PrintToString(testing::Messages(az45.warnings));
+  EXPECT_TRUE(sweeps(45.0, 0.0, 0.0).IsSolutionUsable());
+  std::printf(
+      "turntable: information ratio %.3g east-west, %.3g at 45 deg; "
+      "dip std %.3f and %.4f deg\n",
+      ew.information_ratio, az45.information_ratio, ew.dip_std_deg,
+      az45.dip_std_deg);
+}
+
 TEST(ImuFit, InvalidOptionsThrow) {
   ImuFitOptions o;
   o.gravity = 0.0;

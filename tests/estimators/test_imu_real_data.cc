@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "magcal/csv.h"
+#include "magcal/fit.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 #include "test_util.h"
@@ -196,6 +198,91 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
     EXPECT_LT(ours.roll1 + ours.roll2, free.roll1 + free.roll2) << name;
     EXPECT_LE(ours.dip, stored.dip) << name;
   }
+}
+
+// The dip of each row: the angle of the field below the plane normal to up.
+std::vector<double> Dips(const std::vector<Eigen::Vector3d>& up,
+                         const std::vector<Eigen::Vector3d>& field) {
+  std::vector<double> d;
+  for (std::size_t i = 0; i < up.size(); ++i) {
+    d.push_back(std::asin(std::max(-1.0, std::min(1.0, -up[i].dot(field[i]) /
+                                                          (up[i].norm() *
+                                                           field[i].norm())))) *
+                kRadToDeg);
+  }
+  return d;
+}
+
+// One sensor's columns of a CSV file, every row.
+std::vector<Eigen::Vector3d> Columns(const std::string& path,
+                                     const std::array<std::string, 3>& names) {
+  ReadOptions o;
+  o.field_columns = names;
+  o.binning = Binning::kOff;
+  const Dataset d = ReadCsv(path, o);
+  std::vector<Eigen::Vector3d> out;
+  for (const Sample& s : d.samples) out.push_back(s.b);
+  return out;
+}
+
+TEST(ImuRealData, ATumbledImuKeepsItsDipAfterTheJointFit) {
+  // accmag-ck-explorer: an IMU tumbled by hand, 12,000 rows of ax..az (g,
+  // the gravity vector: negated to the specific force) and mx..mz, sampled
+  // together. The fit takes every 60th row as a pose (200; the rows are
+  // not static, so each holds some motion); the dip of all 12,000 rows
+  // before (raw readings) and after (both sensors calibrated by the joint
+  // fit), against each sensor's own norm fit without their rotation.
+  // Measured: 31.1 deg raw, 3.05 with the norm fits, 2.89 after the joint
+  // fit (the tumbling's acceleration, 4.4
+  // % of g in the calibrated accelerometer's norm, is what is left).
+  const std::string path = testing::RealDataPath("accmag-ck-explorer/acc_mag_log.csv");
+  std::vector<Eigen::Vector3d> a = Columns(path, {"ax", "ay", "az"});
+  const std::vector<Eigen::Vector3d> m = Columns(path, {"mx", "my", "mz"});
+  ASSERT_EQ(a.size(), 12000u);
+  ASSERT_EQ(m.size(), a.size());
+  for (Eigen::Vector3d& v : a) v = -v;
+  std::vector<ImuPose> poses;
+  for (std::size_t i = 0; i < a.size(); i += 60) {
+    ImuPose p;
+    p.a = a[i];
+    p.b = m[i];
+    poses.push_back(p);
+  }
+  const ImuFitResult r = FitImu(poses);
+  ASSERT_TRUE(r.IsSolutionUsable()) << ToString(r.status) << ": " << r.message;
+  std::vector<Eigen::Vector3d> up, field;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    up.push_back(r.accelerometer.Apply(a[i]));
+    field.push_back(r.magnetometer.Apply(m[i]));
+  }
+  const double raw = Std(Dips(a, m)), after = Std(Dips(up, field));
+  // Each sensor's own norm fit, no rotation between them.
+  auto norm_fit = [](const std::vector<Eigen::Vector3d>& v) {
+    Dataset d;
+    for (const Eigen::Vector3d& x : v) {
+      Sample s;
+      s.b = x;
+      d.samples.push_back(s);
+    }
+    d.kind = DataKind::kFreeRotation;
+    FitOptions o;
+    o.bias_correction = BiasCorrection::kNone;
+    return FitCalibration(d, o);
+  };
+  const FitResult fa = norm_fit(a), fm = norm_fit(m);
+  ASSERT_TRUE(fa.IsSolutionUsable() && fm.IsSolutionUsable());
+  std::vector<Eigen::Vector3d> up0, field0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    up0.push_back(fa.calibration.Apply(a[i]));
+    field0.push_back(fm.calibration.Apply(m[i]));
+  }
+  const double norm_only = Std(Dips(up0, field0));
+  std::printf(
+      "accmag-ck-explorer: dip std raw %.2f deg, norm fits %.3f, joint fit "
+      "%.3f (dip %.2f +- %.3f deg, rotation %.2f deg)\n",
+      raw, norm_only, after, r.dip_deg, r.dip_std_deg, r.alignment_angle_deg);
+  EXPECT_LT(after, 0.15 * raw);
+  EXPECT_LT(after, norm_only);
 }
 
 }  // namespace

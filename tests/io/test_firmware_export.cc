@@ -12,19 +12,20 @@
 // The expected field is Calibration::Apply's, turned by the rotation the
 // symmetric form drops, which the test computes itself from the SVD
 // (M = U S V^T: the polar factor is U V^T), and scaled by the unit factor.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <Eigen/Dense>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "magcal/firmware_export.h"
 #include "test_util.h"
@@ -379,6 +380,141 @@ TEST(FirmwareExport, ValuesOutsideTheFirmwareLimitsAreSaid) {
   const ExportResult ap = ExportCalibration(mg, o);
   EXPECT_FALSE(ap.within_limits);
   EXPECT_THAT(ap.text, HasSubstr("150-950 mG"));
+}
+
+}  // namespace
+}  // namespace magcal
+
+namespace magcal {
+namespace {
+
+// The joint fit's export (imu_fit.h): the magnetometer into the body and the
+// accelerometer beside it.
+ExportInput JointInput() {
+  ExportInput in = UtInput(GeneralCalibration());
+  in.method = "imu";
+  in.keeps_rotation = true;
+  in.rotation_to_accelerometer = true;
+  in.dip_deg = 66.6;
+  in.has_accelerometer = true;
+  in.accelerometer.matrix << 0.9791, -0.0124, 0.0083, 0.0, 1.0131, -0.0151, 0.0,
+      0.0, 0.9958;
+  in.accelerometer.offset << 0.0213, -0.0137, 0.0311;  // g
+  in.accel_ms2_per_unit = 9.80665;
+  return in;
+}
+
+TEST(FirmwareExport, TheJointFitsAccelerometerGoesBesideTheMagnetometer) {
+  const ExportInput in = JointInput();
+  const Calibration& acc = in.accelerometer;
+  constexpr double k = 9.80665;
+  // PX4 Accelerometer::Correct: (raw - OFF) .* SCALE in m/s^2.
+  ExportOptions o;
+  o.format = ExportFormat::kPx4;
+  o.instance = 1;
+  const ExportResult px4 = ExportCalibration(in, o);
+  std::map<std::string, double> p = ParsePx4(px4.text);
+  const char axes[3] = {'X', 'Y', 'Z'};
+  for (int j = 0; j < 3; ++j) {
+    const std::string a = std::string("CAL_ACC1_") + axes[j];
+    ASSERT_EQ(p.count(a + "OFF"), 1u) << px4.text;
+    // 9 significant digits: float's round trip.
+    EXPECT_NEAR(p[a + "OFF"], k * acc.offset(j), 1e-8 * k);
+    EXPECT_NEAR(p[a + "SCALE"], acc.matrix(j, j), 1e-8);
+  }
+  EXPECT_EQ(p.count("CAL_MAG1_XOFF"), 1u);
+  // The cross terms are left out: each reading's direction after PX4's
+  // correction within the tilt error said of the full calibration's, and
+  // that error not overstated (the worst of 2,000 random directions reaches
+  // 0.97 of it: the exporter's 2,000-point sphere and these differ).
+  ASSERT_GT(px4.accel_dropped_tilt_deg, 0.0);
+  EXPECT_THAT(px4.text, HasSubstr("cross-axis terms"));
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const Eigen::Matrix3d w = acc.matrix.inverse();
+  double worst = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d g =
+        Eigen::Vector3d(z(rng), z(rng), z(rng)).normalized();
+    const Eigen::Vector3d raw = k * (w * g + acc.offset);  // m/s^2
+    Eigen::Vector3d got;
+    for (int j = 0; j < 3; ++j) {
+      const std::string a = std::string("CAL_ACC1_") + axes[j];
+      got(j) = (raw(j) - p[a + "OFF"]) * p[a + "SCALE"];
+    }
+    const double angle = std::atan2(got.cross(g).norm(), got.dot(g)) * 180.0 /
+                         3.14159265358979323846;
+    worst = std::max(worst, angle);
+  }
+  EXPECT_LE(worst, px4.accel_dropped_tilt_deg * (1.0 + 1e-6));
+  EXPECT_GE(worst, 0.97 * px4.accel_dropped_tilt_deg);
+  // ArduPilot: accel -= INS_ACCOFFS; accel *= INS_ACCSCAL; the second IMU's
+  // names INS_ACC2*.
+  o.format = ExportFormat::kArduPilot;
+  std::map<std::string, double> a = ParseParm(ExportCalibration(in, o).text);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(a[std::string("INS_ACC2OFFS_") + axes[j]], k * acc.offset(j),
+                1e-8 * k);
+    EXPECT_NEAR(a[std::string("INS_ACC2SCAL_") + axes[j]], acc.matrix(j, j),
+                1e-8);
+  }
+  o.instance = 0;
+  a = ParseParm(ExportCalibration(in, o).text);
+  EXPECT_EQ(a.count("INS_ACCOFFS_X"), 1u);
+  // MATLAB keeps the whole accelerometer: G = (D - b_acc) A_acc.
+  o.format = ExportFormat::kMatlab;
+  const std::string m = ExportCalibration(in, o).text;
+  const std::vector<double> aa = MatlabArray(m, "A_acc"),
+                            ba = MatlabArray(m, "b_acc");
+  ASSERT_EQ(aa.size(), 9u);
+  ASSERT_EQ(ba.size(), 3u);
+  Eigen::Matrix3d a_acc;
+  for (int i = 0; i < 9; ++i) a_acc(i / 3, i % 3) = aa[i];
+  const Eigen::RowVector3d d(0.31, -0.82, 0.49);
+  const Eigen::RowVector3d g =
+      (d - Eigen::RowVector3d(ba[0], ba[1], ba[2])) * a_acc;
+  EXPECT_LE((g.transpose() - acc.Apply(d.transpose())).norm(), 1e-14);
+  // The JSON too.
+  o.format = ExportFormat::kJson;
+  const nlohmann::json j = nlohmann::json::parse(ExportCalibration(in, o).text);
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_EQ(j["accelerometer"]["offset"][r].get<double>(), acc.offset(r));
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_EQ(j["accelerometer"]["matrix"][r][c].get<double>(),
+                acc.matrix(r, c));
+    }
+  }
+}
+
+TEST(FirmwareExport,
+     TheMagnetometersRotationToTheAccelerometerDroppedSaysItsHeadingError) {
+  // M = R_z(2 deg) P with P symmetric: the symmetric form drops a rotation
+  // about the body's z, which turns a level vehicle's heading by 2 deg at
+  // every heading.
+  ExportInput in = JointInput();
+  Eigen::Matrix3d sym;
+  sym << 0.9317, 0.0212, -0.0133, 0.0212, 1.0624, 0.0175, -0.0133, 0.0175,
+      0.8893;
+  const double t = 2.0 * 3.14159265358979323846 / 180.0;
+  Eigen::Matrix3d rz;
+  rz << std::cos(t), -std::sin(t), 0.0, std::sin(t), std::cos(t), 0.0, 0.0, 0.0,
+      1.0;
+  in.calibration.matrix = rz * sym;
+  ExportOptions o;
+  o.format = ExportFormat::kPx4;
+  const ExportResult r = ExportCalibration(in, o);
+  EXPECT_NEAR(r.dropped_rotation_deg, 2.0, 1e-9);
+  EXPECT_NEAR(r.dropped_heading_error_deg, 2.0, 1e-9);
+  EXPECT_THAT(r.text, HasSubstr("rotation into the accelerometer's axes"));
+  EXPECT_THAT(r.text, HasSubstr("a level heading error of up to 2 deg"));
+  // MATLAB keeps it: no warning, no heading error.
+  o.format = ExportFormat::kMatlab;
+  const ExportResult m = ExportCalibration(in, o);
+  EXPECT_EQ(m.dropped_rotation_deg, 0.0);
+  EXPECT_EQ(m.dropped_heading_error_deg, 0.0);
+  // A bad accelerometer is refused.
+  in.accelerometer.matrix(2, 2) = -1.0;
+  EXPECT_THROW(ExportCalibration(in, o), std::invalid_argument);
 }
 
 }  // namespace

@@ -19,11 +19,11 @@ struct CalibrateArgs {
 // The options that apply to the pipeline only, and those to --method imu
 // only.
 constexpr const char* kPipelineOnly[] = {
-    "--report",       "--export",    "--export-instance", "--export-file",
-    "--gauge",        "--robust",    "--bias-correction", "--model",
-    "--no-fallback",  "--keep-outliers", "--weighting",   "--bin",
-    "--reverse-angles", "--static-detect", "--static",    "--rate",
-    "--static-columns", "--instance", "--list", "--gnuplot", "--timings"};
+    "--report",  "--gauge",          "--robust",        "--bias-correction",
+    "--model",   "--no-fallback",    "--keep-outliers", "--weighting",
+    "--bin",     "--reverse-angles", "--static-detect", "--static",
+    "--rate",    "--static-columns", "--instance",      "--list",
+    "--gnuplot", "--timings"};
 constexpr const char* kImuOnly[] = {"--accel-columns", "--gravity",
                                     "--accel-sign", "--axis", "--rolls"};
 
@@ -36,8 +36,9 @@ void RefuseOptionsOfTheOtherMethod(const CalibrateArgs& args) {
       if (args.cmd->get_option_no_throw(name) != nullptr &&
           args.cmd->count(name) > 0) {
         throw CLI::ValidationError(
-            name, "does not apply to --method imu (the joint fit writes its "
-                  "JSON and text; its report and exports are not built yet)");
+            name,
+            "does not apply to --method imu (the joint fit writes its "
+            "JSON, text and exports; its report is not built yet)");
       }
     }
     return;
@@ -69,7 +70,8 @@ int RunCalibrateCommand(const CalibrateArgs& args) {
   if (args.input.imu) {
     return RunImuFit(args.input.file, args.input.input_options,
                      args.input.options.field_magnitude, args.imu,
-                     args.json_path, args.quiet);
+                     args.json_path, args.quiet, args.export_options,
+                     args.export_path);
   }
   CalibrateOutputs outputs{args.json_path, args.report_dir, "--report", !args.quiet};
   outputs.export_options = args.export_options;

@@ -44,7 +44,12 @@ ExportInput CalibrationFile::ToExportInput() const {
   in.units = units;
   in.field_magnitude = field_magnitude;
   in.field_given = field_given;
-  in.keeps_rotation = method == "turntable";
+  in.keeps_rotation = method == "turntable" || method == "imu";
+  in.rotation_to_accelerometer = method == "imu";
+  in.dip_deg = dip_deg;
+  in.has_accelerometer = has_accelerometer;
+  in.accelerometer = accelerometer;
+  in.accel_ms2_per_unit = kStandardGravity / gravity;
   in.method = method;
   in.source = source;
   return in;
@@ -94,6 +99,47 @@ const nlohmann::json* CalibrationObject(const nlohmann::json& j, const std::stri
 
 }  // namespace
 
+namespace {
+
+// The joint fit's accelerometer and dip (magcal calibrate --method imu
+// --json): "accelerometer" {matrix, offset, gravity}, "dip_deg".
+void ReadAccelerometer(const nlohmann::json& j, const std::string& path,
+                       CalibrationFile* f) {
+  if (!j.contains("accelerometer") || !j["accelerometer"].is_object()) {
+    Fail(path,
+         "'accelerometer' is missing: the JSON of calibrate --method "
+         "imu holds it");
+  }
+  const nlohmann::json& a = j["accelerometer"];
+  if (!a.contains("matrix") || !a["matrix"].is_array() ||
+      a["matrix"].size() != 3) {
+    Fail(path, "'accelerometer.matrix': expected 3 rows of 3 numbers");
+  }
+  for (int i = 0; i < 3; ++i) {
+    f->accelerometer.matrix.row(i) =
+        Vector(a["matrix"][i], path, "accelerometer.matrix").transpose();
+  }
+  if (!a.contains("offset")) Fail(path, "'accelerometer.offset' is missing");
+  f->accelerometer.offset = Vector(a["offset"], path, "accelerometer.offset");
+  if (a.contains("gravity")) {
+    f->gravity = Number(a["gravity"], path, "accelerometer.gravity");
+  }
+  if (!(f->gravity > 0.0)) {
+    Fail(path, "'accelerometer.gravity': expected a positive number");
+  }
+  if (!(f->accelerometer.matrix.determinant() > 0.0)) {
+    Fail(path,
+         "'accelerometer.matrix': expected a matrix with a positive "
+         "determinant");
+  }
+  if (j.contains("dip_deg") && j["dip_deg"].is_number()) {
+    f->dip_deg = j["dip_deg"].get<double>();
+  }
+  f->has_accelerometer = true;
+}
+
+}  // namespace
+
 CalibrationFile ReadCalibrationFile(const std::string& path) {
   const nlohmann::json j = ReadJsonObject(path);
   CalibrationFile f;
@@ -128,6 +174,7 @@ CalibrationFile ReadCalibrationFile(const std::string& path) {
   if (!(f.calibration.matrix.determinant() > 0.0)) {
     Fail(path, "'matrix': expected a matrix with a positive determinant");
   }
+  if (f.method == "imu") ReadAccelerometer(j, path, &f);
   return f;
 }
 

@@ -4,6 +4,7 @@
 #ifndef MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
 #define MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
 
+#include <limits>
 #include <string>
 
 #include "magcal/calibration.h"
@@ -19,7 +20,14 @@ struct CalibrationFile {
   bool field_given = false;
   std::string method;  // "fit", "turntable", ... ("" when the file has none)
   std::string source;  // the data it came from, where the file says
-  // The ExportInput of this calibration (keeps_rotation for "turntable").
+  // The joint fit's ("imu"): its accelerometer (with the readings' |g|) and
+  // dip, from the file's "accelerometer" and "dip_deg".
+  bool has_accelerometer = false;
+  Calibration accelerometer;
+  double gravity = 1.0;
+  double dip_deg = std::numeric_limits<double>::quiet_NaN();
+  // The ExportInput of this calibration (keeps_rotation for "turntable" and
+  // "imu"; the accelerometer for "imu").
   ExportInput ToExportInput() const;
 };
 

@@ -109,11 +109,14 @@ struct ImuCliOptions {
 // Registers --accel-columns, --gravity, --accel-sign, --axis and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
 // The joint fit of `file` (one row a pose, read with `input`) under `field`
-// (0: relative), its JSON to `json_path` and, unless `quiet`, its text
-// report; the exit status (0, or 3 where the poses do not determine it).
-int RunImuFit(const std::string& file, const InputOptions& input,
-              double field, const ImuCliOptions& options,
-              const std::string& json_path, bool quiet);
+// (0: relative), its JSON to `json_path`, unless `quiet` its text report,
+// and with export_options.given the export to `export_path` (the
+// magnetometer into the body and the accelerometer); the exit status (0,
+// or 3 where the poses do not determine it: no export written).
+int RunImuFit(const std::string& file, const InputOptions& input, double field,
+              const ImuCliOptions& options, const std::string& json_path,
+              bool quiet, const ExportCommandOptions& export_options,
+              const std::string& export_path);
 
 // What `calibrate` and `report` share: the input file and how to read it,
 // the report's options (the static record among them) and the estimators'.

@@ -16,6 +16,7 @@
 #include "magcal/error.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
+#include "magcal/warning.h"
 
 namespace magcal::cli {
 namespace {
@@ -28,6 +29,8 @@ struct ImuArgs {
   bool quiet = false;
   InputOptions input_options;
   ImuCliOptions imu;
+  ExportCommandOptions export_options;
+  std::string export_path = "-";
 };
 
 // "+x", "-y", ...: the body axis, or throws CLI::ValidationError.
@@ -92,6 +95,10 @@ void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
          "Local field magnitude F in output units; omitted: F = 1 (relative)")
       ->check(CLI::PositiveNumber);
   AddImuCliOptions(cmd, &args->imu);
+  AddExportOptions(cmd, &args->export_options, "--export", "--export-instance");
+  cmd->add_option("--export-file", args->export_path,
+                  "Where --export writes ('-' = standard output, default; the "
+                  "report then goes to standard error)");
   AddJsonOption(cmd, &args->json_path);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
   AddInputOptions(cmd, &args->input_options);
@@ -99,7 +106,7 @@ void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
 
 // The poses of `path`: its field columns and its accelerometer columns,
 // row by row. Throws InputError for turntable columns.
-std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
+std::vector<ImuPose> ReadPoses(const ImuArgs& args, FieldUnits* units) {
   ReadOptions read = args.input_options.Resolve();
   read.binning = Binning::kOff;  // a row is a pose
   // Positions would name the field's columns for both reads.
@@ -118,6 +125,7 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args) {
     }
   }
   const Dataset field = ReadCsv(args.input, read);
+  *units = field.units;
   if (field.kind != DataKind::kFreeRotation) {
     throw InputError(args.input, 0, 0,
                      "expected one row a pose (bx,by,bz,ax,ay,az), found "
@@ -219,7 +227,7 @@ RollSpread SpreadOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
 }
 
 nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
-                       const ImuFitResult& r) {
+                       const ImuFitResult& r, FieldUnits units) {
   const bool usable = r.IsSolutionUsable();
   nlohmann::json j;
   j["method"] = "imu";
@@ -227,12 +235,27 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
   j["poses"] = poses.size();
   j["status"] = ToString(r.status);
   j["failure"] = usable ? nlohmann::json(nullptr) : nlohmann::json(r.message);
+  nlohmann::json warnings = nlohmann::json::array(),
+                 codes = nlohmann::json::array();
+  for (const Warning& w : r.warnings) {
+    warnings.push_back(w.message);
+    codes.push_back(ToString(w.code));
+  }
+  j["warnings"] = warnings;
+  j["warning_codes"] = codes;
+  j["information_ratio"] = Number(r.information_ratio);
   j["calibration"] =
       usable ? CalibrationJson(r.magnetometer) : nlohmann::json(nullptr);
   if (usable) {
-    j["calibration"]["field"] =
-        args.field_magnitude > 0.0 ? args.field_magnitude : 1.0;
+    // null without --field (relative: |B| = 1), as calibrate's.
+    j["calibration"]["field"] = args.field_magnitude > 0.0
+                                    ? nlohmann::json(args.field_magnitude)
+                                    : nlohmann::json(nullptr);
     j["calibration"]["field_given"] = args.field_magnitude > 0.0;
+    // What `magcal export` and `apply` read back (cli/commands/
+    // calibration_file.h): the method, the readings' units.
+    j["calibration"]["method"] = "imu";
+    j["calibration"]["units"] = ToString(units);
     j["calibration"]["offset_std"] = Numbers(r.mag_offset_std);
     j["calibration"]["noise"] = Number(r.mag_noise);
     j["calibration"]["residual_rms"] = Number(r.mag_residual_rms);
@@ -303,6 +326,7 @@ std::string ImuReport(const ImuArgs& args, const std::vector<ImuPose>& poses,
   char buf[256];
   out << "magcal imu (the magnetometer with its accelerometer): "
       << args.input << ", " << r.poses << " poses\n";
+  for (const Warning& w : r.warnings) out << "  WARNING: " << w.message << "\n";
   if (!r.IsSolutionUsable()) {
     out << "  NO CALIBRATION (" << ToString(r.status) << "): " << r.message
         << "\n";
@@ -364,15 +388,47 @@ std::string ImuReport(const ImuArgs& args, const std::vector<ImuPose>& poses,
   return out.str();
 }
 
+// The export of the joint fit: the magnetometer into the body (its rotation
+// to the accelerometer kept where the format holds one) and the
+// accelerometer.
+ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
+                           FieldUnits units) {
+  ExportInput in;
+  in.calibration = r.magnetometer;
+  in.units = units;
+  in.field_given = args.field_magnitude > 0.0;
+  in.field_magnitude = in.field_given ? args.field_magnitude : 1.0;
+  in.keeps_rotation = true;
+  in.rotation_to_accelerometer = true;
+  in.dip_deg = r.dip_deg;
+  in.has_accelerometer = true;
+  in.accelerometer = r.accelerometer;
+  in.accel_ms2_per_unit = kStandardGravity / args.imu.gravity;
+  in.method = "imu";
+  in.source = args.input;
+  return in;
+}
+
 int RunImu(const ImuArgs& args) {
-  RefuseOverwritingInputs({args.input}, {{"--json", args.json_path}});
+  const bool exporting = args.export_options.given;
+  std::vector<std::pair<std::string, std::string>> outputs = {
+      {"--json", args.json_path}};
+  if (exporting) outputs.emplace_back("--export-file", args.export_path);
+  RefuseOverwritingInputs({args.input}, outputs);
+  if (exporting && args.export_path == "-" && args.json_path == "-") {
+    throw CLI::ValidationError(
+        "--export-file",
+        "the export and --json - cannot both go to standard "
+        "output: name a file for one of them");
+  }
   if (!args.imu.axis.empty()) AxisOf(args.imu.axis);  // before any work
   if (!args.imu.rolls.empty() && args.imu.axis.empty()) {
     throw CLI::ValidationError(
         "--rolls", "needs --axis: the nominal pointing axis the rolls turn "
                    "about (+y for a laser along +y)");
   }
-  const std::vector<ImuPose> poses = ReadPoses(args);
+  FieldUnits units = FieldUnits::kRaw;
+  const std::vector<ImuPose> poses = ReadPoses(args, &units);
   ImuFitOptions o;
   o.field_magnitude = args.field_magnitude;
   o.gravity = args.imu.gravity;
@@ -381,8 +437,31 @@ int RunImu(const ImuArgs& args) {
     o.pointing_axis = AxisOf(args.imu.axis);
   }
   const ImuFitResult r = FitImu(poses, o);
-  WriteResults(args.json_path, ImuJson(args, poses, r), args.quiet,
-               ImuReport(args, poses, r));
+  // Every output made in memory before the first is written.
+  const nlohmann::json json = ImuJson(args, poses, r, units);
+  const std::string report = ImuReport(args, poses, r);
+  const bool export_made = exporting && r.IsSolutionUsable();
+  ExportInput export_input;
+  ExportResult export_result;
+  if (export_made) {
+    export_input = ImuExportInput(args, r, units);
+    export_result = RenderExport(export_input, args.export_options);
+  }
+  const bool export_to_stdout = export_made && args.export_path == "-";
+  if (!args.json_path.empty()) {
+    WriteFileAtomic(args.json_path, json.dump(2) + "\n");
+  }
+  if (!args.quiet) {
+    (args.json_path == "-" || export_to_stdout ? std::cerr : std::cout)
+        << report;
+  }
+  if (export_made) {
+    WriteExport(export_result, export_input, args.export_options,
+                args.export_path);
+  } else if (exporting) {
+    std::cerr << "export: nothing written: the poses give no calibration ("
+              << ToString(r.status) << ")\n";
+  }
   return r.IsSolutionUsable() ? 0 : kExitNoCalibration;
 }
 
@@ -423,10 +502,13 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
       "roll's target and fits the axis in the body");
 }
 
-int RunImuFit(const std::string& file, const InputOptions& input,
-              double field, const ImuCliOptions& options,
-              const std::string& json_path, bool quiet) {
+int RunImuFit(const std::string& file, const InputOptions& input, double field,
+              const ImuCliOptions& options, const std::string& json_path,
+              bool quiet, const ExportCommandOptions& export_options,
+              const std::string& export_path) {
   ImuArgs args;
+  args.export_options = export_options;
+  args.export_path = export_path;
   args.input = file;
   args.input_options = input;
   args.field_magnitude = field;

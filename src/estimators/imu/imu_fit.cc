@@ -266,6 +266,9 @@ bool ImuFitOptions::IsValid(std::string* error) const {
   }
   if (!(gravity > 0.0) || !std::isfinite(gravity))
     return fail("gravity must be positive");
+  if (!(weak_information_ratio >= 0.0) ||
+      !std::isfinite(weak_information_ratio))
+    return fail("weak_information_ratio must be zero or positive");
   if (!(mag_noise >= 0.0) || !std::isfinite(mag_noise) ||
       !(accel_noise >= 0.0) || !std::isfinite(accel_noise)) {
     return fail(
@@ -427,6 +430,19 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
   if (options.determinacy.compute_covariance &&
       !FillStandardErrors(problem.get(), &p, options, field, &r)) {
     return NotUsable(r.status, r.message, r);
+  }
+  if (options.determinacy.compute_covariance &&
+      r.information_ratio < options.weak_information_ratio) {
+    r.warnings.push_back(
+        {WarningCode::kWeakDesign,
+         internal::Format(
+             "the poses barely determine the model (information ratio %.2g, "
+             "below %.2g; poses spread over the sphere give 1e-4 and more): "
+             "the estimates and their standard errors rest on the noise. A "
+             "turntable whose axis is perpendicular to the field (east-west) "
+             "keeps gravity and the field in one body plane a sweep: turn its "
+             "axis towards north, or add poses off the sweeps",
+             r.information_ratio, options.weak_information_ratio)});
   }
   if (r.dip_deg < 0.0) {
     r.warnings.push_back(
