@@ -205,10 +205,11 @@ std::vector<double> Dips(const std::vector<Eigen::Vector3d>& up,
                          const std::vector<Eigen::Vector3d>& field) {
   std::vector<double> d;
   for (std::size_t i = 0; i < up.size(); ++i) {
-    d.push_back(std::asin(std::max(-1.0, std::min(1.0, -up[i].dot(field[i]) /
-                                                          (up[i].norm() *
-                                                           field[i].norm())))) *
-                kRadToDeg);
+    d.push_back(
+        std::asin(std::max(
+            -1.0, std::min(1.0, -up[i].dot(field[i]) /
+                                    (up[i].norm() * field[i].norm())))) *
+        kRadToDeg);
   }
   return d;
 }
@@ -235,7 +236,8 @@ TEST(ImuRealData, ATumbledImuKeepsItsDipAfterTheJointFit) {
   // Measured: 31.1 deg raw, 3.05 with the norm fits, 2.89 after the joint
   // fit (the tumbling's acceleration, 4.4
   // % of g in the calibrated accelerometer's norm, is what is left).
-  const std::string path = testing::RealDataPath("accmag-ck-explorer/acc_mag_log.csv");
+  const std::string path =
+      testing::RealDataPath("accmag-ck-explorer/acc_mag_log.csv");
   std::vector<Eigen::Vector3d> a = Columns(path, {"ax", "ay", "az"});
   const std::vector<Eigen::Vector3d> m = Columns(path, {"mx", "my", "mz"});
   ASSERT_EQ(a.size(), 12000u);
