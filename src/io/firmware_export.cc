@@ -157,6 +157,31 @@ std::string MatlabFile(const ExportInput& in, const ExportResult& r) {
   return out.str();
 }
 
+// A C float literal of v: Num's digits with a '.' where they have neither
+// a point nor an exponent ("0" is "0.f", "12" "12.f": "0f" is not C).
+std::string CFloat(double v) {
+  std::string t = Num(v);
+  if (t.find_first_of(".eE") == std::string::npos) t += ".";
+  return t + "f";
+}
+
+// The C arrays <prefix>offset[3] and <prefix>matrix[3][3] of `c`.
+void CArrays(const std::string& prefix, const Calibration& c,
+             std::ostringstream* out) {
+  const Eigen::Vector3d& o = c.offset;
+  *out << "static const float " << prefix << "offset[3] = {" << CFloat(o(0))
+       << ", " << CFloat(o(1)) << ", " << CFloat(o(2)) << "};\n";
+  *out << "static const float " << prefix << "matrix[3][3] = {\n";
+  for (int i = 0; i < 3; ++i) {
+    *out << "    {";
+    for (int j = 0; j < 3; ++j) {
+      *out << CFloat(c.matrix(i, j)) << (j < 2 ? ", " : "");
+    }
+    *out << "}" << (i < 2 ? "," : "") << "\n";
+  }
+  *out << "};\n";
+}
+
 std::string CFile(const ExportInput& in, const ExportResult& r) {
   std::ostringstream out;
   out << "/*\n"
@@ -164,33 +189,11 @@ std::string CFile(const ExportInput& in, const ExportResult& r) {
                   "B[i] = sum_j magcal_matrix[i][j] * (raw[j] - magcal_offset[j])")
       << " */\n#ifndef MAGCAL_CALIBRATION_PARAMS_H_\n"
       << "#define MAGCAL_CALIBRATION_PARAMS_H_\n\n";
-  const Eigen::Vector3d& o = r.calibration.offset;
-  out << "static const float magcal_offset[3] = {" << Num(o(0)) << "f, "
-      << Num(o(1)) << "f, " << Num(o(2)) << "f};\n";
-  out << "static const float magcal_matrix[3][3] = {\n";
-  for (int i = 0; i < 3; ++i) {
-    out << "    {";
-    for (int j = 0; j < 3; ++j) {
-      out << Num(r.calibration.matrix(i, j)) << "f" << (j < 2 ? ", " : "");
-    }
-    out << "}" << (i < 2 ? "," : "") << "\n";
-  }
-  out << "};\n";
+  CArrays("magcal_", r.calibration, &out);
   if (in.has_accelerometer) {
-    const Eigen::Vector3d& ao = r.accelerometer.offset;
     out << "/* the accelerometer: G[i] = sum_j magcal_accel_matrix[i][j] * "
            "(raw[j] - magcal_accel_offset[j]), its units */\n";
-    out << "static const float magcal_accel_offset[3] = {" << Num(ao(0))
-        << "f, " << Num(ao(1)) << "f, " << Num(ao(2)) << "f};\n";
-    out << "static const float magcal_accel_matrix[3][3] = {\n";
-    for (int i = 0; i < 3; ++i) {
-      out << "    {";
-      for (int j = 0; j < 3; ++j) {
-        out << Num(r.accelerometer.matrix(i, j)) << "f" << (j < 2 ? ", " : "");
-      }
-      out << "}" << (i < 2 ? "," : "") << "\n";
-    }
-    out << "};\n";
+    CArrays("magcal_accel_", r.accelerometer, &out);
   }
   out << "\n#endif /* MAGCAL_CALIBRATION_PARAMS_H_ */\n";
   return out.str();

@@ -474,6 +474,32 @@ TEST(FirmwareExport, TheJointFitsAccelerometerGoesBesideTheMagnetometer) {
   const Eigen::RowVector3d g =
       (d - Eigen::RowVector3d(ba[0], ba[1], ba[2])) * a_acc;
   EXPECT_LE((g.transpose() - acc.Apply(d.transpose())).norm(), 1e-14);
+  // The C header compiles with both sensors' arrays, and its formula in
+  // float gives the accelerometer's calibration (1e-6 of |g|).
+  if (std::system("cc --version > /dev/null 2>&1") == 0) {
+    o.format = ExportFormat::kC;
+    const auto dir = testing::ScratchDir();
+    testing::WriteText(dir / "magcal_calibration.h", ExportCalibration(in, o).text);
+    testing::WriteText(
+        dir / "accel.c",
+        "#include <stdio.h>\n#include \"magcal_calibration.h\"\n"
+        "int main(void) {\n  const float raw[3] = {0.31f, -0.82f, 0.49f};\n"
+        "  for (int i = 0; i < 3; ++i) {\n    float g = 0.0f;\n"
+        "    for (int j = 0; j < 3; ++j) g += magcal_accel_matrix[i][j] * "
+        "(raw[j] - magcal_accel_offset[j]);\n    printf(\"%.9g \", g);\n  }\n"
+        "  (void)magcal_matrix;\n  (void)magcal_offset;\n  return 0;\n}\n");
+    const std::string exe = (dir / "accel").string();
+    ASSERT_EQ(std::system(("cc -std=c99 -Wall -Werror -o '" + exe + "' '" +
+                           (dir / "accel.c").string() + "'").c_str()),
+              0);
+    FILE* pipe = popen(("'" + exe + "'").c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    Eigen::Vector3d got;
+    ASSERT_EQ(std::fscanf(pipe, "%lf %lf %lf", &got(0), &got(1), &got(2)), 3);
+    pclose(pipe);
+    const Eigen::Vector3d want = acc.Apply(d.transpose());
+    EXPECT_LE((got - want).norm(), 1e-6 * want.norm());
+  }
   // The JSON too.
   o.format = ExportFormat::kJson;
   const nlohmann::json j = nlohmann::json::parse(ExportCalibration(in, o).text);
