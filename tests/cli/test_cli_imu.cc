@@ -126,6 +126,31 @@ TEST(CliImu, AnAccelerometerReadingGravityIsNegatedByAccelSign) {
   EXPECT_EQ(a["calibration"], b["calibration"]);
   EXPECT_EQ(a["dip_deg"], b["dip_deg"]);
   EXPECT_EQ(b["accelerometer"]["sign"], -1);
+  // In m/s^2 with --accel-units m/s2: the same magnetometer and dip, the
+  // accelerometer's offset scaled by 9.80665 (1e-9 relative: the fit's
+  // tolerance), and --accel-units with --gravity a usage error.
+  std::string ms2 = "bx,by,bz,ax,ay,az\n";
+  for (const ImuPose& p : poses) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.b(0), p.b(1), p.b(2), 9.80665 * p.a(0), 9.80665 * p.a(1),
+                  9.80665 * p.a(2));
+    ms2 += buf;
+  }
+  testing::WriteText(dir / "ms2.csv", ms2);
+  const auto si = testing::RunMagcal("calibrate '" + (dir / "ms2.csv").string() +
+                                     "' --method imu --accel-units m/s2 -q --json -");
+  ASSERT_EQ(si.status, 0) << si.err;
+  const nlohmann::json c = nlohmann::json::parse(si.out);
+  EXPECT_NEAR(c["dip_deg"].get<double>(), a["dip_deg"].get<double>(), 1e-8);
+  EXPECT_EQ(c["accelerometer"]["gravity"], 9.80665);
+  for (int j = 0; j < 3; ++j) {
+    EXPECT_NEAR(c["accelerometer"]["offset"][j].get<double>(),
+                9.80665 * a["accelerometer"]["offset"][j].get<double>(), 1e-8);
+  }
+  const auto both = testing::RunMagcal("calibrate '" + (dir / "ms2.csv").string() +
+                                       "' --method imu --accel-units g --gravity 1");
+  EXPECT_EQ(both.status, 2) << both.err;
 }
 
 TEST(CliImu, MissingAccelerometerColumnsAndTooFewPosesAreNamed) {

@@ -25,7 +25,8 @@ constexpr const char* kPipelineOnly[] = {
     "--rate",    "--static-columns", "--instance",      "--list",
     "--gnuplot", "--timings"};
 constexpr const char* kImuOnly[] = {"--accel-columns", "--gravity",
-                                    "--accel-sign", "--axis", "--rolls"};
+                                    "--accel-units", "--accel-sign", "--axis",
+                                    "--rolls"};
 
 // Throws CLI::ValidationError for an option given that the method does not
 // take.

@@ -102,11 +102,13 @@ ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
 struct ImuCliOptions {
   std::vector<std::string> accel_columns = {"ax", "ay", "az"};
   double gravity = 1.0;
+  std::string accel_units;  // --accel-units: "g" or "m/s2" (sets gravity)
   int accel_sign = 1;
   std::string axis;   // --axis: "+y", ...
   std::string rolls;  // --rolls: "9-16,17-24", 1-based pose numbers
 };
-// Registers --accel-columns, --gravity, --accel-sign, --axis and --rolls.
+// Registers --accel-columns, --gravity, --accel-units, --accel-sign, --axis
+// and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
 // The joint fit of `file` (one row a pose, read with `input`) under `field`
 // (0: relative), its JSON to `json_path`, unless `quiet` its text report,

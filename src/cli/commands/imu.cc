@@ -409,7 +409,11 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
   return in;
 }
 
-int RunImu(const ImuArgs& args) {
+int RunImu(const ImuArgs& given) {
+  ImuArgs args = given;
+  if (!args.imu.accel_units.empty()) {
+    args.imu.gravity = args.imu.accel_units == "g" ? 1.0 : kStandardGravity;
+  }
   const bool exporting = args.export_options.given;
   std::vector<std::pair<std::string, std::string>> outputs = {
       {"--json", args.json_path}};
@@ -486,6 +490,11 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
                   "imu: |g| in the accelerometer's units: 1 for g (default), "
                   "9.80665 for m/s^2")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--accel-units", options->accel_units,
+                  "imu: the accelerometer's units, g (|g| = 1) or m/s2 (|g| = "
+                  "9.80665); or give |g| itself with --gravity")
+      ->check(CLI::IsMember({"g", "m/s2"}))
+      ->excludes("--gravity");
   cmd->add_option(
          "--accel-sign", options->accel_sign,
          "imu: 1 (default): the accelerometer reads +g on the axis pointing "
