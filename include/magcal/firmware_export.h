@@ -52,8 +52,14 @@ struct ExportInput {
   // "accelerometer". The firmware take no cross-axis terms: they are left
   // out, with the tilt error that leaves in a warning (rotation_dropped).
   bool has_accelerometer = false;
-  Calibration accelerometer;        // g = M_a (a - o_a), a in its own units
+  Calibration accelerometer;        // g = M_a (s a - o_a), a in its own units
   double accel_ms2_per_unit = 1.0;  // 9.80665 for readings in g
+  // s: 1 for readings of the specific force, -1 for an accelerometer that
+  // reports the gravity vector (the fit took -a). The MATLAB, C and JSON
+  // files then hold the calibration of the readings as recorded (-M_a,
+  // -o_a); PX4 and ArduPilot, whose accelerometers report the specific
+  // force, refuse it.
+  int accel_sign = 1;
   // For the file's comments: the estimator and the data.
   std::string method;
   std::string source;

@@ -117,6 +117,9 @@ struct ImuFitResult {
   // to 359 deg: its RMS and its largest (docs/MATH.md section 10.4).
   double heading_error_rms_deg = kNaN;
   double heading_error_max_deg = kNaN;
+  // The same at each whole degree of heading, 0 to 359 (360 values; empty
+  // without standard errors).
+  std::vector<double> heading_error_by_heading_deg;
   // With pointing groups: the pointing axis in the body (unit), its angle
   // from the nominal axis and its standard error (deg, the 1-sigma cone:
   // the two tilts' variances summed, square-rooted), and each group's target

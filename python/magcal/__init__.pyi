@@ -310,6 +310,9 @@ class ImuResult:
     @property
     def heading_error_max_deg(self) -> float: ...
     @property
+    def heading_error_by_heading_deg(self) -> npt.NDArray[np.float64]:
+        """(360,): at headings 0, 1, ..., 359 deg."""
+    @property
     def mag_noise(self) -> float: ...
     @property
     def accel_noise(self) -> float: ...

@@ -43,7 +43,8 @@ double PositiveOrZero(py::handle obj, const char* name) {
 // A unit-less 3-vector from a sequence of three finite numbers.
 Eigen::Vector3d VectorOf(py::handle obj, const char* name) {
   const py::sequence seq = py::reinterpret_borrow<py::sequence>(obj);
-  if (!py::isinstance<py::sequence>(obj) || py::len(seq) != 3) {
+  if (!py::isinstance<py::sequence>(obj) || py::isinstance<py::str>(obj) ||
+      py::len(seq) != 3) {
     throw py::value_error(std::string(name) + " must be 3 numbers");
   }
   Eigen::Vector3d v;
@@ -64,9 +65,20 @@ ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
   }
   if (!pointing_groups.is_none()) {
     o.pointing_axis = VectorOf(pointing_axis, "pointing_axis");
+    if (!py::isinstance<py::iterable>(pointing_groups)) {
+      throw py::value_error(
+          "pointing_groups must be a list of lists of pose indices");
+    }
     for (py::handle g : pointing_groups) {
+      if (!py::isinstance<py::iterable>(g) || py::isinstance<py::str>(g)) {
+        throw py::value_error(
+            "pointing_groups must be a list of lists of pose indices");
+      }
       std::vector<std::size_t> group;
       for (py::handle i : g) {
+        if (!py::isinstance<py::int_>(i)) {
+          throw py::value_error("a pointing group's pose index must be an int");
+        }
         const long index = py::cast<long>(i);
         if (index < 0 || static_cast<std::size_t>(index) >= poses.size()) {
           throw py::value_error("pointing group pose " + std::to_string(index) +
@@ -144,6 +156,12 @@ is not, the calibrations are identities and the estimates NaN).
       .def_readonly("heading_error_max_deg",
                     &ImuFitResult::heading_error_max_deg,
                     "Its largest over the headings, degrees.")
+      .def_property_readonly(
+          "heading_error_by_heading_deg",
+          [](const ImuFitResult& r) {
+            return ToArray(r.heading_error_by_heading_deg);
+          },
+          "The predicted heading error at headings 0, 1, ..., 359 deg, (360,).")
       .def_property_readonly(
           "pointing_axis",
           [](const ImuFitResult& r) { return ToArray(r.pointing_axis); },

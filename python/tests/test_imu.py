@@ -52,6 +52,10 @@ def test_noise_free_poses_give_both_sensors_and_their_rotation():
     assert abs(np.linalg.norm(r.alignment_deg) - 2.0) < 1e-9
     assert abs(r.dip_deg - math.degrees(DIP)) < 1e-9
     assert r.alignment_std_deg.shape == (3,)
+    e = r.heading_error_by_heading_deg
+    assert e.shape == (360,)
+    assert abs(e.max() - r.heading_error_max_deg) < 1e-15
+    assert abs(math.sqrt((e ** 2).mean()) - r.heading_error_rms_deg) < 1e-12
     assert repr(r) == "<magcal.ImuResult success>"
 
 
@@ -113,5 +117,11 @@ def test_pointing_groups_hold_each_target():
         magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[0, 1], [1, 2]])
     with pytest.raises(ValueError, match="at least two poses"):
         magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[3]])
+    with pytest.raises(ValueError, match="must be an int"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=[[0, 1.5]])
+    with pytest.raises(ValueError, match="lists of pose indices"):
+        magcal.fit_imu(b, a, pointing_axis=(0, 1, 0), pointing_groups=3)
+    with pytest.raises(ValueError, match="3 numbers"):
+        magcal.fit_imu(b, a, pointing_axis="010", pointing_groups=groups)
     with pytest.raises(ValueError, match="pointing_axis is zero"):
         magcal.fit_imu(b, a, pointing_axis=(0, 0, 0), pointing_groups=groups)

@@ -240,13 +240,18 @@ std::string JsonFile(const ExportInput& in, const ExportResult& r) {
   if (in.has_accelerometer) {
     const Eigen::Matrix3d& am = r.accelerometer.matrix;
     const Eigen::Vector3d& ao = r.accelerometer.offset;
-    out << "  \"accelerometer\": {\"apply\": \"g = M (a - o)\", \"matrix\": [";
+    out << "  \"accelerometer\": {\"apply\": \"g = M (a - o), a as recorded\", "
+           "\"matrix\": [";
     for (int i = 0; i < 3; ++i) {
       out << "[" << Num17(am(i, 0)) << ", " << Num17(am(i, 1)) << ", "
           << Num17(am(i, 2)) << "]" << (i < 2 ? ", " : "");
     }
     out << "], \"offset\": [" << Num17(ao(0)) << ", " << Num17(ao(1)) << ", "
-        << Num17(ao(2)) << "]},\n";
+        << Num17(ao(2))
+        << "], \"ms2_per_unit\": " << Num17(in.accel_ms2_per_unit) << "},\n";
+    if (std::isfinite(in.dip_deg)) {
+      out << "  \"dip_deg\": " << Num17(in.dip_deg) << ",\n";
+    }
   }
   out << "  \"method\": " << str(in.method) << ",\n"
       << "  \"source\": " << str(in.source) << ",\n"
@@ -360,8 +365,18 @@ void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
                          ExportResult* r) {
   const Eigen::Matrix3d& m = in.accelerometer.matrix;
   if (!NeedsSymmetric(o.format)) {
-    r->accelerometer = in.accelerometer;
+    // The readings as recorded: M (s a - o) = (s M) (a - s o).
+    r->accelerometer.matrix = in.accel_sign * m;
+    r->accelerometer.offset = in.accel_sign * in.accelerometer.offset;
     return;
+  }
+  if (in.accel_sign != 1) {
+    throw std::invalid_argument(
+        std::string("export --format ") + ToString(o.format) +
+        ": the accelerometer reports the gravity vector (--accel-sign -1); " +
+        ToString(o.format) +
+        "'s accelerometer parameters are for one that reports the specific "
+        "force (use matlab, c or json)");
   }
   r->accelerometer.offset = in.accel_ms2_per_unit * in.accelerometer.offset;
   r->accelerometer.matrix = m.diagonal().asDiagonal();
@@ -461,14 +476,15 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
   if (in.field_given && !(in.field_magnitude > 0.0 && std::isfinite(in.field_magnitude))) {
     throw std::invalid_argument("export: the field magnitude must be positive");
   }
-  if (in.has_accelerometer && (!in.accelerometer.matrix.allFinite() ||
-                               !in.accelerometer.offset.allFinite() ||
-                               !(in.accelerometer.matrix.determinant() > 0.0) ||
-                               !(in.accel_ms2_per_unit > 0.0 &&
-                                 std::isfinite(in.accel_ms2_per_unit)))) {
+  if (in.has_accelerometer &&
+      (!in.accelerometer.matrix.allFinite() ||
+       !in.accelerometer.offset.allFinite() ||
+       !(in.accelerometer.matrix.determinant() > 0.0) ||
+       !(in.accel_ms2_per_unit > 0.0 && std::isfinite(in.accel_ms2_per_unit)) ||
+       (in.accel_sign != 1 && in.accel_sign != -1))) {
     throw std::invalid_argument(
         "export: the accelerometer's matrix must be finite with a positive "
-        "determinant, and its units' factor positive");
+        "determinant, its units' factor positive and its sign 1 or -1");
   }
   ExportResult r;
   const bool symmetric = NeedsSymmetric(o.format) || !in.keeps_rotation;

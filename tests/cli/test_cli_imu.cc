@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -87,6 +89,29 @@ TEST(CliImu, TheJsonHoldsTheLibrarysFit) {
               1e-10);
   EXPECT_NEAR(j["heading"]["error_rms_deg"].get<double>(),
               r.heading_error_rms_deg, 1e-10);
+  // The predicted heading error at every whole degree, its RMS and largest
+  // those above; each pose's dip as recorded and calibrated.
+  ASSERT_EQ(j["heading"]["error_by_heading_deg"].size(), 360u);
+  double sum = 0.0, largest = 0.0;
+  for (const nlohmann::json& e : j["heading"]["error_by_heading_deg"]) {
+    sum += e.get<double>() * e.get<double>();
+    largest = std::max(largest, e.get<double>());
+  }
+  EXPECT_NEAR(std::sqrt(sum / 360.0), r.heading_error_rms_deg, 1e-12);
+  EXPECT_NEAR(largest, r.heading_error_max_deg, 1e-12);
+  ASSERT_EQ(j["dip_per_pose"].size(), 24u);
+  const Eigen::Vector3d up = r.accelerometer.Apply(poses[3].a),
+                        bb = r.magnetometer.Apply(poses[3].b);
+  EXPECT_NEAR(j["dip_per_pose"][3]["deg"].get<double>(),
+              std::asin(-up.dot(bb) / (up.norm() * bb.norm())) * kRadToDeg,
+              1e-9);
+  EXPECT_NEAR(j["dip_per_pose"][3]["raw_deg"].get<double>(),
+              std::asin(-poses[3].a.dot(poses[3].b) /
+                        (poses[3].a.norm() * poses[3].b.norm())) *
+                  kRadToDeg,
+              1e-9);
+  EXPECT_GT(j["dip_spread_raw_deg"].get<double>(),
+            j["dip_spread_deg"].get<double>());
   ASSERT_EQ(j["heading"]["per_pose"].size(), 24u);
   // Each pose's own readings give its azimuth.
   const AxisDirection d =
@@ -314,21 +339,52 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
     EXPECT_NE(bad.err.find("--rolls"), std::string::npos) << bad.err;
   }
   // The export: the magnetometer into the body and the accelerometer, its
-  // rotation to the accelerometer said where the format drops it; without
-  // the units, a usage error before any output.
+  // rotation to the accelerometer said where the format drops it. This
+  // accelerometer reports the gravity vector (--accel-sign -1): MATLAB's
+  // A_acc, b_acc calibrate its readings as recorded, G = (D - b_acc) A_acc
+  // = the fit's M_a (-D - o_a); PX4's parameters are for the specific
+  // force, and refused.
+  const auto matlab =
+      testing::RunMagcal("calibrate " + file +
+                         " --method imu --accel-sign -1 --units uT -q "
+                         "--export matlab --export-file '" +
+                         (dir / "ab.m").string() + "'");
+  ASSERT_EQ(matlab.status, 0) << matlab.err;
+  const std::string m_file = testing::ReadText(dir / "ab.m");
+  auto numbers = [&](const std::string& name) {
+    std::string line = m_file.substr(m_file.find("\n" + name + " = [") + 1);
+    line = line.substr(line.find('[') + 1);
+    line = line.substr(0, line.find(']'));
+    for (char& ch : line) ch = ch == ';' ? ' ' : ch;
+    std::istringstream in(line);
+    std::vector<double> v;
+    double x;
+    while (in >> x) v.push_back(x);
+    return v;
+  };
+  const std::vector<double> aa = numbers("A_acc"), ba = numbers("b_acc");
+  ASSERT_EQ(aa.size(), 9u) << m_file;
+  ASSERT_EQ(ba.size(), 3u) << m_file;
+  const ImuFitResult free_fit = FitImu(shots);
+  ASSERT_TRUE(free_fit.IsSolutionUsable());
+  Eigen::Matrix3d a_acc;
+  for (int k = 0; k < 9; ++k) a_acc(k / 3, k % 3) = aa[k];
+  const Eigen::RowVector3d d = -shots[4].a.transpose();  // as recorded
+  const Eigen::RowVector3d g =
+      (d - Eigen::RowVector3d(ba[0], ba[1], ba[2])) * a_acc;
+  // 17 digits in the file: 1e-12 of |g| = 1.
+  EXPECT_LE((g.transpose() - free_fit.accelerometer.Apply(shots[4].a)).norm(),
+            1e-12);
   const auto px4 =
       testing::RunMagcal("calibrate " + file +
                          " --method imu --accel-sign -1 --units uT -q "
                          "--export px4 --export-file '" +
                          (dir / "ab.params").string() + "'");
-  ASSERT_EQ(px4.status, 0) << px4.err;
-  const std::string params = testing::ReadText(dir / "ab.params");
-  EXPECT_NE(params.find("CAL_ACC0_XOFF"), std::string::npos) << params;
-  EXPECT_NE(params.find("CAL_MAG0_XOFF"), std::string::npos) << params;
-  EXPECT_NE(px4.err.find("level heading error of up to"), std::string::npos)
-      << px4.err;
-  // The same file from the JSON by magcal export (its accelerometer and dip
-  // read back).
+  EXPECT_EQ(px4.status, 2) << px4.err;
+  EXPECT_NE(px4.err.find("--accel-sign"), std::string::npos) << px4.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "ab.params"));
+  // The same file from the JSON by magcal export (its accelerometer, sign
+  // and dip read back).
   const auto json =
       testing::RunMagcal("calibrate " + file +
                          " --method imu --accel-sign -1 --units uT -q "
@@ -336,12 +392,33 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
                          (dir / "ab_ut.json").string() + "'");
   ASSERT_EQ(json.status, 0) << json.err;
   const auto exported = testing::RunMagcal(
-      "export '" + (dir / "ab_ut.json").string() + "' --format px4 -o '" +
-      (dir / "ab2.params").string() + "'");
+      "export '" + (dir / "ab_ut.json").string() + "' --format matlab -o '" +
+      (dir / "ab2.m").string() + "'");
   ASSERT_EQ(exported.status, 0) << exported.err;
-  const std::string params2 = testing::ReadText(dir / "ab2.params");
-  EXPECT_EQ(params2.substr(params2.find("1\t1\tCAL_MAG0_XOFF")),
-            params.substr(params.find("1\t1\tCAL_MAG0_XOFF")));
+  const std::string m2 = testing::ReadText(dir / "ab2.m");
+  EXPECT_EQ(m2.substr(m2.find("\nA = [")),
+            m_file.substr(m_file.find("\nA = [")));
+  // An accelerometer that reports the specific force (these columns
+  // negated back): PX4's parameters are written, with the level heading
+  // error of the rotation they drop.
+  std::string specific = "ax,ay,az,bx,by,bz\n";
+  for (const ImuPose& p : shots) {
+    char buf[240];
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.a(0), p.a(1), p.a(2), p.b(0), p.b(1), p.b(2));
+    specific += buf;
+  }
+  testing::WriteText(dir / "ab_sf.csv", specific);
+  const auto sf = testing::RunMagcal(
+      "calibrate '" + (dir / "ab_sf.csv").string() +
+      "' --method imu --units uT -q --export px4 --export-file '" +
+      (dir / "ab.params").string() + "'");
+  ASSERT_EQ(sf.status, 0) << sf.err;
+  const std::string params = testing::ReadText(dir / "ab.params");
+  EXPECT_NE(params.find("CAL_ACC0_XOFF"), std::string::npos) << params;
+  EXPECT_NE(params.find("CAL_MAG0_XOFF"), std::string::npos) << params;
+  EXPECT_NE(sf.err.find("level heading error of up to"), std::string::npos)
+      << sf.err;
   const auto no_units =
       testing::RunMagcal("calibrate " + file +
                          " --method imu --accel-sign -1 --export px4 "

@@ -356,6 +356,14 @@ TEST(ImuFit, PointingGroupsHoldEachTargetInTheFit) {
       EXPECT_NEAR(d.inclination_deg, s.targets[g][1], 1e-9) << i;
     }
   }
+  // The targets come in the groups' order, whatever their poses' order.
+  ImuFitOptions reversed = o;
+  reversed.pointing_groups = {s.groups[1], s.groups[0]};
+  const ImuFitResult rr = FitImu(s.poses, reversed);
+  ASSERT_TRUE(rr.IsSolutionUsable()) << rr.message;
+  ASSERT_EQ(rr.targets.size(), 2u);
+  EXPECT_NEAR(rr.targets[0].azimuth_deg, s.targets[1][0], 1e-9);
+  EXPECT_NEAR(rr.targets[1].azimuth_deg, s.targets[0][0], 1e-9);
   // A group whose poses do not roll leaves the axis undetermined: a status.
   PointingDesign still = s;
   for (std::size_t i : still.groups[0]) {

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
+#include "cli/commands/commands.h"
 #include "magcal/error.h"
 
 namespace magcal::cli {
@@ -49,7 +49,8 @@ ExportInput CalibrationFile::ToExportInput() const {
   in.dip_deg = dip_deg;
   in.has_accelerometer = has_accelerometer;
   in.accelerometer = accelerometer;
-  in.accel_ms2_per_unit = kStandardGravity / gravity;
+  in.accel_ms2_per_unit = accel_ms2_per_unit;
+  in.accel_sign = accel_sign;
   in.method = method;
   in.source = source;
   return in;
@@ -102,7 +103,8 @@ const nlohmann::json* CalibrationObject(const nlohmann::json& j, const std::stri
 namespace {
 
 // The joint fit's accelerometer and dip (magcal calibrate --method imu
-// --json): "accelerometer" {matrix, offset, gravity}, "dip_deg".
+// --json, or the export's JSON): "accelerometer" {matrix, offset,
+// ms2_per_unit or gravity, sign}, "dip_deg".
 void ReadAccelerometer(const nlohmann::json& j, const std::string& path,
                        CalibrationFile* f) {
   if (!j.contains("accelerometer") || !j["accelerometer"].is_object()) {
@@ -121,11 +123,23 @@ void ReadAccelerometer(const nlohmann::json& j, const std::string& path,
   }
   if (!a.contains("offset")) Fail(path, "'accelerometer.offset' is missing");
   f->accelerometer.offset = Vector(a["offset"], path, "accelerometer.offset");
-  if (a.contains("gravity")) {
-    f->gravity = Number(a["gravity"], path, "accelerometer.gravity");
+  // m/s^2 per unit: as the file says, else from its |g| (AccelMs2PerUnit).
+  if (a.contains("ms2_per_unit")) {
+    f->accel_ms2_per_unit =
+        Number(a["ms2_per_unit"], path, "accelerometer.ms2_per_unit");
+  } else if (a.contains("gravity")) {
+    f->accel_ms2_per_unit = AccelMs2PerUnit(
+        "", Number(a["gravity"], path, "accelerometer.gravity"));
   }
-  if (!(f->gravity > 0.0)) {
-    Fail(path, "'accelerometer.gravity': expected a positive number");
+  if (!(f->accel_ms2_per_unit > 0.0)) {
+    Fail(path, "'accelerometer.ms2_per_unit': expected a positive number");
+  }
+  if (a.contains("sign")) {
+    const double sign = Number(a["sign"], path, "accelerometer.sign");
+    if (sign != 1.0 && sign != -1.0) {
+      Fail(path, "'accelerometer.sign': expected 1 or -1");
+    }
+    f->accel_sign = static_cast<int>(sign);
   }
   if (!(f->accelerometer.matrix.determinant() > 0.0)) {
     Fail(path,

@@ -20,11 +20,12 @@ struct CalibrationFile {
   bool field_given = false;
   std::string method;  // "fit", "turntable", ... ("" when the file has none)
   std::string source;  // the data it came from, where the file says
-  // The joint fit's ("imu"): its accelerometer (with the readings' |g|) and
-  // dip, from the file's "accelerometer" and "dip_deg".
+  // The joint fit's ("imu"): its accelerometer (with its units' factor and
+  // sign) and dip, from the file's "accelerometer" and "dip_deg".
   bool has_accelerometer = false;
   Calibration accelerometer;
-  double gravity = 1.0;
+  double accel_ms2_per_unit = 1.0;
+  int accel_sign = 1;
   double dip_deg = std::numeric_limits<double>::quiet_NaN();
   // The ExportInput of this calibration (keeps_rotation for "turntable" and
   // "imu"; the accelerometer for "imu").

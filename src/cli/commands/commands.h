@@ -107,6 +107,10 @@ struct ImuCliOptions {
   std::string axis;   // --axis: "+y", ...
   std::string rolls;  // --rolls: "9-16,17-24", 1-based pose numbers
 };
+// m/s^2 per accelerometer unit, for the firmware exports: by `units` ("g",
+// "m/s2") where given, else by |g| in the readings' units: below 3, g
+// (9.80665), else m/s^2 (1).
+double AccelMs2PerUnit(const std::string& units, double gravity);
 // Registers --accel-columns, --gravity, --accel-units, --accel-sign, --axis
 // and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);

@@ -78,9 +78,12 @@ ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& 
     return ExportCalibration(input, options.options);
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
-    throw CLI::ValidationError(
-        what.find("--instance") != std::string::npos ? options.instance_option : "--units",
-        what);
+    const std::string option =
+        what.find("--instance") != std::string::npos ? options.instance_option
+        : what.find("--accel-sign") != std::string::npos  ? "--accel-sign"
+        : what.find("accelerometer") != std::string::npos ? "--method"
+                                                          : "--units";
+    throw CLI::ValidationError(option, what);
   }
 }
 

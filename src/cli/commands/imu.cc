@@ -50,6 +50,10 @@ Eigen::Vector3d AxisOf(const std::string& text) {
 std::vector<std::vector<std::size_t>> RollsOf(const std::string& text,
                                               std::size_t poses) {
   std::vector<std::vector<std::size_t>> groups;
+  if (!text.empty() && text.back() == ',') {
+    throw CLI::ValidationError(
+        "--rolls", "expected ranges like 9-16,17-24, found a trailing comma");
+  }
   std::stringstream in(text);
   std::string item;
   while (std::getline(in, item, ',')) {
@@ -178,7 +182,16 @@ std::vector<ImuPose> ReadPoses(const ImuArgs& args, FieldUnits* units) {
 // readings.
 struct Spreads {
   double mag_norm = 0.0, accel_norm = 0.0, dip = 0.0;
+  double raw_dip = 0.0;                // of the readings as recorded (before)
+  std::vector<double> dips, raw_dips;  // per pose, deg
 };
+
+// The angle (deg) of b below the plane normal to up.
+double DipOf(const Eigen::Vector3d& up, const Eigen::Vector3d& b) {
+  return std::asin(std::max(
+             -1.0, std::min(1.0, -up.dot(b) / (up.norm() * b.norm())))) *
+         kRadToDeg;
+}
 
 double StdOf(const std::vector<double>& x) {
   if (x.size() < 2) return 0.0;
@@ -190,17 +203,21 @@ double StdOf(const std::vector<double>& x) {
 
 Spreads SpreadsOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
                   double gravity, double field) {
-  std::vector<double> mag, accel, dip;
+  std::vector<double> mag, accel;
+  Spreads out;
   for (const ImuPose& q : poses) {
     const Eigen::Vector3d up = r.accelerometer.Apply(q.a);
     const Eigen::Vector3d b = r.magnetometer.Apply(q.b);
     accel.push_back(up.norm() / gravity);
     mag.push_back(b.norm() / field);
-    dip.push_back(std::asin(std::max(
-                      -1.0, std::min(1.0, -up.dot(b) / (up.norm() * b.norm())))) *
-                  kRadToDeg);
+    out.dips.push_back(DipOf(up, b));
+    out.raw_dips.push_back(DipOf(q.a, q.b));
   }
-  return {StdOf(mag), StdOf(accel), StdOf(dip)};
+  out.mag_norm = StdOf(mag);
+  out.accel_norm = StdOf(accel);
+  out.dip = StdOf(out.dips);
+  out.raw_dip = StdOf(out.raw_dips);
+  return out;
 }
 
 // A roll's spread: the circular standard deviation sqrt(-2 ln R) of the
@@ -262,6 +279,8 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
     j["accelerometer"] = CalibrationJson(r.accelerometer);
     j["accelerometer"]["gravity"] = args.imu.gravity;
     j["accelerometer"]["sign"] = args.imu.accel_sign;
+    j["accelerometer"]["ms2_per_unit"] =
+        AccelMs2PerUnit(args.imu.accel_units, args.imu.gravity);
     j["accelerometer"]["offset_std"] = Numbers(r.accel_offset_std);
     j["accelerometer"]["noise"] = Number(r.accel_noise);
     j["accelerometer"]["residual_rms"] = Number(r.accel_residual_rms);
@@ -278,8 +297,20 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
     j["dip_deg"] = Number(r.dip_deg);
     j["dip_std_deg"] = Number(r.dip_std_deg);
     j["dip_spread_deg"] = Number(spreads.dip);
+    j["dip_spread_raw_deg"] = Number(spreads.raw_dip);
+    nlohmann::json dips = nlohmann::json::array();
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+      dips.push_back({{"line", poses[i].line},
+                      {"raw_deg", Number(spreads.raw_dips[i])},
+                      {"deg", Number(spreads.dips[i])}});
+    }
+    j["dip_per_pose"] = dips;
+    nlohmann::json by_heading = nlohmann::json::array();
+    for (double e : r.heading_error_by_heading_deg)
+      by_heading.push_back(Number(e));
     j["heading"] = {{"error_rms_deg", Number(r.heading_error_rms_deg)},
-                    {"error_max_deg", Number(r.heading_error_max_deg)}};
+                    {"error_max_deg", Number(r.heading_error_max_deg)},
+                    {"error_by_heading_deg", by_heading}};
     if (!args.imu.axis.empty()) {
       // The axis (the fitted pointing axis with --rolls) at every pose, from
       // the pose's own readings.
@@ -357,13 +388,21 @@ std::string ImuReport(const ImuArgs& args, const std::vector<ImuPose>& poses,
   std::snprintf(
       buf, sizeof buf,
       "  rotation to the accelerometer %.3f deg; dip %.3f +- %.3f deg "
-      "(spread over the poses %.3f deg)\n"
+      "(spread over the poses %.3f deg; as recorded %.3f deg)\n"
       "  predicted heading error (level, 1 sigma): RMS %.3f deg, max %.3f "
       "deg\n",
       r.alignment_angle_deg, r.dip_deg, r.dip_std_deg, spreads.dip,
-      r.heading_error_rms_deg,
-      r.heading_error_max_deg);
+      spreads.raw_dip, r.heading_error_rms_deg, r.heading_error_max_deg);
   out << buf;
+  if (r.heading_error_by_heading_deg.size() == 360) {
+    out << "  predicted heading error by heading (deg):";
+    for (int psi = 0; psi < 360; psi += 45) {
+      std::snprintf(buf, sizeof buf, " %d: %.3f", psi,
+                    r.heading_error_by_heading_deg[psi]);
+      out << buf;
+    }
+    out << "\n";
+  }
   if (r.pointing_axis.allFinite()) {
     std::snprintf(buf, sizeof buf,
                   "  pointing axis (%s nominal) %.3f +- %.3f deg off it: "
@@ -403,7 +442,9 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
   in.dip_deg = r.dip_deg;
   in.has_accelerometer = true;
   in.accelerometer = r.accelerometer;
-  in.accel_ms2_per_unit = kStandardGravity / args.imu.gravity;
+  in.accel_ms2_per_unit =
+      AccelMs2PerUnit(args.imu.accel_units, args.imu.gravity);
+  in.accel_sign = args.imu.accel_sign;
   in.method = "imu";
   in.source = args.input;
   return in;
@@ -479,6 +520,12 @@ Runner AddImuCommand(CLI::App& app) {
                              "rotation between them, the dip and "
                              "the predicted heading error",
                              AddImuFileOptions, RunImu);
+}
+
+double AccelMs2PerUnit(const std::string& units, double gravity) {
+  if (units == "g") return kStandardGravity;
+  if (units == "m/s2") return 1.0;
+  return gravity < 3.0 ? kStandardGravity : 1.0;
 }
 
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {

@@ -151,8 +151,11 @@ std::vector<std::string> ParameterNames(const ImuParameters& p) {
   return n;
 }
 
-// The calibrations, alignment, dip and attitudes of p into r.
-void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
+// The calibrations, alignment, dip and attitudes of p into r; with the
+// pointing groups, the axis and each group's target in their order.
+void FillEstimates(const ImuParameters& p,
+                   const std::vector<std::vector<std::size_t>>& groups,
+                   ImuFitResult* r) {
   r->accelerometer.matrix = p.Wa().inverse();
   r->accelerometer.offset = Eigen::Vector3d(p.oa[0], p.oa[1], p.oa[2]);
   r->magnetometer.matrix = p.Wm().inverse();
@@ -172,9 +175,8 @@ void FillEstimates(const ImuParameters& p, ImuFitResult* r) {
     r->pointing_axis_angle_deg =
         std::acos(std::max(-1.0, std::min(1.0, r->pointing_axis.dot(p.n)))) *
         kRadToDeg;
-    for (std::size_t i = 0; i < p.attitude.size(); ++i) {
-      if (p.anchor[i] != static_cast<long>(i)) continue;
-      const Eigen::Vector3d w = p.Target(i);  // x north, y west, z up
+    for (const std::vector<std::size_t>& g : groups) {
+      const Eigen::Vector3d w = p.Target(g.front());  // x north, y west, z up
       AxisDirection d;
       d.azimuth_deg = std::atan2(-w(1), w(0)) * kRadToDeg;
       if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
@@ -244,9 +246,9 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
                      c(kCalibrationParameters + 1, kCalibrationParameters + 1);
     r->pointing_axis_std_deg = std::sqrt(v) * kRadToDeg;
   }
-  internal::PredictHeadingError(*p, c, options.gravity, field,
-                                &r->heading_error_rms_deg,
-                                &r->heading_error_max_deg);
+  internal::PredictHeadingError(
+      *p, c, options.gravity, field, &r->heading_error_rms_deg,
+      &r->heading_error_max_deg, &r->heading_error_by_heading_deg);
   return true;
 }
 
@@ -426,7 +428,7 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
   }
   ResidualRms(poses, p, options.gravity, field, &r.accel_residual_rms,
               &r.mag_residual_rms);
-  FillEstimates(p, &r);
+  FillEstimates(p, options.pointing_groups, &r);
   if (options.determinacy.compute_covariance &&
       !FillStandardErrors(problem.get(), &p, options, field, &r)) {
     return NotUsable(r.status, r.message, r);

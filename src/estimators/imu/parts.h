@@ -219,9 +219,11 @@ Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c);
 // vehicle at every whole degree of heading, from the gradient of the
 // computed heading at the model's readings: *rms_deg over the headings and
 // *max_deg the largest.
+// With by_heading, the error at each whole degree 0-359 into it.
 void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
                          double gravity, double field, double* rms_deg,
-                         double* max_deg);
+                         double* max_deg,
+                         std::vector<double>* by_heading = nullptr);
 
 // The model's readings of pose i under p.
 void ImuModel(const ImuParameters& p, std::size_t i, double gravity,

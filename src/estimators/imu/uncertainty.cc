@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "estimators/imu/parts.h"
 #include "magcal/units.h"
@@ -105,7 +106,7 @@ Theta HeadingGradient(const Theta& theta, const Theta& step,
 
 void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
                          double gravity, double field, double* rms_deg,
-                         double* max_deg) {
+                         double* max_deg, std::vector<double>* by_heading) {
   const Theta theta = ThetaOf(p);
   const Eigen::Matrix<double, kThetaSize, kThetaSize> cov =
       c.topLeftCorner(kThetaSize, kThetaSize);
@@ -119,6 +120,7 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
   const Eigen::Vector3d oa(p.oa[0], p.oa[1], p.oa[2]),
       om(p.om[0], p.om[1], p.om[2]);
   double sum = 0.0, largest = 0.0;
+  if (by_heading != nullptr) by_heading->clear();
   for (int psi = 0; psi < 360; ++psi) {
     const Eigen::Matrix3d att = LevelAttitude(psi);
     const Eigen::Vector3d a =
@@ -126,6 +128,7 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
     const Eigen::Vector3d b = p.Wm() * (att * m_w) + om;
     const Theta g = HeadingGradient(theta, step, a, b);
     const double variance = g.dot(cov * g);
+    if (by_heading != nullptr) by_heading->push_back(std::sqrt(variance));
     sum += variance;
     largest = std::max(largest, std::sqrt(variance));
   }
