@@ -10,25 +10,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "io/export_parts.h"
+
 namespace magcal {
 namespace {
 
-// Nine significant digits: a float round-trips (the consumers store float).
-std::string Num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
-// Seventeen for the double formats (JSON, MATLAB).
-std::string Num17(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
-
-bool NeedsSymmetric(ExportFormat f) {
-  return f == ExportFormat::kPx4 || f == ExportFormat::kArduPilot;
-}
+using internal::NeedsSymmetric;
+using internal::Num;
+using internal::Num17;
 
 // The lines every file opens with, after the comment marker `c`.
 std::string Preamble(const ExportInput& in, const ExportResult& r,
@@ -332,79 +321,6 @@ void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
   }
 }
 
-// The largest heading error (deg) over headings 0-359 of a level body whose
-// field is turned by q^T (the exported field q^T B), under the dip.
-double LevelHeadingError(const Eigen::Matrix3d& q, double dip_deg) {
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  const Eigen::Vector3d m_w(std::cos(dip_deg * kDeg), 0.0,
-                            -std::sin(dip_deg * kDeg));
-  auto heading = [](const Eigen::Vector3d& b) {
-    // Up is the body's z; north the field's horizontal part.
-    const Eigen::Vector3d north(b(0), b(1), 0.0);
-    const Eigen::Vector3d east = north.cross(Eigen::Vector3d::UnitZ());
-    return std::atan2(east(0), north(0));
-  };
-  double worst = 0.0;
-  for (int psi = 0; psi < 360; ++psi) {
-    const double c = std::cos(psi * kDeg), s = std::sin(psi * kDeg);
-    Eigen::Matrix3d rz;  // world to body of the level body at heading psi
-    rz << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-    const Eigen::Vector3d b = rz * m_w;
-    double e = heading(q.transpose() * b) - heading(b);
-    e = std::remainder(e, 2.0 * 3.14159265358979323846);
-    worst = std::max(worst, std::abs(e) / kDeg);
-  }
-  return worst;
-}
-
-// The accelerometer's part of the file into r: PX4 and ArduPilot take an
-// offset and a scale per axis in m/s^2 (the cross-axis terms left out,
-// with the tilt error they leave over directions spread over the sphere),
-// the other formats M_a and o_a as they are.
-void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
-                         ExportResult* r) {
-  const Eigen::Matrix3d& m = in.accelerometer.matrix;
-  if (!NeedsSymmetric(o.format)) {
-    // The readings as recorded: M (s a - o) = (s M) (a - s o).
-    r->accelerometer.matrix = in.accel_sign * m;
-    r->accelerometer.offset = in.accel_sign * in.accelerometer.offset;
-    return;
-  }
-  if (in.accel_sign != 1) {
-    throw std::invalid_argument(
-        std::string("export --format ") + ToString(o.format) +
-        ": the accelerometer reports the gravity vector (--accel-sign -1); " +
-        ToString(o.format) +
-        "'s accelerometer parameters are for one that reports the specific "
-        "force (use matlab, c or json)");
-  }
-  r->accelerometer.offset = in.accel_ms2_per_unit * in.accelerometer.offset;
-  r->accelerometer.matrix = m.diagonal().asDiagonal();
-  // Over 2,000 body directions n (a Fibonacci sphere): the reading
-  // W_a n, and the angle between n and what the diagonal makes of it.
-  const Eigen::Matrix3d w = m.inverse();
-  const Eigen::Matrix3d d = r->accelerometer.matrix;
-  constexpr int kDirections = 2000;
-  double worst = 0.0;
-  for (int k = 0; k < kDirections; ++k) {
-    const double z = 1.0 - (2.0 * k + 1.0) / kDirections;
-    const double phi = 2.39996322972865332 * k;  // the golden angle
-    const double rho = std::sqrt(1.0 - z * z);
-    const Eigen::Vector3d n(rho * std::cos(phi), rho * std::sin(phi), z);
-    const Eigen::Vector3d g = d * (w * n);
-    worst = std::max(worst, std::atan2(g.cross(n).norm(), g.dot(n)));
-  }
-  r->accel_dropped_tilt_deg = worst * 180.0 / 3.14159265358979323846;
-  if (r->accel_dropped_tilt_deg > 1e-9) {
-    r->warnings.push_back(
-        {WarningCode::kRotationDropped,
-         "the accelerometer's cross-axis terms are not in this form (" +
-             std::string(ToString(o.format)) +
-             " takes a scale per axis): a tilt error of up to " +
-             Num(r->accel_dropped_tilt_deg) + " deg"});
-  }
-}
-
 // The file of the format o.format into r->text.
 void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
   switch (o.format) {
@@ -504,7 +420,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
       std::string heading;
       if (std::isfinite(in.dip_deg)) {
         r.dropped_heading_error_deg =
-            LevelHeadingError(r.dropped_rotation, in.dip_deg);
+            internal::LevelHeadingError(r.dropped_rotation, in.dip_deg);
         heading = ", a level heading error of up to " +
                   Num(r.dropped_heading_error_deg) + " deg";
       }
@@ -523,7 +439,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
                " field is rotated by it (set the board alignment separately)"});
     }
   }
-  if (in.has_accelerometer) ExportAccelerometer(in, o, &r);
+  if (in.has_accelerometer) internal::ExportAccelerometer(in, o, &r);
   CheckLimits(in, o, &r);
   WriteText(in, o, &r);
   return r;

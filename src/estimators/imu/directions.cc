@@ -14,6 +14,17 @@
 
 namespace magcal {
 
+AxisDirection internal::DirectionOfWorld(const Eigen::Vector3d& w) {
+  // World: x north, y west, z up.
+  const Eigen::Vector3d u = w.normalized();
+  AxisDirection d;
+  d.azimuth_deg = std::atan2(-u(1), u(0)) * kRadToDeg;
+  if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
+  d.inclination_deg =
+      std::asin(std::max(-1.0, std::min(1.0, u(2)))) * kRadToDeg;
+  return d;
+}
+
 std::vector<AxisDirection> AxisDirections(const ImuFitResult& result,
                                           const Eigen::Vector3d& axis) {
   if (!result.IsSolutionUsable()) {
@@ -27,13 +38,7 @@ std::vector<AxisDirection> AxisDirections(const ImuFitResult& result,
   std::vector<AxisDirection> out;
   const Eigen::Vector3d e = axis.normalized();
   for (const Eigen::Matrix3d& r : result.attitudes) {
-    // World: x north, y west, z up.
-    const Eigen::Vector3d w = r.transpose() * e;
-    AxisDirection d;
-    d.azimuth_deg = std::atan2(-w(1), w(0)) * kRadToDeg;
-    if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
-    d.inclination_deg = std::asin(std::max(-1.0, std::min(1.0, w(2)))) * kRadToDeg;
-    out.push_back(d);
+    out.push_back(internal::DirectionOfWorld(r.transpose() * e));
   }
   return out;
 }

@@ -27,17 +27,10 @@ namespace magcal {
 double HeadingDeg(const Calibration& accelerometer,
                   const Calibration& magnetometer, const Eigen::Vector3d& a,
                   const Eigen::Vector3d& b) {
-  const Eigen::Vector3d g = accelerometer.Apply(a);
-  const Eigen::Vector3d f = magnetometer.Apply(b);
-  if (!(g.norm() > 0.0)) return std::numeric_limits<double>::quiet_NaN();
-  const Eigen::Vector3d up = g.normalized();
-  const Eigen::Vector3d horizontal = f - f.dot(up) * up;
-  if (!(horizontal.norm() > 1e-12 * f.norm()))
-    return std::numeric_limits<double>::quiet_NaN();
-  const Eigen::Vector3d north = horizontal.normalized();
-  const Eigen::Vector3d east = north.cross(up);
-  const double heading = std::atan2(east(0), north(0)) * kRadToDeg;
-  return heading < 0.0 ? heading + 360.0 : heading;
+  // The body x axis' azimuth.
+  return AxisDirectionOf(accelerometer, magnetometer, a, b,
+                         Eigen::Vector3d::UnitX())
+      .azimuth_deg;
 }
 
 namespace {
@@ -176,12 +169,7 @@ void FillEstimates(const ImuParameters& p,
         std::acos(std::max(-1.0, std::min(1.0, r->pointing_axis.dot(p.n)))) *
         kRadToDeg;
     for (const std::vector<std::size_t>& g : groups) {
-      const Eigen::Vector3d w = p.Target(g.front());  // x north, y west, z up
-      AxisDirection d;
-      d.azimuth_deg = std::atan2(-w(1), w(0)) * kRadToDeg;
-      if (d.azimuth_deg < 0.0) d.azimuth_deg += 360.0;
-      d.inclination_deg =
-          std::asin(std::max(-1.0, std::min(1.0, w(2)))) * kRadToDeg;
+      const AxisDirection d = internal::DirectionOfWorld(p.Target(g.front()));
       r->targets.push_back(d);
     }
   }

@@ -225,6 +225,10 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
                          double* max_deg,
                          std::vector<double>* by_heading = nullptr);
 
+// The azimuth and inclination of a world direction w (x north, y west, z
+// up).
+AxisDirection DirectionOfWorld(const Eigen::Vector3d& w);
+
 // The model's readings of pose i under p.
 void ImuModel(const ImuParameters& p, std::size_t i, double gravity,
               double field, Eigen::Vector3d* a, Eigen::Vector3d* b);
