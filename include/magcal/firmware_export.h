@@ -54,12 +54,15 @@ struct ExportInput {
   bool has_accelerometer = false;
   Calibration accelerometer;        // g = M_a (s a - o_a), a in its own units
   double accel_ms2_per_unit = 1.0;  // 9.80665 for readings in g
-  // s: 1 for readings of the specific force, -1 for an accelerometer that
-  // reports the gravity vector (the fit took -a). The MATLAB, C and JSON
-  // files then hold the calibration of the readings as recorded (-M_a,
-  // -o_a); PX4 and ArduPilot, whose accelerometers report the specific
-  // force, refuse it.
-  int accel_sign = 1;
+  // P: the accelerometer's readings as recorded into the axes the fit took
+  // (P a, a signed permutation): the identity for readings of the specific
+  // force in the body's axes, -I for an accelerometer that reports the
+  // gravity vector (--accel-sign -1), a permutation for one mounted rotated
+  // (--accel-axes). The MATLAB, C and JSON files hold the calibration of
+  // the readings as recorded, M_a P (a - P^T o_a); PX4 and ArduPilot, whose
+  // accelerometers report the specific force in axes of their own rotation
+  // parameters, refuse any P but the identity.
+  Eigen::Matrix3d accel_axes = Eigen::Matrix3d::Identity();
   // For the file's comments: the estimator and the data.
   std::string method;
   std::string source;

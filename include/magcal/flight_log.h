@@ -14,6 +14,7 @@
 #define MAGCAL_FLIGHT_LOG_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <istream>
 #include <ostream>
 #include <string>
@@ -90,22 +91,33 @@ Dataset DatasetFromLog(const FlightLog& log, int index);
 // y;float z;", one subscription, float parameters, then one data message per
 // sample), for simulated recordings in the form a flight controller logs
 // them (magcal simulate --ulog) and for tests. The samples are in gauss;
-// a sample without a time stamp gets the previous one plus 1 / rate.
+// a sample without a time stamp gets the previous one plus 1 / rate. With
+// an accelerometer, also the format "sensor_accel:uint64_t timestamp;float
+// x;float y;float z;" (m/s^2) and its subscription, and each Write takes
+// both sensors' readings, logged at one time stamp.
 class ULogWriter {
  public:
   // Writes the header, the definitions and the parameters. `out` must
   // outlive the writer.
   ULogWriter(std::ostream& out,
              const std::vector<std::pair<std::string, float>>& parameters = {},
-             double rate_hz = 100.0);
+             double rate_hz = 100.0, bool with_accelerometer = false);
+  // The magnetometer's sample (a writer without an accelerometer).
   void Write(const Sample& sample);
+  // Both sensors' readings at the sample's time (a writer with an
+  // accelerometer).
+  void Write(const Sample& sample, const Eigen::Vector3d& accel_ms2);
 
  private:
+  // The next time stamp (us) for a sample at t_s.
+  std::uint64_t NextTimeUs(double t_s);
+  void Data(std::uint16_t msg_id, std::uint64_t us, const Eigen::Vector3d& v);
   void Message(char type, const std::string& body);
   std::ostream& out_;
   double dt_s_;
   double last_t_s_ = 0.0;
   bool first_ = true;
+  bool with_accelerometer_ = false;
 };
 
 }  // namespace magcal

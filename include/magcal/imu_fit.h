@@ -37,6 +37,11 @@ struct ImuPose {
   // up (negate the readings of one that reports the gravity vector).
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   std::size_t line = 0;  // 1-based line in its file, 0: none
+  // The pose's weight w (finite, positive): its readings' noise is each
+  // sensor's noise over sqrt(w), as a mean of w samples of white noise has
+  // (a turntable step's or a still interval's sample count). The noises of
+  // ImuFitOptions and ImuFitResult are those of a pose of weight 1.
+  double weight = 1.0;
 };
 
 // Where a body axis points: its azimuth (deg east of magnetic north, in
@@ -52,8 +57,9 @@ struct ImuFitOptions {
   // |g| in the accelerometer's output units: 1 for readings in g, 9.80665
   // for m/s^2 (positive).
   double gravity = 1.0;
-  // Each sensor's per-axis noise of one pose, in its raw units; 0 (default):
-  // estimated from the joint fit's residuals (a second solve with them).
+  // Each sensor's per-axis noise of a pose of weight 1, in its raw units; 0
+  // (default): estimated from the joint fit's residuals (a second solve
+  // with them).
   double mag_noise = 0.0;
   double accel_noise = 0.0;
   // Groups of poses (indices into the poses) that each point one device
@@ -134,7 +140,8 @@ struct ImuFitResult {
   // Per pose, the attitude R_i (world to body).
   std::vector<Eigen::Matrix3d> attitudes;
   // The per-axis noise the fit weighted each sensor by (given, or from the
-  // residuals), and each sensor's residual RMS per axis.
+  // residuals), and each sensor's residual RMS per axis, both of a pose of
+  // weight 1 (ImuPose::weight).
   double mag_noise = kNaN;
   double accel_noise = kNaN;
   double mag_residual_rms = kNaN;

@@ -88,7 +88,13 @@ std::string ListInput(const std::string& path, const ReadOptions& read) {
 std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
                                              std::string* name) {
   if (DetectLogFormat(path) == LogFormat::kNotALog || data.samples.empty()) return {};
-  const FlightLog log = ReadFlightLog(path);
+  return AccelerometerAt(ReadFlightLog(path), data, name);
+}
+
+std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
+                                             const Dataset& data,
+                                             std::string* name) {
+  if (data.samples.empty()) return {};
   const LogSeries* best = nullptr;
   for (const LogSeries& a : log.accelerometers) {
     if (best == nullptr || a.samples.size() > best->samples.size()) best = &a;

@@ -33,6 +33,10 @@ std::string ListInput(const std::string& path, const ReadOptions& read);
 // outside the accelerometer's time span (by more than one of its intervals).
 std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
                                              std::string* name);
+// The same from the log itself.
+std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
+                                             const Dataset& data,
+                                             std::string* name);
 
 }  // namespace magcal::cli
 

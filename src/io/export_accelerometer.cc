@@ -43,18 +43,30 @@ void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
                          ExportResult* r) {
   const Eigen::Matrix3d& m = in.accelerometer.matrix;
   if (!NeedsSymmetric(o.format)) {
-    // The readings as recorded: M (s a - o) = (s M) (a - s o).
-    r->accelerometer.matrix = in.accel_sign * m;
-    r->accelerometer.offset = in.accel_sign * in.accelerometer.offset;
+    // The readings as recorded: M (P a - o) = (M P) (a - P^T o).
+    r->accelerometer.matrix = m * in.accel_axes;
+    r->accelerometer.offset =
+        in.accel_axes.transpose() * in.accelerometer.offset;
     return;
   }
-  if (in.accel_sign != 1) {
+  if (in.accel_axes == -Eigen::Matrix3d::Identity()) {
     throw std::invalid_argument(
         std::string("export --format ") + ToString(o.format) +
         ": the accelerometer reports the gravity vector (--accel-sign -1); " +
         ToString(o.format) +
         "'s accelerometer parameters are for one that reports the specific "
         "force (use matlab, c or json)");
+  }
+  if (in.accel_axes != Eigen::Matrix3d::Identity()) {
+    throw std::invalid_argument(
+        std::string("export --format ") + ToString(o.format) +
+        ": the accelerometer's axes were mapped (--accel-axes, or "
+        "--accel-sign with them); " +
+        ToString(o.format) +
+        " calibrates the accelerometer in the axes of its own rotation "
+        "parameters, which this calibration does not know (use matlab, c or "
+        "json, or fit with the accelerometer's axes as the firmware reads "
+        "them)");
   }
   r->accelerometer.offset = in.accel_ms2_per_unit * in.accelerometer.offset;
   r->accelerometer.matrix = m.diagonal().asDiagonal();

@@ -37,7 +37,7 @@ double LevelHeadingError(const Eigen::Matrix3d& q, double dip_deg);
 // has_accelerometer): the firmware's per-axis offset and scale in m/s^2
 // with the tilt error the cross-axis terms leave, or M_a and o_a of the
 // readings as recorded. Throws std::invalid_argument for PX4 and ArduPilot
-// with accel_sign -1.
+// with accel_axes other than the identity.
 void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
                          ExportResult* r);
 

@@ -322,6 +322,20 @@ void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
 }
 
 // The file of the format o.format into r->text.
+// Each row and each column one +1 or -1, the rest 0.
+bool IsSignedPermutation(const Eigen::Matrix3d& p) {
+  for (int i = 0; i < 3; ++i) {
+    int row = 0, column = 0;
+    for (int j = 0; j < 3; ++j) {
+      if (p(i, j) != 0.0 && std::abs(p(i, j)) != 1.0) return false;
+      row += p(i, j) != 0.0;
+      column += p(j, i) != 0.0;
+    }
+    if (row != 1 || column != 1) return false;
+  }
+  return true;
+}
+
 void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
   switch (o.format) {
     case ExportFormat::kPx4:
@@ -397,10 +411,11 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
        !in.accelerometer.offset.allFinite() ||
        !(in.accelerometer.matrix.determinant() > 0.0) ||
        !(in.accel_ms2_per_unit > 0.0 && std::isfinite(in.accel_ms2_per_unit)) ||
-       (in.accel_sign != 1 && in.accel_sign != -1))) {
+       !IsSignedPermutation(in.accel_axes))) {
     throw std::invalid_argument(
         "export: the accelerometer's matrix must be finite with a positive "
-        "determinant, its units' factor positive and its sign 1 or -1");
+        "determinant, its units' factor positive and its axes a signed "
+        "permutation");
   }
   ExportResult r;
   const bool symmetric = NeedsSymmetric(o.format) || !in.keeps_rotation;

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "imu_test_util.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 #include "test_util.h"
@@ -25,30 +26,10 @@ namespace {
 // n poses of the SAP-like pair of tests/estimators/test_imu_fit.cc, noise
 // 1 mg and 0.05 uT, as rows bx,by,bz,ax,ay,az (and the poses themselves).
 std::string PosesCsv(int n, std::vector<ImuPose>* poses) {
-  Eigen::Matrix3d wa, wm0;
-  wa << 1.0213, 0.0127, -0.0084, 0.0, 0.9871, 0.0153, 0.0, 0.0, 1.0042;
-  wm0 << 1.037, 0.021, -0.013, 0.0, 0.962, 0.028, 0.0, 0.0, 1.011;
-  const Eigen::Matrix3d wm =
-      wm0 * Eigen::AngleAxisd(2.0 * kDegToRad,
-                              Eigen::Vector3d(0.36, -0.48, 0.8).normalized())
-                .toRotationMatrix()
-                .transpose();
-  const Eigen::Vector3d oa(0.0213, -0.0137, 0.0311), om(31.7, -18.2, 45.3);
-  const double dip = 66.6 * kDegToRad;
-  std::mt19937_64 rng(41);
-  std::normal_distribution<double> z(0.0, 1.0);
   std::string csv = "bx,by,bz,ax,ay,az\n";
   char buf[200];
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Matrix3d r = Eigen::Quaterniond(z(rng), z(rng), z(rng), z(rng))
-                                  .normalized()
-                                  .toRotationMatrix();
-    ImuPose p;
-    p.a = wa * (r * Eigen::Vector3d(0.0, 0.0, 1.0)) + oa +
-          0.001 * Eigen::Vector3d(z(rng), z(rng), z(rng));
-    p.b = wm * (r *
-                (48.5 * Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip)))) +
-          om + 0.05 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+  for (const ImuPose& p :
+       testing::ImuPoses(testing::SapLike(), n, 0.001, 0.05, 41)) {
     // 17 significant digits: the file holds the doubles exactly.
     std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
                   p.b(0), p.b(1), p.b(2), p.a(0), p.a(1), p.a(2));

@@ -11,6 +11,7 @@
 #include <random>
 #include <vector>
 
+#include "imu_test_util.h"
 #include "magcal/crlb.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
@@ -21,54 +22,13 @@ namespace {
 
 using testing::EigenNear;
 
-// A sensor pair with non-round, non-diagonal truths: the accelerometer's W_a
-// upper triangular (it defines the body), the magnetometer's own
-// non-orthogonal W_m0 and a 2 deg rotation to the body about a
-// non-principal axis (W_m = W_m0 R^T, so that M_m = R W_m0^-1).
-struct Truth {
-  Eigen::Matrix3d wa, wm0, rotation;
-  Eigen::Vector3d oa, om;
-  double gravity = 1.0, field = 48.5, dip_deg = 66.6;
+using Truth = testing::ImuTestTruth;
+using testing::SapLike;
 
-  Eigen::Matrix3d Wm() const { return wm0 * rotation.transpose(); }
-};
-
-Truth SapLike() {
-  Truth t;
-  t.wa << 1.0213, 0.0127, -0.0084, 0.0, 0.9871, 0.0153, 0.0, 0.0, 1.0042;
-  t.oa = Eigen::Vector3d(0.0213, -0.0137, 0.0311);
-  t.wm0 << 1.037, 0.021, -0.013, 0.0, 0.962, 0.028, 0.0, 0.0, 1.011;
-  t.rotation = Eigen::AngleAxisd(2.0 * kDegToRad,
-                                 Eigen::Vector3d(0.36, -0.48, 0.8).normalized())
-                   .toRotationMatrix();
-  t.om = Eigen::Vector3d(31.7, -18.2, 45.3);
-  return t;
-}
-
-// n poses with attitudes uniform over the rotations (seeded), readings with
-// white noise sigma_a, sigma_m per axis; *attitudes the truth (world to body).
 std::vector<ImuPose> Poses(const Truth& t, int n, double sigma_a,
                            double sigma_m, std::uint64_t seed,
                            std::vector<Eigen::Matrix3d>* attitudes = nullptr) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> z(0.0, 1.0);
-  const double dip = t.dip_deg * kDegToRad;
-  const Eigen::Vector3d up(0.0, 0.0, t.gravity);
-  const Eigen::Vector3d m =
-      t.field * Eigen::Vector3d(std::cos(dip), 0.0, -std::sin(dip));
-  std::vector<ImuPose> poses;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Quaterniond q(z(rng), z(rng), z(rng), z(rng));
-    const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
-    if (attitudes != nullptr) attitudes->push_back(r);
-    ImuPose p;
-    p.a = t.wa * (r * up) + t.oa +
-          sigma_a * Eigen::Vector3d(z(rng), z(rng), z(rng));
-    p.b = t.Wm() * (r * m) + t.om +
-          sigma_m * Eigen::Vector3d(z(rng), z(rng), z(rng));
-    poses.push_back(p);
-  }
-  return poses;
+  return testing::ImuPoses(t, n, sigma_a, sigma_m, seed, attitudes);
 }
 
 ImuFitOptions Options(const Truth& t) {
@@ -575,6 +535,46 @@ TEST(ImuFit, ATurntableAxisPerpendicularToTheFieldIsAWeakDesign) {
       "dip std %.3f and %.4f deg\n",
       ew.information_ratio, az45.information_ratio, ew.dip_std_deg,
       az45.dip_std_deg);
+}
+
+TEST(ImuFit, APosesWeightIsThatPoseRepeated) {
+  // Maximum likelihood with the noises given: a pose of weight k adds the
+  // same terms to the cost as k copies of it (whose attitudes share one
+  // optimum), so both give one calibration, to the solver's tolerance
+  // (1e-9 relative on the cost; 1e-7 on the parameters is 100x that).
+  const Truth t = SapLike();
+  const std::vector<ImuPose> poses = Poses(t, 16, 0.001, 0.05, 5);
+  std::vector<ImuPose> weighted = poses, repeated;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const int k = 1 + static_cast<int>(i % 3);
+    weighted[i].weight = k;
+    for (int c = 0; c < k; ++c) repeated.push_back(poses[i]);
+  }
+  ImuFitOptions o = Options(t);
+  o.accel_noise = 0.001;
+  o.mag_noise = 0.05;
+  const ImuFitResult w = FitImu(weighted, o), r = FitImu(repeated, o);
+  ASSERT_TRUE(w.IsSolutionUsable()) << w.message;
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  EXPECT_TRUE(EigenNear(w.magnetometer.matrix, r.magnetometer.matrix, 1e-7));
+  EXPECT_TRUE(EigenNear(w.magnetometer.offset, r.magnetometer.offset, 1e-7));
+  EXPECT_TRUE(EigenNear(w.accelerometer.matrix, r.accelerometer.matrix, 1e-7));
+  EXPECT_NEAR(w.dip_deg, r.dip_deg, 1e-7);
+  // The information is the same too: so are the standard errors.
+  EXPECT_NEAR(w.dip_std_deg / r.dip_std_deg, 1.0, 1e-6);
+  EXPECT_TRUE(EigenNear(w.alignment_std_deg, r.alignment_std_deg, 1e-6));
+  // And the weights leave an unweighted fit where it was: all weights 2.5
+  // scale every residual alike.
+  std::vector<ImuPose> even = poses;
+  for (ImuPose& p : even) p.weight = 2.5;
+  const ImuFitResult e = FitImu(even, Options(t)),
+                     u = FitImu(poses, Options(t));
+  ASSERT_TRUE(e.IsSolutionUsable() && u.IsSolutionUsable());
+  EXPECT_TRUE(EigenNear(e.magnetometer.matrix, u.magnetometer.matrix, 1e-9));
+  // The noise is that of a pose of weight 1: sqrt(2.5) times the means'.
+  EXPECT_NEAR(e.mag_noise / u.mag_noise, std::sqrt(2.5), 1e-6);
+  weighted[3].weight = 0.0;
+  EXPECT_THROW(FitImu(weighted, o), std::invalid_argument);
 }
 
 TEST(ImuFit, InvalidOptionsThrow) {

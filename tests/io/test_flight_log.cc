@@ -834,6 +834,36 @@ TEST(ULogWriter, WrittenLogReadsBackExactly) {
   EXPECT_EQ(d.units, FieldUnits::kGauss);
 }
 
+// With an accelerometer, both sensors at one time stamp: each reads back
+// as its own series (sensor_accel, m/s^2).
+TEST(ULogWriter, BothSensorsReadBackExactly) {
+  std::ostringstream out;
+  {
+    ULogWriter w(out, {}, 100.0, true);
+    for (int i = 0; i < 5; ++i) {
+      Sample s;
+      s.b = Eigen::Vector3d(0.25, -0.375 + i * 0.0625, 0.5);
+      w.Write(s, Eigen::Vector3d(0.5 * i, -9.75, 1.125));
+    }
+    Sample s;
+    EXPECT_THROW(w.Write(s), std::logic_error);  // both, or none
+  }
+  std::istringstream in(out.str());
+  const FlightLog log = ReadULog(in, "both.ulg");
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+  ASSERT_EQ(log.accelerometers.size(), 1u);
+  const LogSeries& a = log.accelerometers[0];
+  EXPECT_EQ(a.name, "sensor_accel");
+  EXPECT_EQ(a.units, "m/s^2");
+  ASSERT_EQ(a.samples.size(), 5u);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(a.samples[i].b, Eigen::Vector3d(0.5 * i, -9.75, 1.125));
+    EXPECT_EQ(a.samples[i].t_s, log.magnetometers[0].samples[i].t_s);
+    EXPECT_EQ(log.magnetometers[0].samples[i].b,
+              Eigen::Vector3d(0.25, -0.375 + i * 0.0625, 0.5));
+  }
+}
+
 // A stream buffer over a string that cannot seek (std::streambuf's
 // seekoff and seekpos fail), as a pipe.
 class PipeBuffer : public std::streambuf {

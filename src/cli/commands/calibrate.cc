@@ -1,5 +1,8 @@
 // magcal calibrate FILE.csv [--json OUT|-]
+#include <iostream>
+
 #include "cli/commands/commands.h"
+#include "cli/input.h"
 #include "cli/io.h"
 
 namespace magcal::cli {
@@ -19,14 +22,14 @@ struct CalibrateArgs {
 // The options that apply to the pipeline only, and those to --method imu
 // only.
 constexpr const char* kPipelineOnly[] = {
-    "--report",  "--gauge",          "--robust",        "--bias-correction",
-    "--model",   "--no-fallback",    "--keep-outliers", "--weighting",
-    "--bin",     "--reverse-angles", "--static-detect", "--static",
-    "--rate",    "--static-columns", "--instance",      "--list",
-    "--gnuplot", "--timings"};
-constexpr const char* kImuOnly[] = {"--accel-columns", "--gravity",
-                                    "--accel-units", "--accel-sign", "--axis",
-                                    "--rolls"};
+    "--report",          "--gauge",     "--robust",
+    "--bias-correction", "--model",     "--no-fallback",
+    "--keep-outliers",   "--weighting", "--bin",
+    "--reverse-angles",  "--static",    "--rate",
+    "--static-columns",  "--gnuplot",   "--timings"};
+constexpr const char* kImuOnly[] = {
+    "--accel-columns", "--gravity", "--accel-units", "--accel-sign",
+    "--accel-axes",    "--axis",    "--rolls"};
 
 // Throws CLI::ValidationError for an option given that the method does not
 // take.
@@ -69,10 +72,17 @@ void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
 int RunCalibrateCommand(const CalibrateArgs& args) {
   RefuseOptionsOfTheOtherMethod(args);
   if (args.input.imu) {
+    if (args.input.list) {
+      std::cout << ListInput(args.input.file,
+                             args.input.input_options.Resolve());
+      return 0;
+    }
+    ImuCliOptions imu = args.imu;
+    imu.instance = args.input.instance;
+    imu.static_detect = args.input.static_detect;
     return RunImuFit(args.input.file, args.input.input_options,
-                     args.input.options.field_magnitude, args.imu,
-                     args.json_path, args.quiet, args.export_options,
-                     args.export_path);
+                     args.input.options.field_magnitude, imu, args.json_path,
+                     args.quiet, args.export_options, args.export_path);
   }
   CalibrateOutputs outputs{args.json_path, args.report_dir, "--report", !args.quiet};
   outputs.export_options = args.export_options;

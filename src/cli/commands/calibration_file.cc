@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "cli/commands/commands.h"
+#include "cli/commands/imu_options.h"
 #include "magcal/error.h"
 
 namespace magcal::cli {
@@ -50,7 +51,7 @@ ExportInput CalibrationFile::ToExportInput() const {
   in.has_accelerometer = has_accelerometer;
   in.accelerometer = accelerometer;
   in.accel_ms2_per_unit = accel_ms2_per_unit;
-  in.accel_sign = accel_sign;
+  in.accel_axes = accel_axes;
   in.method = method;
   in.source = source;
   return in;
@@ -139,7 +140,20 @@ void ReadAccelerometer(const nlohmann::json& j, const std::string& path,
     if (sign != 1.0 && sign != -1.0) {
       Fail(path, "'accelerometer.sign': expected 1 or -1");
     }
-    f->accel_sign = static_cast<int>(sign);
+    f->accel_axes *= sign;
+  }
+  if (a.contains("axes")) {
+    if (!a["axes"].is_string()) {
+      Fail(path, "'accelerometer.axes': expected a string like +y+x-z");
+    }
+    try {
+      f->accel_axes = f->accel_axes * AccelAxesOf(a["axes"].get<std::string>(),
+                                                  "accelerometer.axes");
+    } catch (const CLI::ValidationError&) {
+      Fail(path,
+           "'accelerometer.axes': expected the body's x, y and z as signed "
+           "axes, each once, like +y+x-z");
+    }
   }
   if (!(f->accelerometer.matrix.determinant() > 0.0)) {
     Fail(path,

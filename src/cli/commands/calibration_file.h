@@ -4,6 +4,7 @@
 #ifndef MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
 #define MAGCAL_CLI_COMMANDS_CALIBRATION_FILE_H_
 
+#include <Eigen/Core>
 #include <limits>
 #include <string>
 
@@ -25,7 +26,9 @@ struct CalibrationFile {
   bool has_accelerometer = false;
   Calibration accelerometer;
   double accel_ms2_per_unit = 1.0;
-  int accel_sign = 1;
+  // The accelerometer's readings into the fit's axes (ExportInput::
+  // accel_axes): the file's sign times its axes.
+  Eigen::Matrix3d accel_axes = Eigen::Matrix3d::Identity();
   double dip_deg = std::numeric_limits<double>::quiet_NaN();
   // The ExportInput of this calibration (keeps_rotation for "turntable" and
   // "imu"; the accelerometer for "imu").

@@ -101,20 +101,31 @@ ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
 // accelerometer's columns, units and sign, the pointing axis and its rolls.
 struct ImuCliOptions {
   std::vector<std::string> accel_columns = {"ax", "ay", "az"};
-  double gravity = 1.0;
+  // --gravity: |g| in the accelerometer's units; 0: by --accel-units, else
+  // 1 (g) for a CSV file and 9.80665 for a log (m/s^2).
+  double gravity = 0.0;
   std::string accel_units;  // --accel-units: "g" or "m/s2" (sets gravity)
   int accel_sign = 1;
-  std::string axis;   // --axis: "+y", ...
-  std::string rolls;  // --rolls: "9-16,17-24", 1-based pose numbers
+  std::string accel_axes;  // --accel-axes: "+y+x-z"; "": the identity
+  std::string axis;        // --axis: "+y", ...
+  std::string rolls;       // --rolls: "9-16,17-24", 1-based pose numbers
+  // Registered by calibrate's input options (and imu's): a log's
+  // magnetometer series, and the still intervals of a recording as poses.
+  int instance = 0;
+  bool static_detect = false;
 };
 // m/s^2 per accelerometer unit, for the firmware exports: by `units` ("g",
 // "m/s2") where given, else by |g| in the readings' units: below 3, g
 // (9.80665), else m/s^2 (1).
 double AccelMs2PerUnit(const std::string& units, double gravity);
-// Registers --accel-columns, --gravity, --accel-units, --accel-sign, --axis
-// and --rolls.
+// Registers --accel-columns, --gravity, --accel-units, --accel-sign,
+// --accel-axes, --axis and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
-// The joint fit of `file` (one row a pose, read with `input`) under `field`
+// Registers --instance and --static-detect into `options` (for `magcal
+// imu`; calibrate registers its own, shared with the pipeline).
+void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options);
+// The joint fit of `file` (read with `input`: cli/commands/imu_input.h)
+// under `field`
 // (0: relative), its JSON to `json_path`, unless `quiet` its text report,
 // and with export_options.given the export to `export_path` (the
 // magnetometer into the body and the accelerometer); the exit status (0,

@@ -10,9 +10,11 @@
 #include <vector>
 
 #include "cli/commands/commands.h"
+#include "cli/commands/imu_input.h"
 #include "cli/commands/imu_options.h"
 #include "cli/io.h"
 #include "cli/views/format.h"
+#include "cli/views/json_view.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/imu_fit.h"
@@ -37,14 +39,17 @@ struct ImuArgs {
 void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
   cmd->add_option(
          "file", args->input,
-         "Input CSV: one row a static pose, the field's columns (bx,by,bz) and "
-         "the accelerometer's (ax,ay,az)")
+         "Input CSV (one row a static pose, or a turntable's steps, or a "
+         "recording with --static-detect: the field's columns bx,by,bz and "
+         "the accelerometer's ax,ay,az), or a PX4 ULog or ArduPilot "
+         "DataFlash log (its still intervals)")
       ->required();
   cmd->add_option(
          "--field", args->field_magnitude,
          "Local field magnitude F in output units; omitted: F = 1 (relative)")
       ->check(CLI::PositiveNumber);
   AddImuCliOptions(cmd, &args->imu);
+  AddImuRecordingOptions(cmd, &args->imu);
   AddExportOptions(cmd, &args->export_options, "--export", "--export-instance");
   cmd->add_option("--export-file", args->export_path,
                   "Where --export writes ('-' = standard output, default; the "
@@ -52,75 +57,6 @@ void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
   AddJsonOption(cmd, &args->json_path);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
   AddInputOptions(cmd, &args->input_options);
-}
-
-// The poses of `path`: its field columns and its accelerometer columns,
-// row by row. Throws InputError for turntable columns.
-std::vector<ImuPose> ReadPoses(const ImuArgs& args, FieldUnits* units) {
-  ReadOptions read = args.input_options.Resolve();
-  read.binning = Binning::kOff;  // a row is a pose
-  // Positions would name the field's columns for both reads.
-  if (read.no_header || read.field_positions != std::array<int, 3>{0, 0, 0}) {
-    throw CLI::ValidationError(
-        "--columns",
-        "imu reads its columns by name: the file needs a header, and "
-        "--columns names (not positions)");
-  }
-  for (const std::string& c : args.imu.accel_columns) {
-    for (const std::string& f : read.field_columns) {
-      if (c == f) {
-        throw CLI::ValidationError("--accel-columns",
-                                   "'" + c + "' is also a field column");
-      }
-    }
-  }
-  const Dataset field = ReadCsv(args.input, read);
-  *units = field.units;
-  if (field.kind != DataKind::kFreeRotation) {
-    throw InputError(args.input, 0, 0,
-                     "expected one row a pose (bx,by,bz,ax,ay,az), found "
-                     "turntable columns (" +
-                         read.sweep_column + "," + read.angle_column + ")");
-  }
-  ReadOptions accel = read;
-  accel.units = FieldUnits::kRaw;
-  for (int j = 0; j < 3; ++j) accel.field_columns[j] = args.imu.accel_columns[j];
-  Dataset a;
-  try {
-    a = ReadCsv(args.input, accel);
-  } catch (const InputError& e) {
-    // The reader's hint names --columns, the field's option.
-    std::string message = e.message();
-    if (message.rfind("header has no column", 0) == 0) {
-      message = message.substr(0, message.find(": try --columns")) +
-                ": name the accelerometer's columns with --accel-columns";
-    }
-    throw InputError(e.file(), e.line(), e.column(),
-                     "the accelerometer's columns: " + message);
-  }
-  if (a.samples.size() != field.samples.size()) {
-    throw InputError(args.input, 0, 0,
-                     "the field's and the accelerometer's columns give " +
-                         std::to_string(field.samples.size()) + " and " +
-                         std::to_string(a.samples.size()) +
-                         " rows: expected one pose a row");
-  }
-  std::vector<ImuPose> poses;
-  for (std::size_t i = 0; i < field.samples.size(); ++i) {
-    if (a.samples[i].line != field.samples[i].line) {
-      throw InputError(args.input, field.samples[i].line, 0,
-                       "the accelerometer's row is line " +
-                           std::to_string(a.samples[i].line) +
-                           ": expected the field's and the accelerometer's "
-                           "columns on one line");
-    }
-    ImuPose p;
-    p.b = field.samples[i].b;
-    p.a = static_cast<double>(args.imu.accel_sign) * a.samples[i].b;
-    p.line = field.samples[i].line;
-    poses.push_back(p);
-  }
-  return poses;
 }
 
 // The spreads (standard deviations over the poses) of each sensor's
@@ -189,18 +125,67 @@ RollSpread SpreadOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
   return {std::sqrt(-2.0 * std::log(length)) * kRadToDeg, StdOf(inclination)};
 }
 
-nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
-                       const ImuFitResult& r, FieldUnits units) {
+// The reader's warnings, then the fit's.
+std::vector<Warning> AllWarnings(const ImuInput& input, const ImuFitResult& r) {
+  std::vector<Warning> all = input.warnings;
+  all.insert(all.end(), r.warnings.begin(), r.warnings.end());
+  return all;
+}
+
+// " (each a turntable step's means)", ...: how the poses were made.
+std::string PosesFrom(const ImuInput& input) {
+  switch (input.source) {
+    case ImuPoseSource::kRows:
+      return " (one row a pose)";
+    case ImuPoseSource::kSteps:
+      return " (each a turntable step's means)";
+    case ImuPoseSource::kIntervals:
+      return " (each a still interval's means)";
+    case ImuPoseSource::kLogIntervals:
+      return " (each a still interval's means: " + input.mag_series + " with " +
+             input.accel_series + ")";
+  }
+  return "";
+}
+
+// |g| and the units of the accelerometer: by --accel-units, --gravity,
+// else g for a CSV file and m/s^2 for a log (whose accelerometers log
+// m/s^2). Throws InputError for --accel-units g with a log.
+void ResolveAccelerometerUnits(const std::string& path, bool is_log,
+                               ImuCliOptions* imu) {
+  if (is_log && imu->accel_units == "g") {
+    throw InputError(path, 0, 0,
+                     "the log's accelerometer is in m/s^2, not g "
+                     "(--accel-units)");
+  }
+  if (imu->accel_units.empty() && is_log) imu->accel_units = "m/s2";
+  if (imu->gravity > 0.0) return;
+  imu->gravity = imu->accel_units == "m/s2" ? kStandardGravity : 1.0;
+}
+
+nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
+                       const ImuFitResult& r) {
+  const std::vector<ImuPose>& poses = input.poses;
+  const FieldUnits units = input.units;
   const bool usable = r.IsSolutionUsable();
   nlohmann::json j;
   j["method"] = "imu";
   j["source"] = args.input;
   j["poses"] = poses.size();
+  j["poses_from"] = ToString(input.source);
+  if (input.is_log) {
+    j["series"] = {{"magnetometer", input.mag_series},
+                   {"accelerometer", input.accel_series}};
+  }
+  if (input.source == ImuPoseSource::kIntervals ||
+      input.source == ImuPoseSource::kLogIntervals) {
+    j["static_detect"] = StaticDetectJson(input.detection);
+  }
   j["status"] = ToString(r.status);
   j["failure"] = usable ? nlohmann::json(nullptr) : nlohmann::json(r.message);
   nlohmann::json warnings = nlohmann::json::array(),
                  codes = nlohmann::json::array();
-  for (const Warning& w : r.warnings) {
+  for (const Warning& w : AllWarnings(input, r)) {
     warnings.push_back(w.message);
     codes.push_back(ToString(w.code));
   }
@@ -225,6 +210,8 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
     j["accelerometer"] = CalibrationJson(r.accelerometer);
     j["accelerometer"]["gravity"] = args.imu.gravity;
     j["accelerometer"]["sign"] = args.imu.accel_sign;
+    j["accelerometer"]["axes"] =
+        AccelAxesText(AccelAxesOf(args.imu.accel_axes));
     j["accelerometer"]["ms2_per_unit"] =
         AccelMs2PerUnit(args.imu.accel_units, args.imu.gravity);
     j["accelerometer"]["offset_std"] = Numbers(r.accel_offset_std);
@@ -297,16 +284,28 @@ nlohmann::json ImuJson(const ImuArgs& args, const std::vector<ImuPose>& poses,
   return j;
 }
 
-std::string ImuReport(const ImuArgs& args, const std::vector<ImuPose>& poses,
+std::string ImuReport(const ImuArgs& args, const ImuInput& input,
                       const ImuFitResult& r) {
+  const std::vector<ImuPose>& poses = input.poses;
   std::ostringstream out;
   char buf[256];
-  out << "magcal imu (the magnetometer with its accelerometer): "
-      << args.input << ", " << r.poses << " poses\n";
-  for (const Warning& w : r.warnings) out << "  WARNING: " << w.message << "\n";
+  out << "magcal imu (the magnetometer with its accelerometer): " << args.input
+      << ", " << r.poses << " poses" << PosesFrom(input) << "\n";
+  if (input.source == ImuPoseSource::kIntervals ||
+      input.source == ImuPoseSource::kLogIntervals) {
+    out << "  static-detect: " << input.detection.summary << "\n";
+  }
+  for (const Warning& w : AllWarnings(input, r)) {
+    out << "  WARNING: " << w.message << "\n";
+  }
   if (!r.IsSolutionUsable()) {
     out << "  NO CALIBRATION (" << ToString(r.status) << "): " << r.message
         << "\n";
+    if (r.status == ImuFitStatus::kTooManyPoses &&
+        input.source == ImuPoseSource::kRows) {
+      out << "  a recording, every sample a row? --static-detect fits the "
+             "means of its still intervals\n";
+    }
     return out.str();
   }
   out << "  magnetometer into the accelerometer's axes, B = M (b - o):\n"
@@ -390,7 +389,7 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
   in.accelerometer = r.accelerometer;
   in.accel_ms2_per_unit =
       AccelMs2PerUnit(args.imu.accel_units, args.imu.gravity);
-  in.accel_sign = args.imu.accel_sign;
+  in.accel_axes = AccelAxes(args.imu);
   in.method = "imu";
   in.source = args.input;
   return in;
@@ -398,9 +397,6 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
 
 int RunImu(const ImuArgs& given) {
   ImuArgs args = given;
-  if (!args.imu.accel_units.empty()) {
-    args.imu.gravity = args.imu.accel_units == "g" ? 1.0 : kStandardGravity;
-  }
   const bool exporting = args.export_options.given;
   std::vector<std::pair<std::string, std::string>> outputs = {
       {"--json", args.json_path}};
@@ -418,8 +414,10 @@ int RunImu(const ImuArgs& given) {
         "--rolls", "needs --axis: the nominal pointing axis the rolls turn "
                    "about (+y for a laser along +y)");
   }
-  FieldUnits units = FieldUnits::kRaw;
-  const std::vector<ImuPose> poses = ReadPoses(args, &units);
+  AccelAxesOf(args.imu.accel_axes);  // before any work
+  const ImuInput input = ReadImuInput(args.input, args.input_options, args.imu);
+  ResolveAccelerometerUnits(args.input, input.is_log, &args.imu);
+  const std::vector<ImuPose>& poses = input.poses;
   ImuFitOptions o;
   o.field_magnitude = args.field_magnitude;
   o.gravity = args.imu.gravity;
@@ -429,13 +427,13 @@ int RunImu(const ImuArgs& given) {
   }
   const ImuFitResult r = FitImu(poses, o);
   // Every output made in memory before the first is written.
-  const nlohmann::json json = ImuJson(args, poses, r, units);
-  const std::string report = ImuReport(args, poses, r);
+  const nlohmann::json json = ImuJson(args, input, r);
+  const std::string report = ImuReport(args, input, r);
   const bool export_made = exporting && r.IsSolutionUsable();
   ExportInput export_input;
   ExportResult export_result;
   if (export_made) {
-    export_input = ImuExportInput(args, r, units);
+    export_input = ImuExportInput(args, r, input.units);
     export_result = RenderExport(export_input, args.export_options);
   }
   const bool export_to_stdout = export_made && args.export_path == "-";

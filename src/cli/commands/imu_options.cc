@@ -23,6 +23,44 @@ Eigen::Vector3d AxisOf(const std::string& text) {
       "--axis", "expected +x, -x, +y, -y, +z or -z, found '" + text + "'");
 }
 
+Eigen::Matrix3d AccelAxesOf(const std::string& text,
+                            const std::string& option) {
+  if (text.empty()) return Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
+  bool used[3] = {false, false, false};
+  bool ok = text.size() == 6;
+  for (int j = 0; ok && j < 3; ++j) {
+    const char sign = text[2 * j], axis = text[2 * j + 1];
+    ok = (sign == '+' || sign == '-') && axis >= 'x' && axis <= 'z' &&
+         !used[axis - 'x'];
+    if (ok) {
+      used[axis - 'x'] = true;
+      p(j, axis - 'x') = sign == '+' ? 1.0 : -1.0;
+    }
+  }
+  if (!ok) {
+    throw CLI::ValidationError(
+        option,
+        "expected the body's x, y and z as signed accelerometer axes, each "
+        "axis once, like +y+x-z (body x = accelerometer +y), found '" +
+            text + "'");
+  }
+  return p;
+}
+
+std::string AccelAxesText(const Eigen::Matrix3d& p) {
+  std::string s;
+  for (int j = 0; j < 3; ++j) {
+    for (int k = 0; k < 3; ++k) {
+      if (p(j, k) != 0.0) {
+        s += p(j, k) > 0.0 ? '+' : '-';
+        s += static_cast<char>('x' + k);
+      }
+    }
+  }
+  return s;
+}
+
 std::vector<std::vector<std::size_t>> RollsOf(const std::string& text,
                                               std::size_t poses) {
   std::vector<std::vector<std::size_t>> groups;
@@ -77,8 +115,8 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
       ->delimiter(',')
       ->expected(3);
   cmd->add_option("--gravity", options->gravity,
-                  "imu: |g| in the accelerometer's units: 1 for g (default), "
-                  "9.80665 for m/s^2")
+                  "imu: |g| in the accelerometer's units: 1 for g (a CSV "
+                  "file's default), 9.80665 for m/s^2 (a log's default)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--accel-units", options->accel_units,
                   "imu: the accelerometer's units, g (|g| = 1) or m/s2 (|g| = "
@@ -91,6 +129,11 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
          "up (the specific force); -1: it reads the gravity vector (+g "
          "pointing down), and its columns are negated before the fit")
       ->check(CLI::IsMember({1, -1}));
+  cmd->add_option(
+      "--accel-axes", options->accel_axes,
+      "imu: the body's x, y and z as signed axes of the accelerometer as "
+      "recorded, for one mounted rotated: +y+x-z (body x = its +y); default "
+      "+x+y+z. The body is the accelerometer's axes after this mapping");
   cmd->add_option("--axis", options->axis,
                   "imu: a body axis (+x, -y, ...): its azimuth and "
                   "inclination at every pose");
@@ -99,6 +142,17 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
       "imu: poses (1-based, in file order) that point --axis at one target "
       "while rolling about it, as ranges: 9-16,17-24; the fit holds each "
       "roll's target and fits the axis in the body");
+}
+
+void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options) {
+  cmd->add_option("--instance", options->instance,
+                  "A log's magnetometer series, by the index --list shows")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--static-detect", options->static_detect,
+                "A recording (every sample a row): find its still intervals "
+                "in both sensors and fit their means as the poses (a log's "
+                "are always found)");
 }
 
 }  // namespace magcal::cli

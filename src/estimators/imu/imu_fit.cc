@@ -54,15 +54,16 @@ constexpr internal::EnumName<ImuFitStatus> kStatusNames[] = {
     {ImuFitStatus::kUnobservable, "unobservable"},
 };
 
-// Each sensor's residual RMS per axis (raw units) under p.
+// Each sensor's residual RMS per axis (raw units) under p, each pose's
+// squared residuals times its weight: that of a pose of weight 1.
 void ResidualRms(const std::vector<ImuPose>& poses, const ImuParameters& p,
                  double gravity, double field, double* accel, double* mag) {
   double sa = 0.0, sm = 0.0;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     Eigen::Vector3d a, b;
     internal::ImuModel(p, i, gravity, field, &a, &b);
-    sa += (a - poses[i].a).squaredNorm();
-    sm += (b - poses[i].b).squaredNorm();
+    sa += poses[i].weight * (a - poses[i].a).squaredNorm();
+    sm += poses[i].weight * (b - poses[i].b).squaredNorm();
   }
   const double n = 3.0 * static_cast<double>(poses.size());
   *accel = std::sqrt(sa / n);
@@ -364,6 +365,10 @@ ImuFitResult FitImu(const std::vector<ImuPose>& poses,
   for (const ImuPose& q : poses) {
     if (!q.a.allFinite() || !q.b.allFinite()) {
       throw std::invalid_argument("FitImu: a pose has a non-finite reading");
+    }
+    if (!(q.weight > 0.0) || !std::isfinite(q.weight)) {
+      throw std::invalid_argument(
+          "FitImu: a pose's weight must be finite and positive");
     }
   }
   std::vector<bool> grouped(poses.size(), false);

@@ -97,8 +97,8 @@ struct PoseResiduals {
         b_(pose.b),
         g_(gravity),
         f_(field),
-        sa_(sigma_a),
-        sm_(sigma_m) {}
+        sa_(sigma_a / std::sqrt(pose.weight)),
+        sm_(sigma_m / std::sqrt(pose.weight)) {}
 
   // The world's up and field vectors under the dip.
   template <typename T>

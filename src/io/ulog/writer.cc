@@ -32,16 +32,22 @@ std::string Le(T v) {
 
 }  // namespace
 
-ULogWriter::ULogWriter(std::ostream& out,
-                       const std::vector<std::pair<std::string, float>>& parameters,
-                       double rate_hz)
-    : out_(out), dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01) {
+ULogWriter::ULogWriter(
+    std::ostream& out,
+    const std::vector<std::pair<std::string, float>>& parameters,
+    double rate_hz, bool with_accelerometer)
+    : out_(out),
+      dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01),
+      with_accelerometer_(with_accelerometer) {
   // Header: magic "ULog" 0x01 0x12 0x35, version 1, the start time (us).
   out_ << std::string("ULog\x01\x12\x35", 7) << '\x01' << Le<std::uint64_t>(0);
   // Flag bits ('B', right after the header): compat, incompat flags and
   // three appended-data offsets, all zero.
   Message('B', std::string(40, '\0'));
   Message('F', "sensor_mag:uint64_t timestamp;float x;float y;float z;");
+  if (with_accelerometer_) {
+    Message('F', "sensor_accel:uint64_t timestamp;float x;float y;float z;");
+  }
   for (const auto& [name, value] : parameters) {
     const std::string key = "float " + name;
     if (key.size() > 255) throw std::invalid_argument("ULogWriter: parameter name too long");
@@ -49,22 +55,48 @@ ULogWriter::ULogWriter(std::ostream& out,
   }
   // add_logged_message: multi_id 0, msg_id 0, the topic's name.
   Message('A', std::string(1, '\0') + Le<std::uint16_t>(0) + "sensor_mag");
+  // msg_id 1: the accelerometer.
+  if (with_accelerometer_) {
+    Message('A', std::string(1, '\0') + Le<std::uint16_t>(1) + "sensor_accel");
+  }
 }
 
 void ULogWriter::Message(char type, const std::string& body) {
   out_ << Le<std::uint16_t>(static_cast<std::uint16_t>(body.size())) << type << body;
 }
 
-void ULogWriter::Write(const Sample& s) {
-  double t = std::isfinite(s.t_s) ? s.t_s : (first_ ? 0.0 : last_t_s_ + dt_s_);
+std::uint64_t ULogWriter::NextTimeUs(double t_s) {
+  double t = std::isfinite(t_s) ? t_s : (first_ ? 0.0 : last_t_s_ + dt_s_);
   if (!first_ && !(t > last_t_s_)) t = last_t_s_ + dt_s_;
   first_ = false;
   last_t_s_ = t;
-  const auto us = static_cast<std::uint64_t>(std::llround(t * 1e6));
-  Message('D', Le<std::uint16_t>(0) + Le<std::uint64_t>(us) +
-                   Le<float>(static_cast<float>(s.b(0))) +
-                   Le<float>(static_cast<float>(s.b(1))) +
-                   Le<float>(static_cast<float>(s.b(2))));
+  return static_cast<std::uint64_t>(std::llround(t * 1e6));
+}
+
+void ULogWriter::Data(std::uint16_t msg_id, std::uint64_t us,
+                      const Eigen::Vector3d& v) {
+  Message('D', Le<std::uint16_t>(msg_id) + Le<std::uint64_t>(us) +
+                   Le<float>(static_cast<float>(v(0))) +
+                   Le<float>(static_cast<float>(v(1))) +
+                   Le<float>(static_cast<float>(v(2))));
+}
+
+void ULogWriter::Write(const Sample& s) {
+  if (with_accelerometer_) {
+    throw std::logic_error(
+        "ULogWriter: a writer with an accelerometer writes both sensors");
+  }
+  Data(0, NextTimeUs(s.t_s), s.b);
+}
+
+void ULogWriter::Write(const Sample& s, const Eigen::Vector3d& accel_ms2) {
+  if (!with_accelerometer_) {
+    throw std::logic_error(
+        "ULogWriter: a writer without an accelerometer writes the field only");
+  }
+  const std::uint64_t us = NextTimeUs(s.t_s);
+  Data(0, us, s.b);
+  Data(1, us, accel_ms2);
 }
 
 }  // namespace magcal

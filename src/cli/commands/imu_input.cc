@@ -1,0 +1,234 @@
+// The joint fit's poses (cli/commands/imu_input.h): rows, turntable steps,
+// still intervals of a CSV recording or of a log.
+#include "cli/commands/imu_input.h"
+
+#include <CLI/CLI.hpp>
+#include <array>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "cli/commands/imu_options.h"
+#include "cli/input.h"
+#include "magcal/csv.h"
+#include "magcal/error.h"
+#include "magcal/flight_log.h"
+
+namespace magcal::cli {
+namespace {
+
+// The field's read options: by name (the accelerometer's columns are read
+// by name beside them), none of them also an accelerometer column.
+ReadOptions FieldReadOptions(const InputOptions& input,
+                             const ImuCliOptions& imu) {
+  ReadOptions read = input.Resolve();
+  read.binning = Binning::kOff;  // a row is a pose, or a sample of one
+  // Positions would name the field's columns for both reads.
+  if (read.no_header || read.field_positions != std::array<int, 3>{0, 0, 0}) {
+    throw CLI::ValidationError(
+        "--columns",
+        "imu reads its columns by name: the file needs a header, and "
+        "--columns names (not positions)");
+  }
+  for (const std::string& c : imu.accel_columns) {
+    for (const std::string& f : read.field_columns) {
+      if (c == f) {
+        throw CLI::ValidationError("--accel-columns",
+                                   "'" + c + "' is also a field column");
+      }
+    }
+  }
+  return read;
+}
+
+// The accelerometer's columns of `path`, read as the field's were.
+Dataset ReadAccelerometer(const std::string& path, const ReadOptions& field,
+                          const ImuCliOptions& imu) {
+  ReadOptions accel = field;
+  accel.units = FieldUnits::kRaw;
+  for (int j = 0; j < 3; ++j) accel.field_columns[j] = imu.accel_columns[j];
+  try {
+    return ReadCsv(path, accel);
+  } catch (const InputError& e) {
+    // The reader's hint names --columns, the field's option.
+    std::string message = e.message();
+    if (message.rfind("header has no column", 0) == 0) {
+      message = message.substr(0, message.find(": try --columns")) +
+                ": name the accelerometer's columns with --accel-columns";
+    }
+    throw InputError(e.file(), e.line(), e.column(),
+                     "the accelerometer's columns: " + message);
+  }
+}
+
+// A row for every sample of `field` in `a`, on the same lines.
+void CheckSameRows(const std::string& path, const std::vector<Sample>& field,
+                   const std::vector<Sample>& a) {
+  if (a.size() != field.size()) {
+    throw InputError(path, 0, 0,
+                     "the field's and the accelerometer's columns give " +
+                         std::to_string(field.size()) + " and " +
+                         std::to_string(a.size()) +
+                         " rows: expected both on every row");
+  }
+  for (std::size_t i = 0; i < field.size(); ++i) {
+    if (a[i].line != field[i].line) {
+      throw InputError(path, field[i].line, 0,
+                       "the accelerometer's row is line " +
+                           std::to_string(a[i].line) +
+                           ": expected the field's and the accelerometer's "
+                           "columns on one line");
+    }
+  }
+}
+
+// Each still interval's means as a pose, weighted by its sample count.
+std::vector<ImuPose> IntervalPoses(const StaticDetection& d,
+                                   const std::vector<Sample>& field,
+                                   const std::vector<Eigen::Vector3d>& accel,
+                                   const Eigen::Matrix3d& p) {
+  std::vector<ImuPose> poses;
+  for (const StaticInterval& s : d.intervals) {
+    Eigen::Vector3d a = Eigen::Vector3d::Zero();
+    for (int i = s.begin; i < s.end; ++i) a += accel[i];
+    ImuPose q;
+    q.b = s.mean;
+    q.a = p * (a / static_cast<double>(s.count));
+    q.weight = static_cast<double>(s.count);
+    q.line = field[s.begin].line;
+    poses.push_back(q);
+  }
+  return poses;
+}
+
+StaticDetection Detect(const std::string& source,
+                       const std::vector<Sample>& field,
+                       const std::vector<Eigen::Vector3d>& accel) {
+  try {
+    return DetectStaticIntervals(field, &accel);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError("--static-detect", source + ": " + e.what());
+  }
+}
+
+ImuInput FromLog(const std::string& path, const InputOptions& input,
+                 const ImuCliOptions& imu, const Eigen::Matrix3d& p) {
+  ImuInput out;
+  out.is_log = true;
+  out.source = ImuPoseSource::kLogIntervals;
+  const FlightLog log = ReadFlightLog(path);
+  const Dataset mag = DatasetFromLog(log, imu.instance);
+  const ReadOptions read = input.Resolve();
+  if (read.units != FieldUnits::kRaw && mag.units != read.units) {
+    throw InputError(path, 0, 0,
+                     std::string("the log's magnetometer is in ") +
+                         ToString(mag.units) + ", not " + ToString(read.units) +
+                         " (--units)");
+  }
+  out.units = mag.units;
+  out.warnings = mag.warnings;
+  out.mag_series = log.magnetometers[imu.instance].name + " instance " +
+                   std::to_string(log.magnetometers[imu.instance].instance);
+  const std::vector<Eigen::Vector3d> accel =
+      AccelerometerAt(log, mag, &out.accel_series);
+  if (accel.empty()) {
+    throw InputError(
+        path, 0, 0,
+        "no accelerometer series spans the magnetometer's samples (" +
+            out.mag_series +
+            "; --list shows the log's series): the joint fit needs both "
+            "sensors");
+  }
+  out.detection = Detect(mag.source, mag.samples, accel);
+  out.poses = IntervalPoses(out.detection, mag.samples, accel, p);
+  return out;
+}
+
+}  // namespace
+
+const char* ToString(ImuPoseSource source) {
+  switch (source) {
+    case ImuPoseSource::kRows:
+      return "rows";
+    case ImuPoseSource::kSteps:
+      return "steps";
+    case ImuPoseSource::kIntervals:
+      return "intervals";
+    case ImuPoseSource::kLogIntervals:
+      return "log_intervals";
+  }
+  return "rows";
+}
+
+Eigen::Matrix3d AccelAxes(const ImuCliOptions& imu) {
+  return static_cast<double>(imu.accel_sign) * AccelAxesOf(imu.accel_axes);
+}
+
+ImuInput ReadImuInput(const std::string& path, const InputOptions& input,
+                      const ImuCliOptions& imu) {
+  const Eigen::Matrix3d p = AccelAxes(imu);
+  if (DetectLogFormat(path) != LogFormat::kNotALog) {
+    return FromLog(path, input, imu, p);
+  }
+  const ReadOptions read = FieldReadOptions(input, imu);
+  const Dataset field = ReadCsv(path, read);
+  const Dataset a = ReadAccelerometer(path, read, imu);
+  ImuInput out;
+  out.units = field.units;
+  out.warnings = field.warnings;
+  if (field.kind == DataKind::kTurntable) {
+    if (imu.static_detect) {
+      throw CLI::ValidationError(
+          "--static-detect",
+          path +
+              " is turntable data (sweep and angle columns): its steps are "
+              "its positions already");
+    }
+    // Each step a pose: both sensors' means over the step's rows.
+    out.source = ImuPoseSource::kSteps;
+    if (a.steps.size() != field.steps.size()) {
+      throw InputError(path, 0, 0,
+                       "the field's and the accelerometer's columns give " +
+                           std::to_string(field.steps.size()) + " and " +
+                           std::to_string(a.steps.size()) +
+                           " steps: expected both on every row");
+    }
+    for (std::size_t i = 0; i < field.steps.size(); ++i) {
+      const Step& f = field.steps[i];
+      const Step& s = a.steps[i];
+      if (s.first_line != f.first_line || s.count != f.count) {
+        throw InputError(path, f.first_line, 0,
+                         "the accelerometer's step starts on line " +
+                             std::to_string(s.first_line) +
+                             ": expected both sensors on every row");
+      }
+      ImuPose q;
+      q.b = f.mean;
+      q.a = p * s.mean;
+      q.weight = static_cast<double>(f.count);
+      q.line = f.first_line;
+      out.poses.push_back(q);
+    }
+    return out;
+  }
+  CheckSameRows(path, field.samples, a.samples);
+  if (imu.static_detect) {
+    out.source = ImuPoseSource::kIntervals;
+    std::vector<Eigen::Vector3d> accel;
+    accel.reserve(a.samples.size());
+    for (const Sample& s : a.samples) accel.push_back(s.b);
+    out.detection = Detect(field.source, field.samples, accel);
+    out.poses = IntervalPoses(out.detection, field.samples, accel, p);
+    return out;
+  }
+  for (std::size_t i = 0; i < field.samples.size(); ++i) {
+    ImuPose q;
+    q.b = field.samples[i].b;
+    q.a = p * a.samples[i].b;
+    q.line = field.samples[i].line;
+    out.poses.push_back(q);
+  }
+  return out;
+}
+
+}  // namespace magcal::cli

@@ -1,0 +1,357 @@
+// The joint fit's inputs beyond one row a pose (cli/commands/imu_input.h):
+// a hand-held recording's still intervals (--static-detect), a PX4 log's
+// magnetometer and accelerometer matched in time on them, a turntable's
+// steps with both sensors, and an accelerometer mounted with its axes
+// permuted (--accel-axes); and the errors that name what was expected.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "imu_test_util.h"
+#include "magcal/calibration.h"
+#include "magcal/flight_log.h"
+#include "magcal/imu_fit.h"
+#include "magcal/units.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::ImuTestTruth;
+using testing::SapLike;
+
+// A hand-held recording of the SAP-like pair: each of `n` attitudes held
+// for `hold` samples, then a smooth turn of `move` samples to the next
+// (slerp with a smooth-step profile); per-sample white noise sa (g) and sm
+// (uT).
+struct Recording {
+  std::vector<Eigen::Vector3d> a, b;
+};
+
+Recording Record(const ImuTestTruth& t, int n, int hold, int move, double sa,
+                 double sm, std::uint64_t seed) {
+  std::vector<Eigen::Matrix3d> attitudes;
+  testing::ImuPoses(t, n, 0.0, 0.0, seed, &attitudes);
+  std::mt19937_64 rng(seed + 1);
+  std::normal_distribution<double> z(0.0, 1.0);
+  Recording rec;
+  const auto add = [&](const Eigen::Matrix3d& r) {
+    rec.a.push_back(t.Accel(r) + sa * Eigen::Vector3d(z(rng), z(rng), z(rng)));
+    rec.b.push_back(t.Mag(r) + sm * Eigen::Vector3d(z(rng), z(rng), z(rng)));
+  };
+  for (int k = 0; k < n; ++k) {
+    for (int i = 0; i < hold; ++i) add(attitudes[k]);
+    if (k + 1 == n) break;
+    const Eigen::Quaterniond q0(attitudes[k]), q1(attitudes[k + 1]);
+    for (int i = 1; i <= move; ++i) {
+      const double s = static_cast<double>(i) / (move + 1);
+      add(q0.slerp(s * s * (3.0 - 2.0 * s), q1).toRotationMatrix());
+    }
+  }
+  return rec;
+}
+
+std::string RecordingCsv(const Recording& rec) {
+  std::string csv = "bx,by,bz,ax,ay,az\n";
+  char buf[200];
+  for (std::size_t i = 0; i < rec.a.size(); ++i) {
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  rec.b[i](0), rec.b[i](1), rec.b[i](2), rec.a[i](0),
+                  rec.a[i](1), rec.a[i](2));
+    csv += buf;
+  }
+  return csv;
+}
+
+// The rotation vector's error over its standard error, the dip's likewise.
+void ExpectWithinTheStandardErrors(const nlohmann::json& j,
+                                   const ImuTestTruth& t) {
+  // Four ratios, each about N(0, 1) (t with 3N - 22 = 50 degrees of
+  // freedom): beyond 4 with probability 2.5e-4 together.
+  const Eigen::Vector3d truth = RotationVectorDeg(t.rotation);
+  for (int k = 0; k < 3; ++k) {
+    const double e =
+        j["alignment"]["rotation_vector_deg"][k].get<double>() - truth(k);
+    EXPECT_LT(
+        std::abs(e /
+                 j["alignment"]["rotation_vector_std_deg"][k].get<double>()),
+        4.0)
+        << k;
+  }
+  EXPECT_LT(std::abs((j["dip_deg"].get<double>() - t.dip_deg) /
+                     j["dip_std_deg"].get<double>()),
+            4.0);
+}
+
+TEST(CliImuInputs, AHandHeldRecordingsStillIntervalsAreThePoses) {
+  const auto dir = testing::ScratchDir();
+  const ImuTestTruth t = SapLike();
+  // 24 positions of 300 samples, turns of 120: per-sample noise 5 mg and
+  // 0.3 uT, so that an interval's mean has about 0.3 mg and 0.02 uT.
+  const Recording rec = Record(t, 24, 300, 120, 0.005, 0.3, 7);
+  testing::WriteText(dir / "rec.csv", RecordingCsv(rec));
+  const auto run = testing::RunMagcal(
+      "calibrate '" + (dir / "rec.csv").string() +
+      "' --method imu --static-detect --field 48.5 --json '" +
+      (dir / "out.json").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("each a still interval's means"), std::string::npos)
+      << run.out;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  EXPECT_EQ(j["poses_from"], "intervals");
+  EXPECT_EQ(j["poses"], 24);
+  EXPECT_EQ(j["static_detect"]["intervals"], 24);
+  ExpectWithinTheStandardErrors(j, t);
+  // The noise is of one sample (a pose of weight 1): the intervals' means
+  // weighted by their counts give back the per-sample noise, within the
+  // estimate's scatter (about 1 / sqrt(2 * 50) = 10 %, so 40 % is 4 of it).
+  EXPECT_NEAR(j["calibration"]["noise"].get<double>(), 0.3, 0.12);
+  EXPECT_NEAR(j["accelerometer"]["noise"].get<double>(), 0.005, 0.002);
+  // Without --static-detect every row is a pose: too many for the fit,
+  // which says what to do (exit 3, no calibration).
+  const auto rows = testing::RunMagcal(
+      "calibrate '" + (dir / "rec.csv").string() + "' --method imu");
+  EXPECT_EQ(rows.status, 3) << rows.err;
+  EXPECT_NE(rows.out.find("too_many_poses"), std::string::npos) << rows.out;
+  EXPECT_NE(rows.out.find("--static-detect"), std::string::npos) << rows.out;
+}
+
+TEST(CliImuInputs, APx4LogsMagnetometerAndAccelerometerAreMatchedInTime) {
+  const auto dir = testing::ScratchDir();
+  const ImuTestTruth t = SapLike();
+  const Recording rec = Record(t, 24, 300, 120, 0.005, 0.3, 7);
+  testing::WriteText(dir / "rec.csv", RecordingCsv(rec));
+  {
+    // PX4's units: gauss and m/s^2, at 100 Hz.
+    std::ofstream out(dir / "rec.ulg", std::ios::binary);
+    ULogWriter w(out, {}, 100.0, true);
+    for (std::size_t i = 0; i < rec.a.size(); ++i) {
+      Sample s;
+      s.b = rec.b[i] / 100.0;
+      w.Write(s, kStandardGravity * rec.a[i]);
+    }
+  }
+  const auto log =
+      testing::RunMagcal("calibrate '" + (dir / "rec.ulg").string() +
+                         "' --method imu --field 0.485 -q "
+                         "--json -");
+  ASSERT_EQ(log.status, 0) << log.err;
+  const auto csv = testing::RunMagcal(
+      "calibrate '" + (dir / "rec.csv").string() +
+      "' --method imu --static-detect --field 48.5 -q --json -");
+  ASSERT_EQ(csv.status, 0) << csv.err;
+  const nlohmann::json j = nlohmann::json::parse(log.out);
+  const nlohmann::json c = nlohmann::json::parse(csv.out);
+  EXPECT_EQ(j["poses_from"], "log_intervals");
+  EXPECT_EQ(j["series"]["magnetometer"], "sensor_mag instance 0");
+  EXPECT_EQ(j["series"]["accelerometer"], "sensor_accel instance 0");
+  EXPECT_EQ(j["calibration"]["units"], "gauss");
+  EXPECT_DOUBLE_EQ(j["accelerometer"]["gravity"].get<double>(),
+                   kStandardGravity);
+  EXPECT_DOUBLE_EQ(j["accelerometer"]["ms2_per_unit"].get<double>(), 1.0);
+  // The same intervals as the CSV's (the log's floats differ from the CSV's
+  // doubles by 1e-7 relative, far inside the noise).
+  EXPECT_EQ(j["static_detect"]["intervals"], 24);
+  EXPECT_EQ(j["static_detect"]["begin"], c["static_detect"]["begin"]);
+  EXPECT_EQ(j["static_detect"]["samples"], c["static_detect"]["samples"]);
+  // Hence the same calibration: M is unit-free (F and the readings scale
+  // together), the offsets scale with the units; float rounding moves them
+  // by about 1e-7 relative, the fit's answer by as little (1e-5 is 100x).
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(j["calibration"]["matrix"][r][k].get<double>(),
+                  c["calibration"]["matrix"][r][k].get<double>(), 1e-5);
+      EXPECT_NEAR(j["accelerometer"]["matrix"][r][k].get<double>(),
+                  c["accelerometer"]["matrix"][r][k].get<double>(), 1e-5);
+    }
+    EXPECT_NEAR(100.0 * j["calibration"]["offset"][r].get<double>(),
+                c["calibration"]["offset"][r].get<double>(), 1e-3);
+    EXPECT_NEAR(
+        j["accelerometer"]["offset"][r].get<double>() / kStandardGravity,
+        c["accelerometer"]["offset"][r].get<double>(), 1e-5);
+  }
+  EXPECT_NEAR(j["dip_deg"].get<double>(), c["dip_deg"].get<double>(), 1e-4);
+  ExpectWithinTheStandardErrors(j, t);
+  // A log's accelerometer is in m/s^2: --accel-units g is refused.
+  const auto g = testing::RunMagcal("calibrate '" + (dir / "rec.ulg").string() +
+                                    "' --method imu --accel-units g -q");
+  EXPECT_EQ(g.status, 1);
+  EXPECT_NE(g.err.find("m/s^2, not g"), std::string::npos) << g.err;
+  // --list shows the log's series, as the pipeline's does.
+  const auto list = testing::RunMagcal(
+      "calibrate '" + (dir / "rec.ulg").string() + "' --method imu --list");
+  ASSERT_EQ(list.status, 0) << list.err;
+  EXPECT_NE(list.out.find("sensor_accel"), std::string::npos) << list.out;
+}
+
+TEST(CliImuInputs, ALogWithoutAnAccelerometerIsAnInputError) {
+  const auto dir = testing::ScratchDir();
+  {
+    std::ofstream out(dir / "mag.ulg", std::ios::binary);
+    ULogWriter w(out);
+    for (int i = 0; i < 500; ++i) {
+      Sample s;
+      s.b = Eigen::Vector3d(0.2, -0.1, 0.4 + 1e-3 * i);
+      w.Write(s);
+    }
+  }
+  const auto run = testing::RunMagcal(
+      "calibrate '" + (dir / "mag.ulg").string() + "' --method imu -q");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.err.find("mag.ulg"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("no accelerometer series"), std::string::npos)
+      << run.err;
+  EXPECT_NE(run.err.find("--list"), std::string::npos) << run.err;
+}
+
+TEST(CliImuInputs, ATurntablesStepsWithBothSensorsAreThePoses) {
+  const auto dir = testing::ScratchDir();
+  const ImuTestTruth t = SapLike();
+  // The fixture tilted (an axis not along a principal direction of the
+  // world: east-west alone leaves the dip undetermined, docs/MATH.md
+  // 10.6), turned about each of its axes in 30 deg steps, 5 rows a step.
+  const Eigen::Matrix3d tilt =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, 0.8, -0.5).normalized())
+          .toRotationMatrix();
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> z(0.0, 1.0);
+  std::string csv = "sweep,angle_deg,bx,by,bz,ax,ay,az\n";
+  std::vector<ImuPose> means;
+  char buf[240];
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int step = 0; step < 12; ++step) {
+      const double angle = 30.0 * step;
+      const Eigen::Matrix3d r =
+          (tilt *
+           Eigen::AngleAxisd(angle * kDegToRad, Eigen::Vector3d::Unit(axis)))
+              .transpose();
+      ImuPose mean;
+      mean.weight = 5.0;
+      for (int row = 0; row < 5; ++row) {
+        const Eigen::Vector3d a =
+            t.Accel(r) + 0.003 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+        const Eigen::Vector3d b =
+            t.Mag(r) + 0.2 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+        std::snprintf(buf, sizeof buf,
+                      "%c,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                      "xyz"[axis], angle, b(0), b(1), b(2), a(0), a(1), a(2));
+        csv += buf;
+        mean.a += a / 5.0;
+        mean.b += b / 5.0;
+      }
+      means.push_back(mean);
+    }
+  }
+  testing::WriteText(dir / "turntable.csv", csv);
+  const auto run =
+      testing::RunMagcal("calibrate '" + (dir / "turntable.csv").string() +
+                         "' --method imu --field 48.5 -q "
+                         "--json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["poses_from"], "steps");
+  EXPECT_EQ(j["poses"], 36);
+  // The library's fit of the steps' means, each of weight 5: the same to
+  // the rounding of the means (Welford's against a sum: 1e-15 relative).
+  ImuFitOptions o;
+  o.field_magnitude = 48.5;
+  const ImuFitResult r = FitImu(means, o);
+  ASSERT_TRUE(r.IsSolutionUsable()) << r.message;
+  for (int row = 0; row < 3; ++row) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(j["calibration"]["matrix"][row][k].get<double>(),
+                  r.magnetometer.matrix(row, k), 1e-9);
+      EXPECT_NEAR(j["accelerometer"]["matrix"][row][k].get<double>(),
+                  r.accelerometer.matrix(row, k), 1e-9);
+    }
+  }
+  EXPECT_NEAR(j["calibration"]["noise"].get<double>(), r.mag_noise, 1e-9);
+  ExpectWithinTheStandardErrors(j, t);
+  // Steps are the positions already.
+  const auto detect =
+      testing::RunMagcal("calibrate '" + (dir / "turntable.csv").string() +
+                         "' --method imu --static-detect -q");
+  EXPECT_EQ(detect.status, 2);
+  EXPECT_NE(detect.err.find("--static-detect"), std::string::npos)
+      << detect.err;
+}
+
+TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
+  const auto dir = testing::ScratchDir();
+  const std::vector<ImuPose> poses =
+      testing::ImuPoses(SapLike(), 24, 0.001, 0.05, 41);
+  // The accelerometer's columns as recorded: its x is the body's y, its y
+  // the body's x, its z the body's -z; --accel-axes +y+x-z maps them back.
+  std::string csv = "bx,by,bz,ax,ay,az\n";
+  char buf[200];
+  for (const ImuPose& p : poses) {
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.b(0), p.b(1), p.b(2), p.a(1), p.a(0), -p.a(2));
+    csv += buf;
+  }
+  testing::WriteText(dir / "rotated.csv", csv);
+  const std::string base = "calibrate '" + (dir / "rotated.csv").string() +
+                           "' --method imu --accel-axes +y+x-z --units uT";
+  const auto run = testing::RunMagcal(base + " -q --json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  const ImuFitResult r = FitImu(poses);
+  ASSERT_TRUE(r.IsSolutionUsable());
+  for (int row = 0; row < 3; ++row) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(j["calibration"]["matrix"][row][k].get<double>(),
+                  r.magnetometer.matrix(row, k), 1e-9);
+    }
+  }
+  EXPECT_EQ(j["accelerometer"]["axes"], "+y+x-z");
+  // MATLAB's A_acc and b_acc calibrate the readings as recorded,
+  // G = (D - b_acc) A_acc with D = P^T a the row of the file.
+  const auto matlab = testing::RunMagcal(base + " -q --export matlab");
+  ASSERT_EQ(matlab.status, 0) << matlab.err;
+  auto numbers = [&](const std::string& name) {
+    std::string line =
+        matlab.out.substr(matlab.out.find("\n" + name + " = [") + 1);
+    line = line.substr(line.find('[') + 1);
+    line = line.substr(0, line.find(']'));
+    for (char& ch : line) ch = ch == ';' ? ' ' : ch;
+    std::istringstream in(line);
+    std::vector<double> v;
+    double x;
+    while (in >> x) v.push_back(x);
+    return v;
+  };
+  const std::vector<double> aa = numbers("A_acc"), ba = numbers("b_acc");
+  ASSERT_EQ(aa.size(), 9u) << matlab.out;
+  ASSERT_EQ(ba.size(), 3u) << matlab.out;
+  Eigen::Matrix3d a_acc;
+  for (int k = 0; k < 9; ++k) a_acc(k / 3, k % 3) = aa[k];
+  const Eigen::RowVector3d d(poses[4].a(1), poses[4].a(0), -poses[4].a(2));
+  const Eigen::RowVector3d g =
+      (d - Eigen::RowVector3d(ba[0], ba[1], ba[2])) * a_acc;
+  // 17 digits in the file: 1e-12 of |g| = 1.
+  EXPECT_LE((g.transpose() - r.accelerometer.Apply(poses[4].a)).norm(), 1e-12);
+  // PX4 calibrates its accelerometer in the axes of its own rotation
+  // parameters: refused, naming the option.
+  const auto px4 = testing::RunMagcal(base + " -q --export px4");
+  EXPECT_EQ(px4.status, 2);
+  EXPECT_NE(px4.err.find("--accel-axes"), std::string::npos) << px4.err;
+  // Each axis once.
+  const auto bad =
+      testing::RunMagcal("calibrate '" + (dir / "rotated.csv").string() +
+                         "' --method imu --accel-axes +x+x-z -q");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("--accel-axes"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("+x+x-z"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace magcal
