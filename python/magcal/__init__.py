@@ -41,9 +41,18 @@ __all__ = [
 def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
               bias_correction="auto", *, model="full", fallback=True,
               weighting="auto", binning="auto", reverse_angles=False, threads=0,
-              static_record=None, static_rate_hz=None):
+              static_record=None, static_rate_hz=None, a=None, gravity=1.0,
+              mag_noise=None, accel_noise=None, pointing_axis=None,
+              pointing_groups=None, weights=None):
     """Calibrates `data` (a Dataset) as `magcal calibrate` does and returns
     its Result, whose to_dict() is the program's JSON.
+
+    With method="imu", as `magcal calibrate --method imu`: `data` is the
+    magnetometer's readings, an (n, 3) array, one row a static pose, and `a`
+    the accelerometer's; returns the ImuResult of fit_imu(data, a, ...) with
+    field, gravity, mag_noise, accel_noise, pointing_axis, pointing_groups
+    and weights as fit_imu takes them. The pipeline's options do not apply
+    to it (ValueError).
 
     method: the estimator whose result becomes the calibration: "fit" (the
         norm fit, default), "sine_fit", "literal" (the paper's closed forms,
@@ -66,6 +75,32 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
     Raises ValueError for a bad option or array. The GIL is released while
     the pipeline runs.
     """
+    imu_only = {"a": a is not None, "gravity": gravity != 1.0,
+                "mag_noise": mag_noise is not None, "accel_noise": accel_noise is not None,
+                "pointing_axis": pointing_axis is not None,
+                "pointing_groups": pointing_groups is not None,
+                "weights": weights is not None}
+    if method == "imu":
+        pipeline_only = {"gauge": gauge != "triangular", "robust": robust is not None,
+                         "bias_correction": bias_correction != "auto",
+                         "model": model != "full", "fallback": fallback is not True,
+                         "weighting": weighting != "auto", "binning": binning != "auto",
+                         "reverse_angles": bool(reverse_angles),
+                         "static_record": static_record is not None,
+                         "static_rate_hz": static_rate_hz is not None}
+        given = [k for k, v in pipeline_only.items() if v]
+        if given:
+            raise ValueError(f"{', '.join(given)}: not options of method='imu' (the joint "
+                             "fit with the accelerometer)")
+        if a is None:
+            raise ValueError("method='imu' needs a=, the accelerometer's readings (n, 3), "
+                             "one row a pose beside data's")
+        return fit_imu(data, a, field=field, gravity=gravity, mag_noise=mag_noise,
+                       accel_noise=accel_noise, pointing_axis=pointing_axis,
+                       pointing_groups=pointing_groups, weights=weights)
+    given = [k for k, v in imu_only.items() if v]
+    if given:
+        raise ValueError(f"{', '.join(given)}: options of method='imu' only")
     if not isinstance(data, Dataset):
         raise TypeError(f"data must be a magcal.Dataset; got {type(data).__name__}")
     d, matrix, offset, timings, allan_result = _calibrate(

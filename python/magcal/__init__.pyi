@@ -173,14 +173,22 @@ class Result(Section):
     def timings(self) -> Dict[str, float]: ...
 
 
-def calibrate(data: Dataset, method: Method = ..., field: Optional[float] = ...,
+def calibrate(data: Union[Dataset, _Floats],
+              method: Union[Method, Literal["imu"]] = ..., field: Optional[float] = ...,
               gauge: GaugeName = ..., robust: Optional[Robust] = ...,
               bias_correction: BiasCorrection = ..., *, model: Model = ...,
               fallback: bool = ..., weighting: Weighting = ..., binning: BinningName = ...,
               reverse_angles: bool = ..., threads: int = ...,
               static_record: Optional[_Floats] = ...,
-              static_rate_hz: Optional[float] = ...) -> Result:
-    """Calibrates data as `magcal calibrate` does."""
+              static_rate_hz: Optional[float] = ...,
+              a: Optional[_Floats] = ..., gravity: float = ...,
+              mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...,
+              pointing_axis: Optional[Sequence[float]] = ...,
+              pointing_groups: Optional[Sequence[Sequence[int]]] = ...,
+              weights: Optional[Sequence[float]] = ...) -> Union[Result, ImuResult]:
+    """Calibrates data as `magcal calibrate` does (a Result); with
+    method="imu", data the magnetometer's (n, 3) poses and a the
+    accelerometer's, the joint fit (an ImuResult, as fit_imu)."""
 
 
 class AllanResult:
@@ -335,5 +343,6 @@ class ImuResult:
 def fit_imu(b: _Floats, a: _Floats, *, field: Optional[float] = ..., gravity: float = ...,
             mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...,
             pointing_axis: Optional[Sequence[float]] = ...,
-            pointing_groups: Optional[Sequence[Sequence[int]]] = ...) -> ImuResult:
+            pointing_groups: Optional[Sequence[Sequence[int]]] = ...,
+            weights: Optional[Sequence[float]] = ...) -> ImuResult:
     """Calibrates a magnetometer with its accelerometer from static poses."""

@@ -56,8 +56,22 @@ Eigen::Vector3d VectorOf(py::handle obj, const char* name) {
 ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
                         py::handle gravity, py::handle mag_noise,
                         py::handle accel_noise, py::handle pointing_axis,
-                        py::handle pointing_groups) {
-  const std::vector<ImuPose> poses = PosesOf(b, a);
+                        py::handle pointing_groups, py::handle weights) {
+  std::vector<ImuPose> poses = PosesOf(b, a);
+  if (!weights.is_none()) {
+    // A sequence of n finite positive numbers: each pose's weight.
+    if (!py::isinstance<py::iterable>(weights) ||
+        py::isinstance<py::str>(weights) || py::len(weights) != poses.size()) {
+      throw py::value_error("weights must be " + std::to_string(poses.size()) +
+                            " positive numbers, one a pose");
+    }
+    std::size_t i = 0;
+    for (py::handle w : weights) {
+      const double v = Finite(w, "weights");
+      if (!(v > 0.0)) throw py::value_error("weights must be positive");
+      poses[i++].weight = v;
+    }
+  }
   ImuFitOptions o;
   if (pointing_groups.is_none() != pointing_axis.is_none()) {
     throw py::value_error(
@@ -216,7 +230,7 @@ is not, the calibrations are identities and the estimates NaN).
   m.def("fit_imu", &FitImuArgs, "b"_a, "a"_a, py::kw_only(),
         "field"_a = py::none(), "gravity"_a = 1.0, "mag_noise"_a = py::none(),
         "accel_noise"_a = py::none(), "pointing_axis"_a = py::none(),
-        "pointing_groups"_a = py::none(), R"doc(
+        "pointing_groups"_a = py::none(), "weights"_a = py::none(), R"doc(
 Calibrates a magnetometer with its accelerometer from static poses: b the
 field readings and a the accelerometer's, (n, 3) each, row i one pose (n >=
 10, spread over the sphere); field F (None: relative), gravity |g| in a's
@@ -225,7 +239,9 @@ noise of a pose (None: from the residuals). pointing_groups, lists of
 0-based pose indices that each point the body axis pointing_axis (3
 numbers, e.g. (0, 1, 0)) at one target while rolling about it (a survey
 instrument's laser shots), make the fit hold each group's target and fit
-the axis (docs/MATH.md section 10.5). Returns an ImuResult. Raises
+the axis (docs/MATH.md section 10.5). weights: n positive numbers, each
+pose's weight (a mean of w samples: its noise over sqrt(w); the noises are
+then those of a pose of weight 1). Returns an ImuResult. Raises
 ValueError for arrays of other shapes, non-finite values, bad numbers or
 groups.
 )doc");

@@ -125,3 +125,44 @@ def test_pointing_groups_hold_each_target():
         magcal.fit_imu(b, a, pointing_axis="010", pointing_groups=groups)
     with pytest.raises(ValueError, match="pointing_axis is zero"):
         magcal.fit_imu(b, a, pointing_axis=(0, 0, 0), pointing_groups=groups)
+
+
+def test_calibrate_method_imu_is_fit_imu():
+    """magcal.calibrate(b, method="imu", a=a) is the joint fit, as the
+    program's --method imu; with noise, the same numbers as fit_imu."""
+    b, a = poses(30, 11)
+    rng = np.random.default_rng(12)
+    b = b + 0.05 * rng.normal(size=b.shape)
+    a = a + 0.001 * rng.normal(size=a.shape)
+    r = magcal.calibrate(b, method="imu", a=a, field=F)
+    f = magcal.fit_imu(b, a, field=F)
+    assert r.usable, r.message
+    np.testing.assert_array_equal(r.magnetometer.matrix, f.magnetometer.matrix)
+    np.testing.assert_array_equal(r.accelerometer.offset, f.accelerometer.offset)
+    assert r.dip_deg == f.dip_deg
+    with pytest.raises(ValueError, match="needs a="):
+        magcal.calibrate(b, method="imu", field=F)
+    with pytest.raises(ValueError, match="gauge, robust: not options of method='imu'"):
+        magcal.calibrate(b, method="imu", a=a, gauge="symmetric", robust="huber")
+    with pytest.raises(ValueError, match="a: options of method='imu' only"):
+        magcal.calibrate(magcal.simulate_free(100), a=a)
+
+
+def test_weights_are_poses_repeated():
+    """A pose of weight k is k copies of it (the noises given): one
+    calibration, to the solver's tolerance."""
+    b, a = poses(16, 5)
+    rng = np.random.default_rng(6)
+    b = b + 0.05 * rng.normal(size=b.shape)
+    a = a + 0.001 * rng.normal(size=a.shape)
+    k = 1 + np.arange(16) % 3
+    w = magcal.fit_imu(b, a, field=F, mag_noise=0.05, accel_noise=0.001, weights=k)
+    r = magcal.fit_imu(np.repeat(b, k, axis=0), np.repeat(a, k, axis=0), field=F,
+                       mag_noise=0.05, accel_noise=0.001)
+    assert w.usable and r.usable
+    np.testing.assert_allclose(w.magnetometer.matrix, r.magnetometer.matrix, atol=1e-7)
+    assert abs(w.dip_deg - r.dip_deg) < 1e-7
+    with pytest.raises(ValueError, match="weights must be 16 positive numbers"):
+        magcal.fit_imu(b, a, weights=k[:5])
+    with pytest.raises(ValueError, match="weights must be positive"):
+        magcal.fit_imu(b, a, weights=np.zeros(16))
