@@ -107,6 +107,11 @@ struct ExportResult {
 // ArduPilot (three compasses); formats without slots take any (INT_MAX).
 int MaxExportInstance(ExportFormat format);
 
+// "+y+x-z" of a signed permutation P (ExportInput::accel_axes): row j's
+// nonzero entry, its sign and axis (body x = +a_y here); "" for a matrix
+// that is not one.
+std::string AxesMappingText(const Eigen::Matrix3d& p);
+
 // The file for `options.format`. Throws std::invalid_argument where the
 // format needs units the input does not have (PX4 and ArduPilot need the
 // readings in gauss, milligauss, uT or nT: kRaw is refused, naming --units),

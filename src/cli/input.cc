@@ -99,8 +99,17 @@ std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
   for (const LogSeries& a : log.accelerometers) {
     if (best == nullptr || a.samples.size() > best->samples.size()) best = &a;
   }
-  if (best == nullptr || best->samples.size() < 2) return {};
-  const std::vector<Sample>& acc = best->samples;
+  if (best == nullptr) return {};
+  std::vector<Eigen::Vector3d> out = SeriesAt(*best, data);
+  if (!out.empty())
+    *name = best->name + " instance " + std::to_string(best->instance);
+  return out;
+}
+
+std::vector<Eigen::Vector3d> SeriesAt(const LogSeries& series,
+                                      const Dataset& data) {
+  if (series.samples.size() < 2 || data.samples.empty()) return {};
+  const std::vector<Sample>& acc = series.samples;
   const double slack = (acc.back().t_s - acc.front().t_s) / static_cast<double>(acc.size() - 1);
   std::vector<Eigen::Vector3d> out;
   out.reserve(data.samples.size());
@@ -116,7 +125,6 @@ std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
     }
     out.push_back(acc[j].b);
   }
-  *name = best->name + " instance " + std::to_string(best->instance);
   return out;
 }
 

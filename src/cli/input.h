@@ -37,6 +37,11 @@ std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Data
 std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
                                              const Dataset& data,
                                              std::string* name);
+// The readings of `series` at the times of `data`'s samples, each the
+// nearest in time; empty where a sample has no time stamp or lies outside
+// the series' span by more than one of its intervals.
+std::vector<Eigen::Vector3d> SeriesAt(const LogSeries& series,
+                                      const Dataset& data);
 
 }  // namespace magcal::cli
 

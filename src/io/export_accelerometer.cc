@@ -44,15 +44,17 @@ void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
   const Eigen::Matrix3d& m = in.accelerometer.matrix;
   if (!NeedsSymmetric(o.format)) {
     // The readings as recorded: M (P a - o) = (M P) (a - P^T o).
-    r->accelerometer.matrix = m * in.accel_axes;
+    // (+ 0: a zero entry negated is written 0, not -0.)
+    r->accelerometer.matrix = (m * in.accel_axes).array() + 0.0;
     r->accelerometer.offset =
-        in.accel_axes.transpose() * in.accelerometer.offset;
+        (in.accel_axes.transpose() * in.accelerometer.offset).array() + 0.0;
     return;
   }
   if (in.accel_axes == -Eigen::Matrix3d::Identity()) {
     throw std::invalid_argument(
         std::string("export --format ") + ToString(o.format) +
-        ": the accelerometer reports the gravity vector (--accel-sign -1); " +
+        ": the accelerometer reports the gravity vector (--accel-sign -1, or "
+        "--accel-axes -x-y-z); " +
         ToString(o.format) +
         "'s accelerometer parameters are for one that reports the specific "
         "force (use matlab, c or json)");

@@ -188,6 +188,20 @@ std::string CFile(const ExportInput& in, const ExportResult& r) {
   return out.str();
 }
 
+// Each row and each column one +1 or -1, the rest 0.
+bool IsSignedPermutation(const Eigen::Matrix3d& p) {
+  for (int i = 0; i < 3; ++i) {
+    int row = 0, column = 0;
+    for (int j = 0; j < 3; ++j) {
+      if (p(i, j) != 0.0 && std::abs(p(i, j)) != 1.0) return false;
+      row += p(i, j) != 0.0;
+      column += p(j, i) != 0.0;
+    }
+    if (row != 1 || column != 1) return false;
+  }
+  return true;
+}
+
 std::string JsonFile(const ExportInput& in, const ExportResult& r) {
   // Written by hand (no JSON library in the core): numbers, strings without
   // quotes or control characters escaped below.
@@ -235,9 +249,13 @@ std::string JsonFile(const ExportInput& in, const ExportResult& r) {
       out << "[" << Num17(am(i, 0)) << ", " << Num17(am(i, 1)) << ", "
           << Num17(am(i, 2)) << "]" << (i < 2 ? ", " : "");
     }
+    // recorded_axes: P, so that a reader gets back the fit's M_a = M P^T
+    // and o_a = P o, and knows the readings' axes are not the body's.
     out << "], \"offset\": [" << Num17(ao(0)) << ", " << Num17(ao(1)) << ", "
         << Num17(ao(2))
-        << "], \"ms2_per_unit\": " << Num17(in.accel_ms2_per_unit) << "},\n";
+        << "], \"ms2_per_unit\": " << Num17(in.accel_ms2_per_unit)
+        << ", \"recorded_axes\": " << str(AxesMappingText(in.accel_axes))
+        << "},\n";
     if (std::isfinite(in.dip_deg)) {
       out << "  \"dip_deg\": " << Num17(in.dip_deg) << ",\n";
     }
@@ -322,19 +340,23 @@ void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
 }
 
 // The file of the format o.format into r->text.
-// Each row and each column one +1 or -1, the rest 0.
-bool IsSignedPermutation(const Eigen::Matrix3d& p) {
-  for (int i = 0; i < 3; ++i) {
-    int row = 0, column = 0;
-    for (int j = 0; j < 3; ++j) {
-      if (p(i, j) != 0.0 && std::abs(p(i, j)) != 1.0) return false;
-      row += p(i, j) != 0.0;
-      column += p(j, i) != 0.0;
+}  // namespace
+
+std::string AxesMappingText(const Eigen::Matrix3d& p) {
+  if (!IsSignedPermutation(p)) return "";
+  std::string s;
+  for (int j = 0; j < 3; ++j) {
+    for (int k = 0; k < 3; ++k) {
+      if (p(j, k) != 0.0) {
+        s += p(j, k) > 0.0 ? '+' : '-';
+        s += static_cast<char>('x' + k);
+      }
     }
-    if (row != 1 || column != 1) return false;
   }
-  return true;
+  return s;
 }
+
+namespace {
 
 void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
   switch (o.format) {

@@ -363,6 +363,24 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
                          (dir / "ab.params").string() + "'");
   EXPECT_EQ(px4.status, 2) << px4.err;
   EXPECT_NE(px4.err.find("--accel-sign"), std::string::npos) << px4.err;
+  // The export's JSON (the readings as recorded, recorded_axes -x-y-z)
+  // reads back to the same MATLAB file, and PX4 is refused from it alike.
+  const auto exported =
+      testing::RunMagcal("calibrate " + file +
+                         " --method imu --accel-sign -1 --units uT -q "
+                         "--export json --export-file '" +
+                         (dir / "ab_export.json").string() + "'");
+  ASSERT_EQ(exported.status, 0) << exported.err;
+  const auto again = testing::RunMagcal(
+      "export '" + (dir / "ab_export.json").string() + "' --format matlab");
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_EQ(again.out.substr(again.out.find("A_acc")),
+            m_file.substr(m_file.find("A_acc")));
+  const auto px4_again = testing::RunMagcal(
+      "export '" + (dir / "ab_export.json").string() + "' --format px4");
+  EXPECT_EQ(px4_again.status, 2) << px4_again.out;
+  EXPECT_NE(px4_again.err.find("--accel-sign"), std::string::npos)
+      << px4_again.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "ab.params"));
   // The same file from the JSON by magcal export (its accelerometer, sign
   // and dip read back).
@@ -372,10 +390,10 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
                          "--json '" +
                          (dir / "ab_ut.json").string() + "'");
   ASSERT_EQ(json.status, 0) << json.err;
-  const auto exported = testing::RunMagcal(
+  const auto json_file = testing::RunMagcal(
       "export '" + (dir / "ab_ut.json").string() + "' --format matlab -o '" +
       (dir / "ab2.m").string() + "'");
-  ASSERT_EQ(exported.status, 0) << exported.err;
+  ASSERT_EQ(json_file.status, 0) << json_file.err;
   const std::string m2 = testing::ReadText(dir / "ab2.m");
   EXPECT_EQ(m2.substr(m2.find("\nA = [")),
             m_file.substr(m_file.find("\nA = [")));

@@ -186,11 +186,29 @@ TEST(CliImuInputs, APx4LogsMagnetometerAndAccelerometerAreMatchedInTime) {
                                     "' --method imu --accel-units g -q");
   EXPECT_EQ(g.status, 1);
   EXPECT_NE(g.err.find("m/s^2, not g"), std::string::npos) << g.err;
-  // --list shows the log's series, as the pipeline's does.
-  const auto list = testing::RunMagcal(
-      "calibrate '" + (dir / "rec.ulg").string() + "' --method imu --list");
-  ASSERT_EQ(list.status, 0) << list.err;
-  EXPECT_NE(list.out.find("sensor_accel"), std::string::npos) << list.out;
+  // --list shows the log's series, as the pipeline's does, in both
+  // commands.
+  for (const std::string command :
+       {"calibrate '" + (dir / "rec.ulg").string() + "' --method imu --list",
+        "imu '" + (dir / "rec.ulg").string() + "' --list"}) {
+    const auto list = testing::RunMagcal(command);
+    ASSERT_EQ(list.status, 0) << command << ": " << list.err;
+    EXPECT_NE(list.out.find("sensor_accel"), std::string::npos) << list.out;
+  }
+  // A log's series are chosen by index, not named by columns; an
+  // accelerometer series it does not have is named.
+  const auto columns =
+      testing::RunMagcal("calibrate '" + (dir / "rec.ulg").string() +
+                         "' --method imu --accel-columns p,q,r -q");
+  EXPECT_EQ(columns.status, 2);
+  EXPECT_NE(columns.err.find("--accel-columns"), std::string::npos)
+      << columns.err;
+  const auto missing =
+      testing::RunMagcal("calibrate '" + (dir / "rec.ulg").string() +
+                         "' --method imu --accel-instance 3 -q");
+  EXPECT_EQ(missing.status, 1);
+  EXPECT_NE(missing.err.find("no accelerometer series 3"), std::string::npos)
+      << missing.err;
 }
 
 TEST(CliImuInputs, ALogWithoutAnAccelerometerIsAnInputError) {
@@ -276,6 +294,16 @@ TEST(CliImuInputs, ATurntablesStepsWithBothSensorsAreThePoses) {
   }
   EXPECT_NEAR(j["calibration"]["noise"].get<double>(), r.mag_noise, 1e-9);
   ExpectWithinTheStandardErrors(j, t);
+  // A step whose accelerometer rows differ from the field's (an empty
+  // accelerometer field) is named by its line.
+  testing::WriteText(dir / "short.csv", csv.substr(0, csv.find('\n') + 1) +
+                                            "x,0,1,2,3,0.1,0.2,0.9\n"
+                                            "x,0,1,2,3,0.1,0.2,\n");
+  const auto mismatch = testing::RunMagcal(
+      "calibrate '" + (dir / "short.csv").string() + "' --method imu -q");
+  EXPECT_EQ(mismatch.status, 1);
+  EXPECT_NE(mismatch.err.find("short.csv:3"), std::string::npos)
+      << mismatch.err;
   // Steps are the positions already.
   const auto detect =
       testing::RunMagcal("calibrate '" + (dir / "turntable.csv").string() +
@@ -344,6 +372,29 @@ TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
   const auto px4 = testing::RunMagcal(base + " -q --export px4");
   EXPECT_EQ(px4.status, 2);
   EXPECT_NE(px4.err.find("--accel-axes"), std::string::npos) << px4.err;
+  // The export's JSON says the readings' axes (recorded_axes): read back,
+  // it gives the same MATLAB file, and PX4 is refused from it too.
+  const auto json =
+      testing::RunMagcal(base + " -q --export json --export-file '" +
+                         (dir / "e.json").string() + "'");
+  ASSERT_EQ(json.status, 0) << json.err;
+  EXPECT_EQ(nlohmann::json::parse(testing::ReadText(
+                dir / "e.json"))["accelerometer"]["recorded_axes"],
+            "+y+x-z");
+  const auto again = testing::RunMagcal("export '" + (dir / "e.json").string() +
+                                        "' --format matlab");
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_EQ(again.out.substr(again.out.find("A_acc")),
+            matlab.out.substr(matlab.out.find("A_acc")));
+  const auto px4_again = testing::RunMagcal(
+      "export '" + (dir / "e.json").string() + "' --format px4");
+  EXPECT_EQ(px4_again.status, 2) << px4_again.out;
+  EXPECT_NE(px4_again.err.find("--accel-axes"), std::string::npos)
+      << px4_again.err;
+  // A CSV file's columns are named; a log's --instance is not its option.
+  const auto instance = testing::RunMagcal(base + " -q --instance 1");
+  EXPECT_EQ(instance.status, 2);
+  EXPECT_NE(instance.err.find("--instance"), std::string::npos) << instance.err;
   // Each axis once.
   const auto bad =
       testing::RunMagcal("calibrate '" + (dir / "rotated.csv").string() +

@@ -1,8 +1,5 @@
 // magcal calibrate FILE.csv [--json OUT|-]
-#include <iostream>
-
 #include "cli/commands/commands.h"
-#include "cli/input.h"
 #include "cli/io.h"
 
 namespace magcal::cli {
@@ -28,8 +25,8 @@ constexpr const char* kPipelineOnly[] = {
     "--reverse-angles",  "--static",    "--rate",
     "--static-columns",  "--gnuplot",   "--timings"};
 constexpr const char* kImuOnly[] = {
-    "--accel-columns", "--gravity", "--accel-units", "--accel-sign",
-    "--accel-axes",    "--axis",    "--rolls"};
+    "--accel-columns", "--gravity",        "--accel-units", "--accel-sign",
+    "--accel-axes",    "--accel-instance", "--axis",        "--rolls"};
 
 // Throws CLI::ValidationError for an option given that the method does not
 // take.
@@ -72,12 +69,8 @@ void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
 int RunCalibrateCommand(const CalibrateArgs& args) {
   RefuseOptionsOfTheOtherMethod(args);
   if (args.input.imu) {
-    if (args.input.list) {
-      std::cout << ListInput(args.input.file,
-                             args.input.input_options.Resolve());
-      return 0;
-    }
     ImuCliOptions imu = args.imu;
+    imu.list = args.input.list;
     imu.instance = args.input.instance;
     imu.static_detect = args.input.static_detect;
     return RunImuFit(args.input.file, args.input.input_options,
@@ -97,8 +90,9 @@ Runner AddCalibrateCommand(CLI::App& app) {
   return AddCommand<CalibrateArgs>(
       app, "calibrate",
       "Calibrate from a CSV file: turntable (sweep,angle_deg,bx,by,bz) or "
-      "free rotation (bx,by,bz); with --method imu, static poses with the "
-      "accelerometer (bx,by,bz,ax,ay,az)",
+      "free rotation (bx,by,bz); with --method imu, the magnetometer with "
+      "its accelerometer (bx,by,bz,ax,ay,az: one row a pose, turntable steps, "
+      "a recording's still intervals, or a log)",
       AddCalibrateCommandOptions, RunCalibrateCommand);
 }
 

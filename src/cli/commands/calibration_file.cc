@@ -155,6 +155,23 @@ void ReadAccelerometer(const nlohmann::json& j, const std::string& path,
            "axes, each once, like +y+x-z");
     }
   }
+  if (a.contains("recorded_axes")) {
+    // The export's JSON: M and o calibrate the readings as recorded, M =
+    // M_a P and o = P^T o_a.
+    const nlohmann::json& r = a["recorded_axes"];
+    Eigen::Matrix3d p;
+    try {
+      if (!r.is_string()) throw CLI::ValidationError("", "");
+      p = AccelAxesOf(r.get<std::string>(), "accelerometer.recorded_axes");
+    } catch (const CLI::ValidationError&) {
+      Fail(path,
+           "'accelerometer.recorded_axes': expected the body's x, y and z "
+           "as signed axes, each once, like +y+x-z");
+    }
+    f->accelerometer.matrix = f->accelerometer.matrix * p.transpose();
+    f->accelerometer.offset = p * f->accelerometer.offset;
+    f->accel_axes = f->accel_axes * p;
+  }
   if (!(f->accelerometer.matrix.determinant() > 0.0)) {
     Fail(path,
          "'accelerometer.matrix': expected a matrix with a positive "

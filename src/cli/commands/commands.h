@@ -113,16 +113,20 @@ struct ImuCliOptions {
   // magnetometer series, and the still intervals of a recording as poses.
   int instance = 0;
   bool static_detect = false;
+  bool list = false;
+  // --accel-instance: a log's accelerometer series, by the index --list
+  // shows; -1: the first (a raw sensor's where the log has one).
+  int accel_instance = -1;
 };
 // m/s^2 per accelerometer unit, for the firmware exports: by `units` ("g",
 // "m/s2") where given, else by |g| in the readings' units: below 3, g
 // (9.80665), else m/s^2 (1).
 double AccelMs2PerUnit(const std::string& units, double gravity);
 // Registers --accel-columns, --gravity, --accel-units, --accel-sign,
-// --accel-axes, --axis and --rolls.
+// --accel-axes, --accel-instance, --axis and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
-// Registers --instance and --static-detect into `options` (for `magcal
-// imu`; calibrate registers its own, shared with the pipeline).
+// Registers --instance, --static-detect and --list into `options` (for
+// `magcal imu`; calibrate registers its own, shared with the pipeline).
 void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options);
 // The joint fit of `file` (read with `input`: cli/commands/imu_input.h)
 // under `field`

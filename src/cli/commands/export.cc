@@ -80,10 +80,10 @@ ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& 
     const std::string what = e.what();
     const std::string option =
         what.find("--instance") != std::string::npos ? options.instance_option
-        : what.find("--accel-axes") != std::string::npos  ? "--accel-axes"
-        : what.find("--accel-sign") != std::string::npos  ? "--accel-sign"
-        : what.find("accelerometer") != std::string::npos ? "--method"
-                                                          : "--units";
+        : what.find("gravity vector") != std::string::npos ? "--accel-sign"
+        : what.find("--accel-axes") != std::string::npos   ? "--accel-axes"
+        : what.find("accelerometer") != std::string::npos  ? "--method"
+                                                           : "--units";
     throw CLI::ValidationError(option, what);
   }
 }

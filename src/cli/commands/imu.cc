@@ -12,6 +12,7 @@
 #include "cli/commands/commands.h"
 #include "cli/commands/imu_input.h"
 #include "cli/commands/imu_options.h"
+#include "cli/input.h"
 #include "cli/io.h"
 #include "cli/views/format.h"
 #include "cli/views/json_view.h"
@@ -397,6 +398,10 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
 
 int RunImu(const ImuArgs& given) {
   ImuArgs args = given;
+  if (args.imu.list) {
+    std::cout << ListInput(args.input, args.input_options.Resolve());
+    return 0;
+  }
   const bool exporting = args.export_options.given;
   std::vector<std::pair<std::string, std::string>> outputs = {
       {"--json", args.json_path}};
@@ -459,9 +464,10 @@ int RunImu(const ImuArgs& given) {
 Runner AddImuCommand(CLI::App& app) {
   return AddCommand<ImuArgs>(app, "imu",
                              "Calibrate a magnetometer with its accelerometer "
-                             "from static poses (one row a "
-                             "pose: bx,by,bz,ax,ay,az): both sensors, the "
-                             "rotation between them, the dip and "
+                             "from static poses (one row a pose: "
+                             "bx,by,bz,ax,ay,az; a turntable's steps; a "
+                             "recording's still intervals; a log): both "
+                             "sensors, the rotation between them, the dip and "
                              "the predicted heading error",
                              AddImuFileOptions, RunImu);
 }

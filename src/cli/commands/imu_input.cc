@@ -3,6 +3,7 @@
 #include "cli/commands/imu_input.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <array>
 #include <stdexcept>
 #include <string>
@@ -111,6 +112,36 @@ StaticDetection Detect(const std::string& source,
   }
 }
 
+// A log's series are chosen by --instance and --accel-instance, a CSV
+// file's columns by name: the options of the other are usage errors.
+void RefuseOptionsOfTheOtherInput(const std::string& path, bool is_log,
+                                  const InputOptions& input,
+                                  const ImuCliOptions& imu) {
+  const auto refuse = [&path](const std::string& option,
+                              const std::string& why) {
+    throw CLI::ValidationError(option, path + " is " + why);
+  };
+  if (is_log) {
+    const char* what =
+        "a flight-controller log: its series are chosen by "
+        "--instance and --accel-instance (--list shows them)";
+    if (!input.columns.empty()) refuse("--columns", what);
+    if (imu.accel_columns != std::vector<std::string>{"ax", "ay", "az"}) {
+      refuse("--accel-columns", what);
+    }
+    if (!input.delimiter.empty()) refuse("--delimiter", what);
+    if (input.read.no_header) refuse("--no-header", what);
+    if (input.read.skip_lines > 0) refuse("--skip-lines", what);
+    if (input.read.skip_rows > 0) refuse("--skip-rows", what);
+    return;
+  }
+  const char* what =
+      "a CSV file, not a log: its columns are named by "
+      "--columns and --accel-columns";
+  if (imu.instance != 0) refuse("--instance", what);
+  if (imu.accel_instance >= 0) refuse("--accel-instance", what);
+}
+
 ImuInput FromLog(const std::string& path, const InputOptions& input,
                  const ImuCliOptions& imu, const Eigen::Matrix3d& p) {
   ImuInput out;
@@ -129,47 +160,48 @@ ImuInput FromLog(const std::string& path, const InputOptions& input,
   out.warnings = mag.warnings;
   out.mag_series = log.magnetometers[imu.instance].name + " instance " +
                    std::to_string(log.magnetometers[imu.instance].instance);
-  const std::vector<Eigen::Vector3d> accel =
-      AccelerometerAt(log, mag, &out.accel_series);
+  if (log.accelerometers.empty()) {
+    throw InputError(path, 0, 0,
+                     "the log has no accelerometer series (--list shows its "
+                     "series): the joint fit needs both sensors");
+  }
+  const int k = std::max(imu.accel_instance, 0);
+  if (static_cast<std::size_t>(k) >= log.accelerometers.size()) {
+    throw InputError(path, 0, 0,
+                     "no accelerometer series " + std::to_string(k) +
+                         " (--accel-instance); the log has " +
+                         std::to_string(log.accelerometers.size()) +
+                         " (--list shows them)");
+  }
+  const LogSeries& series = log.accelerometers[static_cast<std::size_t>(k)];
+  out.accel_series =
+      series.name + " instance " + std::to_string(series.instance);
+  const std::vector<Eigen::Vector3d> accel = SeriesAt(series, mag);
   if (accel.empty()) {
     throw InputError(
         path, 0, 0,
-        "no accelerometer series spans the magnetometer's samples (" +
-            out.mag_series +
-            "; --list shows the log's series): the joint fit needs both "
-            "sensors");
+        "the accelerometer series " + out.accel_series +
+            " does not span the magnetometer's samples (" + out.mag_series +
+            "; --list shows the log's series, --accel-instance picks "
+            "another): the joint fit needs both sensors at every sample");
+  }
+  // The series a flight controller logs after its own calibration.
+  if (series.name.rfind("sensor_combined", 0) == 0 ||
+      series.name.rfind("IMU", 0) == 0) {
+    out.warnings.push_back(
+        {WarningCode::kCalibratedInput,
+         series.name +
+             " is logged after the firmware's own accelerometer calibration "
+             "(PX4's CAL_ACC*, ArduPilot's INS_ACC*): the accelerometer "
+             "fitted and exported is relative to the parameters in force"});
   }
   out.detection = Detect(mag.source, mag.samples, accel);
   out.poses = IntervalPoses(out.detection, mag.samples, accel, p);
   return out;
 }
 
-}  // namespace
-
-const char* ToString(ImuPoseSource source) {
-  switch (source) {
-    case ImuPoseSource::kRows:
-      return "rows";
-    case ImuPoseSource::kSteps:
-      return "steps";
-    case ImuPoseSource::kIntervals:
-      return "intervals";
-    case ImuPoseSource::kLogIntervals:
-      return "log_intervals";
-  }
-  return "rows";
-}
-
-Eigen::Matrix3d AccelAxes(const ImuCliOptions& imu) {
-  return static_cast<double>(imu.accel_sign) * AccelAxesOf(imu.accel_axes);
-}
-
-ImuInput ReadImuInput(const std::string& path, const InputOptions& input,
-                      const ImuCliOptions& imu) {
-  const Eigen::Matrix3d p = AccelAxes(imu);
-  if (DetectLogFormat(path) != LogFormat::kNotALog) {
-    return FromLog(path, input, imu, p);
-  }
+ImuInput FromCsv(const std::string& path, const InputOptions& input,
+                 const ImuCliOptions& imu, const Eigen::Matrix3d& p) {
   const ReadOptions read = FieldReadOptions(input, imu);
   const Dataset field = ReadCsv(path, read);
   const Dataset a = ReadAccelerometer(path, read, imu);
@@ -227,6 +259,48 @@ ImuInput ReadImuInput(const std::string& path, const InputOptions& input,
     q.a = p * a.samples[i].b;
     q.line = field.samples[i].line;
     out.poses.push_back(q);
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* ToString(ImuPoseSource source) {
+  switch (source) {
+    case ImuPoseSource::kRows:
+      return "rows";
+    case ImuPoseSource::kSteps:
+      return "steps";
+    case ImuPoseSource::kIntervals:
+      return "intervals";
+    case ImuPoseSource::kLogIntervals:
+      return "log_intervals";
+  }
+  return "rows";
+}
+
+Eigen::Matrix3d AccelAxes(const ImuCliOptions& imu) {
+  return static_cast<double>(imu.accel_sign) * AccelAxesOf(imu.accel_axes);
+}
+
+ImuInput ReadImuInput(const std::string& path, const InputOptions& input,
+                      const ImuCliOptions& imu) {
+  const Eigen::Matrix3d p = AccelAxes(imu);
+  const bool is_log = DetectLogFormat(path) != LogFormat::kNotALog;
+  RefuseOptionsOfTheOtherInput(path, is_log, input, imu);
+  ImuInput out;
+  if (is_log) {
+    out = FromLog(path, input, imu, p);
+  } else {
+    out = FromCsv(path, input, imu, p);
+  }
+  if (AccelAxesOf(imu.accel_axes).determinant() < 0.0) {
+    out.warnings.push_back(
+        {WarningCode::kLeftHanded,
+         "--accel-axes " + imu.accel_axes +
+             " mirrors the accelerometer's axes (determinant -1): right for "
+             "an accelerometer whose own axes are left-handed; otherwise the "
+             "body is left-handed and the dip comes out negative"});
   }
   return out;
 }

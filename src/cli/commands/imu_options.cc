@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cli/commands/commands.h"
+#include "magcal/firmware_export.h"
 #include "magcal/units.h"
 
 namespace magcal::cli {
@@ -49,16 +50,7 @@ Eigen::Matrix3d AccelAxesOf(const std::string& text,
 }
 
 std::string AccelAxesText(const Eigen::Matrix3d& p) {
-  std::string s;
-  for (int j = 0; j < 3; ++j) {
-    for (int k = 0; k < 3; ++k) {
-      if (p(j, k) != 0.0) {
-        s += p(j, k) > 0.0 ? '+' : '-';
-        s += static_cast<char>('x' + k);
-      }
-    }
-  }
-  return s;
+  return AxesMappingText(p);
 }
 
 std::vector<std::vector<std::size_t>> RollsOf(const std::string& text,
@@ -134,6 +126,10 @@ void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options) {
       "imu: the body's x, y and z as signed axes of the accelerometer as "
       "recorded, for one mounted rotated: +y+x-z (body x = its +y); default "
       "+x+y+z. The body is the accelerometer's axes after this mapping");
+  cmd->add_option("--accel-instance", options->accel_instance,
+                  "imu: a log's accelerometer series, by the index --list "
+                  "shows (default: the first, a raw sensor's where logged)")
+      ->check(CLI::Range(0, 1000));
   cmd->add_option("--axis", options->axis,
                   "imu: a body axis (+x, -y, ...): its azimuth and "
                   "inclination at every pose");
@@ -153,6 +149,9 @@ void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options) {
                 "A recording (every sample a row): find its still intervals "
                 "in both sensors and fit their means as the poses (a log's "
                 "are always found)");
+  cmd->add_flag("--list", options->list,
+                "Print the input's series, topics and magnetometer "
+                "parameters, and calibrate nothing");
 }
 
 }  // namespace magcal::cli
