@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <regex>
@@ -207,8 +208,8 @@ TEST(CliImu, CalibrateMethodImuIsTheJointFit) {
   // Options of the other method are usage errors naming them.
   for (const std::string& extra :
        {std::string(" --method imu --robust huber"),
-        std::string(" --method imu --report '") + (dir / "r").string() + "'",
-        std::string(" --axis +y"), std::string(" --rolls 1-8")}) {
+        std::string(" --method imu --timings"), std::string(" --axis +y"),
+        std::string(" --rolls 1-8")}) {
     const auto bad = testing::RunMagcal("calibrate " + file + extra);
     EXPECT_EQ(bad.status, 2) << extra << ": " << bad.err;
     const std::string name = extra.substr(extra.rfind(" --"), 8);
@@ -431,6 +432,98 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
   EXPECT_EQ(no_axis.status, 2) << no_axis.err;
   EXPECT_NE(no_axis.err.find("needs --axis"), std::string::npos)
       << no_axis.err;
+}
+
+}  // namespace
+}  // namespace magcal
+
+namespace magcal {
+namespace {
+
+TEST(CliImu, TheReportShowsTheDipTheHeadingErrorAndTheRolls) {
+  // calibrate --method imu --report DIR: a view of the JSON: each pose's
+  // dip as recorded and calibrated, the predicted heading error at every
+  // degree, each roll's shots about its target; the page says the numbers.
+  const auto dir = testing::ScratchDir();
+  std::vector<ImuPose> shots;
+  testing::WriteText(dir / "ab.csv", SapCsv("ab", &shots));
+  const std::string file = "'" + (dir / "ab.csv").string() + "'";
+  // gnuplot is not needed for the data, scripts and page.
+  const auto run = testing::RunMagcal(
+      "calibrate " + file +
+      " --method imu --accel-sign -1 --axis +y --rolls 9-16,17-24 -q "
+      "--gnuplot '" +
+      (dir / "none").string() + "' --report '" + (dir / "rep").string() +
+      "' --json '" + (dir / "out.json").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  EXPECT_EQ(
+      nlohmann::json::parse(testing::ReadText(dir / "rep" / "result.json")), j);
+  // dip.dat: pose, as recorded, calibrated, line; the JSON's to 9 digits.
+  std::istringstream dip(testing::ReadText(dir / "rep" / "dip.dat"));
+  std::string line;
+  std::getline(dip, line);  // the header
+  int n = 0;
+  for (; std::getline(dip, line); ++n) {
+    std::istringstream row(line);
+    double pose, raw, cal, at;
+    ASSERT_TRUE(row >> pose >> raw >> cal >> at) << line;
+    EXPECT_EQ(pose, n + 1);
+    EXPECT_NEAR(raw, j["dip_per_pose"][n]["raw_deg"].get<double>(), 1e-6);
+    EXPECT_NEAR(cal, j["dip_per_pose"][n]["deg"].get<double>(), 1e-6);
+    EXPECT_EQ(at, j["dip_per_pose"][n]["line"].get<double>());
+  }
+  EXPECT_EQ(n, 24);
+  // heading_error.dat: 360 headings.
+  std::istringstream heading(
+      testing::ReadText(dir / "rep" / "heading_error.dat"));
+  std::getline(heading, line);
+  n = 0;
+  for (; std::getline(heading, line); ++n) {
+    std::istringstream row(line);
+    double psi, e;
+    ASSERT_TRUE(row >> psi >> e) << line;
+    EXPECT_EQ(psi, n);
+    EXPECT_NEAR(e, j["heading"]["error_by_heading_deg"][n].get<double>(), 1e-8);
+  }
+  EXPECT_EQ(n, 360);
+  // rolls.dat: two blocks of eight shots, each azimuth about its target
+  // (their circular spread is the JSON's; here each is within 3 of it).
+  const std::string rolls = testing::ReadText(dir / "rep" / "rolls.dat");
+  EXPECT_NE(rolls.find("\n\n\n17 "), std::string::npos) << rolls;
+  std::istringstream r(rolls);
+  std::getline(r, line);
+  n = 0;
+  while (std::getline(r, line)) {
+    if (line.empty()) continue;
+    std::istringstream row(line);
+    double pose, az, inc;
+    ASSERT_TRUE(row >> pose >> az >> inc) << line;
+    const int g = pose <= 16 ? 0 : 1;
+    EXPECT_LT(
+        std::abs(az),
+        3.0 * j["heading"]["rolls"][g]["azimuth_spread_deg"].get<double>());
+    ++n;
+  }
+  EXPECT_EQ(n, 16);
+  const std::string html = testing::ReadText(dir / "rep" / "index.html");
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.3g +- %.3g deg", j["dip_deg"].get<double>(),
+                j["dip_std_deg"].get<double>());
+  EXPECT_NE(html.find(buf), std::string::npos) << buf;
+  EXPECT_NE(html.find("roll 2 (poses 17-24)"), std::string::npos);
+  EXPECT_NE(html.find("gnuplot"), std::string::npos);  // why no figures
+  for (const char* gp : {"dip.gp", "heading_error.gp", "rolls.gp"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "rep" / gp)) << gp;
+  }
+  // report --method imu points here.
+  const auto report = testing::RunMagcal(
+      "report " + file + " --method imu -o '" + (dir / "rep2").string() + "'");
+  EXPECT_EQ(report.status, 2);
+  EXPECT_NE(report.err.find("calibrate FILE --method imu --report"),
+            std::string::npos)
+      << report.err;
 }
 
 }  // namespace

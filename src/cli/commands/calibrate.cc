@@ -19,11 +19,11 @@ struct CalibrateArgs {
 // The options that apply to the pipeline only, and those to --method imu
 // only.
 constexpr const char* kPipelineOnly[] = {
-    "--report",          "--gauge",     "--robust",
-    "--bias-correction", "--model",     "--no-fallback",
-    "--keep-outliers",   "--weighting", "--bin",
-    "--reverse-angles",  "--static",    "--rate",
-    "--static-columns",  "--gnuplot",   "--timings"};
+    "--gauge",     "--robust",      "--bias-correction",
+    "--model",     "--no-fallback", "--keep-outliers",
+    "--weighting", "--bin",         "--reverse-angles",
+    "--static",    "--rate",        "--static-columns",
+    "--timings"};
 constexpr const char* kImuOnly[] = {
     "--accel-columns", "--gravity",        "--accel-units", "--accel-sign",
     "--accel-axes",    "--accel-instance", "--axis",        "--rolls"};
@@ -38,8 +38,8 @@ void RefuseOptionsOfTheOtherMethod(const CalibrateArgs& args) {
           args.cmd->count(name) > 0) {
         throw CLI::ValidationError(
             name,
-            "does not apply to --method imu (the joint fit writes its "
-            "JSON, text and exports; its report is not built yet)");
+            "does not apply to --method imu (the joint fit of both "
+            "sensors)");
       }
     }
     return;
@@ -75,7 +75,8 @@ int RunCalibrateCommand(const CalibrateArgs& args) {
     imu.static_detect = args.input.static_detect;
     return RunImuFit(args.input.file, args.input.input_options,
                      args.input.options.field_magnitude, imu, args.json_path,
-                     args.quiet, args.export_options, args.export_path);
+                     args.quiet, args.export_options, args.export_path,
+                     args.report_dir, args.input.report.gnuplot);
   }
   CalibrateOutputs outputs{args.json_path, args.report_dir, "--report", !args.quiet};
   outputs.export_options = args.export_options;

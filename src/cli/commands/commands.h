@@ -137,7 +137,8 @@ void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options);
 int RunImuFit(const std::string& file, const InputOptions& input, double field,
               const ImuCliOptions& options, const std::string& json_path,
               bool quiet, const ExportCommandOptions& export_options,
-              const std::string& export_path);
+              const std::string& export_path, const std::string& report_dir,
+              const std::string& gnuplot);
 
 // What `calibrate` and `report` share: the input file and how to read it,
 // the report's options (the static record among them) and the estimators'.

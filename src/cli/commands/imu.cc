@@ -14,6 +14,7 @@
 #include "cli/commands/imu_options.h"
 #include "cli/input.h"
 #include "cli/io.h"
+#include "cli/report/html_report.h"
 #include "cli/views/format.h"
 #include "cli/views/json_view.h"
 #include "magcal/csv.h"
@@ -35,6 +36,8 @@ struct ImuArgs {
   ImuCliOptions imu;
   ExportCommandOptions export_options;
   std::string export_path = "-";
+  std::string report_dir;
+  std::string gnuplot = "gnuplot";
 };
 
 void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
@@ -57,6 +60,11 @@ void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
                   "report then goes to standard error)");
   AddJsonOption(cmd, &args->json_path);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the report");
+  cmd->add_option("--report", args->report_dir,
+                  "Also write the report (figures and HTML page) to this "
+                  "folder");
+  cmd->add_option("--gnuplot", args->gnuplot, "The gnuplot program")
+      ->capture_default_str();
   AddInputOptions(cmd, &args->input_options);
 }
 
@@ -406,7 +414,11 @@ int RunImu(const ImuArgs& given) {
   std::vector<std::pair<std::string, std::string>> outputs = {
       {"--json", args.json_path}};
   if (exporting) outputs.emplace_back("--export-file", args.export_path);
-  RefuseOverwritingInputs({args.input}, outputs);
+  std::vector<OutputFolder> folders;
+  if (!args.report_dir.empty()) {
+    folders.push_back(ReportFolder("--report", args.report_dir));
+  }
+  RefuseOverwritingInputs({args.input}, outputs, folders);
   if (exporting && args.export_path == "-" && args.json_path == "-") {
     throw CLI::ValidationError(
         "--export-file",
@@ -445,6 +457,13 @@ int RunImu(const ImuArgs& given) {
   if (!args.json_path.empty()) {
     WriteFileAtomic(args.json_path, json.dump(2) + "\n");
   }
+  if (!args.report_dir.empty()) {
+    ReportOptions report;
+    report.out_dir = args.report_dir;
+    report.gnuplot = args.gnuplot;
+    const ReportFiles files = WriteImuReport(json, report);
+    if (!files.note.empty()) std::cerr << "report: " << files.note << "\n";
+  }
   if (!args.quiet) {
     (args.json_path == "-" || export_to_stdout ? std::cerr : std::cout)
         << report;
@@ -475,8 +494,11 @@ Runner AddImuCommand(CLI::App& app) {
 int RunImuFit(const std::string& file, const InputOptions& input, double field,
               const ImuCliOptions& options, const std::string& json_path,
               bool quiet, const ExportCommandOptions& export_options,
-              const std::string& export_path) {
+              const std::string& export_path, const std::string& report_dir,
+              const std::string& gnuplot) {
   ImuArgs args;
+  args.report_dir = report_dir;
+  args.gnuplot = gnuplot;
   args.export_options = export_options;
   args.export_path = export_path;
   args.input = file;

@@ -23,8 +23,10 @@ void AddReportCommandOptions(CLI::App* cmd, ReportArgs* args) {
 int RunReportCommand(const ReportArgs& args) {
   if (args.input.imu) {
     throw CLI::ValidationError(
-        "--method", "imu: the joint fit's report is not built yet (use "
-                    "magcal calibrate --method imu for its JSON and text)");
+        "--method",
+        "imu: the joint fit's report is written by magcal "
+        "calibrate FILE --method imu --report DIR (with the "
+        "accelerometer's options)");
   }
   CalibrateOutputs outputs{args.json_path, args.out_dir, "--output", false};
   outputs.quiet_progress = args.quiet;

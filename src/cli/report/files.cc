@@ -32,6 +32,10 @@ constexpr const char* kManifest = ".magcal-report-files";
 // The files of an earlier report in `dir`: those its manifest lists that
 // are named as a report names them. A file the manifest does not list is
 // never removed, whatever its name.
+}  // namespace
+
+namespace internal {
+
 std::set<std::string> EarlierReportFiles(const fs::path& dir) {
   std::set<std::string> out;
   std::ifstream manifest(dir / kManifest);
@@ -40,6 +44,10 @@ std::set<std::string> EarlierReportFiles(const fs::path& dir) {
   }
   return out;
 }
+
+}  // namespace internal
+
+namespace {
 
 // The figures of `data` calibrated as `cal` and their data files.
 void AddFigures(const Dataset& data, const CalibrateResults& results,
@@ -92,6 +100,10 @@ void AddFirmwareFiles(const Dataset& data, const CalibrateResults& results,
     }
   }
 }
+
+}  // namespace
+
+namespace internal {
 
 // Draws `figures` in `dir` with gnuplot, each to a temporary name renamed
 // after, into out->figures. Throws std::runtime_error where gnuplot fails.
@@ -152,13 +164,14 @@ void ReplaceEarlierReport(const fs::path& dir, const DataFiles& files,
   }
 }
 
-}  // namespace
+}  // namespace internal
 
 bool IsReportFileName(const std::string& name) {
   static const std::regex owned(
       "(index\\.html|result\\.json|px4\\.params|ardupilot\\.parm|"
       "(sweep_[xyz](_channels|_lissajous|_deviation)?|hand_[xyz]|norm|samples|"
-      "projections|coverage|allan|known_angle)\\.(png|gp|dat)|"
+      "projections|coverage|allan|known_angle|dip|heading_error|rolls)"
+      "\\.(png|gp|dat)|"
       "[a-z_]+\\.(png|gp)\\.tmp)");
   return name == kManifest || std::regex_match(name, owned);
 }
@@ -182,7 +195,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   if (!fs::is_directory(dir)) {
     throw std::runtime_error(options.out_dir + ": cannot create the report folder");
   }
-  const std::set<std::string> earlier = EarlierReportFiles(dir);
+  const std::set<std::string> earlier = internal::EarlierReportFiles(dir);
   // Without a calibration the figures show the raw readings (the identity),
   // as the JSON's calibration "none" does.
   const Calibration cal =
@@ -208,9 +221,9 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   }
   if (options.draw_figures && GnuplotAvailable(options.gnuplot)) {
     out.figures_drawn = true;
-    DrawFigures(dir, figures, options, &out);
+    internal::DrawFigures(dir, figures, options, &out);
   } else {
-    out.note = NotDrawnNote(options.draw_figures);
+    out.note = internal::NotDrawnNote(options.draw_figures);
   }
   internal::PageInputs page{&data,         &results, &json,         &figures,
                             &out,          units,    cal,           firmware,
@@ -218,7 +231,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   out.page = (dir / "index.html").string();
   WriteFileAtomic(out.page, internal::Page(page));
 
-  ReplaceEarlierReport(dir, files, out, earlier);
+  internal::ReplaceEarlierReport(dir, files, out, earlier);
   return out;
 }
 

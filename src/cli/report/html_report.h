@@ -5,6 +5,7 @@
 #define MAGCAL_CLI_REPORT_HTML_REPORT_H_
 
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,13 @@ struct ReportFiles {
 // Throws std::runtime_error when DIR cannot be written.
 ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
                         const ReportOptions& options);
+
+// Writes the report of the joint fit (`magcal calibrate --method imu`)
+// from its JSON `result` into options.out_dir: the page, result.json and,
+// with a calibration, the figures of the dip at every pose, the predicted
+// heading error against heading and each roll's azimuths. As WriteReport.
+ReportFiles WriteImuReport(const nlohmann::json& result,
+                           const ReportOptions& options);
 
 // True when `name` is one a report writes in its folder (the page, its
 // JSON and parameter files, figures, their data and scripts, the manifest

@@ -125,16 +125,21 @@ std::string Render(const nlohmann::json& v, const Names& names) {
   return s + "</table>";
 }
 
-const char* kStyle =
+}  // namespace
+
+const char* const kStyle =
     "*{box-sizing:border-box}"
     "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;"
-    "max-width:1240px;margin:0 auto;padding:.8em 1.2em;color:#222;line-height:1.35}"
-    "h1{font-size:1.35em;margin:.2em 0;overflow-wrap:anywhere}h2{font-size:1.15em;margin:.6em 0 .3em}"
+    "max-width:1240px;margin:0 auto;padding:.8em "
+    "1.2em;color:#222;line-height:1.35}"
+    "h1{font-size:1.35em;margin:.2em "
+    "0;overflow-wrap:anywhere}h2{font-size:1.15em;margin:.6em 0 .3em}"
     "h2.section{border-bottom:1px solid #ccc;margin-top:1.6em}"
     "p.what{margin:.2em 0 .6em;color:#444}"
     ".first{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,1.05fr);"
     "gap:1.2em;align-items:start}"
-    ".verdict{border-left:6px solid #2e7d32;background:#f1f8f1;padding:.4em .9em}"
+    ".verdict{border-left:6px solid #2e7d32;background:#f1f8f1;padding:.4em "
+    ".9em}"
     ".verdict.check{border-color:#c77c00;background:#fff8e6}"
     ".verdict.fail{border-color:#c62828;background:#fdecec}"
     ".verdict ul{margin:.3em 0;padding-left:1.2em}.verdict li{margin:.15em 0}"
@@ -159,7 +164,8 @@ const char* kStyle =
     "a{color:inherit;text-decoration:none}"
     ".first{display:block}img{max-height:45vh}}";
 
-std::string FigureHtml(const Figure& f, const ReportFiles& files, const char* id = nullptr) {
+std::string FigureHtml(const Figure& f, const ReportFiles& files,
+                       const char* id) {
   std::string h = "<figure";
   if (id != nullptr) h += std::string(" id='") + id + "'";
   h += ">";
@@ -170,6 +176,8 @@ std::string FigureHtml(const Figure& f, const ReportFiles& files, const char* id
   }
   return h + "<figcaption>" + Html(f.caption) + "</figcaption></figure>\n";
 }
+
+namespace {
 
 std::string MatrixText(const Eigen::Matrix3d& m) {
   std::string s;

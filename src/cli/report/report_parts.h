@@ -5,13 +5,14 @@
 #ifndef MAGCAL_CLI_REPORT_REPORT_PARTS_H_
 #define MAGCAL_CLI_REPORT_REPORT_PARTS_H_
 
+#include <filesystem>
 #include <initializer_list>
+#include <nlohmann/json.hpp>
 #include <ostream>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "cli/report/html_report.h"
 #include "magcal/calibration.h"
@@ -125,6 +126,30 @@ struct PageInputs {
 };
 
 std::string Page(const PageInputs& in);
+
+// The pages' style sheet, and a figure as the page shows it (its image, or
+// the script to draw it where gnuplot was not found).
+extern const char* const kStyle;
+std::string FigureHtml(const Figure& f, const ReportFiles& files,
+                       const char* id = nullptr);
+
+// ---- The folder (files.cc) --------------------------------------------------
+
+// The files of an earlier report in `dir` (its manifest's, named as a
+// report names them).
+std::set<std::string> EarlierReportFiles(const std::filesystem::path& dir);
+// Draws `figures` in `dir` with gnuplot into out->figures; throws
+// std::runtime_error where gnuplot fails.
+void DrawFigures(const std::filesystem::path& dir,
+                 const std::vector<Figure>& figures,
+                 const ReportOptions& options, ReportFiles* out);
+// Why the figures were not drawn, and how to draw them.
+std::string NotDrawnNote(bool draw_figures);
+// The manifest of what this report owns; the earlier report's other files
+// removed.
+void ReplaceEarlierReport(const std::filesystem::path& dir,
+                          const DataFiles& files, const ReportFiles& out,
+                          const std::set<std::string>& earlier);
 
 }  // namespace magcal::cli::internal
 
