@@ -72,6 +72,10 @@ struct ImuFitOptions {
   // The pointing axis' nominal direction in the body (e.g. +y), needed with
   // groups.
   Eigen::Vector3d pointing_axis = Eigen::Vector3d::Zero();
+  // The body axis whose azimuth's predicted error at every pose the result
+  // holds (ImuFitResult::azimuth_error_per_pose_deg) without pointing
+  // groups; zero (default): the body's x.
+  Eigen::Vector3d azimuth_axis = Eigen::Vector3d::Zero();
   SolverControl solver = {200, 1e-14, 1e-16, 1e-14};
   DeterminacyOptions determinacy;
   // Below this information ratio (ImuFitResult::information_ratio) the fit
@@ -126,6 +130,14 @@ struct ImuFitResult {
   // The same at each whole degree of heading, 0 to 359 (360 values; empty
   // without standard errors).
   std::vector<double> heading_error_by_heading_deg;
+  // At each pose, the error (1 sigma, deg) the calibration's uncertainty
+  // predicts for the azimuth of `azimuth_axis` computed from the pose's
+  // readings (at the model's readings of its fitted attitude): that axis is
+  // the fitted pointing axis with pointing groups, else
+  // ImuFitOptions::azimuth_axis, else the body's x (the heading). Empty
+  // without standard errors; large where the axis is near the vertical.
+  std::vector<double> azimuth_error_per_pose_deg;
+  Eigen::Vector3d azimuth_axis = Eigen::Vector3d::Constant(kNaN);
   // With pointing groups: the pointing axis in the body (unit), its angle
   // from the nominal axis and its standard error (deg, the 1-sigma cone:
   // the two tilts' variances summed, square-rooted), and each group's target

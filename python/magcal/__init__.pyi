@@ -330,6 +330,11 @@ class ImuResult:
     @property
     def information_ratio(self) -> float: ...
     @property
+    def azimuth_error_per_pose_deg(self) -> npt.NDArray[np.float64]:
+        """(n,): the predicted azimuth error of azimuth_axis at each pose."""
+    @property
+    def azimuth_axis(self) -> npt.NDArray[np.float64]: ...
+    @property
     def pointing_axis_angle_deg(self) -> float: ...
     @property
     def pointing_axis_std_deg(self) -> float: ...
@@ -344,5 +349,6 @@ def fit_imu(b: _Floats, a: _Floats, *, field: Optional[float] = ..., gravity: fl
             mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...,
             pointing_axis: Optional[Sequence[float]] = ...,
             pointing_groups: Optional[Sequence[Sequence[int]]] = ...,
-            weights: Optional[Sequence[float]] = ...) -> ImuResult:
+            weights: Optional[Sequence[float]] = ...,
+            azimuth_axis: Optional[Sequence[float]] = ...) -> ImuResult:
     """Calibrates a magnetometer with its accelerometer from static poses."""

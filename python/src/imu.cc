@@ -56,7 +56,8 @@ Eigen::Vector3d VectorOf(py::handle obj, const char* name) {
 ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
                         py::handle gravity, py::handle mag_noise,
                         py::handle accel_noise, py::handle pointing_axis,
-                        py::handle pointing_groups, py::handle weights) {
+                        py::handle pointing_groups, py::handle weights,
+                        py::handle azimuth_axis) {
   std::vector<ImuPose> poses = PosesOf(b, a);
   if (!weights.is_none()) {
     // A sequence of n finite positive numbers: each pose's weight.
@@ -114,6 +115,8 @@ ImuFitResult FitImuArgs(py::handle b, py::handle a, py::handle field,
       }
     }
   }
+  if (!azimuth_axis.is_none())
+    o.azimuth_axis = VectorOf(azimuth_axis, "azimuth_axis");
   o.field_magnitude = PositiveOrZero(field, "field");
   o.gravity = Finite(gravity, "gravity");
   o.mag_noise = PositiveOrZero(mag_noise, "mag_noise");
@@ -216,6 +219,17 @@ is not, the calibrations are identities and the estimates NaN).
           "readings under the two calibrations: an (n, 2) array of azimuth "
           "(deg east of magnetic north) and inclination (deg above the "
           "horizontal).")
+      .def_property_readonly(
+          "azimuth_error_per_pose_deg",
+          [](const ImuFitResult& r) {
+            return ToArray(r.azimuth_error_per_pose_deg);
+          },
+          "At each pose, the predicted error (1 sigma, deg) of azimuth_axis' "
+          "azimuth computed from the pose's readings, (n,).")
+      .def_property_readonly(
+          "azimuth_axis",
+          [](const ImuFitResult& r) { return ToArray(r.azimuth_axis); },
+          "The body axis of azimuth_error_per_pose_deg, (3,), unit.")
       .def_readonly("information_ratio", &ImuFitResult::information_ratio,
                     "The unit-free information's smallest over largest "
                     "eigenvalue (how well the poses determine the model).")
@@ -230,7 +244,8 @@ is not, the calibrations are identities and the estimates NaN).
   m.def("fit_imu", &FitImuArgs, "b"_a, "a"_a, py::kw_only(),
         "field"_a = py::none(), "gravity"_a = 1.0, "mag_noise"_a = py::none(),
         "accel_noise"_a = py::none(), "pointing_axis"_a = py::none(),
-        "pointing_groups"_a = py::none(), "weights"_a = py::none(), R"doc(
+        "pointing_groups"_a = py::none(), "weights"_a = py::none(),
+        "azimuth_axis"_a = py::none(), R"doc(
 Calibrates a magnetometer with its accelerometer from static poses: b the
 field readings and a the accelerometer's, (n, 3) each, row i one pose (n >=
 10, spread over the sphere); field F (None: relative), gravity |g| in a's
@@ -241,7 +256,10 @@ numbers, e.g. (0, 1, 0)) at one target while rolling about it (a survey
 instrument's laser shots), make the fit hold each group's target and fit
 the axis (docs/MATH.md section 10.5). weights: n positive numbers, each
 pose's weight (a mean of w samples: its noise over sqrt(w); the noises are
-then those of a pose of weight 1). Returns an ImuResult. Raises
+then those of a pose of weight 1). azimuth_axis: the body axis (3 numbers)
+whose azimuth's predicted error at every pose the result holds
+(azimuth_error_per_pose_deg; default the body's x, the fitted pointing
+axis with pointing_groups). Returns an ImuResult. Raises
 ValueError for arrays of other shapes, non-finite values, bad numbers or
 groups.
 )doc");

@@ -166,3 +166,20 @@ def test_weights_are_poses_repeated():
         magcal.fit_imu(b, a, weights=k[:5])
     with pytest.raises(ValueError, match="weights must be positive"):
         magcal.fit_imu(b, a, weights=np.zeros(16))
+
+
+def test_the_predicted_azimuth_error_at_each_pose():
+    """One value a pose, for the axis asked (the body's x by default)."""
+    b, a = poses(24, 3)
+    rng = np.random.default_rng(4)
+    b = b + 0.05 * rng.normal(size=b.shape)
+    a = a + 0.001 * rng.normal(size=a.shape)
+    x = magcal.fit_imu(b, a, field=F)
+    y = magcal.fit_imu(b, a, field=F, azimuth_axis=(0, 2, 0))
+    assert x.azimuth_error_per_pose_deg.shape == (24,)
+    np.testing.assert_array_equal(x.azimuth_axis, [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(y.azimuth_axis, [0.0, 1.0, 0.0])
+    assert np.all(y.azimuth_error_per_pose_deg > 0)
+    assert not np.array_equal(x.azimuth_error_per_pose_deg, y.azimuth_error_per_pose_deg)
+    with pytest.raises(ValueError, match="azimuth_axis"):
+        magcal.fit_imu(b, a, azimuth_axis=(0, 0))

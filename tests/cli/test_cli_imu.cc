@@ -54,9 +54,19 @@ TEST(CliImu, TheJsonHoldsTheLibrarysFit) {
       nlohmann::json::parse(testing::ReadText(dir / "out.json"));
   ImuFitOptions o;
   o.field_magnitude = 48.5;
+  o.azimuth_axis = Eigen::Vector3d::UnitY();  // --axis +y
   const ImuFitResult r = FitImu(poses, o);
   ASSERT_TRUE(r.IsSolutionUsable());
   EXPECT_EQ(j["status"], "success");
+  // The predicted azimuth error of +y at every pose.
+  ASSERT_EQ(j["heading"]["error_at_poses_deg"].size(), 24u);
+  for (int i : {0, 5, 23}) {
+    EXPECT_NEAR(j["heading"]["error_at_poses_deg"][i].get<double>(),
+                r.azimuth_error_per_pose_deg[i], 1e-12);
+    EXPECT_NEAR(j["heading"]["per_pose"][i]["azimuth_error_deg"].get<double>(),
+                r.azimuth_error_per_pose_deg[i], 1e-12);
+  }
+  EXPECT_EQ(j["heading"]["error_at_poses_axis"][1], 1.0);
   EXPECT_EQ(j["poses"], 24);
   for (int row = 0; row < 3; ++row) {
     for (int col = 0; col < 3; ++col) {

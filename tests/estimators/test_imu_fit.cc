@@ -154,6 +154,64 @@ TEST(ImuFit, HeadingIsExactNoiseFreeAndItsPredictedErrorMatchesTheScatter) {
   EXPECT_NEAR(rms_actual / rms_predicted, 1.0, 0.2);
 }
 
+TEST(ImuFit, ThePredictedAzimuthErrorAtEachPoseMatchesTheScatter) {
+  // One design (24 attitudes, seed 9), 100 noise seeds: at each pose, the
+  // error of the azimuth of the body axis (0.3, 0.8, -0.52) computed by
+  // each seed's calibrations from the pose's noise-free readings, against
+  // the error each fit predicts there. Pooled over the poses whose axis is
+  // not near the vertical (the azimuth is not defined there), the mean
+  // squared error over the mean predicted variance: 1 within the sampling
+  // error of 100 seeds (sqrt(2 / 100) = 14 % per pose, the poses'
+  // correlated within a seed: 0.3 is over 2 of it).
+  const Truth t = SapLike();
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, 0.8, -0.52).normalized();
+  std::vector<Eigen::Matrix3d> attitudes;
+  const std::vector<ImuPose> exact = Poses(t, 24, 0.0, 0.0, 9, &attitudes);
+  std::vector<double> truth_az(24);
+  std::vector<bool> level(24);
+  const ImuFitResult e = FitImu(exact, Options(t));
+  ASSERT_TRUE(e.IsSolutionUsable());
+  for (int i = 0; i < 24; ++i) {
+    truth_az[i] = AxisDirectionOf(e.accelerometer, e.magnetometer, exact[i].a,
+                                  exact[i].b, axis)
+                      .azimuth_deg;
+    // The axis' world direction R^T axis within 60 deg of the horizontal.
+    level[i] = std::abs((attitudes[i].transpose() * axis)(2)) < 0.87;
+  }
+  double actual = 0.0, predicted = 0.0;
+  for (std::uint64_t seed = 1; seed <= 100; ++seed) {
+    std::vector<ImuPose> noisy = exact;
+    std::mt19937_64 rng(7000 + seed);
+    std::normal_distribution<double> z(0.0, 1.0);
+    for (ImuPose& p : noisy) {
+      p.a += 0.001 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+      p.b += 0.05 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    }
+    ImuFitOptions o = Options(t);
+    o.azimuth_axis = 2.0 * axis;  // any length
+    const ImuFitResult r = FitImu(noisy, o);
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    ASSERT_EQ(r.azimuth_error_per_pose_deg.size(), 24u);
+    EXPECT_TRUE(EigenNear(r.azimuth_axis, axis, 1e-15));
+    for (int i = 0; i < 24; ++i) {
+      if (!level[i]) continue;
+      double d = AxisDirectionOf(r.accelerometer, r.magnetometer, exact[i].a,
+                                 exact[i].b, axis)
+                     .azimuth_deg -
+                 truth_az[i];
+      d -= 360.0 * std::round(d / 360.0);
+      actual += d * d;
+      predicted +=
+          r.azimuth_error_per_pose_deg[i] * r.azimuth_error_per_pose_deg[i];
+    }
+  }
+  std::printf("imu fit: per-pose azimuth error MSE / predicted %.3f\n",
+              actual / predicted);
+  EXPECT_NEAR(actual / predicted, 1.0, 0.3);
+  // Without an axis, the heading's (the body's x).
+  EXPECT_TRUE(EigenNear(e.azimuth_axis, Eigen::Vector3d::UnitX(), 0.0));
+}
+
 TEST(ImuFit, RotationAndDipRmseReachTheBound) {
   // One design (24 attitudes, seed 7), 100 noise seeds: the RMSE of the
   // rotation vector's components and of the dip over the Cramer-Rao bound

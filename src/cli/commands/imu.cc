@@ -12,6 +12,7 @@
 #include "cli/commands/commands.h"
 #include "cli/commands/imu_input.h"
 #include "cli/commands/imu_options.h"
+#include "cli/commands/imu_spreads.h"
 #include "cli/input.h"
 #include "cli/io.h"
 #include "cli/report/html_report.h"
@@ -66,72 +67,6 @@ void AddImuFileOptions(CLI::App* cmd, ImuArgs* args) {
   cmd->add_option("--gnuplot", args->gnuplot, "The gnuplot program")
       ->capture_default_str();
   AddInputOptions(cmd, &args->input_options);
-}
-
-// The spreads (standard deviations over the poses) of each sensor's
-// calibrated norm over its magnitude, and of the dip (deg), from each pose's
-// readings.
-struct Spreads {
-  double mag_norm = 0.0, accel_norm = 0.0, dip = 0.0;
-  double raw_dip = 0.0;                // of the readings as recorded (before)
-  std::vector<double> dips, raw_dips;  // per pose, deg
-};
-
-// The angle (deg) of b below the plane normal to up.
-double DipOf(const Eigen::Vector3d& up, const Eigen::Vector3d& b) {
-  return std::asin(std::max(
-             -1.0, std::min(1.0, -up.dot(b) / (up.norm() * b.norm())))) *
-         kRadToDeg;
-}
-
-double StdOf(const std::vector<double>& x) {
-  if (x.size() < 2) return 0.0;
-  double m = 0.0, s = 0.0;
-  for (double v : x) m += v / static_cast<double>(x.size());
-  for (double v : x) s += (v - m) * (v - m);
-  return std::sqrt(s / static_cast<double>(x.size() - 1));
-}
-
-Spreads SpreadsOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
-                  double gravity, double field) {
-  std::vector<double> mag, accel;
-  Spreads out;
-  for (const ImuPose& q : poses) {
-    const Eigen::Vector3d up = r.accelerometer.Apply(q.a);
-    const Eigen::Vector3d b = r.magnetometer.Apply(q.b);
-    accel.push_back(up.norm() / gravity);
-    mag.push_back(b.norm() / field);
-    out.dips.push_back(DipOf(up, b));
-    out.raw_dips.push_back(DipOf(q.a, q.b));
-  }
-  out.mag_norm = StdOf(mag);
-  out.accel_norm = StdOf(accel);
-  out.dip = StdOf(out.dips);
-  out.raw_dip = StdOf(out.raw_dips);
-  return out;
-}
-
-// A roll's spread: the circular standard deviation sqrt(-2 ln R) of the
-// pointing axis' azimuth from each shot's readings, and the standard
-// deviation of its inclination (deg).
-struct RollSpread {
-  double azimuth = 0.0, inclination = 0.0;
-};
-
-RollSpread SpreadOf(const ImuFitResult& r, const std::vector<ImuPose>& poses,
-                    const std::vector<std::size_t>& group) {
-  double c = 0.0, s = 0.0;
-  std::vector<double> inclination;
-  for (std::size_t i : group) {
-    const AxisDirection d = AxisDirectionOf(
-        r.accelerometer, r.magnetometer, poses[i].a, poses[i].b,
-        r.pointing_axis);
-    c += std::cos(d.azimuth_deg * kDegToRad) / static_cast<double>(group.size());
-    s += std::sin(d.azimuth_deg * kDegToRad) / static_cast<double>(group.size());
-    inclination.push_back(d.inclination_deg);
-  }
-  const double length = std::min(1.0, std::hypot(c, s));
-  return {std::sqrt(-2.0 * std::log(length)) * kRadToDeg, StdOf(inclination)};
 }
 
 // The reader's warnings, then the fit's.
@@ -250,9 +185,13 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
     nlohmann::json by_heading = nlohmann::json::array();
     for (double e : r.heading_error_by_heading_deg)
       by_heading.push_back(Number(e));
+    nlohmann::json at_poses = nlohmann::json::array();
+    for (double e : r.azimuth_error_per_pose_deg) at_poses.push_back(Number(e));
     j["heading"] = {{"error_rms_deg", Number(r.heading_error_rms_deg)},
                     {"error_max_deg", Number(r.heading_error_max_deg)},
-                    {"error_by_heading_deg", by_heading}};
+                    {"error_by_heading_deg", by_heading},
+                    {"error_at_poses_axis", ToJson(r.azimuth_axis)},
+                    {"error_at_poses_deg", at_poses}};
     if (!args.imu.axis.empty()) {
       // The axis (the fitted pointing axis with --rolls) at every pose, from
       // the pose's own readings.
@@ -260,12 +199,17 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
                                        ? r.pointing_axis
                                        : AxisOf(args.imu.axis);
       nlohmann::json per_pose = nlohmann::json::array();
-      for (const ImuPose& q : poses) {
+      for (std::size_t i = 0; i < poses.size(); ++i) {
+        const ImuPose& q = poses[i];
         const AxisDirection d =
             AxisDirectionOf(r.accelerometer, r.magnetometer, q.a, q.b, axis);
-        per_pose.push_back({{"line", q.line},
-                            {"azimuth_deg", Number(d.azimuth_deg)},
-                            {"inclination_deg", Number(d.inclination_deg)}});
+        per_pose.push_back(
+            {{"line", q.line},
+             {"azimuth_deg", Number(d.azimuth_deg)},
+             {"inclination_deg", Number(d.inclination_deg)},
+             {"azimuth_error_deg", i < r.azimuth_error_per_pose_deg.size()
+                                       ? Number(r.azimuth_error_per_pose_deg[i])
+                                       : nlohmann::json(nullptr)}});
       }
       j["heading"]["axis"] = args.imu.axis;
       j["heading"]["per_pose"] = per_pose;
@@ -348,6 +292,16 @@ std::string ImuReport(const ImuArgs& args, const ImuInput& input,
       r.alignment_angle_deg, r.dip_deg, r.dip_std_deg, spreads.dip,
       spreads.raw_dip, r.heading_error_rms_deg, r.heading_error_max_deg);
   out << buf;
+  if (!r.azimuth_error_per_pose_deg.empty()) {
+    std::vector<double> e = r.azimuth_error_per_pose_deg;
+    std::sort(e.begin(), e.end());
+    std::snprintf(buf, sizeof buf,
+                  "  predicted azimuth error of (%.3f, %.3f, %.3f) at the "
+                  "poses (1 sigma): median %.3f deg, largest %.3f deg\n",
+                  r.azimuth_axis(0), r.azimuth_axis(1), r.azimuth_axis(2),
+                  e[e.size() / 2], e.back());
+    out << buf;
+  }
   if (r.heading_error_by_heading_deg.size() == 360) {
     out << "  predicted heading error by heading (deg):";
     for (int psi = 0; psi < 360; psi += 45) {
@@ -442,6 +396,7 @@ int RunImu(const ImuArgs& given) {
     o.pointing_groups = RollsOf(args.imu.rolls, poses.size());
     o.pointing_axis = AxisOf(args.imu.axis);
   }
+  if (!args.imu.axis.empty()) o.azimuth_axis = AxisOf(args.imu.axis);
   const ImuFitResult r = FitImu(poses, o);
   // Every output made in memory before the first is written.
   const nlohmann::json json = ImuJson(args, input, r);

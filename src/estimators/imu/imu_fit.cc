@@ -238,6 +238,12 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
   internal::PredictHeadingError(
       *p, c, options.gravity, field, &r->heading_error_rms_deg,
       &r->heading_error_max_deg, &r->heading_error_by_heading_deg);
+  r->azimuth_axis = p->Pointed() ? r->pointing_axis
+                    : options.azimuth_axis.norm() > 0.0
+                        ? Eigen::Vector3d(options.azimuth_axis.normalized())
+                        : Eigen::Vector3d(Eigen::Vector3d::UnitX());
+  r->azimuth_error_per_pose_deg = internal::PredictAzimuthErrors(
+      *p, c, options.gravity, field, r->azimuth_axis);
   return true;
 }
 
@@ -265,6 +271,7 @@ bool ImuFitOptions::IsValid(std::string* error) const {
     return fail(
         "mag_noise and accel_noise must be zero (estimated) or positive");
   }
+  if (!azimuth_axis.allFinite()) return fail("azimuth_axis must be finite");
   if (!pointing_groups.empty() &&
       (!(pointing_axis.norm() > 0.0) || !pointing_axis.allFinite())) {
     return fail("pointing_groups need a pointing_axis (nonzero, finite)");

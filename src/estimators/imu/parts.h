@@ -225,6 +225,14 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
                          double* max_deg,
                          std::vector<double>* by_heading = nullptr);
 
+// At each pose of p, the error (1 sigma, deg) the covariance c predicts for
+// the azimuth of the body axis `axis` (unit) computed from the model's
+// readings at the pose's attitude.
+std::vector<double> PredictAzimuthErrors(const ImuParameters& p,
+                                         const Eigen::MatrixXd& c,
+                                         double gravity, double field,
+                                         const Eigen::Vector3d& axis);
+
 // The azimuth and inclination of a world direction w (x north, y west, z
 // up).
 AxisDirection DirectionOfWorld(const Eigen::Vector3d& w);

@@ -80,9 +80,11 @@ Eigen::Matrix3d LevelAttitude(double psi_deg) {
   return body_in_world.transpose();
 }
 
-// d/dtheta of the heading computed from readings a, b (central differences).
-Theta HeadingGradient(const Theta& theta, const Theta& step,
-                      const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+// d/dtheta of the azimuth of the body axis `axis` computed from readings
+// a, b (central differences); the heading's for the body's x.
+Theta AzimuthGradient(const Theta& theta, const Theta& step,
+                      const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                      const Eigen::Vector3d& axis) {
   Theta g;
   for (int k = 0; k < kThetaSize; ++k) {
     Theta up = theta, down = theta;
@@ -91,30 +93,36 @@ Theta HeadingGradient(const Theta& theta, const Theta& step,
     Calibration acc_up, mag_up, acc_down, mag_down;
     CalibrationsOf(up, &acc_up, &mag_up);
     CalibrationsOf(down, &acc_down, &mag_down);
-    double d =
-        HeadingDeg(acc_up, mag_up, a, b) - HeadingDeg(acc_down, mag_down, a, b);
+    double d = AxisDirectionOf(acc_up, mag_up, a, b, axis).azimuth_deg -
+               AxisDirectionOf(acc_down, mag_down, a, b, axis).azimuth_deg;
     d -= 360.0 * std::round(d / 360.0);
     g(k) = d / (2.0 * step(k));
   }
   return g;
 }
 
+// The differentiation steps of theta: 1e-6 of each block's scale.
+Theta StepOf(const Theta& theta, double gravity, double field) {
+  Theta step;
+  step.segment<6>(0).setConstant(1e-6 * theta.segment<6>(0).norm());
+  step.segment<3>(6).setConstant(1e-6 * gravity);
+  step.segment<9>(9).setConstant(1e-6 * theta.segment<9>(9).norm());
+  step.segment<3>(18).setConstant(1e-6 * field);
+  return step;
+}
+
+}  // namespace
+
 // The heading error the covariance c predicts for a level vehicle at every
 // whole degree of heading, sigma^2 = g^T C g with g the heading's gradient
 // over the calibration's parameters at the model's readings.
-}  // namespace
-
 void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
                          double gravity, double field, double* rms_deg,
                          double* max_deg, std::vector<double>* by_heading) {
   const Theta theta = ThetaOf(p);
   const Eigen::Matrix<double, kThetaSize, kThetaSize> cov =
       c.topLeftCorner(kThetaSize, kThetaSize);
-  Theta step;
-  step.segment<6>(0).setConstant(1e-6 * theta.segment<6>(0).norm());
-  step.segment<3>(6).setConstant(1e-6 * gravity);
-  step.segment<9>(9).setConstant(1e-6 * theta.segment<9>(9).norm());
-  step.segment<3>(18).setConstant(1e-6 * field);
+  const Theta step = StepOf(theta, gravity, field);
   const Eigen::Vector3d m_w =
       field * Eigen::Vector3d(std::cos(p.dip), 0.0, -std::sin(p.dip));
   const Eigen::Vector3d oa(p.oa[0], p.oa[1], p.oa[2]),
@@ -126,7 +134,8 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
     const Eigen::Vector3d a =
         p.Wa() * (att * Eigen::Vector3d(0.0, 0.0, gravity)) + oa;
     const Eigen::Vector3d b = p.Wm() * (att * m_w) + om;
-    const Theta g = HeadingGradient(theta, step, a, b);
+    const Theta g =
+        AzimuthGradient(theta, step, a, b, Eigen::Vector3d::UnitX());
     const double variance = g.dot(cov * g);
     if (by_heading != nullptr) by_heading->push_back(std::sqrt(variance));
     sum += variance;
@@ -134,6 +143,24 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
   }
   *rms_deg = std::sqrt(sum / 360.0);
   *max_deg = largest;
+}
+
+std::vector<double> PredictAzimuthErrors(const ImuParameters& p,
+                                         const Eigen::MatrixXd& c,
+                                         double gravity, double field,
+                                         const Eigen::Vector3d& axis) {
+  const Theta theta = ThetaOf(p);
+  const Eigen::Matrix<double, kThetaSize, kThetaSize> cov =
+      c.topLeftCorner(kThetaSize, kThetaSize);
+  const Theta step = StepOf(theta, gravity, field);
+  std::vector<double> out;
+  for (std::size_t i = 0; i < p.attitude.size(); ++i) {
+    Eigen::Vector3d a, b;
+    ImuModel(p, i, gravity, field, &a, &b);
+    const Theta g = AzimuthGradient(theta, step, a, b, axis);
+    out.push_back(std::sqrt(g.dot(cov * g)));
+  }
+  return out;
 }
 
 }  // namespace magcal::internal
