@@ -58,6 +58,9 @@ struct Design {
   std::vector<Eigen::Matrix3d> attitudes;  // world to body
   std::vector<std::vector<std::size_t>> groups;
   Eigen::Vector3d laser = Eigen::Vector3d::Zero();
+  // Per pose, its sample count (ImuPose::weight; its noise the per-sample
+  // noise over sqrt(w)); empty: every pose one sample of the study's noise.
+  std::vector<double> weights;
 };
 
 Eigen::Matrix3d RandomRotation(std::mt19937_64* rng) {
@@ -73,6 +76,23 @@ Design Uniform(int n) {
   d.what = std::to_string(n) + " poses uniform over the rotations";
   std::mt19937_64 rng(7);
   for (int i = 0; i < n; ++i) d.attitudes.push_back(RandomRotation(&rng));
+  return d;
+}
+
+// A hand-held test's still intervals: 24 poses uniform over the rotations,
+// each the mean of 60 to 400 samples (uniform, seeded), fitted weighted by
+// its count. Per sample the noise is 10 times the study's, so that a pose
+// of 100 samples has the study's noise.
+Design HandHeld() {
+  Design d;
+  d.name = "handheld24";
+  d.what = "24 still intervals of 60-400 samples, weighted by their counts";
+  std::mt19937_64 rng(13);
+  std::uniform_int_distribution<int> count(60, 400);
+  for (int i = 0; i < 24; ++i) {
+    d.attitudes.push_back(RandomRotation(&rng));
+    d.weights.push_back(static_cast<double>(count(rng)));
+  }
   return d;
 }
 
@@ -183,6 +203,8 @@ Row Run(const Truth& t, const Design& d, int seeds, double sa, double sm) {
   truth.attitudes = d.attitudes;
   truth.pointing_groups = d.groups;
   truth.pointing_axis = d.laser;
+  truth.weights = d.weights;
+  // With weights, sa and sm are per sample: a pose's noise over sqrt(w).
   const magcal::ImuBound bound = magcal::ImuCramerRaoBound(truth, sa, sm);
   const Eigen::Vector3d truth_deg = magcal::RotationVectorDeg(t.rotation);
   std::mt19937_64 rng(2026);
@@ -194,13 +216,16 @@ Row Run(const Truth& t, const Design& d, int seeds, double sa, double sm) {
   double seconds = 0.0;
   for (int seed = 0; seed < seeds; ++seed) {
     std::vector<magcal::ImuPose> poses;
-    for (const Eigen::Matrix3d& r : d.attitudes) {
+    for (std::size_t i = 0; i < d.attitudes.size(); ++i) {
+      const Eigen::Matrix3d& r = d.attitudes[i];
       magcal::ImuPose p;
+      p.weight = d.weights.empty() ? 1.0 : d.weights[i];
+      const double s = 1.0 / std::sqrt(p.weight);
       p.a = t.wa * (r * Eigen::Vector3d(0.0, 0.0, t.gravity)) + t.oa +
-            sa * Eigen::Vector3d(z(rng), z(rng), z(rng));
+            s * sa * Eigen::Vector3d(z(rng), z(rng), z(rng));
       p.b = t.Wm() * (r * (t.field * Eigen::Vector3d(std::cos(dip), 0.0,
                                                      -std::sin(dip)))) +
-            t.om + sm * Eigen::Vector3d(z(rng), z(rng), z(rng));
+            t.om + s * sm * Eigen::Vector3d(z(rng), z(rng), z(rng));
       poses.push_back(p);
     }
     magcal::ImuFitOptions o;
@@ -278,10 +303,13 @@ int main(int argc, char** argv) {
   const Truth t = SapLike();
   std::vector<Design> designs = {Uniform(24),     Uniform(50),     Uniform(100),
                                  Turntable(90.0), Turntable(45.0), Survey(true),
-                                 Survey(false)};
+                                 Survey(false),   HandHeld()};
   std::vector<Row> rows;
   for (const Design& d : designs) {
-    rows.push_back(Run(t, d, seeds, sa, sm));
+    // The hand-held poses' noise is per sample (10 times, so that 100
+    // samples give the others').
+    const double k = d.weights.empty() ? 1.0 : 10.0;
+    rows.push_back(Run(t, d, seeds, k * sa, k * sm));
     std::fprintf(stderr, "imu study: %s done\n", d.name.c_str());
   }
   std::filesystem::create_directories(out);
@@ -291,8 +319,9 @@ int main(int argc, char** argv) {
          "bound_rotation_deg,bound_dip_deg,heading_mc_deg,heading_predicted_"
          "deg,heading_bound_deg,laser_rmse_deg,laser_bound_deg,ms_per_fit\n";
   std::ofstream md(std::filesystem::path(out) / "imu_study.md");
-  md << "Noise 1 mg and 0.05 uT per axis per pose, F = 48.5 uT, dip 66.6 "
-        "deg, a 2 deg rotation between the sensors; "
+  md << "Noise 1 mg and 0.05 uT per axis per pose (handheld24: 10 mg and "
+        "0.5 uT per sample, a pose the mean of its samples), F = 48.5 uT, dip "
+        "66.6 deg, a 2 deg rotation between the sensors; "
      << seeds
      << " seeds per design.\n\n"
         "| design | poses | RMSE / bound: rotation x, y, z; dip | pooled | "

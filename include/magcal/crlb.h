@@ -120,6 +120,9 @@ struct ImuTruth {
   // holds each target. Empty: the free fit's bound.
   std::vector<std::vector<std::size_t>> pointing_groups;
   Eigen::Vector3d pointing_axis = Eigen::Vector3d::Zero();
+  // Per pose, its weight (ImuPose::weight: a mean of w samples, its noise
+  // the given noises over sqrt(w)); empty: every pose 1.
+  std::vector<double> weights;
 };
 
 struct ImuBound {
@@ -143,7 +146,8 @@ struct ImuBound {
 // or field that are not positive and finite, an accel_w that is not upper
 // triangular with a positive diagonal, or pointing groups that are not
 // valid ImuFitOptions groups of these attitudes, lack a unit pointing_axis,
-// or whose attitudes do not hold that axis at one world direction (1e-9).
+// or whose attitudes do not hold that axis at one world direction (1e-9),
+// and for weights that are not one finite positive number a pose.
 ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
                            double mag_noise);
 

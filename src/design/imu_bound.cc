@@ -65,6 +65,14 @@ void CheckTruth(const ImuTruth& t, double accel_noise, double mag_noise) {
       }
     }
   }
+  if (!t.weights.empty()) {
+    if (t.weights.size() != t.attitudes.size()) {
+      fail("weights: one a pose, or none");
+    }
+    for (double w : t.weights) {
+      if (!(w > 0.0) || !std::isfinite(w)) fail("a weight is not positive");
+    }
+  }
   if (!t.mag_w.allFinite() || !t.accel_w.allFinite() ||
       !t.accel_offset.allFinite() || !t.mag_offset.allFinite() ||
       !std::isfinite(t.dip_deg)) {
@@ -94,6 +102,7 @@ ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
   for (std::size_t i = 0; i < poses.size(); ++i) {
     internal::ImuModel(p, i, truth.gravity, truth.field, &poses[i].a,
                        &poses[i].b);
+    if (!truth.weights.empty()) poses[i].weight = truth.weights[i];
   }
   ceres::Problem problem;
   internal::AddPoseResiduals(poses, truth.gravity, truth.field, accel_noise,

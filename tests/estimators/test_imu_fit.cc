@@ -540,6 +540,48 @@ TEST(ImuFit, TheBoundRefusesATruthItCannotUse) {
   EXPECT_THROW(ImuCramerRaoBound(truth, 0.0, 0.05), std::invalid_argument);
   truth.accel_w(2, 0) = 0.01;
   EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05), std::invalid_argument);
+  truth.accel_w(2, 0) = 0.0;
+  truth.weights.assign(23, 1.0);  // one a pose
+  EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05), std::invalid_argument);
+  truth.weights.assign(24, 1.0);
+  truth.weights[3] = -1.0;
+  EXPECT_THROW(ImuCramerRaoBound(truth, 0.001, 0.05), std::invalid_argument);
+}
+
+TEST(ImuFit, TheBoundOfWeightedPosesIsThatOfRepeatedOnes) {
+  // The information of a pose of weight k is k times its own: the bound
+  // with weights equals that of the attitudes repeated (to the rounding of
+  // the inverse, 1e-9 relative), and with every weight 4 it halves.
+  const Truth t = SapLike();
+  std::vector<Eigen::Matrix3d> attitudes;
+  Poses(t, 12, 0.0, 0.0, 21, &attitudes);
+  ImuTruth truth;
+  truth.accel_w = t.wa;
+  truth.accel_offset = t.oa;
+  truth.mag_w = t.Wm();
+  truth.mag_offset = t.om;
+  truth.field = t.field;
+  truth.dip_deg = t.dip_deg;
+  ImuTruth repeated = truth;
+  for (std::size_t i = 0; i < attitudes.size(); ++i) {
+    const int k = 1 + static_cast<int>(i % 3);
+    truth.attitudes.push_back(attitudes[i]);
+    truth.weights.push_back(k);
+    for (int c = 0; c < k; ++c) repeated.attitudes.push_back(attitudes[i]);
+  }
+  const ImuBound w = ImuCramerRaoBound(truth, 0.001, 0.05);
+  const ImuBound r = ImuCramerRaoBound(repeated, 0.001, 0.05);
+  ASSERT_EQ(w.status, CramerRaoStatus::kSuccess);
+  ASSERT_EQ(r.status, CramerRaoStatus::kSuccess);
+  EXPECT_NEAR(w.dip_std_deg / r.dip_std_deg, 1.0, 1e-9);
+  EXPECT_TRUE(EigenNear(w.alignment_std_deg, r.alignment_std_deg, 1e-9));
+  EXPECT_NEAR(w.heading_error_rms_deg / r.heading_error_rms_deg, 1.0, 1e-9);
+  ImuTruth four = truth, one = truth;
+  four.weights.assign(12, 4.0);
+  one.weights.clear();
+  EXPECT_NEAR(ImuCramerRaoBound(four, 0.001, 0.05).dip_std_deg /
+                  ImuCramerRaoBound(one, 0.001, 0.05).dip_std_deg,
+              0.5, 1e-9);
 }
 
 TEST(ImuFit, ATurntableAxisPerpendicularToTheFieldIsAWeakDesign) {

@@ -189,14 +189,46 @@ TEST(ImuRealData, SapInstrumentsKeepTheDipAndTheLaserAzimuth) {
     // calibration's 0.26-1.10, smaller on all nine. The fitted laser's
     // azimuth spread in the first roll 0.15-0.31 against the stored
     // 0.08-0.35: larger on eight of nine, so the target is not met
-    // there (the stored spreads of 0.08-0.15 lie far below what this fit's
-    // residuals, 0.1-0.27 uT and 0.9-1.9 mg per axis, allow a shot; the
-    // stored second roll, 0.23-0.75, is not). In the second roll 0.24-0.59
+    // there (the stored calibration aligns its laser on that roll: for it
+    // roll 1 is in-sample; held out below). In the second roll 0.24-0.59
     // against 0.23-0.75: smaller on seven. Holding the rolls' target in the
     // fit lowers the two rolls' spreads summed on all nine against the free
     // fit's (0.14-0.45 and 0.27-0.66), at the same dip spread.
     EXPECT_LT(ours.roll1 + ours.roll2, free.roll1 + free.roll2) << name;
     EXPECT_LE(ours.dip, stored.dip) << name;
+    // Held out: fitted on the 8 spread shots and one roll (held), the other
+    // roll's azimuth spread under that fit's laser. The device's own
+    // calibration aligns its laser on roll 1's shots (the SAP5 firmware's
+    // align_laser), so its roll 1 is in-sample and only its roll 2 compares
+    // with these.
+    double held_out[2] = {0.0, 0.0};
+    for (int a = 0; a < 2; ++a) {
+      std::vector<ImuPose> shots(d.shots.begin(), d.shots.begin() + 8);
+      ImuFitOptions h = o;
+      h.pointing_groups = {{}};
+      for (std::size_t i : rolls[a]) {
+        h.pointing_groups[0].push_back(shots.size());
+        shots.push_back(d.shots[i]);
+      }
+      const ImuFitResult fit = FitImu(shots, h);
+      ASSERT_TRUE(fit.IsSolutionUsable()) << name << ": " << fit.message;
+      std::vector<double> az;
+      for (std::size_t i : rolls[1 - a]) {
+        az.push_back(AxisDirectionOf(fit.accelerometer, fit.magnetometer,
+                                     d.shots[i].a, d.shots[i].b,
+                                     fit.pointing_axis)
+                         .azimuth_deg *
+                     kDegToRad);
+      }
+      held_out[1 - a] = CircularStd(az);
+    }
+    // Measured: roll 1 0.16-0.38, roll 2 0.28-0.83; the stored roll 2
+    // (held out for its alignment) is below the latter on six of nine
+    // (bench/README.md).
+    std::printf(
+        "%s held out: roll 1 %.2f (fit on spread + roll 2), roll 2 "
+        "%.2f (fit on spread + roll 1)\n",
+        name, held_out[0], held_out[1]);
   }
 }
 
