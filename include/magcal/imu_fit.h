@@ -118,6 +118,10 @@ struct ImuFitResult {
   Eigen::Vector3d alignment_deg = Eigen::Vector3d::Zero();
   Eigen::Vector3d alignment_std_deg = Eigen::Vector3d::Constant(kNaN);
   double alignment_angle_deg = kNaN;
+  // Its standard error, the rotation vector's along its own direction (the
+  // delta method: for an angle within a few standard errors of zero, a
+  // folded distribution that this understates).
+  double alignment_angle_std_deg = kNaN;
   // The dip: the angle of the field below the horizontal (deg), with its
   // standard error.
   double dip_deg = kNaN;

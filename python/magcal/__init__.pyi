@@ -318,6 +318,8 @@ class ImuResult:
     @property
     def heading_error_max_deg(self) -> float: ...
     @property
+    def alignment_angle_std_deg(self) -> float: ...
+    @property
     def heading_error_by_heading_deg(self) -> npt.NDArray[np.float64]:
         """(360,): at headings 0, 1, ..., 359 deg."""
     @property

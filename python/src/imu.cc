@@ -164,6 +164,9 @@ is not, the calibrations are identities and the estimates NaN).
           [](const ImuFitResult& r) { return ToArray(r.alignment_std_deg); },
           "The rotation vector's standard errors, (3,), degrees.")
       .def_readonly("dip_deg", &ImuFitResult::dip_deg, "The dip, degrees.")
+      .def_readonly("alignment_angle_std_deg",
+                    &ImuFitResult::alignment_angle_std_deg,
+                    "The rotation angle's standard error, degrees.")
       .def_readonly("dip_std_deg", &ImuFitResult::dip_std_deg,
                     "Its standard error, degrees.")
       .def_readonly(

@@ -116,7 +116,8 @@ ImuBound ImuCramerRaoBound(const ImuTruth& truth, double accel_noise,
     return b;
   }
   b.status = CramerRaoStatus::kSuccess;
-  b.alignment_std_deg = internal::AlignmentStd(p, c);
+  b.alignment_std_deg =
+      internal::AlignmentCovariance(p, c).diagonal().cwiseSqrt();
   b.dip_std_deg =
       std::sqrt(c(internal::kDipIndex, internal::kDipIndex)) * kRadToDeg;
   for (int j = 0; j < 3; ++j) {

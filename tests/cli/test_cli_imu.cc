@@ -79,6 +79,9 @@ TEST(CliImu, TheJsonHoldsTheLibrarysFit) {
   EXPECT_NEAR(j["dip_deg"].get<double>(), r.dip_deg, 1e-10);
   EXPECT_NEAR(j["alignment"]["angle_deg"].get<double>(), r.alignment_angle_deg,
               1e-10);
+  EXPECT_NEAR(j["alignment"]["angle_std_deg"].get<double>(),
+              r.alignment_angle_std_deg, 1e-12);
+  EXPECT_EQ(j["accelerometer"]["field_magnitude"], 1.0);  // |g| in g
   EXPECT_NEAR(j["heading"]["error_rms_deg"].get<double>(),
               r.heading_error_rms_deg, 1e-10);
   // The predicted heading error at every whole degree, its RMS and largest

@@ -313,6 +313,56 @@ TEST(CliImuInputs, ATurntablesStepsWithBothSensorsAreThePoses) {
       << detect.err;
 }
 
+TEST(CliImuInputs, TheAccelerometersUnitsAreReadFromItsColumnsNames) {
+  // The same poses with the accelerometer in m/s^2, its columns named so:
+  // |g| 9.80665 without --accel-units, the same magnetometer calibration
+  // (the accelerometer's M is unit-free, its offset scaled).
+  const auto dir = testing::ScratchDir();
+  const std::vector<ImuPose> poses =
+      testing::ImuPoses(SapLike(), 24, 0.001, 0.05, 41);
+  std::string g = "bx,by,bz,ax_g,ay_g,az_g\n",
+              ms2 =
+                  "bx,by,bz,Accel X (m/s^2),Accel Y (m/s^2),Accel Z (m/s^2)\n";
+  char buf[200];
+  for (const ImuPose& p : poses) {
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.b(0), p.b(1), p.b(2), p.a(0), p.a(1), p.a(2));
+    g += buf;
+    const Eigen::Vector3d a = kStandardGravity * p.a;
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.b(0), p.b(1), p.b(2), a(0), a(1), a(2));
+    ms2 += buf;
+  }
+  testing::WriteText(dir / "g.csv", g);
+  testing::WriteText(dir / "ms2.csv", ms2);
+  const auto in_g = testing::RunMagcal(
+      "calibrate '" + (dir / "g.csv").string() +
+      "' --method imu --accel-columns ax_g,ay_g,az_g -q --json -");
+  const auto in_ms2 = testing::RunMagcal(
+      "calibrate '" + (dir / "ms2.csv").string() +
+      "' --method imu --accel-columns 'Accel X (m/s^2),Accel Y (m/s^2),Accel Z "
+      "(m/s^2)' -q --json -");
+  ASSERT_EQ(in_g.status, 0) << in_g.err;
+  ASSERT_EQ(in_ms2.status, 0) << in_ms2.err;
+  const nlohmann::json a = nlohmann::json::parse(in_g.out),
+                       b = nlohmann::json::parse(in_ms2.out);
+  EXPECT_EQ(a["accelerometer"]["units"], "g");
+  EXPECT_EQ(b["accelerometer"]["units"], "m/s2");
+  EXPECT_EQ(b["accelerometer"]["gravity"], kStandardGravity);
+  EXPECT_EQ(b["accelerometer"]["ms2_per_unit"], 1.0);
+  // The same fit: its residuals scale with the units (1e-9 relative is
+  // the solver's tolerance, 1e-7 a hundred of it).
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(b["calibration"]["matrix"][r][k].get<double>(),
+                  a["calibration"]["matrix"][r][k].get<double>(), 1e-7);
+    }
+    EXPECT_NEAR(
+        b["accelerometer"]["offset"][r].get<double>() / kStandardGravity,
+        a["accelerometer"]["offset"][r].get<double>(), 1e-7);
+  }
+}
+
 TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
   const auto dir = testing::ScratchDir();
   const std::vector<ImuPose> poses =

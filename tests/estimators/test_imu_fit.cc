@@ -75,12 +75,15 @@ TEST(ImuFit, StandardErrorsMatchTheScatterOverSeeds) {
   // than 8 would be a 1e-4 chance.
   const Truth t = SapLike();
   const Eigen::Vector3d truth_deg = RotationVectorDeg(t.rotation);
-  double sum = 0.0;
+  double sum = 0.0, angle_sum = 0.0;
   int count = 0, beyond3 = 0;
   for (std::uint64_t seed = 1; seed <= 100; ++seed) {
     const ImuFitResult r =
         FitImu(Poses(t, 24, 0.001, 0.05, 1000 + seed), Options(t));
     ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    const double za =
+        (r.alignment_angle_deg - truth_deg.norm()) / r.alignment_angle_std_deg;
+    angle_sum += za * za;
     for (int j = 0; j < 4; ++j) {
       const double z =
           j < 3 ? (r.alignment_deg(j) - truth_deg(j)) / r.alignment_std_deg(j)
@@ -97,6 +100,13 @@ TEST(ImuFit, StandardErrorsMatchTheScatterOverSeeds) {
   EXPECT_GT(rms, 0.85);
   EXPECT_LT(rms, 1.2);
   EXPECT_LE(beyond3, 8);
+  // The rotation angle's own: 100 ratios, the RMS's sampling error
+  // 1 / sqrt(200) = 7 %: [0.75, 1.25] is over 3 of it.
+  const double angle_rms = std::sqrt(angle_sum / 100.0);
+  std::printf("imu fit: the angle's RMS error / standard error %.3f\n",
+              angle_rms);
+  EXPECT_GT(angle_rms, 0.75);
+  EXPECT_LT(angle_rms, 1.25);
 }
 
 // A level vehicle's readings at heading psi (deg east of north): its x axis

@@ -3,6 +3,7 @@
 // (magcal/imu_fit.h), one row of the file a static pose.
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -92,9 +93,35 @@ std::string PosesFrom(const ImuInput& input) {
   return "";
 }
 
+// The accelerometer's units as its columns' names say them, all three
+// alike: "g" for names like "ax_g" or "Accelerometer X (g)", "m/s2" for
+// "ax_m_s2", "ax (m/s^2)", ...; "" where they do not say or disagree.
+std::string AccelUnitsFromNames(const std::vector<std::string>& names) {
+  std::string found;
+  for (std::string n : names) {
+    std::transform(n.begin(), n.end(), n.begin(),
+                   [](unsigned char c) { return std::tolower(c); });
+    const auto ends = [&n](const std::string& tail) {
+      return n.size() >= tail.size() &&
+             n.compare(n.size() - tail.size(), tail.size(), tail) == 0;
+    };
+    std::string u;
+    for (const char* ms2 : {"m/s^2", "m/s2", "m_s2", "m_s^2", "ms2", "mps2"}) {
+      if (n.find(ms2) != std::string::npos) u = "m/s2";
+    }
+    if (u.empty() && (ends("_g") || ends("(g)") || ends("[g]") || ends(" g"))) {
+      u = "g";
+    }
+    if (u.empty() || (!found.empty() && u != found)) return "";
+    found = u;
+  }
+  return found;
+}
+
 // |g| and the units of the accelerometer: by --accel-units, --gravity,
-// else g for a CSV file and m/s^2 for a log (whose accelerometers log
-// m/s^2). Throws InputError for --accel-units g with a log.
+// else by the columns' names, else g for a CSV file and m/s^2 for a log
+// (whose accelerometers log m/s^2). Throws InputError for --accel-units g
+// with a log.
 void ResolveAccelerometerUnits(const std::string& path, bool is_log,
                                ImuCliOptions* imu) {
   if (is_log && imu->accel_units == "g") {
@@ -103,6 +130,9 @@ void ResolveAccelerometerUnits(const std::string& path, bool is_log,
                      "(--accel-units)");
   }
   if (imu->accel_units.empty() && is_log) imu->accel_units = "m/s2";
+  if (imu->accel_units.empty() && !(imu->gravity > 0.0)) {
+    imu->accel_units = AccelUnitsFromNames(imu->accel_columns);
+  }
   if (imu->gravity > 0.0) return;
   imu->gravity = imu->accel_units == "m/s2" ? kStandardGravity : 1.0;
 }
@@ -153,6 +183,12 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
     j["calibration"]["residual_rms"] = Number(r.mag_residual_rms);
     j["accelerometer"] = CalibrationJson(r.accelerometer);
     j["accelerometer"]["gravity"] = args.imu.gravity;
+    j["accelerometer"]["field_magnitude"] = args.imu.gravity;
+    // "g", "m/s2" (given, from the names, or a log's); null where only |g|
+    // was given.
+    j["accelerometer"]["units"] = args.imu.accel_units.empty()
+                                      ? nlohmann::json(nullptr)
+                                      : nlohmann::json(args.imu.accel_units);
     j["accelerometer"]["sign"] = args.imu.accel_sign;
     j["accelerometer"]["axes"] =
         AccelAxesText(AccelAxesOf(args.imu.accel_axes));
@@ -164,7 +200,8 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
     j["alignment"] = {{"matrix", ToJson(r.alignment)},
                       {"rotation_vector_deg", ToJson(r.alignment_deg)},
                       {"rotation_vector_std_deg", Numbers(r.alignment_std_deg)},
-                      {"angle_deg", Number(r.alignment_angle_deg)}};
+                      {"angle_deg", Number(r.alignment_angle_deg)},
+                      {"angle_std_deg", Number(r.alignment_angle_std_deg)}};
     const Spreads spreads = SpreadsOf(r, poses, args.imu.gravity,
                                       args.field_magnitude > 0.0
                                           ? args.field_magnitude
@@ -285,12 +322,13 @@ std::string ImuReport(const ImuArgs& args, const ImuInput& input,
   out << buf;
   std::snprintf(
       buf, sizeof buf,
-      "  rotation to the accelerometer %.3f deg; dip %.3f +- %.3f deg "
+      "  rotation to the accelerometer %.3f +- %.3f deg; dip %.3f +- %.3f deg "
       "(spread over the poses %.3f deg; as recorded %.3f deg)\n"
       "  predicted heading error (level, 1 sigma): RMS %.3f deg, max %.3f "
       "deg\n",
-      r.alignment_angle_deg, r.dip_deg, r.dip_std_deg, spreads.dip,
-      spreads.raw_dip, r.heading_error_rms_deg, r.heading_error_max_deg);
+      r.alignment_angle_deg, r.alignment_angle_std_deg, r.dip_deg,
+      r.dip_std_deg, spreads.dip, spreads.raw_dip, r.heading_error_rms_deg,
+      r.heading_error_max_deg);
   out << buf;
   if (!r.azimuth_error_per_pose_deg.empty()) {
     std::vector<double> e = r.azimuth_error_per_pose_deg;

@@ -177,7 +177,8 @@ std::string Page(const nlohmann::json& j, const std::vector<Figure>& figures,
     const nlohmann::json& hd = j["heading"];
     h << "<table>\n";
     Row(h, "rotation of the magnetometer to the accelerometer",
-        Brief(At(a, "angle_deg")) + " deg");
+        Brief(At(a, "angle_deg")) + " +- " + Brief(At(a, "angle_std_deg")) +
+            " deg");
     Row(h, "dip",
         Brief(At(j, "dip_deg")) + " +- " + Brief(At(j, "dip_std_deg")) +
             " deg");

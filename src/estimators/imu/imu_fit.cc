@@ -229,7 +229,13 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
     r->mag_offset_std(j) = std::sqrt(c(kOmIndex + j, kOmIndex + j));
   }
   r->dip_std_deg = std::sqrt(c(kDipIndex, kDipIndex)) * kRadToDeg;
-  r->alignment_std_deg = internal::AlignmentStd(*p, c);
+  const Eigen::Matrix3d alignment = internal::AlignmentCovariance(*p, c);
+  r->alignment_std_deg = alignment.diagonal().cwiseSqrt();
+  // The angle |v|'s, by the delta method along v's direction.
+  if (r->alignment_deg.norm() > 0.0) {
+    const Eigen::Vector3d u = r->alignment_deg.normalized();
+    r->alignment_angle_std_deg = std::sqrt(u.dot(alignment * u));
+  }
   if (p->Pointed()) {
     const double v = c(kCalibrationParameters, kCalibrationParameters) +
                      c(kCalibrationParameters + 1, kCalibrationParameters + 1);

@@ -210,9 +210,10 @@ bool ImuStart(const std::vector<ImuPose>& poses, const ImuFitOptions& options,
 // (Eigen's angle-axis; RotationVectorDeg's small-angle form is not).
 Eigen::Vector3d RotationVectorOfAlignment(const Eigen::Matrix3d& rotation);
 
-// The standard errors (deg) of the alignment's rotation vector from the
+// The covariance (deg^2) of the alignment's rotation vector from the
 // covariance c of the parameters (W_m at columns 9-17), by the delta method.
-Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c);
+Eigen::Matrix3d AlignmentCovariance(const ImuParameters& p,
+                                    const Eigen::MatrixXd& c);
 
 // The heading error (1 sigma, deg) the covariance c of the calibration's
 // parameters (its first 21 columns: W_a, o_a, W_m, o_m) predicts for a level

@@ -26,7 +26,8 @@ Eigen::Vector3d RotationVectorOfAlignment(const Eigen::Matrix3d& rotation) {
   return aa.angle() * kRadToDeg * aa.axis();
 }
 
-Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c) {
+Eigen::Matrix3d AlignmentCovariance(const ImuParameters& p,
+                                    const Eigen::MatrixXd& c) {
   const Eigen::Matrix<double, 9, 1> wm =
       Eigen::Map<const Eigen::Matrix<double, 9, 1>>(p.wm.data());
   const double h = 1e-6 * wm.norm() / 3.0;
@@ -38,7 +39,7 @@ Eigen::Vector3d AlignmentStd(const ImuParameters& p, const Eigen::MatrixXd& c) {
     jac.col(k) = (AlignmentOf(up) - AlignmentOf(down)) / (2.0 * h);
   }
   const Eigen::Matrix<double, 9, 9> cw = c.block<9, 9>(kWmIndex, kWmIndex);
-  return (jac * cw * jac.transpose()).diagonal().cwiseSqrt();
+  return jac * cw * jac.transpose();
 }
 
 namespace {
