@@ -41,6 +41,8 @@ endif()
 # The joint magnetometer-accelerometer fit against its bound (issue 30).
 add_executable(magcal_imu_study imu_study.cc)
 target_link_libraries(magcal_imu_study PRIVATE magcal CLI11::CLI11)
+# The joint fit's test truth (header only), shared with the tests.
+target_include_directories(magcal_imu_study PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../tests)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(magcal_imu_study PRIVATE -Wall -Wextra)
 endif()

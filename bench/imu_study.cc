@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "imu_test_util.h"
 #include "magcal/crlb.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
@@ -32,26 +33,10 @@ namespace {
 using magcal::kDegToRad;
 using magcal::kRadToDeg;
 
-// The SAP-like pair of tests/estimators/test_imu_fit.cc: non-diagonal,
-// non-round, a 2 deg rotation about a non-principal axis.
-struct Truth {
-  Eigen::Matrix3d wa, wm0, rotation;
-  Eigen::Vector3d oa, om;
-  double gravity = 1.0, field = 48.5, dip_deg = 66.6;
-  Eigen::Matrix3d Wm() const { return wm0 * rotation.transpose(); }
-};
-
-Truth SapLike() {
-  Truth t;
-  t.wa << 1.0213, 0.0127, -0.0084, 0.0, 0.9871, 0.0153, 0.0, 0.0, 1.0042;
-  t.oa = Eigen::Vector3d(0.0213, -0.0137, 0.0311);
-  t.wm0 << 1.037, 0.021, -0.013, 0.0, 0.962, 0.028, 0.0, 0.0, 1.011;
-  t.rotation = Eigen::AngleAxisd(2.0 * kDegToRad,
-                                 Eigen::Vector3d(0.36, -0.48, 0.8).normalized())
-                   .toRotationMatrix();
-  t.om = Eigen::Vector3d(31.7, -18.2, 45.3);
-  return t;
-}
+// The SAP-like pair of the joint fit's tests (tests/imu_test_util.h):
+// non-diagonal, non-round, a 2 deg rotation about a non-principal axis.
+using Truth = magcal::testing::ImuTestTruth;
+using magcal::testing::SapLike;
 
 struct Design {
   std::string name, what;
@@ -192,15 +177,7 @@ Row Run(const Truth& t, const Design& d, int seeds, double sa, double sm) {
   row.what = d.what;
   row.poses = d.attitudes.size();
   row.seeds = seeds;
-  magcal::ImuTruth truth;
-  truth.accel_w = t.wa;
-  truth.accel_offset = t.oa;
-  truth.mag_w = t.Wm();
-  truth.mag_offset = t.om;
-  truth.gravity = t.gravity;
-  truth.field = t.field;
-  truth.dip_deg = t.dip_deg;
-  truth.attitudes = d.attitudes;
+  magcal::ImuTruth truth = magcal::testing::BoundTruth(t, d.attitudes);
   truth.pointing_groups = d.groups;
   truth.pointing_axis = d.laser;
   truth.weights = d.weights;

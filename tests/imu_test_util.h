@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "magcal/crlb.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 
@@ -47,6 +48,21 @@ inline ImuTestTruth SapLike() {
                    .toRotationMatrix();
   t.om = Eigen::Vector3d(31.7, -18.2, 45.3);
   return t;
+}
+
+// The truth as the bound takes it (crlb.h), in `attitudes`.
+inline ImuTruth BoundTruth(const ImuTestTruth& t,
+                           const std::vector<Eigen::Matrix3d>& attitudes) {
+  ImuTruth truth;
+  truth.accel_w = t.wa;
+  truth.accel_offset = t.oa;
+  truth.mag_w = t.Wm();
+  truth.mag_offset = t.om;
+  truth.gravity = t.gravity;
+  truth.field = t.field;
+  truth.dip_deg = t.dip_deg;
+  truth.attitudes = attitudes;
+  return truth;
 }
 
 // n poses with attitudes uniform over the rotations (seeded), readings with

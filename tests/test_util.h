@@ -116,6 +116,29 @@ inline std::string ReadText(const std::filesystem::path& path) {
   return ss.str();
 }
 
+// The numbers of a MATLAB assignment `NAME = [a b c; d e f; ...];` in
+// `text` (the first line that starts with it), row by row; a test failure
+// and none where there is no such line.
+inline std::vector<double> MatlabArray(const std::string& text,
+                                       const std::string& name) {
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind(name + " = [", 0) != 0) continue;
+    std::string inside = line.substr(line.find('[') + 1);
+    inside = inside.substr(0, inside.find(']'));
+    for (char& ch : inside) {
+      if (ch == ';') ch = ' ';
+    }
+    std::istringstream in(inside);
+    std::vector<double> v;
+    double x;
+    while (in >> x) v.push_back(x);
+    return v;
+  }
+  ADD_FAILURE() << "no " << name << " in\n" << text;
+  return {};
+}
+
 // Runs the built magcal program with `args` (shell-quoted by the caller),
 // capturing its exit status, standard output and standard error.
 struct ProgramRun {

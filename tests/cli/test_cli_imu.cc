@@ -346,18 +346,8 @@ TEST(CliImu, ASurveyInstrumentsRollsGiveItsLaserAndTargets) {
                          (dir / "ab.m").string() + "'");
   ASSERT_EQ(matlab.status, 0) << matlab.err;
   const std::string m_file = testing::ReadText(dir / "ab.m");
-  auto numbers = [&](const std::string& name) {
-    std::string line = m_file.substr(m_file.find("\n" + name + " = [") + 1);
-    line = line.substr(line.find('[') + 1);
-    line = line.substr(0, line.find(']'));
-    for (char& ch : line) ch = ch == ';' ? ' ' : ch;
-    std::istringstream in(line);
-    std::vector<double> v;
-    double x;
-    while (in >> x) v.push_back(x);
-    return v;
-  };
-  const std::vector<double> aa = numbers("A_acc"), ba = numbers("b_acc");
+  const std::vector<double> aa = testing::MatlabArray(m_file, "A_acc"),
+                            ba = testing::MatlabArray(m_file, "b_acc");
   ASSERT_EQ(aa.size(), 9u) << m_file;
   ASSERT_EQ(ba.size(), 3u) << m_file;
   const ImuFitResult free_fit = FitImu(shots);

@@ -395,19 +395,8 @@ TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
   // G = (D - b_acc) A_acc with D = P^T a the row of the file.
   const auto matlab = testing::RunMagcal(base + " -q --export matlab");
   ASSERT_EQ(matlab.status, 0) << matlab.err;
-  auto numbers = [&](const std::string& name) {
-    std::string line =
-        matlab.out.substr(matlab.out.find("\n" + name + " = [") + 1);
-    line = line.substr(line.find('[') + 1);
-    line = line.substr(0, line.find(']'));
-    for (char& ch : line) ch = ch == ';' ? ' ' : ch;
-    std::istringstream in(line);
-    std::vector<double> v;
-    double x;
-    while (in >> x) v.push_back(x);
-    return v;
-  };
-  const std::vector<double> aa = numbers("A_acc"), ba = numbers("b_acc");
+  const std::vector<double> aa = testing::MatlabArray(matlab.out, "A_acc"),
+                            ba = testing::MatlabArray(matlab.out, "b_acc");
   ASSERT_EQ(aa.size(), 9u) << matlab.out;
   ASSERT_EQ(ba.size(), 3u) << matlab.out;
   Eigen::Matrix3d a_acc;

@@ -232,15 +232,7 @@ TEST(ImuFit, RotationAndDipRmseReachTheBound) {
   const Truth t = SapLike();
   std::vector<Eigen::Matrix3d> attitudes;
   Poses(t, 24, 0.0, 0.0, 7, &attitudes);
-  ImuTruth truth;
-  truth.accel_w = t.wa;
-  truth.accel_offset = t.oa;
-  truth.mag_w = t.Wm();
-  truth.mag_offset = t.om;
-  truth.gravity = t.gravity;
-  truth.field = t.field;
-  truth.dip_deg = t.dip_deg;
-  truth.attitudes = attitudes;
+  const ImuTruth truth = testing::BoundTruth(t, attitudes);
   const ImuBound bound = ImuCramerRaoBound(truth, 0.001, 0.05);
   ASSERT_EQ(bound.status, CramerRaoStatus::kSuccess);
   const Eigen::Vector3d truth_deg = RotationVectorDeg(t.rotation);
@@ -565,13 +557,7 @@ TEST(ImuFit, TheBoundOfWeightedPosesIsThatOfRepeatedOnes) {
   const Truth t = SapLike();
   std::vector<Eigen::Matrix3d> attitudes;
   Poses(t, 12, 0.0, 0.0, 21, &attitudes);
-  ImuTruth truth;
-  truth.accel_w = t.wa;
-  truth.accel_offset = t.oa;
-  truth.mag_w = t.Wm();
-  truth.mag_offset = t.om;
-  truth.field = t.field;
-  truth.dip_deg = t.dip_deg;
+  ImuTruth truth = testing::BoundTruth(t, {});
   ImuTruth repeated = truth;
   for (std::size_t i = 0; i < attitudes.size(); ++i) {
     const int k = 1 + static_cast<int>(i % 3);

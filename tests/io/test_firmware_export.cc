@@ -120,24 +120,7 @@ Eigen::Matrix3d SymmetricFrom(double d0, double d1, double d2, double o01, doubl
   return s;
 }
 
-// The numbers between '[' and ']' after "NAME =" in a MATLAB assignment.
-std::vector<double> MatlabArray(const std::string& text, const std::string& name) {
-  for (const std::string& line : Lines(text)) {
-    if (line.rfind(name + " = [", 0) != 0) continue;
-    std::string inside = line.substr(line.find('[') + 1);
-    inside = inside.substr(0, inside.find(']'));
-    for (char& ch : inside) {
-      if (ch == ';') ch = ' ';
-    }
-    std::istringstream in(inside);
-    std::vector<double> v;
-    double x;
-    while (in >> x) v.push_back(x);
-    return v;
-  }
-  ADD_FAILURE() << "no " << name << " in\n" << text;
-  return {};
-}
+using testing::MatlabArray;
 
 ExportInput UtInput(const Calibration& c) {
   ExportInput in;
