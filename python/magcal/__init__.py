@@ -43,15 +43,15 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
               weighting="auto", binning="auto", reverse_angles=False, threads=0,
               static_record=None, static_rate_hz=None, a=None, gravity=1.0,
               mag_noise=None, accel_noise=None, pointing_axis=None,
-              pointing_groups=None, weights=None):
+              pointing_groups=None, weights=None, azimuth_axis=None):
     """Calibrates `data` (a Dataset) as `magcal calibrate` does and returns
     its Result, whose to_dict() is the program's JSON.
 
     With method="imu", as `magcal calibrate --method imu`: `data` is the
     magnetometer's readings, an (n, 3) array, one row a static pose, and `a`
     the accelerometer's; returns the ImuResult of fit_imu(data, a, ...) with
-    field, gravity, mag_noise, accel_noise, pointing_axis, pointing_groups
-    and weights as fit_imu takes them. The pipeline's options do not apply
+    field, gravity, mag_noise, accel_noise, pointing_axis, pointing_groups,
+    weights and azimuth_axis as fit_imu takes them. The pipeline's options do not apply
     to it (ValueError).
 
     method: the estimator whose result becomes the calibration: "fit" (the
@@ -79,7 +79,7 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
                 "mag_noise": mag_noise is not None, "accel_noise": accel_noise is not None,
                 "pointing_axis": pointing_axis is not None,
                 "pointing_groups": pointing_groups is not None,
-                "weights": weights is not None}
+                "weights": weights is not None, "azimuth_axis": azimuth_axis is not None}
     if method == "imu":
         pipeline_only = {"gauge": gauge != "triangular", "robust": robust is not None,
                          "bias_correction": bias_correction != "auto",
@@ -97,7 +97,8 @@ def calibrate(data, method="fit", field=None, gauge="triangular", robust=None,
                              "one row a pose beside data's")
         return fit_imu(data, a, field=field, gravity=gravity, mag_noise=mag_noise,
                        accel_noise=accel_noise, pointing_axis=pointing_axis,
-                       pointing_groups=pointing_groups, weights=weights)
+                       pointing_groups=pointing_groups, weights=weights,
+                       azimuth_axis=azimuth_axis)
     given = [k for k, v in imu_only.items() if v]
     if given:
         raise ValueError(f"{', '.join(given)}: options of method='imu' only")

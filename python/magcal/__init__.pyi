@@ -185,7 +185,8 @@ def calibrate(data: Union[Dataset, _Floats],
               mag_noise: Optional[float] = ..., accel_noise: Optional[float] = ...,
               pointing_axis: Optional[Sequence[float]] = ...,
               pointing_groups: Optional[Sequence[Sequence[int]]] = ...,
-              weights: Optional[Sequence[float]] = ...) -> Union[Result, ImuResult]:
+              weights: Optional[Sequence[float]] = ...,
+              azimuth_axis: Optional[Sequence[float]] = ...) -> Union[Result, ImuResult]:
     """Calibrates data as `magcal calibrate` does (a Result); with
     method="imu", data the magnetometer's (n, 3) poses and a the
     accelerometer's, the joint fit (an ImuResult, as fit_imu)."""

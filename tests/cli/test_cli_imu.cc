@@ -491,35 +491,77 @@ TEST(CliImu, TheReportShowsTheDipTheHeadingErrorAndTheRolls) {
     EXPECT_NEAR(e, j["heading"]["error_by_heading_deg"][n].get<double>(), 1e-8);
   }
   EXPECT_EQ(n, 360);
-  // rolls.dat: two blocks of eight shots, each azimuth about its target
-  // (their circular spread is the JSON's; here each is within 3 of it).
+  // rolls.dat: two blocks of eight shots about their targets; each block's
+  // circular spread of the azimuths and standard deviation of the
+  // inclinations are the JSON's (9 digits in the file).
   const std::string rolls = testing::ReadText(dir / "rep" / "rolls.dat");
   EXPECT_NE(rolls.find("\n\n\n17 "), std::string::npos) << rolls;
   std::istringstream r(rolls);
   std::getline(r, line);
   n = 0;
+  std::vector<double> az[2], inc[2];
   while (std::getline(r, line)) {
     if (line.empty()) continue;
     std::istringstream row(line);
-    double pose, az, inc;
-    ASSERT_TRUE(row >> pose >> az >> inc) << line;
-    const int g = pose <= 16 ? 0 : 1;
-    EXPECT_LT(
-        std::abs(az),
-        3.0 * j["heading"]["rolls"][g]["azimuth_spread_deg"].get<double>());
+    double pose, a, i;
+    ASSERT_TRUE(row >> pose >> a >> i) << line;
+    az[pose <= 16 ? 0 : 1].push_back(a * kDegToRad);
+    inc[pose <= 16 ? 0 : 1].push_back(i);
     ++n;
   }
   EXPECT_EQ(n, 16);
+  for (int g = 0; g < 2; ++g) {
+    double c = 0.0, s = 0.0, m = 0.0, v = 0.0;
+    for (std::size_t k = 0; k < 8; ++k) {
+      c += std::cos(az[g][k]) / 8.0;
+      s += std::sin(az[g][k]) / 8.0;
+      m += inc[g][k] / 8.0;
+    }
+    for (double x : inc[g]) v += (x - m) * (x - m) / 7.0;
+    const nlohmann::json& roll = j["heading"]["rolls"][g];
+    EXPECT_NEAR(std::sqrt(-2.0 * std::log(std::hypot(c, s))) * kRadToDeg,
+                roll["azimuth_spread_deg"].get<double>(), 1e-6);
+    EXPECT_NEAR(std::sqrt(v), roll["inclination_spread_deg"].get<double>(),
+                1e-6);
+  }
   const std::string html = testing::ReadText(dir / "rep" / "index.html");
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.3g +- %.3g deg", j["dip_deg"].get<double>(),
                 j["dip_std_deg"].get<double>());
   EXPECT_NE(html.find(buf), std::string::npos) << buf;
   EXPECT_NE(html.find("roll 2 (poses 17-24)"), std::string::npos);
-  EXPECT_NE(html.find("gnuplot"), std::string::npos);  // why no figures
+  EXPECT_NE(html.find("were not drawn: gnuplot"), std::string::npos);
+  EXPECT_NE(html.find("predicted azimuth error at the poses"),
+            std::string::npos);
   for (const char* gp : {"dip.gp", "heading_error.gp", "rolls.gp"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "rep" / gp)) << gp;
   }
+  // Without --axis: no rolls figure; a fit that fails (5 poses, exit 3):
+  // the page says why, and nothing is said of gnuplot.
+  const auto plain = testing::RunMagcal(
+      "calibrate " + file + " --method imu --accel-sign -1 -q --gnuplot '" +
+      (dir / "none").string() + "' --report '" + (dir / "plain").string() +
+      "'");
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "plain" / "dip.gp"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "plain" / "rolls.gp"));
+  std::string five = "ax,ay,az,bx,by,bz\n";
+  {
+    std::istringstream all(testing::ReadText(dir / "ab.csv"));
+    std::getline(all, line);
+    for (int k = 0; k < 5 && std::getline(all, line); ++k) five += line + "\n";
+  }
+  testing::WriteText(dir / "five.csv", five);
+  const auto failed =
+      testing::RunMagcal("calibrate '" + (dir / "five.csv").string() +
+                         "' --method imu --accel-sign -1 -q --report '" +
+                         (dir / "failed").string() + "'");
+  EXPECT_EQ(failed.status, 3) << failed.err;
+  EXPECT_EQ(failed.err.find("gnuplot"), std::string::npos) << failed.err;
+  const std::string failed_html =
+      testing::ReadText(dir / "failed" / "index.html");
+  EXPECT_NE(failed_html.find("too_few_poses"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir / "failed" / "dip.gp"));
   // report --method imu points here.
   const auto report = testing::RunMagcal(
       "report " + file + " --method imu -o '" + (dir / "rep2").string() + "'");

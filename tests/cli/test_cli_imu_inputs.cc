@@ -363,6 +363,44 @@ TEST(CliImuInputs, TheAccelerometersUnitsAreReadFromItsColumnsNames) {
   }
 }
 
+TEST(CliImuInputs, ColumnNamesThatDoNotSayGOrMs2AreNotTakenForThem) {
+  // A name whose last token is not a unit says nothing (g, the CSV
+  // default); a unit of acceleration other than g and m/s^2 is a usage
+  // error naming --accel-units; --gravity overrides the names.
+  const auto dir = testing::ScratchDir();
+  std::string rows;
+  char buf[200];
+  for (const ImuPose& p : testing::ImuPoses(SapLike(), 24, 0.001, 0.05, 41)) {
+    std::snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n",
+                  p.b(0), p.b(1), p.b(2), p.a(0), p.a(1), p.a(2));
+    rows += buf;
+  }
+  const auto run = [&](const std::string& names, const std::string& extra) {
+    testing::WriteText(dir / "n.csv", "bx,by,bz," + names + "\n" + rows);
+    return testing::RunMagcal("calibrate '" + (dir / "n.csv").string() +
+                              "' --method imu --accel-columns '" + names +
+                              "' -q --json -" + extra);
+  };
+  for (const char* names : {"ax_rms2,ay_rms2,az_rms2", "amag_x,amag_y,amag_z",
+                            "ax_avg,ay_avg,az_avg"}) {
+    const auto r = run(names, "");
+    ASSERT_EQ(r.status, 0) << names << ": " << r.err;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["accelerometer"]["units"], "g") << names;
+    EXPECT_EQ(j["accelerometer"]["gravity"], 1.0) << names;
+  }
+  for (const char* names :
+       {"ax (mg),ay (mg),az (mg)", "ax (cm/s^2),ay (cm/s^2),az (cm/s^2)"}) {
+    const auto r = run(names, "");
+    EXPECT_EQ(r.status, 2) << names << ": " << r.out;
+    EXPECT_NE(r.err.find("--accel-units"), std::string::npos) << r.err;
+  }
+  const auto given = run("ax (mg),ay (mg),az (mg)", " --gravity 1000");
+  ASSERT_EQ(given.status, 0) << given.err;
+  EXPECT_EQ(nlohmann::json::parse(given.out)["accelerometer"]["gravity"],
+            1000.0);
+}
+
 TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
   const auto dir = testing::ScratchDir();
   const std::vector<ImuPose> poses =

@@ -222,6 +222,95 @@ TEST(ImuFit, ThePredictedAzimuthErrorAtEachPoseMatchesTheScatter) {
   EXPECT_TRUE(EigenNear(e.azimuth_axis, Eigen::Vector3d::UnitX(), 0.0));
 }
 
+TEST(ImuFit, ThePredictedAzimuthErrorOfAHeldLaserMatchesTheScatter) {
+  // A survey's shots: 8 spread, then two rolls of 8 about a laser 2 deg off
+  // +y, each roll pointing it at one target (held in the fit). At each shot
+  // the fitted laser's azimuth from the shot's noise-free readings under
+  // each seed's calibrations, less the true laser's under the truth's,
+  // against the error the fit predicts there (the laser's own uncertainty
+  // included). Pooled over 100 seeds and the shots whose laser lies within
+  // 60 deg of the horizontal, the mean squared error over the mean
+  // predicted variance, and the same over the rolls' shots alone: 1 within
+  // 0.3 (sampling error about 14 % a shot, correlated within a seed).
+  const Truth t = SapLike();
+  const Eigen::Vector3d laser =
+      (Eigen::AngleAxisd(2.0 * kDegToRad, Eigen::Vector3d(0.6, 0.0, 0.8)) *
+       Eigen::Vector3d::UnitY())
+          .normalized();
+  std::vector<Eigen::Matrix3d> attitudes;
+  Poses(t, 8, 0.0, 0.0, 31, &attitudes);
+  std::vector<std::vector<std::size_t>> groups(2);
+  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
+  for (int g = 0; g < 2; ++g) {
+    const double az = targets[g][0] * kDegToRad,
+                 inc = targets[g][1] * kDegToRad;
+    const Eigen::Vector3d w(std::cos(inc) * std::cos(az),
+                            -std::cos(inc) * std::sin(az), std::sin(inc));
+    const Eigen::Matrix3d r0 =
+        Eigen::Quaterniond::FromTwoVectors(w, laser).toRotationMatrix();
+    for (int k = 0; k < 8; ++k) {
+      groups[g].push_back(attitudes.size());
+      attitudes.push_back(
+          Eigen::AngleAxisd(0.25 * kPi * k + 0.1, laser).toRotationMatrix() *
+          r0);
+    }
+  }
+  std::vector<ImuPose> exact;
+  for (const Eigen::Matrix3d& r : attitudes) {
+    ImuPose p;
+    p.a = t.Accel(r);
+    p.b = t.Mag(r);
+    exact.push_back(p);
+  }
+  Calibration acc, mag;
+  acc.matrix = t.wa.inverse();
+  acc.offset = t.oa;
+  mag.matrix = t.Wm().inverse();
+  mag.offset = t.om;
+  std::vector<double> truth_az;
+  std::vector<bool> level;
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    truth_az.push_back(
+        AxisDirectionOf(acc, mag, exact[i].a, exact[i].b, laser).azimuth_deg);
+    level.push_back(std::abs((attitudes[i].transpose() * laser)(2)) < 0.87);
+  }
+  ImuFitOptions o = Options(t);
+  o.pointing_groups = groups;
+  o.pointing_axis = Eigen::Vector3d::UnitY();
+  double actual[2] = {0.0, 0.0}, predicted[2] = {0.0, 0.0};
+  std::mt19937_64 rng(77);
+  std::normal_distribution<double> z(0.0, 1.0);
+  for (int seed = 0; seed < 100; ++seed) {
+    std::vector<ImuPose> noisy = exact;
+    for (ImuPose& p : noisy) {
+      p.a += 0.001 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+      p.b += 0.05 * Eigen::Vector3d(z(rng), z(rng), z(rng));
+    }
+    const ImuFitResult r = FitImu(noisy, o);
+    ASSERT_TRUE(r.IsSolutionUsable()) << seed << ": " << r.message;
+    ASSERT_EQ(r.azimuth_error_per_pose_deg.size(), exact.size());
+    for (std::size_t i = 0; i < exact.size(); ++i) {
+      if (!level[i]) continue;
+      double d = AxisDirectionOf(r.accelerometer, r.magnetometer, exact[i].a,
+                                 exact[i].b, r.pointing_axis)
+                     .azimuth_deg -
+                 truth_az[i];
+      d -= 360.0 * std::round(d / 360.0);
+      const int rolled = i >= 8 ? 1 : 0;
+      actual[rolled] += d * d;
+      predicted[rolled] +=
+          r.azimuth_error_per_pose_deg[i] * r.azimuth_error_per_pose_deg[i];
+    }
+  }
+  std::printf(
+      "imu fit: held laser's azimuth MSE / predicted: spread shots %.3f, "
+      "rolls %.3f\n",
+      actual[0] / predicted[0], actual[1] / predicted[1]);
+  EXPECT_NEAR((actual[0] + actual[1]) / (predicted[0] + predicted[1]), 1.0,
+              0.3);
+  EXPECT_NEAR(actual[1] / predicted[1], 1.0, 0.3);
+}
+
 TEST(ImuFit, RotationAndDipRmseReachTheBound) {
   // One design (24 attitudes, seed 7), 100 noise seeds: the RMSE of the
   // rotation vector's components and of the dip over the Cramer-Rao bound

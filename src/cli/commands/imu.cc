@@ -95,7 +95,8 @@ std::string PosesFrom(const ImuInput& input) {
 
 // The accelerometer's units as its columns' names say them, all three
 // alike: "g" for names like "ax_g" or "Accelerometer X (g)", "m/s2" for
-// "ax_m_s2", "ax (m/s^2)", ...; "" where they do not say or disagree.
+// "ax_m_s2", "ax (m/s^2)", ...; "?mg" (the unit, after '?') for a unit of
+// acceleration that is neither; "" where they do not say or disagree.
 std::string AccelUnitsFromNames(const std::vector<std::string>& names) {
   std::string found;
   for (std::string n : names) {
@@ -105,12 +106,23 @@ std::string AccelUnitsFromNames(const std::vector<std::string>& names) {
       return n.size() >= tail.size() &&
              n.compare(n.size() - tail.size(), tail.size(), tail) == 0;
     };
+    // The unit as the name's last token: after '_', ' ', '(' or '[', up to
+    // an optional closing ')' or ']' (so that "ax_rms2" or "(cm/s^2)" say
+    // nothing).
+    const bool m_s2 = ends("_m_s2") || ends("_m_s^2");
+    if (!n.empty() && (n.back() == ')' || n.back() == ']')) n.pop_back();
+    const std::size_t cut = n.find_last_of("_ ([");
+    const std::string token = cut == std::string::npos ? "" : n.substr(cut + 1);
     std::string u;
-    for (const char* ms2 : {"m/s^2", "m/s2", "m_s2", "m_s^2", "ms2", "mps2"}) {
-      if (n.find(ms2) != std::string::npos) u = "m/s2";
+    for (const char* ms2 : {"m/s^2", "m/s2", "ms2", "mps2"}) {
+      if (token == ms2) u = "m/s2";
     }
-    if (u.empty() && (ends("_g") || ends("(g)") || ends("[g]") || ends(" g"))) {
-      u = "g";
+    if (m_s2) u = "m/s2";
+    if (token == "g") u = "g";
+    // Units of acceleration that are neither: said, not guessed.
+    for (const char* other :
+         {"mg", "ug", "cm/s^2", "cm/s2", "mm/s^2", "mm/s2", "gal", "ft/s^2"}) {
+      if (token == other) return "?" + token;
     }
     if (u.empty() || (!found.empty() && u != found)) return "";
     found = u;
@@ -132,6 +144,15 @@ void ResolveAccelerometerUnits(const std::string& path, bool is_log,
   if (imu->accel_units.empty() && is_log) imu->accel_units = "m/s2";
   if (imu->accel_units.empty() && !(imu->gravity > 0.0)) {
     imu->accel_units = AccelUnitsFromNames(imu->accel_columns);
+    if (!imu->accel_units.empty() && imu->accel_units[0] == '?') {
+      throw CLI::ValidationError(
+          "--accel-units",
+          "the accelerometer's columns say their units are '" +
+              imu->accel_units.substr(1) +
+              "', neither g nor m/s^2: give |g| in them with --gravity");
+    }
+    // Neither given nor named: a CSV file's accelerometer is taken in g.
+    if (imu->accel_units.empty()) imu->accel_units = "g";
   }
   if (imu->gravity > 0.0) return;
   imu->gravity = imu->accel_units == "m/s2" ? kStandardGravity : 1.0;
@@ -333,11 +354,13 @@ std::string ImuReport(const ImuArgs& args, const ImuInput& input,
   if (!r.azimuth_error_per_pose_deg.empty()) {
     std::vector<double> e = r.azimuth_error_per_pose_deg;
     std::sort(e.begin(), e.end());
+    const std::size_t m = e.size() / 2;
+    const double median = e.size() % 2 == 1 ? e[m] : 0.5 * (e[m - 1] + e[m]);
     std::snprintf(buf, sizeof buf,
                   "  predicted azimuth error of (%.3f, %.3f, %.3f) at the "
                   "poses (1 sigma): median %.3f deg, largest %.3f deg\n",
                   r.azimuth_axis(0), r.azimuth_axis(1), r.azimuth_axis(2),
-                  e[e.size() / 2], e.back());
+                  median, e.back());
     out << buf;
   }
   if (r.heading_error_by_heading_deg.size() == 360) {

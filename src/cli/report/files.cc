@@ -25,6 +25,13 @@ using internal::AxisUnits;
 using internal::DataFiles;
 using internal::Figure;
 
+// `s` as one word of the shell: single-quoted, each ' written '\''.
+std::string ShellQuoted(const std::string& s) {
+  std::string q = "'";
+  for (char ch : s) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
 // The list of the files a report wrote, beside them: a rerun removes those
 // of the earlier run it does not write again.
 constexpr const char* kManifest = ".magcal-report-files";
@@ -117,9 +124,10 @@ void DrawFigures(const fs::path& dir, const std::vector<Figure>& figures,
     const TemporaryFile script_guard(tmp_gp.string()), png_guard(tmp_png.string());
     WriteFileAtomic(tmp_gp.string(),
                     internal::GnuplotScript(f, tmp_png.filename().string()));
-    const std::string run = "cd '" + dir.string() + "' && '" + options.gnuplot +
-                            "' '" + tmp_gp.filename().string() +
-                            "' >/dev/null 2>&1 </dev/null";
+    const std::string run = "cd " + ShellQuoted(dir.string()) + " && " +
+                            ShellQuoted(options.gnuplot) + " " +
+                            ShellQuoted(tmp_gp.filename().string()) +
+                            " >/dev/null 2>&1 </dev/null";
     const int rc = std::system(run.c_str());
     fs::remove(tmp_gp, ec);
     if (rc != 0 || !fs::exists(tmp_png)) {
@@ -181,8 +189,9 @@ OutputFolder ReportFolder(const std::string& option, const std::string& dir) {
 }
 
 bool GnuplotAvailable(const std::string& gnuplot) {
-  const std::string cmd = "'" + gnuplot +
-                          "' -e \"set terminal pngcairo\" >/dev/null 2>&1 </dev/null";
+  const std::string cmd =
+      ShellQuoted(gnuplot) +
+      " -e \"set terminal pngcairo\" >/dev/null 2>&1 </dev/null";
   return std::system(cmd.c_str()) == 0;
 }
 

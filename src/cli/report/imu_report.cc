@@ -2,6 +2,7 @@
 // JSON of `magcal calibrate --method imu`, its figures drawn by gnuplot:
 // each pose's dip as recorded and calibrated, the predicted heading error
 // against heading, and each roll's azimuths about its target.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -113,6 +114,10 @@ void RollsFigure(const nlohmann::json& j, DataFiles* files,
                  inc = At(roll, "inclination_deg");
     if (k > 0) dat += "\n\n";
     for (long i = first; i <= last; ++i) {
+      if (i < 1 || static_cast<std::size_t>(i) > h["per_pose"].size()) {
+        throw std::invalid_argument("WriteImuReport: roll pose " +
+                                    std::to_string(i) + " is not in per_pose");
+      }
       const nlohmann::json& p = h["per_pose"][static_cast<std::size_t>(i - 1)];
       dat += std::to_string(i) + " " +
              Num(std::remainder(At(p, "azimuth_deg") - az, 360.0)) + " " +
@@ -191,6 +196,20 @@ std::string Page(const nlohmann::json& j, const std::vector<Figure>& figures,
     Row(h, "predicted heading error (level, 1 sigma), RMS and largest",
         Brief(At(hd, "error_rms_deg")) + " and " +
             Brief(At(hd, "error_max_deg")) + " deg");
+    std::vector<double> e;
+    if (hd.contains("error_at_poses_deg")) {
+      for (const nlohmann::json& x : hd["error_at_poses_deg"]) {
+        if (x.is_number()) e.push_back(x.get<double>());
+      }
+    }
+    if (!e.empty()) {
+      std::sort(e.begin(), e.end());
+      const std::size_t m = e.size() / 2;
+      const double median = e.size() % 2 == 1 ? e[m] : 0.5 * (e[m - 1] + e[m]);
+      Row(h,
+          "predicted azimuth error at the poses (1 sigma), median and largest",
+          Brief(median) + " and " + Brief(e.back()) + " deg");
+    }
     if (hd.contains("pointing_axis")) {
       const nlohmann::json& p = hd["pointing_axis"];
       Row(h, "pointing axis, off its nominal",
@@ -255,8 +274,9 @@ ReportFiles WriteImuReport(const nlohmann::json& result,
   for (const auto& [name, content] : files) {
     WriteFileAtomic((dir / name).string(), content);
   }
-  if (options.draw_figures && !figures.empty() &&
-      GnuplotAvailable(options.gnuplot)) {
+  if (figures.empty()) {
+    // No calibration: nothing to draw, and nothing to say about gnuplot.
+  } else if (options.draw_figures && GnuplotAvailable(options.gnuplot)) {
     out.figures_drawn = true;
     internal::DrawFigures(dir, figures, options, &out);
   } else {

@@ -249,7 +249,7 @@ bool FillStandardErrors(ceres::Problem* problem, ImuParameters* p,
                         ? Eigen::Vector3d(options.azimuth_axis.normalized())
                         : Eigen::Vector3d(Eigen::Vector3d::UnitX());
   r->azimuth_error_per_pose_deg = internal::PredictAzimuthErrors(
-      *p, c, options.gravity, field, r->azimuth_axis);
+      *p, c, options.gravity, field, r->azimuth_axis, p->Pointed());
   return true;
 }
 

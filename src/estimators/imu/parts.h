@@ -228,11 +228,14 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
 
 // At each pose of p, the error (1 sigma, deg) the covariance c predicts for
 // the azimuth of the body axis `axis` (unit) computed from the model's
-// readings at the pose's attitude.
+// readings at the pose's attitude. With `fitted_axis` (p pointed, `axis`
+// its PointingAxis), the axis' own uncertainty too: its two tilts and their
+// covariance with the calibration.
 std::vector<double> PredictAzimuthErrors(const ImuParameters& p,
                                          const Eigen::MatrixXd& c,
                                          double gravity, double field,
-                                         const Eigen::Vector3d& axis);
+                                         const Eigen::Vector3d& axis,
+                                         bool fitted_axis);
 
 // The azimuth and inclination of a world direction w (x north, y west, z
 // up).

@@ -149,16 +149,47 @@ void PredictHeadingError(const ImuParameters& p, const Eigen::MatrixXd& c,
 std::vector<double> PredictAzimuthErrors(const ImuParameters& p,
                                          const Eigen::MatrixXd& c,
                                          double gravity, double field,
-                                         const Eigen::Vector3d& axis) {
+                                         const Eigen::Vector3d& axis,
+                                         bool fitted_axis) {
   const Theta theta = ThetaOf(p);
-  const Eigen::Matrix<double, kThetaSize, kThetaSize> cov =
-      c.topLeftCorner(kThetaSize, kThetaSize);
   const Theta step = StepOf(theta, gravity, field);
+  // The parameters the azimuth depends on: the calibration's 21 and, for
+  // the fitted pointing axis, its two tilts (columns 22 and 23 of c).
+  const bool tilts = fitted_axis && p.Pointed();
+  std::vector<int> index(kThetaSize);
+  for (int k = 0; k < kThetaSize; ++k) index[k] = k;
+  if (tilts) {
+    index.push_back(kCalibrationParameters);
+    index.push_back(kCalibrationParameters + 1);
+  }
+  const int n = static_cast<int>(index.size());
+  Eigen::MatrixXd cov(n, n);
+  for (int r = 0; r < n; ++r) {
+    for (int k = 0; k < n; ++k) cov(r, k) = c(index[r], index[k]);
+  }
+  Calibration accelerometer, magnetometer;
+  CalibrationsOf(theta, &accelerometer, &magnetometer);
   std::vector<double> out;
   for (std::size_t i = 0; i < p.attitude.size(); ++i) {
     Eigen::Vector3d a, b;
     ImuModel(p, i, gravity, field, &a, &b);
-    const Theta g = AzimuthGradient(theta, step, a, b, axis);
+    Eigen::VectorXd g(n);
+    g.head<kThetaSize>() = AzimuthGradient(theta, step, a, b, axis);
+    for (int k = 0; tilts && k < 2; ++k) {
+      // d/dtilt_k of the azimuth of Exp(tilt . e) n (central differences).
+      constexpr double kStep = 1e-7;
+      ImuParameters up = p, down = p;
+      up.tilt[k] += kStep;
+      down.tilt[k] -= kStep;
+      double d =
+          AxisDirectionOf(accelerometer, magnetometer, a, b, up.PointingAxis())
+              .azimuth_deg -
+          AxisDirectionOf(accelerometer, magnetometer, a, b,
+                          down.PointingAxis())
+              .azimuth_deg;
+      d -= 360.0 * std::round(d / 360.0);
+      g(kThetaSize + k) = d / (2.0 * kStep);
+    }
     out.push_back(std::sqrt(g.dot(cov * g)));
   }
   return out;
