@@ -123,23 +123,8 @@ Design Survey(bool pointed) {
           .normalized();
   std::mt19937_64 rng(11);
   for (int i = 0; i < 8; ++i) d.attitudes.push_back(RandomRotation(&rng));
-  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
-  std::vector<std::vector<std::size_t>> groups(2);
-  for (int g = 0; g < 2; ++g) {
-    const double az = targets[g][0] * kDegToRad,
-                 inc = targets[g][1] * kDegToRad;
-    const Eigen::Vector3d w(std::cos(inc) * std::cos(az),
-                            -std::cos(inc) * std::sin(az), std::sin(inc));
-    const Eigen::Matrix3d r0 =
-        Eigen::Quaterniond::FromTwoVectors(w, d.laser).toRotationMatrix();
-    for (int k = 0; k < 8; ++k) {
-      groups[g].push_back(d.attitudes.size());
-      d.attitudes.push_back(
-          Eigen::AngleAxisd(0.25 * magcal::kPi * k + 0.1, d.laser)
-              .toRotationMatrix() *
-          r0);
-    }
-  }
+  const std::vector<std::vector<std::size_t>> groups =
+      magcal::testing::AppendRolls(d.laser, &d.attitudes);
   if (pointed) d.groups = groups;
   return d;
 }

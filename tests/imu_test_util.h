@@ -85,6 +85,31 @@ inline std::vector<ImuPose> ImuPoses(
   return poses;
 }
 
+// A survey instrument's two rolls (the SAP5's calibration): 8 shots each
+// about `laser` (body, unit), 45 deg a shot, pointing it at azimuth 30 deg,
+// inclination 10 deg, then at 250 and -25 deg; appended to *attitudes
+// (world to body), their indices returned as the two pointing groups.
+inline std::vector<std::vector<std::size_t>> AppendRolls(
+    const Eigen::Vector3d& laser, std::vector<Eigen::Matrix3d>* attitudes) {
+  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
+  std::vector<std::vector<std::size_t>> groups(2);
+  for (int g = 0; g < 2; ++g) {
+    const double az = targets[g][0] * kDegToRad,
+                 inc = targets[g][1] * kDegToRad;
+    const Eigen::Vector3d w(std::cos(inc) * std::cos(az),
+                            -std::cos(inc) * std::sin(az), std::sin(inc));
+    const Eigen::Matrix3d r0 =
+        Eigen::Quaterniond::FromTwoVectors(w, laser).toRotationMatrix();
+    for (int k = 0; k < 8; ++k) {
+      groups[g].push_back(attitudes->size());
+      attitudes->push_back(
+          Eigen::AngleAxisd(0.25 * kPi * k + 0.1, laser).toRotationMatrix() *
+          r0);
+    }
+  }
+  return groups;
+}
+
 }  // namespace magcal::testing
 
 #endif  // MAGCAL_TESTS_IMU_TEST_UTIL_H_

@@ -48,12 +48,17 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance) {
   if (DetectLogFormat(path) == LogFormat::kNotALog) return ReadCsv(path, read);
   Dataset data = DatasetFromLog(ReadFlightLog(path), instance);
+  CheckLogUnits(path, data, read);
+  return data;
+}
+
+void CheckLogUnits(const std::string& path, const Dataset& data,
+                   const ReadOptions& read) {
   if (read.units != FieldUnits::kRaw && data.units != read.units) {
     throw InputError(path, 0, 0,
                      std::string("the log's magnetometer is in ") + ToString(data.units) +
                          ", not " + ToString(read.units) + " (--units)");
   }
-  return data;
 }
 
 std::string ListInput(const std::string& path, const ReadOptions& read) {

@@ -18,6 +18,11 @@ namespace magcal::cli {
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance);
 
+// Throws InputError where --units (read.units) names other units than the
+// log's magnetometer series `data` has.
+void CheckLogUnits(const std::string& path, const Dataset& data,
+                   const ReadOptions& read);
+
 // What --list prints: the format and, for a log, each magnetometer and
 // accelerometer series (index, name, instance, samples, rate, units), the
 // topics or messages with their counts, and the magnetometer calibration

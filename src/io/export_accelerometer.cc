@@ -50,25 +50,21 @@ void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
         (in.accel_axes.transpose() * in.accelerometer.offset).array() + 0.0;
     return;
   }
-  if (in.accel_axes == -Eigen::Matrix3d::Identity()) {
-    throw std::invalid_argument(
-        std::string("export --format ") + ToString(o.format) +
-        ": the accelerometer reports the gravity vector (--accel-sign -1, or "
-        "--accel-axes -x-y-z); " +
-        ToString(o.format) +
-        "'s accelerometer parameters are for one that reports the specific "
-        "force (use matlab, c or json)");
-  }
   if (in.accel_axes != Eigen::Matrix3d::Identity()) {
+    const bool gravity = in.accel_axes == -Eigen::Matrix3d::Identity();
     throw std::invalid_argument(
         std::string("export --format ") + ToString(o.format) +
-        ": the accelerometer's axes were mapped (--accel-axes, or "
-        "--accel-sign with them); " +
+        (gravity ? ": the accelerometer reports the gravity vector "
+                   "(--accel-sign -1, or --accel-axes -x-y-z); "
+                 : ": the accelerometer's axes were mapped (--accel-axes, or "
+                   "--accel-sign with them); ") +
         ToString(o.format) +
-        " calibrates the accelerometer in the axes of its own rotation "
-        "parameters, which this calibration does not know (use matlab, c or "
-        "json, or fit with the accelerometer's axes as the firmware reads "
-        "them)");
+        (gravity ? "'s accelerometer parameters are for one that reports the "
+                   "specific force (use matlab, c or json)"
+                 : " calibrates the accelerometer in the axes of its own "
+                   "rotation parameters, which this calibration does not know "
+                   "(use matlab, c or json, or fit with the accelerometer's "
+                   "axes as the firmware reads them)"));
   }
   r->accelerometer.offset = in.accel_ms2_per_unit * in.accelerometer.offset;
   r->accelerometer.matrix = m.diagonal().asDiagonal();

@@ -239,22 +239,8 @@ TEST(ImuFit, ThePredictedAzimuthErrorOfAHeldLaserMatchesTheScatter) {
           .normalized();
   std::vector<Eigen::Matrix3d> attitudes;
   Poses(t, 8, 0.0, 0.0, 31, &attitudes);
-  std::vector<std::vector<std::size_t>> groups(2);
-  const double targets[2][2] = {{30.0, 10.0}, {250.0, -25.0}};
-  for (int g = 0; g < 2; ++g) {
-    const double az = targets[g][0] * kDegToRad,
-                 inc = targets[g][1] * kDegToRad;
-    const Eigen::Vector3d w(std::cos(inc) * std::cos(az),
-                            -std::cos(inc) * std::sin(az), std::sin(inc));
-    const Eigen::Matrix3d r0 =
-        Eigen::Quaterniond::FromTwoVectors(w, laser).toRotationMatrix();
-    for (int k = 0; k < 8; ++k) {
-      groups[g].push_back(attitudes.size());
-      attitudes.push_back(
-          Eigen::AngleAxisd(0.25 * kPi * k + 0.1, laser).toRotationMatrix() *
-          r0);
-    }
-  }
+  const std::vector<std::vector<std::size_t>> groups =
+      testing::AppendRolls(laser, &attitudes);
   std::vector<ImuPose> exact;
   for (const Eigen::Matrix3d& r : attitudes) {
     ImuPose p;

@@ -22,6 +22,7 @@
 #include "cli/views/json_view.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
+#include "magcal/firmware_export.h"
 #include "magcal/imu_fit.h"
 #include "magcal/units.h"
 #include "magcal/warning.h"
@@ -146,7 +147,7 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
   j["source"] = args.input;
   j["poses"] = poses.size();
   j["poses_from"] = ToString(input.source);
-  if (input.is_log) {
+  if (input.IsLog()) {
     j["series"] = {{"magnetometer", input.mag_series},
                    {"accelerometer", input.accel_series}};
   }
@@ -190,7 +191,7 @@ nlohmann::json ImuJson(const ImuArgs& args, const ImuInput& input,
                                       : nlohmann::json(args.imu.accel_units);
     j["accelerometer"]["sign"] = args.imu.accel_sign;
     j["accelerometer"]["axes"] =
-        AccelAxesText(AccelAxesOf(args.imu.accel_axes));
+        AxesMappingText(AccelAxesOf(args.imu.accel_axes));
     j["accelerometer"]["ms2_per_unit"] =
         AccelMs2PerUnit(args.imu.accel_units, args.imu.gravity);
     j["accelerometer"]["offset_std"] = Numbers(r.accel_offset_std);
@@ -325,7 +326,7 @@ int RunImu(const ImuArgs& given) {
   }
   AccelAxesOf(args.imu.accel_axes);  // before any work
   const ImuInput input = ReadImuInput(args.input, args.input_options, args.imu);
-  ResolveAccelerometerUnits(args.input, input.is_log, &args.imu);
+  ResolveAccelerometerUnits(args.input, input.IsLog(), &args.imu);
   const std::vector<ImuPose>& poses = input.poses;
   ImuFitOptions o;
   o.field_magnitude = args.field_magnitude;

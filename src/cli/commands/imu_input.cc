@@ -11,6 +11,7 @@
 
 #include "cli/commands/imu_options.h"
 #include "cli/input.h"
+#include "internal/enum_table.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/flight_log.h"
@@ -145,17 +146,10 @@ void RefuseOptionsOfTheOtherInput(const std::string& path, bool is_log,
 ImuInput FromLog(const std::string& path, const InputOptions& input,
                  const ImuCliOptions& imu, const Eigen::Matrix3d& p) {
   ImuInput out;
-  out.is_log = true;
   out.source = ImuPoseSource::kLogIntervals;
   const FlightLog log = ReadFlightLog(path);
   const Dataset mag = DatasetFromLog(log, imu.instance);
-  const ReadOptions read = input.Resolve();
-  if (read.units != FieldUnits::kRaw && mag.units != read.units) {
-    throw InputError(path, 0, 0,
-                     std::string("the log's magnetometer is in ") +
-                         ToString(mag.units) + ", not " + ToString(read.units) +
-                         " (--units)");
-  }
+  CheckLogUnits(path, mag, input.Resolve());
   out.units = mag.units;
   out.warnings = mag.warnings;
   out.mag_series = log.magnetometers[imu.instance].name + " instance " +
@@ -263,20 +257,17 @@ ImuInput FromCsv(const std::string& path, const InputOptions& input,
   return out;
 }
 
+constexpr internal::EnumName<ImuPoseSource> kPoseSourceNames[] = {
+    {ImuPoseSource::kRows, "rows"},
+    {ImuPoseSource::kSteps, "steps"},
+    {ImuPoseSource::kIntervals, "intervals"},
+    {ImuPoseSource::kLogIntervals, "log_intervals"},
+};
+
 }  // namespace
 
 const char* ToString(ImuPoseSource source) {
-  switch (source) {
-    case ImuPoseSource::kRows:
-      return "rows";
-    case ImuPoseSource::kSteps:
-      return "steps";
-    case ImuPoseSource::kIntervals:
-      return "intervals";
-    case ImuPoseSource::kLogIntervals:
-      return "log_intervals";
-  }
-  return "rows";
+  return internal::NameOf(source, kPoseSourceNames);
 }
 
 Eigen::Matrix3d AccelAxes(const ImuCliOptions& imu) {

@@ -32,7 +32,8 @@ struct ImuInput {
   std::vector<ImuPose> poses;  // accelerometer readings mapped: P a
   FieldUnits units = FieldUnits::kRaw;
   ImuPoseSource source = ImuPoseSource::kRows;
-  bool is_log = false;  // the accelerometer is then in m/s^2
+  // A log's poses (whose accelerometer is in m/s^2).
+  bool IsLog() const { return source == ImuPoseSource::kLogIntervals; }
   // The still intervals (kIntervals, kLogIntervals).
   StaticDetection detection;
   // A log's series: "sensor_mag instance 0", "sensor_accel instance 0".

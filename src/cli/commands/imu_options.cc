@@ -49,10 +49,6 @@ Eigen::Matrix3d AccelAxesOf(const std::string& text,
   return p;
 }
 
-std::string AccelAxesText(const Eigen::Matrix3d& p) {
-  return AxesMappingText(p);
-}
-
 std::vector<std::vector<std::size_t>> RollsOf(const std::string& text,
                                               std::size_t poses) {
   std::vector<std::vector<std::size_t>> groups;

@@ -15,12 +15,10 @@ Eigen::Vector3d AxisOf(const std::string& text);
 
 // "+y+x-z": the body's axes from the accelerometer's as recorded (body x =
 // +a_y, body y = +a_x, body z = -a_z), the signed permutation P with body =
-// P a; "" gives the identity. Throws CLI::ValidationError naming `option`.
+// P a; "" gives the identity (AxesMappingText, magcal/firmware_export.h,
+// writes it back). Throws CLI::ValidationError naming `option`.
 Eigen::Matrix3d AccelAxesOf(const std::string& text,
                             const std::string& option = "--accel-axes");
-
-// "+y+x-z" of a signed permutation (AccelAxesOf's inverse).
-std::string AccelAxesText(const Eigen::Matrix3d& p);
 
 // "9-16,17-24": groups of 1-based pose numbers, each a range, as 0-based
 // indices into `poses` poses; throws CLI::ValidationError naming --rolls.
