@@ -54,6 +54,21 @@ target_include_directories(magcal
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 find_package(Threads REQUIRED)  # the fit's bootstrap refits run on threads
 target_link_libraries(magcal PUBLIC Eigen3::Eigen PRIVATE Ceres::ceres Threads::Threads)
+# The World Magnetic Model's evaluation (src/core/geomagnetic.cc): Debian's
+# libgeographiclib-dev, which has no CMake package of its own to find.
+find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/MagneticModel.hpp)
+find_library(GEOGRAPHICLIB_LIBRARY NAMES GeographicLib Geographic)
+if(NOT GEOGRAPHICLIB_INCLUDE_DIR OR NOT GEOGRAPHICLIB_LIBRARY)
+  message(FATAL_ERROR "GeographicLib not found: install libgeographiclib-dev "
+                      "(scripts/install-deps.sh)")
+endif()
+target_include_directories(magcal SYSTEM PRIVATE ${GEOGRAPHICLIB_INCLUDE_DIR})
+target_link_libraries(magcal PRIVATE ${GEOGRAPHICLIB_LIBRARY})
+# Its coefficients (data/magnetic, README there): read from the installed
+# share/magcal/magnetic, else from this source tree's copy.
+set_source_files_properties(src/core/geomagnetic.cc PROPERTIES
+  COMPILE_DEFINITIONS
+  "MAGCAL_MAGNETIC_INSTALL_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/magcal/magnetic\";MAGCAL_MAGNETIC_SOURCE_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/data/magnetic\"")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(magcal PRIVATE -Wall -Wextra)
 endif()
@@ -64,6 +79,9 @@ if(MAGCAL_INSTALL)
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/magcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(FILES data/magnetic/wmm2025.wmm data/magnetic/wmm2025.wmm.cof
+                data/magnetic/README.md
+    DESTINATION ${CMAKE_INSTALL_DATADIR}/magcal/magnetic)
   install(EXPORT magcalTargets NAMESPACE magcal::
     DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/magcal)
   # The package config finds Ceres and Threads only for a static magcal,

@@ -8,7 +8,7 @@ packages=(
   clang-14 libclang-rt-14-dev time
   libeigen3-dev libceres-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libcli11-dev
+  nlohmann-json3-dev libcli11-dev libgeographiclib-dev
   gnuplot-nox zlib1g-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
 )

@@ -26,9 +26,23 @@ target_compile_definitions(magcal_tests PRIVATE
   MAGCAL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   MAGCAL_SHARED_DATA_DIR="${MAGCAL_SHARED_DATA_DIR}"
   MAGCAL_EXAMPLES_DATA_DIR="${PROJECT_SOURCE_DIR}/examples/data"
+  MAGCAL_MAGNETIC_DATA_DIR="${PROJECT_SOURCE_DIR}/data/magnetic"
   MAGCAL_PROGRAM="$<TARGET_FILE:magcal_program>")
 gtest_discover_tests(magcal_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 600)
+
+# The World Magnetic Model's coefficients in GeographicLib's format
+# (data/magnetic) are what scripts/wmm_to_geographiclib.py makes of NOAA's
+# WMM2025.COF: rerun it and compare the bytes.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME wmm_conversion
+    COMMAND ${CMAKE_COMMAND}
+      -DPYTHON=${Python3_EXECUTABLE}
+      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/wmm_conversion
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/check_wmm_conversion.cmake)
+endif()
 
 # The installed package, consumed with find_package(magcal) by a tiny
 # project (tests/consumer): install this build to a staging prefix,

@@ -12,6 +12,7 @@
 #include "magcal/firmware_export.h"
 #include "magcal/fit.h"
 #include "magcal/flight_log.h"
+#include "magcal/geomagnetic.h"
 #include "magcal/imu_fit.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"

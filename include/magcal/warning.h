@@ -60,6 +60,9 @@ enum class WarningCode {
   // The firmware export.
   kExportLimit,      // a value the firmware would refuse or clip
   kRotationDropped,  // the export's form has no place for the rotation
+  // The World Magnetic Model.
+  kWeakHorizontalField,  // NOAA's caution or blackout zone: the declination
+                         // is unreliable (magcal field)
 };
 
 // The code's stable name: "estimator_failed", "weak_design", ...

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
       magcal::cli::AddApplyCommand(app),
       magcal::cli::AddBatchCommand(app),
       magcal::cli::AddImuCommand(app),
+      magcal::cli::AddFieldCommand(app),
   };
   const std::vector<CLI::App*> subcommands =
       app.get_subcommands([](CLI::App*) { return true; });

@@ -42,6 +42,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kTauDropped, "tau_dropped"},
     {W::kExportLimit, "export_limit"},
     {W::kRotationDropped, "rotation_dropped"},
+    {W::kWeakHorizontalField, "weak_horizontal_field"},
 };
 
 }  // namespace

@@ -38,6 +38,7 @@ Runner AddExportCommand(CLI::App& app);
 Runner AddApplyCommand(CLI::App& app);
 Runner AddBatchCommand(CLI::App& app);
 Runner AddImuCommand(CLI::App& app);
+Runner AddFieldCommand(CLI::App& app);
 
 // The export options of `export` (--format, required; --instance) and
 // `calibrate` (--export FORMAT; --export-instance): the format and the
