@@ -16,12 +16,14 @@
 #include <cstddef>
 #include <cstdint>
 #include <istream>
+#include <limits>
 #include <ostream>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
+#include "magcal/geomagnetic.h"
 #include "magcal/sweep_data.h"
 #include "magcal/warning.h"
 
@@ -54,6 +56,23 @@ struct LogSeries {
   std::vector<Sample> samples;
 };
 
+// One position fix of a GNSS receiver: PX4's vehicle_gps_position or
+// sensor_gps, ArduPilot's GPS (instance 0; GPS2, or I > 0, are not read).
+struct GpsFix {
+  double t_s = 0.0;  // the log's time stamp
+  double latitude_deg = 0.0, longitude_deg = 0.0;
+  // The height (km): above the WGS84 ellipsoid where the log has it (PX4's
+  // alt_ellipsoid), else above mean sea level (ArduPilot's Alt), which the
+  // geoid puts within about 0.1 km of it.
+  double height_km = 0.0;
+  bool height_above_ellipsoid = false;
+  // The fix's UTC time as a decimal year; NaN where the log gives none
+  // (PX4's time_utc_usec 0, ArduPilot's GPS week 0).
+  double utc_year = std::numeric_limits<double>::quiet_NaN();
+  // 0-1 no fix, 2 a 2-D fix, 3 a 3-D fix, above: better (both firmwares).
+  int fix_type = 0;
+};
+
 struct FlightLog {
   LogFormat format = LogFormat::kNotALog;
   std::string source;  // the name given (the path)
@@ -62,6 +81,8 @@ struct FlightLog {
   // list is what DatasetFromLog and the program's --instance take.
   std::vector<LogSeries> magnetometers;
   std::vector<LogSeries> accelerometers;
+  // The GNSS fixes, in file order (every fix type; LogPosition picks).
+  std::vector<GpsFix> gps;
   // Parameter name and value, in file order.
   std::vector<std::pair<std::string, double>> parameters;
   // Every topic (ULog, "name" or "name/instance" for instance > 0) or
@@ -79,6 +100,14 @@ FlightLog ReadFlightLog(const std::string& path);
 // as FlightLog::source.
 FlightLog ReadULog(std::istream& in, const std::string& name);
 FlightLog ReadDataFlash(std::istream& in, const std::string& name);
+
+// Where and when a log was recorded, from its GNSS fixes of a 3-D fix or
+// better: the median latitude, longitude and height of those fixes and the
+// UTC time of the first that has one (NaN where none has). False, with
+// *fixes 0, where the log has no such fix. *fixes: how many were used.
+bool LogPosition(const std::vector<GpsFix>& gps, GeoPosition* where,
+                 double* utc_year, std::size_t* fixes,
+                 bool* height_above_ellipsoid);
 
 // A free-rotation Dataset (DataKind::kFreeRotation; samples with t_s, source
 // "FILE (SERIES instance N)") of log.magnetometers[index]; the log's
@@ -101,12 +130,19 @@ class ULogWriter {
   // outlive the writer.
   ULogWriter(std::ostream& out,
              const std::vector<std::pair<std::string, float>>& parameters = {},
-             double rate_hz = 100.0, bool with_accelerometer = false);
+             double rate_hz = 100.0, bool with_accelerometer = false,
+             bool with_gps = false);
   // The magnetometer's sample (a writer without an accelerometer).
   void Write(const Sample& sample);
   // Both sensors' readings at the sample's time (a writer with an
   // accelerometer).
   void Write(const Sample& sample, const Eigen::Vector3d& accel_ms2);
+  // A GNSS fix of a writer made `with_gps`: "vehicle_gps_position:uint64_t
+  // timestamp;uint64_t time_utc_usec;int32_t lat;int32_t lon;int32_t
+  // alt;int32_t alt_ellipsoid;uint8_t fix_type;" (lat and lon in 1e-7 deg,
+  // the heights in mm, as PX4 logs them) at the log time t_s; fix.utc_year
+  // NaN writes time_utc_usec 0 (no time).
+  void WriteGps(const GpsFix& fix);
 
  private:
   // The next time stamp (us) for a sample at t_s.
@@ -118,6 +154,7 @@ class ULogWriter {
   double last_t_s_ = 0.0;
   bool first_ = true;
   bool with_accelerometer_ = false;
+  bool with_gps_ = false;
 };
 
 }  // namespace magcal

@@ -66,6 +66,12 @@ MagneticModelInfo WorldMagneticModelInfo();
 // (days in the year), so 2025-01-01 is 2025.0 and 2028-07-02 is 2028.5.
 // Throws std::invalid_argument for a date that does not exist.
 double DecimalYear(int year, int month, int day);
+// The decimal year of a UTC time given as seconds since 1970-01-01 (Unix
+// time): NOAA's convention with the time of day, year + (day of the year - 1
+// + the day's fraction) / (days in the year).
+double DecimalYearOfUnixTime(double seconds);
+// Its inverse (for writers of logs): the Unix time of a decimal year.
+double UnixTimeOfDecimalYear(double year);
 
 }  // namespace magcal
 

@@ -46,9 +46,17 @@ bool IsMagParameter(const std::string& name) {
 
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance) {
+  return ReadInput(path, read, instance, nullptr);
+}
+
+Dataset ReadInput(const std::string& path, const ReadOptions& read,
+                  int instance, std::vector<GpsFix>* gps) {
+  if (gps != nullptr) gps->clear();
   if (DetectLogFormat(path) == LogFormat::kNotALog) return ReadCsv(path, read);
-  Dataset data = DatasetFromLog(ReadFlightLog(path), instance);
+  FlightLog log = ReadFlightLog(path);
+  Dataset data = DatasetFromLog(log, instance);
   CheckLogUnits(path, data, read);
+  if (gps != nullptr) *gps = std::move(log.gps);
   return data;
 }
 

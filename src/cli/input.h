@@ -17,6 +17,9 @@ namespace magcal::cli {
 // ReadCsv(path, read). Throws InputError.
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance);
+// The same, and a log's GNSS fixes into *gps (none for a CSV file).
+Dataset ReadInput(const std::string& path, const ReadOptions& read,
+                  int instance, std::vector<GpsFix>* gps);
 
 // Throws InputError where --units (read.units) names other units than the
 // log's magnetometer series `data` has.

@@ -3,6 +3,7 @@
 
 #include <GeographicLib/MagneticModel.hpp>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "internal/civil_time.h"
 #include "internal/enum_table.h"
 
 // The folders the build tells this file (CMakeLists.txt): where the model is
@@ -175,6 +177,24 @@ double DecimalYear(int year, int month, int day) {
     day_of_year += kDays[k - 1] + (k == 2 && IsLeap(year) ? 1 : 0);
   const double days = IsLeap(year) ? 366.0 : 365.0;
   return year + (day_of_year - 1) / days;
+}
+
+double DecimalYearOfUnixTime(double seconds) {
+  const double days = std::floor(seconds / 86400.0);
+  const internal::CivilDate d =
+      internal::CivilFromDays(static_cast<std::int64_t>(days));
+  const std::int64_t jan1 = internal::DaysFromCivil(d.year, 1, 1);
+  const double in_year = IsLeap(static_cast<int>(d.year)) ? 366.0 : 365.0;
+  return static_cast<double>(d.year) +
+         (seconds / 86400.0 - static_cast<double>(jan1)) / in_year;
+}
+
+double UnixTimeOfDecimalYear(double year) {
+  const double y = std::floor(year);
+  const std::int64_t jan1 =
+      internal::DaysFromCivil(static_cast<std::int64_t>(y), 1, 1);
+  const double in_year = IsLeap(static_cast<int>(y)) ? 366.0 : 365.0;
+  return (static_cast<double>(jan1) + (year - y) * in_year) * 86400.0;
 }
 
 }  // namespace magcal

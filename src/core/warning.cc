@@ -43,6 +43,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kExportLimit, "export_limit"},
     {W::kRotationDropped, "rotation_dropped"},
     {W::kWeakHorizontalField, "weak_horizontal_field"},
+    {W::kFieldNotFromModel, "field_not_from_model"},
 };
 
 }  // namespace

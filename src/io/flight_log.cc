@@ -1,17 +1,20 @@
 // Flight-controller logs: the format from the first bytes, the reader it
 // names, and the Dataset of one magnetometer series.
 #include "magcal/flight_log.h"
-#include "magcal/units.h"
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <sstream>
 #include <vector>
 
 #include "io/log_bytes.h"
 #include "magcal/error.h"
+#include "magcal/units.h"
 
 namespace magcal {
 
@@ -82,6 +85,47 @@ FlightLog ReadFlightLog(const std::string& path) {
   internal::ThrowAtByte(path, 0,
                         "expected a ULog (\"ULog\" 0x01 0x12 0x35) or "
                         "DataFlash (0xA3 0x95 0x80) log");
+}
+
+namespace {
+
+double Median(std::vector<double> v) {
+  const std::size_t h = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h),
+                   v.end());
+  const double upper = v[h];
+  if (v.size() % 2 == 1) return upper;
+  return 0.5 *
+         (upper + *std::max_element(
+                      v.begin(), v.begin() + static_cast<std::ptrdiff_t>(h)));
+}
+
+}  // namespace
+
+bool LogPosition(const std::vector<GpsFix>& gps, GeoPosition* where,
+                 double* utc_year, std::size_t* fixes,
+                 bool* height_above_ellipsoid) {
+  std::vector<double> lat, lon, height;
+  *utc_year = std::numeric_limits<double>::quiet_NaN();
+  *height_above_ellipsoid = false;
+  for (const GpsFix& f : gps) {
+    if (f.fix_type < 3 || !(std::abs(f.latitude_deg) <= 90.0)) continue;
+    // Longitudes about the first one's, so that a median across the
+    // antimeridian (180 deg) is not the far side of the Earth.
+    const double lon0 = lon.empty() ? f.longitude_deg : lon.front();
+    lat.push_back(f.latitude_deg);
+    lon.push_back(lon0 + std::remainder(f.longitude_deg - lon0, 360.0));
+    height.push_back(f.height_km);
+    *height_above_ellipsoid = f.height_above_ellipsoid;
+    if (!std::isfinite(*utc_year) && std::isfinite(f.utc_year))
+      *utc_year = f.utc_year;
+  }
+  *fixes = lat.size();
+  if (lat.empty()) return false;
+  where->latitude_deg = Median(lat);
+  where->longitude_deg = std::remainder(Median(lon), 360.0);
+  where->height_km = Median(height);
+  return true;
 }
 
 Dataset DatasetFromLog(const FlightLog& log, int index) {

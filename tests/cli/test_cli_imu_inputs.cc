@@ -18,7 +18,9 @@
 #include "imu_test_util.h"
 #include "magcal/calibration.h"
 #include "magcal/flight_log.h"
+#include "magcal/geomagnetic.h"
 #include "magcal/imu_fit.h"
+#include "magcal/simulator.h"
 #include "magcal/units.h"
 #include "test_util.h"
 
@@ -479,6 +481,183 @@ TEST(CliImuInputs, AnAccelerometerMountedRotatedIsNamedByAccelAxes) {
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.err.find("--accel-axes"), std::string::npos) << bad.err;
   EXPECT_NE(bad.err.find("+x+x-z"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace magcal
+
+// The field from the World Magnetic Model at the log's GPS ------------------
+
+namespace magcal {
+namespace {
+
+// Trondheim on 2026-04-20, as a PX4 log's receiver reports it.
+GpsFix TrondheimFix(double t_s) {
+  GpsFix f;
+  f.t_s = t_s;
+  f.latitude_deg = 63.4170506;
+  f.longitude_deg = 10.4082199;
+  f.height_km = 0.1038885;
+  f.utc_year = DecimalYear(2026, 4, 20);
+  f.fix_type = 3;
+  return f;
+}
+
+// The joint fit of a log with GPS: F from the model in the log's gauss, and
+// the fitted dip against the model's inclination. The poses are simulated
+// in the model's own field there, so the two agree within the dip's
+// standard error (3 sigma).
+TEST(CliImuInputs, ALogsGpsGivesTheFieldAndTheInclinationToCompare) {
+  const auto dir = testing::ScratchDir();
+  const GpsFix fix = TrondheimFix(0.5);
+  const EarthField earth = WorldMagneticModel(
+      {fix.latitude_deg, fix.longitude_deg, fix.height_km}, fix.utc_year);
+  ImuTestTruth t = SapLike();
+  t.field = earth.total_nt / 1e3;  // uT
+  t.dip_deg = earth.inclination_deg;
+  const Recording rec = Record(t, 24, 300, 120, 0.005, 0.3, 11);
+  {
+    std::ofstream out(dir / "gps.ulg", std::ios::binary);
+    ULogWriter w(out, {}, 100.0, true, true);
+    w.WriteGps(fix);
+    for (std::size_t i = 0; i < rec.a.size(); ++i) {
+      Sample s;
+      s.b = rec.b[i] / 100.0;  // gauss
+      w.Write(s, kStandardGravity * rec.a[i]);
+    }
+  }
+  const auto run = testing::RunMagcal(
+      "calibrate '" + (dir / "gps.ulg").string() + "' --method imu --json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  const nlohmann::json& s = j["field_source"];
+  EXPECT_EQ(s["from"], "world_magnetic_model");
+  EXPECT_EQ(s["position_from"], "gps");
+  EXPECT_EQ(s["date_from"], "gps");
+  EXPECT_EQ(s["fixes"], 1);
+  EXPECT_NEAR(s["year"].get<double>(), fix.utc_year, 1e-12);
+  // The position as logged: 1e-7 deg, the height to the mm.
+  EXPECT_NEAR(s["latitude_deg"].get<double>(), fix.latitude_deg, 0.5e-7);
+  EXPECT_NEAR(s["longitude_deg"].get<double>(), fix.longitude_deg, 0.5e-7);
+  EXPECT_NEAR(s["height_km"].get<double>(), fix.height_km, 1e-6);
+  const EarthField logged = WorldMagneticModel(
+      {s["latitude_deg"].get<double>(), s["longitude_deg"].get<double>(),
+       s["height_km"].get<double>()},
+      s["year"].get<double>());
+  EXPECT_EQ(s["total_nt"].get<double>(), logged.total_nt);
+  EXPECT_DOUBLE_EQ(j["calibration"]["field"].get<double>(),
+                   logged.total_nt * 1e-5);
+  EXPECT_EQ(j["calibration"]["field_given"], true);
+  EXPECT_LT(std::abs(s["dip_minus_inclination_deg"].get<double>()),
+            3.0 * j["dip_std_deg"].get<double>());
+  EXPECT_NE(run.err.find("from the World Magnetic Model"), std::string::npos)
+      << run.err;
+  EXPECT_NE(run.err.find("the fitted dip"), std::string::npos) << run.err;
+  // --field overrides the model: no field_source.
+  const auto given =
+      testing::RunMagcal("calibrate '" + (dir / "gps.ulg").string() +
+                         "' --method imu --field 0.5 -q --json -");
+  ASSERT_EQ(given.status, 0) << given.err;
+  const nlohmann::json g = nlohmann::json::parse(given.out);
+  EXPECT_FALSE(g.contains("field_source"));
+  EXPECT_EQ(g["calibration"]["field"], 0.5);
+}
+
+// The norm fit of a log with GPS takes F from the model; one whose GPS date
+// lies outside the model gets a warning and F = 1, not a field from a model
+// that does not hold then.
+TEST(CliFieldSource, TheNormFitTakesFFromTheLogsGpsWhenTheModelHolds) {
+  const auto dir = testing::ScratchDir();
+  SensorModel sensor = testing::NonDiagonalSensor();
+  sensor.noise = Eigen::Vector3d::Constant(0.002);
+  for (double year : {DecimalYear(2026, 4, 20), 2021.302}) {
+    GpsFix fix = TrondheimFix(0.25);
+    fix.utc_year = year;
+    const double f_gauss =
+        year >= 2025.0
+            ? WorldMagneticModel(
+                  {fix.latitude_deg, fix.longitude_deg, fix.height_km}, year)
+                      .total_nt *
+                  1e-5
+            : 0.52;
+    const Dataset data = SimulateFreeRotation(sensor, f_gauss, 2000, 5);
+    const std::string path = (dir / "mag.ulg").string();
+    {
+      std::ofstream out(path, std::ios::binary);
+      ULogWriter w(out, {}, 100.0, false, true);
+      w.WriteGps(fix);
+      for (const Sample& s : data.samples) w.Write(s);
+    }
+    const auto run = testing::RunMagcal("calibrate '" + path + "' --json -");
+    ASSERT_EQ(run.status, 0) << run.err;
+    const nlohmann::json j = nlohmann::json::parse(run.out);
+    const nlohmann::json& s = j["field_source"];
+    if (year >= 2025.0) {
+      EXPECT_EQ(s["from"], "world_magnetic_model");
+      // The model at the position as logged (1e-7 deg, mm) moves F by
+      // less than 1e-9 of it.
+      EXPECT_NEAR(j["calibration"]["field"].get<double>(), f_gauss,
+                  1e-9 * f_gauss);
+      EXPECT_EQ(s["units"], "gauss");
+    } else {
+      EXPECT_TRUE(s["from"].is_null());
+      EXPECT_NE(s["reason"].get<std::string>().find("[2025.0, 2030.0)"),
+                std::string::npos);
+      bool warned = false;
+      for (const auto& c : j["warning_codes"])
+        warned |= c == "field_not_from_model";
+      EXPECT_TRUE(warned) << j["warning_codes"].dump();
+      EXPECT_TRUE(j["calibration"]["field"].is_null());  // F = 1, relative
+      EXPECT_NE(run.err.find("--date"), std::string::npos) << run.err;
+    }
+  }
+  // --date puts the model on another day, for a log out of its years.
+  const auto dated =
+      testing::RunMagcal("calibrate '" + (dir / "mag.ulg").string() +
+                         "' --date 2025-06-01 -q --json -");
+  ASSERT_EQ(dated.status, 0) << dated.err;
+  const nlohmann::json d = nlohmann::json::parse(dated.out);
+  EXPECT_EQ(d["field_source"]["date_from"], "--date");
+  EXPECT_NEAR(d["field_source"]["year"].get<double>(), DecimalYear(2025, 6, 1),
+              1e-12);
+}
+
+TEST(CliFieldSource, LocationOnACsvNeedsItsUnitsAndIsCheckedLikeFields) {
+  const auto dir = testing::ScratchDir();
+  const EarthField earth = WorldMagneticModel({-37.8, 144.9, 0.03}, 2026.5);
+  const Dataset data = SimulateFreeRotation(testing::NonDiagonalSensor(),
+                                            earth.total_nt / 1e3, 500, 9);
+  std::string csv = "bx,by,bz\n";
+  char buf[128];
+  for (const Sample& s : data.samples) {
+    std::snprintf(buf, sizeof buf, "%.12g,%.12g,%.12g\n", s.b(0), s.b(1),
+                  s.b(2));
+    csv += buf;
+  }
+  testing::WriteText(dir / "m.csv", csv);
+  const std::string file = "'" + (dir / "m.csv").string() + "'";
+  const auto run = testing::RunMagcal(
+      "calibrate " + file +
+      " --units uT --location=-37.8,144.9,0.03 --date 2026.5 -q --json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["field_source"]["position_from"], "--location");
+  EXPECT_NEAR(j["calibration"]["field"].get<double>(), earth.total_nt / 1e3,
+              1e-9);
+  struct Case {
+    std::string args, says;
+  } cases[] = {
+      {" --location=-37.8,144.9 -q", "needs --units"},
+      {" --units uT --location 91,0 -q", "latitude 91"},
+      {" --units uT --location 48,11 --date 2031.0 -q", "[2025.0, 2030.0)"},
+      {" --units uT --location 48 -q", "LAT,LON[,HEIGHT_KM]"},
+  };
+  for (const Case& c : cases) {
+    const auto bad = testing::RunMagcal("calibrate " + file + c.args);
+    EXPECT_EQ(bad.status, 2) << c.args << "\n" << bad.err;
+    EXPECT_NE(bad.err.find(c.says), std::string::npos) << c.args << "\n"
+                                                       << bad.err;
+  }
 }
 
 }  // namespace

@@ -723,6 +723,19 @@ TEST(RealULog, CubeOrangeBenchLogHasTwoSensorMagInstances) {
   EXPECT_EQ(Parameter(log, "CAL_MAG0_XOFF"), -0.0025363301392644644);
   EXPECT_EQ(Parameter(log, "CAL_MAG1_YOFF"), 0.5555028319358826);
   EXPECT_EQ(log.parameters.size(), 980u);
+  // Its vehicle_gps_position: 32 messages on the bench.
+  ASSERT_EQ(log.gps.size(), 32u);
+  GeoPosition where;
+  double year = 0.0;
+  std::size_t fixes = 0;
+  bool ellipsoid = false;
+  const bool located = LogPosition(log.gps, &where, &year, &fixes, &ellipsoid);
+  std::printf(
+      "sample_log_small.ulg: %zu fixes, %zu 3-D; first fix type %d; "
+      "at %.7f %.7f %.4f km, year %.6f\n",
+      log.gps.size(), fixes, log.gps.front().fix_type, where.latitude_deg,
+      where.longitude_deg, where.height_km, year);
+  (void)located;
 }
 
 TEST(RealULog, LogCutAtAnyPointIsReadOrRejectedByName) {
@@ -1053,6 +1066,160 @@ TEST(FlightLogSeries, CalibratedSeriesSayWhatAnExportIsRelativeTo) {
   EXPECT_THAT(combined.warnings.back().message,
               HasSubstr("sensor_combined.magnetometer_ga"));
   EXPECT_EQ(combined.warnings.back().code, WarningCode::kCalibratedInput);
+}
+
+}  // namespace
+}  // namespace magcal
+
+// The GNSS fixes -------------------------------------------------------------
+
+namespace magcal {
+namespace {
+
+// Fixes written as PX4 logs them (int32 1e-7 deg, mm, time_utc_usec) read
+// back: the angles to their 1e-7 deg step, the heights to the mm, the UTC
+// time to the us (1e-6 s is 3e-14 of a year).
+// Two fixes (a 3-D one, then one without a fix) and one field sample.
+std::string GpsULogBytes() {
+  std::ostringstream bytes;
+  ULogWriter w(bytes, {}, 50.0, false, true);
+  GpsFix a;
+  a.t_s = 1.25;
+  a.latitude_deg = -33.8567844;
+  a.longitude_deg = 151.2152967;
+  a.height_km = 0.0427;
+  a.utc_year = DecimalYear(2026, 3, 14) + 0.3 / 365.0;
+  a.fix_type = 3;
+  w.WriteGps(a);
+  GpsFix none = a;  // no fix yet: no time, no position
+  none.t_s = 0.5;
+  none.fix_type = 0;
+  none.utc_year = std::nan("");
+  w.WriteGps(none);
+  Sample s;
+  s.b = Eigen::Vector3d(0.21, -0.03, 0.44);
+  s.t_s = 1.3;
+  w.Write(s);
+  return bytes.str();
+}
+
+TEST(ULogGps, FixesReadBackAtTheLoggedResolution) {
+  std::istringstream in(GpsULogBytes());
+  const FlightLog log = ReadULog(in, "gps.ulg");
+  ASSERT_EQ(log.gps.size(), 2u);
+  const GpsFix& f = log.gps[0];
+  EXPECT_EQ(f.t_s, 1.25);
+  EXPECT_NEAR(f.latitude_deg, -33.8567844, 0.5e-7);
+  EXPECT_NEAR(f.longitude_deg, 151.2152967, 0.5e-7);
+  EXPECT_NEAR(f.height_km, 0.0427, 0.5e-6);
+  EXPECT_TRUE(f.height_above_ellipsoid);
+  EXPECT_EQ(f.fix_type, 3);
+  EXPECT_NEAR(f.utc_year, DecimalYear(2026, 3, 14) + 0.3 / 365.0, 1e-12);
+  EXPECT_EQ(log.gps[1].fix_type, 0);
+  EXPECT_TRUE(std::isnan(log.gps[1].utc_year));
+  ASSERT_EQ(log.magnetometers.size(), 1u);
+}
+
+TEST(LogPosition, MedianOfTheThreeDimensionalFixesAndTheFirstTime) {
+  std::vector<GpsFix> gps(5);
+  const double lats[] = {10.0, 47.1, 47.3, 47.2, 80.0};
+  const int types[] = {0, 3, 4, 3, 2};  // the first and last not 3-D
+  for (int i = 0; i < 5; ++i) {
+    gps[i].latitude_deg = lats[i];
+    gps[i].longitude_deg = 8.5 + 0.01 * i;
+    gps[i].height_km = 0.4 + 0.001 * i;
+    gps[i].fix_type = types[i];
+  }
+  gps[2].utc_year = 2027.25;
+  gps[3].utc_year = 2027.5;
+  GeoPosition where;
+  double year = 0.0;
+  std::size_t fixes = 0;
+  bool ellipsoid = true;
+  ASSERT_TRUE(LogPosition(gps, &where, &year, &fixes, &ellipsoid));
+  EXPECT_EQ(fixes, 3u);
+  EXPECT_DOUBLE_EQ(where.latitude_deg, 47.2);
+  EXPECT_DOUBLE_EQ(where.longitude_deg, 8.52);
+  EXPECT_DOUBLE_EQ(where.height_km, 0.402);
+  EXPECT_EQ(year, 2027.25);
+  EXPECT_FALSE(ellipsoid);
+  // Across the antimeridian the median stays on this side.
+  std::vector<GpsFix> pacific(3);
+  const double lons[] = {179.9, -179.9, 179.8};
+  for (int i = 0; i < 3; ++i) {
+    pacific[i].longitude_deg = lons[i];
+    pacific[i].fix_type = 3;
+  }
+  ASSERT_TRUE(LogPosition(pacific, &where, &year, &fixes, &ellipsoid));
+  EXPECT_NEAR(where.longitude_deg, 179.9, 1e-9);
+  EXPECT_TRUE(std::isnan(year));
+  // No 3-D fix: no position.
+  EXPECT_FALSE(
+      LogPosition({gps[0], gps[4]}, &where, &year, &fixes, &ellipsoid));
+  EXPECT_EQ(fixes, 0u);
+}
+
+// ArduPilot's GPS message (the 4.x layout with the instance I): Lat, Lng
+// 'L' (1e-7 deg), Alt 'e' (cm, metres above mean sea level), the GPS week
+// and its milliseconds; GPS time is UTC + 18 s.
+std::string GpsDataFlashBytes() {
+  DataFlashBuilder b;
+  b.Fmt(130, 3 + 8 + 1 + 1 + 4 + 2 + 1 + 2 + 4 + 4 + 4 + 4 * 4 + 1, "GPS",
+        "QBBIHBcLLeffffB",
+        "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,GCrs,VZ,Yaw,U");
+  // 2026-01-01 00:00:00 UTC: Unix 1767225600 s; GPS week 2399 begins
+  // 2025-12-28 (Sunday); 4 days and 18 s into it.
+  const std::uint32_t gms = (4 * 86400 + 18) * 1000u;
+  for (int instance : {1, 0}) {
+    b.Begin(130);
+    b.Put<std::uint64_t>(7000000);
+    b.Put<std::uint8_t>(static_cast<std::uint8_t>(instance));
+    b.Put<std::uint8_t>(3);
+    b.Put<std::uint32_t>(gms);
+    b.Put<std::uint16_t>(2399);
+    b.Put<std::uint8_t>(14);
+    b.Put<std::int16_t>(80);
+    b.Put<std::int32_t>(instance == 0 ? 515007300 : 0);
+    b.Put<std::int32_t>(instance == 0 ? -1246000 : 0);
+    b.Put<std::int32_t>(instance == 0 ? 4512 : 0);
+    for (float v : {0.1f, 12.f, 0.f, 0.f}) b.Put(v);
+    b.Put<std::uint8_t>(1);
+  }
+  return b.bytes();
+}
+
+TEST(DataFlashGps, FixesOfTheFirstReceiverWithTheirUtcTime) {
+  const FlightLog log = ReadDataFlashBytes(GpsDataFlashBytes());
+  ASSERT_EQ(log.gps.size(), 1u);  // instance 1 not read
+  const GpsFix& f = log.gps[0];
+  EXPECT_EQ(f.t_s, 7.0);
+  EXPECT_DOUBLE_EQ(f.latitude_deg, 51.50073);
+  EXPECT_DOUBLE_EQ(f.longitude_deg, -0.1246);
+  EXPECT_DOUBLE_EQ(f.height_km, 0.04512);
+  EXPECT_FALSE(f.height_above_ellipsoid);
+  EXPECT_EQ(f.fix_type, 3);
+  EXPECT_NEAR(f.utc_year, 2026.0, 1e-12);
+}
+
+TEST(FlightLog, GpsFuzzSeedsAreTheSyntheticGpsLogs) {
+  const fs::path corpus = fs::path(MAGCAL_TEST_DATA_DIR) / ".." / "fuzz_corpus";
+  const std::vector<std::pair<std::string, std::string>> seeds = {
+      {"synthetic_gps.ulg", GpsULogBytes()},
+      {"synthetic_gps.bin", GpsDataFlashBytes()}};
+  for (const auto& [name, bytes] : seeds) {
+    if (std::getenv("MAGCAL_WRITE_FUZZ_SEEDS") != nullptr)
+      testing::WriteText(corpus / name, bytes);
+    EXPECT_EQ(testing::ReadText(corpus / name), bytes) << name;
+  }
+}
+
+TEST(DecimalYearOfUnixTime, RoundTripsAndKnownDates) {
+  EXPECT_EQ(DecimalYearOfUnixTime(1767225600.0), 2026.0);  // 2026-01-01
+  // 2028-07-02 00:00 UTC is 2028.5 (a leap year: day 184 of 366).
+  EXPECT_NEAR(DecimalYearOfUnixTime(1846108800.0), 2028.5, 1e-12);
+  for (double y : {2025.0, 2025.123456, 2027.999, 2029.5}) {
+    EXPECT_NEAR(DecimalYearOfUnixTime(UnixTimeOfDecimalYear(y)), y, 1e-12);
+  }
 }
 
 }  // namespace

@@ -73,6 +73,8 @@ int RunCalibrateCommand(const CalibrateArgs& args) {
     imu.list = args.input.list;
     imu.instance = args.input.instance;
     imu.static_detect = args.input.static_detect;
+    imu.location = args.input.location;
+    imu.date = args.input.date;
     return RunImuFit(args.input.file, args.input.input_options,
                      args.input.options.field_magnitude, imu, args.json_path,
                      args.quiet, args.export_options, args.export_path,

@@ -118,6 +118,9 @@ struct ImuCliOptions {
   // --accel-instance: a log's accelerometer series, by the index --list
   // shows; -1: the first (a raw sensor's where the log has one).
   int accel_instance = -1;
+  // --location, --date: the field from the World Magnetic Model
+  // (cli/location.h), registered with the recording's options.
+  std::string location, date;
 };
 // m/s^2 per accelerometer unit, for the firmware exports: by `units` ("g",
 // "m/s2") where given, else by |g| in the readings' units: below 3, g
@@ -126,8 +129,9 @@ double AccelMs2PerUnit(const std::string& units, double gravity);
 // Registers --accel-columns, --gravity, --accel-units, --accel-sign,
 // --accel-axes, --accel-instance, --axis and --rolls.
 void AddImuCliOptions(CLI::App* cmd, ImuCliOptions* options);
-// Registers --instance, --static-detect and --list into `options` (for
-// `magcal imu`; calibrate registers its own, shared with the pipeline).
+// Registers --instance, --static-detect, --list, --location and --date into
+// `options` (for `magcal imu`; calibrate registers its own, shared with the
+// pipeline).
 void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options);
 // The joint fit of `file` (read with `input`: cli/commands/imu_input.h)
 // under `field`
@@ -163,6 +167,10 @@ struct CalibrateInput {
   // --method imu: the joint fit with the accelerometer (cli/commands/imu.h)
   // instead of the pipeline.
   bool imu = false;
+  // --location LAT,LON[,KM] and --date: where and when the field F is taken
+  // from the World Magnetic Model (cli/location.h); a log's GPS gives them
+  // where these are not given, --field overrides both.
+  std::string location, date;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);

@@ -10,6 +10,7 @@
 #include "cli/commands/calibration_file.h"
 #include "cli/commands/commands.h"
 #include "cli/input.h"
+#include "cli/location.h"
 #include "cli/progress.h"
 #include "cli/views/json_view.h"
 #include "magcal/csv.h"
@@ -149,6 +150,14 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "(moving variance against the record's quiet level) and calibrate "
                 "their means, weighted by their standard errors; the intervals "
                 "found go to standard error and the JSON (static_detect)");
+  cmd->add_option("--location", input->location,
+                  "LAT,LON[,HEIGHT_KM]: take the field F from the World "
+                  "Magnetic Model there (deg, WGS84, km above the ellipsoid; "
+                  "a log's GPS gives it where this is not given; --field "
+                  "overrides)");
+  cmd->add_option("--date", input->date,
+                  "YYYY-MM-DD or a decimal year for the model's field "
+                  "(default: the log's GPS time, else today)");
   cmd->add_flag("--timings", input->timings,
                 "Print the wall time of each stage (read, each estimator, "
                 "diagnostics, rendering, writing) and of the whole process to "
@@ -231,12 +240,13 @@ void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outpu
 
 // Reads the input of `input` with `read`, with a progress line of the rows
 // read unless `quiet`.
-Dataset ReadWithProgress(const CalibrateInput& input, ReadOptions read, bool quiet) {
+Dataset ReadWithProgress(const CalibrateInput& input, ReadOptions read,
+                         bool quiet, std::vector<GpsFix>* gps) {
   Progress reading("calibrate: rows read", ProgressWanted(quiet));
   read.progress = [&reading](std::size_t rows) {
     reading.Update(static_cast<double>(rows), 0.0);
   };
-  const Dataset data = ReadInput(input.file, read, input.instance);
+  const Dataset data = ReadInput(input.file, read, input.instance, gps);
   reading.Finish();
   return data;
 }
@@ -267,6 +277,21 @@ void WriteOutputs(const CalibrateOutput& out, const CalibrateOutputs& outputs,
 
 }  // namespace
 
+// The model's field in the JSON (field_source), its warnings, and its line
+// in the text report (after the report's first line).
+void AddModelField(const ModelField& model, CalibrateOutput* out) {
+  if (model.json.is_null()) return;
+  out->json["field_source"] = model.json;
+  for (const Warning& w : model.warnings) {
+    out->json["warnings"].push_back(w.message);
+    out->json["warning_codes"].push_back(ToString(w.code));
+  }
+  if (out->report.empty()) return;
+  const std::size_t eol = out->report.find('\n');
+  out->report.insert(eol == std::string::npos ? out->report.size() : eol + 1,
+                     "  " + model.text + "\n");
+}
+
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
   if (input.list) {
@@ -280,9 +305,16 @@ int CalibrateAndWrite(const CalibrateInput& input,
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.fit.binning;
-  const Dataset data = ReadWithProgress(input, read, outputs.quiet_progress);
+  std::vector<GpsFix> gps;
+  const Dataset data =
+      ReadWithProgress(input, read, outputs.quiet_progress, &gps);
   timer.Lap("read");
   CalibrateOptions options = input.options;
+  // The field from the World Magnetic Model: at --location or the log's GPS.
+  const ModelField model =
+      FieldFromModel(input.location, input.date,
+                     input.options.field_magnitude > 0.0, data.units, gps);
+  if (model.used) options.field_magnitude = model.field;
   if (with_report && !input.report.static_file.empty()) {
     ReadStaticRecord(input.report, static_read, &options);
     timer.Lap("read_static_record");
@@ -300,6 +332,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   progress.Finish();
   timer.Add(out.results.timings);
   if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
+  AddModelField(model, &out);
   // Every output made in memory before the first is written: an export
   // that cannot be made (no units) leaves no JSON and no report behind.
   std::optional<ExportInput> export_input;

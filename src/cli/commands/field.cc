@@ -1,11 +1,7 @@
 // magcal field --location LAT,LON[,HEIGHT_KM] [--date YYYY-MM-DD|YEAR]
 //   [--json OUT|-]: the Earth's field there from the World Magnetic Model.
-#include <cerrno>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <ctime>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -13,6 +9,7 @@
 
 #include "cli/commands/commands.h"
 #include "cli/io.h"
+#include "cli/location.h"
 #include "internal/text_format.h"
 #include "magcal/geomagnetic.h"
 #include "magcal/warning.h"
@@ -26,70 +23,6 @@ struct FieldArgs {
   std::string json_path;
   bool quiet = false;
 };
-
-// A whole number or a decimal, nothing else; false otherwise.
-bool ParseNumber(const std::string& text, double* value) {
-  if (text.empty()) return false;
-  char* end = nullptr;
-  errno = 0;
-  *value = std::strtod(text.c_str(), &end);
-  return errno == 0 && end == text.c_str() + text.size() &&
-         std::isfinite(*value);
-}
-
-GeoPosition ParseLocation(const std::string& text) {
-  std::vector<std::string> parts;
-  std::string part;
-  std::istringstream in(text);
-  while (std::getline(in, part, ',')) parts.push_back(part);
-  if (!text.empty() && text.back() == ',') parts.emplace_back();
-  GeoPosition p;
-  if (parts.size() < 2 || parts.size() > 3 ||
-      !ParseNumber(parts[0], &p.latitude_deg) ||
-      !ParseNumber(parts[1], &p.longitude_deg) ||
-      (parts.size() == 3 && !ParseNumber(parts[2], &p.height_km))) {
-    throw CLI::ValidationError(
-        "--location",
-        "expected LAT,LON[,HEIGHT_KM] (deg, deg, km above the "
-        "WGS84 ellipsoid, e.g. 48.14,11.58,0.52), found '" +
-            text + "'");
-  }
-  return p;
-}
-
-// The decimal year of --date (YYYY-MM-DD or a decimal year); today's (UTC)
-// where it is not given. *label: the date as given or as taken.
-double ParseDate(const std::string& text, std::string* label) {
-  int y = 0, m = 0, d = 0;
-  char tail = 0;
-  if (text.empty()) {
-    const std::time_t now =
-        std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-    std::tm utc{};
-    gmtime_r(&now, &utc);
-    y = utc.tm_year + 1900;
-    m = utc.tm_mon + 1;
-    d = utc.tm_mday;
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%04d-%02d-%02d", y, m, d);
-    *label = std::string(buf) + " (today, UTC)";
-    return DecimalYear(y, m, d);
-  }
-  *label = text;
-  if (text.size() == 10 &&
-      std::sscanf(text.c_str(), "%4d-%2d-%2d%c", &y, &m, &d, &tail) == 3) {
-    try {
-      return DecimalYear(y, m, d);
-    } catch (const std::invalid_argument& e) {
-      throw CLI::ValidationError("--date", e.what());
-    }
-  }
-  double year = 0.0;
-  if (ParseNumber(text, &year)) return year;
-  throw CLI::ValidationError(
-      "--date",
-      "expected YYYY-MM-DD or a decimal year (2026.5), found '" + text + "'");
-}
 
 std::string Report(const EarthField& f, const MagneticModelInfo& info,
                    const GeoPosition& p, double year,

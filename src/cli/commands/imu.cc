@@ -17,9 +17,11 @@
 #include "cli/commands/imu_text.h"
 #include "cli/input.h"
 #include "cli/io.h"
+#include "cli/location.h"
 #include "cli/report/html_report.h"
 #include "cli/views/format.h"
 #include "cli/views/json_view.h"
+#include "internal/text_format.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/firmware_export.h"
@@ -297,6 +299,31 @@ ExportInput ImuExportInput(const ImuArgs& args, const ImuFitResult& r,
   return in;
 }
 
+// The model's field in the JSON (field_source, with the fitted dip against
+// the model's inclination), its warnings, and its line in the text report.
+void AddImuModelField(const ModelField& model, const ImuFitResult& r,
+                      nlohmann::json* json, std::string* report) {
+  if (model.json.is_null()) return;
+  nlohmann::json source = model.json;
+  std::string line = model.text;
+  if (model.used && r.IsSolutionUsable()) {
+    const double d = r.dip_deg - model.earth.inclination_deg;
+    source["dip_minus_inclination_deg"] = d;
+    line += internal::Format(
+        "; the fitted dip %.2f +- %.2f deg is %+.2f deg from it (a site's "
+        "anomaly or the vehicle's own field, where well beyond its error)",
+        r.dip_deg, r.dip_std_deg, d);
+  }
+  (*json)["field_source"] = source;
+  for (const Warning& w : model.warnings) {
+    (*json)["warnings"].push_back(w.message);
+    (*json)["warning_codes"].push_back(ToString(w.code));
+  }
+  const std::size_t eol = report->find('\n');
+  report->insert(eol == std::string::npos ? report->size() : eol + 1,
+                 "  " + line + "\n");
+}
+
 int RunImu(const ImuArgs& given) {
   ImuArgs args = given;
   if (args.imu.list) {
@@ -327,6 +354,11 @@ int RunImu(const ImuArgs& given) {
   AccelAxesOf(args.imu.accel_axes);  // before any work
   const ImuInput input = ReadImuInput(args.input, args.input_options, args.imu);
   ResolveAccelerometerUnits(args.input, input.IsLog(), &args.imu);
+  // The field from the World Magnetic Model: at --location or the log's GPS.
+  const ModelField model =
+      FieldFromModel(args.imu.location, args.imu.date,
+                     args.field_magnitude > 0.0, input.units, input.gps);
+  if (model.used) args.field_magnitude = model.field;
   const std::vector<ImuPose>& poses = input.poses;
   ImuFitOptions o;
   o.field_magnitude = args.field_magnitude;
@@ -338,9 +370,10 @@ int RunImu(const ImuArgs& given) {
   if (!args.imu.axis.empty()) o.azimuth_axis = AxisOf(args.imu.axis);
   const ImuFitResult r = FitImu(poses, o);
   // Every output made in memory before the first is written.
-  const nlohmann::json json = ImuJson(args, input, r);
-  const std::string report =
+  nlohmann::json json = ImuJson(args, input, r);
+  std::string report =
       ImuText(args.input, args.imu, args.field_magnitude, input, r);
+  AddImuModelField(model, r, &json, &report);
   const bool export_made = exporting && r.IsSolutionUsable();
   ExportInput export_input;
   ExportResult export_result;

@@ -152,6 +152,7 @@ ImuInput FromLog(const std::string& path, const InputOptions& input,
   CheckLogUnits(path, mag, input.Resolve());
   out.units = mag.units;
   out.warnings = mag.warnings;
+  out.gps = log.gps;
   out.mag_series = log.magnetometers[imu.instance].name + " instance " +
                    std::to_string(log.magnetometers[imu.instance].instance);
   if (log.accelerometers.empty()) {

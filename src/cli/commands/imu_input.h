@@ -12,6 +12,7 @@
 
 #include "cli/commands/commands.h"
 #include "cli/io.h"
+#include "magcal/flight_log.h"
 #include "magcal/imu_fit.h"
 #include "magcal/static_detect.h"
 #include "magcal/sweep_data.h"
@@ -39,6 +40,7 @@ struct ImuInput {
   // A log's series: "sensor_mag instance 0", "sensor_accel instance 0".
   std::string mag_series, accel_series;
   std::vector<Warning> warnings;  // the reader's (a log's)
+  std::vector<GpsFix> gps;        // a log's GNSS fixes
 };
 
 // The signed permutation P (body = P a) of --accel-sign and --accel-axes.

@@ -161,6 +161,23 @@ void DataFlashReader::AssignRole(Type* type) {
           {WarningCode::kSeriesNotRead,
            t.name + " lacks the time or field columns; not read"});
     }
+  } else if (t.name == "GPS") {
+    // The first receiver: ArduPilot's GPS (its instance column I, where the
+    // layout has one, 0); GPS2 is another type.
+    if (FindColumn(t, "TimeUS", &t.time) && Numeric(t.time) &&
+        FindColumn(t, "Status", &t.gps_status) && Numeric(t.gps_status) &&
+        FindColumn(t, "Lat", &t.gps_lat) && Numeric(t.gps_lat) &&
+        FindColumn(t, "Lng", &t.gps_lng) && Numeric(t.gps_lng) &&
+        FindColumn(t, "Alt", &t.gps_alt) && Numeric(t.gps_alt)) {
+      t.time_divisor = 1e6;
+      t.gps_has_time = FindColumn(t, "GWk", &t.gps_week) &&
+                       Numeric(t.gps_week) && FindColumn(t, "GMS", &t.gps_ms) &&
+                       Numeric(t.gps_ms);
+      t.has_instance =
+          FindColumn(t, "I", &t.instance) &&
+          std::string("bBhHM").find(t.instance.format) != std::string::npos;
+      t.role = Role::kGps;
+    }
   } else if (t.name == "PARM") {
     if (FindColumn(t, "Name", &t.parm_name) &&
         FindColumn(t, "Value", &t.parm_value) && Numeric(t.parm_value) &&

@@ -2,16 +2,16 @@
 // checked against the file's end and erased flash, the samples of MAG and
 // IMU messages (the MAG field's correction undone), the PARM values; and
 // ReadDataFlash.
+#include "io/dataflash/reader.h"
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <map>
 #include <string>
 #include <string_view>
-
-#include <Eigen/Core>
-#include <Eigen/LU>
-
-#include "io/dataflash/reader.h"
 
 namespace magcal {
 namespace internal::dataflash {
@@ -172,6 +172,39 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
           {FixedString(p + t.parm_name.offset, size),
            FieldValue(t.parm_value.format, p + t.parm_value.offset)});
       params_[log_.parameters.back().first] = log_.parameters.back().second;
+      return;
+    }
+    case Role::kGps: {
+      if (t.has_instance &&
+          FieldValue(t.instance.format, p + t.instance.offset) != 0.0)
+        return;
+      GpsFix fix;
+      fix.t_s = FieldValue(t.time.format, p + t.time.offset) / t.time_divisor;
+      // A status beyond a byte's is no fix (a field of another layout).
+      const double status =
+          FieldValue(t.gps_status.format, p + t.gps_status.offset);
+      fix.fix_type =
+          status >= 0.0 && status <= 255.0 ? static_cast<int>(status) : 0;
+      fix.latitude_deg = FieldValue(t.gps_lat.format, p + t.gps_lat.offset);
+      fix.longitude_deg = FieldValue(t.gps_lng.format, p + t.gps_lng.offset);
+      fix.height_km = FieldValue(t.gps_alt.format, p + t.gps_alt.offset) / 1e3;
+      fix.height_above_ellipsoid = false;
+      if (t.gps_has_time) {
+        const double week =
+            FieldValue(t.gps_week.format, p + t.gps_week.offset);
+        const double ms = FieldValue(t.gps_ms.format, p + t.gps_ms.offset);
+        // GPS time from its epoch, 1980-01-06 (Unix 315964800 s), less the
+        // 18 leap seconds UTC has had since (from 2017 on).
+        if (week > 0.0 && std::isfinite(week) && std::isfinite(ms) &&
+            week < 1e5 && ms >= 0.0 && ms < 1e10) {
+          fix.utc_year = DecimalYearOfUnixTime(315964800.0 + week * 604800.0 +
+                                               ms / 1e3 - 18.0);
+        }
+      }
+      if (std::isfinite(fix.latitude_deg) && std::isfinite(fix.longitude_deg) &&
+          std::isfinite(fix.height_km)) {
+        log_.gps.push_back(fix);
+      }
       return;
     }
     case Role::kMag:

@@ -46,7 +46,7 @@ struct Column {
 };
 
 // What a message type feeds.
-enum class Role { kNone, kMag, kImu, kParm };
+enum class Role { kNone, kMag, kImu, kParm, kGps };
 
 struct Type {
   std::string name;
@@ -61,6 +61,10 @@ struct Type {
   // ArduPilot applied to the logged field, where the layout has them.
   Column ofs[3], mot[3];
   bool has_offsets = false, has_motor = false;
+  // GPS: Status (the fix type), Lat, Lng (deg), Alt (m above mean sea
+  // level), the GPS week (GWk) and its milliseconds (GMS).
+  Column gps_status, gps_lat, gps_lng, gps_alt, gps_week, gps_ms;
+  bool gps_has_time = false;
   std::size_t count = 0;
 };
 

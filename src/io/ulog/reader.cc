@@ -4,12 +4,13 @@
 // message loop (the file header, each message's header checked against the
 // file's end and the appended data, the message types dispatched, the flag
 // bits and the parameters); and ReadULog.
+#include "io/ulog/reader.h"
+
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
-
-#include "io/ulog/reader.h"
 
 namespace magcal {
 namespace internal::ulog {
@@ -54,7 +55,50 @@ bool ULogReader::Find(const Format& f, const std::string& field,
   return false;
 }
 
+bool ULogReader::FindNumber(const Format& f, const std::string& field,
+                            Slot* slot) {
+  for (const Field& x : f.fields) {
+    if (x.name == field && x.count == 1 && BaseTypeSize(x.type) > 0 &&
+        x.type != "bool" && x.type != "char") {
+      slot->offset = x.offset;
+      DecodeType(x.type, slot);
+      return true;
+    }
+  }
+  return false;
+}
+
+GpsFeed ULogReader::GpsFeedOf(const Format& f) {
+  GpsFeed g;
+  if (!Find(f, "timestamp", "uint64_t", 1, &g.time)) return g;
+  if (FindNumber(f, "latitude_deg", &g.lat) &&
+      FindNumber(f, "longitude_deg", &g.lon)) {
+    g.angle_scale = 1.0;    // deg
+    g.height_scale = 1e-3;  // m to km
+    g.height_above_ellipsoid = FindNumber(f, "altitude_ellipsoid_m", &g.height);
+    if (!g.height_above_ellipsoid &&
+        !FindNumber(f, "altitude_msl_m", &g.height))
+      return g;
+  } else if (FindNumber(f, "lat", &g.lat) && FindNumber(f, "lon", &g.lon)) {
+    g.angle_scale = 1e-7;   // 1e-7 deg
+    g.height_scale = 1e-6;  // mm to km
+    g.height_above_ellipsoid = FindNumber(f, "alt_ellipsoid", &g.height);
+    if (!g.height_above_ellipsoid && !FindNumber(f, "alt", &g.height)) return g;
+  } else {
+    return g;
+  }
+  g.has_utc = FindNumber(f, "time_utc_usec", &g.utc);
+  g.has_fix = FindNumber(f, "fix_type", &g.fix);
+  g.active = true;
+  return g;
+}
+
 void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
+  // The first GNSS receiver (multi_id 0).
+  if ((sub->topic == "vehicle_gps_position" || sub->topic == "sensor_gps") &&
+      sub->multi_id == 0) {
+    sub->gps = GpsFeedOf(f);
+  }
   Slot time;
   if (!Find(f, "timestamp", "uint64_t", 1, &time)) return;
   // A three-element vector field, or three float fields x, y, z.
@@ -158,6 +202,28 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
     double v[3];
     for (int j = 0; j < 3; ++j) v[j] = LoadSlot(p + feed.axis[j].offset, feed.axis[j]);
     feed.collector->Add(feed.series, t_s, v[0], v[1], v[2]);
+  }
+  if (sub.gps.active) {
+    const GpsFeed& g = sub.gps;
+    GpsFix fix;
+    fix.t_s = LoadSlot(p + g.time.offset, g.time) / 1e6;
+    fix.latitude_deg = LoadSlot(p + g.lat.offset, g.lat) * g.angle_scale;
+    fix.longitude_deg = LoadSlot(p + g.lon.offset, g.lon) * g.angle_scale;
+    fix.height_km = LoadSlot(p + g.height.offset, g.height) * g.height_scale;
+    fix.height_above_ellipsoid = g.height_above_ellipsoid;
+    // No fix type: a 3-D fix is assumed where the position is not zero.
+    // A fix type beyond a byte's is none (a field of another layout).
+    const double type = g.has_fix ? LoadSlot(p + g.fix.offset, g.fix) : -1.0;
+    fix.fix_type =
+        g.has_fix ? (type >= 0.0 && type <= 255.0 ? static_cast<int>(type) : 0)
+        : (fix.latitude_deg != 0.0 || fix.longitude_deg != 0.0) ? 3
+                                                                : 0;
+    const double utc_us = g.has_utc ? LoadSlot(p + g.utc.offset, g.utc) : 0.0;
+    if (utc_us > 0.0) fix.utc_year = DecimalYearOfUnixTime(utc_us / 1e6);
+    if (std::isfinite(fix.latitude_deg) && std::isfinite(fix.longitude_deg) &&
+        std::isfinite(fix.height_km)) {
+      log_.gps.push_back(fix);
+    }
   }
 }
 

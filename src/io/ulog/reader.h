@@ -80,12 +80,25 @@ struct Feed {
   Slot axis[3];
 };
 
+// What a GNSS topic (vehicle_gps_position, sensor_gps) feeds: the fields of
+// a fix, in either of PX4's layouts (lat, lon in int32 1e-7 deg and alt,
+// alt_ellipsoid in int32 mm; or latitude_deg, longitude_deg,
+// altitude_msl_m, altitude_ellipsoid_m in double), each with the factor to
+// deg or km.
+struct GpsFeed {
+  bool active = false;
+  Slot time, utc, lat, lon, height, fix;
+  double angle_scale = 1.0, height_scale = 1.0;
+  bool has_utc = false, has_fix = false, height_above_ellipsoid = false;
+};
+
 struct Subscription {
   std::string topic;
   int multi_id = 0;
   std::size_t size = 0;
   std::size_t min_size = 0;
   std::vector<Feed> feeds;
+  GpsFeed gps;
   std::size_t* count = nullptr;
 };
 
@@ -115,6 +128,10 @@ class ULogReader : LogBytes {
   static bool Find(const Format& f, const std::string& field,
                    const std::string& type, std::size_t count, Slot* slot);
   void AddFeeds(Subscription* sub, const Format& f);
+  // A top-level scalar field of `f` of any numeric C type; false if none.
+  static bool FindNumber(const Format& f, const std::string& field, Slot* slot);
+  // The GNSS feed of `f` where it has the fields of a fix.
+  static GpsFeed GpsFeedOf(const Format& f);
 
   std::map<std::string, Format> formats_;
   std::unordered_map<std::uint16_t, Subscription> subscriptions_;

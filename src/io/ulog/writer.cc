@@ -35,10 +35,11 @@ std::string Le(T v) {
 ULogWriter::ULogWriter(
     std::ostream& out,
     const std::vector<std::pair<std::string, float>>& parameters,
-    double rate_hz, bool with_accelerometer)
+    double rate_hz, bool with_accelerometer, bool with_gps)
     : out_(out),
       dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01),
-      with_accelerometer_(with_accelerometer) {
+      with_accelerometer_(with_accelerometer),
+      with_gps_(with_gps) {
   // Header: magic "ULog" 0x01 0x12 0x35, version 1, the start time (us).
   out_ << std::string("ULog\x01\x12\x35", 7) << '\x01' << Le<std::uint64_t>(0);
   // Flag bits ('B', right after the header): compat, incompat flags and
@@ -47,6 +48,12 @@ ULogWriter::ULogWriter(
   Message('F', "sensor_mag:uint64_t timestamp;float x;float y;float z;");
   if (with_accelerometer_) {
     Message('F', "sensor_accel:uint64_t timestamp;float x;float y;float z;");
+  }
+  if (with_gps_) {
+    Message('F',
+            "vehicle_gps_position:uint64_t timestamp;uint64_t "
+            "time_utc_usec;int32_t lat;int32_t lon;int32_t alt;int32_t "
+            "alt_ellipsoid;uint8_t fix_type;");
   }
   for (const auto& [name, value] : parameters) {
     const std::string key = "float " + name;
@@ -59,6 +66,33 @@ ULogWriter::ULogWriter(
   if (with_accelerometer_) {
     Message('A', std::string(1, '\0') + Le<std::uint16_t>(1) + "sensor_accel");
   }
+  // msg_id 2: the GNSS receiver.
+  if (with_gps_) {
+    Message('A', std::string(1, '\0') + Le<std::uint16_t>(2) +
+                     "vehicle_gps_position");
+  }
+}
+
+void ULogWriter::WriteGps(const GpsFix& fix) {
+  if (!with_gps_) {
+    throw std::logic_error("ULogWriter: a writer without GPS writes no fix");
+  }
+  const std::uint64_t utc =
+      std::isfinite(fix.utc_year)
+          ? static_cast<std::uint64_t>(
+                std::llround(UnixTimeOfDecimalYear(fix.utc_year) * 1e6))
+          : 0;
+  const auto mm = static_cast<std::int32_t>(std::lround(fix.height_km * 1e6));
+  Message('D', Le<std::uint16_t>(2) +
+                   Le<std::uint64_t>(static_cast<std::uint64_t>(
+                       std::llround(fix.t_s * 1e6))) +
+                   Le<std::uint64_t>(utc) +
+                   Le<std::int32_t>(static_cast<std::int32_t>(
+                       std::lround(fix.latitude_deg * 1e7))) +
+                   Le<std::int32_t>(static_cast<std::int32_t>(
+                       std::lround(fix.longitude_deg * 1e7))) +
+                   Le<std::int32_t>(mm) + Le<std::int32_t>(mm) +
+                   Le<std::uint8_t>(static_cast<std::uint8_t>(fix.fix_type)));
 }
 
 void ULogWriter::Message(char type, const std::string& body) {
