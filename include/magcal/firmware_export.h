@@ -73,6 +73,11 @@ struct ExportOptions {
   // The consumer's sensor slot: PX4 CAL_MAG<instance>_*, ArduPilot
   // COMPASS_*_X (0), COMPASS_*2_X (1), COMPASS_*3_X (2).
   int instance = 0;
+  // PX4's QGroundControl file: the MAVLink system (vehicle) and component
+  // ids of each line (1-255; QGroundControl loads a file onto the vehicle
+  // whose ids it names).
+  int system_id = 1;
+  int component_id = 1;
 };
 
 struct ExportResult {

@@ -50,14 +50,37 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
 }
 
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
-                  int instance, std::vector<GpsFix>* gps) {
-  if (gps != nullptr) gps->clear();
+                  int instance, LogContents* contents) {
+  if (contents != nullptr) *contents = LogContents();
   if (DetectLogFormat(path) == LogFormat::kNotALog) return ReadCsv(path, read);
   FlightLog log = ReadFlightLog(path);
   Dataset data = DatasetFromLog(log, instance);
   CheckLogUnits(path, data, read);
-  if (gps != nullptr) *gps = std::move(log.gps);
+  if (contents != nullptr) {
+    contents->gps = std::move(log.gps);
+    for (const LogSeries& s : log.magnetometers)
+      contents->magnetometers.push_back(SeriesLabel(s));
+  }
   return data;
+}
+
+std::string SeriesLabel(const LogSeries& series) {
+  return series.name + " instance " + std::to_string(series.instance);
+}
+
+std::string OtherSeriesNote(const std::vector<std::string>& magnetometers,
+                            int chosen) {
+  if (magnetometers.size() < 2) return "";
+  std::string others;
+  for (std::size_t i = 0; i < magnetometers.size(); ++i) {
+    if (static_cast<int>(i) == chosen) continue;
+    others += (others.empty() ? "" : ", ") + std::to_string(i) + " " +
+              magnetometers[i];
+  }
+  return "log: " + std::to_string(magnetometers.size()) +
+         " magnetometer series; this is --instance " + std::to_string(chosen) +
+         " (" + magnetometers[static_cast<std::size_t>(chosen)] +
+         "); the others: " + others + " (--instance N calibrates another)";
 }
 
 void CheckLogUnits(const std::string& path, const Dataset& data,

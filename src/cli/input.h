@@ -17,9 +17,22 @@ namespace magcal::cli {
 // ReadCsv(path, read). Throws InputError.
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance);
-// The same, and a log's GNSS fixes into *gps (none for a CSV file).
+// What a log holds beside the series read: its GNSS fixes and its
+// magnetometer series by --list's index ("sensor_mag instance 0"). Empty
+// for a CSV file.
+struct LogContents {
+  std::vector<GpsFix> gps;
+  std::vector<std::string> magnetometers;
+};
+// The same, and what the log holds into *contents.
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
-                  int instance, std::vector<GpsFix>* gps);
+                  int instance, LogContents* contents);
+// "NAME instance N" of a series.
+std::string SeriesLabel(const LogSeries& series);
+// The note on a log of several magnetometer series: which one --instance
+// chose and what the others are; "" for one series or none.
+std::string OtherSeriesNote(const std::vector<std::string>& magnetometers,
+                            int chosen);
 
 // Throws InputError where --units (read.units) names other units than the
 // log's magnetometer series `data` has.

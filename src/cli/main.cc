@@ -1,13 +1,14 @@
 // magcal: calibrate 3-axis magnetometers from turntable or free-rotation data.
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <exception>
 #include <iostream>
+#include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "cli/commands/commands.h"
 #include "cli/io.h"
+#include "cli/suggest.h"
 #include "magcal/error.h"
 
 int main(int argc, char** argv) {
@@ -37,6 +38,10 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
+    if (code != 0) {
+      std::cerr << magcal::cli::Suggestions(
+          app, std::vector<std::string>(argv + 1, argv + argc));
+    }
     return code == 0 ? 0 : 2;
   }
   try {

@@ -55,14 +55,16 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
   // QGroundControl's parameter file: tab-separated vehicle id, component id,
   // name, value, MAVLink type (9 = MAV_PARAM_TYPE_REAL32).
   std::ostringstream out;
-  out << "# Onboard parameters for Vehicle 1\n#\n"
+  out << "# Onboard parameters for Vehicle " << o.system_id << "\n#\n"
       << "# Vehicle-Id Component-Id Name Value Type\n";
+  const std::string ids = std::to_string(o.system_id) + "\t" +
+                          std::to_string(o.component_id) + "\t";
   out << Preamble(in, r, "#", "B = S (raw - offset) (PX4 Magnetometer::Correct), gauss");
   const Eigen::Matrix3d& s = r.calibration.matrix;
   const std::string p = "CAL_MAG" + std::to_string(o.instance) + "_";
   const char axes[3] = {'X', 'Y', 'Z'};
   auto line = [&](const std::string& name, double v) {
-    out << "1\t1\t" << p << name << "\t" << Num(v) << "\t9\n";
+    out << ids << p << name << "\t" << Num(v) << "\t9\n";
   };
   for (int j = 0; j < 3; ++j) line(std::string(1, axes[j]) + "OFF", r.calibration.offset(j));
   for (int j = 0; j < 3; ++j) line(std::string(1, axes[j]) + "SCALE", s(j, j));
@@ -73,11 +75,11 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
     // PX4 Accelerometer::Correct: (raw - offset) .* scale, m/s^2.
     const std::string a = "CAL_ACC" + std::to_string(o.instance) + "_";
     for (int j = 0; j < 3; ++j) {
-      out << "1\t1\t" << a << axes[j] << "OFF\t"
-          << Num(r.accelerometer.offset(j)) << "\t9\n";
+      out << ids << a << axes[j] << "OFF\t" << Num(r.accelerometer.offset(j))
+          << "\t9\n";
     }
     for (int j = 0; j < 3; ++j) {
-      out << "1\t1\t" << a << axes[j] << "SCALE\t"
+      out << ids << a << axes[j] << "SCALE\t"
           << Num(r.accelerometer.matrix(j, j)) << "\t9\n";
     }
   }
@@ -131,6 +133,11 @@ std::string MatlabFile(const ExportInput& in, const ExportResult& r) {
   out << "];\nb = [" << Num17(r.calibration.offset(0)) << " "
       << Num17(r.calibration.offset(1)) << " " << Num17(r.calibration.offset(2))
       << "];\n";
+  // MATLAB magcal's third output: the calibrated field's magnitude, F where
+  // given, else that of the det-1 scaling (the sensor's mean scale).
+  out << "expmfs = "
+      << Num17((in.field_given ? in.field_magnitude : r.scale) * r.units_factor)
+      << ";\n";
   if (in.has_accelerometer) {
     const Eigen::Matrix3d aa = r.accelerometer.matrix.transpose();
     out << "% the accelerometer: G = (D_acc - b_acc) * A_acc, its units\n";
@@ -330,6 +337,11 @@ void CheckFirmwareInput(const ExportInput& in, const ExportOptions& o,
         "names say, e.g. bx_ut)");
   }
   r->units_factor = o.format == ExportFormat::kPx4 ? gauss : gauss * 1e3;
+  if (o.system_id < 1 || o.system_id > 255 || o.component_id < 1 ||
+      o.component_id > 255) {
+    throw std::invalid_argument(
+        "export --system-id and --component-id must be MAVLink ids, 1-255");
+  }
   const int max_instance = MaxExportInstance(o.format);
   if (o.instance < 0 || o.instance > max_instance) {
     throw std::invalid_argument(

@@ -526,5 +526,63 @@ TEST(FirmwareExport,
   EXPECT_THROW(ExportCalibration(in, o), std::invalid_argument);
 }
 
+// MATLAB magcal's third output, expmfs: the magnitude of the field that
+// C = (D - b) A gives, F where given, else the det-1 scaling's.
+TEST(FirmwareExport, MatlabExpmfsIsTheCalibratedFieldsMagnitude) {
+  for (bool given : {true, false}) {
+    ExportInput in = UtInput(GeneralCalibration());
+    if (!given) {
+      in.field_given = false;
+      in.field_magnitude = 1.0;
+      in.calibration.matrix /= 48.5;  // the same sensor, |B| = 1
+    }
+    ExportOptions o;
+    o.format = ExportFormat::kMatlab;
+    const ExportResult r = ExportCalibration(in, o);
+    const std::vector<double> e = MatlabArray(
+        "expmfs = [" + r.text.substr(r.text.find("expmfs = ") + 9), "expmfs");
+    ASSERT_EQ(e.size(), 1u) << r.text;
+    EXPECT_NEAR(e[0], given ? 48.5 : r.scale, 1e-15 * e[0]) << r.text;
+    const auto a = MatlabArray(r.text, "A");
+    const auto bv = MatlabArray(r.text, "b");
+    Eigen::Matrix3d am;
+    am << a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8];
+    const Eigen::RowVector3d brow(bv[0], bv[1], bv[2]);
+    for (const Eigen::Vector3d& b :
+         RawReadings(in.calibration, in.field_magnitude)) {
+      EXPECT_NEAR(((b.transpose() - brow) * am).norm(), e[0], 1e-12 * e[0]);
+    }
+  }
+}
+
+// The QGroundControl file's vehicle and component ids: on every line and in
+// its header; outside MAVLink's 1-255 refused.
+TEST(FirmwareExport, Px4FileCarriesTheSystemAndComponentIds) {
+  ExportOptions o;
+  o.format = ExportFormat::kPx4;
+  o.system_id = 3;
+  o.component_id = 190;
+  const ExportResult r = ExportCalibration(UtInput(GeneralCalibration()), o);
+  EXPECT_NE(r.text.find("# Onboard parameters for Vehicle 3\n"),
+            std::string::npos);
+  int lines = 0;
+  for (const std::string& line : Lines(r.text)) {
+    if (line.empty() || line[0] == '#') continue;
+    EXPECT_EQ(line.rfind("3\t190\tCAL_MAG0_", 0), 0u) << line;
+    ++lines;
+  }
+  EXPECT_EQ(lines, 9);
+  for (int bad : {0, 256}) {
+    ExportOptions b = o;
+    b.system_id = bad;
+    EXPECT_THROW(ExportCalibration(UtInput(GeneralCalibration()), b),
+                 std::invalid_argument);
+    b = o;
+    b.component_id = bad;
+    EXPECT_THROW(ExportCalibration(UtInput(GeneralCalibration()), b),
+                 std::invalid_argument);
+  }
+}
+
 }  // namespace
 }  // namespace magcal

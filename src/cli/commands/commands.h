@@ -93,10 +93,13 @@ void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& rea
                       CalibrateOptions* options);
 
 // Writes the report and prints where to; with `show_progress`, a progress
-// line while the figures are drawn (cli/progress.h).
+// line while the figures are drawn (cli/progress.h). `json`: the run's JSON
+// for result.json (null: the pipeline's own, ToJson).
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
-                      const std::string& dir, const ReportCommandOptions& options,
-                      bool show_progress = false);
+                      const std::string& dir,
+                      const ReportCommandOptions& options,
+                      bool show_progress = false,
+                      const nlohmann::json* json = nullptr);
 
 // The joint fit's options (`magcal imu`, `calibrate --method imu`): the
 // accelerometer's columns, units and sign, the pointing axis and its rolls.

@@ -241,12 +241,12 @@ void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outpu
 // Reads the input of `input` with `read`, with a progress line of the rows
 // read unless `quiet`.
 Dataset ReadWithProgress(const CalibrateInput& input, ReadOptions read,
-                         bool quiet, std::vector<GpsFix>* gps) {
+                         bool quiet, LogContents* contents) {
   Progress reading("calibrate: rows read", ProgressWanted(quiet));
   read.progress = [&reading](std::size_t rows) {
     reading.Update(static_cast<double>(rows), 0.0);
   };
-  const Dataset data = ReadInput(input.file, read, input.instance, gps);
+  const Dataset data = ReadInput(input.file, read, input.instance, contents);
   reading.Finish();
   return data;
 }
@@ -292,6 +292,19 @@ void AddModelField(const ModelField& model, CalibrateOutput* out) {
                      "  " + model.text + "\n");
 }
 
+// A log of several magnetometer series: the JSON's log_series and the
+// report's line naming the others.
+void AddLogSeries(const LogContents& log, int instance, CalibrateOutput* out) {
+  const std::string note = OtherSeriesNote(log.magnetometers, instance);
+  if (note.empty()) return;
+  out->json["log_series"] = {{"magnetometers", log.magnetometers},
+                             {"instance", instance}};
+  if (out->report.empty()) return;
+  const std::size_t eol = out->report.find('\n');
+  out->report.insert(eol == std::string::npos ? out->report.size() : eol + 1,
+                     "  " + note + "\n");
+}
+
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
   if (input.list) {
@@ -305,15 +318,15 @@ int CalibrateAndWrite(const CalibrateInput& input,
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.fit.binning;
-  std::vector<GpsFix> gps;
+  LogContents log_contents;
   const Dataset data =
-      ReadWithProgress(input, read, outputs.quiet_progress, &gps);
+      ReadWithProgress(input, read, outputs.quiet_progress, &log_contents);
   timer.Lap("read");
   CalibrateOptions options = input.options;
   // The field from the World Magnetic Model: at --location or the log's GPS.
-  const ModelField model =
-      FieldFromModel(input.location, input.date,
-                     input.options.field_magnitude > 0.0, data.units, gps);
+  const ModelField model = FieldFromModel(input.location, input.date,
+                                          input.options.field_magnitude > 0.0,
+                                          data.units, log_contents.gps);
   if (model.used) options.field_magnitude = model.field;
   if (with_report && !input.report.static_file.empty()) {
     ReadStaticRecord(input.report, static_read, &options);
@@ -333,6 +346,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   timer.Add(out.results.timings);
   if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
   AddModelField(model, &out);
+  AddLogSeries(log_contents, input.instance, &out);
   // Every output made in memory before the first is written: an export
   // that cannot be made (no units) leaves no JSON and no report behind.
   std::optional<ExportInput> export_input;
@@ -343,7 +357,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   }
   if (with_report) {
     RunReport(calibrated, out.results, outputs.report_dir, input.report,
-              ProgressWanted(outputs.quiet_progress));
+              ProgressWanted(outputs.quiet_progress), &out.json);
     timer.Lap("report");
   }
   WriteOutputs(out, outputs, export_input, export_result);
@@ -354,9 +368,10 @@ int CalibrateAndWrite(const CalibrateInput& input,
 
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& o,
-                      bool show_progress) {
+                      bool show_progress, const nlohmann::json* json) {
   ReportOptions options;
   options.out_dir = dir;
+  options.result = json;
   options.gnuplot = o.gnuplot;
   Progress progress("report: figures", show_progress);
   options.progress = [&progress](int done, int total) { progress.Update(done, total); };

@@ -71,6 +71,17 @@ void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
                   "The firmware's sensor slot: PX4 CAL_MAG<n> (0-3), "
                   "ArduPilot compass n+1 (0-2)")
       ->capture_default_str();
+  // calibrate's --export options are named after it: --export-system-id.
+  const std::string prefix = format_option == "--format" ? "--" : "--export-";
+  cmd->add_option(prefix + "system-id", options->options.system_id,
+                  "px4: the MAVLink system (vehicle) id of the "
+                  "QGroundControl file's lines")
+      ->check(CLI::Range(1, 255))
+      ->capture_default_str();
+  cmd->add_option(prefix + "component-id", options->options.component_id,
+                  "px4: the MAVLink component id of its lines")
+      ->check(CLI::Range(1, 255))
+      ->capture_default_str();
 }
 
 ExportResult RenderExport(const ExportInput& input, const ExportCommandOptions& options) {

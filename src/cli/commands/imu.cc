@@ -374,6 +374,15 @@ int RunImu(const ImuArgs& given) {
   std::string report =
       ImuText(args.input, args.imu, args.field_magnitude, input, r);
   AddImuModelField(model, r, &json, &report);
+  const std::string series_note =
+      OtherSeriesNote(input.magnetometers, input.instance);
+  if (!series_note.empty()) {
+    json["log_series"] = {{"magnetometers", input.magnetometers},
+                          {"instance", input.instance}};
+    const std::size_t eol = report.find('\n');
+    report.insert(eol == std::string::npos ? report.size() : eol + 1,
+                  "  " + series_note + "\n");
+  }
   const bool export_made = exporting && r.IsSolutionUsable();
   ExportInput export_input;
   ExportResult export_result;

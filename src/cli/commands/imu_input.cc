@@ -153,6 +153,9 @@ ImuInput FromLog(const std::string& path, const InputOptions& input,
   out.units = mag.units;
   out.warnings = mag.warnings;
   out.gps = log.gps;
+  for (const LogSeries& s : log.magnetometers)
+    out.magnetometers.push_back(SeriesLabel(s));
+  out.instance = imu.instance;
   out.mag_series = log.magnetometers[imu.instance].name + " instance " +
                    std::to_string(log.magnetometers[imu.instance].instance);
   if (log.accelerometers.empty()) {

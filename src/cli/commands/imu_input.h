@@ -41,6 +41,9 @@ struct ImuInput {
   std::string mag_series, accel_series;
   std::vector<Warning> warnings;  // the reader's (a log's)
   std::vector<GpsFix> gps;        // a log's GNSS fixes
+  // A log's magnetometer series by --list's index, and the one read.
+  std::vector<std::string> magnetometers;
+  int instance = 0;
 };
 
 // The signed permutation P (body = P a) of --accel-sign and --accel-axes.

@@ -214,7 +214,8 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   std::vector<Figure> figures;
   AddFigures(data, results, cal, units, &files, &figures);
 
-  const nlohmann::json json = ToJson(results);
+  const nlohmann::json json =
+      options.result != nullptr ? *options.result : ToJson(results);
   files.emplace_back("result.json", json.dump(2) + "\n");
   std::vector<std::pair<std::string, std::string>> firmware;
   std::string firmware_note;

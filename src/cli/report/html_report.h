@@ -35,6 +35,10 @@ struct ReportOptions {
   // Called after each figure drawn (done, total), for a progress display.
   std::function<void(int, int)> progress;
   VerdictLimits limits;
+  // The run's JSON (`calibrate --json`), written as result.json: the
+  // program's keys beyond the pipeline's (static_detect, field_source)
+  // with it. Null: ToJson(results).
+  const nlohmann::json* result = nullptr;
 };
 
 struct ReportFiles {

@@ -1,0 +1,120 @@
+// Small things of the program (issue 31 item 6): a suggestion for a
+// mistyped name, the QGroundControl file's ids, the report's result.json
+// with the run's whole JSON, and the note on a log's other series.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::RunMagcal;
+
+TEST(Suggestions, AMistypedOptionOrCommandGetsTheClosestName) {
+  const std::string file =
+      std::string(MAGCAL_EXAMPLES_DATA_DIR) + "/hmc2003_turntable.csv";
+  struct Case {
+    std::string args, says;
+  } cases[] = {
+      {"calibrate '" + file + "' --feild 48.5",
+       "--feild: did you mean --field?"},
+      {"calibrate '" + file + "' --metod fit",
+       "--metod: did you mean --method?"},
+      {"calibrate '" + file + "' --field=48.5 --jsn -",
+       "--jsn: did you mean --json?"},
+      {"calibrat '" + file + "'", "did you mean 'calibrate'?"},
+      {"export x.json --format px4 --sytem-id 3", "did you mean --system-id?"},
+  };
+  for (const Case& c : cases) {
+    const auto r = RunMagcal(c.args);
+    EXPECT_EQ(r.status, 2) << c.args;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\n" << r.err;
+  }
+  // Nothing close: no suggestion.
+  const auto far = RunMagcal("calibrate '" + file + "' --zzzzzzzz");
+  EXPECT_EQ(far.status, 2);
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+}
+
+TEST(ExportIds, CalibrateAndExportWriteTheSystemAndComponentIds) {
+  const auto dir = testing::ScratchDir();
+  const std::string file =
+      std::string(MAGCAL_EXAMPLES_DATA_DIR) + "/hmc2003_turntable.csv";
+  const auto r = RunMagcal("calibrate '" + file +
+                           "' --field 48.5 --units uT -q --export px4 "
+                           "--export-system-id 7 --export-component-id 1 "
+                           "--export-file '" +
+                           (dir / "p.params").string() + "' --json '" +
+                           (dir / "c.json").string() + "'");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string params = testing::ReadText(dir / "p.params");
+  EXPECT_NE(params.find("# Onboard parameters for Vehicle 7"),
+            std::string::npos);
+  EXPECT_NE(params.find("\n7\t1\tCAL_MAG0_XOFF\t"), std::string::npos)
+      << params;
+  const auto e =
+      RunMagcal("export '" + (dir / "c.json").string() +
+                "' --format px4 --system-id 2 --component-id 25 -o -");
+  ASSERT_EQ(e.status, 0) << e.err;
+  EXPECT_NE(e.out.find("\n2\t25\tCAL_MAG0_XSCALE\t"), std::string::npos)
+      << e.out;
+  const auto bad = RunMagcal("export '" + (dir / "c.json").string() +
+                             "' --format px4 --system-id 0 -o -");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("--system-id"), std::string::npos) << bad.err;
+}
+
+// The report's result.json is the run's JSON, static_detect with it.
+TEST(ReportResultJson, IsTheRunsJsonWithTheStaticIntervals) {
+  const auto dir = testing::ScratchDir();
+  const auto csv = dir / "hand.csv";
+  const auto sim = RunMagcal(
+      "simulate --hand-held 20 --hold 120 --move 60 --field 48.37 --seed 5 "
+      "-q -o '" +
+      csv.string() + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const auto run = RunMagcal("calibrate '" + csv.string() +
+                             "' --static-detect --field 48.37 -q --json '" +
+                             (dir / "out.json").string() + "' --report '" +
+                             (dir / "rep").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json json =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  const nlohmann::json result =
+      nlohmann::json::parse(testing::ReadText(dir / "rep" / "result.json"));
+  ASSERT_TRUE(result.contains("static_detect"));
+  EXPECT_EQ(result["static_detect"]["intervals"], 20);
+  // The same but for the timings of the run.
+  nlohmann::json a = json, b = result;
+  a.erase("timings");
+  b.erase("timings");
+  EXPECT_EQ(a, b);
+}
+
+// A log of several magnetometer series names the others (the bench log:
+// two sensor_mag instances and vehicle_magnetometer).
+TEST(LogSeriesNote, TheOtherSeriesAreNamedWithTheirIndex) {
+  const std::string log =
+      testing::RealDataPath("px4-ulog-pyulog/sample_log_small.ulg");
+  if (!std::filesystem::exists(log))
+    GTEST_SKIP() << "shared data not found: " << log;
+  const auto r = RunMagcal("calibrate '" + log + "' --instance 2 --json -");
+  // On the bench, still: the series does not determine a calibration (exit
+  // 3, the JSON written all the same).
+  ASSERT_EQ(r.status, 3) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["log_series"]["magnetometers"].size(), 3u);
+  EXPECT_EQ(j["log_series"]["instance"], 2);
+  EXPECT_EQ(j["log_series"]["magnetometers"][0], "sensor_mag instance 0");
+  EXPECT_NE(r.err.find("the others: 0 sensor_mag instance 0, 1 sensor_mag "
+                       "instance 1"),
+            std::string::npos)
+      << r.err;
+}
+
+}  // namespace
+}  // namespace magcal
