@@ -173,7 +173,9 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
       "%s: inclination %.2f deg, declination %.2f deg",
       m.field, ToString(units), PlaceText(where).c_str(),
       where_from == "gps"
-          ? internal::Format("the log's GPS, median of %zu 3-D fixes", fixes)
+          ? (fixes == 1 ? std::string("the log's GPS, its one 3-D fix")
+                        : internal::Format(
+                              "the log's GPS, median of %zu 3-D fixes", fixes))
                 .c_str()
           : "--location",
       when_label.c_str(), m.earth.inclination_deg, m.earth.declination_deg);

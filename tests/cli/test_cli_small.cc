@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "magcal/geomagnetic.h"
 #include "test_util.h"
 
 namespace magcal {
@@ -114,6 +115,46 @@ TEST(LogSeriesNote, TheOtherSeriesAreNamedWithTheirIndex) {
                        "instance 1"),
             std::string::npos)
       << r.err;
+}
+
+// simulate --ulog --location: a log with a GNSS fix whose field is the
+// model's there, which calibrate then takes back from the fix.
+TEST(SimulateGps, ALogWithAFixCalibratesToTheModelsField) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "sim.ulg").string();
+  const auto sim = RunMagcal(
+      "simulate --free 2000 --ulog --location 46.2,6.15,0.4 --date 2027-05-01 "
+      "--noise 0.001 --matrix 1.07,0.02,-0.01,0.01,0.95,0.03,-0.02,0.01,1.1 "
+      "--offset 0.12,-0.05,0.2 -q -o '" +
+      log + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const auto run = RunMagcal("calibrate '" + log + "' -q --json -");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  const nlohmann::json& s = j["field_source"];
+  EXPECT_EQ(s["position_from"], "gps");
+  EXPECT_EQ(s["date_from"], "gps");
+  EXPECT_NEAR(s["year"].get<double>(), DecimalYear(2027, 5, 1), 1e-9);
+  const EarthField earth = WorldMagneticModel(
+      {s["latitude_deg"].get<double>(), s["longitude_deg"].get<double>(),
+       s["height_km"].get<double>()},
+      s["year"].get<double>());
+  EXPECT_DOUBLE_EQ(j["calibration"]["field"].get<double>(),
+                   earth.total_nt * 1e-5);
+  // And the offset comes back: its standard error at 0.001 gauss of noise
+  // over 2000 points is about 4e-5 (0.001 sqrt(3 / 2000)); 1e-3 is 25 of it.
+  EXPECT_NEAR(j["calibration"]["offset"][0].get<double>(), 0.12, 1e-3);
+  // --location needs --ulog; --date needs --location.
+  const auto csv = RunMagcal("simulate --free 30 --location 1,2 -o '" +
+                             (dir / "x.csv").string() + "'");
+  EXPECT_EQ(csv.status, 2);
+  EXPECT_NE(csv.err.find("needs --ulog"), std::string::npos) << csv.err;
+  const auto date = RunMagcal("simulate --free 30 --ulog --date 2026.0 -o '" +
+                              (dir / "y.ulg").string() + "'");
+  EXPECT_EQ(date.status, 2);
+  EXPECT_NE(date.err.find("needs --location"), std::string::npos) << date.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "y.ulg"));
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 
 #include "cli/commands/commands.h"
 #include "cli/io.h"
+#include "cli/location.h"
 #include "cli/progress.h"
 #include "magcal/csv.h"
 #include "magcal/flight_log.h"
@@ -35,6 +36,10 @@ struct SimulateArgs {
   int digits = 17;
   bool quiet = false;
   bool ulog = false;
+  // --location, --date: a GNSS fix in the ULog, and the field there from
+  // the World Magnetic Model where --field and --inclination are not given.
+  std::string location, date;
+  CLI::App* cmd = nullptr;  // to tell which options were given
   SimulatorOptions sim;
   HandHeldOptions hand_held;  // positions 0: not asked for
 };
@@ -133,8 +138,9 @@ SimulatorOptions SimulatorFromArgs(const SimulateArgs& args) {
 // instead of CSV.
 class StreamedSamplesCsv {
  public:
-  StreamedSamplesCsv(const std::string& path, int digits, bool ulog = false)
-      : path_(path), digits_(digits), ulog_(ulog) {}
+  StreamedSamplesCsv(const std::string& path, int digits, bool ulog = false,
+                     std::optional<GpsFix> gps = std::nullopt)
+      : path_(path), digits_(digits), ulog_(ulog), gps_(gps) {}
   void Write(const Sample& sample) {
     Open();
     if (ulog_) {
@@ -156,7 +162,10 @@ class StreamedSamplesCsv {
     if (file_) return;
     file_.emplace(path_);
     if (ulog_) {
-      log_.emplace(file_->stream());
+      log_.emplace(file_->stream(),
+                   std::vector<std::pair<std::string, float>>{}, 100.0, false,
+                   gps_.has_value());
+      if (gps_) log_->WriteGps(*gps_);
     } else {
       rows_.emplace(file_->stream(), digits_);
     }
@@ -164,6 +173,7 @@ class StreamedSamplesCsv {
   std::string path_;
   int digits_;
   bool ulog_;
+  std::optional<GpsFix> gps_;
   std::optional<AtomicFileWriter> file_;  // before rows_, which writes to it
   std::optional<SampleCsvWriter> rows_;
   std::optional<ULogWriter> log_;
@@ -171,8 +181,51 @@ class StreamedSamplesCsv {
 
 // The simulated samples, written to the output as they are drawn (memory
 // does not grow with the number of samples).
+// The GNSS fix of --location and --date (a 3-D fix at the log's start),
+// and the field there: F in gauss (the ULog's units) and the inclination,
+// each unless given.
+std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
+  if (args.location.empty()) {
+    if (!args.date.empty()) {
+      throw CLI::ValidationError("--date", "needs --location");
+    }
+    return std::nullopt;
+  }
+  if (!args.ulog) {
+    throw CLI::ValidationError(
+        "--location", "needs --ulog: the fix is a ULog's vehicle_gps_position");
+  }
+  const GeoPosition where = ParseLocation(args.location);
+  std::string label;
+  const double year = ParseDate(args.date, &label);
+  EarthField earth;
+  try {
+    earth = WorldMagneticModel(where, year);
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    throw CLI::ValidationError(
+        what.rfind("year", 0) == 0 ? "--date" : "--location", what);
+  }
+  const bool given_field =
+      args.cmd != nullptr && args.cmd->count("--field") > 0;
+  const bool given_dip =
+      args.cmd != nullptr && args.cmd->count("--inclination") > 0;
+  if (!given_field) sim->field.magnitude = earth.total_nt * 1e-5;
+  if (!given_dip) sim->field.inclination_deg = earth.inclination_deg;
+  GpsFix fix;
+  fix.t_s = 0.0;
+  fix.latitude_deg = where.latitude_deg;
+  fix.longitude_deg = where.longitude_deg;
+  fix.height_km = where.height_km;
+  fix.height_above_ellipsoid = true;
+  fix.utc_year = year;
+  fix.fix_type = 3;
+  return fix;
+}
+
 int RunSimulate(const SimulateArgs& args) {
-  const SimulatorOptions sim = SimulatorFromArgs(args);
+  SimulatorOptions sim = SimulatorFromArgs(args);
+  const std::optional<GpsFix> gps = GpsOf(args, &sim);
   if (args.hand_held.positions > 0) {
     // The hand-held recording, streamed with its time stamps.
     HandHeldOptions h = args.hand_held;
@@ -180,7 +233,7 @@ int RunSimulate(const SimulateArgs& args) {
     h.field_magnitude = sim.field.magnitude;
     h.seed = sim.seed;
     if (args.ulog) {
-      StreamedSamplesCsv log(args.output, args.digits, true);
+      StreamedSamplesCsv log(args.output, args.digits, true, gps);
       SimulateHandHeldSamples(h, [&log](const Sample& s) { log.Write(s); });
       log.Commit();
       return 0;
@@ -202,7 +255,7 @@ int RunSimulate(const SimulateArgs& args) {
         "--ulog", "a ULog holds the field alone: use it with --free N or "
                   "--hand-held N (the turntable's sweeps and angles need CSV)");
   }
-  StreamedSamplesCsv out(args.output, args.digits, args.ulog);
+  StreamedSamplesCsv out(args.output, args.digits, args.ulog, gps);
   // The rows to come, for the progress line.
   const double steps_per_sweep =
       std::floor(sim.sweep_deg / sim.step_deg + 1e-9) + (sim.repeat_end_point ? 1 : 0);
@@ -234,8 +287,17 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_flag("--ulog", args->ulog,
                 "Write a PX4 ULog (topic sensor_mag, the readings taken as "
                 "gauss) instead of CSV: with --free or --hand-held");
+  cmd->add_option("--location", args->location,
+                  "With --ulog: LAT,LON[,HEIGHT_KM], a GNSS fix there in the "
+                  "log (vehicle_gps_position), and the field there from the "
+                  "World Magnetic Model (in gauss) unless --field or "
+                  "--inclination is given");
+  cmd->add_option("--date", args->date,
+                  "With --location: the fix's UTC day, YYYY-MM-DD or a "
+                  "decimal year (default today)");
   AddSensorOptions(cmd, args);
   AddExperimentOptions(cmd, args);
+  args->cmd = cmd;
 }
 
 }  // namespace
