@@ -63,8 +63,8 @@ enum class WarningCode {
   // The World Magnetic Model.
   kWeakHorizontalField,  // NOAA's caution or blackout zone: the declination
                          // is unreliable (magcal field)
-  kFieldNotFromModel,    // a log's GPS date lies outside the model: F not
-                         // taken from it (calibrate)
+  kFieldNotFromModel,    // the log's GPS place or date lies outside the
+                         // model: F not taken from it (calibrate)
 };
 
 // The code's stable name: "estimator_failed", "weak_design", ...

@@ -104,6 +104,12 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
   } else if (LogPosition(gps, &where, &gps_year, &fixes, &ellipsoid)) {
     where_from = "gps";
   } else {
+    if (!date.empty()) {
+      throw CLI::ValidationError(
+          "--date",
+          "needs a place for the model's field: --location, or a "
+          "log with GPS fixes (this input has none)");
+    }
     return m;
   }
   std::string when_from;
@@ -143,8 +149,9 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
     const bool year_error = what.rfind("year", 0) == 0;
     // What the user typed is a usage error; the log's own place or date a
     // warning.
+    // (Today's date outside the model is not the user's doing either.)
     const bool from_user =
-        year_error ? when_from != "gps" : where_from != "gps";
+        year_error ? when_from == "--date" : where_from != "gps";
     if (from_user) {
       throw CLI::ValidationError(year_error ? "--date" : "--location", what);
     }
@@ -152,11 +159,14 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
     m.json["reason"] = what;
     m.warnings.push_back(
         {WarningCode::kFieldNotFromModel,
-         "the log's GPS puts it at " + PlaceText(where) + " on " + when_label +
-             ", but " + what +
+         (where_from == "gps" ? "the log's GPS puts it at "
+                              : std::string("--location puts it at ")) +
+             PlaceText(where) + " on " + when_label + ", but " + what +
              ": the field is not taken from the model (F = 1, relative); "
-             "give --field F, or --date YYYY-MM-DD to evaluate the model on "
-             "another day"});
+             "give --field F" +
+             (year_error ? ", or --date YYYY-MM-DD to evaluate the model on "
+                           "another day"
+                         : ", or --location")});
     m.text = "field: " + m.warnings.back().message;
     return m;
   }

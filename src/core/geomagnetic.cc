@@ -63,7 +63,7 @@ const Loaded& Model() {
       tried.emplace_back(MAGCAL_MAGNETIC_INSTALL_DIR);
       tried.emplace_back(MAGCAL_MAGNETIC_SOURCE_DIR);
     }
-    std::string list;
+    std::string list, unreadable;
     for (const std::string& dir : tried) {
       if (dir.empty()) continue;
       list += (list.empty() ? "" : ", ") + dir;
@@ -74,14 +74,14 @@ const Loaded& Model() {
         loaded.directory = dir;
         return;
       } catch (const std::exception& e) {
-        error = std::string("the World Magnetic Model in ") + dir +
-                " cannot be read: " + e.what();
-        return;
+        // The next folder may hold a good copy.
+        unreadable += std::string("; ") + dir + ": " + e.what();
       }
     }
     error = std::string("the World Magnetic Model (") + kModelName +
             ".wmm and " + kModelName + ".wmm.cof) is in none of: " + list +
-            " (set MAGCAL_MAGNETIC_PATH to the folder that holds it)";
+            " (set MAGCAL_MAGNETIC_PATH to the folder that holds it)" +
+            unreadable;
   });
   if (!loaded.model) throw std::runtime_error(error);
   return loaded;
@@ -180,6 +180,8 @@ double DecimalYear(int year, int month, int day) {
 }
 
 double DecimalYearOfUnixTime(double seconds) {
+  // Beyond a million years either way (or not finite): no date.
+  if (!(std::abs(seconds) < 3.2e13)) return std::nan("");
   const double days = std::floor(seconds / 86400.0);
   const internal::CivilDate d =
       internal::CivilFromDays(static_cast<std::int64_t>(days));
@@ -190,6 +192,7 @@ double DecimalYearOfUnixTime(double seconds) {
 }
 
 double UnixTimeOfDecimalYear(double year) {
+  if (!(std::abs(year) < 1e6)) return std::nan("");
   const double y = std::floor(year);
   const std::int64_t jan1 =
       internal::DaysFromCivil(static_cast<std::int64_t>(y), 1, 1);

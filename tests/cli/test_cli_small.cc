@@ -155,6 +155,30 @@ TEST(SimulateGps, ALogWithAFixCalibratesToTheModelsField) {
   EXPECT_NE(date.err.find("needs --location"), std::string::npos) << date.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "x.csv"));
   EXPECT_FALSE(std::filesystem::exists(dir / "y.ulg"));
+  // batch takes F from the fix as calibrate does.
+  const auto batch =
+      RunMagcal("batch '" + log + "' -o '" + (dir / "batch").string() + "'");
+  ASSERT_EQ(batch.status, 0) << batch.err;
+  const nlohmann::json b =
+      nlohmann::json::parse(testing::ReadText(dir / "batch" / "sim.json"));
+  EXPECT_EQ(b["field_source"]["from"], "world_magnetic_model");
+  EXPECT_EQ(b["calibration"]["field"], j["calibration"]["field"]);
+  // offset_only needs F: the fix gives it.
+  const auto offset_only =
+      RunMagcal("calibrate '" + log + "' --model offset_only -q --json -");
+  EXPECT_EQ(offset_only.status, 0) << offset_only.err;
+}
+
+TEST(SimulateGps, DateWithoutAPlaceIsAUsageError) {
+  const std::string file =
+      std::string(MAGCAL_EXAMPLES_DATA_DIR) + "/hmc2003_turntable.csv";
+  const auto r = RunMagcal("calibrate '" + file + "' --date 2026.0 -q");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--date: needs a place"), std::string::npos) << r.err;
+  // offset_only on a CSV without a place still needs --field, before reading.
+  const auto o = RunMagcal("calibrate '" + file + "' --model offset_only -q");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.err.find("give --field F"), std::string::npos) << o.err;
 }
 
 }  // namespace

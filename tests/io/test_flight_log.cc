@@ -1220,6 +1220,12 @@ TEST(DecimalYearOfUnixTime, RoundTripsAndKnownDates) {
   for (double y : {2025.0, 2025.123456, 2027.999, 2029.5}) {
     EXPECT_NEAR(DecimalYearOfUnixTime(UnixTimeOfDecimalYear(y)), y, 1e-12);
   }
+  // A time no log holds (a hostile field's) is no date, not a cast beyond
+  // the integers.
+  for (double t : {HUGE_VAL, -HUGE_VAL, std::nan(""), 1e300, -4e13}) {
+    EXPECT_TRUE(std::isnan(DecimalYearOfUnixTime(t))) << t;
+  }
+  EXPECT_TRUE(std::isnan(UnixTimeOfDecimalYear(1e300)));
 }
 
 }  // namespace

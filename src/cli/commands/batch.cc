@@ -19,6 +19,7 @@
 #include "cli/commands/commands.h"
 #include "cli/input.h"
 #include "cli/io.h"
+#include "cli/location.h"
 #include "magcal/units.h"
 
 namespace magcal::cli {
@@ -133,10 +134,22 @@ FileRow CalibrateFile(const std::string& file, const std::string& json_path,
   FileRow row;
   row.file = file;
   try {
-    const Dataset data = ReadInput(file, read, args.instance);
+    LogContents contents;
+    const Dataset data = ReadInput(file, read, args.instance, &contents);
     CalibrateOptions options = args.options;
     options.num_threads = 1;  // the pool has the cores
-    const CalibrateOutput out = RunCalibrate(data, options, /*text_report=*/false);
+    // F from the World Magnetic Model at a log's GPS, as calibrate takes it.
+    const ModelField model = FieldFromModel(
+        "", "", options.field_magnitude > 0.0, data.units, contents.gps);
+    if (model.used) options.field_magnitude = model.field;
+    CalibrateOutput out = RunCalibrate(data, options, /*text_report=*/false);
+    if (!model.json.is_null()) {
+      out.json["field_source"] = model.json;
+      for (const Warning& w : model.warnings) {
+        out.json["warnings"].push_back(w.message);
+        out.json["warning_codes"].push_back(ToString(w.code));
+      }
+    }
     WriteResults(json_path, out.json, /*quiet=*/true, std::string());
     const CalibrateResults& r = out.results;
     row.warnings = static_cast<int>(r.warnings.size());

@@ -14,6 +14,8 @@
 #include "cli/progress.h"
 #include "cli/views/json_view.h"
 #include "magcal/csv.h"
+#include "magcal/error.h"
+#include "magcal/flight_log.h"
 #include "magcal/static_detect.h"
 
 namespace magcal::cli {
@@ -201,8 +203,10 @@ ExportInput ExportInputOf(const ChosenCalibration& c, FieldUnits units,
 void RequireFieldForOffsetOnly(const CalibrateOptions& options) {
   if (options.fit.model == FitModel::kOffsetOnly && !(options.field_magnitude > 0.0)) {
     throw CLI::ValidationError(
-        "--model", "offset_only holds M = I, the readings in the field's units, "
-                   "and needs the field they should have: give --field F");
+        "--model",
+        "offset_only holds M = I, the readings in the field's units, "
+        "and needs the field they should have: give --field F (or "
+        "--location, or a log with GPS)");
   }
 }
 
@@ -213,7 +217,15 @@ namespace {
 // export both to standard output, and outputs that name an input.
 void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outputs) {
   const bool with_report = !outputs.report_dir.empty();
-  RequireFieldForOffsetOnly(input.options);
+  // A log's GPS or --location may give F (checked again once read).
+  bool is_log = false;
+  try {
+    is_log = DetectLogFormat(input.file) != LogFormat::kNotALog;
+  } catch (const InputError&) {
+    // The read says what is wrong with the file.
+  }
+  if (input.location.empty() && !is_log)
+    RequireFieldForOffsetOnly(input.options);
   const bool exporting = outputs.export_options.given;
   if (exporting) {
     const ExportOptions& e = outputs.export_options.options;
@@ -328,6 +340,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
                                           input.options.field_magnitude > 0.0,
                                           data.units, log_contents.gps);
   if (model.used) options.field_magnitude = model.field;
+  RequireFieldForOffsetOnly(options);
   if (with_report && !input.report.static_file.empty()) {
     ReadStaticRecord(input.report, static_read, &options);
     timer.Lap("read_static_record");

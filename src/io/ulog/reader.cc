@@ -219,7 +219,11 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
         : (fix.latitude_deg != 0.0 || fix.longitude_deg != 0.0) ? 3
                                                                 : 0;
     const double utc_us = g.has_utc ? LoadSlot(p + g.utc.offset, g.utc) : 0.0;
-    if (utc_us > 0.0) fix.utc_year = DecimalYearOfUnixTime(utc_us / 1e6);
+    // A time beyond a uint64_t's microseconds (a field of another type) is
+    // none.
+    if (utc_us > 0.0 && utc_us < 1.8e19) {
+      fix.utc_year = DecimalYearOfUnixTime(utc_us / 1e6);
+    }
     if (std::isfinite(fix.latitude_deg) && std::isfinite(fix.longitude_deg) &&
         std::isfinite(fix.height_km)) {
       log_.gps.push_back(fix);
