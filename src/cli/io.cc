@@ -225,6 +225,25 @@ void WriteResults(const std::string& json_path, const nlohmann::json& json,
   if (!quiet) (json_to_stdout ? std::cerr : std::cout) << report;
 }
 
+void AppendWarnings(const std::vector<Warning>& warnings,
+                    nlohmann::json* json) {
+  nlohmann::json& messages = (*json)["warnings"];
+  nlohmann::json& codes = (*json)["warning_codes"];
+  if (messages.is_null()) messages = nlohmann::json::array();
+  if (codes.is_null()) codes = nlohmann::json::array();
+  for (const Warning& w : warnings) {
+    messages.push_back(w.message);
+    codes.push_back(ToString(w.code));
+  }
+}
+
+void InsertReportLine(const std::string& line, std::string* report) {
+  if (report->empty()) return;
+  const std::size_t eol = report->find('\n');
+  report->insert(eol == std::string::npos ? report->size() : eol + 1,
+                 "  " + line + "\n");
+}
+
 std::array<std::string, 3> ParseColumnNames(const std::string& text,
                                             const std::string& option) {
   std::array<std::string, 3> names;

@@ -3,19 +3,19 @@
 #ifndef MAGCAL_CLI_IO_H_
 #define MAGCAL_CLI_IO_H_
 
+#include <CLI/CLI.hpp>
 #include <array>
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
-
 #include "magcal/csv.h"
+#include "magcal/warning.h"
 
 namespace magcal::cli {
 
@@ -67,6 +67,12 @@ void WriteResults(const std::string& json_path, const nlohmann::json& json,
                   bool quiet, const std::string& report);
 // The --json option of the commands that write JSON.
 void AddJsonOption(CLI::App* cmd, std::string* json_path);
+// Appends `warnings` to a JSON's "warnings" (the messages) and
+// "warning_codes" (their names), creating the two where absent.
+void AppendWarnings(const std::vector<Warning>& warnings, nlohmann::json* json);
+// Inserts `line`, indented by two spaces, after the first line of a text
+// report (at its end where it has one line); an empty report stays empty.
+void InsertReportLine(const std::string& line, std::string* report);
 
 // A folder that a command writes several files into (the report's): the
 // names it may write or remove there. An input or another output of the run

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "cli/io.h"
 #include "internal/text_format.h"
 #include "magcal/units.h"
 
@@ -190,6 +191,24 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
           : "--location",
       when_label.c_str(), m.earth.inclination_deg, m.earth.declination_deg);
   return m;
+}
+
+void AddFieldSource(const ModelField& model, nlohmann::json* json) {
+  if (model.json.is_null()) return;
+  (*json)["field_source"] = model.json;
+  AppendWarnings(model.warnings, json);
+}
+
+void AddLocationOptions(CLI::App* cmd, std::string* location,
+                        std::string* date) {
+  cmd->add_option("--location", *location,
+                  "LAT,LON[,HEIGHT_KM]: take the field F from the World "
+                  "Magnetic Model there (deg, WGS84, km above the ellipsoid; "
+                  "a log's GPS gives it where this is not given; --field "
+                  "overrides)");
+  cmd->add_option("--date", *date,
+                  "YYYY-MM-DD or a decimal year for the model's field "
+                  "(default: the log's GPS time, else today)");
 }
 
 }  // namespace magcal::cli

@@ -48,6 +48,14 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
                           bool field_given, FieldUnits units,
                           const std::vector<GpsFix>& gps);
 
+// The model's field_source and its warnings into a command's JSON (nothing
+// where the model was not consulted).
+void AddFieldSource(const ModelField& model, nlohmann::json* json);
+
+// calibrate's and imu's --location and --date (into *location, *date).
+void AddLocationOptions(CLI::App* cmd, std::string* location,
+                        std::string* date);
+
 }  // namespace magcal::cli
 
 #endif  // MAGCAL_CLI_LOCATION_H_

@@ -232,12 +232,7 @@ int RunAllan(const AllanArgs& args) {
   nlohmann::json j = AllanJson(result);
   j["source"] = data.source;
   if (!rate_note.empty()) j["rate_note"] = rate_note;
-  j["warnings"] = nlohmann::json::array();
-  j["warning_codes"] = nlohmann::json::array();
-  for (const Warning& w : warnings) {
-    j["warnings"].push_back(w.message);
-    j["warning_codes"].push_back(ToString(w.code));
-  }
+  AppendWarnings(warnings, &j);
   WriteResults(args.json_path, j, args.quiet,
                Report(result, data.source, rate_note, warnings));
   return 0;

@@ -143,13 +143,7 @@ FileRow CalibrateFile(const std::string& file, const std::string& json_path,
         "", "", options.field_magnitude > 0.0, data.units, contents.gps);
     if (model.used) options.field_magnitude = model.field;
     CalibrateOutput out = RunCalibrate(data, options, /*text_report=*/false);
-    if (!model.json.is_null()) {
-      out.json["field_source"] = model.json;
-      for (const Warning& w : model.warnings) {
-        out.json["warnings"].push_back(w.message);
-        out.json["warning_codes"].push_back(ToString(w.code));
-      }
-    }
+    AddFieldSource(model, &out.json);
     WriteResults(json_path, out.json, /*quiet=*/true, std::string());
     const CalibrateResults& r = out.results;
     row.warnings = static_cast<int>(r.warnings.size());

@@ -152,14 +152,7 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "(moving variance against the record's quiet level) and calibrate "
                 "their means, weighted by their standard errors; the intervals "
                 "found go to standard error and the JSON (static_detect)");
-  cmd->add_option("--location", input->location,
-                  "LAT,LON[,HEIGHT_KM]: take the field F from the World "
-                  "Magnetic Model there (deg, WGS84, km above the ellipsoid; "
-                  "a log's GPS gives it where this is not given; --field "
-                  "overrides)");
-  cmd->add_option("--date", input->date,
-                  "YYYY-MM-DD or a decimal year for the model's field "
-                  "(default: the log's GPS time, else today)");
+  AddLocationOptions(cmd, &input->location, &input->date);
   cmd->add_flag("--timings", input->timings,
                 "Print the wall time of each stage (read, each estimator, "
                 "diagnostics, rendering, writing) and of the whole process to "
@@ -293,15 +286,8 @@ void WriteOutputs(const CalibrateOutput& out, const CalibrateOutputs& outputs,
 // in the text report (after the report's first line).
 void AddModelField(const ModelField& model, CalibrateOutput* out) {
   if (model.json.is_null()) return;
-  out->json["field_source"] = model.json;
-  for (const Warning& w : model.warnings) {
-    out->json["warnings"].push_back(w.message);
-    out->json["warning_codes"].push_back(ToString(w.code));
-  }
-  if (out->report.empty()) return;
-  const std::size_t eol = out->report.find('\n');
-  out->report.insert(eol == std::string::npos ? out->report.size() : eol + 1,
-                     "  " + model.text + "\n");
+  AddFieldSource(model, &out->json);
+  InsertReportLine(model.text, &out->report);
 }
 
 // A log of several magnetometer series: the JSON's log_series and the
@@ -311,10 +297,7 @@ void AddLogSeries(const LogContents& log, int instance, CalibrateOutput* out) {
   if (note.empty()) return;
   out->json["log_series"] = {{"magnetometers", log.magnetometers},
                              {"instance", instance}};
-  if (out->report.empty()) return;
-  const std::size_t eol = out->report.find('\n');
-  out->report.insert(eol == std::string::npos ? out->report.size() : eol + 1,
-                     "  " + note + "\n");
+  InsertReportLine(note, &out->report);
 }
 
 int CalibrateAndWrite(const CalibrateInput& input,

@@ -131,12 +131,7 @@ int RunField(const FieldArgs& args) {
              f.zone == DeclinationZone::kBlackout ? "2000" : "6000")});
   }
   nlohmann::json j = FieldJson(f, info, where, year, date_label);
-  j["warnings"] = nlohmann::json::array();
-  j["warning_codes"] = nlohmann::json::array();
-  for (const Warning& w : warnings) {
-    j["warnings"].push_back(w.message);
-    j["warning_codes"].push_back(ToString(w.code));
-  }
+  AppendWarnings(warnings, &j);
   WriteResults(args.json_path, j, args.quiet,
                Report(f, info, where, year, date_label, warnings));
   return 0;

@@ -314,14 +314,9 @@ void AddImuModelField(const ModelField& model, const ImuFitResult& r,
         "anomaly or the vehicle's own field, where well beyond its error)",
         r.dip_deg, r.dip_std_deg, d);
   }
+  AddFieldSource(model, json);
   (*json)["field_source"] = source;
-  for (const Warning& w : model.warnings) {
-    (*json)["warnings"].push_back(w.message);
-    (*json)["warning_codes"].push_back(ToString(w.code));
-  }
-  const std::size_t eol = report->find('\n');
-  report->insert(eol == std::string::npos ? report->size() : eol + 1,
-                 "  " + line + "\n");
+  InsertReportLine(line, report);
 }
 
 int RunImu(const ImuArgs& given) {
@@ -379,9 +374,7 @@ int RunImu(const ImuArgs& given) {
   if (!series_note.empty()) {
     json["log_series"] = {{"magnetometers", input.magnetometers},
                           {"instance", input.instance}};
-    const std::size_t eol = report.find('\n');
-    report.insert(eol == std::string::npos ? report.size() : eol + 1,
-                  "  " + series_note + "\n");
+    InsertReportLine(series_note, &report);
   }
   const bool export_made = exporting && r.IsSolutionUsable();
   ExportInput export_input;

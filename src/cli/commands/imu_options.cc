@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cli/commands/commands.h"
+#include "cli/location.h"
 #include "magcal/firmware_export.h"
 #include "magcal/units.h"
 
@@ -148,13 +149,7 @@ void AddImuRecordingOptions(CLI::App* cmd, ImuCliOptions* options) {
   cmd->add_flag("--list", options->list,
                 "Print the input's series, topics and magnetometer "
                 "parameters, and calibrate nothing");
-  cmd->add_option("--location", options->location,
-                  "LAT,LON[,HEIGHT_KM]: take the field F from the World "
-                  "Magnetic Model there (a log's GPS gives it where this is "
-                  "not given; --field overrides)");
-  cmd->add_option("--date", options->date,
-                  "YYYY-MM-DD or a decimal year for the model's field "
-                  "(default: the log's GPS time, else today)");
+  AddLocationOptions(cmd, &options->location, &options->date);
 }
 
 }  // namespace magcal::cli
