@@ -88,6 +88,17 @@ double ParseDate(const std::string& text, std::string* label,
       "expected YYYY-MM-DD or a decimal year (2026.5), found '" + text + "'");
 }
 
+bool IsYearError(const std::string& what) { return what.rfind("year", 0) == 0; }
+
+EarthField ModelFieldAt(const GeoPosition& where, double year) {
+  try {
+    return WorldMagneticModel(where, year);
+  } catch (const std::invalid_argument& e) {
+    throw CLI::ValidationError(IsYearError(e.what()) ? "--date" : "--location",
+                               e.what());
+  }
+}
+
 ModelField FieldFromModel(const std::string& location, const std::string& date,
                           bool field_given, FieldUnits units,
                           const std::vector<GpsFix>& gps) {
@@ -147,7 +158,7 @@ ModelField FieldFromModel(const std::string& location, const std::string& date,
     m.earth = WorldMagneticModel(where, year);
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
-    const bool year_error = what.rfind("year", 0) == 0;
+    const bool year_error = IsYearError(what);
     // What the user typed is a usage error; the log's own place or date a
     // warning.
     // (Today's date outside the model is not the user's doing either.)

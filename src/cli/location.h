@@ -26,6 +26,14 @@ GeoPosition ParseLocation(const std::string& text,
 double ParseDate(const std::string& text, std::string* label,
                  const std::string& option = "--date");
 
+// True where the model's refusal (WorldMagneticModel's
+// std::invalid_argument, `what`) is of the year rather than the place.
+bool IsYearError(const std::string& what);
+// The model's field at a place and year the command line gave: a place or
+// year outside the model is a CLI::ValidationError naming --location or
+// --date.
+EarthField ModelFieldAt(const GeoPosition& where, double year);
+
 // The field a calibration takes from the model.
 struct ModelField {
   bool used = false;

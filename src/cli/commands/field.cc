@@ -109,16 +109,8 @@ int RunField(const FieldArgs& args) {
   const GeoPosition where = ParseLocation(args.location);
   std::string date_label;
   const double year = ParseDate(args.date, &date_label);
-  EarthField f;
-  MagneticModelInfo info;
-  try {
-    info = WorldMagneticModelInfo();
-    f = WorldMagneticModel(where, year);
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    throw CLI::ValidationError(
-        what.rfind("year", 0) == 0 ? "--date" : "--location", what);
-  }
+  const MagneticModelInfo info = WorldMagneticModelInfo();
+  const EarthField f = ModelFieldAt(where, year);
   std::vector<Warning> warnings;
   if (f.zone != DeclinationZone::kNormal) {
     warnings.push_back(

@@ -198,14 +198,7 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
   const GeoPosition where = ParseLocation(args.location);
   std::string label;
   const double year = ParseDate(args.date, &label);
-  EarthField earth;
-  try {
-    earth = WorldMagneticModel(where, year);
-  } catch (const std::invalid_argument& e) {
-    const std::string what = e.what();
-    throw CLI::ValidationError(
-        what.rfind("year", 0) == 0 ? "--date" : "--location", what);
-  }
+  const EarthField earth = ModelFieldAt(where, year);
   const bool given_field =
       args.cmd != nullptr && args.cmd->count("--field") > 0;
   const bool given_dip =
