@@ -13,8 +13,10 @@
 #define MAGCAL_FIRMWARE_EXPORT_H_
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "magcal/calibration.h"
@@ -78,6 +80,13 @@ struct ExportOptions {
   // whose ids it names).
   int system_id = 1;
   int component_id = 1;
+  // The compass the slot is for (FindCompassSlot); 0: not known, nothing
+  // written. PX4: CAL_MAG<instance>_ID and CAL_MAG<instance>_PRIO
+  // (`priority`, where 0-100), as PX4's Magnetometer::ParametersSave
+  // writes them. ArduPilot: COMPASS_DEV_ID[n] in a comment (the firmware
+  // sets it on detection; the parameter is read-only).
+  std::uint32_t device_id = 0;
+  int priority = -1;
 };
 
 struct ExportResult {
@@ -111,6 +120,45 @@ struct ExportResult {
 // The highest sensor slot of a format: 3 for PX4 (CAL_MAG0-3), 2 for
 // ArduPilot (three compasses); formats without slots take any (INT_MAX).
 int MaxExportInstance(ExportFormat format);
+
+// Where a firmware keeps the calibration of a compass, chosen as the
+// firmware chooses it from the parameters stored on the vehicle (a log's,
+// FlightLog::parameters; the last value of a name counts).
+struct CompassSlot {
+  int slot = -1;       // the sensor slot (ExportOptions::instance); -1: none
+  bool by_id = false;  // a stored ID names the device
+  // PX4's CAL_MAG<slot>_PRIO to write: the stored one where it is 0-100
+  // (a slot bound by ID), else PX4's default for a new slot, 75 for an
+  // external compass and 50 for an internal one (or one not known). -1
+  // where the stored parameters are of a PX4 without it (CAL_MAGn_EN and no
+  // CAL_MAGn_PRIO: before 1.12), and for ArduPilot, which keeps priorities
+  // apart (COMPASS_PRIOn_ID).
+  int priority = -1;
+  // Why this slot (or why none), one sentence: "CAL_MAG2_ID holds device
+  // 396825", "no CAL_MAGn_ID holds device 396825: the first free slot".
+  std::string reason;
+};
+// PX4 (calibration::FindAvailableCalibrationIndex): the slot n whose
+// CAL_MAGn_ID is `device_id`; else `preferred` (the series' instance) if
+// its CAL_MAGn_ID is 0 or not stored; else the first such slot. ArduPilot
+// likewise with COMPASS_DEV_ID, COMPASS_DEV_ID2, COMPASS_DEV_ID3 (slots 0,
+// 1, 2: COMPASS_OFS_*, COMPASS_OFS2_*, COMPASS_OFS3_*). A device_id of 0
+// binds to no stored ID. `taken`: slots already given to other compasses of
+// the run, not free. `external`: LogSeries::external. Formats without slots
+// give slot 0.
+CompassSlot FindCompassSlot(
+    ExportFormat format,
+    const std::vector<std::pair<std::string, double>>& parameters,
+    std::uint32_t device_id, int preferred, const std::vector<int>& taken = {},
+    int external = -1);
+
+// One file of several compasses' exports of `format` (each rendered for
+// its own slot): PX4's QGroundControl header once, then each file's lines;
+// ArduPilot's files one after the other. Throws std::invalid_argument for
+// more than one of the formats without slots (matlab, c, json: one
+// calibration a file).
+std::string JoinExports(ExportFormat format,
+                        const std::vector<ExportResult>& exports);
 
 // "+y+x-z" of a signed permutation P (ExportInput::accel_axes): row j's
 // nonzero entry, its sign and axis (body x = +a_y here); "" for a matrix

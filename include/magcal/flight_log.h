@@ -52,6 +52,16 @@ struct LogSeries {
   // ULog multi_id; DataFlash the I field, or 0, 1, 2 for MAG, MAG2, MAG3.
   int instance = 0;
   std::string units;  // "gauss", "mG", "m/s^2"
+  // The sensor's device ID, by which the firmware binds a calibration slot
+  // to it: PX4 sensor_mag's device_id (the last nonzero logged); ArduPilot
+  // the COMPASS_PRIOn_ID of MAG instance n-1 (the compass of that
+  // priority), else COMPASS_DEV_ID, _ID2, _ID3 of the instance. 0: not in
+  // the log (sensor_combined, vehicle_magnetometer, a log without the
+  // parameters).
+  std::uint32_t device_id = 0;
+  // PX4 sensor_mag's is_external where logged (-1: not logged), for the
+  // priority PX4 gives a new slot (75 external, 50 internal).
+  int external = -1;
   // b the reading, t_s the log's time stamp in seconds (us / 1e6).
   std::vector<Sample> samples;
 };
@@ -109,6 +119,13 @@ bool LogPosition(const std::vector<GpsFix>& gps, GeoPosition* where,
                  double* utc_year, std::size_t* fixes,
                  bool* height_above_ellipsoid);
 
+// The series of `log` that are its compasses, the sensors as read (PX4
+// sensor_mag by instance; ArduPilot MAG, MAG2, MAG3 or MAG by its I field),
+// by their index in log.magnetometers; where a log has none of those, its
+// first series (sensor_combined's field, vehicle_magnetometer: one sensor
+// as the firmware chose it); empty for a log without series.
+std::vector<int> CompassSeries(const FlightLog& log);
+
 // A free-rotation Dataset (DataKind::kFreeRotation; samples with t_s, source
 // "FILE (SERIES instance N)") of log.magnetometers[index]; the log's
 // warnings are carried over. Throws InputError naming the series present
@@ -128,10 +145,15 @@ class ULogWriter {
  public:
   // Writes the header, the definitions and the parameters. `out` must
   // outlive the writer.
+  // With `mag_device_ids` (1-4 of them), sensor_mag has the layout
+  // "sensor_mag:uint64_t timestamp;uint32_t device_id;float x;float y;float
+  // z;" and one subscription per ID (multi_id 0, 1, ...), each logged with
+  // its ID; without, the layout above, one series without an ID.
   ULogWriter(std::ostream& out,
              const std::vector<std::pair<std::string, float>>& parameters = {},
              double rate_hz = 100.0, bool with_accelerometer = false,
-             bool with_gps = false);
+             bool with_gps = false,
+             const std::vector<std::uint32_t>& mag_device_ids = {});
   // The magnetometer's sample (a writer without an accelerometer).
   void Write(const Sample& sample);
   // Both sensors' readings at the sample's time (a writer with an
@@ -143,11 +165,16 @@ class ULogWriter {
   // the heights in mm, as PX4 logs them) at the log time t_s; fix.utc_year
   // NaN writes time_utc_usec 0 (no time).
   void WriteGps(const GpsFix& fix);
+  // Magnetometer `index` > 0 of a writer made with several device IDs, at
+  // the time of the last Write (the sample's own t_s is not used).
+  void WriteMagnetometer(int index, const Eigen::Vector3d& b);
 
  private:
   // The next time stamp (us) for a sample at t_s.
   std::uint64_t NextTimeUs(double t_s);
   void Data(std::uint16_t msg_id, std::uint64_t us, const Eigen::Vector3d& v);
+  // A sensor_mag sample of magnetometer `index`.
+  void Mag(int index, std::uint64_t us, const Eigen::Vector3d& b);
   void Message(char type, const std::string& body);
   std::ostream& out_;
   double dt_s_;
@@ -155,6 +182,8 @@ class ULogWriter {
   bool first_ = true;
   bool with_accelerometer_ = false;
   bool with_gps_ = false;
+  std::vector<std::uint32_t> mag_ids_;
+  std::uint64_t last_us_ = 0;
 };
 
 }  // namespace magcal

@@ -95,6 +95,21 @@ void SimulateFreeRotationSamples(const SensorModel& sensor,
 Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
                              int count, std::uint64_t seed);
 
+// A vehicle of several compasses turned together (magcal simulate
+// --compasses): `count` uniformly random orientations, each read by every
+// sensor of `sensors` (one field, each sensor's own noise); `sink` gets
+// the readings of one orientation in the sensors' order. Memory does not
+// grow with `count`.
+using VehicleSink = std::function<void(const std::vector<Eigen::Vector3d>&)>;
+void SimulateVehicleSamples(const std::vector<SensorModel>& sensors,
+                            double field_magnitude, long long count,
+                            std::uint64_t seed, const VehicleSink& sink);
+// Compass k of a simulated vehicle: compass 0 is `base`; compass k > 0 has
+// W_k = W (I + k E) and o_k = o + k F d, with E = [0.031 -0.012 0.007;
+// 0.018 -0.024 0.011; -0.009 0.015 0.027] and d = (0.13, -0.21, 0.08)
+// (F the field magnitude), its nonlinearity and noise those of `base`.
+SensorModel VehicleCompass(const SensorModel& base, int k,
+                           double field_magnitude);
 
 // A hand-held multi-position static test: the paper's positions without a
 // turntable. `positions` orientations drawn uniformly on SO(3) from `seed`

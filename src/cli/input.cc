@@ -49,19 +49,64 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
   return ReadInput(path, read, instance, nullptr);
 }
 
+namespace {
+
+// What `log` holds beside its series' samples.
+LogContents ContentsOf(FlightLog* log) {
+  LogContents c;
+  c.format = log->format;
+  c.gps = std::move(log->gps);
+  for (const LogSeries& s : log->magnetometers) {
+    c.magnetometers.push_back(SeriesLabel(s));
+    c.device_ids.push_back(s.device_id);
+    c.instances.push_back(s.instance);
+    c.external.push_back(s.external);
+  }
+  c.compasses = CompassSeries(*log);
+  c.parameters = std::move(log->parameters);
+  return c;
+}
+
+}  // namespace
+
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance, LogContents* contents) {
+  InstanceChoice choice;
+  choice.index = instance;
+  choice.given = true;
+  std::vector<int> indices;
+  std::vector<Dataset> data =
+      ReadInputs(path, read, choice, contents, &indices);
+  return std::move(data.front());
+}
+
+std::vector<Dataset> ReadInputs(const std::string& path,
+                                const ReadOptions& read,
+                                const InstanceChoice& choice,
+                                LogContents* contents,
+                                std::vector<int>* indices) {
   if (contents != nullptr) *contents = LogContents();
-  if (DetectLogFormat(path) == LogFormat::kNotALog) return ReadCsv(path, read);
-  FlightLog log = ReadFlightLog(path);
-  Dataset data = DatasetFromLog(log, instance);
-  CheckLogUnits(path, data, read);
-  if (contents != nullptr) {
-    contents->gps = std::move(log.gps);
-    for (const LogSeries& s : log.magnetometers)
-      contents->magnetometers.push_back(SeriesLabel(s));
+  indices->clear();
+  std::vector<Dataset> out;
+  if (DetectLogFormat(path) == LogFormat::kNotALog) {
+    out.push_back(ReadCsv(path, read));
+    indices->push_back(0);
+    return out;
   }
-  return data;
+  FlightLog log = ReadFlightLog(path);
+  const std::vector<int> compasses = CompassSeries(log);
+  if (choice.all || (!choice.given && compasses.size() > 1)) {
+    *indices = compasses;
+  } else {
+    indices->push_back(choice.index);
+  }
+  if (indices->empty()) indices->push_back(0);  // DatasetFromLog says why
+  for (int index : *indices) {
+    out.push_back(DatasetFromLog(log, index));
+    CheckLogUnits(path, out.back(), read);
+  }
+  if (contents != nullptr) *contents = ContentsOf(&log);
+  return out;
 }
 
 std::string SeriesLabel(const LogSeries& series) {

@@ -4,7 +4,9 @@
 #ifndef MAGCAL_CLI_INPUT_H_
 #define MAGCAL_CLI_INPUT_H_
 
+#include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "magcal/csv.h"
@@ -21,12 +23,37 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
 // magnetometer series by --list's index ("sensor_mag instance 0"). Empty
 // for a CSV file.
 struct LogContents {
+  LogFormat format = LogFormat::kNotALog;
   std::vector<GpsFix> gps;
   std::vector<std::string> magnetometers;
+  // Per magnetometer series, by --list's index: LogSeries::device_id,
+  // instance and external.
+  std::vector<std::uint32_t> device_ids;
+  std::vector<int> instances;
+  std::vector<int> external;
+  // The compasses (CompassSeries) and the log's parameters.
+  std::vector<int> compasses;
+  std::vector<std::pair<std::string, double>> parameters;
 };
 // The same, and what the log holds into *contents.
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
                   int instance, LogContents* contents);
+// Which of a log's magnetometer series to read: one by its index, or every
+// compass (CompassSeries); by default every compass where the log has
+// more than one, else series 0.
+struct InstanceChoice {
+  int index = 0;
+  bool all = false;    // --instance all
+  bool given = false;  // --instance N or all was given
+};
+// The datasets the choice names, in CompassSeries order for several, and
+// the log into *contents (as ReadInput); *indices gets each dataset's series
+// index. A CSV file: its one dataset (index 0). Throws InputError.
+std::vector<Dataset> ReadInputs(const std::string& path,
+                                const ReadOptions& read,
+                                const InstanceChoice& choice,
+                                LogContents* contents,
+                                std::vector<int>* indices);
 // "NAME instance N" of a series.
 std::string SeriesLabel(const LogSeries& series);
 // The note on a log of several magnetometer series: which one --instance

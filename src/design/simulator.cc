@@ -141,6 +141,36 @@ Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
   return data;
 }
 
+void SimulateVehicleSamples(const std::vector<SensorModel>& sensors,
+                            double field_magnitude, long long count,
+                            std::uint64_t seed, const VehicleSink& sink) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<Eigen::Vector3d> readings(sensors.size());
+  for (long long i = 0; i < count; ++i) {
+    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
+    while (u.norm() < 1e-12)
+      u = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    const Eigen::Vector3d field = field_magnitude * u.normalized();
+    for (std::size_t k = 0; k < sensors.size(); ++k) {
+      readings[k] =
+          AddNoise(sensors[k], sensors[k].Reading(field), rng, normal);
+    }
+    sink(readings);
+  }
+}
+
+SensorModel VehicleCompass(const SensorModel& base, int k,
+                           double field_magnitude) {
+  if (k <= 0) return base;
+  Eigen::Matrix3d e;
+  e << 0.031, -0.012, 0.007, 0.018, -0.024, 0.011, -0.009, 0.015, 0.027;
+  SensorModel s = base;
+  s.w = base.w * (Eigen::Matrix3d::Identity() + k * e);
+  s.offset =
+      base.offset + k * field_magnitude * Eigen::Vector3d(0.13, -0.21, 0.08);
+  return s;
+}
 
 namespace {
 

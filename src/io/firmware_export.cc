@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <sstream>
@@ -71,6 +72,14 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
   line("XODIAG", s(0, 1));
   line("YODIAG", s(0, 2));
   line("ZODIAG", s(1, 2));
+  if (o.device_id != 0) {
+    // MAV_PARAM_TYPE_INT32 (6): the device the slot is bound to, and its
+    // priority (PX4 Magnetometer::ParametersSave writes both).
+    out << ids << p << "ID\t" << static_cast<std::int32_t>(o.device_id)
+        << "\t6\n";
+    if (o.priority >= 0 && o.priority <= 100)
+      out << ids << p << "PRIO\t" << o.priority << "\t6\n";
+  }
   if (in.has_accelerometer) {
     // PX4 Accelerometer::Correct: (raw - offset) .* scale, m/s^2.
     const std::string a = "CAL_ACC" + std::to_string(o.instance) + "_";
@@ -93,6 +102,10 @@ std::string ArduPilotFile(const ExportInput& in, const ExportOptions& o,
                   "B = D (raw + OFS), D = [DIA ODI] (ArduPilot "
                   "AP_Compass_Backend::correct_field), milligauss");
   const std::string n = o.instance == 0 ? "" : std::to_string(o.instance + 1);
+  if (o.device_id != 0) {
+    out << "# for the compass of COMPASS_DEV_ID" << n << " " << o.device_id
+        << " (set by the firmware on detection)\n";
+  }
   const Eigen::Matrix3d& d = r.calibration.matrix;
   const char axes[3] = {'X', 'Y', 'Z'};
   for (int j = 0; j < 3; ++j) {
@@ -417,6 +430,129 @@ int MaxExportInstance(ExportFormat format) {
     default:
       return std::numeric_limits<int>::max();
   }
+}
+
+namespace {
+
+// The stored value of `name` (the last), or NaN.
+double StoredParameter(
+    const std::vector<std::pair<std::string, double>>& parameters,
+    const std::string& name) {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& [key, value] : parameters) {
+    if (key == name) v = value;
+  }
+  return v;
+}
+
+// The parameter that holds slot n's device ID.
+std::string SlotIdName(ExportFormat format, int n) {
+  if (format == ExportFormat::kPx4)
+    return "CAL_MAG" + std::to_string(n) + "_ID";
+  return n == 0 ? "COMPASS_DEV_ID" : "COMPASS_DEV_ID" + std::to_string(n + 1);
+}
+
+}  // namespace
+
+CompassSlot FindCompassSlot(
+    ExportFormat format,
+    const std::vector<std::pair<std::string, double>>& parameters,
+    std::uint32_t device_id, int preferred, const std::vector<int>& taken,
+    int external) {
+  CompassSlot c;
+  const bool px4 = format == ExportFormat::kPx4;
+  if (!px4 && format != ExportFormat::kArduPilot) {
+    c.slot = 0;
+    c.reason = std::string(ToString(format)) + " has no sensor slots";
+    return c;
+  }
+  const int slots = MaxExportInstance(format) + 1;
+  std::vector<double> ids(slots);
+  for (int n = 0; n < slots; ++n)
+    ids[n] = StoredParameter(parameters, SlotIdName(format, n));
+  const auto is_taken = [&taken](int n) {
+    return std::find(taken.begin(), taken.end(), n) != taken.end();
+  };
+  const std::string device = "device " + std::to_string(device_id);
+  // Stored as int32 (PX4) or float (a DataFlash log): compared as uint32.
+  const auto holds = [&](int n) {
+    return std::isfinite(ids[n]) && ids[n] != 0.0 &&
+           static_cast<std::uint32_t>(static_cast<std::int64_t>(ids[n])) ==
+               device_id;
+  };
+  for (int n = 0; device_id != 0 && n < slots; ++n) {
+    if (!holds(n)) continue;
+    if (is_taken(n)) {
+      c.reason = SlotIdName(format, n) + " holds " + device +
+                 ", whose slot another compass of this log takes";
+      return c;
+    }
+    c.slot = n;
+    c.by_id = true;
+    c.reason = SlotIdName(format, n) + " holds " + device;
+    break;
+  }
+  if (c.slot < 0) {
+    const auto is_free = [&](int n) {
+      return !(std::isfinite(ids[n]) && ids[n] != 0.0) && !is_taken(n);
+    };
+    const std::string what =
+        device_id == 0
+            ? "the log gives no device ID"
+            : "no " + std::string(px4 ? "CAL_MAGn_ID" : "COMPASS_DEV_ID*") +
+                  " holds " + device;
+    if (preferred >= 0 && preferred < slots && is_free(preferred)) {
+      c.slot = preferred;
+      c.reason = what + ": the series' own slot " + std::to_string(preferred) +
+                 ", free";
+    } else {
+      for (int n = 0; n < slots && c.slot < 0; ++n) {
+        if (is_free(n)) c.slot = n;
+      }
+      if (c.slot < 0) {
+        c.reason =
+            what + ", and every slot holds another device's ID or is taken";
+        return c;
+      }
+      c.reason = what + ": the first free slot, " + std::to_string(c.slot);
+    }
+  }
+  if (px4) {
+    const std::string slot = "CAL_MAG" + std::to_string(c.slot);
+    const double stored = StoredParameter(parameters, slot + "_PRIO");
+    if (std::isnan(stored) &&
+        !std::isnan(StoredParameter(parameters, slot + "_EN"))) {
+      // PX4 before 1.12: CAL_MAGn_EN, no priority parameter to write.
+      c.priority = -1;
+    } else if (c.by_id && stored >= 0.0 && stored <= 100.0) {
+      c.priority = static_cast<int>(stored);
+    } else {
+      c.priority = external == 1 ? 75 : 50;
+    }
+  }
+  return c;
+}
+
+std::string JoinExports(ExportFormat format,
+                        const std::vector<ExportResult>& exports) {
+  if (exports.size() > 1 &&
+      MaxExportInstance(format) == std::numeric_limits<int>::max()) {
+    throw std::invalid_argument(std::string("export: ") + ToString(format) +
+                                " holds one calibration a file");
+  }
+  std::string text;
+  for (std::size_t i = 0; i < exports.size(); ++i) {
+    std::string t = exports[i].text;
+    if (i > 0 && format == ExportFormat::kPx4) {
+      // QGroundControl's three header lines once.
+      for (int line = 0; line < 3; ++line) {
+        const std::size_t end = t.find('\n');
+        t.erase(0, end == std::string::npos ? t.size() : end + 1);
+      }
+    }
+    text += t;
+  }
+  return text;
 }
 
 bool ExportFormatFromString(const std::string& text, ExportFormat* format) {

@@ -128,6 +128,19 @@ bool LogPosition(const std::vector<GpsFix>& gps, GeoPosition* where,
   return true;
 }
 
+std::vector<int> CompassSeries(const FlightLog& log) {
+  std::vector<int> compasses;
+  for (std::size_t i = 0; i < log.magnetometers.size(); ++i) {
+    const std::string& name = log.magnetometers[i].name;
+    if (log.format == LogFormat::kULog ? name == "sensor_mag"
+                                       : name.rfind("MAG", 0) == 0) {
+      compasses.push_back(static_cast<int>(i));
+    }
+  }
+  if (compasses.empty() && !log.magnetometers.empty()) compasses.push_back(0);
+  return compasses;
+}
+
 Dataset DatasetFromLog(const FlightLog& log, int index) {
   const auto present = [&log]() {
     std::string s;

@@ -993,6 +993,49 @@ namespace {
 // D mag; + motor offsets. The reader turns it back into the raw field with
 // the message's offsets and the logged COMPASS_DIA/ODI/SCALE of the
 // compass (here compass 2, instance 1: COMPASS_DIA2_X, ...).
+// ArduPilot 4.1 on: MAG instance n is the compass of priority n+1
+// (COMPASS_PRIO<n+1>_ID), whose calibration is in the slot whose
+// COMPASS_DEV_ID* holds that ID. Here priority 1 is the second slot's
+// device: MAG instance 0 is undone with COMPASS_DIA2_*, and carries its ID.
+TEST(DataFlashReader, MagInstancesAreCompassesByPriorityBoundToSlotsById) {
+  DataFlashBuilder b;
+  b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
+  DefineMag(&b, 30, "MAG", true);
+  const std::pair<const char*, float> params[] = {
+      {"COMPASS_DEV_ID", 97539.0f},    {"COMPASS_DEV_ID2", 131874.0f},
+      {"COMPASS_PRIO1_ID", 131874.0f}, {"COMPASS_PRIO2_ID", 97539.0f},
+      {"COMPASS_DIA2_X", 1.25f},       {"COMPASS_DIA2_Y", 0.75f},
+      {"COMPASS_DIA2_Z", 1.125f}};
+  for (const auto& [name, value] : params) {
+    b.Begin(64), b.Put<std::uint64_t>(100), b.Text(name, 16), b.Put(value);
+  }
+  PutMag(&b, 30, 2000000, 0, 250, -150, 450);
+  PutMag(&b, 30, 2000100, 1, 250, -150, 450);
+  const FlightLog log = ReadDataFlashBytes(b.bytes());
+  ASSERT_EQ(log.magnetometers.size(), 2u);
+  EXPECT_EQ(log.magnetometers[0].device_id, 131874u);
+  EXPECT_EQ(log.magnetometers[1].device_id, 97539u);
+  // PutMag's offsets 12, -34, 56; no motor offsets; COMPASS_SCALE2 unset (1).
+  const Eigen::Vector3d ofs(12, -34, 56);
+  const Eigen::Vector3d slot1 =
+      Eigen::Vector3d(250 / 1.25, -150 / 0.75, 450 / 1.125) - ofs;
+  const Eigen::Vector3d slot0 = Eigen::Vector3d(250, -150, 450) - ofs;
+  EXPECT_LE((log.magnetometers[0].samples[0].b - slot1).norm(), 1e-12);
+  EXPECT_LE((log.magnetometers[1].samples[0].b - slot0).norm(), 1e-12);
+  // Before 4.1 (no COMPASS_PRIOn_ID): instance n is slot n, COMPASS_DEV_ID
+  // of that slot its ID.
+  DataFlashBuilder old;
+  old.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
+  DefineMag(&old, 30, "MAG", true);
+  old.Begin(64), old.Put<std::uint64_t>(100), old.Text("COMPASS_DEV_ID2", 16),
+      old.Put(131874.0f);
+  PutMag(&old, 30, 2000000, 1, 250, -150, 450);
+  const FlightLog before = ReadDataFlashBytes(old.bytes());
+  ASSERT_EQ(before.magnetometers.size(), 1u);
+  EXPECT_EQ(before.magnetometers[0].device_id, 131874u);
+  EXPECT_EQ(CompassSeries(before), std::vector<int>{0});
+}
+
 TEST(DataFlashReader, LoggedCorrectedFieldIsTurnedBackIntoTheRawField) {
   DataFlashBuilder b;
   b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");

@@ -69,6 +69,12 @@ void AddCalibrateCommandOptions(CLI::App* cmd, CalibrateArgs* args) {
 int RunCalibrateCommand(const CalibrateArgs& args) {
   RefuseOptionsOfTheOtherMethod(args);
   if (args.input.imu) {
+    if (args.input.all_instances) {
+      throw CLI::ValidationError(
+          "--instance",
+          "all does not apply to --method imu: the joint fit "
+          "takes one magnetometer series (give its index)");
+    }
     ImuCliOptions imu = args.imu;
     imu.list = args.input.list;
     imu.instance = args.input.instance;

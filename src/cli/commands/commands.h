@@ -47,6 +47,7 @@ struct ExportCommandOptions {
   ExportOptions options;
   bool given = false;  // the format option was given
   std::string instance_option = "--instance";  // its name, for messages
+  bool instance_given = false;                 // the instance option was given
 };
 void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
                       const std::string& format_option,
@@ -94,12 +95,15 @@ void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& rea
 
 // Writes the report and prints where to; with `show_progress`, a progress
 // line while the figures are drawn (cli/progress.h). `json`: the run's JSON
-// for result.json (null: the pipeline's own, ToJson).
+// for result.json (null: the pipeline's own, ToJson). `firmware`: the slot
+// of the log's compass in its firmware's format, for the report's parameter
+// file of that firmware (null: slot 0).
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir,
                       const ReportCommandOptions& options,
                       bool show_progress = false,
-                      const nlohmann::json* json = nullptr);
+                      const nlohmann::json* json = nullptr,
+                      const ExportOptions* firmware = nullptr);
 
 // The joint fit's options (`magcal imu`, `calibrate --method imu`): the
 // accelerometer's columns, units and sign, the pointing axis and its rolls.
@@ -159,8 +163,13 @@ struct CalibrateInput {
   // intervals (magcal/static_detect.h) are calibrated, not its samples.
   bool static_detect = false;
   CalibrateOptions options;
-  // A flight log's magnetometer series (--instance; the index --list shows).
+  // A flight log's magnetometer series (--instance; the index --list
+  // shows), or with all_instances (--instance all; the default for a log of
+  // several compasses) every compass, each calibrated and exported to the
+  // slot its device ID owns.
   int instance = 0;
+  bool all_instances = false;
+  bool instance_given = false;
   // --list: print what the input holds (cli/input.h ListInput), calibrate
   // nothing.
   bool list = false;

@@ -1,7 +1,11 @@
 // What `calibrate` and `report` share: input, static record and report.
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -138,10 +142,26 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                   "Input CSV file, or a PX4 ULog or ArduPilot DataFlash log")
       ->required();
   AddInputOptions(cmd, &input->input_options);
-  cmd->add_option("--instance", input->instance,
-                  "A log's magnetometer series, by the index --list shows")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  cmd->add_option_function<std::string>(
+         "--instance",
+         [input](const std::string& text) {
+           input->instance_given = true;
+           input->all_instances = text == "all";
+           if (!input->all_instances) input->instance = std::stoi(text);
+         },
+         "A log's magnetometer series, by the index --list shows, or 'all': "
+         "every compass (the default for a log of several), each reported "
+         "with its device ID and exported to the slot that ID owns")
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            if (text == "all") return std::string();
+            if (!text.empty() && text.size() < 6 &&
+                text.find_first_not_of("0123456789") == std::string::npos)
+              return std::string();
+            return "'" + text + "' is neither 'all' nor an index 0, 1, ...";
+          },
+          "N|all"))
+      ->option_text("N|all");
   cmd->add_flag("--list", input->list,
                 "Print the input's series, topics and magnetometer "
                 "parameters, and calibrate nothing");
@@ -205,6 +225,12 @@ void RequireFieldForOffsetOnly(const CalibrateOptions& options) {
 
 namespace {
 
+// The report folder of compass k of a log of several (--report DIR).
+std::string CompassFolder(const std::string& dir, int k) {
+  return (std::filesystem::path(dir) / ("compass" + std::to_string(k)))
+      .string();
+}
+
 // Refuses, before anything is read, options that cannot be met: offset_only
 // without --field, an export's instance out of range, the JSON and the
 // export both to standard output, and outputs that name an input.
@@ -235,7 +261,14 @@ void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outpu
                     "output: give --export-file PATH");
   }
   std::vector<OutputFolder> folders;
-  if (with_report) folders.push_back(ReportFolder(outputs.report_option, outputs.report_dir));
+  if (with_report) {
+    folders.push_back(ReportFolder(outputs.report_option, outputs.report_dir));
+    // A log of several compasses: a report folder for each.
+    for (int k = 0; is_log && k < 4; ++k) {
+      folders.push_back(ReportFolder(outputs.report_option,
+                                     CompassFolder(outputs.report_dir, k)));
+    }
+  }
   RefuseOverwritingInputs(
       {input.file, input.report.static_file},
       {{"--json", outputs.json_path},
@@ -243,24 +276,149 @@ void RefuseBadOutputs(const CalibrateInput& input, const CalibrateOutputs& outpu
       folders);
 }
 
-// Reads the input of `input` with `read`, with a progress line of the rows
-// read unless `quiet`.
-Dataset ReadWithProgress(const CalibrateInput& input, ReadOptions read,
-                         bool quiet, LogContents* contents) {
+// Reads the input of `input` with `read` (the series --instance names, or
+// every compass), with a progress line of the rows read unless `quiet`.
+std::vector<Dataset> ReadWithProgress(const CalibrateInput& input,
+                                      ReadOptions read, bool quiet,
+                                      LogContents* contents,
+                                      std::vector<int>* indices) {
   Progress reading("calibrate: rows read", ProgressWanted(quiet));
   read.progress = [&reading](std::size_t rows) {
     reading.Update(static_cast<double>(rows), 0.0);
   };
-  const Dataset data = ReadInput(input.file, read, input.instance, contents);
+  InstanceChoice choice;
+  choice.index = input.instance;
+  choice.all = input.all_instances;
+  choice.given = input.instance_given;
+  std::vector<Dataset> data =
+      ReadInputs(input.file, read, choice, contents, indices);
   reading.Finish();
   return data;
 }
 
+// The firmware whose log `log` is: PX4 for a ULog, ArduPilot for a
+// DataFlash log; false for a CSV file.
+bool LogFirmware(const LogContents& log, ExportFormat* format) {
+  if (log.format == LogFormat::kULog) *format = ExportFormat::kPx4;
+  if (log.format == LogFormat::kDataFlash) *format = ExportFormat::kArduPilot;
+  return log.format != LogFormat::kNotALog;
+}
+
+// The sensor slot of the log's series `index` in its firmware's parameters
+// (FindCompassSlot by its device ID).
+struct SeriesSlot {
+  // The export's options: `given` with the slot, device ID and priority
+  // where the export is in the log's own firmware's format.
+  ExportCommandOptions export_options;
+  // The slot in the log's firmware's format, for the report's file of it;
+  // `known` false for a CSV file or a series without a slot left.
+  bool known = false;
+  ExportOptions firmware;
+  nlohmann::json json;  // the JSON's export_slot; null where not known
+  std::string note;     // the report's line
+};
+
+// As said at SeriesSlot. Refuses (CLI::ValidationError), where the export
+// is the log's own firmware's, an --export-instance that the device's
+// stored ID binds elsewhere or that holds another device's ID, and a
+// compass with no slot left. `taken`: the slots given to the compasses
+// before it (this one's added).
+SeriesSlot SlotFor(const ExportCommandOptions& given, const LogContents& log,
+                   int index, std::vector<int>* taken) {
+  SeriesSlot out;
+  out.export_options = given;
+  ExportFormat f = ExportFormat::kPx4;
+  if (!LogFirmware(log, &f) || index < 0 ||
+      index >= static_cast<int>(log.device_ids.size()))
+    return out;
+  const bool exporting = given.given && given.options.format == f;
+  const std::uint32_t id = log.device_ids[index];
+  const CompassSlot c = FindCompassSlot(
+      f, log.parameters, id, log.instances[index], *taken, log.external[index]);
+  const std::string series =
+      log.magnetometers[index] +
+      (id != 0 ? " (device ID " + std::to_string(id) + ")" : "");
+  std::string reason = c.reason;
+  int slot = c.slot;
+  if (id == 0) {
+    // Nothing binds the series to a slot: the one asked for, else the
+    // series' instance, said as a guess.
+    slot = exporting && given.instance_given
+               ? given.options.instance
+               : std::min(log.instances[index], MaxExportInstance(f));
+    reason = "the log gives no device ID for it: slot " + std::to_string(slot) +
+             (exporting && given.instance_given
+                  ? " as " + given.instance_option + " gives"
+                  : " by its instance number") +
+             "; check that the firmware's slot " + std::to_string(slot) +
+             " is this compass";
+  } else if (exporting && given.instance_given) {
+    const int n = given.options.instance;
+    if (c.by_id && c.slot != n) {
+      throw CLI::ValidationError(
+          given.instance_option,
+          std::to_string(n) + ": " + series + " owns slot " +
+              std::to_string(c.slot) + " (" + c.reason +
+              "): the firmware would not apply slot " + std::to_string(n) +
+              " to it; give " + std::to_string(c.slot) +
+              " or leave the option out");
+    }
+    if (!c.by_id &&
+        FindCompassSlot(f, log.parameters, 0, n, *taken).slot != n) {
+      throw CLI::ValidationError(
+          given.instance_option,
+          std::to_string(n) + ": that slot holds another device's ID (" +
+              std::string(f == ExportFormat::kPx4
+                              ? "CAL_MAG" + std::to_string(n) + "_ID"
+                              : "COMPASS_DEV_ID*") +
+              "), not that of " + series);
+    }
+    if (!c.by_id)
+      reason = "given by " + given.instance_option + " (" + c.reason + ")";
+    slot = n;
+  } else if (slot < 0) {
+    if (exporting) {
+      throw CLI::ValidationError(given.instance_option,
+                                 series + ": no sensor slot: " + c.reason);
+    }
+    out.note = "firmware slot: " + series + ": none: " + c.reason;
+    return out;
+  }
+  taken->push_back(slot);
+  out.known = true;
+  out.firmware.format = f;
+  out.firmware.instance = slot;
+  out.firmware.device_id = id;
+  out.firmware.priority = c.priority;
+  if (exporting) {
+    out.firmware.system_id = given.options.system_id;
+    out.firmware.component_id = given.options.component_id;
+    out.export_options.options = out.firmware;
+  }
+  const std::string slot_name =
+      f == ExportFormat::kPx4
+          ? "CAL_MAG" + std::to_string(slot) + "_*"
+          : "COMPASS_*" +
+                (slot == 0 ? std::string() : std::to_string(slot + 1));
+  out.json = {{"format", ToString(f)},
+              {"slot", slot},
+              {"parameters", slot_name},
+              {"device_id", id},
+              {"by_id", c.by_id},
+              {"priority", c.priority >= 0 ? nlohmann::json(c.priority)
+                                           : nlohmann::json(nullptr)},
+              {"reason", reason}};
+  out.note = "firmware slot: " + series + " to " + slot_name + ": " + reason;
+  return out;
+}
+
 // Writes the JSON, the text report and the export (`export_input`, none
-// without a calibration) that `outputs` ask for.
+// without a calibration) that `outputs` ask for; `export_options` those of
+// the export rendered.
 void WriteOutputs(const CalibrateOutput& out, const CalibrateOutputs& outputs,
                   const std::optional<ExportInput>& export_input,
-                  const ExportResult& export_result) {
+                  const ExportResult& export_result,
+                  const ExportCommandOptions& export_options) {
   const bool exporting = outputs.export_options.given;
   const bool export_to_stdout = exporting && outputs.export_path == "-";
   if (export_to_stdout && out.results.calibration && outputs.print_report) {
@@ -274,7 +432,7 @@ void WriteOutputs(const CalibrateOutput& out, const CalibrateOutputs& outputs,
     if (!export_input) {
       std::cerr << "export: nothing written: the data determine no calibration\n";
     } else {
-      WriteExport(export_result, *export_input, outputs.export_options,
+      WriteExport(export_result, *export_input, export_options,
                   outputs.export_path);
     }
   }
@@ -300,6 +458,236 @@ void AddLogSeries(const LogContents& log, int instance, CalibrateOutput* out) {
   InsertReportLine(note, &out->report);
 }
 
+namespace {
+
+// One dataset calibrated (a CSV file's, or one compass of a log): the
+// still intervals first with --static-detect, the pipeline, its JSON and
+// text (with `text_report`), and the model's field in both.
+struct CompassRun {
+  bool static_detect = false;
+  Dataset positions;  // the still intervals' means, with static_detect
+  CalibrateOutput out;
+  // The dataset calibrated: `data` (the one read) or the positions.
+  const Dataset& Calibrated(const Dataset& data) const {
+    return static_detect ? positions : data;
+  }
+};
+
+CompassRun RunCompass(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs, const Dataset& data,
+                      CalibrateOptions options, const ModelField& model,
+                      bool text_report, StageTimer* timer) {
+  CompassRun run;
+  run.static_detect = input.static_detect;
+  StaticDetection detection;
+  if (input.static_detect) {
+    run.positions = DetectPositions(data, input.file, &detection);
+    timer->Lap("static_detect");
+  }
+  Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
+  options.progress = [&progress](const std::string& stage, int done,
+                                 int total) {
+    progress.Update(done, total, stage);
+  };
+  run.out = RunCalibrate(run.Calibrated(data), options, text_report);
+  progress.Finish();
+  timer->Add(run.out.results.timings);
+  if (input.static_detect)
+    run.out.json["static_detect"] = StaticDetectJson(detection);
+  AddModelField(model, &run.out);
+  return run;
+}
+
+// "&amp;" etc. for the vehicle's index page.
+std::string Html(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+// A log of several compasses (--instance all, the default for one): each
+// calibrated as a dataset of its own under the one field, reported with its
+// device ID and slot, and all exported into one file (none where one
+// compass determines no calibration). Exit status 0 where every compass is
+// calibrated, else kExitNoCalibration.
+int CalibrateCompasses(const CalibrateInput& input,
+                       const CalibrateOutputs& outputs,
+                       const std::vector<Dataset>& datasets,
+                       const std::vector<int>& indices, const LogContents& log,
+                       const CalibrateOptions& options, const ModelField& model,
+                       StageTimer* timer) {
+  const ExportCommandOptions& given = outputs.export_options;
+  const bool exporting = given.given;
+  const int n = static_cast<int>(datasets.size());
+  const std::string many =
+      input.file + " has " + std::to_string(n) + " compasses";
+  if (exporting && given.instance_given) {
+    throw CLI::ValidationError(
+        given.instance_option,
+        "names one slot, and " + many +
+            ", each exported to the slot its device ID owns: give "
+            "--instance N to export one compass to a slot of your "
+            "choice");
+  }
+  if (exporting && MaxExportInstance(given.options.format) ==
+                       std::numeric_limits<int>::max()) {
+    throw CLI::ValidationError(
+        "--export", std::string(ToString(given.options.format)) +
+                        " holds one calibration a file, and " + many +
+                        ": give --instance N, one run a compass");
+  }
+  // The slots first: a refusal before any fit.
+  std::vector<SeriesSlot> slots;
+  std::vector<int> taken;
+  for (int k = 0; k < n; ++k)
+    slots.push_back(SlotFor(given, log, indices[k], &taken));
+  ExportFormat own = ExportFormat::kPx4;
+  if (exporting && !(LogFirmware(log, &own) && own == given.options.format)) {
+    // Another firmware's format than the log's: the slots in order.
+    for (int k = 0; k < n; ++k) slots[k].export_options.options.instance = k;
+  }
+  std::vector<CompassRun> runs;
+  nlohmann::json compasses = nlohmann::json::array();
+  std::string text;
+  std::vector<std::string> failed;
+  for (int k = 0; k < n; ++k) {
+    runs.push_back(RunCompass(input, outputs, datasets[k], options, model,
+                              outputs.print_report, timer));
+    CalibrateOutput& out = runs.back().out;
+    const int index = indices[k];
+    const std::uint32_t id = log.device_ids[index];
+    if (!slots[k].note.empty()) InsertReportLine(slots[k].note, &out.report);
+    nlohmann::json entry = {{"log_index", index},
+                            {"series", log.magnetometers[index]},
+                            {"device_id", id}};
+    if (!slots[k].json.is_null()) entry["firmware_slot"] = slots[k].json;
+    entry.update(out.json);
+    out.json = entry;
+    compasses.push_back(entry);
+    if (!out.results.calibration) failed.push_back(log.magnetometers[index]);
+    text += "== compass " + std::to_string(k + 1) + " of " + std::to_string(n) +
+            ": " + log.magnetometers[index] +
+            (id != 0 ? ", device ID " + std::to_string(id)
+                     : ", no device ID in the log") +
+            " ==\n" + out.report + (k + 1 < n ? "\n" : "");
+  }
+  nlohmann::json json = {{"source", input.file},
+                         {"compasses", compasses},
+                         {"status", failed.empty() ? "ok" : "no_calibration"},
+                         {"calibrated", n - static_cast<int>(failed.size())}};
+  if (!failed.empty()) json["failed"] = failed;
+  if (!model.json.is_null()) AddFieldSource(model, &json);
+  json["log_series"] = {{"magnetometers", log.magnetometers},
+                        {"instances", indices}};
+  // Every output made in memory before the first is written.
+  std::string export_text;
+  std::vector<ExportInput> export_inputs;
+  std::vector<ExportResult> export_results;
+  if (exporting && failed.empty()) {
+    for (int k = 0; k < n; ++k) {
+      export_inputs.push_back(ExportInputOf(*runs[k].out.results.calibration,
+                                            runs[k].out.results.units,
+                                            datasets[k].source));
+      export_results.push_back(
+          RenderExport(export_inputs.back(), slots[k].export_options));
+    }
+    export_text = JoinExports(given.options.format, export_results);
+  }
+  if (!outputs.report_dir.empty()) {
+    std::string rows;
+    for (int k = 0; k < n; ++k) {
+      const std::string folder = CompassFolder(outputs.report_dir, k);
+      RunReport(runs[k].Calibrated(datasets[k]), runs[k].out.results, folder,
+                input.report, ProgressWanted(outputs.quiet_progress),
+                &runs[k].out.json,
+                slots[k].known ? &slots[k].firmware : nullptr);
+      const nlohmann::json& e = compasses[k];
+      rows +=
+          "<tr><td><a href=\"compass" + std::to_string(k) + "/index.html\">" +
+          Html(log.magnetometers[indices[k]]) + "</a></td><td>" +
+          std::to_string(log.device_ids[indices[k]]) + "</td><td>" +
+          Html(e.contains("firmware_slot")
+                   ? e["firmware_slot"]["parameters"].get<std::string>() +
+                         ": " + e["firmware_slot"]["reason"].get<std::string>()
+                   : std::string("-")) +
+          "</td><td>" +
+          (runs[k].out.results.calibration ? "calibrated" : "no calibration") +
+          "</td></tr>\n";
+    }
+    const std::string page =
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>magcal: " +
+        Html(input.file) + "</title></head><body>\n<h1>" + Html(input.file) +
+        ": " + std::to_string(n) + " compasses</h1>\n" +
+        (model.text.empty() ? std::string()
+                            : "<p>" + Html(model.text) + "</p>\n") +
+        "<table border=\"1\">\n<tr><th>series</th><th>device ID</th><th>export "
+        "slot</th><th>status</th></tr>\n" +
+        rows +
+        "</table>\n<p>Each compass's report: its folder. The run's JSON: "
+        "<a href=\"result.json\">result.json</a>.</p>\n</body></html>\n";
+    WriteFileAtomic(
+        (std::filesystem::path(outputs.report_dir) / "result.json").string(),
+        json.dump(2) + "\n");
+    WriteFileAtomic(
+        (std::filesystem::path(outputs.report_dir) / "index.html").string(),
+        page);
+    std::cerr
+        << "report: "
+        << (std::filesystem::path(outputs.report_dir) / "index.html").string()
+        << " (" << n << " compasses)\n";
+    timer->Lap("report");
+  }
+  const bool export_to_stdout = exporting && outputs.export_path == "-";
+  if (export_to_stdout && outputs.print_report) {
+    WriteResults(outputs.json_path, json, true, text);
+    std::cerr << text;
+  } else {
+    WriteResults(outputs.json_path, json, !outputs.print_report, text);
+  }
+  if (exporting) {
+    if (!failed.empty()) {
+      std::cerr << "export: nothing written: " << failed.size() << " of " << n
+                << " compasses determine no calibration (";
+      for (std::size_t i = 0; i < failed.size(); ++i)
+        std::cerr << (i ? ", " : "") << failed[i];
+      std::cerr << "); give --instance N to export the others one by one\n";
+    } else {
+      WriteFileAtomic(outputs.export_path, export_text);
+      for (int k = 0; k < n; ++k) {
+        for (const Warning& w : export_results[k].warnings) {
+          std::cerr << "export: " << log.magnetometers[indices[k]]
+                    << ": warning: " << w.message << "\n";
+        }
+      }
+      for (const SeriesSlot& slot : slots) {
+        if (!slot.note.empty()) std::cerr << "export: " << slot.note << "\n";
+      }
+    }
+  }
+  timer->Lap("write");
+  if (input.timings) PrintTimings(timer->timings(), std::cerr);
+  return failed.empty() ? 0 : kExitNoCalibration;
+}
+
+}  // namespace
+
 int CalibrateAndWrite(const CalibrateInput& input,
                       const CalibrateOutputs& outputs) {
   if (input.list) {
@@ -313,50 +701,54 @@ int CalibrateAndWrite(const CalibrateInput& input,
   ReadOptions read = input.input_options.Resolve();
   const ReadOptions static_read = StaticReadOptions(input, read);
   read.binning = input.options.fit.binning;
-  LogContents log_contents;
-  const Dataset data =
-      ReadWithProgress(input, read, outputs.quiet_progress, &log_contents);
+  LogContents log;
+  std::vector<int> indices;
+  const std::vector<Dataset> datasets =
+      ReadWithProgress(input, read, outputs.quiet_progress, &log, &indices);
   timer.Lap("read");
   CalibrateOptions options = input.options;
   // The field from the World Magnetic Model: at --location or the log's GPS.
   const ModelField model = FieldFromModel(input.location, input.date,
                                           input.options.field_magnitude > 0.0,
-                                          data.units, log_contents.gps);
+                                          datasets.front().units, log.gps);
   if (model.used) options.field_magnitude = model.field;
   RequireFieldForOffsetOnly(options);
   if (with_report && !input.report.static_file.empty()) {
     ReadStaticRecord(input.report, static_read, &options);
     timer.Lap("read_static_record");
   }
-  StaticDetection detection;
-  const Dataset positions = input.static_detect ? DetectPositions(data, input.file, &detection) : Dataset();
-  if (input.static_detect) timer.Lap("static_detect");
-  const Dataset& calibrated = input.static_detect ? positions : data;
-  Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
-  options.progress = [&progress](const std::string& stage, int done, int total) {
-    progress.Update(done, total, stage);
-  };
+  if (datasets.size() > 1) {
+    return CalibrateCompasses(input, outputs, datasets, indices, log, options,
+                              model, &timer);
+  }
+  const Dataset& data = datasets.front();
+  // The export's slot, from the compass's device ID (refused before the fit).
+  std::vector<int> taken;
+  const SeriesSlot slot =
+      SlotFor(outputs.export_options, log, indices.front(), &taken);
+  const ExportCommandOptions& export_options = slot.export_options;
   // The text report only where it is printed.
-  CalibrateOutput out = RunCalibrate(calibrated, options, outputs.print_report);
-  progress.Finish();
-  timer.Add(out.results.timings);
-  if (input.static_detect) out.json["static_detect"] = StaticDetectJson(detection);
-  AddModelField(model, &out);
-  AddLogSeries(log_contents, input.instance, &out);
+  CompassRun run = RunCompass(input, outputs, data, options, model,
+                              outputs.print_report, &timer);
+  CalibrateOutput& out = run.out;
+  AddLogSeries(log, indices.front(), &out);
+  if (!slot.json.is_null()) out.json["firmware_slot"] = slot.json;
+  if (!slot.note.empty()) InsertReportLine(slot.note, &out.report);
   // Every output made in memory before the first is written: an export
   // that cannot be made (no units) leaves no JSON and no report behind.
   std::optional<ExportInput> export_input;
   ExportResult export_result;
   if (exporting && out.results.calibration) {
     export_input = ExportInputOf(*out.results.calibration, out.results.units, data.source);
-    export_result = RenderExport(*export_input, outputs.export_options);
+    export_result = RenderExport(*export_input, export_options);
   }
   if (with_report) {
-    RunReport(calibrated, out.results, outputs.report_dir, input.report,
-              ProgressWanted(outputs.quiet_progress), &out.json);
+    RunReport(run.Calibrated(data), out.results, outputs.report_dir,
+              input.report, ProgressWanted(outputs.quiet_progress), &out.json,
+              slot.known ? &slot.firmware : nullptr);
     timer.Lap("report");
   }
-  WriteOutputs(out, outputs, export_input, export_result);
+  WriteOutputs(out, outputs, export_input, export_result, export_options);
   timer.Lap("write");
   if (input.timings) PrintTimings(timer.timings(), std::cerr);
   return out.results.calibration ? 0 : kExitNoCalibration;
@@ -364,8 +756,13 @@ int CalibrateAndWrite(const CalibrateInput& input,
 
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& o,
-                      bool show_progress, const nlohmann::json* json) {
+                      bool show_progress, const nlohmann::json* json,
+                      const ExportOptions* firmware) {
   ReportOptions options;
+  if (firmware != nullptr) {
+    (firmware->format == ExportFormat::kPx4 ? options.px4 : options.ardupilot) =
+        *firmware;
+  }
   options.out_dir = dir;
   options.result = json;
   options.gnuplot = o.gnuplot;

@@ -67,10 +67,16 @@ void AddExportOptions(CLI::App* cmd, ExportCommandOptions* options,
       ->check(CLI::IsMember({"px4", "ardupilot", "matlab", "c", "json"}))
       ->required(format_option == "--format");
   options->instance_option = instance_option;
-  cmd->add_option(instance_option, options->options.instance,
-                  "The firmware's sensor slot: PX4 CAL_MAG<n> (0-3), "
-                  "ArduPilot compass n+1 (0-2)")
-      ->capture_default_str();
+  cmd->add_option_function<int>(
+         instance_option,
+         [options](int n) {
+           options->options.instance = n;
+           options->instance_given = true;
+         },
+         "The firmware's sensor slot: PX4 CAL_MAG<n> (0-3), ArduPilot "
+         "compass n+1 (0-2); default: from a log, the slot whose stored ID "
+         "is the compass's (else a free one), else 0")
+      ->default_str("0");
   // calibrate's --export options are named after it: --export-system-id.
   const std::string prefix = format_option == "--format" ? "--" : "--export-";
   cmd->add_option(prefix + "system-id", options->options.system_id,

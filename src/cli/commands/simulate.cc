@@ -1,6 +1,7 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <optional>
 #include <string>
 
@@ -33,6 +34,7 @@ struct SimulateArgs {
   std::string output;
   std::vector<double> matrix, scale, offset, noise, k2, k3;
   long long free_count = 0;
+  int compasses = 1;  // --compasses: a vehicle's, with --ulog --free
   int digits = 17;
   bool quiet = false;
   bool ulog = false;
@@ -216,9 +218,59 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
   return fix;
 }
 
+// The device IDs of a simulated vehicle's compasses, as PX4 forms them
+// (bus type, bus, address, device type), and the slot each is stored in:
+// compass k in CAL_MAG<N-1-k>_ID, the reverse of the series' order, so
+// that a calibrator that takes the series' order for the slots' is wrong.
+constexpr std::uint32_t kCompassIds[4] = {396825, 589858, 197644, 722185};
+
+// --compasses N: the vehicle's ULog, every compass read at each of the
+// orientations (SimulateVehicleSamples), compass k VehicleCompass(k).
+int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
+                    const std::optional<GpsFix>& gps) {
+  if (!args.ulog || args.free_count <= 0) {
+    throw CLI::ValidationError("--compasses", "needs --ulog and --free N");
+  }
+  const int n = args.compasses;
+  std::vector<SensorModel> sensors;
+  std::vector<std::uint32_t> ids;
+  std::vector<std::pair<std::string, float>> parameters;
+  for (int k = 0; k < n; ++k) {
+    sensors.push_back(VehicleCompass(sim.sensor, k, sim.field.magnitude));
+    ids.push_back(kCompassIds[k]);
+  }
+  for (int slot = 0; slot < n; ++slot) {
+    // float parameters in this writer: the IDs are below 2^24, exact.
+    parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID",
+                          static_cast<float>(kCompassIds[n - 1 - slot])});
+  }
+  // A priority stored for compass 0's slot, which calibrate keeps.
+  parameters.push_back({"CAL_MAG" + std::to_string(n - 1) + "_PRIO", 75.0f});
+  for (int k = 0; k < n; ++k) {
+    std::cerr << "simulate: compass " << k << ": sensor_mag instance " << k
+              << ", device ID " << kCompassIds[k] << ", stored in CAL_MAG"
+              << n - 1 - k << "_ID\n";
+  }
+  AtomicFileWriter file(args.output);
+  ULogWriter log(file.stream(), parameters, 100.0, false, gps.has_value(), ids);
+  if (gps) log.WriteGps(*gps);
+  SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
+                         sim.seed, [&](const std::vector<Eigen::Vector3d>& b) {
+                           Sample s;
+                           s.b = b[0];
+                           log.Write(s);
+                           for (int k = 1; k < n; ++k)
+                             log.WriteMagnetometer(k, b[k]);
+                         });
+  file.ThrowIfFailed();
+  file.Commit();
+  return 0;
+}
+
 int RunSimulate(const SimulateArgs& args) {
   SimulatorOptions sim = SimulatorFromArgs(args);
   const std::optional<GpsFix> gps = GpsOf(args, &sim);
+  if (args.compasses > 1) return SimulateVehicle(args, sim, gps);
   if (args.hand_held.positions > 0) {
     // The hand-held recording, streamed with its time stamps.
     HandHeldOptions h = args.hand_held;
@@ -280,6 +332,14 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_flag("--ulog", args->ulog,
                 "Write a PX4 ULog (topic sensor_mag, the readings taken as "
                 "gauss) instead of CSV: with --free or --hand-held");
+  cmd->add_option("--compasses", args->compasses,
+                  "With --ulog --free: a vehicle of N compasses (1-4) turned "
+                  "together, sensor_mag instances 0..N-1 with device IDs and "
+                  "stored CAL_MAGn_ID in the reverse order; compass 0 the "
+                  "sensor of the options, compass k W (I + k E), o + k F d "
+                  "(docs/cli.md)")
+      ->check(CLI::Range(1, 4))
+      ->capture_default_str();
   cmd->add_option("--location", args->location,
                   "With --ulog: LAT,LON[,HEIGHT_KM], a GNSS fix there in the "
                   "log (vehicle_gps_position), and the field there from the "

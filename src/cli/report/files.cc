@@ -76,10 +76,11 @@ void AddFigures(const Dataset& data, const CalibrateResults& results,
 
 // The firmware parameters, where the units allow an export: their files,
 // (file, label) of each in *firmware, and what to know about them in *note.
-void AddFirmwareFiles(const Dataset& data, const CalibrateResults& results,
-                      DataFiles* files,
-                      std::vector<std::pair<std::string, std::string>>* firmware,
-                      std::string* firmware_note) {
+void AddFirmwareFiles(
+    const Dataset& data, const CalibrateResults& results,
+    const ReportOptions& options, DataFiles* files,
+    std::vector<std::pair<std::string, std::string>>* firmware,
+    std::string* firmware_note) {
   if (!results.calibration) return;
   const ExportInput e = ExportInputOf(*results.calibration, results.units, data.source);
   if (results.units == FieldUnits::kRaw) {
@@ -93,8 +94,8 @@ void AddFirmwareFiles(const Dataset& data, const CalibrateResults& results,
       {ExportFormat::kArduPilot, {"ardupilot.parm", "ArduPilot (.parm)"}}};
   for (const auto& [format, file] : formats) {
     try {
-      ExportOptions o;
-      o.format = format;
+      const ExportOptions& o =
+          format == ExportFormat::kPx4 ? options.px4 : options.ardupilot;
       const ExportResult r = ExportCalibration(e, o);
       files->emplace_back(file.first, r.text);
       firmware->emplace_back(file.first, file.second);
@@ -219,7 +220,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   files.emplace_back("result.json", json.dump(2) + "\n");
   std::vector<std::pair<std::string, std::string>> firmware;
   std::string firmware_note;
-  AddFirmwareFiles(data, results, &files, &firmware, &firmware_note);
+  AddFirmwareFiles(data, results, options, &files, &firmware, &firmware_note);
 
   ReportFiles out;
   for (const Figure& f : figures) {

@@ -11,6 +11,7 @@
 
 #include "cli/io.h"
 #include "magcal/csv.h"
+#include "magcal/firmware_export.h"
 #include "magcal/pipeline.h"
 #include "magcal/sweep_data.h"
 
@@ -39,6 +40,10 @@ struct ReportOptions {
   // program's keys beyond the pipeline's (static_detect, field_source)
   // with it. Null: ToJson(results).
   const nlohmann::json* result = nullptr;
+  // The slots (and device IDs) of the report's px4.params and
+  // ardupilot.parm: slot 0 unless a log's compass owns another.
+  ExportOptions px4{ExportFormat::kPx4};
+  ExportOptions ardupilot{ExportFormat::kArduPilot};
 };
 
 struct ReportFiles {

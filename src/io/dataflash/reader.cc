@@ -13,6 +13,8 @@
 #include <string>
 #include <string_view>
 
+#include "magcal/firmware_export.h"
+
 namespace magcal {
 namespace internal::dataflash {
 namespace {
@@ -118,7 +120,9 @@ FlightLog DataFlashReader::Read() {
   for (const auto& [id, t] : types_) {
     if (t.count > 0) counts[t.name] += t.count;
   }
-  return Finish(counts);
+  FlightLog log = Finish(counts);
+  for (LogSeries& m : log.magnetometers) m.device_id = DeviceIdOf(m.instance);
+  return log;
 }
 
 std::size_t DataFlashReader::Length(std::size_t at, unsigned type) const {
@@ -221,7 +225,7 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
                         FieldValue(t.axis[2].format, p + t.axis[2].offset));
       if (mag && t.has_offsets) {
         bool motor = false;
-        b = UndoCorrection(t, p, instance, b, &motor);
+        b = UndoCorrection(t, p, SlotOf(instance), b, &motor);
         ++undone_[instance];
         if (motor) ++motor_[instance];
       } else if (mag) {
@@ -234,11 +238,13 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
   }
 }
 
-Eigen::Vector3d DataFlashReader::UndoCorrection(const Type& t, const unsigned char* p,
-                                                int instance, const Eigen::Vector3d& logged,
+Eigen::Vector3d DataFlashReader::UndoCorrection(const Type& t,
+                                                const unsigned char* p,
+                                                int slot,
+                                                const Eigen::Vector3d& logged,
                                                 bool* motor) const {
-  // Compass 1, 2, 3 (MAG instance 0, 1, 2): COMPASS_DIA_X, COMPASS_DIA2_X, ...
-  const std::string n = instance <= 0 ? "" : std::to_string(instance + 1);
+  // Slots 0, 1, 2: COMPASS_DIA_X, COMPASS_DIA2_X, ...
+  const std::string n = slot <= 0 ? "" : std::to_string(slot + 1);
   const char axes[3] = {'X', 'Y', 'Z'};
   Eigen::Vector3d ofs, mot = Eigen::Vector3d::Zero(), dia, odi;
   for (int j = 0; j < 3; ++j) {
@@ -257,6 +263,33 @@ Eigen::Vector3d DataFlashReader::UndoCorrection(const Type& t, const unsigned ch
   if (!(scale >= 0.85 && scale <= 1.4)) scale = 1.0;  // have_scale_factor()
   const Eigen::Vector3d unmatrixed = d.fullPivLu().solve(logged - mot);
   return unmatrixed / scale - ofs;
+}
+
+std::uint32_t DataFlashReader::DeviceIdOf(int instance) const {
+  if (instance < 0 || instance > 2) return 0;
+  const auto id = [](double v) {
+    return std::isfinite(v) && v > 0.0 && v < 4294967296.0
+               ? static_cast<std::uint32_t>(v)
+               : 0u;
+  };
+  const std::uint32_t by_priority =
+      id(Param("COMPASS_PRIO" + std::to_string(instance + 1) + "_ID", 0.0));
+  if (by_priority != 0) return by_priority;
+  return id(Param(instance == 0
+                      ? "COMPASS_DEV_ID"
+                      : "COMPASS_DEV_ID" + std::to_string(instance + 1),
+                  0.0));
+}
+
+int DataFlashReader::SlotOf(int instance) {
+  auto it = slots_.find(instance);
+  if (it != slots_.end()) return it->second;
+  const CompassSlot c =
+      FindCompassSlot(ExportFormat::kArduPilot, log_.parameters,
+                      DeviceIdOf(instance), instance);
+  const int slot = c.by_id ? c.slot : instance;
+  slots_[instance] = slot;
+  return slot;
 }
 
 }  // namespace internal::dataflash

@@ -20,12 +20,12 @@
 #ifndef MAGCAL_IO_DATAFLASH_READER_H_
 #define MAGCAL_IO_DATAFLASH_READER_H_
 
+#include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <utility>
-
-#include <Eigen/Core>
 
 #include "io/log_bytes.h"
 #include "magcal/flight_log.h"
@@ -97,8 +97,21 @@ class DataFlashReader : LogBytes {
   // / scale - offsets, with the offsets of the message and D and the scale
   // from the PARM values logged so far. Sets *motor when a motor offset was
   // not zero.
-  Eigen::Vector3d UndoCorrection(const Type& t, const unsigned char* p, int instance,
-                                 const Eigen::Vector3d& logged, bool* motor) const;
+  // `slot`: the compass's calibration slot (SlotOf), whose COMPASS_DIA,
+  // _ODI and _SCALE parameters apply.
+  Eigen::Vector3d UndoCorrection(const Type& t, const unsigned char* p,
+                                 int slot, const Eigen::Vector3d& logged,
+                                 bool* motor) const;
+  // The device ID of MAG instance `instance`: COMPASS_PRIO<instance+1>_ID
+  // (ArduPilot 4.1 on: the MAG instance is the compass of that priority),
+  // else COMPASS_DEV_ID of the slot of that number; 0 where neither is
+  // logged.
+  std::uint32_t DeviceIdOf(int instance) const;
+  // The calibration slot of MAG instance `instance` (FindCompassSlot by its
+  // device ID; the instance itself where no stored ID names it), from the
+  // parameters logged before its first sample.
+  int SlotOf(int instance);
+  std::map<int, int> slots_;
   double Param(const std::string& name, double fallback) const {
     auto it = params_.find(name);
     return it == params_.end() ? fallback : it->second;

@@ -131,6 +131,8 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
     feed.collector = c;
     feed.series = c->Get(rank, sub->topic, sub->multi_id, units);
     feed.time = time;
+    feed.has_device_id = Find(f, "device_id", "uint32_t", 1, &feed.device_id);
+    feed.has_external = Find(f, "is_external", "bool", 1, &feed.external);
     sub->feeds.push_back(feed);
   };
   if (sub->topic == "sensor_mag") xyz_feed(&mags_, 0, "gauss");
@@ -202,6 +204,14 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
     double v[3];
     for (int j = 0; j < 3; ++j) v[j] = LoadSlot(p + feed.axis[j].offset, feed.axis[j]);
     feed.collector->Add(feed.series, t_s, v[0], v[1], v[2]);
+    if (feed.has_device_id) {
+      const double id = LoadSlot(p + feed.device_id.offset, feed.device_id);
+      if (id != 0.0) feed.series->device_id = static_cast<std::uint32_t>(id);
+    }
+    if (feed.has_external) {
+      feed.series->external =
+          LoadSlot(p + feed.external.offset, feed.external) != 0.0;
+    }
   }
   if (sub.gps.active) {
     const GpsFeed& g = sub.gps;

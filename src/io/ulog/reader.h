@@ -78,6 +78,9 @@ struct Feed {
   LogSeries* series = nullptr;
   Slot time;
   Slot axis[3];
+  // sensor_mag's device_id and is_external, where its format has them.
+  bool has_device_id = false, has_external = false;
+  Slot device_id, external;
 };
 
 // What a GNSS topic (vehicle_gps_position, sensor_gps) feeds: the fields of

@@ -35,17 +35,25 @@ std::string Le(T v) {
 ULogWriter::ULogWriter(
     std::ostream& out,
     const std::vector<std::pair<std::string, float>>& parameters,
-    double rate_hz, bool with_accelerometer, bool with_gps)
+    double rate_hz, bool with_accelerometer, bool with_gps,
+    const std::vector<std::uint32_t>& mag_device_ids)
     : out_(out),
       dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01),
       with_accelerometer_(with_accelerometer),
-      with_gps_(with_gps) {
+      with_gps_(with_gps),
+      mag_ids_(mag_device_ids) {
+  if (mag_ids_.size() > 4) {
+    throw std::invalid_argument("ULogWriter: at most 4 magnetometers");
+  }
   // Header: magic "ULog" 0x01 0x12 0x35, version 1, the start time (us).
   out_ << std::string("ULog\x01\x12\x35", 7) << '\x01' << Le<std::uint64_t>(0);
   // Flag bits ('B', right after the header): compat, incompat flags and
   // three appended-data offsets, all zero.
   Message('B', std::string(40, '\0'));
-  Message('F', "sensor_mag:uint64_t timestamp;float x;float y;float z;");
+  Message('F', mag_ids_.empty()
+                   ? "sensor_mag:uint64_t timestamp;float x;float y;float z;"
+                   : "sensor_mag:uint64_t timestamp;uint32_t device_id;float "
+                     "x;float y;float z;");
   if (with_accelerometer_) {
     Message('F', "sensor_accel:uint64_t timestamp;float x;float y;float z;");
   }
@@ -62,6 +70,12 @@ ULogWriter::ULogWriter(
   }
   // add_logged_message: multi_id 0, msg_id 0, the topic's name.
   Message('A', std::string(1, '\0') + Le<std::uint16_t>(0) + "sensor_mag");
+  // msg_id 3, 4, 5: magnetometers 1, 2, 3 (multi_id 1, 2, 3).
+  for (std::size_t i = 1; i < mag_ids_.size(); ++i) {
+    Message('A', std::string(1, static_cast<char>(i)) +
+                     Le<std::uint16_t>(static_cast<std::uint16_t>(2 + i)) +
+                     "sensor_mag");
+  }
   // msg_id 1: the accelerometer.
   if (with_accelerometer_) {
     Message('A', std::string(1, '\0') + Le<std::uint16_t>(1) + "sensor_accel");
@@ -115,12 +129,35 @@ void ULogWriter::Data(std::uint16_t msg_id, std::uint64_t us,
                    Le<float>(static_cast<float>(v(2))));
 }
 
+void ULogWriter::Mag(int index, std::uint64_t us, const Eigen::Vector3d& b) {
+  last_us_ = us;
+  if (mag_ids_.empty()) {
+    Data(0, us, b);
+    return;
+  }
+  const auto id = static_cast<std::uint16_t>(index == 0 ? 0 : 2 + index);
+  Message('D', Le<std::uint16_t>(id) + Le<std::uint64_t>(us) +
+                   Le<std::uint32_t>(mag_ids_[index]) +
+                   Le<float>(static_cast<float>(b(0))) +
+                   Le<float>(static_cast<float>(b(1))) +
+                   Le<float>(static_cast<float>(b(2))));
+}
+
+void ULogWriter::WriteMagnetometer(int index, const Eigen::Vector3d& b) {
+  if (index < 1 || index >= static_cast<int>(mag_ids_.size()) || first_) {
+    throw std::logic_error(
+        "ULogWriter: WriteMagnetometer takes a magnetometer after the first, "
+        "after a Write");
+  }
+  Mag(index, last_us_, b);
+}
+
 void ULogWriter::Write(const Sample& s) {
   if (with_accelerometer_) {
     throw std::logic_error(
         "ULogWriter: a writer with an accelerometer writes both sensors");
   }
-  Data(0, NextTimeUs(s.t_s), s.b);
+  Mag(0, NextTimeUs(s.t_s), s.b);
 }
 
 void ULogWriter::Write(const Sample& s, const Eigen::Vector3d& accel_ms2) {
@@ -129,7 +166,7 @@ void ULogWriter::Write(const Sample& s, const Eigen::Vector3d& accel_ms2) {
         "ULogWriter: a writer without an accelerometer writes the field only");
   }
   const std::uint64_t us = NextTimeUs(s.t_s);
-  Data(0, us, s.b);
+  Mag(0, us, s.b);
   Data(1, us, accel_ms2);
 }
 

@@ -1,0 +1,309 @@
+// Every compass of a vehicle in one run (issue 31 item 1): the slots the
+// firmware binds to the compasses' device IDs, chosen as PX4 and ArduPilot
+// choose them (FindCompassSlot), and `calibrate` on a simulated vehicle
+// whose stored IDs are in the reverse of its series' order.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "magcal/firmware_export.h"
+#include "magcal/flight_log.h"
+#include "magcal/simulator.h"
+#include "test_util.h"
+
+namespace magcal {
+namespace {
+
+using testing::RunMagcal;
+using Parameters = std::vector<std::pair<std::string, double>>;
+
+TEST(FindCompassSlot, Px4BindsByIdThenTheSeriesOwnFreeSlotThenTheFirstFree) {
+  const Parameters stored = {{"CAL_MAG0_ID", 589858}, {"CAL_MAG1_ID", 396825},
+                             {"CAL_MAG2_ID", 0},      {"CAL_MAG1_PRIO", 88},
+                             {"CAL_MAG0_PRIO", -1},   {"CAL_MAG1_ID", 396825}};
+  // By ID, whatever the series' instance; the stored priority kept.
+  CompassSlot c = FindCompassSlot(ExportFormat::kPx4, stored, 396825, 0);
+  EXPECT_EQ(c.slot, 1);
+  EXPECT_TRUE(c.by_id);
+  EXPECT_EQ(c.priority, 88);
+  EXPECT_EQ(c.reason, "CAL_MAG1_ID holds device 396825");
+  // By ID with an uninitialised priority (-1): PX4's default, 50 internal.
+  c = FindCompassSlot(ExportFormat::kPx4, stored, 589858, 3);
+  EXPECT_EQ(c.slot, 0);
+  EXPECT_EQ(c.priority, 50);
+  // A new device: its own instance where that slot is free (CAL_MAG3_ID not
+  // stored, CAL_MAG2_ID 0), else the first free; 75 for an external one.
+  c = FindCompassSlot(ExportFormat::kPx4, stored, 722185, 3, {}, 1);
+  EXPECT_EQ(c.slot, 3);
+  EXPECT_FALSE(c.by_id);
+  EXPECT_EQ(c.priority, 75);
+  c = FindCompassSlot(ExportFormat::kPx4, stored, 722185, 1);
+  EXPECT_EQ(c.slot, 2);
+  EXPECT_NE(c.reason.find("the first free slot, 2"), std::string::npos)
+      << c.reason;
+  // Slots other compasses of the run took are not free.
+  c = FindCompassSlot(ExportFormat::kPx4, stored, 722185, 2, {2, 3});
+  EXPECT_EQ(c.slot, -1);
+  EXPECT_NE(c.reason.find("every slot"), std::string::npos) << c.reason;
+  // A device whose slot another compass of the run took: none.
+  c = FindCompassSlot(ExportFormat::kPx4, stored, 396825, 1, {1});
+  EXPECT_EQ(c.slot, -1);
+  // PX4 stores the ID as int32: a device ID above 2^31 reads back negative.
+  const std::uint32_t high = 0x80A1B2C3u;
+  const Parameters negative = {
+      {"CAL_MAG2_ID", static_cast<double>(static_cast<std::int32_t>(high))}};
+  EXPECT_EQ(FindCompassSlot(ExportFormat::kPx4, negative, high, 0).slot, 2);
+  // A PX4 before 1.12 (CAL_MAGn_EN, no CAL_MAGn_PRIO): no priority.
+  EXPECT_EQ(FindCompassSlot(ExportFormat::kPx4,
+                            {{"CAL_MAG0_ID", 5}, {"CAL_MAG0_EN", 1}}, 5, 0)
+                .priority,
+            -1);
+  // Formats without slots.
+  EXPECT_EQ(FindCompassSlot(ExportFormat::kMatlab, stored, 396825, 2).slot, 0);
+}
+
+TEST(FindCompassSlot, ArduPilotBindsByCompassDevId) {
+  const Parameters stored = {{"COMPASS_DEV_ID", 97539},
+                             {"COMPASS_DEV_ID2", 131874},
+                             {"COMPASS_DEV_ID3", 0}};
+  CompassSlot c = FindCompassSlot(ExportFormat::kArduPilot, stored, 131874, 0);
+  EXPECT_EQ(c.slot, 1);
+  EXPECT_TRUE(c.by_id);
+  EXPECT_EQ(c.priority, -1);
+  EXPECT_EQ(c.reason, "COMPASS_DEV_ID2 holds device 131874");
+  c = FindCompassSlot(ExportFormat::kArduPilot, stored, 263178, 0);
+  EXPECT_EQ(c.slot, 2);
+  EXPECT_FALSE(c.by_id);
+}
+
+// The three PX4 header lines once, then each compass's lines.
+TEST(JoinExports, OneQGroundControlHeaderForEveryCompass) {
+  ExportInput in;
+  in.units = FieldUnits::kGauss;
+  in.calibration.matrix << 1.02, 0.01, 0.0, 0.0, 0.97, 0.02, 0.0, 0.0, 1.01;
+  in.calibration.offset = Eigen::Vector3d(0.031, -0.12, 0.07);
+  std::vector<ExportResult> files;
+  for (int slot : {2, 0}) {
+    ExportOptions o;
+    o.format = ExportFormat::kPx4;
+    o.instance = slot;
+    o.device_id = 396825 + slot;
+    o.priority = 75;
+    files.push_back(ExportCalibration(in, o));
+  }
+  const std::string text = JoinExports(ExportFormat::kPx4, files);
+  std::size_t headers = 0;
+  for (std::size_t at = text.find("# Onboard parameters");
+       at != std::string::npos; at = text.find("# Onboard parameters", at + 1))
+    ++headers;
+  EXPECT_EQ(headers, 1u);
+  EXPECT_NE(text.find("1\t1\tCAL_MAG2_ID\t396827\t6\n"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("1\t1\tCAL_MAG0_ID\t396825\t6\n"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("1\t1\tCAL_MAG0_PRIO\t75\t6\n"), std::string::npos)
+      << text;
+  EXPECT_THROW(JoinExports(ExportFormat::kMatlab, files),
+               std::invalid_argument);
+}
+
+TEST(ULogWriter, SeveralMagnetometersReadBackWithTheirDeviceIds) {
+  std::ostringstream out;
+  {
+    ULogWriter w(out, {{"CAL_MAG0_ID", 197644.0f}}, 50.0, false, false,
+                 {396825, 589858, 197644});
+    Sample s;
+    for (int i = 0; i < 4; ++i) {
+      s.b = Eigen::Vector3d(0.25 + i, -0.125, 0.5);
+      w.Write(s);
+      w.WriteMagnetometer(1, Eigen::Vector3d(1.5, 0.25 * i, -0.75));
+      w.WriteMagnetometer(2, Eigen::Vector3d(-0.5, 0.125, 0.0625 * i));
+    }
+    EXPECT_THROW(w.WriteMagnetometer(3, s.b), std::logic_error);
+  }
+  std::istringstream in(out.str());
+  const FlightLog log = ReadULog(in, "vehicle.ulg");
+  ASSERT_EQ(log.magnetometers.size(), 3u);
+  const std::uint32_t ids[3] = {396825, 589858, 197644};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(log.magnetometers[k].name, "sensor_mag");
+    EXPECT_EQ(log.magnetometers[k].instance, k);
+    EXPECT_EQ(log.magnetometers[k].device_id, ids[k]);
+    ASSERT_EQ(log.magnetometers[k].samples.size(), 4u);
+    // One time stamp for the three at each step (50 Hz).
+    EXPECT_EQ(log.magnetometers[k].samples[3].t_s, 0.06);
+  }
+  EXPECT_EQ(log.magnetometers[1].samples[2].b,
+            Eigen::Vector3d(1.5, 0.5, -0.75));
+  EXPECT_EQ(CompassSeries(log), (std::vector<int>{0, 1, 2}));
+}
+
+// The "name value" lines of a QGroundControl file.
+std::map<std::string, double> Px4Values(const std::string& text) {
+  std::map<std::string, double> v;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    int system = 0, component = 0, type = 0;
+    std::string name;
+    double value = 0.0;
+    f >> system >> component >> name >> value >> type;
+    v[name] = value;
+  }
+  return v;
+}
+
+// simulate --compasses 3: compass k in sensor_mag instance k, its device ID
+// stored in CAL_MAG<2-k>_ID. calibrate writes each compass into the slot its
+// ID owns, with the calibration the firmware then applies: S (raw - off)
+// with S the symmetric form of the truth's inverse, (W W^T)^(-1/2) (the
+// simulated readings are W B + o with |B| = F).
+TEST(VehicleCalibration, EveryCompassGoesToTheSlotItsDeviceIdOwns) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "vehicle.ulg").string();
+  const double field = 0.48371;
+  SensorModel base;
+  base.w << 1.07, 0.021, -0.013, 0.012, 0.951, 0.034, -0.018, 0.011, 1.094;
+  base.offset = Eigen::Vector3d(0.117, -0.053, 0.204);
+  const auto sim = RunMagcal(
+      "simulate --ulog --free 3000 --compasses 3 --noise 0 --field 0.48371 "
+      "--seed 11 "
+      "--matrix 1.07,0.021,-0.013,0.012,0.951,0.034,-0.018,0.011,1.094 "
+      "--offset 0.117,-0.053,0.204 -q -o '" +
+      log + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const std::string params = (dir / "all.params").string();
+  const auto run = RunMagcal(
+      "calibrate '" + log + "' --field 0.48371 -q --export px4 " +
+      "--export-file '" + params + "' --json '" + (dir / "out.json").string() +
+      "' --report '" + (dir / "rep").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const std::map<std::string, double> v = Px4Values(testing::ReadText(params));
+  const std::uint32_t ids[3] = {396825, 589858, 197644};
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  ASSERT_EQ(j["compasses"].size(), 3u);
+  EXPECT_EQ(j["status"], "ok");
+  for (int k = 0; k < 3; ++k) {
+    const std::string p = "CAL_MAG" + std::to_string(2 - k) + "_";
+    const SensorModel truth = VehicleCompass(base, k, field);
+    ASSERT_EQ(v.count(p + "ID"), 1u) << p;
+    EXPECT_EQ(v.at(p + "ID"), ids[k]);
+    // The priority stored for compass 0's slot is kept; the others get
+    // PX4's default for a compass whose external flag is not logged.
+    EXPECT_EQ(v.at(p + "PRIO"), k == 0 ? 75 : 50);
+    // Noise-free readings stored as float32 (2^-24 relative, ~3e-8 gauss):
+    // the fit recovers the truth to well below 1e-6; the file prints 9
+    // significant digits.
+    const Eigen::Matrix3d s_truth =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(truth.w *
+                                                       truth.w.transpose())
+            .operatorInverseSqrt();
+    const char axes[3] = {'X', 'Y', 'Z'};
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(v.at(p + axes[a] + "OFF"), truth.offset(a), 1e-6)
+          << p << axes[a];
+      EXPECT_NEAR(v.at(p + axes[a] + "SCALE"), s_truth(a, a), 1e-6)
+          << p << axes[a];
+    }
+    EXPECT_NEAR(v.at(p + "XODIAG"), s_truth(0, 1), 1e-6);
+    EXPECT_NEAR(v.at(p + "YODIAG"), s_truth(0, 2), 1e-6);
+    EXPECT_NEAR(v.at(p + "ZODIAG"), s_truth(1, 2), 1e-6);
+    const nlohmann::json& c = j["compasses"][k];
+    EXPECT_EQ(c["series"], "sensor_mag instance " + std::to_string(k));
+    EXPECT_EQ(c["device_id"], ids[k]);
+    EXPECT_EQ(c["firmware_slot"]["slot"], 2 - k);
+    EXPECT_EQ(c["firmware_slot"]["by_id"], true);
+    // The compass's report writes its px4.params for its own slot.
+    const std::string own = testing::ReadText(
+        dir / "rep" / ("compass" + std::to_string(k)) / "px4.params");
+    EXPECT_NE(own.find("\t" + p + "XOFF\t"), std::string::npos) << own;
+  }
+  // The vehicle's page links every compass.
+  const std::string page = testing::ReadText(dir / "rep" / "index.html");
+  EXPECT_NE(page.find("compass2/index.html"), std::string::npos);
+  EXPECT_NE(page.find("CAL_MAG2_ID holds device 396825"), std::string::npos)
+      << page;
+  EXPECT_EQ(nlohmann::json::parse(
+                testing::ReadText(dir / "rep" / "result.json"))["compasses"]
+                .size(),
+            3u);
+
+  // One compass: --instance 1 goes to the slot its ID owns, CAL_MAG1.
+  const auto one = RunMagcal(
+      "calibrate '" + log +
+      "' --instance 1 --field 0.48371 -q --export px4 --export-file -");
+  ASSERT_EQ(one.status, 0) << one.err;
+  EXPECT_NE(one.out.find("\tCAL_MAG1_ID\t589858\t6"), std::string::npos)
+      << one.out;
+  EXPECT_EQ(one.out.find("CAL_MAG0_"), std::string::npos) << one.out;
+}
+
+TEST(VehicleCalibration, AnExportSlotTheIdsDisagreeWithIsRefusedWithTheReason) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "vehicle.ulg").string();
+  const auto sim = RunMagcal(
+      "simulate --ulog --free 400 --compasses 2 --noise 0.001 "
+      "--field 0.5 -q -o '" +
+      log + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const std::string out = (dir / "p.params").string();
+  struct Case {
+    std::string args, says;
+  } cases[] = {
+      // Compass 0's ID is stored in CAL_MAG1_ID: slot 0 is another's.
+      {"--instance 0 --export px4 --export-instance 0",
+       "--export-instance: 0: sensor_mag instance 0 (device ID 396825) owns "
+       "slot 1"},
+      // Slot 2 is free, yet the device's stored ID binds it to slot 1.
+      {"--instance 0 --export px4 --export-instance 2", "owns slot 1"},
+      {"--export px4 --export-instance 1", "names one slot, and"},
+      {"--export matlab", "matlab holds one calibration a file"},
+      {"--instance all --method imu", "all does not apply to --method imu"},
+      {"--instance two", "'two' is neither 'all' nor an index"},
+  };
+  for (const Case& c : cases) {
+    const auto r = RunMagcal("calibrate '" + log + "' --field 0.5 -q " +
+                             c.args + " --export-file '" + out + "'");
+    EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\n" << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << c.args;
+  }
+}
+
+// The bench log: two sensor_mag series whose device IDs PX4 stored in
+// CAL_MAG0_ID and CAL_MAG1_ID. Its PX4 (2021) has CAL_MAGn_EN and no
+// CAL_MAGn_PRIO: no priority to write.
+TEST(VehicleCalibration, TheRealLogsCompassesBindToTheirStoredSlots) {
+  const std::string log =
+      testing::RealDataPath("px4-ulog-pyulog/sample_log_small.ulg");
+  if (!std::filesystem::exists(log))
+    GTEST_SKIP() << "shared data not found: " << log;
+  const auto r = RunMagcal("calibrate '" + log + "' --json - -q");
+  // Six samples each on the bench: no calibration (exit 3), every compass
+  // reported all the same.
+  ASSERT_EQ(r.status, 3) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["compasses"].size(), 2u);
+  EXPECT_EQ(j["status"], "no_calibration");
+  EXPECT_EQ(j["compasses"][0]["device_id"], 589858);
+  EXPECT_EQ(j["compasses"][0]["firmware_slot"]["slot"], 0);
+  EXPECT_TRUE(j["compasses"][0]["firmware_slot"]["priority"].is_null());
+  EXPECT_EQ(j["compasses"][1]["device_id"], 592905);
+  EXPECT_EQ(j["compasses"][1]["firmware_slot"]["slot"], 1);
+  EXPECT_TRUE(j["compasses"][1]["firmware_slot"]["priority"].is_null());
+  EXPECT_EQ(j["log_series"]["instances"], (std::vector<int>{0, 1}));
+}
+
+}  // namespace
+}  // namespace magcal
