@@ -186,6 +186,38 @@ class ULogWriter {
   std::uint64_t last_us_ = 0;
 };
 
+// A minimal ArduPilot DataFlash log as ArduPilot 4.1 on lays it out, for
+// simulated recordings (magcal simulate --dataflash) and tests: the FMT
+// messages (FMT itself; PARM "QNf" TimeUS,Name,Value; MAG "QBhhhhhhhhhBI"
+// TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S, the field in
+// int16 milligauss; with GPS, GPS "QBBIHBLLe" TimeUS,I,Status,GMS,GWk,
+// NSats,Lat,Lng,Alt, Lat and Lng in 1e-7 deg, Alt in cm), the parameters,
+// then the messages. The field is logged with offsets and motor offsets 0
+// and no COMPASS_DIA parameters, so ArduPilot's correction is the identity
+// and the reader's raw field is what was written, rounded to 1 mG.
+class DataFlashWriter {
+ public:
+  DataFlashWriter(
+      std::ostream& out,
+      const std::vector<std::pair<std::string, float>>& parameters = {},
+      double rate_hz = 100.0, bool with_gps = false);
+  // Compass `instance` (MAG's I, 0-2): instance 0 one sample interval after
+  // the last (the first at 0), the others at instance 0's time. Throws
+  // std::invalid_argument for a reading beyond int16 milligauss.
+  void WriteMag(int instance, const Eigen::Vector3d& b_mg);
+  // A GNSS fix (GPS instance 0) at the log time t_s: GWk and GMS from
+  // fix.utc_year (GPS time, UTC + 18 s), 0 where it is NaN.
+  void WriteGps(const GpsFix& fix);
+
+ private:
+  void Message(int type, const std::string& payload);
+  std::ostream& out_;
+  double dt_s_;
+  double t_s_ = 0.0;
+  bool first_ = true;
+  bool with_gps_ = false;
+};
+
 }  // namespace magcal
 
 #endif  // MAGCAL_FLIGHT_LOG_H_

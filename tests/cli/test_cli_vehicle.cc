@@ -249,6 +249,79 @@ TEST(VehicleCalibration, EveryCompassGoesToTheSlotItsDeviceIdOwns) {
   EXPECT_EQ(one.out.find("CAL_MAG0_"), std::string::npos) << one.out;
 }
 
+// The "NAME,VALUE" lines of an ArduPilot .parm file.
+std::map<std::string, double> ArduPilotValues(const std::string& text) {
+  std::map<std::string, double> v;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const std::size_t comma = line.find(',');
+    v[line.substr(0, comma)] = std::stod(line.substr(comma + 1));
+  }
+  return v;
+}
+
+// simulate --dataflash --compasses 3 --location: ArduPilot's MAG instance k
+// is the compass of priority k+1, whose ID COMPASS_DEV_ID of slot 2-k holds;
+// the field comes from the World Magnetic Model at the log's GPS fix.
+TEST(VehicleCalibration, ArduPilotCompassesGoToTheSlotsTheirIdsOwn) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "vehicle.bin").string();
+  SensorModel base;
+  base.w << 1.07, 0.021, -0.013, 0.012, 0.951, 0.034, -0.018, 0.011, 1.094;
+  base.offset = Eigen::Vector3d(0.117, -0.053, 0.204);
+  const auto sim = RunMagcal(
+      "simulate --dataflash --free 3000 --compasses 3 --noise 0 --seed 12 "
+      "--location 47.37,8.54,0.41 --date 2026-09-15 "
+      "--matrix 1.07,0.021,-0.013,0.012,0.951,0.034,-0.018,0.011,1.094 "
+      "--offset 0.117,-0.053,0.204 -q -o '" +
+      log + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const std::string parm = (dir / "all.parm").string();
+  const auto run = RunMagcal("calibrate '" + log +
+                             "' -q --export ardupilot --export-file '" + parm +
+                             "' --json '" + (dir / "out.json").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  EXPECT_EQ(j["field_source"]["position_from"], "gps");
+  const double field_mg =
+      j["compasses"][0]["calibration"]["field"].get<double>();
+  const std::map<std::string, double> v =
+      ArduPilotValues(testing::ReadText(parm));
+  const std::uint32_t ids[3] = {97539, 131874, 263178};
+  const char axes[3] = {'X', 'Y', 'Z'};
+  for (int k = 0; k < 3; ++k) {
+    const int slot = 2 - k;
+    const std::string n = slot == 0 ? "" : std::to_string(slot + 1);
+    EXPECT_EQ(j["compasses"][k]["device_id"], ids[k]);
+    EXPECT_EQ(j["compasses"][k]["firmware_slot"]["slot"], slot);
+    // The readings, 1000 (W B + o) mG with |B| = F, are logged as int16 mG:
+    // rounding is noise of 1 / sqrt(12) = 0.29 mG per axis. Over 3000
+    // directions the offset's standard error is about 0.29 sqrt(3 / 3000) =
+    // 0.009 mG and D's entries' about 0.29 / F sqrt(15 / 3000) = 4e-5 (F
+    // 480 mG): 0.05 mG and 3e-4 are 5-7 of them.
+    const SensorModel truth = VehicleCompass(base, k, field_mg / 1e3);
+    const Eigen::Matrix3d d = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+                                  truth.w * truth.w.transpose())
+                                  .operatorInverseSqrt();
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(v.at("COMPASS_OFS" + n + "_" + axes[a]),
+                  -1e3 * truth.offset(a), 0.05)
+          << k << axes[a];
+      EXPECT_NEAR(v.at("COMPASS_DIA" + n + "_" + axes[a]), d(a, a), 3e-4)
+          << k << axes[a];
+    }
+    EXPECT_NEAR(v.at("COMPASS_ODI" + n + "_X"), d(0, 1), 3e-4);
+    EXPECT_NEAR(v.at("COMPASS_ODI" + n + "_Y"), d(0, 2), 3e-4);
+    EXPECT_NEAR(v.at("COMPASS_ODI" + n + "_Z"), d(1, 2), 3e-4);
+  }
+  EXPECT_NE(testing::ReadText(parm).find(
+                "# for the compass of COMPASS_DEV_ID3 97539"),
+            std::string::npos);
+}
+
 TEST(VehicleCalibration, AnExportSlotTheIdsDisagreeWithIsRefusedWithTheReason) {
   const auto dir = testing::ScratchDir();
   const std::string log = (dir / "vehicle.ulg").string();

@@ -104,5 +104,52 @@ TEST(ReadmeWalkthrough, FromAPx4LogToParameters) {
   EXPECT_NEAR(sum / n, 0.485, 5.0 * 0.0005 / std::sqrt(n) + 1e-4);
 }
 
+// "A vehicle's compasses", run as written: both compasses into the slots
+// their stored IDs own, the field from the model at the fix.
+TEST(ReadmeWalkthrough, AVehiclesCompasses) {
+  const std::vector<std::string> commands =
+      WalkthroughCommands("## A vehicle's compasses");
+  ASSERT_EQ(commands.size(), 3u) << "the README's walk-through block changed";
+  const auto dir = testing::ScratchDir();
+  const std::string bin =
+      std::filesystem::path(MAGCAL_PROGRAM).parent_path().string();
+  for (const std::string& command : commands) {
+    ASSERT_EQ(command.rfind("magcal ", 0), 0u) << command;
+    const std::string run = "cd '" + dir.string() + "' && PATH='" + bin +
+                            "':\"$PATH\" " + command +
+                            " > out.txt 2> err.txt < /dev/null";
+    const int raw = std::system(run.c_str());
+    ASSERT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0)
+        << command << "\n"
+        << testing::ReadText(dir / "err.txt");
+  }
+  const std::string params = testing::ReadText(dir / "all.params");
+  // Compass 0 (device 396825) is stored in CAL_MAG1_ID, compass 1 (589858)
+  // in CAL_MAG0_ID.
+  EXPECT_THAT(params, HasSubstr("\tCAL_MAG1_ID\t396825\t6\n"));
+  EXPECT_THAT(params, HasSubstr("\tCAL_MAG0_ID\t589858\t6\n"));
+  // Compass 0's offset, 0.137 gauss in x, within 4 standard errors: 0.0005
+  // gauss of noise over 3000 directions gives about 0.0005 sqrt(3 / 3000) =
+  // 1.6e-5.
+  std::istringstream in(params);
+  std::string line;
+  double xoff = 0.0;
+  while (std::getline(in, line)) {
+    if (line.find("\tCAL_MAG1_XOFF\t") != std::string::npos) {
+      std::istringstream f(line);
+      std::string sys, comp, name;
+      f >> sys >> comp >> name >> xoff;
+    }
+  }
+  EXPECT_NEAR(xoff, 0.137, 6.4e-5);
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "vehicle.json"));
+  EXPECT_EQ(j["compasses"].size(), 2u);
+  EXPECT_EQ(j["field_source"]["position_from"], "gps");
+  EXPECT_TRUE(std::filesystem::exists(dir / "vehicle-report" / "index.html"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "vehicle-report" / "compass1" /
+                                      "index.html"));
+}
+
 }  // namespace
 }  // namespace magcal

@@ -667,7 +667,11 @@ int CalibrateCompasses(const CalibrateInput& input,
                 << " compasses determine no calibration (";
       for (std::size_t i = 0; i < failed.size(); ++i)
         std::cerr << (i ? ", " : "") << failed[i];
-      std::cerr << "); give --instance N to export the others one by one\n";
+      std::cerr << ")"
+                << (static_cast<int>(failed.size()) < n
+                        ? "; give --instance N to export the others one by one"
+                        : "")
+                << "\n";
     } else {
       WriteFileAtomic(outputs.export_path, export_text);
       for (int k = 0; k < n; ++k) {

@@ -38,6 +38,7 @@ struct SimulateArgs {
   int digits = 17;
   bool quiet = false;
   bool ulog = false;
+  bool dataflash = false;  // --dataflash: an ArduPilot log
   // --location, --date: a GNSS fix in the ULog, and the field there from
   // the World Magnetic Model where --field and --inclination are not given.
   std::string location, date;
@@ -193,9 +194,11 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
     }
     return std::nullopt;
   }
-  if (!args.ulog) {
+  if (!args.ulog && !args.dataflash) {
     throw CLI::ValidationError(
-        "--location", "needs --ulog: the fix is a ULog's vehicle_gps_position");
+        "--location",
+        "needs --ulog or --dataflash: the fix is a log's "
+        "vehicle_gps_position or GPS message");
   }
   const GeoPosition where = ParseLocation(args.location);
   std::string label;
@@ -218,50 +221,96 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
   return fix;
 }
 
-// The device IDs of a simulated vehicle's compasses, as PX4 forms them
-// (bus type, bus, address, device type), and the slot each is stored in:
-// compass k in CAL_MAG<N-1-k>_ID, the reverse of the series' order, so
+// The device IDs of a simulated vehicle's compasses, and the slot each is
+// stored in: compass k in slot N-1-k, the reverse of the series' order, so
 // that a calibrator that takes the series' order for the slots' is wrong.
-constexpr std::uint32_t kCompassIds[4] = {396825, 589858, 197644, 722185};
+// PX4's are of the form PX4 gives them (bus type, bus, address, device
+// type), ArduPilot's of its own.
+constexpr std::uint32_t kPx4CompassIds[4] = {396825, 589858, 197644, 722185};
+constexpr std::uint32_t kArduPilotCompassIds[3] = {97539, 131874, 263178};
 
-// --compasses N: the vehicle's ULog, every compass read at each of the
-// orientations (SimulateVehicleSamples), compass k VehicleCompass(k).
+// --compasses N (or --dataflash): the vehicle's log, every compass read at
+// each of the orientations (SimulateVehicleSamples), compass k
+// VehicleCompass(k). PX4: sensor_mag instance k with its device_id,
+// CAL_MAG<N-1-k>_ID its ID. ArduPilot: MAG instance k, the compass of
+// priority k+1 (COMPASS_PRIO<k+1>_ID its ID), in slot N-1-k (COMPASS_DEV_ID
+// of that slot its ID).
 int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
                     const std::optional<GpsFix>& gps) {
-  if (!args.ulog || args.free_count <= 0) {
-    throw CLI::ValidationError("--compasses", "needs --ulog and --free N");
+  const char* option = args.dataflash ? "--dataflash" : "--compasses";
+  if (!(args.ulog || args.dataflash) || args.free_count <= 0) {
+    throw CLI::ValidationError(option,
+                               "needs --free N (and --ulog or --dataflash)");
+  }
+  if (args.ulog && args.dataflash) {
+    throw CLI::ValidationError("--dataflash",
+                               "one log format: --ulog or --dataflash");
   }
   const int n = args.compasses;
+  if (args.dataflash && n > 3) {
+    throw CLI::ValidationError("--compasses",
+                               "ArduPilot has three compass slots");
+  }
   std::vector<SensorModel> sensors;
   std::vector<std::uint32_t> ids;
   std::vector<std::pair<std::string, float>> parameters;
   for (int k = 0; k < n; ++k) {
     sensors.push_back(VehicleCompass(sim.sensor, k, sim.field.magnitude));
-    ids.push_back(kCompassIds[k]);
+    ids.push_back(args.dataflash ? kArduPilotCompassIds[k] : kPx4CompassIds[k]);
   }
+  // float parameters in both writers: the IDs are below 2^24, exact.
   for (int slot = 0; slot < n; ++slot) {
-    // float parameters in this writer: the IDs are below 2^24, exact.
-    parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID",
-                          static_cast<float>(kCompassIds[n - 1 - slot])});
+    const float id = static_cast<float>(ids[n - 1 - slot]);
+    if (args.dataflash) {
+      parameters.push_back({slot == 0
+                                ? "COMPASS_DEV_ID"
+                                : "COMPASS_DEV_ID" + std::to_string(slot + 1),
+                            id});
+      parameters.push_back({"COMPASS_PRIO" + std::to_string(slot + 1) + "_ID",
+                            static_cast<float>(ids[slot])});
+    } else {
+      parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID", id});
+    }
   }
-  // A priority stored for compass 0's slot, which calibrate keeps.
-  parameters.push_back({"CAL_MAG" + std::to_string(n - 1) + "_PRIO", 75.0f});
+  // PX4: a priority stored for compass 0's slot, which calibrate keeps.
+  if (!args.dataflash)
+    parameters.push_back({"CAL_MAG" + std::to_string(n - 1) + "_PRIO", 75.0f});
   for (int k = 0; k < n; ++k) {
-    std::cerr << "simulate: compass " << k << ": sensor_mag instance " << k
-              << ", device ID " << kCompassIds[k] << ", stored in CAL_MAG"
-              << n - 1 - k << "_ID\n";
+    std::cerr << "simulate: compass " << k << ": "
+              << (args.dataflash ? "MAG instance " : "sensor_mag instance ")
+              << k << ", device ID " << ids[k] << ", stored in "
+              << (args.dataflash
+                      ? (n - 1 - k == 0
+                             ? std::string("COMPASS_DEV_ID")
+                             : "COMPASS_DEV_ID" + std::to_string(n - k))
+                      : "CAL_MAG" + std::to_string(n - 1 - k) + "_ID")
+              << "\n";
   }
   AtomicFileWriter file(args.output);
-  ULogWriter log(file.stream(), parameters, 100.0, false, gps.has_value(), ids);
-  if (gps) log.WriteGps(*gps);
-  SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
-                         sim.seed, [&](const std::vector<Eigen::Vector3d>& b) {
-                           Sample s;
-                           s.b = b[0];
-                           log.Write(s);
-                           for (int k = 1; k < n; ++k)
-                             log.WriteMagnetometer(k, b[k]);
-                         });
+  if (args.dataflash) {
+    // The readings in gauss, logged in milligauss.
+    DataFlashWriter log(file.stream(), parameters, 100.0, gps.has_value());
+    if (gps) log.WriteGps(*gps);
+    SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
+                           sim.seed,
+                           [&](const std::vector<Eigen::Vector3d>& b) {
+                             for (int k = 0; k < n; ++k)
+                               log.WriteMag(k, 1e3 * b[k]);
+                           });
+  } else {
+    ULogWriter log(file.stream(), parameters, 100.0, false, gps.has_value(),
+                   ids);
+    if (gps) log.WriteGps(*gps);
+    SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
+                           sim.seed,
+                           [&](const std::vector<Eigen::Vector3d>& b) {
+                             Sample s;
+                             s.b = b[0];
+                             log.Write(s);
+                             for (int k = 1; k < n; ++k)
+                               log.WriteMagnetometer(k, b[k]);
+                           });
+  }
   file.ThrowIfFailed();
   file.Commit();
   return 0;
@@ -270,7 +319,8 @@ int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
 int RunSimulate(const SimulateArgs& args) {
   SimulatorOptions sim = SimulatorFromArgs(args);
   const std::optional<GpsFix> gps = GpsOf(args, &sim);
-  if (args.compasses > 1) return SimulateVehicle(args, sim, gps);
+  if (args.compasses > 1 || args.dataflash)
+    return SimulateVehicle(args, sim, gps);
   if (args.hand_held.positions > 0) {
     // The hand-held recording, streamed with its time stamps.
     HandHeldOptions h = args.hand_held;
@@ -332,12 +382,15 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
   cmd->add_flag("--ulog", args->ulog,
                 "Write a PX4 ULog (topic sensor_mag, the readings taken as "
                 "gauss) instead of CSV: with --free or --hand-held");
+  cmd->add_flag("--dataflash", args->dataflash,
+                "Write an ArduPilot DataFlash log (MAG in milligauss, the "
+                "readings taken as gauss) instead of CSV: with --free");
   cmd->add_option("--compasses", args->compasses,
-                  "With --ulog --free: a vehicle of N compasses (1-4) turned "
-                  "together, sensor_mag instances 0..N-1 with device IDs and "
-                  "stored CAL_MAGn_ID in the reverse order; compass 0 the "
-                  "sensor of the options, compass k W (I + k E), o + k F d "
-                  "(docs/cli.md)")
+                  "With --ulog or --dataflash, and --free: a vehicle of N "
+                  "compasses (1-4; ArduPilot 1-3) turned together, log "
+                  "instances 0..N-1 with device IDs stored in the slots in "
+                  "the reverse order; compass 0 the sensor of the options, "
+                  "compass k W (I + k E), o + k F d (docs/cli.md)")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
   cmd->add_option("--location", args->location,
