@@ -87,6 +87,9 @@ struct ExportOptions {
   // sets it on detection; the parameter is read-only).
   std::uint32_t device_id = 0;
   int priority = -1;
+  // PX4: CAL_MAG<instance>_ROT (the mounting rotation, magcal/mounting.h)
+  // where 0 or above; -1: not written.
+  int rotation = -1;
 };
 
 struct ExportResult {
@@ -141,8 +144,13 @@ struct CompassSlot {
 // PX4 (calibration::FindAvailableCalibrationIndex): the slot n whose
 // CAL_MAGn_ID is `device_id`; else `preferred` (the series' instance) if
 // its CAL_MAGn_ID is 0 or not stored; else the first such slot. ArduPilot
-// likewise with COMPASS_DEV_ID, COMPASS_DEV_ID2, COMPASS_DEV_ID3 (slots 0,
-// 1, 2: COMPASS_OFS_*, COMPASS_OFS2_*, COMPASS_OFS3_*). A device_id of 0
+// 4.1 on: slot p where COMPASS_PRIO<p+1>_ID is the device (the firmware
+// reorders its slots by priority at every boot, so that is where the
+// compass is once the vehicle restarts; the reason says where the log's
+// COMPASS_DEV_ID* put it until then); else, as PX4, by COMPASS_DEV_ID,
+// COMPASS_DEV_ID2, COMPASS_DEV_ID3 (slots 0, 1, 2: COMPASS_OFS_*,
+// COMPASS_OFS2_*, COMPASS_OFS3_*). A stored ID outside int32's and
+// uint32's range matches nothing. A device_id of 0
 // binds to no stored ID. `taken`: slots already given to other compasses of
 // the run, not free. `external`: LogSeries::external. Formats without slots
 // give slot 0.

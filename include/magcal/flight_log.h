@@ -190,11 +190,13 @@ class ULogWriter {
 // simulated recordings (magcal simulate --dataflash) and tests: the FMT
 // messages (FMT itself; PARM "QNf" TimeUS,Name,Value; MAG "QBhhhhhhhhhBI"
 // TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S, the field in
-// int16 milligauss; with GPS, GPS "QBBIHBLLe" TimeUS,I,Status,GMS,GWk,
-// NSats,Lat,Lng,Alt, Lat and Lng in 1e-7 deg, Alt in cm), the parameters,
-// then the messages. The field is logged with offsets and motor offsets 0
-// and no COMPASS_DIA parameters, so ArduPilot's correction is the identity
-// and the reader's raw field is what was written, rounded to 1 mG.
+// int16 milligauss; IMU "QBffffff" TimeUS,I,GyrX..GyrZ,AccX..AccZ; with GPS,
+// GPS "QBBIHBLLe" TimeUS,I,Status,GMS,GWk, NSats,Lat,Lng,Alt, Lat and Lng in
+// 1e-7 deg, Alt in cm), the parameters, then the messages. The field is logged
+// with offsets and motor offsets 0 and no COMPASS_DIA parameters, so
+// ArduPilot's correction is the identity and the reader's raw field is what was
+// written, rounded to 1 mG (ArduPilot truncates, (int16_t)field, a bias of up
+// to 1 mG towards zero that this writer leaves out).
 class DataFlashWriter {
  public:
   DataFlashWriter(
@@ -208,6 +210,9 @@ class DataFlashWriter {
   // A GNSS fix (GPS instance 0) at the log time t_s: GWk and GMS from
   // fix.utc_year (GPS time, UTC + 18 s), 0 where it is NaN.
   void WriteGps(const GpsFix& fix);
+  // The accelerometer (IMU instance 0, "QBffffff" TimeUS,I,GyrX,GyrY,GyrZ,
+  // AccX,AccY,AccZ, the rates 0) at MAG instance 0's last time, m/s^2.
+  void WriteImu(const Eigen::Vector3d& accel_ms2);
 
  private:
   void Message(int type, const std::string& payload);

@@ -95,15 +95,33 @@ void SimulateFreeRotationSamples(const SensorModel& sensor,
 Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
                              int count, std::uint64_t seed);
 
-// A vehicle of several compasses turned together (magcal simulate
-// --compasses): `count` uniformly random orientations, each read by every
-// sensor of `sensors` (one field, each sensor's own noise); `sink` gets
-// the readings of one orientation in the sensors' order. Memory does not
-// grow with `count`.
-using VehicleSink = std::function<void(const std::vector<Eigen::Vector3d>&)>;
-void SimulateVehicleSamples(const std::vector<SensorModel>& sensors,
-                            double field_magnitude, long long count,
-                            std::uint64_t seed, const VehicleSink& sink);
+// A vehicle of several compasses and an accelerometer turned together
+// (magcal simulate --compasses): `count` attitudes drawn uniformly on
+// SO(3), still (the accelerometer reads gravity alone). The Earth's field
+// in north-east-down axes is F (cos I cos D, cos I sin D, sin I); in the
+// body's axes (x forward, y right, z down) B = R^T B_ned for the attitude R
+// (body to NED); compass k, mounted as mounts[k] (v_body = mounts[k]
+// v_sensor; the identity where absent), reads compasses[k] of
+// mounts[k]^T B. The accelerometer reads the specific force in the body's
+// axes, -9.80665 R^T (0, 0, 1) m/s^2, with `accel_noise_ms2` per axis.
+struct VehicleOptions {
+  std::vector<SensorModel> compasses;
+  std::vector<Eigen::Matrix3d> mounts;
+  double field_magnitude = 0.5;
+  double inclination_deg = 64.0, declination_deg = 0.0;
+  double accel_noise_ms2 = 0.0;
+  long long count = 0;
+  std::uint64_t seed = 1;
+};
+struct VehicleSample {
+  std::vector<Eigen::Vector3d> compasses;  // each compass's reading
+  Eigen::Vector3d accel_ms2 = Eigen::Vector3d::Zero();
+};
+using VehicleSink = std::function<void(const VehicleSample&)>;
+// `sink` gets each attitude's readings as drawn; memory does not grow with
+// options.count.
+void SimulateVehicleSamples(const VehicleOptions& options,
+                            const VehicleSink& sink);
 // Compass k of a simulated vehicle: compass 0 is `base`; compass k > 0 has
 // W_k = W (I + k E) and o_k = o + k F d, with E = [0.031 -0.012 0.007;
 // 0.018 -0.024 0.011; -0.009 0.015 0.027] and d = (0.13, -0.21, 0.08)

@@ -65,6 +65,9 @@ enum class WarningCode {
                          // is unreliable (magcal field)
   kFieldNotFromModel,    // the log's GPS place or date lies outside the
                          // model: F not taken from it (calibrate)
+  // The vehicle.
+  kMountingRotationDisagrees,  // the compass's rotation found from the dip
+                               // is not the one the log's parameter sets
 };
 
 // The code's stable name: "estimator_failed", "weak_design", ...

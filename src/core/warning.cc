@@ -44,6 +44,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kRotationDropped, "rotation_dropped"},
     {W::kWeakHorizontalField, "weak_horizontal_field"},
     {W::kFieldNotFromModel, "field_not_from_model"},
+    {W::kMountingRotationDisagrees, "mounting_rotation_disagrees"},
 };
 
 }  // namespace

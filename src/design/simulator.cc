@@ -141,22 +141,38 @@ Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
   return data;
 }
 
-void SimulateVehicleSamples(const std::vector<SensorModel>& sensors,
-                            double field_magnitude, long long count,
-                            std::uint64_t seed, const VehicleSink& sink) {
-  std::mt19937_64 rng(seed);
+namespace {
+Eigen::Quaterniond RandomRotation(std::mt19937_64& rng,
+                                  std::normal_distribution<double>& normal);
+}  // namespace
+
+void SimulateVehicleSamples(const VehicleOptions& o, const VehicleSink& sink) {
+  std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> normal(0.0, 1.0);
-  std::vector<Eigen::Vector3d> readings(sensors.size());
-  for (long long i = 0; i < count; ++i) {
-    Eigen::Vector3d u(normal(rng), normal(rng), normal(rng));
-    while (u.norm() < 1e-12)
-      u = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
-    const Eigen::Vector3d field = field_magnitude * u.normalized();
-    for (std::size_t k = 0; k < sensors.size(); ++k) {
-      readings[k] =
-          AddNoise(sensors[k], sensors[k].Reading(field), rng, normal);
+  const double deg = 3.14159265358979323846 / 180.0;
+  const double inc = o.inclination_deg * deg, dec = o.declination_deg * deg;
+  const Eigen::Vector3d ned =
+      o.field_magnitude * Eigen::Vector3d(std::cos(inc) * std::cos(dec),
+                                          std::cos(inc) * std::sin(dec),
+                                          std::sin(inc));
+  VehicleSample sample;
+  sample.compasses.resize(o.compasses.size());
+  for (long long i = 0; i < o.count; ++i) {
+    const Eigen::Matrix3d r = RandomRotation(rng, normal).toRotationMatrix();
+    const Eigen::Vector3d body = r.transpose() * ned;
+    for (std::size_t k = 0; k < o.compasses.size(); ++k) {
+      const Eigen::Matrix3d mount =
+          k < o.mounts.size() ? o.mounts[k] : Eigen::Matrix3d::Identity();
+      sample.compasses[k] = AddNoise(
+          o.compasses[k], o.compasses[k].Reading(mount.transpose() * body), rng,
+          normal);
     }
-    sink(readings);
+    sample.accel_ms2 = -9.80665 * (r.transpose() * Eigen::Vector3d::UnitZ());
+    if (o.accel_noise_ms2 > 0.0) {
+      for (int j = 0; j < 3; ++j)
+        sample.accel_ms2(j) += o.accel_noise_ms2 * normal(rng);
+    }
+    sink(sample);
   }
 }
 

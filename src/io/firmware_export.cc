@@ -80,6 +80,7 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
     if (o.priority >= 0 && o.priority <= 100)
       out << ids << p << "PRIO\t" << o.priority << "\t6\n";
   }
+  if (o.rotation >= 0) out << ids << p << "ROT\t" << o.rotation << "\t6\n";
   if (in.has_accelerometer) {
     // PX4 Accelerometer::Correct: (raw - offset) .* scale, m/s^2.
     const std::string a = "CAL_ACC" + std::to_string(o.instance) + "_";
@@ -475,11 +476,41 @@ CompassSlot FindCompassSlot(
   };
   const std::string device = "device " + std::to_string(device_id);
   // Stored as int32 (PX4) or float (a DataFlash log): compared as uint32.
-  const auto holds = [&](int n) {
-    return std::isfinite(ids[n]) && ids[n] != 0.0 &&
-           static_cast<std::uint32_t>(static_cast<std::int64_t>(ids[n])) ==
-               device_id;
+  // A value outside int32's and uint32's range (a float PARM) is no ID.
+  const auto stored_id = [](double v) -> std::uint32_t {
+    if (!(v >= -2147483648.0 && v < 4294967296.0)) return 0;
+    return static_cast<std::uint32_t>(static_cast<std::int64_t>(v));
   };
+  const auto holds = [&](int n) {
+    return stored_id(ids[n]) != 0 && stored_id(ids[n]) == device_id;
+  };
+  if (!px4 && device_id != 0) {
+    // ArduPilot 4.1 on (Compass::_reorder_compass_params): at every boot the
+    // slots are reordered so that slot p holds the compass of priority p+1,
+    // COMPASS_PRIO<p+1>_ID.
+    for (int p = 0; p < slots; ++p) {
+      const std::string name = "COMPASS_PRIO" + std::to_string(p + 1) + "_ID";
+      if (stored_id(StoredParameter(parameters, name)) != device_id) continue;
+      if (is_taken(p)) {
+        c.reason = name + " holds " + device +
+                   ", whose slot another compass of this log takes";
+        return c;
+      }
+      c.slot = p;
+      c.by_id = true;
+      c.reason = name + " holds " + device + ": ArduPilot keeps it in slot " +
+                 std::to_string(p) +
+                 " (its slots are ordered by priority at every boot)";
+      for (int n = 0; n < slots; ++n) {
+        if (n != p && holds(n)) {
+          c.reason += "; until the next boot the log's " +
+                      SlotIdName(format, n) +
+                      " holds it: load this file after a reboot";
+        }
+      }
+      return c;
+    }
+  }
   for (int n = 0; device_id != 0 && n < slots; ++n) {
     if (!holds(n)) continue;
     if (is_taken(n)) {
@@ -494,7 +525,7 @@ CompassSlot FindCompassSlot(
   }
   if (c.slot < 0) {
     const auto is_free = [&](int n) {
-      return !(std::isfinite(ids[n]) && ids[n] != 0.0) && !is_taken(n);
+      return stored_id(ids[n]) == 0 && !is_taken(n);
     };
     const std::string what =
         device_id == 0

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -82,6 +83,24 @@ TEST(FindCompassSlot, ArduPilotBindsByCompassDevId) {
   c = FindCompassSlot(ExportFormat::kArduPilot, stored, 263178, 0);
   EXPECT_EQ(c.slot, 2);
   EXPECT_FALSE(c.by_id);
+  // ArduPilot 4.1 on reorders its slots by priority at every boot
+  // (Compass::_reorder_compass_params): priority 1's compass is in slot 0
+  // once the vehicle restarts, whatever COMPASS_DEV_ID* held while logging.
+  Parameters changed = stored;
+  changed.push_back({"COMPASS_PRIO1_ID", 131874});
+  changed.push_back({"COMPASS_PRIO2_ID", 97539});
+  c = FindCompassSlot(ExportFormat::kArduPilot, changed, 131874, 0);
+  EXPECT_EQ(c.slot, 0);
+  EXPECT_TRUE(c.by_id);
+  EXPECT_NE(
+      c.reason.find("until the next boot the log's COMPASS_DEV_ID2 holds it"),
+      std::string::npos)
+      << c.reason;
+  // A float PARM beyond any ID's range matches nothing.
+  EXPECT_EQ(FindCompassSlot(ExportFormat::kArduPilot,
+                            {{"COMPASS_DEV_ID", 1e30}}, 5, 1)
+                .slot,
+            1);
 }
 
 // The three PX4 header lines once, then each compass's lines.
@@ -263,8 +282,8 @@ std::map<std::string, double> ArduPilotValues(const std::string& text) {
 }
 
 // simulate --dataflash --compasses 3 --location: ArduPilot's MAG instance k
-// is the compass of priority k+1, whose ID COMPASS_DEV_ID of slot 2-k holds;
-// the field comes from the World Magnetic Model at the log's GPS fix.
+// is the compass of priority k+1 (COMPASS_PRIO<k+1>_ID), in slot k after a
+// boot; the field comes from the World Magnetic Model at the log's GPS fix.
 TEST(VehicleCalibration, ArduPilotCompassesGoToTheSlotsTheirIdsOwn) {
   const auto dir = testing::ScratchDir();
   const std::string log = (dir / "vehicle.bin").string();
@@ -293,7 +312,7 @@ TEST(VehicleCalibration, ArduPilotCompassesGoToTheSlotsTheirIdsOwn) {
   const std::uint32_t ids[3] = {97539, 131874, 263178};
   const char axes[3] = {'X', 'Y', 'Z'};
   for (int k = 0; k < 3; ++k) {
-    const int slot = 2 - k;
+    const int slot = k;
     const std::string n = slot == 0 ? "" : std::to_string(slot + 1);
     EXPECT_EQ(j["compasses"][k]["device_id"], ids[k]);
     EXPECT_EQ(j["compasses"][k]["firmware_slot"]["slot"], slot);
@@ -318,7 +337,7 @@ TEST(VehicleCalibration, ArduPilotCompassesGoToTheSlotsTheirIdsOwn) {
     EXPECT_NEAR(v.at("COMPASS_ODI" + n + "_Z"), d(1, 2), 3e-4);
   }
   EXPECT_NE(testing::ReadText(parm).find(
-                "# for the compass of COMPASS_DEV_ID3 97539"),
+                "# for the compass of COMPASS_DEV_ID3 263178"),
             std::string::npos);
 }
 
@@ -352,6 +371,43 @@ TEST(VehicleCalibration, AnExportSlotTheIdsDisagreeWithIsRefusedWithTheReason) {
     EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\n" << r.err;
     EXPECT_FALSE(std::filesystem::exists(out)) << c.args;
   }
+}
+
+// A compass without a device ID goes to its instance's slot, never into one
+// another compass of the run owns: compass 0 (device 396825) owns slot 1 by
+// its stored ID, and compass 1, logged without an ID, would guess slot 1.
+TEST(VehicleCalibration, TwoCompassesAreNeverPutInOneSlot) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "noid.ulg").string();
+  {
+    std::ofstream out(log, std::ios::binary);
+    ULogWriter w(out, {{"CAL_MAG1_ID", 396825.0f}}, 100.0, false, false,
+                 {396825, 0});
+    SensorModel a, b;
+    b.offset = Eigen::Vector3d(0.21, -0.07, 0.11);
+    SimulateFreeRotationSamples(a, 0.5, 500, 3, [&](const Sample& s) {
+      w.Write(s);
+      w.WriteMagnetometer(1, b.Reading(s.b));
+    });
+  }
+  const std::string out = (dir / "p.params").string();
+  const auto r =
+      RunMagcal("calibrate '" + log +
+                "' --field 0.5 -q --export px4 --export-file '" + out + "'");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(
+      r.err.find(
+          "sensor_mag instance 1 has no device ID, and its slot 1 is another "
+          "compass's of this log"),
+      std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // Without an export the run reports it and calibrates both.
+  const auto j = RunMagcal("calibrate '" + log + "' --field 0.5 -q --json -");
+  ASSERT_EQ(j.status, 0) << j.err;
+  const nlohmann::json v = nlohmann::json::parse(j.out);
+  EXPECT_EQ(v["compasses"][0]["firmware_slot"]["slot"], 1);
+  EXPECT_FALSE(v["compasses"][1].contains("firmware_slot"));
 }
 
 // The bench log: two sensor_mag series whose device IDs PX4 stored in

@@ -12,7 +12,7 @@ namespace {
 
 TEST(WarningCode, EveryCodeHasADistinctSnakeCaseNameThatReadsBack) {
   std::set<std::string> names;
-  const int last = static_cast<int>(WarningCode::kFieldNotFromModel);
+  const int last = static_cast<int>(WarningCode::kMountingRotationDisagrees);
   for (int i = 0; i <= last; ++i) {
     const WarningCode code = static_cast<WarningCode>(i);
     const std::string name = ToString(code);

@@ -989,14 +989,12 @@ TEST(ULogStaticDetect, TheLogsAccelerometerSplitsWhatTheFieldCannotSee) {
 namespace magcal {
 namespace {
 
-// ArduPilot logs MAG after correct_field: mag += OFS; mag *= SCALE; mag =
-// D mag; + motor offsets. The reader turns it back into the raw field with
-// the message's offsets and the logged COMPASS_DIA/ODI/SCALE of the
-// compass (here compass 2, instance 1: COMPASS_DIA2_X, ...).
 // ArduPilot 4.1 on: MAG instance n is the compass of priority n+1
-// (COMPASS_PRIO<n+1>_ID), whose calibration is in the slot whose
-// COMPASS_DEV_ID* holds that ID. Here priority 1 is the second slot's
-// device: MAG instance 0 is undone with COMPASS_DIA2_*, and carries its ID.
+// (COMPASS_PRIO<n+1>_ID), whose calibration is, while the log runs, in the
+// slot whose COMPASS_DEV_ID* holds that ID (priorities changed since the
+// boot; the next boot reorders the slots by priority). Here priority 1 is
+// the second slot's device: MAG instance 0 is undone with COMPASS_DIA2_*,
+// and carries its ID.
 TEST(DataFlashReader, MagInstancesAreCompassesByPriorityBoundToSlotsById) {
   DataFlashBuilder b;
   b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");
@@ -1036,6 +1034,10 @@ TEST(DataFlashReader, MagInstancesAreCompassesByPriorityBoundToSlotsById) {
   EXPECT_EQ(CompassSeries(before), std::vector<int>{0});
 }
 
+// ArduPilot logs MAG after correct_field: mag += OFS; mag *= SCALE; mag =
+// D mag; + motor offsets. The reader turns it back into the raw field with
+// the message's offsets and the logged COMPASS_DIA/ODI/SCALE of the
+// compass (here compass 2, instance 1: COMPASS_DIA2_X, ...).
 TEST(DataFlashReader, LoggedCorrectedFieldIsTurnedBackIntoTheRawField) {
   DataFlashBuilder b;
   b.Fmt(64, 31, "PARM", "QNf", "TimeUS,Name,Value");

@@ -352,6 +352,25 @@ SeriesSlot SlotFor(const ExportCommandOptions& given, const LogContents& log,
                   : " by its instance number") +
              "; check that the firmware's slot " + std::to_string(slot) +
              " is this compass";
+    if (std::find(taken->begin(), taken->end(), slot) != taken->end()) {
+      // Another compass of this run has that slot: never two in one.
+      if (exporting) {
+        throw CLI::ValidationError(
+            given.instance_option,
+            series + " has no device ID, and its slot " + std::to_string(slot) +
+                " is another compass's of this log: give --instance N "
+                "and --export-instance of a free slot");
+      }
+      out.note = "firmware slot: " + series +
+                 ": none: it has no device ID and slot " +
+                 std::to_string(slot) + " is another compass's";
+      return out;
+    }
+    const CompassSlot free =
+        FindCompassSlot(f, log.parameters, 0, slot, *taken);
+    if (free.slot != slot) {
+      reason += " (its stored ID is another device's)";
+    }
   } else if (exporting && given.instance_given) {
     const int n = given.options.instance;
     if (c.by_id && c.slot != n) {
@@ -543,8 +562,19 @@ int CalibrateCompasses(const CalibrateInput& input,
         given.instance_option,
         "names one slot, and " + many +
             ", each exported to the slot its device ID owns: give "
-            "--instance N to export one compass to a slot of your "
-            "choice");
+            "--instance N to export one compass (to a slot its stored ID "
+            "does not bind elsewhere)");
+  }
+  if (exporting &&
+      MaxExportInstance(given.options.format) !=
+          std::numeric_limits<int>::max() &&
+      n > MaxExportInstance(given.options.format) + 1) {
+    throw CLI::ValidationError(
+        "--export",
+        many + ", and " + std::string(ToString(given.options.format)) +
+            " has " +
+            std::to_string(MaxExportInstance(given.options.format) + 1) +
+            " compass slots: give --instance N, one run a compass");
   }
   if (exporting && MaxExportInstance(given.options.format) ==
                        std::numeric_limits<int>::max()) {
@@ -559,9 +589,20 @@ int CalibrateCompasses(const CalibrateInput& input,
   for (int k = 0; k < n; ++k)
     slots.push_back(SlotFor(given, log, indices[k], &taken));
   ExportFormat own = ExportFormat::kPx4;
+  std::vector<std::string> export_notes(n);
   if (exporting && !(LogFirmware(log, &own) && own == given.options.format)) {
-    // Another firmware's format than the log's: the slots in order.
-    for (int k = 0; k < n; ++k) slots[k].export_options.options.instance = k;
+    // Another firmware's format than the log's: its slots in the log's
+    // order, said as a guess.
+    for (int k = 0; k < n; ++k) {
+      slots[k].export_options.options.instance = k;
+      export_notes[k] = log.magnetometers[indices[k]] + " to slot " +
+                        std::to_string(k) + " of " +
+                        ToString(given.options.format) +
+                        " in the log's order (the log is another firmware's: "
+                        "check the slots)";
+    }
+  } else {
+    for (int k = 0; k < n; ++k) export_notes[k] = slots[k].note;
   }
   std::vector<CompassRun> runs;
   nlohmann::json compasses = nlohmann::json::array();
@@ -680,8 +721,8 @@ int CalibrateCompasses(const CalibrateInput& input,
                     << ": warning: " << w.message << "\n";
         }
       }
-      for (const SeriesSlot& slot : slots) {
-        if (!slot.note.empty()) std::cerr << "export: " << slot.note << "\n";
+      for (const std::string& note : export_notes) {
+        if (!note.empty()) std::cerr << "export: " << note << "\n";
       }
     }
   }

@@ -11,6 +11,7 @@
 #include "cli/progress.h"
 #include "magcal/csv.h"
 #include "magcal/flight_log.h"
+#include "magcal/mounting.h"
 #include "magcal/simulator.h"
 
 namespace magcal::cli {
@@ -35,6 +36,9 @@ struct SimulateArgs {
   std::vector<double> matrix, scale, offset, noise, k2, k3;
   long long free_count = 0;
   int compasses = 1;  // --compasses: a vehicle's, with --ulog --free
+  // --rotations: each compass's mounting (the log's firmware's rotation
+  // enum), with the accelerometer logged.
+  std::vector<int> rotations;
   int digits = 17;
   bool quiet = false;
   bool ulog = false;
@@ -187,7 +191,8 @@ class StreamedSamplesCsv {
 // The GNSS fix of --location and --date (a 3-D fix at the log's start),
 // and the field there: F in gauss (the ULog's units) and the inclination,
 // each unless given.
-std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
+std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim,
+                            double* declination_deg) {
   if (args.location.empty()) {
     if (!args.date.empty()) {
       throw CLI::ValidationError("--date", "needs --location");
@@ -210,6 +215,7 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim) {
       args.cmd != nullptr && args.cmd->count("--inclination") > 0;
   if (!given_field) sim->field.magnitude = earth.total_nt * 1e-5;
   if (!given_dip) sim->field.inclination_deg = earth.inclination_deg;
+  *declination_deg = earth.declination_deg;
   GpsFix fix;
   fix.t_s = 0.0;
   fix.latitude_deg = where.latitude_deg;
@@ -236,7 +242,7 @@ constexpr std::uint32_t kArduPilotCompassIds[3] = {97539, 131874, 263178};
 // priority k+1 (COMPASS_PRIO<k+1>_ID its ID), in slot N-1-k (COMPASS_DEV_ID
 // of that slot its ID).
 int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
-                    const std::optional<GpsFix>& gps) {
+                    const std::optional<GpsFix>& gps, double declination_deg) {
   const char* option = args.dataflash ? "--dataflash" : "--compasses";
   if (!(args.ulog || args.dataflash) || args.free_count <= 0) {
     throw CLI::ValidationError(option,
@@ -260,16 +266,17 @@ int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
   }
   // float parameters in both writers: the IDs are below 2^24, exact.
   for (int slot = 0; slot < n; ++slot) {
-    const float id = static_cast<float>(ids[n - 1 - slot]);
     if (args.dataflash) {
-      parameters.push_back({slot == 0
-                                ? "COMPASS_DEV_ID"
-                                : "COMPASS_DEV_ID" + std::to_string(slot + 1),
-                            id});
+      // As ArduPilot leaves them after a boot: slot k holds the compass of
+      // priority k+1.
+      const std::string suffix = slot == 0 ? "" : std::to_string(slot + 1);
+      parameters.push_back(
+          {"COMPASS_DEV_ID" + suffix, static_cast<float>(ids[slot])});
       parameters.push_back({"COMPASS_PRIO" + std::to_string(slot + 1) + "_ID",
                             static_cast<float>(ids[slot])});
     } else {
-      parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID", id});
+      parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID",
+                            static_cast<float>(ids[n - 1 - slot])});
     }
   }
   // PX4: a priority stored for compass 0's slot, which calibrate keeps.
@@ -280,36 +287,82 @@ int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
               << (args.dataflash ? "MAG instance " : "sensor_mag instance ")
               << k << ", device ID " << ids[k] << ", stored in "
               << (args.dataflash
-                      ? (n - 1 - k == 0
-                             ? std::string("COMPASS_DEV_ID")
-                             : "COMPASS_DEV_ID" + std::to_string(n - k))
+                      ? "COMPASS_DEV_ID" +
+                            (k == 0 ? std::string() : std::to_string(k + 1)) +
+                            " and COMPASS_PRIO" + std::to_string(k + 1) + "_ID"
                       : "CAL_MAG" + std::to_string(n - 1 - k) + "_ID")
               << "\n";
+  }
+  // int16 milligauss holds readings up to 32.767 gauss.
+  if (args.dataflash && 1e3 * (sim.field.magnitude * sim.sensor.w.norm() +
+                               sim.sensor.offset.norm()) >
+                            32767.0) {
+    throw CLI::ValidationError(
+        "--field",
+        "--dataflash takes the readings as gauss and logs "
+        "int16 milligauss: give --field (and --offset) in "
+        "gauss, e.g. --field 0.5");
+  }
+  VehicleOptions v;
+  v.compasses = sensors;
+  v.field_magnitude = sim.field.magnitude;
+  v.inclination_deg = sim.field.inclination_deg;
+  v.declination_deg = declination_deg;
+  v.count = args.free_count;
+  v.seed = sim.seed;
+  v.accel_noise_ms2 = 0.01;
+  const bool with_accel = !args.rotations.empty();
+  if (with_accel && static_cast<int>(args.rotations.size()) != n) {
+    throw CLI::ValidationError(
+        "--rotations",
+        "one rotation a compass: " + std::to_string(n) + " values");
+  }
+  const std::vector<SensorRotation>& table =
+      args.dataflash ? ArduPilotRotations() : Px4Rotations();
+  for (int k = 0; with_accel && k < n; ++k) {
+    const int r = args.rotations[k];
+    if (r < 0 || r >= static_cast<int>(table.size())) {
+      throw CLI::ValidationError(
+          "--rotations",
+          std::to_string(r) + ": " + (args.dataflash ? "ArduPilot" : "PX4") +
+              " has rotations 0 to " + std::to_string(table.size() - 1));
+    }
+    v.mounts.push_back(table[r].matrix);
+    // The vehicle's parameters say every compass is external and unrotated.
+    if (args.dataflash) {
+      const std::string n_ = k == 0 ? "" : std::to_string(k + 1);
+      parameters.push_back({"COMPASS_ORIENT" + n_, 0.0f});
+      parameters.push_back({"COMPASS_EXTERN" + n_, 1.0f});
+    } else {
+      parameters.push_back(
+          {"CAL_MAG" + std::to_string(n - 1 - k) + "_ROT", 0.0f});
+    }
+    std::cerr << "simulate: compass " << k << " mounted " << r << " "
+              << table[r].name << "\n";
   }
   AtomicFileWriter file(args.output);
   if (args.dataflash) {
     // The readings in gauss, logged in milligauss.
     DataFlashWriter log(file.stream(), parameters, 100.0, gps.has_value());
     if (gps) log.WriteGps(*gps);
-    SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
-                           sim.seed,
-                           [&](const std::vector<Eigen::Vector3d>& b) {
-                             for (int k = 0; k < n; ++k)
-                               log.WriteMag(k, 1e3 * b[k]);
-                           });
+    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
+      for (int k = 0; k < n; ++k) log.WriteMag(k, 1e3 * b.compasses[k]);
+      if (with_accel) log.WriteImu(b.accel_ms2);
+    });
   } else {
-    ULogWriter log(file.stream(), parameters, 100.0, false, gps.has_value(),
-                   ids);
+    ULogWriter log(file.stream(), parameters, 100.0, with_accel,
+                   gps.has_value(), ids);
     if (gps) log.WriteGps(*gps);
-    SimulateVehicleSamples(sensors, sim.field.magnitude, args.free_count,
-                           sim.seed,
-                           [&](const std::vector<Eigen::Vector3d>& b) {
-                             Sample s;
-                             s.b = b[0];
-                             log.Write(s);
-                             for (int k = 1; k < n; ++k)
-                               log.WriteMagnetometer(k, b[k]);
-                           });
+    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
+      Sample s;
+      s.b = b.compasses[0];
+      if (with_accel) {
+        log.Write(s, b.accel_ms2);
+      } else {
+        log.Write(s);
+      }
+      for (int k = 1; k < n; ++k) log.WriteMagnetometer(k, b.compasses[k]);
+    });
   }
   file.ThrowIfFailed();
   file.Commit();
@@ -318,9 +371,10 @@ int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
 
 int RunSimulate(const SimulateArgs& args) {
   SimulatorOptions sim = SimulatorFromArgs(args);
-  const std::optional<GpsFix> gps = GpsOf(args, &sim);
-  if (args.compasses > 1 || args.dataflash)
-    return SimulateVehicle(args, sim, gps);
+  double declination_deg = 0.0;
+  const std::optional<GpsFix> gps = GpsOf(args, &sim, &declination_deg);
+  if (args.compasses > 1 || args.dataflash || !args.rotations.empty())
+    return SimulateVehicle(args, sim, gps, declination_deg);
   if (args.hand_held.positions > 0) {
     // The hand-held recording, streamed with its time stamps.
     HandHeldOptions h = args.hand_held;
@@ -393,6 +447,13 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
                   "compass k W (I + k E), o + k F d (docs/cli.md)")
       ->check(CLI::Range(1, 4))
       ->capture_default_str();
+  cmd->add_option("--rotations", args->rotations,
+                  "With --ulog or --dataflash and --free: each compass's "
+                  "mounting, an id of the log's firmware's rotation enum (PX4 "
+                  "CAL_MAGn_ROT 0-47, ArduPilot COMPASS_ORIENT 0-41), one a "
+                  "compass; the attitudes then tumble a vehicle with its "
+                  "accelerometer logged, and the parameters say 0 (none)")
+      ->delimiter(',');
   cmd->add_option("--location", args->location,
                   "With --ulog: LAT,LON[,HEIGHT_KM], a GNSS fix there in the "
                   "log (vehicle_gps_position), and the field there from the "

@@ -107,9 +107,9 @@ class DataFlashReader : LogBytes {
   // else COMPASS_DEV_ID of the slot of that number; 0 where neither is
   // logged.
   std::uint32_t DeviceIdOf(int instance) const;
-  // The calibration slot of MAG instance `instance` (FindCompassSlot by its
-  // device ID; the instance itself where no stored ID names it), from the
-  // parameters logged before its first sample.
+  // The calibration slot of MAG instance `instance` while the log ran: the
+  // one whose COMPASS_DEV_ID* holds its device ID (the instance itself
+  // where none does), from the parameters logged before its first sample.
   int SlotOf(int instance);
   std::map<int, int> slots_;
   double Param(const std::string& name, double fallback) const {

@@ -12,7 +12,7 @@
 namespace magcal {
 namespace {
 
-constexpr int kFmt = 128, kParm = 64, kMag = 30, kGps = 40;
+constexpr int kFmt = 128, kParm = 64, kMag = 30, kGps = 40, kImu = 29;
 
 template <typename T>
 std::string Le(T v) {
@@ -60,6 +60,8 @@ DataFlashWriter::DataFlashWriter(
   Message(kFmt,
           Fmt(kMag, 35, "MAG", "QBhhhhhhhhhBI",
               "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S"));
+  Message(kFmt, Fmt(kImu, 36, "IMU", "QBffffff",
+                    "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ"));
   if (with_gps_) {
     Message(kFmt, Fmt(kGps, 32, "GPS", "QBBIHBLLe",
                       "TimeUS,I,Status,GMS,GWk,NSats,Lat,Lng,Alt"));
@@ -98,6 +100,15 @@ void DataFlashWriter::WriteMag(int instance, const Eigen::Vector3d& b_mg) {
     p += Le<std::int16_t>(0);                       // offsets, motor offsets
   p += Le<std::uint8_t>(1) + Le<std::uint32_t>(0);  // healthy; S
   Message(kMag, p);
+}
+
+void DataFlashWriter::WriteImu(const Eigen::Vector3d& accel_ms2) {
+  std::string p =
+      Le<std::uint64_t>(static_cast<std::uint64_t>(std::llround(t_s_ * 1e6))) +
+      Le<std::uint8_t>(0);
+  for (int j = 0; j < 3; ++j) p += Le<float>(0.0f);
+  for (int j = 0; j < 3; ++j) p += Le<float>(static_cast<float>(accel_ms2(j)));
+  Message(kImu, p);
 }
 
 void DataFlashWriter::WriteGps(const GpsFix& fix) {
