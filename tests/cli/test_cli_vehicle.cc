@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -17,6 +18,7 @@
 
 #include "magcal/firmware_export.h"
 #include "magcal/flight_log.h"
+#include "magcal/mounting.h"
 #include "magcal/simulator.h"
 #include "test_util.h"
 
@@ -408,6 +410,71 @@ TEST(VehicleCalibration, TwoCompassesAreNeverPutInOneSlot) {
   const nlohmann::json v = nlohmann::json::parse(j.out);
   EXPECT_EQ(v["compasses"][0]["firmware_slot"]["slot"], 1);
   EXPECT_FALSE(v["compasses"][1].contains("firmware_slot"));
+}
+
+// Issue 31 item 3: logs of compasses mounted at every rotation of the
+// firmware's enum, three a log (turned together with the accelerometer,
+// 1500 still attitudes, 0.1 % noise), each identified from the dip against
+// the model's inclination at the log's fix; the parameters say 0 (none), so
+// every other rotation is warned, and PX4's export writes the one found.
+TEST(VehicleMounting, EveryRotationOfTheEnumIsIdentified) {
+  const auto dir = testing::ScratchDir();
+  for (const bool ardupilot : {false, true}) {
+    const std::vector<SensorRotation>& table =
+        ardupilot ? ArduPilotRotations() : Px4Rotations();
+    const int n = static_cast<int>(table.size());
+    for (int first = 0; first < n; first += 3) {
+      std::vector<int> ids;
+      std::string list;
+      for (int k = first; k < std::min(n, first + 3); ++k) {
+        ids.push_back(k);
+        list += (list.empty() ? "" : ",") + std::to_string(k);
+      }
+      const std::string log =
+          (dir / ((ardupilot ? "ap" : "px4") + std::to_string(first) + ".log"))
+              .string();
+      const auto sim = RunMagcal(
+          std::string("simulate ") + (ardupilot ? "--dataflash" : "--ulog") +
+          " --free 1500 --noise 0.0005 --compasses " +
+          std::to_string(ids.size()) + " --rotations " + list +
+          " --location 47.37,8.54,0.41 --date 2026-09-15 --seed " +
+          std::to_string(100 + first) + " -q -o '" + log + "'");
+      ASSERT_EQ(sim.status, 0) << sim.err;
+      const std::string params = log + ".params";
+      const auto run =
+          RunMagcal("calibrate '" + log + "' -q --json - --export " +
+                    (ardupilot ? "ardupilot" : "px4") + " --export-file '" +
+                    params + "'");
+      ASSERT_EQ(run.status, 0) << run.err;
+      const nlohmann::json j = nlohmann::json::parse(run.out);
+      const std::string text = testing::ReadText(params);
+      for (std::size_t k = 0; k < ids.size(); ++k) {
+        const nlohmann::json& m = j["compasses"][k]["mounting"];
+        ASSERT_EQ(m["status"], "determined")
+            << table[ids[k]].name << ": " << m["reason"];
+        std::vector<int> found = m["best"]["same_as"].get<std::vector<int>>();
+        found.push_back(m["best"]["id"].get<int>());
+        EXPECT_NE(std::find(found.begin(), found.end(), ids[k]), found.end())
+            << table[ids[k]].name << " found as " << m["best"]["name"];
+        EXPECT_EQ(m["agrees"], ids[k] == 0 || m["best"]["id"] == 0)
+            << table[ids[k]].name;
+        const bool warned =
+            j["compasses"][k]["warning_codes"].dump().find(
+                "mounting_rotation_disagrees") != std::string::npos;
+        EXPECT_EQ(warned, !m["agrees"].get<bool>()) << table[ids[k]].name;
+        if (!ardupilot) {
+          // Compass k's slot is CAL_MAG<N-1-k>; its ROT the rotation found.
+          const std::string slot = std::to_string(ids.size() - 1 - k);
+          EXPECT_NE(
+              text.find("\tCAL_MAG" + slot + "_ROT\t" +
+                        std::to_string(m["best"]["id"].get<int>()) + "\t6\n"),
+              std::string::npos)
+              << table[ids[k]].name << "\n"
+              << text;
+        }
+      }
+    }
+  }
 }
 
 // The bench log: two sensor_mag series whose device IDs PX4 stored in

@@ -128,6 +128,10 @@ TEST(ReadmeWalkthrough, AVehiclesCompasses) {
   // in CAL_MAG0_ID.
   EXPECT_THAT(params, HasSubstr("\tCAL_MAG1_ID\t396825\t6\n"));
   EXPECT_THAT(params, HasSubstr("\tCAL_MAG0_ID\t589858\t6\n"));
+  // Compass 1 is mounted turned 180 deg about z (4 ROTATION_YAW_180),
+  // compass 0 straight.
+  EXPECT_THAT(params, HasSubstr("\tCAL_MAG0_ROT\t4\t6\n"));
+  EXPECT_THAT(params, HasSubstr("\tCAL_MAG1_ROT\t0\t6\n"));
   // Compass 0's offset, 0.137 gauss in x, within 4 standard errors: 0.0005
   // gauss of noise over 3000 directions gives about 0.0005 sqrt(3 / 3000) =
   // 1.6e-5.

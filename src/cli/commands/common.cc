@@ -13,6 +13,7 @@
 #include "cli/calibrate.h"
 #include "cli/commands/calibration_file.h"
 #include "cli/commands/commands.h"
+#include "cli/commands/mounting_check.h"
 #include "cli/input.h"
 #include "cli/location.h"
 #include "cli/progress.h"
@@ -541,6 +542,32 @@ std::string Html(const std::string& text) {
   return out;
 }
 
+// The mounting check of a log's compass (CheckLogMounting) into its JSON
+// ("mounting", its warning) and report, and for PX4 the rotation found
+// into the export of the log's own firmware.
+void AddMounting(const CalibrateInput& input, const Dataset& data,
+                 const LogContents& log, int index, const SeriesSlot& slot,
+                 const ModelField& model, CalibrateOutput* out,
+                 ExportCommandOptions* export_options) {
+  if (log.format == LogFormat::kNotALog || !out->results.calibration) return;
+  const MountingResult m =
+      CheckLogMounting(input.file, data, *out->results.calibration, log, index,
+                       slot.known ? slot.firmware.instance : -1,
+                       model.used ? model.earth.inclination_deg
+                                  : std::numeric_limits<double>::quiet_NaN());
+  if (m.json.is_null()) return;
+  out->json["mounting"] = m.json;
+  AppendWarnings(m.warnings, &out->json);
+  for (const Warning& w : m.warnings)
+    InsertReportLine("warning: " + w.message, &out->report);
+  if (!m.line.empty()) InsertReportLine(m.line, &out->report);
+  if (m.export_rotation >= 0 && log.format == LogFormat::kULog &&
+      export_options->given &&
+      export_options->options.format == ExportFormat::kPx4) {
+    export_options->options.rotation = m.export_rotation;
+  }
+}
+
 // A log of several compasses (--instance all, the default for one): each
 // calibrated as a dataset of its own under the one field, reported with its
 // device ID and slot, and all exported into one file (none where one
@@ -613,6 +640,8 @@ int CalibrateCompasses(const CalibrateInput& input,
                               outputs.print_report, timer));
     CalibrateOutput& out = runs.back().out;
     const int index = indices[k];
+    AddMounting(input, datasets[k], log, index, slots[k], model, &out,
+                &slots[k].export_options);
     const std::uint32_t id = log.device_ids[index];
     if (!slots[k].note.empty()) InsertReportLine(slots[k].note, &out.report);
     nlohmann::json entry = {{"log_index", index},
@@ -771,7 +800,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   std::vector<int> taken;
   const SeriesSlot slot =
       SlotFor(outputs.export_options, log, indices.front(), &taken);
-  const ExportCommandOptions& export_options = slot.export_options;
+  ExportCommandOptions export_options = slot.export_options;
   // The text report only where it is printed.
   CompassRun run = RunCompass(input, outputs, data, options, model,
                               outputs.print_report, &timer);
@@ -779,6 +808,8 @@ int CalibrateAndWrite(const CalibrateInput& input,
   AddLogSeries(log, indices.front(), &out);
   if (!slot.json.is_null()) out.json["firmware_slot"] = slot.json;
   if (!slot.note.empty()) InsertReportLine(slot.note, &out.report);
+  AddMounting(input, data, log, indices.front(), slot, model, &out,
+              &export_options);
   // Every output made in memory before the first is written: an export
   // that cannot be made (no units) leaves no JSON and no report behind.
   std::optional<ExportInput> export_input;

@@ -332,7 +332,8 @@ int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
     if (args.dataflash) {
       const std::string n_ = k == 0 ? "" : std::to_string(k + 1);
       parameters.push_back({"COMPASS_ORIENT" + n_, 0.0f});
-      parameters.push_back({"COMPASS_EXTERN" + n_, 1.0f});
+      parameters.push_back(
+          {k == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n_, 1.0f});
     } else {
       parameters.push_back(
           {"CAL_MAG" + std::to_string(n - 1 - k) + "_ROT", 0.0f});
