@@ -201,6 +201,13 @@ MountingCheck CheckMountingRotation(const std::vector<Eigen::Vector3d>& field,
     s.dip_rms_deg = std::sqrt(ss / static_cast<double>(b.size()));
     out.scores.push_back(s);
   }
+  if (out.scores.size() < 2) {
+    out.status = MountingStatus::kAmbiguous;
+    out.reason =
+        "the table has fewer than two distinct rotations: nothing to tell "
+        "apart";
+    return out;
+  }
   std::stable_sort(out.scores.begin(), out.scores.end(),
                    [](const RotationScore& a, const RotationScore& c) {
                      return a.dip_rms_deg < c.dip_rms_deg;

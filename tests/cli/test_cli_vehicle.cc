@@ -477,6 +477,47 @@ TEST(VehicleMounting, EveryRotationOfTheEnumIsIdentified) {
   }
 }
 
+// ArduPilot logs an external compass's field after COMPASS_ORIENT: a
+// compass mounted 2 (YAW_90) on a vehicle whose COMPASS_ORIENT says 16
+// (ROLL_90; the two do not commute) is logged as R_16 R_2^T B_body, and the
+// check undoes R_16 to find 2, the orientation to set.
+TEST(VehicleMounting, ArduPilotsOrientationIsUndone) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "orient.bin").string();
+  {
+    std::ofstream out(log, std::ios::binary);
+    DataFlashWriter w(out,
+                      {{"COMPASS_DEV_ID", 97539.0f},
+                       {"COMPASS_PRIO1_ID", 97539.0f},
+                       {"COMPASS_EXTERNAL", 1.0f},
+                       {"COMPASS_ORIENT", 16.0f}},
+                      100.0, false);
+    VehicleOptions v;
+    v.compasses.resize(1);
+    v.mounts = {ArduPilotRotations()[2].matrix};
+    v.field_magnitude = 0.48;
+    v.inclination_deg = 63.4;
+    v.count = 1500;
+    v.seed = 21;
+    const Eigen::Matrix3d orient = ArduPilotRotations()[16].matrix;
+    SimulateVehicleSamples(v, [&](const VehicleSample& s) {
+      w.WriteMag(0, 1e3 * (orient * s.compasses[0]));
+      w.WriteImu(s.accel_ms2);
+    });
+  }
+  const auto r = RunMagcal("calibrate '" + log + "' --field 480 -q --json -");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json m = nlohmann::json::parse(r.out)["mounting"];
+  ASSERT_EQ(m["status"], "determined") << m.dump();
+  EXPECT_EQ(m["best"]["id"], 2) << m.dump();
+  EXPECT_EQ(m["parameter"], "COMPASS_ORIENT");
+  EXPECT_EQ(m["logged"], 16);
+  EXPECT_EQ(m["agrees"], false);
+  EXPECT_NE(r.out.find("set COMPASS_ORIENT to 2 and calibrate again"),
+            std::string::npos)
+      << r.out;
+}
+
 // The bench log: two sensor_mag series whose device IDs PX4 stored in
 // CAL_MAG0_ID and CAL_MAG1_ID. Its PX4 (2021) has CAL_MAGn_EN and no
 // CAL_MAGn_PRIO: no priority to write.

@@ -86,6 +86,23 @@ TEST(MountingRotation, EveryRotationOfBothTablesIsIdentified) {
   }
 }
 
+// The tables against the firmwares' own code, not against the simulator:
+// PX4 rotate_3f and ArduPilot Vector3::rotate of ROTATION_YAW_90 give
+// (-y, x, z), of ROTATION_ROLL_90 (x, -z, y), of ROTATION_PITCH_90 (z, y, -x).
+TEST(MountingRotation, TablesMatchTheFirmwaresLiterals) {
+  const Eigen::Vector3d v(0.3, -0.5, 0.7);
+  for (const auto* table : {&Px4Rotations(), &ArduPilotRotations()}) {
+    EXPECT_LT(((*table)[2].matrix * v - Eigen::Vector3d(0.5, 0.3, 0.7)).norm(),
+              1e-12);
+    EXPECT_LT(
+        ((*table)[16].matrix * v - Eigen::Vector3d(0.3, -0.7, -0.5)).norm(),
+        1e-12);
+    EXPECT_LT(
+        ((*table)[24].matrix * v - Eigen::Vector3d(0.7, -0.5, -0.3)).norm(),
+        1e-12);
+  }
+}
+
 TEST(MountingRotation, DuplicatesOfATableAreOneCandidate) {
   // PX4 26 PITCH_180_YAW_90 is 14 ROLL_180_YAW_270.
   const std::vector<SensorRotation>& t = Px4Rotations();

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include "magcal/calibration.h"
@@ -66,21 +67,25 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
     return out;
   }
   // The firmware's parameters that turn the two sensors into the body.
-  const std::string suffix = slot <= 0 ? "" : std::to_string(slot + 1);
   Eigen::Matrix3d accel_to_body = Eigen::Matrix3d::Identity();
   Eigen::Matrix3d field_to_sensor = Eigen::Matrix3d::Identity();
-  std::string parameter;
+  std::string parameter;  // the parameter that sets the rotation; "": none
   double logged = std::numeric_limits<double>::quiet_NaN();
   bool external = false;
+  const int known_external =
+      index >= 0 && index < static_cast<int>(log.external.size())
+          ? log.external[index]
+          : -1;
   if (px4) {
     const double board = Stored(log, "SENS_BOARD_ROT");
     if (const SensorRotation* r = Entry(table, board))
       accel_to_body = r->matrix;
     if (slot >= 0) {
       const double rot = Stored(log, "CAL_MAG" + std::to_string(slot) + "_ROT");
-      external = rot >= 0.0 || (index < static_cast<int>(log.external.size()) &&
-                                log.external[index] == 1);
-      if (rot == -1.0) {
+      // PX4 takes the device's own flag (Magnetometer::ParametersUpdate);
+      // the stored rotation (-1 internal) only where the log has no flag.
+      external = known_external >= 0 ? known_external == 1 : rot >= 0.0;
+      if (!external) {
         // An internal compass follows the board's rotation.
         parameter = "SENS_BOARD_ROT";
         logged = std::isnan(board) ? 0.0 : board;
@@ -89,21 +94,35 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
         logged = rot;
       }
     }
-  } else {
-    // ArduPilot's MAG and IMU are in the body's axes; an external compass's
+  } else if (slot >= 0) {
+    // ArduPilot's MAG and IMU are in the body's axes: an external compass's
     // field after COMPASS_ORIENTn, an internal one's after the board's
-    // orientation, as the accelerometer's.
+    // orientation, as the accelerometer's (so none between them). The slot
+    // in force while logging: the one whose COMPASS_DEV_ID* holds the ID.
+    int now = slot;
+    const std::uint32_t id =
+        index >= 0 && index < static_cast<int>(log.device_ids.size())
+            ? log.device_ids[index]
+            : 0;
+    for (int n = 0; id != 0 && n < 3; ++n) {
+      const double v =
+          Stored(log, n == 0 ? "COMPASS_DEV_ID"
+                             : "COMPASS_DEV_ID" + std::to_string(n + 1));
+      if (v > 0.0 && v < 4294967296.0 && static_cast<std::uint32_t>(v) == id)
+        now = n;
+    }
+    const std::string suffix = now == 0 ? "" : std::to_string(now + 1);
     // COMPASS_EXTERNAL, COMPASS_EXTERN2, COMPASS_EXTERN3.
     external = Stored(log, suffix.empty() ? "COMPASS_EXTERNAL"
                                           : "COMPASS_EXTERN" + suffix) > 0.0;
-    if (external && slot >= 0) {
+    if (external) {
       parameter = "COMPASS_ORIENT" + suffix;
       logged = Stored(log, parameter);
       if (std::isnan(logged)) logged = 0.0;
       if (const SensorRotation* r = Entry(table, logged))
         field_to_sensor = r->matrix.transpose();
     } else {
-      parameter = "AHRS_ORIENTATION (internal compass)";
+      // Internal: no rotation expected between the two.
       logged = 0.0;
     }
   }
@@ -155,28 +174,42 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
                                       id) != best.same_as.end();
   };
   if (!std::isnan(logged)) {
-    const bool agrees = is_best(static_cast<int>(logged));
-    out.json["agrees"] = agrees;
     const SensorRotation* now = Entry(table, logged);
-    out.line += "; the log's " + parameter + " is " + Fixed(logged, 0) +
-                (now != nullptr ? " " + now->name : std::string()) +
-                (agrees ? ", the same" : ", another");
+    const bool agrees = now != nullptr && is_best(now->id);
+    out.json["agrees"] = agrees;
+    const std::string what_logged =
+        parameter.empty()
+            ? std::string(
+                  "an internal compass (none expected: it turns with the "
+                  "accelerometer)")
+            : "the log's " + parameter + " " + Fixed(logged, 0) +
+                  (now != nullptr ? " " + now->name
+                                  : std::string(" (not in the table)"));
+    out.line += "; " + what_logged + (agrees ? ": the same" : ": another");
     if (!agrees) {
-      std::string what =
-          log.magnetometers[index] + ": mounted " + std::to_string(best.id) +
-          " " + best.name + " by the dip (RMS " + Fixed(best.dip_rms_deg, 2) +
-          " deg), but the log's " + parameter + " is " + Fixed(logged, 0);
+      std::string what = log.magnetometers[index] + ": mounted " +
+                         std::to_string(best.id) + " " + best.name +
+                         " by the dip (RMS " + Fixed(best.dip_rms_deg, 2) +
+                         " deg), but " + what_logged;
       if (px4 && external) {
-        what += ": the export writes CAL_MAG" + std::to_string(slot) + "_ROT " +
-                std::to_string(best.id);
+        what += ": a PX4 export writes CAL_MAG" + std::to_string(slot) +
+                "_ROT " + std::to_string(best.id);
       } else if (px4) {
         what +=
-            ": an internal compass follows SENS_BOARD_ROT; check the board's "
-            "rotation";
-      } else {
+            ": an internal compass follows SENS_BOARD_ROT with the "
+            "accelerometer; a "
+            "rotation between them is a board or driver fault, or the compass "
+            "is external";
+      } else if (external) {
         what += ": set " + parameter + " to " + std::to_string(best.id) +
                 " and calibrate again (ArduPilot's offsets are in the rotated "
                 "axes)";
+      } else {
+        what +=
+            ": an internal compass turns with the accelerometer; if it is "
+            "external, set "
+            "COMPASS_EXTERNAL (2: forced) and its COMPASS_ORIENT to " +
+            std::to_string(best.id) + ", and calibrate again";
       }
       out.warnings.push_back({WarningCode::kMountingRotationDisagrees, what});
     }
