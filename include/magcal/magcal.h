@@ -14,6 +14,7 @@
 #include "magcal/flight_log.h"
 #include "magcal/geomagnetic.h"
 #include "magcal/imu_fit.h"
+#include "magcal/mounting.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
 #include "magcal/recording.h"
