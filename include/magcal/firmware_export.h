@@ -160,6 +160,15 @@ CompassSlot FindCompassSlot(
     std::uint32_t device_id, int preferred, const std::vector<int>& taken = {},
     int external = -1);
 
+// ArduPilot: the slot the compass of `device_id` (MAG instance `instance`)
+// had while the log ran, the one whose COMPASS_DEV_ID* holds the ID (the
+// order of the log's boot; FindCompassSlot gives the slot after the next),
+// else `instance`. Its COMPASS_DIA/ODI/SCALE and COMPASS_ORIENT applied to
+// the logged field.
+int ArduPilotSlotWhileLogging(
+    const std::vector<std::pair<std::string, double>>& parameters,
+    std::uint32_t device_id, int instance);
+
 // One file of several compasses' exports of `format` (each rendered for
 // its own slot): PX4's QGroundControl header once, then each file's lines;
 // ArduPilot's files one after the other. Throws std::invalid_argument for

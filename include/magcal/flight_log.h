@@ -102,6 +102,12 @@ struct FlightLog {
   std::vector<Warning> warnings;
 };
 
+// The value of parameter `name` last stored in `parameters` (a log's,
+// FlightLog::parameters, in file order); NaN where it is not there.
+double LastParameter(
+    const std::vector<std::pair<std::string, double>>& parameters,
+    const std::string& name);
+
 // Reads a ULog or DataFlash file (DetectLogFormat decides). Throws
 // InputError for a file that cannot be read or is neither (kNotALog), and as
 // said at the top of this header.

@@ -64,6 +64,7 @@ LogContents ContentsOf(FlightLog* log) {
   }
   c.compasses = CompassSeries(*log);
   c.parameters = std::move(log->parameters);
+  c.accelerometers = std::move(log->accelerometers);
   return c;
 }
 
@@ -166,18 +167,12 @@ std::string ListInput(const std::string& path, const ReadOptions& read) {
   return out.str();
 }
 
-std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
-                                             std::string* name) {
-  if (DetectLogFormat(path) == LogFormat::kNotALog || data.samples.empty()) return {};
-  return AccelerometerAt(ReadFlightLog(path), data, name);
-}
-
-std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
-                                             const Dataset& data,
-                                             std::string* name) {
+std::vector<Eigen::Vector3d> AccelerometerAt(
+    const std::vector<LogSeries>& accelerometers, const Dataset& data,
+    std::string* name) {
   if (data.samples.empty()) return {};
   const LogSeries* best = nullptr;
-  for (const LogSeries& a : log.accelerometers) {
+  for (const LogSeries& a : accelerometers) {
     if (best == nullptr || a.samples.size() > best->samples.size()) best = &a;
   }
   if (best == nullptr) return {};
@@ -185,6 +180,12 @@ std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
   if (!out.empty())
     *name = best->name + " instance " + std::to_string(best->instance);
   return out;
+}
+
+std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
+                                             const Dataset& data,
+                                             std::string* name) {
+  return AccelerometerAt(log.accelerometers, data, name);
 }
 
 std::vector<Eigen::Vector3d> SeriesAt(const LogSeries& series,

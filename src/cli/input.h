@@ -34,6 +34,8 @@ struct LogContents {
   // The compasses (CompassSeries) and the log's parameters.
   std::vector<int> compasses;
   std::vector<std::pair<std::string, double>> parameters;
+  // The accelerometer series (FlightLog::accelerometers), for AccelerometerAt.
+  std::vector<LogSeries> accelerometers;
 };
 // The same, and what the log holds into *contents.
 Dataset ReadInput(const std::string& path, const ReadOptions& read,
@@ -74,13 +76,15 @@ void CheckLogUnits(const std::string& path, const Dataset& data,
 std::string ListInput(const std::string& path, const ReadOptions& read);
 
 // A log's accelerometer at the times of `data`'s samples (the log's
-// magnetometer series read by ReadInput), for --static-detect: the series
-// with the most samples, each magnetometer sample paired with the nearest
-// accelerometer sample in time; *name gets the series' name. Empty for a
-// CSV file, a log without accelerometers, or samples without time stamps or
-// outside the accelerometer's time span (by more than one of its intervals).
-std::vector<Eigen::Vector3d> AccelerometerAt(const std::string& path, const Dataset& data,
-                                             std::string* name);
+// magnetometer series read by ReadInput), for --static-detect and the
+// mounting check: of `accelerometers` (LogContents::accelerometers) the
+// series with the most samples, each magnetometer sample paired with the
+// nearest accelerometer sample in time; *name gets the series' name. Empty
+// for none (a CSV file), or samples without time stamps or outside the
+// accelerometer's time span (by more than one of its intervals).
+std::vector<Eigen::Vector3d> AccelerometerAt(
+    const std::vector<LogSeries>& accelerometers, const Dataset& data,
+    std::string* name);
 // The same from the log itself.
 std::vector<Eigen::Vector3d> AccelerometerAt(const FlightLog& log,
                                              const Dataset& data,

@@ -141,9 +141,32 @@ Dataset SimulateFreeRotation(const SensorModel& sensor, double field_magnitude,
   return data;
 }
 
+SensorModel VehicleCompass(const SensorModel& base, int k,
+                           double field_magnitude) {
+  if (k <= 0) return base;
+  Eigen::Matrix3d e;
+  e << 0.031, -0.012, 0.007, 0.018, -0.024, 0.011, -0.009, 0.015, 0.027;
+  SensorModel s = base;
+  s.w = base.w * (Eigen::Matrix3d::Identity() + k * e);
+  s.offset =
+      base.offset + k * field_magnitude * Eigen::Vector3d(0.13, -0.21, 0.08);
+  return s;
+}
+
 namespace {
+
+// A rotation drawn uniformly on SO(3): a normalized 4-D Gaussian vector is
+// uniform on the unit quaternions' sphere, which covers SO(3) twice evenly.
 Eigen::Quaterniond RandomRotation(std::mt19937_64& rng,
-                                  std::normal_distribution<double>& normal);
+                                  std::normal_distribution<double>& normal) {
+  Eigen::Vector4d v;
+  do {
+    v = Eigen::Vector4d(normal(rng), normal(rng), normal(rng), normal(rng));
+  } while (v.norm() < 1e-12);
+  v.normalize();
+  return Eigen::Quaterniond(v(0), v(1), v(2), v(3));
+}
+
 }  // namespace
 
 void SimulateVehicleSamples(const VehicleOptions& o, const VehicleSink& sink) {
@@ -175,34 +198,6 @@ void SimulateVehicleSamples(const VehicleOptions& o, const VehicleSink& sink) {
     sink(sample);
   }
 }
-
-SensorModel VehicleCompass(const SensorModel& base, int k,
-                           double field_magnitude) {
-  if (k <= 0) return base;
-  Eigen::Matrix3d e;
-  e << 0.031, -0.012, 0.007, 0.018, -0.024, 0.011, -0.009, 0.015, 0.027;
-  SensorModel s = base;
-  s.w = base.w * (Eigen::Matrix3d::Identity() + k * e);
-  s.offset =
-      base.offset + k * field_magnitude * Eigen::Vector3d(0.13, -0.21, 0.08);
-  return s;
-}
-
-namespace {
-
-// A rotation drawn uniformly on SO(3): a normalized 4-D Gaussian vector is
-// uniform on the unit quaternions' sphere, which covers SO(3) twice evenly.
-Eigen::Quaterniond RandomRotation(std::mt19937_64& rng,
-                                  std::normal_distribution<double>& normal) {
-  Eigen::Vector4d v;
-  do {
-    v = Eigen::Vector4d(normal(rng), normal(rng), normal(rng), normal(rng));
-  } while (v.norm() < 1e-12);
-  v.normalize();
-  return Eigen::Quaterniond(v(0), v(1), v(2), v(3));
-}
-
-}  // namespace
 
 void SimulateHandHeldSamples(const HandHeldOptions& options, const SampleSink& sink,
                              std::vector<HandHeldPosition>* positions) {

@@ -128,6 +128,16 @@ bool LogPosition(const std::vector<GpsFix>& gps, GeoPosition* where,
   return true;
 }
 
+double LastParameter(
+    const std::vector<std::pair<std::string, double>>& parameters,
+    const std::string& name) {
+  double v = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& [key, value] : parameters) {
+    if (key == name) v = value;
+  }
+  return v;
+}
+
 std::vector<int> CompassSeries(const FlightLog& log) {
   std::vector<int> compasses;
   for (std::size_t i = 0; i < log.magnetometers.size(); ++i) {

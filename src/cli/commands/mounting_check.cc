@@ -8,19 +8,12 @@
 #include <cstdio>
 
 #include "magcal/calibration.h"
+#include "magcal/firmware_export.h"
+#include "magcal/flight_log.h"
 #include "magcal/mounting.h"
 
 namespace magcal::cli {
 namespace {
-
-// The last stored value of `name`, or NaN.
-double Stored(const LogContents& log, const std::string& name) {
-  double v = std::numeric_limits<double>::quiet_NaN();
-  for (const auto& [key, value] : log.parameters) {
-    if (key == name) v = value;
-  }
-  return v;
-}
 
 // The table entry of a stored rotation value, or null.
 const SensorRotation* Entry(const std::vector<SensorRotation>& table,
@@ -46,7 +39,7 @@ std::string Fixed(double v, int digits) {
 
 }  // namespace
 
-MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
+MountingResult CheckLogMounting(const Dataset& data,
                                 const ChosenCalibration& calibration,
                                 const LogContents& log, int index, int slot,
                                 double inclination_deg) {
@@ -57,7 +50,7 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
       px4 ? Px4Rotations() : ArduPilotRotations();
   std::string accel_name;
   const std::vector<Eigen::Vector3d> accel =
-      AccelerometerAt(path, data, &accel_name);
+      AccelerometerAt(log.accelerometers, data, &accel_name);
   if (accel.empty() || accel.size() != data.samples.size()) {
     out.json = {{"status", "no_accelerometer"},
                 {"reason",
@@ -77,11 +70,12 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
           ? log.external[index]
           : -1;
   if (px4) {
-    const double board = Stored(log, "SENS_BOARD_ROT");
+    const double board = LastParameter(log.parameters, "SENS_BOARD_ROT");
     if (const SensorRotation* r = Entry(table, board))
       accel_to_body = r->matrix;
     if (slot >= 0) {
-      const double rot = Stored(log, "CAL_MAG" + std::to_string(slot) + "_ROT");
+      const double rot = LastParameter(
+          log.parameters, "CAL_MAG" + std::to_string(slot) + "_ROT");
       // PX4 takes the device's own flag (Magnetometer::ParametersUpdate);
       // the stored rotation (-1 internal) only where the log has no flag.
       external = known_external >= 0 ? known_external == 1 : rot >= 0.0;
@@ -99,25 +93,20 @@ MountingResult CheckLogMounting(const std::string& path, const Dataset& data,
     // field after COMPASS_ORIENTn, an internal one's after the board's
     // orientation, as the accelerometer's (so none between them). The slot
     // in force while logging: the one whose COMPASS_DEV_ID* holds the ID.
-    int now = slot;
-    const std::uint32_t id =
+    const int now = ArduPilotSlotWhileLogging(
+        log.parameters,
         index >= 0 && index < static_cast<int>(log.device_ids.size())
             ? log.device_ids[index]
-            : 0;
-    for (int n = 0; id != 0 && n < 3; ++n) {
-      const double v =
-          Stored(log, n == 0 ? "COMPASS_DEV_ID"
-                             : "COMPASS_DEV_ID" + std::to_string(n + 1));
-      if (v > 0.0 && v < 4294967296.0 && static_cast<std::uint32_t>(v) == id)
-        now = n;
-    }
+            : 0,
+        slot);
     const std::string suffix = now == 0 ? "" : std::to_string(now + 1);
     // COMPASS_EXTERNAL, COMPASS_EXTERN2, COMPASS_EXTERN3.
-    external = Stored(log, suffix.empty() ? "COMPASS_EXTERNAL"
-                                          : "COMPASS_EXTERN" + suffix) > 0.0;
+    external = LastParameter(log.parameters,
+                             suffix.empty() ? "COMPASS_EXTERNAL"
+                                            : "COMPASS_EXTERN" + suffix) > 0.0;
     if (external) {
       parameter = "COMPASS_ORIENT" + suffix;
-      logged = Stored(log, parameter);
+      logged = LastParameter(log.parameters, parameter);
       if (std::isnan(logged)) logged = 0.0;
       if (const SensorRotation* r = Entry(table, logged))
         field_to_sensor = r->matrix.transpose();

@@ -34,9 +34,8 @@ struct MountingResult {
 // compass's after COMPASS_ORIENTn, which is undone. `inclination_deg`: the
 // model's (NaN: each rotation scored by its dip's spread).
 MountingResult CheckLogMounting(
-    const std::string& path, const Dataset& data,
-    const ChosenCalibration& calibration, const LogContents& log, int index,
-    int slot,
+    const Dataset& data, const ChosenCalibration& calibration,
+    const LogContents& log, int index, int slot,
     double inclination_deg = std::numeric_limits<double>::quiet_NaN());
 
 }  // namespace magcal::cli

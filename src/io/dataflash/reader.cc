@@ -13,6 +13,8 @@
 #include <string>
 #include <string_view>
 
+#include "magcal/firmware_export.h"
+
 namespace magcal {
 namespace internal::dataflash {
 namespace {
@@ -282,19 +284,8 @@ std::uint32_t DataFlashReader::DeviceIdOf(int instance) const {
 int DataFlashReader::SlotOf(int instance) {
   auto it = slots_.find(instance);
   if (it != slots_.end()) return it->second;
-  // While the log runs, the compass's state is the slot whose
-  // COMPASS_DEV_ID* holds its ID (the order of the last boot).
-  const std::uint32_t id = DeviceIdOf(instance);
-  int slot = instance;
-  for (int n = 0; id != 0 && n < 3; ++n) {
-    const double v = Param(
-        n == 0 ? "COMPASS_DEV_ID" : "COMPASS_DEV_ID" + std::to_string(n + 1),
-        0.0);
-    if (v > 0.0 && v < 4294967296.0 && static_cast<std::uint32_t>(v) == id) {
-      slot = n;
-      break;
-    }
-  }
+  const int slot = ArduPilotSlotWhileLogging(log_.parameters,
+                                             DeviceIdOf(instance), instance);
   slots_[instance] = slot;
   return slot;
 }

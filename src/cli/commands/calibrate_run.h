@@ -1,0 +1,125 @@
+// The pieces of `calibrate` that its two paths share (cli/commands/common.cc:
+// one dataset; cli/commands/vehicle.cc: every compass of a log): the stage
+// timer, one compass's run, its firmware slot and mounting check.
+#ifndef MAGCAL_CLI_COMMANDS_CALIBRATE_RUN_H_
+#define MAGCAL_CLI_COMMANDS_CALIBRATE_RUN_H_
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cli/commands/commands.h"
+#include "cli/input.h"
+#include "cli/location.h"
+
+namespace magcal::cli {
+
+// The wall time of the stages of CalibrateAndWrite, in the order run.
+class StageTimer {
+ public:
+  using Clock = std::chrono::steady_clock;
+  // Records the time since the last Lap (or the construction) as `stage`.
+  void Lap(const std::string& stage) {
+    const Clock::time_point now = Clock::now();
+    timings_.emplace_back(stage,
+                          std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+  // Records the stages `inner` took (measured inside them) in place of the
+  // time since the last Lap, which they account for.
+  void Add(const std::vector<std::pair<std::string, double>>& inner) {
+    timings_.insert(timings_.end(), inner.begin(), inner.end());
+    last_ = Clock::now();
+  }
+  const std::vector<std::pair<std::string, double>>& timings() const {
+    return timings_;
+  }
+
+ private:
+  Clock::time_point last_ = Clock::now();
+  std::vector<std::pair<std::string, double>> timings_;
+};
+
+// One dataset calibrated (a CSV file's, or one compass of a log): the
+// still intervals first with --static-detect, the pipeline, its JSON and
+// text (with `text_report`), and the model's field in both.
+struct CompassRun {
+  bool static_detect = false;
+  Dataset positions;  // the still intervals' means, with static_detect
+  CalibrateOutput out;
+  // The dataset calibrated: `data` (the one read) or the positions.
+  const Dataset& Calibrated(const Dataset& data) const {
+    return static_detect ? positions : data;
+  }
+};
+
+// Calibrates `data` (with --static-detect its still intervals, found with
+// the log's accelerometer where `log` has one) under `options`, the model's
+// field in the JSON and the report.
+CompassRun RunCompass(const CalibrateInput& input,
+                      const CalibrateOutputs& outputs, const Dataset& data,
+                      const LogContents& log, CalibrateOptions options,
+                      const ModelField& model, bool text_report,
+                      StageTimer* timer);
+
+// The model's field in the JSON (field_source), its warnings, and its line
+// in the text report (after the report's first line).
+void AddModelField(const ModelField& model, CalibrateOutput* out);
+// A log of several magnetometer series: the JSON's log_series and the
+// report's line naming the others.
+void AddLogSeries(const LogContents& log, int instance, CalibrateOutput* out);
+
+// The report folder of compass k of a log of several (--report DIR).
+std::string CompassFolder(const std::string& dir, int k);
+
+// The firmware whose log `log` is: PX4 for a ULog, ArduPilot for a
+// DataFlash log; false for a CSV file.
+bool LogFirmware(const LogContents& log, ExportFormat* format);
+
+// The sensor slot of the log's series `index` in its firmware's parameters
+// (FindCompassSlot by its device ID).
+struct SeriesSlot {
+  // The export's options: `given` with the slot, device ID and priority
+  // where the export is in the log's own firmware's format.
+  ExportCommandOptions export_options;
+  // The slot in the log's firmware's format, for the report's file of it;
+  // `known` false for a CSV file or a series without a slot left.
+  bool known = false;
+  ExportOptions firmware;
+  nlohmann::json json;  // the JSON's export_slot; null where not known
+  std::string note;     // the report's line
+};
+
+// As said at SeriesSlot. Refuses (CLI::ValidationError), where the export
+// is the log's own firmware's, an --export-instance that the device's
+// stored ID binds elsewhere or that holds another device's ID, and a
+// compass with no slot left. `taken`: the slots given to the compasses
+// before it (this one's added).
+SeriesSlot SlotFor(const ExportCommandOptions& given, const LogContents& log,
+                   int index, std::vector<int>* taken);
+
+// The mounting check of a log's compass (CheckLogMounting) into its JSON
+// ("mounting", its warning) and report, and for PX4 the rotation found
+// into the export of the log's own firmware.
+void AddMounting(const CalibrateInput& input, const Dataset& data,
+                 const LogContents& log, int index, const SeriesSlot& slot,
+                 const ModelField& model, CalibrateOutput* out,
+                 ExportCommandOptions* export_options);
+
+// A log of several compasses (--instance all, the default for one): each
+// calibrated as a dataset of its own under the one field, reported with its
+// device ID and slot, and all exported into one file (none where one
+// compass determines no calibration). Exit status 0 where every compass is
+// calibrated, else kExitNoCalibration.
+int CalibrateCompasses(const CalibrateInput& input,
+                       const CalibrateOutputs& outputs,
+                       const std::vector<Dataset>& datasets,
+                       const std::vector<int>& indices, const LogContents& log,
+                       const CalibrateOptions& options, const ModelField& model,
+                       StageTimer* timer);
+
+}  // namespace magcal::cli
+
+#endif  // MAGCAL_CLI_COMMANDS_CALIBRATE_RUN_H_
