@@ -55,6 +55,18 @@ struct ExportInput {
   // out, with the tilt error that leaves in a warning (rotation_dropped).
   bool has_accelerometer = false;
   Calibration accelerometer;        // g = M_a (s a - o_a), a in its own units
+  // The field that follows the battery's current (magcal/
+  // current_compensation.h): b = W B + o + k I, k = current_per_amp in the
+  // readings' units per A, `calibration` at zero current. PX4:
+  // CAL_MAG<instance>_{X,Y,Z}COMP = -1000 k in gauss (G/kA) and
+  // CAL_MAG_COMP_TYP 2 (battery 0); ArduPilot: COMPASS_MOT[n]_{X,Y,Z} =
+  // -D k in mG/A and COMPASS_MOTCT 2; MATLAB k_current, the C header's
+  // magcal_current_per_amp and the JSON's current_per_amp (k, the readings'
+  // units per A: B = A (b - k I) + b0). k zero writes the firmwares' zeros
+  // (a compass of a vehicle whose other compass is compensated: the
+  // firmware's type applies to every compass).
+  bool has_current_compensation = false;
+  Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
   double accel_ms2_per_unit = 1.0;  // 9.80665 for readings in g
   // P: the accelerometer's readings as recorded into the axes the fit took
   // (P a, a signed permutation): the identity for readings of the specific
@@ -170,7 +182,8 @@ int ArduPilotSlotWhileLogging(
     std::uint32_t device_id, int instance);
 
 // One file of several compasses' exports of `format` (each rendered for
-// its own slot): PX4's QGroundControl header once, then each file's lines;
+// its own slot): PX4's QGroundControl header once, then each file's lines
+// (CAL_MAG_COMP_TYP, COMPASS_MOTCT, which apply to every compass, once);
 // ArduPilot's files one after the other. Throws std::invalid_argument for
 // more than one of the formats without slots (matlab, c, json: one
 // calibration a file).

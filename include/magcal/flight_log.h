@@ -83,6 +83,16 @@ struct GpsFix {
   int fix_type = 0;
 };
 
+// One reading of the battery's current: PX4's battery_status current_a
+// (instance 0; -1, PX4's "not measured", is left out), ArduPilot's BAT
+// Curr (instance 0: its Inst or I column 0, or none). The current the
+// firmwares' current-based compass compensation takes (PX4
+// CAL_MAG_COMP_TYP 2, ArduPilot COMPASS_MOTCT 2).
+struct BatteryReading {
+  double t_s = 0.0;        // the log's time stamp
+  double current_a = 0.0;  // A
+};
+
 struct FlightLog {
   LogFormat format = LogFormat::kNotALog;
   std::string source;  // the name given (the path)
@@ -93,6 +103,8 @@ struct FlightLog {
   std::vector<LogSeries> accelerometers;
   // The GNSS fixes, in file order (every fix type; LogPosition picks).
   std::vector<GpsFix> gps;
+  // The battery's current, in file order.
+  std::vector<BatteryReading> battery;
   // Parameter name and value, in file order.
   std::vector<std::pair<std::string, double>> parameters;
   // Every topic (ULog, "name" or "name/instance" for instance > 0) or
@@ -159,7 +171,8 @@ class ULogWriter {
              const std::vector<std::pair<std::string, float>>& parameters = {},
              double rate_hz = 100.0, bool with_accelerometer = false,
              bool with_gps = false,
-             const std::vector<std::uint32_t>& mag_device_ids = {});
+             const std::vector<std::uint32_t>& mag_device_ids = {},
+             bool with_battery = false);
   // The magnetometer's sample (a writer without an accelerometer).
   void Write(const Sample& sample);
   // Both sensors' readings at the sample's time (a writer with an
@@ -174,6 +187,10 @@ class ULogWriter {
   // Magnetometer `index` > 0 of a writer made with several device IDs, at
   // the time of the last Write (the sample's own t_s is not used).
   void WriteMagnetometer(int index, const Eigen::Vector3d& b);
+  // The battery's current (A) of a writer made `with_battery`:
+  // "battery_status:uint64_t timestamp;float current_a;" at the time of the
+  // last Write.
+  void WriteBattery(double current_a);
 
  private:
   // The next time stamp (us) for a sample at t_s.
@@ -188,6 +205,7 @@ class ULogWriter {
   bool first_ = true;
   bool with_accelerometer_ = false;
   bool with_gps_ = false;
+  bool with_battery_ = false;
   std::vector<std::uint32_t> mag_ids_;
   std::uint64_t last_us_ = 0;
 };
@@ -219,6 +237,9 @@ class DataFlashWriter {
   // The accelerometer (IMU instance 0, "QBffffff" TimeUS,I,GyrX,GyrY,GyrZ,
   // AccX,AccY,AccZ, the rates 0) at MAG instance 0's last time, m/s^2.
   void WriteImu(const Eigen::Vector3d& accel_ms2);
+  // The battery's current (BAT instance 0, "QBff" TimeUS,Inst,Volt,Curr,
+  // the voltage 0) at MAG instance 0's last time, A.
+  void WriteBattery(double current_a);
 
  private:
   void Message(int type, const std::string& payload);

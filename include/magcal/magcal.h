@@ -7,6 +7,7 @@
 #include "magcal/closed_form.h"
 #include "magcal/crlb.h"
 #include "magcal/csv.h"
+#include "magcal/current_compensation.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/error.h"
 #include "magcal/firmware_export.h"

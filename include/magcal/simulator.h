@@ -112,10 +112,17 @@ struct VehicleOptions {
   double accel_noise_ms2 = 0.0;
   long long count = 0;
   std::uint64_t seed = 1;
+  // The battery's current at sample i, I_i = current_max_a (0.5 + 0.3
+  // sin(2 pi i / 487) + 0.2 sin(2 pi i / 61.7)) (A; 0 to current_max_a), and
+  // the field it adds to compass k's reading, current_per_amp[k] I_i
+  // (readings' units per A, the sensor's axes; none where absent).
+  double current_max_a = 0.0;
+  std::vector<Eigen::Vector3d> current_per_amp;
 };
 struct VehicleSample {
   std::vector<Eigen::Vector3d> compasses;  // each compass's reading
   Eigen::Vector3d accel_ms2 = Eigen::Vector3d::Zero();
+  double current_a = 0.0;  // the battery's current
 };
 using VehicleSink = std::function<void(const VehicleSample&)>;
 // `sink` gets each attitude's readings as drawn; memory does not grow with

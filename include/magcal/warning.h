@@ -68,6 +68,8 @@ enum class WarningCode {
   // The vehicle.
   kMountingRotationDisagrees,  // the compass's rotation found from the dip
                                // is not the one the log's parameter sets
+  kCurrentNotCompensated,      // the log has a battery current, but its
+                               // field was not determined or not significant
 };
 
 // The code's stable name: "estimator_failed", "weak_design", ...

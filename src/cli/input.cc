@@ -56,6 +56,7 @@ LogContents ContentsOf(FlightLog* log) {
   LogContents c;
   c.format = log->format;
   c.gps = std::move(log->gps);
+  c.battery = std::move(log->battery);
   for (const LogSeries& s : log->magnetometers) {
     c.magnetometers.push_back(SeriesLabel(s));
     c.device_ids.push_back(s.device_id);
@@ -150,6 +151,9 @@ std::string ListInput(const std::string& path, const ReadOptions& read) {
   out << path << ": " << ToString(log.format) << " log\n";
   ListSeries(out, "magnetometers (--instance N)", log.magnetometers);
   ListSeries(out, "accelerometers", log.accelerometers);
+  if (!log.battery.empty()) {
+    out << "battery current: " << log.battery.size() << " readings\n";
+  }
   out << "magnetometer calibration parameters:";
   std::size_t listed = 0;
   for (const auto& [name, value] : log.parameters) {

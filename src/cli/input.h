@@ -25,6 +25,7 @@ Dataset ReadInput(const std::string& path, const ReadOptions& read,
 struct LogContents {
   LogFormat format = LogFormat::kNotALog;
   std::vector<GpsFix> gps;
+  std::vector<BatteryReading> battery;  // the battery's current
   std::vector<std::string> magnetometers;
   // Per magnetometer series, by --list's index: LogSeries::device_id,
   // instance and external.

@@ -45,6 +45,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kWeakHorizontalField, "weak_horizontal_field"},
     {W::kFieldNotFromModel, "field_not_from_model"},
     {W::kMountingRotationDisagrees, "mounting_rotation_disagrees"},
+    {W::kCurrentNotCompensated, "current_not_compensated"},
 };
 
 }  // namespace

@@ -183,12 +183,19 @@ void SimulateVehicleSamples(const VehicleOptions& o, const VehicleSink& sink) {
   for (long long i = 0; i < o.count; ++i) {
     const Eigen::Matrix3d r = RandomRotation(rng, normal).toRotationMatrix();
     const Eigen::Vector3d body = r.transpose() * ned;
+    const double pi2 = 2.0 * 3.14159265358979323846;
+    const double t = static_cast<double>(i);
+    sample.current_a =
+        o.current_max_a * (0.5 + 0.3 * std::sin(pi2 * t / 487.0) +
+                           0.2 * std::sin(pi2 * t / 61.7));
     for (std::size_t k = 0; k < o.compasses.size(); ++k) {
       const Eigen::Matrix3d mount =
           k < o.mounts.size() ? o.mounts[k] : Eigen::Matrix3d::Identity();
-      sample.compasses[k] = AddNoise(
-          o.compasses[k], o.compasses[k].Reading(mount.transpose() * body), rng,
-          normal);
+      Eigen::Vector3d reading =
+          o.compasses[k].Reading(mount.transpose() * body);
+      if (k < o.current_per_amp.size())
+        reading += o.current_per_amp[k] * sample.current_a;
+      sample.compasses[k] = AddNoise(o.compasses[k], reading, rng, normal);
     }
     sample.accel_ms2 = -9.80665 * (r.transpose() * Eigen::Vector3d::UnitZ());
     if (o.accel_noise_ms2 > 0.0) {

@@ -191,6 +191,22 @@ std::string JoinExports(ExportFormat format,
         t.erase(0, end == std::string::npos ? t.size() : end + 1);
       }
     }
+    if (i > 0) {
+      // A parameter of every compass (the compensation's type) once.
+      std::string kept;
+      std::size_t pos = 0;
+      while (pos < t.size()) {
+        std::size_t end = t.find('\n', pos);
+        end = end == std::string::npos ? t.size() : end + 1;
+        const std::string line = t.substr(pos, end - pos);
+        const bool global =
+            line.find("CAL_MAG_COMP_TYP") != std::string::npos ||
+            line.rfind("COMPASS_MOTCT,", 0) == 0;
+        if (!global || text.find(line) == std::string::npos) kept += line;
+        pos = end;
+      }
+      t = kept;
+    }
     text += t;
   }
   return text;

@@ -41,6 +41,14 @@ double LevelHeadingError(const Eigen::Matrix3d& q, double dip_deg);
 void ExportAccelerometer(const ExportInput& in, const ExportOptions& o,
                          ExportResult* r);
 
+// The lines of ExportInput::has_current_compensation in o.format's file
+// (PX4 CAL_MAGn_*COMP and CAL_MAG_COMP_TYP, ArduPilot COMPASS_MOT* and
+// COMPASS_MOTCT, MATLAB k_current, C magcal_current_per_amp, the JSON's
+// current_per_amp member); empty without.
+std::string CurrentCompensationLines(const ExportInput& in,
+                                     const ExportOptions& o,
+                                     const ExportResult& r);
+
 }  // namespace magcal::internal
 
 #endif  // MAGCAL_IO_EXPORT_PARTS_H_

@@ -81,6 +81,7 @@ std::string Px4File(const ExportInput& in, const ExportOptions& o,
       out << ids << p << "PRIO\t" << o.priority << "\t6\n";
   }
   if (o.rotation >= 0) out << ids << p << "ROT\t" << o.rotation << "\t6\n";
+  out << internal::CurrentCompensationLines(in, o, r);
   if (in.has_accelerometer) {
     // PX4 Accelerometer::Correct: (raw - offset) .* scale, m/s^2.
     const std::string a = "CAL_ACC" + std::to_string(o.instance) + "_";
@@ -120,6 +121,7 @@ std::string ArduPilotFile(const ExportInput& in, const ExportOptions& o,
       << "COMPASS_ODI" << n << "_Z," << Num(d(1, 2)) << "\n";
   // The scale is in D; COMPASS_SCALE 1 applies no further factor.
   out << "COMPASS_SCALE" << n << ",1\n";
+  out << internal::CurrentCompensationLines(in, o, r);
   if (in.has_accelerometer) {
     // AP_InertialSensor: accel -= INS_ACCOFFS; accel *= INS_ACCSCAL (sensor
     // frame, m/s^2).
@@ -135,7 +137,8 @@ std::string ArduPilotFile(const ExportInput& in, const ExportOptions& o,
   return out.str();
 }
 
-std::string MatlabFile(const ExportInput& in, const ExportResult& r) {
+std::string MatlabFile(const ExportInput& in, const ExportOptions& o,
+                       const ExportResult& r) {
   std::ostringstream out;
   out << Preamble(in, r, "%", "C = (D - b) * A (MATLAB magcal), rows of readings");
   const Eigen::Matrix3d a = r.calibration.matrix.transpose();
@@ -164,6 +167,7 @@ std::string MatlabFile(const ExportInput& in, const ExportResult& r) {
         << Num17(r.accelerometer.offset(1)) << " "
         << Num17(r.accelerometer.offset(2)) << "];\n";
   }
+  out << internal::CurrentCompensationLines(in, o, r);
   return out.str();
 }
 
@@ -192,7 +196,8 @@ void CArrays(const std::string& prefix, const Calibration& c,
   *out << "};\n";
 }
 
-std::string CFile(const ExportInput& in, const ExportResult& r) {
+std::string CFile(const ExportInput& in, const ExportOptions& o,
+                  const ExportResult& r) {
   std::ostringstream out;
   out << "/*\n"
       << Preamble(in, r, " *",
@@ -205,6 +210,7 @@ std::string CFile(const ExportInput& in, const ExportResult& r) {
            "(raw[j] - magcal_accel_offset[j]), its units */\n";
     CArrays("magcal_accel_", r.accelerometer, &out);
   }
+  out << internal::CurrentCompensationLines(in, o, r);
   out << "\n#endif /* MAGCAL_CALIBRATION_PARAMS_H_ */\n";
   return out.str();
 }
@@ -223,7 +229,8 @@ bool IsSignedPermutation(const Eigen::Matrix3d& p) {
   return true;
 }
 
-std::string JsonFile(const ExportInput& in, const ExportResult& r) {
+std::string JsonFile(const ExportInput& in, const ExportOptions& options,
+                     const ExportResult& r) {
   // Written by hand (no JSON library in the core): numbers, strings without
   // quotes or control characters escaped below.
   auto str = [](const std::string& s) {
@@ -281,6 +288,7 @@ std::string JsonFile(const ExportInput& in, const ExportResult& r) {
       out << "  \"dip_deg\": " << Num17(in.dip_deg) << ",\n";
     }
   }
+  out << internal::CurrentCompensationLines(in, options, r);
   out << "  \"method\": " << str(in.method) << ",\n"
       << "  \"source\": " << str(in.source) << ",\n"
       << "  \"warnings\": [";
@@ -393,13 +401,13 @@ void WriteText(const ExportInput& in, const ExportOptions& o, ExportResult* r) {
       r->text = ArduPilotFile(in, o, *r);
       break;
     case ExportFormat::kMatlab:
-      r->text = MatlabFile(in, *r);
+      r->text = MatlabFile(in, o, *r);
       break;
     case ExportFormat::kC:
-      r->text = CFile(in, *r);
+      r->text = CFile(in, o, *r);
       break;
     case ExportFormat::kJson:
-      r->text = JsonFile(in, *r);
+      r->text = JsonFile(in, o, *r);
       break;
   }
 }

@@ -542,5 +542,148 @@ TEST(VehicleCalibration, TheRealLogsCompassesBindToTheirStoredSlots) {
   EXPECT_EQ(j["log_series"]["instances"], (std::vector<int>{0, 1}));
 }
 
+// Issue 31's vehicle: two compasses (compass 1 mounted 180 deg in yaw, the
+// IDs stored in swapped slots), GPS and the battery's current, whose field
+// compass k reads as k0 / (k + 1) per ampere. calibrate writes both
+// calibrations into the slots their IDs own with the rotation found and
+// the current's coefficients (PX4: CAL_MAGn_*COMP = -1000 k G/kA; ArduPilot
+// COMPASS_MOT* = -D k mG/A), each within 3 of its standard errors.
+// The JSON's per_amp_std is the fit's (formula in test_current_fit.cc).
+void CheckVehicleWithCurrent(bool px4) {
+  const auto dir = testing::ScratchDir();
+  const std::string log =
+      (dir / (px4 ? "vehicle.ulg" : "vehicle.bin")).string();
+  const Eigen::Vector3d k0(0.00213, -0.00141, 0.00087);  // gauss/A
+  const auto sim = RunMagcal(
+      std::string("simulate ") + (px4 ? "--ulog" : "--dataflash") +
+      " --free 3000 --compasses 2 --noise 0.0005 --seed 31 "
+      "--offset 0.137,-0.213,0.0745 --matrix "
+      "1.0731,0.0213,-0.0147,0.0089,0.9418,0.0311,-0.0262,0.0175,1.1123 "
+      "--rotations 0,4 --location 47.37,8.54,0.41 --date 2026-09-15 "
+      "--current 38.5 --current-interference 0.00213,-0.00141,0.00087 -q -o '" +
+      log + "'");
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const std::string file = (dir / "all.params").string();
+  const auto run = RunMagcal("calibrate '" + log + "' -q --export " +
+                             (px4 ? "px4" : "ardupilot") + " --export-file '" +
+                             file + "' --json '" + (dir / "out.json").string() +
+                             "' --report '" + (dir / "rep").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  EXPECT_EQ(j["field_source"]["position_from"], "gps");
+  const std::string text = testing::ReadText(file);
+  const std::map<std::string, double> v =
+      px4 ? Px4Values(text) : ArduPilotValues(text);
+  const char axes[3] = {'X', 'Y', 'Z'};
+  for (int k = 0; k < 2; ++k) {
+    const nlohmann::json& c = j["compasses"][k]["current_compensation"];
+    ASSERT_EQ(c["status"], "determined") << c.dump();
+    EXPECT_TRUE(c["applied"].get<bool>());
+    const int slot = j["compasses"][k]["firmware_slot"]["slot"].get<int>();
+    EXPECT_EQ(slot, px4 ? 1 - k : k);  // PX4's IDs stored swapped
+    const Eigen::Vector3d truth = k0 / (k + 1.0);
+    const std::string n = std::to_string(slot);
+    Eigen::Matrix3d dia = Eigen::Matrix3d::Identity();
+    if (!px4) {
+      const std::string a = slot == 0 ? "" : std::to_string(slot + 1);
+      for (int r = 0; r < 3; ++r)
+        dia(r, r) = v.at("COMPASS_DIA" + a + "_" + axes[r]);
+      dia(0, 1) = dia(1, 0) = v.at("COMPASS_ODI" + a + "_X");
+      dia(0, 2) = dia(2, 0) = v.at("COMPASS_ODI" + a + "_Y");
+      dia(1, 2) = dia(2, 1) = v.at("COMPASS_ODI" + a + "_Z");
+    }
+    // The file's coefficients back in gauss/A: PX4 -comp / 1000; ArduPilot
+    // -D^-1 mot / 1000.
+    Eigen::Vector3d written;
+    for (int a = 0; a < 3; ++a) {
+      const std::string mot =
+          "COMPASS_MOT" +
+          (slot == 0 ? std::string() : std::to_string(slot + 1));
+      written(a) = px4 ? v.at("CAL_MAG" + n + "_" + axes[a] + "COMP")
+                       : v.at(mot + "_" + axes[a]);
+    }
+    const Eigen::Vector3d k_file =
+        px4 ? Eigen::Vector3d(-written / 1e3)
+            : Eigen::Vector3d(-dia.inverse() * written / 1e3);
+    for (int a = 0; a < 3; ++a) {
+      const double se = c["per_amp_std"][a].get<double>() / (px4 ? 1.0 : 1e3);
+      EXPECT_GT(se, 0.0);
+      EXPECT_LT(std::abs(k_file(a) - truth(a)), 3.0 * se)
+          << "compass " << k << " axis " << a << ": " << k_file(a) << " vs "
+          << truth(a);
+    }
+    EXPECT_LT(c["heading_error_deg"]["with"].get<double>(),
+              0.01 * c["heading_error_deg"]["without"].get<double>());
+  }
+  if (px4) {
+    EXPECT_EQ(v.at("CAL_MAG_COMP_TYP"), 2);
+    EXPECT_EQ(v.at("CAL_MAG0_ROT"), 4);  // compass 1, in slot 0
+    EXPECT_EQ(v.at("CAL_MAG1_ROT"), 0);
+  } else {
+    EXPECT_EQ(v.at("COMPASS_MOTCT"), 2);
+  }
+  // The report's pages say it.
+  const std::string rep =
+      testing::ReadText(dir / "rep" / "compass1" / "result.json");
+  EXPECT_NE(rep.find("current_compensation"), std::string::npos);
+}
+
+TEST(VehicleCurrent, Px4LogsCompassesGetTheirCurrentCompensation) {
+  CheckVehicleWithCurrent(true);
+}
+
+TEST(VehicleCurrent, ArduPilotLogsCompassesGetTheirCurrentCompensation) {
+  CheckVehicleWithCurrent(false);
+}
+
+// A constant current leaves k confounded with the offset: with
+// --current-compensation on a named failure (exit 3, no export), with auto a
+// warning and the calibration without it; a log without a current and on:
+// a usage error.
+TEST(VehicleCurrent, AnUnexcitedCurrentIsANamedFailure) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "still_current.ulg").string();
+  {
+    std::ofstream out(log, std::ios::binary);
+    ULogWriter w(out, {}, 100.0, false, false, {}, true);
+    SensorModel s = testing::NonDiagonalSensor();
+    s.offset = Eigen::Vector3d(0.137, -0.213, 0.0745);
+    s.noise = Eigen::Vector3d::Constant(5e-4);
+    VehicleOptions v;
+    v.compasses = {s};
+    v.field_magnitude = 0.48371;
+    v.count = 1500;
+    v.seed = 8;
+    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
+      Sample m;
+      m.b = b.compasses[0];
+      w.Write(m);
+      w.WriteBattery(14.5);
+    });
+  }
+  const std::string file = (dir / "out.params").string();
+  const auto on = RunMagcal("calibrate '" + log +
+                            "' -q --current-compensation on --export px4 "
+                            "--export-file '" +
+                            file + "' --json -");
+  EXPECT_EQ(on.status, 3) << on.err;
+  EXPECT_FALSE(std::filesystem::exists(file));
+  const nlohmann::json j = nlohmann::json::parse(on.out);
+  EXPECT_EQ(j["current_compensation"]["status"], "current_unexcited");
+  EXPECT_EQ(j["current_compensation"].count("per_amp"), 0u);
+  const auto automatic = RunMagcal("calibrate '" + log + "' -q --json -");
+  EXPECT_EQ(automatic.status, 0) << automatic.err;
+  EXPECT_NE(automatic.out.find("current_not_compensated"), std::string::npos);
+  // A log without the battery: on is refused.
+  const std::string plain = (dir / "plain.ulg").string();
+  ASSERT_EQ(
+      RunMagcal("simulate --ulog --free 300 -q -o '" + plain + "'").status, 0);
+  const auto none =
+      RunMagcal("calibrate '" + plain + "' -q --current-compensation on");
+  EXPECT_EQ(none.status, 2);
+  EXPECT_NE(none.err.find("no battery current"), std::string::npos) << none.err;
+}
+
 }  // namespace
 }  // namespace magcal

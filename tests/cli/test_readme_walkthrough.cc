@@ -132,20 +132,27 @@ TEST(ReadmeWalkthrough, AVehiclesCompasses) {
   // compass 0 straight.
   EXPECT_THAT(params, HasSubstr("\tCAL_MAG0_ROT\t4\t6\n"));
   EXPECT_THAT(params, HasSubstr("\tCAL_MAG1_ROT\t0\t6\n"));
+  // The battery current's field: compensated by current (type 2), compass
+  // 0's x coefficient -1000 k = -2.13 G/kA (k = 0.00213 gauss/A) within 4
+  // standard errors; the standard error, 0.0005 sqrt(3) / (9.8 A sqrt(3000))
+  // = 1.6e-6 gauss/A (tests/estimators/test_current_fit.cc), is 1.6e-3 G/kA.
+  EXPECT_THAT(params, HasSubstr("\tCAL_MAG_COMP_TYP\t2\t6\n"));
   // Compass 0's offset, 0.137 gauss in x, within 4 standard errors: 0.0005
   // gauss of noise over 3000 directions gives about 0.0005 sqrt(3 / 3000) =
   // 1.6e-5.
   std::istringstream in(params);
   std::string line;
-  double xoff = 0.0;
+  double xoff = 0.0, xcomp = 0.0;
   while (std::getline(in, line)) {
-    if (line.find("\tCAL_MAG1_XOFF\t") != std::string::npos) {
-      std::istringstream f(line);
-      std::string sys, comp, name;
-      f >> sys >> comp >> name >> xoff;
-    }
+    std::istringstream f(line);
+    std::string sys, comp, name;
+    double value = 0.0;
+    f >> sys >> comp >> name >> value;
+    if (name == "CAL_MAG1_XOFF") xoff = value;
+    if (name == "CAL_MAG1_XCOMP") xcomp = value;
   }
   EXPECT_NEAR(xoff, 0.137, 6.4e-5);
+  EXPECT_NEAR(xcomp, -2.13, 6.4e-3);
   const nlohmann::json j =
       nlohmann::json::parse(testing::ReadText(dir / "vehicle.json"));
   EXPECT_EQ(j["compasses"].size(), 2u);

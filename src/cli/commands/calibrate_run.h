@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cli/commands/commands.h"
+#include "cli/commands/current_check.h"
 #include "cli/input.h"
 #include "cli/location.h"
 
@@ -43,15 +44,22 @@ class StageTimer {
 };
 
 // One dataset calibrated (a CSV file's, or one compass of a log): the
-// still intervals first with --static-detect, the pipeline, its JSON and
+// battery current's field taken out first with --current-compensation, the
+// still intervals with --static-detect, the pipeline, its JSON and
 // text (with `text_report`), and the model's field in both.
 struct CompassRun {
   bool static_detect = false;
   Dataset positions;  // the still intervals' means, with static_detect
+  CurrentRun current;  // --current-compensation
   CalibrateOutput out;
-  // The dataset calibrated: `data` (the one read) or the positions.
+  // The readings: `data` (the one read), or with the current's field taken
+  // out, current.corrected.
+  const Dataset& Readings(const Dataset& data) const {
+    return current.applied ? current.corrected : data;
+  }
+  // The dataset calibrated: the readings or the positions.
   const Dataset& Calibrated(const Dataset& data) const {
-    return static_detect ? positions : data;
+    return static_detect ? positions : Readings(data);
   }
 };
 

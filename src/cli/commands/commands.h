@@ -183,6 +183,9 @@ struct CalibrateInput {
   // from the World Magnetic Model (cli/location.h); a log's GPS gives them
   // where these are not given, --field overrides both.
   std::string location, date;
+  // --current-compensation auto|on|off: the field that follows a log's
+  // battery current (cli/commands/current_check.h).
+  std::string current_compensation = "auto";
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);

@@ -148,6 +148,13 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "their means, weighted by their standard errors; the intervals "
                 "found go to standard error and the JSON (static_detect)");
   AddLocationOptions(cmd, &input->location, &input->date);
+  cmd->add_option("--current-compensation", input->current_compensation,
+                  "A log with a battery current: fit the field that follows "
+                  "it and calibrate the readings without it; auto applies it "
+                  "where significant, on wherever determined (else exit 3), "
+                  "off never; exported as CAL_MAGn_*COMP or COMPASS_MOT*")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
   cmd->add_flag("--timings", input->timings,
                 "Print the wall time of each stage (read, each estimator, "
                 "diagnostics, rendering, writing) and of the whole process to "
@@ -314,9 +321,11 @@ CompassRun RunCompass(const CalibrateInput& input,
                       StageTimer* timer) {
   CompassRun run;
   run.static_detect = input.static_detect;
+  run.current = CompensateCurrent(input.current_compensation, data, log, model);
+  if (run.current.fitted) timer->Lap("current_compensation");
   StaticDetection detection;
   if (input.static_detect) {
-    run.positions = DetectPositions(data, log, &detection);
+    run.positions = DetectPositions(run.Readings(data), log, &detection);
     timer->Lap("static_detect");
   }
   Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
@@ -330,6 +339,7 @@ CompassRun RunCompass(const CalibrateInput& input,
   if (input.static_detect)
     run.out.json["static_detect"] = StaticDetectJson(detection);
   AddModelField(model, &run.out);
+  AddCurrentCompensation(run.current, data.units, &run.out);
   return run;
 }
 
@@ -379,14 +389,16 @@ int CalibrateAndWrite(const CalibrateInput& input,
   AddLogSeries(log, indices.front(), &out);
   if (!slot.json.is_null()) out.json["firmware_slot"] = slot.json;
   if (!slot.note.empty()) InsertReportLine(slot.note, &out.report);
-  AddMounting(input, data, log, indices.front(), slot, model, &out,
-              &export_options);
+  AddMounting(input, run.Readings(data), log, indices.front(), slot, model,
+              &out, &export_options);
   // Every output made in memory before the first is written: an export
   // that cannot be made (no units) leaves no JSON and no report behind.
   std::optional<ExportInput> export_input;
   ExportResult export_result;
-  if (exporting && out.results.calibration) {
+  const bool calibrated = out.results.calibration && !run.current.failed;
+  if (exporting && calibrated) {
     export_input = ExportInputOf(*out.results.calibration, out.results.units, data.source);
+    AddCurrentToExport(run.current, &*export_input);
     export_result = RenderExport(*export_input, export_options);
   }
   if (with_report) {
@@ -398,7 +410,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   WriteOutputs(out, outputs, export_input, export_result, export_options);
   timer.Lap("write");
   if (input.timings) PrintTimings(timer.timings(), std::cerr);
-  return out.results.calibration ? 0 : kExitNoCalibration;
+  return calibrated ? 0 : kExitNoCalibration;
 }
 
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,

@@ -1,4 +1,6 @@
 // magcal simulate [sensor and experiment options] -o FILE.csv
+#include "cli/commands/simulate.h"
+
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -16,40 +18,6 @@
 
 namespace magcal::cli {
 namespace {
-
-template <int N>
-Eigen::Matrix<double, N, 1> ToVector(const std::vector<double>& v,
-                                     const char* name) {
-  if (v.empty()) return Eigen::Matrix<double, N, 1>::Zero();
-  if (static_cast<int>(v.size()) == 1) {
-    return Eigen::Matrix<double, N, 1>::Constant(v[0]);
-  }
-  if (static_cast<int>(v.size()) != N) {
-    throw CLI::ValidationError(name, "expected 1 or " + std::to_string(N) +
-                                         " comma-separated values");
-  }
-  return Eigen::Map<const Eigen::Matrix<double, N, 1>>(v.data());
-}
-
-struct SimulateArgs {
-  std::string output;
-  std::vector<double> matrix, scale, offset, noise, k2, k3;
-  long long free_count = 0;
-  int compasses = 1;  // --compasses: a vehicle's, with --ulog --free
-  // --rotations: each compass's mounting (the log's firmware's rotation
-  // enum), with the accelerometer logged.
-  std::vector<int> rotations;
-  int digits = 17;
-  bool quiet = false;
-  bool ulog = false;
-  bool dataflash = false;  // --dataflash: an ArduPilot log
-  // --location, --date: a GNSS fix in the ULog, and the field there from
-  // the World Magnetic Model where --field and --inclination are not given.
-  std::string location, date;
-  CLI::App* cmd = nullptr;  // to tell which options were given
-  SimulatorOptions sim;
-  HandHeldOptions hand_held;  // positions 0: not asked for
-};
 
 // The sensor model of eq 1 with its nonlinearity and noise: W, o, k2, k3.
 void AddSensorOptions(CLI::App* cmd, SimulateArgs* args) {
@@ -227,154 +195,12 @@ std::optional<GpsFix> GpsOf(const SimulateArgs& args, SimulatorOptions* sim,
   return fix;
 }
 
-// The device IDs of a simulated vehicle's compasses, and the slot each is
-// stored in: compass k in slot N-1-k, the reverse of the series' order, so
-// that a calibrator that takes the series' order for the slots' is wrong.
-// PX4's are of the form PX4 gives them (bus type, bus, address, device
-// type), ArduPilot's of its own.
-constexpr std::uint32_t kPx4CompassIds[4] = {396825, 589858, 197644, 722185};
-constexpr std::uint32_t kArduPilotCompassIds[3] = {97539, 131874, 263178};
-
-// --compasses N (or --dataflash): the vehicle's log, every compass read at
-// each of the orientations (SimulateVehicleSamples), compass k
-// VehicleCompass(k). PX4: sensor_mag instance k with its device_id,
-// CAL_MAG<N-1-k>_ID its ID. ArduPilot: MAG instance k, the compass of
-// priority k+1 (COMPASS_PRIO<k+1>_ID its ID), in slot N-1-k (COMPASS_DEV_ID
-// of that slot its ID).
-int SimulateVehicle(const SimulateArgs& args, const SimulatorOptions& sim,
-                    const std::optional<GpsFix>& gps, double declination_deg) {
-  const char* option = args.dataflash ? "--dataflash" : "--compasses";
-  if (!(args.ulog || args.dataflash) || args.free_count <= 0) {
-    throw CLI::ValidationError(option,
-                               "needs --free N (and --ulog or --dataflash)");
-  }
-  if (args.ulog && args.dataflash) {
-    throw CLI::ValidationError("--dataflash",
-                               "one log format: --ulog or --dataflash");
-  }
-  const int n = args.compasses;
-  if (args.dataflash && n > 3) {
-    throw CLI::ValidationError("--compasses",
-                               "ArduPilot has three compass slots");
-  }
-  std::vector<SensorModel> sensors;
-  std::vector<std::uint32_t> ids;
-  std::vector<std::pair<std::string, float>> parameters;
-  for (int k = 0; k < n; ++k) {
-    sensors.push_back(VehicleCompass(sim.sensor, k, sim.field.magnitude));
-    ids.push_back(args.dataflash ? kArduPilotCompassIds[k] : kPx4CompassIds[k]);
-  }
-  // float parameters in both writers: the IDs are below 2^24, exact.
-  for (int slot = 0; slot < n; ++slot) {
-    if (args.dataflash) {
-      // As ArduPilot leaves them after a boot: slot k holds the compass of
-      // priority k+1.
-      const std::string suffix = slot == 0 ? "" : std::to_string(slot + 1);
-      parameters.push_back(
-          {"COMPASS_DEV_ID" + suffix, static_cast<float>(ids[slot])});
-      parameters.push_back({"COMPASS_PRIO" + std::to_string(slot + 1) + "_ID",
-                            static_cast<float>(ids[slot])});
-    } else {
-      parameters.push_back({"CAL_MAG" + std::to_string(slot) + "_ID",
-                            static_cast<float>(ids[n - 1 - slot])});
-    }
-  }
-  // PX4: a priority stored for compass 0's slot, which calibrate keeps.
-  if (!args.dataflash)
-    parameters.push_back({"CAL_MAG" + std::to_string(n - 1) + "_PRIO", 75.0f});
-  for (int k = 0; k < n; ++k) {
-    std::cerr << "simulate: compass " << k << ": "
-              << (args.dataflash ? "MAG instance " : "sensor_mag instance ")
-              << k << ", device ID " << ids[k] << ", stored in "
-              << (args.dataflash
-                      ? "COMPASS_DEV_ID" +
-                            (k == 0 ? std::string() : std::to_string(k + 1)) +
-                            " and COMPASS_PRIO" + std::to_string(k + 1) + "_ID"
-                      : "CAL_MAG" + std::to_string(n - 1 - k) + "_ID")
-              << "\n";
-  }
-  // int16 milligauss holds readings up to 32.767 gauss.
-  if (args.dataflash && 1e3 * (sim.field.magnitude * sim.sensor.w.norm() +
-                               sim.sensor.offset.norm()) >
-                            32767.0) {
-    throw CLI::ValidationError(
-        "--field",
-        "--dataflash takes the readings as gauss and logs "
-        "int16 milligauss: give --field (and --offset) in "
-        "gauss, e.g. --field 0.5");
-  }
-  VehicleOptions v;
-  v.compasses = sensors;
-  v.field_magnitude = sim.field.magnitude;
-  v.inclination_deg = sim.field.inclination_deg;
-  v.declination_deg = declination_deg;
-  v.count = args.free_count;
-  v.seed = sim.seed;
-  v.accel_noise_ms2 = 0.01;
-  const bool with_accel = !args.rotations.empty();
-  if (with_accel && static_cast<int>(args.rotations.size()) != n) {
-    throw CLI::ValidationError(
-        "--rotations",
-        "one rotation a compass: " + std::to_string(n) + " values");
-  }
-  const std::vector<SensorRotation>& table =
-      args.dataflash ? ArduPilotRotations() : Px4Rotations();
-  for (int k = 0; with_accel && k < n; ++k) {
-    const int r = args.rotations[k];
-    if (r < 0 || r >= static_cast<int>(table.size())) {
-      throw CLI::ValidationError(
-          "--rotations",
-          std::to_string(r) + ": " + (args.dataflash ? "ArduPilot" : "PX4") +
-              " has rotations 0 to " + std::to_string(table.size() - 1));
-    }
-    v.mounts.push_back(table[r].matrix);
-    // The vehicle's parameters say every compass is external and unrotated.
-    if (args.dataflash) {
-      const std::string n_ = k == 0 ? "" : std::to_string(k + 1);
-      parameters.push_back({"COMPASS_ORIENT" + n_, 0.0f});
-      parameters.push_back(
-          {k == 0 ? "COMPASS_EXTERNAL" : "COMPASS_EXTERN" + n_, 1.0f});
-    } else {
-      parameters.push_back(
-          {"CAL_MAG" + std::to_string(n - 1 - k) + "_ROT", 0.0f});
-    }
-    std::cerr << "simulate: compass " << k << " mounted " << r << " "
-              << table[r].name << "\n";
-  }
-  AtomicFileWriter file(args.output);
-  if (args.dataflash) {
-    // The readings in gauss, logged in milligauss.
-    DataFlashWriter log(file.stream(), parameters, 100.0, gps.has_value());
-    if (gps) log.WriteGps(*gps);
-    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
-      for (int k = 0; k < n; ++k) log.WriteMag(k, 1e3 * b.compasses[k]);
-      if (with_accel) log.WriteImu(b.accel_ms2);
-    });
-  } else {
-    ULogWriter log(file.stream(), parameters, 100.0, with_accel,
-                   gps.has_value(), ids);
-    if (gps) log.WriteGps(*gps);
-    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
-      Sample s;
-      s.b = b.compasses[0];
-      if (with_accel) {
-        log.Write(s, b.accel_ms2);
-      } else {
-        log.Write(s);
-      }
-      for (int k = 1; k < n; ++k) log.WriteMagnetometer(k, b.compasses[k]);
-    });
-  }
-  file.ThrowIfFailed();
-  file.Commit();
-  return 0;
-}
-
 int RunSimulate(const SimulateArgs& args) {
   SimulatorOptions sim = SimulatorFromArgs(args);
   double declination_deg = 0.0;
   const std::optional<GpsFix> gps = GpsOf(args, &sim, &declination_deg);
-  if (args.compasses > 1 || args.dataflash || !args.rotations.empty())
+  if (args.compasses > 1 || args.dataflash || !args.rotations.empty() ||
+      args.current_max_a > 0.0)
     return SimulateVehicle(args, sim, gps, declination_deg);
   if (args.hand_held.positions > 0) {
     // The hand-held recording, streamed with its time stamps.
@@ -455,6 +281,17 @@ void AddSimulateOptions(CLI::App* cmd, SimulateArgs* args) {
                   "compass; the attitudes then tumble a vehicle with its "
                   "accelerometer logged, and the parameters say 0 (none)")
       ->delimiter(',');
+  cmd->add_option("--current", args->current_max_a,
+                  "With --ulog or --dataflash and --free: the battery's "
+                  "current logged (PX4 battery_status, ArduPilot BAT), "
+                  "swinging between 0 and MAX_A A (docs/cli.md)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--current-interference", args->current_interference,
+                  "With --current: X,Y,Z, the field compass 0 reads per "
+                  "ampere (units of --field per A, its sensor axes); compass "
+                  "k reads 1/(k+1) of it")
+      ->delimiter(',')
+      ->expected(3);
   cmd->add_option("--location", args->location,
                   "With --ulog: LAT,LON[,HEIGHT_KM], a GNSS fix there in the "
                   "log (vehicle_gps_position), and the field there from the "

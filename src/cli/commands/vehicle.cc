@@ -267,8 +267,8 @@ int CalibrateCompasses(const CalibrateInput& input,
                               outputs.print_report, timer));
     CalibrateOutput& out = runs.back().out;
     const int index = indices[k];
-    AddMounting(input, datasets[k], log, index, slots[k], model, &out,
-                &slots[k].export_options);
+    AddMounting(input, runs.back().Readings(datasets[k]), log, index, slots[k],
+                model, &out, &slots[k].export_options);
     const std::uint32_t id = log.device_ids[index];
     if (!slots[k].note.empty()) InsertReportLine(slots[k].note, &out.report);
     nlohmann::json entry = {{"log_index", index},
@@ -278,7 +278,8 @@ int CalibrateCompasses(const CalibrateInput& input,
     entry.update(out.json);
     out.json = entry;
     compasses.push_back(entry);
-    if (!out.results.calibration) failed.push_back(log.magnetometers[index]);
+    if (!out.results.calibration || runs.back().current.failed)
+      failed.push_back(log.magnetometers[index]);
     text += "== compass " + std::to_string(k + 1) + " of " + std::to_string(n) +
             ": " + log.magnetometers[index] +
             (id != 0 ? ", device ID " + std::to_string(id)
@@ -298,10 +299,17 @@ int CalibrateCompasses(const CalibrateInput& input,
   std::vector<ExportInput> export_inputs;
   std::vector<ExportResult> export_results;
   if (exporting && failed.empty()) {
+    // The firmware's compensation type applies to every compass: where one
+    // is compensated, the others get k = 0 (not a stored coefficient left
+    // in force).
+    bool any_current = false;
+    for (const CompassRun& run : runs) any_current |= run.current.applied;
     for (int k = 0; k < n; ++k) {
       export_inputs.push_back(ExportInputOf(*runs[k].out.results.calibration,
                                             runs[k].out.results.units,
                                             datasets[k].source));
+      export_inputs.back().has_current_compensation = any_current;
+      AddCurrentToExport(runs[k].current, &export_inputs.back());
       export_results.push_back(
           RenderExport(export_inputs.back(), slots[k].export_options));
     }
@@ -325,7 +333,9 @@ int CalibrateCompasses(const CalibrateInput& input,
                          ": " + e["firmware_slot"]["reason"].get<std::string>()
                    : std::string("-")) +
           "</td><td>" +
-          (runs[k].out.results.calibration ? "calibrated" : "no calibration") +
+          (runs[k].out.results.calibration && !runs[k].current.failed
+               ? "calibrated"
+               : "no calibration") +
           "</td></tr>\n";
     }
     const std::string page =

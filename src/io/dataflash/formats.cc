@@ -178,6 +178,19 @@ void DataFlashReader::AssignRole(Type* type) {
           std::string("bBhHM").find(t.instance.format) != std::string::npos;
       t.role = Role::kGps;
     }
+  } else if (t.name == "BAT") {
+    // The first battery: BAT with its instance column (Inst from 4.1, I
+    // Instance or I in others) 0, or without one (BAT2 is another type).
+    if (FindColumn(t, "TimeUS", &t.time) && Numeric(t.time) &&
+        FindColumn(t, "Curr", &t.bat_current) && Numeric(t.bat_current)) {
+      t.time_divisor = 1e6;
+      t.has_instance =
+          (FindColumn(t, "Inst", &t.instance) ||
+           FindColumn(t, "Instance", &t.instance) ||
+           FindColumn(t, "I", &t.instance)) &&
+          std::string("bBhHM").find(t.instance.format) != std::string::npos;
+      t.role = Role::kBat;
+    }
   } else if (t.name == "PARM") {
     if (FindColumn(t, "Name", &t.parm_name) &&
         FindColumn(t, "Value", &t.parm_value) && Numeric(t.parm_value) &&

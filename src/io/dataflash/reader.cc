@@ -178,6 +178,17 @@ void DataFlashReader::Message(const Type& t, const unsigned char* p) {
       params_[log_.parameters.back().first] = log_.parameters.back().second;
       return;
     }
+    case Role::kBat: {
+      if (t.has_instance &&
+          FieldValue(t.instance.format, p + t.instance.offset) != 0.0)
+        return;
+      BatteryReading b;
+      b.t_s = FieldValue(t.time.format, p + t.time.offset) / t.time_divisor;
+      b.current_a = FieldValue(t.bat_current.format, p + t.bat_current.offset);
+      if (std::isfinite(b.t_s) && std::isfinite(b.current_a))
+        log_.battery.push_back(b);
+      return;
+    }
     case Role::kGps: {
       if (t.has_instance &&
           FieldValue(t.instance.format, p + t.instance.offset) != 0.0)

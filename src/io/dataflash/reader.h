@@ -46,7 +46,7 @@ struct Column {
 };
 
 // What a message type feeds.
-enum class Role { kNone, kMag, kImu, kParm, kGps };
+enum class Role { kNone, kMag, kImu, kParm, kGps, kBat };
 
 struct Type {
   std::string name;
@@ -65,6 +65,8 @@ struct Type {
   // level), the GPS week (GWk) and its milliseconds (GMS).
   Column gps_status, gps_lat, gps_lng, gps_alt, gps_week, gps_ms;
   bool gps_has_time = false;
+  // BAT: the current (Curr, A).
+  Column bat_current;
   std::size_t count = 0;
 };
 

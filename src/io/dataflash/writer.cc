@@ -12,7 +12,8 @@
 namespace magcal {
 namespace {
 
-constexpr int kFmt = 128, kParm = 64, kMag = 30, kGps = 40, kImu = 29;
+constexpr int kFmt = 128, kParm = 64, kMag = 30, kGps = 40, kImu = 29,
+              kBat = 41;
 
 template <typename T>
 std::string Le(T v) {
@@ -62,6 +63,7 @@ DataFlashWriter::DataFlashWriter(
               "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S"));
   Message(kFmt, Fmt(kImu, 36, "IMU", "QBffffff",
                     "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ"));
+  Message(kFmt, Fmt(kBat, 20, "BAT", "QBff", "TimeUS,Inst,Volt,Curr"));
   if (with_gps_) {
     Message(kFmt, Fmt(kGps, 32, "GPS", "QBBIHBLLe",
                       "TimeUS,I,Status,GMS,GWk,NSats,Lat,Lng,Alt"));
@@ -109,6 +111,13 @@ void DataFlashWriter::WriteImu(const Eigen::Vector3d& accel_ms2) {
   for (int j = 0; j < 3; ++j) p += Le<float>(0.0f);
   for (int j = 0; j < 3; ++j) p += Le<float>(static_cast<float>(accel_ms2(j)));
   Message(kImu, p);
+}
+
+void DataFlashWriter::WriteBattery(double current_a) {
+  Message(kBat, Le<std::uint64_t>(
+                    static_cast<std::uint64_t>(std::llround(t_s_ * 1e6))) +
+                    Le<std::uint8_t>(0) + Le<float>(0.0f) +
+                    Le<float>(static_cast<float>(current_a)));
 }
 
 void DataFlashWriter::WriteGps(const GpsFix& fix) {

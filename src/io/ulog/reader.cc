@@ -99,6 +99,13 @@ void ULogReader::AddFeeds(Subscription* sub, const Format& f) {
       sub->multi_id == 0) {
     sub->gps = GpsFeedOf(f);
   }
+  // The first battery (multi_id 0), whose current PX4's CAL_MAG_COMP_TYP 2
+  // takes.
+  if (sub->topic == "battery_status" && sub->multi_id == 0) {
+    sub->battery.active =
+        Find(f, "timestamp", "uint64_t", 1, &sub->battery.time) &&
+        FindNumber(f, "current_a", &sub->battery.current);
+  }
   Slot time;
   if (!Find(f, "timestamp", "uint64_t", 1, &time)) return;
   // A three-element vector field, or three float fields x, y, z.
@@ -212,6 +219,15 @@ void ULogReader::Data(std::size_t at, std::size_t body, std::size_t size) {
       feed.series->external =
           LoadSlot(p + feed.external.offset, feed.external) != 0.0;
     }
+  }
+  if (sub.battery.active) {
+    const BatteryFeed& b = sub.battery;
+    BatteryReading reading;
+    reading.t_s = LoadSlot(p + b.time.offset, b.time) / 1e6;
+    reading.current_a = LoadSlot(p + b.current.offset, b.current);
+    // -1: PX4's "not measured".
+    if (std::isfinite(reading.current_a) && reading.current_a != -1.0)
+      log_.battery.push_back(reading);
   }
   if (sub.gps.active) {
     const GpsFeed& g = sub.gps;

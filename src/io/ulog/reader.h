@@ -95,6 +95,12 @@ struct GpsFeed {
   bool has_utc = false, has_fix = false, height_above_ellipsoid = false;
 };
 
+// What battery_status (multi_id 0) feeds: its current_a.
+struct BatteryFeed {
+  bool active = false;
+  Slot time, current;
+};
+
 struct Subscription {
   std::string topic;
   int multi_id = 0;
@@ -102,6 +108,7 @@ struct Subscription {
   std::size_t min_size = 0;
   std::vector<Feed> feeds;
   GpsFeed gps;
+  BatteryFeed battery;
   std::size_t* count = nullptr;
 };
 

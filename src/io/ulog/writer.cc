@@ -36,11 +36,12 @@ ULogWriter::ULogWriter(
     std::ostream& out,
     const std::vector<std::pair<std::string, float>>& parameters,
     double rate_hz, bool with_accelerometer, bool with_gps,
-    const std::vector<std::uint32_t>& mag_device_ids)
+    const std::vector<std::uint32_t>& mag_device_ids, bool with_battery)
     : out_(out),
       dt_s_(rate_hz > 0 ? 1.0 / rate_hz : 0.01),
       with_accelerometer_(with_accelerometer),
       with_gps_(with_gps),
+      with_battery_(with_battery),
       mag_ids_(mag_device_ids) {
   if (mag_ids_.size() > 4) {
     throw std::invalid_argument("ULogWriter: at most 4 magnetometers");
@@ -62,6 +63,9 @@ ULogWriter::ULogWriter(
             "vehicle_gps_position:uint64_t timestamp;uint64_t "
             "time_utc_usec;int32_t lat;int32_t lon;int32_t alt;int32_t "
             "alt_ellipsoid;uint8_t fix_type;");
+  }
+  if (with_battery_) {
+    Message('F', "battery_status:uint64_t timestamp;float current_a;");
   }
   for (const auto& [name, value] : parameters) {
     const std::string key = "float " + name;
@@ -85,6 +89,21 @@ ULogWriter::ULogWriter(
     Message('A', std::string(1, '\0') + Le<std::uint16_t>(2) +
                      "vehicle_gps_position");
   }
+  // msg_id 6: the battery.
+  if (with_battery_) {
+    Message('A',
+            std::string(1, '\0') + Le<std::uint16_t>(6) + "battery_status");
+  }
+}
+
+void ULogWriter::WriteBattery(double current_a) {
+  if (!with_battery_ || first_) {
+    throw std::logic_error(
+        "ULogWriter: WriteBattery takes a writer made with_battery, after a "
+        "Write");
+  }
+  Message('D', Le<std::uint16_t>(6) + Le<std::uint64_t>(last_us_) +
+                   Le<float>(static_cast<float>(current_a)));
 }
 
 void ULogWriter::WriteGps(const GpsFix& fix) {

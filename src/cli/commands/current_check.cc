@@ -1,0 +1,159 @@
+// calibrate's current compensation: cli/commands/current_check.h.
+#include "cli/commands/current_check.h"
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "cli/io.h"
+#include "internal/text_format.h"
+#include "magcal/ellipsoid_fit.h"
+#include "magcal/units.h"
+
+namespace magcal::cli {
+namespace {
+
+using internal::Format;
+
+std::string Fixed(double v, int digits) { return Format("%.*f", digits, v); }
+std::string General(double v) { return Format("%.4g", v); }
+
+}  // namespace
+
+CurrentRun CompensateCurrent(const std::string& choice, const Dataset& data,
+                             const LogContents& log, const ModelField& model) {
+  CurrentRun run;
+  if (choice == "off") return run;
+  const bool on = choice == "on";
+  if (log.battery.empty()) {
+    if (on) {
+      throw CLI::ValidationError(
+          "--current-compensation",
+          data.source +
+              " has no battery current (PX4 battery_status "
+              "current_a, ArduPilot BAT Curr)");
+    }
+    return run;
+  }
+  if (data.kind != DataKind::kFreeRotation || data.samples.empty()) return run;
+  std::vector<double> times;
+  std::vector<Eigen::Vector3d> readings;
+  times.reserve(data.samples.size());
+  readings.reserve(data.samples.size());
+  for (const Sample& s : data.samples) {
+    times.push_back(s.t_s);
+    readings.push_back(s.b);
+  }
+  CurrentFitOptions options;
+  if (model.used) options.inclination_deg = model.earth.inclination_deg;
+  const std::vector<double> current =
+      CurrentAtSamples(times, log.battery, options.max_gap_s);
+  // The start: the algebraic ellipsoid fit of the readings (with the
+  // interference in them; the joint fit takes it out).
+  std::vector<Eigen::Vector3d> known;
+  for (std::size_t i = 0; i < readings.size(); ++i)
+    if (std::isfinite(current[i])) known.push_back(readings[i]);
+  run.fitted = true;
+  const EllipsoidFitResult start = known.size() >= options.min_samples
+                                       ? FitEllipsoid(known)
+                                       : EllipsoidFitResult{};
+  if (known.size() < options.min_samples) {
+    // The estimator's own too_few_samples, with the current's statistics
+    // (no start needed).
+    run.fit =
+        FitCurrentInterference(readings, current, Calibration{}, 1.0, options);
+  } else if (!start.IsSolutionUsable()) {
+    run.fit.status = CurrentFitStatus::kTooFewSamples;
+    run.fit.samples = known.size();
+    run.fit.message =
+        "no start for the current fit: the " + std::to_string(known.size()) +
+        " readings with a current fit no ellipsoid (" + start.message + ")";
+  } else {
+    run.fit = FitCurrentInterference(readings, current, start.calibration,
+                                     start.field_magnitude, options);
+  }
+  const bool determined = run.fit.status == CurrentFitStatus::kDetermined;
+  run.applied = determined && (on || run.fit.significant);
+  run.failed = on && !determined;
+  if (run.applied) {
+    run.corrected = data;
+    run.left_out = RemoveCurrentInterference(run.fit.per_amp, current,
+                                             &run.corrected.samples);
+    // The cells binned while reading hold the readings with the
+    // interference: the fit bins the corrected samples itself.
+    run.corrected.cells = DirectionCells{};
+  }
+  return run;
+}
+
+void AddCurrentCompensation(const CurrentRun& run, FieldUnits units,
+                            CalibrateOutput* out) {
+  if (!run.fitted) return;
+  const CurrentFitResult& f = run.fit;
+  const std::string per = std::string(ToString(units)) + "/A";
+  nlohmann::json j = {{"status", ToString(f.status)},
+                      {"applied", run.applied},
+                      {"samples", f.samples}};
+  if (f.samples > 0) {
+    j["current_a"] = {{"mean", f.current_mean_a},
+                      {"std", f.current_std_a},
+                      {"min", f.current_min_a},
+                      {"max", f.current_max_a}};
+  }
+  std::string line;
+  if (f.status == CurrentFitStatus::kDetermined) {
+    j["per_amp"] = {f.per_amp(0), f.per_amp(1), f.per_amp(2)};
+    j["per_amp_std"] = {f.standard_error(0), f.standard_error(1),
+                        f.standard_error(2)};
+    j["units"] = per;
+    j["chi_square"] = f.chi_square;
+    j["significant"] = f.significant;
+    const double field = f.field > 0.0 ? f.field : 1.0;
+    j["norm_rms_relative"] = {{"without", f.norm_rms_without / field},
+                              {"with", f.norm_rms_with / field}};
+    j["heading_error_deg"] = {{"without", f.heading_error_without_deg},
+                              {"with", f.heading_error_with_deg},
+                              {"horizontal_field_known", f.horizontal_known}};
+    if (run.applied) j["samples_without_current"] = run.left_out;
+    line = "current compensation: k = (" + General(f.per_amp(0)) + ", " +
+           General(f.per_amp(1)) + ", " + General(f.per_amp(2)) + ") +- (" +
+           General(f.standard_error(0)) + ", " + General(f.standard_error(1)) +
+           ", " + General(f.standard_error(2)) + ") " + per + " over " +
+           Fixed(f.current_min_a, 1) + "-" + Fixed(f.current_max_a, 1) +
+           " A; norm spread " + General(100.0 * f.norm_rms_without / field) +
+           " % without, " + General(100.0 * f.norm_rms_with / field) +
+           " % with; heading error up to " +
+           Fixed(f.heading_error_without_deg, 2) + " deg without, " +
+           Fixed(f.heading_error_with_deg, 2) + " deg (1 sigma) with" +
+           (f.horizontal_known ? "" : " (no inclination: F stands in for H)") +
+           (run.applied ? "; applied" : "; not significant, not applied");
+  } else {
+    j["message"] = f.message;
+    line = std::string("current compensation: ") + ToString(f.status) + ": " +
+           f.message;
+  }
+  out->json["current_compensation"] = j;
+  if (!run.applied) {
+    const std::string what =
+        f.status == CurrentFitStatus::kDetermined
+            ? "the battery current's field is not significant (chi-square " +
+                  General(f.chi_square) +
+                  " of 3 degrees of freedom, 16.27 at p = 0.001): not "
+                  "compensated; --current-compensation on applies it"
+            : std::string("the battery current's field is not determined (") +
+                  ToString(f.status) + "): " + f.message;
+    const std::vector<Warning> w = {
+        {WarningCode::kCurrentNotCompensated, what}};
+    AppendWarnings(w, &out->json);
+  }
+  InsertReportLine(line, &out->report);
+}
+
+void AddCurrentToExport(const CurrentRun& run, ExportInput* in) {
+  if (!run.applied) return;
+  in->has_current_compensation = true;
+  in->current_per_amp = run.fit.per_amp;
+}
+
+}  // namespace magcal::cli
