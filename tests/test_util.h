@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -137,6 +138,30 @@ inline std::vector<double> MatlabArray(const std::string& text,
   }
   ADD_FAILURE() << "no " << name << " in\n" << text;
   return {};
+}
+
+// The parameters of a firmware file: PX4's QGroundControl lines (vehicle,
+// component, name, value, type; tab-separated) or ArduPilot's NAME,VALUE
+// lines; comments and blank lines skipped.
+inline std::map<std::string, double> FirmwareValues(const std::string& text) {
+  std::map<std::string, double> v;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const std::size_t comma = line.find(',');
+    if (comma != std::string::npos && line.find('\t') == std::string::npos) {
+      v[line.substr(0, comma)] = std::stod(line.substr(comma + 1));
+      continue;
+    }
+    std::istringstream f(line);
+    int system = 0, component = 0;
+    std::string name;
+    double value = 0.0;
+    f >> system >> component >> name >> value;
+    v[name] = value;
+  }
+  return v;
 }
 
 // Runs the built magcal program with `args` (shell-quoted by the caller),

@@ -55,7 +55,7 @@ struct CurrentFitOptions {
   // horizontal field is F cos(inclination). NaN: not known (F stands in,
   // and the heading error is a lower bound).
   double inclination_deg = std::numeric_limits<double>::quiet_NaN();
-  // Samples whose nearest battery reading is further away in time than
+  // Samples whose nearer battery reading is further away in time than
   // this (s) have no current (CurrentAtSamples).
   double max_gap_s = 2.0;
 };
@@ -95,9 +95,10 @@ struct CurrentFitResult {
 };
 
 // The current at each of `times` (s, the log's clock): linear between the
-// two battery readings around it, the nearest one within max_gap_s of it
-// before the first or after the last; NaN where the nearest reading is
-// further away than max_gap_s or the time is NaN. `battery` in time order.
+// two battery readings around it; NaN where the nearer of the two is
+// further away than max_gap_s, before the first reading or after the last
+// (nothing says what the current did there), or the time is NaN. `battery`
+// in time order.
 std::vector<double> CurrentAtSamples(const std::vector<double>& times,
                                      const std::vector<BatteryReading>& battery,
                                      double max_gap_s);

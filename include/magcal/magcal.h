@@ -18,6 +18,7 @@
 #include "magcal/mounting.h"
 #include "magcal/nonlinearity.h"
 #include "magcal/pipeline.h"
+#include "magcal/planar_fit.h"
 #include "magcal/recording.h"
 #include "magcal/simulator.h"
 #include "magcal/sphere_coverage.h"

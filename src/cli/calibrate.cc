@@ -60,8 +60,8 @@ CalibrateOutput RunCalibrate(const Dataset& data,
   return out;
 }
 
-void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options,
-                         bool* imu) {
+void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options, bool* imu,
+                         bool* planar) {
   const std::string help =
       "Estimator for 'calibration': sine_fit, literal (closed "
       "forms, turntable data), ellipsoid (algebraic), fit "
@@ -111,12 +111,37 @@ void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options,
                 "noise makes it matter, by the analytic correction), analytic "
                 "(always), bootstrap (always, by 32 refits of simulated data), "
                 "none");
-  AddEnumOption(cmd, "--model", &options->fit.model, FitModelFromString,
-                "full|diagonal|sphere|offset_only",
-                "The norm fit's model: full (M with its cross-axis terms, "
-                "default), diagonal (a scale per axis), sphere (one scale), "
-                "offset_only (M = I; needs --field); where the data do not "
-                "determine it, the largest smaller one they do");
+  const std::string model_help =
+      "The norm fit's model: full (M with its cross-axis terms, "
+      "default), diagonal (a scale per axis), sphere (one scale), "
+      "offset_only (M = I; needs --field); where the data do not "
+      "determine it, the largest smaller one they do";
+  if (planar == nullptr) {
+    AddEnumOption(cmd, "--model", &options->fit.model, FitModelFromString,
+                  "full|diagonal|sphere|offset_only", model_help);
+  } else {
+    const std::string names = "full|diagonal|sphere|offset_only|planar";
+    CLI::Validator check(
+        [names](std::string& text) {
+          FitModel m;
+          return text == "planar" || FitModelFromString(text, &m)
+                     ? std::string()
+                     : "'" + text + "' is not one of " + names;
+        },
+        names);
+    cmd->add_option_function<std::string>(
+           "--model",
+           [options, planar](const std::string& text) {
+             *planar = text == "planar";
+             if (!*planar) FitModelFromString(text, &options->fit.model);
+           },
+           model_help +
+               "; planar: a 2-D calibration in the plane of rotation of a "
+               "vehicle that turns about one axis only, valid for that "
+               "attitude (docs/cli.md)")
+        ->check(check)
+        ->option_text(names);
+  }
   cmd->add_flag("--no-fallback", [options](std::int64_t) { options->fit.fallback = false; },
                 "Fit the --model only: no smaller model where the data do not "
                 "determine it");

@@ -34,9 +34,11 @@ CalibrateOutput RunCalibrate(const Dataset& data,
 // --reverse-angles. Each enumerated option is parsed by its enum's
 // FromString. With `imu`, --method also takes "imu" (the joint fit with the
 // accelerometer, cli/commands/imu.h), which sets *imu and leaves
-// options->method.
+// options->method. With `planar`, --model also takes "planar" (the 2-D
+// calibration, magcal/planar_fit.h), which sets *planar and leaves
+// options->fit.model.
 void AddCalibrateOptions(CLI::App* cmd, CalibrateOptions* options,
-                         bool* imu = nullptr);
+                         bool* imu = nullptr, bool* planar = nullptr);
 
 }  // namespace magcal::cli
 

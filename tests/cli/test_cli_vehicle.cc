@@ -6,6 +6,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -169,19 +170,7 @@ TEST(ULogWriter, SeveralMagnetometersReadBackWithTheirDeviceIds) {
 
 // The "name value" lines of a QGroundControl file.
 std::map<std::string, double> Px4Values(const std::string& text) {
-  std::map<std::string, double> v;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream f(line);
-    int system = 0, component = 0, type = 0;
-    std::string name;
-    double value = 0.0;
-    f >> system >> component >> name >> value >> type;
-    v[name] = value;
-  }
-  return v;
+  return testing::FirmwareValues(text);
 }
 
 // simulate --compasses 3: compass k in sensor_mag instance k, its device ID
@@ -272,15 +261,7 @@ TEST(VehicleCalibration, EveryCompassGoesToTheSlotItsDeviceIdOwns) {
 
 // The "NAME,VALUE" lines of an ArduPilot .parm file.
 std::map<std::string, double> ArduPilotValues(const std::string& text) {
-  std::map<std::string, double> v;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    const std::size_t comma = line.find(',');
-    v[line.substr(0, comma)] = std::stod(line.substr(comma + 1));
-  }
-  return v;
+  return testing::FirmwareValues(text);
 }
 
 // simulate --dataflash --compasses 3 --location: ArduPilot's MAG instance k
@@ -637,6 +618,35 @@ TEST(VehicleCurrent, ArduPilotLogsCompassesGetTheirCurrentCompensation) {
   CheckVehicleWithCurrent(false);
 }
 
+// A ULog of one compass (noise 5e-4 gauss) tumbled `count` times with the
+// vehicle's current of 0-38.5 A and its field k0 per ampere; `battery(i, I)`
+// gives the current logged after reading i (NaN: none logged).
+template <typename Battery>
+void WriteCurrentLog(const std::string& path, long long count,
+                     std::uint64_t seed, const Eigen::Vector3d& k0,
+                     const Battery& battery) {
+  std::ofstream out(path, std::ios::binary);
+  ULogWriter w(out, {}, 100.0, false, false, {}, true);
+  SensorModel s = testing::NonDiagonalSensor();
+  s.offset = Eigen::Vector3d(0.137, -0.213, 0.0745);
+  s.noise = Eigen::Vector3d::Constant(5e-4);
+  VehicleOptions v;
+  v.compasses = {s};
+  v.field_magnitude = 0.48371;
+  v.count = count;
+  v.seed = seed;
+  v.current_max_a = 38.5;
+  v.current_per_amp = {k0};
+  long long i = 0;
+  SimulateVehicleSamples(v, [&](const VehicleSample& b) {
+    Sample m;
+    m.b = b.compasses[0];
+    w.Write(m);
+    const double logged = battery(i++, b.current_a);
+    if (!std::isnan(logged)) w.WriteBattery(logged);
+  });
+}
+
 // A constant current leaves k confounded with the offset: with
 // --current-compensation on a named failure (exit 3, no export), with auto a
 // warning and the calibration without it; a log without a current and on:
@@ -644,24 +654,9 @@ TEST(VehicleCurrent, ArduPilotLogsCompassesGetTheirCurrentCompensation) {
 TEST(VehicleCurrent, AnUnexcitedCurrentIsANamedFailure) {
   const auto dir = testing::ScratchDir();
   const std::string log = (dir / "still_current.ulg").string();
-  {
-    std::ofstream out(log, std::ios::binary);
-    ULogWriter w(out, {}, 100.0, false, false, {}, true);
-    SensorModel s = testing::NonDiagonalSensor();
-    s.offset = Eigen::Vector3d(0.137, -0.213, 0.0745);
-    s.noise = Eigen::Vector3d::Constant(5e-4);
-    VehicleOptions v;
-    v.compasses = {s};
-    v.field_magnitude = 0.48371;
-    v.count = 1500;
-    v.seed = 8;
-    SimulateVehicleSamples(v, [&](const VehicleSample& b) {
-      Sample m;
-      m.b = b.compasses[0];
-      w.Write(m);
-      w.WriteBattery(14.5);
-    });
-  }
+  // No field from the current (k = 0), and a current that stays at 14.5 A.
+  WriteCurrentLog(log, 1500, 8, Eigen::Vector3d::Zero(),
+                  [](long long, double) { return 14.5; });
   const std::string file = (dir / "out.params").string();
   const auto on = RunMagcal("calibrate '" + log +
                             "' -q --current-compensation on --export px4 "
@@ -683,6 +678,51 @@ TEST(VehicleCurrent, AnUnexcitedCurrentIsANamedFailure) {
       RunMagcal("calibrate '" + plain + "' -q --current-compensation on");
   EXPECT_EQ(none.status, 2);
   EXPECT_NE(none.err.find("no battery current"), std::string::npos) << none.err;
+}
+
+// A battery that logged only the first 30 % of the flight: auto leaves the
+// current's field in (warning), on takes it out of the readings it covers
+// and leaves the rest out, said in samples_dropped; the JSON it writes
+// carries k into magcal export and the report's parameter file.
+TEST(VehicleCurrent, PartialCoverageIsSaidAndKTravelsWithTheCalibration) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "partial.ulg").string();
+  const Eigen::Vector3d k0(0.00213, -0.00141, 0.00087);
+  WriteCurrentLog(log, 3000, 9, k0, [](long long i, double current) {
+    return i < 900 ? current : std::nan("");
+  });
+  const auto automatic = RunMagcal("calibrate '" + log + "' -q --json -");
+  ASSERT_EQ(automatic.status, 0) << automatic.err;
+  const nlohmann::json a = nlohmann::json::parse(automatic.out);
+  EXPECT_FALSE(a["current_compensation"]["applied"].get<bool>());
+  EXPECT_NE(automatic.out.find("samples_dropped"), std::string::npos);
+  EXPECT_NE(automatic.out.find("current_not_compensated"), std::string::npos);
+  const std::string cal = (dir / "on.json").string();
+  const auto on =
+      RunMagcal("calibrate '" + log +
+                "' -q --current-compensation on --units gauss "
+                "--json '" +
+                cal + "' --report '" + (dir / "rep").string() + "'");
+  ASSERT_EQ(on.status, 0) << on.err;
+  const nlohmann::json j = nlohmann::json::parse(testing::ReadText(cal));
+  const nlohmann::json& c = j["current_compensation"];
+  ASSERT_TRUE(c["applied"].get<bool>()) << c.dump();
+  // 900 readings with a current (the 900th's time is the last battery
+  // reading's); the other 2100 left out.
+  EXPECT_EQ(c["samples"], 900);
+  EXPECT_EQ(c["samples_without_current"], 2100);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_LT(std::abs(c["per_amp"][i].get<double>() - k0(i)),
+              3.0 * c["per_amp_std"][i].get<double>());
+  }
+  // magcal export of that JSON, and the report's px4.params, write k.
+  const auto exported = RunMagcal("export '" + cal + "' --format px4 -o -");
+  ASSERT_EQ(exported.status, 0) << exported.err;
+  EXPECT_NE(exported.out.find("\tCAL_MAG0_XCOMP\t"), std::string::npos);
+  EXPECT_NE(exported.out.find("\tCAL_MAG_COMP_TYP\t2\t6"), std::string::npos);
+  EXPECT_NE(
+      testing::ReadText(dir / "rep" / "px4.params").find("CAL_MAG0_XCOMP"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -139,17 +139,17 @@ TEST(CurrentFit, TooFewSamplesAndMismatchedSizes) {
                std::invalid_argument);
 }
 
-TEST(CurrentAtSamples, LinearBetweenReadingsNearestAtTheEndsNoneBeyondTheGap) {
+TEST(CurrentAtSamples, LinearBetweenReadingsNoneOutsideThemOrBeyondTheGap) {
   const std::vector<BatteryReading> battery = {
       {1.0, 10.0}, {2.0, 20.0}, {10.0, 30.0}};
   const std::vector<double> at = CurrentAtSamples(
       {0.5, 1.25, 2.0, 3.5, 6.0, 11.5, 13.0, std::nan("")}, battery, 2.0);
-  EXPECT_DOUBLE_EQ(at[0], 10.0);  // before the first, within the gap
+  EXPECT_TRUE(std::isnan(at[0]));  // before the first: not known
   EXPECT_DOUBLE_EQ(at[1], 12.5);  // a quarter of the way
   EXPECT_DOUBLE_EQ(at[2], 20.0);
   EXPECT_DOUBLE_EQ(at[3], 21.875);  // 1.5 s after a reading, 6.5 s before
   EXPECT_TRUE(std::isnan(at[4]));   // 4 s from both: beyond the 2 s gap
-  EXPECT_DOUBLE_EQ(at[5], 30.0);
+  EXPECT_TRUE(std::isnan(at[5]));   // after the last: not known
   EXPECT_TRUE(std::isnan(at[6]));
   EXPECT_TRUE(std::isnan(at[7]));
 }
@@ -202,29 +202,6 @@ TEST(BatteryCurrent, ReadBackFromBothLogFormats) {
   EXPECT_NEAR(d.battery[1].t_s, 0.01, 1e-12);
 }
 
-// The values of a file's "NAME<sep>VALUE" lines (PX4's tab-separated
-// QGroundControl lines: name third, value fourth; ArduPilot's NAME,VALUE).
-std::map<std::string, double> Values(const std::string& text, bool px4) {
-  std::map<std::string, double> v;
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (px4) {
-      std::istringstream f(line);
-      int system = 0, component = 0;
-      std::string name;
-      double value = 0.0;
-      f >> system >> component >> name >> value;
-      v[name] = value;
-    } else {
-      const std::size_t comma = line.find(',');
-      v[line.substr(0, comma)] = std::stod(line.substr(comma + 1));
-    }
-  }
-  return v;
-}
-
 // The exported coefficients put through each firmware's own formula give
 // back the true field's magnitude for readings with the current's field in
 // them: PX4 S ((b + (I / 1000) comp) - offset) (Magnetometer::Correct),
@@ -249,7 +226,7 @@ TEST(CurrentExport, EachFirmwaresFormulaTakesTheCurrentsFieldOut) {
   ExportOptions px4;
   px4.format = ExportFormat::kPx4;
   px4.instance = 2;
-  auto v = Values(ExportCalibration(in, px4).text, true);
+  auto v = testing::FirmwareValues(ExportCalibration(in, px4).text);
   ASSERT_EQ(v.count("CAL_MAG2_XCOMP"), 1u);
   EXPECT_EQ(v.at("CAL_MAG_COMP_TYP"), 2.0);
   Eigen::Matrix3d s;
@@ -270,7 +247,7 @@ TEST(CurrentExport, EachFirmwaresFormulaTakesTheCurrentsFieldOut) {
   ExportOptions ap;
   ap.format = ExportFormat::kArduPilot;
   ap.instance = 1;
-  v = Values(ExportCalibration(in, ap).text, false);
+  v = testing::FirmwareValues(ExportCalibration(in, ap).text);
   EXPECT_EQ(v.at("COMPASS_MOTCT"), 2.0);
   Eigen::Matrix3d d;
   Eigen::Vector3d ofs, mot;

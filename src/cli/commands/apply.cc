@@ -77,6 +77,13 @@ int RunApplyCommand(const ApplyArgs& args) {
   RefuseOverwritingInputs({args.calibration_file, args.input},
                           {{"--output", args.output}});
   const CalibrationFile f = ReadCalibrationFile(args.calibration_file);
+  if (f.has_current_compensation) {
+    // Not built: the battery's current beside each row.
+    std::cerr << "apply: " << args.calibration_file
+              << " holds a battery current's field per ampere, which apply "
+                 "does not take out: a reading at current I calibrates to M "
+                 "(b - o) with an error of M k I\n";
+  }
   ReadOptions read = args.input_options.Resolve();
   read.binning = Binning::kOff;
   AtomicFileWriter writer(args.output);

@@ -128,6 +128,17 @@ int CalibrateCompasses(const CalibrateInput& input,
                        const CalibrateOptions& options, const ModelField& model,
                        StageTimer* timer);
 
+// --model planar (cli/commands/planar.cc): one dataset's 2-D calibration
+// (magcal/planar_fit.h) under the model's field and inclination, its JSON,
+// text and export, each labelled planar. Exit status 0 where the fit is
+// usable, else kExitNoCalibration; refuses (CLI::ValidationError) several
+// compasses at once, --report, --static-detect and --method.
+int CalibratePlanar(const CalibrateInput& input,
+                    const CalibrateOutputs& outputs,
+                    const std::vector<Dataset>& datasets,
+                    const std::vector<int>& indices, const LogContents& log,
+                    const CalibrateOptions& options, const ModelField& model);
+
 }  // namespace magcal::cli
 
 #endif  // MAGCAL_CLI_COMMANDS_CALIBRATE_RUN_H_

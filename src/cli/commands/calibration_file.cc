@@ -54,6 +54,8 @@ ExportInput CalibrationFile::ToExportInput() const {
   in.accel_axes = accel_axes;
   in.method = method;
   in.source = source;
+  in.has_current_compensation = has_current_compensation;
+  in.current_per_amp = current_per_amp;
   return in;
 }
 
@@ -220,6 +222,20 @@ CalibrationFile ReadCalibrationFile(const std::string& path) {
     Fail(path, "'matrix': expected a matrix with a positive determinant");
   }
   if (f.method == "imu") ReadAccelerometer(j, path, &f);
+  // The current's field: calibrate's (where applied) or the export's.
+  if (j.contains("current_compensation") &&
+      j["current_compensation"].is_object() &&
+      j["current_compensation"].value("applied", false)) {
+    if (!j["current_compensation"].contains("per_amp")) {
+      Fail(path, "'current_compensation.per_amp' is missing");
+    }
+    f.current_per_amp = Vector(j["current_compensation"]["per_amp"], path,
+                               "current_compensation.per_amp");
+    f.has_current_compensation = true;
+  } else if (j.contains("current_per_amp")) {
+    f.current_per_amp = Vector(j["current_per_amp"], path, "current_per_amp");
+    f.has_current_compensation = true;
+  }
   return f;
 }
 

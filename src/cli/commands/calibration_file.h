@@ -30,6 +30,11 @@ struct CalibrationFile {
   // accel_axes): the file's sign times its axes.
   Eigen::Matrix3d accel_axes = Eigen::Matrix3d::Identity();
   double dip_deg = std::numeric_limits<double>::quiet_NaN();
+  // The field per ampere of the battery current taken out before the
+  // calibration (calibrate's current_compensation where applied, the
+  // export's current_per_amp): ExportInput::current_per_amp.
+  bool has_current_compensation = false;
+  Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
   // The ExportInput of this calibration (keeps_rotation for "turntable" and
   // "imu"; the accelerometer for "imu").
   ExportInput ToExportInput() const;

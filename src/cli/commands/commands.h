@@ -186,6 +186,9 @@ struct CalibrateInput {
   // --current-compensation auto|on|off: the field that follows a log's
   // battery current (cli/commands/current_check.h).
   std::string current_compensation = "auto";
+  // --model planar: the 2-D calibration (cli/commands/planar.cc) instead of
+  // the pipeline.
+  bool planar = false;
 };
 // Registers FILE and the input, report and calibrate options on `cmd`.
 void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input);

@@ -141,7 +141,7 @@ void AddCalibrateInputOptions(CLI::App* cmd, CalibrateInput* input) {
                 "Print the input's series, topics and magnetometer "
                 "parameters, and calibrate nothing");
   AddReportOptions(cmd, input);
-  AddCalibrateOptions(cmd, &input->options, &input->imu);
+  AddCalibrateOptions(cmd, &input->options, &input->imu, &input->planar);
   cmd->add_flag("--static-detect", input->static_detect,
                 "A hand-held static test: find the recording's static intervals "
                 "(moving variance against the record's quiet level) and calibrate "
@@ -340,6 +340,26 @@ CompassRun RunCompass(const CalibrateInput& input,
     run.out.json["static_detect"] = StaticDetectJson(detection);
   AddModelField(model, &run.out);
   AddCurrentCompensation(run.current, data.units, &run.out);
+  if (run.current.failed) {
+    // --current-compensation on and k not determined: no calibration.
+    const std::string why = "--current-compensation on: " +
+                            std::string(ToString(run.current.fit.status)) +
+                            ": " + run.current.fit.message;
+    run.out.results.calibration.reset();
+    run.out.json["calibration"] = nullptr;
+    run.out.json["no_calibration_reason"] = why;
+    InsertReportLine("no calibration: " + why, &run.out.report);
+  }
+  const CalibrateResults& r = run.out.results;
+  if (!r.calibration && r.fit &&
+      r.fit->summary.status == FitStatus::kCoplanar) {
+    // A vehicle that turns about one axis only: the 2-D calibration.
+    const std::string hint =
+        "the readings turn about one axis only (a ground vehicle, a boat): "
+        "--model planar gives a 2-D calibration valid for that attitude";
+    run.out.json["suggestion"] = hint;
+    InsertReportLine(hint, &run.out.report);
+  }
   return run;
 }
 
@@ -372,6 +392,10 @@ int CalibrateAndWrite(const CalibrateInput& input,
     ReadStaticRecord(input.report, static_read, &options);
     timer.Lap("read_static_record");
   }
+  if (input.planar) {
+    return CalibratePlanar(input, outputs, datasets, indices, log, options,
+                           model);
+  }
   if (datasets.size() > 1) {
     return CalibrateCompasses(input, outputs, datasets, indices, log, options,
                               model, &timer);
@@ -398,7 +422,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
   const bool calibrated = out.results.calibration && !run.current.failed;
   if (exporting && calibrated) {
     export_input = ExportInputOf(*out.results.calibration, out.results.units, data.source);
-    AddCurrentToExport(run.current, &*export_input);
+    AddCurrentToExport(run.current, log, &*export_input);
     export_result = RenderExport(*export_input, export_options);
   }
   if (with_report) {
@@ -425,6 +449,16 @@ ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
   options.out_dir = dir;
   options.result = json;
   options.gnuplot = o.gnuplot;
+  // The battery current's field, where the run took it out: in the report's
+  // parameter files too.
+  if (json != nullptr && json->contains("current_compensation")) {
+    const nlohmann::json& c = (*json)["current_compensation"];
+    if (c.value("applied", false) && c.contains("per_amp")) {
+      options.has_current_compensation = true;
+      for (int j = 0; j < 3; ++j)
+        options.current_per_amp(j) = c["per_amp"][j].get<double>();
+    }
+  }
   Progress progress("report: figures", show_progress);
   options.progress = [&progress](int done, int total) { progress.Update(done, total); };
   const ReportFiles files = WriteReport(data, results, options);

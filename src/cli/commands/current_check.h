@@ -24,12 +24,14 @@ struct CurrentRun {
   bool failed = false;
   CurrentFitResult fit;
   std::size_t left_out = 0;  // samples without a current (applied only)
+  std::size_t without_current = 0;  // readings without a current
   Dataset corrected;         // the readings at zero current, where applied
 };
 
 // `choice` (auto, on, off): off fits nothing; auto fits where the log has a
 // battery current and applies k where determined and significant (the
-// chi-square test of CurrentFitResult); on applies it where determined,
+// chi-square test of CurrentFitResult) and the current covers at least 90 %
+// of the readings; on applies it where determined,
 // else fails. Throws CLI::ValidationError for on with a file that has no
 // battery current. The start is an ellipsoid fit of the readings; the
 // heading error takes the model's inclination where the model was used.
@@ -41,8 +43,11 @@ CurrentRun CompensateCurrent(const std::string& choice, const Dataset& data,
 void AddCurrentCompensation(const CurrentRun& run, FieldUnits units,
                             CalibrateOutput* out);
 
-// k into the export where applied.
-void AddCurrentToExport(const CurrentRun& run, ExportInput* in);
+// k into the export where applied; zeros where not and the log's
+// firmware had its compensation on (CAL_MAG_COMP_TYP, COMPASS_MOTCT not 0:
+// the readings are raw, the stored coefficients would apply on top).
+void AddCurrentToExport(const CurrentRun& run, const LogContents& log,
+                        ExportInput* in);
 
 }  // namespace magcal::cli
 

@@ -309,7 +309,7 @@ int CalibrateCompasses(const CalibrateInput& input,
                                             runs[k].out.results.units,
                                             datasets[k].source));
       export_inputs.back().has_current_compensation = any_current;
-      AddCurrentToExport(runs[k].current, &export_inputs.back());
+      AddCurrentToExport(runs[k].current, log, &export_inputs.back());
       export_results.push_back(
           RenderExport(export_inputs.back(), slots[k].export_options));
     }

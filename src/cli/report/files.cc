@@ -82,7 +82,10 @@ void AddFirmwareFiles(
     std::vector<std::pair<std::string, std::string>>* firmware,
     std::string* firmware_note) {
   if (!results.calibration) return;
-  const ExportInput e = ExportInputOf(*results.calibration, results.units, data.source);
+  ExportInput e =
+      ExportInputOf(*results.calibration, results.units, data.source);
+  e.has_current_compensation = options.has_current_compensation;
+  e.current_per_amp = options.current_per_amp;
   if (results.units == FieldUnits::kRaw) {
     *firmware_note =
         "Firmware parameters (PX4, ArduPilot) need the readings' units: rerun with "

@@ -44,6 +44,10 @@ struct ReportOptions {
   // ardupilot.parm: slot 0 unless a log's compass owns another.
   ExportOptions px4{ExportFormat::kPx4};
   ExportOptions ardupilot{ExportFormat::kArduPilot};
+  // The battery current's field taken out before the calibration
+  // (ExportInput::current_per_amp), for those files.
+  bool has_current_compensation = false;
+  Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
 };
 
 struct ReportFiles {

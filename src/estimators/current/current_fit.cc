@@ -82,11 +82,10 @@ std::vector<double> CurrentAtSamples(const std::vector<double>& times,
     const auto after = std::lower_bound(
         battery.begin(), battery.end(), t,
         [](const BatteryReading& r, double v) { return r.t_s < v; });
-    if (after == battery.begin() || after == battery.end()) {
-      const BatteryReading& r =
-          after == battery.end() ? battery.back() : battery.front();
-      if (std::abs(r.t_s - t) <= max_gap_s) out[i] = r.current_a;
-      continue;
+    if (after == battery.end()) continue;  // after the last reading
+    if (after == battery.begin()) {
+      if (after->t_s == t) out[i] = after->current_a;
+      continue;  // before the first
     }
     const BatteryReading& a = *(after - 1);
     const BatteryReading& b = *after;
@@ -192,17 +191,20 @@ CurrentFitResult FitCurrentInterference(
   solver.linear_solver_type = ceres::DENSE_QR;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable() ||
-      summary.termination_type == ceres::NO_CONVERGENCE) {
+  // The information first: a current that moves with the attitude leaves a
+  // flat valley the solver wanders along without converging.
+  const internal::Information info =
+      internal::EvaluateInformation(&problem, {m, o, k});
+  Eigen::MatrixXd cov;
+  const bool determined =
+      info.evaluated && info.Covariance(options.min_information_ratio, &cov);
+  if (determined && (!summary.IsSolutionUsable() ||
+                     summary.termination_type == ceres::NO_CONVERGENCE)) {
     r.status = CurrentFitStatus::kNoConvergence;
     r.message = "the current fit did not converge (" + summary.message + ")";
     return r;
   }
-  const internal::Information info =
-      internal::EvaluateInformation(&problem, {m, o, k});
-  Eigen::MatrixXd cov;
-  if (!info.evaluated ||
-      !info.Covariance(options.min_information_ratio, &cov)) {
+  if (!determined) {
     r.status = CurrentFitStatus::kUndetermined;
     r.message = internal::Format(
         "the data do not tell the current's field from the calibration "
