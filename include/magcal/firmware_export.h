@@ -67,6 +67,14 @@ struct ExportInput {
   // firmware's type applies to every compass).
   bool has_current_compensation = false;
   Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
+  // The type written with it: PX4 CAL_MAG_COMP_TYP, ArduPilot COMPASS_MOTCT
+  // (2: the battery's current; a stored type kept where k is 0).
+  int current_compensation_type = 2;
+  // A planar calibration (magcal/planar_fit.h; with keeps_rotation): M's
+  // rotation onto the sensor's axes is what keeps the level field level;
+  // the symmetric forms drop it, said with the level heading error it
+  // leaves where dip_deg is given.
+  bool planar = false;
   double accel_ms2_per_unit = 1.0;  // 9.80665 for readings in g
   // P: the accelerometer's readings as recorded into the axes the fit took
   // (P a, a signed permutation): the identity for readings of the specific

@@ -11,10 +11,17 @@
 // in-plane one, s = 1 / sqrt(a d), and its offset such that the calibrated
 // field's part along n is the local vertical field V = F sin(inclination)
 // where known (n taken as pointing down: the sensor axis nearest it
-// positive, as a compass is mounted z down), else 0. The 3-D form
-//   M = R diag(A, 1/s) R^T,  o = m + R (c, q0),  R = [e1 e2 n],
-// calibrates in the frame R; valid for the attitude recorded (level): a
-// tilt brings the held axis's error into the heading.
+// positive, as a compass is mounted z down; one mounted upside down gets V
+// with the wrong sign), else 0. The 3-D form
+//   M = P diag(A, 1/s) R^T,  o = m + R (c, q0),  R = [e1 e2 n],
+// P the cyclic permutation onto the sensor's axes (e1, e2, n to the axes
+// after the nearest one, and the nearest), puts the level field in the
+// plane of the other two sensor axes whatever the readings' plane's tilt;
+// valid for the attitude recorded (level): a tilt brings the held axis's
+// error into the heading. M is not symmetric: a firmware's symmetric form
+// (PX4, ArduPilot) drops the rotation P R^T holds with A's, tilting the
+// field by the plane's tilt (the export says the level heading error that
+// leaves).
 #ifndef MAGCAL_PLANAR_FIT_H_
 #define MAGCAL_PLANAR_FIT_H_
 
@@ -63,6 +70,8 @@ struct PlanarFitResult {
   double axis_tilt_deg = 0.0;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // m
   Eigen::Matrix<double, 3, 2> basis = Eigen::Matrix<double, 3, 2>::Zero();
+  // P: the calibrated field's axes (columns e1, e2, n to sensor axes).
+  Eigen::Matrix3d output_axes = Eigen::Matrix3d::Identity();
   // A as (a, b, d) and c, with their standard errors (s^2 (J^T J)^-1, s^2 =
   // RSS / (N - 5)).
   Eigen::Matrix2d matrix2 = Eigen::Matrix2d::Identity();
@@ -77,9 +86,10 @@ struct PlanarFitResult {
   Calibration calibration;        // the 3-D form above
   double residual_rms = 0.0;      // of |A (p - c)| - H, field units
   // The level heading error: from the parameters' standard errors, the
-  // largest over headings of sqrt(g^T C g), g the heading's gradient (1
-  // sigma; a constant heading offset, the in-plane rotation no norm
-  // determines, not included); and one reading's, atan(rms / H).
+  // largest over headings of sqrt(d^T C d), d the heading's gradient less
+  // its mean over headings (1 sigma; a constant heading offset, the
+  // in-plane rotation no norm determines, left out); and one reading's,
+  // atan(rms / H).
   double heading_error_deg = 0.0;
   double heading_noise_deg = 0.0;
 

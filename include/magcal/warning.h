@@ -70,6 +70,8 @@ enum class WarningCode {
                                // is not the one the log's parameter sets
   kCurrentNotCompensated,      // the log has a battery current, but its
                                // field was not determined or not significant
+  kPlanarAxisAssumed,          // a planar calibration's turning axis, not the
+                               // sensor's z, taken as pointing down
 };
 
 // The code's stable name: "estimator_failed", "weak_design", ...

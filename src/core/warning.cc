@@ -46,6 +46,7 @@ constexpr internal::EnumName<W> kCodes[] = {
     {W::kFieldNotFromModel, "field_not_from_model"},
     {W::kMountingRotationDisagrees, "mounting_rotation_disagrees"},
     {W::kCurrentNotCompensated, "current_not_compensated"},
+    {W::kPlanarAxisAssumed, "planar_axis_assumed"},
 };
 
 }  // namespace

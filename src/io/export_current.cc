@@ -24,7 +24,8 @@ std::string CurrentCompensationLines(const ExportInput& in,
       for (int j = 0; j < 3; ++j) {
         out << ids << p << axes[j] << "COMP\t" << Num(-1e3 * k(j)) << "\t9\n";
       }
-      out << ids << "CAL_MAG_COMP_TYP\t2\t6\n";
+      out << ids << "CAL_MAG_COMP_TYP\t" << in.current_compensation_type
+          << "\t6\n";
       break;
     }
     case ExportFormat::kArduPilot: {
@@ -36,7 +37,7 @@ std::string CurrentCompensationLines(const ExportInput& in,
       for (int j = 0; j < 3; ++j)
         out << "COMPASS_MOT" << n << "_" << axes[j] << "," << Num(mot(j))
             << "\n";
-      out << "COMPASS_MOTCT,2\n";
+      out << "COMPASS_MOTCT," << in.current_compensation_type << "\n";
       break;
     }
     case ExportFormat::kMatlab:

@@ -41,9 +41,11 @@ std::string Preamble(const ExportInput& in, const ExportResult& r,
   if (r.dropped_rotation_deg > 0.0) {
     out << c << " the symmetric form rotates the calibrated field by "
         << Num(r.dropped_rotation_deg) << " deg against magcal's M"
-        << (in.keeps_rotation ? " (the fixture rotation of the known-angle "
-                                "fit, lost)"
-                              : " (the norm fit does not determine it)")
+        << (in.planar ? " (the planar calibration's rotation onto the "
+                        "sensor's axes, lost)"
+            : in.keeps_rotation ? " (the fixture rotation of the known-angle "
+                                  "fit, lost)"
+                                : " (the norm fit does not determine it)")
         << "\n";
   }
   for (const Warning& w : r.warnings)
@@ -449,7 +451,7 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
   r.calibration.matrix = r.scale * p;
   r.calibration.offset = r.units_factor * in.calibration.offset;
   if (in.keeps_rotation && r.dropped_rotation_deg > 0.0) {
-    if (in.rotation_to_accelerometer) {
+    if (in.planar || in.rotation_to_accelerometer) {
       std::string heading;
       if (std::isfinite(in.dip_deg)) {
         r.dropped_heading_error_deg =
@@ -459,7 +461,11 @@ ExportResult ExportCalibration(const ExportInput& in, const ExportOptions& o) {
       }
       r.warnings.push_back(
           {WarningCode::kRotationDropped,
-           "the magnetometer's rotation into the accelerometer's axes (" +
+           std::string(in.planar ? "the planar calibration's rotation onto "
+                                   "the sensor's axes, which keeps the level "
+                                   "field level ("
+                                 : "the magnetometer's rotation into the "
+                                   "accelerometer's axes (") +
                Num(r.dropped_rotation_deg) + " deg) is not in this form: the " +
                ToString(o.format) + " field is rotated by it" + heading +
                " (use a format that keeps it: matlab, c, json)"});

@@ -8,7 +8,6 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -81,41 +80,57 @@ TEST(PlanarCli, ALevelVehiclesTurnsGetALabelledTwoDimensionalCalibration) {
   EXPECT_NE(text.find("estimator planar (2-D, valid for level operation"),
             std::string::npos)
       << text;
-  // PX4's Magnetometer::Correct, S (b - offset), on each reading: the
-  // heading of the horizontal part (the plane is within 2 deg of x-y, and
-  // the file's symmetric S turns the frame by a constant) follows -psi but
-  // for a constant, to the file's nine digits (1e-8 relative: 1e-6 deg).
-  std::map<std::string, double> v = testing::FirmwareValues(text);
+  // PX4's symmetric S cannot hold the rotation that keeps the level field
+  // in the sensor's x-y plane (the readings' plane is tilted 1.8 deg by the
+  // sensor's cross-axis terms): the file says so, with the level heading
+  // error it leaves.
+  EXPECT_NE(text.find("WARNING: the planar calibration's rotation onto the "
+                      "sensor's axes"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("a level heading error of up to"), std::string::npos);
+  // The JSON export keeps M: each reading's calibrated field, in the
+  // sensor's axes, has the heading -psi but for a constant and |B| = F, to
+  // the 12 digits of the CSV (1e-9 deg).
+  const std::string cal = (dir / "rover_cal.json").string();
+  ASSERT_EQ(
+      RunMagcal("calibrate '" + file + "'" + where +
+                " --model planar --export json --export-file '" + cal + "'")
+          .status,
+      0);
+  const nlohmann::json e = nlohmann::json::parse(testing::ReadText(cal));
+  Eigen::Matrix3d m;
+  Eigen::Vector3d off;
+  for (int r = 0; r < 3; ++r) {
+    off(r) = e["offset"][r].get<double>();
+    for (int c = 0; c < 3; ++c) m(r, c) = e["matrix"][r][c].get<double>();
+  }
+  const double field = e["field"].get<double>();
   std::string line;
-  Eigen::Matrix3d s;
-  s << v["CAL_MAG0_XSCALE"], v["CAL_MAG0_XODIAG"], v["CAL_MAG0_YODIAG"],
-      v["CAL_MAG0_XODIAG"], v["CAL_MAG0_YSCALE"], v["CAL_MAG0_ZODIAG"],
-      v["CAL_MAG0_YODIAG"], v["CAL_MAG0_ZODIAG"], v["CAL_MAG0_ZSCALE"];
-  const Eigen::Vector3d off(v["CAL_MAG0_XOFF"], v["CAL_MAG0_YOFF"],
-                            v["CAL_MAG0_ZOFF"]);
-  // The plane's normal in the file's frame: S n_sensor, near z.
-  const Eigen::Vector3d n(j["planar"]["turning_axis"][0].get<double>(),
-                          j["planar"]["turning_axis"][1].get<double>(),
-                          j["planar"]["turning_axis"][2].get<double>());
-  const Eigen::Vector3d up = (s * n).normalized();
-  const Eigen::Vector3d e1 =
-      (Eigen::Vector3d::UnitX() - up * up.x()).normalized();
-  const Eigen::Vector3d e2 = up.cross(e1);
   std::istringstream rows(testing::ReadText(dir / "rover.csv"));
   std::getline(rows, line);  // the header
   double first = 0.0;
   for (int i = 0; std::getline(rows, line); ++i) {
     Eigen::Vector3d b;
     std::sscanf(line.c_str(), "%lf,%lf,%lf", &b(0), &b(1), &b(2));
-    const Eigen::Vector3d c = s * (b - off);
-    EXPECT_NEAR(c.norm(), 0.483888, 1e-4);  // the model's F, to its digits
+    const Eigen::Vector3d c = m * (b - off);
+    EXPECT_NEAR(c.norm(), field, 1e-9);
     const double heading =
-        std::remainder(std::atan2(c.dot(e2), c.dot(e1)) + psi[i], 2.0 * kPi);
+        std::remainder(std::atan2(c(1), c(0)) + psi[i], 2.0 * kPi);
     if (i == 0) first = heading;
     EXPECT_NEAR(std::remainder(heading - first, 2.0 * kPi) * kRadToDeg, 0.0,
-                1e-5)
+                1e-7)
         << "reading " << i;
   }
+  // A firmware export without the vertical field (--field gives no
+  // inclination) is refused.
+  const auto relative =
+      RunMagcal("calibrate '" + file +
+                "' --units gauss --field 0.4839 -q "
+                "--model planar --export px4 --export-file -");
+  EXPECT_EQ(relative.status, 2);
+  EXPECT_NE(relative.err.find("needs the vertical field"), std::string::npos)
+      << relative.err;
   // What the planar path does not take: several outputs it has no form for.
   const auto report =
       RunMagcal("calibrate '" + file + "'" + where +

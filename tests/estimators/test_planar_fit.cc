@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -67,10 +68,9 @@ std::vector<double> HeadingDeviations(const PlanarFitResult& f,
   double mean = 0.0;
   for (std::size_t i = 0; i < t.readings.size(); ++i) {
     const Eigen::Vector3d b = f.calibration.Apply(t.readings[i]);
-    // In the frame R = [e1 e2 n]: the heading of the horizontal part, which
-    // turns as -psi (the field turns against the vehicle).
-    const Eigen::Vector2d h = f.basis.transpose() * b;
-    double e = std::atan2(h(1), h(0)) + t.heading_rad[i];
+    // In the sensor's axes, as a firmware reads the level heading: the
+    // field's x-y part, which turns as -psi (against the vehicle).
+    double e = std::atan2(b(1), b(0)) + t.heading_rad[i];
     e = std::remainder(e, 2.0 * kPi);
     d.push_back(e * kRadToDeg);
     mean += d.back();
@@ -93,29 +93,58 @@ TEST(PlanarFit, NoiseFreeLevelTurnsGiveTheHeadingAndTheVerticalField) {
     const Eigen::Vector3d c = f.calibration.Apply(b);
     EXPECT_NEAR(c.norm(), kField, 1e-9);
     // The held axis reads V = F sin I.
-    EXPECT_NEAR(f.normal.dot(c), kField * std::sin(kInclination / kRadToDeg),
+    EXPECT_NEAR(c(f.nearest_axis), kField * std::sin(kInclination / kRadToDeg),
                 1e-9);
   }
   EXPECT_LT(f.residual_rms, 1e-12);
 }
 
-// sigma 5e-4 gauss per axis, 720 readings over a full turn, H = F cos I =
-// 0.216 gauss: the heading's deviations from the truth less their mean,
-// over 6 seeds, stay within 4 of the predicted 1-sigma calibration error
-// plus 4 of one reading's noise, atan(sigma / H) = 0.13 deg.
-TEST(PlanarFit, NoisyHeadingDeviationsLieWithinThePrediction) {
-  for (unsigned seed = 3; seed < 9; ++seed) {
-    const Turns t = LevelTurns(720, 360.0, 5e-4, seed);
+// The calibration's heading error against its prediction: over 24 seeds
+// (sigma 5e-4 gauss per axis, 720 readings over a full turn, H = F cos I =
+// 0.216 gauss), each fit applied to the noise-free readings; the RMS over
+// seeds of the heading's deviation (less its mean over headings), at its
+// largest over headings, against the mean predicted 1 sigma. An RMS of 24
+// draws is within 1/sqrt(48) = 14 % of its expectation (1 sigma): 45 %
+// allows 3 of them and the largest-of-360 selection.
+TEST(PlanarFit, TheHeadingErrorIsThePredictedOne) {
+  const Turns clean = LevelTurns(720, 360.0, 0.0, 1);
+  std::vector<double> sum2(clean.readings.size(), 0.0);
+  double predicted = 0.0;
+  const int seeds = 24;
+  for (int seed = 0; seed < seeds; ++seed) {
+    const Turns t = LevelTurns(720, 360.0, 5e-4, 100 + seed);
     const PlanarFitResult f = FitPlanar(t.readings, Known());
     ASSERT_EQ(f.status, PlanarFitStatus::kSuccess) << f.message;
-    EXPECT_GT(f.heading_error_deg, 0.0);
-    EXPECT_LT(f.heading_error_deg, 0.05);  // sqrt(2/720) of 0.13 deg, about
-    const double bound = 4.0 * (f.heading_error_deg + f.heading_noise_deg);
-    for (double d : HeadingDeviations(f, t)) EXPECT_LT(std::abs(d), bound);
-    // The noise of one reading across the field, sigma / H in rad.
+    predicted += f.heading_error_deg / seeds;
+    const std::vector<double> d = HeadingDeviations(f, clean);
+    for (std::size_t i = 0; i < d.size(); ++i) sum2[i] += d[i] * d[i] / seeds;
+    // One reading's noise across the field, atan(sigma / H): the residual
+    // RMS is sigma to within its 1/sqrt(2 * 720) = 2.6 %.
     EXPECT_NEAR(f.heading_noise_deg, std::atan(5e-4 / f.horizontal) * kRadToDeg,
-                0.2 * f.heading_noise_deg);
+                0.1 * f.heading_noise_deg);
   }
+  double worst = 0.0;
+  for (double s2 : sum2) worst = std::max(worst, std::sqrt(s2));
+  EXPECT_GT(predicted, 0.0);
+  EXPECT_NEAR(worst, predicted, 0.45 * predicted)
+      << "empirical " << worst << " deg, predicted " << predicted << " deg";
+}
+
+// The readings' plane tilted by the sensor's cross-axis terms (z reads
+// -0.0262 x + 0.0175 y): the calibration still gives the level field in
+// the sensor's x-y plane (HeadingDeviations, to 1e-9 above) and the
+// vertical on z; M holds the rotation that does it, not symmetric.
+TEST(PlanarFit, TheTiltedPlanesFieldIsLevelInTheSensorsAxes) {
+  const Turns t = LevelTurns(360, 360.0, 0.0, 7);
+  const PlanarFitResult f = FitPlanar(t.readings, Known());
+  ASSERT_EQ(f.status, PlanarFitStatus::kSuccess) << f.message;
+  EXPECT_GT(f.axis_tilt_deg, 1.0);  // 1.78 deg for this sensor
+  for (const Eigen::Vector3d& b : t.readings) {
+    EXPECT_NEAR(f.calibration.Apply(b)(2),
+                kField * std::sin(kInclination / kRadToDeg), 1e-9);
+  }
+  const Eigen::Matrix3d m = f.calibration.matrix;
+  EXPECT_GT((m - m.transpose()).norm(), 1e-3);
 }
 
 TEST(PlanarFit, WithoutTheInclinationTheFitIsRelativeAndTheAxisHeld) {
@@ -127,7 +156,7 @@ TEST(PlanarFit, WithoutTheInclinationTheFitIsRelativeAndTheAxisHeld) {
   for (const Eigen::Vector3d& b : t.readings) {
     const Eigen::Vector3d c = f.calibration.Apply(b);
     EXPECT_NEAR(c.norm(), 1.0, 1e-9);
-    EXPECT_NEAR(f.normal.dot(c), 0.0, 1e-9);
+    EXPECT_NEAR(c(f.nearest_axis), 0.0, 1e-9);
   }
   for (double d : HeadingDeviations(f, t)) EXPECT_NEAR(d, 0.0, 1e-9);
 }

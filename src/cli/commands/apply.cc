@@ -77,6 +77,11 @@ int RunApplyCommand(const ApplyArgs& args) {
   RefuseOverwritingInputs({args.calibration_file, args.input},
                           {{"--output", args.output}});
   const CalibrationFile f = ReadCalibrationFile(args.calibration_file);
+  if (f.method == "planar") {
+    std::cerr << "apply: " << args.calibration_file
+              << " is a planar calibration, valid for the attitude recorded "
+                 "(level)\n";
+  }
   if (f.has_current_compensation) {
     // Not built: the battery's current beside each row.
     std::cerr << "apply: " << args.calibration_file

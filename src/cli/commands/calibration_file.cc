@@ -45,7 +45,9 @@ ExportInput CalibrationFile::ToExportInput() const {
   in.units = units;
   in.field_magnitude = field_magnitude;
   in.field_given = field_given;
-  in.keeps_rotation = method == "turntable" || method == "imu";
+  in.keeps_rotation =
+      method == "turntable" || method == "imu" || method == "planar";
+  in.planar = method == "planar";
   in.rotation_to_accelerometer = method == "imu";
   in.dip_deg = dip_deg;
   in.has_accelerometer = has_accelerometer;
@@ -222,6 +224,8 @@ CalibrationFile ReadCalibrationFile(const std::string& path) {
     Fail(path, "'matrix': expected a matrix with a positive determinant");
   }
   if (f.method == "imu") ReadAccelerometer(j, path, &f);
+  if (f.method == "planar" && j.contains("dip_deg") && j["dip_deg"].is_number())
+    f.dip_deg = j["dip_deg"].get<double>();
   // The current's field: calibrate's (where applied) or the export's.
   if (j.contains("current_compensation") &&
       j["current_compensation"].is_object() &&

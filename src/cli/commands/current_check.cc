@@ -226,8 +226,11 @@ void AddCurrentToExport(const CurrentRun& run, const LogContents& log,
   if (type == nullptr) return;
   const double stored = LastParameter(log.parameters, type);
   if (std::isfinite(stored) && stored != 0.0) {
+    // The stored type kept: with --instance N the other compasses' stored
+    // coefficients stay of that type.
     in->has_current_compensation = true;
     in->current_per_amp = Eigen::Vector3d::Zero();
+    in->current_compensation_type = static_cast<int>(std::lround(stored));
   }
 }
 

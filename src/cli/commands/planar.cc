@@ -60,7 +60,7 @@ int CalibratePlanar(const CalibrateInput& input,
         "--model", "planar takes one compass at a time: give --instance N");
   }
   if (!outputs.report_dir.empty()) {
-    throw CLI::ValidationError("--report",
+    throw CLI::ValidationError(outputs.report_option,
                                "the report of a planar calibration is not "
                                "built yet: use --json and the text report");
   }
@@ -74,7 +74,24 @@ int CalibratePlanar(const CalibrateInput& input,
                                "--model planar is its own estimator: leave "
                                "out --method");
   }
+  if (input.current_compensation == "on") {
+    throw CLI::ValidationError("--current-compensation",
+                               "on is not built for --model planar yet");
+  }
   const Dataset& data = datasets.front();
+  const bool firmware =
+      outputs.export_options.given &&
+      (outputs.export_options.options.format == ExportFormat::kPx4 ||
+       outputs.export_options.options.format == ExportFormat::kArduPilot);
+  if (firmware && !(options.field_magnitude > 0.0 && model.used)) {
+    // Without V the held axis's offset holds the vertical field's reading:
+    // the firmware's tilt compensation would have no vertical field.
+    throw CLI::ValidationError(
+        "--export",
+        "a firmware's planar calibration needs the vertical field, F sin I: "
+        "give --location (or a log with GPS), whose World Magnetic Model "
+        "gives F and the inclination (--field alone gives no inclination)");
+  }
   std::vector<int> taken;
   const SeriesSlot slot =
       SlotFor(outputs.export_options, log, indices.front(), &taken);
@@ -112,9 +129,24 @@ int CalibratePlanar(const CalibrateInput& input,
     j["calibration"] = {
         {"matrix", Matrix(f.calibration.matrix)},
         {"offset", Vector(f.calibration.offset)},
+        {"units", units},
+        {"method", "planar"},
+        {"source", data.source},
         {"field", f.vertical_known ? nlohmann::json(po.field_magnitude)
                                    : nlohmann::json(nullptr)},
         {"valid_for", "level operation: the attitude recorded"}};
+    if (std::isfinite(po.inclination_deg)) j["dip_deg"] = po.inclination_deg;
+    if (f.nearest_axis != 2 && f.vertical_known) {
+      // Taken as pointing down; a compass on its side may have it up.
+      const std::string axis(1, kAxes[f.nearest_axis]);
+      const std::vector<Warning> w = {
+          {WarningCode::kPlanarAxisAssumed,
+           "the turning axis is the sensor's +" + axis +
+               ", taken as pointing down: where it points up, the vertical "
+               "field's sign, and so the held axis's offset, is wrong"}};
+      AppendWarnings(w, &j);
+      text += "  warning: " + w.front().message + "\n";
+    }
     text += Format(
         "  planar (2-D) calibration, valid for the attitude recorded: %d "
         "readings turning about %c (axis %.2f deg from it), flatness %.2g\n",
@@ -167,6 +199,12 @@ int CalibratePlanar(const CalibrateInput& input,
     e.field_given = f.vertical_known;
     e.field_magnitude = f.vertical_known ? po.field_magnitude : 1.0;
     e.source = data.source;
+    e.keeps_rotation = true;
+    e.planar = true;
+    e.dip_deg = po.inclination_deg;
+    // A log whose firmware compensated the current while logging: its
+    // stored coefficients zeroed (the readings are raw).
+    AddCurrentToExport(CurrentRun{}, log, &e);
     e.method = std::string(
                    "planar (2-D, valid for level operation; the turning "
                    "axis ") +

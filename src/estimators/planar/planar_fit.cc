@@ -137,23 +137,26 @@ PlanarFitResult FitPlanar(const std::vector<Eigen::Vector3d>& readings,
   solver.linear_solver_type = ceres::DENSE_QR;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable() ||
-      summary.termination_type == ceres::NO_CONVERGENCE) {
-    r.status = PlanarFitStatus::kNoConvergence;
-    r.message = "the planar fit did not converge (" + summary.message + ")";
-    return r;
-  }
   // a, d > 0 (the signs of a row of A are a gauge: |A v| is unchanged).
   if (m[0] < 0.0) {
     m[0] = -m[0];
     m[1] = -m[1];
   }
   if (m[2] < 0.0) m[2] = -m[2];
+  // The information first: an arc leaves a flat valley the solver wanders
+  // along without converging.
   const internal::Information info =
       internal::EvaluateInformation(&problem, {m, c});
   Eigen::MatrixXd cov;
-  if (!info.evaluated ||
-      !info.Covariance(options.min_information_ratio, &cov)) {
+  const bool determined =
+      info.evaluated && info.Covariance(options.min_information_ratio, &cov);
+  if (determined && (!summary.IsSolutionUsable() ||
+                     summary.termination_type == ceres::NO_CONVERGENCE)) {
+    r.status = PlanarFitStatus::kNoConvergence;
+    r.message = "the planar fit did not converge (" + summary.message + ")";
+    return r;
+  }
+  if (!determined) {
     r.status = PlanarFitStatus::kNotDetermined;
     r.message = Format(
         "the readings do not determine the ellipse (information ratio %.3g "
@@ -186,24 +189,40 @@ PlanarFitResult FitPlanar(const std::vector<Eigen::Vector3d>& readings,
   Eigen::Matrix3d inner = Eigen::Matrix3d::Zero();
   inner.topLeftCorner<2, 2>() = r.matrix2;
   inner(2, 2) = 1.0 / s;
-  r.calibration.matrix = rot * inner * rot.transpose();
+  // Onto the sensor's axes: e1, e2, n to the axes after the nearest, and
+  // the nearest itself (a cyclic permutation, det +1), so that the level
+  // field lies in the plane of the other two axes whatever the readings'
+  // plane's tilt.
+  Eigen::Matrix3d onto = Eigen::Matrix3d::Zero();
+  onto((r.nearest_axis + 1) % 3, 0) = 1.0;
+  onto((r.nearest_axis + 2) % 3, 1) = 1.0;
+  onto(r.nearest_axis, 2) = 1.0;
+  r.output_axes = onto;
+  r.calibration.matrix = onto * inner * rot.transpose();
   r.calibration.offset = r.mean + rot * Eigen::Vector3d(c[0], c[1], q0);
 
-  // The level heading's 1-sigma error over headings (the gradient of
-  // psi = atan2(h_y, h_x) at h = A u, u = A^-1 (H cos phi, H sin phi)).
+  // The level heading's 1-sigma error over headings, less its mean over
+  // headings (a constant offset no norm determines): the gradient of
+  // psi = atan2(h_y, h_x) at h = A u, u = A^-1 (H cos phi, H sin phi).
   const double h2 = r.horizontal * r.horizontal;
+  std::vector<Eigen::Matrix<double, 5, 1>> grads(360);
+  Eigen::Matrix<double, 5, 1> mean_grad = Eigen::Matrix<double, 5, 1>::Zero();
   for (int k = 0; k < 360; ++k) {
     const double phi = k / kRadToDeg;
     const Eigen::Vector2d h(r.horizontal * std::cos(phi),
                             r.horizontal * std::sin(phi));
     const Eigen::Vector2d u = r.matrix2.inverse() * h;
-    Eigen::Matrix<double, 5, 1> g;
+    Eigen::Matrix<double, 5, 1>& g = grads[k];
     g << -h(1) * u(0), -h(1) * u(1), h(0) * u(1), h(1) * m[0],
         -h(0) * m[2] + h(1) * m[1];
     g /= h2;
+    mean_grad += g / 360.0;
+  }
+  for (const Eigen::Matrix<double, 5, 1>& g : grads) {
+    const Eigen::Matrix<double, 5, 1> d = g - mean_grad;
     r.heading_error_deg =
         std::max(r.heading_error_deg,
-                 std::sqrt(std::max(0.0, g.dot(r.covariance * g))) * kRadToDeg);
+                 std::sqrt(std::max(0.0, d.dot(r.covariance * d))) * kRadToDeg);
   }
   r.heading_noise_deg = std::atan2(r.residual_rms, r.horizontal) * kRadToDeg;
   r.status = PlanarFitStatus::kSuccess;
