@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cli/io.h"
+#include "cli/views/format.h"
 #include "internal/text_format.h"
 #include "magcal/ellipsoid_fit.h"
 #include "magcal/units.h"
@@ -119,9 +120,8 @@ void AddCurrentCompensation(const CurrentRun& run, FieldUnits units,
   }
   std::string line;
   if (f.status == CurrentFitStatus::kDetermined) {
-    j["per_amp"] = {f.per_amp(0), f.per_amp(1), f.per_amp(2)};
-    j["per_amp_std"] = {f.standard_error(0), f.standard_error(1),
-                        f.standard_error(2)};
+    j["per_amp"] = ToJson(f.per_amp);
+    j["per_amp_std"] = ToJson(f.standard_error);
     j["units"] = per;
     j["chi_square"] = f.chi_square;
     j["significant"] = f.significant;

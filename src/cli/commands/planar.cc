@@ -10,6 +10,7 @@
 
 #include "cli/commands/calibrate_run.h"
 #include "cli/io.h"
+#include "cli/views/format.h"
 #include "internal/text_format.h"
 #include "magcal/planar_fit.h"
 
@@ -17,22 +18,6 @@ namespace magcal::cli {
 namespace {
 
 using internal::Format;
-
-nlohmann::json Matrix(const Eigen::MatrixXd& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int i = 0; i < m.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (int j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-nlohmann::json Vector(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v(i));
-  return a;
-}
 
 // The readings the plane is fitted to: free rotation's samples, a
 // turntable's step means.
@@ -110,14 +95,14 @@ int CalibratePlanar(const CalibrateInput& input,
   std::string text = "magcal calibrate --model planar: " + data.source + "\n";
   if (!f.message.empty()) p["message"] = f.message;
   if (f.IsSolutionUsable()) {
-    p["turning_axis"] = Vector(f.normal);
+    p["turning_axis"] = ToJson(f.normal);
     p["nearest_axis"] = std::string(1, kAxes[f.nearest_axis]);
     p["axis_tilt_deg"] = f.axis_tilt_deg;
-    p["matrix2"] = Matrix(f.matrix2);
-    p["matrix2_std"] = Vector(f.matrix2_std);  // a, b, d
-    p["center"] = Vector(f.center);
-    p["center_std"] = Vector(f.center_std);
-    p["basis"] = Matrix(f.basis);
+    p["matrix2"] = ToJson(f.matrix2);
+    p["matrix2_std"] = ToJson(f.matrix2_std);  // a, b, d
+    p["center"] = ToJson(f.center);
+    p["center_std"] = ToJson(f.center_std);
+    p["basis"] = ToJson(f.basis);
     p["horizontal_field"] = f.horizontal;
     p["horizontal_field_known"] = f.horizontal_known;
     p["vertical_field"] =
@@ -127,8 +112,8 @@ int CalibratePlanar(const CalibrateInput& input,
     p["heading_error_deg"] = {{"calibration", f.heading_error_deg},
                               {"per_reading", f.heading_noise_deg}};
     j["calibration"] = {
-        {"matrix", Matrix(f.calibration.matrix)},
-        {"offset", Vector(f.calibration.offset)},
+        {"matrix", ToJson(f.calibration.matrix)},
+        {"offset", ToJson(f.calibration.offset)},
         {"units", units},
         {"method", "planar"},
         {"source", data.source},

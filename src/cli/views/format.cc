@@ -17,18 +17,6 @@ std::string FormatVector(const Eigen::Vector3d& v, const char* format) {
   return s;
 }
 
-nlohmann::json ToJson(const Eigen::Vector3d& v) {
-  return nlohmann::json::array({v(0), v(1), v(2)});
-}
-
-nlohmann::json ToJson(const Eigen::Matrix3d& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) {
-    rows.push_back(nlohmann::json::array({m(i, 0), m(i, 1), m(i, 2)}));
-  }
-  return rows;
-}
-
 nlohmann::json Number(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }

@@ -18,8 +18,21 @@ std::string Fmt(const char* format, double v);
 // Three numbers side by side, each printed with `format`.
 std::string FormatVector(const Eigen::Vector3d& v, const char* format = "%12.6g");
 
-nlohmann::json ToJson(const Eigen::Vector3d& v);
-nlohmann::json ToJson(const Eigen::Matrix3d& m);  // row-major [3][3]
+// A column vector as [n], any other matrix row-major as [rows][cols].
+template <typename Derived>
+nlohmann::json ToJson(const Eigen::MatrixBase<Derived>& m) {
+  nlohmann::json out = nlohmann::json::array();
+  if (m.cols() == 1) {
+    for (Eigen::Index i = 0; i < m.rows(); ++i) out.push_back(m(i, 0));
+    return out;
+  }
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    out.push_back(row);
+  }
+  return out;
+}
 
 // A number, or null where it is not finite (JSON has no NaN); three of them.
 nlohmann::json Number(double v);
