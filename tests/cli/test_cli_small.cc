@@ -1,11 +1,16 @@
 // Small things of the program (issue 31 item 6): a suggestion for a
 // mistyped name, the QGroundControl file's ids, the report's result.json
-// with the run's whole JSON, and the note on a log's other series.
+// with the run's whole JSON and its figure of the still intervals, and the note
+// on a log's other series.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "magcal/geomagnetic.h"
 #include "test_util.h"
@@ -94,6 +99,47 @@ TEST(ReportResultJson, IsTheRunsJsonWithTheStaticIntervals) {
   a.erase("timings");
   b.erase("timings");
   EXPECT_EQ(a, b);
+
+  // The figure of the still intervals shades exactly the samples the
+  // positions were made of: every interval a rectangle from its first
+  // sample's time to its last's (still_intervals.gp), every sample of the
+  // recording a row of still_intervals.dat (no decimation below 20,000).
+  const std::string gp = testing::ReadText(dir / "rep" / "still_intervals.gp");
+  std::vector<std::pair<double, double>> spans;
+  std::istringstream lines(gp);
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t at = line.find(" rect from ");
+    if (at == std::string::npos || line.find("fs solid") == std::string::npos)
+      continue;
+    double from = 0.0, to = 0.0;
+    ASSERT_EQ(std::sscanf(line.c_str() + at, " rect from %lf, graph 0 to %lf",
+                          &from, &to),
+              2)
+        << line;
+    spans.emplace_back(from, to);
+  }
+  ASSERT_EQ(spans.size(), 20u) << gp;
+  std::istringstream dat(
+      testing::ReadText(dir / "rep" / "still_intervals.dat"));
+  int rows = 0, shaded = 0;
+  for (std::string line; std::getline(dat, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    ++rows;
+    const double t = std::stod(line);
+    for (const auto& [from, to] : spans) shaded += t >= from && t <= to;
+  }
+  int in_intervals = 0;
+  for (const auto& n : result["static_detect"]["samples"])
+    in_intervals += n.get<int>();
+  EXPECT_EQ(rows, 20 * 120 + 19 * 60);  // 20 holds, a move between each two
+  EXPECT_EQ(shaded, in_intervals);
+  // The page shows the figure and says what was found.
+  const std::string page = testing::ReadText(dir / "rep" / "index.html");
+  EXPECT_NE(page.find("id='fig-still_intervals'"), std::string::npos);
+  EXPECT_NE(page.find("the 20 still intervals calibrated as positions"),
+            std::string::npos);
+  EXPECT_NE(page.find("Still intervals (--static-detect): "),
+            std::string::npos);
 }
 
 // A log of several magnetometer series names the others (the bench log:

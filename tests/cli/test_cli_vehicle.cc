@@ -604,10 +604,40 @@ void CheckVehicleWithCurrent(bool px4) {
   } else {
     EXPECT_EQ(v.at("COMPASS_MOTCT"), 2);
   }
-  // The report's pages say it.
+  // The report's pages say it: compass 1's (mounted at 180 deg yaw) its
+  // slot, the model's field, the rotation and the current, and its own
+  // parameter file carries the rotation and k as the run's export does.
   const std::string rep =
       testing::ReadText(dir / "rep" / "compass1" / "result.json");
   EXPECT_NE(rep.find("current_compensation"), std::string::npos);
+  const std::string page =
+      testing::ReadText(dir / "rep" / "compass1" / "index.html");
+  for (const char* said :
+       {"<h2>The compass in its vehicle</h2>", "Firmware slot: <code>",
+        "Field from the World Magnetic Model (WMM2025) at 47.37000, 8.54000",
+        "Mounting rotation: <b>determined</b>: 4 <code>",
+        "Battery current: <b>determined</b>", "<b>applied</b>"}) {
+    EXPECT_NE(page.find(said), std::string::npos) << said << "\n" << page;
+  }
+  const std::string index = testing::ReadText(dir / "rep" / "index.html");
+  EXPECT_NE(index.find("<th>mounting</th><th>battery current</th>"),
+            std::string::npos);
+  EXPECT_NE(index.find("<td>determined: heading error "), std::string::npos)
+      << index;
+  const std::string own_file =
+      (dir / "rep" / "compass1" / (px4 ? "px4.params" : "ardupilot.parm"))
+          .string();
+  const std::map<std::string, double> own =
+      px4 ? Px4Values(testing::ReadText(own_file))
+          : ArduPilotValues(testing::ReadText(own_file));
+  if (px4) {
+    EXPECT_EQ(own.at("CAL_MAG0_ROT"), 4);
+    EXPECT_EQ(own.at("CAL_MAG0_XCOMP"), v.at("CAL_MAG0_XCOMP"));
+    EXPECT_EQ(own.at("CAL_MAG_COMP_TYP"), 2);
+  } else {
+    EXPECT_EQ(own.at("COMPASS_MOT2_X"), v.at("COMPASS_MOT2_X"));
+    EXPECT_EQ(own.at("COMPASS_MOTCT"), 2);
+  }
 }
 
 TEST(VehicleCurrent, Px4LogsCompassesGetTheirCurrentCompensation) {

@@ -50,6 +50,11 @@ class StageTimer {
 struct CompassRun {
   bool static_detect = false;
   Dataset positions;  // the still intervals' means, with static_detect
+  // With static_detect: the intervals found, and the log's accelerometer at
+  // each reading (empty without one) with its series' name.
+  StaticDetection detection;
+  std::vector<Eigen::Vector3d> accel;
+  std::string accel_name;
   CurrentRun current;  // --current-compensation
   CalibrateOutput out;
   // The readings: `data` (the one read), or with the current's field taken
@@ -60,6 +65,12 @@ struct CompassRun {
   // The dataset calibrated: the readings or the positions.
   const Dataset& Calibrated(const Dataset& data) const {
     return static_detect ? positions : Readings(data);
+  }
+  // The recording and its still intervals for the report's figure (none
+  // without static_detect). Points into this run and `data`.
+  StillRecording Still(const Dataset& data) const {
+    if (!static_detect) return {};
+    return {&Readings(data), &accel, accel_name, &detection};
   }
 };
 

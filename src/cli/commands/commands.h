@@ -97,13 +97,17 @@ void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& rea
 // line while the figures are drawn (cli/progress.h). `json`: the run's JSON
 // for result.json (null: the pipeline's own, ToJson). `firmware`: the slot
 // of the log's compass in its firmware's format, for the report's parameter
-// file of that firmware (null: slot 0).
+// file of that firmware (null: slot 0); the mounting rotation found and the
+// current compensation applied (the JSON's mounting.export_rotation and
+// current_compensation) go into those files too. `still`: with
+// --static-detect, the recording and its still intervals, for their figure.
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir,
                       const ReportCommandOptions& options,
                       bool show_progress = false,
                       const nlohmann::json* json = nullptr,
-                      const ExportOptions* firmware = nullptr);
+                      const ExportOptions* firmware = nullptr,
+                      const StillRecording* still = nullptr);
 
 // The joint fit's options (`magcal imu`, `calibrate --method imu`): the
 // accelerometer's columns, units and sign, the pointing axis and its rolls.

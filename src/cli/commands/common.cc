@@ -57,7 +57,9 @@ ReadOptions StaticReadOptions(const CalibrateInput& input,
 // error, and the dataset of their means to calibrate. Needs every sample in
 // order: free rotation, not decimated.
 Dataset DetectPositions(const Dataset& data, const LogContents& log,
-                        StaticDetection* detection) {
+                        StaticDetection* detection,
+                        std::vector<Eigen::Vector3d>* accel,
+                        std::string* accel_name) {
   if (data.kind == DataKind::kTurntable) {
     throw CLI::ValidationError(
         "--static-detect", data.source + " is turntable data (sweep and angle columns): its "
@@ -71,15 +73,14 @@ Dataset DetectPositions(const Dataset& data, const LogContents& log,
   }
   // A log's accelerometer, where it has one: an interval must be still in
   // both (imu_tk's detector works on the accelerometer alone).
-  std::string accel_name;
-  const std::vector<Eigen::Vector3d> accel =
-      AccelerometerAt(log.accelerometers, data, &accel_name);
-  if (!accel.empty()) {
+  *accel = AccelerometerAt(log.accelerometers, data, accel_name);
+  if (!accel->empty()) {
     std::cerr << "static-detect: " << data.source << ": with the accelerometer "
-              << accel_name << "\n";
+              << *accel_name << "\n";
   }
   try {
-    *detection = DetectStaticIntervals(data.samples, accel.empty() ? nullptr : &accel);
+    *detection =
+        DetectStaticIntervals(data.samples, accel->empty() ? nullptr : accel);
   } catch (const std::invalid_argument& e) {
     throw CLI::ValidationError("--static-detect", data.source + ": " + e.what());
   }
@@ -323,9 +324,9 @@ CompassRun RunCompass(const CalibrateInput& input,
   run.static_detect = input.static_detect;
   run.current = CompensateCurrent(input.current_compensation, data, log, model);
   if (run.current.fitted) timer->Lap("current_compensation");
-  StaticDetection detection;
   if (input.static_detect) {
-    run.positions = DetectPositions(run.Readings(data), log, &detection);
+    run.positions = DetectPositions(run.Readings(data), log, &run.detection,
+                                    &run.accel, &run.accel_name);
     timer->Lap("static_detect");
   }
   Progress progress("calibrate:", ProgressWanted(outputs.quiet_progress));
@@ -337,7 +338,7 @@ CompassRun RunCompass(const CalibrateInput& input,
   progress.Finish();
   timer->Add(run.out.results.timings);
   if (input.static_detect)
-    run.out.json["static_detect"] = StaticDetectJson(detection);
+    run.out.json["static_detect"] = StaticDetectJson(run.detection);
   AddModelField(model, &run.out);
   AddCurrentCompensation(run.current, data.units, &run.out);
   if (run.current.failed) {
@@ -426,9 +427,10 @@ int CalibrateAndWrite(const CalibrateInput& input,
     export_result = RenderExport(*export_input, export_options);
   }
   if (with_report) {
+    const StillRecording still = run.Still(data);
     RunReport(run.Calibrated(data), out.results, outputs.report_dir,
               input.report, ProgressWanted(outputs.quiet_progress), &out.json,
-              slot.known ? &slot.firmware : nullptr);
+              slot.known ? &slot.firmware : nullptr, &still);
     timer.Lap("report");
   }
   WriteOutputs(out, outputs, export_input, export_result, export_options);
@@ -440,12 +442,14 @@ int CalibrateAndWrite(const CalibrateInput& input,
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& o,
                       bool show_progress, const nlohmann::json* json,
-                      const ExportOptions* firmware) {
+                      const ExportOptions* firmware,
+                      const StillRecording* still) {
   ReportOptions options;
   if (firmware != nullptr) {
     (firmware->format == ExportFormat::kPx4 ? options.px4 : options.ardupilot) =
         *firmware;
   }
+  if (still != nullptr) options.still = *still;
   options.out_dir = dir;
   options.result = json;
   options.gnuplot = o.gnuplot;
@@ -458,6 +462,11 @@ ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
       for (int j = 0; j < 3; ++j)
         options.current_per_amp(j) = c["per_amp"][j].get<double>();
     }
+  }
+  // The mounting rotation found for an external PX4 compass.
+  if (json != nullptr && json->contains("mounting") &&
+      (*json)["mounting"].contains("export_rotation")) {
+    options.px4.rotation = (*json)["mounting"]["export_rotation"].get<int>();
   }
   Progress progress("report: figures", show_progress);
   options.progress = [&progress](int done, int total) { progress.Update(done, total); };

@@ -2,6 +2,7 @@
 // each compass's firmware slot, its mounting check, and the vehicle's run.
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -38,6 +39,38 @@ std::string Html(const std::string& text) {
     }
   }
   return out;
+}
+
+// The vehicle's index page's cells of compass `e` (its JSON): the mounting
+// rotation found and the battery current's compensation.
+std::string MountingCell(const nlohmann::json& e) {
+  if (!e.contains("mounting")) return "-";
+  const nlohmann::json& m = e["mounting"];
+  std::string s = m.value("status", std::string("-"));
+  if (m.contains("best") && s == "determined") {
+    s = std::to_string(m["best"]["id"].get<int>()) + " " +
+        m["best"]["name"].get<std::string>();
+    if (m.contains("agrees") && m["agrees"].is_boolean())
+      s += m["agrees"].get<bool>() ? " (as logged)" : " (not as logged)";
+  }
+  return s;
+}
+
+std::string CurrentCell(const nlohmann::json& e) {
+  if (!e.contains("current_compensation")) return "-";
+  const nlohmann::json& c = e["current_compensation"];
+  std::string s = c.value("status", std::string("-"));
+  if (c.contains("heading_error_deg") &&
+      c["heading_error_deg"]["without"].is_number() &&
+      c["heading_error_deg"]["with"].is_number()) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf,
+                  ": heading error %.2f deg without, %.2f with",
+                  c["heading_error_deg"]["without"].get<double>(),
+                  c["heading_error_deg"]["with"].get<double>());
+    s += buf;
+  }
+  return s + (c.value("applied", false) ? "; applied" : "; not applied");
 }
 
 }  // namespace
@@ -319,10 +352,11 @@ int CalibrateCompasses(const CalibrateInput& input,
     std::string rows;
     for (int k = 0; k < n; ++k) {
       const std::string folder = CompassFolder(outputs.report_dir, k);
+      const StillRecording still = runs[k].Still(datasets[k]);
       RunReport(runs[k].Calibrated(datasets[k]), runs[k].out.results, folder,
                 input.report, ProgressWanted(outputs.quiet_progress),
                 &runs[k].out.json,
-                slots[k].known ? &slots[k].firmware : nullptr);
+                slots[k].known ? &slots[k].firmware : nullptr, &still);
       const nlohmann::json& e = compasses[k];
       rows +=
           "<tr><td><a href=\"compass" + std::to_string(k) + "/index.html\">" +
@@ -332,7 +366,8 @@ int CalibrateCompasses(const CalibrateInput& input,
                    ? e["firmware_slot"]["parameters"].get<std::string>() +
                          ": " + e["firmware_slot"]["reason"].get<std::string>()
                    : std::string("-")) +
-          "</td><td>" +
+          "</td><td>" + Html(MountingCell(e)) + "</td><td>" +
+          Html(CurrentCell(e)) + "</td><td>" +
           (runs[k].out.results.calibration && !runs[k].current.failed
                ? "calibrated"
                : "no calibration") +
@@ -345,7 +380,8 @@ int CalibrateCompasses(const CalibrateInput& input,
         (model.text.empty() ? std::string()
                             : "<p>" + Html(model.text) + "</p>\n") +
         "<table border=\"1\">\n<tr><th>series</th><th>device ID</th><th>export "
-        "slot</th><th>status</th></tr>\n" +
+        "slot</th><th>mounting</th><th>battery "
+        "current</th><th>status</th></tr>\n" +
         rows +
         "</table>\n<p>Each compass's report: its folder. The run's JSON: "
         "<a href=\"result.json\">result.json</a>.</p>\n</body></html>\n";

@@ -58,7 +58,8 @@ namespace {
 
 // The figures of `data` calibrated as `cal` and their data files.
 void AddFigures(const Dataset& data, const CalibrateResults& results,
-                const Calibration& cal, const AxisUnits& units, DataFiles* files,
+                const Calibration& cal, const AxisUnits& units,
+                const StillRecording& still, DataFiles* files,
                 std::vector<Figure>* figures) {
   if (data.kind == DataKind::kTurntable) {
     const std::optional<NonlinearityResult>& nonlinearity =
@@ -70,6 +71,7 @@ void AddFigures(const Dataset& data, const CalibrateResults& results,
   } else {
     internal::FreeRotationFigures(data, results, cal, units, files, figures);
     internal::PolarSweepFigures(data, results, cal, units, files, figures);
+    internal::StillIntervalsFigure(still, units, files, figures);
   }
   if (results.allan) internal::AllanFigure(*results.allan, units, files, figures);
 }
@@ -182,7 +184,8 @@ bool IsReportFileName(const std::string& name) {
   static const std::regex owned(
       "(index\\.html|result\\.json|px4\\.params|ardupilot\\.parm|"
       "(sweep_[xyz](_channels|_lissajous|_deviation)?|hand_[xyz]|norm|samples|"
-      "projections|coverage|allan|known_angle|dip|heading_error|rolls)"
+      "projections|coverage|allan|known_angle|dip|heading_error|rolls|"
+      "still_intervals)"
       "\\.(png|gp|dat)|"
       "[a-z_]+\\.(png|gp)\\.tmp)");
   return name == kManifest || std::regex_match(name, owned);
@@ -216,7 +219,7 @@ ReportFiles WriteReport(const Dataset& data, const CalibrateResults& results,
   const AxisUnits units = internal::UnitsOf(data, results);
   DataFiles files;
   std::vector<Figure> figures;
-  AddFigures(data, results, cal, units, &files, &figures);
+  AddFigures(data, results, cal, units, options.still, &files, &figures);
 
   const nlohmann::json json =
       options.result != nullptr ? *options.result : ToJson(results);

@@ -13,6 +13,7 @@
 #include "magcal/csv.h"
 #include "magcal/firmware_export.h"
 #include "magcal/pipeline.h"
+#include "magcal/static_detect.h"
 #include "magcal/sweep_data.h"
 
 namespace magcal::cli {
@@ -27,6 +28,17 @@ struct VerdictLimits {
   // A sweep's largest deviation from its circle over its noise floor (the
   // floor is what noise alone makes of the maximum, docs/MATH.md section 6.2).
   double nonlinearity_to_floor = 1.5;
+};
+
+// The recording behind --static-detect's positions, for the report's figure
+// of the still intervals over it (none where `recording` is null).
+struct StillRecording {
+  const Dataset* recording = nullptr;  // every sample, in order
+  // The accelerometer at each sample (AccelerometerAt; null or empty:
+  // none) and its series' name.
+  const std::vector<Eigen::Vector3d>* accel = nullptr;
+  std::string accel_name;
+  const StaticDetection* detection = nullptr;
 };
 
 struct ReportOptions {
@@ -48,6 +60,8 @@ struct ReportOptions {
   // (ExportInput::current_per_amp), for those files.
   bool has_current_compensation = false;
   Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
+  // With --static-detect: the recording and its still intervals.
+  StillRecording still;
 };
 
 struct ReportFiles {

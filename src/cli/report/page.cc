@@ -167,7 +167,8 @@ const char* const kStyle =
 std::string FigureHtml(const Figure& f, const ReportFiles& files,
                        const char* id) {
   std::string h = "<figure";
-  if (id != nullptr) h += std::string(" id='") + id + "'";
+  h +=
+      " id='" + (id != nullptr ? std::string(id) : "fig-" + Html(f.name)) + "'";
   h += ">";
   if (files.figures_drawn) {
     h += "<img src='" + Html(f.name) + ".png' alt='" + Html(f.alt) + "'>";
@@ -302,6 +303,7 @@ std::string Page(const PageInputs& in) {
   VerdictSection(data, results, result, in.cal, units, in.limits, h);
   h << "<div>\n";
   WriteCalibrationSection(in, h);
+  VehicleSection(result, h);
   for (const Figure& f : *in.figures) {
     if (f.name == in.key_figure) h << FigureHtml(f, *in.files, "key-figure");
   }

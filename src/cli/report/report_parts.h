@@ -93,6 +93,10 @@ void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
 void PolarSweepFigures(const Dataset& data, const CalibrateResults& results,
                        const Calibration& cal, const AxisUnits& units,
                        DataFiles* files, std::vector<Figure>* figures);
+// figures_still.cc: the still intervals over the whole recording (none
+// without one).
+void StillIntervalsFigure(const StillRecording& still, const AxisUnits& units,
+                          DataFiles* files, std::vector<Figure>* figures);
 // figures_allan.cc: the Allan deviation of the static record.
 void AllanFigure(const AllanResult& allan, const AxisUnits& units, DataFiles* files,
                  std::vector<Figure>* figures);
@@ -110,6 +114,12 @@ void VerdictSection(const Dataset& data, const CalibrateResults& results,
                     std::ostream& h);
 
 // ---- The page (page.cc) -----------------------------------------------------
+
+// vehicle_section.cc: the compass in its vehicle (the log's series, the
+// firmware slot, the model's field, the mounting rotation, the battery
+// current's field, the still intervals), from the run's JSON; nothing where
+// it holds none of them.
+void VehicleSection(const nlohmann::json& result, std::ostream& h);
 
 struct PageInputs {
   const Dataset* data;

@@ -379,6 +379,8 @@ nlohmann::json StaticDetectJson(const StaticDetection& d) {
           {"transitions", d.transitions},
           {"quiet_level", Number(d.quiet_level)},
           {"threshold", Number(d.threshold)},
+          {"accel_quiet_level", Number(d.accel_quiet_level)},
+          {"accel_threshold", Number(d.accel_threshold)},
           {"summary", d.summary}};
 }
 
