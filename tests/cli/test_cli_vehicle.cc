@@ -697,6 +697,24 @@ TEST(VehicleCurrent, AnUnexcitedCurrentIsANamedFailure) {
   const nlohmann::json j = nlohmann::json::parse(on.out);
   EXPECT_EQ(j["current_compensation"]["status"], "current_unexcited");
   EXPECT_EQ(j["current_compensation"].count("per_amp"), 0u);
+  EXPECT_TRUE(j["calibration"].is_null());
+  EXPECT_NE(j["no_calibration_reason"].get<std::string>().find(
+                "--current-compensation on: current_unexcited"),
+            std::string::npos);
+  // The text report and the HTML page say no calibration, and show none.
+  const auto text =
+      RunMagcal("calibrate '" + log + "' --current-compensation on --report '" +
+                (dir / "rep").string() + "'");
+  EXPECT_EQ(text.status, 3);
+  EXPECT_NE(text.out.find("NO CALIBRATION: the data do not determine one.\n"
+                          "  --current-compensation on: current_unexcited"),
+            std::string::npos)
+      << text.out;
+  EXPECT_EQ(text.out.find("Calibration B = M (b - o)"), std::string::npos)
+      << text.out;
+  const std::string page = testing::ReadText(dir / "rep" / "index.html");
+  EXPECT_NE(page.find("<h2>Calibration: none</h2>"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir / "rep" / "px4.params"));
   const auto automatic = RunMagcal("calibrate '" + log + "' -q --json -");
   EXPECT_EQ(automatic.status, 0) << automatic.err;
   EXPECT_NE(automatic.out.find("current_not_compensated"), std::string::npos);

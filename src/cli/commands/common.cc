@@ -14,6 +14,7 @@
 #include "cli/location.h"
 #include "cli/progress.h"
 #include "cli/views/json_view.h"
+#include "cli/views/text_view.h"
 #include "magcal/csv.h"
 #include "magcal/error.h"
 #include "magcal/flight_log.h"
@@ -337,20 +338,22 @@ CompassRun RunCompass(const CalibrateInput& input,
   run.out = RunCalibrate(run.Calibrated(data), options, text_report);
   progress.Finish();
   timer->Add(run.out.results.timings);
+  if (run.current.failed) {
+    // --current-compensation on and k not determined: no calibration, in
+    // the JSON, the text and the report alike (as any other failure).
+    run.out.results.calibration.reset();
+    run.out.results.no_calibration_reason =
+        "--current-compensation on: " +
+        std::string(ToString(run.current.fit.status)) + ": " +
+        run.current.fit.message;
+    run.out.json = ToJson(run.out.results);
+    if (text_report)
+      run.out.report = TextReport(run.Calibrated(data), run.out.results);
+  }
   if (input.static_detect)
     run.out.json["static_detect"] = StaticDetectJson(run.detection);
   AddModelField(model, &run.out);
   AddCurrentCompensation(run.current, data.units, &run.out);
-  if (run.current.failed) {
-    // --current-compensation on and k not determined: no calibration.
-    const std::string why = "--current-compensation on: " +
-                            std::string(ToString(run.current.fit.status)) +
-                            ": " + run.current.fit.message;
-    run.out.results.calibration.reset();
-    run.out.json["calibration"] = nullptr;
-    run.out.json["no_calibration_reason"] = why;
-    InsertReportLine("no calibration: " + why, &run.out.report);
-  }
   const CalibrateResults& r = run.out.results;
   if (!r.calibration && r.fit &&
       r.fit->summary.status == FitStatus::kCoplanar) {
