@@ -136,10 +136,42 @@ TEST(ReportResultJson, IsTheRunsJsonWithTheStaticIntervals) {
   // The page shows the figure and says what was found.
   const std::string page = testing::ReadText(dir / "rep" / "index.html");
   EXPECT_NE(page.find("id='fig-still_intervals'"), std::string::npos);
-  EXPECT_NE(page.find("the 20 still intervals calibrated as positions"),
+  EXPECT_NE(page.find("the 20 still intervals, the positions calibrated"),
             std::string::npos);
   EXPECT_NE(page.find("Still intervals (--static-detect): "),
             std::string::npos);
+}
+
+// A recording in which --static-detect finds no still interval (every hold
+// 90 samples, below the 100 kept; with seed 2 no run stretches into a slow
+// move's start to reach 100, as one does with seed 3): exit 3 with the report
+// written, its figure of the recording outlining the 12 runs not kept.
+TEST(ReportResultJson, NoStillIntervalStillWritesTheReport) {
+  const auto dir = testing::ScratchDir();
+  const auto csv = dir / "short.csv";
+  ASSERT_EQ(
+      RunMagcal(
+          "simulate --hand-held 12 --hold 90 --move 100 --seed 2 -q -o '" +
+          csv.string() + "'")
+          .status,
+      0);
+  const auto run = RunMagcal("calibrate '" + csv.string() +
+                             "' --static-detect -q --report '" +
+                             (dir / "rep").string() + "'");
+  ASSERT_EQ(run.status, 3) << run.err;
+  const nlohmann::json result =
+      nlohmann::json::parse(testing::ReadText(dir / "rep" / "result.json"));
+  EXPECT_EQ(result["static_detect"]["intervals"], 0);
+  EXPECT_EQ(result["static_detect"]["dropped"].size(), 12u);
+  EXPECT_TRUE(result["calibration"].is_null());
+  const std::string page = testing::ReadText(dir / "rep" / "index.html");
+  EXPECT_NE(page.find("<h2>The recording</h2>"), std::string::npos);
+  const std::string gp = testing::ReadText(dir / "rep" / "still_intervals.gp");
+  std::size_t outlined = 0;
+  for (std::size_t at = gp.find("fs empty"); at != std::string::npos;
+       at = gp.find("fs empty", at + 1))
+    ++outlined;
+  EXPECT_EQ(outlined, 12u);
 }
 
 // A log of several magnetometer series names the others (the bench log:

@@ -614,7 +614,8 @@ void CheckVehicleWithCurrent(bool px4) {
       testing::ReadText(dir / "rep" / "compass1" / "index.html");
   for (const char* said :
        {"<h2>The compass in its vehicle</h2>", "Firmware slot: <code>",
-        "Field from the World Magnetic Model (WMM2025) at 47.37000, 8.54000",
+        "Field from the World Magnetic Model (WMM2025) at 47.37000 deg N, "
+        "8.54000 deg E",
         "Mounting rotation: <b>determined</b>: 4 <code>",
         "Battery current: <b>determined</b>", "<b>applied</b>"}) {
     EXPECT_NE(page.find(said), std::string::npos) << said << "\n" << page;
@@ -726,6 +727,49 @@ TEST(VehicleCurrent, AnUnexcitedCurrentIsANamedFailure) {
       RunMagcal("calibrate '" + plain + "' -q --current-compensation on");
   EXPECT_EQ(none.status, 2);
   EXPECT_NE(none.err.find("no battery current"), std::string::npos) << none.err;
+}
+
+// A vehicle whose compass 0 sees the current's field (8e-6 gauss/A, chi
+// square 33 for seed 32) and compass 1 half of it (chi square 4, below
+// 16.3: not significant): k is applied to compass 0 alone, compass 1 gets
+// zeros under the same CAL_MAG_COMP_TYP, and each compass's report file
+// carries its compensation lines as the export writes them.
+TEST(VehicleCurrent, TheReportsFilesCarryTheExportsCompensation) {
+  const auto dir = testing::ScratchDir();
+  const std::string log = (dir / "weak.ulg").string();
+  ASSERT_EQ(
+      RunMagcal("simulate --ulog --free 3000 --compasses 2 --current 38.5 "
+                "--current-interference 0.000008,0,0 --noise 0.0005 "
+                "--field 0.48 --seed 32 -q -o '" +
+                log + "'")
+          .status,
+      0);
+  const std::string file = (dir / "all.params").string();
+  const auto run = RunMagcal("calibrate '" + log +
+                             "' -q --field 0.48 --export px4 "
+                             "--export-file '" +
+                             file + "' --json '" + (dir / "out.json").string() +
+                             "' --report '" + (dir / "rep").string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const nlohmann::json j =
+      nlohmann::json::parse(testing::ReadText(dir / "out.json"));
+  ASSERT_TRUE(j["compasses"][0]["current_compensation"]["applied"].get<bool>());
+  ASSERT_FALSE(
+      j["compasses"][1]["current_compensation"]["applied"].get<bool>());
+  const std::map<std::string, double> all = Px4Values(testing::ReadText(file));
+  for (int k = 0; k < 2; ++k) {
+    const std::string n =
+        std::to_string(j["compasses"][k]["firmware_slot"]["slot"].get<int>());
+    const std::map<std::string, double> own = Px4Values(testing::ReadText(
+        dir / "rep" / ("compass" + std::to_string(k)) / "px4.params"));
+    for (const char* a : {"X", "Y", "Z"}) {
+      const std::string name = "CAL_MAG" + n + "_" + a + "COMP";
+      ASSERT_EQ(own.count(name), 1u) << name;
+      EXPECT_EQ(own.at(name), all.at(name)) << name;
+      if (k == 1) EXPECT_EQ(own.at(name), 0.0) << name;
+    }
+    EXPECT_EQ(own.at("CAL_MAG_COMP_TYP"), 2);
+  }
 }
 
 // A battery that logged only the first 30 % of the flight: auto leaves the

@@ -47,6 +47,8 @@ class StageTimer {
 // battery current's field taken out first with --current-compensation, the
 // still intervals with --static-detect, the pipeline, its JSON and
 // text (with `text_report`), and the model's field in both.
+struct SeriesSlot;
+
 struct CompassRun {
   bool static_detect = false;
   Dataset positions;  // the still intervals' means, with static_detect
@@ -72,6 +74,13 @@ struct CompassRun {
     if (!static_detect) return {};
     return {&Readings(data), &accel, accel_name, &detection};
   }
+  // What the report adds to the run's results: the firmware file of
+  // `slot`, the still intervals `still`, and the battery current's
+  // coefficients as the export writes them (AddCurrentToExport;
+  // `any_current`: another compass of the vehicle has its k applied, so
+  // that this one's file gets zeros under the same type).
+  ReportContext Context(const LogContents& log, const SeriesSlot& slot,
+                        const StillRecording* still, bool any_current) const;
 };
 
 // Calibrates `data` (with --static-detect its still intervals, found with

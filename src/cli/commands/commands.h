@@ -93,21 +93,32 @@ struct ReportCommandOptions {
 void ReadStaticRecord(const ReportCommandOptions& report, const ReadOptions& read,
                       CalibrateOptions* options);
 
+// What a run of calibrate gives its report beyond the pipeline's results.
+struct ReportContext {
+  // The slot of the log's compass in its firmware's format, for the
+  // report's parameter file of that firmware (null: slot 0).
+  const ExportOptions* firmware = nullptr;
+  // With --static-detect, the recording and its still intervals, for their
+  // figure (null: none).
+  const StillRecording* still = nullptr;
+  // The battery current's field in the parameter files, as the run's export
+  // has it (ExportInput's fields of that name: k where applied, zeros where
+  // a stored compensation is replaced).
+  bool has_current_compensation = false;
+  Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
+  int current_compensation_type = 2;
+};
+
 // Writes the report and prints where to; with `show_progress`, a progress
 // line while the figures are drawn (cli/progress.h). `json`: the run's JSON
-// for result.json (null: the pipeline's own, ToJson). `firmware`: the slot
-// of the log's compass in its firmware's format, for the report's parameter
-// file of that firmware (null: slot 0); the mounting rotation found and the
-// current compensation applied (the JSON's mounting.export_rotation and
-// current_compensation) go into those files too. `still`: with
-// --static-detect, the recording and its still intervals, for their figure.
+// for result.json (null: the pipeline's own, ToJson); the mounting rotation
+// found (its mounting.export_rotation) goes into the PX4 file.
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir,
                       const ReportCommandOptions& options,
                       bool show_progress = false,
                       const nlohmann::json* json = nullptr,
-                      const ExportOptions* firmware = nullptr,
-                      const StillRecording* still = nullptr);
+                      const ReportContext& context = {});
 
 // The joint fit's options (`magcal imu`, `calibrate --method imu`): the
 // accelerometer's columns, units and sign, the pointing axis and its rolls.

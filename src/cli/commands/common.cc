@@ -433,7 +433,7 @@ int CalibrateAndWrite(const CalibrateInput& input,
     const StillRecording still = run.Still(data);
     RunReport(run.Calibrated(data), out.results, outputs.report_dir,
               input.report, ProgressWanted(outputs.quiet_progress), &out.json,
-              slot.known ? &slot.firmware : nullptr, &still);
+              run.Context(log, slot, &still, false));
     timer.Lap("report");
   }
   WriteOutputs(out, outputs, export_input, export_result, export_options);
@@ -442,30 +442,39 @@ int CalibrateAndWrite(const CalibrateInput& input,
   return calibrated ? 0 : kExitNoCalibration;
 }
 
+ReportContext CompassRun::Context(const LogContents& log,
+                                  const SeriesSlot& slot,
+                                  const StillRecording* still,
+                                  bool any_current) const {
+  ReportContext c;
+  c.firmware = slot.known ? &slot.firmware : nullptr;
+  c.still = still;
+  ExportInput e;
+  e.has_current_compensation = any_current;
+  AddCurrentToExport(current, log, &e);
+  c.has_current_compensation = e.has_current_compensation;
+  c.current_per_amp = e.current_per_amp;
+  c.current_compensation_type = e.current_compensation_type;
+  return c;
+}
+
 ReportFiles RunReport(const Dataset& data, const CalibrateResults& results,
                       const std::string& dir, const ReportCommandOptions& o,
                       bool show_progress, const nlohmann::json* json,
-                      const ExportOptions* firmware,
-                      const StillRecording* still) {
+                      const ReportContext& context) {
   ReportOptions options;
-  if (firmware != nullptr) {
-    (firmware->format == ExportFormat::kPx4 ? options.px4 : options.ardupilot) =
-        *firmware;
+  if (context.firmware != nullptr) {
+    (context.firmware->format == ExportFormat::kPx4 ? options.px4
+                                                    : options.ardupilot) =
+        *context.firmware;
   }
-  if (still != nullptr) options.still = *still;
+  if (context.still != nullptr) options.still = *context.still;
   options.out_dir = dir;
   options.result = json;
   options.gnuplot = o.gnuplot;
-  // The battery current's field, where the run took it out: in the report's
-  // parameter files too.
-  if (json != nullptr && json->contains("current_compensation")) {
-    const nlohmann::json& c = (*json)["current_compensation"];
-    if (c.value("applied", false) && c.contains("per_amp")) {
-      options.has_current_compensation = true;
-      for (int j = 0; j < 3; ++j)
-        options.current_per_amp(j) = c["per_amp"][j].get<double>();
-    }
-  }
+  options.has_current_compensation = context.has_current_compensation;
+  options.current_per_amp = context.current_per_amp;
+  options.current_compensation_type = context.current_compensation_type;
   // The mounting rotation found for an external PX4 compass.
   if (json != nullptr && json->contains("mounting") &&
       (*json)["mounting"].contains("export_rotation")) {

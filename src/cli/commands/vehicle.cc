@@ -42,7 +42,8 @@ std::string Html(const std::string& text) {
 }
 
 // The vehicle's index page's cells of compass `e` (its JSON): the mounting
-// rotation found and the battery current's compensation.
+// rotation found and the battery current's compensation (taken out of the
+// readings or not; whether they then calibrate is the status column).
 std::string MountingCell(const nlohmann::json& e) {
   if (!e.contains("mounting")) return "-";
   const nlohmann::json& m = e["mounting"];
@@ -69,8 +70,10 @@ std::string CurrentCell(const nlohmann::json& e) {
                   c["heading_error_deg"]["without"].get<double>(),
                   c["heading_error_deg"]["with"].get<double>());
     s += buf;
+    if (!c["heading_error_deg"].value("horizontal_field_known", true))
+      s += " (F for the horizontal field)";
   }
-  return s + (c.value("applied", false) ? "; applied" : "; not applied");
+  return s + (c.value("applied", false) ? "; taken out" : "; not taken out");
 }
 
 }  // namespace
@@ -331,12 +334,12 @@ int CalibrateCompasses(const CalibrateInput& input,
   std::string export_text;
   std::vector<ExportInput> export_inputs;
   std::vector<ExportResult> export_results;
+  bool any_current = false;
+  for (const CompassRun& run : runs) any_current |= run.current.applied;
   if (exporting && failed.empty()) {
     // The firmware's compensation type applies to every compass: where one
     // is compensated, the others get k = 0 (not a stored coefficient left
     // in force).
-    bool any_current = false;
-    for (const CompassRun& run : runs) any_current |= run.current.applied;
     for (int k = 0; k < n; ++k) {
       export_inputs.push_back(ExportInputOf(*runs[k].out.results.calibration,
                                             runs[k].out.results.units,
@@ -356,7 +359,7 @@ int CalibrateCompasses(const CalibrateInput& input,
       RunReport(runs[k].Calibrated(datasets[k]), runs[k].out.results, folder,
                 input.report, ProgressWanted(outputs.quiet_progress),
                 &runs[k].out.json,
-                slots[k].known ? &slots[k].firmware : nullptr, &still);
+                runs[k].Context(log, slots[k], &still, any_current));
       const nlohmann::json& e = compasses[k];
       rows +=
           "<tr><td><a href=\"compass" + std::to_string(k) + "/index.html\">" +

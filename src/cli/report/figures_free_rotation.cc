@@ -187,6 +187,9 @@ Figure CoverageFigure(double uniform, int empty, std::size_t cells) {
 void FreeRotationFigures(const Dataset& data, const CalibrateResults& results,
                          const Calibration& cal, const AxisUnits& units,
                          DataFiles* files, std::vector<Figure>* figures) {
+  // No samples (--static-detect found no still interval): nothing to draw,
+  // and gnuplot fails on an empty data file.
+  if (data.samples.empty()) return;
   const bool have_cal = results.calibration.has_value();
   const double field = have_cal ? results.calibration->field_magnitude : 0.0;
   double raw_extent = 0.0, cal_extent = 0.0;

@@ -40,11 +40,14 @@ void StillIntervalsFigure(const StillRecording& still, const AxisUnits& units,
   std::ostringstream dat;
   dat << "# " << (times ? "t_s" : "sample") << " |b|" << (accel ? " |a|" : "")
       << "\n";
-  for (std::size_t i = 0; i < n; i += stride) {
+  auto row = [&](std::size_t i) {
     dat << Num(x(i)) << ' ' << Num(samples[i].b.norm());
     if (accel) dat << ' ' << Num((*still.accel)[i].norm());
     dat << '\n';
-  }
+  };
+  for (std::size_t i = 0; i < n; i += stride) row(i);
+  // The last sample too, so that the axis ends where the recording does.
+  if ((n - 1) % stride != 0) row(n - 1);
   files->emplace_back("still_intervals.dat", dat.str());
 
   // The intervals as rectangles behind both panels: kept shaded green,
@@ -52,12 +55,12 @@ void StillIntervalsFigure(const StillRecording& still, const AxisUnits& units,
   const StaticDetection& d = *still.detection;
   std::string rects;
   int id = 1;
+  const int last = static_cast<int>(n) - 1;
   auto span = [&](int begin, int end) {
-    const std::size_t b =
-        static_cast<std::size_t>(std::clamp(begin, 0, static_cast<int>(n) - 1));
-    const std::size_t e = static_cast<std::size_t>(
-        std::clamp(end - 1, begin, static_cast<int>(n) - 1));
-    return Num(x(b)) + ", graph 0 to " + Num(x(e)) + ", graph 1";
+    const int b = std::clamp(begin, 0, last);
+    const int e = std::clamp(end - 1, b, last);
+    return Num(x(static_cast<std::size_t>(b))) + ", graph 0 to " +
+           Num(x(static_cast<std::size_t>(e))) + ", graph 1";
   };
   for (const StaticInterval& s : d.intervals) {
     rects += "set object " + std::to_string(id++) + " rect from " +
@@ -97,17 +100,18 @@ void StillIntervalsFigure(const StillRecording& still, const AxisUnits& units,
            std::string(accel ? " and the accelerometer magnitude" : "") +
            " against " + (times ? "time" : "sample") +
            " over the whole recording, the still intervals found shaded.",
-       "The whole recording, " + std::to_string(n) +
-           " samples: the field magnitude |b|" +
+       "The whole recording, " + std::to_string(n) + " samples" +
+           (stride > 1 ? " (every " + std::to_string(stride) + "th drawn)"
+                       : std::string()) +
+           ": the field magnitude |b|" +
            (accel ? " (top) and the accelerometer magnitude |a| (bottom; an "
                     "interval must "
                     "be still in both)"
                   : std::string()) +
            "; shaded, the " + std::to_string(d.intervals.size()) +
-           " still intervals calibrated as positions (each its mean with its "
-           "standard "
-           "error)" +
-           dropped + ". " + d.summary,
+           " still intervals, the positions calibrated (each its mean with its "
+           "standard error)" +
+           dropped + ". " + d.summary + ".",
        s, accel ? "1200,760" : "1200,460"});
 }
 

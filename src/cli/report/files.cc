@@ -88,6 +88,7 @@ void AddFirmwareFiles(
       ExportInputOf(*results.calibration, results.units, data.source);
   e.has_current_compensation = options.has_current_compensation;
   e.current_per_amp = options.current_per_amp;
+  e.current_compensation_type = options.current_compensation_type;
   if (results.units == FieldUnits::kRaw) {
     *firmware_note =
         "Firmware parameters (PX4, ArduPilot) need the readings' units: rerun with "

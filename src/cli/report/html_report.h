@@ -60,6 +60,7 @@ struct ReportOptions {
   // (ExportInput::current_per_amp), for those files.
   bool has_current_compensation = false;
   Eigen::Vector3d current_per_amp = Eigen::Vector3d::Zero();
+  int current_compensation_type = 2;  // ExportInput's
   // With --static-detect: the recording and its still intervals.
   StillRecording still;
 };
