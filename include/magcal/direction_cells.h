@@ -14,14 +14,12 @@
 #ifndef MAGCAL_DIRECTION_CELLS_H_
 #define MAGCAL_DIRECTION_CELLS_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstddef>
 #include <cstdint>
 #include <string>
-#include <unordered_map>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace magcal {
 
@@ -58,7 +56,7 @@ struct DirectionBinOptions {
   // docs/MATH.md section 3.6 and bench/README.md.
   double cell_fraction = 1.0 / 64.0;
   std::size_t radius_samples = 4096;  // the samples R and c come from
-  std::size_t max_cells = std::size_t{1} << 17;
+  std::size_t max_cells = std::size_t{1} << 17;  // 64 to 2^31
   // False with a reason for options that cannot work.
   bool IsValid(std::string* error) const;
 };
@@ -77,15 +75,28 @@ class DirectionBinner {
 
  private:
   using Key = std::array<std::int64_t, 3>;
-  struct KeyHash {
-    std::size_t operator()(const Key& k) const;
+  struct Entry {
+    Key key;
+    DirectionCell cell;
   };
   void Start();  // h and c from the buffer, then bins it
   void Bin(const Eigen::Vector3d& b);
   void Coarsen();
+  // The cell of `key`, added empty where there is none. The cells are kept
+  // in a flat open-addressing table (linear probing, at most half full):
+  // entries_ in the order the cells were made, slots_ their indices by
+  // hash, each with the hash's high bits, so that a probe reads an entry
+  // only where they match.
+  DirectionCell& CellAt(const Key& key);
+  void Rehash(std::size_t slots);
+  struct Slot {
+    std::uint32_t tag = 0;    // the hash's high 32 bits
+    std::uint32_t index = 0;  // into entries_, plus 1; 0: empty
+  };
   DirectionBinOptions options_;
   std::vector<Eigen::Vector3d> buffer_;
-  std::unordered_map<Key, DirectionCell, KeyHash> cells_;
+  std::vector<Entry> entries_;
+  std::vector<Slot> slots_;
   Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();
   double h_ = 0.0;
   std::size_t count_ = 0;

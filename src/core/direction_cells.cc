@@ -57,15 +57,68 @@ bool DirectionBinOptions::IsValid(std::string* error) const {
   }
   if (radius_samples < 2) return fail("radius_samples must be at least 2");
   if (max_cells < 64) return fail("max_cells must be at least 64");
+  if (max_cells > (std::size_t{1} << 31))
+    return fail("max_cells must be at most 2^31");
   return true;
 }
 
-std::size_t DirectionBinner::KeyHash::operator()(const Key& k) const {
-  std::uint64_t h = 0x9e3779b97f4a7c15ULL;
-  for (std::int64_t v : k) {
-    h ^= static_cast<std::uint64_t>(v) + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+namespace {
+
+// A cell's coordinates mixed: each multiplied by an odd constant, then
+// SplitMix64's finaliser, so neighbouring cells spread over the table.
+std::uint64_t HashOf(const std::array<std::int64_t, 3>& k) {
+  std::uint64_t h = static_cast<std::uint64_t>(k[0]) * 0x9e3779b97f4a7c15ULL +
+                    static_cast<std::uint64_t>(k[1]) * 0xc2b2ae3d27d4eb4fULL +
+                    static_cast<std::uint64_t>(k[2]) * 0x165667b19e3779f9ULL;
+  h ^= h >> 30;
+  h *= 0xbf58476d1ce4e5b9ULL;
+  h ^= h >> 27;
+  h *= 0x94d049bb133111ebULL;
+  h ^= h >> 31;
+  return h;
+}
+
+bool SameKey(const std::array<std::int64_t, 3>& a,
+             const std::array<std::int64_t, 3>& b) {
+  return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+}
+
+}  // namespace
+
+DirectionCell& DirectionBinner::CellAt(const Key& key) {
+  if (2 * (entries_.size() + 1) > slots_.size()) {
+    Rehash(std::max<std::size_t>(1024, 2 * slots_.size()));
   }
-  return static_cast<std::size_t>(h);
+  const std::uint64_t h = HashOf(key);
+  const std::uint32_t tag = static_cast<std::uint32_t>(h >> 32);
+  const std::size_t mask = slots_.size() - 1;
+  for (std::size_t i = static_cast<std::size_t>(h) & mask;;
+       i = (i + 1) & mask) {
+    Slot& slot = slots_[i];
+    if (slot.index == 0) {
+      entries_.push_back(Entry{key, DirectionCell{}});
+      slot.tag = tag;
+      slot.index = static_cast<std::uint32_t>(entries_.size());
+      return entries_.back().cell;
+    }
+    if (slot.tag == tag) {
+      Entry& e = entries_[slot.index - 1];
+      if (SameKey(e.key, key)) return e.cell;
+    }
+  }
+}
+
+// `slots` (a power of two) slots for the cells there are.
+void DirectionBinner::Rehash(std::size_t slots) {
+  slots_.assign(slots, Slot{});
+  const std::size_t mask = slots - 1;
+  for (std::size_t e = 0; e < entries_.size(); ++e) {
+    const std::uint64_t h = HashOf(entries_[e].key);
+    std::size_t i = static_cast<std::size_t>(h) & mask;
+    while (slots_[i].index != 0) i = (i + 1) & mask;
+    slots_[i] = Slot{static_cast<std::uint32_t>(h >> 32),
+                     static_cast<std::uint32_t>(e + 1)};
+  }
 }
 
 DirectionBinner::DirectionBinner(const DirectionBinOptions& options) : options_(options) {
@@ -108,41 +161,53 @@ void DirectionBinner::Bin(const Eigen::Vector3d& b) {
     key[static_cast<std::size_t>(j)] =
         static_cast<std::int64_t>(std::clamp(c, -kMaxCoordinate, kMaxCoordinate));
   }
-  DirectionCell& cell = cells_[key];
+  DirectionCell& cell = CellAt(key);
   // Welford: the mean and the scatter of the cell, one reading at a time.
   ++cell.count;
   const Eigen::Vector3d d = b - cell.mean;
   cell.mean += d / static_cast<double>(cell.count);
   cell.scatter += d * (b - cell.mean).transpose();
-  if (cells_.size() > options_.max_cells) Coarsen();
+  if (entries_.size() > options_.max_cells) Coarsen();
 }
 
 // Doubles h and merges each 2 x 2 x 2 block of cells into one.
+// The fine cells are merged in the order they were made.
 void DirectionBinner::Coarsen() {
-  std::unordered_map<Key, DirectionCell, KeyHash> coarse;
-  coarse.reserve(cells_.size() / 4 + 1);
-  for (const auto& [key, cell] : cells_) {
-    Merge(cell, &coarse[Key{FloorDiv2(key[0]), FloorDiv2(key[1]), FloorDiv2(key[2])}]);
+  std::vector<Entry> fine;
+  fine.swap(entries_);
+  entries_.reserve(fine.size() / 4 + 1);
+  slots_.assign(slots_.size(), Slot{});
+  for (const Entry& e : fine) {
+    const Key& k = e.key;
+    Merge(e.cell,
+          &CellAt(Key{FloorDiv2(k[0]), FloorDiv2(k[1]), FloorDiv2(k[2])}));
   }
-  cells_.swap(coarse);
   h_ *= 2.0;
 }
 
 DirectionCells DirectionBinner::Finish() {
   if (h_ == 0.0 && !buffer_.empty()) Start();
-  std::vector<std::pair<Key, DirectionCell>> sorted(cells_.begin(), cells_.end());
-  std::sort(sorted.begin(), sorted.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
+  // The cells in the order of their coordinates (an index sort: the
+  // entries are large).
+  std::vector<std::uint32_t> order(entries_.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  std::sort(order.begin(), order.end(),
+            [this](std::uint32_t a, std::uint32_t b) {
+              return entries_[a].key < entries_[b].key;
+            });
   DirectionCells out;
   out.cell_size = h_;
   out.sample_count = count_;
-  out.cells.reserve(sorted.size());
-  for (auto& [key, cell] : sorted) {
+  out.cells.reserve(entries_.size());
+  for (std::uint32_t i : order) {
+    DirectionCell& cell = entries_[i].cell;
     // The scatter is symmetric; Welford's update leaves rounding asymmetry.
     cell.scatter = 0.5 * (cell.scatter + cell.scatter.transpose()).eval();
     out.cells.push_back(cell);
   }
-  cells_.clear();
+  entries_.clear();
+  slots_.clear();
   buffer_.clear();
   h_ = 0.0;
   count_ = 0;

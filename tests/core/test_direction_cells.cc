@@ -275,6 +275,17 @@ TEST(CellFit, LargeCsvIsBinnedWhileRead) {
   for (std::size_t i = 0; i < data.samples.size(); i += 997) {
     EXPECT_EQ(data.samples[i].b, simulated.samples[i * data.sample_stride].b) << i;
   }
+  // The cells are those of binning every row from the first (the reader
+  // starts binning at the row past kMaxKeptSamples, from the samples kept
+  // until then).
+  const DirectionCells every = BinReadings(simulated.samples);
+  ASSERT_EQ(data.cells.cells.size(), every.cells.size());
+  EXPECT_EQ(data.cells.cell_size, every.cell_size);
+  for (std::size_t i = 0; i < every.cells.size(); ++i) {
+    EXPECT_EQ(data.cells.cells[i].count, every.cells[i].count) << i;
+    EXPECT_EQ(data.cells.cells[i].mean, every.cells[i].mean) << i;
+    EXPECT_EQ(data.cells.cells[i].scatter, every.cells[i].scatter) << i;
+  }
   const FitResult r = FitCalibration(data, Options(Binning::kAuto));
   ASSERT_TRUE(r.IsSolutionUsable()) << r.summary.message;
   EXPECT_TRUE(r.points.binned);

@@ -388,8 +388,12 @@ Dataset Reader::Read() {
 
   StepAccumulator steps;
   // Free rotation: binned while read unless kOff, the samples decimated
-  // beyond kMaxKeptSamples (all kept with kOff).
+  // beyond kMaxKeptSamples (all kept with kOff). With kAuto the cells are
+  // only kept beyond kMaxKeptSamples rows, so binning starts there: the
+  // samples kept until then (all of them, none decimated yet) are binned
+  // first, in their order, and the cells are those of binning every row.
   const bool bin = !turntable && options_.binning != Binning::kOff;
+  bool binning = bin && options_.binning == Binning::kOn;
   DirectionBinner binner(options_.bin_options);
   Decimator<Sample> kept(bin ? kMaxKeptSamples : std::numeric_limits<std::size_t>::max());
   AssignRoles();
@@ -403,7 +407,11 @@ Dataset Reader::Read() {
       steps.Add(s.sweep, s.angle_deg, s.b, line_number_);
       if (options_.keep_samples) data.samples.push_back(s);
     } else {
-      if (bin) binner.Add(s.b);
+      if (bin && !binning && rows == kMaxKeptSamples) {
+        for (const Sample& k : kept.kept()) binner.Add(k.b);
+        binning = true;
+      }
+      if (binning) binner.Add(s.b);
       kept.Add(s);
     }
     ++rows;
