@@ -86,25 +86,19 @@ bool SameKey(const std::array<std::int64_t, 3>& a,
 }  // namespace
 
 DirectionCell& DirectionBinner::CellAt(const Key& key) {
-  if (slots_.empty()) Rehash(1024);
+  if (2 * (entries_.size() + 1) > slots_.size()) {
+    Rehash(std::max<std::size_t>(1024, 2 * slots_.size()));
+  }
   const std::uint64_t h = HashOf(key);
   const std::uint32_t tag = static_cast<std::uint32_t>(h >> 32);
-  std::size_t mask = slots_.size() - 1;
+  const std::size_t mask = slots_.size() - 1;
   for (std::size_t i = static_cast<std::size_t>(h) & mask;;
        i = (i + 1) & mask) {
-    const Slot& slot = slots_[i];
+    Slot& slot = slots_[i];
     if (slot.index == 0) {
-      // A new cell: the table grows first where it would be over half full
-      // (so that a probe always ends at an empty slot), and the key's slot
-      // is found again in it.
-      if (2 * (entries_.size() + 1) > slots_.size()) {
-        Rehash(2 * slots_.size());
-        mask = slots_.size() - 1;
-        i = static_cast<std::size_t>(h) & mask;
-        while (slots_[i].index != 0) i = (i + 1) & mask;
-      }
       entries_.push_back(Entry{key, DirectionCell{}});
-      slots_[i] = Slot{tag, static_cast<std::uint32_t>(entries_.size())};
+      slot.tag = tag;
+      slot.index = static_cast<std::uint32_t>(entries_.size());
       return entries_.back().cell;
     }
     if (slot.tag == tag) {

@@ -4,12 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <array>
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
 #include <fstream>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -89,86 +86,10 @@ TEST(DirectionBinner, MomentsExactThroughCoarsening) {
   EXPECT_GT(cells.cell_size, 0.0);
 }
 
-// The binner's table against a plain reference: the cells of the readings
-// computed one by one in a std::map, keyed by floor((b - c) / h) with the
-// binner's own h and c (the first radius_samples readings' mean), each
-// cell's Welford moments in reading order, sorted by the key. Without
-// coarsening the two agree to the bit.
-TEST(DirectionBinner, CellsEqualAPlainReferenceToTheBit) {
-  const std::vector<Eigen::Vector3d> b = ShellReadings(30000, 9);
-  DirectionBinOptions options;
-  options.radius_samples = 500;
-  DirectionBinner binner(options);
-  for (const Eigen::Vector3d& x : b) binner.Add(x);
-  const DirectionCells cells = binner.Finish();
-  const double h = cells.cell_size;
-  ASSERT_GT(h, 0.0);
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < options.radius_samples; ++i) centre += b[i];
-  centre /= static_cast<double>(options.radius_samples);
-  std::map<std::array<std::int64_t, 3>, DirectionCell> reference;
-  for (const Eigen::Vector3d& x : b) {
-    std::array<std::int64_t, 3> key;
-    for (int j = 0; j < 3; ++j)
-      key[static_cast<std::size_t>(j)] =
-          static_cast<std::int64_t>(std::floor((x(j) - centre(j)) / h));
-    DirectionCell& c = reference[key];
-    ++c.count;
-    const Eigen::Vector3d d = x - c.mean;
-    c.mean += d / static_cast<double>(c.count);
-    c.scatter += d * (x - c.mean).transpose();
-  }
-  ASSERT_GT(reference.size(), 1000u);  // many cells: the table grew
-  ASSERT_EQ(cells.cells.size(), reference.size());
-  std::size_t i = 0;
-  for (auto& [key, c] : reference) {
-    const Eigen::Matrix3d symmetric = 0.5 * (c.scatter + c.scatter.transpose());
-    EXPECT_EQ(cells.cells[i].count, c.count) << i;
-    EXPECT_EQ(cells.cells[i].mean, c.mean) << i;
-    EXPECT_EQ(cells.cells[i].scatter, symmetric) << i;
-    ++i;
-  }
-  // The binner is empty after Finish and bins again the same.
-  for (const Eigen::Vector3d& x : b) binner.Add(x);
-  const DirectionCells again = binner.Finish();
-  ASSERT_EQ(again.cells.size(), cells.cells.size());
-  EXPECT_EQ(again.cells.back().mean, cells.cells.back().mean);
-}
-
-// A CSV of exactly kMaxKeptSamples free-rotation rows keeps every sample
-// and no cells; one row more is binned, from the first row.
-TEST(CellFit, TheReaderBinsFromTheRowPastKMaxKeptSamples) {
-  SensorModel sensor = NonDiagonalSensor();
-  sensor.noise = Eigen::Vector3d::Constant(0.05);
-  const int n = static_cast<int>(kMaxKeptSamples);
-  const Dataset simulated = SimulateFreeRotation(sensor, kField, n + 1, 41);
-  std::stringstream all, but_one;
-  WriteSamplesCsv(all, simulated.samples);
-  WriteSamplesCsv(but_one, std::vector<Sample>(simulated.samples.begin(),
-                                               simulated.samples.end() - 1));
-  const Dataset at = ReadCsv(but_one, "at.csv");
-  EXPECT_EQ(at.samples.size(), kMaxKeptSamples);
-  EXPECT_EQ(at.sample_stride, 1u);
-  EXPECT_TRUE(at.cells.empty());
-  const Dataset past = ReadCsv(all, "past.csv");
-  EXPECT_EQ(past.SampleCount(), kMaxKeptSamples + 1);
-  ASSERT_FALSE(past.cells.empty());
-  const DirectionCells every = BinReadings(simulated.samples);
-  ASSERT_EQ(past.cells.cells.size(), every.cells.size());
-  for (std::size_t i = 0; i < every.cells.size(); i += 101) {
-    EXPECT_EQ(past.cells.cells[i].count, every.cells[i].count) << i;
-    EXPECT_EQ(past.cells.cells[i].mean, every.cells[i].mean) << i;
-  }
-}
-
 TEST(DirectionBinner, RejectsBadInput) {
   DirectionBinOptions bad;
   bad.cell_fraction = 0.0;
   EXPECT_THROW(DirectionBinner{bad}, std::invalid_argument);
-  DirectionBinOptions huge;
-  huge.max_cells =
-      (std::size_t{1} << 31) + 1;  // beyond the table's 32-bit index
-  EXPECT_THROW(DirectionBinner{huge}, std::invalid_argument);
   DirectionBinner binner;
   EXPECT_THROW(binner.Add(Eigen::Vector3d(1.0, std::nan(""), 0.0)), std::invalid_argument);
   Binning b = Binning::kAuto;

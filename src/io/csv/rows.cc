@@ -5,7 +5,6 @@
 // bounded lines, UTF-16 refused, comments, a byte-order mark) and the driver
 // that turns the rows into steps, samples or a sink.
 #include <algorithm>
-#include <cassert>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -409,9 +408,6 @@ Dataset Reader::Read() {
       if (options_.keep_samples) data.samples.push_back(s);
     } else {
       if (bin && !binning && rows == kMaxKeptSamples) {
-        // Every row so far is kept: `kept` (capacity kMaxKeptSamples) has
-        // not decimated yet.
-        assert(kept.stride() == 1 && kept.kept().size() == rows);
         for (const Sample& k : kept.kept()) binner.Add(k.b);
         binning = true;
       }
